@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(ltnav VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LTNAV_WERROR "Treat compiler warnings as errors" OFF)
+option(LTNAV_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LTNAV_BUILD_TESTS "Build the test suites" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
+if(LTNAV_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(LTNAV_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d imgcodecs videoio)
+find_package(Boost 1.74 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLiteCpp REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/ltnav.cmake)
+
+# The source root is the include root: #include "engine/zinf/zinf_estimator.h".
+add_subdirectory(engine)
+add_subdirectory(drivers)
+add_subdirectory(db)
+add_subdirectory(server)
+
+if(LTNAV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,26 @@
+# ltnav_library(NAME <folder> SRCS ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Defines the static library ltnav_<folder> with the alias ltnav::<folder>.
+# The dependency lists are the allowed edges of DESIGN §1: a module may only
+# link what its folder is allowed to see (cmake/check_layering.sh checks the
+# #include side of the same rule).
+function(ltnav_library)
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(ltnav_${ARG_NAME} STATIC ${ARG_SRCS})
+  add_library(ltnav::${ARG_NAME} ALIAS ltnav_${ARG_NAME})
+  target_include_directories(ltnav_${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(ltnav_${ARG_NAME} PUBLIC ${ARG_PUBLIC_DEPS}
+                                          PRIVATE ${ARG_PRIVATE_DEPS})
+endfunction()
+
+# ltnav_test(NAME <binary> LABELS ... SRCS ... DEPS ...)
+# One gtest binary, its tests discovered into ctest with the given labels.
+function(ltnav_test)
+  cmake_parse_arguments(ARG "" "NAME" "LABELS;SRCS;DEPS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_SRCS})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} GTest::gmock_main)
+  target_compile_definitions(${ARG_NAME} PRIVATE
+    LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${ARG_NAME}
+    PROPERTIES LABELS "${ARG_LABELS}"
+    DISCOVERY_TIMEOUT 60)
+endfunction()

@@ -1,0 +1,8 @@
+# ltnav_engine: geometry, Z∞, LT-map, teach/repeat, vision. No I/O, no
+# clocks, no threads; depends on the standard library, Eigen and OpenCV only.
+ltnav_library(NAME engine
+  SRCS
+    common/check.cc
+    common/result.cc
+  PUBLIC_DEPS Eigen3::Eigen
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

@@ -1,0 +1,23 @@
+include(GoogleTest)
+
+ltnav_test(NAME engine_test LABELS unit engine
+  SRCS
+    engine/common/result_test.cc
+  DEPS ltnav::engine)
+
+ltnav_test(NAME drivers_test LABELS unit drivers
+  SRCS
+    drivers/clock_test.cc
+  DEPS ltnav::drivers)
+
+ltnav_test(NAME db_test LABELS unit db
+  SRCS
+    db/database_test.cc
+  DEPS ltnav::db SQLiteCpp)
+
+ltnav_test(NAME server_test LABELS unit server
+  SRCS
+    server/serve_config_test.cc
+    server/problem_test.cc
+    server/router_test.cc
+  DEPS ltnav::server nlohmann_json::nlohmann_json)
