@@ -1,0 +1,7 @@
+# ltnav_drivers: camera sources, robot bases, the simulator. Sees the engine,
+# never db/ or server/.
+ltnav_library(NAME drivers
+  SRCS
+    clock.cc
+  PUBLIC_DEPS ltnav::engine
+  PRIVATE_DEPS Threads::Threads)
