@@ -1,0 +1,8 @@
+# ltnav_db: the SQLite route library. Stores engine types; knows nothing of
+# HTTP or drivers.
+ltnav_library(NAME db
+  SRCS
+    database.cc
+    internal/migrations.cc
+  PUBLIC_DEPS ltnav::engine
+  PRIVATE_DEPS SQLiteCpp sqlite3)

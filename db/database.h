@@ -1,0 +1,51 @@
+#pragma once
+
+// The embedded SQLite file of the route library (DESIGN §4): opened once by
+// the server, in WAL mode with foreign keys on, migrated to the newest schema
+// on open. The route-library API builds on this connection.
+
+#include <memory>
+#include <string>
+
+#include "engine/common/result.h"
+
+namespace SQLite {
+class Database;
+}  // namespace SQLite
+
+namespace ltnav::db {
+
+// One connection. Thread-compatible: the server's db thread owns it.
+class Database {
+ public:
+  struct Info {
+    int schema_version = 0;   // PRAGMA user_version after migration
+    std::string journal_mode;  // "wal" unless the file system refused it
+    std::string integrity;     // "ok", or the first problem reported
+  };
+
+  // Opens or creates the file at `path` (its folder must exist), applies the
+  // pending migrations in one transaction each and runs a quick integrity
+  // check. A file that is not a database, or has a schema newer than this
+  // build knows, fails with kFailedPrecondition and is left untouched.
+  static engine::Result<std::unique_ptr<Database>> Open(const std::string& path);
+
+  ~Database();
+  Database(const Database&) = delete;
+  Database& operator=(const Database&) = delete;
+
+  const Info& info() const { return info_; }
+  const std::string& path() const { return path_; }
+
+  // The newest schema version this build can migrate to.
+  static int LatestSchemaVersion();
+
+ private:
+  Database(std::unique_ptr<SQLite::Database> connection, std::string path);
+
+  std::unique_ptr<SQLite::Database> connection_;
+  std::string path_;
+  Info info_;
+};
+
+}  // namespace ltnav::db

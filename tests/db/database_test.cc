@@ -1,0 +1,88 @@
+#include "db/database.h"
+
+#include <SQLiteCpp/SQLiteCpp.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::db {
+namespace {
+
+TEST(Database, CreatesFileInWalModeAtLatestSchema) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+
+  auto db = Database::Open(path);
+
+  ASSERT_TRUE(db.has_value()) << db.error().message;
+  EXPECT_TRUE(std::filesystem::exists(path));
+  EXPECT_EQ((*db)->info().journal_mode, "wal");
+  EXPECT_EQ((*db)->info().integrity, "ok");
+  EXPECT_EQ((*db)->info().schema_version, Database::LatestSchemaVersion());
+  EXPECT_GE(Database::LatestSchemaVersion(), 1);
+}
+
+TEST(Database, ReopenKeepsDataAndDoesNotRemigrate) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  { ASSERT_TRUE(Database::Open(path).has_value()); }
+  {
+    SQLite::Database raw(path, SQLite::OPEN_READWRITE);
+    raw.exec("INSERT INTO meta (key, value) VALUES ('probe', 'kept')");
+  }
+
+  auto db = Database::Open(path);
+
+  ASSERT_TRUE(db.has_value()) << db.error().message;
+  SQLite::Database raw(path, SQLite::OPEN_READONLY);
+  EXPECT_EQ(raw.execAndGet("SELECT value FROM meta WHERE key = 'probe'")
+                .getString(),
+            "kept");
+  EXPECT_EQ(raw.execAndGet("SELECT count(*) FROM meta WHERE key = 'created_by'")
+                .getInt(),
+            1);
+}
+
+TEST(Database, RefusesAFileThatIsNotADatabase) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  { std::ofstream(path) << "this is not an SQLite file, just some text....."; }
+
+  auto db = Database::Open(path);
+
+  ASSERT_FALSE(db.has_value());
+  EXPECT_EQ(db.error().code, engine::ErrorCode::kFailedPrecondition);
+  EXPECT_NE(db.error().message.find(path), std::string::npos)
+      << db.error().message;
+}
+
+TEST(Database, RefusesASchemaNewerThanThisBuild) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  {
+    SQLite::Database raw(path, SQLite::OPEN_READWRITE | SQLite::OPEN_CREATE);
+    raw.exec("PRAGMA user_version = 999");
+  }
+
+  auto db = Database::Open(path);
+
+  ASSERT_FALSE(db.has_value());
+  EXPECT_NE(db.error().message.find("schema version 999"), std::string::npos)
+      << db.error().message;
+}
+
+TEST(Database, FailsCleanlyWhenTheFolderIsMissing) {
+  test::TempDir dir;
+
+  auto db = Database::Open(dir.File("missing/ltnav.db"));
+
+  ASSERT_FALSE(db.has_value());
+  EXPECT_NE(db.error().message.find("cannot open database"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ltnav::db
