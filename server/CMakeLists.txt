@@ -1,0 +1,19 @@
+# ltnav_server: the composition root. Beast only in http/*.cc.
+ltnav_library(NAME server
+  SRCS
+    api/problem.cc
+    api/router.cc
+    api/static_files.cc
+    cli/cli.cc
+    cli/serve_config.cc
+    http/http_server.cc
+    log.cc
+    serve_command.cc
+  PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
+  PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(ltnav_server PRIVATE
+  LTNAV_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+
+add_executable(ltnav main.cc)
+target_link_libraries(ltnav PRIVATE ltnav::server)
+set_target_properties(ltnav PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

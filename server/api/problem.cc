@@ -1,0 +1,75 @@
+#include "server/api/problem.h"
+
+#include <nlohmann/json.hpp>
+
+namespace ltnav::server::api {
+namespace {
+
+using engine::ErrorCode;
+
+const char* TitleFor(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalidArgument:
+      return "Invalid argument";
+    case ErrorCode::kNotFound:
+      return "Not found";
+    case ErrorCode::kFailedPrecondition:
+      return "Conflict with the current state";
+    case ErrorCode::kUnavailable:
+      return "Unavailable";
+    case ErrorCode::kDeadlineExceeded:
+      return "Deadline exceeded";
+    case ErrorCode::kInternal:
+      return "Internal error";
+  }
+  return "Internal error";
+}
+
+}  // namespace
+
+int HttpStatusFor(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalidArgument:
+      return 400;
+    case ErrorCode::kNotFound:
+      return 404;
+    case ErrorCode::kFailedPrecondition:
+      return 409;
+    case ErrorCode::kUnavailable:
+      return 503;
+    case ErrorCode::kDeadlineExceeded:
+      return 504;
+    case ErrorCode::kInternal:
+      return 500;
+  }
+  return 500;
+}
+
+Response ProblemResponse(const engine::Error& error) {
+  Response response = ProblemResponse(
+      HttpStatusFor(error.code), std::string(engine::ErrorCodeName(error.code)),
+      TitleFor(error.code), error.message);
+  if (!error.pointer.empty()) {
+    nlohmann::json body = nlohmann::json::parse(response.body);
+    body["detail"] = "request has 1 invalid field";
+    body["errors"] = nlohmann::json::array(
+        {{{"pointer", "#" + error.pointer}, {"detail", error.message}}});
+    response.body = body.dump();
+  }
+  return response;
+}
+
+Response ProblemResponse(int status, const std::string& type,
+                         const std::string& title, const std::string& detail) {
+  const nlohmann::json body = {{"type", "/problems/" + type},
+                               {"title", title},
+                               {"status", status},
+                               {"detail", detail}};
+  Response response;
+  response.status = status;
+  response.content_type = kProblemContentType;
+  response.body = body.dump();
+  return response;
+}
+
+}  // namespace ltnav::server::api

@@ -1,0 +1,81 @@
+#include "server/cli/cli.h"
+
+#include <functional>
+#include <iostream>
+
+#include "engine/version.h"
+#include "server/cli/serve_config.h"
+#include "server/serve_command.h"
+
+namespace ltnav::server {
+namespace {
+
+struct Subcommand {
+  const char* name;
+  const char* summary;
+  std::function<int(const std::vector<std::string>&)> run;
+};
+
+int Serve(const std::vector<std::string>& args) {
+  bool help = false;
+  engine::Result<ServeConfig> config = ParseServeArgs(args, help);
+  if (help) {
+    std::cout << ServeUsage();
+    return 0;
+  }
+  if (!config) {
+    std::cerr << "ltnav serve: " << config.error().message << "\n";
+    return 2;
+  }
+  return RunServe(*config);
+}
+
+// Later subcommands (experiment, bench, sim) add a line here.
+const std::vector<Subcommand>& Subcommands() {
+  static const std::vector<Subcommand> commands = {
+      {"serve", "run the navigation server and dashboard", Serve},
+  };
+  return commands;
+}
+
+std::string Usage() {
+  std::string out =
+      "usage: ltnav [--help] [--version] <command> [args]\n\n"
+      "ltnav teaches a robot a route with an omnidirectional camera, stores it\n"
+      "as a Landmark-Tree map and drives it again with the Z-infinity motion\n"
+      "estimator.\n\ncommands:\n";
+  for (const Subcommand& c : Subcommands()) {
+    std::string name = c.name;
+    out += "  " + name + std::string(name.size() < 14 ? 14 - name.size() : 1, ' ') +
+           c.summary + "\n";
+  }
+  out += "\n'ltnav <command> --help' describes a command.\n";
+  return out;
+}
+
+}  // namespace
+
+int Main(const std::vector<std::string>& args) {
+  if (args.empty()) {
+    std::cerr << Usage();
+    return 2;
+  }
+  const std::string& first = args[0];
+  if (first == "--help" || first == "-h" || first == "help") {
+    std::cout << Usage();
+    return 0;
+  }
+  if (first == "--version") {
+    std::cout << "ltnav " << kVersion << "\n";
+    return 0;
+  }
+  for (const Subcommand& c : Subcommands()) {
+    if (first == c.name) {
+      return c.run(std::vector<std::string>(args.begin() + 1, args.end()));
+    }
+  }
+  std::cerr << "ltnav: unknown command '" << first << "'\n\n" << Usage();
+  return 2;
+}
+
+}  // namespace ltnav::server

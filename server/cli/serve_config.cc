@@ -1,0 +1,334 @@
+#include "server/cli/serve_config.h"
+
+#include <arpa/inet.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace ltnav::server {
+namespace {
+
+using engine::InvalidArgument;
+using engine::Result;
+using engine::Status;
+using nlohmann::json;
+
+// One configurable field: its JSON key (also the flag: --key with '_' as
+// '-'), a line of help, and how to set it from JSON and from a flag value.
+struct Field {
+  const char* key;
+  const char* help;
+  std::function<Status(const json&, ServeConfig&)> from_json;
+  std::function<Status(const std::string&, ServeConfig&)> from_flag;
+};
+
+Status WrongType(const std::string& key, const char* want, const json& got) {
+  return InvalidArgument(key + " must be " + want + ", got " + got.dump(),
+                         "/" + key);
+}
+
+Field StringField(const char* key, const char* help,
+                  std::string ServeConfig::*member) {
+  return Field{
+      key, help,
+      [key, member](const json& v, ServeConfig& c) -> Status {
+        if (!v.is_string()) return WrongType(key, "a string", v);
+        c.*member = v.get<std::string>();
+        return {};
+      },
+      [member](const std::string& v, ServeConfig& c) -> Status {
+        c.*member = v;
+        return {};
+      }};
+}
+
+Status SetInteger(const std::string& key, const std::string& text,
+                  int64_t& out) {
+  try {
+    size_t used = 0;
+    const long long value = std::stoll(text, &used);
+    if (used != text.size()) throw std::invalid_argument(text);
+    out = value;
+    return {};
+  } catch (const std::exception&) {
+    return InvalidArgument(key + " must be an integer, got '" + text + "'",
+                           "/" + key);
+  }
+}
+
+template <typename Int>
+Field IntegerField(const char* key, const char* help, Int ServeConfig::*member) {
+  return Field{
+      key, help,
+      [key, member](const json& v, ServeConfig& c) -> Status {
+        if (!v.is_number_integer()) return WrongType(key, "an integer", v);
+        c.*member = static_cast<Int>(v.get<int64_t>());
+        return {};
+      },
+      [key, member](const std::string& v, ServeConfig& c) -> Status {
+        int64_t value = 0;
+        if (Status s = SetInteger(key, v, value); !s) return s;
+        c.*member = static_cast<Int>(value);
+        return {};
+      }};
+}
+
+Field SecondsField(const char* key, const char* help,
+                   double ServeConfig::*member) {
+  return Field{
+      key, help,
+      [key, member](const json& v, ServeConfig& c) -> Status {
+        if (!v.is_number()) return WrongType(key, "a number", v);
+        c.*member = v.get<double>();
+        return {};
+      },
+      [key, member](const std::string& v, ServeConfig& c) -> Status {
+        try {
+          size_t used = 0;
+          const double value = std::stod(v, &used);
+          if (used != v.size()) throw std::invalid_argument(v);
+          c.*member = value;
+          return {};
+        } catch (const std::exception&) {
+          return InvalidArgument(
+              std::string(key) + " must be a number, got '" + v + "'",
+              std::string("/") + key);
+        }
+      }};
+}
+
+Field LogLevelField() {
+  auto set = [](const std::string& v, ServeConfig& c) -> Status {
+    Result<LogLevel> level = ParseLogLevel(v);
+    if (!level) return InvalidArgument(level.error().message, "/log_level");
+    c.log_level = *level;
+    return {};
+  };
+  return Field{"log_level", "trace|debug|info|warn|error|off (default info)",
+               [set](const json& v, ServeConfig& c) -> Status {
+                 if (!v.is_string()) return WrongType("log_level", "a string", v);
+                 return set(v.get<std::string>(), c);
+               },
+               set};
+}
+
+const std::vector<Field>& Fields() {
+  static const std::vector<Field> fields = {
+      StringField("address", "address to bind (default 127.0.0.1)",
+                  &ServeConfig::address),
+      IntegerField("port", "TCP port, 0 picks a free one (default 8080)",
+                   &ServeConfig::port),
+      StringField("data_dir",
+                  "folder of the SQLite route library (default ./ltnav-data)",
+                  &ServeConfig::data_dir),
+      StringField("web_dir", "dashboard folder (default: found beside ltnav)",
+                  &ServeConfig::web_dir),
+      LogLevelField(),
+      StringField("base", "robot base: sim (default sim)", &ServeConfig::base),
+      StringField("camera", "camera source: sim (default sim)",
+                  &ServeConfig::camera),
+      StringField("world", "simulated world (default indoor-lab)",
+                  &ServeConfig::world),
+      IntegerField("body_limit_bytes",
+                   "largest request body (default 1048576)",
+                   &ServeConfig::body_limit_bytes),
+      SecondsField("read_timeout_s",
+                   "idle HTTP connection timeout (default 30)",
+                   &ServeConfig::read_timeout_s),
+      IntegerField("max_connections",
+                   "concurrent HTTP connections (default 64)",
+                   &ServeConfig::max_connections),
+      SecondsField("shutdown_timeout_s",
+                   "longest graceful shutdown (default 1)",
+                   &ServeConfig::shutdown_timeout_s),
+  };
+  return fields;
+}
+
+const Field* FindField(const std::string& key) {
+  for (const Field& f : Fields()) {
+    if (key == f.key) return &f;
+  }
+  return nullptr;
+}
+
+std::string FlagName(const char* key) {
+  std::string flag = std::string("--") + key;
+  for (char& ch : flag) {
+    if (ch == '_') ch = '-';
+  }
+  return flag;
+}
+
+Status WithSource(Status status, const std::string& source) {
+  if (status) return status;
+  engine::Error e = status.error();
+  e.message = source + ": " + e.message;
+  return e;
+}
+
+Status ReadFile(const std::string& path, std::string& text) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return InvalidArgument("cannot read config file " + path, "/config");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  text = buffer.str();
+  return {};
+}
+
+}  // namespace
+
+Status ServeConfig::Validate() const {
+  if (address.empty()) return InvalidArgument("address must not be empty", "/address");
+  unsigned char buf[16];
+  if (inet_pton(AF_INET, address.c_str(), buf) != 1 &&
+      inet_pton(AF_INET6, address.c_str(), buf) != 1) {
+    return InvalidArgument(
+        "address must be an IPv4 or IPv6 literal, got '" + address + "'",
+        "/address");
+  }
+  if (port < 0 || port > 65535) {
+    return InvalidArgument(
+        "port must be in [0, 65535], got " + std::to_string(port), "/port");
+  }
+  if (data_dir.empty()) return InvalidArgument("data_dir must not be empty", "/data_dir");
+  if (base != "sim") {
+    return InvalidArgument("base must be one of: sim, got '" + base + "'",
+                           "/base");
+  }
+  if (camera != "sim") {
+    return InvalidArgument("camera must be one of: sim, got '" + camera + "'",
+                           "/camera");
+  }
+  if (world.empty()) return InvalidArgument("world must not be empty", "/world");
+  if (body_limit_bytes < 1024 || body_limit_bytes > (int64_t{1} << 30)) {
+    return InvalidArgument("body_limit_bytes must be in [1024, 1073741824], got " +
+                               std::to_string(body_limit_bytes),
+                           "/body_limit_bytes");
+  }
+  if (!(read_timeout_s > 0.0) || !std::isfinite(read_timeout_s)) {
+    std::ostringstream s;
+    s << "read_timeout_s must be > 0, got " << read_timeout_s;
+    return InvalidArgument(s.str(), "/read_timeout_s");
+  }
+  if (max_connections < 1 || max_connections > 100000) {
+    return InvalidArgument("max_connections must be in [1, 100000], got " +
+                               std::to_string(max_connections),
+                           "/max_connections");
+  }
+  if (!(shutdown_timeout_s > 0.0) || !(shutdown_timeout_s <= 60.0)) {
+    std::ostringstream s;
+    s << "shutdown_timeout_s must be in (0, 60], got " << shutdown_timeout_s;
+    return InvalidArgument(s.str(), "/shutdown_timeout_s");
+  }
+  return {};
+}
+
+Status ApplyConfigJson(const std::string& text, const std::string& source,
+                       ServeConfig& config) {
+  const json doc = json::parse(text, nullptr, /*allow_exceptions=*/false,
+                               /*ignore_comments=*/true);
+  if (doc.is_discarded()) {
+    return InvalidArgument(source + ": not valid JSON", "");
+  }
+  if (!doc.is_object()) {
+    return InvalidArgument(source + ": must be a JSON object", "");
+  }
+  for (const auto& [key, value] : doc.items()) {
+    const Field* field = FindField(key);
+    if (field == nullptr) {
+      return InvalidArgument(source + ": unknown key '" + key + "'", "/" + key);
+    }
+    if (Status s = field->from_json(value, config); !s) {
+      return WithSource(s, source);
+    }
+  }
+  return {};
+}
+
+Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
+                                   bool& help) {
+  ServeConfig config;
+  help = false;
+  // Pass 1: --config, so that flags override the file wherever they stand.
+  for (size_t i = 0; i < args.size(); ++i) {
+    std::string value;
+    if (args[i] == "--config") {
+      if (i + 1 >= args.size()) {
+        return InvalidArgument("--config needs a value", "/config");
+      }
+      value = args[i + 1];
+    } else if (args[i].rfind("--config=", 0) == 0) {
+      value = args[i].substr(9);
+    } else {
+      continue;
+    }
+    std::string text;
+    if (Status s = ReadFile(value, text); !s) return s.error();
+    if (Status s = ApplyConfigJson(text, value, config); !s) return s.error();
+  }
+  // Pass 2: flags.
+  for (size_t i = 0; i < args.size(); ++i) {
+    std::string flag = args[i];
+    std::optional<std::string> inline_value;
+    if (const size_t eq = flag.find('='); eq != std::string::npos) {
+      inline_value = flag.substr(eq + 1);
+      flag = flag.substr(0, eq);
+    }
+    if (flag == "--help" || flag == "-h") {
+      help = true;
+      continue;
+    }
+    if (flag == "--config") {
+      if (!inline_value) ++i;
+      continue;
+    }
+    if (flag == "--data") flag = "--data-dir";  // the short form of the issue
+    const Field* field = nullptr;
+    for (const Field& f : Fields()) {
+      if (FlagName(f.key) == flag) field = &f;
+    }
+    if (field == nullptr) {
+      return InvalidArgument("unknown flag '" + args[i] + "' (see ltnav serve --help)",
+                             "");
+    }
+    std::string value;
+    if (inline_value) {
+      value = *inline_value;
+    } else {
+      if (i + 1 >= args.size()) {
+        return InvalidArgument(flag + " needs a value", std::string("/") + field->key);
+      }
+      value = args[++i];
+    }
+    if (Status s = field->from_flag(value, config); !s) {
+      return WithSource(s, flag).error();
+    }
+  }
+  if (Status s = config.Validate(); !s) return s.error();
+  return config;
+}
+
+std::string ServeUsage() {
+  std::ostringstream out;
+  out << "usage: ltnav serve [--config FILE] [flags]\n\n"
+         "Runs the navigation server: the robot loop, the REST/WebSocket API\n"
+         "under /api/v1 and the dashboard. Flags override the config file,\n"
+         "which overrides the defaults. Each flag is also a config key\n"
+         "(--read-timeout-s is \"read_timeout_s\").\n\n"
+         "  --config FILE              JSON configuration file\n"
+         "  --data DIR                 same as --data-dir\n";
+  for (const Field& f : Fields()) {
+    std::string flag = FlagName(f.key);
+    out << "  " << flag << std::string(flag.size() < 27 ? 27 - flag.size() : 1, ' ')
+        << f.help << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace ltnav::server

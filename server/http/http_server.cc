@@ -1,0 +1,324 @@
+#include "server/http/http_server.h"
+
+#include <atomic>
+#include <list>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+
+#include "server/log.h"
+
+namespace ltnav::server::http {
+namespace {
+
+namespace beast = boost::beast;
+namespace bhttp = boost::beast::http;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+constexpr char kServerName[] = "ltnav";
+
+}  // namespace
+
+class Session;
+
+struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
+  Impl(const Options& o, const api::Router& r)
+      : options(o), router(r), acceptor(ioc), signals(ioc), drain_timer(ioc) {}
+
+  void Accept();
+  void BeginShutdown();
+  void CloseAll();
+  void CheckDrained();
+
+  Options options;
+  const api::Router& router;
+  net::io_context ioc{1};
+  tcp::acceptor acceptor;
+  net::signal_set signals;
+  net::steady_timer drain_timer;
+  int bound_port = 0;
+  bool stopping = false;  // io thread only
+  bool destroying = false;  // set by CloseAll: run to completion, no stop
+  int active = 0;         // live sessions, io thread only
+  std::list<std::weak_ptr<Session>> sessions;  // io thread only
+};
+
+// One HTTP connection: read a request, answer it, repeat while keep-alive.
+// Lives on the server's io thread; owned by its own completion handlers.
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket&& socket, std::shared_ptr<HttpServer::Impl> server)
+      : stream_(std::move(socket)), server_(std::move(server)) {}
+
+  ~Session() {
+    --server_->active;
+    server_->CheckDrained();
+  }
+
+  void Start() { ReadRequest(); }
+
+  // Closes the connection if it is waiting for a request; a request being
+  // answered finishes first and then closes (see OnWrite).
+  void CloseIfIdle() {
+    if (!busy_) ForceClose();
+  }
+
+  void ForceClose() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+    stream_.socket().close(ec);
+  }
+
+ private:
+  void ReadRequest() {
+    parser_.emplace();
+    parser_->body_limit(
+        static_cast<std::uint64_t>(server_->options.body_limit_bytes));
+    stream_.expires_after(server_->options.read_timeout);
+    bhttp::async_read(stream_, buffer_, *parser_,
+                      beast::bind_front_handler(&Session::OnRead,
+                                                shared_from_this()));
+  }
+
+  void OnRead(beast::error_code ec, std::size_t) {
+    if (ec == bhttp::error::end_of_stream) return Close();
+    if (ec == bhttp::error::body_limit) {
+      return Reply(Problem(413, "payload-too-large", "Payload too large",
+                           "request body exceeds " +
+                               std::to_string(server_->options.body_limit_bytes) +
+                               " bytes"),
+                   /*keep_alive=*/false);
+    }
+    if (ec == beast::error::timeout || ec == net::error::operation_aborted ||
+        ec == net::error::bad_descriptor) {
+      return;
+    }
+    if (ec) {
+      LTNAV_LOG(kDebug, "http") << "read: " << ec.message();
+      // A malformed request still gets an answer it can read.
+      if (ec.category() ==
+          bhttp::make_error_code(bhttp::error::bad_target).category()) {
+        return Reply(Problem(400, "bad-request", "Bad request", ec.message()),
+                     /*keep_alive=*/false);
+      }
+      return;
+    }
+    busy_ = true;
+    const auto& req = parser_->get();
+    api::Request request;
+    request.method = std::string(req.method_string());
+    request.target = std::string(req.target());
+    request.content_type = std::string(req[bhttp::field::content_type]);
+    request.body = req.body();
+    const bool head = req.method() == bhttp::verb::head;
+
+    api::Response response = server_->router.Handle(request);
+    LTNAV_LOG(kDebug, "http") << request.method << " " << request.target
+                              << " -> " << response.status;
+    Reply(std::move(response), req.keep_alive() && !server_->stopping, head);
+  }
+
+  static api::Response Problem(int status, const char* type, const char* title,
+                               const std::string& detail) {
+    api::Response r;
+    r.status = status;
+    r.content_type = "application/problem+json";
+    r.body = std::string("{\"type\":\"/problems/") + type + "\",\"title\":\"" +
+             title + "\",\"status\":" + std::to_string(status) +
+             ",\"detail\":\"" + JsonEscape(detail) + "\"}";
+    return r;
+  }
+
+  static std::string JsonEscape(const std::string& s) {
+    std::string out;
+    for (char c : s) {
+      if (c == '"' || c == '\\') out += '\\';
+      if (static_cast<unsigned char>(c) < 0x20) continue;
+      out += c;
+    }
+    return out;
+  }
+
+  void Reply(api::Response response, bool keep_alive, bool head = false) {
+    busy_ = true;
+    auto res = std::make_shared<bhttp::response<bhttp::string_body>>(
+        static_cast<bhttp::status>(response.status), 11);
+    res->set(bhttp::field::server, kServerName);
+    res->set(bhttp::field::content_type, response.content_type);
+    for (const auto& [name, value] : response.headers) res->set(name, value);
+    res->keep_alive(keep_alive);
+    const std::size_t length = response.body.size();
+    if (!head) res->body() = std::move(response.body);
+    res->content_length(length);
+    response_ = res;
+    stream_.expires_after(server_->options.read_timeout);
+    bhttp::async_write(stream_, *res,
+                       beast::bind_front_handler(&Session::OnWrite,
+                                                 shared_from_this(),
+                                                 keep_alive));
+  }
+
+  void OnWrite(bool keep_alive, beast::error_code ec, std::size_t) {
+    busy_ = false;
+    response_.reset();
+    if (ec) {
+      LTNAV_LOG(kDebug, "http") << "write: " << ec.message();
+      return;
+    }
+    if (!keep_alive || server_->stopping) return Close();
+    ReadRequest();
+  }
+
+  void Close() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+  }
+
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+  std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
+  std::shared_ptr<void> response_;
+  bool busy_ = false;
+  std::shared_ptr<HttpServer::Impl> server_;
+};
+
+void HttpServer::Impl::Accept() {
+  acceptor.async_accept(
+      net::make_strand(ioc),
+      [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+        if (ec) {
+          if (ec != net::error::operation_aborted) {
+            LTNAV_LOG(kWarn, "http") << "accept: " << ec.message();
+          }
+          if (self->stopping) return;
+          return self->Accept();
+        }
+        if (self->stopping) return;
+        if (self->active >= self->options.max_connections) {
+          LTNAV_LOG(kWarn, "http")
+              << "refusing a connection: " << self->active
+              << " open, max_connections " << self->options.max_connections;
+          beast::error_code ignored;
+          socket.close(ignored);
+          return self->Accept();
+        }
+        ++self->active;
+        auto session = std::make_shared<Session>(std::move(socket), self);
+        // Drop the registry's dead entries as we go: it stays O(live).
+        self->sessions.remove_if(
+            [](const std::weak_ptr<Session>& w) { return w.expired(); });
+        self->sessions.push_back(session);
+        session->Start();
+        self->Accept();
+      });
+}
+
+void HttpServer::Impl::BeginShutdown() {
+  if (stopping) return;
+  stopping = true;
+  LTNAV_LOG(kInfo, "http") << "shutting down";
+  beast::error_code ec;
+  acceptor.close(ec);
+  signals.cancel(ec);
+  for (const std::weak_ptr<Session>& w : sessions) {
+    if (std::shared_ptr<Session> s = w.lock()) s->CloseIfIdle();
+  }
+  drain_timer.expires_after(options.shutdown_timeout);
+  drain_timer.async_wait([self = shared_from_this()](beast::error_code e) {
+    if (e) return;
+    LTNAV_LOG(kWarn, "http") << "shutdown timeout: " << self->active
+                             << " connections cut";
+    self->ioc.stop();
+  });
+  CheckDrained();
+}
+
+void HttpServer::Impl::CloseAll() {
+  stopping = true;
+  destroying = true;
+  beast::error_code ec;
+  acceptor.close(ec);
+  signals.cancel(ec);
+  drain_timer.cancel();
+  for (const std::weak_ptr<Session>& w : sessions) {
+    if (std::shared_ptr<Session> s = w.lock()) s->ForceClose();
+  }
+}
+
+void HttpServer::Impl::CheckDrained() {
+  if (stopping && !destroying && active == 0) ioc.stop();
+}
+
+HttpServer::HttpServer(const Options& options, const api::Router& router)
+    : impl_(std::make_shared<Impl>(options, router)) {}
+
+HttpServer::~HttpServer() {
+  // Pending handlers own sessions, and sessions own the Impl: cancel every
+  // operation and let the handlers finish so that all of it is released.
+  impl_->CloseAll();
+  impl_->ioc.restart();
+  impl_->ioc.run();
+}
+
+engine::Status HttpServer::Listen() {
+  beast::error_code ec;
+  const net::ip::address address =
+      net::ip::make_address(impl_->options.address, ec);
+  if (ec) {
+    return engine::InvalidArgument("address '" + impl_->options.address +
+                                       "' is not an IP address",
+                                   "/address");
+  }
+  const tcp::endpoint endpoint(address,
+                               static_cast<unsigned short>(impl_->options.port));
+  const std::string where =
+      impl_->options.address + ":" + std::to_string(impl_->options.port);
+  impl_->acceptor.open(endpoint.protocol(), ec);
+  if (!ec) impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
+  if (!ec) impl_->acceptor.bind(endpoint, ec);
+  if (!ec) impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return engine::Unavailable("cannot listen on " + where + ": " +
+                               ec.message());
+  }
+  impl_->bound_port = impl_->acceptor.local_endpoint().port();
+  return {};
+}
+
+std::string HttpServer::url() const {
+  const bool v6 = impl_->options.address.find(':') != std::string::npos;
+  const std::string host =
+      v6 ? "[" + impl_->options.address + "]" : impl_->options.address;
+  return "http://" + host + ":" + std::to_string(impl_->bound_port);
+}
+
+int HttpServer::bound_port() const { return impl_->bound_port; }
+
+void HttpServer::Run(bool handle_signals) {
+  if (handle_signals) {
+    impl_->signals.add(SIGINT);
+    impl_->signals.add(SIGTERM);
+    impl_->signals.async_wait(
+        [self = impl_](beast::error_code ec, int signal_number) {
+          if (ec) return;
+          LTNAV_LOG(kInfo, "http") << "signal " << signal_number;
+          self->BeginShutdown();
+        });
+  }
+  impl_->Accept();
+  impl_->ioc.run();
+}
+
+void HttpServer::Stop() {
+  net::post(impl_->ioc, [self = impl_] { self->BeginShutdown(); });
+}
+
+}  // namespace ltnav::server::http

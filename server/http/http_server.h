@@ -1,0 +1,55 @@
+#pragma once
+
+// The HTTP server on Boost.Beast (asynchronous, one io thread for now). This
+// header keeps Beast out of its includers (STYLE §2): only http_server.cc
+// sees it.
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "engine/common/result.h"
+#include "server/api/router.h"
+
+namespace ltnav::server::http {
+
+class HttpServer {
+ public:
+  struct Options {
+    std::string address = "127.0.0.1";
+    int port = 8080;  // 0 picks a free port
+    int64_t body_limit_bytes = 1 << 20;
+    std::chrono::milliseconds read_timeout{30000};
+    int max_connections = 64;
+    std::chrono::milliseconds shutdown_timeout{1000};
+  };
+
+  // `router` must outlive the server.
+  HttpServer(const Options& options, const api::Router& router);
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  // Binds and listens. Fails with kUnavailable when the address is in use or
+  // cannot be bound, naming the address and the reason.
+  engine::Status Listen();
+
+  // "http://ADDR:PORT" with the bound port; valid after Listen().
+  std::string url() const;
+  int bound_port() const;
+
+  // Serves until Stop(), or SIGINT/SIGTERM when `handle_signals`. Then stops
+  // accepting, lets requests in flight finish, closes idle connections and
+  // returns within the shutdown timeout.
+  void Run(bool handle_signals);
+
+  // Thread-safe; may be called before or during Run().
+  void Stop();
+
+  struct Impl;  // opaque: defined in http_server.cc
+
+ private:
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace ltnav::server::http

@@ -1,0 +1,61 @@
+#include "server/log.h"
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <mutex>
+
+namespace ltnav::server {
+namespace {
+
+std::atomic<LogLevel> g_level{LogLevel::kInfo};
+std::mutex g_write_mutex;
+
+constexpr std::string_view kNames[] = {"trace", "debug", "info",
+                                       "warn",  "error", "off"};
+
+}  // namespace
+
+engine::Result<LogLevel> ParseLogLevel(std::string_view name) {
+  for (size_t i = 0; i < std::size(kNames); ++i) {
+    if (kNames[i] == name) return static_cast<LogLevel>(i);
+  }
+  return engine::InvalidArgument(
+      "log level must be one of trace, debug, info, warn, error, off, got '" +
+      std::string(name) + "'");
+}
+
+std::string_view LogLevelName(LogLevel level) {
+  return kNames[static_cast<size_t>(level)];
+}
+
+void SetLogLevel(LogLevel level) { g_level.store(level); }
+
+bool LogEnabled(LogLevel level) {
+  return level != LogLevel::kOff && level >= g_level.load();
+}
+
+void LogLine(LogLevel level, std::string_view component,
+             std::string_view message) {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t seconds = std::chrono::system_clock::to_time_t(now);
+  const int millis = static_cast<int>(
+      std::chrono::duration_cast<std::chrono::milliseconds>(
+          now.time_since_epoch())
+          .count() %
+      1000);
+  std::tm utc{};
+  gmtime_r(&seconds, &utc);
+  char stamp[32];
+  std::strftime(stamp, sizeof(stamp), "%Y-%m-%dT%H:%M:%S", &utc);
+
+  std::lock_guard<std::mutex> lock(g_write_mutex);
+  std::fprintf(stderr, "%s.%03dZ %-5s %.*s: %.*s\n", stamp, millis,
+               std::string(LogLevelName(level)).c_str(),
+               static_cast<int>(component.size()), component.data(),
+               static_cast<int>(message.size()), message.data());
+  std::fflush(stderr);
+}
+
+}  // namespace ltnav::server

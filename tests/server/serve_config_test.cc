@@ -1,0 +1,145 @@
+#include "server/cli/serve_config.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::server {
+namespace {
+
+engine::Result<ServeConfig> Parse(const std::vector<std::string>& args) {
+  bool help = false;
+  return ParseServeArgs(args, help);
+}
+
+TEST(ServeConfig, DefaultsAreTheDocumentedOnes) {
+  auto config = Parse({});
+
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+  EXPECT_EQ(config->address, "127.0.0.1");
+  EXPECT_EQ(config->port, 8080);
+  EXPECT_EQ(config->data_dir, "./ltnav-data");
+  EXPECT_EQ(config->base, "sim");
+  EXPECT_EQ(config->log_level, LogLevel::kInfo);
+}
+
+TEST(ServeConfig, FlagsSetFieldsInBothForms) {
+  auto config = Parse({"--port", "0", "--data", "/tmp/x", "--log-level=debug",
+                       "--read-timeout-s", "2.5", "--address", "::1"});
+
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+  EXPECT_EQ(config->port, 0);
+  EXPECT_EQ(config->data_dir, "/tmp/x");
+  EXPECT_EQ(config->log_level, LogLevel::kDebug);
+  EXPECT_DOUBLE_EQ(config->read_timeout_s, 2.5);
+  EXPECT_EQ(config->address, "::1");
+}
+
+TEST(ServeConfig, UnknownFlagIsNamed) {
+  auto config = Parse({"--prot", "80"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_NE(config.error().message.find("--prot"), std::string::npos);
+}
+
+TEST(ServeConfig, BadPortNamesFieldValueAndRule) {
+  auto config = Parse({"--port", "70000"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().message, "port must be in [0, 65535], got 70000");
+  EXPECT_EQ(config.error().pointer, "/port");
+}
+
+TEST(ServeConfig, NonNumericValueIsNamed) {
+  auto config = Parse({"--port", "eighty"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_NE(config.error().message.find("port must be an integer, got 'eighty'"),
+            std::string::npos)
+      << config.error().message;
+}
+
+TEST(ServeConfig, NaNTimeoutIsRefused) {
+  auto config = Parse({"--read-timeout-s", "nan"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().pointer, "/read_timeout_s");
+}
+
+TEST(ServeConfig, MissingFlagValueIsNamed) {
+  auto config = Parse({"--port"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().message, "--port needs a value");
+}
+
+TEST(ServeConfig, ConfigFileIsAppliedAndFlagsWin) {
+  test::TempDir dir;
+  const std::string file = dir.File("ltnav.json");
+  std::ofstream(file) << R"({"port": 9000, "log_level": "warn",
+                            "data_dir": "/var/lib/ltnav"})";
+
+  auto config = Parse({"--port", "9100", "--config", file});
+
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+  EXPECT_EQ(config->port, 9100);
+  EXPECT_EQ(config->log_level, LogLevel::kWarn);
+  EXPECT_EQ(config->data_dir, "/var/lib/ltnav");
+}
+
+TEST(ServeConfig, ConfigFileUnknownKeyIsNamedWithTheFile) {
+  ServeConfig config;
+
+  engine::Status s = ApplyConfigJson(R"({"prot": 1})", "my.json", config);
+
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().message, "my.json: unknown key 'prot'");
+}
+
+TEST(ServeConfig, ConfigFileWrongTypeIsNamed) {
+  ServeConfig config;
+
+  engine::Status s = ApplyConfigJson(R"({"port": "8080"})", "my.json", config);
+
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().message, "my.json: port must be an integer, got \"8080\"");
+}
+
+TEST(ServeConfig, ConfigFileThatIsNotJsonIsRefused) {
+  ServeConfig config;
+
+  engine::Status s = ApplyConfigJson("{port: 1", "my.json", config);
+
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().message, "my.json: not valid JSON");
+}
+
+TEST(ServeConfig, MissingConfigFileIsNamed) {
+  auto config = Parse({"--config", "/nonexistent/ltnav.json"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().message,
+            "cannot read config file /nonexistent/ltnav.json");
+}
+
+TEST(ServeConfig, ExampleConfigFileIsValid) {
+  const std::string example =
+      std::string(LTNAV_SOURCE_DIR) + "/deploy/config/ltnav.example.json";
+  auto config = Parse({"--config", example});
+
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+}
+
+TEST(ServeConfig, HelpListsEveryFlag) {
+  const std::string usage = ServeUsage();
+
+  for (const char* flag : {"--address", "--port", "--data-dir", "--web-dir",
+                           "--log-level", "--read-timeout-s", "--config"}) {
+    EXPECT_NE(usage.find(flag), std::string::npos) << flag;
+  }
+}
+
+}  // namespace
+}  // namespace ltnav::server
