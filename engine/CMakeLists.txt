@@ -4,5 +4,6 @@ ltnav_library(NAME engine
   SRCS
     common/check.cc
     common/result.cc
+    geometry/bearing.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

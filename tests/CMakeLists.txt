@@ -3,6 +3,7 @@ include(GoogleTest)
 ltnav_test(NAME engine_test LABELS unit engine
   SRCS
     engine/common/result_test.cc
+    engine/geometry/bearing_test.cc
   DEPS ltnav::engine)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
