@@ -3,6 +3,7 @@
 ltnav_library(NAME engine
   SRCS
     common/check.cc
+    common/observation.cc
     common/result.cc
     geometry/bearing.cc
   PUBLIC_DEPS Eigen3::Eigen
