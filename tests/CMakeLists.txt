@@ -23,3 +23,16 @@ ltnav_test(NAME server_test LABELS unit server
     server/problem_test.cc
     server/router_test.cc
   DEPS ltnav::server nlohmann_json::nlohmann_json)
+
+# Real processes and sockets: the built ltnav binary on loopback port 0.
+add_library(ltnav_test_support STATIC support/process.cc)
+add_library(ltnav::test_support ALIAS ltnav_test_support)
+target_link_libraries(ltnav_test_support PUBLIC ltnav::engine)
+target_compile_definitions(ltnav_test_support PRIVATE
+  LTNAV_BINARY="$<TARGET_FILE:ltnav>")
+add_dependencies(ltnav_test_support ltnav)
+
+ltnav_test(NAME api_test LABELS api
+  SRCS
+    api/serve_smoke_test.cc
+  DEPS ltnav::test_support nlohmann_json::nlohmann_json)

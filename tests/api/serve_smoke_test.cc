@@ -1,0 +1,229 @@
+// API smoke test: the real `ltnav serve` binary on a loopback port 0, a real
+// SQLite file in a temporary data dir, spoken to over real HTTP.
+
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include "engine/version.h"
+#include "tests/support/process.h"
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::test {
+namespace {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+constexpr char kHost[] = "127.0.0.1";
+// Start-up includes opening SQLite; generous so a loaded CI machine passes.
+constexpr seconds kStartupTimeout{20};
+// The issue's promise: SIGINT/SIGTERM -> exit within 1 s.
+constexpr milliseconds kShutdownDeadline{1000};
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class ServeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<ChildProcess>(
+        LtnavBinary(),
+        std::vector<std::string>{"serve", "--port", "0", "--data",
+                                 dir_.File("data"), "--log-level", "debug"},
+        dir_.File("stderr.log"));
+    std::optional<std::string> line = server_->ReadLine(kStartupTimeout);
+    ASSERT_TRUE(line.has_value()) << "no listening line; stderr:\n"
+                                  << ReadFile(dir_.File("stderr.log"));
+    port_ = PortFromListeningLine(*line);
+    ASSERT_GT(port_, 0) << "unexpected first line: " << *line;
+  }
+
+  std::optional<HttpResponse> Get(const std::string& target) {
+    return HttpRequest(kHost, port_, "GET", target);
+  }
+
+  TempDir dir_;
+  std::unique_ptr<ChildProcess> server_;
+  int port_ = -1;
+};
+
+TEST_F(ServeTest, HealthAnswersOkWithVersionAndUptime) {
+  const std::optional<HttpResponse> r = Get("/api/v1/health");
+
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->headers.at("content-type"), "application/json");
+  const nlohmann::json body = nlohmann::json::parse(r->body);
+  EXPECT_EQ(body["status"], "ok");
+  EXPECT_EQ(body["version"], kVersion);
+  ASSERT_TRUE(body["uptime_s"].is_number());
+  EXPECT_GE(body["uptime_s"].get<double>(), 0.0);
+}
+
+TEST_F(ServeTest, UnknownPathIsProblemJson404) {
+  const std::optional<HttpResponse> r = Get("/api/v1/no-such-thing");
+
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->status, 404);
+  EXPECT_EQ(r->headers.at("content-type"), "application/problem+json");
+  const nlohmann::json body = nlohmann::json::parse(r->body);
+  EXPECT_EQ(body["type"], "/problems/not-found");
+  EXPECT_EQ(body["title"], "Not found");
+  EXPECT_EQ(body["status"], 404);
+  EXPECT_EQ(body["detail"], "no resource at /api/v1/no-such-thing");
+}
+
+TEST_F(ServeTest, ServesTheFirstPage) {
+  const std::optional<HttpResponse> r = Get("/");
+
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(r->headers.at("content-type"), "text/html; charset=utf-8");
+  EXPECT_NE(r->body.find("ltnav"), std::string::npos);
+  EXPECT_NE(r->body.find("app.js"), std::string::npos);
+}
+
+TEST_F(ServeTest, CreatesTheSqliteLibraryInTheDataDir) {
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("data/ltnav.db")));
+}
+
+TEST_F(ServeTest, OversizedBodyIs413Problem) {
+  const std::string body(2 << 20, 'x');  // above the 1 MiB default limit
+
+  const std::optional<HttpResponse> r =
+      HttpRequest(kHost, port_, "POST", "/api/v1/health", body, "text/plain");
+
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->status, 413);
+  EXPECT_EQ(r->headers.at("content-type"), "application/problem+json");
+}
+
+TEST_F(ServeTest, GarbageRequestIs400AndServerStaysUp) {
+  const std::string reply =
+      RawExchange(kHost, port_, "NOT HTTP AT ALL\r\n\r\n", seconds(5));
+
+  EXPECT_EQ(reply.rfind("HTTP/1.1 400", 0), 0u) << reply;
+  const std::optional<HttpResponse> r = Get("/api/v1/health");
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->status, 200);
+}
+
+TEST_F(ServeTest, KeepAliveServesSeveralRequestsOnOneConnection) {
+  const std::string two =
+      "GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n"
+      "GET /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+
+  const std::string reply = RawExchange(kHost, port_, two, seconds(5));
+
+  size_t count = 0;
+  for (size_t at = reply.find("HTTP/1.1 200"); at != std::string::npos;
+       at = reply.find("HTTP/1.1 200", at + 1)) {
+    ++count;
+  }
+  EXPECT_EQ(count, 2u) << reply;
+}
+
+TEST_F(ServeTest, SigtermExitsCleanlyWithinOneSecond) {
+  server_->Signal(SIGTERM);
+
+  const std::optional<int> status = server_->Wait(kShutdownDeadline);
+
+  ASSERT_TRUE(status.has_value()) << "still running after SIGTERM";
+  ASSERT_TRUE(WIFEXITED(*status));
+  EXPECT_EQ(WEXITSTATUS(*status), 0);
+}
+
+TEST_F(ServeTest, SigintWithAnIdleKeepAliveClientStillExitsInTime) {
+  // An idle keep-alive connection must not hold the shutdown up.
+  const std::string reply = RawExchange(
+      kHost, port_, "GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n",
+      milliseconds(300));
+  ASSERT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u);
+
+  server_->Signal(SIGINT);
+  const std::optional<int> status = server_->Wait(kShutdownDeadline);
+
+  ASSERT_TRUE(status.has_value()) << "still running after SIGINT";
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+}
+
+// The command line, without a running server.
+class CliTest : public ::testing::Test {
+ protected:
+  // Runs ltnav with `args`; returns the exit code and fills stdout/stderr.
+  int Run(const std::vector<std::string>& args) {
+    ChildProcess p(LtnavBinary(), args, dir_.File("stderr.log"));
+    out_.clear();
+    while (std::optional<std::string> line = p.ReadLine(seconds(10))) {
+      out_ += *line + "\n";
+    }
+    const std::optional<int> status = p.Wait(seconds(10));
+    err_ = ReadFile(dir_.File("stderr.log"));
+    return status && WIFEXITED(*status) ? WEXITSTATUS(*status) : -1;
+  }
+
+  TempDir dir_;
+  std::string out_;
+  std::string err_;
+};
+
+TEST_F(CliTest, VersionPrintsTheVersion) {
+  EXPECT_EQ(Run({"--version"}), 0);
+  EXPECT_EQ(out_, std::string("ltnav ") + kVersion + "\n");
+}
+
+TEST_F(CliTest, HelpListsServe) {
+  EXPECT_EQ(Run({"--help"}), 0);
+  EXPECT_NE(out_.find("serve"), std::string::npos);
+}
+
+TEST_F(CliTest, UnknownCommandExitsTwoNamingIt) {
+  EXPECT_EQ(Run({"fly"}), 2);
+  EXPECT_NE(err_.find("unknown command 'fly'"), std::string::npos) << err_;
+}
+
+TEST_F(CliTest, BadFlagValueExitsTwoNamingTheField) {
+  EXPECT_EQ(Run({"serve", "--port", "-5"}), 2);
+  EXPECT_NE(err_.find("port must be in [0, 65535], got -5"), std::string::npos)
+      << err_;
+}
+
+TEST_F(CliTest, BadConfigFileExitsTwoNamingTheKey) {
+  const std::string config = dir_.File("bad.json");
+  std::ofstream(config) << R"({"log_level": "loud"})";
+
+  EXPECT_EQ(Run({"serve", "--config", config}), 2);
+  EXPECT_NE(err_.find("log level must be one of"), std::string::npos) << err_;
+  EXPECT_NE(err_.find("loud"), std::string::npos) << err_;
+}
+
+TEST_F(CliTest, PortInUseExitsOneNamingTheAddress) {
+  ChildProcess first(LtnavBinary(),
+                     {"serve", "--port", "0", "--data", dir_.File("a")},
+                     dir_.File("first.log"));
+  std::optional<std::string> line = first.ReadLine(kStartupTimeout);
+  ASSERT_TRUE(line.has_value());
+  const int port = PortFromListeningLine(*line);
+
+  EXPECT_EQ(Run({"serve", "--port", std::to_string(port), "--data",
+                 dir_.File("b")}),
+            1);
+  EXPECT_NE(err_.find("cannot listen on 127.0.0.1:" + std::to_string(port)),
+            std::string::npos)
+      << err_;
+}
+
+}  // namespace
+}  // namespace ltnav::test
