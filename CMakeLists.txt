@@ -37,6 +37,7 @@ add_subdirectory(engine)
 add_subdirectory(drivers)
 add_subdirectory(db)
 add_subdirectory(server)
+ltnav_check_link_edges()
 
 if(LTNAV_BUILD_TESTS)
   enable_testing()

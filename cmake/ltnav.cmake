@@ -24,3 +24,28 @@ function(ltnav_test)
     PROPERTIES LABELS "${ARG_LABELS}"
     DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# Fails the configure step when a module links a module it must not see
+# (DESIGN §1): engine <- drivers <- server; db sees the engine only.
+function(ltnav_check_link_edges)
+  set(allowed_engine "")
+  set(allowed_drivers "ltnav::engine")
+  set(allowed_db "ltnav::engine")
+  set(allowed_server "ltnav::engine;ltnav::drivers;ltnav::db")
+  foreach(module engine drivers db server)
+    get_target_property(links ltnav_${module} LINK_LIBRARIES)
+    if(NOT links)
+      set(links "")
+    endif()
+    foreach(lib IN LISTS links)
+      if(lib MATCHES "^ltnav(::|_)")
+        string(REPLACE "ltnav_" "ltnav::" lib_alias "${lib}")
+        if(NOT lib_alias IN_LIST allowed_${module})
+          message(FATAL_ERROR
+            "ltnav_${module} links ${lib}: not allowed by DESIGN §1 "
+            "(allowed: ${allowed_${module}})")
+        endif()
+      endif()
+    endforeach()
+  endforeach()
+endfunction()

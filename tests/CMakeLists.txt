@@ -36,3 +36,9 @@ ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
   DEPS ltnav::test_support nlohmann_json::nlohmann_json)
+
+# Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
+add_test(NAME lint.layering
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layering_test.sh
+          ${PROJECT_SOURCE_DIR}/cmake/check_layering.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(lint.layering PROPERTIES LABELS lint)
