@@ -25,16 +25,19 @@ ltnav_test(NAME server_test LABELS unit server
   DEPS ltnav::server nlohmann_json::nlohmann_json)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.
-add_library(ltnav_test_support STATIC support/process.cc)
+add_library(ltnav_test_support STATIC support/process.cc support/json_schema.cc)
 add_library(ltnav::test_support ALIAS ltnav_test_support)
-target_link_libraries(ltnav_test_support PUBLIC ltnav::engine)
+target_link_libraries(ltnav_test_support
+  PUBLIC ltnav::engine nlohmann_json::nlohmann_json)
 target_compile_definitions(ltnav_test_support PRIVATE
-  LTNAV_BINARY="$<TARGET_FILE:ltnav>")
+  LTNAV_BINARY="$<TARGET_FILE:ltnav>"
+  LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(ltnav_test_support ltnav)
 
 ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
+    api/json_schema_test.cc
   DEPS ltnav::test_support nlohmann_json::nlohmann_json)
 
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
@@ -42,3 +45,8 @@ add_test(NAME lint.layering
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layering_test.sh
           ${PROJECT_SOURCE_DIR}/cmake/check_layering.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(lint.layering PROPERTIES LABELS lint)
+
+# The dashboard in a real browser (Debian's chromium, headless).
+add_test(NAME web.first_page
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/first_page_test.sh $<TARGET_FILE:ltnav>)
+set_tests_properties(web.first_page PROPERTIES LABELS web TIMEOUT 120)

@@ -10,9 +10,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "engine/version.h"
+#include "tests/support/json_schema.h"
 #include "tests/support/process.h"
 #include "tests/support/temp_dir.h"
 
@@ -70,6 +72,8 @@ TEST_F(ServeTest, HealthAnswersOkWithVersionAndUptime) {
   EXPECT_EQ(body["version"], kVersion);
   ASSERT_TRUE(body["uptime_s"].is_number());
   EXPECT_GE(body["uptime_s"].get<double>(), 0.0);
+  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("health.json")),
+              ::testing::IsEmpty());
 }
 
 TEST_F(ServeTest, UnknownPathIsProblemJson404) {
@@ -83,6 +87,8 @@ TEST_F(ServeTest, UnknownPathIsProblemJson404) {
   EXPECT_EQ(body["title"], "Not found");
   EXPECT_EQ(body["status"], 404);
   EXPECT_EQ(body["detail"], "no resource at /api/v1/no-such-thing");
+  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")),
+              ::testing::IsEmpty());
 }
 
 TEST_F(ServeTest, ServesTheFirstPage) {
@@ -108,6 +114,9 @@ TEST_F(ServeTest, OversizedBodyIs413Problem) {
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->status, 413);
   EXPECT_EQ(r->headers.at("content-type"), "application/problem+json");
+  EXPECT_THAT(ValidateAgainstSchema(nlohmann::json::parse(r->body),
+                                    LoadSchema("problem.json")),
+              ::testing::IsEmpty());
 }
 
 TEST_F(ServeTest, GarbageRequestIs400AndServerStaysUp) {

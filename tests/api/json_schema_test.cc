@@ -1,0 +1,53 @@
+// The contract checker itself must catch what it claims to catch, or the
+// contract tests that use it prove nothing.
+
+#include "tests/support/json_schema.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace ltnav::test {
+namespace {
+
+using nlohmann::json;
+using ::testing::Contains;
+using ::testing::HasSubstr;
+using ::testing::IsEmpty;
+
+TEST(JsonSchema, AcceptsAValidHealthAnswer) {
+  const json health = {{"status", "ok"}, {"version", "0.1.0"}, {"uptime_s", 2.5}};
+
+  EXPECT_THAT(ValidateAgainstSchema(health, LoadSchema("health.json")), IsEmpty());
+}
+
+TEST(JsonSchema, ReportsMissingWrongTypedAndExtraFields) {
+  const json health = {{"status", "ok"}, {"uptime_s", "2.5"}, {"extra", 1}};
+
+  const std::vector<std::string> errors =
+      ValidateAgainstSchema(health, LoadSchema("health.json"));
+
+  EXPECT_THAT(errors, Contains(HasSubstr("missing required \"version\"")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/uptime_s: expected \"number\"")));
+  EXPECT_THAT(errors, Contains(HasSubstr("unexpected property \"extra\"")));
+}
+
+TEST(JsonSchema, ChecksEnumsBoundsAndArrayItems) {
+  const json problem = {{"type", "/problems/x"}, {"title", "X"}, {"status", 200},
+                        {"detail", "d"}, {"errors", json::array({{{"pointer", 1}}})}};
+
+  const std::vector<std::string> errors =
+      ValidateAgainstSchema(problem, LoadSchema("problem.json"));
+
+  EXPECT_THAT(errors, Contains(HasSubstr("#/status: 200 below minimum")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0/pointer: expected")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0: missing required \"detail\"")));
+}
+
+TEST(JsonSchema, EverySchemaFileParses) {
+  for (const char* name : {"health.json", "problem.json"}) {
+    EXPECT_FALSE(LoadSchema(name).is_discarded()) << name;
+  }
+}
+
+}  // namespace
+}  // namespace ltnav::test
