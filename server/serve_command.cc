@@ -89,6 +89,8 @@ int RunServe(const ServeConfig& config) {
                             << config.camera << ", world " << config.world;
   // The one line tests and scripts read to find the server.
   std::cout << "listening on " << server.url() << std::endl;
+  LTNAV_LOG(kInfo, "serve") << "dashboard: open " << server.url()
+                            << "/ in a browser";
 
   server.Run(/*handle_signals=*/true);
   LTNAV_LOG(kInfo, "serve") << "stopped";
