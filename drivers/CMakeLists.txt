@@ -3,5 +3,7 @@
 ltnav_library(NAME drivers
   SRCS
     clock.cc
+    p2os/packet.cc
+    p2os/sip.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Threads::Threads)
