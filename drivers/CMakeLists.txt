@@ -3,7 +3,8 @@
 ltnav_library(NAME drivers
   SRCS
     clock.cc
+    p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
   PUBLIC_DEPS ltnav::engine
-  PRIVATE_DEPS Threads::Threads)
+  PRIVATE_DEPS Boost::boost Threads::Threads)

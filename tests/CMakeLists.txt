@@ -10,9 +10,11 @@ ltnav_test(NAME engine_test LABELS unit engine
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/clock_test.cc
+    drivers/p2os/arcos_peer.cc
+    drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
-  DEPS ltnav::drivers)
+  DEPS ltnav::drivers util)
 
 ltnav_test(NAME db_test LABELS unit db
   SRCS

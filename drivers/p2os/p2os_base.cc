@@ -1,0 +1,496 @@
+#include "drivers/p2os/p2os_base.h"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/serial_port.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
+
+#include "drivers/p2os/packet.h"
+#include "engine/common/angles.h"
+
+namespace ltnav::drivers::p2os {
+namespace {
+
+namespace net = boost::asio;
+using SteadyTime = std::chrono::steady_clock::time_point;
+using std::chrono::milliseconds;
+
+SteadyTime Now() { return std::chrono::steady_clock::now(); }
+
+// Writes queued beyond this are dropped (oldest kept: they are in order);
+// the next tick re-sends the current command anyway.
+constexpr size_t kMaxQueuedWrites = 16;
+// How long a last STOP/CLOSE may take to leave before the port closes.
+constexpr milliseconds kDrainBudget{200};
+
+}  // namespace
+
+const char* P2osStateName(P2osState state) {
+  switch (state) {
+    case P2osState::kDisconnected:
+      return "disconnected";
+    case P2osState::kSyncing:
+      return "syncing";
+    case P2osState::kConnected:
+      return "connected";
+    case P2osState::kStopped:
+      return "stopped";
+  }
+  return "disconnected";
+}
+
+engine::Status P2osOptions::Validate() const {
+  auto positive = [](const char* name, milliseconds v) -> engine::Status {
+    if (v.count() > 0) return {};
+    return engine::InvalidArgument(std::string(name) + " must be > 0 ms, got " +
+                                       std::to_string(v.count()),
+                                   std::string("/") + name);
+  };
+  if (device.empty()) return engine::InvalidArgument("device must not be empty", "/device");
+  constexpr unsigned kBauds[] = {9600, 19200, 38400, 57600, 115200};
+  if (std::find(std::begin(kBauds), std::end(kBauds), baud) == std::end(kBauds)) {
+    return engine::InvalidArgument(
+        "baud must be one of 9600, 19200, 38400, 57600, 115200, got " +
+            std::to_string(baud),
+        "/baud");
+  }
+  for (auto [name, v] : {std::pair{"command_timeout_ms", command_timeout},
+                         {"cycle_ms", cycle}, {"refresh_ms", refresh},
+                         {"pulse_ms", pulse}, {"sync_step_ms", sync_step},
+                         {"sync_timeout_ms", sync_timeout},
+                         {"sip_timeout_ms", sip_timeout},
+                         {"reconnect_min_ms", reconnect_min},
+                         {"reconnect_max_ms", reconnect_max}}) {
+    if (engine::Status s = positive(name, v); !s) return s;
+  }
+  if (!(params.max_speed_mps > 0.0) || !(params.max_yaw_rate_radps > 0.0)) {
+    return engine::InvalidArgument("robot speed limits must be > 0", "/params");
+  }
+  return {};
+}
+
+struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
+  Impl(const P2osOptions& o, const Clock& c)
+      : options(o), clock(c), port(ioc), tick(ioc), retry(ioc), drain(ioc),
+        backoff(o.reconnect_min) {}
+
+  // All below run on the io thread unless noted.
+  void Open();
+  void StartRead();
+  void HandlePacket(const Bytes& payload);
+  void Tick();
+  void ArmTick();
+  void SendSync();
+  void Send(Bytes packet);
+  void WriteNext();
+  // Runs `then` once the write queue is empty, or at `deadline`.
+  void DrainThen(SteadyTime deadline, std::function<void()> then);
+  void Lost(const std::string& reason);
+  void ScheduleReconnect();
+  void Shutdown();
+  void UpdateStatus(const auto& fn) {
+    std::lock_guard<std::mutex> lock(mu);
+    fn(status);
+  }
+
+  const P2osOptions options;
+  const Clock& clock;
+  net::io_context ioc;
+  net::serial_port port;
+  net::steady_timer tick;
+  net::steady_timer retry;
+  net::steady_timer drain;
+  std::thread thread;
+
+  mutable std::mutex mu;
+  P2osStatus status;            // guarded by mu
+  double request_linear = 0.0;  // guarded by mu
+  double request_angular = 0.0;
+  SteadyTime request_time{};
+  bool estop = false;
+  bool estop_pending = false;
+  bool started = false;
+
+  // io thread only.
+  PacketReader reader;
+  std::array<uint8_t, 512> rx{};
+  int sync_phase = 0;  // 0, 1, 2: the SYNC we wait the echo of
+  SteadyTime sync_started{}, sync_sent{}, last_sip{}, last_command{},
+      last_sent{};
+  int sent_vel_mmps = INT_MIN;
+  int sent_rvel_degps = INT_MIN;
+  bool timed_out = false;  // deadman fired for the current request
+  OdometryTracker odometry;
+  bool odometry_reset_pending = false;
+  bool stopping = false;       // the port is closed for good
+  bool shutting_down = false;  // Stop() requested: no more ticks
+  std::deque<Bytes> writes;
+  bool writing = false;
+  milliseconds backoff;
+};
+
+void P2osBase::Impl::Open() {
+  if (stopping) return;
+  boost::system::error_code ec;
+  port.open(options.device, ec);
+  if (!ec) port.set_option(net::serial_port::baud_rate(options.baud), ec);
+  if (!ec) port.set_option(net::serial_port::character_size(8), ec);
+  if (!ec) {
+    port.set_option(net::serial_port::parity(net::serial_port::parity::none), ec);
+  }
+  if (!ec) {
+    port.set_option(net::serial_port::stop_bits(net::serial_port::stop_bits::one), ec);
+  }
+  if (!ec) {
+    port.set_option(
+        net::serial_port::flow_control(net::serial_port::flow_control::none), ec);
+  }
+  if (ec) {
+    boost::system::error_code ignored;
+    port.close(ignored);
+    Lost("cannot open " + options.device + ": " + ec.message());
+    return;
+  }
+  reader.Reset();
+  writes.clear();
+  writing = false;
+  sync_phase = 0;
+  sync_started = Now();
+  UpdateStatus([](P2osStatus& s) { s.state = P2osState::kSyncing; });
+  SendSync();
+  StartRead();
+}
+
+void P2osBase::Impl::StartRead() {
+  port.async_read_some(
+      net::buffer(rx),
+      [self = shared_from_this()](boost::system::error_code ec, size_t n) {
+        if (self->stopping) return;
+        if (ec) {
+          if (ec == net::error::operation_aborted) return;  // we closed it
+          return self->Lost("serial read: " + ec.message());
+        }
+        self->reader.Feed(std::span<const uint8_t>(self->rx.data(), n));
+        while (std::optional<Bytes> p = self->reader.Next()) {
+          self->HandlePacket(*p);
+          if (!self->port.is_open()) return;  // lost while handling
+        }
+        self->UpdateStatus([&](P2osStatus& s) {
+          s.bad_checksums = self->reader.counters().bad_checksum;
+          s.skipped_bytes = self->reader.counters().skipped_bytes;
+        });
+        self->StartRead();
+      });
+}
+
+void P2osBase::Impl::SendSync() {
+  sync_sent = Now();
+  Send(CommandPacket(static_cast<Command>(sync_phase)));
+}
+
+void P2osBase::Impl::HandlePacket(const Bytes& p) {
+  P2osState state;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    state = status.state;
+  }
+  if (state == P2osState::kSyncing) {
+    if (p.size() == 1 && p[0] == sync_phase && sync_phase < 2) {
+      ++sync_phase;
+      return SendSync();
+    }
+    if (sync_phase == 2 && !p.empty() && p[0] == 2) {
+      // SYNC2's answer: name, type and subtype, each NUL-terminated.
+      std::string fields[3];
+      size_t field = 0;
+      for (size_t i = 1; i < p.size() && field < 3; ++i) {
+        if (p[i] == 0) {
+          ++field;
+        } else {
+          fields[field] += static_cast<char>(p[i]);
+        }
+      }
+      Send(CommandPacket(Command::kOpen));
+      Send(IntCommandPacket(Command::kEnable, 1));
+      last_sip = Now();
+      last_command = SteadyTime{};
+      sent_vel_mmps = sent_rvel_degps = INT_MIN;
+      backoff = options.reconnect_min;
+      UpdateStatus([&](P2osStatus& s) {
+        s.state = P2osState::kConnected;
+        s.robot_name = fields[0];
+        s.robot_type = fields[1];
+        s.robot_subtype = fields[2];
+        s.last_error.clear();
+        ++s.connects;
+      });
+      odometry_reset_pending = true;
+      return;
+    }
+    // Out of sequence (a robot still open from an earlier session sends
+    // SIPs): close its session and start again at SYNC0.
+    Send(CommandPacket(Command::kClose));
+    sync_phase = 0;
+    return SendSync();
+  }
+  if (state != P2osState::kConnected) return;
+  if (!p.empty() && p[0] == 0xFF) return Lost("robot reported a reset");
+  if (!IsStandardSip(p)) return;
+  const std::optional<StandardSip> sip = ParseStandardSip(p, options.params);
+  if (!sip) return;
+  last_sip = Now();
+  if (odometry_reset_pending) {
+    odometry.Reset();
+    odometry_reset_pending = false;
+  }
+  const OdometryTracker::Pose pose = odometry.Update(*sip, options.params);
+  const engine::Timestamp stamp = clock.Now();
+  UpdateStatus([&](P2osStatus& s) {
+    s.pose = pose;
+    s.pose_stamp = stamp;
+    s.linear_mps = 0.5 * (sip->left_wheel_mps + sip->right_wheel_mps);
+    s.battery_v = sip->battery_v;
+    s.left_stall = sip->left_stall;
+    s.right_stall = sip->right_stall;
+    s.motors_enabled = sip->motors_enabled;
+    ++s.sips;
+  });
+}
+
+void P2osBase::Impl::Tick() {
+  if (stopping || shutting_down) return;
+  const SteadyTime now = Now();
+  P2osState state;
+  double linear = 0.0, angular = 0.0;
+  bool send_estop = false;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    state = status.state;
+    send_estop = estop_pending;
+    estop_pending = false;
+    const bool fresh = now - request_time <= options.command_timeout;
+    if (!estop && fresh) {
+      linear = request_linear;
+      angular = request_angular;
+      timed_out = false;
+    } else if (!estop && !timed_out && request_time != SteadyTime{}) {
+      // The deadman: the request was not renewed. Zero goes to the robot.
+      timed_out = true;
+      ++status.command_timeouts;
+    }
+  }
+  if (state == P2osState::kSyncing) {
+    if (now - sync_started > options.sync_timeout) {
+      Lost("handshake timed out at SYNC" + std::to_string(sync_phase));
+    } else if (now - sync_sent >= options.sync_step) {
+      SendSync();
+    }
+  } else if (state == P2osState::kConnected) {
+    if (now - last_sip > options.sip_timeout) {
+      // The line may still carry our bytes: ask the robot to stop, let the
+      // STOP leave, then close and reconnect.
+      const std::string reason =
+          "no SIP from the robot for " +
+          std::to_string(std::chrono::duration_cast<milliseconds>(now - last_sip).count()) +
+          " ms";
+      UpdateStatus([&](P2osStatus& st) {
+        st.state = P2osState::kDisconnected;
+        st.last_error = reason;
+      });
+      Send(CommandPacket(Command::kStop));
+      DrainThen(now + kDrainBudget, [self = shared_from_this(), reason] {
+        self->Lost(reason);
+      });
+    } else {
+      if (send_estop) Send(CommandPacket(Command::kEStop));
+      const int vel = static_cast<int>(std::lround(
+          std::clamp(linear, -options.params.max_speed_mps, options.params.max_speed_mps) *
+          1000.0));
+      const int rvel = static_cast<int>(std::lround(engine::RadToDeg(std::clamp(
+          angular, -options.params.max_yaw_rate_radps, options.params.max_yaw_rate_radps))));
+      if (vel != sent_vel_mmps || rvel != sent_rvel_degps ||
+          now - last_command >= options.refresh) {
+        Send(IntCommandPacket(Command::kVel, vel));
+        Send(IntCommandPacket(Command::kRvel, rvel));
+        sent_vel_mmps = vel;
+        sent_rvel_degps = rvel;
+        last_command = now;
+        UpdateStatus([&](P2osStatus& s) {
+          s.commanded_linear_mps = vel / 1000.0;
+          s.commanded_angular_radps = engine::DegToRad(rvel);
+        });
+      } else if (now - last_sent >= options.pulse) {
+        Send(CommandPacket(Command::kPulse));
+      }
+    }
+  }
+  ArmTick();
+}
+
+void P2osBase::Impl::ArmTick() {
+  if (stopping || shutting_down) return;
+  tick.expires_after(options.cycle);
+  tick.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+    if (!ec) self->Tick();
+  });
+}
+
+void P2osBase::Impl::Send(Bytes packet) {
+  if (!port.is_open()) return;
+  if (writes.size() >= kMaxQueuedWrites) return;  // line stalled: drop
+  writes.push_back(std::move(packet));
+  last_sent = Now();
+  if (!writing) WriteNext();
+}
+
+void P2osBase::Impl::WriteNext() {
+  if (writes.empty() || !port.is_open()) {
+    writing = false;
+    return;
+  }
+  writing = true;
+  net::async_write(port, net::buffer(writes.front()),
+                   [self = shared_from_this()](boost::system::error_code ec, size_t) {
+                     if (self->stopping) return;
+                     if (ec) {
+                       self->writing = false;
+                       if (ec == net::error::operation_aborted) return;
+                       return self->Lost("serial write: " + ec.message());
+                     }
+                     self->writes.pop_front();
+                     self->WriteNext();
+                   });
+}
+
+void P2osBase::Impl::DrainThen(SteadyTime deadline, std::function<void()> then) {
+  if ((writes.empty() && !writing) || !port.is_open() || Now() >= deadline) {
+    return then();
+  }
+  drain.expires_after(milliseconds(5));
+  drain.async_wait([self = shared_from_this(), deadline,
+                    then = std::move(then)](boost::system::error_code ec) mutable {
+    if (ec) return;
+    self->DrainThen(deadline, std::move(then));
+  });
+}
+
+void P2osBase::Impl::Lost(const std::string& reason) {
+  boost::system::error_code ignored;
+  port.close(ignored);
+  writes.clear();
+  writing = false;
+  UpdateStatus([&](P2osStatus& s) {
+    s.state = P2osState::kDisconnected;
+    s.last_error = reason;
+    s.commanded_linear_mps = 0.0;
+    s.commanded_angular_radps = 0.0;
+  });
+  ScheduleReconnect();
+}
+
+void P2osBase::Impl::ScheduleReconnect() {
+  if (stopping) return;
+  retry.expires_after(backoff);
+  backoff = std::min(backoff * 2, options.reconnect_max);
+  retry.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+    if (!ec) self->Open();
+  });
+}
+
+void P2osBase::Impl::Shutdown() {
+  shutting_down = true;
+  tick.cancel();
+  retry.cancel();
+  P2osState state;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    state = status.state;
+  }
+  if (state == P2osState::kConnected) {
+    Send(CommandPacket(Command::kStop));
+    Send(CommandPacket(Command::kClose));
+  }
+  DrainThen(Now() + kDrainBudget, [self = shared_from_this()] {
+    self->stopping = true;
+    boost::system::error_code ignored;
+    self->port.close(ignored);
+    self->drain.cancel();
+    self->UpdateStatus([](P2osStatus& s) {
+      s.state = P2osState::kStopped;
+      s.commanded_linear_mps = 0.0;
+      s.commanded_angular_radps = 0.0;
+    });
+  });
+}
+
+P2osBase::P2osBase(const P2osOptions& options, const Clock& clock)
+    : impl_(std::make_shared<Impl>(options, clock)) {}
+
+P2osBase::~P2osBase() { Stop(); }
+
+void P2osBase::Start() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    if (impl_->started) return;
+    impl_->started = true;
+  }
+  net::post(impl_->ioc, [self = impl_] {
+    self->Open();
+    self->ArmTick();
+  });
+  impl_->thread = std::thread([self = impl_] { self->ioc.run(); });
+}
+
+void P2osBase::Stop() {
+  if (!impl_->thread.joinable()) return;
+  net::post(impl_->ioc, [self = impl_] { self->Shutdown(); });
+  impl_->thread.join();
+  // Handlers still queued hold the Impl; run them to completion.
+  impl_->ioc.restart();
+  impl_->ioc.run();
+}
+
+void P2osBase::SetVelocity(double linear_mps, double angular_radps) {
+  if (!std::isfinite(linear_mps) || !std::isfinite(angular_radps)) {
+    linear_mps = angular_radps = 0.0;  // never forward a NaN to motors
+  }
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->request_linear = linear_mps;
+  impl_->request_angular = angular_radps;
+  impl_->request_time = Now();
+}
+
+void P2osBase::EmergencyStop() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    impl_->estop = true;
+    impl_->estop_pending = true;
+    impl_->status.estopped = true;
+  }
+  // Act now rather than at the next tick.
+  net::post(impl_->ioc, [self = impl_] { self->Tick(); });
+}
+
+void P2osBase::ReleaseEmergencyStop() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->estop = false;
+  impl_->status.estopped = false;
+  // A request from before the e-stop must not resume motion.
+  impl_->request_linear = impl_->request_angular = 0.0;
+}
+
+P2osStatus P2osBase::status() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->status;
+}
+
+}  // namespace ltnav::drivers::p2os

@@ -1,0 +1,80 @@
+#pragma once
+
+// A simulated ARCOS controller on a pseudo-terminal, for driver tests. The
+// driver opens `link_path` (a symlink to the pty's slave) as it would open
+// /dev/ttyS0. The peer echoes the SYNC handshake, answers SYNC2 with its
+// name/type/subtype, integrates VEL/RVEL into a pose and sends a standard SIP
+// every 100 ms. Fault knobs: silence, corrupted bytes, hang-up and return.
+// Thread-safe; runs its own thread.
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "drivers/p2os/packet.h"
+
+namespace ltnav::drivers::p2os::test {
+
+class ArcosPeer {
+ public:
+  struct Received {
+    std::chrono::steady_clock::time_point at;
+    Bytes payload;  // command byte first
+  };
+
+  explicit ArcosPeer(std::string link_path, bool session_left_open = false);
+  ~ArcosPeer();
+  ArcosPeer(const ArcosPeer&) = delete;
+  ArcosPeer& operator=(const ArcosPeer&) = delete;
+
+  // Stops sending anything (SIPs and echoes); keeps reading.
+  void SetSilent(bool silent) { silent_ = silent; }
+  // Flips one bit in each of the next `count` SIPs it sends.
+  void CorruptNextSips(int count) { corrupt_sips_ = count; }
+  // Hangs up the line (closes the pty) and removes the link.
+  void HangUp();
+  // A new pty behind the same link, handshake state reset.
+  void ComeBack();
+
+  std::vector<Received> received() const;
+  // Polls `done` every 5 ms until it holds or `timeout` passes.
+  static bool WaitFor(const std::function<bool()>& done,
+                      std::chrono::milliseconds timeout);
+
+  int vel_mmps() const { return vel_mmps_; }
+  int rvel_degps() const { return rvel_degps_; }
+  bool opened() const { return opened_; }  // OPEN received since last SYNC
+  double x_mm() const;
+  int sips_sent() const { return sips_sent_; }
+
+ private:
+  void OpenPty();
+  void ClosePty();
+  void Run();
+  void Handle(const Bytes& payload);
+  void Write(const Bytes& bytes);
+
+  std::string link_path_;
+  std::atomic<int> master_fd_{-1};
+  int slave_fd_ = -1;
+  std::atomic<bool> silent_{false};
+  std::atomic<int> corrupt_sips_{0};
+  std::atomic<bool> stop_{false};
+  std::atomic<int> vel_mmps_{0};
+  std::atomic<int> rvel_degps_{0};
+  std::atomic<bool> opened_{false};
+  std::atomic<bool> synced_{false};  // SYNC2 answered, OPEN expected
+  std::atomic<int> sips_sent_{0};
+  bool session_left_open_;
+  mutable std::mutex mu_;
+  std::vector<Received> received_;  // guarded by mu_
+  double x_mm_ = 0, y_mm_ = 0, th_rad_ = 0;  // guarded by mu_
+  std::mutex pty_mu_;  // serialises HangUp/ComeBack with the thread's I/O
+  std::thread thread_;
+};
+
+}  // namespace ltnav::drivers::p2os::test

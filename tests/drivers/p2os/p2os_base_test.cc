@@ -1,0 +1,298 @@
+// The P2OS driver against a simulated ARCOS controller on a pseudo-terminal.
+// These tests run in real time (a serial driver's timers are the behaviour
+// under test); each waits for a condition with a generous deadline.
+
+#include "drivers/p2os/p2os_base.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/drivers/p2os/arcos_peer.h"
+#include "engine/common/angles.h"
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::drivers::p2os {
+namespace {
+
+using std::chrono::milliseconds;
+using test::ArcosPeer;
+using ::testing::ElementsAreArray;
+
+constexpr milliseconds kConnectDeadline{3000};
+constexpr milliseconds kEventDeadline{3000};
+// The deadman promise: zero velocity within the 0.5 s timeout plus one
+// 100 ms driver cycle, with slack for a loaded 2-core CI machine.
+constexpr milliseconds kCommandTimeout{500};
+constexpr milliseconds kDeadmanLatest{500 + 100 + 150};
+
+bool IsCommand(const ArcosPeer::Received& r, Command c) {
+  return !r.payload.empty() && r.payload[0] == static_cast<uint8_t>(c);
+}
+
+int IntArg(const Bytes& p) {
+  const int magnitude = p[2] | (p[3] << 8);
+  return p[1] == kArgNegInt ? -magnitude : magnitude;
+}
+
+class P2osBaseTest : public ::testing::Test {
+ protected:
+  P2osBaseTest() : link_(dir_.File("ttyP2OS")) {}
+
+  void StartPeer(bool session_left_open = false) {
+    peer_ = std::make_unique<ArcosPeer>(link_, session_left_open);
+  }
+  void StartDriver(P2osOptions options = {}) {
+    options.device = link_;
+    options.reconnect_min = milliseconds(50);
+    options.reconnect_max = milliseconds(200);
+    driver_ = std::make_unique<P2osBase>(options, clock_);
+    driver_->Start();
+  }
+  bool WaitConnected(uint64_t connects = 1) {
+    return ArcosPeer::WaitFor(
+        [&] {
+          const P2osStatus s = driver_->status();
+          return s.state == P2osState::kConnected && s.connects >= connects;
+        },
+        kConnectDeadline);
+  }
+
+  ltnav::test::TempDir dir_;
+  std::string link_;
+  SteadyClock clock_;
+  std::unique_ptr<ArcosPeer> peer_;
+  std::unique_ptr<P2osBase> driver_;
+};
+
+TEST_F(P2osBaseTest, HandshakeReportsTheRobotsNameTypeAndSubtype) {
+  StartPeer();
+  StartDriver();
+
+  ASSERT_TRUE(WaitConnected()) << driver_->status().last_error;
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return peer_->opened() && peer_->received().size() >= 5; }, kEventDeadline));
+
+  const P2osStatus s = driver_->status();
+  EXPECT_EQ(s.robot_name, "Pioneer");
+  EXPECT_EQ(s.robot_type, "P3DX");
+  EXPECT_EQ(s.robot_subtype, "P3DX-SH");
+  EXPECT_TRUE(peer_->opened());
+  // SYNC0, SYNC1, SYNC2, OPEN, ENABLE 1 in that order.
+  const auto got = peer_->received();
+  ASSERT_GE(got.size(), 5u);
+  EXPECT_THAT(got[0].payload, ElementsAreArray({0x00}));
+  EXPECT_THAT(got[1].payload, ElementsAreArray({0x01}));
+  EXPECT_THAT(got[2].payload, ElementsAreArray({0x02}));
+  EXPECT_THAT(got[3].payload, ElementsAreArray({0x01}));
+  EXPECT_THAT(got[4].payload, ElementsAreArray({0x04, 0x3B, 0x01, 0x00}));
+}
+
+TEST_F(P2osBaseTest, ClosesALeftOpenSessionAndSyncsAgain) {
+  StartPeer(/*session_left_open=*/true);
+  StartDriver();
+
+  ASSERT_TRUE(WaitConnected()) << driver_->status().last_error;
+
+  // A CLOSE (2) before any SYNC1 (1): the old session was closed first.
+  const auto got = peer_->received();
+  auto first = [&got](uint8_t command) {
+    return std::find_if(got.begin(), got.end(), [command](const auto& r) {
+      return r.payload.size() == 1 && r.payload[0] == command;
+    });
+  };
+  ASSERT_NE(first(0x02), got.end());
+  EXPECT_LT(first(0x02), first(0x01));
+}
+
+TEST_F(P2osBaseTest, VelocityCommandsAreByteExactOnTheWire) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+
+  driver_->SetVelocity(0.2, engine::DegToRad(30));
+
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return peer_->vel_mmps() == 200 && peer_->rvel_degps() == 30; },
+      kEventDeadline));
+  bool vel = false, rvel = false;
+  for (const auto& r : peer_->received()) {
+    vel |= Frame(r.payload) == Bytes{0xFA, 0xFB, 0x06, 0x0B, 0x3B, 0xC8, 0x00, 0xD3, 0x3B};
+    rvel |= Frame(r.payload) == Bytes{0xFA, 0xFB, 0x06, 0x15, 0x3B, 0x1E, 0x00, 0x33, 0x3B};
+  }
+  EXPECT_TRUE(vel);
+  EXPECT_TRUE(rvel);
+}
+
+TEST_F(P2osBaseTest, ClampsToTheRobotsSpeedLimits) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+
+  driver_->SetVelocity(5.0, -10.0);
+
+  EXPECT_TRUE(ArcosPeer::WaitFor(
+      [&] { return peer_->vel_mmps() == 750 && peer_->rvel_degps() == -100; },
+      kEventDeadline))
+      << peer_->vel_mmps() << " " << peer_->rvel_degps();
+}
+
+TEST_F(P2osBaseTest, OdometryFollowsTheRobotsSips) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+
+  for (int i = 0; i < 20; ++i) {  // drive 1 s at 0.3 m/s, renewing
+    driver_->SetVelocity(0.3, 0.0);
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->x_mm() > 150; }, kEventDeadline));
+  const double peer_x_m = peer_->x_mm() / 1000.0;
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return std::abs(driver_->status().pose.x_m - peer_->x_mm() / 1000.0) < 0.05; },
+      kEventDeadline));
+
+  const P2osStatus s = driver_->status();
+  EXPECT_GT(s.pose.x_m, 0.1);
+  EXPECT_NEAR(s.pose.x_m, peer_x_m, 0.1);
+  EXPECT_NEAR(s.pose.y_m, 0.0, 0.01);
+  EXPECT_GT(s.sips, 5u);
+  EXPECT_NEAR(s.battery_v, 13.0, 1e-9);
+}
+
+TEST_F(P2osBaseTest, UnrenewedCommandBecomesZeroVelocityOnTheWire) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+
+  driver_->SetVelocity(0.2, 0.0);
+  const auto commanded = std::chrono::steady_clock::now();
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; },
+                                 kDeadmanLatest * 2));
+
+  std::chrono::steady_clock::time_point zero_at{};
+  for (const auto& r : peer_->received()) {
+    if (IsCommand(r, Command::kVel) && IntArg(r.payload) == 0 && r.at > commanded) {
+      zero_at = r.at;
+      break;
+    }
+  }
+  const auto after = std::chrono::duration_cast<milliseconds>(zero_at - commanded);
+  EXPECT_GE(after, kCommandTimeout - milliseconds(20));
+  EXPECT_LE(after, kDeadmanLatest);
+  EXPECT_EQ(driver_->status().command_timeouts, 1u);
+}
+
+TEST_F(P2osBaseTest, CorruptedSipsAreCountedAndDropped) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+
+  peer_->CorruptNextSips(3);
+
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().bad_checksums >= 3; },
+                                 kEventDeadline));
+  EXPECT_EQ(driver_->status().state, P2osState::kConnected);
+}
+
+TEST_F(P2osBaseTest, SilentRobotIsReportedLostAndReconnected) {
+  StartPeer();
+  P2osOptions options;
+  options.sip_timeout = milliseconds(400);
+  StartDriver(options);
+  ASSERT_TRUE(WaitConnected());
+
+  peer_->SetSilent(true);
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().state != P2osState::kConnected; }, kEventDeadline));
+  EXPECT_THAT(driver_->status().last_error, ::testing::HasSubstr("no SIP"));
+  EXPECT_TRUE(ArcosPeer::WaitFor(
+      [&] {
+        const auto got = peer_->received();
+        return std::any_of(got.begin(), got.end(),
+                           [](const auto& r) { return IsCommand(r, Command::kStop); });
+      },
+      kEventDeadline));
+
+  peer_->SetSilent(false);
+  EXPECT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
+}
+
+TEST_F(P2osBaseTest, HangUpIsReportedAndTheDriverComesBackWithTheLine) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+
+  peer_->HangUp();
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().state == P2osState::kDisconnected; }, kEventDeadline));
+  EXPECT_FALSE(driver_->status().last_error.empty());
+
+  peer_->ComeBack();
+  EXPECT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
+}
+
+TEST_F(P2osBaseTest, EmergencyStopLatchesUntilReleased) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+  driver_->SetVelocity(0.3, 0.0);
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+
+  driver_->EmergencyStop();
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; }, kEventDeadline));
+  driver_->SetVelocity(0.3, 0.0);  // ignored while latched
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_EQ(peer_->vel_mmps(), 0);
+  const auto got = peer_->received();
+  EXPECT_TRUE(std::any_of(got.begin(), got.end(),
+                          [](const auto& r) { return IsCommand(r, Command::kEStop); }));
+  EXPECT_TRUE(driver_->status().estopped);
+
+  driver_->ReleaseEmergencyStop();
+  driver_->SetVelocity(0.3, 0.0);
+  EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+}
+
+TEST_F(P2osBaseTest, StopSendsStopThenClose) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+  driver_->SetVelocity(0.2, 0.0);
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; }, kEventDeadline));
+
+  driver_->Stop();
+
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return !peer_->opened(); }, kEventDeadline));
+  const auto got = peer_->received();
+  ASSERT_GE(got.size(), 2u);
+  EXPECT_TRUE(IsCommand(got[got.size() - 2], Command::kStop));
+  EXPECT_THAT(got.back().payload, ElementsAreArray({0x02}));
+  EXPECT_EQ(peer_->vel_mmps(), 0);
+  EXPECT_EQ(driver_->status().state, P2osState::kStopped);
+}
+
+TEST_F(P2osBaseTest, MissingDeviceIsReportedAndRetried) {
+  StartDriver();  // no peer yet: the link does not exist
+
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return !driver_->status().last_error.empty(); }, kEventDeadline));
+  EXPECT_THAT(driver_->status().last_error, ::testing::HasSubstr("cannot open"));
+
+  StartPeer();
+  EXPECT_TRUE(WaitConnected()) << driver_->status().last_error;
+}
+
+TEST(P2osOptions, ValidateNamesTheField) {
+  P2osOptions options;
+  options.baud = 12345;
+
+  const engine::Status s = options.Validate();
+
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().pointer, "/baud");
+  EXPECT_THAT(s.error().message, ::testing::HasSubstr("got 12345"));
+}
+
+}  // namespace
+}  // namespace ltnav::drivers::p2os
