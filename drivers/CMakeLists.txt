@@ -6,5 +6,6 @@ ltnav_library(NAME drivers
     p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
+    udp/udp_base.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Boost::boost Threads::Threads)

@@ -14,6 +14,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
+    drivers/udp/udp_base_test.cc
   DEPS ltnav::drivers util)
 
 ltnav_test(NAME db_test LABELS unit db

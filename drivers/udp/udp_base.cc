@@ -1,0 +1,230 @@
+#include "drivers/udp/udp_base.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/udp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+namespace ltnav::drivers::udp {
+namespace {
+
+namespace net = boost::asio;
+using net::ip::udp;
+using SteadyTime = std::chrono::steady_clock::time_point;
+using std::chrono::milliseconds;
+
+SteadyTime Now() { return std::chrono::steady_clock::now(); }
+
+}  // namespace
+
+engine::Status UdpBaseOptions::Validate() const {
+  boost::system::error_code ec;
+  net::ip::make_address(host, ec);
+  if (ec) {
+    return engine::InvalidArgument("host must be an IP address, got '" + host + "'",
+                                   "/host");
+  }
+  if (port < 1 || port > 65535) {
+    return engine::InvalidArgument(
+        "port must be in [1, 65535], got " + std::to_string(port), "/port");
+  }
+  if (command_timeout.count() <= 0 || period.count() <= 0 ||
+      odometry_timeout.count() <= 0) {
+    return engine::InvalidArgument("timeouts and period must be > 0 ms", "");
+  }
+  if (!(max_speed_mps > 0.0) || !(max_yaw_rate_radps > 0.0)) {
+    return engine::InvalidArgument("speed limits must be > 0", "");
+  }
+  return {};
+}
+
+std::string FormatCmdVel(uint64_t seq, double linear_mps, double angular_radps) {
+  char line[96];
+  std::snprintf(line, sizeof(line), "CMDVEL %llu %.6f %.6f\n",
+                static_cast<unsigned long long>(seq), linear_mps, angular_radps);
+  return line;
+}
+
+std::optional<UdpOdometry> ParseOdom(const std::string& datagram) {
+  std::istringstream in(datagram);
+  in.imbue(std::locale::classic());
+  std::string tag;
+  UdpOdometry o;
+  if (!(in >> tag) || tag != "ODOM") return std::nullopt;
+  if (!(in >> o.seq >> o.x_m >> o.y_m >> o.yaw_rad >> o.linear_mps >> o.angular_radps)) {
+    return std::nullopt;
+  }
+  std::string rest;
+  if (in >> rest) return std::nullopt;  // trailing garbage
+  for (double v : {o.x_m, o.y_m, o.yaw_rad, o.linear_mps, o.angular_radps}) {
+    if (!std::isfinite(v)) return std::nullopt;
+  }
+  return o;
+}
+
+struct UdpBase::Impl : std::enable_shared_from_this<UdpBase::Impl> {
+  Impl(const UdpBaseOptions& o, const Clock& c)
+      : options(o), clock(c), socket(ioc), timer(ioc) {}
+
+  void Tick();
+  void Receive();
+  void SendCommand(double linear, double angular);
+
+  const UdpBaseOptions options;
+  const Clock& clock;
+  net::io_context ioc;
+  udp::socket socket;
+  udp::endpoint robot;
+  net::steady_timer timer;
+  std::thread thread;
+  std::array<char, 512> rx{};
+  udp::endpoint sender;
+  uint64_t seq = 0;            // io thread only
+  SteadyTime last_odometry{};  // io thread only
+  bool stopping = false;       // io thread only
+
+  mutable std::mutex mu;
+  UdpBaseStatus status;  // guarded by mu
+  double request_linear = 0.0, request_angular = 0.0;
+  SteadyTime request_time{};
+  bool timed_out = false;
+};
+
+void UdpBase::Impl::SendCommand(double linear, double angular) {
+  const std::string line = FormatCmdVel(++seq, linear, angular);
+  boost::system::error_code ec;
+  socket.send_to(net::buffer(line), robot, 0, ec);
+  std::lock_guard<std::mutex> lock(mu);
+  if (ec) {
+    status.last_error = "send: " + ec.message();
+    return;
+  }
+  status.commanded_linear_mps = linear;
+  status.commanded_angular_radps = angular;
+  ++status.sent;
+}
+
+void UdpBase::Impl::Tick() {
+  if (stopping) return;
+  double linear = 0.0, angular = 0.0;
+  const SteadyTime now = Now();
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    if (!status.estopped && now - request_time <= options.command_timeout) {
+      linear = std::clamp(request_linear, -options.max_speed_mps, options.max_speed_mps);
+      angular = std::clamp(request_angular, -options.max_yaw_rate_radps,
+                           options.max_yaw_rate_radps);
+      timed_out = false;
+    } else if (!status.estopped && !timed_out && request_time != SteadyTime{}) {
+      timed_out = true;
+      ++status.command_timeouts;
+    }
+    if (status.odometry && now - last_odometry > options.odometry_timeout) {
+      status.odometry.reset();
+      status.last_error = "no odometry from the robot";
+    }
+  }
+  // Always send: the robot's own deadman needs the stream, zero included.
+  SendCommand(linear, angular);
+  timer.expires_after(options.period);
+  timer.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+    if (!ec) self->Tick();
+  });
+}
+
+void UdpBase::Impl::Receive() {
+  socket.async_receive_from(
+      net::buffer(rx), sender,
+      [self = shared_from_this()](boost::system::error_code ec, size_t n) {
+        if (self->stopping || ec == net::error::operation_aborted) return;
+        if (!ec) {
+          const std::optional<UdpOdometry> odom =
+              ParseOdom(std::string(self->rx.data(), n));
+          std::lock_guard<std::mutex> lock(self->mu);
+          if (odom && self->sender.address() == self->robot.address()) {
+            self->status.odometry = odom;
+            self->status.odometry_stamp = self->clock.Now();
+            self->last_odometry = Now();
+          } else {
+            ++self->status.bad_datagrams;
+          }
+        }
+        self->Receive();
+      });
+}
+
+UdpBase::UdpBase(const UdpBaseOptions& options, const Clock& clock)
+    : impl_(std::make_shared<Impl>(options, clock)) {}
+
+UdpBase::~UdpBase() { Stop(); }
+
+engine::Status UdpBase::Start() {
+  if (engine::Status s = impl_->options.Validate(); !s) return s;
+  if (impl_->thread.joinable()) return {};
+  boost::system::error_code ec;
+  impl_->robot = udp::endpoint(net::ip::make_address(impl_->options.host),
+                               static_cast<unsigned short>(impl_->options.port));
+  impl_->socket.open(impl_->robot.protocol(), ec);
+  if (ec) return engine::Unavailable("cannot open a UDP socket: " + ec.message());
+  net::post(impl_->ioc, [self = impl_] {
+    self->Receive();
+    self->Tick();
+  });
+  impl_->thread = std::thread([self = impl_] { self->ioc.run(); });
+  return {};
+}
+
+void UdpBase::Stop() {
+  if (!impl_->thread.joinable()) return;
+  net::post(impl_->ioc, [self = impl_] {
+    self->SendCommand(0.0, 0.0);  // the last word is "stop"
+    self->stopping = true;
+    self->timer.cancel();
+    boost::system::error_code ignored;
+    self->socket.close(ignored);
+  });
+  impl_->thread.join();
+  impl_->ioc.restart();
+  impl_->ioc.run();
+}
+
+void UdpBase::SetVelocity(double linear_mps, double angular_radps) {
+  if (!std::isfinite(linear_mps) || !std::isfinite(angular_radps)) {
+    linear_mps = angular_radps = 0.0;
+  }
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->request_linear = linear_mps;
+  impl_->request_angular = angular_radps;
+  impl_->request_time = Now();
+}
+
+void UdpBase::EmergencyStop() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    impl_->status.estopped = true;
+  }
+  net::post(impl_->ioc, [self = impl_] {
+    if (!self->stopping) self->SendCommand(0.0, 0.0);
+  });
+}
+
+void UdpBase::ReleaseEmergencyStop() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->status.estopped = false;
+  impl_->request_linear = impl_->request_angular = 0.0;
+}
+
+UdpBaseStatus UdpBase::status() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return impl_->status;
+}
+
+}  // namespace ltnav::drivers::udp
