@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/base_spec.h"
+
 namespace ltnav::server {
 namespace {
 
@@ -129,7 +131,8 @@ const std::vector<Field>& Fields() {
       StringField("web_dir", "dashboard folder (default: found beside ltnav)",
                   &ServeConfig::web_dir),
       LogLevelField(),
-      StringField("base", "robot base: sim (default sim)", &ServeConfig::base),
+      StringField("base", "robot base: sim, p2os:DEVICE, udp:HOST:PORT (default sim)",
+                  &ServeConfig::base),
       StringField("camera", "camera source: sim (default sim)",
                   &ServeConfig::camera),
       StringField("world", "simulated world (default indoor-lab)",
@@ -197,9 +200,8 @@ Status ServeConfig::Validate() const {
         "port must be in [0, 65535], got " + std::to_string(port), "/port");
   }
   if (data_dir.empty()) return InvalidArgument("data_dir must not be empty", "/data_dir");
-  if (base != "sim") {
-    return InvalidArgument("base must be one of: sim, got '" + base + "'",
-                           "/base");
+  if (Result<drivers::BaseSpec> spec = drivers::ParseBaseSpec(base); !spec) {
+    return spec.error();
   }
   if (camera != "sim") {
     return InvalidArgument("camera must be one of: sim, got '" + camera + "'",

@@ -143,3 +143,20 @@ TEST(ServeConfig, HelpListsEveryFlag) {
 
 }  // namespace
 }  // namespace ltnav::server
+
+namespace ltnav::server {
+namespace {
+
+TEST(ServeConfig, BaseSelectsARealRobotWithoutCodeChanges) {
+  bool help = false;
+  auto config = ParseServeArgs({"--base", "p2os:/dev/ttyUSB0"}, help);
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+  EXPECT_EQ(config->base, "p2os:/dev/ttyUSB0");
+
+  auto bad = ParseServeArgs({"--base", "roomba"}, help);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().pointer, "/base");
+}
+
+}  // namespace
+}  // namespace ltnav::server
