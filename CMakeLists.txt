@@ -44,3 +44,33 @@ if(LTNAV_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+
+# Installation and the Debian package: cmake --build build/ci --target package
+include(GNUInstallDirs)
+install(TARGETS ltnav RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY web/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ltnav/web)
+install(DIRECTORY proto/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ltnav/proto)
+install(FILES deploy/ltnav.service DESTINATION lib/systemd/system)
+install(FILES deploy/config/ltnav.service.json DESTINATION /etc/ltnav
+        RENAME ltnav.json)
+install(FILES README.md deploy/config/ltnav.example.json
+              deploy/config/pioneer.example.json
+        DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME ltnav)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_PACKAGE_CONTACT "ltnav developers <ltnav@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "teach-and-repeat robot navigation with an omnidirectional camera")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS systemd)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
+    ${PROJECT_SOURCE_DIR}/deploy/debian/conffiles
+    ${PROJECT_SOURCE_DIR}/deploy/debian/postinst
+    ${PROJECT_SOURCE_DIR}/deploy/debian/prerm)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+include(CPack)

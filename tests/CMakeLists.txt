@@ -56,3 +56,8 @@ set_tests_properties(lint.layering PROPERTIES LABELS lint)
 add_test(NAME web.first_page
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/first_page_test.sh $<TARGET_FILE:ltnav>)
 set_tests_properties(web.first_page PROPERTIES LABELS web TIMEOUT 120)
+
+# The Debian package built by CPack, unpacked into a scratch root.
+add_test(NAME deploy.package
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)

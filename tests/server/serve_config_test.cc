@@ -124,12 +124,15 @@ TEST(ServeConfig, MissingConfigFileIsNamed) {
             "cannot read config file /nonexistent/ltnav.json");
 }
 
-TEST(ServeConfig, ExampleConfigFileIsValid) {
-  const std::string example =
-      std::string(LTNAV_SOURCE_DIR) + "/deploy/config/ltnav.example.json";
-  auto config = Parse({"--config", example});
+TEST(ServeConfig, EveryShippedConfigFileIsValid) {
+  for (const char* name : {"ltnav.example.json", "ltnav.service.json",
+                           "pioneer.example.json"}) {
+    const std::string file =
+        std::string(LTNAV_SOURCE_DIR) + "/deploy/config/" + name;
+    auto config = Parse({"--config", file});
 
-  ASSERT_TRUE(config.has_value()) << config.error().message;
+    EXPECT_TRUE(config.has_value()) << name << ": " << config.error().message;
+  }
 }
 
 TEST(ServeConfig, HelpListsEveryFlag) {
