@@ -13,6 +13,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
+#include "server/api/problem.h"
 #include "server/log.h"
 
 namespace ltnav::server::http {
@@ -91,7 +92,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void OnRead(beast::error_code ec, std::size_t) {
     if (ec == bhttp::error::end_of_stream) return Close();
     if (ec == bhttp::error::body_limit) {
-      return Reply(Problem(413, "payload-too-large", "Payload too large",
+      return Reply(api::ProblemResponse(413, "payload-too-large", "Payload too large",
                            "request body exceeds " +
                                std::to_string(server_->options.body_limit_bytes) +
                                " bytes"),
@@ -106,7 +107,8 @@ class Session : public std::enable_shared_from_this<Session> {
       // A malformed request still gets an answer it can read.
       if (ec.category() ==
           bhttp::make_error_code(bhttp::error::bad_target).category()) {
-        return Reply(Problem(400, "bad-request", "Bad request", ec.message()),
+        return Reply(api::ProblemResponse(400, "bad-request", "Bad request",
+                                         ec.message()),
                      /*keep_alive=*/false);
       }
       return;
@@ -124,27 +126,6 @@ class Session : public std::enable_shared_from_this<Session> {
     LTNAV_LOG(kDebug, "http") << request.method << " " << request.target
                               << " -> " << response.status;
     Reply(std::move(response), req.keep_alive() && !server_->stopping, head);
-  }
-
-  static api::Response Problem(int status, const char* type, const char* title,
-                               const std::string& detail) {
-    api::Response r;
-    r.status = status;
-    r.content_type = "application/problem+json";
-    r.body = std::string("{\"type\":\"/problems/") + type + "\",\"title\":\"" +
-             title + "\",\"status\":" + std::to_string(status) +
-             ",\"detail\":\"" + JsonEscape(detail) + "\"}";
-    return r;
-  }
-
-  static std::string JsonEscape(const std::string& s) {
-    std::string out;
-    for (char c : s) {
-      if (c == '"' || c == '\\') out += '\\';
-      if (static_cast<unsigned char>(c) < 0x20) continue;
-      out += c;
-    }
-    return out;
   }
 
   void Reply(api::Response response, bool keep_alive, bool head = false) {
