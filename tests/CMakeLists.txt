@@ -28,6 +28,8 @@ ltnav_test(NAME server_test LABELS unit server
     server/serve_config_test.cc
     server/problem_test.cc
     server/router_test.cc
+    server/runtime/bounded_queue_test.cc
+    server/runtime/telemetry_hub_test.cc
   DEPS ltnav::server nlohmann_json::nlohmann_json)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.

@@ -1,0 +1,48 @@
+#pragma once
+
+// Fans telemetry out from the robot loop to stream clients (DESIGN §4,
+// Beast's chat pattern): Publish() copies the subscriber list under the lock
+// and delivers outside it; each subscriber queues and returns at once, so a
+// slow client never slows the loop or the other clients. A message is
+// serialised once and shared by every subscriber. Thread-safe.
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace ltnav::server::runtime {
+
+// One serialised stream message and the topic it belongs to.
+struct StreamMessage {
+  std::string topic;  // "telemetry", "events", "truth", ...
+  std::string json;
+};
+
+class TelemetrySubscriber {
+ public:
+  virtual ~TelemetrySubscriber() = default;
+  // Called on the publisher's thread; must queue and return, never block.
+  virtual void Deliver(const std::shared_ptr<const StreamMessage>& message) = 0;
+};
+
+class TelemetryHub {
+ public:
+  // The hub holds `subscriber` weakly: it is dropped once it expires.
+  void Subscribe(const std::shared_ptr<TelemetrySubscriber>& subscriber);
+  void Unsubscribe(const TelemetrySubscriber* subscriber);
+
+  // Delivers to every live subscriber. Never blocks on a subscriber.
+  void Publish(std::shared_ptr<const StreamMessage> message);
+
+  size_t subscriber_count() const;
+  uint64_t published() const;
+
+ private:
+  mutable std::mutex mu_;
+  std::vector<std::weak_ptr<TelemetrySubscriber>> subscribers_;  // guarded
+  uint64_t published_ = 0;                                       // guarded
+};
+
+}  // namespace ltnav::server::runtime
