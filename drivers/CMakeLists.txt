@@ -3,5 +3,8 @@
 ltnav_library(NAME drivers
   SRCS
     clock.cc
+    sim/polygon.cc
+    sim/random.cc
+    sim/world.cc
   PUBLIC_DEPS ltnav::engine
-  PRIVATE_DEPS Threads::Threads)
+  PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json)

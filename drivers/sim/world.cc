@@ -1,0 +1,682 @@
+#include "drivers/sim/world.h"
+
+#include <cmath>
+#include <fstream>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "drivers/sim/polygon.h"
+#include "drivers/sim/random.h"
+#include "engine/common/angles.h"
+
+namespace ltnav::drivers::sim {
+namespace {
+
+using engine::Error;
+using engine::InvalidArgument;
+using engine::Result;
+using nlohmann::json;
+
+// One generator may not expand into more points than this: a typo in a
+// density must not eat the robot's memory.
+constexpr int64_t kMaxPointsPerGenerator = 100000;
+constexpr int kWorldVersion = 1;
+// Points on an occluding surface sit this far in front of it, so the
+// surface does not hide its own texture.
+constexpr double kSurfaceOffsetM = 1e-3;
+constexpr double kMaxTeachSpeedMps = 0.75;  // Pioneer-3DX, p2os-arcos.md
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+enum class Rule { kAny, kPositive, kNonNegative, kUnit };
+
+// Reads the fields of one JSON object. The first error wins and is kept in
+// `error`; later reads return fallbacks, so a parser reads straight through
+// and checks once at the end. Finish() reports fields nobody read.
+class Fields {
+ public:
+  Fields(const json& object, std::string pointer, std::optional<Error>& error)
+      : object_(object), pointer_(std::move(pointer)), error_(error) {
+    if (!object_.is_object()) {
+      Fail(Where() + " must be an object, got " + object_.dump(), pointer_);
+    }
+  }
+
+  const std::string& pointer() const { return pointer_; }
+  std::string Ptr(const std::string& key) const { return pointer_ + "/" + key; }
+  bool ok() const { return !error_.has_value(); }
+
+  void Fail(std::string message, std::string pointer) {
+    if (!error_) error_ = InvalidArgument(std::move(message), std::move(pointer));
+  }
+
+  // The value at `key`, nullptr when absent (an error if `required`).
+  const json* Get(const std::string& key, bool required) {
+    if (!ok() || !object_.is_object()) return nullptr;
+    used_.insert(key);
+    const auto it = object_.find(key);
+    if (it == object_.end()) {
+      if (required) Fail(key + " is required", Ptr(key));
+      return nullptr;
+    }
+    return &*it;
+  }
+
+  double Number(const std::string& key, std::optional<double> fallback,
+                Rule rule = Rule::kAny) {
+    const json* v = Get(key, !fallback.has_value());
+    if (v == nullptr) return fallback.value_or(0.0);
+    if (!v->is_number()) {
+      Fail(key + " must be a number, got " + v->dump(), Ptr(key));
+      return fallback.value_or(0.0);
+    }
+    const double x = v->get<double>();
+    const char* broken = nullptr;
+    if (rule == Rule::kPositive && !(x > 0.0)) broken = "> 0";
+    if (rule == Rule::kNonNegative && !(x >= 0.0)) broken = ">= 0";
+    if (rule == Rule::kUnit && !(x > 0.0 && x <= 1.0)) broken = "in (0, 1]";
+    if (broken != nullptr) {
+      Fail(key + " must be " + broken + ", got " + Num(x), Ptr(key));
+    }
+    return x;
+  }
+
+  int64_t Count(const std::string& key, std::optional<int64_t> fallback) {
+    const json* v = Get(key, !fallback.has_value());
+    if (v == nullptr) return fallback.value_or(0);
+    if (!v->is_number_integer() || v->get<int64_t>() < 1 ||
+        v->get<int64_t>() > kMaxPointsPerGenerator) {
+      Fail(key + " must be an integer in [1, " +
+               std::to_string(kMaxPointsPerGenerator) + "], got " + v->dump(),
+           Ptr(key));
+      return fallback.value_or(0);
+    }
+    return v->get<int64_t>();
+  }
+
+  std::string String(const std::string& key, std::optional<std::string> fallback) {
+    const json* v = Get(key, !fallback.has_value());
+    if (v == nullptr) return fallback.value_or("");
+    if (!v->is_string()) {
+      Fail(key + " must be a string, got " + v->dump(), Ptr(key));
+      return "";
+    }
+    return v->get<std::string>();
+  }
+
+  bool Bool(const std::string& key, bool fallback) {
+    const json* v = Get(key, false);
+    if (v == nullptr) return fallback;
+    if (!v->is_boolean()) {
+      Fail(key + " must be true or false, got " + v->dump(), Ptr(key));
+      return fallback;
+    }
+    return v->get<bool>();
+  }
+
+  Eigen::VectorXd Vector(const json& v, size_t n, const std::string& name,
+                         const std::string& pointer) {
+    Eigen::VectorXd out = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(n));
+    bool good = v.is_array() && v.size() == n;
+    for (size_t i = 0; good && i < n; ++i) {
+      good = v[i].is_number() && std::isfinite(v[i].get<double>());
+      if (good) out[static_cast<Eigen::Index>(i)] = v[i].get<double>();
+    }
+    if (!good) {
+      Fail(name + " must be an array of " + std::to_string(n) +
+               " finite numbers, got " + v.dump(),
+           pointer);
+    }
+    return out;
+  }
+
+  Eigen::Vector2d Vec2(const std::string& key, std::optional<Eigen::Vector2d> fallback = {}) {
+    const json* v = Get(key, !fallback.has_value());
+    if (v == nullptr) return fallback.value_or(Eigen::Vector2d::Zero());
+    return Vector(*v, 2, key, Ptr(key));
+  }
+
+  Eigen::Vector3d Vec3(const std::string& key) {
+    const json* v = Get(key, true);
+    if (v == nullptr) return Eigen::Vector3d::Zero();
+    return Vector(*v, 3, key, Ptr(key));
+  }
+
+  std::vector<Eigen::Vector2d> Polyline(const std::string& key, size_t min_points) {
+    std::vector<Eigen::Vector2d> out;
+    const json* v = Get(key, true);
+    if (v == nullptr) return out;
+    if (!v->is_array() || v->size() < min_points) {
+      Fail(key + " must be an array of at least " + std::to_string(min_points) +
+               " [x, y] points, got " + v->dump(),
+           Ptr(key));
+      return out;
+    }
+    for (size_t i = 0; i < v->size() && ok(); ++i) {
+      const std::string p = Ptr(key) + "/" + std::to_string(i);
+      out.push_back(Vector((*v)[i], 2, key + "[" + std::to_string(i) + "]", p));
+      if (ok() && i > 0 && (out[i] - out[i - 1]).norm() == 0.0) {
+        Fail(key + "[" + std::to_string(i) + "] repeats the previous point", p);
+      }
+    }
+    return out;
+  }
+
+  // A required array (possibly empty unless `min_items` > 0), or nullptr.
+  const json* Array(const std::string& key, bool required, size_t min_items) {
+    const json* v = Get(key, required);
+    if (v == nullptr) return nullptr;
+    if (!v->is_array() || v->size() < min_items) {
+      Fail(key + " must be an array of at least " + std::to_string(min_items) +
+               " items, got " + v->dump().substr(0, 60),
+           Ptr(key));
+      return nullptr;
+    }
+    return v;
+  }
+
+  void Finish() {
+    if (!ok() || !object_.is_object()) return;
+    for (const auto& [key, value] : object_.items()) {
+      if (used_.count(key) == 0) {
+        Fail("unknown field '" + key + "'", Ptr(key));
+        return;
+      }
+    }
+  }
+
+ private:
+  std::string Where() const { return pointer_.empty() ? "the world" : pointer_; }
+
+  const json& object_;
+  std::string pointer_;
+  std::optional<Error>& error_;
+  std::set<std::string> used_;
+};
+
+engine::Descriptor RandomDescriptor(Random& random) {
+  engine::Descriptor d;
+  for (size_t i = 0; i < d.bytes.size(); i += 8) {
+    uint64_t bits = random.Bits();
+    for (size_t b = 0; b < 8; ++b) {
+      d.bytes[i + b] = static_cast<uint8_t>(bits >> (8 * b));
+    }
+  }
+  return d;
+}
+
+Eigen::Vector2d RadialNormal(const Eigen::Vector2d& from_centre) {
+  const double n = from_centre.norm();
+  return n > 0.0 ? Eigen::Vector2d(from_centre / n) : Eigen::Vector2d::Zero();
+}
+
+// What every generator shares: the point size, the stability range, and
+// the stream its positions and descriptors are drawn from.
+struct Generator {
+  LandmarkKind kind;
+  double size_m;
+  double stability_min;
+  Random random;
+  World* world;
+  int32_t moving_object = -1;
+
+  void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal) {
+    WorldLandmark l;
+    l.id = static_cast<int32_t>(world->landmarks.size());
+    l.kind = kind;
+    l.position_m = position_m;
+    l.normal = normal;
+    l.size_m = size_m;
+    l.stability = random.Uniform(stability_min, 1.0);
+    l.moving_object = moving_object;
+    l.descriptor = RandomDescriptor(random);
+    world->landmarks.push_back(l);
+  }
+};
+
+// Points on a vertical rectangle from `a` to `b` (ground plan), z in
+// [z_min, z_max], facing `normal`.
+void AddSurface(Generator& g, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                double z_min, double z_max, int64_t count,
+                const Eigen::Vector2d& normal, double offset_m) {
+  for (int64_t i = 0; i < count; ++i) {
+    const Eigen::Vector2d p = a + g.random.Uniform() * (b - a) + offset_m * normal;
+    g.Add(Eigen::Vector3d(p.x(), p.y(), g.random.Uniform(z_min, z_max)), normal);
+  }
+}
+
+// The number of points of density `density` over `area`; an error past the
+// limit.
+int64_t PointCount(Fields& f, double density, double area_m2) {
+  const double n = std::round(density * area_m2);
+  if (n > static_cast<double>(kMaxPointsPerGenerator)) {
+    f.Fail("density_per_m2 " + Num(density) + " over " + Num(area_m2) +
+               " m^2 gives " + Num(n) + " points, more than the limit " +
+               std::to_string(kMaxPointsPerGenerator),
+           f.Ptr("density_per_m2"));
+    return 0;
+  }
+  return static_cast<int64_t>(n);
+}
+
+Obstacle MakeObstacle(std::vector<Eigen::Vector2d> footprint, double height_m) {
+  Obstacle o;
+  o.footprint_m = std::move(footprint);
+  o.height_m = height_m;
+  o.min_m = o.footprint_m[0];
+  o.max_m = o.footprint_m[0];
+  for (const Eigen::Vector2d& p : o.footprint_m) {
+    o.min_m = o.min_m.cwiseMin(p);
+    o.max_m = o.max_m.cwiseMax(p);
+  }
+  return o;
+}
+
+std::vector<Eigen::Vector2d> Footprint(Fields& f, const std::string& key) {
+  std::vector<Eigen::Vector2d> polygon = f.Polyline(key, 3);
+  if (f.ok() && !(std::abs(SignedArea(polygon)) > 0.0)) {
+    f.Fail(key + " must enclose an area, got a degenerate polygon", f.Ptr(key));
+  }
+  return polygon;
+}
+
+void ParsePoints(Fields& f, Generator& g) {
+  const json* points = f.Array("points", true, 1);
+  if (points == nullptr) return;
+  for (size_t i = 0; i < points->size() && f.ok(); ++i) {
+    std::optional<Error> error;
+    Fields p((*points)[i], f.Ptr("points") + "/" + std::to_string(i), error);
+    const Eigen::Vector3d position = p.Vec3("position_m");
+    const json* normal_deg = p.Get("normal_deg", false);
+    Eigen::Vector2d normal = Eigen::Vector2d::Zero();
+    if (normal_deg != nullptr) {
+      const double a = engine::DegToRad(p.Number("normal_deg", 0.0));
+      normal = Eigen::Vector2d(std::cos(a), std::sin(a));
+    }
+    const double size_m = p.Number("size_m", g.size_m, Rule::kPositive);
+    p.Finish();
+    if (error) {
+      f.Fail(error->message, error->pointer);
+      return;
+    }
+    const double keep = g.size_m;
+    g.size_m = size_m;
+    g.Add(position, normal);
+    g.size_m = keep;
+  }
+}
+
+void ParseWall(Fields& f, Generator& g) {
+  const Eigen::Vector2d from = f.Vec2("from_m");
+  const Eigen::Vector2d to = f.Vec2("to_m");
+  const double z_min = f.Number("z_min_m", 0.0, Rule::kNonNegative);
+  const double z_max = f.Number("z_max_m", std::nullopt, Rule::kPositive);
+  const double density = f.Number("density_per_m2", std::nullopt, Rule::kPositive);
+  if (!f.ok()) return;
+  const double length = (to - from).norm();
+  if (!(length > 0.0)) return f.Fail("to_m must differ from from_m", f.Ptr("to_m"));
+  if (!(z_max > z_min)) {
+    return f.Fail("z_max_m must be > z_min_m " + Num(z_min) + ", got " + Num(z_max),
+                  f.Ptr("z_max_m"));
+  }
+  const Eigen::Vector2d dir = (to - from) / length;
+  const int64_t count = PointCount(f, density, length * (z_max - z_min));
+  // The texture faces the left of from→to (counter-clockwise rooms face in).
+  AddSurface(g, from, to, z_min, z_max, count, Eigen::Vector2d(-dir.y(), dir.x()),
+             0.0);
+}
+
+void ParseCluster(Fields& f, Generator& g) {
+  const Eigen::Vector3d c = f.Vec3("center_m");
+  const Eigen::Vector3d h(f.Number("half_x_m", std::nullopt, Rule::kPositive),
+                          f.Number("half_y_m", std::nullopt, Rule::kPositive),
+                          f.Number("half_z_m", std::nullopt, Rule::kPositive));
+  const int64_t count = f.Count("count", std::nullopt);
+  const bool occludes = f.Bool("occludes", false);
+  if (!f.ok()) return;
+  if (!(c.z() - h.z() >= 0.0)) {
+    return f.Fail("center_m z " + Num(c.z()) + " puts the box below the ground (half_z_m " +
+                      Num(h.z()) + ")",
+                  f.Ptr("center_m"));
+  }
+  // Texture on the four sides and the top of a box, by area.
+  const double side_x = 2 * h.y() * 2 * h.z();  // faces normal to ±x
+  const double side_y = 2 * h.x() * 2 * h.z();
+  const double top = 2 * h.x() * 2 * h.y();
+  const double total = 2 * side_x + 2 * side_y + top;
+  const double offset = occludes ? kSurfaceOffsetM : 0.0;
+  for (int64_t i = 0; i < count; ++i) {
+    double pick = g.random.Uniform() * total;
+    const double u = g.random.Uniform(-1.0, 1.0);
+    const double v = g.random.Uniform(-1.0, 1.0);
+    Eigen::Vector3d p;
+    Eigen::Vector2d n = Eigen::Vector2d::Zero();
+    if ((pick -= top) < 0.0) {
+      p = c + Eigen::Vector3d(u * h.x(), v * h.y(), h.z() + offset);
+    } else if ((pick -= 2 * side_x) < 0.0) {
+      n = Eigen::Vector2d(pick < -side_x ? -1.0 : 1.0, 0.0);
+      p = c + Eigen::Vector3d(n.x() * (h.x() + offset), u * h.y(), v * h.z());
+    } else {
+      n = Eigen::Vector2d(0.0, pick - 2 * side_y < -side_y ? -1.0 : 1.0);
+      p = c + Eigen::Vector3d(u * h.x(), n.y() * (h.y() + offset), v * h.z());
+    }
+    g.Add(p, n);
+  }
+  if (occludes) {
+    const Eigen::Vector2d lo = c.head<2>() - h.head<2>();
+    const Eigen::Vector2d hi = c.head<2>() + h.head<2>();
+    g.world->obstacles.push_back(MakeObstacle(
+        {lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}}, c.z() + h.z()));
+  }
+}
+
+void ParseTree(Fields& f, Generator& g) {
+  const Eigen::Vector2d at = f.Vec2("position_m");
+  const int64_t count = f.Count("count", std::nullopt);
+  const double trunk_r = f.Number("trunk_radius_m", 0.2, Rule::kPositive);
+  const double trunk_h = f.Number("trunk_height_m", 2.5, Rule::kPositive);
+  const double crown_r = f.Number("crown_radius_m", 2.0, Rule::kPositive);
+  if (!f.ok()) return;
+  // A quarter of the texture on the trunk, the rest on the crown's surface.
+  const Eigen::Vector3d crown(at.x(), at.y(), trunk_h + crown_r);
+  for (int64_t i = 0; i < count; ++i) {
+    if (i % 4 == 0) {
+      const double a = g.random.Uniform(-engine::kPi, engine::kPi);
+      const Eigen::Vector2d n(std::cos(a), std::sin(a));
+      const Eigen::Vector2d p = at + trunk_r * n;
+      g.Add(Eigen::Vector3d(p.x(), p.y(), g.random.Uniform(0.0, trunk_h)), n);
+      continue;
+    }
+    Eigen::Vector3d d(g.random.Normal(), g.random.Normal(), g.random.Normal());
+    if (d.norm() == 0.0) d = Eigen::Vector3d::UnitZ();
+    d.normalize();
+    g.Add(crown + crown_r * d, RadialNormal(d.head<2>()));
+  }
+}
+
+void ParseFacade(Fields& f, Generator& g) {
+  std::vector<Eigen::Vector2d> footprint = Footprint(f, "footprint_m");
+  const double height = f.Number("height_m", std::nullopt, Rule::kPositive);
+  const double density = f.Number("density_per_m2", std::nullopt, Rule::kPositive);
+  const bool occludes = f.Bool("occludes", true);
+  if (!f.ok()) return;
+  double perimeter = 0.0;
+  for (size_t i = 0; i < footprint.size(); ++i) {
+    perimeter += (footprint[(i + 1) % footprint.size()] - footprint[i]).norm();
+  }
+  if (PointCount(f, density, perimeter * height) == 0 && !f.ok()) return;
+  // Outward normals: right of each edge for a counter-clockwise footprint.
+  const double outward = SignedArea(footprint) > 0.0 ? 1.0 : -1.0;
+  for (size_t i = 0; i < footprint.size(); ++i) {
+    const Eigen::Vector2d a = footprint[i];
+    const Eigen::Vector2d b = footprint[(i + 1) % footprint.size()];
+    const Eigen::Vector2d dir = (b - a).normalized();
+    const Eigen::Vector2d n = outward * Eigen::Vector2d(dir.y(), -dir.x());
+    const int64_t count = static_cast<int64_t>(std::round(density * (b - a).norm() * height));
+    AddSurface(g, a, b, 0.0, height, count, n, occludes ? kSurfaceOffsetM : 0.0);
+  }
+  if (occludes) g.world->obstacles.push_back(MakeObstacle(std::move(footprint), height));
+}
+
+void ParseHorizon(Fields& f, Generator& g) {
+  const int64_t count = f.Count("count", std::nullopt);
+  const Eigen::Vector2d centre = f.Vec2("center_m", Eigen::Vector2d::Zero());
+  const double r_min = f.Number("min_distance_m", 100.0, Rule::kPositive);
+  const double r_max = f.Number("max_distance_m", 2000.0, Rule::kPositive);
+  const double z_min = f.Number("min_height_m", 0.0, Rule::kNonNegative);
+  const double z_max = f.Number("max_height_m", 60.0, Rule::kPositive);
+  if (!f.ok()) return;
+  if (!(r_max >= r_min)) {
+    return f.Fail("max_distance_m must be >= min_distance_m " + Num(r_min) + ", got " +
+                      Num(r_max),
+                  f.Ptr("max_distance_m"));
+  }
+  if (!(z_max >= z_min)) {
+    return f.Fail("max_height_m must be >= min_height_m " + Num(z_min) + ", got " +
+                      Num(z_max),
+                  f.Ptr("max_height_m"));
+  }
+  // Log-uniform distance: as many landmarks per octave of distance.
+  for (int64_t i = 0; i < count; ++i) {
+    const double a = g.random.Uniform(-engine::kPi, engine::kPi);
+    const double r = r_min * std::exp(g.random.Uniform() * std::log(r_max / r_min));
+    const Eigen::Vector2d n(std::cos(a), std::sin(a));
+    const Eigen::Vector2d p = centre + r * n;
+    g.Add(Eigen::Vector3d(p.x(), p.y(), g.random.Uniform(z_min, z_max)), -n);
+  }
+}
+
+void ParseMovingObject(Fields& f, Generator& g) {
+  MovingObject m;
+  m.path_m = f.Polyline("path_m", 2);
+  m.speed_mps = f.Number("speed_mps", std::nullopt, Rule::kPositive);
+  m.loop = f.Bool("loop", true);
+  m.phase_s = f.Number("phase_s", 0.0, Rule::kNonNegative);
+  const double radius = f.Number("radius_m", 0.25, Rule::kPositive);
+  const double height = f.Number("height_m", 1.7, Rule::kPositive);
+  const int64_t count = f.Count("count", 20);
+  if (!f.ok()) return;
+  g.moving_object = static_cast<int32_t>(g.world->moving_objects.size());
+  g.world->moving_objects.push_back(std::move(m));
+  for (int64_t i = 0; i < count; ++i) {
+    const double a = g.random.Uniform(-engine::kPi, engine::kPi);
+    const Eigen::Vector2d n(std::cos(a), std::sin(a));
+    g.Add(Eigen::Vector3d(radius * n.x(), radius * n.y(), g.random.Uniform(0.1, height)), n);
+  }
+}
+
+struct GeneratorType {
+  const char* name;
+  LandmarkKind kind;
+  double default_size_m;
+  void (*parse)(Fields&, Generator&);
+};
+
+constexpr GeneratorType kGenerators[] = {
+    {"points", LandmarkKind::kPoint, 0.05, ParsePoints},
+    {"wall", LandmarkKind::kWall, 0.05, ParseWall},
+    {"cluster", LandmarkKind::kCluster, 0.04, ParseCluster},
+    {"tree", LandmarkKind::kTree, 0.15, ParseTree},
+    {"facade", LandmarkKind::kFacade, 0.3, ParseFacade},
+    {"horizon", LandmarkKind::kHorizon, 20.0, ParseHorizon},
+};
+
+// Generator streams: landmark generator i draws from stream i, moving
+// object j from kMovingStream + j.
+constexpr uint64_t kMovingStream = 1u << 20;
+
+void ParseGenerator(const json& item, const std::string& pointer, uint64_t stream,
+                    World& world, std::optional<Error>& error) {
+  Fields f(item, pointer, error);
+  const std::string type = f.String("type", std::nullopt);
+  if (!f.ok()) return;
+  const GeneratorType* kind = nullptr;
+  for (const GeneratorType& t : kGenerators) {
+    if (type == t.name) kind = &t;
+  }
+  if (kind == nullptr) {
+    return f.Fail("type must be one of points, wall, cluster, tree, facade, horizon, got '" +
+                      type + "'",
+                  f.Ptr("type"));
+  }
+  Generator g{kind->kind, f.Number("size_m", kind->default_size_m, Rule::kPositive),
+              f.Number("stability_min", 0.5, Rule::kUnit), Random(world.seed, stream),
+              &world};
+  if (!f.ok()) return;
+  kind->parse(f, g);
+  f.Finish();
+}
+
+void ParseObstacle(const json& item, const std::string& pointer, World& world,
+                   std::optional<Error>& error) {
+  Fields f(item, pointer, error);
+  std::vector<Eigen::Vector2d> footprint = Footprint(f, "footprint_m");
+  const double height = f.Number("height_m", std::nullopt, Rule::kPositive);
+  f.Finish();
+  if (f.ok()) world.obstacles.push_back(MakeObstacle(std::move(footprint), height));
+}
+
+void ParseTeachPath(const json& item, const std::string& pointer, World& world,
+                    std::optional<Error>& error) {
+  Fields f(item, pointer, error);
+  TeachPath path;
+  path.name = f.String("name", std::nullopt);
+  path.waypoints_m = f.Polyline("waypoints_m", 2);
+  path.speed_mps = f.Number("speed_mps", 0.4, Rule::kPositive);
+  f.Finish();
+  if (!f.ok()) return;
+  if (path.speed_mps > kMaxTeachSpeedMps) {
+    return f.Fail("speed_mps must be <= " + Num(kMaxTeachSpeedMps) + ", got " +
+                      Num(path.speed_mps),
+                  f.Ptr("speed_mps"));
+  }
+  for (const TeachPath& other : world.teach_paths) {
+    if (other.name == path.name) {
+      return f.Fail("name '" + path.name + "' is used by an earlier teach path",
+                    f.Ptr("name"));
+    }
+  }
+  world.teach_paths.push_back(std::move(path));
+}
+
+template <typename Parse>
+void ForEachItem(Fields& top, const std::string& key, bool required, size_t min_items,
+                 Parse&& parse) {
+  const json* items = top.Array(key, required, min_items);
+  if (items == nullptr) return;
+  for (size_t i = 0; i < items->size() && top.ok(); ++i) {
+    parse((*items)[i], top.Ptr(key) + "/" + std::to_string(i), i);
+  }
+}
+
+}  // namespace
+
+Eigen::Vector2d MovingObjectPosition(const MovingObject& object, double t_s) {
+  const std::vector<Eigen::Vector2d>& p = object.path_m;
+  const size_t segments = object.loop ? p.size() : p.size() - 1;
+  double length = 0.0;
+  for (size_t i = 0; i < segments; ++i) length += (p[(i + 1) % p.size()] - p[i]).norm();
+  double s = object.speed_mps * (t_s + object.phase_s);
+  if (object.loop) {
+    s = std::fmod(s, length);
+  } else {
+    s = std::fmod(s, 2.0 * length);
+    if (s > length) s = 2.0 * length - s;
+  }
+  if (s < 0.0) s += length;
+  for (size_t i = 0; i < segments; ++i) {
+    const Eigen::Vector2d& a = p[i];
+    const Eigen::Vector2d& b = p[(i + 1) % p.size()];
+    const double l = (b - a).norm();
+    if (s <= l) return a + (s / l) * (b - a);
+    s -= l;
+  }
+  return p[object.loop ? 0 : p.size() - 1];
+}
+
+Result<const TeachPath*> World::FindTeachPath(std::string_view path_name) const {
+  for (const TeachPath& p : teach_paths) {
+    if (path_name.empty() || p.name == path_name) return &p;
+  }
+  std::string names;
+  for (const TeachPath& p : teach_paths) names += (names.empty() ? "" : ", ") + p.name;
+  return engine::NotFound("teach path '" + std::string(path_name) + "' not found in world " +
+                          name + " (has " + names + ")");
+}
+
+Result<World> ParseWorld(std::string_view json_text) {
+  const json doc = json::parse(json_text.begin(), json_text.end(), nullptr,
+                               /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return InvalidArgument("the world is not valid JSON", "");
+  std::optional<Error> error;
+  World world;
+  Fields top(doc, "", error);
+  const json* version = top.Get("version", true);
+  if (version != nullptr && !(version->is_number_integer() && *version == kWorldVersion)) {
+    top.Fail("version must be " + std::to_string(kWorldVersion) + ", got " + version->dump(),
+             "/version");
+  }
+  world.name = top.String("name", std::nullopt);
+  world.description = top.String("description", "");
+  const json* seed = top.Get("seed", false);
+  if (seed != nullptr) {
+    if (seed->is_number_unsigned()) {
+      world.seed = seed->get<uint64_t>();
+    } else {
+      top.Fail("seed must be a non-negative integer, got " + seed->dump(), "/seed");
+    }
+  }
+  if (const json* start = top.Get("start_pose", true)) {
+    Fields s(*start, "/start_pose", error);
+    world.world_from_start.x_m = s.Number("x_m", std::nullopt);
+    world.world_from_start.y_m = s.Number("y_m", std::nullopt);
+    world.world_from_start.yaw_rad =
+        engine::WrapToPi(engine::DegToRad(s.Number("yaw_deg", 0.0)));
+    s.Finish();
+  }
+  ForEachItem(top, "landmarks", true, 1, [&](const json& item, const std::string& p, size_t i) {
+    ParseGenerator(item, p, i, world, error);
+  });
+  ForEachItem(top, "obstacles", false, 0, [&](const json& item, const std::string& p, size_t) {
+    ParseObstacle(item, p, world, error);
+  });
+  ForEachItem(top, "moving_objects", false, 0,
+              [&](const json& item, const std::string& p, size_t i) {
+                Fields f(item, p, error);
+                Generator g{LandmarkKind::kMoving, f.Number("size_m", 0.05, Rule::kPositive),
+                            f.Number("stability_min", 0.5, Rule::kUnit),
+                            Random(world.seed, kMovingStream + i), &world};
+                ParseMovingObject(f, g);
+                f.Finish();
+              });
+  ForEachItem(top, "teach_paths", true, 1, [&](const json& item, const std::string& p, size_t) {
+    ParseTeachPath(item, p, world, error);
+  });
+  top.Finish();
+  if (error) return *error;
+  const Eigen::Vector2d start(world.world_from_start.x_m, world.world_from_start.y_m);
+  for (size_t i = 0; i < world.obstacles.size(); ++i) {
+    if (Contains(world.obstacles[i].footprint_m, start)) {
+      return InvalidArgument("start_pose (" + Num(start.x()) + ", " + Num(start.y()) +
+                                 ") lies inside obstacle " + std::to_string(i),
+                             "/start_pose");
+    }
+  }
+  return world;
+}
+
+Result<World> LoadWorldFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return engine::NotFound("cannot read world file " + path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  Result<World> world = ParseWorld(text.str());
+  if (!world) {
+    Error e = world.error();
+    e.message = path + ": " + e.message;
+    return e;
+  }
+  return world;
+}
+
+Result<std::string> FindWorldFile(const std::string& name_or_path,
+                                  const std::vector<std::string>& search_dirs) {
+  std::string tried = name_or_path;
+  if (std::ifstream(name_or_path).good()) return name_or_path;
+  for (const std::string& dir : search_dirs) {
+    const std::string candidate = dir + "/" + name_or_path + ".json";
+    if (std::ifstream(candidate).good()) return candidate;
+    tried += ", " + candidate;
+  }
+  return engine::NotFound("world '" + name_or_path + "' not found (tried " + tried + ")");
+}
+
+}  // namespace ltnav::drivers::sim

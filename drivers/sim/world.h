@@ -1,0 +1,97 @@
+#pragma once
+
+// The simulated world (issue 5): landmarks with descriptors, occluding
+// obstacles, moving objects, the robot's start pose and teach paths, loaded
+// from a JSON file whose schema is drivers/sim/README.md. Generators (walls,
+// furniture clusters, trees, façades, a horizon ring) are expanded once, at
+// load time, from the world's own seed: a world file always means the same
+// landmarks. Frames: "world" is the fixed frame of the file, REP-103, z up,
+// the ground at z = 0.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "drivers/base.h"
+#include "engine/common/observation.h"
+#include "engine/common/result.h"
+
+namespace ltnav::drivers::sim {
+
+enum class LandmarkKind { kPoint, kWall, kCluster, kTree, kFacade, kHorizon, kMoving };
+
+struct WorldLandmark {
+  int32_t id = 0;  // its index in World::landmarks
+  LandmarkKind kind = LandmarkKind::kPoint;
+  // Static landmarks: the position in the world. Landmarks of a moving object:
+  // the offset from the object's centre (on the ground), world axes.
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+  // Horizontal unit normal of the textured surface the point lies on, world
+  // axes; zero for a point that looks the same from every side.
+  Eigen::Vector2d normal = Eigen::Vector2d::Zero();
+  double size_m = 0.05;    // physical size of the feature (its detector scale)
+  double stability = 1.0;  // (0, 1]: scales the detection probability
+  int32_t moving_object = -1;  // index into World::moving_objects, -1: static
+  engine::Descriptor descriptor;  // the landmark's "true" appearance
+};
+
+// A prism standing on the ground that blocks the line of sight.
+struct Obstacle {
+  std::vector<Eigen::Vector2d> footprint_m;  // simple polygon, world frame
+  double height_m = 0.0;
+  Eigen::Vector2d min_m = Eigen::Vector2d::Zero();  // bounding box
+  Eigen::Vector2d max_m = Eigen::Vector2d::Zero();
+};
+
+// An object (a person, a cart) moving along a polyline at constant speed,
+// carrying its own landmarks: outliers to any rigid motion of the robot.
+struct MovingObject {
+  std::vector<Eigen::Vector2d> path_m;  // >= 2 points, world frame
+  double speed_mps = 1.0;
+  bool loop = true;      // true: closed loop; false: back and forth
+  double phase_s = 0.0;  // time offset along the path
+};
+
+// Where the object's centre is at simulated time `t_s`.
+Eigen::Vector2d MovingObjectPosition(const MovingObject& object, double t_s);
+
+// Waypoints the scripted operator drives (pure pursuit), world frame.
+struct TeachPath {
+  std::string name;
+  std::vector<Eigen::Vector2d> waypoints_m;  // >= 2
+  double speed_mps = 0.4;
+};
+
+// Immutable after loading; a value, shared by const reference.
+struct World {
+  std::string name;
+  std::string description;
+  uint64_t seed = 0;
+  PlanarPose world_from_start;  // the robot's start pose
+  std::vector<WorldLandmark> landmarks;
+  std::vector<Obstacle> obstacles;
+  std::vector<MovingObject> moving_objects;
+  std::vector<TeachPath> teach_paths;
+
+  // The teach path called `name`; the first one when `name` is empty.
+  engine::Result<const TeachPath*> FindTeachPath(std::string_view name) const;
+};
+
+// Parses and validates a world. Errors are kInvalidArgument with a message
+// naming the field, the value and the rule, and the JSON pointer of the field
+// (e.g. "/landmarks/2/density_per_m2"). Never throws.
+engine::Result<World> ParseWorld(std::string_view json_text);
+
+// Reads the file at `path` and parses it; the message is prefixed with it.
+engine::Result<World> LoadWorldFile(const std::string& path);
+
+// Resolves `name_or_path`: an existing file as given, else
+// "<dir>/<name>.json" for the first of `search_dirs` that has it.
+// kNotFound names the places tried.
+engine::Result<std::string> FindWorldFile(
+    const std::string& name_or_path, const std::vector<std::string>& search_dirs);
+
+}  // namespace ltnav::drivers::sim
