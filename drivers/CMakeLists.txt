@@ -5,6 +5,7 @@ ltnav_library(NAME drivers
     clock.cc
     sim/polygon.cc
     sim/random.cc
+    sim/robot.cc
     sim/world.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json)

@@ -1,0 +1,144 @@
+#include "drivers/sim/robot.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <string>
+
+namespace ltnav::drivers::sim {
+namespace {
+
+// Stream of the robot's draws under the run seed.
+constexpr uint64_t kRobotStream = 0x726f626f74;  // "robot"
+
+struct Ramp {
+  double end;   // velocity at the end of the step
+  double mean;  // time-average over the step (exact for a linear ramp)
+};
+
+// Moves `v` towards `target` for `dt_s` at `accel` when speeding up, at
+// `decel` when slowing down.
+Ramp RampTo(double v, double target, double accel, double decel, double dt_s) {
+  const bool speeding_up = std::abs(target) > std::abs(v) && target * v >= 0.0;
+  const double rate = speeding_up ? accel : decel;
+  const double gap = target - v;
+  const double ramp_s = std::abs(gap) / rate;
+  if (ramp_s >= dt_s) {
+    const double end = v + std::copysign(rate * dt_s, gap);
+    return {end, 0.5 * (v + end)};
+  }
+  return {target, (0.5 * (v + target) * ramp_s + target * (dt_s - ramp_s)) / dt_s};
+}
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+}  // namespace
+
+engine::Status RobotOptions::Validate(const std::string& prefix) const {
+  const std::pair<const char*, double> positive[] = {
+      {"max_linear_mps", max_linear_mps},
+      {"max_angular_radps", max_angular_radps},
+      {"linear_accel_mps2", linear_accel_mps2},
+      {"linear_decel_mps2", linear_decel_mps2},
+      {"angular_accel_radps2", angular_accel_radps2},
+      {"angular_decel_radps2", angular_decel_radps2},
+      {"track_width_m", track_width_m},
+      {"command_timeout_s", engine::ToSeconds(command_timeout)},
+  };
+  for (const auto& [name, value] : positive) {
+    if (!(value > 0.0)) {
+      return engine::InvalidArgument(std::string(name) + " must be > 0, got " + Num(value),
+                                     prefix + "/" + name);
+    }
+  }
+  const std::pair<const char*, double> fractions[] = {
+      {"slip_stddev", slip_stddev},
+      {"encoder_scale_stddev", encoder_scale_stddev},
+      {"encoder_noise_stddev", encoder_noise_stddev},
+  };
+  for (const auto& [name, value] : fractions) {
+    if (!(value >= 0.0 && value < 0.2)) {
+      return engine::InvalidArgument(
+          std::string(name) + " must be in [0, 0.2), got " + Num(value), prefix + "/" + name);
+    }
+  }
+  return engine::OkStatus();
+}
+
+void IntegrateArc(double ds_m, double dtheta_rad, PlanarPose& pose) {
+  const double yaw = pose.yaw_rad;
+  if (std::abs(dtheta_rad) < 1e-12) {
+    pose.x_m += ds_m * std::cos(yaw + 0.5 * dtheta_rad);
+    pose.y_m += ds_m * std::sin(yaw + 0.5 * dtheta_rad);
+  } else {
+    const double r = ds_m / dtheta_rad;
+    pose.x_m += r * (std::sin(yaw + dtheta_rad) - std::sin(yaw));
+    pose.y_m -= r * (std::cos(yaw + dtheta_rad) - std::cos(yaw));
+  }
+  pose.yaw_rad = engine::WrapToPi(yaw + dtheta_rad);
+}
+
+DiffDriveRobot::DiffDriveRobot(const RobotOptions& options,
+                               const PlanarPose& world_from_body, uint64_t seed)
+    : options_(options), random_(seed, kRobotStream), world_from_body_(world_from_body) {
+  LTNAV_CHECK(options_.Validate().has_value()) << options_.Validate().error().message;
+  left_scale_ = 1.0 + random_.Normal(0.0, options_.encoder_scale_stddev);
+  right_scale_ = 1.0 + random_.Normal(0.0, options_.encoder_scale_stddev);
+}
+
+void DiffDriveRobot::Command(const VelocityCommand& command, engine::Timestamp now) {
+  if (emergency_stopped()) return;
+  target_.linear_mps =
+      std::clamp(command.linear_mps, -options_.max_linear_mps, options_.max_linear_mps);
+  target_.angular_radps = std::clamp(command.angular_radps, -options_.max_angular_radps,
+                                     options_.max_angular_radps);
+  last_command_ = now;
+  has_command_ = true;
+}
+
+void DiffDriveRobot::Step(engine::Duration dt, engine::Timestamp now) {
+  LTNAV_CHECK(dt.count() > 0) << "robot step " << dt.count() << " ns";
+  const double dt_s = engine::ToSeconds(dt);
+  if (emergency_stopped()) {
+    linear_mps_ = angular_radps_ = 0.0;
+    odom_linear_mps_ = odom_angular_radps_ = 0.0;
+    has_command_ = false;
+    return;
+  }
+  const bool timed_out = !has_command_ || (now - dt) - last_command_ >= options_.command_timeout;
+  const VelocityCommand target = timed_out ? VelocityCommand::Stop() : target_;
+  const Ramp v = RampTo(linear_mps_, target.linear_mps, options_.linear_accel_mps2,
+                        options_.linear_decel_mps2, dt_s);
+  const Ramp w = RampTo(angular_radps_, target.angular_radps, options_.angular_accel_radps2,
+                        options_.angular_decel_radps2, dt_s);
+  linear_mps_ = v.end;
+  angular_radps_ = w.end;
+
+  // Wheel travel this step, then what the ground did and what the encoders
+  // (as odometry believes them) said.
+  const double half_track = 0.5 * options_.track_width_m;
+  const double left = (v.mean - w.mean * half_track) * dt_s;
+  const double right = (v.mean + w.mean * half_track) * dt_s;
+  if (left == 0.0 && right == 0.0) {
+    odom_linear_mps_ = odom_angular_radps_ = 0.0;
+    return;
+  }
+  const double true_left = left * (1.0 + random_.Normal(0.0, options_.slip_stddev));
+  const double true_right = right * (1.0 + random_.Normal(0.0, options_.slip_stddev));
+  const double odom_left =
+      left * (left_scale_ + random_.Normal(0.0, options_.encoder_noise_stddev));
+  const double odom_right =
+      right * (right_scale_ + random_.Normal(0.0, options_.encoder_noise_stddev));
+  IntegrateArc(0.5 * (true_left + true_right), (true_right - true_left) / options_.track_width_m,
+               world_from_body_);
+  IntegrateArc(0.5 * (odom_left + odom_right), (odom_right - odom_left) / options_.track_width_m,
+               odom_from_body_);
+  odom_linear_mps_ = 0.5 * (odom_left + odom_right) / dt_s;
+  odom_angular_radps_ = (odom_right - odom_left) / options_.track_width_m / dt_s;
+}
+
+}  // namespace ltnav::drivers::sim
