@@ -3,6 +3,7 @@
 ltnav_library(NAME drivers
   SRCS
     clock.cc
+    sim/omni_camera.cc
     sim/polygon.cc
     sim/random.cc
     sim/robot.cc

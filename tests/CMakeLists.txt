@@ -10,6 +10,7 @@ ltnav_test(NAME engine_test LABELS unit engine
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/clock_test.cc
+    drivers/sim/omni_camera_test.cc
     drivers/sim/robot_test.cc
     drivers/sim/world_test.cc
   DEPS ltnav::drivers)

@@ -1,0 +1,252 @@
+#include "drivers/sim/omni_camera.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <utility>
+
+#include <Eigen/Geometry>
+
+#include "drivers/sim/polygon.h"
+#include "engine/geometry/bearing.h"
+
+namespace ltnav::drivers::sim {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+// Flips each bit of `d` with probability `p`, visiting only the flipped
+// ones (geometric gaps), so a frame costs draws per flip, not per bit.
+void FlipBits(double p, Random& random, engine::Descriptor& d) {
+  if (!(p > 0.0)) return;
+  const double log_keep = std::log1p(-p);
+  constexpr int kBits = 512;
+  int bit = -1;
+  while (true) {
+    const double u = 1.0 - random.Uniform();  // (0, 1]
+    bit += 1 + static_cast<int>(std::floor(std::log(u) / log_keep));
+    if (bit >= kBits || bit < 0) return;
+    d.bytes[static_cast<size_t>(bit / 8)] ^= static_cast<uint8_t>(1u << (bit % 8));
+  }
+}
+
+// A bearing moved off `l` by Gaussian noise of `sigma` per tangent axis.
+engine::Bearing Perturb(const engine::Bearing& l, double sigma, Random& random) {
+  const Eigen::Vector3d helper =
+      std::abs(l.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d e1 = l.cross(helper).normalized();
+  const Eigen::Vector3d e2 = l.cross(e1);
+  const double a = random.Normal(0.0, sigma);
+  const double b = random.Normal(0.0, sigma);
+  return (l + a * e1 + b * e2).normalized();
+}
+
+engine::Descriptor FreshDescriptor(Random& random) {
+  engine::Descriptor d;
+  for (size_t i = 0; i < d.bytes.size(); i += 8) {
+    const uint64_t bits = random.Bits();
+    for (size_t b = 0; b < 8; ++b) d.bytes[i + b] = static_cast<uint8_t>(bits >> (8 * b));
+  }
+  return d;
+}
+
+}  // namespace
+
+engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
+  auto fail = [&](const char* name, const std::string& rule, double value) {
+    return engine::InvalidArgument(std::string(name) + " must be " + rule + ", got " + Num(value),
+                                   prefix + "/" + name);
+  };
+  const std::pair<const char*, double> positive[] = {
+      {"rate_hz", rate_hz},       {"height_m", height_m},
+      {"min_range_m", min_range_m}, {"max_range_m", max_range_m},
+      {"pixel_rad", pixel_rad},   {"max_view_angle_rad", max_view_angle_rad},
+  };
+  for (const auto& [name, value] : positive) {
+    if (!(value > 0.0)) return fail(name, "> 0", value);
+  }
+  if (!(max_range_m > min_range_m)) return fail("max_range_m", "> min_range_m", max_range_m);
+  if (!(min_elevation_rad >= -engine::kPi / 2 && min_elevation_rad < max_elevation_rad &&
+        max_elevation_rad <= engine::kPi / 2)) {
+    return fail("max_elevation_rad", "in (min_elevation_rad, π/2]", max_elevation_rad);
+  }
+  if (!(max_view_angle_rad <= engine::kPi / 2)) {
+    return fail("max_view_angle_rad", "<= π/2", max_view_angle_rad);
+  }
+  const std::pair<const char*, double> non_negative[] = {
+      {"bearing_noise_rad", bearing_noise_rad}, {"exposure_s", exposure_s}};
+  for (const auto& [name, value] : non_negative) {
+    if (!(value >= 0.0)) return fail(name, ">= 0", value);
+  }
+  const std::pair<const char*, double> probabilities[] = {
+      {"detection_max", detection_max},
+      {"descriptor_noise", descriptor_noise},
+      {"view_flip_max", view_flip_max},
+      {"wrong_match_probability", wrong_match_probability},
+  };
+  for (const auto& [name, value] : probabilities) {
+    if (!(value >= 0.0 && value <= 1.0)) return fail(name, "in [0, 1]", value);
+  }
+  if (clutter_per_frame < 0) return fail("clutter_per_frame", ">= 0", clutter_per_frame);
+  return engine::OkStatus();
+}
+
+OmniCameraModel::OmniCameraModel(const OmniCameraOptions& options, const World& world)
+    : options_(options), world_(world) {
+  LTNAV_CHECK(options_.Validate().has_value()) << options_.Validate().error().message;
+}
+
+Eigen::Vector3d OmniCameraModel::CameraPosition(const PlanarPose& world_from_body) const {
+  return Eigen::Vector3d(world_from_body.x_m, world_from_body.y_m, options_.height_m);
+}
+
+Eigen::Vector3d OmniCameraModel::LandmarkPosition(int32_t id, double t_s) const {
+  const WorldLandmark& l = world_.landmarks[static_cast<size_t>(id)];
+  if (l.moving_object < 0) return l.position_m;
+  const Eigen::Vector2d centre =
+      MovingObjectPosition(world_.moving_objects[static_cast<size_t>(l.moving_object)], t_s);
+  return l.position_m + Eigen::Vector3d(centre.x(), centre.y(), 0.0);
+}
+
+bool OmniCameraModel::LineOfSight(const Eigen::Vector3d& camera_m,
+                                  const Eigen::Vector3d& point_m) const {
+  const Eigen::Vector2d a = camera_m.head<2>();
+  const Eigen::Vector2d b = point_m.head<2>();
+  const Eigen::Vector2d lo = a.cwiseMin(b);
+  const Eigen::Vector2d hi = a.cwiseMax(b);
+  for (const Obstacle& o : world_.obstacles) {
+    if ((o.max_m.array() < lo.array()).any() || (o.min_m.array() > hi.array()).any()) continue;
+    bool blocked = false;
+    // The sight line's height is linear along it: it is below the top
+    // somewhere over the footprint iff it is below at an edge crossing.
+    ForEachCrossing(o.footprint_m, a, b, [&](double s) {
+      if (camera_m.z() + s * (point_m.z() - camera_m.z()) < o.height_m) blocked = true;
+    });
+    if (blocked) return false;
+  }
+  return true;
+}
+
+double OmniCameraModel::ViewAngle(const WorldLandmark& landmark,
+                                  const Eigen::Vector3d& position_m,
+                                  const Eigen::Vector3d& camera_m) const {
+  if (landmark.normal.isZero()) return 0.0;
+  const Eigen::Vector2d to_camera = (camera_m - position_m).head<2>();
+  const double n = to_camera.norm();
+  if (n == 0.0) return 0.0;  // straight above or below: a top texture
+  return std::acos(std::clamp(landmark.normal.dot(to_camera) / n, -1.0, 1.0));
+}
+
+bool OmniCameraModel::Visible(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
+                              const Eigen::Vector3d& camera_m) const {
+  const Eigen::Vector3d d = position_m - camera_m;
+  const double range = d.norm();
+  if (!(range >= options_.min_range_m && range <= options_.max_range_m)) return false;
+  const double elevation = std::asin(d.z() / range);
+  if (elevation < options_.min_elevation_rad || elevation > options_.max_elevation_rad) {
+    return false;
+  }
+  if (ViewAngle(landmark, position_m, camera_m) > options_.max_view_angle_rad) return false;
+  return LineOfSight(camera_m, position_m);
+}
+
+double OmniCameraModel::DetectionProbability(const WorldLandmark& landmark,
+                                             const Eigen::Vector3d& position_m,
+                                             const Eigen::Vector3d& camera_m,
+                                             const PlanarPose& world_from_body,
+                                             const BodyMotion& motion) const {
+  const double view = ViewAngle(landmark, position_m, camera_m);
+  if (view > options_.max_view_angle_rad) return 0.0;
+  const Eigen::Vector3d d = position_m - camera_m;
+  const double range = d.norm();
+  const double size_px = landmark.size_m / range / options_.pixel_rad;
+  const double size_term = 1.0 - std::exp(-size_px * size_px);
+  // Image motion during the exposure: the bearing's rate from translation
+  // (|v × l| / range) plus the turn rate's share about the vertical axis.
+  const Eigen::Vector3d velocity(motion.linear_mps * std::cos(world_from_body.yaw_rad),
+                                 motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
+  const Eigen::Vector3d l = d / range;
+  const double rate = velocity.cross(l).norm() / range +
+                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
+  const double blur_px = rate * options_.exposure_s / options_.pixel_rad;
+  const double blur_term = std::exp(-blur_px * blur_px);
+  return landmark.stability * options_.detection_max * size_term * std::cos(view) * blur_term;
+}
+
+engine::Descriptor OmniCameraModel::ViewDescriptor(const WorldLandmark& landmark,
+                                                   double view_rad) const {
+  engine::Descriptor d = landmark.descriptor;
+  const double changed = options_.view_flip_max * std::min(1.0, view_rad / options_.max_view_angle_rad);
+  if (changed <= 0.0) return d;
+  const uint64_t key = (world_.seed << 32) ^ static_cast<uint64_t>(landmark.id);
+  for (int bit = 0; bit < 512; ++bit) {
+    if (HashUniform(key, static_cast<uint64_t>(bit)) < changed) {
+      d.bytes[static_cast<size_t>(bit / 8)] ^= static_cast<uint8_t>(1u << (bit % 8));
+    }
+  }
+  return d;
+}
+
+void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotion& motion,
+                              double t_s, Random& random, engine::Observation& observation,
+                              FrameTruth& truth) const {
+  observation.landmarks.clear();
+  truth.landmarks.clear();
+  const Eigen::Vector3d camera = CameraPosition(world_from_body);
+  const double c = std::cos(world_from_body.yaw_rad);
+  const double s = std::sin(world_from_body.yaw_rad);
+  auto to_body = [&](const Eigen::Vector3d& d) {  // body_from_world rotation
+    return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
+  };
+  const int32_t landmark_count = static_cast<int32_t>(world_.landmarks.size());
+  for (int32_t id = 0; id < landmark_count; ++id) {
+    const WorldLandmark& landmark = world_.landmarks[static_cast<size_t>(id)];
+    const Eigen::Vector3d position = LandmarkPosition(id, t_s);
+    const Eigen::Vector3d d = position - camera;
+    const double range = d.norm();
+    if (!(range >= options_.min_range_m && range <= options_.max_range_m)) continue;
+    const double elevation = std::asin(d.z() / range);
+    if (elevation < options_.min_elevation_rad || elevation > options_.max_elevation_rad) {
+      continue;
+    }
+    const double p = DetectionProbability(landmark, position, camera, world_from_body, motion);
+    if (!random.Bernoulli(p)) continue;
+    if (!LineOfSight(camera, position)) continue;
+
+    LandmarkTruth t{id, id, range};
+    engine::Descriptor descriptor;
+    if (landmark_count > 1 && random.Bernoulli(options_.wrong_match_probability)) {
+      // Another landmark's look-alike: a wrong match for any matcher.
+      int32_t other = static_cast<int32_t>(random.Index(static_cast<uint64_t>(landmark_count - 1)));
+      if (other >= id) ++other;
+      t.descriptor_id = other;
+      descriptor = world_.landmarks[static_cast<size_t>(other)].descriptor;
+    } else {
+      descriptor = ViewDescriptor(landmark, ViewAngle(landmark, position, camera));
+    }
+    FlipBits(options_.descriptor_noise, random, descriptor);
+    observation.landmarks.push_back(
+        {Perturb(to_body(d / range), options_.bearing_noise_rad, random), descriptor});
+    truth.landmarks.push_back(t);
+  }
+  for (int i = 0; i < options_.clutter_per_frame; ++i) {
+    const double azimuth = random.Uniform(-engine::kPi, engine::kPi);
+    const double elevation =
+        random.Uniform(options_.min_elevation_rad, options_.max_elevation_rad);
+    observation.landmarks.push_back(
+        {engine::BearingFromAzEl(azimuth, elevation), FreshDescriptor(random)});
+    truth.landmarks.push_back(LandmarkTruth{});
+  }
+  // A detector reports in no particular order (Fisher–Yates, both lists).
+  for (size_t i = observation.landmarks.size(); i > 1; --i) {
+    const size_t j = static_cast<size_t>(random.Index(i));
+    std::swap(observation.landmarks[i - 1], observation.landmarks[j]);
+    std::swap(truth.landmarks[i - 1], truth.landmarks[j]);
+  }
+}
+
+}  // namespace ltnav::drivers::sim

@@ -1,0 +1,125 @@
+#pragma once
+
+// The simulated catadioptric camera and its feature front-end (paper §V–VI):
+// per frame, the landmarks a BRISK detector would find in the unwarped
+// panorama, as bearings in the body frame with descriptors.
+//
+// Visibility: inside the mirror's elevation band, within range, line of
+// sight clear of the obstacles (prisms), facing the camera. Detection is a
+// draw with probability
+//   stability · detection_max · size_term · view_term · blur_term
+// size_term  = 1 - exp(-(α/pixel)²), α = size/range: far small texture fades;
+// view_term  = cos θ, θ the angle between the surface normal and the line of
+//              sight (foreshortening), 0 beyond max_view_angle;
+// blur_term  = exp(-(b/pixel)²), b the image motion during the exposure from
+//              translation (|v × l|/range) and rotation: near landmarks flicker
+//              while driving, far ones persist.
+// Descriptors: the landmark's own 512 bits, with the bits of a per-landmark
+// random subset flipped that grows with θ (so wide view changes stop
+// matching, as with BRISK), plus per-frame noise flips. Outliers: a fraction
+// of detections carry another landmark's descriptor (wrong matches), a few
+// clutter detections carry fresh random ones, and moving objects move.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "drivers/base.h"
+#include "drivers/sim/random.h"
+#include "drivers/sim/world.h"
+#include "engine/common/angles.h"
+#include "engine/common/observation.h"
+#include "engine/common/result.h"
+
+namespace ltnav::drivers::sim {
+
+struct OmniCameraOptions {
+  double rate_hz = 5.0;     // paper §VI
+  double height_m = 0.6;    // mirror centre above the ground, over the body origin
+  // The paper's panorama: 172 rows at 0.5°/px = 86° of elevation.
+  double min_elevation_rad = engine::DegToRad(-36.0);
+  double max_elevation_rad = engine::DegToRad(50.0);
+  double min_range_m = 0.3;     // nearer: under the mirror, out of focus
+  double max_range_m = 2500.0;
+  double pixel_rad = engine::DegToRad(0.5);          // panorama resolution
+  double bearing_noise_rad = engine::DegToRad(0.5);  // one sigma per axis
+  double detection_max = 0.92;  // repeatability of the detector at best
+  double max_view_angle_rad = engine::DegToRad(80.0);
+  double exposure_s = 0.015;
+  double descriptor_noise = 0.03;   // per-frame probability of a bit flip
+  double view_flip_max = 0.25;      // fraction of bits changed at max view angle
+  double wrong_match_probability = 0.03;
+  int clutter_per_frame = 15;
+
+  engine::Status Validate(const std::string& prefix = "") const;
+};
+
+// What really happened for one detection: the world landmark it belongs to
+// (-1 for clutter) and whose descriptor it carries (differs for a wrong
+// match; -1 for a fresh random one). Ground truth: never for the engine.
+struct LandmarkTruth {
+  int32_t landmark_id = -1;
+  int32_t descriptor_id = -1;
+  double range_m = 0.0;
+};
+
+// Ground truth of one frame, parallel to Observation::landmarks.
+struct FrameTruth {
+  engine::Timestamp stamp;
+  PlanarPose world_from_body;
+  PlanarPose odom_from_body;  // what the wheel odometry said at that time
+  std::vector<LandmarkTruth> landmarks;
+};
+
+// The robot's motion at the frame, for motion blur.
+struct BodyMotion {
+  double linear_mps = 0.0;
+  double angular_radps = 0.0;
+};
+
+// Thread-compatible; Observe() is const and draws only from the Random it
+// is given. Holds `world` by reference: the world must outlive the model.
+class OmniCameraModel {
+ public:
+  OmniCameraModel(const OmniCameraOptions& options, const World& world);
+
+  // One frame at `world_from_body` and simulated time `t_s` (moving
+  // objects). Fills `observation.landmarks` (shuffled, as a detector gives
+  // no order) and `truth.landmarks`; stamps are the caller's.
+  void Observe(const PlanarPose& world_from_body, const BodyMotion& motion, double t_s,
+               Random& random, engine::Observation& observation, FrameTruth& truth) const;
+
+  // Where landmark `id` is at time `t_s`, world frame.
+  Eigen::Vector3d LandmarkPosition(int32_t id, double t_s) const;
+
+  // The camera centre for a body pose, world frame.
+  Eigen::Vector3d CameraPosition(const PlanarPose& world_from_body) const;
+
+  // Geometry only, no draws: elevation band, range, facing, line of sight.
+  bool Visible(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
+               const Eigen::Vector3d& camera_m) const;
+  bool LineOfSight(const Eigen::Vector3d& camera_m, const Eigen::Vector3d& point_m) const;
+
+  // The detection probability of a visible landmark (0 when not facing).
+  double DetectionProbability(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
+                              const Eigen::Vector3d& camera_m, const PlanarPose& world_from_body,
+                              const BodyMotion& motion) const;
+
+  // The descriptor seen under view angle `view_rad`, before per-frame noise.
+  engine::Descriptor ViewDescriptor(const WorldLandmark& landmark, double view_rad) const;
+
+  const OmniCameraOptions& options() const { return options_; }
+
+ private:
+  // The angle between the landmark's surface normal and the line of sight
+  // to the camera; 0 for isotropic landmarks.
+  double ViewAngle(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
+                   const Eigen::Vector3d& camera_m) const;
+
+  OmniCameraOptions options_;
+  const World& world_;
+};
+
+}  // namespace ltnav::drivers::sim
