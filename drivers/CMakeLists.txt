@@ -5,8 +5,11 @@ ltnav_library(NAME drivers
     clock.cc
     sim/omni_camera.cc
     sim/polygon.cc
+    sim/pure_pursuit.cc
     sim/random.cc
     sim/robot.cc
+    sim/sim_drivers.cc
+    sim/simulator.cc
     sim/world.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Threads::Threads nlohmann_json::nlohmann_json)
