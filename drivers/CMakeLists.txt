@@ -7,6 +7,7 @@ ltnav_library(NAME drivers
     sim/polygon.cc
     sim/pure_pursuit.cc
     sim/random.cc
+    sim/recording.cc
     sim/robot.cc
     sim/sim_drivers.cc
     sim/simulator.cc
