@@ -65,6 +65,7 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
       {"rate_hz", rate_hz},       {"height_m", height_m},
       {"min_range_m", min_range_m}, {"max_range_m", max_range_m},
       {"pixel_rad", pixel_rad},   {"max_view_angle_rad", max_view_angle_rad},
+      {"view_change_scale_rad", view_change_scale_rad},
   };
   for (const auto& [name, value] : positive) {
     if (!(value > 0.0)) return fail(name, "> 0", value);
@@ -170,11 +171,16 @@ double OmniCameraModel::DetectionProbability(const WorldLandmark& landmark,
   const Eigen::Vector3d velocity(motion.linear_mps * std::cos(world_from_body.yaw_rad),
                                  motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
   const Eigen::Vector3d l = d / range;
-  const double rate = velocity.cross(l).norm() / range +
-                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
+  const double parallax_radps = velocity.cross(l).norm() / range;
+  const double rate = parallax_radps + std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
   const double blur_px = rate * options_.exposure_s / options_.pixel_rad;
-  const double blur_term = std::exp(-blur_px * blur_px);
-  return landmark.stability * options_.detection_max * size_term * std::cos(view) * blur_term;
+  const double blur_term = std::exp(-0.5 * blur_px * blur_px);
+  // The viewing angle changes by the parallax between frames: a near
+  // landmark's appearance changes faster than the detector can keep up.
+  const double change = parallax_radps / options_.rate_hz / options_.view_change_scale_rad;
+  const double change_term = std::exp(-change * change);
+  return landmark.stability * options_.detection_max * size_term * std::sqrt(std::cos(view)) *
+         blur_term * change_term;
 }
 
 engine::Descriptor OmniCameraModel::ViewDescriptor(const WorldLandmark& landmark,
@@ -217,21 +223,24 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
     if (!random.Bernoulli(p)) continue;
     if (!LineOfSight(camera, position)) continue;
 
-    LandmarkTruth t{id, id, range};
-    engine::Descriptor descriptor;
-    if (landmark_count > 1 && random.Bernoulli(options_.wrong_match_probability)) {
-      // Another landmark's look-alike: a wrong match for any matcher.
-      int32_t other = static_cast<int32_t>(random.Index(static_cast<uint64_t>(landmark_count - 1)));
-      if (other >= id) ++other;
-      t.descriptor_id = other;
-      descriptor = world_.landmarks[static_cast<size_t>(other)].descriptor;
-    } else {
-      descriptor = ViewDescriptor(landmark, ViewAngle(landmark, position, camera));
-    }
-    FlipBits(options_.descriptor_noise, random, descriptor);
+    truth.landmarks.push_back(LandmarkTruth{id, id, range});
     observation.landmarks.push_back(
-        {Perturb(to_body(d / range), options_.bearing_noise_rad, random), descriptor});
-    truth.landmarks.push_back(t);
+        {Perturb(to_body(d / range), options_.bearing_noise_rad, random),
+         ViewDescriptor(landmark, ViewAngle(landmark, position, camera))});
+  }
+  // Look-alikes: a detection that carries the appearance of another one in
+  // the same frame (repeated texture), so a matcher pairs it wrongly.
+  const size_t detected = observation.landmarks.size();
+  std::vector<engine::Descriptor> looks(detected);
+  for (size_t i = 0; i < detected; ++i) looks[i] = observation.landmarks[i].descriptor;
+  for (size_t i = 0; i < detected; ++i) {
+    if (detected > 1 && random.Bernoulli(options_.wrong_match_probability)) {
+      size_t other = static_cast<size_t>(random.Index(detected - 1));
+      if (other >= i) ++other;
+      truth.landmarks[i].descriptor_id = truth.landmarks[other].landmark_id;
+      observation.landmarks[i].descriptor = looks[other];
+    }
+    FlipBits(options_.descriptor_noise, random, observation.landmarks[i].descriptor);
   }
   for (int i = 0; i < options_.clutter_per_frame; ++i) {
     const double azimuth = random.Uniform(-engine::kPi, engine::kPi);

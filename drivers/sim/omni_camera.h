@@ -7,17 +7,20 @@
 // Visibility: inside the mirror's elevation band, within range, line of
 // sight clear of the obstacles (prisms), facing the camera. Detection is a
 // draw with probability
-//   stability · detection_max · size_term · view_term · blur_term
-// size_term  = 1 - exp(-(α/pixel)²), α = size/range: far small texture fades;
-// view_term  = cos θ, θ the angle between the surface normal and the line of
-//              sight (foreshortening), 0 beyond max_view_angle;
-// blur_term  = exp(-(b/pixel)²), b the image motion during the exposure from
-//              translation (|v × l|/range) and rotation: near landmarks flicker
-//              while driving, far ones persist.
+//   stability · detection_max · size_term · view_term · blur_term · change_term
+// size_term   = 1 - exp(-(α/pixel)²), α = size/range: far small texture fades;
+// view_term   = sqrt(cos θ), θ the angle between the surface normal and the
+//               line of sight (foreshortening), 0 beyond max_view_angle;
+// blur_term   = exp(-(b/pixel)²/2), b the image motion during the exposure
+//               from translation (|v × l|/range) and rotation;
+// change_term = exp(-(Δθ/view_change_scale)²), Δθ the viewing-angle change
+//               between frames from parallax (|v × l|/range/rate):
+// near landmarks flicker while driving, far ones persist.
 // Descriptors: the landmark's own 512 bits, with the bits of a per-landmark
 // random subset flipped that grows with θ (so wide view changes stop
 // matching, as with BRISK), plus per-frame noise flips. Outliers: a fraction
-// of detections carry another landmark's descriptor (wrong matches), a few
+// of detections carry the descriptor of another detection in the same frame
+// (repeated texture: wrong matches), a few
 // clutter detections carry fresh random ones, and moving objects move.
 
 #include <cstdint>
@@ -45,12 +48,13 @@ struct OmniCameraOptions {
   double max_range_m = 2500.0;
   double pixel_rad = engine::DegToRad(0.5);          // panorama resolution
   double bearing_noise_rad = engine::DegToRad(0.5);  // one sigma per axis
-  double detection_max = 0.92;  // repeatability of the detector at best
+  double detection_max = 0.97;  // repeatability of the detector at best
   double max_view_angle_rad = engine::DegToRad(80.0);
-  double exposure_s = 0.015;
+  double exposure_s = 0.01;
+  double view_change_scale_rad = engine::DegToRad(10.0);
   double descriptor_noise = 0.03;   // per-frame probability of a bit flip
   double view_flip_max = 0.25;      // fraction of bits changed at max view angle
-  double wrong_match_probability = 0.03;
+  double wrong_match_probability = 0.05;
   int clutter_per_frame = 15;
 
   engine::Status Validate(const std::string& prefix = "") const;

@@ -20,7 +20,7 @@ struct PurePursuitOptions {
   double goal_tolerance_m = 0.1;
   double slow_down_m = 0.8;    // the speed ramps down over the last metres
   double min_speed_mps = 0.05;
-  double max_angular_radps = engine::DegToRad(60.0);
+  double max_angular_radps = engine::DegToRad(45.0);
   // A heading error above this turns on the spot first (sharp corners).
   double turn_in_place_rad = engine::DegToRad(60.0);
 };

@@ -508,7 +508,7 @@ void ParseGenerator(const json& item, const std::string& pointer, uint64_t strea
                   f.Ptr("type"));
   }
   Generator g{kind->kind, f.Number("size_m", kind->default_size_m, Rule::kPositive),
-              f.Number("stability_min", 0.5, Rule::kUnit), Random(world.seed, stream),
+              f.Number("stability_min", 0.8, Rule::kUnit), Random(world.seed, stream),
               &world};
   if (!f.ok()) return;
   kind->parse(f, g);
@@ -632,7 +632,7 @@ Result<World> ParseWorld(std::string_view json_text) {
               [&](const json& item, const std::string& p, size_t i) {
                 Fields f(item, p, error);
                 Generator g{LandmarkKind::kMoving, f.Number("size_m", 0.05, Rule::kPositive),
-                            f.Number("stability_min", 0.5, Rule::kUnit),
+                            f.Number("stability_min", 0.8, Rule::kUnit),
                             Random(world.seed, kMovingStream + i), &world};
                 ParseMovingObject(f, g);
                 f.Finish();
