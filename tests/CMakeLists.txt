@@ -13,6 +13,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/omni_camera_test.cc
     drivers/sim/recording_test.cc
     drivers/sim/robot_test.cc
+    drivers/sim/shipped_worlds_test.cc
     drivers/sim/simulator_test.cc
     drivers/sim/world_test.cc
   DEPS ltnav::drivers)
