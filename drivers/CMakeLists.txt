@@ -7,6 +7,15 @@ ltnav_library(NAME drivers
     p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
+    sim/omni_camera.cc
+    sim/polygon.cc
+    sim/pure_pursuit.cc
+    sim/random.cc
+    sim/recording.cc
+    sim/robot.cc
+    sim/sim_drivers.cc
+    sim/simulator.cc
+    sim/world.cc
     udp/udp_base.cc
   PUBLIC_DEPS ltnav::engine
-  PRIVATE_DEPS Boost::boost Threads::Threads)
+  PRIVATE_DEPS Boost::boost Threads::Threads nlohmann_json::nlohmann_json)

@@ -15,6 +15,12 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
+    drivers/sim/omni_camera_test.cc
+    drivers/sim/recording_test.cc
+    drivers/sim/robot_test.cc
+    drivers/sim/shipped_worlds_test.cc
+    drivers/sim/simulator_test.cc
+    drivers/sim/world_test.cc
     drivers/udp/udp_base_test.cc
   DEPS ltnav::drivers util)
 
