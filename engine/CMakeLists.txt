@@ -2,6 +2,7 @@
 # clocks, no threads; depends on the standard library, Eigen and OpenCV only.
 ltnav_library(NAME engine
   SRCS
+    common/angles.cc
     common/check.cc
     common/observation.cc
     common/result.cc

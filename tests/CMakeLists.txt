@@ -2,6 +2,7 @@ include(GoogleTest)
 
 ltnav_test(NAME engine_test LABELS unit engine
   SRCS
+    engine/common/angles_test.cc
     engine/common/observation_test.cc
     engine/common/result_test.cc
     engine/geometry/bearing_test.cc

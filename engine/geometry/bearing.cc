@@ -1,6 +1,10 @@
 #include "engine/geometry/bearing.h"
 
 #include <cmath>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Geometry>
 
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
@@ -22,6 +26,32 @@ AzEl AzElFromBearing(const Eigen::Vector3d& bearing) {
   out.elevation_rad = std::atan2(l.z(), horizontal);
   out.azimuth_rad = horizontal > 0.0 ? WrapToPi(std::atan2(l.y(), l.x())) : 0.0;
   return out;
+}
+
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+AzEl MedianHeading(const std::vector<AzEl>& headings) {
+  LTNAV_CHECK(!headings.empty()) << "median heading of no headings";
+  std::vector<double> azimuths;
+  std::vector<double> elevations;
+  azimuths.reserve(headings.size());
+  elevations.reserve(headings.size());
+  for (const AzEl& h : headings) {
+    azimuths.push_back(h.azimuth_rad);
+    elevations.push_back(h.elevation_rad);
+  }
+  AzEl out;
+  out.azimuth_rad = CircularMedian(std::move(azimuths));
+  out.elevation_rad = CircularMedian(std::move(elevations));
+  return out;
+}
+
+Eigen::Vector3d HeadingVector(const AzEl& heading) {
+  return Eigen::Vector3d(std::cos(heading.azimuth_rad),
+                         std::sin(heading.azimuth_rad),
+                         std::sin(heading.elevation_rad));
 }
 
 }  // namespace ltnav::engine

@@ -5,6 +5,7 @@
 // elevation e up from the x-y plane: l = (cos e cos a, cos e sin a, sin e).
 
 #include <Eigen/Core>
+#include <vector>
 
 namespace ltnav::engine {
 
@@ -23,5 +24,20 @@ inline Bearing BearingFromAzEl(const AzEl& a) {
 // The azimuth and elevation of a non-zero vector (normalised first). At the
 // poles the azimuth is 0.
 AzEl AzElFromBearing(const Eigen::Vector3d& bearing);
+
+// The angle between two non-zero vectors in [0, π], accurate near 0 and π
+// (atan2 of |a × b| and a · b, not acos).
+double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
+// The median heading of Eq. 7 (paper §V-B): the circular median of the
+// azimuths and, separately, of the elevations. Precondition (checked): not
+// empty.
+AzEl MedianHeading(const std::vector<AzEl>& headings);
+
+// The heading vector of Eq. 8: (cos a, sin a, sin e). As in the paper it is
+// not a unit vector: its horizontal part has unit length and its z component
+// is the sine of the elevation, so a controller can read the planar heading
+// directly and the climb separately.
+Eigen::Vector3d HeadingVector(const AzEl& heading);
 
 }  // namespace ltnav::engine
