@@ -7,5 +7,7 @@ ltnav_library(NAME engine
     common/observation.cc
     common/result.cc
     geometry/bearing.cc
+    geometry/panorama.cc
+    geometry/rotation.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

@@ -6,6 +6,8 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/common/observation_test.cc
     engine/common/result_test.cc
     engine/geometry/bearing_test.cc
+    engine/geometry/panorama_test.cc
+    engine/geometry/rotation_test.cc
   DEPS ltnav::engine)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
