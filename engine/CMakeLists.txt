@@ -2,9 +2,12 @@
 # clocks, no threads; depends on the standard library, Eigen and OpenCV only.
 ltnav_library(NAME engine
   SRCS
+    common/angles.cc
     common/check.cc
     common/observation.cc
     common/result.cc
     geometry/bearing.cc
+    geometry/panorama.cc
+    geometry/rotation.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

@@ -2,9 +2,12 @@ include(GoogleTest)
 
 ltnav_test(NAME engine_test LABELS unit engine
   SRCS
+    engine/common/angles_test.cc
     engine/common/observation_test.cc
     engine/common/result_test.cc
     engine/geometry/bearing_test.cc
+    engine/geometry/panorama_test.cc
+    engine/geometry/rotation_test.cc
   DEPS ltnav::engine)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
