@@ -258,6 +258,8 @@ void P2osBase::Impl::HandlePacket(const Bytes& p) {
     s.pose = pose;
     s.pose_stamp = stamp;
     s.linear_mps = 0.5 * (sip->left_wheel_mps + sip->right_wheel_mps);
+    s.angular_radps = (sip->right_wheel_mps - sip->left_wheel_mps) * 1000.0 *
+                      options.params.diff_conv / 2.0;
     s.battery_v = sip->battery_v;
     s.left_stall = sip->left_stall;
     s.right_stall = sip->right_stall;
@@ -486,6 +488,39 @@ void P2osBase::ReleaseEmergencyStop() {
   impl_->status.estopped = false;
   // A request from before the e-stop must not resume motion.
   impl_->request_linear = impl_->request_angular = 0.0;
+}
+
+engine::Status P2osBase::Send(const VelocityCommand& command) {
+  if (!std::isfinite(command.linear_mps) || !std::isfinite(command.angular_radps)) {
+    return engine::InvalidArgument("velocity command must be finite", "/velocity");
+  }
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    if (impl_->estop) {
+      return engine::FailedPrecondition("emergency stop is latched");
+    }
+    if (impl_->status.state != P2osState::kConnected) {
+      return engine::FailedPrecondition(
+          std::string("robot base is ") + P2osStateName(impl_->status.state));
+    }
+  }
+  SetVelocity(command.linear_mps, command.angular_radps);
+  return {};
+}
+
+engine::Result<Odometry> P2osBase::ReadOdometry() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  const P2osStatus& s = impl_->status;
+  if (s.state != P2osState::kConnected || s.sips == 0) {
+    return engine::Unavailable(std::string("no odometry: robot base is ") +
+                               P2osStateName(s.state));
+  }
+  Odometry odometry;
+  odometry.stamp = s.pose_stamp;
+  odometry.odom_from_body = {s.pose.x_m, s.pose.y_m, s.pose.yaw_rad};
+  odometry.linear_mps = s.linear_mps;
+  odometry.angular_radps = s.angular_radps;
+  return odometry;
 }
 
 P2osStatus P2osBase::status() const {

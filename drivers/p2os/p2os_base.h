@@ -15,6 +15,7 @@
 #include <memory>
 #include <string>
 
+#include "drivers/base.h"
 #include "drivers/clock.h"
 #include "drivers/p2os/sip.h"
 #include "engine/common/result.h"
@@ -54,6 +55,7 @@ struct P2osStatus {
   OdometryTracker::Pose pose;       // odometry frame = pose at connection
   engine::Timestamp pose_stamp{};   // when the last SIP arrived
   double linear_mps = 0.0;          // measured, from the wheel speeds
+  double angular_radps = 0.0;       // measured, from the wheel speeds
   double battery_v = 0.0;
   bool left_stall = false, right_stall = false, motors_enabled = false;
   double commanded_linear_mps = 0.0;   // what was last sent to the robot
@@ -64,11 +66,11 @@ struct P2osStatus {
   std::string last_error;
 };
 
-class P2osBase {
+class P2osBase final : public RobotBase {
  public:
   // `clock` stamps odometry and must outlive the driver.
   P2osBase(const P2osOptions& options, const Clock& clock);
-  ~P2osBase();  // Stop()
+  ~P2osBase() override;  // Stop()
   P2osBase(const P2osBase&) = delete;
   P2osBase& operator=(const P2osBase&) = delete;
 
@@ -81,8 +83,15 @@ class P2osBase {
   // to the robot's limits. Must be renewed within command_timeout.
   void SetVelocity(double linear_mps, double angular_radps);
   // Latches: ESTOP now, zero velocity until ReleaseEmergencyStop().
-  void EmergencyStop();
-  void ReleaseEmergencyStop();
+  void EmergencyStop() override;
+  void ReleaseEmergencyStop() override;
+
+  // RobotBase: kInvalidArgument for a non-finite command,
+  // kFailedPrecondition while the e-stop is latched or the robot is not
+  // connected (the command is dropped: motion needs a live robot).
+  engine::Status Send(const VelocityCommand& command) override;
+  // kUnavailable until the first SIP of the current connection.
+  engine::Result<Odometry> ReadOdometry() override;
 
   P2osStatus status() const;
 

@@ -15,6 +15,9 @@ struct RobotParams {
   double angle_conv_rad = 0.001534;  // SIP th units -> rad (4096 per turn)
   double dist_conv_mm = 1.0;         // SIP x/y units -> mm
   double vel_conv_mmps = 1.0;        // SIP wheel velocity units -> mm/s
+  // Wheel speed difference (mm/s) -> turn rate: ω = (r − l) · diff_conv / 2
+  // (p2os's P3-DX value; 0.0056 ≈ 2 / a 357 mm wheel base).
+  double diff_conv = 0.0056;
   double max_speed_mps = 0.75;       // |VEL| clamp
   double max_yaw_rate_radps = 1.7453292519943295;  // 100 °/s, |RVEL| clamp
 };

@@ -222,6 +222,34 @@ void UdpBase::ReleaseEmergencyStop() {
   impl_->request_linear = impl_->request_angular = 0.0;
 }
 
+engine::Status UdpBase::Send(const VelocityCommand& command) {
+  if (!std::isfinite(command.linear_mps) || !std::isfinite(command.angular_radps)) {
+    return engine::InvalidArgument("velocity command must be finite", "/velocity");
+  }
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    if (impl_->status.estopped) {
+      return engine::FailedPrecondition("emergency stop is latched");
+    }
+  }
+  SetVelocity(command.linear_mps, command.angular_radps);
+  return {};
+}
+
+engine::Result<Odometry> UdpBase::ReadOdometry() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  if (!impl_->status.odometry) {
+    return engine::Unavailable("no odometry from the robot at " + impl_->options.host);
+  }
+  const UdpOdometry& o = *impl_->status.odometry;
+  Odometry odometry;
+  odometry.stamp = impl_->status.odometry_stamp;
+  odometry.odom_from_body = {o.x_m, o.y_m, o.yaw_rad};
+  odometry.linear_mps = o.linear_mps;
+  odometry.angular_radps = o.angular_radps;
+  return odometry;
+}
+
 UdpBaseStatus UdpBase::status() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
   return impl_->status;

@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 
+#include "drivers/base.h"
 #include "drivers/clock.h"
 #include "engine/common/result.h"
 
@@ -55,11 +56,11 @@ struct UdpBaseStatus {
   std::string last_error;
 };
 
-class UdpBase {
+class UdpBase final : public RobotBase {
  public:
   // `clock` stamps odometry and must outlive the driver.
   UdpBase(const UdpBaseOptions& options, const Clock& clock);
-  ~UdpBase();  // Stop()
+  ~UdpBase() override;  // Stop()
   UdpBase(const UdpBase&) = delete;
   UdpBase& operator=(const UdpBase&) = delete;
 
@@ -68,8 +69,15 @@ class UdpBase {
   void Stop();
 
   void SetVelocity(double linear_mps, double angular_radps);
-  void EmergencyStop();
-  void ReleaseEmergencyStop();
+  void EmergencyStop() override;
+  void ReleaseEmergencyStop() override;
+
+  // RobotBase: kInvalidArgument for a non-finite command,
+  // kFailedPrecondition while the e-stop is latched.
+  engine::Status Send(const VelocityCommand& command) override;
+  // The latest ODOM; kUnavailable when none arrived within odometry_timeout.
+  engine::Result<Odometry> ReadOdometry() override;
+
   UdpBaseStatus status() const;
 
   struct Impl;

@@ -296,3 +296,43 @@ TEST(P2osOptions, ValidateNamesTheField) {
 
 }  // namespace
 }  // namespace ltnav::drivers::p2os
+
+namespace ltnav::drivers::p2os {
+namespace {
+
+TEST_F(P2osBaseTest, ServesTheRobotBaseInterface) {
+  StartPeer();
+  StartDriver();
+  RobotBase& base = *driver_;
+  ASSERT_TRUE(WaitConnected());
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return base.ReadOdometry().has_value(); },
+                                 kEventDeadline));
+
+  EXPECT_TRUE(base.Send({.linear_mps = 0.1, .angular_radps = 0.0}).has_value());
+  EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 100; }, kEventDeadline));
+  EXPECT_EQ(base.Send({.linear_mps = NAN, .angular_radps = 0.0}).error().code,
+            engine::ErrorCode::kInvalidArgument);
+  base.EmergencyStop();
+  EXPECT_EQ(base.Send({.linear_mps = 0.1, .angular_radps = 0.0}).error().code,
+            engine::ErrorCode::kFailedPrecondition);
+}
+
+TEST(P2osBase, RefusesMotionAndOdometryWhileDisconnected) {
+  ltnav::test::TempDir dir;
+  SteadyClock clock;
+  P2osOptions options;
+  options.device = dir.File("no-such-tty");
+  P2osBase base(options, clock);
+  base.Start();
+
+  const engine::Status sent = base.Send({.linear_mps = 0.2, .angular_radps = 0.0});
+  const auto odometry = base.ReadOdometry();
+
+  ASSERT_FALSE(sent.has_value());
+  EXPECT_EQ(sent.error().code, engine::ErrorCode::kFailedPrecondition);
+  ASSERT_FALSE(odometry.has_value());
+  EXPECT_EQ(odometry.error().code, engine::ErrorCode::kUnavailable);
+}
+
+}  // namespace
+}  // namespace ltnav::drivers::p2os

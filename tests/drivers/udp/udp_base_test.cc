@@ -207,3 +207,28 @@ TEST_F(UdpBaseTest, StopSendsZeroLast) {
 
 }  // namespace
 }  // namespace ltnav::drivers::udp
+
+namespace ltnav::drivers::udp {
+namespace {
+
+TEST_F(UdpBaseTest, ServesTheRobotBaseInterface) {
+  StartDriver();
+  RobotBase& base = *driver_;
+
+  EXPECT_EQ(base.ReadOdometry().error().code, engine::ErrorCode::kUnavailable);
+  EXPECT_EQ(base.Send({.linear_mps = INFINITY, .angular_radps = 0}).error().code,
+            engine::ErrorCode::kInvalidArgument);
+  ASSERT_TRUE(base.Send({.linear_mps = 0.25, .angular_radps = 0}).has_value());
+  EXPECT_FALSE(robot_.ReceiveUntil([](const std::string& s) {
+                       return LinearOf(s) == 0.25;
+                     }).empty());
+  robot_.Reply("ODOM 1 0.5 0.25 0.1 0.2 0.0\n");
+  for (int i = 0; i < 200 && !base.ReadOdometry().has_value(); ++i) {
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  ASSERT_TRUE(base.ReadOdometry().has_value());
+  EXPECT_DOUBLE_EQ(base.ReadOdometry()->odom_from_body.yaw_rad, 0.1);
+}
+
+}  // namespace
+}  // namespace ltnav::drivers::udp
