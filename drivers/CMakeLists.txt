@@ -2,6 +2,7 @@
 # never db/ or server/.
 ltnav_library(NAME drivers
   SRCS
+    base_factory.cc
     base_spec.cc
     clock.cc
     p2os/p2os_base.cc

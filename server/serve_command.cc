@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "db/database.h"
+#include "drivers/base_factory.h"
 #include "drivers/clock.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
@@ -72,6 +73,18 @@ int RunServe(const ServeConfig& config) {
   }
 
   drivers::SteadyClock clock;
+  // A hardware base connects now and holds zero velocity (its deadman) until
+  // the robot loop drives it; the simulator is the default.
+  const drivers::BaseSpec base_spec = *drivers::ParseBaseSpec(config.base);
+  std::unique_ptr<drivers::RobotBase> hardware_base;
+  if (base_spec.kind != drivers::BaseSpec::Kind::kSim) {
+    auto base = drivers::StartHardwareBase(base_spec, clock);
+    if (!base) {
+      std::cerr << "ltnav serve: " << base.error().message << "\n";
+      return 1;
+    }
+    hardware_base = std::move(*base);
+  }
   api::Router router(clock, web_dir);
   http::HttpServer::Options options;
   options.address = config.address;

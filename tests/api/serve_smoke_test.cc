@@ -1,7 +1,12 @@
 // API smoke test: the real `ltnav serve` binary on a loopback port 0, a real
 // SQLite file in a temporary data dir, spoken to over real HTTP.
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 #include <sys/wait.h>
 
 #include <filesystem>
@@ -232,6 +237,40 @@ TEST_F(CliTest, PortInUseExitsOneNamingTheAddress) {
   EXPECT_NE(err_.find("cannot listen on 127.0.0.1:" + std::to_string(port)),
             std::string::npos)
       << err_;
+}
+
+}  // namespace
+}  // namespace ltnav::test
+
+namespace ltnav::test {
+namespace {
+
+// A UDP robot base selected by configuration alone: the server streams
+// zero-velocity CMDVEL datagrams to it (nothing drives it yet).
+TEST(ServeWithUdpBase, StreamsZeroVelocityToTheConfiguredRobot) {
+  TempDir dir;
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  socklen_t len = sizeof(a);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  const std::string base = "udp:127.0.0.1:" + std::to_string(ntohs(a.sin_port));
+
+  ChildProcess server(LtnavBinary(),
+                      {"serve", "--port", "0", "--data", dir.File("data"), "--base", base},
+                      dir.File("stderr.log"));
+  ASSERT_TRUE(server.ReadLine(kStartupTimeout).has_value());
+
+  pollfd p{fd, POLLIN, 0};
+  ASSERT_EQ(poll(&p, 1, 5000), 1) << "no datagram from the server";
+  char buf[128];
+  const ssize_t n = recv(fd, buf, sizeof(buf), 0);
+  close(fd);
+  ASSERT_GT(n, 0);
+  EXPECT_THAT(std::string(buf, static_cast<size_t>(n)),
+              ::testing::MatchesRegex("CMDVEL [0-9]+ 0.000000 0.000000\n"));
 }
 
 }  // namespace
