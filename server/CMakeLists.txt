@@ -8,6 +8,7 @@ ltnav_library(NAME server
     cli/serve_config.cc
     http/http_server.cc
     log.cc
+    runtime/robot_loop.cc
     runtime/telemetry_hub.cc
     serve_command.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db

@@ -38,6 +38,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/problem_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
+    server/runtime/robot_loop_test.cc
     server/runtime/telemetry_hub_test.cc
   DEPS ltnav::server nlohmann_json::nlohmann_json)
 

@@ -1,0 +1,100 @@
+#pragma once
+
+// The robot loop (DESIGN §4, STYLE §9): one thread owns the camera and the
+// robot base, runs at the camera's rate and never waits on anyone but the
+// camera. Commands from the API arrive through a bounded queue; telemetry
+// leaves through the hub. Safety: no camera frame within `frame_timeout`
+// → zero velocity; a teleop command not renewed within `teleop_timeout`
+// → zero velocity; an e-stop latches until released; Stop() sends zero last.
+// Thread-safe: Post() and status() from any thread; the rest is the loop's.
+
+#include <atomic>
+#include <functional>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "drivers/base.h"
+#include "drivers/camera.h"
+#include "drivers/clock.h"
+#include "server/runtime/bounded_queue.h"
+#include "server/runtime/telemetry_hub.h"
+
+namespace ltnav::server::runtime {
+
+struct LoopCommand {
+  enum class Kind { kTeleop, kEmergencyStop, kRelease };
+  Kind kind = Kind::kTeleop;
+  drivers::VelocityCommand velocity;  // kTeleop
+};
+
+enum class LoopMode { kIdle, kTeleop, kEStopped, kFault };
+const char* LoopModeName(LoopMode mode);
+
+struct LoopStatus {
+  LoopMode mode = LoopMode::kIdle;
+  uint64_t frames = 0;           // camera frames handled
+  uint64_t frame_timeouts = 0;   // no frame within frame_timeout (watchdog)
+  uint64_t camera_errors = 0;    // the camera failed or ended
+  uint64_t overruns = 0;         // iterations longer than a frame period
+  double loop_rate_hz = 0.0;     // measured, smoothed
+  int landmarks = 0;             // in the last frame
+  drivers::VelocityCommand commanded;  // last sent to the base
+  std::optional<drivers::Odometry> odometry;
+  std::optional<drivers::PlanarPose> truth;  // simulator only
+  std::string last_error;
+};
+
+class RobotLoop {
+ public:
+  struct Options {
+    engine::Duration frame_timeout = std::chrono::milliseconds(500);
+    engine::Duration teleop_timeout = std::chrono::milliseconds(500);
+    size_t command_queue = 64;
+  };
+  // Ground truth of the last frame, when the camera is simulated.
+  using TruthFn = std::function<std::optional<drivers::PlanarPose>()>;
+
+  // `camera`, `base`, `hub` and `wall` must outlive the loop.
+  RobotLoop(drivers::CameraSource& camera, drivers::RobotBase& base,
+            TelemetryHub& hub, const drivers::Clock& wall, const Options& options,
+            TruthFn truth = {});
+  ~RobotLoop();  // Stop()
+  RobotLoop(const RobotLoop&) = delete;
+  RobotLoop& operator=(const RobotLoop&) = delete;
+
+  void Start();
+  // Ends the loop after its current frame and sends zero velocity. Idempotent.
+  void Stop();
+
+  // Queues a command; false when the queue is full (the caller answers 503).
+  bool Post(const LoopCommand& command);
+  LoopStatus status() const;
+  uint64_t queue_refused() const { return commands_.refused(); }
+
+ private:
+  void Run(std::stop_token stop);
+  void Apply(const LoopCommand& command, engine::Timestamp now);
+  void PublishTelemetry(engine::Timestamp now);
+
+  drivers::CameraSource& camera_;
+  drivers::RobotBase& base_;
+  TelemetryHub& hub_;
+  const drivers::Clock& wall_;
+  const Options options_;
+  TruthFn truth_;
+  BoundedQueue<LoopCommand> commands_;
+  std::jthread thread_;
+
+  // Loop thread only.
+  bool estopped_ = false;
+  std::optional<drivers::VelocityCommand> teleop_;
+  engine::Timestamp teleop_stamp_{};
+  engine::Timestamp last_iteration_{};
+
+  mutable std::mutex mu_;
+  LoopStatus status_;  // guarded by mu_
+};
+
+}  // namespace ltnav::server::runtime
