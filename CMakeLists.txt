@@ -50,6 +50,7 @@ include(GNUInstallDirs)
 install(TARGETS ltnav RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY web/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ltnav/web)
 install(DIRECTORY proto/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ltnav/proto)
+install(DIRECTORY drivers/sim/worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ltnav/worlds)
 install(FILES deploy/ltnav.service DESTINATION lib/systemd/system)
 install(FILES deploy/config/ltnav.service.json DESTINATION /etc/ltnav
         RENAME ltnav.json)

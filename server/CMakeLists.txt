@@ -1,20 +1,24 @@
 # ltnav_server: the composition root. Beast only in http/*.cc.
 ltnav_library(NAME server
   SRCS
+    api/json_body.cc
     api/problem.cc
+    api/robot_handlers.cc
     api/router.cc
     api/static_files.cc
     cli/cli.cc
     cli/serve_config.cc
     http/http_server.cc
+    http/websocket_session.cc
     log.cc
     runtime/robot_loop.cc
     runtime/telemetry_hub.cc
     serve_command.cc
+    sim_rig.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
   PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(ltnav_server PRIVATE
-  LTNAV_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+  LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(ltnav main.cc)
 target_link_libraries(ltnav PRIVATE ltnav::server)

@@ -10,6 +10,9 @@
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
+#include "server/runtime/robot_loop.h"
+#include "server/runtime/telemetry_hub.h"
+#include "server/sim_rig.h"
 
 namespace ltnav::server {
 namespace {
@@ -17,6 +20,8 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr char kDatabaseFile[] = "ltnav.db";
+// The served simulation is the same run every time.
+constexpr uint64_t kSimSeed = 1;
 
 std::chrono::milliseconds Millis(double seconds) {
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0));
@@ -24,24 +29,41 @@ std::chrono::milliseconds Millis(double seconds) {
 
 }  // namespace
 
-std::string FindWebDir(const std::string& configured) {
-  if (!configured.empty()) return configured;
+namespace {
+
+std::vector<fs::path> ShareCandidates(const std::string& name,
+                                      const std::string& source_relative) {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   std::vector<fs::path> candidates;
   if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / "share" / "ltnav" / "web");
-    candidates.push_back(exe.parent_path() / "web");
+    candidates.push_back(exe.parent_path() / ".." / "share" / "ltnav" / name);
+    candidates.push_back(exe.parent_path() / name);
   }
-#ifdef LTNAV_SOURCE_WEB_DIR
-  candidates.push_back(LTNAV_SOURCE_WEB_DIR);
-#endif
-  for (const fs::path& dir : candidates) {
+  candidates.push_back(fs::path(LTNAV_SOURCE_DIR) / source_relative);
+  return candidates;
+}
+
+}  // namespace
+
+std::string FindWebDir(const std::string& configured) {
+  if (!configured.empty()) return configured;
+  std::error_code ec;
+  for (const fs::path& dir : ShareCandidates("web", "web")) {
     if (fs::is_regular_file(dir / "index.html", ec)) {
       return fs::weakly_canonical(dir, ec).string();
     }
   }
   return {};
+}
+
+std::vector<std::string> WorldSearchDirs() {
+  std::vector<std::string> dirs;
+  std::error_code ec;
+  for (const fs::path& dir : ShareCandidates("worlds", "drivers/sim/worlds")) {
+    if (fs::is_directory(dir, ec)) dirs.push_back(fs::weakly_canonical(dir, ec).string());
+  }
+  return dirs;
 }
 
 int RunServe(const ServeConfig& config) {
@@ -85,7 +107,29 @@ int RunServe(const ServeConfig& config) {
     }
     hardware_base = std::move(*base);
   }
-  api::Router router(clock, web_dir);
+  // The robot loop runs on the simulator; a hardware base waits for a real
+  // camera source (the vision pipeline) before it gets one.
+  runtime::TelemetryHub hub;
+  std::unique_ptr<SimRig> rig;
+  std::unique_ptr<runtime::RobotLoop> loop;
+  if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
+    auto created = SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed);
+    if (!created) {
+      std::cerr << "ltnav serve: world " << config.world << ": "
+                << created.error().message << "\n";
+      return 1;
+    }
+    rig = std::move(*created);
+    LTNAV_LOG(kInfo, "serve") << "simulated world " << rig->world_file();
+    loop = std::make_unique<runtime::RobotLoop>(
+        rig->camera(), rig->base(), hub, clock, runtime::RobotLoop::Options{},
+        [r = rig.get()] { return r->truth(); });
+    loop->Start();
+  } else {
+    LTNAV_LOG(kWarn, "serve") << "no camera source for base " << config.base
+                              << " yet: the robot loop is not running";
+  }
+  api::Router router(clock, web_dir, loop.get());
   http::HttpServer::Options options;
   options.address = config.address;
   options.port = config.port;
@@ -93,19 +137,21 @@ int RunServe(const ServeConfig& config) {
   options.read_timeout = Millis(config.read_timeout_s);
   options.max_connections = config.max_connections;
   options.shutdown_timeout = Millis(config.shutdown_timeout_s);
-  http::HttpServer server(options, router);
+  http::HttpServer server(options, router, &hub);
   if (engine::Status s = server.Listen(); !s) {
     std::cerr << "ltnav serve: " << s.error().message << "\n";
     return 1;
   }
   LTNAV_LOG(kInfo, "serve") << "robot base " << config.base << ", camera "
                             << config.camera << ", world " << config.world;
+  server.CatchSignals();
   // The one line tests and scripts read to find the server.
   std::cout << "listening on " << server.url() << std::endl;
   LTNAV_LOG(kInfo, "serve") << "dashboard: open " << server.url()
                             << "/ in a browser";
 
-  server.Run(/*handle_signals=*/true);
+  server.Run();
+  if (loop) loop->Stop();  // sends zero velocity last
   LTNAV_LOG(kInfo, "serve") << "stopped";
   return 0;
 }

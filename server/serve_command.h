@@ -1,5 +1,8 @@
 #pragma once
 
+#include <string>
+#include <vector>
+
 #include "server/cli/serve_config.h"
 
 namespace ltnav::server {
@@ -13,5 +16,9 @@ int RunServe(const ServeConfig& config);
 // <exe>/../share/ltnav/web, <exe>/web and the source tree's web/ that holds
 // index.html. Empty when none does.
 std::string FindWebDir(const std::string& configured);
+
+// Where shipped simulator worlds are looked up by name: the installed
+// <exe>/../share/ltnav/worlds and the source tree's drivers/sim/worlds.
+std::vector<std::string> WorldSearchDirs();
 
 }  // namespace ltnav::server

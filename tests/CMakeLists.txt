@@ -43,7 +43,8 @@ ltnav_test(NAME server_test LABELS unit server
   DEPS ltnav::server nlohmann_json::nlohmann_json)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.
-add_library(ltnav_test_support STATIC support/process.cc support/json_schema.cc)
+add_library(ltnav_test_support STATIC
+  support/json_schema.cc support/process.cc support/websocket_client.cc)
 add_library(ltnav::test_support ALIAS ltnav_test_support)
 target_link_libraries(ltnav_test_support
   PUBLIC ltnav::engine nlohmann_json::nlohmann_json)
@@ -56,6 +57,7 @@ ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
     api/json_schema_test.cc
+    api/robot_api_test.cc
   DEPS ltnav::test_support nlohmann_json::nlohmann_json)
 
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.

@@ -4,6 +4,7 @@
 
 #include "engine/version.h"
 #include "server/api/problem.h"
+#include "server/api/robot_handlers.h"
 
 namespace ltnav::server::api {
 namespace {
@@ -26,8 +27,10 @@ Response NotFoundPath(const Request& request) {
 
 }  // namespace
 
-Router::Router(const drivers::Clock& clock, std::string web_dir)
-    : clock_(clock), started_(clock.Now()), static_files_(std::move(web_dir)) {}
+Router::Router(const drivers::Clock& clock, std::string web_dir,
+               runtime::RobotLoop* loop)
+    : clock_(clock), started_(clock.Now()), static_files_(std::move(web_dir)),
+      loop_(loop) {}
 
 Response Router::Handle(const Request& request) const {
   const std::string path = request.path();
@@ -35,6 +38,20 @@ Response Router::Handle(const Request& request) const {
   if (path == "/api/v1/health") {
     if (!read) return MethodNotAllowed(request, "GET, HEAD");
     return Health();
+  }
+  const bool post = request.method == "POST";
+  if (path == "/api/v1/status" || path == "/api/v1/teleop" ||
+      path == "/api/v1/estop" || path == "/api/v1/estop/release") {
+    if (loop_ == nullptr) {
+      return ProblemResponse(engine::Unavailable("no robot loop is running"));
+    }
+    if (path == "/api/v1/status") {
+      return read ? GetStatus(*loop_) : MethodNotAllowed(request, "GET, HEAD");
+    }
+    if (!post) return MethodNotAllowed(request, "POST");
+    if (path == "/api/v1/teleop") return PostTeleop(*loop_, request);
+    if (path == "/api/v1/estop") return PostEmergencyStop(*loop_);
+    return PostRelease(*loop_);
   }
   if (path.rfind(kApiPrefix, 0) == 0) return NotFoundPath(request);
 

@@ -8,13 +8,16 @@
 #include "drivers/clock.h"
 #include "server/api/http_types.h"
 #include "server/api/static_files.h"
+#include "server/runtime/robot_loop.h"
 
 namespace ltnav::server::api {
 
 class Router {
  public:
-  // `clock` must outlive the router; uptime counts from construction.
-  Router(const drivers::Clock& clock, std::string web_dir);
+  // `clock` (and `loop`, when given) must outlive the router; uptime counts
+  // from construction. Without a loop the robot endpoints answer 503.
+  Router(const drivers::Clock& clock, std::string web_dir,
+         runtime::RobotLoop* loop = nullptr);
 
   Response Handle(const Request& request) const;
 
@@ -24,6 +27,7 @@ class Router {
   const drivers::Clock& clock_;
   engine::Timestamp started_;
   StaticFiles static_files_;
+  runtime::RobotLoop* loop_;
 };
 
 }  // namespace ltnav::server::api

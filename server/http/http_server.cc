@@ -12,8 +12,10 @@
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
 
 #include "server/api/problem.h"
+#include "server/http/websocket_session.h"
 #include "server/log.h"
 
 namespace ltnav::server::http {
@@ -31,8 +33,8 @@ constexpr char kServerName[] = "ltnav";
 class Session;
 
 struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
-  Impl(const Options& o, const api::Router& r)
-      : options(o), router(r), acceptor(ioc), signals(ioc), drain_timer(ioc) {}
+  Impl(const Options& o, const api::Router& r, runtime::TelemetryHub* h)
+      : options(o), router(r), hub(h), acceptor(ioc), signals(ioc), drain_timer(ioc) {}
 
   void Accept();
   void BeginShutdown();
@@ -41,6 +43,7 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
 
   Options options;
   const api::Router& router;
+  runtime::TelemetryHub* hub;
   net::io_context ioc{1};
   tcp::acceptor acceptor;
   net::signal_set signals;
@@ -50,6 +53,7 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   bool destroying = false;  // set by CloseAll: run to completion, no stop
   int active = 0;         // live sessions, io thread only
   std::list<std::weak_ptr<Session>> sessions;  // io thread only
+  std::list<std::weak_ptr<StreamHandle>> streams;  // io thread only
 };
 
 // One HTTP connection: read a request, answer it, repeat while keep-alive.
@@ -115,6 +119,7 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     busy_ = true;
     const auto& req = parser_->get();
+    if (beast::websocket::is_upgrade(req)) return Upgrade();
     api::Request request;
     request.method = std::string(req.method_string());
     request.target = std::string(req.target());
@@ -126,6 +131,37 @@ class Session : public std::enable_shared_from_this<Session> {
     LTNAV_LOG(kDebug, "http") << request.method << " " << request.target
                               << " -> " << response.status;
     Reply(std::move(response), req.keep_alive() && !server_->stopping, head);
+  }
+
+  // Hands the connection to a stream session, or answers why not.
+  void Upgrade() {
+    const auto& req = parser_->get();
+    const std::string target(req.target());
+    if (target.substr(0, target.find('?')) != "/api/v1/stream" || server_->hub == nullptr) {
+      return Reply(api::ProblemResponse(404, "not-found", "Not found",
+                                        "no WebSocket endpoint at " + target),
+                   /*keep_alive=*/false);
+    }
+    const std::string origin(req[bhttp::field::origin]);
+    if (!origin.empty() && !OriginAllowed(origin, std::string(req[bhttp::field::host]))) {
+      LTNAV_LOG(kWarn, "stream") << "refused a handshake from origin " << origin;
+      return Reply(api::ProblemResponse(403, "forbidden-origin", "Forbidden origin",
+                                        "origin " + origin + " may not open the stream"),
+                   /*keep_alive=*/false);
+    }
+    std::weak_ptr<StreamHandle> stream =
+        StartStreamSession(stream_.release_socket(), parser_->release(), std::move(buffer_),
+                           *server_->hub, StreamOptions{});
+    server_->streams.remove_if([](const auto& w) { return w.expired(); });
+    server_->streams.push_back(std::move(stream));
+  }
+
+  bool OriginAllowed(const std::string& origin, const std::string& host) const {
+    if (origin == "http://" + host) return true;  // the dashboard itself
+    for (const std::string& allowed : server_->options.allowed_origins) {
+      if (origin == allowed) return true;
+    }
+    return false;
   }
 
   void Reply(api::Response response, bool keep_alive, bool head = false) {
@@ -212,6 +248,9 @@ void HttpServer::Impl::BeginShutdown() {
   for (const std::weak_ptr<Session>& w : sessions) {
     if (std::shared_ptr<Session> s = w.lock()) s->CloseIfIdle();
   }
+  for (const std::weak_ptr<StreamHandle>& w : streams) {
+    if (std::shared_ptr<StreamHandle> s = w.lock()) s->Close();
+  }
   drain_timer.expires_after(options.shutdown_timeout);
   drain_timer.async_wait([self = shared_from_this()](beast::error_code e) {
     if (e) return;
@@ -232,14 +271,18 @@ void HttpServer::Impl::CloseAll() {
   for (const std::weak_ptr<Session>& w : sessions) {
     if (std::shared_ptr<Session> s = w.lock()) s->ForceClose();
   }
+  for (const std::weak_ptr<StreamHandle>& w : streams) {
+    if (std::shared_ptr<StreamHandle> s = w.lock()) s->Close();
+  }
 }
 
 void HttpServer::Impl::CheckDrained() {
   if (stopping && !destroying && active == 0) ioc.stop();
 }
 
-HttpServer::HttpServer(const Options& options, const api::Router& router)
-    : impl_(std::make_shared<Impl>(options, router)) {}
+HttpServer::HttpServer(const Options& options, const api::Router& router,
+                       runtime::TelemetryHub* hub)
+    : impl_(std::make_shared<Impl>(options, router, hub)) {}
 
 HttpServer::~HttpServer() {
   // Pending handlers own sessions, and sessions own the Impl: cancel every
@@ -283,17 +326,17 @@ std::string HttpServer::url() const {
 
 int HttpServer::bound_port() const { return impl_->bound_port; }
 
-void HttpServer::Run(bool handle_signals) {
-  if (handle_signals) {
-    impl_->signals.add(SIGINT);
-    impl_->signals.add(SIGTERM);
-    impl_->signals.async_wait(
-        [self = impl_](beast::error_code ec, int signal_number) {
-          if (ec) return;
-          LTNAV_LOG(kInfo, "http") << "signal " << signal_number;
-          self->BeginShutdown();
-        });
-  }
+void HttpServer::CatchSignals() {
+  impl_->signals.add(SIGINT);
+  impl_->signals.add(SIGTERM);
+  impl_->signals.async_wait([self = impl_](beast::error_code ec, int signal_number) {
+    if (ec) return;
+    LTNAV_LOG(kInfo, "http") << "signal " << signal_number;
+    self->BeginShutdown();
+  });
+}
+
+void HttpServer::Run() {
   impl_->Accept();
   impl_->ioc.run();
 }

@@ -7,9 +7,11 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "engine/common/result.h"
 #include "server/api/router.h"
+#include "server/runtime/telemetry_hub.h"
 
 namespace ltnav::server::http {
 
@@ -22,10 +24,16 @@ class HttpServer {
     std::chrono::milliseconds read_timeout{30000};
     int max_connections = 64;
     std::chrono::milliseconds shutdown_timeout{1000};
+    // Origins (scheme://host[:port]) a browser may open the stream from,
+    // besides the server's own address; a handshake without Origin (a
+    // non-browser client) is accepted.
+    std::vector<std::string> allowed_origins;
   };
 
-  // `router` must outlive the server.
-  HttpServer(const Options& options, const api::Router& router);
+  // `router` (and `hub`, when given: it serves WebSocket /api/v1/stream)
+  // must outlive the server.
+  HttpServer(const Options& options, const api::Router& router,
+             runtime::TelemetryHub* hub = nullptr);
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
@@ -38,10 +46,14 @@ class HttpServer {
   std::string url() const;
   int bound_port() const;
 
-  // Serves until Stop(), or SIGINT/SIGTERM when `handle_signals`. Then stops
-  // accepting, lets requests in flight finish, closes idle connections and
-  // returns within the shutdown timeout.
-  void Run(bool handle_signals);
+  // From now on SIGINT/SIGTERM begin the graceful shutdown (a signal that
+  // arrives before Run() is kept for it). Call before announcing the server.
+  void CatchSignals();
+
+  // Serves until Stop() or a caught signal. Then stops accepting, lets
+  // requests in flight finish, closes idle connections and returns within
+  // the shutdown timeout.
+  void Run();
 
   // Thread-safe; may be called before or during Run().
   void Stop();

@@ -49,7 +49,17 @@ void RobotLoop::Stop() {
   thread_.join();
 }
 
-bool RobotLoop::Post(const LoopCommand& command) { return commands_.TryPush(command); }
+bool RobotLoop::Post(const LoopCommand& command) {
+  if (command.kind == LoopCommand::Kind::kEmergencyStop) {
+    // Safety first: the latch holds even when the queue is full, and the
+    // base stops at once (EmergencyStop is the base's thread-safe method).
+    estop_latched_ = true;
+    base_.EmergencyStop();
+  }
+  if (!commands_.TryPush(command)) return command.kind == LoopCommand::Kind::kEmergencyStop;
+  if (command.kind == LoopCommand::Kind::kRelease) estop_latched_ = false;
+  return true;
+}
 
 LoopStatus RobotLoop::status() const {
   std::lock_guard<std::mutex> lock(mu_);
@@ -66,7 +76,6 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
     case LoopCommand::Kind::kEmergencyStop:
       estopped_ = true;
       teleop_.reset();
-      base_.EmergencyStop();
       return;
     case LoopCommand::Kind::kRelease:
       estopped_ = false;
@@ -85,6 +94,11 @@ void RobotLoop::Run(std::stop_token stop) {
       Apply(*command, now);
     }
     if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout) teleop_.reset();
+    // An e-stop whose command did not fit the queue still holds.
+    if (estop_latched_ && !estopped_) {
+      estopped_ = true;
+      teleop_.reset();
+    }
 
     // No frame, no motion: the camera is the loop's heartbeat.
     const VelocityCommand motion =

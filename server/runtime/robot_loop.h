@@ -70,6 +70,9 @@ class RobotLoop {
 
   // Queues a command; false when the queue is full (the caller answers 503).
   bool Post(const LoopCommand& command);
+  // True from an accepted e-stop until an accepted release (the API's view,
+  // ahead of the loop applying them).
+  bool estop_latched() const { return estop_latched_.load(); }
   LoopStatus status() const;
   uint64_t queue_refused() const { return commands_.refused(); }
 
@@ -85,6 +88,7 @@ class RobotLoop {
   const Options options_;
   TruthFn truth_;
   BoundedQueue<LoopCommand> commands_;
+  std::atomic<bool> estop_latched_{false};
   std::jthread thread_;
 
   // Loop thread only.

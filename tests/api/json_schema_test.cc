@@ -43,8 +43,22 @@ TEST(JsonSchema, ChecksEnumsBoundsAndArrayItems) {
   EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0: missing required \"detail\"")));
 }
 
+TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
+  json status = {{"mode", "idle"}, {"estop_latched", false}, {"frames", 1},
+                 {"frame_timeouts", 0}, {"camera_errors", 0}, {"loop_overruns", 0},
+                 {"loop_rate_hz", 5.0}, {"landmarks", 300},
+                 {"commanded", {{"linear_mps", 0.0}, {"angular_radps", 0.0}}},
+                 {"odometry", nullptr}, {"last_error", ""}};
+  EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")), IsEmpty());
+
+  status["commanded"] = nullptr;
+  EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")),
+              Contains(HasSubstr("#/commanded: expected \"object\"")));
+}
+
 TEST(JsonSchema, EverySchemaFileParses) {
-  for (const char* name : {"health.json", "problem.json"}) {
+  for (const char* name : {"health.json", "problem.json", "status.json", "pose.json",
+                           "velocity.json", "stream-hello.json", "stream-telemetry.json"}) {
     EXPECT_FALSE(LoadSchema(name).is_discarded()) << name;
   }
 }

@@ -21,6 +21,7 @@
 #include "engine/version.h"
 #include "tests/support/json_schema.h"
 #include "tests/support/process.h"
+#include "tests/support/serve_fixture.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::test {
@@ -28,43 +29,6 @@ namespace {
 
 using std::chrono::milliseconds;
 using std::chrono::seconds;
-
-constexpr char kHost[] = "127.0.0.1";
-// Start-up includes opening SQLite; generous so a loaded CI machine passes.
-constexpr seconds kStartupTimeout{20};
-// The promise: SIGINT/SIGTERM -> exit within 1 s.
-constexpr milliseconds kShutdownDeadline{1000};
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-class ServeTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    server_ = std::make_unique<ChildProcess>(
-        LtnavBinary(),
-        std::vector<std::string>{"serve", "--port", "0", "--data",
-                                 dir_.File("data"), "--log-level", "debug"},
-        dir_.File("stderr.log"));
-    std::optional<std::string> line = server_->ReadLine(kStartupTimeout);
-    ASSERT_TRUE(line.has_value()) << "no listening line; stderr:\n"
-                                  << ReadFile(dir_.File("stderr.log"));
-    port_ = PortFromListeningLine(*line);
-    ASSERT_GT(port_, 0) << "unexpected first line: " << *line;
-  }
-
-  std::optional<HttpResponse> Get(const std::string& target) {
-    return HttpRequest(kHost, port_, "GET", target);
-  }
-
-  TempDir dir_;
-  std::unique_ptr<ChildProcess> server_;
-  int port_ = -1;
-};
 
 TEST_F(ServeTest, HealthAnswersOkWithVersionAndUptime) {
   const std::optional<HttpResponse> r = Get("/api/v1/health");

@@ -22,7 +22,7 @@ dpkg -x "$deb" "$root" || { echo "FAIL: dpkg -x"; exit 1; }
 for f in usr/bin/ltnav usr/share/ltnav/web/index.html usr/share/ltnav/web/app.js \
          usr/lib/systemd/system/ltnav.service etc/ltnav/ltnav.json \
          usr/share/doc/ltnav/README.md usr/share/doc/ltnav/pioneer.example.json \
-         usr/share/ltnav/proto/openapi.yaml; do
+         usr/share/ltnav/proto/openapi.yaml usr/share/ltnav/worlds/indoor-lab.json; do
   [ -e "$root/$f" ] && ok "contains /$f" || fail "missing /$f"
 done
 [ -x "$root/usr/bin/ltnav" ] || fail "/usr/bin/ltnav is not executable"
@@ -52,6 +52,8 @@ done
 if [ -z "$url" ]; then
   fail "packaged server did not start"; cat "$tmp/err"
 else
+  grep -q "simulated world $root/usr/share/ltnav/worlds/indoor-lab.json" "$tmp/err" \
+    && ok "simulates the packaged world" || { fail "world not from the package"; cat "$tmp/err"; }
   grep -q "dashboard from $root/usr/share/ltnav/web" "$tmp/err" \
     && ok "serves the packaged dashboard" || { fail "dashboard not from the package"; cat "$tmp/err"; }
   curl -fsS "$url/" | grep -q 'ltnav' && ok "GET / answers" || fail "GET / failed"

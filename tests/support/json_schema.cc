@@ -20,10 +20,6 @@ bool HasType(const json& v, const std::string& type) {
 
 void Check(const json& v, const json& schema, const std::string& at,
            std::vector<std::string>& out) {
-  if (schema.contains("$ref")) {
-    Check(v, LoadSchema(schema["$ref"].get<std::string>()), at, out);
-    return;
-  }
   if (schema.contains("type")) {
     const json& t = schema["type"];
     bool ok = false;
@@ -35,6 +31,11 @@ void Check(const json& v, const json& schema, const std::string& at,
       out.push_back(at + ": expected " + t.dump() + ", got " + v.dump());
       return;
     }
+    if (v.is_null()) return;  // an allowed null has nothing more to check
+  }
+  if (schema.contains("$ref")) {
+    Check(v, LoadSchema(schema["$ref"].get<std::string>()), at, out);
+    return;
   }
   if (schema.contains("enum")) {
     bool found = false;

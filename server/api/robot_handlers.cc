@@ -1,0 +1,83 @@
+#include "server/api/robot_handlers.h"
+
+#include <nlohmann/json.hpp>
+
+#include "server/api/json_body.h"
+#include "server/api/problem.h"
+
+namespace ltnav::server::api {
+namespace {
+
+using nlohmann::json;
+
+json PoseJson(const drivers::PlanarPose& p) {
+  return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
+}
+
+Response JsonResponse(int status, const json& body) {
+  Response r;
+  r.status = status;
+  r.body = body.dump();
+  r.headers.emplace_back("Cache-Control", "no-store");
+  return r;
+}
+
+Response QueueFull() {
+  return ProblemResponse(engine::Unavailable(
+      "the robot loop's command queue is full; retry shortly"));
+}
+
+}  // namespace
+
+Response GetStatus(const runtime::RobotLoop& loop) {
+  const runtime::LoopStatus s = loop.status();
+  json body = {{"mode", runtime::LoopModeName(s.mode)},
+               {"estop_latched", loop.estop_latched()},
+               {"frames", s.frames},
+               {"frame_timeouts", s.frame_timeouts},
+               {"camera_errors", s.camera_errors},
+               {"loop_overruns", s.overruns},
+               {"loop_rate_hz", s.loop_rate_hz},
+               {"landmarks", s.landmarks},
+               {"commanded", {{"linear_mps", s.commanded.linear_mps},
+                              {"angular_radps", s.commanded.angular_radps}}},
+               {"odometry", s.odometry ? PoseJson(s.odometry->odom_from_body) : json()},
+               {"last_error", s.last_error}};
+  if (s.truth) body["truth"] = PoseJson(*s.truth);
+  return JsonResponse(200, body);
+}
+
+Response PostTeleop(runtime::RobotLoop& loop, const Request& request) {
+  engine::Result<json> body = ParseJsonObject(request);
+  if (!body) return ProblemResponse(body.error());
+  if (engine::Status s = RejectUnknownKeys(*body, {"linear_mps", "angular_radps"}); !s) {
+    return ProblemResponse(s.error());
+  }
+  engine::Result<double> v =
+      RequireNumber(*body, "linear_mps", -kTeleopMaxSpeedMps, kTeleopMaxSpeedMps);
+  if (!v) return ProblemResponse(v.error());
+  engine::Result<double> w =
+      RequireNumber(*body, "angular_radps", -kTeleopMaxTurnRadps, kTeleopMaxTurnRadps);
+  if (!w) return ProblemResponse(w.error());
+  if (loop.estop_latched()) {
+    return ProblemResponse(engine::FailedPrecondition(
+        "emergency stop is latched; release it first"));
+  }
+  runtime::LoopCommand command;
+  command.kind = runtime::LoopCommand::Kind::kTeleop;
+  command.velocity = {.linear_mps = *v, .angular_radps = *w};
+  if (!loop.Post(command)) return QueueFull();
+  return JsonResponse(200, {{"linear_mps", *v}, {"angular_radps", *w}, {"expires_in_s", 0.5}});
+}
+
+Response PostEmergencyStop(runtime::RobotLoop& loop) {
+  loop.Post({runtime::LoopCommand::Kind::kEmergencyStop, {}});  // always holds
+  return JsonResponse(200, {{"estop_latched", true}});
+}
+
+Response PostRelease(runtime::RobotLoop& loop) {
+  if (!loop.Post({runtime::LoopCommand::Kind::kRelease, {}})) return QueueFull();
+  return JsonResponse(200, {{"estop_latched", false}});
+}
+
+}  // namespace ltnav::server::api

@@ -1,0 +1,42 @@
+#pragma once
+
+// The simulated robot the server runs by default: a world, a simulator paced
+// to the wall clock, and the camera and base drivers over it. Owns them all;
+// the robot loop uses the camera and base by reference.
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "drivers/sim/sim_drivers.h"
+#include "drivers/sim/world.h"
+
+namespace ltnav::server {
+
+class SimRig {
+ public:
+  // Loads `world` (a name from `search_dirs` or a file) and builds the
+  // simulator; errors name the world and the places tried.
+  static engine::Result<std::unique_ptr<SimRig>> Create(
+      const std::string& world, const std::vector<std::string>& search_dirs,
+      const drivers::Clock& wall, uint64_t seed);
+
+  drivers::CameraSource& camera() { return *camera_; }
+  drivers::RobotBase& base() { return *base_; }
+  const std::string& world_file() const { return world_file_; }
+  // The true pose of the last frame (robot-loop thread only).
+  std::optional<drivers::PlanarPose> truth() const;
+
+ private:
+  SimRig() = default;
+
+  std::string world_file_;
+  std::unique_ptr<drivers::sim::World> world_;
+  std::unique_ptr<drivers::sim::Simulator> simulator_;
+  std::unique_ptr<drivers::sim::Pacer> pacer_;
+  std::unique_ptr<drivers::sim::SimCamera> camera_;
+  std::unique_ptr<drivers::sim::SimBase> base_;
+};
+
+}  // namespace ltnav::server
