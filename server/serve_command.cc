@@ -137,6 +137,7 @@ int RunServe(const ServeConfig& config) {
   options.read_timeout = Millis(config.read_timeout_s);
   options.max_connections = config.max_connections;
   options.shutdown_timeout = Millis(config.shutdown_timeout_s);
+  options.allowed_origins = config.allowed_origins;
   http::HttpServer server(options, router, &hub);
   if (engine::Status s = server.Listen(); !s) {
     std::cerr << "ltnav serve: " << s.error().message << "\n";

@@ -104,6 +104,31 @@ Field SecondsField(const char* key, const char* help,
       }};
 }
 
+Field StringListField(const char* key, const char* help,
+                      std::vector<std::string> ServeConfig::*member) {
+  return Field{
+      key, help,
+      [key, member](const json& v, ServeConfig& c) -> Status {
+        if (!v.is_array()) return WrongType(key, "an array of strings", v);
+        std::vector<std::string> out;
+        for (const json& item : v) {
+          if (!item.is_string()) return WrongType(key, "an array of strings", v);
+          out.push_back(item.get<std::string>());
+        }
+        c.*member = std::move(out);
+        return {};
+      },
+      [member](const std::string& v, ServeConfig& c) -> Status {
+        std::vector<std::string> out;
+        std::stringstream in(v);
+        for (std::string item; std::getline(in, item, ',');) {
+          if (!item.empty()) out.push_back(item);
+        }
+        c.*member = std::move(out);
+        return {};
+      }};
+}
+
 Field LogLevelField() {
   auto set = [](const std::string& v, ServeConfig& c) -> Status {
     Result<LogLevel> level = ParseLogLevel(v);
@@ -149,6 +174,9 @@ const std::vector<Field>& Fields() {
       SecondsField("shutdown_timeout_s",
                    "longest graceful shutdown (default 1)",
                    &ServeConfig::shutdown_timeout_s),
+      StringListField("allowed_origins",
+                      "extra browser origins for the stream (default none)",
+                      &ServeConfig::allowed_origins),
   };
   return fields;
 }
@@ -227,6 +255,14 @@ Status ServeConfig::Validate() const {
     std::ostringstream s;
     s << "shutdown_timeout_s must be in (0, 60], got " << shutdown_timeout_s;
     return InvalidArgument(s.str(), "/shutdown_timeout_s");
+  }
+  for (size_t i = 0; i < allowed_origins.size(); ++i) {
+    const std::string& o = allowed_origins[i];
+    if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) {
+      return InvalidArgument("allowed_origins entries must start with http:// or https://, got '" +
+                                 o + "'",
+                             "/allowed_origins/" + std::to_string(i));
+    }
   }
   return {};
 }

@@ -26,6 +26,9 @@ struct ServeConfig {
   double read_timeout_s = 30.0;        // idle connection closes after this
   int max_connections = 64;            // concurrent HTTP connections
   double shutdown_timeout_s = 1.0;     // SIGTERM to exit, at most
+  // Browser origins besides the server's own that may open the stream,
+  // e.g. "http://laptop.local:5173". Flag: comma-separated.
+  std::vector<std::string> allowed_origins;
 
   // Checks every field; the error names the field (as JSON pointer), the
   // value and the rule.

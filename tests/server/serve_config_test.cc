@@ -163,3 +163,26 @@ TEST(ServeConfig, BaseSelectsARealRobotWithoutCodeChanges) {
 
 }  // namespace
 }  // namespace ltnav::server
+
+namespace ltnav::server {
+namespace {
+
+TEST(ServeConfig, AllowedOriginsFromFileAndFlag) {
+  ServeConfig config;
+  ASSERT_TRUE(ApplyConfigJson(R"({"allowed_origins": ["http://a.local:5173"]})", "f.json",
+                              config)
+                  .has_value());
+  EXPECT_EQ(config.allowed_origins, std::vector<std::string>{"http://a.local:5173"});
+
+  bool help = false;
+  auto flagged = ParseServeArgs({"--allowed-origins", "http://a:1,https://b"}, help);
+  ASSERT_TRUE(flagged.has_value()) << flagged.error().message;
+  EXPECT_EQ(flagged->allowed_origins.size(), 2u);
+
+  auto bad = ParseServeArgs({"--allowed-origins", "ftp://x"}, help);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().pointer, "/allowed_origins/0");
+}
+
+}  // namespace
+}  // namespace ltnav::server
