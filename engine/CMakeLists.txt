@@ -6,5 +6,6 @@ ltnav_library(NAME engine
     common/observation.cc
     common/result.cc
     geometry/bearing.cc
+    ltmap/similarity.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

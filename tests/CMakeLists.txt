@@ -5,6 +5,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/common/observation_test.cc
     engine/common/result_test.cc
     engine/geometry/bearing_test.cc
+    engine/ltmap/similarity_test.cc
   DEPS ltnav::engine)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
