@@ -6,6 +6,10 @@ ltnav_library(NAME engine
     common/observation.cc
     common/result.cc
     geometry/bearing.cc
+    ltmap/lt_map.cc
+    ltmap/lt_map_prune.cc
+    ltmap/lt_map_snapshot.cc
     ltmap/similarity.cc
+    ltmap/synthetic_route.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

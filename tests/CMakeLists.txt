@@ -5,6 +5,10 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/common/observation_test.cc
     engine/common/result_test.cc
     engine/geometry/bearing_test.cc
+    engine/ltmap/lt_map_fidelity_test.cc
+    engine/ltmap/lt_map_prune_test.cc
+    engine/ltmap/lt_map_snapshot_test.cc
+    engine/ltmap/lt_map_test.cc
     engine/ltmap/similarity_test.cc
   DEPS ltnav::engine)
 

@@ -1,0 +1,398 @@
+// Pruning of the LT-map (paper §V-A, Fig. 3; DESIGN §3.3): remove the lowest
+// level, shift the endpoints' landmarks up, merge viewframes that meet, merge
+// away viewframes too short for homing, compress single-child chains.
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+#include <numeric>
+#include <string>
+#include <utility>
+
+#include "engine/ltmap/lt_map.h"
+
+namespace ltnav::engine {
+namespace {
+
+uint64_t DescriptorKey(const Descriptor& d) {
+  uint64_t key = 0;
+  std::memcpy(&key, d.bytes.data(), sizeof(key));
+  return key;
+}
+
+}  // namespace
+
+bool LtMap::IsProtectedViewframe(int k) const {
+  return k == 0 || (complete_ && k == viewframe_count() - 1);
+}
+
+std::vector<bool> LtMap::ProtectedEndNodes() const {
+  std::vector<bool> out(nodes_.size(), false);
+  for (int k = 0; k < viewframe_count(); ++k) {
+    if (IsProtectedViewframe(k)) out[viewframes_[k].end_node] = true;
+  }
+  return out;
+}
+
+int64_t LtMap::MinimumBytes() const {
+  // The fixpoint of pruning: every level but the root removed, the root
+  // holding its own landmarks and those shifted up from the protected
+  // branches; all viewframes merged into the protected ones.
+  if (viewframes_.empty()) {
+    return NodeBytes(static_cast<int64_t>(nodes_[0].landmarks.size()));
+  }
+  std::vector<bool> kept(nodes_.size(), false);
+  kept[0] = true;
+  for (int k = 0; k < viewframe_count(); ++k) {
+    if (!IsProtectedViewframe(k)) continue;
+    for (int32_t n = viewframes_[k].end_node; n >= 0; n = nodes_[n].parent) {
+      kept[n] = true;
+    }
+  }
+  // Copies of one landmark on both branches end up as one (AppendAll).
+  std::vector<const Descriptor*> descriptors;
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    if (!kept[i]) continue;
+    for (const Landmark& l : nodes_[i].landmarks) {
+      descriptors.push_back(&l.descriptor);
+    }
+  }
+  std::sort(descriptors.begin(), descriptors.end(),
+            [](const Descriptor* a, const Descriptor* b) {
+              return a->bytes < b->bytes;
+            });
+  const auto landmarks = static_cast<int64_t>(
+      std::unique(descriptors.begin(), descriptors.end(),
+                  [](const Descriptor* a, const Descriptor* b) {
+                    return a->bytes == b->bytes;
+                  }) -
+      descriptors.begin());
+  const int64_t viewframes = complete_ && viewframe_count() >= 2 ? 2 : 1;
+  return NodeBytes(landmarks) + viewframes * ViewframeBytes();
+}
+
+Status LtMap::PruneLevels(int levels) {
+  if (levels < 0 || (levels > 0 && levels >= height())) {
+    return InvalidArgument("levels must be in [0, " +
+                               std::to_string(std::max(0, height() - 1)) +
+                               "] for a map of height " +
+                               std::to_string(height()) + ", got " +
+                               std::to_string(levels),
+                           "/levels");
+  }
+  for (int i = 0; i < levels; ++i) PruneLowestLevel();
+  return OkStatus();
+}
+
+Status LtMap::PruneToBudget(int64_t budget_bytes, PruneMode mode) {
+  const int64_t minimum = MinimumBytes();
+  if (budget_bytes < minimum) {
+    return InvalidArgument(
+        "budget_bytes " + std::to_string(budget_bytes) +
+            " is below the minimum map size " + std::to_string(minimum) +
+            " (the first and last viewframes keep their landmarks)",
+        "/budget_bytes");
+  }
+  return PruneToBudgetUnchecked(budget_bytes, mode);
+}
+
+Status LtMap::PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode) {
+  while (Memory().total_bytes() > budget_bytes) {
+    LTNAV_CHECK(height() > 1) << "map of " << Memory().total_bytes()
+                              << " bytes at height 1 over budget "
+                              << budget_bytes << " above its minimum "
+                              << MinimumBytes();
+    if (mode == PruneMode::kExact) {
+      // Single nodes of the lowest level, least valuable (fewest landmarks:
+      // least local detail lost) first, when the level holds more than the
+      // excess; otherwise the whole level goes and the next one is tried.
+      const int lowest = height() - 1;
+      const std::vector<bool> protected_end = ProtectedEndNodes();
+      std::vector<int32_t> candidates;
+      for (int i = 1; i < node_count(); ++i) {
+        if (nodes_[i].depth == lowest && !protected_end[i]) {
+          candidates.push_back(i);
+        }
+      }
+      std::stable_sort(candidates.begin(), candidates.end(),
+                       [this](int32_t a, int32_t b) {
+                         return nodes_[a].landmarks.size() <
+                                nodes_[b].landmarks.size();
+                       });
+      const int64_t excess = Memory().total_bytes() - budget_bytes;
+      int64_t freed = 0;
+      std::vector<bool> remove(nodes_.size(), false);
+      for (int32_t n : candidates) {
+        if (freed >= excess) break;
+        freed += NodeBytes(static_cast<int64_t>(nodes_[n].landmarks.size()));
+        remove[n] = true;
+      }
+      if (freed >= excess) {
+        RemoveNodes(remove);
+        PostPrune();
+        continue;
+      }
+    }
+    PruneLowestLevel();
+  }
+  return OkStatus();
+}
+
+void LtMap::PruneLowestLevel() {
+  const int h = height();
+  if (h <= 1) return;
+  std::vector<bool> remove(nodes_.size(), false);
+  for (std::size_t i = 1; i < nodes_.size(); ++i) {
+    remove[i] = nodes_[i].depth == h - 1;
+  }
+  RemoveNodes(remove);
+  PostPrune();
+}
+
+void LtMap::PostPrune() {
+  EnforceHomingMinimum();
+  CompressChains();
+  MergeAdjacentViewframes();
+}
+
+void LtMap::RemoveNodes(const std::vector<bool>& remove) {
+  const std::vector<bool> protected_end = ProtectedEndNodes();
+  for (std::size_t i = nodes_.size(); i-- > 1;) {
+    if (!remove[i]) continue;
+    const int32_t parent = nodes_[i].parent;
+    LTNAV_CHECK(!remove[parent]) << "node " << i << " removed with its parent";
+    // Fig. 3: the endpoints keep their landmarks, N'₃ = N₃ ∪ N₄.
+    if (!protected_end[i]) continue;
+    std::vector<uint64_t> keys;
+    keys.reserve(nodes_[i].landmarks.size());
+    for (const Landmark& l : nodes_[i].landmarks) {
+      keys.push_back(DescriptorKey(l.descriptor));
+    }
+    AppendAll(nodes_[i], nodes_[parent], /*skip_duplicates=*/true);
+    (void)DropCopiesBelow(parent, std::move(keys));
+  }
+  for (Viewframe& v : viewframes_) {
+    while (remove[v.end_node]) v.end_node = nodes_[v.end_node].parent;
+  }
+  Renumber(remove);
+  MergeAdjacentViewframes();
+}
+
+int LtMap::DropCopiesBelow(int32_t node, std::vector<uint64_t> keys) {
+  if (keys.empty()) return 0;
+  int dropped = 0;
+  std::sort(keys.begin(), keys.end());
+  const auto held_by_node = [this, node](const Descriptor& d) {
+    for (const Landmark& l : nodes_[node].landmarks) {
+      if (l.descriptor == d) return true;
+    }
+    return false;
+  };
+  std::vector<bool> below(nodes_.size(), false);
+  below[node] = true;
+  for (std::size_t i = node + 1; i < nodes_.size(); ++i) {
+    below[i] = below[nodes_[i].parent];
+  }
+  for (std::size_t i = node; i < nodes_.size(); ++i) {
+    if (!below[i]) continue;
+    Node& n = nodes_[i];
+    std::vector<bool> copy(n.landmarks.size(), false);
+    std::size_t copies = 0;
+    if (i == static_cast<std::size_t>(node)) {
+      // In the node itself: two copies moved in; the first one stays.
+      for (std::size_t j = 1; j < n.landmarks.size(); ++j) {
+        const Descriptor& d = n.landmarks[j].descriptor;
+        if (!std::binary_search(keys.begin(), keys.end(), DescriptorKey(d))) {
+          continue;
+        }
+        for (std::size_t e = 0; e < j; ++e) {
+          if (!copy[e] && n.landmarks[e].descriptor == d) {
+            copy[j] = true;
+            ++copies;
+            break;
+          }
+        }
+      }
+    } else {
+      for (std::size_t j = 0; j < n.landmarks.size(); ++j) {
+        const Descriptor& d = n.landmarks[j].descriptor;
+        if (std::binary_search(keys.begin(), keys.end(), DescriptorKey(d)) &&
+            held_by_node(d)) {
+          copy[j] = true;
+          ++copies;
+        }
+      }
+    }
+    if (copies == 0) continue;
+    dropped += static_cast<int>(copies);
+    std::vector<Landmark> landmarks;
+    std::vector<uint64_t> ids;
+    landmarks.reserve(n.landmarks.size() - copies);
+    if (!n.track_ids.empty()) ids.reserve(n.landmarks.size() - copies);
+    for (std::size_t j = 0; j < n.landmarks.size(); ++j) {
+      if (copy[j]) continue;
+      landmarks.push_back(n.landmarks[j]);
+      if (!n.track_ids.empty()) ids.push_back(n.track_ids[j]);
+    }
+    n.landmarks.swap(landmarks);
+    n.track_ids.swap(ids);
+  }
+  return dropped;
+}
+
+void LtMap::Renumber(const std::vector<bool>& removed) {
+  LTNAV_CHECK(!removed[0]) << "the root is never removed";
+  std::vector<int32_t> new_index(nodes_.size(), -1);
+  std::vector<Node> kept;
+  kept.reserve(nodes_.size());
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    if (removed[i]) continue;
+    new_index[i] = static_cast<int32_t>(kept.size());
+    kept.push_back(std::move(nodes_[i]));
+  }
+  for (std::size_t i = 1; i < kept.size(); ++i) {
+    kept[i].parent = new_index[kept[i].parent];
+    LTNAV_CHECK(kept[i].parent >= 0) << "a kept node lost its parent";
+  }
+  nodes_.swap(kept);
+  for (Viewframe& v : viewframes_) {
+    v.end_node = new_index[v.end_node];
+    LTNAV_CHECK(v.end_node >= 0) << "a viewframe ends in a removed node";
+  }
+  RecomputeDepths();
+}
+
+void LtMap::MergeAdjacentViewframes() {
+  const int count = viewframe_count();
+  std::vector<Viewframe> merged;
+  merged.reserve(viewframes_.size());
+  for (int k = 0; k < count; ++k) {
+    const Viewframe& v = viewframes_[k];
+    if (merged.empty() || merged.back().end_node != v.end_node) {
+      merged.push_back(v);
+      continue;
+    }
+    const bool back_is_first = merged.size() == 1;
+    const bool is_last = complete_ && k == count - 1;
+    if (back_is_first && is_last) {
+      merged.push_back(v);  // start and goal stay two viewframes
+    } else if (back_is_first) {
+      // The first viewframe kept all its landmarks, so it keeps its place.
+      merged.back().merged_count += v.merged_count;
+    } else if (is_last) {
+      Viewframe goal = v;
+      goal.merged_count += merged.back().merged_count;
+      merged.back() = goal;
+    } else {
+      MergeViewframeInto(v, merged.back());
+    }
+  }
+  viewframes_.swap(merged);
+}
+
+void LtMap::EnforceHomingMinimum() {
+  const int64_t minimum = options_.min_homing_landmarks;
+  if (minimum == 0) return;
+  const auto is_below = [this](int32_t node, int32_t ancestor) {
+    while (nodes_[node].depth > nodes_[ancestor].depth) {
+      node = nodes_[node].parent;
+    }
+    return node == ancestor;
+  };
+  for (bool changed = true; changed;) {
+    changed = false;
+    const std::vector<int64_t> counts = BranchCounts();
+    const std::vector<bool> protected_end = ProtectedEndNodes();
+    std::vector<int> children(nodes_.size(), 0);
+    for (std::size_t i = 1; i < nodes_.size(); ++i) ++children[nodes_[i].parent];
+    std::vector<bool> remove(nodes_.size(), false);
+    std::vector<bool> moving(viewframes_.size(), false);
+    for (int k = 0; k < viewframe_count(); ++k) {
+      const int32_t e = viewframes_[k].end_node;
+      if (IsProtectedViewframe(k) || counts[e] >= minimum) continue;
+      if (children[e] == 0) {
+        // A short leaf branch: drop the leaf, the viewframe moves up.
+        if (e != 0 && !protected_end[e]) {
+          remove[e] = true;
+          changed = true;
+        }
+        continue;
+      }
+      // It ends inside the tree: fold it into the neighbour below it.
+      for (int neighbour : {k + 1, k - 1}) {
+        if (neighbour < 0 || neighbour >= viewframe_count() ||
+            moving[neighbour] || moving[k]) {
+          continue;
+        }
+        const int32_t ne = viewframes_[neighbour].end_node;
+        if (ne != e && is_below(ne, e)) {
+          viewframes_[k].end_node = ne;
+          moving[k] = true;
+          changed = true;
+        }
+      }
+    }
+    if (!changed) break;
+    RemoveNodes(remove);
+  }
+}
+
+void LtMap::CompressChains() {
+  const std::size_t n = nodes_.size();
+  std::vector<int> children(n, 0), ending(n, 0);
+  for (std::size_t i = 1; i < n; ++i) ++children[nodes_[i].parent];
+  for (const Viewframe& v : viewframes_) ++ending[v.end_node];
+  std::vector<bool> removed(n, false);
+  std::vector<int32_t> absorbed_into(n, -1);
+  // Children first: a chain p → c → g folds g into c, then c into p. The
+  // root stays the anchor and never absorbs.
+  for (std::size_t c = n; c-- > 1;) {
+    const int32_t p = nodes_[c].parent;
+    if (p == 0 || children[p] != 1 || ending[p] != 0) continue;
+    AppendAll(nodes_[c], nodes_[p]);
+    children[p] = children[c];
+    ending[p] = ending[c];
+    removed[c] = true;
+    absorbed_into[c] = p;
+  }
+  const auto resolve = [&](int32_t node) {
+    while (removed[node]) node = absorbed_into[node];
+    return node;
+  };
+  for (std::size_t i = 1; i < n; ++i) {
+    if (!removed[i]) nodes_[i].parent = resolve(nodes_[i].parent);
+  }
+  for (Viewframe& v : viewframes_) v.end_node = resolve(v.end_node);
+  Renumber(removed);
+}
+
+std::vector<LtMap::PrunePreviewRow> LtMap::PreviewPrune() const {
+  std::vector<PrunePreviewRow> rows;
+  LtMap trimmed = *this;
+  const int64_t full_bytes = Memory().total_bytes();
+  for (int trim = 0;; ++trim) {
+    PrunePreviewRow row;
+    row.trim = trim;
+    row.height = trimmed.height();
+    const MemoryUsage usage = trimmed.Memory();
+    row.viewframe_count = usage.viewframe_count;
+    row.landmark_count = usage.landmark_count;
+    row.bytes = usage.total_bytes();
+    row.memory_percent =
+        full_bytes > 0 ? 100.0 * static_cast<double>(row.bytes) /
+                             static_cast<double>(full_bytes)
+                       : 0.0;
+    row.min_viewframe_landmarks = 0;
+    for (int k = 0; k < trimmed.viewframe_count(); ++k) {
+      const int64_t c = trimmed.ViewframeLandmarkCount(k);
+      row.min_viewframe_landmarks =
+          k == 0 ? c : std::min(row.min_viewframe_landmarks, c);
+    }
+    rows.push_back(row);
+    if (trimmed.height() <= 1) break;
+    trimmed.PruneLowestLevel();
+  }
+  return rows;
+}
+
+}  // namespace ltnav::engine
