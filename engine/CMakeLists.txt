@@ -7,6 +7,7 @@ ltnav_library(NAME engine
     common/result.cc
     geometry/bearing.cc
     ltmap/lt_map.cc
+    ltmap/lt_map_gaps.cc
     ltmap/lt_map_prune.cc
     ltmap/lt_map_snapshot.cc
     ltmap/similarity.cc

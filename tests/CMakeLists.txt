@@ -6,6 +6,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/common/result_test.cc
     engine/geometry/bearing_test.cc
     engine/ltmap/lt_map_fidelity_test.cc
+    engine/ltmap/lt_map_gaps_test.cc
     engine/ltmap/lt_map_prune_test.cc
     engine/ltmap/lt_map_snapshot_test.cc
     engine/ltmap/lt_map_test.cc
