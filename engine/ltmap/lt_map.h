@@ -196,8 +196,10 @@ class LtMap {
   // Deletes, below `node`, the stored copies of landmarks `node` now holds
   // (rehoming can store one landmark in sibling branches; an endpoint shift
   // would put both on one branch).
-  // Returns how many it deleted.
-  int DropCopiesBelow(int32_t node, std::vector<uint64_t> keys);
+  // Returns how many it deleted. Nodes marked in `skip` (about to be
+  // removed) are left alone.
+  int DropCopiesBelow(int32_t node, std::vector<uint64_t> keys,
+                      const std::vector<bool>* skip = nullptr);
   void MergeAdjacentViewframes();
   void EnforceHomingMinimum();
   void CompressChains();

@@ -169,7 +169,7 @@ void LtMap::RemoveNodes(const std::vector<bool>& remove) {
       keys.push_back(DescriptorKey(l.descriptor));
     }
     AppendAll(nodes_[i], nodes_[parent], /*skip_duplicates=*/true);
-    (void)DropCopiesBelow(parent, std::move(keys));
+    (void)DropCopiesBelow(parent, std::move(keys), &remove);
   }
   for (Viewframe& v : viewframes_) {
     while (remove[v.end_node]) v.end_node = nodes_[v.end_node].parent;
@@ -178,52 +178,30 @@ void LtMap::RemoveNodes(const std::vector<bool>& remove) {
   MergeAdjacentViewframes();
 }
 
-int LtMap::DropCopiesBelow(int32_t node, std::vector<uint64_t> keys) {
+int LtMap::DropCopiesBelow(int32_t node, std::vector<uint64_t> keys,
+                           const std::vector<bool>* skip) {
   if (keys.empty()) return 0;
   int dropped = 0;
   std::sort(keys.begin(), keys.end());
-  const auto held_by_node = [this, node](const Descriptor& d) {
-    for (const Landmark& l : nodes_[node].landmarks) {
-      if (l.descriptor == d) return true;
-    }
-    return false;
+  std::vector<const Descriptor*> held;
+  held.reserve(nodes_[node].landmarks.size());
+  for (const Landmark& l : nodes_[node].landmarks) held.push_back(&l.descriptor);
+  const auto less = [](const Descriptor* a, const Descriptor* b) {
+    return a->bytes < b->bytes;
+  };
+  std::sort(held.begin(), held.end(), less);
+  const auto held_by_node = [&](const Descriptor& d) {
+    return std::binary_search(held.begin(), held.end(), &d, less);
   };
   std::vector<bool> below(nodes_.size(), false);
   below[node] = true;
   for (std::size_t i = node + 1; i < nodes_.size(); ++i) {
     below[i] = below[nodes_[i].parent];
   }
-  for (std::size_t i = node; i < nodes_.size(); ++i) {
-    if (!below[i]) continue;
-    Node& n = nodes_[i];
-    std::vector<bool> copy(n.landmarks.size(), false);
-    std::size_t copies = 0;
-    if (i == static_cast<std::size_t>(node)) {
-      // In the node itself: two copies moved in; the first one stays.
-      for (std::size_t j = 1; j < n.landmarks.size(); ++j) {
-        const Descriptor& d = n.landmarks[j].descriptor;
-        if (!std::binary_search(keys.begin(), keys.end(), DescriptorKey(d))) {
-          continue;
-        }
-        for (std::size_t e = 0; e < j; ++e) {
-          if (!copy[e] && n.landmarks[e].descriptor == d) {
-            copy[j] = true;
-            ++copies;
-            break;
-          }
-        }
-      }
-    } else {
-      for (std::size_t j = 0; j < n.landmarks.size(); ++j) {
-        const Descriptor& d = n.landmarks[j].descriptor;
-        if (std::binary_search(keys.begin(), keys.end(), DescriptorKey(d)) &&
-            held_by_node(d)) {
-          copy[j] = true;
-          ++copies;
-        }
-      }
-    }
-    if (copies == 0) continue;
+  const auto drop = [&dropped](Node& n, const std::vector<bool>& copy) {
+    const auto copies =
+        static_cast<std::size_t>(std::count(copy.begin(), copy.end(), true));
+    if (copies == 0) return;
     dropped += static_cast<int>(copies);
     std::vector<Landmark> landmarks;
     std::vector<uint64_t> ids;
@@ -236,7 +214,40 @@ int LtMap::DropCopiesBelow(int32_t node, std::vector<uint64_t> keys) {
     }
     n.landmarks.swap(landmarks);
     n.track_ids.swap(ids);
+  };
+  for (std::size_t i = node + 1; i < nodes_.size(); ++i) {
+    if (!below[i] || (skip != nullptr && (*skip)[i])) continue;
+    Node& n = nodes_[i];
+    std::vector<bool> copy(n.landmarks.size(), false);
+    for (std::size_t j = 0; j < n.landmarks.size(); ++j) {
+      const Descriptor& d = n.landmarks[j].descriptor;
+      copy[j] = std::binary_search(keys.begin(), keys.end(), DescriptorKey(d)) &&
+                held_by_node(d);
+    }
+    drop(n, copy);
   }
+  // In the node itself (last: `held` points into it): of two copies moved
+  // in, the first one stays. Equal descriptors have equal keys, so only
+  // the landmarks with a key in `keys` need comparing.
+  Node& self = nodes_[node];
+  std::vector<std::size_t> candidates;
+  for (std::size_t j = 0; j < self.landmarks.size(); ++j) {
+    if (std::binary_search(keys.begin(), keys.end(),
+                           DescriptorKey(self.landmarks[j].descriptor))) {
+      candidates.push_back(j);
+    }
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [&self](std::size_t a, std::size_t b) {
+                     return self.landmarks[a].descriptor.bytes <
+                            self.landmarks[b].descriptor.bytes;
+                   });
+  std::vector<bool> copy(self.landmarks.size(), false);
+  for (std::size_t c = 1; c < candidates.size(); ++c) {
+    copy[candidates[c]] = self.landmarks[candidates[c]].descriptor ==
+                          self.landmarks[candidates[c - 1]].descriptor;
+  }
+  drop(self, copy);
   return dropped;
 }
 
