@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "engine/version.h"
+#include "server/cli/bench_ltmap.h"
 #include "server/cli/serve_config.h"
 #include "server/serve_command.h"
 
@@ -30,10 +31,37 @@ int Serve(const std::vector<std::string>& args) {
   return RunServe(*config);
 }
 
-// Later subcommands (experiment, bench, sim) add a line here.
+// `ltnav bench <name> [flags]`: each benchmark adds one line here.
+const std::vector<Subcommand>& Benchmarks() {
+  static const std::vector<Subcommand> benchmarks = {
+      {"ltmap", "LT-map memory, insertion, pruning and fidelity", BenchLtMap},
+  };
+  return benchmarks;
+}
+
+int Bench(const std::vector<std::string>& args) {
+  std::string usage = "usage: ltnav bench <name> [--json]\n\nbenchmarks:\n";
+  for (const Subcommand& b : Benchmarks()) {
+    usage += "  " + std::string(b.name) + "  " + b.summary + "\n";
+  }
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    (args.empty() ? std::cerr : std::cout) << usage;
+    return args.empty() ? 2 : 0;
+  }
+  for (const Subcommand& b : Benchmarks()) {
+    if (args[0] == b.name) {
+      return b.run(std::vector<std::string>(args.begin() + 1, args.end()));
+    }
+  }
+  std::cerr << "ltnav bench: unknown benchmark '" << args[0] << "'\n\n" << usage;
+  return 2;
+}
+
+// Later subcommands (experiment, sim) add a line here.
 const std::vector<Subcommand>& Subcommands() {
   static const std::vector<Subcommand> commands = {
       {"serve", "run the navigation server and dashboard", Serve},
+      {"bench", "run a benchmark and print its figures", Bench},
   };
   return commands;
 }
