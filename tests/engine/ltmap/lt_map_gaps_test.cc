@@ -158,5 +158,43 @@ TEST(LtMapGaps, OnARouteWithLostTracksFillingGapsMergesRepeatsKeepingRecall) {
   EXPECT_GE(after.recall_median, before.recall_median);
 }
 
+TEST(LtMapGaps, WithLostTracksPruningStillEndsAtTheMinimumSize) {
+  SyntheticRouteOptions o;
+  o.dropout = 0.002;
+  o.length_m = 30.0;
+  const SyntheticRoute route = MakeSyntheticRoute(o);
+  LtMap complete = *TeachSyntheticRoute(route, {});
+  const int64_t minimum = complete.MinimumBytes();
+  LtMap::Options budget;
+  budget.budget_bytes = complete.Memory().total_bytes() / 4;
+  LtMap online = *LtMap::Create(budget);
+
+  ASSERT_TRUE(complete.PruneLevels(complete.height() - 1));
+  for (const SyntheticViewframe& v : route.viewframes) {
+    ASSERT_TRUE(online.AddViewframe(v.tracked, v.position_in_route));
+    EXPECT_LE(online.Memory().total_bytes(), budget.budget_bytes);
+  }
+
+  EXPECT_EQ(complete.Memory().total_bytes(), minimum);
+  ExpectValid(complete, /*allow_repeats=*/true);
+  ExpectValid(online, /*allow_repeats=*/true);
+}
+
+TEST(LtMapGaps, EndpointShiftStoresALandmarkRepeatedInOneNodeOnce) {
+  // A lost track plus chain compression can leave one landmark twice in a
+  // node; shifting that node up must not keep both.
+  LtMap map = FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
+                         NodeWith(1, 101, 60, {LandmarkFor(500), LandmarkFor(500)}),
+                         NodeWith(1, 201, 60)},
+                        {2, 3});
+  const int64_t minimum = map.MinimumBytes();
+
+  ASSERT_TRUE(map.PruneLevels(map.height() - 1));
+
+  ExpectValid(map);
+  EXPECT_EQ(map.Memory().total_bytes(), minimum);
+  EXPECT_EQ(map.Memory().landmark_count, 60 + 61 + 60);
+}
+
 }  // namespace
 }  // namespace ltnav::engine
