@@ -121,8 +121,8 @@ Status LtMap::AddViewframe(std::span<const TrackedLandmark> tracked,
     }
   }
   const auto find = [&by_id](uint64_t id) -> int32_t {
-    const auto it = std::lower_bound(
-        by_id.begin(), by_id.end(), std::make_pair(id, int32_t{-1}));
+    const auto it = std::lower_bound(by_id.begin(), by_id.end(),
+                                     std::make_pair(id, int32_t{-1}));
     return it != by_id.end() && it->first == id ? it->second : -1;
   };
 
@@ -157,9 +157,9 @@ Status LtMap::AddViewframe(std::span<const TrackedLandmark> tracked,
         if (id != 0 && find(id) >= 0) ++still_tracked;
       }
       const int64_t needed = std::max<int64_t>(
-          1, static_cast<int64_t>(std::ceil(
-                 options_.alive_fraction *
-                 static_cast<double>(node.landmarks.size()))));
+          1, static_cast<int64_t>(
+                 std::ceil(options_.alive_fraction *
+                           static_cast<double>(node.landmarks.size()))));
       if (still_tracked >= needed) {
         deepest_alive = d;
       } else if (options_.alive_needs_alive_parent) {
@@ -424,10 +424,8 @@ Status LtMap::CheckInvariants() const {
                   std::to_string(v.merged_count));
     }
     ++ending[v.end_node];
-    const bool endpoints_pair =
-        complete_ && k == 1 && viewframes_.size() == 2;
-    if (k > 0 && viewframes_[k - 1].end_node == v.end_node &&
-        !endpoints_pair) {
+    const bool endpoints_pair = complete_ && k == 1 && viewframes_.size() == 2;
+    if (k > 0 && viewframes_[k - 1].end_node == v.end_node && !endpoints_pair) {
       return fail("viewframes " + std::to_string(k - 1) + " and " +
                   std::to_string(k) + " share end node " +
                   std::to_string(v.end_node) + " but were not merged");

@@ -6,13 +6,12 @@
 // persistent, far landmarks; lower nodes the local, short-lived ones, so
 // pruning the lowest level removes local detail first.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map_types.h"
@@ -93,9 +92,9 @@ class LtMap {
   // repeated track id or a non-unit bearing, kFailedPrecondition after
   // FinishTeach or when the budget cannot hold even the smallest map; the
   // map is unchanged on failure.
-  Status AddViewframe(std::span<const TrackedLandmark> tracked,
-                      const std::optional<Eigen::Vector3d>& position_in_route =
-                          std::nullopt);
+  Status AddViewframe(
+      std::span<const TrackedLandmark> tracked,
+      const std::optional<Eigen::Vector3d>& position_in_route = std::nullopt);
   // Ends teaching: from now on the last viewframe's landmarks are kept by
   // pruning like the first's, and the tracking state is released.
   void FinishTeach();
@@ -139,7 +138,8 @@ class LtMap {
   // The nodes of viewframe k's branch, root first, into `out` (cleared).
   void BranchNodes(int k, std::vector<int32_t>* out) const;
   // Viewframe k's landmarks as one span per branch node, root first.
-  void ViewframeLandmarks(int k, std::vector<std::span<const Landmark>>* out) const;
+  void ViewframeLandmarks(int k,
+                          std::vector<std::span<const Landmark>>* out) const;
   // The part of them in nodes of depth < levels: the far candidates Z∞
   // samples first (§IV).
   void UpperLevelLandmarks(int k, int levels,
@@ -222,7 +222,7 @@ class LtMap {
 
   Options options_;
   bool complete_ = false;
-  std::vector<Node> nodes_;  // nodes_[0] is the root
+  std::vector<Node> nodes_;            // nodes_[0] is the root
   std::vector<Viewframe> viewframes_;  // travel order
 };
 

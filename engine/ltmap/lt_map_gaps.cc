@@ -144,7 +144,8 @@ int LtMap::ApplyEditsAndDropCopies(const std::vector<LandmarkEdit>& edits) {
   int dropped = 0;
   for (std::size_t n = 0; n < nodes_.size(); ++n) {
     if (moved_keys[n].empty()) continue;
-    dropped += DropCopiesBelow(static_cast<int32_t>(n), std::move(moved_keys[n]));
+    dropped +=
+        DropCopiesBelow(static_cast<int32_t>(n), std::move(moved_keys[n]));
   }
   return dropped;
 }
@@ -181,7 +182,8 @@ void LtMap::ApplyLandmarkEdits(const std::vector<LandmarkEdit>& edits) {
     const Node& from = nodes_[e.node];
     Node& to = incoming[e.move_to];
     to.landmarks.push_back(from.landmarks[e.index]);
-    to.track_ids.push_back(from.track_ids.empty() ? 0 : from.track_ids[e.index]);
+    to.track_ids.push_back(from.track_ids.empty() ? 0
+                                                  : from.track_ids[e.index]);
   }
   for (std::size_t n = 0; n < nodes_.size(); ++n) {
     if (gone[n].empty() && incoming[n].landmarks.empty()) continue;
@@ -189,11 +191,11 @@ void LtMap::ApplyLandmarkEdits(const std::vector<LandmarkEdit>& edits) {
     const Node& in = incoming[n];
     const std::size_t removed = static_cast<std::size_t>(
         std::count(gone[n].begin(), gone[n].end(), true));
-    const std::size_t size = node.landmarks.size() - removed + in.landmarks.size();
-    const bool ids =
-        !node.track_ids.empty() ||
-        std::any_of(in.track_ids.begin(), in.track_ids.end(),
-                    [](uint64_t id) { return id != 0; });
+    const std::size_t size =
+        node.landmarks.size() - removed + in.landmarks.size();
+    const bool ids = !node.track_ids.empty() ||
+                     std::any_of(in.track_ids.begin(), in.track_ids.end(),
+                                 [](uint64_t id) { return id != 0; });
     std::vector<Landmark> landmarks;
     std::vector<uint64_t> track_ids;
     landmarks.reserve(size);
@@ -201,11 +203,13 @@ void LtMap::ApplyLandmarkEdits(const std::vector<LandmarkEdit>& edits) {
     for (std::size_t i = 0; i < node.landmarks.size(); ++i) {
       if (!gone[n].empty() && gone[n][i]) continue;
       landmarks.push_back(node.landmarks[i]);
-      if (ids) track_ids.push_back(node.track_ids.empty() ? 0 : node.track_ids[i]);
+      if (ids)
+        track_ids.push_back(node.track_ids.empty() ? 0 : node.track_ids[i]);
     }
     landmarks.insert(landmarks.end(), in.landmarks.begin(), in.landmarks.end());
     if (ids) {
-      track_ids.insert(track_ids.end(), in.track_ids.begin(), in.track_ids.end());
+      track_ids.insert(track_ids.end(), in.track_ids.begin(),
+                       in.track_ids.end());
     }
     node.landmarks.swap(landmarks);
     node.track_ids.swap(track_ids);

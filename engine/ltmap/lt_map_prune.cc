@@ -73,12 +73,11 @@ int64_t LtMap::MinimumBytes() const {
 
 Status LtMap::PruneLevels(int levels) {
   if (levels < 0 || (levels > 0 && levels >= height())) {
-    return InvalidArgument("levels must be in [0, " +
-                               std::to_string(std::max(0, height() - 1)) +
-                               "] for a map of height " +
-                               std::to_string(height()) + ", got " +
-                               std::to_string(levels),
-                           "/levels");
+    return InvalidArgument(
+        "levels must be in [0, " + std::to_string(std::max(0, height() - 1)) +
+            "] for a map of height " + std::to_string(height()) + ", got " +
+            std::to_string(levels),
+        "/levels");
   }
   for (int i = 0; i < levels; ++i) PruneLowestLevel();
   return OkStatus();
@@ -98,10 +97,10 @@ Status LtMap::PruneToBudget(int64_t budget_bytes, PruneMode mode) {
 
 Status LtMap::PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode) {
   while (Memory().total_bytes() > budget_bytes) {
-    LTNAV_CHECK(height() > 1) << "map of " << Memory().total_bytes()
-                              << " bytes at height 1 over budget "
-                              << budget_bytes << " above its minimum "
-                              << MinimumBytes();
+    LTNAV_CHECK(height() > 1)
+        << "map of " << Memory().total_bytes()
+        << " bytes at height 1 over budget " << budget_bytes
+        << " above its minimum " << MinimumBytes();
     if (mode == PruneMode::kExact) {
       // Single nodes of the lowest level, least valuable (fewest landmarks:
       // least local detail lost) first, when the level holds more than the
@@ -114,11 +113,10 @@ Status LtMap::PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode) {
           candidates.push_back(i);
         }
       }
-      std::stable_sort(candidates.begin(), candidates.end(),
-                       [this](int32_t a, int32_t b) {
-                         return nodes_[a].landmarks.size() <
-                                nodes_[b].landmarks.size();
-                       });
+      std::stable_sort(
+          candidates.begin(), candidates.end(), [this](int32_t a, int32_t b) {
+            return nodes_[a].landmarks.size() < nodes_[b].landmarks.size();
+          });
       const int64_t excess = Memory().total_bytes() - budget_bytes;
       int64_t freed = 0;
       std::vector<bool> remove(nodes_.size(), false);
@@ -185,7 +183,8 @@ int LtMap::DropCopiesBelow(int32_t node, std::vector<uint64_t> keys,
   std::sort(keys.begin(), keys.end());
   std::vector<const Descriptor*> held;
   held.reserve(nodes_[node].landmarks.size());
-  for (const Landmark& l : nodes_[node].landmarks) held.push_back(&l.descriptor);
+  for (const Landmark& l : nodes_[node].landmarks)
+    held.push_back(&l.descriptor);
   const auto less = [](const Descriptor* a, const Descriptor* b) {
     return a->bytes < b->bytes;
   };
@@ -221,8 +220,9 @@ int LtMap::DropCopiesBelow(int32_t node, std::vector<uint64_t> keys,
     std::vector<bool> copy(n.landmarks.size(), false);
     for (std::size_t j = 0; j < n.landmarks.size(); ++j) {
       const Descriptor& d = n.landmarks[j].descriptor;
-      copy[j] = std::binary_search(keys.begin(), keys.end(), DescriptorKey(d)) &&
-                held_by_node(d);
+      copy[j] =
+          std::binary_search(keys.begin(), keys.end(), DescriptorKey(d)) &&
+          held_by_node(d);
     }
     drop(n, copy);
   }
@@ -315,7 +315,8 @@ void LtMap::EnforceHomingMinimum() {
     const std::vector<int64_t> counts = BranchCounts();
     const std::vector<bool> protected_end = ProtectedEndNodes();
     std::vector<int> children(nodes_.size(), 0);
-    for (std::size_t i = 1; i < nodes_.size(); ++i) ++children[nodes_[i].parent];
+    for (std::size_t i = 1; i < nodes_.size(); ++i)
+      ++children[nodes_[i].parent];
     std::vector<bool> remove(nodes_.size(), false);
     std::vector<bool> moving(viewframes_.size(), false);
     for (int k = 0; k < viewframe_count(); ++k) {
@@ -389,10 +390,10 @@ std::vector<LtMap::PrunePreviewRow> LtMap::PreviewPrune() const {
     row.viewframe_count = usage.viewframe_count;
     row.landmark_count = usage.landmark_count;
     row.bytes = usage.total_bytes();
-    row.memory_percent =
-        full_bytes > 0 ? 100.0 * static_cast<double>(row.bytes) /
-                             static_cast<double>(full_bytes)
-                       : 0.0;
+    row.memory_percent = full_bytes > 0
+                             ? 100.0 * static_cast<double>(row.bytes) /
+                                   static_cast<double>(full_bytes)
+                             : 0.0;
     row.min_viewframe_landmarks = 0;
     for (int k = 0; k < trimmed.viewframe_count(); ++k) {
       const int64_t c = trimmed.ViewframeLandmarkCount(k);

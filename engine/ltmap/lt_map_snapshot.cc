@@ -37,10 +37,10 @@ Result<LtMap> LtMap::FromSnapshot(const LtMapSnapshot& snapshot) {
     const LtMapSnapshot::NodeData& data = snapshot.nodes[i];
     const std::string where = "/nodes/" + std::to_string(i);
     if (i > 0 && (data.parent < 0 || data.parent >= static_cast<int32_t>(i))) {
-      return InvalidArgument("nodes[" + std::to_string(i) + "].parent must be in [0, " +
-                                 std::to_string(i) + "), got " +
-                                 std::to_string(data.parent),
-                             where + "/parent");
+      return InvalidArgument(
+          "nodes[" + std::to_string(i) + "].parent must be in [0, " +
+              std::to_string(i) + "), got " + std::to_string(data.parent),
+          where + "/parent");
     }
     if (!data.track_ids.empty() &&
         data.track_ids.size() != data.landmarks.size()) {
@@ -105,8 +105,7 @@ std::string LtMap::DebugString() const {
   for (int k = 0; k < viewframe_count(); ++k) {
     const Viewframe& v = viewframes_[k];
     out << "V" << k << ": end N" << v.end_node << ", "
-        << ViewframeLandmarkCount(k) << " landmarks, merged "
-        << v.merged_count;
+        << ViewframeLandmarkCount(k) << " landmarks, merged " << v.merged_count;
     if (v.has_position) {
       out << ", at (" << v.position_in_route.x() << ", "
           << v.position_in_route.y() << ", " << v.position_in_route.z()

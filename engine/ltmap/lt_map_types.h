@@ -4,9 +4,8 @@
 // viewframes and the byte accounting every caller (pruner, API, benchmarks)
 // uses. Values only; the tree itself lives in engine/ltmap/lt_map.h.
 
-#include <cstdint>
-
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "engine/common/observation.h"
 #include "engine/geometry/bearing.h"

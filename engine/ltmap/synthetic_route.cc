@@ -31,7 +31,8 @@ double Median(std::vector<double> values) {
   std::nth_element(values.begin(), values.begin() + mid, values.end());
   if (values.size() % 2 == 1) return values[mid];
   const double upper = values[mid];
-  return 0.5 * (upper + *std::max_element(values.begin(), values.begin() + mid));
+  return 0.5 *
+         (upper + *std::max_element(values.begin(), values.begin() + mid));
 }
 
 }  // namespace
@@ -53,7 +54,8 @@ SyntheticRoute MakeSyntheticRoute(const SyntheticRouteOptions& o) {
   route.landmarks.reserve(o.landmark_count);
   const double log_min = std::log(o.min_distance_m);
   const double log_max = std::log(o.max_distance_m);
-  const double reach = std::sqrt(std::max(0.0, o.visibility_ratio * o.visibility_ratio - 1.0));
+  const double reach =
+      std::sqrt(std::max(0.0, o.visibility_ratio * o.visibility_ratio - 1.0));
   while (static_cast<int>(route.landmarks.size()) < o.landmark_count) {
     SyntheticLandmark l;
     l.distance_m = std::exp(log_min + (log_max - log_min) * unit(rng));
@@ -147,8 +149,7 @@ SyntheticRoute MakeSyntheticRoute(const SyntheticRouteOptions& o) {
     }
     const Result<double> delta_t = DeltaT(reference, current, o.huber_b);
     const bool trigger = route.viewframes.empty() || f == frames - 1 ||
-                         !delta_t.has_value() ||
-                         *delta_t > o.delta_t_threshold;
+                         !delta_t.has_value() || *delta_t > o.delta_t_threshold;
     if (!trigger) continue;
     // Pass 2: the viewframe teaching hands to the map.
     SyntheticViewframe frame;
@@ -218,12 +219,14 @@ Result<RouteFidelity> MeasureFidelity(const LtMap& map,
       visible += std::binary_search(truth.visible_world.begin(),
                                     truth.visible_world.end(), i);
     }
-    out.recall.push_back(observed.empty() ? 1.0
-                                          : static_cast<double>(found) /
-                                                static_cast<double>(observed.size()));
-    out.precision.push_back(held.empty() ? 1.0
-                                         : static_cast<double>(visible) /
-                                               static_cast<double>(held.size()));
+    out.recall.push_back(observed.empty()
+                             ? 1.0
+                             : static_cast<double>(found) /
+                                   static_cast<double>(observed.size()));
+    out.precision.push_back(held.empty()
+                                ? 1.0
+                                : static_cast<double>(visible) /
+                                      static_cast<double>(held.size()));
   }
   out.level_landmarks.assign(map.height(), 0);
   out.level_mean_distance_m.assign(map.height(), 0.0);
@@ -240,7 +243,8 @@ Result<RouteFidelity> MeasureFidelity(const LtMap& map,
   }
   for (std::size_t d = 0; d < out.level_landmarks.size(); ++d) {
     if (out.level_landmarks[d] > 0) {
-      out.level_mean_distance_m[d] /= static_cast<double>(out.level_landmarks[d]);
+      out.level_mean_distance_m[d] /=
+          static_cast<double>(out.level_landmarks[d]);
     }
   }
   out.recall_median = Median(out.recall);

@@ -8,11 +8,10 @@
 // near ones briefly. Viewframes are triggered by δ_t (Eq. 1) as in teaching.
 // Deterministic for a given seed.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <unordered_map>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "engine/common/observation.h"
 #include "engine/common/result.h"

@@ -50,7 +50,8 @@ double MillisecondsSince(std::chrono::steady_clock::time_point start) {
       .count();
 }
 
-// The route the fidelity tests use (tests/engine/ltmap/lt_map_fidelity_test.cc).
+// The route the fidelity tests use
+// (tests/engine/ltmap/lt_map_fidelity_test.cc).
 SyntheticRouteOptions FidelityRoute() { return SyntheticRouteOptions{}; }
 
 // Long and dense: ~1,000 viewframes, ~300,000 stored landmarks.
@@ -106,12 +107,14 @@ void PrintFidelity(Figures& figures) {
     options.alive_fraction = rule.alive_fraction;
     options.rehome_tracked = rule.rehome;
     options.alive_needs_alive_parent = rule.needs_parent;
-    const engine::Result<LtMap> map = engine::TeachSyntheticRoute(route, options);
+    const engine::Result<LtMap> map =
+        engine::TeachSyntheticRoute(route, options);
     if (!map) {
       std::printf("%-32s failed: %s\n", rule.name, map.error().message.c_str());
       continue;
     }
-    const engine::Result<RouteFidelity> f = engine::MeasureFidelity(*map, route);
+    const engine::Result<RouteFidelity> f =
+        engine::MeasureFidelity(*map, route);
     if (!f) {
       std::printf("%-32s failed: %s\n", rule.name, f.error().message.c_str());
       continue;
@@ -119,8 +122,8 @@ void PrintFidelity(Figures& figures) {
     const MemoryUsage usage = map->Memory();
     std::printf("%-32s %8.3f %9.3f %8.3f %8.3f %8lld %7d\n", rule.name,
                 f->recall_median, f->precision_median, Mean(f->recall),
-                Mean(f->precision), static_cast<long long>(usage.landmark_count),
-                map->height());
+                Mean(f->precision),
+                static_cast<long long>(usage.landmark_count), map->height());
     if (rule.alive_fraction == LtMap::Options{}.alive_fraction &&
         rule.rehome == LtMap::Options{}.rehome_tracked &&
         rule.needs_parent == LtMap::Options{}.alive_needs_alive_parent) {
@@ -155,8 +158,9 @@ void PrintLarge(Figures& figures) {
   for (const auto& v : route.viewframes) {
     tracked_total += static_cast<int64_t>(v.tracked.size());
   }
-  std::printf("\nlarge route: %zu viewframes, %lld tracked landmarks handed in\n",
-              route.viewframes.size(), static_cast<long long>(tracked_total));
+  std::printf(
+      "\nlarge route: %zu viewframes, %lld tracked landmarks handed in\n",
+      route.viewframes.size(), static_cast<long long>(tracked_total));
 
   std::vector<double> insert_us;
   int64_t heap_growth = 0;
@@ -167,9 +171,11 @@ void PrintLarge(Figures& figures) {
     double insert_ms = 0;
     for (const auto& v : route.viewframes) {
       const auto start = std::chrono::steady_clock::now();
-      const engine::Status added = map.AddViewframe(v.tracked, v.position_in_route);
+      const engine::Status added =
+          map.AddViewframe(v.tracked, v.position_in_route);
       insert_ms += MillisecondsSince(start);
-      if (!added) std::printf("insertion failed: %s\n", added.error().message.c_str());
+      if (!added)
+        std::printf("insertion failed: %s\n", added.error().message.c_str());
     }
     map.FinishTeach();
     heap_growth = HeapInUseBytes() - heap_before;
@@ -180,21 +186,25 @@ void PrintLarge(Figures& figures) {
   const MemoryUsage usage = kept.Memory();
   figures.bytes_per_landmark = static_cast<double>(usage.total_bytes()) /
                                static_cast<double>(usage.landmark_count);
-  figures.heap_bytes_per_landmark =
-      static_cast<double>(heap_growth) / static_cast<double>(usage.landmark_count);
+  figures.heap_bytes_per_landmark = static_cast<double>(heap_growth) /
+                                    static_cast<double>(usage.landmark_count);
   figures.insert_us_per_landmark = Median(insert_us);
-  std::printf("map: %lld landmarks, %lld nodes, %lld viewframes, height %d, %lld bytes\n",
-              static_cast<long long>(usage.landmark_count),
-              static_cast<long long>(usage.node_count),
-              static_cast<long long>(usage.viewframe_count), kept.height(),
-              static_cast<long long>(usage.total_bytes()));
+  std::printf(
+      "map: %lld landmarks, %lld nodes, %lld viewframes, height %d, %lld "
+      "bytes\n",
+      static_cast<long long>(usage.landmark_count),
+      static_cast<long long>(usage.node_count),
+      static_cast<long long>(usage.viewframe_count), kept.height(),
+      static_cast<long long>(usage.total_bytes()));
   std::printf("bytes per landmark: accounting %.2f, heap growth %.2f\n",
               figures.bytes_per_landmark, figures.heap_bytes_per_landmark);
-  std::printf("insertion: %.3f us per stored landmark (median of %d, %.3f us per tracked)\n",
-              figures.insert_us_per_landmark, kRepeats,
-              figures.insert_us_per_landmark *
-                  static_cast<double>(usage.landmark_count) /
-                  static_cast<double>(tracked_total));
+  std::printf(
+      "insertion: %.3f us per stored landmark (median of %d, %.3f us per "
+      "tracked)\n",
+      figures.insert_us_per_landmark, kRepeats,
+      figures.insert_us_per_landmark *
+          static_cast<double>(usage.landmark_count) /
+          static_cast<double>(tracked_total));
 
   std::vector<double> level_ms, budget_ms, exact_ms;
   int64_t after_level = 0, after_budget = 0, after_exact = 0;
@@ -204,7 +214,8 @@ void PrintLarge(Figures& figures) {
     const engine::Status pruned = a.PruneLevels(1);
     level_ms.push_back(MillisecondsSince(start));
     after_level = a.Memory().total_bytes();
-    if (!pruned) std::printf("prune failed: %s\n", pruned.error().message.c_str());
+    if (!pruned)
+      std::printf("prune failed: %s\n", pruned.error().message.c_str());
 
     LtMap b = kept;
     const int64_t budget = usage.total_bytes() / 2;
@@ -212,14 +223,17 @@ void PrintLarge(Figures& figures) {
     const engine::Status fitted = b.PruneToBudget(budget);
     budget_ms.push_back(MillisecondsSince(start));
     after_budget = b.Memory().total_bytes();
-    if (!fitted) std::printf("budget failed: %s\n", fitted.error().message.c_str());
+    if (!fitted)
+      std::printf("budget failed: %s\n", fitted.error().message.c_str());
 
     LtMap c = kept;
     start = std::chrono::steady_clock::now();
-    const engine::Status exact = c.PruneToBudget(budget, LtMap::PruneMode::kExact);
+    const engine::Status exact =
+        c.PruneToBudget(budget, LtMap::PruneMode::kExact);
     exact_ms.push_back(MillisecondsSince(start));
     after_exact = c.Memory().total_bytes();
-    if (!exact) std::printf("exact budget failed: %s\n", exact.error().message.c_str());
+    if (!exact)
+      std::printf("exact budget failed: %s\n", exact.error().message.c_str());
   }
   figures.prune_budget_exact_ms = Median(exact_ms);
   figures.prune_level_ms = Median(level_ms);
@@ -228,14 +242,17 @@ void PrintLarge(Figures& figures) {
               figures.prune_level_ms, kRepeats,
               static_cast<long long>(usage.total_bytes()),
               static_cast<long long>(after_level));
-  std::printf("PruneToBudget 50%% whole levels: %.3f ms (median of %d), %lld bytes (budget %lld)\n",
-              figures.prune_budget_ms, kRepeats,
-              static_cast<long long>(after_budget),
-              static_cast<long long>(usage.total_bytes() / 2));
-  std::printf("PruneToBudget 50%% exact: %.3f ms (median of %d), %lld bytes (budget %lld)\n",
-              figures.prune_budget_exact_ms, kRepeats,
-              static_cast<long long>(after_exact),
-              static_cast<long long>(usage.total_bytes() / 2));
+  std::printf(
+      "PruneToBudget 50%% whole levels: %.3f ms (median of %d), %lld bytes "
+      "(budget %lld)\n",
+      figures.prune_budget_ms, kRepeats, static_cast<long long>(after_budget),
+      static_cast<long long>(usage.total_bytes() / 2));
+  std::printf(
+      "PruneToBudget 50%% exact: %.3f ms (median of %d), %lld bytes (budget "
+      "%lld)\n",
+      figures.prune_budget_exact_ms, kRepeats,
+      static_cast<long long>(after_exact),
+      static_cast<long long>(usage.total_bytes() / 2));
 }
 
 }  // namespace
@@ -271,8 +288,7 @@ int BenchLtMap(const std::vector<std::string>& args) {
         figures.bytes_per_landmark, figures.heap_bytes_per_landmark,
         figures.insert_us_per_landmark, figures.prune_level_ms,
         figures.prune_budget_ms, figures.prune_budget_exact_ms,
-        figures.recall_median,
-        figures.precision_median);
+        figures.recall_median, figures.precision_median);
   }
   return 0;
 }

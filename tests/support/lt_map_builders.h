@@ -60,7 +60,8 @@ inline Landmark LandmarkFor(int32_t id) {
 inline std::vector<TrackedLandmark> Tracked(int32_t first, int32_t count) {
   std::vector<TrackedLandmark> out;
   for (int32_t id = first; id < first + count; ++id) {
-    out.push_back({static_cast<uint64_t>(id), DescriptorFor(id), BearingFor(id)});
+    out.push_back(
+        {static_cast<uint64_t>(id), DescriptorFor(id), BearingFor(id)});
   }
   return out;
 }
@@ -158,7 +159,8 @@ inline void ExpectValid(const LtMap& map, bool allow_repeats = false) {
   int64_t bytes = 0;
   for (int n = 0; n < map.node_count(); ++n) {
     landmarks += static_cast<int64_t>(map.node_landmarks(n).size());
-    bytes += LtMap::NodeBytes(static_cast<int64_t>(map.node_landmarks(n).size()));
+    bytes +=
+        LtMap::NodeBytes(static_cast<int64_t>(map.node_landmarks(n).size()));
   }
   bytes += map.viewframe_count() * LtMap::ViewframeBytes();
   const engine::MemoryUsage usage = map.Memory();

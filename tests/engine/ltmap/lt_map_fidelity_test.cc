@@ -19,7 +19,9 @@ constexpr double kMinMedianPrecision = 0.8;
 
 class LtMapFidelity : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { route_ = new SyntheticRoute(MakeSyntheticRoute({})); }
+  static void SetUpTestSuite() {
+    route_ = new SyntheticRoute(MakeSyntheticRoute({}));
+  }
   static void TearDownTestSuite() { delete route_; }
   static SyntheticRoute* route_;
 };
@@ -87,11 +89,13 @@ TEST_F(LtMapFidelity, LandmarkDistanceFallsFromTheRootToTheLeaves) {
   double deep_sum = 0;
   int64_t deep_count = 0;
   for (std::size_t d = 3; d < f.level_landmarks.size(); ++d) {
-    deep_sum += f.level_mean_distance_m[d] * static_cast<double>(f.level_landmarks[d]);
+    deep_sum +=
+        f.level_mean_distance_m[d] * static_cast<double>(f.level_landmarks[d]);
     deep_count += f.level_landmarks[d];
   }
   ASSERT_GT(deep_count, 0);
-  EXPECT_LT(deep_sum / static_cast<double>(deep_count), f.level_mean_distance_m[2]);
+  EXPECT_LT(deep_sum / static_cast<double>(deep_count),
+            f.level_mean_distance_m[2]);
 }
 
 TEST_F(LtMapFidelity, CandidateAliveRulesTradePrecisionForCopies) {
@@ -113,15 +117,18 @@ TEST_F(LtMapFidelity, CandidateAliveRulesTradePrecisionForCopies) {
   EXPECT_LT(f_any.precision_median, kMinMedianPrecision);
   EXPECT_GT(f_default.precision_median, f_any.precision_median);
   EXPECT_GE(f_strict.precision_median, f_default.precision_median);
-  EXPECT_LT(any_map.Memory().landmark_count, default_map.Memory().landmark_count);
-  EXPECT_LT(default_map.Memory().landmark_count, strict_map.Memory().landmark_count);
+  EXPECT_LT(any_map.Memory().landmark_count,
+            default_map.Memory().landmark_count);
+  EXPECT_LT(default_map.Memory().landmark_count,
+            strict_map.Memory().landmark_count);
 }
 
 TEST_F(LtMapFidelity, RefusesAPrunedMap) {
   LtMap map = *TeachSyntheticRoute(*route_, {});
   ASSERT_TRUE(map.PruneLevels(2));
 
-  EXPECT_EQ(MeasureFidelity(map, *route_).error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(MeasureFidelity(map, *route_).error().code,
+            ErrorCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -45,14 +45,13 @@ LtMap FromNodes(std::vector<LtMapSnapshot::NodeData> nodes,
 
 TEST(LtMapGaps, FarLandmarkSeenAgainMovesToTheCommonAncestor) {
   // V0 and V2 both stored far landmarks 1..10 (lost in between); V1 did not.
-  LtMap map = FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
-                         NodeWith(0, 101, 60),
-                         NodeWith(0, 201, 50, {LandmarkFor(1), LandmarkFor(2),
-                                               LandmarkFor(3), LandmarkFor(4),
-                                               LandmarkFor(5), LandmarkFor(6),
-                                               LandmarkFor(7), LandmarkFor(8),
-                                               LandmarkFor(9), LandmarkFor(10)})},
-                        {1, 2, 3});
+  LtMap map = FromNodes(
+      {NodeWith(-1, 0, 0), NodeWith(0, 1, 60), NodeWith(0, 101, 60),
+       NodeWith(0, 201, 50,
+                {LandmarkFor(1), LandmarkFor(2), LandmarkFor(3), LandmarkFor(4),
+                 LandmarkFor(5), LandmarkFor(6), LandmarkFor(7), LandmarkFor(8),
+                 LandmarkFor(9), LandmarkFor(10)})},
+      {1, 2, 3});
 
   const Result<int> deleted = map.FillGaps({});
 
@@ -67,10 +66,10 @@ TEST(LtMapGaps, FarLandmarkSeenAgainMovesToTheCommonAncestor) {
 }
 
 TEST(LtMapGaps, DuplicateOnOneBranchIsMergedIntoTheUpperCopy) {
-  LtMap map = FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
-                         NodeWith(1, 101, 60, {LandmarkFor(5)}),
-                         NodeWith(1, 201, 60)},
-                        {2, 3});
+  LtMap map =
+      FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
+                 NodeWith(1, 101, 60, {LandmarkFor(5)}), NodeWith(1, 201, 60)},
+                {2, 3});
 
   ASSERT_EQ(*map.FillGaps({}), 1);
 
@@ -84,9 +83,10 @@ TEST(LtMapGaps, DifferentDescriptorOrBearingIsNotTheSameLandmark) {
   other_descriptor.descriptor = test::DescriptorFor(9999);
   Landmark other_bearing = LandmarkFor(6);
   other_bearing.azimuth_rad += 0.2f;
-  LtMap map = FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
-                         NodeWith(0, 101, 60, {other_descriptor, other_bearing})},
-                        {1, 2});
+  LtMap map =
+      FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
+                 NodeWith(0, 101, 60, {other_descriptor, other_bearing})},
+                {1, 2});
   const LtMapSnapshot before = map.Snapshot();
 
   ASSERT_EQ(*map.FillGaps({}), 0);
@@ -110,9 +110,8 @@ TEST(LtMapGaps, MatchesAcrossTheAzimuthSeam) {
 }
 
 TEST(LtMapGaps, MergeLandmarksRejectsBadRefs) {
-  LtMap map = FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
-                         NodeWith(0, 101, 60)},
-                        {1, 2});
+  LtMap map = FromNodes(
+      {NodeWith(-1, 0, 0), NodeWith(0, 1, 60), NodeWith(0, 101, 60)}, {1, 2});
 
   EXPECT_EQ(map.MergeLandmarks({1, 0}, {2, 60}).error().code,
             ErrorCode::kInvalidArgument);
@@ -183,10 +182,11 @@ TEST(LtMapGaps, WithLostTracksPruningStillEndsAtTheMinimumSize) {
 TEST(LtMapGaps, EndpointShiftStoresALandmarkRepeatedInOneNodeOnce) {
   // A lost track plus chain compression can leave one landmark twice in a
   // node; shifting that node up must not keep both.
-  LtMap map = FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
-                         NodeWith(1, 101, 60, {LandmarkFor(500), LandmarkFor(500)}),
-                         NodeWith(1, 201, 60)},
-                        {2, 3});
+  LtMap map =
+      FromNodes({NodeWith(-1, 0, 0), NodeWith(0, 1, 60),
+                 NodeWith(1, 101, 60, {LandmarkFor(500), LandmarkFor(500)}),
+                 NodeWith(1, 201, 60)},
+                {2, 3});
   const int64_t minimum = map.MinimumBytes();
 
   ASSERT_TRUE(map.PruneLevels(map.height() - 1));

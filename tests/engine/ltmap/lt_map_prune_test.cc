@@ -80,9 +80,9 @@ TEST(LtMapPrune, WhileTeachingTheLastBranchIsTrimmedToo) {
   ASSERT_EQ(map.viewframe_count(), 4);
   EXPECT_EQ(ViewframeIds(map, 3), IdRange(361, 120));
   // V4 (at 4 m) and V5 (at 5 m) merged: the centroid.
-  EXPECT_NEAR((map.viewframe(3).position_in_route - Eigen::Vector3d(4.5, 0, 0))
-                  .norm(),
-              0.0, kPositionTolM);
+  EXPECT_NEAR(
+      (map.viewframe(3).position_in_route - Eigen::Vector3d(4.5, 0, 0)).norm(),
+      0.0, kPositionTolM);
 }
 
 TEST(LtMapPrune, MergedViewframesSitAtTheCentroidOfTheMergedOnes) {
@@ -192,8 +192,8 @@ TEST_F(LtMapRoutePrune, PruneKeepsLandmarksOfFirstAndLastViewframe) {
     ExpectValid(map);
     const std::set<int32_t> now_first = IdSet(map, 0);
     const std::set<int32_t> now_last = IdSet(map, map.viewframe_count() - 1);
-    EXPECT_TRUE(std::includes(now_first.begin(), now_first.end(),
-                              first.begin(), first.end()))
+    EXPECT_TRUE(std::includes(now_first.begin(), now_first.end(), first.begin(),
+                              first.end()))
         << "trim " << trim;
     EXPECT_TRUE(std::includes(now_last.begin(), now_last.end(), last.begin(),
                               last.end()))
@@ -244,7 +244,8 @@ TEST_F(LtMapRoutePrune, ExactModeLandsJustUnderTheBudget) {
   EXPECT_GT(exact.Memory().total_bytes(), budget * 95 / 100);
   const std::set<int32_t> first = IdSet(*map_, 0);
   const std::set<int32_t> now = IdSet(exact, 0);
-  EXPECT_TRUE(std::includes(now.begin(), now.end(), first.begin(), first.end()));
+  EXPECT_TRUE(
+      std::includes(now.begin(), now.end(), first.begin(), first.end()));
 }
 
 TEST_F(LtMapRoutePrune, RefusesABudgetBelowTheMinimumAndLeavesTheMapUnchanged) {
@@ -307,7 +308,8 @@ TEST_F(LtMapRoutePrune, OnlineBudgetKeepsTeachingUnderIt) {
   EXPECT_LT(map.viewframe_count(), map_->viewframe_count());
 }
 
-TEST(LtMapOnlineBudget, RefusesAViewframeThatCannotFitAndLeavesTheMapUnchanged) {
+TEST(LtMapOnlineBudget,
+     RefusesAViewframeThatCannotFitAndLeavesTheMapUnchanged) {
   LtMap::Options options;
   options.budget_bytes = 1000;  // not even 13 landmarks
   LtMap map = *LtMap::Create(options);
