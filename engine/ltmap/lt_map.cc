@@ -68,24 +68,24 @@ Result<LtMap> LtMap::Create(const Options& options) {
 // still-tracked landmarks of the cut nodes below it are stored again in the
 // new node (rehome_tracked), with every landmark new since viewframe k−1.
 //
-// Why: measured on the synthetic route (`ltnav bench ltmap --quick`, 98
-// viewframes, 6,000 world landmarks, medians over viewframes):
+// Why: measured on the synthetic route (`ltnav bench ltmap --quick`, 96
+// viewframes, 3,000 world landmarks, medians over viewframes):
 //   rule                                recall precision stored height
-//   deepest alive, parent ignored, 0.75  1.000   0.615    5538    99
-//   alive prefix, any tracked (0)        1.000   0.615    5538    99
-//   alive prefix, 0.5                    1.000   0.705   11562    28
-//   alive prefix, 0.67                   1.000   0.816   14853    14
-//   alive prefix, 0.75 (default)         1.000   0.866   16809    10
-//   alive prefix, 0.9                    1.000   0.951   32453     8
+//   deepest alive, parent ignored, 0.75  1.000   0.616    2778    97
+//   alive prefix, any tracked (0)        1.000   0.616    2778    97
+//   alive prefix, 0.5                    1.000   0.709    6090    20
+//   alive prefix, 0.67                   1.000   0.833    6989    16
+//   alive prefix, 0.75 (default)         1.000   0.882    8414    15
+//   alive prefix, 0.9                    1.000   0.950   16206     9
 // A rule that ignores dead parents, or keeps a node alive on one tracked
 // landmark, never cuts: the newest node is always alive, the tree is one
 // chain and every branch drags all lost landmarks along (precision 0.62).
 // Requiring a living parent makes cuts happen; the fraction then trades
 // precision for copies of rehomed landmarks. 0.75 is the loosest rule that
 // keeps median precision above 0.8 with margin, at 3.0 stored landmarks per
-// world landmark (0.9 would need 5.9). Without rehoming (0.75: recall mean
-// 0.904, 28124 stored) a cut landmark misses viewframe k and is stored anew
-// at k+1, which costs recall and saves nothing.
+// world landmark (0.9 would need 5.8). Without rehoming (0.75: mean recall
+// 0.931, 10878 stored) a cut landmark misses viewframe k and is stored anew
+// at k+1, which costs recall and, at 0.75, does not even save memory.
 Status LtMap::AddViewframe(std::span<const TrackedLandmark> tracked,
                            const std::optional<Eigen::Vector3d>& position) {
   if (complete_) {

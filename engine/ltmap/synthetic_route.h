@@ -25,7 +25,7 @@ struct SyntheticRouteOptions {
   double step_m = 0.1;  // between camera frames
   double wiggle_amplitude_m = 1.5;
   double wiggle_period_m = 30.0;
-  int landmark_count = 6000;
+  int landmark_count = 3000;
   double min_distance_m = 0.5;  // of a landmark from the route
   double max_distance_m = 200.0;
   double visibility_ratio = 2.0;
