@@ -227,5 +227,13 @@ TEST(LtMap, LandmarkStoresRotationCompensatedAzimuthAndElevation) {
   EXPECT_NEAR((l.bearing_in_route() - b).norm(), 0.0, 1e-6);
 }
 
+TEST(LtMapDeathTest, ReadingAViewframeOrNodeThatDoesNotExistIsABug) {
+  LtMap map = NewMap();
+  ASSERT_TRUE(map.AddViewframe(Tracked(1, 10)));
+
+  EXPECT_DEATH((void)map.viewframe(1), "viewframe 1");
+  EXPECT_DEATH((void)map.node_landmarks(-1), "node -1");
+}
+
 }  // namespace
 }  // namespace ltnav::engine
