@@ -164,6 +164,7 @@ void PrintLarge(Figures& figures) {
 
   std::vector<double> insert_us;
   int64_t heap_growth = 0;
+  int64_t teach_heap_growth = 0;  // with the teach-time track ids
   LtMap kept = *LtMap::Create({});
   for (int r = 0; r < kRepeats; ++r) {
     const int64_t heap_before = HeapInUseBytes();
@@ -177,6 +178,7 @@ void PrintLarge(Figures& figures) {
       if (!added)
         std::printf("insertion failed: %s\n", added.error().message.c_str());
     }
+    teach_heap_growth = HeapInUseBytes() - heap_before;
     map.FinishTeach();
     heap_growth = HeapInUseBytes() - heap_before;
     insert_us.push_back(1000.0 * insert_ms /
@@ -198,6 +200,9 @@ void PrintLarge(Figures& figures) {
       static_cast<long long>(usage.total_bytes()));
   std::printf("bytes per landmark: accounting %.2f, heap growth %.2f\n",
               figures.bytes_per_landmark, figures.heap_bytes_per_landmark);
+  std::printf("heap growth per landmark before FinishTeach: %.2f\n",
+              static_cast<double>(teach_heap_growth) /
+                  static_cast<double>(usage.landmark_count));
   std::printf(
       "insertion: %.3f us per stored landmark (median of %d, %.3f us per "
       "tracked)\n",
