@@ -4,7 +4,8 @@
 #   engine  -> std, Eigen, OpenCV (OpenCV only in engine/vision/)
 #   drivers -> engine (+ Boost.Asio for serial/UDP; never db/, server/, Beast, SQLite)
 #   db      -> engine types, SQLite (never drivers/, server/, Boost)
-#   server  -> everything; Boost.Beast only in server/http/*.cc
+#   server  -> everything; Boost.Beast only in server/http/ (and never in
+#              server/http/http_server.h, the header the rest of server/ sees)
 # The link lists in the CMakeLists.txt files enforce the same edges.
 set -u
 root=${1:-$(cd "$(dirname "$0")/.." && pwd)}
@@ -14,7 +15,7 @@ status=0
 # forbid FOLDER REGEX WHY [EXCEPT_PATH_REGEX]
 forbid() {
   local folder=$1 regex=$2 why=$3 except=${4:-}
-  [ -d "$folder" ] || return 0
+  [ -e "$folder" ] || return 0
   while IFS= read -r hit; do
     [ -n "$hit" ] || continue
     if [ -n "$except" ] && [[ ${hit%%:*} =~ $except ]]; then continue; fi
@@ -31,7 +32,8 @@ forbid drivers 'db/|server/'                       'drivers see the engine only'
 forbid drivers 'boost/beast|sqlite3|SQLiteCpp/'    'drivers use no Beast and no SQLite'
 forbid db      'drivers/|server/'                  'db sees engine types only'
 forbid db      'boost/|opencv2/'                   'db uses SQLite, not Boost or OpenCV'
-forbid server  'boost/beast'                       'Beast lives in server/http/*.cc only' '^server/http/[^/]*\.cc$'
+forbid server  'boost/beast'                       'Beast lives in server/http/ only' '^server/http/'
+forbid server/http/http_server.h 'boost/'          'http_server.h is the Beast-free face of server/http'
 
 if [ $status = 0 ]; then echo "layering: ok"; fi
 exit $status

@@ -9,5 +9,11 @@ ltnav_library(NAME engine
     geometry/bearing.cc
     geometry/panorama.cc
     geometry/rotation.cc
+    ltmap/lt_map.cc
+    ltmap/lt_map_gaps.cc
+    ltmap/lt_map_prune.cc
+    ltmap/lt_map_snapshot.cc
+    ltmap/similarity.cc
+    ltmap/synthetic_route.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

@@ -6,6 +6,7 @@ ltnav_library(NAME server
     api/robot_handlers.cc
     api/router.cc
     api/static_files.cc
+    cli/bench_ltmap.cc
     cli/cli.cc
     cli/serve_config.cc
     http/http_server.cc

@@ -8,6 +8,12 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/geometry/bearing_test.cc
     engine/geometry/panorama_test.cc
     engine/geometry/rotation_test.cc
+    engine/ltmap/lt_map_fidelity_test.cc
+    engine/ltmap/lt_map_gaps_test.cc
+    engine/ltmap/lt_map_prune_test.cc
+    engine/ltmap/lt_map_snapshot_test.cc
+    engine/ltmap/lt_map_test.cc
+    engine/ltmap/similarity_test.cc
   DEPS ltnav::engine)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
