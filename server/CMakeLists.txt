@@ -6,13 +6,15 @@ ltnav_library(NAME server
     api/static_files.cc
     cli/cli.cc
     cli/serve_config.cc
+    cli/sim_command.cc
     http/http_server.cc
     log.cc
     serve_command.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
   PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(ltnav_server PRIVATE
-  LTNAV_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
+  LTNAV_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
+  LTNAV_SOURCE_WORLDS_DIR="${PROJECT_SOURCE_DIR}/drivers/sim/worlds")
 
 add_executable(ltnav main.cc)
 target_link_libraries(ltnav PRIVATE ltnav::server)

@@ -28,4 +28,5 @@ ltnav_test(NAME server_test LABELS unit server
     server/serve_config_test.cc
     server/problem_test.cc
     server/router_test.cc
+    server/sim_command_test.cc
   DEPS ltnav::server nlohmann_json::nlohmann_json)

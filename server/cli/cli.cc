@@ -5,6 +5,7 @@
 
 #include "engine/version.h"
 #include "server/cli/serve_config.h"
+#include "server/cli/sim_command.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -34,6 +35,7 @@ int Serve(const std::vector<std::string>& args) {
 const std::vector<Subcommand>& Subcommands() {
   static const std::vector<Subcommand> commands = {
       {"serve", "run the navigation server and dashboard", Serve},
+      {"sim", "drive a simulated world's teach path and record it", RunSim},
   };
   return commands;
 }
