@@ -1,6 +1,7 @@
 #include "drivers/sim/world.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <set>
@@ -576,6 +577,7 @@ Eigen::Vector2d MovingObjectPosition(const MovingObject& object, double t_s) {
     const Eigen::Vector2d& a = p[i];
     const Eigen::Vector2d& b = p[(i + 1) % p.size()];
     const double l = (b - a).norm();
+    if (l == 0.0) continue;  // a loop whose last point is its first
     if (s <= l) return a + (s / l) * (b - a);
     s -= l;
   }
@@ -670,10 +672,11 @@ Result<World> LoadWorldFile(const std::string& path) {
 Result<std::string> FindWorldFile(const std::string& name_or_path,
                                   const std::vector<std::string>& search_dirs) {
   std::string tried = name_or_path;
-  if (std::ifstream(name_or_path).good()) return name_or_path;
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(name_or_path, ec)) return name_or_path;
   for (const std::string& dir : search_dirs) {
     const std::string candidate = dir + "/" + name_or_path + ".json";
-    if (std::ifstream(candidate).good()) return candidate;
+    if (std::filesystem::is_regular_file(candidate, ec)) return candidate;
     tried += ", " + candidate;
   }
   return engine::NotFound("world '" + name_or_path + "' not found (tried " + tried + ")");

@@ -88,7 +88,7 @@ engine::Result<World> ParseWorld(std::string_view json_text);
 // Reads the file at `path` and parses it; the message is prefixed with it.
 engine::Result<World> LoadWorldFile(const std::string& path);
 
-// Resolves `name_or_path`: an existing file as given, else
+// Resolves `name_or_path`: an existing regular file as given, else
 // "<dir>/<name>.json" for the first of `search_dirs` that has it.
 // kNotFound names the places tried.
 engine::Result<std::string> FindWorldFile(

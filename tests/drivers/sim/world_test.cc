@@ -161,6 +161,14 @@ TEST(MovingObjectPosition, LoopsOrGoesBackAndForth) {
   EXPECT_NEAR(MovingObjectPosition(object, 0.5).x(), 0.5, kPositionTolM);
 }
 
+TEST(FindWorldFile, DirectoryOfTheSameNameIsNotAWorldFile) {
+  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim";
+
+  const engine::Result<std::string> found = FindWorldFile(dir + "/worlds", {dir});
+
+  EXPECT_FALSE(found.has_value());
+}
+
 TEST(FindWorldFile, MissingWorldNamesThePlacesTried) {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
 
