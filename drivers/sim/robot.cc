@@ -91,6 +91,8 @@ DiffDriveRobot::DiffDriveRobot(const RobotOptions& options,
 }
 
 void DiffDriveRobot::Command(const VelocityCommand& command, engine::Timestamp now) {
+  LTNAV_CHECK(std::isfinite(command.linear_mps) && std::isfinite(command.angular_radps))
+      << "velocity command " << command.linear_mps << ", " << command.angular_radps;
   if (emergency_stopped()) return;
   target_.linear_mps =
       std::clamp(command.linear_mps, -options_.max_linear_mps, options_.max_linear_mps);

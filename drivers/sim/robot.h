@@ -51,7 +51,8 @@ class DiffDriveRobot {
   DiffDriveRobot& operator=(const DiffDriveRobot&) = delete;
 
   // Sets the target velocity, clamped to the limits; received at `now`.
-  // Ignored while the emergency stop is latched.
+  // Ignored while the emergency stop is latched. Non-finite values are a
+  // bug (SimBase rejects them at the edge).
   void Command(const VelocityCommand& command, engine::Timestamp now);
 
   // Latched: zero velocity at once (overriding deceleration, as ARCOS ESTOP)

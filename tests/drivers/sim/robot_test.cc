@@ -166,6 +166,12 @@ TEST(DiffDriveRobot, SlipMakesOdometryDriftByAFewPercentOfTheDistance) {
   EXPECT_LT(drift_m, 0.05 * robot.world_from_body().x_m);
 }
 
+TEST(DiffDriveRobotDeathTest, NonFiniteCommandIsABug) {
+  DiffDriveRobot robot(RobotOptions{}, PlanarPose{}, /*seed=*/1);
+
+  EXPECT_DEATH(robot.Command({NAN, 0.0}, engine::Timestamp{}), "velocity command");
+}
+
 TEST(RobotOptions, ValidateNamesTheField) {
   RobotOptions o;
   o.linear_decel_mps2 = -1.0;
