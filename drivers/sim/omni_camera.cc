@@ -2,22 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <utility>
 
 #include <Eigen/Geometry>
 
+#include "drivers/sim/internal/format.h"
 #include "drivers/sim/polygon.h"
 #include "engine/geometry/bearing.h"
 
 namespace ltnav::drivers::sim {
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
+using internal::FormatNumber;
 
 // Flips each bit of `d` with probability `p`, visiting only the flipped
 // ones (geometric gaps), so a frame costs draws per flip, not per bit.
@@ -45,20 +41,11 @@ engine::Bearing Perturb(const engine::Bearing& l, double sigma, Random& random) 
   return (l + a * e1 + b * e2).normalized();
 }
 
-engine::Descriptor FreshDescriptor(Random& random) {
-  engine::Descriptor d;
-  for (size_t i = 0; i < d.bytes.size(); i += 8) {
-    const uint64_t bits = random.Bits();
-    for (size_t b = 0; b < 8; ++b) d.bytes[i + b] = static_cast<uint8_t>(bits >> (8 * b));
-  }
-  return d;
-}
-
 }  // namespace
 
 engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
   auto fail = [&](const char* name, const std::string& rule, double value) {
-    return engine::InvalidArgument(std::string(name) + " must be " + rule + ", got " + Num(value),
+    return engine::InvalidArgument(std::string(name) + " must be " + rule + ", got " + FormatNumber(value),
                                    prefix + "/" + name);
   };
   const std::pair<const char*, double> positive[] = {
@@ -247,7 +234,7 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
     const double elevation =
         random.Uniform(options_.min_elevation_rad, options_.max_elevation_rad);
     observation.landmarks.push_back(
-        {engine::BearingFromAzEl(azimuth, elevation), FreshDescriptor(random)});
+        {engine::BearingFromAzEl(azimuth, elevation), RandomDescriptor(random)});
     truth.landmarks.push_back(LandmarkTruth{});
   }
   // A detector reports in no particular order (Fisher–Yates, both lists).

@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <random>
 
+#include "engine/common/observation.h"
+
 namespace ltnav::drivers::sim {
 
 // Thread-compatible. Each simulator part owns its own stream, derived from
@@ -35,6 +37,9 @@ class Random {
   bool has_spare_ = false;
   double spare_ = 0.0;
 };
+
+// 512 uniformly random bits.
+engine::Descriptor RandomDescriptor(Random& random);
 
 // SplitMix64 finaliser: a fixed, well-mixed hash of 64 bits.
 uint64_t Mix64(uint64_t x);

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <string>
+
+#include "drivers/sim/internal/format.h"
 
 namespace ltnav::drivers::sim {
 namespace {
+
+using internal::FormatNumber;
 
 // Stream of the robot's draws under the run seed.
 constexpr uint64_t kRobotStream = 0x726f626f74;  // "robot"
@@ -30,12 +33,6 @@ Ramp RampTo(double v, double target, double accel, double decel, double dt_s) {
   return {target, (0.5 * (v + target) * ramp_s + target * (dt_s - ramp_s)) / dt_s};
 }
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
 }  // namespace
 
 engine::Status RobotOptions::Validate(const std::string& prefix) const {
@@ -51,7 +48,7 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
   };
   for (const auto& [name, value] : positive) {
     if (!(value > 0.0)) {
-      return engine::InvalidArgument(std::string(name) + " must be > 0, got " + Num(value),
+      return engine::InvalidArgument(std::string(name) + " must be > 0, got " + FormatNumber(value),
                                      prefix + "/" + name);
     }
   }
@@ -63,7 +60,7 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
   for (const auto& [name, value] : fractions) {
     if (!(value >= 0.0 && value < 0.2)) {
       return engine::InvalidArgument(
-          std::string(name) + " must be in [0, 0.2), got " + Num(value), prefix + "/" + name);
+          std::string(name) + " must be in [0, 0.2), got " + FormatNumber(value), prefix + "/" + name);
     }
   }
   return engine::OkStatus();

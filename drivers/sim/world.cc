@@ -5,17 +5,19 @@
 #include <fstream>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <utility>
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/sim/internal/format.h"
 #include "drivers/sim/polygon.h"
 #include "drivers/sim/random.h"
 #include "engine/common/angles.h"
 
 namespace ltnav::drivers::sim {
 namespace {
+
+using internal::FormatNumber;
 
 using engine::Error;
 using engine::InvalidArgument;
@@ -30,12 +32,6 @@ constexpr int kWorldVersion = 1;
 // surface does not hide its own texture.
 constexpr double kSurfaceOffsetM = 1e-3;
 constexpr double kMaxTeachSpeedMps = 0.75;  // Pioneer-3DX, p2os-arcos.md
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
 
 enum class Rule { kAny, kPositive, kNonNegative, kUnit };
 
@@ -85,7 +81,7 @@ class Fields {
     if (rule == Rule::kNonNegative && !(x >= 0.0)) broken = ">= 0";
     if (rule == Rule::kUnit && !(x > 0.0 && x <= 1.0)) broken = "in (0, 1]";
     if (broken != nullptr) {
-      Fail(key + " must be " + broken + ", got " + Num(x), Ptr(key));
+      Fail(key + " must be " + broken + ", got " + FormatNumber(x), Ptr(key));
     }
     return x;
   }
@@ -203,17 +199,6 @@ class Fields {
   std::set<std::string> used_;
 };
 
-engine::Descriptor RandomDescriptor(Random& random) {
-  engine::Descriptor d;
-  for (size_t i = 0; i < d.bytes.size(); i += 8) {
-    uint64_t bits = random.Bits();
-    for (size_t b = 0; b < 8; ++b) {
-      d.bytes[i + b] = static_cast<uint8_t>(bits >> (8 * b));
-    }
-  }
-  return d;
-}
-
 Eigen::Vector2d RadialNormal(const Eigen::Vector2d& from_centre) {
   const double n = from_centre.norm();
   return n > 0.0 ? Eigen::Vector2d(from_centre / n) : Eigen::Vector2d::Zero();
@@ -259,8 +244,8 @@ void AddSurface(Generator& g, const Eigen::Vector2d& a, const Eigen::Vector2d& b
 int64_t PointCount(Fields& f, double density, double area_m2) {
   const double n = std::round(density * area_m2);
   if (n > static_cast<double>(kMaxPointsPerGenerator)) {
-    f.Fail("density_per_m2 " + Num(density) + " over " + Num(area_m2) +
-               " m^2 gives " + Num(n) + " points, more than the limit " +
+    f.Fail("density_per_m2 " + FormatNumber(density) + " over " + FormatNumber(area_m2) +
+               " m^2 gives " + FormatNumber(n) + " points, more than the limit " +
                std::to_string(kMaxPointsPerGenerator),
            f.Ptr("density_per_m2"));
     return 0;
@@ -325,7 +310,7 @@ void ParseWall(Fields& f, Generator& g) {
   const double length = (to - from).norm();
   if (!(length > 0.0)) return f.Fail("to_m must differ from from_m", f.Ptr("to_m"));
   if (!(z_max > z_min)) {
-    return f.Fail("z_max_m must be > z_min_m " + Num(z_min) + ", got " + Num(z_max),
+    return f.Fail("z_max_m must be > z_min_m " + FormatNumber(z_min) + ", got " + FormatNumber(z_max),
                   f.Ptr("z_max_m"));
   }
   const Eigen::Vector2d dir = (to - from) / length;
@@ -344,8 +329,8 @@ void ParseCluster(Fields& f, Generator& g) {
   const bool occludes = f.Bool("occludes", false);
   if (!f.ok()) return;
   if (!(c.z() - h.z() >= 0.0)) {
-    return f.Fail("center_m z " + Num(c.z()) + " puts the box below the ground (half_z_m " +
-                      Num(h.z()) + ")",
+    return f.Fail("center_m z " + FormatNumber(c.z()) + " puts the box below the ground (half_z_m " +
+                      FormatNumber(h.z()) + ")",
                   f.Ptr("center_m"));
   }
   // Texture on the four sides and the top of a box, by area.
@@ -436,13 +421,13 @@ void ParseHorizon(Fields& f, Generator& g) {
   const double z_max = f.Number("max_height_m", 60.0, Rule::kPositive);
   if (!f.ok()) return;
   if (!(r_max >= r_min)) {
-    return f.Fail("max_distance_m must be >= min_distance_m " + Num(r_min) + ", got " +
-                      Num(r_max),
+    return f.Fail("max_distance_m must be >= min_distance_m " + FormatNumber(r_min) + ", got " +
+                      FormatNumber(r_max),
                   f.Ptr("max_distance_m"));
   }
   if (!(z_max >= z_min)) {
-    return f.Fail("max_height_m must be >= min_height_m " + Num(z_min) + ", got " +
-                      Num(z_max),
+    return f.Fail("max_height_m must be >= min_height_m " + FormatNumber(z_min) + ", got " +
+                      FormatNumber(z_max),
                   f.Ptr("max_height_m"));
   }
   // Log-uniform distance: as many landmarks per octave of distance.
@@ -535,8 +520,8 @@ void ParseTeachPath(const json& item, const std::string& pointer, World& world,
   f.Finish();
   if (!f.ok()) return;
   if (path.speed_mps > kMaxTeachSpeedMps) {
-    return f.Fail("speed_mps must be <= " + Num(kMaxTeachSpeedMps) + ", got " +
-                      Num(path.speed_mps),
+    return f.Fail("speed_mps must be <= " + FormatNumber(kMaxTeachSpeedMps) + ", got " +
+                      FormatNumber(path.speed_mps),
                   f.Ptr("speed_mps"));
   }
   for (const TeachPath& other : world.teach_paths) {
@@ -647,7 +632,7 @@ Result<World> ParseWorld(std::string_view json_text) {
   const Eigen::Vector2d start(world.world_from_start.x_m, world.world_from_start.y_m);
   for (size_t i = 0; i < world.obstacles.size(); ++i) {
     if (Contains(world.obstacles[i].footprint_m, start)) {
-      return InvalidArgument("start_pose (" + Num(start.x()) + ", " + Num(start.y()) +
+      return InvalidArgument("start_pose (" + FormatNumber(start.x()) + ", " + FormatNumber(start.y()) +
                                  ") lies inside obstacle " + std::to_string(i),
                              "/start_pose");
     }
