@@ -254,7 +254,7 @@ int RunSim(const std::vector<std::string>& args) {
     for (const sim::LandmarkTruth& t : frame.truth.landmarks) real += t.landmark_id >= 0 ? 1 : 0;
     detections.push_back(static_cast<int>(frame.observation.landmarks.size()));
     visible.push_back(real);
-    if (!tracked.empty() || detections.size() > 1) {
+    if (detections.size() > 1) {
       tracked.push_back(TrackedLandmarks(previous.truth, frame.truth));
       const MatchCount m = MatchFrames(previous, frame);
       matched.push_back(m.correct);
