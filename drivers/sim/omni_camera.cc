@@ -129,15 +129,16 @@ double OmniCameraModel::ViewAngle(const WorldLandmark& landmark,
   return std::acos(std::clamp(landmark.normal.dot(to_camera) / n, -1.0, 1.0));
 }
 
+bool OmniCameraModel::InRangeAndBand(const Eigen::Vector3d& camera_to_point_m) const {
+  const double range = camera_to_point_m.norm();
+  if (!(range >= options_.min_range_m && range <= options_.max_range_m)) return false;
+  const double elevation = std::asin(camera_to_point_m.z() / range);
+  return elevation >= options_.min_elevation_rad && elevation <= options_.max_elevation_rad;
+}
+
 bool OmniCameraModel::Visible(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
                               const Eigen::Vector3d& camera_m) const {
-  const Eigen::Vector3d d = position_m - camera_m;
-  const double range = d.norm();
-  if (!(range >= options_.min_range_m && range <= options_.max_range_m)) return false;
-  const double elevation = std::asin(d.z() / range);
-  if (elevation < options_.min_elevation_rad || elevation > options_.max_elevation_rad) {
-    return false;
-  }
+  if (!InRangeAndBand(position_m - camera_m)) return false;
   if (ViewAngle(landmark, position_m, camera_m) > options_.max_view_angle_rad) return false;
   return LineOfSight(camera_m, position_m);
 }
@@ -200,12 +201,8 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
     const WorldLandmark& landmark = world_.landmarks[static_cast<size_t>(id)];
     const Eigen::Vector3d position = LandmarkPosition(id, t_s);
     const Eigen::Vector3d d = position - camera;
+    if (!InRangeAndBand(d)) continue;
     const double range = d.norm();
-    if (!(range >= options_.min_range_m && range <= options_.max_range_m)) continue;
-    const double elevation = std::asin(d.z() / range);
-    if (elevation < options_.min_elevation_rad || elevation > options_.max_elevation_rad) {
-      continue;
-    }
     const double p = DetectionProbability(landmark, position, camera, world_from_body, motion);
     if (!random.Bernoulli(p)) continue;
     if (!LineOfSight(camera, position)) continue;

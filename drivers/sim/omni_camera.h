@@ -117,6 +117,7 @@ class OmniCameraModel {
   const OmniCameraOptions& options() const { return options_; }
 
  private:
+  bool InRangeAndBand(const Eigen::Vector3d& camera_to_point_m) const;
   // The angle between the landmark's surface normal and the line of sight
   // to the camera; 0 for isotropic landmarks.
   double ViewAngle(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,

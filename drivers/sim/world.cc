@@ -215,12 +215,15 @@ struct Generator {
   int32_t moving_object = -1;
 
   void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal) {
+    Add(position_m, normal, size_m);
+  }
+  void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal, double size) {
     WorldLandmark l;
     l.id = static_cast<int32_t>(world->landmarks.size());
     l.kind = kind;
     l.position_m = position_m;
     l.normal = normal;
-    l.size_m = size_m;
+    l.size_m = size;
     l.stability = random.Uniform(stability_min, 1.0);
     l.moving_object = moving_object;
     l.descriptor = RandomDescriptor(random);
@@ -293,10 +296,7 @@ void ParsePoints(Fields& f, Generator& g) {
       f.Fail(error->message, error->pointer);
       return;
     }
-    const double keep = g.size_m;
-    g.size_m = size_m;
-    g.Add(position, normal);
-    g.size_m = keep;
+    g.Add(position, normal, size_m);
   }
 }
 

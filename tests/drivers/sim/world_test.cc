@@ -62,6 +62,21 @@ TEST(ParseWorld, SameFileGivesSameLandmarksAndSeedChangesThem) {
   EXPECT_NE(a.landmarks[0].descriptor, c.landmarks[0].descriptor);
 }
 
+TEST(ParseWorld, ExplicitPointsKeepPositionNormalAndSize) {
+  const World world = ParseWorld(MinimalWorld(
+      R"([{"type": "points", "size_m": 0.1, "points": [
+           {"position_m": [1, 2, 3], "normal_deg": 90, "size_m": 0.5},
+           {"position_m": [4, 5, 6]}]}])")).value();
+
+  ASSERT_EQ(world.landmarks.size(), 2u);
+  EXPECT_EQ(world.landmarks[0].position_m, Eigen::Vector3d(1, 2, 3));
+  EXPECT_NEAR(world.landmarks[0].normal.x(), 0.0, kPositionTolM);
+  EXPECT_NEAR(world.landmarks[0].normal.y(), 1.0, kPositionTolM);
+  EXPECT_DOUBLE_EQ(world.landmarks[0].size_m, 0.5);
+  EXPECT_TRUE(world.landmarks[1].normal.isZero());  // no normal: isotropic
+  EXPECT_DOUBLE_EQ(world.landmarks[1].size_m, 0.1);  // the generator's size
+}
+
 TEST(ParseWorld, NegativeDensityIsRejectedNamingTheField) {
   const engine::Error e = ParseError(MinimalWorld(
       R"([{"type": "wall", "from_m": [0, 0], "to_m": [4, 0], "z_max_m": 2,
