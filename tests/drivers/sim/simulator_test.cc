@@ -163,8 +163,13 @@ TEST(SimCompass, ReadsTheTrueYawWithinItsErrorsOrIsUnavailable) {
   Simulator without(world, o, /*seed=*/1);
   o.compass.enabled = true;
   Simulator with(world, o, /*seed=*/1);
+  SimBase base(with);
   SimCompass off(without);
   SimCompass on(with);
+  for (int i = 0; i < 10; ++i) {  // turn left for 2 s: yaw about +80°
+    ASSERT_TRUE(base.Send({0.0, 1.0}).has_value());
+    with.AdvanceTo(with.now() + milliseconds(200));
+  }
 
   const engine::Result<CompassReading> none = off.Read();
   const engine::Result<CompassReading> reading = on.Read();
@@ -172,8 +177,10 @@ TEST(SimCompass, ReadsTheTrueYawWithinItsErrorsOrIsUnavailable) {
   ASSERT_FALSE(none.has_value());
   EXPECT_EQ(none.error().code, engine::ErrorCode::kUnavailable);
   ASSERT_TRUE(reading.has_value());
-  EXPECT_LT(std::abs(engine::AngleDiff(reading->yaw_rad, with.robot().world_from_body().yaw_rad)),
-            kCompassTolRad);
+  const double true_yaw_rad = with.robot().world_from_body().yaw_rad;
+  EXPECT_GT(true_yaw_rad, engine::DegToRad(60.0));
+  EXPECT_LT(std::abs(engine::AngleDiff(reading->yaw_rad, true_yaw_rad)), kCompassTolRad);
+  EXPECT_EQ(reading->stamp, with.now());
 }
 
 TEST(PurePursuitOperator, DrivesTheTeachPathToItsEndStayingOnIt) {
