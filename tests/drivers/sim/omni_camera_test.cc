@@ -119,6 +119,58 @@ TEST(OmniCameraModel, TextureIsNotSeenFromBehindOrAtGrazingAngles) {
   EXPECT_EQ(f.truth.landmarks[0].landmark_id, 2);
 }
 
+TEST(OmniCameraModel, DetectionFallsWithDistanceAndViewingAngle) {
+  World world;
+  WorldLandmark l = BigPoint({0.0, 0.0, 0.6});
+  l.size_m = 0.05;
+  l.normal = {1.0, 0.0};
+  world.landmarks = {l};
+  const OmniCameraModel camera(OmniCameraOptions{}, world);
+  auto p = [&](double x_m, double y_m) {
+    const PlanarPose pose{x_m, y_m, 0.0};
+    return camera.DetectionProbability(l, l.position_m, camera.CameraPosition(pose), pose, {});
+  };
+
+  EXPECT_GT(p(2.0, 0.0), p(6.0, 0.0));   // 2.9 px against 1 px apparent size
+  EXPECT_GT(p(6.0, 0.0), p(20.0, 0.0));
+  EXPECT_GT(p(2.0, 0.0), p(2.0, 2.0));   // 0° against 45° off the normal
+  EXPECT_DOUBLE_EQ(p(0.3, 3.0), 0.0);    // 84°: beyond the grazing limit
+  EXPECT_DOUBLE_EQ(p(-2.0, 0.0), 0.0);   // behind the surface
+}
+
+TEST(OmniCameraModel, NearBuildingHidesTheLowerFacadeBehindIt) {
+  // Camera at (-10, 0); an 8 m block at x 0..10, a 30 m tower face at x 20.
+  const World world = ParseWorld(R"({"version": 1, "name": "blocks",
+      "start_pose": {"x_m": -10, "y_m": 0},
+      "landmarks": [
+        {"type": "facade", "footprint_m": [[0, -5], [10, -5], [10, 5], [0, 5]],
+         "height_m": 8, "density_per_m2": 0.5},
+        {"type": "facade", "footprint_m": [[20, -8], [30, -8], [30, 8], [20, 8]],
+         "height_m": 30, "density_per_m2": 0.5}],
+      "teach_paths": [{"name": "p", "waypoints_m": [[-10, 0], [-10, 1]]}]})")
+                          .value();
+  const OmniCameraModel camera(ExactOptions(), world);
+  const Eigen::Vector3d at = camera.CameraPosition(world.world_from_start);
+
+  int block_face_seen = 0;
+  int low_tower_seen = 0;
+  int high_tower_seen = 0;
+  for (const WorldLandmark& l : world.landmarks) {
+    const Eigen::Vector3d& p = l.position_m;
+    const bool visible = camera.Visible(l, p, at);
+    if (p.x() < 0.0) block_face_seen += visible ? 1 : 0;
+    if (std::abs(p.x() - 20.0) > 0.01 || std::abs(p.y()) > 8.0) continue;
+    // The sight line crosses the block's front (x = 0) at height
+    // 0.6 + (z - 0.6) / 3: below its 8 m top for z < 22.8 m.
+    if (p.z() < 22.0) low_tower_seen += visible ? 1 : 0;
+    if (p.z() > 23.5) high_tower_seen += visible ? 1 : 0;
+  }
+
+  EXPECT_GT(block_face_seen, 20);  // 0.5 /m^2 * 10 m * 8 m = 40, some above the band
+  EXPECT_EQ(low_tower_seen, 0);
+  EXPECT_GT(high_tower_seen, 5);
+}
+
 TEST(OmniCameraModel, NearLandmarksFlickerWhileDrivingAndFarOnesPersist) {
   World world;
   WorldLandmark near = BigPoint({0.0, 0.8, 0.6}, 0);  // beside the robot
