@@ -21,7 +21,8 @@ class CameraSource {
   // Returns the frame's landmarks stamped with the capture time (body frame,
   // REP-103). kDeadlineExceeded when no frame came in time, kUnavailable when
   // the source has failed or ended.
-  virtual engine::Result<engine::Observation> Next(engine::Duration timeout) = 0;
+  virtual engine::Result<engine::Observation> Next(
+      engine::Duration timeout) = 0;
 
   // The nominal frame rate, Hz (the simulator's default is 5 Hz, paper §VI).
   virtual double rate_hz() const = 0;

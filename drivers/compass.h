@@ -11,7 +11,7 @@ namespace ltnav::drivers {
 
 struct CompassReading {
   engine::Timestamp stamp;
-  double yaw_rad = 0.0;  // body yaw in the east-north-up frame, [-π, π)
+  double yaw_rad = 0.0;     // body yaw in the east-north-up frame, [-π, π)
   double stddev_rad = 0.0;  // the driver's one-sigma noise estimate
 };
 

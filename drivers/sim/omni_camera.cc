@@ -1,10 +1,9 @@
 #include "drivers/sim/omni_camera.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <utility>
-
-#include <Eigen/Geometry>
 
 #include "drivers/sim/internal/format.h"
 #include "drivers/sim/polygon.h"
@@ -26,14 +25,17 @@ void FlipBits(double p, Random& random, engine::Descriptor& d) {
     const double u = 1.0 - random.Uniform();  // (0, 1]
     bit += 1 + static_cast<int>(std::floor(std::log(u) / log_keep));
     if (bit >= kBits || bit < 0) return;
-    d.bytes[static_cast<size_t>(bit / 8)] ^= static_cast<uint8_t>(1u << (bit % 8));
+    d.bytes[static_cast<size_t>(bit / 8)] ^=
+        static_cast<uint8_t>(1u << (bit % 8));
   }
 }
 
 // A bearing moved off `l` by Gaussian noise of `sigma` per tangent axis.
-engine::Bearing Perturb(const engine::Bearing& l, double sigma, Random& random) {
-  const Eigen::Vector3d helper =
-      std::abs(l.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+engine::Bearing Perturb(const engine::Bearing& l, double sigma,
+                        Random& random) {
+  const Eigen::Vector3d helper = std::abs(l.z()) < 0.9
+                                     ? Eigen::Vector3d::UnitZ()
+                                     : Eigen::Vector3d::UnitX();
   const Eigen::Vector3d e1 = l.cross(helper).normalized();
   const Eigen::Vector3d e2 = l.cross(e1);
   const double a = random.Normal(0.0, sigma);
@@ -45,22 +47,29 @@ engine::Bearing Perturb(const engine::Bearing& l, double sigma, Random& random) 
 
 engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
   auto fail = [&](const char* name, const std::string& rule, double value) {
-    return engine::InvalidArgument(std::string(name) + " must be " + rule + ", got " + FormatNumber(value),
-                                   prefix + "/" + name);
+    return engine::InvalidArgument(
+        std::string(name) + " must be " + rule + ", got " + FormatNumber(value),
+        prefix + "/" + name);
   };
   const std::pair<const char*, double> positive[] = {
-      {"rate_hz", rate_hz},       {"height_m", height_m},
-      {"min_range_m", min_range_m}, {"max_range_m", max_range_m},
-      {"pixel_rad", pixel_rad},   {"max_view_angle_rad", max_view_angle_rad},
+      {"rate_hz", rate_hz},
+      {"height_m", height_m},
+      {"min_range_m", min_range_m},
+      {"max_range_m", max_range_m},
+      {"pixel_rad", pixel_rad},
+      {"max_view_angle_rad", max_view_angle_rad},
       {"view_change_scale_rad", view_change_scale_rad},
   };
   for (const auto& [name, value] : positive) {
     if (!(value > 0.0)) return fail(name, "> 0", value);
   }
-  if (!(max_range_m > min_range_m)) return fail("max_range_m", "> min_range_m", max_range_m);
-  if (!(min_elevation_rad >= -engine::kPi / 2 && min_elevation_rad < max_elevation_rad &&
+  if (!(max_range_m > min_range_m))
+    return fail("max_range_m", "> min_range_m", max_range_m);
+  if (!(min_elevation_rad >= -engine::kPi / 2 &&
+        min_elevation_rad < max_elevation_rad &&
         max_elevation_rad <= engine::kPi / 2)) {
-    return fail("max_elevation_rad", "in (min_elevation_rad, π/2]", max_elevation_rad);
+    return fail("max_elevation_rad", "in (min_elevation_rad, π/2]",
+                max_elevation_rad);
   }
   if (!(max_view_angle_rad <= engine::kPi / 2)) {
     return fail("max_view_angle_rad", "<= π/2", max_view_angle_rad);
@@ -79,24 +88,30 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
   for (const auto& [name, value] : probabilities) {
     if (!(value >= 0.0 && value <= 1.0)) return fail(name, "in [0, 1]", value);
   }
-  if (clutter_per_frame < 0) return fail("clutter_per_frame", ">= 0", clutter_per_frame);
+  if (clutter_per_frame < 0)
+    return fail("clutter_per_frame", ">= 0", clutter_per_frame);
   return engine::OkStatus();
 }
 
-OmniCameraModel::OmniCameraModel(const OmniCameraOptions& options, const World& world)
+OmniCameraModel::OmniCameraModel(const OmniCameraOptions& options,
+                                 const World& world)
     : options_(options), world_(world) {
-  LTNAV_CHECK(options_.Validate().has_value()) << options_.Validate().error().message;
+  LTNAV_CHECK(options_.Validate().has_value())
+      << options_.Validate().error().message;
 }
 
-Eigen::Vector3d OmniCameraModel::CameraPosition(const PlanarPose& world_from_body) const {
-  return Eigen::Vector3d(world_from_body.x_m, world_from_body.y_m, options_.height_m);
+Eigen::Vector3d OmniCameraModel::CameraPosition(
+    const PlanarPose& world_from_body) const {
+  return Eigen::Vector3d(world_from_body.x_m, world_from_body.y_m,
+                         options_.height_m);
 }
 
-Eigen::Vector3d OmniCameraModel::LandmarkPosition(int32_t id, double t_s) const {
+Eigen::Vector3d OmniCameraModel::LandmarkPosition(int32_t id,
+                                                  double t_s) const {
   const WorldLandmark& l = world_.landmarks[static_cast<size_t>(id)];
   if (l.moving_object < 0) return l.position_m;
-  const Eigen::Vector2d centre =
-      MovingObjectPosition(world_.moving_objects[static_cast<size_t>(l.moving_object)], t_s);
+  const Eigen::Vector2d centre = MovingObjectPosition(
+      world_.moving_objects[static_cast<size_t>(l.moving_object)], t_s);
   return l.position_m + Eigen::Vector3d(centre.x(), centre.y(), 0.0);
 }
 
@@ -107,12 +122,15 @@ bool OmniCameraModel::LineOfSight(const Eigen::Vector3d& camera_m,
   const Eigen::Vector2d lo = a.cwiseMin(b);
   const Eigen::Vector2d hi = a.cwiseMax(b);
   for (const Obstacle& o : world_.obstacles) {
-    if ((o.max_m.array() < lo.array()).any() || (o.min_m.array() > hi.array()).any()) continue;
+    if ((o.max_m.array() < lo.array()).any() ||
+        (o.min_m.array() > hi.array()).any())
+      continue;
     bool blocked = false;
     // The sight line's height is linear along it: it is below the top
     // somewhere over the footprint iff it is below at an edge crossing.
     ForEachCrossing(o.footprint_m, a, b, [&](double s) {
-      if (camera_m.z() + s * (point_m.z() - camera_m.z()) < o.height_m) blocked = true;
+      if (camera_m.z() + s * (point_m.z() - camera_m.z()) < o.height_m)
+        blocked = true;
     });
     if (blocked) return false;
   }
@@ -129,17 +147,22 @@ double OmniCameraModel::ViewAngle(const WorldLandmark& landmark,
   return std::acos(std::clamp(landmark.normal.dot(to_camera) / n, -1.0, 1.0));
 }
 
-bool OmniCameraModel::InRangeAndBand(const Eigen::Vector3d& camera_to_point_m) const {
+bool OmniCameraModel::InRangeAndBand(
+    const Eigen::Vector3d& camera_to_point_m) const {
   const double range = camera_to_point_m.norm();
-  if (!(range >= options_.min_range_m && range <= options_.max_range_m)) return false;
+  if (!(range >= options_.min_range_m && range <= options_.max_range_m))
+    return false;
   const double elevation = std::asin(camera_to_point_m.z() / range);
-  return elevation >= options_.min_elevation_rad && elevation <= options_.max_elevation_rad;
+  return elevation >= options_.min_elevation_rad &&
+         elevation <= options_.max_elevation_rad;
 }
 
-bool OmniCameraModel::Visible(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
+bool OmniCameraModel::Visible(const WorldLandmark& landmark,
+                              const Eigen::Vector3d& position_m,
                               const Eigen::Vector3d& camera_m) const {
   if (!InRangeAndBand(position_m - camera_m)) return false;
-  if (ViewAngle(landmark, position_m, camera_m) > options_.max_view_angle_rad) return false;
+  if (ViewAngle(landmark, position_m, camera_m) > options_.max_view_angle_rad)
+    return false;
   return LineOfSight(camera_m, position_m);
 }
 
@@ -156,37 +179,43 @@ double OmniCameraModel::DetectionProbability(const WorldLandmark& landmark,
   const double size_term = 1.0 - std::exp(-size_px * size_px);
   // Image motion during the exposure: the bearing's rate from translation
   // (|v × l| / range) plus the turn rate's share about the vertical axis.
-  const Eigen::Vector3d velocity(motion.linear_mps * std::cos(world_from_body.yaw_rad),
-                                 motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
+  const Eigen::Vector3d velocity(
+      motion.linear_mps * std::cos(world_from_body.yaw_rad),
+      motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
   const Eigen::Vector3d l = d / range;
   const double parallax_radps = velocity.cross(l).norm() / range;
-  const double rate = parallax_radps + std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
+  const double rate = parallax_radps +
+                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
   const double blur_px = rate * options_.exposure_s / options_.pixel_rad;
   const double blur_term = std::exp(-0.5 * blur_px * blur_px);
   // The viewing angle changes by the parallax between frames: a near
   // landmark's appearance changes faster than the detector can keep up.
-  const double change = parallax_radps / options_.rate_hz / options_.view_change_scale_rad;
+  const double change =
+      parallax_radps / options_.rate_hz / options_.view_change_scale_rad;
   const double change_term = std::exp(-change * change);
-  return landmark.stability * options_.detection_max * size_term * std::sqrt(std::cos(view)) *
-         blur_term * change_term;
+  return landmark.stability * options_.detection_max * size_term *
+         std::sqrt(std::cos(view)) * blur_term * change_term;
 }
 
-engine::Descriptor OmniCameraModel::ViewDescriptor(const WorldLandmark& landmark,
-                                                   double view_rad) const {
+engine::Descriptor OmniCameraModel::ViewDescriptor(
+    const WorldLandmark& landmark, double view_rad) const {
   engine::Descriptor d = landmark.descriptor;
-  const double changed = options_.view_flip_max * std::min(1.0, view_rad / options_.max_view_angle_rad);
+  const double changed = options_.view_flip_max *
+                         std::min(1.0, view_rad / options_.max_view_angle_rad);
   if (changed <= 0.0) return d;
   const uint64_t key = (world_.seed << 32) ^ static_cast<uint64_t>(landmark.id);
   for (int bit = 0; bit < 512; ++bit) {
     if (HashUniform(key, static_cast<uint64_t>(bit)) < changed) {
-      d.bytes[static_cast<size_t>(bit / 8)] ^= static_cast<uint8_t>(1u << (bit % 8));
+      d.bytes[static_cast<size_t>(bit / 8)] ^=
+          static_cast<uint8_t>(1u << (bit % 8));
     }
   }
   return d;
 }
 
-void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotion& motion,
-                              double t_s, Random& random, engine::Observation& observation,
+void OmniCameraModel::Observe(const PlanarPose& world_from_body,
+                              const BodyMotion& motion, double t_s,
+                              Random& random, engine::Observation& observation,
                               FrameTruth& truth) const {
   observation.landmarks.clear();
   truth.landmarks.clear();
@@ -194,7 +223,8 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
   const double c = std::cos(world_from_body.yaw_rad);
   const double s = std::sin(world_from_body.yaw_rad);
   auto to_body = [&](const Eigen::Vector3d& d) {  // body_from_world rotation
-    return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
+    return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(),
+                           d.z());
   };
   const int32_t landmark_count = static_cast<int32_t>(world_.landmarks.size());
   for (int32_t id = 0; id < landmark_count; ++id) {
@@ -203,7 +233,8 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
     const Eigen::Vector3d d = position - camera;
     if (!InRangeAndBand(d)) continue;
     const double range = d.norm();
-    const double p = DetectionProbability(landmark, position, camera, world_from_body, motion);
+    const double p = DetectionProbability(landmark, position, camera,
+                                          world_from_body, motion);
     if (!random.Bernoulli(p)) continue;
     if (!LineOfSight(camera, position)) continue;
 
@@ -216,7 +247,8 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
   // the same frame (repeated texture), so a matcher pairs it wrongly.
   const size_t detected = observation.landmarks.size();
   std::vector<engine::Descriptor> looks(detected);
-  for (size_t i = 0; i < detected; ++i) looks[i] = observation.landmarks[i].descriptor;
+  for (size_t i = 0; i < detected; ++i)
+    looks[i] = observation.landmarks[i].descriptor;
   for (size_t i = 0; i < detected; ++i) {
     if (detected > 1 && random.Bernoulli(options_.wrong_match_probability)) {
       size_t other = static_cast<size_t>(random.Index(detected - 1));
@@ -224,14 +256,16 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body, const BodyMotio
       truth.landmarks[i].descriptor_id = truth.landmarks[other].landmark_id;
       observation.landmarks[i].descriptor = looks[other];
     }
-    FlipBits(options_.descriptor_noise, random, observation.landmarks[i].descriptor);
+    FlipBits(options_.descriptor_noise, random,
+             observation.landmarks[i].descriptor);
   }
   for (int i = 0; i < options_.clutter_per_frame; ++i) {
     const double azimuth = random.Uniform(-engine::kPi, engine::kPi);
     const double elevation =
         random.Uniform(options_.min_elevation_rad, options_.max_elevation_rad);
     observation.landmarks.push_back(
-        {engine::BearingFromAzEl(azimuth, elevation), RandomDescriptor(random)});
+        {engine::BearingFromAzEl(azimuth, elevation),
+         RandomDescriptor(random)});
     truth.landmarks.push_back(LandmarkTruth{});
   }
   // A detector reports in no particular order (Fisher–Yates, both lists).

@@ -23,11 +23,10 @@
 // (repeated texture: wrong matches), a few
 // clutter detections carry fresh random ones, and moving objects move.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "drivers/base.h"
 #include "drivers/sim/random.h"
@@ -39,12 +38,13 @@
 namespace ltnav::drivers::sim {
 
 struct OmniCameraOptions {
-  double rate_hz = 5.0;     // paper §VI
-  double height_m = 0.6;    // mirror centre above the ground, over the body origin
+  double rate_hz = 5.0;  // paper §VI
+  double height_m =
+      0.6;  // mirror centre above the ground, over the body origin
   // The paper's panorama: 172 rows at 0.5°/px = 86° of elevation.
   double min_elevation_rad = engine::DegToRad(-36.0);
   double max_elevation_rad = engine::DegToRad(50.0);
-  double min_range_m = 0.3;     // nearer: under the mirror, out of focus
+  double min_range_m = 0.3;  // nearer: under the mirror, out of focus
   double max_range_m = 2500.0;
   double pixel_rad = engine::DegToRad(0.5);          // panorama resolution
   double bearing_noise_rad = engine::DegToRad(0.5);  // one sigma per axis
@@ -52,8 +52,8 @@ struct OmniCameraOptions {
   double max_view_angle_rad = engine::DegToRad(80.0);
   double exposure_s = 0.01;
   double view_change_scale_rad = engine::DegToRad(10.0);
-  double descriptor_noise = 0.03;   // per-frame probability of a bit flip
-  double view_flip_max = 0.25;      // fraction of bits changed at max view angle
+  double descriptor_noise = 0.03;  // per-frame probability of a bit flip
+  double view_flip_max = 0.25;     // fraction of bits changed at max view angle
   double wrong_match_probability = 0.05;
   int clutter_per_frame = 15;
 
@@ -92,8 +92,9 @@ class OmniCameraModel {
   // One frame at `world_from_body` and simulated time `t_s` (moving
   // objects). Fills `observation.landmarks` (shuffled, as a detector gives
   // no order) and `truth.landmarks`; stamps are the caller's.
-  void Observe(const PlanarPose& world_from_body, const BodyMotion& motion, double t_s,
-               Random& random, engine::Observation& observation, FrameTruth& truth) const;
+  void Observe(const PlanarPose& world_from_body, const BodyMotion& motion,
+               double t_s, Random& random, engine::Observation& observation,
+               FrameTruth& truth) const;
 
   // Where landmark `id` is at time `t_s`, world frame.
   Eigen::Vector3d LandmarkPosition(int32_t id, double t_s) const;
@@ -104,15 +105,19 @@ class OmniCameraModel {
   // Geometry only, no draws: elevation band, range, facing, line of sight.
   bool Visible(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
                const Eigen::Vector3d& camera_m) const;
-  bool LineOfSight(const Eigen::Vector3d& camera_m, const Eigen::Vector3d& point_m) const;
+  bool LineOfSight(const Eigen::Vector3d& camera_m,
+                   const Eigen::Vector3d& point_m) const;
 
   // The detection probability of a visible landmark (0 when not facing).
-  double DetectionProbability(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
-                              const Eigen::Vector3d& camera_m, const PlanarPose& world_from_body,
+  double DetectionProbability(const WorldLandmark& landmark,
+                              const Eigen::Vector3d& position_m,
+                              const Eigen::Vector3d& camera_m,
+                              const PlanarPose& world_from_body,
                               const BodyMotion& motion) const;
 
   // The descriptor seen under view angle `view_rad`, before per-frame noise.
-  engine::Descriptor ViewDescriptor(const WorldLandmark& landmark, double view_rad) const;
+  engine::Descriptor ViewDescriptor(const WorldLandmark& landmark,
+                                    double view_rad) const;
 
   const OmniCameraOptions& options() const { return options_; }
 
@@ -120,7 +125,8 @@ class OmniCameraModel {
   bool InRangeAndBand(const Eigen::Vector3d& camera_to_point_m) const;
   // The angle between the landmark's surface normal and the line of sight
   // to the camera; 0 for isotropic landmarks.
-  double ViewAngle(const WorldLandmark& landmark, const Eigen::Vector3d& position_m,
+  double ViewAngle(const WorldLandmark& landmark,
+                   const Eigen::Vector3d& position_m,
                    const Eigen::Vector3d& camera_m) const;
 
   OmniCameraOptions options_;

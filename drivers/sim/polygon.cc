@@ -21,7 +21,8 @@ bool Contains(const std::vector<Eigen::Vector2d>& polygon,
     const Eigen::Vector2d& a = polygon[i];
     const Eigen::Vector2d& b = polygon[j];
     if ((a.y() > point.y()) != (b.y() > point.y()) &&
-        point.x() < (b.x() - a.x()) * (point.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+        point.x() <
+            (b.x() - a.x()) * (point.y() - a.y()) / (b.y() - a.y()) + a.x()) {
       inside = !inside;
     }
   }

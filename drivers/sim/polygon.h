@@ -2,9 +2,8 @@
 
 // 2-D polygon helpers for the simulated world's footprints.
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace ltnav::drivers::sim {
 

@@ -5,9 +5,8 @@
 // the human with the gamepad, who sees where the robot is: it reads the
 // true pose, which the navigation engine never does.
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "drivers/base.h"
 #include "drivers/sim/world.h"
@@ -18,7 +17,7 @@ namespace ltnav::drivers::sim {
 struct PurePursuitOptions {
   double lookahead_m = 0.6;
   double goal_tolerance_m = 0.1;
-  double slow_down_m = 0.8;    // the speed ramps down over the last metres
+  double slow_down_m = 0.8;  // the speed ramps down over the last metres
   double min_speed_mps = 0.05;
   double max_angular_radps = engine::DegToRad(45.0);
   // A heading error above this turns on the spot first (sharp corners).
@@ -28,7 +27,8 @@ struct PurePursuitOptions {
 // Thread-compatible. Copies the path.
 class PurePursuitOperator {
  public:
-  PurePursuitOperator(const TeachPath& path, const PurePursuitOptions& options = {});
+  PurePursuitOperator(const TeachPath& path,
+                      const PurePursuitOptions& options = {});
 
   // The command for a robot at `world_from_body`; Stop() once done.
   VelocityCommand Command(const PlanarPose& world_from_body);

@@ -37,7 +37,8 @@ engine::Descriptor RandomDescriptor(Random& random) {
   engine::Descriptor d;
   for (size_t i = 0; i < d.bytes.size(); i += 8) {
     const uint64_t bits = random.Bits();
-    for (size_t b = 0; b < 8; ++b) d.bytes[i + b] = static_cast<uint8_t>(bits >> (8 * b));
+    for (size_t b = 0; b < 8; ++b)
+      d.bytes[i + b] = static_cast<uint8_t>(bits >> (8 * b));
   }
   return d;
 }

@@ -2,9 +2,8 @@
 
 #include <bit>
 #include <cstring>
-#include <utility>
-
 #include <nlohmann/json.hpp>
+#include <utility>
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -23,7 +22,9 @@ void PutU32(uint32_t v, std::string& out) {
 void PutU64(uint64_t v, std::string& out) {
   for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>(v >> (8 * i)));
 }
-void PutF64(double v, std::string& out) { PutU64(std::bit_cast<uint64_t>(v), out); }
+void PutF64(double v, std::string& out) {
+  PutU64(std::bit_cast<uint64_t>(v), out);
+}
 void PutPose(const PlanarPose& p, std::string& out) {
   PutF64(p.x_m, out);
   PutF64(p.y_m, out);
@@ -61,15 +62,16 @@ bool ReadExactly(std::ifstream& in, size_t n, std::string& buffer) {
 
 }  // namespace
 
-engine::Result<RecordingWriter> RecordingWriter::Create(const std::string& path,
-                                                        const RecordingHeader& header) {
+engine::Result<RecordingWriter> RecordingWriter::Create(
+    const std::string& path, const RecordingHeader& header) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return engine::Unavailable("cannot create record " + path);
-  const std::string text = nlohmann::json{{"world", header.world},
-                                          {"seed", header.seed},
-                                          {"teach_path", header.teach_path},
-                                          {"rate_hz", header.rate_hz}}
-                               .dump();
+  const std::string text = nlohmann::json{
+      {"world", header.world},
+      {"seed", header.seed},
+      {"teach_path", header.teach_path},
+      {"rate_hz",
+       header.rate_hz}}.dump();
   std::string bytes(kMagic, sizeof(kMagic));
   PutU32(kVersion, bytes);
   PutU32(static_cast<uint32_t>(text.size()), bytes);
@@ -82,11 +84,12 @@ engine::Result<RecordingWriter> RecordingWriter::Create(const std::string& path,
 engine::Status RecordingWriter::Write(const engine::Observation& observation,
                                       const FrameTruth& truth) {
   LTNAV_CHECK(truth.landmarks.size() == observation.landmarks.size())
-      << "truth for " << truth.landmarks.size() << " of " << observation.landmarks.size()
-      << " landmarks";
+      << "truth for " << truth.landmarks.size() << " of "
+      << observation.landmarks.size() << " landmarks";
   buffer_.clear();
   PutU32(kFrameTag, buffer_);
-  PutU64(static_cast<uint64_t>(observation.stamp.time_since_epoch().count()), buffer_);
+  PutU64(static_cast<uint64_t>(observation.stamp.time_since_epoch().count()),
+         buffer_);
   PutPose(truth.world_from_body, buffer_);
   PutPose(truth.odom_from_body, buffer_);
   PutU32(static_cast<uint32_t>(observation.landmarks.size()), buffer_);
@@ -119,19 +122,23 @@ engine::Result<RecordingReader> RecordingReader::Open(const std::string& path) {
   std::string bytes;
   if (!ReadExactly(in, sizeof(kMagic) + 8, bytes) ||
       std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
-    return engine::InvalidArgument(path + " is not an ltnav observation record");
+    return engine::InvalidArgument(path +
+                                   " is not an ltnav observation record");
   }
-  Cursor c{reinterpret_cast<const unsigned char*>(bytes.data()) + sizeof(kMagic)};
+  Cursor c{reinterpret_cast<const unsigned char*>(bytes.data()) +
+           sizeof(kMagic)};
   const uint32_t version = c.U32();
   const uint32_t header_bytes = c.U32();
   if (version != kVersion) {
-    return engine::InvalidArgument(path + ": record version " + std::to_string(version) +
-                                   " is not the supported " + std::to_string(kVersion));
+    return engine::InvalidArgument(
+        path + ": record version " + std::to_string(version) +
+        " is not the supported " + std::to_string(kVersion));
   }
   if (header_bytes > kMaxHeaderBytes || !ReadExactly(in, header_bytes, bytes)) {
     return engine::InvalidArgument(path + ": record header is truncated");
   }
-  const nlohmann::json h = nlohmann::json::parse(bytes, nullptr, /*allow_exceptions=*/false);
+  const nlohmann::json h =
+      nlohmann::json::parse(bytes, nullptr, /*allow_exceptions=*/false);
   if (!h.is_object() || !h.value("world", nlohmann::json()).is_string() ||
       !h.value("seed", nlohmann::json()).is_number_unsigned() ||
       !h.value("teach_path", nlohmann::json()).is_string() ||
@@ -154,14 +161,17 @@ engine::Result<bool> RecordingReader::Next(RecordedFrame& frame) {
     return engine::InvalidArgument(where + " is truncated");
   }
   Cursor c{reinterpret_cast<const unsigned char*>(bytes.data())};
-  if (c.U32() != kFrameTag) return engine::InvalidArgument(where + " does not start a frame");
-  frame.observation.stamp = engine::Timestamp(engine::Duration(static_cast<int64_t>(c.U64())));
+  if (c.U32() != kFrameTag)
+    return engine::InvalidArgument(where + " does not start a frame");
+  frame.observation.stamp =
+      engine::Timestamp(engine::Duration(static_cast<int64_t>(c.U64())));
   frame.truth.stamp = frame.observation.stamp;
   frame.truth.world_from_body = c.Pose();
   frame.truth.odom_from_body = c.Pose();
   const uint32_t n = c.U32();
   if (n > kMaxLandmarksPerFrame) {
-    return engine::InvalidArgument(where + " claims " + std::to_string(n) + " landmarks");
+    return engine::InvalidArgument(where + " claims " + std::to_string(n) +
+                                   " landmarks");
   }
   if (!ReadExactly(in_, n * kLandmarkBytes, bytes)) {
     return engine::InvalidArgument(where + " is truncated");

@@ -37,7 +37,8 @@ class RecordingWriter {
 
   // `truth.landmarks` must be parallel to `observation.landmarks` (a bug
   // otherwise). kUnavailable on a write error.
-  engine::Status Write(const engine::Observation& observation, const FrameTruth& truth);
+  engine::Status Write(const engine::Observation& observation,
+                       const FrameTruth& truth);
   // Flushes and closes; kUnavailable when the data did not reach the file.
   engine::Status Close();
 

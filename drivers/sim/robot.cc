@@ -30,7 +30,8 @@ Ramp RampTo(double v, double target, double accel, double decel, double dt_s) {
     const double end = v + std::copysign(rate * dt_s, gap);
     return {end, 0.5 * (v + end)};
   }
-  return {target, (0.5 * (v + target) * ramp_s + target * (dt_s - ramp_s)) / dt_s};
+  return {target,
+          (0.5 * (v + target) * ramp_s + target * (dt_s - ramp_s)) / dt_s};
 }
 
 }  // namespace
@@ -48,8 +49,9 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
   };
   for (const auto& [name, value] : positive) {
     if (!(value > 0.0)) {
-      return engine::InvalidArgument(std::string(name) + " must be > 0, got " + FormatNumber(value),
-                                     prefix + "/" + name);
+      return engine::InvalidArgument(
+          std::string(name) + " must be > 0, got " + FormatNumber(value),
+          prefix + "/" + name);
     }
   }
   const std::pair<const char*, double> fractions[] = {
@@ -59,8 +61,10 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
   };
   for (const auto& [name, value] : fractions) {
     if (!(value >= 0.0 && value < 0.2)) {
-      return engine::InvalidArgument(
-          std::string(name) + " must be in [0, 0.2), got " + FormatNumber(value), prefix + "/" + name);
+      return engine::InvalidArgument(std::string(name) +
+                                         " must be in [0, 0.2), got " +
+                                         FormatNumber(value),
+                                     prefix + "/" + name);
     }
   }
   return engine::OkStatus();
@@ -81,20 +85,27 @@ void IntegrateArc(double ds_m, double dtheta_rad, PlanarPose& pose) {
 
 DiffDriveRobot::DiffDriveRobot(const RobotOptions& options,
                                const PlanarPose& world_from_body, uint64_t seed)
-    : options_(options), random_(seed, kRobotStream), world_from_body_(world_from_body) {
-  LTNAV_CHECK(options_.Validate().has_value()) << options_.Validate().error().message;
+    : options_(options),
+      random_(seed, kRobotStream),
+      world_from_body_(world_from_body) {
+  LTNAV_CHECK(options_.Validate().has_value())
+      << options_.Validate().error().message;
   left_scale_ = 1.0 + random_.Normal(0.0, options_.encoder_scale_stddev);
   right_scale_ = 1.0 + random_.Normal(0.0, options_.encoder_scale_stddev);
 }
 
-void DiffDriveRobot::Command(const VelocityCommand& command, engine::Timestamp now) {
-  LTNAV_CHECK(std::isfinite(command.linear_mps) && std::isfinite(command.angular_radps))
-      << "velocity command " << command.linear_mps << ", " << command.angular_radps;
+void DiffDriveRobot::Command(const VelocityCommand& command,
+                             engine::Timestamp now) {
+  LTNAV_CHECK(std::isfinite(command.linear_mps) &&
+              std::isfinite(command.angular_radps))
+      << "velocity command " << command.linear_mps << ", "
+      << command.angular_radps;
   if (emergency_stopped()) return;
-  target_.linear_mps =
-      std::clamp(command.linear_mps, -options_.max_linear_mps, options_.max_linear_mps);
-  target_.angular_radps = std::clamp(command.angular_radps, -options_.max_angular_radps,
-                                     options_.max_angular_radps);
+  target_.linear_mps = std::clamp(command.linear_mps, -options_.max_linear_mps,
+                                  options_.max_linear_mps);
+  target_.angular_radps =
+      std::clamp(command.angular_radps, -options_.max_angular_radps,
+                 options_.max_angular_radps);
   last_command_ = now;
   has_command_ = true;
 }
@@ -108,11 +119,14 @@ void DiffDriveRobot::Step(engine::Duration dt, engine::Timestamp now) {
     has_command_ = false;
     return;
   }
-  const bool timed_out = !has_command_ || (now - dt) - last_command_ >= options_.command_timeout;
+  const bool timed_out =
+      !has_command_ || (now - dt) - last_command_ >= options_.command_timeout;
   const VelocityCommand target = timed_out ? VelocityCommand::Stop() : target_;
-  const Ramp v = RampTo(linear_mps_, target.linear_mps, options_.linear_accel_mps2,
-                        options_.linear_decel_mps2, dt_s);
-  const Ramp w = RampTo(angular_radps_, target.angular_radps, options_.angular_accel_radps2,
+  const Ramp v =
+      RampTo(linear_mps_, target.linear_mps, options_.linear_accel_mps2,
+             options_.linear_decel_mps2, dt_s);
+  const Ramp w = RampTo(angular_radps_, target.angular_radps,
+                        options_.angular_accel_radps2,
                         options_.angular_decel_radps2, dt_s);
   linear_mps_ = v.end;
   angular_radps_ = w.end;
@@ -126,18 +140,24 @@ void DiffDriveRobot::Step(engine::Duration dt, engine::Timestamp now) {
     odom_linear_mps_ = odom_angular_radps_ = 0.0;
     return;
   }
-  const double true_left = left * (1.0 + random_.Normal(0.0, options_.slip_stddev));
-  const double true_right = right * (1.0 + random_.Normal(0.0, options_.slip_stddev));
+  const double true_left =
+      left * (1.0 + random_.Normal(0.0, options_.slip_stddev));
+  const double true_right =
+      right * (1.0 + random_.Normal(0.0, options_.slip_stddev));
   const double odom_left =
       left * (left_scale_ + random_.Normal(0.0, options_.encoder_noise_stddev));
   const double odom_right =
-      right * (right_scale_ + random_.Normal(0.0, options_.encoder_noise_stddev));
-  IntegrateArc(0.5 * (true_left + true_right), (true_right - true_left) / options_.track_width_m,
+      right *
+      (right_scale_ + random_.Normal(0.0, options_.encoder_noise_stddev));
+  IntegrateArc(0.5 * (true_left + true_right),
+               (true_right - true_left) / options_.track_width_m,
                world_from_body_);
-  IntegrateArc(0.5 * (odom_left + odom_right), (odom_right - odom_left) / options_.track_width_m,
+  IntegrateArc(0.5 * (odom_left + odom_right),
+               (odom_right - odom_left) / options_.track_width_m,
                odom_from_body_);
   odom_linear_mps_ = 0.5 * (odom_left + odom_right) / dt_s;
-  odom_angular_radps_ = (odom_right - odom_left) / options_.track_width_m / dt_s;
+  odom_angular_radps_ =
+      (odom_right - odom_left) / options_.track_width_m / dt_s;
 }
 
 }  // namespace ltnav::drivers::sim

@@ -20,11 +20,11 @@ namespace ltnav::drivers::sim {
 struct RobotOptions {
   double max_linear_mps = 0.75;                        // P3-DX top speed
   double max_angular_radps = engine::DegToRad(100.0);  // p2os max_yawspeed
-  double linear_accel_mps2 = 0.3;    // ARIA P3-DX TransAccel 300 mm/s^2
-  double linear_decel_mps2 = 0.3;    // TransDecel
+  double linear_accel_mps2 = 0.3;  // ARIA P3-DX TransAccel 300 mm/s^2
+  double linear_decel_mps2 = 0.3;  // TransDecel
   double angular_accel_radps2 = engine::DegToRad(100.0);  // RotAccel 100°/s^2
   double angular_decel_radps2 = engine::DegToRad(100.0);  // RotDecel
-  double track_width_m = 0.33;       // distance between the wheels
+  double track_width_m = 0.33;  // distance between the wheels
   // No command for this long: the target becomes zero and the base brakes
   // with its deceleration limits (the deadman of p2os-arcos.md).
   engine::Duration command_timeout = std::chrono::milliseconds(500);
@@ -87,7 +87,7 @@ class DiffDriveRobot {
   double angular_radps_ = 0.0;
   double odom_linear_mps_ = 0.0;
   double odom_angular_radps_ = 0.0;
-  double left_scale_ = 1.0;   // odometry's belief of each wheel's radius
+  double left_scale_ = 1.0;  // odometry's belief of each wheel's radius
   double right_scale_ = 1.0;
   std::atomic<bool> emergency_stop_{false};
 };

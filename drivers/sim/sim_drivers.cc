@@ -6,9 +6,13 @@
 namespace ltnav::drivers::sim {
 
 Pacer::Pacer(const Clock& wall, double real_time_factor, SleepFor sleep)
-    : wall_(wall), real_time_factor_(real_time_factor), sleep_(std::move(sleep)) {
-  LTNAV_CHECK(real_time_factor_ > 0.0) << "real_time_factor " << real_time_factor_;
-  if (!sleep_) sleep_ = [](engine::Duration d) { std::this_thread::sleep_for(d); };
+    : wall_(wall),
+      real_time_factor_(real_time_factor),
+      sleep_(std::move(sleep)) {
+  LTNAV_CHECK(real_time_factor_ > 0.0)
+      << "real_time_factor " << real_time_factor_;
+  if (!sleep_)
+    sleep_ = [](engine::Duration d) { std::this_thread::sleep_for(d); };
 }
 
 void Pacer::WaitUntil(engine::Timestamp sim_time) {
@@ -19,8 +23,9 @@ void Pacer::WaitUntil(engine::Timestamp sim_time) {
     return;
   }
   const engine::Timestamp due =
-      wall_origin_ + engine::FromSeconds(engine::ToSeconds(sim_time - sim_origin_) /
-                                         real_time_factor_);
+      wall_origin_ +
+      engine::FromSeconds(engine::ToSeconds(sim_time - sim_origin_) /
+                          real_time_factor_);
   const engine::Timestamp wall_now = wall_.Now();
   if (due > wall_now) sleep_(due - wall_now);
 }
@@ -44,7 +49,8 @@ engine::Status SimBase::Send(const VelocityCommand& command) {
     return engine::InvalidArgument("linear_mps must be finite", "/linear_mps");
   }
   if (!std::isfinite(command.angular_radps)) {
-    return engine::InvalidArgument("angular_radps must be finite", "/angular_radps");
+    return engine::InvalidArgument("angular_radps must be finite",
+                                   "/angular_radps");
   }
   if (simulator_.robot().emergency_stopped()) {
     return engine::FailedPrecondition("emergency stop is latched");

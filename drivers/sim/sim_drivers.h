@@ -49,7 +49,9 @@ class SimCamera final : public CameraSource {
   // is more than `timeout` away, advances by `timeout` and returns
   // kDeadlineExceeded.
   engine::Result<engine::Observation> Next(engine::Duration timeout) override;
-  double rate_hz() const override { return simulator_.options().camera.rate_hz; }
+  double rate_hz() const override {
+    return simulator_.options().camera.rate_hz;
+  }
 
   // Ground truth of the last frame returned: for tests and the dashboard.
   const FrameTruth& last_truth() const { return truth_; }
@@ -69,7 +71,9 @@ class SimBase final : public RobotBase {
   engine::Status Send(const VelocityCommand& command) override;
   engine::Result<Odometry> ReadOdometry() override;
   void EmergencyStop() override { simulator_.robot().SetEmergencyStop(true); }
-  void ReleaseEmergencyStop() override { simulator_.robot().SetEmergencyStop(false); }
+  void ReleaseEmergencyStop() override {
+    simulator_.robot().SetEmergencyStop(false);
+  }
 
  private:
   Simulator& simulator_;
@@ -79,7 +83,9 @@ class SimBase final : public RobotBase {
 class SimCompass final : public Compass {
  public:
   explicit SimCompass(Simulator& simulator) : simulator_(simulator) {}
-  engine::Result<CompassReading> Read() override { return simulator_.ReadCompass(); }
+  engine::Result<CompassReading> Read() override {
+    return simulator_.ReadCompass();
+  }
 
  private:
   Simulator& simulator_;

@@ -6,7 +6,7 @@
 namespace ltnav::drivers::sim {
 namespace {
 
-constexpr uint64_t kCameraStream = 0x63616d657261;    // "camera"
+constexpr uint64_t kCameraStream = 0x63616d657261;     // "camera"
 constexpr uint64_t kCompassStream = 0x636f6d70617373;  // "compass"
 
 }  // namespace
@@ -17,20 +17,24 @@ engine::Status SimulatorOptions::Validate() const {
   if (!(physics_step.count() > 0) ||
       !(engine::ToSeconds(physics_step) * camera.rate_hz <= 1.0)) {
     std::ostringstream m;
-    m << "physics_step_s must be in (0, 1/rate_hz], got " << engine::ToSeconds(physics_step);
+    m << "physics_step_s must be in (0, 1/rate_hz], got "
+      << engine::ToSeconds(physics_step);
     return engine::InvalidArgument(m.str(), "/physics_step_s");
   }
-  const double compass_values[] = {compass.bias_stddev_rad, compass.drift_rad_per_sqrt_s,
+  const double compass_values[] = {compass.bias_stddev_rad,
+                                   compass.drift_rad_per_sqrt_s,
                                    compass.noise_stddev_rad};
   for (double v : compass_values) {
     if (!(v >= 0.0)) {
-      return engine::InvalidArgument("compass noise figures must be >= 0", "/compass");
+      return engine::InvalidArgument("compass noise figures must be >= 0",
+                                     "/compass");
     }
   }
   return engine::OkStatus();
 }
 
-Simulator::Simulator(const World& world, const SimulatorOptions& options, uint64_t seed)
+Simulator::Simulator(const World& world, const SimulatorOptions& options,
+                     uint64_t seed)
     : world_(world),
       options_(options),
       seed_(seed),
@@ -39,8 +43,10 @@ Simulator::Simulator(const World& world, const SimulatorOptions& options, uint64
       camera_random_(seed, kCameraStream),
       compass_random_(seed, kCompassStream),
       frame_period_(engine::FromSeconds(1.0 / options.camera.rate_hz)) {
-  LTNAV_CHECK(options_.Validate().has_value()) << options_.Validate().error().message;
-  compass_bias_rad_ = compass_random_.Normal(0.0, options_.compass.bias_stddev_rad);
+  LTNAV_CHECK(options_.Validate().has_value())
+      << options_.Validate().error().message;
+  compass_bias_rad_ =
+      compass_random_.Normal(0.0, options_.compass.bias_stddev_rad);
 }
 
 void Simulator::AdvanceTo(engine::Timestamp until) {
@@ -50,7 +56,8 @@ void Simulator::AdvanceTo(engine::Timestamp until) {
   }
 }
 
-void Simulator::CaptureFrame(engine::Observation& observation, FrameTruth& truth) {
+void Simulator::CaptureFrame(engine::Observation& observation,
+                             FrameTruth& truth) {
   AdvanceTo(next_frame_);
   // Frames fall between physics steps when the period is not a multiple of
   // the step; the frame sees the state of the last step before it.
@@ -60,17 +67,19 @@ void Simulator::CaptureFrame(engine::Observation& observation, FrameTruth& truth
   truth.odom_from_body = robot_.odom_from_body();
   const BodyMotion motion{robot_.linear_mps(), robot_.angular_radps()};
   camera_.Observe(robot_.world_from_body(), motion,
-                  engine::ToSeconds(next_frame_.time_since_epoch()), camera_random_, observation,
-                  truth);
+                  engine::ToSeconds(next_frame_.time_since_epoch()),
+                  camera_random_, observation, truth);
   next_frame_ += frame_period_;
 }
 
 engine::Result<CompassReading> Simulator::ReadCompass() {
-  if (!options_.compass.enabled) return engine::Unavailable("the simulated compass is disabled");
+  if (!options_.compass.enabled)
+    return engine::Unavailable("the simulated compass is disabled");
   const double dt_s = engine::ToSeconds(now_ - compass_time_);
   compass_time_ = now_;
-  compass_bias_rad_ += compass_random_.Normal(
-      0.0, options_.compass.drift_rad_per_sqrt_s * std::sqrt(std::max(dt_s, 0.0)));
+  compass_bias_rad_ +=
+      compass_random_.Normal(0.0, options_.compass.drift_rad_per_sqrt_s *
+                                      std::sqrt(std::max(dt_s, 0.0)));
   // The device reports a heading clockwise from north (world +y); the driver
   // turns it into yaw at once (STYLE §7).
   const double heading_rad = engine::WrapToPi(

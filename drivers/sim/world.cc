@@ -3,11 +3,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <utility>
-
-#include <nlohmann/json.hpp>
 
 #include "drivers/sim/internal/format.h"
 #include "drivers/sim/polygon.h"
@@ -52,7 +51,8 @@ class Fields {
   bool ok() const { return !error_.has_value(); }
 
   void Fail(std::string message, std::string pointer) {
-    if (!error_) error_ = InvalidArgument(std::move(message), std::move(pointer));
+    if (!error_)
+      error_ = InvalidArgument(std::move(message), std::move(pointer));
   }
 
   // The value at `key`, nullptr when absent (an error if `required`).
@@ -99,7 +99,8 @@ class Fields {
     return v->get<int64_t>();
   }
 
-  std::string String(const std::string& key, std::optional<std::string> fallback) {
+  std::string String(const std::string& key,
+                     std::optional<std::string> fallback) {
     const json* v = Get(key, !fallback.has_value());
     if (v == nullptr) return fallback.value_or("");
     if (!v->is_string()) {
@@ -135,7 +136,8 @@ class Fields {
     return out;
   }
 
-  Eigen::Vector2d Vec2(const std::string& key, std::optional<Eigen::Vector2d> fallback = {}) {
+  Eigen::Vector2d Vec2(const std::string& key,
+                       std::optional<Eigen::Vector2d> fallback = {}) {
     const json* v = Get(key, !fallback.has_value());
     if (v == nullptr) return fallback.value_or(Eigen::Vector2d::Zero());
     return Vector(*v, 2, key, Ptr(key));
@@ -147,7 +149,8 @@ class Fields {
     return Vector(*v, 3, key, Ptr(key));
   }
 
-  std::vector<Eigen::Vector2d> Polyline(const std::string& key, size_t min_points) {
+  std::vector<Eigen::Vector2d> Polyline(const std::string& key,
+                                        size_t min_points) {
     std::vector<Eigen::Vector2d> out;
     const json* v = Get(key, true);
     if (v == nullptr) return out;
@@ -191,7 +194,9 @@ class Fields {
   }
 
  private:
-  std::string Where() const { return pointer_.empty() ? "the world" : pointer_; }
+  std::string Where() const {
+    return pointer_.empty() ? "the world" : pointer_;
+  }
 
   const json& object_;
   std::string pointer_;
@@ -217,7 +222,8 @@ struct Generator {
   void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal) {
     Add(position_m, normal, size_m);
   }
-  void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal, double size) {
+  void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal,
+           double size) {
     WorldLandmark l;
     l.id = static_cast<int32_t>(world->landmarks.size());
     l.kind = kind;
@@ -233,12 +239,14 @@ struct Generator {
 
 // Points on a vertical rectangle from `a` to `b` (ground plan), z in
 // [z_min, z_max], facing `normal`.
-void AddSurface(Generator& g, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                double z_min, double z_max, int64_t count,
-                const Eigen::Vector2d& normal, double offset_m) {
+void AddSurface(Generator& g, const Eigen::Vector2d& a,
+                const Eigen::Vector2d& b, double z_min, double z_max,
+                int64_t count, const Eigen::Vector2d& normal, double offset_m) {
   for (int64_t i = 0; i < count; ++i) {
-    const Eigen::Vector2d p = a + g.random.Uniform() * (b - a) + offset_m * normal;
-    g.Add(Eigen::Vector3d(p.x(), p.y(), g.random.Uniform(z_min, z_max)), normal);
+    const Eigen::Vector2d p =
+        a + g.random.Uniform() * (b - a) + offset_m * normal;
+    g.Add(Eigen::Vector3d(p.x(), p.y(), g.random.Uniform(z_min, z_max)),
+          normal);
   }
 }
 
@@ -247,8 +255,9 @@ void AddSurface(Generator& g, const Eigen::Vector2d& a, const Eigen::Vector2d& b
 int64_t PointCount(Fields& f, double density, double area_m2) {
   const double n = std::round(density * area_m2);
   if (n > static_cast<double>(kMaxPointsPerGenerator)) {
-    f.Fail("density_per_m2 " + FormatNumber(density) + " over " + FormatNumber(area_m2) +
-               " m^2 gives " + FormatNumber(n) + " points, more than the limit " +
+    f.Fail("density_per_m2 " + FormatNumber(density) + " over " +
+               FormatNumber(area_m2) + " m^2 gives " + FormatNumber(n) +
+               " points, more than the limit " +
                std::to_string(kMaxPointsPerGenerator),
            f.Ptr("density_per_m2"));
     return 0;
@@ -305,19 +314,22 @@ void ParseWall(Fields& f, Generator& g) {
   const Eigen::Vector2d to = f.Vec2("to_m");
   const double z_min = f.Number("z_min_m", 0.0, Rule::kNonNegative);
   const double z_max = f.Number("z_max_m", std::nullopt, Rule::kPositive);
-  const double density = f.Number("density_per_m2", std::nullopt, Rule::kPositive);
+  const double density =
+      f.Number("density_per_m2", std::nullopt, Rule::kPositive);
   if (!f.ok()) return;
   const double length = (to - from).norm();
-  if (!(length > 0.0)) return f.Fail("to_m must differ from from_m", f.Ptr("to_m"));
+  if (!(length > 0.0))
+    return f.Fail("to_m must differ from from_m", f.Ptr("to_m"));
   if (!(z_max > z_min)) {
-    return f.Fail("z_max_m must be > z_min_m " + FormatNumber(z_min) + ", got " + FormatNumber(z_max),
+    return f.Fail("z_max_m must be > z_min_m " + FormatNumber(z_min) +
+                      ", got " + FormatNumber(z_max),
                   f.Ptr("z_max_m"));
   }
   const Eigen::Vector2d dir = (to - from) / length;
   const int64_t count = PointCount(f, density, length * (z_max - z_min));
   // The texture faces the left of from→to (counter-clockwise rooms face in).
-  AddSurface(g, from, to, z_min, z_max, count, Eigen::Vector2d(-dir.y(), dir.x()),
-             0.0);
+  AddSurface(g, from, to, z_min, z_max, count,
+             Eigen::Vector2d(-dir.y(), dir.x()), 0.0);
 }
 
 void ParseCluster(Fields& f, Generator& g) {
@@ -329,7 +341,8 @@ void ParseCluster(Fields& f, Generator& g) {
   const bool occludes = f.Bool("occludes", false);
   if (!f.ok()) return;
   if (!(c.z() - h.z() >= 0.0)) {
-    return f.Fail("center_m z " + FormatNumber(c.z()) + " puts the box below the ground (half_z_m " +
+    return f.Fail("center_m z " + FormatNumber(c.z()) +
+                      " puts the box below the ground (half_z_m " +
                       FormatNumber(h.z()) + ")",
                   f.Ptr("center_m"));
   }
@@ -391,7 +404,8 @@ void ParseTree(Fields& f, Generator& g) {
 void ParseFacade(Fields& f, Generator& g) {
   std::vector<Eigen::Vector2d> footprint = Footprint(f, "footprint_m");
   const double height = f.Number("height_m", std::nullopt, Rule::kPositive);
-  const double density = f.Number("density_per_m2", std::nullopt, Rule::kPositive);
+  const double density =
+      f.Number("density_per_m2", std::nullopt, Rule::kPositive);
   const bool occludes = f.Bool("occludes", true);
   if (!f.ok()) return;
   double perimeter = 0.0;
@@ -406,10 +420,13 @@ void ParseFacade(Fields& f, Generator& g) {
     const Eigen::Vector2d b = footprint[(i + 1) % footprint.size()];
     const Eigen::Vector2d dir = (b - a).normalized();
     const Eigen::Vector2d n = outward * Eigen::Vector2d(dir.y(), -dir.x());
-    const int64_t count = static_cast<int64_t>(std::round(density * (b - a).norm() * height));
-    AddSurface(g, a, b, 0.0, height, count, n, occludes ? kSurfaceOffsetM : 0.0);
+    const int64_t count =
+        static_cast<int64_t>(std::round(density * (b - a).norm() * height));
+    AddSurface(g, a, b, 0.0, height, count, n,
+               occludes ? kSurfaceOffsetM : 0.0);
   }
-  if (occludes) g.world->obstacles.push_back(MakeObstacle(std::move(footprint), height));
+  if (occludes)
+    g.world->obstacles.push_back(MakeObstacle(std::move(footprint), height));
 }
 
 void ParseHorizon(Fields& f, Generator& g) {
@@ -421,19 +438,20 @@ void ParseHorizon(Fields& f, Generator& g) {
   const double z_max = f.Number("max_height_m", 60.0, Rule::kPositive);
   if (!f.ok()) return;
   if (!(r_max >= r_min)) {
-    return f.Fail("max_distance_m must be >= min_distance_m " + FormatNumber(r_min) + ", got " +
-                      FormatNumber(r_max),
+    return f.Fail("max_distance_m must be >= min_distance_m " +
+                      FormatNumber(r_min) + ", got " + FormatNumber(r_max),
                   f.Ptr("max_distance_m"));
   }
   if (!(z_max >= z_min)) {
-    return f.Fail("max_height_m must be >= min_height_m " + FormatNumber(z_min) + ", got " +
-                      FormatNumber(z_max),
+    return f.Fail("max_height_m must be >= min_height_m " +
+                      FormatNumber(z_min) + ", got " + FormatNumber(z_max),
                   f.Ptr("max_height_m"));
   }
   // Log-uniform distance: as many landmarks per octave of distance.
   for (int64_t i = 0; i < count; ++i) {
     const double a = g.random.Uniform(-engine::kPi, engine::kPi);
-    const double r = r_min * std::exp(g.random.Uniform() * std::log(r_max / r_min));
+    const double r =
+        r_min * std::exp(g.random.Uniform() * std::log(r_max / r_min));
     const Eigen::Vector2d n(std::cos(a), std::sin(a));
     const Eigen::Vector2d p = centre + r * n;
     g.Add(Eigen::Vector3d(p.x(), p.y(), g.random.Uniform(z_min, z_max)), -n);
@@ -455,7 +473,9 @@ void ParseMovingObject(Fields& f, Generator& g) {
   for (int64_t i = 0; i < count; ++i) {
     const double a = g.random.Uniform(-engine::kPi, engine::kPi);
     const Eigen::Vector2d n(std::cos(a), std::sin(a));
-    g.Add(Eigen::Vector3d(radius * n.x(), radius * n.y(), g.random.Uniform(0.1, height)), n);
+    g.Add(Eigen::Vector3d(radius * n.x(), radius * n.y(),
+                          g.random.Uniform(0.1, height)),
+          n);
   }
 }
 
@@ -479,8 +499,9 @@ constexpr GeneratorType kGenerators[] = {
 // object j from kMovingStream + j.
 constexpr uint64_t kMovingStream = 1u << 20;
 
-void ParseGenerator(const json& item, const std::string& pointer, uint64_t stream,
-                    World& world, std::optional<Error>& error) {
+void ParseGenerator(const json& item, const std::string& pointer,
+                    uint64_t stream, World& world,
+                    std::optional<Error>& error) {
   Fields f(item, pointer, error);
   const std::string type = f.String("type", std::nullopt);
   if (!f.ok()) return;
@@ -489,13 +510,16 @@ void ParseGenerator(const json& item, const std::string& pointer, uint64_t strea
     if (type == t.name) kind = &t;
   }
   if (kind == nullptr) {
-    return f.Fail("type must be one of points, wall, cluster, tree, facade, horizon, got '" +
-                      type + "'",
-                  f.Ptr("type"));
+    return f.Fail(
+        "type must be one of points, wall, cluster, tree, facade, horizon, got "
+        "'" +
+            type + "'",
+        f.Ptr("type"));
   }
-  Generator g{kind->kind, f.Number("size_m", kind->default_size_m, Rule::kPositive),
-              f.Number("stability_min", 0.8, Rule::kUnit), Random(world.seed, stream),
-              &world};
+  Generator g{kind->kind,
+              f.Number("size_m", kind->default_size_m, Rule::kPositive),
+              f.Number("stability_min", 0.8, Rule::kUnit),
+              Random(world.seed, stream), &world};
   if (!f.ok()) return;
   kind->parse(f, g);
   f.Finish();
@@ -507,7 +531,8 @@ void ParseObstacle(const json& item, const std::string& pointer, World& world,
   std::vector<Eigen::Vector2d> footprint = Footprint(f, "footprint_m");
   const double height = f.Number("height_m", std::nullopt, Rule::kPositive);
   f.Finish();
-  if (f.ok()) world.obstacles.push_back(MakeObstacle(std::move(footprint), height));
+  if (f.ok())
+    world.obstacles.push_back(MakeObstacle(std::move(footprint), height));
 }
 
 void ParseTeachPath(const json& item, const std::string& pointer, World& world,
@@ -520,8 +545,8 @@ void ParseTeachPath(const json& item, const std::string& pointer, World& world,
   f.Finish();
   if (!f.ok()) return;
   if (path.speed_mps > kMaxTeachSpeedMps) {
-    return f.Fail("speed_mps must be <= " + FormatNumber(kMaxTeachSpeedMps) + ", got " +
-                      FormatNumber(path.speed_mps),
+    return f.Fail("speed_mps must be <= " + FormatNumber(kMaxTeachSpeedMps) +
+                      ", got " + FormatNumber(path.speed_mps),
                   f.Ptr("speed_mps"));
   }
   for (const TeachPath& other : world.teach_paths) {
@@ -534,8 +559,8 @@ void ParseTeachPath(const json& item, const std::string& pointer, World& world,
 }
 
 template <typename Parse>
-void ForEachItem(Fields& top, const std::string& key, bool required, size_t min_items,
-                 Parse&& parse) {
+void ForEachItem(Fields& top, const std::string& key, bool required,
+                 size_t min_items, Parse&& parse) {
   const json* items = top.Array(key, required, min_items);
   if (items == nullptr) return;
   for (size_t i = 0; i < items->size() && top.ok(); ++i) {
@@ -549,7 +574,8 @@ Eigen::Vector2d MovingObjectPosition(const MovingObject& object, double t_s) {
   const std::vector<Eigen::Vector2d>& p = object.path_m;
   const size_t segments = object.loop ? p.size() : p.size() - 1;
   double length = 0.0;
-  for (size_t i = 0; i < segments; ++i) length += (p[(i + 1) % p.size()] - p[i]).norm();
+  for (size_t i = 0; i < segments; ++i)
+    length += (p[(i + 1) % p.size()] - p[i]).norm();
   double s = object.speed_mps * (t_s + object.phase_s);
   if (object.loop) {
     s = std::fmod(s, length);
@@ -569,26 +595,32 @@ Eigen::Vector2d MovingObjectPosition(const MovingObject& object, double t_s) {
   return p[object.loop ? 0 : p.size() - 1];
 }
 
-Result<const TeachPath*> World::FindTeachPath(std::string_view path_name) const {
+Result<const TeachPath*> World::FindTeachPath(
+    std::string_view path_name) const {
   for (const TeachPath& p : teach_paths) {
     if (path_name.empty() || p.name == path_name) return &p;
   }
   std::string names;
-  for (const TeachPath& p : teach_paths) names += (names.empty() ? "" : ", ") + p.name;
-  return engine::NotFound("teach path '" + std::string(path_name) + "' not found in world " +
-                          name + " (has " + names + ")");
+  for (const TeachPath& p : teach_paths)
+    names += (names.empty() ? "" : ", ") + p.name;
+  return engine::NotFound("teach path '" + std::string(path_name) +
+                          "' not found in world " + name + " (has " + names +
+                          ")");
 }
 
 Result<World> ParseWorld(std::string_view json_text) {
   const json doc = json::parse(json_text.begin(), json_text.end(), nullptr,
                                /*allow_exceptions=*/false);
-  if (doc.is_discarded()) return InvalidArgument("the world is not valid JSON", "");
+  if (doc.is_discarded())
+    return InvalidArgument("the world is not valid JSON", "");
   std::optional<Error> error;
   World world;
   Fields top(doc, "", error);
   const json* version = top.Get("version", true);
-  if (version != nullptr && !(version->is_number_integer() && *version == kWorldVersion)) {
-    top.Fail("version must be " + std::to_string(kWorldVersion) + ", got " + version->dump(),
+  if (version != nullptr &&
+      !(version->is_number_integer() && *version == kWorldVersion)) {
+    top.Fail("version must be " + std::to_string(kWorldVersion) + ", got " +
+                 version->dump(),
              "/version");
   }
   world.name = top.String("name", std::nullopt);
@@ -598,7 +630,8 @@ Result<World> ParseWorld(std::string_view json_text) {
     if (seed->is_number_unsigned()) {
       world.seed = seed->get<uint64_t>();
     } else {
-      top.Fail("seed must be a non-negative integer, got " + seed->dump(), "/seed");
+      top.Fail("seed must be a non-negative integer, got " + seed->dump(),
+               "/seed");
     }
   }
   if (const json* start = top.Get("start_pose", true)) {
@@ -609,30 +642,36 @@ Result<World> ParseWorld(std::string_view json_text) {
         engine::WrapToPi(engine::DegToRad(s.Number("yaw_deg", 0.0)));
     s.Finish();
   }
-  ForEachItem(top, "landmarks", true, 1, [&](const json& item, const std::string& p, size_t i) {
-    ParseGenerator(item, p, i, world, error);
-  });
-  ForEachItem(top, "obstacles", false, 0, [&](const json& item, const std::string& p, size_t) {
-    ParseObstacle(item, p, world, error);
-  });
+  ForEachItem(top, "landmarks", true, 1,
+              [&](const json& item, const std::string& p, size_t i) {
+                ParseGenerator(item, p, i, world, error);
+              });
+  ForEachItem(top, "obstacles", false, 0,
+              [&](const json& item, const std::string& p, size_t) {
+                ParseObstacle(item, p, world, error);
+              });
   ForEachItem(top, "moving_objects", false, 0,
               [&](const json& item, const std::string& p, size_t i) {
                 Fields f(item, p, error);
-                Generator g{LandmarkKind::kMoving, f.Number("size_m", 0.05, Rule::kPositive),
+                Generator g{LandmarkKind::kMoving,
+                            f.Number("size_m", 0.05, Rule::kPositive),
                             f.Number("stability_min", 0.8, Rule::kUnit),
                             Random(world.seed, kMovingStream + i), &world};
                 ParseMovingObject(f, g);
                 f.Finish();
               });
-  ForEachItem(top, "teach_paths", true, 1, [&](const json& item, const std::string& p, size_t) {
-    ParseTeachPath(item, p, world, error);
-  });
+  ForEachItem(top, "teach_paths", true, 1,
+              [&](const json& item, const std::string& p, size_t) {
+                ParseTeachPath(item, p, world, error);
+              });
   top.Finish();
   if (error) return *error;
-  const Eigen::Vector2d start(world.world_from_start.x_m, world.world_from_start.y_m);
+  const Eigen::Vector2d start(world.world_from_start.x_m,
+                              world.world_from_start.y_m);
   for (size_t i = 0; i < world.obstacles.size(); ++i) {
     if (Contains(world.obstacles[i].footprint_m, start)) {
-      return InvalidArgument("start_pose (" + FormatNumber(start.x()) + ", " + FormatNumber(start.y()) +
+      return InvalidArgument("start_pose (" + FormatNumber(start.x()) + ", " +
+                                 FormatNumber(start.y()) +
                                  ") lies inside obstacle " + std::to_string(i),
                              "/start_pose");
     }
@@ -664,7 +703,8 @@ Result<std::string> FindWorldFile(const std::string& name_or_path,
     if (std::filesystem::is_regular_file(candidate, ec)) return candidate;
     tried += ", " + candidate;
   }
-  return engine::NotFound("world '" + name_or_path + "' not found (tried " + tried + ")");
+  return engine::NotFound("world '" + name_or_path + "' not found (tried " +
+                          tried + ")");
 }
 
 }  // namespace ltnav::drivers::sim

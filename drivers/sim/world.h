@@ -8,12 +8,11 @@
 // landmarks. Frames: "world" is the fixed frame of the file, REP-103, z up,
 // the ground at z = 0.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "drivers/base.h"
 #include "engine/common/observation.h"
@@ -21,7 +20,15 @@
 
 namespace ltnav::drivers::sim {
 
-enum class LandmarkKind { kPoint, kWall, kCluster, kTree, kFacade, kHorizon, kMoving };
+enum class LandmarkKind {
+  kPoint,
+  kWall,
+  kCluster,
+  kTree,
+  kFacade,
+  kHorizon,
+  kMoving
+};
 
 struct WorldLandmark {
   int32_t id = 0;  // its index in World::landmarks
@@ -92,6 +99,7 @@ engine::Result<World> LoadWorldFile(const std::string& path);
 // "<dir>/<name>.json" for the first of `search_dirs` that has it.
 // kNotFound names the places tried.
 engine::Result<std::string> FindWorldFile(
-    const std::string& name_or_path, const std::vector<std::string>& search_dirs);
+    const std::string& name_or_path,
+    const std::vector<std::string>& search_dirs);
 
 }  // namespace ltnav::drivers::sim

@@ -41,7 +41,8 @@ std::vector<std::string> WorldSearchDirs() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
-    dirs.push_back((exe.parent_path() / ".." / "share" / "ltnav" / "worlds").string());
+    dirs.push_back(
+        (exe.parent_path() / ".." / "share" / "ltnav" / "worlds").string());
     dirs.push_back((exe.parent_path() / "worlds").string());
   }
 #ifdef LTNAV_SOURCE_WORLDS_DIR
@@ -50,16 +51,19 @@ std::vector<std::string> WorldSearchDirs() {
   return dirs;
 }
 
-engine::Result<double> ParseNumber(const std::string& flag, const std::string& text) {
+engine::Result<double> ParseNumber(const std::string& flag,
+                                   const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v)) {
-    return engine::InvalidArgument(flag + " must be a number, got '" + text + "'");
+    return engine::InvalidArgument(flag + " must be a number, got '" + text +
+                                   "'");
   }
   return v;
 }
 
-engine::Result<SimArgs> ParseSimArgs(const std::vector<std::string>& args, bool& help) {
+engine::Result<SimArgs> ParseSimArgs(const std::vector<std::string>& args,
+                                     bool& help) {
   SimArgs out;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& flag = args[i];
@@ -67,7 +71,8 @@ engine::Result<SimArgs> ParseSimArgs(const std::vector<std::string>& args, bool&
       help = true;
       return out;
     }
-    if (i + 1 >= args.size()) return engine::InvalidArgument(flag + " needs a value");
+    if (i + 1 >= args.size())
+      return engine::InvalidArgument(flag + " needs a value");
     const std::string& value = args[++i];
     if (flag == "--world") {
       out.world = value;
@@ -76,19 +81,23 @@ engine::Result<SimArgs> ParseSimArgs(const std::vector<std::string>& args, bool&
     } else if (flag == "--record") {
       out.record = value;
     } else if (flag == "--seed") {
-      if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos) {
-        return engine::InvalidArgument("--seed must be a non-negative integer, got '" + value + "'");
+      if (value.empty() ||
+          value.find_first_not_of("0123456789") != std::string::npos) {
+        return engine::InvalidArgument(
+            "--seed must be a non-negative integer, got '" + value + "'");
       }
       out.seed = std::stoull(value);
     } else if (flag == "--max-duration-s") {
       engine::Result<double> v = ParseNumber(flag, value);
       if (!v) return v.error();
-      if (!(*v > 0.0)) return engine::InvalidArgument("--max-duration-s must be > 0");
+      if (!(*v > 0.0))
+        return engine::InvalidArgument("--max-duration-s must be > 0");
       out.max_duration_s = *v;
     } else if (flag == "--real-time-factor") {
       engine::Result<double> v = ParseNumber(flag, value);
       if (!v) return v.error();
-      if (!(*v >= 0.0)) return engine::InvalidArgument("--real-time-factor must be >= 0");
+      if (!(*v >= 0.0))
+        return engine::InvalidArgument("--real-time-factor must be >= 0");
       out.real_time_factor = *v;
     } else {
       return engine::InvalidArgument("unknown flag " + flag);
@@ -104,7 +113,8 @@ struct MatchCount {
   int wrong = 0;
 };
 
-MatchCount MatchFrames(const sim::RecordedFrame& a, const sim::RecordedFrame& b) {
+MatchCount MatchFrames(const sim::RecordedFrame& a,
+                       const sim::RecordedFrame& b) {
   const auto& la = a.observation.landmarks;
   const auto& lb = b.observation.landmarks;
   std::vector<int> best_b(la.size(), -1);
@@ -127,7 +137,8 @@ MatchCount MatchFrames(const sim::RecordedFrame& a, const sim::RecordedFrame& b)
   MatchCount count;
   for (size_t i = 0; i < la.size(); ++i) {
     const int j = best_b[i];
-    if (j < 0 || best_a[static_cast<size_t>(j)] != static_cast<int>(i)) continue;
+    if (j < 0 || best_a[static_cast<size_t>(j)] != static_cast<int>(i))
+      continue;
     const int32_t id_a = a.truth.landmarks[i].landmark_id;
     const int32_t id_b = b.truth.landmarks[static_cast<size_t>(j)].landmark_id;
     (id_a >= 0 && id_a == id_b ? count.correct : count.wrong) += 1;
@@ -156,25 +167,32 @@ std::string Summary(std::vector<int> values) {
   if (values.empty()) return "none";
   std::sort(values.begin(), values.end());
   std::ostringstream out;
-  out << "median " << values[values.size() / 2] << ", min " << values.front() << ", max "
-      << values.back();
+  out << "median " << values[values.size() / 2] << ", min " << values.front()
+      << ", max " << values.back();
   return out.str();
 }
 
 }  // namespace
 
 std::string SimUsage() {
-  return "usage: ltnav sim [--world NAME|FILE] [--seed N] [--path NAME] [--record FILE]\n"
+  return "usage: ltnav sim [--world NAME|FILE] [--seed N] [--path NAME] "
+         "[--record FILE]\n"
          "                 [--max-duration-s S] [--real-time-factor X]\n\n"
-         "Drives a teach path of a simulated world with the scripted operator (pure\n"
-         "pursuit), prints landmark counts per frame and, with --record, writes the\n"
+         "Drives a teach path of a simulated world with the scripted operator "
+         "(pure\n"
+         "pursuit), prints landmark counts per frame and, with --record, "
+         "writes the\n"
          "observation stream (format: drivers/sim/README.md).\n\n"
-         "  --world NAME|FILE        shipped world name or JSON file (default indoor-lab)\n"
-         "  --seed N                 run seed; same seed, same run (default 1)\n"
+         "  --world NAME|FILE        shipped world name or JSON file (default "
+         "indoor-lab)\n"
+         "  --seed N                 run seed; same seed, same run (default "
+         "1)\n"
          "  --path NAME              teach path (default: the world's first)\n"
          "  --record FILE            write the observation record here\n"
-         "  --max-duration-s S       give up after S simulated seconds (default 600)\n"
-         "  --real-time-factor X     pace to the wall clock, X x real time (default 0:\n"
+         "  --max-duration-s S       give up after S simulated seconds "
+         "(default 600)\n"
+         "  --real-time-factor X     pace to the wall clock, X x real time "
+         "(default 0:\n"
          "                           as fast as possible)\n";
 }
 
@@ -190,7 +208,8 @@ int RunSim(const std::vector<std::string>& args) {
     return 2;
   }
   const SimArgs& a = *parsed;
-  engine::Result<std::string> file = sim::FindWorldFile(a.world, WorldSearchDirs());
+  engine::Result<std::string> file =
+      sim::FindWorldFile(a.world, WorldSearchDirs());
   if (!file) {
     std::cerr << "ltnav sim: " << file.error().message << "\n";
     return 2;
@@ -198,7 +217,9 @@ int RunSim(const std::vector<std::string>& args) {
   engine::Result<sim::World> world = sim::LoadWorldFile(*file);
   if (!world) {
     std::cerr << "ltnav sim: " << world.error().message
-              << (world.error().pointer.empty() ? "" : " (at " + world.error().pointer + ")")
+              << (world.error().pointer.empty()
+                      ? ""
+                      : " (at " + world.error().pointer + ")")
               << "\n";
     return 2;
   }
@@ -237,7 +258,8 @@ int RunSim(const std::vector<std::string>& args) {
   double driven_m = 0.0;
   const engine::Duration limit = engine::FromSeconds(a.max_duration_s);
   while (!op.done() && simulator.now().time_since_epoch() < limit) {
-    engine::Result<engine::Observation> observation = camera.Next(kFrameTimeout);
+    engine::Result<engine::Observation> observation =
+        camera.Next(kFrameTimeout);
     if (!observation) {
       std::cerr << "ltnav sim: camera: " << observation.error().message << "\n";
       return 1;
@@ -245,13 +267,15 @@ int RunSim(const std::vector<std::string>& args) {
     frame.observation = std::move(*observation);
     frame.truth = camera.last_truth();
     if (writer) {
-      if (engine::Status s = writer->Write(frame.observation, frame.truth); !s) {
+      if (engine::Status s = writer->Write(frame.observation, frame.truth);
+          !s) {
         std::cerr << "ltnav sim: " << s.error().message << "\n";
         return 1;
       }
     }
     int real = 0;
-    for (const sim::LandmarkTruth& t : frame.truth.landmarks) real += t.landmark_id >= 0 ? 1 : 0;
+    for (const sim::LandmarkTruth& t : frame.truth.landmarks)
+      real += t.landmark_id >= 0 ? 1 : 0;
     detections.push_back(static_cast<int>(frame.observation.landmarks.size()));
     visible.push_back(real);
     if (detections.size() > 1) {
@@ -259,10 +283,12 @@ int RunSim(const std::vector<std::string>& args) {
       const MatchCount m = MatchFrames(previous, frame);
       matched.push_back(m.correct);
       wrong.push_back(m.wrong);
-      driven_m += std::hypot(frame.truth.world_from_body.x_m - previous.truth.world_from_body.x_m,
-                             frame.truth.world_from_body.y_m - previous.truth.world_from_body.y_m);
+      driven_m += std::hypot(
+          frame.truth.world_from_body.x_m - previous.truth.world_from_body.x_m,
+          frame.truth.world_from_body.y_m - previous.truth.world_from_body.y_m);
     }
-    if (engine::Status s = base.Send(op.Command(frame.truth.world_from_body)); !s) {
+    if (engine::Status s = base.Send(op.Command(frame.truth.world_from_body));
+        !s) {
       std::cerr << "ltnav sim: base: " << s.error().message << "\n";
       return 1;
     }
@@ -274,29 +300,37 @@ int RunSim(const std::vector<std::string>& args) {
       return 1;
     }
   }
-  const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double wall_s = std::chrono::duration<double>(
+                            std::chrono::steady_clock::now() - wall_start)
+                            .count();
   const Eigen::Vector2d goal = (*path)->waypoints_m.back();
   const drivers::PlanarPose& end = simulator.robot().world_from_body();
   char line[256];
-  std::cout << "world " << world->name << " (" << world->landmarks.size() << " landmarks, "
-            << world->obstacles.size() << " obstacles), path " << (*path)->name << ", seed "
-            << a.seed << "\n";
-  std::snprintf(line, sizeof(line),
-                "drove %.2f m of %.2f m in %.1f s simulated (%zu frames, %.2f s wall), "
-                "ended %.3f m from the goal%s\n",
-                driven_m, op.length_m(), engine::ToSeconds(simulator.now().time_since_epoch()),
-                detections.size(), wall_s, std::hypot(end.x_m - goal.x(), end.y_m - goal.y()),
-                op.done() ? "" : " (NOT reached: time limit)");
+  std::cout << "world " << world->name << " (" << world->landmarks.size()
+            << " landmarks, " << world->obstacles.size() << " obstacles), path "
+            << (*path)->name << ", seed " << a.seed << "\n";
+  std::snprintf(
+      line, sizeof(line),
+      "drove %.2f m of %.2f m in %.1f s simulated (%zu frames, %.2f s wall), "
+      "ended %.3f m from the goal%s\n",
+      driven_m, op.length_m(),
+      engine::ToSeconds(simulator.now().time_since_epoch()), detections.size(),
+      wall_s, std::hypot(end.x_m - goal.x(), end.y_m - goal.y()),
+      op.done() ? "" : " (NOT reached: time limit)");
   std::cout << line;
-  std::cout << "detections per frame (with clutter): " << Summary(detections) << "\n"
-            << "visible landmarks per frame:         " << Summary(visible) << "\n"
-            << "same landmark in consecutive frames: " << Summary(tracked) << "\n"
+  std::cout << "detections per frame (with clutter): " << Summary(detections)
+            << "\n"
+            << "visible landmarks per frame:         " << Summary(visible)
+            << "\n"
+            << "same landmark in consecutive frames: " << Summary(tracked)
+            << "\n"
             << "matched frame to frame (mutual NN, <= " << kMatchMaxBits
             << " bits), correct: " << Summary(matched) << "\n"
-            << "matched frame to frame, wrong:       " << Summary(wrong) << "\n";
+            << "matched frame to frame, wrong:       " << Summary(wrong)
+            << "\n";
   if (writer) {
-    std::cout << "record " << a.record << ": " << writer->frames_written() << " frames\n";
+    std::cout << "record " << a.record << ": " << writer->frames_written()
+              << " frames\n";
   }
   return op.done() ? 0 : 1;
 }

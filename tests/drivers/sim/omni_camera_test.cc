@@ -1,8 +1,8 @@
 #include "drivers/sim/omni_camera.h"
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "engine/geometry/bearing.h"
 
@@ -49,8 +49,8 @@ struct Frame {
   FrameTruth truth;
 };
 
-Frame Observe(const OmniCameraModel& camera, const PlanarPose& pose, uint64_t seed = 1,
-              BodyMotion motion = {}, double t_s = 0.0) {
+Frame Observe(const OmniCameraModel& camera, const PlanarPose& pose,
+              uint64_t seed = 1, BodyMotion motion = {}, double t_s = 0.0) {
   Random random(seed);
   Frame f;
   camera.Observe(pose, motion, t_s, random, f.observation, f.truth);
@@ -82,8 +82,10 @@ TEST(OmniCameraModel, ObstacleHidesWhatIsBehindItButNotWhatIsAboveIt) {
   const Eigen::Vector3d at = camera.CameraPosition(PlanarPose{});
 
   EXPECT_FALSE(camera.LineOfSight(at, world.landmarks[0].position_m));
-  EXPECT_TRUE(camera.LineOfSight(at, world.landmarks[1].position_m));  // over the top
-  EXPECT_TRUE(camera.LineOfSight(at, world.landmarks[2].position_m));  // beside it
+  EXPECT_TRUE(
+      camera.LineOfSight(at, world.landmarks[1].position_m));  // over the top
+  EXPECT_TRUE(
+      camera.LineOfSight(at, world.landmarks[2].position_m));  // beside it
   const Frame f = Observe(camera, PlanarPose{});
   ASSERT_EQ(f.truth.landmarks.size(), 2u);
   for (const LandmarkTruth& t : f.truth.landmarks) EXPECT_NE(t.landmark_id, 0);
@@ -91,15 +93,19 @@ TEST(OmniCameraModel, ObstacleHidesWhatIsBehindItButNotWhatIsAboveIt) {
 
 TEST(OmniCameraModel, PointsOutsideTheElevationBandOrRangeAreNotSeen) {
   World world;
-  world.landmarks = {BigPoint({1.0, 0.0, 3.0}, 0),      // 67° up: above the mirror's band
-                     BigPoint({1.0, 0.0, 0.0}, 1),      // 31° down: inside
-                     BigPoint({0.0, 3000.0, 10.0}, 2)};  // beyond max range
+  world.landmarks = {
+      BigPoint({1.0, 0.0, 3.0}, 0),       // 67° up: above the mirror's band
+      BigPoint({1.0, 0.0, 0.0}, 1),       // 31° down: inside
+      BigPoint({0.0, 3000.0, 10.0}, 2)};  // beyond max range
   const OmniCameraModel camera(ExactOptions(), world);
   const Eigen::Vector3d at = camera.CameraPosition(PlanarPose{});
 
-  EXPECT_FALSE(camera.Visible(world.landmarks[0], world.landmarks[0].position_m, at));
-  EXPECT_TRUE(camera.Visible(world.landmarks[1], world.landmarks[1].position_m, at));
-  EXPECT_FALSE(camera.Visible(world.landmarks[2], world.landmarks[2].position_m, at));
+  EXPECT_FALSE(
+      camera.Visible(world.landmarks[0], world.landmarks[0].position_m, at));
+  EXPECT_TRUE(
+      camera.Visible(world.landmarks[1], world.landmarks[1].position_m, at));
+  EXPECT_FALSE(
+      camera.Visible(world.landmarks[2], world.landmarks[2].position_m, at));
 }
 
 TEST(OmniCameraModel, TextureIsNotSeenFromBehindOrAtGrazingAngles) {
@@ -128,14 +134,15 @@ TEST(OmniCameraModel, DetectionFallsWithDistanceAndViewingAngle) {
   const OmniCameraModel camera(OmniCameraOptions{}, world);
   auto p = [&](double x_m, double y_m) {
     const PlanarPose pose{x_m, y_m, 0.0};
-    return camera.DetectionProbability(l, l.position_m, camera.CameraPosition(pose), pose, {});
+    return camera.DetectionProbability(l, l.position_m,
+                                       camera.CameraPosition(pose), pose, {});
   };
 
-  EXPECT_GT(p(2.0, 0.0), p(6.0, 0.0));   // 2.9 px against 1 px apparent size
+  EXPECT_GT(p(2.0, 0.0), p(6.0, 0.0));  // 2.9 px against 1 px apparent size
   EXPECT_GT(p(6.0, 0.0), p(20.0, 0.0));
-  EXPECT_GT(p(2.0, 0.0), p(2.0, 2.0));   // 0° against 45° off the normal
-  EXPECT_DOUBLE_EQ(p(0.3, 3.0), 0.0);    // 84°: beyond the grazing limit
-  EXPECT_DOUBLE_EQ(p(-2.0, 0.0), 0.0);   // behind the surface
+  EXPECT_GT(p(2.0, 0.0), p(2.0, 2.0));  // 0° against 45° off the normal
+  EXPECT_DOUBLE_EQ(p(0.3, 3.0), 0.0);   // 84°: beyond the grazing limit
+  EXPECT_DOUBLE_EQ(p(-2.0, 0.0), 0.0);  // behind the surface
 }
 
 TEST(OmniCameraModel, NearBuildingHidesTheLowerFacadeBehindIt) {
@@ -166,7 +173,8 @@ TEST(OmniCameraModel, NearBuildingHidesTheLowerFacadeBehindIt) {
     if (p.z() > 23.5) high_tower_seen += visible ? 1 : 0;
   }
 
-  EXPECT_GT(block_face_seen, 20);  // 0.5 /m^2 * 10 m * 8 m = 40, some above the band
+  EXPECT_GT(block_face_seen,
+            20);  // 0.5 /m^2 * 10 m * 8 m = 40, some above the band
   EXPECT_EQ(low_tower_seen, 0);
   EXPECT_GT(high_tower_seen, 5);
 }
@@ -186,7 +194,8 @@ TEST(OmniCameraModel, NearLandmarksFlickerWhileDrivingAndFarOnesPersist) {
   int near_seen = 0;
   int far_seen = 0;
   for (int i = 0; i < kFrames; ++i) {
-    for (const LandmarkTruth& t : Observe(camera, PlanarPose{}, i + 1, driving).truth.landmarks) {
+    for (const LandmarkTruth& t :
+         Observe(camera, PlanarPose{}, i + 1, driving).truth.landmarks) {
       (t.landmark_id == 0 ? near_seen : far_seen) += 1;
     }
   }
@@ -199,16 +208,17 @@ TEST(OmniCameraModel, DescriptorsDriftApartWithViewingAngle) {
   World world;
   world.landmarks = {BigPoint({0.0, 0.0, 0.0})};
   const OmniCameraModel camera(OmniCameraOptions{}, world);
-  const engine::Descriptor front = camera.ViewDescriptor(world.landmarks[0], 0.0);
+  const engine::Descriptor front =
+      camera.ViewDescriptor(world.landmarks[0], 0.0);
 
-  const int small = engine::HammingDistance(front, camera.ViewDescriptor(world.landmarks[0],
-                                                                         engine::DegToRad(10)));
-  const int wide = engine::HammingDistance(front, camera.ViewDescriptor(world.landmarks[0],
-                                                                        engine::DegToRad(70)));
+  const int small = engine::HammingDistance(
+      front, camera.ViewDescriptor(world.landmarks[0], engine::DegToRad(10)));
+  const int wide = engine::HammingDistance(
+      front, camera.ViewDescriptor(world.landmarks[0], engine::DegToRad(70)));
 
   EXPECT_EQ(front, world.landmarks[0].descriptor);
-  EXPECT_LT(small, 30);   // 0.25 * 10/80 * 512 = 16 expected
-  EXPECT_GT(wide, 80);    // 0.25 * 70/80 * 512 = 112 expected: beyond matching
+  EXPECT_LT(small, 30);  // 0.25 * 10/80 * 512 = 16 expected
+  EXPECT_GT(wide, 80);   // 0.25 * 70/80 * 512 = 112 expected: beyond matching
 }
 
 TEST(OmniCameraModel, PerFrameNoiseFlipsAboutThreePercentOfTheBits) {
@@ -220,9 +230,10 @@ TEST(OmniCameraModel, PerFrameNoiseFlipsAboutThreePercentOfTheBits) {
 
   int bits = 0;
   for (int i = 0; i < kFrames; ++i) {
-    bits += engine::HammingDistance(
-        Observe(camera, PlanarPose{}, i + 1).observation.landmarks.at(0).descriptor,
-        world.landmarks[0].descriptor);
+    bits += engine::HammingDistance(Observe(camera, PlanarPose{}, i + 1)
+                                        .observation.landmarks.at(0)
+                                        .descriptor,
+                                    world.landmarks[0].descriptor);
   }
 
   EXPECT_NEAR(static_cast<double>(bits) / kFrames, 0.03 * 512, 1.5);
@@ -230,7 +241,8 @@ TEST(OmniCameraModel, PerFrameNoiseFlipsAboutThreePercentOfTheBits) {
 
 TEST(OmniCameraModel, WrongMatchesCarryAnotherLandmarksDescriptor) {
   World world;
-  world.landmarks = {BigPoint({0.0, 4.0, 0.6}, 0), BigPoint({4.0, 0.0, 0.6}, 1)};
+  world.landmarks = {BigPoint({0.0, 4.0, 0.6}, 0),
+                     BigPoint({4.0, 0.0, 0.6}, 1)};
   OmniCameraOptions o = ExactOptions();
   o.wrong_match_probability = 1.0;
   const OmniCameraModel camera(o, world);
@@ -257,13 +269,15 @@ TEST(OmniCameraModel, ClutterComesWithoutALandmark) {
 
   ASSERT_EQ(f.observation.landmarks.size(), 8u);
   int clutter = 0;
-  for (const LandmarkTruth& t : f.truth.landmarks) clutter += t.landmark_id < 0 ? 1 : 0;
+  for (const LandmarkTruth& t : f.truth.landmarks)
+    clutter += t.landmark_id < 0 ? 1 : 0;
   EXPECT_EQ(clutter, 7);
 }
 
 TEST(OmniCameraModel, LandmarksOfMovingObjectsMoveWithIt) {
   World world;
-  world.moving_objects.push_back(MovingObject{{{0.0, 5.0}, {10.0, 5.0}}, 1.0, false, 0.0});
+  world.moving_objects.push_back(
+      MovingObject{{{0.0, 5.0}, {10.0, 5.0}}, 1.0, false, 0.0});
   WorldLandmark on_person = BigPoint({0.25, 0.0, 1.0});
   on_person.moving_object = 0;
   world.landmarks = {on_person};

@@ -1,10 +1,10 @@
 #include "drivers/sim/recording.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "drivers/sim/sim_drivers.h"
 #include "tests/drivers/sim/test_world.h"
@@ -23,7 +23,8 @@ std::vector<RecordedFrame> RecordRun(const std::string& path) {
   SimCamera camera(sim);
   SimBase base(sim);
   RecordingWriter writer =
-      RecordingWriter::Create(path, {world.name, 9, "", camera.rate_hz()}).value();
+      RecordingWriter::Create(path, {world.name, 9, "", camera.rate_hz()})
+          .value();
   std::vector<RecordedFrame> frames;
   for (int i = 0; i < kFrames; ++i) {
     EXPECT_TRUE(base.Send({0.3, 0.4}).has_value());
@@ -59,9 +60,12 @@ TEST(Recording, RoundTripsEveryFrameBitForBit) {
     for (size_t j = 0; j < a.observation.landmarks.size(); ++j) {
       EXPECT_EQ(a.observation.landmarks[j].bearing_in_body,
                 b.observation.landmarks[j].bearing_in_body);
-      EXPECT_EQ(a.observation.landmarks[j].descriptor, b.observation.landmarks[j].descriptor);
-      EXPECT_EQ(a.truth.landmarks[j].landmark_id, b.truth.landmarks[j].landmark_id);
-      EXPECT_EQ(a.truth.landmarks[j].descriptor_id, b.truth.landmarks[j].descriptor_id);
+      EXPECT_EQ(a.observation.landmarks[j].descriptor,
+                b.observation.landmarks[j].descriptor);
+      EXPECT_EQ(a.truth.landmarks[j].landmark_id,
+                b.truth.landmarks[j].landmark_id);
+      EXPECT_EQ(a.truth.landmarks[j].descriptor_id,
+                b.truth.landmarks[j].descriptor_id);
       EXPECT_EQ(a.truth.landmarks[j].range_m, b.truth.landmarks[j].range_m);
     }
   }
@@ -85,7 +89,8 @@ TEST(Recording, TruncatedFileIsAnErrorNamingTheFrame) {
 
   ASSERT_FALSE(more.has_value());
   EXPECT_EQ(frames, kFrames - 1);
-  EXPECT_NE(more.error().message.find("frame 11 is truncated"), std::string::npos)
+  EXPECT_NE(more.error().message.find("frame 11 is truncated"),
+            std::string::npos)
       << more.error().message;
 }
 
@@ -93,8 +98,10 @@ TEST(Recording, OtherFilesAreNotRecords) {
   test::TempDir dir;
   std::ofstream(dir.File("notes.txt")) << "hello, this is not a record";
 
-  const engine::Result<RecordingReader> reader = RecordingReader::Open(dir.File("notes.txt"));
-  const engine::Result<RecordingReader> missing = RecordingReader::Open(dir.File("none"));
+  const engine::Result<RecordingReader> reader =
+      RecordingReader::Open(dir.File("notes.txt"));
+  const engine::Result<RecordingReader> missing =
+      RecordingReader::Open(dir.File("none"));
 
   ASSERT_FALSE(reader.has_value());
   EXPECT_EQ(reader.error().code, engine::ErrorCode::kInvalidArgument);

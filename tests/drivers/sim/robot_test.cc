@@ -1,9 +1,9 @@
 #include "drivers/sim/robot.h"
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <cmath>
-
-#include <gtest/gtest.h>
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -28,8 +28,8 @@ RobotOptions IdealOptions() {
 }
 
 // Drives `command` for `steps` steps, re-sending it; returns the end time.
-engine::Timestamp Drive(DiffDriveRobot& robot, const VelocityCommand& command, int steps,
-                        engine::Timestamp t = engine::Timestamp{}) {
+engine::Timestamp Drive(DiffDriveRobot& robot, const VelocityCommand& command,
+                        int steps, engine::Timestamp t = engine::Timestamp{}) {
   for (int i = 0; i < steps; ++i) {
     if (i % kStepsPerCommand == 0) robot.Command(command, t);
     t += kStep;
@@ -48,7 +48,8 @@ TEST(DiffDriveRobot, ConstantCommandFollowsTheClosedFormCircle) {
 
   const double r = v / w;
   EXPECT_NEAR(robot.world_from_body().x_m, r * std::sin(w * t_s), kArcTolM);
-  EXPECT_NEAR(robot.world_from_body().y_m, r * (1.0 - std::cos(w * t_s)), kArcTolM);
+  EXPECT_NEAR(robot.world_from_body().y_m, r * (1.0 - std::cos(w * t_s)),
+              kArcTolM);
   EXPECT_NEAR(robot.world_from_body().yaw_rad, w * t_s, kYawTolRad);
 }
 
@@ -66,8 +67,8 @@ TEST(DiffDriveRobot, ArcFromARotatedStartIsTheRotatedArc) {
   const double fy = r * (1.0 - std::cos(w * 2.0));
   EXPECT_NEAR(robot.world_from_body().x_m, 2.0 - fy, kArcTolM);
   EXPECT_NEAR(robot.world_from_body().y_m, -1.0 + fx, kArcTolM);
-  EXPECT_NEAR(robot.world_from_body().yaw_rad, engine::WrapToPi(engine::kPi / 2 + w * 2.0),
-              kYawTolRad);
+  EXPECT_NEAR(robot.world_from_body().yaw_rad,
+              engine::WrapToPi(engine::kPi / 2 + w * 2.0), kYawTolRad);
 }
 
 TEST(DiffDriveRobot, StraightRunFollowsTheTrapezoidOfItsAccelerationLimit) {
@@ -109,13 +110,16 @@ TEST(DiffDriveRobot, KeepsTheCommandForHalfASecondThenStops) {
 
 TEST(DiffDriveRobot, TimeoutBrakesWithTheDecelerationLimit) {
   DiffDriveRobot robot(RobotOptions{}, PlanarPose{}, /*seed=*/1);
-  const engine::Timestamp t = Drive(robot, {0.3, 0.0}, /*steps=*/200);  // at speed
+  const engine::Timestamp t =
+      Drive(robot, {0.3, 0.0}, /*steps=*/200);  // at speed
   robot.Command({0.3, 0.0}, t);
 
   engine::Timestamp now = t;
-  for (int i = 0; i < 50; ++i) robot.Step(kStep, now += kStep);  // the last 0.5 s
+  for (int i = 0; i < 50; ++i)
+    robot.Step(kStep, now += kStep);  // the last 0.5 s
   const double before_timeout = robot.linear_mps();
-  for (int i = 0; i < 50; ++i) robot.Step(kStep, now += kStep);  // 0.5 s of braking
+  for (int i = 0; i < 50; ++i)
+    robot.Step(kStep, now += kStep);  // 0.5 s of braking
   const double braking = robot.linear_mps();
   for (int i = 0; i < 60; ++i) robot.Step(kStep, now += kStep);
 
@@ -149,9 +153,12 @@ TEST(DiffDriveRobot, OdometryEqualsTruthWithoutSlipOrEncoderErrors) {
 
   Drive(robot, {0.5, 0.3}, /*steps=*/1000);
 
-  EXPECT_NEAR(robot.odom_from_body().x_m, robot.world_from_body().x_m, kArcTolM);
-  EXPECT_NEAR(robot.odom_from_body().y_m, robot.world_from_body().y_m, kArcTolM);
-  EXPECT_NEAR(robot.odom_from_body().yaw_rad, robot.world_from_body().yaw_rad, kYawTolRad);
+  EXPECT_NEAR(robot.odom_from_body().x_m, robot.world_from_body().x_m,
+              kArcTolM);
+  EXPECT_NEAR(robot.odom_from_body().y_m, robot.world_from_body().y_m,
+              kArcTolM);
+  EXPECT_NEAR(robot.odom_from_body().yaw_rad, robot.world_from_body().yaw_rad,
+              kYawTolRad);
 }
 
 TEST(DiffDriveRobot, SlipMakesOdometryDriftByAFewPercentOfTheDistance) {
@@ -169,7 +176,8 @@ TEST(DiffDriveRobot, SlipMakesOdometryDriftByAFewPercentOfTheDistance) {
 TEST(DiffDriveRobotDeathTest, NonFiniteCommandIsABug) {
   DiffDriveRobot robot(RobotOptions{}, PlanarPose{}, /*seed=*/1);
 
-  EXPECT_DEATH(robot.Command({NAN, 0.0}, engine::Timestamp{}), "velocity command");
+  EXPECT_DEATH(robot.Command({NAN, 0.0}, engine::Timestamp{}),
+               "velocity command");
 }
 
 TEST(RobotOptions, ValidateNamesTheField) {

@@ -2,12 +2,12 @@
 // seconds of their teach paths show landmark counts in the paper's range
 // (§VI: about 400-500 detected, 200-300 matched frame to frame).
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <iterator>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/sim_drivers.h"
@@ -21,7 +21,9 @@ constexpr size_t kMinVisible = 200;
 constexpr size_t kMaxVisible = 500;
 constexpr size_t kMinTracked = 150;
 
-std::string WorldsDir() { return std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds"; }
+std::string WorldsDir() {
+  return std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+}
 
 std::vector<int32_t> SortedIds(const FrameTruth& truth) {
   std::vector<int32_t> ids;
@@ -35,19 +37,22 @@ std::vector<int32_t> SortedIds(const FrameTruth& truth) {
 class ShippedWorld : public testing::TestWithParam<const char*> {};
 
 TEST_P(ShippedWorld, LoadsByNameWithATeachPath) {
-  const engine::Result<std::string> file = FindWorldFile(GetParam(), {WorldsDir()});
+  const engine::Result<std::string> file =
+      FindWorldFile(GetParam(), {WorldsDir()});
   ASSERT_TRUE(file.has_value()) << file.error().message;
 
   const engine::Result<World> world = LoadWorldFile(*file);
 
-  ASSERT_TRUE(world.has_value()) << world.error().message << " at " << world.error().pointer;
+  ASSERT_TRUE(world.has_value())
+      << world.error().message << " at " << world.error().pointer;
   EXPECT_EQ(world->name, GetParam());
   EXPECT_TRUE(world->FindTeachPath("").has_value());
   EXPECT_FALSE(world->moving_objects.empty());
 }
 
 TEST_P(ShippedWorld, TeachPathStartShowsThePapersLandmarkCounts) {
-  const World world = LoadWorldFile(FindWorldFile(GetParam(), {WorldsDir()}).value()).value();
+  const World world =
+      LoadWorldFile(FindWorldFile(GetParam(), {WorldsDir()}).value()).value();
   Simulator sim(world, SimulatorOptions{}, /*seed=*/1);
   SimCamera camera(sim);
   SimBase base(sim);
@@ -58,20 +63,22 @@ TEST_P(ShippedWorld, TeachPathStartShowsThePapersLandmarkCounts) {
     ASSERT_TRUE(camera.Next(std::chrono::seconds(1)).has_value());
     const std::vector<int32_t> ids = SortedIds(camera.last_truth());
     std::vector<int32_t> both;
-    std::set_intersection(ids.begin(), ids.end(), previous.begin(), previous.end(),
-                          std::back_inserter(both));
+    std::set_intersection(ids.begin(), ids.end(), previous.begin(),
+                          previous.end(), std::back_inserter(both));
 
     EXPECT_GE(ids.size(), kMinVisible) << "frame " << i;
     EXPECT_LE(ids.size(), kMaxVisible) << "frame " << i;
     if (i > 0) {
       EXPECT_GE(both.size(), kMinTracked) << "frame " << i;
     }
-    ASSERT_TRUE(base.Send(op.Command(camera.last_truth().world_from_body)).has_value());
+    ASSERT_TRUE(
+        base.Send(op.Command(camera.last_truth().world_from_body)).has_value());
     previous = ids;
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Worlds, ShippedWorld, testing::Values("indoor-lab", "outdoor-campus"),
+INSTANTIATE_TEST_SUITE_P(Worlds, ShippedWorld,
+                         testing::Values("indoor-lab", "outdoor-campus"),
                          [](const testing::TestParamInfo<const char*>& param) {
                            std::string name = param.param;
                            std::replace(name.begin(), name.end(), '-', '_');

@@ -1,11 +1,11 @@
 #include "drivers/sim/simulator.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/sim_drivers.h"
@@ -19,19 +19,22 @@ using std::chrono::milliseconds;
 constexpr engine::Duration kFrameTimeout = std::chrono::seconds(1);
 constexpr double kGoalTolM = 0.1;
 constexpr double kCrossTrackTolM = 0.15;
-const double kCompassTolRad = engine::DegToRad(2.0 * 4.0);  // 4 sigma of bias + noise
+const double kCompassTolRad =
+    engine::DegToRad(2.0 * 4.0);  // 4 sigma of bias + noise
 
 struct Recorded {
   std::vector<engine::Observation> observations;
   std::vector<FrameTruth> truths;
 };
 
-double DistanceToPolyline(const std::vector<Eigen::Vector2d>& line, const PlanarPose& pose) {
+double DistanceToPolyline(const std::vector<Eigen::Vector2d>& line,
+                          const PlanarPose& pose) {
   const Eigen::Vector2d p(pose.x_m, pose.y_m);
   double best = INFINITY;
   for (size_t i = 0; i + 1 < line.size(); ++i) {
     const Eigen::Vector2d ab = line[i + 1] - line[i];
-    const double f = std::clamp((p - line[i]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    const double f =
+        std::clamp((p - line[i]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
     best = std::min(best, (line[i] + f * ab - p).norm());
   }
   return best;
@@ -47,7 +50,8 @@ Recorded Drive(const World& world, uint64_t seed, int frames) {
   for (int i = 0; i < frames; ++i) {
     run.observations.push_back(camera.Next(kFrameTimeout).value());
     run.truths.push_back(camera.last_truth());
-    EXPECT_TRUE(base.Send(op.Command(camera.last_truth().world_from_body)).has_value());
+    EXPECT_TRUE(
+        base.Send(op.Command(camera.last_truth().world_from_body)).has_value());
   }
   return run;
 }
@@ -60,7 +64,8 @@ TEST(Simulator, SameSeedGivesTheSameRunBitForBit) {
   const Recorded c = Drive(world, /*seed=*/6, /*frames=*/25);
 
   for (size_t f = 0; f < a.observations.size(); ++f) {
-    ASSERT_EQ(a.observations[f].landmarks.size(), b.observations[f].landmarks.size());
+    ASSERT_EQ(a.observations[f].landmarks.size(),
+              b.observations[f].landmarks.size());
     for (size_t i = 0; i < a.observations[f].landmarks.size(); ++i) {
       EXPECT_EQ(a.observations[f].landmarks[i].bearing_in_body,
                 b.observations[f].landmarks[i].bearing_in_body);
@@ -68,10 +73,12 @@ TEST(Simulator, SameSeedGivesTheSameRunBitForBit) {
                 b.observations[f].landmarks[i].descriptor);
     }
     EXPECT_EQ(a.truths[f].world_from_body.x_m, b.truths[f].world_from_body.x_m);
-    EXPECT_EQ(a.truths[f].world_from_body.yaw_rad, b.truths[f].world_from_body.yaw_rad);
+    EXPECT_EQ(a.truths[f].world_from_body.yaw_rad,
+              b.truths[f].world_from_body.yaw_rad);
   }
   EXPECT_NE(a.observations.back().landmarks.size(), 0u);
-  EXPECT_NE(a.truths.back().world_from_body.x_m, c.truths.back().world_from_body.x_m);
+  EXPECT_NE(a.truths.back().world_from_body.x_m,
+            c.truths.back().world_from_body.x_m);
 }
 
 TEST(SimCamera, FramesComeAtFiveHertzOfSimulatedTime) {
@@ -80,10 +87,12 @@ TEST(SimCamera, FramesComeAtFiveHertzOfSimulatedTime) {
   SimCamera camera(sim);
 
   std::vector<engine::Timestamp> stamps;
-  for (int i = 0; i < 4; ++i) stamps.push_back(camera.Next(kFrameTimeout).value().stamp);
+  for (int i = 0; i < 4; ++i)
+    stamps.push_back(camera.Next(kFrameTimeout).value().stamp);
 
   for (int i = 0; i < 4; ++i) {
-    EXPECT_EQ(stamps[static_cast<size_t>(i)].time_since_epoch(), milliseconds(200 * i));
+    EXPECT_EQ(stamps[static_cast<size_t>(i)].time_since_epoch(),
+              milliseconds(200 * i));
   }
   EXPECT_EQ(camera.rate_hz(), 5.0);
 }
@@ -94,7 +103,8 @@ TEST(SimCamera, ShortTimeoutAdvancesTimeAndReportsDeadlineExceeded) {
   SimCamera camera(sim);
   ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());  // frame at 0 s
 
-  const engine::Result<engine::Observation> early = camera.Next(milliseconds(50));
+  const engine::Result<engine::Observation> early =
+      camera.Next(milliseconds(50));
   const engine::Result<engine::Observation> next = camera.Next(kFrameTimeout);
 
   ASSERT_FALSE(early.has_value());
@@ -114,11 +124,12 @@ TEST(Pacer, HoldsSimulatedTimeToTheWallClockTimesTheFactor) {
   Simulator sim(world, SimulatorOptions{}, /*seed=*/1);
   SimCamera camera(sim, &pacer);
 
-  for (int i = 0; i < 3; ++i) ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());
+  for (int i = 0; i < 3; ++i)
+    ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());
   wall.Advance(milliseconds(300));  // the loop was slow: no sleep owed
   ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());
 
-  ASSERT_EQ(sleeps.size(), 2u);  // the first frame only anchors
+  ASSERT_EQ(sleeps.size(), 2u);             // the first frame only anchors
   EXPECT_EQ(sleeps[0], milliseconds(100));  // 200 ms simulated at 2x
   EXPECT_EQ(sleeps[1], milliseconds(100));
 }
@@ -130,9 +141,11 @@ TEST(SimBase, StopsTheRobotWhenTheLoopStopsCommanding) {
   SimBase base(sim);
 
   ASSERT_TRUE(base.Send({0.3, 0.0}).has_value());
-  for (int i = 0; i < 2; ++i) ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());  // 0.2 s
+  for (int i = 0; i < 2; ++i)
+    ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());  // 0.2 s
   const double moving_mps = sim.robot().linear_mps();
-  for (int i = 0; i < 10; ++i) ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());  // 2.2 s
+  for (int i = 0; i < 10; ++i)
+    ASSERT_TRUE(camera.Next(kFrameTimeout).has_value());  // 2.2 s
 
   EXPECT_GT(moving_mps, 0.0);
   EXPECT_DOUBLE_EQ(sim.robot().linear_mps(), 0.0);
@@ -179,7 +192,8 @@ TEST(SimCompass, ReadsTheTrueYawWithinItsErrorsOrIsUnavailable) {
   ASSERT_TRUE(reading.has_value());
   const double true_yaw_rad = with.robot().world_from_body().yaw_rad;
   EXPECT_GT(true_yaw_rad, engine::DegToRad(60.0));
-  EXPECT_LT(std::abs(engine::AngleDiff(reading->yaw_rad, true_yaw_rad)), kCompassTolRad);
+  EXPECT_LT(std::abs(engine::AngleDiff(reading->yaw_rad, true_yaw_rad)),
+            kCompassTolRad);
   EXPECT_EQ(reading->stamp, with.now());
 }
 
@@ -196,8 +210,8 @@ TEST(PurePursuitOperator, DrivesTheTeachPathToItsEndStayingOnIt) {
   for (; frames < 600 && !op.done(); ++frames) {
     sim.AdvanceTo(sim.now() + milliseconds(100));
     const PlanarPose& pose = sim.robot().world_from_body();
-    worst_cross_track_m =
-        std::max(worst_cross_track_m, DistanceToPolyline(path.waypoints_m, pose));
+    worst_cross_track_m = std::max(worst_cross_track_m,
+                                   DistanceToPolyline(path.waypoints_m, pose));
     ASSERT_TRUE(SimBase(sim).Send(op.Command(pose)).has_value());
   }
 

@@ -1,8 +1,8 @@
 #include "drivers/sim/world.h"
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "engine/common/angles.h"
 
@@ -12,10 +12,11 @@ namespace {
 constexpr double kPositionTolM = 1e-9;
 
 // A small valid world; tests replace one piece of it.
-std::string MinimalWorld(const std::string& landmarks =
-                             R"([{"type": "wall", "from_m": [0, 0], "to_m": [4, 0],
+std::string MinimalWorld(
+    const std::string& landmarks =
+        R"([{"type": "wall", "from_m": [0, 0], "to_m": [4, 0],
                                   "z_max_m": 2.5, "density_per_m2": 10}])",
-                         const std::string& extra = "") {
+    const std::string& extra = "") {
   return R"({"version": 1, "name": "tiny", "seed": 3,
              "start_pose": {"x_m": 1, "y_m": 1, "yaw_deg": 90},
              "landmarks": )" +
@@ -63,17 +64,19 @@ TEST(ParseWorld, SameFileGivesSameLandmarksAndSeedChangesThem) {
 }
 
 TEST(ParseWorld, ExplicitPointsKeepPositionNormalAndSize) {
-  const World world = ParseWorld(MinimalWorld(
-      R"([{"type": "points", "size_m": 0.1, "points": [
+  const World world =
+      ParseWorld(MinimalWorld(
+                     R"([{"type": "points", "size_m": 0.1, "points": [
            {"position_m": [1, 2, 3], "normal_deg": 90, "size_m": 0.5},
-           {"position_m": [4, 5, 6]}]}])")).value();
+           {"position_m": [4, 5, 6]}]}])"))
+          .value();
 
   ASSERT_EQ(world.landmarks.size(), 2u);
   EXPECT_EQ(world.landmarks[0].position_m, Eigen::Vector3d(1, 2, 3));
   EXPECT_NEAR(world.landmarks[0].normal.x(), 0.0, kPositionTolM);
   EXPECT_NEAR(world.landmarks[0].normal.y(), 1.0, kPositionTolM);
   EXPECT_DOUBLE_EQ(world.landmarks[0].size_m, 0.5);
-  EXPECT_TRUE(world.landmarks[1].normal.isZero());  // no normal: isotropic
+  EXPECT_TRUE(world.landmarks[1].normal.isZero());   // no normal: isotropic
   EXPECT_DOUBLE_EQ(world.landmarks[1].size_m, 0.1);  // the generator's size
 }
 
@@ -114,7 +117,8 @@ TEST(ParseWorld, MissingTeachPathsIsRejected) {
 
 TEST(ParseWorld, TeachSpeedAbovePioneerLimitIsRejected) {
   std::string text = MinimalWorld();
-  text.replace(text.find("[[1, 1], [3, 1]]"), 16, "[[1, 1], [3, 1]], \"speed_mps\": 1.2");
+  text.replace(text.find("[[1, 1], [3, 1]]"), 16,
+               "[[1, 1], [3, 1]], \"speed_mps\": 1.2");
 
   const engine::Error e = ParseError(text);
 
@@ -144,7 +148,8 @@ TEST(ParseWorld, WrongVersionAndBadJsonAreRejected) {
   text.replace(text.find("\"version\": 1"), 12, "\"version\": 2");
 
   EXPECT_EQ(ParseError(text).pointer, "/version");
-  EXPECT_EQ(ParseError("{\"version\": 1,").message, "the world is not valid JSON");
+  EXPECT_EQ(ParseError("{\"version\": 1,").message,
+            "the world is not valid JSON");
 }
 
 TEST(ParseWorld, FacadeOccludesAndFacesOutwardWhateverItsWinding) {
@@ -179,7 +184,8 @@ TEST(MovingObjectPosition, LoopsOrGoesBackAndForth) {
 TEST(FindWorldFile, DirectoryOfTheSameNameIsNotAWorldFile) {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim";
 
-  const engine::Result<std::string> found = FindWorldFile(dir + "/worlds", {dir});
+  const engine::Result<std::string> found =
+      FindWorldFile(dir + "/worlds", {dir});
 
   EXPECT_FALSE(found.has_value());
 }
@@ -187,11 +193,13 @@ TEST(FindWorldFile, DirectoryOfTheSameNameIsNotAWorldFile) {
 TEST(FindWorldFile, MissingWorldNamesThePlacesTried) {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
 
-  const engine::Result<std::string> missing = FindWorldFile("no-such-world", {dir});
+  const engine::Result<std::string> missing =
+      FindWorldFile("no-such-world", {dir});
 
   ASSERT_FALSE(missing.has_value());
   EXPECT_EQ(missing.error().code, engine::ErrorCode::kNotFound);
-  EXPECT_NE(missing.error().message.find(dir + "/no-such-world.json"), std::string::npos);
+  EXPECT_NE(missing.error().message.find(dir + "/no-such-world.json"),
+            std::string::npos);
 }
 
 }  // namespace
