@@ -9,6 +9,7 @@ ltnav_library(NAME server
     cli/bench_ltmap.cc
     cli/cli.cc
     cli/serve_config.cc
+    cli/sim_command.cc
     http/http_server.cc
     http/websocket_session.cc
     log.cc

@@ -46,6 +46,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/runtime/bounded_queue_test.cc
     server/runtime/robot_loop_test.cc
     server/runtime/telemetry_hub_test.cc
+    server/sim_command_test.cc
   DEPS ltnav::server nlohmann_json::nlohmann_json)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.

@@ -6,6 +6,7 @@
 #include "engine/version.h"
 #include "server/cli/bench_ltmap.h"
 #include "server/cli/serve_config.h"
+#include "server/cli/sim_command.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -62,6 +63,7 @@ const std::vector<Subcommand>& Subcommands() {
   static const std::vector<Subcommand> commands = {
       {"serve", "run the navigation server and dashboard", Serve},
       {"bench", "run a benchmark and print its figures", Bench},
+      {"sim", "drive a simulated world's teach path and record it", RunSim},
   };
   return commands;
 }
