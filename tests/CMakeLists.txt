@@ -8,6 +8,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/geometry/bearing_test.cc
     engine/geometry/panorama_test.cc
     engine/geometry/rotation_test.cc
+    engine/zinf/zinf_estimator_test.cc
   DEPS ltnav::engine)
 
 ltnav_test(NAME drivers_test LABELS unit drivers

@@ -38,7 +38,7 @@ double CircularMean(const std::vector<double>& angles_rad);
 // data and the median comes out on the wrong side of the circle.
 double CircularMedian(std::vector<double> angles_rad);
 
-inline double DegToRad(double deg) { return deg * kPi / 180.0; }
-inline double RadToDeg(double rad) { return rad * 180.0 / kPi; }
+constexpr double DegToRad(double deg) { return deg * kPi / 180.0; }
+constexpr double RadToDeg(double rad) { return rad * 180.0 / kPi; }
 
 }  // namespace ltnav::engine

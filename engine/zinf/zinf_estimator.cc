@@ -1,0 +1,810 @@
+#include "engine/zinf/zinf_estimator.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <utility>
+
+#include "engine/common/angles.h"
+#include "engine/common/check.h"
+#include "engine/geometry/rotation.h"
+
+namespace ltnav::engine {
+namespace {
+
+// Input bearings must be unit vectors to this much.
+constexpr double kUnitNormTol = 1e-6;
+// Redraws of a minimal sample that is too close to degenerate.
+constexpr int kMaxSampleRedraws = 8;
+// Below this a cross product or a norm is treated as zero.
+constexpr double kTinyNorm = 1e-12;
+// Gauss-Newton stops when a step is below this fraction of the noise.
+constexpr double kConvergedFraction = 1e-3;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << v;
+  return out.str();
+}
+
+std::string MatchPointer(int index, const char* field) {
+  return "/matches/" + std::to_string(index) + "/" + field;
+}
+
+Status MustBePositive(const char* field, double v) {
+  if (v > 0.0 && std::isfinite(v)) return OkStatus();
+  return InvalidArgument(std::string(field) + " must be > 0, got " + Num(v),
+                         std::string("/") + field);
+}
+
+Status MustBeAtLeast(const char* field, int v, int min) {
+  if (v >= min) return OkStatus();
+  return InvalidArgument(std::string(field) + " must be >= " +
+                             std::to_string(min) + ", got " + std::to_string(v),
+                         std::string("/") + field);
+}
+
+// RANSAC iterations needed so that a better hypothesis is left unfound with
+// probability 1 − confidence, given the best inlier fraction so far.
+int IterationsNeeded(double inlier_fraction, double confidence, int max) {
+  const double p_good = inlier_fraction * inlier_fraction;
+  if (p_good >= 1.0) return 1;
+  if (p_good <= 0.0) return max;
+  const double n = std::log(1.0 - confidence) / std::log(1.0 - p_good);
+  if (!(n < max)) return max;
+  return std::max(1, static_cast<int>(std::ceil(n)));
+}
+
+// The rotation taking the current bearings a1, a2 onto the reference
+// bearings b1, b2 in closed form: the frames built from the bisector and the
+// half-difference of each pair are orthogonal for unit vectors and are
+// mapped onto each other, which splits the residual evenly between the two
+// matches. False for (near) coincident or antipodal pairs.
+bool TwoPointRotation(const Eigen::Vector3d& a1, const Eigen::Vector3d& a2,
+                      const Eigen::Vector3d& b1, const Eigen::Vector3d& b2,
+                      Eigen::Matrix3d& reference_from_current) {
+  Eigen::Vector3d ca = a1 + a2;
+  Eigen::Vector3d da = a1 - a2;
+  Eigen::Vector3d cb = b1 + b2;
+  Eigen::Vector3d db = b1 - b2;
+  const double n1 = ca.norm(), n2 = da.norm(), n3 = cb.norm(), n4 = db.norm();
+  if (n1 < kTinyNorm || n2 < kTinyNorm || n3 < kTinyNorm || n4 < kTinyNorm) {
+    return false;
+  }
+  ca /= n1;
+  da /= n2;
+  cb /= n3;
+  db /= n4;
+  Eigen::Matrix3d fa, fb;
+  fa << ca, da, ca.cross(da);
+  fb << cb, db, cb.cross(db);
+  reference_from_current = fb * fa.transpose();
+  return true;
+}
+
+}  // namespace
+
+std::string_view ZinfStatusName(ZinfStatus status) {
+  switch (status) {
+    case ZinfStatus::kOk:
+      return "ok";
+    case ZinfStatus::kTooFewMatches:
+      return "too_few_matches";
+    case ZinfStatus::kNoFarSet:
+      return "no_far_set";
+    case ZinfStatus::kNoSpread:
+      return "no_spread";
+    case ZinfStatus::kNoTranslation:
+      return "no_translation";
+  }
+  return "unknown";
+}
+
+Status ZinfEstimator::Options::Validate() const {
+  if (Status s = MustBePositive("bearing_noise_rad", bearing_noise_rad); !s) {
+    return s;
+  }
+  if (Status s = MustBePositive("rotation_threshold_sigmas",
+                                rotation_threshold_sigmas);
+      !s) {
+    return s;
+  }
+  if (Status s = MustBePositive("translation_threshold_sigmas",
+                                translation_threshold_sigmas);
+      !s) {
+    return s;
+  }
+  if (!(confidence > 0.0 && confidence < 1.0)) {
+    return InvalidArgument(
+        "confidence must be in (0, 1), got " + Num(confidence), "/confidence");
+  }
+  if (Status s =
+          MustBeAtLeast("max_rotation_iterations", max_rotation_iterations, 1);
+      !s) {
+    return s;
+  }
+  if (Status s = MustBeAtLeast("max_translation_iterations",
+                               max_translation_iterations, 1);
+      !s) {
+    return s;
+  }
+  if (Status s = MustBeAtLeast("max_prior_iterations", max_prior_iterations, 0);
+      !s) {
+    return s;
+  }
+  if (Status s =
+          MustBeAtLeast("refinement_iterations", refinement_iterations, 0);
+      !s) {
+    return s;
+  }
+  if (!(min_sample_separation_rad >= 0.0 &&
+        min_sample_separation_rad < kPi / 2)) {
+    return InvalidArgument(
+        "min_sample_separation_rad must be in [0, π/2), "
+        "got " +
+            Num(min_sample_separation_rad),
+        "/min_sample_separation_rad");
+  }
+  if (!(max_azimuth_gap_rad > 0.0 && max_azimuth_gap_rad <= 2.0 * kPi)) {
+    return InvalidArgument("max_azimuth_gap_rad must be in (0, 2π], got " +
+                               Num(max_azimuth_gap_rad),
+                           "/max_azimuth_gap_rad");
+  }
+  if (Status s = MustBeAtLeast("min_matches", min_matches, 4); !s) return s;
+  if (Status s = MustBeAtLeast("min_far_inliers", min_far_inliers, 2); !s) {
+    return s;
+  }
+  if (!(min_far_spread_rad >= 0.0 && min_far_spread_rad < kPi / 2)) {
+    return InvalidArgument("min_far_spread_rad must be in [0, π/2), got " +
+                               Num(min_far_spread_rad),
+                           "/min_far_spread_rad");
+  }
+  if (Status s = MustBeAtLeast("min_near_inliers", min_near_inliers, 2); !s) {
+    return s;
+  }
+  if (!(max_parallax_rad > 0.0 && max_parallax_rad <= kPi)) {
+    return InvalidArgument(
+        "max_parallax_rad must be in (0, π], got " + Num(max_parallax_rad),
+        "/max_parallax_rad");
+  }
+  if (Status s = MustBePositive("min_parallax_sigmas", min_parallax_sigmas);
+      !s) {
+    return s;
+  }
+  return OkStatus();
+}
+
+ZinfEstimator::ZinfEstimator(const Options& options, uint64_t seed)
+    : options_(options), seed_(seed) {
+  const Status valid = options.Validate();
+  LTNAV_CHECK(valid.has_value())
+      << "invalid options: " << valid.error().message;
+  // Chord ≈ angle at these sizes; the residual's per-axis sigma is √2·σ.
+  const double rotation_threshold = options.rotation_threshold_sigmas *
+                                    std::sqrt(2.0) * options.bearing_noise_rad;
+  rotation_threshold2_ = rotation_threshold * rotation_threshold;
+  translation_threshold2_ = options.translation_threshold_sigmas *
+                            options.translation_threshold_sigmas;
+  noise2_ = options.bearing_noise_rad * options.bearing_noise_rad;
+  sign_tol_ = rotation_threshold;
+  significant2_ =
+      options.min_parallax_sigmas * options.min_parallax_sigmas * 2.0 * noise2_;
+}
+
+uint64_t ZinfEstimator::NextRandom() {
+  // SplitMix64: fully specified, so estimates match across platforms.
+  uint64_t z = (rng_state_ += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+int ZinfEstimator::RandomIndex(int n) {
+  return static_cast<int>(((NextRandom() >> 32) * static_cast<uint64_t>(n)) >>
+                          32);
+}
+
+Result<ZinfEstimate> ZinfEstimator::Estimate(
+    const std::vector<BearingMatch>& matches) {
+  const int n = static_cast<int>(matches.size());
+  reference_.resize(n);
+  current_.resize(n);
+  weight_.resize(n);
+  prior_.clear();
+  is_prior_.assign(n, 0);
+  for (int i = 0; i < n; ++i) {
+    const BearingMatch& match = matches[i];
+    for (const auto& [bearing, name] :
+         {std::pair{&match.bearing_in_reference, "bearing_in_reference"},
+          std::pair{&match.bearing_in_current, "bearing_in_current"}}) {
+      const double norm = bearing->norm();
+      if (!(std::abs(norm - 1.0) <= kUnitNormTol)) {
+        return InvalidArgument("match " + std::to_string(i) + " " + name +
+                                   " must be a unit vector, got norm " +
+                                   Num(norm),
+                               MatchPointer(i, name));
+      }
+    }
+    if (!(match.weight >= 0.0) || !std::isfinite(match.weight)) {
+      return InvalidArgument("match " + std::to_string(i) +
+                                 " weight must be finite and >= 0, got " +
+                                 Num(match.weight),
+                             MatchPointer(i, "weight"));
+    }
+    reference_[i] = match.bearing_in_reference;
+    current_[i] = match.bearing_in_current;
+    weight_[i] = match.weight;
+    if (match.prior_far) {
+      prior_.push_back(i);
+      is_prior_[i] = 1;
+    }
+  }
+  rng_state_ = seed_;
+  azimuth_.assign(n, std::numeric_limits<double>::quiet_NaN());
+
+  ZinfEstimate out;
+  if (n < options_.min_matches) {
+    out.status = ZinfStatus::kTooFewMatches;
+    return out;
+  }
+
+  // 1. Rotation from the far, translation-invariant landmarks (§IV).
+  bool found = false;
+  Eigen::Matrix3d rotation = EstimateRotation(out.rotation_iterations, found);
+  if (!found) {
+    out.status = ZinfStatus::kNoFarSet;
+    return out;
+  }
+  CollectRotationInliers(rotation, out.far_inliers);
+  out.far_max_azimuth_gap_rad = MaxAzimuthGap(out.far_inliers);
+  if (static_cast<int>(out.far_inliers.size()) < options_.min_far_inliers) {
+    out.status = ZinfStatus::kNoFarSet;
+    return out;
+  }
+  out.far_spread_rad = FarSpread(out.far_inliers);
+  if (out.far_spread_rad < options_.min_far_spread_rad) {
+    out.status = ZinfStatus::kNoSpread;
+    return out;
+  }
+
+  // 2. Homing direction from the rest (Eq. 2–6), on derotated bearings.
+  Derotate(rotation, out.far_inliers);
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  bool have_t = EstimateTranslation(t, out.translation_iterations, joint_);
+
+  // 3. Both together on all inliers, then the sets once more.
+  if (have_t && options_.joint_refinement_iterations > 0) {
+    RefineJointly(rotation, t, joint_);
+    CollectRotationInliers(rotation, out.far_inliers);
+    Derotate(rotation, out.far_inliers);
+    out.far_max_azimuth_gap_rad = MaxAzimuthGap(out.far_inliers);
+    out.far_spread_rad = FarSpread(out.far_inliers);
+  }
+  out.reference_from_current = rotation;
+  out.rotation_residuals_rad.resize(n);
+  for (int i = 0; i < n; ++i) {
+    out.rotation_residuals_rad[i] = AngleBetween(reference_[i], derotated_[i]);
+  }
+  double far_sum2 = 0.0;
+  for (const int i : out.far_inliers) {
+    far_sum2 += out.rotation_residuals_rad[i] * out.rotation_residuals_rad[i];
+  }
+  out.far_rms_residual_rad =
+      std::sqrt(far_sum2 / std::max<std::size_t>(1, out.far_inliers.size()));
+
+  if (have_t) CollectNearInliers(t, candidates_, out.near_inliers);
+  const auto significant =
+      std::count_if(out.near_inliers.begin(), out.near_inliers.end(),
+                    [&](int i) { return is_sample_[i]; });
+  if (!have_t || significant < options_.min_near_inliers) {
+    out.near_inliers.clear();
+    out.status = ZinfStatus::kNoTranslation;
+    return out;
+  }
+  out.homing_direction_in_reference = t;
+  out.epipolar_residuals_rad.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double across = reference_[i].cross(t).norm();
+    out.epipolar_residuals_rad[i] =
+        across < kTinyNorm
+            ? 0.0
+            : std::asin(std::min(1.0, std::abs(moment_[i].dot(t)) / across));
+  }
+  double near_sum2 = 0.0;
+  for (const int i : out.near_inliers) {
+    near_sum2 += out.epipolar_residuals_rad[i] * out.epipolar_residuals_rad[i];
+  }
+  out.near_rms_residual_rad =
+      std::sqrt(near_sum2 / static_cast<double>(out.near_inliers.size()));
+  out.status = ZinfStatus::kOk;
+  return out;
+}
+
+double ZinfEstimator::FarSpread(const std::vector<int>& far) const {
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const int i : far) scatter += reference_[i] * reference_[i].transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(scatter / static_cast<double>(far.size()),
+                      Eigen::EigenvaluesOnly);
+  return std::asin(
+      std::sqrt(std::clamp(1.0 - eigen.eigenvalues()(2), 0.0, 1.0)));
+}
+
+void ZinfEstimator::Derotate(const Eigen::Matrix3d& rotation,
+                             const std::vector<int>& far) {
+  const int n = static_cast<int>(reference_.size());
+  derotated_.resize(n);
+  moment_.resize(n);
+  moment2_.resize(n);
+  is_far_.assign(n, 0);
+  for (const int i : far) is_far_[i] = 1;
+  candidates_.clear();
+  all_.clear();
+  samples_.clear();
+  is_sample_.assign(n, 0);
+  const double min_cos = std::cos(options_.max_parallax_rad);
+  for (int i = 0; i < n; ++i) {
+    derotated_[i] = rotation * current_[i];
+    moment_[i] = derotated_[i].cross(reference_[i]);  // m_i = l'_i × l_i
+    moment2_[i] = moment_[i].squaredNorm();
+    if (!(derotated_[i].dot(reference_[i]) >= min_cos)) continue;
+    all_.push_back(i);
+    if (is_far_[i]) continue;
+    candidates_.push_back(i);
+    if ((derotated_[i] - reference_[i]).squaredNorm() > significant2_) {
+      samples_.push_back(i);
+      is_sample_[i] = 1;
+    }
+  }
+}
+
+void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
+                                  const std::vector<int>& points) const {
+  // Gauss-Newton on R (left increment ω) and t (2-D increment in its
+  // tangent plane). Every landmark lies, within noise, on the arc of its
+  // epipolar circle from l towards t (parallax p ≥ 0 of unknown size). The
+  // residual across the circle is the Sampson-normalised m_iᵀt; along the
+  // circle a landmark that moved away from t is off by that much (p would
+  // have to be negative), one that moved towards t is explained by p.
+  // Cauchy weights keep a stray wrong match from dragging the fit.
+  const double c2 = options_.translation_threshold_sigmas *
+                    options_.translation_threshold_sigmas;
+  for (int iteration = 0; iteration < options_.joint_refinement_iterations;
+       ++iteration) {
+    const Eigen::Vector3d b1 = t.unitOrthogonal();
+    const Eigen::Vector3d b2 = t.cross(b1);
+    Eigen::Matrix<double, 5, 5> h = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
+    Eigen::Matrix<double, 5, 1> j;
+    for (const int i : points) {
+      const Eigen::Vector3d& l = reference_[i];
+      const Eigen::Vector3d d = rotation * current_[i];
+      const Eigen::Vector3d l_x_t = l.cross(t);
+      const double across2 = l_x_t.squaredNorm();
+      if (across2 < kTinyNorm) continue;  // at the epipole: no direction
+      const double dt = d.dot(t);
+      const double s2 = std::max(across2 + 1.0 - dt * dt, kTinyNorm);
+      const double e = d.dot(l_x_t);  // = m_iᵀt
+      const double info = 1.0 / (noise2_ * s2);
+      const double robust = weight_[i] / (1.0 + e * e * info / c2);
+      const Eigen::Vector3d m = d.cross(l);
+      j << d.cross(l_x_t), b1.dot(m), b2.dot(m);
+      h += (robust * info) * j * j.transpose();
+      g += (robust * info * e) * j;
+      // Along the circle, towards t: the unit tangent at l.
+      const Eigen::Vector3d towards = (t - l.dot(t) * l) / std::sqrt(across2);
+      const double along = (d - l).dot(towards);
+      if (along < 0.0) {
+        const double info_along = 1.0 / (2.0 * noise2_);
+        const double robust_along =
+            weight_[i] / (1.0 + along * along * info_along / c2);
+        j << d.cross(towards), 0.0, 0.0;
+        h += (robust_along * info_along) * j * j.transpose();
+        g += (robust_along * info_along * along) * j;
+      }
+    }
+    const Eigen::Matrix<double, 5, 1> step = h.ldlt().solve(-g);
+    if (!step.allFinite()) return;
+    const Eigen::Vector3d omega = step.head<3>();
+    const double angle = omega.norm();
+    if (angle > 0.0) {
+      rotation =
+          Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix() * rotation;
+    }
+    t = (t + step(3) * b1 + step(4) * b2).normalized();
+    const double converged = kConvergedFraction * options_.bearing_noise_rad;
+    if (angle < converged && std::hypot(step(3), step(4)) < converged) {
+      return;
+    }
+  }
+}
+
+double ZinfEstimator::RotationCost(const Eigen::Matrix3d& r,
+                                   double bound) const {
+  // MSAC: truncated squared chord between l_i and R l'_i.
+  double cost = 0.0;
+  const int n = static_cast<int>(reference_.size());
+  for (int i = 0; i < n; ++i) {
+    const double d2 = (reference_[i] - r * current_[i]).squaredNorm();
+    cost += std::min(d2, rotation_threshold2_);
+    if (cost >= bound) return cost;
+  }
+  return cost;
+}
+
+double ZinfEstimator::ScoreRotation(const Eigen::Matrix3d& r,
+                                    std::vector<int>& inliers) const {
+  inliers.clear();
+  double cost = 0.0;
+  const int n = static_cast<int>(reference_.size());
+  for (int i = 0; i < n; ++i) {
+    const double d2 = (reference_[i] - r * current_[i]).squaredNorm();
+    if (d2 < rotation_threshold2_) {
+      inliers.push_back(i);
+      cost += d2;
+    } else {
+      cost += rotation_threshold2_;
+    }
+  }
+  return cost;
+}
+
+int ZinfEstimator::CollectRotationInliers(const Eigen::Matrix3d& r,
+                                          std::vector<int>& out) {
+  out.clear();
+  const int n = static_cast<int>(reference_.size());
+  for (int i = 0; i < n; ++i) {
+    if ((reference_[i] - r * current_[i]).squaredNorm() <
+        rotation_threshold2_) {
+      out.push_back(i);
+    }
+  }
+  return static_cast<int>(out.size());
+}
+
+Eigen::Matrix3d ZinfEstimator::FitRotation(
+    const std::vector<int>& inliers) const {
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (const int i : inliers) {
+    h += weight_[i] * reference_[i] * current_[i].transpose();
+  }
+  return RotationFromCrossCovariance(h);
+}
+
+double ZinfEstimator::MaxAzimuthGap(const std::vector<int>& indices) {
+  gap_scratch_.clear();
+  for (const int i : indices) {
+    if (std::isnan(azimuth_[i])) {
+      const Eigen::Vector3d& l = reference_[i];
+      // A bearing at a pole has no azimuth: it neither opens nor closes a gap.
+      azimuth_[i] = std::hypot(l.x(), l.y()) < kUnitNormTol
+                        ? kInf
+                        : std::atan2(l.y(), l.x());
+    }
+    if (azimuth_[i] != kInf) gap_scratch_.push_back(azimuth_[i]);
+  }
+  if (gap_scratch_.size() < 2) return 2.0 * kPi;
+  std::sort(gap_scratch_.begin(), gap_scratch_.end());
+  double gap = gap_scratch_.front() + 2.0 * kPi - gap_scratch_.back();
+  for (std::size_t k = 1; k < gap_scratch_.size(); ++k) {
+    gap = std::max(gap, gap_scratch_[k] - gap_scratch_[k - 1]);
+  }
+  return gap;
+}
+
+Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
+  const int n = static_cast<int>(reference_.size());
+  const int max_iterations = options_.max_rotation_iterations;
+  const double min_cos = std::cos(options_.min_sample_separation_rad);
+  double best_cost = kInf;
+  Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
+  found = false;
+  // Adaptive termination over two pools: stop once the chance that every
+  // sample so far held a wrong match, (1 − ε_p²)^k_p (1 − ε²)^k with the
+  // best hypothesis' inlier fractions ε_p among the priors and ε among all,
+  // is below 1 − confidence.
+  const double log_miss_allowed = std::log(1.0 - options_.confidence);
+  double log_fail_prior = 0.0, log_fail_all = 0.0;
+  int prior_iterations = 0, all_iterations = 0;
+  const int prior_count = static_cast<int>(prior_.size());
+  const auto log_fail = [](double inlier_fraction) {
+    const double p_good = inlier_fraction * inlier_fraction;
+    return p_good >= 1.0 ? -kInf : std::log1p(-p_good);
+  };
+
+  // Scores a hypothesis that beat the best cost: local refinement on its
+  // inliers, then the §IV azimuth-gap guard, then adoption.
+  const auto consider = [&](Eigen::Matrix3d r) {
+    double cost = ScoreRotation(r, inliers_);
+    for (int k = 0; k < options_.refinement_iterations && inliers_.size() >= 2;
+         ++k) {
+      const Eigen::Matrix3d refined = FitRotation(inliers_);
+      const double refined_cost = ScoreRotation(refined, scratch_);
+      if (!(refined_cost < cost)) break;
+      r = refined;
+      cost = refined_cost;
+      inliers_.swap(scratch_);
+    }
+    const int count = static_cast<int>(inliers_.size());
+    if (count < 2 || !(cost < best_cost)) return;
+    if (MaxAzimuthGap(inliers_) > options_.max_azimuth_gap_rad) return;
+    best = r;
+    best_cost = cost;
+    found = true;
+    log_fail_all = log_fail(static_cast<double>(count) / n);
+    if (prior_count > 0) {
+      const auto in_prior = std::count_if(inliers_.begin(), inliers_.end(),
+                                          [&](int i) { return is_prior_[i]; });
+      log_fail_prior = log_fail(static_cast<double>(in_prior) / prior_count);
+    }
+  };
+
+  if (prior_count >= 2) consider(FitRotation(prior_));
+  iterations = 0;
+  while (iterations < max_iterations) {
+    if (found &&
+        prior_iterations * log_fail_prior + all_iterations * log_fail_all <=
+            log_miss_allowed) {
+      break;
+    }
+    ++iterations;
+    const bool from_prior =
+        prior_count >= 2 && iterations <= options_.max_prior_iterations;
+    ++(from_prior ? prior_iterations : all_iterations);
+    const int pool = from_prior ? prior_count : n;
+    int a = -1, b = -1;
+    for (int redraw = 0; redraw < kMaxSampleRedraws; ++redraw) {
+      int i = RandomIndex(pool);
+      int j = RandomIndex(pool - 1);
+      if (j >= i) ++j;
+      if (from_prior) {
+        i = prior_[i];
+        j = prior_[j];
+      }
+      const double c = current_[i].dot(current_[j]);
+      if (std::abs(c) <= min_cos) {
+        a = i;
+        b = j;
+        break;
+      }
+    }
+    if (a < 0) continue;
+    Eigen::Matrix3d r;
+    if (!TwoPointRotation(current_[a], current_[b], reference_[a],
+                          reference_[b], r)) {
+      continue;
+    }
+    if (RotationCost(r, best_cost) < best_cost) consider(r);
+  }
+  if (!found) return best;
+
+  // Final refinement on the winner's inliers until they settle.
+  CollectRotationInliers(best, best_inliers_);
+  for (int k = 0; k < options_.refinement_iterations; ++k) {
+    best = FitRotation(best_inliers_);
+    CollectRotationInliers(best, inliers_);
+    if (inliers_ == best_inliers_) break;
+    best_inliers_.swap(inliers_);
+  }
+  return best;
+}
+
+double ZinfEstimator::NearResidual2(int i, const Eigen::Vector3d& t) const {
+  const Eigen::Vector3d& l = reference_[i];
+  const Eigen::Vector3d& d = derotated_[i];
+  const double lt = l.dot(t), dt = d.dot(t);
+  // Sign rule per landmark (Eq. 6): it moves along its epipolar circle
+  // towards t, within noise, ...
+  if (dt - lt < -sign_tol_) return kInf;
+  // ... and never past t.
+  if (d.dot(l) - lt * dt <
+      -sign_tol_ * std::sqrt(std::max(0.0, 1.0 - lt * lt))) {
+    return kInf;
+  }
+  const double e = moment_[i].dot(t);
+  const double s2 = std::max(2.0 - lt * lt - dt * dt, kTinyNorm);
+  return e * e / (noise2_ * s2);
+}
+
+double ZinfEstimator::TranslationCost(const Eigen::Vector3d& t,
+                                      double bound) const {
+  // MSAC on the normalised epipolar residual.
+  double cost = 0.0;
+  for (const int i : candidates_) {
+    cost += std::min(NearResidual2(i, t), translation_threshold2_);
+    if (cost >= bound) return cost;
+  }
+  return cost;
+}
+
+double ZinfEstimator::ScoreTranslation(const Eigen::Vector3d& t,
+                                       std::vector<int>& inliers) const {
+  inliers.clear();
+  double cost = 0.0;
+  for (const int i : candidates_) {
+    const double z2 = NearResidual2(i, t);
+    if (z2 < translation_threshold2_) {
+      inliers.push_back(i);
+      cost += z2;
+    } else {
+      cost += translation_threshold2_;
+    }
+  }
+  return cost;
+}
+
+int ZinfEstimator::CollectNearInliers(const Eigen::Vector3d& t,
+                                      const std::vector<int>& pool,
+                                      std::vector<int>& out) const {
+  out.clear();
+  for (const int i : pool) {
+    if (NearResidual2(i, t) < translation_threshold2_) out.push_back(i);
+  }
+  return static_cast<int>(out.size());
+}
+
+bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
+                                   const Eigen::Vector3d& previous,
+                                   Eigen::Vector3d& t) const {
+  // M = Σ w_i m_i m_iᵀ (Eq. 3), each term optionally divided by the
+  // predicted variance of m_iᵀt at the previous t (Sampson weighting).
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  for (const int i : inliers) {
+    m += FitWeight(i, previous) * moment_[i] * moment_[i].transpose();
+  }
+  if (!(m.trace() > 0.0)) return false;
+  // Smallest eigenvector of the symmetric 3×3 M in closed form (Eq. 4–5).
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(m);
+  Eigen::Vector3d candidate = eigen.eigenvectors().col(0).normalized();
+  // Sign by Eq. 6: the landmarks move towards the homing direction.
+  double sign = 0.0;
+  for (const int i : inliers) {
+    sign += weight_[i] * (derotated_[i] - reference_[i]).dot(candidate);
+  }
+  t = sign < 0.0 ? -candidate : candidate;
+  return true;
+}
+
+bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,
+                                        std::vector<int>& inliers) {
+  // Minimal samples come from the landmarks with a significant parallax:
+  // with less, the epipolar plane of one landmark is too uncertain to make
+  // a useful hypothesis. All candidates score and fit.
+  const int count = static_cast<int>(samples_.size());
+  if (count < 2) return false;
+  const int max_iterations = options_.max_translation_iterations;
+  const double sign_tol = sign_tol_;
+  const double min_sin = std::sin(options_.min_sample_separation_rad);
+  const double min_sin2 = min_sin * min_sin;
+  double best_cost = kInf;
+  Eigen::Vector3d best = Eigen::Vector3d::Zero();
+  bool found = false;
+  int needed = max_iterations;
+  iterations = 0;
+  while (iterations < needed) {
+    ++iterations;
+    const int ia = RandomIndex(count);
+    int ib = RandomIndex(count - 1);
+    if (ib >= ia) ++ib;
+    const int a = samples_[ia];
+    const int b = samples_[ib];
+    // Both epipolar planes contain t: t ∥ m_a × m_b. Planes that meet at a
+    // shallow angle leave t badly conditioned along their common line.
+    Eigen::Vector3d h = moment_[a].cross(moment_[b]);
+    const double norm2 = h.squaredNorm();
+    if (!(norm2 > min_sin2 * moment2_[a] * moment2_[b]) || norm2 < kTinyNorm) {
+      continue;
+    }
+    h /= std::sqrt(norm2);
+    double sa = (derotated_[a] - reference_[a]).dot(h);
+    double sb = (derotated_[b] - reference_[b]).dot(h);
+    if (sa + sb < 0.0) {
+      h = -h;
+      sa = -sa;
+      sb = -sb;
+    }
+    if (sa < -sign_tol || sb < -sign_tol) continue;  // they disagree on sign
+    if (!(TranslationCost(h, best_cost) < best_cost)) continue;
+    // Local refinement of the new best on its inliers.
+    double cost = ScoreTranslation(h, inliers_);
+    for (int k = 0; k < options_.refinement_iterations && inliers_.size() >= 2;
+         ++k) {
+      Eigen::Vector3d refined;
+      if (!FitTranslation(inliers_, h, refined)) break;
+      const double refined_cost = ScoreTranslation(refined, scratch_);
+      if (!(refined_cost < cost)) break;
+      h = refined;
+      cost = refined_cost;
+      inliers_.swap(scratch_);
+    }
+    if (!(cost < best_cost)) continue;
+    best = h;
+    best_cost = cost;
+    found = true;
+    const auto sample_inliers = std::count_if(
+        inliers_.begin(), inliers_.end(), [&](int i) { return is_sample_[i]; });
+    needed = IterationsNeeded(static_cast<double>(sample_inliers) / count,
+                              options_.confidence, max_iterations);
+  }
+  if (!found) return false;
+
+  // Final fit on the winner's inliers until they settle. The far set joins
+  // in: its landmarks fit every epipolar plane within noise, and those near
+  // ones whose parallax hid them among the far still carry information.
+  CollectNearInliers(best, all_, best_inliers_);
+  for (int k = 0; k < options_.refinement_iterations; ++k) {
+    if (best_inliers_.size() < 2) break;
+    Eigen::Vector3d refined;
+    if (!FitTranslation(best_inliers_, best, refined)) break;
+    best = refined;
+    CollectNearInliers(best, all_, inliers_);
+    if (inliers_ == best_inliers_) break;
+    best_inliers_.swap(inliers_);
+  }
+  PruneByDeletedResiduals(best, best_inliers_);
+  t = best;
+  inliers = best_inliers_;
+  return true;
+}
+
+void ZinfEstimator::PruneByDeletedResiduals(Eigen::Vector3d& t,
+                                            std::vector<int>& inliers) const {
+  // A wrong match whose l' happens to lie near its epipolar plane with a
+  // large parallax has a large m_i: it pulls t onto its own plane and then
+  // fits its own pull. Judge each landmark by its residual against the fit
+  // of the others instead (the deleted residual of regression diagnostics):
+  // with leverage h_i = w_i g_iᵀ Λ⁻¹ g_i (g_i: m_i in the tangent plane of
+  // t, Λ = Σ w_j g_j g_jᵀ) it is e_i / (1 − h_i), of variance σ_i²/(1 − h_i).
+  // The worst offender goes, t is refitted, until none is left.
+  const std::size_t max_removals = inliers.size() / 2;
+  for (std::size_t removed = 0; removed <= max_removals; ++removed) {
+    if (inliers.size() < 3) return;
+    Eigen::Vector3d refined;
+    if (!FitTranslation(inliers, t, refined)) return;
+    t = refined;
+    const Eigen::Vector3d b1 = t.unitOrthogonal();
+    const Eigen::Vector3d b2 = t.cross(b1);
+    Eigen::Matrix2d information = Eigen::Matrix2d::Zero();
+    for (const int i : inliers) {
+      const Eigen::Vector2d g(b1.dot(moment_[i]), b2.dot(moment_[i]));
+      information += FitWeight(i, t) * g * g.transpose();
+    }
+    const Eigen::Matrix2d covariance = information.inverse();
+    if (!covariance.allFinite()) return;
+    double worst = translation_threshold2_;
+    std::size_t worst_at = inliers.size();
+    for (std::size_t k = 0; k < inliers.size(); ++k) {
+      const int i = inliers[k];
+      const Eigen::Vector2d g(b1.dot(moment_[i]), b2.dot(moment_[i]));
+      const double leverage = FitWeight(i, t) * g.dot(covariance * g);
+      const double e = moment_[i].dot(t);
+      const double lt = reference_[i].dot(t), dt = derotated_[i].dot(t);
+      const double s2 = std::max(2.0 - lt * lt - dt * dt, kTinyNorm);
+      const double z2 =
+          e * e / (noise2_ * s2 * std::max(1.0 - leverage, kTinyNorm));
+      if (z2 > worst) {
+        worst = z2;
+        worst_at = k;
+      }
+    }
+    if (worst_at == inliers.size()) return;
+    inliers.erase(inliers.begin() + static_cast<std::ptrdiff_t>(worst_at));
+  }
+}
+
+double ZinfEstimator::FitWeight(int i, const Eigen::Vector3d& t) const {
+  if (!options_.normalize_epipolar_residuals) return weight_[i] / noise2_;
+  const double lt = reference_[i].dot(t);
+  const double dt = derotated_[i].dot(t);
+  return weight_[i] / (noise2_ * std::max(2.0 - lt * lt - dt * dt, kTinyNorm));
+}
+
+}  // namespace ltnav::engine

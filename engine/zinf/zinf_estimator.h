@@ -1,0 +1,160 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "engine/common/result.h"
+#include "engine/zinf/zinf_types.h"
+
+namespace ltnav::engine {
+
+// Estimates the rotation and the homing direction between a reference and a
+// current view from matched bearings (Z∞, paper §IV, Eq. 2–6, DESIGN §3.1):
+//  1. rotation RANSAC on 2-match samples (closed-form rotation, MSAC score,
+//     local refinement of each new best, adaptive termination); prior far
+//     candidates are sampled first; a hypothesis whose inliers leave an
+//     azimuth gap over max_azimuth_gap_rad is rejected, so translation cannot
+//     pass for rotation (§IV); the winner is refined on its inliers (Kabsch);
+//  2. translation: derotate, m_i = l'_i × l_i, RANSAC on 2-match samples
+//     (t = m_a × m_b) scored by the epipolar-plane residual m_iᵀt normalised
+//     by its predicted deviation, and the sign rule per landmark; t is the
+//     eigenvector of the smallest eigenvalue of the 3×3 M = Σ w_i m_i m_iᵀ
+//     (closed form), sign by Eq. 6; wrong matches with the leverage to pin t
+//     to their own plane are removed by their deleted residual;
+//  3. (beyond the paper) a few Gauss-Newton steps refine R and t together on
+//     all inliers: near landmarks then inform the rotation too, and far ones
+//     with a little parallax stop biasing it.
+// The status says what could not be determined (ZinfStatus).
+//
+// Every threshold derives from one sensor figure, bearing_noise_rad: the
+// per-axis standard deviation of the angular error of one bearing.
+//
+// Deterministic: Estimate() reseeds from `seed` on every call, so the same
+// input gives the same estimate. Thread-compatible: one instance per thread
+// (it keeps scratch buffers so that steady-state calls do not allocate).
+class ZinfEstimator {
+ public:
+  struct Options {
+    // Per-axis standard deviation of one bearing's angular error; default
+    // one 0.5° panorama pixel.
+    double bearing_noise_rad = 0.00872664625997164788;
+    // A far inlier's rotation residual is below this many noise sigmas of
+    // the residual (√2 · bearing_noise_rad: both bearings are noisy).
+    double rotation_threshold_sigmas = 2.5;
+    // A near inlier's epipolar residual, normalised by its own predicted
+    // standard deviation, is below this.
+    double translation_threshold_sigmas = 3.0;
+    // RANSAC stops once a better hypothesis is this unlikely to exist.
+    double confidence = 0.999;
+    int max_rotation_iterations = 1000;
+    int max_translation_iterations = 500;
+    // Of the rotation iterations, at most this many sample the prior far
+    // candidates only.
+    int max_prior_iterations = 20;
+    // Reweighted refinements of each stage's winner.
+    int refinement_iterations = 3;
+    // Minimal samples closer than this (or closer to antipodal) are redrawn:
+    // they leave the rotation about their axis badly conditioned.
+    double min_sample_separation_rad = 0.1;
+    // The §IV guard: the far set must not leave a larger azimuth gap. π as
+    // in the paper; 2π switches the guard off.
+    double max_azimuth_gap_rad = 3.14159265358979323846;
+    int min_matches = 5;
+    int min_far_inliers = 5;
+    double min_far_spread_rad = 0.05;
+    // A homing direction needs at least this many near inliers whose
+    // parallax is over min_parallax_sigmas residual sigmas (√2 ·
+    // bearing_noise_rad); fewer is what noise and the odd wrong match
+    // produce on their own: the flow is within noise, "at the reference".
+    int min_near_inliers = 6;
+    double min_parallax_sigmas = 3.5;
+    // A landmark whose derotated bearing moved further than this is taken
+    // for a wrong match and left out of the translation. Between views a
+    // robot compares, a real landmark moves this far only when it is closer
+    // than 1.4 baselines; a wrong match moves further than this about 80 %
+    // of the time, and those are the ones with the leverage to drag t off
+    // (m_i = l'_i × l_i grows with the parallax). π switches the gate off.
+    double max_parallax_rad = 0.78539816339744831;  // 45°
+    // Weights the epipolar residuals by their predicted standard deviation
+    // (Sampson) in the final fit of t; false gives the plain M of Eq. 3.
+    bool normalize_epipolar_residuals = true;
+    // Gauss-Newton steps refining rotation and homing direction together on
+    // all inliers, far and near (0: the two stages of the paper only).
+    int joint_refinement_iterations = 4;
+
+    // Names the field, the value and the rule.
+    Status Validate() const;
+  };
+
+  // `options` must have passed Validate() (checked).
+  ZinfEstimator(const Options& options, uint64_t seed);
+
+  // Fails with kInvalidArgument when a bearing is not unit norm (to 1e-6) or
+  // not finite, or a weight is negative or not finite; the pointer names the
+  // match. Degenerate geometry is not an error: it is the returned status.
+  Result<ZinfEstimate> Estimate(const std::vector<BearingMatch>& matches);
+
+  const Options& options() const { return options_; }
+
+ private:
+  Eigen::Matrix3d EstimateRotation(int& iterations, bool& found);
+  bool EstimateTranslation(Eigen::Vector3d& t, int& iterations,
+                           std::vector<int>& inliers);
+  void PruneByDeletedResiduals(Eigen::Vector3d& t,
+                               std::vector<int>& inliers) const;
+  double FitWeight(int i, const Eigen::Vector3d& t) const;
+  double ScoreRotation(const Eigen::Matrix3d& r,
+                       std::vector<int>& inliers) const;
+  double ScoreTranslation(const Eigen::Vector3d& t,
+                          std::vector<int>& inliers) const;
+  double RotationCost(const Eigen::Matrix3d& r, double bound) const;
+  int CollectRotationInliers(const Eigen::Matrix3d& r, std::vector<int>& out);
+  Eigen::Matrix3d FitRotation(const std::vector<int>& inliers) const;
+  double MaxAzimuthGap(const std::vector<int>& indices);
+  double FarSpread(const std::vector<int>& far) const;
+  void Derotate(const Eigen::Matrix3d& rotation, const std::vector<int>& far);
+  void RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
+                     const std::vector<int>& points) const;
+  double NearResidual2(int i, const Eigen::Vector3d& t) const;
+  double TranslationCost(const Eigen::Vector3d& t, double bound) const;
+  int CollectNearInliers(const Eigen::Vector3d& t, const std::vector<int>& pool,
+                         std::vector<int>& out) const;
+  bool FitTranslation(const std::vector<int>& inliers,
+                      const Eigen::Vector3d& previous,
+                      Eigen::Vector3d& t) const;
+  uint64_t NextRandom();
+  int RandomIndex(int n);
+
+  Options options_;
+  uint64_t seed_;
+  uint64_t rng_state_ = 0;
+  double rotation_threshold2_ = 0.0;     // squared chord
+  double translation_threshold2_ = 0.0;  // squared normalised residual
+  double noise2_ = 0.0;                  // bearing_noise_rad²
+  double significant2_ = 0.0;  // squared chord of a significant parallax
+  double sign_tol_ = 0.0;      // chord
+
+  // Scratch, sized per call; reused so steady-state calls do not allocate.
+  std::vector<Eigen::Vector3d> reference_;  // l_i
+  std::vector<Eigen::Vector3d> current_;    // l'_i
+  std::vector<double> weight_;
+  std::vector<int> prior_;
+  std::vector<char> is_prior_;
+  std::vector<double> azimuth_;  // of l_i, lazily; NaN: not yet computed
+  std::vector<double> gap_scratch_;
+  std::vector<int> inliers_;
+  std::vector<int> best_inliers_;
+  std::vector<int> scratch_;
+  std::vector<Eigen::Vector3d> derotated_;  // R l'_i
+  std::vector<Eigen::Vector3d> moment_;     // m_i = R l'_i × l_i
+  std::vector<double> moment2_;             // |m_i|²
+  std::vector<int> candidates_;             // outside the far set
+  std::vector<int> samples_;  // candidates with a significant parallax
+  std::vector<char> is_sample_;
+  std::vector<int> all_;    // within max_parallax_rad
+  std::vector<int> joint_;  // inliers of the joint fit
+  std::vector<char> is_far_;
+};
+
+}  // namespace ltnav::engine

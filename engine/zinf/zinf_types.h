@@ -1,0 +1,84 @@
+#pragma once
+
+// Inputs and outputs of the Z∞ motion estimator (DESIGN §3.1, paper §IV).
+
+#include <Eigen/Core>
+#include <string_view>
+#include <vector>
+
+#include "engine/geometry/bearing.h"
+
+namespace ltnav::engine {
+
+// One landmark seen from the reference view (a viewframe) and the current
+// view. Both bearings are unit vectors in their own body frames (REP-103).
+struct BearingMatch {
+  Bearing bearing_in_reference;
+  Bearing bearing_in_current;
+  // Confidence of this match, e.g. from the tracker; >= 0. Scales the
+  // landmark's term in the rotation fit and in M of Eq. 2–3 (w_i).
+  double weight = 1.0;
+  // Set for landmarks from the LT-map's upper nodes (paper §IV): far
+  // candidates that the rotation RANSAC samples first. A hint, not a label:
+  // a wrong hint costs iterations, not accuracy.
+  bool prior_far = false;
+};
+
+// What the estimate could determine. The rotation is valid from kOk and
+// kNoTranslation; the homing direction only with kOk.
+enum class ZinfStatus {
+  kOk,
+  kTooFewMatches,  // fewer matches than Options::min_matches
+  kNoFarSet,       // no rotation hypothesis kept enough far inliers
+  kNoSpread,       // far set along one axis: rotation about it unobservable
+  kNoTranslation,  // all flow within noise ("at the reference")
+};
+
+std::string_view ZinfStatusName(ZinfStatus status);
+
+struct ZinfEstimate {
+  ZinfStatus status = ZinfStatus::kTooFewMatches;
+
+  // Maps current-frame vectors into the reference frame: for a far landmark
+  // bearing_in_reference ≈ reference_from_current · bearing_in_current.
+  // Identity when !has_rotation().
+  Eigen::Matrix3d reference_from_current = Eigen::Matrix3d::Identity();
+  // Unit vector, reference (route) frame, from the current position towards
+  // the reference position (DESIGN §2, sign rule of Eq. 6). Zero when
+  // !has_homing_direction().
+  Eigen::Vector3d homing_direction_in_reference = Eigen::Vector3d::Zero();
+
+  // Indices into the matches, ascending. The far set: translation-invariant
+  // landmarks that fit the rotation. The near set: landmarks outside the far
+  // set that fit the homing direction (epipolar plane and sign).
+  std::vector<int> far_inliers;
+  std::vector<int> near_inliers;
+
+  // Per match: angle between bearing_in_reference and the derotated current
+  // bearing (empty when no rotation hypothesis survived).
+  std::vector<double> rotation_residuals_rad;
+  // Per match: angular distance of the derotated current bearing from the
+  // epipolar plane through the reference bearing and the homing direction
+  // (empty without a homing direction).
+  std::vector<double> epipolar_residuals_rad;
+  double far_rms_residual_rad = 0.0;   // over far_inliers
+  double near_rms_residual_rad = 0.0;  // epipolar, over near_inliers
+
+  // Spread of the far set: asin √(1 − λ_max) of the far bearings' scatter
+  // matrix (1/n Σ l lᵀ); 0 when they all lie along one axis, 54.7° for a
+  // full sphere, 45° for a full horizon.
+  double far_spread_rad = 0.0;
+  // Largest azimuth gap between neighbouring far bearings (the §IV guard
+  // keeps it at most Options::max_azimuth_gap_rad).
+  double far_max_azimuth_gap_rad = 0.0;
+
+  int rotation_iterations = 0;
+  int translation_iterations = 0;
+
+  bool has_rotation() const {
+    return status == ZinfStatus::kOk || status == ZinfStatus::kNoTranslation;
+  }
+  bool has_homing_direction() const { return status == ZinfStatus::kOk; }
+};
+
+}  // namespace ltnav::engine

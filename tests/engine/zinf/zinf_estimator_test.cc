@@ -1,0 +1,480 @@
+#include "engine/zinf/zinf_estimator.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/common/angles.h"
+#include "engine/geometry/bearing.h"
+#include "engine/geometry/rotation.h"
+#include "tests/engine/zinf/synthetic_scene.h"
+
+namespace ltnav::engine {
+namespace {
+
+using testing::MakeScene;
+using testing::Scene;
+using testing::SceneRng;
+using testing::SceneSpec;
+
+// Bounds for one scene with 0.5° noise per bearing and ~240 matches; the
+// accuracy limit there is about 0.13° and 1.6° (median, ../shared/bench).
+constexpr double kRotationTolRad = DegToRad(0.5);
+constexpr double kHomingTolRad = DegToRad(6.0);
+// Noise-free data must come out exact up to rounding.
+constexpr double kExactTolRad = 1e-9;
+constexpr double kNoiseRad = DegToRad(0.5);
+// A solver fooled by the wall of ForwardMotion... is off by about 8°.
+constexpr double kFooledRotationRad = DegToRad(3.0);
+
+double RotationError(const ZinfEstimate& e, const Scene& s) {
+  return RotationDistance(e.reference_from_current, s.reference_from_current);
+}
+double HomingError(const ZinfEstimate& e, const Scene& s) {
+  return AngleBetween(e.homing_direction_in_reference,
+                      s.homing_direction_in_reference);
+}
+
+ZinfEstimate EstimateOrDie(const Scene& scene,
+                           const ZinfEstimator::Options& options = {},
+                           uint64_t seed = 1) {
+  ZinfEstimator estimator(options, seed);
+  Result<ZinfEstimate> estimate = estimator.Estimate(scene.matches);
+  EXPECT_TRUE(estimate.has_value()) << estimate.error().message;
+  return estimate.has_value() ? *estimate : ZinfEstimate{};
+}
+
+SceneSpec TypicalSpec(uint64_t seed) {
+  SceneSpec spec;
+  spec.reference_from_current = RotationFromRollPitchYaw(0.05, -0.07, 2.5);
+  spec.current_position_in_reference = Eigen::Vector3d(0.25, -0.2, 0.03);
+  spec.outlier_ratio = 0.2;
+  spec.noise_rad = kNoiseRad;
+  spec.seed = seed;
+  return spec;
+}
+
+TEST(ZinfEstimator, RecoversExactMotionFromNoiseFreeMatches) {
+  // Noise-free: the far landmarks must be truly at infinity (at 50 m a
+  // 0.3 m baseline is a 0.3° parallax), and the sensor model says so.
+  SceneSpec spec = TypicalSpec(/*seed=*/3);
+  spec.outlier_ratio = 0.0;
+  spec.noise_rad = 0.0;
+  spec.far_min_m = spec.far_max_m = 1e9;
+  const Scene scene = MakeScene(spec);
+  ZinfEstimator::Options exact;
+  exact.bearing_noise_rad = 1e-7;
+
+  const ZinfEstimate e = EstimateOrDie(scene, exact);
+
+  ASSERT_EQ(e.status, ZinfStatus::kOk);
+  EXPECT_LT(RotationError(e, scene), kExactTolRad);
+  EXPECT_LT(HomingError(e, scene), kExactTolRad);
+}
+
+TEST(ZinfEstimator, RecoversMotionOverTheFullSphereWithNoiseAndOutliers) {
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    SceneSpec spec = TypicalSpec(seed);
+    spec.elevation_min_rad = -kPi / 2;
+    spec.elevation_max_rad = kPi / 2;
+    const Scene scene = MakeScene(spec);
+
+    const ZinfEstimate e = EstimateOrDie(scene);
+
+    ASSERT_EQ(e.status, ZinfStatus::kOk) << "seed " << seed;
+    EXPECT_LT(RotationError(e, scene), kRotationTolRad) << "seed " << seed;
+    EXPECT_LT(HomingError(e, scene), kHomingTolRad) << "seed " << seed;
+  }
+}
+
+TEST(ZinfEstimator, SeparatesFarNearAndWrongMatches) {
+  const Scene scene = MakeScene(TypicalSpec(/*seed=*/4));
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  ASSERT_EQ(e.status, ZinfStatus::kOk);
+  int wrong_in_far = 0, far_found = 0, wrong_in_near = 0;
+  for (int i : e.far_inliers) {
+    wrong_in_far += scene.is_outlier[i] ? 1 : 0;
+    far_found += scene.is_far[i] && !scene.is_outlier[i] ? 1 : 0;
+  }
+  for (int i : e.near_inliers) wrong_in_near += scene.is_outlier[i] ? 1 : 0;
+  EXPECT_EQ(wrong_in_far, 0);
+  EXPECT_LE(wrong_in_near, 2);
+  EXPECT_GT(far_found, 80);  // of ~96 far landmarks that are not wrong
+  EXPECT_GT(e.near_inliers.size(), 30u);
+  EXPECT_GT(e.far_spread_rad, DegToRad(30));
+  EXPECT_LE(e.far_max_azimuth_gap_rad, kPi);
+  ASSERT_EQ(e.rotation_residuals_rad.size(), scene.matches.size());
+  EXPECT_LT(e.far_rms_residual_rad, 4 * kNoiseRad);
+}
+
+TEST(ZinfEstimator, IgnoresAMovingObject) {
+  SceneSpec spec = TypicalSpec(/*seed=*/5);
+  spec.outlier_ratio = 0.1;
+  Scene scene = MakeScene(spec);
+  // A car 4 m away that drives 0.6 m sideways between the views: 40
+  // landmarks whose flow fits neither the rotation nor the translation.
+  SceneRng rng(/*seed=*/11);
+  const Eigen::Vector3d car(0.0, 4.0, 0.0), drive(0.6, 0.0, 0.0);
+  const std::size_t first_car = scene.matches.size();
+  for (int k = 0; k < 40; ++k) {
+    const Eigen::Vector3d p =
+        car + Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-0.3, 0.3),
+                              rng.Uniform(-0.5, 0.8));
+    testing::AddLandmark(p, p + drive, spec.reference_from_current,
+                         spec.current_position_in_reference, kNoiseRad, rng,
+                         scene);
+  }
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  ASSERT_EQ(e.status, ZinfStatus::kOk);
+  EXPECT_LT(RotationError(e, scene), kRotationTolRad);
+  EXPECT_LT(HomingError(e, scene), kHomingTolRad);
+  const auto on_car = [&](int i) { return i >= static_cast<int>(first_car); };
+  EXPECT_EQ(std::count_if(e.far_inliers.begin(), e.far_inliers.end(), on_car),
+            0);
+  EXPECT_LE(std::count_if(e.near_inliers.begin(), e.near_inliers.end(), on_car),
+            4);
+}
+
+TEST(ZinfEstimator, PureRotationHasRotationButNoTranslation) {
+  SceneSpec spec = TypicalSpec(/*seed=*/6);
+  spec.current_position_in_reference = Eigen::Vector3d::Zero();
+  spec.reference_from_current = RotationFromRollPitchYaw(0.1, 0.05, -3.0);
+  const Scene scene = MakeScene(spec);
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  EXPECT_EQ(e.status, ZinfStatus::kNoTranslation);
+  EXPECT_TRUE(e.has_rotation());
+  EXPECT_FALSE(e.has_homing_direction());
+  EXPECT_LT(RotationError(e, scene), kRotationTolRad);
+  EXPECT_EQ(e.homing_direction_in_reference, Eigen::Vector3d::Zero());
+}
+
+TEST(ZinfEstimator, ZeroMotionIsAtTheReference) {
+  SceneSpec spec = TypicalSpec(/*seed=*/7);
+  spec.current_position_in_reference = Eigen::Vector3d::Zero();
+  spec.reference_from_current = Eigen::Matrix3d::Identity();
+  const Scene scene = MakeScene(spec);
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  EXPECT_EQ(e.status, ZinfStatus::kNoTranslation);
+  EXPECT_LT(RotationAngle(e.reference_from_current), kRotationTolRad);
+}
+
+TEST(ZinfEstimator, PureTranslationHasIdentityRotation) {
+  SceneSpec spec = TypicalSpec(/*seed=*/8);
+  spec.reference_from_current = Eigen::Matrix3d::Identity();
+  const Scene scene = MakeScene(spec);
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  ASSERT_EQ(e.status, ZinfStatus::kOk);
+  EXPECT_LT(RotationAngle(e.reference_from_current), kRotationTolRad);
+  EXPECT_LT(HomingError(e, scene), kHomingTolRad);
+}
+
+// Forward motion past a wall on the left: the wall's landmarks all flow
+// backwards by about the same angle, as a yaw would move them, and they
+// outnumber the far landmarks five to one. A solver that takes the largest
+// consensus for rotation turns the translation into a yaw; the §IV guard
+// rejects that hypothesis because its inliers cover only 60° of azimuth.
+Scene ForwardPastAWall() {
+  SceneSpec spec;
+  spec.current_position_in_reference = Eigen::Vector3d(0.3, 0.0, 0.0);
+  spec.far_count = 30;
+  spec.near_count = 0;
+  spec.noise_rad = DegToRad(0.2);
+  spec.seed = 9;
+  Scene scene = MakeScene(spec);
+  SceneRng rng(/*seed=*/12);
+  for (int k = 0; k < 150; ++k) {
+    // On a vertical cylinder of radius 2 m: the same horizontal flow at
+    // every height.
+    const double azimuth = rng.Uniform(DegToRad(60), DegToRad(120));
+    const Eigen::Vector3d p(2.0 * std::cos(azimuth), 2.0 * std::sin(azimuth),
+                            rng.Uniform(-1.0, 1.5));
+    testing::AddLandmark(p, p, spec.reference_from_current,
+                         spec.current_position_in_reference, spec.noise_rad,
+                         rng, scene);
+    scene.is_far.push_back(false);
+    scene.is_outlier.push_back(false);
+  }
+  return scene;
+}
+
+TEST(ZinfEstimator, ForwardMotionPastAWallIsNotTakenForRotation) {
+  const Scene scene = ForwardPastAWall();
+  ZinfEstimator::Options naive;
+  naive.max_azimuth_gap_rad = 2 * kPi;  // the guard off
+
+  const ZinfEstimate guarded = EstimateOrDie(scene);
+  const ZinfEstimate fooled = EstimateOrDie(scene, naive);
+
+  ASSERT_EQ(guarded.status, ZinfStatus::kOk);
+  EXPECT_LT(RotationAngle(guarded.reference_from_current), kRotationTolRad);
+  EXPECT_LT(HomingError(guarded, scene), kHomingTolRad);
+  EXPECT_GT(RotationAngle(fooled.reference_from_current), kFooledRotationRad);
+}
+
+TEST(ZinfEstimator, PriorFarCandidatesCutRotationIterations) {
+  SceneSpec spec = TypicalSpec(/*seed=*/10);
+  spec.far_count = 40;
+  spec.near_count = 160;
+  spec.outlier_ratio = 0.4;
+  Scene with_prior = MakeScene(spec);
+  for (std::size_t i = 0; i < with_prior.matches.size(); ++i) {
+    with_prior.matches[i].prior_far = with_prior.is_far[i];  // some are wrong
+  }
+
+  const ZinfEstimate blind = EstimateOrDie(MakeScene(spec));
+  const ZinfEstimate hinted = EstimateOrDie(with_prior);
+
+  ASSERT_TRUE(hinted.has_rotation());
+  EXPECT_LT(RotationError(hinted, with_prior), kRotationTolRad);
+  EXPECT_LT(hinted.rotation_iterations, blind.rotation_iterations / 2);
+}
+
+TEST(ZinfEstimator, IsDeterministicForASeed) {
+  const Scene scene = MakeScene(TypicalSpec(/*seed=*/13));
+  ZinfEstimator estimator(ZinfEstimator::Options{}, /*seed=*/42);
+
+  const Result<ZinfEstimate> first = estimator.Estimate(scene.matches);
+  const Result<ZinfEstimate> again = estimator.Estimate(scene.matches);
+  const ZinfEstimate fresh = EstimateOrDie(scene, {}, /*seed=*/42);
+
+  ASSERT_TRUE(first.has_value() && again.has_value());
+  EXPECT_EQ(first->reference_from_current, again->reference_from_current);
+  EXPECT_EQ(first->homing_direction_in_reference,
+            again->homing_direction_in_reference);
+  EXPECT_EQ(first->far_inliers, fresh.far_inliers);
+  EXPECT_EQ(first->near_inliers, fresh.near_inliers);
+  EXPECT_EQ(first->homing_direction_in_reference,
+            fresh.homing_direction_in_reference);
+}
+
+TEST(ZinfEstimator, UniformWeightsDoNotChangeTheEstimate) {
+  const Scene scene = MakeScene(TypicalSpec(/*seed=*/14));
+  Scene heavy = scene;
+  for (BearingMatch& m : heavy.matches) m.weight = 4.0;
+
+  const ZinfEstimate plain = EstimateOrDie(scene);
+  const ZinfEstimate weighted = EstimateOrDie(heavy);
+
+  EXPECT_LT(RotationDistance(plain.reference_from_current,
+                             weighted.reference_from_current),
+            kExactTolRad);
+  EXPECT_LT(AngleBetween(plain.homing_direction_in_reference,
+                         weighted.homing_direction_in_reference),
+            kExactTolRad);
+}
+
+TEST(ZinfEstimator, ZeroWeightsSilenceBiasedLandmarks) {
+  // 30 near landmarks whose current bearings were all tracked 1.5° too far
+  // up: consistent enough to join the near set, wrong enough to tilt t.
+  SceneSpec spec = TypicalSpec(/*seed=*/15);
+  spec.outlier_ratio = 0.0;
+  Scene biased = MakeScene(spec);
+  const Eigen::Matrix3d tilt =
+      RotationFromAxisAngle(Eigen::Vector3d::UnitY(), DegToRad(-1.5));
+  int tilted = 0;
+  for (std::size_t i = 0; i < biased.matches.size() && tilted < 30; ++i) {
+    if (biased.is_far[i]) continue;
+    biased.matches[i].bearing_in_current =
+        tilt * biased.matches[i].bearing_in_current;
+    ++tilted;
+  }
+  Scene silenced = biased;
+  tilted = 0;
+  for (std::size_t i = 0; i < silenced.matches.size() && tilted < 30; ++i) {
+    if (silenced.is_far[i]) continue;
+    silenced.matches[i].weight = 0.0;
+    ++tilted;
+  }
+
+  const ZinfEstimate e = EstimateOrDie(silenced);
+
+  ASSERT_EQ(e.status, ZinfStatus::kOk);
+  EXPECT_LT(RotationError(e, silenced), kRotationTolRad);
+  EXPECT_LT(HomingError(e, silenced), kHomingTolRad);
+}
+
+TEST(ZinfEstimator, TooFewMatchesIsAStatusNotAGuess) {
+  Scene scene = MakeScene(TypicalSpec(/*seed=*/16));
+  scene.matches.resize(4);
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  EXPECT_EQ(e.status, ZinfStatus::kTooFewMatches);
+  EXPECT_FALSE(e.has_rotation());
+  EXPECT_EQ(e.reference_from_current, Eigen::Matrix3d::Identity());
+}
+
+TEST(ZinfEstimator, OnlyWrongMatchesLeaveNoFarSet) {
+  SceneSpec spec = TypicalSpec(/*seed=*/17);
+  spec.outlier_ratio = 1.0;
+  const Scene scene = MakeScene(spec);
+
+  const ZinfEstimate e = EstimateOrDie(scene);
+
+  EXPECT_EQ(e.status, ZinfStatus::kNoFarSet);
+  EXPECT_FALSE(e.has_rotation());
+}
+
+TEST(ZinfEstimator, FarSetAlongOneAxisHasNoSpread) {
+  // Far landmarks only straight ahead and straight behind: the rotation
+  // about the x axis is not observable. (By default such samples are not
+  // even drawn, min_sample_separation_rad, and the result is kNoFarSet.)
+  SceneSpec spec = TypicalSpec(/*seed=*/18);
+  spec.near_count = 0;
+  spec.outlier_ratio = 0.0;
+  spec.far_count = 60;
+  spec.elevation_min_rad = DegToRad(-0.3);
+  spec.elevation_max_rad = DegToRad(0.3);
+  spec.azimuth_min_rad = DegToRad(-0.3);
+  spec.azimuth_max_rad = DegToRad(0.3);
+  Scene scene = MakeScene(spec);
+  for (std::size_t i = 0; i < scene.matches.size(); i += 2) {
+    scene.matches[i].bearing_in_reference *= -1.0;
+    scene.matches[i].bearing_in_current *= -1.0;
+  }
+
+  ZinfEstimator::Options any_sample;
+  any_sample.min_sample_separation_rad = 0.0;
+
+  const ZinfEstimate e = EstimateOrDie(scene, any_sample);
+
+  EXPECT_EQ(e.status, ZinfStatus::kNoSpread);
+  EXPECT_LT(e.far_spread_rad, ZinfEstimator::Options{}.min_far_spread_rad);
+}
+
+TEST(ZinfEstimator, RejectsANonUnitBearingNamingTheMatch) {
+  Scene scene = MakeScene(TypicalSpec(/*seed=*/19));
+  scene.matches[3].bearing_in_current *= 2.0;
+  ZinfEstimator estimator(ZinfEstimator::Options{}, /*seed=*/1);
+
+  const Result<ZinfEstimate> e = estimator.Estimate(scene.matches);
+
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(e.error().pointer, "/matches/3/bearing_in_current");
+  EXPECT_NE(e.error().message.find("norm 2"), std::string::npos);
+}
+
+TEST(ZinfEstimator, RejectsANegativeWeight) {
+  Scene scene = MakeScene(TypicalSpec(/*seed=*/20));
+  scene.matches[7].weight = -1.0;
+  ZinfEstimator estimator(ZinfEstimator::Options{}, /*seed=*/1);
+
+  const Result<ZinfEstimate> e = estimator.Estimate(scene.matches);
+
+  ASSERT_FALSE(e.has_value());
+  EXPECT_EQ(e.error().pointer, "/matches/7/weight");
+}
+
+TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
+  ZinfEstimator::Options noise;
+  noise.bearing_noise_rad = -0.01;
+  ZinfEstimator::Options gap;
+  gap.max_azimuth_gap_rad = 7.0;
+  ZinfEstimator::Options confidence;
+  confidence.confidence = 1.0;
+
+  const Status s1 = noise.Validate();
+  const Status s2 = gap.Validate();
+  const Status s3 = confidence.Validate();
+
+  ASSERT_FALSE(s1.has_value());
+  EXPECT_EQ(s1.error().pointer, "/bearing_noise_rad");
+  EXPECT_EQ(s1.error().message, "bearing_noise_rad must be > 0, got -0.01");
+  ASSERT_FALSE(s2.has_value());
+  EXPECT_EQ(s2.error().pointer, "/max_azimuth_gap_rad");
+  ASSERT_FALSE(s3.has_value());
+  EXPECT_EQ(s3.error().pointer, "/confidence");
+  EXPECT_TRUE(ZinfEstimator::Options{}.Validate().has_value());
+}
+
+TEST(ZinfEstimatorDeathTest, InvalidOptionsAreABug) {
+  ZinfEstimator::Options bad;
+  bad.min_matches = 1;
+
+  EXPECT_DEATH(ZinfEstimator(bad, 1), "min_matches must be >= 4, got 1");
+}
+
+// The shared benchmark file, when this checkout sits next to ../shared.
+std::filesystem::path SharedBenchFile() {
+  return std::filesystem::path(LTNAV_SOURCE_DIR) / ".." / "shared" / "bench" /
+         "zinf-default.txt";
+}
+
+TEST(ZinfEstimator, MeetsTheIssueTargetsOnTheSharedBenchmarkPrefix) {
+  const std::filesystem::path path = SharedBenchFile();
+  if (!std::filesystem::exists(path)) {
+    GTEST_SKIP() << path << " not found: the shared benchmark data sits "
+                 << "outside the repository; this test needs a checkout "
+                 << "next to ../shared";
+  }
+  // The first 40 scenarios, medians against the issue's targets (0.15°,
+  // 1.9°) with the slack a 40-sample median needs.
+  constexpr int kScenarios = 40;
+  constexpr double kRotationMedianTolDeg = 0.2;
+  constexpr double kHomingMedianTolDeg = 2.5;
+  std::ifstream in(path);
+  std::string line;
+  ZinfEstimator estimator(ZinfEstimator::Options{}, /*seed=*/1);
+  std::vector<double> rotation_deg, homing_deg;
+  while (static_cast<int>(rotation_deg.size()) < kScenarios &&
+         std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream head(line);
+    int id = 0, n = 0;
+    Eigen::Matrix3d current_from_reference;
+    Eigen::Vector3d homing_in_current;
+    head >> id;
+    for (int k = 0; k < 9; ++k) head >> current_from_reference(k / 3, k % 3);
+    head >> homing_in_current.x() >> homing_in_current.y() >>
+        homing_in_current.z() >> n;
+    ASSERT_TRUE(head) << "scenario line " << line;
+    std::vector<BearingMatch> matches(n);
+    for (BearingMatch& m : matches) {
+      ASSERT_TRUE(std::getline(in, line));
+      double v[6];
+      ASSERT_EQ(std::sscanf(line.c_str(), "%lf %lf %lf %lf %lf %lf", &v[0],
+                            &v[1], &v[2], &v[3], &v[4], &v[5]),
+                6);
+      m.bearing_in_reference = Eigen::Vector3d(v[0], v[1], v[2]).normalized();
+      m.bearing_in_current = Eigen::Vector3d(v[3], v[4], v[5]).normalized();
+    }
+    const Result<ZinfEstimate> e = estimator.Estimate(matches);
+    ASSERT_TRUE(e.has_value()) << e.error().message;
+    rotation_deg.push_back(RadToDeg(RotationDistance(
+        e->reference_from_current.transpose(), current_from_reference)));
+    homing_deg.push_back(
+        e->has_homing_direction()
+            ? RadToDeg(AngleBetween(e->reference_from_current.transpose() *
+                                        e->homing_direction_in_reference,
+                                    homing_in_current))
+            : 180.0);
+  }
+  ASSERT_EQ(static_cast<int>(rotation_deg.size()), kScenarios);
+  std::nth_element(rotation_deg.begin(), rotation_deg.begin() + kScenarios / 2,
+                   rotation_deg.end());
+  std::nth_element(homing_deg.begin(), homing_deg.begin() + kScenarios / 2,
+                   homing_deg.end());
+
+  EXPECT_LT(rotation_deg[kScenarios / 2], kRotationMedianTolDeg);
+  EXPECT_LT(homing_deg[kScenarios / 2], kHomingMedianTolDeg);
+}
+
+}  // namespace
+}  // namespace ltnav::engine
