@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "engine/version.h"
+#include "server/cli/bench_zinf.h"
 #include "server/cli/serve_config.h"
 #include "server/serve_command.h"
 
@@ -30,10 +31,54 @@ int Serve(const std::vector<std::string>& args) {
   return RunServe(*config);
 }
 
-// Later subcommands (experiment, bench, sim) add a line here.
+// `ltnav bench <name> ...`: a new benchmark adds a line here.
+const std::vector<Subcommand>& Benchmarks() {
+  static const std::vector<Subcommand> benchmarks = {
+      {"zinf", "Z-infinity estimator on a bearing benchmark file",
+       RunBenchZinf},
+  };
+  return benchmarks;
+}
+
+std::string BenchUsage() {
+  std::string out =
+      "usage: ltnav bench <benchmark> [args]\n\n"
+      "Runs a benchmark and prints its rows and, last, a JSON summary line.\n"
+      "\nbenchmarks:\n";
+  for (const Subcommand& b : Benchmarks()) {
+    const std::string name = b.name;
+    out += "  " + name +
+           std::string(name.size() < 14 ? 14 - name.size() : 1, ' ') +
+           b.summary + "\n";
+  }
+  out += "\n'ltnav bench <benchmark> --help' describes a benchmark.\n";
+  return out;
+}
+
+int Bench(const std::vector<std::string>& args) {
+  if (args.empty()) {
+    std::cerr << BenchUsage();
+    return 2;
+  }
+  if (args[0] == "--help" || args[0] == "-h") {
+    std::cout << BenchUsage();
+    return 0;
+  }
+  for (const Subcommand& b : Benchmarks()) {
+    if (args[0] == b.name) {
+      return b.run(std::vector<std::string>(args.begin() + 1, args.end()));
+    }
+  }
+  std::cerr << "ltnav bench: unknown benchmark '" << args[0] << "'\n\n"
+            << BenchUsage();
+  return 2;
+}
+
+// Later subcommands (experiment, sim) add a line here.
 const std::vector<Subcommand>& Subcommands() {
   static const std::vector<Subcommand> commands = {
       {"serve", "run the navigation server and dashboard", Serve},
+      {"bench", "run a benchmark ('ltnav bench --help' lists them)", Bench},
   };
   return commands;
 }
@@ -41,12 +86,14 @@ const std::vector<Subcommand>& Subcommands() {
 std::string Usage() {
   std::string out =
       "usage: ltnav [--help] [--version] <command> [args]\n\n"
-      "ltnav teaches a robot a route with an omnidirectional camera, stores it\n"
+      "ltnav teaches a robot a route with an omnidirectional camera, stores "
+      "it\n"
       "as a Landmark-Tree map and drives it again with the Z-infinity motion\n"
       "estimator.\n\ncommands:\n";
   for (const Subcommand& c : Subcommands()) {
     std::string name = c.name;
-    out += "  " + name + std::string(name.size() < 14 ? 14 - name.size() : 1, ' ') +
+    out += "  " + name +
+           std::string(name.size() < 14 ? 14 - name.size() : 1, ' ') +
            c.summary + "\n";
   }
   out += "\n'ltnav <command> --help' describes a command.\n";

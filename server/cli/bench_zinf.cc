@@ -1,0 +1,257 @@
+#include "server/cli/bench_zinf.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/common/angles.h"
+#include "engine/common/result.h"
+#include "engine/geometry/bearing.h"
+#include "engine/geometry/rotation.h"
+#include "engine/zinf/zinf_estimator.h"
+
+namespace ltnav::server {
+namespace {
+
+using engine::BearingMatch;
+using engine::ZinfEstimate;
+using engine::ZinfEstimator;
+
+// A translation error above this, or no homing direction, is a failure
+// (issue 3).
+constexpr double kTranslationFailDeg = 10.0;
+// Scenarios without an estimate enter the error statistics at the worst
+// possible error instead of being dropped (dropping them would flatter).
+constexpr double kNoEstimateErrorDeg = 180.0;
+
+struct Scenario {
+  int id = 0;
+  Eigen::Matrix3d current_from_reference;  // R_gt: X_B = R_gt X_A + t
+  Eigen::Vector3d homing_in_current;       // t_gt, in B, from B towards A
+  std::vector<BearingMatch> matches;
+};
+
+engine::Result<std::vector<Scenario>> ReadScenarios(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return engine::NotFound("cannot read " + path);
+  std::vector<Scenario> scenarios;
+  std::string line;
+  int line_number = 0;
+  const auto malformed = [&](const std::string& what) {
+    return engine::InvalidArgument(path + ":" + std::to_string(line_number) +
+                                   ": " + what);
+  };
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream head(line);
+    Scenario s;
+    int n = 0;
+    head >> s.id;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) head >> s.current_from_reference(r, c);
+    }
+    head >> s.homing_in_current.x() >> s.homing_in_current.y() >>
+        s.homing_in_current.z() >> n;
+    if (!head || n < 0) {
+      return malformed("expected 'id R(9) t(3) N'");
+    }
+    s.matches.reserve(n);
+    for (int k = 0; k < n; ++k) {
+      if (!std::getline(in, line)) {
+        return malformed("scenario " + std::to_string(s.id) + " ends after " +
+                         std::to_string(k) + " of " + std::to_string(n) +
+                         " points");
+      }
+      ++line_number;
+      double v[6];
+      int is_inlier = 0, is_far = 0;
+      // Parsed with sscanf: the file holds 1.8 M numbers.
+      if (std::sscanf(line.c_str(), "%lf %lf %lf %lf %lf %lf %d %d", &v[0],
+                      &v[1], &v[2], &v[3], &v[4], &v[5], &is_inlier,
+                      &is_far) != 8) {
+        return malformed("expected 'lx ly lz l'x l'y l'z is_inlier is_far'");
+      }
+      // The labels are ground truth for scoring only: never passed on.
+      BearingMatch m;
+      m.bearing_in_reference = Eigen::Vector3d(v[0], v[1], v[2]).normalized();
+      m.bearing_in_current = Eigen::Vector3d(v[3], v[4], v[5]).normalized();
+      s.matches.push_back(m);
+    }
+    scenarios.push_back(std::move(s));
+  }
+  return scenarios;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Nearest-rank percentile.
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(p * v.size()));
+  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
+}
+
+nlohmann::ordered_json NumberOrNull(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v)
+                          : nlohmann::ordered_json(nullptr);
+}
+
+}  // namespace
+
+std::string BenchZinfUsage() {
+  return "usage: ltnav bench zinf --input FILE [--json] [--seed S]\n"
+         "                        [--bearing-noise-deg D]\n\n"
+         "Runs the Z-infinity estimator once per scenario of a bearing\n"
+         "benchmark file (format: shared/bench/README.md) with the data in\n"
+         "memory, one thread, and prints one row per scenario and, last, a\n"
+         "JSON summary line.\n\n"
+         "  --input FILE            benchmark file (required)\n"
+         "  --json                  rows as JSON objects, one per line\n"
+         "  --seed S                estimator seed (default 1)\n"
+         "  --bearing-noise-deg D   the estimator's bearing noise figure\n"
+         "                          (default: the estimator's, 0.5)\n";
+}
+
+int RunBenchZinf(const std::vector<std::string>& args) {
+  std::string input;
+  bool json = false;
+  uint64_t seed = 1;
+  ZinfEstimator::Options options;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    const bool has_value = i + 1 < args.size();
+    if (a == "--help" || a == "-h") {
+      std::cout << BenchZinfUsage();
+      return 0;
+    }
+    if (a == "--json") {
+      json = true;
+    } else if (a == "--input" && has_value) {
+      input = args[++i];
+    } else if (a == "--seed" && has_value) {
+      seed = std::strtoull(args[++i].c_str(), nullptr, 10);
+    } else if (a == "--bearing-noise-deg" && has_value) {
+      options.bearing_noise_rad =
+          engine::DegToRad(std::atof(args[++i].c_str()));
+    } else {
+      std::cerr << "ltnav bench zinf: unknown or incomplete argument '" << a
+                << "'\n\n"
+                << BenchZinfUsage();
+      return 2;
+    }
+  }
+  if (input.empty()) {
+    std::cerr << "ltnav bench zinf: --input is required\n\n"
+              << BenchZinfUsage();
+    return 2;
+  }
+  if (engine::Status valid = options.Validate(); !valid) {
+    std::cerr << "ltnav bench zinf: " << valid.error().message << "\n";
+    return 2;
+  }
+  engine::Result<std::vector<Scenario>> scenarios = ReadScenarios(input);
+  if (!scenarios) {
+    std::cerr << "ltnav bench zinf: " << scenarios.error().message << "\n";
+    return 1;
+  }
+
+  ZinfEstimator estimator(options, seed);
+  std::vector<double> times_us, rotation_errors_deg, translation_errors_deg;
+  int failures = 0;
+  for (const Scenario& s : *scenarios) {
+    const auto start = std::chrono::steady_clock::now();
+    const engine::Result<ZinfEstimate> estimate = estimator.Estimate(s.matches);
+    const auto stop = std::chrono::steady_clock::now();
+    const double time_us =
+        std::chrono::duration<double, std::micro>(stop - start).count();
+    if (!estimate) {
+      std::cerr << "ltnav bench zinf: scenario " << s.id << ": "
+                << estimate.error().message << "\n";
+      return 1;
+    }
+    double rotation_error_deg = kNoEstimateErrorDeg;
+    double translation_error_deg = kNoEstimateErrorDeg;
+    if (estimate->has_rotation()) {
+      const Eigen::Matrix3d current_from_reference =
+          estimate->reference_from_current.transpose();
+      rotation_error_deg = engine::RadToDeg(engine::RotationDistance(
+          current_from_reference, s.current_from_reference));
+    }
+    if (estimate->has_homing_direction()) {
+      const Eigen::Vector3d homing_in_current =
+          estimate->reference_from_current.transpose() *
+          estimate->homing_direction_in_reference;
+      translation_error_deg = engine::RadToDeg(
+          engine::AngleBetween(homing_in_current, s.homing_in_current));
+    }
+    const bool failed = !estimate->has_homing_direction() ||
+                        translation_error_deg > kTranslationFailDeg;
+    failures += failed ? 1 : 0;
+    times_us.push_back(time_us);
+    rotation_errors_deg.push_back(rotation_error_deg);
+    translation_errors_deg.push_back(translation_error_deg);
+
+    const std::string status(engine::ZinfStatusName(estimate->status));
+    if (json) {
+      nlohmann::ordered_json row = {
+          {"scenario", s.id},
+          {"time_us", time_us},
+          {"status", status},
+          {"rot_err_deg", estimate->has_rotation()
+                              ? NumberOrNull(rotation_error_deg)
+                              : nlohmann::ordered_json(nullptr)},
+          {"trans_err_deg", estimate->has_homing_direction()
+                                ? NumberOrNull(translation_error_deg)
+                                : nlohmann::ordered_json(nullptr)},
+          {"far_inliers", estimate->far_inliers.size()},
+          {"near_inliers", estimate->near_inliers.size()},
+          {"rotation_iterations", estimate->rotation_iterations},
+          {"translation_iterations", estimate->translation_iterations},
+      };
+      std::cout << row.dump() << "\n";
+    } else {
+      char buffer[160];
+      std::snprintf(buffer, sizeof buffer,
+                    "scenario %4d  %8.1f us  rot %7.3f deg  trans %7.3f deg  "
+                    "far %3zu  near %3zu  %s\n",
+                    s.id, time_us, rotation_error_deg, translation_error_deg,
+                    estimate->far_inliers.size(), estimate->near_inliers.size(),
+                    status.c_str());
+      std::cout << buffer;
+    }
+  }
+
+  const double count = static_cast<double>(scenarios->size());
+  const nlohmann::ordered_json summary = {
+      {"scenarios", scenarios->size()},
+      {"median_us", NumberOrNull(Median(times_us))},
+      {"p90_us", NumberOrNull(Percentile(times_us, 0.9))},
+      {"rot_err_deg_median", NumberOrNull(Median(rotation_errors_deg))},
+      {"rot_err_deg_p90", NumberOrNull(Percentile(rotation_errors_deg, 0.9))},
+      {"trans_err_deg_median", NumberOrNull(Median(translation_errors_deg))},
+      {"trans_err_deg_p90",
+       NumberOrNull(Percentile(translation_errors_deg, 0.9))},
+      {"trans_fail_rate", count > 0 ? nlohmann::ordered_json(failures / count)
+                                    : nlohmann::ordered_json(nullptr)},
+  };
+  std::cout << summary.dump() << "\n";
+  return 0;
+}
+
+}  // namespace ltnav::server

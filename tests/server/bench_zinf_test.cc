@@ -1,0 +1,116 @@
+#include "server/cli/bench_zinf.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/geometry/rotation.h"
+#include "tests/engine/zinf/synthetic_scene.h"
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::server {
+namespace {
+
+using engine::testing::MakeScene;
+using engine::testing::Scene;
+using engine::testing::SceneSpec;
+
+// Writes scenes in the format of ../shared/bench/README.md: R_gt maps the
+// reference frame A into the current frame B; t_gt is the homing direction
+// expressed in B.
+void WriteBenchFile(const std::string& path, int scenarios) {
+  std::ofstream out(path);
+  out << "# test file\n";
+  for (int s = 0; s < scenarios; ++s) {
+    SceneSpec spec;
+    spec.reference_from_current =
+        engine::RotationFromRollPitchYaw(0.02, -0.03, 0.5 + s);
+    spec.current_position_in_reference = Eigen::Vector3d(0.3, 0.1 * s, 0.0);
+    spec.noise_rad = engine::DegToRad(0.5);
+    spec.outlier_ratio = 0.2;
+    spec.seed = 100 + s;
+    const Scene scene = MakeScene(spec);
+    const Eigen::Matrix3d r_gt = scene.reference_from_current.transpose();
+    const Eigen::Vector3d t_gt = r_gt * scene.homing_direction_in_reference;
+    out << s;
+    for (int k = 0; k < 9; ++k) out << " " << r_gt(k / 3, k % 3);
+    out << " " << t_gt.x() << " " << t_gt.y() << " " << t_gt.z() << " "
+        << scene.matches.size() << "\n";
+    out.precision(12);
+    for (std::size_t i = 0; i < scene.matches.size(); ++i) {
+      const auto& m = scene.matches[i];
+      out << m.bearing_in_reference.transpose() << " "
+          << m.bearing_in_current.transpose() << " "
+          << (scene.is_outlier[i] ? 0 : 1) << " " << (scene.is_far[i] ? 1 : 0)
+          << "\n";
+    }
+  }
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+TEST(BenchZinf, PrintsOneJsonRowPerScenarioAndTheSummaryLast) {
+  test::TempDir dir;
+  const std::string path = dir.File("bench.txt");
+  WriteBenchFile(path, /*scenarios=*/3);
+
+  ::testing::internal::CaptureStdout();
+  const int code = RunBenchZinf({"--input", path, "--json"});
+  const std::vector<std::string> lines =
+      Lines(::testing::internal::GetCapturedStdout());
+
+  ASSERT_EQ(code, 0);
+  ASSERT_EQ(lines.size(), 4u);
+  for (int s = 0; s < 3; ++s) {
+    const auto row = nlohmann::json::parse(lines[s]);
+    EXPECT_EQ(row["scenario"], s);
+    EXPECT_EQ(row["status"], "ok");
+    EXPECT_LT(row["trans_err_deg"].get<double>(), 10.0);
+  }
+  const auto summary = nlohmann::ordered_json::parse(lines[3]);
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : summary.items()) keys.push_back(key);
+  EXPECT_EQ(keys, (std::vector<std::string>{
+                      "scenarios", "median_us", "p90_us", "rot_err_deg_median",
+                      "rot_err_deg_p90", "trans_err_deg_median",
+                      "trans_err_deg_p90", "trans_fail_rate"}));
+  EXPECT_EQ(summary["scenarios"], 3);
+  EXPECT_EQ(summary["trans_fail_rate"], 0.0);
+  EXPECT_LT(summary["rot_err_deg_median"].get<double>(), 0.5);
+}
+
+TEST(BenchZinf, MissingInputIsAUsageError) {
+  ::testing::internal::CaptureStderr();
+  const int code = RunBenchZinf({});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find("--input is required"), std::string::npos);
+}
+
+TEST(BenchZinf, TruncatedFileNamesTheLine) {
+  test::TempDir dir;
+  const std::string path = dir.File("short.txt");
+  std::ofstream(path) << "# header\n0 1 0 0 0 1 0 0 0 1 1 0 0 5\n"
+                      << "1 0 0 1 0 0 1 1\n";
+
+  ::testing::internal::CaptureStderr();
+  const int code = RunBenchZinf({"--input", path});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(err.find("ends after 1 of 5 points"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace ltnav::server
