@@ -247,7 +247,14 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     }
   }
   rng_state_ = seed_;
-  azimuth_.assign(n, std::numeric_limits<double>::quiet_NaN());
+  horizontal_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    // A bearing at a pole has no azimuth: it neither opens nor closes a gap.
+    const Eigen::Vector2d h = reference_[i].head<2>();
+    const double norm = h.norm();
+    horizontal_[i] = norm < kUnitNormTol ? Eigen::Vector2d::Zero()
+                                         : Eigen::Vector2d(h / norm);
+  }
 
   ZinfEstimate out;
   if (n < options_.min_matches) {
@@ -263,7 +270,6 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     return out;
   }
   CollectRotationInliers(rotation, out.far_inliers);
-  out.far_max_azimuth_gap_rad = MaxAzimuthGap(out.far_inliers);
   if (static_cast<int>(out.far_inliers.size()) < options_.min_far_inliers) {
     out.status = ZinfStatus::kNoFarSet;
     return out;
@@ -284,13 +290,14 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     RefineJointly(rotation, t, joint_);
     CollectRotationInliers(rotation, out.far_inliers);
     Derotate(rotation, out.far_inliers);
-    out.far_max_azimuth_gap_rad = MaxAzimuthGap(out.far_inliers);
     out.far_spread_rad = FarSpread(out.far_inliers);
   }
+  out.far_max_azimuth_gap_rad = MaxAzimuthGap(out.far_inliers);
   out.reference_from_current = rotation;
   out.rotation_residuals_rad.resize(n);
   for (int i = 0; i < n; ++i) {
-    out.rotation_residuals_rad[i] = AngleBetween(reference_[i], derotated_[i]);
+    const double chord = (reference_[i] - derotated_[i]).norm();
+    out.rotation_residuals_rad[i] = 2.0 * std::asin(std::min(1.0, 0.5 * chord));
   }
   double far_sum2 = 0.0;
   for (const int i : out.far_inliers) {
@@ -380,9 +387,12 @@ void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
        ++iteration) {
     const Eigen::Vector3d b1 = t.unitOrthogonal();
     const Eigen::Vector3d b2 = t.cross(b1);
-    Eigen::Matrix<double, 5, 5> h = Eigen::Matrix<double, 5, 5>::Zero();
-    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
-    Eigen::Matrix<double, 5, 1> j;
+    // Normal equations, accumulated by hand: the Jacobian row across the
+    // circle is [ω: d × (l × t), t: b1ᵀm, b2ᵀm], along it [d × towards, 0, 0];
+    // only the upper triangle of the 5×5 is summed. This loop is the
+    // estimator's hottest.
+    double h[5][5] = {};
+    double g[5] = {};
     for (const int i : points) {
       const Eigen::Vector3d& l = reference_[i];
       const Eigen::Vector3d d = rotation * current_[i];
@@ -393,24 +403,38 @@ void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
       const double s2 = std::max(across2 + 1.0 - dt * dt, kTinyNorm);
       const double e = d.dot(l_x_t);  // = m_iᵀt
       const double info = 1.0 / (noise2_ * s2);
-      const double robust = weight_[i] / (1.0 + e * e * info / c2);
+      const double w = weight_[i] * info / (1.0 + e * e * info / c2);
       const Eigen::Vector3d m = d.cross(l);
-      j << d.cross(l_x_t), b1.dot(m), b2.dot(m);
-      h += (robust * info) * j * j.transpose();
-      g += (robust * info * e) * j;
+      const Eigen::Vector3d jw = d.cross(l_x_t);
+      const double j[5] = {jw.x(), jw.y(), jw.z(), b1.dot(m), b2.dot(m)};
+      for (int r = 0; r < 5; ++r) {
+        const double wj = w * j[r];
+        g[r] += wj * e;
+        for (int c = r; c < 5; ++c) h[r][c] += wj * j[c];
+      }
       // Along the circle, towards t: the unit tangent at l.
-      const Eigen::Vector3d towards = (t - l.dot(t) * l) / std::sqrt(across2);
+      const double lt = l.dot(t);
+      const Eigen::Vector3d towards = (t - lt * l) / std::sqrt(across2);
       const double along = (d - l).dot(towards);
       if (along < 0.0) {
         const double info_along = 1.0 / (2.0 * noise2_);
-        const double robust_along =
-            weight_[i] / (1.0 + along * along * info_along / c2);
-        j << d.cross(towards), 0.0, 0.0;
-        h += (robust_along * info_along) * j * j.transpose();
-        g += (robust_along * info_along * along) * j;
+        const double wa =
+            weight_[i] * info_along / (1.0 + along * along * info_along / c2);
+        const Eigen::Vector3d ja = d.cross(towards);
+        for (int r = 0; r < 3; ++r) {
+          const double wj = wa * ja(r);
+          g[r] += wj * along;
+          for (int c = r; c < 3; ++c) h[r][c] += wj * ja(c);
+        }
       }
     }
-    const Eigen::Matrix<double, 5, 1> step = h.ldlt().solve(-g);
+    Eigen::Matrix<double, 5, 5> normal;
+    Eigen::Matrix<double, 5, 1> gradient;
+    for (int r = 0; r < 5; ++r) {
+      gradient(r) = g[r];
+      for (int c = r; c < 5; ++c) normal(r, c) = normal(c, r) = h[r][c];
+    }
+    const Eigen::Matrix<double, 5, 1> step = normal.ldlt().solve(-gradient);
     if (!step.allFinite()) return;
     const Eigen::Vector3d omega = step.head<3>();
     const double angle = omega.norm();
@@ -478,23 +502,54 @@ Eigen::Matrix3d ZinfEstimator::FitRotation(
   return RotationFromCrossCovariance(h);
 }
 
-double ZinfEstimator::MaxAzimuthGap(const std::vector<int>& indices) {
-  gap_scratch_.clear();
+void ZinfEstimator::SortByAzimuth(const std::vector<int>& indices) {
+  // Ordered by a pseudo-angle (monotone in the azimuth, no atan2).
+  gap_order_.clear();
   for (const int i : indices) {
-    if (std::isnan(azimuth_[i])) {
-      const Eigen::Vector3d& l = reference_[i];
-      // A bearing at a pole has no azimuth: it neither opens nor closes a gap.
-      azimuth_[i] = std::hypot(l.x(), l.y()) < kUnitNormTol
-                        ? kInf
-                        : std::atan2(l.y(), l.x());
-    }
-    if (azimuth_[i] != kInf) gap_scratch_.push_back(azimuth_[i]);
+    const Eigen::Vector2d& h = horizontal_[i];
+    if (h.isZero()) continue;
+    const double x = h.x(), y = h.y();
+    const double key = y >= 0.0
+                           ? (x >= 0.0 ? y / (x + y) : 1.0 - x / (y - x))
+                           : (x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y));
+    gap_order_.emplace_back(key, i);
   }
-  if (gap_scratch_.size() < 2) return 2.0 * kPi;
-  std::sort(gap_scratch_.begin(), gap_scratch_.end());
-  double gap = gap_scratch_.front() + 2.0 * kPi - gap_scratch_.back();
-  for (std::size_t k = 1; k < gap_scratch_.size(); ++k) {
-    gap = std::max(gap, gap_scratch_[k] - gap_scratch_[k - 1]);
+  std::sort(gap_order_.begin(), gap_order_.end());
+}
+
+bool ZinfEstimator::AzimuthGapExceeds(const std::vector<int>& indices,
+                                      double gap_rad) {
+  if (gap_rad >= 2.0 * kPi) return false;
+  SortByAzimuth(indices);
+  const std::size_t count = gap_order_.size();
+  if (count < 2) return true;
+  // The counter-clockwise angle θ from a to b exceeds the gap G, decided
+  // from cos θ and sin θ: for G ≤ π when sin θ < 0 or cos θ < cos G, for
+  // G > π when sin θ < 0 and cos θ > cos G.
+  const double cos_gap = std::cos(gap_rad);
+  for (std::size_t k = 0; k < count; ++k) {
+    const Eigen::Vector2d& a = horizontal_[gap_order_[k].second];
+    const Eigen::Vector2d& b = horizontal_[gap_order_[(k + 1) % count].second];
+    const double c = a.dot(b);
+    const double s = a.x() * b.y() - a.y() * b.x();
+    const bool exceeds =
+        gap_rad <= kPi ? (s < 0.0 || c < cos_gap) : (s < 0.0 && c > cos_gap);
+    if (exceeds) return true;
+  }
+  return false;
+}
+
+double ZinfEstimator::MaxAzimuthGap(const std::vector<int>& indices) {
+  SortByAzimuth(indices);
+  const std::size_t count = gap_order_.size();
+  if (count < 2) return 2.0 * kPi;
+  double gap = 0.0;
+  for (std::size_t k = 0; k < count; ++k) {
+    const Eigen::Vector2d& a = horizontal_[gap_order_[k].second];
+    const Eigen::Vector2d& b = horizontal_[gap_order_[(k + 1) % count].second];
+    double angle = std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));
+    if (angle < 0.0) angle += 2.0 * kPi;
+    gap = std::max(gap, angle);
   }
   return gap;
 }
@@ -534,7 +589,7 @@ Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
     }
     const int count = static_cast<int>(inliers_.size());
     if (count < 2 || !(cost < best_cost)) return;
-    if (MaxAzimuthGap(inliers_) > options_.max_azimuth_gap_rad) return;
+    if (AzimuthGapExceeds(inliers_, options_.max_azimuth_gap_rad)) return;
     best = r;
     best_cost = cost;
     found = true;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "engine/common/result.h"
@@ -111,6 +112,8 @@ class ZinfEstimator {
   double RotationCost(const Eigen::Matrix3d& r, double bound) const;
   int CollectRotationInliers(const Eigen::Matrix3d& r, std::vector<int>& out);
   Eigen::Matrix3d FitRotation(const std::vector<int>& inliers) const;
+  void SortByAzimuth(const std::vector<int>& indices);
+  bool AzimuthGapExceeds(const std::vector<int>& indices, double gap_rad);
   double MaxAzimuthGap(const std::vector<int>& indices);
   double FarSpread(const std::vector<int>& far) const;
   void Derotate(const Eigen::Matrix3d& rotation, const std::vector<int>& far);
@@ -141,8 +144,8 @@ class ZinfEstimator {
   std::vector<double> weight_;
   std::vector<int> prior_;
   std::vector<char> is_prior_;
-  std::vector<double> azimuth_;  // of l_i, lazily; NaN: not yet computed
-  std::vector<double> gap_scratch_;
+  std::vector<Eigen::Vector2d> horizontal_;  // of l_i, unit; zero at a pole
+  std::vector<std::pair<double, int>> gap_order_;
   std::vector<int> inliers_;
   std::vector<int> best_inliers_;
   std::vector<int> scratch_;
