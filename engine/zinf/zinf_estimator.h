@@ -81,8 +81,13 @@ class ZinfEstimator {
     // (Sampson) in the final fit of t; false gives the plain M of Eq. 3.
     bool normalize_epipolar_residuals = true;
     // Gauss-Newton steps refining rotation and homing direction together on
-    // all inliers, far and near (0: the two stages of the paper only).
-    int joint_refinement_iterations = 4;
+    // all inliers, far and near (0: the two stages of the paper only). One
+    // step from the two-stage estimate (a one-step estimator) measured best:
+    // iterating on converges towards the fixed point of the one-sided
+    // along-circle residual, which far landmarks bias (rotation median
+    // 0.118° after one step, 0.135° after four, zinf-default.txt; the same
+    // order on four other generated files).
+    int joint_refinement_iterations = 1;
 
     // Names the field, the value and the rule.
     Status Validate() const;
