@@ -19,6 +19,11 @@ namespace {
 
 // Input bearings must be unit vectors to this much.
 constexpr double kUnitNormTol = 1e-6;
+// Rotation hypotheses are previewed on about this many matches, and go on
+// to the full score when they find at least this fraction of the inliers
+// the best hypothesis would find there.
+constexpr int kPreviewSize = 32;
+constexpr double kPreviewPassFraction = 0.5;
 // Redraws of a minimal sample that is too close to degenerate.
 constexpr int kMaxSampleRedraws = 8;
 // Below this a cross product or a norm is treated as zero.
@@ -463,6 +468,17 @@ double ZinfEstimator::RotationCost(const Eigen::Matrix3d& r,
   return cost;
 }
 
+int ZinfEstimator::PreviewRotationInliers(const Eigen::Matrix3d& r) const {
+  int count = 0;
+  for (const int i : preview_) {
+    count +=
+        (reference_[i] - r * current_[i]).squaredNorm() < rotation_threshold2_
+            ? 1
+            : 0;
+  }
+  return count;
+}
+
 double ZinfEstimator::ScoreRotation(const Eigen::Matrix3d& r,
                                     std::vector<int>& inliers) const {
   inliers.clear();
@@ -574,6 +590,11 @@ Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
     return p_good >= 1.0 ? -kInf : std::log1p(-p_good);
   };
 
+  int preview_needed = 0;
+  preview_.clear();
+  const int stride = std::max(1, n / kPreviewSize);
+  for (int i = 0; i < n; i += stride) preview_.push_back(i);
+
   // Scores a hypothesis that beat the best cost: local refinement on its
   // inliers, then the §IV azimuth-gap guard, then adoption.
   const auto consider = [&](Eigen::Matrix3d r) {
@@ -594,6 +615,8 @@ Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
     best_cost = cost;
     found = true;
     log_fail_all = log_fail(static_cast<double>(count) / n);
+    preview_needed = static_cast<int>(kPreviewPassFraction * count *
+                                      static_cast<double>(preview_.size()) / n);
     if (prior_count > 0) {
       const auto in_prior = std::count_if(inliers_.begin(), inliers_.end(),
                                           [&](int i) { return is_prior_[i]; });
@@ -636,6 +659,10 @@ Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
                           reference_[b], r)) {
       continue;
     }
+    // Preview on a spread subset first: a hypothesis with a wrong match in
+    // its sample finds few inliers there and is dropped after a tenth of
+    // the work (a T(d,d) test); one that keeps pace with the best goes on.
+    if (found && PreviewRotationInliers(r) < preview_needed) continue;
     if (RotationCost(r, best_cost) < best_cost) consider(r);
   }
   if (!found) return best;

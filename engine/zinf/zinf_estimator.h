@@ -110,6 +110,7 @@ class ZinfEstimator {
   void PruneByDeletedResiduals(Eigen::Vector3d& t,
                                std::vector<int>& inliers) const;
   double FitWeight(int i, const Eigen::Vector3d& t) const;
+  int PreviewRotationInliers(const Eigen::Matrix3d& r) const;
   double ScoreRotation(const Eigen::Matrix3d& r,
                        std::vector<int>& inliers) const;
   double ScoreTranslation(const Eigen::Vector3d& t,
@@ -148,6 +149,7 @@ class ZinfEstimator {
   std::vector<Eigen::Vector3d> current_;    // l'_i
   std::vector<double> weight_;
   std::vector<int> prior_;
+  std::vector<int> preview_;
   std::vector<char> is_prior_;
   std::vector<Eigen::Vector2d> horizontal_;  // of l_i, unit; zero at a pole
   std::vector<std::pair<double, int>> gap_order_;
