@@ -94,6 +94,14 @@ bool TwoPointRotation(const Eigen::Vector3d& a1, const Eigen::Vector3d& a2,
   return true;
 }
 
+// A pseudo-angle of (x, y) in [0, 4): monotone in atan2(y, x) taken in
+// [0, 2π), without a transcendental call.
+double PseudoAngle(double x, double y) {
+  if (x == 0.0 && y == 0.0) return 0.0;
+  if (y >= 0.0) return x >= 0.0 ? y / (x + y) : 1.0 - x / (y - x);
+  return x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
+}
+
 }  // namespace
 
 std::string_view ZinfStatusName(ZinfStatus status) {
@@ -274,7 +282,7 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     out.status = ZinfStatus::kNoFarSet;
     return out;
   }
-  CollectRotationInliers(rotation, out.far_inliers);
+  out.far_inliers = best_inliers_;  // of `rotation`
   if (static_cast<int>(out.far_inliers.size()) < options_.min_far_inliers) {
     out.status = ZinfStatus::kNoFarSet;
     return out;
@@ -519,16 +527,11 @@ Eigen::Matrix3d ZinfEstimator::FitRotation(
 }
 
 void ZinfEstimator::SortByAzimuth(const std::vector<int>& indices) {
-  // Ordered by a pseudo-angle (monotone in the azimuth, no atan2).
   gap_order_.clear();
   for (const int i : indices) {
     const Eigen::Vector2d& h = horizontal_[i];
     if (h.isZero()) continue;
-    const double x = h.x(), y = h.y();
-    const double key = y >= 0.0
-                           ? (x >= 0.0 ? y / (x + y) : 1.0 - x / (y - x))
-                           : (x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y));
-    gap_order_.emplace_back(key, i);
+    gap_order_.emplace_back(PseudoAngle(h.x(), h.y()), i);
   }
   std::sort(gap_order_.begin(), gap_order_.end());
 }
@@ -559,15 +562,23 @@ double ZinfEstimator::MaxAzimuthGap(const std::vector<int>& indices) {
   SortByAzimuth(indices);
   const std::size_t count = gap_order_.size();
   if (count < 2) return 2.0 * kPi;
-  double gap = 0.0;
+  // The widest gap by the pseudo-angle of (cos θ, sin θ), which orders the
+  // gaps exactly as θ does; one atan2 for its value.
+  double widest_key = -1.0, widest_c = 1.0, widest_s = 0.0;
   for (std::size_t k = 0; k < count; ++k) {
     const Eigen::Vector2d& a = horizontal_[gap_order_[k].second];
     const Eigen::Vector2d& b = horizontal_[gap_order_[(k + 1) % count].second];
-    double angle = std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));
-    if (angle < 0.0) angle += 2.0 * kPi;
-    gap = std::max(gap, angle);
+    const double c = a.dot(b);
+    const double s = a.x() * b.y() - a.y() * b.x();
+    const double key = PseudoAngle(c, s);
+    if (key > widest_key) {
+      widest_key = key;
+      widest_c = c;
+      widest_s = s;
+    }
   }
-  return gap;
+  const double gap = std::atan2(widest_s, widest_c);
+  return gap < 0.0 ? gap + 2.0 * kPi : gap;
 }
 
 Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
