@@ -365,24 +365,32 @@ void ZinfEstimator::Derotate(const Eigen::Matrix3d& rotation,
   moment2_.resize(n);
   is_far_.assign(n, 0);
   for (const int i : far) is_far_[i] = 1;
-  candidates_.clear();
-  all_.clear();
-  samples_.clear();
-  is_sample_.assign(n, 0);
+  is_sample_.resize(n);
   const double min_cos = std::cos(options_.max_parallax_rad);
+  candidates_.resize(n);
+  all_.resize(n);
+  samples_.resize(n);
+  int all_count = 0, candidate_count = 0, sample_count = 0;
   for (int i = 0; i < n; ++i) {
     derotated_[i] = rotation * current_[i];
     moment_[i] = derotated_[i].cross(reference_[i]);  // m_i = l'_i × l_i
     moment2_[i] = moment_[i].squaredNorm();
-    if (!(derotated_[i].dot(reference_[i]) >= min_cos)) continue;
-    all_.push_back(i);
-    if (is_far_[i]) continue;
-    candidates_.push_back(i);
-    if ((derotated_[i] - reference_[i]).squaredNorm() > significant2_) {
-      samples_.push_back(i);
-      is_sample_[i] = 1;
-    }
+    const bool kept = derotated_[i].dot(reference_[i]) >= min_cos;
+    const bool candidate = kept && !is_far_[i];
+    const bool sample =
+        candidate &&
+        (derotated_[i] - reference_[i]).squaredNorm() > significant2_;
+    all_[all_count] = i;
+    all_count += kept ? 1 : 0;
+    candidates_[candidate_count] = i;
+    candidate_count += candidate ? 1 : 0;
+    samples_[sample_count] = i;
+    sample_count += sample ? 1 : 0;
+    is_sample_[i] = sample ? 1 : 0;
   }
+  all_.resize(all_count);
+  candidates_.resize(candidate_count);
+  samples_.resize(sample_count);
 }
 
 void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
@@ -489,31 +497,24 @@ int ZinfEstimator::PreviewRotationInliers(const Eigen::Matrix3d& r) const {
 
 double ZinfEstimator::ScoreRotation(const Eigen::Matrix3d& r,
                                     std::vector<int>& inliers) const {
-  inliers.clear();
-  double cost = 0.0;
+  // Branch-free: every index is written, the count advances on inliers.
   const int n = static_cast<int>(reference_.size());
+  inliers.resize(n);
+  int count = 0;
+  double cost = 0.0;
   for (int i = 0; i < n; ++i) {
     const double d2 = (reference_[i] - r * current_[i]).squaredNorm();
-    if (d2 < rotation_threshold2_) {
-      inliers.push_back(i);
-      cost += d2;
-    } else {
-      cost += rotation_threshold2_;
-    }
+    inliers[count] = i;
+    count += d2 < rotation_threshold2_ ? 1 : 0;
+    cost += std::min(d2, rotation_threshold2_);
   }
+  inliers.resize(count);
   return cost;
 }
 
 int ZinfEstimator::CollectRotationInliers(const Eigen::Matrix3d& r,
                                           std::vector<int>& out) {
-  out.clear();
-  const int n = static_cast<int>(reference_.size());
-  for (int i = 0; i < n; ++i) {
-    if ((reference_[i] - r * current_[i]).squaredNorm() <
-        rotation_threshold2_) {
-      out.push_back(i);
-    }
-  }
+  ScoreRotation(r, out);
   return static_cast<int>(out.size());
 }
 
@@ -693,17 +694,16 @@ double ZinfEstimator::NearResidual2(int i, const Eigen::Vector3d& t) const {
   const Eigen::Vector3d& l = reference_[i];
   const Eigen::Vector3d& d = derotated_[i];
   const double lt = l.dot(t), dt = d.dot(t);
-  // Sign rule per landmark (Eq. 6): it moves along its epipolar circle
-  // towards t, within noise, ...
-  if (dt - lt < -sign_tol_) return kInf;
-  // ... and never past t.
-  if (d.dot(l) - lt * dt <
-      -sign_tol_ * std::sqrt(std::max(0.0, 1.0 - lt * lt))) {
-    return kInf;
-  }
   const double e = moment_[i].dot(t);
   const double s2 = std::max(2.0 - lt * lt - dt * dt, kTinyNorm);
-  return e * e / (noise2_ * s2);
+  // Sign rule per landmark (Eq. 6): it moves along its epipolar circle
+  // towards t, within noise, and never past t. Evaluated without branches:
+  // which landmarks pass is data no branch predictor learns.
+  const bool towards = dt - lt >= -sign_tol_;
+  const bool not_past = d.dot(l) - lt * dt >=
+                        -sign_tol_ * std::sqrt(std::max(0.0, 1.0 - lt * lt));
+  const double z2 = e * e / (noise2_ * s2);
+  return towards && not_past ? z2 : kInf;
 }
 
 double ZinfEstimator::TranslationCost(const Eigen::Vector3d& t,
@@ -719,28 +719,30 @@ double ZinfEstimator::TranslationCost(const Eigen::Vector3d& t,
 
 double ZinfEstimator::ScoreTranslation(const Eigen::Vector3d& t,
                                        std::vector<int>& inliers) const {
-  inliers.clear();
+  inliers.resize(candidates_.size());
+  int count = 0;
   double cost = 0.0;
   for (const int i : candidates_) {
     const double z2 = NearResidual2(i, t);
-    if (z2 < translation_threshold2_) {
-      inliers.push_back(i);
-      cost += z2;
-    } else {
-      cost += translation_threshold2_;
-    }
+    inliers[count] = i;
+    count += z2 < translation_threshold2_ ? 1 : 0;
+    cost += std::min(z2, translation_threshold2_);
   }
+  inliers.resize(count);
   return cost;
 }
 
 int ZinfEstimator::CollectNearInliers(const Eigen::Vector3d& t,
                                       const std::vector<int>& pool,
                                       std::vector<int>& out) const {
-  out.clear();
+  out.resize(pool.size());
+  int count = 0;
   for (const int i : pool) {
-    if (NearResidual2(i, t) < translation_threshold2_) out.push_back(i);
+    out[count] = i;
+    count += NearResidual2(i, t) < translation_threshold2_ ? 1 : 0;
   }
-  return static_cast<int>(out.size());
+  out.resize(count);
+  return count;
 }
 
 bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
