@@ -77,9 +77,13 @@ class ZinfEstimator {
     // of the time, and those are the ones with the leverage to drag t off
     // (m_i = l'_i × l_i grows with the parallax). π switches the gate off.
     double max_parallax_rad = 0.78539816339744831;  // 45°
-    // Weights the epipolar residuals by their predicted standard deviation
-    // (Sampson) in the final fit of t; false gives the plain M of Eq. 3.
-    bool normalize_epipolar_residuals = true;
+    // true divides each term of M by the predicted variance of m_iᵀt
+    // (Sampson weighting); false is the plain M of Eq. 3, which measured
+    // better on every benchmark file tried (translation median / p90 on
+    // zinf-default 1.50° / 4.54° against 1.76° / 4.68°; N = 100 2.48° /
+    // 8.91° against 2.97° / 10.1°; 1° noise 3.55° / 13.1° against 4.43° /
+    // 15.9°), presumably because the weights come from a noisy t.
+    bool normalize_epipolar_residuals = false;
     // Gauss-Newton steps refining rotation and homing direction together on
     // all inliers, far and near (0: the two stages of the paper only). One
     // step from the two-stage estimate (a one-step estimator) measured best:
