@@ -15,5 +15,6 @@ ltnav_library(NAME engine
     ltmap/lt_map_snapshot.cc
     ltmap/similarity.cc
     ltmap/synthetic_route.cc
+    zinf/zinf_estimator.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

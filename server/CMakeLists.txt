@@ -7,6 +7,7 @@ ltnav_library(NAME server
     api/router.cc
     api/static_files.cc
     cli/bench_ltmap.cc
+    cli/bench_zinf.cc
     cli/cli.cc
     cli/serve_config.cc
     cli/sim_command.cc

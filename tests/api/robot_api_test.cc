@@ -28,6 +28,16 @@ class RobotApiTest : public ServeTest {
     return HttpRequest(kHost, port_, "POST", target, body, "application/json");
   }
   json Status() { return json::parse(Get("/api/v1/status")->body); }
+  // The status once the loop has handled `frames` camera frames.
+  json StatusAfterFrames(int frames) {
+    const auto deadline = std::chrono::steady_clock::now() + kFewFrames;
+    json s = Status();
+    while (s["frames"].get<int>() < frames && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(milliseconds(50));
+      s = Status();
+    }
+    return s;
+  }
   // Reads stream messages until one has type `type`.
   std::optional<json> ReadUntilType(WebSocketClient& ws, const std::string& type) {
     const auto deadline = std::chrono::steady_clock::now() + kFewFrames;
@@ -42,7 +52,7 @@ class RobotApiTest : public ServeTest {
 };
 
 TEST_F(RobotApiTest, StatusShowsTheSimulatedRobotRunning) {
-  std::this_thread::sleep_for(milliseconds(600));
+  ASSERT_GE(StatusAfterFrames(2)["frames"].get<int>(), 2);
 
   const std::optional<HttpResponse> r = Get("/api/v1/status");
 
@@ -58,7 +68,7 @@ TEST_F(RobotApiTest, StatusShowsTheSimulatedRobotRunning) {
 }
 
 TEST_F(RobotApiTest, TeleopMovesTheRobotAndExpires) {
-  const json before = Status();
+  const json before = StatusAfterFrames(1);
 
   for (int i = 0; i < 8; ++i) {
     const auto r = Post("/api/v1/teleop", R"({"linear_mps": 0.3, "angular_radps": 0.0})");
@@ -69,6 +79,8 @@ TEST_F(RobotApiTest, TeleopMovesTheRobotAndExpires) {
   std::this_thread::sleep_for(milliseconds(1200));  // let the command expire
   const json after = Status();
 
+  ASSERT_TRUE(before.contains("truth") && after.contains("truth"))
+      << before.dump() << "\n" << after.dump();
   const double moved = std::hypot(after["truth"]["x_m"].get<double>() - before["truth"]["x_m"].get<double>(),
                                   after["truth"]["y_m"].get<double>() - before["truth"]["y_m"].get<double>());
   EXPECT_GT(moved, 0.2);
