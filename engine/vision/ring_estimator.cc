@@ -1,0 +1,255 @@
+#include "engine/vision/ring_estimator.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "engine/common/angles.h"
+
+namespace ltnav::engine {
+namespace {
+
+// Contour points this close to the image border are where the image clips
+// the disc, not its rim.
+constexpr int kBorderPx = 3;
+// Edge points within this fraction of the radius (at least kMinRimTolPx) of
+// a circle support it.
+constexpr double kRimInlierFraction = 0.01;
+constexpr double kMinRimTolPx = 1.0;
+// The rim's polarity is read this far inside and outside the edge.
+constexpr double kPolarityStepPx = 3.0;
+// The rim's radius lies between these fractions of the image's smaller and
+// larger side.
+constexpr double kMinRadiusFraction = 0.15;
+constexpr double kMaxRadiusFraction = 0.75;
+constexpr size_t kMaxEdgePoints = 3000;
+constexpr int kRansacIterations = 500;
+constexpr int kRefitRounds = 3;
+// Work on a copy at most this tall: the rim is large, detail does not help.
+constexpr int kWorkingHeightPx = 480;
+// Where the mask threshold lies between Otsu's (0) and the dark mean (1).
+constexpr double kDarkToOtsu = 0.5;
+// Rays cast from the centre to find the dark centre's edge.
+constexpr int kCentreRays = 180;
+// The dark centre ends where this many consecutive samples are bright.
+constexpr int kBrightRunPx = 3;
+// The dark centre is sought inside this fraction of the outer radius.
+constexpr double kMaxCentreFraction = 0.6;
+
+struct Circle {
+  cv::Point2d centre;
+  double radius = 0.0;
+};
+
+// Least-squares circle (Kåsa): x² + y² + D x + E y + F = 0.
+std::optional<Circle> FitCircle(const std::vector<cv::Point2d>& points) {
+  if (points.size() < 3) return std::nullopt;
+  cv::Mat a(static_cast<int>(points.size()), 3, CV_64F);
+  cv::Mat b(static_cast<int>(points.size()), 1, CV_64F);
+  for (int i = 0; i < a.rows; ++i) {
+    const cv::Point2d& p = points[i];
+    a.at<double>(i, 0) = p.x;
+    a.at<double>(i, 1) = p.y;
+    a.at<double>(i, 2) = 1.0;
+    b.at<double>(i, 0) = -(p.x * p.x + p.y * p.y);
+  }
+  cv::Mat x;
+  if (!cv::solve(a, b, x, cv::DECOMP_SVD)) return std::nullopt;
+  const double d = x.at<double>(0), e = x.at<double>(1), f = x.at<double>(2);
+  const double r2 = (d * d + e * e) / 4.0 - f;
+  if (!(r2 > 0.0)) return std::nullopt;
+  return Circle{{-d / 2.0, -e / 2.0}, std::sqrt(r2)};
+}
+
+// Edge points of the bright mask: pixels whose right or lower neighbour
+// differs, away from the image border (where the image clips the disc).
+std::vector<cv::Point2d> MaskEdges(const cv::Mat& bright) {
+  std::vector<cv::Point2d> edges;
+  for (int v = kBorderPx; v < bright.rows - kBorderPx; ++v) {
+    const uint8_t* row = bright.ptr<uint8_t>(v);
+    const uint8_t* below = bright.ptr<uint8_t>(v + 1);
+    for (int u = kBorderPx; u < bright.cols - kBorderPx; ++u) {
+      if (row[u] != row[u + 1] || row[u] != below[u]) {
+        // Pixel (u, v) covers [u, u+1) x [v, v+1); its edge is at u + 1.
+        edges.emplace_back(u + 1.0, v + 1.0);
+      }
+    }
+  }
+  return edges;
+}
+
+bool BrightAt(const cv::Mat& bright, const cv::Point2d& p) {
+  const int u = static_cast<int>(std::floor(p.x));
+  const int v = static_cast<int>(std::floor(p.y));
+  if (u < 0 || v < 0 || u >= bright.cols || v >= bright.rows) return false;
+  return bright.at<uint8_t>(v, u) != 0;
+}
+
+// An edge point on `circle` with the bright side inwards: the rim of a
+// bright disc, not the outline of a dark ring around it.
+bool OnRim(const cv::Mat& bright, const Circle& circle, const cv::Point2d& p,
+           double tol) {
+  const cv::Point2d d = p - circle.centre;
+  const double r = std::sqrt(d.dot(d));
+  if (!(std::abs(r - circle.radius) < tol) || r == 0.0) return false;
+  const cv::Point2d step = d * (kPolarityStepPx / r);
+  return BrightAt(bright, p - step) && !BrightAt(bright, p + step);
+}
+
+std::optional<Circle> CircleThrough(const cv::Point2d& a, const cv::Point2d& b,
+                                    const cv::Point2d& c) {
+  const double d = 2.0 * (a.x * (b.y - c.y) + b.x * (c.y - a.y) +
+                          c.x * (a.y - b.y));
+  if (std::abs(d) < 1e-9) return std::nullopt;
+  const double a2 = a.dot(a), b2 = b.dot(b), c2 = c.dot(c);
+  const cv::Point2d centre(
+      (a2 * (b.y - c.y) + b2 * (c.y - a.y) + c2 * (a.y - b.y)) / d,
+      (a2 * (c.x - b.x) + b2 * (a.x - c.x) + c2 * (b.x - a.x)) / d);
+  return Circle{centre, cv::norm(a - centre)};
+}
+
+// RANSAC over the mask's edge points (fixed seed: deterministic), then a
+// least-squares refit on the inliers.
+std::optional<Circle> FindRim(const cv::Mat& bright) {
+  std::vector<cv::Point2d> edges = MaskEdges(bright);
+  if (edges.size() < 3) return std::nullopt;
+  if (edges.size() > kMaxEdgePoints) {
+    std::vector<cv::Point2d> thinned;
+    const double stride = static_cast<double>(edges.size()) / kMaxEdgePoints;
+    for (size_t i = 0; i < kMaxEdgePoints; ++i) {
+      thinned.push_back(edges[static_cast<size_t>(i * stride)]);
+    }
+    edges = std::move(thinned);
+  }
+  const double min_radius = kMinRadiusFraction * std::min(bright.cols, bright.rows);
+  const double max_radius = kMaxRadiusFraction * std::max(bright.cols, bright.rows);
+  const cv::Rect2d inside(0, 0, bright.cols, bright.rows);
+  std::mt19937 random(/*seed=*/7);
+  std::uniform_int_distribution<size_t> pick(0, edges.size() - 1);
+  std::optional<Circle> best;
+  int best_inliers = 0;
+  for (int i = 0; i < kRansacIterations; ++i) {
+    const std::optional<Circle> c =
+        CircleThrough(edges[pick(random)], edges[pick(random)], edges[pick(random)]);
+    if (!c || !(c->radius >= min_radius) || !(c->radius <= max_radius) ||
+        !inside.contains(c->centre)) {
+      continue;
+    }
+    const double tol = std::max(kMinRimTolPx, kRimInlierFraction * c->radius);
+    int inliers = 0;
+    for (const cv::Point2d& p : edges) inliers += OnRim(bright, *c, p, tol);
+    if (inliers > best_inliers) {
+      best_inliers = inliers;
+      best = c;
+    }
+  }
+  for (int round = 0; round < kRefitRounds && best; ++round) {
+    const double tol = std::max(kMinRimTolPx, kRimInlierFraction * best->radius);
+    std::vector<cv::Point2d> inliers;
+    for (const cv::Point2d& p : edges) {
+      if (OnRim(bright, *best, p, tol)) inliers.push_back(p);
+    }
+    const std::optional<Circle> refit = FitCircle(inliers);
+    if (!refit) break;
+    best = refit;
+  }
+  return best;
+}
+
+// The median radius, over rays from the centre, at which the dark centre
+// gives way to the bright mirror.
+double DarkCentreRadius(const cv::Mat& bright, const Circle& rim) {
+  std::vector<double> radii;
+  const double max_radius = rim.radius * kMaxCentreFraction;
+  for (int k = 0; k < kCentreRays; ++k) {
+    const double phi = 2.0 * kPi * k / kCentreRays;
+    const double c = std::cos(phi), s = std::sin(phi);
+    bool seen_dark = false;
+    int run = 0;
+    for (double r = 1.0; r < max_radius; r += 1.0) {
+      const int u = static_cast<int>(std::floor(rim.centre.x + r * c));
+      const int v = static_cast<int>(std::floor(rim.centre.y + r * s));
+      if (u < 0 || v < 0 || u >= bright.cols || v >= bright.rows) break;
+      if (bright.at<uint8_t>(v, u) == 0) {
+        seen_dark = true;
+        run = 0;
+        continue;
+      }
+      if (seen_dark && ++run == kBrightRunPx) {
+        radii.push_back(r - kBrightRunPx + 1);
+        break;
+      }
+    }
+  }
+  if (radii.empty()) return 0.0;
+  std::nth_element(radii.begin(), radii.begin() + radii.size() / 2,
+                   radii.end());
+  return radii[radii.size() / 2];
+}
+
+}  // namespace
+
+Result<RingCalibration> EstimateRingCalibration(
+    const cv::Mat& image, const RingEstimateOptions& options) {
+  if (image.empty() || image.depth() != CV_8U ||
+      (image.channels() != 1 && image.channels() != 3)) {
+    return InvalidArgument("image must be a non-empty 8-bit grey or BGR image");
+  }
+  cv::Mat grey;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = image;
+  }
+  const double scale =
+      std::min(1.0, static_cast<double>(kWorkingHeightPx) / grey.rows);
+  cv::Mat small, smooth, bright;
+  if (scale < 1.0) {
+    cv::resize(grey, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  } else {
+    small = grey;
+  }
+  cv::GaussianBlur(small, smooth, cv::Size(5, 5), 0.0);
+  // Otsu's threshold splits the mirror's own contents when they are
+  // brighter than the rim's surroundings by much (a parabolic mirror showing
+  // ceiling lights); halfway between it and the dark class's mean keeps the
+  // whole disc bright and the background dark.
+  const double otsu =
+      cv::threshold(smooth, bright, 0.0, 255.0, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  const double dark_mean = cv::mean(smooth, ~bright)[0];
+  cv::threshold(smooth, bright, kDarkToOtsu * dark_mean + (1.0 - kDarkToOtsu) * otsu,
+                255.0, cv::THRESH_BINARY);
+  cv::morphologyEx(bright, bright, cv::MORPH_OPEN,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+
+  const std::optional<Circle> found = FindRim(bright);
+  if (!found) {
+    return FailedPrecondition(
+        "no bright mirror disc found in the image (no circular edge with the "
+        "bright side inwards)");
+  }
+  const Circle& rim = *found;
+  const double margin = options.margin_fraction * rim.radius;
+
+  RingCalibration c;
+  c.image_width_px = grey.cols;
+  c.image_height_px = grey.rows;
+  c.centre_x_px = rim.centre.x / scale;
+  c.centre_y_px = rim.centre.y / scale;
+  c.outer_radius_px = (rim.radius - margin) / scale;
+  c.inner_radius_px = std::min((DarkCentreRadius(bright, rim) + margin) / scale,
+                               c.outer_radius_px / 2);
+  c.elevation_at_inner_rad = options.elevation_at_inner_rad;
+  c.elevation_at_outer_rad = options.elevation_at_outer_rad;
+  if (Status s = c.Validate(); !s) {
+    return FailedPrecondition("estimated ring is not valid: " +
+                              s.error().message);
+  }
+  return c;
+}
+
+}  // namespace ltnav::engine
