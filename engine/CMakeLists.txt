@@ -9,7 +9,10 @@ ltnav_library(NAME engine
     geometry/bearing.cc
     geometry/panorama.cc
     geometry/rotation.cc
+    vision/features.cc
+    vision/matcher.cc
     vision/ring_calibration.cc
     vision/ring_estimator.cc
+    vision/unwarper.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

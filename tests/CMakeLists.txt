@@ -8,8 +8,11 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/geometry/bearing_test.cc
     engine/geometry/panorama_test.cc
     engine/geometry/rotation_test.cc
+    engine/vision/features_test.cc
+    engine/vision/matcher_test.cc
     engine/vision/ring_calibration_test.cc
     engine/vision/ring_estimator_test.cc
+    engine/vision/unwarper_test.cc
   DEPS ltnav::engine opencv_imgcodecs)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
