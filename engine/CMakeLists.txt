@@ -10,6 +10,7 @@ ltnav_library(NAME engine
     geometry/panorama.cc
     geometry/rotation.cc
     vision/features.cc
+    vision/front_end.cc
     vision/matcher.cc
     vision/ring_calibration.cc
     vision/ring_estimator.cc

@@ -9,6 +9,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/geometry/panorama_test.cc
     engine/geometry/rotation_test.cc
     engine/vision/features_test.cc
+    engine/vision/front_end_test.cc
     engine/vision/matcher_test.cc
     engine/vision/ring_calibration_test.cc
     engine/vision/ring_estimator_test.cc
