@@ -15,5 +15,6 @@ ltnav_library(NAME engine
     vision/ring_calibration.cc
     vision/ring_estimator.cc
     vision/unwarper.cc
+    zinf/zinf_estimator.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

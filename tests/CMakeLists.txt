@@ -14,6 +14,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/vision/ring_calibration_test.cc
     engine/vision/ring_estimator_test.cc
     engine/vision/unwarper_test.cc
+    engine/zinf/zinf_estimator_test.cc
   DEPS ltnav::engine opencv_imgcodecs)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
@@ -28,6 +29,7 @@ ltnav_test(NAME db_test LABELS unit db
 
 ltnav_test(NAME server_test LABELS unit server
   SRCS
+    server/bench_zinf_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/router_test.cc
