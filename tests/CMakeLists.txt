@@ -11,6 +11,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/vision/features_test.cc
     engine/vision/front_end_test.cc
     engine/vision/matcher_test.cc
+    engine/vision/real_pipeline_test.cc
     engine/vision/ring_calibration_test.cc
     engine/vision/ring_estimator_test.cc
     engine/vision/unwarper_test.cc
