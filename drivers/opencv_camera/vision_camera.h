@@ -1,0 +1,35 @@
+#pragma once
+
+// A real camera behind the CameraSource seam (drivers/camera.h): images from
+// an ImageSource run through the engine's vision front-end and come out as
+// landmark observations. OpenCV-free, so the server can build one.
+
+#include <memory>
+#include <string>
+
+#include "drivers/camera.h"
+#include "drivers/clock.h"
+#include "engine/common/result.h"
+
+namespace ltnav::drivers {
+
+struct VisionCameraOptions {
+  std::string input{};      // folder or video file; with `capture`, a device
+  bool capture = false;     // OpenCV capture device (V4L2 index or URL)
+  double rate_hz = 5.0;
+  bool loop = false;        // replay only
+  bool paced = true;        // replay only: wait for each frame's time
+  // The ring calibration file's text (engine/vision/ring_calibration.h);
+  // empty: estimated from the first frame.
+  std::string calibration_json{};
+  bool panorama_input = false;  // the images are panoramas already
+  int target_features = 500;
+};
+
+// Opens the image source (replay fails here when the path is wrong; a
+// capture device connects on the first frame). The clock must outlive the
+// camera.
+engine::Result<std::unique_ptr<CameraSource>> OpenVisionCamera(
+    const VisionCameraOptions& options, const Clock& clock);
+
+}  // namespace ltnav::drivers
