@@ -28,7 +28,7 @@ struct FeatureOptions {
   // Keep at most this many times target_count keypoints (strongest first),
   // so a frame that suddenly has many corners costs no more to describe.
   double max_count_factor = 1.25;
-  int octaves = 1;              // BRISK scale octaves (0: one scale)
+  int octaves = 0;              // BRISK scale octaves (0: one scale)
   bool upright = true;          // U-BRISK; false: OpenCV's oriented BRISK
 
   // Names the field, the value and the rule.

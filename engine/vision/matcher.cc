@@ -1,5 +1,7 @@
 #include "engine/vision/matcher.h"
 
+#include <bit>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -25,6 +27,48 @@ struct Best {
     }
   }
 };
+
+// Distances of one current descriptor to all references, 8 words each.
+// Compiled twice: with the POPCNT instruction where the CPU has it (about 4x
+// faster, the matcher's whole cost), and portable otherwise.
+template <typename Popcount>
+inline void DistancesTo(const uint64_t* current, const uint64_t* references,
+                        size_t count, int* out, Popcount popcount) {
+  for (size_t r = 0; r < count; ++r) {
+    const uint64_t* ref = references + 8 * r;
+    int d = 0;
+    for (int w = 0; w < 8; ++w) d += popcount(current[w] ^ ref[w]);
+    out[r] = d;
+  }
+}
+
+[[gnu::target("popcnt")]] void DistancesPopcnt(const uint64_t* current,
+                                               const uint64_t* references,
+                                               size_t count, int* out) {
+  DistancesTo(current, references, count, out,
+              [](uint64_t x) { return __builtin_popcountll(x); });
+}
+
+void DistancesPortable(const uint64_t* current, const uint64_t* references,
+                       size_t count, int* out) {
+  DistancesTo(current, references, count, out,
+              [](uint64_t x) { return std::popcount(x); });
+}
+
+using DistancesFn = void (*)(const uint64_t*, const uint64_t*, size_t, int*);
+
+DistancesFn PickDistances() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("popcnt") ? DistancesPopcnt : DistancesPortable;
+}
+
+std::vector<uint64_t> Words(const std::vector<Descriptor>& d) {
+  std::vector<uint64_t> words(8 * d.size());
+  for (size_t i = 0; i < d.size(); ++i) {
+    std::memcpy(words.data() + 8 * i, d[i].bytes.data(), 64);
+  }
+  return words;
+}
 
 std::vector<Descriptor> Descriptors(const std::vector<LandmarkObservation>& l) {
   std::vector<Descriptor> out;
@@ -55,11 +99,16 @@ std::vector<DescriptorMatch> MatchDescriptors(
   std::vector<Best> for_current(current.size());
   std::vector<Best> for_reference(reference.size());
   // One pass over all pairs fills both directions.
+  static const DistancesFn distances = PickDistances();
+  const std::vector<uint64_t> reference_words = Words(reference);
+  const std::vector<uint64_t> current_words = Words(current);
+  std::vector<int> row(reference.size());
   for (size_t c = 0; c < current.size(); ++c) {
+    distances(current_words.data() + 8 * c, reference_words.data(),
+              reference.size(), row.data());
     for (size_t r = 0; r < reference.size(); ++r) {
-      const int d = HammingDistance(reference[r], current[c]);
-      for_current[c].Offer(static_cast<int>(r), d);
-      for_reference[r].Offer(static_cast<int>(c), d);
+      for_current[c].Offer(static_cast<int>(r), row[r]);
+      for_reference[r].Offer(static_cast<int>(c), row[r]);
     }
   }
   std::vector<DescriptorMatch> matches;
