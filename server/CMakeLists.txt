@@ -4,6 +4,7 @@ ltnav_library(NAME server
     api/problem.cc
     api/router.cc
     api/static_files.cc
+    cli/bench_vision.cc
     cli/bench_zinf.cc
     cli/cli.cc
     cli/serve_config.cc

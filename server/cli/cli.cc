@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "engine/version.h"
+#include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
 #include "server/cli/serve_config.h"
 #include "server/serve_command.h"
@@ -34,6 +35,8 @@ int Serve(const std::vector<std::string>& args) {
 // `ltnav bench <name> ...`: a new benchmark adds a line here.
 const std::vector<Subcommand>& Benchmarks() {
   static const std::vector<Subcommand> benchmarks = {
+      {"vision", "vision pipeline on ring images, per-stage times",
+       RunBenchVision},
       {"zinf", "Z-infinity estimator on a bearing benchmark file",
        RunBenchZinf},
   };

@@ -1,0 +1,127 @@
+#include "server/cli/bench_vision.h"
+
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "drivers/clock.h"
+#include "drivers/opencv_camera/vision_bench.h"
+
+namespace ltnav::server {
+namespace {
+
+bool ParseInt(const std::string& text, int& out) {
+  std::istringstream in(text);
+  return (in >> out) && in.eof();
+}
+
+}  // namespace
+
+std::string BenchVisionUsage() {
+  return "usage: ltnav bench vision --input DIR [--json] [--frames N]\n"
+         "                          [--features N] [--calibration FILE|auto]\n"
+         "                          [--ring-size-px PX]\n\n"
+         "Times the vision pipeline on one thread: unwarp, BRISK detect,\n"
+         "U-BRISK describe, frame-to-frame matching and Z-infinity, on the\n"
+         "images of DIR (preloaded, cycled in name order).\n\n"
+         "  --input DIR            catadioptric ring images (required)\n"
+         "  --json                 the summary line only\n"
+         "  --frames N             timed frames (default 200)\n"
+         "  --features N           BRISK target count (default 500)\n"
+         "  --calibration FILE     ring calibration JSON; auto (default):\n"
+         "                         estimated from the first image\n"
+         "  --ring-size-px PX      with auto, crop each image to its ring and\n"
+         "                         resize to PX x PX (default 474, the paper's;\n"
+         "                         0: as is)\n"
+         "  --render WORLD         not available yet (needs the simulator's\n"
+         "                         renderer)\n\n"
+         "The last line is one JSON object: fps, unwarp_ms, detect_ms,\n"
+         "describe_ms, match_ms, zinf_ms (medians over the frames).\n";
+}
+
+int RunBenchVision(const std::vector<std::string>& args) {
+  drivers::VisionBenchOptions options;
+  bool json = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    const bool has_value = i + 1 < args.size();
+    if (a == "--help" || a == "-h") {
+      std::cout << BenchVisionUsage();
+      return 0;
+    }
+    if (a == "--json") {
+      json = true;
+    } else if (a == "--input" && has_value) {
+      options.input_dir = args[++i];
+    } else if (a == "--frames" && has_value && ParseInt(args[i + 1], options.frames)) {
+      ++i;
+    } else if (a == "--features" && has_value &&
+               ParseInt(args[i + 1], options.target_features)) {
+      ++i;
+    } else if (a == "--ring-size-px" && has_value &&
+               ParseInt(args[i + 1], options.ring_size_px)) {
+      ++i;
+    } else if (a == "--calibration" && has_value) {
+      const std::string file = args[++i];
+      if (file == "auto") continue;
+      std::ifstream in(file);
+      if (!in) {
+        std::cerr << "ltnav bench vision: cannot read " << file << "\n";
+        return 1;
+      }
+      options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+    } else if (a == "--render") {
+      std::cerr << "ltnav bench vision: --render is not available: the "
+                   "simulator's renderer is not built yet\n";
+      return 2;
+    } else {
+      std::cerr << "ltnav bench vision: bad argument '" << a << "'\n\n"
+                << BenchVisionUsage();
+      return 2;
+    }
+  }
+  if (options.input_dir.empty()) {
+    std::cerr << "ltnav bench vision: --input is required\n\n"
+              << BenchVisionUsage();
+    return 2;
+  }
+  const drivers::SteadyClock clock;
+  const engine::Result<drivers::VisionBenchReport> report =
+      drivers::RunVisionBench(options, clock);
+  if (!report) {
+    std::cerr << "ltnav bench vision: " << report.error().message << "\n";
+    return 1;
+  }
+  const drivers::VisionBenchReport& r = *report;
+  if (!json) {
+    std::cout << "input " << r.image_width_px << "x" << r.image_height_px
+              << " -> panorama " << r.panorama_width_px << "x"
+              << r.panorama_height_px << ", " << r.frames
+              << " frames, one thread; medians:\n"
+              << "  unwarp    " << r.median.unwarp_ms << " ms\n"
+              << "  detect    " << r.median.detect_ms << " ms\n"
+              << "  describe  " << r.median.describe_ms << " ms\n"
+              << "  match     " << r.median.match_ms << " ms\n"
+              << "  zinf      " << r.median.zinf_ms << " ms\n"
+              << "  total     " << r.median.total_ms << " ms (" << r.fps
+              << " frames/s)\n"
+              << "  features " << r.median_features << ", matches "
+              << r.median_matches << ", far inliers " << r.median_far_inliers
+              << ", final BRISK threshold " << r.final_threshold << "\n";
+  }
+  const nlohmann::ordered_json summary = {
+      {"fps", r.fps},
+      {"unwarp_ms", r.median.unwarp_ms},
+      {"detect_ms", r.median.detect_ms},
+      {"describe_ms", r.median.describe_ms},
+      {"match_ms", r.median.match_ms},
+      {"zinf_ms", r.median.zinf_ms},
+  };
+  std::cout << summary.dump() << "\n";
+  return 0;
+}
+
+}  // namespace ltnav::server
