@@ -76,7 +76,8 @@ TEST(RingEstimator, FailsOnImageWithoutDisc) {
 //               (the image clips the disc at top and bottom: no y truth)
 //   imgMei_001  row 522: x = 289.5, 995; column 643: y = 169, 875
 //               -> centre (642, 522), r 353
-// The camera is static within a set, so every image of it has this rim. The
+// Camera and mirror are one rigid rig within a set (VMR's rig also turns
+// about its axis between shots), so every image of a set has this rim. The
 // checkerboard sometimes covers the rim (VMRImage2, 8, 9): the estimate from
 // one image may then be off, so the test asks for most images of a set and
 // for the set's median. (Kaidan is left out: its images show two circular
