@@ -3,6 +3,7 @@
 ltnav_library(NAME drivers
   SRCS
     clock.cc
+    opencv_camera/image_pair_estimate.cc
     opencv_camera/image_source.cc
     opencv_camera/vision_bench.cc
     opencv_camera/vision_camera.cc

@@ -8,6 +8,7 @@ ltnav_library(NAME server
     cli/bench_zinf.cc
     cli/cli.cc
     cli/serve_config.cc
+    cli/vision_command.cc
     http/http_server.cc
     log.cc
     serve_command.cc

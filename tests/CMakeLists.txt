@@ -21,6 +21,7 @@ ltnav_test(NAME engine_test LABELS unit engine
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/clock_test.cc
+    drivers/opencv_camera/image_pair_estimate_test.cc
     drivers/opencv_camera/image_source_test.cc
     drivers/opencv_camera/vision_camera_test.cc
   DEPS ltnav::drivers opencv_imgcodecs opencv_imgproc opencv_videoio)

@@ -7,6 +7,7 @@
 #include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
 #include "server/cli/serve_config.h"
+#include "server/cli/vision_command.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -82,6 +83,7 @@ const std::vector<Subcommand>& Subcommands() {
   static const std::vector<Subcommand> commands = {
       {"serve", "run the navigation server and dashboard", Serve},
       {"bench", "run a benchmark ('ltnav bench --help' lists them)", Bench},
+      {"vision", "Z-infinity estimate between two camera images", RunVision},
   };
   return commands;
 }

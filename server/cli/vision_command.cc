@@ -1,0 +1,120 @@
+#include "server/cli/vision_command.h"
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "drivers/opencv_camera/image_pair_estimate.h"
+#include "engine/common/angles.h"
+
+namespace ltnav::server {
+
+std::string VisionUsage() {
+  return "usage: ltnav vision estimate REFERENCE CURRENT\n"
+         "                             [--calibration FILE|auto] [--panorama]\n"
+         "                             [--json]\n\n"
+         "Runs the vision front-end on two images, matches their landmarks and\n"
+         "prints the Z-infinity estimate of the current view against the\n"
+         "reference view.\n\n"
+         "  --calibration FILE   ring calibration JSON; auto (default):\n"
+         "                       estimated from the reference image\n"
+         "  --panorama           the images are panoramas already\n"
+         "  --json               one JSON object: status, yaw_deg, rotation,\n"
+         "                       homing, far_inliers, near_inliers, matches\n";
+}
+
+int RunVision(const std::vector<std::string>& args) {
+  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
+    std::cout << VisionUsage();
+    return 0;
+  }
+  if (args.empty() || args[0] != "estimate") {
+    std::cerr << VisionUsage();
+    return 2;
+  }
+  drivers::ImagePairOptions options;
+  std::vector<std::string> paths;
+  bool json = false;
+  for (size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << VisionUsage();
+      return 0;
+    }
+    if (a == "--json") {
+      json = true;
+    } else if (a == "--panorama") {
+      options.panorama_input = true;
+    } else if (a == "--calibration" && i + 1 < args.size()) {
+      const std::string file = args[++i];
+      if (file == "auto") continue;
+      std::ifstream in(file);
+      if (!in) {
+        std::cerr << "ltnav vision estimate: cannot read " << file << "\n";
+        return 1;
+      }
+      options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+    } else if (!a.empty() && a[0] != '-') {
+      paths.push_back(a);
+    } else {
+      std::cerr << "ltnav vision estimate: bad argument '" << a << "'\n\n"
+                << VisionUsage();
+      return 2;
+    }
+  }
+  if (paths.size() != 2) {
+    std::cerr << "ltnav vision estimate: needs REFERENCE and CURRENT\n\n"
+              << VisionUsage();
+    return 2;
+  }
+  options.reference_path = paths[0];
+  options.current_path = paths[1];
+  const engine::Result<drivers::ImagePairEstimate> result =
+      drivers::EstimateImagePair(options);
+  if (!result) {
+    std::cerr << "ltnav vision estimate: " << result.error().message << "\n";
+    return 1;
+  }
+  const engine::ZinfEstimate& e = result->estimate;
+  const Eigen::Matrix3d& r = e.reference_from_current;
+  const double yaw_deg = engine::RadToDeg(std::atan2(r(1, 0), r(0, 0)));
+  nlohmann::ordered_json rotation = nlohmann::ordered_json::array();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) rotation.push_back(r(i, j));
+  }
+  nlohmann::ordered_json homing = nullptr;
+  if (e.has_homing_direction()) {
+    const Eigen::Vector3d& t = e.homing_direction_in_reference;
+    homing = {t.x(), t.y(), t.z()};
+  }
+  const std::string status(engine::ZinfStatusName(e.status));
+  if (json) {
+    const nlohmann::ordered_json out = {
+        {"status", status},
+        {"yaw_deg", e.has_rotation() ? nlohmann::ordered_json(yaw_deg)
+                                     : nlohmann::ordered_json(nullptr)},
+        {"rotation", rotation},
+        {"homing", homing},
+        {"far_inliers", e.far_inliers.size()},
+        {"near_inliers", e.near_inliers.size()},
+        {"matches", result->matches},
+    };
+    std::cout << out.dump() << "\n";
+    return 0;
+  }
+  std::cout << "status        " << status << "\n"
+            << "landmarks     " << result->reference_landmarks << " / "
+            << result->current_landmarks << ", matches " << result->matches
+            << "\n"
+            << "yaw           " << yaw_deg << " deg\n"
+            << "far inliers   " << e.far_inliers.size() << "\n"
+            << "near inliers  " << e.near_inliers.size() << "\n"
+            << "homing        "
+            << (e.has_homing_direction() ? homing.dump() : "none") << "\n";
+  return 0;
+}
+
+}  // namespace ltnav::server
