@@ -121,8 +121,18 @@ void WrapCore(const cv::Mat& panorama_image, const Panorama& p,
 
 }  // namespace
 
+// OpenCV's BRISK::detect also computes each keypoint's orientation with the
+// full sampling pattern, and creating the full pattern's rotation tables
+// takes ~0.4 s. The detector gets a minimal pattern instead: detection
+// (AGAST scores, non-maximum suppression, refinement) is unchanged, the
+// unused orientation becomes cheap (detect 13 -> 3 ms on a 800x172 panorama,
+// create 360 -> 40 ms). The full pattern is built only for oriented BRISK.
+const std::vector<float> kDetectorRadii = {0.0f, 2.0f};
+const std::vector<int> kDetectorPoints = {1, 6};
+
 struct FeatureExtractor::Impl {
-  cv::Ptr<cv::BRISK> brisk;
+  cv::Ptr<cv::BRISK> detector;
+  cv::Ptr<cv::BRISK> oriented;  // upright == false only
   cv::Mat padded;  // core wrapped by kWrapPx on both sides
   cv::Mat integral;
   std::vector<cv::KeyPoint> keypoints;
@@ -165,7 +175,11 @@ FeatureExtractor::FeatureExtractor(const FeatureOptions& options,
       panorama_(panorama),
       threshold_(options.initial_threshold),
       impl_(std::make_unique<Impl>()) {
-  impl_->brisk = cv::BRISK::create(threshold_, options.octaves);
+  impl_->detector = cv::BRISK::create(threshold_, options.octaves,
+                                      kDetectorRadii, kDetectorPoints);
+  if (!options.upright) {
+    impl_->oriented = cv::BRISK::create(threshold_, options.octaves);
+  }
 }
 
 FeatureExtractor::~FeatureExtractor() = default;
@@ -190,10 +204,10 @@ std::vector<PanoramaFeature> FeatureExtractor::Detect(
               panorama_image.cols == panorama_.width_px() &&
               panorama_image.rows == panorama_.height_px())
       << "panorama image " << panorama_image.cols << "x" << panorama_image.rows;
-  impl_->brisk->setThreshold(threshold_);
+  impl_->detector->setThreshold(threshold_);
   impl_->keypoints.clear();
   WrapCore(panorama_image, panorama_, impl_->padded);
-  impl_->brisk->detect(impl_->padded, impl_->keypoints);
+  impl_->detector->detect(impl_->padded, impl_->keypoints);
   const size_t found = impl_->keypoints.size();
   // Back to panorama columns.
   const float to_panorama =
@@ -259,7 +273,7 @@ void FeatureExtractor::Describe(const cv::Mat& panorama_image,
                              static_cast<float>(f.response));
     }
     cv::Mat descriptors;
-    impl_->brisk->compute(padded, keypoints, descriptors);
+    impl_->oriented->compute(padded, keypoints, descriptors);
     std::vector<PanoramaFeature> described;
     for (int i = 0; i < static_cast<int>(keypoints.size()); ++i) {
       PanoramaFeature f;

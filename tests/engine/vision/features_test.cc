@@ -19,8 +19,17 @@ constexpr double kYawTolRad = 0.1 * kPi / 180.0;
 constexpr double kAzimuthAgreeRad = 0.01;  // a bit over one pixel
 constexpr double kMinAgreeingFraction = 0.8;
 constexpr int kAdaptFrames = 15;
+constexpr int kSettledThreshold = 120;  // settles at ~130 for 300
 
 Panorama DefaultPanorama() { return *Panorama::Create(Panorama::Options{}); }
+
+// Near where the threshold settles on TexturedCore: the first frame then
+// does not describe thousands of keypoints (the tests not about adaptation).
+FeatureOptions SettledOptions() {
+  FeatureOptions o;
+  o.initial_threshold = kSettledThreshold;
+  return o;
+}
 
 // A 360° core of random blobs, fixed seed.
 cv::Mat TexturedCore(const Panorama& p, int blobs, uint64_t seed) {
@@ -70,12 +79,13 @@ TEST(FeatureExtractor, AdaptsThresholdTowardsTargetCount) {
   EXPECT_NE(f.threshold(), o.initial_threshold);
   EXPECT_GE(last, 0.7 * o.target_count) << "first frame " << first;
   EXPECT_LE(last, o.max_count_factor * o.target_count);
+
 }
 
 TEST(FeatureExtractor, KeepsOnlyCoreKeypoints) {
   const Panorama p = DefaultPanorama();
   const cv::Mat image = WithOverlap(p, TexturedCore(p, 1500, 2));
-  FeatureExtractor f = std::move(FeatureExtractor::Create(FeatureOptions{}, p)).value();
+  FeatureExtractor f = std::move(FeatureExtractor::Create(SettledOptions(), p)).value();
 
   const std::vector<PanoramaFeature> features = f.Detect(image);
 
@@ -108,7 +118,7 @@ TEST(FeatureExtractor, PanoramaYawShiftsMatchedBearingsByTheYaw) {
   const Panorama p = DefaultPanorama();
   const cv::Mat core = TexturedCore(p, 1500, 3);
   for (const bool upright : {true, false}) {
-    FeatureOptions o;
+    FeatureOptions o = SettledOptions();
     o.upright = upright;
     FeatureExtractor f = std::move(FeatureExtractor::Create(o, p)).value();
     const int shift = 37;  // columns; azimuth falls to the right
@@ -129,7 +139,7 @@ TEST(FeatureExtractor, PanoramaYawShiftsMatchedBearingsByTheYaw) {
 TEST(FeatureExtractor, SeamCrossingYawKeepsFeaturesAtTheSeam) {
   const Panorama p = DefaultPanorama();
   const cv::Mat core = TexturedCore(p, 1500, 4);
-  FeatureExtractor f = std::move(FeatureExtractor::Create(FeatureOptions{}, p)).value();
+  FeatureExtractor f = std::move(FeatureExtractor::Create(SettledOptions(), p)).value();
   // Half a turn: what was at the image centre is now at the seam.
   const int shift = p.core_width_px() / 2;
 
