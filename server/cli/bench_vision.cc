@@ -1,5 +1,8 @@
 #include "server/cli/bench_vision.h"
 
+#include <time.h>
+
+#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -13,6 +16,19 @@
 namespace ltnav::server {
 namespace {
 
+// CPU time of the calling thread: what one frame costs on one core, immune
+// to other processes taking the core away (the wall clock is not, on a
+// shared machine).
+class ThreadCpuClock final : public drivers::Clock {
+ public:
+  engine::Timestamp Now() const override {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return engine::Timestamp(std::chrono::seconds(t.tv_sec) +
+                             std::chrono::nanoseconds(t.tv_nsec));
+  }
+};
+
 bool ParseInt(const std::string& text, int& out) {
   std::istringstream in(text);
   return (in >> out) && in.eof();
@@ -23,7 +39,7 @@ bool ParseInt(const std::string& text, int& out) {
 std::string BenchVisionUsage() {
   return "usage: ltnav bench vision --input DIR [--json] [--frames N]\n"
          "                          [--features N] [--calibration FILE|auto]\n"
-         "                          [--ring-size-px PX]\n\n"
+         "                          [--ring-size-px PX] [--clock cpu|wall]\n\n"
          "Times the vision pipeline on one thread: unwarp, BRISK detect,\n"
          "U-BRISK describe, frame-to-frame matching and Z-infinity, on the\n"
          "images of DIR (preloaded, cycled in name order).\n\n"
@@ -36,6 +52,9 @@ std::string BenchVisionUsage() {
          "  --ring-size-px PX      with auto, crop each image to its ring and\n"
          "                         resize to PX x PX (default 474, the paper's;\n"
          "                         0: as is)\n"
+         "  --clock cpu|wall       time with this thread's CPU clock (default:\n"
+         "                         one core's cost, whatever else runs) or the\n"
+         "                         wall clock\n"
          "  --render WORLD         not available yet (needs the simulator's\n"
          "                         renderer)\n\n"
          "The last line is one JSON object: fps, unwarp_ms, detect_ms,\n"
@@ -45,6 +64,7 @@ std::string BenchVisionUsage() {
 int RunBenchVision(const std::vector<std::string>& args) {
   drivers::VisionBenchOptions options;
   bool json = false;
+  bool cpu_clock = true;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     const bool has_value = i + 1 < args.size();
@@ -73,6 +93,9 @@ int RunBenchVision(const std::vector<std::string>& args) {
         return 1;
       }
       options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+    } else if (a == "--clock" && has_value &&
+               (args[i + 1] == "cpu" || args[i + 1] == "wall")) {
+      cpu_clock = args[++i] == "cpu";
     } else if (a == "--render") {
       std::cerr << "ltnav bench vision: --render is not available: the "
                    "simulator's renderer is not built yet\n";
@@ -88,9 +111,10 @@ int RunBenchVision(const std::vector<std::string>& args) {
               << BenchVisionUsage();
     return 2;
   }
-  const drivers::SteadyClock clock;
+  const ThreadCpuClock cpu;
+  const drivers::SteadyClock wall;
   const engine::Result<drivers::VisionBenchReport> report =
-      drivers::RunVisionBench(options, clock);
+      drivers::RunVisionBench(options, cpu_clock ? static_cast<const drivers::Clock&>(cpu) : wall);
   if (!report) {
     std::cerr << "ltnav bench vision: " << report.error().message << "\n";
     return 1;
@@ -100,7 +124,8 @@ int RunBenchVision(const std::vector<std::string>& args) {
     std::cout << "input " << r.image_width_px << "x" << r.image_height_px
               << " -> panorama " << r.panorama_width_px << "x"
               << r.panorama_height_px << ", " << r.frames
-              << " frames, one thread; medians:\n"
+              << " frames, one thread, " << (cpu_clock ? "thread CPU" : "wall")
+              << " time; medians:\n"
               << "  unwarp    " << r.median.unwarp_ms << " ms\n"
               << "  detect    " << r.median.detect_ms << " ms\n"
               << "  describe  " << r.median.describe_ms << " ms\n"
