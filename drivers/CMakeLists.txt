@@ -5,6 +5,10 @@ ltnav_library(NAME drivers
     base_factory.cc
     base_spec.cc
     clock.cc
+    opencv_camera/image_pair_estimate.cc
+    opencv_camera/image_source.cc
+    opencv_camera/vision_bench.cc
+    opencv_camera/vision_camera.cc
     p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
@@ -19,4 +23,5 @@ ltnav_library(NAME drivers
     sim/world.cc
     udp/udp_base.cc
   PUBLIC_DEPS ltnav::engine
-  PRIVATE_DEPS Boost::boost Threads::Threads nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS Boost::boost Threads::Threads nlohmann_json::nlohmann_json
+    opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

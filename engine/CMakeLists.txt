@@ -15,6 +15,12 @@ ltnav_library(NAME engine
     ltmap/lt_map_snapshot.cc
     ltmap/similarity.cc
     ltmap/synthetic_route.cc
+    vision/features.cc
+    vision/front_end.cc
+    vision/matcher.cc
+    vision/ring_calibration.cc
+    vision/ring_estimator.cc
+    vision/unwarper.cc
     zinf/zinf_estimator.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)

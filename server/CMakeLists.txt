@@ -7,10 +7,12 @@ ltnav_library(NAME server
     api/router.cc
     api/static_files.cc
     cli/bench_ltmap.cc
+    cli/bench_vision.cc
     cli/bench_zinf.cc
     cli/cli.cc
     cli/serve_config.cc
     cli/sim_command.cc
+    cli/vision_command.cc
     http/http_server.cc
     http/websocket_session.cc
     log.cc

@@ -14,8 +14,15 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/ltmap/lt_map_snapshot_test.cc
     engine/ltmap/lt_map_test.cc
     engine/ltmap/similarity_test.cc
+    engine/vision/features_test.cc
+    engine/vision/front_end_test.cc
+    engine/vision/matcher_test.cc
+    engine/vision/real_pipeline_test.cc
+    engine/vision/ring_calibration_test.cc
+    engine/vision/ring_estimator_test.cc
+    engine/vision/unwarper_test.cc
     engine/zinf/zinf_estimator_test.cc
-  DEPS ltnav::engine)
+  DEPS ltnav::engine opencv_imgcodecs)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
@@ -32,7 +39,10 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/simulator_test.cc
     drivers/sim/world_test.cc
     drivers/udp/udp_base_test.cc
-  DEPS ltnav::drivers util)
+    drivers/opencv_camera/image_pair_estimate_test.cc
+    drivers/opencv_camera/image_source_test.cc
+    drivers/opencv_camera/vision_camera_test.cc
+  DEPS ltnav::drivers util opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 ltnav_test(NAME db_test LABELS unit db
   SRCS

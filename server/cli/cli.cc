@@ -5,9 +5,11 @@
 
 #include "engine/version.h"
 #include "server/cli/bench_ltmap.h"
+#include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
 #include "server/cli/serve_config.h"
 #include "server/cli/sim_command.h"
+#include "server/cli/vision_command.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -36,6 +38,8 @@ int Serve(const std::vector<std::string>& args) {
 // `ltnav bench <name> ...`: a new benchmark adds a line here.
 const std::vector<Subcommand>& Benchmarks() {
   static const std::vector<Subcommand> benchmarks = {
+      {"vision", "vision pipeline on ring images, per-stage times",
+       RunBenchVision},
       {"zinf", "Z-infinity estimator on a bearing benchmark file",
        RunBenchZinf},
       {"ltmap", "LT-map memory, insertion, pruning and fidelity", BenchLtMap},
@@ -83,6 +87,7 @@ const std::vector<Subcommand>& Subcommands() {
       {"serve", "run the navigation server and dashboard", Serve},
       {"bench", "run a benchmark ('ltnav bench --help' lists them)", Bench},
       {"sim", "drive a simulated world's teach path and record it", RunSim},
+      {"vision", "Z-infinity estimate between two camera images", RunVision},
   };
   return commands;
 }
