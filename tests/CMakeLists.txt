@@ -28,6 +28,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/base_spec_test.cc
     drivers/clock_test.cc
+    drivers/command_deadman_test.cc
     drivers/p2os/arcos_peer.cc
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc

@@ -14,6 +14,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/write.hpp>
 
+#include "drivers/command_deadman.h"
 #include "drivers/p2os/packet.h"
 #include "engine/common/angles.h"
 
@@ -113,11 +114,8 @@ struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
 
   mutable std::mutex mu;
   P2osStatus status;            // guarded by mu
-  double request_linear = 0.0;  // guarded by mu
-  double request_angular = 0.0;
-  SteadyTime request_time{};
-  bool estop = false;
-  bool estop_pending = false;
+  CommandDeadman deadman{options.command_timeout};  // guarded by mu
+  bool estop_pending = false;                        // guarded by mu
   bool started = false;
 
   // io thread only.
@@ -128,7 +126,6 @@ struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
       last_sent{};
   int sent_vel_mmps = INT_MIN;
   int sent_rvel_degps = INT_MIN;
-  bool timed_out = false;  // deadman fired for the current request
   OdometryTracker odometry;
   bool odometry_reset_pending = false;
   bool stopping = false;       // the port is closed for good
@@ -279,16 +276,11 @@ void P2osBase::Impl::Tick() {
     state = status.state;
     send_estop = estop_pending;
     estop_pending = false;
-    const bool fresh = now - request_time <= options.command_timeout;
-    if (!estop && fresh) {
-      linear = request_linear;
-      angular = request_angular;
-      timed_out = false;
-    } else if (!estop && !timed_out && request_time != SteadyTime{}) {
-      // The deadman: the request was not renewed. Zero goes to the robot.
-      timed_out = true;
-      ++status.command_timeouts;
-    }
+    // The deadman: a request not renewed in time is zero on the wire.
+    const CommandDeadman::Command c = deadman.Current(now);
+    linear = c.linear_mps;
+    angular = c.angular_radps;
+    status.command_timeouts = deadman.timeouts();
   }
   if (state == P2osState::kSyncing) {
     if (now - sync_started > options.sync_timeout) {
@@ -462,19 +454,14 @@ void P2osBase::Stop() {
 }
 
 void P2osBase::SetVelocity(double linear_mps, double angular_radps) {
-  if (!std::isfinite(linear_mps) || !std::isfinite(angular_radps)) {
-    linear_mps = angular_radps = 0.0;  // never forward a NaN to motors
-  }
   std::lock_guard<std::mutex> lock(impl_->mu);
-  impl_->request_linear = linear_mps;
-  impl_->request_angular = angular_radps;
-  impl_->request_time = Now();
+  impl_->deadman.Request(linear_mps, angular_radps, Now());
 }
 
 void P2osBase::EmergencyStop() {
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
-    impl_->estop = true;
+    impl_->deadman.Latch();
     impl_->estop_pending = true;
     impl_->status.estopped = true;
   }
@@ -484,10 +471,8 @@ void P2osBase::EmergencyStop() {
 
 void P2osBase::ReleaseEmergencyStop() {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  impl_->estop = false;
+  impl_->deadman.Release();
   impl_->status.estopped = false;
-  // A request from before the e-stop must not resume motion.
-  impl_->request_linear = impl_->request_angular = 0.0;
 }
 
 engine::Status P2osBase::Send(const VelocityCommand& command) {
@@ -496,7 +481,7 @@ engine::Status P2osBase::Send(const VelocityCommand& command) {
   }
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
-    if (impl_->estop) {
+    if (impl_->deadman.latched()) {
       return engine::FailedPrecondition("emergency stop is latched");
     }
     if (impl_->status.state != P2osState::kConnected) {

@@ -1,5 +1,7 @@
 #include "drivers/udp/udp_base.h"
 
+#include "drivers/command_deadman.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -92,10 +94,8 @@ struct UdpBase::Impl : std::enable_shared_from_this<UdpBase::Impl> {
   bool stopping = false;       // io thread only
 
   mutable std::mutex mu;
-  UdpBaseStatus status;  // guarded by mu
-  double request_linear = 0.0, request_angular = 0.0;
-  SteadyTime request_time{};
-  bool timed_out = false;
+  UdpBaseStatus status;                              // guarded by mu
+  CommandDeadman deadman{options.command_timeout};  // guarded by mu
 };
 
 void UdpBase::Impl::SendCommand(double linear, double angular) {
@@ -118,15 +118,11 @@ void UdpBase::Impl::Tick() {
   const SteadyTime now = Now();
   {
     std::lock_guard<std::mutex> lock(mu);
-    if (!status.estopped && now - request_time <= options.command_timeout) {
-      linear = std::clamp(request_linear, -options.max_speed_mps, options.max_speed_mps);
-      angular = std::clamp(request_angular, -options.max_yaw_rate_radps,
-                           options.max_yaw_rate_radps);
-      timed_out = false;
-    } else if (!status.estopped && !timed_out && request_time != SteadyTime{}) {
-      timed_out = true;
-      ++status.command_timeouts;
-    }
+    const CommandDeadman::Command c = deadman.Current(now);
+    linear = std::clamp(c.linear_mps, -options.max_speed_mps, options.max_speed_mps);
+    angular = std::clamp(c.angular_radps, -options.max_yaw_rate_radps,
+                         options.max_yaw_rate_radps);
+    status.command_timeouts = deadman.timeouts();
     if (status.odometry && now - last_odometry > options.odometry_timeout) {
       status.odometry.reset();
       status.last_error = "no odometry from the robot";
@@ -197,18 +193,14 @@ void UdpBase::Stop() {
 }
 
 void UdpBase::SetVelocity(double linear_mps, double angular_radps) {
-  if (!std::isfinite(linear_mps) || !std::isfinite(angular_radps)) {
-    linear_mps = angular_radps = 0.0;
-  }
   std::lock_guard<std::mutex> lock(impl_->mu);
-  impl_->request_linear = linear_mps;
-  impl_->request_angular = angular_radps;
-  impl_->request_time = Now();
+  impl_->deadman.Request(linear_mps, angular_radps, Now());
 }
 
 void UdpBase::EmergencyStop() {
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
+    impl_->deadman.Latch();
     impl_->status.estopped = true;
   }
   net::post(impl_->ioc, [self = impl_] {
@@ -218,8 +210,8 @@ void UdpBase::EmergencyStop() {
 
 void UdpBase::ReleaseEmergencyStop() {
   std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->deadman.Release();
   impl_->status.estopped = false;
-  impl_->request_linear = impl_->request_angular = 0.0;
 }
 
 engine::Status UdpBase::Send(const VelocityCommand& command) {
@@ -228,7 +220,7 @@ engine::Status UdpBase::Send(const VelocityCommand& command) {
   }
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
-    if (impl_->status.estopped) {
+    if (impl_->deadman.latched()) {
       return engine::FailedPrecondition("emergency stop is latched");
     }
   }
