@@ -146,9 +146,12 @@ bool CaptureSource::Connect() {
   capture_.release();
   has_attempted_ = true;
   last_attempt_ = clock_.Now();
+  // Name the backend: letting OpenCV probe them all also runs gphoto2's USB
+  // camera autodetection on every attempt, which is slow (~0.5 s) and leaks
+  // (found by LeakSanitizer in the reconnect test).
   const bool opened = IsDigits(options_.device)
-                          ? capture_.open(std::stoi(options_.device))
-                          : capture_.open(options_.device);
+                          ? capture_.open(std::stoi(options_.device), cv::CAP_V4L2)
+                          : capture_.open(options_.device, cv::CAP_FFMPEG);
   if (!opened || !capture_.isOpened()) return false;
   ++connections_;
   return true;
