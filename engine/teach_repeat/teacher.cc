@@ -1,0 +1,203 @@
+#include "engine/teach_repeat/teacher.h"
+
+#include <cmath>
+#include <string>
+#include <utility>
+
+#include "engine/common/check.h"
+#include "engine/ltmap/similarity.h"
+
+namespace ltnav::engine {
+namespace {
+
+constexpr double kUnitNormTol = 1e-6;
+
+Status Prefixed(Status status, const std::string& prefix) {
+  if (status) return status;
+  Error error = status.error();
+  error.pointer = prefix + error.pointer;
+  error.message = prefix.substr(1) + "." + error.message;
+  return error;
+}
+
+}  // namespace
+
+Status TeacherOptions::Validate() const {
+  if (Status s = Prefixed(match.Validate(), "/match"); !s) return s;
+  if (Status s = Prefixed(zinf.Validate(), "/zinf"); !s) return s;
+  if (Status s = Prefixed(map.Validate(), "/map"); !s) return s;
+  if (!(delta_t_threshold > 0.0) || !std::isfinite(delta_t_threshold)) {
+    return InvalidArgument("delta_t_threshold must be finite and > 0, got " +
+                               std::to_string(delta_t_threshold),
+                           "/delta_t_threshold");
+  }
+  if (!(huber_b > 0.0) || !std::isfinite(huber_b)) {
+    return InvalidArgument(
+        "huber_b must be finite and > 0, got " + std::to_string(huber_b),
+        "/huber_b");
+  }
+  if (min_tracked_from_viewframe < 0) {
+    return InvalidArgument("min_tracked_from_viewframe must be >= 0, got " +
+                               std::to_string(min_tracked_from_viewframe),
+                           "/min_tracked_from_viewframe");
+  }
+  if (min_viewframe_landmarks < 1) {
+    return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
+                               std::to_string(min_viewframe_landmarks),
+                           "/min_viewframe_landmarks");
+  }
+  return OkStatus();
+}
+
+Result<Teacher> Teacher::Create(const TeacherOptions& options, uint64_t seed) {
+  if (Status valid = options.Validate(); !valid) return valid.error();
+  Result<LtMap> map = LtMap::Create(options.map);
+  if (!map) return map.error();
+  return Teacher(options, std::move(*map), seed);
+}
+
+Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
+    : options_(options),
+      map_(std::move(map)),
+      tracker_(options.match),
+      zinf_(options.zinf, seed) {}
+
+Result<TeachStep> Teacher::Observe(
+    const Observation& observation,
+    const std::optional<Eigen::Vector3d>& position_in_route) {
+  if (finished_) return FailedPrecondition("teaching already finished");
+  for (size_t i = 0; i < observation.landmarks.size(); ++i) {
+    const Bearing& b = observation.landmarks[i].bearing_in_body;
+    if (!b.allFinite() || std::abs(b.norm() - 1.0) > kUnitNormTol) {
+      return InvalidArgument("bearing is not a finite unit vector",
+                             "/landmarks/" + std::to_string(i));
+    }
+  }
+  std::swap(previous_, current_);
+  route_from_previous_ = route_from_body_;
+  const FeatureTracker::Frame tracks = tracker_.Track(observation.landmarks);
+  current_.landmarks = observation.landmarks;
+  current_.track_ids = tracks.track_ids;
+  current_.matched_previous.assign(observation.landmarks.size(), 0);
+  for (const DescriptorMatch& m : tracks.matches) {
+    current_.matched_previous[m.current_index] = 1;
+  }
+  ++frames_;
+  last_position_ = position_in_route;
+
+  TeachStep step;
+  // Rotation against the last viewframe: the landmarks tracked since.
+  std::vector<BearingMatch> matches;
+  std::vector<Bearing> viewframe_in_route;
+  std::vector<int> current_index;
+  for (size_t i = 0; i < current_.landmarks.size(); ++i) {
+    const auto it = viewframe_bearings_.find(current_.track_ids[i]);
+    if (it == viewframe_bearings_.end()) continue;
+    matches.push_back({it->second, current_.landmarks[i].bearing_in_body});
+    current_index.push_back(static_cast<int>(i));
+  }
+  step.tracked_from_viewframe = static_cast<int>(matches.size());
+  bool have_rotation = false;
+  if (!matches.empty()) {
+    Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
+    LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
+    step.zinf_status = estimate->status;
+    if (estimate->has_rotation()) {
+      route_from_body_ =
+          route_from_viewframe_ * estimate->reference_from_current;
+      have_rotation = true;
+      step.rotation_from_viewframe = true;
+    }
+  }
+  // Fallback: frame to frame (after a viewframe with few survivors, or when
+  // the far set against the viewframe is lost).
+  if (!have_rotation && !tracks.matches.empty()) {
+    std::vector<BearingMatch> f2f;
+    f2f.reserve(tracks.matches.size());
+    for (const DescriptorMatch& m : tracks.matches) {
+      f2f.push_back({previous_.landmarks[m.reference_index].bearing_in_body,
+                     current_.landmarks[m.current_index].bearing_in_body});
+    }
+    Result<ZinfEstimate> estimate = zinf_.Estimate(f2f);
+    LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
+    if (estimate->has_rotation()) {
+      route_from_body_ =
+          route_from_previous_ * estimate->reference_from_current;
+    }
+  }
+
+  // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
+  // sides rotation-compensated into the route frame.
+  bool trigger = frames_ == 2 && map_.viewframe_count() == 0;
+  if (map_.viewframe_count() > 0) {
+    if (!matches.empty()) {
+      std::vector<Bearing> reference;
+      std::vector<Bearing> current;
+      reference.reserve(matches.size());
+      current.reserve(matches.size());
+      for (const BearingMatch& m : matches) {
+        reference.push_back(route_from_viewframe_ * m.bearing_in_reference);
+        current.push_back(route_from_body_ * m.bearing_in_current);
+      }
+      Result<double> delta = DeltaT(reference, current, options_.huber_b);
+      LTNAV_CHECK(delta.has_value()) << delta.error().message;
+      step.delta_t = *delta;
+    }
+    trigger = step.delta_t > options_.delta_t_threshold ||
+              step.tracked_from_viewframe < options_.min_tracked_from_viewframe;
+  } else if (frames_ > 2) {
+    trigger = true;  // the first viewframe waits for enough survivors
+  }
+
+  last_frame_added_ = false;
+  if (trigger) {
+    int survivors = 0;
+    for (char m : current_.matched_previous) survivors += m;
+    if (survivors >= options_.min_viewframe_landmarks) {
+      if (Status s = AddViewframe(position_in_route); !s) return s.error();
+      step.viewframe_added = true;
+    }
+  }
+  step.viewframe_count = map_.viewframe_count();
+  step.route_from_body = route_from_body_;
+  return step;
+}
+
+Status Teacher::AddViewframe(
+    const std::optional<Eigen::Vector3d>& position_in_route) {
+  // Volatile landmarks (§V-A): only those also matched in the previous image.
+  std::vector<TrackedLandmark> tracked;
+  std::unordered_map<uint64_t, Bearing> bearings;
+  for (size_t i = 0; i < current_.landmarks.size(); ++i) {
+    if (!current_.matched_previous[i]) continue;
+    const LandmarkObservation& l = current_.landmarks[i];
+    tracked.push_back({current_.track_ids[i], l.descriptor,
+                       (route_from_body_ * l.bearing_in_body).normalized()});
+    bearings.emplace(current_.track_ids[i], l.bearing_in_body);
+  }
+  if (Status s = map_.AddViewframe(tracked, position_in_route); !s) return s;
+  viewframe_bearings_ = std::move(bearings);
+  route_from_viewframe_ = route_from_body_;
+  last_frame_added_ = true;
+  return OkStatus();
+}
+
+Result<LtMap> Teacher::Finish() {
+  if (finished_) return FailedPrecondition("teaching already finished");
+  if (frames_ < 2) {
+    return FailedPrecondition("teaching needs at least 2 frames, got " +
+                              std::to_string(frames_));
+  }
+  if (!last_frame_added_) {
+    if (Status s = AddViewframe(last_position_); !s) return s.error();
+  }
+  if (map_.viewframe_count() < 2) {
+    return FailedPrecondition("a route needs at least 2 viewframes, got " +
+                              std::to_string(map_.viewframe_count()));
+  }
+  map_.FinishTeach();
+  finished_ = true;
+  return std::move(map_);
+}
+
+}  // namespace ltnav::engine

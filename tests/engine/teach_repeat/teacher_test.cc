@@ -1,0 +1,221 @@
+#include "engine/teach_repeat/teacher.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "engine/common/angles.h"
+#include "engine/geometry/rotation.h"
+#include "tests/engine/teach_repeat/planar_world.h"
+
+namespace ltnav::engine {
+namespace {
+
+using test::PlanarPose2;
+using test::PlanarWorld;
+using test::PlanarWorldOptions;
+
+constexpr double kRotationTolRad = DegToRad(0.5);
+constexpr double kStoredBearingTolRad = DegToRad(1.0);
+constexpr uint64_t kSeed = 11;
+
+Teacher NewTeacher(const TeacherOptions& options = {}) {
+  Result<Teacher> teacher = Teacher::Create(options, kSeed);
+  EXPECT_TRUE(teacher.has_value()) << teacher.error().message;
+  return std::move(teacher).value();
+}
+
+// Drives +x from 0 to length_m, 0.1 m per frame, while the heading swings
+// ±amplitude_rad (the camera does not care where the robot faces).
+std::vector<PlanarPose2> WigglingDrive(double length_m, double amplitude_rad) {
+  std::vector<PlanarPose2> poses;
+  for (double x = 0.0; x <= length_m + 1e-9; x += 0.1) {
+    poses.push_back({x, 0.0, amplitude_rad * std::sin(x)});
+  }
+  return poses;
+}
+
+TEST(Teacher, IntegratesRotationIntoTheRouteFrame) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  double worst_rad = 0.0;
+
+  for (const PlanarPose2& p : WigglingDrive(8.0, /*amplitude_rad=*/0.8)) {
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+    ASSERT_TRUE(step.has_value()) << step.error().message;
+    const Eigen::Matrix3d truth = RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
+    worst_rad =
+        std::max(worst_rad, RotationDistance(step->route_from_body, truth));
+  }
+
+  EXPECT_LT(worst_rad, kRotationTolRad);
+}
+
+TEST(Teacher, StoresBearingsRotationCompensatedAtTheViewframe) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  for (const PlanarPose2& p : WigglingDrive(8.0, /*amplitude_rad=*/0.8)) {
+    ASSERT_TRUE(teacher.Observe(world.Observe(p, 0.0), test::Position(p)));
+  }
+
+  Result<LtMap> map = teacher.Finish();
+
+  ASSERT_TRUE(map.has_value()) << map.error().message;
+  ASSERT_GE(map->viewframe_count(), 3);
+  // Landmarks of each end node were measured at that viewframe; identify
+  // each by its nearest true descriptor.
+  std::vector<double> errors;
+  for (int k = 0; k < map->viewframe_count(); ++k) {
+    const Viewframe& v = map->viewframe(k);
+    ASSERT_TRUE(v.has_position);
+    for (const Landmark& l : map->node_landmarks(v.end_node)) {
+      int best = -1;
+      int best_bits = 513;
+      for (size_t i = 0; i < world.landmarks().size(); ++i) {
+        const int d =
+            HammingDistance(l.descriptor, world.landmarks()[i].descriptor);
+        if (d < best_bits) best_bits = d, best = static_cast<int>(i);
+      }
+      const Eigen::Vector3d truth =
+          world.landmarks()[best].position_m - v.position_in_route;
+      errors.push_back(AngleBetween(l.bearing_in_route(), truth));
+    }
+  }
+  ASSERT_FALSE(errors.empty());
+  std::nth_element(errors.begin(), errors.begin() + errors.size() / 2,
+                   errors.end());
+  EXPECT_LT(errors[errors.size() / 2], kStoredBearingTolRad);
+}
+
+TEST(Teacher, TurningOnTheSpotAddsNoViewframe) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  int added = 0;
+
+  for (int i = 0; i < 60; ++i) {
+    const PlanarPose2 p{0.0, 0.0, WrapToPi(2.0 * kPi * i / 60.0)};
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+    ASSERT_TRUE(step.has_value());
+    added += step->viewframe_added ? 1 : 0;
+  }
+
+  EXPECT_EQ(added, 1);  // the first, at the second frame
+}
+
+TEST(Teacher, SmallerThresholdTriggersMoreViewframes) {
+  int counts[2] = {0, 0};
+  const double thresholds[2] = {2e-5, 2e-6};
+
+  for (int t = 0; t < 2; ++t) {
+    PlanarWorld world(PlanarWorldOptions{});
+    TeacherOptions options;
+    options.delta_t_threshold = thresholds[t];
+    Teacher teacher = NewTeacher(options);
+    for (const PlanarPose2& p : WigglingDrive(8.0, 0.3)) {
+      ASSERT_TRUE(teacher.Observe(world.Observe(p, 0.0)));
+    }
+    counts[t] = teacher.map().viewframe_count();
+  }
+
+  EXPECT_GE(counts[0], 3);
+  EXPECT_GT(counts[1], counts[0]);
+}
+
+TEST(Teacher, RejectsLandmarksNotSeenInThePreviousImage) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  std::vector<Descriptor> volatile_descriptors;
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+
+  for (const PlanarPose2& p : WigglingDrive(6.0, 0.3)) {
+    Observation o = world.Observe(p, 0.0);
+    for (int i = 0; i < 40; ++i) {  // seen once, never again
+      LandmarkObservation l;
+      l.bearing_in_body =
+          Eigen::Vector3d(u(world.random()), u(world.random()), 0.3)
+              .normalized();
+      l.descriptor = world.RandomDescriptor();
+      volatile_descriptors.push_back(l.descriptor);
+      o.landmarks.push_back(l);
+    }
+    ASSERT_TRUE(teacher.Observe(o));
+  }
+  Result<LtMap> map = teacher.Finish();
+
+  ASSERT_TRUE(map.has_value());
+  int stored_volatile = 0;
+  for (int n = 0; n < map->node_count(); ++n) {
+    for (const Landmark& l : map->node_landmarks(n)) {
+      for (const Descriptor& d : volatile_descriptors) {
+        stored_volatile += l.descriptor == d ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_EQ(stored_volatile, 0);
+  EXPECT_GT(map->Memory().landmark_count, 0);
+}
+
+TEST(Teacher, OnlineBudgetKeepsTheMapWithinIt) {
+  // A long corridor with short sight: the map grows along the route.
+  PlanarWorldOptions long_corridor;
+  long_corridor.near_count = 1200;
+  long_corridor.x_max_m = 32.0;
+  long_corridor.max_range_m = 5.0;
+  int64_t full_bytes = 0;
+  int64_t first_bytes = 0;
+  {
+    PlanarWorld world(long_corridor);
+    Teacher teacher = NewTeacher();
+    for (const PlanarPose2& p : WigglingDrive(28.0, 0.3)) {
+      ASSERT_TRUE(teacher.Observe(world.Observe(p, 0.0)));
+      if (first_bytes == 0) first_bytes = teacher.map().Memory().total_bytes();
+    }
+    Result<LtMap> map = teacher.Finish();
+    ASSERT_TRUE(map.has_value());
+    full_bytes = map->Memory().total_bytes();
+  }
+  ASSERT_GT(full_bytes * 6 / 10, 2 * first_bytes);  // room to prune into
+  PlanarWorld world(long_corridor);
+  TeacherOptions options;
+  options.map.budget_bytes = full_bytes * 6 / 10;
+  Teacher teacher = NewTeacher(options);
+
+  for (const PlanarPose2& p : WigglingDrive(28.0, 0.3)) {
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+    ASSERT_TRUE(step.has_value()) << step.error().message;
+    EXPECT_LE(teacher.map().Memory().total_bytes(), options.map.budget_bytes);
+  }
+  Result<LtMap> map = teacher.Finish();
+
+  ASSERT_TRUE(map.has_value()) << map.error().message;
+  EXPECT_LE(map->Memory().total_bytes(), options.map.budget_bytes);
+  EXPECT_GE(map->viewframe_count(), 2);
+}
+
+TEST(Teacher, FinishNeedsTwoFrames) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  ASSERT_TRUE(teacher.Observe(world.Observe({}, 0.0)));
+
+  Result<LtMap> map = teacher.Finish();
+
+  ASSERT_FALSE(map.has_value());
+  EXPECT_EQ(map.error().code, ErrorCode::kFailedPrecondition);
+}
+
+TEST(TeacherOptions, ValidateNamesTheField) {
+  TeacherOptions options;
+  options.delta_t_threshold = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/delta_t_threshold");
+
+  options = TeacherOptions{};
+  options.zinf.min_matches = -1;
+  const Status zinf = options.Validate();
+  ASSERT_FALSE(zinf.has_value());
+  EXPECT_EQ(zinf.error().pointer.rfind("/zinf", 0), 0u);
+}
+
+}  // namespace
+}  // namespace ltnav::engine
