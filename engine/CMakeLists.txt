@@ -15,6 +15,7 @@ ltnav_library(NAME engine
     ltmap/lt_map_snapshot.cc
     ltmap/similarity.cc
     ltmap/synthetic_route.cc
+    teach_repeat/repeater.cc
     teach_repeat/teacher.cc
     vision/features.cc
     vision/front_end.cc

@@ -36,6 +36,12 @@ struct PlanarWorldOptions {
   int far_count = 150;  // ring
   double far_radius_m = 80.0;
   double max_range_m = 10.0;  // near landmarks beyond are not seen
+  // A near landmark at lateral distance d is seen within visibility_ratio · d
+  // (as SyntheticRouteOptions): near ones briefly, far ones long.
+  double visibility_ratio = 2.0;
+  // Per frame, each visible landmark goes unseen with this probability (its
+  // track ends).
+  double dropout = 0.05;
   double bearing_noise_rad = 0.002;
   double bit_flip = 0.02;  // per-frame probability of each descriptor bit
   uint64_t seed = 3;
@@ -83,7 +89,12 @@ class PlanarWorld {
     for (const PlanarLandmark& l : landmarks_) {
       const Eigen::Vector3d d_world =
           l.position_m - Eigen::Vector3d(pose.x_m, pose.y_m, 0.0);
-      if (!l.far && d_world.norm() > options_.max_range_m) continue;
+      if (!l.far && (d_world.norm() > options_.max_range_m ||
+                     d_world.norm() > options_.visibility_ratio *
+                                          std::abs(l.position_m.y()))) {
+        continue;
+      }
+      if (u(random_) < options_.dropout) continue;
       const Eigen::Vector3d d_body(c * d_world.x() + s * d_world.y(),
                                    -s * d_world.x() + c * d_world.y(),
                                    d_world.z());

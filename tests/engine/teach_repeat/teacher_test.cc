@@ -90,7 +90,9 @@ TEST(Teacher, StoresBearingsRotationCompensatedAtTheViewframe) {
 }
 
 TEST(Teacher, TurningOnTheSpotAddsNoViewframe) {
-  PlanarWorld world(PlanarWorldOptions{});
+  PlanarWorldOptions steady;
+  steady.dropout = 0.0;  // no track ends: only δ_t could trigger
+  PlanarWorld world(steady);
   Teacher teacher = NewTeacher();
   int added = 0;
 

@@ -1,0 +1,174 @@
+#pragma once
+
+// Repeating a taught route (paper §V-B, DESIGN §3.4): the robot moves from
+// viewframe to viewframe, forward along the route or reversed back to its
+// origin. Per frame: the current landmarks are matched against the current
+// viewframe's (the branch's union; the upper nodes are Z∞'s far priors), Z∞
+// gives the rotation against the route frame and the homing direction; the
+// circular median over the last K directions (Eq. 7–8) is scaled by
+// confidence (Eq. 9) and drives a PID heading controller under a speed limit.
+// The next viewframe is taken when δ_t (Eq. 1) falls below its threshold, or
+// Z∞ finds the flow within noise (at the reference), or the direction turns
+// by more than 90° against the heading (the viewframe was passed); the last
+// rule is blocked for a timeout after each switch, or until the heading
+// matches. The goal is the last viewframe in travel order.
+//
+// Deviation from the paper: the median window holds directions in the route
+// frame (Z∞ gives the rotation each frame), and is expressed in the body frame
+// with the latest rotation; a window of body-frame directions lags behind
+// every turn of the robot.
+//
+// Not here yet (issue 6): the search pattern when lost (the repeater stops
+// with RepeatMode::kLost and resumes when the route is re-acquired), the
+// stop-and-go drive mode.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+#include "engine/common/angles.h"
+#include "engine/common/observation.h"
+#include "engine/common/result.h"
+#include "engine/common/time.h"
+#include "engine/geometry/bearing.h"
+#include "engine/ltmap/lt_map.h"
+#include "engine/vision/matcher.h"
+#include "engine/zinf/zinf_estimator.h"
+
+namespace ltnav::engine {
+
+enum class RepeatDirection { kForward, kReverse };
+
+enum class RepeatMode {
+  kFollowing,
+  kGoalReached,  // stopped at the last viewframe
+  kLost,         // no direction for lost_timeout: stopped, still looking
+};
+
+enum class SwitchReason {
+  kNone,
+  kSimilarity,   // δ_t below the threshold (Eq. 1)
+  kAtReference,  // Z∞: the flow is within noise
+  kTurnedBack,   // the direction turned by more than turn_back_rad
+};
+
+std::string_view RepeatModeName(RepeatMode mode);
+std::string_view SwitchReasonName(SwitchReason reason);
+
+struct RepeaterOptions {
+  MatchOptions match;
+  ZinfEstimator::Options zinf;
+  RepeatDirection direction = RepeatDirection::kForward;
+  // Eq. 7–9: the median window holds the directions of the last k_max
+  // frames; n_max landmarks make one direction fully trusted.
+  int k_max = 5;
+  int n_max = 100;
+  // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
+  int prior_levels = 2;
+  double max_linear_mps = 0.4;  // the speed limit
+  double max_angular_radps = DegToRad(60.0);
+  // PID on the heading error (rad → rad/s).
+  double heading_kp = 1.5;
+  double heading_ki = 0.0;
+  double heading_kd = 0.05;
+  double heading_integral_limit_rad_s = 0.5;
+  // Viewframe switching.
+  double switch_delta_t = 1e-6;  // δ_t below this: arrived (Eq. 1)
+  // The same for the goal, stricter: the goal is a key location (§V-A).
+  double goal_delta_t = 1e-7;
+  double huber_b = 0.01;
+  bool switch_at_reference = true;
+  double turn_back_rad = DegToRad(90.0);
+  Duration turn_back_block = std::chrono::seconds(5);  // the paper's 5 s
+  // The block also ends once the heading error is below this (the paper's
+  // "or by waiting until the heading direction matches"); 0: timeout only.
+  double heading_match_rad = DegToRad(15.0);
+  // No direction for this long: RepeatMode::kLost.
+  Duration lost_timeout = std::chrono::seconds(3);
+
+  // Names the field, the value and the rule.
+  Status Validate() const;
+};
+
+// Body-frame velocity command (REP-103): forward speed and turn rate.
+struct MotionCommand {
+  double linear_mps = 0.0;
+  double angular_radps = 0.0;
+};
+
+// One record per tick, for the server's telemetry.
+struct RepeatTelemetry {
+  Timestamp stamp;
+  RepeatMode mode = RepeatMode::kFollowing;
+  int viewframe = 0;  // map index of the current target
+  int step = 0;       // how many viewframes were reached, 0..count
+  int viewframe_count = 0;
+  ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
+  int matches = 0;
+  bool has_direction = false;
+  double homing_azimuth_rad = 0.0;    // median direction, body frame
+  double homing_elevation_rad = 0.0;  // median direction
+  int k = 0;                          // directions in the window (Eq. 9)
+  int n = 0;                          // landmarks of the last estimate
+  double speed_scale = 0.0;           // |v| of Eq. 9, 0..1
+  double delta_t = 0.0;               // against the current viewframe
+  bool turn_back_blocked = false;
+  SwitchReason switch_reason = SwitchReason::kNone;  // this tick
+  int switched_from = -1;  // the viewframe left this tick, -1 when none
+  Duration without_direction{0};
+  MotionCommand command;
+};
+
+// Robot-loop only. Holds `map` by reference: the map must outlive it.
+class Repeater {
+ public:
+  // Fails with kInvalidArgument on invalid options, kFailedPrecondition on
+  // a map that is not complete or has fewer than 2 viewframes.
+  static Result<Repeater> Create(const LtMap& map,
+                                 const RepeaterOptions& options, uint64_t seed);
+
+  // One frame: the telemetry with the command to send. Fails with
+  // kInvalidArgument on a stamp before the previous one.
+  Result<RepeatTelemetry> Step(const Observation& observation);
+
+  bool goal_reached() const { return mode_ == RepeatMode::kGoalReached; }
+  RepeatMode mode() const { return mode_; }
+  int current_viewframe() const { return order_[step_]; }
+
+ private:
+  Repeater(const LtMap& map, const RepeaterOptions& options, uint64_t seed);
+  void LoadViewframe();
+  void SwitchViewframe(Timestamp stamp, SwitchReason reason,
+                       RepeatTelemetry& out);
+
+  struct WindowEntry {
+    bool valid = false;
+    AzEl direction_in_route;
+    int n = 0;
+  };
+
+  const LtMap* map_;
+  RepeaterOptions options_;
+  ZinfEstimator zinf_;
+  std::vector<int> order_;  // viewframe indices in travel order
+  int step_ = 0;            // index into order_
+  RepeatMode mode_ = RepeatMode::kFollowing;
+  // The current viewframe's landmarks.
+  std::vector<Descriptor> reference_descriptors_;
+  std::vector<Bearing> reference_bearings_;
+  std::vector<char> reference_prior_;
+  std::deque<WindowEntry> window_;
+  Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
+  bool have_rotation_ = false;
+  std::optional<Timestamp> last_stamp_;
+  std::optional<Timestamp> last_direction_stamp_;
+  Timestamp switch_stamp_{};
+  bool turn_back_blocked_ = true;
+  double integral_ = 0.0;
+  std::optional<double> last_error_rad_;
+};
+
+}  // namespace ltnav::engine

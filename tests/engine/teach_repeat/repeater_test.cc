@@ -1,0 +1,275 @@
+#include "engine/teach_repeat/repeater.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "engine/common/angles.h"
+#include "engine/teach_repeat/teacher.h"
+#include "tests/engine/teach_repeat/planar_world.h"
+
+namespace ltnav::engine {
+namespace {
+
+using test::PlanarPose2;
+using test::PlanarWorld;
+using test::PlanarWorldOptions;
+
+constexpr uint64_t kSeed = 5;
+constexpr double kFrameS = 0.2;    // 5 Hz, paper §VI
+constexpr double kGoalTolM = 0.3;  // final distance to the goal viewframe
+constexpr double kPathTolM = 0.3;  // largest lateral offset on a line
+constexpr double kHeadingTolRad = DegToRad(10.0);
+
+// Teaches a straight route along +x from 0 to 10 m (route frame = world).
+LtMap TeachStraightRoute(PlanarWorld& world) {
+  Result<Teacher> teacher = Teacher::Create(TeacherOptions{}, kSeed);
+  EXPECT_TRUE(teacher.has_value());
+  double t_s = 0.0;
+  for (double x = 0.0; x <= 10.0 + 1e-9; x += 0.1, t_s += kFrameS) {
+    const PlanarPose2 p{x, 0.0, 0.0};
+    EXPECT_TRUE(teacher->Observe(world.Observe(p, t_s), test::Position(p)));
+  }
+  Result<LtMap> map = teacher->Finish();
+  EXPECT_TRUE(map.has_value()) << map.error().message;
+  return std::move(map).value();
+}
+
+Repeater NewRepeater(const LtMap& map, const RepeaterOptions& options) {
+  Result<Repeater> repeater = Repeater::Create(map, options, kSeed);
+  EXPECT_TRUE(repeater.has_value()) << repeater.error().message;
+  return std::move(repeater).value();
+}
+
+struct RepeatRun {
+  bool goal_reached = false;
+  PlanarPose2 end;
+  double max_abs_y_m = 0.0;
+  int turn_back_switches = 0;
+  int switches = 0;
+};
+
+// Closed loop: the unicycle follows the repeater's commands.
+RepeatRun RepeatClosedLoop(PlanarWorld& world, const LtMap& map,
+                           const RepeaterOptions& options, PlanarPose2 pose,
+                           int max_ticks) {
+  Repeater repeater = NewRepeater(map, options);
+  RepeatRun run;
+  for (int tick = 0; tick < max_ticks && !repeater.goal_reached(); ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(pose, tick * kFrameS));
+    EXPECT_TRUE(t.has_value()) << t.error().message;
+    if (!t) break;
+    run.switches += t->switch_reason != SwitchReason::kNone ? 1 : 0;
+    run.turn_back_switches +=
+        t->switch_reason == SwitchReason::kTurnedBack ? 1 : 0;
+    test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
+    run.max_abs_y_m = std::max(run.max_abs_y_m, std::abs(pose.y_m));
+  }
+  run.goal_reached = repeater.goal_reached();
+  run.end = pose;
+  return run;
+}
+
+double DistanceTo(const PlanarPose2& p, const Eigen::Vector3d& q) {
+  return std::hypot(p.x_m - q.x(), p.y_m - q.y());
+}
+
+TEST(Repeater, FollowsTheRouteForwardToTheGoal) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  ASSERT_GE(map.viewframe_count(), 4);
+
+  const RepeatRun run = RepeatClosedLoop(world, map, RepeaterOptions{},
+                                         {0.0, 0.15, DegToRad(20.0)},
+                                         /*max_ticks=*/600);
+
+  EXPECT_TRUE(run.goal_reached);
+  const Eigen::Vector3d goal =
+      map.viewframe(map.viewframe_count() - 1).position_in_route;
+  EXPECT_LT(DistanceTo(run.end, goal), kGoalTolM);
+  EXPECT_LT(run.max_abs_y_m, kPathTolM);
+  EXPECT_GE(run.switches, map.viewframe_count() - 1);
+}
+
+TEST(Repeater, HomesInReverseToTheOrigin) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  RepeaterOptions options;
+  options.direction = RepeatDirection::kReverse;
+
+  // At the goal, still facing the way it was taught: it must turn round.
+  const RepeatRun run = RepeatClosedLoop(world, map, options, {10.0, 0.0, 0.0},
+                                         /*max_ticks=*/800);
+
+  EXPECT_TRUE(run.goal_reached);
+  EXPECT_LT(DistanceTo(run.end, map.viewframe(0).position_in_route), kGoalTolM);
+  EXPECT_LT(run.max_abs_y_m, kPathTolM);
+}
+
+TEST(Repeater, SwitchesWhenAtTheViewframe) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  Repeater repeater = NewRepeater(map, RepeaterOptions{});
+  const Eigen::Vector3d at = map.viewframe(0).position_in_route;
+
+  Result<RepeatTelemetry> t =
+      repeater.Step(world.Observe({at.x(), at.y(), 0.0}, 0.0));
+
+  ASSERT_TRUE(t.has_value());
+  EXPECT_TRUE(t->switch_reason == SwitchReason::kSimilarity ||
+              t->switch_reason == SwitchReason::kAtReference)
+      << SwitchReasonName(t->switch_reason);
+  EXPECT_EQ(t->switched_from, 0);
+  EXPECT_EQ(repeater.current_viewframe(), 1);
+}
+
+// After the switch to viewframe 1 at the start, the robot stands past
+// viewframe 1: the direction points backwards.
+struct PassedViewframe {
+  PlanarWorld world{PlanarWorldOptions{}};
+  LtMap map = TeachStraightRoute(world);
+  PlanarPose2 past() const {
+    const Eigen::Vector3d v1 = map.viewframe(1).position_in_route;
+    return {v1.x() + 1.0, 0.0, 0.0};
+  }
+};
+
+TEST(Repeater, TurnBackSwitchIsBlockedUntilTheTimeout) {
+  PassedViewframe scene;
+  RepeaterOptions options;
+  options.heading_match_rad = 0.0;  // the timeout alone
+  Repeater repeater = NewRepeater(scene.map, options);
+  const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
+  Result<RepeatTelemetry> first =
+      repeater.Step(scene.world.Observe({v0.x(), v0.y(), 0.0}, 0.0));
+  ASSERT_TRUE(first.has_value());
+  ASSERT_EQ(repeater.current_viewframe(), 1);
+
+  double switched_at_s = -1.0;
+  for (int tick = 1; tick <= 40 && switched_at_s < 0.0; ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(scene.world.Observe(scene.past(), tick * kFrameS));
+    ASSERT_TRUE(t.has_value());
+    if (t->switch_reason != SwitchReason::kNone) {
+      EXPECT_EQ(t->switch_reason, SwitchReason::kTurnedBack);
+      switched_at_s = tick * kFrameS;
+    } else if (t->has_direction) {
+      EXPECT_GT(std::abs(t->homing_azimuth_rad), options.turn_back_rad);
+    }
+  }
+
+  EXPECT_NEAR(switched_at_s, ToSeconds(options.turn_back_block), 1e-9);
+  EXPECT_EQ(repeater.current_viewframe(), 2);
+}
+
+TEST(Repeater, MatchingHeadingEndsTheTurnBackBlock) {
+  PassedViewframe scene;
+  Repeater repeater = NewRepeater(scene.map, RepeaterOptions{});
+  const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
+  ASSERT_TRUE(repeater.Step(scene.world.Observe({v0.x(), v0.y(), 0.0}, 0.0)));
+  // Facing viewframe 1 from before it: the heading matches.
+  const Eigen::Vector3d v1 = scene.map.viewframe(1).position_in_route;
+  Result<RepeatTelemetry> facing =
+      repeater.Step(scene.world.Observe({v1.x() - 1.0, 0.0, 0.0}, kFrameS));
+  ASSERT_TRUE(facing.has_value());
+  ASSERT_TRUE(facing->has_direction);
+  EXPECT_FALSE(facing->turn_back_blocked);
+
+  SwitchReason reason = SwitchReason::kNone;
+  int tick = 2;
+  for (; tick < 10 && reason == SwitchReason::kNone; ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(scene.world.Observe(scene.past(), tick * kFrameS));
+    ASSERT_TRUE(t.has_value());
+    reason = t->switch_reason;
+  }
+
+  EXPECT_EQ(reason, SwitchReason::kTurnedBack);
+  EXPECT_LT(tick * kFrameS, ToSeconds(RepeaterOptions{}.turn_back_block));
+}
+
+TEST(Repeater, MedianDirectionHoldsAtTheSeam) {
+  // Homing in reverse along -x: the route-frame directions scatter about
+  // ±180°. An even window averages its two middle values; cut at the wrong
+  // place that average is 0° and the robot would turn round.
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  RepeaterOptions options;
+  options.direction = RepeatDirection::kReverse;
+  options.k_max = 4;
+  Repeater repeater = NewRepeater(map, options);
+  const int last = map.viewframe_count() - 1;
+  const Eigen::Vector3d at = map.viewframe(last).position_in_route;
+  ASSERT_TRUE(repeater.Step(world.Observe({at.x(), at.y(), kPi}, 0.0)));
+  ASSERT_EQ(repeater.current_viewframe(), last - 1);
+  const Eigen::Vector3d next = map.viewframe(last - 1).position_in_route;
+  const PlanarPose2 between{0.5 * (at.x() + next.x()), 0.0, -kPi};
+
+  int with_direction = 0;
+  for (int tick = 1; tick <= 8; ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(between, tick * kFrameS));
+    ASSERT_TRUE(t.has_value());
+    EXPECT_EQ(t->switch_reason, SwitchReason::kNone);
+    if (!t->has_direction) continue;
+    ++with_direction;
+    EXPECT_LT(std::abs(t->homing_azimuth_rad), kHeadingTolRad);
+  }
+
+  EXPECT_GE(with_direction, 4);
+}
+
+TEST(Repeater, StopsWhenLostAndResumesWhenTheRouteIsBack) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  Repeater repeater = NewRepeater(map, RepeaterOptions{});
+  const double lost_s = ToSeconds(RepeaterOptions{}.lost_timeout);
+
+  RepeatTelemetry last;
+  int tick = 0;
+  for (; tick * kFrameS <= lost_s + kFrameS; ++tick) {
+    Observation blind;  // nothing seen
+    blind.stamp = Timestamp(FromSeconds(tick * kFrameS));
+    Result<RepeatTelemetry> t = repeater.Step(blind);
+    ASSERT_TRUE(t.has_value());
+    EXPECT_EQ(t->command.linear_mps, 0.0);
+    last = *t;
+  }
+  EXPECT_EQ(last.mode, RepeatMode::kLost);
+
+  const Eigen::Vector3d v1 = map.viewframe(1).position_in_route;
+  Result<RepeatTelemetry> back =
+      repeater.Step(world.Observe({0.5 * v1.x(), 0.0, 0.0}, tick * kFrameS));
+
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->mode, RepeatMode::kFollowing);
+}
+
+TEST(Repeater, CreateNeedsACompleteMap) {
+  Result<LtMap> map = LtMap::Create(LtMap::Options{});
+  ASSERT_TRUE(map.has_value());
+
+  Result<Repeater> repeater = Repeater::Create(*map, RepeaterOptions{}, kSeed);
+
+  ASSERT_FALSE(repeater.has_value());
+  EXPECT_EQ(repeater.error().code, ErrorCode::kFailedPrecondition);
+}
+
+TEST(RepeaterOptions, ValidateNamesTheField) {
+  RepeaterOptions options;
+  options.k_max = 0;
+  EXPECT_EQ(options.Validate().error().pointer, "/k_max");
+
+  options = RepeaterOptions{};
+  options.max_linear_mps = std::nan("");
+  EXPECT_EQ(options.Validate().error().pointer, "/max_linear_mps");
+
+  options = RepeaterOptions{};
+  options.turn_back_rad = 4.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/turn_back_rad");
+}
+
+}  // namespace
+}  // namespace ltnav::engine
