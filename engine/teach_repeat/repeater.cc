@@ -228,20 +228,18 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   window_.push_back(entry);
   while (static_cast<int>(window_.size()) > options_.k_max) window_.pop_front();
 
-  // δ_t (Eq. 1), rotation-compensated, over every match the rotation does
-  // not reject as wrong (Z∞'s parallax gate): over the inliers alone it
-  // would be ~0 whenever Z∞ finds no near set.
+  // δ_t (Eq. 1), rotation-compensated, over Z∞'s inliers: over all
+  // matches the few wrong ones dominate it (Pseudo-Huber grows linearly).
   bool have_delta = false;
   if (estimate->has_rotation()) {
     std::vector<Bearing> reference;
     std::vector<Bearing> now;
-    for (size_t i = 0; i < matches.size(); ++i) {
-      if (!(estimate->rotation_residuals_rad[i] <
-            options_.zinf.max_parallax_rad)) {
-        continue;
+    for (const std::vector<int>* set :
+         {&estimate->far_inliers, &estimate->near_inliers}) {
+      for (int i : *set) {
+        reference.push_back(matches[i].bearing_in_reference);
+        now.push_back(route_from_body_ * matches[i].bearing_in_current);
       }
-      reference.push_back(matches[i].bearing_in_reference);
-      now.push_back(route_from_body_ * matches[i].bearing_in_current);
     }
     if (!reference.empty()) {
       Result<double> delta = DeltaT(reference, now, options_.huber_b);

@@ -98,6 +98,9 @@ Result<TeachStep> Teacher::Observe(
   }
   step.tracked_from_viewframe = static_cast<int>(matches.size());
   bool have_rotation = false;
+  // Z∞'s inliers (far and near): δ_t over all tracked landmarks is
+  // dominated by the few wrong matches (Pseudo-Huber grows linearly).
+  std::vector<int> inliers;
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
@@ -107,6 +110,9 @@ Result<TeachStep> Teacher::Observe(
           route_from_viewframe_ * estimate->reference_from_current;
       have_rotation = true;
       step.rotation_from_viewframe = true;
+      inliers = estimate->far_inliers;
+      inliers.insert(inliers.end(), estimate->near_inliers.begin(),
+                     estimate->near_inliers.end());
     }
   }
   // Fallback: frame to frame (after a viewframe with few survivors, or when
@@ -130,14 +136,15 @@ Result<TeachStep> Teacher::Observe(
   // sides rotation-compensated into the route frame.
   bool trigger = frames_ == 2 && map_.viewframe_count() == 0;
   if (map_.viewframe_count() > 0) {
-    if (!matches.empty()) {
+    if (!inliers.empty()) {
       std::vector<Bearing> reference;
       std::vector<Bearing> current;
-      reference.reserve(matches.size());
-      current.reserve(matches.size());
-      for (const BearingMatch& m : matches) {
-        reference.push_back(route_from_viewframe_ * m.bearing_in_reference);
-        current.push_back(route_from_body_ * m.bearing_in_current);
+      reference.reserve(inliers.size());
+      current.reserve(inliers.size());
+      for (int i : inliers) {
+        reference.push_back(route_from_viewframe_ *
+                            matches[i].bearing_in_reference);
+        current.push_back(route_from_body_ * matches[i].bearing_in_current);
       }
       Result<double> delta = DeltaT(reference, current, options_.huber_b);
       LTNAV_CHECK(delta.has_value()) << delta.error().message;

@@ -50,7 +50,9 @@ struct TeacherOptions {
 struct TeachStep {
   bool viewframe_added = false;
   int viewframe_count = 0;
-  double delta_t = 0.0;            // δ_t against the last viewframe, Eq. 1
+  // δ_t against the last viewframe, Eq. 1, over Z∞'s inliers (0 when Z∞
+  // found no rotation against it: then only the tracked count triggers).
+  double delta_t = 0.0;
   int tracked_from_viewframe = 0;  // landmarks matched to the last viewframe
   ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
   bool rotation_from_viewframe = false;  // else integrated frame to frame
