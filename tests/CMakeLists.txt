@@ -96,3 +96,9 @@ set_tests_properties(web.first_page PROPERTIES LABELS web TIMEOUT 120)
 add_test(NAME deploy.package
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
+
+# Teach and repeat end to end in the simulator (engine + drivers).
+ltnav_test(NAME experiment_test LABELS experiment
+  SRCS
+    experiment/teach_repeat_sim_test.cc
+  DEPS ltnav::engine ltnav::drivers)
