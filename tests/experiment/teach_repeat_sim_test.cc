@@ -63,92 +63,150 @@ double DistanceToPolyline(const Eigen::Vector2d& p,
 
 Eigen::Vector2d Xy(const drivers::PlanarPose& p) { return {p.x_m, p.y_m}; }
 
-TEST(TeachRepeatSim, IndoorLabForwardReachesTheGoal) {
-  const sim::World world =
-      sim::LoadWorldFile(
-          sim::FindWorldFile("indoor-lab", {WorldsDir()}).value())
-          .value();
-  const sim::TeachPath* path = world.FindTeachPath("").value();
+sim::World LoadWorld(const std::string& name) {
+  return sim::LoadWorldFile(sim::FindWorldFile(name, {WorldsDir()}).value())
+      .value();
+}
 
-  // Teach.
-  sim::Simulator teach_sim(world, sim::SimulatorOptions{}, kSeed);
-  sim::SimCamera teach_camera(teach_sim);
-  sim::SimBase teach_base(teach_sim);
+struct Taught {
+  engine::LtMap map;
+  RouteFrame route;
+  std::vector<Eigen::Vector2d> path;  // true positions, world frame
+  drivers::PlanarPose end;            // true pose at the last frame
+  double duration_s = 0.0;
+};
+
+// The scripted operator drives the world's first teach path.
+Taught Teach(const sim::World& world, uint64_t seed) {
+  const sim::TeachPath* path = world.FindTeachPath("").value();
+  sim::Simulator simulator(world, sim::SimulatorOptions{}, seed);
+  sim::SimCamera camera(simulator);
+  sim::SimBase base(simulator);
   sim::PurePursuitOperator op(*path);
-  engine::Result<engine::Teacher> teacher =
-      engine::Teacher::Create(engine::TeacherOptions{}, kSeed);
-  ASSERT_TRUE(teacher.has_value()) << teacher.error().message;
+  engine::Teacher teacher =
+      engine::Teacher::Create(engine::TeacherOptions{}, seed).value();
   std::vector<Eigen::Vector2d> taught;
   RouteFrame route;
-  const engine::Duration teach_limit = std::chrono::seconds(300);
-  while (!op.done() && teach_sim.now().time_since_epoch() < teach_limit) {
-    engine::Result<engine::Observation> o = teach_camera.Next(kFrameTimeout);
-    ASSERT_TRUE(o.has_value()) << o.error().message;
-    const sim::FrameTruth& truth = teach_camera.last_truth();
+  drivers::PlanarPose last;
+  const engine::Duration limit = std::chrono::seconds(300);
+  while (!op.done() && simulator.now().time_since_epoch() < limit) {
+    engine::Result<engine::Observation> o = camera.Next(kFrameTimeout);
+    EXPECT_TRUE(o.has_value()) << o.error().message;
+    const sim::FrameTruth& truth = camera.last_truth();
     if (taught.empty()) route.world_from_route = truth.world_from_body;
     taught.push_back(Xy(truth.world_from_body));
-    ASSERT_TRUE(teacher->Observe(*o, route.InRoute(truth.world_from_body)));
-    ASSERT_TRUE(teach_base.Send(op.Command(truth.world_from_body)));
+    last = truth.world_from_body;
+    EXPECT_TRUE(teacher.Observe(*o, route.InRoute(truth.world_from_body)));
+    EXPECT_TRUE(base.Send(op.Command(truth.world_from_body)));
   }
-  ASSERT_TRUE(op.done());
-  engine::Result<engine::LtMap> map = teacher->Finish();
-  ASSERT_TRUE(map.has_value()) << map.error().message;
-  const double teach_s = engine::ToSeconds(teach_sim.now().time_since_epoch());
+  EXPECT_TRUE(op.done());
+  engine::Result<engine::LtMap> map = teacher.Finish();
+  EXPECT_TRUE(map.has_value()) << map.error().message;
+  return {std::move(map).value(), route, taught, last,
+          engine::ToSeconds(simulator.now().time_since_epoch())};
+}
 
-  // Repeat from the start pose with a fresh robot.
-  sim::Simulator repeat_sim(world, sim::SimulatorOptions{}, kSeed + 1);
-  sim::SimCamera camera(repeat_sim);
-  sim::SimBase base(repeat_sim);
-  engine::Result<engine::Repeater> repeater =
-      engine::Repeater::Create(*map, engine::RepeaterOptions{}, kSeed);
-  ASSERT_TRUE(repeater.has_value()) << repeater.error().message;
-  double path_error_sum_m = 0.0;
-  int frames = 0;
-  std::vector<double> viewframe_errors_m;
+struct Repeated {
+  bool goal_reached = false;
+  double goal_error_m = 0.0;
+  double viewframe_error_m = 0.0;  // mean over switches (§VI-A)
+  double path_error_m = 0.0;       // mean distance to the taught path
+  int switches = 0;
   int lost_ticks = 0;
-  const engine::Duration repeat_limit = engine::FromSeconds(3.0 * teach_s);
-  while (!repeater->goal_reached() &&
-         repeat_sim.now().time_since_epoch() < repeat_limit) {
-    engine::Result<engine::Observation> o = camera.Next(kFrameTimeout);
-    ASSERT_TRUE(o.has_value()) << o.error().message;
-    const drivers::PlanarPose pose = camera.last_truth().world_from_body;
-    path_error_sum_m += DistanceToPolyline(Xy(pose), taught);
-    ++frames;
-    engine::Result<engine::RepeatTelemetry> t = repeater->Step(*o);
-    ASSERT_TRUE(t.has_value()) << t.error().message;
-    lost_ticks += t->mode == engine::RepeatMode::kLost ? 1 : 0;
-    if (t->switched_from >= 0) {
-      const engine::Viewframe& v = map->viewframe(t->switched_from);
-      viewframe_errors_m.push_back(
-          (route.InRoute(pose) - v.position_in_route).norm());
-    }
-    ASSERT_TRUE(base.Send({t->command.linear_mps, t->command.angular_radps}));
-  }
-  const drivers::PlanarPose end = repeat_sim.robot().world_from_body();
-  const double goal_error_m =
-      (route.InRoute(end) -
-       map->viewframe(map->viewframe_count() - 1).position_in_route)
-          .norm();
-  const double path_error_m = frames > 0 ? path_error_sum_m / frames : 0.0;
-  double viewframe_error_m = 0.0;
-  for (double e : viewframe_errors_m) viewframe_error_m += e;
-  if (!viewframe_errors_m.empty())
-    viewframe_error_m /= viewframe_errors_m.size();
-  std::printf(
-      "indoor-lab forward: %d viewframes, %lld landmarks, %lld bytes; "
-      "teach %.1f s, repeat %.1f s (%d frames, %d lost); goal %s, "
-      "goal error %.3f m, viewframe error %.3f m (%zu switches), "
-      "path error %.3f m\n",
-      map->viewframe_count(),
-      static_cast<long long>(map->Memory().landmark_count),
-      static_cast<long long>(map->Memory().total_bytes()), teach_s,
-      engine::ToSeconds(repeat_sim.now().time_since_epoch()), frames,
-      lost_ticks, repeater->goal_reached() ? "reached" : "NOT reached",
-      goal_error_m, viewframe_error_m, viewframe_errors_m.size(), path_error_m);
+  double duration_s = 0.0;
+};
 
-  EXPECT_TRUE(repeater->goal_reached());
-  EXPECT_LT(goal_error_m, kGoalTolM);
-  EXPECT_LT(path_error_m, kPathErrorBoundM);
+// A fresh robot at `start` repeats `map` with the Repeater alone.
+Repeated Repeat(const sim::World& world, const Taught& taught,
+                const engine::LtMap& map, engine::RepeatDirection direction,
+                const drivers::PlanarPose& start, uint64_t seed) {
+  sim::World placed = world;
+  placed.world_from_start = start;
+  sim::Simulator simulator(placed, sim::SimulatorOptions{}, seed);
+  sim::SimCamera camera(simulator);
+  sim::SimBase base(simulator);
+  engine::RepeaterOptions options;
+  options.direction = direction;
+  engine::Repeater repeater =
+      engine::Repeater::Create(map, options, seed).value();
+  Repeated r;
+  double path_error_sum_m = 0.0;
+  double viewframe_error_sum_m = 0.0;
+  int frames = 0;
+  const engine::Duration limit = engine::FromSeconds(3.0 * taught.duration_s);
+  while (!repeater.goal_reached() &&
+         simulator.now().time_since_epoch() < limit) {
+    engine::Result<engine::Observation> o = camera.Next(kFrameTimeout);
+    EXPECT_TRUE(o.has_value()) << o.error().message;
+    if (!o) break;
+    const drivers::PlanarPose pose = camera.last_truth().world_from_body;
+    path_error_sum_m += DistanceToPolyline(Xy(pose), taught.path);
+    ++frames;
+    engine::Result<engine::RepeatTelemetry> t = repeater.Step(*o);
+    EXPECT_TRUE(t.has_value()) << t.error().message;
+    if (!t) break;
+    r.lost_ticks += t->mode == engine::RepeatMode::kLost ? 1 : 0;
+    if (t->switched_from >= 0) {
+      const engine::Viewframe& v = map.viewframe(t->switched_from);
+      viewframe_error_sum_m +=
+          (taught.route.InRoute(pose) - v.position_in_route).norm();
+      ++r.switches;
+    }
+    EXPECT_TRUE(base.Send({t->command.linear_mps, t->command.angular_radps}));
+  }
+  const int goal = direction == engine::RepeatDirection::kForward
+                       ? map.viewframe_count() - 1
+                       : 0;
+  r.goal_reached = repeater.goal_reached();
+  r.goal_error_m = (taught.route.InRoute(simulator.robot().world_from_body()) -
+                    map.viewframe(goal).position_in_route)
+                       .norm();
+  r.path_error_m = frames > 0 ? path_error_sum_m / frames : 0.0;
+  r.viewframe_error_m =
+      r.switches > 0 ? viewframe_error_sum_m / r.switches : 0.0;
+  r.duration_s = engine::ToSeconds(simulator.now().time_since_epoch());
+  return r;
+}
+
+void Print(const char* what, const engine::LtMap& map, const Repeated& r) {
+  std::printf(
+      "%s: %d viewframes, %lld landmarks, %lld bytes; repeat %.1f s (%d "
+      "lost ticks); goal %s, goal error %.3f m, viewframe error %.3f m (%d "
+      "switches), path error %.3f m\n",
+      what, map.viewframe_count(),
+      static_cast<long long>(map.Memory().landmark_count),
+      static_cast<long long>(map.Memory().total_bytes()), r.duration_s,
+      r.lost_ticks, r.goal_reached ? "reached" : "NOT reached", r.goal_error_m,
+      r.viewframe_error_m, r.switches, r.path_error_m);
+}
+
+TEST(TeachRepeatSim, IndoorLabForwardReachesTheGoal) {
+  const sim::World world = LoadWorld("indoor-lab");
+  const Taught taught = Teach(world, kSeed);
+
+  const Repeated r =
+      Repeat(world, taught, taught.map, engine::RepeatDirection::kForward,
+             world.world_from_start, kSeed + 1);
+
+  Print("indoor-lab forward", taught.map, r);
+  EXPECT_TRUE(r.goal_reached);
+  EXPECT_LT(r.goal_error_m, kGoalTolM);
+  EXPECT_LT(r.path_error_m, kPathErrorBoundM);
+}
+
+TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
+  const sim::World world = LoadWorld("indoor-lab");
+  const Taught taught = Teach(world, kSeed);
+
+  // From where teaching ended, facing the way it was driven.
+  const Repeated r =
+      Repeat(world, taught, taught.map, engine::RepeatDirection::kReverse,
+             taught.end, kSeed + 1);
+
+  Print("indoor-lab reverse", taught.map, r);
+  EXPECT_TRUE(r.goal_reached);
+  EXPECT_LT(r.goal_error_m, kGoalTolM);
+  EXPECT_LT(r.path_error_m, kPathErrorBoundM);
 }
 
 }  // namespace
