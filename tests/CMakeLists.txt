@@ -14,6 +14,8 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/ltmap/lt_map_snapshot_test.cc
     engine/ltmap/lt_map_test.cc
     engine/ltmap/similarity_test.cc
+    engine/teach_repeat/repeater_test.cc
+    engine/teach_repeat/teacher_test.cc
     engine/vision/features_test.cc
     engine/vision/front_end_test.cc
     engine/vision/matcher_test.cc
@@ -95,3 +97,9 @@ set_tests_properties(web.first_page PROPERTIES LABELS web TIMEOUT 120)
 add_test(NAME deploy.package
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
+
+# Teach and repeat end to end in the simulator (engine + drivers).
+ltnav_test(NAME experiment_test LABELS experiment
+  SRCS
+    experiment/teach_repeat_sim_test.cc
+  DEPS ltnav::engine ltnav::drivers)
