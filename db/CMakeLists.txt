@@ -3,6 +3,8 @@
 ltnav_library(NAME db
   SRCS
     database.cc
+    internal/map_codec.cc
     internal/migrations.cc
+    route_library.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS SQLiteCpp sqlite3)

@@ -37,6 +37,10 @@ class Database {
   const Info& info() const { return info_; }
   const std::string& path() const { return path_; }
 
+  // The open connection, for the route library in this folder and for tests
+  // that need raw SQL. Owned by this object.
+  SQLite::Database& connection() { return *connection_; }
+
   // The newest schema version this build can migrate to.
   static int LatestSchemaVersion();
 

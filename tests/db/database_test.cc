@@ -84,5 +84,35 @@ TEST(Database, FailsCleanlyWhenTheFolderIsMissing) {
   EXPECT_NE(db.error().message.find("cannot open database"), std::string::npos);
 }
 
+TEST(Database, MigratesAFileOfSchemaVersionOneKeepingItsData) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  {
+    // Schema version 1 as released (migration 1, frozen).
+    SQLite::Database raw(path, SQLite::OPEN_READWRITE | SQLite::OPEN_CREATE);
+    raw.exec(
+        "CREATE TABLE meta (key TEXT PRIMARY KEY NOT NULL, value TEXT NOT "
+        "NULL) STRICT;"
+        "INSERT INTO meta (key, value) VALUES ('created_by', 'ltnav');"
+        "INSERT INTO meta (key, value) VALUES ('probe', 'kept');"
+        "PRAGMA user_version = 1;");
+  }
+
+  auto db = Database::Open(path);
+
+  ASSERT_TRUE(db.has_value()) << db.error().message;
+  EXPECT_EQ((*db)->info().schema_version, Database::LatestSchemaVersion());
+  SQLite::Database& c = (*db)->connection();
+  EXPECT_EQ(c.execAndGet("SELECT value FROM meta WHERE key = 'probe'")
+                .getString(),
+            "kept");
+  for (const char* table : {"workspaces", "routes", "route_versions", "nodes",
+                            "landmark_blobs", "viewframes", "run_logs"}) {
+    EXPECT_TRUE(c.tableExists(table)) << table;
+  }
+  SQLite::Statement violations(c, "PRAGMA foreign_key_check");
+  EXPECT_FALSE(violations.executeStep());
+}
+
 }  // namespace
 }  // namespace ltnav::db

@@ -1,0 +1,476 @@
+#include "db/route_library.h"
+
+#include <SQLiteCpp/SQLiteCpp.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <cstring>
+#include <utility>
+
+#include "db/internal/map_codec.h"
+
+namespace ltnav::db {
+namespace {
+
+using engine::Error;
+using engine::ErrorCode;
+using engine::LtMap;
+using engine::LtMapSnapshot;
+using engine::Result;
+using engine::Status;
+
+// SQLiteCpp throws; every public method catches here and says what it was
+// doing (STYLE §6). Busy/locked: another writer, retry may help. Full,
+// read-only, I/O and damage: the disk or file must be fixed first.
+Error FromSqlite(const SQLite::Exception& e, const std::string& doing) {
+  const int code = e.getErrorCode() & 0xff;
+  std::string message = "cannot " + doing + ": ";
+  switch (code) {
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return engine::Unavailable(message + "the database is busy (" +
+                                 e.what() + "); retry later");
+    case SQLITE_FULL:
+      return engine::FailedPrecondition(
+          message + "the disk or database is full (" + e.what() +
+          "); nothing was changed");
+    case SQLITE_READONLY:
+      return engine::FailedPrecondition(message + "the database is read-only (" +
+                                        e.what() + "); nothing was changed");
+    case SQLITE_IOERR:
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+    case SQLITE_CANTOPEN:
+      return engine::FailedPrecondition(message + e.what());
+    default:
+      return engine::Internal(message + e.what());
+  }
+}
+
+std::string RouteNotFound(int64_t route_id) {
+  return "route " + std::to_string(route_id) + " not found";
+}
+
+// The columns ListRoutes and GetRoute read, in this order.
+constexpr const char* kRouteSelect = R"sql(
+SELECT r.id, r.name, r.from_workspace_id, r.to_workspace_id,
+       r.created_unix_ms, r.length_m, r.current_version,
+       v.complete, v.alive_fraction, v.alive_needs_alive_parent,
+       v.rehome_tracked, v.min_homing_landmarks, v.budget_bytes,
+       v.viewframe_count, v.landmark_count, v.node_count, v.map_bytes,
+       v.height
+FROM routes r
+JOIN route_versions v ON v.route_id = r.id AND v.number = r.current_version
+)sql";
+
+std::optional<int64_t> OptionalInt(const SQLite::Column& c) {
+  if (c.isNull()) return std::nullopt;
+  return c.getInt64();
+}
+
+MapStatistics ReadStatistics(SQLite::Statement& q, int first) {
+  MapStatistics s;
+  s.viewframe_count = q.getColumn(first).getInt64();
+  s.landmark_count = q.getColumn(first + 1).getInt64();
+  s.node_count = q.getColumn(first + 2).getInt64();
+  s.map_bytes = q.getColumn(first + 3).getInt64();
+  s.height = q.getColumn(first + 4).getInt();
+  return s;
+}
+
+RouteInfo ReadRouteRow(SQLite::Statement& q) {
+  RouteInfo r;
+  r.id = q.getColumn(0).getInt64();
+  r.name = q.getColumn(1).getString();
+  r.from_workspace_id = OptionalInt(q.getColumn(2));
+  r.to_workspace_id = OptionalInt(q.getColumn(3));
+  r.created_unix_ms = q.getColumn(4).getInt64();
+  if (!q.getColumn(5).isNull()) r.length_m = q.getColumn(5).getDouble();
+  r.current_version = q.getColumn(6).getInt();
+  r.complete = q.getColumn(7).getInt() != 0;
+  r.parameters.alive_fraction = q.getColumn(8).getDouble();
+  r.parameters.alive_needs_alive_parent = q.getColumn(9).getInt() != 0;
+  r.parameters.rehome_tracked = q.getColumn(10).getInt() != 0;
+  r.parameters.min_homing_landmarks = q.getColumn(11).getInt();
+  r.parameters.budget_bytes = q.getColumn(12).getInt64();
+  r.statistics = ReadStatistics(q, 13);
+  return r;
+}
+
+std::optional<double> PolylineLength(const LtMap& map) {
+  if (map.viewframe_count() == 0) return std::nullopt;
+  double length_m = 0.0;
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    if (!map.viewframe(k).has_position) return std::nullopt;
+    if (k == 0) continue;
+    length_m += (map.viewframe(k).position_in_route -
+                 map.viewframe(k - 1).position_in_route)
+                    .norm();
+  }
+  return length_m;
+}
+
+bool RouteExists(SQLite::Database& c, int64_t route_id) {
+  SQLite::Statement q(c, "SELECT 1 FROM routes WHERE id = ?");
+  q.bind(1, route_id);
+  return q.executeStep();
+}
+
+// The row id of version `number` of the route, or the kNotFound to return.
+Result<int64_t> FindVersion(SQLite::Database& c, int64_t route_id,
+                            std::optional<int> number) {
+  SQLite::Statement q(
+      c, number.has_value()
+             ? "SELECT id FROM route_versions WHERE route_id = ? AND number = ?"
+             : "SELECT v.id FROM routes r JOIN route_versions v ON "
+               "v.route_id = r.id AND v.number = r.current_version "
+               "WHERE r.id = ?");
+  q.bind(1, route_id);
+  if (number.has_value()) q.bind(2, *number);
+  if (q.executeStep()) return q.getColumn(0).getInt64();
+  if (!RouteExists(c, route_id)) return engine::NotFound(RouteNotFound(route_id));
+  return engine::NotFound("route " + std::to_string(route_id) +
+                          " has no version " +
+                          std::to_string(number.value_or(0)));
+}
+
+// Writes `map` as version `number` of the route; returns the version's row
+// id. Runs inside the caller's transaction.
+int64_t InsertVersion(SQLite::Database& c, int64_t route_id, int number,
+                      int64_t created_unix_ms, const std::string& origin,
+                      const LtMap& map) {
+  const LtMapSnapshot snapshot = map.Snapshot();
+  const engine::MemoryUsage usage = map.Memory();
+  SQLite::Statement v(c, R"sql(
+INSERT INTO route_versions (route_id, number, created_unix_ms, origin,
+  alive_fraction, alive_needs_alive_parent, rehome_tracked,
+  min_homing_landmarks, budget_bytes, complete, viewframe_count,
+  landmark_count, node_count, map_bytes, height)
+VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?))sql");
+  v.bind(1, route_id);
+  v.bind(2, number);
+  v.bind(3, created_unix_ms);
+  v.bind(4, origin);
+  v.bind(5, snapshot.options.alive_fraction);
+  v.bind(6, snapshot.options.alive_needs_alive_parent ? 1 : 0);
+  v.bind(7, snapshot.options.rehome_tracked ? 1 : 0);
+  v.bind(8, snapshot.options.min_homing_landmarks);
+  v.bind(9, static_cast<int64_t>(snapshot.options.budget_bytes));
+  v.bind(10, snapshot.complete ? 1 : 0);
+  v.bind(11, usage.viewframe_count);
+  v.bind(12, usage.landmark_count);
+  v.bind(13, usage.node_count);
+  v.bind(14, usage.total_bytes());
+  v.bind(15, map.height());
+  v.exec();
+  const int64_t version_id = c.getLastInsertRowid();
+
+  SQLite::Statement n(c,
+                      "INSERT INTO nodes (version_id, node_index, "
+                      "parent_index, landmark_count, has_track_ids) "
+                      "VALUES (?, ?, ?, ?, ?)");
+  for (std::size_t i = 0; i < snapshot.nodes.size(); ++i) {
+    const LtMapSnapshot::NodeData& node = snapshot.nodes[i];
+    n.bind(1, version_id);
+    n.bind(2, static_cast<int64_t>(i));
+    n.bind(3, node.parent);
+    n.bind(4, static_cast<int64_t>(node.landmarks.size()));
+    n.bind(5, node.track_ids.empty() ? 0 : 1);
+    n.exec();
+    n.reset();
+  }
+
+  const internal::PackedMap packed = internal::PackLandmarks(snapshot);
+  SQLite::Statement b(c,
+                      "INSERT INTO landmark_blobs (version_id, landmarks, "
+                      "track_ids) VALUES (?, ?, ?)");
+  // An empty vector's data() may be null, which SQLite stores as NULL.
+  static constexpr uint8_t kEmpty = 0;
+  auto bind_bytes = [&b](int index, const std::vector<uint8_t>& bytes) {
+    b.bindNoCopy(index, bytes.empty() ? &kEmpty : bytes.data(),
+                 static_cast<int>(bytes.size()));
+  };
+  b.bind(1, version_id);
+  bind_bytes(2, packed.landmarks);
+  bind_bytes(3, packed.track_ids);
+  b.exec();
+
+  SQLite::Statement f(c,
+                      "INSERT INTO viewframes (version_id, viewframe_index, "
+                      "end_node, merged_count, has_position, x_m, y_m, z_m) "
+                      "VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  for (std::size_t k = 0; k < snapshot.viewframes.size(); ++k) {
+    const engine::Viewframe& vf = snapshot.viewframes[k];
+    f.bind(1, version_id);
+    f.bind(2, static_cast<int64_t>(k));
+    f.bind(3, vf.end_node);
+    f.bind(4, vf.merged_count);
+    f.bind(5, vf.has_position ? 1 : 0);
+    f.bind(6, vf.position_in_route.x());
+    f.bind(7, vf.position_in_route.y());
+    f.bind(8, vf.position_in_route.z());
+    f.exec();
+    f.reset();
+  }
+  return version_id;
+}
+
+// Reads the version with row id `version_id` back into a map.
+Result<LtMap> ReadVersion(SQLite::Database& c, int64_t version_id,
+                          const std::string& label) {
+  LtMapSnapshot s;
+  {
+    SQLite::Statement v(c,
+                        "SELECT alive_fraction, alive_needs_alive_parent, "
+                        "rehome_tracked, min_homing_landmarks, budget_bytes, "
+                        "complete FROM route_versions WHERE id = ?");
+    v.bind(1, version_id);
+    if (!v.executeStep()) return engine::NotFound(label + " not found");
+    s.options.alive_fraction = v.getColumn(0).getDouble();
+    s.options.alive_needs_alive_parent = v.getColumn(1).getInt() != 0;
+    s.options.rehome_tracked = v.getColumn(2).getInt() != 0;
+    s.options.min_homing_landmarks = v.getColumn(3).getInt();
+    s.options.budget_bytes = v.getColumn(4).getInt64();
+    s.complete = v.getColumn(5).getInt() != 0;
+  }
+  std::vector<internal::NodeLayout> layout;
+  {
+    SQLite::Statement n(c,
+                        "SELECT parent_index, landmark_count, has_track_ids "
+                        "FROM nodes WHERE version_id = ? ORDER BY node_index");
+    n.bind(1, version_id);
+    while (n.executeStep()) {
+      layout.push_back({n.getColumn(0).getInt(), n.getColumn(1).getInt64(),
+                        n.getColumn(2).getInt() != 0});
+    }
+  }
+  {
+    SQLite::Statement b(c,
+                        "SELECT landmarks, track_ids FROM landmark_blobs "
+                        "WHERE version_id = ?");
+    b.bind(1, version_id);
+    if (!b.executeStep()) {
+      return engine::FailedPrecondition(label +
+                                        " is damaged: its landmarks are missing");
+    }
+    const SQLite::Column landmarks = b.getColumn(0);
+    const SQLite::Column track_ids = b.getColumn(1);
+    Status unpacked = internal::UnpackLandmarks(
+        layout,
+        {static_cast<const uint8_t*>(landmarks.getBlob()),
+         static_cast<std::size_t>(landmarks.getBytes())},
+        {static_cast<const uint8_t*>(track_ids.getBlob()),
+         static_cast<std::size_t>(track_ids.getBytes())},
+        &s);
+    if (!unpacked) {
+      return engine::FailedPrecondition(label + " is damaged: " +
+                                        unpacked.error().message);
+    }
+  }
+  {
+    SQLite::Statement f(c,
+                        "SELECT end_node, merged_count, has_position, x_m, "
+                        "y_m, z_m FROM viewframes WHERE version_id = ? "
+                        "ORDER BY viewframe_index");
+    f.bind(1, version_id);
+    while (f.executeStep()) {
+      engine::Viewframe vf;
+      vf.end_node = f.getColumn(0).getInt();
+      vf.merged_count = f.getColumn(1).getInt();
+      vf.has_position = f.getColumn(2).getInt() != 0;
+      vf.position_in_route = {f.getColumn(3).getDouble(),
+                              f.getColumn(4).getDouble(),
+                              f.getColumn(5).getDouble()};
+      s.viewframes.push_back(vf);
+    }
+  }
+  Result<LtMap> map = LtMap::FromSnapshot(s);
+  if (!map) {
+    return engine::FailedPrecondition(label + " is damaged: " +
+                                      map.error().message);
+  }
+  return map;
+}
+
+std::string VersionLabel(int64_t route_id, std::optional<int> version) {
+  return "route " + std::to_string(route_id) +
+         (version ? " version " + std::to_string(*version) : std::string());
+}
+
+}  // namespace
+
+RouteLibrary::RouteLibrary(Database& database,
+                           std::function<int64_t()> now_unix_ms)
+    : database_(database), now_unix_ms_(std::move(now_unix_ms)) {}
+
+Result<int64_t> RouteLibrary::CreateWorkspace(const std::string& name) {
+  if (name.empty()) {
+    return engine::InvalidArgument("workspace name must not be empty", "/name");
+  }
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    SQLite::Statement exists(c, "SELECT id FROM workspaces WHERE name = ?");
+    exists.bind(1, name);
+    if (exists.executeStep()) {
+      return engine::InvalidArgument(
+          "workspace name '" + name + "' is already used by workspace " +
+              std::to_string(exists.getColumn(0).getInt64()),
+          "/name");
+    }
+    SQLite::Statement q(
+        c, "INSERT INTO workspaces (name, created_unix_ms) VALUES (?, ?)");
+    q.bind(1, name);
+    q.bind(2, now_unix_ms_());
+    q.exec();
+    const int64_t id = c.getLastInsertRowid();
+    t.commit();
+    return id;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "create workspace '" + name + "'");
+  }
+}
+
+Result<std::vector<Workspace>> RouteLibrary::ListWorkspaces() {
+  try {
+    SQLite::Statement q(database_.connection(),
+                        "SELECT id, name, created_unix_ms FROM workspaces "
+                        "ORDER BY id");
+    std::vector<Workspace> out;
+    while (q.executeStep()) {
+      out.push_back({q.getColumn(0).getInt64(), q.getColumn(1).getString(),
+                     q.getColumn(2).getInt64()});
+    }
+    return out;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list workspaces");
+  }
+}
+
+Result<int64_t> RouteLibrary::SaveRoute(const NewRoute& route,
+                                        const LtMap& map) {
+  if (route.name.empty()) {
+    return engine::InvalidArgument("route name must not be empty", "/name");
+  }
+  if (route.length_m.has_value() && !(*route.length_m >= 0.0)) {
+    return engine::InvalidArgument(
+        "length_m must be >= 0, got " + std::to_string(*route.length_m),
+        "/length_m");
+  }
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    const std::pair<const char*, std::optional<int64_t>> ends[] = {
+        {"from_workspace_id", route.from_workspace_id},
+        {"to_workspace_id", route.to_workspace_id}};
+    for (const auto& [field, id] : ends) {
+      if (!id.has_value()) continue;
+      SQLite::Statement q(c, "SELECT 1 FROM workspaces WHERE id = ?");
+      q.bind(1, *id);
+      if (!q.executeStep()) {
+        return engine::InvalidArgument(std::string(field) + " " +
+                                           std::to_string(*id) +
+                                           " names no workspace",
+                                       std::string("/") + field);
+      }
+    }
+    const int64_t now = now_unix_ms_();
+    SQLite::Statement r(c, R"sql(
+INSERT INTO routes (name, from_workspace_id, to_workspace_id, created_unix_ms,
+                    length_m, current_version)
+VALUES (?, ?, ?, ?, ?, 1))sql");
+    r.bind(1, route.name);
+    if (route.from_workspace_id) r.bind(2, *route.from_workspace_id);
+    if (route.to_workspace_id) r.bind(3, *route.to_workspace_id);
+    r.bind(4, now);
+    const std::optional<double> length_m =
+        route.length_m.has_value() ? route.length_m : PolylineLength(map);
+    if (length_m) r.bind(5, *length_m);
+    r.exec();
+    const int64_t route_id = c.getLastInsertRowid();
+    InsertVersion(c, route_id, /*number=*/1, now, "saved", map);
+    t.commit();
+    return route_id;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "save route '" + route.name + "'");
+  }
+}
+
+Result<LtMap> RouteLibrary::LoadRoute(int64_t route_id) {
+  try {
+    SQLite::Database& c = database_.connection();
+    // One read transaction: the pointer and the version are one snapshot.
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    Result<int64_t> version_id = FindVersion(c, route_id, std::nullopt);
+    if (!version_id) return version_id.error();
+    return ReadVersion(c, *version_id, VersionLabel(route_id, std::nullopt));
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "load " + VersionLabel(route_id, std::nullopt));
+  }
+}
+
+Result<LtMap> RouteLibrary::LoadVersion(int64_t route_id, int version) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    Result<int64_t> version_id = FindVersion(c, route_id, version);
+    if (!version_id) return version_id.error();
+    return ReadVersion(c, *version_id, VersionLabel(route_id, version));
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "load " + VersionLabel(route_id, version));
+  }
+}
+
+Result<RouteInfo> RouteLibrary::GetRoute(int64_t route_id) {
+  try {
+    SQLite::Statement q(database_.connection(),
+                        std::string(kRouteSelect) + "WHERE r.id = ?");
+    q.bind(1, route_id);
+    if (!q.executeStep()) return engine::NotFound(RouteNotFound(route_id));
+    return ReadRouteRow(q);
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "read route " + std::to_string(route_id));
+  }
+}
+
+Result<std::vector<RouteInfo>> RouteLibrary::ListRoutes() {
+  try {
+    SQLite::Statement q(database_.connection(),
+                        std::string(kRouteSelect) + "ORDER BY r.id");
+    std::vector<RouteInfo> out;
+    while (q.executeStep()) out.push_back(ReadRouteRow(q));
+    return out;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list routes");
+  }
+}
+
+Status RouteLibrary::RenameRoute(int64_t route_id, const std::string& name) {
+  if (name.empty()) {
+    return engine::InvalidArgument("route name must not be empty", "/name");
+  }
+  try {
+    SQLite::Statement q(database_.connection(),
+                        "UPDATE routes SET name = ? WHERE id = ?");
+    q.bind(1, name);
+    q.bind(2, route_id);
+    if (q.exec() == 0) return engine::NotFound(RouteNotFound(route_id));
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "rename route " + std::to_string(route_id));
+  }
+}
+
+Status RouteLibrary::DeleteRoute(int64_t route_id) {
+  try {
+    SQLite::Statement q(database_.connection(),
+                        "DELETE FROM routes WHERE id = ?");
+    q.bind(1, route_id);
+    if (q.exec() == 0) return engine::NotFound(RouteNotFound(route_id));
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "delete route " + std::to_string(route_id));
+  }
+}
+
+}  // namespace ltnav::db

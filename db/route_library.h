@@ -1,0 +1,120 @@
+#pragma once
+
+// The route library (DESIGN §1, §4; issue 8): taught LT-maps stored in the
+// SQLite file of db/database.h, between workspaces, with versions. Every
+// write is one `BEGIN IMMEDIATE` transaction, so a crash or power cut leaves
+// either the whole change or none of it (WAL, synchronous=FULL).
+//
+// Errors: kNotFound names the missing id; kInvalidArgument names the field;
+// kUnavailable when another connection holds the write lock past the busy
+// timeout (retry may help); kFailedPrecondition when the disk is full or
+// read-only, or stored data is damaged. On any error nothing was changed.
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "db/database.h"
+#include "engine/common/result.h"
+#include "engine/ltmap/lt_map.h"
+
+namespace ltnav::db {
+
+struct Workspace {
+  int64_t id = 0;
+  std::string name;
+  int64_t created_unix_ms = 0;
+};
+
+// Figures of one stored map version, read without touching landmarks.
+struct MapStatistics {
+  int64_t viewframe_count = 0;
+  int64_t landmark_count = 0;
+  int64_t node_count = 0;
+  int64_t map_bytes = 0;  // LtMap::Memory().total_bytes()
+  int height = 0;
+};
+
+struct RouteVersion {
+  int version = 0;  // 1 for the map as saved; pruning adds the next
+  int64_t created_unix_ms = 0;
+  std::string origin;  // "saved", "prune levels=2", "prune budget_bytes=..."
+  bool current = false;
+  MapStatistics statistics;
+};
+
+struct RouteInfo {
+  int64_t id = 0;
+  std::string name;
+  std::optional<int64_t> from_workspace_id;
+  std::optional<int64_t> to_workspace_id;
+  int64_t created_unix_ms = 0;
+  std::optional<double> length_m;  // path length when it was known
+  int current_version = 0;
+  bool complete = false;  // the teach was finished (LtMap::complete())
+  engine::LtMap::Options parameters;
+  MapStatistics statistics;  // of the current version
+};
+
+// What the caller says about a route it saves.
+struct NewRoute {
+  std::string name;  // non-empty
+  std::optional<int64_t> from_workspace_id = std::nullopt;
+  std::optional<int64_t> to_workspace_id = std::nullopt;
+  // When unset and every viewframe has a position, the length of the
+  // polyline through them.
+  std::optional<double> length_m = std::nullopt;
+};
+
+// Reads and writes routes through a Database it does not own (which must
+// outlive it). Thread-compatible, like the connection: one db thread uses
+// it. Other processes or connections may read and write the same file.
+class RouteLibrary {
+ public:
+  // `now_unix_ms` stamps created_unix_ms (db/ reads no clock; STYLE §7).
+  RouteLibrary(Database& database, std::function<int64_t()> now_unix_ms);
+  RouteLibrary(const RouteLibrary&) = delete;
+  RouteLibrary& operator=(const RouteLibrary&) = delete;
+
+  // --- Workspaces ------------------------------------------------------------
+  // kInvalidArgument on an empty or already used name.
+  engine::Result<int64_t> CreateWorkspace(const std::string& name);
+  engine::Result<std::vector<Workspace>> ListWorkspaces();
+
+  // --- Routes ----------------------------------------------------------------
+  // Stores `map` exactly as version 1 of a new route; returns its id.
+  // kInvalidArgument on an empty name, an unknown workspace id or a
+  // negative/NaN length.
+  engine::Result<int64_t> SaveRoute(const NewRoute& route,
+                                    const engine::LtMap& map);
+  // The current version, exactly as saved (Snapshot() compares equal).
+  engine::Result<engine::LtMap> LoadRoute(int64_t route_id);
+  engine::Result<engine::LtMap> LoadVersion(int64_t route_id, int version);
+  engine::Result<RouteInfo> GetRoute(int64_t route_id);
+  // Every route by id, with its statistics; no landmark is read.
+  engine::Result<std::vector<RouteInfo>> ListRoutes();
+  engine::Status RenameRoute(int64_t route_id, const std::string& name);
+  // Deletes the route with all its versions and run logs.
+  engine::Status DeleteRoute(int64_t route_id);
+
+  // --- Versions --------------------------------------------------------------
+  // Load the current version, prune it (LtMap::PruneLevels/PruneToBudget)
+  // and store the result as the next version, made current, in one
+  // transaction. The previous versions stay. Returns the new version number.
+  // Pruning's own kInvalidArgument (levels, budget) comes back unchanged.
+  engine::Result<int> PruneLevels(int64_t route_id, int levels);
+  engine::Result<int> PruneToBudget(int64_t route_id, int64_t budget_bytes);
+  engine::Result<std::vector<RouteVersion>> ListVersions(int64_t route_id);
+  // Makes `version` the current one again (undoes a prune).
+  engine::Status RestoreVersion(int64_t route_id, int version);
+  // kFailedPrecondition for the current version: restore another first.
+  engine::Status DeleteVersion(int64_t route_id, int version);
+
+ private:
+  Database& database_;
+  std::function<int64_t()> now_unix_ms_;
+};
+
+}  // namespace ltnav::db
