@@ -473,4 +473,115 @@ Status RouteLibrary::DeleteRoute(int64_t route_id) {
   }
 }
 
+Result<int> RouteLibrary::PruneAsNewVersion(
+    int64_t route_id, const std::string& origin,
+    const std::function<Status(LtMap&)>& prune) {
+  try {
+    SQLite::Database& c = database_.connection();
+    // The write lock first: no other writer can slip a version in between
+    // the load and the save.
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    Result<int64_t> version_id = FindVersion(c, route_id, std::nullopt);
+    if (!version_id) return version_id.error();
+    Result<LtMap> map =
+        ReadVersion(c, *version_id, VersionLabel(route_id, std::nullopt));
+    if (!map) return map.error();
+    if (Status pruned = prune(*map); !pruned) return pruned.error();
+    const int number =
+        c.execAndGet("SELECT max(number) FROM route_versions WHERE route_id = " +
+                     std::to_string(route_id))
+            .getInt() +
+        1;
+    InsertVersion(c, route_id, number, now_unix_ms_(), origin, *map);
+    SQLite::Statement u(c, "UPDATE routes SET current_version = ? WHERE id = ?");
+    u.bind(1, number);
+    u.bind(2, route_id);
+    u.exec();
+    t.commit();
+    return number;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, origin + " of route " + std::to_string(route_id));
+  }
+}
+
+Result<int> RouteLibrary::PruneLevels(int64_t route_id, int levels) {
+  return PruneAsNewVersion(
+      route_id, "prune levels=" + std::to_string(levels),
+      [levels](LtMap& map) { return map.PruneLevels(levels); });
+}
+
+Result<int> RouteLibrary::PruneToBudget(int64_t route_id,
+                                        int64_t budget_bytes) {
+  return PruneAsNewVersion(
+      route_id, "prune budget_bytes=" + std::to_string(budget_bytes),
+      [budget_bytes](LtMap& map) { return map.PruneToBudget(budget_bytes); });
+}
+
+Result<std::vector<RouteVersion>> RouteLibrary::ListVersions(
+    int64_t route_id) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    SQLite::Statement q(c, R"sql(
+SELECT v.number, v.created_unix_ms, v.origin, v.number = r.current_version,
+       v.viewframe_count, v.landmark_count, v.node_count, v.map_bytes, v.height
+FROM route_versions v JOIN routes r ON r.id = v.route_id
+WHERE v.route_id = ? ORDER BY v.number)sql");
+    q.bind(1, route_id);
+    std::vector<RouteVersion> out;
+    while (q.executeStep()) {
+      RouteVersion v;
+      v.version = q.getColumn(0).getInt();
+      v.created_unix_ms = q.getColumn(1).getInt64();
+      v.origin = q.getColumn(2).getString();
+      v.current = q.getColumn(3).getInt() != 0;
+      v.statistics = ReadStatistics(q, 4);
+      out.push_back(std::move(v));
+    }
+    if (out.empty()) return engine::NotFound(RouteNotFound(route_id));
+    return out;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list versions of route " + std::to_string(route_id));
+  }
+}
+
+Status RouteLibrary::RestoreVersion(int64_t route_id, int version) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    Result<int64_t> version_id = FindVersion(c, route_id, version);
+    if (!version_id) return version_id.error();
+    SQLite::Statement u(c, "UPDATE routes SET current_version = ? WHERE id = ?");
+    u.bind(1, version);
+    u.bind(2, route_id);
+    u.exec();
+    t.commit();
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "restore " + VersionLabel(route_id, version));
+  }
+}
+
+Status RouteLibrary::DeleteVersion(int64_t route_id, int version) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    Result<int64_t> version_id = FindVersion(c, route_id, version);
+    if (!version_id) return version_id.error();
+    Result<int64_t> current = FindVersion(c, route_id, std::nullopt);
+    if (current && *current == *version_id) {
+      return engine::FailedPrecondition(
+          VersionLabel(route_id, version) +
+          " is the current version; restore another one before deleting it");
+    }
+    SQLite::Statement d(c, "DELETE FROM route_versions WHERE id = ?");
+    d.bind(1, *version_id);
+    d.exec();
+    t.commit();
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "delete " + VersionLabel(route_id, version));
+  }
+}
+
 }  // namespace ltnav::db

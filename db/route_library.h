@@ -113,6 +113,11 @@ class RouteLibrary {
   engine::Status DeleteVersion(int64_t route_id, int version);
 
  private:
+  // Load the current version, apply `prune`, save as the next version.
+  engine::Result<int> PruneAsNewVersion(
+      int64_t route_id, const std::string& origin,
+      const std::function<engine::Status(engine::LtMap&)>& prune);
+
   Database& database_;
   std::function<int64_t()> now_unix_ms_;
 };

@@ -1,0 +1,126 @@
+#include <gtest/gtest.h>
+
+#include "db/route_library.h"
+#include "tests/db/route_maps.h"
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::db {
+namespace {
+
+using engine::ErrorCode;
+using engine::LtMap;
+using test::TaughtMap;
+
+struct Fixture {
+  test::TempDir dir;
+  std::unique_ptr<Database> db;
+  std::unique_ptr<RouteLibrary> library;
+  int64_t clock_ms = 0;
+  int64_t route_id = 0;
+  LtMap map = TaughtMap({.seed = 11, .viewframes = 30});
+
+  Fixture() {
+    db = std::move(Database::Open(dir.File("ltnav.db"))).value();
+    library = std::make_unique<RouteLibrary>(*db, [this] { return ++clock_ms; });
+    route_id = library->SaveRoute({.name = "r"}, map).value();
+  }
+};
+
+TEST(RouteVersions, PruneLevelsStoresThePrunedMapAsTheNextCurrentVersion) {
+  Fixture f;
+  LtMap expected = f.map;
+  ASSERT_TRUE(expected.PruneLevels(1).has_value());
+
+  auto version = f.library->PruneLevels(f.route_id, 1);
+
+  ASSERT_TRUE(version.has_value()) << version.error().message;
+  EXPECT_EQ(*version, 2);
+  EXPECT_TRUE(f.library->LoadRoute(f.route_id)->Snapshot() ==
+              expected.Snapshot());
+  EXPECT_TRUE(f.library->LoadVersion(f.route_id, 1)->Snapshot() ==
+              f.map.Snapshot());
+  const RouteInfo info = f.library->GetRoute(f.route_id).value();
+  EXPECT_EQ(info.current_version, 2);
+  EXPECT_EQ(info.statistics.map_bytes, expected.Memory().total_bytes());
+  EXPECT_EQ(info.statistics.height, expected.height());
+}
+
+TEST(RouteVersions, PruneToBudgetFitsTheBudget) {
+  Fixture f;
+  const int64_t budget = f.map.Memory().total_bytes() / 2;
+
+  auto version = f.library->PruneToBudget(f.route_id, budget);
+
+  ASSERT_TRUE(version.has_value()) << version.error().message;
+  const auto loaded = f.library->LoadRoute(f.route_id);
+  ASSERT_TRUE(loaded.has_value());
+  EXPECT_LE(loaded->Memory().total_bytes(), budget);
+  EXPECT_EQ(f.library->GetRoute(f.route_id)->statistics.map_bytes,
+            loaded->Memory().total_bytes());
+}
+
+TEST(RouteVersions, AFailedPruneAddsNoVersion) {
+  Fixture f;
+
+  auto version = f.library->PruneLevels(f.route_id, f.map.height());
+
+  ASSERT_FALSE(version.has_value());
+  EXPECT_EQ(version.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(f.library->ListVersions(f.route_id)->size(), 1u);
+  EXPECT_EQ(f.library->PruneToBudget(f.route_id, 1).error().code,
+            ErrorCode::kInvalidArgument);
+  EXPECT_EQ(f.library->ListVersions(f.route_id)->size(), 1u);
+  EXPECT_EQ(f.library->PruneLevels(f.route_id + 1, 1).error().message,
+            "route " + std::to_string(f.route_id + 1) + " not found");
+}
+
+TEST(RouteVersions, ListVersionsShowsOriginsAndTheCurrentOne) {
+  Fixture f;
+  ASSERT_TRUE(f.library->PruneLevels(f.route_id, 1).has_value());
+  ASSERT_TRUE(f.library->PruneLevels(f.route_id, 1).has_value());
+
+  auto versions = f.library->ListVersions(f.route_id);
+
+  ASSERT_TRUE(versions.has_value()) << versions.error().message;
+  ASSERT_EQ(versions->size(), 3u);
+  EXPECT_EQ((*versions)[0].origin, "saved");
+  EXPECT_EQ((*versions)[1].origin, "prune levels=1");
+  EXPECT_FALSE((*versions)[1].current);
+  EXPECT_TRUE((*versions)[2].current);
+  EXPECT_EQ((*versions)[2].version, 3);
+  EXPECT_GT((*versions)[0].statistics.landmark_count,
+            (*versions)[2].statistics.landmark_count);
+  EXPECT_LT((*versions)[0].created_unix_ms, (*versions)[2].created_unix_ms);
+}
+
+TEST(RouteVersions, RestoreUndoesAPrune) {
+  Fixture f;
+  ASSERT_TRUE(f.library->PruneLevels(f.route_id, 2).has_value());
+
+  ASSERT_TRUE(f.library->RestoreVersion(f.route_id, 1).has_value());
+
+  EXPECT_TRUE(f.library->LoadRoute(f.route_id)->Snapshot() ==
+              f.map.Snapshot());
+  EXPECT_EQ(f.library->GetRoute(f.route_id)->current_version, 1);
+  const auto missing = f.library->RestoreVersion(f.route_id, 9);
+  EXPECT_EQ(missing.error().code, ErrorCode::kNotFound);
+  EXPECT_EQ(missing.error().message,
+            "route " + std::to_string(f.route_id) + " has no version 9");
+}
+
+TEST(RouteVersions, DeleteVersionRefusesTheCurrentOneAndRemovesOthers) {
+  Fixture f;
+  ASSERT_TRUE(f.library->PruneLevels(f.route_id, 1).has_value());
+
+  const auto current = f.library->DeleteVersion(f.route_id, 2);
+  ASSERT_TRUE(f.library->DeleteVersion(f.route_id, 1).has_value());
+
+  EXPECT_EQ(current.error().code, ErrorCode::kFailedPrecondition);
+  ASSERT_EQ(f.library->ListVersions(f.route_id)->size(), 1u);
+  EXPECT_EQ(f.library->LoadVersion(f.route_id, 1).error().code,
+            ErrorCode::kNotFound);
+  EXPECT_TRUE(f.library->LoadRoute(f.route_id).has_value());
+}
+
+}  // namespace
+}  // namespace ltnav::db
