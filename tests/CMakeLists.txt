@@ -47,6 +47,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
 ltnav_test(NAME db_test LABELS unit db
   SRCS
     db/database_test.cc
+    db/route_crash_test.cc
     db/route_library_test.cc
     db/route_versions_test.cc
   DEPS ltnav::db SQLiteCpp)
