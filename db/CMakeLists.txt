@@ -5,6 +5,7 @@ ltnav_library(NAME db
     database.cc
     internal/map_codec.cc
     internal/migrations.cc
+    route_file.cc
     route_library.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS SQLiteCpp sqlite3)

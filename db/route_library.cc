@@ -3,11 +3,18 @@
 #include <SQLiteCpp/SQLiteCpp.h>
 #include <sqlite3.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <cstring>
 #include <utility>
 
 #include "db/internal/map_codec.h"
+#include "db/route_file.h"
 
 namespace ltnav::db {
 namespace {
@@ -582,6 +589,61 @@ Status RouteLibrary::DeleteVersion(int64_t route_id, int version) {
   } catch (const SQLite::Exception& e) {
     return FromSqlite(e, "delete " + VersionLabel(route_id, version));
   }
+}
+
+Status RouteLibrary::ExportRoute(int64_t route_id, const std::string& path) {
+  Result<RouteInfo> info = GetRoute(route_id);
+  if (!info) return info.error();
+  Result<LtMap> map = LoadRoute(route_id);
+  if (!map) return map.error();
+  const std::vector<uint8_t> bytes = EncodeRouteFile(
+      {info->name, info->length_m, info->created_unix_ms, map->Snapshot()});
+  const std::string temp = path + ".partial";
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) {
+    return engine::FailedPrecondition("cannot write " + temp + ": " +
+                                      std::strerror(errno));
+  }
+  std::size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    written += static_cast<std::size_t>(n);
+  }
+  const int write_errno = errno;
+  const bool synced = written == bytes.size() && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!synced || std::rename(temp.c_str(), path.c_str()) != 0) {
+    const std::string reason = std::strerror(synced ? errno : write_errno);
+    ::unlink(temp.c_str());
+    return engine::FailedPrecondition("cannot write " + path + ": " + reason);
+  }
+  return engine::OkStatus();
+}
+
+Result<int64_t> RouteLibrary::ImportRoute(
+    const std::string& path, std::optional<int64_t> from_workspace_id,
+    std::optional<int64_t> to_workspace_id) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return engine::InvalidArgument("cannot read route file " + path,
+                                   "/path");
+  }
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  Result<RouteFile> file = DecodeRouteFile(bytes);
+  if (!file) {
+    return engine::InvalidArgument(path + ": " + file.error().message,
+                                   "/path");
+  }
+  Result<LtMap> map = LtMap::FromSnapshot(file->map);
+  if (!map) return engine::InvalidArgument(path + ": " + map.error().message);
+  return SaveRoute({.name = file->name,
+                    .from_workspace_id = from_workspace_id,
+                    .to_workspace_id = to_workspace_id,
+                    .length_m = file->length_m},
+                   *map);
 }
 
 }  // namespace ltnav::db

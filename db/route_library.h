@@ -112,6 +112,21 @@ class RouteLibrary {
   // kFailedPrecondition for the current version: restore another first.
   engine::Status DeleteVersion(int64_t route_id, int version);
 
+  // --- Export / import (db/route_file.h) ------------------------------------
+  // Writes the current version, name and length of the route to `path` as
+  // one file: written beside it, synced, then renamed over it, so a crash
+  // leaves the old file or the new one. kFailedPrecondition when the file
+  // cannot be written.
+  engine::Status ExportRoute(int64_t route_id, const std::string& path);
+  // Saves the route in a file written by ExportRoute as a new route (its
+  // name and length; the workspaces given here) and returns its id. A file
+  // that is missing, corrupt, truncated, foreign or of another format
+  // version is refused with kInvalidArgument and nothing is stored.
+  engine::Result<int64_t> ImportRoute(
+      const std::string& path,
+      std::optional<int64_t> from_workspace_id = std::nullopt,
+      std::optional<int64_t> to_workspace_id = std::nullopt);
+
  private:
   // Load the current version, apply `prune`, save as the next version.
   engine::Result<int> PruneAsNewVersion(
