@@ -6,6 +6,7 @@ ltnav_library(NAME db
     internal/map_codec.cc
     internal/migrations.cc
     route_file.cc
+    route_graph.cc
     route_library.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS SQLiteCpp sqlite3)

@@ -50,6 +50,7 @@ ltnav_test(NAME db_test LABELS unit db
     db/route_crash_test.cc
     db/route_failures_test.cc
     db/route_file_test.cc
+    db/route_graph_test.cc
     db/route_library_test.cc
     db/route_versions_test.cc
   DEPS ltnav::db SQLiteCpp)
