@@ -83,4 +83,19 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path) {
   }
 }
 
+engine::Status Database::Checkpoint() {
+  try {
+    SQLite::Statement q(*connection_, "PRAGMA wal_checkpoint(TRUNCATE)");
+    // One row: busy (1 when it could not complete), log pages, checkpointed.
+    if (q.executeStep() && q.getColumn(0).getInt() != 0) {
+      return engine::Unavailable("checkpoint of " + path_ +
+                                 " blocked by another connection");
+    }
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return Error{ErrorCode::kFailedPrecondition,
+                 "cannot checkpoint " + path_ + ": " + e.what(), {}};
+  }
+}
+
 }  // namespace ltnav::db

@@ -37,6 +37,12 @@ class Database {
   const Info& info() const { return info_; }
   const std::string& path() const { return path_; }
 
+  // Copies every committed page of the write-ahead log into the database
+  // file and truncates the log (PRAGMA wal_checkpoint(TRUNCATE)), so the
+  // file alone holds the data. kUnavailable when a reader or writer on
+  // another connection keeps it from completing.
+  engine::Status Checkpoint();
+
   // The open connection, for the route library in this folder and for tests
   // that need raw SQL. Owned by this object.
   SQLite::Database& connection() { return *connection_; }

@@ -84,6 +84,22 @@ TEST(Database, FailsCleanlyWhenTheFolderIsMissing) {
   EXPECT_NE(db.error().message.find("cannot open database"), std::string::npos);
 }
 
+TEST(Database, CheckpointMovesTheLogIntoTheFile) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  auto db = Database::Open(path);
+  ASSERT_TRUE(db.has_value());
+  (*db)->connection().exec(
+      "INSERT INTO meta (key, value) VALUES ('probe', printf('%.100000c', 'x'))");
+  ASSERT_GT(std::filesystem::file_size(path + "-wal"), 100000u);
+
+  const auto checkpointed = (*db)->Checkpoint();
+
+  ASSERT_TRUE(checkpointed.has_value()) << checkpointed.error().message;
+  EXPECT_EQ(std::filesystem::file_size(path + "-wal"), 0u);
+  EXPECT_GT(std::filesystem::file_size(path), 100000u);
+}
+
 TEST(Database, MigratesAFileOfSchemaVersionOneKeepingItsData) {
   test::TempDir dir;
   const std::string path = dir.File("ltnav.db");
