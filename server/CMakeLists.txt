@@ -6,6 +6,7 @@ ltnav_library(NAME server
     api/robot_handlers.cc
     api/router.cc
     api/static_files.cc
+    cli/bench_db.cc
     cli/bench_ltmap.cc
     cli/bench_vision.cc
     cli/bench_zinf.cc

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "engine/version.h"
+#include "server/cli/bench_db.h"
 #include "server/cli/bench_ltmap.h"
 #include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
@@ -43,6 +44,7 @@ const std::vector<Subcommand>& Benchmarks() {
       {"zinf", "Z-infinity estimator on a bearing benchmark file",
        RunBenchZinf},
       {"ltmap", "LT-map memory, insertion, pruning and fidelity", BenchLtMap},
+      {"db", "route library save, load, list and file size", BenchDb},
   };
   return benchmarks;
 }
