@@ -646,4 +646,88 @@ Result<int64_t> RouteLibrary::ImportRoute(
                    *map);
 }
 
+Result<int64_t> RouteLibrary::AddRunLog(const RunLog& run) {
+  if (run.outcome.empty()) {
+    return engine::InvalidArgument("outcome must not be empty", "/outcome");
+  }
+  if (run.trim_levels < 0) {
+    return engine::InvalidArgument(
+        "trim_levels must be >= 0, got " + std::to_string(run.trim_levels),
+        "/trim_levels");
+  }
+  if (run.ended_unix_ms && *run.ended_unix_ms < run.started_unix_ms) {
+    return engine::InvalidArgument(
+        "ended_unix_ms " + std::to_string(*run.ended_unix_ms) +
+            " must not be before started_unix_ms " +
+            std::to_string(run.started_unix_ms),
+        "/ended_unix_ms");
+  }
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    Result<int64_t> version_id = FindVersion(c, run.route_id, run.version);
+    if (!version_id) return version_id.error();
+    SQLite::Statement q(c, R"sql(
+INSERT INTO run_logs (route_id, version_id, direction, trim_levels,
+  started_unix_ms, ended_unix_ms, outcome, metrics_json, trace)
+VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?))sql");
+    q.bind(1, run.route_id);
+    q.bind(2, *version_id);
+    q.bind(3, run.reverse ? "reverse" : "forward");
+    q.bind(4, run.trim_levels);
+    q.bind(5, run.started_unix_ms);
+    if (run.ended_unix_ms) q.bind(6, *run.ended_unix_ms);
+    q.bind(7, run.outcome);
+    q.bind(8, run.metrics_json.empty() ? std::string("{}") : run.metrics_json);
+    if (!run.trace.empty()) {
+      q.bindNoCopy(9, run.trace.data(), static_cast<int>(run.trace.size()));
+    }
+    q.exec();
+    const int64_t id = c.getLastInsertRowid();
+    t.commit();
+    return id;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "log a run of route " + std::to_string(run.route_id));
+  }
+}
+
+Result<std::vector<RunLog>> RouteLibrary::ListRunLogs(int64_t route_id) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    if (!RouteExists(c, route_id)) {
+      return engine::NotFound(RouteNotFound(route_id));
+    }
+    SQLite::Statement q(c, R"sql(
+SELECT l.id, coalesce(v.number, 0), l.direction, l.trim_levels,
+       l.started_unix_ms, l.ended_unix_ms, l.outcome, l.metrics_json, l.trace
+FROM run_logs l LEFT JOIN route_versions v ON v.id = l.version_id
+WHERE l.route_id = ? ORDER BY l.id)sql");
+    q.bind(1, route_id);
+    std::vector<RunLog> out;
+    while (q.executeStep()) {
+      RunLog run;
+      run.id = q.getColumn(0).getInt64();
+      run.route_id = route_id;
+      run.version = q.getColumn(1).getInt();
+      run.reverse = q.getColumn(2).getString() == "reverse";
+      run.trim_levels = q.getColumn(3).getInt();
+      run.started_unix_ms = q.getColumn(4).getInt64();
+      run.ended_unix_ms = OptionalInt(q.getColumn(5));
+      run.outcome = q.getColumn(6).getString();
+      run.metrics_json = q.getColumn(7).getString();
+      const SQLite::Column trace = q.getColumn(8);
+      const auto* bytes = static_cast<const uint8_t*>(trace.getBlob());
+      if (bytes != nullptr) {
+        run.trace.assign(bytes,
+                         bytes + static_cast<std::size_t>(trace.getBytes()));
+      }
+      out.push_back(std::move(run));
+    }
+    return out;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list runs of route " + std::to_string(route_id));
+  }
+}
+
 }  // namespace ltnav::db

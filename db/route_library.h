@@ -58,6 +58,20 @@ struct RouteInfo {
   MapStatistics statistics;  // of the current version
 };
 
+// One repeat of a route (issue 8 run logs).
+struct RunLog {
+  int64_t id = 0;  // set by AddRunLog
+  int64_t route_id = 0;
+  int version = 0;  // the version driven; 0 once that version is deleted
+  bool reverse = false;
+  int trim_levels = 0;
+  int64_t started_unix_ms = 0;
+  std::optional<int64_t> ended_unix_ms = std::nullopt;
+  std::string outcome = {};  // e.g. "reached", "lost", "aborted"; non-empty
+  std::string metrics_json = {};  // the caller's JSON text, stored as is
+  std::vector<uint8_t> trace = {};  // decimated telemetry, caller's encoding
+};
+
 // What the caller says about a route it saves.
 struct NewRoute {
   std::string name;  // non-empty
@@ -111,6 +125,14 @@ class RouteLibrary {
   engine::Status RestoreVersion(int64_t route_id, int version);
   // kFailedPrecondition for the current version: restore another first.
   engine::Status DeleteVersion(int64_t route_id, int version);
+
+  // --- Run logs ------------------------------------------------------------
+  // Stores one repeat; returns its id. kNotFound for an unknown route or
+  // version; kInvalidArgument for an empty outcome, a negative trim or an
+  // end before the start.
+  engine::Result<int64_t> AddRunLog(const RunLog& run);
+  // The route's runs, oldest first. kNotFound for an unknown route.
+  engine::Result<std::vector<RunLog>> ListRunLogs(int64_t route_id);
 
   // --- Export / import (db/route_file.h) ------------------------------------
   // Writes the current version, name and length of the route to `path` as

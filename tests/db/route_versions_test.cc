@@ -122,5 +122,60 @@ TEST(RouteVersions, DeleteVersionRefusesTheCurrentOneAndRemovesOthers) {
   EXPECT_TRUE(f.library->LoadRoute(f.route_id).has_value());
 }
 
+TEST(RunLogs, AddThenListKeepsEveryFieldAndTheVersionDriven) {
+  Fixture f;
+  ASSERT_TRUE(f.library->PruneLevels(f.route_id, 1).has_value());
+  const RunLog run{.route_id = f.route_id,
+                   .version = 2,
+                   .reverse = true,
+                   .trim_levels = 1,
+                   .started_unix_ms = 1000,
+                   .ended_unix_ms = 61000,
+                   .outcome = "reached",
+                   .metrics_json = R"({"path_error_m": 0.12})",
+                   .trace = {1, 2, 3, 0, 255}};
+
+  auto id = f.library->AddRunLog(run);
+  auto runs = f.library->ListRunLogs(f.route_id);
+
+  ASSERT_TRUE(id.has_value()) << id.error().message;
+  ASSERT_TRUE(runs.has_value()) << runs.error().message;
+  ASSERT_EQ(runs->size(), 1u);
+  const RunLog& got = runs->front();
+  EXPECT_EQ(got.id, *id);
+  EXPECT_EQ(got.version, 2);
+  EXPECT_TRUE(got.reverse);
+  EXPECT_EQ(got.trim_levels, 1);
+  EXPECT_EQ(got.started_unix_ms, 1000);
+  EXPECT_EQ(got.ended_unix_ms, 61000);
+  EXPECT_EQ(got.outcome, "reached");
+  EXPECT_EQ(got.metrics_json, run.metrics_json);
+  EXPECT_EQ(got.trace, run.trace);
+}
+
+TEST(RunLogs, RejectsBadRunsAndKeepsRunsOfADeletedVersion) {
+  Fixture f;
+  ASSERT_TRUE(f.library->PruneLevels(f.route_id, 1).has_value());
+  RunLog run{.route_id = f.route_id, .version = 1, .outcome = "lost"};
+  ASSERT_TRUE(f.library->AddRunLog(run).has_value());
+
+  RunLog no_outcome = run;
+  no_outcome.outcome = "";
+  RunLog backwards = run;
+  backwards.started_unix_ms = 10;
+  backwards.ended_unix_ms = 5;
+  RunLog unknown = run;
+  unknown.version = 7;
+  ASSERT_TRUE(f.library->DeleteVersion(f.route_id, 1).has_value());
+
+  EXPECT_EQ(f.library->AddRunLog(no_outcome).error().pointer, "/outcome");
+  EXPECT_EQ(f.library->AddRunLog(backwards).error().pointer, "/ended_unix_ms");
+  EXPECT_EQ(f.library->AddRunLog(unknown).error().code, ErrorCode::kNotFound);
+  ASSERT_EQ(f.library->ListRunLogs(f.route_id)->size(), 1u);
+  EXPECT_EQ(f.library->ListRunLogs(f.route_id)->front().version, 0);
+  EXPECT_EQ(f.library->ListRunLogs(f.route_id + 1).error().code,
+            ErrorCode::kNotFound);
+}
+
 }  // namespace
 }  // namespace ltnav::db
