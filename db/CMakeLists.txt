@@ -3,6 +3,10 @@
 ltnav_library(NAME db
   SRCS
     database.cc
+    internal/map_codec.cc
     internal/migrations.cc
+    route_file.cc
+    route_graph.cc
+    route_library.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS SQLiteCpp sqlite3)
