@@ -4,6 +4,7 @@ ltnav_library(NAME drivers
   SRCS
     base_factory.cc
     base_spec.cc
+    camera_spec.cc
     clock.cc
     opencv_camera/image_pair_estimate.cc
     opencv_camera/image_source.cc

@@ -6,7 +6,9 @@
 
 #include "db/database.h"
 #include "drivers/base_factory.h"
+#include "drivers/camera_spec.h"
 #include "drivers/clock.h"
+#include "drivers/opencv_camera/vision_camera.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
@@ -110,7 +112,9 @@ int RunServe(const ServeConfig& config) {
   // The robot loop runs on the simulator; a hardware base waits for a real
   // camera source (the vision pipeline) before it gets one.
   runtime::TelemetryHub hub;
+  const drivers::CameraSpec camera_spec = *drivers::ParseCameraSpec(config.camera);
   std::unique_ptr<SimRig> rig;
+  std::unique_ptr<drivers::CameraSource> hardware_camera;
   std::unique_ptr<runtime::RobotLoop> loop;
   if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
     auto created = SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed);
@@ -125,9 +129,23 @@ int RunServe(const ServeConfig& config) {
         rig->camera(), rig->base(), hub, clock, runtime::RobotLoop::Options{},
         [r = rig.get()] { return r->truth(); });
     loop->Start();
+  } else if (camera_spec.kind == drivers::CameraSpec::Kind::kNone) {
+    LTNAV_LOG(kWarn, "serve") << "camera none: the robot loop is not running; base "
+                              << config.base << " holds zero velocity";
   } else {
-    LTNAV_LOG(kWarn, "serve") << "no camera source for base " << config.base
-                              << " yet: the robot loop is not running";
+    drivers::VisionCameraOptions camera_options;
+    camera_options.input = camera_spec.input;
+    camera_options.capture = camera_spec.kind == drivers::CameraSpec::Kind::kCapture;
+    auto opened = drivers::OpenVisionCamera(camera_options, clock);
+    if (!opened) {
+      std::cerr << "ltnav serve: camera " << config.camera << ": "
+                << opened.error().message << "\n";
+      return 1;
+    }
+    hardware_camera = std::move(*opened);
+    loop = std::make_unique<runtime::RobotLoop>(*hardware_camera, *hardware_base, hub, clock,
+                                                runtime::RobotLoop::Options{});
+    loop->Start();
   }
   api::Router router(clock, web_dir, loop.get());
   http::HttpServer::Options options;

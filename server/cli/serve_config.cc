@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "drivers/base_spec.h"
+#include "drivers/camera_spec.h"
 
 namespace ltnav::server {
 namespace {
@@ -158,7 +159,8 @@ const std::vector<Field>& Fields() {
       LogLevelField(),
       StringField("base", "robot base: sim, p2os:DEVICE, udp:HOST:PORT (default sim)",
                   &ServeConfig::base),
-      StringField("camera", "camera source: sim (default sim)",
+      StringField("camera",
+                  "camera: sim, none, replay:PATH, capture:DEVICE (default sim)",
                   &ServeConfig::camera),
       StringField("world", "simulated world (default indoor-lab)",
                   &ServeConfig::world),
@@ -231,9 +233,17 @@ Status ServeConfig::Validate() const {
   if (Result<drivers::BaseSpec> spec = drivers::ParseBaseSpec(base); !spec) {
     return spec.error();
   }
-  if (camera != "sim") {
-    return InvalidArgument("camera must be one of: sim, got '" + camera + "'",
-                           "/camera");
+  Result<drivers::CameraSpec> camera_spec = drivers::ParseCameraSpec(camera);
+  if (!camera_spec) return camera_spec.error();
+  // The simulator is one rig: its camera sees its world, its base moves in it.
+  const bool sim_base = base == "sim";
+  const bool sim_camera = camera_spec->kind == drivers::CameraSpec::Kind::kSim;
+  if (sim_base != sim_camera) {
+    return InvalidArgument(
+        sim_base ? "camera must be sim with base sim, got '" + camera + "'"
+                 : "camera must be none, replay:PATH or capture:DEVICE with base " + base +
+                       ", got 'sim'",
+        "/camera");
   }
   if (world.empty()) return InvalidArgument("world must not be empty", "/world");
   if (body_limit_bytes < 1024 || body_limit_bytes > (int64_t{1} << 30)) {

@@ -20,7 +20,7 @@ struct ServeConfig {
   std::string web_dir;  // empty: the dashboard folder found next to the binary
   LogLevel log_level = LogLevel::kInfo;
   std::string base = "sim";  // robot base: sim, p2os:DEVICE, udp:HOST:PORT
-  std::string camera = "sim";     // camera source: sim
+  std::string camera = "sim";  // sim, none, replay:PATH, capture:DEVICE
   std::string world = "indoor-lab";  // simulated world name or file
   int64_t body_limit_bytes = 1 << 20;  // largest accepted request body
   double read_timeout_s = 30.0;        // idle connection closes after this

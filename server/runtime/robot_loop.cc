@@ -142,6 +142,11 @@ void RobotLoop::Run(std::stop_token stop) {
     }
     last_iteration_ = now;
     PublishTelemetry(now);
+    if (!frame.has_value() && frame.error().code != engine::ErrorCode::kDeadlineExceeded) {
+      // A failed or ended camera answers at once: wait a frame period rather
+      // than spin (the robot is already held at zero).
+      std::this_thread::sleep_for(std::chrono::duration<double>(period_s));
+    }
   }
   (void)base_.Send(VelocityCommand::Stop());  // the last word is "stop"
 }

@@ -223,7 +223,8 @@ TEST(ServeWithUdpBase, StreamsZeroVelocityToTheConfiguredRobot) {
   const std::string base = "udp:127.0.0.1:" + std::to_string(ntohs(a.sin_port));
 
   ChildProcess server(LtnavBinary(),
-                      {"serve", "--port", "0", "--data", dir.File("data"), "--base", base},
+                      {"serve", "--port", "0", "--data", dir.File("data"), "--base", base,
+                       "--camera", "none"},
                       dir.File("stderr.log"));
   ASSERT_TRUE(server.ReadLine(kStartupTimeout).has_value());
 

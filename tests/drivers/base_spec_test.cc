@@ -45,3 +45,28 @@ TEST(BaseSpec, RefusalsNameTheRuleAndTheValue) {
 
 }  // namespace
 }  // namespace ltnav::drivers
+
+#include "drivers/camera_spec.h"
+
+namespace ltnav::drivers {
+namespace {
+
+TEST(CameraSpec, ParsesEachKindAndNamesTheRule) {
+  EXPECT_EQ(ParseCameraSpec("sim")->kind, CameraSpec::Kind::kSim);
+  EXPECT_EQ(ParseCameraSpec("none")->kind, CameraSpec::Kind::kNone);
+  const auto replay = ParseCameraSpec("replay:/data/run1");
+  ASSERT_TRUE(replay.has_value());
+  EXPECT_EQ(replay->kind, CameraSpec::Kind::kReplay);
+  EXPECT_EQ(replay->input, "/data/run1");
+  EXPECT_EQ(ParseCameraSpec("capture:0")->input, "0");
+
+  for (const char* bad : {"webcam", "replay:", "capture:"}) {
+    const auto spec = ParseCameraSpec(bad);
+    ASSERT_FALSE(spec.has_value()) << bad;
+    EXPECT_THAT(spec.error().message, HasSubstr("sim, none, replay:PATH or capture:DEVICE"));
+    EXPECT_EQ(spec.error().pointer, "/camera");
+  }
+}
+
+}  // namespace
+}  // namespace ltnav::drivers

@@ -152,7 +152,7 @@ namespace {
 
 TEST(ServeConfig, BaseSelectsARealRobotWithoutCodeChanges) {
   bool help = false;
-  auto config = ParseServeArgs({"--base", "p2os:/dev/ttyUSB0"}, help);
+  auto config = ParseServeArgs({"--base", "p2os:/dev/ttyUSB0", "--camera", "capture:0"}, help);
   ASSERT_TRUE(config.has_value()) << config.error().message;
   EXPECT_EQ(config->base, "p2os:/dev/ttyUSB0");
 
@@ -182,6 +182,25 @@ TEST(ServeConfig, AllowedOriginsFromFileAndFlag) {
   auto bad = ParseServeArgs({"--allowed-origins", "ftp://x"}, help);
   ASSERT_FALSE(bad.has_value());
   EXPECT_EQ(bad.error().pointer, "/allowed_origins/0");
+}
+
+}  // namespace
+}  // namespace ltnav::server
+
+namespace ltnav::server {
+namespace {
+
+TEST(ServeConfig, TheSimulatorsCameraGoesOnlyWithTheSimulatorsBase) {
+  bool help = false;
+
+  auto real_base_sim_camera = ParseServeArgs({"--base", "udp:192.0.2.1:9000"}, help);
+  auto sim_base_real_camera = ParseServeArgs({"--camera", "capture:0"}, help);
+
+  ASSERT_FALSE(real_base_sim_camera.has_value());
+  EXPECT_EQ(real_base_sim_camera.error().pointer, "/camera");
+  ASSERT_FALSE(sim_base_real_camera.has_value());
+  EXPECT_EQ(sim_base_real_camera.error().message,
+            "camera must be sim with base sim, got 'capture:0'");
 }
 
 }  // namespace

@@ -36,6 +36,7 @@ class ScriptedCamera : public drivers::CameraSource {
   }
   double rate_hz() const override { return 5.0; }
   bool done() const { return next_ > script_.size(); }
+  size_t calls() const { return next_; }
 
  private:
   drivers::ManualClock& clock_;
@@ -135,6 +136,19 @@ TEST_F(RobotLoopTest, PublishesTelemetryEveryFrame) {
   EXPECT_GE(counter->count, 4);
   EXPECT_EQ(loop_->status().frames, 4u);
   EXPECT_EQ(loop_->status().landmarks, 3);
+}
+
+TEST_F(RobotLoopTest, AnEndedCameraIsPolledAtTheFrameRateNotSpun) {
+  camera_ = std::make_unique<ScriptedCamera>(clock_, std::vector<bool>{});
+  RobotLoop loop(*camera_, base_, hub_, clock_, RobotLoop::Options{});
+
+  loop.Start();
+  std::this_thread::sleep_for(milliseconds(500));
+  loop.Stop();
+
+  // 5 Hz for 0.5 s is ~3 polls; spinning would be hundreds (1 ms each).
+  EXPECT_LE(camera_->calls(), 10u);
+  EXPECT_GE(loop.status().camera_errors, 1u);
 }
 
 TEST_F(RobotLoopTest, AFullCommandQueueRefusesInsteadOfBlocking) {
