@@ -7,8 +7,8 @@
 set -euo pipefail
 
 packages=(
-  # toolchain
-  build-essential cmake ninja-build pkg-config git ca-certificates
+  # toolchain; dpkg-dev and file for the Debian package (CPack's shlibdeps)
+  build-essential cmake ninja-build pkg-config git ca-certificates dpkg-dev file
   # libraries
   libeigen3-dev libopencv-dev libboost-dev libboost-system-dev
   nlohmann-json3-dev libsqlite3-dev libsqlitecpp-dev sqlite3

@@ -29,7 +29,9 @@ inline engine::LtMap TaughtMap(const TeachSpec& spec) {
   EXPECT_TRUE(created.has_value());
   engine::LtMap map = std::move(created).value();
   // A few landmarks stay tracked the whole way: the far ones of the root.
-  const int32_t base = spec.seed * 100000;
+  // Landmark ids are int32: wrap the seed so the ids never overflow (the
+  // crash test's seeds reach the tens of thousands; UBSan caught it).
+  const int32_t base = (spec.seed % 21000) * 100000;
   const std::vector<engine::TrackedLandmark> far = Tracked(base + 90000, 8);
   for (int k = 0; k < spec.viewframes; ++k) {
     std::vector<engine::TrackedLandmark> tracked =
