@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "db/route_library.h"
+#include "tests/db/library_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/temp_dir.h"
 
@@ -21,22 +22,7 @@ using engine::LtMap;
 using engine::LtMapSnapshot;
 using test::TaughtMap;
 
-struct Fixture {
-  test::TempDir dir;
-  std::unique_ptr<Database> db;
-  std::unique_ptr<RouteLibrary> library;
-  int64_t clock_ms = 0;
-
-  Fixture() {
-    db = std::move(Database::Open(dir.File("ltnav.db"))).value();
-    library = std::make_unique<RouteLibrary>(*db, [this] { return ++clock_ms; });
-  }
-  int64_t Count(const std::string& table) {
-    return db->connection()
-        .execAndGet("SELECT count(*) FROM " + table)
-        .getInt64();
-  }
-};
+using Fixture = LibraryFixture;
 
 TEST(RouteLibraryFailures, FullDiskFailsClearlyAndKeepsEarlierRoutes) {
   Fixture f;

@@ -1,4 +1,5 @@
 #include "db/route_library.h"
+#include "tests/db/library_fixture.h"
 
 #include <SQLiteCpp/SQLiteCpp.h>
 
@@ -17,23 +18,8 @@ using engine::LtMap;
 using test::TaughtMap;
 
 // A library on a fresh file with a clock that ticks 1 ms per call.
-struct Fixture {
-  test::TempDir dir;
-  std::unique_ptr<Database> db;
-  std::unique_ptr<RouteLibrary> library;
-  int64_t clock_ms = 1'700'000'000'000;
-
-  Fixture() {
-    auto opened = Database::Open(dir.File("ltnav.db"));
-    EXPECT_TRUE(opened.has_value()) << opened.error().message;
-    db = std::move(opened).value();
-    library = std::make_unique<RouteLibrary>(*db, [this] { return ++clock_ms; });
-  }
-  int64_t Count(const std::string& table) {
-    return db->connection()
-        .execAndGet("SELECT count(*) FROM " + table)
-        .getInt64();
-  }
+struct Fixture : LibraryFixture {
+  Fixture() : LibraryFixture(/*start_ms=*/1'700'000'000'000) {}
 };
 
 TEST(RouteLibrary, LoadReturnsExactlyTheSavedMap) {

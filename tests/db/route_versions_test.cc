@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "db/route_library.h"
+#include "tests/db/library_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/temp_dir.h"
 
@@ -11,17 +12,11 @@ using engine::ErrorCode;
 using engine::LtMap;
 using test::TaughtMap;
 
-struct Fixture {
-  test::TempDir dir;
-  std::unique_ptr<Database> db;
-  std::unique_ptr<RouteLibrary> library;
-  int64_t clock_ms = 0;
+struct Fixture : LibraryFixture {
   int64_t route_id = 0;
   LtMap map = TaughtMap({.seed = 11, .viewframes = 30});
 
   Fixture() {
-    db = std::move(Database::Open(dir.File("ltnav.db"))).value();
-    library = std::make_unique<RouteLibrary>(*db, [this] { return ++clock_ms; });
     route_id = library->SaveRoute({.name = "r"}, map).value();
   }
 };
