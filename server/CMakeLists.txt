@@ -4,6 +4,7 @@ ltnav_library(NAME server
     api/json_body.cc
     api/problem.cc
     api/robot_handlers.cc
+    api/route_table.cc
     api/router.cc
     api/static_files.cc
     cli/bench_db.cc
@@ -17,6 +18,7 @@ ltnav_library(NAME server
     http/http_server.cc
     http/websocket_session.cc
     log.cc
+    runtime/library_service.cc
     runtime/robot_loop.cc
     runtime/telemetry_hub.cc
     serve_command.cc

@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <iostream>
 
-#include "db/database.h"
 #include "drivers/base_factory.h"
 #include "drivers/camera_spec.h"
 #include "drivers/clock.h"
@@ -12,6 +11,7 @@
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
+#include "server/runtime/library_service.h"
 #include "server/runtime/robot_loop.h"
 #include "server/runtime/telemetry_hub.h"
 #include "server/sim_rig.h"
@@ -79,15 +79,19 @@ int RunServe(const ServeConfig& config) {
     return 1;
   }
   const std::string db_path = (fs::path(config.data_dir) / kDatabaseFile).string();
-  engine::Result<std::unique_ptr<db::Database>> database =
-      db::Database::Open(db_path);
-  if (!database) {
-    std::cerr << "ltnav serve: " << database.error().message << "\n";
+  engine::Result<std::unique_ptr<runtime::LibraryService>> library =
+      runtime::LibraryService::Open(db_path, [] {
+        return std::chrono::duration_cast<std::chrono::milliseconds>(
+                   std::chrono::system_clock::now().time_since_epoch())
+            .count();
+      });
+  if (!library) {
+    std::cerr << "ltnav serve: " << library.error().message << "\n";
     return 1;
   }
   LTNAV_LOG(kInfo, "db") << "route library " << db_path << " (schema v"
-                         << (*database)->info().schema_version << ", journal "
-                         << (*database)->info().journal_mode << ")";
+                         << (*library)->info().schema_version << ", journal "
+                         << (*library)->info().journal_mode << ")";
 
   const std::string web_dir = FindWebDir(config.web_dir);
   if (web_dir.empty()) {
@@ -148,6 +152,7 @@ int RunServe(const ServeConfig& config) {
     loop->Start();
   }
   api::Router router(clock, web_dir, loop.get());
+  // Handler modules register their routes here, before the server starts.
   http::HttpServer::Options options;
   options.address = config.address;
   options.port = config.port;

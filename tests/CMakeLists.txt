@@ -63,6 +63,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/bench_zinf_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
+    server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
     server/runtime/robot_loop_test.cc

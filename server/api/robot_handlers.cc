@@ -81,3 +81,30 @@ Response PostRelease(runtime::RobotLoop& loop) {
 }
 
 }  // namespace ltnav::server::api
+
+namespace ltnav::server::api {
+
+void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop) {
+  // Wraps a handler that needs the loop: 503 while none runs.
+  auto with_loop = [loop](auto handler) -> Handler {
+    return [loop, handler](const Request& request, const PathParams&) -> Response {
+      if (loop == nullptr) {
+        return ProblemResponse(engine::Unavailable("no robot loop is running"));
+      }
+      return handler(*loop, request);
+    };
+  };
+  routes.Add("GET", "/api/v1/status", with_loop([](runtime::RobotLoop& l, const Request&) {
+               return GetStatus(l);
+             }));
+  routes.Add("POST", "/api/v1/teleop", with_loop([](runtime::RobotLoop& l, const Request& r) {
+               return PostTeleop(l, r);
+             }));
+  routes.Add("POST", "/api/v1/estop", with_loop([](runtime::RobotLoop& l, const Request&) {
+               return PostEmergencyStop(l);
+             }));
+  routes.Add("POST", "/api/v1/estop/release",
+             with_loop([](runtime::RobotLoop& l, const Request&) { return PostRelease(l); }));
+}
+
+}  // namespace ltnav::server::api

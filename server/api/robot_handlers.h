@@ -3,9 +3,14 @@
 // REST handlers that talk to the robot loop: status, teleop, e-stop.
 
 #include "server/api/http_types.h"
+#include "server/api/route_table.h"
 #include "server/runtime/robot_loop.h"
 
 namespace ltnav::server::api {
+
+// Registers status, teleop, e-stop and release; without a loop (`loop`
+// null) they answer 503.
+void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop);
 
 // GET /api/v1/status
 Response GetStatus(const runtime::RobotLoop& loop);

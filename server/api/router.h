@@ -1,12 +1,15 @@
 #pragma once
 
-// Dispatches API requests and falls back to the dashboard's static files.
-// Thread-safe: Handle() may run on any io thread.
+// Dispatches API requests through a RouteTable and falls back to the
+// dashboard's static files. Handler modules register their routes on
+// routes() at start-up (serve_command.cc); after that the router is only
+// read. Thread-safe: Handle() may run on any io thread.
 
 #include <string>
 
 #include "drivers/clock.h"
 #include "server/api/http_types.h"
+#include "server/api/route_table.h"
 #include "server/api/static_files.h"
 #include "server/runtime/robot_loop.h"
 
@@ -15,11 +18,15 @@ namespace ltnav::server::api {
 class Router {
  public:
   // `clock` (and `loop`, when given) must outlive the router; uptime counts
-  // from construction. Without a loop the robot endpoints answer 503.
+  // from construction. Registers health and the robot endpoints; without a
+  // loop the robot endpoints answer 503.
   Router(const drivers::Clock& clock, std::string web_dir,
          runtime::RobotLoop* loop = nullptr);
 
   Response Handle(const Request& request) const;
+
+  // For handler modules to add their routes before the server starts.
+  RouteTable& routes() { return routes_; }
 
  private:
   Response Health() const;
@@ -27,7 +34,7 @@ class Router {
   const drivers::Clock& clock_;
   engine::Timestamp started_;
   StaticFiles static_files_;
-  runtime::RobotLoop* loop_;
+  RouteTable routes_;
 };
 
 }  // namespace ltnav::server::api

@@ -125,6 +125,10 @@ class Session : public std::enable_shared_from_this<Session> {
     request.target = std::string(req.target());
     request.content_type = std::string(req[bhttp::field::content_type]);
     request.body = req.body();
+    for (const auto& field : req) {
+      request.headers.emplace_back(std::string(field.name_string()),
+                                   std::string(field.value()));
+    }
     const bool head = req.method() == bhttp::verb::head;
 
     api::Response response = server_->router.Handle(request);

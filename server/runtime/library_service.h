@@ -1,0 +1,85 @@
+#pragma once
+
+// The server's one route library: the SQLite file of db/, shared by the API
+// handlers (io threads) and the operation workers. RouteLibrary is
+// thread-compatible, so every use goes through Run(), which holds a mutex;
+// a call is short (a save of 10,000 landmarks takes ~10 ms). Never call Run()
+// from the robot loop thread: the loop hands its writes to a worker.
+//
+// It also knows which routes are in use (taught, repeated or part of a
+// running mission): pruning, restoring or deleting one of them is a 409.
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "db/database.h"
+#include "db/route_library.h"
+#include "engine/common/result.h"
+
+namespace ltnav::server::runtime {
+
+class LibraryService {
+ public:
+  // Opens (or creates) the file at `path`; `now_unix_ms` stamps records.
+  static engine::Result<std::unique_ptr<LibraryService>> Open(
+      const std::string& path, std::function<int64_t()> now_unix_ms);
+  LibraryService(const LibraryService&) = delete;
+  LibraryService& operator=(const LibraryService&) = delete;
+
+  // Runs `f(library)` under the library's mutex and returns what it returns.
+  template <typename F>
+  auto Run(F&& f) {
+    std::lock_guard lock(mu_);
+    return f(*library_);
+  }
+
+  const db::Database::Info& info() const { return database_->info(); }
+
+  // --- Routes in use --------------------------------------------------------
+  // Marks `route_id` used by `user` ("repeat", "mission 3", ...); uses nest.
+  void Acquire(int64_t route_id, const std::string& user);
+  void Release(int64_t route_id);
+  // Who uses the route, or empty when nobody does.
+  std::string UsedBy(int64_t route_id) const;
+  // kFailedPrecondition (→ 409) naming the user when the route is in use.
+  engine::Status CheckNotInUse(int64_t route_id, const std::string& action) const;
+
+ private:
+  LibraryService(std::unique_ptr<db::Database> database,
+                 std::function<int64_t()> now_unix_ms);
+
+  std::unique_ptr<db::Database> database_;
+  std::unique_ptr<db::RouteLibrary> library_;
+  std::mutex mu_;  // guards library_ (and the connection under it)
+
+  mutable std::mutex usage_mu_;
+  std::map<int64_t, std::pair<std::string, int>> usage_;  // id → user, count
+};
+
+// RAII use of a route: acquired on construction, released on destruction.
+class RouteUse {
+ public:
+  RouteUse(LibraryService& service, int64_t route_id, const std::string& user)
+      : service_(&service), route_id_(route_id) {
+    service_->Acquire(route_id_, user);
+  }
+  ~RouteUse() {
+    if (service_ != nullptr) service_->Release(route_id_);
+  }
+  RouteUse(RouteUse&& other) noexcept
+      : service_(other.service_), route_id_(other.route_id_) {
+    other.service_ = nullptr;
+  }
+  RouteUse& operator=(RouteUse&&) = delete;
+  RouteUse(const RouteUse&) = delete;
+
+ private:
+  LibraryService* service_;
+  int64_t route_id_;
+};
+
+}  // namespace ltnav::server::runtime
