@@ -20,8 +20,13 @@ function(ltnav_test)
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} GTest::gmock_main)
   target_compile_definitions(${ARG_NAME} PRIVATE
     LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # gtest_discover_tests splits a list-valued property into key/value pairs,
+  # so only the first of several labels would survive. ctest -L matches labels
+  # by regular-expression search, so one label joined with '/' ("unit/db")
+  # answers both `ctest -L unit` and `ctest -L db`.
+  string(REPLACE ";" "/" joined_labels "${ARG_LABELS}")
   gtest_discover_tests(${ARG_NAME}
-    PROPERTIES LABELS "${ARG_LABELS}"
+    PROPERTIES LABELS "${joined_labels}"
     DISCOVERY_TIMEOUT 60)
 endfunction()
 
