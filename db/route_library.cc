@@ -304,6 +304,134 @@ std::string VersionLabel(int64_t route_id, std::optional<int> version) {
          (version ? " version " + std::to_string(*version) : std::string());
 }
 
+Status ValidateNewRoute(const NewRoute& route) {
+  if (route.name.empty()) {
+    return engine::InvalidArgument("route name must not be empty", "/name");
+  }
+  if (route.length_m.has_value() && !(*route.length_m >= 0.0)) {
+    return engine::InvalidArgument(
+        "length_m must be >= 0, got " + std::to_string(*route.length_m),
+        "/length_m");
+  }
+  return engine::OkStatus();
+}
+
+// kInvalidArgument naming the field when a workspace id names no workspace.
+Status CheckWorkspaces(SQLite::Database& c, const NewRoute& route) {
+  const std::pair<const char*, std::optional<int64_t>> ends[] = {
+      {"from_workspace_id", route.from_workspace_id},
+      {"to_workspace_id", route.to_workspace_id}};
+  for (const auto& [field, id] : ends) {
+    if (!id.has_value()) continue;
+    SQLite::Statement q(c, "SELECT 1 FROM workspaces WHERE id = ?");
+    q.bind(1, *id);
+    if (!q.executeStep()) {
+      return engine::InvalidArgument(
+          std::string(field) + " " + std::to_string(*id) +
+              " names no workspace",
+          std::string("/") + field);
+    }
+  }
+  return engine::OkStatus();
+}
+
+// Writes a new route with `map` as version 1; returns its id. Runs inside
+// the caller's write transaction; `route` is already validated.
+Result<int64_t> InsertRoute(SQLite::Database& c, const NewRoute& route,
+                            const LtMap& map, int64_t now) {
+  if (Status ok = CheckWorkspaces(c, route); !ok) return ok.error();
+  SQLite::Statement r(c, R"sql(
+INSERT INTO routes (name, from_workspace_id, to_workspace_id, created_unix_ms,
+                    length_m, current_version)
+VALUES (?, ?, ?, ?, ?, 1))sql");
+  r.bind(1, route.name);
+  if (route.from_workspace_id) r.bind(2, *route.from_workspace_id);
+  if (route.to_workspace_id) r.bind(3, *route.to_workspace_id);
+  r.bind(4, now);
+  const std::optional<double> length_m =
+      route.length_m.has_value() ? route.length_m : PolylineLength(map);
+  if (length_m) r.bind(5, *length_m);
+  r.exec();
+  const int64_t route_id = c.getLastInsertRowid();
+  InsertVersion(c, route_id, /*number=*/1, now, "saved", map);
+  return route_id;
+}
+
+std::string TeachLabel(int64_t teach_id) {
+  return "teach " + std::to_string(teach_id);
+}
+
+constexpr const char* kTeachSelect = R"sql(
+SELECT id, name, from_workspace_id, to_workspace_id, length_m,
+       alive_fraction, alive_needs_alive_parent, rehome_tracked,
+       min_homing_landmarks, budget_bytes, started_unix_ms, updated_unix_ms,
+       viewframe_count, landmark_count, node_count, map_bytes, height
+FROM teach_checkpoints
+)sql";
+
+TeachCheckpoint ReadTeachRow(SQLite::Statement& q) {
+  TeachCheckpoint t;
+  t.id = q.getColumn(0).getInt64();
+  t.route.name = q.getColumn(1).getString();
+  t.route.from_workspace_id = OptionalInt(q.getColumn(2));
+  t.route.to_workspace_id = OptionalInt(q.getColumn(3));
+  if (!q.getColumn(4).isNull()) t.route.length_m = q.getColumn(4).getDouble();
+  t.parameters.alive_fraction = q.getColumn(5).getDouble();
+  t.parameters.alive_needs_alive_parent = q.getColumn(6).getInt() != 0;
+  t.parameters.rehome_tracked = q.getColumn(7).getInt() != 0;
+  t.parameters.min_homing_landmarks = q.getColumn(8).getInt();
+  t.parameters.budget_bytes = q.getColumn(9).getInt64();
+  t.started_unix_ms = q.getColumn(10).getInt64();
+  t.updated_unix_ms = q.getColumn(11).getInt64();
+  t.statistics = ReadStatistics(q, 12);
+  return t;
+}
+
+// The teach's row, or kNotFound naming it.
+Result<TeachCheckpoint> FindTeach(SQLite::Database& c, int64_t teach_id) {
+  SQLite::Statement q(c, std::string(kTeachSelect) + "WHERE id = ?");
+  q.bind(1, teach_id);
+  if (!q.executeStep()) {
+    return engine::NotFound(TeachLabel(teach_id) + " not found");
+  }
+  return ReadTeachRow(q);
+}
+
+// The checkpointed map of a teach row (or an empty map before the first
+// checkpoint). Runs inside the caller's transaction.
+Result<LtMap> ReadTeachMap(SQLite::Database& c, const TeachCheckpoint& teach) {
+  SQLite::Statement q(c, "SELECT map FROM teach_checkpoints WHERE id = ?");
+  q.bind(1, teach.id);
+  if (!q.executeStep()) {
+    return engine::NotFound(TeachLabel(teach.id) + " not found");
+  }
+  const SQLite::Column blob = q.getColumn(0);
+  if (blob.isNull()) {
+    Result<LtMap> empty = LtMap::Create(teach.parameters);
+    if (!empty) {
+      return engine::FailedPrecondition(TeachLabel(teach.id) +
+                                        " is damaged: " +
+                                        empty.error().message);
+    }
+    return empty;
+  }
+  Result<RouteFile> file = DecodeRouteFile(
+      {static_cast<const uint8_t*>(blob.getBlob()),
+       static_cast<std::size_t>(blob.getBytes())});
+  if (!file) {
+    return engine::FailedPrecondition(TeachLabel(teach.id) +
+                                      " checkpoint is damaged: " +
+                                      file.error().message);
+  }
+  Result<LtMap> map = LtMap::FromSnapshot(file->map);
+  if (!map) {
+    return engine::FailedPrecondition(TeachLabel(teach.id) +
+                                      " checkpoint is damaged: " +
+                                      map.error().message);
+  }
+  return map;
+}
+
 }  // namespace
 
 RouteLibrary::RouteLibrary(Database& database,
@@ -356,46 +484,12 @@ Result<std::vector<Workspace>> RouteLibrary::ListWorkspaces() {
 
 Result<int64_t> RouteLibrary::SaveRoute(const NewRoute& route,
                                         const LtMap& map) {
-  if (route.name.empty()) {
-    return engine::InvalidArgument("route name must not be empty", "/name");
-  }
-  if (route.length_m.has_value() && !(*route.length_m >= 0.0)) {
-    return engine::InvalidArgument(
-        "length_m must be >= 0, got " + std::to_string(*route.length_m),
-        "/length_m");
-  }
+  if (Status valid = ValidateNewRoute(route); !valid) return valid.error();
   try {
     SQLite::Database& c = database_.connection();
     SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
-    const std::pair<const char*, std::optional<int64_t>> ends[] = {
-        {"from_workspace_id", route.from_workspace_id},
-        {"to_workspace_id", route.to_workspace_id}};
-    for (const auto& [field, id] : ends) {
-      if (!id.has_value()) continue;
-      SQLite::Statement q(c, "SELECT 1 FROM workspaces WHERE id = ?");
-      q.bind(1, *id);
-      if (!q.executeStep()) {
-        return engine::InvalidArgument(std::string(field) + " " +
-                                           std::to_string(*id) +
-                                           " names no workspace",
-                                       std::string("/") + field);
-      }
-    }
-    const int64_t now = now_unix_ms_();
-    SQLite::Statement r(c, R"sql(
-INSERT INTO routes (name, from_workspace_id, to_workspace_id, created_unix_ms,
-                    length_m, current_version)
-VALUES (?, ?, ?, ?, ?, 1))sql");
-    r.bind(1, route.name);
-    if (route.from_workspace_id) r.bind(2, *route.from_workspace_id);
-    if (route.to_workspace_id) r.bind(3, *route.to_workspace_id);
-    r.bind(4, now);
-    const std::optional<double> length_m =
-        route.length_m.has_value() ? route.length_m : PolylineLength(map);
-    if (length_m) r.bind(5, *length_m);
-    r.exec();
-    const int64_t route_id = c.getLastInsertRowid();
-    InsertVersion(c, route_id, /*number=*/1, now, "saved", map);
+    Result<int64_t> route_id = InsertRoute(c, route, map, now_unix_ms_());
+    if (!route_id) return route_id.error();
     t.commit();
     return route_id;
   } catch (const SQLite::Exception& e) {
@@ -588,6 +682,138 @@ Status RouteLibrary::DeleteVersion(int64_t route_id, int version) {
     return engine::OkStatus();
   } catch (const SQLite::Exception& e) {
     return FromSqlite(e, "delete " + VersionLabel(route_id, version));
+  }
+}
+
+Result<int64_t> RouteLibrary::BeginTeach(const NewRoute& route,
+                                         const LtMap::Options& parameters) {
+  if (Status valid = ValidateNewRoute(route); !valid) return valid.error();
+  if (Status valid = parameters.Validate(); !valid) return valid.error();
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    if (Status ok = CheckWorkspaces(c, route); !ok) return ok.error();
+    const int64_t now = now_unix_ms_();
+    SQLite::Statement q(c, R"sql(
+INSERT INTO teach_checkpoints (name, from_workspace_id, to_workspace_id,
+  length_m, alive_fraction, alive_needs_alive_parent, rehome_tracked,
+  min_homing_landmarks, budget_bytes, started_unix_ms, updated_unix_ms,
+  viewframe_count, landmark_count, node_count, map_bytes, height, map)
+VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, 0, 0, 0, 0, 0, NULL))sql");
+    q.bind(1, route.name);
+    if (route.from_workspace_id) q.bind(2, *route.from_workspace_id);
+    if (route.to_workspace_id) q.bind(3, *route.to_workspace_id);
+    if (route.length_m) q.bind(4, *route.length_m);
+    q.bind(5, parameters.alive_fraction);
+    q.bind(6, parameters.alive_needs_alive_parent ? 1 : 0);
+    q.bind(7, parameters.rehome_tracked ? 1 : 0);
+    q.bind(8, parameters.min_homing_landmarks);
+    q.bind(9, static_cast<int64_t>(parameters.budget_bytes));
+    q.bind(10, now);
+    q.bind(11, now);
+    q.exec();
+    const int64_t id = c.getLastInsertRowid();
+    t.commit();
+    return id;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "begin teach of route '" + route.name + "'");
+  }
+}
+
+Status RouteLibrary::CheckpointTeach(int64_t teach_id, const LtMap& partial) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    Result<TeachCheckpoint> teach = FindTeach(c, teach_id);
+    if (!teach) return teach.error();
+    // One blob in the route-file format: one row update (the cheapest
+    // write), and a checksum that LoadTeachCheckpoint verifies.
+    const std::vector<uint8_t> blob = EncodeRouteFile(
+        {teach->route.name, teach->route.length_m, teach->started_unix_ms,
+         partial.Snapshot()});
+    const engine::MemoryUsage usage = partial.Memory();
+    SQLite::Statement q(c, R"sql(
+UPDATE teach_checkpoints SET updated_unix_ms = ?, viewframe_count = ?,
+  landmark_count = ?, node_count = ?, map_bytes = ?, height = ?, map = ?
+WHERE id = ?)sql");
+    q.bind(1, now_unix_ms_());
+    q.bind(2, static_cast<int64_t>(usage.viewframe_count));
+    q.bind(3, static_cast<int64_t>(usage.landmark_count));
+    q.bind(4, static_cast<int64_t>(usage.node_count));
+    q.bind(5, static_cast<int64_t>(usage.total_bytes()));
+    q.bind(6, partial.height());
+    q.bindNoCopy(7, blob.data(), static_cast<int>(blob.size()));
+    q.bind(8, teach_id);
+    q.exec();
+    t.commit();
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "checkpoint " + TeachLabel(teach_id));
+  }
+}
+
+Result<std::vector<TeachCheckpoint>> RouteLibrary::ListInterruptedTeaches() {
+  try {
+    SQLite::Statement q(database_.connection(),
+                        std::string(kTeachSelect) + "ORDER BY id");
+    std::vector<TeachCheckpoint> out;
+    while (q.executeStep()) out.push_back(ReadTeachRow(q));
+    return out;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list interrupted teaches");
+  }
+}
+
+Result<TeachCheckpoint> RouteLibrary::GetTeach(int64_t teach_id) {
+  try {
+    return FindTeach(database_.connection(), teach_id);
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "read " + TeachLabel(teach_id));
+  }
+}
+
+Result<LtMap> RouteLibrary::LoadTeachCheckpoint(int64_t teach_id) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    Result<TeachCheckpoint> teach = FindTeach(c, teach_id);
+    if (!teach) return teach.error();
+    return ReadTeachMap(c, *teach);
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "load " + TeachLabel(teach_id));
+  }
+}
+
+Result<int64_t> RouteLibrary::FinishTeach(int64_t teach_id, const LtMap& map) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    Result<TeachCheckpoint> teach = FindTeach(c, teach_id);
+    if (!teach) return teach.error();
+    Result<int64_t> route_id =
+        InsertRoute(c, teach->route, map, now_unix_ms_());
+    if (!route_id) return route_id.error();
+    SQLite::Statement d(c, "DELETE FROM teach_checkpoints WHERE id = ?");
+    d.bind(1, teach_id);
+    d.exec();
+    t.commit();
+    return route_id;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "finish " + TeachLabel(teach_id));
+  }
+}
+
+Status RouteLibrary::DiscardTeach(int64_t teach_id) {
+  try {
+    SQLite::Statement q(database_.connection(),
+                        "DELETE FROM teach_checkpoints WHERE id = ?");
+    q.bind(1, teach_id);
+    if (q.exec() == 0) {
+      return engine::NotFound(TeachLabel(teach_id) + " not found");
+    }
+    return engine::OkStatus();
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "discard " + TeachLabel(teach_id));
   }
 }
 

@@ -82,6 +82,18 @@ struct NewRoute {
   std::optional<double> length_m = std::nullopt;
 };
 
+// A teach the library holds a checkpoint of (BeginTeach until FinishTeach or
+// DiscardTeach). After a crash these are the interrupted teaches.
+struct TeachCheckpoint {
+  int64_t id = 0;
+  NewRoute route;
+  engine::LtMap::Options parameters;
+  int64_t started_unix_ms = 0;
+  int64_t updated_unix_ms = 0;  // of the last checkpoint (BeginTeach's time
+                                // before the first)
+  MapStatistics statistics;     // of the last checkpoint; zero before it
+};
+
 // Reads and writes routes through a Database it does not own (which must
 // outlive it). Thread-compatible, like the connection: one db thread uses
 // it. Other processes or connections may read and write the same file.
@@ -133,6 +145,33 @@ class RouteLibrary {
   engine::Result<int64_t> AddRunLog(const RunLog& run);
   // The route's runs, oldest first. kNotFound for an unknown route.
   engine::Result<std::vector<RunLog>> ListRunLogs(int64_t route_id);
+
+  // --- Teach checkpoints ------------------------------------------------
+  // A teach writes its partial map after every viewframe, so a crash loses
+  // at most the last one (issue 8). Each call is one transaction.
+  //
+  // Registers a teach of `route` (validated as SaveRoute does, and
+  // `parameters` by LtMap::Options::Validate) with no map yet.
+  engine::Result<int64_t> BeginTeach(const NewRoute& route,
+                                     const engine::LtMap::Options& parameters);
+  // Replaces the teach's checkpoint with `partial` (complete or not) and
+  // its statistics. kNotFound for an unknown teach. On failure the previous
+  // checkpoint stays.
+  engine::Status CheckpointTeach(int64_t teach_id, const engine::LtMap& partial);
+  // Every teach not finished nor discarded, oldest first, without maps.
+  engine::Result<std::vector<TeachCheckpoint>> ListInterruptedTeaches();
+  engine::Result<TeachCheckpoint> GetTeach(int64_t teach_id);
+  // The last checkpoint exactly (with its teach state, so teaching can go
+  // on), or, before the first, an empty map with the teach's parameters.
+  // kFailedPrecondition when the stored blob is damaged.
+  engine::Result<engine::LtMap> LoadTeachCheckpoint(int64_t teach_id);
+  // Saves `map` as version 1 of a new route with the teach's name and
+  // workspaces and drops the checkpoint, in one transaction; returns the
+  // route id. The caller finishes the map (LtMap::FinishTeach) if it wants
+  // the route complete.
+  engine::Result<int64_t> FinishTeach(int64_t teach_id, const engine::LtMap& map);
+  // Drops the teach and its checkpoint. kNotFound for an unknown teach.
+  engine::Status DiscardTeach(int64_t teach_id);
 
   // --- Export / import (db/route_file.h) ------------------------------------
   // Writes the current version, name and length of the route to `path` as

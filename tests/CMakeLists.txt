@@ -56,6 +56,7 @@ ltnav_test(NAME db_test LABELS unit db
     db/route_graph_test.cc
     db/route_library_test.cc
     db/route_versions_test.cc
+    db/teach_checkpoint_test.cc
   DEPS ltnav::db SQLiteCpp)
 
 ltnav_test(NAME server_test LABELS unit server

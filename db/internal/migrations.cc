@@ -109,6 +109,34 @@ CREATE TABLE run_logs (
 CREATE INDEX run_logs_route ON run_logs(route_id);
 CREATE INDEX run_logs_version ON run_logs(version_id);
 )sql"},
+    {3, "teach_checkpoints", R"sql(
+-- A teach in progress (issue 8): rewritten after every viewframe, so a
+-- crash loses at most the last one. The partial map is one route-file blob
+-- (db/route_file.h, checksummed); NULL until the first checkpoint. The row
+-- goes when the teach is finished (saved as a route) or discarded.
+-- AUTOINCREMENT: a finished teach's id is never handed to a later one, so
+-- a client holding an old id cannot act on another teach.
+CREATE TABLE teach_checkpoints (
+  id                       INTEGER PRIMARY KEY AUTOINCREMENT,
+  name                     TEXT NOT NULL,
+  from_workspace_id        INTEGER REFERENCES workspaces(id) ON DELETE RESTRICT,
+  to_workspace_id          INTEGER REFERENCES workspaces(id) ON DELETE RESTRICT,
+  length_m                 REAL,  -- NULL when unknown
+  alive_fraction           REAL NOT NULL,
+  alive_needs_alive_parent INTEGER NOT NULL,
+  rehome_tracked           INTEGER NOT NULL,
+  min_homing_landmarks     INTEGER NOT NULL,
+  budget_bytes             INTEGER NOT NULL,
+  started_unix_ms          INTEGER NOT NULL,
+  updated_unix_ms          INTEGER NOT NULL,
+  viewframe_count          INTEGER NOT NULL,
+  landmark_count           INTEGER NOT NULL,
+  node_count               INTEGER NOT NULL,
+  map_bytes                INTEGER NOT NULL,
+  height                   INTEGER NOT NULL,
+  map                      BLOB
+) STRICT;
+)sql"},
 };
 
 }  // namespace

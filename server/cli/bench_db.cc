@@ -75,6 +75,7 @@ struct Figures {
   double load_ms = 0;
   double list_1000_ms = 0;
   double file_bytes_per_landmark = 0;
+  double checkpoint_ms = 0;  // one teach checkpoint of the same map
 };
 
 int Fail(const std::string& what, const engine::Error& error) {
@@ -140,6 +141,24 @@ int Run(const std::string& dir, Figures& figures) {
       return 1;
     }
   }
+  // A teach checkpoint of the same map, replacing the previous one (what a
+  // teach writes after every viewframe).
+  auto teach = library.BeginTeach({.name = "bench teach"}, map->options());
+  if (!teach) return Fail("begin teach", teach.error());
+  std::vector<double> checkpoint_ms;
+  for (int r = 0; r < kRepeats + 1; ++r) {
+    auto start = std::chrono::steady_clock::now();
+    auto written = library.CheckpointTeach(*teach, *map);
+    if (r > 0) checkpoint_ms.push_back(MillisecondsSince(start));
+    if (!written) return Fail("checkpoint teach", written.error());
+  }
+  if (auto discarded = library.DiscardTeach(*teach); !discarded) {
+    return Fail("discard teach", discarded.error());
+  }
+  figures.checkpoint_ms = Median(checkpoint_ms);
+  std::printf("teach checkpoint (replaces the previous one): %.2f ms "
+              "(median of %d)\n",
+              figures.checkpoint_ms, kRepeats);
   figures.save_ms = Median(save_ms);
   figures.load_ms = Median(load_ms);
   std::printf("save (BEGIN IMMEDIATE .. COMMIT, synchronous=FULL): %.2f ms, "
@@ -205,9 +224,9 @@ int BenchDb(const std::vector<std::string>& args) {
   if (json) {
     std::printf(
         "{\"save_ms\": %.3f, \"load_ms\": %.3f, \"list_1000_ms\": %.3f, "
-        "\"file_bytes_per_landmark\": %.3f}\n",
+        "\"file_bytes_per_landmark\": %.3f, \"checkpoint_ms\": %.3f}\n",
         figures.save_ms, figures.load_ms, figures.list_1000_ms,
-        figures.file_bytes_per_landmark);
+        figures.file_bytes_per_landmark, figures.checkpoint_ms);
   }
   return 0;
 }

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "db/route_library.h"
+#include "tests/db/route_maps.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::db {
@@ -122,11 +124,49 @@ TEST(Database, MigratesAFileOfSchemaVersionOneKeepingItsData) {
   EXPECT_EQ(c.execAndGet("SELECT value FROM meta WHERE key = 'probe'")
                 .getString(),
             "kept");
-  for (const char* table : {"workspaces", "routes", "route_versions", "nodes",
-                            "landmark_blobs", "viewframes", "run_logs"}) {
+  for (const char* table :
+       {"workspaces", "routes", "route_versions", "nodes", "landmark_blobs",
+        "viewframes", "run_logs", "teach_checkpoints"}) {
     EXPECT_TRUE(c.tableExists(table)) << table;
   }
   SQLite::Statement violations(c, "PRAGMA foreign_key_check");
+  EXPECT_FALSE(violations.executeStep());
+}
+
+TEST(Database, MigratesAFileOfSchemaVersionTwoKeepingItsRoutes) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  const engine::LtMap map = test::TaughtMap({.seed = 11});
+  int64_t route_id = 0;
+  {
+    // A version-2 file: the library of this build, rolled back to schema 2
+    // by dropping what migration 3 added (migrations 1-2 are frozen).
+    auto db = Database::Open(path);
+    ASSERT_TRUE(db.has_value()) << db.error().message;
+    RouteLibrary library(**db, [] { return int64_t{5}; });
+    auto dock = library.CreateWorkspace("dock");
+    ASSERT_TRUE(dock.has_value());
+    auto id = library.SaveRoute({.name = "kept", .from_workspace_id = *dock},
+                                map);
+    ASSERT_TRUE(id.has_value());
+    route_id = *id;
+    (*db)->connection().exec(
+        "DROP TABLE teach_checkpoints; PRAGMA user_version = 2;");
+  }
+
+  auto db = Database::Open(path);
+
+  ASSERT_TRUE(db.has_value()) << db.error().message;
+  EXPECT_EQ((*db)->info().schema_version, Database::LatestSchemaVersion());
+  EXPECT_TRUE((*db)->connection().tableExists("teach_checkpoints"));
+  RouteLibrary library(**db, [] { return int64_t{6}; });
+  auto loaded = library.LoadRoute(route_id);
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
+  EXPECT_TRUE(loaded->Snapshot() == map.Snapshot());
+  EXPECT_EQ(library.ListWorkspaces()->size(), 1u);
+  auto teach = library.BeginTeach({.name = "new"}, engine::LtMap::Options{});
+  EXPECT_TRUE(teach.has_value()) << teach.error().message;
+  SQLite::Statement violations((*db)->connection(), "PRAGMA foreign_key_check");
   EXPECT_FALSE(violations.executeStep());
 }
 
