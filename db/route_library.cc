@@ -817,13 +817,19 @@ Status RouteLibrary::DiscardTeach(int64_t teach_id) {
   }
 }
 
-Status RouteLibrary::ExportRoute(int64_t route_id, const std::string& path) {
+Result<std::vector<uint8_t>> RouteLibrary::ExportRouteBytes(int64_t route_id) {
   Result<RouteInfo> info = GetRoute(route_id);
   if (!info) return info.error();
   Result<LtMap> map = LoadRoute(route_id);
   if (!map) return map.error();
-  const std::vector<uint8_t> bytes = EncodeRouteFile(
+  return EncodeRouteFile(
       {info->name, info->length_m, info->created_unix_ms, map->Snapshot()});
+}
+
+Status RouteLibrary::ExportRoute(int64_t route_id, const std::string& path) {
+  Result<std::vector<uint8_t>> encoded = ExportRouteBytes(route_id);
+  if (!encoded) return encoded.error();
+  const std::vector<uint8_t>& bytes = *encoded;
   const std::string temp = path + ".partial";
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (fd < 0) {
@@ -858,13 +864,21 @@ Result<int64_t> RouteLibrary::ImportRoute(
   }
   const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                    std::istreambuf_iterator<char>());
-  Result<RouteFile> file = DecodeRouteFile(bytes);
-  if (!file) {
-    return engine::InvalidArgument(path + ": " + file.error().message,
-                                   "/path");
+  Result<int64_t> id =
+      ImportRouteBytes(bytes, from_workspace_id, to_workspace_id);
+  if (!id && id.error().pointer == "/file") {
+    return engine::InvalidArgument(path + ": " + id.error().message, "/path");
   }
+  return id;
+}
+
+Result<int64_t> RouteLibrary::ImportRouteBytes(
+    std::span<const uint8_t> bytes, std::optional<int64_t> from_workspace_id,
+    std::optional<int64_t> to_workspace_id) {
+  Result<RouteFile> file = DecodeRouteFile(bytes);
+  if (!file) return engine::InvalidArgument(file.error().message, "/file");
   Result<LtMap> map = LtMap::FromSnapshot(file->map);
-  if (!map) return engine::InvalidArgument(path + ": " + map.error().message);
+  if (!map) return engine::InvalidArgument(map.error().message, "/file");
   return SaveRoute({.name = file->name,
                     .from_workspace_id = from_workspace_id,
                     .to_workspace_id = to_workspace_id,

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -187,6 +188,14 @@ class RouteLibrary {
       const std::string& path,
       std::optional<int64_t> from_workspace_id = std::nullopt,
       std::optional<int64_t> to_workspace_id = std::nullopt);
+  // The same for the file's bytes (an upload). kInvalidArgument with the
+  // decoder's reason, nothing stored, for anything ExportRoute did not write.
+  engine::Result<int64_t> ImportRouteBytes(
+      std::span<const uint8_t> bytes,
+      std::optional<int64_t> from_workspace_id = std::nullopt,
+      std::optional<int64_t> to_workspace_id = std::nullopt);
+  // The export file of the route's current version, in memory.
+  engine::Result<std::vector<uint8_t>> ExportRouteBytes(int64_t route_id);
 
  private:
   // Load the current version, apply `prune`, save as the next version.

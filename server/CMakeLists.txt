@@ -2,6 +2,7 @@
 ltnav_library(NAME server
   SRCS
     api/json_body.cc
+    api/library_handlers.cc
     api/problem.cc
     api/robot_handlers.cc
     api/route_table.cc

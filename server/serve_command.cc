@@ -8,6 +8,7 @@
 #include "drivers/camera_spec.h"
 #include "drivers/clock.h"
 #include "drivers/opencv_camera/vision_camera.h"
+#include "server/api/library_handlers.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
@@ -152,6 +153,7 @@ int RunServe(const ServeConfig& config) {
     loop->Start();
   }
   api::Router router(clock, web_dir, loop.get());
+  api::AddLibraryRoutes(router.routes(), **library);
   // Handler modules register their routes here, before the server starts.
   http::HttpServer::Options options;
   options.address = config.address;

@@ -88,7 +88,8 @@ ltnav_test(NAME api_test LABELS api
     api/serve_smoke_test.cc
     api/json_schema_test.cc
     api/robot_api_test.cc
-  DEPS ltnav::test_support nlohmann_json::nlohmann_json)
+    api/library_api_test.cc
+  DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
 
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering

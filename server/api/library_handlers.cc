@@ -1,0 +1,723 @@
+#include "server/api/library_handlers.h"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "db/route_graph.h"
+#include "db/route_library.h"
+#include "engine/ltmap/lt_map.h"
+#include "server/api/json_body.h"
+#include "server/api/problem.h"
+
+namespace ltnav::server::api {
+namespace {
+
+using engine::Error;
+using engine::LtMap;
+using engine::Result;
+using engine::Status;
+using nlohmann::json;
+using runtime::LibraryService;
+
+// Largest trim or budget a client may ask for (far above any real map).
+constexpr int64_t kMaxLevels = 1000;
+constexpr int64_t kMaxBudgetBytes = int64_t{1} << 40;
+
+Response JsonResponse(int status, const json& body) {
+  Response r;
+  r.status = status;
+  r.body = body.dump();
+  r.headers.emplace_back("Cache-Control", "no-store");
+  return r;
+}
+
+Response NoContent() {
+  Response r;
+  r.status = 204;
+  r.content_type.clear();
+  return r;
+}
+
+json OptionalJson(const std::optional<int64_t>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+
+json StatisticsJson(const db::MapStatistics& s) {
+  return {{"viewframes", s.viewframe_count},
+          {"landmarks", s.landmark_count},
+          {"nodes", s.node_count},
+          {"bytes", s.map_bytes},
+          {"height", s.height}};
+}
+
+json ParametersJson(const LtMap::Options& o) {
+  return {{"alive_fraction", o.alive_fraction},
+          {"alive_needs_alive_parent", o.alive_needs_alive_parent},
+          {"rehome_tracked", o.rehome_tracked},
+          {"min_homing_landmarks", o.min_homing_landmarks},
+          {"budget_bytes", o.budget_bytes}};
+}
+
+json RouteJson(const db::RouteInfo& r, const std::string& used_by) {
+  return {{"id", r.id},
+          {"name", r.name},
+          {"from_workspace_id", OptionalJson(r.from_workspace_id)},
+          {"to_workspace_id", OptionalJson(r.to_workspace_id)},
+          {"created_unix_ms", r.created_unix_ms},
+          {"length_m", r.length_m ? json(*r.length_m) : json(nullptr)},
+          {"current_version", r.current_version},
+          {"complete", r.complete},
+          {"in_use_by", used_by.empty() ? json(nullptr) : json(used_by)},
+          {"statistics", StatisticsJson(r.statistics)},
+          {"parameters", ParametersJson(r.parameters)}};
+}
+
+// --- Reading input ------------------------------------------------------
+
+// An integer in [min, max] at `key`, or nullopt when absent (or null).
+Result<std::optional<int64_t>> OptionalInteger(const json& object,
+                                               const std::string& key,
+                                               int64_t min, int64_t max) {
+  const std::string pointer = "/" + key;
+  if (!object.contains(key) || object[key].is_null()) {
+    return std::optional<int64_t>();
+  }
+  const json& v = object[key];
+  // 3.0 is accepted as 3; 3.5, strings and booleans are not.
+  if (!v.is_number() ||
+      (v.is_number_float() && (!std::isfinite(v.get<double>()) ||
+                               std::trunc(v.get<double>()) != v.get<double>()))) {
+    return engine::InvalidArgument("must be an integer, got " + v.dump(),
+                                   pointer);
+  }
+  const bool in_range =
+      v.is_number_unsigned()
+          ? v.get<uint64_t>() <= static_cast<uint64_t>(max) &&
+                static_cast<int64_t>(v.get<uint64_t>()) >= min
+      : v.is_number_integer()
+          ? v.get<int64_t>() >= min && v.get<int64_t>() <= max
+          : v.get<double>() >= static_cast<double>(min) &&
+                v.get<double>() <= static_cast<double>(max);
+  if (!in_range) {
+    return engine::InvalidArgument("must be in [" + std::to_string(min) +
+                                       ", " + std::to_string(max) + "], got " +
+                                       v.dump(),
+                                   pointer);
+  }
+  return std::optional<int64_t>(v.is_number_float()
+                                    ? static_cast<int64_t>(v.get<double>())
+                                    : v.get<int64_t>());
+}
+
+Result<bool> OptionalBool(const json& object, const std::string& key,
+                          bool fallback) {
+  if (!object.contains(key) || object[key].is_null()) return fallback;
+  if (!object[key].is_boolean()) {
+    return engine::InvalidArgument(
+        "must be true or false, got " + object[key].dump(), "/" + key);
+  }
+  return object[key].get<bool>();
+}
+
+// A required non-empty name of at most kMaxNameBytes.
+Result<std::string> RequireName(const json& object) {
+  if (!object.contains("name")) {
+    return engine::InvalidArgument("is required", "/name");
+  }
+  const json& v = object["name"];
+  if (!v.is_string()) {
+    return engine::InvalidArgument("must be a string, got " + v.dump(),
+                                   "/name");
+  }
+  std::string name = v.get<std::string>();
+  if (name.empty()) {
+    return engine::InvalidArgument("must not be empty", "/name");
+  }
+  if (name.size() > kMaxNameBytes) {
+    return engine::InvalidArgument(
+        "must be at most " + std::to_string(kMaxNameBytes) + " bytes, got " +
+            std::to_string(name.size()),
+        "/name");
+  }
+  return name;
+}
+
+// A JSON object body; an empty body counts as {} when `empty_ok`.
+Result<json> ObjectBody(const Request& request, bool empty_ok) {
+  if (empty_ok && request.body.empty()) return json::object();
+  return ParseJsonObject(request);
+}
+
+// "a=1&b=x" → the decoded value of `key`, or nullopt. Only the characters
+// ids and enum words use need no decoding; '%' and '+' are decoded.
+std::optional<std::string> QueryValue(const std::string& query,
+                                      const std::string& key) {
+  std::size_t start = 0;
+  while (start <= query.size()) {
+    std::size_t end = query.find('&', start);
+    if (end == std::string::npos) end = query.size();
+    const std::string pair = query.substr(start, end - start);
+    const std::size_t eq = pair.find('=');
+    if (pair.substr(0, eq) == key) {
+      const std::string raw =
+          eq == std::string::npos ? std::string() : pair.substr(eq + 1);
+      std::string out;
+      for (std::size_t i = 0; i < raw.size(); ++i) {
+        if (raw[i] == '+') {
+          out += ' ';
+        } else if (raw[i] == '%' && i + 2 < raw.size() &&
+                   std::isxdigit(static_cast<unsigned char>(raw[i + 1])) &&
+                   std::isxdigit(static_cast<unsigned char>(raw[i + 2]))) {
+          out += static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
+          i += 2;
+        } else {
+          out += raw[i];
+        }
+      }
+      return out;
+    }
+    start = end + 1;
+  }
+  return std::nullopt;
+}
+
+// A positive id in the query at `key`: nullopt when absent; 400 naming the
+// parameter when present but not a positive integer.
+Result<std::optional<int64_t>> QueryId(const Request& request,
+                                       const std::string& key, bool required) {
+  const std::optional<std::string> text = QueryValue(request.query(), key);
+  if (!text) {
+    if (required) return engine::InvalidArgument("is required", "/" + key);
+    return std::optional<int64_t>();
+  }
+  int64_t id = 0;
+  const auto [end, ec] =
+      std::from_chars(text->data(), text->data() + text->size(), id);
+  if (text->empty() || ec != std::errc() || end != text->data() + text->size() ||
+      id <= 0) {
+    return engine::InvalidArgument(
+        "must be a positive integer id, got '" + *text + "'", "/" + key);
+  }
+  return std::optional<int64_t>(id);
+}
+
+// --- Handlers -------------------------------------------------------------
+
+Result<json> RouteById(LibraryService& service, db::RouteLibrary& library,
+                       int64_t id) {
+  Result<db::RouteInfo> info = library.GetRoute(id);
+  if (!info) return info.error();
+  return RouteJson(*info, service.UsedBy(id));
+}
+
+Response ListWorkspaces(LibraryService& service) {
+  Result<std::vector<db::Workspace>> listed =
+      service.Run([](db::RouteLibrary& l) { return l.ListWorkspaces(); });
+  if (!listed) return ProblemResponse(listed.error());
+  json out = json::array();
+  for (const db::Workspace& w : *listed) {
+    out.push_back(
+        {{"id", w.id}, {"name", w.name}, {"created_unix_ms", w.created_unix_ms}});
+  }
+  return JsonResponse(200, {{"workspaces", out}});
+}
+
+Response CreateWorkspace(LibraryService& service, const Request& request) {
+  Result<json> body = ObjectBody(request, false);
+  if (!body) return ProblemResponse(body.error());
+  if (Status s = RejectUnknownKeys(*body, {"name"}); !s) {
+    return ProblemResponse(s.error());
+  }
+  Result<std::string> name = RequireName(*body);
+  if (!name) return ProblemResponse(name.error());
+  Result<json> created = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    Result<int64_t> id = l.CreateWorkspace(*name);
+    if (!id) return id.error();
+    Result<std::vector<db::Workspace>> all = l.ListWorkspaces();
+    if (!all) return all.error();
+    for (const db::Workspace& w : *all) {
+      if (w.id == *id) {
+        return json{{"id", w.id},
+                    {"name", w.name},
+                    {"created_unix_ms", w.created_unix_ms}};
+      }
+    }
+    return engine::Internal("workspace " + std::to_string(*id) +
+                            " vanished after it was created");
+  });
+  if (!created) return ProblemResponse(created.error());
+  Response r = JsonResponse(201, *created);
+  r.headers.emplace_back(
+      "Location", "/api/v1/workspaces/" + std::to_string((*created)["id"].get<int64_t>()));
+  return r;
+}
+
+Response ListRoutes(LibraryService& service) {
+  Result<std::vector<db::RouteInfo>> listed =
+      service.Run([](db::RouteLibrary& l) { return l.ListRoutes(); });
+  if (!listed) return ProblemResponse(listed.error());
+  json out = json::array();
+  for (const db::RouteInfo& r : *listed) {
+    out.push_back(RouteJson(r, service.UsedBy(r.id)));
+  }
+  return JsonResponse(200, {{"routes", out}});
+}
+
+Response GetRoute(LibraryService& service, int64_t id) {
+  Result<json> route = service.Run(
+      [&](db::RouteLibrary& l) { return RouteById(service, l, id); });
+  if (!route) return ProblemResponse(route.error());
+  return JsonResponse(200, *route);
+}
+
+Response RenameRoute(LibraryService& service, int64_t id,
+                     const Request& request) {
+  Result<json> body = ObjectBody(request, false);
+  if (!body) return ProblemResponse(body.error());
+  if (Status s = RejectUnknownKeys(*body, {"name"}); !s) {
+    return ProblemResponse(s.error());
+  }
+  Result<std::string> name = RequireName(*body);
+  if (!name) return ProblemResponse(name.error());
+  Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    if (Status s = l.RenameRoute(id, *name); !s) return s.error();
+    return RouteById(service, l, id);
+  });
+  if (!route) return ProblemResponse(route.error());
+  return JsonResponse(200, *route);
+}
+
+Response DeleteRoute(LibraryService& service, int64_t id) {
+  Status deleted = service.Run([&](db::RouteLibrary& l) -> Status {
+    // Unknown ids are a 404 even when someone "uses" them.
+    if (Result<db::RouteInfo> info = l.GetRoute(id); !info) {
+      return info.error();
+    }
+    if (Status s = service.CheckNotInUse(id, "delete"); !s) return s;
+    return l.DeleteRoute(id);
+  });
+  if (!deleted) return ProblemResponse(deleted.error());
+  return NoContent();
+}
+
+// ?version= (positive), or the current version.
+Result<LtMap> LoadRequestedVersion(db::RouteLibrary& l, int64_t id,
+                                   const Request& request) {
+  Result<std::optional<int64_t>> version = QueryId(request, "version", false);
+  if (!version) return version.error();
+  if (*version) {
+    if (**version > std::numeric_limits<int>::max()) {
+      return engine::NotFound("route " + std::to_string(id) + " has no version " +
+                              std::to_string(**version));
+    }
+    return l.LoadVersion(id, static_cast<int>(**version));
+  }
+  return l.LoadRoute(id);
+}
+
+// The tree for drawing (the paper's Fig. 2): nodes with their parents and
+// landmark counts, levels by depth, and each viewframe as the branch from
+// the root to its end node.
+json TreeJson(const LtMap& map) {
+  json nodes = json::array();
+  std::vector<json> levels(static_cast<std::size_t>(map.height()));
+  for (int d = 0; d < map.height(); ++d) {
+    levels[static_cast<std::size_t>(d)] = {
+        {"depth", d}, {"nodes", json::array()}, {"landmarks", 0}};
+  }
+  for (int n = 0; n < map.node_count(); ++n) {
+    const int parent = map.node_parent(n);
+    const int depth = map.node_depth(n);
+    const auto landmarks = static_cast<int64_t>(map.node_landmarks(n).size());
+    nodes.push_back({{"id", n},
+                     {"parent", parent < 0 ? json(nullptr) : json(parent)},
+                     {"depth", depth},
+                     {"landmarks", landmarks}});
+    if (depth >= 0 && depth < map.height()) {
+      json& level = levels[static_cast<std::size_t>(depth)];
+      level["nodes"].push_back(n);
+      level["landmarks"] = level["landmarks"].get<int64_t>() + landmarks;
+    }
+  }
+  json viewframes = json::array();
+  std::vector<int32_t> branch;
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    const engine::Viewframe& v = map.viewframe(k);
+    map.BranchNodes(k, &branch);
+    json vf = {{"index", k},
+               {"node", v.end_node},
+               {"landmarks", map.ViewframeLandmarkCount(k)},
+               {"branch", branch},
+               {"merged_count", v.merged_count}};
+    if (v.has_position) {
+      vf["position"] = {v.position_in_route.x(), v.position_in_route.y(),
+                        v.position_in_route.z()};
+    }
+    viewframes.push_back(std::move(vf));
+  }
+  return {{"height", map.height()},
+          {"complete", map.complete()},
+          {"levels", levels},
+          {"nodes", nodes},
+          {"viewframes", viewframes}};
+}
+
+Response GetTree(LibraryService& service, int64_t id, const Request& request) {
+  Result<LtMap> map = service.Run(
+      [&](db::RouteLibrary& l) { return LoadRequestedVersion(l, id, request); });
+  if (!map) return ProblemResponse(map.error());
+  json body = TreeJson(*map);
+  body["route_id"] = id;
+  return JsonResponse(200, body);
+}
+
+Response ListVersions(LibraryService& service, int64_t id) {
+  Result<std::vector<db::RouteVersion>> listed =
+      service.Run([&](db::RouteLibrary& l) { return l.ListVersions(id); });
+  if (!listed) return ProblemResponse(listed.error());
+  json out = json::array();
+  for (const db::RouteVersion& v : *listed) {
+    out.push_back({{"version", v.version},
+                   {"created_unix_ms", v.created_unix_ms},
+                   {"origin", v.origin},
+                   {"current", v.current},
+                   {"statistics", StatisticsJson(v.statistics)}});
+  }
+  return JsonResponse(200, {{"route_id", id}, {"versions", out}});
+}
+
+Response RestoreVersion(LibraryService& service, int64_t id,
+                        const PathParams& params) {
+  Result<int64_t> version = params.Id("version");
+  if (!version) return ProblemResponse(version.error());
+  Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    if (Result<db::RouteInfo> info = l.GetRoute(id); !info) return info.error();
+    if (*version > std::numeric_limits<int>::max()) {
+      return engine::NotFound("route " + std::to_string(id) +
+                              " has no version " + std::to_string(*version));
+    }
+    if (Status s = service.CheckNotInUse(id, "restore"); !s) return s.error();
+    if (Status s = l.RestoreVersion(id, static_cast<int>(*version)); !s) {
+      return s.error();
+    }
+    return RouteById(service, l, id);
+  });
+  if (!route) return ProblemResponse(route.error());
+  return JsonResponse(200, *route);
+}
+
+Response ListRuns(LibraryService& service, int64_t id) {
+  Result<std::vector<db::RunLog>> listed =
+      service.Run([&](db::RouteLibrary& l) { return l.ListRunLogs(id); });
+  if (!listed) return ProblemResponse(listed.error());
+  json out = json::array();
+  for (const db::RunLog& run : *listed) {
+    // Metrics are the writer's JSON text; shown as an object when it is one.
+    json metrics = json::parse(run.metrics_json, nullptr, false);
+    if (metrics.is_discarded() || !metrics.is_object()) {
+      metrics = {{"text", run.metrics_json}};
+    }
+    out.push_back(
+        {{"id", run.id},
+         {"version", run.version},
+         {"reverse", run.reverse},
+         {"trim_levels", run.trim_levels},
+         {"started_unix_ms", run.started_unix_ms},
+         {"ended_unix_ms", OptionalJson(run.ended_unix_ms)},
+         {"outcome", run.outcome},
+         {"metrics", metrics},
+         {"trace_bytes", static_cast<int64_t>(run.trace.size())}});
+  }
+  return JsonResponse(200, {{"route_id", id}, {"runs", out}});
+}
+
+Response ExportRoute(LibraryService& service, int64_t id) {
+  Result<std::vector<uint8_t>> bytes =
+      service.Run([&](db::RouteLibrary& l) { return l.ExportRouteBytes(id); });
+  if (!bytes) return ProblemResponse(bytes.error());
+  Response r;
+  r.status = 200;
+  r.content_type = "application/octet-stream";
+  r.body.assign(bytes->begin(), bytes->end());
+  // The id only: a route name could hold quotes or line breaks.
+  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"route-" +
+                                                    std::to_string(id) +
+                                                    ".ltnavroute\"");
+  r.headers.emplace_back("Cache-Control", "no-store");
+  return r;
+}
+
+Response ImportRoute(LibraryService& service, const Request& request) {
+  const std::string type =
+      request.content_type.substr(0, request.content_type.find(';'));
+  if (!type.empty() && type != "application/octet-stream") {
+    return ProblemResponse(engine::InvalidArgument(
+        "content type must be application/octet-stream (an exported route "
+        "file), got '" + request.content_type + "'"));
+  }
+  if (request.body.empty()) {
+    return ProblemResponse(
+        engine::InvalidArgument("body is empty: send an exported route file",
+                                "/file"));
+  }
+  Result<std::optional<int64_t>> from =
+      QueryId(request, "from_workspace_id", false);
+  if (!from) return ProblemResponse(from.error());
+  Result<std::optional<int64_t>> to = QueryId(request, "to_workspace_id", false);
+  if (!to) return ProblemResponse(to.error());
+  const std::span<const uint8_t> bytes(
+      reinterpret_cast<const uint8_t*>(request.body.data()), request.body.size());
+  Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    Result<int64_t> id = l.ImportRouteBytes(bytes, *from, *to);
+    if (!id) return id.error();
+    return RouteById(service, l, *id);
+  });
+  if (!route) return ProblemResponse(route.error());
+  Response r = JsonResponse(201, *route);
+  r.headers.emplace_back(
+      "Location", "/api/v1/routes/" + std::to_string((*route)["id"].get<int64_t>()));
+  return r;
+}
+
+json PreviewRowJson(const LtMap::PrunePreviewRow& row, int64_t viewframes_before,
+                    int homing_min) {
+  return {{"trim", row.trim},
+          {"height", row.height},
+          {"viewframes", row.viewframe_count},
+          {"landmarks", row.landmark_count},
+          {"bytes", row.bytes},
+          {"memory_pct", row.memory_percent},
+          {"min_viewframe_landmarks", row.min_viewframe_landmarks},
+          {"merged_viewframes", viewframes_before - row.viewframe_count},
+          {"homing_ok", row.min_viewframe_landmarks >= homing_min}};
+}
+
+// The row of a pruned copy, against the untrimmed `original`.
+LtMap::PrunePreviewRow RowOf(const LtMap& original, const LtMap& pruned) {
+  LtMap::PrunePreviewRow row;
+  row.trim = original.height() - pruned.height();
+  row.height = pruned.height();
+  const engine::MemoryUsage usage = pruned.Memory();
+  row.viewframe_count = usage.viewframe_count;
+  row.landmark_count = usage.landmark_count;
+  row.bytes = usage.total_bytes();
+  const int64_t before = original.Memory().total_bytes();
+  row.memory_percent =
+      before > 0 ? 100.0 * static_cast<double>(row.bytes) /
+                       static_cast<double>(before)
+                 : 0.0;
+  row.min_viewframe_landmarks = pruned.viewframe_count() > 0
+                                    ? std::numeric_limits<int64_t>::max()
+                                    : 0;
+  for (int k = 0; k < pruned.viewframe_count(); ++k) {
+    row.min_viewframe_landmarks =
+        std::min(row.min_viewframe_landmarks, pruned.ViewframeLandmarkCount(k));
+  }
+  return row;
+}
+
+// Pruning errors name the request field they came from.
+Error WithPointer(Error error, const std::string& pointer) {
+  if (error.code == engine::ErrorCode::kInvalidArgument && error.pointer.empty()) {
+    error.pointer = pointer;
+  }
+  return error;
+}
+
+Response Prune(LibraryService& service, int64_t id, const Request& request) {
+  Result<json> body = ObjectBody(request, /*empty_ok=*/true);
+  if (!body) return ProblemResponse(body.error());
+  if (Status s = RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run"});
+      !s) {
+    return ProblemResponse(s.error());
+  }
+  Result<std::optional<int64_t>> levels =
+      OptionalInteger(*body, "levels", 0, kMaxLevels);
+  if (!levels) return ProblemResponse(levels.error());
+  Result<std::optional<int64_t>> budget =
+      OptionalInteger(*body, "budget_bytes", 1, kMaxBudgetBytes);
+  if (!budget) return ProblemResponse(budget.error());
+  Result<bool> dry_run = OptionalBool(*body, "dry_run", false);
+  if (!dry_run) return ProblemResponse(dry_run.error());
+  if (*levels && *budget) {
+    return ProblemResponse(engine::InvalidArgument(
+        "give levels or budget_bytes, not both", "/budget_bytes"));
+  }
+  if (!*dry_run && !*levels && !*budget) {
+    return ProblemResponse(engine::InvalidArgument(
+        "levels or budget_bytes is required unless dry_run is true",
+        "/levels"));
+  }
+
+  if (*dry_run) {
+    Result<json> preview = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+      Result<db::RouteInfo> info = l.GetRoute(id);
+      if (!info) return info.error();
+      Result<LtMap> map = l.LoadRoute(id);
+      if (!map) return map.error();
+      const int homing_min = map->options().min_homing_landmarks;
+      const int64_t before = map->viewframe_count();
+      json rows = json::array();
+      if (!*levels && !*budget) {
+        for (const LtMap::PrunePreviewRow& row : map->PreviewPrune()) {
+          rows.push_back(PreviewRowJson(row, before, homing_min));
+        }
+      } else {
+        LtMap pruned = *map;
+        const Status s =
+            *levels ? pruned.PruneLevels(static_cast<int>(**levels))
+                    : pruned.PruneToBudget(**budget);
+        if (!s) {
+          return WithPointer(s.error(), *levels ? "/levels" : "/budget_bytes");
+        }
+        rows.push_back(PreviewRowJson(RowOf(*map, pruned), before, homing_min));
+      }
+      return json{{"route_id", id},
+                  {"version", info->current_version},
+                  {"dry_run", true},
+                  {"homing_min_landmarks", homing_min},
+                  {"rows", rows}};
+    });
+    if (!preview) return ProblemResponse(preview.error());
+    return JsonResponse(200, *preview);
+  }
+
+  Result<json> pruned = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    if (Result<db::RouteInfo> info = l.GetRoute(id); !info) return info.error();
+    if (Status s = service.CheckNotInUse(id, "prune"); !s) return s.error();
+    Result<int> version =
+        *levels ? l.PruneLevels(id, static_cast<int>(**levels))
+                : l.PruneToBudget(id, **budget);
+    if (!version) {
+      return WithPointer(version.error(), *levels ? "/levels" : "/budget_bytes");
+    }
+    Result<json> route = RouteById(service, l, id);
+    if (!route) return route.error();
+    return json{{"version", *version}, {"route", *route}};
+  });
+  if (!pruned) return ProblemResponse(pruned.error());
+  return JsonResponse(200, *pruned);
+}
+
+Response Plan(LibraryService& service, const Request& request) {
+  Result<std::optional<int64_t>> from =
+      QueryId(request, "from_workspace_id", true);
+  if (!from) return ProblemResponse(from.error());
+  Result<std::optional<int64_t>> to = QueryId(request, "to_workspace_id", true);
+  if (!to) return ProblemResponse(to.error());
+  const std::string by = QueryValue(request.query(), "by").value_or("length");
+  if (by != "length" && by != "viewframes") {
+    return ProblemResponse(engine::InvalidArgument(
+        "must be \"length\" or \"viewframes\", got \"" + by + "\"", "/by"));
+  }
+  const db::RouteCost cost =
+      by == "length" ? db::RouteCost::kLength : db::RouteCost::kViewframes;
+  Result<json> plan = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    Result<db::RoutePlan> p = db::PlanRoutes(l, **from, **to, cost);
+    if (!p) {
+      // from == to is about the query, named as its field.
+      return WithPointer(p.error(), "/to_workspace_id");
+    }
+    Result<std::vector<db::RouteInfo>> routes = l.ListRoutes();
+    if (!routes) return routes.error();
+    json legs = json::array();
+    double length_m = 0.0;
+    bool length_known = true;
+    int64_t viewframes = 0;
+    for (const db::RouteLeg& leg : p->legs) {
+      legs.push_back({{"route_id", leg.route_id},
+                      {"reverse", leg.reverse},
+                      {"from_workspace_id", leg.from_workspace_id},
+                      {"to_workspace_id", leg.to_workspace_id}});
+      for (const db::RouteInfo& r : *routes) {
+        if (r.id != leg.route_id) continue;
+        viewframes += r.statistics.viewframe_count;
+        if (r.length_m) {
+          length_m += *r.length_m;
+        } else {
+          length_known = false;
+        }
+      }
+    }
+    return json{{"from_workspace_id", **from},
+                {"to_workspace_id", **to},
+                {"by", by},
+                {"legs", legs},
+                {"length_m", length_known ? json(length_m) : json(nullptr)},
+                {"viewframes", viewframes}};
+  });
+  if (!plan) return ProblemResponse(plan.error());
+  return JsonResponse(200, *plan);
+}
+
+}  // namespace
+
+void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
+  LibraryService* service = &library;
+  // Wraps a handler of one route: the {id} segment parsed first (404 when
+  // it is not an id).
+  auto with_id = [service](auto handler) -> Handler {
+    return [service, handler](const Request& request,
+                              const PathParams& params) -> Response {
+      Result<int64_t> id = params.Id("id");
+      if (!id) return ProblemResponse(id.error());
+      return handler(*service, *id, request, params);
+    };
+  };
+  routes.Add("GET", "/api/v1/workspaces",
+             [service](const Request&, const PathParams&) {
+               return ListWorkspaces(*service);
+             });
+  routes.Add("POST", "/api/v1/workspaces",
+             [service](const Request& r, const PathParams&) {
+               return CreateWorkspace(*service, r);
+             });
+  routes.Add("GET", "/api/v1/routes", [service](const Request&, const PathParams&) {
+    return ListRoutes(*service);
+  });
+  routes.Add("POST", "/api/v1/routes/import",
+             [service](const Request& r, const PathParams&) {
+               return ImportRoute(*service, r);
+             });
+  routes.Add("GET", "/api/v1/routes/{id}",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams&) { return GetRoute(s, id); }));
+  routes.Add("PATCH", "/api/v1/routes/{id}",
+             with_id([](LibraryService& s, int64_t id, const Request& r,
+                        const PathParams&) { return RenameRoute(s, id, r); }));
+  routes.Add("DELETE", "/api/v1/routes/{id}",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams&) { return DeleteRoute(s, id); }));
+  routes.Add("GET", "/api/v1/routes/{id}/tree",
+             with_id([](LibraryService& s, int64_t id, const Request& r,
+                        const PathParams&) { return GetTree(s, id, r); }));
+  routes.Add("GET", "/api/v1/routes/{id}/versions",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams&) { return ListVersions(s, id); }));
+  routes.Add("POST", "/api/v1/routes/{id}/versions/{version}/restore",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams& p) { return RestoreVersion(s, id, p); }));
+  routes.Add("GET", "/api/v1/routes/{id}/runs",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams&) { return ListRuns(s, id); }));
+  routes.Add("GET", "/api/v1/routes/{id}/export",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams&) { return ExportRoute(s, id); }));
+  routes.Add("POST", "/api/v1/routes/{id}/prune",
+             with_id([](LibraryService& s, int64_t id, const Request& r,
+                        const PathParams&) { return Prune(s, id, r); }));
+  routes.Add("GET", "/api/v1/plan", [service](const Request& r, const PathParams&) {
+    return Plan(*service, r);
+  });
+}
+
+}  // namespace ltnav::server::api
