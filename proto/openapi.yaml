@@ -85,6 +85,225 @@ paths:
       responses:
         "101": {description: Switching protocols}
         "403": {$ref: "#/components/responses/Problem"}
+  # --- Library (helper "library"; server/api/library_handlers.cc) ---------
+  /api/v1/workspaces:
+    get:
+      operationId: listWorkspaces
+      summary: Every workspace (places routes connect), by id
+      responses:
+        "200":
+          description: The workspaces
+          content:
+            application/json:
+              schema: {$ref: "schemas/workspaces.json"}
+    post:
+      operationId: createWorkspace
+      summary: Create a workspace; the name must be unused
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/workspace-create.json"}
+      responses:
+        "201":
+          description: Created (Location header names it)
+          content:
+            application/json:
+              schema: {$ref: "schemas/workspace.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes:
+    get:
+      operationId: listRoutes
+      summary: Every route with the statistics of its current version (no landmark read)
+      responses:
+        "200":
+          description: The routes
+          content:
+            application/json:
+              schema: {$ref: "schemas/routes.json"}
+  /api/v1/routes/import:
+    post:
+      operationId: importRoute
+      summary: Store an exported route file as a new route
+      description: |
+        The body is the file GET /api/v1/routes/{id}/export returned
+        (application/octet-stream, db/route_file.h format, checksummed). A
+        corrupt, truncated or foreign file is a 400 naming #/file and stores
+        nothing. Query from_workspace_id / to_workspace_id set the new
+        route's ends.
+      parameters:
+        - {name: from_workspace_id, in: query, schema: {type: integer, minimum: 1}}
+        - {name: to_workspace_id, in: query, schema: {type: integer, minimum: 1}}
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, format: binary}
+      responses:
+        "201":
+          description: Imported (Location header names it)
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRoute
+      summary: One route
+      responses:
+        "200":
+          description: The route
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+    patch:
+      operationId: renameRoute
+      summary: Rename a route
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/route-rename.json"}
+      responses:
+        "200":
+          description: The renamed route
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      operationId: deleteRoute
+      summary: Delete a route with all its versions and run logs
+      responses:
+        "204": {description: Deleted}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/tree:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRouteTree
+      summary: The Landmark-Tree of a version for drawing (paper Fig. 2)
+      parameters:
+        - {name: version, in: query, description: "default: the current version", schema: {type: integer, minimum: 1}}
+      responses:
+        "200":
+          description: Levels, nodes with parents and landmark counts, viewframes as branches
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-tree.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/versions:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: listRouteVersions
+      summary: The stored versions (pruning adds one; restoring moves the current one)
+      responses:
+        "200":
+          description: Versions, oldest first
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-versions.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/versions/{version}/restore:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+      - {name: version, in: path, required: true, schema: {type: integer, minimum: 1}}
+    post:
+      operationId: restoreRouteVersion
+      summary: Make a version current again (undoes a prune)
+      responses:
+        "200":
+          description: The route, now at that version
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/runs:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: listRouteRuns
+      summary: The logged repeats of the route, oldest first
+      responses:
+        "200":
+          description: Run logs
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-runs.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/export:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: exportRoute
+      summary: Download the current version as one self-describing file
+      responses:
+        "200":
+          description: The route file (Content-Disposition attachment)
+          content:
+            application/octet-stream:
+              schema: {type: string, format: binary}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/prune:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    post:
+      operationId: pruneRoute
+      summary: Prune to levels or a byte budget as a new version, or preview it
+      description: |
+        With dry_run: the preview table (schemas/prune-preview.json), one
+        row per trim level 0..height-1 when neither levels nor
+        budget_bytes is given, else the one result; nothing is stored.
+        Without: stores the pruned map as the next version, made current
+        (schemas/prune-result.json); restore the previous version to undo.
+        409 while the route is in use.
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema: {$ref: "schemas/prune-request.json"}
+      responses:
+        "200":
+          description: The preview, or the new version
+          content:
+            application/json:
+              schema:
+                oneOf:
+                  - {$ref: "schemas/prune-preview.json"}
+                  - {$ref: "schemas/prune-result.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/plan:
+    get:
+      operationId: planRoutes
+      summary: The chain of routes (each forwards or reversed) from one workspace to another
+      parameters:
+        - {name: from_workspace_id, in: query, required: true, schema: {type: integer, minimum: 1}}
+        - {name: to_workspace_id, in: query, required: true, schema: {type: integer, minimum: 1}}
+        - {name: by, in: query, schema: {type: string, enum: [length, viewframes], default: length}}
+      responses:
+        "200":
+          description: The plan
+          content:
+            application/json:
+              schema: {$ref: "schemas/plan.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404":
+          description: An unknown workspace, or no chain of routes connects them
+          content:
+            application/problem+json:
+              schema: {$ref: "schemas/problem.json"}
 components:
   responses:
     Estop:
