@@ -33,10 +33,16 @@ int Database::LatestSchemaVersion() {
 }
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path) {
+  return Open(path, OpenOptions{});
+}
+
+Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
+                                                 const OpenOptions& options) {
   // SQLiteCpp reports through exceptions; they stop here (STYLE §6).
   try {
     auto connection = std::make_unique<SQLite::Database>(
-        path, SQLite::OPEN_READWRITE | SQLite::OPEN_CREATE);
+        path, options.read_only ? SQLite::OPEN_READONLY
+                                : SQLite::OPEN_READWRITE | SQLite::OPEN_CREATE);
     connection->setBusyTimeout(kBusyTimeoutMs);
     connection->exec("PRAGMA foreign_keys = ON");
     std::unique_ptr<Database> db(new Database(std::move(connection), path));
@@ -52,9 +58,23 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path) {
                        " that this build knows",
                    {}};
     }
-    db->info_.journal_mode =
-        c.execAndGet("PRAGMA journal_mode = WAL").getString();
-    c.exec("PRAGMA synchronous = FULL");
+    db->info_.read_only = options.read_only;
+    if (options.read_only) {
+      if (version < LatestSchemaVersion()) {
+        return Error{ErrorCode::kFailedPrecondition,
+                     "database " + path + " is opened read-only but has schema "
+                     "version " + std::to_string(version) +
+                         ", older than " +
+                         std::to_string(LatestSchemaVersion()) +
+                         "; open it writable once to migrate it",
+                     {}};
+      }
+      db->info_.journal_mode = c.execAndGet("PRAGMA journal_mode").getString();
+    } else {
+      db->info_.journal_mode =
+          c.execAndGet("PRAGMA journal_mode = WAL").getString();
+      c.exec("PRAGMA synchronous = FULL");
+    }
 
     db->info_.integrity = c.execAndGet("PRAGMA quick_check").getString();
     if (db->info_.integrity != "ok") {

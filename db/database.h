@@ -22,6 +22,7 @@ class Database {
     int schema_version = 0;   // PRAGMA user_version after migration
     std::string journal_mode;  // "wal" unless the file system refused it
     std::string integrity;     // "ok", or the first problem reported
+    bool read_only = false;    // opened with OpenOptions::read_only
   };
 
   // Opens or creates the file at `path` (its folder must exist), applies the
@@ -29,6 +30,17 @@ class Database {
   // check. A file that is not a database, or has a schema newer than this
   // build knows, fails with kFailedPrecondition and is left untouched.
   static engine::Result<std::unique_ptr<Database>> Open(const std::string& path);
+
+  struct OpenOptions {
+    // SQLITE_OPEN_READONLY: nothing is ever written (no migration, no
+    // journal-mode change), e.g. a library on a read-only medium or one
+    // being inspected. Every write then fails with kFailedPrecondition
+    // saying "read-only"; opening a file of an older schema fails the same
+    // way, since it would need a migration. The file must exist.
+    bool read_only = false;
+  };
+  static engine::Result<std::unique_ptr<Database>> Open(
+      const std::string& path, const OpenOptions& options);
 
   ~Database();
   Database(const Database&) = delete;

@@ -3,7 +3,11 @@
 
 #include <SQLiteCpp/SQLiteCpp.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <filesystem>
 #include <map>
 #include <thread>
 
@@ -179,6 +183,120 @@ TEST(RouteLibraryFailures, ConcurrentReaderOnlyEverSeesWholeRoutes) {
   EXPECT_EQ(mismatches, 0);
   EXPECT_FALSE(shrank);
   EXPECT_EQ(reader.ListRoutes()->size(), static_cast<std::size_t>(kRoutes));
+}
+
+// A library file opened read-only (SQLITE_OPEN_READONLY: the way to get a
+// truly read-only file even as root, who ignores chmod): every write is
+// refused clearly and every route stays readable and exact.
+TEST(RouteLibraryFailures, ReadOnlyFileRefusesEveryWriteAndLosesNothing) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  const LtMap map = TaughtMap({.seed = 8});
+  int64_t id = 0;
+  LtMapSnapshot pruned;
+  {
+    LibraryFixture f;  // a separate folder; copy its file below
+    auto dock = f.library->CreateWorkspace("dock");
+    auto saved = f.library->SaveRoute({.name = "r", .from_workspace_id = *dock}, map);
+    ASSERT_TRUE(saved.has_value());
+    id = *saved;
+    ASSERT_TRUE(f.library->PruneLevels(id, 1).has_value());
+    pruned = f.library->LoadRoute(id)->Snapshot();
+    ASSERT_TRUE(f.db->Checkpoint().has_value());
+    std::filesystem::copy_file(f.dir.File("ltnav.db"), path);
+  }
+  auto db = Database::Open(path, {.read_only = true});
+  ASSERT_TRUE(db.has_value()) << db.error().message;
+  EXPECT_TRUE((*db)->info().read_only);
+  RouteLibrary library(**db, [] { return int64_t{1}; });
+
+  std::vector<std::pair<std::string, engine::Error>> refused;
+  auto refuse = [&refused](const std::string& what, auto result) {
+    if (result.has_value()) {
+      ADD_FAILURE() << what << " succeeded on a read-only file";
+    } else {
+      refused.emplace_back(what, result.error());
+    }
+  };
+  refuse("save", library.SaveRoute({.name = "s"}, map));
+  refuse("rename", library.RenameRoute(id, "x"));
+  refuse("delete", library.DeleteRoute(id));
+  refuse("prune", library.PruneLevels(id, 1));
+  refuse("restore", library.RestoreVersion(id, 1));
+  refuse("workspace", library.CreateWorkspace("cell"));
+  refuse("run log", library.AddRunLog({.route_id = id, .version = 2,
+                                       .outcome = "reached"}));
+  refuse("begin teach", library.BeginTeach({.name = "t"}, LtMap::Options{}));
+  refuse("import", library.ImportRouteBytes(*library.ExportRouteBytes(id)));
+
+  ASSERT_EQ(refused.size(), 9u);
+  for (const auto& [what, error] : refused) {
+    EXPECT_EQ(error.code, ErrorCode::kFailedPrecondition) << what;
+    EXPECT_NE(error.message.find("read-only"), std::string::npos)
+        << what << ": " << error.message;
+  }
+  RecordProperty("message", refused.front().second.message);
+  auto routes = library.ListRoutes();
+  ASSERT_TRUE(routes.has_value()) << routes.error().message;
+  ASSERT_EQ(routes->size(), 1u);
+  EXPECT_EQ(routes->front().name, "r");
+  EXPECT_EQ(routes->front().current_version, 2);
+  EXPECT_TRUE(library.LoadRoute(id)->Snapshot() == pruned);
+  EXPECT_TRUE(library.LoadVersion(id, 1)->Snapshot() == map.Snapshot());
+  db->reset();
+  // Writable again: everything as before, file intact.
+  auto writable = Database::Open(path);
+  ASSERT_TRUE(writable.has_value()) << writable.error().message;
+  EXPECT_EQ((*writable)->connection().execAndGet("PRAGMA integrity_check").getString(),
+            "ok");
+  RouteLibrary again(**writable, [] { return int64_t{2}; });
+  EXPECT_TRUE(again.LoadRoute(id)->Snapshot() == pruned);
+  EXPECT_TRUE(again.RenameRoute(id, "x").has_value());
+}
+
+TEST(RouteLibraryFailures, ReadOnlyFileOfAnOlderSchemaIsRefusedNotMigrated) {
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  {
+    auto db = Database::Open(path);
+    ASSERT_TRUE(db.has_value());
+    (*db)->connection().exec("DROP TABLE teach_checkpoints; PRAGMA user_version = 2;");
+  }
+
+  auto db = Database::Open(path, {.read_only = true});
+
+  ASSERT_FALSE(db.has_value());
+  EXPECT_EQ(db.error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_NE(db.error().message.find("read-only"), std::string::npos)
+      << db.error().message;
+  SQLite::Database raw(path, SQLite::OPEN_READONLY);
+  EXPECT_EQ(raw.execAndGet("PRAGMA user_version").getInt(), 2);
+}
+
+// The same through file permissions, where they apply (not for root).
+TEST(RouteLibraryFailures, WriteProtectedFileRefusesWritesClearly) {
+  if (geteuid() == 0) GTEST_SKIP() << "root ignores file permissions";
+  test::TempDir dir;
+  const std::string path = dir.File("ltnav.db");
+  {
+    auto db = Database::Open(path);
+    ASSERT_TRUE(db.has_value());
+    RouteLibrary library(**db, [] { return int64_t{1}; });
+    ASSERT_TRUE(library.SaveRoute({.name = "r"}, TaughtMap({})).has_value());
+  }
+  ASSERT_EQ(chmod(path.c_str(), 0444), 0);
+  auto db = Database::Open(path);
+  ASSERT_TRUE(db.has_value()) << db.error().message;
+  RouteLibrary library(**db, [] { return int64_t{1}; });
+
+  auto saved = library.SaveRoute({.name = "s"}, TaughtMap({.seed = 2}));
+
+  ASSERT_FALSE(saved.has_value());
+  EXPECT_EQ(saved.error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_NE(saved.error().message.find("read"), std::string::npos)
+      << saved.error().message;
+  EXPECT_EQ(library.ListRoutes()->size(), 1u);
+  chmod(path.c_str(), 0644);
 }
 
 }  // namespace
