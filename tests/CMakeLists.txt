@@ -56,8 +56,9 @@ ltnav_test(NAME db_test LABELS unit db
     db/route_graph_test.cc
     db/route_library_test.cc
     db/route_versions_test.cc
+    db/power_loss_test.cc
     db/teach_checkpoint_test.cc
-  DEPS ltnav::db SQLiteCpp)
+  DEPS ltnav::db SQLiteCpp sqlite3)
 
 ltnav_test(NAME server_test LABELS unit server
   SRCS
