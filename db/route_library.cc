@@ -340,19 +340,34 @@ Status CheckWorkspaces(SQLite::Database& c, const NewRoute& route) {
 Result<int64_t> InsertRoute(SQLite::Database& c, const NewRoute& route,
                             const LtMap& map, int64_t now) {
   if (Status ok = CheckWorkspaces(c, route); !ok) return ok.error();
+  // Ids are never reused (SQLite would hand out a deleted newest id again):
+  // a client holding the id of a deleted route must get a 404, not another
+  // route. The highest id ever given is kept in meta.
+  const int64_t route_id =
+      c.execAndGet(
+           "SELECT max(coalesce((SELECT max(id) FROM routes), 0), "
+           "coalesce((SELECT CAST(value AS INTEGER) FROM meta "
+           "WHERE key = 'route_id_high_water'), 0)) + 1")
+          .getInt64();
+  SQLite::Statement h(c,
+                      "INSERT INTO meta (key, value) VALUES "
+                      "('route_id_high_water', ?) ON CONFLICT (key) DO "
+                      "UPDATE SET value = excluded.value");
+  h.bind(1, std::to_string(route_id));
+  h.exec();
   SQLite::Statement r(c, R"sql(
-INSERT INTO routes (name, from_workspace_id, to_workspace_id, created_unix_ms,
-                    length_m, current_version)
-VALUES (?, ?, ?, ?, ?, 1))sql");
-  r.bind(1, route.name);
-  if (route.from_workspace_id) r.bind(2, *route.from_workspace_id);
-  if (route.to_workspace_id) r.bind(3, *route.to_workspace_id);
-  r.bind(4, now);
+INSERT INTO routes (id, name, from_workspace_id, to_workspace_id,
+                    created_unix_ms, length_m, current_version)
+VALUES (?, ?, ?, ?, ?, ?, 1))sql");
+  r.bind(1, route_id);
+  r.bind(2, route.name);
+  if (route.from_workspace_id) r.bind(3, *route.from_workspace_id);
+  if (route.to_workspace_id) r.bind(4, *route.to_workspace_id);
+  r.bind(5, now);
   const std::optional<double> length_m =
       route.length_m.has_value() ? route.length_m : PolylineLength(map);
-  if (length_m) r.bind(5, *length_m);
+  if (length_m) r.bind(6, *length_m);
   r.exec();
-  const int64_t route_id = c.getLastInsertRowid();
   InsertVersion(c, route_id, /*number=*/1, now, "saved", map);
   return route_id;
 }

@@ -162,6 +162,21 @@ TEST(RouteLibrary, DeleteRemovesTheRouteAndEveryRowOfItsTree) {
               TaughtMap({.seed = 8}).Snapshot());
 }
 
+TEST(RouteLibrary, IdsOfDeletedRoutesAreNeverGivenAgain) {
+  Fixture f;
+  auto first = f.library->SaveRoute({.name = "a"}, TaughtMap({.seed = 1}));
+  auto newest = f.library->SaveRoute({.name = "b"}, TaughtMap({.seed = 2}));
+  ASSERT_TRUE(first.has_value() && newest.has_value());
+  ASSERT_TRUE(f.library->DeleteRoute(*newest).has_value());
+
+  auto next = f.library->SaveRoute({.name = "c"}, TaughtMap({.seed = 3}));
+  const auto deleted_again = f.library->GetRoute(*newest);
+
+  ASSERT_TRUE(next.has_value()) << next.error().message;
+  EXPECT_GT(*next, *newest);
+  EXPECT_EQ(deleted_again.error().code, ErrorCode::kNotFound);
+}
+
 TEST(RouteLibrary, WorkspaceNamesAreUnique) {
   Fixture f;
   ASSERT_TRUE(f.library->CreateWorkspace("dock").has_value());
