@@ -552,6 +552,11 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
     return ProblemResponse(engine::InvalidArgument(
         "give levels or budget_bytes, not both", "/budget_bytes"));
   }
+  if (!*dry_run && *levels && **levels == 0) {
+    return ProblemResponse(engine::InvalidArgument(
+        "must be >= 1 for a real prune (0 would store an identical version)",
+        "/levels"));
+  }
   if (!*dry_run && !*levels && !*budget) {
     return ProblemResponse(engine::InvalidArgument(
         "levels or budget_bytes is required unless dry_run is true",

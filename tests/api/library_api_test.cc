@@ -410,6 +410,7 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 1, "budget_bytes": 100000})",
        kJson, 400, "/budget_bytes"},
       {"POST", "/api/v1/routes/{a}/prune", "{}", kJson, 400, "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 0})", kJson, 400, "/levels"},
       {"POST", "/api/v1/routes/{a}/prune", R"({"dry_run": "yes"})", kJson, 400,
        "/dry_run"},
       {"POST", "/api/v1/routes/{a}/prune", R"({"trim": 1})", kJson, 400, "/trim"},
