@@ -5,12 +5,11 @@
 #include <charconv>
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "db/route_graph.h"
 #include "db/route_library.h"
@@ -93,23 +92,22 @@ Result<std::optional<int64_t>> OptionalInteger(const json& object,
   }
   const json& v = object[key];
   // 3.0 is accepted as 3; 3.5, strings and booleans are not.
-  if (!v.is_number() ||
-      (v.is_number_float() && (!std::isfinite(v.get<double>()) ||
-                               std::trunc(v.get<double>()) != v.get<double>()))) {
+  if (!v.is_number() || (v.is_number_float() &&
+                         (!std::isfinite(v.get<double>()) ||
+                          std::trunc(v.get<double>()) != v.get<double>()))) {
     return engine::InvalidArgument("must be an integer, got " + v.dump(),
                                    pointer);
   }
-  const bool in_range =
-      v.is_number_unsigned()
-          ? v.get<uint64_t>() <= static_cast<uint64_t>(max) &&
-                static_cast<int64_t>(v.get<uint64_t>()) >= min
-      : v.is_number_integer()
-          ? v.get<int64_t>() >= min && v.get<int64_t>() <= max
-          : v.get<double>() >= static_cast<double>(min) &&
-                v.get<double>() <= static_cast<double>(max);
+  const bool in_range = v.is_number_unsigned()
+                            ? v.get<uint64_t>() <= static_cast<uint64_t>(max) &&
+                                  static_cast<int64_t>(v.get<uint64_t>()) >= min
+                        : v.is_number_integer()
+                            ? v.get<int64_t>() >= min && v.get<int64_t>() <= max
+                            : v.get<double>() >= static_cast<double>(min) &&
+                                  v.get<double>() <= static_cast<double>(max);
   if (!in_range) {
-    return engine::InvalidArgument("must be in [" + std::to_string(min) +
-                                       ", " + std::to_string(max) + "], got " +
+    return engine::InvalidArgument("must be in [" + std::to_string(min) + ", " +
+                                       std::to_string(max) + "], got " +
                                        v.dump(),
                                    pointer);
   }
@@ -177,7 +175,8 @@ std::optional<std::string> QueryValue(const std::string& query,
         } else if (raw[i] == '%' && i + 2 < raw.size() &&
                    std::isxdigit(static_cast<unsigned char>(raw[i + 1])) &&
                    std::isxdigit(static_cast<unsigned char>(raw[i + 2]))) {
-          out += static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
+          out +=
+              static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
           i += 2;
         } else {
           out += raw[i];
@@ -202,8 +201,8 @@ Result<std::optional<int64_t>> QueryId(const Request& request,
   int64_t id = 0;
   const auto [end, ec] =
       std::from_chars(text->data(), text->data() + text->size(), id);
-  if (text->empty() || ec != std::errc() || end != text->data() + text->size() ||
-      id <= 0) {
+  if (text->empty() || ec != std::errc() ||
+      end != text->data() + text->size() || id <= 0) {
     return engine::InvalidArgument(
         "must be a positive integer id, got '" + *text + "'", "/" + key);
   }
@@ -225,8 +224,9 @@ Response ListWorkspaces(LibraryService& service) {
   if (!listed) return ProblemResponse(listed.error());
   json out = json::array();
   for (const db::Workspace& w : *listed) {
-    out.push_back(
-        {{"id", w.id}, {"name", w.name}, {"created_unix_ms", w.created_unix_ms}});
+    out.push_back({{"id", w.id},
+                   {"name", w.name},
+                   {"created_unix_ms", w.created_unix_ms}});
   }
   return JsonResponse(200, {{"workspaces", out}});
 }
@@ -257,7 +257,8 @@ Response CreateWorkspace(LibraryService& service, const Request& request) {
   if (!created) return ProblemResponse(created.error());
   Response r = JsonResponse(201, *created);
   r.headers.emplace_back(
-      "Location", "/api/v1/workspaces/" + std::to_string((*created)["id"].get<int64_t>()));
+      "Location",
+      "/api/v1/workspaces/" + std::to_string((*created)["id"].get<int64_t>()));
   return r;
 }
 
@@ -316,8 +317,8 @@ Result<LtMap> LoadRequestedVersion(db::RouteLibrary& l, int64_t id,
   if (!version) return version.error();
   if (*version) {
     if (**version > std::numeric_limits<int>::max()) {
-      return engine::NotFound("route " + std::to_string(id) + " has no version " +
-                              std::to_string(**version));
+      return engine::NotFound("route " + std::to_string(id) +
+                              " has no version " + std::to_string(**version));
     }
     return l.LoadVersion(id, static_cast<int>(**version));
   }
@@ -372,8 +373,9 @@ json TreeJson(const LtMap& map) {
 }
 
 Response GetTree(LibraryService& service, int64_t id, const Request& request) {
-  Result<LtMap> map = service.Run(
-      [&](db::RouteLibrary& l) { return LoadRequestedVersion(l, id, request); });
+  Result<LtMap> map = service.Run([&](db::RouteLibrary& l) {
+    return LoadRequestedVersion(l, id, request);
+  });
   if (!map) return ProblemResponse(map.error());
   json body = TreeJson(*map);
   body["route_id"] = id;
@@ -426,16 +428,15 @@ Response ListRuns(LibraryService& service, int64_t id) {
     if (metrics.is_discarded() || !metrics.is_object()) {
       metrics = {{"text", run.metrics_json}};
     }
-    out.push_back(
-        {{"id", run.id},
-         {"version", run.version},
-         {"reverse", run.reverse},
-         {"trim_levels", run.trim_levels},
-         {"started_unix_ms", run.started_unix_ms},
-         {"ended_unix_ms", OptionalJson(run.ended_unix_ms)},
-         {"outcome", run.outcome},
-         {"metrics", metrics},
-         {"trace_bytes", static_cast<int64_t>(run.trace.size())}});
+    out.push_back({{"id", run.id},
+                   {"version", run.version},
+                   {"reverse", run.reverse},
+                   {"trim_levels", run.trim_levels},
+                   {"started_unix_ms", run.started_unix_ms},
+                   {"ended_unix_ms", OptionalJson(run.ended_unix_ms)},
+                   {"outcome", run.outcome},
+                   {"metrics", metrics},
+                   {"trace_bytes", static_cast<int64_t>(run.trace.size())}});
   }
   return JsonResponse(200, {{"route_id", id}, {"runs", out}});
 }
@@ -449,9 +450,9 @@ Response ExportRoute(LibraryService& service, int64_t id) {
   r.content_type = "application/octet-stream";
   r.body.assign(bytes->begin(), bytes->end());
   // The id only: a route name could hold quotes or line breaks.
-  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"route-" +
-                                                    std::to_string(id) +
-                                                    ".ltnavroute\"");
+  r.headers.emplace_back(
+      "Content-Disposition",
+      "attachment; filename=\"route-" + std::to_string(id) + ".ltnavroute\"");
   r.headers.emplace_back("Cache-Control", "no-store");
   return r;
 }
@@ -462,20 +463,22 @@ Response ImportRoute(LibraryService& service, const Request& request) {
   if (!type.empty() && type != "application/octet-stream") {
     return ProblemResponse(engine::InvalidArgument(
         "content type must be application/octet-stream (an exported route "
-        "file), got '" + request.content_type + "'"));
+        "file), got '" +
+        request.content_type + "'"));
   }
   if (request.body.empty()) {
-    return ProblemResponse(
-        engine::InvalidArgument("body is empty: send an exported route file",
-                                "/file"));
+    return ProblemResponse(engine::InvalidArgument(
+        "body is empty: send an exported route file", "/file"));
   }
   Result<std::optional<int64_t>> from =
       QueryId(request, "from_workspace_id", false);
   if (!from) return ProblemResponse(from.error());
-  Result<std::optional<int64_t>> to = QueryId(request, "to_workspace_id", false);
+  Result<std::optional<int64_t>> to =
+      QueryId(request, "to_workspace_id", false);
   if (!to) return ProblemResponse(to.error());
   const std::span<const uint8_t> bytes(
-      reinterpret_cast<const uint8_t*>(request.body.data()), request.body.size());
+      reinterpret_cast<const uint8_t*>(request.body.data()),
+      request.body.size());
   Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
     Result<int64_t> id = l.ImportRouteBytes(bytes, *from, *to);
     if (!id) return id.error();
@@ -484,12 +487,13 @@ Response ImportRoute(LibraryService& service, const Request& request) {
   if (!route) return ProblemResponse(route.error());
   Response r = JsonResponse(201, *route);
   r.headers.emplace_back(
-      "Location", "/api/v1/routes/" + std::to_string((*route)["id"].get<int64_t>()));
+      "Location",
+      "/api/v1/routes/" + std::to_string((*route)["id"].get<int64_t>()));
   return r;
 }
 
-json PreviewRowJson(const LtMap::PrunePreviewRow& row, int64_t viewframes_before,
-                    int homing_min) {
+json PreviewRowJson(const LtMap::PrunePreviewRow& row,
+                    int64_t viewframes_before, int homing_min) {
   return {{"trim", row.trim},
           {"height", row.height},
           {"viewframes", row.viewframe_count},
@@ -511,13 +515,11 @@ LtMap::PrunePreviewRow RowOf(const LtMap& original, const LtMap& pruned) {
   row.landmark_count = usage.landmark_count;
   row.bytes = usage.total_bytes();
   const int64_t before = original.Memory().total_bytes();
-  row.memory_percent =
-      before > 0 ? 100.0 * static_cast<double>(row.bytes) /
-                       static_cast<double>(before)
-                 : 0.0;
-  row.min_viewframe_landmarks = pruned.viewframe_count() > 0
-                                    ? std::numeric_limits<int64_t>::max()
-                                    : 0;
+  row.memory_percent = before > 0 ? 100.0 * static_cast<double>(row.bytes) /
+                                        static_cast<double>(before)
+                                  : 0.0;
+  row.min_viewframe_landmarks =
+      pruned.viewframe_count() > 0 ? std::numeric_limits<int64_t>::max() : 0;
   for (int k = 0; k < pruned.viewframe_count(); ++k) {
     row.min_viewframe_landmarks =
         std::min(row.min_viewframe_landmarks, pruned.ViewframeLandmarkCount(k));
@@ -527,7 +529,8 @@ LtMap::PrunePreviewRow RowOf(const LtMap& original, const LtMap& pruned) {
 
 // Pruning errors name the request field they came from.
 Error WithPointer(Error error, const std::string& pointer) {
-  if (error.code == engine::ErrorCode::kInvalidArgument && error.pointer.empty()) {
+  if (error.code == engine::ErrorCode::kInvalidArgument &&
+      error.pointer.empty()) {
     error.pointer = pointer;
   }
   return error;
@@ -536,7 +539,8 @@ Error WithPointer(Error error, const std::string& pointer) {
 Response Prune(LibraryService& service, int64_t id, const Request& request) {
   Result<json> body = ObjectBody(request, /*empty_ok=*/true);
   if (!body) return ProblemResponse(body.error());
-  if (Status s = RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run"});
+  if (Status s =
+          RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run"});
       !s) {
     return ProblemResponse(s.error());
   }
@@ -564,7 +568,8 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
   }
 
   if (*dry_run) {
-    Result<json> preview = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    Result<json> preview = service.Run([&](db::RouteLibrary& l)
+                                           -> Result<json> {
       Result<db::RouteInfo> info = l.GetRoute(id);
       if (!info) return info.error();
       Result<LtMap> map = l.LoadRoute(id);
@@ -578,9 +583,9 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
         }
       } else {
         LtMap pruned = *map;
-        const Status s =
-            *levels ? pruned.PruneLevels(static_cast<int>(**levels))
-                    : pruned.PruneToBudget(**budget);
+        const Status s = *levels
+                             ? pruned.PruneLevels(static_cast<int>(**levels))
+                             : pruned.PruneToBudget(**budget);
         if (!s) {
           return WithPointer(s.error(), *levels ? "/levels" : "/budget_bytes");
         }
@@ -599,11 +604,12 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
   Result<json> pruned = service.Run([&](db::RouteLibrary& l) -> Result<json> {
     if (Result<db::RouteInfo> info = l.GetRoute(id); !info) return info.error();
     if (Status s = service.CheckNotInUse(id, "prune"); !s) return s.error();
-    Result<int> version =
-        *levels ? l.PruneLevels(id, static_cast<int>(**levels))
-                : l.PruneToBudget(id, **budget);
+    Result<int> version = *levels
+                              ? l.PruneLevels(id, static_cast<int>(**levels))
+                              : l.PruneToBudget(id, **budget);
     if (!version) {
-      return WithPointer(version.error(), *levels ? "/levels" : "/budget_bytes");
+      return WithPointer(version.error(),
+                         *levels ? "/levels" : "/budget_bytes");
     }
     Result<json> route = RouteById(service, l, id);
     if (!route) return route.error();
@@ -686,9 +692,10 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
              [service](const Request& r, const PathParams&) {
                return CreateWorkspace(*service, r);
              });
-  routes.Add("GET", "/api/v1/routes", [service](const Request&, const PathParams&) {
-    return ListRoutes(*service);
-  });
+  routes.Add("GET", "/api/v1/routes",
+             [service](const Request&, const PathParams&) {
+               return ListRoutes(*service);
+             });
   routes.Add("POST", "/api/v1/routes/import",
              [service](const Request& r, const PathParams&) {
                return ImportRoute(*service, r);
@@ -708,9 +715,10 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
   routes.Add("GET", "/api/v1/routes/{id}/versions",
              with_id([](LibraryService& s, int64_t id, const Request&,
                         const PathParams&) { return ListVersions(s, id); }));
-  routes.Add("POST", "/api/v1/routes/{id}/versions/{version}/restore",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams& p) { return RestoreVersion(s, id, p); }));
+  routes.Add(
+      "POST", "/api/v1/routes/{id}/versions/{version}/restore",
+      with_id([](LibraryService& s, int64_t id, const Request&,
+                 const PathParams& p) { return RestoreVersion(s, id, p); }));
   routes.Add("GET", "/api/v1/routes/{id}/runs",
              with_id([](LibraryService& s, int64_t id, const Request&,
                         const PathParams&) { return ListRuns(s, id); }));
@@ -720,9 +728,10 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
   routes.Add("POST", "/api/v1/routes/{id}/prune",
              with_id([](LibraryService& s, int64_t id, const Request& r,
                         const PathParams&) { return Prune(s, id, r); }));
-  routes.Add("GET", "/api/v1/plan", [service](const Request& r, const PathParams&) {
-    return Plan(*service, r);
-  });
+  routes.Add("GET", "/api/v1/plan",
+             [service](const Request& r, const PathParams&) {
+               return Plan(*service, r);
+             });
 }
 
 }  // namespace ltnav::server::api

@@ -5,14 +5,13 @@
 // after each. The 409s of routes in use are checked in-process (a route is
 // only in use while a repeat runs, which this branch does not start).
 
-#include <filesystem>
-#include <string>
-#include <vector>
-
-#include <nlohmann/json.hpp>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "db/database.h"
 #include "db/route_library.h"
@@ -91,11 +90,13 @@ class LibraryApiTest : public ServeTest {
   void ExpectProblem(const HttpResponse& r, int status,
                      const std::string& pointer = "") {
     EXPECT_EQ(r.status, status) << r.body;
-    EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "",
-              "application/problem+json");
+    EXPECT_EQ(
+        r.headers.count("content-type") ? r.headers.at("content-type") : "",
+        "application/problem+json");
     const json body = json::parse(r.body, nullptr, false);
     ASSERT_TRUE(body.is_object()) << r.body;
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")), IsEmpty())
+    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")),
+                IsEmpty())
         << r.body;
     EXPECT_EQ(body.value("status", 0), status);
     if (!pointer.empty()) {
@@ -103,7 +104,9 @@ class LibraryApiTest : public ServeTest {
       EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
     }
   }
-  json Routes() { return Valid(Send("GET", "/api/v1/routes"), 200, "routes.json"); }
+  json Routes() {
+    return Valid(Send("GET", "/api/v1/routes"), 200, "routes.json");
+  }
   std::string RoutePath(int64_t id, const std::string& rest = "") {
     return "/api/v1/routes/" + std::to_string(id) + rest;
   }
@@ -124,12 +127,14 @@ TEST_F(LibraryApiTest, WorkspacesAreListedAndCreated) {
   EXPECT_EQ(w["name"], "charger");
   EXPECT_EQ(created.headers.at("location"),
             "/api/v1/workspaces/" + std::to_string(w["id"].get<int64_t>()));
-  EXPECT_EQ(Valid(Send("GET", "/api/v1/workspaces"), 200, "workspaces.json")
-                ["workspaces"].size(),
+  EXPECT_EQ(Valid(Send("GET", "/api/v1/workspaces"), 200,
+                  "workspaces.json")["workspaces"]
+                .size(),
             5u);
   // The same name again is refused, naming the field.
-  ExpectProblem(Send("POST", "/api/v1/workspaces", R"({"name": "charger"})", kJson),
-                400, "/name");
+  ExpectProblem(
+      Send("POST", "/api/v1/workspaces", R"({"name": "charger"})", kJson), 400,
+      "/name");
 }
 
 TEST_F(LibraryApiTest, RoutesAreListedWithStatisticsAndRenamed) {
@@ -148,8 +153,8 @@ TEST_F(LibraryApiTest, RoutesAreListedWithStatisticsAndRenamed) {
   EXPECT_EQ(Valid(Send("GET", RoutePath(route_a_)), 200, "route.json"), a);
 
   const json renamed = Valid(
-      Send("PATCH", RoutePath(route_a_), R"({"name": "dock → cell"})", kJson), 200,
-      "route.json");
+      Send("PATCH", RoutePath(route_a_), R"({"name": "dock → cell"})", kJson),
+      200, "route.json");
 
   EXPECT_EQ(renamed["name"], "dock → cell");
   EXPECT_EQ(Valid(Send("GET", RoutePath(route_a_)), 200, "route.json")["name"],
@@ -179,7 +184,8 @@ TEST_F(LibraryApiTest, TreeHasEverythingToDrawFigure2) {
   }
   EXPECT_EQ(landmarks, stats["landmarks"].get<int64_t>());
   int64_t level_landmarks = 0;
-  for (const json& l : tree["levels"]) level_landmarks += l["landmarks"].get<int64_t>();
+  for (const json& l : tree["levels"])
+    level_landmarks += l["landmarks"].get<int64_t>();
   EXPECT_EQ(level_landmarks, landmarks);
   for (const json& v : tree["viewframes"]) {
     const json& branch = v["branch"];
@@ -187,10 +193,12 @@ TEST_F(LibraryApiTest, TreeHasEverythingToDrawFigure2) {
     EXPECT_EQ(branch.front(), 0);
     EXPECT_EQ(branch.back(), v["node"]);
     int64_t sum = 0;
-    for (const json& n : branch) sum += tree["nodes"][n.get<int>()]["landmarks"].get<int64_t>();
+    for (const json& n : branch)
+      sum += tree["nodes"][n.get<int>()]["landmarks"].get<int64_t>();
     EXPECT_EQ(sum, v["landmarks"].get<int64_t>()) << v.dump();
     ASSERT_EQ(v["position"].size(), 3u);
-    EXPECT_NEAR(v["position"][0].get<double>(), 0.5 * v["index"].get<int>(), 1e-9);
+    EXPECT_NEAR(v["position"][0].get<double>(), 0.5 * v["index"].get<int>(),
+                1e-9);
   }
 }
 
@@ -198,9 +206,9 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
   const json route = Valid(Send("GET", RoutePath(route_a_)), 200, "route.json");
   const int height = route["statistics"]["height"].get<int>();
 
-  const json table = Valid(
-      Send("POST", RoutePath(route_a_, "/prune"), R"({"dry_run": true})", kJson),
-      200, "prune-preview.json");
+  const json table = Valid(Send("POST", RoutePath(route_a_, "/prune"),
+                                R"({"dry_run": true})", kJson),
+                           200, "prune-preview.json");
   const json one = Valid(Send("POST", RoutePath(route_a_, "/prune"),
                               R"({"dry_run": true, "levels": 1})", kJson),
                          200, "prune-preview.json");
@@ -212,7 +220,8 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
            kJson),
       200, "prune-preview.json");
 
-  EXPECT_EQ(table["homing_min_landmarks"], route["parameters"]["min_homing_landmarks"]);
+  EXPECT_EQ(table["homing_min_landmarks"],
+            route["parameters"]["min_homing_landmarks"]);
   ASSERT_EQ(table["rows"].size(), static_cast<std::size_t>(height));
   EXPECT_EQ(table["rows"][0]["trim"], 0);
   EXPECT_DOUBLE_EQ(table["rows"][0]["memory_pct"].get<double>(), 100.0);
@@ -232,20 +241,21 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
             table["rows"][1]["bytes"].get<int64_t>());
   // A dry run stores nothing.
   EXPECT_EQ(Valid(Send("GET", RoutePath(route_a_, "/versions")), 200,
-                  "route-versions.json")["versions"].size(),
+                  "route-versions.json")["versions"]
+                .size(),
             1u);
 
   const json pruned = Valid(
-      Send("POST", RoutePath(route_a_, "/prune"), R"({"levels": 1})", kJson), 200,
-      "prune-result.json");
+      Send("POST", RoutePath(route_a_, "/prune"), R"({"levels": 1})", kJson),
+      200, "prune-result.json");
 
   EXPECT_EQ(pruned["version"], 2);
   EXPECT_EQ(pruned["route"]["current_version"], 2);
   EXPECT_EQ(pruned["route"]["statistics"]["bytes"], table["rows"][1]["bytes"]);
   EXPECT_EQ(pruned["route"]["statistics"]["viewframes"],
             table["rows"][1]["viewframes"]);
-  const json versions = Valid(Send("GET", RoutePath(route_a_, "/versions")), 200,
-                              "route-versions.json");
+  const json versions = Valid(Send("GET", RoutePath(route_a_, "/versions")),
+                              200, "route-versions.json");
   ASSERT_EQ(versions["versions"].size(), 2u);
   EXPECT_EQ(versions["versions"][1]["origin"], "prune levels=1");
   EXPECT_TRUE(versions["versions"][1]["current"].get<bool>());
@@ -256,22 +266,24 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
                   "route-tree.json")["height"],
             height - 1);
 
-  const json restored = Valid(
-      Send("POST", RoutePath(route_a_, "/versions/1/restore")), 200, "route.json");
+  const json restored =
+      Valid(Send("POST", RoutePath(route_a_, "/versions/1/restore")), 200,
+            "route.json");
 
   EXPECT_EQ(restored["current_version"], 1);
   EXPECT_EQ(restored["statistics"], route["statistics"]);
 }
 
 TEST_F(LibraryApiTest, RunsAreListed) {
-  const json runs = Valid(Send("GET", RoutePath(route_a_, "/runs")), 200,
-                          "route-runs.json");
+  const json runs =
+      Valid(Send("GET", RoutePath(route_a_, "/runs")), 200, "route-runs.json");
   ASSERT_EQ(runs["runs"].size(), 1u);
   EXPECT_EQ(runs["runs"][0]["outcome"], "reached");
   EXPECT_TRUE(runs["runs"][0]["reverse"].get<bool>());
   EXPECT_EQ(runs["runs"][0]["metrics"]["path_error_m"], 0.12);
   EXPECT_TRUE(Valid(Send("GET", RoutePath(route_b_, "/runs")), 200,
-                    "route-runs.json")["runs"].empty());
+                    "route-runs.json")["runs"]
+                  .empty());
 }
 
 TEST_F(LibraryApiTest, ExportedFileImportsAsAnEqualRoute) {
@@ -289,7 +301,8 @@ TEST_F(LibraryApiTest, ExportedFileImportsAsAnEqualRoute) {
            exported.body, kOctets);
 
   const json route = Valid(imported, 201, "route.json");
-  const json original = Valid(Send("GET", RoutePath(route_b_)), 200, "route.json");
+  const json original =
+      Valid(Send("GET", RoutePath(route_b_)), 200, "route.json");
   EXPECT_EQ(route["name"], "cell to bay");
   EXPECT_EQ(route["from_workspace_id"], bay_);
   EXPECT_EQ(route["to_workspace_id"], lonely_);
@@ -306,12 +319,14 @@ TEST_F(LibraryApiTest, ExportedFileImportsAsAnEqualRoute) {
 TEST_F(LibraryApiTest, CorruptTruncatedOrForeignImportsStoreNothing) {
   const std::string file = Send("GET", RoutePath(route_b_, "/export")).body;
   std::string flipped = file;
-  flipped[flipped.size() / 2] = static_cast<char>(flipped[flipped.size() / 2] ^ 0x40);
+  flipped[flipped.size() / 2] =
+      static_cast<char>(flipped[flipped.size() / 2] ^ 0x40);
   const std::vector<std::pair<std::string, std::string>> bad = {
       {"flipped byte", flipped},
       {"truncated", file.substr(0, file.size() - 9)},
       {"header only", file.substr(0, 20)},
-      {"foreign", "{\"not\": \"a route file\"} padded to look long enough....."},
+      {"foreign",
+       "{\"not\": \"a route file\"} padded to look long enough....."},
       {"empty", ""},
   };
   for (const auto& [what, body] : bad) {
@@ -320,22 +335,22 @@ TEST_F(LibraryApiTest, CorruptTruncatedOrForeignImportsStoreNothing) {
                   "/file");
   }
   // A good file naming a workspace that does not exist: refused too.
-  ExpectProblem(Send("POST", "/api/v1/routes/import?from_workspace_id=999", file,
-                     kOctets),
+  ExpectProblem(Send("POST", "/api/v1/routes/import?from_workspace_id=999",
+                     file, kOctets),
                 400, "/from_workspace_id");
   EXPECT_EQ(Routes()["routes"].size(), 2u);
 }
 
 TEST_F(LibraryApiTest, PlanChainsRoutesForwardsAndReversed) {
-  const json forward =
-      Valid(Send("GET", "/api/v1/plan?from_workspace_id=" + std::to_string(dock_) +
-                            "&to_workspace_id=" + std::to_string(bay_)),
-            200, "plan.json");
-  const json back =
-      Valid(Send("GET", "/api/v1/plan?from_workspace_id=" + std::to_string(bay_) +
-                            "&to_workspace_id=" + std::to_string(dock_) +
-                            "&by=viewframes"),
-            200, "plan.json");
+  const json forward = Valid(
+      Send("GET", "/api/v1/plan?from_workspace_id=" + std::to_string(dock_) +
+                      "&to_workspace_id=" + std::to_string(bay_)),
+      200, "plan.json");
+  const json back = Valid(
+      Send("GET", "/api/v1/plan?from_workspace_id=" + std::to_string(bay_) +
+                      "&to_workspace_id=" + std::to_string(dock_) +
+                      "&by=viewframes"),
+      200, "plan.json");
 
   ASSERT_EQ(forward["legs"].size(), 2u);
   EXPECT_EQ(forward["legs"][0]["route_id"], route_a_);
@@ -348,9 +363,10 @@ TEST_F(LibraryApiTest, PlanChainsRoutesForwardsAndReversed) {
   EXPECT_TRUE(back["legs"][0]["reverse"].get<bool>());
   EXPECT_TRUE(back["legs"][1]["reverse"].get<bool>());
   // No route reaches "lonely": a clear 404, not an empty plan.
-  ExpectProblem(Send("GET", "/api/v1/plan?from_workspace_id=" + std::to_string(dock_) +
-                                "&to_workspace_id=" + std::to_string(lonely_)),
-                404);
+  ExpectProblem(
+      Send("GET", "/api/v1/plan?from_workspace_id=" + std::to_string(dock_) +
+                      "&to_workspace_id=" + std::to_string(lonely_)),
+      404);
 }
 
 TEST_F(LibraryApiTest, DeleteRemovesTheRoute) {
@@ -379,13 +395,15 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"POST", "/api/v1/workspaces", R"({"name": 5})", kJson, 400, "/name"},
       {"POST", "/api/v1/workspaces", R"({"name": ""})", kJson, 400, "/name"},
       {"POST", "/api/v1/workspaces", "{}", kJson, 400, "/name"},
-      {"POST", "/api/v1/workspaces", R"({"name": "x", "colour": 1})", kJson, 400, "/colour"},
-      {"POST", "/api/v1/workspaces", R"({"name": ")" + std::string(300, 'n') + R"("})",
-       kJson, 400, "/name"},
+      {"POST", "/api/v1/workspaces", R"({"name": "x", "colour": 1})", kJson,
+       400, "/colour"},
+      {"POST", "/api/v1/workspaces",
+       R"({"name": ")" + std::string(300, 'n') + R"("})", kJson, 400, "/name"},
       {"POST", "/api/v1/workspaces", R"({"name": "x"})", "text/plain", 400, ""},
       {"POST", "/api/v1/workspaces", "[1, 2]", kJson, 400, ""},
       {"PATCH", "/api/v1/routes/{a}", R"({"name": null})", kJson, 400, "/name"},
-      {"PATCH", "/api/v1/routes/{a}", R"({"name": ["x"]})", kJson, 400, "/name"},
+      {"PATCH", "/api/v1/routes/{a}", R"({"name": ["x"]})", kJson, 400,
+       "/name"},
       {"PATCH", "/api/v1/routes/999999", R"({"name": "x"})", kJson, 404, ""},
       {"GET", "/api/v1/routes/abc", "", "", 404, ""},
       {"GET", "/api/v1/routes/0", "", "", 404, ""},
@@ -396,38 +414,49 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"GET", "/api/v1/routes/999/versions", "", "", 404, ""},
       {"GET", "/api/v1/routes/999/runs", "", "", 404, ""},
       {"GET", "/api/v1/routes/999/export", "", "", 404, ""},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": -1})", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 1.5})", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": "1"})", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": true})", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 999})", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 1e300})", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": NaN})", kJson, 400, ""},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"budget_bytes": 10})", kJson, 400,
-       "/budget_bytes"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"budget_bytes": -5})", kJson, 400,
-       "/budget_bytes"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 1, "budget_bytes": 100000})",
-       kJson, 400, "/budget_bytes"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": -1})", kJson, 400,
+       "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 1.5})", kJson, 400,
+       "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": "1"})", kJson, 400,
+       "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": true})", kJson, 400,
+       "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 999})", kJson, 400,
+       "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 1e300})", kJson, 400,
+       "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": NaN})", kJson, 400,
+       ""},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"budget_bytes": 10})", kJson,
+       400, "/budget_bytes"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"budget_bytes": -5})", kJson,
+       400, "/budget_bytes"},
+      {"POST", "/api/v1/routes/{a}/prune",
+       R"({"levels": 1, "budget_bytes": 100000})", kJson, 400, "/budget_bytes"},
       {"POST", "/api/v1/routes/{a}/prune", "{}", kJson, 400, "/levels"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 0})", kJson, 400, "/levels"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"levels": 0})", kJson, 400,
+       "/levels"},
       {"POST", "/api/v1/routes/{a}/prune", R"({"dry_run": "yes"})", kJson, 400,
        "/dry_run"},
-      {"POST", "/api/v1/routes/{a}/prune", R"({"trim": 1})", kJson, 400, "/trim"},
+      {"POST", "/api/v1/routes/{a}/prune", R"({"trim": 1})", kJson, 400,
+       "/trim"},
       {"POST", "/api/v1/routes/999/prune", R"({"levels": 1})", kJson, 404, ""},
       {"POST", "/api/v1/routes/{a}/versions/99/restore", "", "", 404, ""},
       {"POST", "/api/v1/routes/{a}/versions/0/restore", "", "", 404, ""},
       {"POST", "/api/v1/routes/{a}/versions/x/restore", "", "", 404, ""},
       {"POST", "/api/v1/routes/999/versions/1/restore", "", "", 404, ""},
       {"GET", "/api/v1/plan", "", "", 400, "/from_workspace_id"},
-      {"GET", "/api/v1/plan?from_workspace_id=1", "", "", 400, "/to_workspace_id"},
-      {"GET", "/api/v1/plan?from_workspace_id=abc&to_workspace_id=2", "", "", 400,
-       "/from_workspace_id"},
+      {"GET", "/api/v1/plan?from_workspace_id=1", "", "", 400,
+       "/to_workspace_id"},
+      {"GET", "/api/v1/plan?from_workspace_id=abc&to_workspace_id=2", "", "",
+       400, "/from_workspace_id"},
       {"GET", "/api/v1/plan?from_workspace_id=1&to_workspace_id=1", "", "", 400,
        "/to_workspace_id"},
-      {"GET", "/api/v1/plan?from_workspace_id=1&to_workspace_id=3&by=fast", "", "", 400,
-       "/by"},
-      {"GET", "/api/v1/plan?from_workspace_id=1&to_workspace_id=999", "", "", 404, ""},
+      {"GET", "/api/v1/plan?from_workspace_id=1&to_workspace_id=3&by=fast", "",
+       "", 400, "/by"},
+      {"GET", "/api/v1/plan?from_workspace_id=1&to_workspace_id=999", "", "",
+       404, ""},
       {"POST", "/api/v1/routes/import", R"({"name": "x"})", kJson, 400, ""},
       {"POST", "/api/v1/routes/import?to_workspace_id=-3", "xx", kOctets, 400,
        "/to_workspace_id"},
@@ -449,8 +478,8 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       target.replace(at, 3, std::to_string(route_a_));
     }
     SCOPED_TRACE(bad.method + " " + target + " " + bad.body.substr(0, 60));
-    ExpectProblem(Send(bad.method, target, bad.body, bad.content_type), bad.status,
-                  bad.pointer);
+    ExpectProblem(Send(bad.method, target, bad.body, bad.content_type),
+                  bad.status, bad.pointer);
     const HttpResponse health = Send("GET", "/api/v1/health");
     ASSERT_EQ(health.status, 200) << "server unhealthy after the request";
   }
@@ -492,20 +521,22 @@ TEST(LibraryRoutesInUse, PruneRestoreAndDeleteOfARouteInUseAre409) {
 
   EXPECT_EQ(got.status, 200);
   EXPECT_EQ(json::parse(got.body)["in_use_by"], "repeat");
-  EXPECT_THAT(ValidateAgainstSchema(json::parse(got.body), LoadSchema("route.json")),
-              IsEmpty());
+  EXPECT_THAT(
+      ValidateAgainstSchema(json::parse(got.body), LoadSchema("route.json")),
+      IsEmpty());
   for (const auto* r : {&prune, &restore, &deleted}) {
     EXPECT_EQ(r->status, 409) << r->body;
     EXPECT_EQ(r->content_type, "application/problem+json");
     EXPECT_NE(r->body.find("repeat"), std::string::npos) << r->body;
-    EXPECT_THAT(ValidateAgainstSchema(json::parse(r->body), LoadSchema("problem.json")),
-                IsEmpty());
+    EXPECT_THAT(
+        ValidateAgainstSchema(json::parse(r->body), LoadSchema("problem.json")),
+        IsEmpty());
   }
   EXPECT_EQ(preview.status, 200) << preview.body;  // a preview changes nothing
   EXPECT_EQ(renamed.status, 200) << renamed.body;
   EXPECT_EQ((*service)->Run([&](db::RouteLibrary& l) {
-              return l.ListVersions(id)->size();
-            }),
+    return l.ListVersions(id)->size();
+  }),
             1u);
 }
 

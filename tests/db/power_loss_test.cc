@@ -8,9 +8,9 @@
 // integrity_check ok and hold every route acknowledged before the cut,
 // exactly, and no route half-written.
 
-#include <sqlite3.h>
-
 #include <SQLiteCpp/SQLiteCpp.h>
+#include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <cstdio>
 #include <cstring>
@@ -20,8 +20,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "db/database.h"
 #include "db/route_library.h"
@@ -86,7 +84,8 @@ std::string ReadAll(sqlite3_file* real) {
   sqlite3_int64 size = 0;
   if (real->pMethods->xFileSize(real, &size) != SQLITE_OK) return {};
   std::string out(static_cast<std::size_t>(size), '\0');
-  if (size > 0) real->pMethods->xRead(real, out.data(), static_cast<int>(size), 0);
+  if (size > 0)
+    real->pMethods->xRead(real, out.data(), static_cast<int>(size), 0);
   return out;
 }
 
@@ -137,7 +136,8 @@ int ShimClose(sqlite3_file* f) {
   return rc;
 }
 int ShimRead(sqlite3_file* f, void* data, int amount, sqlite3_int64 offset) {
-  return Shim(f)->real()->pMethods->xRead(Shim(f)->real(), data, amount, offset);
+  return Shim(f)->real()->pMethods->xRead(Shim(f)->real(), data, amount,
+                                          offset);
 }
 int ShimWrite(sqlite3_file* f, const void* data, int amount,
               sqlite3_int64 offset) {
@@ -145,8 +145,9 @@ int ShimWrite(sqlite3_file* f, const void* data, int amount,
   if (shim->tracked) {
     MaybeCut();
     g_sim->files[shim->path].pending.push_back(
-        {offset, std::string(static_cast<const char*>(data),
-                             static_cast<std::size_t>(amount)),
+        {offset,
+         std::string(static_cast<const char*>(data),
+                     static_cast<std::size_t>(amount)),
          -1});
   }
   return shim->real()->pMethods->xWrite(shim->real(), data, amount, offset);
@@ -205,19 +206,33 @@ int ShimShmUnmap(sqlite3_file* f, int delete_flag) {
 
 const sqlite3_io_methods kShimMethods = {
     2,  // no xFetch/xUnfetch: memory-mapped I/O stays off
-    ShimClose, ShimRead, ShimWrite, ShimTruncate, ShimSync, ShimFileSize,
-    ShimLock, ShimUnlock, ShimCheckReservedLock, ShimFileControl,
-    ShimSectorSize, ShimDeviceCharacteristics, ShimShmMap, ShimShmLock,
-    ShimShmBarrier, ShimShmUnmap, nullptr, nullptr};
+    ShimClose,
+    ShimRead,
+    ShimWrite,
+    ShimTruncate,
+    ShimSync,
+    ShimFileSize,
+    ShimLock,
+    ShimUnlock,
+    ShimCheckReservedLock,
+    ShimFileControl,
+    ShimSectorSize,
+    ShimDeviceCharacteristics,
+    ShimShmMap,
+    ShimShmLock,
+    ShimShmBarrier,
+    ShimShmUnmap,
+    nullptr,
+    nullptr};
 
 int ShimOpen(sqlite3_vfs*, sqlite3_filename name, sqlite3_file* f, int flags,
              int* out_flags) {
   ShimFile* shim = Shim(f);
   shim->path = name;
-  shim->tracked = name != nullptr &&
-                  (flags & (SQLITE_OPEN_MAIN_DB | SQLITE_OPEN_WAL)) != 0;
-  const int rc = g_sim->real->xOpen(g_sim->real, name, shim->real(), flags,
-                                    out_flags);
+  shim->tracked =
+      name != nullptr && (flags & (SQLITE_OPEN_MAIN_DB | SQLITE_OPEN_WAL)) != 0;
+  const int rc =
+      g_sim->real->xOpen(g_sim->real, name, shim->real(), flags, out_flags);
   if (rc != SQLITE_OK) {
     shim->base.pMethods = nullptr;
     return rc;
@@ -243,7 +258,9 @@ int ShimFullPathname(sqlite3_vfs*, const char* name, int n, char* out) {
 int ShimRandomness(sqlite3_vfs*, int n, char* out) {
   return g_sim->real->xRandomness(g_sim->real, n, out);
 }
-int ShimSleep(sqlite3_vfs*, int us) { return g_sim->real->xSleep(g_sim->real, us); }
+int ShimSleep(sqlite3_vfs*, int us) {
+  return g_sim->real->xSleep(g_sim->real, us);
+}
 int ShimCurrentTime(sqlite3_vfs*, double* out) {
   return g_sim->real->xCurrentTime(g_sim->real, out);
 }
@@ -345,7 +362,8 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
     std::map<int64_t, RouteInfo> listed;
     for (const RouteInfo& r : *routes) listed.emplace(r.id, r);
     for (const Acknowledged& a : image.acknowledged) {
-      ASSERT_TRUE(listed.contains(a.id)) << "acknowledged route " << a.id << " lost";
+      ASSERT_TRUE(listed.contains(a.id))
+          << "acknowledged route " << a.id << " lost";
       if (a.pruned) {
         EXPECT_EQ(listed.at(a.id).current_version, 2);
       }

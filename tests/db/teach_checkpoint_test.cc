@@ -3,11 +3,11 @@
 // on), finished as a route or discarded. A writer SIGKILLed during its
 // checkpoints keeps the last acknowledged one intact.
 
+#include <SQLiteCpp/SQLiteCpp.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <SQLiteCpp/SQLiteCpp.h>
 
 #include <algorithm>
 #include <chrono>
@@ -17,8 +17,6 @@
 #include <sstream>
 #include <string>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "db/route_library.h"
 #include "tests/db/library_fixture.h"
@@ -42,9 +40,9 @@ class IncrementalTeach {
   void AddViewframe() {
     const int32_t base = (spec_.seed % 21000) * 100000;
     const int k = map_.viewframe_count();
-    const auto tracked = test::Concat({test::Tracked(base + 90000, 8),
-                                       test::Tracked(base + k * spec_.step,
-                                                     spec_.window)});
+    const auto tracked =
+        test::Concat({test::Tracked(base + 90000, 8),
+                      test::Tracked(base + k * spec_.step, spec_.window)});
     const engine::Status added = map_.AddViewframe(
         tracked, Eigen::Vector3d(0.5 * k, 0.01 * spec_.seed, 0.0));
     EXPECT_TRUE(added.has_value()) << added.error().message;
@@ -158,7 +156,8 @@ TEST(TeachCheckpoint, FinishThatFailsKeepsTheCheckpoint) {
   LibraryFixture f;
   auto teach = f.library->BeginTeach({.name = "r"}, LtMap::Options{});
   ASSERT_TRUE(teach.has_value());
-  const LtMap map = test::TaughtMap({.seed = 6, .viewframes = 40, .window = 100});
+  const LtMap map =
+      test::TaughtMap({.seed = 6, .viewframes = 40, .window = 100});
   ASSERT_TRUE(f.library->CheckpointTeach(*teach, map));
   SQLite::Database& c = f.db->connection();
   c.exec("PRAGMA max_page_count = " +
@@ -232,8 +231,8 @@ constexpr int kKills = 50;
 constexpr int kTeachViewframes = 12;
 
 test::TeachSpec CrashSpec(int32_t seed) {
-  return {.seed = seed, .viewframes = kTeachViewframes, .window = 120,
-          .step = 20};
+  return {
+      .seed = seed, .viewframes = kTeachViewframes, .window = 120, .step = 20};
 }
 
 // Teaches route after route, checkpointing every viewframe and finishing
