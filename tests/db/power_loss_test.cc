@@ -6,7 +6,7 @@
 // content with each later write applied or not, at random, and a write torn
 // at a 512-byte sector when applied partly. Every image must open with
 // integrity_check ok and hold every route acknowledged before the cut,
-// exactly, and no route half-written.
+// exactly, and no route half-written; the same for teach checkpoints.
 
 #include <SQLiteCpp/SQLiteCpp.h>
 #include <gtest/gtest.h>
@@ -31,6 +31,7 @@ namespace {
 
 using engine::LtMap;
 using engine::LtMapSnapshot;
+using engine::Result;
 
 constexpr int kSectorBytes = 512;
 
@@ -52,9 +53,13 @@ struct Acknowledged {
   bool pruned = false;
 };
 
+// A teach checkpoint acknowledged: teach id -> (seed, viewframes).
+using TeachAcks = std::map<int64_t, std::pair<int32_t, int>>;
+
 struct CutImage {
   std::string dir;
   std::vector<Acknowledged> acknowledged;
+  TeachAcks teaches;
 };
 
 // The shim's global state: SQLite calls the VFS through C function
@@ -67,6 +72,7 @@ struct Simulation {
   double cut_probability = 0.0;
   std::string image_root;
   std::vector<Acknowledged> acknowledged;  // updated by the driver
+  TeachAcks teaches;                       // updated by the driver
   std::vector<CutImage> images;
 };
 Simulation* g_sim = nullptr;
@@ -122,7 +128,7 @@ void RecordCut() {
     std::ofstream(dir + "/" + name, std::ios::binary)
         .write(content.data(), static_cast<std::streamsize>(content.size()));
   }
-  s.images.push_back({dir, s.acknowledged});
+  s.images.push_back({dir, s.acknowledged, s.teaches});
 }
 
 void MaybeCut() {
@@ -304,6 +310,15 @@ test::TeachSpec SpecFor(int32_t seed) {
   return {.seed = seed, .viewframes = 10, .window = 40, .step = 8};
 }
 
+// The teach of SpecFor(seed) after `viewframes`, unfinished (a checkpoint).
+LtMap PartialMap(int32_t seed, int viewframes) {
+  if (viewframes == 0) return LtMap::Create(LtMap::Options{}).value();
+  test::TeachSpec spec = SpecFor(seed);
+  spec.viewframes = viewframes;
+  spec.finish = false;
+  return test::TaughtMap(spec);
+}
+
 LtMapSnapshot Pruned(const LtMapSnapshot& saved) {
   LtMap map = LtMap::FromSnapshot(saved).value();
   EXPECT_TRUE(map.PruneLevels(1).has_value());
@@ -325,8 +340,23 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
     int64_t clock_ms = 0;
     RouteLibrary library(**db, [&clock_ms] { return ++clock_ms; });
     for (int32_t seed = 1; seed <= kRoutes; ++seed) {
-      auto id = library.SaveRoute({.name = "seed " + std::to_string(seed)},
-                                  test::TaughtMap(SpecFor(seed)));
+      const std::string name = "seed " + std::to_string(seed);
+      Result<int64_t> id = engine::NotFound("not saved");
+      if (seed % 2 == 1) {
+        id = library.SaveRoute({.name = name}, test::TaughtMap(SpecFor(seed)));
+      } else {
+        // Taught with checkpoints at 5 and 10 viewframes, then finished.
+        auto teach = library.BeginTeach({.name = name}, LtMap::Options{});
+        ASSERT_TRUE(teach.has_value()) << teach.error().message;
+        sim.teaches[*teach] = {seed, 0};
+        for (int viewframes : {5, 10}) {
+          ASSERT_TRUE(
+              library.CheckpointTeach(*teach, PartialMap(seed, viewframes)));
+          sim.teaches[*teach].second = viewframes;
+        }
+        id = library.FinishTeach(*teach, test::TaughtMap(SpecFor(seed)));
+        if (id) sim.teaches.erase(*teach);
+      }
       ASSERT_TRUE(id.has_value()) << id.error().message;
       sim.acknowledged.push_back({*id, seed, false});
       if (seed % 3 == 0) {
@@ -342,6 +372,7 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
     saved[seed] = test::TaughtMap(SpecFor(seed)).Snapshot();
   }
   int routes_checked = 0;
+  int teaches_checked = 0;
   for (const CutImage& image : sim.images) {
     SCOPED_TRACE(image.dir);
     const std::string path = image.dir + "/ltnav.db";
@@ -368,6 +399,35 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
         EXPECT_EQ(listed.at(a.id).current_version, 2);
       }
     }
+    // Every acknowledged teach checkpoint is there (or its teach finished),
+    // exactly; a teach is never both interrupted and a route.
+    std::map<std::string, int64_t> route_by_name;
+    for (const auto& [id, info] : listed) route_by_name[info.name] = id;
+    auto teaches = library.ListInterruptedTeaches();
+    ASSERT_TRUE(teaches.has_value()) << teaches.error().message;
+    std::map<int64_t, TeachCheckpoint> interrupted;
+    for (const TeachCheckpoint& t : *teaches) {
+      interrupted.emplace(t.id, t);
+      EXPECT_FALSE(route_by_name.contains(t.route.name)) << t.route.name;
+      int32_t seed = 0;
+      ASSERT_EQ(std::sscanf(t.route.name.c_str(), "seed %d", &seed), 1);
+      const int n = static_cast<int>(t.statistics.viewframe_count);
+      auto loaded = library.LoadTeachCheckpoint(t.id);
+      ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
+      EXPECT_TRUE(loaded->Snapshot() == PartialMap(seed, n).Snapshot())
+          << t.route.name << " at " << n;
+      ++teaches_checked;
+    }
+    for (const auto& [teach, ack] : image.teaches) {
+      const std::string name = "seed " + std::to_string(ack.first);
+      if (interrupted.contains(teach)) {
+        EXPECT_GE(interrupted.at(teach).statistics.viewframe_count, ack.second)
+            << name;
+      } else {
+        EXPECT_TRUE(route_by_name.contains(name))
+            << "acknowledged teach " << teach << " lost";
+      }
+    }
     for (const auto& [id, info] : listed) {
       int32_t seed = 0;
       ASSERT_EQ(std::sscanf(info.name.c_str(), "seed %d", &seed), 1);
@@ -382,8 +442,9 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
       ++routes_checked;
     }
   }
-  std::printf("%zu power-cut images, %d routes checked in them\n",
-              sim.images.size(), routes_checked);
+  std::printf(
+      "%zu power-cut images, %d routes and %d teach checkpoints checked\n",
+      sim.images.size(), routes_checked, teaches_checked);
 }
 
 }  // namespace
