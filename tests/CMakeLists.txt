@@ -56,7 +56,9 @@ ltnav_test(NAME db_test LABELS unit db
     db/route_graph_test.cc
     db/route_library_test.cc
     db/route_versions_test.cc
-  DEPS ltnav::db SQLiteCpp)
+    db/power_loss_test.cc
+    db/teach_checkpoint_test.cc
+  DEPS ltnav::db SQLiteCpp sqlite3)
 
 ltnav_test(NAME server_test LABELS unit server
   SRCS
@@ -87,7 +89,8 @@ ltnav_test(NAME api_test LABELS api
     api/serve_smoke_test.cc
     api/json_schema_test.cc
     api/robot_api_test.cc
-  DEPS ltnav::test_support nlohmann_json::nlohmann_json)
+    api/library_api_test.cc
+  DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
 
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering
