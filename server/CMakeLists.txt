@@ -1,7 +1,9 @@
 # ltnav_server: the composition root. Beast only in http/*.cc.
 ltnav_library(NAME server
   SRCS
+    api/auth.cc
     api/json_body.cc
+    api/metrics.cc
     api/problem.cc
     api/robot_handlers.cc
     api/route_table.cc
@@ -15,6 +17,8 @@ ltnav_library(NAME server
     cli/serve_config.cc
     cli/sim_command.cc
     cli/vision_command.cc
+    http/foxglove_protocol.cc
+    http/foxglove_session.cc
     http/http_server.cc
     http/websocket_session.cc
     log.cc

@@ -8,6 +8,8 @@
 #include "drivers/camera_spec.h"
 #include "drivers/clock.h"
 #include "drivers/opencv_camera/vision_camera.h"
+#include "server/api/auth.h"
+#include "server/api/metrics.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
@@ -152,6 +154,18 @@ int RunServe(const ServeConfig& config) {
     loop->Start();
   }
   api::Router router(clock, web_dir, loop.get());
+  api::Authenticator::Options auth_options;
+  auth_options.required = config.AuthRequired();
+  auth_options.token = config.auth_token;
+  api::Authenticator auth(auth_options, clock);
+  router.set_authenticator(&auth);
+  api::AddAuthRoutes(router.routes(), auth);
+  api::ServerMetrics metrics(clock);
+  api::AddMetricsRoutes(router.routes(), metrics, loop.get(), &hub, &auth);
+  LTNAV_LOG(kInfo, "serve") << (auth.required()
+                                    ? "auth: a bearer token is required for mutating "
+                                      "requests and streams"
+                                    : "auth: not required (loopback)");
   // Handler modules register their routes here, before the server starts.
   http::HttpServer::Options options;
   options.address = config.address;
@@ -161,6 +175,10 @@ int RunServe(const ServeConfig& config) {
   options.max_connections = config.max_connections;
   options.shutdown_timeout = Millis(config.shutdown_timeout_s);
   options.allowed_origins = config.allowed_origins;
+  options.header_limit_bytes = config.header_limit_bytes;
+  options.ws_message_limit_bytes = config.ws_message_limit_bytes;
+  options.max_ws_clients = config.max_ws_clients;
+  options.metrics = &metrics;
   http::HttpServer server(options, router, &hub);
   if (engine::Status s = server.Listen(); !s) {
     std::cerr << "ltnav serve: " << s.error().message << "\n";

@@ -89,6 +89,13 @@ ltnav_test(NAME api_test LABELS api
     api/robot_api_test.cc
   DEPS ltnav::test_support nlohmann_json::nlohmann_json)
 
+# The Foxglove client library (npm @foxglove/ws-protocol) against the server.
+add_test(NAME api.foxglove_client
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/foxglove_test/foxglove_client_test.sh
+          $<TARGET_FILE:ltnav> ${CMAKE_CURRENT_BINARY_DIR}/foxglove_client)
+set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
+  SKIP_RETURN_CODE 77)
+
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layering_test.sh

@@ -27,6 +27,9 @@ Router::Router(const drivers::Clock& clock, std::string web_dir,
 }
 
 Response Router::Handle(const Request& request) const {
+  if (auth_ != nullptr) {
+    if (std::optional<Response> refused = auth_->CheckRequest(request)) return *refused;
+  }
   if (std::optional<Response> response = routes_.Dispatch(request)) {
     return *std::move(response);
   }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "drivers/clock.h"
+#include "server/api/auth.h"
 #include "server/api/http_types.h"
 #include "server/api/route_table.h"
 #include "server/api/static_files.h"
@@ -28,6 +29,12 @@ class Router {
   // For handler modules to add their routes before the server starts.
   RouteTable& routes() { return routes_; }
 
+  // From now on every request passes `auth` (which must outlive the router)
+  // before dispatch, and the HTTP layer checks stream handshakes with it.
+  // Call before the server starts.
+  void set_authenticator(Authenticator* auth) { auth_ = auth; }
+  Authenticator* authenticator() const { return auth_; }
+
  private:
   Response Health() const;
 
@@ -35,6 +42,7 @@ class Router {
   engine::Timestamp started_;
   StaticFiles static_files_;
   RouteTable routes_;
+  Authenticator* auth_ = nullptr;
 };
 
 }  // namespace ltnav::server::api

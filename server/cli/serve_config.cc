@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <optional>
@@ -130,6 +131,27 @@ Field StringListField(const char* key, const char* help,
       }};
 }
 
+Field BoolField(const char* key, const char* help, bool ServeConfig::*member) {
+  return Field{
+      key, help,
+      [key, member](const json& v, ServeConfig& c) -> Status {
+        if (!v.is_boolean()) return WrongType(key, "true or false", v);
+        c.*member = v.get<bool>();
+        return {};
+      },
+      [key, member](const std::string& v, ServeConfig& c) -> Status {
+        if (v != "true" && v != "false") {
+          return InvalidArgument(std::string(key) + " must be true or false, got '" + v + "'",
+                                 std::string("/") + key);
+        }
+        c.*member = v == "true";
+        return {};
+      }};
+}
+
+// Minimum token length: 16 characters (e.g. `openssl rand -hex 16` gives 32).
+constexpr size_t kMinTokenChars = 16;
+
 Field LogLevelField() {
   auto set = [](const std::string& v, ServeConfig& c) -> Status {
     Result<LogLevel> level = ParseLogLevel(v);
@@ -179,6 +201,24 @@ const std::vector<Field>& Fields() {
       StringListField("allowed_origins",
                       "extra browser origins for the stream (default none)",
                       &ServeConfig::allowed_origins),
+      IntegerField("header_limit_bytes",
+                   "largest request line + headers, 431 beyond (default 8192)",
+                   &ServeConfig::header_limit_bytes),
+      IntegerField("ws_message_limit_bytes",
+                   "largest WebSocket message from a client (default 4096)",
+                   &ServeConfig::ws_message_limit_bytes),
+      IntegerField("max_ws_clients",
+                   "concurrent stream + Foxglove clients (default 64)",
+                   &ServeConfig::max_ws_clients),
+      StringField("auth_token",
+                  "bearer token for mutating requests and streams; required "
+                  "off loopback (prefer auth_token_file)",
+                  &ServeConfig::auth_token),
+      StringField("auth_token_file", "file whose first line is the bearer token",
+                  &ServeConfig::auth_token_file),
+      BoolField("auth_required",
+                "true: require the token on loopback too (default false)",
+                &ServeConfig::auth_required),
   };
   return fields;
 }
@@ -215,6 +255,40 @@ Status ReadFile(const std::string& path, std::string& text) {
 }
 
 }  // namespace
+
+bool ServeConfig::AuthRequired() const {
+  if (auth_required) return true;
+  unsigned char v4[4];
+  if (inet_pton(AF_INET, address.c_str(), v4) == 1) return v4[0] != 127;
+  unsigned char v6[16];
+  if (inet_pton(AF_INET6, address.c_str(), v6) == 1) {
+    static const unsigned char kLoopback6[16] = {0, 0, 0, 0, 0, 0, 0, 0,
+                                                 0, 0, 0, 0, 0, 0, 0, 1};
+    return std::memcmp(v6, kLoopback6, 16) != 0;
+  }
+  return true;
+}
+
+Status LoadAuthTokenFile(ServeConfig& config) {
+  if (config.auth_token_file.empty()) return {};
+  if (!config.auth_token.empty()) {
+    return InvalidArgument("set auth_token or auth_token_file, not both", "/auth_token_file");
+  }
+  std::ifstream in(config.auth_token_file);
+  std::string line;
+  if (!in || !std::getline(in, line)) {
+    return InvalidArgument("cannot read auth_token_file " + config.auth_token_file,
+                           "/auth_token_file");
+  }
+  const size_t first = line.find_first_not_of(" \t\r");
+  const size_t last = line.find_last_not_of(" \t\r");
+  config.auth_token = first == std::string::npos ? "" : line.substr(first, last - first + 1);
+  if (config.auth_token.empty()) {
+    return InvalidArgument("auth_token_file " + config.auth_token_file + " has an empty first line",
+                           "/auth_token_file");
+  }
+  return {};
+}
 
 Status ServeConfig::Validate() const {
   if (address.empty()) return InvalidArgument("address must not be empty", "/address");
@@ -273,6 +347,36 @@ Status ServeConfig::Validate() const {
                                  o + "'",
                              "/allowed_origins/" + std::to_string(i));
     }
+  }
+  if (header_limit_bytes < 1024 || header_limit_bytes > (int64_t{1} << 20)) {
+    return InvalidArgument("header_limit_bytes must be in [1024, 1048576], got " +
+                               std::to_string(header_limit_bytes),
+                           "/header_limit_bytes");
+  }
+  if (ws_message_limit_bytes < 256 || ws_message_limit_bytes > (int64_t{1} << 24)) {
+    return InvalidArgument("ws_message_limit_bytes must be in [256, 16777216], got " +
+                               std::to_string(ws_message_limit_bytes),
+                           "/ws_message_limit_bytes");
+  }
+  if (max_ws_clients < 1 || max_ws_clients > 10000) {
+    return InvalidArgument("max_ws_clients must be in [1, 10000], got " +
+                               std::to_string(max_ws_clients),
+                           "/max_ws_clients");
+  }
+  // The token's value never appears in a message.
+  if (!auth_token.empty() && auth_token.size() < kMinTokenChars) {
+    return InvalidArgument("auth_token must have at least " + std::to_string(kMinTokenChars) +
+                               " characters, got " + std::to_string(auth_token.size()),
+                           "/auth_token");
+  }
+  if (AuthRequired() && auth_token.empty()) {
+    return InvalidArgument(
+        auth_required
+            ? "auth_required is true but no auth_token or auth_token_file is set"
+            : "address " + address +
+                  " is not loopback: set auth_token_file (or auth_token) so that remote "
+                  "clients need a bearer token, or bind 127.0.0.1",
+        "/auth_token");
   }
   return {};
 }
@@ -358,6 +462,7 @@ Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
       return WithSource(s, flag).error();
     }
   }
+  if (Status s = LoadAuthTokenFile(config); !s) return s.error();
   if (Status s = config.Validate(); !s) return s.error();
   return config;
 }

@@ -29,6 +29,21 @@ struct ServeConfig {
   // Browser origins besides the server's own that may open the stream,
   // e.g. "http://laptop.local:5173". Flag: comma-separated.
   std::vector<std::string> allowed_origins;
+  int64_t header_limit_bytes = 8192;      // request line + headers (431 beyond)
+  int64_t ws_message_limit_bytes = 4096;  // a WebSocket client's message
+  int max_ws_clients = 64;                // stream + Foxglove clients
+  // Security (README "Security"): bound to anything but loopback, or with
+  // auth_required, every mutating request and every stream handshake needs
+  // `Authorization: Bearer <auth_token>` (or a ticket). Without a token such
+  // a server refuses to start. auth_token_file: a file whose first line is
+  // the token (preferred: a flag shows in `ps`). Never logged.
+  std::string auth_token;
+  std::string auth_token_file;
+  bool auth_required = false;  // force auth on loopback too (tests)
+
+  // True when the API needs the bearer token: auth_required or an address
+  // other than 127.0.0.0/8 and ::1.
+  bool AuthRequired() const;
 
   // Checks every field; the error names the field (as JSON pointer), the
   // value and the rule.
@@ -41,9 +56,15 @@ engine::Status ApplyConfigJson(const std::string& text,
                                const std::string& source, ServeConfig& config);
 
 // Parses `serve` arguments (after the subcommand) over the defaults; reads
-// --config FILE first so flags win. Sets `help` when --help was given.
+// --config FILE first so flags win, then reads auth_token_file into
+// auth_token. Sets `help` when --help was given.
 engine::Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
                                            bool& help);
+
+// Reads the token from `auth_token_file` (its first line, trimmed) into
+// `auth_token`; an error names the file when it cannot be read, is empty,
+// or both auth_token and auth_token_file are set.
+engine::Status LoadAuthTokenFile(ServeConfig& config);
 
 // The --help text of `ltnav serve`.
 std::string ServeUsage();

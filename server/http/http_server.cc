@@ -14,7 +14,10 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "server/api/auth.h"
 #include "server/api/problem.h"
+#include "server/http/foxglove_protocol.h"
+#include "server/http/foxglove_session.h"
 #include "server/http/websocket_session.h"
 #include "server/log.h"
 
@@ -27,6 +30,22 @@ namespace net = boost::asio;
 using tcp = net::ip::tcp;
 
 constexpr char kServerName[] = "ltnav";
+constexpr char kStreamPath[] = "/api/v1/stream";
+constexpr char kFoxglovePath[] = "/api/v1/foxglove";
+
+// True when the comma-separated Sec-WebSocket-Protocol offer has `wanted`.
+bool OffersSubprotocol(std::string_view offer, std::string_view wanted) {
+  while (!offer.empty()) {
+    const size_t comma = offer.find(',');
+    std::string_view item = offer.substr(0, comma);
+    while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
+    while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
+    if (item == wanted) return true;
+    if (comma == std::string_view::npos) break;
+    offer.remove_prefix(comma + 1);
+  }
+  return false;
+}
 
 }  // namespace
 
@@ -61,9 +80,12 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket&& socket, std::shared_ptr<HttpServer::Impl> server)
-      : stream_(std::move(socket)), server_(std::move(server)) {}
+      : stream_(std::move(socket)), server_(std::move(server)) {
+    if (server_->options.metrics) server_->options.metrics->ConnectionOpened();
+  }
 
   ~Session() {
+    if (server_->options.metrics) server_->options.metrics->ConnectionClosed();
     --server_->active;
     server_->CheckDrained();
   }
@@ -87,6 +109,9 @@ class Session : public std::enable_shared_from_this<Session> {
     parser_.emplace();
     parser_->body_limit(
         static_cast<std::uint64_t>(server_->options.body_limit_bytes));
+    parser_->header_limit(
+        static_cast<std::uint32_t>(server_->options.header_limit_bytes));
+    method_ = "other";
     stream_.expires_after(server_->options.read_timeout);
     bhttp::async_read(stream_, buffer_, *parser_,
                       beast::bind_front_handler(&Session::OnRead,
@@ -95,6 +120,15 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void OnRead(beast::error_code ec, std::size_t) {
     if (ec == bhttp::error::end_of_stream) return Close();
+    if (parser_->is_header_done()) method_ = std::string(parser_->get().method_string());
+    if (ec == bhttp::error::header_limit) {
+      return Reply(api::ProblemResponse(431, "header-too-large",
+                                        "Request header fields too large",
+                                        "request line and headers exceed " +
+                                            std::to_string(server_->options.header_limit_bytes) +
+                                            " bytes"),
+                   /*keep_alive=*/false);
+    }
     if (ec == bhttp::error::body_limit) {
       return Reply(api::ProblemResponse(413, "payload-too-large", "Payload too large",
                            "request body exceeds " +
@@ -137,13 +171,19 @@ class Session : public std::enable_shared_from_this<Session> {
     Reply(std::move(response), req.keep_alive() && !server_->stopping, head);
   }
 
-  // Hands the connection to a stream session, or answers why not.
+  // Hands the connection to a stream or Foxglove session, or answers why
+  // not: unknown path, foreign Origin, no token or ticket, too many clients,
+  // Foxglove without its subprotocol.
   void Upgrade() {
     const auto& req = parser_->get();
     const std::string target(req.target());
-    if (target.substr(0, target.find('?')) != "/api/v1/stream" || server_->hub == nullptr) {
+    const std::string path = target.substr(0, target.find('?'));
+    const std::string query =
+        path.size() < target.size() ? target.substr(path.size() + 1) : std::string();
+    const bool foxglove = path == kFoxglovePath;
+    if ((path != kStreamPath && !foxglove) || server_->hub == nullptr) {
       return Reply(api::ProblemResponse(404, "not-found", "Not found",
-                                        "no WebSocket endpoint at " + target),
+                                        "no WebSocket endpoint at " + path),
                    /*keep_alive=*/false);
     }
     const std::string origin(req[bhttp::field::origin]);
@@ -153,10 +193,44 @@ class Session : public std::enable_shared_from_this<Session> {
                                         "origin " + origin + " may not open the stream"),
                    /*keep_alive=*/false);
     }
-    std::weak_ptr<StreamHandle> stream =
-        StartStreamSession(stream_.release_socket(), parser_->release(), std::move(buffer_),
-                           *server_->hub, StreamOptions{});
+    if (api::Authenticator* auth = server_->router.authenticator()) {
+      if (std::optional<api::Response> refused = auth->CheckHandshake(
+              std::string(req[bhttp::field::authorization]), query)) {
+        LTNAV_LOG(kWarn, "stream") << "refused an unauthenticated handshake on " << path;
+        return Reply(*std::move(refused), /*keep_alive=*/false);
+      }
+    }
     server_->streams.remove_if([](const auto& w) { return w.expired(); });
+    if (static_cast<int>(server_->streams.size()) >= server_->options.max_ws_clients) {
+      api::Response busy = api::ProblemResponse(
+          503, "too-many-clients", "Too many clients",
+          "max_ws_clients " + std::to_string(server_->options.max_ws_clients) +
+              " WebSocket clients are connected");
+      busy.headers.emplace_back("Retry-After", "5");
+      return Reply(std::move(busy), /*keep_alive=*/false);
+    }
+    if (foxglove && !OffersSubprotocol(std::string(req[bhttp::field::sec_websocket_protocol]),
+                                       kFoxgloveSubprotocol)) {
+      return Reply(api::ProblemResponse(400, "subprotocol-required", "Subprotocol required",
+                                        std::string("offer Sec-WebSocket-Protocol: ") +
+                                            kFoxgloveSubprotocol),
+                   /*keep_alive=*/false);
+    }
+    if (server_->options.metrics) server_->options.metrics->CountRequest("GET", 101);
+    std::weak_ptr<StreamHandle> stream;
+    if (foxglove) {
+      FoxgloveOptions fo;
+      fo.max_message_bytes = static_cast<size_t>(server_->options.ws_message_limit_bytes);
+      fo.metrics = server_->options.metrics;
+      stream = StartFoxgloveSession(stream_.release_socket(), parser_->release(),
+                                    std::move(buffer_), *server_->hub, server_->router, fo);
+    } else {
+      StreamOptions so;
+      so.max_message_bytes = static_cast<size_t>(server_->options.ws_message_limit_bytes);
+      so.metrics = server_->options.metrics;
+      stream = StartStreamSession(stream_.release_socket(), parser_->release(),
+                                  std::move(buffer_), *server_->hub, so);
+    }
     server_->streams.push_back(std::move(stream));
   }
 
@@ -170,6 +244,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void Reply(api::Response response, bool keep_alive, bool head = false) {
     busy_ = true;
+    if (server_->options.metrics) server_->options.metrics->CountRequest(method_, response.status);
     auto res = std::make_shared<bhttp::response<bhttp::string_body>>(
         static_cast<bhttp::status>(response.status), 11);
     res->set(bhttp::field::server, kServerName);
@@ -208,6 +283,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
   std::shared_ptr<void> response_;
   bool busy_ = false;
+  std::string method_ = "other";  // of the request being answered, for metrics
   std::shared_ptr<HttpServer::Impl> server_;
 };
 
@@ -227,6 +303,7 @@ void HttpServer::Impl::Accept() {
           LTNAV_LOG(kWarn, "http")
               << "refusing a connection: " << self->active
               << " open, max_connections " << self->options.max_connections;
+          if (self->options.metrics) self->options.metrics->CountConnectionRefused();
           beast::error_code ignored;
           socket.close(ignored);
           return self->Accept();

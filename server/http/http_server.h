@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "engine/common/result.h"
+#include "server/api/metrics.h"
 #include "server/api/router.h"
 #include "server/runtime/telemetry_hub.h"
 
@@ -21,6 +22,9 @@ class HttpServer {
     std::string address = "127.0.0.1";
     int port = 8080;  // 0 picks a free port
     int64_t body_limit_bytes = 1 << 20;
+    int64_t header_limit_bytes = 8192;  // request line + headers; 431 beyond
+    int64_t ws_message_limit_bytes = 4096;  // a client's WebSocket message
+    int max_ws_clients = 64;  // stream + Foxglove clients; 503 beyond
     std::chrono::milliseconds read_timeout{30000};
     int max_connections = 64;
     std::chrono::milliseconds shutdown_timeout{1000};
@@ -28,10 +32,14 @@ class HttpServer {
     // besides the server's own address; a handshake without Origin (a
     // non-browser client) is accepted.
     std::vector<std::string> allowed_origins;
+    // Counts requests and clients when set; must outlive the server.
+    api::ServerMetrics* metrics = nullptr;
   };
 
-  // `router` (and `hub`, when given: it serves WebSocket /api/v1/stream)
-  // must outlive the server.
+  // `router` (and `hub`, when given: it serves WebSocket /api/v1/stream and
+  // the Foxglove protocol on /api/v1/foxglove) must outlive the server.
+  // When the router has an authenticator, stream handshakes need its bearer
+  // token or a ticket.
   HttpServer(const Options& options, const api::Router& router,
              runtime::TelemetryHub* hub = nullptr);
   ~HttpServer();

@@ -35,7 +35,10 @@ class StreamSession : public runtime::TelemetrySubscriber,
                 const StreamOptions& options)
       : ws_(std::move(socket)), hub_(hub), options_(options) {}
 
-  ~StreamSession() override { hub_.Unsubscribe(this); }
+  ~StreamSession() override {
+    hub_.Unsubscribe(this);
+    if (open_ && options_.metrics) options_.metrics->WsClientClosed(api::WsEndpoint::kStream);
+  }
 
   void Start(beast::http::request<beast::http::string_body> request,
              beast::flat_buffer buffer) {
@@ -67,6 +70,8 @@ class StreamSession : public runtime::TelemetrySubscriber,
       LTNAV_LOG(kDebug, "stream") << "accept: " << ec.message();
       return;
     }
+    open_ = true;
+    if (options_.metrics) options_.metrics->WsClientOpened(api::WsEndpoint::kStream);
     subscribed_ = {"telemetry", "events"};
     Send(json{{"type", "hello"},
               {"version", kVersion},
@@ -139,8 +144,11 @@ class StreamSession : public runtime::TelemetrySubscriber,
       if (message->topic == "telemetry" && (telemetry_seen_++ % decimate_) != 0) return;
     }
     if (queue_.size() >= options_.queue_messages) {
-      queue_.pop_front();  // oldest goes: a slow client never slows others
+      // The oldest goes (a slow client never slows others), but not the one
+      // being written: its buffer is in use until OnWrite.
+      queue_.erase(queue_.begin() + (writing_ && queue_.size() > 1 ? 1 : 0));
       ++dropped_;
+      if (options_.metrics) options_.metrics->CountWsDropped(api::WsEndpoint::kStream);
     }
     queue_.push_back(message);
     if (!writing_) Write();
@@ -156,6 +164,7 @@ class StreamSession : public runtime::TelemetrySubscriber,
   void OnWrite(beast::error_code ec, std::size_t) {
     writing_ = false;
     if (ec) return;
+    if (options_.metrics) options_.metrics->CountWsSent(api::WsEndpoint::kStream);
     queue_.pop_front();
     if (!queue_.empty()) Write();
   }
@@ -171,6 +180,7 @@ class StreamSession : public runtime::TelemetrySubscriber,
   uint64_t dropped_ = 0;
   std::deque<std::shared_ptr<const runtime::StreamMessage>> queue_;
   bool writing_ = false;
+  bool open_ = false;
 };
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
 
+#include "server/api/metrics.h"
 #include "server/runtime/telemetry_hub.h"
 
 namespace ltnav::server::http {
@@ -26,6 +27,7 @@ namespace ltnav::server::http {
 struct StreamOptions {
   size_t queue_messages = 64;        // per client, drop-oldest beyond
   size_t max_message_bytes = 4096;   // from the client
+  api::ServerMetrics* metrics = nullptr;  // counts clients, sent and dropped
 };
 
 // What the server keeps of a stream session: a way to end it at shutdown.
