@@ -60,7 +60,11 @@ ltnav_test(NAME db_test LABELS unit db
 
 ltnav_test(NAME server_test LABELS unit server
   SRCS
+    server/auth_test.cc
     server/bench_zinf_test.cc
+    server/foxglove_protocol_test.cc
+    server/metrics_test.cc
+    server/parser_fuzz_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/route_table_test.cc

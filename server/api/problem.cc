@@ -5,6 +5,12 @@
 namespace ltnav::server::api {
 namespace {
 
+// A detail may quote what the client sent (a path, a key); bytes that are
+// not UTF-8 become U+FFFD instead of making dump() throw.
+std::string DumpLenient(const nlohmann::json& body) {
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 using engine::ErrorCode;
 
 const char* TitleFor(ErrorCode code) {
@@ -54,7 +60,7 @@ Response ProblemResponse(const engine::Error& error) {
     body["detail"] = "request has 1 invalid field";
     body["errors"] = nlohmann::json::array(
         {{{"pointer", "#" + error.pointer}, {"detail", error.message}}});
-    response.body = body.dump();
+    response.body = DumpLenient(body);
   }
   return response;
 }
@@ -68,7 +74,7 @@ Response ProblemResponse(int status, const std::string& type,
   Response response;
   response.status = status;
   response.content_type = kProblemContentType;
-  response.body = body.dump();
+  response.body = DumpLenient(body);
   return response;
 }
 

@@ -165,7 +165,16 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     const bool head = req.method() == bhttp::verb::head;
 
-    api::Response response = server_->router.Handle(request);
+    api::Response response;
+    try {
+      response = server_->router.Handle(request);
+    } catch (const std::exception& e) {
+      // A handler bug must not take the robot's server down with it.
+      LTNAV_LOG(kError, "http") << request.method << " " << request.path()
+                                << " threw: " << e.what();
+      response = api::ProblemResponse(500, "internal", "Internal error",
+                                      "the request failed inside the server");
+    }
     LTNAV_LOG(kDebug, "http") << request.method << " " << request.target
                               << " -> " << response.status;
     Reply(std::move(response), req.keep_alive() && !server_->stopping, head);

@@ -125,11 +125,15 @@ TEST(ServeConfig, MissingConfigFileIsNamed) {
 }
 
 TEST(ServeConfig, EveryShippedConfigFileIsValid) {
+  test::TempDir dir;
+  const std::string token_file = dir.File("token");
+  std::ofstream(token_file) << "shipped-config-test-token\n";
   for (const char* name : {"ltnav.example.json", "ltnav.service.json",
                            "pioneer.example.json"}) {
     const std::string file =
         std::string(LTNAV_SOURCE_DIR) + "/deploy/config/" + name;
-    auto config = Parse({"--config", file});
+    // The token file a robot has in /etc/ltnav/token, here a temp file.
+    auto config = Parse({"--config", file, "--auth-token-file", token_file});
 
     EXPECT_TRUE(config.has_value()) << name << ": " << config.error().message;
   }
@@ -201,6 +205,63 @@ TEST(ServeConfig, TheSimulatorsCameraGoesOnlyWithTheSimulatorsBase) {
   ASSERT_FALSE(sim_base_real_camera.has_value());
   EXPECT_EQ(sim_base_real_camera.error().message,
             "camera must be sim with base sim, got 'capture:0'");
+}
+
+TEST(ServeConfig, NonLoopbackWithoutATokenRefusesToStart) {
+  auto config = Parse({"--address", "0.0.0.0"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().pointer, "/auth_token");
+  EXPECT_NE(config.error().message.find("0.0.0.0 is not loopback"), std::string::npos)
+      << config.error().message;
+}
+
+TEST(ServeConfig, LoopbackNeedsNoTokenButAuthRequiredDoes) {
+  auto loopback = Parse({"--address", "::1"});
+  auto forced = Parse({"--auth-required=true"});
+
+  ASSERT_TRUE(loopback.has_value()) << loopback.error().message;
+  EXPECT_FALSE(loopback->AuthRequired());
+  ASSERT_FALSE(forced.has_value());
+  EXPECT_EQ(forced.error().pointer, "/auth_token");
+}
+
+TEST(ServeConfig, TokenFileIsReadTrimmedAndNeverEchoed) {
+  test::TempDir dir;
+  std::ofstream(dir.File("token")) << "  s3cret-token-abcdefgh \nsecond line\n";
+  std::ofstream(dir.File("short")) << "s3cret\n";
+
+  auto config = Parse({"--address", "0.0.0.0", "--auth-token-file", dir.File("token")});
+  auto too_short = Parse({"--address", "0.0.0.0", "--auth-token-file", dir.File("short")});
+
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+  EXPECT_TRUE(config->AuthRequired());
+  EXPECT_EQ(config->auth_token, "s3cret-token-abcdefgh");
+  ASSERT_FALSE(too_short.has_value());
+  EXPECT_EQ(too_short.error().pointer, "/auth_token");
+  EXPECT_EQ(too_short.error().message.find("s3cret"), std::string::npos);
+}
+
+TEST(ServeConfig, MissingTokenFileAndBothTokenSourcesAreRefused) {
+  test::TempDir dir;
+  std::ofstream(dir.File("token")) << "s3cret-token-abcdefgh\n";
+
+  auto missing = Parse({"--auth-token-file", "/nonexistent/token"});
+  auto both = Parse({"--auth-token", "s3cret-token-abcdefgh", "--auth-token-file",
+                     dir.File("token")});
+
+  ASSERT_FALSE(missing.has_value());
+  EXPECT_EQ(missing.error().message, "cannot read auth_token_file /nonexistent/token");
+  ASSERT_FALSE(both.has_value());
+  EXPECT_EQ(both.error().pointer, "/auth_token_file");
+}
+
+TEST(ServeConfig, LimitsAreValidated) {
+  EXPECT_EQ(Parse({"--header-limit-bytes", "100"}).error().pointer, "/header_limit_bytes");
+  EXPECT_EQ(Parse({"--ws-message-limit-bytes", "0"}).error().pointer,
+            "/ws_message_limit_bytes");
+  EXPECT_EQ(Parse({"--max-ws-clients", "0"}).error().pointer, "/max_ws_clients");
+  EXPECT_EQ(Parse({"--auth-required", "yes"}).error().pointer, "/auth_required");
 }
 
 }  // namespace
