@@ -90,6 +90,7 @@ ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
     api/json_schema_test.cc
+    api/platform_api_test.cc
     api/robot_api_test.cc
   DEPS ltnav::test_support nlohmann_json::nlohmann_json)
 

@@ -30,6 +30,12 @@ void WebSocketClient::Close() {
 
 int WebSocketClient::Connect(const std::string& host, int port, const std::string& target,
                              const std::string& origin) {
+  return Connect(host, port, target, origin, {});
+}
+
+int WebSocketClient::Connect(const std::string& host, int port, const std::string& target,
+                             const std::string& origin,
+                             const std::vector<std::string>& extra_headers) {
   fd_ = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
@@ -42,6 +48,7 @@ int WebSocketClient::Connect(const std::string& host, int port, const std::strin
                         "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
                         "Sec-WebSocket-Version: 13\r\n";
   if (!origin.empty()) request += "Origin: " + origin + "\r\n";
+  for (const std::string& line : extra_headers) request += line + "\r\n";
   request += "\r\n";
   if (send(fd_, request.data(), request.size(), MSG_NOSIGNAL) !=
       static_cast<ssize_t>(request.size())) {
@@ -101,6 +108,18 @@ bool WebSocketClient::ReadExact(size_t n, std::string& out, Clock::time_point de
 std::optional<std::string> WebSocketClient::ReadText(std::chrono::milliseconds timeout) {
   const auto deadline = Clock::now() + timeout;
   while (true) {
+    std::optional<Frame> frame = ReadFrame(
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+    if (!frame || frame->opcode == 0x8) return std::nullopt;
+    if (frame->opcode == 0x1) return frame->payload;
+    // binary: skip
+  }
+}
+
+std::optional<WebSocketClient::Frame> WebSocketClient::ReadFrame(
+    std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  while (true) {
     std::string head;
     if (!ReadExact(2, head, deadline)) return std::nullopt;
     const int opcode = head[0] & 0x0F;
@@ -116,9 +135,8 @@ std::optional<std::string> WebSocketClient::ReadText(std::chrono::milliseconds t
     }
     std::string payload;
     if (!ReadExact(static_cast<size_t>(length), payload, deadline)) return std::nullopt;
-    if (opcode == 0x1) return payload;
-    if (opcode == 0x8) return std::nullopt;  // close
-    // ping/pong/binary: skip
+    if (opcode == 0x1 || opcode == 0x2 || opcode == 0x8) return Frame{opcode, payload};
+    // ping/pong: skip
   }
 }
 

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace ltnav::test {
 
@@ -18,6 +19,17 @@ class WebSocketClient {
   // failed; `origin` is sent when not empty.
   int Connect(const std::string& host, int port, const std::string& target,
               const std::string& origin = "");
+  // The same, with extra header lines ("Name: value") in the handshake.
+  int Connect(const std::string& host, int port, const std::string& target,
+              const std::string& origin, const std::vector<std::string>& extra_headers);
+
+  struct Frame {
+    int opcode = 0;  // 0x1 text, 0x2 binary, 0x8 close
+    std::string payload;
+  };
+  // The next text, binary or close frame (ping/pong skipped), or nullopt at
+  // the deadline or on error.
+  std::optional<Frame> ReadFrame(std::chrono::milliseconds timeout);
 
   bool SendText(const std::string& text);
   // The next text message, or nullopt at the deadline, on close or error.
