@@ -11,6 +11,7 @@ ltnav_library(NAME server
     api/static_files.cc
     cli/bench_db.cc
     cli/bench_ltmap.cc
+    cli/bench_server.cc
     cli/bench_vision.cc
     cli/bench_zinf.cc
     cli/cli.cc

@@ -6,6 +6,7 @@
 #include "engine/version.h"
 #include "server/cli/bench_db.h"
 #include "server/cli/bench_ltmap.h"
+#include "server/cli/bench_server.h"
 #include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
 #include "server/cli/serve_config.h"
@@ -45,6 +46,7 @@ const std::vector<Subcommand>& Benchmarks() {
        RunBenchZinf},
       {"ltmap", "LT-map memory, insertion, pruning and fidelity", BenchLtMap},
       {"db", "route library save, load, list and file size", BenchDb},
+      {"server", "REST and WebSocket load on the served simulator", BenchServer},
   };
   return benchmarks;
 }
