@@ -84,9 +84,87 @@ paths:
         loses its oldest messages, never slows the robot.
       responses:
         "101": {description: Switching protocols}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/auth:
+    get:
+      operationId: getAuth
+      summary: Whether the bearer token is required
+      description: |
+        Off loopback (or with auth_required) every POST, PUT, PATCH and DELETE
+        and every WebSocket handshake needs `Authorization: Bearer <token>`;
+        a WebSocket may instead pass `?ticket=` from POST /api/v1/auth/ticket.
+        A missing or wrong token gets 401 with `WWW-Authenticate: Bearer`.
+      responses:
+        "200":
+          description: The server's auth mode
+          content:
+            application/json:
+              schema: {$ref: "schemas/auth.json"}
+  /api/v1/auth/ticket:
+    post:
+      operationId: postAuthTicket
+      summary: A short-lived, single-use ticket for a WebSocket URL (?ticket=)
+      security: [{bearer: []}]
+      responses:
+        "200":
+          description: The ticket
+          content:
+            application/json:
+              schema: {$ref: "schemas/auth-ticket.json"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /api/v1/foxglove:
+    get:
+      operationId: foxglove
+      summary: Foxglove WebSocket protocol (subprotocol foxglove.websocket.v1)
+      description: |
+        For Foxglove Studio ("Foxglove WebSocket" connection). JSON encoding;
+        the server sends serverInfo and advertises channels /ltnav/telemetry,
+        /ltnav/status (1 Hz), /ltnav/events, /ltnav/pose/truth and
+        /ltnav/pose/odometry (foxglove.PoseInFrame) with JSON Schemas; a
+        client subscribes with its own subscription ids and receives Message
+        Data binary frames (opcode 1, u32 subscription id, u64 time ns, JSON
+        payload; little-endian). Channels are unadvertised at shutdown.
+        Without the subprotocol the handshake gets 400. Same auth, Origin
+        and client limits as /api/v1/stream.
+      security: [{bearer: []}, {ticket: []}]
+      responses:
+        "101": {description: Switching protocols}
+        "400": {$ref: "#/components/responses/Problem"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /metrics:
+    get:
+      operationId: getMetrics
+      summary: Prometheus metrics (text format 0.0.4)
+      description: |
+        ltnav_uptime_seconds, ltnav_http_requests_total{method,code},
+        ltnav_http_open_connections, ltnav_http_connections_refused_total,
+        ltnav_auth_required, ltnav_auth_failures_total,
+        ltnav_ws_clients{endpoint}, ltnav_ws_sent_messages_total{endpoint},
+        ltnav_ws_dropped_messages_total{endpoint}, ltnav_hub_published_total,
+        ltnav_hub_subscribers, ltnav_loop_rate_hz, ltnav_loop_overruns_total,
+        ltnav_loop_frames_total, ltnav_loop_frame_timeouts_total,
+        ltnav_loop_camera_errors_total, ltnav_landmarks,
+        ltnav_command_queue_refused_total.
+      responses:
+        "200":
+          description: The exposition
+          content:
+            text/plain; version=0.0.4; charset=utf-8:
+              schema: {type: string}
 components:
+  securitySchemes:
+    bearer: {type: http, scheme: bearer}
+    ticket: {type: apiKey, in: query, name: ticket}
   responses:
+    Unauthorized:
+      description: Missing or wrong bearer token or ticket (WWW-Authenticate Bearer)
+      content:
+        application/problem+json:
+          schema: {$ref: "schemas/problem.json"}
     Estop:
       description: The e-stop state after the request
       content:

@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <netinet/in.h>
 #include <arpa/inet.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +15,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
 #include "tests/support/websocket_client.h"
 
@@ -227,6 +229,12 @@ TEST_F(PlatformApiTest, AuthReportsRequiredAndTheTokenUnlocksMutations) {
 
   ASSERT_TRUE(info.has_value());
   EXPECT_EQ(json::parse(info->body)["required"], true);
+  EXPECT_THAT(ValidateAgainstSchema(json::parse(info->body), LoadSchema("auth.json")),
+              ::testing::IsEmpty());
+  const Raw ticket =
+      Request("POST", "/api/v1/auth/ticket", {std::string("Authorization: Bearer ") + kToken});
+  EXPECT_THAT(ValidateAgainstSchema(json::parse(ticket.body), LoadSchema("auth-ticket.json")),
+              ::testing::IsEmpty());
   const Raw estop =
       Request("POST", "/api/v1/estop", {std::string("Authorization: Bearer ") + kToken});
   EXPECT_EQ(estop.status, 200) << estop.body;
@@ -402,6 +410,29 @@ TEST_F(PlatformApiTest, FoxgloveClientGetsServerInfoAdvertiseAndMessageData) {
   EXPECT_NEAR(static_cast<double>(Le(data->payload, 5, 8)), static_cast<double>(now_ns), 10e9);
   EXPECT_EQ(json::parse(data->payload.substr(13)).value("type", ""), "telemetry");
   EXPECT_EQ(Sample(Metrics(), R"(ltnav_ws_clients{endpoint="foxglove"})"), 1);
+}
+
+TEST(BenchServer, LastLineIsJsonWithTheIssuesKeys) {
+  TempDir dir;
+  ChildProcess bench(LtnavBinary(),
+                     {"bench", "server", "--json", "--duration-s", "2", "--clients", "4",
+                      "--rps", "40"},
+                     dir.File("stderr.log"));
+  std::string last;
+  while (std::optional<std::string> line = bench.ReadLine(seconds(60))) last = *line;
+  const std::optional<int> status = bench.Wait(seconds(10));
+
+  ASSERT_TRUE(status.has_value());
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << ReadFile(dir.File("stderr.log"));
+  const json summary = json::parse(last, nullptr, false);
+  ASSERT_TRUE(summary.is_object()) << last;
+  for (const char* key : {"rest_p99_ms", "rest_rps", "ws_clients", "loop_rate_hz",
+                          "loop_jitter_p99_ms", "ws_drops"}) {
+    EXPECT_TRUE(summary.contains(key) && summary[key].is_number()) << key << " in " << last;
+  }
+  EXPECT_EQ(summary.value("ws_clients", 0), 4);
+  EXPECT_GT(summary.value("rest_rps", 0.0), 20.0);
+  EXPECT_GT(summary.value("loop_rate_hz", 0.0), 1.0);
 }
 
 }  // namespace
