@@ -6,7 +6,7 @@
 // connections. Measures REST latency p50/p99 and rate, messages per client,
 // the loop's rate and its period jitter (from the telemetry stamps the loop
 // writes each iteration), and the stream's drops (/metrics). The clients
-// are plain POSIX sockets (Beast stays in server/http/) and run at nice 10:
+// are plain POSIX sockets (Beast stays in server/http/) and run at nice 19:
 // they model remote machines, so they must not take the robot's cores from
 // the server they measure.
 
@@ -48,7 +48,7 @@ namespace fs = std::filesystem;
 
 constexpr char kHost[] = "127.0.0.1";
 constexpr int kRestConnections = 4;
-constexpr int kLoadNice = 10;
+constexpr int kLoadNice = 19;
 
 struct Args {
   bool json = false;
