@@ -101,6 +101,12 @@ add_test(NAME api.foxglove_client
 set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
   SKIP_RETURN_CODE 77)
 
+# libFuzzer targets for the request and Foxglove parsers (clang only).
+option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(LTNAV_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layering_test.sh
