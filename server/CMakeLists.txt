@@ -1,8 +1,10 @@
 # ltnav_server: the composition root. Beast only in http/*.cc.
 ltnav_library(NAME server
   SRCS
+    api/auth.cc
     api/json_body.cc
     api/library_handlers.cc
+    api/metrics.cc
     api/problem.cc
     api/robot_handlers.cc
     api/route_table.cc
@@ -10,12 +12,15 @@ ltnav_library(NAME server
     api/static_files.cc
     cli/bench_db.cc
     cli/bench_ltmap.cc
+    cli/bench_server.cc
     cli/bench_vision.cc
     cli/bench_zinf.cc
     cli/cli.cc
     cli/serve_config.cc
     cli/sim_command.cc
     cli/vision_command.cc
+    http/foxglove_protocol.cc
+    http/foxglove_session.cc
     http/http_server.cc
     http/websocket_session.cc
     log.cc

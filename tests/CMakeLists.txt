@@ -62,7 +62,11 @@ ltnav_test(NAME db_test LABELS unit db
 
 ltnav_test(NAME server_test LABELS unit server
   SRCS
+    server/auth_test.cc
     server/bench_zinf_test.cc
+    server/foxglove_protocol_test.cc
+    server/metrics_test.cc
+    server/parser_fuzz_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/route_table_test.cc
@@ -88,9 +92,23 @@ ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
     api/json_schema_test.cc
+    api/platform_api_test.cc
     api/robot_api_test.cc
     api/library_api_test.cc
   DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
+
+# The Foxglove client library (npm @foxglove/ws-protocol) against the server.
+add_test(NAME api.foxglove_client
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/foxglove_test/foxglove_client_test.sh
+          $<TARGET_FILE:ltnav> ${CMAKE_CURRENT_BINARY_DIR}/foxglove_client)
+set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
+  SKIP_RETURN_CODE 77)
+
+# libFuzzer targets for the request and Foxglove parsers (clang only).
+option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(LTNAV_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering
