@@ -1,5 +1,6 @@
 #include "engine/teach_repeat/teacher.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -36,6 +37,11 @@ Status TeacherOptions::Validate() const {
         "huber_b must be finite and > 0, got " + std::to_string(huber_b),
         "/huber_b");
   }
+  if (max_missed_frames < 0) {
+    return InvalidArgument(
+        "max_missed_frames must be >= 0, got " + std::to_string(max_missed_frames),
+        "/max_missed_frames");
+  }
   if (min_tracked_from_viewframe < 0) {
     return InvalidArgument("min_tracked_from_viewframe must be >= 0, got " +
                                std::to_string(min_tracked_from_viewframe),
@@ -56,10 +62,52 @@ Result<Teacher> Teacher::Create(const TeacherOptions& options, uint64_t seed) {
   return Teacher(options, std::move(*map), seed);
 }
 
+Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
+                                uint64_t seed) {
+  if (Status valid = options.Validate(); !valid) return valid.error();
+  if (partial.complete()) {
+    return FailedPrecondition(
+        "the map is complete; only an interrupted teach can be resumed");
+  }
+  if (partial.viewframe_count() == 0) {
+    return FailedPrecondition(
+        "the map has no viewframe; start a new teach instead");
+  }
+  const LtMapSnapshot snapshot = partial.Snapshot();
+  Teacher teacher(options, std::move(partial), seed);
+  uint64_t max_id = 0;
+  for (const LtMapSnapshot::NodeData& node : snapshot.nodes) {
+    for (uint64_t id : node.track_ids) max_id = std::max(max_id, id);
+  }
+  teacher.tracker_.ReserveIdsThrough(max_id);
+  // The last branch's landmarks, under their ids, at their stored
+  // route-frame bearings: the reference "viewframe" is the route frame.
+  std::vector<Descriptor> descriptors;
+  std::vector<uint64_t> ids;
+  std::vector<int32_t> branch;
+  teacher.map_.BranchNodes(teacher.map_.viewframe_count() - 1, &branch);
+  for (int32_t n : branch) {
+    const LtMapSnapshot::NodeData& node = snapshot.nodes[n];
+    for (size_t i = 0; i < node.track_ids.size(); ++i) {
+      if (node.track_ids[i] == 0) continue;
+      descriptors.push_back(node.landmarks[i].descriptor);
+      ids.push_back(node.track_ids[i]);
+      teacher.viewframe_bearings_.emplace(node.track_ids[i],
+                                          node.landmarks[i].bearing_in_route());
+    }
+  }
+  teacher.tracker_.Hold(descriptors, ids);
+  teacher.route_from_viewframe_ = Eigen::Matrix3d::Identity();
+  teacher.frames_ = 1;  // the interrupted teach had frames
+  teacher.last_frame_added_ = true;
+  teacher.rotation_established_ = false;
+  return teacher;
+}
+
 Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
     : options_(options),
       map_(std::move(map)),
-      tracker_(options.match),
+      tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed) {}
 
 Result<TeachStep> Teacher::Observe(
@@ -78,10 +126,7 @@ Result<TeachStep> Teacher::Observe(
   const FeatureTracker::Frame tracks = tracker_.Track(observation.landmarks);
   current_.landmarks = observation.landmarks;
   current_.track_ids = tracks.track_ids;
-  current_.matched_previous.assign(observation.landmarks.size(), 0);
-  for (const DescriptorMatch& m : tracks.matches) {
-    current_.matched_previous[m.current_index] = 1;
-  }
+  current_.matched_previous = tracks.continued;
   ++frames_;
   last_position_ = position_in_route;
 
@@ -109,6 +154,7 @@ Result<TeachStep> Teacher::Observe(
       route_from_body_ =
           route_from_viewframe_ * estimate->reference_from_current;
       have_rotation = true;
+      rotation_established_ = true;
       step.rotation_from_viewframe = true;
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
@@ -157,7 +203,7 @@ Result<TeachStep> Teacher::Observe(
   }
 
   last_frame_added_ = false;
-  if (trigger) {
+  if (trigger && rotation_established_) {
     int survivors = 0;
     for (char m : current_.matched_previous) survivors += m;
     if (survivors >= options_.min_viewframe_landmarks) {
@@ -172,7 +218,8 @@ Result<TeachStep> Teacher::Observe(
 
 Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
-  // Volatile landmarks (§V-A): only those also matched in the previous image.
+  // Volatile landmarks (§V-A): only those matched in an earlier image (the
+  // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;
   std::unordered_map<uint64_t, Bearing> bearings;
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
@@ -195,7 +242,7 @@ Result<LtMap> Teacher::Finish() {
     return FailedPrecondition("teaching needs at least 2 frames, got " +
                               std::to_string(frames_));
   }
-  if (!last_frame_added_) {
+  if (!last_frame_added_ && rotation_established_) {
     if (Status s = AddViewframe(last_position_); !s) return s.error();
   }
   if (map_.viewframe_count() < 2) {

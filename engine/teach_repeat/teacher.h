@@ -29,6 +29,10 @@ namespace ltnav::engine {
 
 struct TeacherOptions {
   MatchOptions match;
+  // A track missed by the detector is held this many frames and re-matched
+  // by descriptor (FeatureTracker): one missed detection must not end a
+  // landmark's life in the LT-map.
+  int max_missed_frames = 0;
   ZinfEstimator::Options zinf;
   LtMap::Options map;
   // δ_t of Eq. 1 against the last viewframe above this adds a viewframe.
@@ -62,8 +66,22 @@ struct TeachStep {
 // Robot-loop only; owns its map until Finish() hands it out.
 class Teacher {
  public:
-  // `options` must have passed Validate() (checked).
+  // Fails with kInvalidArgument on invalid options.
   static Result<Teacher> Create(const TeacherOptions& options, uint64_t seed);
+
+  // Continues a teach that was interrupted (issue 8): `partial` is the map
+  // as it was (its viewframes are kept; not complete, at least one
+  // viewframe), and the robot is near its last viewframe. The last
+  // viewframe's landmarks are held as tracks under their stored ids, so the
+  // first frames match them by descriptor, Z∞ against their stored
+  // route-frame bearings re-establishes the rotation against the route
+  // frame, and still-tracked landmarks keep their nodes. No viewframe is
+  // added before that rotation is found. A map whose teach state was
+  // dropped (no track ids) resumes too: its next viewframe starts a new
+  // branch at the root. kInvalidArgument on invalid options,
+  // kFailedPrecondition on a complete or empty map.
+  static Result<Teacher> Resume(const TeacherOptions& options, LtMap partial,
+                                uint64_t seed);
 
   // One frame. `position_in_route` is where the frame was taken when the
   // caller knows it (the simulator's truth, for evaluation only: teaching
@@ -99,6 +117,8 @@ class Teacher {
   bool finished_ = false;
   int frames_ = 0;
   bool last_frame_added_ = false;
+  // False after Resume until Z∞ against the last viewframe succeeds.
+  bool rotation_established_ = true;
   std::optional<Eigen::Vector3d> last_position_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   FrameTracks current_;

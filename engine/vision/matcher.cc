@@ -1,5 +1,6 @@
 #include "engine/vision/matcher.h"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 #include <limits>
@@ -135,25 +136,65 @@ std::vector<DescriptorMatch> MatchLandmarks(
   return MatchDescriptors(Descriptors(reference), Descriptors(current), options);
 }
 
-FeatureTracker::FeatureTracker(const MatchOptions& options) : options_(options) {
+FeatureTracker::FeatureTracker(const MatchOptions& options,
+                               int max_missed_frames)
+    : options_(options), max_missed_frames_(max_missed_frames) {
   LTNAV_CHECK(options.Validate().has_value()) << "invalid MatchOptions";
+  LTNAV_CHECK(max_missed_frames >= 0) << "max_missed_frames "
+                                      << max_missed_frames;
 }
 
 FeatureTracker::Frame FeatureTracker::Track(
     const std::vector<LandmarkObservation>& landmarks) {
   std::vector<Descriptor> current = Descriptors(landmarks);
+  std::vector<Descriptor> held;
+  held.reserve(held_.size());
+  for (const HeldTrack& t : held_) held.push_back(t.descriptor);
+  const std::vector<DescriptorMatch> matched =
+      MatchDescriptors(held, current, options_);
   Frame frame;
-  frame.matches = MatchDescriptors(previous_, current, options_);
   frame.track_ids.assign(current.size(), 0);
-  for (const DescriptorMatch& m : frame.matches) {
-    frame.track_ids[m.current_index] = previous_ids_[m.reference_index];
+  frame.continued.assign(current.size(), 0);
+  std::vector<char> seen(held_.size(), 0);
+  for (const DescriptorMatch& m : matched) {
+    const HeldTrack& t = held_[m.reference_index];
+    frame.track_ids[m.current_index] = t.id;
+    frame.continued[m.current_index] = 1;
+    seen[m.reference_index] = 1;
+    if (t.missed == 0 && t.previous_index >= 0) {
+      frame.matches.push_back({t.previous_index, m.current_index,
+                               m.distance_bits});
+    }
   }
-  for (uint64_t& id : frame.track_ids) {
-    if (id == 0) id = next_id_++;
+  std::vector<HeldTrack> next;
+  next.reserve(current.size() + held_.size());
+  for (size_t i = 0; i < current.size(); ++i) {
+    if (frame.track_ids[i] == 0) frame.track_ids[i] = next_id_++;
+    next.push_back({current[i], frame.track_ids[i], 0, static_cast<int>(i)});
   }
-  previous_ = std::move(current);
-  previous_ids_ = frame.track_ids;
+  // Missed tracks stay held for a while, after the ones seen now.
+  for (size_t r = 0; r < held_.size(); ++r) {
+    if (seen[r] || held_[r].missed + 1 > max_missed_frames_) continue;
+    HeldTrack t = held_[r];
+    ++t.missed;
+    t.previous_index = -1;
+    next.push_back(t);
+  }
+  held_ = std::move(next);
   return frame;
+}
+
+void FeatureTracker::Hold(const std::vector<Descriptor>& descriptors,
+                          const std::vector<uint64_t>& track_ids) {
+  LTNAV_CHECK(descriptors.size() == track_ids.size())
+      << descriptors.size() << " descriptors, " << track_ids.size() << " ids";
+  for (size_t i = 0; i < descriptors.size(); ++i) {
+    LTNAV_CHECK(track_ids[i] > 0) << "track id 0 is reserved";
+    // missed = 0 keeps it for max_missed_frames + 1 frames; -1: not in the
+    // previous frame.
+    held_.push_back({descriptors[i], track_ids[i], 0, -1});
+    next_id_ = std::max(next_id_, track_ids[i] + 1);
+  }
 }
 
 }  // namespace ltnav::engine

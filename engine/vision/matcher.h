@@ -6,6 +6,7 @@
 // |current| and independent of the map's size: callers match against one
 // frame or one viewframe, never the whole map. OpenCV-free.
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -43,27 +44,53 @@ std::vector<DescriptorMatch> MatchLandmarks(
     const MatchOptions& options);
 
 // Frame-to-frame tracking: each frame's landmarks are matched against the
-// previous frame's only (constant memory and time per frame, however long
-// the run). A landmark matched to the previous frame keeps its track id;
-// the others start new tracks. Thread-compatible.
+// tracks held from the previous frames. A track missed by the detector in a
+// frame is held for up to `max_missed_frames` more frames and re-matched by
+// descriptor, so one missed detection does not end it (the LT-map's upper
+// levels need landmarks tracked across several viewframes, paper §III). The
+// cost per frame is |held| × |current|: constant however long the run. A
+// landmark matched to a held track keeps its id; the others start new
+// tracks. Thread-compatible.
 class FeatureTracker {
  public:
-  explicit FeatureTracker(const MatchOptions& options);
+  // max_missed_frames 0: a track lives only while seen in every frame.
+  explicit FeatureTracker(const MatchOptions& options,
+                          int max_missed_frames = 0);
 
   struct Frame {
-    std::vector<uint64_t> track_ids;      // one per landmark of the frame
-    std::vector<DescriptorMatch> matches; // previous -> this frame
+    std::vector<uint64_t> track_ids;  // one per landmark of the frame
+    // Landmarks that continued a held track (seen before, maybe not in the
+    // previous frame).
+    std::vector<char> continued;
+    // previous frame -> this frame: the continued tracks that were also
+    // seen in the previous frame (indices into both frames' landmarks).
+    std::vector<DescriptorMatch> matches;
   };
   Frame Track(const std::vector<LandmarkObservation>& landmarks);
 
-  // Landmarks held from the previous frame (what the next frame is matched
-  // against).
-  size_t held_count() const { return previous_.size(); }
+  // Holds tracks known from elsewhere (a resumed teach: the last
+  // viewframe's landmarks with their track ids), as if seen in a frame
+  // before the next one but not in the previous one. Ids must be > 0;
+  // new tracks get ids above every held one.
+  void Hold(const std::vector<Descriptor>& descriptors,
+            const std::vector<uint64_t>& track_ids);
+
+  // New tracks get ids above `id` (ids used elsewhere stay unique).
+  void ReserveIdsThrough(uint64_t id) { next_id_ = std::max(next_id_, id + 1); }
+
+  // Tracks held for the next frame.
+  size_t held_count() const { return held_.size(); }
 
  private:
+  struct HeldTrack {
+    Descriptor descriptor;  // the latest seen
+    uint64_t id = 0;
+    int missed = 0;          // frames since last seen
+    int previous_index = -1;  // index in the previous frame when missed == 0
+  };
   MatchOptions options_;
-  std::vector<Descriptor> previous_;
-  std::vector<uint64_t> previous_ids_;
+  int max_missed_frames_ = 0;
+  std::vector<HeldTrack> held_;
   uint64_t next_id_ = 1;
 };
 

@@ -93,6 +93,40 @@ TEST(Repeater, FollowsTheRouteForwardToTheGoal) {
   EXPECT_GE(run.switches, map.viewframe_count() - 1);
 }
 
+TEST(Repeater, ReachesTheGoalOfAResumedTeach) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Result<Teacher> first = Teacher::Create(TeacherOptions{}, kSeed);
+  ASSERT_TRUE(first.has_value());
+  double t_s = 0.0;
+  for (double x = 0.0; x <= 5.0 + 1e-9; x += 0.1, t_s += kFrameS) {
+    const PlanarPose2 p{x, 0.0, 0.0};
+    ASSERT_TRUE(first->Observe(world.Observe(p, t_s), test::Position(p)));
+  }
+  Result<LtMap> snapshot = LtMap::FromSnapshot(first->map().Snapshot());
+  ASSERT_TRUE(snapshot.has_value());
+  Result<Teacher> resumed =
+      Teacher::Resume(TeacherOptions{}, std::move(snapshot).value(), kSeed);
+  ASSERT_TRUE(resumed.has_value()) << resumed.error().message;
+  for (double x = 5.0; x <= 10.0 + 1e-9; x += 0.1, t_s += kFrameS) {
+    const PlanarPose2 p{x, 0.0, DegToRad(30.0)};  // restarted turned
+    ASSERT_TRUE(resumed->Observe(world.Observe(p, t_s), test::Position(p)));
+  }
+  Result<LtMap> map = resumed->Finish();
+  ASSERT_TRUE(map.has_value()) << map.error().message;
+
+  const RepeatRun run = RepeatClosedLoop(world, *map, RepeaterOptions{},
+                                         {0.0, 0.0, 0.0}, /*max_ticks=*/600);
+
+  EXPECT_TRUE(run.goal_reached);
+  const Eigen::Vector3d goal =
+      map->viewframe(map->viewframe_count() - 1).position_in_route;
+  EXPECT_GT(goal.x(), 9.5);
+  // TODO(engine): kGoalTolM once the goal's translation ignores the
+  // parent node's bearings (recorded 0.4 m earlier; issue 6).
+  EXPECT_LT(DistanceTo(run.end, goal), 0.5);
+  EXPECT_LT(run.max_abs_y_m, kPathTolM);
+}
+
 TEST(Repeater, HomesInReverseToTheOrigin) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);

@@ -207,6 +207,68 @@ TEST(Teacher, FinishNeedsTwoFrames) {
   EXPECT_EQ(map.error().code, ErrorCode::kFailedPrecondition);
 }
 
+// Teaches +x from 0 to 5 m with a wiggling heading, as interrupted.
+LtMap InterruptedTeach(PlanarWorld& world) {
+  Teacher teacher = NewTeacher();
+  for (const PlanarPose2& p : WigglingDrive(5.0, /*amplitude_rad=*/0.3)) {
+    EXPECT_TRUE(teacher.Observe(world.Observe(p, 0.0), test::Position(p)));
+  }
+  // What the database holds: a snapshot, restored.
+  Result<LtMap> restored = LtMap::FromSnapshot(teacher.map().Snapshot());
+  EXPECT_TRUE(restored.has_value()) << restored.error().message;
+  return std::move(restored).value();
+}
+
+TEST(Teacher, ResumeKeepsViewframesAndReestablishesTheRotation) {
+  PlanarWorld world(PlanarWorldOptions{});
+  LtMap partial = InterruptedTeach(world);
+  const int before = partial.viewframe_count();
+  ASSERT_GE(before, 2);
+  Result<Teacher> resumed =
+      Teacher::Resume(TeacherOptions{}, std::move(partial), kSeed);
+  ASSERT_TRUE(resumed.has_value()) << resumed.error().message;
+  double worst_rad = 0.0;
+
+  // Restarted near the last viewframe, turned by 1 rad: the route frame
+  // must be found again from the map alone.
+  for (double x = 5.0; x <= 10.0 + 1e-9; x += 0.1) {
+    const PlanarPose2 p{x, 0.0, 1.0 + 0.3 * std::sin(x)};
+    Result<TeachStep> step =
+        resumed->Observe(world.Observe(p, 0.0), test::Position(p));
+    ASSERT_TRUE(step.has_value()) << step.error().message;
+    const Eigen::Matrix3d truth = RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
+    worst_rad =
+        std::max(worst_rad, RotationDistance(step->route_from_body, truth));
+  }
+  Result<LtMap> map = resumed->Finish();
+
+  ASSERT_TRUE(map.has_value()) << map.error().message;
+  EXPECT_LT(worst_rad, kRotationTolRad);
+  EXPECT_GT(map->viewframe_count(), before + 2);
+  ASSERT_TRUE(map->CheckInvariants()) << map->CheckInvariants().error().message;
+  // Viewframes in travel order, the resumed ones after the kept ones.
+  for (int k = 1; k < map->viewframe_count(); ++k) {
+    EXPECT_GT(map->viewframe(k).position_in_route.x(),
+              map->viewframe(k - 1).position_in_route.x() - 0.05);
+  }
+}
+
+TEST(Teacher, ResumeRejectsACompleteMap) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  for (const PlanarPose2& p : WigglingDrive(3.0, 0.3)) {
+    ASSERT_TRUE(teacher.Observe(world.Observe(p, 0.0)));
+  }
+  Result<LtMap> map = teacher.Finish();
+  ASSERT_TRUE(map.has_value());
+
+  Result<Teacher> resumed =
+      Teacher::Resume(TeacherOptions{}, std::move(map).value(), kSeed);
+
+  ASSERT_FALSE(resumed.has_value());
+  EXPECT_EQ(resumed.error().code, ErrorCode::kFailedPrecondition);
+}
+
 TEST(TeacherOptions, ValidateNamesTheField) {
   TeacherOptions options;
   options.delta_t_threshold = 0.0;
