@@ -43,6 +43,22 @@ std::string_view RepeatModeName(RepeatMode mode) {
       return "goal_reached";
     case RepeatMode::kLost:
       return "lost";
+    case RepeatMode::kSearching:
+      return "searching";
+    case RepeatMode::kGaveUp:
+      return "gave_up";
+  }
+  return "unknown";
+}
+
+std::string_view DrivePhaseName(DrivePhase phase) {
+  switch (phase) {
+    case DrivePhase::kContinuous:
+      return "continuous";
+    case DrivePhase::kTurning:
+      return "turning";
+    case DrivePhase::kDriving:
+      return "driving";
   }
   return "unknown";
 }
@@ -76,6 +92,35 @@ Status RepeaterOptions::Validate() const {
     return InvalidArgument(
         "prior_levels must be >= 0, got " + std::to_string(prior_levels),
         "/prior_levels");
+  }
+  if (translation_levels < 1) {
+    return InvalidArgument("translation_levels must be >= 1, got " +
+                               std::to_string(translation_levels),
+                           "/translation_levels");
+  }
+  if (Status s = Positive("stop_and_go_align_rad", stop_and_go_align_rad);
+      !s) {
+    return s;
+  }
+  if (Status s = Positive("stop_and_go_step_m", stop_and_go_step_m); !s) {
+    return s;
+  }
+  if (Status s = Positive("search_width_m", search_width_m); !s) return s;
+  if (Status s = Positive("search_speed_mps", search_speed_mps); !s) return s;
+  if (min_translation_landmarks < 0) {
+    return InvalidArgument("min_translation_landmarks must be >= 0, got " +
+                               std::to_string(min_translation_landmarks),
+                           "/min_translation_landmarks");
+  }
+  if (min_arrival_matches < 0) {
+    return InvalidArgument("min_arrival_matches must be >= 0, got " +
+                               std::to_string(min_arrival_matches),
+                           "/min_arrival_matches");
+  }
+  if (search_max_loops < 0) {
+    return InvalidArgument("search_max_loops must be >= 0, got " +
+                               std::to_string(search_max_loops),
+                           "/search_max_loops");
   }
   if (Status s = Positive("max_linear_mps", max_linear_mps); !s) return s;
   if (Status s = Positive("max_angular_radps", max_angular_radps); !s) return s;
@@ -139,14 +184,32 @@ void Repeater::LoadViewframe() {
   reference_descriptors_.clear();
   reference_bearings_.clear();
   reference_prior_.clear();
+  reference_local_.clear();
   std::vector<int32_t> nodes;
   map_->BranchNodes(order_[step_], &nodes);
-  for (int32_t node : nodes) {
-    const bool prior = map_->node_depth(node) < options_.prior_levels;
+  // Lowest nodes holding landmarks count (an empty root does not).
+  const int branch = static_cast<int>(nodes.size());
+  int first_local = branch;
+  int levels = 0;
+  int64_t count = 0;
+  while (first_local > 0 &&
+         (levels < options_.translation_levels ||
+          count < options_.min_translation_landmarks)) {
+    --first_local;
+    const auto size =
+        static_cast<int64_t>(map_->node_landmarks(nodes[first_local]).size());
+    count += size;
+    levels += size > 0 ? 1 : 0;
+  }
+  for (int d = 0; d < branch; ++d) {
+    const int32_t node = nodes[d];
+    const bool local = d >= first_local;
+    const bool prior = !local || map_->node_depth(node) < options_.prior_levels;
     for (const Landmark& l : map_->node_landmarks(node)) {
       reference_descriptors_.push_back(l.descriptor);
       reference_bearings_.push_back(l.bearing_in_route());
       reference_prior_.push_back(prior ? 1 : 0);
+      reference_local_.push_back(local ? 1 : 0);
     }
   }
 }
@@ -182,10 +245,12 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   RepeatTelemetry out;
   out.stamp = stamp;
   out.viewframe_count = map_->viewframe_count();
-  if (mode_ == RepeatMode::kGoalReached) {
-    out.mode = mode_;
+  if (mode_ == RepeatMode::kGoalReached || mode_ == RepeatMode::kGaveUp) {
+    out.mode = mode_;  // terminal: stopped
     out.viewframe = order_[step_];
-    out.step = static_cast<int>(order_.size());
+    out.step = mode_ == RepeatMode::kGoalReached
+                   ? static_cast<int>(order_.size())
+                   : step_;
     return out;
   }
 
@@ -198,6 +263,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   const std::vector<DescriptorMatch> matched =
       MatchDescriptors(reference_descriptors_, current, options_.match);
   std::vector<BearingMatch> matches;
+  std::vector<char> local;
   matches.reserve(matched.size());
   for (const DescriptorMatch& m : matched) {
     BearingMatch b;
@@ -206,10 +272,45 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
         observation.landmarks[m.current_index].bearing_in_body;
     b.prior_far = reference_prior_[m.reference_index] != 0;
     matches.push_back(b);
+    local.push_back(reference_local_[m.reference_index]);
+    out.local_matches += reference_local_[m.reference_index];
   }
   out.matches = static_cast<int>(matches.size());
   Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
   if (!estimate) return estimate.error();
+  // Translation from the local nodes only (see the header): the upper
+  // nodes' far inliers join where the rotation puts them.
+  if (estimate->has_rotation() && out.local_matches < out.matches) {
+    std::vector<BearingMatch> second;
+    std::vector<char> second_local;
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (!local[i]) continue;
+      second.push_back(matches[i]);
+      second_local.push_back(1);
+    }
+    const Eigen::Matrix3d current_from_reference =
+        estimate->reference_from_current.transpose();
+    for (int i : estimate->far_inliers) {
+      if (local[i]) continue;
+      BearingMatch b = matches[i];
+      b.bearing_in_current =
+          (current_from_reference * b.bearing_in_reference).normalized();
+      b.prior_far = true;
+      second.push_back(b);
+      second_local.push_back(0);
+    }
+    Result<ZinfEstimate> refined = zinf_.Estimate(second);
+    if (!refined) return refined.error();
+    if (refined->has_rotation()) {
+      estimate = std::move(refined);
+      matches = std::move(second);
+      local = std::move(second_local);
+    } else {
+      // The rotation stands; the local landmarks gave no direction.
+      estimate->status = ZinfStatus::kTooFewMatches;
+      estimate->near_inliers.clear();
+    }
+  }
   out.zinf_status = estimate->status;
   if (estimate->has_rotation()) {
     route_from_body_ = estimate->reference_from_current;
@@ -228,8 +329,10 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   window_.push_back(entry);
   while (static_cast<int>(window_.size()) > options_.k_max) window_.pop_front();
 
-  // δ_t (Eq. 1), rotation-compensated, over Z∞'s inliers: over all
-  // matches the few wrong ones dominate it (Pseudo-Huber grows linearly).
+  // δ_t (Eq. 1), rotation-compensated, over Z∞'s inliers among the local
+  // landmarks: over all matches the few wrong ones dominate it
+  // (Pseudo-Huber grows linearly), and upper-node bearings were recorded
+  // elsewhere.
   bool have_delta = false;
   if (estimate->has_rotation()) {
     std::vector<Bearing> reference;
@@ -237,6 +340,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
     for (const std::vector<int>* set :
          {&estimate->far_inliers, &estimate->near_inliers}) {
       for (int i : *set) {
+        if (!local[i]) continue;
         reference.push_back(matches[i].bearing_in_reference);
         now.push_back(route_from_body_ * matches[i].bearing_in_current);
       }
@@ -272,7 +376,8 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
     out.homing_elevation_rad = median.elevation_rad;
   }
 
-  // Switching (§V-B).
+  // Switching (§V-B). Not while searching: the route is not re-acquired
+  // until a direction is back.
   if (turn_back_blocked_) {
     const bool timed_out = stamp - switch_stamp_ >= options_.turn_back_block;
     const bool matches_heading =
@@ -284,20 +389,27 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   const bool at_goal_target = step_ + 1 == static_cast<int>(order_.size());
   const double arrival_delta_t =
       at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
-  if (have_delta && out.delta_t < arrival_delta_t) {
+  const bool can_arrive = out.local_matches >= options_.min_arrival_matches;
+  if (can_arrive && have_delta && out.delta_t < arrival_delta_t) {
     reason = SwitchReason::kSimilarity;
-  } else if (options_.switch_at_reference &&
+  } else if (can_arrive && options_.switch_at_reference &&
              estimate->status == ZinfStatus::kNoTranslation) {
     reason = SwitchReason::kAtReference;
-  } else if (!turn_back_blocked_ && out.has_direction &&
+  } else if (!turn_back_blocked_ && !searching_ && out.has_direction &&
              std::abs(error_rad) > options_.turn_back_rad) {
     reason = SwitchReason::kTurnedBack;
   }
   out.turn_back_blocked = turn_back_blocked_;
   if (reason != SwitchReason::kNone) {
+    out.reacquired = searching_;
+    searching_ = false;
+    phase_ = options_.drive_mode == DriveMode::kStopAndGo ? DrivePhase::kTurning
+                                                          : DrivePhase::kContinuous;
     SwitchViewframe(stamp, reason, out);
     last_direction_stamp_ = stamp;
+    last_command_ = MotionCommand{};
     out.mode = mode_;
+    out.drive_phase = phase_;
     out.viewframe = order_[step_];
     out.step = mode_ == RepeatMode::kGoalReached
                    ? static_cast<int>(order_.size())
@@ -309,10 +421,30 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
 
   out.without_direction = stamp - *last_direction_stamp_;
   if (!out.has_direction) {
-    mode_ = out.without_direction >= options_.lost_timeout ? RepeatMode::kLost
-                                                           : mode_;
+    if (searching_ || out.without_direction >= options_.lost_timeout) {
+      if (options_.search_max_loops == 0) {
+        mode_ = RepeatMode::kLost;
+      } else if (SearchCommand(dt_s, out)) {
+        mode_ = RepeatMode::kSearching;
+      } else {
+        mode_ = RepeatMode::kGaveUp;
+        out.command = MotionCommand{};
+      }
+    }
+    last_command_ = out.command;
     out.mode = mode_;
-    return out;  // stop and keep looking
+    return out;  // stop (or search) and keep looking
+  }
+  if (searching_) {
+    // Re-acquired: the window holds only fresh directions.
+    out.reacquired = true;
+    searching_ = false;
+    search_elapsed_s_ = 0.0;
+    integral_ = 0.0;
+    last_error_rad_.reset();
+    if (options_.drive_mode == DriveMode::kStopAndGo) {
+      phase_ = DrivePhase::kTurning;
+    }
   }
   mode_ = RepeatMode::kFollowing;
   out.mode = mode_;
@@ -334,7 +466,65 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
                                          options_.max_angular_radps);
   out.command.linear_mps = options_.max_linear_mps * out.speed_scale *
                            std::max(0.0, std::cos(error_rad));
+  if (options_.drive_mode == DriveMode::kStopAndGo) {
+    StopAndGoCommand(error_rad, dt_s, out);
+  }
+  last_command_ = out.command;
+  out.drive_phase = phase_;
   return out;
+}
+
+bool Repeater::SearchCommand(double dt_s, RepeatTelemetry& out) {
+  if (!searching_) {
+    searching_ = true;
+    search_elapsed_s_ = 0.0;
+    window_.clear();
+  } else {
+    search_elapsed_s_ += dt_s;
+  }
+  // A lying 8 (§V-B): a full circle to the left, then one to the right.
+  const double radius_m = options_.search_width_m / 4.0;
+  const double circle_s = 2.0 * kPi * radius_m / options_.search_speed_mps;
+  const double loop_s = 2.0 * circle_s;
+  const int loop = static_cast<int>(search_elapsed_s_ / loop_s);
+  out.searching = true;
+  out.search_elapsed = FromSeconds(search_elapsed_s_);
+  out.search_loop = loop + 1;
+  if (loop >= options_.search_max_loops) {
+    out.searching = false;
+    out.search_loop = options_.search_max_loops;
+    return false;
+  }
+  const double in_loop_s = search_elapsed_s_ - loop * loop_s;
+  const double turn = in_loop_s < circle_s ? 1.0 : -1.0;
+  out.command.linear_mps = std::min(options_.search_speed_mps,
+                                    options_.max_linear_mps);
+  out.command.angular_radps = std::clamp(
+      turn * out.command.linear_mps / radius_m, -options_.max_angular_radps,
+      options_.max_angular_radps);
+  return true;
+}
+
+void Repeater::StopAndGoCommand(double error_rad, double dt_s,
+                                RepeatTelemetry& out) {
+  if (phase_ == DrivePhase::kContinuous) phase_ = DrivePhase::kTurning;
+  if (phase_ == DrivePhase::kDriving) {
+    // Dead reckoning on the command sent last tick.
+    leg_remaining_m_ -= std::abs(last_command_.linear_mps) * dt_s;
+    if (leg_remaining_m_ <= 0.0) phase_ = DrivePhase::kTurning;  // re-evaluate
+  }
+  if (phase_ == DrivePhase::kTurning) {
+    if (std::abs(error_rad) < options_.stop_and_go_align_rad) {
+      phase_ = DrivePhase::kDriving;
+      leg_remaining_m_ = options_.stop_and_go_step_m;
+    } else {
+      out.command.linear_mps = 0.0;  // turn on the spot
+      return;
+    }
+  }
+  // Driving the leg: straight at the scaled speed, heading held.
+  out.command.linear_mps =
+      std::max(out.command.linear_mps, 0.25 * options_.max_linear_mps);
 }
 
 }  // namespace ltnav::engine

@@ -18,9 +18,25 @@
 // with the latest rotation; a window of body-frame directions lags behind
 // every turn of the robot.
 //
-// Not here yet (issue 6): the search pattern when lost (the repeater stops
-// with RepeatMode::kLost and resumes when the route is re-acquired), the
-// stop-and-go drive mode.
+// Which landmarks inform what (§V-B, §III): a stored landmark's bearing is
+// the one measured at the viewframe where its node was created, so only the
+// lowest `translation_levels` nodes of the branch (the end node: bearings
+// of the current viewframe) enter the homing direction and δ_t; the upper
+// nodes are far priors for the rotation only. Z∞ runs twice: on the whole
+// branch for the rotation, then on the local landmarks plus the far inliers
+// of the upper nodes, the latter placed where that rotation predicts them
+// (no parallax), so they anchor the rotation but carry no translation.
+//
+// Lost (§V-B): no direction for lost_timeout → the "lying 8" search pattern
+// (two circles of search_width_m / 4 radius, left then right) while still
+// matching every frame; a direction re-acquires the route and following
+// resumes. After search_max_loops figure-eights without one the robot stops
+// for good (RepeatMode::kGaveUp). search_max_loops 0: stop and wait
+// (RepeatMode::kLost) instead of searching.
+//
+// Drive modes: continuous (velocity control every frame) or stop-and-go
+// (turn on the spot to the median direction, drive stop_and_go_step_m
+// straight, stop, re-evaluate), as the paper's two modes.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -46,7 +62,14 @@ enum class RepeatMode {
   kFollowing,
   kGoalReached,  // stopped at the last viewframe
   kLost,         // no direction for lost_timeout: stopped, still looking
+  kSearching,    // lost: driving the search pattern, still looking
+  kGaveUp,       // the search found nothing: stopped for good
 };
+
+enum class DriveMode { kContinuous, kStopAndGo };
+
+// Stop-and-go phases (DriveMode::kStopAndGo).
+enum class DrivePhase { kContinuous, kTurning, kDriving };
 
 enum class SwitchReason {
   kNone,
@@ -56,6 +79,7 @@ enum class SwitchReason {
 };
 
 std::string_view RepeatModeName(RepeatMode mode);
+std::string_view DrivePhaseName(DrivePhase phase);
 std::string_view SwitchReasonName(SwitchReason reason);
 
 struct RepeaterOptions {
@@ -68,6 +92,20 @@ struct RepeaterOptions {
   int n_max = 100;
   // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
   int prior_levels = 2;
+  // The lowest nodes of the branch whose landmarks give the homing
+  // direction and δ_t (their bearings were measured at or near this
+  // viewframe): at least translation_levels nodes (>= 1), and more, upwards,
+  // until they hold min_translation_landmarks.
+  int translation_levels = 1;
+  int min_translation_landmarks = 50;
+  // Arrival (δ_t, at the reference) needs this many matches among them:
+  // fewer say nothing about where the robot is.
+  int min_arrival_matches = 15;
+  DriveMode drive_mode = DriveMode::kContinuous;
+  // Stop-and-go: turn until the heading error is below this, then drive
+  // this far, stop and re-evaluate.
+  double stop_and_go_align_rad = DegToRad(10.0);
+  double stop_and_go_step_m = 0.15;
   double max_linear_mps = 0.4;  // the speed limit
   double max_angular_radps = DegToRad(60.0);
   // PID on the heading error (rad → rad/s).
@@ -86,8 +124,13 @@ struct RepeaterOptions {
   // The block also ends once the heading error is below this (the paper's
   // "or by waiting until the heading direction matches"); 0: timeout only.
   double heading_match_rad = DegToRad(15.0);
-  // No direction for this long: RepeatMode::kLost.
+  // No direction for this long: lost (search, or RepeatMode::kLost).
   Duration lost_timeout = std::chrono::seconds(3);
+  // The search pattern: a lying 8 this wide (two circles of a quarter of
+  // it), at this speed, at most this many times; 0: no search.
+  double search_width_m = 1.2;
+  double search_speed_mps = 0.15;
+  int search_max_loops = 2;
 
   // Names the field, the value and the rule.
   Status Validate() const;
@@ -120,6 +163,13 @@ struct RepeatTelemetry {
   int switched_from = -1;  // the viewframe left this tick, -1 when none
   Duration without_direction{0};
   MotionCommand command;
+  // Added for the search pattern and stop-and-go (issue 6).
+  bool searching = false;
+  int search_loop = 0;        // figure-eights begun, 1-based while searching
+  Duration search_elapsed{0};  // since the search began
+  bool reacquired = false;    // the search found the route this tick
+  DrivePhase drive_phase = DrivePhase::kContinuous;
+  int local_matches = 0;      // matches among the translation nodes
 };
 
 // Robot-loop only. Holds `map` by reference: the map must outlive it.
@@ -135,12 +185,19 @@ class Repeater {
   Result<RepeatTelemetry> Step(const Observation& observation);
 
   bool goal_reached() const { return mode_ == RepeatMode::kGoalReached; }
+  // The run is over: goal reached or the search gave up.
+  bool finished() const {
+    return mode_ == RepeatMode::kGoalReached || mode_ == RepeatMode::kGaveUp;
+  }
   RepeatMode mode() const { return mode_; }
   int current_viewframe() const { return order_[step_]; }
 
  private:
   Repeater(const LtMap& map, const RepeaterOptions& options, uint64_t seed);
   void LoadViewframe();
+  // The search pattern's command for this tick; false when it is over.
+  bool SearchCommand(double dt_s, RepeatTelemetry& out);
+  void StopAndGoCommand(double error_rad, double dt_s, RepeatTelemetry& out);
   void SwitchViewframe(Timestamp stamp, SwitchReason reason,
                        RepeatTelemetry& out);
 
@@ -160,6 +217,7 @@ class Repeater {
   std::vector<Descriptor> reference_descriptors_;
   std::vector<Bearing> reference_bearings_;
   std::vector<char> reference_prior_;
+  std::vector<char> reference_local_;  // in the translation nodes
   std::deque<WindowEntry> window_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   bool have_rotation_ = false;
@@ -169,6 +227,13 @@ class Repeater {
   bool turn_back_blocked_ = true;
   double integral_ = 0.0;
   std::optional<double> last_error_rad_;
+  // The search pattern.
+  bool searching_ = false;
+  double search_elapsed_s_ = 0.0;
+  // Stop-and-go.
+  DrivePhase phase_ = DrivePhase::kContinuous;
+  double leg_remaining_m_ = 0.0;
+  MotionCommand last_command_;
 };
 
 }  // namespace ltnav::engine

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -112,7 +113,9 @@ struct Repeated {
   double viewframe_error_m = 0.0;  // mean over switches (§VI-A)
   double path_error_m = 0.0;       // mean distance to the taught path
   int switches = 0;
-  int lost_ticks = 0;
+  int lost_ticks = 0;  // lost or searching
+  bool searched = false;
+  bool gave_up = false;
   double duration_s = 0.0;
 };
 
@@ -134,7 +137,7 @@ Repeated Repeat(const sim::World& world, const Taught& taught,
   double viewframe_error_sum_m = 0.0;
   int frames = 0;
   const engine::Duration limit = engine::FromSeconds(3.0 * taught.duration_s);
-  while (!repeater.goal_reached() &&
+  while (!repeater.finished() &&
          simulator.now().time_since_epoch() < limit) {
     engine::Result<engine::Observation> o = camera.Next(kFrameTimeout);
     EXPECT_TRUE(o.has_value()) << o.error().message;
@@ -145,7 +148,12 @@ Repeated Repeat(const sim::World& world, const Taught& taught,
     engine::Result<engine::RepeatTelemetry> t = repeater.Step(*o);
     EXPECT_TRUE(t.has_value()) << t.error().message;
     if (!t) break;
-    r.lost_ticks += t->mode == engine::RepeatMode::kLost ? 1 : 0;
+    r.lost_ticks += t->mode == engine::RepeatMode::kLost ||
+                            t->mode == engine::RepeatMode::kSearching
+                        ? 1
+                        : 0;
+    r.searched = r.searched || t->searching;
+    r.gave_up = t->mode == engine::RepeatMode::kGaveUp;
     if (t->switched_from >= 0) {
       const engine::Viewframe& v = map.viewframe(t->switched_from);
       viewframe_error_sum_m +=
@@ -207,6 +215,71 @@ TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
   EXPECT_TRUE(r.goal_reached);
   EXPECT_LT(r.goal_error_m, kGoalTolM);
   EXPECT_LT(r.path_error_m, kPathErrorBoundM);
+}
+
+// The paper's Tables I–II over seeds and trim levels (issue 6). An
+// experiment, not a CI test: run with --gtest_also_run_disabled_tests;
+// LTNAV_SEEDS (default 10) sets the number of seeds.
+void Table(const char* world_name, engine::RepeatDirection direction) {
+  const sim::World world = LoadWorld(world_name);
+  const char* seeds_env = std::getenv("LTNAV_SEEDS");
+  const int seeds = seeds_env ? std::atoi(seeds_env) : 10;
+  constexpr int kTrims = 5;
+  struct Row {
+    int height = 0, viewframes = 0, landmarks = 0, runs = 0, reached = 0,
+        searched = 0, gave_up = 0;
+    double memory_pct = 0, vf_err = 0, path_err = 0;
+  } rows[kTrims];
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const Taught taught = Teach(world, static_cast<uint64_t>(seed));
+    const int64_t full = taught.map.Memory().total_bytes();
+    for (int trim = 0; trim < kTrims; ++trim) {
+      engine::LtMap map = taught.map;
+      if (trim >= map.height()) continue;
+      ASSERT_TRUE(map.PruneLevels(trim));
+      const drivers::PlanarPose start =
+          direction == engine::RepeatDirection::kForward
+              ? world.world_from_start
+              : taught.end;
+      const Repeated r =
+          Repeat(world, taught, map, direction, start, seed + 100);
+      Row& row = rows[trim];
+      row.height += map.height();
+      row.viewframes += map.viewframe_count();
+      row.landmarks += static_cast<int>(map.Memory().landmark_count);
+      row.memory_pct += 100.0 * map.Memory().total_bytes() / full;
+      row.vf_err += r.viewframe_error_m;
+      row.path_err += r.path_error_m;
+      row.reached += r.goal_reached && r.goal_error_m < kGoalTolM ? 1 : 0;
+      row.searched += r.searched ? 1 : 0;
+      row.gave_up += r.gave_up ? 1 : 0;
+      ++row.runs;
+    }
+  }
+  std::printf("%s %s, %d seeds (means over seeds)\n", world_name,
+              direction == engine::RepeatDirection::kForward ? "forward"
+                                                             : "reverse",
+              seeds);
+  std::printf(
+      "trim height viewframes landmarks memory%% vf_err_m path_err_m "
+      "success searched gave_up\n");
+  for (int trim = 0; trim < kTrims; ++trim) {
+    const Row& r = rows[trim];
+    if (r.runs == 0) continue;
+    const double n = r.runs;
+    std::printf("%4d %6.1f %10.1f %9.0f %7.1f %8.3f %10.3f %3d/%-3d %8d %7d\n",
+                -trim, r.height / n, r.viewframes / n, r.landmarks / n,
+                r.memory_pct / n, r.vf_err / n, r.path_err / n, r.reached,
+                r.runs, r.searched, r.gave_up);
+  }
+}
+
+TEST(TeachRepeatSim, DISABLED_IndoorLabForwardTable) {
+  Table("indoor-lab", engine::RepeatDirection::kForward);
+}
+
+TEST(TeachRepeatSim, DISABLED_OutdoorCampusReverseTable) {
+  Table("outdoor-campus", engine::RepeatDirection::kReverse);
 }
 
 }  // namespace

@@ -258,8 +258,10 @@ TEST(Repeater, MedianDirectionHoldsAtTheSeam) {
 TEST(Repeater, StopsWhenLostAndResumesWhenTheRouteIsBack) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
-  Repeater repeater = NewRepeater(map, RepeaterOptions{});
-  const double lost_s = ToSeconds(RepeaterOptions{}.lost_timeout);
+  RepeaterOptions options;
+  options.search_max_loops = 0;  // no search: stop and wait
+  Repeater repeater = NewRepeater(map, options);
+  const double lost_s = ToSeconds(options.lost_timeout);
 
   RepeatTelemetry last;
   int tick = 0;
