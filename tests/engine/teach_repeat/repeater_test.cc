@@ -283,6 +283,120 @@ TEST(Repeater, StopsWhenLostAndResumesWhenTheRouteIsBack) {
   EXPECT_EQ(back->mode, RepeatMode::kFollowing);
 }
 
+Observation Blind(int tick) {
+  Observation blind;  // nothing seen
+  blind.stamp = Timestamp(FromSeconds(tick * kFrameS));
+  return blind;
+}
+
+TEST(Repeater, SearchesWhenLostAndResumesWhenTheRouteIsBack) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  Repeater repeater = NewRepeater(map, RepeaterOptions{});
+  const RepeaterOptions defaults;
+  const double lost_s = ToSeconds(defaults.lost_timeout);
+  const double circle_s =
+      2.0 * kPi * (defaults.search_width_m / 4.0) / defaults.search_speed_mps;
+  int tick = 0;
+  bool turned_left = false;
+  bool turned_right = false;
+
+  for (; tick * kFrameS < lost_s + 1.5 * circle_s; ++tick) {
+    Result<RepeatTelemetry> t = repeater.Step(Blind(tick));
+    ASSERT_TRUE(t.has_value());
+    if (tick * kFrameS < lost_s - 1e-9) {
+      EXPECT_EQ(t->command.linear_mps, 0.0);  // waits before searching
+      EXPECT_FALSE(t->searching);
+      continue;
+    }
+    ASSERT_EQ(t->mode, RepeatMode::kSearching);
+    EXPECT_TRUE(t->searching);
+    EXPECT_EQ(t->search_loop, 1);
+    EXPECT_GT(t->command.linear_mps, 0.0);
+    turned_left = turned_left || t->command.angular_radps > 0.0;
+    turned_right = turned_right || t->command.angular_radps < 0.0;
+  }
+  const Eigen::Vector3d v1 = map.viewframe(1).position_in_route;
+  Result<RepeatTelemetry> back =
+      repeater.Step(world.Observe({0.5 * v1.x(), 0.0, 0.0}, tick * kFrameS));
+
+  EXPECT_TRUE(turned_left);   // the lying 8: a circle to the left,
+  EXPECT_TRUE(turned_right);  // then one to the right
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->mode, RepeatMode::kFollowing);
+  EXPECT_TRUE(back->reacquired);
+  EXPECT_FALSE(back->searching);
+}
+
+TEST(Repeater, GivesUpAndStopsAfterTheLastSearchLoop) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  RepeaterOptions options;
+  options.search_max_loops = 1;
+  Repeater repeater = NewRepeater(map, options);
+  const double loop_s = 2.0 * 2.0 * kPi * (options.search_width_m / 4.0) /
+                        options.search_speed_mps;
+  const double give_up_s = ToSeconds(options.lost_timeout) + loop_s;
+  int tick = 0;
+  for (; tick * kFrameS < give_up_s + 2 * kFrameS; ++tick) {
+    ASSERT_TRUE(repeater.Step(Blind(tick)));
+  }
+
+  // Terminal: even the route in full view does not restart it.
+  const Eigen::Vector3d v1 = map.viewframe(1).position_in_route;
+  Result<RepeatTelemetry> after =
+      repeater.Step(world.Observe({v1.x(), 0.0, 0.0}, tick * kFrameS));
+
+  EXPECT_EQ(repeater.mode(), RepeatMode::kGaveUp);
+  EXPECT_TRUE(repeater.finished());
+  EXPECT_FALSE(repeater.goal_reached());
+  ASSERT_TRUE(after.has_value());
+  EXPECT_EQ(after->mode, RepeatMode::kGaveUp);
+  EXPECT_EQ(after->command.linear_mps, 0.0);
+  EXPECT_EQ(after->command.angular_radps, 0.0);
+}
+
+TEST(Repeater, StopAndGoTurnsOnTheSpotBeforeDriving) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  RepeaterOptions options;
+  options.drive_mode = DriveMode::kStopAndGo;
+  Repeater repeater = NewRepeater(map, options);
+  PlanarPose2 pose{0.0, 0.0, DegToRad(60.0)};  // facing well off the route
+  bool turned_on_the_spot = false;
+
+  for (int tick = 0; tick < 10; ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(pose, tick * kFrameS));
+    ASSERT_TRUE(t.has_value());
+    if (t->drive_phase == DrivePhase::kTurning) {
+      EXPECT_EQ(t->command.linear_mps, 0.0);
+      turned_on_the_spot =
+          turned_on_the_spot || t->command.angular_radps < 0.0;
+    }
+    test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
+  }
+
+  EXPECT_TRUE(turned_on_the_spot);
+}
+
+TEST(Repeater, StopAndGoFollowsTheRouteToTheGoal) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  RepeaterOptions options;
+  options.drive_mode = DriveMode::kStopAndGo;
+
+  const RepeatRun run = RepeatClosedLoop(world, map, options,
+                                         {0.0, 0.15, DegToRad(20.0)},
+                                         /*max_ticks=*/1000);
+
+  EXPECT_TRUE(run.goal_reached);
+  const Eigen::Vector3d goal =
+      map.viewframe(map.viewframe_count() - 1).position_in_route;
+  EXPECT_LT(DistanceTo(run.end, goal), kGoalTolM);
+  EXPECT_LT(run.max_abs_y_m, kPathTolM);
+}
+
 TEST(Repeater, CreateNeedsACompleteMap) {
   Result<LtMap> map = LtMap::Create(LtMap::Options{});
   ASSERT_TRUE(map.has_value());

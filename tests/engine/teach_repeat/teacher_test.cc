@@ -207,6 +207,29 @@ TEST(Teacher, FinishNeedsTwoFrames) {
   EXPECT_EQ(map.error().code, ErrorCode::kFailedPrecondition);
 }
 
+TEST(Teacher, HoldingMissedTracksGrowsADeeperTree) {
+  PlanarWorldOptions flickering;
+  flickering.dropout = 0.15;  // a landmark is missed every few frames
+  int heights[2] = {0, 0};
+  const int held[2] = {0, 3};
+
+  for (int h = 0; h < 2; ++h) {
+    PlanarWorld world(flickering);
+    TeacherOptions options;
+    options.max_missed_frames = held[h];
+    Teacher teacher = NewTeacher(options);
+    for (const PlanarPose2& p : WigglingDrive(10.0, 0.3)) {
+      ASSERT_TRUE(teacher.Observe(world.Observe(p, 0.0)));
+    }
+    Result<LtMap> map = teacher.Finish();
+    ASSERT_TRUE(map.has_value()) << map.error().message;
+    heights[h] = map->height();
+  }
+
+  EXPECT_LE(heights[0], 3);
+  EXPECT_GE(heights[1], heights[0] + 2);
+}
+
 // Teaches +x from 0 to 5 m with a wiggling heading, as interrupted.
 LtMap InterruptedTeach(PlanarWorld& world) {
   Teacher teacher = NewTeacher();

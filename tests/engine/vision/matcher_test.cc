@@ -119,5 +119,46 @@ TEST(FeatureTracker, KeepsTrackIdsOfMatchedLandmarksAndHoldsOneFrame) {
   EXPECT_EQ(tracker.held_count(), 100u);
 }
 
+TEST(FeatureTracker, HeldTrackSurvivesMissedDetections) {
+  std::mt19937 random(/*seed=*/16);
+  const std::vector<Descriptor> a = RandomDescriptors(50, random);
+  const std::vector<Descriptor> b(a.begin(), a.begin() + 25);  // 25 missed
+  FeatureTracker holding{MatchOptions{}, /*max_missed_frames=*/2};
+  FeatureTracker forgetting{MatchOptions{}};
+
+  const FeatureTracker::Frame first = holding.Track(AsLandmarks(a));
+  holding.Track(AsLandmarks(b));
+  holding.Track(AsLandmarks(b));
+  const FeatureTracker::Frame back = holding.Track(AsLandmarks(a));
+  const FeatureTracker::Frame forgot_first = forgetting.Track(AsLandmarks(a));
+  forgetting.Track(AsLandmarks(b));
+  const FeatureTracker::Frame forgot = forgetting.Track(AsLandmarks(a));
+
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_EQ(back.track_ids[i], first.track_ids[i]) << i;
+    EXPECT_TRUE(back.continued[i]);
+  }
+  // Only the 25 seen in the previous frame are frame-to-frame matches.
+  EXPECT_EQ(back.matches.size(), 25u);
+  for (int i = 25; i < 50; ++i) {
+    EXPECT_NE(forgot.track_ids[i], forgot_first.track_ids[i]);
+  }
+}
+
+TEST(FeatureTracker, HeldTrackIsDroppedAfterMaxMissedFrames) {
+  std::mt19937 random(/*seed=*/17);
+  const std::vector<Descriptor> a = RandomDescriptors(20, random);
+  FeatureTracker tracker{MatchOptions{}, /*max_missed_frames=*/1};
+
+  const FeatureTracker::Frame first = tracker.Track(AsLandmarks(a));
+  tracker.Track({});
+  tracker.Track({});
+  const FeatureTracker::Frame later = tracker.Track(AsLandmarks(a));
+
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_NE(later.track_ids[i], first.track_ids[i]);
+  }
+}
+
 }  // namespace
 }  // namespace ltnav::engine
