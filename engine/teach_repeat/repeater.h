@@ -114,9 +114,9 @@ struct RepeaterOptions {
   double heading_kd = 0.05;
   double heading_integral_limit_rad_s = 0.5;
   // Viewframe switching.
-  double switch_delta_t = 1e-6;  // δ_t below this: arrived (Eq. 1)
+  double switch_delta_t = 3e-7;  // δ_t below this: arrived (Eq. 1)
   // The same for the goal, stricter: the goal is a key location (§V-A).
-  double goal_delta_t = 1e-7;
+  double goal_delta_t = 3e-8;
   double huber_b = 0.01;
   bool switch_at_reference = true;
   double turn_back_rad = DegToRad(90.0);
