@@ -201,11 +201,36 @@ void Repeater::LoadViewframe() {
     count += size;
     levels += size > 0 ? 1 : 0;
   }
+  // A landmark stored again lower down (the teacher does so once its
+  // bearing has moved, see TeacherOptions::max_stored_parallax_rad) is
+  // taken from the deepest copy: the bearing of this viewframe, and one
+  // reference per landmark for the ratio test.
+  std::vector<const Landmark*> all;
+  std::vector<int> all_depth;
+  for (int d = 0; d < branch; ++d) {
+    for (const Landmark& l : map_->node_landmarks(nodes[d])) {
+      all.push_back(&l);
+      all_depth.push_back(d);
+    }
+  }
+  std::vector<char> superseded(all.size(), 0);
+  for (size_t i = 0; i < all.size(); ++i) {
+    for (size_t j = all.size(); j-- > i + 1;) {
+      if (all_depth[j] == all_depth[i]) break;  // same node: distinct
+      if (HammingDistance(all[i]->descriptor, all[j]->descriptor) <=
+          options_.match.max_distance_bits) {
+        superseded[i] = 1;
+        break;
+      }
+    }
+  }
+  size_t next = 0;
   for (int d = 0; d < branch; ++d) {
     const int32_t node = nodes[d];
     const bool local = d >= first_local;
     const bool prior = !local || map_->node_depth(node) < options_.prior_levels;
     for (const Landmark& l : map_->node_landmarks(node)) {
+      if (superseded[next++]) continue;
       reference_descriptors_.push_back(l.descriptor);
       reference_bearings_.push_back(l.bearing_in_route());
       reference_prior_.push_back(prior ? 1 : 0);

@@ -47,6 +47,11 @@ Status TeacherOptions::Validate() const {
                                std::to_string(min_tracked_from_viewframe),
                            "/min_tracked_from_viewframe");
   }
+  if (!(max_stored_parallax_rad > 0.0)) {
+    return InvalidArgument("max_stored_parallax_rad must be > 0, got " +
+                               std::to_string(max_stored_parallax_rad),
+                           "/max_stored_parallax_rad");
+  }
   if (min_viewframe_landmarks < 1) {
     return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
                                std::to_string(min_viewframe_landmarks),
@@ -75,11 +80,19 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
   }
   const LtMapSnapshot snapshot = partial.Snapshot();
   Teacher teacher(options, std::move(partial), seed);
-  uint64_t max_id = 0;
+  // Tracker ids stay below kFirstMapId, the ids of landmarks stored again
+  // (parallax) above it: both ranges continue where the map left them.
+  uint64_t max_track_id = 0;
   for (const LtMapSnapshot::NodeData& node : snapshot.nodes) {
-    for (uint64_t id : node.track_ids) max_id = std::max(max_id, id);
+    for (uint64_t id : node.track_ids) {
+      if (id < kFirstMapId) {
+        max_track_id = std::max(max_track_id, id);
+      } else {
+        teacher.next_map_id_ = std::max(teacher.next_map_id_, id + 1);
+      }
+    }
   }
-  teacher.tracker_.ReserveIdsThrough(max_id);
+  teacher.tracker_.ReserveIdsThrough(max_track_id);
   // The last branch's landmarks, under their ids, at their stored
   // route-frame bearings: the reference "viewframe" is the route frame.
   std::vector<Descriptor> descriptors;
@@ -94,6 +107,10 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
       ids.push_back(node.track_ids[i]);
       teacher.viewframe_bearings_.emplace(node.track_ids[i],
                                           node.landmarks[i].bearing_in_route());
+      teacher.stored_.emplace(
+          node.track_ids[i],
+          StoredTrack{node.track_ids[i], node.landmarks[i].bearing_in_route(),
+                      /*last_viewframe=*/0});
     }
   }
   teacher.tracker_.Hold(descriptors, ids);
@@ -222,14 +239,35 @@ Status Teacher::AddViewframe(
   // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;
   std::unordered_map<uint64_t, Bearing> bearings;
+  std::unordered_map<uint64_t, StoredTrack> stored;
+  const int index = viewframes_added_ + 1;
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
     if (!current_.matched_previous[i]) continue;
     const LandmarkObservation& l = current_.landmarks[i];
-    tracked.push_back({current_.track_ids[i], l.descriptor,
-                       (route_from_body_ * l.bearing_in_body).normalized()});
-    bearings.emplace(current_.track_ids[i], l.bearing_in_body);
+    const uint64_t track_id = current_.track_ids[i];
+    const Bearing in_route = (route_from_body_ * l.bearing_in_body).normalized();
+    StoredTrack s{track_id, in_route, index};
+    if (const auto it = stored_.find(track_id); it != stored_.end()) {
+      s = it->second;
+      s.last_viewframe = index;
+      if (AngleBetween(s.stored_in_route, in_route) >
+          options_.max_stored_parallax_rad) {
+        s.map_id = next_map_id_++;  // stored again, as of now
+        s.stored_in_route = in_route;
+      }
+    }
+    stored.emplace(track_id, s);
+    tracked.push_back({s.map_id, l.descriptor, in_route});
+    bearings.emplace(track_id, l.bearing_in_body);
+  }
+  // Tracks missed at this viewframe keep their entry for one more: a held
+  // track that comes back is still the landmark stored before.
+  for (const auto& [id, s] : stored_) {
+    if (s.last_viewframe + 1 >= index && !stored.count(id)) stored.emplace(id, s);
   }
   if (Status s = map_.AddViewframe(tracked, position_in_route); !s) return s;
+  stored_ = std::move(stored);
+  viewframes_added_ = index;
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
   last_frame_added_ = true;

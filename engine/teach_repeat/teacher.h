@@ -32,9 +32,20 @@ struct TeacherOptions {
   // A track missed by the detector is held this many frames and re-matched
   // by descriptor (FeatureTracker): one missed detection must not end a
   // landmark's life in the LT-map.
-  int max_missed_frames = 0;
+  int max_missed_frames = 3;
   ZinfEstimator::Options zinf;
-  LtMap::Options map;
+  // alive_fraction 0 (a node lives while any of its landmarks is tracked):
+  // with max_stored_parallax_rad bounding how stale a shared landmark's
+  // bearing gets, nothing forces a cut, and far landmarks rise into upper
+  // nodes shared by many viewframes (a deep tree, paper Fig. 2). indoor-lab,
+  // 2 seeds (experiment_test TeachRepeatSim.DISABLED_IndoorLabForwardTable):
+  // alive 0.75 height 2, trim -1 leaves 4 % and fails; 0.25 height 4;
+  // 0.05 height 5; 0 height 9.5, trims 0..-4 reach the goal.
+  LtMap::Options map = [] {
+    LtMap::Options o;
+    o.alive_fraction = 0.0;
+    return o;
+  }();
   // δ_t of Eq. 1 against the last viewframe above this adds a viewframe.
   double delta_t_threshold = 2e-5;  // as SyntheticRouteOptions
   double huber_b = 0.01;            // b of the Pseudo-Huber cost in Eq. 1
@@ -45,6 +56,14 @@ struct TeacherOptions {
   // A viewframe needs at least this many landmarks that survived the
   // volatile check; a trigger with fewer waits for a better frame.
   int min_viewframe_landmarks = 20;
+  // A stored landmark stands for its track only while the track's
+  // rotation-compensated bearing stays within this angle of the stored
+  // one; beyond it (a near landmark the robot has moved past) the track
+  // enters the map again as a new landmark, with the bearing of now. So an
+  // upper node's landmark, shared by the viewframes below it, is off by at
+  // most this at any of them: upper nodes hold the far landmarks (§III).
+  // π: never (a stored bearing stands for the whole track).
+  double max_stored_parallax_rad = 0.035;  // 2°
 
   // Names the field, the value and the rule.
   Status Validate() const;
@@ -124,6 +143,17 @@ class Teacher {
   FrameTracks current_;
   FrameTracks previous_;
   Eigen::Matrix3d route_from_previous_ = Eigen::Matrix3d::Identity();
+  // Per live track: the id the map knows it by (the track id until it is
+  // stored again for parallax) and the route bearing stored with it.
+  struct StoredTrack {
+    uint64_t map_id = 0;
+    Bearing stored_in_route = Bearing::UnitX();
+    int last_viewframe = 0;  // the last viewframe it was passed to the map
+  };
+  std::unordered_map<uint64_t, StoredTrack> stored_;
+  static constexpr uint64_t kFirstMapId = uint64_t{1} << 62;
+  uint64_t next_map_id_ = kFirstMapId;  // above every tracker id
+  int viewframes_added_ = 0;
   // The last viewframe: body bearings by track id, and its orientation.
   std::unordered_map<uint64_t, Bearing> viewframe_bearings_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();

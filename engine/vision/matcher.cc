@@ -193,7 +193,6 @@ void FeatureTracker::Hold(const std::vector<Descriptor>& descriptors,
     // missed = 0 keeps it for max_missed_frames + 1 frames; -1: not in the
     // previous frame.
     held_.push_back({descriptors[i], track_ids[i], 0, -1});
-    next_id_ = std::max(next_id_, track_ids[i] + 1);
   }
 }
 

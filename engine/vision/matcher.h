@@ -70,8 +70,9 @@ class FeatureTracker {
 
   // Holds tracks known from elsewhere (a resumed teach: the last
   // viewframe's landmarks with their track ids), as if seen in a frame
-  // before the next one but not in the previous one. Ids must be > 0;
-  // new tracks get ids above every held one.
+  // before the next one but not in the previous one. Ids must be > 0 and
+  // must not collide with the ids this tracker gives out: see
+  // ReserveIdsThrough.
   void Hold(const std::vector<Descriptor>& descriptors,
             const std::vector<uint64_t>& track_ids);
 

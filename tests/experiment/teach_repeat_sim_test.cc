@@ -78,14 +78,15 @@ struct Taught {
 };
 
 // The scripted operator drives the world's first teach path.
-Taught Teach(const sim::World& world, uint64_t seed) {
+Taught Teach(const sim::World& world, uint64_t seed,
+             const engine::TeacherOptions& options = {}) {
   const sim::TeachPath* path = world.FindTeachPath("").value();
   sim::Simulator simulator(world, sim::SimulatorOptions{}, seed);
   sim::SimCamera camera(simulator);
   sim::SimBase base(simulator);
   sim::PurePursuitOperator op(*path);
   engine::Teacher teacher =
-      engine::Teacher::Create(engine::TeacherOptions{}, seed).value();
+      engine::Teacher::Create(options, seed).value();
   std::vector<Eigen::Vector2d> taught;
   RouteFrame route;
   drivers::PlanarPose last;
@@ -122,13 +123,14 @@ struct Repeated {
 // A fresh robot at `start` repeats `map` with the Repeater alone.
 Repeated Repeat(const sim::World& world, const Taught& taught,
                 const engine::LtMap& map, engine::RepeatDirection direction,
-                const drivers::PlanarPose& start, uint64_t seed) {
+                const drivers::PlanarPose& start, uint64_t seed,
+                const engine::RepeaterOptions& repeat_options = {}) {
   sim::World placed = world;
   placed.world_from_start = start;
   sim::Simulator simulator(placed, sim::SimulatorOptions{}, seed);
   sim::SimCamera camera(simulator);
   sim::SimBase base(simulator);
-  engine::RepeaterOptions options;
+  engine::RepeaterOptions options = repeat_options;
   options.direction = direction;
   engine::Repeater repeater =
       engine::Repeater::Create(map, options, seed).value();
@@ -230,8 +232,34 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
         searched = 0, gave_up = 0;
     double memory_pct = 0, vf_err = 0, path_err = 0;
   } rows[kTrims];
+  // Overrides for tuning runs.
+  engine::TeacherOptions teach_options;
+  engine::RepeaterOptions repeat_options;
+  const auto env = [](const char* name) -> const char* {
+    return std::getenv(name);
+  };
+  if (env("LTNAV_ALIVE")) {
+    teach_options.map.alive_fraction = std::atof(env("LTNAV_ALIVE"));
+  }
+  if (env("LTNAV_MISSED")) {
+    teach_options.max_missed_frames = std::atoi(env("LTNAV_MISSED"));
+  }
+  if (env("LTNAV_PARALLAX_DEG")) {
+    teach_options.max_stored_parallax_rad =
+        engine::DegToRad(std::atof(env("LTNAV_PARALLAX_DEG")));
+  }
+  if (env("LTNAV_DELTA_T")) {
+    teach_options.delta_t_threshold = std::atof(env("LTNAV_DELTA_T"));
+  }
+  if (env("LTNAV_TLEVELS")) {
+    repeat_options.translation_levels = std::atoi(env("LTNAV_TLEVELS"));
+  }
+  if (env("LTNAV_TMIN")) {
+    repeat_options.min_translation_landmarks = std::atoi(env("LTNAV_TMIN"));
+  }
   for (int seed = 1; seed <= seeds; ++seed) {
-    const Taught taught = Teach(world, static_cast<uint64_t>(seed));
+    const Taught taught =
+        Teach(world, static_cast<uint64_t>(seed), teach_options);
     const int64_t full = taught.map.Memory().total_bytes();
     for (int trim = 0; trim < kTrims; ++trim) {
       engine::LtMap map = taught.map;
@@ -242,7 +270,8 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
               ? world.world_from_start
               : taught.end;
       const Repeated r =
-          Repeat(world, taught, map, direction, start, seed + 100);
+          Repeat(world, taught, map, direction, start, seed + 100,
+                 repeat_options);
       Row& row = rows[trim];
       row.height += map.height();
       row.viewframes += map.viewframe_count();

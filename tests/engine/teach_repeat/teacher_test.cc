@@ -226,7 +226,6 @@ TEST(Teacher, HoldingMissedTracksGrowsADeeperTree) {
     heights[h] = map->height();
   }
 
-  EXPECT_LE(heights[0], 3);
   EXPECT_GE(heights[1], heights[0] + 2);
 }
 
