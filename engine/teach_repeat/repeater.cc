@@ -253,7 +253,13 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
     mode_ = RepeatMode::kGoalReached;
     return;
   }
+  const int left_node = map_->viewframe(order_[step_]).end_node;
   ++step_;
+  // The same landmarks as the viewframe just reached (a map pruned down to
+  // its endpoints): nothing tells the two places apart, so there is no
+  // direction to it (lost, then the search and a stop), never a goal
+  // "reached" where the start is.
+  indistinct_target_ = map_->viewframe(order_[step_]).end_node == left_node;
   LoadViewframe();
 }
 
@@ -343,7 +349,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   }
 
   WindowEntry entry;
-  if (estimate->has_homing_direction()) {
+  if (estimate->has_homing_direction() && !indistinct_target_) {
     entry.valid = true;
     entry.direction_in_route =
         AzElFromBearing(estimate->homing_direction_in_reference);
@@ -414,7 +420,8 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   const bool at_goal_target = step_ + 1 == static_cast<int>(order_.size());
   const double arrival_delta_t =
       at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
-  const bool can_arrive = out.local_matches >= options_.min_arrival_matches;
+  const bool can_arrive = !indistinct_target_ &&
+                          out.local_matches >= options_.min_arrival_matches;
   if (can_arrive && have_delta && out.delta_t < arrival_delta_t) {
     reason = SwitchReason::kSimilarity;
   } else if (can_arrive && options_.switch_at_reference &&

@@ -227,6 +227,7 @@ class Repeater {
   bool turn_back_blocked_ = true;
   double integral_ = 0.0;
   std::optional<double> last_error_rad_;
+  bool indistinct_target_ = false;  // same end node as the one reached
   // The search pattern.
   bool searching_ = false;
   double search_elapsed_s_ = 0.0;

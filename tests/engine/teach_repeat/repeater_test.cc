@@ -397,6 +397,31 @@ TEST(Repeater, StopAndGoFollowsTheRouteToTheGoal) {
   EXPECT_LT(run.max_abs_y_m, kPathTolM);
 }
 
+TEST(Repeater, TooDeepATrimEndsInTheSearchAndAStop) {
+  PlanarWorld world(PlanarWorldOptions{});
+  LtMap map = TeachStraightRoute(world);
+  ASSERT_TRUE(map.PruneLevels(map.height() - 1));  // the endpoints only
+  ASSERT_EQ(map.viewframe_count(), 2);
+  Repeater repeater = NewRepeater(map, RepeaterOptions{});
+  PlanarPose2 pose{0.0, 0.0, 0.0};
+  bool searched = false;
+  double fastest_mps = 0.0;
+
+  for (int tick = 0; tick < 2000 && !repeater.finished(); ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(pose, tick * kFrameS));
+    ASSERT_TRUE(t.has_value());
+    searched = searched || t->mode == RepeatMode::kSearching;
+    fastest_mps = std::max(fastest_mps, std::abs(t->command.linear_mps));
+    test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
+  }
+
+  EXPECT_FALSE(repeater.goal_reached());  // never falsely, at the start
+  EXPECT_EQ(repeater.mode(), RepeatMode::kGaveUp);
+  EXPECT_TRUE(searched);
+  EXPECT_LE(fastest_mps, RepeaterOptions{}.max_linear_mps);
+}
+
 TEST(Repeater, CreateNeedsACompleteMap) {
   Result<LtMap> map = LtMap::Create(LtMap::Options{});
   ASSERT_TRUE(map.has_value());
