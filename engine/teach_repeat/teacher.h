@@ -2,7 +2,10 @@
 
 // Teaching (paper §V-A, DESIGN §3.4): the robot is driven once along a route
 // and the route is learnt as an LT-map. Per frame: landmarks are tracked
-// frame to frame (Hamming matching, ratio test, mutual check); the rotation
+// frame to frame (Hamming matching, ratio test, mutual check; a track
+// survives a few missed detections), and a track whose bearing has moved
+// more than max_stored_parallax_rad since it was stored is stored again
+// (so upper nodes keep the far landmarks, paper §III); the rotation
 // of the body against the route frame is integrated by Z∞ against the last
 // viewframe (frame-to-frame Z∞ when that fails), so every stored bearing is
 // rotation-compensated into the route frame; δ_t (Eq. 1) between the last
@@ -31,8 +34,10 @@ struct TeacherOptions {
   MatchOptions match;
   // A track missed by the detector is held this many frames and re-matched
   // by descriptor (FeatureTracker): one missed detection must not end a
-  // landmark's life in the LT-map.
-  int max_missed_frames = 3;
+  // landmark's life in the LT-map. indoor-lab, 3 seeds, trim 0 viewframe /
+  // path error and memory at trim -4: 1 frame 0.068 / 0.049 m, 49 %;
+  // 2 frames 0.043 / 0.021 m, 71 %; 3 frames 0.065 / 0.051 m, 76 %.
+  int max_missed_frames = 2;
   ZinfEstimator::Options zinf;
   // alive_fraction 0 (a node lives while any of its landmarks is tracked):
   // with max_stored_parallax_rad bounding how stale a shared landmark's
