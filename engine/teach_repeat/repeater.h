@@ -34,6 +34,11 @@
 // for good (RepeatMode::kGaveUp). search_max_loops 0: stop and wait
 // (RepeatMode::kLost) instead of searching.
 //
+// A target whose landmarks are those of the viewframe just reached (a map
+// pruned down to its two endpoints, both at the root) cannot be told from
+// it: it gives no direction and no arrival, so the robot goes lost,
+// searches and stops, instead of "reaching" the goal at the start.
+//
 // Drive modes: continuous (velocity control every frame) or stop-and-go
 // (turn on the spot to the median direction, drive stop_and_go_step_m
 // straight, stop, re-evaluate), as the paper's two modes.

@@ -121,9 +121,7 @@ TEST(Repeater, ReachesTheGoalOfAResumedTeach) {
   const Eigen::Vector3d goal =
       map->viewframe(map->viewframe_count() - 1).position_in_route;
   EXPECT_GT(goal.x(), 9.5);
-  // TODO(engine): kGoalTolM once the goal's translation ignores the
-  // parent node's bearings (recorded 0.4 m earlier; issue 6).
-  EXPECT_LT(DistanceTo(run.end, goal), 0.5);
+  EXPECT_LT(DistanceTo(run.end, goal), kGoalTolM);
   EXPECT_LT(run.max_abs_y_m, kPathTolM);
 }
 
