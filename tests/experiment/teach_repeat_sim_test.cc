@@ -279,7 +279,14 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
       row.memory_pct += 100.0 * map.Memory().total_bytes() / full;
       row.vf_err += r.viewframe_error_m;
       row.path_err += r.path_error_m;
-      row.reached += r.goal_reached && r.goal_error_m < kGoalTolM ? 1 : 0;
+      const bool reached = r.goal_reached && r.goal_error_m < kGoalTolM;
+      row.reached += reached ? 1 : 0;
+      if (!reached) {
+        std::printf("  seed %d trim -%d: goal %s, goal error %.3f m%s%s\n",
+                    seed, trim, r.goal_reached ? "reached" : "not reached",
+                    r.goal_error_m, r.searched ? ", searched" : "",
+                    r.gave_up ? ", gave up" : "");
+      }
       row.searched += r.searched ? 1 : 0;
       row.gave_up += r.gave_up ? 1 : 0;
       ++row.runs;
