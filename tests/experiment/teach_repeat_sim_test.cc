@@ -254,6 +254,11 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
   if (env("LTNAV_TLEVELS")) {
     repeat_options.translation_levels = std::atoi(env("LTNAV_TLEVELS"));
   }
+  if (env("LTNAV_SWITCH_DT")) {
+    repeat_options.switch_delta_t = std::atof(env("LTNAV_SWITCH_DT"));
+    repeat_options.goal_delta_t = 0.1 * repeat_options.switch_delta_t;
+  }
+  const int trims = env("LTNAV_TRIMS") ? std::atoi(env("LTNAV_TRIMS")) : kTrims;
   if (env("LTNAV_TMIN")) {
     repeat_options.min_translation_landmarks = std::atoi(env("LTNAV_TMIN"));
   }
@@ -261,7 +266,7 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
     const Taught taught =
         Teach(world, static_cast<uint64_t>(seed), teach_options);
     const int64_t full = taught.map.Memory().total_bytes();
-    for (int trim = 0; trim < kTrims; ++trim) {
+    for (int trim = 0; trim < std::min(trims, kTrims); ++trim) {
       engine::LtMap map = taught.map;
       if (trim >= map.height()) continue;
       ASSERT_TRUE(map.PruneLevels(trim));
