@@ -1,5 +1,6 @@
 #include "engine/teach_repeat/teacher.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -36,10 +37,20 @@ Status TeacherOptions::Validate() const {
         "huber_b must be finite and > 0, got " + std::to_string(huber_b),
         "/huber_b");
   }
+  if (max_missed_frames < 0) {
+    return InvalidArgument(
+        "max_missed_frames must be >= 0, got " + std::to_string(max_missed_frames),
+        "/max_missed_frames");
+  }
   if (min_tracked_from_viewframe < 0) {
     return InvalidArgument("min_tracked_from_viewframe must be >= 0, got " +
                                std::to_string(min_tracked_from_viewframe),
                            "/min_tracked_from_viewframe");
+  }
+  if (!(max_stored_parallax_rad > 0.0)) {
+    return InvalidArgument("max_stored_parallax_rad must be > 0, got " +
+                               std::to_string(max_stored_parallax_rad),
+                           "/max_stored_parallax_rad");
   }
   if (min_viewframe_landmarks < 1) {
     return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
@@ -56,10 +67,64 @@ Result<Teacher> Teacher::Create(const TeacherOptions& options, uint64_t seed) {
   return Teacher(options, std::move(*map), seed);
 }
 
+Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
+                                uint64_t seed) {
+  if (Status valid = options.Validate(); !valid) return valid.error();
+  if (partial.complete()) {
+    return FailedPrecondition(
+        "the map is complete; only an interrupted teach can be resumed");
+  }
+  if (partial.viewframe_count() == 0) {
+    return FailedPrecondition(
+        "the map has no viewframe; start a new teach instead");
+  }
+  const LtMapSnapshot snapshot = partial.Snapshot();
+  Teacher teacher(options, std::move(partial), seed);
+  // Tracker ids stay below kFirstMapId, the ids of landmarks stored again
+  // (parallax) above it: both ranges continue where the map left them.
+  uint64_t max_track_id = 0;
+  for (const LtMapSnapshot::NodeData& node : snapshot.nodes) {
+    for (uint64_t id : node.track_ids) {
+      if (id < kFirstMapId) {
+        max_track_id = std::max(max_track_id, id);
+      } else {
+        teacher.next_map_id_ = std::max(teacher.next_map_id_, id + 1);
+      }
+    }
+  }
+  teacher.tracker_.ReserveIdsThrough(max_track_id);
+  // The last branch's landmarks, under their ids, at their stored
+  // route-frame bearings: the reference "viewframe" is the route frame.
+  std::vector<Descriptor> descriptors;
+  std::vector<uint64_t> ids;
+  std::vector<int32_t> branch;
+  teacher.map_.BranchNodes(teacher.map_.viewframe_count() - 1, &branch);
+  for (int32_t n : branch) {
+    const LtMapSnapshot::NodeData& node = snapshot.nodes[n];
+    for (size_t i = 0; i < node.track_ids.size(); ++i) {
+      if (node.track_ids[i] == 0) continue;
+      descriptors.push_back(node.landmarks[i].descriptor);
+      ids.push_back(node.track_ids[i]);
+      teacher.viewframe_bearings_.emplace(node.track_ids[i],
+                                          node.landmarks[i].bearing_in_route());
+      teacher.stored_.emplace(
+          node.track_ids[i],
+          StoredTrack{node.track_ids[i], node.landmarks[i].bearing_in_route(),
+                      /*last_viewframe=*/0});
+    }
+  }
+  teacher.tracker_.Hold(descriptors, ids);
+  teacher.route_from_viewframe_ = Eigen::Matrix3d::Identity();
+  teacher.frames_ = 1;  // the interrupted teach had frames
+  teacher.last_frame_added_ = true;
+  teacher.rotation_established_ = false;
+  return teacher;
+}
+
 Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
     : options_(options),
       map_(std::move(map)),
-      tracker_(options.match),
+      tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed) {}
 
 Result<TeachStep> Teacher::Observe(
@@ -78,10 +143,7 @@ Result<TeachStep> Teacher::Observe(
   const FeatureTracker::Frame tracks = tracker_.Track(observation.landmarks);
   current_.landmarks = observation.landmarks;
   current_.track_ids = tracks.track_ids;
-  current_.matched_previous.assign(observation.landmarks.size(), 0);
-  for (const DescriptorMatch& m : tracks.matches) {
-    current_.matched_previous[m.current_index] = 1;
-  }
+  current_.matched_previous = tracks.continued;
   ++frames_;
   last_position_ = position_in_route;
 
@@ -109,6 +171,7 @@ Result<TeachStep> Teacher::Observe(
       route_from_body_ =
           route_from_viewframe_ * estimate->reference_from_current;
       have_rotation = true;
+      rotation_established_ = true;
       step.rotation_from_viewframe = true;
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
@@ -157,7 +220,7 @@ Result<TeachStep> Teacher::Observe(
   }
 
   last_frame_added_ = false;
-  if (trigger) {
+  if (trigger && rotation_established_) {
     int survivors = 0;
     for (char m : current_.matched_previous) survivors += m;
     if (survivors >= options_.min_viewframe_landmarks) {
@@ -172,17 +235,39 @@ Result<TeachStep> Teacher::Observe(
 
 Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
-  // Volatile landmarks (§V-A): only those also matched in the previous image.
+  // Volatile landmarks (§V-A): only those matched in an earlier image (the
+  // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;
   std::unordered_map<uint64_t, Bearing> bearings;
+  std::unordered_map<uint64_t, StoredTrack> stored;
+  const int index = viewframes_added_ + 1;
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
     if (!current_.matched_previous[i]) continue;
     const LandmarkObservation& l = current_.landmarks[i];
-    tracked.push_back({current_.track_ids[i], l.descriptor,
-                       (route_from_body_ * l.bearing_in_body).normalized()});
-    bearings.emplace(current_.track_ids[i], l.bearing_in_body);
+    const uint64_t track_id = current_.track_ids[i];
+    const Bearing in_route = (route_from_body_ * l.bearing_in_body).normalized();
+    StoredTrack s{track_id, in_route, index};
+    if (const auto it = stored_.find(track_id); it != stored_.end()) {
+      s = it->second;
+      s.last_viewframe = index;
+      if (AngleBetween(s.stored_in_route, in_route) >
+          options_.max_stored_parallax_rad) {
+        s.map_id = next_map_id_++;  // stored again, as of now
+        s.stored_in_route = in_route;
+      }
+    }
+    stored.emplace(track_id, s);
+    tracked.push_back({s.map_id, l.descriptor, in_route});
+    bearings.emplace(track_id, l.bearing_in_body);
+  }
+  // Tracks missed at this viewframe keep their entry for one more: a held
+  // track that comes back is still the landmark stored before.
+  for (const auto& [id, s] : stored_) {
+    if (s.last_viewframe + 1 >= index && !stored.count(id)) stored.emplace(id, s);
   }
   if (Status s = map_.AddViewframe(tracked, position_in_route); !s) return s;
+  stored_ = std::move(stored);
+  viewframes_added_ = index;
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
   last_frame_added_ = true;
@@ -195,7 +280,7 @@ Result<LtMap> Teacher::Finish() {
     return FailedPrecondition("teaching needs at least 2 frames, got " +
                               std::to_string(frames_));
   }
-  if (!last_frame_added_) {
+  if (!last_frame_added_ && rotation_established_) {
     if (Status s = AddViewframe(last_position_); !s) return s.error();
   }
   if (map_.viewframe_count() < 2) {

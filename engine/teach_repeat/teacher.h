@@ -2,7 +2,10 @@
 
 // Teaching (paper §V-A, DESIGN §3.4): the robot is driven once along a route
 // and the route is learnt as an LT-map. Per frame: landmarks are tracked
-// frame to frame (Hamming matching, ratio test, mutual check); the rotation
+// frame to frame (Hamming matching, ratio test, mutual check; a track
+// survives a few missed detections), and a track whose bearing has moved
+// more than max_stored_parallax_rad since it was stored is stored again
+// (so upper nodes keep the far landmarks, paper §III); the rotation
 // of the body against the route frame is integrated by Z∞ against the last
 // viewframe (frame-to-frame Z∞ when that fails), so every stored bearing is
 // rotation-compensated into the route frame; δ_t (Eq. 1) between the last
@@ -29,8 +32,25 @@ namespace ltnav::engine {
 
 struct TeacherOptions {
   MatchOptions match;
+  // A track missed by the detector is held this many frames and re-matched
+  // by descriptor (FeatureTracker): one missed detection must not end a
+  // landmark's life in the LT-map. indoor-lab, 3 seeds, trim 0 viewframe /
+  // path error and memory at trim -4: 1 frame 0.068 / 0.049 m, 49 %;
+  // 2 frames 0.043 / 0.021 m, 71 %; 3 frames 0.065 / 0.051 m, 76 %.
+  int max_missed_frames = 2;
   ZinfEstimator::Options zinf;
-  LtMap::Options map;
+  // alive_fraction 0 (a node lives while any of its landmarks is tracked):
+  // with max_stored_parallax_rad bounding how stale a shared landmark's
+  // bearing gets, nothing forces a cut, and far landmarks rise into upper
+  // nodes shared by many viewframes (a deep tree, paper Fig. 2). indoor-lab,
+  // 2 seeds (experiment_test TeachRepeatSim.DISABLED_IndoorLabForwardTable):
+  // alive 0.75 height 2, trim -1 leaves 4 % and fails; 0.25 height 4;
+  // 0.05 height 5; 0 height 9.5, trims 0..-4 reach the goal.
+  LtMap::Options map = [] {
+    LtMap::Options o;
+    o.alive_fraction = 0.0;
+    return o;
+  }();
   // δ_t of Eq. 1 against the last viewframe above this adds a viewframe.
   double delta_t_threshold = 2e-5;  // as SyntheticRouteOptions
   double huber_b = 0.01;            // b of the Pseudo-Huber cost in Eq. 1
@@ -41,6 +61,14 @@ struct TeacherOptions {
   // A viewframe needs at least this many landmarks that survived the
   // volatile check; a trigger with fewer waits for a better frame.
   int min_viewframe_landmarks = 20;
+  // A stored landmark stands for its track only while the track's
+  // rotation-compensated bearing stays within this angle of the stored
+  // one; beyond it (a near landmark the robot has moved past) the track
+  // enters the map again as a new landmark, with the bearing of now. So an
+  // upper node's landmark, shared by the viewframes below it, is off by at
+  // most this at any of them: upper nodes hold the far landmarks (§III).
+  // π: never (a stored bearing stands for the whole track).
+  double max_stored_parallax_rad = 0.035;  // 2°
 
   // Names the field, the value and the rule.
   Status Validate() const;
@@ -62,8 +90,22 @@ struct TeachStep {
 // Robot-loop only; owns its map until Finish() hands it out.
 class Teacher {
  public:
-  // `options` must have passed Validate() (checked).
+  // Fails with kInvalidArgument on invalid options.
   static Result<Teacher> Create(const TeacherOptions& options, uint64_t seed);
+
+  // Continues a teach that was interrupted (issue 8): `partial` is the map
+  // as it was (its viewframes are kept; not complete, at least one
+  // viewframe), and the robot is near its last viewframe. The last
+  // viewframe's landmarks are held as tracks under their stored ids, so the
+  // first frames match them by descriptor, Z∞ against their stored
+  // route-frame bearings re-establishes the rotation against the route
+  // frame, and still-tracked landmarks keep their nodes. No viewframe is
+  // added before that rotation is found. A map whose teach state was
+  // dropped (no track ids) resumes too: its next viewframe starts a new
+  // branch at the root. kInvalidArgument on invalid options,
+  // kFailedPrecondition on a complete or empty map.
+  static Result<Teacher> Resume(const TeacherOptions& options, LtMap partial,
+                                uint64_t seed);
 
   // One frame. `position_in_route` is where the frame was taken when the
   // caller knows it (the simulator's truth, for evaluation only: teaching
@@ -99,11 +141,24 @@ class Teacher {
   bool finished_ = false;
   int frames_ = 0;
   bool last_frame_added_ = false;
+  // False after Resume until Z∞ against the last viewframe succeeds.
+  bool rotation_established_ = true;
   std::optional<Eigen::Vector3d> last_position_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   FrameTracks current_;
   FrameTracks previous_;
   Eigen::Matrix3d route_from_previous_ = Eigen::Matrix3d::Identity();
+  // Per live track: the id the map knows it by (the track id until it is
+  // stored again for parallax) and the route bearing stored with it.
+  struct StoredTrack {
+    uint64_t map_id = 0;
+    Bearing stored_in_route = Bearing::UnitX();
+    int last_viewframe = 0;  // the last viewframe it was passed to the map
+  };
+  std::unordered_map<uint64_t, StoredTrack> stored_;
+  static constexpr uint64_t kFirstMapId = uint64_t{1} << 62;
+  uint64_t next_map_id_ = kFirstMapId;  // above every tracker id
+  int viewframes_added_ = 0;
   // The last viewframe: body bearings by track id, and its orientation.
   std::unordered_map<uint64_t, Bearing> viewframe_bearings_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
