@@ -8,6 +8,8 @@ ltnav_library(NAME drivers
     clock.cc
     opencv_camera/image_pair_estimate.cc
     opencv_camera/image_source.cc
+    opencv_camera/rendered_camera.cc
+    opencv_camera/sim_renderer.cc
     opencv_camera/vision_bench.cc
     opencv_camera/vision_camera.cc
     p2os/p2os_base.cc

@@ -44,6 +44,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/udp/udp_base_test.cc
     drivers/opencv_camera/image_pair_estimate_test.cc
     drivers/opencv_camera/image_source_test.cc
+    drivers/opencv_camera/sim_renderer_test.cc
     drivers/opencv_camera/vision_camera_test.cc
   DEPS ltnav::drivers util opencv_imgcodecs opencv_imgproc opencv_videoio)
 
