@@ -22,7 +22,7 @@ struct RenderedCameraOptions {
   // path); false: render the panorama directly (faster).
   bool ring = true;
   int target_features = 500;
-  double noise_stddev = 1.5;  // grey levels of pixel noise
+  double noise_stddev = 1.0;  // grey levels of pixel noise
   double patch_scale = 4.0;   // SimRendererOptions::patch_scale
 };
 

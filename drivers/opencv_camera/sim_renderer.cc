@@ -121,6 +121,10 @@ engine::Status SimRendererOptions::Validate() const {
             Num(min_patch_px) + " and " + Num(max_patch_px),
         "/min_patch_px");
   }
+  if (!(blur_sigma_px >= 0.0) || !(blur_sigma_px <= 5.0)) {
+    return engine::InvalidArgument("blur_sigma_px must be in [0, 5], got " + Num(blur_sigma_px),
+                                   "/blur_sigma_px");
+  }
   if (!(noise_stddev >= 0.0)) {
     return engine::InvalidArgument("noise_stddev must be >= 0, got " + Num(noise_stddev),
                                    "/noise_stddev");
@@ -457,9 +461,18 @@ void SimRenderer::AddNoise(cv::Mat& image, uint64_t frame_seed) const {
   sum.convertTo(image, CV_8UC1);
 }
 
+void SimRenderer::Blur(cv::Mat& core, double sigma_px) const {
+  if (!(sigma_px > 0.0)) return;
+  const int margin = static_cast<int>(std::ceil(4.0 * sigma_px)) + 1;
+  AddOverlap(core, margin, wrapped_);
+  cv::GaussianBlur(wrapped_, wrapped_, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REPLICATE);
+  wrapped_(cv::Rect(margin, 0, core.cols, core.rows)).copyTo(core);
+}
+
 void SimRenderer::RenderPanorama(const PlanarPose& world_from_body, double t_s, cv::Mat& out,
                                  uint64_t frame_seed) const {
   RenderCore(canvas_, world_from_body, t_s, core_);
+  Blur(core_, options_.blur_sigma_px);
   AddNoise(core_, frame_seed);
   AddOverlap(core_, panorama_.options().overlap_px, out);
 }
@@ -467,6 +480,7 @@ void SimRenderer::RenderPanorama(const PlanarPose& world_from_body, double t_s, 
 void SimRenderer::RenderRing(const PlanarPose& world_from_body, double t_s, cv::Mat& out,
                              uint64_t frame_seed) const {
   RenderCore(fine_canvas_, world_from_body, t_s, fine_core_);
+  Blur(fine_core_, options_.blur_sigma_px * options_.ring_supersample);
   AddOverlap(fine_core_, fine_canvas_.panorama.options().overlap_px, fine_full_);
   cv::remap(fine_full_, out, ring_map_xy_, ring_map_frac_, cv::INTER_LINEAR,
             cv::BORDER_CONSTANT, cv::Scalar(0));

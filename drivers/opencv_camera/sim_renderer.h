@@ -51,6 +51,9 @@ struct SimRendererOptions {
   double max_patch_px = 64.0;
   // Gaussian pixel noise, grey levels; drawn from the frame's seed.
   double noise_stddev = 0.0;
+  // Optical blur, a Gaussian of this sigma in panorama pixels (0: none):
+  // a corner's detector score then varies smoothly with sub-pixel motion.
+  double blur_sigma_px = 0.8;
 
   // Names the field, the value and the rule.
   engine::Status Validate() const;
@@ -117,6 +120,8 @@ class SimRenderer {
                  const Eigen::Vector3d& camera_m,
                  const PlanarPose& world_from_body, cv::Mat& core) const;
   void AddNoise(cv::Mat& image, uint64_t frame_seed) const;
+  // Blurs a core image by `sigma_px`, wrapping around the seam.
+  void Blur(cv::Mat& core, double sigma_px) const;
 
   const sim::World* world_;
   SimRendererOptions options_;
@@ -129,7 +134,7 @@ class SimRenderer {
   cv::Mat ring_map_xy_, ring_map_frac_;  // ring pixel -> fine panorama
   cv::Mat ring_mask_;  // 0 outside the ring, 1 inside, 2 the dark centre
   mutable cv::Mat depth_;  // range of the background per core pixel, m
-  mutable cv::Mat core_, fine_core_, fine_full_;
+  mutable cv::Mat core_, fine_core_, fine_full_, wrapped_;
   mutable std::vector<std::pair<double, int32_t>> order_;
 };
 

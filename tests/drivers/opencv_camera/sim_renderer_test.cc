@@ -152,7 +152,7 @@ TEST(SimRenderer, RingUnwarpsBackToThePanorama) {
   // interpolation blur.
   const double diff = MeanAbsDiff(unwarped, panorama);
   std::printf("mean |unwarped ring - panorama| = %.2f grey levels\n", diff);
-  EXPECT_LT(diff, 8.0);
+  EXPECT_LT(diff, 4.0);
   cv::Mat other;
   r.RenderPanorama({2.0, 1.5, 0.7 + engine::DegToRad(10.0)}, 0.0, other);
   EXPECT_LT(diff, 0.5 * MeanAbsDiff(other, panorama)) << "a 10° turn differs more";
