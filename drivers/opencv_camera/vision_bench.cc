@@ -7,6 +7,11 @@
 #include <utility>
 
 #include "drivers/opencv_camera/image_source.h"
+#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/sim/pure_pursuit.h"
+#include "drivers/sim/sim_drivers.h"
+#include "drivers/sim/simulator.h"
+#include "drivers/sim/world.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
 #include "engine/vision/ring_calibration.h"
@@ -60,11 +65,96 @@ Cropped CropToRing(const cv::Mat& image, const engine::RingCalibration& ring,
   return out;
 }
 
+// The ring images of options.input_dir, preloaded (the benchmark times the
+// pipeline, not the disk), with their calibration in `front_end_options`.
+Result<std::vector<cv::Mat>> LoadFolder(const VisionBenchOptions& options,
+                                        engine::FrontEndOptions& front_end_options) {
+  std::vector<cv::Mat> images;
+  ManualClock replay_clock;
+  Result<std::unique_ptr<ReplaySource>> source = ReplaySource::Open(
+      {.path = options.input_dir, .paced = false}, replay_clock);
+  if (!source) return source.error();
+  for (;;) {
+    Result<CameraImage> image = (*source)->Grab(engine::Duration::zero());
+    if (!image) break;
+    cv::Mat grey;
+    if (image->image.channels() == 3) {
+      cv::cvtColor(image->image, grey, cv::COLOR_BGR2GRAY);
+    } else {
+      grey = image->image;
+    }
+    images.push_back(grey);
+  }
+  if (images.empty()) {
+    return engine::InvalidArgument("no readable image in " + options.input_dir);
+  }
+
+  if (!options.calibration_json.empty()) {
+    Result<engine::RingCalibration> ring =
+        engine::ParseRingCalibration(options.calibration_json);
+    if (!ring) return ring.error();
+    front_end_options.ring = *ring;
+  } else {
+    Result<engine::RingCalibration> ring =
+        engine::EstimateRingCalibration(images.front());
+    if (!ring) return ring.error();
+    front_end_options.ring = *ring;
+    if (options.ring_size_px > 0) {
+      for (cv::Mat& image : images) {
+        Cropped c = CropToRing(image, *ring, options.ring_size_px);
+        image = c.image;
+        front_end_options.ring = c.ring;
+      }
+    }
+  }
+  return images;
+}
+
+// Drives the world's first teach path (the scripted operator) and renders
+// a ring image per camera frame; `ring` becomes the renderer's calibration.
+Result<std::vector<cv::Mat>> RenderTeachPath(const std::string& world_file,
+                                             int max_frames, const Clock& clock,
+                                             engine::RingCalibration& ring,
+                                             double& median_render_ms) {
+  Result<sim::World> world = sim::LoadWorldFile(world_file);
+  if (!world) return world.error();
+  Result<const sim::TeachPath*> path = world->FindTeachPath("");
+  if (!path) return path.error();
+  const sim::SimulatorOptions sim_options;
+  Result<SimRenderer> renderer =
+      SimRenderer::Create(*world, sim_options.camera, SimRendererOptions{});
+  if (!renderer) return renderer.error();
+  ring = renderer->options().ring;
+  sim::Simulator simulator(*world, sim_options, /*seed=*/1);
+  sim::SimBase base(simulator);
+  sim::PurePursuitOperator op(**path);
+  std::vector<cv::Mat> images;
+  std::vector<double> render_ms;
+  engine::Observation ignored;
+  sim::FrameTruth truth;
+  while (!op.done() && static_cast<int>(images.size()) < max_frames) {
+    simulator.CaptureFrame(ignored, truth);
+    cv::Mat image;
+    const engine::Timestamp t0 = clock.Now();
+    renderer->RenderRing(truth.world_from_body,
+                         engine::ToSeconds(truth.stamp.time_since_epoch()),
+                         image, images.size());
+    render_ms.push_back(Ms(t0, clock.Now()));
+    images.push_back(std::move(image));
+    if (engine::Status s = base.Send(op.Command(truth.world_from_body)); !s) {
+      return s.error();
+    }
+  }
+  median_render_ms = Median(render_ms);
+  return images;
+}
+
 }  // namespace
 
 engine::Status VisionBenchOptions::Validate() const {
-  if (input_dir.empty()) {
-    return engine::InvalidArgument("input_dir must not be empty", "/input_dir");
+  if (input_dir.empty() == render_world.empty()) {
+    return engine::InvalidArgument(
+        "exactly one of input_dir and render_world must be set", "/input_dir");
   }
   if (ring_size_px < 0 || (ring_size_px > 0 && ring_size_px < 64)) {
     return engine::InvalidArgument(
@@ -86,46 +176,26 @@ engine::Status VisionBenchOptions::Validate() const {
 Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
                                          const Clock& clock) {
   if (engine::Status s = options.Validate(); !s) return s.error();
-  // Preload: the benchmark times the pipeline, not the disk.
-  ManualClock replay_clock;
-  Result<std::unique_ptr<ReplaySource>> source = ReplaySource::Open(
-      {.path = options.input_dir, .paced = false}, replay_clock);
-  if (!source) return source.error();
-  std::vector<cv::Mat> images;
-  for (;;) {
-    Result<CameraImage> image = (*source)->Grab(engine::Duration::zero());
-    if (!image) break;
-    cv::Mat grey;
-    if (image->image.channels() == 3) {
-      cv::cvtColor(image->image, grey, cv::COLOR_BGR2GRAY);
-    } else {
-      grey = image->image;
-    }
-    images.push_back(grey);
-  }
-  if (images.empty()) {
-    return engine::InvalidArgument("no readable image in " + options.input_dir);
-  }
-
   engine::FrontEndOptions front_end_options;
   front_end_options.features.target_count = options.target_features;
-  if (!options.calibration_json.empty()) {
-    Result<engine::RingCalibration> ring =
-        engine::ParseRingCalibration(options.calibration_json);
-    if (!ring) return ring.error();
-    front_end_options.ring = *ring;
-  } else {
-    Result<engine::RingCalibration> ring =
-        engine::EstimateRingCalibration(images.front());
-    if (!ring) return ring.error();
-    front_end_options.ring = *ring;
-    if (options.ring_size_px > 0) {
-      for (cv::Mat& image : images) {
-        Cropped c = CropToRing(image, *ring, options.ring_size_px);
-        image = c.image;
-        front_end_options.ring = c.ring;
-      }
+  double median_render_ms = 0.0;
+  std::vector<cv::Mat> images;
+  if (!options.render_world.empty()) {
+    engine::RingCalibration ring;
+    Result<std::vector<cv::Mat>> rendered = RenderTeachPath(
+        options.render_world, options.warmup_frames + options.frames, clock,
+        ring, median_render_ms);
+    if (!rendered) return rendered.error();
+    images = std::move(rendered).value();
+    if (images.empty()) {
+      return engine::InvalidArgument("the teach path of " +
+                                     options.render_world + " gave no frame");
     }
+    front_end_options.ring = ring;
+  } else {
+    Result<std::vector<cv::Mat>> loaded = LoadFolder(options, front_end_options);
+    if (!loaded) return loaded.error();
+    images = std::move(loaded).value();
   }
   Result<engine::VisionFrontEnd> created =
       engine::VisionFrontEnd::Create(front_end_options);
@@ -187,6 +257,8 @@ Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
   r.median_matches = Median(matches);
   r.median_far_inliers = Median(far);
   r.final_threshold = front_end.extractor().threshold();
+  r.distinct_images = static_cast<int>(images.size());
+  r.median_render_ms = median_render_ms;
   return r;
 }
 

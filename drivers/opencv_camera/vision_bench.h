@@ -16,6 +16,10 @@ namespace ltnav::drivers {
 
 struct VisionBenchOptions {
   std::string input_dir{};         // ring images (name order)
+  // Instead of input_dir: a world file. Its first teach path is driven in
+  // the simulator and each frame rendered as a 474×474 ring image
+  // (SimRenderer, with its exact calibration), preloaded before timing.
+  std::string render_world{};
   std::string calibration_json{};  // empty: estimated from the first image
   // Each ring image is cropped to its rim's square and resized to this many
   // pixels a side (0: used as is; ignored with a calibration).
@@ -47,9 +51,11 @@ struct VisionBenchReport {
   double median_matches = 0.0;
   double median_far_inliers = 0.0;
   int final_threshold = 0;
+  int distinct_images = 0;  // loaded or rendered, cycled over the frames
+  double median_render_ms = 0.0;  // render mode: per ring image (not in fps)
 };
 
-// kNotFound / kInvalidArgument for a bad folder or calibration,
+// kNotFound / kInvalidArgument for a bad folder, world or calibration,
 // kFailedPrecondition when no ring can be estimated from the first image.
 engine::Result<VisionBenchReport> RunVisionBench(
     const VisionBenchOptions& options, const Clock& clock);

@@ -12,6 +12,8 @@
 
 #include "drivers/clock.h"
 #include "drivers/opencv_camera/vision_bench.h"
+#include "drivers/sim/world.h"
+#include "server/serve_command.h"
 
 namespace ltnav::server {
 namespace {
@@ -37,13 +39,18 @@ bool ParseInt(const std::string& text, int& out) {
 }  // namespace
 
 std::string BenchVisionUsage() {
-  return "usage: ltnav bench vision --input DIR [--json] [--frames N]\n"
+  return "usage: ltnav bench vision --input DIR|--render WORLD [--json]\n"
+         "                          [--frames N]\n"
          "                          [--features N] [--calibration FILE|auto]\n"
          "                          [--ring-size-px PX] [--clock cpu|wall]\n\n"
          "Times the vision pipeline on one thread: unwarp, BRISK detect,\n"
          "U-BRISK describe, frame-to-frame matching and Z-infinity, on the\n"
-         "images of DIR (preloaded, cycled in name order).\n\n"
-         "  --input DIR            catadioptric ring images (required)\n"
+         "images of DIR (preloaded, cycled in name order) or of WORLD.\n\n"
+         "  --input DIR            catadioptric ring images\n"
+         "  --render WORLD         instead: drive WORLD's teach path in the\n"
+         "                         simulator and render each frame as a\n"
+         "                         474x474 ring image (a world name or file;\n"
+         "                         rendered before timing)\n"
          "  --json                 the summary line only\n"
          "  --frames N             timed frames (default 200)\n"
          "  --features N           BRISK target count (default 500)\n"
@@ -54,9 +61,7 @@ std::string BenchVisionUsage() {
          "                         0: as is)\n"
          "  --clock cpu|wall       time with this thread's CPU clock (default:\n"
          "                         one core's cost, whatever else runs) or the\n"
-         "                         wall clock\n"
-         "  --render WORLD         not available yet (needs the simulator's\n"
-         "                         renderer)\n\n"
+         "                         wall clock\n\n"
          "The last line is one JSON object: fps, unwarp_ms, detect_ms,\n"
          "describe_ms, match_ms, zinf_ms (medians over the frames).\n";
 }
@@ -96,18 +101,23 @@ int RunBenchVision(const std::vector<std::string>& args) {
     } else if (a == "--clock" && has_value &&
                (args[i + 1] == "cpu" || args[i + 1] == "wall")) {
       cpu_clock = args[++i] == "cpu";
-    } else if (a == "--render") {
-      std::cerr << "ltnav bench vision: --render is not available: the "
-                   "simulator's renderer is not built yet\n";
-      return 2;
+    } else if (a == "--render" && has_value) {
+      const std::string world = args[++i];
+      const engine::Result<std::string> file =
+          drivers::sim::FindWorldFile(world, WorldSearchDirs());
+      if (!file) {
+        std::cerr << "ltnav bench vision: " << file.error().message << "\n";
+        return 1;
+      }
+      options.render_world = *file;
     } else {
       std::cerr << "ltnav bench vision: bad argument '" << a << "'\n\n"
                 << BenchVisionUsage();
       return 2;
     }
   }
-  if (options.input_dir.empty()) {
-    std::cerr << "ltnav bench vision: --input is required\n\n"
+  if (options.input_dir.empty() == options.render_world.empty()) {
+    std::cerr << "ltnav bench vision: give one of --input and --render\n\n"
               << BenchVisionUsage();
     return 2;
   }
@@ -123,8 +133,8 @@ int RunBenchVision(const std::vector<std::string>& args) {
   if (!json) {
     std::cout << "input " << r.image_width_px << "x" << r.image_height_px
               << " -> panorama " << r.panorama_width_px << "x"
-              << r.panorama_height_px << ", " << r.frames
-              << " frames, one thread, " << (cpu_clock ? "thread CPU" : "wall")
+              << r.panorama_height_px << ", " << r.frames << " frames ("
+              << r.distinct_images << " distinct images), one thread, " << (cpu_clock ? "thread CPU" : "wall")
               << " time; medians:\n"
               << "  unwarp    " << r.median.unwarp_ms << " ms\n"
               << "  detect    " << r.median.detect_ms << " ms\n"
@@ -136,6 +146,10 @@ int RunBenchVision(const std::vector<std::string>& args) {
               << "  features " << r.median_features << ", matches "
               << r.median_matches << ", far inliers " << r.median_far_inliers
               << ", final BRISK threshold " << r.final_threshold << "\n";
+    if (!options.render_world.empty()) {
+      std::cout << "  render    " << r.median_render_ms
+                << " ms per ring image (not in the total)\n";
+    }
   }
   const nlohmann::ordered_json summary = {
       {"fps", r.fps},

@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "drivers/clock.h"
 #include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/opencv_camera/vision_bench.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
 #include "engine/common/angles.h"
@@ -232,6 +234,32 @@ TEST(RenderedCamera, TakesTheSimulatorsFramesThroughTheFrontEnd) {
   EXPECT_GT(second->landmarks.size(), 200u);
   EXPECT_EQ(camera->frames(), 2);
   EXPECT_FALSE(camera->Next(std::chrono::milliseconds(1)).has_value());
+}
+
+TEST(VisionBench, RendersTheTeachPathOfAWorld) {
+  VisionBenchOptions options;
+  options.render_world = LTNAV_SOURCE_DIR;
+  options.render_world.append("/drivers/sim/worlds/indoor-lab.json");
+  options.frames = 8;
+  options.warmup_frames = 2;
+  const SteadyClock clock;
+
+  const engine::Result<VisionBenchReport> report = RunVisionBench(options, clock);
+
+  ASSERT_TRUE(report.has_value()) << report.error().message;
+  EXPECT_EQ(report->image_width_px, 474);
+  EXPECT_EQ(report->distinct_images, 10);
+  EXPECT_GT(report->median_features, 300.0);
+  EXPECT_GT(report->median_matches, 150.0) << "frame to frame on the path";
+  EXPECT_GT(report->fps, 0.0);
+}
+
+TEST(VisionBench, WantsExactlyOneSource) {
+  VisionBenchOptions options;
+  EXPECT_FALSE(options.Validate().has_value());
+  options.input_dir = std::string(3, 'x');  // not a literal: g++ 12 -Wrestrict
+  options.render_world = std::string(3, 'y');
+  EXPECT_FALSE(options.Validate().has_value());
 }
 
 }  // namespace
