@@ -5,6 +5,10 @@ namespace ltnav::drivers {
 engine::Result<CameraSpec> ParseCameraSpec(const std::string& text) {
   CameraSpec spec;
   if (text == "sim") return spec;
+  if (text == "render") {
+    spec.kind = CameraSpec::Kind::kRender;
+    return spec;
+  }
   if (text == "none") {
     spec.kind = CameraSpec::Kind::kNone;
     return spec;
@@ -20,7 +24,7 @@ engine::Result<CameraSpec> ParseCameraSpec(const std::string& text) {
     }
   }
   return engine::InvalidArgument(
-      "camera must be sim, none, replay:PATH or capture:DEVICE, got '" + text + "'",
+      "camera must be sim, render, none, replay:PATH or capture:DEVICE, got '" + text + "'",
       "/camera");
 }
 

@@ -117,7 +117,8 @@ int RunServe(const ServeConfig& config) {
   std::unique_ptr<drivers::CameraSource> hardware_camera;
   std::unique_ptr<runtime::RobotLoop> loop;
   if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
-    auto created = SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed);
+    auto created = SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed,
+                                  camera_spec.kind == drivers::CameraSpec::Kind::kRender);
     if (!created) {
       std::cerr << "ltnav serve: world " << config.world << ": "
                 << created.error().message << "\n";

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "drivers/opencv_camera/rendered_camera.h"
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/world.h"
 
@@ -17,12 +18,16 @@ namespace ltnav::server {
 class SimRig {
  public:
   // Loads `world` (a name from `search_dirs` or a file) and builds the
-  // simulator; errors name the world and the places tried.
+  // simulator; errors name the world and the places tried. With `rendered`
+  // the camera draws the world and runs the vision pipeline on the images
+  // (drivers::RenderedCamera) instead of simulating the features.
   static engine::Result<std::unique_ptr<SimRig>> Create(
       const std::string& world, const std::vector<std::string>& search_dirs,
-      const drivers::Clock& wall, uint64_t seed);
+      const drivers::Clock& wall, uint64_t seed, bool rendered = false);
 
-  drivers::CameraSource& camera() { return *camera_; }
+  drivers::CameraSource& camera() {
+    return rendered_ ? static_cast<drivers::CameraSource&>(*rendered_) : *camera_;
+  }
   drivers::RobotBase& base() { return *base_; }
   const std::string& world_file() const { return world_file_; }
   // The true pose of the last frame (robot-loop thread only).
@@ -36,6 +41,7 @@ class SimRig {
   std::unique_ptr<drivers::sim::Simulator> simulator_;
   std::unique_ptr<drivers::sim::Pacer> pacer_;
   std::unique_ptr<drivers::sim::SimCamera> camera_;
+  std::unique_ptr<drivers::RenderedCamera> rendered_;  // null: camera_
   std::unique_ptr<drivers::sim::SimBase> base_;
 };
 

@@ -160,7 +160,7 @@ const std::vector<Field>& Fields() {
       StringField("base", "robot base: sim, p2os:DEVICE, udp:HOST:PORT (default sim)",
                   &ServeConfig::base),
       StringField("camera",
-                  "camera: sim, none, replay:PATH, capture:DEVICE (default sim)",
+                  "camera: sim, render, none, replay:PATH, capture:DEVICE (default sim)",
                   &ServeConfig::camera),
       StringField("world", "simulated world (default indoor-lab)",
                   &ServeConfig::world),
@@ -237,12 +237,13 @@ Status ServeConfig::Validate() const {
   if (!camera_spec) return camera_spec.error();
   // The simulator is one rig: its camera sees its world, its base moves in it.
   const bool sim_base = base == "sim";
-  const bool sim_camera = camera_spec->kind == drivers::CameraSpec::Kind::kSim;
+  const bool sim_camera = camera_spec->kind == drivers::CameraSpec::Kind::kSim ||
+                          camera_spec->kind == drivers::CameraSpec::Kind::kRender;
   if (sim_base != sim_camera) {
     return InvalidArgument(
-        sim_base ? "camera must be sim with base sim, got '" + camera + "'"
+        sim_base ? "camera must be sim or render with base sim, got '" + camera + "'"
                  : "camera must be none, replay:PATH or capture:DEVICE with base " + base +
-                       ", got 'sim'",
+                       ", got '" + camera + "'",
         "/camera");
   }
   if (world.empty()) return InvalidArgument("world must not be empty", "/world");

@@ -54,6 +54,7 @@ namespace {
 TEST(CameraSpec, ParsesEachKindAndNamesTheRule) {
   EXPECT_EQ(ParseCameraSpec("sim")->kind, CameraSpec::Kind::kSim);
   EXPECT_EQ(ParseCameraSpec("none")->kind, CameraSpec::Kind::kNone);
+  EXPECT_EQ(ParseCameraSpec("render")->kind, CameraSpec::Kind::kRender);
   const auto replay = ParseCameraSpec("replay:/data/run1");
   ASSERT_TRUE(replay.has_value());
   EXPECT_EQ(replay->kind, CameraSpec::Kind::kReplay);
@@ -63,7 +64,7 @@ TEST(CameraSpec, ParsesEachKindAndNamesTheRule) {
   for (const char* bad : {"webcam", "replay:", "capture:"}) {
     const auto spec = ParseCameraSpec(bad);
     ASSERT_FALSE(spec.has_value()) << bad;
-    EXPECT_THAT(spec.error().message, HasSubstr("sim, none, replay:PATH or capture:DEVICE"));
+    EXPECT_THAT(spec.error().message, HasSubstr("sim, render, none, replay:PATH or capture:DEVICE"));
     EXPECT_EQ(spec.error().pointer, "/camera");
   }
 }

@@ -190,6 +190,18 @@ TEST(ServeConfig, AllowedOriginsFromFileAndFlag) {
 namespace ltnav::server {
 namespace {
 
+TEST(ServeConfig, TheRenderedCameraGoesWithTheSimulatorsBase) {
+  bool help = false;
+
+  auto rendered = ParseServeArgs({"--camera", "render"}, help);
+  auto real_base = ParseServeArgs({"--base", "udp:192.0.2.1:9000", "--camera", "render"}, help);
+
+  ASSERT_TRUE(rendered.has_value()) << rendered.error().message;
+  EXPECT_EQ(rendered->camera, "render");
+  ASSERT_FALSE(real_base.has_value());
+  EXPECT_EQ(real_base.error().pointer, "/camera");
+}
+
 TEST(ServeConfig, TheSimulatorsCameraGoesOnlyWithTheSimulatorsBase) {
   bool help = false;
 
@@ -200,7 +212,7 @@ TEST(ServeConfig, TheSimulatorsCameraGoesOnlyWithTheSimulatorsBase) {
   EXPECT_EQ(real_base_sim_camera.error().pointer, "/camera");
   ASSERT_FALSE(sim_base_real_camera.has_value());
   EXPECT_EQ(sim_base_real_camera.error().message,
-            "camera must be sim with base sim, got 'capture:0'");
+            "camera must be sim or render with base sim, got 'capture:0'");
 }
 
 }  // namespace
