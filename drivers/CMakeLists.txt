@@ -8,11 +8,13 @@ ltnav_library(NAME drivers
     clock.cc
     opencv_camera/image_pair_estimate.cc
     opencv_camera/image_source.cc
+    opencv_camera/route_plot.cc
     opencv_camera/vision_bench.cc
     opencv_camera/vision_camera.cc
     p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
+    sim/experiment.cc
     sim/omni_camera.cc
     sim/polygon.cc
     sim/pure_pursuit.cc

@@ -1,0 +1,143 @@
+#pragma once
+
+// The teach/repeat experiment of paper §VI on the simulator (issue 6): a
+// scripted operator drives a world's teach path by pure pursuit while the
+// engine's Teacher learns it; then, for each trim level, a fresh robot repeats
+// the pruned map with the Repeater alone, forward from the route's start or in
+// reverse from its end back to the origin (the paper's outdoor homing). Ground
+// truth (the simulator's robot pose) is read only to score the runs, never
+// given to the Repeater: viewframe error and path error as in §VI-A.
+//
+// The simulation runs as fast as the CPU allows: no pacer, simulated time
+// only. The camera is pluggable (CameraFactory): the default is the
+// simulator's bearing camera (SimCamera); a rendered-image camera that runs
+// the vision front-end can stand in for it.
+//
+// Frames: "world" is the world file's frame; the route frame is the body
+// frame at the first teach frame (DESIGN §2). Paths are stored in the world
+// frame, for plotting over the world's landmarks.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "drivers/base.h"
+#include "drivers/camera.h"
+#include "drivers/sim/pure_pursuit.h"
+#include "drivers/sim/simulator.h"
+#include "drivers/sim/world.h"
+#include "engine/common/result.h"
+#include "engine/ltmap/lt_map.h"
+#include "engine/teach_repeat/repeater.h"
+#include "engine/teach_repeat/teacher.h"
+
+namespace ltnav::drivers::sim {
+
+// Makes the camera of one run over `simulator` (which outlives it). After
+// each successful Next(), the simulator's robot pose must be the pose the
+// frame was taken at (SimCamera: the simulator advances to the frame time
+// and stops there).
+using CameraFactory =
+    std::function<std::unique_ptr<CameraSource>(Simulator& simulator)>;
+
+// The default CameraFactory: the simulator's bearing camera, unpaced.
+std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator);
+
+struct ExperimentOptions {
+  SimulatorOptions simulator;
+  PurePursuitOptions operator_options;  // the scripted teach operator
+  engine::TeacherOptions teacher;
+  // Its `direction` is overwritten by Repeat()'s argument.
+  engine::RepeaterOptions repeater;
+  std::string teach_path;  // the world's teach path; "" = its first
+  // Teaching that has not finished the path by then fails.
+  double teach_limit_s = 900.0;
+  // A repeat gives up after this many times the teach duration.
+  double repeat_time_factor = 3.0;
+  // A repeat also ends when the Repeater has not been following (lost,
+  // stopped) for this long: nothing will change any more.
+  double stalled_limit_s = 60.0;
+  CameraFactory camera;  // empty: MakeSimCamera
+
+  // Names the field, the value and the rule.
+  engine::Status Validate() const;
+};
+
+// The route frame of a run: the body frame at the first teach frame.
+struct RouteFrame {
+  PlanarPose world_from_route;
+
+  Eigen::Vector3d RouteFromWorld(const Eigen::Vector2d& p_in_world) const;
+  Eigen::Vector2d WorldFromRoute(const Eigen::Vector3d& p_in_route) const;
+};
+
+struct TeachRun {
+  engine::LtMap map;  // complete, untrimmed
+  RouteFrame route;
+  std::vector<Eigen::Vector2d> taught_path_in_world;  // true, every frame
+  PlanarPose world_from_start;  // true pose at the first frame
+  PlanarPose world_from_end;    // true pose at the last frame
+  uint64_t seed = 0;
+  int frames = 0;
+  double sim_time_s = 0.0;
+  double wall_time_s = 0.0;
+};
+
+struct RepeatRun {
+  int trim = 0;  // levels cut from the taught map
+  engine::RepeatDirection direction = engine::RepeatDirection::kForward;
+  uint64_t seed = 0;
+  // The trimmed map.
+  int height = 0;
+  int viewframes = 0;
+  int64_t landmarks = 0;
+  int64_t memory_bytes = 0;
+  double memory_pct = 0.0;  // of the untrimmed map
+  // §VI-A: mean distance between where the robot was when it took a
+  // viewframe as reached (each switch, and the goal when reached) and where
+  // that viewframe was recorded (after pruning: the centroid of the merged
+  // ones). 0 when no viewframe was reached.
+  double viewframe_error_m = 0.0;
+  int viewframes_reached = 0;
+  // §VI-A: mean over repeat frames of the distance to the taught path.
+  double path_error_m = 0.0;
+  bool goal_reached = false;
+  double goal_error_m = 0.0;  // final position to the goal viewframe
+  engine::RepeatMode final_mode = engine::RepeatMode::kFollowing;
+  int lost_frames = 0;
+  int frames = 0;
+  double sim_time_s = 0.0;
+  double wall_time_s = 0.0;
+  // For plotting, world frame: the trimmed map's viewframes in map order,
+  // their landmark counts, and the true repeat path (every frame).
+  std::vector<Eigen::Vector2d> viewframes_in_world;
+  std::vector<int64_t> viewframe_landmarks;
+  std::vector<Eigen::Vector2d> repeat_path_in_world;
+};
+
+// Drives `world`'s teach path once and learns it. kInvalidArgument for
+// invalid options or an unknown teach path; kDeadlineExceeded when the
+// operator does not finish within teach_limit_s; the camera's or the
+// Teacher's error otherwise.
+engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
+                               const ExperimentOptions& options);
+
+// Repeats `taught` (learnt on `world`) with its map cut by `trim_levels`
+// levels. Forward starts at the true start pose of teaching, reverse at its
+// true end pose, facing the way teaching drove. kInvalidArgument for invalid
+// options or trim_levels outside [0, height); the Repeater's error otherwise.
+// Not reaching the goal is a result (goal_reached false), not an error.
+engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
+                                 int trim_levels,
+                                 engine::RepeatDirection direction,
+                                 uint64_t seed,
+                                 const ExperimentOptions& options);
+
+// The distance from `p` to the polyline `line` (non-empty), m.
+double DistanceToPolyline(const Eigen::Vector2d& p,
+                          const std::vector<Eigen::Vector2d>& line);
+
+}  // namespace ltnav::drivers::sim
