@@ -11,6 +11,7 @@ ltnav_library(NAME server
     cli/bench_vision.cc
     cli/bench_zinf.cc
     cli/cli.cc
+    cli/experiment_command.cc
     cli/serve_config.cc
     cli/sim_command.cc
     cli/vision_command.cc

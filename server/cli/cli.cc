@@ -8,6 +8,7 @@
 #include "server/cli/bench_ltmap.h"
 #include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
+#include "server/cli/experiment_command.h"
 #include "server/cli/serve_config.h"
 #include "server/cli/sim_command.h"
 #include "server/cli/vision_command.h"
@@ -90,6 +91,8 @@ const std::vector<Subcommand>& Subcommands() {
       {"bench", "run a benchmark ('ltnav bench --help' lists them)", Bench},
       {"sim", "drive a simulated world's teach path and record it", RunSim},
       {"vision", "Z-infinity estimate between two camera images", RunVision},
+      {"experiment", "teach and repeat a simulated world: the paper's tables",
+       RunExperiment},
   };
   return commands;
 }
