@@ -35,6 +35,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
+    drivers/sim/experiment_test.cc
     drivers/sim/omni_camera_test.cc
     drivers/sim/recording_test.cc
     drivers/sim/robot_test.cc
@@ -44,6 +45,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/udp/udp_base_test.cc
     drivers/opencv_camera/image_pair_estimate_test.cc
     drivers/opencv_camera/image_source_test.cc
+    drivers/opencv_camera/route_plot_test.cc
     drivers/opencv_camera/vision_camera_test.cc
   DEPS ltnav::drivers util opencv_imgcodecs opencv_imgproc opencv_videoio)
 

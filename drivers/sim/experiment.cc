@@ -55,6 +55,11 @@ engine::Status ExperimentOptions::Validate() const {
                                        std::to_string(repeat_time_factor),
                                    "/repeat_time_factor");
   }
+  if (!(goal_tolerance_m > 0.0)) {
+    return engine::InvalidArgument(
+        "goal_tolerance_m must be > 0, got " + std::to_string(goal_tolerance_m),
+        "/goal_tolerance_m");
+  }
   if (!(stalled_limit_s > 0.0)) {
     return engine::InvalidArgument(
         "stalled_limit_s must be > 0, got " + std::to_string(stalled_limit_s),
@@ -256,12 +261,14 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   const int goal = direction == engine::RepeatDirection::kForward
                        ? map.viewframe_count() - 1
                        : 0;
-  r.goal_reached = repeater->goal_reached();
+  r.goal_announced = repeater->goal_reached();
   r.final_mode = repeater->mode();
   r.goal_error_m = (taught.route.RouteFromWorld(
                         Xy(simulator.robot().world_from_body())) -
                     map.viewframe(goal).position_in_route)
                        .norm();
+  r.goal_reached =
+      r.goal_announced && r.goal_error_m <= options.goal_tolerance_m;
   r.frames = static_cast<int>(r.repeat_path_in_world.size());
   r.path_error_m = r.frames > 0 ? path_error_sum_m / r.frames : 0.0;
   if (r.viewframes_reached > 0) r.viewframe_error_m /= r.viewframes_reached;

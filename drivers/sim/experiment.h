@@ -60,6 +60,11 @@ struct ExperimentOptions {
   // A repeat also ends when the Repeater has not been following (lost,
   // stopped) for this long: nothing will change any more.
   double stalled_limit_s = 60.0;
+  // A goal the Repeater announces counts as reached only when the robot
+  // truly is within this distance of the goal viewframe's recorded position
+  // (a map pruned to its root gives the goal the start's landmarks, and the
+  // Repeater announces it at once).
+  double goal_tolerance_m = 0.5;
   CameraFactory camera;  // empty: MakeSimCamera
 
   // Names the field, the value and the rule.
@@ -104,8 +109,11 @@ struct RepeatRun {
   int viewframes_reached = 0;
   // §VI-A: mean over repeat frames of the distance to the taught path.
   double path_error_m = 0.0;
+  // The Repeater announced the goal and the robot is within
+  // goal_tolerance_m of it.
   bool goal_reached = false;
-  double goal_error_m = 0.0;  // final position to the goal viewframe
+  bool goal_announced = false;  // the Repeater's own claim
+  double goal_error_m = 0.0;    // final position to the goal viewframe
   engine::RepeatMode final_mode = engine::RepeatMode::kFollowing;
   int lost_frames = 0;
   int frames = 0;

@@ -313,8 +313,13 @@ int RunExperiment(const std::vector<std::string>& args) {
       row.reached += run->goal_reached ? 1 : 0;
       std::cerr << "seed " << seed << ": trim " << TrimLabel(trim) << " "
                 << (run->goal_reached ? "goal reached" : "goal NOT reached")
-                << " (" << engine::RepeatModeName(run->final_mode) << ", "
-                << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
+                << " (" << engine::RepeatModeName(run->final_mode)
+                << (run->goal_announced && !run->goal_reached
+                        ? ", announced but " + Cell(run->goal_error_m, "%.2f") +
+                              " m away"
+                        : "")
+                << ", " << Cell(run->sim_time_s, "%.1f")
+                << " s simulated)\n";
       row.runs.push_back(*run);
       seed_runs.push_back(std::move(*run));
     }

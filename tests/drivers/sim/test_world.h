@@ -9,8 +9,9 @@
 
 namespace ltnav::drivers::sim {
 
-inline World TestWorld() {
-  static const char* kText = R"({
+// The world file's text, for tests that need a file (the CLI).
+inline const char* TestWorldJson() {
+  return R"({
     "version": 1, "name": "test-room", "seed": 11,
     "start_pose": {"x_m": 1, "y_m": 1, "yaw_deg": 0},
     "landmarks": [
@@ -26,7 +27,8 @@ inline World TestWorld() {
     "teach_paths": [{"name": "ell", "waypoints_m": [[1, 1], [4.5, 1], [4.5, 3]],
                      "speed_mps": 0.4}]
   })";
-  return ParseWorld(kText).value();
 }
+
+inline World TestWorld() { return ParseWorld(TestWorldJson()).value(); }
 
 }  // namespace ltnav::drivers::sim

@@ -1,0 +1,240 @@
+#include "drivers/sim/experiment.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "drivers/sim/sim_drivers.h"
+#include "tests/drivers/sim/test_world.h"
+
+namespace ltnav::drivers::sim {
+namespace {
+
+constexpr uint64_t kTeachSeed = 3;
+constexpr uint64_t kRepeatSeed = 4;
+// Generous: these tests prove the loop closes; `ltnav experiment` measures.
+constexpr double kGoalTolM = 0.5;
+constexpr double kPathErrorBoundM = 0.3;
+constexpr double kViewframeErrorBoundM = 0.5;
+constexpr double kPoseTolM = 1e-9;
+
+// One teach of the small test world, shared by the tests (teaching is the
+// slow part).
+class ExperimentTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    world_ = new World(TestWorld());
+    engine::Result<TeachRun> run = Teach(*world_, kTeachSeed, {});
+    ASSERT_TRUE(run.has_value()) << run.error().message;
+    taught_ = new TeachRun(std::move(run).value());
+  }
+  static void TearDownTestSuite() {
+    delete taught_;
+    delete world_;
+  }
+
+  static World* world_;
+  static TeachRun* taught_;
+};
+
+World* ExperimentTest::world_ = nullptr;
+TeachRun* ExperimentTest::taught_ = nullptr;
+
+TEST_F(ExperimentTest, TeachLearnsACompleteMapAlongTheTaughtPath) {
+  const TeachRun& t = *taught_;
+
+  EXPECT_TRUE(t.map.complete());
+  EXPECT_GE(t.map.viewframe_count(), 3);
+  EXPECT_EQ(t.frames, static_cast<int>(t.taught_path_in_world.size()));
+  EXPECT_NEAR(t.taught_path_in_world.front().x(), world_->world_from_start.x_m,
+              kPoseTolM);
+  // The operator finished the path: the end is near its last waypoint.
+  const Eigen::Vector2d goal = world_->teach_paths[0].waypoints_m.back();
+  EXPECT_LT((t.taught_path_in_world.back() - goal).norm(), 0.15);
+  EXPECT_GT(t.sim_time_s, 5.0);
+}
+
+TEST_F(ExperimentTest, RouteFrameRoundTripsWorldPoints) {
+  const Eigen::Vector2d p(2.5, -1.25);
+
+  const Eigen::Vector2d back =
+      taught_->route.WorldFromRoute(taught_->route.RouteFromWorld(p));
+
+  EXPECT_NEAR((back - p).norm(), 0.0, kPoseTolM);
+  EXPECT_NEAR(taught_->route.RouteFromWorld(taught_->taught_path_in_world[0])
+                  .norm(),
+              0.0, kPoseTolM);
+}
+
+TEST_F(ExperimentTest, ForwardRepeatOfTheFullMapReachesTheGoal) {
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *taught_, /*trim_levels=*/0,
+             engine::RepeatDirection::kForward, kRepeatSeed, {});
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_TRUE(r->goal_reached);
+  EXPECT_TRUE(r->goal_announced);
+  EXPECT_EQ(r->final_mode, engine::RepeatMode::kGoalReached);
+  EXPECT_LT(r->goal_error_m, kGoalTolM);
+  EXPECT_LT(r->path_error_m, kPathErrorBoundM);
+  EXPECT_LT(r->viewframe_error_m, kViewframeErrorBoundM);
+  EXPECT_GE(r->viewframes_reached, 1);
+  EXPECT_EQ(r->height, taught_->map.height());
+  EXPECT_EQ(r->viewframes, taught_->map.viewframe_count());
+  EXPECT_DOUBLE_EQ(r->memory_pct, 100.0);
+  EXPECT_EQ(r->memory_bytes, taught_->map.Memory().total_bytes());
+  EXPECT_EQ(r->frames, static_cast<int>(r->repeat_path_in_world.size()));
+  EXPECT_EQ(static_cast<int>(r->viewframes_in_world.size()), r->viewframes);
+  // Started where teaching started.
+  EXPECT_NEAR(
+      (r->repeat_path_in_world.front() - taught_->taught_path_in_world.front())
+          .norm(),
+      0.0, 0.05);
+}
+
+// A looser alive rule keeps more levels (DESIGN §3.3), so cutting some
+// still leaves every viewframe enough landmarks to home on.
+ExperimentOptions DeepTreeOptions() {
+  ExperimentOptions options;
+  options.teacher.map.alive_fraction = 0.25;
+  options.teacher.map.alive_needs_alive_parent = false;
+  return options;
+}
+
+TEST_F(ExperimentTest, PrunedMapIsSmallerAndStillReachesTheGoal) {
+  const ExperimentOptions options = DeepTreeOptions();
+  engine::Result<TeachRun> deep = Teach(*world_, kTeachSeed, options);
+  ASSERT_TRUE(deep.has_value()) << deep.error().message;
+  ASSERT_GE(deep->map.height(), 3);
+
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *deep, /*trim_levels=*/2,
+             engine::RepeatDirection::kForward, kRepeatSeed, options);
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(r->trim, 2);
+  EXPECT_EQ(r->height, deep->map.height() - 2);
+  EXPECT_LT(r->memory_pct, 100.0);
+  EXPECT_LT(r->viewframes, deep->map.viewframe_count());
+  EXPECT_LT(r->landmarks, deep->map.Memory().landmark_count);
+  EXPECT_TRUE(r->goal_reached);
+  EXPECT_LT(r->goal_error_m, kGoalTolM);
+}
+
+TEST_F(ExperimentTest, ReversePrunedMapStillHomesToTheOrigin) {
+  const ExperimentOptions options = DeepTreeOptions();
+  engine::Result<TeachRun> deep = Teach(*world_, kTeachSeed, options);
+  ASSERT_TRUE(deep.has_value()) << deep.error().message;
+
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *deep, /*trim_levels=*/1,
+             engine::RepeatDirection::kReverse, kRepeatSeed, options);
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_LT(r->memory_pct, 100.0);
+  EXPECT_TRUE(r->goal_reached);
+  EXPECT_LT(r->goal_error_m, kGoalTolM);
+}
+
+TEST_F(ExperimentTest, ReverseRepeatHomesFromTheEndToTheOrigin) {
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *taught_, /*trim_levels=*/0,
+             engine::RepeatDirection::kReverse, kRepeatSeed, {});
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_NEAR(
+      (r->repeat_path_in_world.front() - taught_->taught_path_in_world.back())
+          .norm(),
+      0.0, 0.05);
+  EXPECT_TRUE(r->goal_reached);
+  EXPECT_LT(r->goal_error_m, kGoalTolM);
+  EXPECT_LT(r->path_error_m, kPathErrorBoundM);
+  EXPECT_LT((r->repeat_path_in_world.back() -
+             taught_->taught_path_in_world.front())
+                .norm(),
+            kGoalTolM);
+}
+
+TEST_F(ExperimentTest, TrimOutsideTheMapHeightIsInvalid) {
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *taught_, taught_->map.height(),
+             engine::RepeatDirection::kForward, kRepeatSeed, {});
+
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, engine::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(r.error().pointer, "/trim");
+}
+
+TEST_F(ExperimentTest, RunsMuchFasterThanRealTime) {
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *taught_, /*trim_levels=*/0,
+             engine::RepeatDirection::kForward, kRepeatSeed, {});
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  // The issue asks for 20x; a loaded CI machine still makes 5x.
+  EXPECT_GT(r->sim_time_s, 5.0 * r->wall_time_s);
+}
+
+// Wraps SimCamera, counting the cameras made: stands in for a rendered one.
+class CountingCamera final : public CameraSource {
+ public:
+  CountingCamera(Simulator& simulator, int& frames)
+      : camera_(simulator), frames_(frames) {}
+  engine::Result<engine::Observation> Next(engine::Duration timeout) override {
+    ++frames_;
+    return camera_.Next(timeout);
+  }
+  double rate_hz() const override { return camera_.rate_hz(); }
+
+ private:
+  SimCamera camera_;
+  int& frames_;
+};
+
+TEST_F(ExperimentTest, CameraFactoryReplacesTheDefaultCamera) {
+  int cameras = 0;
+  int frames = 0;
+  ExperimentOptions options;
+  options.camera = [&](Simulator& simulator) -> std::unique_ptr<CameraSource> {
+    ++cameras;
+    return std::make_unique<CountingCamera>(simulator, frames);
+  };
+
+  engine::Result<RepeatRun> r = Repeat(
+      *world_, *taught_, 0, engine::RepeatDirection::kForward, kRepeatSeed,
+      options);
+  engine::Result<RepeatRun> reference = Repeat(
+      *world_, *taught_, 0, engine::RepeatDirection::kForward, kRepeatSeed,
+      {});
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_TRUE(reference.has_value()) << reference.error().message;
+  EXPECT_EQ(cameras, 1);
+  EXPECT_EQ(frames, r->frames);
+  // The same camera underneath: the same run, bit for bit.
+  EXPECT_EQ(r->frames, reference->frames);
+  EXPECT_EQ(r->path_error_m, reference->path_error_m);
+}
+
+TEST(ExperimentOptions, ValidateNamesTheField) {
+  ExperimentOptions options;
+  options.repeat_time_factor = 0.0;
+
+  const engine::Status s = options.Validate();
+
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().pointer, "/repeat_time_factor");
+  EXPECT_NE(s.error().message.find("repeat_time_factor must be > 0"),
+            std::string::npos);
+}
+
+TEST(DistanceToPolyline, MeasuresToTheNearestSegment) {
+  const std::vector<Eigen::Vector2d> line = {{0, 0}, {2, 0}, {2, 2}};
+
+  EXPECT_DOUBLE_EQ(DistanceToPolyline({1, 0.5}, line), 0.5);
+  EXPECT_DOUBLE_EQ(DistanceToPolyline({3, 1}, line), 1.0);
+  EXPECT_DOUBLE_EQ(DistanceToPolyline({-1, 0}, line), 1.0);
+}
+
+}  // namespace
+}  // namespace ltnav::drivers::sim
