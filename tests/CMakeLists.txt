@@ -63,6 +63,7 @@ ltnav_test(NAME db_test LABELS unit db
 ltnav_test(NAME server_test LABELS unit server
   SRCS
     server/bench_zinf_test.cc
+    server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/router_test.cc

@@ -1,0 +1,164 @@
+#include "server/cli/experiment_command.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/drivers/sim/test_world.h"
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::server {
+namespace {
+
+struct Output {
+  int code = 0;
+  std::string out;
+  std::string err;
+};
+
+Output RunCaptured(const std::vector<std::string>& args) {
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
+  Output o;
+  o.code = RunExperiment(args);
+  o.out = ::testing::internal::GetCapturedStdout();
+  o.err = ::testing::internal::GetCapturedStderr();
+  return o;
+}
+
+std::string LastLine(const std::string& text) {
+  std::istringstream in(text);
+  std::string line;
+  std::string last;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+  }
+  return last;
+}
+
+// The small simulator test world (a 5.5 m L in a 6 x 4 m room) as a file.
+class ExperimentCommandTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    world_ = dir_.File("test-room.json");
+    std::ofstream(world_) << drivers::sim::TestWorldJson();
+  }
+  test::TempDir dir_;
+  std::string world_;
+};
+
+TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
+  struct Case {
+    std::vector<std::string> args;
+    std::vector<std::string> message_parts;
+  };
+  const std::vector<Case> cases = {
+      {{}, {"--world is required"}},
+      {{"--world"}, {"--world needs a value"}},
+      {{"--world", world_, "--trims", "0,x"},
+       {"--trims", "'0,x'", "comma-separated list of integers"}},
+      {{"--world", world_, "--trims", "0,"}, {"--trims", "'0,'"}},
+      {{"--world", world_, "--trims", "99"}, {"--trims", "'99'", "[-64, 64]"}},
+      {{"--world", world_, "--direction", "sideways"},
+       {"--direction", "'sideways'", "forward or reverse"}},
+      {{"--world", world_, "--seeds", "0"},
+       {"--seeds", "'0'", "integer in [1, 1000]"}},
+      {{"--world", world_, "--seeds", "2x"}, {"--seeds", "'2x'"}},
+      {{"--world", world_, "--plot", "out.jpg"},
+       {"--plot", "'out.jpg'", ".png"}},
+      {{"--world", world_, "--frobnicate", "1"}, {"unknown flag --frobnicate"}},
+      {{"--world", "no-such-world"}, {"--world", "no-such-world"}},
+  };
+  for (const Case& c : cases) {
+    const Output o = RunCaptured(c.args);
+
+    EXPECT_EQ(o.code, 2) << o.err;
+    for (const std::string& part : c.message_parts)
+      EXPECT_NE(o.err.find(part), std::string::npos)
+          << "'" << part << "' not in: " << o.err;
+  }
+}
+
+TEST_F(ExperimentCommandTest, HelpExitsZero) {
+  const Output o = RunCaptured({"--help"});
+
+  EXPECT_EQ(o.code, 0);
+  EXPECT_NE(o.out.find("usage: ltnav experiment"), std::string::npos);
+}
+
+TEST_F(ExperimentCommandTest, JsonLastLineHoldsTheTable) {
+  const Output o = RunCaptured({"--world", world_, "--trims", "0,-1", "--json"});
+
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.out.find("height (trim)"), std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(LastLine(o.out), nullptr,
+                                                 /*allow_exceptions=*/false);
+  ASSERT_TRUE(j.is_object()) << LastLine(o.out);
+  EXPECT_EQ(j["world"], "test-room");
+  EXPECT_EQ(j["direction"], "forward");
+  ASSERT_TRUE(j["rows"].is_array());
+  ASSERT_EQ(j["rows"].size(), 2u);
+  for (const char* key :
+       {"trim", "height", "viewframes", "landmarks", "memory_pct",
+        "viewframe_error_m", "path_error_m", "success_rate"}) {
+    EXPECT_TRUE(j["rows"][0].contains(key)) << key;
+    EXPECT_TRUE(j["rows"][1].contains(key)) << key;
+  }
+  const nlohmann::json& full = j["rows"][0];
+  EXPECT_EQ(full["trim"], 0);
+  EXPECT_EQ(full["memory_pct"], 100);
+  EXPECT_EQ(full["success_rate"], 1.0);
+  EXPECT_LT(full["path_error_m"].get<double>(), 0.3);
+  EXPECT_EQ(j["rows"][1]["trim"], 1);
+  EXPECT_GT(j["speedup"].get<double>(), 1.0);
+}
+
+TEST_F(ExperimentCommandTest, NegativeAndPositiveTrimsMeanLevelsCut) {
+  const Output negative =
+      RunCaptured({"--world", world_, "--trims", "-1", "--direction", "reverse",
+           "--json"});
+  const Output positive =
+      RunCaptured({"--world", world_, "--trims", "1", "--direction", "reverse",
+           "--json"});
+
+  ASSERT_EQ(negative.code, 0) << negative.err;
+  ASSERT_EQ(positive.code, 0) << positive.err;
+  const nlohmann::json a = nlohmann::json::parse(LastLine(negative.out));
+  const nlohmann::json b = nlohmann::json::parse(LastLine(positive.out));
+  EXPECT_EQ(a["direction"], "reverse");
+  EXPECT_EQ(a["rows"][0]["trim"], 1);
+  EXPECT_EQ(b["rows"][0]["trim"], 1);
+  EXPECT_EQ(a["rows"][0]["landmarks"], b["rows"][0]["landmarks"]);
+  EXPECT_EQ(a["rows"][0]["path_error_m"], b["rows"][0]["path_error_m"]);
+}
+
+// Width and height from a PNG's IHDR chunk (big-endian, bytes 16..23).
+TEST_F(ExperimentCommandTest, PlotWritesAPngOfTheRightSize) {
+  const std::string plot = dir_.File("route.png");
+
+  const Output o = RunCaptured({"--world", world_, "--trims", "0", "--plot", plot});
+
+  ASSERT_EQ(o.code, 0) << o.err;
+  std::ifstream in(plot, std::ios::binary);
+  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                         std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 24u);
+  const std::vector<unsigned char> signature = {0x89, 'P',  'N',  'G',
+                                                '\r', '\n', 0x1a, '\n'};
+  EXPECT_TRUE(std::equal(signature.begin(), signature.end(), bytes.begin()));
+  const auto be32 = [&](size_t at) {
+    return (uint32_t{bytes[at]} << 24) | (uint32_t{bytes[at + 1]} << 16) |
+           (uint32_t{bytes[at + 2]} << 8) | uint32_t{bytes[at + 3]};
+  };
+  EXPECT_EQ(be32(16), 1200u);
+  EXPECT_EQ(be32(20), 900u);
+}
+
+}  // namespace
+}  // namespace ltnav::server
