@@ -6,19 +6,13 @@
 
 #include <gtest/gtest.h>
 
-#include <Eigen/Core>
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <string>
-#include <vector>
+#include <utility>
 
-#include "drivers/sim/pure_pursuit.h"
-#include "drivers/sim/sim_drivers.h"
-#include "drivers/sim/simulator.h"
+#include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
 #include "engine/teach_repeat/repeater.h"
-#include "engine/teach_repeat/teacher.h"
 
 namespace ltnav {
 namespace {
@@ -26,7 +20,6 @@ namespace {
 namespace sim = drivers::sim;
 
 constexpr uint64_t kSeed = 1;
-constexpr engine::Duration kFrameTimeout = std::chrono::seconds(1);
 // Generous bounds: this test proves the loop closes; the experiment measures.
 constexpr double kGoalTolM = 0.5;
 constexpr double kPathErrorBoundM = 0.3;
@@ -35,158 +28,49 @@ std::string WorldsDir() {
   return std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
 }
 
-// The route frame is the body frame at the first teach frame.
-struct RouteFrame {
-  drivers::PlanarPose world_from_route;
-  Eigen::Vector3d InRoute(const drivers::PlanarPose& p) const {
-    const double dx = p.x_m - world_from_route.x_m;
-    const double dy = p.y_m - world_from_route.y_m;
-    const double c = std::cos(world_from_route.yaw_rad);
-    const double s = std::sin(world_from_route.yaw_rad);
-    return {c * dx + s * dy, -s * dx + c * dy, 0.0};
-  }
-};
-
-double DistanceToPolyline(const Eigen::Vector2d& p,
-                          const std::vector<Eigen::Vector2d>& line) {
-  double best = (p - line.front()).norm();
-  for (size_t i = 1; i < line.size(); ++i) {
-    const Eigen::Vector2d a = line[i - 1];
-    const Eigen::Vector2d ab = line[i] - a;
-    const double len2 = ab.squaredNorm();
-    const double u =
-        len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    best = std::min(best, (p - (a + u * ab)).norm());
-  }
-  return best;
-}
-
-Eigen::Vector2d Xy(const drivers::PlanarPose& p) { return {p.x_m, p.y_m}; }
-
 sim::World LoadWorld(const std::string& name) {
   return sim::LoadWorldFile(sim::FindWorldFile(name, {WorldsDir()}).value())
       .value();
 }
 
-struct Taught {
-  engine::LtMap map;
-  RouteFrame route;
-  std::vector<Eigen::Vector2d> path;  // true positions, world frame
-  drivers::PlanarPose end;            // true pose at the last frame
-  double duration_s = 0.0;
-};
-
-// The scripted operator drives the world's first teach path.
-Taught Teach(const sim::World& world, uint64_t seed) {
-  const sim::TeachPath* path = world.FindTeachPath("").value();
-  sim::Simulator simulator(world, sim::SimulatorOptions{}, seed);
-  sim::SimCamera camera(simulator);
-  sim::SimBase base(simulator);
-  sim::PurePursuitOperator op(*path);
-  engine::Teacher teacher =
-      engine::Teacher::Create(engine::TeacherOptions{}, seed).value();
-  std::vector<Eigen::Vector2d> taught;
-  RouteFrame route;
-  drivers::PlanarPose last;
-  const engine::Duration limit = std::chrono::seconds(300);
-  while (!op.done() && simulator.now().time_since_epoch() < limit) {
-    engine::Result<engine::Observation> o = camera.Next(kFrameTimeout);
-    EXPECT_TRUE(o.has_value()) << o.error().message;
-    const sim::FrameTruth& truth = camera.last_truth();
-    if (taught.empty()) route.world_from_route = truth.world_from_body;
-    taught.push_back(Xy(truth.world_from_body));
-    last = truth.world_from_body;
-    EXPECT_TRUE(teacher.Observe(*o, route.InRoute(truth.world_from_body)));
-    EXPECT_TRUE(base.Send(op.Command(truth.world_from_body)));
-  }
-  EXPECT_TRUE(op.done());
-  engine::Result<engine::LtMap> map = teacher.Finish();
-  EXPECT_TRUE(map.has_value()) << map.error().message;
-  return {std::move(map).value(), route, taught, last,
-          engine::ToSeconds(simulator.now().time_since_epoch())};
+// The scripted operator drives the world's first teach path
+// (drivers/sim/experiment.h).
+sim::TeachRun Teach(const sim::World& world, uint64_t seed) {
+  engine::Result<sim::TeachRun> run = sim::Teach(world, seed, {});
+  EXPECT_TRUE(run.has_value()) << run.error().message;
+  return std::move(run).value();
 }
 
-struct Repeated {
-  bool goal_reached = false;
-  double goal_error_m = 0.0;
-  double viewframe_error_m = 0.0;  // mean over switches (§VI-A)
-  double path_error_m = 0.0;       // mean distance to the taught path
-  int switches = 0;
-  int lost_ticks = 0;
-  double duration_s = 0.0;
-};
-
-// A fresh robot at `start` repeats `map` with the Repeater alone.
-Repeated Repeat(const sim::World& world, const Taught& taught,
-                const engine::LtMap& map, engine::RepeatDirection direction,
-                const drivers::PlanarPose& start, uint64_t seed) {
-  sim::World placed = world;
-  placed.world_from_start = start;
-  sim::Simulator simulator(placed, sim::SimulatorOptions{}, seed);
-  sim::SimCamera camera(simulator);
-  sim::SimBase base(simulator);
-  engine::RepeaterOptions options;
-  options.direction = direction;
-  engine::Repeater repeater =
-      engine::Repeater::Create(map, options, seed).value();
-  Repeated r;
-  double path_error_sum_m = 0.0;
-  double viewframe_error_sum_m = 0.0;
-  int frames = 0;
-  const engine::Duration limit = engine::FromSeconds(3.0 * taught.duration_s);
-  while (!repeater.goal_reached() &&
-         simulator.now().time_since_epoch() < limit) {
-    engine::Result<engine::Observation> o = camera.Next(kFrameTimeout);
-    EXPECT_TRUE(o.has_value()) << o.error().message;
-    if (!o) break;
-    const drivers::PlanarPose pose = camera.last_truth().world_from_body;
-    path_error_sum_m += DistanceToPolyline(Xy(pose), taught.path);
-    ++frames;
-    engine::Result<engine::RepeatTelemetry> t = repeater.Step(*o);
-    EXPECT_TRUE(t.has_value()) << t.error().message;
-    if (!t) break;
-    r.lost_ticks += t->mode == engine::RepeatMode::kLost ? 1 : 0;
-    if (t->switched_from >= 0) {
-      const engine::Viewframe& v = map.viewframe(t->switched_from);
-      viewframe_error_sum_m +=
-          (taught.route.InRoute(pose) - v.position_in_route).norm();
-      ++r.switches;
-    }
-    EXPECT_TRUE(base.Send({t->command.linear_mps, t->command.angular_radps}));
-  }
-  const int goal = direction == engine::RepeatDirection::kForward
-                       ? map.viewframe_count() - 1
-                       : 0;
-  r.goal_reached = repeater.goal_reached();
-  r.goal_error_m = (taught.route.InRoute(simulator.robot().world_from_body()) -
-                    map.viewframe(goal).position_in_route)
-                       .norm();
-  r.path_error_m = frames > 0 ? path_error_sum_m / frames : 0.0;
-  r.viewframe_error_m =
-      r.switches > 0 ? viewframe_error_sum_m / r.switches : 0.0;
-  r.duration_s = engine::ToSeconds(simulator.now().time_since_epoch());
-  return r;
+// A fresh robot repeats the full map with the Repeater alone: forward from
+// the start pose, reverse from where teaching ended, facing the way it was
+// driven.
+sim::RepeatRun Repeat(const sim::World& world, const sim::TeachRun& taught,
+                      engine::RepeatDirection direction, uint64_t seed) {
+  engine::Result<sim::RepeatRun> run =
+      sim::Repeat(world, taught, /*trim_levels=*/0, direction, seed, {});
+  EXPECT_TRUE(run.has_value()) << run.error().message;
+  return std::move(run).value();
 }
 
-void Print(const char* what, const engine::LtMap& map, const Repeated& r) {
+void Print(const char* what, const engine::LtMap& map,
+           const sim::RepeatRun& r) {
   std::printf(
       "%s: %d viewframes, %lld landmarks, %lld bytes; repeat %.1f s (%d "
       "lost ticks); goal %s, goal error %.3f m, viewframe error %.3f m (%d "
-      "switches), path error %.3f m\n",
+      "viewframes reached), path error %.3f m\n",
       what, map.viewframe_count(),
       static_cast<long long>(map.Memory().landmark_count),
-      static_cast<long long>(map.Memory().total_bytes()), r.duration_s,
-      r.lost_ticks, r.goal_reached ? "reached" : "NOT reached", r.goal_error_m,
-      r.viewframe_error_m, r.switches, r.path_error_m);
+      static_cast<long long>(map.Memory().total_bytes()), r.sim_time_s,
+      r.lost_frames, r.goal_reached ? "reached" : "NOT reached", r.goal_error_m,
+      r.viewframe_error_m, r.viewframes_reached, r.path_error_m);
 }
 
 TEST(TeachRepeatSim, IndoorLabForwardReachesTheGoal) {
   const sim::World world = LoadWorld("indoor-lab");
-  const Taught taught = Teach(world, kSeed);
+  const sim::TeachRun taught = Teach(world, kSeed);
 
-  const Repeated r =
-      Repeat(world, taught, taught.map, engine::RepeatDirection::kForward,
-             world.world_from_start, kSeed + 1);
+  const sim::RepeatRun r =
+      Repeat(world, taught, engine::RepeatDirection::kForward, kSeed + 1);
 
   Print("indoor-lab forward", taught.map, r);
   EXPECT_TRUE(r.goal_reached);
@@ -196,12 +80,11 @@ TEST(TeachRepeatSim, IndoorLabForwardReachesTheGoal) {
 
 TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
   const sim::World world = LoadWorld("indoor-lab");
-  const Taught taught = Teach(world, kSeed);
+  const sim::TeachRun taught = Teach(world, kSeed);
 
   // From where teaching ended, facing the way it was driven.
-  const Repeated r =
-      Repeat(world, taught, taught.map, engine::RepeatDirection::kReverse,
-             taught.end, kSeed + 1);
+  const sim::RepeatRun r =
+      Repeat(world, taught, engine::RepeatDirection::kReverse, kSeed + 1);
 
   Print("indoor-lab reverse", taught.map, r);
   EXPECT_TRUE(r.goal_reached);
