@@ -31,8 +31,8 @@ const cv::Scalar kLandmark(200, 200, 200);
 const cv::Scalar kTaught(40, 160, 40);
 const cv::Scalar kTaughtViewframe(200, 80, 0);
 const std::vector<cv::Scalar> kSeriesColours = {
-    {30, 30, 220},  {0, 140, 255}, {180, 40, 160}, {160, 120, 0},
-    {60, 60, 60},   {0, 200, 200}, {120, 60, 200}, {90, 160, 230},
+    {30, 30, 220}, {0, 140, 255}, {180, 40, 160}, {160, 120, 0},
+    {60, 60, 60},  {0, 200, 200}, {120, 60, 200}, {90, 160, 230},
 };
 
 // World metres → pixels, equal scale on both axes, y up.
@@ -44,10 +44,10 @@ struct View {
   int origin_y_px = 0;  // pixel of min_y
 
   cv::Point ToPx(const Eigen::Vector2d& p) const {
-    return {static_cast<int>(std::lround(origin_x_px +
-                                         (p.x() - min_x) * scale_px_per_m)),
-            static_cast<int>(std::lround(origin_y_px -
-                                         (p.y() - min_y) * scale_px_per_m))};
+    return {static_cast<int>(
+                std::lround(origin_x_px + (p.x() - min_x) * scale_px_per_m)),
+            static_cast<int>(
+                std::lround(origin_y_px - (p.y() - min_y) * scale_px_per_m))};
   }
 };
 
@@ -67,8 +67,7 @@ View FitView(const RoutePlot& plot, int plot_w_px, int plot_h_px) {
   for (const RoutePlotSeries& s : plot.series) Extend(s.path_m, lo, hi);
   // Room around the route for the landmarks near it; far ones are clipped
   // (a campus's buildings would shrink the route to a corner).
-  const double pad_m =
-      std::max(kMinPadM, kPadFraction * (hi - lo).maxCoeff());
+  const double pad_m = std::max(kMinPadM, kPadFraction * (hi - lo).maxCoeff());
   lo -= Eigen::Vector2d::Constant(pad_m);
   const Eigen::Vector2d span = hi - lo + Eigen::Vector2d::Constant(pad_m);
   View view;
@@ -104,22 +103,18 @@ void DrawAxes(cv::Mat& image, const View& view, int plot_w_px, int plot_h_px) {
   const cv::Rect area(kLeftPx, kTopPx, plot_w_px, plot_h_px);
   const double max_x = view.min_x + plot_w_px / view.scale_px_per_m;
   const double max_y = view.min_y + plot_h_px / view.scale_px_per_m;
-  const double step = TickStep(std::max(max_x - view.min_x,
-                                        max_y - view.min_y),
+  const double step = TickStep(std::max(max_x - view.min_x, max_y - view.min_y),
                                /*target=*/10);
   const int font = cv::FONT_HERSHEY_SIMPLEX;
-  for (double x = std::ceil(view.min_x / step) * step; x <= max_x;
-       x += step) {
+  for (double x = std::ceil(view.min_x / step) * step; x <= max_x; x += step) {
     const int px = view.ToPx({x, view.min_y}).x;
     cv::line(image, {px, area.y}, {px, area.y + area.height}, kGrid, 1);
-    cv::line(image, {px, area.y + area.height},
-             {px, area.y + area.height + 5}, kBlack, 1);
-    cv::putText(image, TickLabel(x, step),
-                {px - 12, area.y + area.height + 20}, font, 0.45, kBlack, 1,
-                cv::LINE_AA);
+    cv::line(image, {px, area.y + area.height}, {px, area.y + area.height + 5},
+             kBlack, 1);
+    cv::putText(image, TickLabel(x, step), {px - 12, area.y + area.height + 20},
+                font, 0.45, kBlack, 1, cv::LINE_AA);
   }
-  for (double y = std::ceil(view.min_y / step) * step; y <= max_y;
-       y += step) {
+  for (double y = std::ceil(view.min_y / step) * step; y <= max_y; y += step) {
     const int py = view.ToPx({view.min_x, y}).y;
     cv::line(image, {area.x, py}, {area.x + area.width, py}, kGrid, 1);
     cv::line(image, {area.x - 5, py}, {area.x, py}, kBlack, 1);
@@ -146,7 +141,8 @@ void DrawPath(cv::Mat& image, const View& view,
   }
 }
 
-void DrawAsterisk(cv::Mat& image, cv::Point c, int r, const cv::Scalar& colour) {
+void DrawAsterisk(cv::Mat& image, cv::Point c, int r,
+                  const cv::Scalar& colour) {
   cv::line(image, {c.x - r, c.y}, {c.x + r, c.y}, colour, 1, cv::LINE_AA);
   cv::line(image, {c.x, c.y - r}, {c.x, c.y + r}, colour, 1, cv::LINE_AA);
   cv::line(image, {c.x - r * 7 / 10, c.y - r * 7 / 10},
@@ -184,9 +180,9 @@ void DrawLegend(cv::Mat& image, const std::vector<LegendEntry>& entries,
   const int bottom = area.y + area.height - box_h - 10;
   cv::Rect box(right, top, box_w, box_h);
   size_t fewest = avoid_px.size() + 1;
-  for (const cv::Point corner : {cv::Point(right, top), cv::Point(left, top),
-                                 cv::Point(right, bottom),
-                                 cv::Point(left, bottom)}) {
+  for (const cv::Point corner :
+       {cv::Point(right, top), cv::Point(left, top), cv::Point(right, bottom),
+        cv::Point(left, bottom)}) {
     const cv::Rect candidate(corner.x, corner.y, box_w, box_h);
     size_t covered = 0;
     for (const cv::Point& p : avoid_px) covered += candidate.contains(p);

@@ -15,15 +15,15 @@
 namespace ltnav::drivers {
 
 struct RoutePlotSeries {
-  std::string label;                      // "trim 2 (goal)", legend text
-  std::vector<Eigen::Vector2d> path_m;    // world frame
+  std::string label;                    // "trim 2 (goal)", legend text
+  std::vector<Eigen::Vector2d> path_m;  // world frame
   // The run's (pruned) viewframes, world frame; drawn as small markers.
   std::vector<Eigen::Vector2d> viewframes_m;
 };
 
 struct RoutePlot {
   std::string title;
-  std::vector<Eigen::Vector2d> landmarks_m;   // drawn faint
+  std::vector<Eigen::Vector2d> landmarks_m;  // drawn faint
   std::vector<Eigen::Vector2d> taught_path_m;
   std::vector<Eigen::Vector2d> taught_viewframes_m;
   std::vector<RoutePlotSeries> series;
@@ -33,8 +33,8 @@ struct RoutePlot {
 
 // Draws `plot` and writes it to `path` as a PNG of width_px × height_px.
 // The view fits the paths with a margin (landmarks beyond it are clipped),
-// equal scale on both axes. kInvalidArgument for a size below 200 px or an empty taught path;
-// kUnavailable when the file cannot be written.
+// equal scale on both axes. kInvalidArgument for a size below 200 px or an
+// empty taught path; kUnavailable when the file cannot be written.
 engine::Status WriteRoutePlot(const RoutePlot& plot, const std::string& path);
 
 }  // namespace ltnav::drivers

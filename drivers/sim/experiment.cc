@@ -18,8 +18,7 @@ constexpr engine::Duration kFrameTimeout = std::chrono::seconds(1);
 Eigen::Vector2d Xy(const PlanarPose& p) { return {p.x_m, p.y_m}; }
 
 double WallSecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                       start)
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
       .count();
 }
 
@@ -263,10 +262,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                        : 0;
   r.goal_announced = repeater->goal_reached();
   r.final_mode = repeater->mode();
-  r.goal_error_m = (taught.route.RouteFromWorld(
-                        Xy(simulator.robot().world_from_body())) -
-                    map.viewframe(goal).position_in_route)
-                       .norm();
+  r.goal_error_m =
+      (taught.route.RouteFromWorld(Xy(simulator.robot().world_from_body())) -
+       map.viewframe(goal).position_in_route)
+          .norm();
   r.goal_reached =
       r.goal_announced && r.goal_error_m <= options.goal_tolerance_m;
   r.frames = static_cast<int>(r.repeat_path_in_world.size());

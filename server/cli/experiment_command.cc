@@ -111,8 +111,8 @@ engine::Result<ExperimentArgs> ParseExperimentArgs(
       const std::string ext = ".png";
       if (value.size() <= ext.size() ||
           value.compare(value.size() - ext.size(), ext.size(), ext) != 0) {
-        return engine::InvalidArgument(
-            "--plot must name a .png file, got '" + value + "'");
+        return engine::InvalidArgument("--plot must name a .png file, got '" +
+                                       value + "'");
       }
       out.plot = value;
     }
@@ -144,8 +144,7 @@ double Mean(const std::vector<sim::RepeatRun>& runs,
 // An integral mean prints as an integer, NaN as null.
 nlohmann::ordered_json Number(double v) {
   if (!std::isfinite(v)) return nullptr;
-  if (v == std::floor(v) && std::abs(v) < 1e15)
-    return static_cast<int64_t>(v);
+  if (v == std::floor(v) && std::abs(v) < 1e15) return static_cast<int64_t>(v);
   return v;
 }
 
@@ -189,13 +188,13 @@ drivers::RoutePlot MakePlot(const sim::World& world,
   }
   plot.taught_path_m = taught.taught_path_in_world;
   for (int k = 0; k < taught.map.viewframe_count(); ++k) {
-    plot.taught_viewframes_m.push_back(taught.route.WorldFromRoute(
-        taught.map.viewframe(k).position_in_route));
+    plot.taught_viewframes_m.push_back(
+        taught.route.WorldFromRoute(taught.map.viewframe(k).position_in_route));
   }
   for (const sim::RepeatRun& r : runs) {
     char label[96];
-    std::snprintf(label, sizeof(label), "repeat, height %d (%s): %s",
-                  r.height, TrimLabel(r.trim).c_str(),
+    std::snprintf(label, sizeof(label), "repeat, height %d (%s): %s", r.height,
+                  TrimLabel(r.trim).c_str(),
                   r.goal_reached ? "goal reached" : "goal NOT reached");
     plot.series.push_back(
         {label, r.repeat_path_in_world, r.viewframes_in_world});
@@ -246,8 +245,7 @@ int RunExperiment(const std::vector<std::string>& args) {
   engine::Result<std::string> file =
       sim::FindWorldFile(a.world, WorldSearchDirs());
   if (!file) {
-    std::cerr << "ltnav experiment: --world: " << file.error().message
-              << "\n";
+    std::cerr << "ltnav experiment: --world: " << file.error().message << "\n";
     return 2;
   }
   engine::Result<sim::World> world = sim::LoadWorldFile(*file);
@@ -318,8 +316,7 @@ int RunExperiment(const std::vector<std::string>& args) {
                         ? ", announced but " + Cell(run->goal_error_m, "%.2f") +
                               " m away"
                         : "")
-                << ", " << Cell(run->sim_time_s, "%.1f")
-                << " s simulated)\n";
+                << ", " << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
       row.runs.push_back(*run);
       seed_runs.push_back(std::move(*run));
     }
@@ -350,8 +347,7 @@ int RunExperiment(const std::vector<std::string>& args) {
     char line[256];
     std::snprintf(
         line, sizeof(line), "%13s  %10s  %9s  %10s  %19s  %14s  %9d/%d\n",
-        height_trim.c_str(),
-        Cell(Mean(row.runs, Viewframes), "%.4g").c_str(),
+        height_trim.c_str(), Cell(Mean(row.runs, Viewframes), "%.4g").c_str(),
         Cell(Mean(row.runs, Landmarks), "%.6g").c_str(),
         Cell(Mean(row.runs, MemoryPct), "%.1f").c_str(),
         Cell(Mean(row.runs, ViewframeError), "%.3f").c_str(),
@@ -382,14 +378,10 @@ int RunExperiment(const std::vector<std::string>& args) {
   if (plot) std::cout << "plot " << a.plot << "\n";
   if (a.json) {
     const nlohmann::ordered_json out = {
-        {"world", world->name},
-        {"direction", DirectionName(a.direction)},
-        {"seeds", a.seeds},
-        {"rows", json_rows},
-        {"sim_time_s", sim_time_s},
-        {"teach_sim_time_s", teach_sim_time_s},
-        {"wall_time_s", wall_s},
-        {"speedup", speedup},
+        {"world", world->name},     {"direction", DirectionName(a.direction)},
+        {"seeds", a.seeds},         {"rows", json_rows},
+        {"sim_time_s", sim_time_s}, {"teach_sim_time_s", teach_sim_time_s},
+        {"wall_time_s", wall_s},    {"speedup", speedup},
     };
     std::cout << out.dump() << "\n";
   }

@@ -93,7 +93,8 @@ TEST_F(ExperimentCommandTest, HelpExitsZero) {
 }
 
 TEST_F(ExperimentCommandTest, JsonLastLineHoldsTheTable) {
-  const Output o = RunCaptured({"--world", world_, "--trims", "0,-1", "--json"});
+  const Output o =
+      RunCaptured({"--world", world_, "--trims", "0,-1", "--json"});
 
   ASSERT_EQ(o.code, 0) << o.err;
   EXPECT_NE(o.out.find("height (trim)"), std::string::npos);
@@ -120,12 +121,10 @@ TEST_F(ExperimentCommandTest, JsonLastLineHoldsTheTable) {
 }
 
 TEST_F(ExperimentCommandTest, NegativeAndPositiveTrimsMeanLevelsCut) {
-  const Output negative =
-      RunCaptured({"--world", world_, "--trims", "-1", "--direction", "reverse",
-           "--json"});
-  const Output positive =
-      RunCaptured({"--world", world_, "--trims", "1", "--direction", "reverse",
-           "--json"});
+  const Output negative = RunCaptured(
+      {"--world", world_, "--trims", "-1", "--direction", "reverse", "--json"});
+  const Output positive = RunCaptured(
+      {"--world", world_, "--trims", "1", "--direction", "reverse", "--json"});
 
   ASSERT_EQ(negative.code, 0) << negative.err;
   ASSERT_EQ(positive.code, 0) << positive.err;
@@ -142,7 +141,8 @@ TEST_F(ExperimentCommandTest, NegativeAndPositiveTrimsMeanLevelsCut) {
 TEST_F(ExperimentCommandTest, PlotWritesAPngOfTheRightSize) {
   const std::string plot = dir_.File("route.png");
 
-  const Output o = RunCaptured({"--world", world_, "--trims", "0", "--plot", plot});
+  const Output o =
+      RunCaptured({"--world", world_, "--trims", "0", "--plot", plot});
 
   ASSERT_EQ(o.code, 0) << o.err;
   std::ifstream in(plot, std::ios::binary);

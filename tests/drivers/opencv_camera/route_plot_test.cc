@@ -16,8 +16,8 @@ RoutePlot ExamplePlot() {
   plot.landmarks_m = {{0, 0}, {5, 0}, {5, 4}, {0, 4}};
   plot.taught_path_m = {{1, 1}, {4, 1}, {4, 3}};
   plot.taught_viewframes_m = {{1, 1}, {2.5, 1}, {4, 1}, {4, 3}};
-  plot.series.push_back({"repeat (0)", {{1, 1.1}, {4.1, 1}, {4, 2.9}},
-                         {{1, 1}, {4, 3}}});
+  plot.series.push_back(
+      {"repeat (0)", {{1, 1.1}, {4.1, 1}, {4, 2.9}}, {{1, 1}, {4, 3}}});
   plot.width_px = 640;
   plot.height_px = 480;
   return plot;

@@ -61,9 +61,9 @@ TEST_F(ExperimentTest, RouteFrameRoundTripsWorldPoints) {
       taught_->route.WorldFromRoute(taught_->route.RouteFromWorld(p));
 
   EXPECT_NEAR((back - p).norm(), 0.0, kPoseTolM);
-  EXPECT_NEAR(taught_->route.RouteFromWorld(taught_->taught_path_in_world[0])
-                  .norm(),
-              0.0, kPoseTolM);
+  EXPECT_NEAR(
+      taught_->route.RouteFromWorld(taught_->taught_path_in_world[0]).norm(),
+      0.0, kPoseTolM);
 }
 
 TEST_F(ExperimentTest, ForwardRepeatOfTheFullMapReachesTheGoal) {
@@ -149,10 +149,10 @@ TEST_F(ExperimentTest, ReverseRepeatHomesFromTheEndToTheOrigin) {
   EXPECT_TRUE(r->goal_reached);
   EXPECT_LT(r->goal_error_m, kGoalTolM);
   EXPECT_LT(r->path_error_m, kPathErrorBoundM);
-  EXPECT_LT((r->repeat_path_in_world.back() -
-             taught_->taught_path_in_world.front())
-                .norm(),
-            kGoalTolM);
+  EXPECT_LT(
+      (r->repeat_path_in_world.back() - taught_->taught_path_in_world.front())
+          .norm(),
+      kGoalTolM);
 }
 
 TEST_F(ExperimentTest, TrimOutsideTheMapHeightIsInvalid) {
@@ -200,12 +200,11 @@ TEST_F(ExperimentTest, CameraFactoryReplacesTheDefaultCamera) {
     return std::make_unique<CountingCamera>(simulator, frames);
   };
 
-  engine::Result<RepeatRun> r = Repeat(
-      *world_, *taught_, 0, engine::RepeatDirection::kForward, kRepeatSeed,
-      options);
+  engine::Result<RepeatRun> r =
+      Repeat(*world_, *taught_, 0, engine::RepeatDirection::kForward,
+             kRepeatSeed, options);
   engine::Result<RepeatRun> reference = Repeat(
-      *world_, *taught_, 0, engine::RepeatDirection::kForward, kRepeatSeed,
-      {});
+      *world_, *taught_, 0, engine::RepeatDirection::kForward, kRepeatSeed, {});
 
   ASSERT_TRUE(r.has_value()) << r.error().message;
   ASSERT_TRUE(reference.has_value()) << reference.error().message;
