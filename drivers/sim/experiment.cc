@@ -23,8 +23,10 @@ double WallSecondsSince(std::chrono::steady_clock::time_point start) {
 }
 
 std::unique_ptr<CameraSource> MakeCamera(const ExperimentOptions& options,
-                                         Simulator& simulator) {
-  return options.camera ? options.camera(simulator) : MakeSimCamera(simulator);
+                                         Simulator& simulator,
+                                         const Clock& clock) {
+  return options.camera ? options.camera(simulator, clock)
+                        : MakeSimCamera(simulator, clock);
 }
 
 engine::Error Prefixed(const std::string& what, const engine::Error& e) {
@@ -33,7 +35,8 @@ engine::Error Prefixed(const std::string& what, const engine::Error& e) {
 
 }  // namespace
 
-std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator) {
+std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator,
+                                            const Clock& /*clock*/) {
   return std::make_unique<SimCamera>(simulator);
 }
 
@@ -108,7 +111,8 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   const auto wall_start = std::chrono::steady_clock::now();
 
   Simulator simulator(world, options.simulator, seed);
-  std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator);
+  const SimulatedClock clock(simulator);
+  std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
   SimBase base(simulator);
   PurePursuitOperator op(**path, options.operator_options);
   engine::Result<engine::Teacher> teacher =
@@ -215,7 +219,8 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                 ? taught.world_from_start
                                 : taught.world_from_end;
   Simulator simulator(placed, options.simulator, seed);
-  std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator);
+  const SimulatedClock clock(simulator);
+  std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
   SimBase base(simulator);
 
   const auto reached = [&](int viewframe, const PlanarPose& pose) {

@@ -26,6 +26,7 @@
 
 #include "drivers/base.h"
 #include "drivers/camera.h"
+#include "drivers/clock.h"
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
@@ -36,15 +37,31 @@
 
 namespace ltnav::drivers::sim {
 
-// Makes the camera of one run over `simulator` (which outlives it). After
-// each successful Next(), the simulator's robot pose must be the pose the
-// frame was taken at (SimCamera: the simulator advances to the frame time
-// and stops there).
-using CameraFactory =
-    std::function<std::unique_ptr<CameraSource>(Simulator& simulator)>;
+// Makes the camera of one run over `simulator`; both it and `clock` outlive
+// the camera. `clock` reads the simulator's time (no wall clock: the run is
+// as fast as the CPU allows), for a camera that stamps its own frames, such
+// as one that renders images and runs the vision front-end. After each
+// successful Next(), the simulator's robot pose must be the pose the frame
+// was taken at (SimCamera: the simulator advances to the frame time and
+// stops there).
+using CameraFactory = std::function<std::unique_ptr<CameraSource>(
+    Simulator& simulator, const Clock& clock)>;
 
 // The default CameraFactory: the simulator's bearing camera, unpaced.
-std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator);
+std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator,
+                                            const Clock& clock);
+
+// Simulated time as a Clock. Reads the simulator without a lock: call Now()
+// only from the thread that steps the simulator (the experiment's one
+// thread), an exception to Clock's thread-safety.
+class SimulatedClock final : public Clock {
+ public:
+  explicit SimulatedClock(const Simulator& simulator) : simulator_(simulator) {}
+  engine::Timestamp Now() const override { return simulator_.now(); }
+
+ private:
+  const Simulator& simulator_;
+};
 
 struct ExperimentOptions {
   SimulatorOptions simulator;

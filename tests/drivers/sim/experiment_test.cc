@@ -178,26 +178,35 @@ TEST_F(ExperimentTest, RunsMuchFasterThanRealTime) {
 // Wraps SimCamera, counting the cameras made: stands in for a rendered one.
 class CountingCamera final : public CameraSource {
  public:
-  CountingCamera(Simulator& simulator, int& frames)
-      : camera_(simulator), frames_(frames) {}
+  CountingCamera(Simulator& simulator, int& frames, const Clock& clock)
+      : camera_(simulator), frames_(frames), clock_(clock) {}
   engine::Result<engine::Observation> Next(engine::Duration timeout) override {
     ++frames_;
-    return camera_.Next(timeout);
+    engine::Result<engine::Observation> o = camera_.Next(timeout);
+    // The clock given to the factory is the simulated time of the frame.
+    if (o) {
+      EXPECT_EQ(clock_.Now(), o->stamp);
+    }
+    return o;
   }
   double rate_hz() const override { return camera_.rate_hz(); }
 
  private:
   SimCamera camera_;
   int& frames_;
+  const Clock& clock_;
 };
 
 TEST_F(ExperimentTest, CameraFactoryReplacesTheDefaultCamera) {
   int cameras = 0;
   int frames = 0;
   ExperimentOptions options;
-  options.camera = [&](Simulator& simulator) -> std::unique_ptr<CameraSource> {
+  engine::Timestamp first_stamp{};
+  options.camera = [&](Simulator& simulator,
+                       const Clock& clock) -> std::unique_ptr<CameraSource> {
     ++cameras;
-    return std::make_unique<CountingCamera>(simulator, frames);
+    first_stamp = clock.Now();
+    return std::make_unique<CountingCamera>(simulator, frames, clock);
   };
 
   engine::Result<RepeatRun> r =
@@ -209,6 +218,7 @@ TEST_F(ExperimentTest, CameraFactoryReplacesTheDefaultCamera) {
   ASSERT_TRUE(r.has_value()) << r.error().message;
   ASSERT_TRUE(reference.has_value()) << reference.error().message;
   EXPECT_EQ(cameras, 1);
+  EXPECT_EQ(first_stamp, engine::Timestamp{});
   EXPECT_EQ(frames, r->frames);
   // The same camera underneath: the same run, bit for bit.
   EXPECT_EQ(r->frames, reference->frames);
