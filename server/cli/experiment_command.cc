@@ -348,7 +348,7 @@ int RunExperiment(const std::vector<std::string>& args) {
     std::snprintf(
         line, sizeof(line), "%13s  %10s  %9s  %10s  %19s  %14s  %9d/%d\n",
         height_trim.c_str(), Cell(Mean(row.runs, Viewframes), "%.4g").c_str(),
-        Cell(Mean(row.runs, Landmarks), "%.6g").c_str(),
+        Cell(Mean(row.runs, Landmarks), "%.0f").c_str(),
         Cell(Mean(row.runs, MemoryPct), "%.1f").c_str(),
         Cell(Mean(row.runs, ViewframeError), "%.3f").c_str(),
         Cell(Mean(row.runs, PathError), "%.3f").c_str(), row.reached, a.seeds);
