@@ -235,8 +235,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   const engine::Duration stalled_limit =
       engine::FromSeconds(options.stalled_limit_s);
   engine::Timestamp last_following = simulator.now();
-  while (!repeater->goal_reached() &&
-         simulator.now().time_since_epoch() < limit &&
+  while (!repeater->finished() && simulator.now().time_since_epoch() < limit &&
          simulator.now() - last_following < stalled_limit) {
     engine::Result<engine::Observation> o = camera->Next(kFrameTimeout);
     if (!o) {
@@ -251,7 +250,11 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     engine::Result<engine::RepeatTelemetry> t = repeater->Step(*o);
     if (!t) return Prefixed("repeat", t.error());
     if (t->mode == engine::RepeatMode::kFollowing) last_following = o->stamp;
-    if (t->mode == engine::RepeatMode::kLost) ++r.lost_frames;
+    if (t->mode == engine::RepeatMode::kLost ||
+        t->mode == engine::RepeatMode::kSearching) {
+      ++r.lost_frames;
+    }
+    r.searched = r.searched || t->searching;
     if (t->switched_from >= 0) reached(t->switched_from, pose);
     if (t->mode == engine::RepeatMode::kGoalReached && t->switched_from < 0)
       reached(target, pose);

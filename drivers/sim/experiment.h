@@ -74,9 +74,10 @@ struct ExperimentOptions {
   double teach_limit_s = 900.0;
   // A repeat gives up after this many times the teach duration.
   double repeat_time_factor = 3.0;
-  // A repeat also ends when the Repeater has not been following (lost,
-  // stopped) for this long: nothing will change any more.
-  double stalled_limit_s = 60.0;
+  // A repeat ends when the Repeater is finished (goal reached, or the search
+  // gave up), and also when it has not been following (lost, searching) for
+  // this long.
+  double stalled_limit_s = 120.0;
   // A goal the Repeater announces counts as reached only when the robot
   // truly is within this distance of the goal viewframe's recorded position
   // (a map pruned to its root gives the goal the start's landmarks, and the
@@ -132,7 +133,8 @@ struct RepeatRun {
   bool goal_announced = false;  // the Repeater's own claim
   double goal_error_m = 0.0;    // final position to the goal viewframe
   engine::RepeatMode final_mode = engine::RepeatMode::kFollowing;
-  int lost_frames = 0;
+  int lost_frames = 0;    // lost or searching
+  bool searched = false;  // the search pattern ran at some point
   int frames = 0;
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;

@@ -131,6 +131,8 @@ struct Row {
   int trim = 0;
   std::vector<sim::RepeatRun> runs;  // the seeds whose map had the level
   int reached = 0;
+  int searched = 0;  // runs that drove the search pattern
+  int gave_up = 0;   // runs whose search found nothing: a clean stop
 };
 
 double Mean(const std::vector<sim::RepeatRun>& runs,
@@ -265,7 +267,7 @@ int RunExperiment(const std::vector<std::string>& args) {
     for (Row& r : rows) {
       if (r.trim == trim) return r;
     }
-    rows.push_back(Row{trim, {}, 0});
+    rows.push_back(Row{trim, {}, 0, 0, 0});
     return rows.back();
   };
   for (int trim : a.trims) row_for(trim);
@@ -309,6 +311,8 @@ int RunExperiment(const std::vector<std::string>& args) {
       }
       sim_time_s += run->sim_time_s;
       row.reached += run->goal_reached ? 1 : 0;
+      row.searched += run->searched ? 1 : 0;
+      row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
       std::cerr << "seed " << seed << ": trim " << TrimLabel(trim) << " "
                 << (run->goal_reached ? "goal reached" : "goal NOT reached")
                 << " (" << engine::RepeatModeName(run->final_mode)
@@ -363,6 +367,8 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"path_error_m", Number(Mean(row.runs, PathError))},
         {"success_rate", static_cast<double>(row.reached) / a.seeds},
         {"goal_reached", row.reached},
+        {"searched", row.searched},
+        {"gave_up", row.gave_up},
         {"runs", row.runs.size()},
         {"repeat_sim_time_s", Number(Mean(row.runs, SimTime))},
         {"repeat_wall_time_s", Number(Mean(row.runs, WallTime))},
