@@ -1,0 +1,128 @@
+// Teach and repeat through rendered images (issue 7): the experiment of
+// teach_repeat_sim_test.cc (drivers/sim/experiment.h) with a RenderedCamera
+// in place of the simulator's bearing camera, so the engine sees BRISK
+// landmarks found in images of the simulated world (SimRenderer, 474×474
+// ring images unwarped by the vision front-end), not the simulator's
+// feature model. indoor-lab is taught once, then repeated forward from the
+// start with the map untrimmed and with two levels cut. Ground truth scores
+// the runs only.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/sim/experiment.h"
+#include "drivers/sim/world.h"
+#include "engine/teach_repeat/repeater.h"
+
+namespace ltnav {
+namespace {
+
+namespace sim = drivers::sim;
+
+constexpr uint64_t kSeed = 1;
+constexpr double kGoalTolM = 0.5;
+constexpr double kPathErrorBoundM = 0.3;
+
+sim::World LoadWorld(const std::string& name) {
+  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  return sim::LoadWorldFile(sim::FindWorldFile(name, {dir}).value()).value();
+}
+
+// Wall time spent in the camera (simulation step, rendering, vision
+// front-end), over all runs.
+struct CameraTime {
+  double seconds = 0.0;
+  int frames = 0;
+};
+
+class TimedCamera final : public drivers::CameraSource {
+ public:
+  TimedCamera(std::unique_ptr<drivers::CameraSource> camera, CameraTime& time)
+      : camera_(std::move(camera)), time_(time) {}
+  engine::Result<engine::Observation> Next(engine::Duration timeout) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    engine::Result<engine::Observation> o = camera_->Next(timeout);
+    time_.seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    time_.frames += o.has_value() ? 1 : 0;
+    return o;
+  }
+  double rate_hz() const override { return camera_->rate_hz(); }
+
+ private:
+  std::unique_ptr<drivers::CameraSource> camera_;
+  CameraTime& time_;
+};
+
+sim::ExperimentOptions RenderedOptions(CameraTime& time) {
+  sim::ExperimentOptions options;
+  options.camera = [&time](sim::Simulator& simulator,
+                           const drivers::Clock&) -> std::unique_ptr<drivers::CameraSource> {
+    engine::Result<std::unique_ptr<drivers::RenderedCamera>> camera =
+        drivers::RenderedCamera::Create(simulator, drivers::RenderedCameraOptions{});
+    EXPECT_TRUE(camera.has_value()) << camera.error().message;
+    if (!camera) return nullptr;
+    return std::make_unique<TimedCamera>(std::move(camera).value(), time);
+  };
+  // BRISK on rendered images misses a detection now and then: hold a
+  // missed track for a few frames (FeatureTracker) so one miss does not end
+  // a landmark's life in the LT-map.
+  options.teacher.max_missed_frames = 3;
+  // With the default alive rule (0.75, living parent) indoor-lab's map is
+  // two levels deep, through images as with the simulator's bearing camera,
+  // so there is no trim 2 to repeat. The looser rule of
+  // tests/drivers/sim/experiment_test.cc keeps the levels (DESIGN §3.3).
+  options.teacher.map.alive_fraction = 0.25;
+  options.teacher.map.alive_needs_alive_parent = false;
+  return options;
+}
+
+void Print(const sim::RepeatRun& r) {
+  std::printf(
+      "indoor-lab rendered, trim %d: height %d, %d viewframes, %lld "
+      "landmarks, %.0f%% memory; goal %s (error %.3f m), viewframe error "
+      "%.3f m (%d reached), path error %.3f m, %d lost frames, %d frames in "
+      "%.1f s wall (%.1f frames/s)\n",
+      r.trim, r.height, r.viewframes, static_cast<long long>(r.landmarks),
+      r.memory_pct, r.goal_reached ? "reached" : "NOT reached", r.goal_error_m,
+      r.viewframe_error_m, r.viewframes_reached, r.path_error_m, r.lost_frames,
+      r.frames, r.wall_time_s, r.wall_time_s > 0 ? r.frames / r.wall_time_s : 0.0);
+}
+
+TEST(TeachRepeatRendered, IndoorLabThroughImagesReachesTheGoalAtTrimZeroAndTwo) {
+  const sim::World world = LoadWorld("indoor-lab");
+  CameraTime time;
+  const sim::ExperimentOptions options = RenderedOptions(time);
+  engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, options);
+  ASSERT_TRUE(taught.has_value()) << taught.error().message;
+  std::printf("indoor-lab rendered, taught: %d frames in %.1f s wall (%.1f "
+              "frames/s), height %d, %d viewframes\n",
+              taught->frames, taught->wall_time_s,
+              taught->frames / taught->wall_time_s, taught->map.height(),
+              taught->map.viewframe_count());
+  ASSERT_GT(taught->map.height(), 2) << "trim 2 needs a tree of height 3";
+
+  for (const int trim : {0, 2}) {
+    engine::Result<sim::RepeatRun> r =
+        sim::Repeat(world, *taught, trim, engine::RepeatDirection::kForward,
+                    kSeed + 1, options);
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+
+    Print(*r);
+    EXPECT_TRUE(r->goal_reached) << "trim " << trim;
+    EXPECT_LT(r->goal_error_m, kGoalTolM) << "trim " << trim;
+    EXPECT_LT(r->path_error_m, kPathErrorBoundM) << "trim " << trim;
+  }
+  std::printf("rendered camera (render 474x474 ring + vision front-end): %d "
+              "frames, %.1f frames/s wall\n",
+              time.frames, time.frames / time.seconds);
+}
+
+}  // namespace
+}  // namespace ltnav
