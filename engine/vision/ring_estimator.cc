@@ -40,6 +40,19 @@ constexpr int kBrightRunPx = 3;
 // The dark centre is sought inside this fraction of the outer radius.
 constexpr double kMaxCentreFraction = 0.6;
 
+// RefineRim: rays, search windows (fractions of the radius), the smallest
+// step that counts as the rim (grey levels over 2·kStepPx), and the share of
+// rays that must find one.
+constexpr int kRefineRays = 360;
+constexpr double kRefineWindows[] = {0.12, 0.06, 0.03};
+constexpr double kMinRimStep = 20.0;
+constexpr double kStepPx = 1.5;
+constexpr double kMinRefineFraction = 0.3;
+// Rim hypotheses refined and compared by their support on the grey image;
+// hypotheses closer than this fraction of the radius are one.
+constexpr size_t kRimCandidates = 4;
+constexpr double kDistinctFraction = 0.05;
+
 struct Circle {
   cv::Point2d centre;
   double radius = 0.0;
@@ -113,10 +126,12 @@ std::optional<Circle> CircleThrough(const cv::Point2d& a, const cv::Point2d& b,
 }
 
 // RANSAC over the mask's edge points (fixed seed: deterministic), then a
-// least-squares refit on the inliers.
-std::optional<Circle> FindRim(const cv::Mat& bright) {
+// least-squares refit on the inliers. The kRimCandidates best distinct
+// hypotheses, best first: the most supported mask edge is not always the rim
+// (a dark ring around the mirror has two circular edges).
+std::vector<Circle> FindRims(const cv::Mat& bright) {
   std::vector<cv::Point2d> edges = MaskEdges(bright);
-  if (edges.size() < 3) return std::nullopt;
+  if (edges.size() < 3) return {};
   if (edges.size() > kMaxEdgePoints) {
     std::vector<cv::Point2d> thinned;
     const double stride = static_cast<double>(edges.size()) / kMaxEdgePoints;
@@ -130,8 +145,7 @@ std::optional<Circle> FindRim(const cv::Mat& bright) {
   const cv::Rect2d inside(0, 0, bright.cols, bright.rows);
   std::mt19937 random(/*seed=*/7);
   std::uniform_int_distribution<size_t> pick(0, edges.size() - 1);
-  std::optional<Circle> best;
-  int best_inliers = 0;
+  std::vector<std::pair<int, Circle>> ranked;  // inliers, circle
   for (int i = 0; i < kRansacIterations; ++i) {
     const std::optional<Circle> c =
         CircleThrough(edges[pick(random)], edges[pick(random)], edges[pick(random)]);
@@ -142,11 +156,21 @@ std::optional<Circle> FindRim(const cv::Mat& bright) {
     const double tol = std::max(kMinRimTolPx, kRimInlierFraction * c->radius);
     int inliers = 0;
     for (const cv::Point2d& p : edges) inliers += OnRim(bright, *c, p, tol);
-    if (inliers > best_inliers) {
-      best_inliers = inliers;
-      best = c;
-    }
+    ranked.push_back({inliers, *c});
   }
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Circle> out;
+  for (const auto& [inliers, candidate] : ranked) {
+    if (out.size() == kRimCandidates || inliers == 0) break;
+    const bool distinct = std::none_of(out.begin(), out.end(), [&](const Circle& o) {
+      return cv::norm(o.centre - candidate.centre) < kDistinctFraction * o.radius &&
+             std::abs(o.radius - candidate.radius) < kDistinctFraction * o.radius;
+    });
+    if (distinct) out.push_back(candidate);
+  }
+  for (Circle& candidate : out) {
+    std::optional<Circle> best = candidate;
   for (int round = 0; round < kRefitRounds && best; ++round) {
     const double tol = std::max(kMinRimTolPx, kRimInlierFraction * best->radius);
     std::vector<cv::Point2d> inliers;
@@ -157,7 +181,95 @@ std::optional<Circle> FindRim(const cv::Mat& bright) {
     if (!refit) break;
     best = refit;
   }
-  return best;
+    candidate = *best;
+  }
+  return out;
+}
+
+// Bilinear grey level at (x, y), OpenCV pixel centres; nullopt outside.
+std::optional<double> GreyAt(const cv::Mat& grey, double x, double y) {
+  const int u = static_cast<int>(std::floor(x));
+  const int v = static_cast<int>(std::floor(y));
+  if (u < 0 || v < 0 || u + 1 >= grey.cols || v + 1 >= grey.rows) return std::nullopt;
+  const double fx = x - u, fy = y - v;
+  const uint8_t* r0 = grey.ptr<uint8_t>(v);
+  const uint8_t* r1 = grey.ptr<uint8_t>(v + 1);
+  return (1 - fy) * ((1 - fx) * r0[u] + fx * r0[u + 1]) +
+         fy * ((1 - fx) * r1[u] + fx * r1[u + 1]);
+}
+
+// Refines the rim on the grey image: along rays from the centre, the
+// strongest bright-to-dark step near the circle, then a least-squares circle
+// through those points without the worst of them (the checkerboard or dark
+// scene content at the rim), in shrinking windows. The mask's edge follows
+// the threshold, which dark content next to the rim pulls inwards; the
+// steepest step does not move with it.
+Circle RefineRim(const cv::Mat& grey, Circle rim) {
+  for (const double window : kRefineWindows) {
+    std::vector<cv::Point2d> points;
+    for (int k = 0; k < kRefineRays; ++k) {
+      const double phi = 2.0 * kPi * k / kRefineRays;
+      const cv::Point2d dir(std::cos(phi), std::sin(phi));
+      double best_step = -kMinRimStep;
+      std::optional<cv::Point2d> best;
+      for (double r = rim.radius * (1.0 - window); r <= rim.radius * (1.0 + window);
+           r += 0.5) {
+        const cv::Point2d p = rim.centre + r * dir;
+        if (p.x < kBorderPx || p.y < kBorderPx || p.x > grey.cols - kBorderPx ||
+            p.y > grey.rows - kBorderPx) {
+          break;  // where the image clips the disc
+        }
+        const std::optional<double> in = GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
+        const std::optional<double> out = GreyAt(grey, p.x + kStepPx * dir.x, p.y + kStepPx * dir.y);
+        if (!in || !out) break;
+        const double step = *out - *in;  // negative: bright inside
+        if (step < best_step) {
+          best_step = step;
+          best = p;
+        }
+      }
+      if (best) points.push_back(*best);
+    }
+    if (points.size() < static_cast<size_t>(kMinRefineFraction * kRefineRays)) return rim;
+    std::optional<Circle> fit = FitCircle(points);
+    for (int round = 0; round < kRefitRounds && fit; ++round) {
+      std::vector<double> residuals;
+      for (const cv::Point2d& p : points) {
+        residuals.push_back(std::abs(cv::norm(p - fit->centre) - fit->radius));
+      }
+      std::vector<double> sorted = residuals;
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double keep = std::max(kMinRimTolPx, 2.0 * sorted[sorted.size() / 2]);
+      std::vector<cv::Point2d> kept;
+      for (size_t i = 0; i < points.size(); ++i) {
+        if (residuals[i] <= keep) kept.push_back(points[i]);
+      }
+      fit = FitCircle(kept);
+    }
+    if (!fit || std::abs(fit->radius - rim.radius) > window * rim.radius) return rim;
+    rim = *fit;
+  }
+  return rim;
+}
+
+// Rays (of kRefineRays) along which the grey image steps from bright to dark
+// by at least kMinRimStep within a pixel or two of `rim`.
+int RimSupport(const cv::Mat& grey, const Circle& rim) {
+  int support = 0;
+  for (int k = 0; k < kRefineRays; ++k) {
+    const double phi = 2.0 * kPi * k / kRefineRays;
+    const cv::Point2d dir(std::cos(phi), std::sin(phi));
+    for (double dr = -2.0; dr <= 2.0; dr += 0.5) {
+      const cv::Point2d p = rim.centre + (rim.radius + dr) * dir;
+      const std::optional<double> in = GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
+      const std::optional<double> out = GreyAt(grey, p.x + kStepPx * dir.x, p.y + kStepPx * dir.y);
+      if (in && out && *out - *in <= -kMinRimStep) {
+        ++support;
+        break;
+      }
+    }
+  }
+  return support;
 }
 
 // The median radius, over rays from the centre, at which the dark centre
@@ -226,13 +338,22 @@ Result<RingCalibration> EstimateRingCalibration(
   cv::morphologyEx(bright, bright, cv::MORPH_OPEN,
                    cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
 
-  const std::optional<Circle> found = FindRim(bright);
-  if (!found) {
+  std::vector<Circle> candidates = FindRims(bright);
+  if (candidates.empty()) {
     return FailedPrecondition(
         "no bright mirror disc found in the image (no circular edge with the "
         "bright side inwards)");
   }
-  const Circle& rim = *found;
+  Circle rim = RefineRim(smooth, candidates.front());
+  int rim_support = RimSupport(smooth, rim);
+  for (size_t i = 1; i < candidates.size(); ++i) {
+    const Circle refined = RefineRim(smooth, candidates[i]);
+    const int support = RimSupport(smooth, refined);
+    if (support > rim_support) {
+      rim = refined;
+      rim_support = support;
+    }
+  }
   const double margin = options.margin_fraction * rim.radius;
 
   RingCalibration c;

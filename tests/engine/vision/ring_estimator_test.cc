@@ -76,13 +76,18 @@ TEST(RingEstimator, FailsOnImageWithoutDisc) {
 //               (the image clips the disc at top and bottom: no y truth)
 //   imgMei_001  row 522: x = 289.5, 995; column 643: y = 169, 875
 //               -> centre (642, 522), r 353
+//   KaidanOmni2 column 325: y = 23.5, 470; row 246: x = 548.6 (the left
+//               rim there borders dark scene content)
+//               -> centre (325.4, 246.7), r 223.2
 // Camera and mirror are one rigid rig within a set (VMR's rig also turns
 // about its axis between shots), so every image of a set has this rim. The
 // checkerboard sometimes covers the rim (VMRImage2, 8, 9): the estimate from
 // one image may then be off, so the test asks for most images of a set and
-// for the set's median. (Kaidan is left out: its images show two circular
-// edges and which one the estimate takes varies; mini_omni has no dark
-// surround at all.)
+// for the set's median. Kaidan's mirror sits in a dark ring inside a bright
+// housing: two circular edges, of which the estimate must take the inner
+// one (the bright-to-dark step on the grey image decides). mini_omni is left
+// out: its mirror has no dark surround at all, and no estimate of it is
+// stable.
 struct RimTruth {
   const char* folder;
   const char* prefix;
@@ -137,7 +142,9 @@ INSTANTIATE_TEST_SUITE_P(
     Mirrors, RingEstimatorReal,
     ::testing::Values(RimTruth{"vmr", "VMRImage", 0, 9, 517.0, -1.0, 452.0},
                       RimTruth{"mei_parabolic", "imgMei_00", 1, 9, 642.0, 522.0,
-                               353.0}));
+                               353.0},
+                      RimTruth{"kaidan_omni", "KaidanOmni", 1, 17, 325.4, 246.7,
+                               223.2}));
 
 }  // namespace
 }  // namespace ltnav::engine
