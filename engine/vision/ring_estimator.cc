@@ -51,6 +51,11 @@ constexpr double kMinRefineFraction = 0.3;
 // Rim hypotheses refined and compared by their support on the grey image;
 // hypotheses closer than this fraction of the radius are one.
 constexpr size_t kRimCandidates = 4;
+// A rim is accepted when at least this share of the rays where it lies
+// inside the image step on it. Measured (../shared/data, 4 mirrors, 54
+// images): correct rims 0.72–1.0, the two wrong ones 0.50 and 0.53, the
+// mini_omni mirror (no dark surround) 0.32–0.51.
+constexpr double kMinRimSupport = 0.6;
 constexpr double kDistinctFraction = 0.05;
 
 struct Circle {
@@ -252,13 +257,21 @@ Circle RefineRim(const cv::Mat& grey, Circle rim) {
   return rim;
 }
 
-// Rays (of kRefineRays) along which the grey image steps from bright to dark
-// by at least kMinRimStep within a pixel or two of `rim`.
-int RimSupport(const cv::Mat& grey, const Circle& rim) {
+// The share of the rays (of kRefineRays) on which `rim` lies inside the
+// image along which the grey image steps from bright to dark by at least
+// kMinRimStep within a pixel or two of it.
+double RimSupport(const cv::Mat& grey, const Circle& rim) {
   int support = 0;
+  int visible = 0;
   for (int k = 0; k < kRefineRays; ++k) {
     const double phi = 2.0 * kPi * k / kRefineRays;
     const cv::Point2d dir(std::cos(phi), std::sin(phi));
+    const cv::Point2d on = rim.centre + rim.radius * dir;
+    const double edge = kBorderPx + kStepPx + 2.0;
+    if (on.x < edge || on.y < edge || on.x > grey.cols - edge || on.y > grey.rows - edge) {
+      continue;  // where the image clips the disc
+    }
+    ++visible;
     for (double dr = -2.0; dr <= 2.0; dr += 0.5) {
       const cv::Point2d p = rim.centre + (rim.radius + dr) * dir;
       const std::optional<double> in = GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
@@ -269,7 +282,7 @@ int RimSupport(const cv::Mat& grey, const Circle& rim) {
       }
     }
   }
-  return support;
+  return visible > 0 ? static_cast<double>(support) / visible : 0.0;
 }
 
 // The median radius, over rays from the centre, at which the dark centre
@@ -345,14 +358,22 @@ Result<RingCalibration> EstimateRingCalibration(
         "bright side inwards)");
   }
   Circle rim = RefineRim(smooth, candidates.front());
-  int rim_support = RimSupport(smooth, rim);
+  double rim_support = RimSupport(smooth, rim);
   for (size_t i = 1; i < candidates.size(); ++i) {
     const Circle refined = RefineRim(smooth, candidates[i]);
-    const int support = RimSupport(smooth, refined);
+    const double support = RimSupport(smooth, refined);
     if (support > rim_support) {
       rim = refined;
       rim_support = support;
     }
+  }
+  if (!(rim_support >= kMinRimSupport)) {
+    return FailedPrecondition(
+        "no mirror rim found: the best circle steps from bright to dark on " +
+        std::to_string(static_cast<int>(std::lround(100.0 * rim_support))) +
+        "% of its visible length, the rule is >= " +
+        std::to_string(static_cast<int>(std::lround(100.0 * kMinRimSupport))) +
+        "% (a mirror without a dark surround is not supported)");
   }
   const double margin = options.margin_fraction * rim.radius;
 

@@ -18,6 +18,7 @@
 #include "engine/common/angles.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
+#include "engine/vision/ring_estimator.h"
 #include "engine/vision/unwarper.h"
 #include "engine/zinf/zinf_estimator.h"
 
@@ -158,6 +159,25 @@ TEST(SimRenderer, RingUnwarpsBackToThePanorama) {
   cv::Mat other;
   r.RenderPanorama({2.0, 1.5, 0.7 + engine::DegToRad(10.0)}, 0.0, other);
   EXPECT_LT(diff, 0.5 * MeanAbsDiff(other, panorama)) << "a 10° turn differs more";
+}
+
+TEST(SimRenderer, RingEstimatorFindsTheRenderedRim) {
+  const sim::World world = IndoorLab();
+  const SimRenderer r = MakeRenderer(world);
+  cv::Mat ring;
+  r.RenderRing({2.0, 1.5, 0.0}, 0.0, ring);
+  engine::RingEstimateOptions no_margin;
+  no_margin.margin_fraction = 0.0;
+
+  const engine::Result<engine::RingCalibration> c =
+      engine::EstimateRingCalibration(ring, no_margin);
+
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  const engine::RingCalibration& truth = r.options().ring;
+  EXPECT_NEAR(c->centre_x_px, truth.centre_x_px, 1.0);
+  EXPECT_NEAR(c->centre_y_px, truth.centre_y_px, 1.0);
+  EXPECT_NEAR(c->outer_radius_px, truth.outer_radius_px, 2.0);
+  EXPECT_NEAR(c->inner_radius_px, truth.inner_radius_px, 3.0);
 }
 
 // Z∞'s yaw between two rendered frames at one place.

@@ -1,5 +1,6 @@
 #include "engine/vision/ring_estimator.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -112,6 +113,7 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
   const double radius_tol = kRadiusTolFraction * truth.radius_px;
   std::vector<double> xs, ys, rs;
   int on_truth = 0;
+  int refused = 0;
 
   for (int i = truth.first; i <= truth.last; ++i) {
     const std::string name = std::string(truth.prefix) + std::to_string(i) + ".jpg";
@@ -120,7 +122,13 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
         cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(image.empty()) << name;
     const Result<RingCalibration> c = EstimateRingCalibration(image, NoMargin());
-    ASSERT_TRUE(c.has_value()) << name << ": " << c.error().message;
+    // A rim the estimate cannot trust is refused, never guessed: it counts
+    // as off the truth.
+    if (!c) {
+      EXPECT_EQ(c.error().code, ErrorCode::kFailedPrecondition) << name;
+      ++refused;
+      continue;
+    }
     xs.push_back(c->centre_x_px);
     ys.push_back(c->centre_y_px);
     rs.push_back(c->outer_radius_px);
@@ -130,12 +138,33 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
                 y_ok && std::abs(c->outer_radius_px - truth.radius_px) < radius_tol;
   }
 
-  EXPECT_GE(on_truth, kMinFractionOnTruth * xs.size());
+  EXPECT_GE(on_truth, kMinFractionOnTruth * (xs.size() + refused));
+  EXPECT_EQ(on_truth, static_cast<int>(xs.size())) << "every accepted rim is right";
   EXPECT_NEAR(Median(xs), truth.centre_x_px, centre_tol);
   if (truth.centre_y_px >= 0.0) {
     EXPECT_NEAR(Median(ys), truth.centre_y_px, centre_tol);
   }
   EXPECT_NEAR(Median(rs), truth.radius_px, radius_tol);
+}
+
+// mini_omni's mirror has no dark surround: its rim shows only as weak,
+// scene-dependent edges, and earlier estimates scattered over 80 px. The
+// estimator says so instead of guessing.
+TEST(RingEstimatorReal, RefusesTheMirrorWithoutDarkSurround) {
+  if (!test::HaveCatadioptricSamples()) GTEST_SKIP() << test::kNoSamplesMessage;
+  for (int i = 1; i <= 15; ++i) {
+    const std::string name = "MiniOmni" + std::to_string(i) + ".jpg";
+    const cv::Mat image = cv::imread(
+        (test::CatadioptricSamplesDir() / "mini_omni" / name).string(),
+        cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(image.empty()) << name;
+
+    const Result<RingCalibration> c = EstimateRingCalibration(image, NoMargin());
+
+    ASSERT_FALSE(c.has_value()) << name;
+    EXPECT_EQ(c.error().code, ErrorCode::kFailedPrecondition);
+    EXPECT_THAT(c.error().message, ::testing::HasSubstr("no mirror rim found"));
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
