@@ -86,13 +86,15 @@ void AddOverlap(const cv::Mat& core, int overlap, cv::Mat& out) {
   core(cv::Rect(w - overlap, 0, overlap, h))
       .copyTo(out(cv::Rect(0, 0, overlap, h)));
   core.copyTo(out(cv::Rect(overlap, 0, w, h)));
-  core(cv::Rect(0, 0, overlap, h)).copyTo(out(cv::Rect(overlap + w, 0, overlap, h)));
+  core(cv::Rect(0, 0, overlap, h))
+      .copyTo(out(cv::Rect(overlap + w, 0, overlap, h)));
 }
 
 sim::OmniCameraOptions ModelOptions(const sim::OmniCameraOptions& camera,
                                     const engine::Panorama::Options& p) {
   sim::OmniCameraOptions o = camera;
-  o.min_elevation_rad = std::max(-kPi / 2, p.elevation_min_rad - kBandMarginRad);
+  o.min_elevation_rad =
+      std::max(-kPi / 2, p.elevation_min_rad - kBandMarginRad);
   o.max_elevation_rad = std::min(kPi / 2, p.elevation_max_rad + kBandMarginRad);
   return o;
 }
@@ -107,13 +109,13 @@ engine::Status SimRendererOptions::Validate() const {
     return e;
   }
   if (ring_supersample < 1 || ring_supersample > 4) {
-    return engine::InvalidArgument(
-        "ring_supersample must be in [1, 4], got " + std::to_string(ring_supersample),
-        "/ring_supersample");
+    return engine::InvalidArgument("ring_supersample must be in [1, 4], got " +
+                                       std::to_string(ring_supersample),
+                                   "/ring_supersample");
   }
   if (!(patch_scale > 0.0)) {
-    return engine::InvalidArgument("patch_scale must be > 0, got " + Num(patch_scale),
-                                   "/patch_scale");
+    return engine::InvalidArgument(
+        "patch_scale must be > 0, got " + Num(patch_scale), "/patch_scale");
   }
   if (!(min_patch_px >= 2.0) || !(max_patch_px >= min_patch_px)) {
     return engine::InvalidArgument(
@@ -122,12 +124,13 @@ engine::Status SimRendererOptions::Validate() const {
         "/min_patch_px");
   }
   if (!(blur_sigma_px >= 0.0) || !(blur_sigma_px <= 5.0)) {
-    return engine::InvalidArgument("blur_sigma_px must be in [0, 5], got " + Num(blur_sigma_px),
-                                   "/blur_sigma_px");
+    return engine::InvalidArgument(
+        "blur_sigma_px must be in [0, 5], got " + Num(blur_sigma_px),
+        "/blur_sigma_px");
   }
   if (!(noise_stddev >= 0.0)) {
-    return engine::InvalidArgument("noise_stddev must be >= 0, got " + Num(noise_stddev),
-                                   "/noise_stddev");
+    return engine::InvalidArgument(
+        "noise_stddev must be >= 0, got " + Num(noise_stddev), "/noise_stddev");
   }
   return engine::OkStatus();
 }
@@ -138,35 +141,40 @@ SimRenderer::Canvas SimRenderer::MakeCanvas(const engine::Panorama& panorama) {
   const double mid_row = 0.5 * panorama.height_px();
   for (int x = 0; x < panorama.core_width_px(); ++x) {
     c.column_azimuth_rad.push_back(
-        engine::AzElFromBearing(panorama.BearingFromPixel({overlap + x + 0.5, mid_row}))
+        engine::AzElFromBearing(
+            panorama.BearingFromPixel({overlap + x + 0.5, mid_row}))
             .azimuth_rad);
   }
   for (int y = 0; y < panorama.height_px(); ++y) {
     c.row_elevation_rad.push_back(
-        engine::AzElFromBearing(panorama.BearingFromPixel({overlap + 0.5, y + 0.5}))
+        engine::AzElFromBearing(
+            panorama.BearingFromPixel({overlap + 0.5, y + 0.5}))
             .elevation_rad);
   }
   return c;
 }
 
-engine::Result<SimRenderer> SimRenderer::Create(const sim::World& world,
-                                                const sim::OmniCameraOptions& camera,
-                                                const SimRendererOptions& options) {
+engine::Result<SimRenderer> SimRenderer::Create(
+    const sim::World& world, const sim::OmniCameraOptions& camera,
+    const SimRendererOptions& options) {
   if (engine::Status s = options.Validate(); !s) return s.error();
   if (engine::Status s = camera.Validate("/camera"); !s) return s.error();
-  engine::Result<engine::Panorama> panorama = engine::Panorama::Create(options.panorama);
+  engine::Result<engine::Panorama> panorama =
+      engine::Panorama::Create(options.panorama);
   if (!panorama) return panorama.error();
   engine::Panorama::Options fine_options = options.panorama;
   fine_options.resolution_rad /= options.ring_supersample;
   fine_options.overlap_px *= options.ring_supersample;
-  engine::Result<engine::Panorama> fine = engine::Panorama::Create(fine_options);
+  engine::Result<engine::Panorama> fine =
+      engine::Panorama::Create(fine_options);
   if (!fine) return fine.error();
   return SimRenderer(world, camera, options, *panorama, *fine);
 }
 
-SimRenderer::SimRenderer(const sim::World& world, const sim::OmniCameraOptions& camera,
-                         const SimRendererOptions& options, engine::Panorama panorama,
-                         engine::Panorama fine)
+SimRenderer::SimRenderer(const sim::World& world,
+                         const sim::OmniCameraOptions& camera,
+                         const SimRendererOptions& options,
+                         engine::Panorama panorama, engine::Panorama fine)
     : world_(&world),
       options_(options),
       model_(ModelOptions(camera, options.panorama), world),
@@ -187,7 +195,8 @@ SimRenderer::SimRenderer(const sim::World& world, const sim::OmniCameraOptions& 
     const Eigen::Vector2d t(-l.normal.y(), l.normal.x());
     const double offset = l.normal.dot(p);
     auto it = std::find_if(walls.begin(), walls.end(), [&](const WallGroup& g) {
-      return (g.normal - l.normal).norm() < 1e-6 && std::abs(g.offset_m - offset) < 0.02;
+      return (g.normal - l.normal).norm() < 1e-6 &&
+             std::abs(g.offset_m - offset) < 0.02;
     });
     if (it == walls.end()) {
       walls.push_back({l.normal, offset, t.dot(p), t.dot(p), l.position_m.z(),
@@ -231,15 +240,20 @@ SimRenderer::SimRenderer(const sim::World& world, const sim::OmniCameraOptions& 
   // Landmark textures, seeded by the world and the landmark's id.
   textures_.resize(world.landmarks.size());
   for (size_t id = 0; id < world.landmarks.size(); ++id) {
-    sim::Random random(sim::Mix64(world.seed) ^ static_cast<uint64_t>(id), kTextureStream);
+    sim::Random random(sim::Mix64(world.seed) ^ static_cast<uint64_t>(id),
+                       kTextureStream);
     cv::Mat cells(kTextureCells, kTextureCells, CV_8UC1);
     for (int y = 0; y < kTextureCells; ++y) {
       for (int x = 0; x < kTextureCells; ++x) {
         int v = 0;
         for (int attempt = 0; attempt < 16; ++attempt) {
           v = 20 + static_cast<int>(random.Index(216));
-          const bool left_ok = x == 0 || std::abs(v - cells.at<uint8_t>(y, x - 1)) >= kMinCellContrast;
-          const bool up_ok = y == 0 || std::abs(v - cells.at<uint8_t>(y - 1, x)) >= kMinCellContrast;
+          const bool left_ok =
+              x == 0 ||
+              std::abs(v - cells.at<uint8_t>(y, x - 1)) >= kMinCellContrast;
+          const bool up_ok =
+              y == 0 ||
+              std::abs(v - cells.at<uint8_t>(y - 1, x)) >= kMinCellContrast;
           if (left_ok && up_ok) break;
         }
         cells.at<uint8_t>(y, x) = static_cast<uint8_t>(v);
@@ -247,11 +261,13 @@ SimRenderer::SimRenderer(const sim::World& world, const sim::OmniCameraOptions& 
     }
     Texture& t = textures_[id];
     cv::Mat level;
-    cv::resize(cells, level, cv::Size(kTextureSizePx, kTextureSizePx), 0, 0, cv::INTER_NEAREST);
+    cv::resize(cells, level, cv::Size(kTextureSizePx, kTextureSizePx), 0, 0,
+               cv::INTER_NEAREST);
     t.levels.push_back(level);
     for (int l = 1; l < kTextureLevels; ++l) {
       cv::Mat smaller;
-      cv::resize(t.levels.back(), smaller, cv::Size(level.cols >> l, level.rows >> l), 0, 0,
+      cv::resize(t.levels.back(), smaller,
+                 cv::Size(level.cols >> l, level.rows >> l), 0, 0,
                  cv::INTER_AREA);
       t.levels.push_back(smaller);
     }
@@ -272,10 +288,11 @@ SimRenderer::SimRenderer(const sim::World& world, const sim::OmniCameraOptions& 
       map.at<cv::Vec2f>(v, u) = cv::Vec2f(-1e4f, -1e4f);
       ring_mask_.at<uint8_t>(v, u) = r < ring.inner_radius_px ? 2 : 0;
       if (r < ring.inner_radius_px || r > ring.outer_radius_px) continue;
-      const double az = handedness * (std::atan2(dy, dx) - ring.forward_image_angle_rad);
+      const double az =
+          handedness * (std::atan2(dy, dx) - ring.forward_image_angle_rad);
       const double el = ring.ElevationAtRadius(r);
-      const std::optional<engine::PanoramaPixel> p =
-          fp.PixelFromBearing(engine::BearingFromAzEl(engine::WrapToPi(az), el));
+      const std::optional<engine::PanoramaPixel> p = fp.PixelFromBearing(
+          engine::BearingFromAzEl(engine::WrapToPi(az), el));
       if (!p) continue;
       map.at<cv::Vec2f>(v, u) = cv::Vec2f(static_cast<float>(p->column - 0.5),
                                           static_cast<float>(p->row - 0.5));
@@ -288,13 +305,16 @@ SimRenderer::SimRenderer(const sim::World& world, const sim::OmniCameraOptions& 
 double SimRenderer::PatchSidePx(int32_t id, const PlanarPose& world_from_body,
                                 double t_s) const {
   const sim::WorldLandmark& l = world_->landmarks[static_cast<size_t>(id)];
-  const double range =
-      (model_.LandmarkPosition(id, t_s) - model_.CameraPosition(world_from_body)).norm();
-  return options_.patch_scale * l.size_m / range / panorama_.options().resolution_rad;
+  const double range = (model_.LandmarkPosition(id, t_s) -
+                        model_.CameraPosition(world_from_body))
+                           .norm();
+  return options_.patch_scale * l.size_m / range /
+         panorama_.options().resolution_rad;
 }
 
-void SimRenderer::RenderCore(const Canvas& canvas, const PlanarPose& world_from_body,
-                             double t_s, cv::Mat& core) const {
+void SimRenderer::RenderCore(const Canvas& canvas,
+                             const PlanarPose& world_from_body, double t_s,
+                             cv::Mat& core) const {
   const engine::Panorama& p = canvas.panorama;
   const int w = p.core_width_px();
   const int h = p.height_px();
@@ -318,7 +338,8 @@ void SimRenderer::RenderCore(const Canvas& canvas, const PlanarPose& world_from_
       grey = 205.0 - 45.0 * el / (kPi / 2);
       range = std::numeric_limits<float>::infinity();
     }
-    std::fill_n(core.ptr<uint8_t>(y), w, static_cast<uint8_t>(std::lround(grey)));
+    std::fill_n(core.ptr<uint8_t>(y), w,
+                static_cast<uint8_t>(std::lround(grey)));
     std::fill_n(depth_.ptr<float>(y), w, range);
   }
 
@@ -326,7 +347,8 @@ void SimRenderer::RenderCore(const Canvas& canvas, const PlanarPose& world_from_
   std::vector<std::pair<double, size_t>> hits;
   const Eigen::Vector2d c2 = camera.head<2>();
   for (int x = 0; x < w; ++x) {
-    const double theta = world_from_body.yaw_rad + canvas.column_azimuth_rad[static_cast<size_t>(x)];
+    const double theta = world_from_body.yaw_rad +
+                         canvas.column_azimuth_rad[static_cast<size_t>(x)];
     const Eigen::Vector2d dir(std::cos(theta), std::sin(theta));
     hits.clear();
     for (size_t i = 0; i < faces_.size(); ++i) {
@@ -345,14 +367,17 @@ void SimRenderer::RenderCore(const Canvas& canvas, const PlanarPose& world_from_
       const Face& f = faces_[i];
       const double shade = f.grey * (0.6 + 0.4 * std::abs(dir.dot(f.normal)));
       const double top = (el_max - std::atan2(f.z_max_m - camera_h, s)) / res;
-      const double bottom = (el_max - std::atan2(f.z_min_m - camera_h, s)) / res;
+      const double bottom =
+          (el_max - std::atan2(f.z_min_m - camera_h, s)) / res;
       const int y0 = std::max(0, static_cast<int>(std::floor(top)));
       const int y1 = std::min(h - 1, static_cast<int>(std::floor(bottom)));
       for (int y = y0; y <= y1; ++y) {
-        const double cover = std::clamp(std::min(y + 1.0, bottom) - std::max<double>(y, top), 0.0, 1.0);
+        const double cover = std::clamp(
+            std::min(y + 1.0, bottom) - std::max<double>(y, top), 0.0, 1.0);
         if (cover <= 0.0) continue;
         uint8_t& px = core.at<uint8_t>(y, x);
-        px = static_cast<uint8_t>(std::lround(cover * shade + (1.0 - cover) * px));
+        px = static_cast<uint8_t>(
+            std::lround(cover * shade + (1.0 - cover) * px));
         if (cover >= 0.5) {
           depth_.at<float>(y, x) = static_cast<float>(
               s / std::cos(canvas.row_elevation_rad[static_cast<size_t>(y)]));
@@ -363,21 +388,26 @@ void SimRenderer::RenderCore(const Canvas& canvas, const PlanarPose& world_from_
 
   // Landmark patches, far to near.
   order_.clear();
-  for (int32_t id = 0; id < static_cast<int32_t>(world_->landmarks.size()); ++id) {
+  for (int32_t id = 0; id < static_cast<int32_t>(world_->landmarks.size());
+       ++id) {
     const Eigen::Vector3d position = model_.LandmarkPosition(id, t_s);
-    if (!model_.Visible(world_->landmarks[static_cast<size_t>(id)], position, camera)) continue;
+    if (!model_.Visible(world_->landmarks[static_cast<size_t>(id)], position,
+                        camera))
+      continue;
     order_.push_back({(position - camera).norm(), id});
   }
   std::sort(order_.begin(), order_.end(), std::greater<>());
   for (const auto& [range, id] : order_) {
-    DrawPatch(canvas, id, model_.LandmarkPosition(id, t_s), camera, world_from_body, core);
+    DrawPatch(canvas, id, model_.LandmarkPosition(id, t_s), camera,
+              world_from_body, core);
   }
 }
 
 void SimRenderer::DrawPatch(const Canvas& canvas, int32_t id,
                             const Eigen::Vector3d& position_m,
                             const Eigen::Vector3d& camera_m,
-                            const PlanarPose& world_from_body, cv::Mat& core) const {
+                            const PlanarPose& world_from_body,
+                            cv::Mat& core) const {
   const sim::WorldLandmark& l = world_->landmarks[static_cast<size_t>(id)];
   const engine::Panorama& p = canvas.panorama;
   const int w = p.core_width_px();
@@ -386,7 +416,8 @@ void SimRenderer::DrawPatch(const Canvas& canvas, int32_t id,
   Eigen::Vector2d n = l.normal;
   if (n.isZero()) {  // isotropic: a patch turned towards the camera
     n = (camera_m - position_m).head<2>();
-    n = n.norm() > 1e-9 ? Eigen::Vector2d(n.normalized()) : Eigen::Vector2d(1.0, 0.0);
+    n = n.norm() > 1e-9 ? Eigen::Vector2d(n.normalized())
+                        : Eigen::Vector2d(1.0, 0.0);
   }
   const Eigen::Vector3d t_h(-n.y(), n.x(), 0.0);
   const Eigen::Vector3d t_v(0.0, 0.0, 1.0);
@@ -394,7 +425,8 @@ void SimRenderer::DrawPatch(const Canvas& canvas, int32_t id,
   const double s = std::sin(world_from_body.yaw_rad);
   auto body = [&](const Eigen::Vector3d& x) {
     const Eigen::Vector3d d = x - camera_m;
-    return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
+    return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(),
+                           d.z());
   };
   const CorePixel p0 = ProjectCore(p, body(position_m));
   const CorePixel pu = ProjectCore(p, body(position_m + 0.5 * side_m * t_h));
@@ -402,7 +434,8 @@ void SimRenderer::DrawPatch(const Canvas& canvas, int32_t id,
   // Pixels per unit of texture coordinate (the whole side), u right, v down.
   Eigen::Vector2d ju(2.0 * WrapColumns(pu.x - p0.x, w), 2.0 * (pu.y - p0.y));
   Eigen::Vector2d jv(2.0 * WrapColumns(pv.x - p0.x, w), 2.0 * (pv.y - p0.y));
-  const double scale = p.options().resolution_rad / panorama_.options().resolution_rad;
+  const double scale =
+      p.options().resolution_rad / panorama_.options().resolution_rad;
   const double min_px = options_.min_patch_px / scale;
   const double max_px = options_.max_patch_px / scale;
   const double side_px = std::max(ju.norm(), jv.norm());
@@ -444,8 +477,10 @@ void SimRenderer::DrawPatch(const Canvas& canvas, int32_t id,
       const double alpha = std::clamp(edge_px + 0.5, 0.0, 1.0);
       if (alpha <= 0.0) continue;
       if (range > depth[x] * (1.0 + kDepthTolFraction) + kDepthTolM) continue;
-      const double value = Sample(t, uv.x() * t.cols - 0.5, uv.y() * t.rows - 0.5);
-      row[x] = static_cast<uint8_t>(std::lround(alpha * value + (1.0 - alpha) * row[x]));
+      const double value =
+          Sample(t, uv.x() * t.cols - 0.5, uv.y() * t.rows - 0.5);
+      row[x] = static_cast<uint8_t>(
+          std::lround(alpha * value + (1.0 - alpha) * row[x]));
     }
   }
 }
@@ -465,23 +500,25 @@ void SimRenderer::Blur(cv::Mat& core, double sigma_px) const {
   if (!(sigma_px > 0.0)) return;
   const int margin = static_cast<int>(std::ceil(4.0 * sigma_px)) + 1;
   AddOverlap(core, margin, wrapped_);
-  cv::GaussianBlur(wrapped_, wrapped_, cv::Size(0, 0), sigma_px, sigma_px, cv::BORDER_REPLICATE);
+  cv::GaussianBlur(wrapped_, wrapped_, cv::Size(0, 0), sigma_px, sigma_px,
+                   cv::BORDER_REPLICATE);
   wrapped_(cv::Rect(margin, 0, core.cols, core.rows)).copyTo(core);
 }
 
-void SimRenderer::RenderPanorama(const PlanarPose& world_from_body, double t_s, cv::Mat& out,
-                                 uint64_t frame_seed) const {
+void SimRenderer::RenderPanorama(const PlanarPose& world_from_body, double t_s,
+                                 cv::Mat& out, uint64_t frame_seed) const {
   RenderCore(canvas_, world_from_body, t_s, core_);
   Blur(core_, options_.blur_sigma_px);
   AddNoise(core_, frame_seed);
   AddOverlap(core_, panorama_.options().overlap_px, out);
 }
 
-void SimRenderer::RenderRing(const PlanarPose& world_from_body, double t_s, cv::Mat& out,
-                             uint64_t frame_seed) const {
+void SimRenderer::RenderRing(const PlanarPose& world_from_body, double t_s,
+                             cv::Mat& out, uint64_t frame_seed) const {
   RenderCore(fine_canvas_, world_from_body, t_s, fine_core_);
   Blur(fine_core_, options_.blur_sigma_px * options_.ring_supersample);
-  AddOverlap(fine_core_, fine_canvas_.panorama.options().overlap_px, fine_full_);
+  AddOverlap(fine_core_, fine_canvas_.panorama.options().overlap_px,
+             fine_full_);
   cv::remap(fine_full_, out, ring_map_xy_, ring_map_frac_, cv::INTER_LINEAR,
             cv::BORDER_CONSTANT, cv::Scalar(0));
   out.setTo(cv::Scalar(kMirrorCentreGrey), ring_mask_ == 2);

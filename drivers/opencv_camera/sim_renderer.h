@@ -130,9 +130,9 @@ class SimRenderer {
   Canvas canvas_;
   Canvas fine_canvas_;  // for ring images
   std::vector<Face> faces_;
-  std::vector<Texture> textures_;  // by landmark id
+  std::vector<Texture> textures_;        // by landmark id
   cv::Mat ring_map_xy_, ring_map_frac_;  // ring pixel -> fine panorama
-  cv::Mat ring_mask_;  // 0 outside the ring, 1 inside, 2 the dark centre
+  cv::Mat ring_mask_;      // 0 outside the ring, 1 inside, 2 the dark centre
   mutable cv::Mat depth_;  // range of the background per core pixel, m
   mutable cv::Mat core_, fine_core_, fine_full_, wrapped_;
   mutable std::vector<std::pair<double, int32_t>> order_;

@@ -49,7 +49,8 @@ class TimedCamera final : public drivers::CameraSource {
     const auto t0 = std::chrono::steady_clock::now();
     engine::Result<engine::Observation> o = camera_->Next(timeout);
     time_.seconds +=
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
     time_.frames += o.has_value() ? 1 : 0;
     return o;
   }
@@ -62,10 +63,12 @@ class TimedCamera final : public drivers::CameraSource {
 
 sim::ExperimentOptions RenderedOptions(CameraTime& time) {
   sim::ExperimentOptions options;
-  options.camera = [&time](sim::Simulator& simulator,
-                           const drivers::Clock&) -> std::unique_ptr<drivers::CameraSource> {
+  options.camera =
+      [&time](sim::Simulator& simulator,
+              const drivers::Clock&) -> std::unique_ptr<drivers::CameraSource> {
     engine::Result<std::unique_ptr<drivers::RenderedCamera>> camera =
-        drivers::RenderedCamera::Create(simulator, drivers::RenderedCameraOptions{});
+        drivers::RenderedCamera::Create(simulator,
+                                        drivers::RenderedCameraOptions{});
     EXPECT_TRUE(camera.has_value()) << camera.error().message;
     if (!camera) return nullptr;
     return std::make_unique<TimedCamera>(std::move(camera).value(), time);
@@ -92,20 +95,22 @@ void Print(const sim::RepeatRun& r) {
       r.trim, r.height, r.viewframes, static_cast<long long>(r.landmarks),
       r.memory_pct, r.goal_reached ? "reached" : "NOT reached", r.goal_error_m,
       r.viewframe_error_m, r.viewframes_reached, r.path_error_m, r.lost_frames,
-      r.frames, r.wall_time_s, r.wall_time_s > 0 ? r.frames / r.wall_time_s : 0.0);
+      r.frames, r.wall_time_s,
+      r.wall_time_s > 0 ? r.frames / r.wall_time_s : 0.0);
 }
 
-TEST(TeachRepeatRendered, IndoorLabThroughImagesReachesTheGoalAtTrimZeroAndTwo) {
+TEST(TeachRepeatRendered,
+     IndoorLabThroughImagesReachesTheGoalAtTrimZeroAndTwo) {
   const sim::World world = LoadWorld("indoor-lab");
   CameraTime time;
   const sim::ExperimentOptions options = RenderedOptions(time);
   engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, options);
   ASSERT_TRUE(taught.has_value()) << taught.error().message;
-  std::printf("indoor-lab rendered, taught: %d frames in %.1f s wall (%.1f "
-              "frames/s), height %d, %d viewframes\n",
-              taught->frames, taught->wall_time_s,
-              taught->frames / taught->wall_time_s, taught->map.height(),
-              taught->map.viewframe_count());
+  std::printf(
+      "indoor-lab rendered, taught: %d frames in %.1f s wall (%.1f "
+      "frames/s), height %d, %d viewframes\n",
+      taught->frames, taught->wall_time_s, taught->frames / taught->wall_time_s,
+      taught->map.height(), taught->map.viewframe_count());
   ASSERT_GT(taught->map.height(), 2) << "trim 2 needs a tree of height 3";
 
   for (const int trim : {0, 2}) {
@@ -119,9 +124,10 @@ TEST(TeachRepeatRendered, IndoorLabThroughImagesReachesTheGoalAtTrimZeroAndTwo) 
     EXPECT_LT(r->goal_error_m, kGoalTolM) << "trim " << trim;
     EXPECT_LT(r->path_error_m, kPathErrorBoundM) << "trim " << trim;
   }
-  std::printf("rendered camera (render 474x474 ring + vision front-end): %d "
-              "frames, %.1f frames/s wall\n",
-              time.frames, time.frames / time.seconds);
+  std::printf(
+      "rendered camera (render 474x474 ring + vision front-end): %d "
+      "frames, %.1f frames/s wall\n",
+      time.frames, time.frames / time.seconds);
 }
 
 }  // namespace

@@ -30,7 +30,8 @@ constexpr double kYawTolRad = engine::DegToRad(0.5);
 
 sim::World IndoorLab() {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
-  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value()).value();
+  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
+      .value();
 }
 
 // One isotropic landmark (or none) in an empty world.
@@ -79,7 +80,8 @@ TEST(SimRenderer, SameSeedGivesTheSameImage) {
 
   EXPECT_EQ(cv::countNonZero(pa != pb), 0);
   EXPECT_EQ(cv::countNonZero(ra != rb), 0);
-  EXPECT_GT(cv::countNonZero(pa != pc), 0) << "the noise follows the frame seed";
+  EXPECT_GT(cv::countNonZero(pa != pc), 0)
+      << "the noise follows the frame seed";
 }
 
 TEST(SimRenderer, ImagesHaveThePapersSizes) {
@@ -99,9 +101,12 @@ TEST(SimRenderer, ImagesHaveThePapersSizes) {
 }
 
 // The centre of the pixels the landmark changed, full panorama columns.
-cv::Point2d ChangedCentre(const cv::Mat& with, const cv::Mat& without, int overlap) {
-  cv::Mat core_with = with(cv::Rect(overlap, 0, with.cols - 2 * overlap, with.rows));
-  cv::Mat core_without = without(cv::Rect(overlap, 0, with.cols - 2 * overlap, with.rows));
+cv::Point2d ChangedCentre(const cv::Mat& with, const cv::Mat& without,
+                          int overlap) {
+  cv::Mat core_with =
+      with(cv::Rect(overlap, 0, with.cols - 2 * overlap, with.rows));
+  cv::Mat core_without =
+      without(cv::Rect(overlap, 0, with.cols - 2 * overlap, with.rows));
   const cv::Rect box = cv::boundingRect(core_with != core_without);
   return {overlap + box.x + 0.5 * box.width, box.y + 0.5 * box.height};
 }
@@ -158,7 +163,8 @@ TEST(SimRenderer, RingUnwarpsBackToThePanorama) {
   EXPECT_LT(diff, 4.0);
   cv::Mat other;
   r.RenderPanorama({2.0, 1.5, 0.7 + engine::DegToRad(10.0)}, 0.0, other);
-  EXPECT_LT(diff, 0.5 * MeanAbsDiff(other, panorama)) << "a 10° turn differs more";
+  EXPECT_LT(diff, 0.5 * MeanAbsDiff(other, panorama))
+      << "a 10° turn differs more";
 }
 
 TEST(SimRenderer, RingEstimatorFindsTheRenderedRim) {
@@ -181,12 +187,13 @@ TEST(SimRenderer, RingEstimatorFindsTheRenderedRim) {
 }
 
 // Z∞'s yaw between two rendered frames at one place.
-double EstimatedYaw(const SimRenderer& r, bool ring, const PlanarPose& reference,
-                    const PlanarPose& current) {
+double EstimatedYaw(const SimRenderer& r, bool ring,
+                    const PlanarPose& reference, const PlanarPose& current) {
   engine::FrontEndOptions options;
   options.panorama = r.options().panorama;
   if (ring) options.ring = r.options().ring;
-  engine::VisionFrontEnd front_end = engine::VisionFrontEnd::Create(options).value();
+  engine::VisionFrontEnd front_end =
+      engine::VisionFrontEnd::Create(options).value();
   cv::Mat image;
   auto observe = [&](const PlanarPose& pose, int repeats) {
     engine::Result<engine::Observation> o = engine::Error{};
@@ -213,8 +220,9 @@ double EstimatedYaw(const SimRenderer& r, bool ring, const PlanarPose& reference
   const engine::Result<engine::ZinfEstimate> e = zinf.Estimate(bearings);
   EXPECT_TRUE(e.has_value()) << e.error().message;
   if (!e) return std::nan("");
-  std::printf("%zu/%zu features, %zu matches, %zu far inliers\n", a.landmarks.size(),
-              b.landmarks.size(), matches.size(), e->far_inliers.size());
+  std::printf("%zu/%zu features, %zu matches, %zu far inliers\n",
+              a.landmarks.size(), b.landmarks.size(), matches.size(),
+              e->far_inliers.size());
   const Eigen::Matrix3d& rot = e->reference_from_current;
   return std::atan2(rot(1, 0), rot(0, 0));
 }
@@ -227,13 +235,15 @@ TEST(SimRenderer, FrontEndGivesTheYawBetweenTwoFrames) {
   for (const double yaw : {0.4, -1.3, 3.0}) {
     PlanarPose current = reference;
     current.yaw_rad = engine::WrapToPi(reference.yaw_rad + yaw);
-    EXPECT_NEAR(engine::AngleDiff(EstimatedYaw(r, /*ring=*/false, reference, current), yaw),
+    EXPECT_NEAR(engine::AngleDiff(
+                    EstimatedYaw(r, /*ring=*/false, reference, current), yaw),
                 0.0, kYawTolRad)
         << "panorama, yaw " << yaw;
   }
   PlanarPose current = reference;
   current.yaw_rad += 0.9;
-  EXPECT_NEAR(engine::AngleDiff(EstimatedYaw(r, /*ring=*/true, reference, current), 0.9),
+  EXPECT_NEAR(engine::AngleDiff(
+                  EstimatedYaw(r, /*ring=*/true, reference, current), 0.9),
               0.0, kYawTolRad)
       << "ring";
 }
@@ -244,8 +254,10 @@ TEST(RenderedCamera, TakesTheSimulatorsFramesThroughTheFrontEnd) {
   std::unique_ptr<RenderedCamera> camera =
       RenderedCamera::Create(simulator, RenderedCameraOptions{}).value();
 
-  engine::Result<engine::Observation> first = camera->Next(std::chrono::seconds(1));
-  engine::Result<engine::Observation> second = camera->Next(std::chrono::seconds(1));
+  engine::Result<engine::Observation> first =
+      camera->Next(std::chrono::seconds(1));
+  engine::Result<engine::Observation> second =
+      camera->Next(std::chrono::seconds(1));
 
   ASSERT_TRUE(first.has_value()) << first.error().message;
   ASSERT_TRUE(second.has_value()) << second.error().message;
@@ -264,7 +276,8 @@ TEST(VisionBench, RendersTheTeachPathOfAWorld) {
   options.warmup_frames = 2;
   const SteadyClock clock;
 
-  const engine::Result<VisionBenchReport> report = RunVisionBench(options, clock);
+  const engine::Result<VisionBenchReport> report =
+      RunVisionBench(options, clock);
 
   ASSERT_TRUE(report.has_value()) << report.error().message;
   EXPECT_EQ(report->image_width_px, 474);
