@@ -35,6 +35,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
+    drivers/sim/experiment_test.cc
     drivers/sim/omni_camera_test.cc
     drivers/sim/recording_test.cc
     drivers/sim/robot_test.cc
@@ -44,6 +45,8 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/udp/udp_base_test.cc
     drivers/opencv_camera/image_pair_estimate_test.cc
     drivers/opencv_camera/image_source_test.cc
+    drivers/opencv_camera/route_plot_test.cc
+    drivers/opencv_camera/sim_renderer_test.cc
     drivers/opencv_camera/vision_camera_test.cc
   DEPS ltnav::drivers util opencv_imgcodecs opencv_imgproc opencv_videoio)
 
@@ -67,6 +70,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/foxglove_protocol_test.cc
     server/metrics_test.cc
     server/parser_fuzz_test.cc
+    server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/route_table_test.cc
@@ -129,5 +133,6 @@ set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
 # Teach and repeat end to end in the simulator (engine + drivers).
 ltnav_test(NAME experiment_test LABELS experiment
   SRCS
+    experiment/teach_repeat_rendered_test.cc
     experiment/teach_repeat_sim_test.cc
   DEPS ltnav::engine ltnav::drivers)

@@ -1,5 +1,6 @@
 #include "engine/vision/ring_estimator.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -76,13 +77,18 @@ TEST(RingEstimator, FailsOnImageWithoutDisc) {
 //               (the image clips the disc at top and bottom: no y truth)
 //   imgMei_001  row 522: x = 289.5, 995; column 643: y = 169, 875
 //               -> centre (642, 522), r 353
+//   KaidanOmni2 column 325: y = 23.5, 470; row 246: x = 548.6 (the left
+//               rim there borders dark scene content)
+//               -> centre (325.4, 246.7), r 223.2
 // Camera and mirror are one rigid rig within a set (VMR's rig also turns
 // about its axis between shots), so every image of a set has this rim. The
 // checkerboard sometimes covers the rim (VMRImage2, 8, 9): the estimate from
 // one image may then be off, so the test asks for most images of a set and
-// for the set's median. (Kaidan is left out: its images show two circular
-// edges and which one the estimate takes varies; mini_omni has no dark
-// surround at all.)
+// for the set's median. Kaidan's mirror sits in a dark ring inside a bright
+// housing: two circular edges, of which the estimate must take the inner
+// one (the bright-to-dark step on the grey image decides). mini_omni is left
+// out: its mirror has no dark surround at all, and no estimate of it is
+// stable.
 struct RimTruth {
   const char* folder;
   const char* prefix;
@@ -107,6 +113,7 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
   const double radius_tol = kRadiusTolFraction * truth.radius_px;
   std::vector<double> xs, ys, rs;
   int on_truth = 0;
+  int refused = 0;
 
   for (int i = truth.first; i <= truth.last; ++i) {
     const std::string name = std::string(truth.prefix) + std::to_string(i) + ".jpg";
@@ -115,7 +122,13 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
         cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(image.empty()) << name;
     const Result<RingCalibration> c = EstimateRingCalibration(image, NoMargin());
-    ASSERT_TRUE(c.has_value()) << name << ": " << c.error().message;
+    // A rim the estimate cannot trust is refused, never guessed: it counts
+    // as off the truth.
+    if (!c) {
+      EXPECT_EQ(c.error().code, ErrorCode::kFailedPrecondition) << name;
+      ++refused;
+      continue;
+    }
     xs.push_back(c->centre_x_px);
     ys.push_back(c->centre_y_px);
     rs.push_back(c->outer_radius_px);
@@ -125,7 +138,8 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
                 y_ok && std::abs(c->outer_radius_px - truth.radius_px) < radius_tol;
   }
 
-  EXPECT_GE(on_truth, kMinFractionOnTruth * xs.size());
+  EXPECT_GE(on_truth, kMinFractionOnTruth * (xs.size() + refused));
+  EXPECT_EQ(on_truth, static_cast<int>(xs.size())) << "every accepted rim is right";
   EXPECT_NEAR(Median(xs), truth.centre_x_px, centre_tol);
   if (truth.centre_y_px >= 0.0) {
     EXPECT_NEAR(Median(ys), truth.centre_y_px, centre_tol);
@@ -133,11 +147,33 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
   EXPECT_NEAR(Median(rs), truth.radius_px, radius_tol);
 }
 
+// mini_omni's mirror has no dark surround: its rim shows only as weak,
+// scene-dependent edges, and earlier estimates scattered over 80 px. The
+// estimator says so instead of guessing.
+TEST(RingEstimatorReal, RefusesTheMirrorWithoutDarkSurround) {
+  if (!test::HaveCatadioptricSamples()) GTEST_SKIP() << test::kNoSamplesMessage;
+  for (int i = 1; i <= 15; ++i) {
+    const std::string name = "MiniOmni" + std::to_string(i) + ".jpg";
+    const cv::Mat image = cv::imread(
+        (test::CatadioptricSamplesDir() / "mini_omni" / name).string(),
+        cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(image.empty()) << name;
+
+    const Result<RingCalibration> c = EstimateRingCalibration(image, NoMargin());
+
+    ASSERT_FALSE(c.has_value()) << name;
+    EXPECT_EQ(c.error().code, ErrorCode::kFailedPrecondition);
+    EXPECT_THAT(c.error().message, ::testing::HasSubstr("no mirror rim found"));
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Mirrors, RingEstimatorReal,
     ::testing::Values(RimTruth{"vmr", "VMRImage", 0, 9, 517.0, -1.0, 452.0},
                       RimTruth{"mei_parabolic", "imgMei_00", 1, 9, 642.0, 522.0,
-                               353.0}));
+                               353.0},
+                      RimTruth{"kaidan_omni", "KaidanOmni", 1, 17, 325.4, 246.7,
+                               223.2}));
 
 }  // namespace
 }  // namespace ltnav::engine
