@@ -201,11 +201,36 @@ void Repeater::LoadViewframe() {
     count += size;
     levels += size > 0 ? 1 : 0;
   }
+  // A landmark stored again lower down (the teacher does so once its
+  // bearing has moved, see TeacherOptions::max_stored_parallax_rad) is
+  // taken from the deepest copy: the bearing of this viewframe, and one
+  // reference per landmark for the ratio test.
+  std::vector<const Landmark*> all;
+  std::vector<int> all_depth;
+  for (int d = 0; d < branch; ++d) {
+    for (const Landmark& l : map_->node_landmarks(nodes[d])) {
+      all.push_back(&l);
+      all_depth.push_back(d);
+    }
+  }
+  std::vector<char> superseded(all.size(), 0);
+  for (size_t i = 0; i < all.size(); ++i) {
+    for (size_t j = all.size(); j-- > i + 1;) {
+      if (all_depth[j] == all_depth[i]) break;  // same node: distinct
+      if (HammingDistance(all[i]->descriptor, all[j]->descriptor) <=
+          options_.match.max_distance_bits) {
+        superseded[i] = 1;
+        break;
+      }
+    }
+  }
+  size_t next = 0;
   for (int d = 0; d < branch; ++d) {
     const int32_t node = nodes[d];
     const bool local = d >= first_local;
     const bool prior = !local || map_->node_depth(node) < options_.prior_levels;
     for (const Landmark& l : map_->node_landmarks(node)) {
+      if (superseded[next++]) continue;
       reference_descriptors_.push_back(l.descriptor);
       reference_bearings_.push_back(l.bearing_in_route());
       reference_prior_.push_back(prior ? 1 : 0);
@@ -228,7 +253,13 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
     mode_ = RepeatMode::kGoalReached;
     return;
   }
+  const int left_node = map_->viewframe(order_[step_]).end_node;
   ++step_;
+  // The same landmarks as the viewframe just reached (a map pruned down to
+  // its endpoints): nothing tells the two places apart, so there is no
+  // direction to it (lost, then the search and a stop), never a goal
+  // "reached" where the start is.
+  indistinct_target_ = map_->viewframe(order_[step_]).end_node == left_node;
   LoadViewframe();
 }
 
@@ -318,7 +349,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   }
 
   WindowEntry entry;
-  if (estimate->has_homing_direction()) {
+  if (estimate->has_homing_direction() && !indistinct_target_) {
     entry.valid = true;
     entry.direction_in_route =
         AzElFromBearing(estimate->homing_direction_in_reference);
@@ -389,7 +420,8 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   const bool at_goal_target = step_ + 1 == static_cast<int>(order_.size());
   const double arrival_delta_t =
       at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
-  const bool can_arrive = out.local_matches >= options_.min_arrival_matches;
+  const bool can_arrive = !indistinct_target_ &&
+                          out.local_matches >= options_.min_arrival_matches;
   if (can_arrive && have_delta && out.delta_t < arrival_delta_t) {
     reason = SwitchReason::kSimilarity;
   } else if (can_arrive && options_.switch_at_reference &&

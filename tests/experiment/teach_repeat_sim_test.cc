@@ -107,12 +107,41 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
         searched = 0, gave_up = 0;
     double memory_pct = 0, vf_err = 0, path_err = 0;
   } rows[kTrims];
+  // Overrides for tuning runs.
+  sim::ExperimentOptions options;
+  engine::TeacherOptions& teach_options = options.teacher;
+  engine::RepeaterOptions& repeat_options = options.repeater;
+  const auto env = [](const char* name) -> const char* {
+    return std::getenv(name);
+  };
+  if (env("LTNAV_ALIVE")) {
+    teach_options.map.alive_fraction = std::atof(env("LTNAV_ALIVE"));
+  }
+  if (env("LTNAV_MISSED")) {
+    teach_options.max_missed_frames = std::atoi(env("LTNAV_MISSED"));
+  }
+  if (env("LTNAV_PARALLAX_DEG")) {
+    teach_options.max_stored_parallax_rad =
+        engine::DegToRad(std::atof(env("LTNAV_PARALLAX_DEG")));
+  }
+  if (env("LTNAV_DELTA_T")) {
+    teach_options.delta_t_threshold = std::atof(env("LTNAV_DELTA_T"));
+  }
+  if (env("LTNAV_TLEVELS")) {
+    repeat_options.translation_levels = std::atoi(env("LTNAV_TLEVELS"));
+  }
+  if (env("LTNAV_TMIN")) {
+    repeat_options.min_translation_landmarks = std::atoi(env("LTNAV_TMIN"));
+  }
   for (int seed = 1; seed <= seeds; ++seed) {
-    const sim::TeachRun taught = Teach(world, static_cast<uint64_t>(seed));
+    engine::Result<sim::TeachRun> taught_or =
+        sim::Teach(world, static_cast<uint64_t>(seed), options);
+    ASSERT_TRUE(taught_or.has_value()) << taught_or.error().message;
+    const sim::TeachRun& taught = *taught_or;
     for (int trim = 0; trim < kTrims && trim < taught.map.height(); ++trim) {
       engine::Result<sim::RepeatRun> r =
           sim::Repeat(world, taught, trim, direction,
-                      static_cast<uint64_t>(seed) + 100, {});
+                      static_cast<uint64_t>(seed) + 100, options);
       ASSERT_TRUE(r.has_value()) << r.error().message;
       Row& row = rows[trim];
       row.height += r->height;
