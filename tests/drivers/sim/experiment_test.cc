@@ -92,43 +92,29 @@ TEST_F(ExperimentTest, ForwardRepeatOfTheFullMapReachesTheGoal) {
       0.0, 0.05);
 }
 
-// A looser alive rule keeps more levels (DESIGN §3.3), so cutting some
-// still leaves every viewframe enough landmarks to home on.
-ExperimentOptions DeepTreeOptions() {
-  ExperimentOptions options;
-  options.teacher.map.alive_fraction = 0.25;
-  options.teacher.map.alive_needs_alive_parent = false;
-  return options;
-}
-
 TEST_F(ExperimentTest, PrunedMapIsSmallerAndStillReachesTheGoal) {
-  const ExperimentOptions options = DeepTreeOptions();
-  engine::Result<TeachRun> deep = Teach(*world_, kTeachSeed, options);
-  ASSERT_TRUE(deep.has_value()) << deep.error().message;
-  ASSERT_GE(deep->map.height(), 3);
+  ASSERT_GE(taught_->map.height(), 3) << "too shallow a tree to prune";
 
   engine::Result<RepeatRun> r =
-      Repeat(*world_, *deep, /*trim_levels=*/2,
-             engine::RepeatDirection::kForward, kRepeatSeed, options);
+      Repeat(*world_, *taught_, /*trim_levels=*/2,
+             engine::RepeatDirection::kForward, kRepeatSeed, {});
 
   ASSERT_TRUE(r.has_value()) << r.error().message;
   EXPECT_EQ(r->trim, 2);
-  EXPECT_EQ(r->height, deep->map.height() - 2);
+  EXPECT_EQ(r->height, taught_->map.height() - 2);
   EXPECT_LT(r->memory_pct, 100.0);
-  EXPECT_LT(r->viewframes, deep->map.viewframe_count());
-  EXPECT_LT(r->landmarks, deep->map.Memory().landmark_count);
+  EXPECT_LT(r->viewframes, taught_->map.viewframe_count());
+  EXPECT_LT(r->landmarks, taught_->map.Memory().landmark_count);
   EXPECT_TRUE(r->goal_reached);
   EXPECT_LT(r->goal_error_m, kGoalTolM);
 }
 
 TEST_F(ExperimentTest, ReversePrunedMapStillHomesToTheOrigin) {
-  const ExperimentOptions options = DeepTreeOptions();
-  engine::Result<TeachRun> deep = Teach(*world_, kTeachSeed, options);
-  ASSERT_TRUE(deep.has_value()) << deep.error().message;
+  ASSERT_GE(taught_->map.height(), 3) << "too shallow a tree to prune";
 
   engine::Result<RepeatRun> r =
-      Repeat(*world_, *deep, /*trim_levels=*/1,
-             engine::RepeatDirection::kReverse, kRepeatSeed, options);
+      Repeat(*world_, *taught_, /*trim_levels=*/2,
+             engine::RepeatDirection::kReverse, kRepeatSeed, {});
 
   ASSERT_TRUE(r.has_value()) << r.error().message;
   EXPECT_LT(r->memory_pct, 100.0);
