@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -130,6 +131,11 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
   if (env("LTNAV_TLEVELS")) {
     repeat_options.translation_levels = std::atoi(env("LTNAV_TLEVELS"));
   }
+  if (env("LTNAV_SWITCH_DT")) {
+    repeat_options.switch_delta_t = std::atof(env("LTNAV_SWITCH_DT"));
+    repeat_options.goal_delta_t = 0.1 * repeat_options.switch_delta_t;
+  }
+  const int trims = env("LTNAV_TRIMS") ? std::atoi(env("LTNAV_TRIMS")) : kTrims;
   if (env("LTNAV_TMIN")) {
     repeat_options.min_translation_landmarks = std::atoi(env("LTNAV_TMIN"));
   }
@@ -138,7 +144,8 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
         sim::Teach(world, static_cast<uint64_t>(seed), options);
     ASSERT_TRUE(taught_or.has_value()) << taught_or.error().message;
     const sim::TeachRun& taught = *taught_or;
-    for (int trim = 0; trim < kTrims && trim < taught.map.height(); ++trim) {
+    for (int trim = 0;
+         trim < std::min(trims, kTrims) && trim < taught.map.height(); ++trim) {
       engine::Result<sim::RepeatRun> r =
           sim::Repeat(world, taught, trim, direction,
                       static_cast<uint64_t>(seed) + 100, options);
@@ -151,6 +158,13 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
       row.vf_err += r->viewframe_error_m;
       row.path_err += r->path_error_m;
       row.reached += r->goal_reached ? 1 : 0;
+      if (!r->goal_reached) {
+        std::printf(
+            "  seed %d trim -%d: goal %s, goal error %.3f m%s%s\n", seed, trim,
+            r->goal_announced ? "announced" : "not reached", r->goal_error_m,
+            r->searched ? ", searched" : "",
+            r->final_mode == engine::RepeatMode::kGaveUp ? ", gave up" : "");
+      }
       row.searched += r->searched ? 1 : 0;
       row.gave_up += r->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
       ++row.runs;
