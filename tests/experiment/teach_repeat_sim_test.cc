@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -107,12 +108,47 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
         searched = 0, gave_up = 0;
     double memory_pct = 0, vf_err = 0, path_err = 0;
   } rows[kTrims];
+  // Overrides for tuning runs.
+  sim::ExperimentOptions options;
+  engine::TeacherOptions& teach_options = options.teacher;
+  engine::RepeaterOptions& repeat_options = options.repeater;
+  const auto env = [](const char* name) -> const char* {
+    return std::getenv(name);
+  };
+  if (env("LTNAV_ALIVE")) {
+    teach_options.map.alive_fraction = std::atof(env("LTNAV_ALIVE"));
+  }
+  if (env("LTNAV_MISSED")) {
+    teach_options.max_missed_frames = std::atoi(env("LTNAV_MISSED"));
+  }
+  if (env("LTNAV_PARALLAX_DEG")) {
+    teach_options.max_stored_parallax_rad =
+        engine::DegToRad(std::atof(env("LTNAV_PARALLAX_DEG")));
+  }
+  if (env("LTNAV_DELTA_T")) {
+    teach_options.delta_t_threshold = std::atof(env("LTNAV_DELTA_T"));
+  }
+  if (env("LTNAV_TLEVELS")) {
+    repeat_options.translation_levels = std::atoi(env("LTNAV_TLEVELS"));
+  }
+  if (env("LTNAV_SWITCH_DT")) {
+    repeat_options.switch_delta_t = std::atof(env("LTNAV_SWITCH_DT"));
+    repeat_options.goal_delta_t = 0.1 * repeat_options.switch_delta_t;
+  }
+  const int trims = env("LTNAV_TRIMS") ? std::atoi(env("LTNAV_TRIMS")) : kTrims;
+  if (env("LTNAV_TMIN")) {
+    repeat_options.min_translation_landmarks = std::atoi(env("LTNAV_TMIN"));
+  }
   for (int seed = 1; seed <= seeds; ++seed) {
-    const sim::TeachRun taught = Teach(world, static_cast<uint64_t>(seed));
-    for (int trim = 0; trim < kTrims && trim < taught.map.height(); ++trim) {
+    engine::Result<sim::TeachRun> taught_or =
+        sim::Teach(world, static_cast<uint64_t>(seed), options);
+    ASSERT_TRUE(taught_or.has_value()) << taught_or.error().message;
+    const sim::TeachRun& taught = *taught_or;
+    for (int trim = 0;
+         trim < std::min(trims, kTrims) && trim < taught.map.height(); ++trim) {
       engine::Result<sim::RepeatRun> r =
           sim::Repeat(world, taught, trim, direction,
-                      static_cast<uint64_t>(seed) + 100, {});
+                      static_cast<uint64_t>(seed) + 100, options);
       ASSERT_TRUE(r.has_value()) << r.error().message;
       Row& row = rows[trim];
       row.height += r->height;
@@ -122,6 +158,13 @@ void Table(const char* world_name, engine::RepeatDirection direction) {
       row.vf_err += r->viewframe_error_m;
       row.path_err += r->path_error_m;
       row.reached += r->goal_reached ? 1 : 0;
+      if (!r->goal_reached) {
+        std::printf(
+            "  seed %d trim -%d: goal %s, goal error %.3f m%s%s\n", seed, trim,
+            r->goal_announced ? "announced" : "not reached", r->goal_error_m,
+            r->searched ? ", searched" : "",
+            r->final_mode == engine::RepeatMode::kGaveUp ? ", gave up" : "");
+      }
       row.searched += r->searched ? 1 : 0;
       row.gave_up += r->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
       ++row.runs;
