@@ -2,6 +2,7 @@
 ltnav_library(NAME server
   SRCS
     api/json_body.cc
+    api/ops_handlers.cc
     api/problem.cc
     api/robot_handlers.cc
     api/route_table.cc
@@ -19,6 +20,7 @@ ltnav_library(NAME server
     http/websocket_session.cc
     log.cc
     runtime/library_service.cc
+    runtime/operations.cc
     runtime/robot_loop.cc
     runtime/telemetry_hub.cc
     serve_command.cc

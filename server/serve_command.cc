@@ -8,10 +8,12 @@
 #include "drivers/camera_spec.h"
 #include "drivers/clock.h"
 #include "drivers/opencv_camera/vision_camera.h"
+#include "server/api/ops_handlers.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
 #include "server/runtime/library_service.h"
+#include "server/runtime/operations.h"
 #include "server/runtime/robot_loop.h"
 #include "server/runtime/telemetry_hub.h"
 #include "server/sim_rig.h"
@@ -27,6 +29,12 @@ constexpr uint64_t kSimSeed = 1;
 
 std::chrono::milliseconds Millis(double seconds) {
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0));
+}
+
+int64_t UnixMillis() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 }  // namespace
@@ -80,11 +88,7 @@ int RunServe(const ServeConfig& config) {
   }
   const std::string db_path = (fs::path(config.data_dir) / kDatabaseFile).string();
   engine::Result<std::unique_ptr<runtime::LibraryService>> library =
-      runtime::LibraryService::Open(db_path, [] {
-        return std::chrono::duration_cast<std::chrono::milliseconds>(
-                   std::chrono::system_clock::now().time_since_epoch())
-            .count();
-      });
+      runtime::LibraryService::Open(db_path, UnixMillis);
   if (!library) {
     std::cerr << "ltnav serve: " << library.error().message << "\n";
     return 1;
@@ -121,7 +125,8 @@ int RunServe(const ServeConfig& config) {
   std::unique_ptr<drivers::CameraSource> hardware_camera;
   std::unique_ptr<runtime::RobotLoop> loop;
   if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
-    auto created = SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed);
+    auto created =
+        SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed, config.sim_speed);
     if (!created) {
       std::cerr << "ltnav serve: world " << config.world << ": "
                 << created.error().message << "\n";
@@ -132,7 +137,6 @@ int RunServe(const ServeConfig& config) {
     loop = std::make_unique<runtime::RobotLoop>(
         rig->camera(), rig->base(), hub, clock, runtime::RobotLoop::Options{},
         [r = rig.get()] { return r->truth(); });
-    loop->Start();
   } else if (camera_spec.kind == drivers::CameraSpec::Kind::kNone) {
     LTNAV_LOG(kWarn, "serve") << "camera none: the robot loop is not running; base "
                               << config.base << " holds zero velocity";
@@ -149,10 +153,18 @@ int RunServe(const ServeConfig& config) {
     hardware_camera = std::move(*opened);
     loop = std::make_unique<runtime::RobotLoop>(*hardware_camera, *hardware_base, hub, clock,
                                                 runtime::RobotLoop::Options{});
+  }
+  // Teach, repeat and missions: a worker between the loop and the library.
+  std::unique_ptr<runtime::Operations> operations;
+  if (loop) {
+    operations = std::make_unique<runtime::Operations>(
+        *loop, **library, hub, UnixMillis, runtime::Operations::Options{});
+    operations->AttachTo(*loop);
     loop->Start();
   }
   api::Router router(clock, web_dir, loop.get());
   // Handler modules register their routes here, before the server starts.
+  api::AddOpsRoutes(router.routes(), operations.get());
   http::HttpServer::Options options;
   options.address = config.address;
   options.port = config.port;
@@ -164,6 +176,7 @@ int RunServe(const ServeConfig& config) {
   http::HttpServer server(options, router, &hub);
   if (engine::Status s = server.Listen(); !s) {
     std::cerr << "ltnav serve: " << s.error().message << "\n";
+    if (loop) loop->Stop();
     return 1;
   }
   LTNAV_LOG(kInfo, "serve") << "robot base " << config.base << ", camera "
@@ -176,6 +189,7 @@ int RunServe(const ServeConfig& config) {
 
   server.Run();
   if (loop) loop->Stop();  // sends zero velocity last
+  if (operations) operations->Shutdown();  // writes the run log of a repeat cut short
   LTNAV_LOG(kInfo, "serve") << "stopped";
   return 0;
 }

@@ -4,7 +4,7 @@ namespace ltnav::server {
 
 engine::Result<std::unique_ptr<SimRig>> SimRig::Create(
     const std::string& world, const std::vector<std::string>& search_dirs,
-    const drivers::Clock& wall, uint64_t seed) {
+    const drivers::Clock& wall, uint64_t seed, double sim_speed) {
   engine::Result<std::string> file = drivers::sim::FindWorldFile(world, search_dirs);
   if (!file) return file.error();
   engine::Result<drivers::sim::World> loaded = drivers::sim::LoadWorldFile(*file);
@@ -16,7 +16,7 @@ engine::Result<std::unique_ptr<SimRig>> SimRig::Create(
   drivers::sim::SimulatorOptions options;
   if (engine::Status s = options.Validate(); !s) return s.error();
   rig->simulator_ = std::make_unique<drivers::sim::Simulator>(*rig->world_, options, seed);
-  rig->pacer_ = std::make_unique<drivers::sim::Pacer>(wall, /*real_time_factor=*/1.0);
+  rig->pacer_ = std::make_unique<drivers::sim::Pacer>(wall, /*real_time_factor=*/sim_speed);
   rig->camera_ = std::make_unique<drivers::sim::SimCamera>(*rig->simulator_, rig->pacer_.get());
   rig->base_ = std::make_unique<drivers::sim::SimBase>(*rig->simulator_);
   return rig;

@@ -17,10 +17,11 @@ namespace ltnav::server {
 class SimRig {
  public:
   // Loads `world` (a name from `search_dirs` or a file) and builds the
-  // simulator; errors name the world and the places tried.
+  // simulator; errors name the world and the places tried. Simulated time
+  // runs `sim_speed` times faster than `wall` (tests use > 1).
   static engine::Result<std::unique_ptr<SimRig>> Create(
       const std::string& world, const std::vector<std::string>& search_dirs,
-      const drivers::Clock& wall, uint64_t seed);
+      const drivers::Clock& wall, uint64_t seed, double sim_speed = 1.0);
 
   drivers::CameraSource& camera() { return *camera_; }
   drivers::RobotBase& base() { return *base_; }

@@ -44,6 +44,17 @@ Response GetStatus(const runtime::RobotLoop& loop) {
                {"odometry", s.odometry ? PoseJson(s.odometry->odom_from_body) : json()},
                {"last_error", s.last_error}};
   if (s.truth) body["truth"] = PoseJson(*s.truth);
+  // Teach and repeat (issue 9); null when neither runs.
+  const std::optional<runtime::NavigationStatus>& n = s.navigation;
+  body["route"] = n && !n->teaching ? json{{"id", n->route_id}, {"name", n->route_name}}
+                  : n               ? json{{"id", nullptr}, {"name", n->route_name}}
+                                    : json();
+  body["viewframe"] = n ? json(n->viewframe) : json();
+  body["viewframe_count"] = n ? json(n->viewframe_count) : json();
+  body["memory_bytes"] = n ? n->memory_bytes : 0;
+  body["operation_id"] = n ? json(n->operation_id) : json();
+  body["heading_rad"] = s.odometry ? s.odometry->odom_from_body.yaw_rad : 0.0;
+  body["speed_mps"] = s.odometry ? s.odometry->linear_mps : 0.0;
   return JsonResponse(200, body);
 }
 

@@ -164,6 +164,9 @@ const std::vector<Field>& Fields() {
                   &ServeConfig::camera),
       StringField("world", "simulated world (default indoor-lab)",
                   &ServeConfig::world),
+      SecondsField("sim_speed",
+                   "simulated seconds per wall second, (0, 50] (default 1)",
+                   &ServeConfig::sim_speed),
       IntegerField("body_limit_bytes",
                    "largest request body (default 1048576)",
                    &ServeConfig::body_limit_bytes),
@@ -246,6 +249,11 @@ Status ServeConfig::Validate() const {
         "/camera");
   }
   if (world.empty()) return InvalidArgument("world must not be empty", "/world");
+  if (!(sim_speed > 0.0 && sim_speed <= 50.0)) {
+    std::ostringstream s;
+    s << "sim_speed must be in (0, 50], got " << sim_speed;
+    return InvalidArgument(s.str(), "/sim_speed");
+  }
   if (body_limit_bytes < 1024 || body_limit_bytes > (int64_t{1} << 30)) {
     return InvalidArgument("body_limit_bytes must be in [1024, 1073741824], got " +
                                std::to_string(body_limit_bytes),

@@ -22,6 +22,8 @@ struct ServeConfig {
   std::string base = "sim";  // robot base: sim, p2os:DEVICE, udp:HOST:PORT
   std::string camera = "sim";  // sim, none, replay:PATH, capture:DEVICE
   std::string world = "indoor-lab";  // simulated world name or file
+  // Simulated seconds per wall second (tests run the simulator faster).
+  double sim_speed = 1.0;
   int64_t body_limit_bytes = 1 << 20;  // largest accepted request body
   double read_timeout_s = 30.0;        // idle connection closes after this
   int max_connections = 64;            // concurrent HTTP connections

@@ -1,6 +1,11 @@
 #include "server/runtime/robot_loop.h"
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
+
+#include "engine/common/check.h"
+#include "server/log.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -22,13 +27,50 @@ const char* LoopModeName(LoopMode mode) {
       return "idle";
     case LoopMode::kTeleop:
       return "teleop";
+    case LoopMode::kTeaching:
+      return "teaching";
+    case LoopMode::kRepeating:
+      return "repeating";
+    case LoopMode::kSearching:
+      return "searching";
+    case LoopMode::kPaused:
+      return "paused";
     case LoopMode::kEStopped:
-      return "e-stopped";
+      return "estopped";
     case LoopMode::kFault:
       return "fault";
   }
   return "fault";
 }
+
+// Loop thread only.
+struct RobotLoop::Teach {
+  std::shared_ptr<const TeachRequest> request;
+  engine::Teacher teacher;
+  std::optional<drivers::PlanarPose> odom_from_route;  // odometry at frame 1
+  engine::TeachStep last;
+};
+
+// Loop thread only. The repeater holds *request->map by reference; the
+// request (and so the map) lives as long as this.
+struct RobotLoop::Repeat {
+  Repeat(std::shared_ptr<const RepeatRequest> r, engine::Repeater rep)
+      : request(std::move(r)), repeater(std::move(rep)) {}
+  std::shared_ptr<const RepeatRequest> request;
+  engine::Repeater repeater;
+  bool paused = false;
+  bool lost = false;
+  engine::Timestamp started{};
+  engine::Timestamp lost_since{};
+  std::optional<engine::RepeatTelemetry> last;
+  int frames = 0;
+  int switches = 0;
+  int lost_frames = 0;
+  int64_t matches_sum = 0;
+  double distance_m = 0.0;  // by odometry
+  std::optional<drivers::PlanarPose> last_odom;
+  nlohmann::json trace = nlohmann::json::array();
+};
 
 RobotLoop::RobotLoop(drivers::CameraSource& camera, drivers::RobotBase& base,
                      TelemetryHub& hub, const drivers::Clock& wall,
@@ -37,6 +79,11 @@ RobotLoop::RobotLoop(drivers::CameraSource& camera, drivers::RobotBase& base,
       truth_(std::move(truth)), commands_(options.command_queue) {}
 
 RobotLoop::~RobotLoop() { Stop(); }
+
+void RobotLoop::SetEventSink(LoopEventSink sink) {
+  LTNAV_CHECK(!thread_.joinable()) << "SetEventSink after Start";
+  sink_ = std::move(sink);
+}
 
 void RobotLoop::Start() {
   if (thread_.joinable()) return;
@@ -66,23 +113,309 @@ LoopStatus RobotLoop::status() const {
   return status_;
 }
 
+void RobotLoop::Emit(LoopEvent event) {
+  if (sink_) sink_(std::move(event));
+}
+
+void RobotLoop::PublishEvent(const std::string& json) {
+  hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{"events", json}));
+}
+
+namespace {
+
+LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message = {}) {
+  LoopEvent e;
+  e.kind = kind;
+  e.operation_id = operation_id;
+  e.message = std::move(message);
+  return e;
+}
+
+std::string EventJson(const char* event, engine::Timestamp now, nlohmann::json details) {
+  details["type"] = "event";
+  details["event"] = event;
+  details["stamp"] = engine::ToSeconds(now.time_since_epoch());
+  return details.dump();
+}
+
+}  // namespace
+
 void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
+  using Kind = LoopEvent::Kind;
   switch (command.kind) {
     case LoopCommand::Kind::kTeleop:
       if (estopped_) return;  // the API already answered 409
+      if (repeat_ && !repeat_->paused) return;  // the repeater drives
       teleop_ = command.velocity;
       teleop_stamp_ = now;
       return;
     case LoopCommand::Kind::kEmergencyStop:
       estopped_ = true;
       teleop_.reset();
+      if (repeat_ && !repeat_->paused) {
+        repeat_->paused = true;  // release never resumes motion by itself
+        Emit(Event(Kind::kRepeatPaused, repeat_->request->operation_id, "e-stop"));
+      }
       return;
     case LoopCommand::Kind::kRelease:
       estopped_ = false;
       teleop_.reset();  // motion from before the e-stop never resumes
       base_.ReleaseEmergencyStop();
       return;
+    case LoopCommand::Kind::kStartTeach: {
+      const TeachRequest& request = *command.teach;
+      if (estopped_ || teach_ || repeat_) {
+        Emit(Event(Kind::kTeachFailed, request.operation_id,
+                   estopped_ ? "emergency stop is latched" : "the robot is busy"));
+        return;
+      }
+      engine::Result<engine::Teacher> teacher =
+          engine::Teacher::Create(request.options, request.seed);
+      if (!teacher) {
+        Emit(Event(Kind::kTeachFailed, request.operation_id, teacher.error().message));
+        return;
+      }
+      teach_.reset(new Teach{command.teach, std::move(teacher).value(), std::nullopt, {}});
+      return;
+    }
+    case LoopCommand::Kind::kFinishTeach:
+      if (!teach_ || teach_->request->operation_id != command.operation_id) {
+        Emit(Event(Kind::kTeachFailed, command.operation_id, "no teach is running"));
+        return;
+      }
+      EndTeach();
+      return;
+    case LoopCommand::Kind::kCancelTeach:
+      if (teach_ && teach_->request->operation_id == command.operation_id) {
+        teach_.reset();
+      }
+      Emit(Event(Kind::kTeachCancelled, command.operation_id));
+      return;
+    case LoopCommand::Kind::kStartRepeat: {
+      const RepeatRequest& request = *command.repeat;
+      LoopEvent refused = Event(Kind::kRepeatEnded, request.operation_id);
+      refused.outcome = "refused";
+      if (estopped_ || teach_ || repeat_) {
+        refused.message = estopped_ ? "emergency stop is latched" : "the robot is busy";
+        Emit(std::move(refused));
+        return;
+      }
+      engine::Result<engine::Repeater> repeater =
+          engine::Repeater::Create(*request.map, request.options, request.seed);
+      if (!repeater) {
+        refused.message = repeater.error().message;
+        Emit(std::move(refused));
+        return;
+      }
+      repeat_ = std::make_unique<Repeat>(command.repeat, std::move(repeater).value());
+      repeat_->started = now;
+      teleop_.reset();
+      Emit(Event(Kind::kRepeatStarted, request.operation_id));
+      return;
+    }
+    case LoopCommand::Kind::kPauseRepeat:
+      if (repeat_) repeat_->paused = true;
+      return;
+    case LoopCommand::Kind::kResumeRepeat:
+      if (repeat_ && !estopped_) {
+        repeat_->paused = false;
+        teleop_.reset();
+      }
+      return;
+    case LoopCommand::Kind::kStopRepeat:
+      if (repeat_ && repeat_->request->operation_id == command.operation_id) {
+        EndRepeat("aborted", now);
+      } else {
+        LoopEvent e = Event(Kind::kRepeatEnded, command.operation_id, "no repeat is running");
+        e.outcome = "refused";
+        Emit(std::move(e));
+      }
+      return;
   }
+}
+
+void RobotLoop::EndTeach() {
+  const int64_t id = teach_->request->operation_id;
+  engine::Result<engine::LtMap> map = teach_->teacher.Finish();
+  teach_.reset();
+  if (!map) {
+    Emit(Event(LoopEvent::Kind::kTeachFailed, id, map.error().message));
+    return;
+  }
+  LoopEvent e = Event(LoopEvent::Kind::kTeachFinished, id);
+  e.map = std::make_shared<engine::LtMap>(std::move(map).value());
+  e.viewframe_count = e.map->viewframe_count();
+  Emit(std::move(e));
+}
+
+void RobotLoop::EndRepeat(const std::string& outcome, engine::Timestamp now) {
+  Repeat& r = *repeat_;
+  LoopEvent e = Event(LoopEvent::Kind::kRepeatEnded, r.request->operation_id);
+  e.outcome = outcome;
+  e.viewframes_reached = r.last ? r.last->step : 0;
+  e.viewframe_count = r.request->map->viewframe_count();
+  const nlohmann::json metrics = {
+      {"duration_s", engine::ToSeconds(now - r.started)},
+      {"frames", r.frames},
+      {"switches", r.switches},
+      {"lost_frames", r.lost_frames},
+      {"mean_matches", r.frames > 0 ? static_cast<double>(r.matches_sum) / r.frames : 0.0},
+      {"viewframes_reached", e.viewframes_reached},
+      {"viewframe_count", e.viewframe_count},
+      {"distance_m", r.distance_m}};
+  e.metrics_json = metrics.dump();
+  const std::string trace = r.trace.dump();
+  e.trace.assign(trace.begin(), trace.end());
+  repeat_.reset();
+  if (outcome == "reached") {
+    PublishEvent(EventJson("goal_reached", now,
+                           {{"operation_id", e.operation_id},
+                            {"viewframes_reached", e.viewframes_reached}}));
+  }
+  Emit(std::move(e));
+}
+
+std::optional<VelocityCommand> RobotLoop::Navigate(
+    const engine::Observation& frame, const std::optional<drivers::Odometry>& odometry,
+    engine::Timestamp now) {
+  if (teach_) {
+    Teach& t = *teach_;
+    std::optional<Eigen::Vector3d> position;
+    if (odometry) {
+      const drivers::PlanarPose& p = odometry->odom_from_body;
+      if (!t.odom_from_route) t.odom_from_route = p;
+      const drivers::PlanarPose& o = *t.odom_from_route;
+      const double c = std::cos(o.yaw_rad), s = std::sin(o.yaw_rad);
+      const double dx = p.x_m - o.x_m, dy = p.y_m - o.y_m;
+      position = Eigen::Vector3d(c * dx + s * dy, -s * dx + c * dy, 0.0);
+    }
+    engine::Result<engine::TeachStep> step = t.teacher.Observe(frame, position);
+    if (!step) {
+      const int64_t id = t.request->operation_id;
+      teach_.reset();
+      Emit(Event(LoopEvent::Kind::kTeachFailed, id, "teach: " + step.error().message));
+      return std::nullopt;
+    }
+    t.last = *step;
+    if (step->viewframe_added) {
+      PublishEvent(EventJson("viewframe_switch", now,
+                             {{"operation_id", t.request->operation_id},
+                              {"from", step->viewframe_count - 2},
+                              {"to", step->viewframe_count - 1},
+                              {"reason", "teach_added"}}));
+      if (t.request->checkpoint) {
+        // A copy per viewframe (every second or so), not per frame.
+        LoopEvent e = Event(LoopEvent::Kind::kTeachCheckpoint, t.request->operation_id);
+        e.map = std::make_shared<engine::LtMap>(t.teacher.map());
+        e.viewframe_count = step->viewframe_count;
+        Emit(std::move(e));
+      }
+    }
+    return std::nullopt;
+  }
+  if (!repeat_) return std::nullopt;
+  Repeat& r = *repeat_;
+  if (odometry) {
+    const drivers::PlanarPose& p = odometry->odom_from_body;
+    if (r.last_odom) r.distance_m += std::hypot(p.x_m - r.last_odom->x_m, p.y_m - r.last_odom->y_m);
+    r.last_odom = p;
+  }
+  if (r.paused) return VelocityCommand::Stop();
+  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame);
+  if (!tick) {
+    LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
+    EndRepeat("aborted", now);
+    return VelocityCommand::Stop();
+  }
+  const engine::RepeatTelemetry& t = *tick;
+  r.last = t;
+  ++r.frames;
+  r.matches_sum += t.matches;
+  const int64_t id = r.request->operation_id;
+  if (t.switched_from >= 0) {
+    ++r.switches;
+    PublishEvent(EventJson("viewframe_switch", now,
+                           {{"operation_id", id},
+                            {"from", t.switched_from},
+                            {"to", t.viewframe},
+                            {"reason", std::string(engine::SwitchReasonName(t.switch_reason))}}));
+  }
+  const bool lost = t.mode == engine::RepeatMode::kLost;
+  if (lost) ++r.lost_frames;
+  if (lost && !r.lost) {
+    r.lost_since = now;
+    PublishEvent(EventJson("lost", now, {{"operation_id", id}, {"viewframe", t.viewframe}}));
+    PublishEvent(EventJson("search", now,
+                           {{"operation_id", id}, {"state", "started"}, {"phase", "wait"}}));
+  } else if (!lost && r.lost) {
+    PublishEvent(EventJson("reacquired", now, {{"operation_id", id}, {"viewframe", t.viewframe}}));
+  }
+  r.lost = lost;
+  if (r.frames % std::max(1, options_.trace_every) == 1 && r.trace.size() < options_.trace_limit) {
+    nlohmann::json sample = {engine::ToSeconds(now - r.started), t.viewframe, t.matches,
+                             t.command.linear_mps, t.command.angular_radps};
+    if (r.last_odom) {
+      sample.push_back(r.last_odom->x_m);
+      sample.push_back(r.last_odom->y_m);
+      sample.push_back(r.last_odom->yaw_rad);
+    }
+    r.trace.push_back(std::move(sample));
+  }
+  if (t.mode == engine::RepeatMode::kGoalReached) {
+    EndRepeat("reached", now);
+    return VelocityCommand::Stop();
+  }
+  if (lost && now - r.lost_since > options_.lost_give_up) {
+    EndRepeat("lost", now);
+    return VelocityCommand::Stop();
+  }
+  return VelocityCommand{t.command.linear_mps, t.command.angular_radps};
+}
+
+LoopMode RobotLoop::ModeNow(bool have_frame) const {
+  if (estopped_) return LoopMode::kEStopped;
+  if (!have_frame) return LoopMode::kFault;
+  if (teach_) return LoopMode::kTeaching;
+  if (repeat_) {
+    if (repeat_->paused) return LoopMode::kPaused;
+    return repeat_->lost ? LoopMode::kSearching : LoopMode::kRepeating;
+  }
+  return teleop_ ? LoopMode::kTeleop : LoopMode::kIdle;
+}
+
+void RobotLoop::UpdateNavigationStatus() {  // under mu_
+  if (teach_) {
+    NavigationStatus n;
+    n.operation_id = teach_->request->operation_id;
+    n.teaching = true;
+    n.route_name = teach_->request->name;
+    n.viewframe_count = teach_->teacher.map().viewframe_count();
+    n.viewframe = std::max(0, n.viewframe_count - 1);
+    n.memory_bytes = teach_->teacher.map().Memory().total_bytes();
+    n.delta_t = teach_->last.delta_t;
+    n.matches = teach_->last.tracked_from_viewframe;
+    status_.navigation = std::move(n);
+    return;
+  }
+  if (repeat_) {
+    const RepeatRequest& request = *repeat_->request;
+    NavigationStatus n;
+    n.operation_id = request.operation_id;
+    n.route_id = request.route_id;
+    n.route_name = request.route_name;
+    n.viewframe_count = request.map->viewframe_count();
+    n.viewframe = repeat_->repeater.current_viewframe();
+    n.memory_bytes = request.map->Memory().total_bytes();
+    if (repeat_->last) {
+      n.step = repeat_->last->step;
+      n.delta_t = repeat_->last->delta_t;
+      n.matches = repeat_->last->matches;
+    }
+    n.repeat = repeat_->last;
+    status_.navigation = std::move(n);
+    return;
+  }
+  status_.navigation.reset();
 }
 
 void RobotLoop::Run(std::stop_token stop) {
@@ -96,16 +429,32 @@ void RobotLoop::Run(std::stop_token stop) {
     if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout) teleop_.reset();
     // An e-stop whose command did not fit the queue still holds.
     if (estop_latched_ && !estopped_) {
-      estopped_ = true;
-      teleop_.reset();
+      Apply(LoopCommand(LoopCommand::Kind::kEmergencyStop), now);
     }
+    engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
+    const std::optional<drivers::Odometry> odom =
+        odometry.has_value() ? std::optional<drivers::Odometry>(*odometry) : std::nullopt;
 
+    // Teach and repeat see every frame; the repeater drives, else teleop.
+    std::optional<VelocityCommand> navigated;
+    if (frame.has_value()) navigated = Navigate(*frame, odom, now);
     // No frame, no motion: the camera is the loop's heartbeat.
     const VelocityCommand motion =
-        frame.has_value() && teleop_ && !estopped_ ? *teleop_ : VelocityCommand::Stop();
+        !frame.has_value() || estopped_ ? VelocityCommand::Stop()
+        : navigated                     ? *navigated
+        : teleop_                       ? *teleop_
+                                        : VelocityCommand::Stop();
     const engine::Status sent = estopped_ ? engine::Status() : base_.Send(motion);
-    engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
 
+    const LoopMode mode = ModeNow(frame.has_value());
+    if (mode != last_mode_) {
+      PublishEvent(EventJson("mode", now,
+                             {{"from", LoopModeName(last_mode_)}, {"to", LoopModeName(mode)}}));
+      if (mode == LoopMode::kFault) {
+        PublishEvent(EventJson("fault", now, {{"reason", "camera: " + frame.error().message}}));
+      }
+      last_mode_ = mode;
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (frame.has_value()) {
@@ -120,15 +469,11 @@ void RobotLoop::Run(std::stop_token stop) {
         status_.last_error = "camera: " + frame.error().message;
       }
       if (!sent) status_.last_error = "base: " + sent.error().message;
-      status_.mode = estopped_                           ? LoopMode::kEStopped
-                     : !frame.has_value()                ? LoopMode::kFault
-                     : teleop_                           ? LoopMode::kTeleop
-                                                         : LoopMode::kIdle;
+      status_.mode = mode;
       status_.commanded = estopped_ ? VelocityCommand::Stop() : motion;
-      status_.odometry = odometry.has_value()
-                             ? std::optional<drivers::Odometry>(*odometry)
-                             : std::nullopt;
+      status_.odometry = odom;
       if (truth_) status_.truth = truth_();
+      UpdateNavigationStatus();
       if (last_iteration_ != engine::Timestamp{}) {
         const double dt = engine::ToSeconds(now - last_iteration_);
         if (dt > 0.0) {
@@ -149,6 +494,14 @@ void RobotLoop::Run(std::stop_token stop) {
     }
   }
   (void)base_.Send(VelocityCommand::Stop());  // the last word is "stop"
+  const engine::Timestamp now = wall_.Now();
+  if (repeat_) EndRepeat("aborted", now);
+  if (teach_) {
+    // Not saved: its checkpoints stay in the library as an interrupted teach.
+    const int64_t id = teach_->request->operation_id;
+    teach_.reset();
+    Emit(Event(LoopEvent::Kind::kTeachFailed, id, "the server stopped"));
+  }
 }
 
 void RobotLoop::PublishTelemetry(engine::Timestamp now) {
@@ -162,7 +515,34 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       {"loop_rate_hz", s.loop_rate_hz},
       {"commanded", {{"linear_mps", s.commanded.linear_mps},
                      {"angular_radps", s.commanded.angular_radps}}}};
-  if (s.odometry) j["odometry"] = PoseJson(s.odometry->odom_from_body);
+  if (s.odometry) {
+    j["odometry"] = PoseJson(s.odometry->odom_from_body);
+    j["heading_rad"] = s.odometry->odom_from_body.yaw_rad;
+    j["speed_mps"] = s.odometry->linear_mps;
+  }
+  if (s.navigation) {
+    const NavigationStatus& n = *s.navigation;
+    j["operation_id"] = n.operation_id;
+    j["route_id"] = n.teaching ? nlohmann::json() : nlohmann::json(n.route_id);
+    j["viewframe"] = n.viewframe;
+    j["viewframe_count"] = n.viewframe_count;
+    j["delta_t"] = n.delta_t;
+    j["matches"] = n.matches;
+    j["memory_bytes"] = n.memory_bytes;
+    if (n.repeat) {
+      const engine::RepeatTelemetry& r = *n.repeat;
+      j["homing_azimuth_rad"] = r.homing_azimuth_rad;
+      j["homing_elevation_rad"] = r.homing_elevation_rad;
+      j["k"] = r.k;
+      j["n"] = r.n;
+      j["speed_scale"] = r.speed_scale;
+      j["turn_back_blocked"] = r.turn_back_blocked;
+      j["step"] = r.step;
+      j["search"] = r.mode == engine::RepeatMode::kLost
+                        ? nlohmann::json{{"active", true}, {"phase", "wait"}}
+                        : nlohmann::json();
+    }
+  }
   hub_.Publish(std::make_shared<const StreamMessage>(
       StreamMessage{"telemetry", j.dump()}));
   if (s.truth) {

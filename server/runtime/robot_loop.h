@@ -6,10 +6,14 @@
 // leaves through the hub. Safety: no camera frame within `frame_timeout`
 // → zero velocity; a teleop command not renewed within `teleop_timeout`
 // → zero velocity; an e-stop latches until released; Stop() sends zero last.
+// Teaching and repeating (issue 9) run here too: a Teacher fed by every
+// frame while the operator drives by teleop, a Repeater that drives the
+// base; see navigation.h for what goes in and out.
 // Thread-safe: Post() and status() from any thread; the rest is the loop's.
 
 #include <atomic>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -19,18 +23,63 @@
 #include "drivers/camera.h"
 #include "drivers/clock.h"
 #include "server/runtime/bounded_queue.h"
+#include "server/runtime/navigation.h"
 #include "server/runtime/telemetry_hub.h"
 
 namespace ltnav::server::runtime {
 
 struct LoopCommand {
-  enum class Kind { kTeleop, kEmergencyStop, kRelease };
+  enum class Kind {
+    kTeleop,
+    kEmergencyStop,
+    kRelease,
+    kStartTeach,   // `teach`
+    kFinishTeach,  // finish and hand the map out (kTeachFinished)
+    kCancelTeach,
+    kStartRepeat,  // `repeat`
+    kPauseRepeat,
+    kResumeRepeat,
+    kStopRepeat,   // ends with outcome "aborted"
+  };
+  LoopCommand() = default;
+  LoopCommand(Kind k, drivers::VelocityCommand v = {})  // NOLINT: implicit
+      : kind(k), velocity(v) {}
+
   Kind kind = Kind::kTeleop;
   drivers::VelocityCommand velocity;  // kTeleop
+  std::shared_ptr<const TeachRequest> teach;
+  std::shared_ptr<const RepeatRequest> repeat;
+  int64_t operation_id = 0;  // the operation a teach/repeat command is for
 };
 
-enum class LoopMode { kIdle, kTeleop, kEStopped, kFault };
+// e-stop overrides everything; a camera failure is a fault; then teaching,
+// repeating (paused, or searching when the repeater is lost), teleop, idle.
+enum class LoopMode {
+  kIdle,
+  kTeleop,
+  kTeaching,
+  kRepeating,
+  kSearching,
+  kPaused,
+  kEStopped,
+  kFault
+};
 const char* LoopModeName(LoopMode mode);
+
+// Teach or repeat state, for status and telemetry.
+struct NavigationStatus {
+  int64_t operation_id = 0;
+  bool teaching = false;
+  int64_t route_id = 0;  // repeat only; 0 while teaching
+  std::string route_name;
+  int viewframe = 0;  // teaching: the last added; repeat: the target
+  int viewframe_count = 0;
+  int step = 0;  // repeat: viewframes reached
+  int64_t memory_bytes = 0;
+  double delta_t = 0.0;
+  int matches = 0;
+  std::optional<engine::RepeatTelemetry> repeat;  // the last repeat tick
+};
 
 struct LoopStatus {
   LoopMode mode = LoopMode::kIdle;
@@ -44,6 +93,7 @@ struct LoopStatus {
   std::optional<drivers::Odometry> odometry;
   std::optional<drivers::PlanarPose> truth;  // simulator only
   std::string last_error;
+  std::optional<NavigationStatus> navigation;  // while teaching or repeating
 };
 
 class RobotLoop {
@@ -52,6 +102,12 @@ class RobotLoop {
     engine::Duration frame_timeout = std::chrono::milliseconds(500);
     engine::Duration teleop_timeout = std::chrono::milliseconds(500);
     size_t command_queue = 64;
+    // A repeat lost (searching) for this long gives up: outcome "lost".
+    engine::Duration lost_give_up = std::chrono::seconds(60);
+    // Every n-th repeat frame goes into the run log's trace, at most
+    // trace_limit samples.
+    int trace_every = 5;
+    size_t trace_limit = 4000;
   };
   // Ground truth of the last frame, when the camera is simulated.
   using TruthFn = std::function<std::optional<drivers::PlanarPose>()>;
@@ -64,6 +120,8 @@ class RobotLoop {
   RobotLoop(const RobotLoop&) = delete;
   RobotLoop& operator=(const RobotLoop&) = delete;
 
+  // Where teach and repeat results go; set before Start().
+  void SetEventSink(LoopEventSink sink);
   void Start();
   // Ends the loop after its current frame and sends zero velocity. Idempotent.
   void Stop();
@@ -80,6 +138,16 @@ class RobotLoop {
   void Run(std::stop_token stop);
   void Apply(const LoopCommand& command, engine::Timestamp now);
   void PublishTelemetry(engine::Timestamp now);
+  void PublishEvent(const std::string& json);
+  void Emit(LoopEvent event);
+  // Teach/repeat per frame: the motion to send (nullopt: teleop decides).
+  std::optional<drivers::VelocityCommand> Navigate(
+      const engine::Observation& frame,
+      const std::optional<drivers::Odometry>& odometry, engine::Timestamp now);
+  void EndRepeat(const std::string& outcome, engine::Timestamp now);
+  void EndTeach();
+  LoopMode ModeNow(bool have_frame) const;
+  void UpdateNavigationStatus();
 
   drivers::CameraSource& camera_;
   drivers::RobotBase& base_;
@@ -96,6 +164,13 @@ class RobotLoop {
   std::optional<drivers::VelocityCommand> teleop_;
   engine::Timestamp teleop_stamp_{};
   engine::Timestamp last_iteration_{};
+  LoopEventSink sink_;
+  LoopMode last_mode_ = LoopMode::kIdle;
+  bool fault_ = false;
+  struct Teach;
+  struct Repeat;
+  std::unique_ptr<Teach> teach_;
+  std::unique_ptr<Repeat> repeat_;
 
   mutable std::mutex mu_;
   LoopStatus status_;  // guarded by mu_

@@ -1,0 +1,711 @@
+#include "server/runtime/operations.h"
+
+#include <algorithm>
+
+#include "server/log.h"
+
+namespace ltnav::server::runtime {
+namespace {
+
+using engine::Error;
+using engine::Result;
+using engine::Status;
+
+std::string EventJson(const char* event, int64_t now_unix_ms, nlohmann::json details) {
+  details["type"] = "event";
+  details["event"] = event;
+  details["stamp"] = static_cast<double>(now_unix_ms) / 1000.0;
+  return details.dump();
+}
+
+}  // namespace
+
+// The active operation's working state; guarded by Operations::mu_.
+struct Operations::Active {
+  int64_t id = 0;
+  std::string kind;
+  TeachParams teach;
+  // Repeat and mission: the routes held in use, and the leg now driven.
+  std::vector<RouteUse> uses;
+  int64_t route_id = 0;
+  bool reverse = false;
+  int trim_levels = 0;
+  int version = 0;
+  int64_t leg_started_unix_ms = 0;
+  bool loop_running = false;  // the loop has (or will get) the repeat
+  bool paused = false;
+  bool stop_requested = false;
+  int legs_done = 0;
+};
+
+Operations::Operations(RobotLoop& loop, LibraryService& library, TelemetryHub& hub,
+                       std::function<int64_t()> now_unix_ms, const Options& options)
+    : loop_(loop), library_(library), hub_(hub), now_unix_ms_(std::move(now_unix_ms)),
+      options_(options) {
+  worker_ = std::thread([this] { WorkerLoop(); });
+}
+
+Operations::~Operations() { Shutdown(); }
+
+void Operations::AttachTo(RobotLoop& loop) {
+  loop.SetEventSink([this](LoopEvent e) { OnLoopEvent(std::move(e)); });
+}
+
+void Operations::Shutdown() {
+  {
+    std::lock_guard lock(jobs_mu_);
+    if (stopping_ && !worker_.joinable()) return;
+    stopping_ = true;
+  }
+  jobs_cv_.notify_all();
+  if (worker_.joinable()) worker_.join();
+  std::lock_guard lock(mu_);
+  if (active_) {
+    if (Operation* op = Find(active_->id)) {
+      op->error = engine::Unavailable("the server stopped");
+      op->message = "the server stopped";
+      Finish(*op, "failed");
+    }
+  }
+}
+
+void Operations::PostJob(std::function<void()> job) {
+  {
+    std::lock_guard lock(jobs_mu_);
+    if (stopping_ && !worker_.joinable()) return;
+    jobs_.push_back(std::move(job));
+  }
+  jobs_cv_.notify_one();
+}
+
+void Operations::WorkerLoop() {
+  for (;;) {
+    std::function<void()> job;
+    {
+      std::unique_lock lock(jobs_mu_);
+      jobs_cv_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
+      if (jobs_.empty()) return;  // stopping, and the queue drained
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    job();
+  }
+}
+
+void Operations::OnLoopEvent(LoopEvent event) {
+  PostJob([this, e = std::move(event)] { HandleEvent(e); });
+}
+
+// --- Registry ---------------------------------------------------------------
+
+Operation& Operations::NewOperation(const std::string& kind) {
+  Operation op;
+  op.id = next_id_++;
+  op.kind = kind;
+  op.state = "running";
+  op.created_unix_ms = op.updated_unix_ms = now_unix_ms_();
+  operations_.push_front(std::move(op));
+  // Bounded history: drop the oldest finished ones.
+  while (operations_.size() > options_.history) {
+    auto oldest = std::find_if(operations_.rbegin(), operations_.rend(),
+                               [](const Operation& o) { return o.terminal(); });
+    if (oldest == operations_.rend()) break;
+    operations_.erase(std::next(oldest).base());
+  }
+  return operations_.front();
+}
+
+Operation* Operations::Find(int64_t id) {
+  for (Operation& op : operations_) {
+    if (op.id == id) return &op;
+  }
+  return nullptr;
+}
+
+const Operation* Operations::Find(int64_t id) const {
+  for (const Operation& op : operations_) {
+    if (op.id == id) return &op;
+  }
+  return nullptr;
+}
+
+Operation Operations::Snapshot(const Operation& op) const {
+  Operation out = op;
+  if (op.terminal()) {
+    if (op.state == "succeeded") out.progress = 1.0;
+    return out;
+  }
+  if (!active_ || active_->id != op.id || op.kind == "teach") return out;
+  const LoopStatus s = loop_.status();
+  double leg_fraction = 0.0;
+  if (s.navigation && s.navigation->operation_id == op.id &&
+      s.navigation->viewframe_count > 0) {
+    leg_fraction = static_cast<double>(s.navigation->step) / s.navigation->viewframe_count;
+  }
+  if (op.kind == "repeat") {
+    out.progress = leg_fraction;
+  } else if (!op.legs.empty()) {
+    out.progress = (active_->legs_done + leg_fraction) / static_cast<double>(op.legs.size());
+  }
+  return out;
+}
+
+void Operations::Touch(Operation& op, const std::string& state) {
+  const bool changed = op.state != state;
+  op.state = state;
+  op.updated_unix_ms = now_unix_ms_();
+  if (changed) PublishOperation(op);
+  changed_.notify_all();
+}
+
+void Operations::Finish(Operation& op, const std::string& state) {
+  if (active_ && active_->id == op.id) active_.reset();  // releases the routes
+  Touch(op, state);
+}
+
+void Operations::PublishOperation(const Operation& op) {
+  nlohmann::json details = {{"operation_id", op.id}, {"kind", op.kind}, {"state", op.state}};
+  if (op.route_id) details["route_id"] = *op.route_id;
+  hub_.Publish(std::make_shared<const StreamMessage>(
+      StreamMessage{"events", EventJson("operation", now_unix_ms_(), details)}));
+}
+
+Result<Operation> Operations::Get(int64_t id) const {
+  std::lock_guard lock(mu_);
+  const Operation* op = Find(id);
+  if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
+  return Snapshot(*op);
+}
+
+std::vector<Operation> Operations::List() const {
+  std::lock_guard lock(mu_);
+  std::vector<Operation> out;
+  out.reserve(operations_.size());
+  for (const Operation& op : operations_) out.push_back(Snapshot(op));
+  return out;
+}
+
+std::optional<int64_t> Operations::active_id() const {
+  std::lock_guard lock(mu_);
+  if (!active_) return std::nullopt;
+  return active_->id;
+}
+
+Status Operations::BusyStatus(const char* what) const {
+  if (active_) {
+    return engine::FailedPrecondition(std::string("cannot ") + what + ": " + active_->kind +
+                                      " operation " + std::to_string(active_->id) +
+                                      " is running; stop or cancel it first");
+  }
+  if (loop_.estop_latched()) {
+    return engine::FailedPrecondition(std::string("cannot ") + what +
+                                      ": the emergency stop is latched; release it first");
+  }
+  return {};
+}
+
+Result<Operation> Operations::WaitTerminal(int64_t id) {
+  std::unique_lock lock(mu_);
+  changed_.wait_for(lock, options_.finish_timeout, [&] {
+    const Operation* op = Find(id);
+    return op == nullptr || op->terminal();
+  });
+  const Operation* op = Find(id);
+  if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
+  return Snapshot(*op);
+}
+
+// --- Teach ------------------------------------------------------------------
+
+Result<Operation> Operations::StartTeach(const TeachParams& params) {
+  if (params.name.empty()) return engine::InvalidArgument("name must not be empty", "/name");
+  if (params.name.size() > 200) {
+    return engine::InvalidArgument("name must be at most 200 characters", "/name");
+  }
+  engine::TeacherOptions options;
+  if (params.budget_bytes) options.map.budget_bytes = *params.budget_bytes;
+  if (params.delta_t_threshold) options.delta_t_threshold = *params.delta_t_threshold;
+  if (Status s = options.Validate(); !s) {
+    Error e = s.error();
+    if (e.pointer.find("budget_bytes") != std::string::npos) e.pointer = "/budget_bytes";
+    if (e.pointer.find("delta_t_threshold") != std::string::npos) {
+      e.pointer = "/delta_t_threshold";
+    }
+    return e;
+  }
+  // The workspaces must exist now, not when the route is saved at the end.
+  for (const auto& [id, pointer] : {std::pair{params.from_workspace_id, "/from_workspace_id"},
+                                    std::pair{params.to_workspace_id, "/to_workspace_id"}}) {
+    if (!id) continue;
+    Result<std::vector<db::Workspace>> all =
+        library_.Run([](db::RouteLibrary& lib) { return lib.ListWorkspaces(); });
+    if (!all) return all.error();
+    const bool known = std::any_of(all->begin(), all->end(),
+                                   [&](const db::Workspace& w) { return w.id == *id; });
+    if (!known) return engine::NotFound("workspace " + std::to_string(*id) + " not found");
+  }
+
+  std::lock_guard lock(mu_);
+  if (Status s = BusyStatus("teach"); !s) return s.error();
+  Operation& op = NewOperation("teach");
+  op.message = "teaching: drive the robot with /api/v1/teleop";
+  auto request = std::make_shared<TeachRequest>();
+  request->operation_id = op.id;
+  request->name = params.name;
+  request->options = options;
+  request->seed = options_.seed;
+  LoopCommand command(LoopCommand::Kind::kStartTeach);
+  command.teach = request;
+  command.operation_id = op.id;
+  if (!loop_.Post(command)) {
+    const int64_t id = op.id;
+    operations_.pop_front();
+    (void)id;
+    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+  }
+  active_ = std::make_unique<Active>();
+  active_->id = op.id;
+  active_->kind = "teach";
+  active_->teach = params;
+  PublishOperation(op);
+  return Snapshot(op);
+}
+
+Result<Operation> Operations::StopTeach() {
+  int64_t id = 0;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->kind != "teach") {
+      return engine::FailedPrecondition("no teach is running");
+    }
+    id = active_->id;
+    LoopCommand command(LoopCommand::Kind::kFinishTeach);
+    command.operation_id = id;
+    if (!loop_.Post(command)) {
+      return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+    }
+    if (Operation* op = Find(id)) op->message = "finishing and saving";
+  }
+  return WaitTerminal(id);
+}
+
+Result<Operation> Operations::CancelTeach() {
+  std::lock_guard lock(mu_);
+  if (!active_ || active_->kind != "teach") {
+    return engine::FailedPrecondition("no teach is running");
+  }
+  LoopCommand command(LoopCommand::Kind::kCancelTeach);
+  command.operation_id = active_->id;
+  if (!loop_.Post(command)) {
+    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+  }
+  Operation* op = Find(active_->id);
+  op->message = "cancelled; nothing saved";
+  Finish(*op, "cancelled");
+  return Snapshot(*op);
+}
+
+Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
+  return engine::FailedPrecondition("resuming teach " + std::to_string(teach_id) +
+                                    " is not supported yet");
+}
+
+// --- Repeat -----------------------------------------------------------------
+
+Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
+  Result<db::RouteInfo> info =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.GetRoute(params.route_id); });
+  if (!info) return info.error();
+  if (!info->complete) {
+    return engine::FailedPrecondition("route " + std::to_string(params.route_id) +
+                                      " is not complete (its teach was not finished)");
+  }
+  if (params.trim_levels < 0 ||
+      (params.trim_levels > 0 && params.trim_levels >= info->statistics.height)) {
+    return engine::InvalidArgument("trim_levels must be in [0, " +
+                                       std::to_string(std::max(0, info->statistics.height - 1)) +
+                                       "], got " + std::to_string(params.trim_levels),
+                                   "/trim_levels");
+  }
+  std::lock_guard lock(mu_);
+  if (Status s = BusyStatus("repeat"); !s) return s.error();
+  Operation& op = NewOperation("repeat");
+  op.route_id = params.route_id;
+  op.message = "loading route " + std::to_string(params.route_id);
+  active_ = std::make_unique<Active>();
+  active_->id = op.id;
+  active_->kind = "repeat";
+  active_->uses.emplace_back(library_, params.route_id, "repeat operation " + std::to_string(op.id));
+  active_->route_id = params.route_id;
+  active_->reverse = params.reverse;
+  active_->trim_levels = params.trim_levels;
+  const int64_t id = op.id;
+  PostJob([this, id, params] {
+    LoadAndRepeat(id, params.route_id, params.reverse, params.trim_levels);
+  });
+  PublishOperation(op);
+  return Snapshot(op);
+}
+
+void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
+                               int trim_levels) {
+  auto still_wanted = [&] {
+    return active_ && active_->id == op_id && !active_->stop_requested;
+  };
+  {
+    std::lock_guard lock(mu_);
+    if (!still_wanted()) return;
+  }
+  Result<engine::LtMap> map =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.LoadRoute(route_id); });
+  Result<db::RouteInfo> info =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); });
+  std::optional<Error> error;
+  if (!map) error = map.error();
+  if (!error && !info) error = info.error();
+  // Trim a copy in memory; the stored route stays as it is.
+  if (!error && trim_levels > 0) {
+    if (Status s = map->PruneLevels(trim_levels); !s) error = s.error();
+  }
+  std::lock_guard lock(mu_);
+  if (!still_wanted()) return;
+  Operation* op = Find(op_id);
+  if (error) {
+    op->error = *error;
+    op->message = "cannot repeat route " + std::to_string(route_id) + ": " + error->message;
+    Finish(*op, "failed");
+    return;
+  }
+  auto request = std::make_shared<RepeatRequest>();
+  request->operation_id = op_id;
+  request->route_id = route_id;
+  request->route_name = info->name;
+  request->map = std::make_shared<const engine::LtMap>(std::move(map).value());
+  request->options.direction =
+      reverse ? engine::RepeatDirection::kReverse : engine::RepeatDirection::kForward;
+  request->seed = options_.seed + static_cast<uint64_t>(op_id);
+  active_->route_id = route_id;
+  active_->reverse = reverse;
+  active_->trim_levels = trim_levels;
+  active_->version = info->current_version;
+  active_->leg_started_unix_ms = now_unix_ms_();
+  LoopCommand command(LoopCommand::Kind::kStartRepeat);
+  command.repeat = request;
+  command.operation_id = op_id;
+  if (!loop_.Post(command)) {
+    op->error = engine::Unavailable("the robot loop's command queue is full");
+    op->message = op->error->message;
+    Finish(*op, "failed");
+    return;
+  }
+  active_->loop_running = true;
+  if (active_->paused) {
+    (void)loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat));
+  }
+  op->message = std::string("repeating route ") + std::to_string(route_id) +
+                (reverse ? " in reverse" : " forward");
+}
+
+Result<Operation> Operations::PauseRepeat() {
+  std::lock_guard lock(mu_);
+  if (!active_ || active_->kind == "teach") {
+    return engine::FailedPrecondition("no repeat is running");
+  }
+  Operation* op = Find(active_->id);
+  if (op->state == "paused") return Snapshot(*op);
+  if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat))) {
+    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+  }
+  active_->paused = true;
+  op->message = "paused";
+  Touch(*op, "paused");
+  return Snapshot(*op);
+}
+
+Result<Operation> Operations::ResumeRepeat() {
+  std::lock_guard lock(mu_);
+  if (!active_ || active_->kind == "teach") {
+    return engine::FailedPrecondition("no repeat is running");
+  }
+  Operation* op = Find(active_->id);
+  if (op->state != "paused") return engine::FailedPrecondition("the repeat is not paused");
+  if (loop_.estop_latched()) {
+    return engine::FailedPrecondition("the emergency stop is latched; release it first");
+  }
+  if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kResumeRepeat))) {
+    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+  }
+  active_->paused = false;
+  op->message = "repeating";
+  Touch(*op, "running");
+  return Snapshot(*op);
+}
+
+Result<Operation> Operations::StopRepeat() {
+  int64_t id = 0;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->kind == "teach") {
+      return engine::FailedPrecondition("no repeat is running");
+    }
+    id = active_->id;
+    Operation* op = Find(id);
+    active_->stop_requested = true;
+    if (!active_->loop_running) {
+      op->message = "stopped before it started";
+      Finish(*op, "cancelled");
+      return Snapshot(*op);
+    }
+    LoopCommand command(LoopCommand::Kind::kStopRepeat);
+    command.operation_id = id;
+    if (!loop_.Post(command)) {
+      active_->stop_requested = false;
+      return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+    }
+    op->message = "stopping";
+  }
+  return WaitTerminal(id);
+}
+
+// --- Missions ---------------------------------------------------------------
+
+Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to_workspace_id,
+                                           db::RouteCost cost) {
+  Result<db::RoutePlan> plan = library_.Run([&](db::RouteLibrary& lib) {
+    return db::PlanRoutes(lib, from_workspace_id, to_workspace_id, cost);
+  });
+  if (!plan) return plan.error();
+  std::lock_guard lock(mu_);
+  if (Status s = BusyStatus("start a mission"); !s) return s.error();
+  Operation& op = NewOperation("mission");
+  active_ = std::make_unique<Active>();
+  active_->id = op.id;
+  active_->kind = "mission";
+  for (const db::RouteLeg& leg : plan->legs) {
+    op.legs.push_back({leg.route_id, leg.reverse, "pending"});
+    active_->uses.emplace_back(library_, leg.route_id,
+                               "mission operation " + std::to_string(op.id));
+  }
+  op.message = "planned " + std::to_string(op.legs.size()) + " legs";
+  const int64_t id = op.id;
+  PostJob([this, id] { StartNextLeg(id); });
+  PublishOperation(op);
+  return Snapshot(op);
+}
+
+void Operations::StartNextLeg(int64_t op_id) {
+  int64_t route_id = 0;
+  bool reverse = false;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != op_id || active_->stop_requested) return;
+    Operation* op = Find(op_id);
+    const int leg = active_->legs_done;
+    op->leg = leg;
+    op->legs[leg].state = "running";
+    op->route_id = op->legs[leg].route_id;
+    route_id = op->legs[leg].route_id;
+    reverse = op->legs[leg].reverse;
+    active_->loop_running = false;
+    hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
+        "events", EventJson("mission_progress", now_unix_ms_(),
+                            {{"operation_id", op_id},
+                             {"leg", leg},
+                             {"legs", op->legs.size()},
+                             {"route_id", route_id},
+                             {"reverse", reverse},
+                             {"state", "running"}})}));
+    Touch(*op, op->state);
+  }
+  LoadAndRepeat(op_id, route_id, reverse, 0);
+}
+
+// --- Cancel -----------------------------------------------------------------
+
+Result<Operation> Operations::Cancel(int64_t id) {
+  std::string kind;
+  {
+    std::lock_guard lock(mu_);
+    const Operation* op = Find(id);
+    if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
+    if (op->terminal()) {
+      return engine::FailedPrecondition("operation " + std::to_string(id) + " already " +
+                                        op->state);
+    }
+    kind = op->kind;
+  }
+  Result<Operation> result = kind == "teach" ? CancelTeach() : StopRepeat();
+  if (!result) return result.error();
+  {
+    // A repeat stopped by a cancel ends cancelled, whatever the loop said.
+    std::lock_guard lock(mu_);
+    Operation* op = Find(id);
+    if (op != nullptr && op->state == "failed" && !op->error) op->state = "cancelled";
+    if (op != nullptr) return Snapshot(*op);
+  }
+  return result;
+}
+
+// --- Loop events (worker) ---------------------------------------------------
+
+void Operations::HandleEvent(const LoopEvent& e) {
+  using Kind = LoopEvent::Kind;
+  switch (e.kind) {
+    case Kind::kTeachCheckpoint: {
+      std::lock_guard lock(mu_);
+      if (Operation* op = Find(e.operation_id); op != nullptr && !op->terminal()) {
+        op->message = "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
+        op->updated_unix_ms = now_unix_ms_();
+      }
+      return;
+    }
+    case Kind::kTeachFinished: {
+      TeachParams params;
+      {
+        std::lock_guard lock(mu_);
+        if (!active_ || active_->id != e.operation_id) return;
+        params = active_->teach;
+      }
+      db::NewRoute route;
+      route.name = params.name;
+      route.from_workspace_id = params.from_workspace_id;
+      route.to_workspace_id = params.to_workspace_id;
+      Result<int64_t> saved =
+          library_.Run([&](db::RouteLibrary& lib) { return lib.SaveRoute(route, *e.map); });
+      std::lock_guard lock(mu_);
+      Operation* op = Find(e.operation_id);
+      if (op == nullptr) return;
+      if (!saved) {
+        op->error = saved.error();
+        op->message = "saving the route failed: " + saved.error().message;
+        Finish(*op, "failed");
+        return;
+      }
+      const engine::MemoryUsage memory = e.map->Memory();
+      op->route_id = *saved;
+      op->result = {{"route_id", *saved},
+                    {"viewframes", e.map->viewframe_count()},
+                    {"landmarks", memory.landmark_count},
+                    {"bytes", memory.total_bytes()}};
+      op->message = "saved route " + std::to_string(*saved);
+      Finish(*op, "succeeded");
+      LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved << " ("
+                              << e.map->viewframe_count() << " viewframes)";
+      return;
+    }
+    case Kind::kTeachFailed: {
+      std::lock_guard lock(mu_);
+      Operation* op = Find(e.operation_id);
+      if (op == nullptr || op->terminal()) return;
+      op->error = engine::FailedPrecondition(e.message);
+      op->message = "teach failed: " + e.message;
+      Finish(*op, "failed");
+      return;
+    }
+    case Kind::kTeachCancelled:
+      return;  // CancelTeach has already ended the operation
+    case Kind::kRepeatStarted: {
+      std::lock_guard lock(mu_);
+      if (Operation* op = Find(e.operation_id)) op->updated_unix_ms = now_unix_ms_();
+      return;
+    }
+    case Kind::kRepeatPaused: {
+      std::lock_guard lock(mu_);
+      if (!active_ || active_->id != e.operation_id) return;
+      Operation* op = Find(e.operation_id);
+      active_->paused = true;
+      op->message = "paused by " + e.message + "; release it, then resume";
+      Touch(*op, "paused");
+      return;
+    }
+    case Kind::kRepeatEnded:
+      break;
+  }
+
+  // kRepeatEnded.
+  int64_t route_id = 0;
+  db::RunLog run;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != e.operation_id) return;
+    Operation* op = Find(e.operation_id);
+    if (e.outcome == "refused") {
+      op->error = engine::FailedPrecondition(e.message);
+      op->message = "the robot refused the repeat: " + e.message;
+      Finish(*op, "failed");
+      return;
+    }
+    route_id = active_->route_id;
+    run.route_id = route_id;
+    run.version = active_->version;
+    run.reverse = active_->reverse;
+    run.trim_levels = active_->trim_levels;
+    run.started_unix_ms = active_->leg_started_unix_ms;
+  }
+  run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
+  run.outcome = e.outcome;
+  run.metrics_json = e.metrics_json;
+  run.trace = e.trace;
+  Result<int64_t> run_id = library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
+  if (!run_id) {
+    LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": " << run_id.error().message;
+  }
+
+  bool next_leg = false;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != e.operation_id) return;
+    Operation* op = Find(e.operation_id);
+    nlohmann::json leg_result = {
+        {"outcome", e.outcome},
+        {"route_id", route_id},
+        {"run_id", run_id ? nlohmann::json(*run_id) : nlohmann::json()},
+        {"viewframes_reached", e.viewframes_reached},
+        {"viewframe_count", e.viewframe_count},
+        {"metrics", nlohmann::json::parse(e.metrics_json, nullptr, false)}};
+    const bool reached = e.outcome == "reached";
+    const std::string end_state = reached                     ? "succeeded"
+                                  : active_->stop_requested   ? "cancelled"
+                                                              : "failed";
+    if (op->kind == "mission") {
+      OperationLeg& leg = op->legs[active_->legs_done];
+      leg.state = end_state;
+      if (!op->result.is_object()) op->result = {{"legs", nlohmann::json::array()}};
+      op->result["legs"].push_back(leg_result);
+      hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
+          "events", EventJson("mission_progress", now_unix_ms_(),
+                              {{"operation_id", op->id},
+                               {"leg", active_->legs_done},
+                               {"legs", op->legs.size()},
+                               {"route_id", route_id},
+                               {"state", end_state}})}));
+      if (reached && active_->legs_done + 1 < static_cast<int>(op->legs.size())) {
+        ++active_->legs_done;
+        next_leg = true;
+        op->message = "leg " + std::to_string(active_->legs_done - 1) + " reached";
+      } else {
+        if (reached) ++active_->legs_done;
+        op->message = reached ? "reached the goal of the last leg"
+                              : "leg " + std::to_string(active_->legs_done) + " " + e.outcome;
+        if (end_state == "failed") {
+          op->error = engine::FailedPrecondition(
+              "leg " + std::to_string(active_->legs_done) + " ended " + e.outcome);
+        }
+        Finish(*op, end_state);
+      }
+    } else {
+      op->result = leg_result;
+      op->message = "repeat " + e.outcome;
+      if (end_state == "failed") {
+        op->error = engine::FailedPrecondition("the repeat ended " + e.outcome + " at " +
+                                               std::to_string(e.viewframes_reached) + " of " +
+                                               std::to_string(e.viewframe_count) +
+                                               " viewframes");
+      }
+      Finish(*op, end_state);
+    }
+  }
+  if (next_leg) StartNextLeg(e.operation_id);
+}
+
+}  // namespace ltnav::server::runtime

@@ -1,0 +1,165 @@
+#pragma once
+
+// Long work of the API (issue 9): teach, repeat and missions as operations
+// that the API answers 202 for and clients poll or cancel. One operation is
+// active at a time (the robot does one thing); the registry keeps a bounded
+// history of finished ones.
+//
+// Threads: the API calls Start*/Stop*/Get/List from io threads; the robot
+// loop reports through OnLoopEvent (queues and returns); one worker thread
+// does every library job (load and trim the map to repeat, save a taught
+// route, write run logs, plan the next mission leg), so neither the loop nor
+// the API waits on SQLite beyond a short status read. Invalid transitions
+// (repeat while teaching, teach while repeating, resume while e-stopped...)
+// are kFailedPrecondition (409). Thread-safe.
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "db/route_graph.h"
+#include "engine/common/result.h"
+#include "server/runtime/library_service.h"
+#include "server/runtime/navigation.h"
+#include "server/runtime/robot_loop.h"
+#include "server/runtime/telemetry_hub.h"
+
+namespace ltnav::server::runtime {
+
+struct OperationLeg {
+  int64_t route_id = 0;
+  bool reverse = false;
+  std::string state = "pending";  // pending, running, succeeded, failed, cancelled
+};
+
+struct Operation {
+  int64_t id = 0;
+  std::string kind;   // teach, repeat, mission
+  std::string state;  // running, paused, succeeded, failed, cancelled
+  int64_t created_unix_ms = 0;
+  int64_t updated_unix_ms = 0;
+  double progress = 0.0;  // 0..1
+  std::string message;
+  std::optional<int64_t> route_id;
+  nlohmann::json result;  // null until it succeeded
+  std::optional<engine::Error> error;
+  std::vector<OperationLeg> legs;  // mission only
+  int leg = -1;                    // mission: the leg running
+  bool terminal() const {
+    return state == "succeeded" || state == "failed" || state == "cancelled";
+  }
+};
+
+struct TeachParams {
+  std::string name;
+  std::optional<int64_t> from_workspace_id;
+  std::optional<int64_t> to_workspace_id;
+  std::optional<int64_t> budget_bytes;
+  std::optional<double> delta_t_threshold;
+};
+
+struct RepeatParams {
+  int64_t route_id = 0;
+  bool reverse = false;
+  int trim_levels = 0;
+};
+
+class Operations {
+ public:
+  struct Options {
+    size_t history = 100;  // finished operations kept
+    uint64_t seed = 1;
+    // How long stop/cancel wait for the loop and the worker to finish.
+    std::chrono::milliseconds finish_timeout{10000};
+  };
+
+  // `loop`, `library` and `hub` must outlive this; call loop.SetEventSink
+  // with OnLoopEvent before the loop starts (AttachTo does).
+  Operations(RobotLoop& loop, LibraryService& library, TelemetryHub& hub,
+             std::function<int64_t()> now_unix_ms, const Options& options);
+  ~Operations();  // Shutdown()
+  Operations(const Operations&) = delete;
+  Operations& operator=(const Operations&) = delete;
+
+  // Sets this as `loop`'s event sink (before loop.Start()).
+  void AttachTo(RobotLoop& loop);
+  // After the loop stopped: finishes the queued work (run logs) and joins.
+  void Shutdown();
+  void OnLoopEvent(LoopEvent event);
+
+  // kFailedPrecondition when something else runs or the e-stop is latched;
+  // kInvalidArgument naming the field for bad parameters; kUnavailable when
+  // the loop's queue is full.
+  engine::Result<Operation> StartTeach(const TeachParams& params);
+  // Finish and save (waits for the save); the teach operation afterwards.
+  engine::Result<Operation> StopTeach();
+  engine::Result<Operation> CancelTeach();
+  // Continues an interrupted (checkpointed) teach: a teach operation.
+  engine::Result<Operation> ResumeTeach(int64_t teach_id);
+
+  // kNotFound for an unknown route; kInvalidArgument for trim_levels beyond
+  // the map's height.
+  engine::Result<Operation> StartRepeat(const RepeatParams& params);
+  engine::Result<Operation> PauseRepeat();
+  engine::Result<Operation> ResumeRepeat();
+  engine::Result<Operation> StopRepeat();  // waits for the run log
+
+  // Plans with db/route_graph (kNotFound when no chain connects them).
+  engine::Result<Operation> StartMission(int64_t from_workspace_id,
+                                         int64_t to_workspace_id, db::RouteCost cost);
+
+  engine::Result<Operation> Get(int64_t id) const;
+  std::vector<Operation> List() const;  // newest first
+  // Cancels a running or paused operation; terminal ones answer 409.
+  engine::Result<Operation> Cancel(int64_t id);
+  std::optional<int64_t> active_id() const;
+
+ private:
+  struct Active;  // the running operation's working state
+
+  Operation& NewOperation(const std::string& kind);  // under mu_
+  Operation* Find(int64_t id);                       // under mu_
+  const Operation* Find(int64_t id) const;           // under mu_
+  Operation Snapshot(const Operation& op) const;     // under mu_: + live progress
+  void Touch(Operation& op, const std::string& state);  // under mu_
+  void Finish(Operation& op, const std::string& state);  // under mu_: ends active
+  void PublishOperation(const Operation& op);
+  engine::Result<Operation> WaitTerminal(int64_t id);
+  engine::Status BusyStatus(const char* what) const;  // under mu_
+  void PostJob(std::function<void()> job);
+  void WorkerLoop();
+  // Worker: load, trim and hand a map to the loop for `op_id`.
+  void LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse, int trim_levels);
+  void HandleEvent(const LoopEvent& event);  // worker
+  void StartNextLeg(int64_t op_id);          // worker
+
+  RobotLoop& loop_;
+  LibraryService& library_;
+  TelemetryHub& hub_;
+  std::function<int64_t()> now_unix_ms_;
+  const Options options_;
+
+  mutable std::mutex mu_;
+  std::condition_variable changed_;
+  int64_t next_id_ = 1;                // guarded by mu_
+  std::deque<Operation> operations_;   // guarded by mu_, newest first
+  std::unique_ptr<Active> active_;     // guarded by mu_
+
+  std::mutex jobs_mu_;
+  std::condition_variable jobs_cv_;
+  std::deque<std::function<void()>> jobs_;  // guarded by jobs_mu_
+  bool stopping_ = false;                   // guarded by jobs_mu_
+  std::thread worker_;
+};
+
+}  // namespace ltnav::server::runtime
