@@ -230,6 +230,59 @@ void AddOpsRoutes(RouteTable& routes, Operations* operations) {
                return PostMission(ops, r);
              }));
 
+  // Interrupted teaches (checkpoints the server did not finish).
+  routes.Add("GET", "/api/v1/teach/interrupted",
+             with_ops([](Operations& ops, const Request&, const PathParams&) {
+               Result<std::vector<db::TeachCheckpoint>> teaches = ops.ListInterrupted();
+               if (!teaches) return ProblemResponse(teaches.error());
+               json list = json::array();
+               for (const db::TeachCheckpoint& t : *teaches) {
+                 list.push_back({{"id", t.id},
+                                 {"name", t.route.name},
+                                 {"from_workspace_id", t.route.from_workspace_id
+                                                           ? json(*t.route.from_workspace_id)
+                                                           : json()},
+                                 {"to_workspace_id", t.route.to_workspace_id
+                                                         ? json(*t.route.to_workspace_id)
+                                                         : json()},
+                                 {"viewframes", t.statistics.viewframe_count},
+                                 {"landmarks", t.statistics.landmark_count},
+                                 {"bytes", t.statistics.map_bytes},
+                                 {"started_unix_ms", t.started_unix_ms},
+                                 {"updated_unix_ms", t.updated_unix_ms}});
+               }
+               return JsonResponse(200, {{"teaches", std::move(list)}});
+             }));
+  routes.Add("POST", "/api/v1/teach/interrupted/{id}/finish",
+             with_ops([](Operations& ops, const Request& request, const PathParams& p) {
+               Result<int64_t> id = p.Id("id");
+               if (!id) return ProblemResponse(id.error());
+               if (Result<json> b = OptionalBody(request); !b) return ProblemResponse(b.error());
+               Result<int64_t> route = ops.FinishInterrupted(*id);
+               if (!route) return ProblemResponse(route.error());
+               Response r = JsonResponse(201, {{"route_id", *route}});
+               r.headers.emplace_back("Location", "/api/v1/routes/" + std::to_string(*route));
+               return r;
+             }));
+  routes.Add("POST", "/api/v1/teach/interrupted/{id}/resume",
+             with_ops([](Operations& ops, const Request& request, const PathParams& p) {
+               Result<int64_t> id = p.Id("id");
+               if (!id) return ProblemResponse(id.error());
+               if (Result<json> b = OptionalBody(request); !b) return ProblemResponse(b.error());
+               return OperationResponse(202, ops.ResumeTeach(*id));
+             }));
+  routes.Add("DELETE", "/api/v1/teach/interrupted/{id}",
+             with_ops([](Operations& ops, const Request&, const PathParams& p) {
+               Result<int64_t> id = p.Id("id");
+               if (!id) return ProblemResponse(id.error());
+               if (engine::Status s = ops.DiscardInterrupted(*id); !s) {
+                 return ProblemResponse(s.error());
+               }
+               Response r;
+               r.status = 204;
+               return r;
+             }));
+
   routes.Add("GET", "/api/v1/operations",
              with_ops([](Operations& ops, const Request&, const PathParams&) {
                json list = json::array();

@@ -27,6 +27,9 @@ struct TeachRequest {
   // Checkpoint every viewframe (a LoopEvent::kTeachCheckpoint with a copy
   // of the map) so a crash loses at most the last one.
   bool checkpoint = true;
+  // Set: continue this interrupted teach (Teacher::Resume) instead of
+  // starting a new map. Viewframes added then carry no position.
+  std::shared_ptr<const engine::LtMap> resume_from;
 };
 
 struct RepeatRequest {

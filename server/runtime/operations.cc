@@ -25,6 +25,7 @@ struct Operations::Active {
   int64_t id = 0;
   std::string kind;
   TeachParams teach;
+  int64_t teach_id = 0;  // the library's checkpoint of this teach
   // Repeat and mission: the routes held in use, and the leg now driven.
   std::vector<RouteUse> uses;
   int64_t route_id = 0;
@@ -245,28 +246,47 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
     if (!known) return engine::NotFound("workspace " + std::to_string(*id) + " not found");
   }
 
+  db::NewRoute route;
+  route.name = params.name;
+  route.from_workspace_id = params.from_workspace_id;
+  route.to_workspace_id = params.to_workspace_id;
+  {
+    std::lock_guard lock(mu_);
+    if (Status s = BusyStatus("teach"); !s) return s.error();
+  }
+  Result<int64_t> teach_id = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.BeginTeach(route, options.map); });
+  if (!teach_id) return teach_id.error();
+  auto request = std::make_shared<TeachRequest>();
+  request->name = params.name;
+  request->options = options;
+  Result<Operation> op = BeginTeachOperation(params, *teach_id, request);
+  if (!op) {
+    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(*teach_id); });
+  }
+  return op;
+}
+
+Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int64_t teach_id,
+                                                  std::shared_ptr<TeachRequest> request) {
   std::lock_guard lock(mu_);
   if (Status s = BusyStatus("teach"); !s) return s.error();
   Operation& op = NewOperation("teach");
   op.message = "teaching: drive the robot with /api/v1/teleop";
-  auto request = std::make_shared<TeachRequest>();
   request->operation_id = op.id;
-  request->name = params.name;
-  request->options = options;
-  request->seed = options_.seed;
+  request->seed = options_.seed + static_cast<uint64_t>(op.id);
   LoopCommand command(LoopCommand::Kind::kStartTeach);
   command.teach = request;
   command.operation_id = op.id;
   if (!loop_.Post(command)) {
-    const int64_t id = op.id;
     operations_.pop_front();
-    (void)id;
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   active_ = std::make_unique<Active>();
   active_->id = op.id;
   active_->kind = "teach";
   active_->teach = params;
+  active_->teach_id = teach_id;
   PublishOperation(op);
   return Snapshot(op);
 }
@@ -301,13 +321,75 @@ Result<Operation> Operations::CancelTeach() {
   }
   Operation* op = Find(active_->id);
   op->message = "cancelled; nothing saved";
+  const int64_t teach_id = active_->teach_id;
+  PostJob([this, teach_id] {
+    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+  });
   Finish(*op, "cancelled");
   return Snapshot(*op);
 }
 
+Status Operations::CheckNotActiveTeach(int64_t teach_id) const {
+  std::lock_guard lock(mu_);
+  if (active_ && active_->kind == "teach" && active_->teach_id == teach_id) {
+    return engine::FailedPrecondition("teach " + std::to_string(teach_id) +
+                                      " is running; stop or cancel it first");
+  }
+  return {};
+}
+
+Result<std::vector<db::TeachCheckpoint>> Operations::ListInterrupted() const {
+  Result<std::vector<db::TeachCheckpoint>> all =
+      library_.Run([](db::RouteLibrary& lib) { return lib.ListInterruptedTeaches(); });
+  if (!all) return all;
+  std::lock_guard lock(mu_);
+  if (active_ && active_->kind == "teach") {
+    std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == active_->teach_id; });
+  }
+  return all;
+}
+
+Result<int64_t> Operations::FinishInterrupted(int64_t teach_id) {
+  if (Status s = CheckNotActiveTeach(teach_id); !s) return s.error();
+  return library_.Run([&](db::RouteLibrary& lib) -> Result<int64_t> {
+    Result<engine::LtMap> map = lib.LoadTeachCheckpoint(teach_id);
+    if (!map) return map.error();
+    if (map->viewframe_count() < 2) {
+      return engine::FailedPrecondition("teach " + std::to_string(teach_id) + " has " +
+                                        std::to_string(map->viewframe_count()) +
+                                        " viewframes; a route needs at least 2");
+    }
+    map->FinishTeach();
+    return lib.FinishTeach(teach_id, *map);
+  });
+}
+
+Status Operations::DiscardInterrupted(int64_t teach_id) {
+  if (Status s = CheckNotActiveTeach(teach_id); !s) return s;
+  return library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+}
+
 Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
-  return engine::FailedPrecondition("resuming teach " + std::to_string(teach_id) +
-                                    " is not supported yet");
+  if (Status s = CheckNotActiveTeach(teach_id); !s) return s.error();
+  Result<db::TeachCheckpoint> teach =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.GetTeach(teach_id); });
+  if (!teach) return teach.error();
+  Result<engine::LtMap> map =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.LoadTeachCheckpoint(teach_id); });
+  if (!map) return map.error();
+  if (map->viewframe_count() < 1) {
+    return engine::FailedPrecondition("teach " + std::to_string(teach_id) +
+                                      " has no viewframe to resume from");
+  }
+  auto request = std::make_shared<TeachRequest>();
+  request->name = teach->route.name;
+  request->options.map = teach->parameters;
+  request->resume_from = std::make_shared<const engine::LtMap>(std::move(map).value());
+  TeachParams params;
+  params.name = teach->route.name;
+  params.from_workspace_id = teach->route.from_workspace_id;
+  params.to_workspace_id = teach->route.to_workspace_id;
+  return BeginTeachOperation(params, teach_id, request);
 }
 
 // --- Repeat -----------------------------------------------------------------
@@ -552,26 +634,33 @@ void Operations::HandleEvent(const LoopEvent& e) {
   using Kind = LoopEvent::Kind;
   switch (e.kind) {
     case Kind::kTeachCheckpoint: {
-      std::lock_guard lock(mu_);
-      if (Operation* op = Find(e.operation_id); op != nullptr && !op->terminal()) {
+      int64_t teach_id = 0;
+      {
+        std::lock_guard lock(mu_);
+        if (!active_ || active_->id != e.operation_id) return;
+        teach_id = active_->teach_id;
+        Operation* op = Find(e.operation_id);
         op->message = "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
         op->updated_unix_ms = now_unix_ms_();
+      }
+      Status saved = library_.Run(
+          [&](db::RouteLibrary& lib) { return lib.CheckpointTeach(teach_id, *e.map); });
+      if (!saved) {
+        LTNAV_LOG(kWarn, "ops") << "checkpoint of teach " << teach_id << ": "
+                                << saved.error().message;
       }
       return;
     }
     case Kind::kTeachFinished: {
-      TeachParams params;
+      int64_t teach_id = 0;
       {
         std::lock_guard lock(mu_);
         if (!active_ || active_->id != e.operation_id) return;
-        params = active_->teach;
+        teach_id = active_->teach_id;
       }
-      db::NewRoute route;
-      route.name = params.name;
-      route.from_workspace_id = params.from_workspace_id;
-      route.to_workspace_id = params.to_workspace_id;
+      // The route replaces the checkpoint in one transaction.
       Result<int64_t> saved =
-          library_.Run([&](db::RouteLibrary& lib) { return lib.SaveRoute(route, *e.map); });
+          library_.Run([&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
       std::lock_guard lock(mu_);
       Operation* op = Find(e.operation_id);
       if (op == nullptr) return;
@@ -597,6 +686,11 @@ void Operations::HandleEvent(const LoopEvent& e) {
       std::lock_guard lock(mu_);
       Operation* op = Find(e.operation_id);
       if (op == nullptr || op->terminal()) return;
+      // Stopped by the server: the checkpoint stays, an interrupted teach.
+      if (active_ && active_->id == op->id && e.message != "the server stopped") {
+        const int64_t teach_id = active_->teach_id;
+        (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+      }
       op->error = engine::FailedPrecondition(e.message);
       op->message = "teach failed: " + e.message;
       Finish(*op, "failed");

@@ -104,7 +104,13 @@ class Operations {
   // Finish and save (waits for the save); the teach operation afterwards.
   engine::Result<Operation> StopTeach();
   engine::Result<Operation> CancelTeach();
-  // Continues an interrupted (checkpointed) teach: a teach operation.
+  // Interrupted teaches: checkpoints of a teach the server did not finish
+  // (it stopped or crashed). The running teach's own checkpoint is not one.
+  engine::Result<std::vector<db::TeachCheckpoint>> ListInterrupted() const;
+  // Saves the checkpoint as a complete route; returns its id.
+  engine::Result<int64_t> FinishInterrupted(int64_t teach_id);
+  engine::Status DiscardInterrupted(int64_t teach_id);
+  // Continues an interrupted teach (Teacher::Resume): a teach operation.
   engine::Result<Operation> ResumeTeach(int64_t teach_id);
 
   // kNotFound for an unknown route; kInvalidArgument for trim_levels beyond
@@ -136,6 +142,10 @@ class Operations {
   void PublishOperation(const Operation& op);
   engine::Result<Operation> WaitTerminal(int64_t id);
   engine::Status BusyStatus(const char* what) const;  // under mu_
+  // Registers `request` with the loop as the active teach.
+  engine::Result<Operation> BeginTeachOperation(const TeachParams& params, int64_t teach_id,
+                                                std::shared_ptr<TeachRequest> request);
+  engine::Status CheckNotActiveTeach(int64_t teach_id) const;
   void PostJob(std::function<void()> job);
   void WorkerLoop();
   // Worker: load, trim and hand a map to the loop for `op_id`.

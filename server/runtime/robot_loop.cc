@@ -170,7 +170,9 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
         return;
       }
       engine::Result<engine::Teacher> teacher =
-          engine::Teacher::Create(request.options, request.seed);
+          request.resume_from
+              ? engine::Teacher::Resume(request.options, *request.resume_from, request.seed)
+              : engine::Teacher::Create(request.options, request.seed);
       if (!teacher) {
         Emit(Event(Kind::kTeachFailed, request.operation_id, teacher.error().message));
         return;
@@ -281,7 +283,9 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   if (teach_) {
     Teach& t = *teach_;
     std::optional<Eigen::Vector3d> position;
-    if (odometry) {
+    // A resumed teach does not know where odometry's origin lies in the
+    // route frame: its new viewframes carry no position.
+    if (odometry && !t.request->resume_from) {
       const drivers::PlanarPose& p = odometry->odom_from_body;
       if (!t.odom_from_route) t.odom_from_route = p;
       const drivers::PlanarPose& o = *t.odom_from_route;
