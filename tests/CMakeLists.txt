@@ -67,6 +67,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
+    server/runtime/operations_test.cc
     server/runtime/robot_loop_test.cc
     server/runtime/telemetry_hub_test.cc
     server/sim_command_test.cc

@@ -1,0 +1,396 @@
+// Teach, repeat and missions through the robot loop and the operations
+// registry (issue 9), on the simulator running as fast as the CPU allows:
+// the loop's clock is simulated time, a scripted operator drives by teleop
+// from inside the camera (so every frame has a fresh command), and the route
+// library is a real SQLite file in a temporary directory.
+
+#include "server/runtime/operations.h"
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "drivers/sim/sim_drivers.h"
+#include "drivers/sim/simulator.h"
+#include "drivers/sim/world.h"
+#include "tests/support/temp_dir.h"
+
+namespace ltnav::server::runtime {
+namespace {
+
+namespace sim = drivers::sim;
+using std::chrono::milliseconds;
+
+constexpr double kTeachSpeedMps = 0.3;
+// Wall time for anything to happen; the simulator runs far faster.
+constexpr milliseconds kDeadline{60000};
+
+int64_t NowUnixMs() {
+  return std::chrono::duration_cast<milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// Simulated time as the loop's clock. Robot-loop thread only (the simulator
+// advances there).
+class SimTimeClock final : public drivers::Clock {
+ public:
+  explicit SimTimeClock(const sim::Simulator& simulator) : simulator_(simulator) {}
+  engine::Timestamp Now() const override { return simulator_.now(); }
+
+ private:
+  const sim::Simulator& simulator_;
+};
+
+// The simulated camera with a hook that runs before each frame on the loop
+// thread: the scripted operator.
+class OperatorCamera final : public drivers::CameraSource {
+ public:
+  explicit OperatorCamera(sim::Simulator& simulator) : camera_(simulator) {}
+  engine::Result<engine::Observation> Next(engine::Duration timeout) override {
+    std::function<void(const drivers::PlanarPose&)> hook;
+    {
+      std::lock_guard lock(mu_);
+      hook = hook_;
+    }
+    if (hook) hook(camera_.last_truth().world_from_body);
+    return camera_.Next(timeout);
+  }
+  double rate_hz() const override { return camera_.rate_hz(); }
+  void SetHook(std::function<void(const drivers::PlanarPose&)> hook) {
+    std::lock_guard lock(mu_);
+    hook_ = std::move(hook);
+  }
+  const sim::FrameTruth& last_truth() const { return camera_.last_truth(); }
+
+ private:
+  sim::SimCamera camera_;
+  std::mutex mu_;
+  std::function<void(const drivers::PlanarPose&)> hook_;
+};
+
+sim::World LabWorld() {
+  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value()).value();
+}
+
+double Distance(const drivers::PlanarPose& a, const drivers::PlanarPose& b) {
+  return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+}
+
+class OperationsTest : public ::testing::Test {
+ protected:
+  OperationsTest()
+      : world_(LabWorld()),
+        simulator_(world_, sim::SimulatorOptions{}, /*seed=*/1),
+        camera_(simulator_),
+        base_(simulator_),
+        clock_(simulator_),
+        library_(LibraryService::Open(dir_.File("ltnav.db"), NowUnixMs).value()) {
+    loop_ = std::make_unique<RobotLoop>(camera_, base_, hub_, clock_, RobotLoop::Options{},
+                                        [this] { return camera_.last_truth().world_from_body; });
+    ops_ = std::make_unique<Operations>(*loop_, *library_, hub_, NowUnixMs,
+                                        Operations::Options{});
+    ops_->AttachTo(*loop_);
+    loop_->Start();
+    WaitFrames(2);  // the truth of a first frame is there
+  }
+  ~OperationsTest() override {
+    camera_.SetHook({});
+    loop_->Stop();
+    ops_->Shutdown();
+  }
+
+  // Polls `pred` (cheap status reads) until it holds or the deadline passes.
+  bool WaitFor(const std::function<bool()>& pred, milliseconds deadline = kDeadline) {
+    const auto end = std::chrono::steady_clock::now() + deadline;
+    while (std::chrono::steady_clock::now() < end) {
+      if (pred()) return true;
+      std::this_thread::sleep_for(milliseconds(1));
+    }
+    return pred();
+  }
+  drivers::PlanarPose Truth() { return *loop_->status().truth; }
+  // Waits until the loop has handled `n` more frames.
+  void WaitFrames(uint64_t n) {
+    const uint64_t until = loop_->status().frames + n;
+    ASSERT_TRUE(WaitFor([&] { return loop_->status().frames >= until; }));
+  }
+
+  // The operator drives straight ahead for `distance_m` and stops.
+  void DriveStraight(double distance_m) {
+    std::optional<drivers::PlanarPose> start;
+    std::atomic<bool> done{false};
+    camera_.SetHook([&, distance_m](const drivers::PlanarPose& pose) {
+      if (!start) start = pose;
+      if (Distance(pose, *start) < distance_m) {
+        loop_->Post({LoopCommand::Kind::kTeleop, {kTeachSpeedMps, 0.0}});
+      } else {
+        done = true;
+      }
+    });
+    ASSERT_TRUE(WaitFor([&] { return done.load(); }));
+    camera_.SetHook({});
+    // Standing still again (the teleop command expired, the base ramped down).
+    ASSERT_TRUE(WaitFor([&] {
+      const LoopStatus s = loop_->status();
+      return s.odometry && std::abs(s.odometry->linear_mps) < 1e-3;
+    }));
+  }
+
+  // Teaches a straight route of `distance_m` and returns its id.
+  int64_t TeachStraight(const std::string& name, double distance_m,
+                        std::optional<int64_t> from = std::nullopt,
+                        std::optional<int64_t> to = std::nullopt) {
+    engine::Result<Operation> op = ops_->StartTeach({name, from, to, {}, {}});
+    EXPECT_TRUE(op.has_value()) << op.error().message;
+    if (!op) return 0;
+    EXPECT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kTeaching; }));
+    DriveStraight(distance_m);
+    engine::Result<Operation> stopped = ops_->StopTeach();
+    EXPECT_TRUE(stopped.has_value()) << stopped.error().message;
+    if (!stopped) return 0;
+    EXPECT_EQ(stopped->state, "succeeded") << stopped->message;
+    return stopped->route_id.value_or(0);
+  }
+
+  // Waits for operation `id` to end and returns it.
+  Operation WaitEnded(int64_t id) {
+    EXPECT_TRUE(WaitFor([&] { return ops_->Get(id)->terminal(); })) << ops_->Get(id)->message;
+    return ops_->Get(id).value();
+  }
+
+  test::TempDir dir_;
+  sim::World world_;
+  sim::Simulator simulator_;
+  OperatorCamera camera_;
+  sim::SimBase base_;
+  SimTimeClock clock_;
+  TelemetryHub hub_;
+  std::unique_ptr<LibraryService> library_;
+  std::unique_ptr<RobotLoop> loop_;
+  std::unique_ptr<Operations> ops_;
+};
+
+TEST_F(OperationsTest, TeachByTeleopSavesACompleteRoute) {
+  const drivers::PlanarPose start = Truth();
+  const int64_t route_id = TeachStraight("lab-straight", 2.0);
+  const double driven_m = Distance(Truth(), start);  // with the ramp-down
+
+  ASSERT_GT(route_id, 0);
+  engine::Result<db::RouteInfo> info =
+      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); });
+  ASSERT_TRUE(info.has_value()) << info.error().message;
+  EXPECT_EQ(info->name, "lab-straight");
+  EXPECT_TRUE(info->complete);
+  EXPECT_GE(info->statistics.viewframe_count, 3);
+  // The length comes from odometry: about the distance driven.
+  ASSERT_TRUE(info->length_m.has_value());
+  EXPECT_NEAR(*info->length_m, driven_m, 0.1);
+  EXPECT_EQ(loop_->status().mode, LoopMode::kIdle);
+  // The teach's checkpoint became the route: nothing is left interrupted.
+  EXPECT_TRUE(ops_->ListInterrupted()->empty());
+}
+
+TEST_F(OperationsTest, CancelledTeachSavesNothing) {
+  ASSERT_TRUE(ops_->StartTeach({"never", {}, {}, {}, {}}).has_value());
+  DriveStraight(0.5);
+
+  engine::Result<Operation> cancelled = ops_->CancelTeach();
+
+  ASSERT_TRUE(cancelled.has_value());
+  EXPECT_EQ(cancelled->state, "cancelled");
+  EXPECT_TRUE(library_->Run([](db::RouteLibrary& lib) { return lib.ListRoutes(); })->empty());
+  EXPECT_TRUE(WaitFor([&] { return ops_->ListInterrupted()->empty(); }));
+}
+
+TEST_F(OperationsTest, RepeatInReverseReachesTheStartAndLogsTheRun) {
+  const drivers::PlanarPose start = Truth();
+  const int64_t route_id = TeachStraight("r", 2.0);
+  ASSERT_GT(route_id, 0);
+
+  engine::Result<Operation> op = ops_->StartRepeat({route_id, /*reverse=*/true, 0});
+  ASSERT_TRUE(op.has_value()) << op.error().message;
+  const Operation ended = WaitEnded(op->id);
+
+  EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  EXPECT_EQ(ended.result["outcome"], "reached");
+  EXPECT_LT(Distance(Truth(), start), 0.3) << ended.result.dump();
+  auto runs = library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); });
+  ASSERT_TRUE(runs.has_value());
+  ASSERT_EQ(runs->size(), 1u);
+  EXPECT_EQ((*runs)[0].outcome, "reached");
+  EXPECT_TRUE((*runs)[0].reverse);
+  EXPECT_FALSE((*runs)[0].trace.empty());
+  EXPECT_EQ(loop_->status().mode, LoopMode::kIdle);
+}
+
+TEST_F(OperationsTest, TrimmedRepeatLeavesTheStoredRouteAsItWas) {
+  const int64_t route_id = TeachStraight("r", 2.0);
+  ASSERT_GT(route_id, 0);
+  const db::RouteInfo before =
+      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); }).value();
+  ASSERT_GE(before.statistics.height, 2);
+
+  engine::Result<Operation> op = ops_->StartRepeat({route_id, true, 1});
+  ASSERT_TRUE(op.has_value()) << op.error().message;
+  const Operation ended = WaitEnded(op->id);
+
+  EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  const db::RouteInfo after =
+      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); }).value();
+  EXPECT_EQ(after.current_version, before.current_version);
+  EXPECT_EQ(after.statistics.landmark_count, before.statistics.landmark_count);
+  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
+                ->at(0)
+                .trim_levels,
+            1);
+}
+
+TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
+  const int64_t route_id = TeachStraight("r", 2.0);
+  ASSERT_GT(route_id, 0);
+  const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
+  ASSERT_TRUE(WaitFor([&] {
+    const LoopStatus s = loop_->status();
+    return s.mode == LoopMode::kRepeating && s.navigation && s.navigation->step >= 2;
+  }));
+
+  engine::Result<Operation> paused = ops_->PauseRepeat();
+  ASSERT_TRUE(paused.has_value());
+  EXPECT_EQ(paused->state, "paused");
+  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+  WaitFrames(1);
+  const drivers::PlanarPose held = Truth();
+  WaitFrames(10);  // 2 s of simulated time
+
+  const LoopStatus s = loop_->status();
+  EXPECT_EQ(s.commanded.linear_mps, 0.0);
+  EXPECT_EQ(s.commanded.angular_radps, 0.0);
+  EXPECT_LT(Distance(Truth(), held), 0.05);  // only the ramp-down
+  EXPECT_EQ(ops_->Get(id)->state, "paused");
+
+  ASSERT_TRUE(ops_->ResumeRepeat().has_value());
+  EXPECT_EQ(WaitEnded(id).state, "succeeded");
+}
+
+TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
+  const int64_t route_id = TeachStraight("r", 2.0);
+  ASSERT_GT(route_id, 0);
+  const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
+  ASSERT_TRUE(WaitFor([&] {
+    const LoopStatus s = loop_->status();
+    return s.mode == LoopMode::kRepeating && s.odometry && s.navigation &&
+           s.navigation->step >= 2 && std::abs(s.odometry->linear_mps) > 0.05;
+  }));
+
+  ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kEmergencyStop));
+  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kEStopped; }));
+  WaitFrames(1);
+  const drivers::PlanarPose stopped = Truth();
+  WaitFrames(5);
+
+  EXPECT_EQ(loop_->status().odometry->linear_mps, 0.0);  // latched: at once
+  EXPECT_LT(Distance(Truth(), stopped), 1e-6);
+  EXPECT_TRUE(WaitFor([&] { return ops_->Get(id)->state == "paused"; }));
+  // Resume is refused while the e-stop holds.
+  EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
+
+  ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kRelease));
+  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+  WaitFrames(5);
+  EXPECT_EQ(loop_->status().mode, LoopMode::kPaused);  // never resumes by itself
+  EXPECT_LT(Distance(Truth(), stopped), 1e-6);
+
+  ASSERT_TRUE(ops_->ResumeRepeat().has_value());
+  EXPECT_EQ(WaitEnded(id).state, "succeeded");
+}
+
+TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
+  const int64_t route_id = TeachStraight("r", 2.0);
+  ASSERT_GT(route_id, 0);
+  ASSERT_TRUE(ops_->StartRepeat({route_id, true, 0}).has_value());
+  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kRepeating; }));
+
+  engine::Result<Operation> stopped = ops_->StopRepeat();
+
+  ASSERT_TRUE(stopped.has_value());
+  EXPECT_EQ(stopped->state, "cancelled");
+  EXPECT_EQ(stopped->result["outcome"], "aborted");
+  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
+                ->at(0)
+                .outcome,
+            "aborted");
+  WaitFrames(2);
+  EXPECT_EQ(loop_->status().mode, LoopMode::kIdle);
+  EXPECT_EQ(loop_->status().commanded.linear_mps, 0.0);
+}
+
+TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
+  const auto code = [](const auto& result) {
+    return result.has_value() ? std::optional<engine::ErrorCode>() : result.error().code;
+  };
+  constexpr auto k409 = engine::ErrorCode::kFailedPrecondition;
+  EXPECT_EQ(code(ops_->StopTeach()), k409);
+  EXPECT_EQ(code(ops_->PauseRepeat()), k409);
+  EXPECT_EQ(code(ops_->StopRepeat()), k409);
+  const int64_t route_id = TeachStraight("r", 1.0);
+  ASSERT_GT(route_id, 0);
+
+  ASSERT_TRUE(ops_->StartTeach({"second", {}, {}, {}, {}}).has_value());
+  EXPECT_EQ(code(ops_->StartTeach({"third", {}, {}, {}, {}})), k409);
+  EXPECT_EQ(code(ops_->StartRepeat({route_id, false, 0})), k409);  // repeat while teaching
+  ASSERT_TRUE(ops_->CancelTeach().has_value());
+
+  ASSERT_TRUE(ops_->StartRepeat({route_id, true, 0}).has_value());
+  EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})), k409);  // teach while repeating
+  EXPECT_EQ(code(ops_->ResumeRepeat()), k409);                     // not paused
+  EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 0})), k409);
+  // The route in use cannot be pruned or deleted meanwhile.
+  EXPECT_EQ(library_->CheckNotInUse(route_id, "delete").error().code, k409);
+  ASSERT_TRUE(ops_->StopRepeat().has_value());
+  EXPECT_TRUE(library_->CheckNotInUse(route_id, "delete").has_value());
+
+  ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kEmergencyStop));
+  EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})), k409);  // e-stopped
+  EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 0})), k409);
+  EXPECT_EQ(code(ops_->StartRepeat({route_id + 100, true, 0})), engine::ErrorCode::kNotFound);
+}
+
+TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
+  const drivers::PlanarPose start = Truth();
+  auto workspace = [&](const char* name) {
+    return library_->Run([&](db::RouteLibrary& lib) { return lib.CreateWorkspace(name); })
+        .value();
+  };
+  const int64_t a = workspace("A"), b = workspace("B"), c = workspace("C");
+  const int64_t ab = TeachStraight("A-B", 1.5, a, b);
+  const int64_t bc = TeachStraight("B-C", 1.5, b, c);
+  ASSERT_GT(ab, 0);
+  ASSERT_GT(bc, 0);
+
+  engine::Result<Operation> op = ops_->StartMission(c, a, db::RouteCost::kLength);
+  ASSERT_TRUE(op.has_value()) << op.error().message;
+  ASSERT_EQ(op->legs.size(), 2u);
+  EXPECT_EQ(op->legs[0].route_id, bc);
+  EXPECT_TRUE(op->legs[0].reverse);
+  EXPECT_EQ(op->legs[1].route_id, ab);
+  const Operation ended = WaitEnded(op->id);
+
+  EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  EXPECT_EQ(ended.legs[0].state, "succeeded");
+  EXPECT_EQ(ended.legs[1].state, "succeeded");
+  EXPECT_EQ(ended.progress, 1.0);
+  EXPECT_LT(Distance(Truth(), start), 0.3);
+  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(ab); })->size(),
+            1u);
+  EXPECT_EQ(ops_->List().front().id, op->id);  // newest first
+}
+
+}  // namespace
+}  // namespace ltnav::server::runtime
