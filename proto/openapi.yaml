@@ -77,7 +77,7 @@ paths:
         Upgrade to a WebSocket. The server sends schemas/stream-hello.json,
         then one JSON text message per sample of each subscribed topic
         (telemetry: schemas/stream-telemetry.json, at the camera rate;
-        truth: the simulator's true pose). The client sends
+        truth: the simulator's true pose; events: schemas/stream-event.json). The client sends
         {"op": "subscribe"|"unsubscribe", "topics": [...], "decimate": N}
         and gets {"type": "subscribed", ...} or {"type": "error", "detail"}.
         A browser's Origin must be the server's own address; a slow client
@@ -85,8 +85,173 @@ paths:
       responses:
         "101": {description: Switching protocols}
         "403": {$ref: "#/components/responses/Problem"}
+  # --- Teach, repeat, missions, operations (issue 9) ---------------------
+  /api/v1/teach:
+    post:
+      operationId: postTeach
+      summary: Start teaching a route; the operator drives with /api/v1/teleop meanwhile
+      description: Every viewframe is checkpointed; 409 unless idle (teaching, repeating, e-stopped).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/teach-request.json"}
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/stop:
+    post:
+      operationId: postTeachStop
+      summary: Finish the teach and save the route (result {route_id, viewframes, landmarks, bytes})
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/cancel:
+    post:
+      operationId: postTeachCancel
+      summary: Cancel the teach; nothing is saved
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/interrupted:
+    get:
+      operationId: getInterruptedTeaches
+      summary: Checkpoints of teaches the server did not finish (it stopped or crashed)
+      responses:
+        "200":
+          description: The interrupted teaches, oldest first
+          content:
+            application/json:
+              schema: {$ref: "schemas/interrupted-teaches.json"}
+  /api/v1/teach/interrupted/{id}/finish:
+    post:
+      operationId: postInterruptedTeachFinish
+      summary: Save the checkpoint as a complete route
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "201":
+          description: Saved
+          content:
+            application/json:
+              schema: {type: object, required: [route_id], properties: {route_id: {type: integer}}}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/interrupted/{id}/resume:
+    post:
+      operationId: postInterruptedTeachResume
+      summary: Continue teaching from the checkpoint (the robot is near its last viewframe)
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/interrupted/{id}:
+    delete:
+      operationId: deleteInterruptedTeach
+      summary: Discard the checkpoint
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "204": {description: Discarded}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat:
+    post:
+      operationId: postRepeat
+      summary: Repeat a route forward or in reverse; a finished repeat writes a run log
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/repeat-request.json"}
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat/pause:
+    post:
+      operationId: postRepeatPause
+      summary: Hold zero velocity; the repeat keeps its place
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat/resume:
+    post:
+      operationId: postRepeatResume
+      summary: Continue a paused repeat (409 while the e-stop is latched)
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat/stop:
+    post:
+      operationId: postRepeatStop
+      summary: End the repeat (state cancelled, run log outcome aborted)
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/missions:
+    post:
+      operationId: postMission
+      summary: Plan a chain of routes between two workspaces and repeat them in order
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/mission-request.json"}
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/operations:
+    get:
+      operationId: getOperations
+      summary: Operations, newest first (bounded history)
+      responses:
+        "200":
+          description: The operations
+          content:
+            application/json:
+              schema: {$ref: "schemas/operations.json"}
+  /api/v1/operations/{id}:
+    get:
+      operationId: getOperation
+      summary: One operation, with live progress
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      operationId: cancelOperation
+      summary: Cancel a running or paused operation
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
 components:
   responses:
+    Accepted:
+      description: Started; poll the operation at the Location header
+      headers:
+        Location: {schema: {type: string}, description: "/api/v1/operations/{id}"}
+      content:
+        application/json:
+          schema: {$ref: "schemas/operation.json"}
+    Operation:
+      description: The operation
+      content:
+        application/json:
+          schema: {$ref: "schemas/operation.json"}
     Estop:
       description: The e-stop state after the request
       content:
