@@ -3,6 +3,7 @@ ltnav_library(NAME server
   SRCS
     api/json_body.cc
     api/ops_handlers.cc
+    api/library_handlers.cc
     api/problem.cc
     api/robot_handlers.cc
     api/route_table.cc
