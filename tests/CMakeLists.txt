@@ -88,6 +88,7 @@ ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
     api/json_schema_test.cc
+    api/ops_api_test.cc
     api/robot_api_test.cc
     api/library_api_test.cc
   DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)

@@ -395,6 +395,11 @@ Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
 // --- Repeat -----------------------------------------------------------------
 
 Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
+  {
+    // A conflict answers 409 before the route is even looked at.
+    std::lock_guard lock(mu_);
+    if (Status s = BusyStatus("repeat"); !s) return s.error();
+  }
   Result<db::RouteInfo> info =
       library_.Run([&](db::RouteLibrary& lib) { return lib.GetRoute(params.route_id); });
   if (!info) return info.error();
@@ -553,6 +558,10 @@ Result<Operation> Operations::StopRepeat() {
 
 Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to_workspace_id,
                                            db::RouteCost cost) {
+  {
+    std::lock_guard lock(mu_);
+    if (Status s = BusyStatus("start a mission"); !s) return s.error();
+  }
   Result<db::RoutePlan> plan = library_.Run([&](db::RouteLibrary& lib) {
     return db::PlanRoutes(lib, from_workspace_id, to_workspace_id, cost);
   });

@@ -48,7 +48,10 @@ TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
                  {"frame_timeouts", 0}, {"camera_errors", 0}, {"loop_overruns", 0},
                  {"loop_rate_hz", 5.0}, {"landmarks", 300},
                  {"commanded", {{"linear_mps", 0.0}, {"angular_radps", 0.0}}},
-                 {"odometry", nullptr}, {"last_error", ""}};
+                 {"odometry", nullptr}, {"last_error", ""},
+                 {"route", nullptr}, {"viewframe", nullptr}, {"viewframe_count", nullptr},
+                 {"heading_rad", 0.0}, {"speed_mps", 0.0}, {"memory_bytes", 0},
+                 {"operation_id", nullptr}};
   EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")), IsEmpty());
 
   status["commanded"] = nullptr;
@@ -58,7 +61,10 @@ TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
 
 TEST(JsonSchema, EverySchemaFileParses) {
   for (const char* name : {"health.json", "problem.json", "status.json", "pose.json",
-                           "velocity.json", "stream-hello.json", "stream-telemetry.json"}) {
+                           "velocity.json", "stream-hello.json", "stream-telemetry.json",
+                           "operation.json", "operations.json", "teach-request.json",
+                           "repeat-request.json", "mission-request.json",
+                           "interrupted-teaches.json", "stream-event.json"}) {
     EXPECT_FALSE(LoadSchema(name).is_discarded()) << name;
   }
 }

@@ -126,7 +126,7 @@ TEST_F(RobotApiTest, EmergencyStopLatchesUntilReleased) {
   std::this_thread::sleep_for(milliseconds(600));
 
   EXPECT_EQ(refused->status, 409);
-  EXPECT_EQ(Status()["mode"], "e-stopped");
+  EXPECT_EQ(Status()["mode"], "estopped");
   EXPECT_EQ(Status()["estop_latched"], true);
   ASSERT_EQ(Post("/api/v1/estop/release", "")->status, 200);
   EXPECT_EQ(Post("/api/v1/teleop", R"({"linear_mps": 0.1, "angular_radps": 0})")->status, 200);

@@ -1,0 +1,334 @@
+// Teach, repeat, missions and operations against the real `ltnav serve`
+// (issue 9): a mission planner's day through the API alone, and the
+// conflicts and bad inputs of those endpoints. The simulator runs 4x faster
+// than real time (--sim-speed 4) so the day takes seconds, not minutes.
+// Every body is checked against its schema in proto/schemas.
+
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tests/support/json_schema.h"
+#include "tests/support/serve_fixture.h"
+#include "tests/support/websocket_client.h"
+
+namespace ltnav::test {
+namespace {
+
+using nlohmann::json;
+using ::testing::IsEmpty;
+
+constexpr double kTeachSpeedMps = 0.3;
+// Wall time for a repeat or mission of a few metres at 4x; generous.
+constexpr seconds kRepeatDeadline{60};
+
+// Collects every stream message on a thread of its own, so the test never
+// misses an event while it talks REST.
+class StreamRecorder {
+ public:
+  bool Start(int port) {
+    if (ws_.Connect(kHost, port, "/api/v1/stream") != 101) return false;
+    thread_ = std::thread([this] {
+      while (!stop_) {
+        std::optional<std::string> text = ws_.ReadText(milliseconds(100));
+        if (!text) continue;
+        json j = json::parse(*text, nullptr, false);
+        std::lock_guard lock(mu_);
+        messages_.push_back(std::move(j));
+      }
+    });
+    return true;
+  }
+  ~StreamRecorder() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    ws_.Close();
+  }
+  std::vector<json> Messages() {
+    std::lock_guard lock(mu_);
+    return messages_;
+  }
+  // The first event `event` for `operation_id`, waiting up to `deadline`.
+  std::optional<json> WaitEvent(const std::string& event, int64_t operation_id,
+                                seconds deadline) {
+    const auto end = std::chrono::steady_clock::now() + deadline;
+    while (std::chrono::steady_clock::now() < end) {
+      for (const json& m : Messages()) {
+        if (m.value("type", "") == "event" && m.value("event", "") == event &&
+            m.value("operation_id", int64_t{0}) == operation_id) {
+          return m;
+        }
+      }
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return std::nullopt;
+  }
+
+ private:
+  WebSocketClient ws_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::mutex mu_;
+  std::vector<json> messages_;
+};
+
+class OpsApiTest : public ServeTest {
+ protected:
+  std::vector<std::string> ExtraFlags() const override { return {"--sim-speed", "4"}; }
+
+  HttpResponse Post(const std::string& target, const json& body) {
+    std::optional<HttpResponse> r =
+        HttpRequest(kHost, port_, "POST", target, body.dump(), "application/json");
+    EXPECT_TRUE(r.has_value()) << target;
+    return r.value_or(HttpResponse{});
+  }
+  HttpResponse PostEmpty(const std::string& target) {
+    std::optional<HttpResponse> r = HttpRequest(kHost, port_, "POST", target);
+    EXPECT_TRUE(r.has_value()) << target;
+    return r.value_or(HttpResponse{});
+  }
+  HttpResponse Delete(const std::string& target) {
+    std::optional<HttpResponse> r = HttpRequest(kHost, port_, "DELETE", target);
+    EXPECT_TRUE(r.has_value()) << target;
+    return r.value_or(HttpResponse{});
+  }
+  json GetJson(const std::string& target) {
+    std::optional<HttpResponse> r = Get(target);
+    EXPECT_TRUE(r.has_value() && r->status == 200) << target << ": " << (r ? r->body : "");
+    return r ? json::parse(r->body, nullptr, false) : json();
+  }
+  static json Body(const HttpResponse& r) { return json::parse(r.body, nullptr, false); }
+
+  // An operation body: valid against operation.json.
+  static json Operation(const HttpResponse& r, int status) {
+    EXPECT_EQ(r.status, status) << r.body;
+    const json body = Body(r);
+    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("operation.json")), IsEmpty());
+    return body;
+  }
+  // A problem of `status` (and, when given, naming `pointer`).
+  static void ExpectProblem(const HttpResponse& r, int status, const std::string& pointer = "") {
+    EXPECT_EQ(r.status, status) << r.body;
+    EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "",
+              "application/problem+json");
+    const json body = Body(r);
+    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")), IsEmpty());
+    if (!pointer.empty()) {
+      ASSERT_TRUE(body.contains("errors")) << r.body;
+      EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
+    }
+  }
+
+  json Status() {
+    const json s = GetJson("/api/v1/status");
+    EXPECT_THAT(ValidateAgainstSchema(s, LoadSchema("status.json")), IsEmpty());
+    return s;
+  }
+  static double Distance(const json& a, const json& b) {
+    return std::hypot(a["x_m"].get<double>() - b["x_m"].get<double>(),
+                      a["y_m"].get<double>() - b["y_m"].get<double>());
+  }
+
+  // Drives straight by teleop (renewed every 100 ms) for `distance_m`, then
+  // waits until the robot stands still.
+  void DriveStraight(double distance_m) {
+    const json start = Status()["truth"];
+    const auto end = std::chrono::steady_clock::now() + kRepeatDeadline;
+    while (Distance(Status()["truth"], start) < distance_m &&
+           std::chrono::steady_clock::now() < end) {
+      const HttpResponse r =
+          Post("/api/v1/teleop", {{"linear_mps", kTeachSpeedMps}, {"angular_radps", 0.0}});
+      ASSERT_EQ(r.status, 200) << r.body;
+      std::this_thread::sleep_for(milliseconds(100));
+    }
+    while (std::abs(Status()["speed_mps"].get<double>()) > 1e-3 &&
+           std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(milliseconds(50));
+    }
+  }
+
+  // Teaches a straight route between two workspaces; returns the route id.
+  int64_t Teach(const std::string& name, int64_t from, int64_t to, double distance_m) {
+    const HttpResponse started =
+        Post("/api/v1/teach", {{"name", name}, {"from_workspace_id", from},
+                               {"to_workspace_id", to}});
+    const json op = Operation(started, 202);
+    EXPECT_EQ(op["kind"], "teach");
+    EXPECT_EQ(op["state"], "running");
+    EXPECT_EQ(started.headers.count("location") ? started.headers.at("location") : "",
+              "/api/v1/operations/" + std::to_string(op["id"].get<int64_t>()));
+    DriveStraight(distance_m);
+    const json s = Status();
+    EXPECT_EQ(s["mode"], "teaching");
+    EXPECT_EQ(s["operation_id"], op["id"]);
+    EXPECT_GE(s["viewframe_count"].get<int>(), 2);
+
+    const json stopped = Operation(PostEmpty("/api/v1/teach/stop"), 200);
+    EXPECT_EQ(stopped["state"], "succeeded") << stopped.dump();
+    EXPECT_GE(stopped["result"]["viewframes"].get<int>(), 2);
+    return stopped["result"].value("route_id", int64_t{0});
+  }
+
+  // Repeats `route_id` and waits for goal_reached on the stream; returns
+  // the finished operation.
+  json Repeat(StreamRecorder& stream, int64_t route_id, const std::string& direction) {
+    const json op = Operation(
+        Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", direction}}), 202);
+    const int64_t id = op["id"].get<int64_t>();
+    EXPECT_TRUE(stream.WaitEvent("goal_reached", id, kRepeatDeadline).has_value())
+        << "no goal_reached for repeat " << id;
+    return WaitEnded(id);
+  }
+
+  json WaitEnded(int64_t id) {
+    const auto end = std::chrono::steady_clock::now() + kRepeatDeadline;
+    json op;
+    do {
+      op = Operation(*Get("/api/v1/operations/" + std::to_string(id)), 200);
+      if (op["state"] != "running" && op["state"] != "paused") return op;
+      std::this_thread::sleep_for(milliseconds(50));
+    } while (std::chrono::steady_clock::now() < end);
+    ADD_FAILURE() << "operation " << id << " did not end: " << op.dump();
+    return op;
+  }
+
+  bool WaitMode(const std::string& mode) {
+    const auto end = std::chrono::steady_clock::now() + seconds(5);
+    while (Status()["mode"] != mode) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return true;
+  }
+
+  int64_t CreateWorkspace(const std::string& name) {
+    const HttpResponse r = Post("/api/v1/workspaces", {{"name", name}});
+    EXPECT_EQ(r.status, 201) << r.body;
+    return Body(r).value("id", int64_t{0});
+  }
+};
+
+TEST_F(OpsApiTest, AMissionPlannersDay) {
+  StreamRecorder stream;
+  ASSERT_TRUE(stream.Start(port_));
+  const int64_t a = CreateWorkspace("dock");
+  const int64_t b = CreateWorkspace("bench");
+  const int64_t c = CreateWorkspace("door");
+  const json home = Status()["truth"];
+
+  // Teach dock → bench by teleop; stop saves it.
+  const int64_t ab = Teach("dock-bench", a, b, 2.0);
+  ASSERT_GT(ab, 0);
+  const json route = GetJson("/api/v1/routes/" + std::to_string(ab));
+  EXPECT_EQ(route["name"], "dock-bench");
+  EXPECT_EQ(route["complete"], true);
+
+  // Back to the dock in reverse, then forward to the bench again.
+  const json back = Repeat(stream, ab, "reverse");
+  EXPECT_EQ(back["state"], "succeeded") << back.dump();
+  EXPECT_EQ(back["result"]["outcome"], "reached");
+  EXPECT_LT(Distance(Status()["truth"], home), 0.4);
+  const json there = Repeat(stream, ab, "forward");
+  EXPECT_EQ(there["state"], "succeeded") << there.dump();
+
+  // Both runs are logged with their outcome.
+  const json runs = GetJson("/api/v1/routes/" + std::to_string(ab) + "/runs");
+  ASSERT_EQ(runs["runs"].size(), 2u) << runs.dump();
+  for (const json& run : runs["runs"]) EXPECT_EQ(run["outcome"], "reached");
+
+  // Teach bench → door, then a mission door → dock over both routes.
+  const int64_t bc = Teach("bench-door", b, c, 1.5);
+  ASSERT_GT(bc, 0);
+  const HttpResponse started =
+      Post("/api/v1/missions", {{"from_workspace_id", c}, {"to_workspace_id", a}});
+  const json mission = Operation(started, 202);
+  ASSERT_EQ(mission["legs"].size(), 2u);
+  EXPECT_EQ(mission["legs"][0]["route_id"], bc);
+  EXPECT_EQ(mission["legs"][0]["reverse"], true);
+  EXPECT_EQ(mission["legs"][1]["route_id"], ab);
+  EXPECT_EQ(mission["legs"][1]["reverse"], true);
+  const json done = WaitEnded(mission["id"].get<int64_t>());
+  EXPECT_EQ(done["state"], "succeeded") << done.dump();
+  EXPECT_EQ(done["progress"], 1.0);
+  EXPECT_LT(Distance(Status()["truth"], home), 0.4);
+
+  // The stream told the story, every message in its schema.
+  std::set<std::string> events;
+  bool saw_repeat_telemetry = false;
+  for (const json& m : stream.Messages()) {
+    const std::string type = m.value("type", "");
+    if (type == "event") {
+      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-event.json")), IsEmpty())
+          << m.dump();
+      events.insert(m["event"].get<std::string>());
+    } else if (type == "telemetry") {
+      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-telemetry.json")), IsEmpty())
+          << m.dump();
+      saw_repeat_telemetry = saw_repeat_telemetry ||
+                             (m["mode"] == "repeating" && m.contains("homing_azimuth_rad"));
+    }
+  }
+  EXPECT_TRUE(saw_repeat_telemetry);
+  for (const char* e : {"mode", "viewframe_switch", "goal_reached", "mission_progress",
+                        "operation"}) {
+    EXPECT_TRUE(events.count(e)) << "no " << e << " event";
+  }
+  const json list = GetJson("/api/v1/operations");
+  EXPECT_THAT(ValidateAgainstSchema(list, LoadSchema("operations.json")), IsEmpty());
+  EXPECT_EQ(list["operations"][0]["id"], mission["id"]);  // newest first
+}
+
+TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
+  ExpectProblem(PostEmpty("/api/v1/teach/stop"), 409);
+  ExpectProblem(PostEmpty("/api/v1/repeat/pause"), 409);
+  ExpectProblem(Post("/api/v1/teach", json::object()), 400, "/name");
+  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"budget_bytes", -1}}), 400,
+                "/budget_bytes");
+  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"colour", "red"}}), 400, "/colour");
+  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"from_workspace_id", 77}}), 404);
+  ExpectProblem(Post("/api/v1/repeat", {{"route_id", "one"}}), 400, "/route_id");
+  ExpectProblem(Post("/api/v1/repeat", {{"route_id", 5}, {"direction", "sideways"}}), 400,
+                "/direction");
+  ExpectProblem(Post("/api/v1/repeat", {{"route_id", 999}}), 404);
+  ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 1}}),
+                400, "/to_workspace_id");
+  ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
+                404);
+  ExpectProblem(*Get("/api/v1/operations/12345"), 404);
+
+  // One teach at a time; nothing else while it runs.
+  const json teach = Operation(Post("/api/v1/teach", {{"name", "t"}}), 202);
+  ExpectProblem(Post("/api/v1/teach", {{"name", "again"}}), 409);
+  ExpectProblem(Post("/api/v1/repeat", {{"route_id", 1}}), 409);
+  ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
+                409);
+  EXPECT_TRUE(WaitMode("teaching"));  // the loop applies it at its next frame
+  EXPECT_THAT(ValidateAgainstSchema(GetJson("/api/v1/teach/interrupted"),
+                                    LoadSchema("interrupted-teaches.json")),
+              IsEmpty());
+  EXPECT_TRUE(GetJson("/api/v1/teach/interrupted")["teaches"].empty());  // running, not interrupted
+
+  const std::string location = "/api/v1/operations/" + std::to_string(teach["id"].get<int64_t>());
+  const json cancelled = Operation(Delete(location), 200);
+  EXPECT_EQ(cancelled["state"], "cancelled");
+  ExpectProblem(Delete(location), 409);  // already over
+  EXPECT_TRUE(GetJson("/api/v1/routes")["routes"].empty());
+
+  // E-stopped: no teach until released.
+  ASSERT_EQ(PostEmpty("/api/v1/estop").status, 200);
+  ExpectProblem(Post("/api/v1/teach", {{"name", "t"}}), 409);
+  ASSERT_EQ(PostEmpty("/api/v1/estop/release").status, 200);
+  Operation(Post("/api/v1/teach", {{"name", "t2"}}), 202);
+  EXPECT_EQ(Operation(PostEmpty("/api/v1/teach/cancel"), 200)["state"], "cancelled");
+  EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
+}
+
+}  // namespace
+}  // namespace ltnav::test
