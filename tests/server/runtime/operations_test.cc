@@ -6,6 +6,7 @@
 
 #include "server/runtime/operations.h"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -72,6 +73,26 @@ class OperatorCamera final : public drivers::CameraSource {
   sim::SimCamera camera_;
   std::mutex mu_;
   std::function<void(const drivers::PlanarPose&)> hook_;
+};
+
+// The simulated base, recording the last command sent (the hardware seam).
+class RecordingBase final : public drivers::RobotBase {
+ public:
+  explicit RecordingBase(sim::Simulator& simulator) : base_(simulator) {}
+  engine::Status Send(const drivers::VelocityCommand& command) override {
+    last_linear_mps = command.linear_mps;
+    last_angular_radps = command.angular_radps;
+    return base_.Send(command);
+  }
+  engine::Result<drivers::Odometry> ReadOdometry() override { return base_.ReadOdometry(); }
+  void EmergencyStop() override { base_.EmergencyStop(); }
+  void ReleaseEmergencyStop() override { base_.ReleaseEmergencyStop(); }
+
+  std::atomic<double> last_linear_mps{0.0};
+  std::atomic<double> last_angular_radps{0.0};
+
+ private:
+  sim::SimBase base_;
 };
 
 sim::World LabWorld() {
@@ -169,7 +190,7 @@ class OperationsTest : public ::testing::Test {
   sim::World world_;
   sim::Simulator simulator_;
   OperatorCamera camera_;
-  sim::SimBase base_;
+  RecordingBase base_;
   SimTimeClock clock_;
   TelemetryHub hub_;
   std::unique_ptr<LibraryService> library_;
@@ -331,6 +352,24 @@ TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
   EXPECT_EQ(loop_->status().commanded.linear_mps, 0.0);
 }
 
+TEST_F(OperationsTest, StoppingTheLoopDuringARepeatSendsZeroAndLogsItAborted) {
+  const int64_t route_id = TeachStraight("r", 2.0);
+  ASSERT_GT(route_id, 0);
+  const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
+  ASSERT_TRUE(WaitFor([&] { return std::abs(base_.last_linear_mps.load()) > 0.05; }));
+
+  loop_->Stop();  // what SIGTERM does, then Shutdown()
+  ops_->Shutdown();
+
+  EXPECT_EQ(base_.last_linear_mps.load(), 0.0);  // the last word is "stop"
+  EXPECT_EQ(base_.last_angular_radps.load(), 0.0);
+  EXPECT_TRUE(ops_->Get(id)->terminal());
+  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
+                ->at(0)
+                .outcome,
+            "aborted");
+}
+
 TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
   const auto code = [](const auto& result) {
     return result.has_value() ? std::optional<engine::ErrorCode>() : result.error().code;
@@ -356,10 +395,12 @@ TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
   ASSERT_TRUE(ops_->StopRepeat().has_value());
   EXPECT_TRUE(library_->CheckNotInUse(route_id, "delete").has_value());
 
+  EXPECT_EQ(code(ops_->StartRepeat({route_id + 100, true, 0})), engine::ErrorCode::kNotFound);
+  EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 99})), engine::ErrorCode::kInvalidArgument);
+
   ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kEmergencyStop));
   EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})), k409);  // e-stopped
   EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 0})), k409);
-  EXPECT_EQ(code(ops_->StartRepeat({route_id + 100, true, 0})), engine::ErrorCode::kNotFound);
 }
 
 TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
