@@ -4,6 +4,8 @@
 // than real time (--sim-speed 4) so the day takes seconds, not minutes.
 // Every body is checked against its schema in proto/schemas.
 
+#include <signal.h>
+
 #include <atomic>
 #include <cmath>
 #include <mutex>
@@ -208,6 +210,22 @@ class OpsApiTest : public ServeTest {
     return true;
   }
 
+  // Kills the server (a power cut, as far as SQLite can tell) and starts a
+  // new one on the same data dir.
+  void KillAndRestart() {
+    server_->Signal(SIGKILL);
+    ASSERT_TRUE(server_->Wait(seconds(5)).has_value());
+    server_ = std::make_unique<ChildProcess>(
+        LtnavBinary(),
+        std::vector<std::string>{"serve", "--port", "0", "--data", dir_.File("data"),
+                                 "--sim-speed", "4"},
+        dir_.File("stderr2.log"));
+    std::optional<std::string> line = server_->ReadLine(kStartupTimeout);
+    ASSERT_TRUE(line.has_value()) << ReadFile(dir_.File("stderr2.log"));
+    port_ = PortFromListeningLine(*line);
+    ASSERT_GT(port_, 0);
+  }
+
   int64_t CreateWorkspace(const std::string& name) {
     const HttpResponse r = Post("/api/v1/workspaces", {{"name", name}});
     EXPECT_EQ(r.status, 201) << r.body;
@@ -328,6 +346,33 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   Operation(Post("/api/v1/teach", {{"name", "t2"}}), 202);
   EXPECT_EQ(Operation(PostEmpty("/api/v1/teach/cancel"), 200)["state"], "cancelled");
   EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
+}
+
+TEST_F(OpsApiTest, ATeachCutByAPowerLossIsOfferedAndFinishedAfterRestart) {
+  const json teach = Operation(Post("/api/v1/teach", {{"name", "cut-short"}}), 202);
+  ASSERT_TRUE(WaitMode("teaching"));
+  DriveStraight(1.5);
+  const int viewframes = Status()["viewframe_count"].get<int>();
+  ASSERT_GE(viewframes, 2);
+
+  KillAndRestart();
+
+  const json interrupted = GetJson("/api/v1/teach/interrupted");
+  EXPECT_THAT(ValidateAgainstSchema(interrupted, LoadSchema("interrupted-teaches.json")),
+              IsEmpty());
+  ASSERT_EQ(interrupted["teaches"].size(), 1u) << interrupted.dump();
+  const json& t = interrupted["teaches"][0];
+  EXPECT_EQ(t["name"], "cut-short");
+  // Every viewframe was checkpointed: at most the last one is lost.
+  EXPECT_GE(t["viewframes"].get<int>(), viewframes - 1);
+  const std::string base = "/api/v1/teach/interrupted/" + std::to_string(t["id"].get<int64_t>());
+  const HttpResponse finished = PostEmpty(base + "/finish");
+  ASSERT_EQ(finished.status, 201) << finished.body;
+  const int64_t route_id = Body(finished)["route_id"].get<int64_t>();
+  EXPECT_EQ(GetJson("/api/v1/routes/" + std::to_string(route_id))["complete"], true);
+  EXPECT_TRUE(GetJson("/api/v1/teach/interrupted")["teaches"].empty());
+  ExpectProblem(PostEmpty(base + "/finish"), 404);
+  ExpectProblem(Delete(base), 404);
 }
 
 }  // namespace

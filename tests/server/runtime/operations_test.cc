@@ -230,6 +230,35 @@ TEST_F(OperationsTest, CancelledTeachSavesNothing) {
   EXPECT_TRUE(WaitFor([&] { return ops_->ListInterrupted()->empty(); }));
 }
 
+TEST_F(OperationsTest, ATeachCutShortByAStopIsResumedAndFinished) {
+  const int64_t first = ops_->StartTeach({"resumed", {}, {}, {}, {}})->id;
+  DriveStraight(1.2);
+  loop_->Stop();  // the server stops mid-teach: the checkpoint stays
+  ASSERT_TRUE(WaitFor([&] { return ops_->Get(first)->terminal(); }));
+  EXPECT_EQ(ops_->Get(first)->state, "failed");
+  loop_->Start();
+  const std::vector<db::TeachCheckpoint> interrupted = ops_->ListInterrupted().value();
+  ASSERT_EQ(interrupted.size(), 1u);
+  const int64_t checkpointed = interrupted[0].statistics.viewframe_count;
+  ASSERT_GE(checkpointed, 2);
+
+  engine::Result<Operation> resumed = ops_->ResumeTeach(interrupted[0].id);
+  ASSERT_TRUE(resumed.has_value()) << resumed.error().message;
+  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kTeaching; }));
+  DriveStraight(1.2);
+  engine::Result<Operation> stopped = ops_->StopTeach();
+
+  ASSERT_TRUE(stopped.has_value());
+  EXPECT_EQ(stopped->state, "succeeded") << stopped->message;
+  const db::RouteInfo info =
+      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(*stopped->route_id); })
+          .value();
+  EXPECT_EQ(info.name, "resumed");
+  EXPECT_TRUE(info.complete);
+  EXPECT_GT(info.statistics.viewframe_count, checkpointed);
+  EXPECT_TRUE(ops_->ListInterrupted()->empty());
+}
+
 TEST_F(OperationsTest, RepeatInReverseReachesTheStartAndLogsTheRun) {
   const drivers::PlanarPose start = Truth();
   const int64_t route_id = TeachStraight("r", 2.0);
