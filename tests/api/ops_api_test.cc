@@ -5,6 +5,7 @@
 // Every body is checked against its schema in proto/schemas.
 
 #include <signal.h>
+#include <sys/wait.h>
 
 #include <atomic>
 #include <cmath>
@@ -212,9 +213,14 @@ class OpsApiTest : public ServeTest {
 
   // Kills the server (a power cut, as far as SQLite can tell) and starts a
   // new one on the same data dir.
-  void KillAndRestart() {
-    server_->Signal(SIGKILL);
-    ASSERT_TRUE(server_->Wait(seconds(5)).has_value());
+  void KillAndRestart(int signal_number = SIGKILL) {
+    server_->Signal(signal_number);
+    const std::optional<int> status = server_->Wait(signal_number == SIGKILL ? seconds(5)
+                                                                             : kShutdownDeadline);
+    ASSERT_TRUE(status.has_value()) << "no exit within the deadline";
+    if (signal_number != SIGKILL) {
+      EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+    }
     server_ = std::make_unique<ChildProcess>(
         LtnavBinary(),
         std::vector<std::string>{"serve", "--port", "0", "--data", dir_.File("data"),
@@ -346,6 +352,22 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   Operation(Post("/api/v1/teach", {{"name", "t2"}}), 202);
   EXPECT_EQ(Operation(PostEmpty("/api/v1/teach/cancel"), 200)["state"], "cancelled");
   EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
+}
+
+TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
+  const int64_t a = CreateWorkspace("a");
+  const int64_t b = CreateWorkspace("b");
+  const int64_t route_id = Teach("short", a, b, 1.5);
+  ASSERT_GT(route_id, 0);
+  Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "reverse"}}), 202);
+  ASSERT_TRUE(WaitMode("repeating"));
+
+  KillAndRestart(SIGTERM);  // exits 0 within the shutdown deadline
+
+  const json runs = GetJson("/api/v1/routes/" + std::to_string(route_id) + "/runs");
+  ASSERT_EQ(runs["runs"].size(), 1u) << runs.dump();
+  EXPECT_EQ(runs["runs"][0]["outcome"], "aborted");
+  EXPECT_EQ(Status()["mode"], "idle");
 }
 
 TEST_F(OpsApiTest, ATeachCutByAPowerLossIsOfferedAndFinishedAfterRestart) {
