@@ -52,6 +52,16 @@ TEST(ServeConfig, BadPortNamesFieldValueAndRule) {
   EXPECT_EQ(config.error().pointer, "/port");
 }
 
+TEST(ServeConfig, SimSpeedIsAPositiveFactorUpToFifty) {
+  EXPECT_EQ(Parse({"--sim-speed", "4"})->sim_speed, 4.0);
+
+  auto config = Parse({"--sim-speed", "0"});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().message, "sim_speed must be in (0, 50], got 0");
+  EXPECT_EQ(config.error().pointer, "/sim_speed");
+}
+
 TEST(ServeConfig, NonNumericValueIsNamed) {
   auto config = Parse({"--port", "eighty"});
 
