@@ -60,6 +60,7 @@ struct RobotLoop::Repeat {
   engine::Repeater repeater;
   bool paused = false;
   bool lost = false;
+  bool searching = false;
   engine::Timestamp started{};
   engine::Timestamp lost_since{};
   std::optional<engine::RepeatTelemetry> last;
@@ -344,17 +345,24 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
                             {"to", t.viewframe},
                             {"reason", std::string(engine::SwitchReasonName(t.switch_reason))}}));
   }
-  const bool lost = t.mode == engine::RepeatMode::kLost;
+  // Lost: the repeater waits (kLost) or drives its search pattern
+  // (kSearching) until the route is re-acquired or it gives up (kGaveUp).
+  const bool lost =
+      t.mode == engine::RepeatMode::kLost || t.mode == engine::RepeatMode::kSearching;
   if (lost) ++r.lost_frames;
   if (lost && !r.lost) {
     r.lost_since = now;
     PublishEvent(EventJson("lost", now, {{"operation_id", id}, {"viewframe", t.viewframe}}));
+  }
+  if (t.searching && !r.searching) {
     PublishEvent(EventJson("search", now,
-                           {{"operation_id", id}, {"state", "started"}, {"phase", "wait"}}));
-  } else if (!lost && r.lost) {
+                           {{"operation_id", id}, {"state", "started"}, {"phase", "lying_8"}}));
+  }
+  if ((!lost && r.lost) || t.reacquired) {
     PublishEvent(EventJson("reacquired", now, {{"operation_id", id}, {"viewframe", t.viewframe}}));
   }
   r.lost = lost;
+  r.searching = t.searching;
   if (r.frames % std::max(1, options_.trace_every) == 1 && r.trace.size() < options_.trace_limit) {
     nlohmann::json sample = {engine::ToSeconds(now - r.started), t.viewframe, t.matches,
                              t.command.linear_mps, t.command.angular_radps};
@@ -369,7 +377,8 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     EndRepeat("reached", now);
     return VelocityCommand::Stop();
   }
-  if (lost && now - r.lost_since > options_.lost_give_up) {
+  if (t.mode == engine::RepeatMode::kGaveUp ||
+      (lost && now - r.lost_since > options_.lost_give_up)) {
     EndRepeat("lost", now);
     return VelocityCommand::Stop();
   }
@@ -542,8 +551,11 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       j["speed_scale"] = r.speed_scale;
       j["turn_back_blocked"] = r.turn_back_blocked;
       j["step"] = r.step;
-      j["search"] = r.mode == engine::RepeatMode::kLost
-                        ? nlohmann::json{{"active", true}, {"phase", "wait"}}
+      j["search"] = r.mode == engine::RepeatMode::kLost ||
+                            r.mode == engine::RepeatMode::kSearching
+                        ? nlohmann::json{{"active", r.searching},
+                                         {"phase", r.searching ? "lying_8" : "wait"},
+                                         {"loop", r.search_loop}}
                         : nlohmann::json();
     }
   }
