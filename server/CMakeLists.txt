@@ -3,6 +3,7 @@ ltnav_library(NAME server
   SRCS
     api/auth.cc
     api/json_body.cc
+    api/ops_handlers.cc
     api/library_handlers.cc
     api/metrics.cc
     api/problem.cc
@@ -26,6 +27,7 @@ ltnav_library(NAME server
     http/websocket_session.cc
     log.cc
     runtime/library_service.cc
+    runtime/operations.cc
     runtime/robot_loop.cc
     runtime/telemetry_hub.cc
     serve_command.cc

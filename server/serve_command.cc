@@ -11,10 +11,12 @@
 #include "server/api/auth.h"
 #include "server/api/library_handlers.h"
 #include "server/api/metrics.h"
+#include "server/api/ops_handlers.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
 #include "server/log.h"
 #include "server/runtime/library_service.h"
+#include "server/runtime/operations.h"
 #include "server/runtime/robot_loop.h"
 #include "server/runtime/telemetry_hub.h"
 #include "server/sim_rig.h"
@@ -30,6 +32,12 @@ constexpr uint64_t kSimSeed = 1;
 
 std::chrono::milliseconds Millis(double seconds) {
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0));
+}
+
+int64_t UnixMillis() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 }  // namespace
@@ -83,11 +91,7 @@ int RunServe(const ServeConfig& config) {
   }
   const std::string db_path = (fs::path(config.data_dir) / kDatabaseFile).string();
   engine::Result<std::unique_ptr<runtime::LibraryService>> library =
-      runtime::LibraryService::Open(db_path, [] {
-        return std::chrono::duration_cast<std::chrono::milliseconds>(
-                   std::chrono::system_clock::now().time_since_epoch())
-            .count();
-      });
+      runtime::LibraryService::Open(db_path, UnixMillis);
   if (!library) {
     std::cerr << "ltnav serve: " << library.error().message << "\n";
     return 1;
@@ -124,8 +128,9 @@ int RunServe(const ServeConfig& config) {
   std::unique_ptr<drivers::CameraSource> hardware_camera;
   std::unique_ptr<runtime::RobotLoop> loop;
   if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
-    auto created = SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed,
-                                  camera_spec.kind == drivers::CameraSpec::Kind::kRender);
+    auto created =
+        SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed, config.sim_speed,
+                       camera_spec.kind == drivers::CameraSpec::Kind::kRender);
     if (!created) {
       std::cerr << "ltnav serve: world " << config.world << ": "
                 << created.error().message << "\n";
@@ -136,7 +141,6 @@ int RunServe(const ServeConfig& config) {
     loop = std::make_unique<runtime::RobotLoop>(
         rig->camera(), rig->base(), hub, clock, runtime::RobotLoop::Options{},
         [r = rig.get()] { return r->truth(); });
-    loop->Start();
   } else if (camera_spec.kind == drivers::CameraSpec::Kind::kNone) {
     LTNAV_LOG(kWarn, "serve") << "camera none: the robot loop is not running; base "
                               << config.base << " holds zero velocity";
@@ -153,6 +157,13 @@ int RunServe(const ServeConfig& config) {
     hardware_camera = std::move(*opened);
     loop = std::make_unique<runtime::RobotLoop>(*hardware_camera, *hardware_base, hub, clock,
                                                 runtime::RobotLoop::Options{});
+  }
+  // Teach, repeat and missions: a worker between the loop and the library.
+  std::unique_ptr<runtime::Operations> operations;
+  if (loop) {
+    operations = std::make_unique<runtime::Operations>(
+        *loop, **library, hub, UnixMillis, runtime::Operations::Options{});
+    operations->AttachTo(*loop);
     loop->Start();
   }
   api::Router router(clock, web_dir, loop.get());
@@ -170,6 +181,7 @@ int RunServe(const ServeConfig& config) {
                                       "requests and streams"
                                     : "auth: not required (loopback)");
   // Handler modules register their routes here, before the server starts.
+  api::AddOpsRoutes(router.routes(), operations.get());
   http::HttpServer::Options options;
   options.address = config.address;
   options.port = config.port;
@@ -185,6 +197,7 @@ int RunServe(const ServeConfig& config) {
   http::HttpServer server(options, router, &hub);
   if (engine::Status s = server.Listen(); !s) {
     std::cerr << "ltnav serve: " << s.error().message << "\n";
+    if (loop) loop->Stop();
     return 1;
   }
   LTNAV_LOG(kInfo, "serve") << "robot base " << config.base << ", camera "
@@ -197,6 +210,7 @@ int RunServe(const ServeConfig& config) {
 
   server.Run();
   if (loop) loop->Stop();  // sends zero velocity last
+  if (operations) operations->Shutdown();  // writes the run log of a repeat cut short
   LTNAV_LOG(kInfo, "serve") << "stopped";
   return 0;
 }

@@ -18,12 +18,14 @@ namespace ltnav::server {
 class SimRig {
  public:
   // Loads `world` (a name from `search_dirs` or a file) and builds the
-  // simulator; errors name the world and the places tried. With `rendered`
-  // the camera draws the world and runs the vision pipeline on the images
-  // (drivers::RenderedCamera) instead of simulating the features.
+  // simulator; errors name the world and the places tried. Simulated time
+  // runs `sim_speed` times faster than `wall` (tests use > 1). With
+  // `rendered` the camera draws the world and runs the vision pipeline on the
+  // images (drivers::RenderedCamera) instead of simulating the features.
   static engine::Result<std::unique_ptr<SimRig>> Create(
       const std::string& world, const std::vector<std::string>& search_dirs,
-      const drivers::Clock& wall, uint64_t seed, bool rendered = false);
+      const drivers::Clock& wall, uint64_t seed, double sim_speed = 1.0,
+      bool rendered = false);
 
   drivers::CameraSource& camera() {
     return rendered_ ? static_cast<drivers::CameraSource&>(*rendered_) : *camera_;

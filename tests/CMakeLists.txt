@@ -76,6 +76,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
+    server/runtime/operations_test.cc
     server/runtime/robot_loop_test.cc
     server/runtime/telemetry_hub_test.cc
     server/sim_command_test.cc
@@ -97,6 +98,7 @@ ltnav_test(NAME api_test LABELS api
     api/serve_smoke_test.cc
     api/json_schema_test.cc
     api/platform_api_test.cc
+    api/ops_api_test.cc
     api/robot_api_test.cc
     api/library_api_test.cc
   DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
