@@ -202,7 +202,9 @@ TEST_F(RobotApiTest, AClientThatNeverReadsDoesNotSlowTheLoop) {
   EXPECT_EQ(samples, 3);
   const double rate = Status()["loop_rate_hz"].get<double>();
   EXPECT_GT(rate, 4.0);
-  EXPECT_LT(rate, 6.0);
+  // Above 5 Hz only while the paced simulator catches up after the machine
+  // stalled the process (seen at 6.2 Hz on a loaded 2-core machine).
+  EXPECT_LT(rate, 8.0);
 }
 
 TEST_F(RobotApiTest, SigtermWithOpenStreamsExitsCleanlyWithinOneSecond) {
