@@ -1,0 +1,294 @@
+// Browser test of the dashboard: the real `ltnav serve` (simulator, port 0,
+// a temporary data dir) and Debian's headless chromium driven by
+// playwright-core. Teaches a route by holding the arrow keys, finds it in the
+// library, previews and applies a prune, repeats it while the azimuth plot
+// and the robot marker move, e-stops and checks that the robot stops.
+// Screenshots of each view go to ARTIFACTS. Any console error fails, except
+// the 404 of a feature probe for a feature this server lacks (printed).
+// Steps that need endpoints this server lacks are SKIPPED with the reason.
+//
+// usage: node dashboard_test.mjs LTNAV_BINARY ARTIFACTS_DIR
+
+import {spawn} from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import {chromium} from 'playwright-core';
+
+const [ltnav, artifacts] = process.argv.slice(2);
+if (!ltnav || !artifacts) { console.error('usage: dashboard_test.mjs LTNAV ARTIFACTS'); process.exit(2); }
+fs.mkdirSync(artifacts, {recursive: true});
+const chromiumPath = process.env.CHROMIUM || ['/usr/bin/chromium', '/usr/bin/chromium-browser'].find((p) => fs.existsSync(p));
+if (!chromiumPath) { console.log('FAIL: chromium is not installed (deploy/setup.sh installs it)'); process.exit(1); }
+
+const PROBES = {auth: '/api/v1/auth', library: '/api/v1/workspaces', operations: '/api/v1/operations'};
+let failures = 0, skips = 0;
+const ok = (what) => console.log(`ok: ${what}`);
+const fail = (what) => { console.log(`FAIL: ${what}`); failures += 1; };
+const skip = (what, why) => { console.log(`SKIP: ${what} — ${why}`); skips += 1; };
+const check = (cond, what) => (cond ? ok(what) : fail(what));
+
+async function waitFor(fn, {timeoutMs = 10000, intervalMs = 100, what = 'condition'} = {}) {
+  const end = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < end) {
+    last = await fn();
+    if (last) return last;
+    await new Promise((r) => setTimeout(r, intervalMs));
+  }
+  throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}`);
+}
+
+// ---- the server
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'ltnav-web-'));
+const server = spawn(ltnav, ['serve', '--port', '0', '--data-dir', path.join(tmp, 'data')],
+                     {stdio: ['ignore', 'pipe', 'pipe']});
+let serverErr = '';
+server.stderr.on('data', (d) => { serverErr += d; });
+const base = await new Promise((resolve, reject) => {
+  let out = '';
+  const timer = setTimeout(() => reject(new Error(`server did not start:\n${serverErr}`)), 15000);
+  server.stdout.on('data', (d) => {
+    out += d;
+    const m = out.match(/^listening on (http:\/\/\S+)$/m);
+    if (m) { clearTimeout(timer); resolve(m[1]); }
+  });
+  server.on('exit', (code) => reject(new Error(`server exited ${code}:\n${serverErr}`)));
+});
+console.log(`server ${base}, artifacts ${artifacts}`);
+
+async function api(method, p, body) {
+  const r = await fetch(base + p, {method, headers: body ? {'Content-Type': 'application/json'} : {},
+                                   body: body ? JSON.stringify(body) : undefined});
+  const text = await r.text();
+  let json = null; try { json = JSON.parse(text); } catch { /* not json */ }
+  return {status: r.status, json};
+}
+const status = async () => (await api('GET', '/api/v1/status')).json;
+const pose = async () => {
+  const s = await status();
+  return s.truth || s.odometry || {x_m: 0, y_m: 0, yaw_rad: 0};
+};
+const dist = (a, b) => Math.hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+
+// ---- the browser
+const browser = await chromium.launch({executablePath: chromiumPath, headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage', '--no-first-run',
+         '--disable-background-networking', '--disable-component-update', '--disable-sync']});
+const context = await browser.newContext({viewport: {width: 1280, height: 800}});
+const page = await context.newPage();
+const consoleErrors = [];
+const probe404 = [];
+page.on('console', (m) => {
+  if (m.type() !== 'error') return;
+  const url = m.location().url || '';
+  const p = url.startsWith(base) ? url.slice(base.length) : url;
+  if (/status of 404/.test(m.text()) && Object.values(PROBES).includes(p)) { probe404.push(p); return; }
+  consoleErrors.push(`${m.text()} (${url})`);
+});
+page.on('pageerror', (e) => consoleErrors.push(`uncaught: ${e.message}`));
+
+const shot = async (name) => {
+  const file = path.join(artifacts, `${name}.png`);
+  await page.screenshot({path: file, fullPage: true});
+  console.log(`screenshot ${file}`);
+};
+const tab = async (name) => { await page.click(`#tab-${name}`); await page.waitForSelector(`#view-${name}:not([hidden])`); };
+const canvasHash = (id) => page.evaluate((i) => {
+  const d = document.getElementById(i).toDataURL();
+  let h = 0; for (let k = 0; k < d.length; k++) h = (h * 31 + d.charCodeAt(k)) | 0;
+  return h;
+}, id);
+
+let exitCode = 1;
+try {
+  await page.goto(`${base}/`);
+  await page.waitForSelector('body[data-ready="true"]', {timeout: 10000});
+  const features = (await page.getAttribute('body', 'data-features') || '').split(' ').filter(Boolean);
+  const has = (f) => features.includes(f);
+  console.log(`features of this server: ${features.join(', ') || 'none beyond robot control'}`);
+  for (const [f, p] of Object.entries(PROBES)) {
+    if (!has(f)) console.log(`note: ${p} is missing on this server; the page shows "not available on this robot"`);
+  }
+  await waitFor(() => page.getAttribute('#conn', 'data-state').then((s) => s === 'online'), {what: 'stream online'});
+  ok('the stream connects (hello received)');
+  await waitFor(() => page.textContent('#health-status').then((t) => t === 'ok'), {what: 'health ok'});
+  ok('the page shows a healthy server');
+  await waitFor(() => page.textContent('#live-loop').then((t) => /Hz, frame \d+/.test(t)), {what: 'telemetry'});
+  ok('telemetry reaches the live view');
+  if (!has('library')) {
+    await tab('library');
+    check(await page.isVisible('#library-unavailable'), 'the library view says "not available on this robot"');
+    await tab('live');
+  }
+  if (!has('operations')) check(await page.isVisible('#teach-unavailable'), 'teach says "not available on this robot"');
+  await shot('live-idle-1280x800');
+
+  // Keyboard teleop: held = drive, released = stop. Always available.
+  await page.focus('body');
+  let p0 = await pose();
+  await page.keyboard.down('ArrowUp');
+  await waitFor(async () => dist(await pose(), p0) > 0.3, {what: 'the robot to move 0.3 m', timeoutMs: 8000});
+  ok('holding ArrowUp drives the robot (> 0.3 m)');
+  await page.keyboard.up('ArrowUp');
+  await waitFor(async () => (await status()).commanded.linear_mps === 0, {what: 'zero command', timeoutMs: 2000});
+  p0 = await pose();
+  await new Promise((r) => setTimeout(r, 800));
+  check(dist(await pose(), p0) < 0.02, 'releasing the key stops the robot (< 2 cm in 0.8 s)');
+
+  // Teach.
+  let routeId = null;
+  if (!has('operations')) {
+    skip('teach a route by holding arrow keys', 'POST /api/v1/teach is not on this server (branch ops)');
+  } else {
+    await page.fill('#teach-name', 'browser route');
+    await page.click('#teach-start');
+    await waitFor(() => page.textContent('#live-mode').then((t) => t === 'teaching'), {what: 'mode teaching'});
+    ok('teach starts (mode teaching)');
+    await page.focus('body');
+    p0 = await pose();
+    await page.keyboard.down('ArrowUp');
+    await waitFor(async () => dist(await pose(), p0) > 1.0, {what: 'drive 1 m', timeoutMs: 15000});
+    await page.keyboard.down('ArrowLeft');
+    await new Promise((r) => setTimeout(r, 1200));
+    await page.keyboard.up('ArrowLeft');
+    const p1 = await pose();
+    await waitFor(async () => dist(await pose(), p1) > 0.8, {what: 'drive 0.8 m more', timeoutMs: 15000});
+    await page.keyboard.up('ArrowUp');
+    ok('taught by holding the arrow keys');
+    await shot('live-teaching-1280x800');
+    await page.click('#teach-stop');
+    await waitFor(() => page.textContent('#live-mode').then((t) => t !== 'teaching'), {what: 'teaching to end'});
+    ok('teach stops');
+  }
+
+  // Library.
+  if (!has('library')) {
+    skip('see the route in the library', 'GET /api/v1/routes is not on this server (branch library)');
+  } else if (!has('operations')) {
+    skip('see the taught route in the library', 'no route was taught (no /api/v1/teach)');
+    await tab('library'); await shot('library-1280x800');
+  } else {
+    await tab('library');
+    const row = await page.waitForSelector('#routes tr[data-route-id]:has-text("browser route")', {timeout: 10000});
+    routeId = Number(await row.getAttribute('data-route-id'));
+    ok(`the taught route is in the library (id ${routeId})`);
+    await shot('library-1280x800');
+  }
+
+  // Map and prune.
+  if (routeId === null) {
+    skip('preview and apply a prune', has('library') ? 'no route was taught' : 'no route library on this server');
+    await tab('map'); await shot('map-1280x800');
+  } else {
+    await tab('map');
+    await page.selectOption('#map-route', String(routeId));
+    await waitFor(() => page.textContent('#map-note').then((t) => /viewframes, height/.test(t)), {what: 'tree'});
+    ok(`the tree loads: ${await page.textContent('#map-note')}`);
+    const max = Number(await page.getAttribute('#prune-slider', 'max'));
+    if (max < 1) {
+      skip('prune', `the taught tree has height ${max + 1}; nothing to cut`);
+    } else {
+      await page.$eval('#prune-slider', (el) => { el.value = '1'; el.dispatchEvent(new Event('input', {bubbles: true})); });
+      await waitFor(() => page.textContent('#prune-memory').then((t) => /%/.test(t)), {what: 'prune preview'});
+      ok(`prune preview: memory ${await page.textContent('#prune-memory')}, merged ${await page.textContent('#prune-merged')}, ` +
+         `smallest ${await page.textContent('#prune-min')}`);
+      await shot('map-prune-preview-1280x800');
+      const before = (await api('GET', `/api/v1/routes/${routeId}`)).json.current_version;
+      await page.click('#prune-apply');
+      await page.waitForSelector('#ask[open]');
+      await page.click('#ask-ok');
+      await waitFor(async () => (await api('GET', `/api/v1/routes/${routeId}`)).json.current_version !== before,
+                    {what: 'a new version'});
+      ok('prune applied: a new version');
+      await waitFor(() => page.isEnabled('#prune-undo'), {what: 'undo enabled'});
+      await page.click('#prune-undo');
+      await waitFor(async () => (await api('GET', `/api/v1/routes/${routeId}`)).json.current_version === before,
+                    {what: 'restored version'});
+      ok(`undo restores version ${before}`);
+    }
+    await shot('map-1280x800');
+  }
+
+  // Repeat.
+  if (routeId === null || !has('operations')) {
+    skip('repeat and watch the azimuth plot and the robot marker move', 'no taught route or no /api/v1/repeat');
+  } else {
+    await tab('live');
+    await page.selectOption('#repeat-route', String(routeId));
+    await page.click('#repeat-home');
+    await waitFor(() => page.textContent('#live-mode').then((t) => ['repeating', 'searching'].includes(t)),
+                  {what: 'mode repeating'});
+    ok('repeat (home) starts');
+    const h0 = await canvasHash('azimuth');
+    p0 = await pose();
+    await waitFor(async () => dist(await pose(), p0) > 0.3, {what: 'the robot to move while repeating', timeoutMs: 20000});
+    ok('the robot moves while repeating');
+    check(await canvasHash('azimuth') !== h0, 'the azimuth plot changes');
+    check(/\d+ of \d+/.test(await page.textContent('#live-viewframe')), `viewframe shown: ${await page.textContent('#live-viewframe')}`);
+    await shot('live-repeating-1280x800');
+    await tab('map');
+    const m0 = await canvasHash('topdown');
+    await new Promise((r) => setTimeout(r, 1000));
+    check(await canvasHash('topdown') !== m0, 'the robot marker moves on the top-down plot');
+    await shot('map-repeating-1280x800');
+    await tab('camera');
+    await shot('camera-repeating-1280x800');
+  }
+
+  // E-stop: while driving (teleop or repeat), the robot stops.
+  await page.focus('body');
+  await page.keyboard.down('ArrowUp');
+  await waitFor(async () => (await status()).commanded.linear_mps !== 0, {what: 'driving before the e-stop'});
+  await page.keyboard.up('ArrowUp');
+  await page.click('#estop');
+  await waitFor(async () => (await status()).estop_latched, {what: 'e-stop latched'});
+  await waitFor(() => page.textContent('#estop-state').then((t) => /LATCHED/.test(t)), {what: 'page shows latched'});
+  ok('the e-stop latches and the page says so');
+  await new Promise((r) => setTimeout(r, 300));
+  p0 = await pose();
+  await new Promise((r) => setTimeout(r, 1000));
+  const s = await status();
+  check(dist(await pose(), p0) < 0.01 && s.commanded.linear_mps === 0 && s.commanded.angular_radps === 0,
+        'after the e-stop the robot does not move (< 1 cm in 1 s, zero command)');
+  await tab('live');
+  await shot('live-estopped-1280x800');
+  await page.click('#estop-release');
+  await waitFor(async () => !(await status()).estop_latched, {what: 'e-stop released'});
+  ok('release from the page');
+
+  // Keyboard: the e-stop is reachable with Tab and focus is visible.
+  await page.focus('body');
+  let reached = false;
+  for (let k = 0; k < 12 && !reached; k++) {
+    await page.keyboard.press('Tab');
+    reached = await page.evaluate(() => document.activeElement && document.activeElement.id === 'estop');
+  }
+  check(reached, 'the e-stop is reachable by Tab');
+  const outline = await page.$eval('#estop', (el) => getComputedStyle(el).outlineStyle);
+  check(outline !== 'none', `focus is visible (outline ${outline})`);
+
+  // Tablet.
+  await page.setViewportSize({width: 768, height: 1024});
+  for (const v of ['live', 'map', 'camera', 'library']) {
+    await tab(v);
+    const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+    check(overflow <= 0, `${v} view fits 768 px wide (overflow ${overflow} px)`);
+    await shot(`${v}-768x1024`);
+  }
+
+  if (probe404.length) console.log(`note: feature probes answered 404 (allowed): ${[...new Set(probe404)].join(', ')}`);
+  check(consoleErrors.length === 0, `no console errors${consoleErrors.length ? `: ${consoleErrors.join(' | ')}` : ''}`);
+  exitCode = failures ? 1 : 0;
+} catch (e) {
+  console.log(`FAIL: ${e.message}`);
+  try { await shot('failure'); } catch { /* closed */ }
+  if (consoleErrors.length) console.log(`console errors: ${consoleErrors.join(' | ')}`);
+  exitCode = 1;
+} finally {
+  await browser.close();
+  server.kill('SIGTERM');
+  fs.rmSync(tmp, {recursive: true, force: true});
+}
+console.log(`${failures} failed, ${skips} skipped`);
+process.exit(exitCode);
