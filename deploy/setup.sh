@@ -26,8 +26,26 @@ for p in "${packages[@]}"; do
   fi
 done
 
+# The dashboard's browser tests drive chromium with playwright-core from npm,
+# installed from the committed lock file into tests/web/node_modules.
+npm_packages() {
+  local dir
+  dir="$(cd "$(dirname "$0")/.." && pwd)/tests/web"
+  local want have
+  want=$(sed -n 's/.*"playwright-core": *"\([^"]*\)".*/\1/p' "$dir/package.json" | head -1)
+  have=$(sed -n 's/.*"version": *"\([^"]*\)".*/\1/p' \
+         "$dir/node_modules/playwright-core/package.json" 2>/dev/null | head -1 || true)
+  if [ -n "$want" ] && [ "$want" = "$have" ]; then
+    echo "setup: npm playwright-core $have present"
+    return 0
+  fi
+  echo "setup: npm ci in tests/web (playwright-core $want)"
+  (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#packages[@]} packages present"
+  npm_packages
   exit 0
 fi
 
@@ -40,4 +58,5 @@ echo "setup: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $sudo apt-get update -qq
 $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+npm_packages
 echo "setup: done"

@@ -99,6 +99,12 @@ set_tests_properties(lint.layering PROPERTIES LABELS lint)
 add_test(NAME web.first_page
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/first_page_test.sh $<TARGET_FILE:ltnav>)
 set_tests_properties(web.first_page PROPERTIES LABELS web TIMEOUT 120)
+# The dashboard end to end: teach, library, prune, repeat, e-stop (playwright-core);
+# screenshots of every view in the build dir's web-artifacts/.
+add_test(NAME web.dashboard
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard_test.sh $<TARGET_FILE:ltnav>
+          ${PROJECT_BINARY_DIR}/web-artifacts)
+set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 # The Debian package built by CPack, unpacked into a scratch root.
 add_test(NAME deploy.package

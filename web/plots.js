@@ -47,7 +47,7 @@ function arrow(ctx, cx, cy, angle, len, color, width) {
 // robot heading and the homing direction (heading + body-frame azimuth).
 export function drawCompass(canvas, {heading, homingAzimuth}) {
   const {ctx, w, h} = prepare(canvas);
-  const cx = w / 2, cy = h / 2, r = Math.min(w, h) / 2 - 18;
+  const cx = w / 2, cy = h / 2, r = Math.min(w, h) / 2 - 22;
   ctx.strokeStyle = COLORS.grid; ctx.lineWidth = 1;
   ctx.beginPath(); ctx.arc(cx, cy, r, 0, TAU); ctx.stroke();
   ctx.fillStyle = COLORS.faint; ctx.textAlign = 'center'; ctx.textBaseline = 'middle';
@@ -58,10 +58,7 @@ export function drawCompass(canvas, {heading, homingAzimuth}) {
     ctx.moveTo(cx + Math.cos(a) * inner, cy - Math.sin(a) * inner);
     ctx.lineTo(cx + Math.cos(a) * r, cy - Math.sin(a) * r);
     ctx.stroke();
-    if (d % 90 === 0) {
-      const label = d === 0 ? '0° (+x)' : d === 180 ? '180°' : `${d}°`;
-      ctx.fillText(label, cx + Math.cos(a) * (r - 24), cy - Math.sin(a) * (r - 22));
-    }
+    if (d % 90 === 0) ctx.fillText(`${d}°`, cx + Math.cos(a) * (r + 11), cy - Math.sin(a) * (r + 9));
   }
   if (Number.isFinite(heading)) arrow(ctx, cx, cy, heading, r * 0.8, COLORS.robot, 4);
   if (Number.isFinite(heading) && Number.isFinite(homingAzimuth)) {

@@ -131,10 +131,20 @@ try {
   await waitFor(async () => dist(await pose(), p0) > 0.3, {what: 'the robot to move 0.3 m', timeoutMs: 8000});
   ok('holding ArrowUp drives the robot (> 0.3 m)');
   await page.keyboard.up('ArrowUp');
-  await waitFor(async () => (await status()).commanded.linear_mps === 0, {what: 'zero command', timeoutMs: 2000});
-  p0 = await pose();
-  await new Promise((r) => setTimeout(r, 800));
-  check(dist(await pose(), p0) < 0.02, 'releasing the key stops the robot (< 2 cm in 0.8 s)');
+  await waitFor(async () => (await status()).commanded.linear_mps === 0, {what: 'zero command', timeoutMs: 1000});
+  ok('releasing the key sends a zero command at once');
+  // The simulated P3-DX brakes at 0.3 m/s^2: from 0.3 m/s it coasts ~0.15 m in 1 s.
+  const released = await pose();
+  let previous = released;
+  const stopped = await waitFor(async () => {
+    await new Promise((r) => setTimeout(r, 250));
+    const now = await pose();
+    const still = dist(now, previous) < 0.002;
+    previous = now;
+    return still ? now : null;
+  }, {what: 'the robot to stand still', timeoutMs: 3000, intervalMs: 0});
+  check(dist(stopped, released) < 0.25,
+        `releasing the key stops the robot (coasted ${dist(stopped, released).toFixed(3)} m, limit 0.25 m)`);
 
   // Teach.
   let routeId = null;
@@ -258,7 +268,8 @@ try {
   ok('release from the page');
 
   // Keyboard: the e-stop is reachable with Tab and focus is visible.
-  await page.focus('body');
+  // Start the focus order from the top of the document.
+  await page.evaluate(() => { document.body.tabIndex = -1; document.body.focus(); document.body.removeAttribute('tabindex'); });
   let reached = false;
   for (let k = 0; k < 12 && !reached; k++) {
     await page.keyboard.press('Tab');

@@ -32,8 +32,8 @@ check() {
   if grep -qF -- "$1" <<<"$dom"; then echo "ok: page shows $2"; else echo "FAIL: page does not show $2"; status=1; fi
 }
 check 'data-state="ok"' "a healthy server"
-check "<dd id=\"health-status\">ok</dd>" "the health status"
-check "<dd id=\"health-version\">$version</dd>" "the version $version"
+check 'id="health-status">ok<' "the health status"
+check "id=\"health-version\" class=\"muted\">$version<" "the version $version"
 check "Landmark-Tree map" "what ltnav is"
 if [ $status != 0 ]; then
   echo "--- dom"; echo "$dom" | head -60; echo "--- chromium log"; tail -20 "$tmp/chromium.log"
