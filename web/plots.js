@@ -250,7 +250,7 @@ export function drawTopdown(canvas, {taught = [], viewframes = [], repeats = [],
 // middle) × elevation. bearings: [{az, el}] in rad; homing: {az, el} | null.
 export function drawBearingStrip(canvas, {bearings = [], homing = null}) {
   const {ctx, w, h} = prepare(canvas);
-  const left = 40, right = 10, top = 10, bottom = 22;
+  const left = 40, right = 20, top = 10, bottom = 22;
   const pw = w - left - right, ph = h - top - bottom;
   const X = (az) => left + (180 - deg(wrapPi(az))) / 360 * pw;  // left = +az (CCW)
   const Y = (el) => top + (60 - deg(el)) / 120 * ph;
