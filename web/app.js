@@ -233,6 +233,7 @@ function renderLive() {
   let progress = null;
   const op = state.operations.find((o) => o.id === s.operation_id);
   if (op && Number.isFinite(op.progress)) progress = op.progress;
+  else if (Number.isInteger(m.step) && Number.isInteger(n) && n > 0) progress = Math.min(1, m.step / n);
   else if (Number.isInteger(i) && Number.isInteger(n) && n > 1) {
     const reverse = state.repeatDirection === 'reverse';
     progress = reverse ? (n - 1 - i) / (n - 1) : i / (n - 1);
@@ -266,9 +267,9 @@ function renderLive() {
 
 function heading() {
   const m = state.telemetry || {}, s = state.status || {};
+  if (state.truth) return state.truth.yaw;  // the simulator: the world frame
   if (Number.isFinite(m.heading_rad)) return m.heading_rad;
   if (Number.isFinite(s.heading_rad)) return s.heading_rad;
-  if (state.truth) return state.truth.yaw;
   const odo = m.odometry || s.odometry;
   return odo ? odo.yaw_rad : NaN;
 }
@@ -286,6 +287,8 @@ function drawLive() {
   $('homing-deg').textContent = home ? `${num(deg(home.az), 0)}° (robot frame)` : '–';
   if (!$('view-live').hidden) {
     drawCompass($('compass'), {heading: h, homingAzimuth: home ? home.az : NaN});
+    $('azimuth').dataset.samples = String(state.samples.filter((x) => x.az !== null).length);
+    $('azimuth').dataset.switches = String(state.switches.length);
     drawAzimuthPlot($('azimuth'), {samples: state.samples, switches: state.switches,
                                    blocks: state.blocks, now: state.t, windowS: WINDOW_S});
   }
@@ -453,7 +456,16 @@ async function teachStop() {
     state.teachPath = null;
     message(`route saved${result.viewframes !== undefined ? `: ${result.viewframes} viewframes, ${result.landmarks} landmarks` : ''}`,
             'info', 6000);
-    if (result.route_id !== undefined) state.selectedRoute = result.route_id;
+    if (result.route_id !== undefined) {
+      state.selectedRoute = result.route_id;
+      if (!state.features.library && !state.routes.some((r) => r.id === result.route_id)) {
+        // No library endpoints: remember the route so that it can be repeated.
+        state.routes.push({id: result.route_id, name: op.name || $('teach-name').value.trim() || `route ${result.route_id}`,
+                           statistics: {viewframes: result.viewframes, landmarks: result.landmarks, bytes: result.bytes}});
+        fillSelect($('repeat-route'), state.routes, (r) => `${r.name} (${r.statistics.viewframes ?? '?'} viewframes)`);
+        $('repeat-route').value = String(result.route_id);
+      }
+    }
     await refreshLibrary();
     await refreshStatus();
   });

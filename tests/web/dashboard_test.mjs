@@ -175,6 +175,12 @@ try {
   // Library.
   if (!has('library')) {
     skip('see the route in the library', 'GET /api/v1/routes is not on this server (branch library)');
+    if (has('operations')) {
+      const value = await page.$eval('#repeat-route', (el) =>
+        [...el.options].find((o) => o.textContent.startsWith('browser route'))?.value ?? '');
+      if (value) routeId = Number(value);
+      check(routeId !== null, `the taught route can be chosen for a repeat (id ${routeId})`);
+    }
   } else if (!has('operations')) {
     skip('see the taught route in the library', 'no route was taught (no /api/v1/teach)');
     await tab('library'); await shot('library-1280x800');
@@ -187,7 +193,7 @@ try {
   }
 
   // Map and prune.
-  if (routeId === null) {
+  if (routeId === null || !has('library')) {
     skip('preview and apply a prune', has('library') ? 'no route was taught' : 'no route library on this server');
     await tab('map'); await shot('map-1280x800');
   } else {
@@ -235,6 +241,11 @@ try {
     await waitFor(async () => dist(await pose(), p0) > 0.3, {what: 'the robot to move while repeating', timeoutMs: 20000});
     ok('the robot moves while repeating');
     check(await canvasHash('azimuth') !== h0, 'the azimuth plot changes');
+    const samples = await waitFor(async () => {
+      const n = Number(await page.getAttribute('#azimuth', 'data-samples'));
+      return n >= 5 ? n : null;
+    }, {what: 'azimuth samples on the plot', timeoutMs: 10000});
+    ok(`the azimuth plot shows ${samples} homing directions, ${await page.getAttribute('#azimuth', 'data-switches')} switches`);
     check(/\d+ of \d+/.test(await page.textContent('#live-viewframe')), `viewframe shown: ${await page.textContent('#live-viewframe')}`);
     await shot('live-repeating-1280x800');
     await tab('map');
@@ -247,14 +258,18 @@ try {
   }
 
   // E-stop: while driving (teleop or repeat), the robot stops.
-  await page.focus('body');
-  await page.keyboard.down('ArrowUp');
-  await waitFor(async () => (await status()).commanded.linear_mps !== 0, {what: 'driving before the e-stop'});
-  await page.keyboard.up('ArrowUp');
+  const repeating = ['repeating', 'searching'].includes((await status()).mode);
+  if (!repeating) {
+    await page.focus('body');
+    await page.keyboard.down('ArrowUp');
+  }
+  await waitFor(async () => (await status()).commanded.linear_mps !== 0,
+                {what: `driving (${repeating ? 'the repeat' : 'ArrowUp'}) before the e-stop`});
   await page.click('#estop');
+  if (!repeating) await page.keyboard.up('ArrowUp');
   await waitFor(async () => (await status()).estop_latched, {what: 'e-stop latched'});
   await waitFor(() => page.textContent('#estop-state').then((t) => /LATCHED/.test(t)), {what: 'page shows latched'});
-  ok('the e-stop latches and the page says so');
+  ok(`the e-stop latches while ${repeating ? 'repeating' : 'driving by key'} and the page says so`);
   await new Promise((r) => setTimeout(r, 300));
   p0 = await pose();
   await new Promise((r) => setTimeout(r, 1000));
