@@ -23,6 +23,7 @@ const state = {
   workspaces: [], routes: [], operations: [],
   selectedRoute: null, tree: null, pruneRows: null, pruneTrim: 0, undoVersion: null,
   teachPath: null,              // truth samples while teaching
+  teachViewframes: [],          // where the teach added viewframes (truth)
   repeatPath: null,             // truth samples while repeating
   repeatRouteId: null,
   teachOperation: null,
@@ -159,7 +160,15 @@ function addSwitch(t, reason) {
 
 function onEvent(m) {
   switch (m.event) {
-    case 'viewframe_switch': addSwitch(state.t, m.reason || null); break;
+    case 'viewframe_switch':
+      if (m.reason === 'teach_added') {
+        if (state.teachPath && state.truth) {
+          state.teachViewframes.push({x: state.truth.x, y: state.truth.y, index: m.to});
+        }
+      } else {
+        addSwitch(state.t, m.reason || null);
+      }
+      break;
     case 'lost': message(`robot lost: ${m.reason || 'no homing direction'}`, 'error'); break;
     case 'reacquired': message('route reacquired', 'info', 4000); break;
     case 'goal_reached': message('goal reached', 'info', 6000); refreshSoon(); break;
@@ -184,7 +193,10 @@ function onTruth(m) {
 }
 
 function onModeChange(from, to) {
-  if (to === 'teaching' && !state.teachPath) state.teachPath = state.truth ? [{...state.truth}] : [];
+  if (to === 'teaching' && !state.teachPath) {
+    state.teachPath = state.truth ? [{...state.truth}] : [];
+    state.teachViewframes = [];
+  }
   if (to === 'repeating' && !state.repeatPath) {
     state.repeatPath = state.truth ? [{...state.truth}] : [];
     state.repeatRouteId = (state.telemetry && state.telemetry.route_id) ?? (state.status?.route?.id ?? state.repeatRouteId);
@@ -310,7 +322,7 @@ function renderTopdown() {
       : [];
   drawTopdown($('topdown'), {
     taught: paths.taught || (state.teachPath || []),
-    viewframes: viewframes.length ? viewframes : (paths.viewframes || []),
+    viewframes: viewframes.length ? viewframes : (state.teachPath ? state.teachViewframes : (paths.viewframes || [])),
     repeats: paths.repeats || [],
     live: state.repeatPath || state.teachPath || [],
     robot: state.truth,
@@ -441,6 +453,7 @@ async function teachStart(ev) {
     const op = await post('/api/v1/teach', body);
     state.teachOperation = op;
     state.teachPath = state.truth ? [{...state.truth}] : [];
+    state.teachViewframes = [];
     message(`teaching "${body.name}": drive the robot with the arrow keys or the pad, then stop and save`, 'info', 8000);
     await refreshStatus();
   });
@@ -451,7 +464,7 @@ async function teachStop() {
     const op = await post('/api/v1/teach/stop');
     const result = op && op.result ? op.result : {};
     if (result.route_id !== undefined && state.teachPath) {
-      savePaths(result.route_id, {taught: state.teachPath, repeats: []});
+      savePaths(result.route_id, {taught: state.teachPath, viewframes: state.teachViewframes, repeats: []});
     }
     state.teachPath = null;
     message(`route saved${result.viewframes !== undefined ? `: ${result.viewframes} viewframes, ${result.landmarks} landmarks` : ''}`,
@@ -462,8 +475,10 @@ async function teachStop() {
         // No library endpoints: remember the route so that it can be repeated.
         state.routes.push({id: result.route_id, name: op.name || $('teach-name').value.trim() || `route ${result.route_id}`,
                            statistics: {viewframes: result.viewframes, landmarks: result.landmarks, bytes: result.bytes}});
-        fillSelect($('repeat-route'), state.routes, (r) => `${r.name} (${r.statistics.viewframes ?? '?'} viewframes)`);
-        $('repeat-route').value = String(result.route_id);
+        for (const id of ['repeat-route', 'map-route']) {
+          fillSelect($(id), state.routes, (r) => `${r.name} (${r.statistics.viewframes ?? '?'} viewframes)`);
+          $(id).value = String(result.route_id);
+        }
       }
     }
     await refreshLibrary();
