@@ -62,14 +62,14 @@ async function act(what, fn) {
 
 // ---------- the dialog ----------
 
-function ask(title, text, {input = null, ok = 'OK', value = ''} = {}) {
+function ask(title, text, {input = null, ok = 'OK', value = '', secret = false} = {}) {
   const dialog = $('ask');
   $('ask-title').textContent = title;
   $('ask-text').textContent = text;
   $('ask-ok').textContent = ok;
   const field = $('ask-input');
   field.hidden = $('ask-label').hidden = !input;
-  if (input) { $('ask-label').textContent = input; field.value = value; field.type = 'text'; }
+  if (input) { $('ask-label').textContent = input; field.value = value; field.type = secret ? 'password' : 'text'; }
   dialog.returnValue = '';
   dialog.showModal();
   if (input) field.focus(); else $('ask-ok').focus();
@@ -83,11 +83,10 @@ function ask(title, text, {input = null, ok = 'OK', value = ''} = {}) {
 async function askToken(reason) {
   if ($('ask').open) return;
   const value = await ask('Token', `${reason} Enter the robot's API token (kept for this browser tab only).`,
-                          {input: 'Token', ok: 'Use token', value: token()});
+                          {input: 'Token', ok: 'Use token', value: token(), secret: true});
   if (value === null) return;
   setToken(value);
-  $('ask-input').type = 'text';
-  stream.restart();
+  if (streamStarted) stream.restart();
   message('token saved for this tab', 'info', 3000);
 }
 
@@ -845,6 +844,8 @@ const stream = new Stream({
   },
 });
 
+let streamStarted = false;
+
 function wire() {
   for (const t of TABS) $(`tab-${t}`).addEventListener('click', () => showTab(t));
   $('view-live').parentElement.querySelector('.tabs').addEventListener('keydown', (e) => {
@@ -898,12 +899,14 @@ async function start() {
     state.authRequired = !!answers.auth.required;
   }
   $('token-button').hidden = !state.authRequired;
-  if (state.authRequired && !token()) askToken('This robot requires a token for commands.');
+  // The stream needs a ticket, and a ticket needs the token: ask first.
+  if (state.authRequired && !token()) await askToken('This robot requires a token for commands and the live stream.');
   $('library-unavailable').hidden = features.library;
   $('library-body').hidden = !features.library;
   document.body.dataset.features = Object.entries(features).filter(([, v]) => v).map(([k]) => k).join(' ');
   document.body.dataset.ready = 'true';
   updateControls();
+  streamStarted = true;
   stream.connect();
   await Promise.all([refreshStatus(), refreshLibrary(), refreshOperations()]);
   setInterval(refreshHealth, 5000);

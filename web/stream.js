@@ -15,11 +15,14 @@ export class Stream {
     this.timer = null;
     this.closed = false;
     this.attempt = 0;
+    this.generation = 0;
   }
 
   async connect() {
     if (this.closed) return;
     clearTimeout(this.timer);
+    const generation = ++this.generation;
+    if (this.ws) { const old = this.ws; this.ws = null; old.close(); }
     this.attempt += 1;
     this.onState('connecting', `connecting (attempt ${this.attempt})`);
     let url = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/api/v1/stream`;
@@ -28,11 +31,13 @@ export class Stream {
         const t = await post('/api/v1/auth/ticket');
         url += `?ticket=${encodeURIComponent(t.ticket)}`;
       } catch (e) {
+        if (generation !== this.generation) return;
         this.onState('offline', `no stream ticket: ${e.message}`);
         this.retry();
         return;
       }
     }
+    if (generation !== this.generation) return;  // a newer connect() won
     const ws = new WebSocket(url);
     this.ws = ws;
     ws.onmessage = (ev) => {
@@ -65,7 +70,6 @@ export class Stream {
 
   // Reconnect now (e.g. after a token was entered).
   restart() {
-    if (this.ws) { const ws = this.ws; this.ws = null; ws.close(); }
     this.delayMs = 500;
     this.connect();
   }

@@ -41,20 +41,25 @@ async function waitFor(fn, {timeoutMs = 10000, intervalMs = 100, what = 'conditi
 
 // ---- the server
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'ltnav-web-'));
-const server = spawn(ltnav, ['serve', '--port', '0', '--data-dir', path.join(tmp, 'data')],
-                     {stdio: ['ignore', 'pipe', 'pipe']});
-let serverErr = '';
-server.stderr.on('data', (d) => { serverErr += d; });
-const base = await new Promise((resolve, reject) => {
-  let out = '';
-  const timer = setTimeout(() => reject(new Error(`server did not start:\n${serverErr}`)), 15000);
-  server.stdout.on('data', (d) => {
-    out += d;
-    const m = out.match(/^listening on (http:\/\/\S+)$/m);
-    if (m) { clearTimeout(timer); resolve(m[1]); }
+const servers = [];
+async function startServer(name, extra = []) {
+  const server = spawn(ltnav, ['serve', '--port', '0', '--data-dir', path.join(tmp, name), ...extra],
+                       {stdio: ['ignore', 'pipe', 'pipe']});
+  servers.push(server);
+  let serverErr = '';
+  server.stderr.on('data', (d) => { serverErr += d; });
+  return await new Promise((resolve, reject) => {
+    let out = '';
+    const timer = setTimeout(() => reject(new Error(`server did not start:\n${serverErr}`)), 15000);
+    server.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/^listening on (http:\/\/\S+)$/m);
+      if (m) { clearTimeout(timer); resolve(m[1]); }
+    });
+    server.on('exit', (code) => { clearTimeout(timer); reject(new Error(`server exited ${code}:\n${serverErr}`)); });
   });
-  server.on('exit', (code) => reject(new Error(`server exited ${code}:\n${serverErr}`)));
-});
+}
+const base = await startServer('data');
 console.log(`server ${base}, artifacts ${artifacts}`);
 
 async function api(method, p, body) {
@@ -303,6 +308,41 @@ try {
     await shot(`${v}-768x1024`);
   }
 
+  // A robot that requires a token: the page asks for it, keeps it in
+  // sessionStorage, sends it as Bearer and gets a ticket for the stream.
+  if (!has('auth')) {
+    skip('token entry', 'GET /api/v1/auth is not on this server (branch platform)');
+  } else {
+    const secret = 'web-test-token-0123456789abcdef0123456789';
+    const authBase = await startServer('auth', ['--auth-required', 'true', '--auth-token', secret]);
+    const authPage = await context.newPage();
+    authPage.on('console', (m) => {
+      if (m.type() !== 'error') return;
+      if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => (m.location().url || '').endsWith(p))) return;
+      consoleErrors.push(`auth page: ${m.text()} (${m.location().url})`);
+    });
+    authPage.on('pageerror', (e) => consoleErrors.push(`auth page uncaught: ${e.message}`));
+    await authPage.setViewportSize({width: 1280, height: 800});
+    await authPage.goto(`${authBase}/`);
+    await authPage.waitForSelector('#ask[open]', {timeout: 10000});
+    ok('a robot that requires a token asks for one');
+    await authPage.screenshot({path: path.join(artifacts, 'token-1280x800.png')});
+    await authPage.fill('#ask-input', secret);
+    await authPage.click('#ask-ok');
+    await waitFor(() => authPage.getAttribute('#conn', 'data-state').then((x) => x === 'online'),
+                  {what: 'the stream with a ticket'});
+    ok('the stream connects with a ticket');
+    check(await authPage.evaluate(() => sessionStorage.getItem('ltnav.token')) === secret, 'the token is in sessionStorage');
+    const authPose = async () => (await (await fetch(`${authBase}/api/v1/status`)).json()).truth;
+    const a0 = await authPose();
+    await authPage.evaluate(() => { document.body.tabIndex = -1; document.body.focus(); document.body.removeAttribute('tabindex'); });
+    await authPage.keyboard.down('ArrowUp');
+    await waitFor(async () => dist(await authPose(), a0) > 0.2, {what: 'driving with the token', timeoutMs: 8000});
+    await authPage.keyboard.up('ArrowUp');
+    ok('teleop with the bearer token drives the robot');
+    await authPage.close();
+  }
+
   if (probe404.length) console.log(`note: feature probes answered 404 (allowed): ${[...new Set(probe404)].join(', ')}`);
   check(consoleErrors.length === 0, `no console errors${consoleErrors.length ? `: ${consoleErrors.join(' | ')}` : ''}`);
   exitCode = failures ? 1 : 0;
@@ -313,7 +353,7 @@ try {
   exitCode = 1;
 } finally {
   await browser.close();
-  server.kill('SIGTERM');
+  for (const server of servers) server.kill('SIGTERM');
   fs.rmSync(tmp, {recursive: true, force: true});
 }
 console.log(`${failures} failed, ${skips} skipped`);
