@@ -123,7 +123,8 @@ function onTelemetry(m) {
   if (Number.isFinite(m.t_s)) state.t = m.t_s;
   const mode = modeName(m.mode);
   const navigating = mode === 'repeating' || mode === 'searching' || mode === 'paused';
-  if (Number.isFinite(m.homing_azimuth_rad) && navigating) {
+  const direction = Number.isFinite(m.homing_azimuth_rad) && m.k !== 0;  // K = 0: no direction
+  if (direction && navigating) {
     state.samples.push({t: state.t, az: m.homing_azimuth_rad});
   } else if (navigating) {
     state.samples.push({t: state.t, az: null});
@@ -288,7 +289,8 @@ function heading() {
 function homing() {
   const m = state.telemetry || {};
   const mode = currentMode();
-  if (!Number.isFinite(m.homing_azimuth_rad) || !['repeating', 'searching', 'paused'].includes(mode)) return null;
+  if (!Number.isFinite(m.homing_azimuth_rad) || m.k === 0 ||
+      !['repeating', 'searching', 'paused'].includes(mode)) return null;
   return {az: m.homing_azimuth_rad, el: m.homing_elevation_rad || 0};
 }
 

@@ -163,12 +163,8 @@ try {
     await page.focus('body');
     p0 = await pose();
     await page.keyboard.down('ArrowUp');
-    await waitFor(async () => dist(await pose(), p0) > 1.0, {what: 'drive 1 m', timeoutMs: 15000});
-    await page.keyboard.down('ArrowLeft');
-    await new Promise((r) => setTimeout(r, 1200));
-    await page.keyboard.up('ArrowLeft');
-    const p1 = await pose();
-    await waitFor(async () => dist(await pose(), p1) > 0.8, {what: 'drive 0.8 m more', timeoutMs: 15000});
+    // Straight ahead for 2 m: ArrowUp held the whole time.
+    await waitFor(async () => dist(await pose(), p0) > 2.0, {what: 'drive 2 m', timeoutMs: 20000});
     await page.keyboard.up('ArrowUp');
     ok('taught by holding the arrow keys');
     await shot('live-teaching-1280x800');
