@@ -77,7 +77,7 @@ paths:
         Upgrade to a WebSocket. The server sends schemas/stream-hello.json,
         then one JSON text message per sample of each subscribed topic
         (telemetry: schemas/stream-telemetry.json, at the camera rate;
-        truth: the simulator's true pose). The client sends
+        truth: the simulator's true pose; events: schemas/stream-event.json). The client sends
         {"op": "subscribe"|"unsubscribe", "topics": [...], "decimate": N}
         and gets {"type": "subscribed", ...} or {"type": "error", "detail"}.
         A browser's Origin must be the server's own address; a slow client
@@ -85,8 +85,392 @@ paths:
       responses:
         "101": {description: Switching protocols}
         "403": {$ref: "#/components/responses/Problem"}
+  # --- Library (helper "library"; server/api/library_handlers.cc) ---------
+  /api/v1/workspaces:
+    get:
+      operationId: listWorkspaces
+      summary: Every workspace (places routes connect), by id
+      responses:
+        "200":
+          description: The workspaces
+          content:
+            application/json:
+              schema: {$ref: "schemas/workspaces.json"}
+    post:
+      operationId: createWorkspace
+      summary: Create a workspace; the name must be unused
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/workspace-create.json"}
+      responses:
+        "201":
+          description: Created (Location header names it)
+          content:
+            application/json:
+              schema: {$ref: "schemas/workspace.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes:
+    get:
+      operationId: listRoutes
+      summary: Every route with the statistics of its current version (no landmark read)
+      responses:
+        "200":
+          description: The routes
+          content:
+            application/json:
+              schema: {$ref: "schemas/routes.json"}
+  /api/v1/routes/import:
+    post:
+      operationId: importRoute
+      summary: Store an exported route file as a new route
+      description: |
+        The body is the file GET /api/v1/routes/{id}/export returned
+        (application/octet-stream, db/route_file.h format, checksummed). A
+        corrupt, truncated or foreign file is a 400 naming #/file and stores
+        nothing. Query from_workspace_id / to_workspace_id set the new
+        route's ends.
+      parameters:
+        - {name: from_workspace_id, in: query, schema: {type: integer, minimum: 1}}
+        - {name: to_workspace_id, in: query, schema: {type: integer, minimum: 1}}
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, format: binary}
+      responses:
+        "201":
+          description: Imported (Location header names it)
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "413": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRoute
+      summary: One route
+      responses:
+        "200":
+          description: The route
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+    patch:
+      operationId: renameRoute
+      summary: Rename a route
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/route-rename.json"}
+      responses:
+        "200":
+          description: The renamed route
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      operationId: deleteRoute
+      summary: Delete a route with all its versions and run logs
+      responses:
+        "204": {description: Deleted}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/tree:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRouteTree
+      summary: The Landmark-Tree of a version for drawing (paper Fig. 2)
+      parameters:
+        - {name: version, in: query, description: "default: the current version", schema: {type: integer, minimum: 1}}
+      responses:
+        "200":
+          description: Levels, nodes with parents and landmark counts, viewframes as branches
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-tree.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/versions:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: listRouteVersions
+      summary: The stored versions (pruning adds one; restoring moves the current one)
+      responses:
+        "200":
+          description: Versions, oldest first
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-versions.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/versions/{version}/restore:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+      - {name: version, in: path, required: true, schema: {type: integer, minimum: 1}}
+    post:
+      operationId: restoreRouteVersion
+      summary: Make a version current again (undoes a prune)
+      responses:
+        "200":
+          description: The route, now at that version
+          content:
+            application/json:
+              schema: {$ref: "schemas/route.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/runs:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: listRouteRuns
+      summary: The logged repeats of the route, oldest first
+      responses:
+        "200":
+          description: Run logs
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-runs.json"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/export:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: exportRoute
+      summary: Download the current version as one self-describing file
+      responses:
+        "200":
+          description: The route file (Content-Disposition attachment)
+          content:
+            application/octet-stream:
+              schema: {type: string, format: binary}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/prune:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    post:
+      operationId: pruneRoute
+      summary: Prune to levels or a byte budget as a new version, or preview it
+      description: |
+        With dry_run: the preview table (schemas/prune-preview.json), one
+        row per trim level 0..height-1 when neither levels nor
+        budget_bytes is given, else the one result; nothing is stored.
+        Without: stores the pruned map as the next version, made current
+        (schemas/prune-result.json); restore the previous version to undo.
+        409 while the route is in use.
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema: {$ref: "schemas/prune-request.json"}
+      responses:
+        "200":
+          description: The preview, or the new version
+          content:
+            application/json:
+              schema:
+                oneOf:
+                  - {$ref: "schemas/prune-preview.json"}
+                  - {$ref: "schemas/prune-result.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/plan:
+    get:
+      operationId: planRoutes
+      summary: The chain of routes (each forwards or reversed) from one workspace to another
+      parameters:
+        - {name: from_workspace_id, in: query, required: true, schema: {type: integer, minimum: 1}}
+        - {name: to_workspace_id, in: query, required: true, schema: {type: integer, minimum: 1}}
+        - {name: by, in: query, schema: {type: string, enum: [length, viewframes], default: length}}
+      responses:
+        "200":
+          description: The plan
+          content:
+            application/json:
+              schema: {$ref: "schemas/plan.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404":
+          description: An unknown workspace, or no chain of routes connects them
+          content:
+            application/problem+json:
+              schema: {$ref: "schemas/problem.json"}
+  # --- Teach, repeat, missions, operations (issue 9) ---------------------
+  /api/v1/teach:
+    post:
+      operationId: postTeach
+      summary: Start teaching a route; the operator drives with /api/v1/teleop meanwhile
+      description: Every viewframe is checkpointed; 409 unless idle (teaching, repeating, e-stopped).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/teach-request.json"}
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/stop:
+    post:
+      operationId: postTeachStop
+      summary: Finish the teach and save the route (result {route_id, viewframes, landmarks, bytes})
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/cancel:
+    post:
+      operationId: postTeachCancel
+      summary: Cancel the teach; nothing is saved
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/interrupted:
+    get:
+      operationId: getInterruptedTeaches
+      summary: Checkpoints of teaches the server did not finish (it stopped or crashed)
+      responses:
+        "200":
+          description: The interrupted teaches, oldest first
+          content:
+            application/json:
+              schema: {$ref: "schemas/interrupted-teaches.json"}
+  /api/v1/teach/interrupted/{id}/finish:
+    post:
+      operationId: postInterruptedTeachFinish
+      summary: Save the checkpoint as a complete route
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "201":
+          description: Saved
+          content:
+            application/json:
+              schema: {type: object, required: [route_id], properties: {route_id: {type: integer}}}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/interrupted/{id}/resume:
+    post:
+      operationId: postInterruptedTeachResume
+      summary: Continue teaching from the checkpoint (the robot is near its last viewframe)
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/teach/interrupted/{id}:
+    delete:
+      operationId: deleteInterruptedTeach
+      summary: Discard the checkpoint
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "204": {description: Discarded}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat:
+    post:
+      operationId: postRepeat
+      summary: Repeat a route forward or in reverse; a finished repeat writes a run log
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/repeat-request.json"}
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat/pause:
+    post:
+      operationId: postRepeatPause
+      summary: Hold zero velocity; the repeat keeps its place
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat/resume:
+    post:
+      operationId: postRepeatResume
+      summary: Continue a paused repeat (409 while the e-stop is latched)
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/repeat/stop:
+    post:
+      operationId: postRepeatStop
+      summary: End the repeat (state cancelled, run log outcome aborted)
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "409": {$ref: "#/components/responses/Problem"}
+        "503": {$ref: "#/components/responses/Problem"}
+  /api/v1/missions:
+    post:
+      operationId: postMission
+      summary: Plan a chain of routes between two workspaces and repeat them in order
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/mission-request.json"}
+      responses:
+        "202": {$ref: "#/components/responses/Accepted"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/operations:
+    get:
+      operationId: getOperations
+      summary: Operations, newest first (bounded history)
+      responses:
+        "200":
+          description: The operations
+          content:
+            application/json:
+              schema: {$ref: "schemas/operations.json"}
+  /api/v1/operations/{id}:
+    get:
+      operationId: getOperation
+      summary: One operation, with live progress
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "404": {$ref: "#/components/responses/Problem"}
+    delete:
+      operationId: cancelOperation
+      summary: Cancel a running or paused operation
+      parameters: [{name: id, in: path, required: true, schema: {type: integer}}]
+      responses:
+        "200": {$ref: "#/components/responses/Operation"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Problem"}
 components:
   responses:
+    Accepted:
+      description: Started; poll the operation at the Location header
+      headers:
+        Location: {schema: {type: string}, description: "/api/v1/operations/{id}"}
+      content:
+        application/json:
+          schema: {$ref: "schemas/operation.json"}
+    Operation:
+      description: The operation
+      content:
+        application/json:
+          schema: {$ref: "schemas/operation.json"}
     Estop:
       description: The e-stop state after the request
       content:

@@ -67,6 +67,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
+    server/runtime/operations_test.cc
     server/runtime/robot_loop_test.cc
     server/runtime/telemetry_hub_test.cc
     server/sim_command_test.cc
@@ -87,8 +88,10 @@ ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
     api/json_schema_test.cc
+    api/ops_api_test.cc
     api/robot_api_test.cc
-  DEPS ltnav::test_support nlohmann_json::nlohmann_json)
+    api/library_api_test.cc
+  DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
 
 # Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering
