@@ -323,7 +323,10 @@ function renderTopdown() {
       : [];
   drawTopdown($('topdown'), {
     taught: paths.taught || (state.teachPath || []),
-    viewframes: viewframes.length ? viewframes : (state.teachPath ? state.teachViewframes : (paths.viewframes || [])),
+    // Where this browser saw the teach add them (simulator truth, the
+    // frame of the other paths) first; the tree's positions are odometry.
+    viewframes: state.teachPath ? state.teachViewframes
+        : (paths.viewframes && paths.viewframes.length ? paths.viewframes : viewframes),
     repeats: paths.repeats || [],
     live: state.repeatPath || state.teachPath || [],
     robot: state.truth,

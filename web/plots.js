@@ -229,11 +229,16 @@ export function drawTopdown(canvas, {taught = [], viewframes = [], repeats = [],
   line(live, COLORS.homing, 2);
   ctx.fillStyle = COLORS.switch; ctx.font = '11px system-ui, sans-serif';
   ctx.textAlign = 'left'; ctx.textBaseline = 'bottom';
+  let lastLabel = null;
   viewframes.forEach((v, i) => {
     ctx.font = 'bold 16px system-ui, sans-serif';
     ctx.fillText('*', X(v.x) - 4, Y(v.y) + 8);
     ctx.font = '11px system-ui, sans-serif';
-    ctx.fillText(String(v.index ?? i), X(v.x) + 5, Y(v.y) - 2);
+    const last = i === viewframes.length - 1;
+    if (!lastLabel || Math.hypot(X(v.x) - lastLabel.x, Y(v.y) - lastLabel.y) > 22 || last) {
+      ctx.fillText(String(v.index ?? i), X(v.x) + 5, Y(v.y) - 2);
+      lastLabel = {x: X(v.x), y: Y(v.y)};
+    }
   });
   if (robot) {
     const cx = X(robot.x), cy = Y(robot.y), a = robot.yaw || 0;
