@@ -385,6 +385,43 @@ async function refreshOperations() {
   }
 }
 
+async function refreshInterrupted() {
+  if (!state.features.operations) return;
+  let body;
+  try { body = await get('/api/v1/teach/interrupted'); } catch { return; }
+  const teaches = (body && body.teaches) || [];
+  $('interrupted').hidden = teaches.length === 0;
+  const list = $('interrupted-list');
+  list.replaceChildren();
+  for (const t of teaches) {
+    const li = document.createElement('li');
+    const title = document.createElement('div');
+    title.textContent = `${t.name}: ${t.viewframes} viewframes, ${t.landmarks} landmarks` +
+        (t.updated_unix_ms ? `, ${new Date(t.updated_unix_ms).toLocaleString()}` : '');
+    li.append(title);
+    const buttons = document.createElement('div');
+    buttons.className = 'buttons';
+    const button = (label, fn) => {
+      const b = document.createElement('button');
+      b.type = 'button'; b.className = 'small'; b.textContent = label;
+      b.setAttribute('aria-label', `${label} the interrupted teach ${t.name}`);
+      b.addEventListener('click', () => act(`${label.toLowerCase()} teach`, async () => {
+        await fn(); refreshInterrupted(); refreshSoon();
+      }));
+      buttons.append(b);
+    };
+    button('Finish', () => post(`/api/v1/teach/interrupted/${t.id}/finish`));
+    button('Resume', () => post(`/api/v1/teach/interrupted/${t.id}/resume`));
+    button('Discard', async () => {
+      if (await ask('Discard teach', `Discard the checkpoint of "${t.name}"?`, {ok: 'Discard'})) {
+        await del(`/api/v1/teach/interrupted/${t.id}`);
+      }
+    });
+    li.append(buttons);
+    list.append(li);
+  }
+}
+
 let soonTimer = null;
 function refreshSoon() {
   clearTimeout(soonTimer);
@@ -679,6 +716,22 @@ async function showVersions(r) {
         cell.append(b);
       }
     }
+    const runs = $('runs');
+    runs.replaceChildren();
+    let list = [];
+    try { list = (await get(`/api/v1/routes/${r.id}/runs`)).runs || []; } catch { /* older server */ }
+    if (!list.length) {
+      const li = document.createElement('li'); li.className = 'muted'; li.textContent = 'no runs yet'; runs.append(li);
+    }
+    for (const run of list.slice(-10).reverse()) {
+      const li = document.createElement('li');
+      const mt = run.metrics || {};
+      const seconds = run.ended_unix_ms && run.started_unix_ms ? ((run.ended_unix_ms - run.started_unix_ms) / 1000).toFixed(0) : '?';
+      li.textContent = `${new Date(run.started_unix_ms).toLocaleString()} · v${run.version} ` +
+          `${run.reverse ? 'home (reverse)' : 'forward'}${run.trim_levels ? `, trim ${run.trim_levels}` : ''} · ` +
+          `${run.outcome} · ${seconds} s${Number.isFinite(mt.distance_m) ? ` · ${mt.distance_m.toFixed(2)} m` : ''}`;
+      runs.append(li);
+    }
   });
 }
 
@@ -913,7 +966,7 @@ async function start() {
   updateControls();
   streamStarted = true;
   stream.connect();
-  await Promise.all([refreshStatus(), refreshLibrary(), refreshOperations()]);
+  await Promise.all([refreshStatus(), refreshLibrary(), refreshOperations(), refreshInterrupted()]);
   setInterval(refreshHealth, 5000);
   setInterval(refreshStatus, 1000);
   setInterval(refreshOperations, 1500);

@@ -84,8 +84,10 @@ const context = await browser.newContext({viewport: {width: 1280, height: 800}})
 const page = await context.newPage();
 const consoleErrors = [];
 const probe404 = [];
+let expected = null;  // a status a step provokes on purpose
 page.on('console', (m) => {
   if (m.type() !== 'error') return;
+  if (expected && m.text().includes(`status of ${expected}`)) return;
   const url = m.location().url || '';
   const p = url.startsWith(base) ? url.slice(base.length) : url;
   if (/status of 404/.test(m.text()) && Object.values(PROBES).includes(p)) { probe404.push(p); return; }
@@ -277,8 +279,18 @@ try {
   const s = await status();
   check(dist(await pose(), p0) < 0.01 && s.commanded.linear_mps === 0 && s.commanded.angular_radps === 0,
         'after the e-stop the robot does not move (< 1 cm in 1 s, zero command)');
+  // An API error is shown as a readable message: driving while latched is a 409.
+  expected = 409;
+  await page.focus('#tab-live');
+  await page.keyboard.down('ArrowUp');
+  const shown = await waitFor(() => page.$$eval('.message.error', (els) => els.map((e) => e.textContent).join(' | '))
+                                  .then((t) => (/emergency stop is latched/.test(t) ? t : null)),
+                              {what: 'a readable message for the 409', timeoutMs: 5000});
+  await page.keyboard.up('ArrowUp');
+  ok(`an API error reads: "${shown.replace(/Dismiss/g, '').trim()}"`);
   await tab('live');
   await shot('live-estopped-1280x800');
+  expected = null;
   await page.click('#estop-release');
   await waitFor(async () => !(await status()).estop_latched, {what: 'e-stop released'});
   ok('release from the page');
@@ -294,6 +306,25 @@ try {
   check(reached, 'the e-stop is reachable by Tab');
   const outline = await page.$eval('#estop', (el) => getComputedStyle(el).outlineStyle);
   check(outline !== 'none', `focus is visible (outline ${outline})`);
+
+  // Library: versions (the prune and its undo made some) and rename.
+  if (routeId !== null && has('library')) {
+    await tab('library');
+    await page.click(`#routes tr[data-route-id="${routeId}"] button:has-text("Versions")`);
+    const rows = await waitFor(() => page.$$eval('#versions tbody tr', (r) => r.length).then((n) => (n >= 2 ? n : null)),
+                               {what: 'versions listed'});
+    ok(`the library lists ${rows} versions of the route`);
+    await page.click(`#routes tr[data-route-id="${routeId}"] button:has-text("Rename")`);
+    await page.waitForSelector('#ask[open]');
+    await page.fill('#ask-input', 'browser route renamed');
+    await page.click('#ask-ok');
+    await page.waitForSelector(`#routes tr[data-route-id="${routeId}"]:has-text("browser route renamed")`, {timeout: 5000});
+    ok('rename from the page');
+    const href = await page.getAttribute(`#routes tr[data-route-id="${routeId}"] a:has-text("Export")`, 'href');
+    const exported = await fetch(base + href);
+    check(exported.ok && (await exported.arrayBuffer()).byteLength > 100, `the export link downloads the route (${href})`);
+    await shot('library-versions-1280x800');
+  }
 
   // Tablet.
   await page.setViewportSize({width: 768, height: 1024});
