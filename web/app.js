@@ -827,6 +827,7 @@ async function previewPrune() {
     if (seq !== previewSeq) return;
     const row = Array.isArray(body.rows) ? body.rows[body.rows.length - 1] : body;
     state.pruneRows = body;
+    $('prune-preview').dataset.for = JSON.stringify(pruneRequest(true));
     state.pruneTrim = row ? row.trim ?? (pruneBy() === 'levels' ? v : 0) : 0;
     const minimum = body.homing_min_landmarks;
     $('prune-memory').textContent = row ? `${num(row.memory_pct, 1)} % (${fmtBytes(row.bytes)}), height ${row.height}` : '–';

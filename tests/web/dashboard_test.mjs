@@ -209,7 +209,8 @@ try {
       skip('prune', `the taught tree has height ${max + 1}; nothing to cut`);
     } else {
       await page.$eval('#prune-slider', (el) => { el.value = '1'; el.dispatchEvent(new Event('input', {bubbles: true})); });
-      await waitFor(() => page.textContent('#prune-memory').then((t) => /%/.test(t)), {what: 'prune preview'});
+      await waitFor(() => page.getAttribute('#prune-preview', 'data-for')
+                          .then((t) => t === JSON.stringify({levels: 1, dry_run: true})), {what: 'the preview of levels 1'});
       ok(`prune preview: memory ${await page.textContent('#prune-memory')}, merged ${await page.textContent('#prune-merged')}, ` +
          `smallest ${await page.textContent('#prune-min')}`);
       await shot('map-prune-preview-1280x800');
