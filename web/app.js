@@ -958,6 +958,7 @@ async function start() {
     state.authRequired = !!answers.auth.required;
   }
   $('token-button').hidden = !state.authRequired;
+  updateControls();
   // The stream needs a ticket, and a ticket needs the token: ask first.
   if (state.authRequired && !token()) await askToken('This robot requires a token for commands and the live stream.');
   $('library-unavailable').hidden = features.library;
