@@ -823,11 +823,12 @@ async function previewPrune() {
   if (id === null || !state.tree) return;
   const seq = ++previewSeq;
   try {
-    const body = await post(`/api/v1/routes/${id}/prune`, pruneRequest(true));
+    const asked = pruneRequest(true);
+    const body = await post(`/api/v1/routes/${id}/prune`, asked);
     if (seq !== previewSeq) return;
     const row = Array.isArray(body.rows) ? body.rows[body.rows.length - 1] : body;
     state.pruneRows = body;
-    $('prune-preview').dataset.for = JSON.stringify(pruneRequest(true));
+    $('prune-preview').dataset.for = JSON.stringify(asked);
     state.pruneTrim = row ? row.trim ?? (pruneBy() === 'levels' ? v : 0) : 0;
     const minimum = body.homing_min_landmarks;
     $('prune-memory').textContent = row ? `${num(row.memory_pct, 1)} % (${fmtBytes(row.bytes)}), height ${row.height}` : '–';
