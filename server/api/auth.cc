@@ -67,6 +67,10 @@ bool Authenticator::BearerMatches(const std::string& authorization) const {
 
 std::optional<Response> Authenticator::CheckRequest(const Request& request) const {
   if (!options_.required || !Mutating(request.method)) return std::nullopt;
+  // Safety before security: whoever can reach the robot may stop it (an
+  // operator whose token expired, a page still asking for one). Engaging the
+  // e-stop only ever stops motion; releasing it needs the token.
+  if (request.method == "POST" && request.path() == "/api/v1/estop") return std::nullopt;
   const std::string authorization = request.header("Authorization");
   if (BearerMatches(authorization)) return std::nullopt;
   CountFailure();

@@ -3,7 +3,8 @@
 // Bearer-token authentication of the API (issue #9, README "Security").
 // When auth is required (the server is bound to a non-loopback address, or
 // `auth_required` is set) every mutating request (POST, PUT, PATCH, DELETE)
-// and every stream handshake must carry `Authorization: Bearer <token>`.
+// and every stream handshake must carry `Authorization: Bearer <token>`;
+// engaging the e-stop (POST /api/v1/estop) never does, releasing it does.
 // A browser cannot set headers on a WebSocket, so it first POSTs
 // /api/v1/auth/ticket (with the token) and opens the stream with
 // `?ticket=<ticket>`: a ticket is random, single use and short-lived.

@@ -135,11 +135,12 @@ TEST_F(PlatformApiTest, BadInputTableEachGetsItsProblemAndTheServerStaysHealthy)
   const std::string bearer = std::string("Authorization: Bearer ") + kToken;
   const std::vector<BadInput> table = {
       {"mutating request without a token",
-       [](PlatformApiTest& t) { return t.Request("POST", "/api/v1/estop"); }, 401,
+       [](PlatformApiTest& t) { return t.Request("POST", "/api/v1/estop/release"); }, 401,
        "/problems/unauthorized"},
       {"wrong token",
        [](PlatformApiTest& t) {
-         return t.Request("POST", "/api/v1/estop", {"Authorization: Bearer not-the-token-000000"});
+         return t.Request("POST", "/api/v1/estop/release",
+                          {"Authorization: Bearer not-the-token-000000"});
        },
        401, "/problems/unauthorized"},
       {"token under another scheme",
@@ -333,7 +334,7 @@ TEST_F(PlatformApiTest, WebSocketClientsBeyondTheMaximumGet503) {
 }
 
 TEST_F(PlatformApiTest, MetricsCountRequestsClientsAndReadTheLoop) {
-  for (int i = 0; i < 3; ++i) Request("POST", "/api/v1/estop");  // 401s
+  for (int i = 0; i < 3; ++i) Request("POST", "/api/v1/estop/release");  // 401s
   WebSocketClient ws;
   ASSERT_EQ(ws.Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()), 101);
   ASSERT_TRUE(ws.ReadText(kReply).has_value());

@@ -59,7 +59,7 @@ TEST(Authenticator, MutatingRequestWithoutTokenIs401ProblemWithChallenge) {
   Authenticator auth(Required(), clock);
 
   for (const char* method : {"POST", "PUT", "PATCH", "DELETE"}) {
-    const std::optional<Response> r = auth.CheckRequest(Make(method, "/api/v1/estop"));
+    const std::optional<Response> r = auth.CheckRequest(Make(method, "/api/v1/teleop"));
 
     ASSERT_TRUE(r.has_value()) << method;
     EXPECT_EQ(r->status, 401);
@@ -76,7 +76,7 @@ TEST(Authenticator, WrongTokenIsRefusedWithoutEchoingIt) {
   drivers::ManualClock clock;
   Authenticator auth(Required(), clock);
 
-  const auto r = auth.CheckRequest(Make("POST", "/api/v1/estop", "Bearer guess-guess-guess"));
+  const auto r = auth.CheckRequest(Make("POST", "/api/v1/teleop", "Bearer guess-guess-guess"));
 
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->status, 401);
@@ -91,8 +91,20 @@ TEST(Authenticator, ReadsAndAuthorisedWritesPass) {
   EXPECT_FALSE(auth.CheckRequest(Make("GET", "/api/v1/status")).has_value());
   EXPECT_FALSE(auth.CheckRequest(Make("HEAD", "/api/v1/status")).has_value());
   EXPECT_FALSE(
-      auth.CheckRequest(Make("POST", "/api/v1/estop", std::string("Bearer ") + kToken))
+      auth.CheckRequest(Make("POST", "/api/v1/teleop", std::string("Bearer ") + kToken))
           .has_value());
+}
+
+TEST(Authenticator, EngagingTheEmergencyStopNeedsNoTokenReleasingDoes) {
+  drivers::ManualClock clock;
+  Authenticator auth(Required(), clock);
+
+  EXPECT_FALSE(auth.CheckRequest(Make("POST", "/api/v1/estop")).has_value());
+  const std::optional<Response> release =
+      auth.CheckRequest(Make("POST", "/api/v1/estop/release"));
+  ASSERT_TRUE(release.has_value());
+  EXPECT_EQ(release->status, 401);
+  EXPECT_TRUE(auth.CheckRequest(Make("DELETE", "/api/v1/estop")).has_value());
 }
 
 TEST(Authenticator, NotRequiredLetsEverythingPass) {
