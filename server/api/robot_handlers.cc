@@ -74,6 +74,12 @@ Response PostTeleop(runtime::RobotLoop& loop, const Request& request) {
     return ProblemResponse(engine::FailedPrecondition(
         "emergency stop is latched; release it first"));
   }
+  // The repeater drives: a teleop command would be dropped by the loop.
+  const runtime::LoopMode mode = loop.status().mode;
+  if (mode == runtime::LoopMode::kRepeating || mode == runtime::LoopMode::kSearching) {
+    return ProblemResponse(engine::FailedPrecondition(
+        "the robot is repeating a route; pause or stop the repeat before teleop"));
+  }
   runtime::LoopCommand command;
   command.kind = runtime::LoopCommand::Kind::kTeleop;
   command.velocity = {.linear_mps = *v, .angular_radps = *w};

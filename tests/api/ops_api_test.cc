@@ -361,6 +361,8 @@ TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
   ASSERT_GT(route_id, 0);
   Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "reverse"}}), 202);
   ASSERT_TRUE(WaitMode("repeating"));
+  // The repeater drives: teleop is refused, not silently dropped.
+  ExpectProblem(Post("/api/v1/teleop", {{"linear_mps", 0.2}, {"angular_radps", 0.0}}), 409);
 
   KillAndRestart(SIGTERM);  // exits 0 within the shutdown deadline
 
