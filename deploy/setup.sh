@@ -26,21 +26,34 @@ for p in "${packages[@]}"; do
   fi
 done
 
-# The dashboard's browser tests drive chromium with playwright-core from npm,
-# installed from the committed lock file into tests/web/node_modules.
-npm_packages() {
-  local dir
-  dir="$(cd "$(dirname "$0")/.." && pwd)/tests/web"
-  local want have
-  want=$(sed -n 's/.*"playwright-core": *"\([^"]*\)".*/\1/p' "$dir/package.json" | head -1)
-  have=$(sed -n 's/.*"version": *"\([^"]*\)".*/\1/p' \
-         "$dir/node_modules/playwright-core/package.json" 2>/dev/null | head -1 || true)
-  if [ -n "$want" ] && [ "$want" = "$have" ]; then
-    echo "setup: npm playwright-core $have present"
+# Test-only packages from npm, each folder with a committed lock file,
+# installed into its node_modules: playwright-core for the dashboard's browser
+# tests (tests/web), the Foxglove client library (tests/api/foxglove_test).
+# Node trusts the system's CA store too (a network whose egress proxy has its
+# own CA lists it there).
+npm_folder() {
+  local dir=$1 want have
+  want=$(cat "$dir/package-lock.json")
+  have=$(cat "$dir/node_modules/.package-lock.json" 2>/dev/null || true)
+  # npm ci writes node_modules/.package-lock.json; it names the same versions
+  # as the lock file when the folder is up to date.
+  if [ -d "$dir/node_modules" ] && [ -n "$have" ] &&
+     diff <(grep -o '"version": *"[^"]*"' <<<"$want" | sort) \
+          <(grep -o '"version": *"[^"]*"' <<<"$have" | sort) >/dev/null; then
+    echo "setup: npm packages of ${dir#"$root"/} present"
     return 0
   fi
-  echo "setup: npm ci in tests/web (playwright-core $want)"
+  echo "setup: npm ci in ${dir#"$root"/}"
+  if [ -z "${NODE_EXTRA_CA_CERTS:-}" ] && [ -f /etc/ssl/certs/ca-certificates.crt ]; then
+    export NODE_EXTRA_CA_CERTS=/etc/ssl/certs/ca-certificates.crt
+  fi
   (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
+}
+npm_packages() {
+  local root
+  root="$(cd "$(dirname "$0")/.." && pwd)"
+  npm_folder "$root/tests/web"
+  npm_folder "$root/tests/api/foxglove_test"
 }
 
 if [ ${#missing[@]} -eq 0 ]; then
