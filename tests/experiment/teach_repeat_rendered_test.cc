@@ -73,16 +73,31 @@ sim::ExperimentOptions RenderedOptions(CameraTime& time) {
     if (!camera) return nullptr;
     return std::make_unique<TimedCamera>(std::move(camera).value(), time);
   };
-  // BRISK on rendered images misses a detection now and then: hold a
-  // missed track for a few frames (FeatureTracker) so one miss does not end
-  // a landmark's life in the LT-map.
-  options.teacher.max_missed_frames = 3;
-  // With the default alive rule (0.75, living parent) indoor-lab's map is
-  // two levels deep, through images as with the simulator's bearing camera,
-  // so there is no trim 2 to repeat. The looser rule of
-  // tests/drivers/sim/experiment_test.cc keeps the levels (DESIGN §3.3).
-  options.teacher.map.alive_fraction = 0.25;
-  options.teacher.map.alive_needs_alive_parent = false;
+  // The teacher keeps its defaults (engine/teach_repeat/teacher.h): held
+  // tracks for max_missed_frames, no alive-fraction cut, so indoor-lab's
+  // map is 9 levels deep (53 viewframes) through images, deep enough for
+  // trim 2.
+  //
+  // Arrival thresholds for this camera. δ_t (Eq. 1) is a mean of
+  // (1 − cos θ)², ~θ⁴/4 in the bearing error θ, so it feels the camera's
+  // bearing noise to the fourth power. Through rendered images (BRISK
+  // keypoints on a 474×474 ring, unwarped) δ_t at the viewframe itself,
+  // 2–7 cm from it, is 4e-7–3e-6: above the repeater's defaults (switch
+  // 3e-7, goal 3e-8, set for the simulator's bearing camera), so at many
+  // viewframes arrival by similarity does not fire. The robot then has to
+  // pass within a few centimetres to switch by "turned back"; that close,
+  // the median window (k_max frames) lags the fast-turning true direction
+  // by ~30°, and with the heading rate saturated the robot circles the
+  // viewframe at its turning radius (~0.18 m) instead of reaching it: 48 s
+  // on one viewframe at trim 0, and the repeat hit the harness's time
+  // limit. Ten times the defaults put the thresholds just above this
+  // camera's noise floor (δ_t rises to ~1e-5 at 9 cm and the teacher's
+  // new-viewframe threshold is 2e-5): the robot switches by similarity
+  // within ~8 cm of each viewframe (viewframe error below) and repeats at
+  // ~1.3× the teach time. 1.5e-6/1.5e-7 was measured too low (trim 0
+  // circled again), 5e-6/5e-7 works as well as these.
+  options.repeater.switch_delta_t = 3e-6;
+  options.repeater.goal_delta_t = 3e-7;
   return options;
 }
 
