@@ -124,6 +124,11 @@ Status RepeaterOptions::Validate() const {
   }
   if (Status s = Positive("max_linear_mps", max_linear_mps); !s) return s;
   if (Status s = Positive("max_angular_radps", max_angular_radps); !s) return s;
+  if (!(stop_heading_rad > 0.0 && stop_heading_rad <= kPi)) {
+    return InvalidArgument("stop_heading_rad must be in (0, pi], got " +
+                               std::to_string(stop_heading_rad),
+                           "/stop_heading_rad");
+  }
   if (Status s = NonNegative("heading_kp", heading_kp); !s) return s;
   if (Status s = NonNegative("heading_ki", heading_ki); !s) return s;
   if (Status s = NonNegative("heading_kd", heading_kd); !s) return s;
@@ -496,8 +501,10 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
                          options_.heading_kd * derivative;
   out.command.angular_radps = std::clamp(angular, -options_.max_angular_radps,
                                          options_.max_angular_radps);
-  out.command.linear_mps = options_.max_linear_mps * out.speed_scale *
-                           std::max(0.0, std::cos(error_rad));
+  const double cos_stop = std::cos(options_.stop_heading_rad);
+  out.command.linear_mps =
+      options_.max_linear_mps * out.speed_scale *
+      std::max(0.0, (std::cos(error_rad) - cos_stop) / (1.0 - cos_stop));
   if (options_.drive_mode == DriveMode::kStopAndGo) {
     StopAndGoCommand(error_rad, dt_s, out);
   }

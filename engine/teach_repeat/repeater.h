@@ -112,6 +112,13 @@ struct RepeaterOptions {
   double stop_and_go_align_rad = DegToRad(10.0);
   double stop_and_go_step_m = 0.15;
   double max_linear_mps = 0.4;  // the speed limit
+  // Forward speed falls with the heading error e as
+  // (cos e − cos stop_heading_rad) / (1 − cos stop_heading_rad), 0 from
+  // stop_heading_rad on (turn on the spot). Near a viewframe the median
+  // window lags the fast-turning direction to it; under the plain cos e of
+  // a unicycle law the robot then circles the viewframe at its turning
+  // radius without reaching it (seen on indoor-lab). In (0, π].
+  double stop_heading_rad = DegToRad(60.0);
   double max_angular_radps = DegToRad(60.0);
   // PID on the heading error (rad → rad/s).
   double heading_kp = 1.5;

@@ -430,6 +430,35 @@ TEST(Repeater, CreateNeedsACompleteMap) {
   EXPECT_EQ(repeater.error().code, ErrorCode::kFailedPrecondition);
 }
 
+TEST(Repeater, TurnsOnTheSpotWhileTheHeadingErrorIsLarge) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  const RepeaterOptions options;
+  Repeater repeater = NewRepeater(map, options);
+  PlanarPose2 pose{0.0, 0.0, DegToRad(120.0)};  // facing away from the route
+  int turned_on_the_spot = 0;
+  int driven = 0;
+  for (int tick = 0; tick < 400 && !repeater.goal_reached(); ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(pose, tick * kFrameS));
+    ASSERT_TRUE(t.has_value()) << t.error().message;
+    if (t->has_direction && t->switch_reason == SwitchReason::kNone) {
+      if (std::abs(t->homing_azimuth_rad) >= options.stop_heading_rad) {
+        EXPECT_EQ(t->command.linear_mps, 0.0)
+            << "tick " << tick << ", heading error "
+            << RadToDeg(t->homing_azimuth_rad) << " deg";
+        turned_on_the_spot += t->command.angular_radps != 0.0 ? 1 : 0;
+      } else {
+        driven += t->command.linear_mps > 0.0 ? 1 : 0;
+      }
+    }
+    test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
+  }
+  EXPECT_GT(turned_on_the_spot, 0);
+  EXPECT_GT(driven, 0);
+  EXPECT_TRUE(repeater.goal_reached());
+}
+
 TEST(RepeaterOptions, ValidateNamesTheField) {
   RepeaterOptions options;
   options.k_max = 0;
@@ -442,6 +471,10 @@ TEST(RepeaterOptions, ValidateNamesTheField) {
   options = RepeaterOptions{};
   options.turn_back_rad = 4.0;
   EXPECT_EQ(options.Validate().error().pointer, "/turn_back_rad");
+
+  options = RepeaterOptions{};
+  options.stop_heading_rad = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/stop_heading_rad");
 }
 
 }  // namespace
