@@ -84,18 +84,19 @@ sim::ExperimentOptions RenderedOptions(CameraTime& time) {
   // keypoints on a 474×474 ring, unwarped) δ_t at the viewframe itself,
   // 2–7 cm from it, is 4e-7–3e-6: above the repeater's defaults (switch
   // 3e-7, goal 3e-8, set for the simulator's bearing camera), so at many
-  // viewframes arrival by similarity does not fire. The robot then has to
-  // pass within a few centimetres to switch by "turned back"; that close,
-  // the median window (k_max frames) lags the fast-turning true direction
-  // by ~30°, and with the heading rate saturated the robot circles the
-  // viewframe at its turning radius (~0.18 m) instead of reaching it: 48 s
-  // on one viewframe at trim 0, and the repeat hit the harness's time
-  // limit. Ten times the defaults put the thresholds just above this
-  // camera's noise floor (δ_t rises to ~1e-5 at 9 cm and the teacher's
-  // new-viewframe threshold is 2e-5): the robot switches by similarity
-  // within ~8 cm of each viewframe (viewframe error below) and repeats at
-  // ~1.3× the teach time. 1.5e-6/1.5e-7 was measured too low (trim 0
-  // circled again), 5e-6/5e-7 works as well as these.
+  // viewframes arrival by similarity does not fire and the robot switches
+  // only by "turned back": it passes the viewframe, turns, comes back.
+  // Measured with the defaults (seed 1): before the repeater's
+  // stop_heading_rad it circled single viewframes for up to 48 s at its
+  // turning radius (trim 0 reached 40 of 53, the time limit); with it,
+  // 3–7 s per viewframe from the route's second leg on, trim 0 reached in
+  // 290 frames, trim 2 not (48 of 50, time limit). Ten times the defaults
+  // put the thresholds just above this camera's noise floor (δ_t rises to
+  // ~1e-5 at 9 cm; the teacher's new-viewframe threshold is 2e-5): the
+  // robot switches by similarity within ~8 cm of each viewframe and repeats
+  // in ~1.4× the teach time (seeds 1–4 pass). 1.5e-6/1.5e-7 was too low
+  // (before stop_heading_rad: trim 0 circled again); 5e-6/5e-7 works as
+  // well as these.
   options.repeater.switch_delta_t = 3e-6;
   options.repeater.goal_delta_t = 3e-7;
   return options;
