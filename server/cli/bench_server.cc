@@ -1,9 +1,16 @@
 // `ltnav bench server`: starts this binary's `ltnav serve` (simulator,
 // scratch data dir, auth required with a random token) and loads it the way
-// issue #9 states the target: N WebSocket clients reading the stream at full
-// rate (telemetry, truth, events) and a paced REST load (status, health,
-// /metrics and an authenticated teleop POST, in turn) over keep-alive
-// connections. Measures REST latency p50/p99 and rate, messages per client,
+// issue #9 states the target, with the robot repeating a route at 5 Hz:
+// first it teaches a short straight route by teleop (at --sim-speed 4, to be
+// quick), restarts the server on the same data at sim speed 1 (the loop at
+// the camera rate) and starts a repeat, which a keeper thread restarts in
+// the other direction each time one ends. Then an unloaded baseline (one
+// stream client, no REST load) and the measured window: N WebSocket clients
+// reading the stream at full rate (telemetry, truth, events) and a paced
+// REST load (status, health, /metrics and an authenticated GET of the
+// routes, in turn; a teleop POST would be a 409 while the repeater drives)
+// over keep-alive connections. The robot's mode in each window comes from
+// the telemetry modes. Measures REST latency p50/p99 and rate, messages per client,
 // the loop's rate and its period jitter (from the telemetry stamps the loop
 // writes each iteration), and the stream's drops (/metrics). The clients
 // are plain POSIX sockets (Beast stays in server/http/) and run at nice 19:
@@ -31,6 +38,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <random>
@@ -55,7 +63,12 @@ struct Args {
   double duration_s = 15.0;
   int clients = 32;
   double rps = 200.0;
+  double baseline_s = -1;  // < 0: duration_s / 2, clamped to [2, 10]
 };
+
+constexpr double kTeachSpeedMps = 0.3;
+constexpr double kTeachDistanceM = 3.0;
+constexpr double kTeachSimSpeed = 4.0;
 
 int MillisLeft(Clock::time_point deadline) {
   return static_cast<int>(std::max<int64_t>(
@@ -166,6 +179,14 @@ double Percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
+// A JSON number with `digits` decimals, or null when not finite.
+std::string JsonNumber(double v, int digits) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
 // The child `ltnav serve` and its port.
 struct Server {
   pid_t pid = -1;
@@ -173,11 +194,13 @@ struct Server {
 };
 
 std::optional<Server> StartServer(const std::string& data_dir, const std::string& token,
-                                  int max_clients) {
+                                  int max_clients, double sim_speed, const std::string& log_name) {
   int out[2];
   if (pipe2(out, O_CLOEXEC) != 0) return std::nullopt;
-  const std::string log = data_dir + "/serve.log";
+  const std::string log = data_dir + "/" + log_name;
   const std::string clients = std::to_string(max_clients);
+  char speed[32];
+  std::snprintf(speed, sizeof(speed), "%g", sim_speed);
   const pid_t pid = fork();
   if (pid < 0) return std::nullopt;
   if (pid == 0) {
@@ -188,7 +211,7 @@ std::optional<Server> StartServer(const std::string& data_dir, const std::string
     execl("/proc/self/exe", "ltnav", "serve", "--port", "0", "--data", data.c_str(),
           "--log-level", "warn", "--auth-required=true", "--auth-token", token.c_str(),
           "--max-ws-clients", clients.c_str(), "--max-connections", clients.c_str(),
-          static_cast<char*>(nullptr));
+          "--sim-speed", speed, static_cast<char*>(nullptr));
     _exit(127);
   }
   close(out[1]);
@@ -220,13 +243,174 @@ std::string RandomToken() {
   return buf;
 }
 
+// SIGTERM and wait: true when it exited 0.
+bool StopServer(const Server& server) {
+  kill(server.pid, SIGTERM);
+  int wstatus = 0;
+  waitpid(server.pid, &wstatus, 0);
+  return WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0;
+}
+
+struct HttpResult {
+  int status = 0;
+  nlohmann::json body;
+};
+
+// One request on a connection of its own, authenticated; the JSON body (or
+// null when it is not JSON).
+HttpResult HttpCall(int port, const std::string& token, const std::string& method,
+                    const std::string& target, const std::string& body = "") {
+  HttpResult result;
+  const int fd = Connect(port);
+  if (fd < 0) return result;
+  Reader reader(fd);
+  std::string request = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+                        "Authorization: Bearer " + token + "\r\n";
+  if (method == "POST") {
+    request += "Content-Type: application/json\r\nContent-Length: " +
+               std::to_string(body.size()) + "\r\n";
+  }
+  request += "\r\n" + body;
+  std::string content;
+  if (SendAll(fd, request)) {
+    result.status = ReadResponse(reader, Clock::now() + std::chrono::seconds(5), &content);
+    result.body = nlohmann::json::parse(content, nullptr, false);
+  }
+  close(fd);
+  return result;
+}
+
+std::string StatusMode(int port, const std::string& token) {
+  const HttpResult r = HttpCall(port, token, "GET", "/api/v1/status");
+  if (r.status != 200 || !r.body.is_object() || !r.body.contains("mode")) return "";
+  return r.body["mode"].is_string() ? r.body["mode"].get<std::string>() : "";
+}
+
+bool WaitMode(int port, const std::string& token, const std::string& mode,
+              std::chrono::seconds timeout) {
+  const auto end = Clock::now() + timeout;
+  while (Clock::now() < end) {
+    if (StatusMode(port, token) == mode) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+// Teaches a straight route of kTeachDistanceM by teleop (renewed every
+// 100 ms, as an operator's joystick would); the route id, or 0.
+int64_t TeachRoute(int port, const std::string& token) {
+  if (HttpCall(port, token, "POST", "/api/v1/teach", R"({"name":"bench-server"})").status !=
+          202 ||
+      !WaitMode(port, token, "teaching", std::chrono::seconds(10))) {
+    return 0;
+  }
+  auto truth = [&]() -> std::optional<std::pair<double, double>> {
+    const HttpResult r = HttpCall(port, token, "GET", "/api/v1/status");
+    if (r.status != 200 || !r.body.contains("truth") || !r.body["truth"].is_object()) {
+      return std::nullopt;
+    }
+    return std::make_pair(r.body["truth"].value("x_m", 0.0), r.body["truth"].value("y_m", 0.0));
+  };
+  const auto start = truth();
+  if (!start) return 0;
+  const std::string drive = R"({"linear_mps":)" + std::to_string(kTeachSpeedMps) +
+                            R"(,"angular_radps":0.0})";
+  const auto end = Clock::now() + std::chrono::seconds(60);
+  while (Clock::now() < end) {
+    const auto at = truth();
+    if (!at) return 0;
+    if (std::hypot(at->first - start->first, at->second - start->second) >= kTeachDistanceM) break;
+    if (HttpCall(port, token, "POST", "/api/v1/teleop", drive).status != 200) return 0;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  // Stand still before the route ends.
+  while (Clock::now() < end) {
+    const HttpResult r = HttpCall(port, token, "GET", "/api/v1/status");
+    if (r.status == 200 && std::abs(r.body.value("speed_mps", 1.0)) < 1e-3) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const HttpResult stopped = HttpCall(port, token, "POST", "/api/v1/teach/stop");
+  if (stopped.status != 200 || !stopped.body.is_object() || !stopped.body.contains("result")) {
+    return 0;
+  }
+  return stopped.body["result"].value("route_id", int64_t{0});
+}
+
+// Keeps a repeat of `route_id` driving until `stop`: forward first (the
+// simulator starts where the route starts), then, each time the loop is
+// back to idle, the other direction. Polls the status at 4 Hz.
+struct Keeper {
+  std::atomic<int> repeats{0};
+  std::atomic<int> refused{0};
+};
+
+void KeepRepeating(int port, const std::string& token, int64_t route_id,
+                   const std::atomic<bool>& stop, Keeper& keeper) {
+  bool forward = true;
+  while (!stop.load()) {
+    const std::string mode = StatusMode(port, token);
+    if (mode == "idle") {
+      const std::string body = R"({"route_id":)" + std::to_string(route_id) +
+                               R"(,"direction":")" + (forward ? "forward" : "reverse") + "\"}";
+      if (HttpCall(port, token, "POST", "/api/v1/repeat", body).status == 202) {
+        ++keeper.repeats;
+        forward = !forward;
+        // The loop takes it at its next frame; wait for that, not a re-post.
+        WaitMode(port, token, "repeating", std::chrono::seconds(2));
+        continue;
+      }
+      ++keeper.refused;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
+}
+
 // One stream client: reads frames until `stop`, counting messages; the
-// first records the telemetry stamps (t_s) for the loop's jitter.
+// first records the telemetry stamps (t_s) for the loop's jitter and the
+// telemetry modes (how much of the window the robot was repeating).
 struct WsResult {
   bool connected = false;
   uint64_t messages = 0;
   std::vector<double> telemetry_t_s;
+  std::map<std::string, uint64_t> telemetry_modes;
 };
+
+// The loop's period jitter from telemetry stamps: each iteration's period
+// against the median period.
+struct Jitter {
+  double median_ms = std::nan("");
+  double p99_ms = std::nan("");
+  size_t periods = 0;
+  double repeating_fraction = 0;
+  std::string mode = "none";  // the most frequent telemetry mode
+};
+
+Jitter LoopJitter(const WsResult& w) {
+  Jitter out;
+  std::vector<double> periods_ms;
+  const std::vector<double>& t_s = w.telemetry_t_s;
+  for (size_t i = 1; i < t_s.size(); ++i) periods_ms.push_back((t_s[i] - t_s[i - 1]) * 1e3);
+  out.median_ms = Percentile(periods_ms, 0.5);
+  std::vector<double> jitter_ms;
+  for (double p : periods_ms) jitter_ms.push_back(std::abs(p - out.median_ms));
+  out.p99_ms = Percentile(jitter_ms, 0.99);
+  out.periods = periods_ms.size();
+  uint64_t most = 0;
+  for (const auto& [mode, n] : w.telemetry_modes) {
+    if (n > most) {
+      most = n;
+      out.mode = mode;
+    }
+  }
+  if (!t_s.empty()) {
+    const auto it = w.telemetry_modes.find("repeating");
+    out.repeating_fraction = it == w.telemetry_modes.end()
+                                 ? 0.0
+                                 : static_cast<double>(it->second) /
+                                       static_cast<double>(t_s.size());
+  }
+  return out;
+}
 
 void RunWsClient(int port, const std::string& token, bool record, const std::atomic<bool>& stop,
                  WsResult& result) {
@@ -273,6 +457,7 @@ void RunWsClient(int port, const std::string& token, bool record, const std::ato
       const nlohmann::json j = nlohmann::json::parse(*payload, nullptr, false);
       if (j.is_object() && j.contains("t_s") && j["t_s"].is_number()) {
         result.telemetry_t_s.push_back(j["t_s"].get<double>());
+        ++result.telemetry_modes[j.value("mode", "")];
       }
     }
   }
@@ -290,14 +475,12 @@ void RunRestClient(int port, const std::string& token, std::chrono::nanoseconds 
                    RestResult& result) {
   int fd = Connect(port);
   auto reader = std::make_unique<Reader>(fd);
-  const std::string teleop = R"({"linear_mps":0.0,"angular_radps":0.0})";
   const std::string requests[4] = {
       "GET /api/v1/status HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
       "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
       "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
-      "POST /api/v1/teleop HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + token +
-          "\r\nContent-Type: application/json\r\nContent-Length: " +
-          std::to_string(teleop.size()) + "\r\n\r\n" + teleop};
+      "GET /api/v1/routes HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + token +
+          "\r\n\r\n"};
   Clock::time_point next = Clock::now() + phase;
   for (int i = index; next < end; ++i, next += interval) {
     std::this_thread::sleep_until(next);
@@ -323,13 +506,19 @@ void RunRestClient(int port, const std::string& token, std::chrono::nanoseconds 
 
 int Usage(std::ostream& out, int code) {
   out << "usage: ltnav bench server [--json] [--duration-s S] [--clients N] [--rps R]\n"
-         "Starts `ltnav serve` (simulator, scratch data, auth required) and runs\n"
-         "N WebSocket stream clients at full rate (default 32) and a REST load\n"
-         "of R requests/s (default 200: status, health, /metrics, teleop POST)\n"
-         "for S seconds (default 15). Prints REST p50/p99 and rate, messages per\n"
-         "client, the loop's rate and period jitter p99 and the stream's drops;\n"
-         "--json ends with one JSON line (rest_p99_ms, rest_rps, ws_clients,\n"
-         "loop_rate_hz, loop_jitter_p99_ms, ws_drops, ...).\n";
+         "                          [--baseline-s B]\n"
+         "Starts `ltnav serve` (simulator, scratch data, auth required), teaches a\n"
+         "3 m route by teleop, restarts it at sim speed 1 and keeps a repeat of\n"
+         "that route driving (forward, reverse, ...). Measures B seconds unloaded\n"
+         "(one stream client; default S/2 in [2, 10], 0 skips), then runs N\n"
+         "WebSocket stream clients at full rate (default 32) and a REST load of\n"
+         "R requests/s (default 200: status, health, /metrics, routes) for S\n"
+         "seconds (default 15). Prints REST p50/p99 and rate, messages per\n"
+         "client, the loop's rate and period jitter p99 (loaded and baseline),\n"
+         "the fraction of the window the robot was repeating and the stream's\n"
+         "drops; --json ends with one JSON line (rest_p99_ms, rest_rps,\n"
+         "ws_clients, loop_rate_hz, loop_jitter_p99_ms, ws_drops,\n"
+         "repeating_fraction, baseline_jitter_p99_ms, ...).\n";
   return code;
 }
 
@@ -356,6 +545,13 @@ int BenchServer(const std::vector<std::string>& argv) {
       args.clients = static_cast<int>(v);
     } else if (a == "--rps" && value(v) && v <= 100000) {
       args.rps = v;
+    } else if (a == "--baseline-s" && i + 1 < argv.size()) {
+      char* end = nullptr;
+      args.baseline_s = std::strtod(argv[++i].c_str(), &end);
+      if (end == nullptr || *end != '\0' || !(args.baseline_s >= 0 && args.baseline_s <= 600)) {
+        std::cerr << "ltnav bench server: bad --baseline-s\n";
+        return Usage(std::cerr, 2);
+      }
     } else {
       std::cerr << "ltnav bench server: bad argument '" << a << "'\n";
       return Usage(std::cerr, 2);
@@ -368,12 +564,59 @@ int BenchServer(const std::vector<std::string>& argv) {
   }
   const std::string dir = pattern;
   const std::string token = RandomToken();
-  const std::optional<Server> server = StartServer(dir, token, args.clients + 16);
+  auto fail = [&](const char* what, const Server& server) {
+    std::cerr << "ltnav bench server: " << what << "; see the logs in " << dir << "\n";
+    kill(server.pid, SIGKILL);
+    waitpid(server.pid, nullptr, 0);
+    return 1;
+  };
+  // Teach at kTeachSimSpeed (the loop runs that much faster too), then the
+  // measured server on the same data at sim speed 1: the loop at 5 Hz.
+  const std::optional<Server> teacher =
+      StartServer(dir, token, args.clients + 16, kTeachSimSpeed, "teach.log");
+  if (!teacher) return 1;
+  const int64_t route_id = TeachRoute(teacher->port, token);
+  if (route_id <= 0) return fail("teaching the route failed", *teacher);
+  if (!StopServer(*teacher)) {
+    std::cerr << "ltnav bench server: the teaching server did not exit cleanly\n";
+    return 1;
+  }
+  const std::optional<Server> server =
+      StartServer(dir, token, args.clients + 16, 1.0, "serve.log");
   if (!server) return 1;
   // The load stands in for operators' machines on the WiFi: on the robot's
   // own cores it yields to the server (Linux: the nice value is per thread
   // and inherited by the threads created below).
   setpriority(PRIO_PROCESS, 0, kLoadNice);
+
+  std::atomic<bool> stop_keeper{false};
+  Keeper keeper;
+  std::thread keeper_thread(KeepRepeating, server->port, token, route_id, std::cref(stop_keeper),
+                            std::ref(keeper));
+  auto stop_all = [&] {
+    stop_keeper = true;
+    keeper_thread.join();
+  };
+  if (!WaitMode(server->port, token, "repeating", std::chrono::seconds(10))) {
+    stop_all();
+    return fail("the repeat did not start", *server);
+  }
+
+  // Unloaded baseline: the repeat drives, one stream client, no REST load.
+  const double baseline_s = args.baseline_s >= 0
+                                ? args.baseline_s
+                                : std::clamp(args.duration_s / 2, 2.0, 10.0);
+  WsResult baseline;
+  if (baseline_s > 0) {
+    std::atomic<bool> stop_baseline{false};
+    std::thread t(RunWsClient, server->port, token, true, std::cref(stop_baseline),
+                  std::ref(baseline));
+    std::this_thread::sleep_for(std::chrono::duration<double>(baseline_s));
+    stop_baseline = true;
+    t.join();
+  }
+  const Jitter base = LoopJitter(baseline);
+  const int repeats_before = keeper.repeats.load();
 
   std::atomic<bool> stop{false};
   std::vector<WsResult> ws(static_cast<size_t>(args.clients));
@@ -400,9 +643,9 @@ int BenchServer(const std::vector<std::string>& argv) {
   const std::string after = HttpGet(server->port, "/metrics").value_or("");
   stop = true;
   for (std::thread& t : ws_threads) t.join();
-  kill(server->pid, SIGTERM);
-  int wstatus = 0;
-  waitpid(server->pid, &wstatus, 0);
+  const int repeats_started = keeper.repeats.load();
+  stop_all();
+  const bool exited = StopServer(*server);
   std::error_code ec;
   fs::remove_all(dir, ec);
 
@@ -421,25 +664,26 @@ int BenchServer(const std::vector<std::string>& argv) {
     max_messages = std::max(max_messages, w.messages);
   }
   if (connected == 0) min_messages = 0;
-  // The loop's period jitter: each iteration's period against the median.
-  std::vector<double> periods_ms;
-  const std::vector<double>& t_s = ws.empty() ? std::vector<double>() : ws[0].telemetry_t_s;
-  for (size_t i = 1; i < t_s.size(); ++i) periods_ms.push_back((t_s[i] - t_s[i - 1]) * 1e3);
-  const double median_ms = Percentile(periods_ms, 0.5);
-  std::vector<double> jitter_ms;
-  for (double p : periods_ms) jitter_ms.push_back(std::abs(p - median_ms));
+  const Jitter loaded = ws.empty() ? Jitter{} : LoopJitter(ws[0]);
   const double rest_p50 = Percentile(latency, 0.5);
   const double rest_p99 = Percentile(latency, 0.99);
   const double rest_rps = static_cast<double>(latency.size()) / elapsed_s;
-  const double jitter_p99 = Percentile(jitter_ms, 0.99);
   const double loop_rate_hz = Sample(after, "ltnav_loop_rate_hz");
   const double drops = Sample(after, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})") -
                        Sample(before, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})");
   const double overruns = Sample(after, "ltnav_loop_overruns_total") -
                           Sample(before, "ltnav_loop_overruns_total");
+  // Repeats the keeper started during the window (the one driving at its
+  // start not counted).
+  const int window_repeats = repeats_started - repeats_before;
 
   std::printf("server       simulator (indoor-lab), loop at the camera rate, auth required\n");
-  std::printf("duration     %.1f s\n", elapsed_s);
+  std::printf("robot        mostly %s; repeat of a %.1f m taught route (route %lld), %d repeat(s) started in "
+              "the window, repeating %.1f%% of the window's telemetry\n",
+              loaded.mode.c_str(), kTeachDistanceM, static_cast<long long>(route_id),
+              window_repeats,
+              100.0 * loaded.repeating_fraction);
+  std::printf("duration     %.1f s (after a %.1f s unloaded baseline)\n", elapsed_s, baseline_s);
   std::printf("rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
               latency.size(), static_cast<unsigned long long>(failures), rest_rps, rest_p50,
               rest_p99, Percentile(latency, 1.0));
@@ -448,18 +692,28 @@ int BenchServer(const std::vector<std::string>& argv) {
               static_cast<unsigned long long>(max_messages), drops);
   std::printf("loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
               "overruns %.0f\n",
-              loop_rate_hz, median_ms, jitter_p99, periods_ms.size(), overruns);
+              loop_rate_hz, loaded.median_ms, loaded.p99_ms, loaded.periods, overruns);
+  std::printf("baseline     unloaded (1 client, no REST), period median %.3f ms, jitter p99 "
+              "%.3f ms (%zu periods), repeating %.1f%%\n",
+              base.median_ms, base.p99_ms, base.periods, 100.0 * base.repeating_fraction);
   if (args.json) {
     std::printf(
-        "{\"rest_p99_ms\": %.3f, \"rest_rps\": %.1f, \"ws_clients\": %d, \"loop_rate_hz\": %.3f, "
-        "\"loop_jitter_p99_ms\": %.3f, \"ws_drops\": %.0f, \"rest_p50_ms\": %.3f, "
+        "{\"rest_p99_ms\": %s, \"rest_rps\": %.1f, \"ws_clients\": %d, \"loop_rate_hz\": %s, "
+        "\"loop_jitter_p99_ms\": %s, \"ws_drops\": %s, \"rest_p50_ms\": %s, "
         "\"rest_failures\": %llu, \"ws_min_messages\": %llu, \"ws_max_messages\": %llu, "
-        "\"loop_overruns\": %.0f, \"duration_s\": %.1f}\n",
-        rest_p99, rest_rps, connected, loop_rate_hz, jitter_p99, drops, rest_p50,
-        static_cast<unsigned long long>(failures), static_cast<unsigned long long>(min_messages),
-        static_cast<unsigned long long>(max_messages), overruns, elapsed_s);
+        "\"loop_overruns\": %s, \"duration_s\": %.1f, \"robot_mode\": \"%s\", "
+        "\"repeating_fraction\": %.3f, \"repeats_started\": %d, \"loop_period_median_ms\": %s, "
+        "\"baseline_s\": %.1f, \"baseline_jitter_p99_ms\": %s, "
+        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f}\n",
+        JsonNumber(rest_p99, 3).c_str(), rest_rps, connected, JsonNumber(loop_rate_hz, 3).c_str(),
+        JsonNumber(loaded.p99_ms, 3).c_str(), JsonNumber(drops, 0).c_str(),
+        JsonNumber(rest_p50, 3).c_str(), static_cast<unsigned long long>(failures),
+        static_cast<unsigned long long>(min_messages),
+        static_cast<unsigned long long>(max_messages), JsonNumber(overruns, 0).c_str(), elapsed_s,
+        loaded.mode.c_str(), loaded.repeating_fraction, window_repeats, JsonNumber(loaded.median_ms, 3).c_str(),
+        baseline_s, JsonNumber(base.p99_ms, 3).c_str(), JsonNumber(base.median_ms, 3).c_str(),
+        base.repeating_fraction);
   }
-  const bool exited = WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0;
   if (!exited) std::cerr << "ltnav bench server: the server did not exit cleanly\n";
   return connected == args.clients && failures == 0 && exited ? 0 : 1;
 }

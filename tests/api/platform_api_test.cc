@@ -434,6 +434,12 @@ TEST(BenchServer, LastLineIsJsonWithTheIssuesKeys) {
   EXPECT_EQ(summary.value("ws_clients", 0), 4);
   EXPECT_GT(summary.value("rest_rps", 0.0), 20.0);
   EXPECT_GT(summary.value("loop_rate_hz", 0.0), 1.0);
+  // The window is measured with the repeater driving the taught route.
+  EXPECT_EQ(summary.value("robot_mode", ""), "repeating");
+  EXPECT_GT(summary.value("repeating_fraction", 0.0), 0.5) << last;
+  EXPECT_TRUE(summary.contains("baseline_jitter_p99_ms") &&
+              summary["baseline_jitter_p99_ms"].is_number())
+      << last;
 }
 
 }  // namespace
