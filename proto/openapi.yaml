@@ -527,6 +527,17 @@ paths:
         "200": {$ref: "#/components/responses/Operation"}
         "404": {$ref: "#/components/responses/Problem"}
         "409": {$ref: "#/components/responses/Problem"}
+  /api/v1/camera/panorama:
+    get:
+      operationId: getCameraPanorama
+      summary: The current panorama core (720 × 172 px at 0.5°/px; azimuth +180° at the left, ahead in the middle), rendered at most every 0.5 s
+      responses:
+        "200":
+          description: The panorama as a JPEG (Cache-Control no-store)
+          content:
+            image/jpeg:
+              schema: {type: string, format: binary}
+        "503": {$ref: "#/components/responses/Problem"}
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}

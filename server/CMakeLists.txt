@@ -2,6 +2,7 @@
 ltnav_library(NAME server
   SRCS
     api/auth.cc
+    api/camera_handlers.cc
     api/json_body.cc
     api/ops_handlers.cc
     api/library_handlers.cc

@@ -7,8 +7,10 @@
 #include "drivers/base_factory.h"
 #include "drivers/camera_spec.h"
 #include "drivers/clock.h"
+#include "drivers/opencv_camera/panorama_snapshot.h"
 #include "drivers/opencv_camera/vision_camera.h"
 #include "server/api/auth.h"
+#include "server/api/camera_handlers.h"
 #include "server/api/library_handlers.h"
 #include "server/api/metrics.h"
 #include "server/api/ops_handlers.h"
@@ -166,6 +168,24 @@ int RunServe(const ServeConfig& config) {
     operations->AttachTo(*loop);
     loop->Start();
   }
+  // The Camera view's panorama: the simulated world drawn at the last true
+  // pose (a hardware camera's images are not exposed yet: 503).
+  std::unique_ptr<drivers::PanoramaSnapshot> snapshot;
+  api::PanoramaSource panorama_source;
+  if (rig && loop) {
+    auto created = drivers::PanoramaSnapshot::Create(rig->world(), rig->camera_options());
+    if (created) {
+      snapshot = std::move(*created);
+      panorama_source = [s = snapshot.get(), l = loop.get()]()
+          -> engine::Result<drivers::EncodedImage> {
+        const std::optional<drivers::PlanarPose> truth = l->status().truth;
+        if (!truth) return engine::Unavailable("no camera frame yet");
+        return s->RenderJpeg(*truth, 0.0);
+      };
+    } else {
+      LTNAV_LOG(kWarn, "serve") << "no camera panorama: " << created.error().message;
+    }
+  }
   api::Router router(clock, web_dir, loop.get());
   api::AddLibraryRoutes(router.routes(), **library);
   api::Authenticator::Options auth_options;
@@ -182,6 +202,7 @@ int RunServe(const ServeConfig& config) {
                                     : "auth: not required (loopback)");
   // Handler modules register their routes here, before the server starts.
   api::AddOpsRoutes(router.routes(), operations.get());
+  api::AddCameraRoutes(router.routes(), clock, panorama_source);
   http::HttpServer::Options options;
   options.address = config.address;
   options.port = config.port;

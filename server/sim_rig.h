@@ -32,6 +32,11 @@ class SimRig {
   }
   drivers::RobotBase& base() { return *base_; }
   const std::string& world_file() const { return world_file_; }
+  // The world and the camera model (immutable after Create: any thread).
+  const drivers::sim::World& world() const { return *world_; }
+  const drivers::sim::OmniCameraOptions& camera_options() const {
+    return simulator_->options().camera;
+  }
   // The true pose of the last frame (robot-loop thread only).
   std::optional<drivers::PlanarPose> truth() const;
 

@@ -66,6 +66,7 @@ ltnav_test(NAME db_test LABELS unit db
 ltnav_test(NAME server_test LABELS unit server
   SRCS
     server/auth_test.cc
+    server/camera_handlers_test.cc
     server/bench_zinf_test.cc
     server/foxglove_protocol_test.cc
     server/metrics_test.cc
@@ -100,6 +101,7 @@ ltnav_test(NAME api_test LABELS api
     api/platform_api_test.cc
     api/ops_api_test.cc
     api/robot_api_test.cc
+    api/camera_api_test.cc
     api/library_api_test.cc
   DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
 
