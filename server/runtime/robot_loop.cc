@@ -1,5 +1,6 @@
 #include "server/runtime/robot_loop.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +15,8 @@ using drivers::VelocityCommand;
 
 // Smoothing of the measured loop rate (exponential, per iteration).
 constexpr double kRateSmoothing = 0.2;
+// The landmark bearings in one telemetry message, at most.
+constexpr size_t kTelemetryBearings = 200;
 
 nlohmann::json PoseJson(const drivers::PlanarPose& p) {
   return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
@@ -468,6 +471,17 @@ void RobotLoop::Run(std::stop_token stop) {
       }
       last_mode_ = mode;
     }
+    bearings_.clear();
+    if (frame.has_value() && !frame->landmarks.empty()) {
+      // Evenly subsampled to keep the telemetry message bounded.
+      const size_t count = frame->landmarks.size();
+      const size_t kept = std::min(count, kTelemetryBearings);
+      bearings_.reserve(kept);
+      for (size_t i = 0; i < kept; ++i) {
+        bearings_.push_back(
+            engine::AzElFromBearing(frame->landmarks[i * count / kept].bearing_in_body));
+      }
+    }
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (frame.has_value()) {
@@ -550,6 +564,12 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       j["n"] = r.n;
       j["speed_scale"] = r.speed_scale;
       j["turn_back_blocked"] = r.turn_back_blocked;
+      nlohmann::json bearings = nlohmann::json::array();
+      for (const engine::AzEl& b : bearings_) {
+        bearings.push_back({std::round(b.azimuth_rad * 1000.0) / 1000.0,
+                            std::round(b.elevation_rad * 1000.0) / 1000.0});
+      }
+      j["bearings"] = std::move(bearings);
       j["step"] = r.step;
       j["search"] = r.mode == engine::RepeatMode::kLost ||
                             r.mode == engine::RepeatMode::kSearching

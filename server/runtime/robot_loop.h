@@ -18,10 +18,12 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "drivers/base.h"
 #include "drivers/camera.h"
 #include "drivers/clock.h"
+#include "engine/geometry/bearing.h"
 #include "server/runtime/bounded_queue.h"
 #include "server/runtime/navigation.h"
 #include "server/runtime/telemetry_hub.h"
@@ -171,6 +173,10 @@ class RobotLoop {
   struct Repeat;
   std::unique_ptr<Teach> teach_;
   std::unique_ptr<Repeat> repeat_;
+
+  // Loop thread only: the last frame's landmark bearings (body frame), at
+  // most kTelemetryBearings, for the telemetry while repeating.
+  std::vector<engine::AzEl> bearings_;
 
   mutable std::mutex mu_;
   LoopStatus status_;  // guarded by mu_
