@@ -3,7 +3,7 @@
 // server lacks show "not available on this robot".
 
 import {ApiError, del, get, patch, post, probeFeatures, request, setToken, token} from './api.js';
-import {drawAzimuthPlot, drawBearingStrip, drawCompass, drawTopdown, drawTree, deg, wrapPi} from './plots.js';
+import {drawAzimuthPlot, drawBearingStrip, drawCompass, drawPanoramaOverlay, drawTopdown, drawTree, deg, wrapPi} from './plots.js';
 import {Stream} from './stream.js';
 import {Teleop} from './teleop.js';
 
@@ -102,6 +102,7 @@ function showTab(name) {
   }
   if (name === 'map') refreshTree();
   if (name === 'library') refreshLibrary();
+  if (name === 'camera') refreshPanorama();
   redraw();
 }
 
@@ -312,6 +313,46 @@ function drawLive() {
         : [];
     $('strip-note').hidden = bearings.length > 0;
     drawBearingStrip($('strip'), {bearings, homing: home});
+    const flow = Array.isArray(m.flow)
+        ? m.flow.filter((f) => Array.isArray(f) && f.length >= 4).map((f) => ({az: f[0], el: f[1], daz: f[2], del: f[3]}))
+        : [];
+    $('pano-landmarks-key').hidden = bearings.length === 0;
+    if (!$('panorama').hidden) drawPanoramaOverlay($('pano-overlay'), {bearings, flow, homing: home});
+  }
+}
+
+// ---------- camera panorama ----------
+
+// GET /api/v1/camera/panorama about once a second while the Camera tab is
+// visible; a 503/404 shows "no camera image on this robot" and backs off.
+const PANORAMA_PERIOD_MS = 800, PANORAMA_RETRY_MS = 10000;
+let panoramaBusy = false, panoramaRetryAt = 0, panoramaUrl = null;
+async function refreshPanorama() {
+  if ($('view-camera').hidden || panoramaBusy || Date.now() < panoramaRetryAt) return;
+  // Before the first camera frame there is no pose to draw the image at.
+  if (!state.status || !(state.status.frames > 0)) return;
+  panoramaBusy = true;
+  try {
+    const response = await fetch('/api/v1/camera/panorama', {cache: 'no-store'});
+    if (!response.ok || !(response.headers.get('content-type') || '').startsWith('image/')) {
+      throw new Error(`panorama: ${response.status}`);
+    }
+    const url = URL.createObjectURL(await response.blob());
+    const img = $('panorama');
+    await new Promise((resolve, reject) => { img.onload = resolve; img.onerror = reject; img.src = url; });
+    if (panoramaUrl) URL.revokeObjectURL(panoramaUrl);
+    panoramaUrl = url;
+    img.hidden = false;
+    $('pano-note').hidden = true;
+    drawLive();
+  } catch (e) {
+    panoramaRetryAt = Date.now() + PANORAMA_RETRY_MS;
+    $('panorama').hidden = true;
+    $('pano-note').hidden = false;
+    const overlay = $('pano-overlay');
+    overlay.getContext('2d').clearRect(0, 0, overlay.width, overlay.height);
+  } finally {
+    panoramaBusy = false;
   }
 }
 
@@ -975,6 +1016,7 @@ async function start() {
   setInterval(refreshOperations, 1500);
   setInterval(() => { if (!$('view-library').hidden) refreshLibrary(); }, 5000);
   setInterval(drawLive, 250);
+  setInterval(refreshPanorama, PANORAMA_PERIOD_MS);
 }
 
 start();

@@ -283,3 +283,38 @@ export function drawBearingStrip(canvas, {bearings = [], homing = null}) {
     ctx.beginPath(); ctx.arc(x, y, 9, 0, TAU); ctx.stroke();
   }
 }
+
+// Marks over the panorama image (engine::Panorama's convention: azimuth
+// +180° at the left edge, ahead in the middle, −180° at the right edge;
+// 0.5°/px; elevation el_max at the top row, el_min at the bottom).
+// bearings: [{az, el}] rad; flow: [{az, el, daz, del}] rad (a landmark's
+// translational flow); homing: {az, el} | null.
+export const PANORAMA_ELEVATION = {min: -30 * Math.PI / 180, max: 56 * Math.PI / 180};
+export function panoramaXY(az, el, w, h) {
+  const {min, max} = PANORAMA_ELEVATION;
+  return {x: (Math.PI - wrapPi(az)) / TAU * w, y: (max - el) / (max - min) * h};
+}
+export function drawPanoramaOverlay(canvas, {bearings = [], flow = [], homing = null}) {
+  const {ctx, w, h} = prepare(canvas);
+  ctx.clearRect(0, 0, w, h);
+  ctx.fillStyle = '#ffd43b';
+  for (const b of bearings) {
+    const p = panoramaXY(b.az, b.el || 0, w, h);
+    ctx.beginPath(); ctx.arc(p.x, p.y, 2.5, 0, TAU); ctx.fill();
+  }
+  ctx.strokeStyle = '#38d9a9'; ctx.lineWidth = 1.5;
+  for (const f of flow) {
+    const a = panoramaXY(f.az, f.el || 0, w, h), b = panoramaXY(f.az + f.daz, (f.el || 0) + f.del, w, h);
+    if (Math.abs(b.x - a.x) > w / 2) continue;  // across the seam
+    ctx.beginPath(); ctx.moveTo(a.x, a.y); ctx.lineTo(b.x, b.y); ctx.stroke();
+  }
+  if (homing && Number.isFinite(homing.az)) {
+    const p = panoramaXY(homing.az, homing.el || 0, w, h);
+    const y = Math.min(Math.max(p.y, 10), h - 10);
+    ctx.strokeStyle = COLORS.homing; ctx.lineWidth = 3;
+    ctx.beginPath(); ctx.moveTo(p.x, 0); ctx.lineTo(p.x, h); ctx.stroke();
+    ctx.beginPath(); ctx.arc(p.x, y, 9, 0, TAU); ctx.stroke();
+    ctx.fillStyle = COLORS.homing;  // an arrowhead at the top: "go this way"
+    ctx.beginPath(); ctx.moveTo(p.x, 0); ctx.lineTo(p.x - 7, 12); ctx.lineTo(p.x + 7, 12); ctx.closePath(); ctx.fill();
+  }
+}

@@ -258,6 +258,16 @@ try {
     check(await canvasHash('topdown') !== m0, 'the robot marker moves on the top-down plot');
     await shot('map-repeating-1280x800');
     await tab('camera');
+    // The panorama of the simulated camera (GET /api/v1/camera/panorama), the
+    // homing direction drawn over it.
+    const panorama = await waitFor(() => page.evaluate(() => {
+      const img = document.getElementById('panorama');
+      return !img.hidden && img.complete && img.naturalWidth > 0 ? [img.naturalWidth, img.naturalHeight] : null;
+    }), {what: 'the panorama image in the Camera view', timeoutMs: 10000});
+    check(panorama[0] === 720 && panorama[1] === 172, `the Camera view shows the panorama (${panorama.join(' × ')} px)`);
+    check(await page.isHidden('#pano-note'), 'no "no camera image" note on the simulator');
+    await page.locator('#view-camera figure').first().screenshot({path: path.join(artifacts, 'camera-panorama.png')});
+    console.log(`screenshot ${path.join(artifacts, 'camera-panorama.png')}`);
     await shot('camera-repeating-1280x800');
   }
 
