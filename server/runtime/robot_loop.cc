@@ -478,8 +478,9 @@ void RobotLoop::Run(std::stop_token stop) {
       const size_t kept = std::min(count, kTelemetryBearings);
       bearings_.reserve(kept);
       for (size_t i = 0; i < kept; ++i) {
-        bearings_.push_back(
-            engine::AzElFromBearing(frame->landmarks[i * count / kept].bearing_in_body));
+        const engine::Bearing& b = frame->landmarks[i * count / kept].bearing_in_body;
+        if (b.squaredNorm() == 0.0) continue;  // no direction (a fake camera)
+        bearings_.push_back({std::atan2(b.y(), b.x()), std::atan2(b.z(), std::hypot(b.x(), b.y()))});
       }
     }
     {
