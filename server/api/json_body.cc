@@ -5,6 +5,14 @@
 
 namespace ltnav::server::api {
 
+Response JsonResponse(int status, const nlohmann::json& body) {
+  Response r;
+  r.status = status;
+  r.body = body.dump();
+  r.headers.emplace_back("Cache-Control", "no-store");
+  return r;
+}
+
 engine::Result<nlohmann::json> ParseJsonObject(const Request& request) {
   const std::string type = request.content_type.substr(0, request.content_type.find(';'));
   if (type != "application/json") {

@@ -13,6 +13,9 @@
 
 namespace ltnav::server::api {
 
+// A JSON answer that no cache keeps (every API answer describes live state).
+Response JsonResponse(int status, const nlohmann::json& body);
+
 // The body as a JSON object. kInvalidArgument when the content type is not
 // application/json, the body is not JSON, or not an object.
 engine::Result<nlohmann::json> ParseJsonObject(const Request& request);

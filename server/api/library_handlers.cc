@@ -31,14 +31,6 @@ using runtime::LibraryService;
 constexpr int64_t kMaxLevels = 1000;
 constexpr int64_t kMaxBudgetBytes = int64_t{1} << 40;
 
-Response JsonResponse(int status, const json& body) {
-  Response r;
-  r.status = status;
-  r.body = body.dump();
-  r.headers.emplace_back("Cache-Control", "no-store");
-  return r;
-}
-
 Response NoContent() {
   Response r;
   r.status = 204;

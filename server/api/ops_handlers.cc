@@ -17,14 +17,6 @@ using runtime::Operations;
 
 constexpr int64_t kMaxId = std::numeric_limits<int64_t>::max();
 
-Response JsonResponse(int status, const json& body) {
-  Response r;
-  r.status = status;
-  r.body = body.dump();
-  r.headers.emplace_back("Cache-Control", "no-store");
-  return r;
-}
-
 Response OperationResponse(int status, const Result<Operation>& op) {
   if (!op) return ProblemResponse(op.error());
   Response r = JsonResponse(status, OperationJson(*op));

@@ -14,14 +14,6 @@ json PoseJson(const drivers::PlanarPose& p) {
   return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
 }
 
-Response JsonResponse(int status, const json& body) {
-  Response r;
-  r.status = status;
-  r.body = body.dump();
-  r.headers.emplace_back("Cache-Control", "no-store");
-  return r;
-}
-
 Response QueueFull() {
   return ProblemResponse(engine::Unavailable(
       "the robot loop's command queue is full; retry shortly"));
