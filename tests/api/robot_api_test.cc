@@ -201,10 +201,10 @@ TEST_F(RobotApiTest, AClientThatNeverReadsDoesNotSlowTheLoop) {
 
   EXPECT_EQ(samples, 3);
   const double rate = Status()["loop_rate_hz"].get<double>();
+  // Not slowed: at least 4 of the camera's 5 Hz. (It reads above 5 Hz while
+  // the paced simulator catches up after the machine stalled the process:
+  // 6.2 and 8.5 Hz seen on a loaded 2-core machine, so no upper bound.)
   EXPECT_GT(rate, 4.0);
-  // Above 5 Hz only while the paced simulator catches up after the machine
-  // stalled the process (seen at 6.2 Hz on a loaded 2-core machine).
-  EXPECT_LT(rate, 8.0);
 }
 
 TEST_F(RobotApiTest, SigtermWithOpenStreamsExitsCleanlyWithinOneSecond) {

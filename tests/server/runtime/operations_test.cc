@@ -277,7 +277,9 @@ TEST_F(OperationsTest, RepeatInReverseReachesTheStartAndLogsTheRun) {
   EXPECT_EQ((*runs)[0].outcome, "reached");
   EXPECT_TRUE((*runs)[0].reverse);
   EXPECT_FALSE((*runs)[0].trace.empty());
-  EXPECT_EQ(loop_->status().mode, LoopMode::kIdle);
+  // The operation ends on the loop's event; its status snapshot follows at
+  // the end of that iteration.
+  EXPECT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kIdle; }));
 }
 
 TEST_F(OperationsTest, TrimmedRepeatLeavesTheStoredRouteAsItWas) {
