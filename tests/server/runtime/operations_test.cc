@@ -213,7 +213,7 @@ TEST_F(OperationsTest, TeachByTeleopSavesACompleteRoute) {
   // The length comes from odometry: about the distance driven.
   ASSERT_TRUE(info->length_m.has_value());
   EXPECT_NEAR(*info->length_m, driven_m, 0.1);
-  EXPECT_EQ(loop_->status().mode, LoopMode::kIdle);
+  EXPECT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kIdle; }));
   // The teach's checkpoint became the route: nothing is left interrupted.
   EXPECT_TRUE(ops_->ListInterrupted()->empty());
 }
