@@ -67,8 +67,14 @@ struct TeacherOptions {
   // enters the map again as a new landmark, with the bearing of now. So an
   // upper node's landmark, shared by the viewframes below it, is off by at
   // most this at any of them: upper nodes hold the far landmarks (§III).
-  // π: never (a stored bearing stands for the whole track).
-  double max_stored_parallax_rad = 0.035;  // 2°
+  // π: never (a stored bearing stands for the whole track). A smaller angle
+  // puts more landmarks into the lowest levels, so trimming saves more, at
+  // the cost of a shallower tree. `ltnav experiment --world indoor-lab
+  // --trims 0,1,2,3,4 --seeds 10`, trim 0 viewframe / path error, memory and
+  // goals at trim -4: 2° 0.049 / 0.035 m, 67.1 %, 10/10; 0.8° 0.046 /
+  // 0.027 m, 57.8 %, 9/10 (the paper: 57.3 %); outdoor-campus reverse
+  // reaches the origin 10/10 at trims 0, -2, -4 with either.
+  double max_stored_parallax_rad = 0.014;  // 0.8°
 
   // Names the field, the value and the rule.
   Status Validate() const;
