@@ -123,6 +123,10 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
     e.Sample("ltnav_loop_camera_errors_total", s.camera_errors);
     e.Family("ltnav_landmarks", "gauge", "Landmarks in the last camera frame.");
     e.Sample("ltnav_landmarks", s.landmarks);
+    e.Family("ltnav_matches", "gauge",
+             "Landmarks matched in the last frame: to the last viewframe while "
+             "teaching, to the target viewframe while repeating; 0 otherwise.");
+    e.Sample("ltnav_matches", s.navigation ? s.navigation->matches : 0);
     e.Family("ltnav_command_queue_refused_total", "counter",
              "Commands refused because the loop's bounded queue was full.");
     e.Sample("ltnav_command_queue_refused_total", loop->queue_refused());

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -363,6 +364,17 @@ TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
   ASSERT_TRUE(WaitMode("repeating"));
   // The repeater drives: teleop is refused, not silently dropped.
   ExpectProblem(Post("/api/v1/teleop", {{"linear_mps", 0.2}, {"angular_radps", 0.0}}), 409);
+  // /metrics reads the repeater's matches while it drives.
+  bool matched = false;
+  for (int i = 0; i < 50 && !matched; ++i) {
+    const std::optional<HttpResponse> m = Get("/metrics");
+    ASSERT_TRUE(m.has_value());
+    const size_t at = m->body.find("\nltnav_matches ");
+    ASSERT_NE(at, std::string::npos) << m->body;
+    matched = std::atof(m->body.c_str() + at + 15) > 0;
+    if (!matched) std::this_thread::sleep_for(milliseconds(100));
+  }
+  EXPECT_TRUE(matched) << "ltnav_matches stayed 0 during the repeat";
 
   KillAndRestart(SIGTERM);  // exits 0 within the shutdown deadline
 

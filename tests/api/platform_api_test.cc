@@ -356,6 +356,7 @@ TEST_F(PlatformApiTest, MetricsCountRequestsClientsAndReadTheLoop) {
   EXPECT_GE(Sample(m, "ltnav_loop_frames_total"), 3);
   EXPECT_GT(Sample(m, "ltnav_loop_rate_hz"), 1);
   EXPECT_GT(Sample(m, "ltnav_landmarks"), 100);
+  EXPECT_EQ(Sample(m, "ltnav_matches"), 0);  // idle: nothing to match against
   EXPECT_GE(Sample(m, "ltnav_hub_published_total"), 3);
   EXPECT_GE(Sample(m, "ltnav_loop_overruns_total"), 0);
   EXPECT_GE(Sample(m, "ltnav_loop_frame_timeouts_total"), 0);
