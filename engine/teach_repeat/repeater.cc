@@ -300,7 +300,11 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
       MatchDescriptors(reference_descriptors_, current, options_.match);
   std::vector<BearingMatch> matches;
   std::vector<char> local;
+  // The measured bearing of each match: the second pass below replaces an
+  // upper node's by its prediction.
+  std::vector<Bearing> observed;
   matches.reserve(matched.size());
+  observed.reserve(matched.size());
   for (const DescriptorMatch& m : matched) {
     BearingMatch b;
     b.bearing_in_reference = reference_bearings_[m.reference_index];
@@ -308,6 +312,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
         observation.landmarks[m.current_index].bearing_in_body;
     b.prior_far = reference_prior_[m.reference_index] != 0;
     matches.push_back(b);
+    observed.push_back(b.bearing_in_current);
     local.push_back(reference_local_[m.reference_index]);
     out.local_matches += reference_local_[m.reference_index];
   }
@@ -319,10 +324,12 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   if (estimate->has_rotation() && out.local_matches < out.matches) {
     std::vector<BearingMatch> second;
     std::vector<char> second_local;
+    std::vector<Bearing> second_observed;
     for (size_t i = 0; i < matches.size(); ++i) {
       if (!local[i]) continue;
       second.push_back(matches[i]);
       second_local.push_back(1);
+      second_observed.push_back(observed[i]);
     }
     const Eigen::Matrix3d current_from_reference =
         estimate->reference_from_current.transpose();
@@ -334,6 +341,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
       b.prior_far = true;
       second.push_back(b);
       second_local.push_back(0);
+      second_observed.push_back(observed[i]);
     }
     Result<ZinfEstimate> refined = zinf_.Estimate(second);
     if (!refined) return refined.error();
@@ -341,6 +349,7 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
       estimate = std::move(refined);
       matches = std::move(second);
       local = std::move(second_local);
+      observed = std::move(second_observed);
     } else {
       // The rotation stands; the local landmarks gave no direction.
       estimate->status = ZinfStatus::kTooFewMatches;
@@ -351,6 +360,15 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   if (estimate->has_rotation()) {
     route_from_body_ = estimate->reference_from_current;
     have_rotation_ = true;
+    const Eigen::Matrix3d body_from_route = route_from_body_.transpose();
+    out.used.reserve(estimate->far_inliers.size() + estimate->near_inliers.size());
+    for (const std::vector<int>* set : {&estimate->far_inliers, &estimate->near_inliers}) {
+      for (int i : *set) {
+        out.used.push_back({observed[i],
+                            (body_from_route * matches[i].bearing_in_reference).normalized(),
+                            set == &estimate->far_inliers});
+      }
+    }
   }
 
   WindowEntry entry;

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "engine/common/angles.h"
 #include "engine/teach_repeat/teacher.h"
@@ -167,6 +170,60 @@ struct PassedViewframe {
     return {v1.x() + 1.0, 0.0, 0.0};
   }
 };
+
+// The landmarks behind the Camera view (Fig. 5): the far set is seen where
+// it was taught (once derotated), the near set's taught bearings are where
+// the world puts them from the viewframe, and its flow points away from the
+// viewframe's direction.
+TEST(Repeater, ReportsTheLandmarksZinfUsed) {
+  PassedViewframe scene;
+  Repeater repeater = NewRepeater(scene.map, RepeaterOptions{});
+  const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
+  ASSERT_TRUE(repeater.Step(scene.world.Observe({v0.x(), v0.y(), 0.0}, 0.0)).has_value());
+  ASSERT_EQ(repeater.current_viewframe(), 1);
+  const Eigen::Vector3d v1 = scene.map.viewframe(1).position_in_route;
+  // Before viewframe 1, off the route, turned left.
+  const PlanarPose2 pose{v1.x() - 0.6, 0.25, 0.5};
+  Result<RepeatTelemetry> t = repeater.Step(scene.world.Observe(pose, kFrameS));
+  ASSERT_TRUE(t.has_value());
+
+  const Eigen::Matrix3d body_from_world =
+      Eigen::AngleAxisd(-pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d here(pose.x_m, pose.y_m, 0.0);
+  const Eigen::Vector3d homing = (body_from_world * (v1 - here)).normalized();
+  // The world landmark seen along `bearing` from here (none: nullptr).
+  const auto seen = [&](const Bearing& bearing) -> const test::PlanarLandmark* {
+    for (const test::PlanarLandmark& l : scene.world.landmarks()) {
+      const Eigen::Vector3d b = (body_from_world * (l.position_m - here)).normalized();
+      if (std::acos(std::clamp(b.dot(bearing), -1.0, 1.0)) < DegToRad(0.5)) return &l;
+    }
+    return nullptr;
+  };
+  int far = 0, near = 0, near_right = 0, near_away = 0;
+  for (const UsedLandmark& u : t->used) {
+    EXPECT_NEAR(u.bearing_in_body.norm(), 1.0, 1e-9);
+    EXPECT_NEAR(u.taught_in_body.norm(), 1.0, 1e-9);
+    const double moved = std::acos(std::clamp(u.bearing_in_body.dot(u.taught_in_body), -1.0, 1.0));
+    if (u.far) {
+      ++far;
+      EXPECT_LT(moved, DegToRad(2.0));
+      continue;
+    }
+    ++near;
+    const test::PlanarLandmark* l = seen(u.bearing_in_body);
+    if (l != nullptr) {
+      const Eigen::Vector3d from_v1 = (body_from_world * (l->position_m - v1)).normalized();
+      near_right += std::acos(std::clamp(from_v1.dot(u.taught_in_body), -1.0, 1.0)) <
+                    DegToRad(2.0);
+    }
+    // Travelling towards the viewframe, a landmark moves away from it.
+    near_away += homing.dot(u.taught_in_body) < homing.dot(u.bearing_in_body);
+  }
+  EXPECT_GE(far, 20);
+  EXPECT_GE(near, 20);
+  EXPECT_GE(near_right, near * 9 / 10) << near_right << " of " << near;
+  EXPECT_GE(near_away, near * 9 / 10) << near_away << " of " << near;
+}
 
 TEST(Repeater, TurnBackSwitchIsBlockedUntilTheTimeout) {
   PassedViewframe scene;
