@@ -45,6 +45,9 @@ class StreamSession : public runtime::TelemetrySubscriber,
     buffer_ = std::move(buffer);
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(options_.max_message_bytes);
+    // One frame per message: no per-4-kB frame headers, and simple
+    // clients (the bench's) read whole messages.
+    ws_.auto_fragment(false);
     ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
       res.set(beast::http::field::server, "ltnav");
     }));

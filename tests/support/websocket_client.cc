@@ -119,9 +119,15 @@ std::optional<std::string> WebSocketClient::ReadText(std::chrono::milliseconds t
 std::optional<WebSocketClient::Frame> WebSocketClient::ReadFrame(
     std::chrono::milliseconds timeout) {
   const auto deadline = Clock::now() + timeout;
+  // A data message may come in fragments (the server's writes are
+  // auto-fragmented): a first frame without FIN, then continuations
+  // (opcode 0), control frames possibly in between.
+  int message_opcode = 0;
+  std::string message;
   while (true) {
     std::string head;
     if (!ReadExact(2, head, deadline)) return std::nullopt;
+    const bool fin = (static_cast<uint8_t>(head[0]) & 0x80) != 0;
     const int opcode = head[0] & 0x0F;
     uint64_t length = static_cast<uint8_t>(head[1]) & 0x7F;
     std::string ext;
@@ -135,7 +141,12 @@ std::optional<WebSocketClient::Frame> WebSocketClient::ReadFrame(
     }
     std::string payload;
     if (!ReadExact(static_cast<size_t>(length), payload, deadline)) return std::nullopt;
-    if (opcode == 0x1 || opcode == 0x2 || opcode == 0x8) return Frame{opcode, payload};
+    if (opcode == 0x8) return Frame{opcode, payload};
+    if (opcode == 0x1 || opcode == 0x2 || (opcode == 0x0 && message_opcode != 0)) {
+      if (opcode != 0x0) message_opcode = opcode;
+      message += payload;
+      if (fin) return Frame{message_opcode, std::move(message)};
+    }
     // ping/pong: skip
   }
 }
