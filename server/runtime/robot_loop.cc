@@ -22,6 +22,38 @@ nlohmann::json PoseJson(const drivers::PlanarPose& p) {
   return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
 }
 
+// An angle for the stream: 1 mrad (0.06°) is finer than a panorama pixel.
+double Mrad(double rad) { return std::round(rad * 1000.0) / 1000.0; }
+
+// The dashboard's Camera view (Fig. 5) from the repeater's inliers, each
+// list evenly subsampled to kTelemetryBearings: "rotation_landmarks"
+// [[az, el], ...] for the far set, "flow" [[az, el, daz, del], ...] for the
+// near set, from the landmark's bearing to its taught one (body frame).
+void AddUsedLandmarks(const std::vector<engine::UsedLandmark>& used, nlohmann::json& j) {
+  std::vector<const engine::UsedLandmark*> far;
+  std::vector<const engine::UsedLandmark*> near;
+  for (const engine::UsedLandmark& u : used) (u.far ? far : near).push_back(&u);
+  const auto subsample = [](const std::vector<const engine::UsedLandmark*>& all, auto&& add) {
+    const size_t kept = std::min(all.size(), kTelemetryBearings);
+    for (size_t i = 0; i < kept; ++i) add(*all[i * all.size() / kept]);
+  };
+  nlohmann::json rotation = nlohmann::json::array();
+  subsample(far, [&](const engine::UsedLandmark& u) {
+    const engine::AzEl a = engine::AzElFromBearing(u.bearing_in_body);
+    rotation.push_back({Mrad(a.azimuth_rad), Mrad(a.elevation_rad)});
+  });
+  nlohmann::json flow = nlohmann::json::array();
+  subsample(near, [&](const engine::UsedLandmark& u) {
+    const engine::AzEl a = engine::AzElFromBearing(u.bearing_in_body);
+    const engine::AzEl b = engine::AzElFromBearing(u.taught_in_body);
+    flow.push_back({Mrad(a.azimuth_rad), Mrad(a.elevation_rad),
+                    Mrad(engine::WrapToPi(b.azimuth_rad - a.azimuth_rad)),
+                    Mrad(b.elevation_rad - a.elevation_rad)});
+  });
+  j["rotation_landmarks"] = std::move(rotation);
+  j["flow"] = std::move(flow);
+}
+
 }  // namespace
 
 const char* LoopModeName(LoopMode mode) {
@@ -567,10 +599,10 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       j["turn_back_blocked"] = r.turn_back_blocked;
       nlohmann::json bearings = nlohmann::json::array();
       for (const engine::AzEl& b : bearings_) {
-        bearings.push_back({std::round(b.azimuth_rad * 1000.0) / 1000.0,
-                            std::round(b.elevation_rad * 1000.0) / 1000.0});
+        bearings.push_back({Mrad(b.azimuth_rad), Mrad(b.elevation_rad)});
       }
       j["bearings"] = std::move(bearings);
+      AddUsedLandmarks(r.used, j);
       j["step"] = r.step;
       j["search"] = r.mode == engine::RepeatMode::kLost ||
                             r.mode == engine::RepeatMode::kSearching

@@ -287,6 +287,7 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
   // The stream told the story, every message in its schema.
   std::set<std::string> events;
   bool saw_repeat_telemetry = false;
+  size_t rotation_landmarks = 0, flow_vectors = 0, flow_away = 0;
   for (const json& m : stream.Messages()) {
     const std::string type = m.value("type", "");
     if (type == "event") {
@@ -298,9 +299,27 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
           << m.dump();
       saw_repeat_telemetry = saw_repeat_telemetry ||
                              (m["mode"] == "repeating" && m.contains("homing_azimuth_rad"));
+      if (m["mode"] == "repeating" && m.contains("flow")) {
+        rotation_landmarks += m["rotation_landmarks"].size();
+        // Driving towards the viewframe, a landmark's flow leads away from
+        // the homing direction.
+        const double h_az = m["homing_azimuth_rad"], h_el = m["homing_elevation_rad"];
+        const auto cos_to_h = [&](double az, double el) {  // of the angle to h
+          return std::cos(el) * std::cos(h_el) * std::cos(az - h_az) +
+                 std::sin(el) * std::sin(h_el);
+        };
+        for (const json& f : m["flow"]) {
+          const double az = f[0], el = f[1], daz = f[2], del = f[3];
+          ++flow_vectors;
+          flow_away += cos_to_h(az + daz, el + del) < cos_to_h(az, el);
+        }
+      }
     }
   }
   EXPECT_TRUE(saw_repeat_telemetry);
+  EXPECT_GT(rotation_landmarks, 0u);
+  EXPECT_GT(flow_vectors, 0u);
+  EXPECT_GE(flow_away, flow_vectors * 8 / 10) << flow_away << " of " << flow_vectors;
   for (const char* e : {"mode", "viewframe_switch", "goal_reached", "mission_progress",
                         "operation"}) {
     EXPECT_TRUE(events.count(e)) << "no " << e << " event";
