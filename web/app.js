@@ -316,8 +316,17 @@ function drawLive() {
     const flow = Array.isArray(m.flow)
         ? m.flow.filter((f) => Array.isArray(f) && f.length >= 4).map((f) => ({az: f[0], el: f[1], daz: f[2], del: f[3]}))
         : [];
+    const rotation = Array.isArray(m.rotation_landmarks)
+        ? m.rotation_landmarks.filter((b) => Array.isArray(b) && b.length >= 2).map((b) => ({az: b[0], el: b[1]}))
+        : [];
     $('pano-landmarks-key').hidden = bearings.length === 0;
-    if (!$('panorama').hidden) drawPanoramaOverlay($('pano-overlay'), {bearings, flow, homing: home});
+    $('pano-used-key').hidden = rotation.length === 0 && flow.length === 0;
+    if (!$('panorama').hidden) {
+      const overlay = $('pano-overlay');
+      overlay.dataset.rotation = String(rotation.length);
+      overlay.dataset.flow = String(flow.length);
+      drawPanoramaOverlay(overlay, {bearings, rotation, flow, homing: home});
+    }
   }
 }
 

@@ -287,25 +287,37 @@ export function drawBearingStrip(canvas, {bearings = [], homing = null}) {
 // Marks over the panorama image (engine::Panorama's convention: azimuth
 // +180° at the left edge, ahead in the middle, −180° at the right edge;
 // 0.5°/px; elevation el_max at the top row, el_min at the bottom).
-// bearings: [{az, el}] rad; flow: [{az, el, daz, del}] rad (a landmark's
-// translational flow); homing: {az, el} | null.
+// bearings: [{az, el}] rad, every landmark of the frame; rotation: [{az, el}]
+// rad, the ones Z∞'s rotation fit kept (Fig. 5 green); flow: [{az, el, daz,
+// del}] rad, a landmark's translational flow, from where it is seen to where
+// the viewframe saw it (Fig. 5 blue); homing: {az, el} | null.
 export const PANORAMA_ELEVATION = {min: -30 * Math.PI / 180, max: 56 * Math.PI / 180};
 export function panoramaXY(az, el, w, h) {
   const {min, max} = PANORAMA_ELEVATION;
   return {x: (Math.PI - wrapPi(az)) / TAU * w, y: (max - el) / (max - min) * h};
 }
-export function drawPanoramaOverlay(canvas, {bearings = [], flow = [], homing = null}) {
+export const PANORAMA_COLORS = {seen: '#f1f3f5', rotation: '#37b24d', flow: '#1c7ed6'};
+// Flow vectors are drawn this many times their length: near a viewframe they
+// are often a few tenths of a degree, a pixel at 0.5°/px.
+export const FLOW_SCALE = 2;
+export function drawPanoramaOverlay(canvas, {bearings = [], rotation = [], flow = [], homing = null}) {
   const {ctx, w, h} = prepare(canvas);
   ctx.clearRect(0, 0, w, h);
-  ctx.fillStyle = '#ffd43b';
-  for (const b of bearings) {
+  const dot = (b, r) => {
     const p = panoramaXY(b.az, b.el || 0, w, h);
-    ctx.beginPath(); ctx.arc(p.x, p.y, 2.5, 0, TAU); ctx.fill();
-  }
-  ctx.strokeStyle = '#38d9a9'; ctx.lineWidth = 1.5;
+    ctx.beginPath(); ctx.arc(p.x, p.y, r, 0, TAU); ctx.fill(); ctx.stroke();
+  };
+  ctx.strokeStyle = 'rgba(0, 0, 0, 0.6)'; ctx.lineWidth = 0.75;
+  ctx.fillStyle = PANORAMA_COLORS.seen;
+  for (const b of bearings) dot(b, 1.5);
+  ctx.fillStyle = PANORAMA_COLORS.rotation;
+  for (const b of rotation) dot(b, 3);
+  ctx.strokeStyle = PANORAMA_COLORS.flow; ctx.fillStyle = PANORAMA_COLORS.flow; ctx.lineWidth = 2;
   for (const f of flow) {
-    const a = panoramaXY(f.az, f.el || 0, w, h), b = panoramaXY(f.az + f.daz, (f.el || 0) + f.del, w, h);
+    const a = panoramaXY(f.az, f.el || 0, w, h);
+    const b = panoramaXY(f.az + FLOW_SCALE * f.daz, (f.el || 0) + FLOW_SCALE * f.del, w, h);
     if (Math.abs(b.x - a.x) > w / 2) continue;  // across the seam
+    ctx.beginPath(); ctx.arc(a.x, a.y, 2, 0, TAU); ctx.fill();
     ctx.beginPath(); ctx.moveTo(a.x, a.y); ctx.lineTo(b.x, b.y); ctx.stroke();
   }
   if (homing && Number.isFinite(homing.az)) {

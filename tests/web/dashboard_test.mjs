@@ -266,6 +266,15 @@ try {
     }), {what: 'the panorama image in the Camera view', timeoutMs: 10000});
     check(panorama[0] === 720 && panorama[1] === 172, `the Camera view shows the panorama (${panorama.join(' × ')} px)`);
     check(await page.isHidden('#pano-note'), 'no "no camera image" note on the simulator');
+    // Fig. 5: the landmarks of the rotation estimate and the translational
+    // flow vectors, from the repeater's matches, over the image.
+    const used = await waitFor(async () => {
+      const r = Number(await page.getAttribute('#pano-overlay', 'data-rotation'));
+      const f = Number(await page.getAttribute('#pano-overlay', 'data-flow'));
+      return r > 0 && f > 0 ? [r, f] : null;
+    }, {what: 'rotation landmarks and flow vectors over the panorama', timeoutMs: 10000});
+    ok(`the panorama shows ${used[0]} rotation landmarks and ${used[1]} flow vectors`);
+    check(await page.isVisible('#pano-used-key'), 'the caption explains the rotation landmarks and the flow');
     await page.locator('#view-camera figure').first().screenshot({path: path.join(artifacts, 'camera-panorama.png')});
     console.log(`screenshot ${path.join(artifacts, 'camera-panorama.png')}`);
     await shot('camera-repeating-1280x800');
