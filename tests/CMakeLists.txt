@@ -52,6 +52,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
 
 ltnav_test(NAME db_test LABELS unit db
   SRCS
+    db/crash_harness.cc
     db/database_test.cc
     db/route_crash_test.cc
     db/route_failures_test.cc

@@ -23,6 +23,7 @@
 
 #include "db/database.h"
 #include "db/route_library.h"
+#include "tests/db/crash_harness.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/temp_dir.h"
 
@@ -47,18 +48,12 @@ struct FileState {
   std::vector<PendingWrite> pending;
 };
 
-struct Acknowledged {
-  int64_t id = 0;
-  int32_t seed = 0;
-  bool pruned = false;
-};
-
 // A teach checkpoint acknowledged: teach id -> (seed, viewframes).
 using TeachAcks = std::map<int64_t, std::pair<int32_t, int>>;
 
 struct CutImage {
   std::string dir;
-  std::vector<Acknowledged> acknowledged;
+  test::AckedRoutes acknowledged;
   TeachAcks teaches;
 };
 
@@ -71,7 +66,7 @@ struct Simulation {
   std::mt19937 rng{20261215};
   double cut_probability = 0.0;
   std::string image_root;
-  std::vector<Acknowledged> acknowledged;  // updated by the driver
+  test::AckedRoutes acknowledged;  // updated by the driver
   TeachAcks teaches;                       // updated by the driver
   std::vector<CutImage> images;
 };
@@ -306,23 +301,14 @@ class PowerLossVfs {
   }
 };
 
-test::TeachSpec SpecFor(int32_t seed) {
-  return {.seed = seed, .viewframes = 10, .window = 40, .step = 8};
-}
-
-// The teach of SpecFor(seed) after `viewframes`, unfinished (a checkpoint).
+// The teach of test::CrashRouteSpec(seed) after `viewframes`, unfinished (a
+// checkpoint).
 LtMap PartialMap(int32_t seed, int viewframes) {
   if (viewframes == 0) return LtMap::Create(LtMap::Options{}).value();
-  test::TeachSpec spec = SpecFor(seed);
+  test::TeachSpec spec = test::CrashRouteSpec(seed);
   spec.viewframes = viewframes;
   spec.finish = false;
   return test::TaughtMap(spec);
-}
-
-LtMapSnapshot Pruned(const LtMapSnapshot& saved) {
-  LtMap map = LtMap::FromSnapshot(saved).value();
-  EXPECT_TRUE(map.PruneLevels(1).has_value());
-  return map.Snapshot();
 }
 
 TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
@@ -343,7 +329,8 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
       const std::string name = "seed " + std::to_string(seed);
       Result<int64_t> id = engine::NotFound("not saved");
       if (seed % 2 == 1) {
-        id = library.SaveRoute({.name = name}, test::TaughtMap(SpecFor(seed)));
+        id = library.SaveRoute({.name = name},
+                               test::TaughtMap(test::CrashRouteSpec(seed)));
       } else {
         // Taught with checkpoints at 5 and 10 viewframes, then finished.
         auto teach = library.BeginTeach({.name = name}, LtMap::Options{});
@@ -354,23 +341,21 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
               library.CheckpointTeach(*teach, PartialMap(seed, viewframes)));
           sim.teaches[*teach].second = viewframes;
         }
-        id = library.FinishTeach(*teach, test::TaughtMap(SpecFor(seed)));
+        id = library.FinishTeach(*teach,
+                                 test::TaughtMap(test::CrashRouteSpec(seed)));
         if (id) sim.teaches.erase(*teach);
       }
       ASSERT_TRUE(id.has_value()) << id.error().message;
-      sim.acknowledged.push_back({*id, seed, false});
+      sim.acknowledged[*id] = {.seed = seed, .pruned = false};
       if (seed % 3 == 0) {
         ASSERT_TRUE(library.PruneLevels(*id, 1).has_value());
-        sim.acknowledged.back().pruned = true;
+        sim.acknowledged[*id].pruned = true;
       }
     }
   }
   ASSERT_GE(sim.images.size(), 20u);
 
-  std::map<int32_t, LtMapSnapshot> saved;
-  for (int32_t seed = 1; seed <= kRoutes; ++seed) {
-    saved[seed] = test::TaughtMap(SpecFor(seed)).Snapshot();
-  }
+  test::RouteExpectations expected;
   int routes_checked = 0;
   int teaches_checked = 0;
   for (const CutImage& image : sim.images) {
@@ -381,65 +366,27 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
       EXPECT_TRUE(image.acknowledged.empty());
       continue;
     }
-    {
-      SQLite::Database raw(path, SQLite::OPEN_READWRITE);
-      ASSERT_EQ(raw.execAndGet("PRAGMA integrity_check").getString(), "ok");
-    }
-    auto db = Database::Open(path);
-    ASSERT_TRUE(db.has_value()) << db.error().message;
-    RouteLibrary library(**db, [] { return int64_t{0}; });
-    auto routes = library.ListRoutes();
-    ASSERT_TRUE(routes.has_value()) << routes.error().message;
-    std::map<int64_t, RouteInfo> listed;
-    for (const RouteInfo& r : *routes) listed.emplace(r.id, r);
-    for (const Acknowledged& a : image.acknowledged) {
-      ASSERT_TRUE(listed.contains(a.id))
-          << "acknowledged route " << a.id << " lost";
-      if (a.pruned) {
-        EXPECT_EQ(listed.at(a.id).current_version, 2);
-      }
-    }
+    test::CrashedFile file;
+    ASSERT_NO_FATAL_FAILURE(
+        test::OpenCrashedFile(path, SQLite::OPEN_READWRITE, file));
+    ASSERT_NO_FATAL_FAILURE(test::ExpectRoutesExact(
+        file, image.acknowledged, expected, routes_checked));
     // Every acknowledged teach checkpoint is there (or its teach finished),
     // exactly; a teach is never both interrupted and a route.
-    std::map<std::string, int64_t> route_by_name;
-    for (const auto& [id, info] : listed) route_by_name[info.name] = id;
-    auto teaches = library.ListInterruptedTeaches();
-    ASSERT_TRUE(teaches.has_value()) << teaches.error().message;
-    std::map<int64_t, TeachCheckpoint> interrupted;
-    for (const TeachCheckpoint& t : *teaches) {
-      interrupted.emplace(t.id, t);
-      EXPECT_FALSE(route_by_name.contains(t.route.name)) << t.route.name;
-      int32_t seed = 0;
-      ASSERT_EQ(std::sscanf(t.route.name.c_str(), "seed %d", &seed), 1);
-      const int n = static_cast<int>(t.statistics.viewframe_count);
-      auto loaded = library.LoadTeachCheckpoint(t.id);
-      ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
-      EXPECT_TRUE(loaded->Snapshot() == PartialMap(seed, n).Snapshot())
-          << t.route.name << " at " << n;
-      ++teaches_checked;
-    }
+    ASSERT_NO_FATAL_FAILURE(test::ExpectTeachCheckpointsExact(
+        file, "seed %d",
+        [](int32_t seed, int n) { return PartialMap(seed, n).Snapshot(); },
+        teaches_checked));
     for (const auto& [teach, ack] : image.teaches) {
       const std::string name = "seed " + std::to_string(ack.first);
-      if (interrupted.contains(teach)) {
-        EXPECT_GE(interrupted.at(teach).statistics.viewframe_count, ack.second)
+      if (file.teaches.contains(teach)) {
+        EXPECT_GE(file.teaches.at(teach).statistics.viewframe_count,
+                  ack.second)
             << name;
       } else {
-        EXPECT_TRUE(route_by_name.contains(name))
+        EXPECT_TRUE(file.route_by_name.contains(name))
             << "acknowledged teach " << teach << " lost";
       }
-    }
-    for (const auto& [id, info] : listed) {
-      int32_t seed = 0;
-      ASSERT_EQ(std::sscanf(info.name.c_str(), "seed %d", &seed), 1);
-      auto v1 = library.LoadVersion(id, 1);
-      ASSERT_TRUE(v1.has_value()) << v1.error().message;
-      EXPECT_TRUE(v1->Snapshot() == saved.at(seed)) << "route " << id;
-      if (info.current_version == 2) {
-        auto v2 = library.LoadVersion(id, 2);
-        ASSERT_TRUE(v2.has_value()) << v2.error().message;
-        EXPECT_TRUE(v2->Snapshot() == Pruned(saved.at(seed))) << "route " << id;
-      }
-      ++routes_checked;
     }
   }
   std::printf(

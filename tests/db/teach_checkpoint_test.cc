@@ -5,20 +5,17 @@
 
 #include <SQLiteCpp/SQLiteCpp.h>
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
-#include <thread>
+#include <vector>
 
 #include "db/route_library.h"
+#include "tests/db/crash_harness.h"
 #include "tests/db/library_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/lt_map_builders.h"
@@ -236,46 +233,28 @@ test::TeachSpec CrashSpec(int32_t seed) {
 }
 
 // Teaches route after route, checkpointing every viewframe and finishing
-// each; acknowledges on `fd`: "C <teach> <seed> <viewframes>" after each
-// checkpoint commit, "F <teach> <seed> <route>" after each finish.
-[[noreturn]] void CheckpointWriter(const std::string& path, int first_seed,
-                                   int fd) {
-  auto Report = [fd](const std::string& line) {
-    const std::string text = line + "\n";
-    if (write(fd, text.data(), text.size()) < 0) _exit(3);
-  };
-  auto db = Database::Open(path);
-  if (!db) {
-    Report("E " + db.error().message);
-    _exit(1);
-  }
-  int64_t clock_ms = 0;
-  RouteLibrary library(**db, [&clock_ms] { return ++clock_ms; });
+// each; acknowledges "C <teach> <seed> <viewframes>" after each checkpoint
+// commit, "F <teach> <seed> <route>" after each finish.
+[[noreturn]] void CheckpointWriter(RouteLibrary& library, test::Acks& acks,
+                                   int first_seed) {
   for (int32_t seed = first_seed;; ++seed) {
     const std::string name = "teach " + std::to_string(seed);
     auto teach = library.BeginTeach({.name = name}, LtMap::Options{});
-    if (!teach) {
-      Report("E " + teach.error().message);
-      _exit(1);
-    }
+    if (!teach) acks.Fail(teach.error().message);
     IncrementalTeach t(CrashSpec(seed));
     for (int k = 1; k <= kTeachViewframes; ++k) {
       t.AddViewframe();
       if (auto ok = library.CheckpointTeach(*teach, t.map()); !ok) {
-        Report("E " + ok.error().message);
-        _exit(1);
+        acks.Fail(ok.error().message);
       }
-      Report("C " + std::to_string(*teach) + " " + std::to_string(seed) + " " +
-             std::to_string(k));
+      acks.Send("C " + std::to_string(*teach) + " " + std::to_string(seed) +
+                " " + std::to_string(k));
     }
     t.map().FinishTeach();
     auto route = library.FinishTeach(*teach, t.map());
-    if (!route) {
-      Report("E " + route.error().message);
-      _exit(1);
-    }
-    Report("F " + std::to_string(*teach) + " " + std::to_string(seed) + " " +
-           std::to_string(*route));
+    if (!route) acks.Fail(route.error().message);
+    acks.Send("F " + std::to_string(*teach) + " " + std::to_string(seed) + " " +
+              std::to_string(*route));
   }
 }
 
@@ -301,40 +280,15 @@ TEST(TeachCheckpointCrash, SigkillDuringCheckpointsKeepsTheLastAcknowledged) {
   std::map<int64_t, AckedTeach> acked;
 
   for (int kill = 0; kill < kKills; ++kill) {
-    int fds[2];
-    ASSERT_EQ(pipe(fds), 0);
-    const pid_t pid = fork();
-    ASSERT_GE(pid, 0);
-    if (pid == 0) {
-      close(fds[0]);
-      CheckpointWriter(path, /*first_seed=*/1 + kill * 1000, fds[1]);
-    }
-    close(fds[1]);
     // 0..14 commits (some kills land in a finish), then 0..3 ms more.
-    const int wait_acks = std::uniform_int_distribution<int>(0, 14)(rng);
-    const int delay_us = std::uniform_int_distribution<int>(0, 3000)(rng);
-    std::string buffer;
-    auto lines = [&buffer] {
-      return static_cast<int>(std::count(buffer.begin(), buffer.end(), '\n'));
-    };
-    char chunk[256];
-    while (lines() < wait_acks) {
-      const ssize_t n = read(fds[0], chunk, sizeof(chunk));
-      if (n <= 0) break;
-      buffer.append(chunk, static_cast<std::size_t>(n));
-    }
-    std::this_thread::sleep_for(std::chrono::microseconds(delay_us));
-    ASSERT_EQ(::kill(pid, SIGKILL), 0);
-    int status = 0;
-    ASSERT_EQ(waitpid(pid, &status, 0), pid);
-    for (ssize_t n; (n = read(fds[0], chunk, sizeof(chunk))) > 0;) {
-      buffer.append(chunk, static_cast<std::size_t>(n));
-    }
-    close(fds[0]);
-    ASSERT_TRUE(WIFSIGNALED(status)) << "writer ended early: " << buffer;
-    std::istringstream in(buffer);
-    for (std::string line; std::getline(in, line);) {
-      ASSERT_NE(line[0], 'E') << line;
+    std::vector<std::string> lines;
+    ASSERT_NO_FATAL_FAILURE(test::RunWriterAndKill(
+        path,
+        [kill](RouteLibrary& library, test::Acks& acks) {
+          CheckpointWriter(library, acks, /*first_seed=*/1 + kill * 1000);
+        },
+        rng, /*max_acks=*/14, /*max_delay_us=*/3000, lines));
+    for (const std::string& line : lines) {
       std::istringstream fields(line.substr(2));
       int64_t teach = 0;
       int64_t third = 0;
@@ -345,52 +299,36 @@ TEST(TeachCheckpointCrash, SigkillDuringCheckpointsKeepsTheLastAcknowledged) {
     }
   }
 
-  {
-    SQLite::Database raw(path, SQLite::OPEN_READONLY);
-    ASSERT_EQ(raw.execAndGet("PRAGMA integrity_check").getString(), "ok");
-  }
-  auto db = Database::Open(path);
-  ASSERT_TRUE(db.has_value()) << db.error().message;
-  RouteLibrary library(**db, [] { return int64_t{0}; });
-  auto teaches = library.ListInterruptedTeaches();
-  auto routes = library.ListRoutes();
-  ASSERT_TRUE(teaches.has_value() && routes.has_value());
-  std::map<std::string, int64_t> route_by_name;
-  for (const RouteInfo& r : *routes) route_by_name[r.name] = r.id;
-  std::map<int64_t, TeachCheckpoint> listed;
-  for (const TeachCheckpoint& t : *teaches) listed.emplace(t.id, t);
+  test::CrashedFile file;
+  ASSERT_NO_FATAL_FAILURE(
+      test::OpenCrashedFile(path, SQLite::OPEN_READONLY, file));
   int checkpoints_checked = 0;
-  for (const TeachCheckpoint& t : *teaches) {
-    int32_t seed = 0;
-    ASSERT_EQ(std::sscanf(t.route.name.c_str(), "teach %d", &seed), 1);
-    // A teach is either interrupted or a route, never both.
-    EXPECT_FALSE(route_by_name.contains(t.route.name)) << t.route.name;
+  ASSERT_NO_FATAL_FAILURE(test::ExpectTeachCheckpointsExact(
+      file, "teach %d",
+      [](int32_t seed, int n) { return ExpectedMap(seed, n, false); },
+      checkpoints_checked));
+  for (const auto& [id, t] : file.teaches) {
     const int n = static_cast<int>(t.statistics.viewframe_count);
-    const auto it = acked.find(t.id);
+    const auto it = acked.find(id);
     const int acked_n = it == acked.end() ? 0 : it->second.viewframes;
     // At most one commit past the last acknowledgement (killed before the
     // report was written).
     EXPECT_GE(n, acked_n) << t.route.name;
     EXPECT_LE(n, acked_n + 1) << t.route.name;
-    auto loaded = library.LoadTeachCheckpoint(t.id);
-    ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
-    EXPECT_TRUE(loaded->Snapshot() == ExpectedMap(seed, n, false))
-        << t.route.name << " at " << n << " viewframes";
-    ++checkpoints_checked;
   }
   int finished = 0;
   for (const auto& [teach, a] : acked) {
     if (a.route_id) {
       ++finished;
-      EXPECT_FALSE(listed.contains(teach));
-      auto loaded = library.LoadRoute(*a.route_id);
+      EXPECT_FALSE(file.teaches.contains(teach));
+      auto loaded = file.library->LoadRoute(*a.route_id);
       ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
       EXPECT_TRUE(loaded->Snapshot() ==
                   ExpectedMap(a.seed, kTeachViewframes, true));
     } else if (a.viewframes > 0) {
       // Not acknowledged as finished: still a teach, or finished unreported.
-      EXPECT_TRUE(listed.contains(teach) ||
-                  route_by_name.contains("teach " + std::to_string(a.seed)))
+      EXPECT_TRUE(file.teaches.contains(teach) ||
+                  file.route_by_name.contains("teach " + std::to_string(a.seed)))
           << "acknowledged teach " << teach << " lost";
     }
   }
