@@ -5,8 +5,6 @@
 
 #include <poll.h>
 #include <sys/socket.h>
-#include <netinet/in.h>
-#include <arpa/inet.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,37 +25,6 @@ using nlohmann::json;
 constexpr char kToken[] = "platform-api-test-token-0123456789";
 constexpr milliseconds kReply{5000};
 
-// A raw HTTP response, head and body.
-struct Raw {
-  int status = 0;
-  std::string head;  // lower-cased
-  std::string body;
-};
-
-Raw ParseRaw(const std::string& reply) {
-  Raw r;
-  const size_t end = reply.find("\r\n\r\n");
-  if (reply.rfind("HTTP/1.1 ", 0) != 0 || end == std::string::npos) return r;
-  r.status = std::stoi(reply.substr(9, 3));
-  r.head = reply.substr(0, end);
-  for (char& c : r.head) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  r.body = reply.substr(end + 4);
-  return r;
-}
-
-int ConnectTcp(int port) {
-  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  inet_pton(AF_INET, kHost, &addr.sin_addr);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-    close(fd);
-    return -1;
-  }
-  return fd;
-}
-
 // True when the peer closes `fd` (EOF) within `timeout`.
 bool ClosedByPeer(int fd, milliseconds timeout) {
   pollfd p{fd, POLLIN, 0};
@@ -75,32 +42,36 @@ class PlatformApiTest : public ServeTest {
             "--max-connections", "8", "--max-ws-clients", "3"};
   }
 
-  Raw Request(const std::string& method, const std::string& target,
-              const std::vector<std::string>& headers = {}, const std::string& body = "",
-              bool upgrade = false) {
-    std::string raw = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" +
-                      std::to_string(port_) + "\r\n";
-    if (!upgrade) raw += "Connection: close\r\n";
-    for (const std::string& h : headers) raw += h + "\r\n";
+  // The response read until the server closes, its `head` lower-cased;
+  // status 0 when the reply is not HTTP.
+  HttpResponse Request(const std::string& method, const std::string& target,
+                       const std::vector<std::string>& headers = {},
+                       const std::string& body = "", bool upgrade = false) {
+    std::vector<std::string> all;
+    if (!upgrade) all.push_back("Connection: close");
+    all.insert(all.end(), headers.begin(), headers.end());
     if (!body.empty()) {
-      raw += "Content-Type: application/json\r\nContent-Length: " +
-             std::to_string(body.size()) + "\r\n";
+      all.push_back("Content-Type: application/json");
+      all.push_back("Content-Length: " + std::to_string(body.size()));
     }
-    raw += "\r\n" + body;
-    return ParseRaw(RawExchange(kHost, port_, raw, kReply));
+    const std::string raw = FormatHttpRequest(
+        method, target, std::string(kHost) + ":" + std::to_string(port_), all, body);
+    HttpResponse r = ParseHttpResponse(RawExchange(kHost, port_, raw, kReply))
+                         .value_or(HttpResponse{});
+    for (char& c : r.head) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return r;
   }
 
   // A WebSocket handshake sent raw: the answer of a refused one.
-  Raw Handshake(const std::string& target, const std::vector<std::string>& headers) {
-    std::vector<std::string> all = {"Upgrade: websocket", "Connection: Upgrade",
-                                    "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==",
-                                    "Sec-WebSocket-Version: 13"};
+  HttpResponse Handshake(const std::string& target, const std::vector<std::string>& headers) {
+    std::vector<std::string> all = WebSocketHandshakeHeaders();
     all.insert(all.end(), headers.begin(), headers.end());
     return Request("GET", target, all, "", /*upgrade=*/true);
   }
 
   std::string Ticket() {
-    const Raw r = Request("POST", "/api/v1/auth/ticket", {std::string("Authorization: Bearer ") + kToken});
+    const HttpResponse r =
+        Request("POST", "/api/v1/auth/ticket", {std::string("Authorization: Bearer ") + kToken});
     EXPECT_EQ(r.status, 200) << r.body;
     return json::parse(r.body, nullptr, false).value("ticket", "");
   }
@@ -126,7 +97,7 @@ double Sample(const std::string& text, const std::string& series) {
 
 struct BadInput {
   const char* name;
-  std::function<Raw(PlatformApiTest&)> send;
+  std::function<HttpResponse(PlatformApiTest&)> send;
   int status;
   const char* problem_type;
 };
@@ -206,7 +177,7 @@ TEST_F(PlatformApiTest, BadInputTableEachGetsItsProblemAndTheServerStaysHealthy)
   for (const BadInput& bad : table) {
     SCOPED_TRACE(bad.name);
 
-    const Raw r = bad.send(*this);
+    const HttpResponse r = bad.send(*this);
 
     EXPECT_EQ(r.status, bad.status) << r.head << "\n" << r.body;
     EXPECT_THAT(r.head, ::testing::HasSubstr("content-type: application/problem+json"));
@@ -232,14 +203,14 @@ TEST_F(PlatformApiTest, AuthReportsRequiredAndTheTokenUnlocksMutations) {
   EXPECT_EQ(json::parse(info->body)["required"], true);
   EXPECT_THAT(ValidateAgainstSchema(json::parse(info->body), LoadSchema("auth.json")),
               ::testing::IsEmpty());
-  const Raw ticket =
+  const HttpResponse ticket =
       Request("POST", "/api/v1/auth/ticket", {std::string("Authorization: Bearer ") + kToken});
   EXPECT_THAT(ValidateAgainstSchema(json::parse(ticket.body), LoadSchema("auth-ticket.json")),
               ::testing::IsEmpty());
-  const Raw estop =
+  const HttpResponse estop =
       Request("POST", "/api/v1/estop", {std::string("Authorization: Bearer ") + kToken});
   EXPECT_EQ(estop.status, 200) << estop.body;
-  const Raw release =
+  const HttpResponse release =
       Request("POST", "/api/v1/estop/release", {std::string("Authorization: Bearer ") + kToken});
   EXPECT_EQ(release.status, 200) << release.body;
   // Reads stay open: the dashboard shows status before anyone logs in.
@@ -288,7 +259,7 @@ TEST_F(PlatformApiTest, OversizedWebSocketMessageEndsOnlyThatSession) {
 }
 
 TEST_F(PlatformApiTest, IdleConnectionIsClosedAfterTheReadTimeout) {
-  const int fd = ConnectTcp(port_);
+  const int fd = ConnectTcp(kHost, port_);
   ASSERT_GE(fd, 0);
 
   const bool closed = ClosedByPeer(fd, milliseconds(4000));  // read_timeout_s 1
@@ -300,9 +271,9 @@ TEST_F(PlatformApiTest, IdleConnectionIsClosedAfterTheReadTimeout) {
 
 TEST_F(PlatformApiTest, ConnectionsBeyondTheMaximumAreRefusedAndCounted) {
   std::vector<int> idle;
-  for (int i = 0; i < 8; ++i) idle.push_back(ConnectTcp(port_));
+  for (int i = 0; i < 8; ++i) idle.push_back(ConnectTcp(kHost, port_));
   // The server has accepted all eight once a ninth is turned away at once.
-  const int extra = ConnectTcp(port_);
+  const int extra = ConnectTcp(kHost, port_);
   ASSERT_GE(extra, 0);
 
   EXPECT_TRUE(ClosedByPeer(extra, milliseconds(900)));
@@ -326,7 +297,7 @@ TEST_F(PlatformApiTest, WebSocketClientsBeyondTheMaximumGet503) {
     ASSERT_EQ(clients.back()->Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()), 101);
   }
 
-  const Raw r = Handshake("/api/v1/stream", {std::string("Authorization: Bearer ") + kToken});
+  const HttpResponse r = Handshake("/api/v1/stream", {std::string("Authorization: Bearer ") + kToken});
 
   EXPECT_EQ(r.status, 503) << r.body;
   EXPECT_EQ(json::parse(r.body, nullptr, false).value("type", ""), "/problems/too-many-clients");

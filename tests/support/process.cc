@@ -26,7 +26,9 @@ int MillisLeft(Clock::time_point deadline) {
   return static_cast<int>(std::max<int64_t>(0, left.count()));
 }
 
-int Connect(const std::string& host, int port) {
+}  // namespace
+
+int ConnectTcp(const std::string& host, int port) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return -1;
   sockaddr_in addr{};
@@ -39,8 +41,6 @@ int Connect(const std::string& host, int port) {
   }
   return fd;
 }
-
-}  // namespace
 
 ChildProcess::ChildProcess(const std::string& program,
                            const std::vector<std::string>& args,
@@ -110,7 +110,7 @@ std::optional<int> ChildProcess::Wait(std::chrono::milliseconds timeout) {
 
 std::string RawExchange(const std::string& host, int port, const std::string& raw,
                         std::chrono::milliseconds timeout) {
-  const int fd = Connect(host, port);
+  const int fd = ConnectTcp(host, port);
   if (fd < 0) return {};
   const Clock::time_point deadline = Clock::now() + timeout;
   size_t sent = 0;
@@ -132,26 +132,23 @@ std::string RawExchange(const std::string& host, int port, const std::string& ra
   return out;
 }
 
-std::optional<HttpResponse> HttpRequest(const std::string& host, int port,
-                                        const std::string& method,
-                                        const std::string& target,
-                                        const std::string& body,
-                                        const std::string& content_type) {
-  std::string raw = method + " " + target + " HTTP/1.1\r\nHost: " + host +
-                    "\r\nConnection: close\r\n";
-  if (!content_type.empty()) raw += "Content-Type: " + content_type + "\r\n";
-  if (!body.empty() || method == "POST" || method == "PUT" || method == "PATCH") {
-    raw += "Content-Length: " + std::to_string(body.size()) + "\r\n";
-  }
-  raw += "\r\n" + body;
-  const std::string reply = RawExchange(host, port, raw, std::chrono::seconds(10));
+std::string FormatHttpRequest(const std::string& method, const std::string& target,
+                              const std::string& host,
+                              const std::vector<std::string>& headers,
+                              const std::string& body) {
+  std::string raw = method + " " + target + " HTTP/1.1\r\nHost: " + host + "\r\n";
+  for (const std::string& h : headers) raw += h + "\r\n";
+  return raw + "\r\n" + body;
+}
 
+std::optional<HttpResponse> ParseHttpResponse(const std::string& reply) {
   const size_t head_end = reply.find("\r\n\r\n");
   if (reply.rfind("HTTP/1.1 ", 0) != 0 || head_end == std::string::npos) {
     return std::nullopt;
   }
   HttpResponse response;
   response.status = std::stoi(reply.substr(9, 3));
+  response.head = reply.substr(0, head_end);
   size_t line_start = reply.find("\r\n") + 2;
   while (line_start < head_end) {
     const size_t line_end = reply.find("\r\n", line_start);
@@ -169,6 +166,21 @@ std::optional<HttpResponse> HttpRequest(const std::string& host, int port,
   }
   response.body = reply.substr(head_end + 4);
   return response;
+}
+
+std::optional<HttpResponse> HttpRequest(const std::string& host, int port,
+                                        const std::string& method,
+                                        const std::string& target,
+                                        const std::string& body,
+                                        const std::string& content_type) {
+  std::vector<std::string> headers = {"Connection: close"};
+  if (!content_type.empty()) headers.push_back("Content-Type: " + content_type);
+  if (!body.empty() || method == "POST" || method == "PUT" || method == "PATCH") {
+    headers.push_back("Content-Length: " + std::to_string(body.size()));
+  }
+  return ParseHttpResponse(RawExchange(
+      host, port, FormatHttpRequest(method, target, host, headers, body),
+      std::chrono::seconds(10)));
 }
 
 int PortFromListeningLine(const std::string& line) {

@@ -44,7 +44,23 @@ struct HttpResponse {
   int status = 0;
   std::map<std::string, std::string> headers;  // lower-case names
   std::string body;
+  std::string head;  // the status line and header lines, as received
 };
+
+// A TCP connection to host:port (IPv4), or -1.
+int ConnectTcp(const std::string& host, int port);
+
+// A request as bytes: the request line, "Host: <host>", each of `headers`
+// ("Name: value") as given, a blank line and `body` (headers are not added).
+std::string FormatHttpRequest(const std::string& method, const std::string& target,
+                              const std::string& host,
+                              const std::vector<std::string>& headers,
+                              const std::string& body = "");
+
+// The response in `reply` (status line, headers, and everything after the
+// blank line as the body); nullopt when it is not HTTP/1.1 or has no
+// complete head.
+std::optional<HttpResponse> ParseHttpResponse(const std::string& reply);
 
 // One request on a fresh connection ("Connection: close"). nullopt when the
 // connection fails or the answer is not HTTP.

@@ -1,12 +1,12 @@
 #include "tests/support/websocket_client.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <random>
+
+#include "tests/support/process.h"
 
 namespace ltnav::test {
 namespace {
@@ -20,6 +20,11 @@ int MillisLeft(Clock::time_point deadline) {
 }
 
 }  // namespace
+
+std::vector<std::string> WebSocketHandshakeHeaders() {
+  return {"Upgrade: websocket", "Connection: Upgrade",
+          "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==", "Sec-WebSocket-Version: 13"};
+}
 
 WebSocketClient::~WebSocketClient() { Close(); }
 
@@ -36,20 +41,13 @@ int WebSocketClient::Connect(const std::string& host, int port, const std::strin
 int WebSocketClient::Connect(const std::string& host, int port, const std::string& target,
                              const std::string& origin,
                              const std::vector<std::string>& extra_headers) {
-  fd_ = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  inet_pton(AF_INET, host.c_str(), &addr.sin_addr);
-  if (connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) return -1;
-  std::string request = "GET " + target + " HTTP/1.1\r\nHost: " + host + ":" +
-                        std::to_string(port) +
-                        "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                        "Sec-WebSocket-Version: 13\r\n";
-  if (!origin.empty()) request += "Origin: " + origin + "\r\n";
-  for (const std::string& line : extra_headers) request += line + "\r\n";
-  request += "\r\n";
+  fd_ = ConnectTcp(host, port);
+  if (fd_ < 0) return -1;
+  std::vector<std::string> headers = WebSocketHandshakeHeaders();
+  if (!origin.empty()) headers.push_back("Origin: " + origin);
+  headers.insert(headers.end(), extra_headers.begin(), extra_headers.end());
+  const std::string request =
+      FormatHttpRequest("GET", target, host + ":" + std::to_string(port), headers);
   if (send(fd_, request.data(), request.size(), MSG_NOSIGNAL) !=
       static_cast<ssize_t>(request.size())) {
     return -1;
@@ -64,11 +62,11 @@ int WebSocketClient::Connect(const std::string& host, int port, const std::strin
     if (n <= 0) break;
     head.append(buf, static_cast<size_t>(n));
   }
-  const size_t end = head.find("\r\n\r\n");
-  if (head.rfind("HTTP/1.1 ", 0) != 0 || end == std::string::npos) return -1;
-  handshake_ = head.substr(0, end);
-  pending_ = head.substr(end + 4);
-  return std::stoi(head.substr(9, 3));
+  std::optional<HttpResponse> response = ParseHttpResponse(head);
+  if (!response) return -1;
+  handshake_ = response->head;
+  pending_ = response->body;
+  return response->status;
 }
 
 bool WebSocketClient::SendText(const std::string& text) {

@@ -10,6 +10,10 @@
 
 namespace ltnav::test {
 
+// The header lines of an upgrade request (fixed key), for tests that send
+// the handshake themselves.
+std::vector<std::string> WebSocketHandshakeHeaders();
+
 class WebSocketClient {
  public:
   ~WebSocketClient();
