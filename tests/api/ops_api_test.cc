@@ -374,6 +374,28 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
 }
 
+// `serve --camera render`: the simulator's world drawn as ring images and
+// run through the vision pipeline, teach and repeat end to end.
+class RenderedOpsApiTest : public OpsApiTest {
+ protected:
+  std::vector<std::string> ExtraFlags() const override {
+    return {"--sim-speed", "2", "--camera", "render"};
+  }
+};
+
+TEST_F(RenderedOpsApiTest, TeachAndRepeatHomeThroughImages) {
+  StreamRecorder stream;
+  ASSERT_TRUE(stream.Start(port_));
+  const json home = Status()["truth"];
+  const int64_t route = Teach("rendered", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
+  ASSERT_GT(route, 0);
+
+  const json back = Repeat(stream, route, "reverse");
+  EXPECT_EQ(back["state"], "succeeded") << back.dump();
+  EXPECT_EQ(back["result"]["outcome"], "reached");
+  EXPECT_LT(Distance(Status()["truth"], home), 0.3);
+}
+
 TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
   const int64_t a = CreateWorkspace("a");
   const int64_t b = CreateWorkspace("b");
