@@ -251,8 +251,16 @@ function renderLive() {
     const reverse = state.repeatDirection === 'reverse';
     progress = reverse ? (n - 1 - i) / (n - 1) : i / (n - 1);
   }
-  $('live-progress').value = progress ?? 0;
-  $('live-progress-text').textContent = progress === null ? '–' : `${Math.round(progress * 100)} %`;
+  const bar = $('live-progress');
+  if (mode === 'teaching') {
+    // A teach has no known length: an indeterminate bar and what is taught so far.
+    bar.removeAttribute('value');
+    const kb = Number.isFinite(m.memory_bytes) ? `, ${num(m.memory_bytes / 1024, 1)} kB of map` : '';
+    $('live-progress-text').textContent = Number.isInteger(n) ? `taught ${n} viewframe${n === 1 ? '' : 's'}${kb}` : 'teaching';
+  } else {
+    bar.value = progress ?? 0;
+    $('live-progress-text').textContent = progress === null ? '–' : `${Math.round(progress * 100)} %`;
+  }
   $('live-k').textContent = m.k ?? '–';
   $('live-n').textContent = m.n ?? '–';
   $('live-v').textContent = num(m.speed_scale);

@@ -169,6 +169,10 @@ try {
     await waitFor(async () => dist(await pose(), p0) > 2.0, {what: 'drive 2 m', timeoutMs: 20000});
     await page.keyboard.up('ArrowUp');
     ok('taught by holding the arrow keys');
+    const taught = await page.textContent('#live-progress-text');
+    check(/^taught \d+ viewframes?, [\d.]+ kB of map$/.test(taught) &&
+          await page.evaluate(() => !document.getElementById('live-progress').hasAttribute('value')),
+          `teach progress: an indeterminate bar and "${taught}"`);
     await shot('live-teaching-1280x800');
     await page.click('#teach-stop');
     await waitFor(() => page.textContent('#live-mode').then((t) => t !== 'teaching'), {what: 'teaching to end'});
