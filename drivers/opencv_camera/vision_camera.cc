@@ -1,7 +1,12 @@
 #include "drivers/opencv_camera/vision_camera.h"
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <mutex>
 #include <optional>
 #include <utility>
+#include <vector>
 
 #include "drivers/opencv_camera/image_source.h"
 #include "engine/vision/front_end.h"
@@ -13,9 +18,10 @@ namespace {
 
 using engine::Result;
 
-// Robot-loop only. Owns its image source; the front-end is built on the
-// first frame when the ring is to be estimated from it.
-class VisionCamera final : public CameraSource {
+// Next() robot-loop only. Owns its image source; the front-end is built on
+// the first frame when the ring is to be estimated from it. The last
+// panorama core is kept for LatestPanoramaJpeg() on other threads.
+class VisionCamera final : public VisionCameraSource {
  public:
   VisionCamera(std::unique_ptr<ImageSource> source,
                engine::FrontEndOptions options, bool estimate_ring)
@@ -37,21 +43,60 @@ class VisionCamera final : public CameraSource {
       if (!f) return f.error();
       front_end_.emplace(std::move(f).value());
     }
-    return front_end_->Process(image->image, image->stamp);
+    Result<engine::Observation> observation =
+        front_end_->Process(image->image, image->stamp);
+    if (observation) KeepPanorama();
+    return observation;
   }
 
   double rate_hz() const override { return source_->rate_hz(); }
+
+  Result<EncodedImage> LatestPanoramaJpeg() const override {
+    cv::Mat core;
+    {
+      std::lock_guard<std::mutex> lock(latest_mutex_);
+      if (latest_.empty()) return engine::Unavailable("no camera frame yet");
+      core = latest_.clone();
+    }
+    std::vector<uchar> buffer;
+    if (!cv::imencode(".jpg", core, buffer, {cv::IMWRITE_JPEG_QUALITY, 80})) {
+      return engine::Internal("camera panorama: JPEG encoding failed");
+    }
+    EncodedImage jpeg;
+    jpeg.content_type = "image/jpeg";
+    jpeg.bytes.assign(buffer.begin(), buffer.end());
+    jpeg.width_px = core.cols;
+    jpeg.height_px = core.rows;
+    return jpeg;
+  }
 
  private:
   std::unique_ptr<ImageSource> source_;
   engine::FrontEndOptions options_;
   bool estimate_ring_;
   std::optional<engine::VisionFrontEnd> front_end_;
+  // The last panorama core: written into spare_ off the lock, then swapped
+  // in (a reader only ever copies latest_, under the lock).
+  cv::Mat spare_;
+  mutable std::mutex latest_mutex_;
+  cv::Mat latest_;
+
+  // The core of the front-end's last unwarped panorama, without the seam
+  // overlap (as PanoramaSnapshot crops the simulator's).
+  void KeepPanorama() {
+    const engine::Panorama& panorama = front_end_->panorama();
+    front_end_->panorama_image()(cv::Rect(panorama.options().overlap_px, 0,
+                                          panorama.core_width_px(),
+                                          panorama.height_px()))
+        .copyTo(spare_);
+    std::lock_guard<std::mutex> lock(latest_mutex_);
+    cv::swap(latest_, spare_);
+  }
 };
 
 }  // namespace
 
-Result<std::unique_ptr<CameraSource>> OpenVisionCamera(
+Result<std::unique_ptr<VisionCameraSource>> OpenVisionCamera(
     const VisionCameraOptions& options, const Clock& clock) {
   engine::FrontEndOptions front_end;
   front_end.features.target_count = options.target_features;
@@ -79,7 +124,7 @@ Result<std::unique_ptr<CameraSource>> OpenVisionCamera(
     if (!r) return r.error();
     source = std::move(r).value();
   }
-  return std::unique_ptr<CameraSource>(
+  return std::unique_ptr<VisionCameraSource>(
       new VisionCamera(std::move(source), std::move(front_end), estimate));
 }
 

@@ -9,6 +9,7 @@
 
 #include "drivers/camera.h"
 #include "drivers/clock.h"
+#include "drivers/opencv_camera/panorama_snapshot.h"
 #include "engine/common/result.h"
 
 namespace ltnav::drivers {
@@ -26,10 +27,22 @@ struct VisionCameraOptions {
   int target_features = 500;
 };
 
+// Next() and rate_hz() are robot-loop only (CameraSource);
+// LatestPanoramaJpeg() may be called from any thread at any time.
+class VisionCameraSource : public CameraSource {
+ public:
+  // The dashboard's Camera view (issue 10, Fig. 5): the panorama core (360°,
+  // no seam overlap; engine::Panorama's column ↔ azimuth convention, as
+  // PanoramaSnapshot's: azimuth +180° at the left edge, ahead in the middle)
+  // of the last frame Next() processed, encoded as a JPEG on this call.
+  // kUnavailable before the first frame, kInternal if encoding fails.
+  virtual engine::Result<EncodedImage> LatestPanoramaJpeg() const = 0;
+};
+
 // Opens the image source (replay fails here when the path is wrong; a
 // capture device connects on the first frame). The clock must outlive the
 // camera.
-engine::Result<std::unique_ptr<CameraSource>> OpenVisionCamera(
+engine::Result<std::unique_ptr<VisionCameraSource>> OpenVisionCamera(
     const VisionCameraOptions& options, const Clock& clock);
 
 }  // namespace ltnav::drivers
