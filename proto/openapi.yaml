@@ -531,6 +531,12 @@ paths:
     get:
       operationId: getCameraPanorama
       summary: The current panorama core (720 × 172 px at 0.5°/px; azimuth +180° at the left, ahead in the middle), rendered at most every 0.5 s
+      description: |
+        The simulator's world drawn at the true pose, or the last frame a
+        replay/capture camera's vision pipeline unwarped. Status's
+        camera.panorama says whether this robot has one at all; without one
+        (camera none) this always answers 503, with one a 503 means no camera
+        frame yet.
       responses:
         "200":
           description: The panorama as a JPEG (Cache-Control no-store)

@@ -127,7 +127,7 @@ int RunServe(const ServeConfig& config) {
   runtime::TelemetryHub hub;
   const drivers::CameraSpec camera_spec = *drivers::ParseCameraSpec(config.camera);
   std::unique_ptr<SimRig> rig;
-  std::unique_ptr<drivers::CameraSource> hardware_camera;
+  std::unique_ptr<drivers::VisionCameraSource> hardware_camera;
   std::unique_ptr<runtime::RobotLoop> loop;
   if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
     auto created =
@@ -169,10 +169,13 @@ int RunServe(const ServeConfig& config) {
     loop->Start();
   }
   // The Camera view's panorama: the simulated world drawn at the last true
-  // pose (a hardware camera's images are not exposed yet: 503).
+  // pose, or the vision pipeline's last unwarped panorama of a replay or
+  // capture camera; none with camera none (503).
   std::unique_ptr<drivers::PanoramaSnapshot> snapshot;
   api::PanoramaSource panorama_source;
-  if (rig && loop) {
+  if (hardware_camera && loop) {
+    panorama_source = [c = hardware_camera.get()] { return c->LatestPanoramaJpeg(); };
+  } else if (rig && loop) {
     auto created = drivers::PanoramaSnapshot::Create(rig->world(), rig->camera_options());
     if (created) {
       snapshot = std::move(*created);
@@ -186,7 +189,8 @@ int RunServe(const ServeConfig& config) {
       LTNAV_LOG(kWarn, "serve") << "no camera panorama: " << created.error().message;
     }
   }
-  api::Router router(clock, web_dir, loop.get());
+  api::Router router(clock, web_dir, loop.get(),
+                     {.camera_panorama = static_cast<bool>(panorama_source)});
   api::AddLibraryRoutes(router.routes(), **library);
   api::Authenticator::Options auth_options;
   auth_options.required = config.AuthRequired();

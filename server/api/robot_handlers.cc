@@ -21,7 +21,7 @@ Response QueueFull() {
 
 }  // namespace
 
-Response GetStatus(const runtime::RobotLoop& loop) {
+Response GetStatus(const runtime::RobotLoop& loop, const RobotInfo& info) {
   const runtime::LoopStatus s = loop.status();
   json body = {{"mode", runtime::LoopModeName(s.mode)},
                {"estop_latched", loop.estop_latched()},
@@ -47,6 +47,7 @@ Response GetStatus(const runtime::RobotLoop& loop) {
   body["operation_id"] = n ? json(n->operation_id) : json();
   body["heading_rad"] = s.odometry ? s.odometry->odom_from_body.yaw_rad : 0.0;
   body["speed_mps"] = s.odometry ? s.odometry->linear_mps : 0.0;
+  body["camera"] = {{"panorama", info.camera_panorama}};
   return JsonResponse(200, body);
 }
 
@@ -93,7 +94,7 @@ Response PostRelease(runtime::RobotLoop& loop) {
 
 namespace ltnav::server::api {
 
-void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop) {
+void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop, RobotInfo info) {
   // Wraps a handler that needs the loop: 503 while none runs.
   auto with_loop = [loop](auto handler) -> Handler {
     return [loop, handler](const Request& request, const PathParams&) -> Response {
@@ -103,8 +104,8 @@ void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop) {
       return handler(*loop, request);
     };
   };
-  routes.Add("GET", "/api/v1/status", with_loop([](runtime::RobotLoop& l, const Request&) {
-               return GetStatus(l);
+  routes.Add("GET", "/api/v1/status", with_loop([info](runtime::RobotLoop& l, const Request&) {
+               return GetStatus(l, info);
              }));
   routes.Add("POST", "/api/v1/teleop", with_loop([](runtime::RobotLoop& l, const Request& r) {
                return PostTeleop(l, r);

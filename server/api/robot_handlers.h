@@ -8,12 +8,19 @@
 
 namespace ltnav::server::api {
 
+// What this robot has, fixed at start-up, reported by GET /api/v1/status.
+struct RobotInfo {
+  // GET /api/v1/camera/panorama can answer an image ("camera": {"panorama"}):
+  // the simulator's snapshot or a vision camera's last panorama.
+  bool camera_panorama = false;
+};
+
 // Registers status, teleop, e-stop and release; without a loop (`loop`
 // null) they answer 503.
-void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop);
+void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop, RobotInfo info = {});
 
 // GET /api/v1/status
-Response GetStatus(const runtime::RobotLoop& loop);
+Response GetStatus(const runtime::RobotLoop& loop, const RobotInfo& info = {});
 // POST /api/v1/teleop {"linear_mps": v, "angular_radps": w}: a velocity that
 // expires after 0.5 s unless renewed. 409 while e-stopped, 503 when the loop's
 // queue is full.

@@ -19,11 +19,11 @@ Response NotFoundPath(const Request& request) {
 }  // namespace
 
 Router::Router(const drivers::Clock& clock, std::string web_dir,
-               runtime::RobotLoop* loop)
+               runtime::RobotLoop* loop, RobotInfo robot)
     : clock_(clock), started_(clock.Now()), static_files_(std::move(web_dir)) {
   routes_.Add("GET", "/api/v1/health",
               [this](const Request&, const PathParams&) { return Health(); });
-  AddRobotRoutes(routes_, loop);
+  AddRobotRoutes(routes_, loop, robot);
 }
 
 Response Router::Handle(const Request& request) const {

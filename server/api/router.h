@@ -10,6 +10,7 @@
 #include "drivers/clock.h"
 #include "server/api/auth.h"
 #include "server/api/http_types.h"
+#include "server/api/robot_handlers.h"
 #include "server/api/route_table.h"
 #include "server/api/static_files.h"
 #include "server/runtime/robot_loop.h"
@@ -19,10 +20,11 @@ namespace ltnav::server::api {
 class Router {
  public:
   // `clock` (and `loop`, when given) must outlive the router; uptime counts
-  // from construction. Registers health and the robot endpoints; without a
-  // loop the robot endpoints answer 503.
+  // from construction. Registers health and the robot endpoints (`robot`:
+  // what status reports the robot has); without a loop the robot endpoints
+  // answer 503.
   Router(const drivers::Clock& clock, std::string web_dir,
-         runtime::RobotLoop* loop = nullptr);
+         runtime::RobotLoop* loop = nullptr, RobotInfo robot = {});
 
   Response Handle(const Request& request) const;
 

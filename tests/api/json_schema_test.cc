@@ -51,7 +51,7 @@ TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
                  {"odometry", nullptr}, {"last_error", ""},
                  {"route", nullptr}, {"viewframe", nullptr}, {"viewframe_count", nullptr},
                  {"heading_rad", 0.0}, {"speed_mps", 0.0}, {"memory_bytes", 0},
-                 {"operation_id", nullptr}};
+                 {"operation_id", nullptr}, {"camera", {{"panorama", false}}}};
   EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")), IsEmpty());
 
   status["commanded"] = nullptr;
