@@ -15,6 +15,7 @@ const state = {
   features: {auth: false, library: false, operations: false},
   authRequired: false,
   status: null,
+  statusUnavailable: false,     // status answered 503: no robot loop runs
   telemetry: null,
   t: 0,                         // latest server time (s) from telemetry
   samples: [], switches: [], blocks: [],
@@ -324,13 +325,39 @@ function drawLive() {
 // ---------- camera panorama ----------
 
 // GET /api/v1/camera/panorama about once a second while the Camera tab is
-// visible; a 503/404 shows "no camera image on this robot" and backs off.
+// visible, but only when status says this robot has a panorama
+// (camera.panorama: the simulator's, or a replay/capture camera's last
+// frame) and its first camera frame has come: the browser logs every non-2xx
+// answer as a console error, so the page makes no request it knows will
+// fail. Otherwise the note says why there is no image; a request that fails
+// anyway backs off quietly and retries.
 const PANORAMA_PERIOD_MS = 800, PANORAMA_RETRY_MS = 10000;
 let panoramaBusy = false, panoramaRetryAt = 0, panoramaUrl = null;
+
+// true or false from status; null while status is not known yet. A robot
+// whose status answers 503 (no robot loop, camera none) has no panorama.
+function hasPanorama() {
+  if (state.status) return state.status.camera?.panorama === true;
+  return state.statusUnavailable ? false : null;
+}
+
+function hidePanorama(note) {
+  $('panorama').hidden = true;
+  const box = $('pano-note');
+  box.textContent = note;
+  box.hidden = false;
+  const overlay = $('pano-overlay');
+  overlay.getContext('2d').clearRect(0, 0, overlay.width, overlay.height);
+}
+
 async function refreshPanorama() {
-  if ($('view-camera').hidden || panoramaBusy || Date.now() < panoramaRetryAt) return;
-  // Before the first camera frame there is no pose to draw the image at.
-  if (!state.status || !(state.status.frames > 0)) return;
+  if ($('view-camera').hidden || panoramaBusy) return;
+  const has = hasPanorama();
+  if (has === false) { hidePanorama('no camera image on this robot'); return; }
+  if (has === null) return;
+  // Before the first camera frame there is no image yet.
+  if (!(state.status.frames > 0)) { hidePanorama('no camera frame yet'); return; }
+  if (Date.now() < panoramaRetryAt) return;
   panoramaBusy = true;
   try {
     const response = await fetch('/api/v1/camera/panorama', {cache: 'no-store'});
@@ -347,10 +374,7 @@ async function refreshPanorama() {
     drawLive();
   } catch (e) {
     panoramaRetryAt = Date.now() + PANORAMA_RETRY_MS;
-    $('panorama').hidden = true;
-    $('pano-note').hidden = false;
-    const overlay = $('pano-overlay');
-    overlay.getContext('2d').clearRect(0, 0, overlay.width, overlay.height);
+    hidePanorama('no camera image right now; retrying');
   } finally {
     panoramaBusy = false;
   }
@@ -384,6 +408,7 @@ function redraw() {
 async function refreshStatus() {
   try {
     state.status = await get('/api/v1/status');
+    state.statusUnavailable = false;
     if (state.status.truth && !state.truth) {
       const p = state.status.truth;
       state.truth = {x: p.x_m, y: p.y_m, yaw: p.yaw_rad};
@@ -395,6 +420,7 @@ async function refreshStatus() {
     }
     renderLive();
   } catch (e) {
+    if (e instanceof ApiError && e.status === 503) state.statusUnavailable = true;  // no robot loop
     if (!(e instanceof ApiError && e.status === 0)) reportError(e, 'status');
   }
 }
