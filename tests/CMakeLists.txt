@@ -103,7 +103,8 @@ ltnav_test(NAME api_test LABELS api
     api/robot_api_test.cc
     api/camera_api_test.cc
     api/library_api_test.cc
-  DEPS ltnav::test_support ltnav::server nlohmann_json::nlohmann_json)
+  DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
+    opencv_imgcodecs)
 
 # The Foxglove client library (npm @foxglove/ws-protocol) against the server.
 add_test(NAME api.foxglove_client

@@ -1,14 +1,29 @@
-// GET /api/v1/camera/panorama against the real server on the simulator: the
-// current panorama core as a JPEG of the unwarper's size (720 × 172 at
-// 0.5°/px).
+// GET /api/v1/camera/panorama against the real server: the current panorama
+// core as a JPEG of the unwarper's size (720 × 172 at 0.5°/px) on the
+// simulator and with a replay camera; a 503 problem with camera none. Status
+// says which (camera.panorama).
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/sim/world.h"
+#include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
 
 namespace ltnav::test {
@@ -37,7 +52,21 @@ std::optional<JpegSize> JpegFrameSize(const std::string& bytes) {
   return std::nullopt;
 }
 
+using nlohmann::json;
+
 using CameraApiTest = ServeTest;
+
+// The panorama once the first camera frame has come (a 503 until then).
+std::optional<HttpResponse> AwaitPanorama(int port) {
+  std::optional<HttpResponse> r;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  do {
+    r = HttpRequest(kHost, port, "GET", "/api/v1/camera/panorama");
+    if (!r || r->status != 503) break;
+    std::this_thread::sleep_for(milliseconds(100));
+  } while (std::chrono::steady_clock::now() < deadline);
+  return r;
+}
 
 TEST_F(CameraApiTest, PanoramaIsAJpegOfTheUnwarpersSize) {
   // The first camera frame gives the true pose; until then a 503.
@@ -57,6 +86,118 @@ TEST_F(CameraApiTest, PanoramaIsAJpegOfTheUnwarpersSize) {
   ASSERT_TRUE(size.has_value()) << "not a JPEG: " << r->body.size() << " bytes";
   EXPECT_EQ(size->width, 720);
   EXPECT_EQ(size->height, 172);
+}
+
+TEST_F(CameraApiTest, StatusSaysTheSimulatorHasAPanorama) {
+  const std::optional<HttpResponse> r = Get("/api/v1/status");
+
+  ASSERT_TRUE(r.has_value());
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json body = json::parse(r->body);
+  EXPECT_EQ(body["camera"], json({{"panorama", true}}));
+  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
+}
+
+// A loopback UDP socket for `--base udp:...` to stream its commands to.
+class UdpSink {
+ public:
+  UdpSink() : fd_(socket(AF_INET, SOCK_DGRAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0) {
+      socklen_t len = sizeof(a);
+      getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+      port_ = ntohs(a.sin_port);
+    }
+  }
+  ~UdpSink() { close(fd_); }
+  UdpSink(const UdpSink&) = delete;
+  UdpSink& operator=(const UdpSink&) = delete;
+  std::string BaseSpec() const { return "udp:127.0.0.1:" + std::to_string(port_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_;
+  int port_ = 0;
+};
+
+// A hardware base with `ltnav serve --camera replay:FOLDER`: ring images of
+// the indoor-lab world rendered by the simulator's renderer (the ring is
+// estimated from the first), run through the vision pipeline.
+class ReplayCameraApiTest : public ServeTest {
+ protected:
+  std::vector<std::string> ExtraFlags() const override {
+    return {"--base", udp_.BaseSpec(), "--camera", "replay:" + dir_.File("frames")};
+  }
+
+  void SetUp() override {
+    ASSERT_GT(udp_.port(), 0);
+    const std::string worlds = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+    const drivers::sim::World world =
+        drivers::sim::LoadWorldFile(drivers::sim::FindWorldFile("indoor-lab", {worlds}).value())
+            .value();
+    const drivers::SimRenderer renderer =
+        drivers::SimRenderer::Create(world, drivers::sim::OmniCameraOptions{},
+                                     drivers::SimRendererOptions{})
+            .value();
+    std::filesystem::create_directories(dir_.File("frames"));
+    for (int i = 0; i < 3; ++i) {
+      cv::Mat ring;
+      renderer.RenderRing({2.0 + 0.1 * i, 1.5, 0.7}, 0.0, ring);
+      ASSERT_TRUE(cv::imwrite(dir_.File("frames/" + std::to_string(i) + ".png"), ring));
+    }
+    ServeTest::SetUp();
+  }
+
+  UdpSink udp_;
+};
+
+TEST_F(ReplayCameraApiTest, PanoramaIsTheVisionPipelinesLastFrame) {
+  std::optional<HttpResponse> r = AwaitPanorama(port_);
+
+  ASSERT_TRUE(r.has_value());
+  ASSERT_EQ(r->status, 200) << r->body << "\nstderr:\n" << ReadFile(dir_.File("stderr.log"));
+  EXPECT_EQ(r->headers["content-type"], "image/jpeg");
+  EXPECT_EQ(r->headers["cache-control"], "no-store");
+  const std::optional<JpegSize> size = JpegFrameSize(r->body);
+  ASSERT_TRUE(size.has_value()) << "not a JPEG: " << r->body.size() << " bytes";
+  EXPECT_EQ(size->width, 720);
+  EXPECT_EQ(size->height, 172);
+}
+
+TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) {
+  const std::optional<HttpResponse> r = Get("/api/v1/status");
+
+  ASSERT_TRUE(r.has_value());
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json body = json::parse(r->body);
+  EXPECT_EQ(body["camera"], json({{"panorama", true}}));
+  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
+}
+
+// A hardware base with camera none: no robot loop, so status itself is a 503
+// (the dashboard reads that as "no panorama") and so is the panorama.
+class NoCameraApiTest : public ServeTest {
+ protected:
+  std::vector<std::string> ExtraFlags() const override {
+    return {"--base", udp_.BaseSpec(), "--camera", "none"};
+  }
+  UdpSink udp_;
+};
+
+TEST_F(NoCameraApiTest, PanoramaAndStatusAre503Problems) {
+  std::optional<HttpResponse> panorama = Get("/api/v1/camera/panorama");
+  std::optional<HttpResponse> status = Get("/api/v1/status");
+
+  ASSERT_TRUE(panorama.has_value());
+  EXPECT_EQ(panorama->status, 503);
+  EXPECT_EQ(panorama->headers["content-type"], "application/problem+json");
+  EXPECT_THAT(ValidateAgainstSchema(json::parse(panorama->body), LoadSchema("problem.json")),
+              ::testing::IsEmpty());
+  ASSERT_TRUE(status.has_value());
+  EXPECT_EQ(status->status, 503);
+  EXPECT_EQ(status->headers["content-type"], "application/problem+json");
 }
 
 }  // namespace
