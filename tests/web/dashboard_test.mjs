@@ -2,14 +2,16 @@
 // a temporary data dir) and Debian's headless chromium driven by
 // playwright-core. Teaches a route by holding the arrow keys, finds it in the
 // library, previews and applies a prune, repeats it while the azimuth plot
-// and the robot marker move, e-stops and checks that the robot stops.
-// Screenshots of each view go to ARTIFACTS. Any console error fails, except
+// and the robot marker move, e-stops and checks that the robot stops; with a
+// replay camera the Camera view shows its panorama, with camera none it
+// never asks for one. Screenshots of each view go to ARTIFACTS. Any console error fails, except
 // the 404 of a feature probe for a feature this server lacks (printed).
 // Steps that need endpoints this server lacks are SKIPPED with the reason.
 //
 // usage: node dashboard_test.mjs LTNAV_BINARY ARTIFACTS_DIR
 
 import {spawn} from 'node:child_process';
+import dgram from 'node:dgram';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
@@ -75,6 +77,31 @@ const pose = async () => {
   return s.truth || s.odometry || {x_m: 0, y_m: 0, yaw_rad: 0};
 };
 const dist = (a, b) => Math.hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+
+// A 474×474 catadioptric-like ring as a binary PGM: a textured bright disc
+// (random grey dots), a dark centre, a dark surround (as the drivers test's
+// SyntheticRing), for a replay camera.
+function syntheticRingPgm(seed) {
+  const n = 474, c = 237, img = new Uint8Array(n * n).fill(15);
+  let x = seed >>> 0;
+  const rand = () => { x = (x + 0x6D2B79F5) >>> 0; let t = Math.imul(x ^ (x >>> 15), 1 | x);
+    t ^= t + Math.imul(t ^ (t >>> 7), 61 | t); return ((t ^ (t >>> 14)) >>> 0) / 4294967296; };
+  const disc = (cx, cy, r, g) => {
+    for (let v = Math.max(0, Math.floor(cy - r)); v <= Math.min(n - 1, Math.ceil(cy + r)); v++) {
+      for (let u = Math.max(0, Math.floor(cx - r)); u <= Math.min(n - 1, Math.ceil(cx + r)); u++) {
+        if ((u - cx) ** 2 + (v - cy) ** 2 <= r * r) img[v * n + u] = g;
+      }
+    }
+  };
+  disc(c, c, 220, 170);
+  for (let i = 0; i < 3000; i++) {
+    const r = 70 + 140 * rand(), a = 2 * Math.PI * rand();
+    disc(Math.round(c + r * Math.cos(a)), Math.round(c + r * Math.sin(a)), 2 + Math.floor(3 * rand()),
+         60 + Math.floor(196 * rand()));
+  }
+  disc(c, c, 55, 10);
+  return Buffer.concat([Buffer.from(`P5\n${n} ${n}\n255\n`), Buffer.from(img)]);
+}
 
 // ---- the browser
 const browser = await chromium.launch({executablePath: chromiumPath, headless: true,
@@ -379,6 +406,64 @@ try {
     await authPage.keyboard.up('ArrowUp');
     ok('teleop with the bearer token drives the robot');
     await authPage.close();
+  }
+
+  // A real camera (a UDP base and --camera replay:FOLDER of ring images): the
+  // Camera view shows the vision pipeline's last panorama, and the page asks
+  // for nothing that fails (its console errors count below).
+  const sink = dgram.createSocket('udp4');
+  await new Promise((resolve) => sink.bind(0, '127.0.0.1', resolve));
+  try {
+    const frames = path.join(tmp, 'frames');
+    fs.mkdirSync(frames);
+    for (let i = 0; i < 3; i++) fs.writeFileSync(path.join(frames, `${i}.pgm`), syntheticRingPgm(i + 1));
+    const udpBase = `udp:127.0.0.1:${sink.address().port}`;
+    const replayBase = await startServer('replay', ['--base', udpBase, '--camera', `replay:${frames}`]);
+    const replayPage = await context.newPage();
+    replayPage.on('console', (m) => {
+      if (m.type() !== 'error') return;
+      if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => (m.location().url || '').endsWith(p))) return;
+      consoleErrors.push(`replay page: ${m.text()} (${m.location().url})`);
+    });
+    replayPage.on('pageerror', (e) => consoleErrors.push(`replay page uncaught: ${e.message}`));
+    await replayPage.setViewportSize({width: 1280, height: 800});
+    await replayPage.goto(`${replayBase}/`);
+    await replayPage.click('#tab-camera');
+    const replayed = await waitFor(() => replayPage.evaluate(() => {
+      const img = document.getElementById('panorama');
+      return !img.hidden && img.complete && img.naturalWidth > 0 ? [img.naturalWidth, img.naturalHeight] : null;
+    }), {what: 'the replay camera\'s panorama in the Camera view', timeoutMs: 10000});
+    check(replayed[0] === 720 && replayed[1] === 172,
+          `a replay camera's panorama shows in the Camera view (${replayed.join(' × ')} px)`);
+    check(await replayPage.isHidden('#pano-note'), 'no "no camera image" note with a replay camera');
+    await replayPage.screenshot({path: path.join(artifacts, 'camera-replay-1280x800.png')});
+    await replayPage.close();
+
+    // Camera none: no robot loop, so status, operations and the other robot
+    // endpoints answer 503 (their console errors are not this check's); the
+    // page shows the note and never asks for a panorama.
+    const noneBase = await startServer('none', ['--base', udpBase, '--camera', 'none']);
+    const nonePage = await context.newPage();
+    let panoramaRequests = 0;
+    nonePage.on('request', (r) => { if (r.url().includes('/api/v1/camera/panorama')) panoramaRequests += 1; });
+    nonePage.on('console', (m) => {
+      if (m.type() !== 'error') return;
+      const url = m.location().url || '';
+      if (/status of 503/.test(m.text()) && !url.includes('/api/v1/camera/')) return;
+      if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => url.endsWith(p))) return;
+      consoleErrors.push(`camera-none page: ${m.text()} (${url})`);
+    });
+    nonePage.on('pageerror', (e) => consoleErrors.push(`camera-none page uncaught: ${e.message}`));
+    await nonePage.goto(`${noneBase}/`);
+    await nonePage.click('#tab-camera');
+    await nonePage.waitForSelector('#pano-note:not([hidden])', {timeout: 10000});
+    check(/no camera image on this robot/.test(await nonePage.textContent('#pano-note')),
+          'camera none: the Camera view says there is no camera image');
+    await new Promise((r) => setTimeout(r, 2000));  // a few panorama periods
+    check(panoramaRequests === 0, `camera none: no panorama request (${panoramaRequests})`);
+    await nonePage.close();
+  } finally {
+    sink.close();
   }
 
   if (probe404.length) console.log(`note: feature probes answered 404 (allowed): ${[...new Set(probe404)].join(', ')}`);
