@@ -88,10 +88,12 @@ export const FEATURE_PROBES = {
   operations: '/api/v1/operations',
 };
 
-export async function probeFeatures() {
+// skip: names not to ask for (known absent: features[name] = false).
+export async function probeFeatures(skip = []) {
   const features = {};
   const answers = {};
-  await Promise.all(Object.entries(FEATURE_PROBES).map(async ([name, path]) => {
+  for (const name of skip) features[name] = false;
+  await Promise.all(Object.entries(FEATURE_PROBES).filter(([name]) => !skip.includes(name)).map(async ([name, path]) => {
     try {
       answers[name] = await get(path);
       features[name] = true;

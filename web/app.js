@@ -16,6 +16,8 @@ const state = {
   authRequired: false,
   status: null,
   statusUnavailable: false,     // status answered 503: no robot loop runs
+  health: null,                 // the last GET /api/v1/health
+  robotLoop: true,              // health.robot_loop: false with camera none
   telemetry: null,
   t: 0,                         // latest server time (s) from telemetry
   samples: [], switches: [], blocks: [],
@@ -423,6 +425,7 @@ function redraw() {
 // ---------- status, health, operations ----------
 
 async function refreshStatus() {
+  if (!state.robotLoop) return;
   try {
     state.status = await get('/api/v1/status');
     state.statusUnavailable = false;
@@ -446,6 +449,7 @@ async function refreshHealth() {
   const box = $('health');
   try {
     const h = await get('/api/v1/health');
+    state.health = h;
     $('health-status').textContent = h.status;
     $('health-version').textContent = h.version;
     box.dataset.state = 'ok';
@@ -1036,8 +1040,13 @@ function wire() {
 async function start() {
   wire();
   showTab('live');
-  refreshHealth();
-  const {features, answers} = await probeFeatures();
+  await refreshHealth();
+  // Without a robot loop (camera none) the robot endpoints answer 503: the
+  // page says so once instead of asking them every second.
+  state.robotLoop = !(state.health && state.health.robot_loop === false);
+  state.statusUnavailable = !state.robotLoop;
+  $('robot-unavailable').hidden = state.robotLoop;
+  const {features, answers} = await probeFeatures(state.robotLoop ? [] : ['operations']);
   state.features = features;
   if (features.auth && answers.auth && typeof answers.auth === 'object' && !(answers.auth instanceof Error)) {
     state.authRequired = !!answers.auth.required;
@@ -1053,9 +1062,9 @@ async function start() {
   updateControls();
   streamStarted = true;
   stream.connect();
-  await Promise.all([refreshStatus(), refreshLibrary(), refreshOperations(), refreshInterrupted()]);
+  await Promise.all([state.robotLoop ? refreshStatus() : null, refreshLibrary(), refreshOperations(), refreshInterrupted()]);
   setInterval(refreshHealth, 5000);
-  setInterval(refreshStatus, 1000);
+  if (state.robotLoop) setInterval(refreshStatus, 1000);
   setInterval(refreshOperations, 1500);
   setInterval(() => { if (!$('view-library').hidden) refreshLibrary(); }, 5000);
   setInterval(drawLive, 250);

@@ -20,7 +20,10 @@ Response NotFoundPath(const Request& request) {
 
 Router::Router(const drivers::Clock& clock, std::string web_dir,
                runtime::RobotLoop* loop, RobotInfo robot)
-    : clock_(clock), started_(clock.Now()), static_files_(std::move(web_dir)) {
+    : clock_(clock),
+      started_(clock.Now()),
+      robot_loop_(loop != nullptr),
+      static_files_(std::move(web_dir)) {
   routes_.Add("GET", "/api/v1/health",
               [this](const Request&, const PathParams&) { return Health(); });
   AddRobotRoutes(routes_, loop, robot);
@@ -52,7 +55,8 @@ Response Router::Health() const {
   const nlohmann::json body = {
       {"status", "ok"},
       {"version", kVersion},
-      {"uptime_s", engine::ToSeconds(clock_.Now() - started_)}};
+      {"uptime_s", engine::ToSeconds(clock_.Now() - started_)},
+      {"robot_loop", robot_loop_}};
   Response response;
   response.body = body.dump();
   response.headers.emplace_back("Cache-Control", "no-store");

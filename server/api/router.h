@@ -42,6 +42,7 @@ class Router {
 
   const drivers::Clock& clock_;
   engine::Timestamp started_;
+  bool robot_loop_ = false;  // health reports whether the robot loop runs
   StaticFiles static_files_;
   RouteTable routes_;
   Authenticator* auth_ = nullptr;

@@ -176,8 +176,8 @@ TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) {
   EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
 }
 
-// A hardware base with camera none: no robot loop, so status itself is a 503
-// (the dashboard reads that as "no panorama") and so is the panorama.
+// A hardware base with camera none: no robot loop, which health says, so
+// status itself is a 503 and so is the panorama.
 class NoCameraApiTest : public ServeTest {
  protected:
   std::vector<std::string> ExtraFlags() const override {
@@ -198,6 +198,12 @@ TEST_F(NoCameraApiTest, PanoramaAndStatusAre503Problems) {
   ASSERT_TRUE(status.has_value());
   EXPECT_EQ(status->status, 503);
   EXPECT_EQ(status->headers["content-type"], "application/problem+json");
+  std::optional<HttpResponse> health = Get("/api/v1/health");
+  ASSERT_TRUE(health.has_value());
+  EXPECT_EQ(health->status, 200);
+  const json h = json::parse(health->body);
+  EXPECT_EQ(h["robot_loop"], false);
+  EXPECT_THAT(ValidateAgainstSchema(h, LoadSchema("health.json")), ::testing::IsEmpty());
 }
 
 }  // namespace

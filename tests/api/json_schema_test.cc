@@ -15,7 +15,7 @@ using ::testing::HasSubstr;
 using ::testing::IsEmpty;
 
 TEST(JsonSchema, AcceptsAValidHealthAnswer) {
-  const json health = {{"status", "ok"}, {"version", "0.1.0"}, {"uptime_s", 2.5}};
+  const json health = {{"status", "ok"}, {"version", "0.1.0"}, {"uptime_s", 2.5}, {"robot_loop", true}};
 
   EXPECT_THAT(ValidateAgainstSchema(health, LoadSchema("health.json")), IsEmpty());
 }

@@ -41,6 +41,7 @@ TEST_F(ServeTest, HealthAnswersOkWithVersionAndUptime) {
   EXPECT_EQ(body["version"], kVersion);
   ASSERT_TRUE(body["uptime_s"].is_number());
   EXPECT_GE(body["uptime_s"].get<double>(), 0.0);
+  EXPECT_EQ(body["robot_loop"], true);  // the simulator
   EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("health.json")),
               ::testing::IsEmpty());
 }

@@ -453,16 +453,19 @@ try {
     await replayPage.close();
 
     // Camera none: no robot loop, so status, operations and the other robot
-    // endpoints answer 503 (their console errors are not this check's); the
-    // page shows the note and never asks for a panorama.
+    // endpoints answer 503; health says so, and the page says it once,
+    // never asks them (no console error) and never asks for a panorama.
     const noneBase = await startServer('none', ['--base', udpBase, '--camera', 'none']);
     const nonePage = await context.newPage();
     let panoramaRequests = 0;
-    nonePage.on('request', (r) => { if (r.url().includes('/api/v1/camera/panorama')) panoramaRequests += 1; });
+    let robotRequests = 0;
+    nonePage.on('request', (r) => {
+      if (r.url().includes('/api/v1/camera/panorama')) panoramaRequests += 1;
+      if (/\/api\/v1\/(status|operations)/.test(r.url())) robotRequests += 1;
+    });
     nonePage.on('console', (m) => {
       if (m.type() !== 'error') return;
       const url = m.location().url || '';
-      if (/status of 503/.test(m.text()) && !url.includes('/api/v1/camera/')) return;
       if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => url.endsWith(p))) return;
       consoleErrors.push(`camera-none page: ${m.text()} (${url})`);
     });
@@ -474,6 +477,8 @@ try {
           'camera none: the Camera view says there is no camera image');
     await new Promise((r) => setTimeout(r, 2000));  // a few panorama periods
     check(panoramaRequests === 0, `camera none: no panorama request (${panoramaRequests})`);
+    check(await nonePage.isVisible('#robot-unavailable'), 'camera none: the page says there is no robot loop');
+    check(robotRequests === 0, `camera none: no request to status or operations after start-up (${robotRequests})`);
     await nonePage.close();
   } finally {
     sink.close();
