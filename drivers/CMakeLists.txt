@@ -8,6 +8,7 @@ ltnav_library(NAME drivers
     clock.cc
     opencv_camera/image_pair_estimate.cc
     opencv_camera/image_source.cc
+    opencv_camera/jpeg.cc
     opencv_camera/panorama_snapshot.cc
     opencv_camera/rendered_camera.cc
     opencv_camera/route_plot.cc

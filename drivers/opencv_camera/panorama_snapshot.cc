@@ -1,12 +1,11 @@
 #include "drivers/opencv_camera/panorama_snapshot.h"
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include <mutex>
 #include <utility>
-#include <vector>
 
+#include "drivers/opencv_camera/jpeg.h"
 #include "drivers/opencv_camera/sim_renderer.h"
 
 namespace ltnav::drivers {
@@ -38,16 +37,7 @@ engine::Result<EncodedImage> PanoramaSnapshot::RenderJpeg(
   const cv::Mat core = impl_->full(cv::Rect(panorama.options().overlap_px, 0,
                                             panorama.core_width_px(),
                                             panorama.height_px()));
-  std::vector<uchar> buffer;
-  if (!cv::imencode(".jpg", core, buffer, {cv::IMWRITE_JPEG_QUALITY, 80})) {
-    return engine::Internal("panorama snapshot: JPEG encoding failed");
-  }
-  EncodedImage image;
-  image.content_type = "image/jpeg";
-  image.bytes.assign(buffer.begin(), buffer.end());
-  image.width_px = core.cols;
-  image.height_px = core.rows;
-  return image;
+  return EncodeJpeg(core, "panorama snapshot");
 }
 
 }  // namespace ltnav::drivers

@@ -1,14 +1,13 @@
 #include "drivers/opencv_camera/vision_camera.h"
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include <mutex>
 #include <optional>
 #include <utility>
-#include <vector>
 
 #include "drivers/opencv_camera/image_source.h"
+#include "drivers/opencv_camera/jpeg.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/ring_calibration.h"
 #include "engine/vision/ring_estimator.h"
@@ -58,16 +57,7 @@ class VisionCamera final : public VisionCameraSource {
       if (latest_.empty()) return engine::Unavailable("no camera frame yet");
       core = latest_.clone();
     }
-    std::vector<uchar> buffer;
-    if (!cv::imencode(".jpg", core, buffer, {cv::IMWRITE_JPEG_QUALITY, 80})) {
-      return engine::Internal("camera panorama: JPEG encoding failed");
-    }
-    EncodedImage jpeg;
-    jpeg.content_type = "image/jpeg";
-    jpeg.bytes.assign(buffer.begin(), buffer.end());
-    jpeg.width_px = core.cols;
-    jpeg.height_px = core.rows;
-    return jpeg;
+    return EncodeJpeg(core, "camera panorama");
   }
 
  private:
