@@ -56,6 +56,16 @@ using nlohmann::json;
 
 using CameraApiTest = ServeTest;
 
+// A 720 × 172 JPEG (the panorama core at 0.5°/px), never cached.
+void ExpectPanoramaJpeg(const HttpResponse& r) {
+  EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "", "image/jpeg");
+  EXPECT_EQ(r.headers.count("cache-control") ? r.headers.at("cache-control") : "", "no-store");
+  const std::optional<JpegSize> size = JpegFrameSize(r.body);
+  ASSERT_TRUE(size.has_value()) << "not a JPEG: " << r.body.size() << " bytes";
+  EXPECT_EQ(size->width, 720);
+  EXPECT_EQ(size->height, 172);
+}
+
 // The panorama once the first camera frame has come (a 503 until then).
 std::optional<HttpResponse> AwaitPanorama(int port) {
   std::optional<HttpResponse> r;
@@ -80,12 +90,7 @@ TEST_F(CameraApiTest, PanoramaIsAJpegOfTheUnwarpersSize) {
     std::this_thread::sleep_for(milliseconds(100));
   } while (std::chrono::steady_clock::now() < deadline);
   ASSERT_EQ(r->status, 200) << r->body;
-  EXPECT_EQ(r->headers["content-type"], "image/jpeg");
-  EXPECT_EQ(r->headers["cache-control"], "no-store");
-  const std::optional<JpegSize> size = JpegFrameSize(r->body);
-  ASSERT_TRUE(size.has_value()) << "not a JPEG: " << r->body.size() << " bytes";
-  EXPECT_EQ(size->width, 720);
-  EXPECT_EQ(size->height, 172);
+  ExpectPanoramaJpeg(*r);
 }
 
 TEST_F(CameraApiTest, StatusSaysTheSimulatorHasAPanorama) {
@@ -158,12 +163,7 @@ TEST_F(ReplayCameraApiTest, PanoramaIsTheVisionPipelinesLastFrame) {
 
   ASSERT_TRUE(r.has_value());
   ASSERT_EQ(r->status, 200) << r->body << "\nstderr:\n" << ReadFile(dir_.File("stderr.log"));
-  EXPECT_EQ(r->headers["content-type"], "image/jpeg");
-  EXPECT_EQ(r->headers["cache-control"], "no-store");
-  const std::optional<JpegSize> size = JpegFrameSize(r->body);
-  ASSERT_TRUE(size.has_value()) << "not a JPEG: " << r->body.size() << " bytes";
-  EXPECT_EQ(size->width, 720);
-  EXPECT_EQ(size->height, 172);
+  ExpectPanoramaJpeg(*r);
 }
 
 TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) {
