@@ -155,18 +155,6 @@ struct MotionCommand {
 };
 
 // One record per tick, for the server's telemetry.
-// A landmark Z∞ used this frame (the camera view of Fig. 5), body frame.
-// `taught_in_body` is its taught bearing turned by the estimated rotation:
-// where the landmark would appear from the viewframe, seen with the
-// current heading. A far landmark has it on top of `bearing_in_body`; a
-// near one is displaced along its translational flow, away from the
-// direction of travel (the flow from here to the viewframe).
-struct UsedLandmark {
-  Bearing bearing_in_body;
-  Bearing taught_in_body;
-  bool far = false;  // fits the rotation (Z∞'s far set), else the homing direction
-};
-
 struct RepeatTelemetry {
   Timestamp stamp;
   RepeatMode mode = RepeatMode::kFollowing;
@@ -194,8 +182,9 @@ struct RepeatTelemetry {
   bool reacquired = false;    // the search found the route this tick
   DrivePhase drive_phase = DrivePhase::kContinuous;
   int local_matches = 0;      // matches among the translation nodes
-  // Z∞'s inliers of this frame, in match order: the far set (its upper-node
-  // members included) then the near set. Empty without a rotation.
+  // Z∞'s inliers against the target, the far set (its upper-node members
+  // included) then the near set; `taught_in_body` is the stored bearing.
+  // Empty without a rotation.
   std::vector<UsedLandmark> used;
 };
 

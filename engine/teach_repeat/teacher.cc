@@ -173,6 +173,16 @@ Result<TeachStep> Teacher::Observe(
       have_rotation = true;
       rotation_established_ = true;
       step.rotation_from_viewframe = true;
+      const Eigen::Matrix3d body_from_reference =
+          estimate->reference_from_current.transpose();
+      step.used.reserve(estimate->far_inliers.size() + estimate->near_inliers.size());
+      for (const std::vector<int>* set : {&estimate->far_inliers, &estimate->near_inliers}) {
+        for (int i : *set) {
+          step.used.push_back({matches[i].bearing_in_current,
+                               (body_from_reference * matches[i].bearing_in_reference).normalized(),
+                               set == &estimate->far_inliers});
+        }
+      }
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
                      estimate->near_inliers.end());

@@ -91,6 +91,10 @@ struct TeachStep {
   ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
   bool rotation_from_viewframe = false;  // else integrated frame to frame
   Eigen::Matrix3d route_from_body = Eigen::Matrix3d::Identity();
+  // Z∞'s inliers against the last viewframe (far set, then near set);
+  // `taught_in_body` is the landmark's bearing at that viewframe. Empty
+  // without a rotation against it.
+  std::vector<UsedLandmark> used;
 };
 
 // Robot-loop only; owns its map until Finish() hands it out.

@@ -36,6 +36,18 @@ enum class ZinfStatus {
 
 std::string_view ZinfStatusName(ZinfStatus status);
 
+// A landmark a Z∞ estimate kept, for showing (the camera view of Fig. 5),
+// in the current body frame. `taught_in_body` is its reference bearing
+// turned by the estimated rotation: where the landmark would appear from the
+// reference position with the current heading. A far landmark has it on top
+// of `bearing_in_body`; a near one is displaced along its translational
+// flow, away from the direction towards the reference position.
+struct UsedLandmark {
+  Eigen::Vector3d bearing_in_body = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d taught_in_body = Eigen::Vector3d::UnitX();
+  bool far = false;  // fits the rotation (the far set), else the homing direction
+};
+
 struct ZinfEstimate {
   ZinfStatus status = ZinfStatus::kTooFewMatches;
 

@@ -25,7 +25,7 @@ nlohmann::json PoseJson(const drivers::PlanarPose& p) {
 // An angle for the stream: 1 mrad (0.06°) is finer than a panorama pixel.
 double Mrad(double rad) { return std::round(rad * 1000.0) / 1000.0; }
 
-// The dashboard's Camera view (Fig. 5) from the repeater's inliers, each
+// The dashboard's Camera view (Fig. 5) from Z∞'s inliers, each
 // list evenly subsampled to kTelemetryBearings: "rotation_landmarks"
 // [[az, el], ...] for the far set, "flow" [[az, el, daz, del], ...] for the
 // near set, from the landmark's bearing to its taught one (body frame).
@@ -442,6 +442,7 @@ void RobotLoop::UpdateNavigationStatus() {  // under mu_
     n.memory_bytes = teach_->teacher.map().Memory().total_bytes();
     n.delta_t = teach_->last.delta_t;
     n.matches = teach_->last.tracked_from_viewframe;
+    n.used = teach_->last.used;
     status_.navigation = std::move(n);
     return;
   }
@@ -458,6 +459,7 @@ void RobotLoop::UpdateNavigationStatus() {  // under mu_
       n.step = repeat_->last->step;
       n.delta_t = repeat_->last->delta_t;
       n.matches = repeat_->last->matches;
+      n.used = repeat_->last->used;
     }
     n.repeat = repeat_->last;
     status_.navigation = std::move(n);
@@ -580,8 +582,16 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
     j["heading_rad"] = s.odometry->odom_from_body.yaw_rad;
     j["speed_mps"] = s.odometry->linear_mps;
   }
+  if (!bearings_.empty()) {
+    nlohmann::json bearings = nlohmann::json::array();
+    for (const engine::AzEl& b : bearings_) {
+      bearings.push_back({Mrad(b.azimuth_rad), Mrad(b.elevation_rad)});
+    }
+    j["bearings"] = std::move(bearings);
+  }
   if (s.navigation) {
     const NavigationStatus& n = *s.navigation;
+    AddUsedLandmarks(n.used, j);
     j["operation_id"] = n.operation_id;
     j["route_id"] = n.teaching ? nlohmann::json() : nlohmann::json(n.route_id);
     j["viewframe"] = n.viewframe;
@@ -597,12 +607,6 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       j["n"] = r.n;
       j["speed_scale"] = r.speed_scale;
       j["turn_back_blocked"] = r.turn_back_blocked;
-      nlohmann::json bearings = nlohmann::json::array();
-      for (const engine::AzEl& b : bearings_) {
-        bearings.push_back({Mrad(b.azimuth_rad), Mrad(b.elevation_rad)});
-      }
-      j["bearings"] = std::move(bearings);
-      AddUsedLandmarks(r.used, j);
       j["step"] = r.step;
       j["search"] = r.mode == engine::RepeatMode::kLost ||
                             r.mode == engine::RepeatMode::kSearching

@@ -81,6 +81,9 @@ struct NavigationStatus {
   double delta_t = 0.0;
   int matches = 0;
   std::optional<engine::RepeatTelemetry> repeat;  // the last repeat tick
+  // The landmarks Z∞ used in the last frame: against the last viewframe
+  // while teaching, against the target while repeating.
+  std::vector<engine::UsedLandmark> used;
 };
 
 struct LoopStatus {
@@ -175,7 +178,7 @@ class RobotLoop {
   std::unique_ptr<Repeat> repeat_;
 
   // Loop thread only: the last frame's landmark bearings (body frame), at
-  // most kTelemetryBearings, for the telemetry while repeating.
+  // most kTelemetryBearings, for the telemetry.
   std::vector<engine::AzEl> bearings_;
 
   mutable std::mutex mu_;

@@ -201,6 +201,15 @@ try {
           await page.evaluate(() => !document.getElementById('live-progress').hasAttribute('value')),
           `teach progress: an indeterminate bar and "${taught}"`);
     await shot('live-teaching-1280x800');
+    // While teaching the Camera view shows Z∞ against the last viewframe.
+    await tab('camera');
+    const teachUsed = await waitFor(async () => {
+      const r = Number(await page.getAttribute('#pano-overlay', 'data-rotation'));
+      return r > 0 ? [r, Number(await page.getAttribute('#pano-overlay', 'data-flow'))] : null;
+    }, {what: 'rotation landmarks over the panorama while teaching', timeoutMs: 10000});
+    ok(`while teaching the panorama shows ${teachUsed[0]} rotation landmarks and ${teachUsed[1]} flow vectors`);
+    await shot('camera-teaching-1280x800');
+    await tab('live');
     await page.click('#teach-stop');
     await waitFor(() => page.textContent('#live-mode').then((t) => t !== 'teaching'), {what: 'teaching to end'});
     ok('teach stops');

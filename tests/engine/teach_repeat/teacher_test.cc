@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include "engine/common/angles.h"
@@ -87,6 +88,46 @@ TEST(Teacher, StoresBearingsRotationCompensatedAtTheViewframe) {
   std::nth_element(errors.begin(), errors.begin() + errors.size() / 2,
                    errors.end());
   EXPECT_LT(errors[errors.size() / 2], kStoredBearingTolRad);
+}
+
+// The camera view while teaching (Fig. 5): the landmarks Z∞ used against
+// the last viewframe, far ones where the viewframe saw them once derotated,
+// near ones displaced away from the direction back to the viewframe.
+TEST(Teacher, ReportsTheLandmarksZinfUsedAgainstTheLastViewframe) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  std::optional<PlanarPose2> at_viewframe;
+  int checked = 0;
+  for (const PlanarPose2& p : WigglingDrive(4.0, /*amplitude_rad=*/0.5)) {
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+    ASSERT_TRUE(step.has_value());
+    if (step->viewframe_added) {
+      at_viewframe = p;
+      continue;
+    }
+    if (!at_viewframe || std::hypot(p.x_m - at_viewframe->x_m, p.y_m - at_viewframe->y_m) < 0.15) {
+      continue;
+    }
+    const Eigen::Vector3d back_in_world(at_viewframe->x_m - p.x_m, at_viewframe->y_m - p.y_m, 0.0);
+    const Eigen::Vector3d back =
+        (RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad).transpose() * back_in_world).normalized();
+    int far = 0, near = 0, near_away = 0;
+    for (const UsedLandmark& u : step->used) {
+      if (u.far) {
+        ++far;
+        EXPECT_LT(AngleBetween(u.bearing_in_body, u.taught_in_body), DegToRad(2.0));
+      } else {
+        ++near;
+        near_away += back.dot(u.taught_in_body) < back.dot(u.bearing_in_body);
+      }
+    }
+    EXPECT_GE(far, 20);
+    if (near >= 10) {
+      EXPECT_GE(near_away, near * 9 / 10) << near_away << " of " << near;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 5);
 }
 
 TEST(Teacher, TurningOnTheSpotAddsNoViewframe) {
