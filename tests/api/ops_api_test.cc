@@ -386,7 +386,15 @@ class RenderedOpsApiTest : public OpsApiTest {
 TEST_F(RenderedOpsApiTest, TeachAndRepeatHomeThroughImages) {
   StreamRecorder stream;
   ASSERT_TRUE(stream.Start(port_));
-  const json home = Status()["truth"];
+  // The true pose comes with the first camera frame, and a rendered frame
+  // takes a while.
+  const auto end = std::chrono::steady_clock::now() + kRepeatDeadline;
+  json home = Status()["truth"];
+  while (home.is_null() && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(milliseconds(50));
+    home = Status()["truth"];
+  }
+  ASSERT_TRUE(home.is_object()) << "no camera frame within " << kRepeatDeadline.count() << " s";
   const int64_t route = Teach("rendered", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
   ASSERT_GT(route, 0);
 
