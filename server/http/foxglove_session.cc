@@ -11,6 +11,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include "server/http/foxglove_protocol.h"
+#include "server/http/websocket_options.h"
 #include "server/log.h"
 
 namespace ltnav::server::http {
@@ -54,15 +55,7 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
 
   void Start(beast::http::request<beast::http::string_body> request, beast::flat_buffer buffer) {
     buffer_ = std::move(buffer);
-    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
-    ws_.read_message_max(options_.max_message_bytes);
-    // One frame per message: no per-4-kB frame headers, and simple
-    // clients (the bench's) read whole messages.
-    ws_.auto_fragment(false);
-    ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
-      res.set(beast::http::field::server, "ltnav");
-      res.set(beast::http::field::sec_websocket_protocol, kFoxgloveSubprotocol);
-    }));
+    ConfigureServerWebSocket(ws_, options_.max_message_bytes, kFoxgloveSubprotocol);
     ws_.async_accept(request, beast::bind_front_handler(&FoxgloveSession::OnAccept,
                                                         shared_from_this()));
   }
