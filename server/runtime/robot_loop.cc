@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -459,9 +460,9 @@ void RobotLoop::UpdateNavigationStatus() {  // under mu_
       n.step = repeat_->last->step;
       n.delta_t = repeat_->last->delta_t;
       n.matches = repeat_->last->matches;
-      n.used = repeat_->last->used;
     }
     n.repeat = repeat_->last;
+    if (n.repeat) n.used = std::exchange(n.repeat->used, {});  // one copy, in n.used
     status_.navigation = std::move(n);
     return;
   }

@@ -80,7 +80,8 @@ struct NavigationStatus {
   int64_t memory_bytes = 0;
   double delta_t = 0.0;
   int matches = 0;
-  std::optional<engine::RepeatTelemetry> repeat;  // the last repeat tick
+  // The last repeat tick; its `used` is moved to `used` below.
+  std::optional<engine::RepeatTelemetry> repeat;
   // The landmarks Z∞ used in the last frame: against the last viewframe
   // while teaching, against the target while repeating.
   std::vector<engine::UsedLandmark> used;
