@@ -1062,9 +1062,9 @@ async function start() {
   updateControls();
   streamStarted = true;
   stream.connect();
-  await Promise.all([state.robotLoop ? refreshStatus() : null, refreshLibrary(), refreshOperations(), refreshInterrupted()]);
+  await Promise.all([refreshStatus(), refreshLibrary(), refreshOperations(), refreshInterrupted()]);
   setInterval(refreshHealth, 5000);
-  if (state.robotLoop) setInterval(refreshStatus, 1000);
+  setInterval(refreshStatus, 1000);  // a no-op without a robot loop
   setInterval(refreshOperations, 1500);
   setInterval(() => { if (!$('view-library').hidden) refreshLibrary(); }, 5000);
   setInterval(drawLive, 250);
