@@ -121,6 +121,19 @@ page.on('console', (m) => {
   consoleErrors.push(`${m.text()} (${url})`);
 });
 page.on('pageerror', (e) => consoleErrors.push(`uncaught: ${e.message}`));
+// Another page (of another server) whose console errors count too, the 404s
+// of the feature probes excepted.
+const watchedPage = async (name) => {
+  const other = await context.newPage();
+  other.on('console', (m) => {
+    if (m.type() !== 'error') return;
+    const url = m.location().url || '';
+    if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => url.endsWith(p))) return;
+    consoleErrors.push(`${name} page: ${m.text()} (${url})`);
+  });
+  other.on('pageerror', (e) => consoleErrors.push(`${name} page uncaught: ${e.message}`));
+  return other;
+};
 
 const shot = async (name) => {
   const file = path.join(artifacts, `${name}.png`);
@@ -402,13 +415,7 @@ try {
   } else {
     const secret = 'web-test-token-0123456789abcdef0123456789';
     const authBase = await startServer('auth', ['--auth-required', 'true', '--auth-token', secret]);
-    const authPage = await context.newPage();
-    authPage.on('console', (m) => {
-      if (m.type() !== 'error') return;
-      if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => (m.location().url || '').endsWith(p))) return;
-      consoleErrors.push(`auth page: ${m.text()} (${m.location().url})`);
-    });
-    authPage.on('pageerror', (e) => consoleErrors.push(`auth page uncaught: ${e.message}`));
+    const authPage = await watchedPage('auth');
     await authPage.setViewportSize({width: 1280, height: 800});
     await authPage.goto(`${authBase}/`);
     await authPage.waitForSelector('#ask[open]', {timeout: 10000});
@@ -441,13 +448,7 @@ try {
     for (let i = 0; i < 3; i++) fs.writeFileSync(path.join(frames, `${i}.pgm`), syntheticRingPgm(i + 1));
     const udpBase = `udp:127.0.0.1:${sink.address().port}`;
     const replayBase = await startServer('replay', ['--base', udpBase, '--camera', `replay:${frames}`]);
-    const replayPage = await context.newPage();
-    replayPage.on('console', (m) => {
-      if (m.type() !== 'error') return;
-      if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => (m.location().url || '').endsWith(p))) return;
-      consoleErrors.push(`replay page: ${m.text()} (${m.location().url})`);
-    });
-    replayPage.on('pageerror', (e) => consoleErrors.push(`replay page uncaught: ${e.message}`));
+    const replayPage = await watchedPage('replay');
     await replayPage.setViewportSize({width: 1280, height: 800});
     await replayPage.goto(`${replayBase}/`);
     await replayPage.click('#tab-camera');
@@ -465,20 +466,13 @@ try {
     // endpoints answer 503; health says so, and the page says it once,
     // never asks them (no console error) and never asks for a panorama.
     const noneBase = await startServer('none', ['--base', udpBase, '--camera', 'none']);
-    const nonePage = await context.newPage();
+    const nonePage = await watchedPage('camera-none');
     let panoramaRequests = 0;
     let robotRequests = 0;
     nonePage.on('request', (r) => {
       if (r.url().includes('/api/v1/camera/panorama')) panoramaRequests += 1;
       if (/\/api\/v1\/(status|operations)/.test(r.url())) robotRequests += 1;
     });
-    nonePage.on('console', (m) => {
-      if (m.type() !== 'error') return;
-      const url = m.location().url || '';
-      if (/status of 404/.test(m.text()) && Object.values(PROBES).some((p) => url.endsWith(p))) return;
-      consoleErrors.push(`camera-none page: ${m.text()} (${url})`);
-    });
-    nonePage.on('pageerror', (e) => consoleErrors.push(`camera-none page uncaught: ${e.message}`));
     await nonePage.goto(`${noneBase}/`);
     await nonePage.click('#tab-camera');
     await nonePage.waitForSelector('#pano-note:not([hidden])', {timeout: 10000});
