@@ -56,6 +56,16 @@ using nlohmann::json;
 
 using CameraApiTest = ServeTest;
 
+// GET /api/v1/status answers camera.panorama true, in its schema.
+void ExpectStatusHasPanorama(int port) {
+  const std::optional<HttpResponse> r = HttpRequest(kHost, port, "GET", "/api/v1/status");
+  ASSERT_TRUE(r.has_value());
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json body = json::parse(r->body);
+  EXPECT_EQ(body["camera"], json({{"panorama", true}}));
+  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
+}
+
 // A 720 × 172 JPEG (the panorama core at 0.5°/px), never cached.
 void ExpectPanoramaJpeg(const HttpResponse& r) {
   EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "", "image/jpeg");
@@ -93,15 +103,7 @@ TEST_F(CameraApiTest, PanoramaIsAJpegOfTheUnwarpersSize) {
   ExpectPanoramaJpeg(*r);
 }
 
-TEST_F(CameraApiTest, StatusSaysTheSimulatorHasAPanorama) {
-  const std::optional<HttpResponse> r = Get("/api/v1/status");
-
-  ASSERT_TRUE(r.has_value());
-  ASSERT_EQ(r->status, 200) << r->body;
-  const json body = json::parse(r->body);
-  EXPECT_EQ(body["camera"], json({{"panorama", true}}));
-  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
-}
+TEST_F(CameraApiTest, StatusSaysTheSimulatorHasAPanorama) { ExpectStatusHasPanorama(port_); }
 
 // A loopback UDP socket for `--base udp:...` to stream its commands to.
 class UdpSink {
@@ -166,15 +168,7 @@ TEST_F(ReplayCameraApiTest, PanoramaIsTheVisionPipelinesLastFrame) {
   ExpectPanoramaJpeg(*r);
 }
 
-TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) {
-  const std::optional<HttpResponse> r = Get("/api/v1/status");
-
-  ASSERT_TRUE(r.has_value());
-  ASSERT_EQ(r->status, 200) << r->body;
-  const json body = json::parse(r->body);
-  EXPECT_EQ(body["camera"], json({{"panorama", true}}));
-  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
-}
+TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) { ExpectStatusHasPanorama(port_); }
 
 // A hardware base with camera none: no robot loop, which health says, so
 // status itself is a 503 and so is the panorama.
