@@ -18,6 +18,7 @@ ltnav_library(NAME drivers
     p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
+    sim/change.cc
     sim/experiment.cc
     sim/omni_camera.cc
     sim/polygon.cc

@@ -3,14 +3,24 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <string>
 #include <utility>
 
+#include "drivers/sim/polygon.h"
+#include "drivers/sim/random.h"
 #include "drivers/sim/sim_drivers.h"
 #include "engine/common/check.h"
 
 namespace ltnav::drivers::sim {
 namespace {
+
+constexpr uint64_t kRepeatSeedStream = 0x726570656174;  // "repeat"
+constexpr uint64_t kStartStream = 0x7374617274;         // "start"
+// A run cannot pass a taught point further ahead than this along the path
+// in one frame (it drives at most 0.15 m per frame): PathProgress.
+constexpr double kProgressLookaheadM = 3.0;
+constexpr int kStartDraws = 100;
 
 // Longer than any frame period: SimCamera always returns a frame.
 constexpr engine::Duration kFrameTimeout = std::chrono::seconds(1);
@@ -31,6 +41,43 @@ std::unique_ptr<CameraSource> MakeCamera(const ExperimentOptions& options,
 
 engine::Error Prefixed(const std::string& what, const engine::Error& e) {
   return engine::Error{e.code, what + ": " + e.message, e.pointer};
+}
+
+// Whether `p` keeps `clearance_m` from every obstacle of `world`.
+bool Clear(const World& world, const Eigen::Vector2d& p, double clearance_m) {
+  for (const Obstacle& o : world.obstacles) {
+    if (Contains(o.footprint_m, p)) return false;
+    std::vector<Eigen::Vector2d> ring = o.footprint_m;
+    ring.push_back(o.footprint_m.front());
+    if (DistanceToPolyline(p, ring) < clearance_m) return false;
+  }
+  return true;
+}
+
+// The taught pose `at` moved by an offset uniform in the disc of radius
+// start_offset_m and turned by a yaw uniform in ±start_yaw_rad, clear of
+// the obstacles.
+engine::Result<PlanarPose> OffsetStart(const World& world, const PlanarPose& at,
+                                       uint64_t seed,
+                                       const ExperimentOptions& options) {
+  if (options.start_offset_m == 0.0 && options.start_yaw_rad == 0.0) return at;
+  Random random(seed, kStartStream);
+  for (int draw = 0; draw < kStartDraws; ++draw) {
+    const double r = options.start_offset_m * std::sqrt(random.Uniform());
+    const double phi = random.Uniform(-engine::kPi, engine::kPi);
+    const double yaw =
+        random.Uniform(-options.start_yaw_rad, options.start_yaw_rad);
+    const PlanarPose p{at.x_m + r * std::cos(phi), at.y_m + r * std::sin(phi),
+                       engine::WrapToPi(at.yaw_rad + yaw)};
+    if (Clear(world, {p.x_m, p.y_m}, options.start_clearance_m)) return p;
+  }
+  return engine::Error{engine::ErrorCode::kFailedPrecondition,
+                       "no start within start_offset_m " +
+                           std::to_string(options.start_offset_m) +
+                           " of the taught pose keeps start_clearance_m " +
+                           std::to_string(options.start_clearance_m) +
+                           " from the obstacles",
+                       "/start_offset_m"};
 }
 
 }  // namespace
@@ -62,6 +109,22 @@ engine::Status ExperimentOptions::Validate() const {
         "goal_tolerance_m must be > 0, got " + std::to_string(goal_tolerance_m),
         "/goal_tolerance_m");
   }
+  if (!(start_offset_m >= 0.0 && start_offset_m <= 10.0)) {
+    return engine::InvalidArgument("start_offset_m must be in [0, 10], got " +
+                                       std::to_string(start_offset_m),
+                                   "/start_offset_m");
+  }
+  if (!(start_yaw_rad >= 0.0 && start_yaw_rad <= engine::kPi)) {
+    return engine::InvalidArgument(
+        "start_yaw_rad must be in [0, π], got " + std::to_string(start_yaw_rad),
+        "/start_yaw_rad");
+  }
+  if (!(start_clearance_m >= 0.0)) {
+    return engine::InvalidArgument("start_clearance_m must be >= 0, got " +
+                                       std::to_string(start_clearance_m),
+                                   "/start_clearance_m");
+  }
+  if (engine::Status s = change.Validate("/change"); !s) return s;
   if (!(stalled_limit_s > 0.0)) {
     return engine::InvalidArgument(
         "stalled_limit_s must be > 0, got " + std::to_string(stalled_limit_s),
@@ -87,6 +150,48 @@ Eigen::Vector2d RouteFrame::WorldFromRoute(
           world_from_route.y_m + s * p_in_route.x() + c * p_in_route.y()};
 }
 
+uint64_t RepeatSeed(uint64_t teach_seed) {
+  // Mix64 is a bijection of 64-bit words, so distinct teach seeds give
+  // distinct repeat seeds.
+  return Mix64(teach_seed ^ kRepeatSeedStream);
+}
+
+double PathProgress(const std::vector<Eigen::Vector2d>& taught,
+                    const std::vector<Eigen::Vector2d>& driven,
+                    engine::RepeatDirection direction, double radius_m) {
+  if (taught.size() < 2) return 0.0;
+  std::vector<Eigen::Vector2d> path = taught;
+  if (direction == engine::RepeatDirection::kReverse)
+    std::reverse(path.begin(), path.end());
+  std::vector<double> arc(path.size(), 0.0);  // arc length at each vertex
+  for (size_t i = 1; i < path.size(); ++i)
+    arc[i] = arc[i - 1] + (path[i] - path[i - 1]).norm();
+  const double length = arc.back();
+  if (!(length > 0.0)) return 0.0;
+  double best = 0.0;
+  size_t first = 1;  // the first segment that can still raise `best`
+  for (const Eigen::Vector2d& p : driven) {
+    while (first + 1 < path.size() && arc[first] <= best) ++first;
+    const double reach = best + kProgressLookaheadM;
+    for (size_t i = first; i < path.size() && arc[i - 1] <= reach; ++i) {
+      const Eigen::Vector2d a = path[i - 1];
+      const double len = arc[i] - arc[i - 1];
+      if (!(len > 0.0)) continue;
+      const Eigen::Vector2d u = (path[i] - a) / len;
+      const double along = (p - a).dot(u);
+      const double across2 = (p - a).squaredNorm() - along * along;
+      const double h2 = radius_m * radius_m - across2;
+      if (h2 < 0.0) continue;
+      // The furthest point of the segment within radius_m of p.
+      const double h = std::sqrt(h2);
+      if (along + h < 0.0 || along - h > len) continue;
+      best = std::max(best,
+                      std::min(arc[i - 1] + std::min(len, along + h), reach));
+    }
+  }
+  return std::clamp(best / length, 0.0, 1.0);
+}
+
 double DistanceToPolyline(const Eigen::Vector2d& p,
                           const std::vector<Eigen::Vector2d>& line) {
   LTNAV_CHECK(!line.empty()) << "empty polyline";
@@ -110,7 +215,13 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   if (!path) return path.error();
   const auto wall_start = std::chrono::steady_clock::now();
 
-  Simulator simulator(world, options.simulator, seed);
+  // The teach's own timetable of people and sensor; the scene as the file
+  // has it.
+  const World scene = TimetabledWorld(world, options.change, seed);
+  SimulatorOptions simulator_options = options.simulator;
+  simulator_options.camera =
+      SensorFor(options.simulator.camera, options.change, seed, seed);
+  Simulator simulator(scene, simulator_options, seed);
   const SimulatedClock clock(simulator);
   std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
   SimBase base(simulator);
@@ -213,12 +324,24 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
       engine::Repeater::Create(map, repeater_options, seed);
   if (!repeater) return Prefixed("repeater", repeater.error());
 
-  // A fresh robot where the run starts, facing the way teaching drove.
-  World placed = world;
-  placed.world_from_start = direction == engine::RepeatDirection::kForward
-                                ? taught.world_from_start
-                                : taught.world_from_end;
-  Simulator simulator(placed, options.simulator, seed);
+  // A fresh robot where the run starts, facing the way teaching drove,
+  // put down by hand: off the taught pose by the start offset.
+  // The scene as the repeat finds it (light, furniture), its own timetable
+  // of people, its own bearing noise on the robot's camera.
+  World placed = TimetabledWorld(ChangedWorld(world, options.change, seed),
+                                 options.change, seed);
+  engine::Result<PlanarPose> start = OffsetStart(
+      world,
+      direction == engine::RepeatDirection::kForward ? taught.world_from_start
+                                                     : taught.world_from_end,
+      seed, options);
+  if (!start) return start.error();
+  placed.world_from_start = *start;
+  r.world_from_start = *start;
+  SimulatorOptions simulator_options = options.simulator;
+  simulator_options.camera =
+      SensorFor(options.simulator.camera, options.change, taught.seed, seed);
+  Simulator simulator(placed, simulator_options, seed);
   const SimulatedClock clock(simulator);
   std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
   SimBase base(simulator);
@@ -235,6 +358,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   const engine::Duration stalled_limit =
       engine::FromSeconds(options.stalled_limit_s);
   engine::Timestamp last_following = simulator.now();
+  std::deque<VelocityCommand> commands;
   while (!repeater->finished() && simulator.now().time_since_epoch() < limit &&
          simulator.now() - last_following < stalled_limit) {
     engine::Result<engine::Observation> o = camera->Next(kFrameTimeout);
@@ -258,10 +382,14 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     if (t->switched_from >= 0) reached(t->switched_from, pose);
     if (t->mode == engine::RepeatMode::kGoalReached && t->switched_from < 0)
       reached(target, pose);
-    if (engine::Status s =
-            base.Send({t->command.linear_mps, t->command.angular_radps});
-        !s) {
-      return Prefixed("repeat base", s.error());
+    // A command reaches the wheels command_latency_frames frames after
+    // the image it was computed from (0: at once).
+    commands.push_back({t->command.linear_mps, t->command.angular_radps});
+    if (static_cast<int>(commands.size()) >
+        options.change.command_latency_frames) {
+      if (engine::Status s = base.Send(commands.front()); !s)
+        return Prefixed("repeat base", s.error());
+      commands.pop_front();
     }
   }
 
@@ -278,7 +406,11 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
       r.goal_announced && r.goal_error_m <= options.goal_tolerance_m;
   r.frames = static_cast<int>(r.repeat_path_in_world.size());
   r.path_error_m = r.frames > 0 ? path_error_sum_m / r.frames : 0.0;
-  if (r.viewframes_reached > 0) r.viewframe_error_m /= r.viewframes_reached;
+  r.viewframe_error_m = r.viewframes_reached > 0
+                            ? r.viewframe_error_m / r.viewframes_reached
+                            : std::nan("");
+  r.progress = PathProgress(taught.taught_path_in_world, r.repeat_path_in_world,
+                            direction);
   r.sim_time_s = engine::ToSeconds(simulator.now().time_since_epoch());
   r.wall_time_s = WallSecondsSince(wall_start);
   return r;

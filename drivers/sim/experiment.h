@@ -27,9 +27,11 @@
 #include "drivers/base.h"
 #include "drivers/camera.h"
 #include "drivers/clock.h"
+#include "drivers/sim/change.h"
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
+#include "engine/common/angles.h"
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
 #include "engine/teach_repeat/repeater.h"
@@ -84,6 +86,18 @@ struct ExperimentOptions {
   // Repeater announces it at once).
   double goal_tolerance_m = 0.5;
   CameraFactory camera;  // empty: MakeSimCamera
+  // Where a repeat starts: the taught start (forward) or end (reverse)
+  // moved by an offset drawn uniformly in a disc of this radius and turned
+  // by a yaw drawn uniformly in ±start_yaw_rad, per run from the repeat
+  // seed. A real operator never puts the robot back exactly where teaching
+  // began. 0 and 0: exactly the taught pose.
+  double start_offset_m = 0.3;
+  double start_yaw_rad = engine::DegToRad(15.0);
+  // A start position within this distance of an obstacle is drawn again.
+  double start_clearance_m = 0.2;
+  // What differs between teach and repeat and from the nominal sensor
+  // (drivers/sim/change.h; ChangeFor(level) for `--change`). Default: none.
+  ChangeOptions change;
 
   // Names the field, the value and the rule.
   engine::Status Validate() const;
@@ -122,7 +136,8 @@ struct RepeatRun {
   // §VI-A: mean distance between where the robot was when it took a
   // viewframe as reached (each switch, and the goal when reached) and where
   // that viewframe was recorded (after pruning: the centroid of the merged
-  // ones). 0 when no viewframe was reached.
+  // ones). NaN when no viewframe was reached: a run that went nowhere has
+  // no viewframe error, and must not count as a perfect one in a mean.
   double viewframe_error_m = 0.0;
   int viewframes_reached = 0;
   // §VI-A: mean over repeat frames of the distance to the taught path.
@@ -133,8 +148,15 @@ struct RepeatRun {
   bool goal_announced = false;  // the Repeater's own claim
   double goal_error_m = 0.0;    // final position to the goal viewframe
   engine::RepeatMode final_mode = engine::RepeatMode::kFollowing;
-  int lost_frames = 0;    // lost or searching
-  bool searched = false;  // the search pattern ran at some point
+  // How far along the taught path the run got: the arc length, measured
+  // from where this direction starts, of the furthest taught point it
+  // passed within progress_radius_m, over the path's length; in [0, 1].
+  // Points are passed in order: a run cannot jump ahead to a part of the
+  // path it never drove along (a route that comes back near its start).
+  double progress = 0.0;
+  PlanarPose world_from_start;  // the true pose the run started at
+  int lost_frames = 0;          // lost or searching
+  bool searched = false;        // the search pattern ran at some point
   int frames = 0;
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;
@@ -162,6 +184,25 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                  engine::RepeatDirection direction,
                                  uint64_t seed,
                                  const ExperimentOptions& options);
+
+// The seed of the repeats of the teach run `teach_seed` (the repeat's
+// robot, camera and start offset). A bijection that scatters: no two teach
+// seeds share a repeat stream, and a repeat stream is no small teach seed
+// (a fixed offset such as seed + 1000 would make the repeat of seed 1 the
+// teach of seed 1001).
+uint64_t RepeatSeed(uint64_t teach_seed);
+
+// Within this distance of the taught path a point counts as passed
+// (RepeatRun::progress), m.
+inline constexpr double kProgressRadiusM = 0.5;
+
+// Progress along `taught` (a polyline in driving order) of the run that
+// drove `driven`, forward (from taught.front()) or reverse (from
+// taught.back()): RepeatRun::progress.
+double PathProgress(const std::vector<Eigen::Vector2d>& taught,
+                    const std::vector<Eigen::Vector2d>& driven,
+                    engine::RepeatDirection direction,
+                    double radius_m = kProgressRadiusM);
 
 // The distance from `p` to the polyline `line` (non-empty), m.
 double DistanceToPolyline(const Eigen::Vector2d& p,

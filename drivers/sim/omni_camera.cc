@@ -75,7 +75,10 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
     return fail("max_view_angle_rad", "<= π/2", max_view_angle_rad);
   }
   const std::pair<const char*, double> non_negative[] = {
-      {"bearing_noise_rad", bearing_noise_rad}, {"exposure_s", exposure_s}};
+      {"bearing_noise_rad", bearing_noise_rad},
+      {"exposure_s", exposure_s},
+      {"mirror_centre_offset_px", mirror_centre_offset_px},
+      {"floor_tilt_max_rad", floor_tilt_max_rad}};
   for (const auto& [name, value] : non_negative) {
     if (!(value >= 0.0)) return fail(name, ">= 0", value);
   }
@@ -90,6 +93,18 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
   }
   if (clutter_per_frame < 0)
     return fail("clutter_per_frame", ">= 0", clutter_per_frame);
+  if (!(ring_radius_px > 0.0))
+    return fail("ring_radius_px", "> 0", ring_radius_px);
+  if (!(floor_wavelength_m > 0.0))
+    return fail("floor_wavelength_m", "> 0", floor_wavelength_m);
+  if (!(std::abs(elevation_scale_error) <= 0.5))
+    return fail("elevation_scale_error", "in [-0.5, 0.5]",
+                elevation_scale_error);
+  if (!(floor_tilt_max_rad <= engine::DegToRad(10.0)))
+    return fail("floor_tilt_max_rad", "<= 10°", floor_tilt_max_rad);
+  if (!std::isfinite(mirror_centre_azimuth_rad))
+    return fail("mirror_centre_azimuth_rad", "finite",
+                mirror_centre_azimuth_rad);
   return engine::OkStatus();
 }
 
@@ -145,6 +160,79 @@ double OmniCameraModel::ViewAngle(const WorldLandmark& landmark,
   const double n = to_camera.norm();
   if (n == 0.0) return 0.0;  // straight above or below: a top texture
   return std::acos(std::clamp(landmark.normal.dot(to_camera) / n, -1.0, 1.0));
+}
+
+Eigen::Vector2d OmniCameraModel::RollPitch(
+    const PlanarPose& world_from_body) const {
+  if (!(options_.floor_tilt_max_rad > 0.0)) return Eigen::Vector2d::Zero();
+  // The floor's slope: two crossed waves per axis with phases of the
+  // world's seed, |slope| <= floor_tilt_max_rad.
+  const double k = 2.0 * engine::kPi / options_.floor_wavelength_m;
+  const auto phase = [&](uint64_t i) {
+    return 2.0 * engine::kPi * HashUniform(world_.seed ^ 0x666c6f6f72, i);
+  };
+  const double x = world_from_body.x_m;
+  const double y = world_from_body.y_m;
+  const double a = options_.floor_tilt_max_rad / std::sqrt(2.0);
+  const double gx =
+      a * std::sin(k * x + phase(0)) * std::cos(0.7 * k * y + phase(1));
+  const double gy =
+      a * std::sin(k * y + phase(2)) * std::cos(0.8 * k * x + phase(3));
+  // Nose up on a rising floor: pitch is the slope along the heading, roll
+  // the slope across it.
+  const double c = std::cos(world_from_body.yaw_rad);
+  const double s = std::sin(world_from_body.yaw_rad);
+  const double along = gx * c + gy * s;
+  const double across = -gx * s + gy * c;
+  return {across, -along};  // roll about +x, pitch about +y (REP-103)
+}
+
+bool OmniCameraModel::HiddenByPeople(const Eigen::Vector3d& camera_m,
+                                     const Eigen::Vector3d& point_m, double t_s,
+                                     int32_t carrier) const {
+  if (!options_.moving_objects_occlude) return false;
+  const Eigen::Vector2d a = camera_m.head<2>();
+  const Eigen::Vector2d ab = point_m.head<2>() - a;
+  const double len2 = ab.squaredNorm();
+  for (size_t i = 0; i < world_.moving_objects.size(); ++i) {
+    if (static_cast<int32_t>(i) == carrier) continue;
+    const MovingObject& m = world_.moving_objects[i];
+    const Eigen::Vector2d centre = MovingObjectPosition(m, t_s);
+    const double u =
+        len2 > 0.0 ? std::clamp((centre - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    if ((a + u * ab - centre).norm() >= m.radius_m) continue;
+    // Below the person's top where the sight line passes closest.
+    if (camera_m.z() + u * (point_m.z() - camera_m.z()) < m.height_m)
+      return true;
+  }
+  return false;
+}
+
+engine::Bearing OmniCameraModel::Distort(
+    const Eigen::Vector3d& l, const Eigen::Vector2d& roll_pitch) const {
+  Eigen::Vector3d v = l;
+  if (!roll_pitch.isZero()) {
+    // The level direction seen from the tilted body: body_from_level.
+    const Eigen::Matrix3d level_from_body =
+        (Eigen::AngleAxisd(roll_pitch.x(), Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(roll_pitch.y(), Eigen::Vector3d::UnitY()))
+            .toRotationMatrix();
+    v = level_from_body.transpose() * v;
+  }
+  if (options_.mirror_centre_offset_px == 0.0 &&
+      options_.elevation_scale_error == 0.0) {
+    return v;  // a rotation of a unit vector, or `l` itself
+  }
+  const double azimuth = std::atan2(v.y(), v.x());
+  const double elevation = std::asin(std::clamp(v.z() / v.norm(), -1.0, 1.0));
+  const double off = azimuth - options_.mirror_centre_azimuth_rad;
+  const double reported_elevation =
+      elevation * (1.0 + options_.elevation_scale_error) +
+      options_.mirror_centre_offset_px * options_.pixel_rad * std::cos(off);
+  const double reported_azimuth = azimuth + options_.mirror_centre_offset_px /
+                                                options_.ring_radius_px *
+                                                std::sin(off);
+  return engine::BearingFromAzEl(reported_azimuth, reported_elevation);
 }
 
 bool OmniCameraModel::InRangeAndBand(
@@ -226,6 +314,7 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body,
     return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(),
                            d.z());
   };
+  const Eigen::Vector2d roll_pitch = RollPitch(world_from_body);
   const int32_t landmark_count = static_cast<int32_t>(world_.landmarks.size());
   for (int32_t id = 0; id < landmark_count; ++id) {
     const WorldLandmark& landmark = world_.landmarks[static_cast<size_t>(id)];
@@ -237,10 +326,12 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body,
                                           world_from_body, motion);
     if (!random.Bernoulli(p)) continue;
     if (!LineOfSight(camera, position)) continue;
+    if (HiddenByPeople(camera, position, t_s, landmark.moving_object)) continue;
 
     truth.landmarks.push_back(LandmarkTruth{id, id, range});
     observation.landmarks.push_back(
-        {Perturb(to_body(d / range), options_.bearing_noise_rad, random),
+        {Perturb(Distort(to_body(d / range), roll_pitch),
+                 options_.bearing_noise_rad, random),
          ViewDescriptor(landmark, ViewAngle(landmark, position, camera))});
   }
   // Look-alikes: a detection that carries the appearance of another one in

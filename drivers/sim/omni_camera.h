@@ -57,6 +57,28 @@ struct OmniCameraOptions {
   double wrong_match_probability = 0.05;
   int clutter_per_frame = 15;
 
+  // Realism (all off by default; drivers/sim/change.h draws them per run).
+  // People (moving objects) hide what is behind them: a cylinder of their
+  // radius_m and height_m cuts the line of sight.
+  bool moving_objects_occlude = false;
+  // Mirror calibration error. The unwarping assumes the ring centre
+  // mirror_centre_offset_px away from where it is, towards body azimuth
+  // mirror_centre_azimuth_rad: a feature at azimuth a is reported
+  // offset·pixel_rad·cos(a − φ) too high and offset/ring_radius_px·
+  // sin(a − φ) turned; elevations are reported (1 + elevation_scale_error)
+  // times their true value (a wrong mirror profile).
+  double mirror_centre_offset_px = 0.0;
+  double mirror_centre_azimuth_rad = 0.0;
+  double ring_radius_px = 160.0;  // mean radius of the ring on the sensor
+  double elevation_scale_error = 0.0;
+  // Floor unevenness: the body rolls and pitches with the local slope of
+  // the floor, a smooth field of the world (the same in every run at the
+  // same place) of at most floor_tilt_max_rad, waves of
+  // floor_wavelength_m. The bearings are then in the tilted body frame;
+  // the engine assumes a level one.
+  double floor_tilt_max_rad = 0.0;
+  double floor_wavelength_m = 2.5;
+
   engine::Status Validate(const std::string& prefix = "") const;
 };
 
@@ -114,6 +136,22 @@ class OmniCameraModel {
                               const Eigen::Vector3d& camera_m,
                               const PlanarPose& world_from_body,
                               const BodyMotion& motion) const;
+
+  // The body's roll and pitch from the floor's slope at `world_from_body`
+  // (floor_tilt_max_rad), rad.
+  Eigen::Vector2d RollPitch(const PlanarPose& world_from_body) const;
+
+  // Whether a moving object other than `carrier` (-1: none) stands in the
+  // line of sight at time `t_s` (moving_objects_occlude).
+  bool HiddenByPeople(const Eigen::Vector3d& camera_m,
+                      const Eigen::Vector3d& point_m, double t_s,
+                      int32_t carrier) const;
+
+  // The bearing the camera reports for the true body-frame direction `l`
+  // (unit, level body frame) at roll/pitch `roll_pitch`: tilt and mirror
+  // calibration error applied, before noise.
+  engine::Bearing Distort(const Eigen::Vector3d& l,
+                          const Eigen::Vector2d& roll_pitch) const;
 
   // The descriptor seen under view angle `view_rad`, before per-frame noise.
   engine::Descriptor ViewDescriptor(const WorldLandmark& landmark,

@@ -218,6 +218,7 @@ struct Generator {
   Random random;
   World* world;
   int32_t moving_object = -1;
+  int32_t generator = -1;
 
   void Add(const Eigen::Vector3d& position_m, const Eigen::Vector2d& normal) {
     Add(position_m, normal, size_m);
@@ -232,6 +233,7 @@ struct Generator {
     l.size_m = size;
     l.stability = random.Uniform(stability_min, 1.0);
     l.moving_object = moving_object;
+    l.generator = generator;
     l.descriptor = RandomDescriptor(random);
     world->landmarks.push_back(l);
   }
@@ -468,6 +470,8 @@ void ParseMovingObject(Fields& f, Generator& g) {
   const double height = f.Number("height_m", 1.7, Rule::kPositive);
   const int64_t count = f.Count("count", 20);
   if (!f.ok()) return;
+  m.radius_m = radius;
+  m.height_m = height;
   g.moving_object = static_cast<int32_t>(g.world->moving_objects.size());
   g.world->moving_objects.push_back(std::move(m));
   for (int64_t i = 0; i < count; ++i) {
@@ -521,7 +525,11 @@ void ParseGenerator(const json& item, const std::string& pointer,
               f.Number("stability_min", 0.8, Rule::kUnit),
               Random(world.seed, stream), &world};
   if (!f.ok()) return;
+  g.generator = static_cast<int32_t>(stream);
+  const size_t obstacles_before = world.obstacles.size();
   kind->parse(f, g);
+  for (size_t i = obstacles_before; i < world.obstacles.size(); ++i)
+    world.obstacles[i].generator = g.generator;
   f.Finish();
 }
 
@@ -705,6 +713,14 @@ Result<std::string> FindWorldFile(const std::string& name_or_path,
   }
   return engine::NotFound("world '" + name_or_path + "' not found (tried " +
                           tried + ")");
+}
+
+Obstacle Shifted(const Obstacle& o, const Eigen::Vector2d& offset_m) {
+  Obstacle moved = o;
+  for (Eigen::Vector2d& p : moved.footprint_m) p += offset_m;
+  moved.min_m += offset_m;
+  moved.max_m += offset_m;
+  return moved;
 }
 
 }  // namespace ltnav::drivers::sim

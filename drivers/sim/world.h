@@ -42,6 +42,10 @@ struct WorldLandmark {
   double size_m = 0.05;    // physical size of the feature (its detector scale)
   double stability = 1.0;  // (0, 1]: scales the detection probability
   int32_t moving_object = -1;  // index into World::moving_objects, -1: static
+  // The generator that made it: its index in the file's `landmarks` array;
+  // -1 for a moving object's landmarks. One piece of furniture is one
+  // cluster generator: what moves or goes between teach and repeat.
+  int32_t generator = -1;
   engine::Descriptor descriptor;  // the landmark's "true" appearance
 };
 
@@ -51,15 +55,23 @@ struct Obstacle {
   double height_m = 0.0;
   Eigen::Vector2d min_m = Eigen::Vector2d::Zero();  // bounding box
   Eigen::Vector2d max_m = Eigen::Vector2d::Zero();
+  // The landmark generator whose furniture or building it is (its index in
+  // the file's `landmarks`); -1 for one of the file's `obstacles`.
+  int32_t generator = -1;
 };
+
+// `o` moved by `offset_m` (footprint and bounding box).
+Obstacle Shifted(const Obstacle& o, const Eigen::Vector2d& offset_m);
 
 // An object (a person, a cart) moving along a polyline at constant speed,
 // carrying its own landmarks: outliers to any rigid motion of the robot.
 struct MovingObject {
   std::vector<Eigen::Vector2d> path_m;  // >= 2 points, world frame
   double speed_mps = 1.0;
-  bool loop = true;      // true: closed loop; false: back and forth
-  double phase_s = 0.0;  // time offset along the path
+  bool loop = true;        // true: closed loop; false: back and forth
+  double phase_s = 0.0;    // time offset along the path
+  double radius_m = 0.25;  // the cylinder its landmarks sit on
+  double height_m = 1.7;
 };
 
 // Where the object's centre is at simulated time `t_s`.

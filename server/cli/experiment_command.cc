@@ -6,15 +6,19 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "drivers/opencv_camera/rendered_camera.h"
 #include "drivers/opencv_camera/route_plot.h"
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
+#include "engine/common/angles.h"
+#include "engine/common/check.h"
 #include "engine/common/result.h"
 #include "server/serve_command.h"
 
@@ -25,15 +29,42 @@ namespace sim = drivers::sim;
 
 constexpr int kMaxSeeds = 1000;
 constexpr int kMaxTrim = 64;
+constexpr int64_t kMaxSeedBase = int64_t{1} << 40;
+// The paper's accuracy: a goal within this counts for success_rate_25cm.
+constexpr double kTightGoalM = 0.25;
+
+enum class CameraKind { kBearing, kRender };
 
 struct ExperimentArgs {
   std::string world;
   std::vector<int> trims;  // levels cut; empty: every level of the map
   engine::RepeatDirection direction = engine::RepeatDirection::kForward;
   int seeds = 1;
+  int64_t seed_base = 1;
+  CameraKind camera = CameraKind::kBearing;
+  double start_offset_m = 0.3;
+  double start_yaw_deg = 15.0;
+  sim::ChangeLevel change = sim::ChangeLevel::kNone;
   bool json = false;
   std::string plot;
 };
+
+// A number in [lo, hi] for `flag`, or an error naming the flag, the value
+// and the rule.
+engine::Result<double> ParseNumber(const std::string& flag,
+                                   const std::string& value, double lo,
+                                   double hi) {
+  char* end = nullptr;
+  const double v = std::strtod(value.c_str(), &end);
+  if (value.empty() || end != value.c_str() + value.size() ||
+      !std::isfinite(v) || v < lo || v > hi) {
+    std::ostringstream m;
+    m << flag << " must be a number in [" << lo << ", " << hi << "], got '"
+      << value << "'";
+    return engine::InvalidArgument(m.str());
+  }
+  return v;
+}
 
 // "0,1,2" or "0,-1,-2": the paper writes trims negative; both mean levels
 // cut.
@@ -74,7 +105,9 @@ engine::Result<ExperimentArgs> ParseExperimentArgs(
       continue;
     }
     if (flag != "--world" && flag != "--trims" && flag != "--direction" &&
-        flag != "--seeds" && flag != "--plot") {
+        flag != "--seeds" && flag != "--plot" && flag != "--seed-base" &&
+        flag != "--camera" && flag != "--start-offset-m" &&
+        flag != "--start-yaw-deg" && flag != "--change") {
       return engine::InvalidArgument("unknown flag " + flag);
     }
     if (i + 1 >= args.size())
@@ -107,6 +140,40 @@ engine::Result<ExperimentArgs> ParseExperimentArgs(
                                        value + "'");
       }
       out.seeds = static_cast<int>(v);
+    } else if (flag == "--seed-base") {
+      char* end = nullptr;
+      const long long v = std::strtoll(value.c_str(), &end, 10);
+      if (value.empty() || end != value.c_str() + value.size() || v < 0 ||
+          v > kMaxSeedBase) {
+        return engine::InvalidArgument(
+            "--seed-base must be an integer in [0, " +
+            std::to_string(kMaxSeedBase) + "], got '" + value + "'");
+      }
+      out.seed_base = v;
+    } else if (flag == "--camera") {
+      if (value == "bearing") {
+        out.camera = CameraKind::kBearing;
+      } else if (value == "render") {
+        out.camera = CameraKind::kRender;
+      } else {
+        return engine::InvalidArgument(
+            "--camera must be bearing or render, got '" + value + "'");
+      }
+    } else if (flag == "--change") {
+      engine::Result<sim::ChangeLevel> level = sim::ParseChangeLevel(value);
+      if (!level) {
+        return engine::InvalidArgument(
+            "--change must be none, mild or strong, got '" + value + "'");
+      }
+      out.change = *level;
+    } else if (flag == "--start-offset-m") {
+      engine::Result<double> v = ParseNumber(flag, value, 0.0, 10.0);
+      if (!v) return v.error();
+      out.start_offset_m = *v;
+    } else if (flag == "--start-yaw-deg") {
+      engine::Result<double> v = ParseNumber(flag, value, 0.0, 180.0);
+      if (!v) return v.error();
+      out.start_yaw_deg = *v;
     } else if (flag == "--plot") {
       const std::string ext = ".png";
       if (value.size() <= ext.size() ||
@@ -131,16 +198,31 @@ struct Row {
   int trim = 0;
   std::vector<sim::RepeatRun> runs;  // the seeds whose map had the level
   int reached = 0;
-  int searched = 0;  // runs that drove the search pattern
-  int gave_up = 0;   // runs whose search found nothing: a clean stop
+  int reached_25cm = 0;  // reached, and within kTightGoalM of the goal
+  int searched = 0;      // runs that drove the search pattern
+  int gave_up = 0;       // runs whose search found nothing: a clean stop
 };
 
+// The mean of `field` over the runs where it is defined (not NaN): a run
+// that reached no viewframe has no viewframe error. NaN when none has one.
 double Mean(const std::vector<sim::RepeatRun>& runs,
             double (*field)(const sim::RepeatRun&)) {
-  if (runs.empty()) return std::nan("");
   double sum = 0.0;
-  for (const sim::RepeatRun& r : runs) sum += field(r);
-  return sum / static_cast<double>(runs.size());
+  int n = 0;
+  for (const sim::RepeatRun& r : runs) {
+    const double v = field(r);
+    if (std::isnan(v)) continue;
+    sum += v;
+    ++n;
+  }
+  return n > 0 ? sum / n : std::nan("");
+}
+
+int CountDefined(const std::vector<sim::RepeatRun>& runs,
+                 double (*field)(const sim::RepeatRun&)) {
+  int n = 0;
+  for (const sim::RepeatRun& r : runs) n += std::isnan(field(r)) ? 0 : 1;
+  return n;
 }
 
 // An integral mean prints as an integer, NaN as null.
@@ -173,6 +255,9 @@ double Landmarks(const sim::RepeatRun& r) {
 double MemoryPct(const sim::RepeatRun& r) { return r.memory_pct; }
 double ViewframeError(const sim::RepeatRun& r) { return r.viewframe_error_m; }
 double PathError(const sim::RepeatRun& r) { return r.path_error_m; }
+double GoalError(const sim::RepeatRun& r) { return r.goal_error_m; }
+double Progress(const sim::RepeatRun& r) { return r.progress; }
+double LostFrames(const sim::RepeatRun& r) { return r.lost_frames; }
 double SimTime(const sim::RepeatRun& r) { return r.sim_time_s; }
 double WallTime(const sim::RepeatRun& r) { return r.wall_time_s; }
 
@@ -204,13 +289,42 @@ drivers::RoutePlot MakePlot(const sim::World& world,
   return plot;
 }
 
+// The rendered camera through the vision pipeline. Its arrival thresholds
+// are ten times the repeater's defaults (set for the bearing camera): BRISK
+// keypoints on a 474×474 ring are noisier than the simulated bearings, and
+// δ_t at a viewframe itself is above the defaults there (measured in
+// tests/experiment/teach_repeat_rendered_test.cc).
+void UseRenderedCamera(sim::ExperimentOptions& options) {
+  options.camera =
+      [](sim::Simulator& simulator,
+         const drivers::Clock&) -> std::unique_ptr<drivers::CameraSource> {
+    engine::Result<std::unique_ptr<drivers::RenderedCamera>> camera =
+        drivers::RenderedCamera::Create(simulator,
+                                        drivers::RenderedCameraOptions{});
+    // The default options are valid; a failure here is a bug.
+    LTNAV_CHECK(camera.has_value()) << camera.error().message;
+    return std::move(camera).value();
+  };
+  options.repeater.switch_delta_t *= 10.0;
+  options.repeater.goal_delta_t *= 10.0;
+}
+
+std::string SeedRange(int64_t base, int count) {
+  return count == 1
+             ? std::to_string(base)
+             : std::to_string(base) + ".." + std::to_string(base + count - 1);
+}
+
 }  // namespace
 
 std::string ExperimentUsage() {
   return "usage: ltnav experiment --world NAME|FILE [--trims 0,1,2,...]\n"
          "                        [--direction forward|reverse] [--seeds N] "
-         "[--json]\n"
-         "                        [--plot FILE.png]\n\n"
+         "[--seed-base N]\n"
+         "                        [--camera bearing|render] "
+         "[--start-offset-m D] [--start-yaw-deg A]\n"
+         "                        [--change none|mild|strong]\n"
+         "                        [--json] [--plot FILE.png]\n\n"
          "Teaches a simulated world's route once per seed (the scripted "
          "operator\n"
          "drives it), then repeats it once per trim level with the pruned "
@@ -225,11 +339,32 @@ std::string ExperimentUsage() {
          "                          reverse: from its end home to the origin "
          "(default\n"
          "                          forward)\n"
-         "  --seeds N               seeds 1..N, one teach each (default 1)\n"
+         "  --seeds N               N seeds, one teach each (default 1)\n"
+         "  --seed-base N           the first seed: seeds N..N+count-1 "
+         "(default 1);\n"
+         "                          each seed's repeats draw from a stream "
+         "derived\n"
+         "                          from it, shared with no other seed\n"
+         "  --camera C              bearing: the simulator's feature model "
+         "(default);\n"
+         "                          render: rendered ring images through the "
+         "vision\n"
+         "                          pipeline (slow)\n"
+         "  --start-offset-m D      a repeat starts off the taught pose, "
+         "uniform in a\n"
+         "                          disc of radius D (default 0.3)\n"
+         "  --start-yaw-deg A       and turned uniformly within ±A (default "
+         "15);\n"
+         "                          0 and 0: exactly the taught pose\n"
+         "  --change L              what differs between teach and repeat "
+         "and from\n"
+         "                          the nominal sensor: none (default), mild, "
+         "strong\n"
+         "                          (drivers/sim/README.md)\n"
          "  --json                  last line: the table as one JSON object\n"
-         "  --plot FILE.png         draw seed 1's taught path, viewframes and "
-         "repeat\n"
-         "                          paths (Fig. 6/7)\n";
+         "  --plot FILE.png         draw the first seed's taught path, "
+         "viewframes and\n"
+         "                          repeat paths (Fig. 6/7)\n";
 }
 
 int RunExperiment(const std::vector<std::string>& args) {
@@ -261,20 +396,24 @@ int RunExperiment(const std::vector<std::string>& args) {
   }
 
   const auto wall_start = std::chrono::steady_clock::now();
-  const sim::ExperimentOptions options;
+  sim::ExperimentOptions options;
+  options.start_offset_m = a.start_offset_m;
+  options.start_yaw_rad = engine::DegToRad(a.start_yaw_deg);
+  options.change = sim::ChangeFor(a.change);
+  if (a.camera == CameraKind::kRender) UseRenderedCamera(options);
   std::vector<Row> rows;
   const auto row_for = [&](int trim) -> Row& {
     for (Row& r : rows) {
       if (r.trim == trim) return r;
     }
-    rows.push_back(Row{trim, {}, 0, 0, 0});
+    rows.push_back(Row{trim, {}, 0, 0, 0, 0});
     return rows.back();
   };
   for (int trim : a.trims) row_for(trim);
   double sim_time_s = 0.0;
   double teach_sim_time_s = 0.0;
   std::optional<drivers::RoutePlot> plot;
-  for (int seed = 1; seed <= a.seeds; ++seed) {
+  for (int64_t seed = a.seed_base; seed < a.seed_base + a.seeds; ++seed) {
     engine::Result<sim::TeachRun> taught =
         sim::Teach(*world, static_cast<uint64_t>(seed), options);
     if (!taught) {
@@ -300,10 +439,11 @@ int RunExperiment(const std::vector<std::string>& args) {
                   << " levels (counted as goal not reached)\n";
         continue;
       }
-      // The repeat's own noise: not the teach run's stream.
+      // The repeat's own noise and start offset: a stream of its own, the
+      // same for every trim of this seed (the trims differ by the map only).
       engine::Result<sim::RepeatRun> run =
           sim::Repeat(*world, *taught, trim, a.direction,
-                      static_cast<uint64_t>(seed) + 1000, options);
+                      sim::RepeatSeed(static_cast<uint64_t>(seed)), options);
       if (!run) {
         std::cerr << "ltnav experiment: seed " << seed << ", trim " << trim
                   << ": " << run.error().message << "\n";
@@ -311,6 +451,8 @@ int RunExperiment(const std::vector<std::string>& args) {
       }
       sim_time_s += run->sim_time_s;
       row.reached += run->goal_reached ? 1 : 0;
+      row.reached_25cm +=
+          run->goal_reached && run->goal_error_m <= kTightGoalM ? 1 : 0;
       row.searched += run->searched ? 1 : 0;
       row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
       std::cerr << "seed " << seed << ": trim " << TrimLabel(trim) << " "
@@ -320,7 +462,10 @@ int RunExperiment(const std::vector<std::string>& args) {
                         ? ", announced but " + Cell(run->goal_error_m, "%.2f") +
                               " m away"
                         : "")
-                << ", " << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
+                << ", goal error " << Cell(run->goal_error_m, "%.2f")
+                << " m, progress " << Cell(100.0 * run->progress, "%.0f")
+                << " %, " << run->lost_frames << " lost frames, "
+                << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
       row.runs.push_back(*run);
       seed_runs.push_back(std::move(*run));
     }
@@ -338,24 +483,42 @@ int RunExperiment(const std::vector<std::string>& args) {
     }
   }
 
+  const char* camera_name =
+      a.camera == CameraKind::kRender ? "render" : "bearing";
+  char start_text[96];
+  std::snprintf(start_text, sizeof(start_text),
+                "start offset %.2f m, yaw ±%.0f°", a.start_offset_m,
+                a.start_yaw_deg);
   std::cout << "world " << world->name << ", " << DirectionName(a.direction)
-            << ", " << a.seeds << (a.seeds == 1 ? " seed" : " seeds")
-            << " (means over seeds)\n";
+            << ", " << a.seeds << (a.seeds == 1 ? " seed " : " seeds ")
+            << SeedRange(a.seed_base, a.seeds) << ", camera " << camera_name
+            << ", " << start_text << ", change "
+            << sim::ChangeLevelName(a.change)
+            << " (means over seeds; viewframe error "
+            << "over the runs that reached a viewframe, '-' when none did)\n";
   std::cout << "height (trim)  viewframes  landmarks  memory [%]  "
-               "viewframe error [m]  path error [m]  goal reached\n";
+               "viewframe error [m]  path error [m]  goal error [m]  "
+               "progress [%]  lost frames  goal reached (0.5 m)  "
+               "(0.25 m)\n";
   nlohmann::ordered_json json_rows = nlohmann::ordered_json::array();
   for (const Row& row : rows) {
     const double height = Mean(row.runs, Height);
     const std::string height_trim =
         Cell(height, "%.4g") + " (" + TrimLabel(row.trim) + ")";
-    char line[256];
+    char line[320];
     std::snprintf(
-        line, sizeof(line), "%13s  %10s  %9s  %10s  %19s  %14s  %9d/%d\n",
+        line, sizeof(line),
+        "%13s  %10s  %9s  %10s  %19s  %14s  %14s  %12s  %11s  %17d/%d  "
+        "%6d/%d\n",
         height_trim.c_str(), Cell(Mean(row.runs, Viewframes), "%.4g").c_str(),
         Cell(Mean(row.runs, Landmarks), "%.0f").c_str(),
         Cell(Mean(row.runs, MemoryPct), "%.1f").c_str(),
         Cell(Mean(row.runs, ViewframeError), "%.3f").c_str(),
-        Cell(Mean(row.runs, PathError), "%.3f").c_str(), row.reached, a.seeds);
+        Cell(Mean(row.runs, PathError), "%.3f").c_str(),
+        Cell(Mean(row.runs, GoalError), "%.3f").c_str(),
+        Cell(100.0 * Mean(row.runs, Progress), "%.0f").c_str(),
+        Cell(Mean(row.runs, LostFrames), "%.1f").c_str(), row.reached, a.seeds,
+        row.reached_25cm, a.seeds);
     std::cout << line;
     json_rows.push_back({
         {"trim", row.trim},
@@ -364,8 +527,13 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"landmarks", Number(Mean(row.runs, Landmarks))},
         {"memory_pct", Number(Mean(row.runs, MemoryPct))},
         {"viewframe_error_m", Number(Mean(row.runs, ViewframeError))},
+        {"viewframe_error_runs", CountDefined(row.runs, ViewframeError)},
         {"path_error_m", Number(Mean(row.runs, PathError))},
+        {"goal_error_m", Number(Mean(row.runs, GoalError))},
         {"success_rate", static_cast<double>(row.reached) / a.seeds},
+        {"success_rate_25cm", static_cast<double>(row.reached_25cm) / a.seeds},
+        {"progress", Number(Mean(row.runs, Progress))},
+        {"lost_frames", Number(Mean(row.runs, LostFrames))},
         {"goal_reached", row.reached},
         {"searched", row.searched},
         {"gave_up", row.gave_up},
@@ -384,10 +552,19 @@ int RunExperiment(const std::vector<std::string>& args) {
   if (plot) std::cout << "plot " << a.plot << "\n";
   if (a.json) {
     const nlohmann::ordered_json out = {
-        {"world", world->name},     {"direction", DirectionName(a.direction)},
-        {"seeds", a.seeds},         {"rows", json_rows},
-        {"sim_time_s", sim_time_s}, {"teach_sim_time_s", teach_sim_time_s},
-        {"wall_time_s", wall_s},    {"speedup", speedup},
+        {"world", world->name},
+        {"direction", DirectionName(a.direction)},
+        {"seeds", a.seeds},
+        {"seed_base", a.seed_base},
+        {"camera", camera_name},
+        {"start_offset_m", a.start_offset_m},
+        {"start_yaw_deg", a.start_yaw_deg},
+        {"change", std::string(sim::ChangeLevelName(a.change))},
+        {"rows", json_rows},
+        {"sim_time_s", sim_time_s},
+        {"teach_sim_time_s", teach_sim_time_s},
+        {"wall_time_s", wall_s},
+        {"speedup", speedup},
     };
     std::cout << out.dump() << "\n";
   }
