@@ -19,6 +19,7 @@ ltnav_library(NAME drivers
     p2os/packet.cc
     p2os/sip.cc
     sim/change.cc
+    sim/descriptor_model.cc
     sim/experiment.cc
     sim/omni_camera.cc
     sim/polygon.cc

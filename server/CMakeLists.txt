@@ -18,6 +18,7 @@ ltnav_library(NAME server
     cli/bench_vision.cc
     cli/bench_zinf.cc
     cli/cli.cc
+    cli/descriptor_stats.cc
     cli/experiment_command.cc
     cli/serve_config.cc
     cli/sim_command.cc
@@ -34,7 +35,8 @@ ltnav_library(NAME server
     serve_command.cc
     sim_rig.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
-  PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads
+    opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(ltnav_server PRIVATE
   LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -109,6 +109,7 @@ ChangeOptions ChangeFor(ChangeLevel level) {
   c.elevation_scale_error_max = strong ? 0.02 : 0.01;
   c.floor_tilt_max_rad = engine::DegToRad(strong ? 2.0 : 1.0);
   c.command_latency_frames = strong ? 2 : 1;
+  c.calibrated_descriptors = true;
   return c;
 }
 
@@ -205,6 +206,48 @@ OmniCameraOptions SensorFor(const OmniCameraOptions& nominal,
       std::max(o.floor_tilt_max_rad, change.floor_tilt_max_rad);
   o.moving_objects_occlude = o.moving_objects_occlude || change.people_occlude;
   return o;
+}
+
+TrueMatchRate MeasureTrueMatchRate(const World& teach_world,
+                                   const OmniCameraOptions& teach_camera,
+                                   const World& repeat_world,
+                                   const OmniCameraOptions& repeat_camera,
+                                   const std::vector<PlanarPose>& poses,
+                                   uint64_t seed,
+                                   const engine::MatchOptions& match) {
+  const OmniCameraModel teach(teach_camera, teach_world);
+  const OmniCameraModel repeat(repeat_camera, repeat_world);
+  Random teach_random(seed, 0x7465616368);     // "teach"
+  Random repeat_random(seed, 0x726570656174);  // "repeat"
+  TrueMatchRate out;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const double t_s = 0.2 * static_cast<double>(i);
+    engine::Observation a;
+    engine::Observation b;
+    FrameTruth ta;
+    FrameTruth tb;
+    teach.Observe(poses[i], {}, t_s, teach_random, a, ta);
+    repeat.Observe(poses[i], {}, t_s, repeat_random, b, tb);
+    for (const LandmarkTruth& t : ta.landmarks)
+      out.teach_detections += t.landmark_id >= 0 ? 1 : 0;
+    for (const engine::DescriptorMatch& m :
+         engine::MatchLandmarks(a.landmarks, b.landmarks, match)) {
+      const int32_t ia =
+          ta.landmarks[static_cast<size_t>(m.reference_index)].landmark_id;
+      const int32_t ib =
+          tb.landmarks[static_cast<size_t>(m.current_index)].landmark_id;
+      if (ia >= 0 && ia == ib) {
+        ++out.true_matches;
+      } else {
+        ++out.false_matches;
+      }
+    }
+  }
+  out.rate = out.teach_detections > 0
+                 ? static_cast<double>(out.true_matches) /
+                       static_cast<double>(out.teach_detections)
+                 : 0.0;
+  return out;
 }
 
 }  // namespace ltnav::drivers::sim

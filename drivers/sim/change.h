@@ -21,10 +21,12 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "drivers/sim/omni_camera.h"
 #include "drivers/sim/world.h"
 #include "engine/common/result.h"
+#include "engine/vision/matcher.h"
 
 namespace ltnav::drivers::sim {
 
@@ -68,6 +70,11 @@ struct ChangeOptions {
   double elevation_scale_error_max = 0.0;
   // The floor's slope (OmniCameraOptions::floor_tilt_max_rad).
   double floor_tilt_max_rad = 0.0;
+  // The descriptor model calibrated on real BRISK matches
+  // (drivers/sim/descriptor_model.h: families of look-alikes, per-landmark
+  // noise, scale and blur) for teach and repeat alike; false: independent
+  // uniform descriptors.
+  bool calibrated_descriptors = false;
   // Frames between an image and the command computed from it reaching the
   // wheels (the repeat; the teach operator watches the robot).
   int command_latency_frames = 0;
@@ -96,5 +103,24 @@ World TimetabledWorld(const World& world, const ChangeOptions& change,
 OmniCameraOptions SensorFor(const OmniCameraOptions& nominal,
                             const ChangeOptions& change, uint64_t robot_seed,
                             uint64_t run_seed);
+
+// How much of what teaching saw the repeat still matches: at each of
+// `poses` (standing still), a frame of the teach camera in `teach_world`
+// and one of the repeat camera in `repeat_world` are matched by
+// MatchLandmarks(`match`); the rate is the correct matches (the same world
+// landmark) over the teach frame's detections of world landmarks.
+struct TrueMatchRate {
+  double rate = 0.0;
+  int64_t teach_detections = 0;
+  int64_t true_matches = 0;
+  int64_t false_matches = 0;
+};
+TrueMatchRate MeasureTrueMatchRate(const World& teach_world,
+                                   const OmniCameraOptions& teach_camera,
+                                   const World& repeat_world,
+                                   const OmniCameraOptions& repeat_camera,
+                                   const std::vector<PlanarPose>& poses,
+                                   uint64_t seed,
+                                   const engine::MatchOptions& match);
 
 }  // namespace ltnav::drivers::sim

@@ -7,6 +7,7 @@
 #include <string>
 #include <utility>
 
+#include "drivers/sim/descriptor_model.h"
 #include "drivers/sim/polygon.h"
 #include "drivers/sim/random.h"
 #include "drivers/sim/sim_drivers.h"
@@ -41,6 +42,21 @@ std::unique_ptr<CameraSource> MakeCamera(const ExperimentOptions& options,
 
 engine::Error Prefixed(const std::string& what, const engine::Error& e) {
   return engine::Error{e.code, what + ": " + e.message, e.pointer};
+}
+
+// The world and the camera with the calibrated descriptor model when
+// `change` asks for it.
+World Described(const World& world, const ChangeOptions& change) {
+  return change.calibrated_descriptors
+             ? WithDescriptorFamilies(world,
+                                      CalibratedDescriptorModel().families)
+             : world;
+}
+OmniCameraOptions Described(const OmniCameraOptions& camera,
+                            const ChangeOptions& change) {
+  return change.calibrated_descriptors
+             ? WithDescriptorModel(camera, CalibratedDescriptorModel())
+             : camera;
 }
 
 // Whether `p` keeps `clearance_m` from every obstacle of `world`.
@@ -217,10 +233,12 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
 
   // The teach's own timetable of people and sensor; the scene as the file
   // has it.
-  const World scene = TimetabledWorld(world, options.change, seed);
+  const World scene =
+      TimetabledWorld(Described(world, options.change), options.change, seed);
   SimulatorOptions simulator_options = options.simulator;
   simulator_options.camera =
-      SensorFor(options.simulator.camera, options.change, seed, seed);
+      SensorFor(Described(options.simulator.camera, options.change),
+                options.change, seed, seed);
   Simulator simulator(scene, simulator_options, seed);
   const SimulatedClock clock(simulator);
   std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
@@ -328,8 +346,9 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   // put down by hand: off the taught pose by the start offset.
   // The scene as the repeat finds it (light, furniture), its own timetable
   // of people, its own bearing noise on the robot's camera.
-  World placed = TimetabledWorld(ChangedWorld(world, options.change, seed),
-                                 options.change, seed);
+  World placed = TimetabledWorld(
+      ChangedWorld(Described(world, options.change), options.change, seed),
+      options.change, seed);
   engine::Result<PlanarPose> start = OffsetStart(
       world,
       direction == engine::RepeatDirection::kForward ? taught.world_from_start
@@ -340,7 +359,8 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   r.world_from_start = *start;
   SimulatorOptions simulator_options = options.simulator;
   simulator_options.camera =
-      SensorFor(options.simulator.camera, options.change, taught.seed, seed);
+      SensorFor(Described(options.simulator.camera, options.change),
+                options.change, taught.seed, seed);
   Simulator simulator(placed, simulator_options, seed);
   const SimulatedClock clock(simulator);
   std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);

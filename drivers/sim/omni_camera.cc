@@ -78,7 +78,9 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
       {"bearing_noise_rad", bearing_noise_rad},
       {"exposure_s", exposure_s},
       {"mirror_centre_offset_px", mirror_centre_offset_px},
-      {"floor_tilt_max_rad", floor_tilt_max_rad}};
+      {"floor_tilt_max_rad", floor_tilt_max_rad},
+      {"scale_flip_per_octave", scale_flip_per_octave},
+      {"blur_flip_per_px", blur_flip_per_px}};
   for (const auto& [name, value] : non_negative) {
     if (!(value >= 0.0)) return fail(name, ">= 0", value);
   }
@@ -93,6 +95,10 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
   }
   if (clutter_per_frame < 0)
     return fail("clutter_per_frame", ">= 0", clutter_per_frame);
+  if (descriptor_noise_shape < 0 || descriptor_noise_shape > 8)
+    return fail("descriptor_noise_shape", "in [0, 8]", descriptor_noise_shape);
+  if (!(scale_reference_px > 0.0))
+    return fail("scale_reference_px", "> 0", scale_reference_px);
   if (!(ring_radius_px > 0.0))
     return fail("ring_radius_px", "> 0", ring_radius_px);
   if (!(floor_wavelength_m > 0.0))
@@ -286,19 +292,53 @@ double OmniCameraModel::DetectionProbability(const WorldLandmark& landmark,
 }
 
 engine::Descriptor OmniCameraModel::ViewDescriptor(
-    const WorldLandmark& landmark, double view_rad) const {
+    const WorldLandmark& landmark, double view_rad, double range_m) const {
   engine::Descriptor d = landmark.descriptor;
+  // Nested sets: the bits changed at a share are a subset of those at a
+  // larger share, so two views differ by the difference of their shares.
+  const auto flip_share = [&](uint64_t key, double changed) {
+    for (int bit = 0; bit < 512; ++bit) {
+      if (HashUniform(key, static_cast<uint64_t>(bit)) < changed) {
+        d.bytes[static_cast<size_t>(bit / 8)] ^=
+            static_cast<uint8_t>(1u << (bit % 8));
+      }
+    }
+  };
+  const uint64_t key =
+      landmark.look_key != 0
+          ? landmark.look_key
+          : (world_.seed << 32) ^ static_cast<uint64_t>(landmark.id);
   const double changed = options_.view_flip_max *
                          std::min(1.0, view_rad / options_.max_view_angle_rad);
-  if (changed <= 0.0) return d;
-  const uint64_t key = (world_.seed << 32) ^ static_cast<uint64_t>(landmark.id);
-  for (int bit = 0; bit < 512; ++bit) {
-    if (HashUniform(key, static_cast<uint64_t>(bit)) < changed) {
-      d.bytes[static_cast<size_t>(bit / 8)] ^=
-          static_cast<uint8_t>(1u << (bit % 8));
-    }
+  if (changed > 0.0) flip_share(key, changed);
+  if (options_.scale_flip_per_octave > 0.0 && range_m > 0.0) {
+    // Octaves away from the range where the feature spans
+    // scale_reference_px: nearer and farther change different bits.
+    const double reference_m =
+        landmark.size_m / (options_.scale_reference_px * options_.pixel_rad);
+    const double octaves = std::log2(range_m / reference_m);
+    const double share =
+        std::min(0.5, options_.scale_flip_per_octave * std::abs(octaves));
+    flip_share(Mix64(key ^ (octaves < 0.0 ? 0x6e656172ULL : 0x666172ULL)),
+               share);
   }
   return d;
+}
+
+double OmniCameraModel::BlurPx(const Eigen::Vector3d& position_m,
+                               const Eigen::Vector3d& camera_m,
+                               const PlanarPose& world_from_body,
+                               const BodyMotion& motion) const {
+  const Eigen::Vector3d d = position_m - camera_m;
+  const double range = d.norm();
+  const Eigen::Vector3d velocity(
+      motion.linear_mps * std::cos(world_from_body.yaw_rad),
+      motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
+  const Eigen::Vector3d l = d / range;
+  const double parallax_radps = velocity.cross(l).norm() / range;
+  const double rate = parallax_radps +
+                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
+  return rate * options_.exposure_s / options_.pixel_rad;
 }
 
 void OmniCameraModel::Observe(const PlanarPose& world_from_body,
@@ -315,6 +355,8 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body,
                            d.z());
   };
   const Eigen::Vector2d roll_pitch = RollPitch(world_from_body);
+  // Per detection, when the model varies it: the per-frame flip share.
+  std::vector<double> frame_noise;
   const int32_t landmark_count = static_cast<int32_t>(world_.landmarks.size());
   for (int32_t id = 0; id < landmark_count; ++id) {
     const WorldLandmark& landmark = world_.landmarks[static_cast<size_t>(id)];
@@ -332,7 +374,25 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body,
     observation.landmarks.push_back(
         {Perturb(Distort(to_body(d / range), roll_pitch),
                  options_.bearing_noise_rad, random),
-         ViewDescriptor(landmark, ViewAngle(landmark, position, camera))});
+         ViewDescriptor(landmark, ViewAngle(landmark, position, camera),
+                        range)});
+    if (options_.blur_flip_per_px > 0.0 ||
+        options_.descriptor_noise_shape > 0) {
+      double noise = options_.descriptor_noise;
+      if (options_.descriptor_noise_shape > 0) {
+        // Gamma(k, 1/k): the mean of k unit exponentials of the landmark.
+        double sum = 0.0;
+        const uint64_t key =
+            Mix64((world_.seed << 32) ^ static_cast<uint64_t>(landmark.id) ^
+                  0x6e6f697365ULL);
+        for (int j = 0; j < options_.descriptor_noise_shape; ++j)
+          sum -= std::log1p(-HashUniform(key, static_cast<uint64_t>(j)));
+        noise *= sum / options_.descriptor_noise_shape;
+      }
+      noise += options_.blur_flip_per_px *
+               BlurPx(position, camera, world_from_body, motion);
+      frame_noise.push_back(std::min(0.5, noise));
+    }
   }
   // Look-alikes: a detection that carries the appearance of another one in
   // the same frame (repeated texture), so a matcher pairs it wrongly.
@@ -347,8 +407,8 @@ void OmniCameraModel::Observe(const PlanarPose& world_from_body,
       truth.landmarks[i].descriptor_id = truth.landmarks[other].landmark_id;
       observation.landmarks[i].descriptor = looks[other];
     }
-    FlipBits(options_.descriptor_noise, random,
-             observation.landmarks[i].descriptor);
+    FlipBits(frame_noise.empty() ? options_.descriptor_noise : frame_noise[i],
+             random, observation.landmarks[i].descriptor);
   }
   for (int i = 0; i < options_.clutter_per_frame; ++i) {
     const double azimuth = random.Uniform(-engine::kPi, engine::kPi);

@@ -79,6 +79,20 @@ struct OmniCameraOptions {
   double floor_tilt_max_rad = 0.0;
   double floor_wavelength_m = 2.5;
 
+  // Descriptor model (drivers/sim/descriptor_model.h; 0: off). Per octave
+  // of range away from the range where the feature spans
+  // scale_reference_px pixels, a further fixed per-landmark share of bits
+  // changes (a larger or smaller BRISK pattern sees other pixels); the
+  // per-frame noise grows by blur_flip_per_px per pixel of motion blur.
+  double scale_flip_per_octave = 0.0;
+  double scale_reference_px = 4.0;
+  double blur_flip_per_px = 0.0;
+  // 0: every landmark's per-frame noise is descriptor_noise. k in [1, 8]:
+  // each landmark's own noise is descriptor_noise times a fixed factor
+  // drawn per landmark from a gamma distribution of shape k and mean 1
+  // (some keypoints are far less repeatable than others).
+  int descriptor_noise_shape = 0;
+
   engine::Status Validate(const std::string& prefix = "") const;
 };
 
@@ -153,9 +167,17 @@ class OmniCameraModel {
   engine::Bearing Distort(const Eigen::Vector3d& l,
                           const Eigen::Vector2d& roll_pitch) const;
 
-  // The descriptor seen under view angle `view_rad`, before per-frame noise.
+  // The descriptor seen under view angle `view_rad` (and at `range_m`
+  // for the scale part; <= 0: none), before per-frame noise.
   engine::Descriptor ViewDescriptor(const WorldLandmark& landmark,
-                                    double view_rad) const;
+                                    double view_rad,
+                                    double range_m = 0.0) const;
+
+  // The image motion of `landmark` at `position_m` during the exposure, px.
+  double BlurPx(const Eigen::Vector3d& position_m,
+                const Eigen::Vector3d& camera_m,
+                const PlanarPose& world_from_body,
+                const BodyMotion& motion) const;
 
   const OmniCameraOptions& options() const { return options_; }
 

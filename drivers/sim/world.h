@@ -46,6 +46,10 @@ struct WorldLandmark {
   // -1 for a moving object's landmarks. One piece of furniture is one
   // cluster generator: what moves or goes between teach and repeat.
   int32_t generator = -1;
+  // Landmarks of one descriptor family (repeated texture,
+  // drivers/sim/descriptor_model.h) change alike with view angle and
+  // scale: the key of those changes. 0: none, the landmark's own.
+  uint64_t look_key = 0;
   engine::Descriptor descriptor;  // the landmark's "true" appearance
 };
 

@@ -9,6 +9,7 @@
 #include "server/cli/bench_server.h"
 #include "server/cli/bench_vision.h"
 #include "server/cli/bench_zinf.h"
+#include "server/cli/descriptor_stats.h"
 #include "server/cli/experiment_command.h"
 #include "server/cli/serve_config.h"
 #include "server/cli/sim_command.h"
@@ -47,7 +48,10 @@ const std::vector<Subcommand>& Benchmarks() {
        RunBenchZinf},
       {"ltmap", "LT-map memory, insertion, pruning and fidelity", BenchLtMap},
       {"db", "route library save, load, list and file size", BenchDb},
-      {"server", "REST and WebSocket load on the served simulator", BenchServer},
+      {"server", "REST and WebSocket load on the served simulator",
+       BenchServer},
+      {"descriptors", "BRISK match distances: real images vs the simulator",
+       RunDescriptorStats},
   };
   return benchmarks;
 }

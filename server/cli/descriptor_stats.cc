@@ -1,0 +1,376 @@
+#include "server/cli/descriptor_stats.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "drivers/sim/descriptor_model.h"
+#include "drivers/sim/world.h"
+#include "engine/common/angles.h"
+#include "engine/geometry/bearing.h"
+#include "engine/vision/front_end.h"
+#include "engine/vision/matcher.h"
+#include "engine/vision/ring_estimator.h"
+#include "server/serve_command.h"
+
+namespace ltnav::server {
+namespace {
+
+namespace fs = std::filesystem;
+namespace sim = drivers::sim;
+
+// A copy's feature is the original's when their bearings agree this well
+// (after the copy's azimuth shift): a few panorama pixels.
+constexpr double kSameBearingRad = engine::DegToRad(1.5);
+constexpr int kMaxImagesPerSet = 6;
+constexpr uint64_t kSimSeed = 1;
+// 1 s of driving between the simulated frames compared.
+constexpr int kSimFrameGap = 5;
+
+// The matcher after its ratio test and mutual check, with no distance
+// threshold: the distances a threshold would then cut.
+engine::MatchOptions RatioOnly() {
+  engine::MatchOptions m;
+  m.max_distance_bits = 512;
+  return m;
+}
+
+struct Distances {
+  std::vector<int> true_bits;
+  std::vector<int> false_bits;
+  std::map<std::string, std::vector<int>> true_by_copy;
+};
+
+struct Features {
+  std::vector<engine::LandmarkObservation> landmarks;
+};
+
+// The vision front-end on a ring image with `calibration`.
+engine::Result<Features> Describe(const cv::Mat& grey,
+                                  const engine::RingCalibration& calibration) {
+  engine::FrontEndOptions options;
+  options.ring = calibration;
+  engine::Result<engine::VisionFrontEnd> front =
+      engine::VisionFrontEnd::Create(options);
+  if (!front) return front.error();
+  engine::Result<engine::Observation> o = front->Process(grey, {});
+  if (!o) return o.error();
+  return Features{std::move(o->landmarks)};
+}
+
+struct Copy {
+  std::string name;
+  cv::Mat image;
+  engine::RingCalibration calibration;
+  bool azimuth_shifts = false;  // rotated: the shift is measured
+};
+
+// Rotated, rescaled, blurred and re-exposed copies of `grey`.
+std::vector<Copy> MakeCopies(const cv::Mat& grey,
+                             const engine::RingCalibration& c) {
+  std::vector<Copy> copies;
+  {
+    const cv::Mat r =
+        cv::getRotationMatrix2D(cv::Point2f(static_cast<float>(c.centre_x_px),
+                                            static_cast<float>(c.centre_y_px)),
+                                7.0, 1.0);
+    cv::Mat out;
+    cv::warpAffine(grey, out, r, grey.size(), cv::INTER_LINEAR);
+    copies.push_back({"rotated 7°", out, c, true});
+  }
+  {
+    const double s = 0.8;
+    cv::Mat out;
+    cv::resize(grey, out, cv::Size(), s, s, cv::INTER_AREA);
+    engine::RingCalibration k = c;
+    k.image_width_px = out.cols;
+    k.image_height_px = out.rows;
+    k.centre_x_px *= s;
+    k.centre_y_px *= s;
+    k.inner_radius_px *= s;
+    k.outer_radius_px *= s;
+    for (size_t i = 1; i < k.ocam_polynomial.size(); ++i)
+      k.ocam_polynomial[i] /= std::pow(s, static_cast<double>(i));
+    copies.push_back({"rescaled 0.8", out, k, false});
+  }
+  {
+    cv::Mat out;
+    cv::GaussianBlur(grey, out, cv::Size(0, 0), 1.2);
+    copies.push_back({"blurred 1.2 px", out, c, false});
+  }
+  {
+    cv::Mat lut(1, 256, CV_8U);
+    for (int i = 0; i < 256; ++i) {
+      lut.at<uint8_t>(i) = cv::saturate_cast<uint8_t>(
+          255.0 * 0.75 * std::pow(i / 255.0, 1.3) + 10.0);
+    }
+    cv::Mat out;
+    cv::LUT(grey, lut, out);
+    copies.push_back({"re-exposed", out, c, false});
+  }
+  return copies;
+}
+
+double AzimuthDifference(const engine::Bearing& a, const engine::Bearing& b) {
+  return engine::WrapToPi(engine::AzElFromBearing(b).azimuth_rad -
+                          engine::AzElFromBearing(a).azimuth_rad);
+}
+
+// Original against one copy: a match is true when the bearings agree
+// after the copy's azimuth shift (the median of the close matches').
+void MatchCopy(const Features& original, const Features& copy,
+               bool azimuth_shifts, const std::string& name, Distances& out) {
+  const std::vector<engine::DescriptorMatch> matches =
+      engine::MatchLandmarks(original.landmarks, copy.landmarks, RatioOnly());
+  double shift = 0.0;
+  if (azimuth_shifts) {
+    std::vector<double> close;
+    for (const engine::DescriptorMatch& m : matches) {
+      if (m.distance_bits < 60) {
+        close.push_back(AzimuthDifference(
+            original.landmarks[static_cast<size_t>(m.reference_index)]
+                .bearing_in_body,
+            copy.landmarks[static_cast<size_t>(m.current_index)]
+                .bearing_in_body));
+      }
+    }
+    if (!close.empty()) {
+      std::nth_element(close.begin(), close.begin() + close.size() / 2,
+                       close.end());
+      shift = close[close.size() / 2];
+    }
+  }
+  for (const engine::DescriptorMatch& m : matches) {
+    const engine::Bearing& a =
+        original.landmarks[static_cast<size_t>(m.reference_index)]
+            .bearing_in_body;
+    const engine::Bearing& b =
+        copy.landmarks[static_cast<size_t>(m.current_index)].bearing_in_body;
+    const double daz = engine::WrapToPi(AzimuthDifference(a, b) - shift);
+    const double del = engine::AzElFromBearing(b).elevation_rad -
+                       engine::AzElFromBearing(a).elevation_rad;
+    if (std::abs(daz) < kSameBearingRad && std::abs(del) < kSameBearingRad) {
+      out.true_bits.push_back(m.distance_bits);
+      out.true_by_copy[name].push_back(m.distance_bits);
+    }
+  }
+}
+
+bool IsImage(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char ch) { return std::tolower(ch); });
+  return ext == ".jpg" || ext == ".jpeg" || ext == ".png" || ext == ".bmp";
+}
+
+// Image sets: the sub-folders of `dir` that hold images, and `dir` itself
+// when it holds images directly.
+std::map<std::string, std::vector<fs::path>> FindSets(const fs::path& dir) {
+  std::map<std::string, std::vector<fs::path>> sets;
+  std::error_code ec;
+  for (const fs::directory_entry& e :
+       fs::recursive_directory_iterator(dir, ec)) {
+    if (e.is_regular_file() && IsImage(e.path()))
+      sets[e.path().parent_path().string()].push_back(e.path());
+  }
+  for (auto& [name, files] : sets) std::sort(files.begin(), files.end());
+  return sets;
+}
+
+std::string Row(const char* what, const std::vector<int>& bits) {
+  char line[160];
+  std::snprintf(line, sizeof(line), "%-34s %7zu  %5d  %5d  %5d\n", what,
+                bits.size(), sim::Percentile(bits, 0.1),
+                sim::Percentile(bits, 0.5), sim::Percentile(bits, 0.9));
+  return line;
+}
+
+nlohmann::ordered_json Json(const std::vector<int>& bits) {
+  return {{"count", bits.size()},
+          {"p10", sim::Percentile(bits, 0.1)},
+          {"p50", sim::Percentile(bits, 0.5)},
+          {"p90", sim::Percentile(bits, 0.9)}};
+}
+
+}  // namespace
+
+std::string DescriptorStatsUsage() {
+  return "usage: ltnav bench descriptors --input DIR [--sim WORLD] "
+         "[--uniform] [--json]\n\n"
+         "Hamming distances of true and false BRISK matches after the "
+         "matcher's ratio\n"
+         "test (0.8, mutual, no distance threshold): on the ring images "
+         "under DIR\n"
+         "(each sub-folder is one set; true: each image against rotated, "
+         "rescaled,\n"
+         "blurred and re-exposed copies of itself; false: against the first "
+         "image of\n"
+         "every other set) and on the simulator's feature model driving "
+         "WORLD's route\n"
+         "(frames 1 s apart; default indoor-lab). Prints the 10/50/90 % "
+         "points.\n\n"
+         "  --input DIR     folder of ring images (sub-folders: sets)\n"
+         "  --sim WORLD     the simulated world (default indoor-lab)\n"
+         "  --uniform       the simulator without its calibrated descriptor "
+         "model\n"
+         "  --json          last line: the numbers as one JSON object\n";
+}
+
+int RunDescriptorStats(const std::vector<std::string>& args) {
+  std::string input;
+  std::string world_name = "indoor-lab";
+  bool json = false;
+  bool uniform = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << DescriptorStatsUsage();
+      return 0;
+    }
+    if (a == "--json") {
+      json = true;
+    } else if (a == "--uniform") {
+      uniform = true;
+    } else if ((a == "--input" || a == "--sim") && i + 1 < args.size()) {
+      (a == "--input" ? input : world_name) = args[++i];
+    } else {
+      std::cerr << "ltnav bench descriptors: unknown flag or missing value '"
+                << a << "'\n";
+      return 2;
+    }
+  }
+  if (input.empty()) {
+    std::cerr << "ltnav bench descriptors: --input is required\n";
+    return 2;
+  }
+  std::error_code ec;
+  if (!fs::is_directory(input, ec)) {
+    std::cerr << "ltnav bench descriptors: --input: " << input
+              << " is not a folder\n";
+    return 2;
+  }
+
+  // Real images.
+  const auto sets = FindSets(input);
+  std::map<std::string, std::vector<Features>> described;
+  Distances real;
+  int images = 0;
+  for (const auto& [set, files] : sets) {
+    for (size_t i = 0; i < files.size() && i < kMaxImagesPerSet; ++i) {
+      const cv::Mat grey = cv::imread(files[i].string(), cv::IMREAD_GRAYSCALE);
+      if (grey.empty()) {
+        std::cerr << files[i].string() << ": unreadable, skipped\n";
+        continue;
+      }
+      engine::Result<engine::RingCalibration> ring =
+          engine::EstimateRingCalibration(grey);
+      if (!ring) {
+        std::cerr << files[i].string() << ": no ring (" << ring.error().message
+                  << "), skipped\n";
+        continue;
+      }
+      engine::Result<Features> original = Describe(grey, *ring);
+      if (!original) {
+        std::cerr << files[i].string() << ": " << original.error().message
+                  << ", skipped\n";
+        continue;
+      }
+      for (const Copy& c : MakeCopies(grey, *ring)) {
+        engine::Result<Features> copy = Describe(c.image, c.calibration);
+        if (!copy) continue;
+        MatchCopy(*original, *copy, c.azimuth_shifts, c.name, real);
+      }
+      described[set].push_back(std::move(original).value());
+      ++images;
+    }
+  }
+  if (images == 0) {
+    std::cerr << "ltnav bench descriptors: no usable ring image under " << input
+              << "\n";
+    return 1;
+  }
+  for (const auto& [set, features] : described) {
+    for (const auto& [other, other_features] : described) {
+      if (other == set) continue;
+      for (const Features& f : features) {
+        for (const engine::DescriptorMatch& m : engine::MatchLandmarks(
+                 f.landmarks, other_features.front().landmarks, RatioOnly()))
+          real.false_bits.push_back(m.distance_bits);
+      }
+    }
+  }
+
+  // The simulator's feature model.
+  engine::Result<std::string> file =
+      sim::FindWorldFile(world_name, WorldSearchDirs());
+  if (!file) {
+    std::cerr << "ltnav bench descriptors: --sim: " << file.error().message
+              << "\n";
+    return 2;
+  }
+  engine::Result<sim::World> world = sim::LoadWorldFile(*file);
+  if (!world) {
+    std::cerr << "ltnav bench descriptors: --sim: " << world.error().message
+              << "\n";
+    return 2;
+  }
+  const sim::DescriptorModel model =
+      uniform ? sim::DescriptorModel{} : sim::CalibratedDescriptorModel();
+  sim::SimulatorOptions options;
+  options.camera = sim::WithDescriptorModel(options.camera, model);
+  engine::Result<sim::MatchDistances> simulated = sim::MeasureSimMatches(
+      sim::WithDescriptorFamilies(*world, model.families), options, kSimSeed,
+      kSimFrameGap, RatioOnly());
+  if (!simulated) {
+    std::cerr << "ltnav bench descriptors: --sim: " << simulated.error().message
+              << "\n";
+    return 1;
+  }
+
+  std::cout << "Hamming distance [bits] of matches after the ratio test: "
+            << images << " real images in " << described.size()
+            << " sets; simulator " << world->name << " ("
+            << (uniform ? "uniform" : "calibrated") << " descriptors), "
+            << simulated->frame_pairs << " frame pairs 1 s apart\n";
+  std::cout << "matches                              count    10 %   50 %   "
+               "90 %\n";
+  std::cout << Row("real, true (copies)", real.true_bits);
+  for (const auto& [name, bits] : real.true_by_copy)
+    std::cout << Row(("  " + name).c_str(), bits);
+  std::cout << Row("real, false (other sets)", real.false_bits);
+  std::cout << Row("simulated, true", simulated->true_bits);
+  std::cout << Row("simulated, false (all)", simulated->false_bits);
+  std::cout << Row("simulated, false (own looks)",
+                   simulated->false_distinct_bits);
+  if (json) {
+    nlohmann::ordered_json by_copy = nlohmann::ordered_json::object();
+    for (const auto& [name, bits] : real.true_by_copy)
+      by_copy[name] = Json(bits);
+    const nlohmann::ordered_json out = {
+        {"images", images},
+        {"sets", described.size()},
+        {"real_true", Json(real.true_bits)},
+        {"real_true_by_copy", by_copy},
+        {"real_false", Json(real.false_bits)},
+        {"world", world->name},
+        {"descriptors", uniform ? "uniform" : "calibrated"},
+        {"sim_true", Json(simulated->true_bits)},
+        {"sim_false", Json(simulated->false_bits)},
+        {"sim_false_own_looks", Json(simulated->false_distinct_bits)},
+    };
+    std::cout << out.dump() << "\n";
+  }
+  return 0;
+}
+
+}  // namespace ltnav::server
