@@ -35,6 +35,36 @@ constexpr double kTightGoalM = 0.25;
 
 enum class CameraKind { kBearing, kRender };
 
+// What --without can switch off of a --change level, to find which part
+// of it a failure comes from.
+constexpr const char* kRealismParts[] = {"descriptors", "relight", "furniture",
+                                         "people",      "noise",   "mirror",
+                                         "tilt",        "latency"};
+
+void SwitchOff(const std::string& part, sim::ChangeOptions& c) {
+  const sim::ChangeOptions off;
+  if (part == "descriptors") c.calibrated_descriptors = false;
+  if (part == "relight") c.relit_share = off.relit_share;
+  if (part == "furniture") {
+    c.cluster_moved_share = off.cluster_moved_share;
+    c.cluster_removed_share = off.cluster_removed_share;
+  }
+  if (part == "people") {
+    c.people_timetable_per_run = false;
+    c.people_occlude = false;
+  }
+  if (part == "noise") {
+    c.bearing_noise_min_factor = off.bearing_noise_min_factor;
+    c.bearing_noise_max_factor = off.bearing_noise_max_factor;
+  }
+  if (part == "mirror") {
+    c.mirror_centre_offset_max_px = off.mirror_centre_offset_max_px;
+    c.elevation_scale_error_max = off.elevation_scale_error_max;
+  }
+  if (part == "tilt") c.floor_tilt_max_rad = off.floor_tilt_max_rad;
+  if (part == "latency") c.command_latency_frames = off.command_latency_frames;
+}
+
 struct ExperimentArgs {
   std::string world;
   std::vector<int> trims;  // levels cut; empty: every level of the map
@@ -45,6 +75,7 @@ struct ExperimentArgs {
   double start_offset_m = 0.3;
   double start_yaw_deg = 15.0;
   sim::ChangeLevel change = sim::ChangeLevel::kNone;
+  std::vector<std::string> without;  // realism parts switched off
   bool json = false;
   std::string plot;
 };
@@ -107,7 +138,8 @@ engine::Result<ExperimentArgs> ParseExperimentArgs(
     if (flag != "--world" && flag != "--trims" && flag != "--direction" &&
         flag != "--seeds" && flag != "--plot" && flag != "--seed-base" &&
         flag != "--camera" && flag != "--start-offset-m" &&
-        flag != "--start-yaw-deg" && flag != "--change") {
+        flag != "--start-yaw-deg" && flag != "--change" &&
+        flag != "--without") {
       return engine::InvalidArgument("unknown flag " + flag);
     }
     if (i + 1 >= args.size())
@@ -166,6 +198,22 @@ engine::Result<ExperimentArgs> ParseExperimentArgs(
             "--change must be none, mild or strong, got '" + value + "'");
       }
       out.change = *level;
+    } else if (flag == "--without") {
+      std::stringstream in(value);
+      std::string item;
+      while (std::getline(in, item, ',')) {
+        bool known = false;
+        for (const char* part : kRealismParts) known = known || item == part;
+        if (!known) {
+          std::string parts;
+          for (const char* part : kRealismParts)
+            parts += std::string(parts.empty() ? "" : ", ") + part;
+          return engine::InvalidArgument(
+              "--without must be a comma-separated list of " + parts +
+              ", got '" + value + "'");
+        }
+        out.without.push_back(item);
+      }
     } else if (flag == "--start-offset-m") {
       engine::Result<double> v = ParseNumber(flag, value, 0.0, 10.0);
       if (!v) return v.error();
@@ -361,6 +409,10 @@ std::string ExperimentUsage() {
          "                          the nominal sensor: none (default), mild, "
          "strong\n"
          "                          (drivers/sim/README.md)\n"
+         "  --without LIST          switch parts of the level off: "
+         "descriptors, relight,\n"
+         "                          furniture, people, noise, mirror, tilt, "
+         "latency\n"
          "  --json                  last line: the table as one JSON object\n"
          "  --plot FILE.png         draw the first seed's taught path, "
          "viewframes and\n"
@@ -400,6 +452,7 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.start_offset_m = a.start_offset_m;
   options.start_yaw_rad = engine::DegToRad(a.start_yaw_deg);
   options.change = sim::ChangeFor(a.change);
+  for (const std::string& part : a.without) SwitchOff(part, options.change);
   if (a.camera == CameraKind::kRender) UseRenderedCamera(options);
   std::vector<Row> rows;
   const auto row_for = [&](int trim) -> Row& {
@@ -483,6 +536,9 @@ int RunExperiment(const std::vector<std::string>& args) {
     }
   }
 
+  std::string without_text;
+  for (const std::string& part : a.without)
+    without_text += (without_text.empty() ? " without " : ",") + part;
   const char* camera_name =
       a.camera == CameraKind::kRender ? "render" : "bearing";
   char start_text[96];
@@ -560,6 +616,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"start_offset_m", a.start_offset_m},
         {"start_yaw_deg", a.start_yaw_deg},
         {"change", std::string(sim::ChangeLevelName(a.change))},
+        {"without", a.without},
         {"rows", json_rows},
         {"sim_time_s", sim_time_s},
         {"teach_sim_time_s", teach_sim_time_s},
