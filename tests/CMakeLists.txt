@@ -35,6 +35,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
+    drivers/sim/change_test.cc
     drivers/sim/experiment_test.cc
     drivers/sim/omni_camera_test.cc
     drivers/sim/recording_test.cc

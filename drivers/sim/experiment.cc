@@ -201,6 +201,8 @@ double PathProgress(const std::vector<Eigen::Vector2d>& taught,
       // The furthest point of the segment within radius_m of p.
       const double h = std::sqrt(h2);
       if (along + h < 0.0 || along - h > len) continue;
+      // Passed only when the part within radius_m begins within reach.
+      if (arc[i - 1] + std::max(0.0, along - h) > reach) continue;
       best = std::max(best,
                       std::min(arc[i - 1] + std::min(len, along + h), reach));
     }

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
+#include <set>
+#include <vector>
 
 #include "drivers/sim/sim_drivers.h"
 #include "tests/drivers/sim/test_world.h"
@@ -17,6 +20,14 @@ constexpr double kGoalTolM = 0.5;
 constexpr double kPathErrorBoundM = 0.3;
 constexpr double kViewframeErrorBoundM = 0.5;
 constexpr double kPoseTolM = 1e-9;
+
+// Starts exactly at the taught pose (the default draws an offset).
+ExperimentOptions ExactStart() {
+  ExperimentOptions o;
+  o.start_offset_m = 0.0;
+  o.start_yaw_rad = 0.0;
+  return o;
+}
 
 // One teach of the small test world, shared by the tests (teaching is the
 // slow part).
@@ -69,7 +80,7 @@ TEST_F(ExperimentTest, RouteFrameRoundTripsWorldPoints) {
 TEST_F(ExperimentTest, ForwardRepeatOfTheFullMapReachesTheGoal) {
   engine::Result<RepeatRun> r =
       Repeat(*world_, *taught_, /*trim_levels=*/0,
-             engine::RepeatDirection::kForward, kRepeatSeed, {});
+             engine::RepeatDirection::kForward, kRepeatSeed, ExactStart());
 
   ASSERT_TRUE(r.has_value()) << r.error().message;
   EXPECT_TRUE(r->goal_reached);
@@ -79,6 +90,7 @@ TEST_F(ExperimentTest, ForwardRepeatOfTheFullMapReachesTheGoal) {
   EXPECT_LT(r->path_error_m, kPathErrorBoundM);
   EXPECT_LT(r->viewframe_error_m, kViewframeErrorBoundM);
   EXPECT_GE(r->viewframes_reached, 1);
+  EXPECT_DOUBLE_EQ(r->progress, 1.0);
   EXPECT_EQ(r->height, taught_->map.height());
   EXPECT_EQ(r->viewframes, taught_->map.viewframe_count());
   EXPECT_DOUBLE_EQ(r->memory_pct, 100.0);
@@ -125,7 +137,7 @@ TEST_F(ExperimentTest, ReversePrunedMapStillHomesToTheOrigin) {
 TEST_F(ExperimentTest, ReverseRepeatHomesFromTheEndToTheOrigin) {
   engine::Result<RepeatRun> r =
       Repeat(*world_, *taught_, /*trim_levels=*/0,
-             engine::RepeatDirection::kReverse, kRepeatSeed, {});
+             engine::RepeatDirection::kReverse, kRepeatSeed, ExactStart());
 
   ASSERT_TRUE(r.has_value()) << r.error().message;
   EXPECT_NEAR(
@@ -221,6 +233,119 @@ TEST(ExperimentOptions, ValidateNamesTheField) {
   EXPECT_EQ(s.error().pointer, "/repeat_time_factor");
   EXPECT_NE(s.error().message.find("repeat_time_factor must be > 0"),
             std::string::npos);
+}
+
+TEST_F(ExperimentTest, OffsetStartIsDrawnInTheDiscAndYawBandPerSeed) {
+  ExperimentOptions options;  // defaults: 0.3 m, ±15°
+  const PlanarPose& taught = taught_->world_from_start;
+  double max_offset_m = 0.0;
+  double max_yaw_rad = 0.0;
+  std::vector<double> offsets;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    options.repeat_time_factor = 0.05;  // the start is what is tested
+    engine::Result<RepeatRun> r =
+        Repeat(*world_, *taught_, 0, engine::RepeatDirection::kForward,
+               RepeatSeed(seed), options);
+    ASSERT_TRUE(r.has_value()) << r.error().message;
+    const double offset = std::hypot(r->world_from_start.x_m - taught.x_m,
+                                     r->world_from_start.y_m - taught.y_m);
+    const double yaw = std::abs(
+        engine::WrapToPi(r->world_from_start.yaw_rad - taught.yaw_rad));
+    EXPECT_LE(offset, options.start_offset_m + 1e-12);
+    EXPECT_LE(yaw, options.start_yaw_rad + 1e-12);
+    max_offset_m = std::max(max_offset_m, offset);
+    max_yaw_rad = std::max(max_yaw_rad, yaw);
+    offsets.push_back(offset);
+    // The robot started there.
+    EXPECT_NEAR(
+        (r->repeat_path_in_world.front() -
+         Eigen::Vector2d(r->world_from_start.x_m, r->world_from_start.y_m))
+            .norm(),
+        0.0, 0.05);
+  }
+  // Six draws: on when asked (not all tiny), and different per seed.
+  EXPECT_GT(max_offset_m, 0.1);
+  EXPECT_GT(max_yaw_rad, engine::DegToRad(5.0));
+  EXPECT_NE(offsets[0], offsets[1]);
+}
+
+TEST_F(ExperimentTest, ZeroOffsetStartsExactlyAtTheTaughtPose) {
+  ExperimentOptions options = ExactStart();
+  options.repeat_time_factor = 0.05;
+
+  engine::Result<RepeatRun> r = Repeat(
+      *world_, *taught_, 0, engine::RepeatDirection::kReverse, 9, options);
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(r->world_from_start.x_m, taught_->world_from_end.x_m);
+  EXPECT_EQ(r->world_from_start.y_m, taught_->world_from_end.y_m);
+  EXPECT_EQ(r->world_from_start.yaw_rad, taught_->world_from_end.yaw_rad);
+}
+
+TEST_F(ExperimentTest, ARunThatReachesNoViewframeHasNoViewframeError) {
+  // Put down 2–3 m off the start, stopped after its first frame: no
+  // viewframe can be reached.
+  ExperimentOptions options = ExactStart();
+  options.start_offset_m = 3.0;
+  options.repeat_time_factor = 0.01;
+
+  engine::Result<RepeatRun> r = Repeat(
+      *world_, *taught_, 0, engine::RepeatDirection::kForward, 9, options);
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_GT(std::hypot(r->world_from_start.x_m - taught_->world_from_start.x_m,
+                       r->world_from_start.y_m - taught_->world_from_start.y_m),
+            1.5)
+      << "the draw of this seed put the robot near the start";
+  EXPECT_EQ(r->viewframes_reached, 0);
+  EXPECT_TRUE(std::isnan(r->viewframe_error_m));
+  EXPECT_LT(r->progress, 0.3);
+  EXPECT_FALSE(r->goal_reached);
+}
+
+TEST(RepeatSeed, NoTwoTeachSeedsShareARepeatStream) {
+  std::set<uint64_t> teach;
+  std::set<uint64_t> repeat;
+  for (uint64_t seed = 0; seed < 20000; ++seed) {
+    teach.insert(seed);
+    repeat.insert(RepeatSeed(seed));
+  }
+  EXPECT_EQ(repeat.size(), 20000u);
+  // Not a small seed either: seed + 1000 would make the repeat of seed 1
+  // the teach of seed 1001.
+  for (uint64_t r : repeat) EXPECT_EQ(teach.count(r), 0u);
+}
+
+TEST(PathProgress, FurthestPointPassedWithinTheRadiusInOrder) {
+  // A 10 m straight path.
+  const std::vector<Eigen::Vector2d> taught = {{0, 0}, {5, 0}, {10, 0}};
+
+  // Drove to x = 6 within 0.2 m: passed up to 6 + sqrt(0.5² - 0.2²).
+  const std::vector<Eigen::Vector2d> half = {
+      {0, 0.2}, {2, 0.2}, {4, 0.2}, {6, 0.2}};
+  EXPECT_NEAR(PathProgress(taught, half, engine::RepeatDirection::kForward),
+              (6.0 + std::sqrt(0.25 - 0.04)) / 10.0, 1e-12);
+  // Reverse: measured from the end; the same points are near its start.
+  EXPECT_NEAR(PathProgress(taught, half, engine::RepeatDirection::kReverse),
+              0.0, 1e-12);
+  // Too far off the path: nothing passed.
+  const std::vector<Eigen::Vector2d> off = {{0, 0.8}, {10, 0.8}};
+  EXPECT_EQ(PathProgress(taught, off, engine::RepeatDirection::kForward), 0.0);
+  // The whole way.
+  const std::vector<Eigen::Vector2d> all = {
+      {0, 0}, {3, 0}, {6, 0}, {9, 0}, {10, 0}};
+  EXPECT_DOUBLE_EQ(PathProgress(taught, all, engine::RepeatDirection::kForward),
+                   1.0);
+}
+
+TEST(PathProgress, ARouteThatComesBackDoesNotCountItsEndAtTheStart) {
+  // Out 4 m and back beside it: the end is 0.3 m from the start.
+  const std::vector<Eigen::Vector2d> taught = {
+      {0, 0}, {4, 0}, {4, 0.3}, {0, 0.3}};
+  const std::vector<Eigen::Vector2d> stayed = {{0, 0.1}, {0.2, 0.1}};
+
+  EXPECT_LT(PathProgress(taught, stayed, engine::RepeatDirection::kForward),
+            0.1);
 }
 
 TEST(DistanceToPolyline, MeasuresToTheNearestSegment) {
