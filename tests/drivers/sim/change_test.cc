@@ -181,8 +181,10 @@ TEST(OmniCameraRealism, MirrorCentreOffsetMovesElevationWithAzimuth) {
   o.mirror_centre_azimuth_rad = 0.0;
   const OmniCameraModel camera(o, world);
 
-  const engine::Bearing ahead = camera.Distort(Eigen::Vector3d::UnitX(), {});
-  const engine::Bearing behind = camera.Distort(-Eigen::Vector3d::UnitX(), {});
+  const engine::Bearing ahead =
+      camera.Distort(Eigen::Vector3d::UnitX(), Eigen::Vector2d::Zero());
+  const engine::Bearing behind =
+      camera.Distort(-Eigen::Vector3d::UnitX(), Eigen::Vector2d::Zero());
 
   // Towards the offset: 2 px × 0.5°/px higher; opposite: lower.
   EXPECT_NEAR(std::asin(ahead.z()), engine::DegToRad(1.0), 1e-9);
