@@ -73,6 +73,18 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
       {{"--world", world_, "--plot", "out.jpg"},
        {"--plot", "'out.jpg'", ".png"}},
       {{"--world", world_, "--frobnicate", "1"}, {"unknown flag --frobnicate"}},
+      {{"--world", world_, "--seed-base", "-1"},
+       {"--seed-base", "'-1'", "integer in [0,"}},
+      {{"--world", world_, "--camera", "fisheye"},
+       {"--camera", "'fisheye'", "bearing or render"}},
+      {{"--world", world_, "--start-offset-m", "-0.1"},
+       {"--start-offset-m", "'-0.1'", "number in [0, 10]"}},
+      {{"--world", world_, "--start-yaw-deg", "x"},
+       {"--start-yaw-deg", "'x'", "number in [0, 180]"}},
+      {{"--world", world_, "--change", "wild"},
+       {"--change", "'wild'", "none, mild or strong"}},
+      {{"--world", world_, "--without", "tilt,gravity"},
+       {"--without", "'tilt,gravity'", "latency"}},
       {{"--world", "no-such-world"}, {"--world", "no-such-world"}},
   };
   for (const Case& c : cases) {
@@ -118,6 +130,38 @@ TEST_F(ExperimentCommandTest, JsonLastLineHoldsTheTable) {
   EXPECT_LT(full["path_error_m"].get<double>(), 0.3);
   EXPECT_EQ(j["rows"][1]["trim"], 1);
   EXPECT_GT(j["speedup"].get<double>(), 1.0);
+}
+
+TEST_F(ExperimentCommandTest, PrintsTheHonestColumnsAndTheSeedsUsed) {
+  const Output o = RunCaptured({"--world", world_, "--trims", "0", "--seeds",
+                                "2", "--seed-base", "41", "--json"});
+
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.out.find("2 seeds 41..42"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("goal error [m]"), std::string::npos);
+  EXPECT_NE(o.out.find("progress [%]"), std::string::npos);
+  EXPECT_NE(o.out.find("lost frames"), std::string::npos);
+  EXPECT_NE(o.out.find("(0.25 m)"), std::string::npos);
+  EXPECT_NE(o.out.find("start offset 0.30 m, yaw ±15°"), std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(LastLine(o.out));
+  EXPECT_EQ(j["seed_base"], 41);
+  EXPECT_EQ(j["change"], "none");
+  EXPECT_EQ(j["camera"], "bearing");
+  const nlohmann::json& row = j["rows"][0];
+  for (const char* key : {"goal_error_m", "success_rate_25cm", "progress",
+                          "lost_frames", "viewframe_error_runs"}) {
+    EXPECT_TRUE(row.contains(key)) << key;
+  }
+  EXPECT_LE(row["success_rate_25cm"].get<double>(),
+            row["success_rate"].get<double>());
+  EXPECT_GT(row["progress"].get<double>(), 0.5);
+  // The seed base changes the runs: 1..2 is not 41..42.
+  const Output base1 = RunCaptured(
+      {"--world", world_, "--trims", "0", "--seeds", "2", "--json"});
+  ASSERT_EQ(base1.code, 0) << base1.err;
+  EXPECT_NE(
+      nlohmann::json::parse(LastLine(base1.out))["rows"][0]["path_error_m"],
+      row["path_error_m"]);
 }
 
 TEST_F(ExperimentCommandTest, NegativeAndPositiveTrimsMeanLevelsCut) {
