@@ -6,6 +6,15 @@ info:
     REST API of the on-robot ltnav server. All bodies are JSON; every error
     is an RFC 9457 problem (application/problem+json, schemas/problem.json).
     Quantities carry their unit in the field name (_s, _m, _mps, _deg, _bytes).
+
+    Browser-borne requests are refused before they have any effect, on every
+    path: a Host that is not an IP literal, localhost or a configured name
+    (allowed_hosts, public_origin) answers 421 (/problems/misdirected-host),
+    for WebSocket handshakes too; a state-changing request (not GET, HEAD or
+    OPTIONS; engaging the e-stop excepted) whose Origin is not the server's
+    own or in allowed_origins, or that says Sec-Fetch-Site cross-site or
+    same-site, answers 403 (/problems/forbidden-origin). Requests without
+    Origin (scripts) pass these checks.
 servers:
   - url: http://127.0.0.1:8080
 paths:
@@ -80,7 +89,7 @@ paths:
         truth: the simulator's true pose; events: schemas/stream-event.json). The client sends
         {"op": "subscribe"|"unsubscribe", "topics": [...], "decimate": N}
         and gets {"type": "subscribed", ...} or {"type": "error", "detail"}.
-        A browser's Origin must be the server's own address; a slow client
+        A browser's Origin must be the server's own or in allowed_origins; a slow client
         loses its oldest messages, never slows the robot.
       responses:
         "101": {description: Switching protocols}

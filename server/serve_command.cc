@@ -214,7 +214,7 @@ int RunServe(const ServeConfig& config) {
   options.read_timeout = Millis(config.read_timeout_s);
   options.max_connections = config.max_connections;
   options.shutdown_timeout = Millis(config.shutdown_timeout_s);
-  options.allowed_origins = config.allowed_origins;
+  options.guard = config.GuardOptions();
   options.header_limit_bytes = config.header_limit_bytes;
   options.ws_message_limit_bytes = config.ws_message_limit_bytes;
   options.max_ws_clients = config.max_ws_clients;

@@ -75,6 +75,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
+    server/request_guard_test.cc
     server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
@@ -98,6 +99,7 @@ add_dependencies(ltnav_test_support ltnav)
 ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
+    api/browser_guard_api_test.cc
     api/json_schema_test.cc
     api/platform_api_test.cc
     api/ops_api_test.cc

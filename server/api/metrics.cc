@@ -73,6 +73,10 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
   e.Family("ltnav_http_connections_refused_total", "counter",
            "Connections closed at once because max_connections were open.");
   e.Sample("ltnav_http_connections_refused_total", connections_refused_.load());
+  e.Family("ltnav_http_guard_refusals_total", "counter",
+           "Browser-borne requests refused: a foreign Host (421) or Origin (403).");
+  e.Sample("ltnav_http_guard_refusals_total", guard_refusals_[0].load(), "reason=\"host\"");
+  e.Sample("ltnav_http_guard_refusals_total", guard_refusals_[1].load(), "reason=\"origin\"");
   if (auth != nullptr) {
     e.Family("ltnav_auth_required", "gauge", "1 when a bearer token is required.");
     e.Sample("ltnav_auth_required", auth->required() ? 1 : 0);

@@ -34,6 +34,14 @@ class ServerMetrics {
   // layer answers itself: 400, 401, 403, 413, 431, 503).
   void CountRequest(const std::string& method, int status);
   void CountConnectionRefused() { connections_refused_.fetch_add(1); }
+  // A request or handshake the request guard refused; `reason` is "host" or
+  // "origin".
+  void CountGuardRefusal(const std::string& reason) {
+    guard_refusals_[reason == "host" ? 0 : 1].fetch_add(1);
+  }
+  uint64_t guard_refusals(const std::string& reason) const {
+    return guard_refusals_[reason == "host" ? 0 : 1].load();
+  }
   void ConnectionOpened() { open_connections_.fetch_add(1); }
   void ConnectionClosed() { open_connections_.fetch_sub(1); }
   void WsClientOpened(WsEndpoint e) { ws_clients_[Index(e)].fetch_add(1); }
@@ -58,6 +66,7 @@ class ServerMetrics {
   mutable std::mutex mu_;
   std::map<std::pair<std::string, int>, uint64_t> requests_;  // guarded
   std::atomic<uint64_t> connections_refused_{0};
+  std::atomic<uint64_t> guard_refusals_[2] = {0, 0};  // host, origin
   std::atomic<int64_t> open_connections_{0};
   std::atomic<int64_t> ws_clients_[2] = {0, 0};
   std::atomic<uint64_t> ws_dropped_[2] = {0, 0};

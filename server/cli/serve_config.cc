@@ -202,8 +202,21 @@ const std::vector<Field>& Fields() {
                    "longest graceful shutdown (default 1)",
                    &ServeConfig::shutdown_timeout_s),
       StringListField("allowed_origins",
-                      "extra browser origins for the stream (default none)",
+                      "browser origins besides the server's own that may change "
+                      "state and open the streams (default none)",
                       &ServeConfig::allowed_origins),
+      StringListField("allowed_hosts",
+                      "host names the Host header may carry besides IP literals "
+                      "and localhost (default none)",
+                      &ServeConfig::allowed_hosts),
+      StringListField("trusted_proxies",
+                      "IP addresses of reverse proxies whose forwarding headers "
+                      "are believed (default none)",
+                      &ServeConfig::trusted_proxies),
+      StringField("public_origin",
+                  "the URL operators open through a proxy, e.g. "
+                  "https://robot.example (default none)",
+                  &ServeConfig::public_origin),
       IntegerField("header_limit_bytes",
                    "largest request line + headers, 431 beyond (default 8192)",
                    &ServeConfig::header_limit_bytes),
@@ -258,6 +271,13 @@ Status ReadFile(const std::string& path, std::string& text) {
 }
 
 }  // namespace
+
+api::RequestGuard::Options ServeConfig::GuardOptions() const {
+  return {.allowed_origins = allowed_origins,
+          .allowed_hosts = allowed_hosts,
+          .trusted_proxies = trusted_proxies,
+          .public_origin = public_origin};
+}
 
 bool ServeConfig::AuthRequired() const {
   if (auth_required) return true;
@@ -349,14 +369,7 @@ Status ServeConfig::Validate() const {
     s << "shutdown_timeout_s must be in (0, 60], got " << shutdown_timeout_s;
     return InvalidArgument(s.str(), "/shutdown_timeout_s");
   }
-  for (size_t i = 0; i < allowed_origins.size(); ++i) {
-    const std::string& o = allowed_origins[i];
-    if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0) {
-      return InvalidArgument("allowed_origins entries must start with http:// or https://, got '" +
-                                 o + "'",
-                             "/allowed_origins/" + std::to_string(i));
-    }
-  }
+  if (Status s = api::RequestGuard::Validate(GuardOptions()); !s) return s;
   if (header_limit_bytes < 1024 || header_limit_bytes > (int64_t{1} << 20)) {
     return InvalidArgument("header_limit_bytes must be in [1024, 1048576], got " +
                                std::to_string(header_limit_bytes),

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/common/result.h"
+#include "server/api/request_guard.h"
 #include "server/log.h"
 
 namespace ltnav::server {
@@ -28,9 +29,16 @@ struct ServeConfig {
   double read_timeout_s = 30.0;        // idle connection closes after this
   int max_connections = 64;            // concurrent HTTP connections
   double shutdown_timeout_s = 1.0;     // SIGTERM to exit, at most
-  // Browser origins besides the server's own that may open the stream,
-  // e.g. "http://laptop.local:5173". Flag: comma-separated.
+  // Browser requests (server/api/request_guard.h): origins besides the
+  // server's own that may change state and open the streams, e.g.
+  // "https://app.foxglove.dev"; host names `Host` may carry besides IP
+  // literals and localhost (the robot's DNS names); reverse proxies (IP
+  // addresses) whose Forwarded / X-Forwarded-Proto headers are believed; the
+  // URL operators open, when a proxy serves it. Lists: comma-separated flags.
   std::vector<std::string> allowed_origins;
+  std::vector<std::string> allowed_hosts;
+  std::vector<std::string> trusted_proxies;
+  std::string public_origin;
   int64_t header_limit_bytes = 8192;      // request line + headers (431 beyond)
   int64_t ws_message_limit_bytes = 4096;  // a WebSocket client's message
   int max_ws_clients = 64;                // stream + Foxglove clients
@@ -46,6 +54,9 @@ struct ServeConfig {
   // True when the API needs the bearer token: auth_required or an address
   // other than 127.0.0.0/8 and ::1.
   bool AuthRequired() const;
+
+  // The request guard's settings.
+  api::RequestGuard::Options GuardOptions() const;
 
   // Checks every field; the error names the field (as JSON pointer), the
   // value and the rule.

@@ -16,6 +16,7 @@
 
 #include "server/api/auth.h"
 #include "server/api/problem.h"
+#include "server/api/request_guard.h"
 #include "server/http/foxglove_protocol.h"
 #include "server/http/foxglove_session.h"
 #include "server/http/websocket_session.h"
@@ -47,13 +48,28 @@ bool OffersSubprotocol(std::string_view offer, std::string_view wanted) {
   return false;
 }
 
+// The request as the API layer sees it (no Beast types).
+api::Request ToApiRequest(const bhttp::request<bhttp::string_body>& req) {
+  api::Request request;
+  request.method = std::string(req.method_string());
+  request.target = std::string(req.target());
+  request.content_type = std::string(req[bhttp::field::content_type]);
+  request.body = req.body();
+  for (const auto& field : req) {
+    request.headers.emplace_back(std::string(field.name_string()),
+                                 std::string(field.value()));
+  }
+  return request;
+}
+
 }  // namespace
 
 class Session;
 
 struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   Impl(const Options& o, const api::Router& r, runtime::TelemetryHub* h)
-      : options(o), router(r), hub(h), acceptor(ioc), signals(ioc), drain_timer(ioc) {}
+      : options(o), guard(o.guard), router(r), hub(h), acceptor(ioc), signals(ioc),
+        drain_timer(ioc) {}
 
   void Accept();
   void BeginShutdown();
@@ -61,6 +77,7 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   void CheckDrained();
 
   Options options;
+  const api::RequestGuard guard;
   const api::Router& router;
   runtime::TelemetryHub* hub;
   net::io_context ioc{1};
@@ -154,20 +171,19 @@ class Session : public std::enable_shared_from_this<Session> {
     busy_ = true;
     const auto& req = parser_->get();
     if (beast::websocket::is_upgrade(req)) return Upgrade();
-    api::Request request;
-    request.method = std::string(req.method_string());
-    request.target = std::string(req.target());
-    request.content_type = std::string(req[bhttp::field::content_type]);
-    request.body = req.body();
-    for (const auto& field : req) {
-      request.headers.emplace_back(std::string(field.name_string()),
-                                   std::string(field.value()));
-    }
+    const api::Request request = ToApiRequest(req);
     const bool head = req.method() == bhttp::verb::head;
 
     api::Response response;
     try {
-      response = server_->router.Handle(request);
+      // A browser-borne request is refused before it has any effect.
+      if (std::optional<api::RequestGuard::Decision> refused =
+              server_->guard.Check(request, PeerAddress())) {
+        CountRefusal(*refused, request);
+        response = std::move(refused->response);
+      } else {
+        response = server_->router.Handle(request);
+      }
     } catch (const std::exception& e) {
       // A handler bug must not take the robot's server down with it.
       LTNAV_LOG(kError, "http") << request.method << " " << request.path()
@@ -195,12 +211,11 @@ class Session : public std::enable_shared_from_this<Session> {
                                         "no WebSocket endpoint at " + path),
                    /*keep_alive=*/false);
     }
-    const std::string origin(req[bhttp::field::origin]);
-    if (!origin.empty() && !OriginAllowed(origin, std::string(req[bhttp::field::host]))) {
-      LTNAV_LOG(kWarn, "stream") << "refused a handshake from origin " << origin;
-      return Reply(api::ProblemResponse(403, "forbidden-origin", "Forbidden origin",
-                                        "origin " + origin + " may not open the stream"),
-                   /*keep_alive=*/false);
+    const api::Request request = ToApiRequest(req);
+    if (std::optional<api::RequestGuard::Decision> refused =
+            server_->guard.CheckHandshake(request, PeerAddress())) {
+      CountRefusal(*refused, request);
+      return Reply(std::move(refused->response), /*keep_alive=*/false);
     }
     if (api::Authenticator* auth = server_->router.authenticator()) {
       if (std::optional<api::Response> refused = auth->CheckHandshake(
@@ -243,12 +258,21 @@ class Session : public std::enable_shared_from_this<Session> {
     server_->streams.push_back(std::move(stream));
   }
 
-  bool OriginAllowed(const std::string& origin, const std::string& host) const {
-    if (origin == "http://" + host) return true;  // the dashboard itself
-    for (const std::string& allowed : server_->options.allowed_origins) {
-      if (origin == allowed) return true;
+  std::string PeerAddress() const {
+    beast::error_code ec;
+    const tcp::endpoint peer = stream_.socket().remote_endpoint(ec);
+    return ec ? std::string() : peer.address().to_string();
+  }
+
+  void CountRefusal(const api::RequestGuard::Decision& refused, const api::Request& request) {
+    const bool host = refused.reason == api::RequestGuard::Refusal::kHost;
+    LTNAV_LOG(kWarn, "http") << "refused " << request.method << " " << request.path()
+                             << (host ? " for host " + request.header("Host")
+                                      : " from origin " + request.header("Origin") +
+                                            request.header("Sec-Fetch-Site"));
+    if (server_->options.metrics) {
+      server_->options.metrics->CountGuardRefusal(host ? "host" : "origin");
     }
-    return false;
   }
 
   void Reply(api::Response response, bool keep_alive, bool head = false) {

@@ -11,6 +11,7 @@
 
 #include "engine/common/result.h"
 #include "server/api/metrics.h"
+#include "server/api/request_guard.h"
 #include "server/api/router.h"
 #include "server/runtime/telemetry_hub.h"
 
@@ -28,10 +29,10 @@ class HttpServer {
     std::chrono::milliseconds read_timeout{30000};
     int max_connections = 64;
     std::chrono::milliseconds shutdown_timeout{1000};
-    // Origins (scheme://host[:port]) a browser may open the stream from,
-    // besides the server's own address; a handshake without Origin (a
-    // non-browser client) is accepted.
-    std::vector<std::string> allowed_origins;
+    // Which browser-borne requests and handshakes are refused before they
+    // reach the router (foreign Origin: 403, foreign Host: 421); see
+    // server/api/request_guard.h.
+    api::RequestGuard::Options guard;
     // Counts requests and clients when set; must outlive the server.
     api::ServerMetrics* metrics = nullptr;
   };
