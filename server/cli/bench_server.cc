@@ -37,6 +37,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -185,6 +186,29 @@ std::string JsonNumber(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
   return buf;
+}
+
+// What the kernel reports of a process: resident memory and open file
+// descriptors (-1 when it cannot be read).
+struct ProcessUsage {
+  int64_t rss_kb = -1;
+  int fds = -1;
+};
+
+ProcessUsage ReadProcessUsage(pid_t pid) {
+  ProcessUsage usage;
+  const std::string proc = "/proc/" + std::to_string(pid);
+  std::ifstream status(proc + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) usage.rss_kb = std::atoll(line.c_str() + 6);
+  }
+  std::error_code ec;
+  int fds = 0;
+  for (fs::directory_iterator it(proc + "/fd", ec), stop; !ec && it != stop; it.increment(ec)) {
+    ++fds;
+  }
+  if (!ec) usage.fds = fds;
+  return usage;
 }
 
 // The child `ltnav serve` and its port.
@@ -631,6 +655,14 @@ int BenchServer(const std::vector<std::string>& argv) {
                                std::chrono::duration<double>(args.duration_s));
   const auto interval = std::chrono::duration_cast<std::chrono::nanoseconds>(
       std::chrono::duration<double>(kRestConnections / args.rps));
+  // Growth of the served process: its resident memory and open descriptors
+  // one fifth into the window (minute 2 of a 10-minute soak), when caches and
+  // pools have filled, against the end of the window.
+  ProcessUsage early;
+  std::thread early_sampler([&] {
+    std::this_thread::sleep_until(start + (end - start) / 5);
+    early = ReadProcessUsage(server->pid);
+  });
   std::vector<RestResult> rest(kRestConnections);
   std::vector<std::thread> rest_threads;
   for (int k = 0; k < kRestConnections; ++k) {
@@ -639,6 +671,8 @@ int BenchServer(const std::vector<std::string>& argv) {
                               std::ref(rest[static_cast<size_t>(k)]));
   }
   for (std::thread& t : rest_threads) t.join();
+  early_sampler.join();
+  const ProcessUsage late = ReadProcessUsage(server->pid);
   const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
   const std::string after = HttpGet(server->port, "/metrics").value_or("");
   stop = true;
@@ -693,6 +727,19 @@ int BenchServer(const std::vector<std::string>& argv) {
   std::printf("loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
               "overruns %.0f\n",
               loop_rate_hz, loaded.median_ms, loaded.p99_ms, loaded.periods, overruns);
+  const double rss_growth_pct =
+      early.rss_kb > 0 && late.rss_kb > 0
+          ? 100.0 * static_cast<double>(late.rss_kb - early.rss_kb) /
+                static_cast<double>(early.rss_kb)
+          : std::nan("");
+  const double fd_growth = early.fds >= 0 && late.fds >= 0
+                               ? static_cast<double>(late.fds - early.fds)
+                               : std::nan("");
+  std::printf("process      rss %lld kB at %.0f s, %lld kB at the end (%+.2f%%); open fds %d then "
+              "%d (%+.0f)\n",
+              static_cast<long long>(early.rss_kb), args.duration_s / 5,
+              static_cast<long long>(late.rss_kb), rss_growth_pct, early.fds, late.fds,
+              fd_growth);
   std::printf("baseline     unloaded (1 client, no REST), period median %.3f ms, jitter p99 "
               "%.3f ms (%zu periods), repeating %.1f%%\n",
               base.median_ms, base.p99_ms, base.periods, 100.0 * base.repeating_fraction);
@@ -704,7 +751,8 @@ int BenchServer(const std::vector<std::string>& argv) {
         "\"loop_overruns\": %s, \"duration_s\": %.1f, \"robot_mode\": \"%s\", "
         "\"repeating_fraction\": %.3f, \"repeats_started\": %d, \"loop_period_median_ms\": %s, "
         "\"baseline_s\": %.1f, \"baseline_jitter_p99_ms\": %s, "
-        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f}\n",
+        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f, "
+        "\"rss_growth_pct\": %s, \"fd_growth\": %s}\n",
         JsonNumber(rest_p99, 3).c_str(), rest_rps, connected, JsonNumber(loop_rate_hz, 3).c_str(),
         JsonNumber(loaded.p99_ms, 3).c_str(), JsonNumber(drops, 0).c_str(),
         JsonNumber(rest_p50, 3).c_str(), static_cast<unsigned long long>(failures),
@@ -712,7 +760,8 @@ int BenchServer(const std::vector<std::string>& argv) {
         static_cast<unsigned long long>(max_messages), JsonNumber(overruns, 0).c_str(), elapsed_s,
         loaded.mode.c_str(), loaded.repeating_fraction, window_repeats, JsonNumber(loaded.median_ms, 3).c_str(),
         baseline_s, JsonNumber(base.p99_ms, 3).c_str(), JsonNumber(base.median_ms, 3).c_str(),
-        base.repeating_fraction);
+        base.repeating_fraction, JsonNumber(rss_growth_pct, 2).c_str(),
+        JsonNumber(fd_growth, 0).c_str());
   }
   if (!exited) std::cerr << "ltnav bench server: the server did not exit cleanly\n";
   return connected == args.clients && failures == 0 && exited ? 0 : 1;
