@@ -101,8 +101,8 @@ TEST_F(ServeTest, GarbageRequestIs400AndServerStaysUp) {
 
 TEST_F(ServeTest, KeepAliveServesSeveralRequestsOnOneConnection) {
   const std::string two =
-      "GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n"
-      "GET /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+      "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
+      "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
 
   const std::string reply = RawExchange(kHost, port_, two, seconds(5));
 
@@ -127,7 +127,7 @@ TEST_F(ServeTest, SigtermExitsCleanlyWithinOneSecond) {
 TEST_F(ServeTest, SigintWithAnIdleKeepAliveClientStillExitsInTime) {
   // An idle keep-alive connection must not hold the shutdown up.
   const std::string reply = RawExchange(
-      kHost, port_, "GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n",
+      kHost, port_, "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
       milliseconds(300));
   ASSERT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u);
 
