@@ -657,11 +657,15 @@ int BenchServer(const std::vector<std::string>& argv) {
       std::chrono::duration<double>(kRestConnections / args.rps));
   // Growth of the served process: its resident memory and open descriptors
   // one fifth into the window (minute 2 of a 10-minute soak), when caches and
-  // pools have filled, against the end of the window.
-  ProcessUsage early;
-  std::thread early_sampler([&] {
+  // pools have filled, against the last moment of the window, both while
+  // every client is still connected (so the same sockets are open).
+  ProcessUsage early, late;
+  std::thread sampler([&] {
     std::this_thread::sleep_until(start + (end - start) / 5);
     early = ReadProcessUsage(server->pid);
+    std::this_thread::sleep_until(end - std::min<Clock::duration>((end - start) / 20,
+                                                                  std::chrono::seconds(1)));
+    late = ReadProcessUsage(server->pid);
   });
   std::vector<RestResult> rest(kRestConnections);
   std::vector<std::thread> rest_threads;
@@ -671,8 +675,7 @@ int BenchServer(const std::vector<std::string>& argv) {
                               std::ref(rest[static_cast<size_t>(k)]));
   }
   for (std::thread& t : rest_threads) t.join();
-  early_sampler.join();
-  const ProcessUsage late = ReadProcessUsage(server->pid);
+  sampler.join();
   const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
   const std::string after = HttpGet(server->port, "/metrics").value_or("");
   stop = true;
