@@ -14,6 +14,7 @@ packages=(
   nlohmann-json3-dev libsqlite3-dev libsqlitecpp-dev sqlite3
   # tests: GoogleTest/GoogleMock, a real browser for the dashboard tests
   libgtest-dev libgmock-dev chromium fonts-liberation curl
+  python3  # the Python client (proto/python) and its tests
 )
 # The dashboard's test tooling runs on Node.js; keep one that is already there.
 command -v node >/dev/null 2>&1 || packages+=(nodejs)

@@ -116,6 +116,12 @@ add_test(NAME api.foxglove_client
 set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
   SKIP_RETURN_CODE 77)
 
+# The Python client (proto/python/ltnav_client.py), module and CLI, against the
+# server with auth off and on.
+add_test(NAME api.python_client
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/ltnav_client_test.py $<TARGET_FILE:ltnav>)
+set_tests_properties(api.python_client PROPERTIES LABELS api TIMEOUT 240)
+
 # libFuzzer targets for the request and Foxglove parsers (clang only).
 option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
 if(LTNAV_FUZZ)
