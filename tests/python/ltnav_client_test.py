@@ -31,6 +31,8 @@ from typing import Any, Optional
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CLIENT_PY = os.path.join(ROOT, "proto", "python", "ltnav_client.py")
+# No __pycache__ in proto/: the package installs that folder wholesale.
+sys.dont_write_bytecode = True
 sys.path.insert(0, os.path.dirname(CLIENT_PY))
 
 import ltnav_client as lc  # noqa: E402
