@@ -555,14 +555,16 @@ class Client:
     # --- Stream -------------------------------------------------------------
 
     def stream(self, topics: Optional[Iterable[str]] = None, decimate: Optional[int] = None,
-               ticket: Optional[str] = None, timeout_s: Optional[float] = None) -> "Stream":
+               ticket: Optional[str] = None) -> "Stream":
         """Opens the WebSocket stream: a hello, then telemetry (at the camera rate)
         and events by default. ``topics`` (telemetry, truth, events) and
         ``decimate`` (every N-th telemetry) are subscribed right away. With a
         token the handshake carries it; ``ticket`` (from :meth:`auth_ticket`)
-        is the alternative. Use as a context manager and iterate messages."""
+        is the alternative. The connection and handshake take at most the
+        client's ``timeout_s``. Use as a context manager and iterate messages
+        (iteration waits for ever; :meth:`Stream.recv` takes a timeout)."""
         return Stream(self, topics=topics, decimate=decimate, ticket=ticket,
-                      timeout_s=timeout_s if timeout_s is not None else self.timeout_s)
+                      timeout_s=self.timeout_s)
 
 
 class Stream:
@@ -1030,7 +1032,7 @@ def _run(args: argparse.Namespace, client: Client) -> int:
         _print_json(client.import_route(data, args.from_workspace, args.to_workspace))
     elif c == "stream":
         topics = [t for t in (args.topics or "").split(",") if t] or None
-        with client.stream(topics=topics, decimate=args.decimate, timeout_s=None) as stream:
+        with client.stream(topics=topics, decimate=args.decimate) as stream:
             seen = 0
             for message in stream:
                 sys.stdout.write(json.dumps(message, sort_keys=True) + "\n")

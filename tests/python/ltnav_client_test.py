@@ -242,8 +242,14 @@ class PlannerTest(unittest.TestCase):
             self.assertGreaterEqual(len(preview["rows"]), 1)
             self.assertEqual(c.route_tree(route_id)["route_id"], route_id)
             self.assertEqual([v["version"] for v in c.route_versions(route_id)], [1])
-            renamed = c.rename_route(imported["id"], "py-copy")
+            # Renaming with If-Match: sent only when the server gave an ETag.
+            _, etag = c.route_with_etag(imported["id"])
+            renamed = c.rename_route(imported["id"], "py-copy", if_match=etag)
             self.assertEqual(renamed["name"], "py-copy")
+            if etag is not None:  # a server that versions routes refuses a stale one
+                with self.assertRaises(lc.ApiError) as e:
+                    c.prune(imported["id"], levels=1, if_match='"stale"')
+                self.assertEqual(e.exception.status, 412, e.exception.problem)
             plan = c.plan(a, b)
             self.assertEqual(len(plan["legs"]), 1)
             self.assertIn(plan["legs"][0]["route_id"], (route_id, imported["id"]))
