@@ -22,7 +22,8 @@ dpkg -x "$deb" "$root" || { echo "FAIL: dpkg -x"; exit 1; }
 for f in usr/bin/ltnav usr/share/ltnav/web/index.html usr/share/ltnav/web/app.js \
          usr/lib/systemd/system/ltnav.service etc/ltnav/ltnav.json \
          usr/share/doc/ltnav/README.md usr/share/doc/ltnav/pioneer.example.json \
-         usr/share/ltnav/proto/openapi.yaml usr/share/ltnav/worlds/indoor-lab.json; do
+         usr/share/ltnav/proto/openapi.yaml usr/share/ltnav/proto/python/ltnav_client.py \
+         usr/share/ltnav/worlds/indoor-lab.json; do
   [ -e "$root/$f" ] && ok "contains /$f" || fail "missing /$f"
 done
 [ -x "$root/usr/bin/ltnav" ] || fail "/usr/bin/ltnav is not executable"
@@ -57,5 +58,7 @@ else
   grep -q "dashboard from $root/usr/share/ltnav/web" "$tmp/err" \
     && ok "serves the packaged dashboard" || { fail "dashboard not from the package"; cat "$tmp/err"; }
   curl -fsS "$url/" | grep -q 'ltnav' && ok "GET / answers" || fail "GET / failed"
+  python3 "$root/usr/share/ltnav/proto/python/ltnav_client.py" --url "$url" health | grep -q '"ok"' \
+    && ok "the packaged Python client answers" || fail "packaged Python client: health failed"
 fi
 exit $status
