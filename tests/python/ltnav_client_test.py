@@ -263,6 +263,16 @@ class PlannerTest(unittest.TestCase):
             ended = c.wait_for_operation(mission["id"], timeout_s=REPEAT_TIMEOUT_S)
             self.assertEqual(ended["progress"], 1.0)
             self.assertEqual(c.operations()[0]["id"], mission["id"])  # newest first
+
+            # Pause, resume and stop a repeat; a stopped repeat ends cancelled.
+            rep = c.repeat(route_id, reverse=True)
+            self.assertEqual(c.pause_repeat()["state"], "paused")
+            self.assertEqual(c.operation(rep["id"])["state"], "paused")
+            self.assertEqual(c.resume_repeat()["state"], "running")
+            c.stop_repeat()
+            with self.assertRaises(lc.OperationFailed) as f:
+                c.wait_for_operation(rep["id"], timeout_s=REPEAT_TIMEOUT_S)
+            self.assertEqual(f.exception.operation["state"], "cancelled")
             c.delete_route(imported["id"])
             with self.assertRaises(lc.ApiError) as e:
                 c.route(imported["id"])
