@@ -394,6 +394,7 @@ void KeepRepeating(int port, const std::string& token, int64_t route_id,
 // telemetry modes (how much of the window the robot was repeating).
 struct WsResult {
   bool connected = false;
+  bool cut_off = false;  // the connection ended before the bench stopped it
   uint64_t messages = 0;
   std::vector<double> telemetry_t_s;
   std::map<std::string, uint64_t> telemetry_modes;
@@ -467,14 +468,31 @@ void RunWsClient(int port, const std::string& token, bool record, const std::ato
     const auto payload_deadline = Clock::now() + std::chrono::seconds(5);
     if (length == 126 || length == 127) {
       const std::optional<std::string> ext = reader.Take(length == 126 ? 2 : 8, payload_deadline);
-      if (!ext) break;
+      if (!ext) {
+        result.cut_off = true;
+        break;
+      }
       length = 0;
       for (char c : *ext) length = (length << 8) | static_cast<uint8_t>(c);
     }
     const std::optional<std::string> payload = reader.Take(length, payload_deadline);
-    if (!payload) break;
+    if (!payload) {
+      result.cut_off = true;
+      break;
+    }
     const int opcode = (*h)[0] & 0x0F;
-    if (opcode == 0x8) break;
+    if (opcode == 0x8) {
+      result.cut_off = true;
+      break;
+    }
+    if (opcode == 0x9 && payload->size() <= 125) {
+      // Answer the server's keep-alive ping as every client must, masked.
+      std::string pong = {static_cast<char>(0x8A), static_cast<char>(0x80 | payload->size())};
+      pong.append(mask, 4);
+      for (size_t i = 0; i < payload->size(); ++i) pong.push_back((*payload)[i] ^ mask[i % 4]);
+      SendAll(fd, pong);
+      continue;
+    }
     if (opcode != 0x1) continue;
     ++result.messages;
     if (record && payload->find("\"type\":\"telemetry\"") != std::string::npos) {
@@ -693,10 +711,12 @@ int BenchServer(const std::vector<std::string>& argv) {
     failures += r.failures;
   }
   int connected = 0;
+  int cut_off = 0;
   uint64_t min_messages = UINT64_MAX, max_messages = 0;
   for (const WsResult& w : ws) {
     if (!w.connected) continue;
     ++connected;
+    if (w.cut_off) ++cut_off;
     min_messages = std::min(min_messages, w.messages);
     max_messages = std::max(max_messages, w.messages);
   }
@@ -724,8 +744,9 @@ int BenchServer(const std::vector<std::string>& argv) {
   std::printf("rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
               latency.size(), static_cast<unsigned long long>(failures), rest_rps, rest_p50,
               rest_p99, Percentile(latency, 1.0));
-  std::printf("websocket    %d/%d clients, messages per client min %llu max %llu, drops %.0f\n",
-              connected, args.clients, static_cast<unsigned long long>(min_messages),
+  std::printf("websocket    %d/%d clients, %d cut off before the end, messages per client min %llu "
+              "max %llu, drops %.0f\n",
+              connected, args.clients, cut_off, static_cast<unsigned long long>(min_messages),
               static_cast<unsigned long long>(max_messages), drops);
   std::printf("loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
               "overruns %.0f\n",
@@ -755,7 +776,7 @@ int BenchServer(const std::vector<std::string>& argv) {
         "\"repeating_fraction\": %.3f, \"repeats_started\": %d, \"loop_period_median_ms\": %s, "
         "\"baseline_s\": %.1f, \"baseline_jitter_p99_ms\": %s, "
         "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f, "
-        "\"rss_growth_pct\": %s, \"fd_growth\": %s}\n",
+        "\"rss_growth_pct\": %s, \"fd_growth\": %s, \"ws_cut_off\": %d}\n",
         JsonNumber(rest_p99, 3).c_str(), rest_rps, connected, JsonNumber(loop_rate_hz, 3).c_str(),
         JsonNumber(loaded.p99_ms, 3).c_str(), JsonNumber(drops, 0).c_str(),
         JsonNumber(rest_p50, 3).c_str(), static_cast<unsigned long long>(failures),
@@ -764,10 +785,10 @@ int BenchServer(const std::vector<std::string>& argv) {
         loaded.mode.c_str(), loaded.repeating_fraction, window_repeats, JsonNumber(loaded.median_ms, 3).c_str(),
         baseline_s, JsonNumber(base.p99_ms, 3).c_str(), JsonNumber(base.median_ms, 3).c_str(),
         base.repeating_fraction, JsonNumber(rss_growth_pct, 2).c_str(),
-        JsonNumber(fd_growth, 0).c_str());
+        JsonNumber(fd_growth, 0).c_str(), cut_off);
   }
   if (!exited) std::cerr << "ltnav bench server: the server did not exit cleanly\n";
-  return connected == args.clients && failures == 0 && exited ? 0 : 1;
+  return connected == args.clients && cut_off == 0 && failures == 0 && exited ? 0 : 1;
 }
 
 }  // namespace ltnav::server

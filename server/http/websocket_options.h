@@ -11,7 +11,7 @@
 
 namespace ltnav::server::http {
 
-// Suggested server timeouts, client messages up to `max_message_bytes`
+// Suggested server timeouts with keep-alive pings, client messages up to `max_message_bytes`
 // (larger: closed with 1009), one frame per message (no per-4-kB frame
 // headers, and simple clients such as the bench's read whole messages), and
 // "Server: ltnav" on the handshake, with `subprotocol` when given. Call
@@ -21,7 +21,15 @@ void ConfigureServerWebSocket(WebSocketStream& ws, std::size_t max_message_bytes
                               const char* subprotocol = nullptr) {
   namespace beast = boost::beast;
   namespace websocket = boost::beast::websocket;
-  ws.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+  // A dashboard or Foxglove panel only listens: with Beast's suggested server
+  // timeouts alone it would be cut off after 300 s without a message of its
+  // own. With keep-alive pings the server pings an idle client at half the
+  // idle timeout and keeps it while it answers (browsers answer by
+  // themselves), and still drops a peer that has gone away.
+  websocket::stream_base::timeout timeouts =
+      websocket::stream_base::timeout::suggested(beast::role_type::server);
+  timeouts.keep_alive_pings = true;
+  ws.set_option(timeouts);
   ws.read_message_max(max_message_bytes);
   ws.auto_fragment(false);
   ws.set_option(websocket::stream_base::decorator([subprotocol](websocket::response_type& res) {
