@@ -37,6 +37,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -185,6 +186,29 @@ std::string JsonNumber(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
   return buf;
+}
+
+// What the kernel reports of a process: resident memory and open file
+// descriptors (-1 when it cannot be read).
+struct ProcessUsage {
+  int64_t rss_kb = -1;
+  int fds = -1;
+};
+
+ProcessUsage ReadProcessUsage(pid_t pid) {
+  ProcessUsage usage;
+  const std::string proc = "/proc/" + std::to_string(pid);
+  std::ifstream status(proc + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) usage.rss_kb = std::atoll(line.c_str() + 6);
+  }
+  std::error_code ec;
+  int fds = 0;
+  for (fs::directory_iterator it(proc + "/fd", ec), stop; !ec && it != stop; it.increment(ec)) {
+    ++fds;
+  }
+  if (!ec) usage.fds = fds;
+  return usage;
 }
 
 // The child `ltnav serve` and its port.
@@ -370,6 +394,7 @@ void KeepRepeating(int port, const std::string& token, int64_t route_id,
 // telemetry modes (how much of the window the robot was repeating).
 struct WsResult {
   bool connected = false;
+  bool cut_off = false;  // the connection ended before the bench stopped it
   uint64_t messages = 0;
   std::vector<double> telemetry_t_s;
   std::map<std::string, uint64_t> telemetry_modes;
@@ -443,14 +468,31 @@ void RunWsClient(int port, const std::string& token, bool record, const std::ato
     const auto payload_deadline = Clock::now() + std::chrono::seconds(5);
     if (length == 126 || length == 127) {
       const std::optional<std::string> ext = reader.Take(length == 126 ? 2 : 8, payload_deadline);
-      if (!ext) break;
+      if (!ext) {
+        result.cut_off = true;
+        break;
+      }
       length = 0;
       for (char c : *ext) length = (length << 8) | static_cast<uint8_t>(c);
     }
     const std::optional<std::string> payload = reader.Take(length, payload_deadline);
-    if (!payload) break;
+    if (!payload) {
+      result.cut_off = true;
+      break;
+    }
     const int opcode = (*h)[0] & 0x0F;
-    if (opcode == 0x8) break;
+    if (opcode == 0x8) {
+      result.cut_off = true;
+      break;
+    }
+    if (opcode == 0x9 && payload->size() <= 125) {
+      // Answer the server's keep-alive ping as every client must, masked.
+      std::string pong = {static_cast<char>(0x8A), static_cast<char>(0x80 | payload->size())};
+      pong.append(mask, 4);
+      for (size_t i = 0; i < payload->size(); ++i) pong.push_back((*payload)[i] ^ mask[i % 4]);
+      SendAll(fd, pong);
+      continue;
+    }
     if (opcode != 0x1) continue;
     ++result.messages;
     if (record && payload->find("\"type\":\"telemetry\"") != std::string::npos) {
@@ -631,6 +673,18 @@ int BenchServer(const std::vector<std::string>& argv) {
                                std::chrono::duration<double>(args.duration_s));
   const auto interval = std::chrono::duration_cast<std::chrono::nanoseconds>(
       std::chrono::duration<double>(kRestConnections / args.rps));
+  // Growth of the served process: its resident memory and open descriptors
+  // one fifth into the window (minute 2 of a 10-minute soak), when caches and
+  // pools have filled, against the last moment of the window, both while
+  // every client is still connected (so the same sockets are open).
+  ProcessUsage early, late;
+  std::thread sampler([&] {
+    std::this_thread::sleep_until(start + (end - start) / 5);
+    early = ReadProcessUsage(server->pid);
+    std::this_thread::sleep_until(end - std::min<Clock::duration>((end - start) / 20,
+                                                                  std::chrono::seconds(1)));
+    late = ReadProcessUsage(server->pid);
+  });
   std::vector<RestResult> rest(kRestConnections);
   std::vector<std::thread> rest_threads;
   for (int k = 0; k < kRestConnections; ++k) {
@@ -639,6 +693,7 @@ int BenchServer(const std::vector<std::string>& argv) {
                               std::ref(rest[static_cast<size_t>(k)]));
   }
   for (std::thread& t : rest_threads) t.join();
+  sampler.join();
   const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
   const std::string after = HttpGet(server->port, "/metrics").value_or("");
   stop = true;
@@ -656,10 +711,12 @@ int BenchServer(const std::vector<std::string>& argv) {
     failures += r.failures;
   }
   int connected = 0;
+  int cut_off = 0;
   uint64_t min_messages = UINT64_MAX, max_messages = 0;
   for (const WsResult& w : ws) {
     if (!w.connected) continue;
     ++connected;
+    if (w.cut_off) ++cut_off;
     min_messages = std::min(min_messages, w.messages);
     max_messages = std::max(max_messages, w.messages);
   }
@@ -687,12 +744,26 @@ int BenchServer(const std::vector<std::string>& argv) {
   std::printf("rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
               latency.size(), static_cast<unsigned long long>(failures), rest_rps, rest_p50,
               rest_p99, Percentile(latency, 1.0));
-  std::printf("websocket    %d/%d clients, messages per client min %llu max %llu, drops %.0f\n",
-              connected, args.clients, static_cast<unsigned long long>(min_messages),
+  std::printf("websocket    %d/%d clients, %d cut off before the end, messages per client min %llu "
+              "max %llu, drops %.0f\n",
+              connected, args.clients, cut_off, static_cast<unsigned long long>(min_messages),
               static_cast<unsigned long long>(max_messages), drops);
   std::printf("loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
               "overruns %.0f\n",
               loop_rate_hz, loaded.median_ms, loaded.p99_ms, loaded.periods, overruns);
+  const double rss_growth_pct =
+      early.rss_kb > 0 && late.rss_kb > 0
+          ? 100.0 * static_cast<double>(late.rss_kb - early.rss_kb) /
+                static_cast<double>(early.rss_kb)
+          : std::nan("");
+  const double fd_growth = early.fds >= 0 && late.fds >= 0
+                               ? static_cast<double>(late.fds - early.fds)
+                               : std::nan("");
+  std::printf("process      rss %lld kB at %.0f s, %lld kB at the end (%+.2f%%); open fds %d then "
+              "%d (%+.0f)\n",
+              static_cast<long long>(early.rss_kb), args.duration_s / 5,
+              static_cast<long long>(late.rss_kb), rss_growth_pct, early.fds, late.fds,
+              fd_growth);
   std::printf("baseline     unloaded (1 client, no REST), period median %.3f ms, jitter p99 "
               "%.3f ms (%zu periods), repeating %.1f%%\n",
               base.median_ms, base.p99_ms, base.periods, 100.0 * base.repeating_fraction);
@@ -704,7 +775,8 @@ int BenchServer(const std::vector<std::string>& argv) {
         "\"loop_overruns\": %s, \"duration_s\": %.1f, \"robot_mode\": \"%s\", "
         "\"repeating_fraction\": %.3f, \"repeats_started\": %d, \"loop_period_median_ms\": %s, "
         "\"baseline_s\": %.1f, \"baseline_jitter_p99_ms\": %s, "
-        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f}\n",
+        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f, "
+        "\"rss_growth_pct\": %s, \"fd_growth\": %s, \"ws_cut_off\": %d}\n",
         JsonNumber(rest_p99, 3).c_str(), rest_rps, connected, JsonNumber(loop_rate_hz, 3).c_str(),
         JsonNumber(loaded.p99_ms, 3).c_str(), JsonNumber(drops, 0).c_str(),
         JsonNumber(rest_p50, 3).c_str(), static_cast<unsigned long long>(failures),
@@ -712,10 +784,11 @@ int BenchServer(const std::vector<std::string>& argv) {
         static_cast<unsigned long long>(max_messages), JsonNumber(overruns, 0).c_str(), elapsed_s,
         loaded.mode.c_str(), loaded.repeating_fraction, window_repeats, JsonNumber(loaded.median_ms, 3).c_str(),
         baseline_s, JsonNumber(base.p99_ms, 3).c_str(), JsonNumber(base.median_ms, 3).c_str(),
-        base.repeating_fraction);
+        base.repeating_fraction, JsonNumber(rss_growth_pct, 2).c_str(),
+        JsonNumber(fd_growth, 0).c_str(), cut_off);
   }
   if (!exited) std::cerr << "ltnav bench server: the server did not exit cleanly\n";
-  return connected == args.clients && failures == 0 && exited ? 0 : 1;
+  return connected == args.clients && cut_off == 0 && failures == 0 && exited ? 0 : 1;
 }
 
 }  // namespace ltnav::server
