@@ -18,8 +18,8 @@ namespace {
 
 constexpr uint64_t kRepeatSeedStream = 0x726570656174;  // "repeat"
 constexpr uint64_t kStartStream = 0x7374617274;         // "start"
-// A run cannot pass a taught point further ahead than this along the path
-// in one frame (it drives at most 0.15 m per frame): PathProgress.
+// A run passes taught points at most this far ahead along the path of the
+// last one it passed, plus twice what it drove since (PathProgress).
 constexpr double kProgressLookaheadM = 3.0;
 constexpr int kStartDraws = 100;
 
@@ -186,9 +186,15 @@ double PathProgress(const std::vector<Eigen::Vector2d>& taught,
   if (!(length > 0.0)) return 0.0;
   double best = 0.0;
   size_t first = 1;  // the first segment that can still raise `best`
-  for (const Eigen::Vector2d& p : driven) {
+  // Driven since `best` last rose: a run that cuts a corner of the path
+  // (a pruned map) skips at most twice what it drives across.
+  double driven_since_m = 0.0;
+  for (size_t k = 0; k < driven.size(); ++k) {
+    const Eigen::Vector2d& p = driven[k];
+    if (k > 0) driven_since_m += (p - driven[k - 1]).norm();
     while (first + 1 < path.size() && arc[first] <= best) ++first;
-    const double reach = best + kProgressLookaheadM;
+    const double reach = best + kProgressLookaheadM + 2.0 * driven_since_m;
+    const double before = best;
     for (size_t i = first; i < path.size() && arc[i - 1] <= reach; ++i) {
       const Eigen::Vector2d a = path[i - 1];
       const double len = arc[i] - arc[i - 1];
@@ -206,6 +212,7 @@ double PathProgress(const std::vector<Eigen::Vector2d>& taught,
       best = std::max(best,
                       std::min(arc[i - 1] + std::min(len, along + h), reach));
     }
+    if (best > before) driven_since_m = 0.0;
   }
   return std::clamp(best / length, 0.0, 1.0);
 }

@@ -325,8 +325,10 @@ TEST(PathProgress, FurthestPointPassedWithinTheRadiusInOrder) {
       {0, 0.2}, {2, 0.2}, {4, 0.2}, {6, 0.2}};
   EXPECT_NEAR(PathProgress(taught, half, engine::RepeatDirection::kForward),
               (6.0 + std::sqrt(0.25 - 0.04)) / 10.0, 1e-12);
-  // Reverse: measured from the end; the same points are near its start.
-  EXPECT_NEAR(PathProgress(taught, half, engine::RepeatDirection::kReverse),
+  // Reverse: measured from the end; a run that stays near the start (its
+  // goal) without driving there has passed nothing.
+  const std::vector<Eigen::Vector2d> at_start = {{0, 0.2}, {0.3, 0.2}};
+  EXPECT_NEAR(PathProgress(taught, at_start, engine::RepeatDirection::kReverse),
               0.0, 1e-12);
   // Too far off the path: nothing passed.
   const std::vector<Eigen::Vector2d> off = {{0, 0.8}, {10, 0.8}};
@@ -346,6 +348,20 @@ TEST(PathProgress, ARouteThatComesBackDoesNotCountItsEndAtTheStart) {
 
   EXPECT_LT(PathProgress(taught, stayed, engine::RepeatDirection::kForward),
             0.1);
+}
+
+TEST(PathProgress, ARunThatCutsACornerStillPassesTheRest) {
+  // Two 8 m legs at a right angle; the run drives the diagonal from 4 m
+  // before the corner to 4 m after it (5.7 m across, 8 m of path skipped).
+  const std::vector<Eigen::Vector2d> taught = {{0, 0}, {8, 0}, {8, 8}};
+  std::vector<Eigen::Vector2d> driven;
+  for (double x = 0.0; x <= 4.0; x += 0.1) driven.push_back({x, 0.0});
+  for (double u = 0.0; u <= 1.0; u += 0.02)
+    driven.push_back({4.0 + 4.0 * u, 4.0 * u});
+  for (double y = 4.0; y <= 8.0; y += 0.1) driven.push_back({8.0, y});
+
+  EXPECT_NEAR(PathProgress(taught, driven, engine::RepeatDirection::kForward),
+              1.0, 0.01);
 }
 
 TEST(DistanceToPolyline, MeasuresToTheNearestSegment) {
