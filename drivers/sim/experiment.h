@@ -176,7 +176,9 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
 
 // Repeats `taught` (learnt on `world`) with its map cut by `trim_levels`
 // levels. Forward starts at the true start pose of teaching, reverse at its
-// true end pose, facing the way teaching drove. kInvalidArgument for invalid
+// true end pose, facing the way teaching drove, each moved by the start
+// offset (start_offset_m, start_yaw_rad; drawn from `seed`). The scene is
+// the world changed as options.change asks (ChangedWorld, from `seed`). kInvalidArgument for invalid
 // options or trim_levels outside [0, height); the Repeater's error otherwise.
 // Not reaching the goal is a result (goal_reached false), not an error.
 engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
