@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -448,6 +449,7 @@ int RunExperiment(const std::vector<std::string>& args) {
   }
 
   const auto wall_start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   sim::ExperimentOptions options;
   options.start_offset_m = a.start_offset_m;
   options.start_yaw_rad = engine::DegToRad(a.start_yaw_deg);
@@ -599,11 +601,16 @@ int RunExperiment(const std::vector<std::string>& args) {
     });
   }
   const double speedup = wall_s > 0.0 ? sim_time_s / wall_s : 0.0;
-  char line[160];
+  // CPU time as well: on a shared machine the wall clock is the load's.
+  const double cpu_s =
+      static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+  const double cpu_speedup = cpu_s > 0.0 ? sim_time_s / cpu_s : 0.0;
+  char line[200];
   std::snprintf(line, sizeof(line),
                 "simulated %.1f s (teaching %.1f s) in %.2f s wall: %.0fx real "
-                "time\n",
-                sim_time_s, teach_sim_time_s, wall_s, speedup);
+                "time (%.2f s CPU: %.0fx)\n",
+                sim_time_s, teach_sim_time_s, wall_s, speedup, cpu_s,
+                cpu_speedup);
   std::cout << line;
   if (plot) std::cout << "plot " << a.plot << "\n";
   if (a.json) {
@@ -622,6 +629,8 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"teach_sim_time_s", teach_sim_time_s},
         {"wall_time_s", wall_s},
         {"speedup", speedup},
+        {"cpu_time_s", cpu_s},
+        {"cpu_speedup", cpu_speedup},
     };
     std::cout << out.dump() << "\n";
   }
