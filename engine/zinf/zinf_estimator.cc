@@ -548,13 +548,33 @@ bool ZinfEstimator::AzimuthGapExceeds(const std::vector<int>& indices,
   // G > π when sin θ < 0 and cos θ > cos G.
   const double cos_gap = std::cos(gap_rad);
   for (std::size_t k = 0; k < count; ++k) {
-    const Eigen::Vector2d& a = horizontal_[gap_order_[k].second];
-    const Eigen::Vector2d& b = horizontal_[gap_order_[(k + 1) % count].second];
-    const double c = a.dot(b);
-    const double s = a.x() * b.y() - a.y() * b.x();
+    double c = 0.0, s = 0.0;
+    if (GapCosSin(k, c, s)) return true;  // the whole circle
     const bool exceeds =
         gap_rad <= kPi ? (s < 0.0 || c < cos_gap) : (s < 0.0 && c > cos_gap);
     if (exceeds) return true;
+  }
+  return false;
+}
+
+bool ZinfEstimator::GapCosSin(std::size_t k, double& c, double& s) const {
+  const std::size_t count = gap_order_.size();
+  const std::size_t next = (k + 1) % count;
+  const Eigen::Vector2d& a = horizontal_[gap_order_[k].second];
+  const Eigen::Vector2d& b = horizontal_[gap_order_[next].second];
+  c = a.dot(b);
+  s = a.x() * b.y() - a.y() * b.x();
+  // Neighbours at one azimuth to rounding (the columns of a panorama give
+  // many): sin θ of either sign is rounding, and a negative one must not
+  // pass for a gap of almost 2π. Between neighbours in azimuth order θ is
+  // then 0, except from the last back to the first when all of them lie at
+  // one azimuth: that gap is the whole circle.
+  if (std::abs(s) < kTinyNorm && c > 0.0) {
+    s = 0.0;
+    c = 1.0;
+    const bool closes = next == 0;
+    const double span = gap_order_.back().first - gap_order_.front().first;
+    return closes && span < 2.0;
   }
   return false;
 }
@@ -567,10 +587,8 @@ double ZinfEstimator::MaxAzimuthGap(const std::vector<int>& indices) {
   // gaps exactly as θ does; one atan2 for its value.
   double widest_key = -1.0, widest_c = 1.0, widest_s = 0.0;
   for (std::size_t k = 0; k < count; ++k) {
-    const Eigen::Vector2d& a = horizontal_[gap_order_[k].second];
-    const Eigen::Vector2d& b = horizontal_[gap_order_[(k + 1) % count].second];
-    const double c = a.dot(b);
-    const double s = a.x() * b.y() - a.y() * b.x();
+    double c = 0.0, s = 0.0;
+    if (GapCosSin(k, c, s)) return 2.0 * kPi;
     const double key = PseudoAngle(c, s);
     if (key > widest_key) {
       widest_key = key;

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -125,6 +126,9 @@ class ZinfEstimator {
   void SortByAzimuth(const std::vector<int>& indices);
   bool AzimuthGapExceeds(const std::vector<int>& indices, double gap_rad);
   double MaxAzimuthGap(const std::vector<int>& indices);
+  // cos θ and sin θ of the counter-clockwise angle from the k-th to the
+  // next bearing of gap_order_; true when that gap is the whole circle.
+  bool GapCosSin(std::size_t k, double& c, double& s) const;
   double FarSpread(const std::vector<int>& far) const;
   void Derotate(const Eigen::Matrix3d& rotation, const std::vector<int>& far);
   void RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,

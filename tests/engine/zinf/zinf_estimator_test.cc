@@ -12,6 +12,7 @@
 
 #include "engine/common/angles.h"
 #include "engine/geometry/bearing.h"
+#include "engine/geometry/panorama.h"
 #include "engine/geometry/rotation.h"
 #include "tests/engine/zinf/synthetic_scene.h"
 
@@ -170,6 +171,38 @@ TEST(ZinfEstimator, ZeroMotionIsAtTheReference) {
 
   EXPECT_EQ(e.status, ZinfStatus::kNoTranslation);
   EXPECT_LT(RotationAngle(e.reference_from_current), kRotationTolRad);
+}
+
+// A panorama's keypoints share columns: many bearings at one azimuth, whose
+// horizontal directions differ by rounding only. Neighbours at one azimuth
+// must not pass for a gap of almost 360° (a rounding-negative sine did, so
+// an image against itself had no far set).
+TEST(ZinfEstimator, BearingsSharingAzimuthsAreNoAzimuthGap) {
+  const Panorama panorama = *Panorama::Create({});
+  for (const double yaw_deg : {0.0, 10.0, -93.0}) {
+    const Eigen::Matrix3d reference_from_current =
+        RotationFromRollPitchYaw(0.0, 0.0, DegToRad(yaw_deg));
+    std::vector<BearingMatch> matches;
+    for (int column = 16; column < 736; column += 9) {
+      for (const int row : {5, 31, 60, 97, 120, 151, 170}) {
+        BearingMatch m;
+        m.bearing_in_reference =
+            panorama.BearingFromPixel({column + 0.5, row + 0.5});
+        m.bearing_in_current =
+            (reference_from_current.transpose() * m.bearing_in_reference)
+                .normalized();
+        matches.push_back(m);
+      }
+    }
+    ZinfEstimator zinf(ZinfEstimator::Options{}, /*seed=*/1);
+    const ZinfEstimate e = *zinf.Estimate(matches);
+    ASSERT_TRUE(e.has_rotation()) << "yaw " << yaw_deg << ": "
+                                  << ZinfStatusName(e.status);
+    EXPECT_EQ(e.far_inliers.size(), matches.size());
+    EXPECT_LT(RotationDistance(e.reference_from_current, reference_from_current),
+              kExactTolRad);
+    EXPECT_LT(e.far_max_azimuth_gap_rad, DegToRad(5.0));
+  }
 }
 
 TEST(ZinfEstimator, PureTranslationHasIdentityRotation) {
