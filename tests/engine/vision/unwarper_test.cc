@@ -18,7 +18,7 @@ Panorama DefaultPanorama() { return *Panorama::Create(Panorama::Options{}); }
 // A dark ring image with one bright dot where `calibration` sees the
 // bearing (azimuth, elevation).
 cv::Mat RingWithDot(const RingCalibration& c, double azimuth_rad,
-                    double elevation_rad) {
+                    double elevation_rad, double dot_radius_px = 3.0) {
   cv::Mat image(c.image_height_px, c.image_width_px, CV_8UC1, cv::Scalar(0));
   const double radius = c.RadiusAtElevation(elevation_rad);
   const double phi = c.forward_image_angle_rad +
@@ -27,7 +27,8 @@ cv::Mat RingWithDot(const RingCalibration& c, double azimuth_rad,
                            c.centre_y_px - radius * std::sin(phi) - 0.5);
   cv::circle(image, cv::Point(static_cast<int>(std::lround(centre.x * 16)),
                               static_cast<int>(std::lround(centre.y * 16))),
-             3 * 16, cv::Scalar(255), cv::FILLED, cv::LINE_AA, /*shift=*/4);
+             static_cast<int>(std::lround(dot_radius_px * 16)), cv::Scalar(255),
+             cv::FILLED, cv::LINE_AA, /*shift=*/4);
   return image;
 }
 
@@ -75,6 +76,79 @@ TEST(Unwarper, DotAtTheSeamAppearsInTheOverlapToo) {
   const int row = static_cast<int>(core.row);
   EXPECT_GT(out.at<uint8_t>(row, static_cast<int>(core.column)), 100);
   EXPECT_GT(out.at<uint8_t>(row, static_cast<int>(twin)), 100);
+}
+
+// The default ring, `scale` times larger in pixels.
+RingCalibration ScaledRing(double scale) {
+  RingCalibration c;
+  c.image_width_px = static_cast<int>(std::lround(c.image_width_px * scale));
+  c.image_height_px = static_cast<int>(std::lround(c.image_height_px * scale));
+  c.centre_x_px *= scale;
+  c.centre_y_px *= scale;
+  c.inner_radius_px *= scale;
+  c.outer_radius_px *= scale;
+  return c;
+}
+
+TEST(Unwarper, PaperSizeRingIsSampledAsItIs) {
+  EXPECT_EQ(Unwarper::ForRing(RingCalibration{}, DefaultPanorama())->working_factor(), 1);
+}
+
+TEST(Unwarper, LargeRingsGetAWorkingResolutionAndKeepTheirBearings) {
+  const Panorama p = DefaultPanorama();
+  for (const double scale : {2.0, 4.0, 10.8}) {
+    const RingCalibration c = ScaledRing(scale);
+    const Result<Unwarper> u = Unwarper::ForRing(c, p);
+    ASSERT_TRUE(u.has_value()) << u.error().message;
+    // The median sample spacing of the default ring is about 1.1 px.
+    EXPECT_GE(u->working_factor(), static_cast<int>(std::floor(scale))) << scale;
+    EXPECT_LE(u->working_factor(), 1.2 * scale) << scale;
+    for (const double azimuth : {-2.0, 0.4, 2.9}) {
+      const double elevation = 0.3;
+      cv::Mat out;
+      ASSERT_TRUE(
+          u->Unwarp(RingWithDot(c, azimuth, elevation, 3.0 * scale), out).has_value());
+      const PanoramaPixel want =
+          *p.PixelFromBearing(BearingFromAzEl(azimuth, elevation));
+      const cv::Point2d got = BrightCentroid(
+          out, cv::Rect(static_cast<int>(want.column) - 20,
+                        static_cast<int>(want.row) - 20, 40, 40));
+      EXPECT_NEAR(got.x, want.column, 0.5) << "scale " << scale;
+      EXPECT_NEAR(got.y, want.row, 0.5) << "scale " << scale;
+    }
+  }
+}
+
+// A pattern finer than the panorama's samples must come out as its mean, not
+// as an alias of it (what sparse bilinear samples of the ring make).
+TEST(Unwarper, FinePatternOnALargeRingAveragesInsteadOfAliasing) {
+  const RingCalibration c = ScaledRing(4.0);
+  cv::Mat checker(c.image_height_px, c.image_width_px, CV_8UC1);
+  for (int v = 0; v < checker.rows; ++v) {
+    for (int x = 0; x < checker.cols; ++x) {
+      checker.at<uint8_t>(v, x) = ((x + v) % 2) ? 255 : 0;
+    }
+  }
+  cv::Mat out;
+  ASSERT_TRUE(Unwarper::ForRing(c, DefaultPanorama())->Unwarp(checker, out).has_value());
+  cv::Scalar mean, stddev;
+  // Rows the ring sees (the default ring sees the whole panorama).
+  cv::meanStdDev(out, mean, stddev);
+  EXPECT_NEAR(mean[0], 127.5, 4.0);
+  EXPECT_LT(stddev[0], 10.0);
+}
+
+TEST(Unwarper, PanoramaOfAnotherSizeIsResampledToTheCore) {
+  const Panorama p = DefaultPanorama();
+  const Unwarper u = *Unwarper::ForPanorama(p);
+  // Twice the core: a bright column band at azimuth 0 (the core's middle).
+  cv::Mat big(2 * p.height_px(), 2 * p.core_width_px(), CV_8UC1, cv::Scalar(0));
+  big.colRange(p.core_width_px() - 4, p.core_width_px() + 4).setTo(255);
+  cv::Mat out;
+  ASSERT_TRUE(u.Unwarp(big, out).has_value());
+  ASSERT_EQ(out.size(), cv::Size(p.width_px(), p.height_px()));
+  const cv::Point2d got = BrightCentroid(out, cv::Rect(0, 0, out.cols, out.rows));
+  EXPECT_NEAR(got.x, p.options().overlap_px + p.core_width_px() / 2.0, 0.5);
 }
 
 TEST(Unwarper, RejectsImageOfTheWrongSize) {
