@@ -26,6 +26,12 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/zinf/zinf_estimator_test.cc
   DEPS ltnav::engine opencv_imgcodecs)
 
+# The vision front-end on the shared images at up to 4x their size (slow:
+# images up to 5120 x 4096; not in `unit`, which also runs under ASan).
+ltnav_test(NAME vision_any_size_test LABELS vision
+  SRCS engine/vision/any_size_test.cc
+  DEPS ltnav::engine opencv_imgcodecs)
+
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/base_spec_test.cc
