@@ -11,7 +11,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include "engine/common/angles.h"
 #include "engine/common/result.h"
@@ -38,6 +41,10 @@ struct Scenario {
   Eigen::Matrix3d current_from_reference;  // R_gt: X_B = R_gt X_A + t
   Eigen::Vector3d homing_in_current;       // t_gt, in B, from B towards A
   std::vector<BearingMatch> matches;
+  // Ground truth labels, per match: for scoring and for the oracle only,
+  // never passed to the estimator.
+  std::vector<char> is_inlier;
+  std::vector<char> is_far;
 };
 
 engine::Result<std::vector<Scenario>> ReadScenarios(const std::string& path) {
@@ -66,6 +73,8 @@ engine::Result<std::vector<Scenario>> ReadScenarios(const std::string& path) {
       return malformed("expected 'id R(9) t(3) N'");
     }
     s.matches.reserve(n);
+    s.is_inlier.reserve(n);
+    s.is_far.reserve(n);
     for (int k = 0; k < n; ++k) {
       if (!std::getline(in, line)) {
         return malformed("scenario " + std::to_string(s.id) + " ends after " +
@@ -86,6 +95,8 @@ engine::Result<std::vector<Scenario>> ReadScenarios(const std::string& path) {
       m.bearing_in_reference = Eigen::Vector3d(v[0], v[1], v[2]).normalized();
       m.bearing_in_current = Eigen::Vector3d(v[3], v[4], v[5]).normalized();
       s.matches.push_back(m);
+      s.is_inlier.push_back(is_inlier != 0 ? 1 : 0);
+      s.is_far.push_back(is_far != 0 ? 1 : 0);
     }
     scenarios.push_back(std::move(s));
   }
@@ -112,10 +123,105 @@ nlohmann::ordered_json NumberOrNull(double v) {
                           : nlohmann::ordered_json(nullptr);
 }
 
+// What one method made of one scenario.
+struct Outcome {
+  bool has_rotation = false;
+  bool has_homing = false;
+  Eigen::Matrix3d reference_from_current = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d homing_in_reference = Eigen::Vector3d::Zero();
+};
+
+// The accuracy limit: least squares on the TRUE labels, which no estimator
+// has. The rotation is the Kabsch fit on the true far inliers; the homing
+// direction the smallest eigenvector of M = Σ m_i m_iᵀ (m_i = R l'_i × l_i)
+// over the true near inliers, signed by Σ (R l'_i − l_i)·t > 0.
+Outcome Oracle(const Scenario& s) {
+  Outcome out;
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  int far = 0;
+  for (std::size_t i = 0; i < s.matches.size(); ++i) {
+    if (!s.is_inlier[i] || !s.is_far[i]) continue;
+    h += s.matches[i].bearing_in_reference *
+         s.matches[i].bearing_in_current.transpose();
+    ++far;
+  }
+  if (far < 2) return out;
+  out.has_rotation = true;
+  out.reference_from_current = engine::RotationFromCrossCovariance(h);
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  int near = 0;
+  for (std::size_t i = 0; i < s.matches.size(); ++i) {
+    if (!s.is_inlier[i] || s.is_far[i]) continue;
+    const Eigen::Vector3d d =
+        out.reference_from_current * s.matches[i].bearing_in_current;
+    const Eigen::Vector3d moment = d.cross(s.matches[i].bearing_in_reference);
+    m += moment * moment.transpose();
+    ++near;
+  }
+  if (near < 2) return out;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(m);
+  Eigen::Vector3d t = eigen.eigenvectors().col(0).normalized();
+  double sign = 0.0;
+  for (std::size_t i = 0; i < s.matches.size(); ++i) {
+    if (!s.is_inlier[i] || s.is_far[i]) continue;
+    const Eigen::Vector3d d =
+        out.reference_from_current * s.matches[i].bearing_in_current;
+    sign += (d - s.matches[i].bearing_in_reference).dot(t);
+  }
+  out.has_homing = true;
+  out.homing_in_reference = sign < 0.0 ? -t : t;
+  return out;
+}
+
+// Errors of a method over the scenarios, and their summary.
+struct Scores {
+  std::vector<double> rotation_errors_deg;
+  std::vector<double> translation_errors_deg;
+  int failures = 0;
+
+  // Returns the rotation and translation errors of this scenario.
+  std::pair<double, double> Add(const Scenario& s, const Outcome& o) {
+    double rotation_error_deg = kNoEstimateErrorDeg;
+    double translation_error_deg = kNoEstimateErrorDeg;
+    if (o.has_rotation) {
+      rotation_error_deg = engine::RadToDeg(engine::RotationDistance(
+          o.reference_from_current.transpose(), s.current_from_reference));
+    }
+    if (o.has_homing) {
+      const Eigen::Vector3d homing_in_current =
+          o.reference_from_current.transpose() * o.homing_in_reference;
+      translation_error_deg = engine::RadToDeg(
+          engine::AngleBetween(homing_in_current, s.homing_in_current));
+    }
+    failures += !o.has_homing || translation_error_deg > kTranslationFailDeg;
+    rotation_errors_deg.push_back(rotation_error_deg);
+    translation_errors_deg.push_back(translation_error_deg);
+    return {rotation_error_deg, translation_error_deg};
+  }
+
+  double fail_rate() const {
+    return rotation_errors_deg.empty()
+               ? std::nan("")
+               : static_cast<double>(failures) / rotation_errors_deg.size();
+  }
+
+  void Summarise(nlohmann::ordered_json& out) const {
+    out["rot_err_deg_median"] = NumberOrNull(Median(rotation_errors_deg));
+    out["rot_err_deg_p90"] = NumberOrNull(Percentile(rotation_errors_deg, 0.9));
+    out["trans_err_deg_median"] = NumberOrNull(Median(translation_errors_deg));
+    out["trans_err_deg_p90"] =
+        NumberOrNull(Percentile(translation_errors_deg, 0.9));
+    out["trans_fail_rate"] = NumberOrNull(fail_rate());
+  }
+};
+
+double Ratio(double a, double b) { return b > 0.0 ? a / b : std::nan(""); }
+
 }  // namespace
 
 std::string BenchZinfUsage() {
-  return "usage: ltnav bench zinf --input FILE [--json] [--seed S]\n"
+  return "usage: ltnav bench zinf --input FILE [--json] [--oracle] [--seed S]\n"
          "                        [--bearing-noise-deg D]\n\n"
          "Runs the Z-infinity estimator once per scenario of a bearing\n"
          "benchmark file (format: shared/bench/README.md) with the data in\n"
@@ -123,6 +229,11 @@ std::string BenchZinfUsage() {
          "JSON summary line.\n\n"
          "  --input FILE            benchmark file (required)\n"
          "  --json                  rows as JSON objects, one per line\n"
+         "  --oracle                also score least squares on the file's TRUE\n"
+         "                          far/near labels (the accuracy limit no\n"
+         "                          estimator reaches) on the same scenarios:\n"
+         "                          the summary gains \"oracle\" and the ratios\n"
+         "                          of ours to it\n"
          "  --seed S                estimator seed (default 1)\n"
          "  --bearing-noise-deg D   the estimator's bearing noise figure\n"
          "                          (default: the estimator's, 0.5)\n";
@@ -131,6 +242,7 @@ std::string BenchZinfUsage() {
 int RunBenchZinf(const std::vector<std::string>& args) {
   std::string input;
   bool json = false;
+  bool oracle = false;
   uint64_t seed = 1;
   ZinfEstimator::Options options;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -142,6 +254,8 @@ int RunBenchZinf(const std::vector<std::string>& args) {
     }
     if (a == "--json") {
       json = true;
+    } else if (a == "--oracle") {
+      oracle = true;
     } else if (a == "--input" && has_value) {
       input = args[++i];
     } else if (a == "--seed" && has_value) {
@@ -172,8 +286,8 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   }
 
   ZinfEstimator estimator(options, seed);
-  std::vector<double> times_us, rotation_errors_deg, translation_errors_deg;
-  int failures = 0;
+  std::vector<double> times_us;
+  Scores ours, limit;
   for (const Scenario& s : *scenarios) {
     const auto start = std::chrono::steady_clock::now();
     const engine::Result<ZinfEstimate> estimate = estimator.Estimate(s.matches);
@@ -185,27 +299,16 @@ int RunBenchZinf(const std::vector<std::string>& args) {
                 << estimate.error().message << "\n";
       return 1;
     }
-    double rotation_error_deg = kNoEstimateErrorDeg;
-    double translation_error_deg = kNoEstimateErrorDeg;
-    if (estimate->has_rotation()) {
-      const Eigen::Matrix3d current_from_reference =
-          estimate->reference_from_current.transpose();
-      rotation_error_deg = engine::RadToDeg(engine::RotationDistance(
-          current_from_reference, s.current_from_reference));
-    }
-    if (estimate->has_homing_direction()) {
-      const Eigen::Vector3d homing_in_current =
-          estimate->reference_from_current.transpose() *
-          estimate->homing_direction_in_reference;
-      translation_error_deg = engine::RadToDeg(
-          engine::AngleBetween(homing_in_current, s.homing_in_current));
-    }
-    const bool failed = !estimate->has_homing_direction() ||
-                        translation_error_deg > kTranslationFailDeg;
-    failures += failed ? 1 : 0;
+    Outcome outcome;
+    outcome.has_rotation = estimate->has_rotation();
+    outcome.has_homing = estimate->has_homing_direction();
+    outcome.reference_from_current = estimate->reference_from_current;
+    outcome.homing_in_reference = estimate->homing_direction_in_reference;
+    const auto [rotation_error_deg, translation_error_deg] =
+        ours.Add(s, outcome);
     times_us.push_back(time_us);
-    rotation_errors_deg.push_back(rotation_error_deg);
-    translation_errors_deg.push_back(translation_error_deg);
+    double oracle_translation_deg = std::nan("");
+    if (oracle) oracle_translation_deg = limit.Add(s, Oracle(s)).second;
 
     const std::string status(engine::ZinfStatusName(estimate->status));
     if (json) {
@@ -224,32 +327,46 @@ int RunBenchZinf(const std::vector<std::string>& args) {
           {"rotation_iterations", estimate->rotation_iterations},
           {"translation_iterations", estimate->translation_iterations},
       };
+      if (oracle) row["oracle_trans_err_deg"] = NumberOrNull(oracle_translation_deg);
       std::cout << row.dump() << "\n";
     } else {
-      char buffer[160];
+      char buffer[200];
       std::snprintf(buffer, sizeof buffer,
                     "scenario %4d  %8.1f us  rot %7.3f deg  trans %7.3f deg  "
-                    "far %3zu  near %3zu  %s\n",
+                    "far %3zu  near %3zu  %s",
                     s.id, time_us, rotation_error_deg, translation_error_deg,
                     estimate->far_inliers.size(), estimate->near_inliers.size(),
                     status.c_str());
       std::cout << buffer;
+      if (oracle) {
+        std::snprintf(buffer, sizeof buffer, "  (oracle trans %7.3f deg)",
+                      oracle_translation_deg);
+        std::cout << buffer;
+      }
+      std::cout << "\n";
     }
   }
 
-  const double count = static_cast<double>(scenarios->size());
-  const nlohmann::ordered_json summary = {
+  nlohmann::ordered_json summary = {
       {"scenarios", scenarios->size()},
       {"median_us", NumberOrNull(Median(times_us))},
       {"p90_us", NumberOrNull(Percentile(times_us, 0.9))},
-      {"rot_err_deg_median", NumberOrNull(Median(rotation_errors_deg))},
-      {"rot_err_deg_p90", NumberOrNull(Percentile(rotation_errors_deg, 0.9))},
-      {"trans_err_deg_median", NumberOrNull(Median(translation_errors_deg))},
-      {"trans_err_deg_p90",
-       NumberOrNull(Percentile(translation_errors_deg, 0.9))},
-      {"trans_fail_rate", count > 0 ? nlohmann::ordered_json(failures / count)
-                                    : nlohmann::ordered_json(nullptr)},
   };
+  ours.Summarise(summary);
+  if (oracle) {
+    nlohmann::ordered_json o;
+    limit.Summarise(o);
+    summary["oracle"] = o;
+    // Ours over the limit's, the same scenarios in the same run.
+    summary["ratio_trans_fail_rate"] =
+        NumberOrNull(Ratio(ours.fail_rate(), limit.fail_rate()));
+    summary["ratio_rot_err_median"] =
+        NumberOrNull(Ratio(Median(ours.rotation_errors_deg),
+                           Median(limit.rotation_errors_deg)));
+    summary["ratio_trans_err_p90"] =
+        NumberOrNull(Ratio(Percentile(ours.translation_errors_deg, 0.9),
+                           Percentile(limit.translation_errors_deg, 0.9)));
+  }
   std::cout << summary.dump() << "\n";
   return 0;
 }
