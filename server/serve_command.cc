@@ -2,6 +2,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
 #include <iostream>
 
 #include "drivers/base_factory.h"
@@ -9,6 +12,7 @@
 #include "drivers/clock.h"
 #include "drivers/opencv_camera/panorama_snapshot.h"
 #include "drivers/opencv_camera/vision_camera.h"
+#include "engine/vision/ring_calibration.h"
 #include "server/api/auth.h"
 #include "server/api/camera_handlers.h"
 #include "server/api/library_handlers.h"
@@ -150,6 +154,17 @@ int RunServe(const ServeConfig& config) {
     drivers::VisionCameraOptions camera_options;
     camera_options.input = camera_spec.input;
     camera_options.capture = camera_spec.kind == drivers::CameraSpec::Kind::kCapture;
+    if (!config.camera_calibration.empty()) {
+      std::ifstream in(config.camera_calibration);
+      std::string text((std::istreambuf_iterator<char>(in)), {});
+      const auto ring = engine::ParseRingCalibration(text);
+      if (!in || !ring) {
+        std::cerr << "ltnav serve: camera_calibration " << config.camera_calibration << ": "
+                  << (in ? ring.error().message : "cannot read the file") << "\n";
+        return 2;
+      }
+      camera_options.calibration_json = std::move(text);
+    }
     auto opened = drivers::OpenVisionCamera(camera_options, clock);
     if (!opened) {
       std::cerr << "ltnav serve: camera " << config.camera << ": "

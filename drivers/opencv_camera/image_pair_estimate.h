@@ -9,6 +9,7 @@
 #include <string>
 
 #include "engine/common/result.h"
+#include "engine/vision/ring_calibration.h"
 #include "engine/zinf/zinf_types.h"
 
 namespace ltnav::drivers {
@@ -28,6 +29,16 @@ struct ImagePairEstimate {
   int current_landmarks = 0;
   int matches = 0;
 };
+
+// `ltnav vision calibrate`: the ring calibration estimated from one image
+// (engine/vision/ring_estimator.h). With `preview_path`, also writes a PNG
+// for a person to check it: the image (at most 1024 px wide) with the rim
+// circles drawn (outer green, inner red, centre cross), and below it the
+// unwarped panorama core. kNotFound for an unreadable image,
+// kFailedPrecondition (with the estimator's reason) when no rim is found,
+// kInternal when the preview cannot be written.
+engine::Result<engine::RingCalibration> CalibrateRingImage(
+    const std::string& image_path, const std::string& preview_path = "");
 
 // kNotFound for an unreadable image, kInvalidArgument for a bad calibration
 // or images that do not fit it, kFailedPrecondition when no ring can be

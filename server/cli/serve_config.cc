@@ -184,6 +184,10 @@ const std::vector<Field>& Fields() {
       StringField("camera",
                   "camera: sim, render, none, replay:PATH, capture:DEVICE (default sim)",
                   &ServeConfig::camera),
+      StringField("camera_calibration",
+                  "ring calibration file of a replay or capture camera "
+                  "(ltnav vision calibrate; default: estimated from the first frame)",
+                  &ServeConfig::camera_calibration),
       StringField("world", "simulated world (default indoor-lab)",
                   &ServeConfig::world),
       SecondsField("sim_speed",
@@ -322,6 +326,14 @@ Status ServeConfig::Validate() const {
                  : "camera must be none, replay:PATH or capture:DEVICE with base " + base +
                        ", got '" + camera + "'",
         "/camera");
+  }
+  if (!camera_calibration.empty() &&
+      camera_spec->kind != drivers::CameraSpec::Kind::kReplay &&
+      camera_spec->kind != drivers::CameraSpec::Kind::kCapture) {
+    return InvalidArgument(
+        "camera_calibration applies to a replay:PATH or capture:DEVICE camera, "
+        "got camera '" + camera + "'",
+        "/camera_calibration");
   }
   if (world.empty()) return InvalidArgument("world must not be empty", "/world");
   if (!(sim_speed > 0.0 && sim_speed <= 50.0)) {

@@ -21,6 +21,9 @@ struct ServeConfig {
   LogLevel log_level = LogLevel::kInfo;
   std::string base = "sim";  // robot base: sim, p2os:DEVICE, udp:HOST:PORT
   std::string camera = "sim";  // sim, none, replay:PATH, capture:DEVICE
+  // Ring calibration file (ltnav vision calibrate) of a replay or capture
+  // camera; empty: estimated from the camera's first frame.
+  std::string camera_calibration;
   std::string world = "indoor-lab";  // simulated world name or file
   // Simulated seconds per wall second (tests run the simulator faster).
   double sim_speed = 1.0;

@@ -9,16 +9,27 @@
 
 #include "drivers/opencv_camera/image_pair_estimate.h"
 #include "engine/common/angles.h"
+#include "engine/vision/ring_calibration.h"
 
 namespace ltnav::server {
 
 std::string VisionUsage() {
   return "usage: ltnav vision estimate REFERENCE CURRENT\n"
          "                             [--calibration FILE|auto] [--panorama]\n"
-         "                             [--json]\n\n"
-         "Runs the vision front-end on two images, matches their landmarks and\n"
-         "prints the Z-infinity estimate of the current view against the\n"
-         "reference view.\n\n"
+         "                             [--json]\n"
+         "       ltnav vision calibrate IMAGE [--out FILE] [--preview PNG]\n\n"
+         "estimate: runs the vision front-end on two images, matches their\n"
+         "landmarks and prints the Z-infinity estimate of the current view\n"
+         "against the reference view.\n\n"
+         "calibrate: estimates the ring calibration (mirror centre, outer and\n"
+         "inner radius) from one ring image and prints it as JSON (the file\n"
+         "format of --calibration and of serve's camera_calibration), or\n"
+         "explains why it found none (exit 1). The elevation range is the\n"
+         "default -30..56 deg: edit the file for another mirror.\n"
+         "  --out FILE           write the calibration to FILE instead\n"
+         "  --preview PNG        draw the rim circles on the image and the\n"
+         "                       unwarped panorama below it, for a person to\n"
+         "                       check\n\n"
          "  --calibration FILE   ring calibration JSON; auto (default):\n"
          "                       estimated from the reference image\n"
          "  --panorama           the images are panoramas already\n"
@@ -26,11 +37,63 @@ std::string VisionUsage() {
          "                       homing, far_inliers, near_inliers, matches\n";
 }
 
+namespace {
+
+int RunCalibrate(const std::vector<std::string>& args) {
+  std::string image, out, preview;
+  for (size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    const bool has_value = i + 1 < args.size();
+    if (a == "--help" || a == "-h") {
+      std::cout << VisionUsage();
+      return 0;
+    }
+    if (a == "--out" && has_value) {
+      out = args[++i];
+    } else if (a == "--preview" && has_value) {
+      preview = args[++i];
+    } else if (!a.empty() && a[0] != '-' && image.empty()) {
+      image = a;
+    } else {
+      std::cerr << "ltnav vision calibrate: bad argument '" << a << "'\n\n"
+                << VisionUsage();
+      return 2;
+    }
+  }
+  if (image.empty()) {
+    std::cerr << "ltnav vision calibrate: needs IMAGE\n\n" << VisionUsage();
+    return 2;
+  }
+  const engine::Result<engine::RingCalibration> ring =
+      drivers::CalibrateRingImage(image, preview);
+  if (!ring) {
+    std::cerr << "ltnav vision calibrate: " << image << ": "
+              << ring.error().message << "\n";
+    return 1;
+  }
+  const std::string text = engine::FormatRingCalibration(*ring);
+  if (out.empty()) {
+    std::cout << text << (text.ends_with('\n') ? "" : "\n");
+    return 0;
+  }
+  std::ofstream file(out);
+  file << text << (text.ends_with('\n') ? "" : "\n");
+  if (!file.flush()) {
+    std::cerr << "ltnav vision calibrate: cannot write " << out << "\n";
+    return 1;
+  }
+  std::cerr << "ltnav vision calibrate: wrote " << out << "\n";
+  return 0;
+}
+
+}  // namespace
+
 int RunVision(const std::vector<std::string>& args) {
   if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
     std::cout << VisionUsage();
     return 0;
   }
+  if (!args.empty() && args[0] == "calibrate") return RunCalibrate(args);
   if (args.empty() || args[0] != "estimate") {
     std::cerr << VisionUsage();
     return 2;

@@ -89,6 +89,34 @@ TEST(BenchZinf, PrintsOneJsonRowPerScenarioAndTheSummaryLast) {
   EXPECT_LT(summary["rot_err_deg_median"].get<double>(), 0.5);
 }
 
+TEST(BenchZinf, OracleScoresTheTrueLabelsOnTheSameScenarios) {
+  test::TempDir dir;
+  const std::string path = dir.File("bench.txt");
+  WriteBenchFile(path, /*scenarios=*/3);
+
+  ::testing::internal::CaptureStdout();
+  const int code = RunBenchZinf({"--input", path, "--json", "--oracle"});
+  const std::vector<std::string> lines =
+      Lines(::testing::internal::GetCapturedStdout());
+
+  ASSERT_EQ(code, 0);
+  ASSERT_EQ(lines.size(), 4u);
+  for (int s = 0; s < 3; ++s) {
+    const auto row = nlohmann::json::parse(lines[s]);
+    // The true labels give the limit: within a few degrees of the truth.
+    EXPECT_LT(row["oracle_trans_err_deg"].get<double>(), 5.0) << lines[s];
+  }
+  const auto summary = nlohmann::json::parse(lines[3]);
+  ASSERT_TRUE(summary.contains("oracle")) << lines[3];
+  EXPECT_EQ(summary["oracle"]["trans_fail_rate"], 0.0);
+  EXPECT_LT(summary["oracle"]["rot_err_deg_median"].get<double>(), 0.5);
+  // The ratio is ours over the oracle's, measured here.
+  EXPECT_NEAR(summary["ratio_rot_err_median"].get<double>(),
+              summary["rot_err_deg_median"].get<double>() /
+                  summary["oracle"]["rot_err_deg_median"].get<double>(),
+              1e-12);
+}
+
 TEST(BenchZinf, MissingInputIsAUsageError) {
   ::testing::internal::CaptureStderr();
   const int code = RunBenchZinf({});

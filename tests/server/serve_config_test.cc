@@ -278,6 +278,22 @@ TEST(ServeConfig, MissingTokenFileAndBothTokenSourcesAreRefused) {
   EXPECT_EQ(both.error().pointer, "/auth_token_file");
 }
 
+TEST(ServeConfig, CameraCalibrationIsForReplayAndCaptureCameras) {
+  bool help = false;
+  auto config = ParseServeArgs({"--base", "udp:127.0.0.1:9000", "--camera", "replay:/tmp/x",
+                                "--camera-calibration", "/etc/ltnav/ring.json"},
+                               help);
+  ASSERT_TRUE(config.has_value()) << config.error().message;
+  EXPECT_EQ(config->camera_calibration, "/etc/ltnav/ring.json");
+  EXPECT_TRUE(ParseServeArgs({}, help)->camera_calibration.empty());
+
+  auto bad = ParseServeArgs({"--camera-calibration", "/etc/ltnav/ring.json"}, help);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().pointer, "/camera_calibration");
+  EXPECT_NE(bad.error().message.find("camera 'sim'"), std::string::npos)
+      << bad.error().message;
+}
+
 TEST(ServeConfig, LimitsAreValidated) {
   EXPECT_EQ(Parse({"--header-limit-bytes", "100"}).error().pointer, "/header_limit_bytes");
   EXPECT_EQ(Parse({"--ws-message-limit-bytes", "0"}).error().pointer,

@@ -51,6 +51,35 @@ TEST(EstimateImagePair, RotatedRingGivesTheYaw) {
   EXPECT_GT(e->matches, 0);
 }
 
+TEST(CalibrateRingImage, FindsTheRimAndWritesAPreview) {
+  test::TempDir dir;
+  cv::imwrite(dir.File("ring.png"), SyntheticRing());
+
+  const auto ring = CalibrateRingImage(dir.File("ring.png"), dir.File("preview.png"));
+
+  ASSERT_TRUE(ring.has_value()) << ring.error().message;
+  // The disc of radius 220 around pixel (237, 237): continuous centre 237.5.
+  EXPECT_NEAR(ring->centre_x_px, 237.5, 2.0);
+  EXPECT_NEAR(ring->centre_y_px, 237.5, 2.0);
+  EXPECT_NEAR(ring->outer_radius_px, 220.0, 0.05 * 220.0);
+  const cv::Mat preview = cv::imread(dir.File("preview.png"));
+  ASSERT_FALSE(preview.empty());
+  // The image, and below it the 720 x 172 panorama core scaled to its width.
+  EXPECT_EQ(preview.cols, 474);
+  EXPECT_EQ(preview.rows, 474 + static_cast<int>(std::lround(172.0 * 474 / 720)));
+}
+
+TEST(CalibrateRingImage, AnImageWithoutAMirrorIsExplainedNotGuessed) {
+  test::TempDir dir;
+  cv::imwrite(dir.File("grey.png"), cv::Mat(300, 400, CV_8UC1, cv::Scalar(128)));
+
+  const auto ring = CalibrateRingImage(dir.File("grey.png"));
+
+  ASSERT_FALSE(ring.has_value());
+  EXPECT_EQ(ring.error().code, engine::ErrorCode::kFailedPrecondition);
+  EXPECT_FALSE(ring.error().message.empty());
+}
+
 TEST(EstimateImagePair, MissingImageIsNotFound) {
   test::TempDir dir;
 
