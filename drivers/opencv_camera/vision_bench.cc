@@ -1,5 +1,6 @@
 #include "drivers/opencv_camera/vision_bench.h"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -176,6 +177,12 @@ engine::Status VisionBenchOptions::Validate() const {
 Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
                                          const Clock& clock) {
   if (engine::Status s = options.Validate(); !s) return s.error();
+  // One core: OpenCV's own worker threads would hide the cost per frame.
+  struct OneThread {
+    int before = cv::getNumThreads();
+    OneThread() { cv::setNumThreads(1); }
+    ~OneThread() { cv::setNumThreads(before); }
+  } one_thread;
   engine::FrontEndOptions front_end_options;
   front_end_options.features.target_count = options.target_features;
   double median_render_ms = 0.0;
