@@ -10,6 +10,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,7 @@
 #include "engine/geometry/rotation.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
+#include "engine/vision/ring_calibration.h"
 #include "engine/vision/ring_estimator.h"
 #include "engine/zinf/zinf_estimator.h"
 #include "tests/support/shared_data.h"
@@ -31,14 +34,26 @@ constexpr int kJpegQuality = 90;
 struct SampleSet {
   const char* folder;
   const char* file;
+  // A calibration measured by hand (tests/engine/vision/data), or nullptr:
+  // estimated from the image.
+  const char* calibration;
 };
 
-// One image of each shared set whose rim the estimator finds.
+// One image of each shared set.
 const SampleSet kSets[] = {
-    {"kaidan_omni", "KaidanOmni1.jpg"},
-    {"vmr", "VMRImage0.jpg"},
-    {"mei_parabolic", "imgMei_001.jpg"},
+    {"kaidan_omni", "KaidanOmni1.jpg", nullptr},
+    {"vmr", "VMRImage0.jpg", nullptr},
+    {"mei_parabolic", "imgMei_001.jpg", nullptr},
+    {"mini_omni", "MiniOmni1.jpg", "mini_omni_ring.json"},
 };
+
+Result<RingCalibration> CalibrationFor(const SampleSet& set, const cv::Mat& image) {
+  if (set.calibration == nullptr) return EstimateRingCalibration(image);
+  std::ifstream in(std::string(LTNAV_SOURCE_DIR) + "/tests/engine/vision/data/" +
+                   set.calibration);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  return ParseRingCalibration(text);
+}
 
 RingCalibration Scaled(RingCalibration c, double scale, cv::Size size) {
   c.image_width_px = size.width;
@@ -84,7 +99,7 @@ TEST(VisionAnySize, IdentityAndRotationAtHalfToFourTimesNativeSize) {
         (test::CatadioptricSamplesDir() / set.folder / set.file).string(),
         cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(native.empty()) << set.file;
-    const Result<RingCalibration> ring = EstimateRingCalibration(native);
+    const Result<RingCalibration> ring = CalibrationFor(set, native);
     ASSERT_TRUE(ring.has_value()) << set.file << ": " << ring.error().message;
     for (const double scale : {0.5, 1.0, 2.0, 4.0}) {
       const std::string where = std::string(set.file) + " at " +
