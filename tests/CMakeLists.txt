@@ -81,6 +81,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
+    server/request_guard_test.cc
     server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
@@ -104,6 +105,7 @@ add_dependencies(ltnav_test_support ltnav)
 ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
+    api/browser_guard_api_test.cc
     api/json_schema_test.cc
     api/platform_api_test.cc
     api/ops_api_test.cc
@@ -119,6 +121,12 @@ add_test(NAME api.foxglove_client
           $<TARGET_FILE:ltnav> ${CMAKE_CURRENT_BINARY_DIR}/foxglove_client)
 set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
   SKIP_RETURN_CODE 77)
+
+# The Python client (proto/python/ltnav_client.py), module and CLI, against the
+# server with auth off and on.
+add_test(NAME api.python_client
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/ltnav_client_test.py $<TARGET_FILE:ltnav>)
+set_tests_properties(api.python_client PROPERTIES LABELS api TIMEOUT 240)
 
 # libFuzzer targets for the request and Foxglove parsers (clang only).
 option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
