@@ -3,9 +3,12 @@
 #include <arpa/inet.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <optional>
 #include <sstream>
 
@@ -272,24 +275,72 @@ bool ServeConfig::AuthRequired() const {
   return true;
 }
 
+namespace {
+
+// The first line of `path`, trimmed; `blank` when the whole file holds
+// nothing but white space. nullopt when it cannot be read.
+std::optional<std::string> ReadTokenLine(const std::string& path, bool* blank = nullptr) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return std::nullopt;
+  if (blank != nullptr) *blank = all.find_first_not_of(" \t\r\n") == std::string::npos;
+  const std::string line = all.substr(0, all.find('\n'));
+  const size_t first = line.find_first_not_of(" \t\r");
+  const size_t last = line.find_last_not_of(" \t\r");
+  return first == std::string::npos ? "" : line.substr(first, last - first + 1);
+}
+
+}  // namespace
+
 Status LoadAuthTokenFile(ServeConfig& config) {
-  if (config.auth_token_file.empty()) return {};
+  // 1. systemd's credential (LoadCredential=token:/etc/ltnav/token): the
+  // service manager reads the root-only file and hands this process a copy
+  // it may read. A blank one is the unit's default for "no token file".
+  if (const char* dir = std::getenv("CREDENTIALS_DIRECTORY"); dir != nullptr && *dir != '\0') {
+    const std::string path = std::string(dir) + "/" + kTokenCredential;
+    std::error_code ec;
+    if (std::filesystem::exists(path, ec)) {
+      bool blank = false;
+      const std::optional<std::string> token = ReadTokenLine(path, &blank);
+      if (!token) {
+        return InvalidArgument("cannot read the token credential " + path, "/auth_token_file");
+      }
+      if (!blank) {
+        if (token->empty()) {
+          return InvalidArgument("the token credential " + path + " has an empty first line",
+                                 "/auth_token_file");
+        }
+        config.auth_token = *token;
+        config.auth_token_source = "the systemd credential " + path;
+        if (!config.auth_token_file.empty()) {
+          config.auth_token_source += " (auth_token_file " + config.auth_token_file + " unused)";
+        }
+        return {};
+      }
+    }
+  }
+  // 2. auth_token_file; 3. auth_token, as configured.
+  if (config.auth_token_file.empty()) {
+    if (!config.auth_token.empty()) config.auth_token_source = "auth_token";
+    return {};
+  }
   if (!config.auth_token.empty()) {
     return InvalidArgument("set auth_token or auth_token_file, not both", "/auth_token_file");
   }
-  std::ifstream in(config.auth_token_file);
-  std::string line;
-  if (!in || !std::getline(in, line)) {
+  const std::optional<std::string> token = ReadTokenLine(config.auth_token_file);
+  if (!token) {
     return InvalidArgument("cannot read auth_token_file " + config.auth_token_file,
                            "/auth_token_file");
   }
-  const size_t first = line.find_first_not_of(" \t\r");
-  const size_t last = line.find_last_not_of(" \t\r");
-  config.auth_token = first == std::string::npos ? "" : line.substr(first, last - first + 1);
-  if (config.auth_token.empty()) {
+  if (token->empty()) {
     return InvalidArgument("auth_token_file " + config.auth_token_file + " has an empty first line",
                            "/auth_token_file");
   }
+  config.auth_token = *token;
+  config.auth_token_source = "auth_token_file " + config.auth_token_file;
   return {};
 }
 

@@ -42,6 +42,9 @@ struct ServeConfig {
   std::string auth_token;
   std::string auth_token_file;
   bool auth_required = false;  // force auth on loopback too (tests)
+  // Not a key: where LoadAuthTokenFile found the token, for the log (never
+  // the token itself); empty without one.
+  std::string auth_token_source;
 
   // True when the API needs the bearer token: auth_required or an address
   // other than 127.0.0.0/8 and ::1.
@@ -63,10 +66,16 @@ engine::Status ApplyConfigJson(const std::string& text,
 engine::Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
                                            bool& help);
 
-// Reads the token from `auth_token_file` (its first line, trimmed) into
-// `auth_token`; an error names the file when it cannot be read, is empty,
-// or both auth_token and auth_token_file are set.
+// Finds the bearer token, first match wins: the systemd credential
+// $CREDENTIALS_DIRECTORY/token (when the variable is set and the file is
+// there and not empty), then `auth_token_file`, then `auth_token`. A file's
+// token is its first line, trimmed. An error names the file when it cannot
+// be read or its first line is empty, or when both auth_token and
+// auth_token_file are set (without a credential).
 engine::Status LoadAuthTokenFile(ServeConfig& config);
+
+// The credential's name in the unit's LoadCredential=token:/etc/ltnav/token.
+inline constexpr char kTokenCredential[] = "token";
 
 // The --help text of `ltnav serve`.
 std::string ServeUsage();

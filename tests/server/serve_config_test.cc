@@ -1,9 +1,11 @@
 #include "server/cli/serve_config.h"
 
+#include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
+#include "tests/support/scoped_env.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::server {
@@ -284,6 +286,75 @@ TEST(ServeConfig, LimitsAreValidated) {
             "/ws_message_limit_bytes");
   EXPECT_EQ(Parse({"--max-ws-clients", "0"}).error().pointer, "/max_ws_clients");
   EXPECT_EQ(Parse({"--auth-required", "yes"}).error().pointer, "/auth_required");
+}
+
+}  // namespace
+}  // namespace ltnav::server
+
+namespace ltnav::server {
+namespace {
+
+// The token's lookup order: systemd's credential, auth_token_file, auth_token.
+class TokenCredentialTest : public ::testing::Test {
+ protected:
+  void WriteCredential(const std::string& text) {
+    std::ofstream(dir_.File("token"), std::ios::trunc) << text;
+  }
+  test::TempDir dir_;
+  test::ScopedEnv env_{"CREDENTIALS_DIRECTORY", dir_.path()};
+};
+
+TEST_F(TokenCredentialTest, TheCredentialWinsOverTheFileAndTheInlineToken) {
+  WriteCredential("credential-token-0123456789\n");
+  std::ofstream(dir_.File("file-token")) << "file-token-0123456789\n";
+
+  auto over_file = Parse({"--auth-required", "true", "--auth-token-file", dir_.File("file-token")});
+  auto over_inline = Parse({"--auth-required", "true", "--auth-token", "inline-token-0123456789"});
+  // The configured file is not even opened.
+  auto over_missing = Parse({"--auth-required", "true", "--auth-token-file", "/nonexistent/token"});
+
+  ASSERT_TRUE(over_file.has_value()) << over_file.error().message;
+  EXPECT_EQ(over_file->auth_token, "credential-token-0123456789");
+  EXPECT_EQ(over_file->auth_token_source, "the systemd credential " + dir_.File("token") +
+                                              " (auth_token_file " + dir_.File("file-token") +
+                                              " unused)");
+  ASSERT_TRUE(over_inline.has_value()) << over_inline.error().message;
+  EXPECT_EQ(over_inline->auth_token, "credential-token-0123456789");
+  ASSERT_TRUE(over_missing.has_value()) << over_missing.error().message;
+  EXPECT_EQ(over_missing->auth_token, "credential-token-0123456789");
+}
+
+TEST_F(TokenCredentialTest, ABlankOrAbsentCredentialFallsBackToTheFileThenTheInlineToken) {
+  std::ofstream(dir_.File("file-token")) << "file-token-0123456789\n";
+  WriteCredential("\n");  // the unit's SetCredential=token:\n default
+
+  auto blank = Parse({"--auth-token-file", dir_.File("file-token")});
+  auto blank_inline = Parse({"--auth-token", "inline-token-0123456789"});
+  std::filesystem::remove(dir_.File("token"));
+  auto absent = Parse({"--auth-token-file", dir_.File("file-token")});
+  auto nothing = Parse({});
+
+  ASSERT_TRUE(blank.has_value()) << blank.error().message;
+  EXPECT_EQ(blank->auth_token, "file-token-0123456789");
+  EXPECT_EQ(blank->auth_token_source, "auth_token_file " + dir_.File("file-token"));
+  ASSERT_TRUE(blank_inline.has_value()) << blank_inline.error().message;
+  EXPECT_EQ(blank_inline->auth_token, "inline-token-0123456789");
+  EXPECT_EQ(blank_inline->auth_token_source, "auth_token");
+  ASSERT_TRUE(absent.has_value()) << absent.error().message;
+  EXPECT_EQ(absent->auth_token, "file-token-0123456789");
+  ASSERT_TRUE(nothing.has_value()) << nothing.error().message;
+  EXPECT_EQ(nothing->auth_token, "");
+  EXPECT_EQ(nothing->auth_token_source, "");
+}
+
+TEST_F(TokenCredentialTest, ACredentialWithAnEmptyFirstLineIsNamed) {
+  WriteCredential("\ncredential-token-0123456789\n");
+
+  auto config = Parse({});
+
+  ASSERT_FALSE(config.has_value());
+  EXPECT_EQ(config.error().message,
+            "the token credential " + dir_.File("token") + " has an empty first line");
 }
 
 }  // namespace
