@@ -1,8 +1,11 @@
 #include "server/log.h"
 
+#include <sys/stat.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <mutex>
 
@@ -36,8 +39,55 @@ bool LogEnabled(LogLevel level) {
   return level != LogLevel::kOff && level >= g_level.load();
 }
 
+bool JournalStreamMatches(const char* journal_stream, int fd) {
+  if (journal_stream == nullptr) return false;
+  unsigned long long device = 0;
+  unsigned long long inode = 0;
+  char end = 0;
+  if (std::sscanf(journal_stream, "%llu:%llu%c", &device, &inode, &end) != 2) return false;
+  struct stat st {};
+  if (fstat(fd, &st) != 0) return false;
+  return static_cast<unsigned long long>(st.st_dev) == device &&
+         static_cast<unsigned long long>(st.st_ino) == inode;
+}
+
+bool StderrIsJournal() {
+  static const bool journal = JournalStreamMatches(std::getenv("JOURNAL_STREAM"), 2);
+  return journal;
+}
+
+std::string_view SyslogPrefix(LogLevel level) {
+  switch (level) {
+    case LogLevel::kTrace:
+    case LogLevel::kDebug:
+      return "<7>";
+    case LogLevel::kInfo:
+      return "<6>";
+    case LogLevel::kWarn:
+      return "<4>";
+    case LogLevel::kError:
+    case LogLevel::kOff:
+      break;
+  }
+  return "<3>";
+}
+
+std::string_view JournalPrefix(LogLevel level) {
+  return StderrIsJournal() ? SyslogPrefix(level) : std::string_view();
+}
+
 void LogLine(LogLevel level, std::string_view component,
              std::string_view message) {
+  if (StderrIsJournal()) {
+    const std::string_view prefix = SyslogPrefix(level);
+    std::lock_guard<std::mutex> lock(g_write_mutex);
+    std::fprintf(stderr, "%.*s%-5s %.*s: %.*s\n", static_cast<int>(prefix.size()),
+                 prefix.data(), std::string(LogLevelName(level)).c_str(),
+                 static_cast<int>(component.size()), component.data(),
+                 static_cast<int>(message.size()), message.data());
+    std::fflush(stderr);
+    return;
+  }
   const auto now = std::chrono::system_clock::now();
   const std::time_t seconds = std::chrono::system_clock::to_time_t(now);
   const int millis = static_cast<int>(
