@@ -33,6 +33,7 @@ ltnav_library(NAME server
     runtime/telemetry_hub.cc
     serve_command.cc
     sim_rig.cc
+    systemd_notify.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
   PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(ltnav_server PRIVATE

@@ -22,6 +22,7 @@
 #include "server/runtime/robot_loop.h"
 #include "server/runtime/telemetry_hub.h"
 #include "server/sim_rig.h"
+#include "server/systemd_notify.h"
 
 namespace ltnav::server {
 namespace {
@@ -34,6 +35,11 @@ constexpr uint64_t kSimSeed = 1;
 
 std::chrono::milliseconds Millis(double seconds) {
   return std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000.0));
+}
+
+// An error that ends `serve`, on stderr (an error in the journal).
+std::ostream& ServeError() {
+  return std::cerr << JournalPrefix(LogLevel::kError) << "ltnav serve: ";
 }
 
 int64_t UnixMillis() {
@@ -83,19 +89,21 @@ std::vector<std::string> WorldSearchDirs() {
 
 int RunServe(const ServeConfig& config) {
   SetLogLevel(config.log_level);
+  if (!config.auth_token_source.empty()) {
+    LTNAV_LOG(kInfo, "serve") << "auth: the token from " << config.auth_token_source;
+  }
 
   std::error_code ec;
   fs::create_directories(config.data_dir, ec);
   if (ec) {
-    std::cerr << "ltnav serve: cannot create data_dir " << config.data_dir
-              << ": " << ec.message() << "\n";
+    ServeError() << "cannot create data_dir " << config.data_dir << ": " << ec.message() << "\n";
     return 1;
   }
   const std::string db_path = (fs::path(config.data_dir) / kDatabaseFile).string();
   engine::Result<std::unique_ptr<runtime::LibraryService>> library =
       runtime::LibraryService::Open(db_path, UnixMillis);
   if (!library) {
-    std::cerr << "ltnav serve: " << library.error().message << "\n";
+    ServeError() << library.error().message << "\n";
     return 1;
   }
   LTNAV_LOG(kInfo, "db") << "route library " << db_path << " (schema v"
@@ -117,7 +125,7 @@ int RunServe(const ServeConfig& config) {
   if (base_spec.kind != drivers::BaseSpec::Kind::kSim) {
     auto base = drivers::StartHardwareBase(base_spec, clock);
     if (!base) {
-      std::cerr << "ltnav serve: " << base.error().message << "\n";
+      ServeError() << base.error().message << "\n";
       return 1;
     }
     hardware_base = std::move(*base);
@@ -134,8 +142,7 @@ int RunServe(const ServeConfig& config) {
         SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed, config.sim_speed,
                        camera_spec.kind == drivers::CameraSpec::Kind::kRender);
     if (!created) {
-      std::cerr << "ltnav serve: world " << config.world << ": "
-                << created.error().message << "\n";
+      ServeError() << "world " << config.world << ": " << created.error().message << "\n";
       return 1;
     }
     rig = std::move(*created);
@@ -152,8 +159,7 @@ int RunServe(const ServeConfig& config) {
     camera_options.capture = camera_spec.kind == drivers::CameraSpec::Kind::kCapture;
     auto opened = drivers::OpenVisionCamera(camera_options, clock);
     if (!opened) {
-      std::cerr << "ltnav serve: camera " << config.camera << ": "
-                << opened.error().message << "\n";
+      ServeError() << "camera " << config.camera << ": " << opened.error().message << "\n";
       return 1;
     }
     hardware_camera = std::move(*opened);
@@ -221,7 +227,7 @@ int RunServe(const ServeConfig& config) {
   options.metrics = &metrics;
   http::HttpServer server(options, router, &hub);
   if (engine::Status s = server.Listen(); !s) {
-    std::cerr << "ltnav serve: " << s.error().message << "\n";
+    ServeError() << s.error().message << "\n";
     if (loop) loop->Stop();
     return 1;
   }
@@ -232,8 +238,16 @@ int RunServe(const ServeConfig& config) {
   std::cout << "listening on " << server.url() << std::endl;
   LTNAV_LOG(kInfo, "serve") << "dashboard: open " << server.url()
                             << "/ in a browser";
+  // Under systemd (Type=notify): ready now, and the watchdog fed while the
+  // robot loop (or, without one, the io thread) beats.
+  ServeNotifications systemd(loop.get(), [&server](std::function<void()> task) {
+    server.Post(std::move(task));
+  });
+  systemd.Ready("serving " + server.url() + ", robot base " + config.base + ", camera " +
+                config.camera);
 
   server.Run();
+  systemd.Stopping();
   if (loop) loop->Stop();  // sends zero velocity last
   if (operations) operations->Shutdown();  // writes the run log of a repeat cut short
   LTNAV_LOG(kInfo, "serve") << "stopped";

@@ -70,6 +70,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/camera_handlers_test.cc
     server/bench_zinf_test.cc
     server/foxglove_protocol_test.cc
+    server/log_test.cc
     server/metrics_test.cc
     server/parser_fuzz_test.cc
     server/experiment_command_test.cc
@@ -82,6 +83,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/runtime/robot_loop_test.cc
     server/runtime/telemetry_hub_test.cc
     server/sim_command_test.cc
+    server/systemd_notify_test.cc
   DEPS ltnav::server nlohmann_json::nlohmann_json)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.
@@ -104,6 +106,7 @@ ltnav_test(NAME api_test LABELS api
     api/robot_api_test.cc
     api/camera_api_test.cc
     api/library_api_test.cc
+    api/systemd_service_test.cc
   DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
     opencv_imgcodecs)
 
@@ -141,6 +144,12 @@ set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 300 SKIP_RETURN
 add_test(NAME deploy.package
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
+# The unit as systemd parses it (systemd-analyze verify; skipped without it).
+add_test(NAME deploy.unit_verify
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/unit_verify_test.sh
+          ${PROJECT_SOURCE_DIR}/deploy/ltnav.service $<TARGET_FILE:ltnav>)
+set_tests_properties(deploy.unit_verify PROPERTIES LABELS deploy TIMEOUT 60
+  SKIP_RETURN_CODE 77)
 
 # Teach and repeat end to end in the simulator (engine + drivers).
 ltnav_test(NAME experiment_test LABELS experiment

@@ -435,4 +435,6 @@ void HttpServer::Stop() {
   net::post(impl_->ioc, [self = impl_] { self->BeginShutdown(); });
 }
 
+void HttpServer::Post(std::function<void()> task) { net::post(impl_->ioc, std::move(task)); }
+
 }  // namespace ltnav::server::http

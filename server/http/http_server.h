@@ -5,6 +5,7 @@
 // sees it.
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -65,6 +66,10 @@ class HttpServer {
 
   // Thread-safe; may be called before or during Run().
   void Stop();
+
+  // Runs `task` on the io thread, after what is queued there (thread-safe).
+  // The service watchdog's proof that the io thread is alive.
+  void Post(std::function<void()> task);
 
   struct Impl;  // opaque: defined in http_server.cc
 
