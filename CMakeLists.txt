@@ -54,9 +54,26 @@ install(DIRECTORY drivers/sim/worlds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ltnav
 install(FILES deploy/ltnav.service DESTINATION lib/systemd/system)
 install(FILES deploy/config/ltnav.service.json DESTINATION /etc/ltnav
         RENAME ltnav.json)
-install(FILES README.md deploy/config/ltnav.example.json
-              deploy/config/pioneer.example.json
+install(FILES README.md CHANGELOG.md deploy/config/ltnav.example.json
+              deploy/config/pioneer.example.json deploy/debian/copyright
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# The man page ltnav(1), generated from the built binary's --help texts, and
+# the Debian changelog, both compressed as Debian wants them (gzip -9n).
+string(TIMESTAMP LTNAV_BUILD_DATE "%Y-%m-%d" UTC)  # honours SOURCE_DATE_EPOCH
+add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/ltnav.1.gz
+  COMMAND ${PROJECT_SOURCE_DIR}/cmake/gen_manpage.sh $<TARGET_FILE:ltnav>
+          ${PROJECT_VERSION} ${LTNAV_BUILD_DATE} ${PROJECT_BINARY_DIR}/ltnav.1.gz
+  DEPENDS ltnav ${PROJECT_SOURCE_DIR}/cmake/gen_manpage.sh
+  COMMENT "man page ltnav(1) from ltnav --help" VERBATIM)
+add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/changelog.Debian.gz
+  COMMAND sh -c "gzip -9n < \"$1\" > \"$2\"" sh
+          ${PROJECT_SOURCE_DIR}/deploy/debian/changelog ${PROJECT_BINARY_DIR}/changelog.Debian.gz
+  DEPENDS ${PROJECT_SOURCE_DIR}/deploy/debian/changelog VERBATIM)
+add_custom_target(ltnav_docs ALL
+  DEPENDS ${PROJECT_BINARY_DIR}/ltnav.1.gz ${PROJECT_BINARY_DIR}/changelog.Debian.gz)
+install(FILES ${PROJECT_BINARY_DIR}/ltnav.1.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES ${PROJECT_BINARY_DIR}/changelog.Debian.gz DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME ltnav)
@@ -64,6 +81,12 @@ set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_PACKAGE_CONTACT "ltnav developers <ltnav@localhost>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
     "teach-and-repeat robot navigation with an omnidirectional camera")
+set(CPACK_PACKAGE_DESCRIPTION
+    "ltnav learns a route driven once with an omnidirectional camera, stores it as a
+Landmark-Tree map of bearing-only landmarks and drives it again, estimating
+motion with the Z-infinity algorithm. An on-robot server (systemd unit
+ltnav.service) runs the robot loop, keeps a route library in SQLite and serves
+a REST/WebSocket API and a browser dashboard.")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
@@ -74,4 +97,5 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${PROJECT_SOURCE_DIR}/deploy/debian/postinst
     ${PROJECT_SOURCE_DIR}/deploy/debian/prerm)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+set(CPACK_STRIP_FILES ON)  # Debian ships stripped binaries
 include(CPack)
