@@ -61,8 +61,8 @@ engine::Status ApplyConfigJson(const std::string& text,
                                const std::string& source, ServeConfig& config);
 
 // Parses `serve` arguments (after the subcommand) over the defaults; reads
-// --config FILE first so flags win, then reads auth_token_file into
-// auth_token. Sets `help` when --help was given.
+// --config FILE first so flags win, then finds the token
+// (LoadAuthTokenFile). Sets `help` when --help was given.
 engine::Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
                                            bool& help);
 
