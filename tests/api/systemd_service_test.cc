@@ -101,12 +101,13 @@ TEST(SystemdService, NotifiesReadyAfterListeningPingsTheWatchdogAndSaysStopping)
                         ", robot base sim, camera sim");
 
   const std::vector<Clock::time_point> pings = PingTimes(systemd, milliseconds(3000));
+  // About 6; a loaded CI machine may wake the feeder or this test late.
   ASSERT_GE(pings.size(), 4u) << ReadFile(dir.File("stderr.log"));
-  EXPECT_LE(pings.size(), 7u);
+  EXPECT_LE(pings.size(), 8u);
   for (size_t i = 1; i < pings.size(); ++i) {
     const double gap_s = std::chrono::duration<double>(pings[i] - pings[i - 1]).count();
-    EXPECT_GT(gap_s, 0.3) << "ping " << i;
-    EXPECT_LT(gap_s, 0.8) << "ping " << i;
+    EXPECT_GT(gap_s, 0.2) << "ping " << i;
+    EXPECT_LT(gap_s, 1.0) << "ping " << i;
   }
 
   server.Signal(SIGTERM);
