@@ -133,6 +133,6 @@ else
     && ok "simulates the packaged world" || { fail "world not from the package"; cat "$tmp/err"; }
   grep -q "dashboard from $root/usr/share/ltnav/web" "$tmp/err" \
     && ok "serves the packaged dashboard" || { fail "dashboard not from the package"; cat "$tmp/err"; }
-  curl -fsS "$url/" | grep -q 'ltnav' && ok "GET / answers" || fail "GET / failed"
+  curl -fsS "$url/" > "$tmp/index.html" && grep -q ltnav "$tmp/index.html" && ok "GET / answers" || fail "GET / failed"
 fi
 exit $status
