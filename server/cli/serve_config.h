@@ -22,6 +22,9 @@ struct ServeConfig {
   LogLevel log_level = LogLevel::kInfo;
   std::string base = "sim";  // robot base: sim, p2os:DEVICE, udp:HOST:PORT
   std::string camera = "sim";  // sim, none, replay:PATH, capture:DEVICE
+  // Ring calibration file (ltnav vision calibrate) of a replay or capture
+  // camera; empty: estimated from the camera's first frame.
+  std::string camera_calibration;
   std::string world = "indoor-lab";  // simulated world name or file
   // Simulated seconds per wall second (tests run the simulator faster).
   double sim_speed = 1.0;
@@ -50,6 +53,9 @@ struct ServeConfig {
   std::string auth_token;
   std::string auth_token_file;
   bool auth_required = false;  // force auth on loopback too (tests)
+  // Not a key: where LoadAuthTokenFile found the token, for the log (never
+  // the token itself); empty without one.
+  std::string auth_token_source;
 
   // True when the API needs the bearer token: auth_required or an address
   // other than 127.0.0.0/8 and ::1.
@@ -69,15 +75,21 @@ engine::Status ApplyConfigJson(const std::string& text,
                                const std::string& source, ServeConfig& config);
 
 // Parses `serve` arguments (after the subcommand) over the defaults; reads
-// --config FILE first so flags win, then reads auth_token_file into
-// auth_token. Sets `help` when --help was given.
+// --config FILE first so flags win, then finds the token
+// (LoadAuthTokenFile). Sets `help` when --help was given.
 engine::Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
                                            bool& help);
 
-// Reads the token from `auth_token_file` (its first line, trimmed) into
-// `auth_token`; an error names the file when it cannot be read, is empty,
-// or both auth_token and auth_token_file are set.
+// Finds the bearer token, first match wins: the systemd credential
+// $CREDENTIALS_DIRECTORY/token (when the variable is set and the file is
+// there and not empty), then `auth_token_file`, then `auth_token`. A file's
+// token is its first line, trimmed. An error names the file when it cannot
+// be read or its first line is empty, or when both auth_token and
+// auth_token_file are set (without a credential).
 engine::Status LoadAuthTokenFile(ServeConfig& config);
+
+// The credential's name in the unit's LoadCredential=token:/etc/ltnav/token.
+inline constexpr char kTokenCredential[] = "token";
 
 // The --help text of `ltnav serve`.
 std::string ServeUsage();
