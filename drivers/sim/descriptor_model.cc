@@ -27,7 +27,7 @@ int64_t GeneratorKey(const WorldLandmark& l) {
 DescriptorModel CalibratedDescriptorModel() {
   DescriptorModel m;
   m.families.family_size = 3.0;
-  m.families.member_flip = 0.075;
+  m.families.member_flip = 0.066;
   m.families.bit_bias = 0.2;
   m.descriptor_noise = 0.025;
   m.descriptor_noise_shape = 2;

@@ -30,8 +30,8 @@ sim::World LoadWorld(const std::string& name) {
 // Measured with `ltnav bench descriptors --input
 // ../shared/data/ocamcalib-catadioptric-samples` (17 images in 3 sets):
 // true matches (copies) and false ones (other sets), 10/50/90 %, bits.
-constexpr int kRealTrue[3] = {8, 27, 61};
-constexpr int kRealFalse[3] = {78, 106, 128};
+constexpr int kRealTrue[3] = {9, 30, 59};
+constexpr int kRealFalse[3] = {69, 101, 121};
 constexpr int kToleranceBits = 8;
 constexpr double kQuantiles[3] = {0.1, 0.5, 0.9};
 
