@@ -145,6 +145,7 @@ set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
 # Teach and repeat end to end in the simulator (engine + drivers).
 ltnav_test(NAME experiment_test LABELS experiment
   SRCS
+    experiment/legacy_map_test.cc
     experiment/teach_repeat_rendered_test.cc
     experiment/teach_repeat_sim_test.cc
-  DEPS ltnav::engine ltnav::drivers)
+  DEPS ltnav::engine ltnav::drivers ltnav::db)
