@@ -1,5 +1,6 @@
 #include "engine/teach_repeat/teacher.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -12,6 +13,19 @@ namespace ltnav::engine {
 namespace {
 
 constexpr double kUnitNormTol = 1e-6;
+
+double YawOf(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
+
+double WrapAngle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
+
+Eigen::Matrix3d RotationZ(double yaw) {
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  r(0, 0) = std::cos(yaw);
+  r(0, 1) = -std::sin(yaw);
+  r(1, 0) = std::sin(yaw);
+  r(1, 1) = std::cos(yaw);
+  return r;
+}
 
 Status Prefixed(Status status, const std::string& prefix) {
   if (status) return status;
@@ -51,6 +65,49 @@ Status TeacherOptions::Validate() const {
     return InvalidArgument("max_stored_parallax_rad must be > 0, got " +
                                std::to_string(max_stored_parallax_rad),
                            "/max_stored_parallax_rad");
+  }
+  if (route_link_viewframes < 1) {
+    return InvalidArgument("route_link_viewframes must be >= 1, got " +
+                               std::to_string(route_link_viewframes),
+                           "/route_link_viewframes");
+  }
+  if (route_link_min_matches < 1) {
+    return InvalidArgument("route_link_min_matches must be >= 1, got " +
+                               std::to_string(route_link_min_matches),
+                           "/route_link_min_matches");
+  }
+  if (!(odometry_yaw_gate_rad > 0.0) || !std::isfinite(odometry_yaw_gate_rad)) {
+    return InvalidArgument("odometry_yaw_gate_rad must be finite and > 0, got " +
+                               std::to_string(odometry_yaw_gate_rad),
+                           "/odometry_yaw_gate_rad");
+  }
+  if (!(odometry_yaw_gate_per_m >= 0.0) || !std::isfinite(odometry_yaw_gate_per_m)) {
+    return InvalidArgument("odometry_yaw_gate_per_m must be finite and >= 0, got " +
+                               std::to_string(odometry_yaw_gate_per_m),
+                           "/odometry_yaw_gate_per_m");
+  }
+  if (!(odometry_yaw_gate_per_rad >= 0.0) || !std::isfinite(odometry_yaw_gate_per_rad)) {
+    return InvalidArgument("odometry_yaw_gate_per_rad must be finite and >= 0, got " +
+                               std::to_string(odometry_yaw_gate_per_rad),
+                           "/odometry_yaw_gate_per_rad");
+  }
+  if (!(min_viewframe_spacing_m >= 0.0) || !std::isfinite(min_viewframe_spacing_m)) {
+    return InvalidArgument("min_viewframe_spacing_m must be finite and >= 0, got " +
+                               std::to_string(min_viewframe_spacing_m),
+                           "/min_viewframe_spacing_m");
+  }
+  if (!(max_viewframe_spacing_m >= 0.0) || !std::isfinite(max_viewframe_spacing_m)) {
+    return InvalidArgument("max_viewframe_spacing_m must be finite and >= 0, got " +
+                               std::to_string(max_viewframe_spacing_m),
+                           "/max_viewframe_spacing_m");
+  }
+  if (max_viewframe_spacing_m > 0.0 &&
+      max_viewframe_spacing_m <= min_viewframe_spacing_m) {
+    return InvalidArgument(
+        "max_viewframe_spacing_m must be 0 or > min_viewframe_spacing_m (" +
+            std::to_string(min_viewframe_spacing_m) + "), got " +
+            std::to_string(max_viewframe_spacing_m),
+        "/max_viewframe_spacing_m");
   }
   if (min_viewframe_landmarks < 1) {
     return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
@@ -127,10 +184,31 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
       tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed) {}
 
+bool Teacher::YawAgreesWithOdometry(
+    const Eigen::Matrix3d& route_from_body,
+    const Eigen::Matrix3d& route_from_reference,
+    const std::optional<TeachOdometry>& reference_odometry) const {
+  if (!odometry_ || !reference_odometry || !rotation_established_) return true;
+  const double wheels = WrapAngle(odometry_->yaw_rad - reference_odometry->yaw_rad);
+  const double driven = std::hypot(odometry_->x_m - reference_odometry->x_m,
+                                   odometry_->y_m - reference_odometry->y_m);
+  const double vision =
+      WrapAngle(YawOf(route_from_body) - YawOf(route_from_reference));
+  const double gate = options_.odometry_yaw_gate_rad +
+                      options_.odometry_yaw_gate_per_m * driven +
+                      options_.odometry_yaw_gate_per_rad * std::abs(wheels);
+  return std::abs(WrapAngle(vision - wheels)) <= gate;
+}
+
 Result<TeachStep> Teacher::Observe(
     const Observation& observation,
-    const std::optional<Eigen::Vector3d>& position_in_route) {
+    const std::optional<Eigen::Vector3d>& position_in_route,
+    const std::optional<TeachOdometry>& odometry) {
   if (finished_) return FailedPrecondition("teaching already finished");
+  if (odometry && (!std::isfinite(odometry->x_m) || !std::isfinite(odometry->y_m) ||
+                   !std::isfinite(odometry->yaw_rad))) {
+    return InvalidArgument("odometry must be finite", "/odometry");
+  }
   for (size_t i = 0; i < observation.landmarks.size(); ++i) {
     const Bearing& b = observation.landmarks[i].bearing_in_body;
     if (!b.allFinite() || std::abs(b.norm() - 1.0) > kUnitNormTol) {
@@ -146,6 +224,8 @@ Result<TeachStep> Teacher::Observe(
   current_.matched_previous = tracks.continued;
   ++frames_;
   last_position_ = position_in_route;
+  previous_odometry_ = odometry_;
+  odometry_ = odometry;
 
   TeachStep step;
   // Rotation against the last viewframe: the landmarks tracked since.
@@ -159,19 +239,20 @@ Result<TeachStep> Teacher::Observe(
     current_index.push_back(static_cast<int>(i));
   }
   step.tracked_from_viewframe = static_cast<int>(matches.size());
+  // Z∞ against the last viewframe: δ_t, the used set and the chaining
+  // fallback.
   bool have_rotation = false;
   // Z∞'s inliers (far and near): δ_t over all tracked landmarks is
   // dominated by the few wrong matches (Pseudo-Huber grows linearly).
   std::vector<int> inliers;
+  Eigen::Matrix3d viewframe_from_body = Eigen::Matrix3d::Identity();
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     step.zinf_status = estimate->status;
     if (estimate->has_rotation()) {
-      route_from_body_ =
-          route_from_viewframe_ * estimate->reference_from_current;
+      viewframe_from_body = estimate->reference_from_current;
       have_rotation = true;
-      rotation_established_ = true;
       step.rotation_from_viewframe = true;
       const Eigen::Matrix3d body_from_reference =
           estimate->reference_from_current.transpose();
@@ -188,9 +269,49 @@ Result<TeachStep> Teacher::Observe(
                      estimate->near_inliers.end());
     }
   }
-  // Fallback: frame to frame (after a viewframe with few survivors, or when
-  // the far set against the viewframe is lost).
-  if (!have_rotation && !tracks.matches.empty()) {
+  // 1. The route frame against the oldest kept viewframe that still shares
+  // enough tracked landmarks: one long link instead of many short ones.
+  bool have_route = false;
+  if (options_.route_link_viewframes > 1 && rotation_established_) {
+    for (const LinkViewframe& link : links_) {
+      if (link.index == viewframes_added_) break;  // the last one: step 2
+      std::vector<BearingMatch> linked;
+      for (size_t i = 0; i < current_.landmarks.size(); ++i) {
+        const auto it = link.bearings.find(current_.track_ids[i]);
+        if (it == link.bearings.end()) continue;
+        linked.push_back({it->second, current_.landmarks[i].bearing_in_body});
+      }
+      if (static_cast<int>(linked.size()) < options_.route_link_min_matches)
+        continue;
+      Result<ZinfEstimate> estimate = zinf_.Estimate(linked);
+      LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
+      if (!estimate->has_rotation()) continue;
+      const Eigen::Matrix3d linked_route =
+          link.route_from_viewframe * estimate->reference_from_current;
+      if (!YawAgreesWithOdometry(linked_route, link.route_from_viewframe,
+                                 link.odometry)) {
+        continue;
+      }
+      route_from_body_ = linked_route;
+      have_route = true;
+      step.link_viewframes = viewframes_added_ - link.index;
+      break;
+    }
+  }
+  // 2. Chaining from the last viewframe.
+  if (!have_route && have_rotation) {
+    const Eigen::Matrix3d chained =
+        route_from_viewframe_ * viewframe_from_body;
+    if (YawAgreesWithOdometry(chained, route_from_viewframe_,
+                              viewframe_odometry_)) {
+      route_from_body_ = chained;
+      have_route = true;
+    }
+  }
+  if (have_route) rotation_established_ = true;
+  // 3. Frame to frame (after a viewframe with few survivors, or when the
+  // far set against the viewframe is lost), then the wheels.
+  if (!have_route && rotation_established_ && !tracks.matches.empty()) {
     std::vector<BearingMatch> f2f;
     f2f.reserve(tracks.matches.size());
     for (const DescriptorMatch& m : tracks.matches) {
@@ -200,9 +321,19 @@ Result<TeachStep> Teacher::Observe(
     Result<ZinfEstimate> estimate = zinf_.Estimate(f2f);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     if (estimate->has_rotation()) {
-      route_from_body_ =
+      const Eigen::Matrix3d integrated =
           route_from_previous_ * estimate->reference_from_current;
+      if (YawAgreesWithOdometry(integrated, route_from_previous_,
+                                previous_odometry_)) {
+        route_from_body_ = integrated;
+        have_route = true;
+      }
     }
+  }
+  if (!have_route && rotation_established_ && odometry_ && previous_odometry_) {
+    route_from_body_ =
+        route_from_previous_ *
+        RotationZ(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
@@ -215,9 +346,8 @@ Result<TeachStep> Teacher::Observe(
       reference.reserve(inliers.size());
       current.reserve(inliers.size());
       for (int i : inliers) {
-        reference.push_back(route_from_viewframe_ *
-                            matches[i].bearing_in_reference);
-        current.push_back(route_from_body_ * matches[i].bearing_in_current);
+        reference.push_back(matches[i].bearing_in_reference);
+        current.push_back(viewframe_from_body * matches[i].bearing_in_current);
       }
       Result<double> delta = DeltaT(reference, current, options_.huber_b);
       LTNAV_CHECK(delta.has_value()) << delta.error().message;
@@ -225,6 +355,19 @@ Result<TeachStep> Teacher::Observe(
     }
     trigger = step.delta_t > options_.delta_t_threshold ||
               step.tracked_from_viewframe < options_.min_tracked_from_viewframe;
+    if (odometry_ && viewframe_odometry_) {
+      const double driven = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
+                                        odometry_->y_m - viewframe_odometry_->y_m);
+      if (options_.min_viewframe_spacing_m > 0.0 &&
+          driven < options_.min_viewframe_spacing_m &&
+          step.tracked_from_viewframe >= options_.min_tracked_from_viewframe) {
+        trigger = false;
+      }
+      if (options_.max_viewframe_spacing_m > 0.0 &&
+          driven >= options_.max_viewframe_spacing_m) {
+        trigger = true;
+      }
+    }
   } else if (frames_ > 2) {
     trigger = true;  // the first viewframe waits for enough survivors
   }
@@ -278,8 +421,14 @@ Status Teacher::AddViewframe(
   if (Status s = map_.AddViewframe(tracked, position_in_route); !s) return s;
   stored_ = std::move(stored);
   viewframes_added_ = index;
+  if (options_.route_link_viewframes > 1) {
+    links_.push_back({index, route_from_body_, bearings, odometry_});
+    while (static_cast<int>(links_.size()) > options_.route_link_viewframes)
+      links_.pop_front();
+  }
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
+  viewframe_odometry_ = odometry_;
   last_frame_added_ = true;
   return OkStatus();
 }

@@ -5,19 +5,41 @@
 // frame to frame (Hamming matching, ratio test, mutual check; a track
 // survives a few missed detections), and a track whose bearing has moved
 // more than max_stored_parallax_rad since it was stored is stored again
-// (so upper nodes keep the far landmarks, paper §III); the rotation
-// of the body against the route frame is integrated by Z∞ against the last
-// viewframe (frame-to-frame Z∞ when that fails), so every stored bearing is
-// rotation-compensated into the route frame; δ_t (Eq. 1) between the last
+// (so upper nodes keep the far landmarks, paper §III); every stored bearing
+// is rotation-compensated into the route frame; δ_t (Eq. 1) between the last
 // viewframe and now triggers the next viewframe; a triggered viewframe keeps
 // only the landmarks also matched in the previous image (volatile ones are
 // rejected); the map prunes itself online when LtMap::Options::budget_bytes
 // is set.
 //
+// The route frame, per frame, in this order:
+//  1. A long link: Z∞ (rotation and translation) against the oldest of the
+//     last route_link_viewframes viewframes that still shares at least
+//     route_link_min_matches tracked landmarks, times that viewframe's
+//     orientation. Its body bearings are the route-frame bearings stored
+//     there, derotated: landmarks seen from one place, so Z∞ models the
+//     parallax of the near ones. Chaining to the last viewframe every time
+//     adds a small rotation error per viewframe (about 0.6° per viewframe,
+//     23° over indoor-lab's 10 m); a link over many viewframes adds it once.
+//     (Z∞ against the stored route-frame bearings of all tracked landmarks
+//     at once was tried and drifts more, 62° on indoor-lab: they were stored
+//     at different places, so their parallax cannot be one translation and
+//     biases the rotation, and each newly stored landmark inherits the bias.)
+//  2. Fallback, chaining: Z∞ against the last viewframe, times its
+//     orientation (where no older viewframe shares enough landmarks).
+//  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
+//     base reports odometry), else the orientation is held.
+// With odometry, every estimate must turn by what the wheels turned since
+// the previous frame, within odometry_yaw_gate_rad, or it is refused (a
+// frame turned by wrong matches). Odometry is optional: without it the gate
+// and the wheel fallback are off. With it, viewframes are also spaced by
+// distance driven (TeacherOptions::min_viewframe_spacing_m).
+//
 // Frames: the route frame is the body frame at the first observation.
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <unordered_map>
 #include <vector>
@@ -76,6 +98,30 @@ struct TeacherOptions {
   // reaches the origin 10/10 at trims 0, -2, -4 with either.
   double max_stored_parallax_rad = 0.014;  // 0.8°
 
+  // Long links for the route frame (see the class comment): the last this
+  // many viewframes are kept for it (1: chaining to the last viewframe
+  // only, the behaviour of maps taught before), and a link needs this many
+  // tracked landmarks shared with its viewframe.
+  int route_link_viewframes = 4;
+  int route_link_min_matches = 40;
+  // With odometry: a rotation estimate whose yaw change since its
+  // reference (the linked viewframe, or the previous frame) differs from the
+  // wheels' by more than odometry_yaw_gate_rad + odometry_yaw_gate_per_m ·
+  // distance driven + odometry_yaw_gate_per_rad · |wheels' turn| is refused
+  // (wrong matches, too few landmarks). Wheels whose radii are off by 0.5 %
+  // each on a 0.33 m track turn about 1.2°/m (1σ) too much or too little.
+  double odometry_yaw_gate_rad = 0.0174532925199432958;      // 1°
+  double odometry_yaw_gate_per_m = 0.0523598775598298873;    // 3°/m
+  double odometry_yaw_gate_per_rad = 0.05;
+  // With odometry: viewframes are at least min_viewframe_spacing_m apart
+  // (δ_t grows with (distance / range)², so a fixed δ_t puts viewframes
+  // every few cm between near walls), and at most max_viewframe_spacing_m
+  // (an open place with only far landmarks still gets viewframes to home
+  // on). 0 switches each bound off. Without odometry only δ_t and the
+  // tracked count trigger.
+  double min_viewframe_spacing_m = 0.0;
+  double max_viewframe_spacing_m = 0.0;
+
   // Names the field, the value and the rule.
   Status Validate() const;
 };
@@ -90,11 +136,23 @@ struct TeachStep {
   int tracked_from_viewframe = 0;  // landmarks matched to the last viewframe
   ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
   bool rotation_from_viewframe = false;  // else integrated frame to frame
+  // The route frame came from a long link (step 1 of the class comment)
+  // over this many viewframes; 0 otherwise.
+  int link_viewframes = 0;
   Eigen::Matrix3d route_from_body = Eigen::Matrix3d::Identity();
   // Z∞'s inliers against the last viewframe (far set, then near set);
   // `taught_in_body` is the landmark's bearing at that viewframe. Empty
   // without a rotation against it.
   std::vector<UsedLandmark> used;
+};
+
+// Wheel odometry of the base: the body in the odometry frame (a fixed frame
+// the base integrates in since it started). It drifts; the Teacher uses only
+// its changes between frames and since the last viewframe.
+struct TeachOdometry {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
 };
 
 // Robot-loop only; owns its map until Finish() hands it out.
@@ -119,12 +177,15 @@ class Teacher {
 
   // One frame. `position_in_route` is where the frame was taken when the
   // caller knows it (the simulator's truth, for evaluation only: teaching
-  // never reads it); stored with the viewframe. Fails with
+  // never reads it); stored with the viewframe. `odometry` is the base's
+  // wheel odometry at the frame, when the base reports it. Fails with
   // kFailedPrecondition after Finish, kInvalidArgument on a non-unit bearing
-  // and with the map's error when adding a viewframe fails.
+  // or a non-finite odometry and with the map's error when adding a
+  // viewframe fails.
   Result<TeachStep> Observe(
       const Observation& observation,
-      const std::optional<Eigen::Vector3d>& position_in_route = std::nullopt);
+      const std::optional<Eigen::Vector3d>& position_in_route = std::nullopt,
+      const std::optional<TeachOdometry>& odometry = std::nullopt);
 
   // Adds the goal viewframe at the last frame (unless that frame just was
   // one), ends teaching and returns the map. kFailedPrecondition before the
@@ -136,6 +197,14 @@ class Teacher {
 
  private:
   Teacher(const TeacherOptions& options, LtMap map, uint64_t seed);
+  // Whether `route_from_body` turned by what the wheels say since the
+  // previous frame (always true without odometry).
+  // Whether `route_from_body` turned from `route_from_reference` by what the
+  // wheels turned since `reference_odometry` (true without odometry).
+  bool YawAgreesWithOdometry(
+      const Eigen::Matrix3d& route_from_body,
+      const Eigen::Matrix3d& route_from_reference,
+      const std::optional<TeachOdometry>& reference_odometry) const;
   Status AddViewframe(const std::optional<Eigen::Vector3d>& position_in_route);
 
   struct FrameTracks {
@@ -148,6 +217,9 @@ class Teacher {
   LtMap map_;
   FeatureTracker tracker_;
   ZinfEstimator zinf_;
+  std::optional<TeachOdometry> odometry_;           // at this frame
+  std::optional<TeachOdometry> previous_odometry_;  // at the previous frame
+  std::optional<TeachOdometry> viewframe_odometry_;  // at the last viewframe
   bool finished_ = false;
   int frames_ = 0;
   bool last_frame_added_ = false;
@@ -172,6 +244,14 @@ class Teacher {
   // The last viewframe: body bearings by track id, and its orientation.
   std::unordered_map<uint64_t, Bearing> viewframe_bearings_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
+  // The last route_link_viewframes viewframes, oldest first, for long links.
+  struct LinkViewframe {
+    int index = 0;
+    Eigen::Matrix3d route_from_viewframe;
+    std::unordered_map<uint64_t, Bearing> bearings;  // body, by track id
+    std::optional<TeachOdometry> odometry;
+  };
+  std::deque<LinkViewframe> links_;
 };
 
 }  // namespace ltnav::engine

@@ -332,6 +332,75 @@ TEST(Teacher, ResumeRejectsACompleteMap) {
   EXPECT_EQ(resumed.error().code, ErrorCode::kFailedPrecondition);
 }
 
+// Odometry as the base reports it: the true pose plus a yaw that drifts.
+TeachOdometry WheelsAt(const PlanarPose2& p, double yaw_drift_rad) {
+  return TeachOdometry{p.x_m, p.y_m, p.yaw_rad + yaw_drift_rad};
+}
+
+TEST(Teacher, OdometrySpacesViewframesByDistanceDriven) {
+  int counts[2] = {0, 0};
+  for (int with_odometry = 0; with_odometry < 2; ++with_odometry) {
+    PlanarWorld world(PlanarWorldOptions{});
+    TeacherOptions options;
+    options.delta_t_threshold = 2e-6;  // a viewframe every frame or two
+    options.min_viewframe_spacing_m = 0.5;
+    options.max_viewframe_spacing_m = 2.0;
+    Teacher teacher = NewTeacher(options);
+    std::optional<Eigen::Vector3d> last;
+    double closest_m = 1e9;
+    for (const PlanarPose2& p : WigglingDrive(8.0, 0.3)) {
+      const std::optional<TeachOdometry> odometry =
+          with_odometry ? std::optional(WheelsAt(p, 0.0)) : std::nullopt;
+      Result<TeachStep> step = teacher.Observe(
+          world.Observe(p, 0.0), Eigen::Vector3d(p.x_m, p.y_m, 0.0), odometry);
+      ASSERT_TRUE(step.has_value()) << step.error().message;
+      if (step->viewframe_added) {
+        if (last) {
+          closest_m = std::min(
+              closest_m, (*last - Eigen::Vector3d(p.x_m, p.y_m, 0.0)).norm());
+        }
+        last = Eigen::Vector3d(p.x_m, p.y_m, 0.0);
+      }
+    }
+    counts[with_odometry] = teacher.map().viewframe_count();
+    if (with_odometry) {
+      EXPECT_GE(closest_m, 0.5 - 1e-9);
+    }
+  }
+  EXPECT_GT(counts[0], 20);  // δ_t alone
+  EXPECT_LE(counts[1], 8.0 / 0.5 + 1);
+  EXPECT_GE(counts[1], 8.0 / 2.0);
+}
+
+// The route frame follows the landmarks, not the wheels: odometry whose
+// yaw drifts slowly (within the gate per frame) leaves it untouched.
+TEST(Teacher, RouteFrameIgnoresSlowOdometryDrift) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  double worst_rad = 0.0;
+  double drift = 0.0;
+  for (const PlanarPose2& p : WigglingDrive(8.0, 0.8)) {
+    drift += DegToRad(0.5);  // 40° by the end
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0), std::nullopt,
+                                             WheelsAt(p, drift));
+    ASSERT_TRUE(step.has_value()) << step.error().message;
+    const Eigen::Matrix3d truth = RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
+    worst_rad = std::max(worst_rad, RotationDistance(step->route_from_body, truth));
+  }
+  EXPECT_LT(worst_rad, kRotationTolRad);
+}
+
+TEST(Teacher, RejectsNonFiniteOdometry) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher();
+  Result<TeachStep> step = teacher.Observe(
+      world.Observe({0.0, 0.0, 0.0}, 0.0), std::nullopt,
+      TeachOdometry{0.0, std::nan(""), 0.0});
+  ASSERT_FALSE(step.has_value());
+  EXPECT_EQ(step.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(step.error().pointer, "/odometry");
+}
+
 TEST(TeacherOptions, ValidateNamesTheField) {
   TeacherOptions options;
   options.delta_t_threshold = 0.0;
@@ -342,6 +411,14 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   const Status zinf = options.Validate();
   ASSERT_FALSE(zinf.has_value());
   EXPECT_EQ(zinf.error().pointer.rfind("/zinf", 0), 0u);
+
+  options = TeacherOptions{};
+  options.min_viewframe_spacing_m = 1.0;
+  options.max_viewframe_spacing_m = 0.5;
+  EXPECT_EQ(options.Validate().error().pointer, "/max_viewframe_spacing_m");
+  options = TeacherOptions{};
+  options.route_link_min_matches = 0;
+  EXPECT_EQ(options.Validate().error().pointer, "/route_link_min_matches");
 }
 
 }  // namespace
