@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -123,6 +125,8 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   RouteFrame route;
   PlanarPose start;
   PlanarPose last;
+  double drift_deg = 0.0;       // over the viewframes
+  double last_drift_deg = 0.0;  // at the last frame (the goal viewframe)
   const engine::Duration limit = engine::FromSeconds(options.teach_limit_s);
   while (!op.done() && simulator.now().time_since_epoch() < limit) {
     engine::Result<engine::Observation> o = camera->Next(kFrameTimeout);
@@ -131,8 +135,16 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
       return Prefixed("teach camera", o.error());
     }
     // The operator sees the robot; the Teacher gets the true position only
-    // to store with its viewframes for scoring.
+    // to store with its viewframes for scoring, and the base's wheel
+    // odometry (slip, wheel-radius error) as its odometry input.
     const PlanarPose pose = simulator.robot().world_from_body();
+    engine::Result<Odometry> odometry = base.ReadOdometry();
+    std::optional<engine::TeachOdometry> teach_odometry;
+    if (odometry) {
+      teach_odometry = engine::TeachOdometry{odometry->odom_from_body.x_m,
+                                             odometry->odom_from_body.y_m,
+                                             odometry->odom_from_body.yaw_rad};
+    }
     if (taught.empty()) {
       route.world_from_route = pose;
       start = pose;
@@ -140,8 +152,18 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
     taught.push_back(Xy(pose));
     last = pose;
     engine::Result<engine::TeachStep> step =
-        teacher->Observe(*o, route.RouteFromWorld(Xy(pose)));
+        teacher->Observe(*o, route.RouteFromWorld(Xy(pose)), teach_odometry);
     if (!step) return Prefixed("teach", step.error());
+    // Scoring only: the route frame's yaw error against the truth.
+    const double yaw_error_deg =
+        std::abs(std::remainder(
+            std::atan2(step->route_from_body(1, 0), step->route_from_body(0, 0)) -
+                (pose.yaw_rad - start.yaw_rad),
+            2.0 * std::numbers::pi)) *
+        180.0 / std::numbers::pi;
+    if (step->viewframe_added)
+      drift_deg = std::max(drift_deg, yaw_error_deg);
+    last_drift_deg = yaw_error_deg;
     if (engine::Status s = base.Send(op.Command(pose)); !s)
       return Prefixed("teach base", s.error());
   }
@@ -166,6 +188,11 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
                0.0};
   run.frames = static_cast<int>(run.taught_path_in_world.size());
   run.wall_time_s = WallSecondsSince(wall_start);
+  run.drift_deg = std::max(drift_deg, last_drift_deg);
+  for (size_t i = 1; i < run.taught_path_in_world.size(); ++i) {
+    run.path_length_m +=
+        (run.taught_path_in_world[i] - run.taught_path_in_world[i - 1]).norm();
+  }
   return run;
 }
 
@@ -280,6 +307,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   r.path_error_m = r.frames > 0 ? path_error_sum_m / r.frames : 0.0;
   if (r.viewframes_reached > 0) r.viewframe_error_m /= r.viewframes_reached;
   r.sim_time_s = engine::ToSeconds(simulator.now().time_since_epoch());
+  r.teach_drift_deg = taught.drift_deg;
+  if (taught.path_length_m > 0.0)
+    r.viewframes_per_m = r.viewframes / taught.path_length_m;
+  if (taught.sim_time_s > 0.0) r.repeat_time_ratio = r.sim_time_s / taught.sim_time_s;
   r.wall_time_s = WallSecondsSince(wall_start);
   return r;
 }

@@ -107,6 +107,10 @@ struct TeachRun {
   int frames = 0;
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;
+  // Scoring only: the largest absolute yaw error of the Teacher's route
+  // frame against the truth at any of its viewframes (the goal's included).
+  double drift_deg = 0.0;
+  double path_length_m = 0.0;  // of the true taught path
 };
 
 struct RepeatRun {
@@ -138,6 +142,11 @@ struct RepeatRun {
   int frames = 0;
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;
+  // Of the teach this repeat used: its drift_deg, the trimmed map's
+  // viewframes per metre of the taught path, and sim_time_s / the teach's.
+  double teach_drift_deg = 0.0;
+  double viewframes_per_m = 0.0;
+  double repeat_time_ratio = 0.0;
   // For plotting, world frame: the trimmed map's viewframes in map order,
   // their landmark counts, and the true repeat path (every frame).
   std::vector<Eigen::Vector2d> viewframes_in_world;

@@ -93,5 +93,20 @@ TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
   EXPECT_LT(r.path_error_m, kPathErrorBoundM);
 }
 
+// The Teacher's route frame holds over a whole teach: its yaw against the
+// simulator's truth stays within 2° at every viewframe on both shipped
+// worlds. (Chaining Z∞ from viewframe to viewframe drifted by 20° and more
+// on indoor-lab.)
+TEST(TeachRepeatSim, RouteFrameHoldsOverTheWholeTeach) {
+  for (const char* name : {"indoor-lab", "outdoor-campus"}) {
+    const sim::World world = LoadWorld(name);
+    const sim::TeachRun taught = Teach(world, kSeed);
+    std::printf("%s: teach yaw drift %.2f deg over %d viewframes, %.1f m\n",
+                name, taught.drift_deg, taught.map.viewframe_count(),
+                taught.path_length_m);
+    EXPECT_LE(taught.drift_deg, 2.0) << name;
+  }
+}
+
 }  // namespace
 }  // namespace ltnav
