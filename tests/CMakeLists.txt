@@ -35,6 +35,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/p2os/p2os_base_test.cc
     drivers/p2os/packet_test.cc
     drivers/p2os/sip_test.cc
+    drivers/sim/change_test.cc
     drivers/sim/experiment_test.cc
     drivers/sim/omni_camera_test.cc
     drivers/sim/recording_test.cc
@@ -75,6 +76,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
+    server/request_guard_test.cc
     server/route_table_test.cc
     server/router_test.cc
     server/runtime/bounded_queue_test.cc
@@ -98,6 +100,7 @@ add_dependencies(ltnav_test_support ltnav)
 ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
+    api/browser_guard_api_test.cc
     api/json_schema_test.cc
     api/platform_api_test.cc
     api/ops_api_test.cc
@@ -113,6 +116,12 @@ add_test(NAME api.foxglove_client
           $<TARGET_FILE:ltnav> ${CMAKE_CURRENT_BINARY_DIR}/foxglove_client)
 set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
   SKIP_RETURN_CODE 77)
+
+# The Python client (proto/python/ltnav_client.py), module and CLI, against the
+# server with auth off and on.
+add_test(NAME api.python_client
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/ltnav_client_test.py $<TARGET_FILE:ltnav>)
+set_tests_properties(api.python_client PROPERTIES LABELS api TIMEOUT 240)
 
 # libFuzzer targets for the request and Foxglove parsers (clang only).
 option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
@@ -146,6 +155,7 @@ set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
 ltnav_test(NAME experiment_test LABELS experiment
   SRCS
     experiment/legacy_map_test.cc
+    experiment/realism_test.cc
     experiment/teach_repeat_rendered_test.cc
     experiment/teach_repeat_sim_test.cc
   DEPS ltnav::engine ltnav::drivers ltnav::db)
