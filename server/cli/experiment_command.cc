@@ -253,6 +253,21 @@ struct Row {
 
 // The mean of `field` over the runs where it is defined (not NaN): a run
 // that reached no viewframe has no viewframe error. NaN when none has one.
+double TeachDrift(const sim::RepeatRun& r) { return r.teach_drift_deg; }
+double ViewframesPerM(const sim::RepeatRun& r) { return r.viewframes_per_m; }
+double RepeatTimeRatio(const sim::RepeatRun& r) { return r.repeat_time_ratio; }
+
+// The largest `field` over the runs (teach drift: the worst seed).
+double Max(const std::vector<sim::RepeatRun>& runs,
+           double (*field)(const sim::RepeatRun&)) {
+  double best = std::nan("");
+  for (const sim::RepeatRun& r : runs) {
+    const double v = field(r);
+    if (!std::isnan(v) && !(v <= best)) best = v;
+  }
+  return best;
+}
+
 double Mean(const std::vector<sim::RepeatRun>& runs,
             double (*field)(const sim::RepeatRun&)) {
   double sum = 0.0;
@@ -596,7 +611,22 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"runs", row.runs.size()},
         {"repeat_sim_time_s", Number(Mean(row.runs, SimTime))},
         {"repeat_wall_time_s", Number(Mean(row.runs, WallTime))},
+        {"teach_drift_deg", Number(Max(row.runs, TeachDrift))},
+        {"viewframes_per_m", Number(Mean(row.runs, ViewframesPerM))},
+        {"repeat_time_ratio", Number(Mean(row.runs, RepeatTimeRatio))},
     });
+  }
+  // The teach's route-frame yaw error against the truth (worst seed), the
+  // map's density and the repeat's duration against the teach's.
+  std::cout << "trim  teach drift [deg]  viewframes/m  repeat time / teach\n";
+  for (const Row& row : rows) {
+    char line[128];
+    std::snprintf(line, sizeof(line), "%4s  %17s  %12s  %19s\n",
+                  TrimLabel(row.trim).c_str(),
+                  Cell(Max(row.runs, TeachDrift), "%.2f").c_str(),
+                  Cell(Mean(row.runs, ViewframesPerM), "%.2f").c_str(),
+                  Cell(Mean(row.runs, RepeatTimeRatio), "%.2f").c_str());
+    std::cout << line;
   }
   const double speedup = wall_s > 0.0 ? sim_time_s / wall_s : 0.0;
   char line[160];
