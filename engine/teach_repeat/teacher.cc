@@ -188,7 +188,10 @@ bool Teacher::YawAgreesWithOdometry(
     const Eigen::Matrix3d& route_from_body,
     const Eigen::Matrix3d& route_from_reference,
     const std::optional<TeachOdometry>& reference_odometry) const {
-  if (!odometry_ || !reference_odometry || !rotation_established_) return true;
+  if (!options_.use_odometry_yaw || !odometry_ || !reference_odometry ||
+      !rotation_established_) {
+    return true;
+  }
   const double wheels = WrapAngle(odometry_->yaw_rad - reference_odometry->yaw_rad);
   const double driven = std::hypot(odometry_->x_m - reference_odometry->x_m,
                                    odometry_->y_m - reference_odometry->y_m);
@@ -330,7 +333,8 @@ Result<TeachStep> Teacher::Observe(
       }
     }
   }
-  if (!have_route && rotation_established_ && odometry_ && previous_odometry_) {
+  if (!have_route && rotation_established_ && options_.use_odometry_yaw &&
+      odometry_ && previous_odometry_) {
     route_from_body_ =
         route_from_previous_ *
         RotationZ(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));

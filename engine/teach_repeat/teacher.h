@@ -29,9 +29,11 @@
 //     orientation (where no older viewframe shares enough landmarks).
 //  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
 //     base reports odometry), else the orientation is held.
-// With odometry, every estimate must turn by what the wheels turned since
-// the previous frame, within odometry_yaw_gate_rad, or it is refused (a
-// frame turned by wrong matches). Odometry is optional: without it the gate
+// Step 1 is off by default (route_link_viewframes 1: chaining, as maps were
+// taught before; see the measurements at that option). With odometry and
+// use_odometry_yaw (off by default), every estimate must turn by what the
+// wheels turned since its reference, within a gate, or it is refused (a
+// frame turned by wrong matches), and the wheels stand in as step 3. Odometry is optional: without it the gate
 // and the wheel fallback are off. With it, viewframes are also spaced by
 // distance driven (TeacherOptions::min_viewframe_spacing_m).
 //
@@ -100,10 +102,22 @@ struct TeacherOptions {
 
   // Long links for the route frame (see the class comment): the last this
   // many viewframes are kept for it (1: chaining to the last viewframe
-  // only, the behaviour of maps taught before), and a link needs this many
-  // tracked landmarks shared with its viewframe.
-  int route_link_viewframes = 4;
+  // only), and a link needs this many tracked landmarks shared with its
+  // viewframe. Default 1, chaining, as before: 4 links lowered teach drift
+  // at seed 1 (indoor-lab 23° → 3.9°, tune-park 1.2° → 0.4°, tune-corridor
+  // 7.6° → 7.6°; outdoor-campus 2.8° → 3.7°) but over 10 seeds the worst
+  // drift was still 18° on indoor-lab, the trees came out shallower and
+  // repeats got worse: `ltnav experiment --world indoor-lab --trims
+  // 0,1,2,3,4 --seeds 10 --start-offset-m 0` reached the goal 9, 10, 10,
+  // 8, 5 of 10 (chaining: 10, 10, 10, 10, 9) with path error 0.094 m at
+  // trim 0 (0.027 m), and outdoor-campus reverse at trim -4 8/10 (10/10).
+  int route_link_viewframes = 1;
   int route_link_min_matches = 40;
+  // Use the odometry given to Observe for the yaw gate and the wheel
+  // fallback below. Off by default: measured only together with long links
+  // (teach drift at seed 1 with chaining: tune-warehouse 22.0° → 14.7°,
+  // indoor-lab 26.3° → 23.4°), not on its own over repeats.
+  bool use_odometry_yaw = false;
   // With odometry: a rotation estimate whose yaw change since its
   // reference (the linked viewframe, or the previous frame) differs from the
   // wheels' by more than odometry_yaw_gate_rad + odometry_yaw_gate_per_m ·

@@ -93,11 +93,13 @@ TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
   EXPECT_LT(r.path_error_m, kPathErrorBoundM);
 }
 
-// The Teacher's route frame over a whole teach, yaw against the
+// The Teacher's route frame over a whole teach with long links and the
+// odometry gate (not the defaults, see teacher.h), yaw against the
 // simulator's truth at every viewframe, seed 1. Chaining Z∞ from viewframe
-// to viewframe (route_link_viewframes 1) drifts 23° on indoor-lab and fails
-// this; long links with the odometry gate give 3.9° there and 3.7° on
-// outdoor-campus (chaining: 2.8°), so the bounds are what is reached now.
+// to viewframe (the default, route_link_viewframes 1) drifts 23° on
+// indoor-lab and fails this; long links with the odometry gate give 3.9°
+// there and 3.7° on outdoor-campus (chaining: 2.8°): the bounds are what
+// they reach now.
 TEST(TeachRepeatSim, RouteFrameDriftStaysBounded) {
   const struct {
     const char* world;
@@ -105,7 +107,12 @@ TEST(TeachRepeatSim, RouteFrameDriftStaysBounded) {
   } cases[] = {{"indoor-lab", 5.0}, {"outdoor-campus", 4.5}};
   for (const auto& c : cases) {
     const sim::World world = LoadWorld(c.world);
-    const sim::TeachRun taught = Teach(world, kSeed);
+    sim::ExperimentOptions options;
+    options.teacher.route_link_viewframes = 4;
+    options.teacher.use_odometry_yaw = true;
+    engine::Result<sim::TeachRun> run = sim::Teach(world, kSeed, options);
+    ASSERT_TRUE(run.has_value()) << run.error().message;
+    const sim::TeachRun& taught = *run;
     std::printf("%s: teach yaw drift %.2f deg over %d viewframes, %.1f m\n",
                 c.world, taught.drift_deg, taught.map.viewframe_count(),
                 taught.path_length_m);

@@ -376,7 +376,9 @@ TEST(Teacher, OdometrySpacesViewframesByDistanceDriven) {
 // yaw drifts slowly (within the gate per frame) leaves it untouched.
 TEST(Teacher, RouteFrameIgnoresSlowOdometryDrift) {
   PlanarWorld world(PlanarWorldOptions{});
-  Teacher teacher = NewTeacher();
+  TeacherOptions options;
+  options.use_odometry_yaw = true;
+  Teacher teacher = NewTeacher(options);
   double worst_rad = 0.0;
   double drift = 0.0;
   for (const PlanarPose2& p : WigglingDrive(8.0, 0.8)) {
