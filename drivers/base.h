@@ -3,6 +3,9 @@
 // The robot-base seam (DESIGN §1, §4): velocity commands out, wheel odometry
 // in. A Pioneer over P2OS or the simulator sits behind it.
 
+#include <optional>
+#include <string>
+
 #include "engine/common/result.h"
 #include "engine/common/time.h"
 
@@ -33,8 +36,40 @@ struct Odometry {
   double angular_radps = 0.0;
 };
 
-// Robot-loop only, except EmergencyStop() which is thread-safe (the watchdog
-// calls it). Implementations stop the motors on their own when no command
+// Whether the base can drive now, for status and health. A base that has
+// no link to lose (the simulator) is always kConnected.
+struct BaseHealth {
+  enum class Link {
+    kNeverConnected,  // no working link since start-up
+    kConnected,       // the robot answers
+    kUnresponsive,    // linked, but the robot's reports stopped (held at zero)
+    kDisconnected,    // the link was lost; reconnecting with back-off
+  };
+  Link link = Link::kConnected;
+  std::string state;  // the driver's own word ("connected", "syncing", ...)
+  std::optional<double> battery_v;  // when the robot reports it
+  uint64_t connects = 0;  // links made since start-up
+  std::string last_error;
+
+  // kConnected: the only state a base moves in.
+  bool drivable() const { return link == Link::kConnected; }
+};
+inline const char* BaseLinkName(BaseHealth::Link link) {
+  switch (link) {
+    case BaseHealth::Link::kNeverConnected:
+      return "never_connected";
+    case BaseHealth::Link::kConnected:
+      return "connected";
+    case BaseHealth::Link::kUnresponsive:
+      return "unresponsive";
+    case BaseHealth::Link::kDisconnected:
+      return "disconnected";
+  }
+  return "disconnected";
+}
+
+// Robot-loop only, except EmergencyStop() and health(), which are
+// thread-safe (the watchdog and the API call them). Implementations stop the motors on their own when no command
 // arrives for their command timeout (0.5 s for the simulator).
 class RobotBase {
  public:
@@ -51,6 +86,14 @@ class RobotBase {
   // Stops at once and latches until ReleaseEmergencyStop(). Thread-safe.
   virtual void EmergencyStop() = 0;
   virtual void ReleaseEmergencyStop() = 0;
+
+  // The link to the robot now. Thread-safe and cheap (a lock and a copy).
+  virtual BaseHealth health() const {
+    BaseHealth h;
+    h.state = "connected";
+    h.connects = 1;
+    return h;
+  }
 };
 
 }  // namespace ltnav::drivers

@@ -29,6 +29,10 @@ class CommandDeadman {
     expired_ = false;
   }
 
+  // Forgets the request (zero until the next Request()), latch unchanged:
+  // after a fault of the link nothing from before it resumes.
+  void Clear() { linear_mps_ = angular_radps_ = 0.0; }
+
   void Latch() { latched_ = true; }
   void Release() {
     latched_ = false;

@@ -68,10 +68,17 @@ engine::Status P2osOptions::Validate() const {
                          {"cycle_ms", cycle}, {"refresh_ms", refresh},
                          {"pulse_ms", pulse}, {"sync_step_ms", sync_step},
                          {"sync_timeout_ms", sync_timeout},
+                         {"sip_stale_ms", sip_stale},
                          {"sip_timeout_ms", sip_timeout},
                          {"reconnect_min_ms", reconnect_min},
                          {"reconnect_max_ms", reconnect_max}}) {
     if (engine::Status s = positive(name, v); !s) return s;
+  }
+  if (sip_stale > sip_timeout) {
+    return engine::InvalidArgument("sip_stale_ms must be <= sip_timeout_ms, got " +
+                                       std::to_string(sip_stale.count()) + " > " +
+                                       std::to_string(sip_timeout.count()),
+                                   "/sip_stale_ms");
   }
   if (!(params.max_speed_mps > 0.0) || !(params.max_yaw_rate_radps > 0.0)) {
     return engine::InvalidArgument("robot speed limits must be > 0", "/params");
@@ -137,6 +144,7 @@ struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
 
 void P2osBase::Impl::Open() {
   if (stopping) return;
+  UpdateStatus([](P2osStatus& s) { ++s.open_attempts; });
   boost::system::error_code ec;
   port.open(options.device, ec);
   if (!ec) port.set_option(net::serial_port::baud_rate(options.baud), ec);
@@ -223,7 +231,10 @@ void P2osBase::Impl::HandlePacket(const Bytes& p) {
       sent_vel_mmps = sent_rvel_degps = INT_MIN;
       backoff = options.reconnect_min;
       UpdateStatus([&](P2osStatus& s) {
+        // A new link starts at rest: nothing requested before it resumes.
+        deadman.Clear();
         s.state = P2osState::kConnected;
+        s.unresponsive = false;
         s.robot_name = fields[0];
         s.robot_type = fields[1];
         s.robot_subtype = fields[2];
@@ -261,6 +272,7 @@ void P2osBase::Impl::HandlePacket(const Bytes& p) {
     s.left_stall = sip->left_stall;
     s.right_stall = sip->right_stall;
     s.motors_enabled = sip->motors_enabled;
+    s.unresponsive = false;
     ++s.sips;
   });
 }
@@ -305,6 +317,23 @@ void P2osBase::Impl::Tick() {
         self->Lost(reason);
       });
     } else {
+      if (now - last_sip > options.sip_stale) {
+        // The robot stopped reporting: it may still hear us, so zero goes
+        // on the wire now, and the request is dropped (it does not resume
+        // when the SIPs do).
+        linear = angular = 0.0;
+        UpdateStatus([&](P2osStatus& st) {
+          if (!st.unresponsive) {
+            st.unresponsive = true;
+            st.last_error = "no SIP from the robot for " +
+                            std::to_string(std::chrono::duration_cast<milliseconds>(
+                                               now - last_sip)
+                                               .count()) +
+                            " ms";
+          }
+          deadman.Clear();
+        });
+      }
       if (send_estop) Send(CommandPacket(Command::kEStop));
       const int vel = static_cast<int>(std::lround(
           std::clamp(linear, -options.params.max_speed_mps, options.params.max_speed_mps) *
@@ -383,7 +412,9 @@ void P2osBase::Impl::Lost(const std::string& reason) {
   writes.clear();
   writing = false;
   UpdateStatus([&](P2osStatus& s) {
+    deadman.Clear();  // nothing requested before the loss resumes after it
     s.state = P2osState::kDisconnected;
+    s.unresponsive = false;
     s.last_error = reason;
     s.commanded_linear_mps = 0.0;
     s.commanded_angular_radps = 0.0;
@@ -488,6 +519,10 @@ engine::Status P2osBase::Send(const VelocityCommand& command) {
       return engine::FailedPrecondition(
           std::string("robot base is ") + P2osStateName(impl_->status.state));
     }
+    if (impl_->status.unresponsive) {
+      return engine::FailedPrecondition("robot base is unresponsive: " +
+                                        impl_->status.last_error);
+    }
   }
   SetVelocity(command.linear_mps, command.angular_radps);
   return {};
@@ -506,6 +541,24 @@ engine::Result<Odometry> P2osBase::ReadOdometry() {
   odometry.linear_mps = s.linear_mps;
   odometry.angular_radps = s.angular_radps;
   return odometry;
+}
+
+BaseHealth P2osBase::health() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  const P2osStatus& s = impl_->status;
+  BaseHealth h;
+  h.state = P2osStateName(s.state);
+  h.connects = s.connects;
+  h.last_error = s.last_error;
+  if (s.state == P2osState::kConnected) {
+    h.link = s.unresponsive ? BaseHealth::Link::kUnresponsive : BaseHealth::Link::kConnected;
+    if (s.unresponsive) h.state = "unresponsive";
+    if (s.sips > 0) h.battery_v = s.battery_v;
+  } else {
+    h.link = s.connects == 0 ? BaseHealth::Link::kNeverConnected
+                             : BaseHealth::Link::kDisconnected;
+  }
+  return h;
 }
 
 P2osStatus P2osBase::status() const {

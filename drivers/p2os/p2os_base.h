@@ -4,8 +4,12 @@
 // Boost.Asio's serial port. Safe by default:
 //  - a velocity not renewed within `command_timeout` becomes zero velocity
 //    sent to the robot (never "keep the last speed");
+//  - a robot whose SIPs stop for `sip_stale` is sent zero velocity at once
+//    (it may still hear us); silent for `sip_timeout`, it gets a STOP and the
+//    line is closed and reopened;
 //  - serial loss or a silent robot stops the motors, reports the state and
-//    reconnects with exponential back-off;
+//    reconnects with exponential back-off; a request made before the fault
+//    never resumes on the new link (the next SetVelocity() does);
 //  - an emergency stop latches (ESTOP sent, zero velocity) until released;
 //  - Stop() and the destructor send STOP, then CLOSE, before closing.
 // Thread-safe: every public method may be called from any thread. The
@@ -32,6 +36,7 @@ struct P2osOptions {
   std::chrono::milliseconds pulse{1000};   // keep-alive when nothing else sent
   std::chrono::milliseconds sync_step{200};    // wait for each SYNC echo
   std::chrono::milliseconds sync_timeout{3000};  // whole handshake
+  std::chrono::milliseconds sip_stale{250};     // no SIP -> zero velocity
   std::chrono::milliseconds sip_timeout{1000};   // robot silent -> lost
   std::chrono::milliseconds reconnect_min{250};  // first back-off
   std::chrono::milliseconds reconnect_max{4000}; // back-off ceiling
@@ -50,6 +55,7 @@ const char* P2osStateName(P2osState state);
 
 struct P2osStatus {
   P2osState state = P2osState::kDisconnected;
+  bool unresponsive = false;  // connected, but no SIP for sip_stale
   bool estopped = false;
   std::string robot_name, robot_type, robot_subtype;  // from SYNC2
   OdometryTracker::Pose pose;       // odometry frame = pose at connection
@@ -62,6 +68,7 @@ struct P2osStatus {
   double commanded_angular_radps = 0.0;
   uint64_t sips = 0, bad_checksums = 0, skipped_bytes = 0;
   uint64_t connects = 0;       // successful handshakes
+  uint64_t open_attempts = 0;  // times the port was opened (or tried)
   uint64_t command_timeouts = 0;  // deadman firings
   std::string last_error;
 };
@@ -94,6 +101,8 @@ class P2osBase final : public RobotBase {
   engine::Result<Odometry> ReadOdometry() override;
 
   P2osStatus status() const;
+  // RobotBase: the link, and the battery voltage of the last SIP.
+  BaseHealth health() const override;
 
   struct Impl;  // opaque, defined in p2os_base.cc
 

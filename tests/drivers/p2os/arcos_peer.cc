@@ -71,6 +71,19 @@ void ArcosPeer::ComeBack() {
   synced_ = false;
 }
 
+void ArcosPeer::InjectNoise(int count) {
+  Bytes noise;
+  uint32_t state = 12345;
+  for (int i = 0; i < count; ++i) {
+    state = state * 1103515245u + 12345u;
+    uint8_t b = static_cast<uint8_t>(state >> 16);
+    if (b == kHeader0) b = 0x00;  // noise, not a packet
+    noise.push_back(b);
+  }
+  std::lock_guard<std::mutex> lock(pty_mu_);
+  Write(noise);
+}
+
 double ArcosPeer::x_mm() const {
   std::lock_guard<std::mutex> lock(mu_);
   return x_mm_;
@@ -182,9 +195,33 @@ void ArcosPeer::Run() {
           --corrupt_sips_;
           sip[6] ^= 0x10;
         }
-        std::lock_guard<std::mutex> lock(pty_mu_);
-        Write(sip);
-        if (!silent_) ++sips_sent_;
+        const Bytes head(sip.begin(), sip.begin() + static_cast<long>(sip.size() / 2));
+        const Bytes tail(sip.begin() + static_cast<long>(sip.size() / 2), sip.end());
+        if (truncate_sips_ > 0) {
+          --truncate_sips_;
+          std::lock_guard<std::mutex> lock(pty_mu_);
+          Write(head);
+        } else if (split_sips_ > 0) {
+          --split_sips_;
+          {
+            std::lock_guard<std::mutex> lock(pty_mu_);
+            Write(head);
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(30));
+          std::lock_guard<std::mutex> lock(pty_mu_);
+          Write(tail);
+          if (!silent_) {
+            ++sips_sent_;
+            last_sip_ticks_ = Clock::now().time_since_epoch().count();
+          }
+        } else {
+          std::lock_guard<std::mutex> lock(pty_mu_);
+          Write(sip);
+          if (!silent_) {
+            ++sips_sent_;
+            last_sip_ticks_ = Clock::now().time_since_epoch().count();
+          }
+        }
       }
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));

@@ -4,7 +4,9 @@
 // driver opens `link_path` (a symlink to the pty's slave) as it would open
 // /dev/ttyS0. The peer echoes the SYNC handshake, answers SYNC2 with its
 // name/type/subtype, integrates VEL/RVEL into a pose and sends a standard SIP
-// every 100 ms. Fault knobs: silence, corrupted bytes, hang-up and return.
+// every 100 ms. Fault knobs: silence, corrupted SIPs, line noise, SIPs cut
+// short or split in two writes, hang-up (the pty master closed: an unplug)
+// and return.
 // Thread-safe; runs its own thread.
 
 #include <atomic>
@@ -35,6 +37,12 @@ class ArcosPeer {
   void SetSilent(bool silent) { silent_ = silent; }
   // Flips one bit in each of the next `count` SIPs it sends.
   void CorruptNextSips(int count) { corrupt_sips_ = count; }
+  // Writes `count` bytes of noise (no valid header among them) now.
+  void InjectNoise(int count);
+  // Sends only the first half of each of the next `count` SIPs.
+  void TruncateNextSips(int count) { truncate_sips_ = count; }
+  // Sends each of the next `count` SIPs in two writes 30 ms apart.
+  void SplitNextSips(int count) { split_sips_ = count; }
   // Hangs up the line (closes the pty) and removes the link.
   void HangUp();
   // A new pty behind the same link, handshake state reset.
@@ -50,6 +58,11 @@ class ArcosPeer {
   bool opened() const { return opened_; }  // OPEN received since last SYNC
   double x_mm() const;
   int sips_sent() const { return sips_sent_; }
+  // When the last whole SIP was written (the epoch before the first).
+  std::chrono::steady_clock::time_point last_sip_at() const {
+    return std::chrono::steady_clock::time_point(
+        std::chrono::steady_clock::duration(last_sip_ticks_.load()));
+  }
 
  private:
   void OpenPty();
@@ -63,12 +76,15 @@ class ArcosPeer {
   int slave_fd_ = -1;
   std::atomic<bool> silent_{false};
   std::atomic<int> corrupt_sips_{0};
+  std::atomic<int> truncate_sips_{0};
+  std::atomic<int> split_sips_{0};
   std::atomic<bool> stop_{false};
   std::atomic<int> vel_mmps_{0};
   std::atomic<int> rvel_degps_{0};
   std::atomic<bool> opened_{false};
   std::atomic<bool> synced_{false};  // SYNC2 answered, OPEN expected
   std::atomic<int> sips_sent_{0};
+  std::atomic<std::chrono::steady_clock::rep> last_sip_ticks_{0};
   bool session_left_open_;
   mutable std::mutex mu_;
   std::vector<Received> received_;  // guarded by mu_

@@ -336,3 +336,217 @@ TEST(P2osBase, RefusesMotionAndOdometryWhileDisconnected) {
 
 }  // namespace
 }  // namespace ltnav::drivers::p2os
+
+// Faults on the serial line. The promise under test: zero velocity on the
+// wire within 0.5 s of a fault, reconnection with back-off, and no motion
+// on a new link (or after the robot answers again) until a new command.
+// Bounds come from the driver's options and the state the peer sampled
+// (when its last SIP left), not from how fast this machine schedules.
+namespace ltnav::drivers::p2os {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+// The promise, from the fault to zero velocity on the wire.
+constexpr milliseconds kFaultToZero{500};
+
+// Renews a velocity every 50 ms (as the robot loop would) until destroyed.
+class Renewer {
+ public:
+  Renewer(P2osBase& base, double linear_mps)
+      : thread_([this, &base, linear_mps](std::stop_token stop) {
+          while (!stop.stop_requested()) {
+            base.SetVelocity(linear_mps, 0.0);
+            std::this_thread::sleep_for(milliseconds(50));
+          }
+        }) {}
+
+ private:
+  std::jthread thread_;
+};
+
+// The first VEL with argument `value` the peer received after `after`.
+std::optional<Clock::time_point> FirstVel(const ArcosPeer& peer, int value,
+                                          Clock::time_point after) {
+  for (const auto& r : peer.received()) {
+    if (r.at > after && IsCommand(r, Command::kVel) && r.payload.size() == 4 &&
+        IntArg(r.payload) == value) {
+      return r.at;
+    }
+  }
+  return std::nullopt;
+}
+
+// Whether any VEL or RVEL other than zero arrived after `after`.
+bool AnyMotionAfter(const ArcosPeer& peer, Clock::time_point after) {
+  for (const auto& r : peer.received()) {
+    if (r.at > after && (IsCommand(r, Command::kVel) || IsCommand(r, Command::kRvel)) &&
+        r.payload.size() == 4 && IntArg(r.payload) != 0) {
+      return true;
+    }
+  }
+  return false;
+}
+
+TEST_F(P2osBaseTest, LineNoiseAndBrokenSipsNeverDropTheLinkOrTheCommand) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+  Renewer renew(*driver_, 0.2);
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; }, kEventDeadline));
+  const uint64_t sips_before = driver_->status().sips;
+
+  peer_->InjectNoise(40);
+  peer_->CorruptNextSips(2);
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().bad_checksums >= 2; },
+                                 kEventDeadline));
+  peer_->SplitNextSips(3);  // reassembled from two reads
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().sips >= sips_before + 5; },
+                                 kEventDeadline));
+  peer_->TruncateNextSips(1);  // half a packet, then the next whole one
+  peer_->InjectNoise(17);
+  const uint64_t sips_mid = driver_->status().sips;
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().sips >= sips_mid + 3; },
+                                 kEventDeadline));
+
+  const P2osStatus s = driver_->status();
+  EXPECT_EQ(s.state, P2osState::kConnected);
+  EXPECT_EQ(s.connects, 1u);  // never lost
+  EXPECT_FALSE(s.unresponsive);
+  EXPECT_GE(s.skipped_bytes, 40u + 17u);
+  EXPECT_GE(s.bad_checksums, 2u);
+  EXPECT_EQ(peer_->vel_mmps(), 200);  // the command held throughout
+  EXPECT_TRUE(driver_->health().drivable());
+  ASSERT_TRUE(driver_->health().battery_v.has_value());
+  EXPECT_NEAR(*driver_->health().battery_v, 13.0, 1e-9);
+}
+
+TEST_F(P2osBaseTest, AControllerThatStopsAnsweringGetsZeroWithinHalfASecond) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+  std::optional<Renewer> renew(std::in_place, *driver_, 0.3);
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+
+  peer_->SetSilent(true);  // still reads what the driver sends
+  const Clock::time_point fault = Clock::now();
+  const Clock::time_point last_sip = peer_->last_sip_at();
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return FirstVel(*peer_, 0, fault).has_value(); },
+                                 kEventDeadline));
+
+  // Driver bound: the last SIP + sip_stale + one cycle; the promise: 0.5 s.
+  const Clock::time_point zero_at = *FirstVel(*peer_, 0, fault);
+  EXPECT_LE(zero_at - fault, kFaultToZero);
+  const P2osOptions defaults;
+  EXPECT_LE(zero_at - last_sip, defaults.sip_stale + defaults.cycle + milliseconds(100));
+  EXPECT_FALSE(driver_->health().drivable());
+  // Renewals while the robot is silent change nothing on the wire.
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_FALSE(AnyMotionAfter(*peer_, zero_at));
+  renew.reset();  // the robot loop stops asking (its repeat pauses)
+
+  // After sip_timeout: STOP, the line closed and reopened; the robot answers
+  // again and nothing moves until the next command.
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().state != P2osState::kConnected; }, kEventDeadline));
+  peer_->SetSilent(false);
+  ASSERT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
+  const Clock::time_point reconnected = Clock::now();
+  std::this_thread::sleep_for(milliseconds(700));  // > the 0.5 s deadman
+  EXPECT_FALSE(AnyMotionAfter(*peer_, zero_at));
+  EXPECT_EQ(peer_->vel_mmps(), 0);
+
+  driver_->SetVelocity(0.2, 0.0);  // the operator's command
+  EXPECT_TRUE(
+      ArcosPeer::WaitFor([&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
+                         kEventDeadline));
+}
+
+TEST_F(P2osBaseTest, AShortSilenceDoesNotResumeTheCommandFromBeforeIt) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+  driver_->SetVelocity(0.3, 0.0);  // one request, fresh for 0.5 s
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+
+  peer_->SetSilent(true);
+  const Clock::time_point fault = Clock::now();
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().unresponsive; },
+                                 kEventDeadline));
+  peer_->SetSilent(false);  // back before sip_timeout: the same link
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return !driver_->status().unresponsive; },
+                                 kEventDeadline));
+  std::this_thread::sleep_for(milliseconds(300));
+
+  EXPECT_EQ(driver_->status().connects, 1u);
+  EXPECT_TRUE(FirstVel(*peer_, 0, fault).has_value());
+  EXPECT_FALSE(AnyMotionAfter(*peer_, fault));
+  EXPECT_EQ(peer_->vel_mmps(), 0);
+}
+
+TEST_F(P2osBaseTest, AnUnplugMidDriveStopsAndAReplugReconnectsWithBackOffAtRest) {
+  StartPeer();
+  StartDriver();  // reconnect back-off 50 ms doubling to 200 ms
+  ASSERT_TRUE(WaitConnected());
+  std::optional<Renewer> renew(std::in_place, *driver_, 0.3);
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  const uint64_t attempts_before = driver_->status().open_attempts;
+
+  peer_->HangUp();  // the pty master closes: the cable is out
+  const Clock::time_point fault = Clock::now();
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] {
+        const P2osStatus s = driver_->status();
+        return s.state != P2osState::kConnected && s.commanded_linear_mps == 0.0;
+      },
+      kEventDeadline));
+  EXPECT_LE(Clock::now() - fault, kFaultToZero);
+  EXPECT_EQ(driver_->health().link, BaseHealth::Link::kDisconnected);
+  renew.reset();  // the robot loop stops asking (its repeat pauses)
+  std::this_thread::sleep_for(milliseconds(1200));  // unplugged for a while
+
+  // Back-off: the delays 50, 100, 200, 200, ... ms between attempts bound
+  // how many fit in the time unplugged (plus the one at the loss).
+  const auto unplugged = Clock::now() - fault;
+  int most = 1;
+  for (milliseconds waited{0}, delay{50}; waited + delay <= unplugged;
+       waited += delay, delay = std::min(delay * 2, milliseconds(200))) {
+    ++most;
+  }
+  const uint64_t attempts = driver_->status().open_attempts - attempts_before;
+  EXPECT_GE(attempts, 2u);
+  EXPECT_LE(attempts, static_cast<uint64_t>(most));
+  EXPECT_THAT(driver_->status().last_error, ::testing::HasSubstr("cannot open"));
+
+  peer_->ComeBack();  // replugged
+  ASSERT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
+  const Clock::time_point reconnected = Clock::now();
+  std::this_thread::sleep_for(milliseconds(700));  // > the 0.5 s deadman
+  EXPECT_FALSE(AnyMotionAfter(*peer_, fault));
+  EXPECT_TRUE(FirstVel(*peer_, 0, fault).has_value());  // the new link starts at zero
+  EXPECT_TRUE(driver_->health().drivable());
+
+  driver_->SetVelocity(0.2, 0.0);  // the operator's command
+  EXPECT_TRUE(
+      ArcosPeer::WaitFor([&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
+                         kEventDeadline));
+}
+
+TEST(P2osBase, HealthSaysNeverConnectedUntilTheFirstHandshake) {
+  ltnav::test::TempDir dir;
+  SteadyClock clock;
+  P2osOptions options;
+  options.device = dir.File("no-such-tty");
+  P2osBase base(options, clock);
+  base.Start();
+
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return !base.health().last_error.empty(); },
+                                 kEventDeadline));
+  const BaseHealth h = base.health();
+  EXPECT_EQ(h.link, BaseHealth::Link::kNeverConnected);
+  EXPECT_FALSE(h.drivable());
+  EXPECT_FALSE(h.battery_v.has_value());
+  EXPECT_EQ(h.connects, 0u);
+}
+
+}  // namespace
+}  // namespace ltnav::drivers::p2os
