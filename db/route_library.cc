@@ -985,4 +985,69 @@ WHERE l.route_id = ? ORDER BY l.id)sql");
   }
 }
 
+Result<int64_t> RouteLibrary::StartRunLog(const RunLog& run) {
+  RunLog running = run;
+  running.outcome = std::string(kRunningOutcome);
+  running.ended_unix_ms = std::nullopt;
+  return AddRunLog(running);
+}
+
+Status RouteLibrary::FinishRunLog(int64_t run_id, const RunLog& end) {
+  if (end.outcome.empty() || end.outcome == kRunningOutcome) {
+    return engine::InvalidArgument(
+        "outcome must be a final one (not empty, not 'running'), got '" + end.outcome + "'",
+        "/outcome");
+  }
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    SQLite::Statement find(c, "SELECT outcome, started_unix_ms FROM run_logs WHERE id = ?");
+    find.bind(1, run_id);
+    if (!find.executeStep()) {
+      return engine::NotFound("run " + std::to_string(run_id) + " not found");
+    }
+    const std::string outcome = find.getColumn(0).getString();
+    const int64_t started = find.getColumn(1).getInt64();
+    if (outcome != kRunningOutcome) {
+      return engine::FailedPrecondition("run " + std::to_string(run_id) +
+                                        " already ended: " + outcome);
+    }
+    if (end.ended_unix_ms && *end.ended_unix_ms < started) {
+      return engine::InvalidArgument(
+          "ended_unix_ms " + std::to_string(*end.ended_unix_ms) +
+              " must not be before started_unix_ms " + std::to_string(started),
+          "/ended_unix_ms");
+    }
+    SQLite::Statement q(c, R"sql(
+UPDATE run_logs SET ended_unix_ms = ?, outcome = ?, metrics_json = ?, trace = ?
+WHERE id = ?)sql");
+    if (end.ended_unix_ms) q.bind(1, *end.ended_unix_ms);
+    q.bind(2, end.outcome);
+    q.bind(3, end.metrics_json.empty() ? std::string("{}") : end.metrics_json);
+    if (!end.trace.empty()) {
+      q.bindNoCopy(4, end.trace.data(), static_cast<int>(end.trace.size()));
+    }
+    q.bind(5, run_id);
+    q.exec();
+    t.commit();
+    return {};
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "end run " + std::to_string(run_id));
+  }
+}
+
+Result<int> RouteLibrary::AbortRunningRunLogs() {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::IMMEDIATE);
+    SQLite::Statement q(c, "UPDATE run_logs SET outcome = 'aborted' WHERE outcome = ?");
+    q.bind(1, std::string(kRunningOutcome));
+    const int changed = q.exec();
+    t.commit();
+    return changed;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "mark interrupted runs aborted");
+  }
+}
+
 }  // namespace ltnav::db

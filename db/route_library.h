@@ -59,7 +59,10 @@ struct RouteInfo {
   MapStatistics statistics;  // of the current version
 };
 
-// One repeat of a route (issue 8 run logs).
+// The outcome of a run log while its repeat is under way.
+inline constexpr char kRunningOutcome[] = "running";
+
+// One repeat of a route.
 struct RunLog {
   int64_t id = 0;  // set by AddRunLog
   int64_t route_id = 0;
@@ -68,7 +71,9 @@ struct RunLog {
   int trim_levels = 0;
   int64_t started_unix_ms = 0;
   std::optional<int64_t> ended_unix_ms = std::nullopt;
-  std::string outcome = {};  // e.g. "reached", "lost", "aborted"; non-empty
+  // "running" from StartRunLog until FinishRunLog; then e.g. "reached",
+  // "lost", "aborted", "refused". Non-empty.
+  std::string outcome = {};
   std::string metrics_json = {};  // the caller's JSON text, stored as is
   std::vector<uint8_t> trace = {};  // decimated telemetry, caller's encoding
 };
@@ -146,6 +151,18 @@ class RouteLibrary {
   engine::Result<int64_t> AddRunLog(const RunLog& run);
   // The route's runs, oldest first. kNotFound for an unknown route.
   engine::Result<std::vector<RunLog>> ListRunLogs(int64_t route_id);
+  // A repeat that starts now: stored at once with outcome "running" and no
+  // end (whatever `run` says of those), so a crash mid-repeat leaves a trace.
+  // Returns its id; the checks of AddRunLog.
+  engine::Result<int64_t> StartRunLog(const RunLog& run);
+  // Ends a running run: its end, outcome (not "running"), metrics and trace
+  // from `end` (its route, version, direction and start are kept).
+  // kNotFound for an unknown run; kFailedPrecondition when it already ended.
+  engine::Status FinishRunLog(int64_t run_id, const RunLog& end);
+  // Every run still "running" becomes "aborted" with no end time: called
+  // when the server opens the library, before any repeat can run, so these
+  // are the runs a crash or kill cut short. Returns how many.
+  engine::Result<int> AbortRunningRunLogs();
 
   // --- Teach checkpoints ------------------------------------------------
   // A teach writes its partial map after every viewframe, so a crash loses

@@ -173,4 +173,70 @@ TEST(RunLogs, RejectsBadRunsAndKeepsRunsOfADeletedVersion) {
 }
 
 }  // namespace
+TEST(RunLogs, AStartedRunIsRunningUntilFinishedWithItsOutcome) {
+  Fixture f;
+  const RunLog start{.route_id = f.route_id,
+                     .version = 1,
+                     .reverse = true,
+                     .started_unix_ms = 1000,
+                     .ended_unix_ms = 5000,  // ignored: a running run has no end
+                     .outcome = "reached"};  // ignored: it is "running"
+
+  auto id = f.library->StartRunLog(start);
+  ASSERT_TRUE(id.has_value()) << id.error().message;
+  const RunLog running = f.library->ListRunLogs(f.route_id)->front();
+  EXPECT_EQ(running.outcome, "running");
+  EXPECT_FALSE(running.ended_unix_ms.has_value());
+
+  const RunLog end{.ended_unix_ms = 9000,
+                   .outcome = "lost",
+                   .metrics_json = R"({"frames": 40})",
+                   .trace = {7, 8}};
+  ASSERT_TRUE(f.library->FinishRunLog(*id, end).has_value());
+  const RunLog got = f.library->ListRunLogs(f.route_id)->front();
+  EXPECT_EQ(got.id, *id);
+  EXPECT_EQ(got.outcome, "lost");
+  EXPECT_EQ(got.started_unix_ms, 1000);
+  EXPECT_EQ(got.ended_unix_ms, 9000);
+  EXPECT_TRUE(got.reverse);
+  EXPECT_EQ(got.metrics_json, end.metrics_json);
+  EXPECT_EQ(got.trace, end.trace);
+
+  // Once ended it stays ended; unknown runs and bad outcomes are refused.
+  EXPECT_EQ(f.library->FinishRunLog(*id, end).error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_EQ(f.library->FinishRunLog(*id + 100, end).error().code, ErrorCode::kNotFound);
+  auto other = f.library->StartRunLog(start);
+  ASSERT_TRUE(other.has_value());
+  RunLog still_running = end;
+  still_running.outcome = "running";
+  EXPECT_EQ(f.library->FinishRunLog(*other, still_running).error().pointer, "/outcome");
+  RunLog backwards = end;
+  backwards.ended_unix_ms = 999;
+  EXPECT_EQ(f.library->FinishRunLog(*other, backwards).error().pointer, "/ended_unix_ms");
+}
+
+TEST(RunLogs, RunsStillRunningWhenTheLibraryReopensAreAborted) {
+  Fixture f;
+  auto cut = f.library->StartRunLog({.route_id = f.route_id, .version = 1,
+                                     .started_unix_ms = 1000});
+  auto done = f.library->StartRunLog({.route_id = f.route_id, .version = 1,
+                                      .started_unix_ms = 2000});
+  ASSERT_TRUE(cut.has_value());
+  ASSERT_TRUE(done.has_value());
+  ASSERT_TRUE(
+      f.library->FinishRunLog(*done, {.ended_unix_ms = 3000, .outcome = "reached"}).has_value());
+
+  // What the server does on open, before any repeat runs.
+  auto aborted = f.library->AbortRunningRunLogs();
+
+  ASSERT_TRUE(aborted.has_value()) << aborted.error().message;
+  EXPECT_EQ(*aborted, 1);
+  const std::vector<RunLog> runs = f.library->ListRunLogs(f.route_id).value();
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].outcome, "aborted");
+  EXPECT_FALSE(runs[0].ended_unix_ms.has_value());
+  EXPECT_EQ(runs[1].outcome, "reached");
+  EXPECT_EQ(f.library->AbortRunningRunLogs().value(), 0);
+}
+
 }  // namespace ltnav::db
