@@ -126,6 +126,7 @@ void UdpBase::Impl::Tick() {
     if (status.odometry && now - last_odometry > options.odometry_timeout) {
       status.odometry.reset();
       status.last_error = "no odometry from the robot";
+      deadman.Clear();  // a robot answering again starts at rest
     }
   }
   // Always send: the robot's own deadman needs the stream, zero included.
@@ -147,6 +148,7 @@ void UdpBase::Impl::Receive() {
           std::lock_guard<std::mutex> lock(self->mu);
           if (odom && self->sender.address() == self->robot.address()) {
             self->status.odometry = odom;
+            ++self->status.odometry_datagrams;
             self->status.odometry_stamp = self->clock.Now();
             self->last_odometry = Now();
           } else {
@@ -240,6 +242,26 @@ engine::Result<Odometry> UdpBase::ReadOdometry() {
   odometry.linear_mps = o.linear_mps;
   odometry.angular_radps = o.angular_radps;
   return odometry;
+}
+
+BaseHealth UdpBase::health() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  const UdpBaseStatus& s = impl_->status;
+  BaseHealth h;
+  h.connects = s.odometry_datagrams > 0 ? 1 : 0;
+  h.last_error = s.last_error;
+  if (s.odometry) {
+    h.link = BaseHealth::Link::kConnected;
+    h.state = "connected";
+  } else if (s.odometry_datagrams > 0) {
+    h.link = BaseHealth::Link::kUnresponsive;
+    h.state = "no odometry";
+  } else {
+    h.link = BaseHealth::Link::kNeverConnected;
+    h.state = "waiting for odometry";
+    if (h.last_error.empty()) h.last_error = "no ODOM from " + impl_->options.host + " yet";
+  }
+  return h;
 }
 
 UdpBaseStatus UdpBase::status() const {

@@ -51,6 +51,7 @@ struct UdpBaseStatus {
   uint64_t sent = 0;
   uint64_t command_timeouts = 0;
   uint64_t bad_datagrams = 0;
+  uint64_t odometry_datagrams = 0;      // ODOMs from the robot since start-up
   std::optional<UdpOdometry> odometry;  // latest, while fresh
   engine::Timestamp odometry_stamp{};
   std::string last_error;
@@ -79,6 +80,9 @@ class UdpBase final : public RobotBase {
   engine::Result<Odometry> ReadOdometry() override;
 
   UdpBaseStatus status() const;
+  // RobotBase: connected while ODOMs arrive, never_connected before the
+  // first, unresponsive once they stopped for odometry_timeout.
+  BaseHealth health() const override;
 
   struct Impl;
 
