@@ -12,10 +12,15 @@ paths:
   /api/v1/health:
     get:
       operationId: getHealth
-      summary: The server is up
+      summary: Whether the robot can do its work (ok, degraded, failing, with reasons)
       responses:
         "200":
-          description: Healthy
+          description: ok or degraded (the reasons say why)
+          content:
+            application/json:
+              schema: {$ref: "schemas/health.json"}
+        "503":
+          description: failing (base, camera or loop; the reasons say why)
           content:
             application/json:
               schema: {$ref: "schemas/health.json"}

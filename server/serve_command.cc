@@ -191,6 +191,14 @@ int RunServe(const ServeConfig& config) {
   }
   api::Router router(clock, web_dir, loop.get(),
                      {.camera_panorama = static_cast<bool>(panorama_source)});
+  // Health tells the truth: base link, camera frames, loop rhythm, storage.
+  const std::string robot_name = ResolveRobotName(config);
+  router.set_health({.robot_name = robot_name,
+                     .base = hardware_base ? hardware_base.get()
+                             : rig         ? &rig->base()
+                                           : nullptr,
+                     .library = library->get(),
+                     .data_dir = config.data_dir});
   api::AddLibraryRoutes(router.routes(), **library);
   api::Authenticator::Options auth_options;
   auth_options.required = config.AuthRequired();
@@ -199,6 +207,7 @@ int RunServe(const ServeConfig& config) {
   router.set_authenticator(&auth);
   api::AddAuthRoutes(router.routes(), auth);
   api::ServerMetrics metrics(clock);
+  metrics.set_robot_name(robot_name);
   api::AddMetricsRoutes(router.routes(), metrics, loop.get(), &hub, &auth);
   LTNAV_LOG(kInfo, "serve") << (auth.required()
                                     ? "auth: a bearer token is required for mutating "

@@ -448,15 +448,24 @@ async function refreshStatus() {
 async function refreshHealth() {
   const box = $('health');
   try {
-    const h = await get('/api/v1/health');
-    state.health = h;
-    $('health-status').textContent = h.status;
-    $('health-version').textContent = h.version;
-    box.dataset.state = 'ok';
+    showHealth(await get('/api/v1/health'));
   } catch (e) {
+    // A failing robot answers 503 with the health body (reasons and all).
+    if (e instanceof ApiError && e.status === 503 && e.problem && e.problem.status) {
+      showHealth(e.problem);
+      return;
+    }
     box.dataset.state = 'error';
     $('health-status').textContent = 'unreachable';
   }
+}
+
+function showHealth(h) {
+  state.health = h;
+  const reasons = (h.reasons || []).map((r) => r.detail || r.code);
+  $('health-status').textContent = reasons.length ? `${h.status}: ${reasons.join('; ')}` : h.status;
+  $('health-version').textContent = h.version;
+  $('health').dataset.state = h.status === 'failing' ? 'error' : 'ok';
 }
 
 async function refreshOperations() {

@@ -2,6 +2,7 @@
 
 #include <sstream>
 
+#include "engine/version.h"
 #include "server/api/auth.h"
 
 namespace ltnav::server::api {
@@ -56,6 +57,11 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
                                   const runtime::TelemetryHub* hub,
                                   const Authenticator* auth) const {
   Exposition e;
+  // The robot name is checked at start-up ([A-Za-z0-9._-]), so it needs no
+  // escaping as a label value.
+  e.Family("ltnav_build_info", "gauge", "1, labelled with the version and the robot's name.");
+  e.Sample("ltnav_build_info", 1,
+           std::string("version=\"") + kVersion + "\",robot_name=\"" + robot_name_ + "\"");
   e.Family("ltnav_uptime_seconds", "gauge", "Seconds since the server started.");
   e.Sample("ltnav_uptime_seconds", engine::ToSeconds(clock_.Now() - started_));
 

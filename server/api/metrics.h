@@ -46,6 +46,9 @@ class ServerMetrics {
   uint64_t ws_dropped(WsEndpoint e) const { return ws_dropped_[Index(e)].load(); }
   uint64_t requests(const std::string& method, int status) const;
 
+  // The robot's name for ltnav_build_info; before the server starts.
+  void set_robot_name(std::string name) { robot_name_ = std::move(name); }
+
   // The whole exposition. `loop`, `hub` and `auth` are optional.
   std::string Render(const runtime::RobotLoop* loop, const runtime::TelemetryHub* hub,
                      const Authenticator* auth) const;
@@ -55,6 +58,7 @@ class ServerMetrics {
 
   const drivers::Clock& clock_;
   const engine::Timestamp started_;
+  std::string robot_name_ = "ltnav";
   mutable std::mutex mu_;
   std::map<std::pair<std::string, int>, uint64_t> requests_;  // guarded
   std::atomic<uint64_t> connections_refused_{0};

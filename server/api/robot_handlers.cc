@@ -48,6 +48,14 @@ Response GetStatus(const runtime::RobotLoop& loop, const RobotInfo& info) {
   body["heading_rad"] = s.odometry ? s.odometry->odom_from_body.yaw_rad : 0.0;
   body["speed_mps"] = s.odometry ? s.odometry->linear_mps : 0.0;
   body["camera"] = {{"panorama", info.camera_panorama}};
+  // Why a fault holds the robot (null when none), and the base's link and
+  // battery (null when it reports none, as the simulator).
+  body["fault"] = s.fault.empty() ? json() : json(s.fault);
+  body["base"] = {{"link", drivers::BaseLinkName(s.base.link)},
+                  {"state", s.base.state},
+                  {"battery_v", s.base.battery_v ? json(*s.base.battery_v) : json()},
+                  {"connects", s.base.connects},
+                  {"last_error", s.base.last_error}};
   return JsonResponse(200, body);
 }
 

@@ -1,7 +1,10 @@
 #include "server/cli/serve_config.h"
 
 #include <arpa/inet.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -167,6 +170,15 @@ Field LogLevelField() {
                set};
 }
 
+// A robot name goes into a Prometheus label and JSON unescaped: a host
+// name's characters only.
+bool ValidRobotName(const std::string& name) {
+  if (name.empty() || name.size() > 63) return false;
+  return std::all_of(name.begin(), name.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-';
+  });
+}
+
 const std::vector<Field>& Fields() {
   static const std::vector<Field> fields = {
       StringField("address", "address to bind (default 127.0.0.1)",
@@ -222,6 +234,9 @@ const std::vector<Field>& Fields() {
       BoolField("auth_required",
                 "true: require the token on loopback too (default false)",
                 &ServeConfig::auth_required),
+      StringField("robot_name",
+                  "this robot's name in health, /metrics and Foxglove (default: the host name)",
+                  &ServeConfig::robot_name),
   };
   return fields;
 }
@@ -372,6 +387,11 @@ Status ServeConfig::Validate() const {
                                std::to_string(max_ws_clients),
                            "/max_ws_clients");
   }
+  if (!robot_name.empty() && !ValidRobotName(robot_name)) {
+    return InvalidArgument("robot_name must be 1 to 63 of A-Z a-z 0-9 . _ -, got '" +
+                               robot_name + "'",
+                           "/robot_name");
+  }
   // The token's value never appears in a message.
   if (!auth_token.empty() && auth_token.size() < kMinTokenChars) {
     return InvalidArgument("auth_token must have at least " + std::to_string(kMinTokenChars) +
@@ -491,6 +511,13 @@ std::string ServeUsage() {
         << f.help << "\n";
   }
   return out.str();
+}
+
+std::string ResolveRobotName(const ServeConfig& config) {
+  if (!config.robot_name.empty()) return config.robot_name;
+  char host[256] = {};
+  if (gethostname(host, sizeof(host) - 1) == 0 && ValidRobotName(host)) return host;
+  return "ltnav";
 }
 
 }  // namespace ltnav::server

@@ -42,6 +42,9 @@ struct ServeConfig {
   std::string auth_token;
   std::string auth_token_file;
   bool auth_required = false;  // force auth on loopback too (tests)
+  // Names this robot in health, /metrics and Foxglove; empty: the host name
+  // (or "ltnav" when that is no valid name). 1-63 of [A-Za-z0-9._-].
+  std::string robot_name;
 
   // True when the API needs the bearer token: auth_required or an address
   // other than 127.0.0.0/8 and ::1.
@@ -51,6 +54,10 @@ struct ServeConfig {
   // value and the rule.
   engine::Status Validate() const;
 };
+
+// `robot_name`, or the host name when it is empty and a valid name, else
+// "ltnav".
+std::string ResolveRobotName(const ServeConfig& config);
 
 // Applies the JSON object in `text` over `config`. Unknown keys and values of
 // the wrong type are errors naming the key; `source` names the file.

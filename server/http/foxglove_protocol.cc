@@ -98,9 +98,9 @@ bool IsFoxgloveChannel(uint32_t id) {
   return false;
 }
 
-std::string FoxgloveServerInfo(const std::string& session_id) {
+std::string FoxgloveServerInfo(const std::string& session_id, const std::string& robot_name) {
   return json{{"op", "serverInfo"},
-              {"name", std::string("ltnav ") + kVersion},
+              {"name", robot_name + " (ltnav " + kVersion + ")"},
               {"capabilities", json::array()},
               {"supportedEncodings", json::array({"json"})},
               {"metadata", json::object()},

@@ -38,7 +38,10 @@ const std::vector<FoxgloveChannel>& FoxgloveChannels();
 bool IsFoxgloveChannel(uint32_t id);
 
 // Server → client text messages.
-std::string FoxgloveServerInfo(const std::string& session_id);
+// `robot_name` names the server as Studio shows it ("<robot_name> (ltnav
+// <version>)").
+std::string FoxgloveServerInfo(const std::string& session_id,
+                               const std::string& robot_name = "ltnav");
 std::string FoxgloveAdvertise();
 std::string FoxgloveUnadvertise();
 // level 0 info, 1 warning, 2 error.

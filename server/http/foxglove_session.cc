@@ -88,7 +88,7 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     }
     open_ = true;
     if (options_.metrics) options_.metrics->WsClientOpened(api::WsEndpoint::kFoxglove);
-    SendControl(FoxgloveServerInfo(NewSessionId()));
+    SendControl(FoxgloveServerInfo(NewSessionId(), router_.robot_name()));
     SendControl(FoxgloveAdvertise());
     hub_.Subscribe(shared_from_this());
     ScheduleStatus();

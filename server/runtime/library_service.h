@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "db/database.h"
@@ -25,19 +26,37 @@ namespace ltnav::server::runtime {
 class LibraryService {
  public:
   // Opens (or creates) the file at `path`; `now_unix_ms` stamps records.
+  // Run logs a crash left "running" become "aborted" (no repeat runs yet).
+  // `read_only`: db::Database::OpenOptions::read_only (every write fails).
   static engine::Result<std::unique_ptr<LibraryService>> Open(
-      const std::string& path, std::function<int64_t()> now_unix_ms);
+      const std::string& path, std::function<int64_t()> now_unix_ms,
+      bool read_only = false);
   LibraryService(const LibraryService&) = delete;
   LibraryService& operator=(const LibraryService&) = delete;
 
   // Runs `f(library)` under the library's mutex and returns what it returns.
+  // A failure because the disk is full or the file read-only is noted for
+  // health (storage_failure()).
   template <typename F>
   auto Run(F&& f) {
     std::lock_guard lock(mu_);
-    return f(*library_);
+    auto result = f(*library_);
+    if (!result.has_value()) NoteFailure(result.error());
+    return result;
   }
 
   const db::Database::Info& info() const { return database_->info(); }
+  // How many runs Open() marked aborted.
+  int aborted_on_open() const { return aborted_on_open_; }
+
+  // The last write refused because the disk is full or the library
+  // read-only, within `within_ms` of now; empty when none.
+  struct StorageFailure {
+    std::string kind;  // "read_only" or "full"
+    std::string message;
+    int64_t at_unix_ms = 0;
+  };
+  std::optional<StorageFailure> storage_failure(int64_t within_ms) const;
 
   // --- Routes in use --------------------------------------------------------
   // Marks `route_id` used by `user` ("repeat", "mission 3", ...); uses nest.
@@ -51,10 +70,15 @@ class LibraryService {
  private:
   LibraryService(std::unique_ptr<db::Database> database,
                  std::function<int64_t()> now_unix_ms);
+  void NoteFailure(const engine::Error& error);
 
   std::unique_ptr<db::Database> database_;
   std::unique_ptr<db::RouteLibrary> library_;
   std::mutex mu_;  // guards library_ (and the connection under it)
+  std::function<int64_t()> now_unix_ms_;
+  int aborted_on_open_ = 0;
+  mutable std::mutex failure_mu_;
+  std::optional<StorageFailure> failure_;  // guarded by failure_mu_
 
   mutable std::mutex usage_mu_;
   std::map<int64_t, std::pair<std::string, int>> usage_;  // id → user, count

@@ -33,6 +33,9 @@ struct Operations::Active {
   int trim_levels = 0;
   int version = 0;
   int64_t leg_started_unix_ms = 0;
+  // The run log of the leg now driven, written before the loop gets it
+  // ("running"), ended by its kRepeatEnded; 0 when it could not be written.
+  int64_t run_id = 0;
   bool loop_running = false;  // the loop has (or will get) the repeat
   bool paused = false;
   bool stop_requested = false;
@@ -454,8 +457,35 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   if (!error && trim_levels > 0) {
     if (Status s = map->PruneLevels(trim_levels); !s) error = s.error();
   }
+  // The run is logged "running" before the robot can move, so a crash or a
+  // kill mid-repeat leaves it in the library (the next start logs it aborted).
+  db::RunLog run;
+  Result<int64_t> run_id = engine::Unavailable("not started");
+  if (!error) {
+    run.route_id = route_id;
+    run.version = info->current_version;
+    run.reverse = reverse;
+    run.trim_levels = trim_levels;
+    run.started_unix_ms = now_unix_ms_();
+    run_id = library_.Run([&](db::RouteLibrary& lib) { return lib.StartRunLog(run); });
+    if (!run_id) {
+      LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": "
+                              << run_id.error().message;
+    }
+  }
+  // Ends the run row when the loop will never get the repeat.
+  auto end_run = [&](const std::string& outcome) {
+    if (!run_id) return;
+    db::RunLog end;
+    end.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
+    end.outcome = outcome;
+    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(*run_id, end); });
+  };
   std::lock_guard lock(mu_);
-  if (!still_wanted()) return;
+  if (!still_wanted()) {
+    end_run("aborted");
+    return;
+  }
   Operation* op = Find(op_id);
   if (error) {
     op->error = *error;
@@ -475,11 +505,13 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   active_->reverse = reverse;
   active_->trim_levels = trim_levels;
   active_->version = info->current_version;
-  active_->leg_started_unix_ms = now_unix_ms_();
+  active_->leg_started_unix_ms = run.started_unix_ms;
+  active_->run_id = run_id.value_or(0);
   LoopCommand command(LoopCommand::Kind::kStartRepeat);
   command.repeat = request;
   command.operation_id = op_id;
   if (!loop_.Post(command)) {
+    end_run("refused");
     op->error = engine::Unavailable("the robot loop's command queue is full");
     op->message = op->error->message;
     Finish(*op, "failed");
@@ -518,6 +550,10 @@ Result<Operation> Operations::ResumeRepeat() {
   if (op->state != "paused") return engine::FailedPrecondition("the repeat is not paused");
   if (loop_.estop_latched()) {
     return engine::FailedPrecondition("the emergency stop is latched; release it first");
+  }
+  if (const std::string fault = loop_.status().fault; !fault.empty()) {
+    return engine::FailedPrecondition("cannot resume while the robot is held by a fault (" +
+                                      fault + ")");
   }
   if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kResumeRepeat))) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
@@ -717,7 +753,9 @@ void Operations::HandleEvent(const LoopEvent& e) {
       if (!active_ || active_->id != e.operation_id) return;
       Operation* op = Find(e.operation_id);
       active_->paused = true;
-      op->message = "paused by " + e.message + "; release it, then resume";
+      op->message = e.message == "e-stop"
+                        ? "paused by e-stop; release it, then resume"
+                        : "paused by a fault (" + e.message + "); resume once it is cleared";
       Touch(*op, "paused");
       return;
     }
@@ -733,6 +771,13 @@ void Operations::HandleEvent(const LoopEvent& e) {
     if (!active_ || active_->id != e.operation_id) return;
     Operation* op = Find(e.operation_id);
     if (e.outcome == "refused") {
+      if (const int64_t refused_run = active_->run_id; refused_run != 0) {
+        db::RunLog end;
+        end.ended_unix_ms = std::max(active_->leg_started_unix_ms, now_unix_ms_());
+        end.outcome = "refused";
+        (void)library_.Run(
+            [&](db::RouteLibrary& lib) { return lib.FinishRunLog(refused_run, end); });
+      }
       op->error = engine::FailedPrecondition(e.message);
       op->message = "the robot refused the repeat: " + e.message;
       Finish(*op, "failed");
@@ -744,12 +789,20 @@ void Operations::HandleEvent(const LoopEvent& e) {
     run.reverse = active_->reverse;
     run.trim_levels = active_->trim_levels;
     run.started_unix_ms = active_->leg_started_unix_ms;
+    run.id = active_->run_id;
   }
   run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
   run.outcome = e.outcome;
   run.metrics_json = e.metrics_json;
   run.trace = e.trace;
-  Result<int64_t> run_id = library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
+  // The row written at the start is ended; without one (it could not be
+  // written) the whole run is logged now.
+  Result<int64_t> run_id =
+      run.id != 0 ? library_.Run([&](db::RouteLibrary& lib) -> Result<int64_t> {
+        if (Status s = lib.FinishRunLog(run.id, run); !s) return s.error();
+        return run.id;
+      })
+                  : library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
   if (!run_id) {
     LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": " << run_id.error().message;
   }

@@ -189,10 +189,7 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
     case LoopCommand::Kind::kEmergencyStop:
       estopped_ = true;
       teleop_.reset();
-      if (repeat_ && !repeat_->paused) {
-        repeat_->paused = true;  // release never resumes motion by itself
-        Emit(Event(Kind::kRepeatPaused, repeat_->request->operation_id, "e-stop"));
-      }
+      PauseForFault("e-stop");  // release never resumes motion by itself
       return;
     case LoopCommand::Kind::kRelease:
       estopped_ = false;
@@ -271,6 +268,12 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
       }
       return;
   }
+}
+
+void RobotLoop::PauseForFault(const std::string& reason) {
+  if (!repeat_ || repeat_->paused) return;
+  repeat_->paused = true;
+  Emit(Event(LoopEvent::Kind::kRepeatPaused, repeat_->request->operation_id, reason));
 }
 
 void RobotLoop::EndTeach() {
@@ -421,9 +424,9 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   return VelocityCommand{t.command.linear_mps, t.command.angular_radps};
 }
 
-LoopMode RobotLoop::ModeNow(bool have_frame) const {
+LoopMode RobotLoop::ModeNow(bool have_frame, bool base_drivable) const {
   if (estopped_) return LoopMode::kEStopped;
-  if (!have_frame) return LoopMode::kFault;
+  if (!have_frame || !base_drivable) return LoopMode::kFault;
   if (teach_) return LoopMode::kTeaching;
   if (repeat_) {
     if (repeat_->paused) return LoopMode::kPaused;
@@ -471,9 +474,14 @@ void RobotLoop::UpdateNavigationStatus() {  // under mu_
 
 void RobotLoop::Run(std::stop_token stop) {
   const double period_s = 1.0 / camera_.rate_hz();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    status_.started = wall_.Now();
+  }
   while (!stop.stop_requested()) {
     engine::Result<engine::Observation> frame = camera_.Next(options_.frame_timeout);
     const engine::Timestamp now = wall_.Now();
+    const drivers::BaseHealth base = base_.health();
     while (std::optional<LoopCommand> command = commands_.TryPop()) {
       Apply(*command, now);
     }
@@ -486,6 +494,22 @@ void RobotLoop::Run(std::stop_token stop) {
     const std::optional<drivers::Odometry> odom =
         odometry.has_value() ? std::optional<drivers::Odometry>(*odometry) : std::nullopt;
 
+    // A fault holds the robot: no frame (the camera stalled or failed) or a
+    // base that cannot drive (unplugged, silent, never connected). A repeat
+    // running then pauses, and nothing moves after the fault clears until
+    // the operator resumes it or sends a new teleop command.
+    std::string fault;
+    if (!frame.has_value()) {
+      fault = "camera: " + frame.error().message;
+    } else if (!base.drivable()) {
+      fault = std::string("base: ") + drivers::BaseLinkName(base.link) +
+              (base.last_error.empty() ? "" : ": " + base.last_error);
+    }
+    if (!fault.empty()) {
+      PauseForFault(fault);
+      if (!base.drivable()) teleop_.reset();
+    }
+
     // Teach and repeat see every frame; the repeater drives, else teleop.
     std::optional<VelocityCommand> navigated;
     if (frame.has_value()) navigated = Navigate(*frame, odom, now);
@@ -497,13 +521,11 @@ void RobotLoop::Run(std::stop_token stop) {
                                         : VelocityCommand::Stop();
     const engine::Status sent = estopped_ ? engine::Status() : base_.Send(motion);
 
-    const LoopMode mode = ModeNow(frame.has_value());
+    const LoopMode mode = ModeNow(frame.has_value(), base.drivable());
     if (mode != last_mode_) {
       PublishEvent(EventJson("mode", now,
                              {{"from", LoopModeName(last_mode_)}, {"to", LoopModeName(mode)}}));
-      if (mode == LoopMode::kFault) {
-        PublishEvent(EventJson("fault", now, {{"reason", "camera: " + frame.error().message}}));
-      }
+      if (mode == LoopMode::kFault) PublishEvent(EventJson("fault", now, {{"reason", fault}}));
       last_mode_ = mode;
     }
     bearings_.clear();
@@ -520,8 +542,12 @@ void RobotLoop::Run(std::stop_token stop) {
     }
     {
       std::lock_guard<std::mutex> lock(mu_);
+      status_.fault = fault;
+      status_.base = base;
+      status_.last_iteration = now;
       if (frame.has_value()) {
         ++status_.frames;
+        status_.last_frame = now;
         status_.landmarks = static_cast<int>(frame->landmarks.size());
       } else {
         if (frame.error().code == engine::ErrorCode::kDeadlineExceeded) {
@@ -545,7 +571,15 @@ void RobotLoop::Run(std::stop_token stop) {
                                      : (1 - kRateSmoothing) * status_.loop_rate_hz +
                                            kRateSmoothing / dt;
         }
-        if (dt > 1.5 * period_s) ++status_.overruns;
+        const bool overran = dt > 1.5 * period_s;
+        if (overran) ++status_.overruns;
+        iterations_.emplace_back(now, overran);
+        while (!iterations_.empty() && now - iterations_.front().first > kOverrunWindow) {
+          iterations_.pop_front();
+        }
+        status_.recent_iterations = iterations_.size();
+        status_.recent_overruns = static_cast<uint64_t>(std::count_if(
+            iterations_.begin(), iterations_.end(), [](const auto& i) { return i.second; }));
       }
     }
     last_iteration_ = now;

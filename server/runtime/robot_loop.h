@@ -6,12 +6,16 @@
 // leaves through the hub. Safety: no camera frame within `frame_timeout`
 // → zero velocity; a teleop command not renewed within `teleop_timeout`
 // → zero velocity; an e-stop latches until released; Stop() sends zero last.
+// A fault (no camera frame, or a base that cannot drive: never linked,
+// unplugged, silent) holds zero and pauses a running repeat; after it
+// clears nothing moves until the operator resumes (or sends new teleop).
 // Teaching and repeating (issue 9) run here too: a Teacher fed by every
 // frame while the operator drives by teleop, a Repeater that drives the
 // base; see navigation.h for what goes in and out.
 // Thread-safe: Post() and status() from any thread; the rest is the loop's.
 
 #include <atomic>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -68,6 +72,9 @@ enum class LoopMode {
 };
 const char* LoopModeName(LoopMode mode);
 
+// The window of LoopStatus::recent_overruns.
+inline constexpr engine::Duration kOverrunWindow = std::chrono::seconds(10);
+
 // Teach or repeat state, for status and telemetry.
 struct NavigationStatus {
   int64_t operation_id = 0;
@@ -89,10 +96,23 @@ struct NavigationStatus {
 
 struct LoopStatus {
   LoopMode mode = LoopMode::kIdle;
+  // Why the robot is held at zero by a fault ("camera: ...", "base: ..."),
+  // empty while camera and base both work. A repeat running at the fault
+  // is paused and stays paused until the operator resumes it.
+  std::string fault;
+  drivers::BaseHealth base;  // the base's link and battery, each iteration
   uint64_t frames = 0;           // camera frames handled
   uint64_t frame_timeouts = 0;   // no frame within frame_timeout (watchdog)
   uint64_t camera_errors = 0;    // the camera failed or ended
   uint64_t overruns = 0;         // iterations longer than a frame period
+  // Overruns among the last iterations of the last kOverrunWindow (wall).
+  uint64_t recent_overruns = 0;
+  uint64_t recent_iterations = 0;
+  // The loop's clock: when it started, last iterated and last had a frame
+  // (the epoch before the first).
+  engine::Timestamp started{};
+  engine::Timestamp last_iteration{};
+  engine::Timestamp last_frame{};
   double loop_rate_hz = 0.0;     // measured, smoothed
   int landmarks = 0;             // in the last frame
   drivers::VelocityCommand commanded;  // last sent to the base
@@ -152,7 +172,9 @@ class RobotLoop {
       const std::optional<drivers::Odometry>& odometry, engine::Timestamp now);
   void EndRepeat(const std::string& outcome, engine::Timestamp now);
   void EndTeach();
-  LoopMode ModeNow(bool have_frame) const;
+  LoopMode ModeNow(bool have_frame, bool base_drivable) const;
+  // Pauses a running repeat for `reason` (a fault or the e-stop).
+  void PauseForFault(const std::string& reason);
   void UpdateNavigationStatus();
 
   drivers::CameraSource& camera_;
@@ -177,6 +199,10 @@ class RobotLoop {
   struct Repeat;
   std::unique_ptr<Teach> teach_;
   std::unique_ptr<Repeat> repeat_;
+
+  // Loop thread only: iteration stamps and whether each overran, within
+  // kOverrunWindow.
+  std::deque<std::pair<engine::Timestamp, bool>> iterations_;
 
   // Loop thread only: the last frame's landmark bearings (body frame), at
   // most kTelemetryBearings, for the telemetry.

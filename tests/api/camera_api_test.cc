@@ -192,11 +192,15 @@ TEST_F(NoCameraApiTest, PanoramaAndStatusAre503Problems) {
   ASSERT_TRUE(status.has_value());
   EXPECT_EQ(status->status, 503);
   EXPECT_EQ(status->headers["content-type"], "application/problem+json");
+  // The sink never reports odometry: health says the base never linked.
   std::optional<HttpResponse> health = Get("/api/v1/health");
   ASSERT_TRUE(health.has_value());
-  EXPECT_EQ(health->status, 200);
+  EXPECT_EQ(health->status, 503);
   const json h = json::parse(health->body);
   EXPECT_EQ(h["robot_loop"], false);
+  EXPECT_EQ(h["status"], "failing");
+  ASSERT_EQ(h["reasons"].size(), 1u) << health->body;
+  EXPECT_EQ(h["reasons"][0]["code"], "base_never_connected");
   EXPECT_THAT(ValidateAgainstSchema(h, LoadSchema("health.json")), ::testing::IsEmpty());
 }
 

@@ -15,7 +15,8 @@ using ::testing::HasSubstr;
 using ::testing::IsEmpty;
 
 TEST(JsonSchema, AcceptsAValidHealthAnswer) {
-  const json health = {{"status", "ok"}, {"version", "0.1.0"}, {"uptime_s", 2.5}, {"robot_loop", true}};
+  const json health = {{"status", "ok"},     {"reasons", json::array()}, {"robot_name", "ltnav"},
+                       {"version", "0.1.0"}, {"uptime_s", 2.5},          {"robot_loop", true}};
 
   EXPECT_THAT(ValidateAgainstSchema(health, LoadSchema("health.json")), IsEmpty());
 }

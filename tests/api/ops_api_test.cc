@@ -460,5 +460,55 @@ TEST_F(OpsApiTest, ATeachCutByAPowerLossIsOfferedAndFinishedAfterRestart) {
   ExpectProblem(Delete(base), 404);
 }
 
+TEST_F(OpsApiTest, SigkillDuringARepeatRestartsIdleWithTheRunLoggedAborted) {
+  const int64_t a = CreateWorkspace("a");
+  const int64_t b = CreateWorkspace("b");
+  const int64_t route_id = Teach("killed", a, b, 1.5);
+  ASSERT_GT(route_id, 0);
+  const std::string runs_path = "/api/v1/routes/" + std::to_string(route_id) + "/runs";
+  const json before = GetJson(runs_path);
+  Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "reverse"}}), 202);
+  ASSERT_TRUE(WaitMode("repeating"));
+  // The run is in the library while the robot drives.
+  const json during = GetJson(runs_path);
+  EXPECT_THAT(ValidateAgainstSchema(during, LoadSchema("route-runs.json")), IsEmpty());
+  ASSERT_EQ(during["runs"].size(), before["runs"].size() + 1) << during.dump();
+  EXPECT_EQ(during["runs"].back()["outcome"], "running");
+  EXPECT_TRUE(during["runs"].back()["ended_unix_ms"].is_null());
+  const auto end = std::chrono::steady_clock::now() + seconds(10);
+  while (std::abs(Status()["speed_mps"].get<double>()) < 0.05 &&
+         std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  ASSERT_GT(std::abs(Status()["speed_mps"].get<double>()), 0.05) << "the repeat never drove";
+
+  KillAndRestart();  // SIGKILL: no shutdown path runs
+
+  // Idle, nothing commanded, nothing running; the route and its run kept.
+  const json s = Status();
+  EXPECT_EQ(s["mode"], "idle");
+  EXPECT_EQ(s["commanded"]["linear_mps"], 0.0);
+  EXPECT_EQ(s["commanded"]["angular_radps"], 0.0);
+  EXPECT_TRUE(s["operation_id"].is_null());
+  const json route = GetJson("/api/v1/routes/" + std::to_string(route_id));
+  EXPECT_EQ(route["name"], "killed");
+  EXPECT_EQ(route["complete"], true);
+  const json after = GetJson(runs_path);
+  EXPECT_THAT(ValidateAgainstSchema(after, LoadSchema("route-runs.json")), IsEmpty());
+  ASSERT_EQ(after["runs"].size(), during["runs"].size()) << after.dump();
+  const json& run = after["runs"].back();
+  EXPECT_EQ(run["id"], during["runs"].back()["id"]);
+  EXPECT_EQ(run["outcome"], "aborted");
+  EXPECT_TRUE(run["ended_unix_ms"].is_null());  // the server did not live to end it
+  EXPECT_EQ(run["reverse"], true);
+  // A fresh repeat works at once, and its run is a new row.
+  const json again =
+      Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "forward"}}), 202);
+  EXPECT_EQ(again["state"], "running");
+  ASSERT_TRUE(WaitMode("repeating"));
+  EXPECT_EQ(Operation(PostEmpty("/api/v1/repeat/stop"), 200)["state"], "cancelled");
+  EXPECT_EQ(GetJson(runs_path)["runs"].size(), after["runs"].size() + 1);
+}
+
 }  // namespace
 }  // namespace ltnav::test

@@ -22,6 +22,7 @@
 #include "tests/support/json_schema.h"
 #include "tests/support/process.h"
 #include "tests/support/serve_fixture.h"
+#include "tests/support/websocket_client.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::test {
@@ -44,6 +45,36 @@ TEST_F(ServeTest, HealthAnswersOkWithVersionAndUptime) {
   EXPECT_EQ(body["robot_loop"], true);  // the simulator
   EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("health.json")),
               ::testing::IsEmpty());
+}
+
+// The configured robot_name names the robot in health, /metrics and the
+// Foxglove server name.
+class NamedRobotTest : public ServeTest {
+ protected:
+  std::vector<std::string> ExtraFlags() const override { return {"--robot-name", "pioneer-7"}; }
+};
+
+TEST_F(NamedRobotTest, HealthMetricsAndFoxgloveNameTheRobot) {
+  const std::optional<HttpResponse> health = Get("/api/v1/health");
+  const std::optional<HttpResponse> metrics = Get("/metrics");
+  WebSocketClient fox;
+  ASSERT_EQ(fox.Connect(kHost, port_, "/api/v1/foxglove", "",
+                        {"Sec-WebSocket-Protocol: foxglove.websocket.v1"}),
+            101);
+  const nlohmann::json info =
+      nlohmann::json::parse(fox.ReadText(milliseconds(5000)).value_or("null"));
+
+  ASSERT_TRUE(health.has_value());
+  EXPECT_EQ(health->status, 200);
+  const nlohmann::json h = nlohmann::json::parse(health->body);
+  EXPECT_EQ(h["robot_name"], "pioneer-7");
+  EXPECT_EQ(h["status"], "ok");
+  EXPECT_TRUE(h["reasons"].empty()) << health->body;  // the simulator, a fresh library
+  ASSERT_TRUE(metrics.has_value());
+  EXPECT_THAT(metrics->body,
+              ::testing::HasSubstr(std::string("\nltnav_build_info{version=\"") + kVersion +
+                                   "\",robot_name=\"pioneer-7\"} 1\n"));
+  EXPECT_EQ(info.value("name", ""), std::string("pioneer-7 (ltnav ") + kVersion + ")");
 }
 
 TEST_F(ServeTest, UnknownPathIsProblemJson404) {

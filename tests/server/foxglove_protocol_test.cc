@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/version.h"
+
 namespace ltnav::server::http {
 namespace {
 
@@ -53,6 +55,12 @@ TEST(FoxgloveProtocol, ServerInfoNamesLtnavAndJsonEncoding) {
   EXPECT_EQ(info["name"].get<std::string>().rfind("ltnav", 0), 0u);
   EXPECT_EQ(info["supportedEncodings"], json::array({"json"}));
   EXPECT_EQ(info["sessionId"], "s1");
+}
+
+TEST(FoxgloveProtocol, ServerInfoNamesTheRobot) {
+  const json info = json::parse(FoxgloveServerInfo("s1", "pioneer-7"));
+
+  EXPECT_EQ(info["name"], std::string("pioneer-7 (ltnav ") + kVersion + ")");
 }
 
 TEST(FoxgloveProtocol, ParsesSubscribeAndUnsubscribe) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/version.h"
 #include "server/api/auth.h"
 
 namespace ltnav::server::api {
@@ -25,6 +26,19 @@ TEST(ServerMetrics, CountsRequestsByMethodAndStatus) {
   EXPECT_TRUE(HasLine(text, R"(ltnav_http_requests_total{method="POST",code="401"} 1)"));
   EXPECT_TRUE(HasLine(text, R"(ltnav_http_requests_total{method="other",code="405"} 1)"));
   EXPECT_EQ(metrics.requests("GET", 200), 2u);
+}
+
+TEST(ServerMetrics, BuildInfoCarriesTheVersionAndTheRobotsName) {
+  drivers::ManualClock clock;
+  ServerMetrics metrics(clock);
+  metrics.set_robot_name("pioneer-7");
+
+  const std::string text = metrics.Render(nullptr, nullptr, nullptr);
+
+  EXPECT_TRUE(HasLine(text, std::string("ltnav_build_info{version=\"") + kVersion +
+                                "\",robot_name=\"pioneer-7\"} 1"))
+      << text;
+  EXPECT_TRUE(HasLine(text, "# TYPE ltnav_build_info gauge"));
 }
 
 TEST(ServerMetrics, WebSocketGaugesAndDropCountersPerEndpoint) {

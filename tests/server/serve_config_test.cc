@@ -52,6 +52,22 @@ TEST(ServeConfig, BadPortNamesFieldValueAndRule) {
   EXPECT_EQ(config.error().pointer, "/port");
 }
 
+TEST(ServeConfig, RobotNameIsAHostNameLikeWordAndDefaultsToTheHostName) {
+  EXPECT_EQ(Parse({"--robot-name", "pioneer-7"})->robot_name, "pioneer-7");
+  EXPECT_EQ(ResolveRobotName(*Parse({"--robot-name", "pioneer-7"})), "pioneer-7");
+  const std::string resolved = ResolveRobotName(*Parse({}));
+  EXPECT_FALSE(resolved.empty());
+  EXPECT_LE(resolved.size(), 63u);
+
+  for (const std::string& bad :
+       std::vector<std::string>{"two words", "quote\"", std::string(64, 'a')}) {
+    auto config = Parse({"--robot-name", bad});
+    ASSERT_FALSE(config.has_value()) << bad;
+    EXPECT_EQ(config.error().pointer, "/robot_name");
+    EXPECT_NE(config.error().message.find("robot_name must be"), std::string::npos);
+  }
+}
+
 TEST(ServeConfig, SimSpeedIsAPositiveFactorUpToFifty) {
   EXPECT_EQ(Parse({"--sim-speed", "4"})->sim_speed, 4.0);
 

@@ -14,6 +14,7 @@
 #include <mutex>
 #include <thread>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "drivers/sim/sim_drivers.h"
@@ -53,7 +54,21 @@ class SimTimeClock final : public drivers::Clock {
 class OperatorCamera final : public drivers::CameraSource {
  public:
   explicit OperatorCamera(sim::Simulator& simulator) : camera_(simulator) {}
+  // A camera fault: frames stop (kStall: nothing within the timeout) or the
+  // camera fails (kError). Simulated time stands still meanwhile.
+  enum class Fault { kNone, kStall, kError };
+  void SetFault(Fault f) { fault_ = f; }
+
   engine::Result<engine::Observation> Next(engine::Duration timeout) override {
+    switch (fault_.load()) {
+      case Fault::kNone:
+        break;
+      case Fault::kStall:
+        std::this_thread::sleep_for(milliseconds(20));  // the wait, shortened
+        return engine::Error{engine::ErrorCode::kDeadlineExceeded, "no frame within 0.5 s", {}};
+      case Fault::kError:
+        return engine::Unavailable("capture failed: device unplugged");
+    }
     std::function<void(const drivers::PlanarPose&)> hook;
     {
       std::lock_guard lock(mu_);
@@ -71,6 +86,7 @@ class OperatorCamera final : public drivers::CameraSource {
 
  private:
   sim::SimCamera camera_;
+  std::atomic<Fault> fault_{Fault::kNone};
   std::mutex mu_;
   std::function<void(const drivers::PlanarPose&)> hook_;
 };
@@ -87,7 +103,18 @@ class RecordingBase final : public drivers::RobotBase {
   engine::Result<drivers::Odometry> ReadOdometry() override { return base_.ReadOdometry(); }
   void EmergencyStop() override { base_.EmergencyStop(); }
   void ReleaseEmergencyStop() override { base_.ReleaseEmergencyStop(); }
+  // The link a hardware base reports (the simulator's cannot break).
+  drivers::BaseHealth health() const override {
+    drivers::BaseHealth h = base_.health();
+    h.link = link.load();
+    if (!h.drivable()) {
+      h.state = drivers::BaseLinkName(h.link);
+      h.last_error = "serial read: Input/output error";
+    }
+    return h;
+  }
 
+  std::atomic<drivers::BaseHealth::Link> link{drivers::BaseHealth::Link::kConnected};
   std::atomic<double> last_linear_mps{0.0};
   std::atomic<double> last_angular_radps{0.0};
 
@@ -462,6 +489,101 @@ TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
   EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(ab); })->size(),
             1u);
   EXPECT_EQ(ops_->List().front().id, op->id);  // newest first
+}
+
+// Faults mid-repeat: the robot stops, status says why, the repeat pauses
+// and nothing moves until the operator resumes it. Distances are bounded by
+// the robot's deceleration from the speed sampled at the fault.
+class RepeatFaultTest : public OperationsTest {
+ protected:
+  // Starts a reverse repeat of a taught 2.5 m route and waits until it
+  // drives; returns the operation id.
+  int64_t RepeatUntilMoving() {
+    const int64_t route_id = TeachStraight("r", 2.5);
+    EXPECT_GT(route_id, 0);
+    const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
+    EXPECT_TRUE(WaitFor([&] {
+      const LoopStatus s = loop_->status();
+      return s.mode == LoopMode::kRepeating && s.odometry && s.navigation &&
+             s.navigation->step >= 2 && std::abs(s.odometry->linear_mps) > 0.1;
+    }));
+    return id;
+  }
+  // How far the robot may roll from `speed_mps` at its deceleration limit,
+  // plus one frame at that speed before the stop is sent.
+  double RollOutM(double speed_mps) const {
+    const sim::RobotOptions robot;
+    const double frame_s = 1.0 / camera_.rate_hz();
+    return speed_mps * speed_mps / (2.0 * robot.linear_decel_mps2) +
+           std::abs(speed_mps) * frame_s + 1e-3;
+  }
+  // After the fault cleared: held still for 20 frames (4 s simulated), paused.
+  void ExpectHeldStill(int64_t id, double speed_at_fault_mps,
+                       const drivers::PlanarPose& at_fault) {
+    ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+    WaitFrames(20);
+    const LoopStatus s = loop_->status();
+    EXPECT_EQ(s.mode, LoopMode::kPaused);
+    EXPECT_TRUE(s.fault.empty()) << s.fault;
+    EXPECT_EQ(s.commanded.linear_mps, 0.0);
+    EXPECT_EQ(s.commanded.angular_radps, 0.0);
+    EXPECT_NEAR(s.odometry->linear_mps, 0.0, 1e-6);
+    EXPECT_LE(Distance(Truth(), at_fault), RollOutM(speed_at_fault_mps));
+    EXPECT_EQ(ops_->Get(id)->state, "paused");
+  }
+  void CameraFaultPausesAndResumes(OperatorCamera::Fault fault, const char* detail) {
+    const int64_t id = RepeatUntilMoving();
+    const double speed = loop_->status().odometry->linear_mps;
+    const drivers::PlanarPose at_fault = Truth();
+
+    camera_.SetFault(fault);
+    ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
+    const LoopStatus faulted = loop_->status();
+    EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
+    EXPECT_EQ(faulted.commanded.angular_radps, 0.0);
+    EXPECT_THAT(faulted.fault, ::testing::HasSubstr(detail));
+    ASSERT_TRUE(WaitFor([&] { return ops_->Get(id)->state == "paused"; }));
+    EXPECT_THAT(ops_->Get(id)->message, ::testing::HasSubstr(detail));
+    // No resume while the camera is still out.
+    EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
+
+    camera_.SetFault(OperatorCamera::Fault::kNone);
+    ExpectHeldStill(id, speed, at_fault);
+
+    ASSERT_TRUE(ops_->ResumeRepeat().has_value());
+    const Operation ended = WaitEnded(id);
+    EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  }
+};
+
+TEST_F(RepeatFaultTest, ACameraThatStallsStopsAndPausesTheRepeatUntilResumed) {
+  CameraFaultPausesAndResumes(OperatorCamera::Fault::kStall, "no frame");
+}
+
+TEST_F(RepeatFaultTest, ACameraThatFailsStopsAndPausesTheRepeatUntilResumed) {
+  CameraFaultPausesAndResumes(OperatorCamera::Fault::kError, "device unplugged");
+}
+
+TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
+  const int64_t id = RepeatUntilMoving();
+  const double speed = loop_->status().odometry->linear_mps;
+  const drivers::PlanarPose at_fault = Truth();
+
+  base_.link = drivers::BaseHealth::Link::kDisconnected;
+  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
+  const LoopStatus faulted = loop_->status();
+  EXPECT_THAT(faulted.fault, ::testing::HasSubstr("base: disconnected"));
+  EXPECT_EQ(faulted.base.link, drivers::BaseHealth::Link::kDisconnected);
+  EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
+  ASSERT_TRUE(WaitFor([&] { return ops_->Get(id)->state == "paused"; }));
+  EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
+
+  base_.link = drivers::BaseHealth::Link::kConnected;  // reconnected
+  ExpectHeldStill(id, speed, at_fault);
+
+  ASSERT_TRUE(ops_->ResumeRepeat().has_value());
+  const Operation ended = WaitEnded(id);
+  EXPECT_EQ(ended.state, "succeeded") << ended.message;
 }
 
 }  // namespace
