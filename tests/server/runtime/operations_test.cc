@@ -533,12 +533,14 @@ class RepeatFaultTest : public OperationsTest {
   }
   void CameraFaultPausesAndResumes(OperatorCamera::Fault fault, const char* detail) {
     const int64_t id = RepeatUntilMoving();
-    const double speed = loop_->status().odometry->linear_mps;
-    const drivers::PlanarPose at_fault = Truth();
 
     camera_.SetFault(fault);
     ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
+    // The state sampled once the loop holds the robot (the simulator stands
+    // still while no frame comes).
     const LoopStatus faulted = loop_->status();
+    const double speed = faulted.odometry->linear_mps;
+    const drivers::PlanarPose at_fault = *faulted.truth;
     EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
     EXPECT_EQ(faulted.commanded.angular_radps, 0.0);
     EXPECT_THAT(faulted.fault, ::testing::HasSubstr(detail));
@@ -566,12 +568,13 @@ TEST_F(RepeatFaultTest, ACameraThatFailsStopsAndPausesTheRepeatUntilResumed) {
 
 TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
   const int64_t id = RepeatUntilMoving();
-  const double speed = loop_->status().odometry->linear_mps;
-  const drivers::PlanarPose at_fault = Truth();
 
   base_.link = drivers::BaseHealth::Link::kDisconnected;
   ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
+  // Sampled while the loop holds zero: the rest is the robot's braking.
   const LoopStatus faulted = loop_->status();
+  const double speed = faulted.odometry->linear_mps;
+  const drivers::PlanarPose at_fault = *faulted.truth;
   EXPECT_THAT(faulted.fault, ::testing::HasSubstr("base: disconnected"));
   EXPECT_EQ(faulted.base.link, drivers::BaseHealth::Link::kDisconnected);
   EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
