@@ -344,14 +344,19 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
   ASSERT_TRUE(paused.has_value());
   EXPECT_EQ(paused->state, "paused");
   ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
-  WaitFrames(1);
-  const drivers::PlanarPose held = Truth();
+  // Pose and speed from one status, once the loop holds zero: what is left
+  // is the ramp-down at the robot's deceleration limit.
+  const LoopStatus at_pause = loop_->status();
+  const drivers::PlanarPose held = *at_pause.truth;
+  const double speed = std::abs(at_pause.odometry->linear_mps);
   WaitFrames(10);  // 2 s of simulated time
 
   const LoopStatus s = loop_->status();
   EXPECT_EQ(s.commanded.linear_mps, 0.0);
   EXPECT_EQ(s.commanded.angular_radps, 0.0);
-  EXPECT_LT(Distance(Truth(), held), 0.05);  // only the ramp-down
+  const double ramp_down_m = speed * speed / (2.0 * sim::RobotOptions{}.linear_decel_mps2) +
+                             speed / camera_.rate_hz() + 1e-3;
+  EXPECT_LE(Distance(Truth(), held), ramp_down_m);
   EXPECT_EQ(ops_->Get(id)->state, "paused");
 
   ASSERT_TRUE(ops_->ResumeRepeat().has_value());
