@@ -9,6 +9,7 @@
 // It also knows which routes are in use (taught, repeated or part of a
 // running mission): pruning, restoring or deleting one of them is a 409.
 
+#include <concepts>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -40,9 +41,17 @@ class LibraryService {
   template <typename F>
   auto Run(F&& f) {
     std::lock_guard lock(mu_);
-    auto result = f(*library_);
-    if (!result.has_value()) NoteFailure(result.error());
-    return result;
+    using R = decltype(f(*library_));
+    if constexpr (requires(const R& r) {
+                    { r.has_value() } -> std::convertible_to<bool>;
+                    { r.error() } -> std::convertible_to<const engine::Error&>;
+                  }) {
+      R result = f(*library_);
+      if (!result.has_value()) NoteFailure(result.error());
+      return result;
+    } else {
+      return f(*library_);  // a plain value: nothing to note
+    }
   }
 
   const db::Database::Info& info() const { return database_->info(); }

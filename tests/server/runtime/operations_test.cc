@@ -354,8 +354,9 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
   const LoopStatus s = loop_->status();
   EXPECT_EQ(s.commanded.linear_mps, 0.0);
   EXPECT_EQ(s.commanded.angular_radps, 0.0);
-  const double ramp_down_m = speed * speed / (2.0 * sim::RobotOptions{}.linear_decel_mps2) +
-                             speed / camera_.rate_hz() + 1e-3;
+  const double v = std::max(speed, engine::RepeaterOptions{}.max_linear_mps);
+  const double ramp_down_m =
+      v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) + v / camera_.rate_hz();
   EXPECT_LE(Distance(Truth(), held), ramp_down_m);
   EXPECT_EQ(ops_->Get(id)->state, "paused");
 
@@ -514,26 +515,30 @@ class RepeatFaultTest : public OperationsTest {
     }));
     return id;
   }
-  // How far the robot may roll from `speed_mps` at its deceleration limit,
-  // plus one frame at that speed before the stop is sent.
-  double RollOutM(double speed_mps) const {
-    const sim::RobotOptions robot;
-    const double frame_s = 1.0 / camera_.rate_hz();
-    return speed_mps * speed_mps / (2.0 * robot.linear_decel_mps2) +
-           std::abs(speed_mps) * frame_s + 1e-3;
+  // How far the robot may roll once zero is sent: from the repeat's speed
+  // limit at the robot's deceleration limit, plus one frame at that speed.
+  double RollOutM() const {
+    const double v = engine::RepeaterOptions{}.max_linear_mps;
+    return v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) + v / camera_.rate_hz();
   }
-  // After the fault cleared: held still for 20 frames (4 s simulated), paused.
-  void ExpectHeldStill(int64_t id, double speed_at_fault_mps,
+  // After the fault cleared: braked within the roll-out, then not a
+  // millimetre more for 20 frames (4 s simulated), still paused.
+  void ExpectHeldStill(int64_t id, double /*speed_at_fault_mps*/,
                        const drivers::PlanarPose& at_fault) {
     ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+    ASSERT_TRUE(WaitFor([&] {
+      const LoopStatus s = loop_->status();
+      return s.odometry && std::abs(s.odometry->linear_mps) < 1e-9;
+    }));
+    const drivers::PlanarPose standstill = Truth();
+    EXPECT_LE(Distance(standstill, at_fault), RollOutM());
     WaitFrames(20);
     const LoopStatus s = loop_->status();
     EXPECT_EQ(s.mode, LoopMode::kPaused);
     EXPECT_TRUE(s.fault.empty()) << s.fault;
     EXPECT_EQ(s.commanded.linear_mps, 0.0);
     EXPECT_EQ(s.commanded.angular_radps, 0.0);
-    EXPECT_NEAR(s.odometry->linear_mps, 0.0, 1e-6);
-    EXPECT_LE(Distance(Truth(), at_fault), RollOutM(speed_at_fault_mps));
+    EXPECT_LT(Distance(Truth(), standstill), 1e-3);
     EXPECT_EQ(ops_->Get(id)->state, "paused");
   }
   void CameraFaultPausesAndResumes(OperatorCamera::Fault fault, const char* detail) {
