@@ -52,7 +52,10 @@ TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
                  {"odometry", nullptr}, {"last_error", ""},
                  {"route", nullptr}, {"viewframe", nullptr}, {"viewframe_count", nullptr},
                  {"heading_rad", 0.0}, {"speed_mps", 0.0}, {"memory_bytes", 0},
-                 {"operation_id", nullptr}, {"camera", {{"panorama", false}}}};
+                 {"operation_id", nullptr}, {"camera", {{"panorama", false}}},
+                 {"fault", nullptr},
+                 {"base", {{"link", "connected"}, {"state", "connected"}, {"battery_v", nullptr},
+                           {"connects", 1}, {"last_error", ""}}}};
   EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")), IsEmpty());
 
   status["commanded"] = nullptr;
