@@ -15,7 +15,8 @@ using ::testing::HasSubstr;
 using ::testing::IsEmpty;
 
 TEST(JsonSchema, AcceptsAValidHealthAnswer) {
-  const json health = {{"status", "ok"}, {"version", "0.1.0"}, {"uptime_s", 2.5}, {"robot_loop", true}};
+  const json health = {{"status", "ok"},     {"reasons", json::array()}, {"robot_name", "ltnav"},
+                       {"version", "0.1.0"}, {"uptime_s", 2.5},          {"robot_loop", true}};
 
   EXPECT_THAT(ValidateAgainstSchema(health, LoadSchema("health.json")), IsEmpty());
 }
@@ -51,7 +52,10 @@ TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
                  {"odometry", nullptr}, {"last_error", ""},
                  {"route", nullptr}, {"viewframe", nullptr}, {"viewframe_count", nullptr},
                  {"heading_rad", 0.0}, {"speed_mps", 0.0}, {"memory_bytes", 0},
-                 {"operation_id", nullptr}, {"camera", {{"panorama", false}}}};
+                 {"operation_id", nullptr}, {"camera", {{"panorama", false}}},
+                 {"fault", nullptr},
+                 {"base", {{"link", "connected"}, {"state", "connected"}, {"battery_v", nullptr},
+                           {"connects", 1}, {"last_error", ""}}}};
   EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")), IsEmpty());
 
   status["commanded"] = nullptr;
