@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # check_layering.sh [ROOT] — fails (exit 1) on an #include that breaks the
-# dependency direction of DESIGN §1 / STYLE §3, printing each offending line:
+# dependency direction written in cmake/README.md, printing each offending line:
 #   engine  -> std, Eigen, OpenCV (OpenCV only in engine/vision/)
 #   drivers -> engine (+ Boost.Asio for serial/UDP; never db/, server/, Beast, SQLite)
 #   db      -> engine types, SQLite (never drivers/, server/, Boost)

@@ -1,6 +1,6 @@
 # ltnav_library(NAME <folder> SRCS ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
 # Defines the static library ltnav_<folder> with the alias ltnav::<folder>.
-# The dependency lists are the allowed edges of DESIGN §1: a module may only
+# The dependency lists are the allowed edges of the dependency direction (cmake/README.md): a module may only
 # link what its folder is allowed to see (cmake/check_layering.sh checks the
 # #include side of the same rule).
 function(ltnav_library)
@@ -31,7 +31,7 @@ function(ltnav_test)
 endfunction()
 
 # Fails the configure step when a module links a module it must not see
-# (DESIGN §1): engine <- drivers <- server; db sees the engine only.
+# (cmake/README.md): engine <- drivers <- server; db sees the engine only.
 function(ltnav_check_link_edges)
   set(allowed_engine "")
   set(allowed_drivers "ltnav::engine")
@@ -47,7 +47,7 @@ function(ltnav_check_link_edges)
         string(REPLACE "ltnav_" "ltnav::" lib_alias "${lib}")
         if(NOT lib_alias IN_LIST allowed_${module})
           message(FATAL_ERROR
-            "ltnav_${module} links ${lib}: not allowed by DESIGN §1 "
+            "ltnav_${module} links ${lib}: not allowed by the dependency direction in cmake/README.md "
             "(allowed: ${allowed_${module}})")
         endif()
       endif()

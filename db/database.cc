@@ -38,7 +38,7 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path) {
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
                                                  const OpenOptions& options) {
-  // SQLiteCpp reports through exceptions; they stop here (STYLE §6).
+  // SQLiteCpp reports through exceptions; they stop here (db/README.md).
   try {
     auto connection = std::make_unique<SQLite::Database>(
         path, options.read_only ? SQLite::OPEN_READONLY

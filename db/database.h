@@ -1,6 +1,6 @@
 #pragma once
 
-// The embedded SQLite file of the route library (DESIGN §4): opened once by
+// The embedded SQLite file of the route library (db/README.md): opened once by
 // the server, in WAL mode with foreign keys on, migrated to the newest schema
 // on open. The route-library API builds on this connection.
 

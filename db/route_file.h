@@ -1,6 +1,6 @@
 #pragma once
 
-// The export format of one route (issue 8): a single self-describing file,
+// The export format of one route: a single self-describing file,
 // little-endian throughout.
 //
 //   magic       8 bytes  "LTNAVRTE"

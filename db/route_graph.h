@@ -1,8 +1,8 @@
 #pragma once
 
-// Route graph planning (issue 8): workspaces are vertices, every route with
+// Route graph planning: workspaces are vertices, every route with
 // both ends set is an edge usable forwards (from -> to) or in reverse
-// (to -> from, repeating back to its origin, DESIGN §3.4). Plans the chain
+// (to -> from, repeating back to its origin, db/README.md). Plans the chain
 // of routes with the smallest total cost by Dijkstra's algorithm.
 
 #include <cstdint>

@@ -27,7 +27,7 @@ using engine::Result;
 using engine::Status;
 
 // SQLiteCpp throws; every public method catches here and says what it was
-// doing (STYLE §6). Busy/locked: another writer, retry may help. Full,
+// doing (db/README.md). Busy/locked: another writer, retry may help. Full,
 // read-only, I/O and damage: the disk or file must be fixed first.
 Error FromSqlite(const SQLite::Exception& e, const std::string& doing) {
   const int code = e.getErrorCode() & 0xff;

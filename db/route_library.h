@@ -1,6 +1,6 @@
 #pragma once
 
-// The route library (DESIGN §1, §4; issue 8): taught LT-maps stored in the
+// The route library (db/README.md): taught LT-maps stored in the
 // SQLite file of db/database.h, between workspaces, with versions. Every
 // write is one `BEGIN IMMEDIATE` transaction, so a crash or power cut leaves
 // either the whole change or none of it (WAL, synchronous=FULL).
@@ -105,7 +105,7 @@ struct TeachCheckpoint {
 // it. Other processes or connections may read and write the same file.
 class RouteLibrary {
  public:
-  // `now_unix_ms` stamps created_unix_ms (db/ reads no clock; STYLE §7).
+  // `now_unix_ms` stamps created_unix_ms (db/ reads no clock; db/README.md).
   RouteLibrary(Database& database, std::function<int64_t()> now_unix_ms);
   RouteLibrary(const RouteLibrary&) = delete;
   RouteLibrary& operator=(const RouteLibrary&) = delete;
@@ -166,7 +166,7 @@ class RouteLibrary {
 
   // --- Teach checkpoints ------------------------------------------------
   // A teach writes its partial map after every viewframe, so a crash loses
-  // at most the last one (issue 8). Each call is one transaction.
+  // at most the last one. Each call is one transaction.
   //
   // Registers a teach of `route` (validated as SaveRoute does, and
   // `parameters` by LtMap::Options::Validate) with no map yet.

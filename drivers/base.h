@@ -1,6 +1,6 @@
 #pragma once
 
-// The robot-base seam (DESIGN §1, §4): velocity commands out, wheel odometry
+// The robot-base seam (drivers/README.md): velocity commands out, wheel odometry
 // in. A Pioneer over P2OS or the simulator sits behind it.
 
 #include <optional>
@@ -69,8 +69,10 @@ inline const char* BaseLinkName(BaseHealth::Link link) {
 }
 
 // Robot-loop only, except EmergencyStop() and health(), which are
-// thread-safe (the watchdog and the API call them). Implementations stop the motors on their own when no command
-// arrives for their command timeout (0.5 s for the simulator).
+// thread-safe: an io thread calls EmergencyStop() the moment the e-stop is
+// posted (RobotLoop::Post), and health reads health(). Implementations stop
+// the motors on their own when no command arrives for their command timeout
+// (0.5 s for the simulator).
 class RobotBase {
  public:
   virtual ~RobotBase() = default;

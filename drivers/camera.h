@@ -1,6 +1,6 @@
 #pragma once
 
-// The camera seam (DESIGN §1, §4): where landmark observations enter the
+// The camera seam (drivers/README.md): where landmark observations enter the
 // system. A real camera source runs the engine's vision front-end on its
 // panoramas; the simulator produces the landmarks directly. Nothing above
 // this interface knows which one it talks to.

@@ -2,7 +2,7 @@
 
 // The optional compass/IMU seam. Compass headings (clockwise from north)
 // become yaw (counter-clockwise from +x = east) inside the driver, never
-// later (STYLE §7): yaw_rad = WrapToPi(π/2 - heading_rad).
+// later (drivers/README.md): yaw_rad = WrapToPi(π/2 - heading_rad).
 
 #include "engine/common/result.h"
 #include "engine/common/time.h"

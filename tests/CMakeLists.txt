@@ -138,7 +138,7 @@ if(LTNAV_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-# Dependency direction (DESIGN §1): forbidden #includes fail the build's tests.
+# Dependency direction (cmake/README.md): forbidden #includes fail the build's tests.
 add_test(NAME lint.layering
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layering_test.sh
           ${PROJECT_SOURCE_DIR}/cmake/check_layering.sh ${PROJECT_SOURCE_DIR})

@@ -1,7 +1,7 @@
 // The REST client: every call goes through request(), which adds the bearer
 // token, parses JSON and turns RFC 9457 problem+json answers into ApiError
-// with a readable message. Speaks only the API in proto/ and
-// /work/api-contract.md; nothing here knows about the page.
+// with a readable message. Speaks only the API in proto/ (openapi.yaml and
+// schemas/); nothing here knows about the page.
 
 const TOKEN_KEY = 'ltnav.token';
 

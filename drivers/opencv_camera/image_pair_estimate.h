@@ -1,6 +1,6 @@
 #pragma once
 
-// Z∞ between two camera images (issue 7, `ltnav vision estimate`): both
+// Z∞ between two camera images (`ltnav vision estimate`): both
 // images through the vision front-end, their landmarks matched, the matches
 // into the Z∞ estimator. Reads the image files (a driver does I/O; the
 // engine does not). OpenCV-free, so the server can call it.

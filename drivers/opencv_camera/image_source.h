@@ -1,6 +1,6 @@
 #pragma once
 
-// Camera image sources behind the vision front-end (issue 7): an image
+// Camera image sources behind the vision front-end: an image
 // folder or a video file replayed at a given rate, and an OpenCV capture
 // device (V4L2 index or URL) that reconnects when the stream drops. OpenCV
 // is allowed here (camera driver); nothing outside drivers/opencv_camera

@@ -1,6 +1,6 @@
 #pragma once
 
-// Panorama snapshots for the dashboard's Camera view (issue 10, Fig. 5):
+// Panorama snapshots for the dashboard's Camera view (Fig. 5):
 // the simulated world drawn by SimRenderer at a pose, cropped to the
 // panorama's core (360°, no seam overlap; engine::Panorama's column ↔
 // azimuth convention) and encoded as a JPEG. OpenCV stays behind this

@@ -1,6 +1,6 @@
 #pragma once
 
-// The simulator seen through the vision pipeline (issue 7): a CameraSource
+// The simulator seen through the vision pipeline: a CameraSource
 // that takes the simulator's frames like sim::SimCamera (same pose, time and
 // stepping), but instead of the simulated feature front-end draws the
 // image the catadioptric camera would see (SimRenderer) and runs the

@@ -1,6 +1,6 @@
 #pragma once
 
-// Images of the simulated world (issue 7): what the catadioptric camera
+// Images of the simulated world: what the catadioptric camera
 // would see, so that the whole vision pipeline (unwarp, BRISK, matching,
 // Z∞) runs in the simulator with ground truth.
 //

@@ -1,6 +1,6 @@
 #pragma once
 
-// The vision pipeline benchmark behind `ltnav bench vision` (issue 7):
+// The vision pipeline benchmark behind `ltnav bench vision`:
 // images from a folder, preloaded and cropped to the paper's 474×474 ring,
 // run through unwarp, detect, describe, frame-to-frame matching and Z∞, each
 // stage timed with the given clock on the calling thread (one core).

@@ -31,7 +31,7 @@ struct VisionCameraOptions {
 // LatestPanoramaJpeg() may be called from any thread at any time.
 class VisionCameraSource : public CameraSource {
  public:
-  // The dashboard's Camera view (issue 10, Fig. 5): the panorama core (360°,
+  // The dashboard's Camera view (Fig. 5): the panorama core (360°,
   // no seam overlap; engine::Panorama's column ↔ azimuth convention, as
   // PanoramaSnapshot's: azimuth +180° at the left edge, ahead in the middle)
   // of the last frame Next() processed, encoded as a JPEG on this call.

@@ -1,6 +1,6 @@
 #pragma once
 
-// The teach/repeat experiment of paper §VI on the simulator (issue 6): a
+// The teach/repeat experiment of paper §VI on the simulator: a
 // scripted operator drives a world's teach path by pure pursuit while the
 // engine's Teacher learns it; then, for each trim level, a fresh robot repeats
 // the pruned map with the Repeater alone, forward from the route's start or in
@@ -14,7 +14,7 @@
 // the vision front-end can stand in for it.
 //
 // Frames: "world" is the world file's frame; the route frame is the body
-// frame at the first teach frame (DESIGN §2). Paths are stored in the world
+// frame at the first teach frame (drivers/README.md). Paths are stored in the world
 // frame, for plotting over the world's landmarks.
 
 #include <Eigen/Core>

@@ -81,7 +81,7 @@ engine::Result<CompassReading> Simulator::ReadCompass() {
       compass_random_.Normal(0.0, options_.compass.drift_rad_per_sqrt_s *
                                       std::sqrt(std::max(dt_s, 0.0)));
   // The device reports a heading clockwise from north (world +y); the driver
-  // turns it into yaw at once (STYLE §7).
+  // turns it into yaw at once (drivers/README.md).
   const double heading_rad = engine::WrapToPi(
       engine::kPi / 2 - robot_.world_from_body().yaw_rad - compass_bias_rad_ -
       compass_random_.Normal(0.0, options_.compass.noise_stddev_rad));

@@ -1,6 +1,6 @@
 #pragma once
 
-// The simulated world (issue 5): landmarks with descriptors, occluding
+// The simulated world: landmarks with descriptors, occluding
 // obstacles, moving objects, the robot's start pose and teach paths, loaded
 // from a JSON file whose schema is drivers/sim/README.md. Generators (walls,
 // furniture clusters, trees, façades, a horizon ring) are expanded once, at

@@ -1,6 +1,6 @@
 #pragma once
 
-// One helper per angle chore (STYLE §7). Radians throughout.
+// One helper per angle chore (engine/README.md). Radians throughout.
 
 #include <cmath>
 #include <numbers>

@@ -1,6 +1,6 @@
 #pragma once
 
-// What a camera frame gives the engine (DESIGN §2–3): landmarks seen from the
+// What a camera frame gives the engine (engine/README.md): landmarks seen from the
 // robot, each a bearing in the body frame plus a binary descriptor. Produced
 // by the vision front-end from real images, or by the simulator.
 

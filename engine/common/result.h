@@ -1,6 +1,6 @@
 #pragma once
 
-// Expected failures as values (STYLE §6): a Result<T> holds either a T or an
+// Expected failures as values (engine/README.md): a Result<T> holds either a T or an
 // Error that says what went wrong, which value and which rule. Bugs are not
 // Results: they stop the program through LTNAV_CHECK (engine/common/check.h).
 

@@ -1,6 +1,6 @@
 #pragma once
 
-// Time in the engine (STYLE §7): the engine never reads a clock. Every
+// Time in the engine (engine/README.md): the engine never reads a clock. Every
 // observation carries a Timestamp made by a driver's Clock; durations are
 // std::chrono durations, never bare doubles.
 

@@ -1,6 +1,6 @@
 #pragma once
 
-// Bearings (DESIGN §2): unit vectors in a frame that follows REP-103 (x
+// Bearings (engine/README.md): unit vectors in a frame that follows REP-103 (x
 // forward, y left, z up). Azimuth a counter-clockwise from +x about +z,
 // elevation e up from the x-y plane: l = (cos e cos a, cos e sin a, sin e).
 

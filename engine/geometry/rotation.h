@@ -1,7 +1,7 @@
 #pragma once
 
 // Rotation helpers. A rotation is an Eigen::Matrix3d named `a_from_b` (it
-// maps vectors in frame b into frame a, STYLE §4).
+// maps vectors in frame b into frame a, engine/README.md).
 
 #include <Eigen/Core>
 

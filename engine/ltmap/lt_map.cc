@@ -61,7 +61,7 @@ Result<LtMap> LtMap::Create(const Options& options) {
   return LtMap(options);
 }
 
-// ALIVE RULE (DESIGN §3.3). When viewframe k is triggered, a node of the
+// ALIVE RULE (engine/README.md). When viewframe k is triggered, a node of the
 // previous branch is alive when at least max(1, ⌈alive_fraction·|n|⌉) of its
 // landmarks are still tracked and its parent is alive; the root always is.
 // The new branch keeps every node down to the deepest alive one; the

@@ -1,7 +1,7 @@
 #pragma once
 
 // The Landmark-Tree map (paper §III, §IV last paragraphs, §V-A, Fig. 2–3;
-// DESIGN §3.3). A tree of nodes holding landmarks; viewframes in travel order,
+// engine/README.md). A tree of nodes holding landmarks; viewframes in travel order,
 // each the branch from the root to its end node. Upper nodes hold the
 // persistent, far landmarks; lower nodes the local, short-lived ones, so
 // pruning the lowest level removes local detail first.
@@ -27,7 +27,7 @@ struct LtMapSnapshot;
 class LtMap {
  public:
   struct Options {
-    // The alive rule of insertion (DESIGN §3.3). A node of the previous
+    // The alive rule of insertion (engine/README.md). A node of the previous
     // branch is alive when at least max(1, ⌈alive_fraction · size⌉) of its
     // landmarks are still tracked (and, with alive_needs_alive_parent, its
     // parent is alive). The new viewframe's branch is cut below the deepest
@@ -85,7 +85,7 @@ class LtMap {
   static Result<LtMap> FromSnapshot(const LtMapSnapshot& snapshot);
 
   // --- Teaching -----------------------------------------------------------
-  // Adds viewframe k from the landmarks tracked now (DESIGN §3.3): landmarks
+  // Adds viewframe k from the landmarks tracked now (engine/README.md): landmarks
   // still tracked keep their nodes, the branch is cut below the deepest
   // alive node and the other landmarks form a new node there. With a
   // budget, prunes afterwards. Fails with kInvalidArgument on a zero or
@@ -146,7 +146,7 @@ class LtMap {
                            std::vector<std::span<const Landmark>>* out) const;
   int64_t ViewframeLandmarkCount(int k) const;
 
-  // The one byte accounting (DESIGN §2): payload, node and viewframe
+  // The one byte accounting (engine/README.md): payload, node and viewframe
   // overhead. Teach-time tracking state is not map content and not counted.
   MemoryUsage Memory() const;
   static int64_t NodeBytes(int64_t landmark_count);

@@ -1,4 +1,4 @@
-// Gap filling (paper §IV, DESIGN §3.3): a far landmark stored in several
+// Gap filling (paper §IV, engine/README.md): a far landmark stored in several
 // nodes (a loop closure, a track lost for a while, or a copy made when its
 // node was cut) is one landmark; it moves to the common ancestor of those
 // nodes, so every viewframe in between holds it, and the copies go.

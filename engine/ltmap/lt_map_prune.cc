@@ -1,4 +1,4 @@
-// Pruning of the LT-map (paper §V-A, Fig. 3; DESIGN §3.3): remove the lowest
+// Pruning of the LT-map (paper §V-A, Fig. 3; engine/README.md): remove the lowest
 // level, shift the endpoints' landmarks up, merge viewframes that meet, merge
 // away viewframes too short for homing, compress single-child chains.
 

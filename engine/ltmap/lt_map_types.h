@@ -1,6 +1,6 @@
 #pragma once
 
-// Plain data of the Landmark-Tree map (paper §III, DESIGN §3.3): landmarks,
+// Plain data of the Landmark-Tree map (paper §III, engine/README.md): landmarks,
 // viewframes and the byte accounting every caller (pruner, API, benchmarks)
 // uses. Values only; the tree itself lives in engine/ltmap/lt_map.h.
 

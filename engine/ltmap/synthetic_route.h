@@ -68,7 +68,7 @@ SyntheticRoute MakeSyntheticRoute(const SyntheticRouteOptions& options);
 Result<LtMap> TeachSyntheticRoute(const SyntheticRoute& route,
                                   const LtMap::Options& options);
 
-// Fidelity of an unpruned map taught from `route` (DESIGN §3.3).
+// Fidelity of an unpruned map taught from `route` (engine/README.md).
 struct RouteFidelity {
   // Per viewframe: observed landmarks its branch holds / observed, and
   // branch landmarks visible there / branch landmarks.

@@ -1,6 +1,6 @@
 #pragma once
 
-// Repeating a taught route (paper §V-B, DESIGN §3.4): the robot moves from
+// Repeating a taught route (paper §V-B, engine/README.md): the robot moves from
 // viewframe to viewframe, forward along the route or reversed back to its
 // origin. Per frame: the current landmarks are matched against the current
 // viewframe's (the branch's union; the upper nodes are Z∞'s far priors), Z∞
@@ -175,7 +175,7 @@ struct RepeatTelemetry {
   int switched_from = -1;  // the viewframe left this tick, -1 when none
   Duration without_direction{0};
   MotionCommand command;
-  // Added for the search pattern and stop-and-go (issue 6).
+  // Added for the search pattern and stop-and-go.
   bool searching = false;
   int search_loop = 0;        // figure-eights begun, 1-based while searching
   Duration search_elapsed{0};  // since the search began

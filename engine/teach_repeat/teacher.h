@@ -1,6 +1,6 @@
 #pragma once
 
-// Teaching (paper §V-A, DESIGN §3.4): the robot is driven once along a route
+// Teaching (paper §V-A, engine/README.md): the robot is driven once along a route
 // and the route is learnt as an LT-map. Per frame: landmarks are tracked
 // frame to frame (Hamming matching, ratio test, mutual check; a track
 // survives a few missed detections), and a track whose bearing has moved
@@ -175,7 +175,7 @@ class Teacher {
   // Fails with kInvalidArgument on invalid options.
   static Result<Teacher> Create(const TeacherOptions& options, uint64_t seed);
 
-  // Continues a teach that was interrupted (issue 8): `partial` is the map
+  // Continues a teach that was interrupted: `partial` is the map
   // as it was (its viewframes are kept; not complete, at least one
   // viewframe), and the robot is near its last viewframe. The last
   // viewframe's landmarks are held as tracks under their stored ids, so the

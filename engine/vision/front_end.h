@@ -1,6 +1,6 @@
 #pragma once
 
-// The vision front-end (issue 7): camera image -> engine Observation.
+// The vision front-end: camera image -> engine Observation.
 // Unwarp (ring -> panorama, or panorama pass-through), detect (adaptive
 // BRISK), describe (U-BRISK), pixel -> bearing. The stages are callable one
 // by one so a driver or benchmark can time them (the engine reads no

@@ -19,7 +19,7 @@
 //   outer radius then only bound the usable ring.
 // Either model must be strictly monotonic in ρ over [inner, outer].
 //
-// File format (JSON, degrees and pixels at the edge, STYLE §7):
+// File format (JSON, degrees and pixels at the edge, engine/README.md):
 //   {
 //     "format": "ltnav-ring-calibration/1",
 //     "image_width_px": 474, "image_height_px": 474,

@@ -1,6 +1,6 @@
 #pragma once
 
-// Automatic ring calibration from one catadioptric image (issue 7): the
+// Automatic ring calibration from one catadioptric image: the
 // mirror shows as a bright disc on a darker background, with the camera's
 // own dark reflection at its centre. Finds the disc's centre and outer
 // radius and the dark centre's radius; the elevation model is left at the

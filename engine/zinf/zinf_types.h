@@ -1,6 +1,6 @@
 #pragma once
 
-// Inputs and outputs of the Z∞ motion estimator (DESIGN §3.1, paper §IV).
+// Inputs and outputs of the Z∞ motion estimator (engine/README.md, paper §IV).
 
 #include <Eigen/Core>
 #include <string_view>
@@ -56,7 +56,7 @@ struct ZinfEstimate {
   // Identity when !has_rotation().
   Eigen::Matrix3d reference_from_current = Eigen::Matrix3d::Identity();
   // Unit vector, reference (route) frame, from the current position towards
-  // the reference position (DESIGN §2, sign rule of Eq. 6). Zero when
+  // the reference position (engine/README.md, sign rule of Eq. 6). Zero when
   // !has_homing_direction().
   Eigen::Vector3d homing_direction_in_reference = Eigen::Vector3d::Zero();
 

@@ -1,6 +1,6 @@
 #pragma once
 
-// Bearer-token authentication of the API (issue #9, README "Security").
+// Bearer-token authentication of the API (README "Security").
 // When auth is required (the server is bound to a non-loopback address, or
 // `auth_required` is set) every mutating request (POST, PUT, PATCH, DELETE)
 // and every stream handshake must carry `Authorization: Bearer <token>`;

@@ -1,6 +1,6 @@
 #pragma once
 
-// The Camera view's image (issue 10, Fig. 5): GET /api/v1/camera/panorama
+// The Camera view's image (Fig. 5): GET /api/v1/camera/panorama
 // answers the current panorama core as image/jpeg (Cache-Control: no-store),
 // or a 503 problem when this robot has no camera image. Rate-limited: one
 // image is rendered at most every `min_interval`; requests in between get

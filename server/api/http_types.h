@@ -1,7 +1,7 @@
 #pragma once
 
 // Plain HTTP request/response values that the API handlers see. Beast lives
-// only in server/http/; it converts to and from these (STYLE §2).
+// only in server/http/; it converts to and from these (server/README.md).
 
 #include <algorithm>
 #include <cctype>

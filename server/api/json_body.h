@@ -1,6 +1,6 @@
 #pragma once
 
-// Reading request bodies at the API edge (STYLE §6): JSON is parsed without
+// Reading request bodies at the API edge (server/README.md): JSON is parsed without
 // exceptions and every field read with its type and range checked; errors
 // carry the JSON pointer of the field for the problem's "errors" list.
 

@@ -1,6 +1,6 @@
 #pragma once
 
-// REST handlers of the route library (issue 9, api-contract "Library"):
+// REST handlers of the route library (contract: proto/openapi.yaml, "Library"):
 // workspaces; routes (list, get, rename, delete, tree, versions, restore,
 // runs, export, import, prune with a dry-run preview) and route planning.
 // Every handler reads the library through runtime::LibraryService::Run, so

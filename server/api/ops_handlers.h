@@ -1,6 +1,6 @@
 #pragma once
 
-// Teach, repeat, missions and the operations registry (issue 9, the API
+// Teach, repeat, missions and the operations registry (the API
 // contract): long work answers 202 with `Location: /api/v1/operations/{id}`
 // and the operation as body; stop/pause/resume answer 200 with it. Errors
 // are problem+json: invalid transitions 409, unknown ids 404, bad fields 400

@@ -1,7 +1,7 @@
 #pragma once
 
 // RFC 9457 problem details: the one place that maps an ErrorCode to an HTTP
-// status and renders application/problem+json (STYLE §6).
+// status and renders application/problem+json (server/README.md).
 
 #include <string>
 #include <vector>

@@ -36,7 +36,7 @@ Response GetStatus(const runtime::RobotLoop& loop, const RobotInfo& info) {
                {"odometry", s.odometry ? PoseJson(s.odometry->odom_from_body) : json()},
                {"last_error", s.last_error}};
   if (s.truth) body["truth"] = PoseJson(*s.truth);
-  // Teach and repeat (issue 9); null when neither runs.
+  // Teach and repeat; null when neither runs.
   const std::optional<runtime::NavigationStatus>& n = s.navigation;
   body["route"] = n && !n->teaching ? json{{"id", n->route_id}, {"name", n->route_name}}
                   : n               ? json{{"id", nullptr}, {"name", n->route_name}}

@@ -1,5 +1,5 @@
 // `ltnav bench db [--json]`: the route library on real SQLite files in a
-// scratch folder (issue 8 targets): save and load of a ~10,000-landmark
+// scratch folder : save and load of a ~10,000-landmark
 // route, file bytes per landmark, listing 1,000 routes. Prints; asserts
 // nothing. Timings are medians of kRepeats runs (the machine is shared).
 

@@ -1,6 +1,6 @@
 // `ltnav bench server`: starts this binary's `ltnav serve` (simulator,
 // scratch data dir, auth required with a random token) and loads it the way
-// issue #9 states the target, with the robot repeating a route at 5 Hz:
+// The target is stated with the robot repeating a route at 5 Hz:
 // first it teaches a short straight route by teleop (at --sim-speed 4, to be
 // quick), restarts the server on the same data at sim speed 1 (the loop at
 // the camera rate) and starts a repeat, which a keeper thread restarts in

@@ -29,8 +29,7 @@ using engine::BearingMatch;
 using engine::ZinfEstimate;
 using engine::ZinfEstimator;
 
-// A translation error above this, or no homing direction, is a failure
-// (issue 3).
+// A translation error above this, or no homing direction, is a failure.
 constexpr double kTranslationFailDeg = 10.0;
 // Scenarios without an estimate enter the error statistics at the worst
 // possible error instead of being dropped (dropping them would flatter).

@@ -7,7 +7,7 @@ namespace ltnav::server {
 
 // `ltnav experiment --world NAME|FILE [--trims 0,1,2,...]
 // [--direction forward|reverse] [--seeds N] [--json] [--plot FILE.png]`
-// (issue 6): for each seed 1..N teaches the world's route once on the
+//: for each seed 1..N teaches the world's route once on the
 // simulator (drivers/sim/experiment.h), then repeats it once per trim level
 // and prints the paper's Table I/II: height (trim), viewframes, landmarks,
 // memory %, viewframe error, path error and the goal-reached rate over the

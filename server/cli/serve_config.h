@@ -2,7 +2,7 @@
 
 // Configuration of `ltnav serve`: built-in defaults, overridden by a JSON
 // configuration file (--config FILE), overridden by flags. Every quantity
-// names its unit (STYLE §7). Documented in README.md and
+// names its unit (server/README.md). Documented in README.md and
 // deploy/config/ltnav.example.json.
 
 #include <string>

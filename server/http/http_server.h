@@ -1,7 +1,7 @@
 #pragma once
 
 // The HTTP server on Boost.Beast (asynchronous, one io thread for now). This
-// header keeps Beast out of its includers (STYLE §2): only http_server.cc
+// header keeps Beast out of its includers (server/README.md): only http_server.cc
 // sees it.
 
 #include <chrono>

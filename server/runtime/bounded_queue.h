@@ -1,6 +1,6 @@
 #pragma once
 
-// A bounded multi-producer queue that never blocks (STYLE §9): commands into
+// A bounded multi-producer queue that never blocks (server/README.md): commands into
 // the robot loop refuse when full (the API answers 503); telemetry to a slow
 // client drops its oldest sample instead. Thread-safe.
 

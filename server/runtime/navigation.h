@@ -1,6 +1,6 @@
 #pragma once
 
-// What the robot loop needs to teach and repeat (issue 9): the requests the
+// What the robot loop needs to teach and repeat: the requests the
 // operations layer hands to the loop, and the events the loop hands back.
 // The loop never touches SQLite: a map to repeat is loaded (and trimmed) by
 // a worker and arrives here; a taught map leaves in a LoopEvent for a worker

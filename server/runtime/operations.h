@@ -1,6 +1,6 @@
 #pragma once
 
-// Long work of the API (issue 9): teach, repeat and missions as operations
+// Long work of the API: teach, repeat and missions as operations
 // that the API answers 202 for and clients poll or cancel. One operation is
 // active at a time (the robot does one thing); the registry keeps a bounded
 // history of finished ones.

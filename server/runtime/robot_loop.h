@@ -1,6 +1,6 @@
 #pragma once
 
-// The robot loop (DESIGN §4, STYLE §9): one thread owns the camera and the
+// The robot loop (server/README.md): one thread owns the camera and the
 // robot base, runs at the camera's rate and never waits on anyone but the
 // camera. Commands from the API arrive through a bounded queue; telemetry
 // leaves through the hub. Safety: no camera frame within `frame_timeout`
@@ -9,7 +9,7 @@
 // A fault (no camera frame, or a base that cannot drive: never linked,
 // unplugged, silent) holds zero and pauses a running repeat; after it
 // clears nothing moves until the operator resumes (or sends new teleop).
-// Teaching and repeating (issue 9) run here too: a Teacher fed by every
+// Teaching and repeating run here too: a Teacher fed by every
 // frame while the operator drives by teleop, a Repeater that drives the
 // base; see navigation.h for what goes in and out.
 // Thread-safe: Post() and status() from any thread; the rest is the loop's.

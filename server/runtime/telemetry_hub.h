@@ -1,6 +1,6 @@
 #pragma once
 
-// Fans telemetry out from the robot loop to stream clients (DESIGN §4,
+// Fans telemetry out from the robot loop to stream clients (server/README.md,
 // Beast's chat pattern): Publish() copies the subscriber list under the lock
 // and delivers outside it; each subscriber queues and returns at once, so a
 // slow client never slows the loop or the other clients. A message is

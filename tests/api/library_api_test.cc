@@ -1,4 +1,4 @@
-// The library endpoints (api-contract "Library", issue 9) against the real
+// The library endpoints (proto/openapi.yaml, "Library") against the real
 // `ltnav serve`: its data dir's ltnav.db is written with routes before the
 // server starts. Every response is validated against proto/schemas/; a table
 // of bad inputs checks status and problem body, with the server healthy

@@ -1,5 +1,5 @@
 // Teach, repeat, missions and operations against the real `ltnav serve`
-// (issue 9): a mission planner's day through the API alone, and the
+//: a mission planner's day through the API alone, and the
 // conflicts and bad inputs of those endpoints. The simulator runs 4x faster
 // than real time (--sim-speed 4) so the day takes seconds, not minutes.
 // Every body is checked against its schema in proto/schemas.

@@ -1,4 +1,4 @@
-// Power loss during saves and prunes (issue 8, #8 leftovers), simulated with
+// Power loss during saves and prunes (#8 leftovers), simulated with
 // an SQLite VFS shim: it passes every call to the real (unix) VFS and keeps,
 // for the database and its WAL, the content as of the last xSync (what a
 // disk holds for sure) plus the writes since (what it may or may not hold).

@@ -1,4 +1,4 @@
-// Teach checkpoints (issue 8): the route being taught is written after every
+// Teach checkpoints: the route being taught is written after every
 // viewframe; an interrupted teach can be listed, loaded exactly (and taught
 // on), finished as a route or discarded. A writer SIGKILLed during its
 // checkpoints keeps the last acknowledged one intact.

@@ -1,4 +1,4 @@
-// Teach and repeat through rendered images (issue 7): the experiment of
+// Teach and repeat through rendered images: the experiment of
 // teach_repeat_sim_test.cc (drivers/sim/experiment.h) with a RenderedCamera
 // in place of the simulator's bearing camera, so the engine sees BRISK
 // landmarks found in images of the simulated world (SimRenderer, 474×474

@@ -1,4 +1,4 @@
-// Teach and repeat end to end in the simulator (issue 6): the scripted
+// Teach and repeat end to end in the simulator: the scripted
 // operator drives the world's teach path once, the Teacher learns it, then a
 // fresh robot at the start pose repeats it with the Repeater alone. Ground
 // truth (FrameTruth) is read only to score the run: viewframe error and path

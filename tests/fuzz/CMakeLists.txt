@@ -1,4 +1,4 @@
-# libFuzzer targets (STYLE §10 "fuzz"). They need clang; the CI preset is
+# libFuzzer targets (tests/README.md "fuzz"). They need clang; the CI preset is
 # gcc, where tests/server/parser_fuzz_test.cc runs 10 000 inputs per parser
 # instead. To fuzz (instrumenting the server too):
 #   CXX=clang++ cmake -B build/fuzz -G Ninja -DLTNAV_FUZZ=ON \

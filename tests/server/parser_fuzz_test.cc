@@ -1,4 +1,4 @@
-// Deterministic fuzzing of the request parsers (issue #9: nothing a client
+// Deterministic fuzzing of the request parsers (nothing a client
 // sends can crash the server): 10 000 random and mutated inputs each to the
 // JSON body reader, the router with auth (every handler it reaches) and the
 // Foxglove message parser. A crash or an exception fails the test; every

@@ -149,7 +149,7 @@ inline int64_t BranchRepeats(const LtMap& map) {
   return repeats;
 }
 
-// The invariants of DESIGN §3.3 plus an independent recount of the bytes.
+// The invariants of engine/README.md plus an independent recount of the bytes.
 // `allow_repeats` for maps taught with lost tracks.
 inline void ExpectValid(const LtMap& map, bool allow_repeats = false) {
   const engine::Status ok = map.CheckInvariants();

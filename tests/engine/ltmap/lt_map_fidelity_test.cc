@@ -1,5 +1,5 @@
 // Fidelity of the LT-map on the synthetic route with known visibility
-// (DESIGN §3.3): recall and precision per viewframe, and the landmark
+// (engine/README.md): recall and precision per viewframe, and the landmark
 // distance per level, which must fall from the root to the leaves.
 
 #include <gtest/gtest.h>
@@ -13,7 +13,7 @@
 namespace ltnav::engine {
 namespace {
 
-// Issue 4 targets at trim 0.
+// The targets at trim 0.
 constexpr double kMinMedianRecall = 0.9;
 constexpr double kMinMedianPrecision = 0.8;
 

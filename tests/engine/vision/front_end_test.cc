@@ -18,7 +18,7 @@
 namespace ltnav::engine {
 namespace {
 
-// Issue 7, real images (a): a ring image rotated about its centre by a known
+// Real images (a): a ring image rotated about its centre by a known
 // angle must give that yaw within 0.5°. Here the yaw is the circular median
 // of the matched landmarks' azimuth differences (the front-end's part); the
 // Z∞ version of the same check waits for engine/zinf.

@@ -1,4 +1,4 @@
-// Issue 7's two real-image tests of the whole pipeline: ring image ->
+// Two real-image tests of the whole pipeline: ring image ->
 // unwarp -> U-BRISK -> matching -> Z∞ (engine/zinf).
 
 #include <gtest/gtest.h>

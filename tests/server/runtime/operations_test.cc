@@ -1,5 +1,5 @@
 // Teach, repeat and missions through the robot loop and the operations
-// registry (issue 9), on the simulator running as fast as the CPU allows:
+// registry, on the simulator running as fast as the CPU allows:
 // the loop's clock is simulated time, a scripted operator drives by teleop
 // from inside the camera (so every frame has a fresh command), and the route
 // library is a real SQLite file in a temporary directory.
