@@ -15,6 +15,7 @@ packages=(
   # tests: GoogleTest/GoogleMock, a real browser for the dashboard tests
   libgtest-dev libgmock-dev chromium fonts-liberation curl
   python3  # the Python client (proto/python) and its tests
+  groff-base  # the package test renders the man page
 )
 # The dashboard's test tooling runs on Node.js; keep one that is already there.
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
