@@ -440,7 +440,14 @@ try {
   // A real camera (a UDP base and --camera replay:FOLDER of ring images): the
   // Camera view shows the vision pipeline's last panorama, and the page asks
   // for nothing that fails (its console errors count below).
+  // The base is a robot that answers every command with its odometry (it
+  // stands still), so health sees a connected base.
   const sink = dgram.createSocket('udp4');
+  let odomSeq = 0;
+  sink.on('message', (msg, rinfo) => {
+    if (!msg.toString().startsWith('CMDVEL')) return;
+    sink.send(`ODOM ${++odomSeq} 0.0 0.0 0.0 0.0 0.0\n`, rinfo.port, rinfo.address);
+  });
   await new Promise((resolve) => sink.bind(0, '127.0.0.1', resolve));
   try {
     const frames = path.join(tmp, 'frames');
