@@ -14,10 +14,17 @@ const WebSocket = require("ws");
 
 const [binary, dataDir] = process.argv.slice(2);
 const TOKEN = "foxglove-test-token-0123456789";
-const fail = (why) => { console.error("FAIL: " + why); process.exit(1); };
+let server = null;
+// Fails at once, taking the server down too (it shares our stderr, so a
+// server left running would hold the test open until ctest's timeout).
+const fail = (why) => {
+  console.error("FAIL: " + why);
+  if (server) server.kill("SIGKILL");
+  process.exit(1);
+};
 setTimeout(() => fail("timed out"), 30000).unref();
 
-const server = spawn(binary, ["serve", "--port", "0", "--data", dataDir,
+server = spawn(binary, ["serve", "--port", "0", "--data", dataDir,
   "--auth-required=true", "--auth-token", TOKEN], { stdio: ["ignore", "pipe", "inherit"] });
 server.on("exit", (code, signal) => console.log(`server exited code=${code} signal=${signal}`));
 const lines = createInterface({ input: server.stdout });
@@ -80,7 +87,10 @@ client.on("advertise", (channels) => {
   }
 });
 await allReceived;
-if (!serverInfo || !serverInfo.name.startsWith("ltnav")) fail("no serverInfo");
+// The name is "<robot_name> (ltnav <version>)".
+if (!serverInfo || !/\(ltnav [0-9][^)]*\)$/.test(serverInfo.name)) {
+  fail("no serverInfo naming ltnav: " + JSON.stringify(serverInfo && serverInfo.name));
+}
 const telemetry = received.get("/ltnav/telemetry")[0];
 if (telemetry.type !== "telemetry" || typeof telemetry.frames !== "number") fail("telemetry " + JSON.stringify(telemetry));
 const status = received.get("/ltnav/status")[0];
