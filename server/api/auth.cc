@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "server/api/problem.h"
+#include "server/api/request_kind.h"
 
 namespace ltnav::server::api {
 namespace {
@@ -24,10 +25,6 @@ bool ConstantTimeEquals(const std::string& a, const std::string& b) {
     diff |= static_cast<unsigned char>(x ^ y);
   }
   return diff == 0;
-}
-
-bool Mutating(const std::string& method) {
-  return method != "GET" && method != "HEAD" && method != "OPTIONS";
 }
 
 }  // namespace
@@ -66,11 +63,11 @@ bool Authenticator::BearerMatches(const std::string& authorization) const {
 }
 
 std::optional<Response> Authenticator::CheckRequest(const Request& request) const {
-  if (!options_.required || !Mutating(request.method)) return std::nullopt;
+  if (!options_.required || !ChangesState(request.method)) return std::nullopt;
   // Safety before security: whoever can reach the robot may stop it (an
   // operator whose token expired, a page still asking for one). Engaging the
   // e-stop only ever stops motion; releasing it needs the token.
-  if (request.method == "POST" && request.path() == "/api/v1/estop") return std::nullopt;
+  if (EngagesEmergencyStop(request)) return std::nullopt;
   const std::string authorization = request.header("Authorization");
   if (BearerMatches(authorization)) return std::nullopt;
   CountFailure();

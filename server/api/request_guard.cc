@@ -6,6 +6,7 @@
 #include <cctype>
 
 #include "server/api/problem.h"
+#include "server/api/request_kind.h"
 
 namespace ltnav::server::api {
 namespace {
@@ -27,14 +28,6 @@ bool IsIpLiteral(const std::string& host) {
   unsigned char buffer[16];
   return inet_pton(AF_INET, host.c_str(), buffer) == 1 ||
          inet_pton(AF_INET6, host.c_str(), buffer) == 1;
-}
-
-bool StateChanging(const std::string& method) {
-  return method != "GET" && method != "HEAD" && method != "OPTIONS";
-}
-
-bool EngagesEstop(const Request& request) {
-  return request.method == "POST" && request.path() == "/api/v1/estop";
 }
 
 // The value of `key` in the first element of a Forwarded header
@@ -223,7 +216,7 @@ bool RequestGuard::OriginIsOwnOrAllowed(const std::string& origin, const Request
 std::optional<RequestGuard::Decision> RequestGuard::Check(const Request& request,
                                                           const std::string& peer_address) const {
   if (std::optional<Decision> host = CheckHost(request)) return host;
-  if (!StateChanging(request.method) || EngagesEstop(request)) return std::nullopt;
+  if (!ChangesState(request.method) || EngagesEmergencyStop(request)) return std::nullopt;
   const std::string origin = request.header("Origin");
   if (!origin.empty()) {
     if (OriginIsOwnOrAllowed(origin, request, peer_address)) return std::nullopt;
