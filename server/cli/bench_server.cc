@@ -437,6 +437,17 @@ Jitter LoopJitter(const WsResult& w) {
   return out;
 }
 
+// One client frame (a client must mask) with `opcode` and a payload of at
+// most 125 bytes: FIN set, 7-bit length.
+std::string MaskedFrame(int opcode, const std::string& payload) {
+  const char mask[4] = {0x11, 0x22, 0x33, 0x44};
+  std::string frame = {static_cast<char>(0x80 | opcode),
+                       static_cast<char>(0x80 | payload.size())};
+  frame.append(mask, 4);
+  for (size_t i = 0; i < payload.size(); ++i) frame.push_back(payload[i] ^ mask[i % 4]);
+  return frame;
+}
+
 void RunWsClient(int port, const std::string& token, bool record, const std::atomic<bool>& stop,
                  WsResult& result) {
   const int fd = Connect(port);
@@ -455,11 +466,7 @@ void RunWsClient(int port, const std::string& token, bool record, const std::ato
   result.connected = true;
   // Subscribe to everything, at full rate (a masked text frame).
   const std::string sub = R"({"op":"subscribe","topics":["telemetry","truth","events"],"decimate":1})";
-  std::string frame = {static_cast<char>(0x81), static_cast<char>(0x80 | sub.size())};
-  const char mask[4] = {0x11, 0x22, 0x33, 0x44};
-  frame.append(mask, 4);
-  for (size_t i = 0; i < sub.size(); ++i) frame.push_back(sub[i] ^ mask[i % 4]);
-  SendAll(fd, frame);
+  SendAll(fd, MaskedFrame(0x1, sub));
   while (!stop.load()) {
     const auto deadline = Clock::now() + std::chrono::milliseconds(250);
     const std::optional<std::string> h = reader.Take(2, deadline);
@@ -487,10 +494,7 @@ void RunWsClient(int port, const std::string& token, bool record, const std::ato
     }
     if (opcode == 0x9 && payload->size() <= 125) {
       // Answer the server's keep-alive ping as every client must, masked.
-      std::string pong = {static_cast<char>(0x8A), static_cast<char>(0x80 | payload->size())};
-      pong.append(mask, 4);
-      for (size_t i = 0; i < payload->size(); ++i) pong.push_back((*payload)[i] ^ mask[i % 4]);
-      SendAll(fd, pong);
+      SendAll(fd, MaskedFrame(0xA, *payload));
       continue;
     }
     if (opcode != 0x1) continue;
