@@ -104,12 +104,11 @@ bool ArcosPeer::WaitFor(const std::function<bool()>& done,
   return done();
 }
 
-void ArcosPeer::Write(const Bytes& bytes) {
-  if (silent_) return;
+bool ArcosPeer::Write(const Bytes& bytes) {
+  if (silent_) return false;
   const int fd = master_fd_;
-  if (fd < 0) return;
-  const ssize_t n = write(fd, bytes.data(), bytes.size());
-  (void)n;
+  if (fd < 0) return false;
+  return write(fd, bytes.data(), bytes.size()) == static_cast<ssize_t>(bytes.size());
 }
 
 void ArcosPeer::Handle(const Bytes& p) {
@@ -131,7 +130,10 @@ void ArcosPeer::Handle(const Bytes& p) {
       opened_ = true;
       return;
     }
-    if (command == 0 || command == 1) return Write(Frame(p));
+    if (command == 0 || command == 1) {
+      Write(Frame(p));
+      return;
+    }
     if (command == 2) {
       synced_ = true;
       Bytes reply = {2};
@@ -139,7 +141,8 @@ void ArcosPeer::Handle(const Bytes& p) {
         reply.insert(reply.end(), s, s + std::string(s).size());
         reply.push_back(0);
       }
-      return Write(Frame(reply));
+      Write(Frame(reply));
+      return;
     }
     return;
   }
@@ -209,15 +212,13 @@ void ArcosPeer::Run() {
           }
           std::this_thread::sleep_for(std::chrono::milliseconds(30));
           std::lock_guard<std::mutex> lock(pty_mu_);
-          Write(tail);
-          if (!silent_) {
+          if (Write(tail)) {
             ++sips_sent_;
             last_sip_ticks_ = Clock::now().time_since_epoch().count();
           }
         } else {
           std::lock_guard<std::mutex> lock(pty_mu_);
-          Write(sip);
-          if (!silent_) {
+          if (Write(sip)) {
             ++sips_sent_;
             last_sip_ticks_ = Clock::now().time_since_epoch().count();
           }

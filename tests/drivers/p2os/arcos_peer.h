@@ -69,7 +69,8 @@ class ArcosPeer {
   void ClosePty();
   void Run();
   void Handle(const Bytes& payload);
-  void Write(const Bytes& bytes);
+  // False when nothing went out (silent, or no line).
+  bool Write(const Bytes& bytes);
 
   std::string link_path_;
   std::atomic<int> master_fd_{-1};

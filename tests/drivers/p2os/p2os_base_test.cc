@@ -426,6 +426,11 @@ TEST_F(P2osBaseTest, AControllerThatStopsAnsweringGetsZeroWithinHalfASecond) {
   ASSERT_TRUE(WaitConnected());
   std::optional<Renewer> renew(std::in_place, *driver_, 0.3);
   ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  // The command can arrive before the first SIP is out; the bound below is
+  // measured from the last SIP, so there must be one.
+  const int sips_at_command = peer_->sips_sent();
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->sips_sent() > sips_at_command; },
+                                 kEventDeadline));
 
   peer_->SetSilent(true);  // still reads what the driver sends
   const Clock::time_point fault = Clock::now();
