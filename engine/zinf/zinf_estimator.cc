@@ -30,6 +30,8 @@ constexpr int kMaxSampleRedraws = 8;
 constexpr double kTinyNorm = 1e-12;
 // Gauss-Newton stops when a step is below this fraction of the noise.
 constexpr double kConvergedFraction = 1e-3;
+// Passes of the bounded-influence reweighting in FitTranslation.
+constexpr int kInfluencePasses = 4;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string Num(double v) {
@@ -191,6 +193,16 @@ Status ZinfEstimator::Options::Validate() const {
       !s) {
     return s;
   }
+  if (!(min_flow_sign_sigmas >= 0.0) || !std::isfinite(min_flow_sign_sigmas)) {
+    return InvalidArgument("min_flow_sign_sigmas must be >= 0, got " +
+                               Num(min_flow_sign_sigmas),
+                           "/min_flow_sign_sigmas");
+  }
+  if (!(max_translation_leverage > 0.0 && max_translation_leverage <= 1.0)) {
+    return InvalidArgument("max_translation_leverage must be in (0, 1], got " +
+                               Num(max_translation_leverage),
+                           "/max_translation_leverage");
+  }
   return OkStatus();
 }
 
@@ -323,7 +335,9 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   const auto significant =
       std::count_if(out.near_inliers.begin(), out.near_inliers.end(),
                     [&](int i) { return is_sample_[i]; });
-  if (!have_t || significant < options_.min_near_inliers) {
+  const bool enough = significant >= options_.min_near_inliers ||
+                      (have_t && FlowAgreesWith(t));
+  if (!have_t || !enough) {
     out.near_inliers.clear();
     out.status = ZinfStatus::kNoTranslation;
     return out;
@@ -765,25 +779,68 @@ int ZinfEstimator::CollectNearInliers(const Eigen::Vector3d& t,
 
 bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
                                    const Eigen::Vector3d& previous,
-                                   Eigen::Vector3d& t) const {
+                                   Eigen::Vector3d& t, bool bounded) const {
   // M = Σ w_i m_i m_iᵀ (Eq. 3), each term optionally divided by the
   // predicted variance of m_iᵀt at the previous t (Sampson weighting).
-  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
-  for (const int i : inliers) {
-    m += FitWeight(i, previous) * moment_[i] * moment_[i].transpose();
+  influence_.resize(reference_.size());
+  for (const int i : inliers) influence_[i] = FitWeight(i, previous);
+  const double cap = options_.max_translation_leverage;
+  for (int pass = 0;; ++pass) {
+    Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+    for (const int i : inliers) {
+      m += influence_[i] * moment_[i] * moment_[i].transpose();
+    }
+    if (!(m.trace() > 0.0)) return false;
+    // Smallest eigenvector of the symmetric 3×3 M in closed form (Eq. 4–5).
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+    eigen.computeDirect(m);
+    const Eigen::Vector3d candidate = eigen.eigenvectors().col(0).normalized();
+    // Sign by Eq. 6: the landmarks move towards the homing direction.
+    double sign = 0.0;
+    for (const int i : inliers) {
+      sign += weight_[i] * (derotated_[i] - reference_[i]).dot(candidate);
+    }
+    t = sign < 0.0 ? -candidate : candidate;
+    if (!bounded || cap >= 1.0 || pass == kInfluencePasses) return true;
+    // Leverage h_i = w_i g_iᵀ Λ⁻¹ g_i (g_i: m_i in the tangent plane of t,
+    // Λ = Σ w_j g_j g_jᵀ); the h_i sum to 2. M's other two eigenvectors
+    // span that plane and diagonalise Λ, with M's other eigenvalues.
+    // Whoever is over the cap is scaled down to it, which raises the
+    // others' share: a few passes.
+    const double l1 = eigen.eigenvalues()(1), l2 = eigen.eigenvalues()(2);
+    if (!(l1 > 0.0)) return true;
+    const Eigen::Vector3d e1 = eigen.eigenvectors().col(1) / std::sqrt(l1);
+    const Eigen::Vector3d e2 = eigen.eigenvectors().col(2) / std::sqrt(l2);
+    bool capped = false;
+    for (const int i : inliers) {
+      const double g1 = e1.dot(moment_[i]), g2 = e2.dot(moment_[i]);
+      const double leverage = influence_[i] * (g1 * g1 + g2 * g2);
+      if (leverage > cap) {
+        influence_[i] *= cap / leverage;
+        capped = true;
+      }
+    }
+    if (!capped) return true;
   }
-  if (!(m.trace() > 0.0)) return false;
-  // Smallest eigenvector of the symmetric 3×3 M in closed form (Eq. 4–5).
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
-  eigen.computeDirect(m);
-  Eigen::Vector3d candidate = eigen.eigenvectors().col(0).normalized();
-  // Sign by Eq. 6: the landmarks move towards the homing direction.
-  double sign = 0.0;
-  for (const int i : inliers) {
-    sign += weight_[i] * (derotated_[i] - reference_[i]).dot(candidate);
+}
+
+bool ZinfEstimator::FlowAgreesWith(const Eigen::Vector3d& t) const {
+  if (!(options_.min_flow_sign_sigmas > 0.0)) return false;
+  // The flow of each match along its epipolar circle, towards t positive.
+  // Without translation, noise and wrong matches move either way alike.
+  const double sigma = std::sqrt(2.0 * noise2_);
+  int towards = 0, away = 0;
+  for (const int i : all_) {
+    const Eigen::Vector3d& l = reference_[i];
+    const double across2 = l.cross(t).squaredNorm();
+    if (across2 < kTinyNorm) continue;  // at the epipole: no direction
+    const double along =
+        (derotated_[i] - l).dot(t - l.dot(t) * l) / std::sqrt(across2);
+    towards += along > sigma ? 1 : 0;
+    away += along < -sigma ? 1 : 0;
   }
-  t = sign < 0.0 ? -candidate : candidate;
-  return true;
+  return towards - away >
+         options_.min_flow_sign_sigmas * std::sqrt(static_cast<double>(towards + away));
 }
 
 bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,
@@ -852,11 +909,13 @@ bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,
   // Final fit on the winner's inliers until they settle. The far set joins
   // in: its landmarks fit every epipolar plane within noise, and those near
   // ones whose parallax hid them among the far still carry information.
+  // From here on the fit bounds each match's influence, so that a wrong
+  // match the consensus let in cannot carry t off to its own plane.
   CollectNearInliers(best, all_, best_inliers_);
   for (int k = 0; k < options_.refinement_iterations; ++k) {
     if (best_inliers_.size() < 2) break;
     Eigen::Vector3d refined;
-    if (!FitTranslation(best_inliers_, best, refined)) break;
+    if (!FitTranslation(best_inliers_, best, refined, /*bounded=*/true)) break;
     best = refined;
     CollectNearInliers(best, all_, inliers_);
     if (inliers_ == best_inliers_) break;
@@ -881,7 +940,7 @@ void ZinfEstimator::PruneByDeletedResiduals(Eigen::Vector3d& t,
   for (std::size_t removed = 0; removed <= max_removals; ++removed) {
     if (inliers.size() < 3) return;
     Eigen::Vector3d refined;
-    if (!FitTranslation(inliers, t, refined)) return;
+    if (!FitTranslation(inliers, t, refined, /*bounded=*/true)) return;
     t = refined;
     const Eigen::Vector3d b1 = t.unitOrthogonal();
     const Eigen::Vector3d b2 = t.cross(b1);

@@ -23,11 +23,14 @@ namespace ltnav::engine {
 //     by its predicted deviation, and the sign rule per landmark; t is the
 //     eigenvector of the smallest eigenvalue of the 3×3 M = Σ w_i m_i m_iᵀ
 //     (closed form), sign by Eq. 6; wrong matches with the leverage to pin t
-//     to their own plane are removed by their deleted residual;
+//     to their own plane are removed by their deleted residual, and the
+//     final fit bounds every match's leverage (max_translation_leverage);
 //  3. (beyond the paper) a few Gauss-Newton steps refine R and t together on
 //     all inliers: near landmarks then inform the rotation too, and far ones
 //     with a little parallax stop biasing it.
-// The status says what could not be determined (ZinfStatus).
+// The status says what could not be determined (ZinfStatus); short-baseline
+// flow that no single landmark makes significant counts by a sign test over
+// all of them (min_flow_sign_sigmas).
 //
 // Every threshold derives from one sensor figure, bearing_noise_rad: the
 // per-axis standard deviation of the angular error of one bearing.
@@ -71,6 +74,14 @@ class ZinfEstimator {
     // produce on their own: the flow is within noise, "at the reference".
     int min_near_inliers = 6;
     double min_parallax_sigmas = 3.5;
+    // With fewer such landmarks (short baselines: the flow of each one is
+    // within noise), the homing direction is still reported when the flow
+    // of the many agrees with it: among the matches within max_parallax_rad,
+    // those moved by more than one residual sigma towards the homing
+    // direction outnumber those moved as far away from it by at least this
+    // many standard deviations of a sign test (√(count of both)). Noise and
+    // wrong matches move either way alike; 0 switches the test off.
+    double min_flow_sign_sigmas = 3.0;
     // A landmark whose derotated bearing moved further than this is taken
     // for a wrong match and left out of the translation. Between views a
     // robot compares, a real landmark moves this far only when it is closer
@@ -78,6 +89,15 @@ class ZinfEstimator {
     // of the time, and those are the ones with the leverage to drag t off
     // (m_i = l'_i × l_i grows with the parallax). π switches the gate off.
     double max_parallax_rad = 0.78539816339744831;  // 45°
+    // Bounded influence in the final fit of the homing direction: no match
+    // may carry more than this share of the information about it (its
+    // leverage, out of 2 for the two degrees of freedom) in any direction;
+    // a match above it is down-weighted until it is not. m_i grows with the
+    // parallax, so one wrong match that happens to lie near its epipolar
+    // plane with a large parallax outweighs all real landmarks with short-
+    // baseline flow and drags t onto its own plane, where it fits; this
+    // cap keeps t with the many. 1 switches it off.
+    double max_translation_leverage = 0.3;
     // true divides each term of M by the predicted variance of m_iᵀt
     // (Sampson weighting); false is the plain M of Eq. 3, which measured
     // better on every benchmark file tried (translation median / p90 on
@@ -137,9 +157,13 @@ class ZinfEstimator {
   double TranslationCost(const Eigen::Vector3d& t, double bound) const;
   int CollectNearInliers(const Eigen::Vector3d& t, const std::vector<int>& pool,
                          std::vector<int>& out) const;
+  // bounded: with the leverage cap of Options::max_translation_leverage.
   bool FitTranslation(const std::vector<int>& inliers,
-                      const Eigen::Vector3d& previous,
-                      Eigen::Vector3d& t) const;
+                      const Eigen::Vector3d& previous, Eigen::Vector3d& t,
+                      bool bounded = false) const;
+  // True when the flow of the matches within max_parallax_rad agrees with
+  // the homing direction t by the sign test of min_flow_sign_sigmas.
+  bool FlowAgreesWith(const Eigen::Vector3d& t) const;
   uint64_t NextRandom();
   int RandomIndex(int n);
 
@@ -173,6 +197,8 @@ class ZinfEstimator {
   std::vector<int> all_;    // within max_parallax_rad
   std::vector<int> joint_;  // inliers of the joint fit
   std::vector<char> is_far_;
+  // Per match: its weight in the bounded-influence fit (FitTranslation).
+  mutable std::vector<double> influence_;
 };
 
 }  // namespace ltnav::engine

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -415,6 +416,83 @@ TEST(ZinfEstimator, RejectsANegativeWeight) {
   EXPECT_EQ(e.error().pointer, "/matches/7/weight");
 }
 
+// Hard data: short baselines (0.08–0.4 m), 40 % wrong matches, 35 % far,
+// 0.6° noise per bearing, any heading; one scene per seed.
+SceneSpec HardSpec(uint64_t seed, int matches) {
+  SceneRng rng(seed * 7919 + 13);
+  SceneSpec spec;
+  spec.reference_from_current = RotationFromRollPitchYaw(
+      rng.Uniform(-0.08, 0.08), rng.Uniform(-0.08, 0.08),
+      rng.Uniform(-kPi, kPi));
+  const double baseline = rng.Uniform(0.08, 0.4);
+  const double azimuth = rng.Uniform(-kPi, kPi);
+  spec.current_position_in_reference =
+      baseline * Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth),
+                                 rng.Uniform(-0.1, 0.1));
+  spec.far_count = static_cast<int>(std::lround(0.35 * matches));
+  spec.near_count = matches - spec.far_count;
+  spec.outlier_ratio = 0.4;
+  spec.noise_rad = DegToRad(0.6);
+  spec.seed = seed;
+  return spec;
+}
+
+struct HardOutcome {
+  int failures = 0;        // no homing direction, or one off by over 10°
+  int at_reference = 0;    // kNoTranslation, although the robot moved
+};
+
+HardOutcome EstimateHardScenes(int scenes, int matches,
+                               const ZinfEstimator::Options& options) {
+  HardOutcome out;
+  for (int seed = 1; seed <= scenes; ++seed) {
+    const Scene scene = MakeScene(HardSpec(seed, matches));
+    const ZinfEstimate e = EstimateOrDie(scene, options);
+    out.failures += !e.has_homing_direction() ||
+                    HomingError(e, scene) > DegToRad(10.0);
+    out.at_reference += e.status == ZinfStatus::kNoTranslation;
+  }
+  return out;
+}
+
+ZinfEstimator::Options HardOptions() {
+  ZinfEstimator::Options options;
+  options.bearing_noise_rad = DegToRad(0.6);
+  return options;
+}
+
+TEST(ZinfEstimator, ShortBaselineFlowIsAHomingDirectionNotTheReference) {
+  // With 100 matches few near landmarks move by a significant 3.5 sigmas;
+  // the flow of all of them still points the way (measured: 3 of 60 scenes
+  // at the reference, 12 of 60 without the sign test).
+  const HardOutcome hard = EstimateHardScenes(60, 100, HardOptions());
+
+  EXPECT_LE(hard.at_reference, 6);
+  EXPECT_LE(hard.failures, 17);
+}
+
+TEST(ZinfEstimator, NoSingleWrongMatchCarriesTheHomingDirection) {
+  // 200 matches, 80 of them wrong: without the leverage cap a wrong match
+  // with a large parallax that lies near a wrong epipolar plane drags t
+  // there (measured: 8 of 150 failures with the cap, 14 without).
+  const HardOutcome hard = EstimateHardScenes(150, 200, HardOptions());
+
+  EXPECT_LE(hard.failures, 10);
+}
+
+TEST(ZinfEstimator, ZeroMotionOnHardDataIsAtTheReference) {
+  // The sign test must not take noise and wrong matches for flow.
+  int moved = 0;
+  for (int seed = 1; seed <= 40; ++seed) {
+    SceneSpec spec = HardSpec(seed, seed % 2 == 0 ? 100 : 300);
+    spec.current_position_in_reference = Eigen::Vector3d::Zero();
+    const ZinfEstimate e = EstimateOrDie(MakeScene(spec), HardOptions());
+    moved += e.status != ZinfStatus::kNoTranslation;
+  }
+
+  EXPECT_EQ(moved, 0);
+}
+
 TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
   ZinfEstimator::Options noise;
   noise.bearing_noise_rad = -0.01;
@@ -434,6 +512,18 @@ TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
   EXPECT_EQ(s2.error().pointer, "/max_azimuth_gap_rad");
   ASSERT_FALSE(s3.has_value());
   EXPECT_EQ(s3.error().pointer, "/confidence");
+  ZinfEstimator::Options leverage;
+  leverage.max_translation_leverage = 0.0;
+  ZinfEstimator::Options sign;
+  sign.min_flow_sign_sigmas = -1.0;
+  const Status s4 = leverage.Validate();
+  const Status s5 = sign.Validate();
+  ASSERT_FALSE(s4.has_value());
+  EXPECT_EQ(s4.error().pointer, "/max_translation_leverage");
+  EXPECT_EQ(s4.error().message,
+            "max_translation_leverage must be in (0, 1], got 0");
+  ASSERT_FALSE(s5.has_value());
+  EXPECT_EQ(s5.error().pointer, "/min_flow_sign_sigmas");
   EXPECT_TRUE(ZinfEstimator::Options{}.Validate().has_value());
 }
 
