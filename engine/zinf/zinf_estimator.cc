@@ -30,6 +30,8 @@ constexpr int kMaxSampleRedraws = 8;
 constexpr double kTinyNorm = 1e-12;
 // Gauss-Newton stops when a step is below this fraction of the noise.
 constexpr double kConvergedFraction = 1e-3;
+// Matches per block of the rotation cost between checks of its bound.
+constexpr int kCostBlock = 16;
 // Passes of the bounded-influence reweighting in FitTranslation.
 constexpr int kInfluencePasses = 4;
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -272,6 +274,13 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     }
   }
   rng_state_ = seed_;
+  for (auto& column : soa_) column.resize(n);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      soa_[k][i] = reference_[i](k);
+      soa_[3 + k][i] = current_[i](k);
+    }
+  }
   horizontal_.resize(n);
   for (int i = 0; i < n; ++i) {
     // A bearing at a pole has no azimuth: it neither opens nor closes a gap.
@@ -487,12 +496,16 @@ void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
 
 double ZinfEstimator::RotationCost(const Eigen::Matrix3d& r,
                                    double bound) const {
-  // MSAC: truncated squared chord between l_i and R l'_i.
-  double cost = 0.0;
+  // MSAC: truncated squared chord between l_i and R l'_i, on the matches
+  // laid out by coordinate (soa_) in blocks the compiler vectorises; the
+  // bound is checked once per block.
   const int n = static_cast<int>(reference_.size());
-  for (int i = 0; i < n; ++i) {
-    const double d2 = (reference_[i] - r * current_[i]).squaredNorm();
-    cost += std::min(d2, rotation_threshold2_);
+  double cost = 0.0;
+  for (int begin = 0; begin < n; begin += kCostBlock) {
+    const int end = std::min(n, begin + kCostBlock);
+    for (int i = begin; i < end; ++i) {
+      cost += std::min(RotationChord2(r, i), rotation_threshold2_);
+    }
     if (cost >= bound) return cost;
   }
   return cost;
@@ -501,10 +514,7 @@ double ZinfEstimator::RotationCost(const Eigen::Matrix3d& r,
 int ZinfEstimator::PreviewRotationInliers(const Eigen::Matrix3d& r) const {
   int count = 0;
   for (const int i : preview_) {
-    count +=
-        (reference_[i] - r * current_[i]).squaredNorm() < rotation_threshold2_
-            ? 1
-            : 0;
+    count += RotationChord2(r, i) < rotation_threshold2_ ? 1 : 0;
   }
   return count;
 }
@@ -517,7 +527,7 @@ double ZinfEstimator::ScoreRotation(const Eigen::Matrix3d& r,
   int count = 0;
   double cost = 0.0;
   for (int i = 0; i < n; ++i) {
-    const double d2 = (reference_[i] - r * current_[i]).squaredNorm();
+    const double d2 = RotationChord2(r, i);
     inliers[count] = i;
     count += d2 < rotation_threshold2_ ? 1 : 0;
     cost += std::min(d2, rotation_threshold2_);

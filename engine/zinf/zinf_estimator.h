@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -141,6 +142,14 @@ class ZinfEstimator {
   double ScoreTranslation(const Eigen::Vector3d& t,
                           std::vector<int>& inliers) const;
   double RotationCost(const Eigen::Matrix3d& r, double bound) const;
+  // |l_i − R l'_i|², from soa_.
+  double RotationChord2(const Eigen::Matrix3d& r, int i) const {
+    const double cx = soa_[3][i], cy = soa_[4][i], cz = soa_[5][i];
+    const double dx = soa_[0][i] - (r(0, 0) * cx + r(0, 1) * cy + r(0, 2) * cz);
+    const double dy = soa_[1][i] - (r(1, 0) * cx + r(1, 1) * cy + r(1, 2) * cz);
+    const double dz = soa_[2][i] - (r(2, 0) * cx + r(2, 1) * cy + r(2, 2) * cz);
+    return dx * dx + dy * dy + dz * dz;
+  }
   int CollectRotationInliers(const Eigen::Matrix3d& r, std::vector<int>& out);
   Eigen::Matrix3d FitRotation(const std::vector<int>& inliers) const;
   void SortByAzimuth(const std::vector<int>& indices);
@@ -179,6 +188,9 @@ class ZinfEstimator {
   // Scratch, sized per call; reused so steady-state calls do not allocate.
   std::vector<Eigen::Vector3d> reference_;  // l_i
   std::vector<Eigen::Vector3d> current_;    // l'_i
+  // l_i and l'_i by coordinate (x, y, z of l, then of l'), for the loops of
+  // the rotation score.
+  std::array<std::vector<double>, 6> soa_;
   std::vector<double> weight_;
   std::vector<int> prior_;
   std::vector<int> preview_;
