@@ -28,6 +28,7 @@ ltnav_library(NAME server
     http/foxglove_session.cc
     http/http_server.cc
     http/websocket_session.cc
+    check_stop.cc
     log.cc
     runtime/library_service.cc
     runtime/operations.cc

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <string>
 #include <iostream>
 
@@ -20,6 +21,7 @@
 #include "server/api/ops_handlers.h"
 #include "server/api/router.h"
 #include "server/http/http_server.h"
+#include "server/check_stop.h"
 #include "server/log.h"
 #include "server/runtime/library_service.h"
 #include "server/runtime/operations.h"
@@ -180,6 +182,13 @@ int RunServe(const ServeConfig& config) {
     hardware_camera = std::move(*opened);
     loop = std::make_unique<runtime::RobotLoop>(*hardware_camera, *hardware_base, hub, clock,
                                                 runtime::RobotLoop::Options{});
+  }
+  // A failed check (a bug) engages the e-stop before the process aborts.
+  std::optional<CheckFailureStop> check_stop;
+  if (hardware_base) {
+    check_stop.emplace(*hardware_base);
+  } else if (rig) {
+    check_stop.emplace(rig->base());
   }
   // Teach, repeat and missions: a worker between the loop and the library.
   std::unique_ptr<runtime::Operations> operations;

@@ -1,9 +1,9 @@
 #pragma once
 
 // LTNAV_CHECK(cond) << "context " << value;  — for bugs (broken invariants),
-// always on, in every build type. On failure the installed handler runs (the
-// server's commands zero velocity and flushes the log), then the process
-// aborts. Expected failures are values (engine/common/result.h), never checks.
+// always on, in every build type. On failure the message goes to stderr, the
+// installed handler runs (`ltnav serve` installs one that engages the robot
+// base's emergency stop: server/check_stop.h), then the process aborts. Expected failures are values (engine/common/result.h), never checks.
 
 #include <sstream>
 #include <string>
