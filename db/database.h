@@ -15,7 +15,8 @@ class Database;
 
 namespace ltnav::db {
 
-// One connection. Thread-compatible: the server's db thread owns it.
+// One connection. Thread-compatible: one thread at a time. In the server every
+// use goes through runtime::LibraryService::Run, which holds its mutex.
 class Database {
  public:
   struct Info {

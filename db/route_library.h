@@ -101,8 +101,8 @@ struct TeachCheckpoint {
 };
 
 // Reads and writes routes through a Database it does not own (which must
-// outlive it). Thread-compatible, like the connection: one db thread uses
-// it. Other processes or connections may read and write the same file.
+// outlive it). Thread-compatible, like the connection: one thread at a time
+// (the server serialises every use under LibraryService's mutex). Other processes or connections may read and write the same file.
 class RouteLibrary {
  public:
   // `now_unix_ms` stamps created_unix_ms (db/ reads no clock; db/README.md).
