@@ -196,9 +196,9 @@ Status ZinfEstimator::Options::Validate() const {
     return s;
   }
   if (!(min_flow_sign_sigmas >= 0.0) || !std::isfinite(min_flow_sign_sigmas)) {
-    return InvalidArgument("min_flow_sign_sigmas must be >= 0, got " +
-                               Num(min_flow_sign_sigmas),
-                           "/min_flow_sign_sigmas");
+    return InvalidArgument(
+        "min_flow_sign_sigmas must be >= 0, got " + Num(min_flow_sign_sigmas),
+        "/min_flow_sign_sigmas");
   }
   if (!(max_translation_leverage > 0.0 && max_translation_leverage <= 1.0)) {
     return InvalidArgument("max_translation_leverage must be in (0, 1], got " +
@@ -344,8 +344,8 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   const auto significant =
       std::count_if(out.near_inliers.begin(), out.near_inliers.end(),
                     [&](int i) { return is_sample_[i]; });
-  const bool enough = significant >= options_.min_near_inliers ||
-                      (have_t && FlowAgreesWith(t));
+  const bool enough =
+      significant >= options_.min_near_inliers || (have_t && FlowAgreesWith(t));
   if (!have_t || !enough) {
     out.near_inliers.clear();
     out.status = ZinfStatus::kNoTranslation;
@@ -849,8 +849,8 @@ bool ZinfEstimator::FlowAgreesWith(const Eigen::Vector3d& t) const {
     towards += along > sigma ? 1 : 0;
     away += along < -sigma ? 1 : 0;
   }
-  return towards - away >
-         options_.min_flow_sign_sigmas * std::sqrt(static_cast<double>(towards + away));
+  return towards - away > options_.min_flow_sign_sigmas *
+                              std::sqrt(static_cast<double>(towards + away));
 }
 
 bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,

@@ -13,7 +13,8 @@
 namespace ltnav::engine {
 
 // Estimates the rotation and the homing direction between a reference and a
-// current view from matched bearings (Z∞, paper §IV, Eq. 2–6, engine/README.md):
+// current view from matched bearings (Z∞, paper §IV, Eq. 2–6,
+// engine/README.md):
 //  1. rotation RANSAC on 2-match samples (closed-form rotation, MSAC score,
 //     local refinement of each new best, adaptive termination); prior far
 //     candidates are sampled first; a hypothesis whose inliers leave an

@@ -197,11 +197,12 @@ TEST(ZinfEstimator, BearingsSharingAzimuthsAreNoAzimuthGap) {
     }
     ZinfEstimator zinf(ZinfEstimator::Options{}, /*seed=*/1);
     const ZinfEstimate e = *zinf.Estimate(matches);
-    ASSERT_TRUE(e.has_rotation()) << "yaw " << yaw_deg << ": "
-                                  << ZinfStatusName(e.status);
+    ASSERT_TRUE(e.has_rotation())
+        << "yaw " << yaw_deg << ": " << ZinfStatusName(e.status);
     EXPECT_EQ(e.far_inliers.size(), matches.size());
-    EXPECT_LT(RotationDistance(e.reference_from_current, reference_from_current),
-              kExactTolRad);
+    EXPECT_LT(
+        RotationDistance(e.reference_from_current, reference_from_current),
+        kExactTolRad);
     EXPECT_LT(e.far_max_azimuth_gap_rad, DegToRad(5.0));
   }
 }
@@ -438,8 +439,8 @@ SceneSpec HardSpec(uint64_t seed, int matches) {
 }
 
 struct HardOutcome {
-  int failures = 0;        // no homing direction, or one off by over 10°
-  int at_reference = 0;    // kNoTranslation, although the robot moved
+  int failures = 0;      // no homing direction, or one off by over 10°
+  int at_reference = 0;  // kNoTranslation, although the robot moved
 };
 
 HardOutcome EstimateHardScenes(int scenes, int matches,
@@ -448,8 +449,8 @@ HardOutcome EstimateHardScenes(int scenes, int matches,
   for (int seed = 1; seed <= scenes; ++seed) {
     const Scene scene = MakeScene(HardSpec(seed, matches));
     const ZinfEstimate e = EstimateOrDie(scene, options);
-    out.failures += !e.has_homing_direction() ||
-                    HomingError(e, scene) > DegToRad(10.0);
+    out.failures +=
+        !e.has_homing_direction() || HomingError(e, scene) > DegToRad(10.0);
     out.at_reference += e.status == ZinfStatus::kNoTranslation;
   }
   return out;
