@@ -82,8 +82,13 @@ class ZinfEstimator {
     // those moved by more than one residual sigma towards the homing
     // direction outnumber those moved as far away from it by at least this
     // many standard deviations of a sign test (√(count of both)). Noise and
-    // wrong matches move either way alike; 0 switches the test off.
-    double min_flow_sign_sigmas = 3.0;
+    // wrong matches move either way alike; 0 switches the test off. Off by
+    // default: on hard bearing sets (N = 100, 40 % wrong, 0.08–0.4 m) 3
+    // cuts translation failures by a fifth, but in the simulated repeat it
+    // hands the repeater weak homing directions close to a viewframe where
+    // "at the reference" served it better (mean goal error 0.030 m → 0.064 m
+    // on indoor-lab, 5 seeds).
+    double min_flow_sign_sigmas = 0.0;
     // A landmark whose derotated bearing moved further than this is taken
     // for a wrong match and left out of the translation. Between views a
     // robot compares, a real landmark moves this far only when it is closer

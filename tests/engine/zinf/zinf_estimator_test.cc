@@ -466,7 +466,9 @@ TEST(ZinfEstimator, ShortBaselineFlowIsAHomingDirectionNotTheReference) {
   // With 100 matches few near landmarks move by a significant 3.5 sigmas;
   // the flow of all of them still points the way (measured: 3 of 60 scenes
   // at the reference, 12 of 60 without the sign test).
-  const HardOutcome hard = EstimateHardScenes(60, 100, HardOptions());
+  ZinfEstimator::Options options = HardOptions();
+  options.min_flow_sign_sigmas = 3.0;
+  const HardOutcome hard = EstimateHardScenes(60, 100, options);
 
   EXPECT_LE(hard.at_reference, 6);
   EXPECT_LE(hard.failures, 17);
@@ -490,7 +492,9 @@ TEST(ZinfEstimator, ZeroMotionOnHardDataIsAtTheReference) {
   for (int seed = 1; seed <= 100; ++seed) {
     SceneSpec spec = HardSpec(seed, seed % 2 == 0 ? 100 : 300);
     spec.current_position_in_reference = Eigen::Vector3d::Zero();
-    const ZinfEstimate e = EstimateOrDie(MakeScene(spec), HardOptions());
+    ZinfEstimator::Options options = HardOptions();
+    options.min_flow_sign_sigmas = 3.0;
+    const ZinfEstimate e = EstimateOrDie(MakeScene(spec), options);
     moved += e.status != ZinfStatus::kNoTranslation;
   }
 
