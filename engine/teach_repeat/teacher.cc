@@ -13,6 +13,8 @@ namespace ltnav::engine {
 namespace {
 
 constexpr double kUnitNormTol = 1e-6;
+// Gauss-Newton steps of the ground-motion refinement (it converges in a few).
+constexpr int kGroundMotionIterations = 20;
 
 double YawOf(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
 
@@ -25,6 +27,59 @@ Eigen::Matrix3d RotationZ(double yaw) {
   r(1, 0) = std::sin(yaw);
   r(1, 1) = std::cos(yaw);
   return r;
+}
+
+// Ground motion between two views from matched bearings: the rotation about
+// the vertical and the horizontal direction of travel that make every
+// landmark coplanar with the two view points (the epipolar constraint
+// d · (a × t) = 0 with a the reference bearing, d the current one turned
+// into the reference frame and t the travel direction), each residual
+// normalised by its predicted standard deviation (Sampson) and weighted by
+// Cauchy, Gauss-Newton to convergence from `rotation` and `t`. Returns
+// false (inputs unchanged) when the normal equations are singular.
+bool RefineGroundMotion(const std::vector<BearingMatch>& matches,
+                        const std::vector<int>& points, double noise_rad,
+                        double cauchy_sigmas, int max_iterations,
+                        Eigen::Matrix3d& rotation, Eigen::Vector3d& t) {
+  if (points.size() < 3) return false;
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  Eigen::Matrix3d r = RotationZ(YawOf(rotation));
+  Eigen::Vector3d tt(t.x(), t.y(), 0.0);
+  if (tt.norm() < 1e-9) return false;
+  tt.normalize();
+  const double noise2 = noise_rad * noise_rad;
+  const double c2 = cauchy_sigmas * cauchy_sigmas;
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d g = Eigen::Vector2d::Zero();
+    const Eigen::Vector3d dt_dalpha = z.cross(tt);
+    for (int i : points) {
+      const Eigen::Vector3d& a = matches[i].bearing_in_reference;
+      const Eigen::Vector3d d = r * matches[i].bearing_in_current;
+      const Eigen::Vector3d a_x_t = a.cross(tt);
+      const double e = d.dot(a_x_t);
+      const Eigen::Vector3d grad_d = a_x_t - a_x_t.dot(d) * d;
+      const Eigen::Vector3d t_x_d = tt.cross(d);
+      const Eigen::Vector3d grad_a = t_x_d - t_x_d.dot(a) * a;
+      const double s2 = noise2 * (grad_d.squaredNorm() + grad_a.squaredNorm());
+      if (s2 < 1e-18) continue;
+      const double info = 1.0 / s2;
+      const double w = matches[i].weight * info / (1.0 + e * e * info / c2);
+      const Eigen::Vector2d j(d.cross(a_x_t).dot(z),
+                              d.dot(a.cross(dt_dalpha)));
+      h += w * j * j.transpose();
+      g += w * j * e;
+    }
+    if (!(h.determinant() > 1e-12 * (1.0 + h.squaredNorm()))) return false;
+    const Eigen::Vector2d step = h.ldlt().solve(-g);
+    if (!step.allFinite()) return false;
+    r = RotationZ(step(0)) * r;
+    tt = RotationZ(step(1)) * tt;
+    if (std::abs(step(0)) < 1e-7 && std::abs(step(1)) < 1e-7) break;
+  }
+  rotation = r;
+  t = tt;
+  return true;
 }
 
 Status Prefixed(Status status, const std::string& prefix) {
@@ -184,6 +239,21 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
       tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed) {}
 
+Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
+                                      const ZinfEstimate& estimate) const {
+  if (!options_.ground_motion) return estimate.reference_from_current;
+  Eigen::Matrix3d rotation = RotationZ(YawOf(estimate.reference_from_current));
+  if (!estimate.has_homing_direction()) return rotation;
+  std::vector<int> points = estimate.far_inliers;
+  points.insert(points.end(), estimate.near_inliers.begin(),
+                estimate.near_inliers.end());
+  Eigen::Vector3d t = estimate.homing_direction_in_reference;
+  RefineGroundMotion(matches, points, options_.zinf.bearing_noise_rad,
+                     options_.zinf.translation_threshold_sigmas,
+                     kGroundMotionIterations, rotation, t);
+  return rotation;
+}
+
 bool Teacher::YawAgreesWithOdometry(
     const Eigen::Matrix3d& route_from_body,
     const Eigen::Matrix3d& route_from_reference,
@@ -249,6 +319,8 @@ Result<TeachStep> Teacher::Observe(
   // dominated by the few wrong matches (Pseudo-Huber grows linearly).
   std::vector<int> inliers;
   Eigen::Matrix3d viewframe_from_body = Eigen::Matrix3d::Identity();
+  // The rotation the route frame chains (Z∞'s, or refined as ground motion).
+  Eigen::Matrix3d route_link_rotation = Eigen::Matrix3d::Identity();
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
@@ -270,6 +342,7 @@ Result<TeachStep> Teacher::Observe(
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
                      estimate->near_inliers.end());
+      route_link_rotation = LinkRotation(matches, *estimate);
     }
   }
   // 1. The route frame against the oldest kept viewframe that still shares
@@ -304,7 +377,7 @@ Result<TeachStep> Teacher::Observe(
   // 2. Chaining from the last viewframe.
   if (!have_route && have_rotation) {
     const Eigen::Matrix3d chained =
-        route_from_viewframe_ * viewframe_from_body;
+        route_from_viewframe_ * route_link_rotation;
     if (YawAgreesWithOdometry(chained, route_from_viewframe_,
                               viewframe_odometry_)) {
       route_from_body_ = chained;
@@ -325,7 +398,7 @@ Result<TeachStep> Teacher::Observe(
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     if (estimate->has_rotation()) {
       const Eigen::Matrix3d integrated =
-          route_from_previous_ * estimate->reference_from_current;
+          route_from_previous_ * LinkRotation(f2f, *estimate);
       if (YawAgreesWithOdometry(integrated, route_from_previous_,
                                 previous_odometry_)) {
         route_from_body_ = integrated;

@@ -111,6 +111,7 @@ struct TeacherOptions {
   // 0,1,2,3,4 --seeds 10 --start-offset-m 0` reached the goal 9, 10, 10,
   // 8, 5 of 10 (chaining: 10, 10, 10, 10, 9) with path error 0.094 m at
   // trim 0 (0.027 m), and outdoor-campus reverse at trim -4 8/10 (10/10).
+  bool ground_motion = true;
   int route_link_viewframes = 1;
   int route_link_min_matches = 40;
   // Use the odometry given to Observe for the yaw gate and the wheel
@@ -220,6 +221,10 @@ class Teacher {
       const Eigen::Matrix3d& route_from_reference,
       const std::optional<TeachOdometry>& reference_odometry) const;
   Status AddViewframe(const std::optional<Eigen::Vector3d>& position_in_route);
+  // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
+  // own, or with ground_motion its yaw refined as ground motion.
+  Eigen::Matrix3d LinkRotation(const std::vector<BearingMatch>& matches,
+                               const ZinfEstimate& estimate) const;
 
   struct FrameTracks {
     std::vector<LandmarkObservation> landmarks;
