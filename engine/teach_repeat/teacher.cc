@@ -164,6 +164,14 @@ Status TeacherOptions::Validate() const {
             std::to_string(max_viewframe_spacing_m),
         "/max_viewframe_spacing_m");
   }
+  if (gap_fill.top_levels < 0 || gap_fill.max_hamming_bits < 0 ||
+      gap_fill.max_hamming_bits > 512 ||
+      !(gap_fill.max_angle_rad >= 0.0 && gap_fill.max_angle_rad < 3.14159265358979323846)) {
+    return InvalidArgument(
+        "gap_fill needs top_levels >= 0, max_hamming_bits in [0, 512] and "
+        "max_angle_rad in [0, pi)",
+        "/gap_fill");
+  }
   if (min_viewframe_landmarks < 1) {
     return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
                                std::to_string(min_viewframe_landmarks),
@@ -522,6 +530,10 @@ Result<LtMap> Teacher::Finish() {
   if (map_.viewframe_count() < 2) {
     return FailedPrecondition("a route needs at least 2 viewframes, got " +
                               std::to_string(map_.viewframe_count()));
+  }
+  if (options_.fill_gaps_at_finish) {
+    Result<int> merged = map_.FillGaps(options_.gap_fill);
+    if (!merged) return merged.error();
   }
   map_.FinishTeach();
   finished_ = true;

@@ -29,6 +29,16 @@
 //     orientation (where no older viewframe shares enough landmarks).
 //  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
 //     base reports odometry), else the orientation is held.
+// Each link's rotation (steps 1–3) is, with ground_motion (the default),
+// refined as the motion of a ground robot: Z∞'s inliers (far and near) fix
+// the rotation about the vertical and the horizontal travel direction
+// together, by the epipolar constraint, Gauss-Newton to convergence; pitch
+// and roll are not chained. Z∞'s 3-D rotation alone absorbs part of the
+// translational parallax of near landmarks into a spurious rotation, about
+// 0.6° of yaw and a growing tilt per indoor-lab viewframe, always the same
+// way (26° by the end of indoor-lab seed 1; 4.7° with ground motion). So
+// the route frame still chains (a fallback in the paper's sense: it is not
+// anchored on the far landmarks yet), but each link is unbiased.
 // Step 1 is off by default (route_link_viewframes 1: chaining, as maps were
 // taught before; see the measurements at that option). With odometry and
 // use_odometry_yaw (off by default), every estimate must turn by what the
@@ -111,6 +121,13 @@ struct TeacherOptions {
   // 0,1,2,3,4 --seeds 10 --start-offset-m 0` reached the goal 9, 10, 10,
   // 8, 5 of 10 (chaining: 10, 10, 10, 10, 9) with path error 0.094 m at
   // trim 0 (0.027 m), and outdoor-campus reverse at trim -4 8/10 (10/10).
+  // Refine every link of the route frame as ground motion (see the class
+  // comment). Largest teach yaw drift (`teach_drift_deg`), seeds 1..4, with:
+  // indoor-lab 4.7, 2.4, 4.1, 2.8°; outdoor-campus 2.0, 4.1, 1.8, 2.6°;
+  // tune-corridor 4.2, 6.5, 6.0, 2.4°; tune-park 3.8, 1.2, 2.4, 1.7°;
+  // tune-warehouse 7.4, 17.6, 10.8, 11.1° (its ~300 viewframes). Without
+  // (chaining Z∞'s 3-D rotation): indoor-lab 26° at seed 1. false: Z∞'s
+  // own 3-D rotation, as maps were taught before.
   bool ground_motion = true;
   int route_link_viewframes = 1;
   int route_link_min_matches = 40;
@@ -134,6 +151,11 @@ struct TeacherOptions {
   // (an open place with only far landmarks still gets viewframes to home
   // on). 0 switches each bound off. Without odometry only δ_t and the
   // tracked count trigger.
+  // At Finish, merge the copies of far landmarks the teach stored more
+  // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
+  // nodes' common ancestor. Off by default: not yet measured on repeats.
+  bool fill_gaps_at_finish = false;
+  LtMap::GapFillOptions gap_fill;
   double min_viewframe_spacing_m = 0.0;
   double max_viewframe_spacing_m = 0.0;
 

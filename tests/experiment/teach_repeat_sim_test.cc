@@ -93,24 +93,20 @@ TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
   EXPECT_LT(r.path_error_m, kPathErrorBoundM);
 }
 
-// The Teacher's route frame over a whole teach with long links and the
-// odometry gate (not the defaults, see teacher.h), yaw against the
-// simulator's truth at every viewframe, seed 1. Chaining Z∞ from viewframe
-// to viewframe (the default, route_link_viewframes 1) drifts 23° on
-// indoor-lab and fails this; long links with the odometry gate give 3.9°
-// there and 3.7° on outdoor-campus (chaining: 2.8°): the bounds are what
-// they reach now.
+// The Teacher's route frame over a whole teach with the defaults (each link
+// refined as ground motion, see teacher.h), yaw against the simulator's
+// truth at every viewframe, seed 1. Chaining Z∞'s 3-D rotation from
+// viewframe to viewframe (ground_motion false, as maps were taught before)
+// drifts 26° on indoor-lab and fails this; ground motion gives 4.7° there
+// and 2.0° on outdoor-campus: the bounds are what it reaches now.
 TEST(TeachRepeatSim, RouteFrameDriftStaysBounded) {
   const struct {
     const char* world;
     double bound_deg;
-  } cases[] = {{"indoor-lab", 5.0}, {"outdoor-campus", 4.5}};
+  } cases[] = {{"indoor-lab", 5.0}, {"outdoor-campus", 2.5}};
   for (const auto& c : cases) {
     const sim::World world = LoadWorld(c.world);
-    sim::ExperimentOptions options;
-    options.teacher.route_link_viewframes = 4;
-    options.teacher.use_odometry_yaw = true;
-    engine::Result<sim::TeachRun> run = sim::Teach(world, kSeed, options);
+    engine::Result<sim::TeachRun> run = sim::Teach(world, kSeed, {});
     ASSERT_TRUE(run.has_value()) << run.error().message;
     const sim::TeachRun& taught = *run;
     std::printf("%s: teach yaw drift %.2f deg over %d viewframes, %.1f m\n",
@@ -121,7 +117,7 @@ TEST(TeachRepeatSim, RouteFrameDriftStaysBounded) {
 }
 
 // The target: within 2° at every viewframe on both shipped worlds. Not
-// reached yet (see RouteFrameDriftStaysBounded); run it with
+// reached yet on indoor-lab (see RouteFrameDriftStaysBounded); run it with
 // --gtest_also_run_disabled_tests.
 TEST(TeachRepeatSim, DISABLED_RouteFrameHoldsWithinTwoDegrees) {
   for (const char* name : {"indoor-lab", "outdoor-campus"}) {
