@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <vector>
 
@@ -52,6 +53,35 @@ TEST(Teacher, IntegratesRotationIntoTheRouteFrame) {
   }
 
   EXPECT_LT(worst_rad, kRotationTolRad);
+}
+
+// Only near landmarks (an enclosed place, nothing far): their parallax
+// between viewframes is what Z∞'s rotation alone partly takes for a
+// rotation. Refined as ground motion, the route frame holds.
+TEST(Teacher, GroundMotionHoldsTheRouteFrameWithoutFarLandmarks) {
+  PlanarWorldOptions world_options;
+  world_options.far_count = 0;
+  world_options.near_min_m = 0.8;
+  world_options.near_max_m = 3.0;
+  double worst_rad[2] = {0.0, 0.0};
+  for (int ground = 0; ground < 2; ++ground) {
+    PlanarWorld world(world_options);
+    TeacherOptions options;
+    options.ground_motion = ground == 1;
+    Teacher teacher = NewTeacher(options);
+    for (const PlanarPose2& p : WigglingDrive(8.0, /*amplitude_rad=*/0.8)) {
+      Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+      ASSERT_TRUE(step.has_value()) << step.error().message;
+      const Eigen::Matrix3d truth =
+          RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
+      worst_rad[ground] = std::max(
+          worst_rad[ground], RotationDistance(step->route_from_body, truth));
+    }
+  }
+  std::printf("worst route-frame error: Z-inf rotation %.3f deg, ground "
+              "motion %.3f deg\n",
+              RadToDeg(worst_rad[0]), RadToDeg(worst_rad[1]));
+  EXPECT_LT(worst_rad[1], kRotationTolRad);
 }
 
 TEST(Teacher, StoresBearingsRotationCompensatedAtTheViewframe) {
