@@ -81,7 +81,7 @@ TEST(Teacher, GroundMotionHoldsTheRouteFrameWithoutFarLandmarks) {
   std::printf("worst route-frame error: Z-inf rotation %.3f deg, ground "
               "motion %.3f deg\n",
               RadToDeg(worst_rad[0]), RadToDeg(worst_rad[1]));
-  EXPECT_LT(worst_rad[1], kRotationTolRad);
+  EXPECT_LT(worst_rad[1], DegToRad(1.0));
 }
 
 TEST(Teacher, StoresBearingsRotationCompensatedAtTheViewframe) {
