@@ -32,6 +32,12 @@ ltnav_test(NAME vision_any_size_test LABELS vision
   SRCS engine/vision/any_size_test.cc
   DEPS ltnav::engine opencv_imgcodecs)
 
+# The ring estimator on every shared image set and on shifted, cropped and
+# scaled copies, against tests/data/rims (slow: some 300 estimates).
+ltnav_test(NAME vision_rims_test LABELS vision
+  SRCS engine/vision/ring_rims_test.cc
+  DEPS ltnav::engine opencv_imgcodecs)
+
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/base_spec_test.cc

@@ -1,6 +1,5 @@
 #include "engine/vision/ring_estimator.h"
 
-#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -86,9 +85,9 @@ TEST(RingEstimator, FailsOnImageWithoutDisc) {
 // one image may then be off, so the test asks for most images of a set and
 // for the set's median. Kaidan's mirror sits in a dark ring inside a bright
 // housing: two circular edges, of which the estimate must take the inner
-// one (the bright-to-dark step on the grey image decides). mini_omni is left
-// out: its mirror has no dark surround at all, and no estimate of it is
-// stable.
+// one (the bright-to-dark step on the grey image decides). mini_omni (no
+// dark surround) and copies of every set are in ring_rims_test.cc, against
+// tests/data/rims.
 struct RimTruth {
   const char* folder;
   const char* prefix;
@@ -145,26 +144,6 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
     EXPECT_NEAR(Median(ys), truth.centre_y_px, centre_tol);
   }
   EXPECT_NEAR(Median(rs), truth.radius_px, radius_tol);
-}
-
-// mini_omni's mirror has no dark surround: its rim shows only as weak,
-// scene-dependent edges, and earlier estimates scattered over 80 px. The
-// estimator says so instead of guessing.
-TEST(RingEstimatorReal, RefusesTheMirrorWithoutDarkSurround) {
-  if (!test::HaveCatadioptricSamples()) GTEST_SKIP() << test::kNoSamplesMessage;
-  for (int i = 1; i <= 15; ++i) {
-    const std::string name = "MiniOmni" + std::to_string(i) + ".jpg";
-    const cv::Mat image = cv::imread(
-        (test::CatadioptricSamplesDir() / "mini_omni" / name).string(),
-        cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(image.empty()) << name;
-
-    const Result<RingCalibration> c = EstimateRingCalibration(image, NoMargin());
-
-    ASSERT_FALSE(c.has_value()) << name;
-    EXPECT_EQ(c.error().code, ErrorCode::kFailedPrecondition);
-    EXPECT_THAT(c.error().message, ::testing::HasSubstr("no mirror rim found"));
-  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
