@@ -362,16 +362,16 @@ constexpr double kTextureRefinePx = 3.0;
 // rim's radius, with radial edges on kMinReflectionSupport of its rays.
 // The rim's own centre must agree with it within kMaxCentreDisagreement of
 // the radius.
-constexpr double kReflectionSearchFraction = 0.04;
+constexpr double kReflectionSearchFraction = 0.05;
 constexpr double kMinReflectionPx = 4.0;
 constexpr double kMaxReflectionFraction = 0.12;
 constexpr double kMinReflectionSupport = 0.8;
 constexpr int kReflectionRays = 90;
-constexpr double kMaxCentreDisagreement = 0.03;
+constexpr double kMaxCentreDisagreement = 0.04;
 constexpr double kPeakShare = 0.9;
 // Acceptance: support on the rim, the highest support in the housing band,
 // and the share of the rim's rays that lie inside the image.
-constexpr double kMinTextureSupport = 0.55;
+constexpr double kMinTextureSupport = 0.7;
 constexpr double kMaxOutsideSupport = 0.3;
 constexpr double kMinVisibleShare = 0.6;
 
@@ -650,30 +650,19 @@ TextureResult FindTextureRim(const cv::Mat& grey_work) {
     }
   }
   if (!best) return {std::nullopt, "no circular structure found"};
-  const TextureScore on = TextureSupport(g, best->circle);
-  const std::optional<Circle> reflection = CameraReflection(g, best->circle.centre,
-                                                           best->circle.radius);
-  const double disagreement =
-      reflection ? cv::norm(reflection->centre - best->circle.centre) / best->circle.radius
-                 : std::numeric_limits<double>::infinity();
   const auto percent = [](double v) {
     return std::to_string(static_cast<int>(std::lround(100.0 * v)));
   };
-  if (!(on.support >= kMinTextureSupport) || !(best->outside <= kMaxOutsideSupport) ||
-      !(on.visible >= kMinVisibleShare)) {
-    return {std::nullopt,
-            "the best texture boundary has a radial edge on " + percent(on.support) +
-                "% of its rays (rule >= " + percent(kMinTextureSupport) + "%), on " +
-                percent(best->outside) + "% just outside it (rule <= " +
-                percent(kMaxOutsideSupport) + "%), " + percent(on.visible) +
-                "% of it inside the image (rule >= " + percent(kMinVisibleShare) + "%)"};
-  }
+  const std::optional<Circle> reflection = CameraReflection(g, best->circle.centre,
+                                                           best->circle.radius);
   if (!reflection) {
     return {std::nullopt,
             "no circle of the camera's reflection within " +
                 percent(kReflectionSearchFraction) +
                 "% of the radius of the texture boundary's centre, to fix the centre by"};
   }
+  const double disagreement =
+      cv::norm(reflection->centre - best->circle.centre) / best->circle.radius;
   if (!(disagreement <= kMaxCentreDisagreement)) {
     return {std::nullopt, "the texture boundary's centre and the camera reflection's lie " +
                               percent(disagreement) + "% of the radius apart (rule <= " +
@@ -696,7 +685,16 @@ TextureResult FindTextureRim(const cv::Mat& grey_work) {
   for (const auto& [r, support] : profile) {
     if (support >= kPeakShare * peak) outer = r;
   }
-  if (!(outer > 0.0)) return {std::nullopt, "no edges on the texture boundary"};
+  const TextureScore on = TextureSupport(g, {reflection->centre, outer});
+  if (!(outer > 0.0) || !(peak >= kMinTextureSupport) ||
+      !(about.outside <= kMaxOutsideSupport) || !(on.visible >= kMinVisibleShare)) {
+    return {std::nullopt,
+            "the best texture boundary has a radial edge on at most " + percent(peak) +
+                "% of its rays (rule >= " + percent(kMinTextureSupport) + "%), on " +
+                percent(about.outside) + "% just outside it (rule <= " +
+                percent(kMaxOutsideSupport) + "%), " + percent(on.visible) +
+                "% of it inside the image (rule >= " + percent(kMinVisibleShare) + "%)"};
+  }
   const Circle rim{reflection->centre, outer};
   return {rim, ""};
 }
