@@ -1,10 +1,19 @@
 #pragma once
 
-// Automatic ring calibration from one catadioptric image: the
-// mirror shows as a bright disc on a darker background, with the camera's
-// own dark reflection at its centre. Finds the disc's centre and outer
-// radius and the dark centre's radius; the elevation model is left at the
-// defaults of `RingEstimateOptions` (a ring image alone does not tell it).
+// Automatic ring calibration from one catadioptric image. Two kinds of
+// mirror:
+// - a bright disc on a darker surround: the disc's circular edge, which
+//   must step from bright to dark on most of its visible length;
+// - a mirror without a dark surround (a bright housing or tube): the rim is
+//   the texture boundary, the circle on which most rays meet a radial edge
+//   and beyond which the out-of-focus housing is smooth. Its centre is then
+//   taken from the camera's own reflection (a small circle seen all round,
+//   which the image never clips), and both centres must agree.
+// Finds the centre, the outer radius and the dark centre's radius; the
+// elevation model is left at the defaults of `RingEstimateOptions` (a ring
+// image alone does not tell it). When neither kind is found with
+// confidence it refuses, and the message gives the measured values and the
+// rules they missed.
 
 #include <opencv2/core.hpp>
 
