@@ -368,10 +368,14 @@ constexpr double kMaxReflectionFraction = 0.12;
 constexpr double kMinReflectionSupport = 0.8;
 constexpr int kReflectionRays = 90;
 constexpr double kMaxCentreDisagreement = 0.04;
-constexpr double kPeakShare = 0.9;
+constexpr double kPeakShare = 0.6;
+// The radius is sought from kRadiusWindowInPx inside to kRadiusWindowOutPx
+// outside the texture boundary.
+constexpr double kRadiusWindowInPx = 6.0;
+constexpr double kRadiusWindowOutPx = 8.0;
 // Acceptance: support on the rim, the highest support in the housing band,
 // and the share of the rim's rays that lie inside the image.
-constexpr double kMinTextureSupport = 0.7;
+constexpr double kMinTextureSupport = 0.55;
 constexpr double kMaxOutsideSupport = 0.3;
 constexpr double kMinVisibleShare = 0.6;
 
@@ -583,6 +587,32 @@ Circle RefineTextureRim(const Gradients& g, Circle rim, std::vector<cv::Point2d>
   return rim;
 }
 
+// The mean, over the rays where `c` lies inside the image, of the radial
+// gradient's magnitude on it (bilinear).
+double MeanRadialGradient(const Gradients& g, const Circle& c) {
+  double sum = 0.0;
+  int n = 0;
+  for (int k = 0; k < 2 * kTextureRays; ++k) {
+    const double phi = kPi * k / kTextureRays;
+    const cv::Point2d dir(std::cos(phi), std::sin(phi));
+    const cv::Point2d p = c.centre + c.radius * dir - cv::Point2d(0.5, 0.5);
+    const int u = static_cast<int>(std::floor(p.x));
+    const int v = static_cast<int>(std::floor(p.y));
+    if (u < kBorderPx || v < kBorderPx || u + 1 >= g.gx.cols - kBorderPx ||
+        v + 1 >= g.gx.rows - kBorderPx) {
+      continue;
+    }
+    const double fx = p.x - u, fy = p.y - v;
+    const auto at = [&](const cv::Mat& m) {
+      return (1 - fy) * ((1 - fx) * m.at<float>(v, u) + fx * m.at<float>(v, u + 1)) +
+             fy * ((1 - fx) * m.at<float>(v + 1, u) + fx * m.at<float>(v + 1, u + 1));
+    };
+    sum += std::abs(at(g.gx) * dir.x + at(g.gy) * dir.y);
+    ++n;
+  }
+  return n > 0 ? sum / n : 0.0;
+}
+
 // The camera's own reflection at the mirror's centre: the smallest circle
 // of radial edges (lens, bezel) seen all round within
 // kReflectionSearchFraction of the rim's radius from `near`. It is small
@@ -668,25 +698,35 @@ TextureResult FindTextureRim(const cv::Mat& grey_work) {
                               percent(disagreement) + "% of the radius apart (rule <= " +
                               percent(kMaxCentreDisagreement) + "%)"};
   }
-  // The centre from the reflection; the radius, the outer end of the band
-  // of radial edges about it (support within kPeakShare of its peak, in
-  // 0.25 px steps near the texture boundary): the rim is the last edge
-  // before the smooth housing.
+  // The centre from the reflection; the radius, the outermost peak of the
+  // mean radial gradient near the texture boundary (at least kPeakShare of
+  // the window's highest): with the centre fixed the rim is one thin line
+  // at one radius, and the smooth housing lies beyond it.
   const TextureRim about = BoundaryAbout(g, reflection->centre, min_r, max_r);
-  std::vector<std::pair<double, double>> profile;  // radius, support
-  double peak = 0.0;
-  for (double dr = -kTextureRefinePx; dr <= kTextureRefinePx + 1e-9; dr += 0.25) {
-    const double r = about.circle.radius + dr;
-    const double support = TextureSupport(g, {reflection->centre, r}, 2 * kTextureRays).support;
-    profile.emplace_back(r, support);
-    peak = std::max(peak, support);
+  const double peak = TextureSupport(g, about.circle).support;
+  std::vector<std::pair<double, double>> profile;  // radius, mean |radial gradient|
+  double highest = 0.0;
+  for (double r = about.circle.radius - kRadiusWindowInPx;
+       r <= about.circle.radius + kRadiusWindowOutPx + 1e-9; r += 0.5) {
+    profile.emplace_back(r, MeanRadialGradient(g, {reflection->centre, r}));
+    highest = std::max(highest, profile.back().second);
   }
   double outer = 0.0;
-  for (const auto& [r, support] : profile) {
-    if (support >= kPeakShare * peak) outer = r;
+  for (size_t i = 1; i + 1 < profile.size(); ++i) {
+    const double m = profile[i].second;
+    if (m >= kPeakShare * highest && m >= profile[i - 1].second && m > profile[i + 1].second) {
+      // Parabola through the three samples for the sub-sample peak.
+      const double a = profile[i - 1].second, c = profile[i + 1].second;
+      const double denom = a - 2.0 * m + c;
+      const double offset = denom < 0.0 ? 0.5 * 0.5 * (a - c) / denom : 0.0;
+      outer = profile[i].first + offset;
+    }
+  }
+  if (!(outer > 0.0)) {
+    return {std::nullopt, "no peak of the radial gradient within the rim's window"};
   }
   const TextureScore on = TextureSupport(g, {reflection->centre, outer});
-  if (!(outer > 0.0) || !(peak >= kMinTextureSupport) ||
+  if (!(peak >= kMinTextureSupport) ||
       !(about.outside <= kMaxOutsideSupport) || !(on.visible >= kMinVisibleShare)) {
     return {std::nullopt,
             "the best texture boundary has a radial edge on at most " + percent(peak) +
