@@ -333,7 +333,19 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
       const double dx = p.x_m - o.x_m, dy = p.y_m - o.y_m;
       position = Eigen::Vector3d(c * dx + s * dy, -s * dx + c * dy, 0.0);
     }
-    engine::Result<engine::TeachStep> step = t.teacher.Observe(frame, position);
+    // The base's wheel odometry, when it reports any (the simulated base's
+    // noisy odometry with slip and wheel-radius error, a P2OS base's SIPs, a
+    // UDP base's ODOM datagrams); never the simulator's true pose. The
+    // Teacher uses only its changes, so a resumed teach gets it too. A
+    // non-finite reading is left out rather than failing the teach.
+    std::optional<engine::TeachOdometry> wheels;
+    if (odometry) {
+      const drivers::PlanarPose& p = odometry->odom_from_body;
+      if (std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad)) {
+        wheels = engine::TeachOdometry{p.x_m, p.y_m, p.yaw_rad};
+      }
+    }
+    engine::Result<engine::TeachStep> step = t.teacher.Observe(frame, position, wheels);
     if (!step) {
       const int64_t id = t.request->operation_id;
       teach_.reset();

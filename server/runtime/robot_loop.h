@@ -10,8 +10,11 @@
 // unplugged, silent) holds zero and pauses a running repeat; after it
 // clears nothing moves until the operator resumes (or sends new teleop).
 // Teaching and repeating run here too: a Teacher fed by every
-// frame while the operator drives by teleop, a Repeater that drives the
-// base; see navigation.h for what goes in and out.
+// frame while the operator drives by teleop, and by the base's wheel
+// odometry whenever the base reports it (RobotBase::ReadOdometry: the
+// simulated base's noisy odometry, a P2OS base's, a UDP base's ODOM; never
+// the simulator's true pose, which is for status only); a Repeater that
+// drives the base; see navigation.h for what goes in and out.
 // Thread-safe: Post() and status() from any thread; the rest is the loop's.
 
 #include <atomic>

@@ -1,8 +1,15 @@
 #include "server/runtime/robot_loop.h"
 
+#include <cmath>
+#include <functional>
+#include <mutex>
 #include <thread>
 
 #include <gtest/gtest.h>
+
+#include "drivers/sim/sim_drivers.h"
+#include "drivers/sim/simulator.h"
+#include "drivers/sim/world.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -161,6 +168,151 @@ TEST_F(RobotLoopTest, AFullCommandQueueRefusesInsteadOfBlocking) {
   EXPECT_TRUE(loop.Post(Teleop(0.1)));
   EXPECT_FALSE(loop.Post(Teleop(0.1)));
   EXPECT_EQ(loop.queue_refused(), 1u);
+}
+
+
+// Teaching through the loop on the simulator: the Teacher gets the base's
+// wheel odometry when the base reports it. Observed through the Teacher's
+// documented use of it: with odometry, a viewframe is added at least every
+// max_viewframe_spacing_m driven (by the wheels), and δ_t is set never to
+// trigger here, so the map's viewframe count follows the odometry.
+namespace sim = drivers::sim;
+
+// Simulated time as the loop's clock (the simulator advances on the loop
+// thread).
+class SimTimeClock final : public drivers::Clock {
+ public:
+  explicit SimTimeClock(const sim::Simulator& simulator) : simulator_(simulator) {}
+  engine::Timestamp Now() const override { return simulator_.now(); }
+
+ private:
+  const sim::Simulator& simulator_;
+};
+
+// The simulated camera; before each frame (on the loop thread) the scripted
+// operator drives straight ahead by teleop for distance_m of true travel,
+// then finishes the teach.
+class DrivingCamera final : public drivers::CameraSource {
+ public:
+  DrivingCamera(sim::Simulator& simulator, double distance_m)
+      : camera_(simulator), distance_m_(distance_m) {}
+  void SetLoop(RobotLoop* loop) { loop_ = loop; }
+
+  engine::Result<engine::Observation> Next(engine::Duration timeout) override {
+    if (frames_++ > 0 && !finished_) {
+      const drivers::PlanarPose& pose = camera_.last_truth().world_from_body;
+      if (!start_) start_ = pose;
+      if (std::hypot(pose.x_m - start_->x_m, pose.y_m - start_->y_m) < distance_m_) {
+        loop_->Post({LoopCommand::Kind::kTeleop, {.linear_mps = 0.3, .angular_radps = 0.0}});
+      } else {
+        LoopCommand finish(LoopCommand::Kind::kFinishTeach);
+        finish.operation_id = 1;
+        loop_->Post(finish);
+        finished_ = true;
+      }
+    }
+    return camera_.Next(timeout);
+  }
+  double rate_hz() const override { return camera_.rate_hz(); }
+
+ private:
+  sim::SimCamera camera_;
+  double distance_m_;
+  RobotLoop* loop_ = nullptr;
+  std::optional<drivers::PlanarPose> start_;
+  bool finished_ = false;
+  int frames_ = 0;
+};
+
+// The simulated base, reporting its wheel odometry as a base would: not at
+// all, as it is, or with distances doubled (wheel radii configured twice too
+// large), which no true pose could explain.
+enum class Wheels { kNone, kAsIs, kDoubled };
+class OdometryBase final : public drivers::RobotBase {
+ public:
+  OdometryBase(sim::Simulator& simulator, Wheels wheels) : base_(simulator), wheels_(wheels) {}
+  engine::Status Send(const drivers::VelocityCommand& c) override { return base_.Send(c); }
+  engine::Result<drivers::Odometry> ReadOdometry() override {
+    if (wheels_ == Wheels::kNone) return engine::Unavailable("this base reports no odometry");
+    engine::Result<drivers::Odometry> o = base_.ReadOdometry();
+    if (o && wheels_ == Wheels::kDoubled) {
+      o->odom_from_body.x_m *= 2.0;
+      o->odom_from_body.y_m *= 2.0;
+    }
+    return o;
+  }
+  void EmergencyStop() override { base_.EmergencyStop(); }
+  void ReleaseEmergencyStop() override { base_.ReleaseEmergencyStop(); }
+
+ private:
+  sim::SimBase base_;
+  Wheels wheels_;
+};
+
+// Teaches 2 m straight ahead in indoor-lab through a real RobotLoop and
+// returns the map's viewframe count (-1 when the teach did not finish).
+int TeachViewframes(Wheels wheels) {
+  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const sim::World world =
+      sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value()).value();
+  sim::Simulator simulator(world, sim::SimulatorOptions{}, /*seed=*/1);
+  DrivingCamera camera(simulator, 2.0);
+  OdometryBase base(simulator, wheels);
+  SimTimeClock clock(simulator);
+  TelemetryHub hub;
+  RobotLoop loop(camera, base, hub, clock, RobotLoop::Options{});
+  camera.SetLoop(&loop);
+  std::mutex mu;
+  std::optional<int> viewframes;
+  std::string failure;
+  loop.SetEventSink([&](LoopEvent e) {
+    std::lock_guard lock(mu);
+    if (e.kind == LoopEvent::Kind::kTeachFinished) viewframes = e.map->viewframe_count();
+    if (e.kind == LoopEvent::Kind::kTeachFailed) failure = e.message;
+  });
+  auto request = std::make_shared<TeachRequest>();
+  request->operation_id = 1;
+  request->name = "straight";
+  request->checkpoint = false;
+  request->options.delta_t_threshold = 1.0;        // δ_t never triggers
+  request->options.min_tracked_from_viewframe = 0;  // nor the tracked count
+  request->options.max_viewframe_spacing_m = 0.4;   // only the wheels do
+  LoopCommand start(LoopCommand::Kind::kStartTeach);
+  start.teach = request;
+  start.operation_id = 1;
+  EXPECT_TRUE(loop.Post(start));
+  loop.Start();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (;;) {
+    {
+      std::lock_guard lock(mu);
+      if (viewframes || !failure.empty()) break;
+    }
+    if (std::chrono::steady_clock::now() > deadline) break;
+    std::this_thread::sleep_for(milliseconds(1));
+  }
+  loop.Stop();
+  std::lock_guard lock(mu);
+  EXPECT_EQ(failure, "");
+  return viewframes.value_or(-1);
+}
+
+TEST(RobotLoopTeachTest, TheTeacherGetsTheBasesWheelOdometryWhenItReportsAny) {
+  // No odometry: the first viewframe and the goal, nothing between.
+  const int none = TeachViewframes(Wheels::kNone);
+  // The simulated base's noisy odometry: one every 0.4 m of 2 m, the first
+  // and the goal.
+  const int as_is = TeachViewframes(Wheels::kAsIs);
+  // Doubled distances: twice as many, so it is the base's report the
+  // Teacher reads, not the simulator's true pose.
+  const int doubled = TeachViewframes(Wheels::kDoubled);
+  SCOPED_TRACE("viewframes: none " + std::to_string(none) + ", as is " +
+               std::to_string(as_is) + ", doubled " + std::to_string(doubled));
+  EXPECT_EQ(none, 2);
+  EXPECT_GE(as_is, 5);
+  EXPECT_LE(as_is, 8);
+  EXPECT_GE(doubled, 2 * as_is - 3);
+  EXPECT_LE(doubled, 2 * as_is + 1);
 }
 
 }  // namespace
