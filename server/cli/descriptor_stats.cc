@@ -1,11 +1,14 @@
 #include "server/cli/descriptor_stats.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -14,9 +17,16 @@
 #include <string>
 #include <vector>
 
+#include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/opencv_camera/sim_renderer.h"
 #include "drivers/sim/descriptor_model.h"
+#include "drivers/sim/omni_camera.h"
+#include "drivers/sim/pure_pursuit.h"
+#include "drivers/sim/sim_drivers.h"
+#include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
 #include "engine/common/angles.h"
+#include "engine/common/time.h"
 #include "engine/geometry/bearing.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
@@ -166,6 +176,177 @@ void MatchCopy(const Features& original, const Features& copy,
   }
 }
 
+// The rendered camera driving a route: ring images of the simulated world
+// through the engine's vision front-end, so the view really changes between
+// frames. Its features carry no labels; the truth is geometry. A feature
+// belongs to the world landmark whose drawn patch contains its bearing (the
+// nearest such patch: nearer patches are painted over farther ones), and
+// its point in the world is on its ray at that landmark's range. A match
+// between two frames is true when both features belong to one landmark and
+// the first one's point, seen from the second pose, lies within
+// kSameBearingRad of the second one's bearing; false when that bearing
+// check fails. Matches with a feature on no patch (wall and obstacle edges,
+// whose depth the truth does not know) and matches that pass the bearing
+// check between two different landmarks' patches (neighbours) are counted
+// as unlabelled and left out.
+struct RenderedFrame {
+  std::vector<engine::LandmarkObservation> landmarks;
+  drivers::PlanarPose pose;
+  Eigen::Vector3d camera_m;
+  std::vector<int32_t> landmark;  // per feature, -1: on no patch
+  std::vector<double> range_m;    // per feature: its landmark's range
+};
+
+struct RenderedDistances {
+  std::vector<int> true_bits;
+  std::vector<int> false_bits;
+  int unlabelled = 0;
+  int frame_pairs = 0;
+  int frames = 0;
+  int features = 0;
+  int labelled_features = 0;
+};
+
+Eigen::Vector3d BodyToWorld(const drivers::PlanarPose& p,
+                            const Eigen::Vector3d& b) {
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  return {c * b.x() - s * b.y(), s * b.x() + c * b.y(), b.z()};
+}
+
+Eigen::Vector3d WorldToBody(const drivers::PlanarPose& p,
+                            const Eigen::Vector3d& w) {
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  return {c * w.x() + s * w.y(), -s * w.x() + c * w.y(), w.z()};
+}
+
+// Labels each feature of `frame` with the landmark patch it lies on.
+void LabelFeatures(const sim::World& world, const sim::OmniCameraModel& model,
+                   const drivers::SimRendererOptions& render, double t_s,
+                   RenderedFrame& frame) {
+  struct Patch {
+    int32_t id;
+    double azimuth_rad, elevation_rad, half_rad, range_m;
+  };
+  const double res = render.panorama.resolution_rad;
+  std::vector<Patch> patches;
+  for (int32_t id = 0; id < static_cast<int32_t>(world.landmarks.size());
+       ++id) {
+    const Eigen::Vector3d position = model.LandmarkPosition(id, t_s);
+    const sim::WorldLandmark& l = world.landmarks[static_cast<size_t>(id)];
+    if (!model.Visible(l, position, frame.camera_m)) continue;
+    const Eigen::Vector3d d = position - frame.camera_m;
+    const double range = d.norm();
+    const double side_px =
+        std::clamp(render.patch_scale * l.size_m / range / res,
+                   render.min_patch_px, render.max_patch_px);
+    const engine::AzEl ae = engine::AzElFromBearing(WorldToBody(frame.pose, d));
+    // Half the side, and a pixel for the optical blur and the corner
+    // detector's reach beyond the patch's edge.
+    patches.push_back({id, ae.azimuth_rad, ae.elevation_rad,
+                       (0.5 * side_px + 1.0) * res, range});
+  }
+  frame.landmark.assign(frame.landmarks.size(), -1);
+  frame.range_m.assign(frame.landmarks.size(), 0.0);
+  for (size_t i = 0; i < frame.landmarks.size(); ++i) {
+    const engine::AzEl f =
+        engine::AzElFromBearing(frame.landmarks[i].bearing_in_body);
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const Patch& p : patches) {
+      if (p.range_m >= nearest) continue;
+      const double daz =
+          engine::WrapToPi(f.azimuth_rad - p.azimuth_rad) *
+          std::cos(p.elevation_rad);
+      if (std::abs(daz) > p.half_rad ||
+          std::abs(f.elevation_rad - p.elevation_rad) > p.half_rad)
+        continue;
+      nearest = p.range_m;
+      frame.landmark[i] = p.id;
+      frame.range_m[i] = p.range_m;
+    }
+  }
+}
+
+void MatchRendered(const RenderedFrame& a, const RenderedFrame& b,
+                   RenderedDistances& out) {
+  for (const engine::DescriptorMatch& m :
+       engine::MatchLandmarks(a.landmarks, b.landmarks, RatioOnly())) {
+    const size_t i = static_cast<size_t>(m.reference_index);
+    const size_t j = static_cast<size_t>(m.current_index);
+    if (a.landmark[i] < 0 || b.landmark[j] < 0) {
+      ++out.unlabelled;
+      continue;
+    }
+    const Eigen::Vector3d point =
+        a.camera_m +
+        a.range_m[i] * BodyToWorld(a.pose, a.landmarks[i].bearing_in_body);
+    const Eigen::Vector3d predicted = WorldToBody(b.pose, point - b.camera_m);
+    const bool agrees =
+        engine::AngleBetween(predicted, b.landmarks[j].bearing_in_body) <
+        kSameBearingRad;
+    if (agrees && a.landmark[i] == b.landmark[j]) {
+      out.true_bits.push_back(m.distance_bits);
+    } else if (agrees) {
+      ++out.unlabelled;  // next to each other: the truth cannot tell
+    } else {
+      out.false_bits.push_back(m.distance_bits);
+    }
+  }
+  ++out.frame_pairs;
+}
+
+// Drives `world`'s first teach path with the scripted operator and the
+// rendered camera (its defaults: ring images through unwarp and BRISK, as
+// `ltnav experiment --camera render`), and matches each frame against the
+// one `gap` frames later, for each gap.
+engine::Result<std::vector<RenderedDistances>> MeasureRendered(
+    const sim::World& world, uint64_t seed, const std::vector<int>& gaps) {
+  engine::Result<const sim::TeachPath*> path = world.FindTeachPath("");
+  if (!path) return path.error();
+  const sim::SimulatorOptions options;
+  sim::Simulator simulator(world, options, seed);
+  engine::Result<std::unique_ptr<drivers::RenderedCamera>> camera =
+      drivers::RenderedCamera::Create(simulator,
+                                      drivers::RenderedCameraOptions{});
+  if (!camera) return camera.error();
+  sim::SimBase base(simulator);
+  sim::PurePursuitOperator op(**path, sim::PurePursuitOptions{});
+  const sim::OmniCameraModel model(options.camera, simulator.world());
+  // The renderer's defaults, which RenderedCamera draws with.
+  const drivers::SimRendererOptions render;
+  std::vector<RenderedFrame> frames;
+  const engine::Duration limit = engine::FromSeconds(600.0);
+  while (!op.done() && simulator.now().time_since_epoch() < limit) {
+    engine::Result<engine::Observation> o =
+        (*camera)->Next(std::chrono::seconds(1));
+    if (!o) return o.error();
+    const sim::FrameTruth& truth = (*camera)->last_truth();
+    RenderedFrame f;
+    f.landmarks = std::move(o->landmarks);
+    f.pose = truth.world_from_body;
+    f.camera_m = model.CameraPosition(f.pose);
+    LabelFeatures(simulator.world(), model, render,
+                  engine::ToSeconds(truth.stamp.time_since_epoch()), f);
+    frames.push_back(std::move(f));
+    if (engine::Status s =
+            base.Send(op.Command(simulator.robot().world_from_body()));
+        !s) {
+      return s.error();
+    }
+  }
+  std::vector<RenderedDistances> out(gaps.size());
+  for (size_t g = 0; g < gaps.size(); ++g) {
+    const size_t gap = static_cast<size_t>(gaps[g]);
+    for (size_t k = 0; k + gap < frames.size(); k += gap)
+      MatchRendered(frames[k], frames[k + gap], out[g]);
+    out[g].frames = static_cast<int>(frames.size());
+    for (const RenderedFrame& f : frames) {
+      out[g].features += static_cast<int>(f.landmarks.size());
+      for (int32_t id : f.landmark) out[g].labelled_features += id >= 0;
+    }
+  }
+  return out;
+}
+
 bool IsImage(const fs::path& p) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -206,7 +387,7 @@ nlohmann::ordered_json Json(const std::vector<int>& bits) {
 
 std::string DescriptorStatsUsage() {
   return "usage: ltnav bench descriptors --input DIR [--sim WORLD] "
-         "[--uniform] [--json]\n\n"
+         "[--uniform] [--render] [--json]\n\n"
          "Hamming distances of true and false BRISK matches after the "
          "matcher's ratio\n"
          "test (0.8, mutual, no distance threshold): on the ring images "
@@ -217,12 +398,19 @@ std::string DescriptorStatsUsage() {
          "image of\n"
          "every other set) and on the simulator's feature model driving "
          "WORLD's route\n"
-         "(frames 1 s apart; default indoor-lab). Prints the 10/50/90 % "
-         "points.\n\n"
+         "(frames 1 s apart; default indoor-lab); with --render also on the "
+         "rendered\n"
+         "camera driving that route (ring images through the vision "
+         "front-end; frames\n"
+         "0.2 s and 1 s apart; the truth from the world's geometry). Prints "
+         "the\n"
+         "10/50/90 % points.\n\n"
          "  --input DIR     folder of ring images (sub-folders: sets)\n"
          "  --sim WORLD     the simulated world (default indoor-lab)\n"
          "  --uniform       the simulator without its calibrated descriptor "
          "model\n"
+         "  --render        also the rendered camera driving WORLD's route "
+         "(slower)\n"
          "  --json          last line: the numbers as one JSON object\n";
 }
 
@@ -231,6 +419,7 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
   std::string world_name = "indoor-lab";
   bool json = false;
   bool uniform = false;
+  bool render = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "--help" || a == "-h") {
@@ -241,6 +430,8 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
       json = true;
     } else if (a == "--uniform") {
       uniform = true;
+    } else if (a == "--render") {
+      render = true;
     } else if ((a == "--input" || a == "--sim") && i + 1 < args.size()) {
       (a == "--input" ? input : world_name) = args[++i];
     } else {
@@ -337,6 +528,20 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
     return 1;
   }
 
+  // The rendered camera, consecutive frames and 1 s apart.
+  const std::vector<int> render_gaps = {1, kSimFrameGap};
+  std::vector<RenderedDistances> rendered;
+  if (render) {
+    engine::Result<std::vector<RenderedDistances>> r =
+        MeasureRendered(*world, kSimSeed, render_gaps);
+    if (!r) {
+      std::cerr << "ltnav bench descriptors: --render: " << r.error().message
+                << "\n";
+      return 1;
+    }
+    rendered = std::move(r).value();
+  }
+
   std::cout << "Hamming distance [bits] of matches after the ratio test: "
             << images << " real images in " << described.size()
             << " sets; simulator " << world->name << " ("
@@ -352,11 +557,23 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
   std::cout << Row("simulated, false (all)", simulated->false_bits);
   std::cout << Row("simulated, false (own looks)",
                    simulated->false_distinct_bits);
+  for (size_t g = 0; g < rendered.size(); ++g) {
+    const RenderedDistances& r = rendered[g];
+    const std::string apart = render_gaps[g] == 1 ? "0.2 s" : "1 s";
+    std::cout << Row(("rendered, true (" + apart + ")").c_str(), r.true_bits);
+    std::cout << Row(("rendered, false (" + apart + ")").c_str(),
+                     r.false_bits);
+    std::cout << "  " << apart << ": " << r.frame_pairs << " frame pairs, "
+              << r.unlabelled << " matches unlabelled (left out); "
+              << r.labelled_features << " of " << r.features
+              << " features on a landmark's patch in " << r.frames
+              << " frames\n";
+  }
   if (json) {
     nlohmann::ordered_json by_copy = nlohmann::ordered_json::object();
     for (const auto& [name, bits] : real.true_by_copy)
       by_copy[name] = Json(bits);
-    const nlohmann::ordered_json out = {
+    nlohmann::ordered_json out = {
         {"images", images},
         {"sets", described.size()},
         {"real_true", Json(real.true_bits)},
@@ -368,6 +585,18 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
         {"sim_false", Json(simulated->false_bits)},
         {"sim_false_own_looks", Json(simulated->false_distinct_bits)},
     };
+    for (size_t g = 0; g < rendered.size(); ++g) {
+      const RenderedDistances& r = rendered[g];
+      const std::string key =
+          render_gaps[g] == 1 ? "render_consecutive" : "render_1s";
+      out[key] = {{"true", Json(r.true_bits)},
+                  {"false", Json(r.false_bits)},
+                  {"unlabelled", r.unlabelled},
+                  {"frame_pairs", r.frame_pairs},
+                  {"frames", r.frames},
+                  {"features", r.features},
+                  {"labelled_features", r.labelled_features}};
+    }
     std::cout << out.dump() << "\n";
   }
   return 0;
