@@ -81,6 +81,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/log_test.cc
     server/metrics_test.cc
     server/parser_fuzz_test.cc
+    server/descriptor_stats_test.cc
     server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc

@@ -197,15 +197,6 @@ struct RenderedFrame {
   std::vector<double> range_m;    // per feature: its landmark's range
 };
 
-struct RenderedDistances {
-  std::vector<int> true_bits;
-  std::vector<int> false_bits;
-  int unlabelled = 0;
-  int frame_pairs = 0;
-  int frames = 0;
-  int features = 0;
-  int labelled_features = 0;
-};
 
 Eigen::Vector3d BodyToWorld(const drivers::PlanarPose& p,
                             const Eigen::Vector3d& b) {
@@ -267,7 +258,7 @@ void LabelFeatures(const sim::World& world, const sim::OmniCameraModel& model,
 }
 
 void MatchRendered(const RenderedFrame& a, const RenderedFrame& b,
-                   RenderedDistances& out) {
+                   RenderedMatchDistances& out) {
   for (const engine::DescriptorMatch& m :
        engine::MatchLandmarks(a.landmarks, b.landmarks, RatioOnly())) {
     const size_t i = static_cast<size_t>(m.reference_index);
@@ -294,12 +285,14 @@ void MatchRendered(const RenderedFrame& a, const RenderedFrame& b,
   ++out.frame_pairs;
 }
 
-// Drives `world`'s first teach path with the scripted operator and the
-// rendered camera (its defaults: ring images through unwarp and BRISK, as
-// `ltnav experiment --camera render`), and matches each frame against the
-// one `gap` frames later, for each gap.
-engine::Result<std::vector<RenderedDistances>> MeasureRendered(
-    const sim::World& world, uint64_t seed, const std::vector<int>& gaps) {
+}  // namespace
+
+engine::Result<std::vector<RenderedMatchDistances>> MeasureRenderedMatches(
+    const sim::World& world, uint64_t seed, const std::vector<int>& gaps,
+    int max_frames) {
+  for (int gap : gaps) {
+    if (gap < 1) return engine::InvalidArgument("gaps must be >= 1", "/gaps");
+  }
   engine::Result<const sim::TeachPath*> path = world.FindTeachPath("");
   if (!path) return path.error();
   const sim::SimulatorOptions options;
@@ -315,7 +308,8 @@ engine::Result<std::vector<RenderedDistances>> MeasureRendered(
   const drivers::SimRendererOptions render;
   std::vector<RenderedFrame> frames;
   const engine::Duration limit = engine::FromSeconds(600.0);
-  while (!op.done() && simulator.now().time_since_epoch() < limit) {
+  while (!op.done() && simulator.now().time_since_epoch() < limit &&
+         (max_frames <= 0 || static_cast<int>(frames.size()) < max_frames)) {
     engine::Result<engine::Observation> o =
         (*camera)->Next(std::chrono::seconds(1));
     if (!o) return o.error();
@@ -333,7 +327,7 @@ engine::Result<std::vector<RenderedDistances>> MeasureRendered(
       return s.error();
     }
   }
-  std::vector<RenderedDistances> out(gaps.size());
+  std::vector<RenderedMatchDistances> out(gaps.size());
   for (size_t g = 0; g < gaps.size(); ++g) {
     const size_t gap = static_cast<size_t>(gaps[g]);
     for (size_t k = 0; k + gap < frames.size(); k += gap)
@@ -346,6 +340,8 @@ engine::Result<std::vector<RenderedDistances>> MeasureRendered(
   }
   return out;
 }
+
+namespace {
 
 bool IsImage(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -530,10 +526,10 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
 
   // The rendered camera, consecutive frames and 1 s apart.
   const std::vector<int> render_gaps = {1, kSimFrameGap};
-  std::vector<RenderedDistances> rendered;
+  std::vector<RenderedMatchDistances> rendered;
   if (render) {
-    engine::Result<std::vector<RenderedDistances>> r =
-        MeasureRendered(*world, kSimSeed, render_gaps);
+    engine::Result<std::vector<RenderedMatchDistances>> r =
+        MeasureRenderedMatches(*world, kSimSeed, render_gaps);
     if (!r) {
       std::cerr << "ltnav bench descriptors: --render: " << r.error().message
                 << "\n";
@@ -558,7 +554,7 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
   std::cout << Row("simulated, false (own looks)",
                    simulated->false_distinct_bits);
   for (size_t g = 0; g < rendered.size(); ++g) {
-    const RenderedDistances& r = rendered[g];
+    const RenderedMatchDistances& r = rendered[g];
     const std::string apart = render_gaps[g] == 1 ? "0.2 s" : "1 s";
     std::cout << Row(("rendered, true (" + apart + ")").c_str(), r.true_bits);
     std::cout << Row(("rendered, false (" + apart + ")").c_str(),
@@ -586,7 +582,7 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
         {"sim_false_own_looks", Json(simulated->false_distinct_bits)},
     };
     for (size_t g = 0; g < rendered.size(); ++g) {
-      const RenderedDistances& r = rendered[g];
+      const RenderedMatchDistances& r = rendered[g];
       const std::string key =
           render_gaps[g] == 1 ? "render_consecutive" : "render_1s";
       out[key] = {{"true", Json(r.true_bits)},
