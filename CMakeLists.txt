@@ -28,6 +28,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d imgcodecs vide
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(SQLiteCpp REQUIRED)
+# The command line's flag parser (header-only; Debian 12 ships 2.1.2).
+find_package(CLI11 2.1 REQUIRED)
 find_package(Threads REQUIRED)
 
 include(cmake/ltnav.cmake)

@@ -12,6 +12,7 @@ packages=(
   # libraries
   libeigen3-dev libopencv-dev libboost-dev libboost-system-dev
   nlohmann-json3-dev libsqlite3-dev libsqlitecpp-dev sqlite3
+  libcli11-dev  # the command line's flag parser (header-only)
   # tests: GoogleTest/GoogleMock, a real browser for the dashboard tests
   libgtest-dev libgmock-dev chromium fonts-liberation curl
   python3  # the Python client (proto/python) and its tests

@@ -21,6 +21,7 @@ ltnav_library(NAME server
     cli/cli.cc
     cli/descriptor_stats.cc
     cli/experiment_command.cc
+    cli/flags.cc
     cli/serve_config.cc
     cli/sim_command.cc
     cli/vision_command.cc
@@ -37,7 +38,7 @@ ltnav_library(NAME server
     sim_rig.cc
     systemd_notify.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
-  PRIVATE_DEPS Boost::boost nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE_DEPS Boost::boost CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads
     opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(ltnav_server PRIVATE
   LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -19,6 +19,7 @@
 
 #include "drivers/base_spec.h"
 #include "drivers/camera_spec.h"
+#include "server/cli/flags.h"
 
 namespace ltnav::server {
 namespace {
@@ -511,60 +512,33 @@ Status ApplyConfigJson(const std::string& text, const std::string& source,
 Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
                                    bool& help) {
   ServeConfig config;
-  help = false;
-  // Pass 1: --config, so that flags override the file wherever they stand.
-  for (size_t i = 0; i < args.size(); ++i) {
-    std::string value;
-    if (args[i] == "--config") {
-      if (i + 1 >= args.size()) {
-        return InvalidArgument("--config needs a value", "/config");
-      }
-      value = args[i + 1];
-    } else if (args[i].rfind("--config=", 0) == 0) {
-      value = args[i].substr(9);
-    } else {
-      continue;
-    }
-    std::string text;
-    if (Status s = ReadFile(value, text); !s) return s.error();
-    if (Status s = ApplyConfigJson(text, value, config); !s) return s.error();
+  // The flags are collected first and applied over the config file, so that
+  // they win wherever they stand.
+  std::string config_file;
+  std::vector<std::pair<const Field*, std::string>> given;
+  Flags flags("ltnav serve", "");
+  flags.Text("--config", config_file);
+  for (const Field& f : Fields()) {
+    const std::string flag = FlagName(f.key);
+    // --data: the short form of --data-dir.
+    flags.Value(flag == "--data-dir" ? flag + ",--data" : flag,
+                [&given, &f](const std::string& value) {
+                  given.emplace_back(&f, value);
+                  return std::string();
+                });
   }
-  // Pass 2: flags.
-  for (size_t i = 0; i < args.size(); ++i) {
-    std::string flag = args[i];
-    std::optional<std::string> inline_value;
-    if (const size_t eq = flag.find('='); eq != std::string::npos) {
-      inline_value = flag.substr(eq + 1);
-      flag = flag.substr(0, eq);
-    }
-    if (flag == "--help" || flag == "-h") {
-      help = true;
-      continue;
-    }
-    if (flag == "--config") {
-      if (!inline_value) ++i;
-      continue;
-    }
-    if (flag == "--data") flag = "--data-dir";  // the short form of the issue
-    const Field* field = nullptr;
-    for (const Field& f : Fields()) {
-      if (FlagName(f.key) == flag) field = &f;
-    }
-    if (field == nullptr) {
-      return InvalidArgument("unknown flag '" + args[i] + "' (see ltnav serve --help)",
-                             "");
-    }
-    std::string value;
-    if (inline_value) {
-      value = *inline_value;
-    } else {
-      if (i + 1 >= args.size()) {
-        return InvalidArgument(flag + " needs a value", std::string("/") + field->key);
-      }
-      value = args[++i];
-    }
+  Result<bool> read = flags.Read(args);
+  if (!read) return read.error();
+  help = *read;
+  if (help) return config;
+  if (!config_file.empty()) {
+    std::string text;
+    if (Status s = ReadFile(config_file, text); !s) return s.error();
+    if (Status s = ApplyConfigJson(text, config_file, config); !s) return s.error();
+  }
+  for (const auto& [field, value] : given) {
     if (Status s = field->from_flag(value, config); !s) {
-      return WithSource(s, flag).error();
+      return WithSource(s, FlagName(field->key)).error();
     }
   }
   if (Status s = LoadAuthTokenFile(config); !s) return s.error();
