@@ -21,6 +21,7 @@
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
 #include "engine/common/result.h"
+#include "server/cli/flags.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -81,32 +82,12 @@ struct ExperimentArgs {
   std::string plot;
 };
 
-// A number in [lo, hi] for `flag`, or an error naming the flag, the value
-// and the rule.
-engine::Result<double> ParseNumber(const std::string& flag,
-                                   const std::string& value, double lo,
-                                   double hi) {
-  char* end = nullptr;
-  const double v = std::strtod(value.c_str(), &end);
-  if (value.empty() || end != value.c_str() + value.size() ||
-      !std::isfinite(v) || v < lo || v > hi) {
-    std::ostringstream m;
-    m << flag << " must be a number in [" << lo << ", " << hi << "], got '"
-      << value << "'";
-    return engine::InvalidArgument(m.str());
-  }
-  return v;
-}
-
 // "0,1,2" or "0,-1,-2": the paper writes trims negative; both mean levels
 // cut.
-engine::Result<std::vector<int>> ParseTrims(const std::string& text) {
-  const auto bad = [&] {
-    return engine::InvalidArgument(
-        "--trims must be a comma-separated list of integers in [-" +
-        std::to_string(kMaxTrim) + ", " + std::to_string(kMaxTrim) +
-        "] such as 0,1,2 or 0,-2, got '" + text + "'");
-  };
+std::string ParseTrims(const std::string& text, std::vector<int>& out) {
+  const std::string bad =
+      "must be a comma-separated list of integers in [-" + std::to_string(kMaxTrim) + ", " +
+      std::to_string(kMaxTrim) + "] such as 0,1,2 or 0,-2, got '" + text + "'";
   std::vector<int> trims;
   std::stringstream in(text);
   std::string item;
@@ -115,127 +96,68 @@ engine::Result<std::vector<int>> ParseTrims(const std::string& text) {
     const long v = std::strtol(item.c_str(), &end, 10);
     if (item.empty() || end != item.c_str() + item.size() ||
         std::labs(v) > kMaxTrim) {
-      return bad();
+      return bad;
     }
     trims.push_back(static_cast<int>(std::labs(v)));
   }
-  if (trims.empty() || text.back() == ',') return bad();
-  return trims;
+  if (trims.empty() || text.back() == ',') return bad;
+  out = std::move(trims);
+  return "";
 }
 
-engine::Result<ExperimentArgs> ParseExperimentArgs(
-    const std::vector<std::string>& args, bool& help) {
-  ExperimentArgs out;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& flag = args[i];
-    if (flag == "--help" || flag == "-h") {
-      help = true;
-      return out;
+std::string ParseWithout(const std::string& text, std::vector<std::string>& out) {
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    bool known = false;
+    for (const char* part : kRealismParts) known = known || item == part;
+    if (!known) {
+      std::string parts;
+      for (const char* part : kRealismParts)
+        parts += std::string(parts.empty() ? "" : ", ") + part;
+      return "must be a comma-separated list of " + parts + ", got '" + text + "'";
     }
-    if (flag == "--json") {
-      out.json = true;
-      continue;
-    }
-    if (flag != "--world" && flag != "--trims" && flag != "--direction" &&
-        flag != "--seeds" && flag != "--plot" && flag != "--seed-base" &&
-        flag != "--camera" && flag != "--start-offset-m" &&
-        flag != "--start-yaw-deg" && flag != "--change" &&
-        flag != "--without") {
-      return engine::InvalidArgument("unknown flag " + flag);
-    }
-    if (i + 1 >= args.size())
-      return engine::InvalidArgument(flag + " needs a value");
-    const std::string& value = args[++i];
-    if (flag == "--world") {
-      if (value.empty())
-        return engine::InvalidArgument("--world must not be empty");
-      out.world = value;
-    } else if (flag == "--trims") {
-      engine::Result<std::vector<int>> trims = ParseTrims(value);
-      if (!trims) return trims.error();
-      out.trims = std::move(trims).value();
-    } else if (flag == "--direction") {
-      if (value == "forward") {
-        out.direction = engine::RepeatDirection::kForward;
-      } else if (value == "reverse") {
-        out.direction = engine::RepeatDirection::kReverse;
-      } else {
-        return engine::InvalidArgument(
-            "--direction must be forward or reverse, got '" + value + "'");
-      }
-    } else if (flag == "--seeds") {
-      char* end = nullptr;
-      const long v = std::strtol(value.c_str(), &end, 10);
-      if (value.empty() || end != value.c_str() + value.size() || v < 1 ||
-          v > kMaxSeeds) {
-        return engine::InvalidArgument("--seeds must be an integer in [1, " +
-                                       std::to_string(kMaxSeeds) + "], got '" +
-                                       value + "'");
-      }
-      out.seeds = static_cast<int>(v);
-    } else if (flag == "--seed-base") {
-      char* end = nullptr;
-      const long long v = std::strtoll(value.c_str(), &end, 10);
-      if (value.empty() || end != value.c_str() + value.size() || v < 0 ||
-          v > kMaxSeedBase) {
-        return engine::InvalidArgument(
-            "--seed-base must be an integer in [0, " +
-            std::to_string(kMaxSeedBase) + "], got '" + value + "'");
-      }
-      out.seed_base = v;
-    } else if (flag == "--camera") {
-      if (value == "bearing") {
-        out.camera = CameraKind::kBearing;
-      } else if (value == "render") {
-        out.camera = CameraKind::kRender;
-      } else {
-        return engine::InvalidArgument(
-            "--camera must be bearing or render, got '" + value + "'");
-      }
-    } else if (flag == "--change") {
-      engine::Result<sim::ChangeLevel> level = sim::ParseChangeLevel(value);
-      if (!level) {
-        return engine::InvalidArgument(
-            "--change must be none, mild or strong, got '" + value + "'");
-      }
-      out.change = *level;
-    } else if (flag == "--without") {
-      std::stringstream in(value);
-      std::string item;
-      while (std::getline(in, item, ',')) {
-        bool known = false;
-        for (const char* part : kRealismParts) known = known || item == part;
-        if (!known) {
-          std::string parts;
-          for (const char* part : kRealismParts)
-            parts += std::string(parts.empty() ? "" : ", ") + part;
-          return engine::InvalidArgument(
-              "--without must be a comma-separated list of " + parts +
-              ", got '" + value + "'");
-        }
-        out.without.push_back(item);
-      }
-    } else if (flag == "--start-offset-m") {
-      engine::Result<double> v = ParseNumber(flag, value, 0.0, 10.0);
-      if (!v) return v.error();
-      out.start_offset_m = *v;
-    } else if (flag == "--start-yaw-deg") {
-      engine::Result<double> v = ParseNumber(flag, value, 0.0, 180.0);
-      if (!v) return v.error();
-      out.start_yaw_deg = *v;
-    } else if (flag == "--plot") {
-      const std::string ext = ".png";
-      if (value.size() <= ext.size() ||
-          value.compare(value.size() - ext.size(), ext.size(), ext) != 0) {
-        return engine::InvalidArgument("--plot must name a .png file, got '" +
-                                       value + "'");
-      }
-      out.plot = value;
-    }
+    out.push_back(item);
   }
-  if (!help && out.world.empty())
-    return engine::InvalidArgument("--world is required");
-  return out;
+  return "";
+}
+
+// Reads the flags into `out`: nullopt to run, else the exit code.
+std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
+                                       ExperimentArgs& out) {
+  Flags flags("ltnav experiment", ExperimentUsage());
+  flags.Text("--world", out.world).Required();
+  flags.Value("--trims",
+              [&out](const std::string& v) { return ParseTrims(v, out.trims); });
+  flags.Choice<engine::RepeatDirection>(
+      "--direction", out.direction,
+      {{"forward", engine::RepeatDirection::kForward},
+       {"reverse", engine::RepeatDirection::kReverse}});
+  flags.Integer("--seeds", out.seeds, 1, kMaxSeeds);
+  flags.Integer("--seed-base", out.seed_base, 0, kMaxSeedBase);
+  flags.Choice<CameraKind>("--camera", out.camera,
+                           {{"bearing", CameraKind::kBearing},
+                            {"render", CameraKind::kRender}});
+  flags.Number("--start-offset-m", out.start_offset_m, 0.0, 10.0);
+  flags.Number("--start-yaw-deg", out.start_yaw_deg, 0.0, 180.0);
+  flags.Value("--change", [&out](const std::string& v) -> std::string {
+    engine::Result<sim::ChangeLevel> level = sim::ParseChangeLevel(v);
+    if (!level) return "must be none, mild or strong, got '" + v + "'";
+    out.change = *level;
+    return "";
+  });
+  flags.Value("--without", [&out](const std::string& v) {
+    return ParseWithout(v, out.without);
+  });
+  flags.Switch("--json", out.json);
+  flags.Value("--plot", [&out](const std::string& v) -> std::string {
+    if (!v.ends_with(".png") || v.size() <= 4) {
+      return "must name a .png file, got '" + v + "'";
+    }
+    out.plot = v;
+    return "";
+  });
+  return flags.Parse(args);
 }
 
 const char* DirectionName(engine::RepeatDirection d) {
@@ -429,24 +351,18 @@ std::string ExperimentUsage() {
          "descriptors, relight,\n"
          "                          furniture, people, noise, mirror, tilt, "
          "latency\n"
-         "  --json                  last line: the table as one JSON object\n"
+         "  --json                  print the table as one JSON object, alone on\n"
+         "                          stdout (the text table goes to stderr)\n"
          "  --plot FILE.png         draw the first seed's taught path, "
          "viewframes and\n"
          "                          repeat paths (Fig. 6/7)\n";
 }
 
 int RunExperiment(const std::vector<std::string>& args) {
-  bool help = false;
-  engine::Result<ExperimentArgs> parsed = ParseExperimentArgs(args, help);
-  if (help) {
-    std::cout << ExperimentUsage();
-    return 0;
-  }
-  if (!parsed) {
-    std::cerr << "ltnav experiment: " << parsed.error().message << "\n";
-    return 2;
-  }
-  const ExperimentArgs& a = *parsed;
+  ExperimentArgs a;
+  if (const std::optional<int> code = ParseExperimentArgs(args, a)) return *code;
+  // With --json, stdout holds the JSON object only; the table goes to stderr.
+  std::ostream& report = a.json ? std::cerr : std::cout;
   engine::Result<std::string> file =
       sim::FindWorldFile(a.world, WorldSearchDirs());
   if (!file) {
@@ -562,14 +478,14 @@ int RunExperiment(const std::vector<std::string>& args) {
   std::snprintf(start_text, sizeof(start_text),
                 "start offset %.2f m, yaw ±%.0f°", a.start_offset_m,
                 a.start_yaw_deg);
-  std::cout << "world " << world->name << ", " << DirectionName(a.direction)
+  report << "world " << world->name << ", " << DirectionName(a.direction)
             << ", " << a.seeds << (a.seeds == 1 ? " seed " : " seeds ")
             << SeedRange(a.seed_base, a.seeds) << ", camera " << camera_name
             << ", " << start_text << ", change "
             << sim::ChangeLevelName(a.change)
             << " (means over seeds; viewframe error "
             << "over the runs that reached a viewframe, '-' when none did)\n";
-  std::cout << "height (trim)  viewframes  landmarks  memory [%]  "
+  report << "height (trim)  viewframes  landmarks  memory [%]  "
                "viewframe error [m]  path error [m]  goal error [m]  "
                "progress [%]  lost frames  goal reached (0.5 m)  "
                "(0.25 m)\n";
@@ -592,7 +508,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         Cell(100.0 * Mean(row.runs, Progress), "%.0f").c_str(),
         Cell(Mean(row.runs, LostFrames), "%.1f").c_str(), row.reached, a.seeds,
         row.reached_25cm, a.seeds);
-    std::cout << line;
+    report << line;
     json_rows.push_back({
         {"trim", row.trim},
         {"height", Number(height)},
@@ -620,7 +536,7 @@ int RunExperiment(const std::vector<std::string>& args) {
   }
   // The teach's route-frame yaw error against the truth (worst seed), the
   // map's density and the repeat's duration against the teach's.
-  std::cout << "trim  teach drift [deg]  viewframes/m  repeat time / teach\n";
+  report << "trim  teach drift [deg]  viewframes/m  repeat time / teach\n";
   for (const Row& row : rows) {
     char line[128];
     std::snprintf(line, sizeof(line), "%4s  %17s  %12s  %19s\n",
@@ -628,7 +544,7 @@ int RunExperiment(const std::vector<std::string>& args) {
                   Cell(Max(row.runs, TeachDrift), "%.2f").c_str(),
                   Cell(Mean(row.runs, ViewframesPerM), "%.2f").c_str(),
                   Cell(Mean(row.runs, RepeatTimeRatio), "%.2f").c_str());
-    std::cout << line;
+    report << line;
   }
   const double speedup = wall_s > 0.0 ? sim_time_s / wall_s : 0.0;
   // CPU time as well: on a shared machine the wall clock is the load's.
@@ -641,8 +557,8 @@ int RunExperiment(const std::vector<std::string>& args) {
                 "time (%.2f s CPU: %.0fx)\n",
                 sim_time_s, teach_sim_time_s, wall_s, speedup, cpu_s,
                 cpu_speedup);
-  std::cout << line;
-  if (plot) std::cout << "plot " << a.plot << "\n";
+  report << line;
+  if (plot) report << "plot " << a.plot << "\n";
   if (a.json) {
     const nlohmann::ordered_json out = {
         {"world", world->name},

@@ -11,7 +11,8 @@ namespace ltnav::server {
 // simulator (drivers/sim/experiment.h), then repeats it once per trim level
 // and prints the paper's Table I/II: height (trim), viewframes, landmarks,
 // memory %, viewframe error, path error and the goal-reached rate over the
-// seeds. With --json the last line is one JSON object
+// seeds. With --json stdout holds only one JSON object (the text table goes
+// to stderr)
 // {"world", "direction", "seeds", "rows": [{"trim", "height", "viewframes",
 // "landmarks", "memory_pct", "viewframe_error_m", "path_error_m",
 // "success_rate", ...}], ...}; "trim" counts the levels cut (>= 0). --plot

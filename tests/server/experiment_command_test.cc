@@ -72,7 +72,8 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
       {{"--world", world_, "--seeds", "2x"}, {"--seeds", "'2x'"}},
       {{"--world", world_, "--plot", "out.jpg"},
        {"--plot", "'out.jpg'", ".png"}},
-      {{"--world", world_, "--frobnicate", "1"}, {"unknown flag --frobnicate"}},
+      {{"--world", world_, "--frobnicate", "1"}, {"unknown flag '--frobnicate'"}},
+      {{"--world=" + world_, "--seeds=x"}, {"--seeds", "'x'", "integer in [1, 1000]"}},
       {{"--world", world_, "--seed-base", "-1"},
        {"--seed-base", "'-1'", "integer in [0,"}},
       {{"--world", world_, "--camera", "fisheye"},
@@ -104,15 +105,17 @@ TEST_F(ExperimentCommandTest, HelpExitsZero) {
   EXPECT_NE(o.out.find("usage: ltnav experiment"), std::string::npos);
 }
 
-TEST_F(ExperimentCommandTest, JsonLastLineHoldsTheTable) {
+TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
   const Output o =
       RunCaptured({"--world", world_, "--trims", "0,-1", "--json"});
 
   ASSERT_EQ(o.code, 0) << o.err;
-  EXPECT_NE(o.out.find("height (trim)"), std::string::npos);
-  const nlohmann::json j = nlohmann::json::parse(LastLine(o.out), nullptr,
+  // The text table goes to stderr; stdout is the JSON object and nothing else.
+  EXPECT_NE(o.err.find("height (trim)"), std::string::npos);
+  EXPECT_EQ(o.out.find("height (trim)"), std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(o.out, nullptr,
                                                  /*allow_exceptions=*/false);
-  ASSERT_TRUE(j.is_object()) << LastLine(o.out);
+  ASSERT_TRUE(j.is_object()) << o.out;
   EXPECT_EQ(j["world"], "test-room");
   EXPECT_EQ(j["direction"], "forward");
   ASSERT_TRUE(j["rows"].is_array());
@@ -138,12 +141,12 @@ TEST_F(ExperimentCommandTest, PrintsTheHonestColumnsAndTheSeedsUsed) {
                                 "2", "--seed-base", "41", "--json"});
 
   ASSERT_EQ(o.code, 0) << o.err;
-  EXPECT_NE(o.out.find("2 seeds 41..42"), std::string::npos) << o.out;
-  EXPECT_NE(o.out.find("goal error [m]"), std::string::npos);
-  EXPECT_NE(o.out.find("progress [%]"), std::string::npos);
-  EXPECT_NE(o.out.find("lost frames"), std::string::npos);
-  EXPECT_NE(o.out.find("(0.25 m)"), std::string::npos);
-  EXPECT_NE(o.out.find("start offset 0.30 m, yaw ±15°"), std::string::npos);
+  EXPECT_NE(o.err.find("2 seeds 41..42"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("goal error [m]"), std::string::npos);
+  EXPECT_NE(o.err.find("progress [%]"), std::string::npos);
+  EXPECT_NE(o.err.find("lost frames"), std::string::npos);
+  EXPECT_NE(o.err.find("(0.25 m)"), std::string::npos);
+  EXPECT_NE(o.err.find("start offset 0.30 m, yaw ±15°"), std::string::npos);
   const nlohmann::json j = nlohmann::json::parse(LastLine(o.out));
   EXPECT_EQ(j["seed_base"], 41);
   EXPECT_EQ(j["change"], "none");
