@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "db/route_library.h"
 #include "engine/ltmap/lt_map.h"
 #include "engine/ltmap/synthetic_route.h"
+#include "server/cli/flags.h"
 
 namespace ltnav::server {
 namespace {
@@ -84,12 +86,12 @@ int Fail(const std::string& what, const engine::Error& error) {
   return 1;
 }
 
-int Run(const std::string& dir, Figures& figures) {
+int Run(std::FILE* out, const std::string& dir, Figures& figures) {
   const engine::Result<LtMap> map = engine::TeachSyntheticRoute(
       engine::MakeSyntheticRoute(TenThousandLandmarkRoute()), {});
   if (!map) return Fail("teach", map.error());
   const engine::MemoryUsage usage = map->Memory();
-  std::printf("route: %lld landmarks, %lld nodes, %lld viewframes, height %d\n",
+  std::fprintf(out, "route: %lld landmarks, %lld nodes, %lld viewframes, height %d\n",
               static_cast<long long>(usage.landmark_count),
               static_cast<long long>(usage.node_count),
               static_cast<long long>(usage.viewframe_count), map->height());
@@ -110,7 +112,7 @@ int Run(const std::string& dir, Figures& figures) {
     const auto bytes = std::filesystem::file_size(path);
     figures.file_bytes_per_landmark =
         static_cast<double>(bytes) / static_cast<double>(usage.landmark_count);
-    std::printf(
+    std::fprintf(out,
         "file with one route: %llu bytes, %.2f per landmark (payload 72, "
         "x%.3f); first save %.2f ms\n",
         static_cast<unsigned long long>(bytes),
@@ -156,12 +158,12 @@ int Run(const std::string& dir, Figures& figures) {
     return Fail("discard teach", discarded.error());
   }
   figures.checkpoint_ms = Median(checkpoint_ms);
-  std::printf("teach checkpoint (replaces the previous one): %.2f ms "
+  std::fprintf(out, "teach checkpoint (replaces the previous one): %.2f ms "
               "(median of %d)\n",
               figures.checkpoint_ms, kRepeats);
   figures.save_ms = Median(save_ms);
   figures.load_ms = Median(load_ms);
-  std::printf("save (BEGIN IMMEDIATE .. COMMIT, synchronous=FULL): %.2f ms, "
+  std::fprintf(out, "save (BEGIN IMMEDIATE .. COMMIT, synchronous=FULL): %.2f ms, "
               "load: %.2f ms (medians of %d)\n",
               figures.save_ms, figures.load_ms, kRepeats);
 
@@ -187,7 +189,7 @@ int Run(const std::string& dir, Figures& figures) {
     listed = routes->size();
   }
   figures.list_1000_ms = Median(list_ms);
-  std::printf("list %zu routes with statistics: %.2f ms (median of %d); "
+  std::fprintf(out, "list %zu routes with statistics: %.2f ms (median of %d); "
               "saving %d small routes took %.0f ms (%.2f ms each)\n",
               listed, figures.list_1000_ms, kRepeats,
               kListedRoutes - kRepeats, fill_ms,
@@ -199,28 +201,22 @@ int Run(const std::string& dir, Figures& figures) {
 
 int BenchDb(const std::vector<std::string>& args) {
   bool json = false;
-  for (const std::string& arg : args) {
-    if (arg == "--json") {
-      json = true;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: ltnav bench db [--json]\n"
-                   "Route library on SQLite files in a scratch folder: save\n"
-                   "and load of a ~10,000-landmark route, file bytes per\n"
-                   "landmark, listing 1,000 routes; --json ends with one\n"
-                   "JSON line.\n";
-      return 0;
-    } else {
-      std::cerr << "ltnav bench db: unknown flag '" << arg << "'\n";
-      return 2;
-    }
-  }
+  Flags flags("ltnav bench db",
+              "usage: ltnav bench db [--json]\n"
+              "Route library on SQLite files in a scratch folder: save\n"
+              "and load of a ~10,000-landmark route, file bytes per\n"
+              "landmark, listing 1,000 routes; --json prints one JSON\n"
+              "object on stdout (the text report on stderr).\n");
+  flags.Switch("--json", json);
+  if (const std::optional<int> code = flags.Parse(args)) return *code;
   ScratchDir dir;
   if (dir.path.empty()) {
     std::cerr << "ltnav bench db: cannot create a scratch folder\n";
     return 1;
   }
   Figures figures;
-  if (const int code = Run(dir.path, figures); code != 0) return code;
+  // With --json, stdout holds the JSON object only.
+  if (const int code = Run(json ? stderr : stdout, dir.path, figures); code != 0) return code;
   if (json) {
     std::printf(
         "{\"save_ms\": %.3f, \"load_ms\": %.3f, \"list_1000_ms\": %.3f, "

@@ -11,11 +11,13 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "engine/ltmap/lt_map.h"
 #include "engine/ltmap/synthetic_route.h"
+#include "server/cli/flags.h"
 
 namespace ltnav::server {
 namespace {
@@ -86,11 +88,11 @@ struct Figures {
   double precision_median = 0;
 };
 
-void PrintFidelity(Figures& figures) {
+void PrintFidelity(std::FILE* out, Figures& figures) {
   const SyntheticRoute route = engine::MakeSyntheticRoute(FidelityRoute());
-  std::printf("synthetic route: %zu viewframes, %zu world landmarks\n",
+  std::fprintf(out, "synthetic route: %zu viewframes, %zu world landmarks\n",
               route.viewframes.size(), route.landmarks.size());
-  std::printf("%-32s %8s %9s %8s %8s %8s %7s\n", "alive rule", "recall",
+  std::fprintf(out, "%-32s %8s %9s %8s %8s %8s %7s\n", "alive rule", "recall",
               "precision", "mean rec", "mean pre", "stored", "height");
   const Rule rules[] = {
       {"deepest alive, parent ignored", 0.75, true, false},
@@ -110,17 +112,17 @@ void PrintFidelity(Figures& figures) {
     const engine::Result<LtMap> map =
         engine::TeachSyntheticRoute(route, options);
     if (!map) {
-      std::printf("%-32s failed: %s\n", rule.name, map.error().message.c_str());
+      std::fprintf(out, "%-32s failed: %s\n", rule.name, map.error().message.c_str());
       continue;
     }
     const engine::Result<RouteFidelity> f =
         engine::MeasureFidelity(*map, route);
     if (!f) {
-      std::printf("%-32s failed: %s\n", rule.name, f.error().message.c_str());
+      std::fprintf(out, "%-32s failed: %s\n", rule.name, f.error().message.c_str());
       continue;
     }
     const MemoryUsage usage = map->Memory();
-    std::printf("%-32s %8.3f %9.3f %8.3f %8.3f %8lld %7d\n", rule.name,
+    std::fprintf(out, "%-32s %8.3f %9.3f %8.3f %8.3f %8lld %7d\n", rule.name,
                 f->recall_median, f->precision_median, Mean(f->recall),
                 Mean(f->precision),
                 static_cast<long long>(usage.landmark_count), map->height());
@@ -134,17 +136,17 @@ void PrintFidelity(Figures& figures) {
 
   const engine::Result<LtMap> map = engine::TeachSyntheticRoute(route, {});
   const engine::Result<RouteFidelity> f = engine::MeasureFidelity(*map, route);
-  std::printf("\nmean landmark distance per level (default rule):\n");
+  std::fprintf(out, "\nmean landmark distance per level (default rule):\n");
   for (std::size_t d = 0; d < f->level_landmarks.size(); ++d) {
-    std::printf("  level %2zu: %6lld landmarks, %8.2f m\n", d,
+    std::fprintf(out, "  level %2zu: %6lld landmarks, %8.2f m\n", d,
                 static_cast<long long>(f->level_landmarks[d]),
                 f->level_mean_distance_m[d]);
   }
-  std::printf("\nprune preview (default rule):\n");
-  std::printf("  %4s %6s %10s %9s %10s %8s %14s\n", "trim", "height",
+  std::fprintf(out, "\nprune preview (default rule):\n");
+  std::fprintf(out, "  %4s %6s %10s %9s %10s %8s %14s\n", "trim", "height",
               "viewframes", "landmarks", "bytes", "memory%", "min landmarks");
   for (const LtMap::PrunePreviewRow& row : map->PreviewPrune()) {
-    std::printf("  %4d %6d %10lld %9lld %10lld %8.1f %14lld\n", row.trim,
+    std::fprintf(out, "  %4d %6d %10lld %9lld %10lld %8.1f %14lld\n", row.trim,
                 row.height, static_cast<long long>(row.viewframe_count),
                 static_cast<long long>(row.landmark_count),
                 static_cast<long long>(row.bytes), row.memory_percent,
@@ -152,13 +154,13 @@ void PrintFidelity(Figures& figures) {
   }
 }
 
-void PrintLarge(Figures& figures) {
+void PrintLarge(std::FILE* out, Figures& figures) {
   const SyntheticRoute route = engine::MakeSyntheticRoute(LargeRoute());
   int64_t tracked_total = 0;
   for (const auto& v : route.viewframes) {
     tracked_total += static_cast<int64_t>(v.tracked.size());
   }
-  std::printf(
+  std::fprintf(out,
       "\nlarge route: %zu viewframes, %lld tracked landmarks handed in\n",
       route.viewframes.size(), static_cast<long long>(tracked_total));
 
@@ -176,7 +178,7 @@ void PrintLarge(Figures& figures) {
           map.AddViewframe(v.tracked, v.position_in_route);
       insert_ms += MillisecondsSince(start);
       if (!added)
-        std::printf("insertion failed: %s\n", added.error().message.c_str());
+        std::fprintf(out, "insertion failed: %s\n", added.error().message.c_str());
     }
     teach_heap_growth = HeapInUseBytes() - heap_before;
     map.FinishTeach();
@@ -191,19 +193,19 @@ void PrintLarge(Figures& figures) {
   figures.heap_bytes_per_landmark = static_cast<double>(heap_growth) /
                                     static_cast<double>(usage.landmark_count);
   figures.insert_us_per_landmark = Median(insert_us);
-  std::printf(
+  std::fprintf(out,
       "map: %lld landmarks, %lld nodes, %lld viewframes, height %d, %lld "
       "bytes\n",
       static_cast<long long>(usage.landmark_count),
       static_cast<long long>(usage.node_count),
       static_cast<long long>(usage.viewframe_count), kept.height(),
       static_cast<long long>(usage.total_bytes()));
-  std::printf("bytes per landmark: accounting %.2f, heap growth %.2f\n",
+  std::fprintf(out, "bytes per landmark: accounting %.2f, heap growth %.2f\n",
               figures.bytes_per_landmark, figures.heap_bytes_per_landmark);
-  std::printf("heap growth per landmark before FinishTeach: %.2f\n",
+  std::fprintf(out, "heap growth per landmark before FinishTeach: %.2f\n",
               static_cast<double>(teach_heap_growth) /
                   static_cast<double>(usage.landmark_count));
-  std::printf(
+  std::fprintf(out,
       "insertion: %.3f us per stored landmark (median of %d, %.3f us per "
       "tracked)\n",
       figures.insert_us_per_landmark, kRepeats,
@@ -220,7 +222,7 @@ void PrintLarge(Figures& figures) {
     level_ms.push_back(MillisecondsSince(start));
     after_level = a.Memory().total_bytes();
     if (!pruned)
-      std::printf("prune failed: %s\n", pruned.error().message.c_str());
+      std::fprintf(out, "prune failed: %s\n", pruned.error().message.c_str());
 
     LtMap b = kept;
     const int64_t budget = usage.total_bytes() / 2;
@@ -229,7 +231,7 @@ void PrintLarge(Figures& figures) {
     budget_ms.push_back(MillisecondsSince(start));
     after_budget = b.Memory().total_bytes();
     if (!fitted)
-      std::printf("budget failed: %s\n", fitted.error().message.c_str());
+      std::fprintf(out, "budget failed: %s\n", fitted.error().message.c_str());
 
     LtMap c = kept;
     start = std::chrono::steady_clock::now();
@@ -238,21 +240,21 @@ void PrintLarge(Figures& figures) {
     exact_ms.push_back(MillisecondsSince(start));
     after_exact = c.Memory().total_bytes();
     if (!exact)
-      std::printf("exact budget failed: %s\n", exact.error().message.c_str());
+      std::fprintf(out, "exact budget failed: %s\n", exact.error().message.c_str());
   }
   figures.prune_budget_exact_ms = Median(exact_ms);
   figures.prune_level_ms = Median(level_ms);
   figures.prune_budget_ms = Median(budget_ms);
-  std::printf("prune one level: %.3f ms (median of %d), %lld -> %lld bytes\n",
+  std::fprintf(out, "prune one level: %.3f ms (median of %d), %lld -> %lld bytes\n",
               figures.prune_level_ms, kRepeats,
               static_cast<long long>(usage.total_bytes()),
               static_cast<long long>(after_level));
-  std::printf(
+  std::fprintf(out,
       "PruneToBudget 50%% whole levels: %.3f ms (median of %d), %lld bytes "
       "(budget %lld)\n",
       figures.prune_budget_ms, kRepeats, static_cast<long long>(after_budget),
       static_cast<long long>(usage.total_bytes() / 2));
-  std::printf(
+  std::fprintf(out,
       "PruneToBudget 50%% exact: %.3f ms (median of %d), %lld bytes (budget "
       "%lld)\n",
       figures.prune_budget_exact_ms, kRepeats,
@@ -265,25 +267,19 @@ void PrintLarge(Figures& figures) {
 int BenchLtMap(const std::vector<std::string>& args) {
   bool json = false;
   bool quick = false;
-  for (const std::string& arg : args) {
-    if (arg == "--json") {
-      json = true;
-    } else if (arg == "--quick") {
-      quick = true;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: ltnav bench ltmap [--json] [--quick]\n"
-                   "LT-map fidelity on the synthetic route, memory and timing\n"
-                   "on a 1,000-viewframe map; --json ends with one JSON line;\n"
-                   "--quick skips the large map.\n";
-      return 0;
-    } else {
-      std::cerr << "ltnav bench ltmap: unknown flag '" << arg << "'\n";
-      return 2;
-    }
-  }
+  Flags flags("ltnav bench ltmap",
+              "usage: ltnav bench ltmap [--json] [--quick]\n"
+              "LT-map fidelity on the synthetic route, memory and timing\n"
+              "on a 1,000-viewframe map; --json prints one JSON object on\n"
+              "stdout (the text report on stderr); --quick skips the large map.\n");
+  flags.Switch("--json", json);
+  flags.Switch("--quick", quick);
+  if (const std::optional<int> code = flags.Parse(args)) return *code;
+  // With --json, stdout holds the JSON object only.
+  std::FILE* out = json ? stderr : stdout;
   Figures figures;
-  PrintFidelity(figures);
-  if (!quick) PrintLarge(figures);
+  PrintFidelity(out, figures);
+  if (!quick) PrintLarge(out, figures);
   if (json) {
     std::printf(
         "{\"bytes_per_landmark\": %.3f, \"heap_bytes_per_landmark\": %.3f, "

@@ -49,6 +49,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/cli/flags.h"
+
 namespace ltnav::server {
 namespace {
 
@@ -550,8 +552,8 @@ void RunRestClient(int port, const std::string& token, std::chrono::nanoseconds 
   if (fd >= 0) close(fd);
 }
 
-int Usage(std::ostream& out, int code) {
-  out << "usage: ltnav bench server [--json] [--duration-s S] [--clients N] [--rps R]\n"
+std::string Usage() {
+  return "usage: ltnav bench server [--json] [--duration-s S] [--clients N] [--rps R]\n"
          "                          [--baseline-s B]\n"
          "Starts `ltnav serve` (simulator, scratch data, auth required), teaches a\n"
          "3 m route by teleop, restarts it at sim speed 1 and keeps a repeat of\n"
@@ -562,47 +564,22 @@ int Usage(std::ostream& out, int code) {
          "seconds (default 15). Prints REST p50/p99 and rate, messages per\n"
          "client, the loop's rate and period jitter p99 (loaded and baseline),\n"
          "the fraction of the window the robot was repeating and the stream's\n"
-         "drops; --json ends with one JSON line (rest_p99_ms, rest_rps,\n"
-         "ws_clients, loop_rate_hz, loop_jitter_p99_ms, ws_drops,\n"
-         "repeating_fraction, baseline_jitter_p99_ms, ...).\n";
-  return code;
+         "drops; --json prints one JSON object on stdout instead (rest_p99_ms,\n"
+         "rest_rps, ws_clients, loop_rate_hz, loop_jitter_p99_ms, ws_drops,\n"
+         "repeating_fraction, baseline_jitter_p99_ms, ...), the text on stderr.\n";
 }
 
 }  // namespace
 
 int BenchServer(const std::vector<std::string>& argv) {
   Args args;
-  for (size_t i = 0; i < argv.size(); ++i) {
-    const std::string& a = argv[i];
-    auto value = [&](double& out) {
-      if (i + 1 >= argv.size()) return false;
-      char* end = nullptr;
-      out = std::strtod(argv[++i].c_str(), &end);
-      return end != nullptr && *end == '\0' && out > 0 && std::isfinite(out);
-    };
-    double v = 0;
-    if (a == "--json") {
-      args.json = true;
-    } else if (a == "--help" || a == "-h") {
-      return Usage(std::cout, 0);
-    } else if (a == "--duration-s" && value(v)) {
-      args.duration_s = v;
-    } else if (a == "--clients" && value(v) && v <= 1000) {
-      args.clients = static_cast<int>(v);
-    } else if (a == "--rps" && value(v) && v <= 100000) {
-      args.rps = v;
-    } else if (a == "--baseline-s" && i + 1 < argv.size()) {
-      char* end = nullptr;
-      args.baseline_s = std::strtod(argv[++i].c_str(), &end);
-      if (end == nullptr || *end != '\0' || !(args.baseline_s >= 0 && args.baseline_s <= 600)) {
-        std::cerr << "ltnav bench server: bad --baseline-s\n";
-        return Usage(std::cerr, 2);
-      }
-    } else {
-      std::cerr << "ltnav bench server: bad argument '" << a << "'\n";
-      return Usage(std::cerr, 2);
-    }
-  }
+  Flags flags("ltnav bench server", Usage());
+  flags.Switch("--json", args.json);
+  flags.Number("--duration-s", args.duration_s, 0.0, 86400.0, /*above=*/true);
+  flags.Integer("--clients", args.clients, 1, 1000);
+  flags.Number("--rps", args.rps, 0.0, 100000.0, /*above=*/true);
+  flags.Number("--baseline-s", args.baseline_s, 0.0, 600.0);
+  if (const std::optional<int> code = flags.Parse(argv)) return *code;
   char pattern[] = "/tmp/ltnav-bench-server-XXXXXX";
   if (mkdtemp(pattern) == nullptr) {
     std::cerr << "ltnav bench server: cannot create a scratch folder\n";
@@ -738,21 +715,23 @@ int BenchServer(const std::vector<std::string>& argv) {
   // start not counted).
   const int window_repeats = repeats_started - repeats_before;
 
-  std::printf("server       simulator (indoor-lab), loop at the camera rate, auth required\n");
-  std::printf("robot        mostly %s; repeat of a %.1f m taught route (route %lld), %d repeat(s) started in "
+  // With --json, stdout holds the JSON object only.
+  std::FILE* out = args.json ? stderr : stdout;
+  std::fprintf(out, "server       simulator (indoor-lab), loop at the camera rate, auth required\n");
+  std::fprintf(out, "robot        mostly %s; repeat of a %.1f m taught route (route %lld), %d repeat(s) started in "
               "the window, repeating %.1f%% of the window's telemetry\n",
               loaded.mode.c_str(), kTeachDistanceM, static_cast<long long>(route_id),
               window_repeats,
               100.0 * loaded.repeating_fraction);
-  std::printf("duration     %.1f s (after a %.1f s unloaded baseline)\n", elapsed_s, baseline_s);
-  std::printf("rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
+  std::fprintf(out, "duration     %.1f s (after a %.1f s unloaded baseline)\n", elapsed_s, baseline_s);
+  std::fprintf(out, "rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
               latency.size(), static_cast<unsigned long long>(failures), rest_rps, rest_p50,
               rest_p99, Percentile(latency, 1.0));
-  std::printf("websocket    %d/%d clients, %d cut off before the end, messages per client min %llu "
+  std::fprintf(out, "websocket    %d/%d clients, %d cut off before the end, messages per client min %llu "
               "max %llu, drops %.0f\n",
               connected, args.clients, cut_off, static_cast<unsigned long long>(min_messages),
               static_cast<unsigned long long>(max_messages), drops);
-  std::printf("loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
+  std::fprintf(out, "loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
               "overruns %.0f\n",
               loop_rate_hz, loaded.median_ms, loaded.p99_ms, loaded.periods, overruns);
   const double rss_growth_pct =
@@ -763,12 +742,12 @@ int BenchServer(const std::vector<std::string>& argv) {
   const double fd_growth = early.fds >= 0 && late.fds >= 0
                                ? static_cast<double>(late.fds - early.fds)
                                : std::nan("");
-  std::printf("process      rss %lld kB at %.0f s, %lld kB at the end (%+.2f%%); open fds %d then "
+  std::fprintf(out, "process      rss %lld kB at %.0f s, %lld kB at the end (%+.2f%%); open fds %d then "
               "%d (%+.0f)\n",
               static_cast<long long>(early.rss_kb), args.duration_s / 5,
               static_cast<long long>(late.rss_kb), rss_growth_pct, early.fds, late.fds,
               fd_growth);
-  std::printf("baseline     unloaded (1 client, no REST), period median %.3f ms, jitter p99 "
+  std::fprintf(out, "baseline     unloaded (1 client, no REST), period median %.3f ms, jitter p99 "
               "%.3f ms (%zu periods), repeating %.1f%%\n",
               base.median_ms, base.p99_ms, base.periods, 100.0 * base.repeating_fraction);
   if (args.json) {

@@ -6,13 +6,14 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "drivers/clock.h"
 #include "drivers/opencv_camera/vision_bench.h"
 #include "drivers/sim/world.h"
+#include "server/cli/flags.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -31,11 +32,6 @@ class ThreadCpuClock final : public drivers::Clock {
   }
 };
 
-bool ParseInt(const std::string& text, int& out) {
-  std::istringstream in(text);
-  return (in >> out) && in.eof();
-}
-
 }  // namespace
 
 std::string BenchVisionUsage() {
@@ -52,7 +48,7 @@ std::string BenchVisionUsage() {
          "                         simulator and render each frame as a\n"
          "                         474x474 ring image (a world name or file;\n"
          "                         rendered before timing)\n"
-         "  --json                 the summary line only\n"
+         "  --json                 the summary line only (stdout holds JSON only)\n"
          "  --frames N             timed frames (default 200)\n"
          "  --features N           BRISK target count (default 500)\n"
          "  --calibration FILE     ring calibration JSON; auto (default):\n"
@@ -72,56 +68,30 @@ int RunBenchVision(const std::vector<std::string>& args) {
   drivers::VisionBenchOptions options;
   bool json = false;
   bool cpu_clock = true;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    const bool has_value = i + 1 < args.size();
-    if (a == "--help" || a == "-h") {
-      std::cout << BenchVisionUsage();
-      return 0;
-    }
-    if (a == "--json") {
-      json = true;
-    } else if (a == "--input" && has_value) {
-      options.input_dir = args[++i];
-    } else if (a == "--frames" && has_value && ParseInt(args[i + 1], options.frames)) {
-      ++i;
-    } else if (a == "--features" && has_value &&
-               ParseInt(args[i + 1], options.target_features)) {
-      ++i;
-    } else if (a == "--ring-size-px" && has_value &&
-               ParseInt(args[i + 1], options.ring_size_px)) {
-      ++i;
-    } else if (a == "--calibration" && has_value) {
-      const std::string file = args[++i];
-      if (file == "auto") continue;
-      std::ifstream in(file);
-      if (!in) {
-        std::cerr << "ltnav bench vision: cannot read " << file << "\n";
-        return 1;
-      }
-      options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
-    } else if (a == "--clock" && has_value &&
-               (args[i + 1] == "cpu" || args[i + 1] == "wall")) {
-      cpu_clock = args[++i] == "cpu";
-    } else if (a == "--render" && has_value) {
-      const std::string world = args[++i];
-      const engine::Result<std::string> file =
-          drivers::sim::FindWorldFile(world, WorldSearchDirs());
-      if (!file) {
-        std::cerr << "ltnav bench vision: " << file.error().message << "\n";
-        return 1;
-      }
-      options.render_world = *file;
-    } else {
-      std::cerr << "ltnav bench vision: bad argument '" << a << "'\n\n"
-                << BenchVisionUsage();
-      return 2;
-    }
-  }
+  Flags flags("ltnav bench vision", BenchVisionUsage());
+  flags.Text("--input", options.input_dir);
+  flags.Value("--render", [&options](const std::string& world) -> std::string {
+    const engine::Result<std::string> file =
+        drivers::sim::FindWorldFile(world, WorldSearchDirs());
+    if (!file) return file.error().message;
+    options.render_world = *file;
+    return "";
+  });
+  flags.Switch("--json", json);
+  flags.Integer("--frames", options.frames, 1, 1000000);
+  flags.Integer("--features", options.target_features, 1, 100000);
+  flags.Integer("--ring-size-px", options.ring_size_px, 0, 8192);
+  flags.Value("--calibration", [&options](const std::string& file) -> std::string {
+    if (file == "auto") return "";
+    std::ifstream in(file);
+    if (!in) return "cannot read " + file;
+    options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+    return "";
+  });
+  flags.Choice<bool>("--clock", cpu_clock, {{"cpu", true}, {"wall", false}});
+  if (const std::optional<int> code = flags.Parse(args)) return *code;
   if (options.input_dir.empty() == options.render_world.empty()) {
-    std::cerr << "ltnav bench vision: give one of --input and --render\n\n"
-              << BenchVisionUsage();
-    return 2;
+    return flags.Fail("give one of --input and --render");
   }
   const ThreadCpuClock cpu;
   const drivers::SteadyClock wall;

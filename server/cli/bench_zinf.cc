@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -21,6 +22,7 @@
 #include "engine/geometry/bearing.h"
 #include "engine/geometry/rotation.h"
 #include "engine/zinf/zinf_estimator.h"
+#include "server/cli/flags.h"
 
 namespace ltnav::server {
 namespace {
@@ -227,7 +229,8 @@ std::string BenchZinfUsage() {
          "memory, one thread, and prints one row per scenario and, last, a\n"
          "JSON summary line.\n\n"
          "  --input FILE            benchmark file (required)\n"
-         "  --json                  rows as JSON objects, one per line\n"
+         "  --json                  rows as JSON objects, one per line, then the\n"
+         "                          summary: stdout holds JSON lines only\n"
          "  --oracle                also score least squares on the file's TRUE\n"
          "                          far/near labels (the accuracy limit no\n"
          "                          estimator reaches) on the same scenarios:\n"
@@ -244,43 +247,25 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   bool oracle = false;
   uint64_t seed = 1;
   ZinfEstimator::Options options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    const bool has_value = i + 1 < args.size();
-    if (a == "--help" || a == "-h") {
-      std::cout << BenchZinfUsage();
-      return 0;
-    }
-    if (a == "--json") {
-      json = true;
-    } else if (a == "--oracle") {
-      oracle = true;
-    } else if (a == "--input" && has_value) {
-      input = args[++i];
-    } else if (a == "--seed" && has_value) {
-      seed = std::strtoull(args[++i].c_str(), nullptr, 10);
-    } else if (a == "--bearing-noise-deg" && has_value) {
-      options.bearing_noise_rad =
-          engine::DegToRad(std::atof(args[++i].c_str()));
-    } else {
-      std::cerr << "ltnav bench zinf: unknown or incomplete argument '" << a
-                << "'\n\n"
-                << BenchZinfUsage();
-      return 2;
-    }
-  }
-  if (input.empty()) {
-    std::cerr << "ltnav bench zinf: --input is required\n\n"
-              << BenchZinfUsage();
-    return 2;
-  }
+  double bearing_noise_deg = 0.0;  // not given: the estimator's default
+  Flags flags("ltnav bench zinf", BenchZinfUsage());
+  flags.Text("--input", input).Required();
+  flags.Switch("--json", json);
+  flags.Switch("--oracle", oracle);
+  flags.Integer("--seed", seed, 0, std::numeric_limits<int64_t>::max());
+  flags.Number("--bearing-noise-deg", bearing_noise_deg, 0.0, 90.0, /*above=*/true);
+  if (const std::optional<int> code = flags.Parse(args)) return *code;
+  if (bearing_noise_deg > 0.0) options.bearing_noise_rad = engine::DegToRad(bearing_noise_deg);
   if (engine::Status valid = options.Validate(); !valid) {
-    std::cerr << "ltnav bench zinf: " << valid.error().message << "\n";
-    return 2;
+    return flags.Fail(valid.error().message);
   }
   engine::Result<std::vector<Scenario>> scenarios = ReadScenarios(input);
   if (!scenarios) {
-    std::cerr << "ltnav bench zinf: " << scenarios.error().message << "\n";
+    // A file that is not there is bad usage; one that is malformed, a failure.
+    if (scenarios.error().code == engine::ErrorCode::kNotFound) {
+      return flags.Fail("--input: " + scenarios.error().message);
+    }
+    std::cerr << "ltnav bench zinf: --input: " << scenarios.error().message << "\n";
     return 1;
   }
 

@@ -60,7 +60,8 @@ const std::vector<Subcommand>& Benchmarks() {
 std::string BenchUsage() {
   std::string out =
       "usage: ltnav bench <benchmark> [args]\n\n"
-      "Runs a benchmark and prints its rows and, last, a JSON summary line.\n"
+      "Runs a benchmark and prints its report; with --json stdout holds only\n"
+      "JSON (the report goes to stderr).\n"
       "\nbenchmarks:\n";
   for (const Subcommand& b : Benchmarks()) {
     const std::string name = b.name;

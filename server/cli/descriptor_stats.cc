@@ -21,6 +21,7 @@
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
 #include "engine/vision/ring_estimator.h"
+#include "server/cli/flags.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -223,7 +224,8 @@ std::string DescriptorStatsUsage() {
          "  --sim WORLD     the simulated world (default indoor-lab)\n"
          "  --uniform       the simulator without its calibrated descriptor "
          "model\n"
-         "  --json          last line: the numbers as one JSON object\n";
+         "  --json          the numbers as one JSON object, alone on stdout\n"
+         "                  (the table on stderr)\n";
 }
 
 int RunDescriptorStats(const std::vector<std::string>& args) {
@@ -231,34 +233,18 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
   std::string world_name = "indoor-lab";
   bool json = false;
   bool uniform = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << DescriptorStatsUsage();
-      return 0;
-    }
-    if (a == "--json") {
-      json = true;
-    } else if (a == "--uniform") {
-      uniform = true;
-    } else if ((a == "--input" || a == "--sim") && i + 1 < args.size()) {
-      (a == "--input" ? input : world_name) = args[++i];
-    } else {
-      std::cerr << "ltnav bench descriptors: unknown flag or missing value '"
-                << a << "'\n";
-      return 2;
-    }
-  }
-  if (input.empty()) {
-    std::cerr << "ltnav bench descriptors: --input is required\n";
-    return 2;
-  }
+  Flags flags("ltnav bench descriptors", DescriptorStatsUsage());
+  flags.Text("--input", input).Required();
+  flags.Text("--sim", world_name);
+  flags.Switch("--uniform", uniform);
+  flags.Switch("--json", json);
+  if (const std::optional<int> code = flags.Parse(args)) return *code;
   std::error_code ec;
   if (!fs::is_directory(input, ec)) {
-    std::cerr << "ltnav bench descriptors: --input: " << input
-              << " is not a folder\n";
-    return 2;
+    return flags.Fail("--input: " + input + " is not a folder");
   }
+  // With --json, stdout holds the JSON object only.
+  std::ostream& report = json ? std::cerr : std::cout;
 
   // Real images.
   const auto sets = FindSets(input);
@@ -337,20 +323,20 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
     return 1;
   }
 
-  std::cout << "Hamming distance [bits] of matches after the ratio test: "
+  report << "Hamming distance [bits] of matches after the ratio test: "
             << images << " real images in " << described.size()
             << " sets; simulator " << world->name << " ("
             << (uniform ? "uniform" : "calibrated") << " descriptors), "
             << simulated->frame_pairs << " frame pairs 1 s apart\n";
-  std::cout << "matches                              count    10 %   50 %   "
+  report << "matches                              count    10 %   50 %   "
                "90 %\n";
-  std::cout << Row("real, true (copies)", real.true_bits);
+  report << Row("real, true (copies)", real.true_bits);
   for (const auto& [name, bits] : real.true_by_copy)
-    std::cout << Row(("  " + name).c_str(), bits);
-  std::cout << Row("real, false (other sets)", real.false_bits);
-  std::cout << Row("simulated, true", simulated->true_bits);
-  std::cout << Row("simulated, false (all)", simulated->false_bits);
-  std::cout << Row("simulated, false (own looks)",
+    report << Row(("  " + name).c_str(), bits);
+  report << Row("real, false (other sets)", real.false_bits);
+  report << Row("simulated, true", simulated->true_bits);
+  report << Row("simulated, false (all)", simulated->false_bits);
+  report << Row("simulated, false (own looks)",
                    simulated->false_distinct_bits);
   if (json) {
     nlohmann::ordered_json by_copy = nlohmann::ordered_json::object();

@@ -167,21 +167,24 @@ Flags& Flags::Positionals(std::vector<std::string>& out) {
 }
 
 engine::Result<bool> Flags::Read(const std::vector<std::string>& args) {
+  std::optional<std::string> error;
   try {
     // CLI11 takes the arguments last first.
     app_->parse(std::vector<std::string>(args.rbegin(), args.rend()));
   } catch (const CLI::CallForHelp&) {
     return true;
   } catch (const CLI::ParseError& e) {
-    return engine::InvalidArgument(Message(e));
+    error = Message(e);
   }
-  // What CLI11 did not take, in order: unknown flags, then arguments.
+  // What CLI11 did not take, in order: an unknown flag is named first (a
+  // misspelt required flag is "unknown", not "required").
   const std::vector<std::string> rest = app_->remaining();
   for (const std::string& arg : rest) {
     if (arg.size() > 1 && arg[0] == '-') {
       return engine::InvalidArgument("unknown flag '" + arg + "' (see " + command_ + " --help)");
     }
   }
+  if (error) return engine::InvalidArgument(*error);
   for (const std::string& arg : rest) {
     if (positionals_ == nullptr) {
       return engine::InvalidArgument("unexpected argument '" + arg + "' (see " + command_ +

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "drivers/sim/recording.h"
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/world.h"
+#include "server/cli/flags.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -37,59 +39,16 @@ struct SimArgs {
   double real_time_factor = 0.0;  // 0: as fast as possible
 };
 
-engine::Result<double> ParseNumber(const std::string& flag,
-                                   const std::string& text) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v)) {
-    return engine::InvalidArgument(flag + " must be a number, got '" + text +
-                                   "'");
-  }
-  return v;
-}
-
-engine::Result<SimArgs> ParseSimArgs(const std::vector<std::string>& args,
-                                     bool& help) {
-  SimArgs out;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& flag = args[i];
-    if (flag == "--help" || flag == "-h") {
-      help = true;
-      return out;
-    }
-    if (i + 1 >= args.size())
-      return engine::InvalidArgument(flag + " needs a value");
-    const std::string& value = args[++i];
-    if (flag == "--world") {
-      out.world = value;
-    } else if (flag == "--path") {
-      out.path = value;
-    } else if (flag == "--record") {
-      out.record = value;
-    } else if (flag == "--seed") {
-      if (value.empty() ||
-          value.find_first_not_of("0123456789") != std::string::npos) {
-        return engine::InvalidArgument(
-            "--seed must be a non-negative integer, got '" + value + "'");
-      }
-      out.seed = std::stoull(value);
-    } else if (flag == "--max-duration-s") {
-      engine::Result<double> v = ParseNumber(flag, value);
-      if (!v) return v.error();
-      if (!(*v > 0.0))
-        return engine::InvalidArgument("--max-duration-s must be > 0");
-      out.max_duration_s = *v;
-    } else if (flag == "--real-time-factor") {
-      engine::Result<double> v = ParseNumber(flag, value);
-      if (!v) return v.error();
-      if (!(*v >= 0.0))
-        return engine::InvalidArgument("--real-time-factor must be >= 0");
-      out.real_time_factor = *v;
-    } else {
-      return engine::InvalidArgument("unknown flag " + flag);
-    }
-  }
-  return out;
+// Reads the flags into `out`: nullopt to run, else the exit code.
+std::optional<int> ParseSimArgs(const std::vector<std::string>& args, SimArgs& out) {
+  Flags flags("ltnav sim", SimUsage());
+  flags.Text("--world", out.world);
+  flags.Text("--path", out.path);
+  flags.Text("--record", out.record);
+  flags.Integer("--seed", out.seed, 0, std::numeric_limits<int64_t>::max());
+  flags.Number("--max-duration-s", out.max_duration_s, 0.0, 1e6, /*above=*/true);
+  flags.Number("--real-time-factor", out.real_time_factor, 0.0, 1000.0);
+  return flags.Parse(args);
 }
 
 // Mutual nearest neighbours by Hamming distance within kMatchMaxBits;
@@ -183,26 +142,17 @@ std::string SimUsage() {
 }
 
 int RunSim(const std::vector<std::string>& args) {
-  bool help = false;
-  engine::Result<SimArgs> parsed = ParseSimArgs(args, help);
-  if (help) {
-    std::cout << SimUsage();
-    return 0;
-  }
-  if (!parsed) {
-    std::cerr << "ltnav sim: " << parsed.error().message << "\n";
-    return 2;
-  }
-  const SimArgs& a = *parsed;
+  SimArgs a;
+  if (const std::optional<int> code = ParseSimArgs(args, a)) return *code;
   engine::Result<std::string> file =
       sim::FindWorldFile(a.world, WorldSearchDirs());
   if (!file) {
-    std::cerr << "ltnav sim: " << file.error().message << "\n";
+    std::cerr << "ltnav sim: --world: " << file.error().message << "\n";
     return 2;
   }
   engine::Result<sim::World> world = sim::LoadWorldFile(*file);
   if (!world) {
-    std::cerr << "ltnav sim: " << world.error().message
+    std::cerr << "ltnav sim: --world: " << world.error().message
               << (world.error().pointer.empty()
                       ? ""
                       : " (at " + world.error().pointer + ")")
@@ -211,7 +161,7 @@ int RunSim(const std::vector<std::string>& args) {
   }
   engine::Result<const sim::TeachPath*> path = world->FindTeachPath(a.path);
   if (!path) {
-    std::cerr << "ltnav sim: " << path.error().message << "\n";
+    std::cerr << "ltnav sim: --path: " << path.error().message << "\n";
     return 2;
   }
 

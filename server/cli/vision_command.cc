@@ -4,12 +4,14 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "drivers/opencv_camera/image_pair_estimate.h"
 #include "engine/common/angles.h"
 #include "engine/vision/ring_calibration.h"
+#include "server/cli/flags.h"
 
 namespace ltnav::server {
 
@@ -39,31 +41,21 @@ std::string VisionUsage() {
 
 namespace {
 
+// `args` after the subcommand word (estimate, calibrate).
+std::vector<std::string> AfterWord(const std::vector<std::string>& args) {
+  return std::vector<std::string>(args.begin() + 1, args.end());
+}
+
 int RunCalibrate(const std::vector<std::string>& args) {
-  std::string image, out, preview;
-  for (size_t i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    const bool has_value = i + 1 < args.size();
-    if (a == "--help" || a == "-h") {
-      std::cout << VisionUsage();
-      return 0;
-    }
-    if (a == "--out" && has_value) {
-      out = args[++i];
-    } else if (a == "--preview" && has_value) {
-      preview = args[++i];
-    } else if (!a.empty() && a[0] != '-' && image.empty()) {
-      image = a;
-    } else {
-      std::cerr << "ltnav vision calibrate: bad argument '" << a << "'\n\n"
-                << VisionUsage();
-      return 2;
-    }
-  }
-  if (image.empty()) {
-    std::cerr << "ltnav vision calibrate: needs IMAGE\n\n" << VisionUsage();
-    return 2;
-  }
+  std::string out, preview;
+  std::vector<std::string> images;
+  Flags flags("ltnav vision calibrate", VisionUsage());
+  flags.Text("--out", out);
+  flags.Text("--preview", preview);
+  flags.Positionals(images);
+  if (const std::optional<int> code = flags.Parse(AfterWord(args))) return *code;
+  if (images.size() != 1) return flags.Fail("needs one IMAGE");
+  const std::string& image = images[0];
   const engine::Result<engine::RingCalibration> ring =
       drivers::CalibrateRingImage(image, preview);
   if (!ring) {
@@ -95,44 +87,28 @@ int RunVision(const std::vector<std::string>& args) {
   }
   if (!args.empty() && args[0] == "calibrate") return RunCalibrate(args);
   if (args.empty() || args[0] != "estimate") {
-    std::cerr << VisionUsage();
+    std::cerr << "ltnav vision: "
+              << (args.empty() ? "needs a subcommand" : "unknown subcommand '" + args[0] + "'")
+              << ", estimate or calibrate\n\n"
+              << VisionUsage();
     return 2;
   }
   drivers::ImagePairOptions options;
   std::vector<std::string> paths;
   bool json = false;
-  for (size_t i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << VisionUsage();
-      return 0;
-    }
-    if (a == "--json") {
-      json = true;
-    } else if (a == "--panorama") {
-      options.panorama_input = true;
-    } else if (a == "--calibration" && i + 1 < args.size()) {
-      const std::string file = args[++i];
-      if (file == "auto") continue;
-      std::ifstream in(file);
-      if (!in) {
-        std::cerr << "ltnav vision estimate: cannot read " << file << "\n";
-        return 1;
-      }
-      options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
-    } else if (!a.empty() && a[0] != '-') {
-      paths.push_back(a);
-    } else {
-      std::cerr << "ltnav vision estimate: bad argument '" << a << "'\n\n"
-                << VisionUsage();
-      return 2;
-    }
-  }
-  if (paths.size() != 2) {
-    std::cerr << "ltnav vision estimate: needs REFERENCE and CURRENT\n\n"
-              << VisionUsage();
-    return 2;
-  }
+  Flags flags("ltnav vision estimate", VisionUsage());
+  flags.Switch("--json", json);
+  flags.Switch("--panorama", options.panorama_input);
+  flags.Value("--calibration", [&options](const std::string& file) -> std::string {
+    if (file == "auto") return "";
+    std::ifstream in(file);
+    if (!in) return "cannot read " + file;
+    options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+    return "";
+  });
+  flags.Positionals(paths);
+  if (const std::optional<int> code = flags.Parse(AfterWord(args))) return *code;
+  if (paths.size() != 2) return flags.Fail("needs REFERENCE and CURRENT");
   options.reference_path = paths[0];
   options.current_path = paths[1];
   const engine::Result<drivers::ImagePairEstimate> result =
