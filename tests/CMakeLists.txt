@@ -119,6 +119,13 @@ ltnav_test(NAME api_test LABELS api
   DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
     opencv_imgcodecs)
 
+# The command line: the real ltnav binary, every subcommand's flags, exit
+# codes, --help and --json (seconds; not `unit`, which also runs under ASan).
+ltnav_test(NAME cli_test LABELS cli
+  SRCS cli/cli_test.cc
+  DEPS ltnav::test_support ltnav::drivers nlohmann_json::nlohmann_json
+    opencv_imgcodecs opencv_imgproc)
+
 # The Foxglove client library (npm @foxglove/ws-protocol) against the server.
 add_test(NAME api.foxglove_client
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/foxglove_test/foxglove_client_test.sh
