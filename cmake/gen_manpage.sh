@@ -41,8 +41,16 @@ commands=$(printf '%s\n' "$top" | names_under 'commands:')
   cat <<'ROFF'
 .SH EXIT STATUS
 0 success; 1 a run\-time failure (port in use, unreadable database);
-2 bad usage (unknown command or flag, bad configuration value: the message
-names it).
+2 bad usage (unknown command or flag, a missing or bad value, a missing
+required flag, a bad configuration value, a file or world a flag names that
+is not there): one line on stderr names the flag, the value and the rule.
+Every command takes
+.B \-\-flag value
+and
+.BR \-\-flag=value .
+With
+.BR \-\-json ,
+standard output holds JSON only; the human report goes to standard error.
 .SH ENVIRONMENT
 .TP
 .B CREDENTIALS_DIRECTORY
