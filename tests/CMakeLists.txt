@@ -81,6 +81,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/metrics_test.cc
     server/parser_fuzz_test.cc
     server/experiment_command_test.cc
+    server/flags_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/request_guard_test.cc

@@ -93,39 +93,15 @@ Flags& Flags::Text(const std::string& name, std::string& out) {
   });
 }
 
-Flags& Flags::Integer(const std::string& name, int64_t& out, int64_t lo, int64_t hi) {
-  return Value(name, [&out, lo, hi](const std::string& v) -> std::string {
+Flags& Flags::IntegerIn(const std::string& name, int64_t lo, int64_t hi,
+                        std::function<void(int64_t)> set) {
+  return Value(name, [set = std::move(set), lo, hi](const std::string& v) -> std::string {
     const std::optional<int64_t> parsed = ParseDecimal(v);
     if (!parsed || *parsed < lo || *parsed > hi) {
       return "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
              Got(v);
     }
-    out = *parsed;
-    return "";
-  });
-}
-
-Flags& Flags::Integer(const std::string& name, int& out, int lo, int hi) {
-  return Value(name, [&out, lo, hi](const std::string& v) -> std::string {
-    const std::optional<int64_t> parsed = ParseDecimal(v);
-    if (!parsed || *parsed < lo || *parsed > hi) {
-      return "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
-             Got(v);
-    }
-    out = static_cast<int>(*parsed);
-    return "";
-  });
-}
-
-Flags& Flags::Integer(const std::string& name, uint64_t& out, uint64_t lo, uint64_t hi) {
-  return Value(name, [&out, lo, hi](const std::string& v) -> std::string {
-    const std::optional<int64_t> parsed = ParseDecimal(v);
-    if (!parsed || *parsed < 0 || static_cast<uint64_t>(*parsed) < lo ||
-        static_cast<uint64_t>(*parsed) > hi) {
-      return "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
-             Got(v);
-    }
-    out = static_cast<uint64_t>(*parsed);
+    set(*parsed);
     return "";
   });
 }

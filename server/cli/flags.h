@@ -18,6 +18,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -49,10 +50,13 @@ class Flags {
   Flags& Switch(const std::string& name, bool& out);
   // A value of any text but empty.
   Flags& Text(const std::string& name, std::string& out);
-  // A decimal integer in [lo, hi].
-  Flags& Integer(const std::string& name, int64_t& out, int64_t lo, int64_t hi);
-  Flags& Integer(const std::string& name, int& out, int lo, int hi);
-  Flags& Integer(const std::string& name, uint64_t& out, uint64_t lo, uint64_t hi);
+  // A decimal integer in [lo, hi] (within int64_t).
+  template <typename Int>
+  Flags& Integer(const std::string& name, Int& out, std::type_identity_t<Int> lo,
+                 std::type_identity_t<Int> hi) {
+    return IntegerIn(name, static_cast<int64_t>(lo), static_cast<int64_t>(hi),
+                     [&out](int64_t v) { out = static_cast<Int>(v); });
+  }
   // A finite number in [lo, hi], or in (lo, hi] when `above` is true.
   Flags& Number(const std::string& name, double& out, double lo, double hi,
                 bool above = false);
@@ -103,6 +107,9 @@ class Flags {
   std::string command_;
   std::string usage_;
   std::string prefix_;
+  Flags& IntegerIn(const std::string& name, int64_t lo, int64_t hi,
+                   std::function<void(int64_t)> set);
+
   std::unique_ptr<CLI::App> app_;
   std::vector<std::string>* positionals_ = nullptr;
   void* last_ = nullptr;  // the CLI::Option added last, for Required()
