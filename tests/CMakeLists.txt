@@ -89,6 +89,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/parser_fuzz_test.cc
     server/descriptor_stats_test.cc
     server/experiment_command_test.cc
+    server/flags_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/request_guard_test.cc
@@ -126,6 +127,13 @@ ltnav_test(NAME api_test LABELS api
     api/systemd_service_test.cc
   DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
     opencv_imgcodecs)
+
+# The command line: the real ltnav binary, every subcommand's flags, exit
+# codes, --help and --json (seconds; not `unit`, which also runs under ASan).
+ltnav_test(NAME cli_test LABELS cli
+  SRCS cli/cli_test.cc
+  DEPS ltnav::test_support ltnav::drivers nlohmann_json::nlohmann_json
+    opencv_imgcodecs opencv_imgproc)
 
 # The Foxglove client library (npm @foxglove/ws-protocol) against the server.
 add_test(NAME api.foxglove_client

@@ -31,6 +31,7 @@
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
 #include "engine/vision/ring_estimator.h"
+#include "server/cli/flags.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -407,7 +408,8 @@ std::string DescriptorStatsUsage() {
          "model\n"
          "  --render        also the rendered camera driving WORLD's route "
          "(slower)\n"
-         "  --json          last line: the numbers as one JSON object\n";
+         "  --json          the numbers as one JSON object, alone on stdout\n"
+         "                  (the table on stderr)\n";
 }
 
 int RunDescriptorStats(const std::vector<std::string>& args) {
@@ -416,36 +418,19 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
   bool json = false;
   bool uniform = false;
   bool render = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << DescriptorStatsUsage();
-      return 0;
-    }
-    if (a == "--json") {
-      json = true;
-    } else if (a == "--uniform") {
-      uniform = true;
-    } else if (a == "--render") {
-      render = true;
-    } else if ((a == "--input" || a == "--sim") && i + 1 < args.size()) {
-      (a == "--input" ? input : world_name) = args[++i];
-    } else {
-      std::cerr << "ltnav bench descriptors: unknown flag or missing value '"
-                << a << "'\n";
-      return 2;
-    }
-  }
-  if (input.empty()) {
-    std::cerr << "ltnav bench descriptors: --input is required\n";
-    return 2;
-  }
+  Flags flags("ltnav bench descriptors", DescriptorStatsUsage());
+  flags.Text("--input", input).Required();
+  flags.Text("--sim", world_name);
+  flags.Switch("--uniform", uniform);
+  flags.Switch("--render", render);
+  flags.Switch("--json", json);
+  if (const std::optional<int> code = flags.Parse(args)) return *code;
   std::error_code ec;
   if (!fs::is_directory(input, ec)) {
-    std::cerr << "ltnav bench descriptors: --input: " << input
-              << " is not a folder\n";
-    return 2;
+    return flags.Fail("--input: " + input + " is not a folder");
   }
+  // With --json, stdout holds the JSON object only.
+  std::ostream& report = json ? std::cerr : std::cout;
 
   // Real images.
   const auto sets = FindSets(input);
@@ -538,28 +523,28 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
     rendered = std::move(r).value();
   }
 
-  std::cout << "Hamming distance [bits] of matches after the ratio test: "
+  report << "Hamming distance [bits] of matches after the ratio test: "
             << images << " real images in " << described.size()
             << " sets; simulator " << world->name << " ("
             << (uniform ? "uniform" : "calibrated") << " descriptors), "
             << simulated->frame_pairs << " frame pairs 1 s apart\n";
-  std::cout << "matches                              count    10 %   50 %   "
+  report << "matches                              count    10 %   50 %   "
                "90 %\n";
-  std::cout << Row("real, true (copies)", real.true_bits);
+  report << Row("real, true (copies)", real.true_bits);
   for (const auto& [name, bits] : real.true_by_copy)
-    std::cout << Row(("  " + name).c_str(), bits);
-  std::cout << Row("real, false (other sets)", real.false_bits);
-  std::cout << Row("simulated, true", simulated->true_bits);
-  std::cout << Row("simulated, false (all)", simulated->false_bits);
-  std::cout << Row("simulated, false (own looks)",
+    report << Row(("  " + name).c_str(), bits);
+  report << Row("real, false (other sets)", real.false_bits);
+  report << Row("simulated, true", simulated->true_bits);
+  report << Row("simulated, false (all)", simulated->false_bits);
+  report << Row("simulated, false (own looks)",
                    simulated->false_distinct_bits);
   for (size_t g = 0; g < rendered.size(); ++g) {
     const RenderedMatchDistances& r = rendered[g];
     const std::string apart = render_gaps[g] == 1 ? "0.2 s" : "1 s";
-    std::cout << Row(("rendered, true (" + apart + ")").c_str(), r.true_bits);
-    std::cout << Row(("rendered, false (" + apart + ")").c_str(),
+    report << Row(("rendered, true (" + apart + ")").c_str(), r.true_bits);
+    report << Row(("rendered, false (" + apart + ")").c_str(),
                      r.false_bits);
-    std::cout << "  " << apart << ": " << r.frame_pairs << " frame pairs, "
+    report << "  " << apart << ": " << r.frame_pairs << " frame pairs, "
               << r.unlabelled << " matches unlabelled (left out); "
               << r.labelled_features << " of " << r.features
               << " features on a landmark's patch in " << r.frames
