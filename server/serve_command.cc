@@ -136,7 +136,7 @@ int RunServe(const ServeConfig& config) {
   }
   // The robot loop runs on the simulator; a hardware base waits for a real
   // camera source (the vision pipeline) before it gets one.
-  runtime::TelemetryHub hub;
+  runtime::TelemetryHub hub(UnixMillis);
   const drivers::CameraSpec camera_spec = *drivers::ParseCameraSpec(config.camera);
   std::unique_ptr<SimRig> rig;
   std::unique_ptr<drivers::VisionCameraSource> hardware_camera;
@@ -235,7 +235,7 @@ int RunServe(const ServeConfig& config) {
                                       "requests and streams"
                                     : "auth: not required (loopback)");
   // Handler modules register their routes here, before the server starts.
-  api::AddOpsRoutes(router.routes(), operations.get());
+  api::AddOpsRoutes(router.routes(), operations.get(), loop.get());
   api::AddCameraRoutes(router.routes(), clock, panorama_source);
   http::HttpServer::Options options;
   options.address = config.address;

@@ -1,5 +1,7 @@
 #include "server/api/json_body.h"
 
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <sstream>
 
@@ -14,10 +16,10 @@ Response JsonResponse(int status, const nlohmann::json& body) {
 }
 
 engine::Result<nlohmann::json> ParseJsonObject(const Request& request) {
-  const std::string type = request.content_type.substr(0, request.content_type.find(';'));
-  if (type != "application/json") {
-    return engine::InvalidArgument(
-        "content type must be application/json, got '" + request.content_type + "'");
+  // A body of another media type never gets here: the route table answers
+  // 415 for it (route_table.h).
+  if (request.body.empty()) {
+    return engine::InvalidArgument("a JSON object body (application/json) is required");
   }
   nlohmann::json body = nlohmann::json::parse(request.body, nullptr,
                                               /*allow_exceptions=*/false);
@@ -51,6 +53,112 @@ engine::Status RejectUnknownKeys(const nlohmann::json& object,
     if (!known) return engine::InvalidArgument("is not a known field", "/" + key);
   }
   return {};
+}
+
+std::optional<std::string> QueryValue(const std::string& query, const std::string& key) {
+  std::size_t start = 0;
+  while (start <= query.size()) {
+    std::size_t end = query.find('&', start);
+    if (end == std::string::npos) end = query.size();
+    const std::string pair = query.substr(start, end - start);
+    const std::size_t eq = pair.find('=');
+    if (pair.substr(0, eq) == key) {
+      const std::string raw = eq == std::string::npos ? std::string() : pair.substr(eq + 1);
+      std::string out;
+      for (std::size_t i = 0; i < raw.size(); ++i) {
+        if (raw[i] == '+') {
+          out += ' ';
+        } else if (raw[i] == '%' && i + 2 < raw.size() &&
+                   std::isxdigit(static_cast<unsigned char>(raw[i + 1])) &&
+                   std::isxdigit(static_cast<unsigned char>(raw[i + 2]))) {
+          out += static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
+          i += 2;
+        } else {
+          out += raw[i];
+        }
+      }
+      return out;
+    }
+    start = end + 1;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+// A whole decimal number in [min, max], or nullopt.
+std::optional<int64_t> ParseInteger(const std::string& text, int64_t min, int64_t max) {
+  int64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || v < min ||
+      v > max) {
+    return std::nullopt;
+  }
+  return v;
+}
+
+// Cursors read "after-<id>": opaque to clients, but not a bare number they
+// might take for a page index.
+constexpr char kCursorPrefix[] = "after-";
+
+}  // namespace
+
+engine::Result<PageRequest> ParsePageRequest(const Request& request) {
+  PageRequest page;
+  if (std::optional<std::string> limit = QueryValue(request.query(), "limit")) {
+    std::optional<int64_t> v = ParseInteger(*limit, 1, kMaxPageLimit);
+    if (!v) {
+      return engine::InvalidArgument("must be an integer in [1, " +
+                                         std::to_string(kMaxPageLimit) + "], got '" + *limit +
+                                         "'",
+                                     "/limit");
+    }
+    page.limit = *v;
+  }
+  if (std::optional<std::string> cursor = QueryValue(request.query(), "cursor")) {
+    const std::string prefix = kCursorPrefix;
+    std::optional<int64_t> id;
+    if (cursor->rfind(prefix, 0) == 0) {
+      id = ParseInteger(cursor->substr(prefix.size()), 1, INT64_MAX);
+    }
+    if (!id) {
+      return engine::InvalidArgument(
+          "is not a cursor this server gave (pass the `next` of the previous page as it is), "
+          "got '" + *cursor + "'",
+          "/cursor");
+    }
+    page.after_id = *id;
+  }
+  return page;
+}
+
+Page SelectPage(const std::vector<int64_t>& ids, bool descending, const PageRequest& page) {
+  Page out;
+  out.begin = 0;
+  if (page.after_id) {
+    const int64_t after = *page.after_id;
+    while (out.begin < ids.size() &&
+           (descending ? ids[out.begin] >= after : ids[out.begin] <= after)) {
+      ++out.begin;
+    }
+  }
+  out.end = std::min(ids.size(), out.begin + static_cast<size_t>(page.limit));
+  if (out.end < ids.size() && out.end > out.begin) out.next_after_id = ids[out.end - 1];
+  return out;
+}
+
+Response PageResponse(const Request& request, const PageRequest& page, const Page& selected,
+                      nlohmann::json body) {
+  if (!selected.next_after_id) {
+    body["next"] = nullptr;
+    return JsonResponse(200, body);
+  }
+  const std::string url = request.path() + "?limit=" + std::to_string(page.limit) +
+                          "&cursor=" + kCursorPrefix + std::to_string(*selected.next_after_id);
+  body["next"] = url;
+  Response response = JsonResponse(200, body);
+  response.headers.emplace_back("Link", "<" + url + ">; rel=\"next\"");
+  return response;
 }
 
 }  // namespace ltnav::server::api

@@ -147,40 +147,6 @@ Result<json> ObjectBody(const Request& request, bool empty_ok) {
   return ParseJsonObject(request);
 }
 
-// "a=1&b=x" → the decoded value of `key`, or nullopt. Only the characters
-// ids and enum words use need no decoding; '%' and '+' are decoded.
-std::optional<std::string> QueryValue(const std::string& query,
-                                      const std::string& key) {
-  std::size_t start = 0;
-  while (start <= query.size()) {
-    std::size_t end = query.find('&', start);
-    if (end == std::string::npos) end = query.size();
-    const std::string pair = query.substr(start, end - start);
-    const std::size_t eq = pair.find('=');
-    if (pair.substr(0, eq) == key) {
-      const std::string raw =
-          eq == std::string::npos ? std::string() : pair.substr(eq + 1);
-      std::string out;
-      for (std::size_t i = 0; i < raw.size(); ++i) {
-        if (raw[i] == '+') {
-          out += ' ';
-        } else if (raw[i] == '%' && i + 2 < raw.size() &&
-                   std::isxdigit(static_cast<unsigned char>(raw[i + 1])) &&
-                   std::isxdigit(static_cast<unsigned char>(raw[i + 2]))) {
-          out +=
-              static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
-          i += 2;
-        } else {
-          out += raw[i];
-        }
-      }
-      return out;
-    }
-    start = end + 1;
-  }
-  return std::nullopt;
-}
-
 // A positive id in the query at `key`: nullopt when absent; 400 naming the
 // parameter when present but not a positive integer.
 Result<std::optional<int64_t>> QueryId(const Request& request,
@@ -202,6 +168,56 @@ Result<std::optional<int64_t>> QueryId(const Request& request,
 }
 
 // --- Handlers -------------------------------------------------------------
+
+// `error` as a problem of `type` (problem_type::k*), or of its code's type
+// when `type` is empty.
+Response Problem(const Error& error, const std::string& type) {
+  return type.empty() ? ProblemResponse(error) : ProblemResponse(error, type);
+}
+
+// A route's entity tag: its current version, quoted ("3"). It changes with
+// every prune and restore; a rename keeps it (the map is what it guards).
+std::string ETagOf(int64_t version) { return "\"" + std::to_string(version) + "\""; }
+
+// The answer with the ETag of `route` (a route.json object).
+Response WithETag(Response response, const json& route) {
+  response.headers.emplace_back("ETag", ETagOf(route["current_version"].get<int64_t>()));
+  return response;
+}
+
+// If-Match against the route's current version: absent, "*" or one of its
+// strong entity tags equal to the route's ETag passes; anything else sets
+// `type` to precondition-failed (412) and changes nothing. Weak tags
+// (W/"3") never match, as for every If-Match.
+Status CheckIfMatch(const Request& request, const db::RouteInfo& info, std::string* type) {
+  const std::string header = request.header("If-Match");
+  if (header.empty()) return engine::OkStatus();
+  const std::string want = ETagOf(info.current_version);
+  std::size_t start = 0;
+  while (start <= header.size()) {
+    std::size_t end = header.find(',', start);
+    if (end == std::string::npos) end = header.size();
+    std::string tag = header.substr(start, end - start);
+    while (!tag.empty() && (tag.front() == ' ' || tag.front() == '\t')) tag.erase(0, 1);
+    while (!tag.empty() && (tag.back() == ' ' || tag.back() == '\t')) tag.pop_back();
+    if (tag == "*" || tag == want) return engine::OkStatus();
+    start = end + 1;
+  }
+  *type = problem_type::kPreconditionFailed;
+  return engine::FailedPrecondition(
+      "route " + std::to_string(info.id) + " is at version " +
+      std::to_string(info.current_version) + " (ETag " + want + "), not the one If-Match names (" +
+      header + "); someone changed it meanwhile: reload it and decide again");
+}
+
+// kFailedPrecondition while a teach or repeat uses the route; sets `type`
+// to route-in-use then.
+Status CheckNotInUse(LibraryService& service, int64_t id, const char* action,
+                     std::string* type) {
+  Status s = service.CheckNotInUse(id, action);
+  if (!s) *type = problem_type::kRouteInUse;
+  return s;
+}
 
 Result<json> RouteById(LibraryService& service, db::RouteLibrary& library,
                        int64_t id) {
@@ -231,7 +247,20 @@ Response CreateWorkspace(LibraryService& service, const Request& request) {
   }
   Result<std::string> name = RequireName(*body);
   if (!name) return ProblemResponse(name.error());
+  std::string type;
   Result<json> created = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    // A taken name is a conflict with the library, not a bad value: checked
+    // here, under the library's lock, before the library would refuse it.
+    Result<std::vector<db::Workspace>> before = l.ListWorkspaces();
+    if (!before) return before.error();
+    for (const db::Workspace& w : *before) {
+      if (w.name == *name) {
+        type = problem_type::kNameTaken;
+        return engine::FailedPrecondition("workspace name '" + *name +
+                                          "' is already used by workspace " +
+                                          std::to_string(w.id));
+      }
+    }
     Result<int64_t> id = l.CreateWorkspace(*name);
     if (!id) return id.error();
     Result<std::vector<db::Workspace>> all = l.ListWorkspaces();
@@ -246,7 +275,7 @@ Response CreateWorkspace(LibraryService& service, const Request& request) {
     return engine::Internal("workspace " + std::to_string(*id) +
                             " vanished after it was created");
   });
-  if (!created) return ProblemResponse(created.error());
+  if (!created) return Problem(created.error(), type);
   Response r = JsonResponse(201, *created);
   r.headers.emplace_back(
       "Location",
@@ -254,22 +283,28 @@ Response CreateWorkspace(LibraryService& service, const Request& request) {
   return r;
 }
 
-Response ListRoutes(LibraryService& service) {
+Response ListRoutes(LibraryService& service, const Request& request) {
+  Result<PageRequest> page = ParsePageRequest(request);
+  if (!page) return ProblemResponse(page.error());
   Result<std::vector<db::RouteInfo>> listed =
       service.Run([](db::RouteLibrary& l) { return l.ListRoutes(); });
   if (!listed) return ProblemResponse(listed.error());
+  std::vector<int64_t> ids;
+  for (const db::RouteInfo& r : *listed) ids.push_back(r.id);
+  const Page selected = SelectPage(ids, /*descending=*/false, *page);
   json out = json::array();
-  for (const db::RouteInfo& r : *listed) {
+  for (size_t i = selected.begin; i < selected.end; ++i) {
+    const db::RouteInfo& r = (*listed)[i];
     out.push_back(RouteJson(r, service.UsedBy(r.id)));
   }
-  return JsonResponse(200, {{"routes", out}});
+  return PageResponse(request, *page, selected, {{"routes", out}});
 }
 
 Response GetRoute(LibraryService& service, int64_t id) {
   Result<json> route = service.Run(
       [&](db::RouteLibrary& l) { return RouteById(service, l, id); });
   if (!route) return ProblemResponse(route.error());
-  return JsonResponse(200, *route);
+  return WithETag(JsonResponse(200, *route), *route);
 }
 
 Response RenameRoute(LibraryService& service, int64_t id,
@@ -281,24 +316,29 @@ Response RenameRoute(LibraryService& service, int64_t id,
   }
   Result<std::string> name = RequireName(*body);
   if (!name) return ProblemResponse(name.error());
+  std::string type;
   Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
+    Result<db::RouteInfo> info = l.GetRoute(id);
+    if (!info) return info.error();
+    if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
     if (Status s = l.RenameRoute(id, *name); !s) return s.error();
     return RouteById(service, l, id);
   });
-  if (!route) return ProblemResponse(route.error());
-  return JsonResponse(200, *route);
+  if (!route) return Problem(route.error(), type);
+  return WithETag(JsonResponse(200, *route), *route);
 }
 
-Response DeleteRoute(LibraryService& service, int64_t id) {
+Response DeleteRoute(LibraryService& service, int64_t id, const Request& request) {
+  std::string type;
   Status deleted = service.Run([&](db::RouteLibrary& l) -> Status {
     // Unknown ids are a 404 even when someone "uses" them.
-    if (Result<db::RouteInfo> info = l.GetRoute(id); !info) {
-      return info.error();
-    }
-    if (Status s = service.CheckNotInUse(id, "delete"); !s) return s;
+    Result<db::RouteInfo> info = l.GetRoute(id);
+    if (!info) return info.error();
+    if (Status s = CheckIfMatch(request, *info, &type); !s) return s;
+    if (Status s = CheckNotInUse(service, id, "delete", &type); !s) return s;
     return l.DeleteRoute(id);
   });
-  if (!deleted) return ProblemResponse(deleted.error());
+  if (!deleted) return Problem(deleted.error(), type);
   return NoContent();
 }
 
@@ -374,47 +414,76 @@ Response GetTree(LibraryService& service, int64_t id, const Request& request) {
   return JsonResponse(200, body);
 }
 
+json VersionJson(const db::RouteVersion& v) {
+  return {{"version", v.version},
+          {"created_unix_ms", v.created_unix_ms},
+          {"origin", v.origin},
+          {"current", v.current},
+          {"statistics", StatisticsJson(v.statistics)}};
+}
+
 Response ListVersions(LibraryService& service, int64_t id) {
   Result<std::vector<db::RouteVersion>> listed =
       service.Run([&](db::RouteLibrary& l) { return l.ListVersions(id); });
   if (!listed) return ProblemResponse(listed.error());
   json out = json::array();
-  for (const db::RouteVersion& v : *listed) {
-    out.push_back({{"version", v.version},
-                   {"created_unix_ms", v.created_unix_ms},
-                   {"origin", v.origin},
-                   {"current", v.current},
-                   {"statistics", StatisticsJson(v.statistics)}});
-  }
+  for (const db::RouteVersion& v : *listed) out.push_back(VersionJson(v));
   return JsonResponse(200, {{"route_id", id}, {"versions", out}});
 }
 
-Response RestoreVersion(LibraryService& service, int64_t id,
-                        const PathParams& params) {
+// One stored version (where a stored prune's Location points).
+Response GetVersion(LibraryService& service, int64_t id, const PathParams& params) {
   Result<int64_t> version = params.Id("version");
   if (!version) return ProblemResponse(version.error());
+  Result<std::vector<db::RouteVersion>> listed =
+      service.Run([&](db::RouteLibrary& l) { return l.ListVersions(id); });
+  if (!listed) return ProblemResponse(listed.error());
+  for (const db::RouteVersion& v : *listed) {
+    if (v.version == *version) {
+      json body = VersionJson(v);
+      body["route_id"] = id;
+      return JsonResponse(200, body);
+    }
+  }
+  return ProblemResponse(engine::NotFound("route " + std::to_string(id) + " has no version " +
+                                          std::to_string(*version)));
+}
+
+Response RestoreVersion(LibraryService& service, int64_t id,
+                        const Request& request, const PathParams& params) {
+  Result<int64_t> version = params.Id("version");
+  if (!version) return ProblemResponse(version.error());
+  std::string type;
   Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
-    if (Result<db::RouteInfo> info = l.GetRoute(id); !info) return info.error();
+    Result<db::RouteInfo> info = l.GetRoute(id);
+    if (!info) return info.error();
     if (*version > std::numeric_limits<int>::max()) {
       return engine::NotFound("route " + std::to_string(id) +
                               " has no version " + std::to_string(*version));
     }
-    if (Status s = service.CheckNotInUse(id, "restore"); !s) return s.error();
+    if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
+    if (Status s = CheckNotInUse(service, id, "restore", &type); !s) return s.error();
     if (Status s = l.RestoreVersion(id, static_cast<int>(*version)); !s) {
       return s.error();
     }
     return RouteById(service, l, id);
   });
-  if (!route) return ProblemResponse(route.error());
-  return JsonResponse(200, *route);
+  if (!route) return Problem(route.error(), type);
+  return WithETag(JsonResponse(200, *route), *route);
 }
 
-Response ListRuns(LibraryService& service, int64_t id) {
+Response ListRuns(LibraryService& service, int64_t id, const Request& request) {
+  Result<PageRequest> page = ParsePageRequest(request);
+  if (!page) return ProblemResponse(page.error());
   Result<std::vector<db::RunLog>> listed =
       service.Run([&](db::RouteLibrary& l) { return l.ListRunLogs(id); });
   if (!listed) return ProblemResponse(listed.error());
+  std::vector<int64_t> ids;
+  for (const db::RunLog& run : *listed) ids.push_back(run.id);
+  const Page selected = SelectPage(ids, /*descending=*/false, *page);
   json out = json::array();
-  for (const db::RunLog& run : *listed) {
+  for (size_t i = selected.begin; i < selected.end; ++i) {
+    const db::RunLog& run = (*listed)[i];
     // Metrics are the writer's JSON text; shown as an object when it is one.
     json metrics = json::parse(run.metrics_json, nullptr, false);
     if (metrics.is_discarded() || !metrics.is_object()) {
@@ -430,7 +499,7 @@ Response ListRuns(LibraryService& service, int64_t id) {
                    {"metrics", metrics},
                    {"trace_bytes", static_cast<int64_t>(run.trace.size())}});
   }
-  return JsonResponse(200, {{"route_id", id}, {"runs", out}});
+  return PageResponse(request, *page, selected, {{"route_id", id}, {"runs", out}});
 }
 
 Response ExportRoute(LibraryService& service, int64_t id) {
@@ -450,14 +519,7 @@ Response ExportRoute(LibraryService& service, int64_t id) {
 }
 
 Response ImportRoute(LibraryService& service, const Request& request) {
-  const std::string type =
-      request.content_type.substr(0, request.content_type.find(';'));
-  if (!type.empty() && type != "application/octet-stream") {
-    return ProblemResponse(engine::InvalidArgument(
-        "content type must be application/octet-stream (an exported route "
-        "file), got '" +
-        request.content_type + "'"));
-  }
+  // The route table answered 415 for another media type (BodyType).
   if (request.body.empty()) {
     return ProblemResponse(engine::InvalidArgument(
         "body is empty: send an exported route file", "/file"));
@@ -477,7 +539,7 @@ Response ImportRoute(LibraryService& service, const Request& request) {
     return RouteById(service, l, *id);
   });
   if (!route) return ProblemResponse(route.error());
-  Response r = JsonResponse(201, *route);
+  Response r = WithETag(JsonResponse(201, *route), *route);
   r.headers.emplace_back(
       "Location",
       "/api/v1/routes/" + std::to_string((*route)["id"].get<int64_t>()));
@@ -559,11 +621,13 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
         "/levels"));
   }
 
+  std::string type;
   if (*dry_run) {
     Result<json> preview = service.Run([&](db::RouteLibrary& l)
                                            -> Result<json> {
       Result<db::RouteInfo> info = l.GetRoute(id);
       if (!info) return info.error();
+      if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
       Result<LtMap> map = l.LoadRoute(id);
       if (!map) return map.error();
       const int homing_min = map->options().min_homing_landmarks;
@@ -589,13 +653,15 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
                   {"homing_min_landmarks", homing_min},
                   {"rows", rows}};
     });
-    if (!preview) return ProblemResponse(preview.error());
+    if (!preview) return Problem(preview.error(), type);
     return JsonResponse(200, *preview);
   }
 
   Result<json> pruned = service.Run([&](db::RouteLibrary& l) -> Result<json> {
-    if (Result<db::RouteInfo> info = l.GetRoute(id); !info) return info.error();
-    if (Status s = service.CheckNotInUse(id, "prune"); !s) return s.error();
+    Result<db::RouteInfo> info = l.GetRoute(id);
+    if (!info) return info.error();
+    if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
+    if (Status s = CheckNotInUse(service, id, "prune", &type); !s) return s.error();
     Result<int> version = *levels
                               ? l.PruneLevels(id, static_cast<int>(**levels))
                               : l.PruneToBudget(id, **budget);
@@ -607,8 +673,12 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
     if (!route) return route.error();
     return json{{"version", *version}, {"route", *route}};
   });
-  if (!pruned) return ProblemResponse(pruned.error());
-  return JsonResponse(200, *pruned);
+  if (!pruned) return Problem(pruned.error(), type);
+  // Stored: a new version, created. Location names it; ETag is the route's.
+  Response r = WithETag(JsonResponse(201, *pruned), (*pruned)["route"]);
+  r.headers.emplace_back("Location", "/api/v1/routes/" + std::to_string(id) + "/versions/" +
+                                         std::to_string((*pruned)["version"].get<int64_t>()));
+  return r;
 }
 
 Response Plan(LibraryService& service, const Request& request) {
@@ -685,13 +755,14 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
                return CreateWorkspace(*service, r);
              });
   routes.Add("GET", "/api/v1/routes",
-             [service](const Request&, const PathParams&) {
-               return ListRoutes(*service);
+             [service](const Request& r, const PathParams&) {
+               return ListRoutes(*service, r);
              });
   routes.Add("POST", "/api/v1/routes/import",
              [service](const Request& r, const PathParams&) {
                return ImportRoute(*service, r);
-             });
+             },
+             BodyType::kOctetStream);
   routes.Add("GET", "/api/v1/routes/{id}",
              with_id([](LibraryService& s, int64_t id, const Request&,
                         const PathParams&) { return GetRoute(s, id); }));
@@ -699,21 +770,24 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
              with_id([](LibraryService& s, int64_t id, const Request& r,
                         const PathParams&) { return RenameRoute(s, id, r); }));
   routes.Add("DELETE", "/api/v1/routes/{id}",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams&) { return DeleteRoute(s, id); }));
+             with_id([](LibraryService& s, int64_t id, const Request& r,
+                        const PathParams&) { return DeleteRoute(s, id, r); }));
   routes.Add("GET", "/api/v1/routes/{id}/tree",
              with_id([](LibraryService& s, int64_t id, const Request& r,
                         const PathParams&) { return GetTree(s, id, r); }));
   routes.Add("GET", "/api/v1/routes/{id}/versions",
              with_id([](LibraryService& s, int64_t id, const Request&,
                         const PathParams&) { return ListVersions(s, id); }));
+  routes.Add("GET", "/api/v1/routes/{id}/versions/{version}",
+             with_id([](LibraryService& s, int64_t id, const Request&,
+                        const PathParams& p) { return GetVersion(s, id, p); }));
   routes.Add(
       "POST", "/api/v1/routes/{id}/versions/{version}/restore",
-      with_id([](LibraryService& s, int64_t id, const Request&,
-                 const PathParams& p) { return RestoreVersion(s, id, p); }));
+      with_id([](LibraryService& s, int64_t id, const Request& r,
+                 const PathParams& p) { return RestoreVersion(s, id, r, p); }));
   routes.Add("GET", "/api/v1/routes/{id}/runs",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams&) { return ListRuns(s, id); }));
+             with_id([](LibraryService& s, int64_t id, const Request& r,
+                        const PathParams&) { return ListRuns(s, id, r); }));
   routes.Add("GET", "/api/v1/routes/{id}/export",
              with_id([](LibraryService& s, int64_t id, const Request&,
                         const PathParams&) { return ExportRoute(s, id); }));

@@ -17,8 +17,56 @@ using runtime::Operations;
 
 constexpr int64_t kMaxId = std::numeric_limits<int64_t>::max();
 
-Response OperationResponse(int status, const Result<Operation>& op) {
-  if (!op) return ProblemResponse(op.error());
+// What a refused request was about, to name its 409's problem type.
+enum class Action {
+  kStart,           // teach, mission, resume of an interrupted teach
+  kStartRepeat,     // repeat (also: the route may be incomplete)
+  kStopOrPause,     // teach stop/cancel, repeat pause/stop
+  kResume,          // repeat resume
+  kCancel,          // DELETE /operations/{id}
+  kInterrupted,     // finish or discard an interrupted teach
+};
+
+// The problem for an error of Operations. A 409's type is read from the
+// state the refusal was about, in the order Operations checks it: another
+// operation running, then the e-stop, then a fault.
+Response OpsProblem(const Operations& ops, const runtime::RobotLoop* loop, Action action,
+                    const engine::Error& error) {
+  namespace t = problem_type;
+  if (error.code != engine::ErrorCode::kFailedPrecondition) return ProblemResponse(error);
+  const bool estop = loop != nullptr && loop->estop_latched();
+  const char* type = nullptr;
+  switch (action) {
+    case Action::kStart:
+      type = ops.active_id() ? t::kModeConflict : estop ? t::kEstopLatched : nullptr;
+      break;
+    case Action::kStartRepeat:
+      type = ops.active_id() ? t::kModeConflict
+             : estop         ? t::kEstopLatched
+                             : t::kRouteIncomplete;
+      break;
+    case Action::kStopOrPause:
+      type = t::kModeConflict;
+      break;
+    case Action::kResume:
+      type = !ops.active_id()                            ? t::kModeConflict
+             : estop                                     ? t::kEstopLatched
+             : loop != nullptr && !loop->status().fault.empty() ? t::kRobotFault
+                                                         : t::kModeConflict;
+      break;
+    case Action::kCancel:
+      type = t::kOperationEnded;
+      break;
+    case Action::kInterrupted:
+      type = ops.active_id() ? t::kModeConflict : nullptr;
+      break;
+  }
+  return type != nullptr ? ProblemResponse(error, type) : ProblemResponse(error);
+}
+
+Response OperationResponse(int status, const Result<Operation>& op, const Operations& ops,
+                           const runtime::RobotLoop* loop, Action action) {
+  if (!op) return OpsProblem(ops, loop, action, op.error());
   Response r = JsonResponse(status, OperationJson(*op));
   if (status == 202) {
     r.headers.emplace_back("Location", "/api/v1/operations/" + std::to_string(op->id));
@@ -81,7 +129,38 @@ Result<json> OptionalBody(const Request& request) {
   return body;
 }
 
-Response PostTeach(Operations& ops, const Request& request) {
+// The body of an action endpoint (stop, pause, ...): optional; when sent, a
+// JSON object with at most "operation_id".
+Result<json> ActionBody(const Request& request) {
+  if (request.body.empty()) return json::object();
+  Result<json> body = ParseJsonObject(request);
+  if (!body) return body.error();
+  if (engine::Status s = RejectUnknownKeys(*body, {"operation_id"}); !s) return s.error();
+  return body;
+}
+
+// 409 operation-mismatch unless `id` is the running operation and a teach
+// (`teach`) or a repeat or mission (not `teach`).
+std::optional<Response> CheckNamedOperation(const Operations& ops, int64_t id, bool teach) {
+  const std::optional<int64_t> active = ops.active_id();
+  std::string why;
+  if (!active) {
+    why = "no operation is running";
+  } else if (*active != id) {
+    why = "operation " + std::to_string(*active) + " is the one running";
+  } else if (Result<Operation> op = ops.Get(id); op && (op->kind == "teach") != teach) {
+    why = "it is a " + op->kind + ", and this endpoint acts on " +
+          (teach ? "a teach" : "a repeat or mission");
+  }
+  if (why.empty()) return std::nullopt;
+  return ProblemResponse(
+      engine::FailedPrecondition("operation_id " + std::to_string(id) +
+                                 " is not what this request would act on: " + why +
+                                 "; nothing was changed"),
+      problem_type::kOperationMismatch);
+}
+
+Response PostTeach(Operations& ops, const runtime::RobotLoop* loop, const Request& request) {
   Result<json> body = ParseJsonObject(request);
   if (!body) return ProblemResponse(body.error());
   if (engine::Status s = RejectUnknownKeys(*body, {"name", "from_workspace_id", "to_workspace_id",
@@ -111,10 +190,10 @@ Response PostTeach(Operations& ops, const Request& request) {
     if (!d) return ProblemResponse(d.error());
     params.delta_t_threshold = *d;
   }
-  return OperationResponse(202, ops.StartTeach(params));
+  return OperationResponse(202, ops.StartTeach(params), ops, loop, Action::kStart);
 }
 
-Response PostRepeat(Operations& ops, const Request& request) {
+Response PostRepeat(Operations& ops, const runtime::RobotLoop* loop, const Request& request) {
   Result<json> body = ParseJsonObject(request);
   if (!body) return ProblemResponse(body.error());
   if (engine::Status s = RejectUnknownKeys(*body, {"route_id", "direction", "trim_levels"}); !s) {
@@ -131,10 +210,10 @@ Response PostRepeat(Operations& ops, const Request& request) {
   params.route_id = *route;
   params.reverse = *direction == "reverse";
   params.trim_levels = static_cast<int>(trim->value_or(0));
-  return OperationResponse(202, ops.StartRepeat(params));
+  return OperationResponse(202, ops.StartRepeat(params), ops, loop, Action::kStartRepeat);
 }
 
-Response PostMission(Operations& ops, const Request& request) {
+Response PostMission(Operations& ops, const runtime::RobotLoop* loop, const Request& request) {
   Result<json> body = ParseJsonObject(request);
   if (!body) return ProblemResponse(body.error());
   if (engine::Status s = RejectUnknownKeys(*body, {"from_workspace_id", "to_workspace_id", "by"});
@@ -151,9 +230,11 @@ Response PostMission(Operations& ops, const Request& request) {
     return ProblemResponse(engine::InvalidArgument(
         "must differ from from_workspace_id, got " + std::to_string(*to), "/to_workspace_id"));
   }
-  return OperationResponse(202, ops.StartMission(*from, *to,
-                                                 *by == "length" ? db::RouteCost::kLength
-                                                                 : db::RouteCost::kViewframes));
+  return OperationResponse(
+      202,
+      ops.StartMission(*from, *to,
+                       *by == "length" ? db::RouteCost::kLength : db::RouteCost::kViewframes),
+      ops, loop, Action::kStart);
 }
 
 }  // namespace
@@ -184,7 +265,7 @@ json OperationJson(const Operation& op) {
   return j;
 }
 
-void AddOpsRoutes(RouteTable& routes, Operations* operations) {
+void AddOpsRoutes(RouteTable& routes, Operations* operations, const runtime::RobotLoop* loop) {
   // Wraps a handler that needs the operations: 503 while there are none
   // (no robot loop runs).
   auto with_ops = [operations](auto handler) -> Handler {
@@ -196,30 +277,45 @@ void AddOpsRoutes(RouteTable& routes, Operations* operations) {
     };
   };
   // An action without a body: stop, pause, resume, cancel.
-  auto action = [&](const char* path, Result<Operation> (Operations::*method)()) {
+  // Its optional body is {"operation_id": N}: act only if N is the running
+  // operation and of the kind the endpoint acts on (`teach`: a teach; else a
+  // repeat or mission), so a planner stops its own work, not someone
+  // else's. Checked when the request arrives.
+  auto action = [&](const char* path, Result<Operation> (Operations::*method)(), Action kind,
+                    bool teach) {
     routes.Add("POST", path,
-               with_ops([method](Operations& ops, const Request& request, const PathParams&) {
-                 if (Result<json> b = OptionalBody(request); !b) return ProblemResponse(b.error());
-                 return OperationResponse(200, (ops.*method)());
+               with_ops([method, loop, kind, teach](Operations& ops, const Request& request,
+                                                    const PathParams&) {
+                 Result<json> body = ActionBody(request);
+                 if (!body) return ProblemResponse(body.error());
+                 Result<std::optional<int64_t>> named =
+                     OptionalInteger(*body, "operation_id", 1, kMaxId);
+                 if (!named) return ProblemResponse(named.error());
+                 if (*named) {
+                   if (std::optional<Response> refused = CheckNamedOperation(ops, **named, teach)) {
+                     return *refused;
+                   }
+                 }
+                 return OperationResponse(200, (ops.*method)(), ops, loop, kind);
                }));
   };
 
   routes.Add("POST", "/api/v1/teach",
-             with_ops([](Operations& ops, const Request& r, const PathParams&) {
-               return PostTeach(ops, r);
+             with_ops([loop](Operations& ops, const Request& r, const PathParams&) {
+               return PostTeach(ops, loop, r);
              }));
-  action("/api/v1/teach/stop", &Operations::StopTeach);
-  action("/api/v1/teach/cancel", &Operations::CancelTeach);
+  action("/api/v1/teach/stop", &Operations::StopTeach, Action::kStopOrPause, true);
+  action("/api/v1/teach/cancel", &Operations::CancelTeach, Action::kStopOrPause, true);
   routes.Add("POST", "/api/v1/repeat",
-             with_ops([](Operations& ops, const Request& r, const PathParams&) {
-               return PostRepeat(ops, r);
+             with_ops([loop](Operations& ops, const Request& r, const PathParams&) {
+               return PostRepeat(ops, loop, r);
              }));
-  action("/api/v1/repeat/pause", &Operations::PauseRepeat);
-  action("/api/v1/repeat/resume", &Operations::ResumeRepeat);
-  action("/api/v1/repeat/stop", &Operations::StopRepeat);
+  action("/api/v1/repeat/pause", &Operations::PauseRepeat, Action::kStopOrPause, false);
+  action("/api/v1/repeat/resume", &Operations::ResumeRepeat, Action::kResume, false);
+  action("/api/v1/repeat/stop", &Operations::StopRepeat, Action::kStopOrPause, false);
   routes.Add("POST", "/api/v1/missions",
-             with_ops([](Operations& ops, const Request& r, const PathParams&) {
-               return PostMission(ops, r);
+             with_ops([loop](Operations& ops, const Request& r, const PathParams&) {
+               return PostMission(ops, loop, r);
              }));
 
   // Interrupted teaches (checkpoints the server did not finish).
@@ -246,29 +342,29 @@ void AddOpsRoutes(RouteTable& routes, Operations* operations) {
                return JsonResponse(200, {{"teaches", std::move(list)}});
              }));
   routes.Add("POST", "/api/v1/teach/interrupted/{id}/finish",
-             with_ops([](Operations& ops, const Request& request, const PathParams& p) {
+             with_ops([loop](Operations& ops, const Request& request, const PathParams& p) {
                Result<int64_t> id = p.Id("id");
                if (!id) return ProblemResponse(id.error());
                if (Result<json> b = OptionalBody(request); !b) return ProblemResponse(b.error());
                Result<int64_t> route = ops.FinishInterrupted(*id);
-               if (!route) return ProblemResponse(route.error());
+               if (!route) return OpsProblem(ops, loop, Action::kInterrupted, route.error());
                Response r = JsonResponse(201, {{"route_id", *route}});
                r.headers.emplace_back("Location", "/api/v1/routes/" + std::to_string(*route));
                return r;
              }));
   routes.Add("POST", "/api/v1/teach/interrupted/{id}/resume",
-             with_ops([](Operations& ops, const Request& request, const PathParams& p) {
+             with_ops([loop](Operations& ops, const Request& request, const PathParams& p) {
                Result<int64_t> id = p.Id("id");
                if (!id) return ProblemResponse(id.error());
                if (Result<json> b = OptionalBody(request); !b) return ProblemResponse(b.error());
-               return OperationResponse(202, ops.ResumeTeach(*id));
+               return OperationResponse(202, ops.ResumeTeach(*id), ops, loop, Action::kStart);
              }));
   routes.Add("DELETE", "/api/v1/teach/interrupted/{id}",
-             with_ops([](Operations& ops, const Request&, const PathParams& p) {
+             with_ops([loop](Operations& ops, const Request&, const PathParams& p) {
                Result<int64_t> id = p.Id("id");
                if (!id) return ProblemResponse(id.error());
                if (engine::Status s = ops.DiscardInterrupted(*id); !s) {
-                 return ProblemResponse(s.error());
+                 return OpsProblem(ops, loop, Action::kInterrupted, s.error());
                }
                Response r;
                r.status = 204;
@@ -276,22 +372,30 @@ void AddOpsRoutes(RouteTable& routes, Operations* operations) {
              }));
 
   routes.Add("GET", "/api/v1/operations",
-             with_ops([](Operations& ops, const Request&, const PathParams&) {
+             with_ops([](Operations& ops, const Request& request, const PathParams&) {
+               Result<PageRequest> page = ParsePageRequest(request);
+               if (!page) return ProblemResponse(page.error());
+               const std::vector<Operation> all = ops.List();  // newest first
+               std::vector<int64_t> ids;
+               for (const Operation& op : all) ids.push_back(op.id);
+               const Page selected = SelectPage(ids, /*descending=*/true, *page);
                json list = json::array();
-               for (const Operation& op : ops.List()) list.push_back(OperationJson(op));
-               return JsonResponse(200, {{"operations", std::move(list)}});
+               for (size_t i = selected.begin; i < selected.end; ++i) {
+                 list.push_back(OperationJson(all[i]));
+               }
+               return PageResponse(request, *page, selected, {{"operations", std::move(list)}});
              }));
   routes.Add("GET", "/api/v1/operations/{id}",
-             with_ops([](Operations& ops, const Request&, const PathParams& p) {
+             with_ops([loop](Operations& ops, const Request&, const PathParams& p) {
                Result<int64_t> id = p.Id("id");
                if (!id) return ProblemResponse(id.error());
-               return OperationResponse(200, ops.Get(*id));
+               return OperationResponse(200, ops.Get(*id), ops, loop, Action::kCancel);
              }));
   routes.Add("DELETE", "/api/v1/operations/{id}",
-             with_ops([](Operations& ops, const Request&, const PathParams& p) {
+             with_ops([loop](Operations& ops, const Request&, const PathParams& p) {
                Result<int64_t> id = p.Id("id");
                if (!id) return ProblemResponse(id.error());
-               return OperationResponse(200, ops.Cancel(*id));
+               return OperationResponse(200, ops.Cancel(*id), ops, loop, Action::kCancel);
              }));
 }
 

@@ -31,6 +31,21 @@ const char* TitleFor(ErrorCode code) {
   return "Internal error";
 }
 
+const char* TitleForType(const std::string& type) {
+  namespace t = problem_type;
+  if (type == t::kEstopLatched) return "Emergency stop latched";
+  if (type == t::kModeConflict) return "The robot is doing something else";
+  if (type == t::kRobotFault) return "A fault holds the robot";
+  if (type == t::kRouteInUse) return "Route in use";
+  if (type == t::kRouteIncomplete) return "Route not complete";
+  if (type == t::kNameTaken) return "Name already taken";
+  if (type == t::kOperationMismatch) return "Not the running operation";
+  if (type == t::kOperationEnded) return "Operation already ended";
+  if (type == t::kPreconditionFailed) return "Precondition failed";
+  if (type == t::kUnsupportedMediaType) return "Unsupported media type";
+  return nullptr;
+}
+
 }  // namespace
 
 int HttpStatusFor(ErrorCode code) {
@@ -62,6 +77,19 @@ Response ProblemResponse(const engine::Error& error) {
         {{{"pointer", "#" + error.pointer}, {"detail", error.message}}});
     response.body = DumpLenient(body);
   }
+  return response;
+}
+
+Response ProblemResponse(const engine::Error& error, const std::string& type) {
+  Response response = ProblemResponse(error);
+  // These types are statuses of their own, whatever the error's code.
+  if (type == problem_type::kPreconditionFailed) response.status = 412;
+  if (type == problem_type::kUnsupportedMediaType) response.status = 415;
+  nlohmann::json body = nlohmann::json::parse(response.body);
+  body["status"] = response.status;
+  body["type"] = "/problems/" + type;
+  if (const char* title = TitleForType(type)) body["title"] = title;
+  response.body = DumpLenient(body);
   return response;
 }
 

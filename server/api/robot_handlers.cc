@@ -73,13 +73,16 @@ Response PostTeleop(runtime::RobotLoop& loop, const Request& request) {
   if (!w) return ProblemResponse(w.error());
   if (loop.estop_latched()) {
     return ProblemResponse(engine::FailedPrecondition(
-        "emergency stop is latched; release it first"));
+                               "emergency stop is latched; release it first"),
+                           problem_type::kEstopLatched);
   }
   // The repeater drives: a teleop command would be dropped by the loop.
   const runtime::LoopMode mode = loop.status().mode;
   if (mode == runtime::LoopMode::kRepeating || mode == runtime::LoopMode::kSearching) {
-    return ProblemResponse(engine::FailedPrecondition(
-        "the robot is repeating a route; pause or stop the repeat before teleop"));
+    return ProblemResponse(
+        engine::FailedPrecondition(
+            "the robot is repeating a route; pause or stop the repeat before teleop"),
+        problem_type::kModeConflict);
   }
   runtime::LoopCommand command;
   command.kind = runtime::LoopCommand::Kind::kTeleop;

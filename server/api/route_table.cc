@@ -1,6 +1,7 @@
 #include "server/api/route_table.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 
 #include "engine/common/check.h"
@@ -38,13 +39,46 @@ engine::Result<int64_t> PathParams::Id(const std::string& name) const {
 }
 
 void RouteTable::Add(const std::string& method, const std::string& pattern,
-                     Handler handler) {
-  Route route{method, SplitPath(pattern), std::move(handler)};
+                     Handler handler, BodyType body) {
+  Route route{method, pattern, SplitPath(pattern), std::move(handler), body};
   for (const Route& r : routes_) {
     LTNAV_CHECK(!(r.method == route.method && r.segments == route.segments))
         << "route added twice: " << method << " " << pattern;
   }
   routes_.push_back(std::move(route));
+}
+
+std::vector<RouteEntry> RouteTable::List() const {
+  std::vector<RouteEntry> out;
+  out.reserve(routes_.size());
+  for (const Route& r : routes_) out.push_back({r.method, r.pattern});
+  return out;
+}
+
+std::optional<Response> RouteTable::CheckMediaType(const Route& route,
+                                                   const Request& request) {
+  if (request.body.empty() ||
+      (request.method != "POST" && request.method != "PUT" && request.method != "PATCH")) {
+    return std::nullopt;
+  }
+  // The media type without parameters, lower case: "Application/JSON; charset=utf-8".
+  std::string type = request.content_type.substr(0, request.content_type.find(';'));
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.pop_back();
+  while (!type.empty() && (type.front() == ' ' || type.front() == '\t')) type.erase(0, 1);
+  std::transform(type.begin(), type.end(), type.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const char* accepted =
+      route.body == BodyType::kJson ? "application/json" : "application/octet-stream";
+  if (type == accepted || (route.body == BodyType::kOctetStream && type.empty())) {
+    return std::nullopt;
+  }
+  Response r = ProblemResponse(
+      415, problem_type::kUnsupportedMediaType, "Unsupported media type",
+      request.method + " " + route.pattern + " reads " + accepted + ", got " +
+          (request.content_type.empty() ? std::string("no Content-Type")
+                                        : "'" + request.content_type + "'"));
+  r.headers.emplace_back(request.method == "PATCH" ? "Accept-Patch" : "Accept-Post", accepted);
+  return r;
 }
 
 bool RouteTable::Match(const Route& route, const std::vector<std::string>& segments,
@@ -87,7 +121,10 @@ std::optional<Response> RouteTable::Dispatch(const Request& request) const {
       best_literals = literals;
     }
   }
-  if (best != nullptr) return best->handler(request, best_params);
+  if (best != nullptr) {
+    if (std::optional<Response> refused = CheckMediaType(*best, request)) return refused;
+    return best->handler(request, best_params);
+  }
   if (allowed.empty()) return std::nullopt;
   std::sort(allowed.begin(), allowed.end());
   allowed.erase(std::unique(allowed.begin(), allowed.end()), allowed.end());

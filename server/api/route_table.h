@@ -36,12 +36,29 @@ class PathParams {
 
 using Handler = std::function<Response(const Request&, const PathParams&)>;
 
+// The media type a route reads its body as. A POST, PUT or PATCH with a
+// non-empty body of another Content-Type is answered 415
+// (/problems/unsupported-media-type, with Accept-Post or Accept-Patch)
+// before the handler runs. kOctetStream also takes a body sent without a
+// Content-Type.
+enum class BodyType { kJson, kOctetStream };
+
+// One registered route, as the table lists it.
+struct RouteEntry {
+  std::string method;
+  std::string pattern;  // as registered: "/api/v1/routes/{id}"
+};
+
 class RouteTable {
  public:
   // `method` is "GET", "POST", "PUT", "PATCH" or "DELETE"; a GET route also
   // answers HEAD. Adding the same method and pattern twice is a programming
   // error (checked).
-  void Add(const std::string& method, const std::string& pattern, Handler handler);
+  void Add(const std::string& method, const std::string& pattern, Handler handler,
+           BodyType body = BodyType::kJson);
+
+  // Every route, in the order added (HEAD is implied by GET, not listed).
+  std::vector<RouteEntry> List() const;
 
   // The handler's response; a 405 problem with an Allow header when the path
   // matches a pattern but not the method; nullopt when no pattern matches.
@@ -50,9 +67,13 @@ class RouteTable {
  private:
   struct Route {
     std::string method;
+    std::string pattern;
     std::vector<std::string> segments;
     Handler handler;
+    BodyType body = BodyType::kJson;
   };
+  // A 415 when `request` carries a body `route` does not read; else nullopt.
+  static std::optional<Response> CheckMediaType(const Route& route, const Request& request);
   static bool Match(const Route& route, const std::vector<std::string>& segments,
                     PathParams* params);
 

@@ -67,6 +67,7 @@ class Router {
 
   // For handler modules to add their routes before the server starts.
   RouteTable& routes() { return routes_; }
+  const RouteTable& routes() const { return routes_; }
 
   // From now on every request passes `auth` (which must outlive the router)
   // before dispatch, and the HTTP layer checks stream handshakes with it.

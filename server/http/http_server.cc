@@ -428,6 +428,16 @@ engine::Status HttpServer::Listen() {
                                ec.message());
   }
   impl_->bound_port = impl_->acceptor.local_endpoint().port();
+  // What this server answers, at debug level: the route table as registered
+  // and the two WebSocket endpoints this layer serves itself. The contract
+  // test compares these lines with proto/openapi.yaml's paths.
+  for (const api::RouteEntry& r : impl_->router.routes().List()) {
+    LTNAV_LOG(kDebug, "http") << "route " << r.method << " " << r.pattern;
+  }
+  if (impl_->hub != nullptr) {
+    LTNAV_LOG(kDebug, "http") << "route GET " << kStreamPath << " (WebSocket)";
+    LTNAV_LOG(kDebug, "http") << "route GET " << kFoxglovePath << " (WebSocket)";
+  }
   return {};
 }
 

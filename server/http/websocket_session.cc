@@ -129,7 +129,10 @@ class StreamSession : public runtime::TelemetrySubscriber,
               {"dropped", dropped_}});
   }
 
-  void Send(const json& j) {
+  // The session's own messages (hello, subscribed, error), stamped with the
+  // hub's wall clock as every published one is.
+  void Send(json j) {
+    j["stamp_unix_ms"] = hub_.NowUnixMillis();
     Enqueue(std::make_shared<const runtime::StreamMessage>(
         runtime::StreamMessage{"control", j.dump()}));
   }

@@ -1,8 +1,17 @@
 #include "server/runtime/telemetry_hub.h"
 
 #include <algorithm>
+#include <chrono>
+#include <utility>
 
 namespace ltnav::server::runtime {
+
+TelemetryHub::TelemetryHub(std::function<int64_t()> now_unix_ms)
+    : now_unix_ms_(now_unix_ms ? std::move(now_unix_ms) : [] {
+        return static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch())
+                                        .count());
+      }) {}
 
 void TelemetryHub::Subscribe(const std::shared_ptr<TelemetrySubscriber>& subscriber) {
   std::lock_guard<std::mutex> lock(mu_);
@@ -18,6 +27,14 @@ void TelemetryHub::Unsubscribe(const TelemetrySubscriber* subscriber) {
 }
 
 void TelemetryHub::Publish(std::shared_ptr<const StreamMessage> message) {
+  // A serialised object gets its stamp spliced in after the '{' (no re-parse).
+  if (!message->json.empty() && message->json.front() == '{' &&
+      message->json.compare(1, 16, "\"stamp_unix_ms\":") != 0) {
+    const std::string rest = message->json.substr(1);
+    message = std::make_shared<const StreamMessage>(StreamMessage{
+        message->topic, "{\"stamp_unix_ms\":" + std::to_string(now_unix_ms_()) +
+                            (rest.empty() || rest.front() == '}' ? "" : ",") + rest});
+  }
   std::vector<std::shared_ptr<TelemetrySubscriber>> live;
   {
     std::lock_guard<std::mutex> lock(mu_);

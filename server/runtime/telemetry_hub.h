@@ -7,6 +7,7 @@
 // serialised once and shared by every subscriber. Thread-safe.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -29,17 +30,25 @@ class TelemetrySubscriber {
 
 class TelemetryHub {
  public:
+  // `now_unix_ms` (the wall clock; default the system clock) stamps every
+  // published message: Publish adds "stamp_unix_ms" to each JSON object.
+  explicit TelemetryHub(std::function<int64_t()> now_unix_ms = {});
+  int64_t NowUnixMillis() const { return now_unix_ms_(); }
+
   // The hub holds `subscriber` weakly: it is dropped once it expires.
   void Subscribe(const std::shared_ptr<TelemetrySubscriber>& subscriber);
   void Unsubscribe(const TelemetrySubscriber* subscriber);
 
-  // Delivers to every live subscriber. Never blocks on a subscriber.
+  // Delivers to every live subscriber, the JSON object stamped with
+  // "stamp_unix_ms" first (one clock for every topic and publisher). Never
+  // blocks on a subscriber.
   void Publish(std::shared_ptr<const StreamMessage> message);
 
   size_t subscriber_count() const;
   uint64_t published() const;
 
  private:
+  std::function<int64_t()> now_unix_ms_;
   mutable std::mutex mu_;
   std::vector<std::weak_ptr<TelemetrySubscriber>> subscribers_;  // guarded
   uint64_t published_ = 0;                                       // guarded

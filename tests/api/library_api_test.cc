@@ -131,10 +131,11 @@ TEST_F(LibraryApiTest, WorkspacesAreListedAndCreated) {
                   "workspaces.json")["workspaces"]
                 .size(),
             5u);
-  // The same name again is refused, naming the field.
-  ExpectProblem(
-      Send("POST", "/api/v1/workspaces", R"({"name": "charger"})", kJson), 400,
-      "/name");
+  // The same name again is a conflict of its own type.
+  const HttpResponse taken =
+      Send("POST", "/api/v1/workspaces", R"({"name": "charger"})", kJson);
+  ExpectProblem(taken, 409);
+  EXPECT_EQ(json::parse(taken.body)["type"], "/problems/name-taken") << taken.body;
 }
 
 TEST_F(LibraryApiTest, RoutesAreListedWithStatisticsAndRenamed) {
@@ -245,9 +246,15 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
                 .size(),
             1u);
 
-  const json pruned = Valid(
-      Send("POST", RoutePath(route_a_, "/prune"), R"({"levels": 1})", kJson),
-      200, "prune-result.json");
+  const HttpResponse stored =
+      Send("POST", RoutePath(route_a_, "/prune"), R"({"levels": 1})", kJson);
+  const json pruned = Valid(stored, 201, "prune-result.json");
+  EXPECT_EQ(stored.headers.at("location"), RoutePath(route_a_, "/versions/2"));
+  EXPECT_EQ(stored.headers.at("etag"), "\"2\"");
+  const json version2 =
+      Valid(Send("GET", stored.headers.at("location")), 200, "route-version.json");
+  EXPECT_EQ(version2["version"], 2);
+  EXPECT_TRUE(version2["current"].get<bool>());
 
   EXPECT_EQ(pruned["version"], 2);
   EXPECT_EQ(pruned["route"]["current_version"], 2);
@@ -272,6 +279,83 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
 
   EXPECT_EQ(restored["current_version"], 1);
   EXPECT_EQ(restored["statistics"], route["statistics"]);
+}
+
+// Two operators: the one who previewed an older version is refused (412)
+// and nothing changes; If-Match naming the current version, or none, passes.
+TEST_F(LibraryApiTest, IfMatchRefusesChangesToAVersionSomeoneElseChanged) {
+  const HttpResponse got = Send("GET", RoutePath(route_a_));
+  Valid(got, 200, "route.json");
+  ASSERT_EQ(got.headers.at("etag"), "\"1\"");
+  auto send_if = [&](const std::string& method, const std::string& suffix,
+                     const std::string& body, const std::string& tag) {
+    std::vector<std::string> headers = {"Connection: close", "If-Match: " + tag,
+                                        "Content-Length: " + std::to_string(body.size())};
+    if (!body.empty()) headers.push_back(std::string("Content-Type: ") + kJson);
+    std::optional<HttpResponse> r = ParseHttpResponse(RawExchange(
+        kHost, port_, FormatHttpRequest(method, RoutePath(route_a_, suffix), kHost, headers, body),
+        std::chrono::seconds(10)));
+    EXPECT_TRUE(r.has_value());
+    return r.value_or(HttpResponse{});
+  };
+  auto expect_stale = [&](const HttpResponse& r) {
+    ExpectProblem(r, 412);
+    EXPECT_EQ(json::parse(r.body)["type"], "/problems/precondition-failed") << r.body;
+  };
+  // Operator A prunes, matching the version both saw.
+  const HttpResponse a = send_if("POST", "/prune", R"({"levels": 1})", "\"1\"");
+  Valid(a, 201, "prune-result.json");
+  EXPECT_EQ(a.headers.at("etag"), "\"2\"");
+  // Operator B, still at version 1: every change is refused.
+  expect_stale(send_if("POST", "/prune", R"({"levels": 1})", "\"1\""));
+  expect_stale(send_if("POST", "/prune", R"({"levels": 1, "dry_run": true})", "\"1\""));
+  expect_stale(send_if("PATCH", "", R"({"name": "b's name"})", "\"1\""));
+  expect_stale(send_if("POST", "/versions/1/restore", "", "\"1\""));
+  expect_stale(send_if("DELETE", "", "", "\"1\""));
+  expect_stale(send_if("DELETE", "", "", "W/\"2\""));  // weak tags never match
+  const json after = Valid(Send("GET", RoutePath(route_a_)), 200, "route.json");
+  EXPECT_EQ(after["current_version"], 2);
+  EXPECT_EQ(after["name"], "dock to cell");
+  // The current tag (in a list, or "*") passes.
+  const HttpResponse renamed = send_if("PATCH", "", R"({"name": "b's name"})", "\"7\", \"2\"");
+  EXPECT_EQ(Valid(renamed, 200, "route.json")["name"], "b's name");
+  EXPECT_EQ(renamed.headers.at("etag"), "\"2\"");  // a rename keeps the version
+  const HttpResponse restored = send_if("POST", "/versions/1/restore", "", "*");
+  EXPECT_EQ(Valid(restored, 200, "route.json")["current_version"], 1);
+  EXPECT_EQ(restored.headers.at("etag"), "\"1\"");
+  EXPECT_EQ(send_if("DELETE", "", "", "\"1\"").status, 204);
+}
+
+TEST_F(LibraryApiTest, ListsComeInPagesWithANextLink) {
+  const HttpResponse first = Send("GET", "/api/v1/routes?limit=1");
+  const json page1 = Valid(first, 200, "routes.json");
+  ASSERT_EQ(page1["routes"].size(), 1u);
+  EXPECT_EQ(page1["routes"][0]["id"], route_a_);
+  ASSERT_TRUE(page1["next"].is_string()) << page1.dump();
+  EXPECT_EQ(first.headers.at("link"),
+            "<" + page1["next"].get<std::string>() + ">; rel=\"next\"");
+  // A route added between the pages comes last, never twice.
+  const HttpResponse third =
+      Send("POST", "/api/v1/routes/import", Send("GET", RoutePath(route_b_, "/export")).body,
+           kOctets);
+  ASSERT_EQ(third.status, 201) << third.body;
+  const json page2 = Valid(Send("GET", page1["next"].get<std::string>()), 200, "routes.json");
+  ASSERT_EQ(page2["routes"].size(), 1u);
+  EXPECT_EQ(page2["routes"][0]["id"], route_b_);
+  const json page3 = Valid(Send("GET", page2["next"].get<std::string>()), 200, "routes.json");
+  ASSERT_EQ(page3["routes"].size(), 1u);
+  EXPECT_TRUE(page3["next"].is_null());
+  EXPECT_EQ(Valid(Send("GET", "/api/v1/routes"), 200, "routes.json")["routes"].size(), 3u);
+
+  const json runs = Valid(Send("GET", RoutePath(route_a_, "/runs?limit=1")), 200,
+                          "route-runs.json");
+  EXPECT_EQ(runs["runs"].size(), 1u);
+  EXPECT_TRUE(runs["next"].is_null());  // one run: one page
+  for (const char* bad : {"limit=0", "limit=1001", "limit=x", "limit=-1"}) {
+    ExpectProblem(Send("GET", std::string("/api/v1/routes?") + bad), 400, "/limit");
+    ExpectProblem(Send("GET", RoutePath(route_a_, std::string("/runs?") + bad)), 400, "/limit");
+  }
+  ExpectProblem(Send("GET", "/api/v1/routes?cursor=after-x"), 400, "/cursor");
 }
 
 TEST_F(LibraryApiTest, RunsAreListed) {
@@ -399,7 +483,9 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
        400, "/colour"},
       {"POST", "/api/v1/workspaces",
        R"({"name": ")" + std::string(300, 'n') + R"("})", kJson, 400, "/name"},
-      {"POST", "/api/v1/workspaces", R"({"name": "x"})", "text/plain", 400, ""},
+      {"POST", "/api/v1/workspaces", R"({"name": "x"})", "text/plain", 415, ""},
+      {"POST", "/api/v1/workspaces", "", kJson, 400, ""},
+      {"PATCH", "/api/v1/routes/{a}", R"({"name": "x"})", "", 415, ""},
       {"POST", "/api/v1/workspaces", "[1, 2]", kJson, 400, ""},
       {"PATCH", "/api/v1/routes/{a}", R"({"name": null})", kJson, 400, "/name"},
       {"PATCH", "/api/v1/routes/{a}", R"({"name": ["x"]})", kJson, 400,
@@ -457,7 +543,7 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
        "", 400, "/by"},
       {"GET", "/api/v1/plan?from_workspace_id=1&to_workspace_id=999", "", "",
        404, ""},
-      {"POST", "/api/v1/routes/import", R"({"name": "x"})", kJson, 400, ""},
+      {"POST", "/api/v1/routes/import", R"({"name": "x"})", kJson, 415, ""},
       {"POST", "/api/v1/routes/import?to_workspace_id=-3", "xx", kOctets, 400,
        "/to_workspace_id"},
       {"POST", "/api/v1/routes/import", big, kOctets, 413, ""},
@@ -528,6 +614,7 @@ TEST(LibraryRoutesInUse, PruneRestoreAndDeleteOfARouteInUseAre409) {
     EXPECT_EQ(r->status, 409) << r->body;
     EXPECT_EQ(r->content_type, "application/problem+json");
     EXPECT_NE(r->body.find("repeat"), std::string::npos) << r->body;
+    EXPECT_EQ(json::parse(r->body)["type"], "/problems/route-in-use") << r->body;
     EXPECT_THAT(
         ValidateAgainstSchema(json::parse(r->body), LoadSchema("problem.json")),
         IsEmpty());

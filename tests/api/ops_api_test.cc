@@ -129,6 +129,11 @@ class OpsApiTest : public ServeTest {
       EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
     }
   }
+  // A 409 (or another status) whose problem type is "/problems/<type>".
+  static void ExpectConflict(const HttpResponse& r, const std::string& type, int status = 409) {
+    ExpectProblem(r, status);
+    EXPECT_EQ(Body(r).value("type", ""), "/problems/" + type) << r.body;
+  }
 
   json Status() {
     const json s = GetJson("/api/v1/status");
@@ -330,8 +335,15 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
 }
 
 TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
-  ExpectProblem(PostEmpty("/api/v1/teach/stop"), 409);
-  ExpectProblem(PostEmpty("/api/v1/repeat/pause"), 409);
+  ExpectConflict(PostEmpty("/api/v1/teach/stop"), "mode-conflict");
+  ExpectConflict(PostEmpty("/api/v1/repeat/pause"), "mode-conflict");
+  ExpectConflict(PostEmpty("/api/v1/repeat/resume"), "mode-conflict");
+  // A body that is not JSON is refused for its media type, before it is read.
+  ExpectConflict(*HttpRequest(kHost, port_, "POST", "/api/v1/teach", R"({"name": "x"})",
+                              "text/plain"),
+                 "unsupported-media-type", 415);
+  ExpectConflict(*HttpRequest(kHost, port_, "POST", "/api/v1/teach", R"({"name": "x"})", ""),
+                 "unsupported-media-type", 415);
   ExpectProblem(Post("/api/v1/teach", json::object()), 400, "/name");
   ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"budget_bytes", -1}}), 400,
                 "/budget_bytes");
@@ -349,11 +361,19 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
 
   // One teach at a time; nothing else while it runs.
   const json teach = Operation(Post("/api/v1/teach", {{"name", "t"}}), 202);
-  ExpectProblem(Post("/api/v1/teach", {{"name", "again"}}), 409);
-  ExpectProblem(Post("/api/v1/repeat", {{"route_id", 1}}), 409);
-  ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
-                409);
+  ExpectConflict(Post("/api/v1/teach", {{"name", "again"}}), "mode-conflict");
+  ExpectConflict(Post("/api/v1/repeat", {{"route_id", 1}}), "mode-conflict");
+  ExpectConflict(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
+                 "mode-conflict");
   EXPECT_TRUE(WaitMode("teaching"));  // the loop applies it at its next frame
+  // Naming another operation, or this one on a repeat's endpoint, changes nothing.
+  const int64_t teach_id = teach["id"].get<int64_t>();
+  ExpectConflict(Post("/api/v1/teach/stop", {{"operation_id", teach_id + 100}}),
+                 "operation-mismatch");
+  ExpectConflict(Post("/api/v1/repeat/stop", {{"operation_id", teach_id}}), "operation-mismatch");
+  ExpectProblem(Post("/api/v1/teach/stop", {{"operation_id", "mine"}}), 400, "/operation_id");
+  ExpectProblem(Post("/api/v1/teach/stop", {{"colour", 1}}), 400, "/colour");
+  EXPECT_EQ(GetJson("/api/v1/operations/" + std::to_string(teach_id))["state"], "running");
   EXPECT_THAT(ValidateAgainstSchema(GetJson("/api/v1/teach/interrupted"),
                                     LoadSchema("interrupted-teaches.json")),
               IsEmpty());
@@ -362,16 +382,38 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   const std::string location = "/api/v1/operations/" + std::to_string(teach["id"].get<int64_t>());
   const json cancelled = Operation(Delete(location), 200);
   EXPECT_EQ(cancelled["state"], "cancelled");
-  ExpectProblem(Delete(location), 409);  // already over
+  ExpectConflict(Delete(location), "operation-ended");
   EXPECT_TRUE(GetJson("/api/v1/routes")["routes"].empty());
 
   // E-stopped: no teach until released.
   ASSERT_EQ(PostEmpty("/api/v1/estop").status, 200);
-  ExpectProblem(Post("/api/v1/teach", {{"name", "t"}}), 409);
+  ExpectConflict(Post("/api/v1/teach", {{"name", "t"}}), "estop-latched");
+  ExpectConflict(Post("/api/v1/teleop", {{"linear_mps", 0.1}, {"angular_radps", 0.0}}),
+                 "estop-latched");
   ASSERT_EQ(PostEmpty("/api/v1/estop/release").status, 200);
-  Operation(Post("/api/v1/teach", {{"name", "t2"}}), 202);
-  EXPECT_EQ(Operation(PostEmpty("/api/v1/teach/cancel"), 200)["state"], "cancelled");
+  const json t2 = Operation(Post("/api/v1/teach", {{"name", "t2"}}), 202);
+  ExpectConflict(Post("/api/v1/teach/cancel", {{"operation_id", teach_id}}), "operation-mismatch");
+  EXPECT_EQ(Operation(Post("/api/v1/teach/cancel", {{"operation_id", t2["id"]}}), 200)["state"],
+            "cancelled");
   EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
+
+  // Two operations, newest first, one per page.
+  const std::optional<HttpResponse> first = Get("/api/v1/operations?limit=1");
+  ASSERT_TRUE(first.has_value());
+  const json page1 = Body(*first);
+  EXPECT_THAT(ValidateAgainstSchema(page1, LoadSchema("operations.json")), IsEmpty());
+  ASSERT_EQ(page1["operations"].size(), 1u);
+  EXPECT_EQ(page1["operations"][0]["id"], t2["id"]);
+  ASSERT_TRUE(page1["next"].is_string()) << page1.dump();
+  EXPECT_EQ(first->headers.at("link"), "<" + page1["next"].get<std::string>() + ">; rel=\"next\"");
+  const json page2 = GetJson(page1["next"].get<std::string>());
+  ASSERT_EQ(page2["operations"].size(), 1u);
+  EXPECT_EQ(page2["operations"][0]["id"], teach_id);
+  EXPECT_TRUE(page2["next"].is_null());
+  EXPECT_EQ(GetJson("/api/v1/operations")["operations"].size(), 2u);
+  ExpectProblem(*Get("/api/v1/operations?limit=0"), 400, "/limit");
+  ExpectProblem(*Get("/api/v1/operations?limit=1001"), 400, "/limit");
+  ExpectProblem(*Get("/api/v1/operations?cursor=2"), 400, "/cursor");
 }
 
 // `serve --camera render`: the simulator's world drawn as ring images and
@@ -412,7 +454,8 @@ TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
   Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "reverse"}}), 202);
   ASSERT_TRUE(WaitMode("repeating"));
   // The repeater drives: teleop is refused, not silently dropped.
-  ExpectProblem(Post("/api/v1/teleop", {{"linear_mps", 0.2}, {"angular_radps", 0.0}}), 409);
+  ExpectConflict(Post("/api/v1/teleop", {{"linear_mps", 0.2}, {"angular_radps", 0.0}}),
+                 "mode-conflict");
   // /metrics reads the repeater's matches while it drives.
   bool matched = false;
   for (int i = 0; i < 50 && !matched; ++i) {

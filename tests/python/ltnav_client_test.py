@@ -299,11 +299,10 @@ class PlannerTest(unittest.TestCase):
         self.assertEqual([x["pointer"] for x in e.exception.errors], ["#/linear_mps"])
         with self.assertRaises(lc.ApiError) as e:
             c.stop_teach()  # nothing is being taught
-        self.assertProblem(e.exception, 409)
+        self.assertProblem(e.exception, 409, "/problems/mode-conflict")
         with self.assertRaises(lc.ApiError) as e:
             c.request("POST", "/api/v1/teach", data=b'{"name":"x"}', content_type="text/plain")
-        self.assertGreaterEqual(e.exception.status, 400)
-        self.assertLess(e.exception.status, 500)
+        self.assertProblem(e.exception, 415, "/problems/unsupported-media-type")
         w = c.create_workspace("py-errors")["id"]
         with self.assertRaises(lc.ApiError) as e:
             c.plan(w, w)
@@ -329,7 +328,7 @@ class PlannerTest(unittest.TestCase):
         try:
             with self.assertRaises(lc.ApiError) as e:
                 c.teleop(0.1)
-            self.assertProblem(e.exception, 409)
+            self.assertProblem(e.exception, 409, "/problems/estop-latched")
         finally:
             self.assertFalse(c.release_estop()["estop_latched"])
 
@@ -421,6 +420,7 @@ class PlannerTest(unittest.TestCase):
         r = cli(url, "teach", "refused")
         self.assertEqual((r.rc, r.stdout), (1, ""), r)
         self.assertEqual(r.problem()["status"], 409)
+        self.assertEqual(r.problem()["type"], "/problems/estop-latched")
         self.assertFalse(cli(url, "release").json()["estop_latched"])
 
         # API errors: exit 1, nothing on stdout, the problem JSON on stderr.

@@ -22,8 +22,10 @@ std::shared_ptr<const StreamMessage> Message(int i) {
       StreamMessage{"telemetry", "{\"i\":" + std::to_string(i) + "}"});
 }
 
+int64_t FixedUnixMillis() { return 1'700'000'000'123; }
+
 TEST(TelemetryHub, EverySubscriberGetsTheSameSharedMessage) {
-  TelemetryHub hub;
+  TelemetryHub hub(FixedUnixMillis);
   auto a = std::make_shared<QueueSubscriber>(8);
   auto b = std::make_shared<QueueSubscriber>(8);
   hub.Subscribe(a);
@@ -35,11 +37,26 @@ TEST(TelemetryHub, EverySubscriberGetsTheSameSharedMessage) {
   const auto got_b = b->queue.TryPop();
   ASSERT_TRUE(got_a && got_b);
   EXPECT_EQ(got_a->get(), got_b->get());  // serialised once
-  EXPECT_EQ((*got_a)->json, "{\"i\":1}");
+  EXPECT_EQ((*got_a)->json, "{\"stamp_unix_ms\":1700000000123,\"i\":1}");
+}
+
+TEST(TelemetryHub, StampsEveryObjectWithTheWallClockOnce) {
+  int64_t now_ms = 5;
+  TelemetryHub hub([&now_ms] { return now_ms; });
+  auto a = std::make_shared<QueueSubscriber>(8);
+  hub.Subscribe(a);
+  hub.Publish(std::make_shared<const StreamMessage>(StreamMessage{"events", "{}"}));
+  now_ms = 6;
+  hub.Publish(std::make_shared<const StreamMessage>(
+      StreamMessage{"events", "{\"stamp_unix_ms\":3,\"x\":1}"}));  // stamped already
+  hub.Publish(std::make_shared<const StreamMessage>(StreamMessage{"raw", "not json"}));
+  EXPECT_EQ((*a->queue.TryPop())->json, "{\"stamp_unix_ms\":5}");
+  EXPECT_EQ((*a->queue.TryPop())->json, "{\"stamp_unix_ms\":3,\"x\":1}");
+  EXPECT_EQ((*a->queue.TryPop())->json, "not json");
 }
 
 TEST(TelemetryHub, ASlowSubscriberLosesOldSamplesOnly) {
-  TelemetryHub hub;
+  TelemetryHub hub(FixedUnixMillis);
   auto slow = std::make_shared<QueueSubscriber>(2);
   auto fast = std::make_shared<QueueSubscriber>(100);
   hub.Subscribe(slow);
@@ -48,7 +65,7 @@ TEST(TelemetryHub, ASlowSubscriberLosesOldSamplesOnly) {
   for (int i = 0; i < 10; ++i) hub.Publish(Message(i));
 
   EXPECT_EQ(slow->queue.dropped(), 8u);
-  EXPECT_EQ((*slow->queue.TryPop())->json, "{\"i\":8}");
+  EXPECT_EQ((*slow->queue.TryPop())->json, "{\"stamp_unix_ms\":1700000000123,\"i\":8}");
   EXPECT_EQ(fast->queue.size(), 10u);
   EXPECT_EQ(fast->queue.dropped(), 0u);
 }
