@@ -30,7 +30,8 @@ done
 
 # Test-only packages from npm, each folder with a committed lock file,
 # installed into its node_modules: playwright-core for the dashboard's browser
-# tests (tests/web), the Foxglove client library (tests/api/foxglove_test).
+# tests (tests/web), the Foxglove client library (tests/api/foxglove_test),
+# ajv and @redocly/cli for the API contract's checks (tests/contract).
 # Node trusts the system's CA store too (a network whose egress proxy has its
 # own CA lists it there).
 npm_folder() {
@@ -56,6 +57,7 @@ npm_packages() {
   root="$(cd "$(dirname "$0")/.." && pwd)"
   npm_folder "$root/tests/web"
   npm_folder "$root/tests/api/foxglove_test"
+  npm_folder "$root/tests/contract"
 }
 
 if [ ${#missing[@]} -eq 0 ]; then

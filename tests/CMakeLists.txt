@@ -108,6 +108,7 @@ add_dependencies(ltnav_test_support ltnav)
 ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
+    api/contract_api_test.cc
     api/browser_guard_api_test.cc
     api/json_schema_test.cc
     api/platform_api_test.cc
@@ -125,6 +126,12 @@ add_test(NAME api.foxglove_client
           $<TARGET_FILE:ltnav> ${CMAKE_CURRENT_BINARY_DIR}/foxglove_client)
 set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
   SKIP_RETURN_CODE 77)
+
+# The OpenAPI file linted by @redocly/cli (locked in tests/contract, installed
+# by deploy/setup.sh) and every schema file compiled by ajv in strict mode.
+add_test(NAME api.openapi_lint
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/contract/lint_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(api.openapi_lint PROPERTIES LABELS api TIMEOUT 120)
 
 # The Python client (proto/python/ltnav_client.py), module and CLI, against the
 # server with auth off and on.

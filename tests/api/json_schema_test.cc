@@ -3,6 +3,8 @@
 
 #include "tests/support/json_schema.h"
 
+#include <filesystem>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -13,6 +15,7 @@ using nlohmann::json;
 using ::testing::Contains;
 using ::testing::HasSubstr;
 using ::testing::IsEmpty;
+using ::testing::Not;
 
 TEST(JsonSchema, AcceptsAValidHealthAnswer) {
   const json health = {{"status", "ok"},     {"reasons", json::array()}, {"robot_name", "ltnav"},
@@ -27,9 +30,9 @@ TEST(JsonSchema, ReportsMissingWrongTypedAndExtraFields) {
   const std::vector<std::string> errors =
       ValidateAgainstSchema(health, LoadSchema("health.json"));
 
-  EXPECT_THAT(errors, Contains(HasSubstr("missing required \"version\"")));
-  EXPECT_THAT(errors, Contains(HasSubstr("#/uptime_s: expected \"number\"")));
-  EXPECT_THAT(errors, Contains(HasSubstr("unexpected property \"extra\"")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#: must have required property 'version'")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/uptime_s: must be number")));
+  EXPECT_THAT(errors, Contains(HasSubstr("must NOT have additional properties \"extra\"")));
 }
 
 TEST(JsonSchema, ChecksEnumsBoundsAndArrayItems) {
@@ -39,9 +42,9 @@ TEST(JsonSchema, ChecksEnumsBoundsAndArrayItems) {
   const std::vector<std::string> errors =
       ValidateAgainstSchema(problem, LoadSchema("problem.json"));
 
-  EXPECT_THAT(errors, Contains(HasSubstr("#/status: 200 below minimum")));
-  EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0/pointer: expected")));
-  EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0: missing required \"detail\"")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/status: must be >= 400")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0/pointer: must be string")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/errors/0: must have required property 'detail'")));
 }
 
 TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
@@ -60,17 +63,50 @@ TEST(JsonSchema, NullIsAcceptedOnlyWhereTheTypeAllowsIt) {
 
   status["commanded"] = nullptr;
   EXPECT_THAT(ValidateAgainstSchema(status, LoadSchema("status.json")),
-              Contains(HasSubstr("#/commanded: expected \"object\"")));
+              Contains(HasSubstr("#/commanded: must be object")));
 }
 
-TEST(JsonSchema, EverySchemaFileParses) {
-  for (const char* name : {"health.json", "problem.json", "status.json", "pose.json",
-                           "velocity.json", "stream-hello.json", "stream-telemetry.json",
-                           "operation.json", "operations.json", "teach-request.json",
-                           "repeat-request.json", "mission-request.json",
-                           "interrupted-teaches.json", "stream-event.json"}) {
-    EXPECT_FALSE(LoadSchema(name).is_discarded()) << name;
+// The keywords the small checker this replaced ignored.
+TEST(JsonSchema, ChecksPatternsExclusiveBoundsAndArrayLengths) {
+  const json schema = {
+      {"type", "object"},
+      {"properties",
+       {{"etag", {{"type", "string"}, {"pattern", "^\"[1-9][0-9]*\"$"}}},
+        {"rate_hz", {{"type", "number"}, {"exclusiveMinimum", 0}}},
+        {"position", {{"type", "array"}, {"minItems", 3}, {"maxItems", 3}}},
+        {"kind", {{"oneOf", json::array({{{"const", "a"}}, {{"const", "b"}}})}}}}}};
+  EXPECT_THAT(ValidateAgainstSchema({{"etag", "\"3\""}, {"rate_hz", 0.5},
+                                     {"position", {1, 2, 3}}, {"kind", "a"}},
+                                    schema),
+              IsEmpty());
+  const std::vector<std::string> errors = ValidateAgainstSchema(
+      {{"etag", "3"}, {"rate_hz", 0}, {"position", {1, 2}}, {"kind", "c"}}, schema);
+  EXPECT_THAT(errors, Contains(HasSubstr("#/etag: must match pattern")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/rate_hz: must be > 0")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/position: must NOT have fewer than 3 items")));
+  EXPECT_THAT(errors, Contains(HasSubstr("#/kind: must match exactly one schema in oneOf")));
+  EXPECT_THAT(ValidateAgainstSchema({{"position", {1, 2, 3, 4}}}, schema),
+              Contains(HasSubstr("#/position: must NOT have more than 3 items")));
+}
+
+// Every file in proto/schemas compiles in ajv's strict mode (an unknown
+// keyword or a $ref to a missing sibling would be an error there).
+TEST(JsonSchema, EverySchemaFileCompiles) {
+  int files = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(LTNAV_SOURCE_DIR) + "/proto/schemas")) {
+    if (entry.path().extension() != ".json") continue;
+    ++files;
+    const std::string name = entry.path().filename().string();
+    const json schema = LoadSchema(name);
+    ASSERT_FALSE(schema.is_discarded()) << name;
+    EXPECT_EQ(schema.value("$schema", ""), "https://json-schema.org/draft/2020-12/schema") << name;
+    for (const std::string& e : ValidateAgainstSchema(json(), schema)) {
+      EXPECT_THAT(e, Not(HasSubstr("could not check"))) << name;
+      EXPECT_THAT(e, Not(HasSubstr("validator"))) << name;
+    }
   }
+  EXPECT_GE(files, 30);
 }
 
 }  // namespace

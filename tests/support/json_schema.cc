@@ -1,98 +1,137 @@
 #include "tests/support/json_schema.h"
 
+// One `node tests/contract/validator.mjs SCHEMAS --serve` process per test
+// binary answers every call over a pipe (a line of JSON each way), so a test
+// may validate thousands of messages. Violations read "#/uptime_s: must be
+// number (#/properties/uptime_s/type)". Thread-safe (one lock).
+
+#include <signal.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
 #include <fstream>
+#include <mutex>
 
 namespace ltnav::test {
 namespace {
 
 using nlohmann::json;
 
-bool HasType(const json& v, const std::string& type) {
-  if (type == "object") return v.is_object();
-  if (type == "array") return v.is_array();
-  if (type == "string") return v.is_string();
-  if (type == "integer") return v.is_number_integer();
-  if (type == "number") return v.is_number();
-  if (type == "boolean") return v.is_boolean();
-  if (type == "null") return v.is_null();
-  return false;
-}
+std::string SourceDir() { return LTNAV_SOURCE_DIR; }
 
-void Check(const json& v, const json& schema, const std::string& at,
-           std::vector<std::string>& out) {
-  if (schema.contains("type")) {
-    const json& t = schema["type"];
-    bool ok = false;
-    if (t.is_string()) ok = HasType(v, t.get<std::string>());
-    if (t.is_array()) {
-      for (const json& one : t) ok = ok || HasType(v, one.get<std::string>());
+// The ajv process: a line of JSON in, a line of JSON out.
+class Validator {
+ public:
+  ~Validator() {
+    if (to_ != nullptr) std::fclose(to_);
+    if (from_ != nullptr) std::fclose(from_);
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
     }
-    if (!ok) {
-      out.push_back(at + ": expected " + t.dump() + ", got " + v.dump());
+  }
+
+  std::vector<std::string> Validate(const json& value, const json& schema) {
+    std::lock_guard lock(mu_);
+    if (!started_) Start();
+    if (!error_.empty()) return {error_};
+    const std::string line = json{{"schema", schema}, {"value", value}}.dump() + "\n";
+    if (std::fwrite(line.data(), 1, line.size(), to_) != line.size() || std::fflush(to_) != 0) {
+      error_ = "the ajv validator process is gone (write failed)";
+      return {error_};
+    }
+    std::string answer;
+    for (int c = std::fgetc(from_); c != EOF && c != '\n'; c = std::fgetc(from_)) {
+      answer += static_cast<char>(c);
+    }
+    const json parsed = json::parse(answer, nullptr, false);
+    if (parsed.is_discarded() || !parsed.contains("errors")) {
+      error_ = "the ajv validator answered no result: '" + answer.substr(0, 200) + "'";
+      return {error_};
+    }
+    return parsed["errors"].get<std::vector<std::string>>();
+  }
+
+ private:
+  void Start() {
+    started_ = true;
+    const std::string contract = SourceDir() + "/tests/contract";
+    const std::string script = contract + "/validator.mjs";
+    const std::string schemas = SourceDir() + "/proto/schemas";
+    if (std::ifstream(contract + "/node_modules/ajv/package.json").fail()) {
+      error_ = "ajv is not installed in " + contract +
+               "/node_modules: run deploy/setup.sh (npm ci there)";
       return;
     }
-    if (v.is_null()) return;  // an allowed null has nothing more to check
-  }
-  if (schema.contains("$ref")) {
-    Check(v, LoadSchema(schema["$ref"].get<std::string>()), at, out);
-    return;
-  }
-  if (schema.contains("enum")) {
-    bool found = false;
-    for (const json& e : schema["enum"]) found = found || e == v;
-    if (!found) out.push_back(at + ": " + v.dump() + " not in " + schema["enum"].dump());
-  }
-  if (schema.contains("const") && schema["const"] != v) {
-    out.push_back(at + ": expected " + schema["const"].dump());
-  }
-  if (v.is_number()) {
-    if (schema.contains("minimum") && v.get<double>() < schema["minimum"].get<double>()) {
-      out.push_back(at + ": " + v.dump() + " below minimum");
+    int in[2], out[2];
+    if (pipe(in) != 0 || pipe(out) != 0) {
+      error_ = "cannot make pipes for the ajv validator";
+      return;
     }
-    if (schema.contains("maximum") && v.get<double>() > schema["maximum"].get<double>()) {
-      out.push_back(at + ": " + v.dump() + " above maximum");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(in[0], 0);
+      dup2(out[1], 1);
+      close(in[0]);
+      close(in[1]);
+      close(out[0]);
+      close(out[1]);
+      execlp("node", "node", script.c_str(), schemas.c_str(), "--serve",
+             static_cast<char*>(nullptr));
+      _exit(127);
     }
-  }
-  if (v.is_object()) {
-    for (const json& key : schema.value("required", json::array())) {
-      if (!v.contains(key.get<std::string>())) {
-        out.push_back(at + ": missing required " + key.dump());
+    close(in[0]);
+    close(out[1]);
+    if (pid_ < 0) {
+      error_ = "cannot start node for the ajv validator";
+      return;
+    }
+    // A validator that died (no node) must not kill the test with SIGPIPE.
+    signal(SIGPIPE, SIG_IGN);
+    to_ = fdopen(in[1], "w");
+    from_ = fdopen(out[0], "r");
+    // The first answer proves it runs (node present, schemas loaded).
+    {
+      const std::string line = json{{"schema", json::object()}, {"value", 1}}.dump() + "\n";
+      std::fwrite(line.data(), 1, line.size(), to_);
+      std::fflush(to_);
+      std::string answer;
+      for (int c = std::fgetc(from_); c != EOF && c != '\n'; c = std::fgetc(from_)) {
+        answer += static_cast<char>(c);
+      }
+      if (answer.empty()) {
+        error_ = "node " + script + " " + schemas +
+                 " --serve did not answer (is node installed? run deploy/setup.sh)";
       }
     }
-    const json properties = schema.value("properties", json::object());
-    const bool closed = schema.contains("additionalProperties") &&
-                        schema["additionalProperties"] == false;
-    for (const auto& [key, value] : v.items()) {
-      if (properties.contains(key)) {
-        Check(value, properties[key], at + "/" + key, out);
-      } else if (closed) {
-        out.push_back(at + ": unexpected property \"" + key + "\"");
-      }
-    }
   }
-  if (v.is_array() && schema.contains("items")) {
-    for (size_t i = 0; i < v.size(); ++i) {
-      Check(v[i], schema["items"], at + "/" + std::to_string(i), out);
-    }
-  }
+
+  std::mutex mu_;
+  bool started_ = false;
+  std::string error_;
+  pid_t pid_ = -1;
+  FILE* to_ = nullptr;
+  FILE* from_ = nullptr;
+};
+
+Validator& TheValidator() {
+  static Validator validator;
+  return validator;
 }
 
 }  // namespace
 
 json LoadSchema(const std::string& name) {
-  std::ifstream in(std::string(LTNAV_SOURCE_DIR) + "/proto/schemas/" + name);
+  std::ifstream in(SourceDir() + "/proto/schemas/" + name);
+  if (!in) return json(json::value_t::discarded);
   return json::parse(in, nullptr, /*allow_exceptions=*/false);
 }
 
-std::vector<std::string> ValidateAgainstSchema(const json& value,
-                                               const json& schema) {
-  std::vector<std::string> out;
-  if (schema.is_discarded()) {
-    out.push_back("schema could not be read");
-    return out;
-  }
-  Check(value, schema, "#", out);
-  return out;
+std::vector<std::string> ValidateAgainstSchema(const json& value, const json& schema) {
+  if (schema.is_discarded()) return {"the schema did not load (no such file, or not JSON)"};
+  return TheValidator().Validate(value, schema);
 }
 
 }  // namespace ltnav::test

@@ -1,9 +1,9 @@
 #pragma once
 
-// A small JSON Schema checker for contract tests against proto/schemas/*.json.
-// Supports the subset those files use: type, required, properties,
-// additionalProperties: false, enum, const, items, minimum, maximum, $ref to
-// a sibling file. Unknown keywords are ignored.
+// JSON Schema 2020-12 validation for contract tests against proto/schemas/*.json:
+// ajv (npm, locked in tests/contract, installed by deploy/setup.sh) in one
+// node process per test binary (json_schema.cc). Without node or ajv every
+// call returns one violation saying so, so no contract check passes unseen.
 
 #include <string>
 #include <vector>
