@@ -45,9 +45,10 @@ async function parseBody(response) {
   return await response.text();
 }
 
-// method, path, JSON body (or a Blob/ArrayBuffer sent as octet-stream).
-export async function request(method, path, body, {raw = false} = {}) {
-  const headers = {};
+// method, path, JSON body (or a Blob/ArrayBuffer sent as octet-stream);
+// `headers` adds request headers (If-Match).
+export async function request(method, path, body, {raw = false, headers: extra = {}} = {}) {
+  const headers = {...extra};
   const t = token();
   if (t) headers.Authorization = `Bearer ${t}`;
   let payload;
@@ -75,9 +76,26 @@ export async function request(method, path, body, {raw = false} = {}) {
 }
 
 export const get = (path) => request('GET', path);
-export const post = (path, body) => request('POST', path, body === undefined ? {} : body);
-export const patch = (path, body) => request('PATCH', path, body);
-export const del = (path) => request('DELETE', path);
+export const post = (path, body, options) => request('POST', path, body === undefined ? {} : body, options);
+export const patch = (path, body, options) => request('PATCH', path, body, options);
+export const del = (path, options) => request('DELETE', path, undefined, options);
+
+// If-Match for a route at `version`: the change is refused (412) when the
+// route is no longer at that version (someone pruned or restored it).
+export const ifMatch = (version) => ({headers: {'If-Match': `"${version}"`}});
+
+// Every item of a paged list (routes, runs, operations): follows each page's
+// `next` until there is none, and concatenates body[key]. At most
+// `maxPages` pages (a loop in the links must not hang the page).
+export async function getAll(path, key, {maxPages = 100} = {}) {
+  let body = await get(path);
+  const items = [...((body && body[key]) || [])];
+  for (let pages = 1; body && body.next && pages < maxPages; pages++) {
+    body = await get(body.next);
+    items.push(...((body && body[key]) || []));
+  }
+  return {...body, [key]: items, next: null};
+}
 
 // One GET per feature group, at start: a group whose endpoint the server
 // does not have shows "not available on this robot". These are the only

@@ -2,7 +2,7 @@
 // /api/v1 and the stream WebSocket). Features whose endpoints this robot's
 // server lacks show "not available on this robot".
 
-import {ApiError, del, get, patch, post, probeFeatures, request, setToken, token} from './api.js';
+import {ApiError, del, get, getAll, ifMatch, patch, post, probeFeatures, request, setToken, token} from './api.js';
 import {drawAzimuthPlot, drawBearingStrip, drawCompass, drawPanoramaOverlay, drawTopdown, drawTree, deg, wrapPi} from './plots.js';
 import {Stream} from './stream.js';
 import {Teleop} from './teleop.js';
@@ -24,7 +24,7 @@ const state = {
   lastViewframe: null, blocked: false,
   truth: null,
   workspaces: [], routes: [], operations: [],
-  selectedRoute: null, tree: null, pruneRows: null, pruneTrim: 0, undoVersion: null,
+  selectedRoute: null, tree: null, pruneRows: null, pruneTrim: 0, undoVersion: null, undoFrom: null, pruneVersion: null,
   teachPath: null,              // truth samples while teaching
   teachViewframes: [],          // where the teach added viewframes (truth)
   repeatPath: null,             // truth samples while repeating
@@ -471,7 +471,7 @@ function showHealth(h) {
 async function refreshOperations() {
   if (!state.features.operations) return;
   try {
-    const body = await get('/api/v1/operations');
+    const body = await getAll('/api/v1/operations', 'operations');
     state.operations = body.operations || [];
     renderOperations();
     const teach = state.operations.find((o) => o.kind === 'teach' && o.state === 'running');
@@ -696,7 +696,7 @@ const wsName = (id) => {
 async function refreshLibrary() {
   if (!state.features.library) return;
   try {
-    const [ws, rs] = await Promise.all([get('/api/v1/workspaces'), get('/api/v1/routes')]);
+    const [ws, rs] = await Promise.all([get('/api/v1/workspaces'), getAll('/api/v1/routes', 'routes')]);
     state.workspaces = ws.workspaces || [];
     state.routes = rs.routes || [];
     renderLibrary();
@@ -816,7 +816,7 @@ async function showVersions(r) {
     const runs = $('runs');
     runs.replaceChildren();
     let list = [];
-    try { list = (await get(`/api/v1/routes/${r.id}/runs`)).runs || []; } catch { /* older server */ }
+    try { list = (await getAll(`/api/v1/routes/${r.id}/runs`, 'runs')).runs || []; } catch { /* older server */ }
     if (!list.length) {
       const li = document.createElement('li'); li.className = 'muted'; li.textContent = 'no runs yet'; runs.append(li);
     }
@@ -925,6 +925,7 @@ async function previewPrune() {
     if (seq !== previewSeq) return;
     const row = Array.isArray(body.rows) ? body.rows[body.rows.length - 1] : body;
     state.pruneRows = body;
+    state.pruneVersion = body.version;  // what the operator sees; the prune must match it
     $('prune-preview').dataset.for = JSON.stringify(asked);
     state.pruneTrim = row ? row.trim ?? (pruneBy() === 'levels' ? v : 0) : 0;
     const minimum = body.homing_min_landmarks;
@@ -953,23 +954,40 @@ async function applyPrune() {
   const what = pruneBy() === 'levels' ? `cut ${$('prune-slider').value} level(s)` : `fit ${fmtBytes(Number($('prune-slider').value))}`;
   if (!await ask('Prune route', `Prune "${r ? r.name : id}": ${what}; ${$('prune-memory').textContent}. ` +
       'The previous version stays and can be restored.', {ok: 'Prune'})) return;
-  await act('prune', async () => {
-    const before = r ? r.current_version : null;
-    const body = await post(`/api/v1/routes/${id}/prune`, pruneRequest(false));
+  const previewed = state.pruneVersion;
+  try {
+    const before = previewed ?? (r ? r.current_version : null);
+    // Only the version the preview showed: if someone pruned or restored the
+    // route since, the server refuses (412) and nothing changes.
+    const body = await post(`/api/v1/routes/${id}/prune`, pruneRequest(false),
+                            before !== null && before !== undefined ? ifMatch(before) : undefined);
     state.undoVersion = before;
+    state.undoFrom = body.version;
     $('prune-undo').disabled = before === null;
     message(`pruned to version ${body.version}`, 'info', 5000);
     $('prune-slider').value = 0;
     await refreshLibrary();
     await refreshTree();
-  });
+  } catch (e) {
+    if (e instanceof ApiError && e.status === 412) {
+      message(`Not pruned: someone changed this route since your preview of version ${previewed}. ` +
+              'The map and the preview now show its current version; check them and prune again.', 'error');
+      state.undoVersion = null;
+      $('prune-undo').disabled = true;
+      await refreshLibrary();
+      await refreshTree();
+    } else {
+      reportError(e, 'prune');
+    }
+  }
 }
 
 async function undoPrune() {
   const id = state.selectedRoute;
   if (id === null || state.undoVersion === null) return;
   await act('undo', async () => {
-    await post(`/api/v1/routes/${id}/versions/${state.undoVersion}/restore`);
+    await post(`/api/v1/routes/${id}/versions/${state.undoVersion}/restore`, undefined,
+               state.undoFrom ? ifMatch(state.undoFrom) : undefined);
     message(`restored version ${state.undoVersion}`, 'info', 5000);
     state.undoVersion = null;
     $('prune-undo').disabled = true;

@@ -279,6 +279,30 @@ try {
       await waitFor(async () => (await api('GET', `/api/v1/routes/${routeId}`)).json.current_version === before,
                     {what: 'restored version'});
       ok(`undo restores version ${before}`);
+
+      // Two operators: the page previews version v, someone else prunes the
+      // route meanwhile; the page's prune is refused (412, If-Match) with a
+      // readable message and stores nothing.
+      await page.$eval('#prune-slider', (el) => { el.value = '1'; el.dispatchEvent(new Event('input', {bubbles: true})); });
+      await waitFor(() => page.getAttribute('#prune-preview', 'data-for')
+                          .then((t) => t === JSON.stringify({levels: 1, dry_run: true})), {what: 'a second preview'});
+      const other = await api('POST', `/api/v1/routes/${routeId}/prune`, {levels: 1});
+      check(other.status === 201, `someone else prunes the route meanwhile (version ${other.json && other.json.version})`);
+      expected = 412;
+      await page.click('#prune-apply');
+      await page.waitForSelector('#ask[open]');
+      await page.click('#ask-ok');
+      const stale = await waitFor(() => page.$$eval('#messages .message.error', (els) => els.map((e) => e.textContent))
+                                      .then((t) => t.find((x) => /someone changed this route/.test(x))),
+                                  {what: 'a readable message for the stale prune', timeoutMs: 5000});
+      expected = null;
+      ok(`a stale prune is refused: "${stale}"`);
+      const now = (await api('GET', `/api/v1/routes/${routeId}`)).json.current_version;
+      check(now === other.json.version, `the refused prune stored nothing (still version ${now})`);
+      await shot('map-prune-refused-1280x800');
+      // Back to where the rest of the test expects the route.
+      check((await api('POST', `/api/v1/routes/${routeId}/versions/${before}/restore`)).status === 200,
+            `restore version ${before}`);
     }
     await shot('map-1280x800');
   }
@@ -379,6 +403,30 @@ try {
   check(reached, 'the e-stop is reachable by Tab');
   const outline = await page.$eval('#estop', (el) => getComputedStyle(el).outlineStyle);
   check(outline !== 'none', `focus is visible (outline ${outline})`);
+
+  // Library: pages. The page asks for one route per page here (the route
+  // below rewrites its first request), so it must follow `next` to list both.
+  if (routeId !== null && has('library')) {
+    const file = await (await fetch(`${base}/api/v1/routes/${routeId}/export`)).arrayBuffer();
+    const imported = await fetch(`${base}/api/v1/routes/import`, {method: 'POST', body: file,
+      headers: {'Content-Type': 'application/octet-stream'}});
+    check(imported.status === 201, 'a second route (an import of the first)');
+    const copyId = (await imported.json()).id;
+    const followed = [];
+    await page.route(/\/api\/v1\/routes(\?.*)?$/, async (route) => {
+      const url = new URL(route.request().url());
+      if (url.searchParams.has('cursor')) followed.push(url.search);
+      else url.searchParams.set('limit', '1');
+      await route.continue({url: url.toString()});
+    });
+    await tab('live');
+    await tab('library');
+    await page.waitForSelector(`#routes tr[data-route-id="${copyId}"]`, {timeout: 10000});
+    check(await page.isVisible(`#routes tr[data-route-id="${routeId}"]`) && followed.length >= 1,
+          `the library follows the next link (pages after the first: ${followed.join(' ')})`);
+    await page.unroute(/\/api\/v1\/routes(\?.*)?$/);
+    await api('DELETE', `/api/v1/routes/${copyId}`);
+  }
 
   // Library: versions (the prune and its undo made some) and rename.
   if (routeId !== null && has('library')) {
