@@ -266,6 +266,16 @@ class Client:
     def _json(self, method: str, path: str, body: Any = None, **kwargs: Any) -> Any:
         return self.request(method, path, body, **kwargs).json()
 
+    def _all(self, path: str, key: str, limit: Optional[int] = None) -> list[Json]:
+        """Every item of a paged list: follows each page's ``next`` (the server
+        answers at most ``limit`` items a page, default 100, at most 1000)."""
+        page = self._json("GET", path, query={"limit": limit})
+        items = list(page[key])
+        while page.get("next"):
+            page = self._json("GET", page["next"])
+            items.extend(page[key])
+        return items
+
     @staticmethod
     def _if_match(etag: Optional[str]) -> Optional[dict[str, str]]:
         return {"If-Match": etag} if etag else None
@@ -357,9 +367,9 @@ class Client:
         """Creates a named place routes start and end at; ``{"id", "name", ...}``."""
         return self._json("POST", "/api/v1/workspaces", {"name": name})
 
-    def routes(self) -> list[Json]:
-        """Every route of the library (see :meth:`route`)."""
-        return self._json("GET", "/api/v1/routes")["routes"]
+    def routes(self, page_limit: Optional[int] = None) -> list[Json]:
+        """Every route of the library (see :meth:`route`), by id, over every page."""
+        return self._all("/api/v1/routes", "routes", page_limit)
 
     def route(self, route_id: int) -> Json:
         """One route: ``name``, workspace ids, ``length_m``, ``current_version``,
@@ -396,10 +406,10 @@ class Client:
         return self._json("POST", f"/api/v1/routes/{int(route_id)}/versions/{int(version)}/restore",
                           headers=self._if_match(if_match))
 
-    def route_runs(self, route_id: int) -> list[Json]:
+    def route_runs(self, route_id: int, page_limit: Optional[int] = None) -> list[Json]:
         """The run logs of a route's repeats (``outcome``, ``metrics``, ``reverse``,
         ``trim_levels``, ``started_unix_ms``, ``ended_unix_ms``)."""
-        return self._json("GET", f"/api/v1/routes/{int(route_id)}/runs")["runs"]
+        return self._all(f"/api/v1/routes/{int(route_id)}/runs", "runs", page_limit)
 
     def export_route(self, route_id: int) -> bytes:
         """The route's file (``.ltnavroute`` bytes) for :meth:`import_route` elsewhere."""
@@ -518,9 +528,9 @@ class Client:
 
     # --- Operations -----------------------------------------------------------
 
-    def operations(self) -> list[Operation]:
-        """Recent operations, newest first."""
-        return self._json("GET", "/api/v1/operations")["operations"]
+    def operations(self, page_limit: Optional[int] = None) -> list[Operation]:
+        """Recent operations, newest first, over every page."""
+        return self._all("/api/v1/operations", "operations", page_limit)
 
     def operation(self, operation_id: int) -> Operation:
         """One operation (404 for an unknown id)."""

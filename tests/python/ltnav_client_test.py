@@ -237,6 +237,12 @@ class PlannerTest(unittest.TestCase):
             self.assertEqual(imported["statistics"]["viewframes"],
                              route["statistics"]["viewframes"])
             self.assertEqual(len(c.routes()), 2)
+            # One route a page: the client follows next to the end.
+            self.assertEqual([r["id"] for r in c.routes(page_limit=1)],
+                             [r["id"] for r in c.routes()])
+            first = c._json("GET", "/api/v1/routes", query={"limit": 1})
+            self.assertEqual(len(first["routes"]), 1)
+            self.assertTrue(first["next"], first)
 
             # The library's other reads.
             preview = c.prune_preview(route_id)
@@ -248,10 +254,10 @@ class PlannerTest(unittest.TestCase):
             _, etag = c.route_with_etag(imported["id"])
             renamed = c.rename_route(imported["id"], "py-copy", if_match=etag)
             self.assertEqual(renamed["name"], "py-copy")
-            if etag is not None:  # a server that versions routes refuses a stale one
-                with self.assertRaises(lc.ApiError) as e:
-                    c.prune(imported["id"], levels=1, if_match='"stale"')
-                self.assertEqual(e.exception.status, 412, e.exception.problem)
+            self.assertEqual(etag, '"1"')
+            with self.assertRaises(lc.ApiError) as e:
+                c.prune(imported["id"], levels=1, if_match='"stale"')
+            self.assertProblem(e.exception, 412, "/problems/precondition-failed")
             plan = c.plan(a, b)
             self.assertEqual(len(plan["legs"]), 1)
             self.assertIn(plan["legs"][0]["route_id"], (route_id, imported["id"]))
@@ -263,6 +269,8 @@ class PlannerTest(unittest.TestCase):
             ended = c.wait_for_operation(mission["id"], timeout_s=REPEAT_TIMEOUT_S)
             self.assertEqual(ended["progress"], 1.0)
             self.assertEqual(c.operations()[0]["id"], mission["id"])  # newest first
+            self.assertEqual([o["id"] for o in c.operations(page_limit=1)],
+                             [o["id"] for o in c.operations()])
 
             # Pause, resume and stop a repeat; a stopped repeat ends cancelled.
             rep = c.repeat(route_id, reverse=True)
@@ -316,7 +324,10 @@ class PlannerTest(unittest.TestCase):
         teach = c.teach("py-dropped")
         with self.assertRaises(TimeoutError):
             c.wait_for_operation(teach["id"], timeout_s=0.3)
-        self.assertEqual(c.cancel_teach()["state"], "cancelled")
+        with self.assertRaises(lc.ApiError) as e:
+            c.cancel_teach(operation_id=teach["id"] + 100)  # not the running one
+        self.assertProblem(e.exception, 409, "/problems/operation-mismatch")
+        self.assertEqual(c.cancel_teach(operation_id=teach["id"])["state"], "cancelled")
         with self.assertRaises(lc.OperationFailed) as f:
             c.wait_for_operation(teach["id"], timeout_s=5)
         self.assertEqual(f.exception.operation["state"], "cancelled")
