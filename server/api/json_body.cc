@@ -1,5 +1,6 @@
 #include "server/api/json_body.h"
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -55,7 +56,7 @@ engine::Status RejectUnknownKeys(const nlohmann::json& object,
   return {};
 }
 
-std::optional<std::string> QueryValue(const std::string& query, const std::string& key) {
+std::optional<std::string> QueryParam(const std::string& query, const std::string& key) {
   std::size_t start = 0;
   while (start <= query.size()) {
     std::size_t end = query.find('&', start);
@@ -105,7 +106,7 @@ constexpr char kCursorPrefix[] = "after-";
 
 engine::Result<PageRequest> ParsePageRequest(const Request& request) {
   PageRequest page;
-  if (std::optional<std::string> limit = QueryValue(request.query(), "limit")) {
+  if (std::optional<std::string> limit = QueryParam(request.query(), "limit")) {
     std::optional<int64_t> v = ParseInteger(*limit, 1, kMaxPageLimit);
     if (!v) {
       return engine::InvalidArgument("must be an integer in [1, " +
@@ -115,7 +116,7 @@ engine::Result<PageRequest> ParsePageRequest(const Request& request) {
     }
     page.limit = *v;
   }
-  if (std::optional<std::string> cursor = QueryValue(request.query(), "cursor")) {
+  if (std::optional<std::string> cursor = QueryParam(request.query(), "cursor")) {
     const std::string prefix = kCursorPrefix;
     std::optional<int64_t> id;
     if (cursor->rfind(prefix, 0) == 0) {

@@ -34,7 +34,7 @@ engine::Status RejectUnknownKeys(const nlohmann::json& object,
                                  std::initializer_list<const char*> allowed);
 
 // "a=1&b=x" → the decoded value of `key` ('%XX' and '+' decoded), or nullopt.
-std::optional<std::string> QueryValue(const std::string& query, const std::string& key);
+std::optional<std::string> QueryParam(const std::string& query, const std::string& key);
 
 // Pagination of a list (routes, runs, operations): `?limit=` items per page
 // (default kDefaultPageLimit, 1..kMaxPageLimit) and `?cursor=` from the

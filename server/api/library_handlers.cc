@@ -151,7 +151,7 @@ Result<json> ObjectBody(const Request& request, bool empty_ok) {
 // parameter when present but not a positive integer.
 Result<std::optional<int64_t>> QueryId(const Request& request,
                                        const std::string& key, bool required) {
-  const std::optional<std::string> text = QueryValue(request.query(), key);
+  const std::optional<std::string> text = QueryParam(request.query(), key);
   if (!text) {
     if (required) return engine::InvalidArgument("is required", "/" + key);
     return std::optional<int64_t>();
@@ -687,7 +687,7 @@ Response Plan(LibraryService& service, const Request& request) {
   if (!from) return ProblemResponse(from.error());
   Result<std::optional<int64_t>> to = QueryId(request, "to_workspace_id", true);
   if (!to) return ProblemResponse(to.error());
-  const std::string by = QueryValue(request.query(), "by").value_or("length");
+  const std::string by = QueryParam(request.query(), "by").value_or("length");
   if (by != "length" && by != "viewframes") {
     return ProblemResponse(engine::InvalidArgument(
         "must be \"length\" or \"viewframes\", got \"" + by + "\"", "/by"));

@@ -7,11 +7,15 @@
 namespace ltnav::server::runtime {
 
 TelemetryHub::TelemetryHub(std::function<int64_t()> now_unix_ms)
-    : now_unix_ms_(now_unix_ms ? std::move(now_unix_ms) : [] {
-        return static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
-                                        std::chrono::system_clock::now().time_since_epoch())
-                                        .count());
-      }) {}
+    : now_unix_ms_(std::move(now_unix_ms)) {
+  if (!now_unix_ms_) {
+    now_unix_ms_ = [] {
+      return static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                      std::chrono::system_clock::now().time_since_epoch())
+                                      .count());
+    };
+  }
+}
 
 void TelemetryHub::Subscribe(const std::shared_ptr<TelemetrySubscriber>& subscriber) {
   std::lock_guard<std::mutex> lock(mu_);
