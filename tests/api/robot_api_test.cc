@@ -114,7 +114,9 @@ TEST_F(RobotApiTest, BadTeleopBodiesAreProblemsNamingTheField) {
   }
   const auto wrong_type = HttpRequest(kHost, port_, "POST", "/api/v1/teleop",
                                       R"({"linear_mps":0,"angular_radps":0})", "text/plain");
-  EXPECT_EQ(wrong_type->status, 400);
+  EXPECT_EQ(wrong_type->status, 415);
+  EXPECT_EQ(json::parse(wrong_type->body)["type"], "/problems/unsupported-media-type");
+  EXPECT_EQ(wrong_type->headers.at("accept-post"), "application/json");
   EXPECT_EQ(Get("/api/v1/teleop")->status, 405);
   EXPECT_EQ(Get("/api/v1/health")->status, 200);  // still healthy
 }

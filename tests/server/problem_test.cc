@@ -41,5 +41,20 @@ TEST(Problem, ErrorWithoutFieldHasNoErrorsList) {
   EXPECT_FALSE(body.contains("errors"));
 }
 
+TEST(Problem, ACauseGetsItsOwnTypeAndTitleKeepingTheDetail) {
+  const Response r = ProblemResponse(engine::FailedPrecondition("cannot prune route 3: in use"),
+                                     problem_type::kRouteInUse);
+  const nlohmann::json body = nlohmann::json::parse(r.body);
+  EXPECT_EQ(r.status, 409);
+  EXPECT_EQ(body["type"], "/problems/route-in-use");
+  EXPECT_EQ(body["title"], "Route in use");
+  EXPECT_EQ(body["detail"], "cannot prune route 3: in use");
+
+  const Response stale = ProblemResponse(engine::FailedPrecondition("route 3 is at version 4"),
+                                         problem_type::kPreconditionFailed);
+  EXPECT_EQ(stale.status, 412);
+  EXPECT_EQ(nlohmann::json::parse(stale.body)["status"], 412);
+}
+
 }  // namespace
 }  // namespace ltnav::server::api

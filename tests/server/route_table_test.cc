@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace ltnav::server::api {
 namespace {
@@ -78,6 +80,46 @@ TEST(RequestTest, HeaderLookupIsCaseInsensitive) {
   EXPECT_EQ(r.header("missing"), "");
   r.target = "/a?b=1";
   EXPECT_EQ(r.query(), "b=1");
+}
+
+// A body the route does not read is refused before its handler runs.
+TEST(RouteTableTest, ABodyOfAnotherMediaTypeIs415NamingTheOneRead) {
+  RouteTable table;
+  table.Add("POST", "/api/v1/teach", Echo("teach"));
+  table.Add("PATCH", "/api/v1/routes/{id}", Echo("rename"));
+  table.Add("POST", "/api/v1/routes/import", Echo("import"), BodyType::kOctetStream);
+  auto send = [&](const std::string& method, const std::string& target, const std::string& type,
+                  const std::string& body) {
+    Request r = Make(method, target);
+    r.content_type = type;
+    r.body = body;
+    return *table.Dispatch(r);
+  };
+  const Response plain = send("POST", "/api/v1/teach", "text/plain", "{}");
+  EXPECT_EQ(plain.status, 415);
+  EXPECT_NE(plain.body.find("/problems/unsupported-media-type"), std::string::npos) << plain.body;
+  ASSERT_EQ(plain.headers.size(), 1u);
+  EXPECT_EQ(plain.headers[0], (std::pair<std::string, std::string>{"Accept-Post",
+                                                                   "application/json"}));
+  EXPECT_EQ(send("POST", "/api/v1/teach", "", "{}").status, 415);
+  EXPECT_EQ(send("PATCH", "/api/v1/routes/1", "text/plain", "{}").headers[0].first,
+            "Accept-Patch");
+  EXPECT_EQ(send("POST", "/api/v1/teach", "Application/JSON; charset=utf-8", "{}").body,
+            "teach::");
+  EXPECT_EQ(send("POST", "/api/v1/teach", "text/plain", "").body, "teach::");  // no body
+  EXPECT_EQ(send("POST", "/api/v1/routes/import", "", "xx").body, "import::");
+  EXPECT_EQ(send("POST", "/api/v1/routes/import", "application/json", "{}").status, 415);
+}
+
+TEST(RouteTableTest, ListsTheRoutesAsRegistered) {
+  RouteTable table;
+  table.Add("GET", "/api/v1/health", Echo("h"));
+  table.Add("POST", "/api/v1/routes/{id}/prune", Echo("p"));
+  const std::vector<RouteEntry> listed = table.List();
+  ASSERT_EQ(listed.size(), 2u);
+  EXPECT_EQ(listed[0].method, "GET");
+  EXPECT_EQ(listed[0].pattern, "/api/v1/health");
+  EXPECT_EQ(listed[1].pattern, "/api/v1/routes/{id}/prune");
 }
 
 }  // namespace
