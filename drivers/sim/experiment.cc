@@ -325,6 +325,7 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
                engine::ToSeconds(simulator.now().time_since_epoch()),
                0.0};
   run.frames = static_cast<int>(run.taught_path_in_world.size());
+  run.teach_speed_mps = (*path)->speed_mps;
   run.wall_time_s = WallSecondsSince(wall_start);
   run.drift_deg = std::max(drift_deg, last_drift_deg);
   for (size_t i = 1; i < run.taught_path_in_world.size(); ++i) {
@@ -374,6 +375,11 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
 
   engine::RepeaterOptions repeater_options = options.repeater;
   repeater_options.direction = direction;
+  // Never faster than the operator drove the route.
+  if (taught.teach_speed_mps > 0.0) {
+    repeater_options.max_linear_mps =
+        std::min(repeater_options.max_linear_mps, taught.teach_speed_mps);
+  }
   engine::Result<engine::Repeater> repeater =
       engine::Repeater::Create(map, repeater_options, seed);
   if (!repeater) return Prefixed("repeater", repeater.error());
@@ -427,8 +433,18 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     path_error_sum_m +=
         DistanceToPolyline(Xy(pose), taught.taught_path_in_world);
     const int target = repeater->current_viewframe();
-    engine::Result<engine::RepeatTelemetry> t = repeater->Step(*o);
+    // The base's wheel odometry (slip, wheel-radius error), never the truth.
+    engine::Result<Odometry> odometry = base.ReadOdometry();
+    std::optional<engine::TeachOdometry> repeat_odometry;
+    if (odometry) {
+      repeat_odometry = engine::TeachOdometry{odometry->odom_from_body.x_m,
+                                              odometry->odom_from_body.y_m,
+                                              odometry->odom_from_body.yaw_rad};
+    }
+    engine::Result<engine::RepeatTelemetry> t =
+        repeater->Step(*o, repeat_odometry);
     if (!t) return Prefixed("repeat", t.error());
+    if (options.on_repeat_tick) options.on_repeat_tick(*t, pose);
     if (t->mode == engine::RepeatMode::kFollowing) last_following = o->stamp;
     if (t->mode == engine::RepeatMode::kLost ||
         t->mode == engine::RepeatMode::kSearching) {

@@ -98,6 +98,11 @@ struct ExperimentOptions {
   // What differs between teach and repeat and from the nominal sensor
   // (drivers/sim/change.h; ChangeFor(level) for `--change`). Default: none.
   ChangeOptions change;
+  // Called after every repeat tick with the Repeater's telemetry and the
+  // true pose the frame was taken at (world frame): for plots and
+  // diagnostics, never read by the Repeater. Empty: not called.
+  std::function<void(const engine::RepeatTelemetry&, const PlanarPose&)>
+      on_repeat_tick;
 
   // Names the field, the value and the rule.
   engine::Status Validate() const;
@@ -125,6 +130,9 @@ struct TeachRun {
   // frame against the truth at any of its viewframes (the goal's included).
   double drift_deg = 0.0;
   double path_length_m = 0.0;  // of the true taught path
+  // The operator's cruise speed: the repeat's speed limit is at most this
+  // (a repeat never drives faster than the teach did). 0: unknown.
+  double teach_speed_mps = 0.0;
 };
 
 struct RepeatRun {

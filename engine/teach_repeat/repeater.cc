@@ -153,6 +153,50 @@ Status RepeaterOptions::Validate() const {
   if (Status s = NonNegative("heading_match_rad", heading_match_rad); !s) {
     return s;
   }
+  if (!(delta_t_trim >= 0.0 && delta_t_trim <= 0.9)) {
+    return InvalidArgument(
+        "delta_t_trim must be in [0, 0.9], got " + std::to_string(delta_t_trim),
+        "/delta_t_trim");
+  }
+  if (delta_t_smoothing < 1) {
+    return InvalidArgument("delta_t_smoothing must be >= 1, got " +
+                               std::to_string(delta_t_smoothing),
+                           "/delta_t_smoothing");
+  }
+  if (Status s = NonNegative("switch_relative_delta_t", switch_relative_delta_t);
+      !s) {
+    return s;
+  }
+  if (Status s = NonNegative("goal_relative_delta_t", goal_relative_delta_t);
+      !s) {
+    return s;
+  }
+  if (!(passed_rise > 1.0 && std::isfinite(passed_rise))) {
+    return InvalidArgument(
+        "passed_rise must be finite and > 1, got " + std::to_string(passed_rise),
+        "/passed_rise");
+  }
+  if (arrival_settle.count() <= 0) {
+    return InvalidArgument("arrival_settle_s must be > 0, got " +
+                               std::to_string(ToSeconds(arrival_settle)),
+                           "/arrival_settle_s");
+  }
+  if (!(goal_slow_ratio >= 0.0 && goal_slow_ratio <= 1.0)) {
+    return InvalidArgument("goal_slow_ratio must be in [0, 1], got " +
+                               std::to_string(goal_slow_ratio),
+                           "/goal_slow_ratio");
+  }
+  if (!(goal_slow_min_fraction > 0.0 && goal_slow_min_fraction <= 1.0)) {
+    return InvalidArgument("goal_slow_min_fraction must be in (0, 1], got " +
+                               std::to_string(goal_slow_min_fraction),
+                           "/goal_slow_min_fraction");
+  }
+  if (Status s = NonNegative("coast_max_m", coast_max_m); !s) return s;
+  if (!(coast_speed_fraction > 0.0 && coast_speed_fraction <= 1.0)) {
+    return InvalidArgument("coast_speed_fraction must be in (0, 1], got " +
+                               std::to_string(coast_speed_fraction),
+                           "/coast_speed_fraction");
+  }
   if (lost_timeout.count() <= 0) {
     return InvalidArgument("lost_timeout_s must be > 0, got " +
                                std::to_string(ToSeconds(lost_timeout)),
@@ -248,7 +292,12 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
                                RepeatTelemetry& out) {
   out.switch_reason = reason;
   out.switched_from = order_[step_];
-  window_.clear();
+  // The directions of the leg just ended stand for the route's direction
+  // until the new target's come in (Eq. 9's confidence does not restart
+  // at every viewframe), unless the robot passed the viewframe: then they
+  // point back.
+  if (reason == SwitchReason::kTurnedBack) window_.clear();
+  ResetLeg();
   integral_ = 0.0;
   last_error_rad_.reset();
   switch_stamp_ = stamp;
@@ -268,11 +317,68 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
   LoadViewframe();
 }
 
-Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
+void Repeater::ResetLeg() {
+  delta_history_.clear();
+  leg_start_delta_ = 0.0;
+  leg_frames_ = 0;
+  leg_min_delta_.reset();
+  leg_mark_delta_.reset();
+  leg_near_ = false;
+}
+
+namespace {
+
+// Eq. 1 over the lowest (1 - trim) share of the per-landmark costs.
+double TrimmedDeltaT(const std::vector<Bearing>& reference,
+                     const std::vector<Bearing>& now, double b, double trim) {
+  std::vector<double> costs(reference.size());
+  for (size_t i = 0; i < reference.size(); ++i) {
+    costs[i] = PseudoHuber(1.0 - reference[i].dot(now[i]), b);
+  }
+  const size_t keep = std::max<size_t>(
+      1, static_cast<size_t>(std::ceil((1.0 - trim) *
+                                       static_cast<double>(costs.size()))));
+  std::nth_element(costs.begin(), costs.begin() + static_cast<long>(keep - 1),
+                   costs.end());
+  double sum = 0.0;
+  for (size_t i = 0; i < keep; ++i) sum += costs[i];
+  return sum / static_cast<double>(keep);
+}
+
+// A smoothed δ_t this far below the last mark is a new minimum for
+// RepeaterOptions::arrival_settle.
+constexpr double kClearlyLower = 0.8;
+
+double Median(std::deque<double> values) {
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+Eigen::Matrix3d YawRotation(double yaw_rad) {
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  r(0, 0) = std::cos(yaw_rad);
+  r(0, 1) = -std::sin(yaw_rad);
+  r(1, 0) = std::sin(yaw_rad);
+  r(1, 1) = std::cos(yaw_rad);
+  return r;
+}
+
+}  // namespace
+
+Result<RepeatTelemetry> Repeater::Step(
+    const Observation& observation,
+    const std::optional<TeachOdometry>& odometry) {
   const Timestamp stamp = observation.stamp;
   if (last_stamp_ && stamp < *last_stamp_) {
     return InvalidArgument("observation stamp goes back in time", "/stamp");
   }
+  if (odometry && !(std::isfinite(odometry->x_m) &&
+                    std::isfinite(odometry->y_m) &&
+                    std::isfinite(odometry->yaw_rad))) {
+    return InvalidArgument("odometry must be finite", "/odometry");
+  }
+  odometry_ = odometry;
   const double dt_s = last_stamp_ ? ToSeconds(stamp - *last_stamp_) : 0.0;
   if (!last_stamp_) switch_stamp_ = stamp;  // the start counts as a switch
   last_stamp_ = stamp;
@@ -360,6 +466,8 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   if (estimate->has_rotation()) {
     route_from_body_ = estimate->reference_from_current;
     have_rotation_ = true;
+    route_from_body_at_rotation_ = route_from_body_;
+    rotation_odometry_ = odometry_;
     const Eigen::Matrix3d body_from_route = route_from_body_.transpose();
     out.used.reserve(estimate->far_inliers.size() + estimate->near_inliers.size());
     for (const std::vector<int>* set : {&estimate->far_inliers, &estimate->near_inliers}) {
@@ -371,7 +479,15 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
     }
   }
 
+  else if (have_rotation_ && odometry_ && rotation_odometry_) {
+    // No rotation this frame: the last one, turned as the wheels turned.
+    route_from_body_ =
+        route_from_body_at_rotation_ *
+        YawRotation(odometry_->yaw_rad - rotation_odometry_->yaw_rad);
+  }
+
   WindowEntry entry;
+  entry.step = step_;
   if (estimate->has_homing_direction() && !indistinct_target_) {
     entry.valid = true;
     entry.direction_in_route =
@@ -400,22 +516,70 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
       }
     }
     if (!reference.empty()) {
-      Result<double> delta = DeltaT(reference, now, options_.huber_b);
-      LTNAV_CHECK(delta.has_value()) << delta.error().message;
-      out.delta_t = *delta;
+      out.delta_t = TrimmedDeltaT(reference, now, options_.huber_b,
+                                  options_.delta_t_trim);
       have_delta = true;
     }
   }
+  // The leg's δ_t: smoothed, where it began (the largest smoothed value of
+  // the leg's first frames) and its minimum since.
+  const bool at_goal_target = step_ + 1 == static_cast<int>(order_.size());
+  if (have_delta && out.local_matches >= options_.min_arrival_matches) {
+    delta_history_.push_back(out.delta_t);
+    while (static_cast<int>(delta_history_.size()) > options_.delta_t_smoothing)
+      delta_history_.pop_front();
+    const double smoothed = Median(delta_history_);
+    ++leg_frames_;
+    if (leg_frames_ <= options_.delta_t_smoothing)
+      leg_start_delta_ = std::max(leg_start_delta_, smoothed);
+    const int settled = std::min(options_.delta_t_smoothing, 3);
+    if (static_cast<int>(delta_history_.size()) >= settled) {
+      if (!leg_min_delta_ || smoothed < *leg_min_delta_) leg_min_delta_ = smoothed;
+      // Settling restarts only on a clear new minimum, not on the noise
+      // floor's wander.
+      if (!leg_mark_delta_ || smoothed < kClearlyLower * *leg_mark_delta_) {
+        leg_mark_delta_ = smoothed;
+        leg_min_stamp_ = stamp;
+      }
+    }
+    out.delta_t_smoothed = smoothed;
+  }
+  if (leg_min_delta_) {
+    const double absolute =
+        at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
+    const double relative = at_goal_target ? options_.goal_relative_delta_t
+                                           : options_.switch_relative_delta_t;
+    if (*leg_min_delta_ < absolute ||
+        (leg_frames_ > options_.delta_t_smoothing &&
+         *leg_min_delta_ < relative * leg_start_delta_)) {
+      leg_near_ = true;
+    }
+    out.leg_min_delta_t = *leg_min_delta_;
+  }
+  out.leg_start_delta_t = leg_start_delta_;
+  const bool passed_minimum =
+      leg_near_ && leg_min_delta_ &&
+      (out.delta_t_smoothed > options_.passed_rise * *leg_min_delta_ ||
+       stamp - leg_min_stamp_ >= options_.arrival_settle);
 
   // The median direction (Eq. 7–8), expressed in the body frame.
+  // The current target's directions when there are any, else the last
+  // leg's; Eq. 9's K counts both.
   std::vector<AzEl> directions;
   int n_latest = 0;
+  int valid = 0;
+  bool current_target = false;
+  for (const WindowEntry& e : window_) {
+    if (e.valid && e.step == step_) current_target = true;
+  }
   for (const WindowEntry& e : window_) {
     if (!e.valid) continue;
-    directions.push_back(e.direction_in_route);
+    ++valid;
     n_latest = e.n;
+    if (current_target && e.step != step_) continue;
+    directions.push_back(e.direction_in_route);
   }
-  out.k = static_cast<int>(directions.size());
+  out.k = valid;
   out.n = n_latest;
   double error_rad = 0.0;
   if (!directions.empty()) {
@@ -428,6 +592,10 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
     out.has_direction = true;
     out.homing_azimuth_rad = error_rad;
     out.homing_elevation_rad = median.elevation_rad;
+    if (window_.back().valid) {
+      last_median_azimuth_in_route_ = median.azimuth_rad;
+      direction_odometry_ = odometry_;
+    }
   }
 
   // Switching (§V-B). Not while searching: the route is not re-acquired
@@ -439,19 +607,39 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
         std::abs(error_rad) < options_.heading_match_rad;
     if (timed_out || matches_heading) turn_back_blocked_ = false;
   }
+  // A viewframe on the way is reached when δ_t falls below switch_delta_t
+  // or Z∞ sees no translation (at once), or when δ_t passed its minimum
+  // near it (the relative rule). The goal only when δ_t passed its minimum
+  // near it, or the robot passed it (turned back): the absolute and the
+  // at-reference rules only say it is near, and the robot slows down for
+  // it.
   SwitchReason reason = SwitchReason::kNone;
-  const bool at_goal_target = step_ + 1 == static_cast<int>(order_.size());
-  const double arrival_delta_t =
-      at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
   const bool can_arrive = !indistinct_target_ &&
                           out.local_matches >= options_.min_arrival_matches;
-  if (can_arrive && have_delta && out.delta_t < arrival_delta_t) {
+  const bool turned_back = !turn_back_blocked_ && !searching_ &&
+                           out.has_direction &&
+                           std::abs(error_rad) > options_.turn_back_rad;
+  const bool at_reference = can_arrive && options_.switch_at_reference &&
+                            estimate->status == ZinfStatus::kNoTranslation;
+  if (at_goal_target) {
+    // Z∞ sees no translation: the robot is where the sensor can no longer
+    // tell it from the goal; not lost (it coasts on, or waits, until δ_t
+    // settles).
+    if (at_reference) {
+      leg_near_ = true;
+      last_direction_stamp_ = stamp;
+    }
+    if (can_arrive && passed_minimum) {
+      reason = SwitchReason::kSimilarity;
+    } else if (turned_back) {
+      reason = SwitchReason::kTurnedBack;
+    }
+  } else if (can_arrive && have_delta &&
+             (out.delta_t < options_.switch_delta_t || passed_minimum)) {
     reason = SwitchReason::kSimilarity;
-  } else if (can_arrive && options_.switch_at_reference &&
-             estimate->status == ZinfStatus::kNoTranslation) {
+  } else if (at_reference) {
     reason = SwitchReason::kAtReference;
-  } else if (!turn_back_blocked_ && !searching_ && out.has_direction &&
-             std::abs(error_rad) > options_.turn_back_rad) {
+  } else if (turned_back) {
     reason = SwitchReason::kTurnedBack;
   }
   out.turn_back_blocked = turn_back_blocked_;
@@ -462,19 +650,32 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
                                                           : DrivePhase::kContinuous;
     SwitchViewframe(stamp, reason, out);
     last_direction_stamp_ = stamp;
-    last_command_ = MotionCommand{};
+    // No direction to the new target yet: keep going this tick on the way
+    // (continuous drive); stand still at the goal and after turning back.
+    if (mode_ == RepeatMode::kGoalReached ||
+        reason == SwitchReason::kTurnedBack ||
+        options_.drive_mode != DriveMode::kContinuous) {
+      last_command_ = MotionCommand{};
+    }
+    out.command = last_command_;
     out.mode = mode_;
     out.drive_phase = phase_;
     out.viewframe = order_[step_];
     out.step = mode_ == RepeatMode::kGoalReached
                    ? static_cast<int>(order_.size())
                    : step_;
-    return out;  // no direction to the new target yet: stand still one tick
+    return out;
   }
   out.viewframe = order_[step_];
   out.step = step_;
 
   out.without_direction = stamp - *last_direction_stamp_;
+  if (!out.has_direction && !searching_ &&
+      out.without_direction < options_.lost_timeout && CoastCommand(out)) {
+    last_command_ = out.command;
+    out.mode = mode_;
+    return out;
+  }
   if (!out.has_direction) {
     if (searching_ || out.without_direction >= options_.lost_timeout) {
       if (options_.search_max_loops == 0) {
@@ -508,6 +709,18 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   out.speed_scale =
       static_cast<double>(out.k) / options_.k_max *
       std::min(static_cast<double>(n_latest) / options_.n_max, 1.0);
+  // Slowing down for the goal, on the distance ratio δ_t tells.
+  if (at_goal_target && options_.goal_slow_ratio > 0.0 &&
+      leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0) {
+    const double ratio =
+        std::pow(std::min(out.delta_t_smoothed / leg_start_delta_, 1.0), 0.25);
+    out.speed_scale *= std::clamp(ratio / options_.goal_slow_ratio,
+                                  options_.goal_slow_min_fraction, 1.0);
+  } else if (at_goal_target && options_.goal_slow_ratio > 0.0 && leg_near_) {
+    out.speed_scale *= options_.goal_slow_min_fraction;
+  }
+  // Coasting goes on at the speed of the last fresh direction.
+  if (window_.back().valid) last_speed_scale_ = out.speed_scale;
   const double limit = options_.heading_integral_limit_rad_s;
   integral_ = std::clamp(integral_ + error_rad * dt_s, -limit, limit);
   const double derivative = (last_error_rad_ && dt_s > 0.0)
@@ -529,6 +742,33 @@ Result<RepeatTelemetry> Repeater::Step(const Observation& observation) {
   last_command_ = out.command;
   out.drive_phase = phase_;
   return out;
+}
+
+bool Repeater::CoastCommand(RepeatTelemetry& out) {
+  if (options_.coast_max_m <= 0.0 || !odometry_ || !direction_odometry_ ||
+      !last_median_azimuth_in_route_ || !have_rotation_ ||
+      options_.drive_mode != DriveMode::kContinuous) {
+    return false;
+  }
+  const double driven_m = std::hypot(odometry_->x_m - direction_odometry_->x_m,
+                                     odometry_->y_m - direction_odometry_->y_m);
+  if (driven_m >= options_.coast_max_m) return false;
+  const Eigen::Vector3d planar_in_route(
+      std::cos(*last_median_azimuth_in_route_),
+      std::sin(*last_median_azimuth_in_route_), 0.0);
+  const Eigen::Vector3d planar_in_body =
+      route_from_body_.transpose() * planar_in_route;
+  const double error_rad = std::atan2(planar_in_body.y(), planar_in_body.x());
+  out.coasting = true;
+  out.command.angular_radps =
+      std::clamp(options_.heading_kp * error_rad, -options_.max_angular_radps,
+                 options_.max_angular_radps);
+  const double cos_stop = std::cos(options_.stop_heading_rad);
+  out.command.linear_mps =
+      options_.max_linear_mps * options_.coast_speed_fraction *
+      std::max(last_speed_scale_, options_.goal_slow_min_fraction) *
+      std::max(0.0, (std::cos(error_rad) - cos_stop) / (1.0 - cos_stop));
+  return true;
 }
 
 bool Repeater::SearchCommand(double dt_s, RepeatTelemetry& out) {

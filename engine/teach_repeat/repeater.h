@@ -56,6 +56,7 @@
 #include "engine/common/time.h"
 #include "engine/geometry/bearing.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/teach_repeat/teacher.h"
 #include "engine/vision/matcher.h"
 #include "engine/zinf/zinf_estimator.h"
 
@@ -127,9 +128,40 @@ struct RepeaterOptions {
   double heading_integral_limit_rad_s = 0.5;
   // Viewframe switching.
   double switch_delta_t = 3e-7;  // δ_t below this: arrived (Eq. 1)
-  // The same for the goal, stricter: the goal is a key location (§V-A).
+  // The goal is a key location (§V-A): δ_t below this (or the relative
+  // rule below) only says the goal is near; it is announced once δ_t has
+  // passed its minimum (see the header).
   double goal_delta_t = 3e-8;
   double huber_b = 0.01;
+  // Robust δ_t: this share of the largest per-landmark costs is left out
+  // of the mean (a moved table, a mismatched group keep δ_t from ever
+  // falling otherwise). In [0, 0.9]; 0: Eq. 1 as is.
+  double delta_t_trim = 0.2;
+  // δ_t is smoothed by a median over this many frames for the relative
+  // rules (>= 1).
+  int delta_t_smoothing = 5;
+  // Arrival relative to the leg: the smoothed δ_t against the target fell
+  // below this share of its value where the leg began (the previous
+  // viewframe), and then stopped falling. 0: off.
+  double switch_relative_delta_t = 0.05;
+  double goal_relative_delta_t = 0.01;
+  // Stopped falling: the smoothed δ_t rose above passed_rise × its leg
+  // minimum (> 1), or set no new minimum for arrival_settle.
+  double passed_rise = 3.0;
+  Duration arrival_settle = std::chrono::milliseconds(1000);
+  // On the goal leg the speed falls with the estimated distance ratio
+  // (δ_t / δ_t at the leg's start)^(1/4) below goal_slow_ratio, to
+  // goal_slow_min_fraction of the speed at the goal: the minimum of δ_t is
+  // found without overshooting it. goal_slow_ratio 0: no slowing.
+  double goal_slow_ratio = 0.5;
+  double goal_slow_min_fraction = 0.2;
+  // Coasting (with odometry only): without a direction, keep the last
+  // one, turned by the wheels' yaw, at coast_speed_fraction of the speed
+  // limit, for at most coast_max_m driven since the last direction (an
+  // occlusion, a noisy frame); then stop and wait for lost_timeout.
+  // coast_max_m 0: no coasting.
+  double coast_max_m = 0.6;
+  double coast_speed_fraction = 0.5;
   bool switch_at_reference = true;
   double turn_back_rad = DegToRad(90.0);
   Duration turn_back_block = std::chrono::seconds(5);  // the paper's 5 s
@@ -182,6 +214,12 @@ struct RepeatTelemetry {
   bool reacquired = false;    // the search found the route this tick
   DrivePhase drive_phase = DrivePhase::kContinuous;
   int local_matches = 0;      // matches among the translation nodes
+  // The relative arrival rules: δ_t smoothed, its minimum on this leg and
+  // its value where the leg began (0 until known).
+  double delta_t_smoothed = 0.0;
+  double leg_min_delta_t = 0.0;
+  double leg_start_delta_t = 0.0;
+  bool coasting = false;  // driving on the last direction and odometry
   // Z∞'s inliers against the target, the far set (its upper-node members
   // included) then the near set; `taught_in_body` is the stored bearing.
   // Empty without a rotation.
@@ -196,9 +234,14 @@ class Repeater {
   static Result<Repeater> Create(const LtMap& map,
                                  const RepeaterOptions& options, uint64_t seed);
 
-  // One frame: the telemetry with the command to send. Fails with
-  // kInvalidArgument on a stamp before the previous one.
-  Result<RepeatTelemetry> Step(const Observation& observation);
+  // One frame: the telemetry with the command to send. `odometry` is the
+  // base's wheel odometry at the frame when the base reports it (used for
+  // the yaw between rotation estimates and for coasting). Fails with
+  // kInvalidArgument on a stamp before the previous one or a non-finite
+  // odometry.
+  Result<RepeatTelemetry> Step(
+      const Observation& observation,
+      const std::optional<TeachOdometry>& odometry = std::nullopt);
 
   bool goal_reached() const { return mode_ == RepeatMode::kGoalReached; }
   // The run is over: goal reached or the search gave up.
@@ -211,6 +254,9 @@ class Repeater {
  private:
   Repeater(const LtMap& map, const RepeaterOptions& options, uint64_t seed);
   void LoadViewframe();
+  // Coasting's command for this tick (see RepeaterOptions::coast_max_m);
+  // false when it cannot coast.
+  bool CoastCommand(RepeatTelemetry& out);
   // The search pattern's command for this tick; false when it is over.
   bool SearchCommand(double dt_s, RepeatTelemetry& out);
   void StopAndGoCommand(double error_rad, double dt_s, RepeatTelemetry& out);
@@ -221,7 +267,9 @@ class Repeater {
     bool valid = false;
     AzEl direction_in_route;
     int n = 0;
+    int step = 0;  // the target it pointed to
   };
+  void ResetLeg();
 
   const LtMap* map_;
   RepeaterOptions options_;
@@ -251,6 +299,22 @@ class Repeater {
   DrivePhase phase_ = DrivePhase::kContinuous;
   double leg_remaining_m_ = 0.0;
   MotionCommand last_command_;
+  // The leg to the current target (the relative arrival rules).
+  std::deque<double> delta_history_;
+  double leg_start_delta_ = 0.0;
+  int leg_frames_ = 0;
+  std::optional<double> leg_min_delta_;
+  std::optional<double> leg_mark_delta_;  // the last clear new minimum
+  Timestamp leg_min_stamp_{};
+  bool leg_near_ = false;  // near enough for the minimum to count
+  // Odometry: the reading at the last rotation estimate, and at the last
+  // direction (coasting).
+  std::optional<TeachOdometry> odometry_;
+  std::optional<TeachOdometry> rotation_odometry_;
+  Eigen::Matrix3d route_from_body_at_rotation_ = Eigen::Matrix3d::Identity();
+  std::optional<TeachOdometry> direction_odometry_;
+  std::optional<double> last_median_azimuth_in_route_;
+  double last_speed_scale_ = 0.0;
 };
 
 }  // namespace ltnav::engine
