@@ -13,6 +13,31 @@
 // rule is blocked for a timeout after each switch, or until the heading
 // matches. The goal is the last viewframe in travel order.
 //
+// Arrival relative to the leg (an addition to the paper): δ_t is a trimmed
+// mean (the largest per-landmark costs left out: a moved table, a group
+// of wrong matches), smoothed by a median over a few frames; a target is
+// also reached once the smoothed δ_t fell below a share of its value where
+// the leg began (at the previous viewframe) and then stopped falling (rose
+// above a multiple of its minimum, or set no clear new minimum for
+// arrival_settle). Moved furniture keeps δ_t above any absolute threshold
+// at the goal, but not from having its minimum there. The goal is
+// announced only that way, or when the robot passed it (turned back): the
+// absolute goal_delta_t and Z∞'s "no translation" only say it is near,
+// because in the open both hold well short of it. On the goal leg the
+// speed falls with the distance ratio δ_t gives ((δ_t / δ_t at the leg's
+// start)^(1/4)), so the minimum is not overshot.
+//
+// Eq. 9's K counts the directions of the leg just ended too (they stand
+// for the route's direction until the new target's come in), so the robot
+// does not slow down at every viewframe; the median uses the new target's
+// directions as soon as there is one. A turn-back switch clears them.
+//
+// Odometry (optional, the base's wheel odometry): between rotation
+// estimates the rotation is the last one turned by the wheels' yaw; without
+// a direction the robot coasts on the last median direction for at most
+// coast_max_m (a person passing close by, a run of noisy frames), then
+// stops and waits as before.
+//
 // Deviation from the paper: the median window holds directions in the route
 // frame (Z∞ gives the rotation each frame), and is expressed in the body frame
 // with the latest rotation; a window of body-frame directions lags behind

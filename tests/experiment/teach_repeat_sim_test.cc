@@ -7,12 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <utility>
 
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
+#include "engine/common/angles.h"
 #include "engine/teach_repeat/repeater.h"
 
 namespace ltnav {
@@ -91,6 +93,78 @@ TEST(TeachRepeatSim, IndoorLabReverseHomesToTheOrigin) {
   EXPECT_TRUE(r.goal_reached);
   EXPECT_LT(r.goal_error_m, kGoalTolM);
   EXPECT_LT(r.path_error_m, kPathErrorBoundM);
+}
+
+// Put down 0.5 m and up to 30° off the taught start (the largest offset
+// the Repeater is meant to hook on from): the route is found again and
+// followed to the goal. Two repeat seeds, each its own offset.
+TEST(TeachRepeatSim, IndoorLabReacquiresFromAnOffsetStart) {
+  const sim::World world = LoadWorld("indoor-lab");
+  const sim::TeachRun taught = Teach(world, kSeed);
+  sim::ExperimentOptions options;
+  options.start_offset_m = 0.5;
+  options.start_yaw_rad = engine::DegToRad(30.0);
+  double farthest_m = 0.0;
+  for (const uint64_t seed : {kSeed + 1, kSeed + 2}) {
+    engine::Result<sim::RepeatRun> run = sim::Repeat(
+        world, taught, 0, engine::RepeatDirection::kForward, seed, options);
+    ASSERT_TRUE(run.has_value()) << run.error().message;
+    const double off_m = std::hypot(
+        run->world_from_start.x_m - taught.world_from_start.x_m,
+        run->world_from_start.y_m - taught.world_from_start.y_m);
+    farthest_m = std::max(farthest_m, off_m);
+    std::printf("start %.2f m off, yaw %+.1f deg: ", off_m,
+                engine::RadToDeg(engine::WrapToPi(
+                    run->world_from_start.yaw_rad -
+                    taught.world_from_start.yaw_rad)));
+    Print("indoor-lab forward from an offset start", taught.map, *run);
+    EXPECT_TRUE(run->goal_reached) << "repeat seed " << seed;
+    EXPECT_GT(run->progress, 0.95) << "repeat seed " << seed;
+  }
+  EXPECT_GT(farthest_m, 0.3);  // the draws did put it well off
+}
+
+// A third of the furniture moved 0.5–0.8 m and a tenth taken away between
+// teach and repeat: δ_t at the goal never gets down to the absolute goal
+// threshold, yet the goal is announced at its minimum, where it is.
+TEST(TeachRepeatSim, IndoorLabArrivesDespiteMovedFurniture) {
+  const sim::World world = LoadWorld("indoor-lab");
+  sim::ExperimentOptions options;
+  options.start_offset_m = 0.0;
+  options.start_yaw_rad = 0.0;
+  options.change.cluster_moved_share = 0.3;
+  options.change.cluster_removed_share = 0.1;
+  options.change.moved_min_m = 0.5;
+  options.change.moved_max_m = 0.8;
+  engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, options);
+  ASSERT_TRUE(taught.has_value()) << taught.error().message;
+  for (const uint64_t seed : {kSeed + 1, kSeed + 2}) {
+    engine::Result<sim::RepeatRun> run = sim::Repeat(
+        world, *taught, 0, engine::RepeatDirection::kForward, seed, options);
+    ASSERT_TRUE(run.has_value()) << run.error().message;
+    Print("indoor-lab forward, furniture moved", taught->map, *run);
+    EXPECT_TRUE(run->goal_reached) << "repeat seed " << seed;
+    EXPECT_LT(run->goal_error_m, 0.25) << "repeat seed " << seed;
+  }
+}
+
+// Homing in the open (outdoor-campus, reverse): the goal viewframe's
+// landmarks are mostly far, δ_t changes little over the last metre, and
+// the goal must still be announced where it is, not short of it.
+TEST(TeachRepeatSim, OutdoorCampusHomesPreciselyToTheOrigin) {
+  const sim::World world = LoadWorld("outdoor-campus");
+  sim::ExperimentOptions options;
+  options.start_offset_m = 0.0;
+  options.start_yaw_rad = 0.0;
+  engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, options);
+  ASSERT_TRUE(taught.has_value()) << taught.error().message;
+  engine::Result<sim::RepeatRun> run = sim::Repeat(
+      world, *taught, 0, engine::RepeatDirection::kReverse, kSeed + 1, options);
+  ASSERT_TRUE(run.has_value()) << run.error().message;
+  Print("outdoor-campus reverse", taught->map, *run);
+  EXPECT_TRUE(run->goal_reached);
+  EXPECT_LT(run->goal_error_m, 0.15);
+  EXPECT_LE(run->repeat_time_ratio, 1.5);
 }
 
 // The Teacher's route frame over a whole teach with long links and the

@@ -121,6 +121,8 @@ class PlanarWorld {
   }
 
   const std::vector<PlanarLandmark>& landmarks() const { return landmarks_; }
+  // To change the scene between teach and repeat (moved furniture).
+  std::vector<PlanarLandmark>& mutable_landmarks() { return landmarks_; }
   std::mt19937_64& random() { return random_; }
 
  private:

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -477,6 +478,118 @@ TEST(Repeater, TooDeepATrimEndsInTheSearchAndAStop) {
   EXPECT_LE(fastest_mps, RepeaterOptions{}.max_linear_mps);
 }
 
+// The wheels' odometry of the unicycle: exact here, the Repeater only uses
+// its changes.
+TeachOdometry OdometryOf(const PlanarPose2& pose) {
+  return {pose.x_m, pose.y_m, pose.yaw_rad};
+}
+
+// Frames 20..32 (2.6 s, shorter than lost_timeout) see nothing, as behind
+// a person passing close by. The median window carries the robot through
+// the first k_max - 1 of them either way; after that, with odometry, it
+// drives on along its last direction, turned by the wheels' yaw, and still
+// reaches the goal; without it stands still until the view is back.
+TEST(Repeater, CoastsOnOdometryThroughAShortBlindSpell) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  for (const bool with_odometry : {true, false}) {
+    Repeater repeater = NewRepeater(map, RepeaterOptions{});
+    PlanarPose2 pose{0.0, 0.0, 0.0};
+    double blind_driven_m = 0.0;
+    double blind_max_abs_y_m = 0.0;
+    int coasting = 0;
+    for (int tick = 0; tick < 600 && !repeater.goal_reached(); ++tick) {
+      Observation o = world.Observe(pose, tick * kFrameS);
+      const bool blind = tick >= 20 && tick < 33;
+      if (blind) o.landmarks.clear();
+      Result<RepeatTelemetry> t = repeater.Step(
+          o, with_odometry ? std::optional(OdometryOf(pose)) : std::nullopt);
+      ASSERT_TRUE(t.has_value()) << t.error().message;
+      coasting += t->coasting ? 1 : 0;
+      const PlanarPose2 before = pose;
+      test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
+                  pose);
+      if (blind && tick >= 20 + RepeaterOptions{}.k_max) {
+        blind_driven_m += std::hypot(pose.x_m - before.x_m, pose.y_m - before.y_m);
+        blind_max_abs_y_m = std::max(blind_max_abs_y_m, std::abs(pose.y_m));
+      }
+      EXPECT_NE(t->mode, RepeatMode::kSearching) << "tick " << tick;
+    }
+    EXPECT_TRUE(repeater.goal_reached()) << with_odometry;
+    if (with_odometry) {
+      EXPECT_GT(blind_driven_m, 0.1);
+      EXPECT_LT(blind_max_abs_y_m, kPathTolM);
+      EXPECT_GE(coasting, 6);
+    } else {
+      EXPECT_EQ(blind_driven_m, 0.0);
+      EXPECT_EQ(coasting, 0);
+    }
+  }
+}
+
+// Between teach and repeat a third of the near landmarks around the goal
+// moved 0.5 m (furniture): δ_t at the goal never falls to the absolute
+// goal threshold any more, but it still has a clear minimum there, and the
+// goal is announced at it.
+TEST(Repeater, ReachesTheGoalAfterFurnitureNearItMoved) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  int moved = 0;
+  for (test::PlanarLandmark& l : world.mutable_landmarks()) {
+    if (l.far || l.position_m.x() < 6.0 || l.position_m.y() < 0.0) continue;
+    if (moved++ % 2 != 0) continue;  // every other one on the left side
+    l.position_m += Eigen::Vector3d(0.3, 0.4, 0.0);
+  }
+  ASSERT_GT(moved, 40);
+
+  const RepeatRun run = RepeatClosedLoop(world, map, RepeaterOptions{},
+                                         {0.0, 0.1, DegToRad(10.0)},
+                                         /*max_ticks=*/600);
+
+  EXPECT_TRUE(run.goal_reached);
+  const Eigen::Vector3d goal =
+      map.viewframe(map.viewframe_count() - 1).position_in_route;
+  EXPECT_LT(DistanceTo(run.end, goal), 0.25)
+      << "stopped at x " << run.end.x_m << ", the goal at " << goal.x();
+}
+
+// Open ground: the nearest landmarks 6–12 m to the side, a far horizon:
+// the goal is announced where δ_t passed its minimum, close to the goal.
+// (The early announcement the minimum rule prevents shows on
+// outdoor-campus, tests/experiment: this world is not open enough for it.)
+TEST(Repeater, StopsAtTheGoalInTheOpen) {
+  PlanarWorldOptions open;
+  open.near_count = 300;
+  open.near_min_m = 6.0;
+  open.near_max_m = 12.0;
+  open.max_range_m = 25.0;
+  open.visibility_ratio = 4.0;
+  PlanarWorld world(open);
+  const LtMap map = TeachStraightRoute(world);
+
+  const RepeatRun run = RepeatClosedLoop(world, map, RepeaterOptions{},
+                                         {0.0, 0.0, 0.0}, /*max_ticks=*/800);
+
+  EXPECT_TRUE(run.goal_reached);
+  const Eigen::Vector3d goal =
+      map.viewframe(map.viewframe_count() - 1).position_in_route;
+  EXPECT_LT(DistanceTo(run.end, goal), 0.15)
+      << "stopped at x " << run.end.x_m << ", the goal at " << goal.x();
+}
+
+TEST(Repeater, RejectsNonFiniteOdometry) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  Repeater repeater = NewRepeater(map, RepeaterOptions{});
+
+  Result<RepeatTelemetry> t = repeater.Step(
+      world.Observe({0.0, 0.0, 0.0}, 0.0),
+      TeachOdometry{0.0, std::nan(""), 0.0});
+
+  ASSERT_FALSE(t.has_value());
+  EXPECT_EQ(t.error().pointer, "/odometry");
+}
+
 TEST(Repeater, CreateNeedsACompleteMap) {
   Result<LtMap> map = LtMap::Create(LtMap::Options{});
   ASSERT_TRUE(map.has_value());
@@ -532,6 +645,15 @@ TEST(RepeaterOptions, ValidateNamesTheField) {
   options = RepeaterOptions{};
   options.stop_heading_rad = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/stop_heading_rad");
+  options = RepeaterOptions{};
+  options.delta_t_trim = 0.95;
+  EXPECT_EQ(options.Validate().error().pointer, "/delta_t_trim");
+  options = RepeaterOptions{};
+  options.passed_rise = 1.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/passed_rise");
+  options = RepeaterOptions{};
+  options.coast_speed_fraction = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/coast_speed_fraction");
 }
 
 }  // namespace
