@@ -74,12 +74,14 @@ ltnav_test(NAME db_test LABELS unit db
 ltnav_test(NAME server_test LABELS unit server
   SRCS
     server/auth_test.cc
+    server/check_stop_test.cc
     server/camera_handlers_test.cc
     server/bench_zinf_test.cc
     server/foxglove_protocol_test.cc
     server/log_test.cc
     server/metrics_test.cc
     server/parser_fuzz_test.cc
+    server/descriptor_stats_test.cc
     server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
