@@ -17,6 +17,7 @@ ltnav_library(NAME engine
     ltmap/synthetic_route.cc
     teach_repeat/repeater.cc
     teach_repeat/teacher.cc
+    teach_repeat/viewframe_trigger.cc
     vision/features.cc
     vision/front_end.cc
     vision/matcher.cc

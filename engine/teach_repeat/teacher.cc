@@ -41,11 +41,7 @@ Status TeacherOptions::Validate() const {
   if (Status s = Prefixed(match.Validate(), "/match"); !s) return s;
   if (Status s = Prefixed(zinf.Validate(), "/zinf"); !s) return s;
   if (Status s = Prefixed(map.Validate(), "/map"); !s) return s;
-  if (!(delta_t_threshold > 0.0) || !std::isfinite(delta_t_threshold)) {
-    return InvalidArgument("delta_t_threshold must be finite and > 0, got " +
-                               std::to_string(delta_t_threshold),
-                           "/delta_t_threshold");
-  }
+  if (Status s = ViewframeTriggerOptions::Validate(); !s) return s;
   if (!(huber_b > 0.0) || !std::isfinite(huber_b)) {
     return InvalidArgument(
         "huber_b must be finite and > 0, got " + std::to_string(huber_b),
@@ -55,11 +51,6 @@ Status TeacherOptions::Validate() const {
     return InvalidArgument(
         "max_missed_frames must be >= 0, got " + std::to_string(max_missed_frames),
         "/max_missed_frames");
-  }
-  if (min_tracked_from_viewframe < 0) {
-    return InvalidArgument("min_tracked_from_viewframe must be >= 0, got " +
-                               std::to_string(min_tracked_from_viewframe),
-                           "/min_tracked_from_viewframe");
   }
   if (!(max_stored_parallax_rad > 0.0)) {
     return InvalidArgument("max_stored_parallax_rad must be > 0, got " +
@@ -90,24 +81,6 @@ Status TeacherOptions::Validate() const {
     return InvalidArgument("odometry_yaw_gate_per_rad must be finite and >= 0, got " +
                                std::to_string(odometry_yaw_gate_per_rad),
                            "/odometry_yaw_gate_per_rad");
-  }
-  if (!(min_viewframe_spacing_m >= 0.0) || !std::isfinite(min_viewframe_spacing_m)) {
-    return InvalidArgument("min_viewframe_spacing_m must be finite and >= 0, got " +
-                               std::to_string(min_viewframe_spacing_m),
-                           "/min_viewframe_spacing_m");
-  }
-  if (!(max_viewframe_spacing_m >= 0.0) || !std::isfinite(max_viewframe_spacing_m)) {
-    return InvalidArgument("max_viewframe_spacing_m must be finite and >= 0, got " +
-                               std::to_string(max_viewframe_spacing_m),
-                           "/max_viewframe_spacing_m");
-  }
-  if (max_viewframe_spacing_m > 0.0 &&
-      max_viewframe_spacing_m <= min_viewframe_spacing_m) {
-    return InvalidArgument(
-        "max_viewframe_spacing_m must be 0 or > min_viewframe_spacing_m (" +
-            std::to_string(min_viewframe_spacing_m) + "), got " +
-            std::to_string(max_viewframe_spacing_m),
-        "/max_viewframe_spacing_m");
   }
   if (min_viewframe_landmarks < 1) {
     return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
@@ -171,6 +144,7 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
     }
   }
   teacher.tracker_.Hold(descriptors, ids);
+  teacher.trigger_.OnViewframe(ids);
   teacher.route_from_viewframe_ = Eigen::Matrix3d::Identity();
   teacher.frames_ = 1;  // the interrupted teach had frames
   teacher.last_frame_added_ = true;
@@ -182,7 +156,8 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
     : options_(options),
       map_(std::move(map)),
       tracker_(options.match, options.max_missed_frames),
-      zinf_(options.zinf, seed) {}
+      zinf_(options.zinf, seed),
+      trigger_(options, options.max_missed_frames + 1) {}
 
 bool Teacher::YawAgreesWithOdometry(
     const Eigen::Matrix3d& route_from_body,
@@ -341,8 +316,8 @@ Result<TeachStep> Teacher::Observe(
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
-  // sides rotation-compensated into the route frame.
-  bool trigger = frames_ == 2 && map_.viewframe_count() == 0;
+  // sides rotation-compensated into the route frame; the trigger decides.
+  ViewframeTrigger::Frame trigger_frame;
   if (map_.viewframe_count() > 0) {
     if (!inliers.empty()) {
       std::vector<Bearing> reference;
@@ -356,25 +331,16 @@ Result<TeachStep> Teacher::Observe(
       Result<double> delta = DeltaT(reference, current, options_.huber_b);
       LTNAV_CHECK(delta.has_value()) << delta.error().message;
       step.delta_t = *delta;
+      trigger_frame.delta_t = *delta;
     }
-    trigger = step.delta_t > options_.delta_t_threshold ||
-              step.tracked_from_viewframe < options_.min_tracked_from_viewframe;
+    for (int i : current_index) trigger_frame.tracked_ids.push_back(current_.track_ids[i]);
     if (odometry_ && viewframe_odometry_) {
-      const double driven = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
-                                        odometry_->y_m - viewframe_odometry_->y_m);
-      if (options_.min_viewframe_spacing_m > 0.0 &&
-          driven < options_.min_viewframe_spacing_m &&
-          step.tracked_from_viewframe >= options_.min_tracked_from_viewframe) {
-        trigger = false;
-      }
-      if (options_.max_viewframe_spacing_m > 0.0 &&
-          driven >= options_.max_viewframe_spacing_m) {
-        trigger = true;
-      }
+      trigger_frame.driven_m = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
+                                          odometry_->y_m - viewframe_odometry_->y_m);
     }
-  } else if (frames_ > 2) {
-    trigger = true;  // the first viewframe waits for enough survivors
   }
+  step.trigger = trigger_.Update(trigger_frame);
+  const bool trigger = step.trigger != ViewframeTriggerReason::kNone;
 
   last_frame_added_ = false;
   if (trigger && rotation_established_) {
@@ -430,6 +396,10 @@ Status Teacher::AddViewframe(
     while (static_cast<int>(links_.size()) > options_.route_link_viewframes)
       links_.pop_front();
   }
+  std::vector<uint64_t> ids;
+  ids.reserve(bearings.size());
+  for (const auto& [id, bearing] : bearings) ids.push_back(id);
+  trigger_.OnViewframe(ids);
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
   viewframe_odometry_ = odometry_;

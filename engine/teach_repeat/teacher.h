@@ -49,12 +49,16 @@
 #include "engine/common/observation.h"
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/teach_repeat/viewframe_trigger.h"
 #include "engine/vision/matcher.h"
 #include "engine/zinf/zinf_estimator.h"
 
 namespace ltnav::engine {
 
-struct TeacherOptions {
+// The viewframe trigger's options (delta_t_threshold, min_tracked_fraction,
+// min_tracked_from_viewframe, min/max_viewframe_spacing_m) are the base:
+// see viewframe_trigger.h.
+struct TeacherOptions : ViewframeTriggerOptions {
   MatchOptions match;
   // A track missed by the detector is held this many frames and re-matched
   // by descriptor (FeatureTracker): one missed detection must not end a
@@ -75,13 +79,7 @@ struct TeacherOptions {
     o.alive_fraction = 0.0;
     return o;
   }();
-  // δ_t of Eq. 1 against the last viewframe above this adds a viewframe.
-  double delta_t_threshold = 2e-5;  // as SyntheticRouteOptions
-  double huber_b = 0.01;            // b of the Pseudo-Huber cost in Eq. 1
-  // Fewer landmarks still tracked from the last viewframe than this adds a
-  // viewframe too: δ_t over too few is meaningless and the next frames
-  // could not be related to the last viewframe at all.
-  int min_tracked_from_viewframe = 30;
+  double huber_b = 0.01;  // b of the Pseudo-Huber cost in Eq. 1 (δ_t)
   // A viewframe needs at least this many landmarks that survived the
   // volatile check; a trigger with fewer waits for a better frame.
   int min_viewframe_landmarks = 20;
@@ -127,15 +125,6 @@ struct TeacherOptions {
   double odometry_yaw_gate_rad = 0.0174532925199432958;      // 1°
   double odometry_yaw_gate_per_m = 0.0523598775598298873;    // 3°/m
   double odometry_yaw_gate_per_rad = 0.05;
-  // With odometry: viewframes are at least min_viewframe_spacing_m apart
-  // (δ_t grows with (distance / range)², so a fixed δ_t puts viewframes
-  // every few cm between near walls), and at most max_viewframe_spacing_m
-  // (an open place with only far landmarks still gets viewframes to home
-  // on). 0 switches each bound off. Without odometry only δ_t and the
-  // tracked count trigger.
-  double min_viewframe_spacing_m = 0.0;
-  double max_viewframe_spacing_m = 0.0;
-
   // Names the field, the value and the rule.
   Status Validate() const;
 };
@@ -148,6 +137,9 @@ struct TeachStep {
   // found no rotation against it: then only the tracked count triggers).
   double delta_t = 0.0;
   int tracked_from_viewframe = 0;  // landmarks matched to the last viewframe
+  // Why a viewframe was asked for this frame (viewframe_trigger.h); kNone
+  // when it was not. A trigger can be held back (too few survivors).
+  ViewframeTriggerReason trigger = ViewframeTriggerReason::kNone;
   ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
   bool rotation_from_viewframe = false;  // else integrated frame to frame
   // The route frame came from a long link (step 1 of the class comment)
@@ -231,6 +223,7 @@ class Teacher {
   LtMap map_;
   FeatureTracker tracker_;
   ZinfEstimator zinf_;
+  ViewframeTrigger trigger_;
   std::optional<TeachOdometry> odometry_;           // at this frame
   std::optional<TeachOdometry> previous_odometry_;  // at the previous frame
   std::optional<TeachOdometry> viewframe_odometry_;  // at the last viewframe
