@@ -7,7 +7,9 @@
 // more than max_stored_parallax_rad since it was stored is stored again
 // (so upper nodes keep the far landmarks, paper §III); every stored bearing
 // is rotation-compensated into the route frame; δ_t (Eq. 1) between the last
-// viewframe and now triggers the next viewframe; a triggered viewframe keeps
+// viewframe and now, the landmarks still tracked from it and whether Z∞
+// relates this frame to it decide the next viewframe (ViewframeTrigger,
+// viewframe_trigger.h); a triggered viewframe keeps
 // only the landmarks also matched in the previous image (volatile ones are
 // rejected); the map prunes itself online when LtMap::Options::budget_bytes
 // is set.
