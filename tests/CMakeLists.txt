@@ -33,6 +33,12 @@ ltnav_test(NAME vision_any_size_test LABELS vision
   SRCS engine/vision/any_size_test.cc
   DEPS ltnav::engine opencv_imgcodecs)
 
+# The ring estimator on every shared image set and on shifted, cropped and
+# scaled copies, against tests/data/rims (slow: some 300 estimates).
+ltnav_test(NAME vision_rims_test LABELS vision
+  SRCS engine/vision/ring_rims_test.cc
+  DEPS ltnav::engine opencv_imgcodecs)
+
 ltnav_test(NAME drivers_test LABELS unit drivers
   SRCS
     drivers/base_spec_test.cc
@@ -75,12 +81,14 @@ ltnav_test(NAME db_test LABELS unit db
 ltnav_test(NAME server_test LABELS unit server
   SRCS
     server/auth_test.cc
+    server/check_stop_test.cc
     server/camera_handlers_test.cc
     server/bench_zinf_test.cc
     server/foxglove_protocol_test.cc
     server/log_test.cc
     server/metrics_test.cc
     server/parser_fuzz_test.cc
+    server/descriptor_stats_test.cc
     server/experiment_command_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
