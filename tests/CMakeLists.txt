@@ -16,6 +16,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/ltmap/similarity_test.cc
     engine/teach_repeat/repeater_test.cc
     engine/teach_repeat/teacher_test.cc
+    engine/teach_repeat/viewframe_trigger_test.cc
     engine/vision/features_test.cc
     engine/vision/front_end_test.cc
     engine/vision/matcher_test.cc
@@ -30,6 +31,12 @@ ltnav_test(NAME engine_test LABELS unit engine
 # images up to 5120 x 4096; not in `unit`, which also runs under ASan).
 ltnav_test(NAME vision_any_size_test LABELS vision
   SRCS engine/vision/any_size_test.cc
+  DEPS ltnav::engine opencv_imgcodecs)
+
+# The ring estimator on every shared image set and on shifted, cropped and
+# scaled copies, against tests/data/rims (slow: some 300 estimates).
+ltnav_test(NAME vision_rims_test LABELS vision
+  SRCS engine/vision/ring_rims_test.cc
   DEPS ltnav::engine opencv_imgcodecs)
 
 ltnav_test(NAME drivers_test LABELS unit drivers
@@ -74,13 +81,16 @@ ltnav_test(NAME db_test LABELS unit db
 ltnav_test(NAME server_test LABELS unit server
   SRCS
     server/auth_test.cc
+    server/check_stop_test.cc
     server/camera_handlers_test.cc
     server/bench_zinf_test.cc
     server/foxglove_protocol_test.cc
     server/log_test.cc
     server/metrics_test.cc
     server/parser_fuzz_test.cc
+    server/descriptor_stats_test.cc
     server/experiment_command_test.cc
+    server/flags_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
     server/request_guard_test.cc
@@ -108,6 +118,7 @@ add_dependencies(ltnav_test_support ltnav)
 ltnav_test(NAME api_test LABELS api
   SRCS
     api/serve_smoke_test.cc
+    api/contract_api_test.cc
     api/browser_guard_api_test.cc
     api/json_schema_test.cc
     api/platform_api_test.cc
@@ -119,12 +130,25 @@ ltnav_test(NAME api_test LABELS api
   DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
     opencv_imgcodecs)
 
+# The command line: the real ltnav binary, every subcommand's flags, exit
+# codes, --help and --json (seconds; not `unit`, which also runs under ASan).
+ltnav_test(NAME cli_test LABELS cli
+  SRCS cli/cli_test.cc
+  DEPS ltnav::test_support ltnav::drivers nlohmann_json::nlohmann_json
+    opencv_imgcodecs opencv_imgproc)
+
 # The Foxglove client library (npm @foxglove/ws-protocol) against the server.
 add_test(NAME api.foxglove_client
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/foxglove_test/foxglove_client_test.sh
           $<TARGET_FILE:ltnav> ${CMAKE_CURRENT_BINARY_DIR}/foxglove_client)
 set_tests_properties(api.foxglove_client PROPERTIES LABELS api TIMEOUT 180
   SKIP_RETURN_CODE 77)
+
+# The OpenAPI file linted by @redocly/cli (locked in tests/contract, installed
+# by deploy/setup.sh) and every schema file compiled by ajv in strict mode.
+add_test(NAME api.openapi_lint
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/contract/lint_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(api.openapi_lint PROPERTIES LABELS api TIMEOUT 120)
 
 # The Python client (proto/python/ltnav_client.py), module and CLI, against the
 # server with auth off and on.
