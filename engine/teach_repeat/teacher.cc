@@ -13,6 +13,8 @@ namespace ltnav::engine {
 namespace {
 
 constexpr double kUnitNormTol = 1e-6;
+// Gauss-Newton steps of the ground-motion refinement (it converges in a few).
+constexpr int kGroundMotionIterations = 20;
 
 double YawOf(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
 
@@ -25,6 +27,59 @@ Eigen::Matrix3d RotationZ(double yaw) {
   r(1, 0) = std::sin(yaw);
   r(1, 1) = std::cos(yaw);
   return r;
+}
+
+// Ground motion between two views from matched bearings: the rotation about
+// the vertical and the horizontal direction of travel that make every
+// landmark coplanar with the two view points (the epipolar constraint
+// d · (a × t) = 0 with a the reference bearing, d the current one turned
+// into the reference frame and t the travel direction), each residual
+// normalised by its predicted standard deviation (Sampson) and weighted by
+// Cauchy, Gauss-Newton to convergence from `rotation` and `t`. Returns
+// false (inputs unchanged) when the normal equations are singular.
+bool RefineGroundMotion(const std::vector<BearingMatch>& matches,
+                        const std::vector<int>& points, double noise_rad,
+                        double cauchy_sigmas, int max_iterations,
+                        Eigen::Matrix3d& rotation, Eigen::Vector3d& t) {
+  if (points.size() < 3) return false;
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  Eigen::Matrix3d r = RotationZ(YawOf(rotation));
+  Eigen::Vector3d tt(t.x(), t.y(), 0.0);
+  if (tt.norm() < 1e-9) return false;
+  tt.normalize();
+  const double noise2 = noise_rad * noise_rad;
+  const double c2 = cauchy_sigmas * cauchy_sigmas;
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d g = Eigen::Vector2d::Zero();
+    const Eigen::Vector3d dt_dalpha = z.cross(tt);
+    for (int i : points) {
+      const Eigen::Vector3d& a = matches[i].bearing_in_reference;
+      const Eigen::Vector3d d = r * matches[i].bearing_in_current;
+      const Eigen::Vector3d a_x_t = a.cross(tt);
+      const double e = d.dot(a_x_t);
+      const Eigen::Vector3d grad_d = a_x_t - a_x_t.dot(d) * d;
+      const Eigen::Vector3d t_x_d = tt.cross(d);
+      const Eigen::Vector3d grad_a = t_x_d - t_x_d.dot(a) * a;
+      const double s2 = noise2 * (grad_d.squaredNorm() + grad_a.squaredNorm());
+      if (s2 < 1e-18) continue;
+      const double info = 1.0 / s2;
+      const double w = matches[i].weight * info / (1.0 + e * e * info / c2);
+      const Eigen::Vector2d j(d.cross(a_x_t).dot(z),
+                              d.dot(a.cross(dt_dalpha)));
+      h += w * j * j.transpose();
+      g += w * j * e;
+    }
+    if (!(h.determinant() > 1e-12 * (1.0 + h.squaredNorm()))) return false;
+    const Eigen::Vector2d step = h.ldlt().solve(-g);
+    if (!step.allFinite()) return false;
+    r = RotationZ(step(0)) * r;
+    tt = RotationZ(step(1)) * tt;
+    if (std::abs(step(0)) < 1e-7 && std::abs(step(1)) < 1e-7) break;
+  }
+  rotation = r;
+  t = tt;
+  return true;
 }
 
 Status Prefixed(Status status, const std::string& prefix) {
@@ -41,11 +96,7 @@ Status TeacherOptions::Validate() const {
   if (Status s = Prefixed(match.Validate(), "/match"); !s) return s;
   if (Status s = Prefixed(zinf.Validate(), "/zinf"); !s) return s;
   if (Status s = Prefixed(map.Validate(), "/map"); !s) return s;
-  if (!(delta_t_threshold > 0.0) || !std::isfinite(delta_t_threshold)) {
-    return InvalidArgument("delta_t_threshold must be finite and > 0, got " +
-                               std::to_string(delta_t_threshold),
-                           "/delta_t_threshold");
-  }
+  if (Status s = ViewframeTriggerOptions::Validate(); !s) return s;
   if (!(huber_b > 0.0) || !std::isfinite(huber_b)) {
     return InvalidArgument(
         "huber_b must be finite and > 0, got " + std::to_string(huber_b),
@@ -55,11 +106,6 @@ Status TeacherOptions::Validate() const {
     return InvalidArgument(
         "max_missed_frames must be >= 0, got " + std::to_string(max_missed_frames),
         "/max_missed_frames");
-  }
-  if (min_tracked_from_viewframe < 0) {
-    return InvalidArgument("min_tracked_from_viewframe must be >= 0, got " +
-                               std::to_string(min_tracked_from_viewframe),
-                           "/min_tracked_from_viewframe");
   }
   if (!(max_stored_parallax_rad > 0.0)) {
     return InvalidArgument("max_stored_parallax_rad must be > 0, got " +
@@ -91,23 +137,13 @@ Status TeacherOptions::Validate() const {
                                std::to_string(odometry_yaw_gate_per_rad),
                            "/odometry_yaw_gate_per_rad");
   }
-  if (!(min_viewframe_spacing_m >= 0.0) || !std::isfinite(min_viewframe_spacing_m)) {
-    return InvalidArgument("min_viewframe_spacing_m must be finite and >= 0, got " +
-                               std::to_string(min_viewframe_spacing_m),
-                           "/min_viewframe_spacing_m");
-  }
-  if (!(max_viewframe_spacing_m >= 0.0) || !std::isfinite(max_viewframe_spacing_m)) {
-    return InvalidArgument("max_viewframe_spacing_m must be finite and >= 0, got " +
-                               std::to_string(max_viewframe_spacing_m),
-                           "/max_viewframe_spacing_m");
-  }
-  if (max_viewframe_spacing_m > 0.0 &&
-      max_viewframe_spacing_m <= min_viewframe_spacing_m) {
+  if (gap_fill.top_levels < 0 || gap_fill.max_hamming_bits < 0 ||
+      gap_fill.max_hamming_bits > 512 ||
+      !(gap_fill.max_angle_rad >= 0.0 && gap_fill.max_angle_rad < 3.14159265358979323846)) {
     return InvalidArgument(
-        "max_viewframe_spacing_m must be 0 or > min_viewframe_spacing_m (" +
-            std::to_string(min_viewframe_spacing_m) + "), got " +
-            std::to_string(max_viewframe_spacing_m),
-        "/max_viewframe_spacing_m");
+        "gap_fill needs top_levels >= 0, max_hamming_bits in [0, 512] and "
+        "max_angle_rad in [0, pi)",
+        "/gap_fill");
   }
   if (min_viewframe_landmarks < 1) {
     return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
@@ -171,6 +207,7 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
     }
   }
   teacher.tracker_.Hold(descriptors, ids);
+  teacher.trigger_.OnViewframe(ids);
   teacher.route_from_viewframe_ = Eigen::Matrix3d::Identity();
   teacher.frames_ = 1;  // the interrupted teach had frames
   teacher.last_frame_added_ = true;
@@ -182,7 +219,23 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
     : options_(options),
       map_(std::move(map)),
       tracker_(options.match, options.max_missed_frames),
-      zinf_(options.zinf, seed) {}
+      zinf_(options.zinf, seed),
+      trigger_(options, options.max_missed_frames + 1) {}
+
+Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
+                                      const ZinfEstimate& estimate) const {
+  if (!options_.ground_motion) return estimate.reference_from_current;
+  Eigen::Matrix3d rotation = RotationZ(YawOf(estimate.reference_from_current));
+  if (!estimate.has_homing_direction()) return rotation;
+  std::vector<int> points = estimate.far_inliers;
+  points.insert(points.end(), estimate.near_inliers.begin(),
+                estimate.near_inliers.end());
+  Eigen::Vector3d t = estimate.homing_direction_in_reference;
+  RefineGroundMotion(matches, points, options_.zinf.bearing_noise_rad,
+                     options_.zinf.translation_threshold_sigmas,
+                     kGroundMotionIterations, rotation, t);
+  return rotation;
+}
 
 bool Teacher::YawAgreesWithOdometry(
     const Eigen::Matrix3d& route_from_body,
@@ -249,6 +302,8 @@ Result<TeachStep> Teacher::Observe(
   // dominated by the few wrong matches (Pseudo-Huber grows linearly).
   std::vector<int> inliers;
   Eigen::Matrix3d viewframe_from_body = Eigen::Matrix3d::Identity();
+  // The rotation the route frame chains (Z∞'s, or refined as ground motion).
+  Eigen::Matrix3d route_link_rotation = Eigen::Matrix3d::Identity();
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
@@ -270,6 +325,7 @@ Result<TeachStep> Teacher::Observe(
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
                      estimate->near_inliers.end());
+      route_link_rotation = LinkRotation(matches, *estimate);
     }
   }
   // 1. The route frame against the oldest kept viewframe that still shares
@@ -304,7 +360,7 @@ Result<TeachStep> Teacher::Observe(
   // 2. Chaining from the last viewframe.
   if (!have_route && have_rotation) {
     const Eigen::Matrix3d chained =
-        route_from_viewframe_ * viewframe_from_body;
+        route_from_viewframe_ * route_link_rotation;
     if (YawAgreesWithOdometry(chained, route_from_viewframe_,
                               viewframe_odometry_)) {
       route_from_body_ = chained;
@@ -325,7 +381,7 @@ Result<TeachStep> Teacher::Observe(
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     if (estimate->has_rotation()) {
       const Eigen::Matrix3d integrated =
-          route_from_previous_ * estimate->reference_from_current;
+          route_from_previous_ * LinkRotation(f2f, *estimate);
       if (YawAgreesWithOdometry(integrated, route_from_previous_,
                                 previous_odometry_)) {
         route_from_body_ = integrated;
@@ -341,8 +397,8 @@ Result<TeachStep> Teacher::Observe(
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
-  // sides rotation-compensated into the route frame.
-  bool trigger = frames_ == 2 && map_.viewframe_count() == 0;
+  // sides rotation-compensated into the route frame; the trigger decides.
+  ViewframeTrigger::Frame trigger_frame;
   if (map_.viewframe_count() > 0) {
     if (!inliers.empty()) {
       std::vector<Bearing> reference;
@@ -356,25 +412,16 @@ Result<TeachStep> Teacher::Observe(
       Result<double> delta = DeltaT(reference, current, options_.huber_b);
       LTNAV_CHECK(delta.has_value()) << delta.error().message;
       step.delta_t = *delta;
+      trigger_frame.delta_t = *delta;
     }
-    trigger = step.delta_t > options_.delta_t_threshold ||
-              step.tracked_from_viewframe < options_.min_tracked_from_viewframe;
+    for (int i : current_index) trigger_frame.tracked_ids.push_back(current_.track_ids[i]);
     if (odometry_ && viewframe_odometry_) {
-      const double driven = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
-                                        odometry_->y_m - viewframe_odometry_->y_m);
-      if (options_.min_viewframe_spacing_m > 0.0 &&
-          driven < options_.min_viewframe_spacing_m &&
-          step.tracked_from_viewframe >= options_.min_tracked_from_viewframe) {
-        trigger = false;
-      }
-      if (options_.max_viewframe_spacing_m > 0.0 &&
-          driven >= options_.max_viewframe_spacing_m) {
-        trigger = true;
-      }
+      trigger_frame.driven_m = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
+                                          odometry_->y_m - viewframe_odometry_->y_m);
     }
-  } else if (frames_ > 2) {
-    trigger = true;  // the first viewframe waits for enough survivors
   }
+  step.trigger = trigger_.Update(trigger_frame);
+  const bool trigger = step.trigger != ViewframeTriggerReason::kNone;
 
   last_frame_added_ = false;
   if (trigger && rotation_established_) {
@@ -430,6 +477,10 @@ Status Teacher::AddViewframe(
     while (static_cast<int>(links_.size()) > options_.route_link_viewframes)
       links_.pop_front();
   }
+  std::vector<uint64_t> ids;
+  ids.reserve(bearings.size());
+  for (const auto& [id, bearing] : bearings) ids.push_back(id);
+  trigger_.OnViewframe(ids);
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
   viewframe_odometry_ = odometry_;
@@ -449,6 +500,10 @@ Result<LtMap> Teacher::Finish() {
   if (map_.viewframe_count() < 2) {
     return FailedPrecondition("a route needs at least 2 viewframes, got " +
                               std::to_string(map_.viewframe_count()));
+  }
+  if (options_.fill_gaps_at_finish) {
+    Result<int> merged = map_.FillGaps(options_.gap_fill);
+    if (!merged) return merged.error();
   }
   map_.FinishTeach();
   finished_ = true;

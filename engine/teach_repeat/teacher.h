@@ -7,7 +7,9 @@
 // more than max_stored_parallax_rad since it was stored is stored again
 // (so upper nodes keep the far landmarks, paper §III); every stored bearing
 // is rotation-compensated into the route frame; δ_t (Eq. 1) between the last
-// viewframe and now triggers the next viewframe; a triggered viewframe keeps
+// viewframe and now, the landmarks still tracked from it and whether Z∞
+// relates this frame to it decide the next viewframe (ViewframeTrigger,
+// viewframe_trigger.h); a triggered viewframe keeps
 // only the landmarks also matched in the previous image (volatile ones are
 // rejected); the map prunes itself online when LtMap::Options::budget_bytes
 // is set.
@@ -29,6 +31,16 @@
 //     orientation (where no older viewframe shares enough landmarks).
 //  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
 //     base reports odometry), else the orientation is held.
+// Each link's rotation (steps 1–3) is, with ground_motion (the default),
+// refined as the motion of a ground robot: Z∞'s inliers (far and near) fix
+// the rotation about the vertical and the horizontal travel direction
+// together, by the epipolar constraint, Gauss-Newton to convergence; pitch
+// and roll are not chained. Z∞'s 3-D rotation alone absorbs part of the
+// translational parallax of near landmarks into a spurious rotation, about
+// 0.6° of yaw and a growing tilt per indoor-lab viewframe, always the same
+// way (26° by the end of indoor-lab seed 1; 4.7° with ground motion). So
+// the route frame still chains (a fallback in the paper's sense: it is not
+// anchored on the far landmarks yet), but each link is unbiased.
 // Step 1 is off by default (route_link_viewframes 1: chaining, as maps were
 // taught before; see the measurements at that option). With odometry and
 // use_odometry_yaw (off by default), every estimate must turn by what the
@@ -49,12 +61,16 @@
 #include "engine/common/observation.h"
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/teach_repeat/viewframe_trigger.h"
 #include "engine/vision/matcher.h"
 #include "engine/zinf/zinf_estimator.h"
 
 namespace ltnav::engine {
 
-struct TeacherOptions {
+// The viewframe trigger's options (delta_t_threshold, min_tracked_fraction,
+// min_tracked_from_viewframe, min/max_viewframe_spacing_m) are the base:
+// see viewframe_trigger.h.
+struct TeacherOptions : ViewframeTriggerOptions {
   MatchOptions match;
   // A track missed by the detector is held this many frames and re-matched
   // by descriptor (FeatureTracker): one missed detection must not end a
@@ -75,13 +91,7 @@ struct TeacherOptions {
     o.alive_fraction = 0.0;
     return o;
   }();
-  // δ_t of Eq. 1 against the last viewframe above this adds a viewframe.
-  double delta_t_threshold = 2e-5;  // as SyntheticRouteOptions
-  double huber_b = 0.01;            // b of the Pseudo-Huber cost in Eq. 1
-  // Fewer landmarks still tracked from the last viewframe than this adds a
-  // viewframe too: δ_t over too few is meaningless and the next frames
-  // could not be related to the last viewframe at all.
-  int min_tracked_from_viewframe = 30;
+  double huber_b = 0.01;  // b of the Pseudo-Huber cost in Eq. 1 (δ_t)
   // A viewframe needs at least this many landmarks that survived the
   // volatile check; a trigger with fewer waits for a better frame.
   int min_viewframe_landmarks = 20;
@@ -111,6 +121,14 @@ struct TeacherOptions {
   // 0,1,2,3,4 --seeds 10 --start-offset-m 0` reached the goal 9, 10, 10,
   // 8, 5 of 10 (chaining: 10, 10, 10, 10, 9) with path error 0.094 m at
   // trim 0 (0.027 m), and outdoor-campus reverse at trim -4 8/10 (10/10).
+  // Refine every link of the route frame as ground motion (see the class
+  // comment). Largest teach yaw drift (`teach_drift_deg`), seeds 1..4, with:
+  // indoor-lab 4.7, 2.4, 4.1, 2.8°; outdoor-campus 2.0, 4.1, 1.8, 2.6°;
+  // tune-corridor 4.2, 6.5, 6.0, 2.4°; tune-park 3.8, 1.2, 2.4, 1.7°;
+  // tune-warehouse 7.4, 17.6, 10.8, 11.1° (its ~300 viewframes). Without
+  // (chaining Z∞'s 3-D rotation): indoor-lab 26° at seed 1. false: Z∞'s
+  // own 3-D rotation, as maps were taught before.
+  bool ground_motion = true;
   int route_link_viewframes = 1;
   int route_link_min_matches = 40;
   // Use the odometry given to Observe for the yaw gate and the wheel
@@ -127,14 +145,11 @@ struct TeacherOptions {
   double odometry_yaw_gate_rad = 0.0174532925199432958;      // 1°
   double odometry_yaw_gate_per_m = 0.0523598775598298873;    // 3°/m
   double odometry_yaw_gate_per_rad = 0.05;
-  // With odometry: viewframes are at least min_viewframe_spacing_m apart
-  // (δ_t grows with (distance / range)², so a fixed δ_t puts viewframes
-  // every few cm between near walls), and at most max_viewframe_spacing_m
-  // (an open place with only far landmarks still gets viewframes to home
-  // on). 0 switches each bound off. Without odometry only δ_t and the
-  // tracked count trigger.
-  double min_viewframe_spacing_m = 0.0;
-  double max_viewframe_spacing_m = 0.0;
+  // At Finish, merge the copies of far landmarks the teach stored more
+  // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
+  // nodes' common ancestor. Off by default: not yet measured on repeats.
+  bool fill_gaps_at_finish = false;
+  LtMap::GapFillOptions gap_fill;
 
   // Names the field, the value and the rule.
   Status Validate() const;
@@ -148,6 +163,9 @@ struct TeachStep {
   // found no rotation against it: then only the tracked count triggers).
   double delta_t = 0.0;
   int tracked_from_viewframe = 0;  // landmarks matched to the last viewframe
+  // Why a viewframe was asked for this frame (viewframe_trigger.h); kNone
+  // when it was not. A trigger can be held back (too few survivors).
+  ViewframeTriggerReason trigger = ViewframeTriggerReason::kNone;
   ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
   bool rotation_from_viewframe = false;  // else integrated frame to frame
   // The route frame came from a long link (step 1 of the class comment)
@@ -220,6 +238,10 @@ class Teacher {
       const Eigen::Matrix3d& route_from_reference,
       const std::optional<TeachOdometry>& reference_odometry) const;
   Status AddViewframe(const std::optional<Eigen::Vector3d>& position_in_route);
+  // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
+  // own, or with ground_motion its yaw refined as ground motion.
+  Eigen::Matrix3d LinkRotation(const std::vector<BearingMatch>& matches,
+                               const ZinfEstimate& estimate) const;
 
   struct FrameTracks {
     std::vector<LandmarkObservation> landmarks;
@@ -231,6 +253,7 @@ class Teacher {
   LtMap map_;
   FeatureTracker tracker_;
   ZinfEstimator zinf_;
+  ViewframeTrigger trigger_;
   std::optional<TeachOdometry> odometry_;           // at this frame
   std::optional<TeachOdometry> previous_odometry_;  // at the previous frame
   std::optional<TeachOdometry> viewframe_odometry_;  // at the last viewframe
