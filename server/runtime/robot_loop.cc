@@ -160,6 +160,18 @@ void RobotLoop::PublishEvent(const std::string& json) {
 
 namespace {
 
+// The base's odometry as the engine takes it; nothing for a non-finite
+// reading, which the engine would refuse.
+std::optional<engine::TeachOdometry> WheelOdometry(
+    const std::optional<drivers::Odometry>& odometry) {
+  if (!odometry) return std::nullopt;
+  const drivers::PlanarPose& p = odometry->odom_from_body;
+  if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.yaw_rad)) {
+    return std::nullopt;
+  }
+  return engine::TeachOdometry{p.x_m, p.y_m, p.yaw_rad};
+}
+
 LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message = {}) {
   LoopEvent e;
   e.kind = kind;
@@ -338,14 +350,8 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     // UDP base's ODOM datagrams); never the simulator's true pose. The
     // Teacher uses only its changes, so a resumed teach gets it too. A
     // non-finite reading is left out rather than failing the teach.
-    std::optional<engine::TeachOdometry> wheels;
-    if (odometry) {
-      const drivers::PlanarPose& p = odometry->odom_from_body;
-      if (std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad)) {
-        wheels = engine::TeachOdometry{p.x_m, p.y_m, p.yaw_rad};
-      }
-    }
-    engine::Result<engine::TeachStep> step = t.teacher.Observe(frame, position, wheels);
+    engine::Result<engine::TeachStep> step =
+        t.teacher.Observe(frame, position, WheelOdometry(odometry));
     if (!step) {
       const int64_t id = t.request->operation_id;
       teach_.reset();
@@ -377,7 +383,9 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     r.last_odom = p;
   }
   if (r.paused) return VelocityCommand::Stop();
-  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame);
+  // The same wheel odometry: the Repeater turns its last rotation by the
+  // wheels' yaw between estimates and coasts on it through a blind spell.
+  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, WheelOdometry(odometry));
   if (!tick) {
     LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
     EndRepeat("aborted", now);

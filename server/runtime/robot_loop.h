@@ -14,7 +14,7 @@
 // odometry whenever the base reports it (RobotBase::ReadOdometry: the
 // simulated base's noisy odometry, a P2OS base's, a UDP base's ODOM; never
 // the simulator's true pose, which is for status only); a Repeater that
-// drives the base; see navigation.h for what goes in and out.
+// drives the base, fed the same odometry; see navigation.h for what goes in and out.
 // Thread-safe: Post() and status() from any thread; the rest is the loop's.
 
 #include <atomic>

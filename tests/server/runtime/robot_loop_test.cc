@@ -276,6 +276,8 @@ int TeachViewframes(Wheels wheels) {
   request->checkpoint = false;
   request->options.delta_t_threshold = 1.0;        // δ_t never triggers
   request->options.min_tracked_from_viewframe = 0;  // nor the tracked count
+  request->options.min_tracked_fraction = 0.0;      // nor its share
+  request->options.max_unrelated_frames = 0;        // nor a lost viewframe
   request->options.max_viewframe_spacing_m = 0.4;   // only the wheels do
   LoopCommand start(LoopCommand::Kind::kStartTeach);
   start.teach = request;
