@@ -20,6 +20,7 @@
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
+#include "tests/support/sim_time_clock.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::server::runtime {
@@ -38,16 +39,7 @@ int64_t NowUnixMs() {
       .count();
 }
 
-// Simulated time as the loop's clock. Robot-loop thread only (the simulator
-// advances there).
-class SimTimeClock final : public drivers::Clock {
- public:
-  explicit SimTimeClock(const sim::Simulator& simulator) : simulator_(simulator) {}
-  engine::Timestamp Now() const override { return simulator_.now(); }
-
- private:
-  const sim::Simulator& simulator_;
-};
+using test::SimTimeClock;
 
 // The simulated camera with a hook that runs before each frame on the loop
 // thread: the scripted operator.

@@ -10,6 +10,7 @@
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
+#include "tests/support/sim_time_clock.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -178,16 +179,7 @@ TEST_F(RobotLoopTest, AFullCommandQueueRefusesInsteadOfBlocking) {
 // trigger here, so the map's viewframe count follows the odometry.
 namespace sim = drivers::sim;
 
-// Simulated time as the loop's clock (the simulator advances on the loop
-// thread).
-class SimTimeClock final : public drivers::Clock {
- public:
-  explicit SimTimeClock(const sim::Simulator& simulator) : simulator_(simulator) {}
-  engine::Timestamp Now() const override { return simulator_.now(); }
-
- private:
-  const sim::Simulator& simulator_;
-};
+using test::SimTimeClock;
 
 // The simulated camera; before each frame (on the loop thread) the scripted
 // operator drives straight ahead by teleop for distance_m of true travel,
