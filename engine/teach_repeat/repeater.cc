@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "engine/common/check.h"
+#include "engine/geometry/rotation.h"
 #include "engine/ltmap/similarity.h"
 
 namespace ltnav::engine {
@@ -355,13 +356,9 @@ double Median(std::deque<double> values) {
   return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
+// The rotation about the vertical (the route frame's z) by `yaw_rad`.
 Eigen::Matrix3d YawRotation(double yaw_rad) {
-  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
-  r(0, 0) = std::cos(yaw_rad);
-  r(0, 1) = -std::sin(yaw_rad);
-  r(1, 0) = std::sin(yaw_rad);
-  r(1, 1) = std::cos(yaw_rad);
-  return r;
+  return RotationFromAxisAngle(Eigen::Vector3d::UnitZ(), yaw_rad);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "engine/common/check.h"
+#include "engine/geometry/rotation.h"
 #include "engine/ltmap/similarity.h"
 
 namespace ltnav::engine {
@@ -20,13 +21,9 @@ double YawOf(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
 
-Eigen::Matrix3d RotationZ(double yaw) {
-  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
-  r(0, 0) = std::cos(yaw);
-  r(0, 1) = -std::sin(yaw);
-  r(1, 0) = std::sin(yaw);
-  r(1, 1) = std::cos(yaw);
-  return r;
+// The rotation about the vertical (the route frame's z) by `yaw_rad`.
+Eigen::Matrix3d RotationZ(double yaw_rad) {
+  return RotationFromAxisAngle(Eigen::Vector3d::UnitZ(), yaw_rad);
 }
 
 // Ground motion between two views from matched bearings: the rotation about
