@@ -14,6 +14,7 @@
 #include "drivers/opencv_camera/vision_bench.h"
 #include "drivers/sim/world.h"
 #include "server/cli/flags.h"
+#include "server/cli/vision_command.h"
 #include "server/serve_command.h"
 
 namespace ltnav::server {
@@ -81,13 +82,7 @@ int RunBenchVision(const std::vector<std::string>& args) {
   flags.Integer("--frames", options.frames, 1, 1000000);
   flags.Integer("--features", options.target_features, 1, 100000);
   flags.Integer("--ring-size-px", options.ring_size_px, 0, 8192);
-  flags.Value("--calibration", [&options](const std::string& file) -> std::string {
-    if (file == "auto") return "";
-    std::ifstream in(file);
-    if (!in) return "cannot read " + file;
-    options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
-    return "";
-  });
+  AddCalibrationFlag(flags, options.calibration_json);
   flags.Choice<bool>("--clock", cpu_clock, {{"cpu", true}, {"wall", false}});
   if (const std::optional<int> code = flags.Parse(args)) return *code;
   if (options.input_dir.empty() == options.render_world.empty()) {

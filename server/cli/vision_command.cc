@@ -15,6 +15,16 @@
 
 namespace ltnav::server {
 
+void AddCalibrationFlag(Flags& flags, std::string& calibration_json) {
+  flags.Value("--calibration", [&calibration_json](const std::string& file) -> std::string {
+    if (file == "auto") return "";
+    std::ifstream in(file);
+    if (!in) return "cannot read " + file;
+    calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+    return "";
+  });
+}
+
 std::string VisionUsage() {
   return "usage: ltnav vision estimate REFERENCE CURRENT\n"
          "                             [--calibration FILE|auto] [--panorama]\n"
@@ -99,13 +109,7 @@ int RunVision(const std::vector<std::string>& args) {
   Flags flags("ltnav vision estimate", VisionUsage());
   flags.Switch("--json", json);
   flags.Switch("--panorama", options.panorama_input);
-  flags.Value("--calibration", [&options](const std::string& file) -> std::string {
-    if (file == "auto") return "";
-    std::ifstream in(file);
-    if (!in) return "cannot read " + file;
-    options.calibration_json.assign(std::istreambuf_iterator<char>(in), {});
-    return "";
-  });
+  AddCalibrationFlag(flags, options.calibration_json);
   flags.Positionals(paths);
   if (const std::optional<int> code = flags.Parse(AfterWord(args))) return *code;
   if (paths.size() != 2) return flags.Fail("needs REFERENCE and CURRENT");

@@ -16,4 +16,10 @@ int RunVision(const std::vector<std::string>& args);
 
 std::string VisionUsage();
 
+class Flags;
+// `--calibration FILE|auto` for the commands that open camera images: the
+// file's text goes into `calibration_json`; "auto" (the default) leaves it
+// empty, for the ring estimator. An unreadable file is a usage error.
+void AddCalibrationFlag(Flags& flags, std::string& calibration_json);
+
 }  // namespace ltnav::server
