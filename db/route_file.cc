@@ -153,6 +153,20 @@ std::vector<uint8_t> EncodeRouteFile(const RouteFile& route) {
   return std::move(file.out());
 }
 
+engine::MapByteCost RouteFileByteCost(std::size_t name_bytes) {
+  // EncodeRouteFile field by field: magic, version, body length; the
+  // name, length_m (flag, value), created; the LtMap options; complete,
+  // node count, viewframe count, the two blob lengths; the CRC.
+  engine::MapByteCost cost;
+  cost.fixed_bytes = static_cast<int64_t>(
+      kHeaderBytes + (8 + name_bytes) + (1 + 8) + 8 + (8 + 1 + 1 + 4 + 8) + 1 +
+      8 + 8 + 8 + 8 + kTrailerBytes);
+  cost.landmark_bytes = static_cast<int64_t>(internal::kPackedLandmarkBytes);
+  cost.node_bytes = 4 + 8 + 1;              // parent, count, has ids
+  cost.viewframe_bytes = 4 + 4 + 1 + 3 * 8;  // end, merged, has position, xyz
+  return cost;
+}
+
 engine::Result<RouteFile> DecodeRouteFile(std::span<const uint8_t> bytes) {
   if (bytes.size() < sizeof(kMagic) ||
       std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {

@@ -23,6 +23,7 @@
 
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/ltmap/lt_map_value.h"
 
 namespace ltnav::db {
 
@@ -40,6 +41,12 @@ std::vector<uint8_t> EncodeRouteFile(const RouteFile& route);
 // kInvalidArgument naming what is wrong: not a route file (magic), a newer
 // version, truncated or too long, checksum mismatch, or a broken map.
 engine::Result<RouteFile> DecodeRouteFile(std::span<const uint8_t> bytes);
+
+// The size EncodeRouteFile gives a route named with `name_bytes` bytes,
+// as a linear function of its map's counts (track ids, teach state, not
+// counted: a complete map has none). For pruning to a share of the
+// exported size.
+engine::MapByteCost RouteFileByteCost(std::size_t name_bytes);
 
 // CRC-32 (IEEE 802.3, reflected, as zlib's crc32).
 uint32_t Crc32(std::span<const uint8_t> bytes);

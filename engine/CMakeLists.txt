@@ -12,6 +12,7 @@ ltnav_library(NAME engine
     ltmap/lt_map.cc
     ltmap/lt_map_gaps.cc
     ltmap/lt_map_prune.cc
+    ltmap/lt_map_value.cc
     ltmap/lt_map_snapshot.cc
     ltmap/similarity.cc
     ltmap/synthetic_route.cc

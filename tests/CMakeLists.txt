@@ -13,6 +13,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/ltmap/lt_map_prune_test.cc
     engine/ltmap/lt_map_snapshot_test.cc
     engine/ltmap/lt_map_test.cc
+    engine/ltmap/lt_map_value_test.cc
     engine/ltmap/similarity_test.cc
     engine/teach_repeat/repeater_test.cc
     engine/teach_repeat/teacher_test.cc

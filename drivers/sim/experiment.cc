@@ -143,6 +143,10 @@ engine::Status ExperimentOptions::Validate() const {
                                    "/start_clearance_m");
   }
   if (engine::Status s = change.Validate("/change"); !s) return s;
+  if (engine::Status s = map_cost.Validate(); !s)
+    return Prefixed("map_cost", s.error());
+  if (engine::Status s = value.Validate(); !s)
+    return Prefixed("value", s.error());
   if (!(stalled_limit_s > 0.0)) {
     return engine::InvalidArgument(
         "stalled_limit_s must be > 0, got " + std::to_string(stalled_limit_s),
@@ -335,35 +339,73 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   return run;
 }
 
+const char* PruneMethodName(PruneMethod method) {
+  return method == PruneMethod::kLevels ? "levels" : "value";
+}
+
+engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
+                                     const ExperimentOptions& options) {
+  if (engine::Status s = options.Validate(); !s) return s.error();
+  engine::LtMap map = taught.map;
+  if (!cut.budget_pct) {
+    const int full_height = taught.map.height();
+    if (cut.trim_levels < 0 || cut.trim_levels >= full_height) {
+      return engine::InvalidArgument(
+          "trim " + std::to_string(cut.trim_levels) + " must be in [0, " +
+              std::to_string(full_height) + "), the taught map's height",
+          "/trim");
+    }
+    if (engine::Status s = map.PruneLevels(cut.trim_levels); !s)
+      return Prefixed("prune", s.error());
+    return map;
+  }
+  const double pct = *cut.budget_pct;
+  if (!(pct > 0.0 && pct <= 100.0)) {
+    return engine::InvalidArgument(
+        "budget_pct must be in (0, 100], got " + std::to_string(pct),
+        "/budget_pct");
+  }
+  const auto budget = static_cast<int64_t>(std::floor(
+      static_cast<double>(options.map_cost.Of(taught.map)) * pct / 100.0));
+  const engine::Status pruned =
+      cut.method == PruneMethod::kLevels
+          ? engine::PruneLevelsToBudget(map, budget, options.map_cost)
+          : engine::PruneByValue(map, budget, options.map_cost, options.value);
+  if (!pruned) return Prefixed("prune", pruned.error());
+  return map;
+}
+
 engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                  int trim_levels,
                                  engine::RepeatDirection direction,
                                  uint64_t seed,
                                  const ExperimentOptions& options) {
-  if (engine::Status s = options.Validate(); !s) return s.error();
-  const int full_height = taught.map.height();
-  if (trim_levels < 0 || trim_levels >= full_height) {
-    return engine::InvalidArgument(
-        "trim " + std::to_string(trim_levels) + " must be in [0, " +
-            std::to_string(full_height) + "), the taught map's height",
-        "/trim");
-  }
+  return Repeat(world, taught, MapCut{trim_levels, std::nullopt, PruneMethod::kLevels},
+                direction, seed, options);
+}
+
+engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
+                                 const MapCut& cut,
+                                 engine::RepeatDirection direction,
+                                 uint64_t seed,
+                                 const ExperimentOptions& options) {
+  engine::Result<engine::LtMap> cut_map = CutMap(taught, cut, options);
+  if (!cut_map) return cut_map.error();
+  const engine::LtMap& map = *cut_map;
   const auto wall_start = std::chrono::steady_clock::now();
 
-  engine::LtMap map = taught.map;
-  if (engine::Status s = map.PruneLevels(trim_levels); !s)
-    return Prefixed("prune", s.error());
-
   RepeatRun r;
-  r.trim = trim_levels;
+  r.trim = cut.budget_pct ? 0 : cut.trim_levels;
+  r.budget_pct = cut.budget_pct;
+  r.prune_method = cut.budget_pct ? cut.method : PruneMethod::kLevels;
   r.direction = direction;
   r.seed = seed;
   r.height = map.height();
   r.viewframes = map.viewframe_count();
   const engine::MemoryUsage memory = map.Memory();
   r.landmarks = memory.landmark_count;
-  r.memory_bytes = memory.total_bytes();
-  const int64_t full_bytes = taught.map.Memory().total_bytes();
+  r.memory_bytes = options.map_cost.Of(memory);
+  const int64_t full_bytes = options.map_cost.Of(taught.map);
   r.memory_pct = full_bytes > 0 ? 100.0 * static_cast<double>(r.memory_bytes) /
                                       static_cast<double>(full_bytes)
                                 : 0.0;

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,7 @@
 #include "engine/common/angles.h"
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "engine/teach_repeat/repeater.h"
 #include "engine/teach_repeat/teacher.h"
 
@@ -104,9 +106,17 @@ struct ExperimentOptions {
   std::function<void(const engine::RepeatTelemetry&, const PlanarPose&)>
       on_repeat_tick;
 
+  // How a map's bytes are counted for RepeatRun::memory_pct and for a
+  // MapCut's budget_pct (the export format's size in `ltnav experiment`).
+  // Default: the in-memory accounting, LtMap::Memory().
+  engine::MapByteCost map_cost;
+  // Value pruning's parameters (MapCut::method kValue).
+  engine::ValueOptions value;
+
   // Names the field, the value and the rule.
   engine::Status Validate() const;
 };
+
 
 // The route frame of a run: the body frame at the first teach frame.
 struct RouteFrame {
@@ -135,8 +145,34 @@ struct TeachRun {
   double teach_speed_mps = 0.0;
 };
 
+// How a repeat's map is cut from the taught one.
+enum class PruneMethod {
+  kLevels,  // whole lowest levels (the paper's trims)
+  kValue,   // least valuable landmarks first (engine/ltmap/lt_map_value.h)
+};
+
+const char* PruneMethodName(PruneMethod method);
+
+struct MapCut {
+  // With no budget: this many levels cut.
+  int trim_levels = 0;
+  // Otherwise: pruned until the map's bytes (ExperimentOptions::map_cost)
+  // are at most this percent of the untrimmed map's, by `method` (levels:
+  // as few whole levels as reach it).
+  std::optional<double> budget_pct;
+  PruneMethod method = PruneMethod::kValue;
+};
+
+// The taught map cut as `cut` says. kInvalidArgument for a trim outside
+// [0, height), a budget outside (0, 100], or a budget the method cannot
+// reach (below the map cut to its root, or without landmarks).
+engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
+                                     const ExperimentOptions& options);
+
 struct RepeatRun {
-  int trim = 0;  // levels cut from the taught map
+  int trim = 0;  // levels cut from the taught map (with no budget)
+  std::optional<double> budget_pct;  // the MapCut's budget, when it had one
+  PruneMethod prune_method = PruneMethod::kLevels;
   engine::RepeatDirection direction = engine::RepeatDirection::kForward;
   uint64_t seed = 0;
   // The trimmed map.
@@ -200,6 +236,12 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
 // Not reaching the goal is a result (goal_reached false), not an error.
 engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                  int trim_levels,
+                                 engine::RepeatDirection direction,
+                                 uint64_t seed,
+                                 const ExperimentOptions& options);
+// The same with the map cut as `cut` says (CutMap).
+engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
+                                 const MapCut& cut,
                                  engine::RepeatDirection direction,
                                  uint64_t seed,
                                  const ExperimentOptions& options);

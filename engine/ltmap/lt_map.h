@@ -113,6 +113,11 @@ class LtMap {
   int64_t MinimumBytes() const;
   // For every trim level 0..height()-1, what PruneLevels(trim) would leave.
   std::vector<PrunePreviewRow> PreviewPrune() const;
+  // Keeps in node n the landmarks i with keep[n][i] set and deletes the
+  // others; nodes and viewframes stay (a node may end up empty). The tool of
+  // value pruning (lt_map_value.h). kInvalidArgument, map unchanged, when
+  // `keep` does not have one flag per stored landmark.
+  Status KeepLandmarks(const std::vector<std::vector<bool>>& keep);
 
   // --- Gap filling (§IV) ---------------------------------------------------
   // Matches the landmarks of the upper levels against all others

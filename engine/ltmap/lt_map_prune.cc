@@ -378,6 +378,43 @@ void LtMap::CompressChains() {
   Renumber(removed);
 }
 
+Status LtMap::KeepLandmarks(const std::vector<std::vector<bool>>& keep) {
+  if (keep.size() != nodes_.size()) {
+    return InvalidArgument("keep has " + std::to_string(keep.size()) +
+                               " nodes, the map " +
+                               std::to_string(nodes_.size()),
+                           "/keep");
+  }
+  for (std::size_t n = 0; n < nodes_.size(); ++n) {
+    if (keep[n].size() != nodes_[n].landmarks.size()) {
+      return InvalidArgument(
+          "keep[" + std::to_string(n) + "] has " +
+              std::to_string(keep[n].size()) + " flags, node " +
+              std::to_string(n) + " holds " +
+              std::to_string(nodes_[n].landmarks.size()) + " landmarks",
+          "/keep/" + std::to_string(n));
+    }
+  }
+  for (std::size_t n = 0; n < nodes_.size(); ++n) {
+    Node& node = nodes_[n];
+    const auto kept = static_cast<std::size_t>(
+        std::count(keep[n].begin(), keep[n].end(), true));
+    if (kept == node.landmarks.size()) continue;
+    std::vector<Landmark> landmarks;
+    std::vector<uint64_t> ids;
+    landmarks.reserve(kept);  // capacity == size: exact accounting
+    if (!node.track_ids.empty()) ids.reserve(kept);
+    for (std::size_t i = 0; i < node.landmarks.size(); ++i) {
+      if (!keep[n][i]) continue;
+      landmarks.push_back(node.landmarks[i]);
+      if (!node.track_ids.empty()) ids.push_back(node.track_ids[i]);
+    }
+    node.landmarks.swap(landmarks);
+    node.track_ids.swap(ids);
+  }
+  return OkStatus();
+}
+
 std::vector<LtMap::PrunePreviewRow> LtMap::PreviewPrune() const {
   std::vector<PrunePreviewRow> rows;
   LtMap trimmed = *this;

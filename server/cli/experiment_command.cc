@@ -21,6 +21,7 @@
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
 #include "engine/common/result.h"
+#include "db/route_file.h"
 #include "server/cli/flags.h"
 #include "server/serve_command.h"
 
@@ -70,6 +71,10 @@ void SwitchOff(const std::string& part, sim::ChangeOptions& c) {
 struct ExperimentArgs {
   std::string world;
   std::vector<int> trims;  // levels cut; empty: every level of the map
+  // Instead of trims: percent of the untrimmed map's exported bytes.
+  std::vector<double> budgets_pct;
+  sim::PruneMethod prune = sim::PruneMethod::kValue;
+  bool prune_given = false;
   engine::RepeatDirection direction = engine::RepeatDirection::kForward;
   int seeds = 1;
   int64_t seed_base = 1;
@@ -105,6 +110,28 @@ std::string ParseTrims(const std::string& text, std::vector<int>& out) {
   return "";
 }
 
+// "100,60,40,25": percents of the untrimmed map's bytes.
+std::string ParseBudgets(const std::string& text, std::vector<double>& out) {
+  const std::string bad =
+      "must be a comma-separated list of numbers in (0, 100] such as "
+      "100,60,40,25, got '" + text + "'";
+  std::vector<double> budgets;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() ||
+        !(v > 0.0 && v <= 100.0)) {
+      return bad;
+    }
+    budgets.push_back(v);
+  }
+  if (budgets.empty() || text.back() == ',') return bad;
+  out = std::move(budgets);
+  return "";
+}
+
 std::string ParseWithout(const std::string& text, std::vector<std::string>& out) {
   std::stringstream in(text);
   std::string item;
@@ -127,8 +154,27 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
                                        ExperimentArgs& out) {
   Flags flags("ltnav experiment", ExperimentUsage());
   flags.Text("--world", out.world).Required();
-  flags.Value("--trims",
-              [&out](const std::string& v) { return ParseTrims(v, out.trims); });
+  bool trims_given = false;
+  bool budgets_given = false;
+  flags.Value("--trims", [&out, &trims_given](const std::string& v) {
+    trims_given = true;
+    return ParseTrims(v, out.trims);
+  });
+  flags.Value("--budget-pct", [&out, &budgets_given](const std::string& v) {
+    budgets_given = true;
+    return ParseBudgets(v, out.budgets_pct);
+  });
+  flags.Value("--prune", [&out](const std::string& v) -> std::string {
+    out.prune_given = true;
+    if (v == "value") {
+      out.prune = sim::PruneMethod::kValue;
+    } else if (v == "levels") {
+      out.prune = sim::PruneMethod::kLevels;
+    } else {
+      return MustBeOneOf({"value", "levels"}, v);
+    }
+    return "";
+  });
   flags.Choice<engine::RepeatDirection>(
       "--direction", out.direction,
       {{"forward", engine::RepeatDirection::kForward},
@@ -157,7 +203,17 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
     out.plot = v;
     return "";
   });
-  return flags.Parse(args);
+  if (const std::optional<int> code = flags.Parse(args)) return code;
+  if (trims_given && budgets_given) {
+    return flags.Fail(
+        "--budget-pct: cannot be combined with --trims (a row is a trim level "
+        "or a memory budget, not both)");
+  }
+  if (out.prune_given && !budgets_given) {
+    return flags.Fail(
+        "--prune: applies to --budget-pct only (--trims cuts whole levels)");
+  }
+  return std::nullopt;
 }
 
 const char* DirectionName(engine::RepeatDirection d) {
@@ -167,6 +223,7 @@ const char* DirectionName(engine::RepeatDirection d) {
 // One table row: the runs of one trim level over the seeds.
 struct Row {
   int trim = 0;
+  std::optional<double> budget_pct;  // a budget row instead of a trim row
   std::vector<sim::RepeatRun> runs;  // the seeds whose map had the level
   int reached = 0;
   int reached_25cm = 0;  // reached, and within kTightGoalM of the goal
@@ -225,12 +282,27 @@ std::string Cell(double v, const char* format) {
   return text;
 }
 
+std::string BudgetLabel(double pct) {
+  char text[24];
+  std::snprintf(text, sizeof(text), "%g%%", pct);
+  return text;
+}
+
 // The paper writes trims negative: "8 (-2)". (snprintf: g++ 12 warns
 // falsely on "-" + std::to_string.)
 std::string TrimLabel(int trim) {
   char text[16];
   std::snprintf(text, sizeof(text), trim == 0 ? "%d" : "-%d", trim);
   return text;
+}
+
+std::string CutLabel(const sim::MapCut& cut) {
+  return cut.budget_pct ? BudgetLabel(*cut.budget_pct)
+                        : TrimLabel(cut.trim_levels);
+}
+
+std::string RowLabel(const Row& row) {
+  return row.budget_pct ? BudgetLabel(*row.budget_pct) : TrimLabel(row.trim);
 }
 
 double Height(const sim::RepeatRun& r) { return r.height; }
@@ -267,7 +339,8 @@ drivers::RoutePlot MakePlot(const sim::World& world,
   for (const sim::RepeatRun& r : runs) {
     char label[96];
     std::snprintf(label, sizeof(label), "repeat, height %d (%s): %s", r.height,
-                  TrimLabel(r.trim).c_str(),
+                  r.budget_pct ? BudgetLabel(*r.budget_pct).c_str()
+                               : TrimLabel(r.trim).c_str(),
                   r.goal_reached ? "goal reached" : "goal NOT reached");
     plot.series.push_back(
         {label, r.repeat_path_in_world, r.viewframes_in_world});
@@ -305,6 +378,7 @@ std::string SeedRange(int64_t base, int count) {
 
 std::string ExperimentUsage() {
   return "usage: ltnav experiment --world NAME|FILE [--trims 0,1,2,...]\n"
+         "                        [--budget-pct 100,60,40,25 [--prune value|levels]]\n"
          "                        [--direction forward|reverse] [--seeds N] "
          "[--seed-base N]\n"
          "                        [--camera bearing|render] "
@@ -321,6 +395,17 @@ std::string ExperimentUsage() {
          "  --trims LIST            levels to cut, e.g. 0,1,2 or 0,-2 (same "
          "meaning);\n"
          "                          default: every level of the taught map\n"
+         "  --budget-pct LIST       instead of --trims: one row per memory "
+         "budget, in\n"
+         "                          percent of the untrimmed map's bytes as "
+         "the route\n"
+         "                          file (export) writes them, e.g. "
+         "100,60,40,25\n"
+         "  --prune M               how a budget is reached: value (least "
+         "valuable\n"
+         "                          landmarks first, every viewframe kept; "
+         "default) or\n"
+         "                          levels (as few whole levels as reach it)\n"
          "  --direction D           forward: from the start along the route;\n"
          "                          reverse: from its end home to the origin "
          "(default\n"
@@ -387,15 +472,20 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.change = sim::ChangeFor(a.change);
   for (const std::string& part : a.without) SwitchOff(part, options.change);
   if (a.camera == CameraKind::kRender) UseRenderedCamera(options);
+  // Percent of the map's bytes as the export format (the route file)
+  // writes them, for the memory column and the budgets.
+  options.map_cost = db::RouteFileByteCost(world->name.size());
+  const bool by_budget = !a.budgets_pct.empty();
   std::vector<Row> rows;
-  const auto row_for = [&](int trim) -> Row& {
+  const auto row_for = [&](int trim, std::optional<double> budget) -> Row& {
     for (Row& r : rows) {
-      if (r.trim == trim) return r;
+      if (r.trim == trim && r.budget_pct == budget) return r;
     }
-    rows.push_back(Row{trim, {}, 0, 0, 0, 0});
+    rows.push_back(Row{trim, budget, {}, 0, 0, 0, 0});
     return rows.back();
   };
-  for (int trim : a.trims) row_for(trim);
+  for (int trim : a.trims) row_for(trim, std::nullopt);
+  for (double pct : a.budgets_pct) row_for(0, pct);
   double sim_time_s = 0.0;
   double teach_sim_time_s = 0.0;
   std::optional<drivers::RoutePlot> plot;
@@ -409,29 +499,45 @@ int RunExperiment(const std::vector<std::string>& args) {
     }
     sim_time_s += taught->sim_time_s;
     teach_sim_time_s += taught->sim_time_s;
-    std::vector<int> trims = a.trims;
-    if (trims.empty()) {
-      for (int t = 0; t < taught->map.height(); ++t) trims.push_back(t);
+    std::vector<sim::MapCut> cuts;
+    for (double pct : a.budgets_pct) cuts.push_back({0, pct, a.prune});
+    for (int trim : a.trims) cuts.push_back({trim, std::nullopt, a.prune});
+    if (cuts.empty()) {
+      for (int t = 0; t < taught->map.height(); ++t)
+        cuts.push_back({t, std::nullopt, a.prune});
     }
     std::vector<sim::RepeatRun> seed_runs;
     std::cerr << "seed " << seed << ": taught " << taught->map.viewframe_count()
-              << " viewframes, height " << taught->map.height() << " in "
+              << " viewframes, height " << taught->map.height() << ", "
+              << options.map_cost.Of(taught->map) << " bytes, in "
               << Cell(taught->sim_time_s, "%.1f") << " s simulated\n";
-    for (int trim : trims) {
-      Row& row = row_for(trim);
-      if (trim >= taught->map.height()) {
-        std::cerr << "seed " << seed << ": trim " << TrimLabel(trim)
+    for (const sim::MapCut& cut : cuts) {
+      Row& row = row_for(cut.trim_levels, cut.budget_pct);
+      const std::string label = CutLabel(cut);
+      if (!cut.budget_pct && cut.trim_levels >= taught->map.height()) {
+        std::cerr << "seed " << seed << ": trim " << label
                   << " skipped: the map has only " << taught->map.height()
                   << " levels (counted as goal not reached)\n";
         continue;
       }
+      if (cut.budget_pct) {
+        // A budget the pruner cannot reach is a result like a missing level.
+        engine::Result<engine::LtMap> cut_map =
+            sim::CutMap(*taught, cut, options);
+        if (!cut_map) {
+          std::cerr << "seed " << seed << ": budget " << label
+                    << " skipped: " << cut_map.error().message
+                    << " (counted as goal not reached)\n";
+          continue;
+        }
+      }
       // The repeat's own noise and start offset: a stream of its own, the
-      // same for every trim of this seed (the trims differ by the map only).
+      // same for every cut of this seed (the cuts differ by the map only).
       engine::Result<sim::RepeatRun> run =
-          sim::Repeat(*world, *taught, trim, a.direction,
+          sim::Repeat(*world, *taught, cut, a.direction,
                       sim::RepeatSeed(static_cast<uint64_t>(seed)), options);
       if (!run) {
-        std::cerr << "ltnav experiment: seed " << seed << ", trim " << trim
+        std::cerr << "ltnav experiment: seed " << seed << ", " << label
                   << ": " << run.error().message << "\n";
         return 1;
       }
@@ -441,7 +547,8 @@ int RunExperiment(const std::vector<std::string>& args) {
           run->goal_reached && run->goal_error_m <= kTightGoalM ? 1 : 0;
       row.searched += run->searched ? 1 : 0;
       row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
-      std::cerr << "seed " << seed << ": trim " << TrimLabel(trim) << " "
+      std::cerr << "seed " << seed << ": " << (cut.budget_pct ? "budget " : "trim ")
+                << label << " "
                 << (run->goal_reached ? "goal reached" : "goal NOT reached")
                 << " (" << engine::RepeatModeName(run->final_mode)
                 << (run->goal_announced && !run->goal_reached
@@ -450,7 +557,8 @@ int RunExperiment(const std::vector<std::string>& args) {
                         : "")
                 << ", goal error " << Cell(run->goal_error_m, "%.2f")
                 << " m, progress " << Cell(100.0 * run->progress, "%.0f")
-                << " %, " << run->lost_frames << " lost frames, "
+                << " %, memory " << Cell(run->memory_pct, "%.1f") << " %, "
+                << run->lost_frames << " lost frames, "
                 << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
       row.runs.push_back(*run);
       seed_runs.push_back(std::move(*run));
@@ -485,7 +593,12 @@ int RunExperiment(const std::vector<std::string>& args) {
             << sim::ChangeLevelName(a.change)
             << " (means over seeds; viewframe error "
             << "over the runs that reached a viewframe, '-' when none did)\n";
-  report << "height (trim)  viewframes  landmarks  memory [%]  "
+  if (by_budget) {
+    report << "memory budget: percent of the untrimmed map's exported bytes, "
+              "pruned by "
+           << sim::PruneMethodName(a.prune) << "\n";
+  }
+  report << (by_budget ? "height (budget)" : "  height (trim)") << "  viewframes  landmarks  memory [%]  "
                "viewframe error [m]  path error [m]  goal error [m]  "
                "progress [%]  lost frames  goal reached (0.5 m)  "
                "(0.25 m)\n";
@@ -493,11 +606,11 @@ int RunExperiment(const std::vector<std::string>& args) {
   for (const Row& row : rows) {
     const double height = Mean(row.runs, Height);
     const std::string height_trim =
-        Cell(height, "%.4g") + " (" + TrimLabel(row.trim) + ")";
+        Cell(height, "%.4g") + " (" + RowLabel(row) + ")";
     char line[320];
     std::snprintf(
         line, sizeof(line),
-        "%13s  %10s  %9s  %10s  %19s  %14s  %14s  %12s  %11s  %17d/%d  "
+        "%15s  %10s  %9s  %10s  %19s  %14s  %14s  %12s  %11s  %17d/%d  "
         "%6d/%d\n",
         height_trim.c_str(), Cell(Mean(row.runs, Viewframes), "%.4g").c_str(),
         Cell(Mean(row.runs, Landmarks), "%.0f").c_str(),
@@ -510,7 +623,11 @@ int RunExperiment(const std::vector<std::string>& args) {
         row.reached_25cm, a.seeds);
     report << line;
     json_rows.push_back({
-        {"trim", row.trim},
+        {"trim", row.budget_pct ? nlohmann::ordered_json(nullptr)
+                                : nlohmann::ordered_json(row.trim)},
+        {"budget_pct", row.budget_pct ? nlohmann::ordered_json(*row.budget_pct)
+                                      : nlohmann::ordered_json(nullptr)},
+        {"prune", row.budget_pct ? sim::PruneMethodName(a.prune) : "levels"},
         {"height", Number(height)},
         {"viewframes", Number(Mean(row.runs, Viewframes))},
         {"landmarks", Number(Mean(row.runs, Landmarks))},
@@ -536,11 +653,12 @@ int RunExperiment(const std::vector<std::string>& args) {
   }
   // The teach's route-frame yaw error against the truth (worst seed), the
   // map's density and the repeat's duration against the teach's.
-  report << "trim  teach drift [deg]  viewframes/m  repeat time / teach\n";
+  report << (by_budget ? "budget" : "  trim")
+         << "  teach drift [deg]  viewframes/m  repeat time / teach\n";
   for (const Row& row : rows) {
     char line[128];
-    std::snprintf(line, sizeof(line), "%4s  %17s  %12s  %19s\n",
-                  TrimLabel(row.trim).c_str(),
+    std::snprintf(line, sizeof(line), "%6s  %17s  %12s  %19s\n",
+                  RowLabel(row).c_str(),
                   Cell(Max(row.runs, TeachDrift), "%.2f").c_str(),
                   Cell(Mean(row.runs, ViewframesPerM), "%.2f").c_str(),
                   Cell(Mean(row.runs, RepeatTimeRatio), "%.2f").c_str());

@@ -1,0 +1,318 @@
+#include "engine/ltmap/lt_map_value.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <numeric>
+#include <string>
+#include <utility>
+
+#include "engine/common/angles.h"
+#include "engine/common/check.h"
+#include "engine/geometry/bearing.h"
+
+namespace ltnav::engine {
+namespace {
+
+// The azimuth sector of a landmark, 0..sectors-1.
+int Sector(const Landmark& l, int sectors) {
+  const double u = (WrapToPi(l.azimuth_rad) + kPi) / (2.0 * kPi);
+  return std::clamp(static_cast<int>(u * sectors), 0, sectors - 1);
+}
+
+// Node n's landmarks in keeping order: round after round, the most
+// valuable remaining landmark of every azimuth sector (sectors whose best
+// is worth more first), so any prefix is spread over azimuth and holds
+// the most valuable landmarks of each sector.
+std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
+                                  const std::vector<LandmarkValue>& values,
+                                  int sectors) {
+  std::vector<std::vector<int32_t>> by_sector(sectors);
+  for (std::size_t i = 0; i < landmarks.size(); ++i) {
+    by_sector[Sector(landmarks[i], sectors)].push_back(
+        static_cast<int32_t>(i));
+  }
+  for (std::vector<int32_t>& s : by_sector) {
+    std::stable_sort(s.begin(), s.end(), [&values](int32_t a, int32_t b) {
+      return values[a].value > values[b].value;
+    });
+  }
+  std::vector<int32_t> order;
+  order.reserve(landmarks.size());
+  for (std::size_t round = 0; order.size() < landmarks.size(); ++round) {
+    std::vector<int32_t> picks;
+    for (const std::vector<int32_t>& s : by_sector) {
+      if (round < s.size()) picks.push_back(s[round]);
+    }
+    std::stable_sort(picks.begin(), picks.end(),
+                     [&values](int32_t a, int32_t b) {
+                       return values[a].value > values[b].value;
+                     });
+    order.insert(order.end(), picks.begin(), picks.end());
+  }
+  return order;
+}
+
+}  // namespace
+
+int64_t MapByteCost::Of(const MemoryUsage& usage) const {
+  return fixed_bytes + landmark_bytes * usage.landmark_count +
+         node_bytes * usage.node_count +
+         viewframe_bytes * usage.viewframe_count;
+}
+
+Status MapByteCost::Validate() const {
+  if (!(fixed_bytes >= 0 && node_bytes >= 0 && viewframe_bytes >= 0)) {
+    return InvalidArgument(
+        "fixed_bytes, node_bytes and viewframe_bytes must be >= 0, got " +
+            std::to_string(fixed_bytes) + ", " + std::to_string(node_bytes) +
+            ", " + std::to_string(viewframe_bytes),
+        "/cost");
+  }
+  if (!(landmark_bytes > 0)) {
+    return InvalidArgument(
+        "landmark_bytes must be > 0, got " + std::to_string(landmark_bytes),
+        "/cost/landmark_bytes");
+  }
+  return OkStatus();
+}
+
+Status ValueOptions::Validate() const {
+  if (!(same_landmark_max_bits >= 0 && same_landmark_max_bits <= 512)) {
+    return InvalidArgument("same_landmark_max_bits must be in [0, 512], got " +
+                               std::to_string(same_landmark_max_bits),
+                           "/same_landmark_max_bits");
+  }
+  if (search_viewframes < 0) {
+    return InvalidArgument("search_viewframes must be >= 0, got " +
+                               std::to_string(search_viewframes),
+                           "/search_viewframes");
+  }
+  if (!(near_parallax_rad_per_viewframe > 0.0)) {
+    return InvalidArgument(
+        "near_parallax_rad_per_viewframe must be > 0, got " +
+            std::to_string(near_parallax_rad_per_viewframe),
+        "/near_parallax_rad_per_viewframe");
+  }
+  if (!(unknown_homing_value >= 0.0 && unknown_homing_value <= 1.0)) {
+    return InvalidArgument("unknown_homing_value must be in [0, 1], got " +
+                               std::to_string(unknown_homing_value),
+                           "/unknown_homing_value");
+  }
+  if (azimuth_sectors < 1) {
+    return InvalidArgument("azimuth_sectors must be >= 1, got " +
+                               std::to_string(azimuth_sectors),
+                           "/azimuth_sectors");
+  }
+  if (homing_floor < 0 || rotation_floor < 0) {
+    return InvalidArgument("homing_floor and rotation_floor must be >= 0, got " +
+                               std::to_string(homing_floor) + " and " +
+                               std::to_string(rotation_floor),
+                           "/homing_floor");
+  }
+  return OkStatus();
+}
+
+Status PruneLevelsToBudget(LtMap& map, int64_t budget_bytes,
+                           const MapByteCost& cost) {
+  if (Status s = cost.Validate(); !s) return s;
+  if (cost.Of(map) <= budget_bytes) return OkStatus();
+  LtMap trimmed = map;
+  while (cost.Of(trimmed) > budget_bytes && trimmed.height() > 1) {
+    if (Status s = trimmed.PruneLevels(1); !s) return s;
+  }
+  if (cost.Of(trimmed) > budget_bytes) {
+    return InvalidArgument(
+        "budget_bytes " + std::to_string(budget_bytes) +
+            " is below the map cut to its root, " +
+            std::to_string(cost.Of(trimmed)) + " bytes",
+        "/budget_bytes");
+  }
+  map = std::move(trimmed);
+  return OkStatus();
+}
+
+MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
+  LTNAV_CHECK(options.Validate().has_value()) << "invalid ValueOptions";
+  const int nodes = map.node_count();
+  MapValue out;
+  out.nodes.resize(nodes);
+  out.owner.assign(nodes, -1);
+  // The viewframes through each node are consecutive (CheckInvariants):
+  // [first, last].
+  std::vector<int> first(nodes, -1), last(nodes, -1);
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    const int e = map.viewframe(k).end_node;
+    if (out.owner[e] < 0) out.owner[e] = k;
+    for (int n = e; n >= 0; n = map.node_parent(n)) {
+      if (first[n] < 0) first[n] = k;
+      last[n] = k;
+    }
+  }
+  // The viewframe a node's bearings were measured at: its own, else the
+  // first through it.
+  std::vector<int> born(nodes, 0);
+  for (int n = 0; n < nodes; ++n) {
+    born[n] = out.owner[n] >= 0 ? out.owner[n] : std::max(0, first[n]);
+    out.nodes[n].assign(map.node_landmarks(n).size(), LandmarkValue{});
+    for (LandmarkValue& v : out.nodes[n]) v.parallax_rad = std::nan("");
+  }
+  const auto is_below = [&map](int node, int ancestor) {
+    while (map.node_depth(node) > map.node_depth(ancestor)) {
+      node = map.node_parent(node);
+    }
+    return node == ancestor;
+  };
+  // Re-stored copies: for each landmark, the nearest descriptor within
+  // same_landmark_max_bits in the nodes below it born within
+  // search_viewframes after it. The first such copy ends the stored
+  // bearing's validity (the teach stored it again because it moved).
+  std::vector<int> restored_at(0);
+  std::vector<std::vector<int>> valid_until(nodes);
+  for (int n = 0; n < nodes; ++n) {
+    valid_until[n].assign(out.nodes[n].size(), last[n]);
+  }
+  for (int n = 0; n < nodes; ++n) {
+    const std::span<const Landmark> here = map.node_landmarks(n);
+    if (here.empty()) continue;
+    for (int c = n + 1; c < nodes; ++c) {
+      if (born[c] <= born[n] ||
+          born[c] > born[n] + options.search_viewframes || !is_below(c, n)) {
+        continue;
+      }
+      const std::span<const Landmark> below = map.node_landmarks(c);
+      for (std::size_t i = 0; i < here.size(); ++i) {
+        int best_bits = options.same_landmark_max_bits + 1;
+        int best = -1;
+        for (std::size_t j = 0; j < below.size(); ++j) {
+          const int bits =
+              HammingDistance(here[i].descriptor, below[j].descriptor);
+          if (bits < best_bits) {
+            best_bits = bits;
+            best = static_cast<int>(j);
+          }
+        }
+        if (best < 0) continue;
+        const double angle = AngleBetween(here[i].bearing_in_route(),
+                                          below[best].bearing_in_route());
+        const int steps = std::max(1, born[c] - born[n]);
+        LandmarkValue& mine = out.nodes[n][i];
+        if (born[c] - 1 < valid_until[n][i]) valid_until[n][i] = born[c] - 1;
+        if (std::isnan(mine.parallax_rad) || steps < mine.parallax_viewframes) {
+          mine.parallax_rad = angle;
+          mine.parallax_viewframes = steps;
+        }
+        LandmarkValue& theirs = out.nodes[c][best];
+        if (std::isnan(theirs.parallax_rad) ||
+            steps < theirs.parallax_viewframes) {
+          theirs.parallax_rad = angle;
+          theirs.parallax_viewframes = steps;
+        }
+      }
+    }
+  }
+  for (int n = 0; n < nodes; ++n) {
+    const int span = std::max(1, last[n] - born[n] + 1);
+    for (std::size_t i = 0; i < out.nodes[n].size(); ++i) {
+      LandmarkValue& v = out.nodes[n][i];
+      v.homing =
+          std::isnan(v.parallax_rad)
+              ? options.unknown_homing_value
+              : std::clamp(v.parallax_rad / v.parallax_viewframes /
+                               options.near_parallax_rad_per_viewframe,
+                           0.0, 1.0);
+      const int valid = std::max(1, valid_until[n][i] - born[n] + 1);
+      v.rotation = std::clamp(static_cast<double>(valid) / span, 0.0, 1.0);
+      // The node's own viewframe homes on it; the viewframes below use it
+      // for the rotation only. Weighted by how many viewframes each is for.
+      const double below = static_cast<double>(span - 1);
+      v.value = (v.homing + below * v.rotation) / (1.0 + below);
+    }
+  }
+  return out;
+}
+
+Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
+                    const ValueOptions& options) {
+  if (Status s = cost.Validate(); !s) return s;
+  if (Status s = options.Validate(); !s) return s;
+  MemoryUsage usage = map.Memory();
+  if (cost.Of(usage) <= budget_bytes) return OkStatus();
+  MemoryUsage bare = usage;
+  bare.landmark_count = 0;
+  const int64_t bare_bytes = cost.Of(bare);
+  if (budget_bytes < bare_bytes) {
+    return InvalidArgument(
+        "budget_bytes " + std::to_string(budget_bytes) +
+            " is below the map's nodes and viewframes without landmarks, " +
+            std::to_string(bare_bytes) + " bytes",
+        "/budget_bytes");
+  }
+  const int64_t capacity = (budget_bytes - bare_bytes) / cost.landmark_bytes;
+  const MapValue value = MeasureValue(map, options);
+  const int nodes = map.node_count();
+
+  std::vector<int64_t> floor(nodes, 0);
+  int64_t floor_sum = 0;
+  for (int n = 0; n < nodes; ++n) {
+    const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
+    const int64_t want =
+        value.owner[n] >= 0 ? options.homing_floor : options.rotation_floor;
+    floor[n] = std::min(size, want);
+    floor_sum += floor[n];
+  }
+  if (floor_sum > capacity) {
+    // The floors do not fit: each shrinks in proportion.
+    const double scale =
+        static_cast<double>(capacity) / static_cast<double>(floor_sum);
+    floor_sum = 0;
+    for (int n = 0; n < nodes; ++n) {
+      floor[n] = static_cast<int64_t>(std::floor(floor[n] * scale));
+      floor_sum += floor[n];
+    }
+  }
+
+  // Every landmark above its node's floor competes globally: by its value
+  // plus its place in the node's keeping order (so a node keeps a share of
+  // its landmarks in proportion, spread over azimuth, the least valuable
+  // going first).
+  struct Candidate {
+    double score;
+    int32_t node;
+    int32_t index;
+  };
+  std::vector<std::vector<bool>> keep(nodes);
+  std::vector<Candidate> candidates;
+  for (int n = 0; n < nodes; ++n) {
+    const std::span<const Landmark> landmarks = map.node_landmarks(n);
+    keep[n].assign(landmarks.size(), false);
+    const std::vector<int32_t> order =
+        KeepingOrder(landmarks, value.nodes[n], options.azimuth_sectors);
+    const double size = static_cast<double>(landmarks.size());
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      if (static_cast<int64_t>(r) < floor[n]) {
+        keep[n][order[r]] = true;
+        continue;
+      }
+      candidates.push_back({value.nodes[n][order[r]].value +
+                                (1.0 - static_cast<double>(r) / size),
+                            n, order[r]});
+    }
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& a, const Candidate& b) {
+                     return a.score > b.score;
+                   });
+  const int64_t room = capacity - floor_sum;
+  for (int64_t c = 0; c < room && c < static_cast<int64_t>(candidates.size());
+       ++c) {
+    keep[candidates[c].node][candidates[c].index] = true;
+  }
+  if (Status s = map.KeepLandmarks(keep); !s) return s;
+  LTNAV_CHECK(cost.Of(map) <= budget_bytes)
+      << "value pruning left " << cost.Of(map) << " bytes over budget "
+      << budget_bytes;
+  return OkStatus();
+}
+
+}  // namespace ltnav::engine

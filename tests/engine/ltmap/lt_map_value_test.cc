@@ -1,0 +1,236 @@
+#include "engine/ltmap/lt_map_value.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <vector>
+
+#include "engine/ltmap/lt_map.h"
+#include "engine/ltmap/synthetic_route.h"
+#include "tests/support/lt_map_builders.h"
+
+namespace ltnav::engine {
+namespace {
+
+using test::DescriptorFor;
+using test::ExpectValid;
+using test::IdOf;
+using test::Tracked;
+
+// A synthetic teach with real depth and many landmarks per node.
+LtMap SyntheticMap() {
+  SyntheticRouteOptions route_options;
+  route_options.length_m = 30.0;
+  route_options.landmark_count = 1500;
+  const SyntheticRoute route = MakeSyntheticRoute(route_options);
+  Result<LtMap> map = TeachSyntheticRoute(route, LtMap::Options{});
+  EXPECT_TRUE(map.has_value()) << map.error().message;
+  return std::move(map).value();
+}
+
+// Three viewframes. The first tracks ids 1..100; at the second, ids 1..20
+// have moved by 0.1 rad and are stored again (new track ids, the same
+// descriptors, as the teach re-stores a near landmark), ids 21..100 are
+// still tracked, and ids 200..259 are new; the third tracks 21..100 and
+// 200..259 and adds 300..359.
+LtMap RestoredMap() {
+  LtMap map = LtMap::Create(LtMap::Options{}).value();
+  std::vector<TrackedLandmark> first = Tracked(1, 100);
+  EXPECT_TRUE(map.AddViewframe(first, Eigen::Vector3d(0, 0, 0)));
+  std::vector<TrackedLandmark> second = Tracked(21, 80);
+  for (int32_t id = 1; id <= 20; ++id) {
+    const Bearing b = test::BearingFor(id);
+    const AzEl az_el = AzElFromBearing(b);
+    second.push_back({static_cast<uint64_t>(1000 + id), DescriptorFor(id),
+                      BearingFromAzEl(az_el.azimuth_rad + 0.1,
+                                      az_el.elevation_rad)});
+  }
+  for (const TrackedLandmark& t : Tracked(200, 60)) second.push_back(t);
+  EXPECT_TRUE(map.AddViewframe(second, Eigen::Vector3d(1, 0, 0)));
+  std::vector<TrackedLandmark> third = Tracked(21, 80);
+  for (const TrackedLandmark& t : Tracked(200, 60)) third.push_back(t);
+  for (const TrackedLandmark& t : Tracked(300, 60)) third.push_back(t);
+  EXPECT_TRUE(map.AddViewframe(third, Eigen::Vector3d(2, 0, 0)));
+  map.FinishTeach();
+  ExpectValid(map);
+  return map;
+}
+
+int64_t EndNodeLandmarks(const LtMap& map, int k) {
+  return static_cast<int64_t>(
+      map.node_landmarks(map.viewframe(k).end_node).size());
+}
+
+TEST(LtMapValue, ByteCostCountsLikeMemoryByDefault) {
+  const LtMap map = SyntheticMap();
+  EXPECT_EQ(MapByteCost{}.Of(map), map.Memory().total_bytes());
+  const MapByteCost cost{100, 72, 13, 33};
+  const MemoryUsage u = map.Memory();
+  EXPECT_EQ(cost.Of(map), 100 + 72 * u.landmark_count + 13 * u.node_count +
+                              33 * u.viewframe_count);
+  EXPECT_FALSE(MapByteCost({0, 0, 1, 1}).Validate());
+}
+
+TEST(LtMapValue, ARestoredLandmarkShowsItsParallaxAndItsStaleCopyLosesValue) {
+  const LtMap map = RestoredMap();
+  const MapValue value = MeasureValue(map);
+  const int n0 = map.viewframe(0).end_node;
+  const int n1 = map.viewframe(1).end_node;
+  ASSERT_NE(n0, n1);
+  const auto lm0 = map.node_landmarks(n0);
+  const auto lm1 = map.node_landmarks(n1);
+  for (std::size_t i = 0; i < lm0.size(); ++i) {
+    const LandmarkValue& v = value.nodes[n0][i];
+    if (IdOf(lm0[i]) <= 20) {
+      // Stored again one viewframe later, 0.1 rad away: near, and its
+      // stored bearing is stale below.
+      EXPECT_NEAR(v.parallax_rad, 0.1, 1e-3) << IdOf(lm0[i]);
+      EXPECT_EQ(v.parallax_viewframes, 1);
+      EXPECT_DOUBLE_EQ(v.homing, 1.0);
+      EXPECT_LT(v.rotation, 1.0);
+    } else {
+      EXPECT_TRUE(std::isnan(v.parallax_rad)) << IdOf(lm0[i]);
+      EXPECT_DOUBLE_EQ(v.rotation, 1.0);
+    }
+  }
+  int restored = 0;
+  for (std::size_t i = 0; i < lm1.size(); ++i) {
+    if (IdOf(lm1[i]) <= 20) {
+      ++restored;
+      EXPECT_NEAR(value.nodes[n1][i].parallax_rad, 0.1, 1e-3);
+    }
+  }
+  EXPECT_EQ(restored, 20);
+}
+
+TEST(LtMapValue, PruningDropsStaleCopiesBeforeValidOnes) {
+  LtMap map = RestoredMap();
+  const int n0 = map.viewframe(0).end_node;
+  // Room for all but 20 landmarks: exactly the stale copies go from n0.
+  const MemoryUsage u = map.Memory();
+  const int64_t budget =
+      MapByteCost{}.Of(u) - 20 * static_cast<int64_t>(sizeof(Landmark));
+  ValueOptions options;
+  options.homing_floor = 0;
+  options.rotation_floor = 0;
+
+  ASSERT_TRUE(PruneByValue(map, budget, {}, options));
+
+  ExpectValid(map);
+  std::set<int32_t> kept;
+  for (const Landmark& l : map.node_landmarks(n0)) kept.insert(IdOf(l));
+  for (int32_t id = 1; id <= 20; ++id) EXPECT_FALSE(kept.count(id)) << id;
+  EXPECT_EQ(kept.size(), 80u);
+}
+
+TEST(LtMapValue, PruningIsExactToTheBudgetAndKeepsEveryViewframe) {
+  const LtMap full = SyntheticMap();
+  const MapByteCost cost{120, 72, 13, 33};
+  for (double share : {0.8, 0.6, 0.4, 0.25}) {
+    LtMap map = full;
+    const auto budget = static_cast<int64_t>(share * cost.Of(full));
+
+    ASSERT_TRUE(PruneByValue(map, budget, cost)) << share;
+
+    ExpectValid(map);
+    EXPECT_LE(cost.Of(map), budget) << share;
+    EXPECT_LT(budget - cost.Of(map), cost.landmark_bytes) << share;
+    EXPECT_EQ(map.viewframe_count(), full.viewframe_count());
+    EXPECT_EQ(map.node_count(), full.node_count());
+    for (int k = 0; k < map.viewframe_count(); ++k) {
+      EXPECT_EQ(map.viewframe(k).position_in_route,
+                full.viewframe(k).position_in_route);
+    }
+  }
+}
+
+TEST(LtMapValue, EveryViewframeKeepsItsHomingFloorWhenTheBudgetAllows) {
+  const LtMap full = SyntheticMap();
+  LtMap map = full;
+  ValueOptions options;
+  options.homing_floor = 40;
+  const auto budget = static_cast<int64_t>(0.4 * MapByteCost{}.Of(full));
+
+  ASSERT_TRUE(PruneByValue(map, budget, {}, options));
+
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    EXPECT_GE(EndNodeLandmarks(map, k),
+              std::min<int64_t>(40, EndNodeLandmarks(full, k)))
+        << "viewframe " << k;
+  }
+}
+
+TEST(LtMapValue, KeptLandmarksStaySpreadOverAzimuth) {
+  const LtMap full = SyntheticMap();
+  LtMap map = full;
+  const auto budget = static_cast<int64_t>(0.25 * MapByteCost{}.Of(full));
+  ASSERT_TRUE(PruneByValue(map, budget));
+  const auto sectors = [](std::span<const Landmark> landmarks) {
+    std::set<int> s;
+    for (const Landmark& l : landmarks) {
+      s.insert(static_cast<int>((WrapToPi(l.azimuth_rad) + kPi) /
+                                (2.0 * kPi) * 12.0));
+    }
+    return s.size();
+  };
+  for (int n = 0; n < map.node_count(); ++n) {
+    const std::size_t kept = map.node_landmarks(n).size();
+    const std::size_t before = sectors(full.node_landmarks(n));
+    // A node that keeps at least one landmark per sector it had covers them.
+    if (kept >= 12) {
+      EXPECT_EQ(sectors(map.node_landmarks(n)), before) << "node " << n;
+    }
+  }
+}
+
+TEST(LtMapValue, ABudgetBelowTheBareStructureIsRefusedAndTheMapUnchanged) {
+  LtMap map = SyntheticMap();
+  const LtMapSnapshot before = map.Snapshot();
+  const Status s = PruneByValue(map, 10);
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(s.error().pointer, "/budget_bytes");
+  EXPECT_EQ(map.Snapshot(), before);
+}
+
+TEST(LtMapValue, AValuePrunedMapRoundTripsThroughItsSnapshot) {
+  LtMap map = SyntheticMap();
+  ASSERT_TRUE(PruneByValue(map, MapByteCost{}.Of(map) / 3));
+  Result<LtMap> restored = LtMap::FromSnapshot(map.Snapshot());
+  ASSERT_TRUE(restored.has_value()) << restored.error().message;
+  EXPECT_EQ(restored->Snapshot(), map.Snapshot());
+  EXPECT_EQ(restored->Memory().total_bytes(), map.Memory().total_bytes());
+}
+
+TEST(LtMapValue, LevelPruningToABudgetCutsAsFewLevelsAsFit) {
+  const LtMap full = SyntheticMap();
+  const MapByteCost cost;
+  LtMap one = full;
+  ASSERT_TRUE(one.PruneLevels(1));
+  LtMap two = full;
+  ASSERT_TRUE(two.PruneLevels(2));
+  // Between one and two levels cut: two levels.
+  LtMap map = full;
+  ASSERT_TRUE(PruneLevelsToBudget(map, cost.Of(one) - 1, cost));
+  EXPECT_EQ(map.Snapshot(), two.Snapshot());
+  LtMap unchanged = full;
+  ASSERT_TRUE(PruneLevelsToBudget(unchanged, cost.Of(full), cost));
+  EXPECT_EQ(unchanged.Snapshot(), full.Snapshot());
+  LtMap refused = full;
+  EXPECT_FALSE(PruneLevelsToBudget(refused, 10, cost));
+  EXPECT_EQ(refused.Snapshot(), full.Snapshot());
+}
+
+TEST(LtMapValue, KeepLandmarksRefusesAMaskOfTheWrongShape) {
+  LtMap map = RestoredMap();
+  std::vector<std::vector<bool>> keep(map.node_count());
+  const Status s = map.KeepLandmarks(keep);
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_FALSE(map.KeepLandmarks({}));
+}
+
+}  // namespace
+}  // namespace ltnav::engine
