@@ -147,6 +147,8 @@ engine::Status ExperimentOptions::Validate() const {
     return Prefixed("map_cost", s.error());
   if (engine::Status s = value.Validate(); !s)
     return Prefixed("value", s.error());
+  if (engine::Status s = followability.Validate(); !s)
+    return Prefixed("followability", s.error());
   if (!(stalled_limit_s > 0.0)) {
     return engine::InvalidArgument(
         "stalled_limit_s must be > 0, got " + std::to_string(stalled_limit_s),
@@ -409,6 +411,14 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   r.memory_pct = full_bytes > 0 ? 100.0 * static_cast<double>(r.memory_bytes) /
                                       static_cast<double>(full_bytes)
                                 : 0.0;
+  const engine::Followability followable =
+      engine::PredictFollowability(map, options.followability);
+  r.predicted_success = followable.success;
+  r.min_effective_landmarks =
+      followable.effective_landmarks.empty()
+          ? 0.0
+          : *std::min_element(followable.effective_landmarks.begin(),
+                              followable.effective_landmarks.end());
   for (int k = 0; k < map.viewframe_count(); ++k) {
     r.viewframes_in_world.push_back(
         taught.route.WorldFromRoute(map.viewframe(k).position_in_route));

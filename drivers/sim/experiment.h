@@ -112,6 +112,8 @@ struct ExperimentOptions {
   engine::MapByteCost map_cost;
   // Value pruning's parameters (MapCut::method kValue).
   engine::ValueOptions value;
+  // The followability prediction of each repeat's map (RepeatRun).
+  engine::FollowabilityOptions followability;
 
   // Names the field, the value and the rule.
   engine::Status Validate() const;
@@ -181,6 +183,10 @@ struct RepeatRun {
   int64_t landmarks = 0;
   int64_t memory_bytes = 0;
   double memory_pct = 0.0;  // of the untrimmed map
+  // engine::PredictFollowability of the map, before the run: the success
+  // it predicts and the fewest effective homing landmarks of a viewframe.
+  double predicted_success = 0.0;
+  double min_effective_landmarks = 0.0;
   // §VI-A: mean distance between where the robot was when it took a
   // viewframe as reached (each switch, and the goal when reached) and where
   // that viewframe was recorded (after pruning: the centroid of the merged

@@ -104,11 +104,15 @@ Status ValueOptions::Validate() const {
                                std::to_string(azimuth_sectors),
                            "/azimuth_sectors");
   }
-  if (homing_floor < 0 || rotation_floor < 0) {
-    return InvalidArgument("homing_floor and rotation_floor must be >= 0, got " +
-                               std::to_string(homing_floor) + " and " +
-                               std::to_string(rotation_floor),
-                           "/homing_floor");
+  if (homing_floor < 0) {
+    return InvalidArgument(
+        "homing_floor must be >= 0, got " + std::to_string(homing_floor),
+        "/homing_floor");
+  }
+  if (branch_target < 1) {
+    return InvalidArgument(
+        "branch_target must be >= 1, got " + std::to_string(branch_target),
+        "/branch_target");
   }
   return OkStatus();
 }
@@ -221,6 +225,7 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
               : std::clamp(v.parallax_rad / v.parallax_viewframes /
                                options.near_parallax_rad_per_viewframe,
                            0.0, 1.0);
+      v.valid_until_viewframe = valid_until[n][i];
       const int valid = std::max(1, valid_until[n][i] - born[n] + 1);
       v.rotation = std::clamp(static_cast<double>(valid) / span, 0.0, 1.0);
       // The node's own viewframe homes on it; the viewframes below use it
@@ -252,13 +257,16 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
   const MapValue value = MeasureValue(map, options);
   const int nodes = map.node_count();
 
+  const int viewframes = map.viewframe_count();
+  const int sectors = options.azimuth_sectors;
+
+  // Floors: the first homing_floor of each owned node's keeping order.
   std::vector<int64_t> floor(nodes, 0);
   int64_t floor_sum = 0;
   for (int n = 0; n < nodes; ++n) {
     const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
-    const int64_t want =
-        value.owner[n] >= 0 ? options.homing_floor : options.rotation_floor;
-    floor[n] = std::min(size, want);
+    floor[n] = value.owner[n] >= 0 ? std::min<int64_t>(size, options.homing_floor)
+                                   : 0;
     floor_sum += floor[n];
   }
   if (floor_sum > capacity) {
@@ -272,47 +280,147 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
     }
   }
 
-  // Every landmark above its node's floor competes globally: by its value
-  // plus its place in the node's keeping order (so a node keeps a share of
-  // its landmarks in proportion, spread over azimuth, the least valuable
-  // going first).
-  struct Candidate {
-    double score;
-    int32_t node;
-    int32_t index;
-  };
-  std::vector<std::vector<bool>> keep(nodes);
-  std::vector<Candidate> candidates;
-  for (int n = 0; n < nodes; ++n) {
-    const std::span<const Landmark> landmarks = map.node_landmarks(n);
-    keep[n].assign(landmarks.size(), false);
-    const std::vector<int32_t> order =
-        KeepingOrder(landmarks, value.nodes[n], options.azimuth_sectors);
-    const double size = static_cast<double>(landmarks.size());
-    for (std::size_t r = 0; r < order.size(); ++r) {
-      if (static_cast<int64_t>(r) < floor[n]) {
-        keep[n][order[r]] = true;
-        continue;
-      }
-      candidates.push_back({value.nodes[n][order[r]].value +
-                                (1.0 - static_cast<double>(r) / size),
-                            n, order[r]});
+  // The viewframes each node's landmarks serve: [first, last] through it.
+  std::vector<int> first(nodes, -1), last(nodes, -1);
+  for (int k = 0; k < viewframes; ++k) {
+    for (int n = map.viewframe(k).end_node; n >= 0; n = map.node_parent(n)) {
+      if (first[n] < 0) first[n] = k;
+      last[n] = k;
     }
   }
-  std::stable_sort(candidates.begin(), candidates.end(),
-                   [](const Candidate& a, const Candidate& b) {
-                     return a.score > b.score;
-                   });
-  const int64_t room = capacity - floor_sum;
-  for (int64_t c = 0; c < room && c < static_cast<int64_t>(candidates.size());
-       ++c) {
-    keep[candidates[c].node][candidates[c].index] = true;
+  struct Item {
+    int32_t node;
+    int32_t index;
+    int32_t from;  // viewframes served: [from, to]; empty when to < from
+    int32_t to;
+    int32_t sector;
+    bool floor;
+    bool kept;
+  };
+  std::vector<Item> items;
+  std::vector<std::vector<bool>> keep(nodes);
+  // valid[k]: valid landmarks on viewframe k's branch; by_sector[k][s] of
+  // them in sector s; home[k]: landmarks of viewframe k's own end node.
+  std::vector<int64_t> valid(viewframes, 0);
+  std::vector<std::vector<int64_t>> by_sector(viewframes,
+                                              std::vector<int64_t>(sectors, 0));
+  std::vector<int64_t> home(nodes, 0);
+  for (int n = 0; n < nodes; ++n) {
+    const std::span<const Landmark> landmarks = map.node_landmarks(n);
+    keep[n].assign(landmarks.size(), true);
+    home[n] = static_cast<int64_t>(landmarks.size());
+    const std::vector<int32_t> order =
+        KeepingOrder(landmarks, value.nodes[n], sectors);
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      const int32_t i = order[r];
+      Item item{n, i, first[n],
+                std::min(last[n], value.nodes[n][i].valid_until_viewframe),
+                Sector(landmarks[i], sectors),
+                static_cast<int64_t>(r) < floor[n], true};
+      if (item.from < 0) item.to = item.from - 1;  // serves no viewframe
+      for (int k = item.from; k <= item.to; ++k) {
+        ++valid[k];
+        ++by_sector[k][item.sector];
+      }
+      items.push_back(item);
+    }
+  }
+  const int64_t sector_target =
+      std::max<int64_t>(1, options.branch_target / sectors);
+  const auto loss = [&](const Item& item) {
+    double l = 0.0;
+    for (int k = item.from; k <= item.to; ++k) {
+      if (valid[k] <= options.branch_target) l += 1.0;
+      if (by_sector[k][item.sector] <= sector_target) l += 1.0;
+    }
+    const LandmarkValue& v = value.nodes[item.node][item.index];
+    if (value.owner[item.node] >= 0 && home[item.node] <= options.branch_target)
+      l += 1.0 + v.homing;
+    // Ties (nothing left to lose): the least valuable first.
+    return l + 1e-3 * v.value;
+  };
+  // Lazy greedy: losses only grow as landmarks go, so a popped loss that
+  // is still the smallest after recomputing is the true minimum.
+  using Entry = std::pair<double, int32_t>;
+  std::vector<Entry> heap;
+  for (std::size_t j = 0; j < items.size(); ++j) {
+    if (!items[j].floor) heap.emplace_back(loss(items[j]), static_cast<int32_t>(j));
+  }
+  const auto greater = [](const Entry& a, const Entry& b) { return a.first > b.first; };
+  std::make_heap(heap.begin(), heap.end(), greater);
+  int64_t kept = static_cast<int64_t>(items.size());
+  while (kept > capacity && !heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), greater);
+    Entry top = heap.back();
+    heap.pop_back();
+    Item& item = items[top.second];
+    const double now = loss(item);
+    if (!heap.empty() && now > heap.front().first) {
+      heap.emplace_back(now, top.second);
+      std::push_heap(heap.begin(), heap.end(), greater);
+      continue;
+    }
+    item.kept = false;
+    keep[item.node][item.index] = false;
+    --home[item.node];
+    --kept;
+    for (int k = item.from; k <= item.to; ++k) {
+      --valid[k];
+      --by_sector[k][item.sector];
+    }
   }
   if (Status s = map.KeepLandmarks(keep); !s) return s;
   LTNAV_CHECK(cost.Of(map) <= budget_bytes)
       << "value pruning left " << cost.Of(map) << " bytes over budget "
       << budget_bytes;
   return OkStatus();
+}
+
+Status FollowabilityOptions::Validate() const {
+  if (min_translation_landmarks < 0) {
+    return InvalidArgument("min_translation_landmarks must be >= 0, got " +
+                               std::to_string(min_translation_landmarks),
+                           "/min_translation_landmarks");
+  }
+  if (!(effective_landmarks_scale > 0.0)) {
+    return InvalidArgument("effective_landmarks_scale must be > 0, got " +
+                               std::to_string(effective_landmarks_scale),
+                           "/effective_landmarks_scale");
+  }
+  return value.Validate();
+}
+
+Followability PredictFollowability(const LtMap& map,
+                                   const FollowabilityOptions& options) {
+  LTNAV_CHECK(options.Validate().has_value())
+      << "invalid FollowabilityOptions";
+  const MapValue value = MeasureValue(map, options.value);
+  Followability out;
+  out.success = map.viewframe_count() > 0 ? 1.0 : 0.0;
+  double weakest = 2.0;
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    double effective = 0.0;
+    int64_t taken = 0;
+    for (int n = map.viewframe(k).end_node; n >= 0; n = map.node_parent(n)) {
+      const std::span<const Landmark> landmarks = map.node_landmarks(n);
+      for (std::size_t i = 0; i < landmarks.size(); ++i) {
+        const LandmarkValue& v = value.nodes[n][i];
+        if (v.valid_until_viewframe >= k) effective += v.homing;
+      }
+      taken += static_cast<int64_t>(landmarks.size());
+      if (taken >= options.min_translation_landmarks) break;
+    }
+    const double x = effective / options.effective_landmarks_scale;
+    const double p = 1.0 - std::exp(-x * x);
+    out.effective_landmarks.push_back(effective);
+    out.viewframe_success.push_back(p);
+    out.success *= p;
+    if (p < weakest) {
+      weakest = p;
+      out.weakest_viewframe = k;
+    }
+  }
+  return out;
 }
 
 }  // namespace ltnav::engine

@@ -68,10 +68,14 @@ struct ValueOptions {
   // Landmarks of its own end node every viewframe keeps (the Repeater
   // homes on its end node and adds upper nodes until it has its
   // min_translation_landmarks, 50: fewer here would pull in bearings
-  // measured elsewhere), and landmarks every other node keeps (rotation).
+  // measured elsewhere).
   int homing_floor = 50;
-  int rotation_floor = 10;
-
+  // Valid landmarks a viewframe's branch should hold, in all and per
+  // azimuth sector (this over azimuth_sectors): beyond it a landmark adds
+  // little there. The Repeater trusts a direction fully at n_max (100)
+  // inliers; about half the stored landmarks match after the scene
+  // changed, hence twice that.
+  int branch_target = 200;
   Status Validate() const;
 };
 
@@ -86,6 +90,9 @@ struct LandmarkValue {
   // still the stored one (1 when never stored again).
   double rotation = 0.0;
   double value = 0.0;  // what pruning ranks by, [0, 1]
+  // The last viewframe for which the stored bearing is still the one to
+  // expect (the one before it was stored again; else the last below it).
+  int valid_until_viewframe = 0;
 };
 
 struct MapValue {
@@ -96,9 +103,16 @@ struct MapValue {
 
 MapValue MeasureValue(const LtMap& map, const ValueOptions& options = {});
 
-// Thins the nodes of `map` until cost.Of(map) <= budget_bytes, keeping the
-// most valuable landmarks in every node, spread over azimuth, and each
-// node's floor (ValueOptions). The result is exact to one landmark:
+// Thins the nodes of `map` until cost.Of(map) <= budget_bytes. Greedy,
+// least loss first: a landmark serves the viewframes below its node for
+// which its bearing is valid (an interval of the route); removing it
+// costs each of those whose branch holds no more than branch_target valid
+// landmarks (in all, and again in its azimuth sector), plus its homing
+// value at its own viewframe while that viewframe's end node is short.
+// So a far landmark high in the tree, which serves many viewframes for
+// the same bytes, outlives a leaf's, and stale copies go first. Every
+// viewframe keeps homing_floor landmarks of its end node (its most
+// valuable, spread over azimuth). The result is exact to one landmark:
 // budget_bytes - cost.Of(map) < cost.landmark_bytes unless every landmark
 // was kept. No node and no viewframe is removed, so the structure (and
 // every viewframe) stays. When the floors do not fit, they shrink in
@@ -107,5 +121,34 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options = {});
 Status PruneByValue(LtMap& map, int64_t budget_bytes,
                     const MapByteCost& cost = {},
                     const ValueOptions& options = {});
+
+// How followable a map is, predicted from the map alone: per viewframe, the
+// landmarks the Repeater homes on there (its end node, then upper nodes
+// until it has min_translation_landmarks, as the Repeater takes them),
+// each weighted by its homing value (LandmarkValue::homing: the parallax it
+// showed, saturating at near_parallax_rad_per_viewframe), counted only
+// while its stored bearing is valid there. That sum, the effective homing
+// landmarks E, sets the homing direction's noise (each landmark's flow
+// adds information in proportion to its parallax); a viewframe is reached
+// with probability 1 - exp(-(E / effective_landmarks_scale)^2), and a
+// repeat succeeds when it reaches all of them. The scale is measured
+// against repeats in the simulator (engine/README.md).
+struct FollowabilityOptions {
+  int min_translation_landmarks = 50;  // the Repeater's
+  double effective_landmarks_scale = 6.0;
+  ValueOptions value;
+
+  Status Validate() const;
+};
+
+struct Followability {
+  std::vector<double> effective_landmarks;  // E per viewframe
+  std::vector<double> viewframe_success;    // per viewframe, [0, 1]
+  double success = 0.0;  // of a repeat along the whole map, [0, 1]
+  int weakest_viewframe = -1;  // the smallest viewframe_success (-1: none)
+};
+
+Followability PredictFollowability(const LtMap& map,
+                                   const FollowabilityOptions& options = {});
 
 }  // namespace ltnav::engine

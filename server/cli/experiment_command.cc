@@ -311,6 +311,8 @@ double Landmarks(const sim::RepeatRun& r) {
   return static_cast<double>(r.landmarks);
 }
 double MemoryPct(const sim::RepeatRun& r) { return r.memory_pct; }
+double PredictedSuccess(const sim::RepeatRun& r) { return r.predicted_success; }
+double MinEffective(const sim::RepeatRun& r) { return r.min_effective_landmarks; }
 double ViewframeError(const sim::RepeatRun& r) { return r.viewframe_error_m; }
 double PathError(const sim::RepeatRun& r) { return r.path_error_m; }
 double GoalError(const sim::RepeatRun& r) { return r.goal_error_m; }
@@ -557,7 +559,10 @@ int RunExperiment(const std::vector<std::string>& args) {
                         : "")
                 << ", goal error " << Cell(run->goal_error_m, "%.2f")
                 << " m, progress " << Cell(100.0 * run->progress, "%.0f")
-                << " %, memory " << Cell(run->memory_pct, "%.1f") << " %, "
+                << " %, memory " << Cell(run->memory_pct, "%.1f")
+                << " %, predicted " << Cell(100.0 * run->predicted_success, "%.0f")
+                << " % (fewest effective landmarks "
+                << Cell(run->min_effective_landmarks, "%.1f") << "), "
                 << run->lost_frames << " lost frames, "
                 << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
       row.runs.push_back(*run);
@@ -638,6 +643,8 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"goal_error_m", Number(Mean(row.runs, GoalError))},
         {"success_rate", static_cast<double>(row.reached) / a.seeds},
         {"success_rate_25cm", static_cast<double>(row.reached_25cm) / a.seeds},
+        {"predicted_success", Number(Mean(row.runs, PredictedSuccess))},
+        {"min_effective_landmarks", Number(Mean(row.runs, MinEffective))},
         {"progress", Number(Mean(row.runs, Progress))},
         {"lost_frames", Number(Mean(row.runs, LostFrames))},
         {"goal_reached", row.reached},

@@ -167,6 +167,14 @@ TEST_F(CliFlagsTest, EveryUsageErrorExitsTwoNamingTheFlagOnStderr) {
       {{"experiment", "--world=" + world, "--trims=x"}, {"--trims", "'x'"}},
       {{"experiment", "--trims", "0"}, {"--world is required"}},
       {{"experiment", "--world", "no-such-world"}, {"--world", "no-such-world"}},
+      {{"experiment", "--world", world, "--trims", "0", "--budget-pct", "40"},
+       {"--budget-pct", "--trims"}},
+      {{"experiment", "--world", world, "--budget-pct", "0,40"},
+       {"--budget-pct", "'0,40'", "(0, 100]"}},
+      {{"experiment", "--world", world, "--budget-pct", "40,"}, {"--budget-pct", "'40,'"}},
+      {{"experiment", "--world", world, "--prune", "levels"}, {"--prune", "--budget-pct"}},
+      {{"experiment", "--world", world, "--budget-pct", "40", "--prune", "random"},
+       {"--prune", "'random'", "value or levels"}},
   };
   for (const Case& c : cases) {
     std::string line;
@@ -262,6 +270,50 @@ TEST_F(CliFlagsTest, HelpOfEveryCommandAndBenchmarkExitsZeroOnStdout) {
         << name << ": " << r.out;
     EXPECT_EQ(r.err, "") << name;
   }
+}
+
+TEST_F(CliFlagsTest, BudgetRowsCarryTheBudgetTheSameColumnsAndFitIt) {
+  const std::string world = WorldFile();
+  const Outcome trims = Ltnav({"experiment", "--world", world, "--trims", "0", "--json"},
+                              seconds(240));
+  const Outcome budgets = Ltnav(
+      {"experiment", "--world", world, "--budget-pct", "100,40", "--json"}, seconds(240));
+  const Outcome levels =
+      Ltnav({"experiment", "--world", world, "--budget-pct", "40", "--prune", "levels", "--json"},
+            seconds(240));
+
+  ASSERT_EQ(trims.code, 0) << trims.err;
+  ASSERT_EQ(budgets.code, 0) << budgets.err;
+  ASSERT_EQ(levels.code, 0) << levels.err;
+  const nlohmann::json t = nlohmann::json::parse(trims.out);
+  const nlohmann::json b = nlohmann::json::parse(budgets.out);
+  ASSERT_EQ(t["rows"].size(), 1u);
+  ASSERT_EQ(b["rows"].size(), 2u);
+  const nlohmann::json& trim_row = t["rows"][0];
+  EXPECT_EQ(trim_row["trim"], 0);
+  EXPECT_TRUE(trim_row["budget_pct"].is_null());
+  for (const nlohmann::json& row : b["rows"]) {
+    EXPECT_TRUE(row["trim"].is_null());
+    EXPECT_EQ(row["prune"], "value");
+    // The same columns as a trim row.
+    for (const auto& [key, value] : trim_row.items()) {
+      EXPECT_TRUE(row.contains(key)) << key;
+    }
+    EXPECT_EQ(row.size(), trim_row.size());
+  }
+  EXPECT_EQ(b["rows"][0]["budget_pct"], 100);
+  EXPECT_EQ(b["rows"][1]["budget_pct"], 40);
+  // The same teach: the full budget is the untrimmed map.
+  EXPECT_EQ(b["rows"][0]["landmarks"], trim_row["landmarks"]);
+  EXPECT_DOUBLE_EQ(b["rows"][0]["memory_pct"].get<double>(), 100.0);
+  const double value_pct = b["rows"][1]["memory_pct"].get<double>();
+  EXPECT_LE(value_pct, 40.0);
+  EXPECT_GT(value_pct, 39.0);  // exact to one landmark, not a level
+  EXPECT_EQ(b["rows"][1]["viewframes"], trim_row["viewframes"]);
+  const nlohmann::json& level_row = nlohmann::json::parse(levels.out)["rows"][0];
+  EXPECT_EQ(level_row["prune"], "levels");
+  EXPECT_LE(level_row["memory_pct"].get<double>(), 40.0);
+  EXPECT_NE(budgets.err.find("height (budget)"), std::string::npos) << budgets.err;
 }
 
 TEST_F(CliFlagsTest, JsonPrintsOnlyJsonOnStdout) {

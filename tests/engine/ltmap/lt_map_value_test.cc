@@ -105,24 +105,32 @@ TEST(LtMapValue, ARestoredLandmarkShowsItsParallaxAndItsStaleCopyLosesValue) {
   EXPECT_EQ(restored, 20);
 }
 
-TEST(LtMapValue, PruningDropsStaleCopiesBeforeValidOnes) {
+TEST(LtMapValue, ALandmarkThatServesManyViewframesOutlivesALeafs) {
   LtMap map = RestoredMap();
   const int n0 = map.viewframe(0).end_node;
-  // Room for all but 20 landmarks: exactly the stale copies go from n0.
-  const MemoryUsage u = map.Memory();
-  const int64_t budget =
-      MapByteCost{}.Of(u) - 20 * static_cast<int64_t>(sizeof(Landmark));
+  const int n1 = map.viewframe(1).end_node;
+  const int n2 = map.viewframe(2).end_node;
+  // The stale copies' bearings hold for their own viewframe only.
+  const MapValue value = MeasureValue(map);
+  for (std::size_t i = 0; i < map.node_landmarks(n0).size(); ++i) {
+    EXPECT_EQ(value.nodes[n0][i].valid_until_viewframe,
+              IdOf(map.node_landmarks(n0)[i]) <= 20 ? 0 : 2);
+  }
+  const std::size_t s0 = map.node_landmarks(n0).size();
+  const std::size_t s1 = map.node_landmarks(n1).size();
+  const std::size_t s2 = map.node_landmarks(n2).size();
+  const int64_t budget = MapByteCost{}.Of(map) -
+                         20 * static_cast<int64_t>(sizeof(Landmark));
   ValueOptions options;
   options.homing_floor = 0;
-  options.rotation_floor = 0;
 
   ASSERT_TRUE(PruneByValue(map, budget, {}, options));
 
   ExpectValid(map);
-  std::set<int32_t> kept;
-  for (const Landmark& l : map.node_landmarks(n0)) kept.insert(IdOf(l));
-  for (int32_t id = 1; id <= 20; ++id) EXPECT_FALSE(kept.count(id)) << id;
-  EXPECT_EQ(kept.size(), 80u);
+  // n0 serves three viewframes, n1 two, the leaf n2 one: the leaf pays.
+  EXPECT_EQ(map.node_landmarks(n0).size(), s0);
+  EXPECT_EQ(map.node_landmarks(n1).size(), s1);
+  EXPECT_EQ(map.node_landmarks(n2).size(), s2 - 20);
 }
 
 TEST(LtMapValue, PruningIsExactToTheBudgetAndKeepsEveryViewframe) {
