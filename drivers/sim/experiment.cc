@@ -149,6 +149,11 @@ engine::Status ExperimentOptions::Validate() const {
     return Prefixed("value", s.error());
   if (engine::Status s = followability.Validate(); !s)
     return Prefixed("followability", s.error());
+  if (max_level_cuts < 0) {
+    return engine::InvalidArgument(
+        "max_level_cuts must be >= 0, got " + std::to_string(max_level_cuts),
+        "/max_level_cuts");
+  }
   if (!(stalled_limit_s > 0.0)) {
     return engine::InvalidArgument(
         "stalled_limit_s must be > 0, got " + std::to_string(stalled_limit_s),
@@ -369,10 +374,16 @@ engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
   }
   const auto budget = static_cast<int64_t>(std::floor(
       static_cast<double>(options.map_cost.Of(taught.map)) * pct / 100.0));
-  const engine::Status pruned =
-      cut.method == PruneMethod::kLevels
-          ? engine::PruneLevelsToBudget(map, budget, options.map_cost)
-          : engine::PruneByValue(map, budget, options.map_cost, options.value);
+  if (cut.method == PruneMethod::kLevels) {
+    const engine::Status pruned =
+        engine::PruneLevelsToBudget(map, budget, options.map_cost);
+    if (!pruned) return Prefixed("prune", pruned.error());
+    return map;
+  }
+  engine::FollowabilityOptions followability = options.followability;
+  followability.value = options.value;
+  const engine::Result<int> pruned = engine::PruneByValueMerging(
+      map, budget, options.map_cost, followability, options.max_level_cuts);
   if (!pruned) return Prefixed("prune", pruned.error());
   return map;
 }
@@ -414,11 +425,18 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   const engine::Followability followable =
       engine::PredictFollowability(map, options.followability);
   r.predicted_success = followable.success;
+  r.predicted_time_ratio = followable.time_ratio;
   r.min_effective_landmarks =
       followable.effective_landmarks.empty()
           ? 0.0
           : *std::min_element(followable.effective_landmarks.begin(),
                               followable.effective_landmarks.end());
+  r.min_branch_landmarks =
+      followable.branch_landmarks.empty()
+          ? 0.0
+          : static_cast<double>(*std::min_element(
+                followable.branch_landmarks.begin(),
+                followable.branch_landmarks.end()));
   for (int k = 0; k < map.viewframe_count(); ++k) {
     r.viewframes_in_world.push_back(
         taught.route.WorldFromRoute(map.viewframe(k).position_in_route));

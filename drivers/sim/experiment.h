@@ -110,8 +110,11 @@ struct ExperimentOptions {
   // MapCut's budget_pct (the export format's size in `ltnav experiment`).
   // Default: the in-memory accounting, LtMap::Memory().
   engine::MapByteCost map_cost;
-  // Value pruning's parameters (MapCut::method kValue).
+  // Value pruning's parameters (MapCut::method kValue): it may merge
+  // viewframes by cutting up to max_level_cuts levels first, where the
+  // prediction says that follows better (engine::PruneByValueMerging).
   engine::ValueOptions value;
+  int max_level_cuts = 2;
   // The followability prediction of each repeat's map (RepeatRun).
   engine::FollowabilityOptions followability;
 
@@ -187,6 +190,8 @@ struct RepeatRun {
   // it predicts and the fewest effective homing landmarks of a viewframe.
   double predicted_success = 0.0;
   double min_effective_landmarks = 0.0;
+  double min_branch_landmarks = 0.0;
+  double predicted_time_ratio = 0.0;
   // §VI-A: mean distance between where the robot was when it took a
   // viewframe as reached (each switch, and the goal when reached) and where
   // that viewframe was recorded (after pruning: the centroid of the merged

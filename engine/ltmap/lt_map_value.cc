@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstddef>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -382,10 +383,25 @@ Status FollowabilityOptions::Validate() const {
                                std::to_string(min_translation_landmarks),
                            "/min_translation_landmarks");
   }
+  if (n_max < 1) {
+    return InvalidArgument("n_max must be >= 1, got " + std::to_string(n_max),
+                           "/n_max");
+  }
   if (!(effective_landmarks_scale > 0.0)) {
     return InvalidArgument("effective_landmarks_scale must be > 0, got " +
                                std::to_string(effective_landmarks_scale),
                            "/effective_landmarks_scale");
+  }
+  if (!(match_rate > 0.0 && match_rate <= 1.0)) {
+    return InvalidArgument(
+        "match_rate must be in (0, 1], got " + std::to_string(match_rate),
+        "/match_rate");
+  }
+  if (!(time_limit_ratio > 0.0) || !(time_softness > 0.0)) {
+    return InvalidArgument("time_limit_ratio and time_softness must be > 0, got " +
+                               std::to_string(time_limit_ratio) + " and " +
+                               std::to_string(time_softness),
+                           "/time_limit_ratio");
   }
   return value.Validate();
 }
@@ -396,31 +412,83 @@ Followability PredictFollowability(const LtMap& map,
       << "invalid FollowabilityOptions";
   const MapValue value = MeasureValue(map, options.value);
   Followability out;
-  out.success = map.viewframe_count() > 0 ? 1.0 : 0.0;
+  const int viewframes = map.viewframe_count();
+  if (viewframes == 0) return out;
+  double homing = 1.0;
+  double slowness = 0.0;
   double weakest = 2.0;
-  for (int k = 0; k < map.viewframe_count(); ++k) {
+  for (int k = 0; k < viewframes; ++k) {
     double effective = 0.0;
     int64_t taken = 0;
+    int64_t branch = 0;
+    bool homing_set = true;
     for (int n = map.viewframe(k).end_node; n >= 0; n = map.node_parent(n)) {
       const std::span<const Landmark> landmarks = map.node_landmarks(n);
       for (std::size_t i = 0; i < landmarks.size(); ++i) {
         const LandmarkValue& v = value.nodes[n][i];
-        if (v.valid_until_viewframe >= k) effective += v.homing;
+        if (v.valid_until_viewframe < k) continue;
+        ++branch;
+        if (homing_set) effective += v.homing;
       }
       taken += static_cast<int64_t>(landmarks.size());
-      if (taken >= options.min_translation_landmarks) break;
+      if (taken >= options.min_translation_landmarks) homing_set = false;
     }
     const double x = effective / options.effective_landmarks_scale;
     const double p = 1.0 - std::exp(-x * x);
+    const double speed = std::clamp(
+        options.match_rate * static_cast<double>(branch) / options.n_max,
+        1e-3, 1.0);
+    slowness += 1.0 / speed;
     out.effective_landmarks.push_back(effective);
+    out.branch_landmarks.push_back(branch);
     out.viewframe_success.push_back(p);
-    out.success *= p;
+    homing *= p;
     if (p < weakest) {
       weakest = p;
       out.weakest_viewframe = k;
     }
   }
+  out.time_ratio = slowness / viewframes;
+  const double in_time =
+      1.0 / (1.0 + std::exp((out.time_ratio - options.time_limit_ratio) /
+                            options.time_softness));
+  out.success = homing * in_time;
   return out;
+}
+
+Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
+                                const MapByteCost& cost,
+                                const FollowabilityOptions& options,
+                                int max_level_cuts) {
+  if (Status s = options.Validate(); !s) return s.error();
+  if (max_level_cuts < 0) {
+    return InvalidArgument(
+        "max_level_cuts must be >= 0, got " + std::to_string(max_level_cuts),
+        "/max_level_cuts");
+  }
+  std::optional<LtMap> best;
+  int best_cuts = 0;
+  double best_success = -1.0;
+  std::optional<Error> first_error;
+  for (int cuts = 0; cuts <= max_level_cuts; ++cuts) {
+    if (cuts > 0 && cuts >= map.height()) break;
+    LtMap candidate = map;
+    if (Status s = candidate.PruneLevels(cuts); !s) return s.error();
+    if (Status s = PruneByValue(candidate, budget_bytes, cost, options.value);
+        !s) {
+      if (!first_error) first_error = s.error();
+      continue;
+    }
+    const double success = PredictFollowability(candidate, options).success;
+    if (!best || success > best_success + 0.02) {
+      best = std::move(candidate);
+      best_cuts = cuts;
+      best_success = success;
+    }
+  }
+  if (!best) return *first_error;
+  map = std::move(*best);
+  return best_cuts;
 }
 
 }  // namespace ltnav::engine

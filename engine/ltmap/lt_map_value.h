@@ -122,20 +122,29 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes,
                     const MapByteCost& cost = {},
                     const ValueOptions& options = {});
 
-// How followable a map is, predicted from the map alone: per viewframe, the
-// landmarks the Repeater homes on there (its end node, then upper nodes
-// until it has min_translation_landmarks, as the Repeater takes them),
-// each weighted by its homing value (LandmarkValue::homing: the parallax it
-// showed, saturating at near_parallax_rad_per_viewframe), counted only
-// while its stored bearing is valid there. That sum, the effective homing
-// landmarks E, sets the homing direction's noise (each landmark's flow
-// adds information in proportion to its parallax); a viewframe is reached
-// with probability 1 - exp(-(E / effective_landmarks_scale)^2), and a
-// repeat succeeds when it reaches all of them. The scale is measured
-// against repeats in the simulator (engine/README.md).
+// How followable a map is, predicted from the map alone, per viewframe k:
+//  - E_k, the effective homing landmarks: those the Repeater homes on there
+//    (its end node, then upper nodes until it has min_translation_landmarks,
+//    as the Repeater takes them), each weighted by its homing value
+//    (LandmarkValue::homing: the parallax it showed, saturating at
+//    near_parallax_rad_per_viewframe), counted only while its stored
+//    bearing is valid there. Each landmark's flow adds information in
+//    proportion to its parallax, so E sets the homing direction's noise;
+//    k is reached with probability 1 - exp(-(E_k / effective_landmarks_scale)^2).
+//  - B_k, the valid landmarks of its branch: the Repeater's inliers are
+//    about match_rate of them, and it drives at min(1, inliers / n_max) of
+//    its speed (Eq. 9), so the repeat takes about mean_k 1 / that as long as
+//    the teach; past time_limit_ratio (the experiment gives up at 3) it
+//    fails: probability 1 / (1 + exp((T - time_limit_ratio) / time_softness)).
+// The repeat succeeds when it reaches every viewframe in time. The scales
+// are measured against repeats in the simulator (engine/README.md).
 struct FollowabilityOptions {
   int min_translation_landmarks = 50;  // the Repeater's
+  int n_max = 100;                     // the Repeater's (Eq. 9)
   double effective_landmarks_scale = 6.0;
+  double match_rate = 0.4;
+  double time_limit_ratio = 3.0;
+  double time_softness = 0.25;
   ValueOptions value;
 
   Status Validate() const;
@@ -143,12 +152,26 @@ struct FollowabilityOptions {
 
 struct Followability {
   std::vector<double> effective_landmarks;  // E per viewframe
-  std::vector<double> viewframe_success;    // per viewframe, [0, 1]
-  double success = 0.0;  // of a repeat along the whole map, [0, 1]
+  std::vector<int64_t> branch_landmarks;    // B per viewframe
+  std::vector<double> viewframe_success;    // homing reaches it, [0, 1]
+  double time_ratio = 0.0;  // predicted repeat time over the teach's
+  double success = 0.0;     // of a repeat along the whole map, [0, 1]
   int weakest_viewframe = -1;  // the smallest viewframe_success (-1: none)
 };
 
 Followability PredictFollowability(const LtMap& map,
                                    const FollowabilityOptions& options = {});
+
+// Where thinning alone would leave too little per viewframe (many
+// viewframes, few landmarks each), merging viewframes first helps: cuts
+// 0..max_level_cuts whole levels (merging the viewframes of the cut
+// leaves into their parents'), value-prunes each to the budget, and keeps
+// the one PredictFollowability rates best (the fewest cuts among those
+// within 0.02 of the best). Returns the levels cut. The errors of
+// PruneByValue when no cut reaches the budget; the map is unchanged then.
+Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
+                                const MapByteCost& cost = {},
+                                const FollowabilityOptions& options = {},
+                                int max_level_cuts = 2);
 
 }  // namespace ltnav::engine

@@ -313,6 +313,8 @@ double Landmarks(const sim::RepeatRun& r) {
 double MemoryPct(const sim::RepeatRun& r) { return r.memory_pct; }
 double PredictedSuccess(const sim::RepeatRun& r) { return r.predicted_success; }
 double MinEffective(const sim::RepeatRun& r) { return r.min_effective_landmarks; }
+double MinBranch(const sim::RepeatRun& r) { return r.min_branch_landmarks; }
+double PredictedTime(const sim::RepeatRun& r) { return r.predicted_time_ratio; }
 double ViewframeError(const sim::RepeatRun& r) { return r.viewframe_error_m; }
 double PathError(const sim::RepeatRun& r) { return r.path_error_m; }
 double GoalError(const sim::RepeatRun& r) { return r.goal_error_m; }
@@ -562,7 +564,10 @@ int RunExperiment(const std::vector<std::string>& args) {
                 << " %, memory " << Cell(run->memory_pct, "%.1f")
                 << " %, predicted " << Cell(100.0 * run->predicted_success, "%.0f")
                 << " % (fewest effective landmarks "
-                << Cell(run->min_effective_landmarks, "%.1f") << "), "
+                << Cell(run->min_effective_landmarks, "%.1f") << ", branch "
+                << Cell(run->min_branch_landmarks, "%.0f") << ", time ratio "
+                << Cell(run->predicted_time_ratio, "%.2f") << " observed "
+                << Cell(run->repeat_time_ratio, "%.2f") << "), "
                 << run->lost_frames << " lost frames, "
                 << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
       row.runs.push_back(*run);
@@ -645,6 +650,8 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"success_rate_25cm", static_cast<double>(row.reached_25cm) / a.seeds},
         {"predicted_success", Number(Mean(row.runs, PredictedSuccess))},
         {"min_effective_landmarks", Number(Mean(row.runs, MinEffective))},
+        {"min_branch_landmarks", Number(Mean(row.runs, MinBranch))},
+        {"predicted_time_ratio", Number(Mean(row.runs, PredictedTime))},
         {"progress", Number(Mean(row.runs, Progress))},
         {"lost_frames", Number(Mean(row.runs, LostFrames))},
         {"goal_reached", row.reached},

@@ -74,6 +74,38 @@ TEST(RouteFile, ExportThenImportGivesAnExactCopy) {
   EXPECT_FALSE(std::filesystem::exists(f.file + ".partial"));
 }
 
+TEST(RouteFile, ByteCostIsTheEncodedSizeAndAValuePrunedMapRoundTrips) {
+  for (const bool value_pruned : {false, true}) {
+    LtMap map = TaughtMap({.seed = 5, .viewframes = 30});
+    const engine::MapByteCost cost = RouteFileByteCost(std::string("dock").size());
+    if (value_pruned) {
+      ASSERT_TRUE(engine::PruneByValue(map, cost.Of(map) * 4 / 10, cost));
+    }
+    const RouteFile route{"dock", 3.0, 1700000000000, map.Snapshot()};
+
+    const std::vector<uint8_t> bytes = EncodeRouteFile(route);
+
+    EXPECT_EQ(static_cast<int64_t>(bytes.size()), cost.Of(map)) << value_pruned;
+    engine::Result<RouteFile> decoded = DecodeRouteFile(bytes);
+    ASSERT_TRUE(decoded.has_value()) << decoded.error().message;
+    EXPECT_EQ(decoded->map, route.map);
+  }
+}
+
+TEST_F(Fixture, AValuePrunedMapSavesLoadsExportsAndImportsExactly) {
+  LtMap pruned = TaughtMap({.seed = 6, .viewframes = 30});
+  ASSERT_TRUE(engine::PruneByValue(pruned, pruned.Memory().total_bytes() / 3));
+  const int64_t id = library->SaveRoute({.name = "pruned by value"}, pruned).value();
+
+  engine::Result<LtMap> loaded = library->LoadRoute(id);
+  ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
+  EXPECT_EQ(loaded->Snapshot(), pruned.Snapshot());
+  ASSERT_TRUE(library->ExportRoute(id, file));
+  engine::Result<int64_t> imported = library->ImportRoute(file);
+  ASSERT_TRUE(imported.has_value()) << imported.error().message;
+  EXPECT_EQ(library->LoadRoute(*imported)->Snapshot(), pruned.Snapshot());
+}
+
 TEST(RouteFile, ExportOfAMissingRouteIsNotFound) {
   Fixture f;
 

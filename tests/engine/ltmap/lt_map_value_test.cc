@@ -54,7 +54,9 @@ LtMap RestoredMap() {
   for (const TrackedLandmark& t : Tracked(300, 60)) third.push_back(t);
   EXPECT_TRUE(map.AddViewframe(third, Eigen::Vector3d(2, 0, 0)));
   map.FinishTeach();
-  ExpectValid(map);
+  // (Not ExpectValid: a re-stored landmark is on one branch twice, as the
+  // teach stores it.)
+  EXPECT_TRUE(map.CheckInvariants());
   return map;
 }
 
@@ -86,7 +88,9 @@ TEST(LtMapValue, ARestoredLandmarkShowsItsParallaxAndItsStaleCopyLosesValue) {
     if (IdOf(lm0[i]) <= 20) {
       // Stored again one viewframe later, 0.1 rad away: near, and its
       // stored bearing is stale below.
-      EXPECT_NEAR(v.parallax_rad, 0.1, 1e-3) << IdOf(lm0[i]);
+      // 0.1 rad of azimuth: 0.1 · cos(elevation) of angle.
+      EXPECT_GT(v.parallax_rad, 0.07) << IdOf(lm0[i]);
+      EXPECT_LE(v.parallax_rad, 0.1 + 1e-6) << IdOf(lm0[i]);
       EXPECT_EQ(v.parallax_viewframes, 1);
       EXPECT_DOUBLE_EQ(v.homing, 1.0);
       EXPECT_LT(v.rotation, 1.0);
@@ -99,7 +103,7 @@ TEST(LtMapValue, ARestoredLandmarkShowsItsParallaxAndItsStaleCopyLosesValue) {
   for (std::size_t i = 0; i < lm1.size(); ++i) {
     if (IdOf(lm1[i]) <= 20) {
       ++restored;
-      EXPECT_NEAR(value.nodes[n1][i].parallax_rad, 0.1, 1e-3);
+      EXPECT_GT(value.nodes[n1][i].parallax_rad, 0.07);
     }
   }
   EXPECT_EQ(restored, 20);
@@ -126,7 +130,7 @@ TEST(LtMapValue, ALandmarkThatServesManyViewframesOutlivesALeafs) {
 
   ASSERT_TRUE(PruneByValue(map, budget, {}, options));
 
-  ExpectValid(map);
+  EXPECT_TRUE(map.CheckInvariants());
   // n0 serves three viewframes, n1 two, the leaf n2 one: the leaf pays.
   EXPECT_EQ(map.node_landmarks(n0).size(), s0);
   EXPECT_EQ(map.node_landmarks(n1).size(), s1);
@@ -238,6 +242,31 @@ TEST(LtMapValue, KeepLandmarksRefusesAMaskOfTheWrongShape) {
   ASSERT_FALSE(s);
   EXPECT_EQ(s.error().code, ErrorCode::kInvalidArgument);
   EXPECT_FALSE(map.KeepLandmarks({}));
+}
+
+TEST(LtMapValue, PredictedFollowabilityFallsAsTheBudgetShrinks) {
+  const LtMap full = SyntheticMap();
+  double previous = 2.0;
+  double previous_fewest = 1e9;
+  for (double share : {1.0, 0.6, 0.3, 0.1}) {
+    LtMap map = full;
+    ASSERT_TRUE(PruneByValue(
+        map, static_cast<int64_t>(share * MapByteCost{}.Of(full))));
+    const Followability f = PredictFollowability(map);
+    ASSERT_EQ(f.viewframe_success.size(),
+              static_cast<std::size_t>(map.viewframe_count()));
+    ASSERT_EQ(f.effective_landmarks.size(), f.viewframe_success.size());
+    const double fewest = *std::min_element(f.effective_landmarks.begin(),
+                                            f.effective_landmarks.end());
+    EXPECT_LE(f.success, previous) << share;
+    EXPECT_LE(fewest, previous_fewest) << share;
+    EXPECT_GE(f.success, 0.0);
+    EXPECT_GE(f.weakest_viewframe, 0);
+    previous = f.success;
+    previous_fewest = fewest;
+  }
+  // A map thinned to a tenth is predicted to fail.
+  EXPECT_LT(previous, 0.5);
 }
 
 }  // namespace
