@@ -12,6 +12,11 @@ endif()
 option(LTNAV_WERROR "Treat compiler warnings as errors" OFF)
 option(LTNAV_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(LTNAV_BUILD_TESTS "Build the test suites" ON)
+# Precompiled headers: each target parses gtest, Eigen and nlohmann-json once
+# instead of once per file (about a third less compile CPU for the tests).
+# deploy/test.sh turns it on; off, the build also checks that every file
+# includes what it uses.
+option(LTNAV_PCH "Precompile the heavy third-party headers of each target" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(LTNAV_WERROR)

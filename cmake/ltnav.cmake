@@ -1,23 +1,35 @@
-# ltnav_library(NAME <folder> SRCS ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# ltnav_library(NAME <folder> SRCS ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...]
+#               [PCH <header> ...])
 # Defines the static library ltnav_<folder> with the alias ltnav::<folder>.
+# With LTNAV_PCH the PCH headers (third-party ones most of its files parse)
+# are compiled once for the library instead of once per file.
 # The dependency lists are the allowed edges of the dependency direction (cmake/README.md): a module may only
 # link what its folder is allowed to see (cmake/check_layering.sh checks the
 # #include side of the same rule).
 function(ltnav_library)
-  cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_DEPS;PRIVATE_DEPS;PCH" ${ARGN})
   add_library(ltnav_${ARG_NAME} STATIC ${ARG_SRCS})
+  if(LTNAV_PCH AND ARG_PCH)
+    target_precompile_headers(ltnav_${ARG_NAME} PRIVATE ${ARG_PCH})
+  endif()
   add_library(ltnav::${ARG_NAME} ALIAS ltnav_${ARG_NAME})
   target_include_directories(ltnav_${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(ltnav_${ARG_NAME} PUBLIC ${ARG_PUBLIC_DEPS}
                                           PRIVATE ${ARG_PRIVATE_DEPS})
 endfunction()
 
-# ltnav_test(NAME <binary> LABELS ... SRCS ... DEPS ...)
+# ltnav_test(NAME <binary> LABELS ... SRCS ... DEPS ... [PCH <header> ...])
 # One gtest binary, its tests discovered into ctest with the given labels.
+# With LTNAV_PCH the headers every test file parses (gtest, gmock, Eigen) and
+# the PCH list are compiled once per binary instead of once per file.
 function(ltnav_test)
-  cmake_parse_arguments(ARG "" "NAME" "LABELS;SRCS;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME" "LABELS;SRCS;DEPS;PCH" ${ARGN})
   add_executable(${ARG_NAME} ${ARG_SRCS})
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} GTest::gmock_main)
+  if(LTNAV_PCH)
+    target_precompile_headers(${ARG_NAME} PRIVATE
+      <gtest/gtest.h> <gmock/gmock.h> <Eigen/Core> <string> <vector> ${ARG_PCH})
+  endif()
   target_compile_definitions(${ARG_NAME} PRIVATE
     LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # gtest_discover_tests splits a list-valued property into key/value pairs,

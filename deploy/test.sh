@@ -11,14 +11,14 @@ SECONDS=0
 deploy/setup.sh
 
 echo "== build (Release, -Werror)"
-cmake --preset ci >/dev/null
+cmake --preset ci -DLTNAV_PCH=ON >/dev/null
 cmake --build --preset ci -j "$jobs"
 echo "== test: every suite"
 ctest --preset ci -j "$jobs"
 
 if [ "${LTNAV_SKIP_SANITIZERS:-0}" != 1 ]; then
   echo "== build (ASan + UBSan, unit tests)"
-  cmake --preset asan >/dev/null
+  cmake --preset asan -DLTNAV_PCH=ON >/dev/null
   cmake --build --preset asan -j "$jobs" --target engine_test drivers_test db_test server_test
   echo "== test: unit tests under sanitizers"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \

@@ -33,4 +33,5 @@ ltnav_library(NAME drivers
     udp/udp_base.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Boost::boost Threads::Threads nlohmann_json::nlohmann_json
-    opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+    opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
+  PCH <Eigen/Core> <vector> <string>)

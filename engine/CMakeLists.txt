@@ -26,4 +26,5 @@ ltnav_library(NAME engine
     vision/unwarper.cc
     zinf/zinf_estimator.cc
   PUBLIC_DEPS Eigen3::Eigen
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d
+  PCH <Eigen/Core> <Eigen/Geometry> <vector> <string>)

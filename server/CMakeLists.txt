@@ -40,7 +40,8 @@ ltnav_library(NAME server
     systemd_notify.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
   PRIVATE_DEPS Boost::boost CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads
-    opencv_core opencv_imgproc opencv_imgcodecs)
+    opencv_core opencv_imgproc opencv_imgcodecs
+  PCH <nlohmann/json.hpp> <Eigen/Core> <vector> <string>)
 target_compile_definitions(ltnav_server PRIVATE
   LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -102,7 +102,8 @@ ltnav_test(NAME server_test LABELS unit server
     server/runtime/telemetry_hub_test.cc
     server/sim_command_test.cc
     server/systemd_notify_test.cc
-  DEPS ltnav::server nlohmann_json::nlohmann_json)
+  DEPS ltnav::server nlohmann_json::nlohmann_json
+  PCH <nlohmann/json.hpp>)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.
 add_library(ltnav_test_support STATIC
@@ -128,7 +129,8 @@ ltnav_test(NAME api_test LABELS api
     api/library_api_test.cc
     api/systemd_service_test.cc
   DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
-    opencv_imgcodecs)
+    opencv_imgcodecs
+  PCH <nlohmann/json.hpp>)
 
 # The command line: the real ltnav binary, every subcommand's flags, exit
 # codes, --help and --json (seconds; not `unit`, which also runs under ASan).
