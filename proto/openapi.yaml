@@ -377,6 +377,8 @@ paths:
         With dry_run: the preview table (schemas/prune-preview.json), one
         row per trim level 0..height-1 when neither levels nor
         budget_bytes is given, else the one result; nothing is stored.
+        Each row carries predicted_success, the share of repeats of that
+        map predicted to reach the goal, and followable (>= 0.9).
         Without: stores the pruned map as the next version, made current
         (schemas/prune-result.json), and answers 201 with Location
         /api/v1/routes/{id}/versions/{version} and the route's new ETag;

@@ -937,12 +937,19 @@ async function previewPrune() {
     $('prune-min').textContent = row ? `${row.min_viewframe_landmarks}` +
         (Number.isFinite(minimum) ? ` (homing needs ${minimum})${low ? ' — TOO FEW: homing may fail' : ' — ok'}` : '') : '–';
     $('prune-min').classList.toggle('warn', !!low);
+    const predicted = row ? row.predicted_success : null;
+    $('prune-followable').textContent = Number.isFinite(predicted)
+        ? `${num(100 * predicted, 0)} % of repeats predicted to reach the goal` +
+          (row.followable ? ' — ok' : ' — UNDER 90 %: repeats may fail')
+        : '–';
+    $('prune-followable').classList.toggle('warn', Number.isFinite(predicted) && !row.followable);
     $('prune-apply').disabled = state.pruneTrim === 0 && pruneBy() === 'levels';
   } catch (e) {
     if (seq !== previewSeq) return;
     state.pruneTrim = 0;
     $('prune-memory').textContent = e.message;
     $('prune-merged').textContent = $('prune-min').textContent = '–';
+    $('prune-followable').textContent = '–';
     $('prune-apply').disabled = true;
   }
   drawTree($('tree'), state.tree, state.pruneTrim);
@@ -952,7 +959,12 @@ async function applyPrune() {
   const id = state.selectedRoute;
   const r = state.routes.find((x) => x.id === id);
   const what = pruneBy() === 'levels' ? `cut ${$('prune-slider').value} level(s)` : `fit ${fmtBytes(Number($('prune-slider').value))}`;
-  if (!await ask('Prune route', `Prune "${r ? r.name : id}": ${what}; ${$('prune-memory').textContent}. ` +
+  const rows = state.pruneRows && Array.isArray(state.pruneRows.rows) ? state.pruneRows.rows : [];
+  const shown = rows.length ? rows[rows.length - 1] : null;
+  const warning = shown && shown.followable === false
+      ? `WARNING: only ${num(100 * shown.predicted_success, 0)} % of repeats are predicted to reach the goal (under 90 %). `
+      : '';
+  if (!await ask('Prune route', warning + `Prune "${r ? r.name : id}": ${what}; ${$('prune-memory').textContent}. ` +
       'The previous version stays and can be restored.', {ok: 'Prune'})) return;
   const previewed = state.pruneVersion;
   try {

@@ -428,7 +428,8 @@ class Client:
                       budget_bytes: Optional[int] = None) -> Json:
         """What pruning would leave, changing nothing: ``rows`` of ``trim``,
         ``viewframes``, ``landmarks``, ``bytes``, ``memory_pct``,
-        ``min_viewframe_landmarks``, ``homing_ok`` — one per possible cut when
+        ``min_viewframe_landmarks``, ``homing_ok``, ``predicted_success``,
+        ``followable`` (predicted success >= 0.9) — one per possible cut when
         neither ``levels`` nor ``budget_bytes`` is given."""
         body: Json = {"dry_run": True}
         if levels is not None:

@@ -14,6 +14,7 @@
 #include "db/route_graph.h"
 #include "db/route_library.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "server/api/json_body.h"
 #include "server/api/problem.h"
 
@@ -546,8 +547,14 @@ Response ImportRoute(LibraryService& service, const Request& request) {
   return r;
 }
 
+// What the followability prediction says of a pruned map (one whose
+// predicted success is under this is flagged).
+constexpr double kFollowableSuccess = 0.9;
+
 json PreviewRowJson(const LtMap::PrunePreviewRow& row,
-                    int64_t viewframes_before, int homing_min) {
+                    int64_t viewframes_before, int homing_min,
+                    const LtMap& pruned) {
+  const double predicted = engine::PredictFollowability(pruned).success;
   return {{"trim", row.trim},
           {"height", row.height},
           {"viewframes", row.viewframe_count},
@@ -556,7 +563,9 @@ json PreviewRowJson(const LtMap::PrunePreviewRow& row,
           {"memory_pct", row.memory_percent},
           {"min_viewframe_landmarks", row.min_viewframe_landmarks},
           {"merged_viewframes", viewframes_before - row.viewframe_count},
-          {"homing_ok", row.min_viewframe_landmarks >= homing_min}};
+          {"homing_ok", row.min_viewframe_landmarks >= homing_min},
+          {"predicted_success", predicted},
+          {"followable", predicted >= kFollowableSuccess}};
 }
 
 // The row of a pruned copy, against the untrimmed `original`.
@@ -634,8 +643,12 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
       const int64_t before = map->viewframe_count();
       json rows = json::array();
       if (!*levels && !*budget) {
+        LtMap trimmed = *map;
         for (const LtMap::PrunePreviewRow& row : map->PreviewPrune()) {
-          rows.push_back(PreviewRowJson(row, before, homing_min));
+          if (row.trim > 0) {
+            if (Status s = trimmed.PruneLevels(1); !s) return s.error();
+          }
+          rows.push_back(PreviewRowJson(row, before, homing_min, trimmed));
         }
       } else {
         LtMap pruned = *map;
@@ -645,7 +658,8 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
         if (!s) {
           return WithPointer(s.error(), *levels ? "/levels" : "/budget_bytes");
         }
-        rows.push_back(PreviewRowJson(RowOf(*map, pruned), before, homing_min));
+        rows.push_back(
+            PreviewRowJson(RowOf(*map, pruned), before, homing_min, pruned));
       }
       return json{{"route_id", id},
                   {"version", info->current_version},

@@ -234,6 +234,10 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
     EXPECT_EQ(table["rows"][i]["homing_ok"].get<bool>(),
               table["rows"][i]["min_viewframe_landmarks"].get<int64_t>() >=
                   table["homing_min_landmarks"].get<int64_t>());
+    EXPECT_GE(table["rows"][i]["predicted_success"].get<double>(), 0.0);
+    EXPECT_LE(table["rows"][i]["predicted_success"].get<double>(), 1.0);
+    EXPECT_EQ(table["rows"][i]["followable"].get<bool>(),
+              table["rows"][i]["predicted_success"].get<double>() >= 0.9);
   }
   ASSERT_EQ(one["rows"].size(), 1u);
   EXPECT_EQ(one["rows"][0], table["rows"][1]);
