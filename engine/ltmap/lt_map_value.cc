@@ -466,6 +466,8 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
         "max_level_cuts must be >= 0, got " + std::to_string(max_level_cuts),
         "/max_level_cuts");
   }
+  if (Status s = cost.Validate(); !s) return s.error();
+  if (cost.Of(map) <= budget_bytes) return 0;  // it fits: nothing to cut
   std::optional<LtMap> best;
   int best_cuts = 0;
   double best_success = -1.0;

@@ -167,7 +167,8 @@ Followability PredictFollowability(const LtMap& map,
 // 0..max_level_cuts whole levels (merging the viewframes of the cut
 // leaves into their parents'), value-prunes each to the budget, and keeps
 // the one PredictFollowability rates best (the fewest cuts among those
-// within 0.02 of the best). Returns the levels cut. The errors of
+// within 0.02 of the best). A map that fits is left alone (0). Returns the
+// levels cut. The errors of
 // PruneByValue when no cut reaches the budget; the map is unchanged then.
 Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
                                 const MapByteCost& cost = {},

@@ -269,5 +269,23 @@ TEST(LtMapValue, PredictedFollowabilityFallsAsTheBudgetShrinks) {
   EXPECT_LT(previous, 0.5);
 }
 
+TEST(LtMapValue, MergingPruneFitsTheBudgetAndLeavesAFittingMapAlone) {
+  const LtMap full = SyntheticMap();
+  LtMap same = full;
+  Result<int> none = PruneByValueMerging(same, MapByteCost{}.Of(full));
+  ASSERT_TRUE(none.has_value()) << none.error().message;
+  EXPECT_EQ(*none, 0);
+  EXPECT_EQ(same.Snapshot(), full.Snapshot());
+
+  LtMap map = full;
+  const int64_t budget = MapByteCost{}.Of(full) / 4;
+  Result<int> cuts = PruneByValueMerging(map, budget);
+  ASSERT_TRUE(cuts.has_value()) << cuts.error().message;
+  EXPECT_GE(*cuts, 0);
+  EXPECT_LE(*cuts, 2);
+  EXPECT_LE(MapByteCost{}.Of(map), budget);
+  EXPECT_TRUE(map.CheckInvariants());
+}
+
 }  // namespace
 }  // namespace ltnav::engine
