@@ -92,18 +92,19 @@ TEST(RouteFile, ByteCostIsTheEncodedSizeAndAValuePrunedMapRoundTrips) {
   }
 }
 
-TEST_F(Fixture, AValuePrunedMapSavesLoadsExportsAndImportsExactly) {
+TEST(RouteFile, AValuePrunedMapSavesLoadsExportsAndImportsExactly) {
+  Fixture f;
   LtMap pruned = TaughtMap({.seed = 6, .viewframes = 30});
   ASSERT_TRUE(engine::PruneByValue(pruned, pruned.Memory().total_bytes() / 3));
-  const int64_t id = library->SaveRoute({.name = "pruned by value"}, pruned).value();
+  const int64_t id = f.library->SaveRoute({.name = "pruned by value"}, pruned).value();
 
-  engine::Result<LtMap> loaded = library->LoadRoute(id);
+  engine::Result<LtMap> loaded = f.library->LoadRoute(id);
   ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
   EXPECT_EQ(loaded->Snapshot(), pruned.Snapshot());
-  ASSERT_TRUE(library->ExportRoute(id, file));
-  engine::Result<int64_t> imported = library->ImportRoute(file);
+  ASSERT_TRUE(f.library->ExportRoute(id, f.file).has_value());
+  engine::Result<int64_t> imported = f.library->ImportRoute(f.file);
   ASSERT_TRUE(imported.has_value()) << imported.error().message;
-  EXPECT_EQ(library->LoadRoute(*imported)->Snapshot(), pruned.Snapshot());
+  EXPECT_EQ(f.library->LoadRoute(*imported)->Snapshot(), pruned.Snapshot());
 }
 
 TEST(RouteFile, ExportOfAMissingRouteIsNotFound) {
