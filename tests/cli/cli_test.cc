@@ -310,7 +310,8 @@ TEST_F(CliFlagsTest, BudgetRowsCarryTheBudgetTheSameColumnsAndFitIt) {
   EXPECT_LE(value_pct, 40.0);
   EXPECT_GT(value_pct, 39.0);  // exact to one landmark, not a level
   EXPECT_EQ(b["rows"][1]["viewframes"], trim_row["viewframes"]);
-  const nlohmann::json& level_row = nlohmann::json::parse(levels.out)["rows"][0];
+  const nlohmann::json l = nlohmann::json::parse(levels.out);
+  const nlohmann::json& level_row = l["rows"][0];
   EXPECT_EQ(level_row["prune"], "levels");
   EXPECT_LE(level_row["memory_pct"].get<double>(), 40.0);
   EXPECT_NE(budgets.err.find("height (budget)"), std::string::npos) << budgets.err;
