@@ -114,6 +114,11 @@ Status TeacherOptions::Validate() const {
                                std::to_string(route_link_viewframes),
                            "/route_link_viewframes");
   }
+  if (!(route_link_gate_rad > 0.0) || !std::isfinite(route_link_gate_rad)) {
+    return InvalidArgument("route_link_gate_rad must be finite and > 0, got " +
+                               std::to_string(route_link_gate_rad),
+                           "/route_link_gate_rad");
+  }
   if (route_link_min_matches < 1) {
     return InvalidArgument("route_link_min_matches must be >= 1, got " +
                                std::to_string(route_link_min_matches),
@@ -325,12 +330,25 @@ Result<TeachStep> Teacher::Observe(
       route_link_rotation = LinkRotation(matches, *estimate);
     }
   }
-  // 1. The route frame against the oldest kept viewframe that still shares
-  // enough tracked landmarks: one long link instead of many short ones.
+  // 1. The route frame through every kept viewframe that still shares
+  // enough tracked landmarks, the last one included: each gives the yaw as
+  // its own orientation times its link to this frame; their mean, weighted
+  // by inliers, is the route frame (an older viewframe's link skips the
+  // links in between, so their errors do not add up).
   bool have_route = false;
-  if (options_.route_link_viewframes > 1 && rotation_established_) {
+  if (options_.route_link_viewframes > 1 && options_.ground_motion &&
+      rotation_established_) {
+    struct Through {
+      double yaw;
+      double weight;
+    };
+    std::vector<Through> through;
+    if (have_rotation) {
+      through.push_back({YawOf(route_from_viewframe_ * route_link_rotation),
+                         static_cast<double>(inliers.size())});
+    }
     for (const LinkViewframe& link : links_) {
-      if (link.index == viewframes_added_) break;  // the last one: step 2
+      if (link.index == viewframes_added_) break;  // the last one: above
       std::vector<BearingMatch> linked;
       for (size_t i = 0; i < current_.landmarks.size(); ++i) {
         const auto it = link.bearings.find(current_.track_ids[i]);
@@ -343,15 +361,38 @@ Result<TeachStep> Teacher::Observe(
       LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
       if (!estimate->has_rotation()) continue;
       const Eigen::Matrix3d linked_route =
-          link.route_from_viewframe * estimate->reference_from_current;
+          link.route_from_viewframe * LinkRotation(linked, *estimate);
       if (!YawAgreesWithOdometry(linked_route, link.route_from_viewframe,
                                  link.odometry)) {
         continue;
       }
-      route_from_body_ = linked_route;
-      have_route = true;
-      step.link_viewframes = viewframes_added_ - link.index;
-      break;
+      through.push_back({YawOf(linked_route),
+                         static_cast<double>(estimate->far_inliers.size() +
+                                             estimate->near_inliers.size())});
+    }
+    if (through.size() > 1) {
+      // Around the best-supported one; a yaw further from it than
+      // route_link_gate_rad is a wrong link and left out.
+      const Through& base = *std::max_element(
+          through.begin(), through.end(),
+          [](const Through& x, const Through& y) { return x.weight < y.weight; });
+      double sum = 0.0;
+      double sum_w = 0.0;
+      int used = 0;
+      for (const Through& t : through) {
+        const double offset = WrapAngle(t.yaw - base.yaw);
+        if (std::abs(offset) > options_.route_link_gate_rad) continue;
+        sum += t.weight * offset;
+        sum_w += t.weight;
+        ++used;
+      }
+      const Eigen::Matrix3d averaged = RotationZ(base.yaw + sum / sum_w);
+      if (used > 1 && YawAgreesWithOdometry(averaged, route_from_previous_,
+                                            previous_odometry_)) {
+        route_from_body_ = averaged;
+        have_route = true;
+        step.link_viewframes = used;
+      }
     }
   }
   // 2. Chaining from the last viewframe.
@@ -469,7 +510,7 @@ Status Teacher::AddViewframe(
   if (Status s = map_.AddViewframe(tracked, position_in_route); !s) return s;
   stored_ = std::move(stored);
   viewframes_added_ = index;
-  if (options_.route_link_viewframes > 1) {
+  if (options_.route_link_viewframes > 1 && options_.ground_motion) {
     links_.push_back({index, route_from_body_, bearings, odometry_});
     while (static_cast<int>(links_.size()) > options_.route_link_viewframes)
       links_.pop_front();

@@ -15,22 +15,37 @@
 // is set.
 //
 // The route frame, per frame, in this order:
-//  1. A long link: Z∞ (rotation and translation) against the oldest of the
-//     last route_link_viewframes viewframes that still shares at least
-//     route_link_min_matches tracked landmarks, times that viewframe's
-//     orientation. Its body bearings are the route-frame bearings stored
-//     there, derotated: landmarks seen from one place, so Z∞ models the
-//     parallax of the near ones. Chaining to the last viewframe every time
-//     adds a small rotation error per viewframe (about 0.6° per viewframe,
-//     23° over indoor-lab's 10 m); a link over many viewframes adds it once.
-//     (Z∞ against the stored route-frame bearings of all tracked landmarks
-//     at once was tried and drifts more, 62° on indoor-lab: they were stored
-//     at different places, so their parallax cannot be one translation and
-//     biases the rotation, and each newly stored landmark inherits the bias.)
-//  2. Fallback, chaining: Z∞ against the last viewframe, times its
-//     orientation (where no older viewframe shares enough landmarks).
+//  1. Averaged links (with ground_motion and route_link_viewframes > 1; off
+//     by default, see that option): Z∞ against each of
+//     the last route_link_viewframes viewframes that still shares at least
+//     route_link_min_matches tracked landmarks (the last one always takes
+//     part when Z∞ relates this frame to it), each link's yaw refined as
+//     ground motion (below) and times that viewframe's orientation; the
+//     route frame's yaw is their mean weighted by Z∞'s inliers, those more
+//     than route_link_gate_rad from the best-supported one left out. Each
+//     link's body bearings are the viewframe's own, so Z∞ models the
+//     parallax of its near landmarks with one translation. A link through
+//     an older viewframe skips the links in between, so the rotation error
+//     each link adds (0.3–0.5° of yaw per viewframe where few landmarks
+//     are shared) is averaged rather than summed. Used only when at least
+//     two viewframes take part.
+//  2. Chaining (the default, and the fallback of step 1): Z∞ against the
+//     last viewframe alone, times its orientation. Step 1 falls back to it
+//     where no older viewframe shares enough landmarks: in sparse halls and
+//     corridors tracks rarely outlive two viewframes, and there the route
+//     frame chains from viewframe to viewframe even with step 1 on.
 //  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
-//     base reports odometry), else the orientation is held.
+//     base reports odometry and use_odometry_yaw is on), else the
+//     orientation is held.
+// Not done, and why: estimating against the route-frame bearings stored
+// for the tracked landmarks. A stored bearing stands for its track only
+// while it stays within max_stored_parallax_rad (0.8°) of it, so in the
+// shipped and tuning worlds a tracked landmark's stored bearing hardly ever
+// outlives two viewframes (0–3 such landmarks per frame on indoor-lab and
+// tune-warehouse): too few to anchor on. And against the stored bearings of
+// all tracked landmarks at once (stored at different places, so their
+// parallax is no one translation and biases the rotation, and each newly
+// stored landmark inherits the bias) it drifted 62° on indoor-lab.
 // Each link's rotation (steps 1–3) is, with ground_motion (the default),
 // refined as the motion of a ground robot: Z∞'s inliers (far and near) fix
 // the rotation about the vertical and the horizontal travel direction
@@ -38,15 +53,13 @@
 // and roll are not chained. Z∞'s 3-D rotation alone absorbs part of the
 // translational parallax of near landmarks into a spurious rotation, about
 // 0.6° of yaw and a growing tilt per indoor-lab viewframe, always the same
-// way (26° by the end of indoor-lab seed 1; 4.7° with ground motion). So
-// the route frame still chains (a fallback in the paper's sense: it is not
-// anchored on the far landmarks yet), but each link is unbiased.
-// Step 1 is off by default (route_link_viewframes 1: chaining, as maps were
-// taught before; see the measurements at that option). With odometry and
-// use_odometry_yaw (off by default), every estimate must turn by what the
-// wheels turned since its reference, within a gate, or it is refused (a
-// frame turned by wrong matches), and the wheels stand in as step 3. Odometry is optional: without it the gate
-// and the wheel fallback are off. With it, viewframes are also spaced by
+// way (26° by the end of indoor-lab seed 1). Without ground_motion the route
+// frame chains Z∞'s 3-D rotation (step 1 is skipped), as maps were taught
+// before. With odometry and use_odometry_yaw (off by default), every
+// estimate must turn by what the wheels turned since its reference, within
+// a gate, or it is refused (a frame turned by wrong matches), and the
+// wheels stand in as step 3. Odometry is optional: without it the gate and
+// the wheel fallback are off. With it, viewframes are also spaced by
 // distance driven (TeacherOptions::min_viewframe_spacing_m).
 //
 // Frames: the route frame is the body frame at the first observation.
@@ -110,27 +123,34 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // reaches the origin 10/10 at trims 0, -2, -4 with either.
   double max_stored_parallax_rad = 0.014;  // 0.8°
 
-  // Long links for the route frame (see the class comment): the last this
-  // many viewframes are kept for it (1: chaining to the last viewframe
-  // only), and a link needs this many tracked landmarks shared with its
-  // viewframe. Default 1, chaining, as before: 4 links lowered teach drift
-  // at seed 1 (indoor-lab 23° → 3.9°, tune-park 1.2° → 0.4°, tune-corridor
-  // 7.6° → 7.6°; outdoor-campus 2.8° → 3.7°) but over 10 seeds the worst
-  // drift was still 18° on indoor-lab, the trees came out shallower and
-  // repeats got worse: `ltnav experiment --world indoor-lab --trims
-  // 0,1,2,3,4 --seeds 10 --start-offset-m 0` reached the goal 9, 10, 10,
-  // 8, 5 of 10 (chaining: 10, 10, 10, 10, 9) with path error 0.094 m at
-  // trim 0 (0.027 m), and outdoor-campus reverse at trim -4 8/10 (10/10).
   // Refine every link of the route frame as ground motion (see the class
-  // comment). Largest teach yaw drift (`teach_drift_deg`), seeds 1..4, with:
-  // indoor-lab 4.7, 2.4, 4.1, 2.8°; outdoor-campus 2.0, 4.1, 1.8, 2.6°;
-  // tune-corridor 4.2, 6.5, 6.0, 2.4°; tune-park 3.8, 1.2, 2.4, 1.7°;
-  // tune-warehouse 7.4, 17.6, 10.8, 11.1° (its ~300 viewframes). Without
-  // (chaining Z∞'s 3-D rotation): indoor-lab 26° at seed 1. false: Z∞'s
-  // own 3-D rotation, as maps were taught before.
+  // comment). Without (chaining Z∞'s 3-D rotation): indoor-lab 26° of teach
+  // drift at seed 1. false: Z∞'s own 3-D rotation, chained, as maps were
+  // taught before.
   bool ground_motion = true;
+  // Averaged links for the route frame (step 1 of the class comment): the
+  // last this many viewframes are kept (1: chaining to the last viewframe
+  // only, as before), a link needs this many tracked landmarks shared with
+  // its viewframe, and a link's yaw further than route_link_gate_rad from
+  // the best-supported one is left out. Largest teach yaw drift
+  // (`teach_drift_deg`) over seeds 1..4 (tuning), chaining → 4 averaged
+  // links with 12 matches: indoor-lab 1.6, 2.2, 4.8, 2.8° → 0.7, 1.7, 3.5,
+  // 2.5°; outdoor-campus 1.8, 2.1, 1.5, 1.4° → 1.3, 1.2, 1.0, 0.8°;
+  // tune-park 2.9, 1.7, 1.9, 1.4° → 0.9, 1.3, 1.4, 0.6°; tune-corridor 2.9,
+  // 4.8, 7.0, 2.3° → 2.6, 4.0, 4.8, 2.2°; tune-warehouse 5.3, 10.5, 5.1,
+  // 5.5° → 5.3, 8.5, 4.8, 5.0° (its tracks rarely outlive two viewframes:
+  // chaining). 8 viewframes gave the same; 40 matches (the oldest link
+  // only, not averaged) left the drift where chaining had it. Off by
+  // default (1) because the repeats of the deepest trim got worse:
+  // `ltnav experiment --world indoor-lab --trims 0,1,2,3,4 --seeds 10
+  // --seed-base 5001 --start-offset-m 0` reached the goal 10, 10, 10, 10,
+  // 7 of 10 with 4 links (chaining: 10, 10, 10, 10, 9; largest drift 4.0°
+  // against 4.9°; memory left at trim -4 47 % against 54 %, path error at
+  // trim 0 0.019 m against 0.020 m); outdoor-campus reverse at trims 0,
+  // -2, -4 stayed 10/10 at 0 and -2 with either.
   int route_link_viewframes = 1;
-  int route_link_min_matches = 40;
+  int route_link_min_matches = 12;
+  double route_link_gate_rad = 0.0523598775598298873;  // 3°
   // Use the odometry given to Observe for the yaw gate and the wheel
   // fallback below. Off by default: measured only together with long links
   // (teach drift at seed 1 with chaining: tune-warehouse 22.0° → 14.7°,
@@ -168,8 +188,9 @@ struct TeachStep {
   ViewframeTriggerReason trigger = ViewframeTriggerReason::kNone;
   ZinfStatus zinf_status = ZinfStatus::kTooFewMatches;
   bool rotation_from_viewframe = false;  // else integrated frame to frame
-  // The route frame came from a long link (step 1 of the class comment)
-  // over this many viewframes; 0 otherwise.
+  // The route frame came from averaged links (step 1 of the class comment)
+  // through this many viewframes; 0 when it was chained or integrated (the
+  // fallbacks).
   int link_viewframes = 0;
   Eigen::Matrix3d route_from_body = Eigen::Matrix3d::Identity();
   // Z∞'s inliers against the last viewframe (far set, then near set);
@@ -281,7 +302,7 @@ class Teacher {
   // The last viewframe: body bearings by track id, and its orientation.
   std::unordered_map<uint64_t, Bearing> viewframe_bearings_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
-  // The last route_link_viewframes viewframes, oldest first, for long links.
+  // The last route_link_viewframes viewframes, oldest first, for step 1.
   struct LinkViewframe {
     int index = 0;
     Eigen::Matrix3d route_from_viewframe;

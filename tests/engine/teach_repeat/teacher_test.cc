@@ -451,6 +451,9 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   options = TeacherOptions{};
   options.route_link_min_matches = 0;
   EXPECT_EQ(options.Validate().error().pointer, "/route_link_min_matches");
+  options = TeacherOptions{};
+  options.route_link_gate_rad = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/route_link_gate_rad");
 }
 
 }  // namespace
