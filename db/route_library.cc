@@ -10,6 +10,7 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <cstring>
 #include <utility>
 
@@ -447,6 +448,65 @@ Result<LtMap> ReadTeachMap(SQLite::Database& c, const TeachCheckpoint& teach) {
   return map;
 }
 
+// The columns every run-log read selects, in ReadRunRow's order; `trace`
+// is the blob itself or NULL (a listing reads only its length).
+std::string RunSelect(bool with_trace) {
+  return std::string(R"sql(
+SELECT l.id, coalesce(v.number, 0), l.direction, l.trim_levels,
+       l.started_unix_ms, l.ended_unix_ms, l.outcome, l.metrics_json,
+       coalesce(length(l.trace), 0), )sql") +
+         (with_trace ? "l.trace" : "NULL") + R"sql(
+FROM run_logs l LEFT JOIN route_versions v ON v.id = l.version_id
+)sql";
+}
+
+RunLog ReadRunRow(SQLite::Statement& q, int64_t route_id) {
+  RunLog run;
+  run.id = q.getColumn(0).getInt64();
+  run.route_id = route_id;
+  run.version = q.getColumn(1).getInt();
+  run.reverse = q.getColumn(2).getString() == "reverse";
+  run.trim_levels = q.getColumn(3).getInt();
+  run.started_unix_ms = q.getColumn(4).getInt64();
+  run.ended_unix_ms = OptionalInt(q.getColumn(5));
+  run.outcome = q.getColumn(6).getString();
+  run.metrics_json = q.getColumn(7).getString();
+  run.trace_bytes = q.getColumn(8).getInt64();
+  const SQLite::Column trace = q.getColumn(9);
+  const auto* bytes = static_cast<const uint8_t*>(trace.getBlob());
+  if (bytes != nullptr) {
+    run.trace.assign(bytes, bytes + static_cast<std::size_t>(trace.getBytes()));
+  }
+  return run;
+}
+
+Status CheckPageLimit(const PageQuery& page) {
+  if (page.limit < 1) {
+    return engine::InvalidArgument("limit must be >= 1, got " + std::to_string(page.limit),
+                                   "/limit");
+  }
+  return engine::OkStatus();
+}
+
+// Binds "id > ?" (the cursor, or every id) and "LIMIT ?" (one row more than
+// the page, to know whether another follows) at `first`, `first + 1`.
+void BindPage(SQLite::Statement& q, int first, const PageQuery& page) {
+  q.bind(first, page.after_id.value_or(std::numeric_limits<int64_t>::min()));
+  q.bind(first + 1, page.limit < std::numeric_limits<int64_t>::max() ? page.limit + 1 : page.limit);
+}
+
+// Drops the look-ahead row and sets the cursor when there was one.
+template <typename T>
+PageOf<T> EndPage(std::vector<T> items, const PageQuery& page) {
+  PageOf<T> out;
+  if (static_cast<int64_t>(items.size()) > page.limit) {
+    items.resize(static_cast<std::size_t>(page.limit));
+    out.next_after_id = items.back().id;
+  }
+  out.items = std::move(items);
+  return out;
+}
+
 }  // namespace
 
 RouteLibrary::RouteLibrary(Database& database,
@@ -556,6 +616,21 @@ Result<std::vector<RouteInfo>> RouteLibrary::ListRoutes() {
     std::vector<RouteInfo> out;
     while (q.executeStep()) out.push_back(ReadRouteRow(q));
     return out;
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list routes");
+  }
+}
+
+Result<PageOf<RouteInfo>> RouteLibrary::ListRoutePage(const PageQuery& page) {
+  if (Status s = CheckPageLimit(page); !s) return s.error();
+  try {
+    // By the primary key: a range scan from the cursor, no sort.
+    SQLite::Statement q(database_.connection(),
+                        std::string(kRouteSelect) + "WHERE r.id > ? ORDER BY r.id LIMIT ?");
+    BindPage(q, 1, page);
+    std::vector<RouteInfo> out;
+    while (q.executeStep()) out.push_back(ReadRouteRow(q));
+    return EndPage(std::move(out), page);
   } catch (const SQLite::Exception& e) {
     return FromSqlite(e, "list routes");
   }
@@ -946,6 +1021,7 @@ VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?))sql");
   }
 }
 
+
 Result<std::vector<RunLog>> RouteLibrary::ListRunLogs(int64_t route_id) {
   try {
     SQLite::Database& c = database_.connection();
@@ -953,35 +1029,54 @@ Result<std::vector<RunLog>> RouteLibrary::ListRunLogs(int64_t route_id) {
     if (!RouteExists(c, route_id)) {
       return engine::NotFound(RouteNotFound(route_id));
     }
-    SQLite::Statement q(c, R"sql(
-SELECT l.id, coalesce(v.number, 0), l.direction, l.trim_levels,
-       l.started_unix_ms, l.ended_unix_ms, l.outcome, l.metrics_json, l.trace
-FROM run_logs l LEFT JOIN route_versions v ON v.id = l.version_id
-WHERE l.route_id = ? ORDER BY l.id)sql");
+    SQLite::Statement q(c, RunSelect(true) + "WHERE l.route_id = ? ORDER BY l.id");
     q.bind(1, route_id);
     std::vector<RunLog> out;
-    while (q.executeStep()) {
-      RunLog run;
-      run.id = q.getColumn(0).getInt64();
-      run.route_id = route_id;
-      run.version = q.getColumn(1).getInt();
-      run.reverse = q.getColumn(2).getString() == "reverse";
-      run.trim_levels = q.getColumn(3).getInt();
-      run.started_unix_ms = q.getColumn(4).getInt64();
-      run.ended_unix_ms = OptionalInt(q.getColumn(5));
-      run.outcome = q.getColumn(6).getString();
-      run.metrics_json = q.getColumn(7).getString();
-      const SQLite::Column trace = q.getColumn(8);
-      const auto* bytes = static_cast<const uint8_t*>(trace.getBlob());
-      if (bytes != nullptr) {
-        run.trace.assign(bytes,
-                         bytes + static_cast<std::size_t>(trace.getBytes()));
-      }
-      out.push_back(std::move(run));
-    }
+    while (q.executeStep()) out.push_back(ReadRunRow(q, route_id));
     return out;
   } catch (const SQLite::Exception& e) {
     return FromSqlite(e, "list runs of route " + std::to_string(route_id));
+  }
+}
+
+Result<PageOf<RunLog>> RouteLibrary::ListRunLogPage(int64_t route_id, const PageQuery& page) {
+  if (Status s = CheckPageLimit(page); !s) return s.error();
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    if (!RouteExists(c, route_id)) {
+      return engine::NotFound(RouteNotFound(route_id));
+    }
+    // run_logs_route is (route_id, id): a range scan, no sort.
+    SQLite::Statement q(c, RunSelect(false) +
+                               "WHERE l.route_id = ? AND l.id > ? ORDER BY l.id LIMIT ?");
+    q.bind(1, route_id);
+    BindPage(q, 2, page);
+    std::vector<RunLog> out;
+    while (q.executeStep()) out.push_back(ReadRunRow(q, route_id));
+    return EndPage(std::move(out), page);
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "list runs of route " + std::to_string(route_id));
+  }
+}
+
+Result<RunLog> RouteLibrary::GetRunLog(int64_t route_id, int64_t run_id) {
+  try {
+    SQLite::Database& c = database_.connection();
+    SQLite::Transaction t(c, SQLite::TransactionBehavior::DEFERRED);
+    if (!RouteExists(c, route_id)) {
+      return engine::NotFound(RouteNotFound(route_id));
+    }
+    SQLite::Statement q(c, RunSelect(true) + "WHERE l.route_id = ? AND l.id = ?");
+    q.bind(1, route_id);
+    q.bind(2, run_id);
+    if (!q.executeStep()) {
+      return engine::NotFound("route " + std::to_string(route_id) + " has no run " +
+                              std::to_string(run_id));
+    }
+    return ReadRunRow(q, route_id);
+  } catch (const SQLite::Exception& e) {
+    return FromSqlite(e, "read run " + std::to_string(run_id));
   }
 }
 

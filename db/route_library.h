@@ -76,6 +76,24 @@ struct RunLog {
   std::string outcome = {};
   std::string metrics_json = {};  // the caller's JSON text, stored as is
   std::vector<uint8_t> trace = {};  // decimated telemetry, caller's encoding
+  // The stored trace's size: set by every read, also by ListRunLogPage,
+  // which leaves `trace` itself empty.
+  int64_t trace_bytes = 0;
+};
+
+// One page of a list ordered by id: at most `limit` items with ids above
+// `after_id` (all when unset). The read asks SQLite for limit + 1 rows by
+// primary key, so a page costs its own size, never the list's.
+struct PageQuery {
+  std::optional<int64_t> after_id = std::nullopt;
+  int64_t limit = 100;  // >= 1
+};
+template <typename T>
+struct PageOf {
+  std::vector<T> items;
+  // The last id of this page when more items follow (the next page's
+  // after_id); unset on the last page.
+  std::optional<int64_t> next_after_id;
 };
 
 // What the caller says about a route it saves.
@@ -127,6 +145,8 @@ class RouteLibrary {
   engine::Result<RouteInfo> GetRoute(int64_t route_id);
   // Every route by id, with its statistics; no landmark is read.
   engine::Result<std::vector<RouteInfo>> ListRoutes();
+  // One page of ListRoutes. kInvalidArgument for a limit below 1.
+  engine::Result<PageOf<RouteInfo>> ListRoutePage(const PageQuery& page);
   engine::Status RenameRoute(int64_t route_id, const std::string& name);
   // Deletes the route with all its versions and run logs.
   engine::Status DeleteRoute(int64_t route_id);
@@ -151,6 +171,13 @@ class RouteLibrary {
   engine::Result<int64_t> AddRunLog(const RunLog& run);
   // The route's runs, oldest first. kNotFound for an unknown route.
   engine::Result<std::vector<RunLog>> ListRunLogs(int64_t route_id);
+  // One page of the route's runs, oldest first, without their traces (only
+  // trace_bytes). kNotFound for an unknown route, kInvalidArgument for a
+  // limit below 1.
+  engine::Result<PageOf<RunLog>> ListRunLogPage(int64_t route_id, const PageQuery& page);
+  // One run with its trace. kNotFound for an unknown route, or a run that
+  // is not one of that route's.
+  engine::Result<RunLog> GetRunLog(int64_t route_id, int64_t run_id);
   // A repeat that starts now: stored at once with outcome "running" and no
   // end (whatever `run` says of those), so a crash mid-repeat leaves a trace.
   // Returns its id; the checks of AddRunLog.
