@@ -8,6 +8,7 @@
 
 #include "engine/common/check.h"
 #include "server/log.h"
+#include "server/runtime/run_trace.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -155,6 +156,14 @@ void RobotLoop::Emit(LoopEvent event) {
 }
 
 void RobotLoop::PublishEvent(const std::string& json) {
+  // With a simulated robot, the simulator's clock of the last frame goes in
+  // after the '{' (the hub adds stamp_unix_ms the same way).
+  if (sim_time_s_ && !json.empty() && json.front() == '{') {
+    const nlohmann::json t = *sim_time_s_;
+    hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
+        "events", "{\"sim_time_s\":" + t.dump() + (json.size() > 2 ? "," : "") + json.substr(1)}));
+    return;
+  }
   hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{"events", json}));
 }
 
@@ -318,7 +327,7 @@ void RobotLoop::EndRepeat(const std::string& outcome, engine::Timestamp now) {
       {"viewframe_count", e.viewframe_count},
       {"distance_m", r.distance_m}};
   e.metrics_json = metrics.dump();
-  const std::string trace = r.trace.dump();
+  const std::string trace = EncodeTrace(std::move(r.trace));
   e.trace.assign(trace.begin(), trace.end());
   repeat_.reset();
   if (outcome == "reached") {
@@ -423,14 +432,11 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   r.lost = lost;
   r.searching = t.searching;
   if (r.frames % std::max(1, options_.trace_every) == 1 && r.trace.size() < options_.trace_limit) {
-    nlohmann::json sample = {engine::ToSeconds(now - r.started), t.viewframe, t.matches,
-                             t.command.linear_mps, t.command.angular_radps};
-    if (r.last_odom) {
-      sample.push_back(r.last_odom->x_m);
-      sample.push_back(r.last_odom->y_m);
-      sample.push_back(r.last_odom->yaw_rad);
-    }
-    r.trace.push_back(std::move(sample));
+    r.trace.push_back(TraceRow({.t_s = engine::ToSeconds(now - r.started),
+                                .sim_time_s = sim_time_s_,
+                                .odometry = r.last_odom,
+                                .truth = truth_ ? truth_() : std::nullopt},
+                               t));
   }
   if (t.mode == engine::RepeatMode::kGoalReached) {
     EndRepeat("reached", now);
@@ -501,6 +507,9 @@ void RobotLoop::Run(std::stop_token stop) {
   while (!stop.stop_requested()) {
     engine::Result<engine::Observation> frame = camera_.Next(options_.frame_timeout);
     const engine::Timestamp now = wall_.Now();
+    // A simulated camera (the one that has a truth) stamps its frames with
+    // the simulator's clock.
+    if (truth_ && frame.has_value()) sim_time_s_ = engine::ToSeconds(frame->stamp.time_since_epoch());
     const drivers::BaseHealth base = base_.health();
     while (std::optional<LoopCommand> command = commands_.TryPop()) {
       Apply(*command, now);
@@ -582,6 +591,7 @@ void RobotLoop::Run(std::stop_token stop) {
       status_.commanded = estopped_ ? VelocityCommand::Stop() : motion;
       status_.odometry = odom;
       if (truth_) status_.truth = truth_();
+      status_.sim_time_s = sim_time_s_;
       UpdateNavigationStatus();
       if (last_iteration_ != engine::Timestamp{}) {
         const double dt = engine::ToSeconds(now - last_iteration_);
@@ -632,6 +642,7 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       {"loop_rate_hz", s.loop_rate_hz},
       {"commanded", {{"linear_mps", s.commanded.linear_mps},
                      {"angular_radps", s.commanded.angular_radps}}}};
+  if (s.sim_time_s) j["sim_time_s"] = *s.sim_time_s;
   if (s.odometry) {
     j["odometry"] = PoseJson(s.odometry->odom_from_body);
     j["heading_rad"] = s.odometry->odom_from_body.yaw_rad;
@@ -674,9 +685,10 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
   hub_.Publish(std::make_shared<const StreamMessage>(
       StreamMessage{"telemetry", j.dump()}));
   if (s.truth) {
-    const nlohmann::json truth = {{"type", "truth"},
-                                  {"t_s", engine::ToSeconds(now.time_since_epoch())},
-                                  {"world_from_body", PoseJson(*s.truth)}};
+    nlohmann::json truth = {{"type", "truth"},
+                            {"t_s", engine::ToSeconds(now.time_since_epoch())},
+                            {"world_from_body", PoseJson(*s.truth)}};
+    if (s.sim_time_s) truth["sim_time_s"] = *s.sim_time_s;
     hub_.Publish(std::make_shared<const StreamMessage>(
         StreamMessage{"truth", truth.dump()}));
   }

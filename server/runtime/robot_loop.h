@@ -121,6 +121,9 @@ struct LoopStatus {
   drivers::VelocityCommand commanded;  // last sent to the base
   std::optional<drivers::Odometry> odometry;
   std::optional<drivers::PlanarPose> truth;  // simulator only
+  // The simulator's clock at the last frame, s (simulated robot only): it
+  // runs sim_speed times the wall clock.
+  std::optional<double> sim_time_s;
   std::string last_error;
   std::optional<NavigationStatus> navigation;  // while teaching or repeating
 };
@@ -210,6 +213,10 @@ class RobotLoop {
   // Loop thread only: the last frame's landmark bearings (body frame), at
   // most kTelemetryBearings, for the telemetry.
   std::vector<engine::AzEl> bearings_;
+
+  // Loop thread only: the simulator's clock at the last frame (simulated
+  // robot only), for the stream messages and the trace.
+  std::optional<double> sim_time_s_;
 
   mutable std::mutex mu_;
   LoopStatus status_;  // guarded by mu_
