@@ -352,6 +352,94 @@ paths:
               schema: {$ref: "schemas/route-runs.json"}
         "400": {$ref: "#/components/responses/Problem"}
         "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/runs/{run_id}/trace:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+      - {name: run_id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRunTrace
+      security: []  # reading needs no token
+      summary: A repeat's per-frame trace (pose, target viewframe, delta_t, K, mode, command)
+      description: |
+        One sample every fifth frame of the repeat (at most 4000): the
+        repeater's mode, target viewframe and progress, matches, K and N, the
+        arrival signal delta_t, the homing direction and the command sent,
+        with the base's wheel odometry and, on the simulated robot, the
+        simulator's clock and true pose. JSON by default; ?format=csv answers
+        text/csv (a header row of the same columns; an absent value is an
+        empty field). A run still under way has no trace yet (no samples).
+      parameters:
+        - {name: format, in: query, required: false, schema: {type: string, enum: [json, csv], default: json}}
+      responses:
+        "421": {$ref: "#/components/responses/MisdirectedHost"}
+        "200":
+          description: The trace
+          content:
+            application/json:
+              schema: {$ref: "schemas/run-trace.json"}
+            text/csv:
+              schema: {type: string}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Conflict"}
+  /api/v1/routes/{id}/geometry:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRouteGeometry
+      security: []  # reading needs no token
+      summary: The taught route's viewframe positions and path (route frame, metres)
+      description: |
+        Positions are in the route frame: metres from the robot's pose where
+        the teach began (x ahead, y left, z up), from the base's wheel
+        odometry, so they drift as odometry does; a teach without odometry
+        and the viewframes a resumed teach added have none. ?format=geojson
+        answers a GeoJSON FeatureCollection (application/geo+json) whose
+        coordinates are these local metres, not longitude and latitude.
+      parameters:
+        - {name: format, in: query, required: false, schema: {type: string, enum: [json, geojson], default: json}}
+        - {name: version, in: query, required: false, schema: {type: integer, minimum: 1}, description: a stored version; default the current one}
+      responses:
+        "421": {$ref: "#/components/responses/MisdirectedHost"}
+        "200":
+          description: The geometry
+          content:
+            application/json:
+              schema: {$ref: "schemas/route-geometry.json"}
+            application/geo+json:
+              schema: {$ref: "schemas/route-geometry.geojson.json"}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+  /api/v1/routes/{id}/plot.png:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      operationId: getRoutePlot
+      security: []  # reading needs no token
+      summary: A top-down plot of the taught route and its last repeats, as PNG
+      description: |
+        The taught path and its viewframes (route frame, metres, as
+        /geometry) and the odometry path of each of the last `runs` repeats
+        that have a trace, each placed where the route begins (a reverse run:
+        where it ends, facing back along the last leg). Wheel odometry has its
+        own origin, so a run's path shows where it went from its start, not a
+        surveyed track. 409 /problems/no-geometry when no viewframe has a
+        position.
+      parameters:
+        - {name: runs, in: query, required: false, schema: {type: integer, minimum: 0, maximum: 20, default: 5}}
+        - {name: width_px, in: query, required: false, schema: {type: integer, minimum: 200, maximum: 4000, default: 1200}}
+        - {name: height_px, in: query, required: false, schema: {type: integer, minimum: 200, maximum: 4000, default: 900}}
+        - {name: version, in: query, required: false, schema: {type: integer, minimum: 1}, description: a stored version; default the current one}
+      responses:
+        "421": {$ref: "#/components/responses/MisdirectedHost"}
+        "200":
+          description: The plot
+          content:
+            image/png:
+              schema: {type: string, format: binary}
+        "400": {$ref: "#/components/responses/Problem"}
+        "404": {$ref: "#/components/responses/Problem"}
+        "409": {$ref: "#/components/responses/Conflict"}
   /api/v1/routes/{id}/export:
     parameters:
       - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
@@ -848,7 +936,8 @@ components:
         repeat uses the route), /problems/route-incomplete (its teach was never
         finished), /problems/name-taken (another workspace has the name),
         /problems/operation-mismatch (the operation_id sent is not the running
-        operation), /problems/operation-ended (the operation already ended);
+        operation), /problems/operation-ended (the operation already ended),
+        /problems/no-geometry (the route has no viewframe positions to plot);
         any other conflict (a damaged, full or read-only library) is
         /problems/failed-precondition.
       content:

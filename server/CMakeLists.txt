@@ -3,6 +3,7 @@ ltnav_library(NAME server
   SRCS
     api/auth.cc
     api/camera_handlers.cc
+    api/data_handlers.cc
     api/json_body.cc
     api/ops_handlers.cc
     api/library_handlers.cc
@@ -34,6 +35,7 @@ ltnav_library(NAME server
     runtime/library_service.cc
     runtime/operations.cc
     runtime/robot_loop.cc
+    runtime/run_trace.cc
     runtime/telemetry_hub.cc
     serve_command.cc
     sim_rig.cc

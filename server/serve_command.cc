@@ -16,6 +16,7 @@
 #include "engine/vision/ring_calibration.h"
 #include "server/api/auth.h"
 #include "server/api/camera_handlers.h"
+#include "server/api/data_handlers.h"
 #include "server/api/library_handlers.h"
 #include "server/api/metrics.h"
 #include "server/api/ops_handlers.h"
@@ -230,6 +231,7 @@ int RunServe(const ServeConfig& config) {
                      .library = library->get(),
                      .data_dir = config.data_dir});
   api::AddLibraryRoutes(router.routes(), **library);
+  api::AddDataRoutes(router.routes(), **library);
   api::Authenticator::Options auth_options;
   auth_options.required = config.AuthRequired();
   auth_options.token = config.auth_token;

@@ -73,6 +73,7 @@ ltnav_test(NAME db_test LABELS unit db
     db/route_file_test.cc
     db/route_graph_test.cc
     db/route_library_test.cc
+    db/route_paging_test.cc
     db/route_versions_test.cc
     db/power_loss_test.cc
     db/teach_checkpoint_test.cc
@@ -126,6 +127,7 @@ ltnav_test(NAME api_test LABELS api
     api/robot_api_test.cc
     api/camera_api_test.cc
     api/library_api_test.cc
+    api/data_api_test.cc
     api/systemd_service_test.cc
   DEPS ltnav::test_support ltnav::server ltnav::drivers nlohmann_json::nlohmann_json
     opencv_imgcodecs)

@@ -216,7 +216,9 @@ void DrawLegend(cv::Mat& image, const std::vector<LegendEntry>& entries,
 
 }  // namespace
 
-engine::Status WriteRoutePlot(const RoutePlot& plot, const std::string& path) {
+namespace {
+
+engine::Result<cv::Mat> DrawRoutePlot(const RoutePlot& plot) {
   if (plot.width_px < kMinSizePx || plot.height_px < kMinSizePx) {
     return engine::InvalidArgument(
         "plot size must be at least " + std::to_string(kMinSizePx) + " x " +
@@ -280,6 +282,29 @@ engine::Status WriteRoutePlot(const RoutePlot& plot, const std::string& path) {
   cv::putText(image, plot.title, {kLeftPx, kTopPx - 14},
               cv::FONT_HERSHEY_SIMPLEX, 0.6, kBlack, 1, cv::LINE_AA);
 
+  return image;
+}
+
+}  // namespace
+
+engine::Result<std::vector<uint8_t>> EncodeRoutePlotPng(const RoutePlot& plot) {
+  engine::Result<cv::Mat> image = DrawRoutePlot(plot);
+  if (!image) return image.error();
+  std::vector<uint8_t> png;
+  bool encoded = false;
+  try {
+    encoded = cv::imencode(".png", *image, png);
+  } catch (const cv::Exception& e) {
+    return engine::Internal(std::string("cannot encode the plot as PNG: ") + e.what());
+  }
+  if (!encoded) return engine::Internal("cannot encode the plot as PNG");
+  return png;
+}
+
+engine::Status WriteRoutePlot(const RoutePlot& plot, const std::string& path) {
+  engine::Result<cv::Mat> drawn = DrawRoutePlot(plot);
+  if (!drawn) return drawn.error();
+  const cv::Mat& image = *drawn;
   bool written = false;
   try {
     written = cv::imwrite(path, image);

@@ -36,5 +36,8 @@ struct RoutePlot {
 // equal scale on both axes. kInvalidArgument for a size below 200 px or an
 // empty taught path; kUnavailable when the file cannot be written.
 engine::Status WriteRoutePlot(const RoutePlot& plot, const std::string& path);
+// The same drawing as PNG bytes (for an HTTP answer); the same
+// kInvalidArgument, kInternal when the encoder fails.
+engine::Result<std::vector<uint8_t>> EncodeRoutePlotPng(const RoutePlot& plot);
 
 }  // namespace ltnav::drivers

@@ -283,21 +283,30 @@ Response CreateWorkspace(LibraryService& service, const Request& request) {
   return r;
 }
 
+// The library's page query for an API page request.
+db::PageQuery PageQueryOf(const PageRequest& page) {
+  return db::PageQuery{.after_id = page.after_id, .limit = page.limit};
+}
+
+// An API page of `count` items read by the library, with its cursor.
+Page PageOf(size_t count, const std::optional<int64_t>& next_after_id) {
+  return Page{.begin = 0, .end = count, .next_after_id = next_after_id};
+}
+
 Response ListRoutes(LibraryService& service, const Request& request) {
   Result<PageRequest> page = ParsePageRequest(request);
   if (!page) return ProblemResponse(page.error());
-  Result<std::vector<db::RouteInfo>> listed =
-      service.Run([](db::RouteLibrary& l) { return l.ListRoutes(); });
+  // The page is read by SQLite (limit and cursor in the query), not cut
+  // from the whole list.
+  Result<db::PageOf<db::RouteInfo>> listed = service.Run(
+      [&](db::RouteLibrary& l) { return l.ListRoutePage(PageQueryOf(*page)); });
   if (!listed) return ProblemResponse(listed.error());
-  std::vector<int64_t> ids;
-  for (const db::RouteInfo& r : *listed) ids.push_back(r.id);
-  const Page selected = SelectPage(ids, /*descending=*/false, *page);
   json out = json::array();
-  for (size_t i = selected.begin; i < selected.end; ++i) {
-    const db::RouteInfo& r = (*listed)[i];
+  for (const db::RouteInfo& r : listed->items) {
     out.push_back(RouteJson(r, service.UsedBy(r.id)));
   }
-  return PageResponse(request, *page, selected, {{"routes", out}});
+  return PageResponse(request, *page, PageOf(listed->items.size(), listed->next_after_id),
+                      {{"routes", out}});
 }
 
 Response GetRoute(LibraryService& service, int64_t id) {
@@ -472,34 +481,35 @@ Response RestoreVersion(LibraryService& service, int64_t id,
   return WithETag(JsonResponse(200, *route), *route);
 }
 
+// A run log as runs and run-trace answers show it (route-runs.json).
+json RunJson(const db::RunLog& run) {
+  // Metrics are the writer's JSON text; shown as an object when it is one.
+  json metrics = json::parse(run.metrics_json, nullptr, false);
+  if (metrics.is_discarded() || !metrics.is_object()) {
+    metrics = {{"text", run.metrics_json}};
+  }
+  return {{"id", run.id},
+          {"version", run.version},
+          {"reverse", run.reverse},
+          {"trim_levels", run.trim_levels},
+          {"started_unix_ms", run.started_unix_ms},
+          {"ended_unix_ms", OptionalJson(run.ended_unix_ms)},
+          {"outcome", run.outcome},
+          {"metrics", metrics},
+          {"trace_bytes", run.trace_bytes}};
+}
+
 Response ListRuns(LibraryService& service, int64_t id, const Request& request) {
   Result<PageRequest> page = ParsePageRequest(request);
   if (!page) return ProblemResponse(page.error());
-  Result<std::vector<db::RunLog>> listed =
-      service.Run([&](db::RouteLibrary& l) { return l.ListRunLogs(id); });
+  // Without the traces: a page reads its rows' trace lengths only.
+  Result<db::PageOf<db::RunLog>> listed = service.Run(
+      [&](db::RouteLibrary& l) { return l.ListRunLogPage(id, PageQueryOf(*page)); });
   if (!listed) return ProblemResponse(listed.error());
-  std::vector<int64_t> ids;
-  for (const db::RunLog& run : *listed) ids.push_back(run.id);
-  const Page selected = SelectPage(ids, /*descending=*/false, *page);
   json out = json::array();
-  for (size_t i = selected.begin; i < selected.end; ++i) {
-    const db::RunLog& run = (*listed)[i];
-    // Metrics are the writer's JSON text; shown as an object when it is one.
-    json metrics = json::parse(run.metrics_json, nullptr, false);
-    if (metrics.is_discarded() || !metrics.is_object()) {
-      metrics = {{"text", run.metrics_json}};
-    }
-    out.push_back({{"id", run.id},
-                   {"version", run.version},
-                   {"reverse", run.reverse},
-                   {"trim_levels", run.trim_levels},
-                   {"started_unix_ms", run.started_unix_ms},
-                   {"ended_unix_ms", OptionalJson(run.ended_unix_ms)},
-                   {"outcome", run.outcome},
-                   {"metrics", metrics},
-                   {"trace_bytes", static_cast<int64_t>(run.trace.size())}});
-  }
-  return PageResponse(request, *page, selected, {{"route_id", id}, {"runs", out}});
+  for (const db::RunLog& run : listed->items) out.push_back(RunJson(run));
+  return PageResponse(request, *page, PageOf(listed->items.size(), listed->next_after_id),
+                      {{"route_id", id}, {"runs", out}});
 }
 
 Response ExportRoute(LibraryService& service, int64_t id) {

@@ -41,6 +41,7 @@ const char* TitleForType(const std::string& type) {
   if (type == t::kNameTaken) return "Name already taken";
   if (type == t::kOperationMismatch) return "Not the running operation";
   if (type == t::kOperationEnded) return "Operation already ended";
+  if (type == t::kNoGeometry) return "No route geometry";
   if (type == t::kPreconditionFailed) return "Precondition failed";
   if (type == t::kUnsupportedMediaType) return "Unsupported media type";
   return nullptr;

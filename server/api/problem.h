@@ -34,6 +34,9 @@ inline constexpr char kNameTaken[] = "name-taken";
 inline constexpr char kOperationMismatch[] = "operation-mismatch";
 // 409: the operation already ended (succeeded, failed or cancelled).
 inline constexpr char kOperationEnded[] = "operation-ended";
+// 409: the route has no viewframe positions to draw (taught without
+// odometry, or resumed after a restart).
+inline constexpr char kNoGeometry[] = "no-geometry";
 // 412: If-Match named a version that is no longer the route's current one.
 inline constexpr char kPreconditionFailed[] = "precondition-failed";
 // 415: the body's Content-Type is not the one the endpoint reads.

@@ -7,6 +7,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -332,6 +333,90 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
   const json list = GetJson("/api/v1/operations");
   EXPECT_THAT(ValidateAgainstSchema(list, LoadSchema("operations.json")), IsEmpty());
   EXPECT_EQ(list["operations"][0]["id"], mission["id"]);  // newest first
+}
+
+TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
+  StreamRecorder stream;
+  ASSERT_TRUE(stream.Start(port_));
+  const json home = Status()["truth"];
+  const int64_t route = Teach("traced", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
+  ASSERT_GT(route, 0);
+  const json back = Repeat(stream, route, "reverse");
+  ASSERT_EQ(back["result"]["outcome"], "reached") << back.dump();
+  const std::string base = "/api/v1/routes/" + std::to_string(route);
+
+  const json runs = GetJson(base + "/runs");
+  ASSERT_EQ(runs["runs"].size(), 1u);
+  EXPECT_GT(runs["runs"][0]["trace_bytes"].get<int64_t>(), 0);
+  const json trace =
+      GetJson(base + "/runs/" + std::to_string(runs["runs"][0]["id"].get<int64_t>()) + "/trace");
+  EXPECT_THAT(ValidateAgainstSchema(trace, LoadSchema("run-trace.json")), IsEmpty());
+  const json& samples = trace["samples"];
+  ASSERT_GE(samples.size(), 5u) << trace.dump();
+  const int viewframes = GetJson(base)["statistics"]["viewframes"].get<int>();
+  std::set<std::string> modes;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const json& s = samples[i];
+    modes.insert(s["mode"].get<std::string>());
+    EXPECT_GE(s["viewframe"].get<int>(), 0);
+    EXPECT_LT(s["viewframe"].get<int>(), viewframes);
+    EXPECT_FALSE(s["odom_x_m"].is_null());
+    EXPECT_FALSE(s["truth_x_m"].is_null());
+    if (i > 0) {
+      EXPECT_GT(s["t_s"].get<double>(), samples[i - 1]["t_s"].get<double>());
+      EXPECT_GT(s["sim_time_s"].get<double>(), samples[i - 1]["sim_time_s"].get<double>());
+    }
+  }
+  EXPECT_TRUE(modes.count("following"));
+  // The simulator's clock runs --sim-speed 4 times the loop's (wall) clock.
+  const double sim_span = samples.back()["sim_time_s"].get<double>() -
+                          samples.front()["sim_time_s"].get<double>();
+  const double loop_span =
+      samples.back()["t_s"].get<double>() - samples.front()["t_s"].get<double>();
+  ASSERT_GT(loop_span, 0.0);
+  EXPECT_NEAR(sim_span / loop_span, 4.0, 1.0);
+  // Reversed: the trace ends where the teach began (true pose, world frame).
+  EXPECT_LT(std::hypot(samples.back()["truth_x_m"].get<double>() - home["x_m"].get<double>(),
+                       samples.back()["truth_y_m"].get<double>() - home["y_m"].get<double>()),
+            0.5);
+  const std::optional<HttpResponse> csv =
+      Get(base + "/runs/" + std::to_string(runs["runs"][0]["id"].get<int64_t>()) +
+          "/trace?format=csv");
+  ASSERT_TRUE(csv.has_value());
+  EXPECT_EQ(csv->status, 200);
+  EXPECT_EQ(static_cast<size_t>(std::count(csv->body.begin(), csv->body.end(), '\n')),
+            samples.size() + 1);
+
+  // The taught route's geometry, from the wheel odometry while teaching.
+  const json geometry = GetJson(base + "/geometry");
+  EXPECT_THAT(ValidateAgainstSchema(geometry, LoadSchema("route-geometry.json")), IsEmpty());
+  EXPECT_EQ(geometry["positioned_viewframes"], viewframes);
+  ASSERT_EQ(geometry["path_m"].size(), static_cast<size_t>(viewframes));
+  EXPECT_NEAR(geometry["path_m"][0][0].get<double>(), 0.0, 0.1);
+  EXPECT_NEAR(geometry["path_m"].back()[0].get<double>(), 1.5, 0.4);  // straight ahead
+  EXPECT_NEAR(geometry["path_m"].back()[1].get<double>(), 0.0, 0.2);
+  const std::optional<HttpResponse> plot = Get(base + "/plot.png");
+  ASSERT_TRUE(plot.has_value());
+  EXPECT_EQ(plot->status, 200);
+  EXPECT_EQ(plot->body.rfind("\x89PNG", 0), 0u);
+
+  // The stream's loop messages carry the simulator's clock; it only grows.
+  double last_sim_s = -1.0;
+  size_t telemetry = 0, loop_events = 0;
+  for (const json& m : stream.Messages()) {
+    if (m.value("type", "") == "telemetry") {
+      ASSERT_TRUE(m.contains("sim_time_s")) << m.dump();
+      EXPECT_GE(m["sim_time_s"].get<double>(), last_sim_s);
+      last_sim_s = m["sim_time_s"].get<double>();
+      ++telemetry;
+    } else if (m.value("event", "") == "viewframe_switch") {
+      EXPECT_TRUE(m.contains("sim_time_s")) << m.dump();
+      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-event.json")), IsEmpty());
+      ++loop_events;
+    }
+  }
+  EXPECT_GT(telemetry, 10u);
+  EXPECT_GT(loop_events, 0u);
 }
 
 TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
