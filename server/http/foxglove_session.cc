@@ -143,6 +143,7 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
         continue;
       }
       subscriptions_[id] = channel;
+      if (channel == kChannelRoute) route_sent_.reset();  // a new subscriber gets the route
     }
   }
 
@@ -157,11 +158,39 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
   void OnHubMessage(const runtime::StreamMessage& message) {
     if (subscriptions_.empty() || closed_) return;
     const uint64_t now_ns = UnixNanos();
-    for (auto& [channel, payload] : FoxglovePayloads(message, now_ns)) {
+    for (auto& [channel, payload] : FoxglovePayloads(message, now_ns, &frames_)) {
       if (std::optional<uint32_t> id = SubscriptionFor(channel)) {
         SendData(FoxgloveMessageData(*id, now_ns, payload));
       }
     }
+    SendRouteIfNew(now_ns);
+  }
+
+  // The route a repeat drives, once per route (and again for a new
+  // subscriber): read from the library through the router, like status.
+  void SendRouteIfNew(uint64_t now_ns) {
+    const std::optional<uint32_t> id = SubscriptionFor(kChannelRoute);
+    if (!id || !frames_.route_id || frames_.route_id == route_sent_) return;
+    route_sent_ = frames_.route_id;
+    api::Request request;
+    request.method = "GET";
+    request.target = "/api/v1/routes/" + std::to_string(*frames_.route_id) + "/geometry";
+    const api::Response geometry = router_.Handle(request);
+    if (geometry.status != 200) return;
+    if (std::optional<std::string> scene = FoxgloveRouteScene(geometry.body, now_ns)) {
+      SendData(FoxgloveMessageData(*id, now_ns, *scene));
+    }
+  }
+
+  // A GET through the router (status, the panorama), as this session's
+  // once-a-second data; nullopt unless it answered 200.
+  std::optional<std::string> RouterGet(const std::string& target) const {
+    api::Request request;
+    request.method = "GET";
+    request.target = target;
+    api::Response response = router_.Handle(request);
+    if (response.status != 200) return std::nullopt;
+    return std::move(response.body);
   }
 
   void ScheduleStatus() {
@@ -169,12 +198,15 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     status_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
       if (ec || self->closed_) return;
       if (std::optional<uint32_t> id = self->SubscriptionFor(kChannelStatus)) {
-        api::Request request;
-        request.method = "GET";
-        request.target = "/api/v1/status";
-        const api::Response status = self->router_.Handle(request);
-        if (status.status == 200) {
-          self->SendData(FoxgloveMessageData(*id, UnixNanos(), status.body));
+        if (std::optional<std::string> status = self->RouterGet("/api/v1/status")) {
+          self->SendData(FoxgloveMessageData(*id, UnixNanos(), *status));
+        }
+      }
+      // The panorama costs a render: only for a subscriber, once a second.
+      if (std::optional<uint32_t> id = self->SubscriptionFor(kChannelPanorama)) {
+        if (std::optional<std::string> jpeg = self->RouterGet("/api/v1/camera/panorama")) {
+          const uint64_t now_ns = UnixNanos();
+          self->SendData(FoxgloveMessageData(*id, now_ns, FoxgloveCompressedImage(*jpeg, now_ns)));
         }
       }
       self->ScheduleStatus();
@@ -224,6 +256,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
   beast::flat_buffer buffer_;
   beast::flat_buffer in_;
   std::map<uint32_t, uint32_t> subscriptions_;  // subscription id → channel id
+  FoxgloveFrames frames_;                       // for the transforms and the route
+  std::optional<int64_t> route_sent_;           // the route last sent on kChannelRoute
   std::deque<Outgoing> queue_;
   bool open_ = false;
   bool writing_ = false;

@@ -130,5 +130,102 @@ TEST(FoxgloveProtocol, TelemetryFeedsTelemetryAndOdometryPose) {
   EXPECT_TRUE(FoxglovePayloads(broken, 1).empty());
 }
 
+
+// The yaw of a transform's quaternion (a rotation about +z).
+double Yaw(const json& t) {
+  return 2.0 * std::atan2(t["rotation"]["z"].get<double>(), t["rotation"]["w"].get<double>());
+}
+
+TEST(FoxgloveProtocol, TransformsChainWorldToOdomToBaseLink) {
+  FoxgloveFrames frames;
+  const runtime::StreamMessage telemetry{
+      "telemetry",
+      R"({"type":"telemetry","mode":"idle","odometry":{"x_m":1,"y_m":2,"yaw_rad":1.5707963267948966}})"};
+  const runtime::StreamMessage truth{
+      "truth", R"({"type":"truth","world_from_body":{"x_m":3,"y_m":4,"yaw_rad":3.0}})"};
+
+  const auto from_telemetry = FoxglovePayloads(telemetry, 5, &frames);
+  const auto from_truth = FoxglovePayloads(truth, 6, &frames);
+
+  ASSERT_EQ(from_telemetry.size(), 3u);
+  EXPECT_EQ(from_telemetry[2].first, kChannelTransforms);
+  const json odom = json::parse(from_telemetry[2].second)["transforms"][0];
+  EXPECT_EQ(odom["parent_frame_id"], "odom");
+  EXPECT_EQ(odom["child_frame_id"], "base_link");
+  EXPECT_DOUBLE_EQ(odom["translation"]["x"].get<double>(), 1.0);
+  ASSERT_EQ(from_truth.size(), 2u);
+  EXPECT_EQ(from_truth[1].first, kChannelTransforms);
+  const json world = json::parse(from_truth[1].second)["transforms"][0];
+  EXPECT_EQ(world["parent_frame_id"], "world");
+  EXPECT_EQ(world["child_frame_id"], "odom");
+  // world_from_odom ∘ odom_from_body is the true pose again.
+  const double yaw = Yaw(world);
+  const double x = world["translation"]["x"].get<double>() + std::cos(yaw) * 1.0 - std::sin(yaw) * 2.0;
+  const double y = world["translation"]["y"].get<double>() + std::sin(yaw) * 1.0 + std::cos(yaw) * 2.0;
+  EXPECT_NEAR(x, 3.0, 1e-9);
+  EXPECT_NEAR(y, 4.0, 1e-9);
+  EXPECT_NEAR(std::remainder(yaw + 1.5707963267948966 - 3.0, 2 * M_PI), 0.0, 1e-9);
+  // Without odometry first, truth alone gives no world→odom.
+  FoxgloveFrames fresh;
+  EXPECT_EQ(FoxglovePayloads(truth, 6, &fresh).size(), 1u);
+  // No frames: no transforms (the old two-argument use).
+  EXPECT_EQ(FoxglovePayloads(telemetry, 5).size(), 2u);
+}
+
+TEST(FoxgloveProtocol, OnlyARepeatsTelemetryNamesTheRouteToShow) {
+  FoxgloveFrames frames;
+  FoxglovePayloads({"telemetry", R"({"type":"telemetry","mode":"repeating","route_id":7})"}, 1,
+                   &frames);
+  EXPECT_EQ(frames.route_id, std::optional<int64_t>(7));
+  FoxglovePayloads({"telemetry", R"({"type":"telemetry","mode":"teaching","route_id":null})"}, 2,
+                   &frames);
+  EXPECT_FALSE(frames.route_id.has_value());
+}
+
+TEST(FoxgloveProtocol, Base64IsRfc4648) {
+  const std::vector<std::pair<std::string, std::string>> vectors = {
+      {"", ""},         {"f", "Zg=="},         {"fo", "Zm8="},        {"foo", "Zm9v"},
+      {"foob", "Zm9vYg=="}, {"fooba", "Zm9vYmE="}, {"foobar", "Zm9vYmFy"},
+      {std::string("\xff\x00\xfe", 3), "/wD+"}};
+  for (const auto& [in, out] : vectors) EXPECT_EQ(Base64(in), out) << in;
+}
+
+TEST(FoxgloveProtocol, APanoramaIsACompressedJpeg) {
+  const json image = json::parse(FoxgloveCompressedImage(std::string("\xff\xd8\xff", 3), 2'000'000'007ull));
+
+  EXPECT_EQ(image["format"], "jpeg");
+  EXPECT_EQ(image["data"], "/9j/");
+  EXPECT_EQ(image["frame_id"], "base_link");
+  EXPECT_EQ(image["timestamp"]["sec"], 2);
+  EXPECT_EQ(image["timestamp"]["nsec"], 7);
+}
+
+TEST(FoxgloveProtocol, ARoutesGeometryBecomesOneSceneEntity) {
+  const std::string geometry =
+      R"({"route_id":4,"name":"dock","path_m":[[0,0,0],[0.5,0,0],[1.0,0.1,0]]})";
+
+  const std::optional<std::string> scene = FoxgloveRouteScene(geometry, 9);
+
+  ASSERT_TRUE(scene.has_value());
+  const json s = json::parse(*scene);
+  ASSERT_EQ(s["entities"].size(), 1u);
+  const json& e = s["entities"][0];
+  EXPECT_EQ(e["id"], "route-4");
+  EXPECT_EQ(e["frame_id"], "route");
+  ASSERT_EQ(e["lines"].size(), 1u);
+  EXPECT_EQ(e["lines"][0]["type"], 0);  // line strip
+  ASSERT_EQ(e["lines"][0]["points"].size(), 3u);
+  EXPECT_DOUBLE_EQ(e["lines"][0]["points"][2]["y"].get<double>(), 0.1);
+  EXPECT_EQ(e["spheres"].size(), 3u);
+  EXPECT_EQ(e["metadata"][0]["value"], "dock");
+  EXPECT_EQ(s["deletions"][0]["type"], 1);  // the previous route goes
+  for (const char* key : {"arrows", "cubes", "cylinders", "triangles", "texts", "models"}) {
+    EXPECT_TRUE(e[key].is_array()) << key;
+  }
+  EXPECT_FALSE(FoxgloveRouteScene("{}", 9).has_value());
+  EXPECT_FALSE(FoxgloveRouteScene(R"({"route_id":4,"path_m":[[0,"x",0]]})", 9).has_value());
+  EXPECT_FALSE(FoxgloveRouteScene("not json", 9).has_value());
+}
+
 }  // namespace
 }  // namespace ltnav::server::http

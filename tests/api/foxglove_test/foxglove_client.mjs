@@ -1,7 +1,8 @@
 // Drives the real `ltnav serve` with the Foxglove client library
 // (@foxglove/ws-protocol, as Foxglove Studio uses it): start the server
 // with auth required, get a ticket, connect to /api/v1/foxglove, subscribe
-// to telemetry, status and the truth pose, check the payloads, unsubscribe,
+// to telemetry, status, the truth pose, the transforms and the panorama,
+// check the payloads, unsubscribe,
 // then SIGTERM the server and expect the channels to be unadvertised.
 // usage: node foxglove_client.mjs LTNAV_BINARY DATA_DIR
 import { spawn } from "node:child_process";
@@ -62,7 +63,8 @@ const decoder = new TextDecoder();
 client.on("error", (e) => fail("client error " + e));
 client.on("serverInfo", (info) => { serverInfo = info; });
 client.on("status", (s) => console.log("status:", JSON.stringify(s)));
-const wanted = ["/ltnav/telemetry", "/ltnav/status", "/ltnav/pose/truth"];
+const wanted = ["/ltnav/telemetry", "/ltnav/status", "/ltnav/pose/truth", "/tf",
+  "/ltnav/camera/panorama"];
 const allReceived = new Promise((resolve) => {
   client.on("message", ({ subscriptionId, timestamp, data }) => {
     const topic = subs.get(subscriptionId);
@@ -100,6 +102,20 @@ if (pose.frame_id !== "world" || typeof pose.pose.position.x !== "number" ||
     typeof pose.pose.orientation.w !== "number" || typeof pose.timestamp.sec !== "number") {
   fail("pose " + JSON.stringify(pose));
 }
+// /tf chains world -> odom -> base_link (the simulator knows the world).
+const links = new Set(received.get("/tf").flatMap((m) => m.transforms)
+  .map((t) => t.parent_frame_id + "->" + t.child_frame_id));
+for (const link of ["odom->base_link", "world->odom"]) {
+  if (!links.has(link)) fail("no transform " + link + " in " + JSON.stringify([...links]));
+}
+if (byTopic.get("/tf").schemaName !== "foxglove.FrameTransforms") fail("/tf schema name");
+const image = received.get("/ltnav/camera/panorama")[0];
+const jpeg = Buffer.from(image.data, "base64");
+if (image.format !== "jpeg" || jpeg[0] !== 0xff || jpeg[1] !== 0xd8 || jpeg.length < 1000) {
+  fail("panorama " + JSON.stringify({format: image.format, bytes: jpeg.length}));
+}
+if (byTopic.get("/ltnav/camera/panorama").schemaName !== "foxglove.CompressedImage") fail("image schema name");
+if (byTopic.get("/ltnav/route").schemaName !== "foxglove.SceneUpdate") fail("route schema name");
 console.log(`received telemetry=${received.get("/ltnav/telemetry").length} ` +
             `status=${received.get("/ltnav/status").length} pose=${received.get("/ltnav/pose/truth").length}`);
 
