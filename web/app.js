@@ -827,8 +827,21 @@ async function showVersions(r) {
       li.textContent = `${new Date(run.started_unix_ms).toLocaleString()} · v${run.version} ` +
           `${run.reverse ? 'home (reverse)' : 'forward'}${run.trim_levels ? `, trim ${run.trim_levels}` : ''} · ` +
           `${run.outcome} · ${seconds} s${Number.isFinite(mt.distance_m) ? ` · ${mt.distance_m.toFixed(2)} m` : ''}`;
+      if (run.trace_bytes > 0) {  // the run's samples, for a spreadsheet
+        const a = document.createElement('a');
+        a.href = `/api/v1/routes/${r.id}/runs/${run.id}/trace?format=csv`;
+        a.download = `route-${r.id}-run-${run.id}-trace.csv`;
+        a.textContent = 'trace (CSV)';
+        li.append(' · ', a);
+      }
       runs.append(li);
     }
+    const plot = document.createElement('li');
+    const a = document.createElement('a');
+    a.href = `/api/v1/routes/${r.id}/plot.png`; a.target = '_blank'; a.rel = 'noopener';
+    a.textContent = 'plot of the route and its last runs (PNG)';
+    plot.append(a);
+    runs.append(plot);
   });
 }
 

@@ -411,6 +411,36 @@ class Client:
         ``trim_levels``, ``started_unix_ms``, ``ended_unix_ms``)."""
         return self._all(f"/api/v1/routes/{int(route_id)}/runs", "runs", page_limit)
 
+    def run_trace(self, route_id: int, run_id: int) -> Json:
+        """A repeat's trace: ``columns`` and ``samples`` (one every fifth frame:
+        ``t_s``, ``sim_time_s``, ``mode``, ``viewframe``, ``matches``, ``k``,
+        ``delta_t``, the command, the odometry and, simulated, the true pose;
+        an absent value is ``None``)."""
+        return self._json("GET", f"/api/v1/routes/{int(route_id)}/runs/{int(run_id)}/trace")
+
+    def run_trace_csv(self, route_id: int, run_id: int) -> str:
+        """The same trace as CSV text (a header row, then one row a sample)."""
+        return self.request("GET", f"/api/v1/routes/{int(route_id)}/runs/{int(run_id)}/trace",
+                            query={"format": "csv"},
+                            headers={"Accept": "text/csv"}).body.decode("utf-8")
+
+    def route_geometry(self, route_id: int, geojson: bool = False,
+                       version: Optional[int] = None) -> Json:
+        """Where the route's viewframes were recorded and the path through them,
+        in the route frame (metres from where the teach began; ``None`` where a
+        position is unknown). ``geojson`` answers a GeoJSON FeatureCollection
+        in the same local metres (not longitude/latitude)."""
+        return self._json("GET", f"/api/v1/routes/{int(route_id)}/geometry",
+                          query={"format": "geojson" if geojson else None, "version": version},
+                          headers={"Accept": "application/geo+json, application/json"})
+
+    def route_plot_png(self, route_id: int, runs: Optional[int] = None,
+                       width_px: Optional[int] = None, height_px: Optional[int] = None) -> bytes:
+        """A top-down PNG of the taught route and its last ``runs`` repeats (default 5)."""
+        return self.request("GET", f"/api/v1/routes/{int(route_id)}/plot.png",
+                            query={"runs": runs, "width_px": width_px, "height_px": height_px},
+                            headers={"Accept": "image/png"}).body
+
     def export_route(self, route_id: int) -> bytes:
         """The route's file (``.ltnavroute`` bytes) for :meth:`import_route` elsewhere."""
         return self.request("GET", f"/api/v1/routes/{int(route_id)}/export",
@@ -944,6 +974,19 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file")
     s.add_argument("--from-workspace", type=_positive_int, metavar="ID")
     s.add_argument("--to-workspace", type=_positive_int, metavar="ID")
+    s = sub.add_parser("runs", help="a route's run logs")
+    s.add_argument("id", type=_positive_int)
+    s = sub.add_parser("trace", help="a run's trace (JSON, or --csv)")
+    s.add_argument("id", type=_positive_int, help="route id")
+    s.add_argument("run_id", type=_positive_int)
+    s.add_argument("--csv", action="store_true", help="print the CSV text instead of JSON")
+    s = sub.add_parser("geometry", help="a route's viewframe positions and path (route frame)")
+    s.add_argument("id", type=_positive_int)
+    s.add_argument("--geojson", action="store_true")
+    s = sub.add_parser("plot", help="write a route's plot as PNG")
+    s.add_argument("id", type=_positive_int)
+    s.add_argument("--out", required=True, metavar="FILE")
+    s.add_argument("--runs", type=_nonnegative_int, metavar="N")
     s = sub.add_parser("stream", help="print stream messages, one JSON per line")
     s.add_argument("--count", type=_positive_int, metavar="N",
                    help="stop after N messages (default: until interrupted)")
@@ -1040,6 +1083,20 @@ def _run(args: argparse.Namespace, client: Client) -> int:
         with open(args.file, "rb") as f:
             data = f.read()
         _print_json(client.import_route(data, args.from_workspace, args.to_workspace))
+    elif c == "runs":
+        _print_json({"route_id": args.id, "runs": client.route_runs(args.id)})
+    elif c == "trace":
+        if args.csv:
+            sys.stdout.write(client.run_trace_csv(args.id, args.run_id))
+        else:
+            _print_json(client.run_trace(args.id, args.run_id))
+    elif c == "geometry":
+        _print_json(client.route_geometry(args.id, geojson=args.geojson))
+    elif c == "plot":
+        png = client.route_plot_png(args.id, runs=args.runs)
+        with open(args.out, "wb") as f:
+            f.write(png)
+        _print_json({"route_id": args.id, "file": args.out, "bytes": len(png)})
     elif c == "stream":
         topics = [t for t in (args.topics or "").split(",") if t] or None
         with client.stream(topics=topics, decimate=args.decimate) as stream:

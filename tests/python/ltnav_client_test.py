@@ -229,6 +229,19 @@ class PlannerTest(unittest.TestCase):
             self.assertIsNotNone(recorder.wait_event("goal_reached", rep["id"]),
                                  "no goal_reached event for the repeat on the stream")
 
+            # The run's data out: trace (JSON and CSV), geometry, plot.
+            trace = c.run_trace(route_id, runs[0]["id"])
+            self.assertGreater(len(trace["samples"]), 3)
+            self.assertEqual(set(trace["samples"][0]), set(trace["columns"]))
+            self.assertIsNotNone(trace["samples"][-1]["sim_time_s"])
+            csv_rows = c.run_trace_csv(route_id, runs[0]["id"]).splitlines()
+            self.assertEqual(csv_rows[0].split(","), trace["columns"])
+            self.assertEqual(len(csv_rows), len(trace["samples"]) + 1)
+            geometry = c.route_geometry(route_id)
+            self.assertEqual(geometry["positioned_viewframes"], route["statistics"]["viewframes"])
+            self.assertEqual(c.route_geometry(route_id, geojson=True)["type"], "FeatureCollection")
+            self.assertTrue(c.route_plot_png(route_id, runs=1).startswith(b"\x89PNG"))
+
             # Export, import as a second route between the same workspaces.
             data = c.export_route(route_id)
             self.assertGreater(len(data), 100)
@@ -419,6 +432,20 @@ class PlannerTest(unittest.TestCase):
         self.assertEqual(r.rc, 0, r)
         self.assertNotEqual(r.json()["id"], route_id)
         self.assertEqual(cli(url, "plan", str(a), str(b)).json()["to_workspace_id"], b)
+        runs = cli(url, "runs", str(route_id)).json()["runs"]
+        self.assertEqual([x["outcome"] for x in runs], ["reached"])
+        r = cli(url, "trace", str(route_id), str(runs[0]["id"]))
+        self.assertEqual(r.rc, 0, r)
+        self.assertGreater(len(r.json()["samples"]), 3)
+        r = cli(url, "trace", str(route_id), str(runs[0]["id"]), "--csv")
+        self.assertEqual((r.rc, r.stdout.split(",")[0]), (0, "t_s"), r)
+        self.assertEqual(cli(url, "geometry", str(route_id), "--geojson").json()["type"],
+                         "FeatureCollection")
+        png = os.path.join(self.server.dir, "cli-route.png")
+        r = cli(url, "plot", str(route_id), "--out", png, "--runs", "1")
+        self.assertEqual((r.rc, r.json()["bytes"]), (0, os.path.getsize(png)), r)
+        r = cli(url, "trace", str(route_id), "999999")
+        self.assertEqual((r.rc, r.problem()["status"]), (1, 404), r)  # the problem on stderr
 
         r = cli(url, "stream", "--count", "3")
         self.assertEqual(r.rc, 0, r)
