@@ -50,7 +50,10 @@ TEST(RoutePaging, RoutesComeOncePerPageInIdOrder) {
   const engine::LtMap map = TaughtMap({.seed = 3, .viewframes = 3});
   std::vector<int64_t> saved;
   for (int i = 0; i < 7; ++i) {
-    saved.push_back(f.library->SaveRoute({.name = "r" + std::to_string(i)}, map).value());
+    // (Not "r" + to_string: GCC 12 warns falsely about that operator+.)
+    std::string name = std::to_string(i);
+    name.insert(name.begin(), 'r');
+    saved.push_back(f.library->SaveRoute({.name = name}, map).value());
   }
   ASSERT_TRUE(f.library->DeleteRoute(saved[2]).has_value());
   saved.erase(saved.begin() + 2);
