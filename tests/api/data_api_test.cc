@@ -57,7 +57,7 @@ class DataApiTest : public ServeTest {
       // A route taught without odometry: no positions.
       engine::LtMap blind = engine::LtMap::Create(engine::LtMap::Options{}).value();
       for (int k = 0; k < 3; ++k) {
-        ASSERT_TRUE(blind.AddViewframe(Concat({Tracked(90000, 8), Tracked(k * 10, 60)})).has_value());
+        ASSERT_TRUE(blind.AddViewframe(Concat({Tracked(90000, 8), Tracked(1 + k * 10, 60)})).has_value());
       }
       blind.FinishTeach();
       blind_ = library.SaveRoute({.name = "blind"}, blind).value();
@@ -143,7 +143,9 @@ class DataApiTest : public ServeTest {
       ASSERT_TRUE(body.contains("errors")) << r.body;
       EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
     }
-    if (!type.empty()) EXPECT_EQ(body.value("type", ""), "/problems/" + type) << r.body;
+    if (!type.empty()) {
+      EXPECT_EQ(body.value("type", ""), "/problems/" + type) << r.body;
+    }
   }
   std::string Path(int64_t route, const std::string& rest) {
     return "/api/v1/routes/" + std::to_string(route) + rest;
@@ -270,8 +272,9 @@ TEST_F(DataApiTest, ThePlotIsAPngOfTheAskedSize) {
             (std::pair<uint32_t, uint32_t>{1200, 900}));
   for (const char* bad : {"runs=21", "runs=-1", "width_px=100", "height_px=5000", "runs=x"}) {
     const std::string query(bad);
-    ExpectProblem(Send(Path(route_, "/plot.png?" + query)), 400,
-                  "/" + query.substr(0, query.find('=')));
+    std::string pointer = query.substr(0, query.find('='));
+    pointer.insert(pointer.begin(), '/');
+    ExpectProblem(Send(Path(route_, "/plot.png?" + query)), 400, pointer);
   }
   ExpectProblem(Send(Path(999, "/plot.png")), 404);
 }
