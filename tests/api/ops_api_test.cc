@@ -341,6 +341,8 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
   const json home = Status()["truth"];
   const int64_t route = Teach("traced", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
   ASSERT_GT(route, 0);
+  // How far the teach went (the robot coasts on past 1.5 m until teleop lapses).
+  const double taught_m = Distance(Status()["truth"], home);
   const json back = Repeat(stream, route, "reverse");
   ASSERT_EQ(back["result"]["outcome"], "reached") << back.dump();
   const std::string base = "/api/v1/routes/" + std::to_string(route);
@@ -393,7 +395,8 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
   EXPECT_EQ(geometry["positioned_viewframes"], viewframes);
   ASSERT_EQ(geometry["path_m"].size(), static_cast<size_t>(viewframes));
   EXPECT_NEAR(geometry["path_m"][0][0].get<double>(), 0.0, 0.1);
-  EXPECT_NEAR(geometry["path_m"].back()[0].get<double>(), 1.5, 0.4);  // straight ahead
+  // Straight ahead, as far as the robot went (wheel odometry errs by a few %).
+  EXPECT_NEAR(geometry["path_m"].back()[0].get<double>(), taught_m, 0.1 * taught_m + 0.1);
   EXPECT_NEAR(geometry["path_m"].back()[1].get<double>(), 0.0, 0.2);
   const std::optional<HttpResponse> plot = Get(base + "/plot.png");
   ASSERT_TRUE(plot.has_value());
