@@ -8,7 +8,9 @@ info:
     is an RFC 9457 problem (application/problem+json, schemas/problem.json).
     Quantities carry their unit in the field name (_s, _m, _mps, _rad,
     _radps, _bytes, _unix_ms); angles are radians. Every stream message
-    carries stamp_unix_ms (the server's wall clock).
+    carries stamp_unix_ms (the server's wall clock); with the simulated
+    robot, telemetry, truth and the loop's events also carry sim_time_s (the
+    simulator's clock, which runs sim_speed times the wall clock).
 
     Browser-borne requests are refused before they have any effect, on every
     path: a Host that is not an IP literal, localhost or a configured name
@@ -563,7 +565,11 @@ paths:
         For Foxglove Studio ("Foxglove WebSocket" connection). JSON encoding;
         the server sends serverInfo and advertises channels /ltnav/telemetry,
         /ltnav/status (1 Hz), /ltnav/events, /ltnav/pose/truth and
-        /ltnav/pose/odometry (foxglove.PoseInFrame) with JSON Schemas; a
+        /ltnav/pose/odometry (foxglove.PoseInFrame), /ltnav/camera/panorama
+        (foxglove.CompressedImage, JPEG, 1 Hz while subscribed), /tf
+        (foxglove.FrameTransforms: odom to base_link, and world to odom with
+        the simulator) and /ltnav/route (foxglove.SceneUpdate: the route
+        being repeated, frame "route") with JSON Schemas; a
         client subscribes with its own subscription ids and receives Message
         Data binary frames (opcode 1, u32 subscription id, u64 time ns, JSON
         payload; little-endian). Channels are unadvertised at shutdown.
