@@ -297,24 +297,39 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
                                    "odometry, or one resumed after a restart, records none)"),
         problem_type::kNoGeometry);
   }
-  // The last runs with a trace, oldest first on the legend.
-  Result<std::vector<db::RunLog>> logged = service.Run([&](db::RouteLibrary& l) {
-    return *runs == 0 ? Result<std::vector<db::RunLog>>(std::vector<db::RunLog>{})
-                      : l.ListRunLogs(id);
-  });
-  if (!logged) return ProblemResponse(logged.error());
-  std::vector<const db::RunLog*> chosen;
-  for (auto it = logged->rbegin(); it != logged->rend() && static_cast<int64_t>(chosen.size()) < *runs;
-       ++it) {
-    if (!it->trace.empty()) chosen.insert(chosen.begin(), &*it);
-  }
-  for (const db::RunLog* run : chosen) {
-    Result<json> rows = runtime::DecodeTrace(run->trace);
+  // The last runs with a trace, oldest first on the legend: the listing
+  // (without traces) page by page, then only the chosen runs' traces.
+  Result<std::vector<db::RunLog>> chosen =
+      service.Run([&](db::RouteLibrary& l) -> Result<std::vector<db::RunLog>> {
+        std::vector<int64_t> with_trace;
+        db::PageQuery query{.after_id = std::nullopt, .limit = kMaxPageLimit};
+        while (*runs > 0) {
+          Result<db::PageOf<db::RunLog>> page = l.ListRunLogPage(id, query);
+          if (!page) return page.error();
+          for (const db::RunLog& run : page->items) {
+            if (run.trace_bytes > 0) with_trace.push_back(run.id);
+          }
+          if (!page->next_after_id) break;
+          query.after_id = page->next_after_id;
+        }
+        std::vector<db::RunLog> out;
+        const size_t first =
+            with_trace.size() > static_cast<size_t>(*runs) ? with_trace.size() - static_cast<size_t>(*runs) : 0;
+        for (size_t i = first; i < with_trace.size(); ++i) {
+          Result<db::RunLog> run = l.GetRunLog(id, with_trace[i]);
+          if (!run) return run.error();
+          out.push_back(std::move(*run));
+        }
+        return out;
+      });
+  if (!chosen) return ProblemResponse(chosen.error());
+  for (const db::RunLog& run : *chosen) {
+    Result<json> rows = runtime::DecodeTrace(run.trace);
     if (!rows) continue;  // a damaged trace is left off the plot, not fatal
     drivers::RoutePlotSeries series;
-    series.label = "run " + std::to_string(run->id) + (run->reverse ? " reverse" : "") +
-                   " trim " + std::to_string(run->trim_levels) + " (" + run->outcome + ")";
-    series.path_m = RunPath(*rows, run->reverse, plot.taught_path_m);
+    series.label = "run " + std::to_string(run.id) + (run.reverse ? " reverse" : "") +
+                   " trim " + std::to_string(run.trim_levels) + " (" + run.outcome + ")";
+    series.path_m = RunPath(*rows, run.reverse, plot.taught_path_m);
     if (!series.path_m.empty()) plot.series.push_back(std::move(series));
   }
   Result<std::vector<uint8_t>> png = drivers::EncodeRoutePlotPng(plot);
