@@ -159,6 +159,21 @@ Status RepeaterOptions::Validate() const {
         "delta_t_trim must be in [0, 0.9], got " + std::to_string(delta_t_trim),
         "/delta_t_trim");
   }
+  if (switch_confirm_frames < 1) {
+    return InvalidArgument("switch_confirm_frames must be >= 1, got " +
+                               std::to_string(switch_confirm_frames),
+                           "/switch_confirm_frames");
+  }
+  if (at_reference_frames < 1) {
+    return InvalidArgument("at_reference_frames must be >= 1, got " +
+                               std::to_string(at_reference_frames),
+                           "/at_reference_frames");
+  }
+  if (!(switch_leg_ratio >= 0.0 && switch_leg_ratio <= 1.0)) {
+    return InvalidArgument("switch_leg_ratio must be in [0, 1], got " +
+                               std::to_string(switch_leg_ratio),
+                           "/switch_leg_ratio");
+  }
   if (delta_t_smoothing < 1) {
     return InvalidArgument("delta_t_smoothing must be >= 1, got " +
                                std::to_string(delta_t_smoothing),
@@ -322,6 +337,8 @@ void Repeater::ResetLeg() {
   delta_history_.clear();
   leg_start_delta_ = 0.0;
   leg_frames_ = 0;
+  below_switch_frames_ = 0;
+  at_reference_run_ = 0;
   leg_min_delta_.reset();
   leg_mark_delta_.reset();
   leg_near_ = false;
@@ -541,6 +558,17 @@ Result<RepeatTelemetry> Repeater::Step(
     }
     out.delta_t_smoothed = smoothed;
   }
+  // Frames in a row of this leg with δ_t below the absolute switch
+  // threshold, and below switch_leg_ratio of the leg's start (one frame of
+  // noise is no arrival; nor is a δ_t that was this low all along).
+  if (have_delta && out.local_matches >= options_.min_arrival_matches &&
+      out.delta_t < options_.switch_delta_t &&
+      (options_.switch_leg_ratio <= 0.0 ||
+       out.delta_t < options_.switch_leg_ratio * leg_start_delta_)) {
+    ++below_switch_frames_;
+  } else {
+    below_switch_frames_ = 0;
+  }
   if (leg_min_delta_) {
     const double absolute =
         at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
@@ -616,8 +644,13 @@ Result<RepeatTelemetry> Repeater::Step(
   const bool turned_back = !turn_back_blocked_ && !searching_ &&
                            out.has_direction &&
                            std::abs(error_rad) > options_.turn_back_rad;
-  const bool at_reference = can_arrive && options_.switch_at_reference &&
-                            estimate->status == ZinfStatus::kNoTranslation;
+  if (can_arrive && estimate->status == ZinfStatus::kNoTranslation) {
+    ++at_reference_run_;
+  } else {
+    at_reference_run_ = 0;
+  }
+  const bool at_reference = options_.switch_at_reference &&
+                            at_reference_run_ >= options_.at_reference_frames;
   if (at_goal_target) {
     // Z∞ sees no translation: the robot is where the sensor can no longer
     // tell it from the goal; not lost (it coasts on, or waits, until δ_t
@@ -632,7 +665,8 @@ Result<RepeatTelemetry> Repeater::Step(
       reason = SwitchReason::kTurnedBack;
     }
   } else if (can_arrive && have_delta &&
-             (out.delta_t < options_.switch_delta_t || passed_minimum)) {
+             (below_switch_frames_ >= options_.switch_confirm_frames ||
+              passed_minimum)) {
     reason = SwitchReason::kSimilarity;
   } else if (at_reference) {
     reason = SwitchReason::kAtReference;

@@ -22,8 +22,11 @@
 // arrival_settle). Moved furniture keeps δ_t above any absolute threshold
 // at the goal, but not from having its minimum there. The goal is
 // announced only that way, or when the robot passed it (turned back): the
-// absolute goal_delta_t and Z∞'s "no translation" only say it is near,
-// because in the open both hold well short of it. On the goal leg the
+// absolute goal_delta_t (off by default) and Z∞'s "no translation" only
+// say it is near, because in the open both hold well short of it. On the
+// way, the absolute switch_delta_t counts only where δ_t also fell to a
+// share of its value at the leg's start (switch_leg_ratio): an absolute
+// δ_t means a distance in proportion to the scene's range. On the goal leg the
 // speed falls with the distance ratio δ_t gives ((δ_t / δ_t at the leg's
 // start)^(1/4)), so the minimum is not overshot.
 //
@@ -120,7 +123,10 @@ struct RepeaterOptions {
   // Eq. 7–9: the median window holds the directions of the last k_max
   // frames; n_max landmarks make one direction fully trusted.
   int k_max = 5;
-  int n_max = 100;
+  // 50, not 100: in a sparse corridor (tune-corridor, 50–70 inliers) 100
+  // held the robot at 0.6 of its speed limit, 1.7–2.0× the teach's time;
+  // with 50 it takes 1.3–1.4× and stays on the path (0.03–0.04 m).
+  int n_max = 50;
   // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
   int prior_levels = 2;
   // The lowest nodes of the branch whose landmarks give the homing
@@ -152,11 +158,32 @@ struct RepeaterOptions {
   double heading_kd = 0.05;
   double heading_integral_limit_rad_s = 0.5;
   // Viewframe switching.
-  double switch_delta_t = 3e-7;  // δ_t below this: arrived (Eq. 1)
+  // δ_t below switch_delta_t (Eq. 1) in switch_confirm_frames frames in a
+  // row (>= 1), each also below switch_leg_ratio of δ_t where the leg
+  // began (in [0, 1]; 0: off): arrived. δ_t grows with (distance / range
+  // of the landmarks)⁴, so one absolute threshold means 0.1 m in a 3 m
+  // room and 1–3 m among trees 5–20 m away, where it was met at once and
+  // viewframes were skipped in cascades (tune-park: switches 0.5–3.5 m
+  // early, the goal announced 2–3.4 m short). The share of the leg's own
+  // start makes the rule scale-free: it holds only where δ_t fell by
+  // 20× along the leg (about half the distance, δ_t ∝ d⁴), never on a
+  // leg's first frame, and never in a scene whose δ_t is near its noise
+  // floor all along (then Z∞'s "no translation" and the turn-back rule
+  // switch).
+  double switch_delta_t = 3e-7;
+  int switch_confirm_frames = 1;
+  double switch_leg_ratio = 0.05;
+  // Z∞ "no translation" (at the reference) counts after this many frames
+  // in a row (>= 1): a single such frame comes from noise metres short of
+  // a viewframe whose landmarks are all far (the tune-park origin).
+  int at_reference_frames = 2;
   // The goal is a key location (§V-A): δ_t below this (or the relative
   // rule below) only says the goal is near; it is announced once δ_t has
-  // passed its minimum (see the header).
-  double goal_delta_t = 3e-8;
+  // passed its minimum (see the header). 0 (off, the default): any
+  // absolute value is met where the goal's landmarks are far (3e-8, the
+  // former default, is about the δ_t of bearing noise alone, and held
+  // 2.8 m from the tune-park origin); the relative rule and Z∞ say near.
+  double goal_delta_t = 0.0;
   double huber_b = 0.01;
   // Robust δ_t: this share of the largest per-landmark costs is left out
   // of the mean (a moved table, a mismatched group keep δ_t from ever
@@ -328,6 +355,8 @@ class Repeater {
   std::deque<double> delta_history_;
   double leg_start_delta_ = 0.0;
   int leg_frames_ = 0;
+  int below_switch_frames_ = 0;  // in a row, δ_t < switch_delta_t
+  int at_reference_run_ = 0;      // in a row, Z∞ saw no translation
   std::optional<double> leg_min_delta_;
   std::optional<double> leg_mark_delta_;  // the last clear new minimum
   Timestamp leg_min_stamp_{};
