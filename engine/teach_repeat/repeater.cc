@@ -363,6 +363,9 @@ double TrimmedDeltaT(const std::vector<Bearing>& reference,
   return sum / static_cast<double>(keep);
 }
 
+// Synthetic far landmarks standing in for a missing far set (see Step).
+constexpr int kSyntheticFar = 12;
+
 // A smoothed δ_t this far below the last mark is a new minimum for
 // RepeaterOptions::arrival_settle.
 constexpr double kClearlyLower = 0.8;
@@ -439,17 +442,58 @@ Result<RepeatTelemetry> Repeater::Step(
   out.matches = static_cast<int>(matches.size());
   Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
   if (!estimate) return estimate.error();
+  // No far set this frame (a sparse aisle: 25–40 matches, racks hiding the
+  // far walls): with odometry, and within coast_max_m of the last rotation
+  // Z∞ found (as far as coasting trusts the wheels), that rotation turned
+  // by the wheels' yaw stands in for the far set, as synthetic far
+  // landmarks placed where it predicts them, so the near matches still
+  // give a direction. They carry no translation and are never reported.
+  std::vector<char> synthetic(matches.size(), 0);
+  bool odometry_rotation = false;
+  if (!estimate->has_rotation() && have_rotation_ && odometry_ &&
+      rotation_odometry_ && options_.coast_max_m > 0.0 &&
+      std::hypot(odometry_->x_m - rotation_odometry_->x_m,
+                 odometry_->y_m - rotation_odometry_->y_m) <
+          options_.coast_max_m) {
+    const Eigen::Matrix3d predicted =
+        route_from_body_at_rotation_ *
+        YawRotation(odometry_->yaw_rad - rotation_odometry_->yaw_rad);
+    std::vector<BearingMatch> with = matches;
+    for (int j = 0; j < kSyntheticFar; ++j) {
+      BearingMatch b;
+      b.bearing_in_reference = BearingFromAzEl(
+          2.0 * kPi * j / kSyntheticFar, j % 2 == 0 ? 0.3 : -0.3);
+      b.bearing_in_current =
+          (predicted.transpose() * b.bearing_in_reference).normalized();
+      b.prior_far = true;
+      with.push_back(b);
+    }
+    Result<ZinfEstimate> anchored = zinf_.Estimate(with);
+    if (!anchored) return anchored.error();
+    if (anchored->has_rotation()) {
+      for (int j = 0; j < kSyntheticFar; ++j) {
+        observed.push_back(with[matches.size() + j].bearing_in_current);
+        local.push_back(0);
+        synthetic.push_back(1);
+      }
+      matches = std::move(with);
+      estimate = std::move(anchored);
+      odometry_rotation = true;
+    }
+  }
   // Translation from the local nodes only (see the header): the upper
   // nodes' far inliers join where the rotation puts them.
   if (estimate->has_rotation() && out.local_matches < out.matches) {
     std::vector<BearingMatch> second;
     std::vector<char> second_local;
     std::vector<Bearing> second_observed;
+    std::vector<char> second_synthetic;
     for (size_t i = 0; i < matches.size(); ++i) {
       if (!local[i]) continue;
       second.push_back(matches[i]);
       second_local.push_back(1);
       second_observed.push_back(observed[i]);
+      second_synthetic.push_back(0);
     }
     const Eigen::Matrix3d current_from_reference =
         estimate->reference_from_current.transpose();
@@ -462,6 +506,7 @@ Result<RepeatTelemetry> Repeater::Step(
       second.push_back(b);
       second_local.push_back(0);
       second_observed.push_back(observed[i]);
+      second_synthetic.push_back(synthetic[i]);
     }
     Result<ZinfEstimate> refined = zinf_.Estimate(second);
     if (!refined) return refined.error();
@@ -470,6 +515,7 @@ Result<RepeatTelemetry> Repeater::Step(
       matches = std::move(second);
       local = std::move(second_local);
       observed = std::move(second_observed);
+      synthetic = std::move(second_synthetic);
     } else {
       // The rotation stands; the local landmarks gave no direction.
       estimate->status = ZinfStatus::kTooFewMatches;
@@ -477,15 +523,23 @@ Result<RepeatTelemetry> Repeater::Step(
     }
   }
   out.zinf_status = estimate->status;
+  int synthetic_inliers = 0;
   if (estimate->has_rotation()) {
     route_from_body_ = estimate->reference_from_current;
     have_rotation_ = true;
-    route_from_body_at_rotation_ = route_from_body_;
-    rotation_odometry_ = odometry_;
+    if (!odometry_rotation) {
+      // The wheels' prediction is no new anchor for the next one.
+      route_from_body_at_rotation_ = route_from_body_;
+      rotation_odometry_ = odometry_;
+    }
     const Eigen::Matrix3d body_from_route = route_from_body_.transpose();
     out.used.reserve(estimate->far_inliers.size() + estimate->near_inliers.size());
     for (const std::vector<int>* set : {&estimate->far_inliers, &estimate->near_inliers}) {
       for (int i : *set) {
+        if (synthetic[i]) {
+          ++synthetic_inliers;
+          continue;
+        }
         out.used.push_back({observed[i],
                             (body_from_route * matches[i].bearing_in_reference).normalized(),
                             set == &estimate->far_inliers});
@@ -507,7 +561,8 @@ Result<RepeatTelemetry> Repeater::Step(
     entry.direction_in_route =
         AzElFromBearing(estimate->homing_direction_in_reference);
     entry.n = static_cast<int>(estimate->far_inliers.size() +
-                               estimate->near_inliers.size());
+                               estimate->near_inliers.size()) -
+              synthetic_inliers;
     last_direction_stamp_ = stamp;
   }
   window_.push_back(entry);
