@@ -39,7 +39,13 @@
 // estimates the rotation is the last one turned by the wheels' yaw; without
 // a direction the robot coasts on the last median direction for at most
 // coast_max_m (a person passing close by, a run of noisy frames), then
-// stops and waits as before.
+// stops and waits as before. A frame without a far set (Z∞ found no
+// rotation: a sparse aisle, racks hiding the far walls) is estimated again
+// with synthetic far landmarks placed where the last rotation, turned by
+// the wheels' yaw, predicts them, within coast_max_m of that rotation: the
+// near matches still give a direction (tune-warehouse: lost half-way in
+// every run without it). They are never reported in `used` nor counted in
+// Eq. 9's n.
 //
 // Deviation from the paper: the median window holds directions in the route
 // frame (Z∞ gives the rotation each frame), and is expressed in the body frame

@@ -169,6 +169,55 @@ TEST(TeachRepeatSim, OutdoorCampusHomesPreciselyToTheOrigin) {
   EXPECT_LE(run->repeat_time_ratio, 1.5);
 }
 
+sim::World LoadTuningWorld(const std::string& name) {
+  return sim::LoadWorldFile(std::string(LTNAV_SOURCE_DIR) +
+                            "/tests/data/worlds/tuning/" + name + ".json")
+      .value();
+}
+
+// Homing in an open park (tune-park, reverse, as `ltnav experiment` runs
+// seeds 2 and 3, offset starts): the origin's landmarks are trees 5–20 m
+// away, so δ_t is near the level of bearing noise metres from every
+// viewframe. An absolute δ_t switched 0.5–3.5 m early and skipped
+// viewframes in cascades, and the goal was announced 3.4 and 1.9 m short
+// of it; the leg-relative rule and two frames of "no translation" take
+// each viewframe where it is.
+TEST(TeachRepeatSim, OpenParkHomesToTheOriginNotShortOfIt) {
+  const sim::World world = LoadTuningWorld("tune-park");
+  for (const uint64_t seed : {2u, 3u}) {
+    engine::Result<sim::TeachRun> taught = sim::Teach(world, seed, {});
+    ASSERT_TRUE(taught.has_value()) << taught.error().message;
+    engine::Result<sim::RepeatRun> run =
+        sim::Repeat(world, *taught, 0, engine::RepeatDirection::kReverse,
+                    sim::RepeatSeed(seed), {});
+    ASSERT_TRUE(run.has_value()) << run.error().message;
+    Print("tune-park reverse", taught->map, *run);
+    EXPECT_TRUE(run->goal_reached) << "seed " << seed;
+    EXPECT_LT(run->goal_error_m, 0.3) << "seed " << seed;
+    EXPECT_LT(run->viewframe_error_m, 0.8) << "seed " << seed;
+    EXPECT_LT(run->path_error_m, 0.06) << "seed " << seed;
+  }
+}
+
+// A sparse warehouse (tune-warehouse, forward, seed 1): in the aisles Z∞
+// often finds no far set among 25–40 matches. Without a rotation there
+// was no direction and the robot crept, searched and was stopped at 3×
+// the teach time half-way (progress 0.54); the wheels' yaw standing in
+// for the far set keeps it on the route to the goal.
+TEST(TeachRepeatSim, SparseWarehouseKeepsTheRouteToTheGoal) {
+  const sim::World world = LoadTuningWorld("tune-warehouse");
+  engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, {});
+  ASSERT_TRUE(taught.has_value()) << taught.error().message;
+  engine::Result<sim::RepeatRun> run =
+      sim::Repeat(world, *taught, 0, engine::RepeatDirection::kForward,
+                  sim::RepeatSeed(kSeed), {});
+  ASSERT_TRUE(run.has_value()) << run.error().message;
+  Print("tune-warehouse forward", taught->map, *run);
+  EXPECT_TRUE(run->goal_reached);
+  EXPECT_GT(run->progress, 0.95);
+  EXPECT_EQ(run->lost_frames, 0);
+}
+
 // The Teacher's route frame over a whole teach with the defaults (each link
 // refined as ground motion, see teacher.h), yaw against the simulator's
 // truth at every viewframe, seed 1. Chaining Z∞'s 3-D rotation from

@@ -80,6 +80,19 @@ double DistanceTo(const PlanarPose2& p, const Eigen::Vector3d& q) {
   return std::hypot(p.x_m - q.x(), p.y_m - q.y());
 }
 
+// Stands `frames` frames at `pose` (Z∞'s "no translation" counts after
+// RepeaterOptions::at_reference_frames in a row), the last at time 0;
+// returns the last frame's telemetry.
+Result<RepeatTelemetry> StandAt(Repeater& repeater, PlanarWorld& world,
+                                const PlanarPose2& pose, int frames = 2) {
+  Result<RepeatTelemetry> t = InvalidArgument("no frame");
+  for (int i = frames - 1; i >= 0; --i) {
+    t = repeater.Step(world.Observe(pose, -i * kFrameS));
+    if (!t) break;
+  }
+  return t;
+}
+
 TEST(Repeater, FollowsTheRouteForwardToTheGoal) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
@@ -144,14 +157,15 @@ TEST(Repeater, HomesInReverseToTheOrigin) {
   EXPECT_LT(run.max_abs_y_m, kPathTolM);
 }
 
+// Two frames at the viewframe (one "no translation" frame is not enough,
+// RepeaterOptions::at_reference_frames) take it as reached.
 TEST(Repeater, SwitchesWhenAtTheViewframe) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
   Repeater repeater = NewRepeater(map, RepeaterOptions{});
   const Eigen::Vector3d at = map.viewframe(0).position_in_route;
 
-  Result<RepeatTelemetry> t =
-      repeater.Step(world.Observe({at.x(), at.y(), 0.0}, 0.0));
+  Result<RepeatTelemetry> t = StandAt(repeater, world, {at.x(), at.y(), 0.0});
 
   ASSERT_TRUE(t.has_value());
   EXPECT_TRUE(t->switch_reason == SwitchReason::kSimilarity ||
@@ -180,7 +194,7 @@ TEST(Repeater, ReportsTheLandmarksZinfUsed) {
   PassedViewframe scene;
   Repeater repeater = NewRepeater(scene.map, RepeaterOptions{});
   const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
-  ASSERT_TRUE(repeater.Step(scene.world.Observe({v0.x(), v0.y(), 0.0}, 0.0)).has_value());
+  ASSERT_TRUE(StandAt(repeater, scene.world, {v0.x(), v0.y(), 0.0}).has_value());
   ASSERT_EQ(repeater.current_viewframe(), 1);
   const Eigen::Vector3d v1 = scene.map.viewframe(1).position_in_route;
   // Before viewframe 1, off the route, turned left.
@@ -233,7 +247,7 @@ TEST(Repeater, TurnBackSwitchIsBlockedUntilTheTimeout) {
   Repeater repeater = NewRepeater(scene.map, options);
   const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
   Result<RepeatTelemetry> first =
-      repeater.Step(scene.world.Observe({v0.x(), v0.y(), 0.0}, 0.0));
+      StandAt(repeater, scene.world, {v0.x(), v0.y(), 0.0});
   ASSERT_TRUE(first.has_value());
   ASSERT_EQ(repeater.current_viewframe(), 1);
 
@@ -258,7 +272,7 @@ TEST(Repeater, MatchingHeadingEndsTheTurnBackBlock) {
   PassedViewframe scene;
   Repeater repeater = NewRepeater(scene.map, RepeaterOptions{});
   const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
-  ASSERT_TRUE(repeater.Step(scene.world.Observe({v0.x(), v0.y(), 0.0}, 0.0)));
+  ASSERT_TRUE(StandAt(repeater, scene.world, {v0.x(), v0.y(), 0.0}));
   // Facing viewframe 1 from before it: the heading matches.
   const Eigen::Vector3d v1 = scene.map.viewframe(1).position_in_route;
   Result<RepeatTelemetry> facing =
@@ -292,7 +306,7 @@ TEST(Repeater, MedianDirectionHoldsAtTheSeam) {
   Repeater repeater = NewRepeater(map, options);
   const int last = map.viewframe_count() - 1;
   const Eigen::Vector3d at = map.viewframe(last).position_in_route;
-  ASSERT_TRUE(repeater.Step(world.Observe({at.x(), at.y(), kPi}, 0.0)));
+  ASSERT_TRUE(StandAt(repeater, world, {at.x(), at.y(), kPi}));
   ASSERT_EQ(repeater.current_viewframe(), last - 1);
   const Eigen::Vector3d next = map.viewframe(last - 1).position_in_route;
   const PlanarPose2 between{0.5 * (at.x() + next.x()), 0.0, -kPi};
@@ -575,6 +589,25 @@ TEST(Repeater, StopsAtTheGoalInTheOpen) {
       map.viewframe(map.viewframe_count() - 1).position_in_route;
   EXPECT_LT(DistanceTo(run.end, goal), 0.15)
       << "stopped at x " << run.end.x_m << ", the goal at " << goal.x();
+}
+
+// Put down 0.5 m to the side of the route's start and turned 30° away
+// from it (the largest offset the Repeater is meant to hook on from): it
+// homes onto the route, follows it, and reaches the goal.
+TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  for (const double side : {1.0, -1.0}) {
+    const RepeatRun run = RepeatClosedLoop(
+        world, map, RepeaterOptions{}, {0.0, 0.5 * side, DegToRad(30.0) * side},
+        /*max_ticks=*/800);
+
+    EXPECT_TRUE(run.goal_reached) << "side " << side;
+    const Eigen::Vector3d goal =
+        map.viewframe(map.viewframe_count() - 1).position_in_route;
+    EXPECT_LT(DistanceTo(run.end, goal), kGoalTolM) << "side " << side;
+    EXPECT_LT(std::abs(run.end.y_m), 0.1) << "side " << side;
+  }
 }
 
 TEST(Repeater, RejectsNonFiniteOdometry) {
