@@ -3,6 +3,7 @@ ltnav_library(NAME server
   SRCS
     api/auth.cc
     api/camera_handlers.cc
+    api/data_handlers.cc
     api/json_body.cc
     api/ops_handlers.cc
     api/library_handlers.cc
@@ -34,13 +35,15 @@ ltnav_library(NAME server
     runtime/library_service.cc
     runtime/operations.cc
     runtime/robot_loop.cc
+    runtime/run_trace.cc
     runtime/telemetry_hub.cc
     serve_command.cc
     sim_rig.cc
     systemd_notify.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
   PRIVATE_DEPS Boost::boost CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads
-    opencv_core opencv_imgproc opencv_imgcodecs)
+    opencv_core opencv_imgproc opencv_imgcodecs
+  PCH <nlohmann/json.hpp> <Eigen/Core> <vector> <string>)
 target_compile_definitions(ltnav_server PRIVATE
   LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
