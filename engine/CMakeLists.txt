@@ -6,6 +6,7 @@ ltnav_library(NAME engine
     common/check.cc
     common/observation.cc
     common/result.cc
+    common/validate.cc
     geometry/bearing.cc
     geometry/panorama.cc
     geometry/rotation.cc

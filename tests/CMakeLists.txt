@@ -5,6 +5,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/common/angles_test.cc
     engine/common/observation_test.cc
     engine/common/result_test.cc
+    engine/common/validate_test.cc
     engine/geometry/bearing_test.cc
     engine/geometry/panorama_test.cc
     engine/geometry/rotation_test.cc
