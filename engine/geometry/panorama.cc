@@ -1,11 +1,11 @@
 #include "engine/geometry/panorama.h"
 
 #include <cmath>
-#include <sstream>
 #include <string>
 
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::engine {
 namespace {
@@ -17,50 +17,30 @@ constexpr double kWholeColumnsTolPx = 1e-6;
 // Bearings this close outside the top edge (in pixels) are on the edge.
 constexpr double kEdgeTolPx = 1e-9;
 
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << v;
-  return out.str();
-}
-
 }  // namespace
 
 Status Panorama::Options::Validate() const {
-  if (!(resolution_rad > 0.0) || !(resolution_rad <= kPi)) {
-    return InvalidArgument(
-        "resolution_rad must be in (0, π], got " + Num(resolution_rad),
-        "/resolution_rad");
+  if (Status s = RequireInRange("resolution_rad", resolution_rad,
+                                OpenClosed(0.0, kPi).Shown("0", "π"));
+      !s) {
+    return s;
   }
   const double columns = 2.0 * kPi / resolution_rad;
   if (std::abs(columns - std::round(columns)) > kWholeColumnsTolPx) {
-    return InvalidArgument(
-        "resolution_rad must divide 2π into whole columns, "
-        "got " +
-            Num(resolution_rad) + " (" + Num(columns) + " columns)",
-        "/resolution_rad");
-  }
-  if (!(elevation_min_rad >= -kPi / 2)) {
-    return InvalidArgument(
-        "elevation_min_rad must be >= -π/2, got " + Num(elevation_min_rad),
-        "/elevation_min_rad");
-  }
-  if (!(elevation_max_rad <= kPi / 2) ||
-      !(elevation_max_rad > elevation_min_rad)) {
-    return InvalidArgument(
-        "elevation_max_rad must be in (elevation_min_rad, "
-        "π/2], got " +
-            Num(elevation_max_rad),
-        "/elevation_max_rad");
+    return InvalidArgument("resolution_rad must divide 2π into whole columns, "
+                           "got " + FormatNumber(resolution_rad) + " (" +
+                               FormatNumber(columns) + " columns)",
+                           "/resolution_rad");
   }
   const int core = static_cast<int>(std::lround(columns));
-  if (overlap_px < 0 || overlap_px > core / 2) {
-    return InvalidArgument("overlap_px must be in [0, " +
-                               std::to_string(core / 2) + "], got " +
-                               std::to_string(overlap_px),
-                           "/overlap_px");
-  }
-  return OkStatus();
+  return FirstError({
+      Require(elevation_min_rad >= -kPi / 2, "elevation_min_rad", ">= -π/2",
+              elevation_min_rad),
+      RequireInRange("elevation_max_rad", elevation_max_rad,
+                     OpenClosed(elevation_min_rad, kPi / 2)
+                         .Shown("elevation_min_rad", "π/2")),
+      RequireInRange("overlap_px", overlap_px, 0, core / 2),
+  });
 }
 
 Result<Panorama> Panorama::Create(const Options& options) {

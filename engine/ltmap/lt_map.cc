@@ -6,6 +6,8 @@
 #include <string>
 #include <utility>
 
+#include "engine/common/validate.h"
+
 namespace ltnav::engine {
 namespace {
 
@@ -34,22 +36,12 @@ Landmark MakeLandmark(const Descriptor& descriptor,
 }
 
 Status LtMap::Options::Validate() const {
-  if (!(alive_fraction >= 0.0 && alive_fraction <= 1.0)) {
-    return InvalidArgument("alive_fraction must be in [0, 1], got " +
-                               std::to_string(alive_fraction),
-                           "/alive_fraction");
-  }
-  if (min_homing_landmarks < 0) {
-    return InvalidArgument("min_homing_landmarks must be >= 0, got " +
-                               std::to_string(min_homing_landmarks),
-                           "/min_homing_landmarks");
-  }
-  if (budget_bytes < 0) {
-    return InvalidArgument("budget_bytes must be >= 0 (0: no budget), got " +
-                               std::to_string(budget_bytes),
-                           "/budget_bytes");
-  }
-  return OkStatus();
+  return FirstError({
+      RequireInRange("alive_fraction", alive_fraction, Closed(0.0, 1.0)),
+      RequireAtLeast("min_homing_landmarks", min_homing_landmarks, 0),
+      Require(budget_bytes >= 0, "budget_bytes", ">= 0 (0: no budget)",
+              budget_bytes),
+  });
 }
 
 LtMap::LtMap(const Options& options) : options_(options) {

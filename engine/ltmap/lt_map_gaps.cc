@@ -11,6 +11,7 @@
 #include <string>
 
 #include "engine/common/angles.h"
+#include "engine/common/validate.h"
 #include "engine/ltmap/lt_map.h"
 
 namespace ltnav::engine {
@@ -34,20 +35,14 @@ int Find(std::vector<int>& parent, int i) {
 }  // namespace
 
 Result<int> LtMap::FillGaps(const GapFillOptions& options) {
-  if (options.top_levels < 0) {
-    return InvalidArgument(
-        "top_levels must be >= 0, got " + std::to_string(options.top_levels),
-        "/top_levels");
-  }
-  if (options.max_hamming_bits < 0 || options.max_hamming_bits > 512) {
-    return InvalidArgument("max_hamming_bits must be in [0, 512], got " +
-                               std::to_string(options.max_hamming_bits),
-                           "/max_hamming_bits");
-  }
-  if (!(options.max_angle_rad >= 0.0 && options.max_angle_rad < kPi)) {
-    return InvalidArgument("max_angle_rad must be in [0, π), got " +
-                               std::to_string(options.max_angle_rad),
-                           "/max_angle_rad");
+  if (Status s = FirstError({
+          RequireAtLeast("top_levels", options.top_levels, 0),
+          RequireInRange("max_hamming_bits", options.max_hamming_bits, 0, 512),
+          RequireInRange("max_angle_rad", options.max_angle_rad,
+                         ClosedOpen(0.0, kPi).Shown("0", "π")),
+      });
+      !s) {
+    return s.error();
   }
   // Every stored landmark takes part, so the copies a far landmark left in
   // lower nodes go too; but a group needs a member in the upper levels.

@@ -4,6 +4,8 @@
 #include <cstddef>
 #include <string>
 
+#include "engine/common/validate.h"
+
 namespace ltnav::engine {
 
 double PseudoHuber(double x, double b) {
@@ -15,9 +17,7 @@ double PseudoHuber(double x, double b) {
 
 Result<double> DeltaT(std::span<const Bearing> reference,
                       std::span<const Bearing> current, double b) {
-  if (!(b > 0.0)) {
-    return InvalidArgument("b must be > 0, got " + std::to_string(b), "/b");
-  }
+  if (Status s = RequirePositive("b", b); !s) return s.error();
   if (reference.size() != current.size()) {
     return InvalidArgument("reference has " + std::to_string(reference.size()) +
                            " bearings but current has " +

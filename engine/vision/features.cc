@@ -10,6 +10,7 @@
 
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::engine {
 namespace {
@@ -139,11 +140,7 @@ struct FeatureExtractor::Impl {
 };
 
 Status FeatureOptions::Validate() const {
-  if (target_count < 1) {
-    return InvalidArgument(
-        "target_count must be >= 1, got " + std::to_string(target_count),
-        "/target_count");
-  }
+  if (Status s = RequireAtLeast("target_count", target_count, 1); !s) return s;
   if (min_threshold < 1 || max_threshold < min_threshold) {
     return InvalidArgument("thresholds must satisfy 1 <= min_threshold <= "
                            "max_threshold, got " +
@@ -157,16 +154,10 @@ Status FeatureOptions::Validate() const {
                                std::to_string(initial_threshold),
                            "/initial_threshold");
   }
-  if (!(max_count_factor >= 1.0)) {
-    return InvalidArgument("max_count_factor must be >= 1, got " +
-                               std::to_string(max_count_factor),
-                           "/max_count_factor");
-  }
-  if (octaves < 0 || octaves > 4) {
-    return InvalidArgument(
-        "octaves must be in [0, 4], got " + std::to_string(octaves), "/octaves");
-  }
-  return OkStatus();
+  return FirstError({
+      RequireAtLeast("max_count_factor", max_count_factor, 1.0),
+      RequireInRange("octaves", octaves, 0, 4),
+  });
 }
 
 FeatureExtractor::FeatureExtractor(const FeatureOptions& options,

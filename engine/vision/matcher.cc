@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::engine {
 namespace {
@@ -81,16 +82,10 @@ std::vector<Descriptor> Descriptors(const std::vector<LandmarkObservation>& l) {
 }  // namespace
 
 Status MatchOptions::Validate() const {
-  if (max_distance_bits < 0 || max_distance_bits > 512) {
-    return InvalidArgument("max_distance_bits must be in [0, 512], got " +
-                               std::to_string(max_distance_bits),
-                           "/max_distance_bits");
-  }
-  if (!(ratio > 0.0) || !(ratio <= 1.0)) {
-    return InvalidArgument("ratio must be in (0, 1], got " + std::to_string(ratio),
-                           "/ratio");
-  }
-  return OkStatus();
+  return FirstError({
+      RequireInRange("max_distance_bits", max_distance_bits, 0, 512),
+      RequireInRange("ratio", ratio, OpenClosed(0.0, 1.0)),
+  });
 }
 
 std::vector<DescriptorMatch> MatchDescriptors(

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "engine/common/angles.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::engine {
 namespace {
@@ -27,13 +28,6 @@ std::string Pointer(std::string_view key) {
   std::string pointer = "/";
   pointer.append(key);
   return pointer;
-}
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << v;
-  return out.str();
 }
 
 double Polynomial(const std::vector<double>& a, double x) {
@@ -135,61 +129,41 @@ double RingCalibration::RadiusAtElevation(double elevation_rad) const {
 }
 
 Status RingCalibration::Validate() const {
-  if (image_width_px <= 0) {
-    return InvalidArgument("image_width_px must be > 0, got " +
-                               std::to_string(image_width_px),
-                           "/image_width_px");
-  }
-  if (image_height_px <= 0) {
-    return InvalidArgument("image_height_px must be > 0, got " +
-                               std::to_string(image_height_px),
-                           "/image_height_px");
-  }
-  if (!(centre_x_px >= 0.0) || !(centre_x_px <= image_width_px)) {
-    return InvalidArgument("centre_x_px must be in [0, image_width_px " +
-                               std::to_string(image_width_px) + "], got " +
-                               Num(centre_x_px),
-                           "/centre_x_px");
-  }
-  if (!(centre_y_px >= 0.0) || !(centre_y_px <= image_height_px)) {
-    return InvalidArgument("centre_y_px must be in [0, image_height_px " +
-                               std::to_string(image_height_px) + "], got " +
-                               Num(centre_y_px),
-                           "/centre_y_px");
-  }
-  if (!(inner_radius_px >= 0.0)) {
-    return InvalidArgument(
-        "inner_radius_px must be >= 0, got " + Num(inner_radius_px),
-        "/inner_radius_px");
-  }
-  if (!(outer_radius_px > inner_radius_px) || !std::isfinite(outer_radius_px)) {
-    return InvalidArgument("outer_radius_px must be finite and > "
-                           "inner_radius_px " +
-                               Num(inner_radius_px) + ", got " +
-                               Num(outer_radius_px),
-                           "/outer_radius_px");
-  }
-  if (!std::isfinite(forward_image_angle_rad)) {
-    return InvalidArgument("forward_image_angle_rad must be finite, got " +
-                               Num(forward_image_angle_rad),
-                           "/forward_image_angle_rad");
+  const std::string width = "image_width_px " + FormatNumber(image_width_px);
+  const std::string height =
+      "image_height_px " + FormatNumber(image_height_px);
+  if (Status s = FirstError({
+          Require(image_width_px > 0, "image_width_px", "> 0", image_width_px),
+          Require(image_height_px > 0, "image_height_px", "> 0",
+                  image_height_px),
+          RequireInRange("centre_x_px", centre_x_px,
+                         Closed(0.0, image_width_px).Shown("0", width)),
+          RequireInRange("centre_y_px", centre_y_px,
+                         Closed(0.0, image_height_px).Shown("0", height)),
+          RequireNonNegative("inner_radius_px", inner_radius_px),
+          RequireFinite("outer_radius_px", outer_radius_px),
+          Require(outer_radius_px > inner_radius_px, "outer_radius_px",
+                  "> inner_radius_px " + FormatNumber(inner_radius_px),
+                  outer_radius_px),
+          RequireFinite("forward_image_angle_rad", forward_image_angle_rad),
+      });
+      !s) {
+    return s;
   }
   if (ocam_polynomial.empty()) {
     for (const auto& [name, value] :
          {std::pair{"elevation_at_inner_rad", elevation_at_inner_rad},
           std::pair{"elevation_at_outer_rad", elevation_at_outer_rad}}) {
       if (!(std::abs(value) <= kPi / 2)) {
-        return InvalidArgument(std::string(name) +
-                                   " must be in [-π/2, π/2], got " + Num(value),
-                               Pointer(name));
+        return Violation(name, "in [-π/2, π/2]", value);
       }
     }
   }
   for (double a : ocam_polynomial) {
     if (!std::isfinite(a)) {
-      return InvalidArgument("ocam_polynomial must hold finite numbers, got " +
-                                 Num(a),
-                             "/ocam_polynomial");
+      return InvalidArgument(
+          "ocam_polynomial must hold finite numbers, got " + FormatNumber(a),
+          "/ocam_polynomial");
     }
   }
   // Monotonic over the ring: otherwise one elevation would be seen at two
@@ -205,7 +179,7 @@ Status RingCalibration::Validate() const {
       return InvalidArgument(
           "the elevation model must be strictly monotonic over "
           "[inner_radius_px, outer_radius_px], it is not at radius " +
-              Num(r) + " px",
+              FormatNumber(r) + " px",
           ocam_polynomial.empty() ? "/elevation_at_outer_rad"
                                   : "/ocam_polynomial");
     }
@@ -247,7 +221,7 @@ Result<RingCalibration> ParseRingCalibration(std::string_view json_text) {
                                       std::pair{"image_height_px", *height}}) {
       if (value != std::floor(value) || !(std::abs(value) < 1e9)) {
         return InvalidArgument(std::string(name) + " must be an integer, got " +
-                                   Num(value),
+                                   FormatNumber(value),
                                Pointer(name));
       }
     }

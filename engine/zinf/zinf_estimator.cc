@@ -6,12 +6,12 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <utility>
 
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 #include "engine/geometry/rotation.h"
 
 namespace ltnav::engine {
@@ -35,30 +35,6 @@ constexpr int kCostBlock = 16;
 // Passes of the bounded-influence reweighting in FitTranslation.
 constexpr int kInfluencePasses = 4;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << v;
-  return out.str();
-}
-
-std::string MatchPointer(int index, const char* field) {
-  return "/matches/" + std::to_string(index) + "/" + field;
-}
-
-Status MustBePositive(const char* field, double v) {
-  if (v > 0.0 && std::isfinite(v)) return OkStatus();
-  return InvalidArgument(std::string(field) + " must be > 0, got " + Num(v),
-                         std::string("/") + field);
-}
-
-Status MustBeAtLeast(const char* field, int v, int min) {
-  if (v >= min) return OkStatus();
-  return InvalidArgument(std::string(field) + " must be >= " +
-                             std::to_string(min) + ", got " + std::to_string(v),
-                         std::string("/") + field);
-}
 
 // RANSAC iterations needed so that a better hypothesis is left unfound with
 // probability 1 − confidence, given the best inlier fraction so far.
@@ -125,87 +101,33 @@ std::string_view ZinfStatusName(ZinfStatus status) {
 }
 
 Status ZinfEstimator::Options::Validate() const {
-  if (Status s = MustBePositive("bearing_noise_rad", bearing_noise_rad); !s) {
-    return s;
-  }
-  if (Status s = MustBePositive("rotation_threshold_sigmas",
-                                rotation_threshold_sigmas);
-      !s) {
-    return s;
-  }
-  if (Status s = MustBePositive("translation_threshold_sigmas",
-                                translation_threshold_sigmas);
-      !s) {
-    return s;
-  }
-  if (!(confidence > 0.0 && confidence < 1.0)) {
-    return InvalidArgument(
-        "confidence must be in (0, 1), got " + Num(confidence), "/confidence");
-  }
-  if (Status s =
-          MustBeAtLeast("max_rotation_iterations", max_rotation_iterations, 1);
-      !s) {
-    return s;
-  }
-  if (Status s = MustBeAtLeast("max_translation_iterations",
-                               max_translation_iterations, 1);
-      !s) {
-    return s;
-  }
-  if (Status s = MustBeAtLeast("max_prior_iterations", max_prior_iterations, 0);
-      !s) {
-    return s;
-  }
-  if (Status s =
-          MustBeAtLeast("refinement_iterations", refinement_iterations, 0);
-      !s) {
-    return s;
-  }
-  if (!(min_sample_separation_rad >= 0.0 &&
-        min_sample_separation_rad < kPi / 2)) {
-    return InvalidArgument(
-        "min_sample_separation_rad must be in [0, π/2), "
-        "got " +
-            Num(min_sample_separation_rad),
-        "/min_sample_separation_rad");
-  }
-  if (!(max_azimuth_gap_rad > 0.0 && max_azimuth_gap_rad <= 2.0 * kPi)) {
-    return InvalidArgument("max_azimuth_gap_rad must be in (0, 2π], got " +
-                               Num(max_azimuth_gap_rad),
-                           "/max_azimuth_gap_rad");
-  }
-  if (Status s = MustBeAtLeast("min_matches", min_matches, 4); !s) return s;
-  if (Status s = MustBeAtLeast("min_far_inliers", min_far_inliers, 2); !s) {
-    return s;
-  }
-  if (!(min_far_spread_rad >= 0.0 && min_far_spread_rad < kPi / 2)) {
-    return InvalidArgument("min_far_spread_rad must be in [0, π/2), got " +
-                               Num(min_far_spread_rad),
-                           "/min_far_spread_rad");
-  }
-  if (Status s = MustBeAtLeast("min_near_inliers", min_near_inliers, 2); !s) {
-    return s;
-  }
-  if (!(max_parallax_rad > 0.0 && max_parallax_rad <= kPi)) {
-    return InvalidArgument(
-        "max_parallax_rad must be in (0, π], got " + Num(max_parallax_rad),
-        "/max_parallax_rad");
-  }
-  if (Status s = MustBePositive("min_parallax_sigmas", min_parallax_sigmas);
-      !s) {
-    return s;
-  }
-  if (!(min_flow_sign_sigmas >= 0.0) || !std::isfinite(min_flow_sign_sigmas)) {
-    return InvalidArgument(
-        "min_flow_sign_sigmas must be >= 0, got " + Num(min_flow_sign_sigmas),
-        "/min_flow_sign_sigmas");
-  }
-  if (!(max_translation_leverage > 0.0 && max_translation_leverage <= 1.0)) {
-    return InvalidArgument("max_translation_leverage must be in (0, 1], got " +
-                               Num(max_translation_leverage),
-                           "/max_translation_leverage");
-  }
-  return OkStatus();
+  return FirstError({
+      RequirePositive("bearing_noise_rad", bearing_noise_rad),
+      RequirePositive("rotation_threshold_sigmas", rotation_threshold_sigmas),
+      RequirePositive("translation_threshold_sigmas",
+                      translation_threshold_sigmas),
+      RequireInRange("confidence", confidence, Open(0.0, 1.0)),
+      RequireAtLeast("max_rotation_iterations", max_rotation_iterations, 1),
+      RequireAtLeast("max_translation_iterations", max_translation_iterations,
+                     1),
+      RequireAtLeast("max_prior_iterations", max_prior_iterations, 0),
+      RequireAtLeast("refinement_iterations", refinement_iterations, 0),
+      RequireInRange("min_sample_separation_rad", min_sample_separation_rad,
+                     ClosedOpen(0.0, kPi / 2).Shown("0", "π/2")),
+      RequireInRange("max_azimuth_gap_rad", max_azimuth_gap_rad,
+                     OpenClosed(0.0, 2.0 * kPi).Shown("0", "2π")),
+      RequireAtLeast("min_matches", min_matches, 4),
+      RequireAtLeast("min_far_inliers", min_far_inliers, 2),
+      RequireInRange("min_far_spread_rad", min_far_spread_rad,
+                     ClosedOpen(0.0, kPi / 2).Shown("0", "π/2")),
+      RequireAtLeast("min_near_inliers", min_near_inliers, 2),
+      RequireInRange("max_parallax_rad", max_parallax_rad,
+                     OpenClosed(0.0, kPi).Shown("0", "π")),
+      RequirePositive("min_parallax_sigmas", min_parallax_sigmas),
+      RequireNonNegative("min_flow_sign_sigmas", min_flow_sign_sigmas),
+      RequireInRange("max_translation_leverage", max_translation_leverage,
+                     OpenClosed(0.0, 1.0)),
+  });
 }
 
 ZinfEstimator::ZinfEstimator(const Options& options, uint64_t seed)
@@ -253,17 +175,14 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
           std::pair{&match.bearing_in_current, "bearing_in_current"}}) {
       const double norm = bearing->norm();
       if (!(std::abs(norm - 1.0) <= kUnitNormTol)) {
-        return InvalidArgument("match " + std::to_string(i) + " " + name +
-                                   " must be a unit vector, got norm " +
-                                   Num(norm),
-                               MatchPointer(i, name));
+        return Violation("matches." + std::to_string(i) + "." + name,
+                         "a unit vector", "norm " + FormatNumber(norm));
       }
     }
     if (!(match.weight >= 0.0) || !std::isfinite(match.weight)) {
-      return InvalidArgument("match " + std::to_string(i) +
-                                 " weight must be finite and >= 0, got " +
-                                 Num(match.weight),
-                             MatchPointer(i, "weight"));
+      return Nested("matches." + std::to_string(i),
+                    RequireNonNegative("weight", match.weight))
+          .error();
     }
     reference_[i] = match.bearing_in_reference;
     current_[i] = match.bearing_in_current;
