@@ -15,6 +15,7 @@
 
 #include "db/internal/map_codec.h"
 #include "db/route_file.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::db {
 namespace {
@@ -308,12 +309,8 @@ Status ValidateNewRoute(const NewRoute& route) {
   if (route.name.empty()) {
     return engine::InvalidArgument("route name must not be empty", "/name");
   }
-  if (route.length_m.has_value() && !(*route.length_m >= 0.0)) {
-    return engine::InvalidArgument(
-        "length_m must be >= 0, got " + std::to_string(*route.length_m),
-        "/length_m");
-  }
-  return engine::OkStatus();
+  if (!route.length_m.has_value()) return engine::OkStatus();
+  return engine::RequireNonNegative("length_m", *route.length_m);
 }
 
 // kInvalidArgument naming the field when a workspace id names no workspace.
@@ -905,10 +902,8 @@ Result<int64_t> RouteLibrary::AddRunLog(const RunLog& run) {
   if (run.outcome.empty()) {
     return engine::InvalidArgument("outcome must not be empty", "/outcome");
   }
-  if (run.trim_levels < 0) {
-    return engine::InvalidArgument(
-        "trim_levels must be >= 0, got " + std::to_string(run.trim_levels),
-        "/trim_levels");
+  if (Status s = engine::RequireAtLeast("trim_levels", run.trim_levels, 0); !s) {
+    return s.error();
   }
   if (run.ended_unix_ms && *run.ended_unix_ms < run.started_unix_ms) {
     return engine::InvalidArgument(

@@ -8,6 +8,8 @@
 #include <system_error>
 #include <thread>
 
+#include "engine/common/validate.h"
+
 namespace ltnav::drivers {
 namespace {
 
@@ -37,12 +39,8 @@ bool IsDigits(const std::string& s) {
 
 Status ReplaySource::Options::Validate() const {
   if (path.empty()) return engine::InvalidArgument("path must not be empty", "/path");
-  if (!(rate_hz > 0.0) || !(rate_hz <= 1000.0)) {
-    return engine::InvalidArgument(
-        "rate_hz must be in (0, 1000], got " + std::to_string(rate_hz),
-        "/rate_hz");
-  }
-  return engine::OkStatus();
+  return engine::RequireInRange("rate_hz", rate_hz,
+                                engine::OpenClosed(0.0, 1000.0));
 }
 
 Result<std::unique_ptr<ReplaySource>> ReplaySource::Open(const Options& options,
@@ -125,10 +123,7 @@ Status CaptureSource::Options::Validate() const {
   if (device.empty()) {
     return engine::InvalidArgument("device must not be empty", "/device");
   }
-  if (!(rate_hz > 0.0)) {
-    return engine::InvalidArgument(
-        "rate_hz must be > 0, got " + std::to_string(rate_hz), "/rate_hz");
-  }
+  if (Status s = engine::RequirePositive("rate_hz", rate_hz); !s) return s;
   if (reconnect_period < Duration::zero()) {
     return engine::InvalidArgument("reconnect_period must not be negative",
                                    "/reconnect_period");

@@ -10,6 +10,7 @@
 
 #include "drivers/sim/random.h"
 #include "engine/common/angles.h"
+#include "engine/common/validate.h"
 #include "engine/geometry/bearing.h"
 
 namespace ltnav::drivers {
@@ -36,8 +37,6 @@ constexpr double kWallExtensionM = 0.3;
 constexpr double kBandMarginRad = 0.1;
 // Grey levels of the background.
 constexpr double kMirrorCentreGrey = 12.0;
-
-std::string Num(double v) { return std::to_string(v); }
 
 // The continuous core pixel (column, row) of a body-frame direction.
 struct CorePixel {
@@ -108,31 +107,25 @@ engine::Status SimRendererOptions::Validate() const {
     e.pointer = "/ring" + e.pointer;
     return e;
   }
-  if (ring_supersample < 1 || ring_supersample > 4) {
-    return engine::InvalidArgument("ring_supersample must be in [1, 4], got " +
-                                       std::to_string(ring_supersample),
-                                   "/ring_supersample");
-  }
-  if (!(patch_scale > 0.0)) {
-    return engine::InvalidArgument(
-        "patch_scale must be > 0, got " + Num(patch_scale), "/patch_scale");
+  if (engine::Status s = engine::FirstError({
+          engine::RequireInRange("ring_supersample", ring_supersample, 1, 4),
+          engine::RequirePositive("patch_scale", patch_scale),
+      });
+      !s) {
+    return s;
   }
   if (!(min_patch_px >= 2.0) || !(max_patch_px >= min_patch_px)) {
     return engine::InvalidArgument(
         "patch sizes must satisfy 2 <= min_patch_px <= max_patch_px, got " +
-            Num(min_patch_px) + " and " + Num(max_patch_px),
+            engine::FormatNumber(min_patch_px) + " and " +
+            engine::FormatNumber(max_patch_px),
         "/min_patch_px");
   }
-  if (!(blur_sigma_px >= 0.0) || !(blur_sigma_px <= 5.0)) {
-    return engine::InvalidArgument(
-        "blur_sigma_px must be in [0, 5], got " + Num(blur_sigma_px),
-        "/blur_sigma_px");
-  }
-  if (!(noise_stddev >= 0.0)) {
-    return engine::InvalidArgument(
-        "noise_stddev must be >= 0, got " + Num(noise_stddev), "/noise_stddev");
-  }
-  return engine::OkStatus();
+  return engine::FirstError({
+      engine::RequireInRange("blur_sigma_px", blur_sigma_px,
+                             engine::Closed(0.0, 5.0)),
+      engine::RequireNonNegative("noise_stddev", noise_stddev),
+  });
 }
 
 SimRenderer::Canvas SimRenderer::MakeCanvas(const engine::Panorama& panorama) {

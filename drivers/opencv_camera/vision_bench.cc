@@ -13,6 +13,7 @@
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
+#include "engine/common/validate.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
 #include "engine/vision/ring_calibration.h"
@@ -157,21 +158,12 @@ engine::Status VisionBenchOptions::Validate() const {
     return engine::InvalidArgument(
         "exactly one of input_dir and render_world must be set", "/input_dir");
   }
-  if (ring_size_px < 0 || (ring_size_px > 0 && ring_size_px < 64)) {
-    return engine::InvalidArgument(
-        "ring_size_px must be 0 or >= 64, got " + std::to_string(ring_size_px),
-        "/ring_size_px");
-  }
-  if (frames < 1) {
-    return engine::InvalidArgument(
-        "frames must be >= 1, got " + std::to_string(frames), "/frames");
-  }
-  if (warmup_frames < 0) {
-    return engine::InvalidArgument(
-        "warmup_frames must be >= 0, got " + std::to_string(warmup_frames),
-        "/warmup_frames");
-  }
-  return engine::OkStatus();
+  return engine::FirstError({
+      engine::Require(ring_size_px == 0 || ring_size_px >= 64, "ring_size_px",
+                      "0 or >= 64", ring_size_px),
+      engine::RequireAtLeast("frames", frames, 1),
+      engine::RequireAtLeast("warmup_frames", warmup_frames, 0),
+  });
 }
 
 Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,

@@ -17,6 +17,7 @@
 #include "drivers/command_deadman.h"
 #include "drivers/p2os/packet.h"
 #include "engine/common/angles.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::drivers::p2os {
 namespace {
@@ -50,12 +51,6 @@ const char* P2osStateName(P2osState state) {
 }
 
 engine::Status P2osOptions::Validate() const {
-  auto positive = [](const char* name, milliseconds v) -> engine::Status {
-    if (v.count() > 0) return {};
-    return engine::InvalidArgument(std::string(name) + " must be > 0 ms, got " +
-                                       std::to_string(v.count()),
-                                   std::string("/") + name);
-  };
   if (device.empty()) return engine::InvalidArgument("device must not be empty", "/device");
   constexpr unsigned kBauds[] = {9600, 19200, 38400, 57600, 115200};
   if (std::find(std::begin(kBauds), std::end(kBauds), baud) == std::end(kBauds)) {
@@ -72,7 +67,10 @@ engine::Status P2osOptions::Validate() const {
                          {"sip_timeout_ms", sip_timeout},
                          {"reconnect_min_ms", reconnect_min},
                          {"reconnect_max_ms", reconnect_max}}) {
-    if (engine::Status s = positive(name, v); !s) return s;
+    if (engine::Status s = engine::Require(v.count() > 0, name, "> 0", v.count());
+        !s) {
+      return s;
+    }
   }
   if (sip_stale > sip_timeout) {
     return engine::InvalidArgument("sip_stale_ms must be <= sip_timeout_ms, got " +
@@ -80,10 +78,11 @@ engine::Status P2osOptions::Validate() const {
                                        std::to_string(sip_timeout.count()),
                                    "/sip_stale_ms");
   }
-  if (!(params.max_speed_mps > 0.0) || !(params.max_yaw_rate_radps > 0.0)) {
-    return engine::InvalidArgument("robot speed limits must be > 0", "/params");
-  }
-  return {};
+  return engine::FirstError({
+      engine::RequirePositive("params.max_speed_mps", params.max_speed_mps),
+      engine::RequirePositive("params.max_yaw_rate_radps",
+                              params.max_yaw_rate_radps),
+  });
 }
 
 struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {

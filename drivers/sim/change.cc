@@ -4,14 +4,12 @@
 #include <map>
 #include <utility>
 
-#include "drivers/sim/internal/format.h"
+#include "drivers/sim/internal/validate.h"
 #include "drivers/sim/random.h"
 #include "engine/common/angles.h"
 
 namespace ltnav::drivers::sim {
 namespace {
-
-using internal::FormatNumber;
 
 constexpr uint64_t kSceneStream = 0x7363656e65;            // "scene"
 constexpr uint64_t kTimetableStream = 0x74696d657461626c;  // "timetabl"
@@ -48,9 +46,7 @@ engine::Result<ChangeLevel> ParseChangeLevel(std::string_view name) {
 engine::Status ChangeOptions::Validate(const std::string& prefix) const {
   const auto fail = [&](const char* name, const std::string& rule,
                         double value) {
-    return engine::InvalidArgument(
-        std::string(name) + " must be " + rule + ", got " + FormatNumber(value),
-        prefix + "/" + name);
+    return internal::UnderPointer(prefix, engine::Violation(name, rule, value));
   };
   const std::pair<const char*, double> shares[] = {
       {"relit_share", relit_share},

@@ -8,6 +8,7 @@
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/random.h"
 #include "drivers/sim/sim_drivers.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -98,8 +99,8 @@ int Percentile(std::vector<int> bits, double q) {
 engine::Result<MatchDistances> MeasureSimMatches(
     const World& world, const SimulatorOptions& options, uint64_t seed,
     int frame_gap, const engine::MatchOptions& match) {
-  if (frame_gap < 1)
-    return engine::InvalidArgument("frame_gap must be >= 1", "/frame_gap");
+  if (engine::Status s = engine::RequireAtLeast("frame_gap", frame_gap, 1); !s)
+    return s.error();
   if (engine::Status s = match.Validate(); !s) return s.error();
   if (engine::Status s = options.Validate(); !s) return s.error();
   engine::Result<const TeachPath*> path = world.FindTeachPath("");

@@ -5,14 +5,12 @@
 #include <cmath>
 #include <utility>
 
-#include "drivers/sim/internal/format.h"
+#include "drivers/sim/internal/validate.h"
 #include "drivers/sim/polygon.h"
 #include "engine/geometry/bearing.h"
 
 namespace ltnav::drivers::sim {
 namespace {
-
-using internal::FormatNumber;
 
 // Flips each bit of `d` with probability `p`, visiting only the flipped
 // ones (geometric gaps), so a frame costs draws per flip, not per bit.
@@ -47,9 +45,7 @@ engine::Bearing Perturb(const engine::Bearing& l, double sigma,
 
 engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
   auto fail = [&](const char* name, const std::string& rule, double value) {
-    return engine::InvalidArgument(
-        std::string(name) + " must be " + rule + ", got " + FormatNumber(value),
-        prefix + "/" + name);
+    return internal::UnderPointer(prefix, engine::Violation(name, rule, value));
   };
   const std::pair<const char*, double> positive[] = {
       {"rate_hz", rate_hz},
@@ -61,7 +57,9 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
       {"view_change_scale_rad", view_change_scale_rad},
   };
   for (const auto& [name, value] : positive) {
-    if (!(value > 0.0)) return fail(name, "> 0", value);
+    if (engine::Status s = engine::RequirePositive(name, value); !s) {
+      return internal::UnderPointer(prefix, s);
+    }
   }
   if (!(max_range_m > min_range_m))
     return fail("max_range_m", "> min_range_m", max_range_m);
@@ -82,7 +80,9 @@ engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
       {"scale_flip_per_octave", scale_flip_per_octave},
       {"blur_flip_per_px", blur_flip_per_px}};
   for (const auto& [name, value] : non_negative) {
-    if (!(value >= 0.0)) return fail(name, ">= 0", value);
+    if (engine::Status s = engine::RequireNonNegative(name, value); !s) {
+      return internal::UnderPointer(prefix, s);
+    }
   }
   const std::pair<const char*, double> probabilities[] = {
       {"detection_max", detection_max},

@@ -4,12 +4,10 @@
 #include <cmath>
 #include <string>
 
-#include "drivers/sim/internal/format.h"
+#include "drivers/sim/internal/validate.h"
 
 namespace ltnav::drivers::sim {
 namespace {
-
-using internal::FormatNumber;
 
 // Stream of the robot's draws under the run seed.
 constexpr uint64_t kRobotStream = 0x726f626f74;  // "robot"
@@ -48,10 +46,8 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
       {"command_timeout_s", engine::ToSeconds(command_timeout)},
   };
   for (const auto& [name, value] : positive) {
-    if (!(value > 0.0)) {
-      return engine::InvalidArgument(
-          std::string(name) + " must be > 0, got " + FormatNumber(value),
-          prefix + "/" + name);
+    if (engine::Status s = engine::RequirePositive(name, value); !s) {
+      return internal::UnderPointer(prefix, s);
     }
   }
   const std::pair<const char*, double> fractions[] = {
@@ -60,11 +56,10 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
       {"encoder_noise_stddev", encoder_noise_stddev},
   };
   for (const auto& [name, value] : fractions) {
-    if (!(value >= 0.0 && value < 0.2)) {
-      return engine::InvalidArgument(std::string(name) +
-                                         " must be in [0, 0.2), got " +
-                                         FormatNumber(value),
-                                     prefix + "/" + name);
+    if (engine::Status s = engine::RequireInRange(
+            name, value, engine::ClosedOpen(0.0, 0.2));
+        !s) {
+      return internal::UnderPointer(prefix, s);
     }
   }
   return engine::OkStatus();

@@ -1,7 +1,8 @@
 #include "drivers/sim/simulator.h"
 
 #include <cmath>
-#include <sstream>
+
+#include "engine/common/validate.h"
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -14,23 +15,17 @@ constexpr uint64_t kCompassStream = 0x636f6d70617373;  // "compass"
 engine::Status SimulatorOptions::Validate() const {
   if (engine::Status s = robot.Validate("/robot"); !s) return s;
   if (engine::Status s = camera.Validate("/camera"); !s) return s;
-  if (!(physics_step.count() > 0) ||
-      !(engine::ToSeconds(physics_step) * camera.rate_hz <= 1.0)) {
-    std::ostringstream m;
-    m << "physics_step_s must be in (0, 1/rate_hz], got "
-      << engine::ToSeconds(physics_step);
-    return engine::InvalidArgument(m.str(), "/physics_step_s");
-  }
-  const double compass_values[] = {compass.bias_stddev_rad,
-                                   compass.drift_rad_per_sqrt_s,
-                                   compass.noise_stddev_rad};
-  for (double v : compass_values) {
-    if (!(v >= 0.0)) {
-      return engine::InvalidArgument("compass noise figures must be >= 0",
-                                     "/compass");
-    }
-  }
-  return engine::OkStatus();
+  const double step_s = engine::ToSeconds(physics_step);
+  return engine::FirstError({
+      engine::Require(step_s > 0.0 && step_s * camera.rate_hz <= 1.0,
+                      "physics_step_s", "in (0, 1/rate_hz]", step_s),
+      engine::RequireNonNegative("compass.bias_stddev_rad",
+                                 compass.bias_stddev_rad),
+      engine::RequireNonNegative("compass.drift_rad_per_sqrt_s",
+                                 compass.drift_rad_per_sqrt_s),
+      engine::RequireNonNegative("compass.noise_stddev_rad",
+                                 compass.noise_stddev_rad),
+  });
 }
 
 Simulator::Simulator(const World& world, const SimulatorOptions& options,

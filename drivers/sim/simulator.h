@@ -36,7 +36,8 @@ struct SimulatorOptions {
   CompassOptions compass;
   engine::Duration physics_step = std::chrono::milliseconds(10);
 
-  // Errors name the field ("/robot/...", "/camera/...", "/physics_step_s").
+  // Errors name the field ("/robot/...", "/camera/...", "/physics_step_s",
+  // "/compass/noise_stddev_rad").
   engine::Status Validate() const;
 };
 

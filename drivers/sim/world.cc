@@ -8,7 +8,7 @@
 #include <set>
 #include <utility>
 
-#include "drivers/sim/internal/format.h"
+#include "drivers/sim/internal/validate.h"
 #include "drivers/sim/polygon.h"
 #include "drivers/sim/random.h"
 #include "engine/common/angles.h"
@@ -16,7 +16,7 @@
 namespace ltnav::drivers::sim {
 namespace {
 
-using internal::FormatNumber;
+using engine::FormatNumber;
 
 using engine::Error;
 using engine::InvalidArgument;

@@ -1,6 +1,7 @@
 #include "drivers/udp/udp_base.h"
 
 #include "drivers/command_deadman.h"
+#include "engine/common/validate.h"
 
 #include <algorithm>
 #include <array>
@@ -34,18 +35,16 @@ engine::Status UdpBaseOptions::Validate() const {
     return engine::InvalidArgument("host must be an IP address, got '" + host + "'",
                                    "/host");
   }
-  if (port < 1 || port > 65535) {
-    return engine::InvalidArgument(
-        "port must be in [1, 65535], got " + std::to_string(port), "/port");
-  }
-  if (command_timeout.count() <= 0 || period.count() <= 0 ||
-      odometry_timeout.count() <= 0) {
-    return engine::InvalidArgument("timeouts and period must be > 0 ms", "");
-  }
-  if (!(max_speed_mps > 0.0) || !(max_yaw_rate_radps > 0.0)) {
-    return engine::InvalidArgument("speed limits must be > 0", "");
-  }
-  return {};
+  return engine::FirstError({
+      engine::RequireInRange("port", port, 1, 65535),
+      engine::Require(command_timeout.count() > 0, "command_timeout_ms", "> 0",
+                      command_timeout.count()),
+      engine::Require(period.count() > 0, "period_ms", "> 0", period.count()),
+      engine::Require(odometry_timeout.count() > 0, "odometry_timeout_ms",
+                      "> 0", odometry_timeout.count()),
+      engine::RequirePositive("max_speed_mps", max_speed_mps),
+      engine::RequirePositive("max_yaw_rate_radps", max_yaw_rate_radps),
+  });
 }
 
 std::string FormatCmdVel(uint64_t seq, double linear_mps, double angular_radps) {

@@ -19,6 +19,7 @@
 
 #include "drivers/base_spec.h"
 #include "drivers/camera_spec.h"
+#include "engine/common/validate.h"
 #include "server/cli/flags.h"
 
 namespace ltnav::server {
@@ -393,10 +394,7 @@ Status ServeConfig::Validate() const {
         "address must be an IPv4 or IPv6 literal, got '" + address + "'",
         "/address");
   }
-  if (port < 0 || port > 65535) {
-    return InvalidArgument(
-        "port must be in [0, 65535], got " + std::to_string(port), "/port");
-  }
+  if (Status s = engine::RequireInRange("port", port, 0, 65535); !s) return s;
   if (data_dir.empty()) return InvalidArgument("data_dir must not be empty", "/data_dir");
   if (Result<drivers::BaseSpec> spec = drivers::ParseBaseSpec(base); !spec) {
     return spec.error();
@@ -423,46 +421,23 @@ Status ServeConfig::Validate() const {
         "/camera_calibration");
   }
   if (world.empty()) return InvalidArgument("world must not be empty", "/world");
-  if (!(sim_speed > 0.0 && sim_speed <= 50.0)) {
-    std::ostringstream s;
-    s << "sim_speed must be in (0, 50], got " << sim_speed;
-    return InvalidArgument(s.str(), "/sim_speed");
-  }
-  if (body_limit_bytes < 1024 || body_limit_bytes > (int64_t{1} << 30)) {
-    return InvalidArgument("body_limit_bytes must be in [1024, 1073741824], got " +
-                               std::to_string(body_limit_bytes),
-                           "/body_limit_bytes");
-  }
-  if (!(read_timeout_s > 0.0) || !std::isfinite(read_timeout_s)) {
-    std::ostringstream s;
-    s << "read_timeout_s must be > 0, got " << read_timeout_s;
-    return InvalidArgument(s.str(), "/read_timeout_s");
-  }
-  if (max_connections < 1 || max_connections > 100000) {
-    return InvalidArgument("max_connections must be in [1, 100000], got " +
-                               std::to_string(max_connections),
-                           "/max_connections");
-  }
-  if (!(shutdown_timeout_s > 0.0) || !(shutdown_timeout_s <= 60.0)) {
-    std::ostringstream s;
-    s << "shutdown_timeout_s must be in (0, 60], got " << shutdown_timeout_s;
-    return InvalidArgument(s.str(), "/shutdown_timeout_s");
-  }
-  if (Status s = api::RequestGuard::Validate(GuardOptions()); !s) return s;
-  if (header_limit_bytes < 1024 || header_limit_bytes > (int64_t{1} << 20)) {
-    return InvalidArgument("header_limit_bytes must be in [1024, 1048576], got " +
-                               std::to_string(header_limit_bytes),
-                           "/header_limit_bytes");
-  }
-  if (ws_message_limit_bytes < 256 || ws_message_limit_bytes > (int64_t{1} << 24)) {
-    return InvalidArgument("ws_message_limit_bytes must be in [256, 16777216], got " +
-                               std::to_string(ws_message_limit_bytes),
-                           "/ws_message_limit_bytes");
-  }
-  if (max_ws_clients < 1 || max_ws_clients > 10000) {
-    return InvalidArgument("max_ws_clients must be in [1, 10000], got " +
-                               std::to_string(max_ws_clients),
-                           "/max_ws_clients");
+  if (Status s = engine::FirstError({
+          engine::RequireInRange("sim_speed", sim_speed, engine::OpenClosed(0.0, 50.0)),
+          engine::RequireInRange("body_limit_bytes", body_limit_bytes, 1024,
+                                 int64_t{1} << 30),
+          engine::RequirePositive("read_timeout_s", read_timeout_s),
+          engine::RequireInRange("max_connections", max_connections, 1, 100000),
+          engine::RequireInRange("shutdown_timeout_s", shutdown_timeout_s,
+                                 engine::OpenClosed(0.0, 60.0)),
+          api::RequestGuard::Validate(GuardOptions()),
+          engine::RequireInRange("header_limit_bytes", header_limit_bytes, 1024,
+                                 int64_t{1} << 20),
+          engine::RequireInRange("ws_message_limit_bytes", ws_message_limit_bytes,
+                                 256, int64_t{1} << 24),
+          engine::RequireInRange("max_ws_clients", max_ws_clients, 1, 10000),
+      });
+      !s) {
+    return s;
   }
   if (!robot_name.empty() && !ValidRobotName(robot_name)) {
     return InvalidArgument("robot_name must be 1 to 63 of A-Z a-z 0-9 . _ -, got '" +

@@ -294,6 +294,17 @@ TEST(P2osOptions, ValidateNamesTheField) {
   EXPECT_THAT(s.error().message, ::testing::HasSubstr("got 12345"));
 }
 
+TEST(P2osOptions, ValidateNamesTheSpeedLimitInsideParams) {
+  P2osOptions options;
+  options.params.max_speed_mps = 0.0;
+
+  const engine::Status s = options.Validate();
+
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().message, "params.max_speed_mps must be > 0, got 0");
+  EXPECT_EQ(s.error().pointer, "/params/max_speed_mps");
+}
+
 }  // namespace
 }  // namespace ltnav::drivers::p2os
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "drivers/sim/pure_pursuit.h"
@@ -54,6 +55,24 @@ Recorded Drive(const World& world, uint64_t seed, int frames) {
         base.Send(op.Command(camera.last_truth().world_from_body)).has_value());
   }
   return run;
+}
+
+TEST(SimulatorOptions, ValidateNamesTheCompassFigureAndTheNestedCameraField) {
+  SimulatorOptions compass;
+  compass.compass.noise_stddev_rad = -3e-7;
+  SimulatorOptions camera;
+  camera.camera.height_m = std::numeric_limits<double>::infinity();
+
+  const engine::Status c = compass.Validate();
+  const engine::Status h = camera.Validate();
+
+  ASSERT_FALSE(c.has_value());
+  EXPECT_EQ(c.error().message,
+            "compass.noise_stddev_rad must be >= 0, got -3e-07");
+  EXPECT_EQ(c.error().pointer, "/compass/noise_stddev_rad");
+  ASSERT_FALSE(h.has_value());
+  EXPECT_EQ(h.error().message, "height_m must be finite, got inf");
+  EXPECT_EQ(h.error().pointer, "/camera/height_m");
 }
 
 TEST(Simulator, SameSeedGivesTheSameRunBitForBit) {

@@ -106,6 +106,25 @@ TEST(UdpBaseOptions, ValidateNamesTheField) {
   EXPECT_EQ(s.error().pointer, "/port");
 }
 
+TEST(UdpBaseOptions, ValidateNamesEachTimeoutAndLimit) {
+  UdpBaseOptions period;
+  period.port = 9000;
+  period.period = std::chrono::milliseconds(0);
+  UdpBaseOptions speed;
+  speed.port = 9000;
+  speed.max_yaw_rate_radps = -0.5;
+
+  const engine::Status p = period.Validate();
+  const engine::Status v = speed.Validate();
+
+  ASSERT_FALSE(p.has_value());
+  EXPECT_EQ(p.error().message, "period_ms must be > 0, got 0");
+  EXPECT_EQ(p.error().pointer, "/period_ms");
+  ASSERT_FALSE(v.has_value());
+  EXPECT_EQ(v.error().message, "max_yaw_rate_radps must be > 0, got -0.5");
+  EXPECT_EQ(v.error().pointer, "/max_yaw_rate_radps");
+}
+
 class UdpBaseTest : public ::testing::Test {
  protected:
   void StartDriver() {
