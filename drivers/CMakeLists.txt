@@ -30,6 +30,7 @@ ltnav_library(NAME drivers
     sim/sim_drivers.cc
     sim/simulator.cc
     sim/world.cc
+    teach_odometry.cc
     udp/udp_base.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Boost::boost Threads::Threads nlohmann_json::nlohmann_json

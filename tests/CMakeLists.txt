@@ -57,6 +57,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/shipped_worlds_test.cc
     drivers/sim/simulator_test.cc
     drivers/sim/world_test.cc
+    drivers/teach_odometry_test.cc
     drivers/udp/udp_base_test.cc
     drivers/opencv_camera/image_pair_estimate_test.cc
     drivers/opencv_camera/image_source_test.cc

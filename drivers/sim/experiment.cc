@@ -13,6 +13,7 @@
 #include "drivers/sim/polygon.h"
 #include "drivers/sim/random.h"
 #include "drivers/sim/sim_drivers.h"
+#include "drivers/teach_odometry.h"
 #include "engine/common/check.h"
 
 namespace ltnav::drivers::sim {
@@ -276,13 +277,8 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
     // to store with its viewframes for scoring, and the base's wheel
     // odometry (slip, wheel-radius error) as its odometry input.
     const PlanarPose pose = simulator.robot().world_from_body();
-    engine::Result<Odometry> odometry = base.ReadOdometry();
-    std::optional<engine::TeachOdometry> teach_odometry;
-    if (odometry) {
-      teach_odometry = engine::TeachOdometry{odometry->odom_from_body.x_m,
-                                             odometry->odom_from_body.y_m,
-                                             odometry->odom_from_body.yaw_rad};
-    }
+    const std::optional<engine::TeachOdometry> teach_odometry =
+        ToTeachOdometry(base.ReadOdometry());
     if (taught.empty()) {
       route.world_from_route = pose;
       start = pose;
@@ -434,13 +430,8 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
         DistanceToPolyline(Xy(pose), taught.taught_path_in_world);
     const int target = repeater->current_viewframe();
     // The base's wheel odometry (slip, wheel-radius error), never the truth.
-    engine::Result<Odometry> odometry = base.ReadOdometry();
-    std::optional<engine::TeachOdometry> repeat_odometry;
-    if (odometry) {
-      repeat_odometry = engine::TeachOdometry{odometry->odom_from_body.x_m,
-                                              odometry->odom_from_body.y_m,
-                                              odometry->odom_from_body.yaw_rad};
-    }
+    const std::optional<engine::TeachOdometry> repeat_odometry =
+        ToTeachOdometry(base.ReadOdometry());
     engine::Result<engine::RepeatTelemetry> t =
         repeater->Step(*o, repeat_odometry);
     if (!t) return Prefixed("repeat", t.error());

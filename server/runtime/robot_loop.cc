@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/teach_odometry.h"
 #include "engine/common/check.h"
 #include "server/log.h"
 
@@ -159,18 +160,6 @@ void RobotLoop::PublishEvent(const std::string& json) {
 }
 
 namespace {
-
-// The base's odometry as the engine takes it; nothing for a non-finite
-// reading, which the engine would refuse.
-std::optional<engine::TeachOdometry> WheelOdometry(
-    const std::optional<drivers::Odometry>& odometry) {
-  if (!odometry) return std::nullopt;
-  const drivers::PlanarPose& p = odometry->odom_from_body;
-  if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.yaw_rad)) {
-    return std::nullopt;
-  }
-  return engine::TeachOdometry{p.x_m, p.y_m, p.yaw_rad};
-}
 
 LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message = {}) {
   LoopEvent e;
@@ -351,7 +340,7 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     // Teacher uses only its changes, so a resumed teach gets it too. A
     // non-finite reading is left out rather than failing the teach.
     engine::Result<engine::TeachStep> step =
-        t.teacher.Observe(frame, position, WheelOdometry(odometry));
+        t.teacher.Observe(frame, position, drivers::ToTeachOdometry(odometry));
     if (!step) {
       const int64_t id = t.request->operation_id;
       teach_.reset();
@@ -385,7 +374,7 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   if (r.paused) return VelocityCommand::Stop();
   // The same wheel odometry: the Repeater turns its last rotation by the
   // wheels' yaw between estimates and coasts on it through a blind spell.
-  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, WheelOdometry(odometry));
+  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, drivers::ToTeachOdometry(odometry));
   if (!tick) {
     LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
     EndRepeat("aborted", now);
