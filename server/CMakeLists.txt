@@ -8,6 +8,7 @@ ltnav_library(NAME server
     api/library_handlers.cc
     api/metrics.cc
     api/problem.cc
+    api/request_fields.cc
     api/request_guard.cc
     api/robot_handlers.cc
     api/route_table.cc

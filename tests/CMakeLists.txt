@@ -95,6 +95,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/flags_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
+    server/request_fields_test.cc
     server/request_guard_test.cc
     server/route_table_test.cc
     server/router_test.cc

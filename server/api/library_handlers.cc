@@ -16,6 +16,7 @@
 #include "engine/ltmap/lt_map.h"
 #include "server/api/json_body.h"
 #include "server/api/problem.h"
+#include "server/api/request_fields.h"
 
 namespace ltnav::server::api {
 namespace {
@@ -73,50 +74,6 @@ json RouteJson(const db::RouteInfo& r, const std::string& used_by) {
 }
 
 // --- Reading input ------------------------------------------------------
-
-// An integer in [min, max] at `key`, or nullopt when absent (or null).
-Result<std::optional<int64_t>> OptionalInteger(const json& object,
-                                               const std::string& key,
-                                               int64_t min, int64_t max) {
-  const std::string pointer = "/" + key;
-  if (!object.contains(key) || object[key].is_null()) {
-    return std::optional<int64_t>();
-  }
-  const json& v = object[key];
-  // 3.0 is accepted as 3; 3.5, strings and booleans are not.
-  if (!v.is_number() || (v.is_number_float() &&
-                         (!std::isfinite(v.get<double>()) ||
-                          std::trunc(v.get<double>()) != v.get<double>()))) {
-    return engine::InvalidArgument("must be an integer, got " + v.dump(),
-                                   pointer);
-  }
-  const bool in_range = v.is_number_unsigned()
-                            ? v.get<uint64_t>() <= static_cast<uint64_t>(max) &&
-                                  static_cast<int64_t>(v.get<uint64_t>()) >= min
-                        : v.is_number_integer()
-                            ? v.get<int64_t>() >= min && v.get<int64_t>() <= max
-                            : v.get<double>() >= static_cast<double>(min) &&
-                                  v.get<double>() <= static_cast<double>(max);
-  if (!in_range) {
-    return engine::InvalidArgument("must be in [" + std::to_string(min) + ", " +
-                                       std::to_string(max) + "], got " +
-                                       v.dump(),
-                                   pointer);
-  }
-  return std::optional<int64_t>(v.is_number_float()
-                                    ? static_cast<int64_t>(v.get<double>())
-                                    : v.get<int64_t>());
-}
-
-Result<bool> OptionalBool(const json& object, const std::string& key,
-                          bool fallback) {
-  if (!object.contains(key) || object[key].is_null()) return fallback;
-  if (!object[key].is_boolean()) {
-    return engine::InvalidArgument(
-        "must be true or false, got " + object[key].dump(), "/" + key);
-  }
-  return object[key].get<bool>();
-}
 
 // A required non-empty name of at most kMaxNameBytes.
 Result<std::string> RequireName(const json& object) {

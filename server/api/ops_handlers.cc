@@ -6,6 +6,7 @@
 
 #include "server/api/json_body.h"
 #include "server/api/problem.h"
+#include "server/api/request_fields.h"
 
 namespace ltnav::server::api {
 namespace {
@@ -74,51 +75,6 @@ Response OperationResponse(int status, const Result<Operation>& op, const Operat
   return r;
 }
 
-// An integer in [min, max] at `key`; nullopt when absent (or null).
-Result<std::optional<int64_t>> OptionalInteger(const json& object, const std::string& key,
-                                               int64_t min, int64_t max) {
-  const std::string pointer = "/" + key;
-  if (!object.contains(key) || object[key].is_null()) return std::optional<int64_t>();
-  const json& v = object[key];
-  if (!v.is_number_integer()) {
-    return engine::InvalidArgument("must be an integer, got " + v.dump(), pointer);
-  }
-  if (v.is_number_unsigned() && v.get<uint64_t>() > static_cast<uint64_t>(max)) {
-    return engine::InvalidArgument("must be in [" + std::to_string(min) + ", " +
-                                       std::to_string(max) + "], got " + v.dump(),
-                                   pointer);
-  }
-  const int64_t x = v.get<int64_t>();
-  if (x < min || x > max) {
-    return engine::InvalidArgument("must be in [" + std::to_string(min) + ", " +
-                                       std::to_string(max) + "], got " + v.dump(),
-                                   pointer);
-  }
-  return std::optional<int64_t>(x);
-}
-
-Result<int64_t> RequireInteger(const json& object, const std::string& key, int64_t min,
-                               int64_t max) {
-  Result<std::optional<int64_t>> v = OptionalInteger(object, key, min, max);
-  if (!v) return v.error();
-  if (!*v) return engine::InvalidArgument("is required", "/" + key);
-  return **v;
-}
-
-// One of `choices` at `key`, or `fallback` when absent.
-Result<std::string> OptionalChoice(const json& object, const std::string& key,
-                                   std::initializer_list<const char*> choices,
-                                   const std::string& fallback) {
-  if (!object.contains(key)) return fallback;
-  const json& v = object[key];
-  std::string list;
-  for (const char* c : choices) {
-    if (v.is_string() && v.get<std::string>() == c) return std::string(c);
-    list += (list.empty() ? "" : ", ") + std::string(c);
-  }
-  return engine::InvalidArgument("must be one of " + list + ", got " + v.dump(), "/" + key);
-}
-
 // A body is optional on the action endpoints (stop, pause, ...); when one
 // is sent it must be a JSON object without fields.
 Result<json> OptionalBody(const Request& request) {
@@ -169,12 +125,9 @@ Response PostTeach(Operations& ops, const runtime::RobotLoop* loop, const Reques
     return ProblemResponse(s.error());
   }
   runtime::TeachParams params;
-  if (!body->contains("name")) return ProblemResponse(engine::InvalidArgument("is required", "/name"));
-  if (!(*body)["name"].is_string()) {
-    return ProblemResponse(
-        engine::InvalidArgument("must be a string, got " + (*body)["name"].dump(), "/name"));
-  }
-  params.name = (*body)["name"].get<std::string>();
+  Result<std::string> name = RequireString(*body, "name");
+  if (!name) return ProblemResponse(name.error());
+  params.name = *name;
   Result<std::optional<int64_t>> from = OptionalInteger(*body, "from_workspace_id", 1, kMaxId);
   if (!from) return ProblemResponse(from.error());
   Result<std::optional<int64_t>> to = OptionalInteger(*body, "to_workspace_id", 1, kMaxId);
