@@ -4,15 +4,14 @@
 
 #include "server/api/json_body.h"
 #include "server/api/problem.h"
+#include "server/runtime/stream_json.h"
 
 namespace ltnav::server::api {
 namespace {
 
 using nlohmann::json;
 
-json PoseJson(const drivers::PlanarPose& p) {
-  return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
-}
+using runtime::PoseJson;
 
 Response QueueFull() {
   return ProblemResponse(engine::Unavailable(

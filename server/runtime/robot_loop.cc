@@ -9,6 +9,7 @@
 #include "drivers/teach_odometry.h"
 #include "engine/common/check.h"
 #include "server/log.h"
+#include "server/runtime/stream_json.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -19,10 +20,6 @@ using drivers::VelocityCommand;
 constexpr double kRateSmoothing = 0.2;
 // The landmark bearings in one telemetry message, at most.
 constexpr size_t kTelemetryBearings = 200;
-
-nlohmann::json PoseJson(const drivers::PlanarPose& p) {
-  return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
-}
 
 // An angle for the stream: 1 mrad (0.06°) is finer than a panorama pixel.
 double Mrad(double rad) { return std::round(rad * 1000.0) / 1000.0; }
@@ -169,11 +166,10 @@ LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message 
   return e;
 }
 
+// A loop event on the loop's clock.
 std::string EventJson(const char* event, engine::Timestamp now, nlohmann::json details) {
-  details["type"] = "event";
-  details["event"] = event;
-  details["stamp"] = engine::ToSeconds(now.time_since_epoch());
-  return details.dump();
+  return runtime::EventJson(event, engine::ToSeconds(now.time_since_epoch()),
+                            std::move(details));
 }
 
 }  // namespace
