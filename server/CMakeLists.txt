@@ -34,6 +34,7 @@ ltnav_library(NAME server
     log.cc
     runtime/library_service.cc
     runtime/operations.cc
+    runtime/operations_events.cc
     runtime/robot_loop.cc
     runtime/telemetry_hub.cc
     serve_command.cc

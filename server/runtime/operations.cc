@@ -3,6 +3,8 @@
 #include <algorithm>
 
 #include "server/log.h"
+#include "server/runtime/operations_internal.h"
+#include "server/runtime/stream_json.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -11,36 +13,7 @@ using engine::Error;
 using engine::Result;
 using engine::Status;
 
-std::string EventJson(const char* event, int64_t now_unix_ms, nlohmann::json details) {
-  details["type"] = "event";
-  details["event"] = event;
-  details["stamp"] = static_cast<double>(now_unix_ms) / 1000.0;
-  return details.dump();
-}
-
 }  // namespace
-
-// The active operation's working state; guarded by Operations::mu_.
-struct Operations::Active {
-  int64_t id = 0;
-  std::string kind;
-  TeachParams teach;
-  int64_t teach_id = 0;  // the library's checkpoint of this teach
-  // Repeat and mission: the routes held in use, and the leg now driven.
-  std::vector<RouteUse> uses;
-  int64_t route_id = 0;
-  bool reverse = false;
-  int trim_levels = 0;
-  int version = 0;
-  int64_t leg_started_unix_ms = 0;
-  // The run log of the leg now driven, written before the loop gets it
-  // ("running"), ended by its kRepeatEnded; 0 when it could not be written.
-  int64_t run_id = 0;
-  bool loop_running = false;  // the loop has (or will get) the repeat
-  bool paused = false;
-  bool stop_requested = false;
-  int legs_done = 0;
-};
 
 Operations::Operations(RobotLoop& loop, LibraryService& library, TelemetryHub& hub,
                        std::function<int64_t()> now_unix_ms, const Options& options)
@@ -167,11 +140,16 @@ void Operations::Finish(Operation& op, const std::string& state) {
   Touch(op, state);
 }
 
+void Operations::PublishEvent(const char* event, nlohmann::json details) {
+  const double stamp_s = static_cast<double>(now_unix_ms_()) / 1000.0;  // Unix time
+  hub_.Publish(std::make_shared<const StreamMessage>(
+      StreamMessage{"events", EventJson(event, stamp_s, std::move(details))}));
+}
+
 void Operations::PublishOperation(const Operation& op) {
   nlohmann::json details = {{"operation_id", op.id}, {"kind", op.kind}, {"state", op.state}};
   if (op.route_id) details["route_id"] = *op.route_id;
-  hub_.Publish(std::make_shared<const StreamMessage>(
-      StreamMessage{"events", EventJson("operation", now_unix_ms_(), details)}));
+  PublishEvent("operation", std::move(details));
 }
 
 Result<Operation> Operations::Get(int64_t id) const {
@@ -634,14 +612,12 @@ void Operations::StartNextLeg(int64_t op_id) {
     route_id = op->legs[leg].route_id;
     reverse = op->legs[leg].reverse;
     active_->loop_running = false;
-    hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
-        "events", EventJson("mission_progress", now_unix_ms_(),
-                            {{"operation_id", op_id},
-                             {"leg", leg},
-                             {"legs", op->legs.size()},
-                             {"route_id", route_id},
-                             {"reverse", reverse},
-                             {"state", "running"}})}));
+    PublishEvent("mission_progress", {{"operation_id", op_id},
+                                      {"leg", leg},
+                                      {"legs", op->legs.size()},
+                                      {"route_id", route_id},
+                                      {"reverse", reverse},
+                                      {"state", "running"}});
     Touch(*op, op->state);
   }
   LoadAndRepeat(op_id, route_id, reverse, 0);
@@ -671,197 +647,6 @@ Result<Operation> Operations::Cancel(int64_t id) {
     if (op != nullptr) return Snapshot(*op);
   }
   return result;
-}
-
-// --- Loop events (worker) ---------------------------------------------------
-
-void Operations::HandleEvent(const LoopEvent& e) {
-  using Kind = LoopEvent::Kind;
-  switch (e.kind) {
-    case Kind::kTeachCheckpoint: {
-      int64_t teach_id = 0;
-      {
-        std::lock_guard lock(mu_);
-        if (!active_ || active_->id != e.operation_id) return;
-        teach_id = active_->teach_id;
-        Operation* op = Find(e.operation_id);
-        op->message = "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
-        op->updated_unix_ms = now_unix_ms_();
-      }
-      Status saved = library_.Run(
-          [&](db::RouteLibrary& lib) { return lib.CheckpointTeach(teach_id, *e.map); });
-      if (!saved) {
-        LTNAV_LOG(kWarn, "ops") << "checkpoint of teach " << teach_id << ": "
-                                << saved.error().message;
-      }
-      return;
-    }
-    case Kind::kTeachFinished: {
-      int64_t teach_id = 0;
-      {
-        std::lock_guard lock(mu_);
-        if (!active_ || active_->id != e.operation_id) return;
-        teach_id = active_->teach_id;
-      }
-      // The route replaces the checkpoint in one transaction.
-      Result<int64_t> saved =
-          library_.Run([&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
-      std::lock_guard lock(mu_);
-      Operation* op = Find(e.operation_id);
-      if (op == nullptr) return;
-      if (!saved) {
-        op->error = saved.error();
-        op->message = "saving the route failed: " + saved.error().message;
-        Finish(*op, "failed");
-        return;
-      }
-      const engine::MemoryUsage memory = e.map->Memory();
-      op->route_id = *saved;
-      op->result = {{"route_id", *saved},
-                    {"viewframes", e.map->viewframe_count()},
-                    {"landmarks", memory.landmark_count},
-                    {"bytes", memory.total_bytes()}};
-      op->message = "saved route " + std::to_string(*saved);
-      Finish(*op, "succeeded");
-      LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved << " ("
-                              << e.map->viewframe_count() << " viewframes)";
-      return;
-    }
-    case Kind::kTeachFailed: {
-      std::lock_guard lock(mu_);
-      Operation* op = Find(e.operation_id);
-      if (op == nullptr || op->terminal()) return;
-      // Stopped by the server: the checkpoint stays, an interrupted teach.
-      if (active_ && active_->id == op->id && e.message != "the server stopped") {
-        const int64_t teach_id = active_->teach_id;
-        (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
-      }
-      op->error = engine::FailedPrecondition(e.message);
-      op->message = "teach failed: " + e.message;
-      Finish(*op, "failed");
-      return;
-    }
-    case Kind::kTeachCancelled:
-      return;  // CancelTeach has already ended the operation
-    case Kind::kRepeatStarted: {
-      std::lock_guard lock(mu_);
-      if (Operation* op = Find(e.operation_id)) op->updated_unix_ms = now_unix_ms_();
-      return;
-    }
-    case Kind::kRepeatPaused: {
-      std::lock_guard lock(mu_);
-      if (!active_ || active_->id != e.operation_id) return;
-      Operation* op = Find(e.operation_id);
-      active_->paused = true;
-      op->message = e.message == "e-stop"
-                        ? "paused by e-stop; release it, then resume"
-                        : "paused by a fault (" + e.message + "); resume once it is cleared";
-      Touch(*op, "paused");
-      return;
-    }
-    case Kind::kRepeatEnded:
-      break;
-  }
-
-  // kRepeatEnded.
-  int64_t route_id = 0;
-  db::RunLog run;
-  {
-    std::lock_guard lock(mu_);
-    if (!active_ || active_->id != e.operation_id) return;
-    Operation* op = Find(e.operation_id);
-    if (e.outcome == "refused") {
-      if (const int64_t refused_run = active_->run_id; refused_run != 0) {
-        db::RunLog end;
-        end.ended_unix_ms = std::max(active_->leg_started_unix_ms, now_unix_ms_());
-        end.outcome = "refused";
-        (void)library_.Run(
-            [&](db::RouteLibrary& lib) { return lib.FinishRunLog(refused_run, end); });
-      }
-      op->error = engine::FailedPrecondition(e.message);
-      op->message = "the robot refused the repeat: " + e.message;
-      Finish(*op, "failed");
-      return;
-    }
-    route_id = active_->route_id;
-    run.route_id = route_id;
-    run.version = active_->version;
-    run.reverse = active_->reverse;
-    run.trim_levels = active_->trim_levels;
-    run.started_unix_ms = active_->leg_started_unix_ms;
-    run.id = active_->run_id;
-  }
-  run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
-  run.outcome = e.outcome;
-  run.metrics_json = e.metrics_json;
-  run.trace = e.trace;
-  // The row written at the start is ended; without one (it could not be
-  // written) the whole run is logged now.
-  Result<int64_t> run_id =
-      run.id != 0 ? library_.Run([&](db::RouteLibrary& lib) -> Result<int64_t> {
-        if (Status s = lib.FinishRunLog(run.id, run); !s) return s.error();
-        return run.id;
-      })
-                  : library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
-  if (!run_id) {
-    LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": " << run_id.error().message;
-  }
-
-  bool next_leg = false;
-  {
-    std::lock_guard lock(mu_);
-    if (!active_ || active_->id != e.operation_id) return;
-    Operation* op = Find(e.operation_id);
-    nlohmann::json leg_result = {
-        {"outcome", e.outcome},
-        {"route_id", route_id},
-        {"run_id", run_id ? nlohmann::json(*run_id) : nlohmann::json()},
-        {"viewframes_reached", e.viewframes_reached},
-        {"viewframe_count", e.viewframe_count},
-        {"metrics", nlohmann::json::parse(e.metrics_json, nullptr, false)}};
-    const bool reached = e.outcome == "reached";
-    const std::string end_state = reached                     ? "succeeded"
-                                  : active_->stop_requested   ? "cancelled"
-                                                              : "failed";
-    if (op->kind == "mission") {
-      OperationLeg& leg = op->legs[active_->legs_done];
-      leg.state = end_state;
-      if (!op->result.is_object()) op->result = {{"legs", nlohmann::json::array()}};
-      op->result["legs"].push_back(leg_result);
-      hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
-          "events", EventJson("mission_progress", now_unix_ms_(),
-                              {{"operation_id", op->id},
-                               {"leg", active_->legs_done},
-                               {"legs", op->legs.size()},
-                               {"route_id", route_id},
-                               {"state", end_state}})}));
-      if (reached && active_->legs_done + 1 < static_cast<int>(op->legs.size())) {
-        ++active_->legs_done;
-        next_leg = true;
-        op->message = "leg " + std::to_string(active_->legs_done - 1) + " reached";
-      } else {
-        if (reached) ++active_->legs_done;
-        op->message = reached ? "reached the goal of the last leg"
-                              : "leg " + std::to_string(active_->legs_done) + " " + e.outcome;
-        if (end_state == "failed") {
-          op->error = engine::FailedPrecondition(
-              "leg " + std::to_string(active_->legs_done) + " ended " + e.outcome);
-        }
-        Finish(*op, end_state);
-      }
-    } else {
-      op->result = leg_result;
-      op->message = "repeat " + e.outcome;
-      if (end_state == "failed") {
-        op->error = engine::FailedPrecondition("the repeat ended " + e.outcome + " at " +
-                                               std::to_string(e.viewframes_reached) + " of " +
-                                               std::to_string(e.viewframe_count) +
-                                               " viewframes");
-      }
-      Finish(*op, end_state);
-    }
-  }
-  if (next_leg) StartNextLeg(e.operation_id);
 }
 
 }  // namespace ltnav::server::runtime

@@ -140,6 +140,8 @@ class Operations {
   void Touch(Operation& op, const std::string& state);  // under mu_
   void Finish(Operation& op, const std::string& state);  // under mu_: ends active
   void PublishOperation(const Operation& op);
+  // An "events" message on the operations' (Unix) clock.
+  void PublishEvent(const char* event, nlohmann::json details);
   engine::Result<Operation> WaitTerminal(int64_t id);
   engine::Status BusyStatus(const char* what) const;  // under mu_
   // Registers `request` with the loop as the active teach.
@@ -150,7 +152,23 @@ class Operations {
   void WorkerLoop();
   // Worker: load, trim and hand a map to the loop for `op_id`.
   void LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse, int trim_levels);
-  void HandleEvent(const LoopEvent& event);  // worker
+  // Worker: what a loop event does, one handler per kind
+  // (operations_events.cc).
+  void HandleEvent(const LoopEvent& event);
+  void OnTeachCheckpoint(const LoopEvent& event);
+  void OnTeachFinished(const LoopEvent& event);
+  void OnTeachFailed(const LoopEvent& event);
+  void OnRepeatStarted(const LoopEvent& event);
+  void OnRepeatPaused(const LoopEvent& event);
+  void OnRepeatEnded(const LoopEvent& event);
+  // kRepeatEnded, "refused": the robot would not start it (under mu_).
+  void EndRefusedRepeat(const LoopEvent& event, Operation& op);
+  // kRepeatEnded: the leg's run log ended (or written whole); its id.
+  engine::Result<int64_t> LogRun(const LoopEvent& event, db::RunLog run);
+  // kRepeatEnded: the operation's result and state after the leg; true when
+  // a mission's next leg starts (under mu_).
+  bool EndLeg(const LoopEvent& event, Operation& op, int64_t route_id,
+              const engine::Result<int64_t>& run_id);
   void StartNextLeg(int64_t op_id);          // worker
 
   RobotLoop& loop_;

@@ -1,0 +1,229 @@
+// Operations: what the robot loop's events do (the worker thread), one
+// handler per LoopEvent kind. The registry and the API's requests are in
+// operations.cc.
+
+#include <algorithm>
+#include <string>
+
+#include "server/log.h"
+#include "server/runtime/operations.h"
+#include "server/runtime/operations_internal.h"
+
+namespace ltnav::server::runtime {
+namespace {
+
+using engine::Result;
+using engine::Status;
+
+}  // namespace
+
+void Operations::HandleEvent(const LoopEvent& e) {
+  using Kind = LoopEvent::Kind;
+  switch (e.kind) {
+    case Kind::kTeachCheckpoint:
+      return OnTeachCheckpoint(e);
+    case Kind::kTeachFinished:
+      return OnTeachFinished(e);
+    case Kind::kTeachFailed:
+      return OnTeachFailed(e);
+    case Kind::kTeachCancelled:
+      return;  // CancelTeach has already ended the operation
+    case Kind::kRepeatStarted:
+      return OnRepeatStarted(e);
+    case Kind::kRepeatPaused:
+      return OnRepeatPaused(e);
+    case Kind::kRepeatEnded:
+      return OnRepeatEnded(e);
+  }
+}
+
+// --- Teach ------------------------------------------------------------------
+
+void Operations::OnTeachCheckpoint(const LoopEvent& e) {
+  int64_t teach_id = 0;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != e.operation_id) return;
+    teach_id = active_->teach_id;
+    Operation* op = Find(e.operation_id);
+    op->message = "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
+    op->updated_unix_ms = now_unix_ms_();
+  }
+  Status saved =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.CheckpointTeach(teach_id, *e.map); });
+  if (!saved) {
+    LTNAV_LOG(kWarn, "ops") << "checkpoint of teach " << teach_id << ": "
+                            << saved.error().message;
+  }
+}
+
+void Operations::OnTeachFinished(const LoopEvent& e) {
+  int64_t teach_id = 0;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != e.operation_id) return;
+    teach_id = active_->teach_id;
+  }
+  // The route replaces the checkpoint in one transaction.
+  Result<int64_t> saved =
+      library_.Run([&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
+  std::lock_guard lock(mu_);
+  Operation* op = Find(e.operation_id);
+  if (op == nullptr) return;
+  if (!saved) {
+    op->error = saved.error();
+    op->message = "saving the route failed: " + saved.error().message;
+    Finish(*op, "failed");
+    return;
+  }
+  const engine::MemoryUsage memory = e.map->Memory();
+  op->route_id = *saved;
+  op->result = {{"route_id", *saved},
+                {"viewframes", e.map->viewframe_count()},
+                {"landmarks", memory.landmark_count},
+                {"bytes", memory.total_bytes()}};
+  op->message = "saved route " + std::to_string(*saved);
+  Finish(*op, "succeeded");
+  LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved << " ("
+                          << e.map->viewframe_count() << " viewframes)";
+}
+
+void Operations::OnTeachFailed(const LoopEvent& e) {
+  std::lock_guard lock(mu_);
+  Operation* op = Find(e.operation_id);
+  if (op == nullptr || op->terminal()) return;
+  // Stopped by the server: the checkpoint stays, an interrupted teach.
+  if (active_ && active_->id == op->id && e.message != "the server stopped") {
+    const int64_t teach_id = active_->teach_id;
+    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+  }
+  op->error = engine::FailedPrecondition(e.message);
+  op->message = "teach failed: " + e.message;
+  Finish(*op, "failed");
+}
+
+// --- Repeat -----------------------------------------------------------------
+
+void Operations::OnRepeatStarted(const LoopEvent& e) {
+  std::lock_guard lock(mu_);
+  if (Operation* op = Find(e.operation_id)) op->updated_unix_ms = now_unix_ms_();
+}
+
+void Operations::OnRepeatPaused(const LoopEvent& e) {
+  std::lock_guard lock(mu_);
+  if (!active_ || active_->id != e.operation_id) return;
+  Operation* op = Find(e.operation_id);
+  active_->paused = true;
+  op->message = e.message == "e-stop"
+                    ? "paused by e-stop; release it, then resume"
+                    : "paused by a fault (" + e.message + "); resume once it is cleared";
+  Touch(*op, "paused");
+}
+
+void Operations::OnRepeatEnded(const LoopEvent& e) {
+  int64_t route_id = 0;
+  db::RunLog run;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != e.operation_id) return;
+    Operation* op = Find(e.operation_id);
+    if (e.outcome == "refused") return EndRefusedRepeat(e, *op);
+    route_id = active_->route_id;
+    run.route_id = route_id;
+    run.version = active_->version;
+    run.reverse = active_->reverse;
+    run.trim_levels = active_->trim_levels;
+    run.started_unix_ms = active_->leg_started_unix_ms;
+    run.id = active_->run_id;
+  }
+  const Result<int64_t> run_id = LogRun(e, std::move(run));
+  if (!run_id) {
+    LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": " << run_id.error().message;
+  }
+  bool next_leg = false;
+  {
+    std::lock_guard lock(mu_);
+    if (!active_ || active_->id != e.operation_id) return;
+    next_leg = EndLeg(e, *Find(e.operation_id), route_id, run_id);
+  }
+  if (next_leg) StartNextLeg(e.operation_id);
+}
+
+void Operations::EndRefusedRepeat(const LoopEvent& e, Operation& op) {
+  if (const int64_t refused_run = active_->run_id; refused_run != 0) {
+    db::RunLog end;
+    end.ended_unix_ms = std::max(active_->leg_started_unix_ms, now_unix_ms_());
+    end.outcome = "refused";
+    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(refused_run, end); });
+  }
+  op.error = engine::FailedPrecondition(e.message);
+  op.message = "the robot refused the repeat: " + e.message;
+  Finish(op, "failed");
+}
+
+Result<int64_t> Operations::LogRun(const LoopEvent& e, db::RunLog run) {
+  run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
+  run.outcome = e.outcome;
+  run.metrics_json = e.metrics_json;
+  run.trace = e.trace;
+  // The row written at the start is ended; without one (it could not be
+  // written) the whole run is logged now.
+  if (run.id != 0) {
+    return library_.Run([&](db::RouteLibrary& lib) -> Result<int64_t> {
+      if (Status s = lib.FinishRunLog(run.id, run); !s) return s.error();
+      return run.id;
+    });
+  }
+  return library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
+}
+
+bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
+                        const Result<int64_t>& run_id) {
+  nlohmann::json leg_result = {
+      {"outcome", e.outcome},
+      {"route_id", route_id},
+      {"run_id", run_id ? nlohmann::json(*run_id) : nlohmann::json()},
+      {"viewframes_reached", e.viewframes_reached},
+      {"viewframe_count", e.viewframe_count},
+      {"metrics", nlohmann::json::parse(e.metrics_json, nullptr, false)}};
+  const bool reached = e.outcome == "reached";
+  const std::string end_state = reached                     ? "succeeded"
+                                : active_->stop_requested   ? "cancelled"
+                                                            : "failed";
+  if (op.kind != "mission") {
+    op.result = leg_result;
+    op.message = "repeat " + e.outcome;
+    if (end_state == "failed") {
+      op.error = engine::FailedPrecondition("the repeat ended " + e.outcome + " at " +
+                                            std::to_string(e.viewframes_reached) + " of " +
+                                            std::to_string(e.viewframe_count) + " viewframes");
+    }
+    Finish(op, end_state);
+    return false;
+  }
+  OperationLeg& leg = op.legs[active_->legs_done];
+  leg.state = end_state;
+  if (!op.result.is_object()) op.result = {{"legs", nlohmann::json::array()}};
+  op.result["legs"].push_back(leg_result);
+  PublishEvent("mission_progress", {{"operation_id", op.id},
+                                    {"leg", active_->legs_done},
+                                    {"legs", op.legs.size()},
+                                    {"route_id", route_id},
+                                    {"state", end_state}});
+  if (reached && active_->legs_done + 1 < static_cast<int>(op.legs.size())) {
+    ++active_->legs_done;
+    op.message = "leg " + std::to_string(active_->legs_done - 1) + " reached";
+    return true;
+  }
+  if (reached) ++active_->legs_done;
+  op.message = reached ? "reached the goal of the last leg"
+                       : "leg " + std::to_string(active_->legs_done) + " " + e.outcome;
+  if (end_state == "failed") {
+    op.error = engine::FailedPrecondition("leg " + std::to_string(active_->legs_done) +
+                                          " ended " + e.outcome);
+  }
+  Finish(op, end_state);
+  return false;
+}
+
+}  // namespace ltnav::server::runtime
