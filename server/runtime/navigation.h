@@ -11,6 +11,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "engine/ltmap/lt_map.h"
@@ -41,6 +42,27 @@ struct RepeatRequest {
   uint64_t seed = 1;
 };
 
+// How a repeat ended. The names are how the run log and the API spell it.
+enum class RepeatOutcome {
+  kReached,  // the goal was reached
+  kLost,     // the repeater gave up (lost for longer than its timeout)
+  kAborted,  // stopped by the operator or the server
+  kRefused,  // never started: the robot was busy or e-stopped
+};
+constexpr std::string_view RepeatOutcomeName(RepeatOutcome outcome) {
+  switch (outcome) {
+    case RepeatOutcome::kReached:
+      return "reached";
+    case RepeatOutcome::kLost:
+      return "lost";
+    case RepeatOutcome::kAborted:
+      return "aborted";
+    case RepeatOutcome::kRefused:
+      return "refused";
+  }
+  return "aborted";
+}
+
 // From the loop thread to the operations worker (LoopEventSink).
 struct LoopEvent {
   enum class Kind {
@@ -50,13 +72,13 @@ struct LoopEvent {
     kTeachCancelled,
     kRepeatStarted,
     kRepeatPaused,     // by an e-stop (`message`)
-    kRepeatEnded,      // `outcome`: reached, lost or aborted
+    kRepeatEnded,      // `outcome`
   };
   Kind kind = Kind::kTeachFailed;
   int64_t operation_id = 0;
   std::shared_ptr<engine::LtMap> map;
   std::string message;
-  std::string outcome;
+  RepeatOutcome outcome = RepeatOutcome::kAborted;  // kRepeatEnded
   std::string metrics_json;          // kRepeatEnded
   std::vector<uint8_t> trace;        // kRepeatEnded: decimated telemetry, JSON
   int viewframes_reached = 0;        // kRepeatEnded

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "engine/common/validate.h"
 #include "server/log.h"
 #include "server/runtime/operations_internal.h"
 #include "server/runtime/stream_json.h"
@@ -388,12 +389,11 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
     return engine::FailedPrecondition("route " + std::to_string(params.route_id) +
                                       " is not complete (its teach was not finished)");
   }
-  if (params.trim_levels < 0 ||
-      (params.trim_levels > 0 && params.trim_levels >= info->statistics.height)) {
-    return engine::InvalidArgument("trim_levels must be in [0, " +
-                                       std::to_string(std::max(0, info->statistics.height - 1)) +
-                                       "], got " + std::to_string(params.trim_levels),
-                                   "/trim_levels");
+  // A map of height h can lose up to h - 1 levels (0 for an empty map).
+  if (Status s = engine::RequireInRange("trim_levels", params.trim_levels, 0,
+                                        std::max(0, info->statistics.height - 1));
+      !s) {
+    return s.error();
   }
   std::lock_guard lock(mu_);
   if (Status s = BusyStatus("repeat"); !s) return s.error();
@@ -452,16 +452,16 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     }
   }
   // Ends the run row when the loop will never get the repeat.
-  auto end_run = [&](const std::string& outcome) {
+  auto end_run = [&](RepeatOutcome outcome) {
     if (!run_id) return;
     db::RunLog end;
     end.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
-    end.outcome = outcome;
+    end.outcome = RepeatOutcomeName(outcome);
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(*run_id, end); });
   };
   std::lock_guard lock(mu_);
   if (!still_wanted()) {
-    end_run("aborted");
+    end_run(RepeatOutcome::kAborted);
     return;
   }
   Operation* op = Find(op_id);
@@ -489,7 +489,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   command.repeat = request;
   command.operation_id = op_id;
   if (!loop_.Post(command)) {
-    end_run("refused");
+    end_run(RepeatOutcome::kRefused);
     op->error = engine::Unavailable("the robot loop's command queue is full");
     op->message = op->error->message;
     Finish(*op, "failed");

@@ -127,7 +127,7 @@ void Operations::OnRepeatEnded(const LoopEvent& e) {
     std::lock_guard lock(mu_);
     if (!active_ || active_->id != e.operation_id) return;
     Operation* op = Find(e.operation_id);
-    if (e.outcome == "refused") return EndRefusedRepeat(e, *op);
+    if (e.outcome == RepeatOutcome::kRefused) return EndRefusedRepeat(e, *op);
     route_id = active_->route_id;
     run.route_id = route_id;
     run.version = active_->version;
@@ -153,7 +153,7 @@ void Operations::EndRefusedRepeat(const LoopEvent& e, Operation& op) {
   if (const int64_t refused_run = active_->run_id; refused_run != 0) {
     db::RunLog end;
     end.ended_unix_ms = std::max(active_->leg_started_unix_ms, now_unix_ms_());
-    end.outcome = "refused";
+    end.outcome = RepeatOutcomeName(RepeatOutcome::kRefused);
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(refused_run, end); });
   }
   op.error = engine::FailedPrecondition(e.message);
@@ -163,7 +163,7 @@ void Operations::EndRefusedRepeat(const LoopEvent& e, Operation& op) {
 
 Result<int64_t> Operations::LogRun(const LoopEvent& e, db::RunLog run) {
   run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
-  run.outcome = e.outcome;
+  run.outcome = RepeatOutcomeName(e.outcome);
   run.metrics_json = e.metrics_json;
   run.trace = e.trace;
   // The row written at the start is ended; without one (it could not be
@@ -179,22 +179,23 @@ Result<int64_t> Operations::LogRun(const LoopEvent& e, db::RunLog run) {
 
 bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
                         const Result<int64_t>& run_id) {
+  const std::string outcome(RepeatOutcomeName(e.outcome));
   nlohmann::json leg_result = {
-      {"outcome", e.outcome},
+      {"outcome", outcome},
       {"route_id", route_id},
       {"run_id", run_id ? nlohmann::json(*run_id) : nlohmann::json()},
       {"viewframes_reached", e.viewframes_reached},
       {"viewframe_count", e.viewframe_count},
       {"metrics", nlohmann::json::parse(e.metrics_json, nullptr, false)}};
-  const bool reached = e.outcome == "reached";
+  const bool reached = e.outcome == RepeatOutcome::kReached;
   const std::string end_state = reached                     ? "succeeded"
                                 : active_->stop_requested   ? "cancelled"
                                                             : "failed";
   if (op.kind != "mission") {
     op.result = leg_result;
-    op.message = "repeat " + e.outcome;
+    op.message = "repeat " + outcome;
     if (end_state == "failed") {
-      op.error = engine::FailedPrecondition("the repeat ended " + e.outcome + " at " +
+      op.error = engine::FailedPrecondition("the repeat ended " + outcome + " at " +
                                             std::to_string(e.viewframes_reached) + " of " +
                                             std::to_string(e.viewframe_count) + " viewframes");
     }
@@ -217,10 +218,10 @@ bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
   }
   if (reached) ++active_->legs_done;
   op.message = reached ? "reached the goal of the last leg"
-                       : "leg " + std::to_string(active_->legs_done) + " " + e.outcome;
+                       : "leg " + std::to_string(active_->legs_done) + " " + outcome;
   if (end_state == "failed") {
     op.error = engine::FailedPrecondition("leg " + std::to_string(active_->legs_done) +
-                                          " ended " + e.outcome);
+                                          " ended " + outcome);
   }
   Finish(op, end_state);
   return false;

@@ -227,7 +227,7 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
     case LoopCommand::Kind::kStartRepeat: {
       const RepeatRequest& request = *command.repeat;
       LoopEvent refused = Event(Kind::kRepeatEnded, request.operation_id);
-      refused.outcome = "refused";
+      refused.outcome = RepeatOutcome::kRefused;
       if (estopped_ || teach_ || repeat_) {
         refused.message = estopped_ ? "emergency stop is latched" : "the robot is busy";
         Emit(std::move(refused));
@@ -257,10 +257,10 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
       return;
     case LoopCommand::Kind::kStopRepeat:
       if (repeat_ && repeat_->request->operation_id == command.operation_id) {
-        EndRepeat("aborted", now);
+        EndRepeat(RepeatOutcome::kAborted, now);
       } else {
         LoopEvent e = Event(Kind::kRepeatEnded, command.operation_id, "no repeat is running");
-        e.outcome = "refused";
+        e.outcome = RepeatOutcome::kRefused;
         Emit(std::move(e));
       }
       return;
@@ -287,7 +287,7 @@ void RobotLoop::EndTeach() {
   Emit(std::move(e));
 }
 
-void RobotLoop::EndRepeat(const std::string& outcome, engine::Timestamp now) {
+void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
   Repeat& r = *repeat_;
   LoopEvent e = Event(LoopEvent::Kind::kRepeatEnded, r.request->operation_id);
   e.outcome = outcome;
@@ -306,7 +306,7 @@ void RobotLoop::EndRepeat(const std::string& outcome, engine::Timestamp now) {
   const std::string trace = r.trace.dump();
   e.trace.assign(trace.begin(), trace.end());
   repeat_.reset();
-  if (outcome == "reached") {
+  if (outcome == RepeatOutcome::kReached) {
     PublishEvent(EventJson("goal_reached", now,
                            {{"operation_id", e.operation_id},
                             {"viewframes_reached", e.viewframes_reached}}));
@@ -373,7 +373,7 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, drivers::ToTeachOdometry(odometry));
   if (!tick) {
     LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
-    EndRepeat("aborted", now);
+    EndRepeat(RepeatOutcome::kAborted, now);
     return VelocityCommand::Stop();
   }
   const engine::RepeatTelemetry& t = *tick;
@@ -418,12 +418,12 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     r.trace.push_back(std::move(sample));
   }
   if (t.mode == engine::RepeatMode::kGoalReached) {
-    EndRepeat("reached", now);
+    EndRepeat(RepeatOutcome::kReached, now);
     return VelocityCommand::Stop();
   }
   if (t.mode == engine::RepeatMode::kGaveUp ||
       (lost && now - r.lost_since > options_.lost_give_up)) {
-    EndRepeat("lost", now);
+    EndRepeat(RepeatOutcome::kLost, now);
     return VelocityCommand::Stop();
   }
   return VelocityCommand{t.command.linear_mps, t.command.angular_radps};
@@ -597,7 +597,7 @@ void RobotLoop::Run(std::stop_token stop) {
   }
   (void)base_.Send(VelocityCommand::Stop());  // the last word is "stop"
   const engine::Timestamp now = wall_.Now();
-  if (repeat_) EndRepeat("aborted", now);
+  if (repeat_) EndRepeat(RepeatOutcome::kAborted, now);
   if (teach_) {
     // Not saved: its checkpoints stay in the library as an interrupted teach.
     const int64_t id = teach_->request->operation_id;

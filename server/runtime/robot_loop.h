@@ -48,7 +48,7 @@ struct LoopCommand {
     kStartRepeat,  // `repeat`
     kPauseRepeat,
     kResumeRepeat,
-    kStopRepeat,   // ends with outcome "aborted"
+    kStopRepeat,   // ends with RepeatOutcome::kAborted
   };
   LoopCommand() = default;
   LoopCommand(Kind k, drivers::VelocityCommand v = {})  // NOLINT: implicit
@@ -173,7 +173,7 @@ class RobotLoop {
   std::optional<drivers::VelocityCommand> Navigate(
       const engine::Observation& frame,
       const std::optional<drivers::Odometry>& odometry, engine::Timestamp now);
-  void EndRepeat(const std::string& outcome, engine::Timestamp now);
+  void EndRepeat(RepeatOutcome outcome, engine::Timestamp now);
   void EndTeach();
   LoopMode ModeNow(bool have_frame, bool base_drivable) const;
   // Pauses a running repeat for `reason` (a fault or the e-stop).
