@@ -9,6 +9,7 @@ ltnav_library(NAME server
     api/library_handlers.cc
     api/metrics.cc
     api/problem.cc
+    api/request_fields.cc
     api/request_guard.cc
     api/robot_handlers.cc
     api/route_table.cc
@@ -34,6 +35,7 @@ ltnav_library(NAME server
     log.cc
     runtime/library_service.cc
     runtime/operations.cc
+    runtime/operations_events.cc
     runtime/robot_loop.cc
     runtime/run_trace.cc
     runtime/telemetry_hub.cc

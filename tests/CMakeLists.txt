@@ -5,6 +5,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/common/angles_test.cc
     engine/common/observation_test.cc
     engine/common/result_test.cc
+    engine/common/validate_test.cc
     engine/geometry/bearing_test.cc
     engine/geometry/panorama_test.cc
     engine/geometry/rotation_test.cc
@@ -57,6 +58,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/shipped_worlds_test.cc
     drivers/sim/simulator_test.cc
     drivers/sim/world_test.cc
+    drivers/teach_odometry_test.cc
     drivers/udp/udp_base_test.cc
     drivers/opencv_camera/image_pair_estimate_test.cc
     drivers/opencv_camera/image_source_test.cc
@@ -95,6 +97,7 @@ ltnav_test(NAME server_test LABELS unit server
     server/flags_test.cc
     server/serve_config_test.cc
     server/problem_test.cc
+    server/request_fields_test.cc
     server/request_guard_test.cc
     server/route_table_test.cc
     server/router_test.cc

@@ -6,9 +6,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "drivers/teach_odometry.h"
 #include "engine/common/check.h"
 #include "server/log.h"
 #include "server/runtime/run_trace.h"
+#include "server/runtime/stream_json.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -19,10 +21,6 @@ using drivers::VelocityCommand;
 constexpr double kRateSmoothing = 0.2;
 // The landmark bearings in one telemetry message, at most.
 constexpr size_t kTelemetryBearings = 200;
-
-nlohmann::json PoseJson(const drivers::PlanarPose& p) {
-  return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}};
-}
 
 // An angle for the stream: 1 mrad (0.06°) is finer than a panorama pixel.
 double Mrad(double rad) { return std::round(rad * 1000.0) / 1000.0; }
@@ -169,18 +167,6 @@ void RobotLoop::PublishEvent(const std::string& json) {
 
 namespace {
 
-// The base's odometry as the engine takes it; nothing for a non-finite
-// reading, which the engine would refuse.
-std::optional<engine::TeachOdometry> WheelOdometry(
-    const std::optional<drivers::Odometry>& odometry) {
-  if (!odometry) return std::nullopt;
-  const drivers::PlanarPose& p = odometry->odom_from_body;
-  if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.yaw_rad)) {
-    return std::nullopt;
-  }
-  return engine::TeachOdometry{p.x_m, p.y_m, p.yaw_rad};
-}
-
 LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message = {}) {
   LoopEvent e;
   e.kind = kind;
@@ -189,11 +175,10 @@ LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message 
   return e;
 }
 
+// A loop event on the loop's clock.
 std::string EventJson(const char* event, engine::Timestamp now, nlohmann::json details) {
-  details["type"] = "event";
-  details["event"] = event;
-  details["stamp"] = engine::ToSeconds(now.time_since_epoch());
-  return details.dump();
+  return runtime::EventJson(event, engine::ToSeconds(now.time_since_epoch()),
+                            std::move(details));
 }
 
 }  // namespace
@@ -251,7 +236,7 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
     case LoopCommand::Kind::kStartRepeat: {
       const RepeatRequest& request = *command.repeat;
       LoopEvent refused = Event(Kind::kRepeatEnded, request.operation_id);
-      refused.outcome = "refused";
+      refused.outcome = RepeatOutcome::kRefused;
       if (estopped_ || teach_ || repeat_) {
         refused.message = estopped_ ? "emergency stop is latched" : "the robot is busy";
         Emit(std::move(refused));
@@ -281,10 +266,10 @@ void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
       return;
     case LoopCommand::Kind::kStopRepeat:
       if (repeat_ && repeat_->request->operation_id == command.operation_id) {
-        EndRepeat("aborted", now);
+        EndRepeat(RepeatOutcome::kAborted, now);
       } else {
         LoopEvent e = Event(Kind::kRepeatEnded, command.operation_id, "no repeat is running");
-        e.outcome = "refused";
+        e.outcome = RepeatOutcome::kRefused;
         Emit(std::move(e));
       }
       return;
@@ -311,7 +296,7 @@ void RobotLoop::EndTeach() {
   Emit(std::move(e));
 }
 
-void RobotLoop::EndRepeat(const std::string& outcome, engine::Timestamp now) {
+void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
   Repeat& r = *repeat_;
   LoopEvent e = Event(LoopEvent::Kind::kRepeatEnded, r.request->operation_id);
   e.outcome = outcome;
@@ -330,7 +315,7 @@ void RobotLoop::EndRepeat(const std::string& outcome, engine::Timestamp now) {
   const std::string trace = EncodeTrace(std::move(r.trace));
   e.trace.assign(trace.begin(), trace.end());
   repeat_.reset();
-  if (outcome == "reached") {
+  if (outcome == RepeatOutcome::kReached) {
     PublishEvent(EventJson("goal_reached", now,
                            {{"operation_id", e.operation_id},
                             {"viewframes_reached", e.viewframes_reached}}));
@@ -360,7 +345,7 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     // Teacher uses only its changes, so a resumed teach gets it too. A
     // non-finite reading is left out rather than failing the teach.
     engine::Result<engine::TeachStep> step =
-        t.teacher.Observe(frame, position, WheelOdometry(odometry));
+        t.teacher.Observe(frame, position, drivers::ToTeachOdometry(odometry));
     if (!step) {
       const int64_t id = t.request->operation_id;
       teach_.reset();
@@ -394,10 +379,10 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   if (r.paused) return VelocityCommand::Stop();
   // The same wheel odometry: the Repeater turns its last rotation by the
   // wheels' yaw between estimates and coasts on it through a blind spell.
-  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, WheelOdometry(odometry));
+  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, drivers::ToTeachOdometry(odometry));
   if (!tick) {
     LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
-    EndRepeat("aborted", now);
+    EndRepeat(RepeatOutcome::kAborted, now);
     return VelocityCommand::Stop();
   }
   const engine::RepeatTelemetry& t = *tick;
@@ -439,12 +424,12 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
                                t));
   }
   if (t.mode == engine::RepeatMode::kGoalReached) {
-    EndRepeat("reached", now);
+    EndRepeat(RepeatOutcome::kReached, now);
     return VelocityCommand::Stop();
   }
   if (t.mode == engine::RepeatMode::kGaveUp ||
       (lost && now - r.lost_since > options_.lost_give_up)) {
-    EndRepeat("lost", now);
+    EndRepeat(RepeatOutcome::kLost, now);
     return VelocityCommand::Stop();
   }
   return VelocityCommand{t.command.linear_mps, t.command.angular_radps};
@@ -622,7 +607,7 @@ void RobotLoop::Run(std::stop_token stop) {
   }
   (void)base_.Send(VelocityCommand::Stop());  // the last word is "stop"
   const engine::Timestamp now = wall_.Now();
-  if (repeat_) EndRepeat("aborted", now);
+  if (repeat_) EndRepeat(RepeatOutcome::kAborted, now);
   if (teach_) {
     // Not saved: its checkpoints stay in the library as an interrupted teach.
     const int64_t id = teach_->request->operation_id;
