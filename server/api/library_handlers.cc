@@ -359,7 +359,7 @@ json TreeJson(const LtMap& map) {
                {"branch", branch},
                {"merged_count", v.merged_count}};
     if (v.has_position) {
-      vf["position"] = {v.position_in_route.x(), v.position_in_route.y(),
+      vf["position_m"] = {v.position_in_route.x(), v.position_in_route.y(),
                         v.position_in_route.z()};
     }
     viewframes.push_back(std::move(vf));

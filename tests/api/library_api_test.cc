@@ -197,8 +197,8 @@ TEST_F(LibraryApiTest, TreeHasEverythingToDrawFigure2) {
     for (const json& n : branch)
       sum += tree["nodes"][n.get<int>()]["landmarks"].get<int64_t>();
     EXPECT_EQ(sum, v["landmarks"].get<int64_t>()) << v.dump();
-    ASSERT_EQ(v["position"].size(), 3u);
-    EXPECT_NEAR(v["position"][0].get<double>(), 0.5 * v["index"].get<int>(),
+    ASSERT_EQ(v["position_m"].size(), 3u);
+    EXPECT_NEAR(v["position_m"][0].get<double>(), 0.5 * v["index"].get<int>(),
                 1e-9);
   }
 }
