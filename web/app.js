@@ -402,8 +402,8 @@ async function refreshPanorama() {
 function renderTopdown() {
   const paths = state.selectedRoute !== null ? loadPaths(state.selectedRoute) : {};
   const viewframes = state.tree && Array.isArray(state.tree.viewframes)
-      ? state.tree.viewframes.filter((v) => Array.isArray(v.position))
-          .map((v) => ({x: v.position[0], y: v.position[1], index: v.index}))
+      ? state.tree.viewframes.filter((v) => Array.isArray(v.position_m))
+          .map((v) => ({x: v.position_m[0], y: v.position_m[1], index: v.index}))
       : [];
   drawTopdown($('topdown'), {
     taught: paths.taught || (state.teachPath || []),
