@@ -486,7 +486,7 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"POST", "/api/v1/workspaces", R"({"name": "x", "colour": 1})", kJson,
        400, "/colour"},
       {"POST", "/api/v1/workspaces",
-       R"({"name": ")" + std::string(300, 'n') + R"("})", kJson, 400, "/name"},
+       std::string(R"({"name": ")").append(300, 'n').append(R"("})"), kJson, 400, "/name"},
       {"POST", "/api/v1/workspaces", R"({"name": "x"})", "text/plain", 415, ""},
       {"POST", "/api/v1/workspaces", "", kJson, 400, ""},
       {"PATCH", "/api/v1/routes/{a}", R"({"name": "x"})", "", 415, ""},

@@ -162,7 +162,7 @@ TEST_F(PlatformApiTest, BadInputTableEachGetsItsProblemAndTheServerStaysHealthy)
        "/problems/subprotocol-required"},
       {"oversized header",
        [](PlatformApiTest& t) {
-         return t.Request("GET", "/api/v1/health", {"X-Padding: " + std::string(10000, 'a')});
+         return t.Request("GET", "/api/v1/health", {std::string("X-Padding: ").append(10000, 'a')});
        },
        431, "/problems/header-too-large"},
       {"oversized body, authenticated",
@@ -237,7 +237,7 @@ TEST_F(PlatformApiTest, OversizedWebSocketMessageEndsOnlyThatSession) {
   ASSERT_EQ(other.Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()), 101);
   ASSERT_TRUE(big.ReadText(kReply).has_value());  // hello
 
-  ASSERT_TRUE(big.SendText(R"({"op":"subscribe","topics":[")" + std::string(5000, 'x') + R"("]})"));
+  ASSERT_TRUE(big.SendText(std::string(R"({"op":"subscribe","topics":[")").append(5000, 'x').append(R"("]})")));
 
   // The server closes with 1009 (message too big); the other client goes on.
   std::optional<WebSocketClient::Frame> frame;

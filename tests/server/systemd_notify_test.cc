@@ -57,7 +57,7 @@ TEST(SystemdNotifier, DisabledSendsNothingAndSucceeds) {
 
 TEST(SystemdNotifier, ARelativeOrOversizedSocketNameIsNamedAndDisables) {
   SystemdNotifier relative("notify", std::nullopt);
-  SystemdNotifier huge("/" + std::string(200, 'x'), std::nullopt);
+  SystemdNotifier huge(std::string("/").append(200, 'x'), std::nullopt);
 
   EXPECT_FALSE(relative.enabled());
   EXPECT_EQ(relative.error(),
