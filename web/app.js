@@ -977,9 +977,9 @@ async function applyPrune() {
   const warning = shown && shown.followable === false
       ? `WARNING: only ${num(100 * shown.predicted_success, 0)} % of repeats are predicted to reach the goal (under 90 %). `
       : '';
+  const previewed = state.pruneVersion;  // the version the operator confirms below
   if (!await ask('Prune route', warning + `Prune "${r ? r.name : id}": ${what}; ${$('prune-memory').textContent}. ` +
       'The previous version stays and can be restored.', {ok: 'Prune'})) return;
-  const previewed = state.pruneVersion;
   try {
     const before = previewed ?? (r ? r.current_version : null);
     // Only the version the preview showed: if someone pruned or restored the
@@ -1013,11 +1013,12 @@ async function undoPrune() {
   await act('undo', async () => {
     await post(`/api/v1/routes/${id}/versions/${state.undoVersion}/restore`, undefined,
                state.undoFrom ? ifMatch(state.undoFrom) : undefined);
-    message(`restored version ${state.undoVersion}`, 'info', 5000);
+    const restored = state.undoVersion;
     state.undoVersion = null;
     $('prune-undo').disabled = true;
     await refreshLibrary();
     await refreshTree();
+    message(`restored version ${restored}`, 'info', 5000);  // once the map shows it
   });
 }
 

@@ -279,6 +279,10 @@ try {
       await waitFor(async () => (await api('GET', `/api/v1/routes/${routeId}`)).json.current_version === before,
                     {what: 'restored version'});
       ok(`undo restores version ${before}`);
+      // The page says so once its map and preview show the restored version;
+      // only then is its next preview the last one before the other prune.
+      await waitFor(() => page.$$eval('#messages .message', (els) => els.some((e) => /restored version/.test(e.textContent))),
+                    {what: 'the restore message'});
 
       // Two operators: the page previews version v, someone else prunes the
       // route meanwhile; the page's prune is refused (412, If-Match) with a
