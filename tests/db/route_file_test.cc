@@ -147,9 +147,9 @@ TEST(RouteFile, ImportRefusesACorruptBodyNamingTheChecksum) {
 TEST(RouteFile, ImportRefusesATruncatedFile) {
   Fixture f;
   ASSERT_TRUE(f.library->ExportRoute(f.route_id, f.file).has_value());
-  std::vector<uint8_t> bytes = f.ReadFile();
-  bytes.resize(bytes.size() - 100);
-  f.WriteFile(bytes);
+  const std::vector<uint8_t> whole = f.ReadFile();
+  ASSERT_GT(whole.size(), 100u);
+  f.WriteFile(std::vector<uint8_t>(whole.begin(), whole.end() - 100));  // the last 100 bytes lost
 
   f.ExpectRefused("truncated");
 }

@@ -43,8 +43,9 @@ TEST(P2osSip, ParsesTheStandardFields) {
 TEST(P2osSip, RefusesAPacketShorterThanItsSonarCount) {
   SipFields f;
   f.sonar_count = 8;
-  Bytes p = SipPayload(f);
-  p.resize(p.size() - 4);
+  const Bytes whole = SipPayload(f);
+  ASSERT_GT(whole.size(), 4u);
+  const Bytes p(whole.begin(), whole.end() - 4);  // four bytes short
 
   EXPECT_FALSE(ParseStandardSip(p, RobotParams{}).has_value());
 }
