@@ -6,15 +6,18 @@ ltnav_library(NAME server
     api/data_handlers.cc
     api/json_body.cc
     api/ops_handlers.cc
+    api/library_common.cc
     api/library_handlers.cc
     api/metrics.cc
     api/problem.cc
+    api/prune_handlers.cc
     api/request_fields.cc
     api/request_guard.cc
     api/robot_handlers.cc
     api/route_table.cc
     api/router.cc
     api/static_files.cc
+    api/version_handlers.cc
     cli/bench_db.cc
     cli/bench_ltmap.cc
     cli/bench_server.cc

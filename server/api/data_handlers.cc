@@ -2,7 +2,6 @@
 
 #include <charconv>
 #include <cmath>
-#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
@@ -13,6 +12,7 @@
 #include "drivers/opencv_camera/route_plot.h"
 #include "engine/ltmap/lt_map.h"
 #include "server/api/json_body.h"
+#include "server/api/library_common.h"
 #include "server/api/problem.h"
 #include "server/runtime/run_trace.h"
 
@@ -21,6 +21,8 @@ namespace {
 
 using engine::LtMap;
 using engine::Result;
+using library::PositionJson;
+using library::WithRouteId;
 using nlohmann::json;
 using runtime::LibraryService;
 
@@ -114,23 +116,6 @@ Response GetTrace(LibraryService& service, int64_t id, const Request& request,
 
 // --- Geometry ---------------------------------------------------------------
 
-// The route's map at ?version= (positive), or its current version.
-Result<std::pair<int, LtMap>> LoadVersion(db::RouteLibrary& l, int64_t id,
-                                          const Request& request) {
-  Result<int64_t> version =
-      QueryInteger(request, "version", 1, std::numeric_limits<int>::max(), 0);
-  if (!version) return version.error();
-  int number = static_cast<int>(*version);
-  if (number == 0) {
-    Result<db::RouteInfo> info = l.GetRoute(id);
-    if (!info) return info.error();
-    number = info->current_version;
-  }
-  Result<LtMap> map = l.LoadVersion(id, number);
-  if (!map) return map.error();
-  return std::pair<int, LtMap>(number, std::move(*map));
-}
-
 struct Geometry {
   int64_t route_id = 0;
   int version = 0;
@@ -144,21 +129,16 @@ Result<Geometry> LoadGeometry(LibraryService& service, int64_t id, const Request
   return service.Run([&](db::RouteLibrary& l) -> Result<Geometry> {
     Result<db::RouteInfo> info = l.GetRoute(id);
     if (!info) return info.error();
-    Result<std::pair<int, LtMap>> loaded = LoadVersion(l, id, request);
+    Result<library::RequestedVersion> loaded =
+        library::LoadRequestedVersion(l, id, request);
     if (!loaded) return loaded.error();
     return Geometry{.route_id = id,
-                    .version = loaded->first,
+                    .version = loaded->version,
                     .name = info->name,
                     .length_m = info->length_m,
-                    .complete = loaded->second.complete(),
-                    .map = std::move(loaded->second)};
+                    .complete = loaded->map.complete(),
+                    .map = std::move(loaded->map)};
   });
-}
-
-json PositionJson(const engine::Viewframe& v) {
-  if (!v.has_position) return nullptr;
-  return json::array(
-      {v.position_in_route.x(), v.position_in_route.y(), v.position_in_route.z()});
 }
 
 // The path: the viewframes that have a position, in route order.
@@ -344,26 +324,20 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
 }  // namespace
 
 void AddDataRoutes(RouteTable& routes, LibraryService& library) {
-  LibraryService* service = &library;
-  auto with_id = [service](auto handler) -> Handler {
-    return [service, handler](const Request& request, const PathParams& params) -> Response {
-      Result<int64_t> id = params.Id("id");
-      if (!id) return ProblemResponse(id.error());
-      return handler(*service, *id, request, params);
-    };
-  };
   routes.Add("GET", "/api/v1/routes/{id}/runs/{run_id}/trace",
-             with_id([](LibraryService& s, int64_t id, const Request& r, const PathParams& p) {
+             WithRouteId(library, [](LibraryService& s, int64_t id,
+                                     const Request& r, const PathParams& p) {
                return GetTrace(s, id, r, p);
              }));
   routes.Add("GET", "/api/v1/routes/{id}/geometry",
-             with_id([](LibraryService& s, int64_t id, const Request& r, const PathParams&) {
+             WithRouteId(library, [](LibraryService& s, int64_t id,
+                                     const Request& r, const PathParams&) {
                return GetGeometry(s, id, r);
              }));
   routes.Add("GET", "/api/v1/routes/{id}/plot.png",
-             with_id([](LibraryService& s, int64_t id, const Request& r, const PathParams&) {
-               return GetPlot(s, id, r);
-             }));
+             WithRouteId(library,
+                         [](LibraryService& s, int64_t id, const Request& r,
+                            const PathParams&) { return GetPlot(s, id, r); }));
 }
 
 }  // namespace ltnav::server::api

@@ -1,10 +1,10 @@
 #include "server/api/library_handlers.h"
 
-#include <algorithm>
-#include <cctype>
-#include <charconv>
-#include <cmath>
-#include <limits>
+// Workspaces, routes (list, get, rename, delete), run logs, export, import
+// and route planning, and the registration of every library endpoint; a
+// route's tree and versions are in version_handlers.cc, its prune in
+// prune_handlers.cc, what they share in library_common.h.
+
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
@@ -13,176 +13,34 @@
 
 #include "db/route_graph.h"
 #include "db/route_library.h"
-#include "engine/ltmap/lt_map.h"
-#include "engine/ltmap/lt_map_value.h"
 #include "server/api/json_body.h"
+#include "server/api/library_common.h"
 #include "server/api/problem.h"
-#include "server/api/request_fields.h"
 
 namespace ltnav::server::api {
 namespace {
 
-using engine::Error;
-using engine::LtMap;
 using engine::Result;
 using engine::Status;
+using library::AddPruneRoutes;
+using library::AddVersionRoutes;
+using library::CheckIfMatch;
+using library::CheckNotInUse;
+using library::NoContent;
+using library::ObjectBody;
+using library::OptionalJson;
+using library::PageOf;
+using library::PageQueryOf;
+using library::Problem;
+using library::QueryId;
+using library::RequireName;
+using library::RouteById;
+using library::RouteJson;
+using library::WithETag;
+using library::WithPointer;
+using library::WithRouteId;
 using nlohmann::json;
 using runtime::LibraryService;
-
-// Largest trim or budget a client may ask for (far above any real map).
-constexpr int64_t kMaxLevels = 1000;
-constexpr int64_t kMaxBudgetBytes = int64_t{1} << 40;
-
-Response NoContent() {
-  Response r;
-  r.status = 204;
-  r.content_type.clear();
-  return r;
-}
-
-json OptionalJson(const std::optional<int64_t>& v) {
-  return v ? json(*v) : json(nullptr);
-}
-
-json StatisticsJson(const db::MapStatistics& s) {
-  return {{"viewframes", s.viewframe_count},
-          {"landmarks", s.landmark_count},
-          {"nodes", s.node_count},
-          {"bytes", s.map_bytes},
-          {"height", s.height}};
-}
-
-json ParametersJson(const LtMap::Options& o) {
-  return {{"alive_fraction", o.alive_fraction},
-          {"alive_needs_alive_parent", o.alive_needs_alive_parent},
-          {"rehome_tracked", o.rehome_tracked},
-          {"min_homing_landmarks", o.min_homing_landmarks},
-          {"budget_bytes", o.budget_bytes}};
-}
-
-json RouteJson(const db::RouteInfo& r, const std::string& used_by) {
-  return {{"id", r.id},
-          {"name", r.name},
-          {"from_workspace_id", OptionalJson(r.from_workspace_id)},
-          {"to_workspace_id", OptionalJson(r.to_workspace_id)},
-          {"created_unix_ms", r.created_unix_ms},
-          {"length_m", r.length_m ? json(*r.length_m) : json(nullptr)},
-          {"current_version", r.current_version},
-          {"complete", r.complete},
-          {"in_use_by", used_by.empty() ? json(nullptr) : json(used_by)},
-          {"statistics", StatisticsJson(r.statistics)},
-          {"parameters", ParametersJson(r.parameters)}};
-}
-
-// --- Reading input ------------------------------------------------------
-
-// A required non-empty name of at most kMaxNameBytes.
-Result<std::string> RequireName(const json& object) {
-  if (!object.contains("name")) {
-    return engine::InvalidArgument("is required", "/name");
-  }
-  const json& v = object["name"];
-  if (!v.is_string()) {
-    return engine::InvalidArgument("must be a string, got " + v.dump(),
-                                   "/name");
-  }
-  std::string name = v.get<std::string>();
-  if (name.empty()) {
-    return engine::InvalidArgument("must not be empty", "/name");
-  }
-  if (name.size() > kMaxNameBytes) {
-    return engine::InvalidArgument(
-        "must be at most " + std::to_string(kMaxNameBytes) + " bytes, got " +
-            std::to_string(name.size()),
-        "/name");
-  }
-  return name;
-}
-
-// A JSON object body; an empty body counts as {} when `empty_ok`.
-Result<json> ObjectBody(const Request& request, bool empty_ok) {
-  if (empty_ok && request.body.empty()) return json::object();
-  return ParseJsonObject(request);
-}
-
-// A positive id in the query at `key`: nullopt when absent; 400 naming the
-// parameter when present but not a positive integer.
-Result<std::optional<int64_t>> QueryId(const Request& request,
-                                       const std::string& key, bool required) {
-  const std::optional<std::string> text = QueryParam(request.query(), key);
-  if (!text) {
-    if (required) return engine::InvalidArgument("is required", "/" + key);
-    return std::optional<int64_t>();
-  }
-  int64_t id = 0;
-  const auto [end, ec] =
-      std::from_chars(text->data(), text->data() + text->size(), id);
-  if (text->empty() || ec != std::errc() ||
-      end != text->data() + text->size() || id <= 0) {
-    return engine::InvalidArgument(
-        "must be a positive integer id, got '" + *text + "'", "/" + key);
-  }
-  return std::optional<int64_t>(id);
-}
-
-// --- Handlers -------------------------------------------------------------
-
-// `error` as a problem of `type` (problem_type::k*), or of its code's type
-// when `type` is empty.
-Response Problem(const Error& error, const std::string& type) {
-  return type.empty() ? ProblemResponse(error) : ProblemResponse(error, type);
-}
-
-// A route's entity tag: its current version, quoted ("3"). It changes with
-// every prune and restore; a rename keeps it (the map is what it guards).
-std::string ETagOf(int64_t version) { return "\"" + std::to_string(version) + "\""; }
-
-// The answer with the ETag of `route` (a route.json object).
-Response WithETag(Response response, const json& route) {
-  response.headers.emplace_back("ETag", ETagOf(route["current_version"].get<int64_t>()));
-  return response;
-}
-
-// If-Match against the route's current version: absent, "*" or one of its
-// strong entity tags equal to the route's ETag passes; anything else sets
-// `type` to precondition-failed (412) and changes nothing. Weak tags
-// (W/"3") never match, as for every If-Match.
-Status CheckIfMatch(const Request& request, const db::RouteInfo& info, std::string* type) {
-  const std::string header = request.header("If-Match");
-  if (header.empty()) return engine::OkStatus();
-  const std::string want = ETagOf(info.current_version);
-  std::size_t start = 0;
-  while (start <= header.size()) {
-    std::size_t end = header.find(',', start);
-    if (end == std::string::npos) end = header.size();
-    std::string tag = header.substr(start, end - start);
-    while (!tag.empty() && (tag.front() == ' ' || tag.front() == '\t')) tag.erase(0, 1);
-    while (!tag.empty() && (tag.back() == ' ' || tag.back() == '\t')) tag.pop_back();
-    if (tag == "*" || tag == want) return engine::OkStatus();
-    start = end + 1;
-  }
-  *type = problem_type::kPreconditionFailed;
-  return engine::FailedPrecondition(
-      "route " + std::to_string(info.id) + " is at version " +
-      std::to_string(info.current_version) + " (ETag " + want + "), not the one If-Match names (" +
-      header + "); someone changed it meanwhile: reload it and decide again");
-}
-
-// kFailedPrecondition while a teach or repeat uses the route; sets `type`
-// to route-in-use then.
-Status CheckNotInUse(LibraryService& service, int64_t id, const char* action,
-                     std::string* type) {
-  Status s = service.CheckNotInUse(id, action);
-  if (!s) *type = problem_type::kRouteInUse;
-  return s;
-}
-
-Result<json> RouteById(LibraryService& service, db::RouteLibrary& library,
-                       int64_t id) {
-  Result<db::RouteInfo> info = library.GetRoute(id);
-  if (!info) return info.error();
-  return RouteJson(*info, service.UsedBy(id));
-}
 
 Response ListWorkspaces(LibraryService& service) {
   Result<std::vector<db::Workspace>> listed =
@@ -241,16 +99,6 @@ Response CreateWorkspace(LibraryService& service, const Request& request) {
   return r;
 }
 
-// The library's page query for an API page request.
-db::PageQuery PageQueryOf(const PageRequest& page) {
-  return db::PageQuery{.after_id = page.after_id, .limit = page.limit};
-}
-
-// An API page of `count` items read by the library, with its cursor.
-Page PageOf(size_t count, const std::optional<int64_t>& next_after_id) {
-  return Page{.begin = 0, .end = count, .next_after_id = next_after_id};
-}
-
 Response ListRoutes(LibraryService& service, const Request& request) {
   Result<PageRequest> page = ParsePageRequest(request);
   if (!page) return ProblemResponse(page.error());
@@ -307,136 +155,6 @@ Response DeleteRoute(LibraryService& service, int64_t id, const Request& request
   });
   if (!deleted) return Problem(deleted.error(), type);
   return NoContent();
-}
-
-// ?version= (positive), or the current version.
-Result<LtMap> LoadRequestedVersion(db::RouteLibrary& l, int64_t id,
-                                   const Request& request) {
-  Result<std::optional<int64_t>> version = QueryId(request, "version", false);
-  if (!version) return version.error();
-  if (*version) {
-    if (**version > std::numeric_limits<int>::max()) {
-      return engine::NotFound("route " + std::to_string(id) +
-                              " has no version " + std::to_string(**version));
-    }
-    return l.LoadVersion(id, static_cast<int>(**version));
-  }
-  return l.LoadRoute(id);
-}
-
-// The tree for drawing (the paper's Fig. 2): nodes with their parents and
-// landmark counts, levels by depth, and each viewframe as the branch from
-// the root to its end node.
-json TreeJson(const LtMap& map) {
-  json nodes = json::array();
-  std::vector<json> levels(static_cast<std::size_t>(map.height()));
-  for (int d = 0; d < map.height(); ++d) {
-    levels[static_cast<std::size_t>(d)] = {
-        {"depth", d}, {"nodes", json::array()}, {"landmarks", 0}};
-  }
-  for (int n = 0; n < map.node_count(); ++n) {
-    const int parent = map.node_parent(n);
-    const int depth = map.node_depth(n);
-    const auto landmarks = static_cast<int64_t>(map.node_landmarks(n).size());
-    nodes.push_back({{"id", n},
-                     {"parent", parent < 0 ? json(nullptr) : json(parent)},
-                     {"depth", depth},
-                     {"landmarks", landmarks}});
-    if (depth >= 0 && depth < map.height()) {
-      json& level = levels[static_cast<std::size_t>(depth)];
-      level["nodes"].push_back(n);
-      level["landmarks"] = level["landmarks"].get<int64_t>() + landmarks;
-    }
-  }
-  json viewframes = json::array();
-  std::vector<int32_t> branch;
-  for (int k = 0; k < map.viewframe_count(); ++k) {
-    const engine::Viewframe& v = map.viewframe(k);
-    map.BranchNodes(k, &branch);
-    json vf = {{"index", k},
-               {"node", v.end_node},
-               {"landmarks", map.ViewframeLandmarkCount(k)},
-               {"branch", branch},
-               {"merged_count", v.merged_count}};
-    if (v.has_position) {
-      vf["position_m"] = {v.position_in_route.x(), v.position_in_route.y(),
-                        v.position_in_route.z()};
-    }
-    viewframes.push_back(std::move(vf));
-  }
-  return {{"height", map.height()},
-          {"complete", map.complete()},
-          {"levels", levels},
-          {"nodes", nodes},
-          {"viewframes", viewframes}};
-}
-
-Response GetTree(LibraryService& service, int64_t id, const Request& request) {
-  Result<LtMap> map = service.Run([&](db::RouteLibrary& l) {
-    return LoadRequestedVersion(l, id, request);
-  });
-  if (!map) return ProblemResponse(map.error());
-  json body = TreeJson(*map);
-  body["route_id"] = id;
-  return JsonResponse(200, body);
-}
-
-json VersionJson(const db::RouteVersion& v) {
-  return {{"version", v.version},
-          {"created_unix_ms", v.created_unix_ms},
-          {"origin", v.origin},
-          {"current", v.current},
-          {"statistics", StatisticsJson(v.statistics)}};
-}
-
-Response ListVersions(LibraryService& service, int64_t id) {
-  Result<std::vector<db::RouteVersion>> listed =
-      service.Run([&](db::RouteLibrary& l) { return l.ListVersions(id); });
-  if (!listed) return ProblemResponse(listed.error());
-  json out = json::array();
-  for (const db::RouteVersion& v : *listed) out.push_back(VersionJson(v));
-  return JsonResponse(200, {{"route_id", id}, {"versions", out}});
-}
-
-// One stored version (where a stored prune's Location points).
-Response GetVersion(LibraryService& service, int64_t id, const PathParams& params) {
-  Result<int64_t> version = params.Id("version");
-  if (!version) return ProblemResponse(version.error());
-  Result<std::vector<db::RouteVersion>> listed =
-      service.Run([&](db::RouteLibrary& l) { return l.ListVersions(id); });
-  if (!listed) return ProblemResponse(listed.error());
-  for (const db::RouteVersion& v : *listed) {
-    if (v.version == *version) {
-      json body = VersionJson(v);
-      body["route_id"] = id;
-      return JsonResponse(200, body);
-    }
-  }
-  return ProblemResponse(engine::NotFound("route " + std::to_string(id) + " has no version " +
-                                          std::to_string(*version)));
-}
-
-Response RestoreVersion(LibraryService& service, int64_t id,
-                        const Request& request, const PathParams& params) {
-  Result<int64_t> version = params.Id("version");
-  if (!version) return ProblemResponse(version.error());
-  std::string type;
-  Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
-    Result<db::RouteInfo> info = l.GetRoute(id);
-    if (!info) return info.error();
-    if (*version > std::numeric_limits<int>::max()) {
-      return engine::NotFound("route " + std::to_string(id) +
-                              " has no version " + std::to_string(*version));
-    }
-    if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
-    if (Status s = CheckNotInUse(service, id, "restore", &type); !s) return s.error();
-    if (Status s = l.RestoreVersion(id, static_cast<int>(*version)); !s) {
-      return s.error();
-    }
-    return RouteById(service, l, id);
-  });
-  if (!route) return Problem(route.error(), type);
-  return WithETag(JsonResponse(200, *route), *route);
 }
 
 // A run log as runs and run-trace answers show it (route-runs.json).
@@ -514,154 +232,6 @@ Response ImportRoute(LibraryService& service, const Request& request) {
   return r;
 }
 
-// What the followability prediction says of a pruned map (one whose
-// predicted success is under this is flagged).
-constexpr double kFollowableSuccess = 0.9;
-
-json PreviewRowJson(const LtMap::PrunePreviewRow& row,
-                    int64_t viewframes_before, int homing_min,
-                    const LtMap& pruned) {
-  const double predicted = engine::PredictFollowability(pruned).success;
-  return {{"trim", row.trim},
-          {"height", row.height},
-          {"viewframes", row.viewframe_count},
-          {"landmarks", row.landmark_count},
-          {"bytes", row.bytes},
-          {"memory_pct", row.memory_percent},
-          {"min_viewframe_landmarks", row.min_viewframe_landmarks},
-          {"merged_viewframes", viewframes_before - row.viewframe_count},
-          {"homing_ok", row.min_viewframe_landmarks >= homing_min},
-          {"predicted_success", predicted},
-          {"followable", predicted >= kFollowableSuccess}};
-}
-
-// The row of a pruned copy, against the untrimmed `original`.
-LtMap::PrunePreviewRow RowOf(const LtMap& original, const LtMap& pruned) {
-  LtMap::PrunePreviewRow row;
-  row.trim = original.height() - pruned.height();
-  row.height = pruned.height();
-  const engine::MemoryUsage usage = pruned.Memory();
-  row.viewframe_count = usage.viewframe_count;
-  row.landmark_count = usage.landmark_count;
-  row.bytes = usage.total_bytes();
-  const int64_t before = original.Memory().total_bytes();
-  row.memory_percent = before > 0 ? 100.0 * static_cast<double>(row.bytes) /
-                                        static_cast<double>(before)
-                                  : 0.0;
-  row.min_viewframe_landmarks =
-      pruned.viewframe_count() > 0 ? std::numeric_limits<int64_t>::max() : 0;
-  for (int k = 0; k < pruned.viewframe_count(); ++k) {
-    row.min_viewframe_landmarks =
-        std::min(row.min_viewframe_landmarks, pruned.ViewframeLandmarkCount(k));
-  }
-  return row;
-}
-
-// Pruning errors name the request field they came from.
-Error WithPointer(Error error, const std::string& pointer) {
-  if (error.code == engine::ErrorCode::kInvalidArgument &&
-      error.pointer.empty()) {
-    error.pointer = pointer;
-  }
-  return error;
-}
-
-Response Prune(LibraryService& service, int64_t id, const Request& request) {
-  Result<json> body = ObjectBody(request, /*empty_ok=*/true);
-  if (!body) return ProblemResponse(body.error());
-  if (Status s =
-          RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run"});
-      !s) {
-    return ProblemResponse(s.error());
-  }
-  Result<std::optional<int64_t>> levels =
-      OptionalInteger(*body, "levels", 0, kMaxLevels);
-  if (!levels) return ProblemResponse(levels.error());
-  Result<std::optional<int64_t>> budget =
-      OptionalInteger(*body, "budget_bytes", 1, kMaxBudgetBytes);
-  if (!budget) return ProblemResponse(budget.error());
-  Result<bool> dry_run = OptionalBool(*body, "dry_run", false);
-  if (!dry_run) return ProblemResponse(dry_run.error());
-  if (*levels && *budget) {
-    return ProblemResponse(engine::InvalidArgument(
-        "give levels or budget_bytes, not both", "/budget_bytes"));
-  }
-  if (!*dry_run && *levels && **levels == 0) {
-    return ProblemResponse(engine::InvalidArgument(
-        "must be >= 1 for a real prune (0 would store an identical version)",
-        "/levels"));
-  }
-  if (!*dry_run && !*levels && !*budget) {
-    return ProblemResponse(engine::InvalidArgument(
-        "levels or budget_bytes is required unless dry_run is true",
-        "/levels"));
-  }
-
-  std::string type;
-  if (*dry_run) {
-    Result<json> preview = service.Run([&](db::RouteLibrary& l)
-                                           -> Result<json> {
-      Result<db::RouteInfo> info = l.GetRoute(id);
-      if (!info) return info.error();
-      if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
-      Result<LtMap> map = l.LoadRoute(id);
-      if (!map) return map.error();
-      const int homing_min = map->options().min_homing_landmarks;
-      const int64_t before = map->viewframe_count();
-      json rows = json::array();
-      if (!*levels && !*budget) {
-        LtMap trimmed = *map;
-        for (const LtMap::PrunePreviewRow& row : map->PreviewPrune()) {
-          if (row.trim > 0) {
-            if (Status s = trimmed.PruneLevels(1); !s) return s.error();
-          }
-          rows.push_back(PreviewRowJson(row, before, homing_min, trimmed));
-        }
-      } else {
-        LtMap pruned = *map;
-        const Status s = *levels
-                             ? pruned.PruneLevels(static_cast<int>(**levels))
-                             : pruned.PruneToBudget(**budget);
-        if (!s) {
-          return WithPointer(s.error(), *levels ? "/levels" : "/budget_bytes");
-        }
-        rows.push_back(
-            PreviewRowJson(RowOf(*map, pruned), before, homing_min, pruned));
-      }
-      return json{{"route_id", id},
-                  {"version", info->current_version},
-                  {"dry_run", true},
-                  {"homing_min_landmarks", homing_min},
-                  {"rows", rows}};
-    });
-    if (!preview) return Problem(preview.error(), type);
-    return JsonResponse(200, *preview);
-  }
-
-  Result<json> pruned = service.Run([&](db::RouteLibrary& l) -> Result<json> {
-    Result<db::RouteInfo> info = l.GetRoute(id);
-    if (!info) return info.error();
-    if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
-    if (Status s = CheckNotInUse(service, id, "prune", &type); !s) return s.error();
-    Result<int> version = *levels
-                              ? l.PruneLevels(id, static_cast<int>(**levels))
-                              : l.PruneToBudget(id, **budget);
-    if (!version) {
-      return WithPointer(version.error(),
-                         *levels ? "/levels" : "/budget_bytes");
-    }
-    Result<json> route = RouteById(service, l, id);
-    if (!route) return route.error();
-    return json{{"version", *version}, {"route", *route}};
-  });
-  if (!pruned) return Problem(pruned.error(), type);
-  // Stored: a new version, created. Location names it; ETag is the route's.
-  Response r = WithETag(JsonResponse(201, *pruned), (*pruned)["route"]);
-  r.headers.emplace_back("Location", "/api/v1/routes/" + std::to_string(id) + "/versions/" +
-                                         std::to_string((*pruned)["version"].get<int64_t>()));
-  return r;
-}
-
 Response Plan(LibraryService& service, const Request& request) {
   Result<std::optional<int64_t>> from =
       QueryId(request, "from_workspace_id", true);
@@ -717,16 +287,6 @@ Response Plan(LibraryService& service, const Request& request) {
 
 void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
   LibraryService* service = &library;
-  // Wraps a handler of one route: the {id} segment parsed first (404 when
-  // it is not an id).
-  auto with_id = [service](auto handler) -> Handler {
-    return [service, handler](const Request& request,
-                              const PathParams& params) -> Response {
-      Result<int64_t> id = params.Id("id");
-      if (!id) return ProblemResponse(id.error());
-      return handler(*service, *id, request, params);
-    };
-  };
   routes.Add("GET", "/api/v1/workspaces",
              [service](const Request&, const PathParams&) {
                return ListWorkspaces(*service);
@@ -744,37 +304,30 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
                return ImportRoute(*service, r);
              },
              BodyType::kOctetStream);
-  routes.Add("GET", "/api/v1/routes/{id}",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams&) { return GetRoute(s, id); }));
-  routes.Add("PATCH", "/api/v1/routes/{id}",
-             with_id([](LibraryService& s, int64_t id, const Request& r,
-                        const PathParams&) { return RenameRoute(s, id, r); }));
-  routes.Add("DELETE", "/api/v1/routes/{id}",
-             with_id([](LibraryService& s, int64_t id, const Request& r,
-                        const PathParams&) { return DeleteRoute(s, id, r); }));
-  routes.Add("GET", "/api/v1/routes/{id}/tree",
-             with_id([](LibraryService& s, int64_t id, const Request& r,
-                        const PathParams&) { return GetTree(s, id, r); }));
-  routes.Add("GET", "/api/v1/routes/{id}/versions",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams&) { return ListVersions(s, id); }));
-  routes.Add("GET", "/api/v1/routes/{id}/versions/{version}",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams& p) { return GetVersion(s, id, p); }));
   routes.Add(
-      "POST", "/api/v1/routes/{id}/versions/{version}/restore",
-      with_id([](LibraryService& s, int64_t id, const Request& r,
-                 const PathParams& p) { return RestoreVersion(s, id, r, p); }));
+      "GET", "/api/v1/routes/{id}",
+      WithRouteId(library, [](LibraryService& s, int64_t id, const Request&,
+                              const PathParams&) { return GetRoute(s, id); }));
+  routes.Add("PATCH", "/api/v1/routes/{id}",
+             WithRouteId(library, [](LibraryService& s, int64_t id,
+                                     const Request& r, const PathParams&) {
+               return RenameRoute(s, id, r);
+             }));
+  routes.Add("DELETE", "/api/v1/routes/{id}",
+             WithRouteId(library, [](LibraryService& s, int64_t id,
+                                     const Request& r, const PathParams&) {
+               return DeleteRoute(s, id, r);
+             }));
+  AddVersionRoutes(routes, library);
   routes.Add("GET", "/api/v1/routes/{id}/runs",
-             with_id([](LibraryService& s, int64_t id, const Request& r,
-                        const PathParams&) { return ListRuns(s, id, r); }));
+             WithRouteId(library,
+                         [](LibraryService& s, int64_t id, const Request& r,
+                            const PathParams&) { return ListRuns(s, id, r); }));
   routes.Add("GET", "/api/v1/routes/{id}/export",
-             with_id([](LibraryService& s, int64_t id, const Request&,
-                        const PathParams&) { return ExportRoute(s, id); }));
-  routes.Add("POST", "/api/v1/routes/{id}/prune",
-             with_id([](LibraryService& s, int64_t id, const Request& r,
-                        const PathParams&) { return Prune(s, id, r); }));
+             WithRouteId(library,
+                         [](LibraryService& s, int64_t id, const Request&,
+                            const PathParams&) { return ExportRoute(s, id); }));
+  AddPruneRoutes(routes, library);
   routes.Add("GET", "/api/v1/plan",
              [service](const Request& r, const PathParams&) {
                return Plan(*service, r);

@@ -9,18 +9,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "db/database.h"
 #include "db/route_library.h"
 #include "server/runtime/run_trace.h"
+#include "tests/api/library_serve_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/json_schema.h"
-#include "tests/support/serve_fixture.h"
 
 namespace ltnav::test {
 namespace {
@@ -43,115 +41,86 @@ std::pair<uint32_t, uint32_t> PngSize(const std::string& png) {
   return {u32(16), u32(20)};
 }
 
-class DataApiTest : public ServeTest {
+class DataApiTest : public LibraryServeTest {
  protected:
-  void SetUp() override {
-    std::filesystem::create_directories(dir_.File("data"));
-    {
-      auto db = db::Database::Open(dir_.File("data/ltnav.db"));
-      ASSERT_TRUE(db.has_value()) << db.error().message;
-      int64_t clock_ms = 1'700'000'000'000;
-      db::RouteLibrary library(**db, [&clock_ms] { return ++clock_ms; });
-      route_ = library.SaveRoute({.name = "line"}, TaughtMap({.seed = 1, .viewframes = 6}))
-                   .value();
-      // A route taught without odometry: no positions.
-      engine::LtMap blind = engine::LtMap::Create(engine::LtMap::Options{}).value();
-      for (int k = 0; k < 3; ++k) {
-        ASSERT_TRUE(blind.AddViewframe(Concat({Tracked(90000, 8), Tracked(1 + k * 10, 60)})).has_value());
-      }
-      blind.FinishTeach();
-      blind_ = library.SaveRoute({.name = "blind"}, blind).value();
+  void WriteLibrary(db::RouteLibrary& library) override {
+    route_ = library
+                 .SaveRoute({.name = "line"},
+                            TaughtMap({.seed = 1, .viewframes = 6}))
+                 .value();
+    // A route taught without odometry: no positions.
+    engine::LtMap blind =
+        engine::LtMap::Create(engine::LtMap::Options{}).value();
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_TRUE(blind
+                      .AddViewframe(
+                          Concat({Tracked(90000, 8), Tracked(1 + k * 10, 60)}))
+                      .has_value());
+    }
+    blind.FinishTeach();
+    blind_ = library.SaveRoute({.name = "blind"}, blind).value();
 
-      // A run in this build's format: a drive along +x from odometry (5, 5)
-      // facing +y, so the plot has to rotate it onto the route.
-      json rows = json::array();
-      for (int i = 0; i < 10; ++i) {
-        engine::RepeatTelemetry t;
-        t.viewframe = i / 2;
-        t.step = i / 2;
-        t.matches = 50 + i;
-        t.k = 3;
-        t.n = 40;
-        t.delta_t = 0.1 * i;
-        t.has_direction = i % 2 == 0;
-        t.homing_azimuth_rad = 0.25;
-        t.command.linear_mps = 0.3;
-        t.command.angular_radps = -0.1;
-        rows.push_back(server::runtime::TraceRow(
-            {.t_s = 0.2 * i,
-             .sim_time_s = 100.0 + 0.2 * i,
-             .odometry = drivers::PlanarPose{5.0, 5.0 + 0.25 * i, 1.5707963},
-             .truth = drivers::PlanarPose{0.25 * i, 0.0, 0.0}},
-            t));
-      }
-      run_new_ = library
-                     .AddRunLog({.route_id = route_,
-                                 .version = 1,
-                                 .started_unix_ms = 1000,
-                                 .ended_unix_ms = 3000,
-                                 .outcome = "reached",
-                                 .trace = Bytes(server::runtime::EncodeTrace(rows))})
-                     .value();
-      // A run stored before the columns had names: positional rows.
-      run_old_ = library
-                     .AddRunLog({.route_id = route_,
-                                 .version = 1,
-                                 .reverse = true,
-                                 .started_unix_ms = 4000,
-                                 .ended_unix_ms = 5000,
-                                 .outcome = "lost",
-                                 .trace = Bytes("[[0.0,5,40,0.3,0.0,1.0,2.0,0.5],[0.5,4,38,0.3,0.1]]")})
-                     .value();
-      run_damaged_ = library
-                         .AddRunLog({.route_id = route_,
-                                     .version = 1,
-                                     .started_unix_ms = 6000,
-                                     .outcome = "aborted",
-                                     .trace = Bytes("{\"format\": 99}")})
-                         .value();
-      run_other_ = library
-                       .AddRunLog({.route_id = blind_,
+    // A run in this build's format: a drive along +x from odometry (5, 5)
+    // facing +y, so the plot has to rotate it onto the route.
+    json rows = json::array();
+    for (int i = 0; i < 10; ++i) {
+      engine::RepeatTelemetry t;
+      t.viewframe = i / 2;
+      t.step = i / 2;
+      t.matches = 50 + i;
+      t.k = 3;
+      t.n = 40;
+      t.delta_t = 0.1 * i;
+      t.has_direction = i % 2 == 0;
+      t.homing_azimuth_rad = 0.25;
+      t.command.linear_mps = 0.3;
+      t.command.angular_radps = -0.1;
+      rows.push_back(server::runtime::TraceRow(
+          {.t_s = 0.2 * i,
+           .sim_time_s = 100.0 + 0.2 * i,
+           .odometry = drivers::PlanarPose{5.0, 5.0 + 0.25 * i, 1.5707963},
+           .truth = drivers::PlanarPose{0.25 * i, 0.0, 0.0}},
+          t));
+    }
+    run_new_ =
+        library
+            .AddRunLog({.route_id = route_,
+                        .version = 1,
+                        .started_unix_ms = 1000,
+                        .ended_unix_ms = 3000,
+                        .outcome = "reached",
+                        .trace = Bytes(server::runtime::EncodeTrace(rows))})
+            .value();
+    // A run stored before the columns had names: positional rows.
+    run_old_ =
+        library
+            .AddRunLog(
+                {.route_id = route_,
+                 .version = 1,
+                 .reverse = true,
+                 .started_unix_ms = 4000,
+                 .ended_unix_ms = 5000,
+                 .outcome = "lost",
+                 .trace = Bytes(
+                     "[[0.0,5,40,0.3,0.0,1.0,2.0,0.5],[0.5,4,38,0.3,0.1]]")})
+            .value();
+    run_damaged_ = library
+                       .AddRunLog({.route_id = route_,
                                    .version = 1,
-                                   .started_unix_ms = 7000,
-                                   .outcome = "reached"})
+                                   .started_unix_ms = 6000,
+                                   .outcome = "aborted",
+                                   .trace = Bytes("{\"format\": 99}")})
                        .value();
-    }
-    ServeTest::SetUp();
+    run_other_ = library
+                     .AddRunLog({.route_id = blind_,
+                                 .version = 1,
+                                 .started_unix_ms = 7000,
+                                 .outcome = "reached"})
+                     .value();
   }
 
-  HttpResponse Send(const std::string& target) {
-    std::optional<HttpResponse> r = Get(target);
-    EXPECT_TRUE(r.has_value()) << target << ": no answer";
-    return r.value_or(HttpResponse{});
-  }
-  json Valid(const HttpResponse& r, const std::string& schema) {
-    EXPECT_EQ(r.status, 200) << r.body;
-    json body = json::parse(r.body, nullptr, false);
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema(schema)), IsEmpty())
-        << schema << ": " << r.body;
-    return body;
-  }
-  // A problem of `status` (naming `pointer`, of `type`, when given).
-  void ExpectProblem(const HttpResponse& r, int status, const std::string& pointer = "",
-                     const std::string& type = "") {
-    EXPECT_EQ(r.status, status) << r.body;
-    EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "",
-              "application/problem+json");
-    const json body = json::parse(r.body, nullptr, false);
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")), IsEmpty()) << r.body;
-    if (!pointer.empty()) {
-      ASSERT_TRUE(body.contains("errors")) << r.body;
-      EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
-    }
-    if (!type.empty()) {
-      EXPECT_EQ(body.value("type", ""), "/problems/" + type) << r.body;
-    }
-  }
-  std::string Path(int64_t route, const std::string& rest) {
-    return "/api/v1/routes/" + std::to_string(route) + rest;
-  }
   std::string TracePath(int64_t route, int64_t run, const std::string& query = "") {
-    return Path(route, "/runs/" + std::to_string(run) + "/trace" + query);
+    return RoutePath(route, "/runs/" + std::to_string(run) + "/trace" + query);
   }
 
   int64_t route_ = 0, blind_ = 0;
@@ -159,7 +128,8 @@ class DataApiTest : public ServeTest {
 };
 
 TEST_F(DataApiTest, ATraceComesAsJsonWithEveryColumn) {
-  const json trace = Valid(Send(TracePath(route_, run_new_)), "run-trace.json");
+  const json trace =
+      Valid(Send("GET", TracePath(route_, run_new_)), 200, "run-trace.json");
   EXPECT_EQ(trace["run_id"], run_new_);
   EXPECT_EQ(trace["outcome"], "reached");
   ASSERT_EQ(trace["samples"].size(), 10u);
@@ -179,7 +149,8 @@ TEST_F(DataApiTest, ATraceComesAsJsonWithEveryColumn) {
 }
 
 TEST_F(DataApiTest, ATraceComesAsCsvWithAHeaderRow) {
-  const HttpResponse r = Send(TracePath(route_, run_new_, "?format=csv"));
+  const HttpResponse r =
+      Send("GET", TracePath(route_, run_new_, "?format=csv"));
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(r.headers.at("content-type"), "text/csv; charset=utf-8");
   std::istringstream lines(r.body);
@@ -200,7 +171,8 @@ TEST_F(DataApiTest, ATraceComesAsCsvWithAHeaderRow) {
 }
 
 TEST_F(DataApiTest, ATraceOfTheOlderFormatFillsWhatItHas) {
-  const json trace = Valid(Send(TracePath(route_, run_old_)), "run-trace.json");
+  const json trace =
+      Valid(Send("GET", TracePath(route_, run_old_)), 200, "run-trace.json");
   ASSERT_EQ(trace["samples"].size(), 2u);
   EXPECT_TRUE(trace["reverse"].get<bool>());
   const json& first = trace["samples"][0];
@@ -214,18 +186,24 @@ TEST_F(DataApiTest, ATraceOfTheOlderFormatFillsWhatItHas) {
 }
 
 TEST_F(DataApiTest, BadTraceRequestsAreProblems) {
-  ExpectProblem(Send(TracePath(route_, run_new_, "?format=xml")), 400, "/format");
-  ExpectProblem(Send(TracePath(route_, 999)), 404);
-  ExpectProblem(Send(TracePath(route_, run_other_)), 404);  // another route's run
-  ExpectProblem(Send(TracePath(999, run_new_)), 404);
-  ExpectProblem(Send(Path(route_, "/runs/x/trace")), 404);
-  ExpectProblem(Send(TracePath(route_, run_damaged_)), 409, "", "failed-precondition");
+  ExpectProblem(Send("GET", TracePath(route_, run_new_, "?format=xml")), 400,
+                "/format");
+  ExpectProblem(Send("GET", TracePath(route_, 999)), 404);
+  ExpectProblem(Send("GET", TracePath(route_, run_other_)),
+                404);  // another route's run
+  ExpectProblem(Send("GET", TracePath(999, run_new_)), 404);
+  ExpectProblem(Send("GET", RoutePath(route_, "/runs/x/trace")), 404);
+  ExpectProblem(Send("GET", TracePath(route_, run_damaged_)), 409, "",
+                "failed-precondition");
   // A run without a trace (or still running) has no samples.
-  EXPECT_TRUE(Valid(Send(TracePath(blind_, run_other_)), "run-trace.json")["samples"].empty());
+  EXPECT_TRUE(Valid(Send("GET", TracePath(blind_, run_other_)), 200,
+                    "run-trace.json")["samples"]
+                  .empty());
 }
 
 TEST_F(DataApiTest, GeometryHasEveryViewframePositionAndThePath) {
-  const json g = Valid(Send(Path(route_, "/geometry")), "route-geometry.json");
+  const json g = Valid(Send("GET", RoutePath(route_, "/geometry")), 200,
+                       "route-geometry.json");
   EXPECT_EQ(g["frame"], "route");
   EXPECT_EQ(g["viewframe_count"], 6);
   EXPECT_EQ(g["positioned_viewframes"], 6);
@@ -233,9 +211,10 @@ TEST_F(DataApiTest, GeometryHasEveryViewframePositionAndThePath) {
   EXPECT_DOUBLE_EQ(g["path_m"][5][0].get<double>(), 2.5);  // 0.5 m apart along x
   EXPECT_DOUBLE_EQ(g["viewframes"][3]["position_m"][0].get<double>(), 1.5);
 
-  const HttpResponse geo = Send(Path(route_, "/geometry?format=geojson"));
+  const HttpResponse geo =
+      Send("GET", RoutePath(route_, "/geometry?format=geojson"));
   EXPECT_EQ(geo.headers.at("content-type"), "application/geo+json");
-  const json fc = Valid(geo, "route-geometry.geojson.json");
+  const json fc = Valid(geo, 200, "route-geometry.geojson.json");
   ASSERT_EQ(fc["features"].size(), 7u);  // the path and 6 viewframes
   EXPECT_EQ(fc["features"][0]["geometry"]["type"], "LineString");
   EXPECT_EQ(fc["features"][0]["geometry"]["coordinates"], g["path_m"]);
@@ -243,40 +222,56 @@ TEST_F(DataApiTest, GeometryHasEveryViewframePositionAndThePath) {
   EXPECT_EQ(fc["properties"]["units"], "m");
 
   // Without odometry: no positions, no path, nothing to plot.
-  const json blind = Valid(Send(Path(blind_, "/geometry")), "route-geometry.json");
+  const json blind = Valid(Send("GET", RoutePath(blind_, "/geometry")), 200,
+                           "route-geometry.json");
   EXPECT_EQ(blind["positioned_viewframes"], 0);
   EXPECT_TRUE(blind["viewframes"][0]["position_m"].is_null());
   EXPECT_TRUE(blind["path_m"].empty());
-  EXPECT_TRUE(Valid(Send(Path(blind_, "/geometry?format=geojson")),
-                    "route-geometry.geojson.json")["features"]
+  EXPECT_TRUE(Valid(Send("GET", RoutePath(blind_, "/geometry?format=geojson")),
+                    200, "route-geometry.geojson.json")["features"]
                   .empty());
-  ExpectProblem(Send(Path(blind_, "/plot.png")), 409, "", "no-geometry");
+  ExpectProblem(Send("GET", RoutePath(blind_, "/plot.png")), 409, "",
+                "no-geometry");
 
-  ExpectProblem(Send(Path(route_, "/geometry?format=kml")), 400, "/format");
-  ExpectProblem(Send(Path(route_, "/geometry?version=0")), 400, "/version");
-  ExpectProblem(Send(Path(route_, "/geometry?version=2")), 404);
-  ExpectProblem(Send(Path(999, "/geometry")), 404);
+  ExpectProblem(Send("GET", RoutePath(route_, "/geometry?format=kml")), 400,
+                "/format");
+  ExpectProblem(Send("GET", RoutePath(route_, "/geometry?version=0")), 400,
+                "/version");
+  ExpectProblem(Send("GET", RoutePath(route_, "/geometry?version=2")), 404);
+  // A positive version the library cannot hold names no version: 404, as on
+  // the tree (library_api_test.cc); a number past 64 bits is no integer.
+  ExpectProblem(Send("GET", RoutePath(route_, "/geometry?version=2147483648")),
+                404);
+  ExpectProblem(Send("GET", RoutePath(route_, "/plot.png?version=2147483648")),
+                404);
+  ExpectProblem(
+      Send("GET", RoutePath(route_, "/geometry?version=99999999999999999999")),
+      400, "/version");
+  ExpectProblem(Send("GET", RoutePath(999, "/geometry")), 404);
 }
 
 TEST_F(DataApiTest, ThePlotIsAPngOfTheAskedSize) {
-  const HttpResponse plot = Send(Path(route_, "/plot.png?width_px=640&height_px=480"));
+  const HttpResponse plot =
+      Send("GET", RoutePath(route_, "/plot.png?width_px=640&height_px=480"));
   ASSERT_EQ(plot.status, 200) << plot.body;
   EXPECT_EQ(plot.headers.at("content-type"), "image/png");
   EXPECT_EQ(PngSize(plot.body), (std::pair<uint32_t, uint32_t>{640, 480}));
   // Runs drawn change the picture; none drawn is the taught route alone.
-  const HttpResponse bare = Send(Path(route_, "/plot.png?width_px=640&height_px=480&runs=0"));
+  const HttpResponse bare = Send(
+      "GET", RoutePath(route_, "/plot.png?width_px=640&height_px=480&runs=0"));
   ASSERT_EQ(bare.status, 200);
   EXPECT_EQ(PngSize(bare.body), (std::pair<uint32_t, uint32_t>{640, 480}));
   EXPECT_NE(bare.body, plot.body);
-  EXPECT_EQ(PngSize(Send(Path(route_, "/plot.png")).body),
+  EXPECT_EQ(PngSize(Send("GET", RoutePath(route_, "/plot.png")).body),
             (std::pair<uint32_t, uint32_t>{1200, 900}));
   for (const char* bad : {"runs=21", "runs=-1", "width_px=100", "height_px=5000", "runs=x"}) {
     const std::string query(bad);
     std::string pointer = query.substr(0, query.find('='));
     pointer.insert(pointer.begin(), '/');
-    ExpectProblem(Send(Path(route_, "/plot.png?" + query)), 400, pointer);
+    ExpectProblem(Send("GET", RoutePath(route_, "/plot.png?" + query)), 400,
+                  pointer);
   }
-  ExpectProblem(Send(Path(999, "/plot.png")), 404);
+  ExpectProblem(Send("GET", RoutePath(999, "/plot.png")), 404);
 }
 
 }  // namespace

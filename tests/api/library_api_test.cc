@@ -8,19 +8,17 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "db/database.h"
 #include "db/route_library.h"
 #include "server/api/library_handlers.h"
 #include "server/api/route_table.h"
 #include "server/runtime/library_service.h"
+#include "tests/api/library_serve_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/json_schema.h"
-#include "tests/support/serve_fixture.h"
 
 namespace ltnav::test {
 namespace {
@@ -31,84 +29,39 @@ using ::testing::IsEmpty;
 constexpr char kJson[] = "application/json";
 constexpr char kOctets[] = "application/octet-stream";
 
-class LibraryApiTest : public ServeTest {
+class LibraryApiTest : public LibraryServeTest {
  protected:
-  void SetUp() override {
-    std::filesystem::create_directories(dir_.File("data"));
-    {
-      auto db = db::Database::Open(dir_.File("data/ltnav.db"));
-      ASSERT_TRUE(db.has_value()) << db.error().message;
-      int64_t clock_ms = 1'700'000'000'000;
-      db::RouteLibrary library(**db, [&clock_ms] { return ++clock_ms; });
-      dock_ = library.CreateWorkspace("dock").value();
-      cell_ = library.CreateWorkspace("cell").value();
-      bay_ = library.CreateWorkspace("bay").value();
-      lonely_ = library.CreateWorkspace("lonely").value();
-      route_a_ = library
-                     .SaveRoute({.name = "dock to cell",
-                                 .from_workspace_id = dock_,
-                                 .to_workspace_id = cell_},
-                                TaughtMap({.seed = 1, .viewframes = 24}))
-                     .value();
-      route_b_ = library
-                     .SaveRoute({.name = "cell to bay",
-                                 .from_workspace_id = cell_,
-                                 .to_workspace_id = bay_},
-                                TaughtMap({.seed = 2, .viewframes = 12}))
-                     .value();
-      ASSERT_TRUE(library
-                      .AddRunLog({.route_id = route_a_,
-                                  .version = 1,
-                                  .reverse = true,
-                                  .trim_levels = 1,
-                                  .started_unix_ms = 1000,
-                                  .ended_unix_ms = 5000,
-                                  .outcome = "reached",
-                                  .metrics_json = R"({"path_error_m": 0.12})"})
-                      .has_value());
-    }
-    ServeTest::SetUp();
+  void WriteLibrary(db::RouteLibrary& library) override {
+    dock_ = library.CreateWorkspace("dock").value();
+    cell_ = library.CreateWorkspace("cell").value();
+    bay_ = library.CreateWorkspace("bay").value();
+    lonely_ = library.CreateWorkspace("lonely").value();
+    route_a_ = library
+                   .SaveRoute({.name = "dock to cell",
+                               .from_workspace_id = dock_,
+                               .to_workspace_id = cell_},
+                              TaughtMap({.seed = 1, .viewframes = 24}))
+                   .value();
+    route_b_ = library
+                   .SaveRoute({.name = "cell to bay",
+                               .from_workspace_id = cell_,
+                               .to_workspace_id = bay_},
+                              TaughtMap({.seed = 2, .viewframes = 12}))
+                   .value();
+    ASSERT_TRUE(library
+                    .AddRunLog({.route_id = route_a_,
+                                .version = 1,
+                                .reverse = true,
+                                .trim_levels = 1,
+                                .started_unix_ms = 1000,
+                                .ended_unix_ms = 5000,
+                                .outcome = "reached",
+                                .metrics_json = R"({"path_error_m": 0.12})"})
+                    .has_value());
   }
 
-  HttpResponse Send(const std::string& method, const std::string& target,
-                    const std::string& body = "",
-                    const std::string& content_type = "") {
-    std::optional<HttpResponse> r =
-        HttpRequest(kHost, port_, method, target, body, content_type);
-    EXPECT_TRUE(r.has_value()) << method << " " << target << ": no answer";
-    return r.value_or(HttpResponse{});
-  }
-  // The JSON body of a 2xx answer, checked against `schema`.
-  json Valid(const HttpResponse& r, int status, const std::string& schema) {
-    EXPECT_EQ(r.status, status) << r.body;
-    json body = json::parse(r.body, nullptr, false);
-    EXPECT_FALSE(body.is_discarded()) << r.body;
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema(schema)), IsEmpty())
-        << schema << ": " << r.body;
-    return body;
-  }
-  void ExpectProblem(const HttpResponse& r, int status,
-                     const std::string& pointer = "") {
-    EXPECT_EQ(r.status, status) << r.body;
-    EXPECT_EQ(
-        r.headers.count("content-type") ? r.headers.at("content-type") : "",
-        "application/problem+json");
-    const json body = json::parse(r.body, nullptr, false);
-    ASSERT_TRUE(body.is_object()) << r.body;
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")),
-                IsEmpty())
-        << r.body;
-    EXPECT_EQ(body.value("status", 0), status);
-    if (!pointer.empty()) {
-      ASSERT_TRUE(body.contains("errors")) << r.body;
-      EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
-    }
-  }
   json Routes() {
     return Valid(Send("GET", "/api/v1/routes"), 200, "routes.json");
-  }
-  std::string RoutePath(int64_t id, const std::string& rest = "") {
-    return "/api/v1/routes/" + std::to_string(id) + rest;
   }
 
   int64_t dock_ = 0, cell_ = 0, bay_ = 0, lonely_ = 0;
@@ -486,7 +439,8 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"POST", "/api/v1/workspaces", R"({"name": "x", "colour": 1})", kJson,
        400, "/colour"},
       {"POST", "/api/v1/workspaces",
-       std::string(R"({"name": ")").append(300, 'n').append(R"("})"), kJson, 400, "/name"},
+       std::string(R"({"name": ")").append(300, 'n').append(R"("})"), kJson,
+       400, "/name"},
       {"POST", "/api/v1/workspaces", R"({"name": "x"})", "text/plain", 415, ""},
       {"POST", "/api/v1/workspaces", "", kJson, 400, ""},
       {"PATCH", "/api/v1/routes/{a}", R"({"name": "x"})", "", 415, ""},
@@ -501,6 +455,11 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"GET", "/api/v1/routes/99999999999999999999", "", "", 404, ""},
       {"GET", "/api/v1/routes/{a}/tree?version=99", "", "", 404, ""},
       {"GET", "/api/v1/routes/{a}/tree?version=x", "", "", 400, "/version"},
+      {"GET", "/api/v1/routes/{a}/tree?version=0", "", "", 400, "/version"},
+      // Positive but past the library's int: no such version, as on geometry.
+      {"GET", "/api/v1/routes/{a}/tree?version=2147483648", "", "", 404, ""},
+      {"GET", "/api/v1/routes/{a}/tree?version=99999999999999999999", "", "",
+       400, "/version"},
       {"GET", "/api/v1/routes/999/versions", "", "", 404, ""},
       {"GET", "/api/v1/routes/999/runs", "", "", 404, ""},
       {"GET", "/api/v1/routes/999/export", "", "", 404, ""},
