@@ -607,7 +607,7 @@ paths:
           content:
             text/plain; version=0.0.4; charset=utf-8:
               schema: {type: string}
-  # --- Teach, repeat, missions, operations (issue 9) ---------------------
+  # --- Teach, repeat, missions, operations ---------------------------------
   /api/v1/teach:
     post:
       operationId: postTeach

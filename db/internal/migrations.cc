@@ -110,7 +110,8 @@ CREATE INDEX run_logs_route ON run_logs(route_id);
 CREATE INDEX run_logs_version ON run_logs(version_id);
 )sql"},
     {3, "teach_checkpoints", R"sql(
--- A teach in progress (issue 8): rewritten after every viewframe, so a
+-- A teach in progress, kept so a power cut or crash mid-teach does not
+-- lose the route taught so far: rewritten after every viewframe, so a
 -- crash loses at most the last one. The partial map is one route-file blob
 -- (db/route_file.h, checksummed); NULL until the first checkpoint. The row
 -- goes when the teach is finished (saved as a route) or discarded.

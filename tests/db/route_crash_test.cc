@@ -1,5 +1,5 @@
 // A writer process killed with SIGKILL at random points of its saves and
-// prunes (reliability.md §2a, test 1): after every kill the file passes
+// prunes: after every kill the file passes
 // integrity_check, every route the writer acknowledged is there and exact,
 // and no route is visible half-written.
 
