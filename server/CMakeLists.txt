@@ -34,6 +34,7 @@ ltnav_library(NAME server
     check_stop.cc
     log.cc
     runtime/library_service.cc
+    runtime/operation.cc
     runtime/operations.cc
     runtime/operations_events.cc
     runtime/robot_loop.cc

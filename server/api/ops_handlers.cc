@@ -104,8 +104,10 @@ std::optional<Response> CheckNamedOperation(const Operations& ops, int64_t id, b
     why = "no operation is running";
   } else if (*active != id) {
     why = "operation " + std::to_string(*active) + " is the one running";
-  } else if (Result<Operation> op = ops.Get(id); op && (op->kind == "teach") != teach) {
-    why = "it is a " + op->kind + ", and this endpoint acts on " +
+  } else if (Result<Operation> op = ops.Get(id);
+             op && (op->kind == runtime::OperationKind::kTeach) != teach) {
+    why = "it is a " + std::string(runtime::OperationKindName(op->kind)) +
+          ", and this endpoint acts on " +
           (teach ? "a teach" : "a repeat or mission");
   }
   if (why.empty()) return std::nullopt;
@@ -194,8 +196,8 @@ Response PostMission(Operations& ops, const runtime::RobotLoop* loop, const Requ
 
 json OperationJson(const Operation& op) {
   json j = {{"id", op.id},
-            {"kind", op.kind},
-            {"state", op.state},
+            {"kind", runtime::OperationKindName(op.kind)},
+            {"state", runtime::OperationStateName(op.state)},
             {"created_unix_ms", op.created_unix_ms},
             {"updated_unix_ms", op.updated_unix_ms},
             {"progress", op.progress},
@@ -207,10 +209,12 @@ json OperationJson(const Operation& op) {
     const Response problem = ProblemResponse(*op.error);
     j["error"] = json::parse(problem.body, nullptr, false);
   }
-  if (op.kind == "mission") {
+  if (op.kind == runtime::OperationKind::kMission) {
     json legs = json::array();
     for (const runtime::OperationLeg& leg : op.legs) {
-      legs.push_back({{"route_id", leg.route_id}, {"reverse", leg.reverse}, {"state", leg.state}});
+      legs.push_back({{"route_id", leg.route_id},
+                      {"reverse", leg.reverse},
+                      {"state", runtime::OperationStateName(leg.state)}});
     }
     j["legs"] = std::move(legs);
     j["leg"] = op.leg >= 0 ? json(op.leg) : json();

@@ -42,7 +42,7 @@ void Operations::Shutdown() {
     if (Operation* op = Find(active_->id)) {
       op->error = engine::Unavailable("the server stopped");
       op->message = "the server stopped";
-      Finish(*op, "failed");
+      Finish(*op, OperationState::kFailed);
     }
   }
 }
@@ -76,11 +76,11 @@ void Operations::OnLoopEvent(LoopEvent event) {
 
 // --- Registry ---------------------------------------------------------------
 
-Operation& Operations::NewOperation(const std::string& kind) {
+Operation& Operations::NewOperation(OperationKind kind) {
   Operation op;
   op.id = next_id_++;
   op.kind = kind;
-  op.state = "running";
+  op.state = OperationState::kRunning;
   op.created_unix_ms = op.updated_unix_ms = now_unix_ms_();
   operations_.push_front(std::move(op));
   // Bounded history: drop the oldest finished ones.
@@ -110,17 +110,18 @@ const Operation* Operations::Find(int64_t id) const {
 Operation Operations::Snapshot(const Operation& op) const {
   Operation out = op;
   if (op.terminal()) {
-    if (op.state == "succeeded") out.progress = 1.0;
+    if (op.state == OperationState::kSucceeded) out.progress = 1.0;
     return out;
   }
-  if (!active_ || active_->id != op.id || op.kind == "teach") return out;
+  if (!active_ || active_->id != op.id || op.kind == OperationKind::kTeach)
+    return out;
   const LoopStatus s = loop_.status();
   double leg_fraction = 0.0;
   if (s.navigation && s.navigation->operation_id == op.id &&
       s.navigation->viewframe_count > 0) {
     leg_fraction = static_cast<double>(s.navigation->step) / s.navigation->viewframe_count;
   }
-  if (op.kind == "repeat") {
+  if (op.kind == OperationKind::kRepeat) {
     out.progress = leg_fraction;
   } else if (!op.legs.empty()) {
     out.progress = (active_->legs_done + leg_fraction) / static_cast<double>(op.legs.size());
@@ -128,7 +129,7 @@ Operation Operations::Snapshot(const Operation& op) const {
   return out;
 }
 
-void Operations::Touch(Operation& op, const std::string& state) {
+void Operations::Touch(Operation& op, OperationState state) {
   const bool changed = op.state != state;
   op.state = state;
   op.updated_unix_ms = now_unix_ms_();
@@ -136,7 +137,7 @@ void Operations::Touch(Operation& op, const std::string& state) {
   changed_.notify_all();
 }
 
-void Operations::Finish(Operation& op, const std::string& state) {
+void Operations::Finish(Operation& op, OperationState state) {
   if (active_ && active_->id == op.id) active_.reset();  // releases the routes
   Touch(op, state);
 }
@@ -148,7 +149,9 @@ void Operations::PublishEvent(const char* event, nlohmann::json details) {
 }
 
 void Operations::PublishOperation(const Operation& op) {
-  nlohmann::json details = {{"operation_id", op.id}, {"kind", op.kind}, {"state", op.state}};
+  nlohmann::json details = {{"operation_id", op.id},
+                            {"kind", OperationKindName(op.kind)},
+                            {"state", OperationStateName(op.state)}};
   if (op.route_id) details["route_id"] = *op.route_id;
   PublishEvent("operation", std::move(details));
 }
@@ -176,9 +179,10 @@ std::optional<int64_t> Operations::active_id() const {
 
 Status Operations::BusyStatus(const char* what) const {
   if (active_) {
-    return engine::FailedPrecondition(std::string("cannot ") + what + ": " + active_->kind +
-                                      " operation " + std::to_string(active_->id) +
-                                      " is running; stop or cancel it first");
+    return engine::FailedPrecondition(
+        std::string("cannot ") + what + ": " +
+        std::string(OperationKindName(active_->kind)) + " operation " +
+        std::to_string(active_->id) + " is running; stop or cancel it first");
   }
   if (loop_.estop_latched()) {
     return engine::FailedPrecondition(std::string("cannot ") + what +
@@ -253,7 +257,7 @@ Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int
                                                   std::shared_ptr<TeachRequest> request) {
   std::lock_guard lock(mu_);
   if (Status s = BusyStatus("teach"); !s) return s.error();
-  Operation& op = NewOperation("teach");
+  Operation& op = NewOperation(OperationKind::kTeach);
   op.message = "teaching: drive the robot with /api/v1/teleop";
   request->operation_id = op.id;
   request->seed = options_.seed + static_cast<uint64_t>(op.id);
@@ -266,7 +270,7 @@ Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int
   }
   active_ = std::make_unique<Active>();
   active_->id = op.id;
-  active_->kind = "teach";
+  active_->kind = OperationKind::kTeach;
   active_->teach = params;
   active_->teach_id = teach_id;
   PublishOperation(op);
@@ -277,7 +281,7 @@ Result<Operation> Operations::StopTeach() {
   int64_t id = 0;
   {
     std::lock_guard lock(mu_);
-    if (!active_ || active_->kind != "teach") {
+    if (!active_ || active_->kind != OperationKind::kTeach) {
       return engine::FailedPrecondition("no teach is running");
     }
     id = active_->id;
@@ -293,7 +297,7 @@ Result<Operation> Operations::StopTeach() {
 
 Result<Operation> Operations::CancelTeach() {
   std::lock_guard lock(mu_);
-  if (!active_ || active_->kind != "teach") {
+  if (!active_ || active_->kind != OperationKind::kTeach) {
     return engine::FailedPrecondition("no teach is running");
   }
   LoopCommand command(LoopCommand::Kind::kCancelTeach);
@@ -307,13 +311,14 @@ Result<Operation> Operations::CancelTeach() {
   PostJob([this, teach_id] {
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
   });
-  Finish(*op, "cancelled");
+  Finish(*op, OperationState::kCancelled);
   return Snapshot(*op);
 }
 
 Status Operations::CheckNotActiveTeach(int64_t teach_id) const {
   std::lock_guard lock(mu_);
-  if (active_ && active_->kind == "teach" && active_->teach_id == teach_id) {
+  if (active_ && active_->kind == OperationKind::kTeach &&
+      active_->teach_id == teach_id) {
     return engine::FailedPrecondition("teach " + std::to_string(teach_id) +
                                       " is running; stop or cancel it first");
   }
@@ -325,7 +330,7 @@ Result<std::vector<db::TeachCheckpoint>> Operations::ListInterrupted() const {
       library_.Run([](db::RouteLibrary& lib) { return lib.ListInterruptedTeaches(); });
   if (!all) return all;
   std::lock_guard lock(mu_);
-  if (active_ && active_->kind == "teach") {
+  if (active_ && active_->kind == OperationKind::kTeach) {
     std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == active_->teach_id; });
   }
   return all;
@@ -397,12 +402,12 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
   }
   std::lock_guard lock(mu_);
   if (Status s = BusyStatus("repeat"); !s) return s.error();
-  Operation& op = NewOperation("repeat");
+  Operation& op = NewOperation(OperationKind::kRepeat);
   op.route_id = params.route_id;
   op.message = "loading route " + std::to_string(params.route_id);
   active_ = std::make_unique<Active>();
   active_->id = op.id;
-  active_->kind = "repeat";
+  active_->kind = OperationKind::kRepeat;
   active_->uses.emplace_back(library_, params.route_id, "repeat operation " + std::to_string(op.id));
   active_->route_id = params.route_id;
   active_->reverse = params.reverse;
@@ -468,7 +473,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   if (error) {
     op->error = *error;
     op->message = "cannot repeat route " + std::to_string(route_id) + ": " + error->message;
-    Finish(*op, "failed");
+    Finish(*op, OperationState::kFailed);
     return;
   }
   auto request = std::make_shared<RepeatRequest>();
@@ -492,7 +497,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     end_run(RepeatOutcome::kRefused);
     op->error = engine::Unavailable("the robot loop's command queue is full");
     op->message = op->error->message;
-    Finish(*op, "failed");
+    Finish(*op, OperationState::kFailed);
     return;
   }
   active_->loop_running = true;
@@ -505,27 +510,28 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
 
 Result<Operation> Operations::PauseRepeat() {
   std::lock_guard lock(mu_);
-  if (!active_ || active_->kind == "teach") {
+  if (!active_ || active_->kind == OperationKind::kTeach) {
     return engine::FailedPrecondition("no repeat is running");
   }
   Operation* op = Find(active_->id);
-  if (op->state == "paused") return Snapshot(*op);
+  if (op->state == OperationState::kPaused) return Snapshot(*op);
   if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat))) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   active_->paused = true;
   op->message = "paused";
-  Touch(*op, "paused");
+  Touch(*op, OperationState::kPaused);
   return Snapshot(*op);
 }
 
 Result<Operation> Operations::ResumeRepeat() {
   std::lock_guard lock(mu_);
-  if (!active_ || active_->kind == "teach") {
+  if (!active_ || active_->kind == OperationKind::kTeach) {
     return engine::FailedPrecondition("no repeat is running");
   }
   Operation* op = Find(active_->id);
-  if (op->state != "paused") return engine::FailedPrecondition("the repeat is not paused");
+  if (op->state != OperationState::kPaused)
+    return engine::FailedPrecondition("the repeat is not paused");
   if (loop_.estop_latched()) {
     return engine::FailedPrecondition("the emergency stop is latched; release it first");
   }
@@ -538,7 +544,7 @@ Result<Operation> Operations::ResumeRepeat() {
   }
   active_->paused = false;
   op->message = "repeating";
-  Touch(*op, "running");
+  Touch(*op, OperationState::kRunning);
   return Snapshot(*op);
 }
 
@@ -546,7 +552,7 @@ Result<Operation> Operations::StopRepeat() {
   int64_t id = 0;
   {
     std::lock_guard lock(mu_);
-    if (!active_ || active_->kind == "teach") {
+    if (!active_ || active_->kind == OperationKind::kTeach) {
       return engine::FailedPrecondition("no repeat is running");
     }
     id = active_->id;
@@ -554,7 +560,7 @@ Result<Operation> Operations::StopRepeat() {
     active_->stop_requested = true;
     if (!active_->loop_running) {
       op->message = "stopped before it started";
-      Finish(*op, "cancelled");
+      Finish(*op, OperationState::kCancelled);
       return Snapshot(*op);
     }
     LoopCommand command(LoopCommand::Kind::kStopRepeat);
@@ -582,12 +588,12 @@ Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to
   if (!plan) return plan.error();
   std::lock_guard lock(mu_);
   if (Status s = BusyStatus("start a mission"); !s) return s.error();
-  Operation& op = NewOperation("mission");
+  Operation& op = NewOperation(OperationKind::kMission);
   active_ = std::make_unique<Active>();
   active_->id = op.id;
-  active_->kind = "mission";
+  active_->kind = OperationKind::kMission;
   for (const db::RouteLeg& leg : plan->legs) {
-    op.legs.push_back({leg.route_id, leg.reverse, "pending"});
+    op.legs.push_back({leg.route_id, leg.reverse, OperationState::kPending});
     active_->uses.emplace_back(library_, leg.route_id,
                                "mission operation " + std::to_string(op.id));
   }
@@ -607,17 +613,18 @@ void Operations::StartNextLeg(int64_t op_id) {
     Operation* op = Find(op_id);
     const int leg = active_->legs_done;
     op->leg = leg;
-    op->legs[leg].state = "running";
+    op->legs[leg].state = OperationState::kRunning;
     op->route_id = op->legs[leg].route_id;
     route_id = op->legs[leg].route_id;
     reverse = op->legs[leg].reverse;
     active_->loop_running = false;
-    PublishEvent("mission_progress", {{"operation_id", op_id},
-                                      {"leg", leg},
-                                      {"legs", op->legs.size()},
-                                      {"route_id", route_id},
-                                      {"reverse", reverse},
-                                      {"state", "running"}});
+    PublishEvent("mission_progress",
+                 {{"operation_id", op_id},
+                  {"leg", leg},
+                  {"legs", op->legs.size()},
+                  {"route_id", route_id},
+                  {"reverse", reverse},
+                  {"state", OperationStateName(OperationState::kRunning)}});
     Touch(*op, op->state);
   }
   LoadAndRepeat(op_id, route_id, reverse, 0);
@@ -626,24 +633,28 @@ void Operations::StartNextLeg(int64_t op_id) {
 // --- Cancel -----------------------------------------------------------------
 
 Result<Operation> Operations::Cancel(int64_t id) {
-  std::string kind;
+  OperationKind kind = OperationKind::kTeach;
   {
     std::lock_guard lock(mu_);
     const Operation* op = Find(id);
     if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
     if (op->terminal()) {
-      return engine::FailedPrecondition("operation " + std::to_string(id) + " already " +
-                                        op->state);
+      return engine::FailedPrecondition(
+          "operation " + std::to_string(id) + " already " +
+          std::string(OperationStateName(op->state)));
     }
     kind = op->kind;
   }
-  Result<Operation> result = kind == "teach" ? CancelTeach() : StopRepeat();
+  Result<Operation> result =
+      kind == OperationKind::kTeach ? CancelTeach() : StopRepeat();
   if (!result) return result.error();
   {
     // A repeat stopped by a cancel ends cancelled, whatever the loop said.
     std::lock_guard lock(mu_);
     Operation* op = Find(id);
-    if (op != nullptr && op->state == "failed" && !op->error) op->state = "cancelled";
+    if (op != nullptr && op->state == OperationState::kFailed && !op->error) {
+      op->state = OperationState::kCancelled;
+    }
     if (op != nullptr) return Snapshot(*op);
   }
   return result;

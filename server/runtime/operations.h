@@ -20,45 +20,21 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "db/route_graph.h"
 #include "engine/common/result.h"
 #include "server/runtime/library_service.h"
 #include "server/runtime/navigation.h"
+#include "server/runtime/operation.h"
 #include "server/runtime/robot_loop.h"
 #include "server/runtime/telemetry_hub.h"
 
 namespace ltnav::server::runtime {
-
-struct OperationLeg {
-  int64_t route_id = 0;
-  bool reverse = false;
-  std::string state = "pending";  // pending, running, succeeded, failed, cancelled
-};
-
-struct Operation {
-  int64_t id = 0;
-  std::string kind;   // teach, repeat, mission
-  std::string state;  // running, paused, succeeded, failed, cancelled
-  int64_t created_unix_ms = 0;
-  int64_t updated_unix_ms = 0;
-  double progress = 0.0;  // 0..1
-  std::string message;
-  std::optional<int64_t> route_id;
-  nlohmann::json result;  // null until it succeeded
-  std::optional<engine::Error> error;
-  std::vector<OperationLeg> legs;  // mission only
-  int leg = -1;                    // mission: the leg running
-  bool terminal() const {
-    return state == "succeeded" || state == "failed" || state == "cancelled";
-  }
-};
 
 struct TeachParams {
   std::string name;
@@ -133,12 +109,12 @@ class Operations {
  private:
   struct Active;  // the running operation's working state
 
-  Operation& NewOperation(const std::string& kind);  // under mu_
+  Operation& NewOperation(OperationKind kind);       // under mu_
   Operation* Find(int64_t id);                       // under mu_
   const Operation* Find(int64_t id) const;           // under mu_
   Operation Snapshot(const Operation& op) const;     // under mu_: + live progress
-  void Touch(Operation& op, const std::string& state);  // under mu_
-  void Finish(Operation& op, const std::string& state);  // under mu_: ends active
+  void Touch(Operation& op, OperationState state);   // under mu_
+  void Finish(Operation& op, OperationState state);  // under mu_: ends active
   void PublishOperation(const Operation& op);
   // An "events" message on the operations' (Unix) clock.
   void PublishEvent(const char* event, nlohmann::json details);

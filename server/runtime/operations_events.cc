@@ -73,7 +73,7 @@ void Operations::OnTeachFinished(const LoopEvent& e) {
   if (!saved) {
     op->error = saved.error();
     op->message = "saving the route failed: " + saved.error().message;
-    Finish(*op, "failed");
+    Finish(*op, OperationState::kFailed);
     return;
   }
   const engine::MemoryUsage memory = e.map->Memory();
@@ -83,7 +83,7 @@ void Operations::OnTeachFinished(const LoopEvent& e) {
                 {"landmarks", memory.landmark_count},
                 {"bytes", memory.total_bytes()}};
   op->message = "saved route " + std::to_string(*saved);
-  Finish(*op, "succeeded");
+  Finish(*op, OperationState::kSucceeded);
   LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved << " ("
                           << e.map->viewframe_count() << " viewframes)";
 }
@@ -99,7 +99,7 @@ void Operations::OnTeachFailed(const LoopEvent& e) {
   }
   op->error = engine::FailedPrecondition(e.message);
   op->message = "teach failed: " + e.message;
-  Finish(*op, "failed");
+  Finish(*op, OperationState::kFailed);
 }
 
 // --- Repeat -----------------------------------------------------------------
@@ -117,7 +117,7 @@ void Operations::OnRepeatPaused(const LoopEvent& e) {
   op->message = e.message == "e-stop"
                     ? "paused by e-stop; release it, then resume"
                     : "paused by a fault (" + e.message + "); resume once it is cleared";
-  Touch(*op, "paused");
+  Touch(*op, OperationState::kPaused);
 }
 
 void Operations::OnRepeatEnded(const LoopEvent& e) {
@@ -158,7 +158,7 @@ void Operations::EndRefusedRepeat(const LoopEvent& e, Operation& op) {
   }
   op.error = engine::FailedPrecondition(e.message);
   op.message = "the robot refused the repeat: " + e.message;
-  Finish(op, "failed");
+  Finish(op, OperationState::kFailed);
 }
 
 Result<int64_t> Operations::LogRun(const LoopEvent& e, db::RunLog run) {
@@ -188,13 +188,14 @@ bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
       {"viewframe_count", e.viewframe_count},
       {"metrics", nlohmann::json::parse(e.metrics_json, nullptr, false)}};
   const bool reached = e.outcome == RepeatOutcome::kReached;
-  const std::string end_state = reached                     ? "succeeded"
-                                : active_->stop_requested   ? "cancelled"
-                                                            : "failed";
-  if (op.kind != "mission") {
+  const OperationState end_state = reached ? OperationState::kSucceeded
+                                   : active_->stop_requested
+                                       ? OperationState::kCancelled
+                                       : OperationState::kFailed;
+  if (op.kind != OperationKind::kMission) {
     op.result = leg_result;
     op.message = "repeat " + outcome;
-    if (end_state == "failed") {
+    if (end_state == OperationState::kFailed) {
       op.error = engine::FailedPrecondition("the repeat ended " + outcome + " at " +
                                             std::to_string(e.viewframes_reached) + " of " +
                                             std::to_string(e.viewframe_count) + " viewframes");
@@ -210,7 +211,7 @@ bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
                                     {"leg", active_->legs_done},
                                     {"legs", op.legs.size()},
                                     {"route_id", route_id},
-                                    {"state", end_state}});
+                                    {"state", OperationStateName(end_state)}});
   if (reached && active_->legs_done + 1 < static_cast<int>(op.legs.size())) {
     ++active_->legs_done;
     op.message = "leg " + std::to_string(active_->legs_done - 1) + " reached";
@@ -219,7 +220,7 @@ bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
   if (reached) ++active_->legs_done;
   op.message = reached ? "reached the goal of the last leg"
                        : "leg " + std::to_string(active_->legs_done) + " " + outcome;
-  if (end_state == "failed") {
+  if (end_state == OperationState::kFailed) {
     op.error = engine::FailedPrecondition("leg " + std::to_string(active_->legs_done) +
                                           " ended " + outcome);
   }

@@ -17,7 +17,7 @@ namespace ltnav::server::runtime {
 // The active operation's working state; guarded by Operations::mu_.
 struct Operations::Active {
   int64_t id = 0;
-  std::string kind;
+  OperationKind kind = OperationKind::kTeach;
   TeachParams teach;
   int64_t teach_id = 0;  // the library's checkpoint of this teach
   // Repeat and mission: the routes held in use, and the leg now driven.

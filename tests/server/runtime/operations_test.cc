@@ -24,6 +24,15 @@
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::server::runtime {
+
+// Failure messages spell states as the API does.
+void PrintTo(OperationState state, std::ostream* os) {
+  *os << OperationStateName(state);
+}
+void PrintTo(OperationKind kind, std::ostream* os) {
+  *os << OperationKindName(kind);
+}
+
 namespace {
 
 namespace sim = drivers::sim;
@@ -195,7 +204,7 @@ class OperationsTest : public ::testing::Test {
     engine::Result<Operation> stopped = ops_->StopTeach();
     EXPECT_TRUE(stopped.has_value()) << stopped.error().message;
     if (!stopped) return 0;
-    EXPECT_EQ(stopped->state, "succeeded") << stopped->message;
+    EXPECT_EQ(stopped->state, OperationState::kSucceeded) << stopped->message;
     return stopped->route_id.value_or(0);
   }
 
@@ -216,6 +225,27 @@ class OperationsTest : public ::testing::Test {
   std::unique_ptr<RobotLoop> loop_;
   std::unique_ptr<Operations> ops_;
 };
+
+TEST(OperationNamesTest, EveryKindAndStateHasOneSpellingThatParsesBack) {
+  for (OperationKind kind : {OperationKind::kTeach, OperationKind::kRepeat,
+                             OperationKind::kMission}) {
+    EXPECT_EQ(ParseOperationKind(OperationKindName(kind)), kind);
+  }
+  EXPECT_EQ(OperationKindName(OperationKind::kMission), "mission");
+  for (OperationState state :
+       {OperationState::kPending, OperationState::kRunning,
+        OperationState::kPaused, OperationState::kSucceeded,
+        OperationState::kFailed, OperationState::kCancelled}) {
+    EXPECT_EQ(ParseOperationState(OperationStateName(state)), state);
+    EXPECT_EQ(IsTerminal(state), state == OperationState::kSucceeded ||
+                                     state == OperationState::kFailed ||
+                                     state == OperationState::kCancelled);
+  }
+  EXPECT_EQ(OperationStateName(OperationState::kCancelled), "cancelled");
+  EXPECT_EQ(ParseOperationKind("Teach"), std::nullopt);
+  EXPECT_EQ(ParseOperationState(""), std::nullopt);
+  EXPECT_EQ(ParseOperationState("canceled"), std::nullopt);
+}
 
 TEST_F(OperationsTest, TeachByTeleopSavesACompleteRoute) {
   const drivers::PlanarPose start = Truth();
@@ -244,7 +274,7 @@ TEST_F(OperationsTest, CancelledTeachSavesNothing) {
   engine::Result<Operation> cancelled = ops_->CancelTeach();
 
   ASSERT_TRUE(cancelled.has_value());
-  EXPECT_EQ(cancelled->state, "cancelled");
+  EXPECT_EQ(cancelled->state, OperationState::kCancelled);
   EXPECT_TRUE(library_->Run([](db::RouteLibrary& lib) { return lib.ListRoutes(); })->empty());
   EXPECT_TRUE(WaitFor([&] { return ops_->ListInterrupted()->empty(); }));
 }
@@ -254,7 +284,7 @@ TEST_F(OperationsTest, ATeachCutShortByAStopIsResumedAndFinished) {
   DriveStraight(1.2);
   loop_->Stop();  // the server stops mid-teach: the checkpoint stays
   ASSERT_TRUE(WaitFor([&] { return ops_->Get(first)->terminal(); }));
-  EXPECT_EQ(ops_->Get(first)->state, "failed");
+  EXPECT_EQ(ops_->Get(first)->state, OperationState::kFailed);
   loop_->Start();
   const std::vector<db::TeachCheckpoint> interrupted = ops_->ListInterrupted().value();
   ASSERT_EQ(interrupted.size(), 1u);
@@ -268,7 +298,7 @@ TEST_F(OperationsTest, ATeachCutShortByAStopIsResumedAndFinished) {
   engine::Result<Operation> stopped = ops_->StopTeach();
 
   ASSERT_TRUE(stopped.has_value());
-  EXPECT_EQ(stopped->state, "succeeded") << stopped->message;
+  EXPECT_EQ(stopped->state, OperationState::kSucceeded) << stopped->message;
   const db::RouteInfo info =
       library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(*stopped->route_id); })
           .value();
@@ -287,7 +317,7 @@ TEST_F(OperationsTest, RepeatInReverseReachesTheStartAndLogsTheRun) {
   ASSERT_TRUE(op.has_value()) << op.error().message;
   const Operation ended = WaitEnded(op->id);
 
-  EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
   EXPECT_EQ(ended.result["outcome"], "reached");
   EXPECT_LT(Distance(Truth(), start), 0.3) << ended.result.dump();
   auto runs = library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); });
@@ -312,7 +342,7 @@ TEST_F(OperationsTest, TrimmedRepeatLeavesTheStoredRouteAsItWas) {
   ASSERT_TRUE(op.has_value()) << op.error().message;
   const Operation ended = WaitEnded(op->id);
 
-  EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
   const db::RouteInfo after =
       library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); }).value();
   EXPECT_EQ(after.current_version, before.current_version);
@@ -334,7 +364,7 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
 
   engine::Result<Operation> paused = ops_->PauseRepeat();
   ASSERT_TRUE(paused.has_value());
-  EXPECT_EQ(paused->state, "paused");
+  EXPECT_EQ(paused->state, OperationState::kPaused);
   ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
   // Pose and speed from one status, once the loop holds zero: what is left
   // is the ramp-down at the robot's deceleration limit.
@@ -350,10 +380,10 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
   const double ramp_down_m =
       v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) + v / camera_.rate_hz();
   EXPECT_LE(Distance(Truth(), held), ramp_down_m);
-  EXPECT_EQ(ops_->Get(id)->state, "paused");
+  EXPECT_EQ(ops_->Get(id)->state, OperationState::kPaused);
 
   ASSERT_TRUE(ops_->ResumeRepeat().has_value());
-  EXPECT_EQ(WaitEnded(id).state, "succeeded");
+  EXPECT_EQ(WaitEnded(id).state, OperationState::kSucceeded);
 }
 
 TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
@@ -374,7 +404,8 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
 
   EXPECT_EQ(loop_->status().odometry->linear_mps, 0.0);  // latched: at once
   EXPECT_LT(Distance(Truth(), stopped), 1e-6);
-  EXPECT_TRUE(WaitFor([&] { return ops_->Get(id)->state == "paused"; }));
+  EXPECT_TRUE(
+      WaitFor([&] { return ops_->Get(id)->state == OperationState::kPaused; }));
   // Resume is refused while the e-stop holds.
   EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
 
@@ -385,7 +416,7 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
   EXPECT_LT(Distance(Truth(), stopped), 1e-6);
 
   ASSERT_TRUE(ops_->ResumeRepeat().has_value());
-  EXPECT_EQ(WaitEnded(id).state, "succeeded");
+  EXPECT_EQ(WaitEnded(id).state, OperationState::kSucceeded);
 }
 
 TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
@@ -397,7 +428,7 @@ TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
   engine::Result<Operation> stopped = ops_->StopRepeat();
 
   ASSERT_TRUE(stopped.has_value());
-  EXPECT_EQ(stopped->state, "cancelled");
+  EXPECT_EQ(stopped->state, OperationState::kCancelled);
   EXPECT_EQ(stopped->result["outcome"], "aborted");
   EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
                 ->at(0)
@@ -479,9 +510,9 @@ TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
   EXPECT_EQ(op->legs[1].route_id, ab);
   const Operation ended = WaitEnded(op->id);
 
-  EXPECT_EQ(ended.state, "succeeded") << ended.message;
-  EXPECT_EQ(ended.legs[0].state, "succeeded");
-  EXPECT_EQ(ended.legs[1].state, "succeeded");
+  EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
+  EXPECT_EQ(ended.legs[0].state, OperationState::kSucceeded);
+  EXPECT_EQ(ended.legs[1].state, OperationState::kSucceeded);
   EXPECT_EQ(ended.progress, 1.0);
   EXPECT_LT(Distance(Truth(), start), 0.3);
   EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(ab); })->size(),
@@ -531,7 +562,7 @@ class RepeatFaultTest : public OperationsTest {
     EXPECT_EQ(s.commanded.linear_mps, 0.0);
     EXPECT_EQ(s.commanded.angular_radps, 0.0);
     EXPECT_LT(Distance(Truth(), standstill), 1e-3);
-    EXPECT_EQ(ops_->Get(id)->state, "paused");
+    EXPECT_EQ(ops_->Get(id)->state, OperationState::kPaused);
   }
   void CameraFaultPausesAndResumes(OperatorCamera::Fault fault, const char* detail) {
     const int64_t id = RepeatUntilMoving();
@@ -546,7 +577,8 @@ class RepeatFaultTest : public OperationsTest {
     EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
     EXPECT_EQ(faulted.commanded.angular_radps, 0.0);
     EXPECT_THAT(faulted.fault, ::testing::HasSubstr(detail));
-    ASSERT_TRUE(WaitFor([&] { return ops_->Get(id)->state == "paused"; }));
+    ASSERT_TRUE(WaitFor(
+        [&] { return ops_->Get(id)->state == OperationState::kPaused; }));
     EXPECT_THAT(ops_->Get(id)->message, ::testing::HasSubstr(detail));
     // No resume while the camera is still out.
     EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
@@ -556,7 +588,7 @@ class RepeatFaultTest : public OperationsTest {
 
     ASSERT_TRUE(ops_->ResumeRepeat().has_value());
     const Operation ended = WaitEnded(id);
-    EXPECT_EQ(ended.state, "succeeded") << ended.message;
+    EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
   }
 };
 
@@ -580,7 +612,8 @@ TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
   EXPECT_THAT(faulted.fault, ::testing::HasSubstr("base: disconnected"));
   EXPECT_EQ(faulted.base.link, drivers::BaseHealth::Link::kDisconnected);
   EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
-  ASSERT_TRUE(WaitFor([&] { return ops_->Get(id)->state == "paused"; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return ops_->Get(id)->state == OperationState::kPaused; }));
   EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
 
   base_.link = drivers::BaseHealth::Link::kConnected;  // reconnected
@@ -588,7 +621,7 @@ TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
 
   ASSERT_TRUE(ops_->ResumeRepeat().has_value());
   const Operation ended = WaitEnded(id);
-  EXPECT_EQ(ended.state, "succeeded") << ended.message;
+  EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
 }
 
 }  // namespace

@@ -1,0 +1,68 @@
+#pragma once
+
+// One operation of the API (teach, repeat or mission) as the registry in
+// operations.h keeps it: what it is, where it stands, and what it produced.
+// Kinds and states are enums; their spelling in the API, the stream and the
+// logs comes from the Name/Parse pairs below and nowhere else.
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/common/result.h"
+
+namespace ltnav::server::runtime {
+
+enum class OperationKind { kTeach, kRepeat, kMission };
+
+// An operation is running, paused or has ended (succeeded, failed,
+// cancelled). A mission's legs use the same states, and start pending;
+// an operation is never pending (it starts running), a leg never paused.
+enum class OperationState {
+  kPending,
+  kRunning,
+  kPaused,
+  kSucceeded,
+  kFailed,
+  kCancelled,
+};
+
+// "teach", "repeat", "mission".
+std::string_view OperationKindName(OperationKind kind);
+std::optional<OperationKind> ParseOperationKind(std::string_view name);
+// "pending", "running", "paused", "succeeded", "failed", "cancelled".
+std::string_view OperationStateName(OperationState state);
+std::optional<OperationState> ParseOperationState(std::string_view name);
+
+constexpr bool IsTerminal(OperationState state) {
+  return state == OperationState::kSucceeded ||
+         state == OperationState::kFailed ||
+         state == OperationState::kCancelled;
+}
+
+struct OperationLeg {
+  int64_t route_id = 0;
+  bool reverse = false;
+  OperationState state = OperationState::kPending;
+};
+
+struct Operation {
+  int64_t id = 0;
+  OperationKind kind = OperationKind::kTeach;
+  OperationState state = OperationState::kRunning;
+  int64_t created_unix_ms = 0;
+  int64_t updated_unix_ms = 0;
+  double progress = 0.0;  // 0..1
+  std::string message;
+  std::optional<int64_t> route_id;
+  nlohmann::json result;  // null until it succeeded
+  std::optional<engine::Error> error;
+  std::vector<OperationLeg> legs;  // mission only
+  int leg = -1;                    // mission: the leg running
+  bool terminal() const { return IsTerminal(state); }
+};
+
+}  // namespace ltnav::server::runtime
