@@ -1,6 +1,5 @@
 #include "server/api/data_handlers.h"
 
-#include <charconv>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -30,21 +29,13 @@ using runtime::LibraryService;
 constexpr int64_t kMinPlotPx = 200;
 constexpr int64_t kMaxPlotPx = 4000;
 
-// `?key=` as an integer in [min, max], `fallback` when absent; 400 naming
-// the parameter otherwise.
-Result<int64_t> QueryInteger(const Request& request, const std::string& key, int64_t min,
-                             int64_t max, int64_t fallback) {
-  const std::optional<std::string> text = QueryParam(request.query(), key);
-  if (!text) return fallback;
-  int64_t value = 0;
-  const auto [end, ec] = std::from_chars(text->data(), text->data() + text->size(), value);
-  if (text->empty() || ec != std::errc() || end != text->data() + text->size() || value < min ||
-      value > max) {
-    return engine::InvalidArgument("must be an integer in [" + std::to_string(min) + ", " +
-                                       std::to_string(max) + "], got '" + *text + "'",
-                                   "/" + key);
-  }
-  return value;
+// `?key=` as an integer in [min, max] (QueryInteger), `fallback` when absent.
+Result<int64_t> QueryIntegerOr(const Request& request, const std::string& key,
+                               int64_t min, int64_t max, int64_t fallback) {
+  Result<std::optional<int64_t>> value =
+      api::QueryInteger(request, key, min, max);
+  if (!value) return value.error();
+  return value->value_or(fallback);
 }
 
 // `?format=` among `allowed` (the first is the default).
@@ -250,11 +241,14 @@ std::vector<Eigen::Vector2d> RunPath(const json& rows, bool reverse,
 }
 
 Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
-  Result<int64_t> runs = QueryInteger(request, "runs", 0, kMaxPlotRuns, kDefaultPlotRuns);
+  Result<int64_t> runs =
+      QueryIntegerOr(request, "runs", 0, kMaxPlotRuns, kDefaultPlotRuns);
   if (!runs) return ProblemResponse(runs.error());
-  Result<int64_t> width = QueryInteger(request, "width_px", kMinPlotPx, kMaxPlotPx, 1200);
+  Result<int64_t> width =
+      QueryIntegerOr(request, "width_px", kMinPlotPx, kMaxPlotPx, 1200);
   if (!width) return ProblemResponse(width.error());
-  Result<int64_t> height = QueryInteger(request, "height_px", kMinPlotPx, kMaxPlotPx, 900);
+  Result<int64_t> height =
+      QueryIntegerOr(request, "height_px", kMinPlotPx, kMaxPlotPx, 900);
   if (!height) return ProblemResponse(height.error());
   Result<Geometry> g = LoadGeometry(service, id, request);
   if (!g) return ProblemResponse(g.error());

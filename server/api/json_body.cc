@@ -104,18 +104,27 @@ constexpr char kCursorPrefix[] = "after-";
 
 }  // namespace
 
+engine::Result<std::optional<int64_t>> QueryInteger(const Request& request,
+                                                    const std::string& key,
+                                                    int64_t min, int64_t max) {
+  const std::optional<std::string> text = QueryParam(request.query(), key);
+  if (!text) return std::optional<int64_t>();
+  std::optional<int64_t> v = ParseInteger(*text, min, max);
+  if (!v) {
+    return engine::InvalidArgument(
+        "must be an integer in [" + std::to_string(min) + ", " +
+            std::to_string(max) + "], got '" + *text + "'",
+        "/" + key);
+  }
+  return v;
+}
+
 engine::Result<PageRequest> ParsePageRequest(const Request& request) {
   PageRequest page;
-  if (std::optional<std::string> limit = QueryParam(request.query(), "limit")) {
-    std::optional<int64_t> v = ParseInteger(*limit, 1, kMaxPageLimit);
-    if (!v) {
-      return engine::InvalidArgument("must be an integer in [1, " +
-                                         std::to_string(kMaxPageLimit) + "], got '" + *limit +
-                                         "'",
-                                     "/limit");
-    }
-    page.limit = *v;
-  }
+  engine::Result<std::optional<int64_t>> limit =
+      QueryInteger(request, "limit", 1, kMaxPageLimit);
+  if (!limit) return limit.error();
+  if (*limit) page.limit = **limit;
   if (std::optional<std::string> cursor = QueryParam(request.query(), "cursor")) {
     const std::string prefix = kCursorPrefix;
     std::optional<int64_t> id;

@@ -36,6 +36,15 @@ engine::Status RejectUnknownKeys(const nlohmann::json& object,
 // "a=1&b=x" → the decoded value of `key` ('%XX' and '+' decoded), or nullopt.
 std::optional<std::string> QueryParam(const std::string& query, const std::string& key);
 
+// The one reader of an integer in the query: `?key=` as a whole decimal
+// number in [min, max]; nullopt when absent. Anything else (empty, a sign
+// or fraction it cannot hold, out of range, past 64 bits) is kInvalidArgument
+// naming "/<key>": "must be an integer in [min, max], got '<text>'", as the
+// body's integer fields (request_fields.h) say it.
+engine::Result<std::optional<int64_t>> QueryInteger(const Request& request,
+                                                    const std::string& key,
+                                                    int64_t min, int64_t max);
+
 // Pagination of a list (routes, runs, operations): `?limit=` items per page
 // (default kDefaultPageLimit, 1..kMaxPageLimit) and `?cursor=` from the
 // previous page's `next`. A cursor is opaque to clients; it names the last

@@ -1,6 +1,5 @@
 #include "server/api/library_common.h"
 
-#include <charconv>
 #include <limits>
 #include <utility>
 
@@ -23,28 +22,6 @@ json ParametersJson(const LtMap::Options& o) {
           {"rehome_tracked", o.rehome_tracked},
           {"min_homing_landmarks", o.min_homing_landmarks},
           {"budget_bytes", o.budget_bytes}};
-}
-
-// A positive 64-bit integer in the query at `key`; `rule` says what it must
-// be in the error ("a positive integer id").
-Result<std::optional<int64_t>> QueryPositive(const Request& request,
-                                             const std::string& key,
-                                             bool required,
-                                             const std::string& rule) {
-  const std::optional<std::string> text = QueryParam(request.query(), key);
-  if (!text) {
-    if (required) return engine::InvalidArgument("is required", "/" + key);
-    return std::optional<int64_t>();
-  }
-  int64_t value = 0;
-  const auto [end, ec] =
-      std::from_chars(text->data(), text->data() + text->size(), value);
-  if (text->empty() || ec != std::errc() ||
-      end != text->data() + text->size() || value <= 0) {
-    return engine::InvalidArgument("must be " + rule + ", got '" + *text + "'",
-                                   "/" + key);
-  }
-  return std::optional<int64_t>(value);
 }
 
 }  // namespace
@@ -117,14 +94,19 @@ Result<json> ObjectBody(const Request& request, bool empty_ok) {
 
 Result<std::optional<int64_t>> QueryId(const Request& request,
                                        const std::string& key, bool required) {
-  return QueryPositive(request, key, required, "a positive integer id");
+  Result<std::optional<int64_t>> id =
+      QueryInteger(request, key, 1, std::numeric_limits<int64_t>::max());
+  if (id && !*id && required) {
+    return engine::InvalidArgument("is required", "/" + key);
+  }
+  return id;
 }
 
 Result<RequestedVersion> LoadRequestedVersion(db::RouteLibrary& library,
                                               int64_t id,
                                               const Request& request) {
   Result<std::optional<int64_t>> asked =
-      QueryPositive(request, "version", false, "a positive integer");
+      QueryInteger(request, "version", 1, std::numeric_limits<int64_t>::max());
   if (!asked) return asked.error();
   int version = 0;
   if (*asked) {

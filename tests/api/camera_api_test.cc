@@ -4,22 +4,20 @@
 // says which (camera.panorama).
 
 #include <arpa/inet.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "drivers/opencv_camera/sim_renderer.h"
 #include "drivers/sim/world.h"

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -535,6 +536,32 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
   EXPECT_EQ(Routes(), before);
   EXPECT_EQ(Valid(Send("GET", "/api/v1/workspaces"), 200, "workspaces.json"),
             workspaces_before);
+}
+
+// Every integer in a query is refused in the words of a body field, with
+// its own range.
+TEST_F(LibraryApiTest, QueryIntegersAreRefusedInOneWording) {
+  const std::string max = std::to_string(std::numeric_limits<int64_t>::max());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/api/v1/plan?from_workspace_id=abc&to_workspace_id=2",
+       "must be an integer in [1, " + max + "], got 'abc'"},
+      {RoutePath(route_a_, "/tree?version=0"),
+       "must be an integer in [1, " + max + "], got '0'"},
+      {RoutePath(route_a_, "/geometry?version=1.0"),
+       "must be an integer in [1, " + max + "], got '1.0'"},
+      {"/api/v1/routes?limit=5000",
+       "must be an integer in [1, 1000], got '5000'"},
+      {RoutePath(route_a_, "/plot.png?runs=-1"),
+       "must be an integer in [0, 20], got '-1'"},
+  };
+  for (const auto& [target, detail] : cases) {
+    SCOPED_TRACE(target);
+    const HttpResponse r = Send("GET", target);
+    ExpectProblem(r, 400);
+    const json body = json::parse(r.body, nullptr, false);
+    ASSERT_TRUE(body.contains("errors")) << r.body;
+    EXPECT_EQ(body["errors"][0].value("detail", ""), detail) << r.body;
+  }
 }
 
 // --- Routes in use: 409 (in-process, the real handlers and library) --------
