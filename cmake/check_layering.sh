@@ -2,7 +2,8 @@
 # check_layering.sh [ROOT] — fails (exit 1) on an #include that breaks the
 # dependency direction written in cmake/README.md, printing each offending line:
 #   engine  -> std, Eigen, OpenCV (OpenCV only in engine/vision/)
-#   drivers -> engine (+ Boost.Asio for serial/UDP; never db/, server/, Beast, SQLite)
+#   drivers -> engine (+ Boost.Asio for serial/UDP; never db/, server/, Beast, SQLite;
+#              OpenCV only in drivers/camera|render|plot|vision_tools/)
 #   db      -> engine types, SQLite (never drivers/, server/, Boost)
 #   server  -> everything; Boost.Beast only in server/http/ (and never in
 #              server/http/http_server.h, the header the rest of server/ sees)
@@ -30,6 +31,7 @@ forbid engine  'boost/|sqlite3|SQLiteCpp/|nlohmann/' 'engine depends on std, Eig
 forbid engine  'opencv2/'                          'OpenCV only in engine/vision/' '^engine/vision/'
 forbid drivers 'db/|server/'                       'drivers see the engine only'
 forbid drivers 'boost/beast|sqlite3|SQLiteCpp/'    'drivers use no Beast and no SQLite'
+forbid drivers 'opencv2/'                          'OpenCV only in the drivers image folders' '^drivers/(camera|render|plot|vision_tools)/'
 forbid db      'drivers/|server/'                  'db sees engine types only'
 forbid db      'boost/|opencv2/'                   'db uses SQLite, not Boost or OpenCV'
 forbid server  'boost/beast'                       'Beast lives in server/http/ only' '^server/http/'

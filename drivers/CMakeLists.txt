@@ -4,20 +4,18 @@ ltnav_library(NAME drivers
   SRCS
     base_factory.cc
     base_spec.cc
+    camera/image_source.cc
+    camera/jpeg.cc
+    camera/panorama_snapshot.cc
+    camera/vision_camera.cc
     camera_spec.cc
     clock.cc
-    opencv_camera/image_pair_estimate.cc
-    opencv_camera/image_source.cc
-    opencv_camera/jpeg.cc
-    opencv_camera/panorama_snapshot.cc
-    opencv_camera/rendered_camera.cc
-    opencv_camera/route_plot.cc
-    opencv_camera/sim_renderer.cc
-    opencv_camera/vision_bench.cc
-    opencv_camera/vision_camera.cc
     p2os/p2os_base.cc
     p2os/packet.cc
     p2os/sip.cc
+    plot/route_plot.cc
+    render/rendered_camera.cc
+    render/sim_renderer.cc
     sim/change.cc
     sim/descriptor_model.cc
     sim/experiment.cc
@@ -32,6 +30,8 @@ ltnav_library(NAME drivers
     sim/world.cc
     teach_odometry.cc
     udp/udp_base.cc
+    vision_tools/image_pair_estimate.cc
+    vision_tools/vision_bench.cc
   PUBLIC_DEPS ltnav::engine
   PRIVATE_DEPS Boost::boost Threads::Threads nlohmann_json::nlohmann_json
     opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio

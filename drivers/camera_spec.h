@@ -2,7 +2,7 @@
 
 // Which camera to read, as configuration names it: "sim" (the simulator's,
 // with base "sim"), "render" (the simulator's world drawn as images and
-// seen through the vision pipeline, drivers/opencv_camera/rendered_camera.h;
+// seen through the vision pipeline, drivers/render/rendered_camera.h;
 // with base "sim" too), "none" (no camera: a hardware base holds still),
 // "replay:PATH" (an image folder or video file at the camera rate) or
 // "capture:DEVICE" (a V4L2 index such as 0, or a stream URL).

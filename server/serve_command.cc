@@ -9,10 +9,10 @@
 #include <iostream>
 
 #include "drivers/base_factory.h"
+#include "drivers/camera/panorama_snapshot.h"
+#include "drivers/camera/vision_camera.h"
 #include "drivers/camera_spec.h"
 #include "drivers/clock.h"
-#include "drivers/opencv_camera/panorama_snapshot.h"
-#include "drivers/opencv_camera/vision_camera.h"
 #include "engine/vision/ring_calibration.h"
 #include "server/api/auth.h"
 #include "server/api/camera_handlers.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/render/rendered_camera.h"
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/world.h"
 

@@ -60,11 +60,11 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/world_test.cc
     drivers/teach_odometry_test.cc
     drivers/udp/udp_base_test.cc
-    drivers/opencv_camera/image_pair_estimate_test.cc
-    drivers/opencv_camera/image_source_test.cc
-    drivers/opencv_camera/route_plot_test.cc
-    drivers/opencv_camera/sim_renderer_test.cc
-    drivers/opencv_camera/vision_camera_test.cc
+    drivers/camera/image_source_test.cc
+    drivers/camera/vision_camera_test.cc
+    drivers/plot/route_plot_test.cc
+    drivers/render/sim_renderer_test.cc
+    drivers/vision_tools/image_pair_estimate_test.cc
   DEPS ltnav::drivers util opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 ltnav_test(NAME db_test LABELS unit db

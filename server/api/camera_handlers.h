@@ -9,7 +9,7 @@
 #include <functional>
 
 #include "drivers/clock.h"
-#include "drivers/opencv_camera/panorama_snapshot.h"
+#include "drivers/camera/panorama_snapshot.h"
 #include "engine/common/result.h"
 #include "server/api/route_table.h"
 

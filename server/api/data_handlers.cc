@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "db/route_library.h"
-#include "drivers/opencv_camera/route_plot.h"
+#include "drivers/plot/route_plot.h"
 #include "engine/ltmap/lt_map.h"
 #include "server/api/json_body.h"
 #include "server/api/problem.h"

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "drivers/clock.h"
-#include "drivers/opencv_camera/vision_bench.h"
 #include "drivers/sim/world.h"
+#include "drivers/vision_tools/vision_bench.h"
 #include "server/cli/flags.h"
 #include "server/cli/vision_command.h"
 #include "server/serve_command.h"

@@ -17,8 +17,8 @@
 #include <string>
 #include <vector>
 
-#include "drivers/opencv_camera/rendered_camera.h"
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/rendered_camera.h"
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/descriptor_model.h"
 #include "drivers/sim/omni_camera.h"
 #include "drivers/sim/pure_pursuit.h"

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "drivers/opencv_camera/rendered_camera.h"
-#include "drivers/opencv_camera/route_plot.h"
+#include "drivers/plot/route_plot.h"
+#include "drivers/render/rendered_camera.h"
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
 #include "engine/common/angles.h"

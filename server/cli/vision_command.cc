@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "drivers/opencv_camera/image_pair_estimate.h"
+#include "drivers/vision_tools/image_pair_estimate.h"
 #include "engine/common/angles.h"
 #include "engine/vision/ring_calibration.h"
 #include "server/cli/flags.h"

@@ -21,7 +21,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/world.h"
 #include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"

@@ -15,7 +15,7 @@
 #include <string>
 #include <utility>
 
-#include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/render/rendered_camera.h"
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
 #include "engine/teach_repeat/repeater.h"

@@ -20,12 +20,14 @@ expect_fail engine/zinf/x.cc '#include "server/api/router.h"'
 expect_fail engine/ltmap/x.h '#include <boost/asio.hpp>'
 expect_fail engine/ltmap/x.cc '#include <opencv2/core.hpp>'
 expect_fail drivers/sim/x.cc '#include "db/database.h"'
+expect_fail drivers/sim/x.cc '#include <opencv2/core.hpp>'
 expect_fail db/x.cc '  #  include "server/log.h"'
 expect_fail server/api/x.cc '#include <boost/beast/http.hpp>'
 expect_fail server/http/http_server.h '#include <boost/beast/core.hpp>'
 
-rm -rf "$tmp"/*; mkdir -p "$tmp/engine/vision" "$tmp/server/http"
+rm -rf "$tmp"/*; mkdir -p "$tmp/engine/vision" "$tmp/server/http" "$tmp/drivers/render"
 echo '#include <opencv2/core.hpp>' > "$tmp/engine/vision/ok.cc"
+echo '#include <opencv2/imgproc.hpp>' > "$tmp/drivers/render/ok.cc"
 echo '#include <boost/beast/http.hpp>' > "$tmp/server/http/ok.cc"
 echo '#include <boost/beast/websocket.hpp>' > "$tmp/server/http/websocket_session.h"
 "$script" "$tmp" >/dev/null || { echo "FAIL: allowed includes were refused"; exit 1; }

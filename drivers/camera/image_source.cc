@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/image_source.h"
+#include "drivers/camera/image_source.h"
 
 #include <opencv2/imgcodecs.hpp>
 

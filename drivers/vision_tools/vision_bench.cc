@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/vision_bench.h"
+#include "drivers/vision_tools/vision_bench.h"
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -7,8 +7,8 @@
 #include <cmath>
 #include <utility>
 
-#include "drivers/opencv_camera/image_source.h"
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/camera/image_source.h"
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"

@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/vision_camera.h"
+#include "drivers/camera/vision_camera.h"
 
 #include <gtest/gtest.h>
 
@@ -11,8 +11,8 @@
 #include <thread>
 #include <vector>
 
-#include "drivers/opencv_camera/panorama_snapshot.h"
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/camera/panorama_snapshot.h"
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/world.h"
 #include "engine/common/angles.h"
 #include "engine/vision/ring_calibration.h"

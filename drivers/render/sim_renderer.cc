@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/sim_renderer.h"
 
 #include <opencv2/imgproc.hpp>
 

@@ -6,7 +6,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "drivers/opencv_camera/panorama_snapshot.h"
+#include "drivers/camera/panorama_snapshot.h"
 #include "engine/common/result.h"
 
 namespace ltnav::drivers {

@@ -3,8 +3,8 @@
 // Camera image sources behind the vision front-end: an image
 // folder or a video file replayed at a given rate, and an OpenCV capture
 // device (V4L2 index or URL) that reconnects when the stream drops. OpenCV
-// is allowed here (camera driver); nothing outside drivers/opencv_camera
-// and engine/vision includes this header.
+// is allowed here (camera driver); only the drivers' image folders (camera/,
+// vision_tools/) and the tests include this header.
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>

@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/vision_camera.h"
+#include "drivers/camera/vision_camera.h"
 
 #include <opencv2/core.hpp>
 
@@ -6,8 +6,8 @@
 #include <optional>
 #include <utility>
 
-#include "drivers/opencv_camera/image_source.h"
-#include "drivers/opencv_camera/jpeg.h"
+#include "drivers/camera/image_source.h"
+#include "drivers/camera/jpeg.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/ring_calibration.h"
 #include "engine/vision/ring_estimator.h"

@@ -8,8 +8,8 @@
 #include <string>
 
 #include "drivers/camera.h"
+#include "drivers/camera/panorama_snapshot.h"
 #include "drivers/clock.h"
-#include "drivers/opencv_camera/panorama_snapshot.h"
 #include "engine/common/result.h"
 
 namespace ltnav::drivers {

@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/sim_renderer.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -11,10 +11,10 @@
 #include <vector>
 
 #include "drivers/clock.h"
-#include "drivers/opencv_camera/rendered_camera.h"
-#include "drivers/opencv_camera/vision_bench.h"
+#include "drivers/render/rendered_camera.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
+#include "drivers/vision_tools/vision_bench.h"
 #include "engine/common/angles.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"

@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/image_pair_estimate.h"
+#include "drivers/vision_tools/image_pair_estimate.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/route_plot.h"
+#include "drivers/plot/route_plot.h"
 
 #include <gtest/gtest.h>
 

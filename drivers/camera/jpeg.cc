@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/jpeg.h"
+#include "drivers/camera/jpeg.h"
 
 #include <opencv2/imgcodecs.hpp>
 

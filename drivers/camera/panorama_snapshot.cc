@@ -1,12 +1,12 @@
-#include "drivers/opencv_camera/panorama_snapshot.h"
+#include "drivers/camera/panorama_snapshot.h"
 
 #include <opencv2/core.hpp>
 
 #include <mutex>
 #include <utility>
 
-#include "drivers/opencv_camera/jpeg.h"
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/camera/jpeg.h"
+#include "drivers/render/sim_renderer.h"
 
 namespace ltnav::drivers {
 

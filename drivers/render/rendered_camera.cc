@@ -1,10 +1,10 @@
-#include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/render/rendered_camera.h"
 
 #include <opencv2/core.hpp>
 
 #include <utility>
 
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/random.h"
 #include "engine/vision/front_end.h"
 

@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/image_pair_estimate.h"
+#include "drivers/vision_tools/image_pair_estimate.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 
 #include <cmath>
 
-#include "drivers/opencv_camera/vision_bench.h"
+#include "drivers/vision_tools/vision_bench.h"
 #include "engine/common/angles.h"
 #include "tests/support/temp_dir.h"
 
