@@ -55,12 +55,9 @@ double RenderedCamera::rate_hz() const {
 
 engine::Result<engine::Observation> RenderedCamera::Next(
     engine::Duration timeout) {
-  const engine::Timestamp frame = simulator_.next_frame_time();
-  if (frame - simulator_.now() > timeout) {
-    simulator_.AdvanceTo(simulator_.now() + timeout);
-    if (pacer_ != nullptr) pacer_->WaitUntil(simulator_.now());
-    return engine::Error{engine::ErrorCode::kDeadlineExceeded,
-                         "no simulated frame within the timeout", ""};
+  if (engine::Status due = sim::AwaitFrame(simulator_, pacer_, timeout);
+      !due) {
+    return due.error();
   }
   simulator_.CaptureFrame(impl_->simulated, truth_);
   truth_.landmarks.clear();

@@ -30,13 +30,20 @@ void Pacer::WaitUntil(engine::Timestamp sim_time) {
   if (due > wall_now) sleep_(due - wall_now);
 }
 
+engine::Status AwaitFrame(Simulator& simulator, Pacer* pacer,
+                          engine::Duration timeout) {
+  if (simulator.next_frame_time() - simulator.now() <= timeout) {
+    return engine::OkStatus();
+  }
+  simulator.AdvanceTo(simulator.now() + timeout);
+  if (pacer != nullptr) pacer->WaitUntil(simulator.now());
+  return engine::Error{engine::ErrorCode::kDeadlineExceeded,
+                       "no simulated frame within the timeout", ""};
+}
+
 engine::Result<engine::Observation> SimCamera::Next(engine::Duration timeout) {
-  const engine::Timestamp frame = simulator_.next_frame_time();
-  if (frame - simulator_.now() > timeout) {
-    simulator_.AdvanceTo(simulator_.now() + timeout);
-    if (pacer_ != nullptr) pacer_->WaitUntil(simulator_.now());
-    return engine::Error{engine::ErrorCode::kDeadlineExceeded,
-                         "no simulated frame within the timeout", ""};
+  if (engine::Status due = AwaitFrame(simulator_, pacer_, timeout); !due) {
+    return due.error();
   }
   engine::Observation observation;
   simulator_.CaptureFrame(observation, truth_);

@@ -38,6 +38,16 @@ class Pacer {
   engine::Timestamp sim_origin_{};
 };
 
+// The deadline of a camera that takes the simulator's frames (SimCamera,
+// RenderedCamera), the first step of its Next(timeout): OK when the next
+// frame is at most `timeout` away (the caller then takes it with
+// Simulator::CaptureFrame and paces to its stamp once it is ready);
+// otherwise advances the simulation by `timeout`, holds it to `pacer` (may
+// be null) and returns kDeadlineExceeded, as a real camera that waited
+// that long for nothing would.
+engine::Status AwaitFrame(Simulator& simulator, Pacer* pacer,
+                          engine::Duration timeout);
+
 // Robot-loop only. Holds `simulator` (and `pacer`, may be null) by
 // reference; both must outlive it.
 class SimCamera final : public CameraSource {

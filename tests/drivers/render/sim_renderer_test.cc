@@ -268,6 +268,28 @@ TEST(RenderedCamera, TakesTheSimulatorsFramesThroughTheFrontEnd) {
   EXPECT_FALSE(camera->Next(std::chrono::milliseconds(1)).has_value());
 }
 
+TEST(RenderedCamera, NoFrameWithinTheTimeoutAdvancesByItAndRendersNothing) {
+  const sim::World world = IndoorLab();
+  sim::Simulator simulator(world, sim::SimulatorOptions{}, /*seed=*/3);
+  RenderedCameraOptions options;
+  options.ring = false;
+  std::unique_ptr<RenderedCamera> camera =
+      RenderedCamera::Create(simulator, options).value();
+  ASSERT_TRUE(camera->Next(std::chrono::seconds(1)).has_value());  // 0 s
+
+  const engine::Result<engine::Observation> early =
+      camera->Next(std::chrono::milliseconds(50));
+
+  ASSERT_FALSE(early.has_value());
+  EXPECT_EQ(early.error().code, engine::ErrorCode::kDeadlineExceeded);
+  EXPECT_EQ(simulator.now().time_since_epoch(), std::chrono::milliseconds(50));
+  EXPECT_EQ(camera->frames(), 1);
+  const engine::Result<engine::Observation> next =
+      camera->Next(std::chrono::seconds(1));
+  ASSERT_TRUE(next.has_value()) << next.error().message;
+  EXPECT_EQ(next->stamp.time_since_epoch(), simulator.frame_period());
+}
+
 TEST(VisionBench, RendersTheTeachPathOfAWorld) {
   VisionBenchOptions options;
   options.render_world = LTNAV_SOURCE_DIR;

@@ -132,6 +132,38 @@ TEST(SimCamera, ShortTimeoutAdvancesTimeAndReportsDeadlineExceeded) {
   EXPECT_EQ(next->stamp.time_since_epoch(), milliseconds(200));
 }
 
+TEST(AwaitFrame, AFrameWithinTheTimeoutIsDueAndTimeStandsStill) {
+  const World world = TestWorld();
+  Simulator sim(world, SimulatorOptions{}, /*seed=*/1);
+  ASSERT_TRUE(SimCamera(sim).Next(kFrameTimeout).has_value());  // 0 s
+
+  EXPECT_TRUE(AwaitFrame(sim, nullptr, milliseconds(200)).has_value());
+  EXPECT_EQ(sim.now().time_since_epoch(), milliseconds(0));
+}
+
+TEST(AwaitFrame, NoFrameWithinTheTimeoutAdvancesByItAndPacesToIt) {
+  ManualClock wall;
+  std::vector<engine::Duration> sleeps;
+  Pacer pacer(wall, /*real_time_factor=*/1.0, [&](engine::Duration d) {
+    sleeps.push_back(d);
+    wall.Advance(d);
+  });
+  const World world = TestWorld();
+  Simulator sim(world, SimulatorOptions{}, /*seed=*/1);
+  ASSERT_TRUE(SimCamera(sim, &pacer).Next(kFrameTimeout).has_value());
+
+  const engine::Status first = AwaitFrame(sim, &pacer, milliseconds(50));
+  const engine::Status second = AwaitFrame(sim, &pacer, milliseconds(50));
+
+  ASSERT_FALSE(first.has_value());
+  EXPECT_EQ(first.error().code, engine::ErrorCode::kDeadlineExceeded);
+  ASSERT_FALSE(second.has_value());
+  EXPECT_EQ(sim.now().time_since_epoch(), milliseconds(100));
+  EXPECT_EQ(sim.next_frame_time().time_since_epoch(), milliseconds(200));
+  EXPECT_EQ(sleeps, (std::vector<engine::Duration>{milliseconds(50),
+                                                   milliseconds(50)}));
+}
+
 TEST(Pacer, HoldsSimulatedTimeToTheWallClockTimesTheFactor) {
   ManualClock wall;
   std::vector<engine::Duration> sleeps;
