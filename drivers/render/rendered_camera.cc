@@ -55,8 +55,7 @@ double RenderedCamera::rate_hz() const {
 
 engine::Result<engine::Observation> RenderedCamera::Next(
     engine::Duration timeout) {
-  if (engine::Status due = sim::AwaitFrame(simulator_, pacer_, timeout);
-      !due) {
+  if (engine::Status due = sim::AwaitFrame(simulator_, pacer_, timeout); !due) {
     return due.error();
   }
   simulator_.CaptureFrame(impl_->simulated, truth_);
