@@ -4,22 +4,24 @@
 // says which (camera.panorama).
 
 #include <arpa/inet.h>
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include "drivers/opencv_camera/sim_renderer.h"
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/world.h"
 #include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
