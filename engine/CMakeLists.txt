@@ -18,6 +18,7 @@ ltnav_library(NAME engine
     ltmap/similarity.cc
     ltmap/synthetic_route.cc
     teach_repeat/repeater.cc
+    teach_repeat/route_frame.cc
     teach_repeat/teacher.cc
     teach_repeat/viewframe_trigger.cc
     vision/features.cc

@@ -17,6 +17,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/ltmap/lt_map_value_test.cc
     engine/ltmap/similarity_test.cc
     engine/teach_repeat/repeater_test.cc
+    engine/teach_repeat/route_frame_test.cc
     engine/teach_repeat/teacher_test.cc
     engine/teach_repeat/viewframe_trigger_test.cc
     engine/vision/features_test.cc

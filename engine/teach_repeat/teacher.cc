@@ -7,6 +7,8 @@
 #include <utility>
 
 #include "engine/common/check.h"
+#include "engine/common/angles.h"
+#include "engine/common/validate.h"
 #include "engine/geometry/rotation.h"
 #include "engine/ltmap/similarity.h"
 
@@ -17,142 +19,38 @@ constexpr double kUnitNormTol = 1e-6;
 // Gauss-Newton steps of the ground-motion refinement (it converges in a few).
 constexpr int kGroundMotionIterations = 20;
 
-double YawOf(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
-
-double WrapAngle(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
-
-// The rotation about the vertical (the route frame's z) by `yaw_rad`.
-Eigen::Matrix3d RotationZ(double yaw_rad) {
-  return RotationFromAxisAngle(Eigen::Vector3d::UnitZ(), yaw_rad);
-}
-
-// Ground motion between two views from matched bearings: the rotation about
-// the vertical and the horizontal direction of travel that make every
-// landmark coplanar with the two view points (the epipolar constraint
-// d · (a × t) = 0 with a the reference bearing, d the current one turned
-// into the reference frame and t the travel direction), each residual
-// normalised by its predicted standard deviation (Sampson) and weighted by
-// Cauchy, Gauss-Newton to convergence from `rotation` and `t`. Returns
-// false (inputs unchanged) when the normal equations are singular.
-bool RefineGroundMotion(const std::vector<BearingMatch>& matches,
-                        const std::vector<int>& points, double noise_rad,
-                        double cauchy_sigmas, int max_iterations,
-                        Eigen::Matrix3d& rotation, Eigen::Vector3d& t) {
-  if (points.size() < 3) return false;
-  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
-  Eigen::Matrix3d r = RotationZ(YawOf(rotation));
-  Eigen::Vector3d tt(t.x(), t.y(), 0.0);
-  if (tt.norm() < 1e-9) return false;
-  tt.normalize();
-  const double noise2 = noise_rad * noise_rad;
-  const double c2 = cauchy_sigmas * cauchy_sigmas;
-  for (int iteration = 0; iteration < max_iterations; ++iteration) {
-    Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
-    Eigen::Vector2d g = Eigen::Vector2d::Zero();
-    const Eigen::Vector3d dt_dalpha = z.cross(tt);
-    for (int i : points) {
-      const Eigen::Vector3d& a = matches[i].bearing_in_reference;
-      const Eigen::Vector3d d = r * matches[i].bearing_in_current;
-      const Eigen::Vector3d a_x_t = a.cross(tt);
-      const double e = d.dot(a_x_t);
-      const Eigen::Vector3d grad_d = a_x_t - a_x_t.dot(d) * d;
-      const Eigen::Vector3d t_x_d = tt.cross(d);
-      const Eigen::Vector3d grad_a = t_x_d - t_x_d.dot(a) * a;
-      const double s2 = noise2 * (grad_d.squaredNorm() + grad_a.squaredNorm());
-      if (s2 < 1e-18) continue;
-      const double info = 1.0 / s2;
-      const double w = matches[i].weight * info / (1.0 + e * e * info / c2);
-      const Eigen::Vector2d j(d.cross(a_x_t).dot(z),
-                              d.dot(a.cross(dt_dalpha)));
-      h += w * j * j.transpose();
-      g += w * j * e;
-    }
-    if (!(h.determinant() > 1e-12 * (1.0 + h.squaredNorm()))) return false;
-    const Eigen::Vector2d step = h.ldlt().solve(-g);
-    if (!step.allFinite()) return false;
-    r = RotationZ(step(0)) * r;
-    tt = RotationZ(step(1)) * tt;
-    if (std::abs(step(0)) < 1e-7 && std::abs(step(1)) < 1e-7) break;
-  }
-  rotation = r;
-  t = tt;
-  return true;
-}
-
-Status Prefixed(Status status, const std::string& prefix) {
-  if (status) return status;
-  Error error = status.error();
-  error.pointer = prefix + error.pointer;
-  error.message = prefix.substr(1) + "." + error.message;
-  return error;
-}
+double WrapAngle(double a) { return std::remainder(a, 2.0 * kPi); }
 
 }  // namespace
 
 Status TeacherOptions::Validate() const {
-  if (Status s = Prefixed(match.Validate(), "/match"); !s) return s;
-  if (Status s = Prefixed(zinf.Validate(), "/zinf"); !s) return s;
-  if (Status s = Prefixed(map.Validate(), "/map"); !s) return s;
-  if (Status s = ViewframeTriggerOptions::Validate(); !s) return s;
-  if (!(huber_b > 0.0) || !std::isfinite(huber_b)) {
-    return InvalidArgument(
-        "huber_b must be finite and > 0, got " + std::to_string(huber_b),
-        "/huber_b");
-  }
-  if (max_missed_frames < 0) {
-    return InvalidArgument(
-        "max_missed_frames must be >= 0, got " + std::to_string(max_missed_frames),
-        "/max_missed_frames");
-  }
-  if (!(max_stored_parallax_rad > 0.0)) {
-    return InvalidArgument("max_stored_parallax_rad must be > 0, got " +
-                               std::to_string(max_stored_parallax_rad),
-                           "/max_stored_parallax_rad");
-  }
-  if (route_link_viewframes < 1) {
-    return InvalidArgument("route_link_viewframes must be >= 1, got " +
-                               std::to_string(route_link_viewframes),
-                           "/route_link_viewframes");
-  }
-  if (!(route_link_gate_rad > 0.0) || !std::isfinite(route_link_gate_rad)) {
-    return InvalidArgument("route_link_gate_rad must be finite and > 0, got " +
-                               std::to_string(route_link_gate_rad),
-                           "/route_link_gate_rad");
-  }
-  if (route_link_min_matches < 1) {
-    return InvalidArgument("route_link_min_matches must be >= 1, got " +
-                               std::to_string(route_link_min_matches),
-                           "/route_link_min_matches");
-  }
-  if (!(odometry_yaw_gate_rad > 0.0) || !std::isfinite(odometry_yaw_gate_rad)) {
-    return InvalidArgument("odometry_yaw_gate_rad must be finite and > 0, got " +
-                               std::to_string(odometry_yaw_gate_rad),
-                           "/odometry_yaw_gate_rad");
-  }
-  if (!(odometry_yaw_gate_per_m >= 0.0) || !std::isfinite(odometry_yaw_gate_per_m)) {
-    return InvalidArgument("odometry_yaw_gate_per_m must be finite and >= 0, got " +
-                               std::to_string(odometry_yaw_gate_per_m),
-                           "/odometry_yaw_gate_per_m");
-  }
-  if (!(odometry_yaw_gate_per_rad >= 0.0) || !std::isfinite(odometry_yaw_gate_per_rad)) {
-    return InvalidArgument("odometry_yaw_gate_per_rad must be finite and >= 0, got " +
-                               std::to_string(odometry_yaw_gate_per_rad),
-                           "/odometry_yaw_gate_per_rad");
-  }
-  if (gap_fill.top_levels < 0 || gap_fill.max_hamming_bits < 0 ||
-      gap_fill.max_hamming_bits > 512 ||
-      !(gap_fill.max_angle_rad >= 0.0 && gap_fill.max_angle_rad < 3.14159265358979323846)) {
-    return InvalidArgument(
-        "gap_fill needs top_levels >= 0, max_hamming_bits in [0, 512] and "
-        "max_angle_rad in [0, pi)",
-        "/gap_fill");
-  }
-  if (min_viewframe_landmarks < 1) {
-    return InvalidArgument("min_viewframe_landmarks must be >= 1, got " +
-                               std::to_string(min_viewframe_landmarks),
-                           "/min_viewframe_landmarks");
-  }
-  return OkStatus();
+  return FirstError({
+      Nested("match", match.Validate()),
+      Nested("zinf", zinf.Validate()),
+      Nested("map", map.Validate()),
+      ViewframeTriggerOptions::Validate(),
+      RequirePositive("huber_b", huber_b),
+      RequireAtLeast("max_missed_frames", max_missed_frames, 0),
+      RequireInRange("max_stored_parallax_rad", max_stored_parallax_rad,
+                     OpenClosed(0.0, kPi).Shown("0", "π")),
+      RequireAtLeast("route_link_viewframes", route_link_viewframes, 1),
+      RequirePositive("route_link_gate_rad", route_link_gate_rad),
+      RequireAtLeast("route_link_min_matches", route_link_min_matches, 1),
+      RequirePositive("odometry_yaw_gate_rad", odometry_yaw_gate_rad),
+      RequireNonNegative("odometry_yaw_gate_per_m", odometry_yaw_gate_per_m),
+      RequireNonNegative("odometry_yaw_gate_per_rad",
+                         odometry_yaw_gate_per_rad),
+      Nested("odometry_yaw", odometry_yaw.Validate()),
+      RequirePositive("vision_yaw_variance_scale", vision_yaw_variance_scale),
+      RequirePositive("odometry_fusion_gate_sigmas",
+                      odometry_fusion_gate_sigmas),
+      RequireAtLeast("gap_fill.top_levels", gap_fill.top_levels, 0),
+      RequireInRange("gap_fill.max_hamming_bits", gap_fill.max_hamming_bits,
+                     0, 512),
+      RequireInRange("gap_fill.max_angle_rad", gap_fill.max_angle_rad,
+                     ClosedOpen(0.0, kPi).Shown("0", "π")),
+      RequireAtLeast("min_viewframe_landmarks", min_viewframe_landmarks, 1),
+  });
 }
 
 Result<Teacher> Teacher::Create(const TeacherOptions& options, uint64_t seed) {
@@ -222,21 +120,41 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
       map_(std::move(map)),
       tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed),
-      trigger_(options, options.max_missed_frames + 1) {}
+      trigger_(options, options.max_missed_frames + 1),
+      fusion_(options.odometry_yaw, options.odometry_fusion_gate_sigmas) {}
 
 Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
-                                      const ZinfEstimate& estimate) const {
+                                      const ZinfEstimate& estimate,
+                                      double* yaw_variance_rad2) const {
+  const double noise = options_.zinf.bearing_noise_rad;
+  // Without the ground-motion refinement: the yaw of a rotation fitted to
+  // the far set alone (horizontal bearings, noise on both sides).
+  if (yaw_variance_rad2 != nullptr) {
+    *yaw_variance_rad2 =
+        2.0 * noise * noise /
+        std::max<double>(1.0, static_cast<double>(estimate.far_inliers.size()));
+  }
   if (!options_.ground_motion) return estimate.reference_from_current;
-  Eigen::Matrix3d rotation = RotationZ(YawOf(estimate.reference_from_current));
+  Eigen::Matrix3d rotation =
+      RotationAboutVertical(YawOfRotation(estimate.reference_from_current));
   if (!estimate.has_homing_direction()) return rotation;
   std::vector<int> points = estimate.far_inliers;
   points.insert(points.end(), estimate.near_inliers.begin(),
                 estimate.near_inliers.end());
   Eigen::Vector3d t = estimate.homing_direction_in_reference;
-  RefineGroundMotion(matches, points, options_.zinf.bearing_noise_rad,
-                     options_.zinf.translation_threshold_sigmas,
-                     kGroundMotionIterations, rotation, t);
+  double variance = 0.0;
+  if (RefineGroundMotion(matches, points, noise,
+                         options_.zinf.translation_threshold_sigmas,
+                         kGroundMotionIterations, rotation, t, variance) &&
+      yaw_variance_rad2 != nullptr) {
+    *yaw_variance_rad2 = variance;
+  }
   return rotation;
+}
+
+bool Teacher::FusingOdometry() const {
+  return options_.odometry_yaw_fusion && options_.ground_motion && odometry_ &&
+         viewframe_odometry_;
 }
 
 bool Teacher::YawAgreesWithOdometry(
@@ -251,7 +169,7 @@ bool Teacher::YawAgreesWithOdometry(
   const double driven = std::hypot(odometry_->x_m - reference_odometry->x_m,
                                    odometry_->y_m - reference_odometry->y_m);
   const double vision =
-      WrapAngle(YawOf(route_from_body) - YawOf(route_from_reference));
+      WrapAngle(YawOfRotation(route_from_body) - YawOfRotation(route_from_reference));
   const double gate = options_.odometry_yaw_gate_rad +
                       options_.odometry_yaw_gate_per_m * driven +
                       options_.odometry_yaw_gate_per_rad * std::abs(wheels);
@@ -284,6 +202,18 @@ Result<TeachStep> Teacher::Observe(
   last_position_ = position_in_route;
   previous_odometry_ = odometry_;
   odometry_ = odometry;
+  // The wheels' travel since the previous frame, for the fusion: the
+  // signed distance along the previous heading and the signed turn.
+  const bool fuse = FusingOdometry();
+  if (fuse && previous_odometry_) {
+    const double c = std::cos(previous_odometry_->yaw_rad);
+    const double s = std::sin(previous_odometry_->yaw_rad);
+    fusion_.AddWheels(
+        c * (odometry_->x_m - previous_odometry_->x_m) +
+            s * (odometry_->y_m - previous_odometry_->y_m),
+        WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
+  }
+  fusion_vision_.reset();
 
   TeachStep step;
   // Rotation against the last viewframe: the landmarks tracked since.
@@ -306,6 +236,8 @@ Result<TeachStep> Teacher::Observe(
   Eigen::Matrix3d viewframe_from_body = Eigen::Matrix3d::Identity();
   // The rotation the route frame chains (Z∞'s, or refined as ground motion).
   Eigen::Matrix3d route_link_rotation = Eigen::Matrix3d::Identity();
+  // Its yaw and the yaw's variance, for the fusion with the wheels.
+  std::optional<OdometryYawFusion::Increment> vision_link;
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
@@ -327,7 +259,11 @@ Result<TeachStep> Teacher::Observe(
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
                      estimate->near_inliers.end());
-      route_link_rotation = LinkRotation(matches, *estimate);
+      double variance = 0.0;
+      route_link_rotation = LinkRotation(matches, *estimate, &variance);
+      vision_link = OdometryYawFusion::Increment{
+          YawOfRotation(route_link_rotation),
+          options_.vision_yaw_variance_scale * variance};
     }
   }
   // 1. The route frame through every kept viewframe that still shares
@@ -344,7 +280,7 @@ Result<TeachStep> Teacher::Observe(
     };
     std::vector<Through> through;
     if (have_rotation) {
-      through.push_back({YawOf(route_from_viewframe_ * route_link_rotation),
+      through.push_back({YawOfRotation(route_from_viewframe_ * route_link_rotation),
                          static_cast<double>(inliers.size())});
     }
     for (const LinkViewframe& link : links_) {
@@ -366,7 +302,7 @@ Result<TeachStep> Teacher::Observe(
                                  link.odometry)) {
         continue;
       }
-      through.push_back({YawOf(linked_route),
+      through.push_back({YawOfRotation(linked_route),
                          static_cast<double>(estimate->far_inliers.size() +
                                              estimate->near_inliers.size())});
     }
@@ -386,7 +322,7 @@ Result<TeachStep> Teacher::Observe(
         sum_w += t.weight;
         ++used;
       }
-      const Eigen::Matrix3d averaged = RotationZ(base.yaw + sum / sum_w);
+      const Eigen::Matrix3d averaged = RotationAboutVertical(base.yaw + sum / sum_w);
       if (used > 1 && YawAgreesWithOdometry(averaged, route_from_previous_,
                                             previous_odometry_)) {
         route_from_body_ = averaged;
@@ -395,7 +331,22 @@ Result<TeachStep> Teacher::Observe(
       }
     }
   }
-  // 2. Chaining from the last viewframe.
+  // 2. Chaining from the last viewframe, fused with the wheels' turn since
+  // it when the base reports odometry (odometry_yaw_fusion).
+  if (!have_route && fuse && rotation_established_) {
+    step.odometry_yaw_stddev_rad = std::sqrt(fusion_.Wheels().variance_rad2);
+    OdometryYawFusion::Increment fused = fusion_.Wheels();
+    if (vision_link) {
+      step.vision_yaw_stddev_rad = std::sqrt(vision_link->variance_rad2);
+      bool used = false;
+      fused = fusion_.Fuse(*vision_link, &used);
+      if (used) fusion_vision_ = vision_link;
+      step.odometry_gated_vision = !used;
+    }
+    route_from_body_ = route_from_viewframe_ * RotationAboutVertical(fused.yaw_rad);
+    have_route = true;
+    step.odometry_fused = true;
+  }
   if (!have_route && have_rotation) {
     const Eigen::Matrix3d chained =
         route_from_viewframe_ * route_link_rotation;
@@ -431,7 +382,7 @@ Result<TeachStep> Teacher::Observe(
       odometry_ && previous_odometry_) {
     route_from_body_ =
         route_from_previous_ *
-        RotationZ(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
+        RotationAboutVertical(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
@@ -522,6 +473,13 @@ Status Teacher::AddViewframe(
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
   viewframe_odometry_ = odometry_;
+  // The wheels' stretch ends here: its vision link teaches the bias.
+  if (fusion_vision_) {
+    fusion_.LearnBias(*fusion_vision_);
+  } else {
+    fusion_.StartStretch();
+  }
+  fusion_vision_.reset();
   last_frame_added_ = true;
   return OkStatus();
 }

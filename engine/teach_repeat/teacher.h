@@ -74,6 +74,7 @@
 #include "engine/common/observation.h"
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
+#include "engine/teach_repeat/route_frame.h"
 #include "engine/teach_repeat/viewframe_trigger.h"
 #include "engine/vision/matcher.h"
 #include "engine/zinf/zinf_estimator.h"
@@ -165,6 +166,18 @@ struct TeacherOptions : ViewframeTriggerOptions {
   double odometry_yaw_gate_rad = 0.0174532925199432958;      // 1°
   double odometry_yaw_gate_per_m = 0.0523598775598298873;    // 3°/m
   double odometry_yaw_gate_per_rad = 0.05;
+  // Fuse the wheels' yaw with every vision link (step 2 of the class
+  // comment; OdometryYawFusion in route_frame.h) when the base reports
+  // odometry: the wheels' model (its bias is learnt along the teach), the
+  // factor on a vision link's yaw variance from its geometry (the normal
+  // equations of the ground-motion refinement are optimistic: the same
+  // landmarks' errors repeat from frame to frame), and the gate, in
+  // standard deviations of the difference, beyond which a vision link is
+  // left out. Without odometry the route frame is as with this off.
+  bool odometry_yaw_fusion = false;
+  OdometryYawModel odometry_yaw;
+  double vision_yaw_variance_scale = 4.0;
+  double odometry_fusion_gate_sigmas = 4.0;
   // At Finish, merge the copies of far landmarks the teach stored more
   // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
   // nodes' common ancestor. Off by default: not yet measured on repeats.
@@ -192,6 +205,14 @@ struct TeachStep {
   // through this many viewframes; 0 when it was chained or integrated (the
   // fallbacks).
   int link_viewframes = 0;
+  // With odometry_yaw_fusion: the route frame fused the wheels' turn since
+  // the last viewframe (with the vision link when there was one and it
+  // passed the gate; odometry_gated_vision when it did not), and the 1σ of
+  // either (0 when absent).
+  bool odometry_fused = false;
+  bool odometry_gated_vision = false;
+  double vision_yaw_stddev_rad = 0.0;
+  double odometry_yaw_stddev_rad = 0.0;
   Eigen::Matrix3d route_from_body = Eigen::Matrix3d::Identity();
   // Z∞'s inliers against the last viewframe (far set, then near set);
   // `taught_in_body` is the landmark's bearing at that viewframe. Empty
@@ -261,8 +282,13 @@ class Teacher {
   Status AddViewframe(const std::optional<Eigen::Vector3d>& position_in_route);
   // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
   // own, or with ground_motion its yaw refined as ground motion.
+  // `yaw_variance_rad2` (optional) receives the yaw's variance.
   Eigen::Matrix3d LinkRotation(const std::vector<BearingMatch>& matches,
-                               const ZinfEstimate& estimate) const;
+                               const ZinfEstimate& estimate,
+                               double* yaw_variance_rad2 = nullptr) const;
+  // Whether this frame's route frame fuses the wheels (the option, odometry
+  // now and at the last viewframe, ground motion).
+  bool FusingOdometry() const;
 
   struct FrameTracks {
     std::vector<LandmarkObservation> landmarks;
@@ -310,6 +336,10 @@ class Teacher {
     std::optional<TeachOdometry> odometry;
   };
   std::deque<LinkViewframe> links_;
+  OdometryYawFusion fusion_;
+  // This frame's vision link to the last viewframe, when it was fused: the
+  // bias learns from it if this frame becomes a viewframe.
+  std::optional<OdometryYawFusion::Increment> fusion_vision_;
 };
 
 }  // namespace ltnav::engine

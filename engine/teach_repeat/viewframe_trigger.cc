@@ -4,49 +4,27 @@
 #include <string>
 
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::engine {
 
 Status ViewframeTriggerOptions::Validate() const {
-  if (!(delta_t_threshold > 0.0) || !std::isfinite(delta_t_threshold)) {
-    return InvalidArgument("delta_t_threshold must be finite and > 0, got " +
-                               std::to_string(delta_t_threshold),
-                           "/delta_t_threshold");
-  }
-  if (!(min_tracked_fraction >= 0.0 && min_tracked_fraction < 1.0)) {
-    return InvalidArgument("min_tracked_fraction must be in [0, 1), got " +
-                               std::to_string(min_tracked_fraction),
-                           "/min_tracked_fraction");
-  }
-  if (min_tracked_from_viewframe < 0) {
-    return InvalidArgument("min_tracked_from_viewframe must be >= 0, got " +
-                               std::to_string(min_tracked_from_viewframe),
-                           "/min_tracked_from_viewframe");
-  }
-  if (max_unrelated_frames < 0) {
-    return InvalidArgument("max_unrelated_frames must be >= 0, got " +
-                               std::to_string(max_unrelated_frames),
-                           "/max_unrelated_frames");
-  }
-  if (!(min_viewframe_spacing_m >= 0.0) || !std::isfinite(min_viewframe_spacing_m)) {
-    return InvalidArgument("min_viewframe_spacing_m must be finite and >= 0, got " +
-                               std::to_string(min_viewframe_spacing_m),
-                           "/min_viewframe_spacing_m");
-  }
-  if (!(max_viewframe_spacing_m >= 0.0) || !std::isfinite(max_viewframe_spacing_m)) {
-    return InvalidArgument("max_viewframe_spacing_m must be finite and >= 0, got " +
-                               std::to_string(max_viewframe_spacing_m),
-                           "/max_viewframe_spacing_m");
-  }
-  if (max_viewframe_spacing_m > 0.0 &&
-      max_viewframe_spacing_m <= min_viewframe_spacing_m) {
-    return InvalidArgument(
-        "max_viewframe_spacing_m must be 0 or > min_viewframe_spacing_m (" +
-            std::to_string(min_viewframe_spacing_m) + "), got " +
-            std::to_string(max_viewframe_spacing_m),
-        "/max_viewframe_spacing_m");
-  }
-  return OkStatus();
+  return FirstError({
+      RequirePositive("delta_t_threshold", delta_t_threshold),
+      RequireInRange("min_tracked_fraction", min_tracked_fraction,
+                     ClosedOpen(0.0, 1.0)),
+      RequireAtLeast("min_tracked_from_viewframe", min_tracked_from_viewframe,
+                     0),
+      RequireAtLeast("max_unrelated_frames", max_unrelated_frames, 0),
+      RequireNonNegative("min_viewframe_spacing_m", min_viewframe_spacing_m),
+      RequireNonNegative("max_viewframe_spacing_m", max_viewframe_spacing_m),
+      Require(max_viewframe_spacing_m == 0.0 ||
+                  max_viewframe_spacing_m > min_viewframe_spacing_m,
+              "max_viewframe_spacing_m",
+              "0 or > min_viewframe_spacing_m (" +
+                  FormatNumber(min_viewframe_spacing_m) + ")",
+              max_viewframe_spacing_m),
+  });
 }
 
 std::string_view ViewframeTriggerReasonName(ViewframeTriggerReason reason) {
