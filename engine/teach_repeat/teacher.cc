@@ -6,8 +6,8 @@
 #include <string>
 #include <utility>
 
-#include "engine/common/check.h"
 #include "engine/common/angles.h"
+#include "engine/common/check.h"
 #include "engine/common/validate.h"
 #include "engine/geometry/rotation.h"
 #include "engine/ltmap/similarity.h"
@@ -18,6 +18,8 @@ namespace {
 constexpr double kUnitNormTol = 1e-6;
 // Gauss-Newton steps of the ground-motion refinement (it converges in a few).
 constexpr int kGroundMotionIterations = 20;
+// The vision variance of a frame whose route frame vision did not estimate.
+constexpr double kNoVision = 1e300;
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * kPi); }
 
@@ -45,8 +47,8 @@ Status TeacherOptions::Validate() const {
       RequirePositive("odometry_fusion_gate_sigmas",
                       odometry_fusion_gate_sigmas),
       RequireAtLeast("gap_fill.top_levels", gap_fill.top_levels, 0),
-      RequireInRange("gap_fill.max_hamming_bits", gap_fill.max_hamming_bits,
-                     0, 512),
+      RequireInRange("gap_fill.max_hamming_bits", gap_fill.max_hamming_bits, 0,
+                     512),
       RequireInRange("gap_fill.max_angle_rad", gap_fill.max_angle_rad,
                      ClosedOpen(0.0, kPi).Shown("0", "π")),
       RequireAtLeast("min_viewframe_landmarks", min_viewframe_landmarks, 1),
@@ -109,6 +111,7 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
   teacher.tracker_.Hold(descriptors, ids);
   teacher.trigger_.OnViewframe(ids);
   teacher.route_from_viewframe_ = Eigen::Matrix3d::Identity();
+  teacher.vision_from_viewframe_ = Eigen::Matrix3d::Identity();
   teacher.frames_ = 1;  // the interrupted teach had frames
   teacher.last_frame_added_ = true;
   teacher.rotation_established_ = false;
@@ -168,8 +171,8 @@ bool Teacher::YawAgreesWithOdometry(
   const double wheels = WrapAngle(odometry_->yaw_rad - reference_odometry->yaw_rad);
   const double driven = std::hypot(odometry_->x_m - reference_odometry->x_m,
                                    odometry_->y_m - reference_odometry->y_m);
-  const double vision =
-      WrapAngle(YawOfRotation(route_from_body) - YawOfRotation(route_from_reference));
+  const double vision = WrapAngle(YawOfRotation(route_from_body) -
+                                  YawOfRotation(route_from_reference));
   const double gate = options_.odometry_yaw_gate_rad +
                       options_.odometry_yaw_gate_per_m * driven +
                       options_.odometry_yaw_gate_per_rad * std::abs(wheels);
@@ -193,7 +196,7 @@ Result<TeachStep> Teacher::Observe(
     }
   }
   std::swap(previous_, current_);
-  route_from_previous_ = route_from_body_;
+  vision_from_previous_ = vision_from_body_;
   const FeatureTracker::Frame tracks = tracker_.Track(observation.landmarks);
   current_.landmarks = observation.landmarks;
   current_.track_ids = tracks.track_ids;
@@ -236,7 +239,7 @@ Result<TeachStep> Teacher::Observe(
   Eigen::Matrix3d viewframe_from_body = Eigen::Matrix3d::Identity();
   // The rotation the route frame chains (Z∞'s, or refined as ground motion).
   Eigen::Matrix3d route_link_rotation = Eigen::Matrix3d::Identity();
-  // Its yaw and the yaw's variance, for the fusion with the wheels.
+  // Its yaw and the yaw's variance (from the link's geometry).
   std::optional<OdometryYawFusion::Increment> vision_link;
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
@@ -262,8 +265,7 @@ Result<TeachStep> Teacher::Observe(
       double variance = 0.0;
       route_link_rotation = LinkRotation(matches, *estimate, &variance);
       vision_link = OdometryYawFusion::Increment{
-          YawOfRotation(route_link_rotation),
-          options_.vision_yaw_variance_scale * variance};
+          YawOfRotation(route_link_rotation), variance};
     }
   }
   // 1. The route frame through every kept viewframe that still shares
@@ -272,6 +274,9 @@ Result<TeachStep> Teacher::Observe(
   // by inliers, is the route frame (an older viewframe's link skips the
   // links in between, so their errors do not add up).
   bool have_route = false;
+  // The vision estimate's yaw variance since the last viewframe (before
+  // vision_yaw_variance_scale); kNoVision when vision gave none.
+  double vision_variance = kNoVision;
   if (options_.route_link_viewframes > 1 && options_.ground_motion &&
       rotation_established_) {
     struct Through {
@@ -280,8 +285,9 @@ Result<TeachStep> Teacher::Observe(
     };
     std::vector<Through> through;
     if (have_rotation) {
-      through.push_back({YawOfRotation(route_from_viewframe_ * route_link_rotation),
-                         static_cast<double>(inliers.size())});
+      through.push_back(
+          {YawOfRotation(vision_from_viewframe_ * route_link_rotation),
+           static_cast<double>(inliers.size())});
     }
     for (const LinkViewframe& link : links_) {
       if (link.index == viewframes_added_) break;  // the last one: above
@@ -322,38 +328,26 @@ Result<TeachStep> Teacher::Observe(
         sum_w += t.weight;
         ++used;
       }
-      const Eigen::Matrix3d averaged = RotationAboutVertical(base.yaw + sum / sum_w);
-      if (used > 1 && YawAgreesWithOdometry(averaged, route_from_previous_,
+      const Eigen::Matrix3d averaged =
+          RotationAboutVertical(base.yaw + sum / sum_w);
+      if (used > 1 && YawAgreesWithOdometry(averaged, vision_from_previous_,
                                             previous_odometry_)) {
-        route_from_body_ = averaged;
+        vision_from_body_ = averaged;
         have_route = true;
+        vision_variance = vision_link ? vision_link->variance_rad2 : kNoVision;
         step.link_viewframes = used;
       }
     }
   }
-  // 2. Chaining from the last viewframe, fused with the wheels' turn since
-  // it when the base reports odometry (odometry_yaw_fusion).
-  if (!have_route && fuse && rotation_established_) {
-    step.odometry_yaw_stddev_rad = std::sqrt(fusion_.Wheels().variance_rad2);
-    OdometryYawFusion::Increment fused = fusion_.Wheels();
-    if (vision_link) {
-      step.vision_yaw_stddev_rad = std::sqrt(vision_link->variance_rad2);
-      bool used = false;
-      fused = fusion_.Fuse(*vision_link, &used);
-      if (used) fusion_vision_ = vision_link;
-      step.odometry_gated_vision = !used;
-    }
-    route_from_body_ = route_from_viewframe_ * RotationAboutVertical(fused.yaw_rad);
-    have_route = true;
-    step.odometry_fused = true;
-  }
+  // 2. Chaining from the last viewframe.
   if (!have_route && have_rotation) {
     const Eigen::Matrix3d chained =
-        route_from_viewframe_ * route_link_rotation;
-    if (YawAgreesWithOdometry(chained, route_from_viewframe_,
+        vision_from_viewframe_ * route_link_rotation;
+    if (YawAgreesWithOdometry(chained, vision_from_viewframe_,
                               viewframe_odometry_)) {
-      route_from_body_ = chained;
+      vision_from_body_ = chained;
       have_route = true;
+      vision_variance = vision_link->variance_rad2;
     }
   }
   if (have_route) rotation_established_ = true;
@@ -369,20 +363,47 @@ Result<TeachStep> Teacher::Observe(
     Result<ZinfEstimate> estimate = zinf_.Estimate(f2f);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     if (estimate->has_rotation()) {
+      double f2f_variance = 0.0;
       const Eigen::Matrix3d integrated =
-          route_from_previous_ * LinkRotation(f2f, *estimate);
-      if (YawAgreesWithOdometry(integrated, route_from_previous_,
+          vision_from_previous_ * LinkRotation(f2f, *estimate, &f2f_variance);
+      if (YawAgreesWithOdometry(integrated, vision_from_previous_,
                                 previous_odometry_)) {
-        route_from_body_ = integrated;
+        vision_from_body_ = integrated;
         have_route = true;
+        vision_variance = vision_variance_ + f2f_variance;
       }
     }
   }
   if (!have_route && rotation_established_ && options_.use_odometry_yaw &&
       odometry_ && previous_odometry_) {
+    vision_from_body_ = vision_from_previous_ *
+                        RotationAboutVertical(WrapAngle(
+                            odometry_->yaw_rad - previous_odometry_->yaw_rad));
+  }
+
+  // The route frame: the vision estimate's change since the last
+  // viewframe, fused with the wheels' (odometry_yaw_fusion), or alone.
+  vision_variance_ = vision_variance;
+  if (fuse && rotation_established_) {
+    const OdometryYawFusion::Increment wheels = fusion_.Wheels();
+    step.odometry_yaw_stddev_rad = std::sqrt(wheels.variance_rad2);
+    OdometryYawFusion::Increment fused = wheels;
+    if (vision_variance < kNoVision) {
+      const OdometryYawFusion::Increment vision{
+          YawOfRotation(vision_from_viewframe_.transpose() * vision_from_body_),
+          options_.vision_yaw_variance_scale * vision_variance};
+      step.vision_yaw_stddev_rad = std::sqrt(vision.variance_rad2);
+      bool used = false;
+      fused = fusion_.Fuse(vision, &used);
+      if (used) fusion_vision_ = vision;
+      step.odometry_gated_vision = !used;
+    }
     route_from_body_ =
-        route_from_previous_ *
-        RotationAboutVertical(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
+        route_from_viewframe_ * RotationAboutVertical(fused.yaw_rad);
+    step.odometry_fused = true;
+  } else {
+    route_from_body_ = route_from_viewframe_ *
+                       (vision_from_viewframe_.transpose() * vision_from_body_);
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
@@ -462,7 +483,7 @@ Status Teacher::AddViewframe(
   stored_ = std::move(stored);
   viewframes_added_ = index;
   if (options_.route_link_viewframes > 1 && options_.ground_motion) {
-    links_.push_back({index, route_from_body_, bearings, odometry_});
+    links_.push_back({index, vision_from_body_, bearings, odometry_});
     while (static_cast<int>(links_.size()) > options_.route_link_viewframes)
       links_.pop_front();
   }
@@ -472,6 +493,8 @@ Status Teacher::AddViewframe(
   trigger_.OnViewframe(ids);
   viewframe_bearings_ = std::move(bearings);
   route_from_viewframe_ = route_from_body_;
+  vision_from_viewframe_ = vision_from_body_;
+  vision_variance_ = 0.0;
   viewframe_odometry_ = odometry_;
   // The wheels' stretch ends here: its vision link teaches the bias.
   if (fusion_vision_) {

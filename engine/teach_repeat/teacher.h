@@ -1,7 +1,7 @@
 #pragma once
 
-// Teaching (paper §V-A, engine/README.md): the robot is driven once along a route
-// and the route is learnt as an LT-map. Per frame: landmarks are tracked
+// Teaching (paper §V-A, engine/README.md): the robot is driven once along a
+// route and the route is learnt as an LT-map. Per frame: landmarks are tracked
 // frame to frame (Hamming matching, ratio test, mutual check; a track
 // survives a few missed detections), and a track whose bearing has moved
 // more than max_stored_parallax_rad since it was stored is stored again
@@ -37,6 +37,19 @@
 //  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
 //     base reports odometry and use_odometry_yaw is on), else the
 //     orientation is held.
+//  4. Steps 1–3 are the vision estimate. The route frame is the last
+//     viewframe's orientation turned by the vision estimate's yaw change
+//     since that viewframe — or, with odometry_yaw_fusion and a base that
+//     reports odometry, by that change fused with the wheels' turn since
+//     the viewframe (OdometryYawFusion, route_frame.h: each weighted by the
+//     inverse of its variance, the wheels corrected by a bias learnt from
+//     the vision links along the teach, a vision change that disagrees
+//     beyond a gate left out; where vision has no estimate, the corrected
+//     wheels alone). Without odometry, the route frame is vision's.
+// So the route frame chains from viewframe to viewframe (step 2) wherever
+// step 1 is off or finds too few shared landmarks, which is the default
+// and, in sparse halls, always; with fusion the chain is still there, but
+// each link is weighed against the wheels.
 // Not done, and why: estimating against the route-frame bearings stored
 // for the tracked landmarks. A stored bearing stands for its track only
 // while it stays within max_stored_parallax_rad (0.8°) of it, so in the
@@ -174,6 +187,19 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // landmarks' errors repeat from frame to frame), and the gate, in
   // standard deviations of the difference, beyond which a vision link is
   // left out. Without odometry the route frame is as with this off.
+  // Off by default: it does not lower the drift. Largest teach yaw drift
+  // (`teach_drift_deg`), seeds 1..4 (tuning), vision alone → fused (these
+  // defaults): indoor-lab 1.6, 2.2, 4.8, 2.8° → 1.5, 1.4, 5.1, 3.0°;
+  // outdoor-campus 1.8, 2.1, 1.5, 1.4° → 4.7, 2.6, 1.2, 1.8°; tune-park
+  // 2.9, 1.7, 1.9, 1.4° → 4.0, 0.8, 1.7, 2.4°; tune-corridor 2.9, 4.8, 7.0,
+  // 2.3° → 4.0, 5.9, 2.5, 4.5°; tune-warehouse 5.3, 10.5, 5.1, 5.5° → 2.2,
+  // 14.0, 8.7, 4.1°. Why: the wheels' error is mostly their bias (the
+  // simulated base's yaw is 0.8°/m off on tune-warehouse seed 2, 30° by the
+  // end), and a bias is learnt only as well as the vision links that teach
+  // it, so fused, the route frame random-walks no less than vision alone
+  // (route_frame_test.cc shows it) and follows the wheels while the bias is
+  // still unknown; what the wheels add is the gate against a wrong link,
+  // and the simulated links are rarely wrong (1 of 165 gated there).
   bool odometry_yaw_fusion = false;
   OdometryYawModel odometry_yaw;
   double vision_yaw_variance_scale = 4.0;
@@ -313,7 +339,6 @@ class Teacher {
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   FrameTracks current_;
   FrameTracks previous_;
-  Eigen::Matrix3d route_from_previous_ = Eigen::Matrix3d::Identity();
   // Per live track: the id the map knows it by (the track id until it is
   // stored again for parallax) and the route bearing stored with it.
   struct StoredTrack {
@@ -328,6 +353,14 @@ class Teacher {
   // The last viewframe: body bearings by track id, and its orientation.
   std::unordered_map<uint64_t, Bearing> viewframe_bearings_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
+  // The route frame as vision alone estimates it (steps 1-3 of the class
+  // comment): now, at the previous frame and at the last viewframe, and its
+  // yaw variance since that viewframe. Without the fusion the route frame
+  // follows its changes since the viewframe.
+  Eigen::Matrix3d vision_from_body_ = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d vision_from_previous_ = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d vision_from_viewframe_ = Eigen::Matrix3d::Identity();
+  double vision_variance_ = 0.0;
   // The last route_link_viewframes viewframes, oldest first, for step 1.
   struct LinkViewframe {
     int index = 0;

@@ -422,6 +422,49 @@ TEST(Teacher, RouteFrameIgnoresSlowOdometryDrift) {
   EXPECT_LT(worst_rad, kRotationTolRad);
 }
 
+// Fusing the wheels changes nothing when the base reports no odometry.
+TEST(Teacher, FusionWithoutOdometryIsVisionAlone) {
+  PlanarWorld world(PlanarWorldOptions{});
+  TeacherOptions fused_options;
+  fused_options.odometry_yaw_fusion = true;
+  Teacher plain = NewTeacher();
+  Teacher fused = NewTeacher(fused_options);
+  for (const PlanarPose2& p : WigglingDrive(4.0, 0.8)) {
+    const Observation o = world.Observe(p, 0.0);
+    Result<TeachStep> a = plain.Observe(o);
+    Result<TeachStep> b = fused.Observe(o);
+    ASSERT_TRUE(a.has_value() && b.has_value());
+    EXPECT_FALSE(b->odometry_fused);
+    EXPECT_EQ(a->route_from_body, b->route_from_body);
+  }
+  EXPECT_EQ(plain.map().viewframe_count(), fused.map().viewframe_count());
+}
+
+// With the fusion, wheels whose yaw drifts 3°/m (24° over the drive, 2.5
+// times the bias the default model expects) do not drag the route frame
+// along: their bias is learnt from the vision links (without fusion the
+// route frame stays within 0.5° here; the wheels still pull it some 2°).
+TEST(Teacher, FusedRouteFrameLearnsTheWheelsBias) {
+  PlanarWorld world(PlanarWorldOptions{});
+  TeacherOptions options;
+  options.odometry_yaw_fusion = true;
+  Teacher teacher = NewTeacher(options);
+  double worst_rad = 0.0;
+  int fused = 0;
+  for (const PlanarPose2& p : WigglingDrive(8.0, 0.8)) {
+    Result<TeachStep> step =
+        teacher.Observe(world.Observe(p, 0.0), std::nullopt,
+                        WheelsAt(p, DegToRad(3.0) * p.x_m));
+    ASSERT_TRUE(step.has_value()) << step.error().message;
+    fused += step->odometry_fused;
+    const Eigen::Matrix3d truth = RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
+    worst_rad =
+        std::max(worst_rad, RotationDistance(step->route_from_body, truth));
+  }
+  EXPECT_GT(fused, 60);
+  EXPECT_LT(worst_rad, DegToRad(3.0)) << RadToDeg(worst_rad) << "°";
+}
+
 TEST(Teacher, RejectsNonFiniteOdometry) {
   PlanarWorld world(PlanarWorldOptions{});
   Teacher teacher = NewTeacher();
