@@ -206,7 +206,13 @@ struct TeacherOptions : ViewframeTriggerOptions {
   double odometry_fusion_gate_sigmas = 4.0;
   // At Finish, merge the copies of far landmarks the teach stored more
   // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
-  // nodes' common ancestor. Off by default: not yet measured on repeats.
+  // nodes' common ancestor. Off by default, though it looks like a small
+  // gain: `ltnav experiment --trims 0,4 --seeds 3` (tuning), goals at trim
+  // -4 off → on: indoor-lab 2 → 3 of 3, tune-park 1 → 2, tune-corridor
+  // 2 → 2, tune-warehouse 0 → 0; trim 0 3 of 3 on all four either way;
+  // memory left at -4 up by 0.2–1.5 points; path error at -4 on tune-park
+  // 0.153 → 0.070 m. Three seeds are too few to change a default on, and
+  // the shipped tables have not been rerun with it.
   bool fill_gaps_at_finish = false;
   LtMap::GapFillOptions gap_fill;
 
