@@ -27,6 +27,9 @@ ltnav_library(NAME engine
     vision/ring_estimator.cc
     vision/unwarper.cc
     zinf/zinf_estimator.cc
+    zinf/zinf_refinement.cc
+    zinf/zinf_rotation.cc
+    zinf/zinf_translation.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d
   PCH <Eigen/Core> <Eigen/Geometry> <vector> <string>)
