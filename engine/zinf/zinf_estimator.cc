@@ -68,6 +68,8 @@ Status ZinfEstimator::Options::Validate() const {
                      OpenClosed(0.0, kPi).Shown("0", "π")),
       RequirePositive("min_parallax_sigmas", min_parallax_sigmas),
       RequireNonNegative("min_flow_sign_sigmas", min_flow_sign_sigmas),
+      RequireNonNegative("min_strong_flow_sign_sigmas",
+                         min_strong_flow_sign_sigmas),
       RequireInRange("max_translation_leverage", max_translation_leverage,
                      OpenClosed(0.0, 1.0)),
   });
@@ -179,7 +181,8 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   // 2. Homing direction from the rest (Eq. 2–6), on derotated bearings.
   Derotate(rotation, out.far_inliers);
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  bool have_t = EstimateTranslation(t, out.translation_iterations, joint_);
+  bool have_t =
+      EstimateTranslation(samples_, t, out.translation_iterations, joint_);
 
   // 3. Both together on all inliers, then the sets once more.
   if (have_t && options_.joint_refinement_iterations > 0) {
@@ -206,14 +209,36 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   const auto significant =
       std::count_if(out.near_inliers.begin(), out.near_inliers.end(),
                     [&](int i) { return is_sample_[i]; });
+  const double flow_sigmas = have_t ? FlowSignSigmas(t) : 0.0;
+  const bool flow_agrees = options_.min_flow_sign_sigmas > 0.0 &&
+                           flow_sigmas > options_.min_flow_sign_sigmas;
   const bool enough =
-      significant >= options_.min_near_inliers || (have_t && FlowAgreesWith(t));
+      significant >= options_.min_near_inliers || (have_t && flow_agrees);
+  if (!have_t) {
+    // Too little parallax for the RANSAC's samples: still the best direction
+    // the candidates give, for a caller that wants a weak one. The rotation
+    // and every other field stay as they are.
+    int weak_iterations = 0;
+    have_t = EstimateTranslation(candidates_, t, weak_iterations, joint_);
+  }
+  if (have_t) {
+    // The weak (or strong) direction and how well it is determined.
+    out.homing_direction_in_reference = t;
+    out.homing_uncertainty_rad = HomingUncertainty(t, joint_);
+  }
+  // Strong: status kOk with more significant near inliers than the least
+  // that makes kOk, or flow the sign test confirms. At the reference, the
+  // wrong matches that happen to share an epipolar plane are almost always
+  // just that least number.
+  const bool strong =
+      enough && (significant > options_.min_near_inliers ||
+                 flow_sigmas >= options_.min_strong_flow_sign_sigmas);
+  out.translation_weak = have_t && !strong;
   if (!have_t || !enough) {
     out.near_inliers.clear();
     out.status = ZinfStatus::kNoTranslation;
     return out;
   }
-  out.homing_direction_in_reference = t;
   out.epipolar_residuals_rad.resize(n);
   for (int i = 0; i < n; ++i) {
     const double across = reference_[i].cross(t).norm();

@@ -89,6 +89,16 @@ class ZinfEstimator {
     // "at the reference" served it better (mean goal error 0.030 m → 0.064 m
     // on indoor-lab, 5 seeds).
     double min_flow_sign_sigmas = 0.0;
+    // A homing direction of status kOk is strong (translation_weak false)
+    // when more than min_near_inliers significant near inliers support it,
+    // or the sign test above gives at least this many sigmas. At the
+    // reference, the wrong matches that happen to share one epipolar plane
+    // make kOk now and then, and almost always with just min_near_inliers
+    // of them (measured on hard generated bearing sets, 40 standstill scenes
+    // each of five settings: 2 kOk, both with 6, flow 1.1 and 3.2 sigmas;
+    // of 1873 kOk while moving, 56 had 6, and 5 of those within 10° of the
+    // truth had flow under 3.5 sigmas). 0 makes every kOk strong.
+    double min_strong_flow_sign_sigmas = 3.5;
     // A landmark whose derotated bearing moved further than this is taken
     // for a wrong match and left out of the translation. Between views a
     // robot compares, a real landmark moves this far only when it is closer
@@ -137,8 +147,9 @@ class ZinfEstimator {
 
  private:
   Eigen::Matrix3d EstimateRotation(int& iterations, bool& found);
-  bool EstimateTranslation(Eigen::Vector3d& t, int& iterations,
-                           std::vector<int>& inliers);
+  // Minimal samples from `pool` (samples_ or candidates_).
+  bool EstimateTranslation(const std::vector<int>& pool, Eigen::Vector3d& t,
+                           int& iterations, std::vector<int>& inliers);
   void PruneByDeletedResiduals(Eigen::Vector3d& t,
                                std::vector<int>& inliers) const;
   double FitWeight(int i, const Eigen::Vector3d& t) const;
@@ -176,9 +187,14 @@ class ZinfEstimator {
   bool FitTranslation(const std::vector<int>& inliers,
                       const Eigen::Vector3d& previous, Eigen::Vector3d& t,
                       bool bounded = false) const;
-  // True when the flow of the matches within max_parallax_rad agrees with
-  // the homing direction t by the sign test of min_flow_sign_sigmas.
-  bool FlowAgreesWith(const Eigen::Vector3d& t) const;
+  // The sign test of min_flow_sign_sigmas over the matches within
+  // max_parallax_rad: (towards − away) / √(towards + away) for the homing
+  // direction t; 0 when none moved by a residual sigma.
+  double FlowSignSigmas(const Eigen::Vector3d& t) const;
+  // 1-σ angular error of t along its worst-determined axis, from the
+  // epipolar information of `inliers`; π when undetermined.
+  double HomingUncertainty(const Eigen::Vector3d& t,
+                           const std::vector<int>& inliers) const;
   uint64_t NextRandom();
   int RandomIndex(int n);
 

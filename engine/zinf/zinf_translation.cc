@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "engine/common/angles.h"
 #include "engine/zinf/zinf_estimator.h"
 #include "engine/zinf/zinf_estimator_internal.h"
 
@@ -138,8 +139,7 @@ bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
   }
 }
 
-bool ZinfEstimator::FlowAgreesWith(const Eigen::Vector3d& t) const {
-  if (!(options_.min_flow_sign_sigmas > 0.0)) return false;
+double ZinfEstimator::FlowSignSigmas(const Eigen::Vector3d& t) const {
   // The flow of each match along its epipolar circle, towards t positive.
   // Without translation, noise and wrong matches move either way alike.
   const double sigma = std::sqrt(2.0 * noise2_);
@@ -153,16 +153,39 @@ bool ZinfEstimator::FlowAgreesWith(const Eigen::Vector3d& t) const {
     towards += along > sigma ? 1 : 0;
     away += along < -sigma ? 1 : 0;
   }
-  return towards - away > options_.min_flow_sign_sigmas *
-                              std::sqrt(static_cast<double>(towards + away));
+  if (towards + away == 0) return 0.0;
+  return (towards - away) / std::sqrt(static_cast<double>(towards + away));
 }
 
-bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,
+double ZinfEstimator::HomingUncertainty(const Eigen::Vector3d& t,
+                                        const std::vector<int>& inliers) const {
+  // Information about t in its tangent plane, Σ g_i g_iᵀ / var(m_iᵀt), with
+  // g_i = m_i in that plane; its weakest axis gives the 1-σ error.
+  const Eigen::Vector3d b1 = t.unitOrthogonal();
+  const Eigen::Vector3d b2 = t.cross(b1);
+  Eigen::Matrix2d information = Eigen::Matrix2d::Zero();
+  for (const int i : inliers) {
+    const double lt = reference_[i].dot(t), dt = derotated_[i].dot(t);
+    const double s2 = std::max(2.0 - lt * lt - dt * dt, kTinyNorm);
+    const Eigen::Vector2d g(b1.dot(moment_[i]), b2.dot(moment_[i]));
+    information += weight_[i] / (noise2_ * s2) * g * g.transpose();
+  }
+  const double weakest =
+      0.5 * (information.trace() -
+             std::hypot(information(0, 0) - information(1, 1),
+                        2.0 * information(0, 1)));
+  return weakest > 0.0 ? std::min(kPi, 1.0 / std::sqrt(weakest)) : kPi;
+}
+
+bool ZinfEstimator::EstimateTranslation(const std::vector<int>& pool,
+                                        Eigen::Vector3d& t, int& iterations,
                                         std::vector<int>& inliers) {
-  // Minimal samples come from the landmarks with a significant parallax:
-  // with less, the epipolar plane of one landmark is too uncertain to make
-  // a useful hypothesis. All candidates score and fit.
-  const int count = static_cast<int>(samples_.size());
+  // Minimal samples come from `pool`: normally samples_, the landmarks with
+  // a significant parallax (with less, the epipolar plane of one landmark is
+  // too uncertain to make a useful hypothesis); candidates_ for a weak
+  // direction when fewer than two have one. All candidates score and fit.
+  const int count = static_cast<int>(pool.size());
+  const bool pool_is_candidates = &pool == &candidates_;
   if (count < 2) return false;
   const int max_iterations = options_.max_translation_iterations;
   const double sign_tol = sign_tol_;
@@ -178,8 +201,8 @@ bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,
     const int ia = RandomIndex(count);
     int ib = RandomIndex(count - 1);
     if (ib >= ia) ++ib;
-    const int a = samples_[ia];
-    const int b = samples_[ib];
+    const int a = pool[ia];
+    const int b = pool[ib];
     // Both epipolar planes contain t: t ∥ m_a × m_b. Planes that meet at a
     // shallow angle leave t badly conditioned along their common line.
     Eigen::Vector3d h = moment_[a].cross(moment_[b]);
@@ -213,8 +236,12 @@ bool ZinfEstimator::EstimateTranslation(Eigen::Vector3d& t, int& iterations,
     best = h;
     best_cost = cost;
     found = true;
-    const auto sample_inliers = std::count_if(
-        inliers_.begin(), inliers_.end(), [&](int i) { return is_sample_[i]; });
+    // Every inlier is a candidate; not every one is a sample.
+    const auto sample_inliers =
+        pool_is_candidates
+            ? static_cast<std::ptrdiff_t>(inliers_.size())
+            : std::count_if(inliers_.begin(), inliers_.end(),
+                            [&](int i) { return is_sample_[i]; });
     needed = IterationsNeeded(static_cast<double>(sample_inliers) / count,
                               options_.confidence, max_iterations);
   }

@@ -25,7 +25,8 @@ struct BearingMatch {
 };
 
 // What the estimate could determine. The rotation is valid from kOk and
-// kNoTranslation; the homing direction only with kOk.
+// kNoTranslation; a homing direction to act on only with kOk (a weaker one
+// may come with either: ZinfEstimate::translation_weak).
 enum class ZinfStatus {
   kOk,
   kTooFewMatches,  // fewer matches than Options::min_matches
@@ -56,9 +57,22 @@ struct ZinfEstimate {
   // Identity when !has_rotation().
   Eigen::Matrix3d reference_from_current = Eigen::Matrix3d::Identity();
   // Unit vector, reference (route) frame, from the current position towards
-  // the reference position (engine/README.md, sign rule of Eq. 6). Zero when
-  // !has_homing_direction().
+  // the reference position (engine/README.md, sign rule of Eq. 6): the best
+  // direction the matches give. Set with kOk, and also with kNoTranslation
+  // when a direction could be fitted at all (then translation_weak is true);
+  // zero otherwise.
   Eigen::Vector3d homing_direction_in_reference = Eigen::Vector3d::Zero();
+  // True when homing_direction_in_reference is set but not strong: the
+  // status is kNoTranslation (its flow is within noise, "at the
+  // reference"), or kOk whose flow the sign test does not confirm
+  // (Options::min_strong_flow_sign_sigmas). A weak direction is right more
+  // often than not when the robot moved, and means nothing when it did not;
+  // the status alone keeps its meaning.
+  bool translation_weak = false;
+  // 1-σ angular error of the homing direction along its worst-determined
+  // axis, predicted from the epipolar information of its inliers (assuming
+  // they are right); π when undetermined, 0 without a direction.
+  double homing_uncertainty_rad = 0.0;
 
   // Indices into the matches, ascending. The far set: translation-invariant
   // landmarks that fit the rotation. The near set: landmarks outside the far
@@ -91,6 +105,14 @@ struct ZinfEstimate {
     return status == ZinfStatus::kOk || status == ZinfStatus::kNoTranslation;
   }
   bool has_homing_direction() const { return status == ZinfStatus::kOk; }
+  // A direction to act on: kOk and not weak.
+  bool has_strong_homing_direction() const {
+    return has_homing_direction() && !translation_weak;
+  }
+  // Any direction, strong or weak.
+  bool has_any_homing_direction() const {
+    return !homing_direction_in_reference.isZero();
+  }
 };
 
 }  // namespace ltnav::engine

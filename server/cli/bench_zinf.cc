@@ -41,6 +41,9 @@ struct Scenario {
   int id = 0;
   Eigen::Matrix3d current_from_reference;  // R_gt: X_B = R_gt X_A + t
   Eigen::Vector3d homing_in_current;       // t_gt, in B, from B towards A
+  // t_gt written as 0 0 0: B is at A (no translation). Scored apart: a
+  // strong homing direction there is wrong whatever it points at.
+  bool standstill = false;
   std::vector<BearingMatch> matches;
   // Ground truth labels, per match: for scoring and for the oracle only,
   // never passed to the estimator.
@@ -73,6 +76,7 @@ engine::Result<std::vector<Scenario>> ReadScenarios(const std::string& path) {
     if (!head || n < 0) {
       return malformed("expected 'id R(9) t(3) N'");
     }
+    s.standstill = s.homing_in_current.isZero(0.0);
     s.matches.reserve(n);
     s.is_inlier.reserve(n);
     s.is_far.reserve(n);
@@ -127,7 +131,8 @@ nlohmann::ordered_json NumberOrNull(double v) {
 // What one method made of one scenario.
 struct Outcome {
   bool has_rotation = false;
-  bool has_homing = false;
+  bool has_homing = false;  // a direction to act on (strong)
+  bool has_weak_homing = false;  // a weak one instead
   Eigen::Matrix3d reference_from_current = Eigen::Matrix3d::Identity();
   Eigen::Vector3d homing_in_reference = Eigen::Vector3d::Zero();
 };
@@ -175,13 +180,23 @@ Outcome Oracle(const Scenario& s) {
   return out;
 }
 
-// Errors of a method over the scenarios, and their summary.
+// Errors of a method over the scenarios, and their summary. Moving
+// scenarios enter the error statistics twice: with the strong directions
+// only (a weak one counts as none), and with every direction reported.
+// Standstill scenarios only count what was reported there.
 struct Scores {
   std::vector<double> rotation_errors_deg;
-  std::vector<double> translation_errors_deg;
+  std::vector<double> translation_errors_deg;       // strong only
+  std::vector<double> any_translation_errors_deg;  // strong or weak
   int failures = 0;
+  int any_failures = 0;
+  int weak = 0;  // moving scenarios with a weak direction
+  int standstill = 0;
+  int standstill_strong = 0;
+  int standstill_weak = 0;
 
-  // Returns the rotation and translation errors of this scenario.
+  // Returns the rotation error and the error of the direction reported
+  // (strong or weak; kNoEstimateErrorDeg without one) of this scenario.
   std::pair<double, double> Add(const Scenario& s, const Outcome& o) {
     double rotation_error_deg = kNoEstimateErrorDeg;
     double translation_error_deg = kNoEstimateErrorDeg;
@@ -189,23 +204,37 @@ struct Scores {
       rotation_error_deg = engine::RadToDeg(engine::RotationDistance(
           o.reference_from_current.transpose(), s.current_from_reference));
     }
-    if (o.has_homing) {
+    if (s.standstill) {
+      ++standstill;
+      standstill_strong += o.has_homing;
+      standstill_weak += o.has_weak_homing;
+      rotation_errors_deg.push_back(rotation_error_deg);
+      return {rotation_error_deg, std::nan("")};
+    }
+    if (o.has_homing || o.has_weak_homing) {
       const Eigen::Vector3d homing_in_current =
           o.reference_from_current.transpose() * o.homing_in_reference;
       translation_error_deg = engine::RadToDeg(
           engine::AngleBetween(homing_in_current, s.homing_in_current));
     }
-    failures += !o.has_homing || translation_error_deg > kTranslationFailDeg;
+    const bool wrong = translation_error_deg > kTranslationFailDeg;
+    failures += !o.has_homing || wrong;
+    any_failures += wrong;
+    weak += o.has_weak_homing;
     rotation_errors_deg.push_back(rotation_error_deg);
-    translation_errors_deg.push_back(translation_error_deg);
+    translation_errors_deg.push_back(o.has_homing ? translation_error_deg
+                                                  : kNoEstimateErrorDeg);
+    any_translation_errors_deg.push_back(translation_error_deg);
     return {rotation_error_deg, translation_error_deg};
   }
 
-  double fail_rate() const {
-    return rotation_errors_deg.empty()
+  double Rate(int count) const {
+    return translation_errors_deg.empty()
                ? std::nan("")
-               : static_cast<double>(failures) / rotation_errors_deg.size();
+               : static_cast<double>(count) / translation_errors_deg.size();
   }
+  double fail_rate() const { return Rate(failures); }
+  double any_fail_rate() const { return Rate(any_failures); }
 
   void Summarise(nlohmann::ordered_json& out) const {
     out["rot_err_deg_median"] = NumberOrNull(Median(rotation_errors_deg));
@@ -214,6 +243,13 @@ struct Scores {
     out["trans_err_deg_p90"] =
         NumberOrNull(Percentile(translation_errors_deg, 0.9));
     out["trans_fail_rate"] = NumberOrNull(fail_rate());
+    out["trans_err_deg_p90_with_weak"] =
+        NumberOrNull(Percentile(any_translation_errors_deg, 0.9));
+    out["trans_fail_rate_with_weak"] = NumberOrNull(any_fail_rate());
+    out["weak_rate"] = NumberOrNull(Rate(weak));
+    out["standstill"] = {{"scenarios", standstill},
+                         {"strong", standstill_strong},
+                         {"weak", standstill_weak}};
   }
 };
 
@@ -227,7 +263,11 @@ std::string BenchZinfUsage() {
          "Runs the Z-infinity estimator once per scenario of a bearing\n"
          "benchmark file (format: shared/bench/README.md) with the data in\n"
          "memory, one thread, and prints one row per scenario and, last, a\n"
-         "JSON summary line.\n\n"
+         "JSON summary line. A scenario whose t_gt is 0 0 0 is a standstill:\n"
+         "scored apart (\"standstill\": how many got a strong or a weak\n"
+         "direction). Translation failures (no direction or > 10 deg) are\n"
+         "counted for the strong directions only (trans_fail_rate) and for\n"
+         "every direction reported, weak ones too (*_with_weak).\n\n"
          "  --input FILE            benchmark file (required)\n"
          "  --json                  rows as JSON objects, one per line, then the\n"
          "                          summary: stdout holds JSON lines only\n"
@@ -285,14 +325,19 @@ int RunBenchZinf(const std::vector<std::string>& args) {
     }
     Outcome outcome;
     outcome.has_rotation = estimate->has_rotation();
-    outcome.has_homing = estimate->has_homing_direction();
+    outcome.has_homing = estimate->has_strong_homing_direction();
+    outcome.has_weak_homing =
+        estimate->has_any_homing_direction() && estimate->translation_weak;
     outcome.reference_from_current = estimate->reference_from_current;
     outcome.homing_in_reference = estimate->homing_direction_in_reference;
     const auto [rotation_error_deg, translation_error_deg] =
         ours.Add(s, outcome);
     times_us.push_back(time_us);
     double oracle_translation_deg = std::nan("");
-    if (oracle) oracle_translation_deg = limit.Add(s, Oracle(s)).second;
+    // At a standstill the limit has nothing to measure.
+    if (oracle && !s.standstill) {
+      oracle_translation_deg = limit.Add(s, Oracle(s)).second;
+    }
 
     const std::string status(engine::ZinfStatusName(estimate->status));
     if (json) {
@@ -303,9 +348,13 @@ int RunBenchZinf(const std::vector<std::string>& args) {
           {"rot_err_deg", estimate->has_rotation()
                               ? NumberOrNull(rotation_error_deg)
                               : nlohmann::ordered_json(nullptr)},
-          {"trans_err_deg", estimate->has_homing_direction()
+          {"trans_err_deg", estimate->has_any_homing_direction()
                                 ? NumberOrNull(translation_error_deg)
                                 : nlohmann::ordered_json(nullptr)},
+          {"translation_weak", estimate->translation_weak},
+          {"homing_uncertainty_deg",
+           engine::RadToDeg(estimate->homing_uncertainty_rad)},
+          {"standstill", s.standstill},
           {"far_inliers", estimate->far_inliers.size()},
           {"near_inliers", estimate->near_inliers.size()},
           {"rotation_iterations", estimate->rotation_iterations},
@@ -317,10 +366,11 @@ int RunBenchZinf(const std::vector<std::string>& args) {
       char buffer[200];
       std::snprintf(buffer, sizeof buffer,
                     "scenario %4d  %8.1f us  rot %7.3f deg  trans %7.3f deg  "
-                    "far %3zu  near %3zu  %s",
+                    "far %3zu  near %3zu  %s%s%s",
                     s.id, time_us, rotation_error_deg, translation_error_deg,
                     estimate->far_inliers.size(), estimate->near_inliers.size(),
-                    status.c_str());
+                    status.c_str(), estimate->translation_weak ? " weak" : "",
+                    s.standstill ? " (standstill)" : "");
       std::cout << buffer;
       if (oracle) {
         std::snprintf(buffer, sizeof buffer, "  (oracle trans %7.3f deg)",
@@ -344,6 +394,8 @@ int RunBenchZinf(const std::vector<std::string>& args) {
     // Ours over the limit's, the same scenarios in the same run.
     summary["ratio_trans_fail_rate"] =
         NumberOrNull(Ratio(ours.fail_rate(), limit.fail_rate()));
+    summary["ratio_trans_fail_rate_with_weak"] =
+        NumberOrNull(Ratio(ours.any_fail_rate(), limit.fail_rate()));
     summary["ratio_rot_err_median"] =
         NumberOrNull(Ratio(Median(ours.rotation_errors_deg),
                            Median(limit.rotation_errors_deg)));

@@ -23,20 +23,27 @@ using engine::testing::SceneSpec;
 // Writes scenes in the format of ../shared/bench/README.md: R_gt maps the
 // reference frame A into the current frame B; t_gt is the homing direction
 // expressed in B.
-void WriteBenchFile(const std::string& path, int scenarios) {
+// The last `standstill` scenes stay at the reference and are written with
+// t_gt = 0 0 0.
+void WriteBenchFile(const std::string& path, int scenarios,
+                    int standstill = 0) {
   std::ofstream out(path);
   out << "# test file\n";
   for (int s = 0; s < scenarios; ++s) {
+    const bool still = s >= scenarios - standstill;
     SceneSpec spec;
     spec.reference_from_current =
         engine::RotationFromRollPitchYaw(0.02, -0.03, 0.5 + s);
-    spec.current_position_in_reference = Eigen::Vector3d(0.3, 0.1 * s, 0.0);
+    spec.current_position_in_reference =
+        still ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.3, 0.1 * s, 0.0);
     spec.noise_rad = engine::DegToRad(0.5);
     spec.outlier_ratio = 0.2;
     spec.seed = 100 + s;
     const Scene scene = MakeScene(spec);
     const Eigen::Matrix3d r_gt = scene.reference_from_current.transpose();
-    const Eigen::Vector3d t_gt = r_gt * scene.homing_direction_in_reference;
+    const Eigen::Vector3d t_gt =
+        still ? Eigen::Vector3d::Zero()
+              : Eigen::Vector3d(r_gt * scene.homing_direction_in_reference);
     out << s;
     for (int k = 0; k < 9; ++k) out << " " << r_gt(k / 3, k % 3);
     out << " " << t_gt.x() << " " << t_gt.y() << " " << t_gt.z() << " "
@@ -83,7 +90,9 @@ TEST(BenchZinf, PrintsOneJsonRowPerScenarioAndTheSummaryLast) {
   EXPECT_EQ(keys, (std::vector<std::string>{
                       "scenarios", "median_us", "p90_us", "rot_err_deg_median",
                       "rot_err_deg_p90", "trans_err_deg_median",
-                      "trans_err_deg_p90", "trans_fail_rate"}));
+                      "trans_err_deg_p90", "trans_fail_rate",
+                      "trans_err_deg_p90_with_weak", "trans_fail_rate_with_weak",
+                      "weak_rate", "standstill"}));
   EXPECT_EQ(summary["scenarios"], 3);
   EXPECT_EQ(summary["trans_fail_rate"], 0.0);
   EXPECT_LT(summary["rot_err_deg_median"].get<double>(), 0.5);
@@ -115,6 +124,36 @@ TEST(BenchZinf, OracleScoresTheTrueLabelsOnTheSameScenarios) {
               summary["rot_err_deg_median"].get<double>() /
                   summary["oracle"]["rot_err_deg_median"].get<double>(),
               1e-12);
+}
+
+TEST(BenchZinf, StandstillScenesAreScoredApartAndNeverStrong) {
+  test::TempDir dir;
+  const std::string path = dir.File("bench.txt");
+  WriteBenchFile(path, /*scenarios=*/4, /*standstill=*/2);
+
+  ::testing::internal::CaptureStdout();
+  const int code = RunBenchZinf({"--input", path, "--json", "--oracle"});
+  const std::vector<std::string> lines =
+      Lines(::testing::internal::GetCapturedStdout());
+
+  ASSERT_EQ(code, 0);
+  ASSERT_EQ(lines.size(), 5u);
+  for (int s = 0; s < 4; ++s) {
+    const auto row = nlohmann::json::parse(lines[s]);
+    EXPECT_EQ(row["standstill"], s >= 2) << lines[s];
+    if (s >= 2) {
+      EXPECT_EQ(row["status"], "no_translation") << lines[s];
+      EXPECT_TRUE(row["oracle_trans_err_deg"].is_null()) << lines[s];
+    }
+  }
+  const auto summary = nlohmann::json::parse(lines[4]);
+  EXPECT_EQ(summary["scenarios"], 4);
+  EXPECT_EQ(summary["standstill"]["scenarios"], 2);
+  EXPECT_EQ(summary["standstill"]["strong"], 0);
+  // The two moving scenes alone make the rates: both right.
+  EXPECT_EQ(summary["trans_fail_rate"], 0.0);
+  EXPECT_EQ(summary["trans_fail_rate_with_weak"], 0.0);
+  EXPECT_EQ(summary["oracle"]["trans_fail_rate"], 0.0);
 }
 
 TEST(BenchZinf, MissingInputIsAUsageError) {

@@ -159,7 +159,9 @@ TEST(ZinfEstimator, PureRotationHasRotationButNoTranslation) {
   EXPECT_TRUE(e.has_rotation());
   EXPECT_FALSE(e.has_homing_direction());
   EXPECT_LT(RotationError(e, scene), kRotationTolRad);
-  EXPECT_EQ(e.homing_direction_in_reference, Eigen::Vector3d::Zero());
+  // Whatever direction the noise gives is reported as weak, never strong.
+  EXPECT_FALSE(e.has_strong_homing_direction());
+  EXPECT_EQ(e.translation_weak, e.has_any_homing_direction());
 }
 
 TEST(ZinfEstimator, ZeroMotionIsAtTheReference) {
@@ -499,6 +501,49 @@ TEST(ZinfEstimator, ZeroMotionOnHardDataIsAtTheReference) {
   }
 
   EXPECT_LE(moved, 4);
+}
+
+int StrongAtHardStandstill(const ZinfEstimator::Options& options) {
+  int strong = 0;
+  for (int seed = 1; seed <= 200; ++seed) {
+    SceneSpec spec = HardSpec(seed, seed % 2 == 0 ? 100 : 300);
+    spec.current_position_in_reference = Eigen::Vector3d::Zero();
+    const ZinfEstimate e = EstimateOrDie(MakeScene(spec), options);
+    EXPECT_TRUE(e.has_strong_homing_direction() ||
+                e.translation_weak == e.has_any_homing_direction())
+        << "seed " << seed;
+    strong += e.has_strong_homing_direction();
+  }
+  return strong;
+}
+
+TEST(ZinfEstimator, StandstillOnHardDataIsNeverAStrongDirection) {
+  // The few kOk at the reference (wrong matches that share one epipolar
+  // plane) come out weak. Without the strong rule some are strong
+  // (measured: 5 of these 200).
+  EXPECT_EQ(StrongAtHardStandstill(HardOptions()), 0);
+  ZinfEstimator::Options every_ok_strong = HardOptions();
+  every_ok_strong.min_strong_flow_sign_sigmas = 0.0;
+  EXPECT_GT(StrongAtHardStandstill(every_ok_strong), 0);
+}
+
+TEST(ZinfEstimator, ShortBaselineWithoutSignificantFlowStillGivesAWeakDirection) {
+  // N = 100 on hard data: where the flow is within noise (kNoTranslation)
+  // while the robot moved, the weak direction is still mostly right.
+  int at_reference = 0, weak_right = 0;
+  for (int seed = 1; seed <= 150; ++seed) {
+    const Scene scene = MakeScene(HardSpec(seed, 100));
+    const ZinfEstimate e = EstimateOrDie(scene, HardOptions());
+    if (e.status != ZinfStatus::kNoTranslation) continue;
+    ++at_reference;
+    ASSERT_TRUE(e.has_any_homing_direction()) << "seed " << seed;
+    EXPECT_TRUE(e.translation_weak) << "seed " << seed;
+    EXPECT_GT(e.homing_uncertainty_rad, 0.0) << "seed " << seed;
+    weak_right += HomingError(e, scene) < DegToRad(10.0);
+  }
+  ASSERT_GE(at_reference, 10);
+  EXPECT_GE(weak_right, at_reference / 2)
+      << weak_right << " of " << at_reference;
 }
 
 TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
