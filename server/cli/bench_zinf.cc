@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <time.h>
 
 #include "engine/common/angles.h"
 #include "engine/common/result.h"
@@ -253,13 +254,22 @@ struct Scores {
   }
 };
 
+// Microseconds on this thread's CPU clock: what one estimate costs a core,
+// whatever else runs on the machine (the wall clock counts the waits too).
+double ThreadCpuMicros() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e6 +
+         static_cast<double>(t.tv_nsec) * 1e-3;
+}
+
 double Ratio(double a, double b) { return b > 0.0 ? a / b : std::nan(""); }
 
 }  // namespace
 
 std::string BenchZinfUsage() {
   return "usage: ltnav bench zinf --input FILE [--json] [--oracle] [--seed S]\n"
-         "                        [--bearing-noise-deg D]\n\n"
+         "                        [--bearing-noise-deg D] [--clock wall|cpu]\n\n"
          "Runs the Z-infinity estimator once per scenario of a bearing\n"
          "benchmark file (format: shared/bench/README.md) with the data in\n"
          "memory, one thread, and prints one row per scenario and, last, a\n"
@@ -278,13 +288,17 @@ std::string BenchZinfUsage() {
          "                          of ours to it\n"
          "  --seed S                estimator seed (default 1)\n"
          "  --bearing-noise-deg D   the estimator's bearing noise figure\n"
-         "                          (default: the estimator's, 0.5)\n";
+         "                          (default: the estimator's, 0.5)\n"
+         "  --clock wall|cpu        time each estimate with the wall clock\n"
+         "                          (default) or this thread's CPU clock (its\n"
+         "                          cost to one core, whatever else runs)\n";
 }
 
 int RunBenchZinf(const std::vector<std::string>& args) {
   std::string input;
   bool json = false;
   bool oracle = false;
+  bool cpu_clock = false;
   uint64_t seed = 1;
   ZinfEstimator::Options options;
   double bearing_noise_deg = 0.0;  // not given: the estimator's default
@@ -292,6 +306,7 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   flags.Text("--input", input).Required();
   flags.Switch("--json", json);
   flags.Switch("--oracle", oracle);
+  flags.Choice<bool>("--clock", cpu_clock, {{"wall", false}, {"cpu", true}});
   flags.Integer("--seed", seed, 0, std::numeric_limits<int64_t>::max());
   flags.Number("--bearing-noise-deg", bearing_noise_deg, 0.0, 90.0, /*above=*/true);
   if (const std::optional<int> code = flags.Parse(args)) return *code;
@@ -313,11 +328,14 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   std::vector<double> times_us;
   Scores ours, limit;
   for (const Scenario& s : *scenarios) {
+    const double cpu_start = cpu_clock ? ThreadCpuMicros() : 0.0;
     const auto start = std::chrono::steady_clock::now();
     const engine::Result<ZinfEstimate> estimate = estimator.Estimate(s.matches);
     const auto stop = std::chrono::steady_clock::now();
     const double time_us =
-        std::chrono::duration<double, std::micro>(stop - start).count();
+        cpu_clock
+            ? ThreadCpuMicros() - cpu_start
+            : std::chrono::duration<double, std::micro>(stop - start).count();
     if (!estimate) {
       std::cerr << "ltnav bench zinf: scenario " << s.id << ": "
                 << estimate.error().message << "\n";
