@@ -342,6 +342,22 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   return run;
 }
 
+engine::FollowabilityOptions FollowabilityFor(
+    const ExperimentOptions& options,
+    std::optional<engine::RepeatDirection> direction) {
+  engine::FollowabilityOptions f = options.followability;
+  f.value = options.value;
+  // The Repeater this experiment runs, not the defaults'.
+  f.n_max = options.repeater.n_max;
+  f.min_translation_landmarks = options.repeater.min_translation_landmarks;
+  if (direction) {
+    f.direction = *direction == engine::RepeatDirection::kReverse
+                      ? engine::FollowDirection::kReverse
+                      : engine::FollowDirection::kForward;
+  }
+  return f;
+}
+
 const char* PruneMethodName(PruneMethod method) {
   return method == PruneMethod::kLevels ? "levels" : "value";
 }
@@ -372,14 +388,13 @@ engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
       static_cast<double>(options.map_cost.Of(taught.map)) * pct / 100.0));
   if (cut.method == PruneMethod::kLevels) {
     const engine::Status pruned =
-        engine::PruneLevelsToBudget(map, budget, options.map_cost);
+        map.PruneToBudget(budget, options.map_cost);
     if (!pruned) return Prefixed("prune", pruned.error());
     return map;
   }
-  engine::FollowabilityOptions followability = options.followability;
-  followability.value = options.value;
   const engine::Result<int> pruned = engine::PruneByValueMerging(
-      map, budget, options.map_cost, followability, options.max_level_cuts);
+      map, budget, options.map_cost, FollowabilityFor(options),
+      options.max_level_cuts);
   if (!pruned) return Prefixed("prune", pruned.error());
   return map;
 }
@@ -419,7 +434,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                       static_cast<double>(full_bytes)
                                 : 0.0;
   const engine::Followability followable =
-      engine::PredictFollowability(map, options.followability);
+      engine::PredictFollowability(map, FollowabilityFor(options, direction));
   r.predicted_success = followable.success;
   r.predicted_time_ratio = followable.time_ratio;
   r.min_effective_landmarks =

@@ -158,6 +158,14 @@ enum class PruneMethod {
 
 const char* PruneMethodName(PruneMethod method);
 
+// options.followability with the experiment's value options and the
+// Repeater's n_max and min_translation_landmarks; for one direction, or
+// (nullopt: as options.followability says, both by default) for a map
+// that is repeated either way.
+engine::FollowabilityOptions FollowabilityFor(
+    const ExperimentOptions& options,
+    std::optional<engine::RepeatDirection> direction = std::nullopt);
+
 struct MapCut {
   // With no budget: this many levels cut.
   int trim_levels = 0;

@@ -19,6 +19,7 @@
 namespace ltnav::engine {
 
 struct LtMapSnapshot;
+struct MapByteCost;
 
 // A value type: copying copies every landmark. Thread-compatible (robot-loop
 // only while teaching). Node indices and LandmarkRefs are valid until the
@@ -108,9 +109,17 @@ class LtMap {
   // kInvalidArgument, map unchanged, when budget_bytes < MinimumBytes().
   Status PruneToBudget(int64_t budget_bytes,
                        PruneMode mode = PruneMode::kWholeLevels);
+  // The same with the map's bytes counted by `cost` (a serializer's
+  // accounting, say) instead of Memory(): until cost.Of(*this) <=
+  // budget_bytes. kInvalidArgument, map unchanged, for an invalid cost or
+  // when budget_bytes < cost.Of(MinimumUsage()).
+  Status PruneToBudget(int64_t budget_bytes, const MapByteCost& cost,
+                       PruneMode mode = PruneMode::kWholeLevels);
   // The size of the smallest map pruning can reach: the root holding the
   // landmarks of the first (and, once complete, the last) viewframe.
   int64_t MinimumBytes() const;
+  // Its counts (one node), for any byte measure.
+  MemoryUsage MinimumUsage() const;
   // For every trim level 0..height()-1, what PruneLevels(trim) would leave.
   std::vector<PrunePreviewRow> PreviewPrune() const;
   // Keeps in node n the landmarks i with keep[n][i] set and deletes the
@@ -192,7 +201,8 @@ class LtMap {
   int ApplyEditsAndDropCopies(const std::vector<LandmarkEdit>& edits);
 
   // lt_map_prune.cc
-  Status PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode);
+  Status PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode,
+                                const MapByteCost& cost);
   void PruneLowestLevel();
   // Removes the marked nodes (never the root, never a node whose children
   // stay). Endpoint end nodes give their landmarks to the parent; every
@@ -229,6 +239,20 @@ class LtMap {
   bool complete_ = false;
   std::vector<Node> nodes_;            // nodes_[0] is the root
   std::vector<Viewframe> viewframes_;  // travel order
+};
+
+// The size of a map as a linear function of its counts: what a serializer
+// writes, or the in-memory accounting (LtMap::Memory(), the default).
+struct MapByteCost {
+  int64_t fixed_bytes = 0;
+  int64_t landmark_bytes = static_cast<int64_t>(sizeof(Landmark));
+  int64_t node_bytes = LtMap::NodeBytes(0);
+  int64_t viewframe_bytes = LtMap::ViewframeBytes();
+
+  int64_t Of(const MemoryUsage& usage) const;
+  int64_t Of(const LtMap& map) const { return Of(map.Memory()); }
+  // Names the field and the rule: every figure >= 0, landmark_bytes > 0.
+  Status Validate() const;
 };
 
 // Plain data of a whole map (nodes, landmarks, viewframes, parameters), for

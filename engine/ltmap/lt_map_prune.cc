@@ -34,12 +34,41 @@ std::vector<bool> LtMap::ProtectedEndNodes() const {
   return out;
 }
 
-int64_t LtMap::MinimumBytes() const {
+int64_t MapByteCost::Of(const MemoryUsage& usage) const {
+  return fixed_bytes + landmark_bytes * usage.landmark_count +
+         node_bytes * usage.node_count +
+         viewframe_bytes * usage.viewframe_count;
+}
+
+Status MapByteCost::Validate() const {
+  if (!(fixed_bytes >= 0 && node_bytes >= 0 && viewframe_bytes >= 0)) {
+    return InvalidArgument(
+        "fixed_bytes, node_bytes and viewframe_bytes must be >= 0, got " +
+            std::to_string(fixed_bytes) + ", " + std::to_string(node_bytes) +
+            ", " + std::to_string(viewframe_bytes),
+        "/cost");
+  }
+  if (!(landmark_bytes > 0)) {
+    return InvalidArgument(
+        "landmark_bytes must be > 0, got " + std::to_string(landmark_bytes),
+        "/cost/landmark_bytes");
+  }
+  return OkStatus();
+}
+
+int64_t LtMap::MinimumBytes() const { return MapByteCost{}.Of(MinimumUsage()); }
+
+MemoryUsage LtMap::MinimumUsage() const {
   // The fixpoint of pruning: every level but the root removed, the root
   // holding its own landmarks and those shifted up from the protected
   // branches; all viewframes merged into the protected ones.
+  MemoryUsage usage;
+  usage.node_count = 1;
   if (viewframes_.empty()) {
-    return NodeBytes(static_cast<int64_t>(nodes_[0].landmarks.size()));
+    usage.landmark_count = static_cast<int64_t>(nodes_[0].landmarks.size());
+    usage.landmark_bytes = NodeBytes(usage.landmark_count) - NodeBytes(0);
+    usage.node_bytes = NodeBytes(0);
+    return usage;
   }
   std::vector<bool> kept(nodes_.size(), false);
   kept[0] = true;
@@ -67,8 +96,12 @@ int64_t LtMap::MinimumBytes() const {
                     return a->bytes == b->bytes;
                   }) -
       descriptors.begin());
-  const int64_t viewframes = complete_ && viewframe_count() >= 2 ? 2 : 1;
-  return NodeBytes(landmarks) + viewframes * ViewframeBytes();
+  usage.landmark_count = landmarks;
+  usage.landmark_bytes = NodeBytes(landmarks) - NodeBytes(0);
+  usage.node_bytes = NodeBytes(0);
+  usage.viewframe_count = complete_ && viewframe_count() >= 2 ? 2 : 1;
+  usage.viewframe_bytes = usage.viewframe_count * ViewframeBytes();
+  return usage;
 }
 
 Status LtMap::PruneLevels(int levels) {
@@ -84,7 +117,13 @@ Status LtMap::PruneLevels(int levels) {
 }
 
 Status LtMap::PruneToBudget(int64_t budget_bytes, PruneMode mode) {
-  const int64_t minimum = MinimumBytes();
+  return PruneToBudget(budget_bytes, MapByteCost{}, mode);
+}
+
+Status LtMap::PruneToBudget(int64_t budget_bytes, const MapByteCost& cost,
+                            PruneMode mode) {
+  if (Status s = cost.Validate(); !s) return s;
+  const int64_t minimum = cost.Of(MinimumUsage());
   if (budget_bytes < minimum) {
     return InvalidArgument(
         "budget_bytes " + std::to_string(budget_bytes) +
@@ -92,15 +131,17 @@ Status LtMap::PruneToBudget(int64_t budget_bytes, PruneMode mode) {
             " (the first and last viewframes keep their landmarks)",
         "/budget_bytes");
   }
-  return PruneToBudgetUnchecked(budget_bytes, mode);
+  return PruneToBudgetUnchecked(budget_bytes, mode, cost);
 }
 
-Status LtMap::PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode) {
-  while (Memory().total_bytes() > budget_bytes) {
+Status LtMap::PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode,
+                                     const MapByteCost& cost) {
+  // Every coefficient of `cost` is >= 0 and pruning only lowers the counts,
+  // so a budget above cost.Of(MinimumUsage()) is reached above height 1.
+  while (cost.Of(*this) > budget_bytes) {
     LTNAV_CHECK(height() > 1)
-        << "map of " << Memory().total_bytes()
-        << " bytes at height 1 over budget " << budget_bytes
-        << " above its minimum " << MinimumBytes();
+        << "map of " << cost.Of(*this) << " bytes at height 1 over budget "
+        << budget_bytes << " above its minimum " << cost.Of(MinimumUsage());
     if (mode == PruneMode::kExact) {
       // Single nodes of the lowest level, least valuable (fewest landmarks:
       // least local detail lost) first, when the level holds more than the
@@ -117,12 +158,14 @@ Status LtMap::PruneToBudgetUnchecked(int64_t budget_bytes, PruneMode mode) {
           candidates.begin(), candidates.end(), [this](int32_t a, int32_t b) {
             return nodes_[a].landmarks.size() < nodes_[b].landmarks.size();
           });
-      const int64_t excess = Memory().total_bytes() - budget_bytes;
+      const int64_t excess = cost.Of(*this) - budget_bytes;
       int64_t freed = 0;
       std::vector<bool> remove(nodes_.size(), false);
       for (int32_t n : candidates) {
         if (freed >= excess) break;
-        freed += NodeBytes(static_cast<int64_t>(nodes_[n].landmarks.size()));
+        freed += cost.node_bytes +
+                 cost.landmark_bytes *
+                     static_cast<int64_t>(nodes_[n].landmarks.size());
         remove[n] = true;
       }
       if (freed >= excess) {

@@ -15,6 +15,9 @@
 namespace ltnav::engine {
 namespace {
 
+// A landmark pruning should keep as long as any other can go instead.
+constexpr double kLastResortLoss = 1e6;
+
 // The azimuth sector of a landmark, 0..sectors-1.
 int Sector(const Landmark& l, int sectors) {
   const double u = (WrapToPi(l.azimuth_rad) + kPi) / (2.0 * kPi);
@@ -56,28 +59,6 @@ std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
 
 }  // namespace
 
-int64_t MapByteCost::Of(const MemoryUsage& usage) const {
-  return fixed_bytes + landmark_bytes * usage.landmark_count +
-         node_bytes * usage.node_count +
-         viewframe_bytes * usage.viewframe_count;
-}
-
-Status MapByteCost::Validate() const {
-  if (!(fixed_bytes >= 0 && node_bytes >= 0 && viewframe_bytes >= 0)) {
-    return InvalidArgument(
-        "fixed_bytes, node_bytes and viewframe_bytes must be >= 0, got " +
-            std::to_string(fixed_bytes) + ", " + std::to_string(node_bytes) +
-            ", " + std::to_string(viewframe_bytes),
-        "/cost");
-  }
-  if (!(landmark_bytes > 0)) {
-    return InvalidArgument(
-        "landmark_bytes must be > 0, got " + std::to_string(landmark_bytes),
-        "/cost/landmark_bytes");
-  }
-  return OkStatus();
-}
-
 Status ValueOptions::Validate() const {
   if (!(same_landmark_max_bits >= 0 && same_landmark_max_bits <= 512)) {
     return InvalidArgument("same_landmark_max_bits must be in [0, 512], got " +
@@ -118,25 +99,6 @@ Status ValueOptions::Validate() const {
   return OkStatus();
 }
 
-Status PruneLevelsToBudget(LtMap& map, int64_t budget_bytes,
-                           const MapByteCost& cost) {
-  if (Status s = cost.Validate(); !s) return s;
-  if (cost.Of(map) <= budget_bytes) return OkStatus();
-  LtMap trimmed = map;
-  while (cost.Of(trimmed) > budget_bytes && trimmed.height() > 1) {
-    if (Status s = trimmed.PruneLevels(1); !s) return s;
-  }
-  if (cost.Of(trimmed) > budget_bytes) {
-    return InvalidArgument(
-        "budget_bytes " + std::to_string(budget_bytes) +
-            " is below the map cut to its root, " +
-            std::to_string(cost.Of(trimmed)) + " bytes",
-        "/budget_bytes");
-  }
-  map = std::move(trimmed);
-  return OkStatus();
-}
-
 MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
   LTNAV_CHECK(options.Validate().has_value()) << "invalid ValueOptions";
   const int nodes = map.node_count();
@@ -156,7 +118,8 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
   }
   // The viewframe a node's bearings were measured at: its own, else the
   // first through it.
-  std::vector<int> born(nodes, 0);
+  out.born.assign(nodes, 0);
+  std::vector<int>& born = out.born;
   for (int n = 0; n < nodes; ++n) {
     born[n] = out.owner[n] >= 0 ? out.owner[n] : std::max(0, first[n]);
     out.nodes[n].assign(map.node_landmarks(n).size(), LandmarkValue{});
@@ -238,8 +201,13 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
   return out;
 }
 
-Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
-                    const ValueOptions& options) {
+namespace {
+
+// PruneByValue; a landmark flagged in `last_resort` (when given) goes only
+// after every unflagged one.
+Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
+                        const MapByteCost& cost, const ValueOptions& options,
+                        const std::vector<std::vector<bool>>* last_resort) {
   if (Status s = cost.Validate(); !s) return s;
   if (Status s = options.Validate(); !s) return s;
   MemoryUsage usage = map.Memory();
@@ -337,6 +305,8 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
     const LandmarkValue& v = value.nodes[item.node][item.index];
     if (value.owner[item.node] >= 0 && home[item.node] <= options.branch_target)
       l += 1.0 + v.homing;
+    if (last_resort != nullptr && (*last_resort)[item.node][item.index])
+      l += kLastResortLoss;
     // Ties (nothing left to lose): the least valuable first.
     return l + 1e-3 * v.value;
   };
@@ -377,6 +347,82 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
   return OkStatus();
 }
 
+}  // namespace
+
+Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
+                    const ValueOptions& options) {
+  return PruneByValueImpl(map, budget_bytes, cost, options, nullptr);
+}
+
+Status OnlineValueOptions::Validate() const {
+  if (!(headroom >= 0.0 && headroom < 1.0)) {
+    return InvalidArgument(
+        "headroom must be in [0, 1), got " + std::to_string(headroom),
+        "/headroom");
+  }
+  if (far_depth < -1) {
+    return InvalidArgument(
+        "far_depth must be >= -1, got " + std::to_string(far_depth),
+        "/far_depth");
+  }
+  return value.Validate();
+}
+
+Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
+                                 const OnlineValueOptions& options,
+                                 const MapByteCost& cost) {
+  if (Status s = cost.Validate(); !s) return s;
+  if (Status s = options.Validate(); !s) return s;
+  if (cost.Of(map) <= budget_bytes) return OkStatus();
+  if (map.complete()) return PruneByValue(map, budget_bytes, cost, options.value);
+  const auto target = std::max<int64_t>(
+      0, static_cast<int64_t>(std::floor(static_cast<double>(budget_bytes) *
+                                         (1.0 - options.headroom))));
+  const auto bare_bytes = [&cost](const LtMap& m) {
+    MemoryUsage bare = m.Memory();
+    bare.landmark_count = 0;
+    return cost.Of(bare);
+  };
+  // Too many viewframes for even their bare bookkeeping: merge some by
+  // cutting whole levels (as level pruning would), on a copy.
+  LtMap pruned = map;
+  while (bare_bytes(pruned) > target && pruned.height() > 1) {
+    if (Status s = pruned.PruneLevels(1); !s) return s;
+  }
+  if (bare_bytes(pruned) > budget_bytes) {
+    return InvalidArgument(
+        "budget_bytes " + std::to_string(budget_bytes) +
+            " is below the map's nodes and viewframes without landmarks, " +
+            std::to_string(bare_bytes(pruned)) + " bytes, even cut to its root",
+        "/budget_bytes");
+  }
+  // What teach stop still needs goes last: the branches of the first
+  // viewframe (the start, which the goal is matched against) and of the
+  // last (still tracked: removing it would only store it again), and the
+  // far landmarks of the upper levels that gap filling merges.
+  const int nodes = pruned.node_count();
+  std::vector<bool> needed(nodes, false);
+  std::vector<int32_t> branch;
+  for (int k : {0, pruned.viewframe_count() - 1}) {
+    if (k < 0) continue;
+    pruned.BranchNodes(k, &branch);
+    for (int32_t n : branch) needed[n] = true;
+  }
+  std::vector<std::vector<bool>> last_resort(nodes);
+  for (int n = 0; n < nodes; ++n) {
+    last_resort[n].assign(
+        pruned.node_landmarks(n).size(),
+        needed[n] || pruned.node_depth(n) <= options.far_depth);
+  }
+  if (Status s = PruneByValueImpl(pruned, std::max(target, bare_bytes(pruned)),
+                                  cost, options.value, &last_resort);
+      !s) {
+    return s;
+  }
+  map = std::move(pruned);
+  return OkStatus();
+}
+
 Status FollowabilityOptions::Validate() const {
   if (min_translation_landmarks < 0) {
     return InvalidArgument("min_translation_landmarks must be >= 0, got " +
@@ -397,6 +443,11 @@ Status FollowabilityOptions::Validate() const {
         "match_rate must be in (0, 1], got " + std::to_string(match_rate),
         "/match_rate");
   }
+  if (!(unseen_approach_weight >= 0.0 && unseen_approach_weight <= 1.0)) {
+    return InvalidArgument("unseen_approach_weight must be in [0, 1], got " +
+                               std::to_string(unseen_approach_weight),
+                           "/unseen_approach_weight");
+  }
   if (!(time_limit_ratio > 0.0) || !(time_softness > 0.0)) {
     return InvalidArgument("time_limit_ratio and time_softness must be > 0, got " +
                                std::to_string(time_limit_ratio) + " and " +
@@ -411,36 +462,46 @@ Followability PredictFollowability(const LtMap& map,
   LTNAV_CHECK(options.Validate().has_value())
       << "invalid FollowabilityOptions";
   const MapValue value = MeasureValue(map, options.value);
-  Followability out;
   const int viewframes = map.viewframe_count();
-  if (viewframes == 0) return out;
+  if (viewframes == 0) return Followability{};
+  // Per direction: the landmarks of viewframe k's branch seen from where
+  // the leg to k starts (the viewframe before k along that direction) count
+  // fully, the others (their validity begins or ends at k) with
+  // unseen_approach_weight.
+  const auto predict = [&](bool reverse) {
+  Followability out;
   double homing = 1.0;
   double slowness = 0.0;
   double weakest = 2.0;
   for (int k = 0; k < viewframes; ++k) {
     double effective = 0.0;
     int64_t taken = 0;
-    int64_t branch = 0;
+    double branch = 0.0;
     bool homing_set = true;
+    const int approach = reverse ? k + 1 : k - 1;
+    const bool has_approach = approach >= 0 && approach < viewframes;
     for (int n = map.viewframe(k).end_node; n >= 0; n = map.node_parent(n)) {
       const std::span<const Landmark> landmarks = map.node_landmarks(n);
       for (std::size_t i = 0; i < landmarks.size(); ++i) {
         const LandmarkValue& v = value.nodes[n][i];
         if (v.valid_until_viewframe < k) continue;
-        ++branch;
-        if (homing_set) effective += v.homing;
+        const bool seen =
+            !has_approach || (reverse ? v.valid_until_viewframe >= approach
+                                      : value.born[n] <= approach);
+        const double w = seen ? 1.0 : options.unseen_approach_weight;
+        branch += w;
+        if (homing_set) effective += w * v.homing;
       }
       taken += static_cast<int64_t>(landmarks.size());
       if (taken >= options.min_translation_landmarks) homing_set = false;
     }
     const double x = effective / options.effective_landmarks_scale;
     const double p = 1.0 - std::exp(-x * x);
-    const double speed = std::clamp(
-        options.match_rate * static_cast<double>(branch) / options.n_max,
-        1e-3, 1.0);
+    const double speed = std::clamp(options.match_rate * branch / options.n_max,
+                                    1e-3, 1.0);
     slowness += 1.0 / speed;
     out.effective_landmarks.push_back(effective);
-    out.branch_landmarks.push_back(branch);
+    out.branch_landmarks.push_back(static_cast<int64_t>(std::lround(branch)));
     out.viewframe_success.push_back(p);
     homing *= p;
     if (p < weakest) {
@@ -454,6 +515,12 @@ Followability PredictFollowability(const LtMap& map,
                             options.time_softness));
   out.success = homing * in_time;
   return out;
+  };
+  if (options.direction == FollowDirection::kForward) return predict(false);
+  if (options.direction == FollowDirection::kReverse) return predict(true);
+  Followability forward = predict(false);
+  Followability reverse = predict(true);
+  return forward.success <= reverse.success ? forward : reverse;
 }
 
 Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,

@@ -29,26 +29,6 @@
 
 namespace ltnav::engine {
 
-// The size of a map as a linear function of its counts: what a serializer
-// writes, or the in-memory accounting (LtMap::Memory(), the default).
-struct MapByteCost {
-  int64_t fixed_bytes = 0;
-  int64_t landmark_bytes = static_cast<int64_t>(sizeof(Landmark));
-  int64_t node_bytes = LtMap::NodeBytes(0);
-  int64_t viewframe_bytes = LtMap::ViewframeBytes();
-
-  int64_t Of(const MemoryUsage& usage) const;
-  int64_t Of(const LtMap& map) const { return Of(map.Memory()); }
-  // Names the field and the rule: every figure >= 0, landmark_bytes > 0.
-  Status Validate() const;
-};
-
-// Removes whole lowest levels (LtMap::PruneLevels) until cost.Of(map) <=
-// budget_bytes. kInvalidArgument, map unchanged, when even the map cut to
-// its root does not fit.
-Status PruneLevelsToBudget(LtMap& map, int64_t budget_bytes,
-                           const MapByteCost& cost = {});
-
 struct ValueOptions {
   // Two stored landmarks whose descriptors are at most this many bits apart
   // and whose nodes lie on one branch are one physical landmark stored
@@ -99,6 +79,9 @@ struct MapValue {
   std::vector<std::vector<LandmarkValue>> nodes;  // [node][landmark]
   // The first viewframe whose branch ends at each node (-1: none).
   std::vector<int> owner;
+  // The viewframe each node's bearings were measured at: its owner, else
+  // the first viewframe through it.
+  std::vector<int> born;
 };
 
 MapValue MeasureValue(const LtMap& map, const ValueOptions& options = {});
@@ -122,6 +105,30 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes,
                     const MapByteCost& cost = {},
                     const ValueOptions& options = {});
 
+// Value pruning while a map is being taught (not yet complete()), so a
+// robot that does not know the route's length keeps within a budget:
+// when cost.Of(map) > budget_bytes, prunes by value to (1 - headroom) of
+// it, so the next prune comes some viewframes later. What teach stop still
+// needs goes last, after every other landmark: the branches of the first
+// viewframe (the start, which closing the route matches the goal against)
+// and of the last (the landmarks still tracked: pruning them would only
+// store them again), and the nodes of depth <= far_depth, whose far
+// landmarks gap filling merges at teach stop (GapFillOptions::top_levels).
+// When the viewframes' bare bookkeeping alone exceeds the target, whole
+// levels are cut first (merging viewframes). A complete map is pruned by
+// PruneByValue. kInvalidArgument, map unchanged, for invalid options or
+// when even the map cut to its root without landmarks does not fit.
+struct OnlineValueOptions {
+  ValueOptions value;
+  double headroom = 0.1;  // [0, 1)
+  int far_depth = 2;      // -1: no far level is kept last
+  Status Validate() const;
+};
+
+Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
+                                 const OnlineValueOptions& options = {},
+                                 const MapByteCost& cost = {});
+
 // How followable a map is, predicted from the map alone, per viewframe k:
 //  - E_k, the effective homing landmarks: those the Repeater homes on there
 //    (its end node, then upper nodes until it has min_translation_landmarks,
@@ -138,9 +145,21 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes,
 //    fails: probability 1 / (1 + exp((T - time_limit_ratio) / time_softness)).
 // The repeat succeeds when it reaches every viewframe in time. The scales
 // are measured against repeats in the simulator (engine/README.md).
+enum class FollowDirection {
+  kForward,  // from the first viewframe to the last
+  kReverse,  // from the last back to the first
+  kBoth,     // the worse of the two (a stored map is repeated both ways)
+};
+
 struct FollowabilityOptions {
   int min_translation_landmarks = 50;  // the Repeater's
-  int n_max = 100;                     // the Repeater's (Eq. 9)
+  int n_max = 50;                      // the Repeater's (Eq. 9)
+  FollowDirection direction = FollowDirection::kBoth;
+  // A landmark of viewframe k's branch whose stored bearing is not known
+  // valid where the leg to k starts (forward: its node was born at k;
+  // reverse: its validity ends at k, it was not seen on from there) counts
+  // this much in E and B: the robot sees it only on the way.
+  double unseen_approach_weight = 0.5;
   double effective_landmarks_scale = 6.0;
   double match_rate = 0.4;
   double time_limit_ratio = 3.0;

@@ -265,6 +265,38 @@ TEST_F(LtMapRoutePrune, RefusesABudgetBelowTheMinimumAndLeavesTheMapUnchanged) {
   EXPECT_TRUE(map.PruneToBudget(minimum));
 }
 
+TEST_F(LtMapRoutePrune, PruneToBudgetCountsBytesByTheCostItIsGiven) {
+  // A serializer's accounting, unlike the in-memory one: heavy nodes.
+  const MapByteCost cost{1000, 100, 400, 50};
+  const int64_t budget = cost.Of(*map_) * 6 / 10;
+  LtMap whole = *map_;
+  LtMap exact = *map_;
+  ASSERT_TRUE(whole.PruneToBudget(budget, cost));
+  ASSERT_TRUE(exact.PruneToBudget(budget, cost, LtMap::PruneMode::kExact));
+  ExpectValid(whole);
+  ExpectValid(exact);
+  EXPECT_LE(cost.Of(whole), budget);
+  EXPECT_LE(cost.Of(exact), budget);
+  EXPECT_GE(cost.Of(exact), cost.Of(whole));
+  // As few whole levels as fit under this cost.
+  LtMap one_less = *map_;
+  ASSERT_TRUE(one_less.PruneLevels(map_->height() - whole.height() - 1));
+  EXPECT_GT(cost.Of(one_less), budget);
+
+  // The minimum counted the same way: refused one byte below, the map
+  // unchanged; reached exactly at it.
+  const int64_t minimum = cost.Of(map_->MinimumUsage());
+  LtMap map = *map_;
+  const Status refused = map.PruneToBudget(minimum - 1, cost);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_EQ(refused.error().pointer, "/budget_bytes");
+  EXPECT_TRUE(map.Snapshot() == map_->Snapshot());
+  ASSERT_TRUE(map.PruneToBudget(minimum, cost));
+  EXPECT_EQ(cost.Of(map), minimum);
+  EXPECT_EQ(map.MinimumBytes(), map.Memory().total_bytes());
+  EXPECT_FALSE(map.PruneToBudget(minimum, MapByteCost{0, 0, 1, 1}));
+}
+
 TEST_F(LtMapRoutePrune, PreviewTellsWhatEachTrimLeaves) {
   const std::vector<LtMap::PrunePreviewRow> rows = map_->PreviewPrune();
 

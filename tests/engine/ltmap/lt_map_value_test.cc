@@ -225,13 +225,13 @@ TEST(LtMapValue, LevelPruningToABudgetCutsAsFewLevelsAsFit) {
   ASSERT_TRUE(two.PruneLevels(2));
   // Between one and two levels cut: two levels.
   LtMap map = full;
-  ASSERT_TRUE(PruneLevelsToBudget(map, cost.Of(one) - 1, cost));
+  ASSERT_TRUE(map.PruneToBudget(cost.Of(one) - 1, cost));
   EXPECT_EQ(map.Snapshot(), two.Snapshot());
   LtMap unchanged = full;
-  ASSERT_TRUE(PruneLevelsToBudget(unchanged, cost.Of(full), cost));
+  ASSERT_TRUE(unchanged.PruneToBudget(cost.Of(full), cost));
   EXPECT_EQ(unchanged.Snapshot(), full.Snapshot());
   LtMap refused = full;
-  EXPECT_FALSE(PruneLevelsToBudget(refused, 10, cost));
+  EXPECT_FALSE(refused.PruneToBudget(10, cost));
   EXPECT_EQ(refused.Snapshot(), full.Snapshot());
 }
 
@@ -285,6 +285,93 @@ TEST(LtMapValue, MergingPruneFitsTheBudgetAndLeavesAFittingMapAlone) {
   EXPECT_LE(*cuts, 2);
   EXPECT_LE(MapByteCost{}.Of(map), budget);
   EXPECT_TRUE(map.CheckInvariants());
+}
+
+}  // namespace
+}  // namespace ltnav::engine
+
+namespace ltnav::engine {
+namespace {
+
+// The synthetic route taught viewframe by viewframe, pruned by value while
+// it is taught whenever it exceeds `budget`.
+struct OnlineTeach {
+  LtMap map;
+  int64_t worst_bytes = 0;  // the most the map held after any viewframe
+};
+
+OnlineTeach TeachWithOnlineBudget(int64_t budget,
+                                  const OnlineValueOptions& options) {
+  SyntheticRouteOptions route_options;
+  route_options.length_m = 30.0;
+  route_options.landmark_count = 1500;
+  const SyntheticRoute route = MakeSyntheticRoute(route_options);
+  OnlineTeach out{LtMap::Create(LtMap::Options{}).value(), 0};
+  for (const SyntheticViewframe& v : route.viewframes) {
+    EXPECT_TRUE(out.map.AddViewframe(v.tracked, v.position_in_route));
+    const Status s = PruneByValueWhileTeaching(out.map, budget, options);
+    EXPECT_TRUE(s.has_value()) << s.error().message;
+    out.worst_bytes =
+        std::max(out.worst_bytes, out.map.Memory().total_bytes());
+  }
+  out.map.FinishTeach();
+  return out;
+}
+
+TEST(LtMapValue, OnlinePruningKeepsTheBudgetAndWhatTeachStopNeeds) {
+  const LtMap full = SyntheticMap();
+  const int64_t budget = full.Memory().total_bytes() * 6 / 10;
+  OnlineValueOptions options;
+  const OnlineTeach taught = TeachWithOnlineBudget(budget, options);
+  const LtMap& map = taught.map;
+  EXPECT_TRUE(map.CheckInvariants());
+  EXPECT_LE(taught.worst_bytes, budget);
+  EXPECT_EQ(map.viewframe_count(), full.viewframe_count());
+  EXPECT_LT(map.Memory().landmark_count, full.Memory().landmark_count);
+  // The far levels and the first viewframe's branch are untouched.
+  std::vector<int32_t> first;
+  map.BranchNodes(0, &first);
+  for (int n = 0; n < map.node_count(); ++n) {
+    const bool first_branch =
+        std::find(first.begin(), first.end(), n) != first.end();
+    if (map.node_depth(n) > options.far_depth && !first_branch) continue;
+    EXPECT_EQ(map.node_landmarks(n).size(), full.node_landmarks(n).size())
+        << "node " << n;
+  }
+  // Headroom: the map is pruned below the budget, so not at every viewframe.
+  EXPECT_LT(map.Memory().total_bytes(), budget);
+}
+
+TEST(LtMapValue, OnlinePruningWithoutFarLevelsThinsThemToo) {
+  const LtMap full = SyntheticMap();
+  const int64_t budget = full.Memory().total_bytes() * 3 / 10;
+  OnlineValueOptions keep_far;
+  OnlineValueOptions no_far;
+  no_far.far_depth = -1;
+  const auto depth_landmarks = [](const LtMap& m, int depth) {
+    int64_t c = 0;
+    for (int n = 0; n < m.node_count(); ++n)
+      if (m.node_depth(n) <= depth) c += m.node_landmarks(n).size();
+    return c;
+  };
+  const OnlineTeach kept = TeachWithOnlineBudget(budget, keep_far);
+  const OnlineTeach thinned = TeachWithOnlineBudget(budget, no_far);
+  EXPECT_LE(kept.worst_bytes, budget);
+  EXPECT_LE(thinned.worst_bytes, budget);
+  EXPECT_GT(depth_landmarks(kept.map, keep_far.far_depth),
+            depth_landmarks(thinned.map, keep_far.far_depth));
+}
+
+TEST(LtMapValue, OnlinePruningRefusesWhatCannotFitAndBadOptions) {
+  LtMap map = SyntheticMap();
+  const LtMapSnapshot before = map.Snapshot();
+  EXPECT_FALSE(PruneByValueWhileTeaching(map, 10).has_value());
+  OnlineValueOptions bad;
+  bad.headroom = 1.0;
+  const Status s = PruneByValueWhileTeaching(map, 1 << 20, bad);
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().pointer, "/headroom");
+  EXPECT_EQ(map.Snapshot(), before);
 }
 
 }  // namespace
