@@ -8,6 +8,7 @@
 
 #include "engine/common/check.h"
 #include "engine/geometry/rotation.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "engine/ltmap/similarity.h"
 
 namespace ltnav::engine {
@@ -93,6 +94,12 @@ Status TeacherOptions::Validate() const {
   if (Status s = Prefixed(match.Validate(), "/match"); !s) return s;
   if (Status s = Prefixed(zinf.Validate(), "/zinf"); !s) return s;
   if (Status s = Prefixed(map.Validate(), "/map"); !s) return s;
+  if (value_budget_bytes < 0 || (value_budget_bytes > 0 && map.budget_bytes > 0)) {
+    return InvalidArgument(
+        "value_budget_bytes must be >= 0 and not set with map.budget_bytes, "
+        "got " + std::to_string(value_budget_bytes),
+        "/value_budget_bytes");
+  }
   if (Status s = ViewframeTriggerOptions::Validate(); !s) return s;
   if (!(huber_b > 0.0) || !std::isfinite(huber_b)) {
     return InvalidArgument(
@@ -523,6 +530,11 @@ Status Teacher::AddViewframe(
   route_from_viewframe_ = route_from_body_;
   viewframe_odometry_ = odometry_;
   last_frame_added_ = true;
+  if (options_.value_budget_bytes > 0) {
+    OnlineValueOptions online;
+    online.far_depth = options_.gap_fill.top_levels;
+    return PruneByValueWhileTeaching(map_, options_.value_budget_bytes, online);
+  }
   return OkStatus();
 }
 

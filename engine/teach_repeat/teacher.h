@@ -170,6 +170,12 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // nodes' common ancestor. Off by default: not yet measured on repeats.
   bool fill_gaps_at_finish = false;
   LtMap::GapFillOptions gap_fill;
+  // Online pruning by value instead of map.budget_bytes' whole levels:
+  // after each viewframe, a map over this many bytes (Memory()) is thinned
+  // by PruneByValueWhileTeaching (lt_map_value.h), keeping the upper
+  // gap_fill.top_levels' far landmarks for teach stop. 0: off; not with
+  // map.budget_bytes.
+  int64_t value_budget_bytes = 0;
 
   // Names the field, the value and the rule.
   Status Validate() const;
