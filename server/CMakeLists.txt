@@ -22,6 +22,7 @@ ltnav_library(NAME server
     cli/bench_zinf.cc
     cli/cli.cc
     cli/descriptor_stats.cc
+    cli/experiment_args.cc
     cli/experiment_command.cc
     cli/flags.cc
     cli/serve_config.cc

@@ -1,0 +1,251 @@
+#include "server/cli/experiment_args.h"
+
+#include <cstdlib>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "server/cli/experiment_command.h"
+#include "server/cli/flags.h"
+
+namespace ltnav::server {
+namespace {
+
+namespace sim = drivers::sim;
+
+constexpr int kMaxSeeds = 1000;
+constexpr int kMaxTrim = 64;
+constexpr int64_t kMaxSeedBase = int64_t{1} << 40;
+
+// What --without can switch off of a --change level, to find which part
+// of it a failure comes from.
+constexpr const char* kRealismParts[] = {"descriptors", "relight", "furniture",
+                                         "people",      "noise",   "mirror",
+                                         "tilt",        "latency"};
+
+
+// "0,1,2" or "0,-1,-2": the paper writes trims negative; both mean levels
+// cut.
+std::string ParseTrims(const std::string& text, std::vector<int>& out) {
+  const std::string bad =
+      "must be a comma-separated list of integers in [-" + std::to_string(kMaxTrim) + ", " +
+      std::to_string(kMaxTrim) + "] such as 0,1,2 or 0,-2, got '" + text + "'";
+  std::vector<int> trims;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    char* end = nullptr;
+    const long v = std::strtol(item.c_str(), &end, 10);
+    if (item.empty() || end != item.c_str() + item.size() ||
+        std::labs(v) > kMaxTrim) {
+      return bad;
+    }
+    trims.push_back(static_cast<int>(std::labs(v)));
+  }
+  if (trims.empty() || text.back() == ',') return bad;
+  out = std::move(trims);
+  return "";
+}
+
+// "100,60,40,25": percents of the untrimmed map's bytes.
+std::string ParseBudgets(const std::string& text, std::vector<double>& out) {
+  const std::string bad =
+      "must be a comma-separated list of numbers in (0, 100] such as "
+      "100,60,40,25, got '" + text + "'";
+  std::vector<double> budgets;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() ||
+        !(v > 0.0 && v <= 100.0)) {
+      return bad;
+    }
+    budgets.push_back(v);
+  }
+  if (budgets.empty() || text.back() == ',') return bad;
+  out = std::move(budgets);
+  return "";
+}
+
+std::string ParseWithout(const std::string& text, std::vector<std::string>& out) {
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    bool known = false;
+    for (const char* part : kRealismParts) known = known || item == part;
+    if (!known) {
+      std::string parts;
+      for (const char* part : kRealismParts)
+        parts += std::string(parts.empty() ? "" : ", ") + part;
+      return "must be a comma-separated list of " + parts + ", got '" + text + "'";
+    }
+    out.push_back(item);
+  }
+  return "";
+}
+
+}  // namespace
+
+void SwitchOff(const std::string& part, sim::ChangeOptions& c) {
+  const sim::ChangeOptions off;
+  if (part == "descriptors") c.calibrated_descriptors = false;
+  if (part == "relight") c.relit_share = off.relit_share;
+  if (part == "furniture") {
+    c.cluster_moved_share = off.cluster_moved_share;
+    c.cluster_removed_share = off.cluster_removed_share;
+  }
+  if (part == "people") {
+    c.people_timetable_per_run = false;
+    c.people_occlude = false;
+  }
+  if (part == "noise") {
+    c.bearing_noise_min_factor = off.bearing_noise_min_factor;
+    c.bearing_noise_max_factor = off.bearing_noise_max_factor;
+  }
+  if (part == "mirror") {
+    c.mirror_centre_offset_max_px = off.mirror_centre_offset_max_px;
+    c.elevation_scale_error_max = off.elevation_scale_error_max;
+  }
+  if (part == "tilt") c.floor_tilt_max_rad = off.floor_tilt_max_rad;
+  if (part == "latency") c.command_latency_frames = off.command_latency_frames;
+}
+
+// Reads the flags into `out`: nullopt to run, else the exit code.
+std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
+                                       ExperimentArgs& out) {
+  Flags flags("ltnav experiment", ExperimentUsage());
+  flags.Text("--world", out.world).Required();
+  bool trims_given = false;
+  bool budgets_given = false;
+  flags.Value("--trims", [&out, &trims_given](const std::string& v) {
+    trims_given = true;
+    return ParseTrims(v, out.trims);
+  });
+  flags.Value("--budget-pct", [&out, &budgets_given](const std::string& v) {
+    budgets_given = true;
+    return ParseBudgets(v, out.budgets_pct);
+  });
+  flags.Value("--prune", [&out](const std::string& v) -> std::string {
+    out.prune_given = true;
+    if (v == "value") {
+      out.prune = sim::PruneMethod::kValue;
+    } else if (v == "levels") {
+      out.prune = sim::PruneMethod::kLevels;
+    } else {
+      return MustBeOneOf({"value", "levels"}, v);
+    }
+    return "";
+  });
+  flags.Choice<engine::RepeatDirection>(
+      "--direction", out.direction,
+      {{"forward", engine::RepeatDirection::kForward},
+       {"reverse", engine::RepeatDirection::kReverse}});
+  flags.Integer("--seeds", out.seeds, 1, kMaxSeeds);
+  flags.Integer("--seed-base", out.seed_base, 0, kMaxSeedBase);
+  flags.Choice<CameraKind>("--camera", out.camera,
+                           {{"bearing", CameraKind::kBearing},
+                            {"render", CameraKind::kRender}});
+  flags.Number("--start-offset-m", out.start_offset_m, 0.0, 10.0);
+  flags.Number("--start-yaw-deg", out.start_yaw_deg, 0.0, 180.0);
+  flags.Value("--change", [&out](const std::string& v) -> std::string {
+    engine::Result<sim::ChangeLevel> level = sim::ParseChangeLevel(v);
+    if (!level) return "must be none, mild or strong, got '" + v + "'";
+    out.change = *level;
+    return "";
+  });
+  flags.Value("--without", [&out](const std::string& v) {
+    return ParseWithout(v, out.without);
+  });
+  flags.Switch("--json", out.json);
+  flags.Value("--plot", [&out](const std::string& v) -> std::string {
+    if (!v.ends_with(".png") || v.size() <= 4) {
+      return "must name a .png file, got '" + v + "'";
+    }
+    out.plot = v;
+    return "";
+  });
+  if (const std::optional<int> code = flags.Parse(args)) return code;
+  if (trims_given && budgets_given) {
+    return flags.Fail(
+        "--budget-pct: cannot be combined with --trims (a row is a trim level "
+        "or a memory budget, not both)");
+  }
+  if (out.prune_given && !budgets_given) {
+    return flags.Fail(
+        "--prune: applies to --budget-pct only (--trims cuts whole levels)");
+  }
+  return std::nullopt;
+}
+
+
+std::string ExperimentUsage() {
+  return "usage: ltnav experiment --world NAME|FILE [--trims 0,1,2,...]\n"
+         "                        [--budget-pct 100,60,40,25 [--prune value|levels]]\n"
+         "                        [--direction forward|reverse] [--seeds N] "
+         "[--seed-base N]\n"
+         "                        [--camera bearing|render] "
+         "[--start-offset-m D] [--start-yaw-deg A]\n"
+         "                        [--change none|mild|strong]\n"
+         "                        [--json] [--plot FILE.png]\n\n"
+         "Teaches a simulated world's route once per seed (the scripted "
+         "operator\n"
+         "drives it), then repeats it once per trim level with the pruned "
+         "map, as\n"
+         "fast as the CPU allows, and prints the paper's Table I/II.\n\n"
+         "  --world NAME|FILE       shipped world name or JSON file "
+         "(required)\n"
+         "  --trims LIST            levels to cut, e.g. 0,1,2 or 0,-2 (same "
+         "meaning);\n"
+         "                          default: every level of the taught map\n"
+         "  --budget-pct LIST       instead of --trims: one row per memory "
+         "budget, in\n"
+         "                          percent of the untrimmed map's bytes as "
+         "the route\n"
+         "                          file (export) writes them, e.g. "
+         "100,60,40,25\n"
+         "  --prune M               how a budget is reached: value (least "
+         "valuable\n"
+         "                          landmarks first, every viewframe kept; "
+         "default) or\n"
+         "                          levels (as few whole levels as reach it)\n"
+         "  --direction D           forward: from the start along the route;\n"
+         "                          reverse: from its end home to the origin "
+         "(default\n"
+         "                          forward)\n"
+         "  --seeds N               N seeds, one teach each (default 1)\n"
+         "  --seed-base N           the first seed: seeds N..N+count-1 "
+         "(default 1);\n"
+         "                          each seed's repeats draw from a stream "
+         "derived\n"
+         "                          from it, shared with no other seed\n"
+         "  --camera C              bearing: the simulator's feature model "
+         "(default);\n"
+         "                          render: rendered ring images through the "
+         "vision\n"
+         "                          pipeline (slow)\n"
+         "  --start-offset-m D      a repeat starts off the taught pose, "
+         "uniform in a\n"
+         "                          disc of radius D (default 0.3)\n"
+         "  --start-yaw-deg A       and turned uniformly within ±A (default "
+         "15);\n"
+         "                          0 and 0: exactly the taught pose\n"
+         "  --change L              what differs between teach and repeat "
+         "and from\n"
+         "                          the nominal sensor: none (default), mild, "
+         "strong\n"
+         "                          (drivers/sim/README.md)\n"
+         "  --without LIST          switch parts of the level off: "
+         "descriptors, relight,\n"
+         "                          furniture, people, noise, mirror, tilt, "
+         "latency\n"
+         "  --json                  print the table as one JSON object, alone on\n"
+         "                          stdout (the text table goes to stderr)\n"
+         "  --plot FILE.png         draw the first seed's taught path, "
+         "viewframes and\n"
+         "                          repeat paths (Fig. 6/7)\n";
+}
+
+}  // namespace ltnav::server

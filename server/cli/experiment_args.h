@@ -1,0 +1,47 @@
+#pragma once
+
+// The flags of `ltnav experiment` (server/cli/experiment_command.h): what
+// they mean, how they are read and checked.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "drivers/sim/change.h"
+#include "drivers/sim/experiment.h"
+#include "engine/teach_repeat/repeater.h"
+
+namespace ltnav::server {
+
+enum class CameraKind { kBearing, kRender };
+
+struct ExperimentArgs {
+  std::string world;
+  std::vector<int> trims;  // levels cut; empty: every level of the map
+  // Instead of trims: percent of the untrimmed map's exported bytes.
+  std::vector<double> budgets_pct;
+  drivers::sim::PruneMethod prune = drivers::sim::PruneMethod::kValue;
+  bool prune_given = false;
+  engine::RepeatDirection direction = engine::RepeatDirection::kForward;
+  int seeds = 1;
+  int64_t seed_base = 1;
+  CameraKind camera = CameraKind::kBearing;
+  double start_offset_m = 0.3;
+  double start_yaw_deg = 15.0;
+  drivers::sim::ChangeLevel change = drivers::sim::ChangeLevel::kNone;
+  std::vector<std::string> without;  // realism parts switched off
+  bool json = false;
+  std::string plot;
+};
+
+// Reads the flags into `out`: nullopt to run, else the exit code (0 after
+// --help, 2 on bad usage with a message on stderr naming the flag).
+std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
+                                       ExperimentArgs& out);
+
+// Switches `part` of a --change level off (--without): one of
+// descriptors, relight, furniture, people, noise, mirror, tilt, latency.
+void SwitchOff(const std::string& part, drivers::sim::ChangeOptions& c);
+
+}  // namespace ltnav::server
