@@ -143,7 +143,9 @@ Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
 //    its speed (Eq. 9), so the repeat takes about mean_k 1 / that as long as
 //    the teach; past time_limit_ratio (the experiment gives up at 3) it
 //    fails: probability 1 / (1 + exp((T - time_limit_ratio) / time_softness)).
-// The repeat succeeds when it reaches every viewframe in time. The scales
+// The repeat succeeds when it reaches every viewframe in time. Both counts
+// are per direction: a landmark not known visible where the leg to k
+// starts counts unseen_approach_weight (FollowabilityOptions). The scales
 // are measured against repeats in the simulator (engine/README.md).
 enum class FollowDirection {
   kForward,  // from the first viewframe to the last
