@@ -47,6 +47,13 @@ struct OperationLeg {
   int64_t route_id = 0;
   bool reverse = false;
   OperationState state = OperationState::kPending;
+  // The mission's memory budget, percent of the route's bytes: the leg
+  // repeats an in-memory copy pruned by value to it (the stored route
+  // stays). Once the leg ran: the bytes of the map it repeated and what
+  // the followability prediction said of it.
+  std::optional<double> budget_pct;
+  int64_t map_bytes = 0;
+  std::optional<double> predicted_success;
 };
 
 struct Operation {

@@ -1,8 +1,10 @@
 #include "server/runtime/operations.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "engine/common/validate.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "server/log.h"
 #include "server/runtime/operations_internal.h"
 #include "server/runtime/stream_json.h"
@@ -421,7 +423,7 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
 }
 
 void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
-                               int trim_levels) {
+                               int trim_levels, std::optional<double> budget_pct) {
   auto still_wanted = [&] {
     return active_ && active_->id == op_id && !active_->stop_requested;
   };
@@ -439,6 +441,22 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   // Trim a copy in memory; the stored route stays as it is.
   if (!error && trim_levels > 0) {
     if (Status s = map->PruneLevels(trim_levels); !s) error = s.error();
+  }
+  // A mission's budget: the same, by value.
+  std::optional<double> predicted;
+  if (!error && budget_pct) {
+    const auto budget = static_cast<int64_t>(
+        std::floor(static_cast<double>(map->Memory().total_bytes()) * *budget_pct / 100.0));
+    Result<int> pruned = engine::PruneByValueMerging(*map, budget);
+    if (!pruned) {
+      error = pruned.error();
+      error->pointer = "/budget_pct";
+    } else {
+      engine::FollowabilityOptions followability;
+      followability.direction =
+          reverse ? engine::FollowDirection::kReverse : engine::FollowDirection::kForward;
+      predicted = engine::PredictFollowability(*map, followability).success;
+    }
   }
   // The run is logged "running" before the robot can move, so a crash or a
   // kill mid-repeat leaves it in the library (the next start logs it aborted).
@@ -470,6 +488,11 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     return;
   }
   Operation* op = Find(op_id);
+  if (budget_pct && op->leg >= 0 && op->leg < static_cast<int>(op->legs.size())) {
+    OperationLeg& leg = op->legs[op->leg];
+    if (map) leg.map_bytes = map->Memory().total_bytes();
+    leg.predicted_success = predicted;
+  }
   if (error) {
     op->error = *error;
     op->message = "cannot repeat route " + std::to_string(route_id) + ": " + error->message;
@@ -577,7 +600,11 @@ Result<Operation> Operations::StopRepeat() {
 // --- Missions ---------------------------------------------------------------
 
 Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to_workspace_id,
-                                           db::RouteCost cost) {
+                                           db::RouteCost cost, std::optional<double> budget_pct) {
+  if (budget_pct && !(*budget_pct > 0.0 && *budget_pct <= 100.0)) {
+    return engine::InvalidArgument(
+        "must be in (0, 100], got " + std::to_string(*budget_pct), "/budget_pct");
+  }
   {
     std::lock_guard lock(mu_);
     if (Status s = BusyStatus("start a mission"); !s) return s.error();
@@ -593,7 +620,7 @@ Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to
   active_->id = op.id;
   active_->kind = OperationKind::kMission;
   for (const db::RouteLeg& leg : plan->legs) {
-    op.legs.push_back({leg.route_id, leg.reverse, OperationState::kPending});
+    op.legs.push_back({leg.route_id, leg.reverse, OperationState::kPending, budget_pct});
     active_->uses.emplace_back(library_, leg.route_id,
                                "mission operation " + std::to_string(op.id));
   }
@@ -607,11 +634,13 @@ Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to
 void Operations::StartNextLeg(int64_t op_id) {
   int64_t route_id = 0;
   bool reverse = false;
+  std::optional<double> budget_pct;
   {
     std::lock_guard lock(mu_);
     if (!active_ || active_->id != op_id || active_->stop_requested) return;
     Operation* op = Find(op_id);
     const int leg = active_->legs_done;
+    budget_pct = op->legs[leg].budget_pct;
     op->leg = leg;
     op->legs[leg].state = OperationState::kRunning;
     op->route_id = op->legs[leg].route_id;
@@ -627,7 +656,7 @@ void Operations::StartNextLeg(int64_t op_id) {
                   {"state", OperationStateName(OperationState::kRunning)}});
     Touch(*op, op->state);
   }
-  LoadAndRepeat(op_id, route_id, reverse, 0);
+  LoadAndRepeat(op_id, route_id, reverse, 0, budget_pct);
 }
 
 // --- Cancel -----------------------------------------------------------------
