@@ -468,8 +468,12 @@ paths:
         row per trim level 0..height-1 when neither levels nor
         budget_bytes is given, else the one result; nothing is stored.
         Each row carries predicted_success, the share of repeats of that
-        map predicted to reach the goal, and followable (>= 0.9).
-        Without: stores the pruned map as the next version, made current
+        map predicted to reach the goal (the worse of forward and reverse),
+        and followable (>= 0.9). A budget is reached by method levels (the
+        default: as few whole lowest levels as fit) or value (least
+        valuable landmarks first, every viewframe kept or merged where the
+        prediction says that follows better; needs budget_bytes), dry run
+        or stored alike. Without: stores the pruned map as the next version, made current
         (schemas/prune-result.json), and answers 201 with Location
         /api/v1/routes/{id}/versions/{version} and the route's new ETag;
         restore the previous version to undo. 409 (route-in-use) while the
@@ -793,6 +797,12 @@ paths:
     post:
       operationId: postMission
       summary: Plan a chain of routes between two workspaces and repeat them in order
+      description: |
+        With budget_pct each leg repeats its route pruned by value in
+        memory to that percent of its bytes; the stored routes stay. Each
+        leg then shows budget_pct, map_bytes and predicted_success; a leg
+        whose route cannot be pruned that far fails the mission with a
+        problem whose pointer is /budget_pct.
       requestBody:
         required: true
         content:

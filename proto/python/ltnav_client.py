@@ -455,28 +455,40 @@ class Client:
                                  "to_workspace_id": to_workspace_id})
 
     def prune_preview(self, route_id: int, levels: Optional[int] = None,
-                      budget_bytes: Optional[int] = None) -> Json:
+                      budget_bytes: Optional[int] = None,
+                      method: Optional[str] = None) -> Json:
         """What pruning would leave, changing nothing: ``rows`` of ``trim``,
         ``viewframes``, ``landmarks``, ``bytes``, ``memory_pct``,
         ``min_viewframe_landmarks``, ``homing_ok``, ``predicted_success``,
         ``followable`` (predicted success >= 0.9) — one per possible cut when
-        neither ``levels`` nor ``budget_bytes`` is given."""
+        neither ``levels`` nor ``budget_bytes`` is given. ``method`` "value"
+        (with ``budget_bytes``) previews pruning by value instead of levels."""
         body: Json = {"dry_run": True}
         if levels is not None:
             body["levels"] = levels
         if budget_bytes is not None:
             body["budget_bytes"] = budget_bytes
+        if method is not None:
+            body["method"] = method
         return self._json("POST", f"/api/v1/routes/{int(route_id)}/prune", body)
 
     def prune(self, route_id: int, levels: Optional[int] = None,
-              budget_bytes: Optional[int] = None, if_match: Optional[str] = None) -> Json:
+              budget_bytes: Optional[int] = None, if_match: Optional[str] = None,
+              method: Optional[str] = None) -> Json:
         """Stores a pruned map as a new version (cut ``levels`` lowest tree levels,
-        or down to ``budget_bytes``); answers ``{"version", "route"}``.
+        or down to ``budget_bytes``: by whole levels, or with ``method="value"``
+        least valuable landmarks first); answers ``{"version", "route"}``.
         ``if_match`` (an ETag from :meth:`route_with_etag`) refuses the prune
         when the route changed since it was read, on a server that honours it."""
         if (levels is None) == (budget_bytes is None):
             raise ValueError("give levels or budget_bytes (exactly one)")
+        if method not in (None, "levels", "value"):
+            raise ValueError("method must be levels or value")
+        if method == "value" and budget_bytes is None:
+            raise ValueError("method value needs budget_bytes")
         body: Json = {"levels": levels} if levels is not None else {"budget_bytes": budget_bytes}
+        if method is not None:
+            body["method"] = method
         return self._json("POST", f"/api/v1/routes/{int(route_id)}/prune", body,
                           headers=self._if_match(if_match))
 
@@ -550,12 +562,18 @@ class Client:
         """Ends the repeat (the operation ends ``cancelled``; the run is logged)."""
         return self._json("POST", "/api/v1/repeat/stop", self._action_body(operation_id))
 
-    def mission(self, from_workspace_id: int, to_workspace_id: int, by: str = "length") -> Operation:
+    def mission(self, from_workspace_id: int, to_workspace_id: int, by: str = "length",
+                budget_pct: Optional[float] = None) -> Operation:
         """Plans a chain of routes (see :meth:`plan`) and repeats them in order:
-        an operation with ``legs`` and the running ``leg``."""
-        return self._json("POST", "/api/v1/missions", {"from_workspace_id": from_workspace_id,
-                                                       "to_workspace_id": to_workspace_id,
-                                                       "by": by})
+        an operation with ``legs`` and the running ``leg``. With ``budget_pct``
+        (in (0, 100]) each leg repeats its route pruned by value in memory to
+        that percent of its bytes (each leg then shows ``map_bytes`` and
+        ``predicted_success``); the stored routes stay as they are."""
+        body: Json = {"from_workspace_id": from_workspace_id,
+                      "to_workspace_id": to_workspace_id, "by": by}
+        if budget_pct is not None:
+            body["budget_pct"] = budget_pct
+        return self._json("POST", "/api/v1/missions", body)
 
     # --- Operations -----------------------------------------------------------
 
