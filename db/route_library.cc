@@ -17,6 +17,7 @@
 #include "db/internal/map_codec.h"
 #include "db/route_file.h"
 #include "engine/common/validate.h"
+#include "engine/ltmap/lt_map_value.h"
 
 namespace ltnav::db {
 namespace {
@@ -703,6 +704,16 @@ Result<int> RouteLibrary::PruneToBudget(int64_t route_id,
   return PruneAsNewVersion(
       route_id, "prune budget_bytes=" + std::to_string(budget_bytes),
       [budget_bytes](LtMap& map) { return map.PruneToBudget(budget_bytes); });
+}
+
+Result<int> RouteLibrary::PruneByValue(int64_t route_id, int64_t budget_bytes) {
+  return PruneAsNewVersion(
+      route_id, "prune value budget_bytes=" + std::to_string(budget_bytes),
+      [budget_bytes](LtMap& map) -> engine::Status {
+        Result<int> cuts = engine::PruneByValueMerging(map, budget_bytes);
+        if (!cuts) return cuts.error();
+        return engine::OkStatus();
+      });
 }
 
 Result<std::vector<RouteVersion>> RouteLibrary::ListVersions(

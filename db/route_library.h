@@ -158,6 +158,10 @@ class RouteLibrary {
   // Pruning's own kInvalidArgument (levels, budget) comes back unchanged.
   engine::Result<int> PruneLevels(int64_t route_id, int levels);
   engine::Result<int> PruneToBudget(int64_t route_id, int64_t budget_bytes);
+  // The same by value (engine::PruneByValueMerging, lt_map_value.h): least
+  // valuable landmarks first, viewframes kept or merged where the
+  // followability prediction says that follows better.
+  engine::Result<int> PruneByValue(int64_t route_id, int64_t budget_bytes);
   engine::Result<std::vector<RouteVersion>> ListVersions(int64_t route_id);
   // Makes `version` the current one again (undoes a prune).
   engine::Status RestoreVersion(int64_t route_id, int version);

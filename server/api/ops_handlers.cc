@@ -171,9 +171,17 @@ Response PostRepeat(Operations& ops, const runtime::RobotLoop* loop, const Reque
 Response PostMission(Operations& ops, const runtime::RobotLoop* loop, const Request& request) {
   Result<json> body = ParseJsonObject(request);
   if (!body) return ProblemResponse(body.error());
-  if (engine::Status s = RejectUnknownKeys(*body, {"from_workspace_id", "to_workspace_id", "by"});
+  if (engine::Status s =
+          RejectUnknownKeys(*body, {"from_workspace_id", "to_workspace_id", "by", "budget_pct"});
       !s) {
     return ProblemResponse(s.error());
+  }
+  // Each leg's route pruned by value in memory to this percent of its bytes.
+  std::optional<double> budget_pct;
+  if (body->contains("budget_pct")) {
+    Result<double> pct = RequireNumber(*body, "budget_pct", 0.0, 100.0);  // 0: StartMission
+    if (!pct) return ProblemResponse(pct.error());
+    budget_pct = *pct;
   }
   Result<int64_t> from = RequireInteger(*body, "from_workspace_id", 1, kMaxId);
   if (!from) return ProblemResponse(from.error());
@@ -188,7 +196,8 @@ Response PostMission(Operations& ops, const runtime::RobotLoop* loop, const Requ
   return OperationResponse(
       202,
       ops.StartMission(*from, *to,
-                       *by == "length" ? db::RouteCost::kLength : db::RouteCost::kViewframes),
+                       *by == "length" ? db::RouteCost::kLength : db::RouteCost::kViewframes,
+                       budget_pct),
       ops, loop, Action::kStart);
 }
 
@@ -212,9 +221,15 @@ json OperationJson(const Operation& op) {
   if (op.kind == runtime::OperationKind::kMission) {
     json legs = json::array();
     for (const runtime::OperationLeg& leg : op.legs) {
-      legs.push_back({{"route_id", leg.route_id},
-                      {"reverse", leg.reverse},
-                      {"state", runtime::OperationStateName(leg.state)}});
+      json j_leg = {{"route_id", leg.route_id},
+                    {"reverse", leg.reverse},
+                    {"state", runtime::OperationStateName(leg.state)}};
+      if (leg.budget_pct) {
+        j_leg["budget_pct"] = *leg.budget_pct;
+        j_leg["map_bytes"] = leg.map_bytes > 0 ? json(leg.map_bytes) : json();
+        j_leg["predicted_success"] = leg.predicted_success ? json(*leg.predicted_success) : json();
+      }
+      legs.push_back(std::move(j_leg));
     }
     j["legs"] = std::move(legs);
     j["leg"] = op.leg >= 0 ? json(op.leg) : json();

@@ -1,6 +1,6 @@
 // The library's prune endpoint, part of AddLibraryRoutes: a dry-run preview
-// (every trim, or one by levels or by a byte budget) and a stored prune as a
-// new version.
+// (every trim, or one by levels or by a byte budget, reached by whole levels
+// or by value) and a stored prune as a new version.
 
 #include <algorithm>
 #include <cstdint>
@@ -77,7 +77,7 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
   Result<json> body = ObjectBody(request, /*empty_ok=*/true);
   if (!body) return ProblemResponse(body.error());
   if (Status s =
-          RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run"});
+          RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run", "method"});
       !s) {
     return ProblemResponse(s.error());
   }
@@ -89,6 +89,16 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
   if (!budget) return ProblemResponse(budget.error());
   Result<bool> dry_run = OptionalBool(*body, "dry_run", false);
   if (!dry_run) return ProblemResponse(dry_run.error());
+  // How a budget is reached: whole levels, or by value.
+  Result<std::string> method =
+      OptionalChoice(*body, "method", {"levels", "value"}, "levels");
+  if (!method) return ProblemResponse(method.error());
+  const bool by_value = *method == "value";
+  if (by_value && !*budget) {
+    return ProblemResponse(engine::InvalidArgument(
+        "method value needs budget_bytes (levels are cut by method levels)",
+        "/method"));
+  }
   if (*levels && *budget) {
     return ProblemResponse(engine::InvalidArgument(
         "give levels or budget_bytes, not both", "/budget_bytes"));
@@ -127,9 +137,15 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
             }
           } else {
             LtMap pruned = *map;
-            const Status s =
-                *levels ? pruned.PruneLevels(static_cast<int>(**levels))
-                        : pruned.PruneToBudget(**budget);
+            Status s = engine::OkStatus();
+            if (*levels) {
+              s = pruned.PruneLevels(static_cast<int>(**levels));
+            } else if (by_value) {
+              Result<int> cuts = engine::PruneByValueMerging(pruned, **budget);
+              if (!cuts) s = cuts.error();
+            } else {
+              s = pruned.PruneToBudget(**budget);
+            }
             if (!s) {
               return WithPointer(s.error(),
                                  *levels ? "/levels" : "/budget_bytes");
@@ -153,9 +169,9 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
     if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
     if (Status s = CheckNotInUse(service, id, "prune", &type); !s)
       return s.error();
-    Result<int> version = *levels
-                              ? l.PruneLevels(id, static_cast<int>(**levels))
-                              : l.PruneToBudget(id, **budget);
+    Result<int> version = *levels   ? l.PruneLevels(id, static_cast<int>(**levels))
+                          : by_value ? l.PruneByValue(id, **budget)
+                                     : l.PruneToBudget(id, **budget);
     if (!version) {
       return WithPointer(version.error(),
                          *levels ? "/levels" : "/budget_bytes");

@@ -238,6 +238,64 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
   EXPECT_EQ(restored["statistics"], route["statistics"]);
 }
 
+TEST_F(LibraryApiTest, PruneByValueIsPreviewedThenStoredAsAVersion) {
+  const json route = Valid(Send("GET", RoutePath(route_a_)), 200, "route.json");
+  const int64_t full = route["statistics"]["bytes"].get<int64_t>();
+  const int64_t budget = full * 6 / 10;
+  const std::string body =
+      json{{"budget_bytes", budget}, {"method", "value"}}.dump();
+  const json preview = Valid(
+      Send("POST", RoutePath(route_a_, "/prune"),
+           json{{"budget_bytes", budget}, {"method", "value"}, {"dry_run", true}}
+               .dump(),
+           kJson),
+      200, "prune-preview.json");
+  const json by_levels = Valid(
+      Send("POST", RoutePath(route_a_, "/prune"),
+           json{{"budget_bytes", budget}, {"dry_run", true}}.dump(), kJson),
+      200, "prune-preview.json");
+  ASSERT_EQ(preview["rows"].size(), 1u);
+  EXPECT_LE(preview["rows"][0]["bytes"].get<int64_t>(), budget);
+  // Value pruning fills the budget closer than whole levels, and keeps at
+  // least as many viewframes.
+  EXPECT_GE(preview["rows"][0]["bytes"].get<int64_t>(),
+            by_levels["rows"][0]["bytes"].get<int64_t>());
+  EXPECT_GE(preview["rows"][0]["viewframes"].get<int64_t>(),
+            by_levels["rows"][0]["viewframes"].get<int64_t>());
+
+  const HttpResponse stored =
+      Send("POST", RoutePath(route_a_, "/prune"), body, kJson);
+  const json pruned = Valid(stored, 201, "prune-result.json");
+  EXPECT_EQ(stored.headers.at("location"), RoutePath(route_a_, "/versions/2"));
+  EXPECT_EQ(stored.headers.at("etag"), "\"2\"");
+  EXPECT_EQ(pruned["route"]["statistics"]["bytes"], preview["rows"][0]["bytes"]);
+  EXPECT_EQ(pruned["route"]["statistics"]["viewframes"],
+            preview["rows"][0]["viewframes"]);
+  const json versions = Valid(Send("GET", RoutePath(route_a_, "/versions")),
+                              200, "route-versions.json");
+  ASSERT_EQ(versions["versions"].size(), 2u);
+  EXPECT_EQ(versions["versions"][1]["origin"],
+            "prune value budget_bytes=" + std::to_string(budget));
+  // The stored version reads back as that map, and undoes like any other.
+  EXPECT_EQ(Valid(Send("GET", RoutePath(route_a_)), 200,
+                  "route.json")["statistics"]["bytes"],
+            preview["rows"][0]["bytes"]);
+  const json restored = Valid(
+      Send("POST", RoutePath(route_a_, "/versions/1/restore")), 200, "route.json");
+  EXPECT_EQ(restored["statistics"], route["statistics"]);
+
+  // method value needs a budget; an unknown method is named.
+  ExpectProblem(Send("POST", RoutePath(route_a_, "/prune"),
+                     R"({"levels": 1, "method": "value"})", kJson),
+                400, "/method");
+  ExpectProblem(Send("POST", RoutePath(route_a_, "/prune"),
+                     R"({"budget_bytes": 100000, "method": "leaves"})", kJson),
+                400, "/method");
+  ExpectProblem(Send("POST", RoutePath(route_a_, "/prune"),
+                     R"({"budget_bytes": 10, "method": "value"})", kJson),
+                400, "/budget_bytes");
+}
+
 // Two operators: the one who previewed an older version is refused (412)
 // and nothing changes; If-Match naming the current version, or none, passes.
 TEST_F(LibraryApiTest, IfMatchRefusesChangesToAVersionSomeoneElseChanged) {
