@@ -318,10 +318,64 @@ OnlineTeach TeachWithOnlineBudget(int64_t budget,
   return out;
 }
 
+// A budget whose target ((1 - headroom) of it) holds the full map's nodes
+// and viewframes, its far levels (depth <= far_depth) and first branch, the
+// other viewframes' homing floors and a third of the other landmarks.
+int64_t RoomForTheFarLevels(const LtMap& full,
+                            const OnlineValueOptions& options) {
+  std::vector<int32_t> first;
+  full.BranchNodes(0, &first);
+  std::vector<bool> owned(full.node_count(), false);
+  for (int k = 0; k < full.viewframe_count(); ++k)
+    owned[full.viewframe(k).end_node] = true;
+  int64_t kept = 0;
+  int64_t other = 0;
+  for (int n = 0; n < full.node_count(); ++n) {
+    const auto size = static_cast<int64_t>(full.node_landmarks(n).size());
+    const bool first_branch =
+        std::find(first.begin(), first.end(), n) != first.end();
+    if (full.node_depth(n) <= options.far_depth || first_branch) {
+      kept += size;
+    } else if (owned[n]) {
+      const int64_t floor = std::min<int64_t>(size, options.value.homing_floor);
+      kept += floor;
+      other += size - floor;
+    } else {
+      other += size;
+    }
+  }
+  MemoryUsage bare = full.Memory();
+  bare.landmark_count = 0;
+  const MapByteCost cost;
+  const int64_t target =
+      cost.Of(bare) + cost.landmark_bytes * (kept + other / 3);
+  return static_cast<int64_t>(static_cast<double>(target) /
+                              (1.0 - options.headroom)) + 1;
+}
+
+// The deepest far_depth (2, 1 or 0) whose RoomForTheFarLevels leaves a
+// tenth of the map to prune.
+OnlineValueOptions FarLevelsThatFit(const LtMap& full) {
+  OnlineValueOptions options;
+  // No homing floors: they would hold most of this short route.
+  options.value.homing_floor = 0;
+  for (options.far_depth = 2; options.far_depth > 0; --options.far_depth) {
+    if (RoomForTheFarLevels(full, options) < MapByteCost{}.Of(full) * 9 / 10)
+      break;
+  }
+  EXPECT_LT(RoomForTheFarLevels(full, options), MapByteCost{}.Of(full) * 9 / 10)
+      << "the root and the floors hold most of the map";
+  int64_t far = 0;
+  for (int n = 0; n < full.node_count(); ++n)
+    if (full.node_depth(n) <= options.far_depth) far += full.node_landmarks(n).size();
+  EXPECT_GT(far, 0) << "no far landmark to keep at depth <= " << options.far_depth;
+  return options;
+}
+
 TEST(LtMapValue, OnlinePruningKeepsTheBudgetAndWhatTeachStopNeeds) {
   const LtMap full = SyntheticMap();
-  const int64_t budget = full.Memory().total_bytes() * 6 / 10;
-  OnlineValueOptions options;
+  const OnlineValueOptions options = FarLevelsThatFit(full);
+  const int64_t budget = RoomForTheFarLevels(full, options);
   const OnlineTeach taught = TeachWithOnlineBudget(budget, options);
   const LtMap& map = taught.map;
   EXPECT_TRUE(map.CheckInvariants());
@@ -344,9 +398,9 @@ TEST(LtMapValue, OnlinePruningKeepsTheBudgetAndWhatTeachStopNeeds) {
 
 TEST(LtMapValue, OnlinePruningWithoutFarLevelsThinsThemToo) {
   const LtMap full = SyntheticMap();
-  const int64_t budget = full.Memory().total_bytes() * 3 / 10;
-  OnlineValueOptions keep_far;
-  OnlineValueOptions no_far;
+  const OnlineValueOptions keep_far = FarLevelsThatFit(full);
+  const int64_t budget = RoomForTheFarLevels(full, keep_far);
+  OnlineValueOptions no_far = keep_far;
   no_far.far_depth = -1;
   const auto depth_landmarks = [](const LtMap& m, int depth) {
     int64_t c = 0;
