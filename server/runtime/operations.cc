@@ -620,7 +620,7 @@ Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to
   active_->id = op.id;
   active_->kind = OperationKind::kMission;
   for (const db::RouteLeg& leg : plan->legs) {
-    op.legs.push_back({leg.route_id, leg.reverse, OperationState::kPending, budget_pct});
+    op.legs.push_back({leg.route_id, leg.reverse, OperationState::kPending, budget_pct, 0, {}});
     active_->uses.emplace_back(library_, leg.route_id,
                                "mission operation " + std::to_string(op.id));
   }
