@@ -1,17 +1,16 @@
 #include "db/route_library.h"
 
 #include <SQLiteCpp/SQLiteCpp.h>
-#include <sqlite3.h>
-
 #include <fcntl.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <limits>
-#include <cstring>
 #include <utility>
 
 #include "db/internal/map_codec.h"

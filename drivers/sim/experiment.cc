@@ -387,8 +387,7 @@ engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
   const auto budget = static_cast<int64_t>(std::floor(
       static_cast<double>(options.map_cost.Of(taught.map)) * pct / 100.0));
   if (cut.method == PruneMethod::kLevels) {
-    const engine::Status pruned =
-        map.PruneToBudget(budget, options.map_cost);
+    const engine::Status pruned = map.PruneToBudget(budget, options.map_cost);
     if (!pruned) return Prefixed("prune", pruned.error());
     return map;
   }

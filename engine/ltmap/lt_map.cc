@@ -219,9 +219,8 @@ Status LtMap::AddViewframe(std::span<const TrackedLandmark> tracked,
   if (options_.budget_bytes > 0 &&
       Memory().total_bytes() > options_.budget_bytes) {
     // Checked above: the minimum fits, so this cannot fail.
-    const Status pruned =
-        PruneToBudgetUnchecked(options_.budget_bytes, PruneMode::kWholeLevels,
-                               MapByteCost{});
+    const Status pruned = PruneToBudgetUnchecked(
+        options_.budget_bytes, PruneMode::kWholeLevels, MapByteCost{});
     LTNAV_CHECK(pruned.has_value()) << pruned.error().message;
   }
   return OkStatus();

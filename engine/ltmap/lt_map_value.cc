@@ -374,7 +374,8 @@ Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
   if (Status s = cost.Validate(); !s) return s;
   if (Status s = options.Validate(); !s) return s;
   if (cost.Of(map) <= budget_bytes) return OkStatus();
-  if (map.complete()) return PruneByValue(map, budget_bytes, cost, options.value);
+  if (map.complete())
+    return PruneByValue(map, budget_bytes, cost, options.value);
   const auto target = std::max<int64_t>(
       0, static_cast<int64_t>(std::floor(static_cast<double>(budget_bytes) *
                                          (1.0 - options.headroom))));
@@ -469,52 +470,52 @@ Followability PredictFollowability(const LtMap& map,
   // fully, the others (their validity begins or ends at k) with
   // unseen_approach_weight.
   const auto predict = [&](bool reverse) {
-  Followability out;
-  double homing = 1.0;
-  double slowness = 0.0;
-  double weakest = 2.0;
-  for (int k = 0; k < viewframes; ++k) {
-    double effective = 0.0;
-    int64_t taken = 0;
-    double branch = 0.0;
-    bool homing_set = true;
-    const int approach = reverse ? k + 1 : k - 1;
-    const bool has_approach = approach >= 0 && approach < viewframes;
-    for (int n = map.viewframe(k).end_node; n >= 0; n = map.node_parent(n)) {
-      const std::span<const Landmark> landmarks = map.node_landmarks(n);
-      for (std::size_t i = 0; i < landmarks.size(); ++i) {
-        const LandmarkValue& v = value.nodes[n][i];
-        if (v.valid_until_viewframe < k) continue;
-        const bool seen =
-            !has_approach || (reverse ? v.valid_until_viewframe >= approach
-                                      : value.born[n] <= approach);
-        const double w = seen ? 1.0 : options.unseen_approach_weight;
-        branch += w;
-        if (homing_set) effective += w * v.homing;
+    Followability out;
+    double homing = 1.0;
+    double slowness = 0.0;
+    double weakest = 2.0;
+    for (int k = 0; k < viewframes; ++k) {
+      double effective = 0.0;
+      int64_t taken = 0;
+      double branch = 0.0;
+      bool homing_set = true;
+      const int approach = reverse ? k + 1 : k - 1;
+      const bool has_approach = approach >= 0 && approach < viewframes;
+      for (int n = map.viewframe(k).end_node; n >= 0; n = map.node_parent(n)) {
+        const std::span<const Landmark> landmarks = map.node_landmarks(n);
+        for (std::size_t i = 0; i < landmarks.size(); ++i) {
+          const LandmarkValue& v = value.nodes[n][i];
+          if (v.valid_until_viewframe < k) continue;
+          const bool seen =
+              !has_approach || (reverse ? v.valid_until_viewframe >= approach
+                                        : value.born[n] <= approach);
+          const double w = seen ? 1.0 : options.unseen_approach_weight;
+          branch += w;
+          if (homing_set) effective += w * v.homing;
+        }
+        taken += static_cast<int64_t>(landmarks.size());
+        if (taken >= options.min_translation_landmarks) homing_set = false;
       }
-      taken += static_cast<int64_t>(landmarks.size());
-      if (taken >= options.min_translation_landmarks) homing_set = false;
+      const double x = effective / options.effective_landmarks_scale;
+      const double p = 1.0 - std::exp(-x * x);
+      const double speed =
+          std::clamp(options.match_rate * branch / options.n_max, 1e-3, 1.0);
+      slowness += 1.0 / speed;
+      out.effective_landmarks.push_back(effective);
+      out.branch_landmarks.push_back(static_cast<int64_t>(std::lround(branch)));
+      out.viewframe_success.push_back(p);
+      homing *= p;
+      if (p < weakest) {
+        weakest = p;
+        out.weakest_viewframe = k;
+      }
     }
-    const double x = effective / options.effective_landmarks_scale;
-    const double p = 1.0 - std::exp(-x * x);
-    const double speed = std::clamp(options.match_rate * branch / options.n_max,
-                                    1e-3, 1.0);
-    slowness += 1.0 / speed;
-    out.effective_landmarks.push_back(effective);
-    out.branch_landmarks.push_back(static_cast<int64_t>(std::lround(branch)));
-    out.viewframe_success.push_back(p);
-    homing *= p;
-    if (p < weakest) {
-      weakest = p;
-      out.weakest_viewframe = k;
-    }
-  }
-  out.time_ratio = slowness / viewframes;
-  const double in_time =
-      1.0 / (1.0 + std::exp((out.time_ratio - options.time_limit_ratio) /
-                            options.time_softness));
-  out.success = homing * in_time;
-  return out;
+    out.time_ratio = slowness / viewframes;
+    const double in_time =
+        1.0 / (1.0 + std::exp((out.time_ratio - options.time_limit_ratio) /
+                              options.time_softness));
+    out.success = homing * in_time;
+    return out;
   };
   if (options.direction == FollowDirection::kForward) return predict(false);
   if (options.direction == FollowDirection::kReverse) return predict(true);

@@ -137,7 +137,8 @@ Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
 //    near_parallax_rad_per_viewframe), counted only while its stored
 //    bearing is valid there. Each landmark's flow adds information in
 //    proportion to its parallax, so E sets the homing direction's noise;
-//    k is reached with probability 1 - exp(-(E_k / effective_landmarks_scale)^2).
+//    k is reached with probability 1 - exp(-(E_k /
+//    effective_landmarks_scale)^2).
 //  - B_k, the valid landmarks of its branch: the Repeater's inliers are
 //    about match_rate of them, and it drives at min(1, inliers / n_max) of
 //    its speed (Eq. 9), so the repeat takes about mean_k 1 / that as long as

@@ -94,10 +94,12 @@ Status TeacherOptions::Validate() const {
   if (Status s = Prefixed(match.Validate(), "/match"); !s) return s;
   if (Status s = Prefixed(zinf.Validate(), "/zinf"); !s) return s;
   if (Status s = Prefixed(map.Validate(), "/map"); !s) return s;
-  if (value_budget_bytes < 0 || (value_budget_bytes > 0 && map.budget_bytes > 0)) {
+  if (value_budget_bytes < 0 ||
+      (value_budget_bytes > 0 && map.budget_bytes > 0)) {
     return InvalidArgument(
         "value_budget_bytes must be >= 0 and not set with map.budget_bytes, "
-        "got " + std::to_string(value_budget_bytes),
+        "got " +
+            std::to_string(value_budget_bytes),
         "/value_budget_bytes");
   }
   if (Status s = ViewframeTriggerOptions::Validate(); !s) return s;

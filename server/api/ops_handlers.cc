@@ -171,15 +171,16 @@ Response PostRepeat(Operations& ops, const runtime::RobotLoop* loop, const Reque
 Response PostMission(Operations& ops, const runtime::RobotLoop* loop, const Request& request) {
   Result<json> body = ParseJsonObject(request);
   if (!body) return ProblemResponse(body.error());
-  if (engine::Status s =
-          RejectUnknownKeys(*body, {"from_workspace_id", "to_workspace_id", "by", "budget_pct"});
+  if (engine::Status s = RejectUnknownKeys(
+          *body, {"from_workspace_id", "to_workspace_id", "by", "budget_pct"});
       !s) {
     return ProblemResponse(s.error());
   }
   // Each leg's route pruned by value in memory to this percent of its bytes.
   std::optional<double> budget_pct;
   if (body->contains("budget_pct")) {
-    Result<double> pct = RequireNumber(*body, "budget_pct", 0.0, 100.0);  // 0: StartMission
+    Result<double> pct =
+        RequireNumber(*body, "budget_pct", 0.0, 100.0);  // 0: StartMission
     if (!pct) return ProblemResponse(pct.error());
     budget_pct = *pct;
   }
@@ -195,9 +196,10 @@ Response PostMission(Operations& ops, const runtime::RobotLoop* loop, const Requ
   }
   return OperationResponse(
       202,
-      ops.StartMission(*from, *to,
-                       *by == "length" ? db::RouteCost::kLength : db::RouteCost::kViewframes,
-                       budget_pct),
+      ops.StartMission(
+          *from, *to,
+          *by == "length" ? db::RouteCost::kLength : db::RouteCost::kViewframes,
+          budget_pct),
       ops, loop, Action::kStart);
 }
 
@@ -227,7 +229,8 @@ json OperationJson(const Operation& op) {
       if (leg.budget_pct) {
         j_leg["budget_pct"] = *leg.budget_pct;
         j_leg["map_bytes"] = leg.map_bytes > 0 ? json(leg.map_bytes) : json();
-        j_leg["predicted_success"] = leg.predicted_success ? json(*leg.predicted_success) : json();
+        j_leg["predicted_success"] =
+            leg.predicted_success ? json(*leg.predicted_success) : json();
       }
       legs.push_back(std::move(j_leg));
     }

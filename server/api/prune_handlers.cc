@@ -76,8 +76,8 @@ LtMap::PrunePreviewRow RowOf(const LtMap& original, const LtMap& pruned) {
 Response Prune(LibraryService& service, int64_t id, const Request& request) {
   Result<json> body = ObjectBody(request, /*empty_ok=*/true);
   if (!body) return ProblemResponse(body.error());
-  if (Status s =
-          RejectUnknownKeys(*body, {"levels", "budget_bytes", "dry_run", "method"});
+  if (Status s = RejectUnknownKeys(
+          *body, {"levels", "budget_bytes", "dry_run", "method"});
       !s) {
     return ProblemResponse(s.error());
   }
@@ -169,7 +169,8 @@ Response Prune(LibraryService& service, int64_t id, const Request& request) {
     if (Status s = CheckIfMatch(request, *info, &type); !s) return s.error();
     if (Status s = CheckNotInUse(service, id, "prune", &type); !s)
       return s.error();
-    Result<int> version = *levels   ? l.PruneLevels(id, static_cast<int>(**levels))
+    Result<int> version = *levels
+                              ? l.PruneLevels(id, static_cast<int>(**levels))
                           : by_value ? l.PruneByValue(id, **budget)
                                      : l.PruneToBudget(id, **budget);
     if (!version) {

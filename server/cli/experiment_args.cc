@@ -24,13 +24,13 @@ constexpr const char* kRealismParts[] = {"descriptors", "relight", "furniture",
                                          "people",      "noise",   "mirror",
                                          "tilt",        "latency"};
 
-
 // "0,1,2" or "0,-1,-2": the paper writes trims negative; both mean levels
 // cut.
 std::string ParseTrims(const std::string& text, std::vector<int>& out) {
-  const std::string bad =
-      "must be a comma-separated list of integers in [-" + std::to_string(kMaxTrim) + ", " +
-      std::to_string(kMaxTrim) + "] such as 0,1,2 or 0,-2, got '" + text + "'";
+  const std::string bad = "must be a comma-separated list of integers in [-" +
+                          std::to_string(kMaxTrim) + ", " +
+                          std::to_string(kMaxTrim) +
+                          "] such as 0,1,2 or 0,-2, got '" + text + "'";
   std::vector<int> trims;
   std::stringstream in(text);
   std::string item;
@@ -52,7 +52,8 @@ std::string ParseTrims(const std::string& text, std::vector<int>& out) {
 std::string ParseBudgets(const std::string& text, std::vector<double>& out) {
   const std::string bad =
       "must be a comma-separated list of numbers in (0, 100] such as "
-      "100,60,40,25, got '" + text + "'";
+      "100,60,40,25, got '" +
+      text + "'";
   std::vector<double> budgets;
   std::stringstream in(text);
   std::string item;
@@ -70,7 +71,8 @@ std::string ParseBudgets(const std::string& text, std::vector<double>& out) {
   return "";
 }
 
-std::string ParseWithout(const std::string& text, std::vector<std::string>& out) {
+std::string ParseWithout(const std::string& text,
+                         std::vector<std::string>& out) {
   std::stringstream in(text);
   std::string item;
   while (std::getline(in, item, ',')) {
@@ -80,7 +82,8 @@ std::string ParseWithout(const std::string& text, std::vector<std::string>& out)
       std::string parts;
       for (const char* part : kRealismParts)
         parts += std::string(parts.empty() ? "" : ", ") + part;
-      return "must be a comma-separated list of " + parts + ", got '" + text + "'";
+      return "must be a comma-separated list of " + parts + ", got '" + text +
+             "'";
     }
     out.push_back(item);
   }
@@ -145,9 +148,9 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
        {"reverse", engine::RepeatDirection::kReverse}});
   flags.Integer("--seeds", out.seeds, 1, kMaxSeeds);
   flags.Integer("--seed-base", out.seed_base, 0, kMaxSeedBase);
-  flags.Choice<CameraKind>("--camera", out.camera,
-                           {{"bearing", CameraKind::kBearing},
-                            {"render", CameraKind::kRender}});
+  flags.Choice<CameraKind>(
+      "--camera", out.camera,
+      {{"bearing", CameraKind::kBearing}, {"render", CameraKind::kRender}});
   flags.Number("--start-offset-m", out.start_offset_m, 0.0, 10.0);
   flags.Number("--start-yaw-deg", out.start_yaw_deg, 0.0, 180.0);
   flags.Value("--change", [&out](const std::string& v) -> std::string {
@@ -180,10 +183,10 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   return std::nullopt;
 }
 
-
 std::string ExperimentUsage() {
   return "usage: ltnav experiment --world NAME|FILE [--trims 0,1,2,...]\n"
-         "                        [--budget-pct 100,60,40,25 [--prune value|levels]]\n"
+         "                        [--budget-pct 100,60,40,25 [--prune "
+         "value|levels]]\n"
          "                        [--direction forward|reverse] [--seeds N] "
          "[--seed-base N]\n"
          "                        [--camera bearing|render] "
@@ -241,7 +244,8 @@ std::string ExperimentUsage() {
          "descriptors, relight,\n"
          "                          furniture, people, noise, mirror, tilt, "
          "latency\n"
-         "  --json                  print the table as one JSON object, alone on\n"
+         "  --json                  print the table as one JSON object, alone "
+         "on\n"
          "                          stdout (the text table goes to stderr)\n"
          "  --plot FILE.png         draw the first seed's taught path, "
          "viewframes and\n"

@@ -423,7 +423,8 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
 }
 
 void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
-                               int trim_levels, std::optional<double> budget_pct) {
+                               int trim_levels,
+                               std::optional<double> budget_pct) {
   auto still_wanted = [&] {
     return active_ && active_->id == op_id && !active_->stop_requested;
   };
@@ -446,15 +447,16 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   std::optional<double> predicted;
   if (!error && budget_pct) {
     const auto budget = static_cast<int64_t>(
-        std::floor(static_cast<double>(map->Memory().total_bytes()) * *budget_pct / 100.0));
+        std::floor(static_cast<double>(map->Memory().total_bytes()) *
+                   *budget_pct / 100.0));
     Result<int> pruned = engine::PruneByValueMerging(*map, budget);
     if (!pruned) {
       error = pruned.error();
       error->pointer = "/budget_pct";
     } else {
       engine::FollowabilityOptions followability;
-      followability.direction =
-          reverse ? engine::FollowDirection::kReverse : engine::FollowDirection::kForward;
+      followability.direction = reverse ? engine::FollowDirection::kReverse
+                                        : engine::FollowDirection::kForward;
       predicted = engine::PredictFollowability(*map, followability).success;
     }
   }
@@ -488,7 +490,8 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     return;
   }
   Operation* op = Find(op_id);
-  if (budget_pct && op->leg >= 0 && op->leg < static_cast<int>(op->legs.size())) {
+  if (budget_pct && op->leg >= 0 &&
+      op->leg < static_cast<int>(op->legs.size())) {
     OperationLeg& leg = op->legs[op->leg];
     if (map) leg.map_bytes = map->Memory().total_bytes();
     leg.predicted_success = predicted;
@@ -599,11 +602,14 @@ Result<Operation> Operations::StopRepeat() {
 
 // --- Missions ---------------------------------------------------------------
 
-Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to_workspace_id,
-                                           db::RouteCost cost, std::optional<double> budget_pct) {
+Result<Operation> Operations::StartMission(int64_t from_workspace_id,
+                                           int64_t to_workspace_id,
+                                           db::RouteCost cost,
+                                           std::optional<double> budget_pct) {
   if (budget_pct && !(*budget_pct > 0.0 && *budget_pct <= 100.0)) {
     return engine::InvalidArgument(
-        "must be in (0, 100], got " + std::to_string(*budget_pct), "/budget_pct");
+        "must be in (0, 100], got " + std::to_string(*budget_pct),
+        "/budget_pct");
   }
   {
     std::lock_guard lock(mu_);
@@ -620,7 +626,12 @@ Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to
   active_->id = op.id;
   active_->kind = OperationKind::kMission;
   for (const db::RouteLeg& leg : plan->legs) {
-    op.legs.push_back({leg.route_id, leg.reverse, OperationState::kPending, budget_pct, 0, {}});
+    op.legs.push_back({leg.route_id,
+                       leg.reverse,
+                       OperationState::kPending,
+                       budget_pct,
+                       0,
+                       {}});
     active_->uses.emplace_back(library_, leg.route_id,
                                "mission operation " + std::to_string(op.id));
   }

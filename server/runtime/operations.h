@@ -101,9 +101,9 @@ class Operations {
   // repeats its route pruned in memory by value (engine
   // PruneByValueMerging) to that percent of its bytes (Memory()); a leg
   // whose route cannot be pruned that far fails the mission.
-  engine::Result<Operation> StartMission(int64_t from_workspace_id,
-                                         int64_t to_workspace_id, db::RouteCost cost,
-                                         std::optional<double> budget_pct = std::nullopt);
+  engine::Result<Operation> StartMission(
+      int64_t from_workspace_id, int64_t to_workspace_id, db::RouteCost cost,
+      std::optional<double> budget_pct = std::nullopt);
 
   engine::Result<Operation> Get(int64_t id) const;
   std::vector<Operation> List() const;  // newest first
@@ -132,7 +132,8 @@ class Operations {
   void PostJob(std::function<void()> job);
   void WorkerLoop();
   // Worker: load, trim and hand a map to the loop for `op_id`.
-  void LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse, int trim_levels,
+  void LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
+                     int trim_levels,
                      std::optional<double> budget_pct = std::nullopt);
   // Worker: what a loop event does, one handler per kind
   // (operations_events.cc).

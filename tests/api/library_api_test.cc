@@ -245,10 +245,11 @@ TEST_F(LibraryApiTest, PruneByValueIsPreviewedThenStoredAsAVersion) {
   const std::string body =
       json{{"budget_bytes", budget}, {"method", "value"}}.dump();
   const json preview = Valid(
-      Send("POST", RoutePath(route_a_, "/prune"),
-           json{{"budget_bytes", budget}, {"method", "value"}, {"dry_run", true}}
-               .dump(),
-           kJson),
+      Send(
+          "POST", RoutePath(route_a_, "/prune"),
+          json{{"budget_bytes", budget}, {"method", "value"}, {"dry_run", true}}
+              .dump(),
+          kJson),
       200, "prune-preview.json");
   const json by_levels = Valid(
       Send("POST", RoutePath(route_a_, "/prune"),
@@ -268,7 +269,8 @@ TEST_F(LibraryApiTest, PruneByValueIsPreviewedThenStoredAsAVersion) {
   const json pruned = Valid(stored, 201, "prune-result.json");
   EXPECT_EQ(stored.headers.at("location"), RoutePath(route_a_, "/versions/2"));
   EXPECT_EQ(stored.headers.at("etag"), "\"2\"");
-  EXPECT_EQ(pruned["route"]["statistics"]["bytes"], preview["rows"][0]["bytes"]);
+  EXPECT_EQ(pruned["route"]["statistics"]["bytes"],
+            preview["rows"][0]["bytes"]);
   EXPECT_EQ(pruned["route"]["statistics"]["viewframes"],
             preview["rows"][0]["viewframes"]);
   const json versions = Valid(Send("GET", RoutePath(route_a_, "/versions")),
@@ -280,8 +282,9 @@ TEST_F(LibraryApiTest, PruneByValueIsPreviewedThenStoredAsAVersion) {
   EXPECT_EQ(Valid(Send("GET", RoutePath(route_a_)), 200,
                   "route.json")["statistics"]["bytes"],
             preview["rows"][0]["bytes"]);
-  const json restored = Valid(
-      Send("POST", RoutePath(route_a_, "/versions/1/restore")), 200, "route.json");
+  const json restored =
+      Valid(Send("POST", RoutePath(route_a_, "/versions/1/restore")), 200,
+            "route.json");
   EXPECT_EQ(restored["statistics"], route["statistics"]);
 
   // method value needs a budget; an unknown method is named.

@@ -446,8 +446,9 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
                 404);
   for (const json& bad : {json(0), json(100.5), json("40")}) {
-    ExpectProblem(Post("/api/v1/missions",
-                       {{"from_workspace_id", 1}, {"to_workspace_id", 2}, {"budget_pct", bad}}),
+    ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1},
+                                            {"to_workspace_id", 2},
+                                            {"budget_pct", bad}}),
                   400, "/budget_pct");
   }
   ExpectProblem(*Get("/api/v1/operations/12345"), 404);

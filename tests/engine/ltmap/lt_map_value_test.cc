@@ -311,8 +311,7 @@ OnlineTeach TeachWithOnlineBudget(int64_t budget,
     EXPECT_TRUE(out.map.AddViewframe(v.tracked, v.position_in_route));
     const Status s = PruneByValueWhileTeaching(out.map, budget, options);
     EXPECT_TRUE(s.has_value()) << s.error().message;
-    out.worst_bytes =
-        std::max(out.worst_bytes, out.map.Memory().total_bytes());
+    out.worst_bytes = std::max(out.worst_bytes, out.map.Memory().total_bytes());
   }
   out.map.FinishTeach();
   return out;
@@ -350,7 +349,8 @@ int64_t RoomForTheFarLevels(const LtMap& full,
   const int64_t target =
       cost.Of(bare) + cost.landmark_bytes * (kept + other / 3);
   return static_cast<int64_t>(static_cast<double>(target) /
-                              (1.0 - options.headroom)) + 1;
+                              (1.0 - options.headroom)) +
+         1;
 }
 
 // The deepest far_depth (2, 1 or 0) whose RoomForTheFarLevels leaves a
@@ -367,8 +367,10 @@ OnlineValueOptions FarLevelsThatFit(const LtMap& full) {
       << "the root and the floors hold most of the map";
   int64_t far = 0;
   for (int n = 0; n < full.node_count(); ++n)
-    if (full.node_depth(n) <= options.far_depth) far += full.node_landmarks(n).size();
-  EXPECT_GT(far, 0) << "no far landmark to keep at depth <= " << options.far_depth;
+    if (full.node_depth(n) <= options.far_depth)
+      far += full.node_landmarks(n).size();
+  EXPECT_GT(far, 0) << "no far landmark to keep at depth <= "
+                    << options.far_depth;
   return options;
 }
 

@@ -523,26 +523,31 @@ TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
 TEST_F(OperationsTest, AMissionBudgetRepeatsEachRoutePrunedByValueInMemory) {
   const drivers::PlanarPose start = Truth();
   auto workspace = [&](const char* name) {
-    return library_->Run([&](db::RouteLibrary& lib) { return lib.CreateWorkspace(name); })
+    return library_
+        ->Run([&](db::RouteLibrary& lib) { return lib.CreateWorkspace(name); })
         .value();
   };
   const int64_t a = workspace("A"), b = workspace("B");
   const int64_t ab = TeachStraight("A-B", 2.0, a, b);
   ASSERT_GT(ab, 0);
   const auto stored = [&] {
-    return library_->Run([&](db::RouteLibrary& lib) { return lib.LoadRoute(ab); }).value();
+    return library_
+        ->Run([&](db::RouteLibrary& lib) { return lib.LoadRoute(ab); })
+        .value();
   };
   const int64_t full_bytes = stored().Memory().total_bytes();
 
   // Out of (0, 100]: refused before anything runs.
   for (double bad : {0.0, -5.0, 100.5}) {
-    engine::Result<Operation> refused = ops_->StartMission(b, a, db::RouteCost::kLength, bad);
+    engine::Result<Operation> refused =
+        ops_->StartMission(b, a, db::RouteCost::kLength, bad);
     ASSERT_FALSE(refused.has_value()) << bad;
     EXPECT_EQ(refused.error().code, engine::ErrorCode::kInvalidArgument);
     EXPECT_EQ(refused.error().pointer, "/budget_pct");
   }
 
-  engine::Result<Operation> op = ops_->StartMission(b, a, db::RouteCost::kLength, 60.0);
+  engine::Result<Operation> op =
+      ops_->StartMission(b, a, db::RouteCost::kLength, 60.0);
   ASSERT_TRUE(op.has_value()) << op.error().message;
   ASSERT_EQ(op->legs.size(), 1u);
   EXPECT_EQ(op->legs[0].budget_pct, 60.0);
@@ -554,12 +559,15 @@ TEST_F(OperationsTest, AMissionBudgetRepeatsEachRoutePrunedByValueInMemory) {
   ASSERT_TRUE(ended.legs[0].predicted_success.has_value());
   EXPECT_LT(Distance(Truth(), start), 0.3);
   // The stored route is untouched: one version, all its bytes.
-  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListVersions(ab); })->size(),
-            1u);
+  EXPECT_EQ(
+      library_->Run([&](db::RouteLibrary& lib) { return lib.ListVersions(ab); })
+          ->size(),
+      1u);
   EXPECT_EQ(stored().Memory().total_bytes(), full_bytes);
 
   // A budget no prune reaches fails the leg, naming the field.
-  engine::Result<Operation> tiny = ops_->StartMission(a, b, db::RouteCost::kLength, 0.01);
+  engine::Result<Operation> tiny =
+      ops_->StartMission(a, b, db::RouteCost::kLength, 0.01);
   ASSERT_TRUE(tiny.has_value()) << tiny.error().message;
   const Operation failed = WaitEnded(tiny->id);
   EXPECT_EQ(failed.state, OperationState::kFailed);
