@@ -1,4 +1,4 @@
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/sim_renderer.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -11,10 +11,10 @@
 #include <vector>
 
 #include "drivers/clock.h"
-#include "drivers/opencv_camera/rendered_camera.h"
-#include "drivers/opencv_camera/vision_bench.h"
+#include "drivers/render/rendered_camera.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
+#include "drivers/vision_tools/vision_bench.h"
 #include "engine/common/angles.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/matcher.h"
@@ -266,6 +266,28 @@ TEST(RenderedCamera, TakesTheSimulatorsFramesThroughTheFrontEnd) {
   EXPECT_GT(second->landmarks.size(), 200u);
   EXPECT_EQ(camera->frames(), 2);
   EXPECT_FALSE(camera->Next(std::chrono::milliseconds(1)).has_value());
+}
+
+TEST(RenderedCamera, NoFrameWithinTheTimeoutAdvancesByItAndRendersNothing) {
+  const sim::World world = IndoorLab();
+  sim::Simulator simulator(world, sim::SimulatorOptions{}, /*seed=*/3);
+  RenderedCameraOptions options;
+  options.ring = false;
+  std::unique_ptr<RenderedCamera> camera =
+      RenderedCamera::Create(simulator, options).value();
+  ASSERT_TRUE(camera->Next(std::chrono::seconds(1)).has_value());  // 0 s
+
+  const engine::Result<engine::Observation> early =
+      camera->Next(std::chrono::milliseconds(50));
+
+  ASSERT_FALSE(early.has_value());
+  EXPECT_EQ(early.error().code, engine::ErrorCode::kDeadlineExceeded);
+  EXPECT_EQ(simulator.now().time_since_epoch(), std::chrono::milliseconds(50));
+  EXPECT_EQ(camera->frames(), 1);
+  const engine::Result<engine::Observation> next =
+      camera->Next(std::chrono::seconds(1));
+  ASSERT_TRUE(next.has_value()) << next.error().message;
+  EXPECT_EQ(next->stamp.time_since_epoch(), simulator.frame_period());
 }
 
 TEST(VisionBench, RendersTheTeachPathOfAWorld) {
