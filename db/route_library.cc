@@ -7,6 +7,7 @@
 
 #include <SQLiteCpp/SQLiteCpp.h>
 #include <fcntl.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -18,6 +19,7 @@
 #include "db/internal/guarded_call.h"
 #include "db/internal/library_sql.h"
 #include "db/route_file.h"
+#include "engine/ltmap/lt_map_value.h"
 
 namespace ltnav::db {
 namespace {
@@ -262,6 +264,16 @@ Result<int> RouteLibrary::PruneToBudget(int64_t route_id,
   return PruneAsNewVersion(
       route_id, "prune budget_bytes=" + std::to_string(budget_bytes),
       [budget_bytes](LtMap& map) { return map.PruneToBudget(budget_bytes); });
+}
+
+Result<int> RouteLibrary::PruneByValue(int64_t route_id, int64_t budget_bytes) {
+  return PruneAsNewVersion(
+      route_id, "prune value budget_bytes=" + std::to_string(budget_bytes),
+      [budget_bytes](LtMap& map) -> engine::Status {
+        Result<int> cuts = engine::PruneByValueMerging(map, budget_bytes);
+        if (!cuts) return cuts.error();
+        return engine::OkStatus();
+      });
 }
 
 Result<std::vector<RouteVersion>> RouteLibrary::ListVersions(int64_t route_id) {

@@ -10,6 +10,7 @@
 #include "engine/common/check.h"
 #include "engine/common/validate.h"
 #include "engine/geometry/rotation.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "engine/ltmap/similarity.h"
 
 namespace ltnav::engine {
@@ -26,6 +27,14 @@ double WrapAngle(double a) { return std::remainder(a, 2.0 * kPi); }
 }  // namespace
 
 Status TeacherOptions::Validate() const {
+  if (value_budget_bytes < 0 ||
+      (value_budget_bytes > 0 && map.budget_bytes > 0)) {
+    return InvalidArgument(
+        "value_budget_bytes must be >= 0 and not set with map.budget_bytes, "
+        "got " +
+            std::to_string(value_budget_bytes),
+        "/value_budget_bytes");
+  }
   return FirstError({
       Nested("match", match.Validate()),
       Nested("zinf", zinf.Validate()),
@@ -504,6 +513,11 @@ Status Teacher::AddViewframe(
   }
   fusion_vision_.reset();
   last_frame_added_ = true;
+  if (options_.value_budget_bytes > 0) {
+    OnlineValueOptions online;
+    online.far_depth = options_.gap_fill.top_levels;
+    return PruneByValueWhileTeaching(map_, options_.value_budget_bytes, online);
+  }
   return OkStatus();
 }
 
