@@ -136,7 +136,7 @@ struct RepeaterOptions {
   // ... at most this share of the landmarks of the target's branch (what
   // the teach tracked there), and at least min_arrival_matches: a thin
   // place or a pruned branch has no more to give. In [0, 1]; 0: n_max.
-  double n_max_branch_share = 0.0;
+  double n_max_branch_share = 0.3;
   // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
   int prior_levels = 2;
   // The lowest nodes of the branch whose landmarks give the homing
@@ -153,7 +153,7 @@ struct RepeaterOptions {
   // this far, stop and re-evaluate.
   double stop_and_go_align_rad = DegToRad(10.0);
   double stop_and_go_step_m = 0.15;
-  double max_linear_mps = 0.4;  // the speed limit
+  double max_linear_mps = 0.6;  // the speed limit
   // Forward speed falls with the heading error e as
   // (cos e − cos stop_heading_rad) / (1 − cos stop_heading_rad), 0 from
   // stop_heading_rad on (turn on the spot). Near a viewframe the median
@@ -189,7 +189,7 @@ struct RepeaterOptions {
   int at_reference_frames = 2;
   // ... and only where the smoothed δ_t fell below this share of its value
   // where the leg began. In [0, 1]; 0: off.
-  double at_reference_leg_ratio = 0.0;
+  double at_reference_leg_ratio = 0.5;
   // The goal is a key location (§V-A): δ_t below this (or the relative
   // rule below) only says the goal is near; it is announced once δ_t has
   // passed its minimum (see the header). 0 (off, the default): any
@@ -348,6 +348,8 @@ class Repeater {
   // whether the robot is near; the frames below the absolute threshold.
   // True once δ_t passed its minimum near the target.
   bool TrackLeg(bool have_delta, Timestamp stamp, RepeatTelemetry& out);
+  // δ_t fell along the leg (see RepeaterOptions::at_reference_leg_ratio).
+  bool Descended(double value) const;
   // Whether this frame reaches the target, and how (kNone: not yet).
   SwitchReason Arrival(ZinfStatus status, bool have_delta,
                        bool passed_minimum, double error_rad, Timestamp stamp,

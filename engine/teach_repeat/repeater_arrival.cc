@@ -5,6 +5,7 @@
 #include <cmath>
 #include <deque>
 
+#include "engine/ltmap/similarity.h"
 #include "engine/teach_repeat/repeater.h"
 
 namespace ltnav::engine {
@@ -14,6 +15,10 @@ namespace {
 // RepeaterOptions::arrival_settle.
 constexpr double kClearlyLower = 0.8;
 
+// A leg whose δ_t began below this many times the bearing noise's own δ_t
+// began at its target.
+constexpr double kNoiseFloorFactor = 4.0;
+
 double Median(std::deque<double> values) {
   std::sort(values.begin(), values.end());
   const size_t n = values.size();
@@ -21,6 +26,21 @@ double Median(std::deque<double> values) {
 }
 
 }  // namespace
+
+// δ_t fell along the leg to `value`: below at_reference_leg_ratio of its
+// start. A leg that began within the bearing noise of its target (the robot
+// put down at it) has nothing to descend: there it holds as is. The noise
+// floor is the sensor's, not the scene's: Eq. 1's cost of two bearings 2σ²
+// apart in 1 − cos.
+bool Repeater::Descended(double value) const {
+  if (options_.at_reference_leg_ratio <= 0.0) return true;
+  if (!(leg_start_delta_ > 0.0 && value > 0.0)) return false;
+  const double sigma = options_.zinf.bearing_noise_rad;
+  const double noise_floor =
+      kNoiseFloorFactor * PseudoHuber(2.0 * sigma * sigma, options_.huber_b);
+  return leg_start_delta_ < noise_floor ||
+         value < options_.at_reference_leg_ratio * leg_start_delta_;
+}
 
 bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
                         RepeatTelemetry& out) {
@@ -63,7 +83,10 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
         at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
     const double relative = at_goal_target ? options_.goal_relative_delta_t
                                            : options_.switch_relative_delta_t;
-    if (*leg_min_delta_ < absolute ||
+    // The absolute threshold says near only where δ_t also fell along the
+    // leg: among distant landmarks it holds half a metre short of the target
+    // as well, and "passed its minimum" would follow from standing still.
+    if ((*leg_min_delta_ < absolute && Descended(*leg_min_delta_)) ||
         (leg_frames_ > options_.delta_t_smoothing &&
          *leg_min_delta_ < relative * leg_start_delta_)) {
       leg_near_ = true;
@@ -104,10 +127,7 @@ SwitchReason Repeater::Arrival(ZinfStatus status, bool have_delta,
   // with a thin local set (20–30 matches) Z∞ finds no significant
   // translation against a target 0.3–0.7 m ahead as well, and each new
   // target would be "reached" two frames after the last.
-  const bool descended =
-      options_.at_reference_leg_ratio <= 0.0 ||
-      (leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0 &&
-       out.delta_t_smoothed < options_.at_reference_leg_ratio * leg_start_delta_);
+  const bool descended = Descended(out.delta_t_smoothed);
   if (can_arrive && descended && status == ZinfStatus::kNoTranslation) {
     ++at_reference_run_;
   } else {
