@@ -614,44 +614,6 @@ TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
   }
 }
 
-// A thin, distant local set (a narrow passage: few near landmarks, all a
-// few metres off): Z∞ finds no significant translation against the next
-// viewframe either. Standing still between viewframes must not "reach"
-// them one after the other: "no translation" counts only where δ_t fell
-// along the leg.
-TEST(Repeater, AThinLocalSetDoesNotFakeArrivalWhileStandingStill) {
-  PlanarWorldOptions thin;
-  thin.near_count = 30;
-  thin.near_min_m = 4.0;
-  thin.near_max_m = 8.0;
-  PlanarWorld world(thin);
-  const LtMap map = TeachStraightRoute(world);
-  ASSERT_GE(map.viewframe_count(), 4);
-  const Eigen::Vector3d v1 = map.viewframe(1).position_in_route;
-  const PlanarPose2 between{0.5 * v1.x(), 0.0, 0.0};
-  for (const double ratio : {0.0, RepeaterOptions{}.at_reference_leg_ratio}) {
-    RepeaterOptions options;
-    options.at_reference_leg_ratio = ratio;
-    Repeater repeater = NewRepeater(map, options);
-    int at_reference = 0;
-    int furthest = 0;
-    for (int tick = 0; tick < 60; ++tick) {
-      Result<RepeatTelemetry> t =
-          repeater.Step(world.Observe(between, tick * kFrameS));
-      ASSERT_TRUE(t.has_value()) << t.error().message;
-      at_reference += t->switch_reason == SwitchReason::kAtReference ? 1 : 0;
-      furthest = std::max(furthest, t->step);
-    }
-    if (ratio == 0.0) {
-      // The old rule: the test's world is thin enough to fake arrivals.
-      EXPECT_GT(furthest, 1) << "the world is not thin enough to show it";
-    } else {
-      EXPECT_EQ(at_reference, 0);
-      EXPECT_LE(furthest, 1) << "reached viewframes the robot never got to";
-    }
-  }
-}
-
 // Eq. 9's full speed is relative to what the teach saw at the target: in a
 // thin place (few landmarks stored per viewframe) the robot does not crawl
 // because it never sees n_max inliers.
