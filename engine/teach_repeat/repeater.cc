@@ -67,8 +67,7 @@ Status RepeaterOptions::Validate() const {
       RequirePositive("stop_and_go_step_m", stop_and_go_step_m),
       RequirePositive("search_width_m", search_width_m),
       RequirePositive("search_speed_mps", search_speed_mps),
-      RequireAtLeast("min_translation_landmarks", min_translation_landmarks,
-                     0),
+      RequireAtLeast("min_translation_landmarks", min_translation_landmarks, 0),
       RequireAtLeast("min_arrival_matches", min_arrival_matches, 0),
       RequireAtLeast("search_max_loops", search_max_loops, 0),
       RequirePositive("max_linear_mps", max_linear_mps),
@@ -191,11 +190,11 @@ void Repeater::LoadViewframe() {
   // Eq. 9's full-speed n, relative to what the teach saw here.
   n_full_ = options_.n_max;
   if (options_.n_max_branch_share > 0.0) {
-    const int relative = static_cast<int>(std::lround(
-        options_.n_max_branch_share *
-        static_cast<double>(reference_descriptors_.size())));
-    n_full_ = std::clamp(relative, std::min(options_.min_arrival_matches,
-                                            options_.n_max),
+    const int relative = static_cast<int>(
+        std::lround(options_.n_max_branch_share *
+                    static_cast<double>(reference_descriptors_.size())));
+    n_full_ = std::clamp(relative,
+                         std::min(options_.min_arrival_matches, options_.n_max),
                          options_.n_max);
   }
   n_full_ = std::max(n_full_, 1);

@@ -351,9 +351,8 @@ class Repeater {
   // δ_t fell along the leg (see RepeaterOptions::at_reference_leg_ratio).
   bool Descended(double value) const;
   // Whether this frame reaches the target, and how (kNone: not yet).
-  SwitchReason Arrival(ZinfStatus status, bool have_delta,
-                       bool passed_minimum, double error_rad, Timestamp stamp,
-                       RepeatTelemetry& out);
+  SwitchReason Arrival(ZinfStatus status, bool have_delta, bool passed_minimum,
+                       double error_rad, Timestamp stamp, RepeatTelemetry& out);
   bool at_goal_target() const {
     return step_ + 1 == static_cast<int>(order_.size());
   }

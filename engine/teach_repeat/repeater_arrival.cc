@@ -57,7 +57,8 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
       leg_start_delta_ = std::max(leg_start_delta_, smoothed);
     const int settled = std::min(options_.delta_t_smoothing, 3);
     if (static_cast<int>(delta_history_.size()) >= settled) {
-      if (!leg_min_delta_ || smoothed < *leg_min_delta_) leg_min_delta_ = smoothed;
+      if (!leg_min_delta_ || smoothed < *leg_min_delta_)
+        leg_min_delta_ = smoothed;
       // Settling restarts only on a clear new minimum, not on the noise
       // floor's wander.
       if (!leg_mark_delta_ || smoothed < kClearlyLower * *leg_mark_delta_) {
@@ -118,8 +119,8 @@ SwitchReason Repeater::Arrival(ZinfStatus status, bool have_delta,
   // at-reference rules only say it is near, and the robot slows down for
   // it.
   SwitchReason reason = SwitchReason::kNone;
-  const bool can_arrive = !indistinct_target_ &&
-                          out.local_matches >= options_.min_arrival_matches;
+  const bool can_arrive =
+      !indistinct_target_ && out.local_matches >= options_.min_arrival_matches;
   const bool turned_back = !turn_back_blocked_ && !searching_ &&
                            out.has_direction &&
                            std::abs(error_rad) > options_.turn_back_rad;

@@ -29,8 +29,8 @@ double TrimmedDeltaT(const std::vector<Bearing>& reference,
     costs[i] = PseudoHuber(1.0 - reference[i].dot(now[i]), b);
   }
   const size_t keep = std::max<size_t>(
-      1, static_cast<size_t>(std::ceil((1.0 - trim) *
-                                       static_cast<double>(costs.size()))));
+      1, static_cast<size_t>(
+             std::ceil((1.0 - trim) * static_cast<double>(costs.size()))));
   std::nth_element(costs.begin(), costs.begin() + static_cast<long>(keep - 1),
                    costs.end());
   double sum = 0.0;
@@ -90,8 +90,8 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
     std::vector<BearingMatch> with = matches;
     for (int j = 0; j < kSyntheticFar; ++j) {
       BearingMatch b;
-      b.bearing_in_reference = BearingFromAzEl(
-          2.0 * kPi * j / kSyntheticFar, j % 2 == 0 ? 0.3 : -0.3);
+      b.bearing_in_reference = BearingFromAzEl(2.0 * kPi * j / kSyntheticFar,
+                                               j % 2 == 0 ? 0.3 : -0.3);
       b.bearing_in_current =
           (predicted.transpose() * b.bearing_in_reference).normalized();
       b.prior_far = true;
@@ -162,16 +162,19 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
       rotation_odometry_ = odometry_;
     }
     const Eigen::Matrix3d body_from_route = route_from_body_.transpose();
-    out.used.reserve(estimate->far_inliers.size() + estimate->near_inliers.size());
-    for (const std::vector<int>* set : {&estimate->far_inliers, &estimate->near_inliers}) {
+    out.used.reserve(estimate->far_inliers.size() +
+                     estimate->near_inliers.size());
+    for (const std::vector<int>* set :
+         {&estimate->far_inliers, &estimate->near_inliers}) {
       for (int i : *set) {
         if (synthetic[i]) {
           ++synthetic_inliers;
           continue;
         }
-        out.used.push_back({observed[i],
-                            (body_from_route * matches[i].bearing_in_reference).normalized(),
-                            set == &estimate->far_inliers});
+        out.used.push_back(
+            {observed[i],
+             (body_from_route * matches[i].bearing_in_reference).normalized(),
+             set == &estimate->far_inliers});
       }
     }
   } else if (have_rotation_ && odometry_ && rotation_odometry_) {

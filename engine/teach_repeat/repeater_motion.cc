@@ -51,9 +51,8 @@ double Repeater::MedianDirection(RepeatTelemetry& out) {
 void Repeater::FollowCommand(double error_rad, double dt_s,
                              RepeatTelemetry& out) {
   // Eq. 9 and the PID heading controller under the speed limit.
-  out.speed_scale =
-      static_cast<double>(out.k) / options_.k_max *
-      std::min(static_cast<double>(out.n) / n_full_, 1.0);
+  out.speed_scale = static_cast<double>(out.k) / options_.k_max *
+                    std::min(static_cast<double>(out.n) / n_full_, 1.0);
   // Slowing down for the goal, on the distance ratio δ_t tells.
   if (at_goal_target() && options_.goal_slow_ratio > 0.0 &&
       leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0) {
@@ -136,11 +135,11 @@ bool Repeater::SearchCommand(double dt_s, RepeatTelemetry& out) {
   }
   const double in_loop_s = search_elapsed_s_ - loop * loop_s;
   const double turn = in_loop_s < circle_s ? 1.0 : -1.0;
-  out.command.linear_mps = std::min(options_.search_speed_mps,
-                                    options_.max_linear_mps);
-  out.command.angular_radps = std::clamp(
-      turn * out.command.linear_mps / radius_m, -options_.max_angular_radps,
-      options_.max_angular_radps);
+  out.command.linear_mps =
+      std::min(options_.search_speed_mps, options_.max_linear_mps);
+  out.command.angular_radps =
+      std::clamp(turn * out.command.linear_mps / radius_m,
+                 -options_.max_angular_radps, options_.max_angular_radps);
   return true;
 }
 

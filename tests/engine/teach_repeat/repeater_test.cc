@@ -632,8 +632,8 @@ TEST(Repeater, FullSpeedIsRelativeToTheLandmarksTheTeachSaw) {
     double sum = 0.0;
     int count = 0;
     for (int tick = 0; tick < 10; ++tick) {
-      Result<RepeatTelemetry> t = repeater.Step(
-          world.Observe({0.05 * tick, 0.0, 0.0}, tick * kFrameS));
+      Result<RepeatTelemetry> t =
+          repeater.Step(world.Observe({0.05 * tick, 0.0, 0.0}, tick * kFrameS));
       ASSERT_TRUE(t.has_value()) << t.error().message;
       if (t->has_direction && t->switch_reason == SwitchReason::kNone &&
           t->k == options.k_max) {
@@ -664,8 +664,8 @@ TEST(Repeater, SearchReacquiresTheRouteFromAnOffsetStart) {
     bool reacquired = false;
     for (int tick = 0; tick < 900 && !repeater.goal_reached(); ++tick) {
       const double t_s = tick * kFrameS;
-      Result<RepeatTelemetry> t = repeater.Step(
-          t_s < blind_s ? Blind(tick) : world.Observe(pose, t_s));
+      Result<RepeatTelemetry> t =
+          repeater.Step(t_s < blind_s ? Blind(tick) : world.Observe(pose, t_s));
       ASSERT_TRUE(t.has_value()) << t.error().message;
       searched = searched || t->searching;
       reacquired = reacquired || t->reacquired;
