@@ -1,10 +1,10 @@
-#include "drivers/opencv_camera/rendered_camera.h"
+#include "drivers/render/rendered_camera.h"
 
 #include <opencv2/core.hpp>
 
 #include <utility>
 
-#include "drivers/opencv_camera/sim_renderer.h"
+#include "drivers/render/sim_renderer.h"
 #include "drivers/sim/random.h"
 #include "engine/vision/front_end.h"
 
@@ -55,12 +55,8 @@ double RenderedCamera::rate_hz() const {
 
 engine::Result<engine::Observation> RenderedCamera::Next(
     engine::Duration timeout) {
-  const engine::Timestamp frame = simulator_.next_frame_time();
-  if (frame - simulator_.now() > timeout) {
-    simulator_.AdvanceTo(simulator_.now() + timeout);
-    if (pacer_ != nullptr) pacer_->WaitUntil(simulator_.now());
-    return engine::Error{engine::ErrorCode::kDeadlineExceeded,
-                         "no simulated frame within the timeout", ""};
+  if (engine::Status due = sim::AwaitFrame(simulator_, pacer_, timeout); !due) {
+    return due.error();
   }
   simulator_.CaptureFrame(impl_->simulated, truth_);
   truth_.landmarks.clear();
