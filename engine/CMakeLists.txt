@@ -22,6 +22,8 @@ ltnav_library(NAME engine
     teach_repeat/viewframe_trigger.cc
     vision/features.cc
     vision/front_end.cc
+    vision/internal/rim_circle.cc
+    vision/internal/texture_rim.cc
     vision/matcher.cc
     vision/ring_calibration.cc
     vision/ring_estimator.cc
