@@ -19,6 +19,7 @@ ltnav_library(NAME drivers
     sim/change.cc
     sim/descriptor_model.cc
     sim/experiment.cc
+    sim/internal/world_fields.cc
     sim/omni_camera.cc
     sim/polygon.cc
     sim/pure_pursuit.cc
