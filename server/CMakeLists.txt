@@ -27,6 +27,9 @@ ltnav_library(NAME server
     cli/serve_config.cc
     cli/sim_command.cc
     cli/vision_command.cc
+    client/child_process.cc
+    client/http_client.cc
+    client/websocket_client.cc
     http/foxglove_protocol.cc
     http/foxglove_session.cc
     http/http_server.cc

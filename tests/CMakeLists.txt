@@ -111,11 +111,13 @@ ltnav_test(NAME server_test LABELS unit server
   PCH <nlohmann/json.hpp>)
 
 # Real processes and sockets: the built ltnav binary on loopback port 0.
+# The HTTP/WebSocket client and the child process are the product's
+# (server/client/, shared with `ltnav bench server`).
 add_library(ltnav_test_support STATIC
-  support/json_schema.cc support/process.cc support/websocket_client.cc)
+  support/json_schema.cc support/process.cc)
 add_library(ltnav::test_support ALIAS ltnav_test_support)
 target_link_libraries(ltnav_test_support
-  PUBLIC ltnav::engine nlohmann_json::nlohmann_json)
+  PUBLIC ltnav::engine ltnav::server nlohmann_json::nlohmann_json)
 target_compile_definitions(ltnav_test_support PRIVATE
   LTNAV_BINARY="$<TARGET_FILE:ltnav>"
   LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

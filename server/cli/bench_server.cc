@@ -10,23 +10,19 @@
 // REST load (status, health, /metrics and an authenticated GET of the
 // routes, in turn; a teleop POST would be a 409 while the repeater drives)
 // over keep-alive connections. The robot's mode in each window comes from
-// the telemetry modes. Measures REST latency p50/p99 and rate, messages per client,
-// the loop's rate and its period jitter (from the telemetry stamps the loop
-// writes each iteration), and the stream's drops (/metrics). The clients
+// the telemetry modes. Measures REST latency p50/p99 and rate, messages per
+// client, the loop's rate and its period jitter (from the telemetry stamps the
+// loop writes each iteration), and the stream's drops (/metrics). The clients
 // are plain POSIX sockets (Beast stays in server/http/) and run at nice 19:
 // they model remote machines, so they must not take the robot's cores from
-// the server they measure.
+// the server they measure. The HTTP and WebSocket client and the child
+// process are server/client/'s, which the API tests use too.
 
 #include "server/cli/bench_server.h"
 
-#include <arpa/inet.h>
-#include <fcntl.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <poll.h>
 #include <signal.h>
 #include <sys/resource.h>
-#include <sys/socket.h>
+#include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -40,16 +36,19 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <mutex>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "server/cli/flags.h"
+#include "server/client/child_process.h"
+#include "server/client/http_client.h"
+#include "server/client/websocket_client.h"
 
 namespace ltnav::server {
 namespace {
@@ -60,6 +59,8 @@ namespace fs = std::filesystem;
 constexpr char kHost[] = "127.0.0.1";
 constexpr int kRestConnections = 4;
 constexpr int kLoadNice = 19;
+// How long a stopped server may take to exit cleanly.
+constexpr std::chrono::seconds kStopTimeout{60};
 
 struct Args {
   bool json = false;
@@ -73,100 +74,11 @@ constexpr double kTeachSpeedMps = 0.3;
 constexpr double kTeachDistanceM = 3.0;
 constexpr double kTeachSimSpeed = 4.0;
 
-int MillisLeft(Clock::time_point deadline) {
-  return static_cast<int>(std::max<int64_t>(
-      0, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count()));
-}
-
-int Connect(int port) {
-  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return -1;
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  inet_pton(AF_INET, kHost, &addr.sin_addr);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-    close(fd);
-    return -1;
-  }
-  const int one = 1;
-  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
-  return fd;
-}
-
-bool SendAll(int fd, const std::string& data) {
-  size_t sent = 0;
-  while (sent < data.size()) {
-    const ssize_t n = send(fd, data.data() + sent, data.size() - sent, MSG_NOSIGNAL);
-    if (n <= 0) return false;
-    sent += static_cast<size_t>(n);
-  }
-  return true;
-}
-
-// Buffered reads from a socket with a deadline.
-class Reader {
- public:
-  explicit Reader(int fd) : fd_(fd) {}
-  // Appends until the buffer holds `n` bytes; false at the deadline or EOF.
-  bool Fill(size_t n, Clock::time_point deadline) {
-    while (buffer_.size() < n) {
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, MillisLeft(deadline)) <= 0) return false;
-      char chunk[16384];
-      const ssize_t got = recv(fd_, chunk, sizeof(chunk), 0);
-      if (got <= 0) return false;
-      buffer_.append(chunk, static_cast<size_t>(got));
-    }
-    return true;
-  }
-  std::optional<std::string> Take(size_t n, Clock::time_point deadline) {
-    if (!Fill(n, deadline)) return std::nullopt;
-    std::string out = buffer_.substr(0, n);
-    buffer_.erase(0, n);
-    return out;
-  }
-  // The HTTP head up to and without the blank line.
-  std::optional<std::string> Head(Clock::time_point deadline) {
-    size_t end;
-    while ((end = buffer_.find("\r\n\r\n")) == std::string::npos) {
-      if (!Fill(buffer_.size() + 1, deadline)) return std::nullopt;
-    }
-    std::string head = buffer_.substr(0, end);
-    buffer_.erase(0, end + 4);
-    return head;
-  }
-
- private:
-  int fd_;
-  std::string buffer_;
-};
-
-// One HTTP/1.1 response on a keep-alive connection: the status, or 0.
-int ReadResponse(Reader& reader, Clock::time_point deadline, std::string* body = nullptr) {
-  const std::optional<std::string> head = reader.Head(deadline);
-  if (!head || head->rfind("HTTP/1.1 ", 0) != 0) return 0;
-  size_t length = 0;
-  std::string lower = *head;
-  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  const size_t cl = lower.find("content-length:");
-  if (cl != std::string::npos) length = std::strtoul(lower.c_str() + cl + 15, nullptr, 10);
-  const std::optional<std::string> content = reader.Take(length, deadline);
-  if (!content) return 0;
-  if (body) *body = *content;
-  return std::atoi(head->c_str() + 9);
-}
-
 std::optional<std::string> HttpGet(int port, const std::string& target) {
-  const int fd = Connect(port);
-  if (fd < 0) return std::nullopt;
-  Reader reader(fd);
-  std::string body;
-  const bool ok = SendAll(fd, "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n") &&
-                  ReadResponse(reader, Clock::now() + std::chrono::seconds(5), &body) == 200;
-  close(fd);
-  if (!ok) return std::nullopt;
-  return body;
+  const std::optional<client::HttpResponse> r =
+      client::HttpRequest(kHost, port, "GET", target);
+  if (!r || r->status != 200) return std::nullopt;
+  return r->body;
 }
 
 double Sample(const std::string& metrics, const std::string& series) {
@@ -215,51 +127,37 @@ ProcessUsage ReadProcessUsage(pid_t pid) {
 
 // The child `ltnav serve` and its port.
 struct Server {
-  pid_t pid = -1;
+  std::unique_ptr<client::ChildProcess> process;
   int port = -1;
+  pid_t pid() const { return process->pid(); }
 };
 
-std::optional<Server> StartServer(const std::string& data_dir, const std::string& token,
-                                  int max_clients, double sim_speed, const std::string& log_name) {
-  int out[2];
-  if (pipe2(out, O_CLOEXEC) != 0) return std::nullopt;
+std::optional<Server> StartServer(const std::string& data_dir,
+                                  const std::string& token, int max_clients,
+                                  double sim_speed,
+                                  const std::string& log_name) {
   const std::string log = data_dir + "/" + log_name;
   const std::string clients = std::to_string(max_clients);
   char speed[32];
   std::snprintf(speed, sizeof(speed), "%g", sim_speed);
-  const pid_t pid = fork();
-  if (pid < 0) return std::nullopt;
-  if (pid == 0) {
-    dup2(out[1], STDOUT_FILENO);
-    const int err = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    if (err >= 0) dup2(err, STDERR_FILENO);
-    const std::string data = data_dir + "/data";
-    execl("/proc/self/exe", "ltnav", "serve", "--port", "0", "--data", data.c_str(),
-          "--log-level", "warn", "--auth-required=true", "--auth-token", token.c_str(),
-          "--max-ws-clients", clients.c_str(), "--max-connections", clients.c_str(),
-          "--sim-speed", speed, static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  close(out[1]);
-  std::string line;
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
-  while (line.find('\n') == std::string::npos) {
-    pollfd p{out[0], POLLIN, 0};
-    if (poll(&p, 1, MillisLeft(deadline)) <= 0) break;
-    char chunk[256];
-    const ssize_t n = read(out[0], chunk, sizeof(chunk));
-    if (n <= 0) break;
-    line.append(chunk, static_cast<size_t>(n));
-  }
-  close(out[0]);
-  const size_t colon = line.rfind(':');
-  if (line.rfind("listening on http://", 0) != 0 || colon == std::string::npos) {
-    kill(pid, SIGKILL);
-    waitpid(pid, nullptr, 0);
-    std::cerr << "ltnav bench server: the server did not start; see " << log << "\n";
+  auto process = std::make_unique<client::ChildProcess>(
+      "/proc/self/exe",
+      std::vector<std::string>{"serve", "--port", "0", "--data",
+                               data_dir + "/data", "--log-level", "warn",
+                               "--auth-required=true", "--auth-token", token,
+                               "--max-ws-clients", clients, "--max-connections",
+                               clients, "--sim-speed", speed},
+      log);
+  const std::optional<std::string> line =
+      process->ReadLine(std::chrono::seconds(20));
+  const int port = line ? client::PortFromListeningLine(*line) : -1;
+  if (port <= 0) {
+    // The destructor kills and reaps it.
+    std::cerr << "ltnav bench server: the server did not start; see " << log
+              << "\n";
     return std::nullopt;
   }
-  return Server{pid, std::atoi(line.c_str() + colon + 1)};
+  return Server{std::move(process), port};
 }
 
 std::string RandomToken() {
@@ -269,12 +167,11 @@ std::string RandomToken() {
   return buf;
 }
 
-// SIGTERM and wait: true when it exited 0.
+// SIGTERM and wait: true when it exited 0 within kStopTimeout.
 bool StopServer(const Server& server) {
-  kill(server.pid, SIGTERM);
-  int wstatus = 0;
-  waitpid(server.pid, &wstatus, 0);
-  return WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0;
+  server.process->Signal(SIGTERM);
+  const std::optional<int> wstatus = server.process->Wait(kStopTimeout);
+  return wstatus && WIFEXITED(*wstatus) && WEXITSTATUS(*wstatus) == 0;
 }
 
 struct HttpResult {
@@ -284,25 +181,17 @@ struct HttpResult {
 
 // One request on a connection of its own, authenticated; the JSON body (or
 // null when it is not JSON).
-HttpResult HttpCall(int port, const std::string& token, const std::string& method,
-                    const std::string& target, const std::string& body = "") {
+HttpResult HttpCall(int port, const std::string& token,
+                    const std::string& method, const std::string& target,
+                    const std::string& body = "") {
   HttpResult result;
-  const int fd = Connect(port);
-  if (fd < 0) return result;
-  Reader reader(fd);
-  std::string request = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
-                        "Authorization: Bearer " + token + "\r\n";
-  if (method == "POST") {
-    request += "Content-Type: application/json\r\nContent-Length: " +
-               std::to_string(body.size()) + "\r\n";
-  }
-  request += "\r\n" + body;
-  std::string content;
-  if (SendAll(fd, request)) {
-    result.status = ReadResponse(reader, Clock::now() + std::chrono::seconds(5), &content);
-    result.body = nlohmann::json::parse(content, nullptr, false);
-  }
-  close(fd);
+  const std::optional<client::HttpResponse> r =
+      client::HttpRequest(kHost, port, method, target, body,
+                          method == "POST" ? "application/json" : "",
+                          {"Authorization: Bearer " + token});
+  if (!r) return result;
+  result.status = r->status;
+  result.body = nlohmann::json::parse(r->body, nullptr, false);
   return result;
 }
 
@@ -439,77 +328,40 @@ Jitter LoopJitter(const WsResult& w) {
   return out;
 }
 
-// One client frame (a client must mask) with `opcode` and a payload of at
-// most 125 bytes: FIN set, 7-bit length.
-std::string MaskedFrame(int opcode, const std::string& payload) {
-  const char mask[4] = {0x11, 0x22, 0x33, 0x44};
-  std::string frame = {static_cast<char>(0x80 | opcode),
-                       static_cast<char>(0x80 | payload.size())};
-  frame.append(mask, 4);
-  for (size_t i = 0; i < payload.size(); ++i) frame.push_back(payload[i] ^ mask[i % 4]);
-  return frame;
-}
-
-void RunWsClient(int port, const std::string& token, bool record, const std::atomic<bool>& stop,
-                 WsResult& result) {
-  const int fd = Connect(port);
-  if (fd < 0) return;
-  Reader reader(fd);
-  const std::string handshake =
-      "GET /api/v1/stream HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
-      "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-      "Sec-WebSocket-Version: 13\r\nAuthorization: Bearer " + token + "\r\n\r\n";
-  std::optional<std::string> head;
-  if (SendAll(fd, handshake)) head = reader.Head(Clock::now() + std::chrono::seconds(5));
-  if (!head || head->rfind("HTTP/1.1 101", 0) != 0) {
-    close(fd);
+void RunWsClient(int port, const std::string& token, bool record,
+                 const std::atomic<bool>& stop, WsResult& result) {
+  client::WebSocketClient ws;
+  if (ws.Connect(kHost, port, "/api/v1/stream", "",
+                 {"Authorization: Bearer " + token}) != 101) {
     return;
   }
   result.connected = true;
-  // Subscribe to everything, at full rate (a masked text frame).
-  const std::string sub = R"({"op":"subscribe","topics":["telemetry","truth","events"],"decimate":1})";
-  SendAll(fd, MaskedFrame(0x1, sub));
+  // Subscribe to everything, at full rate.
+  ws.SendText(
+      R"({"op":"subscribe","topics":["telemetry","truth","events"],"decimate":1})");
   while (!stop.load()) {
-    const auto deadline = Clock::now() + std::chrono::milliseconds(250);
-    const std::optional<std::string> h = reader.Take(2, deadline);
-    if (!h) continue;
-    uint64_t length = static_cast<uint8_t>((*h)[1]) & 0x7F;
-    const auto payload_deadline = Clock::now() + std::chrono::seconds(5);
-    if (length == 126 || length == 127) {
-      const std::optional<std::string> ext = reader.Take(length == 126 ? 2 : 8, payload_deadline);
-      if (!ext) {
-        result.cut_off = true;
-        break;
-      }
-      length = 0;
-      for (char c : *ext) length = (length << 8) | static_cast<uint8_t>(c);
-    }
-    const std::optional<std::string> payload = reader.Take(length, payload_deadline);
-    if (!payload) {
+    const std::optional<client::WebSocketClient::Frame> frame =
+        ws.ReadFrame(std::chrono::milliseconds(250));
+    if (!frame) {
+      if (!ws.closed()) continue;  // nothing within 250 ms: look at `stop`
       result.cut_off = true;
       break;
     }
-    const int opcode = (*h)[0] & 0x0F;
-    if (opcode == 0x8) {
+    if (frame->opcode == 0x8) {
       result.cut_off = true;
       break;
     }
-    if (opcode == 0x9 && payload->size() <= 125) {
-      // Answer the server's keep-alive ping as every client must, masked.
-      SendAll(fd, MaskedFrame(0xA, *payload));
-      continue;
-    }
-    if (opcode != 0x1) continue;
+    if (frame->opcode != 0x1) continue;
     ++result.messages;
-    if (record && payload->find("\"type\":\"telemetry\"") != std::string::npos) {
-      const nlohmann::json j = nlohmann::json::parse(*payload, nullptr, false);
+    const std::string& payload = frame->payload;
+    if (record && payload.find("\"type\":\"telemetry\"") != std::string::npos) {
+      const nlohmann::json j = nlohmann::json::parse(payload, nullptr, false);
       if (j.is_object() && j.contains("t_s") && j["t_s"].is_number()) {
         result.telemetry_t_s.push_back(j["t_s"].get<double>());
         ++result.telemetry_modes[j.value("mode", "")];
       }
     }
   }
-  close(fd);
 }
 
 // One keep-alive REST connection sending at `interval`, offset by `phase`.
@@ -518,32 +370,36 @@ struct RestResult {
   uint64_t failures = 0;
 };
 
-void RunRestClient(int port, const std::string& token, std::chrono::nanoseconds interval,
-                   std::chrono::nanoseconds phase, Clock::time_point end, int index,
-                   RestResult& result) {
-  int fd = Connect(port);
-  auto reader = std::make_unique<Reader>(fd);
+void RunRestClient(int port, const std::string& token,
+                   std::chrono::nanoseconds interval,
+                   std::chrono::nanoseconds phase, Clock::time_point end,
+                   int index, RestResult& result) {
   const std::string requests[4] = {
-      "GET /api/v1/status HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
-      "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
-      "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",
-      "GET /api/v1/routes HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + token +
-          "\r\n\r\n"};
+      client::FormatHttpRequest("GET", "/api/v1/status", kHost, {}),
+      client::FormatHttpRequest("GET", "/api/v1/health", kHost, {}),
+      client::FormatHttpRequest("GET", "/metrics", kHost, {}),
+      client::FormatHttpRequest("GET", "/api/v1/routes", kHost,
+                                {"Authorization: Bearer " + token})};
+  int fd = -1;
+  std::unique_ptr<client::SocketReader> reader;
   Clock::time_point next = Clock::now() + phase;
   for (int i = index; next < end; ++i, next += interval) {
     std::this_thread::sleep_until(next);
     if (fd < 0) {
-      fd = Connect(port);
-      reader = std::make_unique<Reader>(fd);
+      fd = client::ConnectTcp(kHost, port);
+      reader = std::make_unique<client::SocketReader>(fd);
     }
     const Clock::time_point sent = Clock::now();
-    const int status = SendAll(fd, requests[i % 4])
-                           ? ReadResponse(*reader, sent + std::chrono::seconds(5))
-                           : 0;
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - sent).count();
-    if (status < 200 || status >= 300) {
+    std::optional<client::HttpResponse> response;
+    if (fd >= 0 && client::SendAll(fd, requests[i % 4])) {
+      response =
+          client::ReadHttpResponse(*reader, sent + std::chrono::seconds(5));
+    }
+    const double ms =
+        std::chrono::duration<double, std::milli>(Clock::now() - sent).count();
+    if (!response || response->status < 200 || response->status >= 300) {
       ++result.failures;
-      close(fd);
+      if (fd >= 0) close(fd);
       fd = -1;
       continue;
     }
@@ -587,10 +443,10 @@ int BenchServer(const std::vector<std::string>& argv) {
   }
   const std::string dir = pattern;
   const std::string token = RandomToken();
-  auto fail = [&](const char* what, const Server& server) {
-    std::cerr << "ltnav bench server: " << what << "; see the logs in " << dir << "\n";
-    kill(server.pid, SIGKILL);
-    waitpid(server.pid, nullptr, 0);
+  // The Server's destructor kills and reaps the process.
+  auto fail = [&](const char* what) {
+    std::cerr << "ltnav bench server: " << what << "; see the logs in " << dir
+              << "\n";
     return 1;
   };
   // Teach at kTeachSimSpeed (the loop runs that much faster too), then the
@@ -599,7 +455,7 @@ int BenchServer(const std::vector<std::string>& argv) {
       StartServer(dir, token, args.clients + 16, kTeachSimSpeed, "teach.log");
   if (!teacher) return 1;
   const int64_t route_id = TeachRoute(teacher->port, token);
-  if (route_id <= 0) return fail("teaching the route failed", *teacher);
+  if (route_id <= 0) return fail("teaching the route failed");
   if (!StopServer(*teacher)) {
     std::cerr << "ltnav bench server: the teaching server did not exit cleanly\n";
     return 1;
@@ -622,7 +478,7 @@ int BenchServer(const std::vector<std::string>& argv) {
   };
   if (!WaitMode(server->port, token, "repeating", std::chrono::seconds(10))) {
     stop_all();
-    return fail("the repeat did not start", *server);
+    return fail("the repeat did not start");
   }
 
   // Unloaded baseline: the repeat drives, one stream client, no REST load.
@@ -661,10 +517,10 @@ int BenchServer(const std::vector<std::string>& argv) {
   ProcessUsage early, late;
   std::thread sampler([&] {
     std::this_thread::sleep_until(start + (end - start) / 5);
-    early = ReadProcessUsage(server->pid);
+    early = ReadProcessUsage(server->pid());
     std::this_thread::sleep_until(end - std::min<Clock::duration>((end - start) / 20,
                                                                   std::chrono::seconds(1)));
-    late = ReadProcessUsage(server->pid);
+    late = ReadProcessUsage(server->pid());
   });
   std::vector<RestResult> rest(kRestConnections);
   std::vector<std::thread> rest_threads;
