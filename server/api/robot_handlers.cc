@@ -83,20 +83,20 @@ Response PostTeleop(runtime::RobotLoop& loop, const Request& request) {
             "the robot is repeating a route; pause or stop the repeat before teleop"),
         problem_type::kModeConflict);
   }
-  runtime::LoopCommand command;
-  command.kind = runtime::LoopCommand::Kind::kTeleop;
-  command.velocity = {.linear_mps = *v, .angular_radps = *w};
-  if (!loop.Post(command)) return QueueFull();
+  if (!loop.Post(runtime::loop_command::Teleop{
+          {.linear_mps = *v, .angular_radps = *w}})) {
+    return QueueFull();
+  }
   return JsonResponse(200, {{"linear_mps", *v}, {"angular_radps", *w}, {"expires_in_s", 0.5}});
 }
 
 Response PostEmergencyStop(runtime::RobotLoop& loop) {
-  loop.Post({runtime::LoopCommand::Kind::kEmergencyStop, {}});  // always holds
+  loop.Post(runtime::loop_command::EmergencyStop{});  // always holds
   return JsonResponse(200, {{"estop_latched", true}});
 }
 
 Response PostRelease(runtime::RobotLoop& loop) {
-  if (!loop.Post({runtime::LoopCommand::Kind::kRelease, {}})) return QueueFull();
+  if (!loop.Post(runtime::loop_command::Release{})) return QueueFull();
   return JsonResponse(200, {{"estop_latched", false}});
 }
 

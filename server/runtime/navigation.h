@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <variant>
 #include <vector>
 
 #include "engine/ltmap/lt_map.h"
@@ -25,7 +26,7 @@ struct TeachRequest {
   std::string name;
   engine::TeacherOptions options;  // passed Validate()
   uint64_t seed = 1;
-  // Checkpoint every viewframe (a LoopEvent::kTeachCheckpoint with a copy
+  // Checkpoint every viewframe (a loop_event::TeachCheckpoint with a copy
   // of the map) so a crash loses at most the last one.
   bool checkpoint = true;
   // Set: continue this interrupted teach (Teacher::Resume) instead of
@@ -63,26 +64,51 @@ constexpr std::string_view RepeatOutcomeName(RepeatOutcome outcome) {
   return "aborted";
 }
 
-// From the loop thread to the operations worker (LoopEventSink).
-struct LoopEvent {
-  enum class Kind {
-    kTeachCheckpoint,  // a viewframe was added; `map` is a copy
-    kTeachFinished,    // `map` is the finished route
-    kTeachFailed,      // `message` says why; nothing to save
-    kTeachCancelled,
-    kRepeatStarted,
-    kRepeatPaused,     // by an e-stop (`message`)
-    kRepeatEnded,      // `outcome`
-  };
-  Kind kind = Kind::kTeachFailed;
-  int64_t operation_id = 0;
+// What the loop hands the operations worker (LoopEventSink), one payload
+// type per kind: each carries exactly what its kind has.
+namespace loop_event {
+
+// A viewframe was added; `map` is a copy of the map so far.
+struct TeachCheckpoint {
   std::shared_ptr<engine::LtMap> map;
-  std::string message;
-  RepeatOutcome outcome = RepeatOutcome::kAborted;  // kRepeatEnded
-  std::string metrics_json;          // kRepeatEnded
-  std::vector<uint8_t> trace;        // kRepeatEnded: decimated telemetry, JSON
-  int viewframes_reached = 0;        // kRepeatEnded
   int viewframe_count = 0;
+};
+// `map` is the finished route, to save.
+struct TeachFinished {
+  std::shared_ptr<engine::LtMap> map;
+};
+// Nothing to save. `server_stopped`: the loop stopped under the teach, whose
+// checkpoints stay as an interrupted teach; otherwise `reason` says why.
+struct TeachFailed {
+  std::string reason;
+  bool server_stopped = false;
+};
+struct TeachCancelled {};
+struct RepeatStarted {};
+// The loop paused a running repeat: the e-stop, or a fault (`fault` says
+// which; empty for the e-stop).
+struct RepeatPaused {
+  bool estop = false;
+  std::string fault;
+};
+struct RepeatEnded {
+  RepeatOutcome outcome = RepeatOutcome::kAborted;
+  std::string reason;          // kRefused: why the robot would not start it
+  std::string metrics_json;    // not for kRefused
+  std::vector<uint8_t> trace;  // decimated telemetry, JSON (run_trace.h)
+  int viewframes_reached = 0;
+  int viewframe_count = 0;
+};
+
+using Payload =
+    std::variant<TeachCheckpoint, TeachFinished, TeachFailed, TeachCancelled,
+                 RepeatStarted, RepeatPaused, RepeatEnded>;
+
+}  // namespace loop_event
+
+struct LoopEvent {
+  int64_t operation_id = 0;  // the operation the event is about
+  loop_event::Payload payload;
 };
 
 // Called on the loop thread; must queue and return at once.

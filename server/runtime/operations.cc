@@ -261,10 +261,7 @@ Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int
   op.message = "teaching: drive the robot with /api/v1/teleop";
   request->operation_id = op.id;
   request->seed = options_.seed + static_cast<uint64_t>(op.id);
-  LoopCommand command(LoopCommand::Kind::kStartTeach);
-  command.teach = request;
-  command.operation_id = op.id;
-  if (!loop_.Post(command)) {
+  if (!loop_.Post(loop_command::StartTeach{request})) {
     operations_.pop_front();
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
@@ -285,9 +282,7 @@ Result<Operation> Operations::StopTeach() {
       return engine::FailedPrecondition("no teach is running");
     }
     id = active_->id;
-    LoopCommand command(LoopCommand::Kind::kFinishTeach);
-    command.operation_id = id;
-    if (!loop_.Post(command)) {
+    if (!loop_.Post(loop_command::FinishTeach{id})) {
       return engine::Unavailable("the robot loop's command queue is full; retry shortly");
     }
     if (Operation* op = Find(id)) op->message = "finishing and saving";
@@ -300,9 +295,7 @@ Result<Operation> Operations::CancelTeach() {
   if (!active_ || active_->kind != OperationKind::kTeach) {
     return engine::FailedPrecondition("no teach is running");
   }
-  LoopCommand command(LoopCommand::Kind::kCancelTeach);
-  command.operation_id = active_->id;
-  if (!loop_.Post(command)) {
+  if (!loop_.Post(loop_command::CancelTeach{active_->id})) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   Operation* op = Find(active_->id);
@@ -490,10 +483,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   active_->version = info->current_version;
   active_->leg_started_unix_ms = run.started_unix_ms;
   active_->run_id = run_id.value_or(0);
-  LoopCommand command(LoopCommand::Kind::kStartRepeat);
-  command.repeat = request;
-  command.operation_id = op_id;
-  if (!loop_.Post(command)) {
+  if (!loop_.Post(loop_command::StartRepeat{request})) {
     end_run(RepeatOutcome::kRefused);
     op->error = engine::Unavailable("the robot loop's command queue is full");
     op->message = op->error->message;
@@ -502,7 +492,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   }
   active_->loop_running = true;
   if (active_->paused) {
-    (void)loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat));
+    (void)loop_.Post(loop_command::PauseRepeat{});
   }
   op->message = std::string("repeating route ") + std::to_string(route_id) +
                 (reverse ? " in reverse" : " forward");
@@ -515,7 +505,7 @@ Result<Operation> Operations::PauseRepeat() {
   }
   Operation* op = Find(active_->id);
   if (op->state == OperationState::kPaused) return Snapshot(*op);
-  if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat))) {
+  if (active_->loop_running && !loop_.Post(loop_command::PauseRepeat{})) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   active_->paused = true;
@@ -539,7 +529,7 @@ Result<Operation> Operations::ResumeRepeat() {
     return engine::FailedPrecondition("cannot resume while the robot is held by a fault (" +
                                       fault + ")");
   }
-  if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kResumeRepeat))) {
+  if (active_->loop_running && !loop_.Post(loop_command::ResumeRepeat{})) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   active_->paused = false;
@@ -563,9 +553,7 @@ Result<Operation> Operations::StopRepeat() {
       Finish(*op, OperationState::kCancelled);
       return Snapshot(*op);
     }
-    LoopCommand command(LoopCommand::Kind::kStopRepeat);
-    command.operation_id = id;
-    if (!loop_.Post(command)) {
+    if (!loop_.Post(loop_command::StopRepeat{id})) {
       active_->stop_requested = false;
       return engine::Unavailable("the robot loop's command queue is full; retry shortly");
     }

@@ -128,22 +128,24 @@ class Operations {
   void WorkerLoop();
   // Worker: load, trim and hand a map to the loop for `op_id`.
   void LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse, int trim_levels);
-  // Worker: what a loop event does, one handler per kind
-  // (operations_events.cc).
+  // Worker: what a loop event does, one handler per payload type
+  // (operations_events.cc); `id` is the event's operation.
   void HandleEvent(const LoopEvent& event);
-  void OnTeachCheckpoint(const LoopEvent& event);
-  void OnTeachFinished(const LoopEvent& event);
-  void OnTeachFailed(const LoopEvent& event);
-  void OnRepeatStarted(const LoopEvent& event);
-  void OnRepeatPaused(const LoopEvent& event);
-  void OnRepeatEnded(const LoopEvent& event);
-  // kRepeatEnded, "refused": the robot would not start it (under mu_).
-  void EndRefusedRepeat(const LoopEvent& event, Operation& op);
-  // kRepeatEnded: the leg's run log ended (or written whole); its id.
-  engine::Result<int64_t> LogRun(const LoopEvent& event, db::RunLog run);
-  // kRepeatEnded: the operation's result and state after the leg; true when
+  void On(int64_t id, const loop_event::TeachCheckpoint& e);
+  void On(int64_t id, const loop_event::TeachFinished& e);
+  void On(int64_t id, const loop_event::TeachFailed& e);
+  void On(int64_t id, const loop_event::TeachCancelled& e);
+  void On(int64_t id, const loop_event::RepeatStarted& e);
+  void On(int64_t id, const loop_event::RepeatPaused& e);
+  void On(int64_t id, const loop_event::RepeatEnded& e);
+  // RepeatEnded, kRefused: the robot would not start it (under mu_).
+  void EndRefusedRepeat(const loop_event::RepeatEnded& e, Operation& op);
+  // RepeatEnded: the leg's run log ended (or written whole); its id.
+  engine::Result<int64_t> LogRun(const loop_event::RepeatEnded& e,
+                                 db::RunLog run);
+  // RepeatEnded: the operation's result and state after the leg; true when
   // a mission's next leg starts (under mu_).
-  bool EndLeg(const LoopEvent& event, Operation& op, int64_t route_id,
+  bool EndLeg(const loop_event::RepeatEnded& e, Operation& op, int64_t route_id,
               const engine::Result<int64_t>& run_id);
   void StartNextLeg(int64_t op_id);          // worker
 

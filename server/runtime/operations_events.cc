@@ -1,5 +1,5 @@
 // Operations: what the robot loop's events do (the worker thread), one
-// handler per LoopEvent kind. The registry and the API's requests are in
+// handler per LoopEvent payload. The registry and the API's requests are in
 // operations.cc.
 
 #include <algorithm>
@@ -17,35 +17,20 @@ using engine::Status;
 
 }  // namespace
 
-void Operations::HandleEvent(const LoopEvent& e) {
-  using Kind = LoopEvent::Kind;
-  switch (e.kind) {
-    case Kind::kTeachCheckpoint:
-      return OnTeachCheckpoint(e);
-    case Kind::kTeachFinished:
-      return OnTeachFinished(e);
-    case Kind::kTeachFailed:
-      return OnTeachFailed(e);
-    case Kind::kTeachCancelled:
-      return;  // CancelTeach has already ended the operation
-    case Kind::kRepeatStarted:
-      return OnRepeatStarted(e);
-    case Kind::kRepeatPaused:
-      return OnRepeatPaused(e);
-    case Kind::kRepeatEnded:
-      return OnRepeatEnded(e);
-  }
+void Operations::HandleEvent(const LoopEvent& event) {
+  std::visit([&](const auto& payload) { On(event.operation_id, payload); },
+             event.payload);
 }
 
 // --- Teach ------------------------------------------------------------------
 
-void Operations::OnTeachCheckpoint(const LoopEvent& e) {
+void Operations::On(int64_t id, const loop_event::TeachCheckpoint& e) {
   int64_t teach_id = 0;
   {
     std::lock_guard lock(mu_);
-    if (!active_ || active_->id != e.operation_id) return;
+    if (!active_ || active_->id != id) return;
     teach_id = active_->teach_id;
-    Operation* op = Find(e.operation_id);
+    Operation* op = Find(id);
     op->message = "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
     op->updated_unix_ms = now_unix_ms_();
   }
@@ -57,18 +42,18 @@ void Operations::OnTeachCheckpoint(const LoopEvent& e) {
   }
 }
 
-void Operations::OnTeachFinished(const LoopEvent& e) {
+void Operations::On(int64_t id, const loop_event::TeachFinished& e) {
   int64_t teach_id = 0;
   {
     std::lock_guard lock(mu_);
-    if (!active_ || active_->id != e.operation_id) return;
+    if (!active_ || active_->id != id) return;
     teach_id = active_->teach_id;
   }
   // The route replaces the checkpoint in one transaction.
   Result<int64_t> saved =
       library_.Run([&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
   std::lock_guard lock(mu_);
-  Operation* op = Find(e.operation_id);
+  Operation* op = Find(id);
   if (op == nullptr) return;
   if (!saved) {
     op->error = saved.error();
@@ -88,45 +73,49 @@ void Operations::OnTeachFinished(const LoopEvent& e) {
                           << e.map->viewframe_count() << " viewframes)";
 }
 
-void Operations::OnTeachFailed(const LoopEvent& e) {
+void Operations::On(int64_t id, const loop_event::TeachFailed& e) {
   std::lock_guard lock(mu_);
-  Operation* op = Find(e.operation_id);
+  Operation* op = Find(id);
   if (op == nullptr || op->terminal()) return;
   // Stopped by the server: the checkpoint stays, an interrupted teach.
-  if (active_ && active_->id == op->id && e.message != "the server stopped") {
+  if (active_ && active_->id == op->id && !e.server_stopped) {
     const int64_t teach_id = active_->teach_id;
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
   }
-  op->error = engine::FailedPrecondition(e.message);
-  op->message = "teach failed: " + e.message;
+  op->error = engine::FailedPrecondition(e.reason);
+  op->message = "teach failed: " + e.reason;
   Finish(*op, OperationState::kFailed);
+}
+
+void Operations::On(int64_t, const loop_event::TeachCancelled&) {
+  // CancelTeach has already ended the operation.
 }
 
 // --- Repeat -----------------------------------------------------------------
 
-void Operations::OnRepeatStarted(const LoopEvent& e) {
+void Operations::On(int64_t id, const loop_event::RepeatStarted&) {
   std::lock_guard lock(mu_);
-  if (Operation* op = Find(e.operation_id)) op->updated_unix_ms = now_unix_ms_();
+  if (Operation* op = Find(id)) op->updated_unix_ms = now_unix_ms_();
 }
 
-void Operations::OnRepeatPaused(const LoopEvent& e) {
+void Operations::On(int64_t id, const loop_event::RepeatPaused& e) {
   std::lock_guard lock(mu_);
-  if (!active_ || active_->id != e.operation_id) return;
-  Operation* op = Find(e.operation_id);
+  if (!active_ || active_->id != id) return;
+  Operation* op = Find(id);
   active_->paused = true;
-  op->message = e.message == "e-stop"
-                    ? "paused by e-stop; release it, then resume"
-                    : "paused by a fault (" + e.message + "); resume once it is cleared";
+  op->message = e.estop ? "paused by e-stop; release it, then resume"
+                        : "paused by a fault (" + e.fault +
+                              "); resume once it is cleared";
   Touch(*op, OperationState::kPaused);
 }
 
-void Operations::OnRepeatEnded(const LoopEvent& e) {
+void Operations::On(int64_t id, const loop_event::RepeatEnded& e) {
   int64_t route_id = 0;
   db::RunLog run;
   {
     std::lock_guard lock(mu_);
-    if (!active_ || active_->id != e.operation_id) return;
-    Operation* op = Find(e.operation_id);
+    if (!active_ || active_->id != id) return;
+    Operation* op = Find(id);
     if (e.outcome == RepeatOutcome::kRefused) return EndRefusedRepeat(e, *op);
     route_id = active_->route_id;
     run.route_id = route_id;
@@ -143,25 +132,27 @@ void Operations::OnRepeatEnded(const LoopEvent& e) {
   bool next_leg = false;
   {
     std::lock_guard lock(mu_);
-    if (!active_ || active_->id != e.operation_id) return;
-    next_leg = EndLeg(e, *Find(e.operation_id), route_id, run_id);
+    if (!active_ || active_->id != id) return;
+    next_leg = EndLeg(e, *Find(id), route_id, run_id);
   }
-  if (next_leg) StartNextLeg(e.operation_id);
+  if (next_leg) StartNextLeg(id);
 }
 
-void Operations::EndRefusedRepeat(const LoopEvent& e, Operation& op) {
+void Operations::EndRefusedRepeat(const loop_event::RepeatEnded& e,
+                                  Operation& op) {
   if (const int64_t refused_run = active_->run_id; refused_run != 0) {
     db::RunLog end;
     end.ended_unix_ms = std::max(active_->leg_started_unix_ms, now_unix_ms_());
     end.outcome = RepeatOutcomeName(RepeatOutcome::kRefused);
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(refused_run, end); });
   }
-  op.error = engine::FailedPrecondition(e.message);
-  op.message = "the robot refused the repeat: " + e.message;
+  op.error = engine::FailedPrecondition(e.reason);
+  op.message = "the robot refused the repeat: " + e.reason;
   Finish(op, OperationState::kFailed);
 }
 
-Result<int64_t> Operations::LogRun(const LoopEvent& e, db::RunLog run) {
+Result<int64_t> Operations::LogRun(const loop_event::RepeatEnded& e,
+                                   db::RunLog run) {
   run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
   run.outcome = RepeatOutcomeName(e.outcome);
   run.metrics_json = e.metrics_json;
@@ -177,8 +168,8 @@ Result<int64_t> Operations::LogRun(const LoopEvent& e, db::RunLog run) {
   return library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
 }
 
-bool Operations::EndLeg(const LoopEvent& e, Operation& op, int64_t route_id,
-                        const Result<int64_t>& run_id) {
+bool Operations::EndLeg(const loop_event::RepeatEnded& e, Operation& op,
+                        int64_t route_id, const Result<int64_t>& run_id) {
   const std::string outcome(RepeatOutcomeName(e.outcome));
   nlohmann::json leg_result = {
       {"outcome", outcome},

@@ -133,14 +133,17 @@ void RobotLoop::Stop() {
 }
 
 bool RobotLoop::Post(const LoopCommand& command) {
-  if (command.kind == LoopCommand::Kind::kEmergencyStop) {
+  const bool estop =
+      std::holds_alternative<loop_command::EmergencyStop>(command);
+  if (estop) {
     // Safety first: the latch holds even when the queue is full, and the
     // base stops at once (EmergencyStop is the base's thread-safe method).
     estop_latched_ = true;
     base_.EmergencyStop();
   }
-  if (!commands_.TryPush(command)) return command.kind == LoopCommand::Kind::kEmergencyStop;
-  if (command.kind == LoopCommand::Kind::kRelease) estop_latched_ = false;
+  if (!commands_.TryPush(command)) return estop;
+  if (std::holds_alternative<loop_command::Release>(command))
+    estop_latched_ = false;
   return true;
 }
 
@@ -149,8 +152,8 @@ LoopStatus RobotLoop::status() const {
   return status_;
 }
 
-void RobotLoop::Emit(LoopEvent event) {
-  if (sink_) sink_(std::move(event));
+void RobotLoop::Emit(int64_t operation_id, loop_event::Payload payload) {
+  if (sink_) sink_(LoopEvent{operation_id, std::move(payload)});
 }
 
 void RobotLoop::PublishEvent(const std::string& json) {
@@ -167,11 +170,16 @@ void RobotLoop::PublishEvent(const std::string& json) {
 
 namespace {
 
-LoopEvent Event(LoopEvent::Kind kind, int64_t operation_id, std::string message = {}) {
-  LoopEvent e;
-  e.kind = kind;
-  e.operation_id = operation_id;
-  e.message = std::move(message);
+// A teach that ended without a map to save, for `reason`.
+loop_event::TeachFailed TeachFailure(std::string reason) {
+  return loop_event::TeachFailed{std::move(reason), /*server_stopped=*/false};
+}
+
+// The end of a repeat the robot would not start.
+loop_event::RepeatEnded Refused(std::string reason) {
+  loop_event::RepeatEnded e;
+  e.outcome = RepeatOutcome::kRefused;
+  e.reason = std::move(reason);
   return e;
 }
 
@@ -184,102 +192,107 @@ std::string EventJson(const char* event, engine::Timestamp now, nlohmann::json d
 }  // namespace
 
 void RobotLoop::Apply(const LoopCommand& command, engine::Timestamp now) {
-  using Kind = LoopEvent::Kind;
-  switch (command.kind) {
-    case LoopCommand::Kind::kTeleop:
-      if (estopped_) return;  // the API already answered 409
-      if (repeat_ && !repeat_->paused) return;  // the repeater drives
-      teleop_ = command.velocity;
-      teleop_stamp_ = now;
-      return;
-    case LoopCommand::Kind::kEmergencyStop:
-      estopped_ = true;
-      teleop_.reset();
-      PauseForFault("e-stop");  // release never resumes motion by itself
-      return;
-    case LoopCommand::Kind::kRelease:
-      estopped_ = false;
-      teleop_.reset();  // motion from before the e-stop never resumes
-      base_.ReleaseEmergencyStop();
-      return;
-    case LoopCommand::Kind::kStartTeach: {
-      const TeachRequest& request = *command.teach;
-      if (estopped_ || teach_ || repeat_) {
-        Emit(Event(Kind::kTeachFailed, request.operation_id,
-                   estopped_ ? "emergency stop is latched" : "the robot is busy"));
-        return;
-      }
-      engine::Result<engine::Teacher> teacher =
-          request.resume_from
-              ? engine::Teacher::Resume(request.options, *request.resume_from, request.seed)
-              : engine::Teacher::Create(request.options, request.seed);
-      if (!teacher) {
-        Emit(Event(Kind::kTeachFailed, request.operation_id, teacher.error().message));
-        return;
-      }
-      teach_.reset(new Teach{command.teach, std::move(teacher).value(), std::nullopt, {}});
-      return;
-    }
-    case LoopCommand::Kind::kFinishTeach:
-      if (!teach_ || teach_->request->operation_id != command.operation_id) {
-        Emit(Event(Kind::kTeachFailed, command.operation_id, "no teach is running"));
-        return;
-      }
-      EndTeach();
-      return;
-    case LoopCommand::Kind::kCancelTeach:
-      if (teach_ && teach_->request->operation_id == command.operation_id) {
-        teach_.reset();
-      }
-      Emit(Event(Kind::kTeachCancelled, command.operation_id));
-      return;
-    case LoopCommand::Kind::kStartRepeat: {
-      const RepeatRequest& request = *command.repeat;
-      LoopEvent refused = Event(Kind::kRepeatEnded, request.operation_id);
-      refused.outcome = RepeatOutcome::kRefused;
-      if (estopped_ || teach_ || repeat_) {
-        refused.message = estopped_ ? "emergency stop is latched" : "the robot is busy";
-        Emit(std::move(refused));
-        return;
-      }
-      engine::Result<engine::Repeater> repeater =
-          engine::Repeater::Create(*request.map, request.options, request.seed);
-      if (!repeater) {
-        refused.message = repeater.error().message;
-        Emit(std::move(refused));
-        return;
-      }
-      repeat_ = std::make_unique<Repeat>(command.repeat, std::move(repeater).value());
-      repeat_->started = now;
-      teleop_.reset();
-      Emit(Event(Kind::kRepeatStarted, request.operation_id));
-      return;
-    }
-    case LoopCommand::Kind::kPauseRepeat:
-      if (repeat_) repeat_->paused = true;
-      return;
-    case LoopCommand::Kind::kResumeRepeat:
-      if (repeat_ && !estopped_) {
-        repeat_->paused = false;
-        teleop_.reset();
-      }
-      return;
-    case LoopCommand::Kind::kStopRepeat:
-      if (repeat_ && repeat_->request->operation_id == command.operation_id) {
-        EndRepeat(RepeatOutcome::kAborted, now);
-      } else {
-        LoopEvent e = Event(Kind::kRepeatEnded, command.operation_id, "no repeat is running");
-        e.outcome = RepeatOutcome::kRefused;
-        Emit(std::move(e));
-      }
-      return;
+  std::visit([&](const auto& c) { On(c, now); }, command);
+}
+
+void RobotLoop::On(const loop_command::Teleop& c, engine::Timestamp now) {
+  if (estopped_) return;                    // the API already answered 409
+  if (repeat_ && !repeat_->paused) return;  // the repeater drives
+  teleop_ = c.velocity;
+  teleop_stamp_ = now;
+}
+
+void RobotLoop::On(const loop_command::EmergencyStop&, engine::Timestamp) {
+  estopped_ = true;
+  teleop_.reset();
+  PauseForFault(
+      {.estop = true, .fault = {}});  // release never resumes motion by itself
+}
+
+void RobotLoop::On(const loop_command::Release&, engine::Timestamp) {
+  estopped_ = false;
+  teleop_.reset();  // motion from before the e-stop never resumes
+  base_.ReleaseEmergencyStop();
+}
+
+void RobotLoop::On(const loop_command::StartTeach& c, engine::Timestamp) {
+  const TeachRequest& request = *c.request;
+  if (estopped_ || teach_ || repeat_) {
+    Emit(request.operation_id,
+         TeachFailure(estopped_ ? "emergency stop is latched"
+                                : "the robot is busy"));
+    return;
+  }
+  engine::Result<engine::Teacher> teacher =
+      request.resume_from
+          ? engine::Teacher::Resume(request.options, *request.resume_from,
+                                    request.seed)
+          : engine::Teacher::Create(request.options, request.seed);
+  if (!teacher) {
+    Emit(request.operation_id, TeachFailure(teacher.error().message));
+    return;
+  }
+  teach_.reset(
+      new Teach{c.request, std::move(teacher).value(), std::nullopt, {}});
+}
+
+void RobotLoop::On(const loop_command::FinishTeach& c, engine::Timestamp) {
+  if (!teach_ || teach_->request->operation_id != c.operation_id) {
+    Emit(c.operation_id, TeachFailure("no teach is running"));
+    return;
+  }
+  EndTeach();
+}
+
+void RobotLoop::On(const loop_command::CancelTeach& c, engine::Timestamp) {
+  if (teach_ && teach_->request->operation_id == c.operation_id) teach_.reset();
+  Emit(c.operation_id, loop_event::TeachCancelled{});
+}
+
+void RobotLoop::On(const loop_command::StartRepeat& c, engine::Timestamp now) {
+  const RepeatRequest& request = *c.request;
+  const auto refuse = [&](std::string reason) {
+    Emit(request.operation_id, Refused(std::move(reason)));
+  };
+  if (estopped_ || teach_ || repeat_) {
+    refuse(estopped_ ? "emergency stop is latched" : "the robot is busy");
+    return;
+  }
+  engine::Result<engine::Repeater> repeater =
+      engine::Repeater::Create(*request.map, request.options, request.seed);
+  if (!repeater) {
+    refuse(repeater.error().message);
+    return;
+  }
+  repeat_ = std::make_unique<Repeat>(c.request, std::move(repeater).value());
+  repeat_->started = now;
+  teleop_.reset();
+  Emit(request.operation_id, loop_event::RepeatStarted{});
+}
+
+void RobotLoop::On(const loop_command::PauseRepeat&, engine::Timestamp) {
+  if (repeat_) repeat_->paused = true;
+}
+
+void RobotLoop::On(const loop_command::ResumeRepeat&, engine::Timestamp) {
+  if (repeat_ && !estopped_) {
+    repeat_->paused = false;
+    teleop_.reset();
   }
 }
 
-void RobotLoop::PauseForFault(const std::string& reason) {
+void RobotLoop::On(const loop_command::StopRepeat& c, engine::Timestamp now) {
+  if (repeat_ && repeat_->request->operation_id == c.operation_id) {
+    EndRepeat(RepeatOutcome::kAborted, now);
+    return;
+  }
+  Emit(c.operation_id, Refused("no repeat is running"));
+}
+
+void RobotLoop::PauseForFault(loop_event::RepeatPaused why) {
   if (!repeat_ || repeat_->paused) return;
   repeat_->paused = true;
-  Emit(Event(LoopEvent::Kind::kRepeatPaused, repeat_->request->operation_id, reason));
+  Emit(repeat_->request->operation_id, std::move(why));
 }
 
 void RobotLoop::EndTeach() {
@@ -287,18 +300,17 @@ void RobotLoop::EndTeach() {
   engine::Result<engine::LtMap> map = teach_->teacher.Finish();
   teach_.reset();
   if (!map) {
-    Emit(Event(LoopEvent::Kind::kTeachFailed, id, map.error().message));
+    Emit(id, TeachFailure(map.error().message));
     return;
   }
-  LoopEvent e = Event(LoopEvent::Kind::kTeachFinished, id);
-  e.map = std::make_shared<engine::LtMap>(std::move(map).value());
-  e.viewframe_count = e.map->viewframe_count();
-  Emit(std::move(e));
+  Emit(id, loop_event::TeachFinished{
+               std::make_shared<engine::LtMap>(std::move(map).value())});
 }
 
 void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
   Repeat& r = *repeat_;
-  LoopEvent e = Event(LoopEvent::Kind::kRepeatEnded, r.request->operation_id);
+  const int64_t id = r.request->operation_id;
+  loop_event::RepeatEnded e;
   e.outcome = outcome;
   e.viewframes_reached = r.last ? r.last->step : 0;
   e.viewframe_count = r.request->map->viewframe_count();
@@ -316,11 +328,11 @@ void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
   e.trace.assign(trace.begin(), trace.end());
   repeat_.reset();
   if (outcome == RepeatOutcome::kReached) {
-    PublishEvent(EventJson("goal_reached", now,
-                           {{"operation_id", e.operation_id},
-                            {"viewframes_reached", e.viewframes_reached}}));
+    PublishEvent(EventJson(
+        "goal_reached", now,
+        {{"operation_id", id}, {"viewframes_reached", e.viewframes_reached}}));
   }
-  Emit(std::move(e));
+  Emit(id, std::move(e));
 }
 
 std::optional<VelocityCommand> RobotLoop::Navigate(
@@ -349,7 +361,7 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
     if (!step) {
       const int64_t id = t.request->operation_id;
       teach_.reset();
-      Emit(Event(LoopEvent::Kind::kTeachFailed, id, "teach: " + step.error().message));
+      Emit(id, TeachFailure("teach: " + step.error().message));
       return std::nullopt;
     }
     t.last = *step;
@@ -361,10 +373,10 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
                               {"reason", "teach_added"}}));
       if (t.request->checkpoint) {
         // A copy per viewframe (every second or so), not per frame.
-        LoopEvent e = Event(LoopEvent::Kind::kTeachCheckpoint, t.request->operation_id);
-        e.map = std::make_shared<engine::LtMap>(t.teacher.map());
-        e.viewframe_count = step->viewframe_count;
-        Emit(std::move(e));
+        Emit(t.request->operation_id,
+             loop_event::TeachCheckpoint{
+                 std::make_shared<engine::LtMap>(t.teacher.map()),
+                 step->viewframe_count});
       }
     }
     return std::nullopt;
@@ -502,7 +514,7 @@ void RobotLoop::Run(std::stop_token stop) {
     if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout) teleop_.reset();
     // An e-stop whose command did not fit the queue still holds.
     if (estop_latched_ && !estopped_) {
-      Apply(LoopCommand(LoopCommand::Kind::kEmergencyStop), now);
+      On(loop_command::EmergencyStop{}, now);
     }
     engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
     const std::optional<drivers::Odometry> odom =
@@ -520,7 +532,7 @@ void RobotLoop::Run(std::stop_token stop) {
               (base.last_error.empty() ? "" : ": " + base.last_error);
     }
     if (!fault.empty()) {
-      PauseForFault(fault);
+      PauseForFault({.estop = false, .fault = fault});
       if (!base.drivable()) teleop_.reset();
     }
 
@@ -612,7 +624,8 @@ void RobotLoop::Run(std::stop_token stop) {
     // Not saved: its checkpoints stay in the library as an interrupted teach.
     const int64_t id = teach_->request->operation_id;
     teach_.reset();
-    Emit(Event(LoopEvent::Kind::kTeachFailed, id, "the server stopped"));
+    Emit(id, loop_event::TeachFailed{"the server stopped",
+                                     /*server_stopped=*/true});
   }
 }
 

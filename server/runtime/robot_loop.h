@@ -25,6 +25,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include "drivers/base.h"
@@ -37,29 +38,44 @@
 
 namespace ltnav::server::runtime {
 
-struct LoopCommand {
-  enum class Kind {
-    kTeleop,
-    kEmergencyStop,
-    kRelease,
-    kStartTeach,   // `teach`
-    kFinishTeach,  // finish and hand the map out (kTeachFinished)
-    kCancelTeach,
-    kStartRepeat,  // `repeat`
-    kPauseRepeat,
-    kResumeRepeat,
-    kStopRepeat,   // ends with RepeatOutcome::kAborted
-  };
-  LoopCommand() = default;
-  LoopCommand(Kind k, drivers::VelocityCommand v = {})  // NOLINT: implicit
-      : kind(k), velocity(v) {}
+// What the API and the operations post to the loop, one payload type per
+// kind. A command for an operation names it; the loop ignores (or answers
+// refused) a command for an operation it is not running.
+namespace loop_command {
 
-  Kind kind = Kind::kTeleop;
-  drivers::VelocityCommand velocity;  // kTeleop
-  std::shared_ptr<const TeachRequest> teach;
-  std::shared_ptr<const RepeatRequest> repeat;
-  int64_t operation_id = 0;  // the operation a teach/repeat command is for
+struct Teleop {
+  drivers::VelocityCommand velocity;
 };
+struct EmergencyStop {};
+struct Release {};
+struct StartTeach {
+  std::shared_ptr<const TeachRequest> request;  // names its operation
+};
+// Finish and hand the map out (loop_event::TeachFinished).
+struct FinishTeach {
+  int64_t operation_id = 0;
+};
+struct CancelTeach {
+  int64_t operation_id = 0;
+};
+struct StartRepeat {
+  std::shared_ptr<const RepeatRequest> request;  // names its operation
+};
+struct PauseRepeat {};
+struct ResumeRepeat {};
+// Ends with RepeatOutcome::kAborted.
+struct StopRepeat {
+  int64_t operation_id = 0;
+};
+
+}  // namespace loop_command
+
+using LoopCommand =
+    std::variant<loop_command::Teleop, loop_command::EmergencyStop,
+                 loop_command::Release, loop_command::StartTeach,
+                 loop_command::FinishTeach, loop_command::CancelTeach,
+                 loop_command::StartRepeat, loop_command::PauseRepeat,
+                 loop_command::ResumeRepeat, loop_command::StopRepeat>;
 
 // e-stop overrides everything; a camera failure is a fault; then teaching,
 // repeating (paused, or searching when the repeater is lost), teleop, idle.
@@ -168,10 +184,21 @@ class RobotLoop {
 
  private:
   void Run(std::stop_token stop);
+  // One handler per command kind.
   void Apply(const LoopCommand& command, engine::Timestamp now);
+  void On(const loop_command::Teleop& c, engine::Timestamp now);
+  void On(const loop_command::EmergencyStop& c, engine::Timestamp now);
+  void On(const loop_command::Release& c, engine::Timestamp now);
+  void On(const loop_command::StartTeach& c, engine::Timestamp now);
+  void On(const loop_command::FinishTeach& c, engine::Timestamp now);
+  void On(const loop_command::CancelTeach& c, engine::Timestamp now);
+  void On(const loop_command::StartRepeat& c, engine::Timestamp now);
+  void On(const loop_command::PauseRepeat& c, engine::Timestamp now);
+  void On(const loop_command::ResumeRepeat& c, engine::Timestamp now);
+  void On(const loop_command::StopRepeat& c, engine::Timestamp now);
   void PublishTelemetry(engine::Timestamp now);
   void PublishEvent(const std::string& json);
-  void Emit(LoopEvent event);
+  void Emit(int64_t operation_id, loop_event::Payload payload);
   // Teach/repeat per frame: the motion to send (nullopt: teleop decides).
   std::optional<drivers::VelocityCommand> Navigate(
       const engine::Observation& frame,
@@ -179,8 +206,8 @@ class RobotLoop {
   void EndRepeat(RepeatOutcome outcome, engine::Timestamp now);
   void EndTeach();
   LoopMode ModeNow(bool have_frame, bool base_drivable) const;
-  // Pauses a running repeat for `reason` (a fault or the e-stop).
-  void PauseForFault(const std::string& reason);
+  // Pauses a running repeat (for a fault or the e-stop) and says why.
+  void PauseForFault(loop_event::RepeatPaused why);
   void UpdateNavigationStatus();
 
   drivers::CameraSource& camera_;

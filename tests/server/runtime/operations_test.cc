@@ -178,7 +178,7 @@ class OperationsTest : public ::testing::Test {
     camera_.SetHook([&, distance_m](const drivers::PlanarPose& pose) {
       if (!start) start = pose;
       if (Distance(pose, *start) < distance_m) {
-        loop_->Post({LoopCommand::Kind::kTeleop, {kTeachSpeedMps, 0.0}});
+        loop_->Post(loop_command::Teleop{{kTeachSpeedMps, 0.0}});
       } else {
         done = true;
       }
@@ -396,7 +396,7 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
            s.navigation->step >= 2 && std::abs(s.odometry->linear_mps) > 0.05;
   }));
 
-  ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kEmergencyStop));
+  ASSERT_TRUE(loop_->Post(loop_command::EmergencyStop{}));
   ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kEStopped; }));
   WaitFrames(1);
   const drivers::PlanarPose stopped = Truth();
@@ -409,7 +409,7 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
   // Resume is refused while the e-stop holds.
   EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
 
-  ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kRelease));
+  ASSERT_TRUE(loop_->Post(loop_command::Release{}));
   ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
   WaitFrames(5);
   EXPECT_EQ(loop_->status().mode, LoopMode::kPaused);  // never resumes by itself
@@ -485,7 +485,7 @@ TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
   EXPECT_EQ(code(ops_->StartRepeat({route_id + 100, true, 0})), engine::ErrorCode::kNotFound);
   EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 99})), engine::ErrorCode::kInvalidArgument);
 
-  ASSERT_TRUE(loop_->Post(LoopCommand::Kind::kEmergencyStop));
+  ASSERT_TRUE(loop_->Post(loop_command::EmergencyStop{}));
   EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})), k409);  // e-stopped
   EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 0})), k409);
 }

@@ -94,7 +94,7 @@ class RobotLoopTest : public ::testing::Test {
 };
 
 LoopCommand Teleop(double v) {
-  return {LoopCommand::Kind::kTeleop, {.linear_mps = v, .angular_radps = 0.0}};
+  return loop_command::Teleop{{.linear_mps = v, .angular_radps = 0.0}};
 }
 
 TEST_F(RobotLoopTest, TeleopDrivesUntilItIsNotRenewedForHalfASecond) {
@@ -121,8 +121,7 @@ TEST_F(RobotLoopTest, ACameraStallStopsTheRobotAndIsCounted) {
 }
 
 TEST_F(RobotLoopTest, EmergencyStopLatchesAndIgnoresTeleop) {
-  Run({true, true, true},
-      {{LoopCommand::Kind::kEmergencyStop, {}}, Teleop(0.3)});
+  Run({true, true, true}, {loop_command::EmergencyStop{}, Teleop(0.3)});
 
   EXPECT_EQ(base_.estops, 1);
   for (double v : base_.Sent()) EXPECT_EQ(v, 0.0);
@@ -195,11 +194,10 @@ class DrivingCamera final : public drivers::CameraSource {
       const drivers::PlanarPose& pose = camera_.last_truth().world_from_body;
       if (!start_) start_ = pose;
       if (std::hypot(pose.x_m - start_->x_m, pose.y_m - start_->y_m) < distance_m_) {
-        loop_->Post({LoopCommand::Kind::kTeleop, {.linear_mps = 0.3, .angular_radps = 0.0}});
+        loop_->Post(
+            loop_command::Teleop{{.linear_mps = 0.3, .angular_radps = 0.0}});
       } else {
-        LoopCommand finish(LoopCommand::Kind::kFinishTeach);
-        finish.operation_id = 1;
-        loop_->Post(finish);
+        loop_->Post(loop_command::FinishTeach{1});
         finished_ = true;
       }
     }
@@ -259,8 +257,11 @@ int TeachViewframes(Wheels wheels) {
   std::string failure;
   loop.SetEventSink([&](LoopEvent e) {
     std::lock_guard lock(mu);
-    if (e.kind == LoopEvent::Kind::kTeachFinished) viewframes = e.map->viewframe_count();
-    if (e.kind == LoopEvent::Kind::kTeachFailed) failure = e.message;
+    if (const auto* f = std::get_if<loop_event::TeachFinished>(&e.payload)) {
+      viewframes = f->map->viewframe_count();
+    }
+    if (const auto* f = std::get_if<loop_event::TeachFailed>(&e.payload))
+      failure = f->reason;
   });
   auto request = std::make_shared<TeachRequest>();
   request->operation_id = 1;
@@ -271,10 +272,7 @@ int TeachViewframes(Wheels wheels) {
   request->options.min_tracked_fraction = 0.0;      // nor its share
   request->options.max_unrelated_frames = 0;        // nor a lost viewframe
   request->options.max_viewframe_spacing_m = 0.4;   // only the wheels do
-  LoopCommand start(LoopCommand::Kind::kStartTeach);
-  start.teach = request;
-  start.operation_id = 1;
-  EXPECT_TRUE(loop.Post(start));
+  EXPECT_TRUE(loop.Post(loop_command::StartTeach{request}));
   loop.Start();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   for (;;) {
