@@ -17,6 +17,7 @@ packages=(
   libgtest-dev libgmock-dev chromium fonts-liberation curl
   python3  # the Python client (proto/python) and its tests
   groff-base  # the package test renders the man page
+  clang  # lint.thread_safety checks the lock annotations (GCC still builds)
 )
 # The dashboard's test tooling runs on Node.js; keep one that is already there.
 command -v node >/dev/null 2>&1 || packages+=(nodejs)

@@ -176,6 +176,13 @@ add_test(NAME lint.layering
           ${PROJECT_SOURCE_DIR}/cmake/check_layering.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(lint.layering PROPERTIES LABELS lint)
 
+# Clang's thread-safety analysis over the lock annotations
+# (engine/common/thread_annotations.h); GCC stays the build's compiler.
+add_test(NAME lint.thread_safety
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/thread_safety_test.sh
+          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(lint.thread_safety PROPERTIES LABELS lint TIMEOUT 300)
+
 # The dashboard in a real browser (Debian's chromium, headless).
 add_test(NAME web.first_page
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/first_page_test.sh $<TARGET_FILE:ltnav>)

@@ -6,11 +6,11 @@
 
 #include <cstddef>
 #include <deque>
-#include <mutex>
 #include <optional>
 #include <utility>
 
 #include "engine/common/check.h"
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::server::runtime {
 
@@ -25,7 +25,7 @@ class BoundedQueue {
 
   // Adds `value` unless the queue is full; false when it was refused.
   bool TryPush(T value) {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     if (items_.size() >= capacity_) {
       ++refused_;
       return false;
@@ -37,7 +37,7 @@ class BoundedQueue {
   // Adds `value`, dropping the oldest item when full. Returns how many were
   // dropped (0 or 1).
   size_t PushDropOldest(T value) {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     size_t dropped = 0;
     if (items_.size() >= capacity_) {
       items_.pop_front();
@@ -50,7 +50,7 @@ class BoundedQueue {
 
   // The oldest item, or nullopt when empty. Never waits.
   std::optional<T> TryPop() {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     if (items_.empty()) return std::nullopt;
     T value = std::move(items_.front());
     items_.pop_front();
@@ -58,26 +58,26 @@ class BoundedQueue {
   }
 
   size_t size() const {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     return items_.size();
   }
   size_t capacity() const { return capacity_; }
   // Totals since construction.
   uint64_t refused() const {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     return refused_;
   }
   uint64_t dropped() const {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     return dropped_;
   }
 
  private:
   const size_t capacity_;
-  mutable std::mutex mu_;
-  std::deque<T> items_;  // guarded by mu_
-  uint64_t refused_ = 0;  // guarded by mu_
-  uint64_t dropped_ = 0;  // guarded by mu_
+  mutable Mutex mu_;
+  std::deque<T> items_ LTNAV_GUARDED_BY(mu_);
+  uint64_t refused_ LTNAV_GUARDED_BY(mu_) = 0;
+  uint64_t dropped_ LTNAV_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace ltnav::server::runtime

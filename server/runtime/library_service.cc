@@ -46,33 +46,33 @@ void LibraryService::NoteFailure(const engine::Error& error) {
   } else {
     return;
   }
-  std::lock_guard lock(failure_mu_);
+  MutexLock lock(failure_mu_);
   failure_ = StorageFailure{kind, error.message, now_unix_ms_()};
 }
 
 std::optional<LibraryService::StorageFailure> LibraryService::storage_failure(
     int64_t within_ms) const {
-  std::lock_guard lock(failure_mu_);
+  MutexLock lock(failure_mu_);
   if (!failure_ || now_unix_ms_() - failure_->at_unix_ms > within_ms) return std::nullopt;
   return failure_;
 }
 
 void LibraryService::Acquire(int64_t route_id, const std::string& user) {
-  std::lock_guard lock(usage_mu_);
+  MutexLock lock(usage_mu_);
   auto& [who, count] = usage_[route_id];
   if (count == 0) who = user;
   ++count;
 }
 
 void LibraryService::Release(int64_t route_id) {
-  std::lock_guard lock(usage_mu_);
+  MutexLock lock(usage_mu_);
   auto it = usage_.find(route_id);
   if (it == usage_.end()) return;
   if (--it->second.second <= 0) usage_.erase(it);
 }
 
 std::string LibraryService::UsedBy(int64_t route_id) const {
-  std::lock_guard lock(usage_mu_);
+  MutexLock lock(usage_mu_);
   auto it = usage_.find(route_id);
   return it == usage_.end() ? std::string() : it->second.first;
 }

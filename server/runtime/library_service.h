@@ -14,13 +14,13 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 
 #include "db/database.h"
 #include "db/route_library.h"
 #include "engine/common/result.h"
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::server::runtime {
 
@@ -39,8 +39,8 @@ class LibraryService {
   // A failure because the disk is full or the file read-only is noted for
   // health (storage_failure()).
   template <typename F>
-  auto Run(F&& f) {
-    std::lock_guard lock(mu_);
+  auto Run(F&& f) LTNAV_EXCLUDES(mu_) {
+    MutexLock lock(mu_);
     using R = decltype(f(*library_));
     if constexpr (requires(const R& r) {
                     { r.has_value() } -> std::convertible_to<bool>;
@@ -82,15 +82,16 @@ class LibraryService {
   void NoteFailure(const engine::Error& error);
 
   std::unique_ptr<db::Database> database_;
-  std::unique_ptr<db::RouteLibrary> library_;
-  std::mutex mu_;  // guards library_ (and the connection under it)
+  Mutex mu_;  // the library and the connection under it: one call at a time
+  std::unique_ptr<db::RouteLibrary> library_ LTNAV_PT_GUARDED_BY(mu_);
   std::function<int64_t()> now_unix_ms_;
   int aborted_on_open_ = 0;
-  mutable std::mutex failure_mu_;
-  std::optional<StorageFailure> failure_;  // guarded by failure_mu_
+  mutable Mutex failure_mu_;
+  std::optional<StorageFailure> failure_ LTNAV_GUARDED_BY(failure_mu_);
 
-  mutable std::mutex usage_mu_;
-  std::map<int64_t, std::pair<std::string, int>> usage_;  // id → user, count
+  mutable Mutex usage_mu_;
+  // id → user, count
+  std::map<int64_t, std::pair<std::string, int>> usage_ LTNAV_GUARDED_BY(usage_mu_);
 };
 
 // RAII use of a route: acquired on construction, released on destruction.

@@ -31,13 +31,13 @@ void Operations::AttachTo(RobotLoop& loop) {
 
 void Operations::Shutdown() {
   {
-    std::lock_guard lock(jobs_mu_);
+    MutexLock lock(jobs_mu_);
     if (stopping_ && !worker_.joinable()) return;
     stopping_ = true;
   }
   jobs_cv_.notify_all();
   if (worker_.joinable()) worker_.join();
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (active_) {
     if (Operation* op = Find(active_->id)) {
       op->error = engine::Unavailable("the server stopped");
@@ -49,7 +49,7 @@ void Operations::Shutdown() {
 
 void Operations::PostJob(std::function<void()> job) {
   {
-    std::lock_guard lock(jobs_mu_);
+    MutexLock lock(jobs_mu_);
     if (stopping_ && !worker_.joinable()) return;
     jobs_.push_back(std::move(job));
   }
@@ -60,8 +60,8 @@ void Operations::WorkerLoop() {
   for (;;) {
     std::function<void()> job;
     {
-      std::unique_lock lock(jobs_mu_);
-      jobs_cv_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
+      MutexLock lock(jobs_mu_);
+      lock.Wait(jobs_cv_, [this]() LTNAV_REQUIRES(jobs_mu_) { return stopping_ || !jobs_.empty(); });
       if (jobs_.empty()) return;  // stopping, and the queue drained
       job = std::move(jobs_.front());
       jobs_.pop_front();
@@ -157,14 +157,14 @@ void Operations::PublishOperation(const Operation& op) {
 }
 
 Result<Operation> Operations::Get(int64_t id) const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   const Operation* op = Find(id);
   if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
   return Snapshot(*op);
 }
 
 std::vector<Operation> Operations::List() const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   std::vector<Operation> out;
   out.reserve(operations_.size());
   for (const Operation& op : operations_) out.push_back(Snapshot(op));
@@ -172,7 +172,7 @@ std::vector<Operation> Operations::List() const {
 }
 
 std::optional<int64_t> Operations::active_id() const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_) return std::nullopt;
   return active_->id;
 }
@@ -192,8 +192,8 @@ Status Operations::BusyStatus(const char* what) const {
 }
 
 Result<Operation> Operations::WaitTerminal(int64_t id) {
-  std::unique_lock lock(mu_);
-  changed_.wait_for(lock, options_.finish_timeout, [&] {
+  MutexLock lock(mu_);
+  lock.WaitFor(changed_, options_.finish_timeout, [&]() LTNAV_REQUIRES(mu_) {
     const Operation* op = Find(id);
     return op == nullptr || op->terminal();
   });
@@ -221,8 +221,7 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
     return e;
   }
   // The workspaces must exist now, not when the route is saved at the end.
-  for (const auto& [id, pointer] : {std::pair{params.from_workspace_id, "/from_workspace_id"},
-                                    std::pair{params.to_workspace_id, "/to_workspace_id"}}) {
+  for (const std::optional<int64_t>& id : {params.from_workspace_id, params.to_workspace_id}) {
     if (!id) continue;
     Result<std::vector<db::Workspace>> all =
         library_.Run([](db::RouteLibrary& lib) { return lib.ListWorkspaces(); });
@@ -237,7 +236,7 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
   route.from_workspace_id = params.from_workspace_id;
   route.to_workspace_id = params.to_workspace_id;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (Status s = BusyStatus("teach"); !s) return s.error();
   }
   Result<int64_t> teach_id = library_.Run(
@@ -255,7 +254,7 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
 
 Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int64_t teach_id,
                                                   std::shared_ptr<TeachRequest> request) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Status s = BusyStatus("teach"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kTeach);
   op.message = "teaching: drive the robot with /api/v1/teleop";
@@ -277,7 +276,7 @@ Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int
 Result<Operation> Operations::StopTeach() {
   int64_t id = 0;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->kind != OperationKind::kTeach) {
       return engine::FailedPrecondition("no teach is running");
     }
@@ -291,7 +290,7 @@ Result<Operation> Operations::StopTeach() {
 }
 
 Result<Operation> Operations::CancelTeach() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->kind != OperationKind::kTeach) {
     return engine::FailedPrecondition("no teach is running");
   }
@@ -309,7 +308,7 @@ Result<Operation> Operations::CancelTeach() {
 }
 
 Status Operations::CheckNotActiveTeach(int64_t teach_id) const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (active_ && active_->kind == OperationKind::kTeach &&
       active_->teach_id == teach_id) {
     return engine::FailedPrecondition("teach " + std::to_string(teach_id) +
@@ -322,9 +321,10 @@ Result<std::vector<db::TeachCheckpoint>> Operations::ListInterrupted() const {
   Result<std::vector<db::TeachCheckpoint>> all =
       library_.Run([](db::RouteLibrary& lib) { return lib.ListInterruptedTeaches(); });
   if (!all) return all;
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (active_ && active_->kind == OperationKind::kTeach) {
-    std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == active_->teach_id; });
+    const int64_t running = active_->teach_id;
+    std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == running; });
   }
   return all;
 }
@@ -377,7 +377,7 @@ Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
 Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
   {
     // A conflict answers 409 before the route is even looked at.
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (Status s = BusyStatus("repeat"); !s) return s.error();
   }
   Result<db::RouteInfo> info =
@@ -393,7 +393,7 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
       !s) {
     return s.error();
   }
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Status s = BusyStatus("repeat"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kRepeat);
   op.route_id = params.route_id;
@@ -415,11 +415,11 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
 
 void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
                                int trim_levels) {
-  auto still_wanted = [&] {
+  auto still_wanted = [&]() LTNAV_REQUIRES(mu_) {
     return active_ && active_->id == op_id && !active_->stop_requested;
   };
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!still_wanted()) return;
   }
   Result<engine::LtMap> map =
@@ -457,7 +457,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     end.outcome = RepeatOutcomeName(outcome);
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(*run_id, end); });
   };
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!still_wanted()) {
     end_run(RepeatOutcome::kAborted);
     return;
@@ -499,7 +499,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
 }
 
 Result<Operation> Operations::PauseRepeat() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->kind == OperationKind::kTeach) {
     return engine::FailedPrecondition("no repeat is running");
   }
@@ -515,7 +515,7 @@ Result<Operation> Operations::PauseRepeat() {
 }
 
 Result<Operation> Operations::ResumeRepeat() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->kind == OperationKind::kTeach) {
     return engine::FailedPrecondition("no repeat is running");
   }
@@ -541,7 +541,7 @@ Result<Operation> Operations::ResumeRepeat() {
 Result<Operation> Operations::StopRepeat() {
   int64_t id = 0;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->kind == OperationKind::kTeach) {
       return engine::FailedPrecondition("no repeat is running");
     }
@@ -567,14 +567,14 @@ Result<Operation> Operations::StopRepeat() {
 Result<Operation> Operations::StartMission(int64_t from_workspace_id, int64_t to_workspace_id,
                                            db::RouteCost cost) {
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (Status s = BusyStatus("start a mission"); !s) return s.error();
   }
   Result<db::RoutePlan> plan = library_.Run([&](db::RouteLibrary& lib) {
     return db::PlanRoutes(lib, from_workspace_id, to_workspace_id, cost);
   });
   if (!plan) return plan.error();
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Status s = BusyStatus("start a mission"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kMission);
   active_ = std::make_unique<Active>();
@@ -596,7 +596,7 @@ void Operations::StartNextLeg(int64_t op_id) {
   int64_t route_id = 0;
   bool reverse = false;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->id != op_id || active_->stop_requested) return;
     Operation* op = Find(op_id);
     const int leg = active_->legs_done;
@@ -623,7 +623,7 @@ void Operations::StartNextLeg(int64_t op_id) {
 Result<Operation> Operations::Cancel(int64_t id) {
   OperationKind kind = OperationKind::kTeach;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     const Operation* op = Find(id);
     if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
     if (op->terminal()) {
@@ -638,7 +638,7 @@ Result<Operation> Operations::Cancel(int64_t id) {
   if (!result) return result.error();
   {
     // A repeat stopped by a cancel ends cancelled, whatever the loop said.
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     Operation* op = Find(id);
     if (op != nullptr && op->state == OperationState::kFailed && !op->error) {
       op->state = OperationState::kCancelled;

@@ -19,7 +19,6 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -28,6 +27,7 @@
 
 #include "db/route_graph.h"
 #include "engine/common/result.h"
+#include "engine/common/thread_annotations.h"
 #include "server/runtime/library_service.h"
 #include "server/runtime/navigation.h"
 #include "server/runtime/operation.h"
@@ -109,17 +109,19 @@ class Operations {
  private:
   struct Active;  // the running operation's working state
 
-  Operation& NewOperation(OperationKind kind);       // under mu_
-  Operation* Find(int64_t id);                       // under mu_
-  const Operation* Find(int64_t id) const;           // under mu_
-  Operation Snapshot(const Operation& op) const;     // under mu_: + live progress
-  void Touch(Operation& op, OperationState state);   // under mu_
-  void Finish(Operation& op, OperationState state);  // under mu_: ends active
+  Operation& NewOperation(OperationKind kind) LTNAV_REQUIRES(mu_);
+  Operation* Find(int64_t id) LTNAV_REQUIRES(mu_);
+  const Operation* Find(int64_t id) const LTNAV_REQUIRES(mu_);
+  // A copy with live progress.
+  Operation Snapshot(const Operation& op) const LTNAV_REQUIRES(mu_);
+  void Touch(Operation& op, OperationState state) LTNAV_REQUIRES(mu_);
+  // Touch, and ends the active operation when it is `op`.
+  void Finish(Operation& op, OperationState state) LTNAV_REQUIRES(mu_);
   void PublishOperation(const Operation& op);
   // An "events" message on the operations' (Unix) clock.
   void PublishEvent(const char* event, nlohmann::json details);
   engine::Result<Operation> WaitTerminal(int64_t id);
-  engine::Status BusyStatus(const char* what) const;  // under mu_
+  engine::Status BusyStatus(const char* what) const LTNAV_REQUIRES(mu_);
   // Registers `request` with the loop as the active teach.
   engine::Result<Operation> BeginTeachOperation(const TeachParams& params, int64_t teach_id,
                                                 std::shared_ptr<TeachRequest> request);
@@ -138,15 +140,15 @@ class Operations {
   void On(int64_t id, const loop_event::RepeatStarted& e);
   void On(int64_t id, const loop_event::RepeatPaused& e);
   void On(int64_t id, const loop_event::RepeatEnded& e);
-  // RepeatEnded, kRefused: the robot would not start it (under mu_).
-  void EndRefusedRepeat(const loop_event::RepeatEnded& e, Operation& op);
+  // RepeatEnded, kRefused: the robot would not start it.
+  void EndRefusedRepeat(const loop_event::RepeatEnded& e, Operation& op) LTNAV_REQUIRES(mu_);
   // RepeatEnded: the leg's run log ended (or written whole); its id.
   engine::Result<int64_t> LogRun(const loop_event::RepeatEnded& e,
                                  db::RunLog run);
   // RepeatEnded: the operation's result and state after the leg; true when
-  // a mission's next leg starts (under mu_).
+  // a mission's next leg starts.
   bool EndLeg(const loop_event::RepeatEnded& e, Operation& op, int64_t route_id,
-              const engine::Result<int64_t>& run_id);
+              const engine::Result<int64_t>& run_id) LTNAV_REQUIRES(mu_);
   void StartNextLeg(int64_t op_id);          // worker
 
   RobotLoop& loop_;
@@ -155,16 +157,16 @@ class Operations {
   std::function<int64_t()> now_unix_ms_;
   const Options options_;
 
-  mutable std::mutex mu_;
+  mutable Mutex mu_;
   std::condition_variable changed_;
-  int64_t next_id_ = 1;                // guarded by mu_
-  std::deque<Operation> operations_;   // guarded by mu_, newest first
-  std::unique_ptr<Active> active_;     // guarded by mu_
+  int64_t next_id_ LTNAV_GUARDED_BY(mu_) = 1;
+  std::deque<Operation> operations_ LTNAV_GUARDED_BY(mu_);  // newest first
+  std::unique_ptr<Active> active_ LTNAV_GUARDED_BY(mu_) LTNAV_PT_GUARDED_BY(mu_);
 
-  std::mutex jobs_mu_;
+  Mutex jobs_mu_;
   std::condition_variable jobs_cv_;
-  std::deque<std::function<void()>> jobs_;  // guarded by jobs_mu_
-  bool stopping_ = false;                   // guarded by jobs_mu_
+  std::deque<std::function<void()>> jobs_ LTNAV_GUARDED_BY(jobs_mu_);
+  bool stopping_ LTNAV_GUARDED_BY(jobs_mu_) = false;
   std::thread worker_;
 };
 

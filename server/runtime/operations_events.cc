@@ -27,7 +27,7 @@ void Operations::HandleEvent(const LoopEvent& event) {
 void Operations::On(int64_t id, const loop_event::TeachCheckpoint& e) {
   int64_t teach_id = 0;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->id != id) return;
     teach_id = active_->teach_id;
     Operation* op = Find(id);
@@ -45,14 +45,14 @@ void Operations::On(int64_t id, const loop_event::TeachCheckpoint& e) {
 void Operations::On(int64_t id, const loop_event::TeachFinished& e) {
   int64_t teach_id = 0;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->id != id) return;
     teach_id = active_->teach_id;
   }
   // The route replaces the checkpoint in one transaction.
   Result<int64_t> saved =
       library_.Run([&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   Operation* op = Find(id);
   if (op == nullptr) return;
   if (!saved) {
@@ -74,7 +74,7 @@ void Operations::On(int64_t id, const loop_event::TeachFinished& e) {
 }
 
 void Operations::On(int64_t id, const loop_event::TeachFailed& e) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   Operation* op = Find(id);
   if (op == nullptr || op->terminal()) return;
   // Stopped by the server: the checkpoint stays, an interrupted teach.
@@ -94,12 +94,12 @@ void Operations::On(int64_t, const loop_event::TeachCancelled&) {
 // --- Repeat -----------------------------------------------------------------
 
 void Operations::On(int64_t id, const loop_event::RepeatStarted&) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Operation* op = Find(id)) op->updated_unix_ms = now_unix_ms_();
 }
 
 void Operations::On(int64_t id, const loop_event::RepeatPaused& e) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->id != id) return;
   Operation* op = Find(id);
   active_->paused = true;
@@ -113,7 +113,7 @@ void Operations::On(int64_t id, const loop_event::RepeatEnded& e) {
   int64_t route_id = 0;
   db::RunLog run;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->id != id) return;
     Operation* op = Find(id);
     if (e.outcome == RepeatOutcome::kRefused) return EndRefusedRepeat(e, *op);
@@ -131,7 +131,7 @@ void Operations::On(int64_t id, const loop_event::RepeatEnded& e) {
   }
   bool next_leg = false;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->id != id) return;
     next_leg = EndLeg(e, *Find(id), route_id, run_id);
   }

@@ -14,7 +14,7 @@
 
 namespace ltnav::server::runtime {
 
-// The active operation's working state; guarded by Operations::mu_.
+// The active operation's working state (Operations::active_, under its mu_).
 struct Operations::Active {
   int64_t id = 0;
   OperationKind kind = OperationKind::kTeach;

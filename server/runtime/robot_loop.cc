@@ -148,7 +148,7 @@ bool RobotLoop::Post(const LoopCommand& command) {
 }
 
 LoopStatus RobotLoop::status() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   return status_;
 }
 
@@ -458,7 +458,7 @@ LoopMode RobotLoop::ModeNow(bool have_frame, bool base_drivable) const {
   return teleop_ ? LoopMode::kTeleop : LoopMode::kIdle;
 }
 
-void RobotLoop::UpdateNavigationStatus() {  // under mu_
+void RobotLoop::UpdateNavigationStatus() {
   if (teach_) {
     NavigationStatus n;
     n.operation_id = teach_->request->operation_id;
@@ -498,7 +498,7 @@ void RobotLoop::UpdateNavigationStatus() {  // under mu_
 void RobotLoop::Run(std::stop_token stop) {
   const double period_s = 1.0 / camera_.rate_hz();
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     status_.started = wall_.Now();
   }
   while (!stop.stop_requested()) {
@@ -567,7 +567,7 @@ void RobotLoop::Run(std::stop_token stop) {
       }
     }
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      MutexLock lock(mu_);
       status_.fault = fault;
       status_.base = base;
       status_.last_iteration = now;

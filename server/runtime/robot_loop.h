@@ -21,7 +21,6 @@
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -31,6 +30,7 @@
 #include "drivers/base.h"
 #include "drivers/camera.h"
 #include "drivers/clock.h"
+#include "engine/common/thread_annotations.h"
 #include "engine/geometry/bearing.h"
 #include "server/runtime/bounded_queue.h"
 #include "server/runtime/navigation.h"
@@ -179,7 +179,7 @@ class RobotLoop {
   // True from an accepted e-stop until an accepted release (the API's view,
   // ahead of the loop applying them).
   bool estop_latched() const { return estop_latched_.load(); }
-  LoopStatus status() const;
+  LoopStatus status() const LTNAV_EXCLUDES(mu_);
   uint64_t queue_refused() const { return commands_.refused(); }
 
  private:
@@ -208,7 +208,7 @@ class RobotLoop {
   LoopMode ModeNow(bool have_frame, bool base_drivable) const;
   // Pauses a running repeat (for a fault or the e-stop) and says why.
   void PauseForFault(loop_event::RepeatPaused why);
-  void UpdateNavigationStatus();
+  void UpdateNavigationStatus() LTNAV_REQUIRES(mu_);
 
   drivers::CameraSource& camera_;
   drivers::RobotBase& base_;
@@ -245,8 +245,8 @@ class RobotLoop {
   // robot only), for the stream messages and the trace.
   std::optional<double> sim_time_s_;
 
-  mutable std::mutex mu_;
-  LoopStatus status_;  // guarded by mu_
+  mutable Mutex mu_;
+  LoopStatus status_ LTNAV_GUARDED_BY(mu_);
 };
 
 }  // namespace ltnav::server::runtime
