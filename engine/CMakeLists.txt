@@ -18,6 +18,7 @@ ltnav_library(NAME engine
     ltmap/similarity.cc
     ltmap/synthetic_route.cc
     teach_repeat/repeater.cc
+    teach_repeat/route_frame.cc
     teach_repeat/teacher.cc
     teach_repeat/viewframe_trigger.cc
     vision/features.cc
@@ -27,6 +28,9 @@ ltnav_library(NAME engine
     vision/ring_estimator.cc
     vision/unwarper.cc
     zinf/zinf_estimator.cc
+    zinf/zinf_refinement.cc
+    zinf/zinf_rotation.cc
+    zinf/zinf_translation.cc
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_features2d
   PCH <Eigen/Core> <Eigen/Geometry> <vector> <string>)

@@ -1,8 +1,6 @@
 #include "server/api/data_handlers.h"
 
-#include <charconv>
 #include <cmath>
-#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
@@ -10,9 +8,10 @@
 #include <vector>
 
 #include "db/route_library.h"
-#include "drivers/opencv_camera/route_plot.h"
+#include "drivers/plot/route_plot.h"
 #include "engine/ltmap/lt_map.h"
 #include "server/api/json_body.h"
+#include "server/api/library_common.h"
 #include "server/api/problem.h"
 #include "server/runtime/run_trace.h"
 
@@ -21,6 +20,8 @@ namespace {
 
 using engine::LtMap;
 using engine::Result;
+using library::PositionJson;
+using library::WithRouteId;
 using nlohmann::json;
 using runtime::LibraryService;
 
@@ -28,21 +29,13 @@ using runtime::LibraryService;
 constexpr int64_t kMinPlotPx = 200;
 constexpr int64_t kMaxPlotPx = 4000;
 
-// `?key=` as an integer in [min, max], `fallback` when absent; 400 naming
-// the parameter otherwise.
-Result<int64_t> QueryInteger(const Request& request, const std::string& key, int64_t min,
-                             int64_t max, int64_t fallback) {
-  const std::optional<std::string> text = QueryParam(request.query(), key);
-  if (!text) return fallback;
-  int64_t value = 0;
-  const auto [end, ec] = std::from_chars(text->data(), text->data() + text->size(), value);
-  if (text->empty() || ec != std::errc() || end != text->data() + text->size() || value < min ||
-      value > max) {
-    return engine::InvalidArgument("must be an integer in [" + std::to_string(min) + ", " +
-                                       std::to_string(max) + "], got '" + *text + "'",
-                                   "/" + key);
-  }
-  return value;
+// `?key=` as an integer in [min, max] (QueryInteger), `fallback` when absent.
+Result<int64_t> QueryIntegerOr(const Request& request, const std::string& key,
+                               int64_t min, int64_t max, int64_t fallback) {
+  Result<std::optional<int64_t>> value =
+      api::QueryInteger(request, key, min, max);
+  if (!value) return value.error();
+  return value->value_or(fallback);
 }
 
 // `?format=` among `allowed` (the first is the default).
@@ -114,23 +107,6 @@ Response GetTrace(LibraryService& service, int64_t id, const Request& request,
 
 // --- Geometry ---------------------------------------------------------------
 
-// The route's map at ?version= (positive), or its current version.
-Result<std::pair<int, LtMap>> LoadVersion(db::RouteLibrary& l, int64_t id,
-                                          const Request& request) {
-  Result<int64_t> version =
-      QueryInteger(request, "version", 1, std::numeric_limits<int>::max(), 0);
-  if (!version) return version.error();
-  int number = static_cast<int>(*version);
-  if (number == 0) {
-    Result<db::RouteInfo> info = l.GetRoute(id);
-    if (!info) return info.error();
-    number = info->current_version;
-  }
-  Result<LtMap> map = l.LoadVersion(id, number);
-  if (!map) return map.error();
-  return std::pair<int, LtMap>(number, std::move(*map));
-}
-
 struct Geometry {
   int64_t route_id = 0;
   int version = 0;
@@ -144,21 +120,16 @@ Result<Geometry> LoadGeometry(LibraryService& service, int64_t id, const Request
   return service.Run([&](db::RouteLibrary& l) -> Result<Geometry> {
     Result<db::RouteInfo> info = l.GetRoute(id);
     if (!info) return info.error();
-    Result<std::pair<int, LtMap>> loaded = LoadVersion(l, id, request);
+    Result<library::RequestedVersion> loaded =
+        library::LoadRequestedVersion(l, id, request);
     if (!loaded) return loaded.error();
     return Geometry{.route_id = id,
-                    .version = loaded->first,
+                    .version = loaded->version,
                     .name = info->name,
                     .length_m = info->length_m,
-                    .complete = loaded->second.complete(),
-                    .map = std::move(loaded->second)};
+                    .complete = loaded->map.complete(),
+                    .map = std::move(loaded->map)};
   });
-}
-
-json PositionJson(const engine::Viewframe& v) {
-  if (!v.has_position) return nullptr;
-  return json::array(
-      {v.position_in_route.x(), v.position_in_route.y(), v.position_in_route.z()});
 }
 
 // The path: the viewframes that have a position, in route order.
@@ -270,11 +241,14 @@ std::vector<Eigen::Vector2d> RunPath(const json& rows, bool reverse,
 }
 
 Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
-  Result<int64_t> runs = QueryInteger(request, "runs", 0, kMaxPlotRuns, kDefaultPlotRuns);
+  Result<int64_t> runs =
+      QueryIntegerOr(request, "runs", 0, kMaxPlotRuns, kDefaultPlotRuns);
   if (!runs) return ProblemResponse(runs.error());
-  Result<int64_t> width = QueryInteger(request, "width_px", kMinPlotPx, kMaxPlotPx, 1200);
+  Result<int64_t> width =
+      QueryIntegerOr(request, "width_px", kMinPlotPx, kMaxPlotPx, 1200);
   if (!width) return ProblemResponse(width.error());
-  Result<int64_t> height = QueryInteger(request, "height_px", kMinPlotPx, kMaxPlotPx, 900);
+  Result<int64_t> height =
+      QueryIntegerOr(request, "height_px", kMinPlotPx, kMaxPlotPx, 900);
   if (!height) return ProblemResponse(height.error());
   Result<Geometry> g = LoadGeometry(service, id, request);
   if (!g) return ProblemResponse(g.error());
@@ -344,26 +318,20 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
 }  // namespace
 
 void AddDataRoutes(RouteTable& routes, LibraryService& library) {
-  LibraryService* service = &library;
-  auto with_id = [service](auto handler) -> Handler {
-    return [service, handler](const Request& request, const PathParams& params) -> Response {
-      Result<int64_t> id = params.Id("id");
-      if (!id) return ProblemResponse(id.error());
-      return handler(*service, *id, request, params);
-    };
-  };
   routes.Add("GET", "/api/v1/routes/{id}/runs/{run_id}/trace",
-             with_id([](LibraryService& s, int64_t id, const Request& r, const PathParams& p) {
+             WithRouteId(library, [](LibraryService& s, int64_t id,
+                                     const Request& r, const PathParams& p) {
                return GetTrace(s, id, r, p);
              }));
   routes.Add("GET", "/api/v1/routes/{id}/geometry",
-             with_id([](LibraryService& s, int64_t id, const Request& r, const PathParams&) {
+             WithRouteId(library, [](LibraryService& s, int64_t id,
+                                     const Request& r, const PathParams&) {
                return GetGeometry(s, id, r);
              }));
   routes.Add("GET", "/api/v1/routes/{id}/plot.png",
-             with_id([](LibraryService& s, int64_t id, const Request& r, const PathParams&) {
-               return GetPlot(s, id, r);
-             }));
+             WithRouteId(library,
+                         [](LibraryService& s, int64_t id, const Request& r,
+                            const PathParams&) { return GetPlot(s, id, r); }));
 }
 
 }  // namespace ltnav::server::api

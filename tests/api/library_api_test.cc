@@ -8,19 +8,18 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "db/database.h"
 #include "db/route_library.h"
 #include "server/api/library_handlers.h"
 #include "server/api/route_table.h"
 #include "server/runtime/library_service.h"
+#include "tests/api/library_serve_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/json_schema.h"
-#include "tests/support/serve_fixture.h"
 
 namespace ltnav::test {
 namespace {
@@ -31,84 +30,39 @@ using ::testing::IsEmpty;
 constexpr char kJson[] = "application/json";
 constexpr char kOctets[] = "application/octet-stream";
 
-class LibraryApiTest : public ServeTest {
+class LibraryApiTest : public LibraryServeTest {
  protected:
-  void SetUp() override {
-    std::filesystem::create_directories(dir_.File("data"));
-    {
-      auto db = db::Database::Open(dir_.File("data/ltnav.db"));
-      ASSERT_TRUE(db.has_value()) << db.error().message;
-      int64_t clock_ms = 1'700'000'000'000;
-      db::RouteLibrary library(**db, [&clock_ms] { return ++clock_ms; });
-      dock_ = library.CreateWorkspace("dock").value();
-      cell_ = library.CreateWorkspace("cell").value();
-      bay_ = library.CreateWorkspace("bay").value();
-      lonely_ = library.CreateWorkspace("lonely").value();
-      route_a_ = library
-                     .SaveRoute({.name = "dock to cell",
-                                 .from_workspace_id = dock_,
-                                 .to_workspace_id = cell_},
-                                TaughtMap({.seed = 1, .viewframes = 24}))
-                     .value();
-      route_b_ = library
-                     .SaveRoute({.name = "cell to bay",
-                                 .from_workspace_id = cell_,
-                                 .to_workspace_id = bay_},
-                                TaughtMap({.seed = 2, .viewframes = 12}))
-                     .value();
-      ASSERT_TRUE(library
-                      .AddRunLog({.route_id = route_a_,
-                                  .version = 1,
-                                  .reverse = true,
-                                  .trim_levels = 1,
-                                  .started_unix_ms = 1000,
-                                  .ended_unix_ms = 5000,
-                                  .outcome = "reached",
-                                  .metrics_json = R"({"path_error_m": 0.12})"})
-                      .has_value());
-    }
-    ServeTest::SetUp();
+  void WriteLibrary(db::RouteLibrary& library) override {
+    dock_ = library.CreateWorkspace("dock").value();
+    cell_ = library.CreateWorkspace("cell").value();
+    bay_ = library.CreateWorkspace("bay").value();
+    lonely_ = library.CreateWorkspace("lonely").value();
+    route_a_ = library
+                   .SaveRoute({.name = "dock to cell",
+                               .from_workspace_id = dock_,
+                               .to_workspace_id = cell_},
+                              TaughtMap({.seed = 1, .viewframes = 24}))
+                   .value();
+    route_b_ = library
+                   .SaveRoute({.name = "cell to bay",
+                               .from_workspace_id = cell_,
+                               .to_workspace_id = bay_},
+                              TaughtMap({.seed = 2, .viewframes = 12}))
+                   .value();
+    ASSERT_TRUE(library
+                    .AddRunLog({.route_id = route_a_,
+                                .version = 1,
+                                .reverse = true,
+                                .trim_levels = 1,
+                                .started_unix_ms = 1000,
+                                .ended_unix_ms = 5000,
+                                .outcome = "reached",
+                                .metrics_json = R"({"path_error_m": 0.12})"})
+                    .has_value());
   }
 
-  HttpResponse Send(const std::string& method, const std::string& target,
-                    const std::string& body = "",
-                    const std::string& content_type = "") {
-    std::optional<HttpResponse> r =
-        HttpRequest(kHost, port_, method, target, body, content_type);
-    EXPECT_TRUE(r.has_value()) << method << " " << target << ": no answer";
-    return r.value_or(HttpResponse{});
-  }
-  // The JSON body of a 2xx answer, checked against `schema`.
-  json Valid(const HttpResponse& r, int status, const std::string& schema) {
-    EXPECT_EQ(r.status, status) << r.body;
-    json body = json::parse(r.body, nullptr, false);
-    EXPECT_FALSE(body.is_discarded()) << r.body;
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema(schema)), IsEmpty())
-        << schema << ": " << r.body;
-    return body;
-  }
-  void ExpectProblem(const HttpResponse& r, int status,
-                     const std::string& pointer = "") {
-    EXPECT_EQ(r.status, status) << r.body;
-    EXPECT_EQ(
-        r.headers.count("content-type") ? r.headers.at("content-type") : "",
-        "application/problem+json");
-    const json body = json::parse(r.body, nullptr, false);
-    ASSERT_TRUE(body.is_object()) << r.body;
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")),
-                IsEmpty())
-        << r.body;
-    EXPECT_EQ(body.value("status", 0), status);
-    if (!pointer.empty()) {
-      ASSERT_TRUE(body.contains("errors")) << r.body;
-      EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
-    }
-  }
   json Routes() {
     return Valid(Send("GET", "/api/v1/routes"), 200, "routes.json");
-  }
-  std::string RoutePath(int64_t id, const std::string& rest = "") {
-    return "/api/v1/routes/" + std::to_string(id) + rest;
   }
 
   int64_t dock_ = 0, cell_ = 0, bay_ = 0, lonely_ = 0;
@@ -283,6 +237,67 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
 
   EXPECT_EQ(restored["current_version"], 1);
   EXPECT_EQ(restored["statistics"], route["statistics"]);
+}
+
+TEST_F(LibraryApiTest, PruneByValueIsPreviewedThenStoredAsAVersion) {
+  const json route = Valid(Send("GET", RoutePath(route_a_)), 200, "route.json");
+  const int64_t full = route["statistics"]["bytes"].get<int64_t>();
+  const int64_t budget = full * 6 / 10;
+  const std::string body =
+      json{{"budget_bytes", budget}, {"method", "value"}}.dump();
+  const json preview = Valid(
+      Send(
+          "POST", RoutePath(route_a_, "/prune"),
+          json{{"budget_bytes", budget}, {"method", "value"}, {"dry_run", true}}
+              .dump(),
+          kJson),
+      200, "prune-preview.json");
+  const json by_levels = Valid(
+      Send("POST", RoutePath(route_a_, "/prune"),
+           json{{"budget_bytes", budget}, {"dry_run", true}}.dump(), kJson),
+      200, "prune-preview.json");
+  ASSERT_EQ(preview["rows"].size(), 1u);
+  EXPECT_LE(preview["rows"][0]["bytes"].get<int64_t>(), budget);
+  // Value pruning fills the budget closer than whole levels, and keeps at
+  // least as many viewframes.
+  EXPECT_GE(preview["rows"][0]["bytes"].get<int64_t>(),
+            by_levels["rows"][0]["bytes"].get<int64_t>());
+  EXPECT_GE(preview["rows"][0]["viewframes"].get<int64_t>(),
+            by_levels["rows"][0]["viewframes"].get<int64_t>());
+
+  const HttpResponse stored =
+      Send("POST", RoutePath(route_a_, "/prune"), body, kJson);
+  const json pruned = Valid(stored, 201, "prune-result.json");
+  EXPECT_EQ(stored.headers.at("location"), RoutePath(route_a_, "/versions/2"));
+  EXPECT_EQ(stored.headers.at("etag"), "\"2\"");
+  EXPECT_EQ(pruned["route"]["statistics"]["bytes"],
+            preview["rows"][0]["bytes"]);
+  EXPECT_EQ(pruned["route"]["statistics"]["viewframes"],
+            preview["rows"][0]["viewframes"]);
+  const json versions = Valid(Send("GET", RoutePath(route_a_, "/versions")),
+                              200, "route-versions.json");
+  ASSERT_EQ(versions["versions"].size(), 2u);
+  EXPECT_EQ(versions["versions"][1]["origin"],
+            "prune value budget_bytes=" + std::to_string(budget));
+  // The stored version reads back as that map, and undoes like any other.
+  EXPECT_EQ(Valid(Send("GET", RoutePath(route_a_)), 200,
+                  "route.json")["statistics"]["bytes"],
+            preview["rows"][0]["bytes"]);
+  const json restored =
+      Valid(Send("POST", RoutePath(route_a_, "/versions/1/restore")), 200,
+            "route.json");
+  EXPECT_EQ(restored["statistics"], route["statistics"]);
+
+  // method value needs a budget; an unknown method is named.
+  ExpectProblem(Send("POST", RoutePath(route_a_, "/prune"),
+                     R"({"levels": 1, "method": "value"})", kJson),
+                400, "/method");
+  ExpectProblem(Send("POST", RoutePath(route_a_, "/prune"),
+                     R"({"budget_bytes": 100000, "method": "leaves"})", kJson),
+                400, "/method");
+  ExpectProblem(Send("POST", RoutePath(route_a_, "/prune"),
+                     R"({"budget_bytes": 10, "method": "value"})", kJson),
+                400, "/budget_bytes");
 }
 
 // Two operators: the one who previewed an older version is refused (412)
@@ -486,7 +501,8 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"POST", "/api/v1/workspaces", R"({"name": "x", "colour": 1})", kJson,
        400, "/colour"},
       {"POST", "/api/v1/workspaces",
-       std::string(R"({"name": ")").append(300, 'n').append(R"("})"), kJson, 400, "/name"},
+       std::string(R"({"name": ")").append(300, 'n').append(R"("})"), kJson,
+       400, "/name"},
       {"POST", "/api/v1/workspaces", R"({"name": "x"})", "text/plain", 415, ""},
       {"POST", "/api/v1/workspaces", "", kJson, 400, ""},
       {"PATCH", "/api/v1/routes/{a}", R"({"name": "x"})", "", 415, ""},
@@ -501,6 +517,11 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
       {"GET", "/api/v1/routes/99999999999999999999", "", "", 404, ""},
       {"GET", "/api/v1/routes/{a}/tree?version=99", "", "", 404, ""},
       {"GET", "/api/v1/routes/{a}/tree?version=x", "", "", 400, "/version"},
+      {"GET", "/api/v1/routes/{a}/tree?version=0", "", "", 400, "/version"},
+      // Positive but past the library's int: no such version, as on geometry.
+      {"GET", "/api/v1/routes/{a}/tree?version=2147483648", "", "", 404, ""},
+      {"GET", "/api/v1/routes/{a}/tree?version=99999999999999999999", "", "",
+       400, "/version"},
       {"GET", "/api/v1/routes/999/versions", "", "", 404, ""},
       {"GET", "/api/v1/routes/999/runs", "", "", 404, ""},
       {"GET", "/api/v1/routes/999/export", "", "", 404, ""},
@@ -576,6 +597,32 @@ TEST_F(LibraryApiTest, BadInputsGetAProblemAndChangeNothing) {
   EXPECT_EQ(Routes(), before);
   EXPECT_EQ(Valid(Send("GET", "/api/v1/workspaces"), 200, "workspaces.json"),
             workspaces_before);
+}
+
+// Every integer in a query is refused in the words of a body field, with
+// its own range.
+TEST_F(LibraryApiTest, QueryIntegersAreRefusedInOneWording) {
+  const std::string max = std::to_string(std::numeric_limits<int64_t>::max());
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/api/v1/plan?from_workspace_id=abc&to_workspace_id=2",
+       "must be an integer in [1, " + max + "], got 'abc'"},
+      {RoutePath(route_a_, "/tree?version=0"),
+       "must be an integer in [1, " + max + "], got '0'"},
+      {RoutePath(route_a_, "/geometry?version=1.0"),
+       "must be an integer in [1, " + max + "], got '1.0'"},
+      {"/api/v1/routes?limit=5000",
+       "must be an integer in [1, 1000], got '5000'"},
+      {RoutePath(route_a_, "/plot.png?runs=-1"),
+       "must be an integer in [0, 20], got '-1'"},
+  };
+  for (const auto& [target, detail] : cases) {
+    SCOPED_TRACE(target);
+    const HttpResponse r = Send("GET", target);
+    ExpectProblem(r, 400);
+    const json body = json::parse(r.body, nullptr, false);
+    ASSERT_TRUE(body.contains("errors")) << r.body;
+    EXPECT_EQ(body["errors"][0].value("detail", ""), detail) << r.body;
+  }
 }
 
 // --- Routes in use: 409 (in-process, the real handlers and library) --------
