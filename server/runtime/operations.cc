@@ -33,13 +33,13 @@ void Operations::AttachTo(RobotLoop& loop) {
 
 void Operations::Shutdown() {
   {
-    std::lock_guard lock(jobs_mu_);
+    MutexLock lock(jobs_mu_);
     if (stopping_ && !worker_.joinable()) return;
     stopping_ = true;
   }
   jobs_cv_.notify_all();
   if (worker_.joinable()) worker_.join();
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (active_) {
     if (Operation* op = Find(active_->id)) {
       op->error = engine::Unavailable("the server stopped");
@@ -51,7 +51,7 @@ void Operations::Shutdown() {
 
 void Operations::PostJob(std::function<void()> job) {
   {
-    std::lock_guard lock(jobs_mu_);
+    MutexLock lock(jobs_mu_);
     if (stopping_ && !worker_.joinable()) return;
     jobs_.push_back(std::move(job));
   }
@@ -62,8 +62,8 @@ void Operations::WorkerLoop() {
   for (;;) {
     std::function<void()> job;
     {
-      std::unique_lock lock(jobs_mu_);
-      jobs_cv_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
+      MutexLock lock(jobs_mu_);
+      lock.Wait(jobs_cv_, [this]() LTNAV_REQUIRES(jobs_mu_) { return stopping_ || !jobs_.empty(); });
       if (jobs_.empty()) return;  // stopping, and the queue drained
       job = std::move(jobs_.front());
       jobs_.pop_front();
@@ -159,14 +159,14 @@ void Operations::PublishOperation(const Operation& op) {
 }
 
 Result<Operation> Operations::Get(int64_t id) const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   const Operation* op = Find(id);
   if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
   return Snapshot(*op);
 }
 
 std::vector<Operation> Operations::List() const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   std::vector<Operation> out;
   out.reserve(operations_.size());
   for (const Operation& op : operations_) out.push_back(Snapshot(op));
@@ -174,7 +174,7 @@ std::vector<Operation> Operations::List() const {
 }
 
 std::optional<int64_t> Operations::active_id() const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_) return std::nullopt;
   return active_->id;
 }
@@ -194,8 +194,8 @@ Status Operations::BusyStatus(const char* what) const {
 }
 
 Result<Operation> Operations::WaitTerminal(int64_t id) {
-  std::unique_lock lock(mu_);
-  changed_.wait_for(lock, options_.finish_timeout, [&] {
+  MutexLock lock(mu_);
+  lock.WaitFor(changed_, options_.finish_timeout, [&]() LTNAV_REQUIRES(mu_) {
     const Operation* op = Find(id);
     return op == nullptr || op->terminal();
   });
@@ -223,8 +223,7 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
     return e;
   }
   // The workspaces must exist now, not when the route is saved at the end.
-  for (const auto& [id, pointer] : {std::pair{params.from_workspace_id, "/from_workspace_id"},
-                                    std::pair{params.to_workspace_id, "/to_workspace_id"}}) {
+  for (const std::optional<int64_t>& id : {params.from_workspace_id, params.to_workspace_id}) {
     if (!id) continue;
     Result<std::vector<db::Workspace>> all =
         library_.Run([](db::RouteLibrary& lib) { return lib.ListWorkspaces(); });
@@ -239,7 +238,7 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
   route.from_workspace_id = params.from_workspace_id;
   route.to_workspace_id = params.to_workspace_id;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (Status s = BusyStatus("teach"); !s) return s.error();
   }
   Result<int64_t> teach_id = library_.Run(
@@ -257,16 +256,13 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
 
 Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int64_t teach_id,
                                                   std::shared_ptr<TeachRequest> request) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Status s = BusyStatus("teach"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kTeach);
   op.message = "teaching: drive the robot with /api/v1/teleop";
   request->operation_id = op.id;
   request->seed = options_.seed + static_cast<uint64_t>(op.id);
-  LoopCommand command(LoopCommand::Kind::kStartTeach);
-  command.teach = request;
-  command.operation_id = op.id;
-  if (!loop_.Post(command)) {
+  if (!loop_.Post(loop_command::StartTeach{request})) {
     operations_.pop_front();
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
@@ -282,14 +278,12 @@ Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int
 Result<Operation> Operations::StopTeach() {
   int64_t id = 0;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->kind != OperationKind::kTeach) {
       return engine::FailedPrecondition("no teach is running");
     }
     id = active_->id;
-    LoopCommand command(LoopCommand::Kind::kFinishTeach);
-    command.operation_id = id;
-    if (!loop_.Post(command)) {
+    if (!loop_.Post(loop_command::FinishTeach{id})) {
       return engine::Unavailable("the robot loop's command queue is full; retry shortly");
     }
     if (Operation* op = Find(id)) op->message = "finishing and saving";
@@ -298,13 +292,11 @@ Result<Operation> Operations::StopTeach() {
 }
 
 Result<Operation> Operations::CancelTeach() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->kind != OperationKind::kTeach) {
     return engine::FailedPrecondition("no teach is running");
   }
-  LoopCommand command(LoopCommand::Kind::kCancelTeach);
-  command.operation_id = active_->id;
-  if (!loop_.Post(command)) {
+  if (!loop_.Post(loop_command::CancelTeach{active_->id})) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   Operation* op = Find(active_->id);
@@ -318,7 +310,7 @@ Result<Operation> Operations::CancelTeach() {
 }
 
 Status Operations::CheckNotActiveTeach(int64_t teach_id) const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (active_ && active_->kind == OperationKind::kTeach &&
       active_->teach_id == teach_id) {
     return engine::FailedPrecondition("teach " + std::to_string(teach_id) +
@@ -331,9 +323,10 @@ Result<std::vector<db::TeachCheckpoint>> Operations::ListInterrupted() const {
   Result<std::vector<db::TeachCheckpoint>> all =
       library_.Run([](db::RouteLibrary& lib) { return lib.ListInterruptedTeaches(); });
   if (!all) return all;
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (active_ && active_->kind == OperationKind::kTeach) {
-    std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == active_->teach_id; });
+    const int64_t running = active_->teach_id;
+    std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == running; });
   }
   return all;
 }
@@ -386,7 +379,7 @@ Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
 Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
   {
     // A conflict answers 409 before the route is even looked at.
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (Status s = BusyStatus("repeat"); !s) return s.error();
   }
   Result<db::RouteInfo> info =
@@ -402,7 +395,7 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
       !s) {
     return s.error();
   }
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Status s = BusyStatus("repeat"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kRepeat);
   op.route_id = params.route_id;
@@ -425,11 +418,11 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
 void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
                                int trim_levels,
                                std::optional<double> budget_pct) {
-  auto still_wanted = [&] {
+  auto still_wanted = [&]() LTNAV_REQUIRES(mu_) {
     return active_ && active_->id == op_id && !active_->stop_requested;
   };
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!still_wanted()) return;
   }
   Result<engine::LtMap> map =
@@ -484,7 +477,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     end.outcome = RepeatOutcomeName(outcome);
     (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(*run_id, end); });
   };
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!still_wanted()) {
     end_run(RepeatOutcome::kAborted);
     return;
@@ -516,10 +509,7 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   active_->version = info->current_version;
   active_->leg_started_unix_ms = run.started_unix_ms;
   active_->run_id = run_id.value_or(0);
-  LoopCommand command(LoopCommand::Kind::kStartRepeat);
-  command.repeat = request;
-  command.operation_id = op_id;
-  if (!loop_.Post(command)) {
+  if (!loop_.Post(loop_command::StartRepeat{request})) {
     end_run(RepeatOutcome::kRefused);
     op->error = engine::Unavailable("the robot loop's command queue is full");
     op->message = op->error->message;
@@ -528,20 +518,20 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   }
   active_->loop_running = true;
   if (active_->paused) {
-    (void)loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat));
+    (void)loop_.Post(loop_command::PauseRepeat{});
   }
   op->message = std::string("repeating route ") + std::to_string(route_id) +
                 (reverse ? " in reverse" : " forward");
 }
 
 Result<Operation> Operations::PauseRepeat() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->kind == OperationKind::kTeach) {
     return engine::FailedPrecondition("no repeat is running");
   }
   Operation* op = Find(active_->id);
   if (op->state == OperationState::kPaused) return Snapshot(*op);
-  if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kPauseRepeat))) {
+  if (active_->loop_running && !loop_.Post(loop_command::PauseRepeat{})) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   active_->paused = true;
@@ -551,7 +541,7 @@ Result<Operation> Operations::PauseRepeat() {
 }
 
 Result<Operation> Operations::ResumeRepeat() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (!active_ || active_->kind == OperationKind::kTeach) {
     return engine::FailedPrecondition("no repeat is running");
   }
@@ -565,7 +555,7 @@ Result<Operation> Operations::ResumeRepeat() {
     return engine::FailedPrecondition("cannot resume while the robot is held by a fault (" +
                                       fault + ")");
   }
-  if (active_->loop_running && !loop_.Post(LoopCommand(LoopCommand::Kind::kResumeRepeat))) {
+  if (active_->loop_running && !loop_.Post(loop_command::ResumeRepeat{})) {
     return engine::Unavailable("the robot loop's command queue is full; retry shortly");
   }
   active_->paused = false;
@@ -577,7 +567,7 @@ Result<Operation> Operations::ResumeRepeat() {
 Result<Operation> Operations::StopRepeat() {
   int64_t id = 0;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->kind == OperationKind::kTeach) {
       return engine::FailedPrecondition("no repeat is running");
     }
@@ -589,9 +579,7 @@ Result<Operation> Operations::StopRepeat() {
       Finish(*op, OperationState::kCancelled);
       return Snapshot(*op);
     }
-    LoopCommand command(LoopCommand::Kind::kStopRepeat);
-    command.operation_id = id;
-    if (!loop_.Post(command)) {
+    if (!loop_.Post(loop_command::StopRepeat{id})) {
       active_->stop_requested = false;
       return engine::Unavailable("the robot loop's command queue is full; retry shortly");
     }
@@ -612,14 +600,14 @@ Result<Operation> Operations::StartMission(int64_t from_workspace_id,
         "/budget_pct");
   }
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (Status s = BusyStatus("start a mission"); !s) return s.error();
   }
   Result<db::RoutePlan> plan = library_.Run([&](db::RouteLibrary& lib) {
     return db::PlanRoutes(lib, from_workspace_id, to_workspace_id, cost);
   });
   if (!plan) return plan.error();
-  std::lock_guard lock(mu_);
+  MutexLock lock(mu_);
   if (Status s = BusyStatus("start a mission"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kMission);
   active_ = std::make_unique<Active>();
@@ -647,7 +635,7 @@ void Operations::StartNextLeg(int64_t op_id) {
   bool reverse = false;
   std::optional<double> budget_pct;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     if (!active_ || active_->id != op_id || active_->stop_requested) return;
     Operation* op = Find(op_id);
     const int leg = active_->legs_done;
@@ -675,7 +663,7 @@ void Operations::StartNextLeg(int64_t op_id) {
 Result<Operation> Operations::Cancel(int64_t id) {
   OperationKind kind = OperationKind::kTeach;
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     const Operation* op = Find(id);
     if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
     if (op->terminal()) {
@@ -690,7 +678,7 @@ Result<Operation> Operations::Cancel(int64_t id) {
   if (!result) return result.error();
   {
     // A repeat stopped by a cancel ends cancelled, whatever the loop said.
-    std::lock_guard lock(mu_);
+    MutexLock lock(mu_);
     Operation* op = Find(id);
     if (op != nullptr && op->state == OperationState::kFailed && !op->error) {
       op->state = OperationState::kCancelled;
