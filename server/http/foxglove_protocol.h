@@ -1,7 +1,8 @@
 #pragma once
 
 // The Foxglove WebSocket protocol, v1 with JSON encoding (subprotocol
-// foxglove.websocket.v1; /work/shared/reference/foxglove-ws.md), without
+// foxglove.websocket.v1, the public Foxglove spec; proto/README.md lists
+// the channels ltnav advertises), without
 // Beast: the channels ltnav advertises, the server's JSON and binary
 // messages, and the parser of a client's messages. The session that speaks
 // it over a socket is foxglove_session.cc.
