@@ -27,9 +27,8 @@ Database::Database(std::unique_ptr<SQLite::Database> connection,
 Database::~Database() = default;
 
 int Database::LatestSchemaVersion() {
-  return internal::Migrations().empty()
-             ? 0
-             : internal::Migrations().back().version;
+  return internal::Migrations().empty() ? 0
+                                        : internal::Migrations().back().version;
 }
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path) {
@@ -62,9 +61,10 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
     if (options.read_only) {
       if (version < LatestSchemaVersion()) {
         return Error{ErrorCode::kFailedPrecondition,
-                     "database " + path + " is opened read-only but has schema "
-                     "version " + std::to_string(version) +
-                         ", older than " +
+                     "database " + path +
+                         " is opened read-only but has schema "
+                         "version " +
+                         std::to_string(version) + ", older than " +
                          std::to_string(LatestSchemaVersion()) +
                          "; open it writable once to migrate it",
                      {}};
@@ -98,8 +98,8 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
     const ErrorCode error_code = (code == SQLITE_BUSY || code == SQLITE_LOCKED)
                                      ? ErrorCode::kUnavailable
                                      : ErrorCode::kFailedPrecondition;
-    return Error{error_code,
-                 "cannot open database " + path + ": " + e.what(), {}};
+    return Error{
+        error_code, "cannot open database " + path + ": " + e.what(), {}};
   }
 }
 
@@ -114,7 +114,8 @@ engine::Status Database::Checkpoint() {
     return engine::OkStatus();
   } catch (const SQLite::Exception& e) {
     return Error{ErrorCode::kFailedPrecondition,
-                 "cannot checkpoint " + path_ + ": " + e.what(), {}};
+                 "cannot checkpoint " + path_ + ": " + e.what(),
+                 {}};
   }
 }
 

@@ -20,7 +20,7 @@ namespace ltnav::db {
 class Database {
  public:
   struct Info {
-    int schema_version = 0;   // PRAGMA user_version after migration
+    int schema_version = 0;    // PRAGMA user_version after migration
     std::string journal_mode;  // "wal" unless the file system refused it
     std::string integrity;     // "ok", or the first problem reported
     bool read_only = false;    // opened with OpenOptions::read_only
@@ -30,7 +30,8 @@ class Database {
   // pending migrations in one transaction each and runs a quick integrity
   // check. A file that is not a database, or has a schema newer than this
   // build knows, fails with kFailedPrecondition and is left untouched.
-  static engine::Result<std::unique_ptr<Database>> Open(const std::string& path);
+  static engine::Result<std::unique_ptr<Database>> Open(
+      const std::string& path);
 
   struct OpenOptions {
     // SQLITE_OPEN_READONLY: nothing is ever written (no migration, no

@@ -17,10 +17,12 @@ class Writer {
  public:
   void U8(uint8_t v) { out_.push_back(v); }
   void U32(uint32_t v) {
-    for (int i = 0; i < 4; ++i) out_.push_back(static_cast<uint8_t>(v >> (8 * i)));
+    for (int i = 0; i < 4; ++i)
+      out_.push_back(static_cast<uint8_t>(v >> (8 * i)));
   }
   void U64(uint64_t v) {
-    for (int i = 0; i < 8; ++i) out_.push_back(static_cast<uint8_t>(v >> (8 * i)));
+    for (int i = 0; i < 8; ++i)
+      out_.push_back(static_cast<uint8_t>(v >> (8 * i)));
   }
   void I32(int32_t v) { U32(static_cast<uint32_t>(v)); }
   void I64(int64_t v) { U64(static_cast<uint64_t>(v)); }
@@ -158,11 +160,11 @@ engine::MapByteCost RouteFileByteCost(std::size_t name_bytes) {
   // name, length_m (flag, value), created; the LtMap options; complete,
   // node count, viewframe count, the two blob lengths; the CRC.
   engine::MapByteCost cost;
-  cost.fixed_bytes = static_cast<int64_t>(
-      kHeaderBytes + (8 + name_bytes) + (1 + 8) + 8 + (8 + 1 + 1 + 4 + 8) + 1 +
-      8 + 8 + 8 + 8 + kTrailerBytes);
+  cost.fixed_bytes = static_cast<int64_t>(kHeaderBytes + (8 + name_bytes) +
+                                          (1 + 8) + 8 + (8 + 1 + 1 + 4 + 8) +
+                                          1 + 8 + 8 + 8 + 8 + kTrailerBytes);
   cost.landmark_bytes = static_cast<int64_t>(internal::kPackedLandmarkBytes);
-  cost.node_bytes = 4 + 8 + 1;              // parent, count, has ids
+  cost.node_bytes = 4 + 8 + 1;               // parent, count, has ids
   cost.viewframe_bytes = 4 + 4 + 1 + 3 * 8;  // end, merged, has position, xyz
   return cost;
 }

@@ -14,10 +14,10 @@ engine::Result<RoutePlan> PlanRoutes(std::span<const RouteInfo> routes,
                                      int64_t from_workspace_id,
                                      int64_t to_workspace_id, RouteCost cost) {
   if (from_workspace_id == to_workspace_id) {
-    return engine::InvalidArgument(
-        "to_workspace_id " + std::to_string(to_workspace_id) +
-            " must differ from from_workspace_id",
-        "/to_workspace_id");
+    return engine::InvalidArgument("to_workspace_id " +
+                                       std::to_string(to_workspace_id) +
+                                       " must differ from from_workspace_id",
+                                   "/to_workspace_id");
   }
   // Edges by start workspace, both directions of each usable route.
   std::map<int64_t, std::vector<RouteLeg>> edges;
@@ -64,9 +64,9 @@ engine::Result<RoutePlan> PlanRoutes(std::span<const RouteInfo> routes,
   }
   if (!arrived_by.contains(to_workspace_id)) {
     std::string message = "no chain of routes connects workspace " +
-                          std::to_string(from_workspace_id) +
-                          " to workspace " + std::to_string(to_workspace_id) +
-                          " (" + std::to_string(usable) +
+                          std::to_string(from_workspace_id) + " to workspace " +
+                          std::to_string(to_workspace_id) + " (" +
+                          std::to_string(usable) +
                           " routes with both workspaces considered";
     if (without_length > 0) {
       message += ", " + std::to_string(without_length) +
@@ -95,8 +95,7 @@ engine::Result<RoutePlan> PlanRoutes(RouteLibrary& library,
         std::any_of(workspaces->begin(), workspaces->end(),
                     [id](const Workspace& w) { return w.id == id; });
     if (!known) {
-      return engine::NotFound("workspace " + std::to_string(id) +
-                              " not found");
+      return engine::NotFound("workspace " + std::to_string(id) + " not found");
     }
   }
   engine::Result<std::vector<RouteInfo>> routes = library.ListRoutes();

@@ -21,7 +21,7 @@ enum class RouteCost {
 
 struct RouteLeg {
   int64_t route_id = 0;
-  bool reverse = false;  // drive to -> from
+  bool reverse = false;           // drive to -> from
   int64_t from_workspace_id = 0;  // where this leg starts
   int64_t to_workspace_id = 0;    // where it ends
   double cost = 0.0;

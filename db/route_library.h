@@ -74,7 +74,7 @@ struct RunLog {
   // "running" from StartRunLog until FinishRunLog; then e.g. "reached",
   // "lost", "aborted", "refused". Non-empty.
   std::string outcome = {};
-  std::string metrics_json = {};  // the caller's JSON text, stored as is
+  std::string metrics_json = {};    // the caller's JSON text, stored as is
   std::vector<uint8_t> trace = {};  // decimated telemetry, caller's encoding
   // The stored trace's size: set by every read, also by ListRunLogPage,
   // which leaves `trace` itself empty.
@@ -120,7 +120,8 @@ struct TeachCheckpoint {
 
 // Reads and writes routes through a Database it does not own (which must
 // outlive it). Thread-compatible, like the connection: one thread at a time
-// (the server serialises every use under LibraryService's mutex). Other processes or connections may read and write the same file.
+// (the server serialises every use under LibraryService's mutex). Other
+// processes or connections may read and write the same file.
 class RouteLibrary {
  public:
   // `now_unix_ms` stamps created_unix_ms (db/ reads no clock; db/README.md).
@@ -178,7 +179,8 @@ class RouteLibrary {
   // One page of the route's runs, oldest first, without their traces (only
   // trace_bytes). kNotFound for an unknown route, kInvalidArgument for a
   // limit below 1.
-  engine::Result<PageOf<RunLog>> ListRunLogPage(int64_t route_id, const PageQuery& page);
+  engine::Result<PageOf<RunLog>> ListRunLogPage(int64_t route_id,
+                                                const PageQuery& page);
   // One run with its trace. kNotFound for an unknown route, or a run that
   // is not one of that route's.
   engine::Result<RunLog> GetRunLog(int64_t route_id, int64_t run_id);
@@ -206,7 +208,8 @@ class RouteLibrary {
   // Replaces the teach's checkpoint with `partial` (complete or not) and
   // its statistics. kNotFound for an unknown teach. On failure the previous
   // checkpoint stays.
-  engine::Status CheckpointTeach(int64_t teach_id, const engine::LtMap& partial);
+  engine::Status CheckpointTeach(int64_t teach_id,
+                                 const engine::LtMap& partial);
   // Every teach not finished nor discarded, oldest first, without maps.
   engine::Result<std::vector<TeachCheckpoint>> ListInterruptedTeaches();
   engine::Result<TeachCheckpoint> GetTeach(int64_t teach_id);
@@ -218,7 +221,8 @@ class RouteLibrary {
   // workspaces and drops the checkpoint, in one transaction; returns the
   // route id. The caller finishes the map (LtMap::FinishTeach) if it wants
   // the route complete.
-  engine::Result<int64_t> FinishTeach(int64_t teach_id, const engine::LtMap& map);
+  engine::Result<int64_t> FinishTeach(int64_t teach_id,
+                                      const engine::LtMap& map);
   // Drops the teach and its checkpoint. kNotFound for an unknown teach.
   engine::Status DiscardTeach(int64_t teach_id);
 

@@ -1,7 +1,7 @@
 #pragma once
 
-// The robot-base seam (drivers/README.md): velocity commands out, wheel odometry
-// in. A Pioneer over P2OS or the simulator sits behind it.
+// The robot-base seam (drivers/README.md): velocity commands out, wheel
+// odometry in. A Pioneer over P2OS or the simulator sits behind it.
 
 #include <optional>
 #include <string>
@@ -48,7 +48,7 @@ struct BaseHealth {
   Link link = Link::kConnected;
   std::string state;  // the driver's own word ("connected", "syncing", ...)
   std::optional<double> battery_v;  // when the robot reports it
-  uint64_t connects = 0;  // links made since start-up
+  uint64_t connects = 0;            // links made since start-up
   std::string last_error;
 
   // kConnected: the only state a base moves in.

@@ -5,8 +5,8 @@
 
 namespace ltnav::drivers {
 
-engine::Result<std::unique_ptr<RobotBase>> StartHardwareBase(const BaseSpec& spec,
-                                                             const Clock& clock) {
+engine::Result<std::unique_ptr<RobotBase>> StartHardwareBase(
+    const BaseSpec& spec, const Clock& clock) {
   switch (spec.kind) {
     case BaseSpec::Kind::kP2os: {
       p2os::P2osOptions options;
@@ -27,8 +27,8 @@ engine::Result<std::unique_ptr<RobotBase>> StartHardwareBase(const BaseSpec& spe
     case BaseSpec::Kind::kSim:
       break;
   }
-  return engine::InvalidArgument("the simulated base is built with its simulator",
-                                 "/base");
+  return engine::InvalidArgument(
+      "the simulated base is built with its simulator", "/base");
 }
 
 }  // namespace ltnav::drivers

@@ -14,7 +14,7 @@ namespace ltnav::drivers {
 // A started base for kP2os or kUdp (its thread runs and it connects in the
 // background); kInvalidArgument for kSim or bad options. `clock` must
 // outlive the base.
-engine::Result<std::unique_ptr<RobotBase>> StartHardwareBase(const BaseSpec& spec,
-                                                             const Clock& clock);
+engine::Result<std::unique_ptr<RobotBase>> StartHardwareBase(
+    const BaseSpec& spec, const Clock& clock);
 
 }  // namespace ltnav::drivers

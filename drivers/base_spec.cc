@@ -28,7 +28,8 @@ std::string BaseSpec::ToString() const {
       return "p2os:" + device;
     case Kind::kUdp: {
       const bool v6 = host.find(':') != std::string::npos;
-      return "udp:" + (v6 ? "[" + host + "]" : host) + ":" + std::to_string(port);
+      return "udp:" + (v6 ? "[" + host + "]" : host) + ":" +
+             std::to_string(port);
     }
   }
   return "sim";
@@ -51,7 +52,8 @@ engine::Result<BaseSpec> ParseBaseSpec(const std::string& text) {
     const size_t colon = rest.rfind(':');
     if (colon == std::string::npos) return Bad(text, "missing :PORT");
     spec.host = rest.substr(0, colon);
-    if (spec.host.size() > 2 && spec.host.front() == '[' && spec.host.back() == ']') {
+    if (spec.host.size() > 2 && spec.host.front() == '[' &&
+        spec.host.back() == ']') {
       spec.host = spec.host.substr(1, spec.host.size() - 2);
     }
     if (!IsIpLiteral(spec.host)) return Bad(text, "HOST must be an IP address");
@@ -61,7 +63,8 @@ engine::Result<BaseSpec> ParseBaseSpec(const std::string& text) {
       return Bad(text, "PORT must be a number");
     }
     spec.port = std::stoi(port);
-    if (spec.port < 1 || spec.port > 65535) return Bad(text, "PORT must be in [1, 65535]");
+    if (spec.port < 1 || spec.port > 65535)
+      return Bad(text, "PORT must be in [1, 65535]");
     return spec;
   }
   return Bad(text, "unknown kind");

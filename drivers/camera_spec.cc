@@ -24,7 +24,8 @@ engine::Result<CameraSpec> ParseCameraSpec(const std::string& text) {
     }
   }
   return engine::InvalidArgument(
-      "camera must be sim, render, none, replay:PATH or capture:DEVICE, got '" + text + "'",
+      "camera must be sim, render, none, replay:PATH or capture:DEVICE, got '" +
+          text + "'",
       "/camera");
 }
 

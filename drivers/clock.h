@@ -1,7 +1,7 @@
 #pragma once
 
-// Clocks for drivers and the server (drivers/README.md). The engine never reads a
-// clock; drivers stamp observations with the Clock they were given, so tests
+// Clocks for drivers and the server (drivers/README.md). The engine never reads
+// a clock; drivers stamp observations with the Clock they were given, so tests
 // and simulations inject a ManualClock and run faster than real time.
 
 #include <atomic>

@@ -16,7 +16,8 @@ class CommandDeadman {
  public:
   using Time = std::chrono::steady_clock::time_point;
 
-  explicit CommandDeadman(std::chrono::milliseconds timeout) : timeout_(timeout) {}
+  explicit CommandDeadman(std::chrono::milliseconds timeout)
+      : timeout_(timeout) {}
 
   // A new request at `now`; a non-finite value requests zero.
   void Request(double linear_mps, double angular_radps, Time now) {
@@ -49,7 +50,8 @@ class CommandDeadman {
   // request that ran out once (timeouts()).
   Command Current(Time now) {
     if (latched_) return {};
-    if (stamp_ != Time{} && now - stamp_ <= timeout_) return {linear_mps_, angular_radps_};
+    if (stamp_ != Time{} && now - stamp_ <= timeout_)
+      return {linear_mps_, angular_radps_};
     if (stamp_ != Time{} && !expired_) {
       expired_ = true;
       ++timeouts_;

@@ -19,14 +19,16 @@ void StopTheBase(const std::string& /*message*/) {
   drivers::RobotBase* base = g_base.load();
   if (base == nullptr) return;
   base->EmergencyStop();
-  std::fprintf(stderr, "ltnav: check failed; emergency stop engaged, aborting\n");
+  std::fprintf(stderr,
+               "ltnav: check failed; emergency stop engaged, aborting\n");
   std::fflush(stderr);
   std::this_thread::sleep_for(std::chrono::milliseconds(g_grace_ms.load()));
 }
 
 }  // namespace
 
-CheckFailureStop::CheckFailureStop(drivers::RobotBase& base, std::chrono::milliseconds grace) {
+CheckFailureStop::CheckFailureStop(drivers::RobotBase& base,
+                                   std::chrono::milliseconds grace) {
   g_grace_ms = grace.count();
   g_base = &base;
   engine::SetCheckFailureHandler(&StopTheBase);

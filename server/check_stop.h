@@ -16,8 +16,9 @@ namespace ltnav::server {
 class CheckFailureStop {
  public:
   // One at a time per process; `base` must outlive this object.
-  explicit CheckFailureStop(drivers::RobotBase& base,
-                            std::chrono::milliseconds grace = std::chrono::milliseconds(200));
+  explicit CheckFailureStop(
+      drivers::RobotBase& base,
+      std::chrono::milliseconds grace = std::chrono::milliseconds(200));
   ~CheckFailureStop();
   CheckFailureStop(const CheckFailureStop&) = delete;
   CheckFailureStop& operator=(const CheckFailureStop&) = delete;

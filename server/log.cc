@@ -44,7 +44,8 @@ bool JournalStreamMatches(const char* journal_stream, int fd) {
   unsigned long long device = 0;
   unsigned long long inode = 0;
   char end = 0;
-  if (std::sscanf(journal_stream, "%llu:%llu%c", &device, &inode, &end) != 2) return false;
+  if (std::sscanf(journal_stream, "%llu:%llu%c", &device, &inode, &end) != 2)
+    return false;
   struct stat st {};
   if (fstat(fd, &st) != 0) return false;
   return static_cast<unsigned long long>(st.st_dev) == device &&
@@ -52,7 +53,8 @@ bool JournalStreamMatches(const char* journal_stream, int fd) {
 }
 
 bool StderrIsJournal() {
-  static const bool journal = JournalStreamMatches(std::getenv("JOURNAL_STREAM"), 2);
+  static const bool journal =
+      JournalStreamMatches(std::getenv("JOURNAL_STREAM"), 2);
   return journal;
 }
 
@@ -81,8 +83,9 @@ void LogLine(LogLevel level, std::string_view component,
   if (StderrIsJournal()) {
     const std::string_view prefix = SyslogPrefix(level);
     std::lock_guard<std::mutex> lock(g_write_mutex);
-    std::fprintf(stderr, "%.*s%-5s %.*s: %.*s\n", static_cast<int>(prefix.size()),
-                 prefix.data(), std::string(LogLevelName(level)).c_str(),
+    std::fprintf(stderr, "%.*s%-5s %.*s: %.*s\n",
+                 static_cast<int>(prefix.size()), prefix.data(),
+                 std::string(LogLevelName(level)).c_str(),
                  static_cast<int>(component.size()), component.data(),
                  static_cast<int>(message.size()), message.data());
     std::fflush(stderr);
@@ -90,11 +93,11 @@ void LogLine(LogLevel level, std::string_view component,
   }
   const auto now = std::chrono::system_clock::now();
   const std::time_t seconds = std::chrono::system_clock::to_time_t(now);
-  const int millis = static_cast<int>(
-      std::chrono::duration_cast<std::chrono::milliseconds>(
-          now.time_since_epoch())
-          .count() %
-      1000);
+  const int millis =
+      static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                           now.time_since_epoch())
+                           .count() %
+                       1000);
   std::tm utc{};
   gmtime_r(&seconds, &utc);
   char stamp[32];

@@ -61,8 +61,8 @@ class LogMessage {
 }  // namespace ltnav::server
 
 // LTNAV_LOG(kInfo, "http") << "listening on " << url;
-#define LTNAV_LOG(level, component)                                    \
-  if (!::ltnav::server::LogEnabled(::ltnav::server::LogLevel::level)) { \
-  } else                                                               \
+#define LTNAV_LOG(level, component)                                            \
+  if (!::ltnav::server::LogEnabled(::ltnav::server::LogLevel::level)) {        \
+  } else                                                                       \
     ::ltnav::server::LogMessage(::ltnav::server::LogLevel::level, (component)) \
         .stream()

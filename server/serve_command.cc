@@ -3,10 +3,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <optional>
 #include <string>
-#include <iostream>
 
 #include "drivers/base_factory.h"
 #include "drivers/camera/panorama_snapshot.h"
@@ -21,8 +21,8 @@
 #include "server/api/metrics.h"
 #include "server/api/ops_handlers.h"
 #include "server/api/router.h"
-#include "server/http/http_server.h"
 #include "server/check_stop.h"
+#include "server/http/http_server.h"
 #include "server/log.h"
 #include "server/runtime/library_service.h"
 #include "server/runtime/operations.h"
@@ -89,7 +89,8 @@ std::vector<std::string> WorldSearchDirs() {
   std::vector<std::string> dirs;
   std::error_code ec;
   for (const fs::path& dir : ShareCandidates("worlds", "drivers/sim/worlds")) {
-    if (fs::is_directory(dir, ec)) dirs.push_back(fs::weakly_canonical(dir, ec).string());
+    if (fs::is_directory(dir, ec))
+      dirs.push_back(fs::weakly_canonical(dir, ec).string());
   }
   return dirs;
 }
@@ -97,16 +98,19 @@ std::vector<std::string> WorldSearchDirs() {
 int RunServe(const ServeConfig& config) {
   SetLogLevel(config.log_level);
   if (!config.auth_token_source.empty()) {
-    LTNAV_LOG(kInfo, "serve") << "auth: the token from " << config.auth_token_source;
+    LTNAV_LOG(kInfo, "serve")
+        << "auth: the token from " << config.auth_token_source;
   }
 
   std::error_code ec;
   fs::create_directories(config.data_dir, ec);
   if (ec) {
-    ServeError() << "cannot create data_dir " << config.data_dir << ": " << ec.message() << "\n";
+    ServeError() << "cannot create data_dir " << config.data_dir << ": "
+                 << ec.message() << "\n";
     return 1;
   }
-  const std::string db_path = (fs::path(config.data_dir) / kDatabaseFile).string();
+  const std::string db_path =
+      (fs::path(config.data_dir) / kDatabaseFile).string();
   engine::Result<std::unique_ptr<runtime::LibraryService>> library =
       runtime::LibraryService::Open(db_path, UnixMillis);
   if (!library) {
@@ -140,16 +144,18 @@ int RunServe(const ServeConfig& config) {
   // The robot loop runs on the simulator; a hardware base waits for a real
   // camera source (the vision pipeline) before it gets one.
   runtime::TelemetryHub hub(UnixMillis);
-  const drivers::CameraSpec camera_spec = *drivers::ParseCameraSpec(config.camera);
+  const drivers::CameraSpec camera_spec =
+      *drivers::ParseCameraSpec(config.camera);
   std::unique_ptr<SimRig> rig;
   std::unique_ptr<drivers::VisionCameraSource> hardware_camera;
   std::unique_ptr<runtime::RobotLoop> loop;
   if (base_spec.kind == drivers::BaseSpec::Kind::kSim) {
-    auto created =
-        SimRig::Create(config.world, WorldSearchDirs(), clock, kSimSeed, config.sim_speed,
-                       camera_spec.kind == drivers::CameraSpec::Kind::kRender);
+    auto created = SimRig::Create(
+        config.world, WorldSearchDirs(), clock, kSimSeed, config.sim_speed,
+        camera_spec.kind == drivers::CameraSpec::Kind::kRender);
     if (!created) {
-      ServeError() << "world " << config.world << ": " << created.error().message << "\n";
+      ServeError() << "world " << config.world << ": "
+                   << created.error().message << "\n";
       return 1;
     }
     rig = std::move(*created);
@@ -158,30 +164,36 @@ int RunServe(const ServeConfig& config) {
         rig->camera(), rig->base(), hub, clock, runtime::RobotLoop::Options{},
         [r = rig.get()] { return r->truth(); });
   } else if (camera_spec.kind == drivers::CameraSpec::Kind::kNone) {
-    LTNAV_LOG(kWarn, "serve") << "camera none: the robot loop is not running; base "
-                              << config.base << " holds zero velocity";
+    LTNAV_LOG(kWarn, "serve")
+        << "camera none: the robot loop is not running; base " << config.base
+        << " holds zero velocity";
   } else {
     drivers::VisionCameraOptions camera_options;
     camera_options.input = camera_spec.input;
-    camera_options.capture = camera_spec.kind == drivers::CameraSpec::Kind::kCapture;
+    camera_options.capture =
+        camera_spec.kind == drivers::CameraSpec::Kind::kCapture;
     if (!config.camera_calibration.empty()) {
       std::ifstream in(config.camera_calibration);
       std::string text((std::istreambuf_iterator<char>(in)), {});
       const auto ring = engine::ParseRingCalibration(text);
       if (!in || !ring) {
-        std::cerr << "ltnav serve: camera_calibration " << config.camera_calibration << ": "
-                  << (in ? ring.error().message : "cannot read the file") << "\n";
+        std::cerr << "ltnav serve: camera_calibration "
+                  << config.camera_calibration << ": "
+                  << (in ? ring.error().message : "cannot read the file")
+                  << "\n";
         return 2;
       }
       camera_options.calibration_json = std::move(text);
     }
     auto opened = drivers::OpenVisionCamera(camera_options, clock);
     if (!opened) {
-      ServeError() << "camera " << config.camera << ": " << opened.error().message << "\n";
+      ServeError() << "camera " << config.camera << ": "
+                   << opened.error().message << "\n";
       return 1;
     }
     hardware_camera = std::move(*opened);
-    loop = std::make_unique<runtime::RobotLoop>(*hardware_camera, *hardware_base, hub, clock,
+    loop = std::make_unique<runtime::RobotLoop>(*hardware_camera,
+                                                *hardware_base, hub, clock,
                                                 runtime::RobotLoop::Options{});
   }
   // A failed check (a bug) engages the e-stop before the process aborts.
@@ -205,19 +217,24 @@ int RunServe(const ServeConfig& config) {
   std::unique_ptr<drivers::PanoramaSnapshot> snapshot;
   api::PanoramaSource panorama_source;
   if (hardware_camera && loop) {
-    panorama_source = [c = hardware_camera.get()] { return c->LatestPanoramaJpeg(); };
+    panorama_source = [c = hardware_camera.get()] {
+      return c->LatestPanoramaJpeg();
+    };
   } else if (rig && loop) {
-    auto created = drivers::PanoramaSnapshot::Create(rig->world(), rig->camera_options());
+    auto created =
+        drivers::PanoramaSnapshot::Create(rig->world(), rig->camera_options());
     if (created) {
       snapshot = std::move(*created);
-      panorama_source = [s = snapshot.get(), l = loop.get()]()
-          -> engine::Result<drivers::EncodedImage> {
+      panorama_source =
+          [s = snapshot.get(),
+           l = loop.get()]() -> engine::Result<drivers::EncodedImage> {
         const std::optional<drivers::PlanarPose> truth = l->status().truth;
         if (!truth) return engine::Unavailable("no camera frame yet");
         return s->RenderJpeg(*truth, 0.0);
       };
     } else {
-      LTNAV_LOG(kWarn, "serve") << "no camera panorama: " << created.error().message;
+      LTNAV_LOG(kWarn, "serve")
+          << "no camera panorama: " << created.error().message;
     }
   }
   api::Router router(clock, web_dir, loop.get(),
@@ -241,10 +258,10 @@ int RunServe(const ServeConfig& config) {
   api::ServerMetrics metrics(clock);
   metrics.set_robot_name(robot_name);
   api::AddMetricsRoutes(router.routes(), metrics, loop.get(), &hub, &auth);
-  LTNAV_LOG(kInfo, "serve") << (auth.required()
-                                    ? "auth: a bearer token is required for mutating "
-                                      "requests and streams"
-                                    : "auth: not required (loopback)");
+  LTNAV_LOG(kInfo, "serve")
+      << (auth.required() ? "auth: a bearer token is required for mutating "
+                            "requests and streams"
+                          : "auth: not required (loopback)");
   // Handler modules register their routes here, before the server starts.
   api::AddOpsRoutes(router.routes(), operations.get(), loop.get());
   api::AddCameraRoutes(router.routes(), clock, panorama_source);
@@ -271,20 +288,21 @@ int RunServe(const ServeConfig& config) {
   server.CatchSignals();
   // The one line tests and scripts read to find the server.
   std::cout << "listening on " << server.url() << std::endl;
-  LTNAV_LOG(kInfo, "serve") << "dashboard: open " << server.url()
-                            << "/ in a browser";
+  LTNAV_LOG(kInfo, "serve")
+      << "dashboard: open " << server.url() << "/ in a browser";
   // Under systemd (Type=notify): ready now, and the watchdog fed while the
   // robot loop (or, without one, the io thread) beats.
   ServeNotifications systemd(loop.get(), [&server](std::function<void()> task) {
     server.Post(std::move(task));
   });
-  systemd.Ready("serving " + server.url() + ", robot base " + config.base + ", camera " +
-                config.camera);
+  systemd.Ready("serving " + server.url() + ", robot base " + config.base +
+                ", camera " + config.camera);
 
   server.Run();
   systemd.Stopping();
   if (loop) loop->Stop();  // sends zero velocity last
-  if (operations) operations->Shutdown();  // writes the run log of a repeat cut short
+  if (operations)
+    operations->Shutdown();  // writes the run log of a repeat cut short
   LTNAV_LOG(kInfo, "serve") << "stopped";
   return 0;
 }

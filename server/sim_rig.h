@@ -28,7 +28,8 @@ class SimRig {
       bool rendered = false);
 
   drivers::CameraSource& camera() {
-    return rendered_ ? static_cast<drivers::CameraSource&>(*rendered_) : *camera_;
+    return rendered_ ? static_cast<drivers::CameraSource&>(*rendered_)
+                     : *camera_;
   }
   drivers::RobotBase& base() { return *base_; }
   const std::string& world_file() const { return world_file_; }

@@ -32,27 +32,34 @@ std::optional<uint64_t> ParseUnsigned(const char* text) {
 
 }  // namespace
 
-SystemdNotifier::SystemdNotifier(const std::string& socket,
-                                 std::optional<std::chrono::microseconds> watchdog)
+SystemdNotifier::SystemdNotifier(
+    const std::string& socket,
+    std::optional<std::chrono::microseconds> watchdog)
     : socket_(socket), watchdog_(watchdog) {
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
   const bool abstract = !socket.empty() && socket[0] == '@';
   if (socket.empty() || (socket[0] != '/' && !abstract)) {
-    error_ = "NOTIFY_SOCKET must be an absolute path or start with '@', got '" + socket + "'";
+    error_ = "NOTIFY_SOCKET must be an absolute path or start with '@', got '" +
+             socket + "'";
     return;
   }
-  if (socket.size() > sizeof(addr.sun_path) - (abstract ? 0 : 1) || socket.size() < 2) {
-    error_ = "NOTIFY_SOCKET '" + socket + "' does not fit a unix socket address";
+  if (socket.size() > sizeof(addr.sun_path) - (abstract ? 0 : 1) ||
+      socket.size() < 2) {
+    error_ =
+        "NOTIFY_SOCKET '" + socket + "' does not fit a unix socket address";
     return;
   }
   std::memcpy(addr.sun_path, socket.data(), socket.size());
   if (abstract) addr.sun_path[0] = '\0';
   // A path's address ends at its NUL; an abstract name is exactly its bytes.
-  const size_t length = offsetof(sockaddr_un, sun_path) + socket.size() + (abstract ? 0 : 1);
+  const size_t length =
+      offsetof(sockaddr_un, sun_path) + socket.size() + (abstract ? 0 : 1);
   address_.assign(reinterpret_cast<const char*>(&addr), length);
   fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) error_ = std::string("cannot open a notify socket: ") + std::strerror(errno);
+  if (fd_ < 0)
+    error_ =
+        std::string("cannot open a notify socket: ") + std::strerror(errno);
 }
 
 SystemdNotifier::~SystemdNotifier() {
@@ -61,16 +68,20 @@ SystemdNotifier::~SystemdNotifier() {
 
 std::unique_ptr<SystemdNotifier> SystemdNotifier::FromEnvironment() {
   const char* socket = std::getenv("NOTIFY_SOCKET");
-  if (socket == nullptr || *socket == '\0') return std::make_unique<SystemdNotifier>();
+  if (socket == nullptr || *socket == '\0')
+    return std::make_unique<SystemdNotifier>();
   std::optional<std::chrono::microseconds> watchdog;
   std::string watchdog_error;
   if (const char* usec = std::getenv("WATCHDOG_USEC"); usec != nullptr) {
     const std::optional<uint64_t> value = ParseUnsigned(usec);
-    const std::optional<uint64_t> pid = ParseUnsigned(std::getenv("WATCHDOG_PID"));
+    const std::optional<uint64_t> pid =
+        ParseUnsigned(std::getenv("WATCHDOG_PID"));
     const bool for_us = std::getenv("WATCHDOG_PID") == nullptr ||
                         (pid && *pid == static_cast<uint64_t>(getpid()));
     if (!value || *value == 0 || *value > uint64_t{INT64_MAX}) {
-      watchdog_error = std::string("WATCHDOG_USEC must be a positive number of microseconds, got '") +
+      watchdog_error = std::string(
+                           "WATCHDOG_USEC must be a positive number of "
+                           "microseconds, got '") +
                        usec + "'";
     } else if (for_us) {
       watchdog = std::chrono::microseconds(static_cast<int64_t>(*value));
@@ -94,8 +105,9 @@ engine::Status SystemdNotifier::Notify(std::string_view state) const {
   return {};
 }
 
-WatchdogFeeder::WatchdogFeeder(const SystemdNotifier& notifier, std::string name,
-                               Heartbeat heartbeat, std::chrono::microseconds interval,
+WatchdogFeeder::WatchdogFeeder(const SystemdNotifier& notifier,
+                               std::string name, Heartbeat heartbeat,
+                               std::chrono::microseconds interval,
                                std::function<void()> nudge)
     : notifier_(notifier),
       name_(std::move(name)),
@@ -141,8 +153,8 @@ bool WatchdogFeeder::Check() {
     if (moved) ++pings_;
   }
   if (moved) {
-    if (engine::Status s = notifier_.Notify(changed ? "WATCHDOG=1\nSTATUS=serving"
-                                                    : "WATCHDOG=1");
+    if (engine::Status s = notifier_.Notify(
+            changed ? "WATCHDOG=1\nSTATUS=serving" : "WATCHDOG=1");
         !s) {
       LTNAV_LOG(kWarn, "systemd") << s.error().message;
     }
@@ -150,9 +162,10 @@ bool WatchdogFeeder::Check() {
       LTNAV_LOG(kInfo, "systemd") << "the " << name_ << " beats again";
     }
   } else if (changed) {
-    LTNAV_LOG(kError, "systemd") << "the " << name_
-                                 << " stopped: no watchdog ping; systemd restarts the service "
-                                    "when its watchdog timeout passes";
+    LTNAV_LOG(kError, "systemd")
+        << "the " << name_
+        << " stopped: no watchdog ping; systemd restarts the service "
+           "when its watchdog timeout passes";
     (void)notifier_.Notify("STATUS=" + name_ + " stalled");
   }
   if (nudge_) nudge_();
@@ -171,11 +184,13 @@ WatchdogFeeder::Heartbeat LoopHeartbeat(const runtime::RobotLoop& loop) {
   };
 }
 
-std::chrono::microseconds WatchdogPingInterval(std::chrono::microseconds timeout) {
+std::chrono::microseconds WatchdogPingInterval(
+    std::chrono::microseconds timeout) {
   return std::max(timeout / 2, std::chrono::microseconds(1));
 }
 
-ServeNotifications::ServeNotifications(const runtime::RobotLoop* loop, PostToIo post_to_io)
+ServeNotifications::ServeNotifications(const runtime::RobotLoop* loop,
+                                       PostToIo post_to_io)
     : notifier_(SystemdNotifier::FromEnvironment()),
       loop_(loop),
       post_to_io_(std::move(post_to_io)) {}
@@ -190,37 +205,43 @@ void ServeNotifications::Ready(const std::string& status) {
   }
   if (!notifier_->enabled()) return;
   if (engine::Status s = notifier_->Notify("READY=1\nSTATUS=" + status); !s) {
-    LTNAV_LOG(kWarn, "systemd") << s.error().message << "; no watchdog pings either";
+    LTNAV_LOG(kWarn, "systemd")
+        << s.error().message << "; no watchdog pings either";
     return;
   }
-  const std::optional<std::chrono::microseconds> timeout = notifier_->watchdog_timeout();
+  const std::optional<std::chrono::microseconds> timeout =
+      notifier_->watchdog_timeout();
   if (!timeout) {
-    LTNAV_LOG(kInfo, "systemd") << "ready (notified " << notifier_->socket() << ")";
+    LTNAV_LOG(kInfo, "systemd")
+        << "ready (notified " << notifier_->socket() << ")";
     return;
   }
   const std::chrono::microseconds interval = WatchdogPingInterval(*timeout);
   if (loop_ != nullptr) {
-    feeder_ = std::make_unique<WatchdogFeeder>(*notifier_, "robot loop", LoopHeartbeat(*loop_),
-                                               interval);
+    feeder_ = std::make_unique<WatchdogFeeder>(*notifier_, "robot loop",
+                                               LoopHeartbeat(*loop_), interval);
   } else {
     // The io thread's heartbeat: a tick it runs between requests.
     auto ticks = std::make_shared<std::atomic<uint64_t>>(0);
     feeder_ = std::make_unique<WatchdogFeeder>(
-        *notifier_, "server io thread", [ticks] { return ticks->load(); }, interval,
-        [ticks, post = post_to_io_] { post([ticks] { ticks->fetch_add(1); }); });
+        *notifier_, "server io thread", [ticks] { return ticks->load(); },
+        interval,
+        [ticks, post = post_to_io_] {
+          post([ticks] { ticks->fetch_add(1); });
+        });
   }
   feeder_->Start();
-  LTNAV_LOG(kInfo, "systemd") << "ready; watchdog " << timeout->count() / 1000
-                              << " ms, pinged every " << interval.count() / 1000
-                              << " ms while the "
-                              << (loop_ != nullptr ? "robot loop" : "server io thread")
-                              << " beats";
+  LTNAV_LOG(kInfo, "systemd")
+      << "ready; watchdog " << timeout->count() / 1000 << " ms, pinged every "
+      << interval.count() / 1000 << " ms while the "
+      << (loop_ != nullptr ? "robot loop" : "server io thread") << " beats";
 }
 
 void ServeNotifications::Stopping() {
   if (feeder_) feeder_->Stop();
   if (!notifier_->enabled()) return;
-  if (engine::Status s = notifier_->Notify("STOPPING=1\nSTATUS=stopping: the robot to zero velocity");
+  if (engine::Status s = notifier_->Notify(
+          "STOPPING=1\nSTATUS=stopping: the robot to zero velocity");
       !s) {
     LTNAV_LOG(kWarn, "systemd") << s.error().message;
   }

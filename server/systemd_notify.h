@@ -39,7 +39,8 @@ class SystemdNotifier {
   // `socket`: "/path" or "@abstract"; `watchdog`: the timeout systemd
   // enforces (nullopt: none). An unusable socket name leaves it disabled
   // (see error()).
-  SystemdNotifier(const std::string& socket, std::optional<std::chrono::microseconds> watchdog);
+  SystemdNotifier(const std::string& socket,
+                  std::optional<std::chrono::microseconds> watchdog);
   ~SystemdNotifier();
   SystemdNotifier(const SystemdNotifier&) = delete;
   SystemdNotifier& operator=(const SystemdNotifier&) = delete;
@@ -54,7 +55,9 @@ class SystemdNotifier {
   const std::string& error() const { return error_; }
   const std::string& socket() const { return socket_; }
   // The timeout within which systemd expects WATCHDOG=1; nullopt: no watchdog.
-  std::optional<std::chrono::microseconds> watchdog_timeout() const { return watchdog_; }
+  std::optional<std::chrono::microseconds> watchdog_timeout() const {
+    return watchdog_;
+  }
 
   // Sends `state` ("READY=1\nSTATUS=serving") as one datagram. Thread-safe;
   // a no-op when disabled; kUnavailable when the send fails.
@@ -79,8 +82,9 @@ class WatchdogFeeder {
   // given, runs after each sample: it asks the watched thread to advance the
   // counter before the next one (the io thread's tick). `notifier` must
   // outlive the feeder.
-  WatchdogFeeder(const SystemdNotifier& notifier, std::string name, Heartbeat heartbeat,
-                 std::chrono::microseconds interval, std::function<void()> nudge = {});
+  WatchdogFeeder(const SystemdNotifier& notifier, std::string name,
+                 Heartbeat heartbeat, std::chrono::microseconds interval,
+                 std::function<void()> nudge = {});
   ~WatchdogFeeder();  // Stop()
   WatchdogFeeder(const WatchdogFeeder&) = delete;
   WatchdogFeeder& operator=(const WatchdogFeeder&) = delete;
@@ -142,6 +146,7 @@ class ServeNotifications {
 };
 
 // Half the watchdog timeout, as sd_watchdog_enabled(3) advises.
-std::chrono::microseconds WatchdogPingInterval(std::chrono::microseconds timeout);
+std::chrono::microseconds WatchdogPingInterval(
+    std::chrono::microseconds timeout);
 
 }  // namespace ltnav::server

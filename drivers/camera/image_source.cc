@@ -1,10 +1,9 @@
 #include "drivers/camera/image_source.h"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <system_error>
 #include <thread>
 
@@ -38,7 +37,8 @@ bool IsDigits(const std::string& s) {
 }  // namespace
 
 Status ReplaySource::Options::Validate() const {
-  if (path.empty()) return engine::InvalidArgument("path must not be empty", "/path");
+  if (path.empty())
+    return engine::InvalidArgument("path must not be empty", "/path");
   return engine::RequireInRange("rate_hz", rate_hz,
                                 engine::OpenClosed(0.0, 1000.0));
 }
@@ -52,7 +52,8 @@ Result<std::unique_ptr<ReplaySource>> ReplaySource::Open(const Options& options,
   }
   std::unique_ptr<ReplaySource> source(new ReplaySource(options, clock));
   if (fs::is_directory(options.path, ec)) {
-    for (const fs::directory_entry& e : fs::directory_iterator(options.path, ec)) {
+    for (const fs::directory_entry& e :
+         fs::directory_iterator(options.path, ec)) {
       if (e.is_regular_file(ec) && IsImageFile(e.path())) {
         source->files_.push_back(e.path().string());
       }
@@ -90,7 +91,8 @@ Result<cv::Mat> ReplaySource::ReadFrame() {
     if (!options_.loop) return engine::Unavailable("replay ended");
     video_.set(cv::CAP_PROP_POS_FRAMES, 0);
     if (!video_.read(frame) || frame.empty()) {
-      return engine::Unavailable("video " + options_.path + " cannot be re-read");
+      return engine::Unavailable("video " + options_.path +
+                                 " cannot be re-read");
     }
   }
   return frame;
@@ -144,9 +146,10 @@ bool CaptureSource::Connect() {
   // Name the backend: letting OpenCV probe them all also runs gphoto2's USB
   // camera autodetection on every attempt, which is slow (~0.5 s) and leaks
   // (found by LeakSanitizer in the reconnect test).
-  const bool opened = IsDigits(options_.device)
-                          ? capture_.open(std::stoi(options_.device), cv::CAP_V4L2)
-                          : capture_.open(options_.device, cv::CAP_FFMPEG);
+  const bool opened =
+      IsDigits(options_.device)
+          ? capture_.open(std::stoi(options_.device), cv::CAP_V4L2)
+          : capture_.open(options_.device, cv::CAP_FFMPEG);
   if (!opened || !capture_.isOpened()) return false;
   ++connections_;
   return true;
@@ -174,7 +177,8 @@ Result<CameraImage> CaptureSource::Grab(Duration /*timeout*/) {
     return CameraImage{clock_.Now(), std::move(frame)};
   }
   capture_.release();
-  return engine::Unavailable("camera " + options_.device + " stopped delivering");
+  return engine::Unavailable("camera " + options_.device +
+                             " stopped delivering");
 }
 
 }  // namespace ltnav::drivers

@@ -6,11 +6,10 @@
 // is allowed here (camera driver); only the drivers' image folders (camera/,
 // vision_tools/) and the tests include this header.
 
-#include <opencv2/core.hpp>
-#include <opencv2/videoio.hpp>
-
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
 #include <string>
 #include <vector>
 
@@ -45,9 +44,9 @@ class ImageSource {
 class ReplaySource final : public ImageSource {
  public:
   struct Options {
-    std::string path{};     // folder or video file
-    double rate_hz = 5.0;   // paper §VI
-    bool loop = false;      // start again after the last frame
+    std::string path{};    // folder or video file
+    double rate_hz = 5.0;  // paper §VI
+    bool loop = false;     // start again after the last frame
     bool paced = true;
     engine::Status Validate() const;
   };

@@ -1,8 +1,7 @@
 #include "drivers/camera/panorama_snapshot.h"
 
-#include <opencv2/core.hpp>
-
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <utility>
 
 #include "drivers/camera/jpeg.h"
@@ -17,7 +16,8 @@ struct PanoramaSnapshot::Impl {
   cv::Mat full;
 };
 
-PanoramaSnapshot::PanoramaSnapshot(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+PanoramaSnapshot::PanoramaSnapshot(std::unique_ptr<Impl> impl)
+    : impl_(std::move(impl)) {}
 PanoramaSnapshot::~PanoramaSnapshot() = default;
 
 engine::Result<std::unique_ptr<PanoramaSnapshot>> PanoramaSnapshot::Create(
@@ -34,9 +34,9 @@ engine::Result<EncodedImage> PanoramaSnapshot::RenderJpeg(
   std::lock_guard<std::mutex> lock(impl_->mutex);
   const engine::Panorama& panorama = impl_->renderer.panorama();
   impl_->renderer.RenderPanorama(world_from_body, t_s, impl_->full);
-  const cv::Mat core = impl_->full(cv::Rect(panorama.options().overlap_px, 0,
-                                            panorama.core_width_px(),
-                                            panorama.height_px()));
+  const cv::Mat core =
+      impl_->full(cv::Rect(panorama.options().overlap_px, 0,
+                           panorama.core_width_px(), panorama.height_px()));
   return EncodeJpeg(core, "panorama snapshot");
 }
 

@@ -1,8 +1,7 @@
 #include "drivers/camera/vision_camera.h"
 
-#include <opencv2/core.hpp>
-
 #include <mutex>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <utility>
 
@@ -38,7 +37,8 @@ class VisionCamera final : public VisionCameraSource {
         if (!ring) return ring.error();
         options_.ring = *ring;
       }
-      Result<engine::VisionFrontEnd> f = engine::VisionFrontEnd::Create(options_);
+      Result<engine::VisionFrontEnd> f =
+          engine::VisionFrontEnd::Create(options_);
       if (!f) return f.error();
       front_end_.emplace(std::move(f).value());
     }
@@ -75,9 +75,10 @@ class VisionCamera final : public VisionCameraSource {
   // overlap (as PanoramaSnapshot crops the simulator's).
   void KeepPanorama() {
     const engine::Panorama& panorama = front_end_->panorama();
-    front_end_->panorama_image()(cv::Rect(panorama.options().overlap_px, 0,
-                                          panorama.core_width_px(),
-                                          panorama.height_px()))
+    front_end_
+        ->panorama_image()(cv::Rect(panorama.options().overlap_px, 0,
+                                    panorama.core_width_px(),
+                                    panorama.height_px()))
         .copyTo(spare_);
     std::lock_guard<std::mutex> lock(latest_mutex_);
     cv::swap(latest_, spare_);
@@ -91,7 +92,8 @@ Result<std::unique_ptr<VisionCameraSource>> OpenVisionCamera(
   engine::FrontEndOptions front_end;
   front_end.features.target_count = options.target_features;
   if (engine::Status s = front_end.features.Validate(); !s) return s.error();
-  const bool estimate = !options.panorama_input && options.calibration_json.empty();
+  const bool estimate =
+      !options.panorama_input && options.calibration_json.empty();
   if (!options.panorama_input && !estimate) {
     Result<engine::RingCalibration> ring =
         engine::ParseRingCalibration(options.calibration_json);
@@ -105,12 +107,12 @@ Result<std::unique_ptr<VisionCameraSource>> OpenVisionCamera(
     if (!c) return c.error();
     source = std::move(c).value();
   } else {
-    Result<std::unique_ptr<ReplaySource>> r = ReplaySource::Open(
-        {.path = options.input,
-         .rate_hz = options.rate_hz,
-         .loop = options.loop,
-         .paced = options.paced},
-        clock);
+    Result<std::unique_ptr<ReplaySource>> r =
+        ReplaySource::Open({.path = options.input,
+                            .rate_hz = options.rate_hz,
+                            .loop = options.loop,
+                            .paced = options.paced},
+                           clock);
     if (!r) return r.error();
     source = std::move(r).value();
   }

@@ -15,11 +15,11 @@
 namespace ltnav::drivers {
 
 struct VisionCameraOptions {
-  std::string input{};      // folder or video file; with `capture`, a device
-  bool capture = false;     // OpenCV capture device (V4L2 index or URL)
+  std::string input{};   // folder or video file; with `capture`, a device
+  bool capture = false;  // OpenCV capture device (V4L2 index or URL)
   double rate_hz = 5.0;
-  bool loop = false;        // replay only
-  bool paced = true;        // replay only: wait for each frame's time
+  bool loop = false;  // replay only
+  bool paced = true;  // replay only: wait for each frame's time
   // The ring calibration file's text (engine/vision/ring_calibration.h);
   // empty: estimated from the first frame.
   std::string calibration_json{};

@@ -1,18 +1,17 @@
 #include "drivers/p2os/p2os_base.h"
 
 #include <algorithm>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/serial_port.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
 #include <climits>
 #include <cmath>
 #include <deque>
 #include <functional>
 #include <mutex>
 #include <thread>
-
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/post.hpp>
-#include <boost/asio/serial_port.hpp>
-#include <boost/asio/steady_timer.hpp>
-#include <boost/asio/write.hpp>
 
 #include "drivers/command_deadman.h"
 #include "drivers/p2os/packet.h"
@@ -51,32 +50,38 @@ const char* P2osStateName(P2osState state) {
 }
 
 engine::Status P2osOptions::Validate() const {
-  if (device.empty()) return engine::InvalidArgument("device must not be empty", "/device");
+  if (device.empty())
+    return engine::InvalidArgument("device must not be empty", "/device");
   constexpr unsigned kBauds[] = {9600, 19200, 38400, 57600, 115200};
-  if (std::find(std::begin(kBauds), std::end(kBauds), baud) == std::end(kBauds)) {
+  if (std::find(std::begin(kBauds), std::end(kBauds), baud) ==
+      std::end(kBauds)) {
     return engine::InvalidArgument(
         "baud must be one of 9600, 19200, 38400, 57600, 115200, got " +
             std::to_string(baud),
         "/baud");
   }
   for (auto [name, v] : {std::pair{"command_timeout_ms", command_timeout},
-                         {"cycle_ms", cycle}, {"refresh_ms", refresh},
-                         {"pulse_ms", pulse}, {"sync_step_ms", sync_step},
+                         {"cycle_ms", cycle},
+                         {"refresh_ms", refresh},
+                         {"pulse_ms", pulse},
+                         {"sync_step_ms", sync_step},
                          {"sync_timeout_ms", sync_timeout},
                          {"sip_stale_ms", sip_stale},
                          {"sip_timeout_ms", sip_timeout},
                          {"reconnect_min_ms", reconnect_min},
                          {"reconnect_max_ms", reconnect_max}}) {
-    if (engine::Status s = engine::Require(v.count() > 0, name, "> 0", v.count());
+    if (engine::Status s =
+            engine::Require(v.count() > 0, name, "> 0", v.count());
         !s) {
       return s;
     }
   }
   if (sip_stale > sip_timeout) {
-    return engine::InvalidArgument("sip_stale_ms must be <= sip_timeout_ms, got " +
-                                       std::to_string(sip_stale.count()) + " > " +
-                                       std::to_string(sip_timeout.count()),
-                                   "/sip_stale_ms");
+    return engine::InvalidArgument(
+        "sip_stale_ms must be <= sip_timeout_ms, got " +
+            std::to_string(sip_stale.count()) + " > " +
+            std::to_string(sip_timeout.count()),
+        "/sip_stale_ms");
   }
   return engine::FirstError({
       engine::RequirePositive("params.max_speed_mps", params.max_speed_mps),
@@ -87,7 +92,12 @@ engine::Status P2osOptions::Validate() const {
 
 struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
   Impl(const P2osOptions& o, const Clock& c)
-      : options(o), clock(c), port(ioc), tick(ioc), retry(ioc), drain(ioc),
+      : options(o),
+        clock(c),
+        port(ioc),
+        tick(ioc),
+        retry(ioc),
+        drain(ioc),
         backoff(o.reconnect_min) {}
 
   // All below run on the io thread unless noted.
@@ -119,9 +129,9 @@ struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
   std::thread thread;
 
   mutable std::mutex mu;
-  P2osStatus status;            // guarded by mu
+  P2osStatus status;                                // guarded by mu
   CommandDeadman deadman{options.command_timeout};  // guarded by mu
-  bool estop_pending = false;                        // guarded by mu
+  bool estop_pending = false;                       // guarded by mu
   bool started = false;
 
   // io thread only.
@@ -149,14 +159,17 @@ void P2osBase::Impl::Open() {
   if (!ec) port.set_option(net::serial_port::baud_rate(options.baud), ec);
   if (!ec) port.set_option(net::serial_port::character_size(8), ec);
   if (!ec) {
-    port.set_option(net::serial_port::parity(net::serial_port::parity::none), ec);
-  }
-  if (!ec) {
-    port.set_option(net::serial_port::stop_bits(net::serial_port::stop_bits::one), ec);
+    port.set_option(net::serial_port::parity(net::serial_port::parity::none),
+                    ec);
   }
   if (!ec) {
     port.set_option(
-        net::serial_port::flow_control(net::serial_port::flow_control::none), ec);
+        net::serial_port::stop_bits(net::serial_port::stop_bits::one), ec);
+  }
+  if (!ec) {
+    port.set_option(
+        net::serial_port::flow_control(net::serial_port::flow_control::none),
+        ec);
   }
   if (ec) {
     boost::system::error_code ignored;
@@ -305,16 +318,17 @@ void P2osBase::Impl::Tick() {
       // STOP leave, then close and reconnect.
       const std::string reason =
           "no SIP from the robot for " +
-          std::to_string(std::chrono::duration_cast<milliseconds>(now - last_sip).count()) +
+          std::to_string(
+              std::chrono::duration_cast<milliseconds>(now - last_sip)
+                  .count()) +
           " ms";
       UpdateStatus([&](P2osStatus& st) {
         st.state = P2osState::kDisconnected;
         st.last_error = reason;
       });
       Send(CommandPacket(Command::kStop));
-      DrainThen(now + kDrainBudget, [self = shared_from_this(), reason] {
-        self->Lost(reason);
-      });
+      DrainThen(now + kDrainBudget,
+                [self = shared_from_this(), reason] { self->Lost(reason); });
     } else {
       if (now - last_sip > options.sip_stale) {
         // The robot stopped reporting: it may still hear us, so zero goes
@@ -324,21 +338,24 @@ void P2osBase::Impl::Tick() {
         UpdateStatus([&](P2osStatus& st) {
           if (!st.unresponsive) {
             st.unresponsive = true;
-            st.last_error = "no SIP from the robot for " +
-                            std::to_string(std::chrono::duration_cast<milliseconds>(
-                                               now - last_sip)
-                                               .count()) +
-                            " ms";
+            st.last_error =
+                "no SIP from the robot for " +
+                std::to_string(
+                    std::chrono::duration_cast<milliseconds>(now - last_sip)
+                        .count()) +
+                " ms";
           }
           deadman.Clear();
         });
       }
       if (send_estop) Send(CommandPacket(Command::kEStop));
-      const int vel = static_cast<int>(std::lround(
-          std::clamp(linear, -options.params.max_speed_mps, options.params.max_speed_mps) *
-          1000.0));
-      const int rvel = static_cast<int>(std::lround(engine::RadToDeg(std::clamp(
-          angular, -options.params.max_yaw_rate_radps, options.params.max_yaw_rate_radps))));
+      const int vel = static_cast<int>(
+          std::lround(std::clamp(linear, -options.params.max_speed_mps,
+                                 options.params.max_speed_mps) *
+                      1000.0));
+      const int rvel = static_cast<int>(std::lround(engine::RadToDeg(
+          std::clamp(angular, -options.params.max_yaw_rate_radps,
+                     options.params.max_yaw_rate_radps))));
       if (vel != sent_vel_mmps || rvel != sent_rvel_degps ||
           now - last_command >= options.refresh) {
         Send(IntCommandPacket(Command::kVel, vel));
@@ -380,29 +397,32 @@ void P2osBase::Impl::WriteNext() {
     return;
   }
   writing = true;
-  net::async_write(port, net::buffer(writes.front()),
-                   [self = shared_from_this()](boost::system::error_code ec, size_t) {
-                     if (self->stopping) return;
-                     if (ec) {
-                       self->writing = false;
-                       if (ec == net::error::operation_aborted) return;
-                       return self->Lost("serial write: " + ec.message());
-                     }
-                     self->writes.pop_front();
-                     self->WriteNext();
-                   });
+  net::async_write(
+      port, net::buffer(writes.front()),
+      [self = shared_from_this()](boost::system::error_code ec, size_t) {
+        if (self->stopping) return;
+        if (ec) {
+          self->writing = false;
+          if (ec == net::error::operation_aborted) return;
+          return self->Lost("serial write: " + ec.message());
+        }
+        self->writes.pop_front();
+        self->WriteNext();
+      });
 }
 
-void P2osBase::Impl::DrainThen(SteadyTime deadline, std::function<void()> then) {
+void P2osBase::Impl::DrainThen(SteadyTime deadline,
+                               std::function<void()> then) {
   if ((writes.empty() && !writing) || !port.is_open() || Now() >= deadline) {
     return then();
   }
   drain.expires_after(milliseconds(5));
-  drain.async_wait([self = shared_from_this(), deadline,
-                    then = std::move(then)](boost::system::error_code ec) mutable {
-    if (ec) return;
-    self->DrainThen(deadline, std::move(then));
-  });
+  drain.async_wait(
+      [self = shared_from_this(), deadline,
+       then = std::move(then)](boost::system::error_code ec) mutable {
+        if (ec) return;
+        self->DrainThen(deadline, std::move(then));
+      });
 }
 
 void P2osBase::Impl::Lost(const std::string& reason) {
@@ -506,8 +526,10 @@ void P2osBase::ReleaseEmergencyStop() {
 }
 
 engine::Status P2osBase::Send(const VelocityCommand& command) {
-  if (!std::isfinite(command.linear_mps) || !std::isfinite(command.angular_radps)) {
-    return engine::InvalidArgument("velocity command must be finite", "/velocity");
+  if (!std::isfinite(command.linear_mps) ||
+      !std::isfinite(command.angular_radps)) {
+    return engine::InvalidArgument("velocity command must be finite",
+                                   "/velocity");
   }
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
@@ -515,8 +537,8 @@ engine::Status P2osBase::Send(const VelocityCommand& command) {
       return engine::FailedPrecondition("emergency stop is latched");
     }
     if (impl_->status.state != P2osState::kConnected) {
-      return engine::FailedPrecondition(
-          std::string("robot base is ") + P2osStateName(impl_->status.state));
+      return engine::FailedPrecondition(std::string("robot base is ") +
+                                        P2osStateName(impl_->status.state));
     }
     if (impl_->status.unresponsive) {
       return engine::FailedPrecondition("robot base is unresponsive: " +
@@ -550,7 +572,8 @@ BaseHealth P2osBase::health() const {
   h.connects = s.connects;
   h.last_error = s.last_error;
   if (s.state == P2osState::kConnected) {
-    h.link = s.unresponsive ? BaseHealth::Link::kUnresponsive : BaseHealth::Link::kConnected;
+    h.link = s.unresponsive ? BaseHealth::Link::kUnresponsive
+                            : BaseHealth::Link::kConnected;
     if (s.unresponsive) h.state = "unresponsive";
     if (s.sips > 0) h.battery_v = s.battery_v;
   } else {

@@ -34,12 +34,12 @@ struct P2osOptions {
   std::chrono::milliseconds cycle{100};            // driver tick
   std::chrono::milliseconds refresh{500};  // resend an unchanged command
   std::chrono::milliseconds pulse{1000};   // keep-alive when nothing else sent
-  std::chrono::milliseconds sync_step{200};    // wait for each SYNC echo
-  std::chrono::milliseconds sync_timeout{3000};  // whole handshake
-  std::chrono::milliseconds sip_stale{250};     // no SIP -> zero velocity
-  std::chrono::milliseconds sip_timeout{1000};   // robot silent -> lost
-  std::chrono::milliseconds reconnect_min{250};  // first back-off
-  std::chrono::milliseconds reconnect_max{4000}; // back-off ceiling
+  std::chrono::milliseconds sync_step{200};       // wait for each SYNC echo
+  std::chrono::milliseconds sync_timeout{3000};   // whole handshake
+  std::chrono::milliseconds sip_stale{250};       // no SIP -> zero velocity
+  std::chrono::milliseconds sip_timeout{1000};    // robot silent -> lost
+  std::chrono::milliseconds reconnect_min{250};   // first back-off
+  std::chrono::milliseconds reconnect_max{4000};  // back-off ceiling
 
   // Names the field, value and rule.
   engine::Status Validate() const;
@@ -58,17 +58,17 @@ struct P2osStatus {
   bool unresponsive = false;  // connected, but no SIP for sip_stale
   bool estopped = false;
   std::string robot_name, robot_type, robot_subtype;  // from SYNC2
-  OdometryTracker::Pose pose;       // odometry frame = pose at connection
-  engine::Timestamp pose_stamp{};   // when the last SIP arrived
-  double linear_mps = 0.0;          // measured, from the wheel speeds
-  double angular_radps = 0.0;       // measured, from the wheel speeds
+  OdometryTracker::Pose pose;      // odometry frame = pose at connection
+  engine::Timestamp pose_stamp{};  // when the last SIP arrived
+  double linear_mps = 0.0;         // measured, from the wheel speeds
+  double angular_radps = 0.0;      // measured, from the wheel speeds
   double battery_v = 0.0;
   bool left_stall = false, right_stall = false, motors_enabled = false;
-  double commanded_linear_mps = 0.0;   // what was last sent to the robot
+  double commanded_linear_mps = 0.0;  // what was last sent to the robot
   double commanded_angular_radps = 0.0;
   uint64_t sips = 0, bad_checksums = 0, skipped_bytes = 0;
-  uint64_t connects = 0;       // successful handshakes
-  uint64_t open_attempts = 0;  // times the port was opened (or tried)
+  uint64_t connects = 0;          // successful handshakes
+  uint64_t open_attempts = 0;     // times the port was opened (or tried)
   uint64_t command_timeouts = 0;  // deadman firings
   std::string last_error;
 };

@@ -39,7 +39,8 @@ Bytes CommandPacket(Command command) {
 
 Bytes IntCommandPacket(Command command, int value) {
   const int magnitude = std::abs(value);
-  LTNAV_CHECK(magnitude <= 0xFFFF) << "argument " << value << " overflows 16 bits";
+  LTNAV_CHECK(magnitude <= 0xFFFF)
+      << "argument " << value << " overflows 16 bits";
   const uint8_t payload[] = {static_cast<uint8_t>(command),
                              value < 0 ? kArgNegInt : kArgInt,
                              static_cast<uint8_t>(magnitude & 0xFF),
@@ -83,7 +84,8 @@ std::optional<Bytes> PacketReader::Next() {
     }
     if (buffer_.size() - start_ < 3 + n) return std::nullopt;  // incomplete
     const std::span<const uint8_t> payload(p + 3, n - 2);
-    const uint16_t sent = static_cast<uint16_t>((p[3 + n - 2] << 8) | p[3 + n - 1]);
+    const uint16_t sent =
+        static_cast<uint16_t>((p[3 + n - 2] << 8) | p[3 + n - 1]);
     if (Checksum(payload) != sent) {
       // Skip only the header: a real packet may start inside this one.
       ++counters_.bad_checksum;

@@ -1,7 +1,8 @@
 #pragma once
 
 // P2OS/ARCOS serial packets (Pioneer robots), both directions:
-//   0xFA 0xFB | N | payload (N-2 bytes: command or type byte + args) | chk_hi chk_lo
+//   0xFA 0xFB | N | payload (N-2 bytes: command or type byte + args) | chk_hi
+//   chk_lo
 // N counts the payload and the two checksum bytes. The checksum sums the
 // payload as big-endian 16-bit words and XORs a last odd byte into the low
 // byte. Integer arguments are a type byte (ARGINT 0x3B positive, ARGNINT 0x1B

@@ -56,8 +56,8 @@ std::optional<StandardSip> ParseStandardSip(std::span<const uint8_t> p,
   return sip;
 }
 
-const OdometryTracker::Pose& OdometryTracker::Update(const StandardSip& sip,
-                                                     const RobotParams& params) {
+const OdometryTracker::Pose& OdometryTracker::Update(
+    const StandardSip& sip, const RobotParams& params) {
   if (!started_) {
     started_ = true;
     last_x_ = sip.x_raw;
@@ -68,8 +68,10 @@ const OdometryTracker::Pose& OdometryTracker::Update(const StandardSip& sip,
   }
   // The robot's x/y are in its own start frame; rotate into ours, which
   // starts at the yaw of the first SIP.
-  const double dx = WrappedDelta(sip.x_raw, last_x_) * params.dist_conv_mm / 1000.0;
-  const double dy = WrappedDelta(sip.y_raw, last_y_) * params.dist_conv_mm / 1000.0;
+  const double dx =
+      WrappedDelta(sip.x_raw, last_x_) * params.dist_conv_mm / 1000.0;
+  const double dy =
+      WrappedDelta(sip.y_raw, last_y_) * params.dist_conv_mm / 1000.0;
   last_x_ = sip.x_raw;
   last_y_ = sip.y_raw;
   const double c = std::cos(-yaw0_rad_);

@@ -18,15 +18,15 @@ struct RobotParams {
   // Wheel speed difference (mm/s) -> turn rate: ω = (r − l) · diff_conv / 2
   // (p2os's P3-DX value; 0.0056 ≈ 2 / a 357 mm wheel base).
   double diff_conv = 0.0056;
-  double max_speed_mps = 0.75;       // |VEL| clamp
+  double max_speed_mps = 0.75;                     // |VEL| clamp
   double max_yaw_rate_radps = 1.7453292519943295;  // 100 °/s, |RVEL| clamp
 };
 
 struct StandardSip {
-  bool moving = false;     // type 0x33 (moving) vs 0x32 (stopped)
-  uint16_t x_raw = 0;      // 15 bits, wraps
-  uint16_t y_raw = 0;      // 15 bits, wraps
-  double yaw_rad = 0.0;    // robot heading from its own odometry
+  bool moving = false;   // type 0x33 (moving) vs 0x32 (stopped)
+  uint16_t x_raw = 0;    // 15 bits, wraps
+  uint16_t y_raw = 0;    // 15 bits, wraps
+  double yaw_rad = 0.0;  // robot heading from its own odometry
   double left_wheel_mps = 0.0;
   double right_wheel_mps = 0.0;
   double battery_v = 0.0;
@@ -53,7 +53,10 @@ class OdometryTracker {
     double yaw_rad = 0.0;
   };
 
-  void Reset() { started_ = false; pose_ = {}; }
+  void Reset() {
+    started_ = false;
+    pose_ = {};
+  }
   const Pose& Update(const StandardSip& sip, const RobotParams& params);
   const Pose& pose() const { return pose_; }
 

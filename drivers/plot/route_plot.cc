@@ -295,7 +295,8 @@ engine::Result<std::vector<uint8_t>> EncodeRoutePlotPng(const RoutePlot& plot) {
   try {
     encoded = cv::imencode(".png", *image, png);
   } catch (const cv::Exception& e) {
-    return engine::Internal(std::string("cannot encode the plot as PNG: ") + e.what());
+    return engine::Internal(std::string("cannot encode the plot as PNG: ") +
+                            e.what());
   }
   if (!encoded) return engine::Internal("cannot encode the plot as PNG");
   return png;

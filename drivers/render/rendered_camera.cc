@@ -1,7 +1,6 @@
 #include "drivers/render/rendered_camera.h"
 
 #include <opencv2/core.hpp>
-
 #include <utility>
 
 #include "drivers/render/sim_renderer.h"

@@ -1,10 +1,9 @@
 #include "drivers/render/sim_renderer.h"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <utility>
 

@@ -25,9 +25,8 @@
 // ElevationAtRadius(ρ) and azimuth s·(φ − forward_image_angle); the mirror
 // disc lies on black, with the camera's dark reflection in its centre.
 
-#include <opencv2/core.hpp>
-
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "drivers/base.h"

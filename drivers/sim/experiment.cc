@@ -301,13 +301,12 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
     if (!step) return Prefixed("teach", step.error());
     // Scoring only: the route frame's yaw error against the truth.
     const double yaw_error_deg =
-        std::abs(std::remainder(
-            std::atan2(step->route_from_body(1, 0), step->route_from_body(0, 0)) -
-                (pose.yaw_rad - start.yaw_rad),
-            2.0 * std::numbers::pi)) *
+        std::abs(std::remainder(std::atan2(step->route_from_body(1, 0),
+                                           step->route_from_body(0, 0)) -
+                                    (pose.yaw_rad - start.yaw_rad),
+                                2.0 * std::numbers::pi)) *
         180.0 / std::numbers::pi;
-    if (step->viewframe_added)
-      drift_deg = std::max(drift_deg, yaw_error_deg);
+    if (step->viewframe_added) drift_deg = std::max(drift_deg, yaw_error_deg);
     last_drift_deg = yaw_error_deg;
     if (engine::Status s = base.Send(op.Command(pose)); !s)
       return Prefixed("teach base", s.error());
@@ -403,7 +402,8 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                  engine::RepeatDirection direction,
                                  uint64_t seed,
                                  const ExperimentOptions& options) {
-  return Repeat(world, taught, MapCut{trim_levels, std::nullopt, PruneMethod::kLevels},
+  return Repeat(world, taught,
+                MapCut{trim_levels, std::nullopt, PruneMethod::kLevels},
                 direction, seed, options);
 }
 
@@ -441,12 +441,11 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
           ? 0.0
           : *std::min_element(followable.effective_landmarks.begin(),
                               followable.effective_landmarks.end());
-  r.min_branch_landmarks =
-      followable.branch_landmarks.empty()
-          ? 0.0
-          : static_cast<double>(*std::min_element(
-                followable.branch_landmarks.begin(),
-                followable.branch_landmarks.end()));
+  r.min_branch_landmarks = followable.branch_landmarks.empty()
+                               ? 0.0
+                               : static_cast<double>(*std::min_element(
+                                     followable.branch_landmarks.begin(),
+                                     followable.branch_landmarks.end()));
   for (int k = 0; k < map.viewframe_count(); ++k) {
     r.viewframes_in_world.push_back(
         taught.route.WorldFromRoute(map.viewframe(k).position_in_route));
@@ -562,7 +561,8 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   r.teach_drift_deg = taught.drift_deg;
   if (taught.path_length_m > 0.0)
     r.viewframes_per_m = r.viewframes / taught.path_length_m;
-  if (taught.sim_time_s > 0.0) r.repeat_time_ratio = r.sim_time_s / taught.sim_time_s;
+  if (taught.sim_time_s > 0.0)
+    r.repeat_time_ratio = r.sim_time_s / taught.sim_time_s;
   r.wall_time_s = WallSecondsSince(wall_start);
   return r;
 }

@@ -14,8 +14,8 @@
 // the vision front-end can stand in for it.
 //
 // Frames: "world" is the world file's frame; the route frame is the body
-// frame at the first teach frame (drivers/README.md). Paths are stored in the world
-// frame, for plotting over the world's landmarks.
+// frame at the first teach frame (drivers/README.md). Paths are stored in the
+// world frame, for plotting over the world's landmarks.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -121,7 +121,6 @@ struct ExperimentOptions {
   // Names the field, the value and the rule.
   engine::Status Validate() const;
 };
-
 
 // The route frame of a run: the body frame at the first teach frame.
 struct RouteFrame {
@@ -250,9 +249,10 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
 // levels. Forward starts at the true start pose of teaching, reverse at its
 // true end pose, facing the way teaching drove, each moved by the start
 // offset (start_offset_m, start_yaw_rad; drawn from `seed`). The scene is
-// the world changed as options.change asks (ChangedWorld, from `seed`). kInvalidArgument for invalid
-// options or trim_levels outside [0, height); the Repeater's error otherwise.
-// Not reaching the goal is a result (goal_reached false), not an error.
+// the world changed as options.change asks (ChangedWorld, from `seed`).
+// kInvalidArgument for invalid options or trim_levels outside [0, height); the
+// Repeater's error otherwise. Not reaching the goal is a result (goal_reached
+// false), not an error.
 engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                  int trim_levels,
                                  engine::RepeatDirection direction,

@@ -56,8 +56,8 @@ engine::Status RobotOptions::Validate(const std::string& prefix) const {
       {"encoder_noise_stddev", encoder_noise_stddev},
   };
   for (const auto& [name, value] : fractions) {
-    if (engine::Status s = engine::RequireInRange(
-            name, value, engine::ClosedOpen(0.0, 0.2));
+    if (engine::Status s =
+            engine::RequireInRange(name, value, engine::ClosedOpen(0.0, 0.2));
         !s) {
       return internal::UnderPointer(prefix, s);
     }

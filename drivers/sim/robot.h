@@ -1,9 +1,9 @@
 #pragma once
 
 // A differential-drive base like the Pioneer-3DX (the P2OS/ARCOS
-// controller's behaviour, ARIA's P3-DX parameters): speed and turn-rate limits, acceleration limits,
-// a command timeout, wheel slip between the commanded and the true motion,
-// and wheel odometry with its own errors.
+// controller's behaviour, ARIA's P3-DX parameters): speed and turn-rate limits,
+// acceleration limits, a command timeout, wheel slip between the commanded and
+// the true motion, and wheel odometry with its own errors.
 
 #include <atomic>
 #include <chrono>
@@ -26,7 +26,8 @@ struct RobotOptions {
   double angular_decel_radps2 = engine::DegToRad(100.0);  // RotDecel
   double track_width_m = 0.33;  // distance between the wheels
   // No command for this long: the target becomes zero and the base brakes
-  // with its deceleration limits (the controller's own watchdog, as ARCOS does).
+  // with its deceleration limits (the controller's own watchdog, as ARCOS
+  // does).
   engine::Duration command_timeout = std::chrono::milliseconds(500);
   // Per-step wheel slip: the ground moves under each wheel by its travel
   // times (1 + N(0, slip_stddev)).

@@ -1,20 +1,19 @@
 #include "drivers/udp/udp_base.h"
 
-#include "drivers/command_deadman.h"
-#include "engine/common/validate.h"
-
 #include <algorithm>
 #include <array>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/udp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <sstream>
 #include <thread>
 
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/ip/udp.hpp>
-#include <boost/asio/post.hpp>
-#include <boost/asio/steady_timer.hpp>
+#include "drivers/command_deadman.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::drivers::udp {
 namespace {
@@ -32,8 +31,8 @@ engine::Status UdpBaseOptions::Validate() const {
   boost::system::error_code ec;
   net::ip::make_address(host, ec);
   if (ec) {
-    return engine::InvalidArgument("host must be an IP address, got '" + host + "'",
-                                   "/host");
+    return engine::InvalidArgument(
+        "host must be an IP address, got '" + host + "'", "/host");
   }
   return engine::FirstError({
       engine::RequireInRange("port", port, 1, 65535),
@@ -47,10 +46,12 @@ engine::Status UdpBaseOptions::Validate() const {
   });
 }
 
-std::string FormatCmdVel(uint64_t seq, double linear_mps, double angular_radps) {
+std::string FormatCmdVel(uint64_t seq, double linear_mps,
+                         double angular_radps) {
   char line[96];
   std::snprintf(line, sizeof(line), "CMDVEL %llu %.6f %.6f\n",
-                static_cast<unsigned long long>(seq), linear_mps, angular_radps);
+                static_cast<unsigned long long>(seq), linear_mps,
+                angular_radps);
   return line;
 }
 
@@ -60,7 +61,8 @@ std::optional<UdpOdometry> ParseOdom(const std::string& datagram) {
   std::string tag;
   UdpOdometry o;
   if (!(in >> tag) || tag != "ODOM") return std::nullopt;
-  if (!(in >> o.seq >> o.x_m >> o.y_m >> o.yaw_rad >> o.linear_mps >> o.angular_radps)) {
+  if (!(in >> o.seq >> o.x_m >> o.y_m >> o.yaw_rad >> o.linear_mps >>
+        o.angular_radps)) {
     return std::nullopt;
   }
   std::string rest;
@@ -93,7 +95,7 @@ struct UdpBase::Impl : std::enable_shared_from_this<UdpBase::Impl> {
   bool stopping = false;       // io thread only
 
   mutable std::mutex mu;
-  UdpBaseStatus status;                              // guarded by mu
+  UdpBaseStatus status;                             // guarded by mu
   CommandDeadman deadman{options.command_timeout};  // guarded by mu
 };
 
@@ -118,7 +120,8 @@ void UdpBase::Impl::Tick() {
   {
     std::lock_guard<std::mutex> lock(mu);
     const CommandDeadman::Command c = deadman.Current(now);
-    linear = std::clamp(c.linear_mps, -options.max_speed_mps, options.max_speed_mps);
+    linear =
+        std::clamp(c.linear_mps, -options.max_speed_mps, options.max_speed_mps);
     angular = std::clamp(c.angular_radps, -options.max_yaw_rate_radps,
                          options.max_yaw_rate_radps);
     status.command_timeouts = deadman.timeouts();
@@ -167,10 +170,12 @@ engine::Status UdpBase::Start() {
   if (engine::Status s = impl_->options.Validate(); !s) return s;
   if (impl_->thread.joinable()) return {};
   boost::system::error_code ec;
-  impl_->robot = udp::endpoint(net::ip::make_address(impl_->options.host),
-                               static_cast<unsigned short>(impl_->options.port));
+  impl_->robot =
+      udp::endpoint(net::ip::make_address(impl_->options.host),
+                    static_cast<unsigned short>(impl_->options.port));
   impl_->socket.open(impl_->robot.protocol(), ec);
-  if (ec) return engine::Unavailable("cannot open a UDP socket: " + ec.message());
+  if (ec)
+    return engine::Unavailable("cannot open a UDP socket: " + ec.message());
   net::post(impl_->ioc, [self = impl_] {
     self->Receive();
     self->Tick();
@@ -216,8 +221,10 @@ void UdpBase::ReleaseEmergencyStop() {
 }
 
 engine::Status UdpBase::Send(const VelocityCommand& command) {
-  if (!std::isfinite(command.linear_mps) || !std::isfinite(command.angular_radps)) {
-    return engine::InvalidArgument("velocity command must be finite", "/velocity");
+  if (!std::isfinite(command.linear_mps) ||
+      !std::isfinite(command.angular_radps)) {
+    return engine::InvalidArgument("velocity command must be finite",
+                                   "/velocity");
   }
   {
     std::lock_guard<std::mutex> lock(impl_->mu);
@@ -232,7 +239,8 @@ engine::Status UdpBase::Send(const VelocityCommand& command) {
 engine::Result<Odometry> UdpBase::ReadOdometry() {
   std::lock_guard<std::mutex> lock(impl_->mu);
   if (!impl_->status.odometry) {
-    return engine::Unavailable("no odometry from the robot at " + impl_->options.host);
+    return engine::Unavailable("no odometry from the robot at " +
+                               impl_->options.host);
   }
   const UdpOdometry& o = *impl_->status.odometry;
   Odometry odometry;
@@ -258,7 +266,8 @@ BaseHealth UdpBase::health() const {
   } else {
     h.link = BaseHealth::Link::kNeverConnected;
     h.state = "waiting for odometry";
-    if (h.last_error.empty()) h.last_error = "no ODOM from " + impl_->options.host + " yet";
+    if (h.last_error.empty())
+      h.last_error = "no ODOM from " + impl_->options.host + " yet";
   }
   return h;
 }

@@ -4,7 +4,8 @@
 // cmd_vel-style text datagram to the robot at 10 Hz, odometry datagrams back.
 // The wire format (drivers/README.md):
 //   to the robot:   "CMDVEL <seq> <linear_mps> <angular_radps>\n"
-//   from the robot: "ODOM <seq> <x_m> <y_m> <yaw_rad> <linear_mps> <angular_radps>\n"
+//   from the robot: "ODOM <seq> <x_m> <y_m> <yaw_rad> <linear_mps>
+//   <angular_radps>\n"
 // <seq> counts up from 1; numbers are decimal, '.' as separator. Safe by
 // default: a velocity not renewed within `command_timeout` is sent as zero,
 // an emergency stop latches zero until released, Stop() sends zero last.
@@ -26,7 +27,7 @@ struct UdpBaseOptions {
   std::string host = "127.0.0.1";  // IP literal of the robot
   int port = 0;
   std::chrono::milliseconds command_timeout{500};
-  std::chrono::milliseconds period{100};  // one CMDVEL per period
+  std::chrono::milliseconds period{100};             // one CMDVEL per period
   std::chrono::milliseconds odometry_timeout{1000};  // no ODOM -> stale
   double max_speed_mps = 0.75;
   double max_yaw_rate_radps = 1.7453292519943295;  // 100 °/s
@@ -46,7 +47,7 @@ std::optional<UdpOdometry> ParseOdom(const std::string& datagram);
 
 struct UdpBaseStatus {
   bool estopped = false;
-  double commanded_linear_mps = 0.0;   // last sent
+  double commanded_linear_mps = 0.0;  // last sent
   double commanded_angular_radps = 0.0;
   uint64_t sent = 0;
   uint64_t command_timeouts = 0;

@@ -1,11 +1,9 @@
 #include "drivers/vision_tools/image_pair_estimate.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
-
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <utility>
 #include <vector>
 
@@ -28,25 +26,31 @@ engine::Result<engine::RingCalibration> CalibrateRingImage(
 
   // The image with the rim circles, at most kPreviewWidthPx wide.
   constexpr int kPreviewWidthPx = 1024;
-  const double s = std::min(1.0, static_cast<double>(kPreviewWidthPx) / image.cols);
+  const double s =
+      std::min(1.0, static_cast<double>(kPreviewWidthPx) / image.cols);
   cv::Mat shown;
-  cv::resize(image, shown, cv::Size(), s, s, s < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::resize(image, shown, cv::Size(), s, s,
+             s < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
   // Continuous coordinates -> OpenCV's, in 1/16 px (cv::circle's shift 4).
   const auto fixed = [&](double v) {
     return static_cast<int>(std::lround((v * s - 0.5) * 16.0));
   };
   const cv::Point centre(fixed(ring->centre_x_px), fixed(ring->centre_y_px));
-  const int thickness = std::max(1, static_cast<int>(std::lround(2.0 * shown.cols / 800.0)));
-  cv::circle(shown, centre, static_cast<int>(std::lround(ring->outer_radius_px * s * 16.0)),
+  const int thickness =
+      std::max(1, static_cast<int>(std::lround(2.0 * shown.cols / 800.0)));
+  cv::circle(shown, centre,
+             static_cast<int>(std::lround(ring->outer_radius_px * s * 16.0)),
              cv::Scalar(0, 255, 0), thickness, cv::LINE_AA, 4);
-  cv::circle(shown, centre, static_cast<int>(std::lround(ring->inner_radius_px * s * 16.0)),
+  cv::circle(shown, centre,
+             static_cast<int>(std::lround(ring->inner_radius_px * s * 16.0)),
              cv::Scalar(0, 0, 255), thickness, cv::LINE_AA, 4);
-  cv::drawMarker(shown, cv::Point(centre.x / 16, centre.y / 16), cv::Scalar(0, 255, 255),
-                 cv::MARKER_CROSS, 20, thickness);
+  cv::drawMarker(shown, cv::Point(centre.x / 16, centre.y / 16),
+                 cv::Scalar(0, 255, 255), cv::MARKER_CROSS, 20, thickness);
   // The unwarped panorama core below, as wide as the image.
   engine::FrontEndOptions options;
   options.ring = *ring;
-  engine::Result<engine::VisionFrontEnd> front_end = engine::VisionFrontEnd::Create(options);
+  engine::Result<engine::VisionFrontEnd> front_end =
+      engine::VisionFrontEnd::Create(options);
   if (!front_end) return front_end.error();
   if (engine::Status st = front_end->Unwarp(image); !st) return st.error();
   const engine::Panorama& p = front_end->panorama();
@@ -63,18 +67,21 @@ engine::Result<engine::RingCalibration> CalibrateRingImage(
       return engine::Internal("cannot write preview " + preview_path);
     }
   } catch (const cv::Exception& e) {
-    return engine::Internal("cannot write preview " + preview_path + ": " + e.what());
+    return engine::Internal("cannot write preview " + preview_path + ": " +
+                            e.what());
   }
   return ring;
 }
 
 engine::Result<ImagePairEstimate> EstimateImagePair(
     const ImagePairOptions& options) {
-  const cv::Mat reference = cv::imread(options.reference_path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat reference =
+      cv::imread(options.reference_path, cv::IMREAD_GRAYSCALE);
   if (reference.empty()) {
     return engine::NotFound("cannot read image " + options.reference_path);
   }
-  const cv::Mat current = cv::imread(options.current_path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat current =
+      cv::imread(options.current_path, cv::IMREAD_GRAYSCALE);
   if (current.empty()) {
     return engine::NotFound("cannot read image " + options.current_path);
   }
@@ -99,10 +106,11 @@ engine::Result<ImagePairEstimate> EstimateImagePair(
   if (!b) return b.error();
 
   std::vector<engine::BearingMatch> matches;
-  for (const engine::DescriptorMatch& m :
-       engine::MatchLandmarks(a->landmarks, b->landmarks, engine::MatchOptions{})) {
+  for (const engine::DescriptorMatch& m : engine::MatchLandmarks(
+           a->landmarks, b->landmarks, engine::MatchOptions{})) {
     engine::BearingMatch match;
-    match.bearing_in_reference = a->landmarks[m.reference_index].bearing_in_body;
+    match.bearing_in_reference =
+        a->landmarks[m.reference_index].bearing_in_body;
     match.bearing_in_current = b->landmarks[m.current_index].bearing_in_body;
     matches.push_back(match);
   }

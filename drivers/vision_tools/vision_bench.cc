@@ -1,10 +1,9 @@
 #include "drivers/vision_tools/vision_bench.h"
 
-#include <opencv2/core/utility.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 #include <utility>
 
 #include "drivers/camera/image_source.h"
@@ -69,8 +68,9 @@ Cropped CropToRing(const cv::Mat& image, const engine::RingCalibration& ring,
 
 // The ring images of options.input_dir, preloaded (the benchmark times the
 // pipeline, not the disk), with their calibration in `front_end_options`.
-Result<std::vector<cv::Mat>> LoadFolder(const VisionBenchOptions& options,
-                                        engine::FrontEndOptions& front_end_options) {
+Result<std::vector<cv::Mat>> LoadFolder(
+    const VisionBenchOptions& options,
+    engine::FrontEndOptions& front_end_options) {
   std::vector<cv::Mat> images;
   ManualClock replay_clock;
   Result<std::unique_ptr<ReplaySource>> source = ReplaySource::Open(
@@ -192,7 +192,8 @@ Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
     }
     front_end_options.ring = ring;
   } else {
-    Result<std::vector<cv::Mat>> loaded = LoadFolder(options, front_end_options);
+    Result<std::vector<cv::Mat>> loaded =
+        LoadFolder(options, front_end_options);
     if (!loaded) return loaded.error();
     images = std::move(loaded).value();
   }
@@ -224,7 +225,8 @@ Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
     bearings.clear();
     for (const engine::DescriptorMatch& d : m) {
       engine::BearingMatch b;
-      b.bearing_in_reference = previous.landmarks[d.reference_index].bearing_in_body;
+      b.bearing_in_reference =
+          previous.landmarks[d.reference_index].bearing_in_body;
       b.bearing_in_current = current.landmarks[d.current_index].bearing_in_body;
       bearings.push_back(b);
     }
@@ -240,7 +242,8 @@ Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
     total.push_back(Ms(t0, t5));
     features.push_back(static_cast<double>(previous.landmarks.size()));
     matches.push_back(static_cast<double>(m.size()));
-    far.push_back(e.has_value() ? static_cast<double>(e->far_inliers.size()) : 0.0);
+    far.push_back(e.has_value() ? static_cast<double>(e->far_inliers.size())
+                                : 0.0);
   }
 
   VisionBenchReport r;
@@ -249,8 +252,8 @@ Result<VisionBenchReport> RunVisionBench(const VisionBenchOptions& options,
   r.image_height_px = images.front().rows;
   r.panorama_width_px = front_end.panorama().width_px();
   r.panorama_height_px = front_end.panorama().height_px();
-  r.median = {Median(unwarp),   Median(detect),   Median(describe),
-              Median(match),    Median(estimate), Median(total)};
+  r.median = {Median(unwarp), Median(detect),   Median(describe),
+              Median(match),  Median(estimate), Median(total)};
   r.fps = r.median.total_ms > 0.0 ? 1e3 / r.median.total_ms : 0.0;
   r.median_features = Median(features);
   r.median_matches = Median(matches);

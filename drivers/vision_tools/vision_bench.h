@@ -15,7 +15,7 @@
 namespace ltnav::drivers {
 
 struct VisionBenchOptions {
-  std::string input_dir{};         // ring images (name order)
+  std::string input_dir{};  // ring images (name order)
   // Instead of input_dir: a world file. Its first teach path is driven in
   // the simulator and each frame rendered as a 474×474 ring image
   // (SimRenderer, with its exact calibration), preloaded before timing.
@@ -24,8 +24,8 @@ struct VisionBenchOptions {
   // Each ring image is cropped to its rim's square and resized to this many
   // pixels a side (0: used as is; ignored with a calibration).
   int ring_size_px = 474;
-  int frames = 200;          // frames timed (images are cycled)
-  int warmup_frames = 5;     // run first, not timed
+  int frames = 200;       // frames timed (images are cycled)
+  int warmup_frames = 5;  // run first, not timed
   int target_features = 500;
   engine::Status Validate() const;
 };
@@ -41,7 +41,7 @@ struct VisionStageTimes {
 
 struct VisionBenchReport {
   int frames = 0;
-  int image_width_px = 0;   // as fed to the pipeline
+  int image_width_px = 0;  // as fed to the pipeline
   int image_height_px = 0;
   int panorama_width_px = 0;
   int panorama_height_px = 0;
@@ -51,7 +51,7 @@ struct VisionBenchReport {
   double median_matches = 0.0;
   double median_far_inliers = 0.0;
   int final_threshold = 0;
-  int distinct_images = 0;  // loaded or rendered, cycled over the frames
+  int distinct_images = 0;        // loaded or rendered, cycled over the frames
   double median_render_ms = 0.0;  // render mode: per ring image (not in fps)
 };
 

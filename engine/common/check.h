@@ -3,7 +3,8 @@
 // LTNAV_CHECK(cond) << "context " << value;  — for bugs (broken invariants),
 // always on, in every build type. On failure the message goes to stderr, the
 // installed handler runs (`ltnav serve` installs one that engages the robot
-// base's emergency stop: server/check_stop.h), then the process aborts. Expected failures are values (engine/common/result.h), never checks.
+// base's emergency stop: server/check_stop.h), then the process aborts.
+// Expected failures are values (engine/common/result.h), never checks.
 
 #include <sstream>
 #include <string>
@@ -42,8 +43,9 @@ struct Voidify {
 }  // namespace internal
 }  // namespace ltnav::engine
 
-#define LTNAV_CHECK(condition)                  \
-  (condition) ? (void)0                         \
-              : ::ltnav::engine::internal::Voidify() & \
-                    ::ltnav::engine::internal::CheckFailure(__FILE__, __LINE__, #condition) \
+#define LTNAV_CHECK(condition)                               \
+  (condition) ? (void)0                                      \
+              : ::ltnav::engine::internal::Voidify() &       \
+                    ::ltnav::engine::internal::CheckFailure( \
+                        __FILE__, __LINE__, #condition)      \
                         .stream()

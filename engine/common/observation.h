@@ -1,8 +1,8 @@
 #pragma once
 
-// What a camera frame gives the engine (engine/README.md): landmarks seen from the
-// robot, each a bearing in the body frame plus a binary descriptor. Produced
-// by the vision front-end from real images, or by the simulator.
+// What a camera frame gives the engine (engine/README.md): landmarks seen from
+// the robot, each a bearing in the body frame plus a binary descriptor.
+// Produced by the vision front-end from real images, or by the simulator.
 
 #include <array>
 #include <cstdint>

@@ -1,8 +1,9 @@
 #pragma once
 
-// Expected failures as values (engine/README.md): a Result<T> holds either a T or an
-// Error that says what went wrong, which value and which rule. Bugs are not
-// Results: they stop the program through LTNAV_CHECK (engine/common/check.h).
+// Expected failures as values (engine/README.md): a Result<T> holds either a T
+// or an Error that says what went wrong, which value and which rule. Bugs are
+// not Results: they stop the program through LTNAV_CHECK
+// (engine/common/check.h).
 
 #include <optional>
 #include <string>
@@ -55,7 +56,7 @@ inline Error Internal(std::string message) {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : storage_(std::move(value)) {}  // NOLINT: implicit
+  Result(T value) : storage_(std::move(value)) {}      // NOLINT: implicit
   Result(Error error) : storage_(std::move(error)) {}  // NOLINT: implicit
 
   bool has_value() const { return storage_.index() == 0; }

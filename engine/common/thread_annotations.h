@@ -10,7 +10,8 @@
 //   mutable Mutex mu_;
 //   int count_ LTNAV_GUARDED_BY(mu_) = 0;
 //   void Bump() LTNAV_REQUIRES(mu_);    // caller holds mu_
-//   int Read() const LTNAV_EXCLUDES(mu_) { MutexLock lock(mu_); return count_; }
+//   int Read() const LTNAV_EXCLUDES(mu_) { MutexLock lock(mu_); return count_;
+//   }
 //
 // A condition variable waits through MutexLock::Wait / WaitFor; the
 // predicate reads guarded members, so it says it holds the lock:
@@ -30,12 +31,17 @@
 #define LTNAV_SCOPED_CAPABILITY LTNAV_THREAD_ANNOTATION(scoped_lockable)
 #define LTNAV_GUARDED_BY(x) LTNAV_THREAD_ANNOTATION(guarded_by(x))
 #define LTNAV_PT_GUARDED_BY(x) LTNAV_THREAD_ANNOTATION(pt_guarded_by(x))
-#define LTNAV_REQUIRES(...) LTNAV_THREAD_ANNOTATION(requires_capability(__VA_ARGS__))
+#define LTNAV_REQUIRES(...) \
+  LTNAV_THREAD_ANNOTATION(requires_capability(__VA_ARGS__))
 #define LTNAV_EXCLUDES(...) LTNAV_THREAD_ANNOTATION(locks_excluded(__VA_ARGS__))
-#define LTNAV_ACQUIRE(...) LTNAV_THREAD_ANNOTATION(acquire_capability(__VA_ARGS__))
-#define LTNAV_RELEASE(...) LTNAV_THREAD_ANNOTATION(release_capability(__VA_ARGS__))
-#define LTNAV_TRY_ACQUIRE(...) LTNAV_THREAD_ANNOTATION(try_acquire_capability(__VA_ARGS__))
-#define LTNAV_NO_THREAD_SAFETY_ANALYSIS LTNAV_THREAD_ANNOTATION(no_thread_safety_analysis)
+#define LTNAV_ACQUIRE(...) \
+  LTNAV_THREAD_ANNOTATION(acquire_capability(__VA_ARGS__))
+#define LTNAV_RELEASE(...) \
+  LTNAV_THREAD_ANNOTATION(release_capability(__VA_ARGS__))
+#define LTNAV_TRY_ACQUIRE(...) \
+  LTNAV_THREAD_ANNOTATION(try_acquire_capability(__VA_ARGS__))
+#define LTNAV_NO_THREAD_SAFETY_ANALYSIS \
+  LTNAV_THREAD_ANNOTATION(no_thread_safety_analysis)
 
 namespace ltnav {
 
@@ -66,8 +72,8 @@ class LTNAV_SCOPED_CAPABILITY MutexLock {
   }
   // False when `timeout` passed with `ready` still false.
   template <class Rep, class Period, class Predicate>
-  bool WaitFor(std::condition_variable& cv, std::chrono::duration<Rep, Period> timeout,
-               Predicate ready) {
+  bool WaitFor(std::condition_variable& cv,
+               std::chrono::duration<Rep, Period> timeout, Predicate ready) {
     return cv.wait_for(lock_, timeout, ready);
   }
 

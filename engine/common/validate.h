@@ -3,7 +3,8 @@
 // The rules every Options::Validate() checks, written once, with one number
 // format. Each Require* returns OkStatus() or an InvalidArgument whose message
 // is "<field> must be <rule>, got <value>" and whose pointer is "/<field>"
-// (a '.' in the field becomes a '/': "zinf.min_matches" -> "/zinf/min_matches").
+// (a '.' in the field becomes a '/': "zinf.min_matches" ->
+// "/zinf/min_matches").
 //
 //   return FirstError({
 //       RequirePositive("bearing_noise_rad", bearing_noise_rad),
@@ -53,10 +54,16 @@ struct Range {
     return r;
   }
 };
-inline Range Closed(double lo, double hi) { return {lo, hi, false, false, {}, {}}; }
+inline Range Closed(double lo, double hi) {
+  return {lo, hi, false, false, {}, {}};
+}
 inline Range Open(double lo, double hi) { return {lo, hi, true, true, {}, {}}; }
-inline Range OpenClosed(double lo, double hi) { return {lo, hi, true, false, {}, {}}; }
-inline Range ClosedOpen(double lo, double hi) { return {lo, hi, false, true, {}, {}}; }
+inline Range OpenClosed(double lo, double hi) {
+  return {lo, hi, true, false, {}, {}};
+}
+inline Range ClosedOpen(double lo, double hi) {
+  return {lo, hi, false, true, {}, {}};
+}
 
 // "/a/b" for "a.b".
 std::string FieldPointer(std::string_view field);
@@ -67,8 +74,8 @@ std::string FieldPointer(std::string_view field);
 Error Violation(std::string_view field, std::string_view rule,
                 std::string_view got);
 template <typename T>
-  requires std::is_arithmetic_v<T>
-Error Violation(std::string_view field, std::string_view rule, T got) {
+requires std::is_arithmetic_v<T> Error Violation(std::string_view field,
+                                                 std::string_view rule, T got) {
   return Violation(field, rule, std::string_view(FormatNumber(got)));
 }
 
@@ -95,8 +102,8 @@ Status RequireIntegerInRange(std::string_view field, std::intmax_t v,
 
 // v >= min; for a double also finite.
 template <typename T>
-  requires std::is_arithmetic_v<T>
-Status RequireAtLeast(std::string_view field, T v, std::type_identity_t<T> min) {
+requires std::is_arithmetic_v<T> Status
+RequireAtLeast(std::string_view field, T v, std::type_identity_t<T> min) {
   if constexpr (std::is_floating_point_v<T>) {
     return internal::RequireAtLeastDouble(field, v, min);
   } else {

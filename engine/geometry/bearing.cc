@@ -1,10 +1,9 @@
 #include "engine/geometry/bearing.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "engine/common/angles.h"
 #include "engine/common/check.h"

@@ -27,10 +27,12 @@ Status Panorama::Options::Validate() const {
   }
   const double columns = 2.0 * kPi / resolution_rad;
   if (std::abs(columns - std::round(columns)) > kWholeColumnsTolPx) {
-    return InvalidArgument("resolution_rad must divide 2π into whole columns, "
-                           "got " + FormatNumber(resolution_rad) + " (" +
-                               FormatNumber(columns) + " columns)",
-                           "/resolution_rad");
+    return InvalidArgument(
+        "resolution_rad must divide 2π into whole columns, "
+        "got " +
+            FormatNumber(resolution_rad) + " (" + FormatNumber(columns) +
+            " columns)",
+        "/resolution_rad");
   }
   const int core = static_cast<int>(std::lround(columns));
   return FirstError({

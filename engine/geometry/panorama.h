@@ -1,7 +1,7 @@
 #pragma once
 
-// Panorama pixels <-> bearings (engine/README.md). An unwarped omnidirectional image
-// maps column to azimuth and row to elevation at one fixed angular
+// Panorama pixels <-> bearings (engine/README.md). An unwarped omnidirectional
+// image maps column to azimuth and row to elevation at one fixed angular
 // resolution. Azimuth falls from left to right, so the robot's left is on the
 // image's left: the centre column of the core looks forward (+x), the left
 // edge of the core looks back (azimuth +π) and the right edge of the core

@@ -1,8 +1,8 @@
 #pragma once
 
 // The Landmark-Tree map (paper §III, §IV last paragraphs, §V-A, Fig. 2–3;
-// engine/README.md). A tree of nodes holding landmarks; viewframes in travel order,
-// each the branch from the root to its end node. Upper nodes hold the
+// engine/README.md). A tree of nodes holding landmarks; viewframes in travel
+// order, each the branch from the root to its end node. Upper nodes hold the
 // persistent, far landmarks; lower nodes the local, short-lived ones, so
 // pruning the lowest level removes local detail first.
 
@@ -86,9 +86,9 @@ class LtMap {
   static Result<LtMap> FromSnapshot(const LtMapSnapshot& snapshot);
 
   // --- Teaching -----------------------------------------------------------
-  // Adds viewframe k from the landmarks tracked now (engine/README.md): landmarks
-  // still tracked keep their nodes, the branch is cut below the deepest
-  // alive node and the other landmarks form a new node there. With a
+  // Adds viewframe k from the landmarks tracked now (engine/README.md):
+  // landmarks still tracked keep their nodes, the branch is cut below the
+  // deepest alive node and the other landmarks form a new node there. With a
   // budget, prunes afterwards. Fails with kInvalidArgument on a zero or
   // repeated track id or a non-unit bearing, kFailedPrecondition after
   // FinishTeach or when the budget cannot hold even the smallest map; the

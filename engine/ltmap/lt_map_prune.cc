@@ -1,6 +1,6 @@
-// Pruning of the LT-map (paper §V-A, Fig. 3; engine/README.md): remove the lowest
-// level, shift the endpoints' landmarks up, merge viewframes that meet, merge
-// away viewframes too short for homing, compress single-child chains.
+// Pruning of the LT-map (paper §V-A, Fig. 3; engine/README.md): remove the
+// lowest level, shift the endpoints' landmarks up, merge viewframes that meet,
+// merge away viewframes too short for homing, compress single-child chains.
 
 #include <algorithm>
 #include <cstddef>

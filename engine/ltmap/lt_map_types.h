@@ -1,8 +1,9 @@
 #pragma once
 
-// Plain data of the Landmark-Tree map (paper §III, engine/README.md): landmarks,
-// viewframes and the byte accounting every caller (pruner, API, benchmarks)
-// uses. Values only; the tree itself lives in engine/ltmap/lt_map.h.
+// Plain data of the Landmark-Tree map (paper §III, engine/README.md):
+// landmarks, viewframes and the byte accounting every caller (pruner, API,
+// benchmarks) uses. Values only; the tree itself lives in
+// engine/ltmap/lt_map.h.
 
 #include <Eigen/Core>
 #include <cstdint>

@@ -33,8 +33,7 @@ std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
                                   int sectors) {
   std::vector<std::vector<int32_t>> by_sector(sectors);
   for (std::size_t i = 0; i < landmarks.size(); ++i) {
-    by_sector[Sector(landmarks[i], sectors)].push_back(
-        static_cast<int32_t>(i));
+    by_sector[Sector(landmarks[i], sectors)].push_back(static_cast<int32_t>(i));
   }
   for (std::vector<int32_t>& s : by_sector) {
     std::stable_sort(s.begin(), s.end(), [&values](int32_t a, int32_t b) {
@@ -71,10 +70,9 @@ Status ValueOptions::Validate() const {
                            "/search_viewframes");
   }
   if (!(near_parallax_rad_per_viewframe > 0.0)) {
-    return InvalidArgument(
-        "near_parallax_rad_per_viewframe must be > 0, got " +
-            std::to_string(near_parallax_rad_per_viewframe),
-        "/near_parallax_rad_per_viewframe");
+    return InvalidArgument("near_parallax_rad_per_viewframe must be > 0, got " +
+                               std::to_string(near_parallax_rad_per_viewframe),
+                           "/near_parallax_rad_per_viewframe");
   }
   if (!(unknown_homing_value >= 0.0 && unknown_homing_value <= 1.0)) {
     return InvalidArgument("unknown_homing_value must be in [0, 1], got " +
@@ -82,9 +80,9 @@ Status ValueOptions::Validate() const {
                            "/unknown_homing_value");
   }
   if (azimuth_sectors < 1) {
-    return InvalidArgument("azimuth_sectors must be >= 1, got " +
-                               std::to_string(azimuth_sectors),
-                           "/azimuth_sectors");
+    return InvalidArgument(
+        "azimuth_sectors must be >= 1, got " + std::to_string(azimuth_sectors),
+        "/azimuth_sectors");
   }
   if (homing_floor < 0) {
     return InvalidArgument(
@@ -144,8 +142,8 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
     const std::span<const Landmark> here = map.node_landmarks(n);
     if (here.empty()) continue;
     for (int c = n + 1; c < nodes; ++c) {
-      if (born[c] <= born[n] ||
-          born[c] > born[n] + options.search_viewframes || !is_below(c, n)) {
+      if (born[c] <= born[n] || born[c] > born[n] + options.search_viewframes ||
+          !is_below(c, n)) {
         continue;
       }
       const std::span<const Landmark> below = map.node_landmarks(c);
@@ -183,12 +181,11 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
     const int span = std::max(1, last[n] - born[n] + 1);
     for (std::size_t i = 0; i < out.nodes[n].size(); ++i) {
       LandmarkValue& v = out.nodes[n][i];
-      v.homing =
-          std::isnan(v.parallax_rad)
-              ? options.unknown_homing_value
-              : std::clamp(v.parallax_rad / v.parallax_viewframes /
-                               options.near_parallax_rad_per_viewframe,
-                           0.0, 1.0);
+      v.homing = std::isnan(v.parallax_rad)
+                     ? options.unknown_homing_value
+                     : std::clamp(v.parallax_rad / v.parallax_viewframes /
+                                      options.near_parallax_rad_per_viewframe,
+                                  0.0, 1.0);
       v.valid_until_viewframe = valid_until[n][i];
       const int valid = std::max(1, valid_until[n][i] - born[n] + 1);
       v.rotation = std::clamp(static_cast<double>(valid) / span, 0.0, 1.0);
@@ -234,8 +231,8 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   int64_t floor_sum = 0;
   for (int n = 0; n < nodes; ++n) {
     const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
-    floor[n] = value.owner[n] >= 0 ? std::min<int64_t>(size, options.homing_floor)
-                                   : 0;
+    floor[n] =
+        value.owner[n] >= 0 ? std::min<int64_t>(size, options.homing_floor) : 0;
     floor_sum += floor[n];
   }
   if (floor_sum > capacity) {
@@ -282,10 +279,13 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
         KeepingOrder(landmarks, value.nodes[n], sectors);
     for (std::size_t r = 0; r < order.size(); ++r) {
       const int32_t i = order[r];
-      Item item{n, i, first[n],
+      Item item{n,
+                i,
+                first[n],
                 std::min(last[n], value.nodes[n][i].valid_until_viewframe),
                 Sector(landmarks[i], sectors),
-                static_cast<int64_t>(r) < floor[n], true};
+                static_cast<int64_t>(r) < floor[n],
+                true};
       if (item.from < 0) item.to = item.from - 1;  // serves no viewframe
       for (int k = item.from; k <= item.to; ++k) {
         ++valid[k];
@@ -315,9 +315,12 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   using Entry = std::pair<double, int32_t>;
   std::vector<Entry> heap;
   for (std::size_t j = 0; j < items.size(); ++j) {
-    if (!items[j].floor) heap.emplace_back(loss(items[j]), static_cast<int32_t>(j));
+    if (!items[j].floor)
+      heap.emplace_back(loss(items[j]), static_cast<int32_t>(j));
   }
-  const auto greater = [](const Entry& a, const Entry& b) { return a.first > b.first; };
+  const auto greater = [](const Entry& a, const Entry& b) {
+    return a.first > b.first;
+  };
   std::make_heap(heap.begin(), heap.end(), greater);
   int64_t kept = static_cast<int64_t>(items.size());
   while (kept > capacity && !heap.empty()) {
@@ -450,18 +453,18 @@ Status FollowabilityOptions::Validate() const {
                            "/unseen_approach_weight");
   }
   if (!(time_limit_ratio > 0.0) || !(time_softness > 0.0)) {
-    return InvalidArgument("time_limit_ratio and time_softness must be > 0, got " +
-                               std::to_string(time_limit_ratio) + " and " +
-                               std::to_string(time_softness),
-                           "/time_limit_ratio");
+    return InvalidArgument(
+        "time_limit_ratio and time_softness must be > 0, got " +
+            std::to_string(time_limit_ratio) + " and " +
+            std::to_string(time_softness),
+        "/time_limit_ratio");
   }
   return value.Validate();
 }
 
 Followability PredictFollowability(const LtMap& map,
                                    const FollowabilityOptions& options) {
-  LTNAV_CHECK(options.Validate().has_value())
-      << "invalid FollowabilityOptions";
+  LTNAV_CHECK(options.Validate().has_value()) << "invalid FollowabilityOptions";
   const MapValue value = MeasureValue(map, options.value);
   const int viewframes = map.viewframe_count();
   if (viewframes == 0) return Followability{};

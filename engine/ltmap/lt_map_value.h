@@ -176,8 +176,8 @@ struct Followability {
   std::vector<double> effective_landmarks;  // E per viewframe
   std::vector<int64_t> branch_landmarks;    // B per viewframe
   std::vector<double> viewframe_success;    // homing reaches it, [0, 1]
-  double time_ratio = 0.0;  // predicted repeat time over the teach's
-  double success = 0.0;     // of a repeat along the whole map, [0, 1]
+  double time_ratio = 0.0;     // predicted repeat time over the teach's
+  double success = 0.0;        // of a repeat along the whole map, [0, 1]
   int weakest_viewframe = -1;  // the smallest viewframe_success (-1: none)
 };
 

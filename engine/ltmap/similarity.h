@@ -1,9 +1,10 @@
 #pragma once
 
-// The similarity measure δ_t of paper Eq. 1 (engine/README.md): the Pseudo-Huber
-// mean of 1 − lᵢᵀl'ᵢ over corresponding, rotation-compensated bearings. Used
-// to trigger viewframes while teaching (δ_t above a threshold) and to detect
-// arrival while repeating (δ_t below a threshold). Pure functions, thread-safe.
+// The similarity measure δ_t of paper Eq. 1 (engine/README.md): the
+// Pseudo-Huber mean of 1 − lᵢᵀl'ᵢ over corresponding, rotation-compensated
+// bearings. Used to trigger viewframes while teaching (δ_t above a threshold)
+// and to detect arrival while repeating (δ_t below a threshold). Pure
+// functions, thread-safe.
 
 #include <span>
 

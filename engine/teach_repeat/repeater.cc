@@ -142,9 +142,8 @@ void Repeater::LoadViewframe() {
   int first_local = branch;
   int levels = 0;
   int64_t count = 0;
-  while (first_local > 0 &&
-         (levels < options_.translation_levels ||
-          count < options_.min_translation_landmarks)) {
+  while (first_local > 0 && (levels < options_.translation_levels ||
+                             count < options_.min_translation_landmarks)) {
     --first_local;
     const auto size =
         static_cast<int64_t>(map_->node_landmarks(nodes[first_local]).size());
@@ -247,9 +246,9 @@ Result<RepeatTelemetry> Repeater::Step(
   if (last_stamp_ && stamp < *last_stamp_) {
     return InvalidArgument("observation stamp goes back in time", "/stamp");
   }
-  if (odometry && !(std::isfinite(odometry->x_m) &&
-                    std::isfinite(odometry->y_m) &&
-                    std::isfinite(odometry->yaw_rad))) {
+  if (odometry &&
+      !(std::isfinite(odometry->x_m) && std::isfinite(odometry->y_m) &&
+        std::isfinite(odometry->yaw_rad))) {
     return InvalidArgument("odometry must be finite", "/odometry");
   }
   odometry_ = odometry;
@@ -286,8 +285,9 @@ Result<RepeatTelemetry> Repeater::Step(
   if (reason != SwitchReason::kNone) {
     out.reacquired = searching_;
     searching_ = false;
-    phase_ = options_.drive_mode == DriveMode::kStopAndGo ? DrivePhase::kTurning
-                                                          : DrivePhase::kContinuous;
+    phase_ = options_.drive_mode == DriveMode::kStopAndGo
+                 ? DrivePhase::kTurning
+                 : DrivePhase::kContinuous;
     SwitchViewframe(stamp, reason, out);
     last_direction_stamp_ = stamp;
     // No direction to the new target yet: keep going this tick on the way

@@ -274,11 +274,11 @@ struct RepeatTelemetry {
   MotionCommand command;
   // Added for the search pattern and stop-and-go.
   bool searching = false;
-  int search_loop = 0;        // figure-eights begun, 1-based while searching
+  int search_loop = 0;         // figure-eights begun, 1-based while searching
   Duration search_elapsed{0};  // since the search began
-  bool reacquired = false;    // the search found the route this tick
+  bool reacquired = false;     // the search found the route this tick
   DrivePhase drive_phase = DrivePhase::kContinuous;
-  int local_matches = 0;      // matches among the translation nodes
+  int local_matches = 0;  // matches among the translation nodes
   // The relative arrival rules: δ_t smoothed, its minimum on this leg and
   // its value where the leg began (0 until known).
   double delta_t_smoothed = 0.0;
@@ -411,7 +411,7 @@ class Repeater {
   double leg_start_delta_ = 0.0;
   int leg_frames_ = 0;
   int below_switch_frames_ = 0;  // in a row, δ_t < switch_delta_t
-  int at_reference_run_ = 0;      // in a row, Z∞ saw no translation
+  int at_reference_run_ = 0;     // in a row, Z∞ saw no translation
   std::optional<double> leg_min_delta_;
   std::optional<double> leg_mark_delta_;  // the last clear new minimum
   Timestamp leg_min_stamp_{};

@@ -177,7 +177,8 @@ bool Teacher::YawAgreesWithOdometry(
       !rotation_established_) {
     return true;
   }
-  const double wheels = WrapAngle(odometry_->yaw_rad - reference_odometry->yaw_rad);
+  const double wheels =
+      WrapAngle(odometry_->yaw_rad - reference_odometry->yaw_rad);
   const double driven = std::hypot(odometry_->x_m - reference_odometry->x_m,
                                    odometry_->y_m - reference_odometry->y_m);
   const double vision = WrapAngle(YawOfRotation(route_from_body) -
@@ -193,8 +194,9 @@ Result<TeachStep> Teacher::Observe(
     const std::optional<Eigen::Vector3d>& position_in_route,
     const std::optional<TeachOdometry>& odometry) {
   if (finished_) return FailedPrecondition("teaching already finished");
-  if (odometry && (!std::isfinite(odometry->x_m) || !std::isfinite(odometry->y_m) ||
-                   !std::isfinite(odometry->yaw_rad))) {
+  if (odometry &&
+      (!std::isfinite(odometry->x_m) || !std::isfinite(odometry->y_m) ||
+       !std::isfinite(odometry->yaw_rad))) {
     return InvalidArgument("odometry must be finite", "/odometry");
   }
   for (size_t i = 0; i < observation.landmarks.size(); ++i) {
@@ -260,12 +262,16 @@ Result<TeachStep> Teacher::Observe(
       step.rotation_from_viewframe = true;
       const Eigen::Matrix3d body_from_reference =
           estimate->reference_from_current.transpose();
-      step.used.reserve(estimate->far_inliers.size() + estimate->near_inliers.size());
-      for (const std::vector<int>* set : {&estimate->far_inliers, &estimate->near_inliers}) {
+      step.used.reserve(estimate->far_inliers.size() +
+                        estimate->near_inliers.size());
+      for (const std::vector<int>* set :
+           {&estimate->far_inliers, &estimate->near_inliers}) {
         for (int i : *set) {
-          step.used.push_back({matches[i].bearing_in_current,
-                               (body_from_reference * matches[i].bearing_in_reference).normalized(),
-                               set == &estimate->far_inliers});
+          step.used.push_back(
+              {matches[i].bearing_in_current,
+               (body_from_reference * matches[i].bearing_in_reference)
+                   .normalized(),
+               set == &estimate->far_inliers});
         }
       }
       inliers = estimate->far_inliers;
@@ -324,9 +330,11 @@ Result<TeachStep> Teacher::Observe(
     if (through.size() > 1) {
       // Around the best-supported one; a yaw further from it than
       // route_link_gate_rad is a wrong link and left out.
-      const Through& base = *std::max_element(
-          through.begin(), through.end(),
-          [](const Through& x, const Through& y) { return x.weight < y.weight; });
+      const Through& base =
+          *std::max_element(through.begin(), through.end(),
+                            [](const Through& x, const Through& y) {
+                              return x.weight < y.weight;
+                            });
       double sum = 0.0;
       double sum_w = 0.0;
       int used = 0;
@@ -433,10 +441,12 @@ Result<TeachStep> Teacher::Observe(
       step.delta_t = *delta;
       trigger_frame.delta_t = *delta;
     }
-    for (int i : current_index) trigger_frame.tracked_ids.push_back(current_.track_ids[i]);
+    for (int i : current_index)
+      trigger_frame.tracked_ids.push_back(current_.track_ids[i]);
     if (odometry_ && viewframe_odometry_) {
-      trigger_frame.driven_m = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
-                                          odometry_->y_m - viewframe_odometry_->y_m);
+      trigger_frame.driven_m =
+          std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
+                     odometry_->y_m - viewframe_odometry_->y_m);
     }
   }
   step.trigger = trigger_.Update(trigger_frame);
@@ -468,7 +478,8 @@ Status Teacher::AddViewframe(
     if (!current_.matched_previous[i]) continue;
     const LandmarkObservation& l = current_.landmarks[i];
     const uint64_t track_id = current_.track_ids[i];
-    const Bearing in_route = (route_from_body_ * l.bearing_in_body).normalized();
+    const Bearing in_route =
+        (route_from_body_ * l.bearing_in_body).normalized();
     StoredTrack s{track_id, in_route, index};
     if (const auto it = stored_.find(track_id); it != stored_.end()) {
       s = it->second;
@@ -486,7 +497,8 @@ Status Teacher::AddViewframe(
   // Tracks missed at this viewframe keep their entry for one more: a held
   // track that comes back is still the landmark stored before.
   for (const auto& [id, s] : stored_) {
-    if (s.last_viewframe + 1 >= index && !stored.count(id)) stored.emplace(id, s);
+    if (s.last_viewframe + 1 >= index && !stored.count(id))
+      stored.emplace(id, s);
   }
   if (Status s = map_.AddViewframe(tracked, position_in_route); !s) return s;
   stored_ = std::move(stored);

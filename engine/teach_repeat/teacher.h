@@ -176,8 +176,8 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // distance driven + odometry_yaw_gate_per_rad · |wheels' turn| is refused
   // (wrong matches, too few landmarks). Wheels whose radii are off by 0.5 %
   // each on a 0.33 m track turn about 1.2°/m (1σ) too much or too little.
-  double odometry_yaw_gate_rad = 0.0174532925199432958;      // 1°
-  double odometry_yaw_gate_per_m = 0.0523598775598298873;    // 3°/m
+  double odometry_yaw_gate_rad = 0.0174532925199432958;    // 1°
+  double odometry_yaw_gate_per_m = 0.0523598775598298873;  // 3°/m
   double odometry_yaw_gate_per_rad = 0.05;
   // Fuse the wheels' yaw with every vision link (step 2 of the class
   // comment; OdometryYawFusion in route_frame.h) when the base reports
@@ -339,8 +339,8 @@ class Teacher {
   FeatureTracker tracker_;
   ZinfEstimator zinf_;
   ViewframeTrigger trigger_;
-  std::optional<TeachOdometry> odometry_;           // at this frame
-  std::optional<TeachOdometry> previous_odometry_;  // at the previous frame
+  std::optional<TeachOdometry> odometry_;            // at this frame
+  std::optional<TeachOdometry> previous_odometry_;   // at the previous frame
   std::optional<TeachOdometry> viewframe_odometry_;  // at the last viewframe
   bool finished_ = false;
   int frames_ = 0;

@@ -29,13 +29,20 @@ Status ViewframeTriggerOptions::Validate() const {
 
 std::string_view ViewframeTriggerReasonName(ViewframeTriggerReason reason) {
   switch (reason) {
-    case ViewframeTriggerReason::kNone: return "none";
-    case ViewframeTriggerReason::kFirst: return "first";
-    case ViewframeTriggerReason::kMaxSpacing: return "max_spacing";
-    case ViewframeTriggerReason::kDeltaT: return "delta_t";
-    case ViewframeTriggerReason::kTrackedFraction: return "tracked_fraction";
-    case ViewframeTriggerReason::kTooFewTracked: return "too_few_tracked";
-    case ViewframeTriggerReason::kUnrelated: return "unrelated";
+    case ViewframeTriggerReason::kNone:
+      return "none";
+    case ViewframeTriggerReason::kFirst:
+      return "first";
+    case ViewframeTriggerReason::kMaxSpacing:
+      return "max_spacing";
+    case ViewframeTriggerReason::kDeltaT:
+      return "delta_t";
+    case ViewframeTriggerReason::kTrackedFraction:
+      return "tracked_fraction";
+    case ViewframeTriggerReason::kTooFewTracked:
+      return "too_few_tracked";
+    case ViewframeTriggerReason::kUnrelated:
+      return "unrelated";
   }
   return "unknown";
 }

@@ -82,12 +82,12 @@ struct ViewframeTriggerOptions {
 
 enum class ViewframeTriggerReason {
   kNone,
-  kFirst,          // no viewframe yet
-  kMaxSpacing,     // odometry: max_viewframe_spacing_m driven
-  kDeltaT,         // δ_t above delta_t_threshold
+  kFirst,            // no viewframe yet
+  kMaxSpacing,       // odometry: max_viewframe_spacing_m driven
+  kDeltaT,           // δ_t above delta_t_threshold
   kTrackedFraction,  // fewer than min_tracked_fraction alive
-  kTooFewTracked,  // fewer than min_tracked_from_viewframe matched now
-  kUnrelated,      // Z∞ against the viewframe failed max_unrelated_frames
+  kTooFewTracked,    // fewer than min_tracked_from_viewframe matched now
+  kUnrelated,        // Z∞ against the viewframe failed max_unrelated_frames
 };
 
 std::string_view ViewframeTriggerReasonName(ViewframeTriggerReason reason);

@@ -1,11 +1,10 @@
 #include "engine/vision/features.h"
 
-#include <opencv2/features2d.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "engine/common/angles.h"
@@ -40,8 +39,8 @@ constexpr double kMaxAdaptStep = 1.5;
 constexpr int kWrapPx = 40;
 
 struct PatternPoint {
-  double x, y;     // at kBasicSizePx
-  double sigma;    // smoothing half-width at kBasicSizePx
+  double x, y;   // at kBasicSizePx
+  double sigma;  // smoothing half-width at kBasicSizePx
 };
 
 struct Pair {
@@ -82,10 +81,12 @@ Pattern MakePattern() {
                             {i, j}});
     }
   }
-  std::stable_sort(candidates.begin(), candidates.end(),
-                   [](const Candidate& a, const Candidate& b) { return a.d < b.d; });
+  std::stable_sort(
+      candidates.begin(), candidates.end(),
+      [](const Candidate& a, const Candidate& b) { return a.d < b.d; });
   LTNAV_CHECK(candidates.size() >= kDescriptorBits) << candidates.size();
-  for (int k = 0; k < kDescriptorBits; ++k) p.pairs.push_back(candidates[k].pair);
+  for (int k = 0; k < kDescriptorBits; ++k)
+    p.pairs.push_back(candidates[k].pair);
   return p;
 }
 
@@ -134,7 +135,7 @@ const std::vector<int> kDetectorPoints = {1, 6};
 struct FeatureExtractor::Impl {
   cv::Ptr<cv::BRISK> detector;
   cv::Ptr<cv::BRISK> oriented;  // upright == false only
-  cv::Mat padded;  // core wrapped by kWrapPx on both sides
+  cv::Mat padded;               // core wrapped by kWrapPx on both sides
   cv::Mat integral;
   std::vector<cv::KeyPoint> keypoints;
 };
@@ -142,17 +143,19 @@ struct FeatureExtractor::Impl {
 Status FeatureOptions::Validate() const {
   if (Status s = RequireAtLeast("target_count", target_count, 1); !s) return s;
   if (min_threshold < 1 || max_threshold < min_threshold) {
-    return InvalidArgument("thresholds must satisfy 1 <= min_threshold <= "
-                           "max_threshold, got " +
-                               std::to_string(min_threshold) + " and " +
-                               std::to_string(max_threshold),
-                           "/min_threshold");
+    return InvalidArgument(
+        "thresholds must satisfy 1 <= min_threshold <= "
+        "max_threshold, got " +
+            std::to_string(min_threshold) + " and " +
+            std::to_string(max_threshold),
+        "/min_threshold");
   }
   if (initial_threshold < min_threshold || initial_threshold > max_threshold) {
-    return InvalidArgument("initial_threshold must be in [min_threshold, "
-                           "max_threshold], got " +
-                               std::to_string(initial_threshold),
-                           "/initial_threshold");
+    return InvalidArgument(
+        "initial_threshold must be in [min_threshold, "
+        "max_threshold], got " +
+            std::to_string(initial_threshold),
+        "/initial_threshold");
   }
   return FirstError({
       RequireAtLeast("max_count_factor", max_count_factor, 1.0),
@@ -235,8 +238,8 @@ std::vector<PanoramaFeature> FeatureExtractor::Detect(
     core_found += column >= core_begin && column < core_end;
   }
   const double ratio = std::max<double>(core_found, 1) / options_.target_count;
-  const double step =
-      std::clamp(std::pow(ratio, kAdaptGain), 1.0 / kMaxAdaptStep, kMaxAdaptStep);
+  const double step = std::clamp(std::pow(ratio, kAdaptGain),
+                                 1.0 / kMaxAdaptStep, kMaxAdaptStep);
   int next = static_cast<int>(std::lround(threshold_ * step));
   if (next == threshold_ && ratio > 1.1) ++next;  // integer steps near 1
   if (next == threshold_ && ratio < 0.9) --next;
@@ -288,8 +291,8 @@ void FeatureExtractor::Describe(const cv::Mat& panorama_image,
     const double u0 = f.pixel.column + to_padded;  // OpenCV coordinates
     const double v0 = f.pixel.row - 0.5;
     const double reach = pattern.radius * scale + 1.0;
-    if (u0 - reach < 0.0 || v0 - reach < 0.0 ||
-        u0 + reach >= padded.cols - 1 || v0 + reach >= padded.rows - 1) {
+    if (u0 - reach < 0.0 || v0 - reach < 0.0 || u0 + reach >= padded.cols - 1 ||
+        v0 + reach >= padded.rows - 1) {
       continue;  // the pattern would leave the image
     }
     for (size_t k = 0; k < pattern.points.size(); ++k) {

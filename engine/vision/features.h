@@ -9,9 +9,8 @@
 // other; keypoints in the overlap margins are dropped (their twins in the
 // core are kept). Pixel -> bearing through the Panorama.
 
-#include <opencv2/core.hpp>
-
 #include <memory>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "engine/common/observation.h"
@@ -21,25 +20,25 @@
 namespace ltnav::engine {
 
 struct FeatureOptions {
-  int target_count = 500;       // paper §VI: about 400 indoors, 500 outdoors
-  int initial_threshold = 30;   // BRISK's AGAST threshold, grey levels
+  int target_count = 500;      // paper §VI: about 400 indoors, 500 outdoors
+  int initial_threshold = 30;  // BRISK's AGAST threshold, grey levels
   int min_threshold = 4;
   int max_threshold = 150;
   // Keep at most this many times target_count keypoints (strongest first),
   // so a frame that suddenly has many corners costs no more to describe.
   double max_count_factor = 1.25;
-  int octaves = 0;              // BRISK scale octaves (0: one scale)
-  bool upright = true;          // U-BRISK; false: OpenCV's oriented BRISK
+  int octaves = 0;      // BRISK scale octaves (0: one scale)
+  bool upright = true;  // U-BRISK; false: OpenCV's oriented BRISK
 
   // Names the field, the value and the rule.
   Status Validate() const;
 };
 
 struct PanoramaFeature {
-  PanoramaPixel pixel;     // continuous, pixel centres at +0.5
-  double size_px = 0.0;    // keypoint diameter
-  double response = 0.0;   // detector score
-  Descriptor descriptor;   // filled by Describe()
+  PanoramaPixel pixel;    // continuous, pixel centres at +0.5
+  double size_px = 0.0;   // keypoint diameter
+  double response = 0.0;  // detector score
+  Descriptor descriptor;  // filled by Describe()
 };
 
 // Thread-compatible; one instance per camera (it keeps the adaptive

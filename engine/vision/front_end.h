@@ -7,7 +7,6 @@
 // clock); Process() runs them all.
 
 #include <opencv2/core.hpp>
-
 #include <optional>
 #include <vector>
 

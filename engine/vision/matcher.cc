@@ -128,15 +128,16 @@ std::vector<DescriptorMatch> MatchLandmarks(
     const std::vector<LandmarkObservation>& reference,
     const std::vector<LandmarkObservation>& current,
     const MatchOptions& options) {
-  return MatchDescriptors(Descriptors(reference), Descriptors(current), options);
+  return MatchDescriptors(Descriptors(reference), Descriptors(current),
+                          options);
 }
 
 FeatureTracker::FeatureTracker(const MatchOptions& options,
                                int max_missed_frames)
     : options_(options), max_missed_frames_(max_missed_frames) {
   LTNAV_CHECK(options.Validate().has_value()) << "invalid MatchOptions";
-  LTNAV_CHECK(max_missed_frames >= 0) << "max_missed_frames "
-                                      << max_missed_frames;
+  LTNAV_CHECK(max_missed_frames >= 0)
+      << "max_missed_frames " << max_missed_frames;
 }
 
 FeatureTracker::Frame FeatureTracker::Track(
@@ -157,8 +158,8 @@ FeatureTracker::Frame FeatureTracker::Track(
     frame.continued[m.current_index] = 1;
     seen[m.reference_index] = 1;
     if (t.missed == 0 && t.previous_index >= 0) {
-      frame.matches.push_back({t.previous_index, m.current_index,
-                               m.distance_bits});
+      frame.matches.push_back(
+          {t.previous_index, m.current_index, m.distance_bits});
     }
   }
   std::vector<HeldTrack> next;

@@ -86,7 +86,7 @@ class FeatureTracker {
   struct HeldTrack {
     Descriptor descriptor;  // the latest seen
     uint64_t id = 0;
-    int missed = 0;          // frames since last seen
+    int missed = 0;           // frames since last seen
     int previous_index = -1;  // index in the previous frame when missed == 0
   };
   MatchOptions options_;

@@ -1,8 +1,7 @@
 #include "engine/vision/ring_calibration.h"
 
-#include <opencv2/core.hpp>
-
 #include <cmath>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <sstream>
 
@@ -91,8 +90,8 @@ double RingCalibration::ElevationAtRadius(double radius_px) const {
   if (!ocam_polynomial.empty()) {
     return std::atan2(Polynomial(ocam_polynomial, radius_px), radius_px);
   }
-  const double s = (radius_px - inner_radius_px) /
-                   (outer_radius_px - inner_radius_px);
+  const double s =
+      (radius_px - inner_radius_px) / (outer_radius_px - inner_radius_px);
   return elevation_at_inner_rad +
          s * (elevation_at_outer_rad - elevation_at_inner_rad);
 }
@@ -130,8 +129,7 @@ double RingCalibration::RadiusAtElevation(double elevation_rad) const {
 
 Status RingCalibration::Validate() const {
   const std::string width = "image_width_px " + FormatNumber(image_width_px);
-  const std::string height =
-      "image_height_px " + FormatNumber(image_height_px);
+  const std::string height = "image_height_px " + FormatNumber(image_height_px);
   if (Status s = FirstError({
           Require(image_width_px > 0, "image_width_px", "> 0", image_width_px),
           Require(image_height_px > 0, "image_height_px", "> 0",
@@ -172,8 +170,8 @@ Status RingCalibration::Validate() const {
   const double direction =
       ElevationAtRadius(outer_radius_px) - ElevationAtRadius(inner_radius_px);
   for (int i = 1; i <= kMonotonicSamples; ++i) {
-    const double r = inner_radius_px + (outer_radius_px - inner_radius_px) *
-                                           i / kMonotonicSamples;
+    const double r = inner_radius_px + (outer_radius_px - inner_radius_px) * i /
+                                           kMonotonicSamples;
     const double e = ElevationAtRadius(r);
     if (!((e - previous) * direction > 0.0)) {
       return InvalidArgument(
@@ -250,8 +248,8 @@ Result<RingCalibration> ParseRingCalibration(std::string_view json_text) {
   if (Status s = c.Validate(); !s) {
     Error error = s.error();
     // Report the file's field names: the *_rad fields are *_deg there.
-    for (const char* field : {"elevation_at_inner", "elevation_at_outer",
-                              "forward_image_angle"}) {
+    for (const char* field :
+         {"elevation_at_inner", "elevation_at_outer", "forward_image_angle"}) {
       const std::string stem = Pointer(field);
       if (error.pointer == stem + "_rad") error.pointer = stem + "_deg";
     }

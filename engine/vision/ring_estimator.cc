@@ -1,11 +1,10 @@
 #include "engine/vision/ring_estimator.h"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <random>
 #include <string>
@@ -101,8 +100,8 @@ bool OnRim(const cv::Mat& bright, const Circle& circle, const cv::Point2d& p,
 
 std::optional<Circle> CircleThrough(const cv::Point2d& a, const cv::Point2d& b,
                                     const cv::Point2d& c) {
-  const double d = 2.0 * (a.x * (b.y - c.y) + b.x * (c.y - a.y) +
-                          c.x * (a.y - b.y));
+  const double d =
+      2.0 * (a.x * (b.y - c.y) + b.x * (c.y - a.y) + c.x * (a.y - b.y));
   if (std::abs(d) < 1e-9) return std::nullopt;
   const double a2 = a.dot(a), b2 = b.dot(b), c2 = c.dot(c);
   const cv::Point2d centre(
@@ -126,15 +125,17 @@ std::vector<Circle> FindRims(const cv::Mat& bright) {
     }
     edges = std::move(thinned);
   }
-  const double min_radius = kMinRadiusFraction * std::min(bright.cols, bright.rows);
-  const double max_radius = kMaxRadiusFraction * std::max(bright.cols, bright.rows);
+  const double min_radius =
+      kMinRadiusFraction * std::min(bright.cols, bright.rows);
+  const double max_radius =
+      kMaxRadiusFraction * std::max(bright.cols, bright.rows);
   const cv::Rect2d inside(0, 0, bright.cols, bright.rows);
   std::mt19937 random(/*seed=*/7);
   std::uniform_int_distribution<size_t> pick(0, edges.size() - 1);
   std::vector<std::pair<int, Circle>> ranked;  // inliers, circle
   for (int i = 0; i < kRansacIterations; ++i) {
-    const std::optional<Circle> c =
-        CircleThrough(edges[pick(random)], edges[pick(random)], edges[pick(random)]);
+    const std::optional<Circle> c = CircleThrough(
+        edges[pick(random)], edges[pick(random)], edges[pick(random)]);
     if (!c || !(c->radius >= min_radius) || !(c->radius <= max_radius) ||
         !inside.contains(c->centre)) {
       continue;
@@ -144,29 +145,34 @@ std::vector<Circle> FindRims(const cv::Mat& bright) {
     for (const cv::Point2d& p : edges) inliers += OnRim(bright, *c, p, tol);
     ranked.push_back({inliers, *c});
   }
-  std::stable_sort(ranked.begin(), ranked.end(),
-                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::stable_sort(
+      ranked.begin(), ranked.end(),
+      [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<Circle> out;
   for (const auto& [inliers, candidate] : ranked) {
     if (out.size() == kRimCandidates || inliers == 0) break;
-    const bool distinct = std::none_of(out.begin(), out.end(), [&](const Circle& o) {
-      return cv::norm(o.centre - candidate.centre) < kDistinctFraction * o.radius &&
-             std::abs(o.radius - candidate.radius) < kDistinctFraction * o.radius;
-    });
+    const bool distinct =
+        std::none_of(out.begin(), out.end(), [&](const Circle& o) {
+          return cv::norm(o.centre - candidate.centre) <
+                     kDistinctFraction * o.radius &&
+                 std::abs(o.radius - candidate.radius) <
+                     kDistinctFraction * o.radius;
+        });
     if (distinct) out.push_back(candidate);
   }
   for (Circle& candidate : out) {
     std::optional<Circle> best = candidate;
-  for (int round = 0; round < kRefitRounds && best; ++round) {
-    const double tol = std::max(kMinRimTolPx, kRimInlierFraction * best->radius);
-    std::vector<cv::Point2d> inliers;
-    for (const cv::Point2d& p : edges) {
-      if (OnRim(bright, *best, p, tol)) inliers.push_back(p);
+    for (int round = 0; round < kRefitRounds && best; ++round) {
+      const double tol =
+          std::max(kMinRimTolPx, kRimInlierFraction * best->radius);
+      std::vector<cv::Point2d> inliers;
+      for (const cv::Point2d& p : edges) {
+        if (OnRim(bright, *best, p, tol)) inliers.push_back(p);
+      }
+      const std::optional<Circle> refit = FitCircle(inliers);
+      if (!refit) break;
+      best = refit;
     }
-    const std::optional<Circle> refit = FitCircle(inliers);
-    if (!refit) break;
-    best = refit;
-  }
     candidate = *best;
   }
   return out;
@@ -176,7 +182,8 @@ std::vector<Circle> FindRims(const cv::Mat& bright) {
 std::optional<double> GreyAt(const cv::Mat& grey, double x, double y) {
   const int u = static_cast<int>(std::floor(x));
   const int v = static_cast<int>(std::floor(y));
-  if (u < 0 || v < 0 || u + 1 >= grey.cols || v + 1 >= grey.rows) return std::nullopt;
+  if (u < 0 || v < 0 || u + 1 >= grey.cols || v + 1 >= grey.rows)
+    return std::nullopt;
   const double fx = x - u, fy = y - v;
   const uint8_t* r0 = grey.ptr<uint8_t>(v);
   const uint8_t* r1 = grey.ptr<uint8_t>(v + 1);
@@ -198,15 +205,17 @@ Circle RefineRim(const cv::Mat& grey, Circle rim) {
       const cv::Point2d dir(std::cos(phi), std::sin(phi));
       double best_step = -kMinRimStep;
       std::optional<cv::Point2d> best;
-      for (double r = rim.radius * (1.0 - window); r <= rim.radius * (1.0 + window);
-           r += 0.5) {
+      for (double r = rim.radius * (1.0 - window);
+           r <= rim.radius * (1.0 + window); r += 0.5) {
         const cv::Point2d p = rim.centre + r * dir;
         if (p.x < kBorderPx || p.y < kBorderPx || p.x > grey.cols - kBorderPx ||
             p.y > grey.rows - kBorderPx) {
           break;  // where the image clips the disc
         }
-        const std::optional<double> in = GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
-        const std::optional<double> out = GreyAt(grey, p.x + kStepPx * dir.x, p.y + kStepPx * dir.y);
+        const std::optional<double> in =
+            GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
+        const std::optional<double> out =
+            GreyAt(grey, p.x + kStepPx * dir.x, p.y + kStepPx * dir.y);
         if (!in || !out) break;
         const double step = *out - *in;  // negative: bright inside
         if (step < best_step) {
@@ -216,7 +225,8 @@ Circle RefineRim(const cv::Mat& grey, Circle rim) {
       }
       if (best) points.push_back(*best);
     }
-    if (points.size() < static_cast<size_t>(kMinRefineFraction * kRefineRays)) return rim;
+    if (points.size() < static_cast<size_t>(kMinRefineFraction * kRefineRays))
+      return rim;
     std::optional<Circle> fit = FitCircle(points);
     for (int round = 0; round < kRefitRounds && fit; ++round) {
       std::vector<double> residuals;
@@ -224,15 +234,18 @@ Circle RefineRim(const cv::Mat& grey, Circle rim) {
         residuals.push_back(std::abs(cv::norm(p - fit->centre) - fit->radius));
       }
       std::vector<double> sorted = residuals;
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double keep = std::max(kMinRimTolPx, 2.0 * sorted[sorted.size() / 2]);
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2,
+                       sorted.end());
+      const double keep =
+          std::max(kMinRimTolPx, 2.0 * sorted[sorted.size() / 2]);
       std::vector<cv::Point2d> kept;
       for (size_t i = 0; i < points.size(); ++i) {
         if (residuals[i] <= keep) kept.push_back(points[i]);
       }
       fit = FitCircle(kept);
     }
-    if (!fit || std::abs(fit->radius - rim.radius) > window * rim.radius) return rim;
+    if (!fit || std::abs(fit->radius - rim.radius) > window * rim.radius)
+      return rim;
     rim = *fit;
   }
   return rim;
@@ -249,14 +262,17 @@ double RimSupport(const cv::Mat& grey, const Circle& rim) {
     const cv::Point2d dir(std::cos(phi), std::sin(phi));
     const cv::Point2d on = rim.centre + rim.radius * dir;
     const double edge = kBorderPx + kStepPx + 2.0;
-    if (on.x < edge || on.y < edge || on.x > grey.cols - edge || on.y > grey.rows - edge) {
+    if (on.x < edge || on.y < edge || on.x > grey.cols - edge ||
+        on.y > grey.rows - edge) {
       continue;  // where the image clips the disc
     }
     ++visible;
     for (double dr = -2.0; dr <= 2.0; dr += 0.5) {
       const cv::Point2d p = rim.centre + (rim.radius + dr) * dir;
-      const std::optional<double> in = GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
-      const std::optional<double> out = GreyAt(grey, p.x + kStepPx * dir.x, p.y + kStepPx * dir.y);
+      const std::optional<double> in =
+          GreyAt(grey, p.x - kStepPx * dir.x, p.y - kStepPx * dir.y);
+      const std::optional<double> out =
+          GreyAt(grey, p.x + kStepPx * dir.x, p.y + kStepPx * dir.y);
       if (in && out && *out - *in <= -kMinRimStep) {
         ++support;
         break;
@@ -324,11 +340,12 @@ Result<RingCalibration> EstimateRingCalibration(
   // brighter than the rim's surroundings by much (a parabolic mirror showing
   // ceiling lights); halfway between it and the dark class's mean keeps the
   // whole disc bright and the background dark.
-  const double otsu =
-      cv::threshold(smooth, bright, 0.0, 255.0, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  const double otsu = cv::threshold(smooth, bright, 0.0, 255.0,
+                                    cv::THRESH_BINARY | cv::THRESH_OTSU);
   const double dark_mean = cv::mean(smooth, ~bright)[0];
-  cv::threshold(smooth, bright, kDarkToOtsu * dark_mean + (1.0 - kDarkToOtsu) * otsu,
-                255.0, cv::THRESH_BINARY);
+  cv::threshold(smooth, bright,
+                kDarkToOtsu * dark_mean + (1.0 - kDarkToOtsu) * otsu, 255.0,
+                cv::THRESH_BINARY);
   cv::morphologyEx(bright, bright, cv::MORPH_OPEN,
                    cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
 
@@ -348,7 +365,8 @@ Result<RingCalibration> EstimateRingCalibration(
   if (!(rim_support >= kMinRimSupport)) {
     // No dark surround: the texture boundary, on a copy exactly
     // kWorkingHeightPx tall (its constants are in those pixels).
-    const double texture_scale = static_cast<double>(kWorkingHeightPx) / grey.rows;
+    const double texture_scale =
+        static_cast<double>(kWorkingHeightPx) / grey.rows;
     cv::Mat work;
     cv::resize(grey, work, cv::Size(), texture_scale, texture_scale,
                texture_scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
@@ -358,13 +376,16 @@ Result<RingCalibration> EstimateRingCalibration(
           candidates.empty()
               ? "no circular edge with the bright side inwards"
               : "the best circle steps from bright to dark on " +
-                    std::to_string(static_cast<int>(std::lround(100.0 * rim_support))) +
+                    std::to_string(
+                        static_cast<int>(std::lround(100.0 * rim_support))) +
                     "% of its visible length (rule >= " +
-                    std::to_string(static_cast<int>(std::lround(100.0 * kMinRimSupport))) +
+                    std::to_string(
+                        static_cast<int>(std::lround(100.0 * kMinRimSupport))) +
                     "%)";
-      return FailedPrecondition("no mirror rim found: as a bright disc on a dark "
-                                "surround, " + dark + "; as a texture boundary, " +
-                                texture.why_not);
+      return FailedPrecondition(
+          "no mirror rim found: as a bright disc on a dark "
+          "surround, " +
+          dark + "; as a texture boundary, " + texture.why_not);
     }
     // Back to the mask's pixels, where the dark centre is sought.
     rim.centre = texture.rim->centre * (scale / texture_scale);

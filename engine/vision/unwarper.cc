@@ -1,12 +1,11 @@
 #include "engine/vision/unwarper.h"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <vector>
+#include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 #include "engine/common/angles.h"
 
@@ -22,7 +21,8 @@ std::string SizeText(cv::Size s) {
 Result<Unwarper> Unwarper::ForRing(const RingCalibration& calibration,
                                    const Panorama& panorama) {
   if (Status s = calibration.Validate(); !s) return s.error();
-  Unwarper u(panorama, {calibration.image_width_px, calibration.image_height_px});
+  Unwarper u(panorama,
+             {calibration.image_width_px, calibration.image_height_px});
   const double handedness = calibration.azimuth_counter_clockwise ? 1.0 : -1.0;
   // Continuous image coordinates (pixel centres at +0.5) of every panorama
   // pixel; NaN where the ring does not see the elevation.
@@ -58,7 +58,8 @@ Result<Unwarper> Unwarper::ForRing(const RingCalibration& calibration,
       const cv::Vec2f p = map.at<cv::Vec2f>(r, c);
       const cv::Vec2f right = map.at<cv::Vec2f>(r, c + 1);
       const cv::Vec2f down = map.at<cv::Vec2f>(r + 1, c);
-      if (std::isnan(p[0]) || std::isnan(right[0]) || std::isnan(down[0])) continue;
+      if (std::isnan(p[0]) || std::isnan(right[0]) || std::isnan(down[0]))
+        continue;
       spacing.push_back(std::sqrt(cv::norm(right - p) * cv::norm(down - p)));
     }
   }

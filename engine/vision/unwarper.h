@@ -57,8 +57,8 @@ class Unwarper {
   cv::Mat map_xy_;    // CV_16SC2, empty for panorama input
   cv::Mat map_frac_;  // CV_16UC1 interpolation table
   int working_factor_ = 1;
-  cv::Rect working_roi_;  // of the input, a multiple of k on each side
-  mutable cv::Mat grey_;  // scratch for BGR input (not thread-safe)
+  cv::Rect working_roi_;   // of the input, a multiple of k on each side
+  mutable cv::Mat grey_;   // scratch for BGR input (not thread-safe)
   mutable cv::Mat small_;  // the k × k averaged ROI (not thread-safe)
 };
 

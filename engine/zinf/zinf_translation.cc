@@ -171,9 +171,9 @@ double ZinfEstimator::HomingUncertainty(const Eigen::Vector3d& t,
     information += weight_[i] / (noise2_ * s2) * g * g.transpose();
   }
   const double weakest =
-      0.5 * (information.trace() -
-             std::hypot(information(0, 0) - information(1, 1),
-                        2.0 * information(0, 1)));
+      0.5 *
+      (information.trace() - std::hypot(information(0, 0) - information(1, 1),
+                                        2.0 * information(0, 1)));
   return weakest > 0.0 ? std::min(kPi, 1.0 / std::sqrt(weakest)) : kPi;
 }
 

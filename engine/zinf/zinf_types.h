@@ -46,7 +46,8 @@ std::string_view ZinfStatusName(ZinfStatus status);
 struct UsedLandmark {
   Eigen::Vector3d bearing_in_body = Eigen::Vector3d::UnitX();
   Eigen::Vector3d taught_in_body = Eigen::Vector3d::UnitX();
-  bool far = false;  // fits the rotation (the far set), else the homing direction
+  bool far =
+      false;  // fits the rotation (the far set), else the homing direction
 };
 
 struct ZinfEstimate {

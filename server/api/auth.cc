@@ -1,9 +1,8 @@
 #include "server/api/auth.h"
 
+#include <nlohmann/json.hpp>
 #include <random>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "server/api/problem.h"
 #include "server/api/request_kind.h"
@@ -42,7 +41,8 @@ std::string QueryValue(const std::string& query, const std::string& name) {
     if (end == std::string::npos) end = query.size();
     const std::string pair = query.substr(start, end - start);
     const size_t eq = pair.find('=');
-    if (eq != std::string::npos && pair.compare(0, eq, name) == 0 && eq == name.size()) {
+    if (eq != std::string::npos && pair.compare(0, eq, name) == 0 &&
+        eq == name.size()) {
       return pair.substr(eq + 1);
     }
     start = end + 1;
@@ -50,19 +50,22 @@ std::string QueryValue(const std::string& query, const std::string& name) {
   return {};
 }
 
-Authenticator::Authenticator(const Options& options, const drivers::Clock& clock)
+Authenticator::Authenticator(const Options& options,
+                             const drivers::Clock& clock)
     : options_(options), clock_(clock) {}
 
 bool Authenticator::BearerMatches(const std::string& authorization) const {
   if (options_.token.empty()) return false;
   const size_t prefix = sizeof(kBearerPrefix) - 1;
-  if (authorization.size() < prefix || authorization.compare(0, prefix, kBearerPrefix) != 0) {
+  if (authorization.size() < prefix ||
+      authorization.compare(0, prefix, kBearerPrefix) != 0) {
     return false;
   }
   return ConstantTimeEquals(authorization.substr(prefix), options_.token);
 }
 
-std::optional<Response> Authenticator::CheckRequest(const Request& request) const {
+std::optional<Response> Authenticator::CheckRequest(
+    const Request& request) const {
   if (!options_.required || !ChangesState(request.method)) return std::nullopt;
   // Safety before security: whoever can reach the robot may stop it (an
   // operator whose token expired, a page still asking for one). Engaging the
@@ -77,8 +80,8 @@ std::optional<Response> Authenticator::CheckRequest(const Request& request) cons
                           : "the bearer token is not valid");
 }
 
-std::optional<Response> Authenticator::CheckHandshake(const std::string& authorization,
-                                                      const std::string& query) {
+std::optional<Response> Authenticator::CheckHandshake(
+    const std::string& authorization, const std::string& query) {
   if (!options_.required) return std::nullopt;
   if (BearerMatches(authorization)) return std::nullopt;
   const std::string ticket = QueryValue(query, "ticket");
@@ -87,10 +90,11 @@ std::optional<Response> Authenticator::CheckHandshake(const std::string& authori
   if (!ticket.empty()) {
     return Unauthorized("the ticket is unknown, expired or already used");
   }
-  return Unauthorized(authorization.empty()
-                          ? "the stream needs an Authorization: Bearer token or "
-                            "?ticket= from POST /api/v1/auth/ticket"
-                          : "the bearer token is not valid");
+  return Unauthorized(
+      authorization.empty()
+          ? "the stream needs an Authorization: Bearer token or "
+            "?ticket= from POST /api/v1/auth/ticket"
+          : "the bearer token is not valid");
 }
 
 std::string Authenticator::IssueTicket() {
@@ -142,13 +146,20 @@ void AddAuthRoutes(RouteTable& routes, Authenticator& auth) {
     r.headers.emplace_back("Cache-Control", "no-store");
     return r;
   });
-  routes.Add("POST", "/api/v1/auth/ticket", [&auth](const Request&, const PathParams&) {
-    const std::string ticket = auth.IssueTicket();
-    Response r;
-    r.body = nlohmann::json{{"ticket", ticket}, {"expires_in_s", std::chrono::duration<double>(auth.ticket_ttl()).count()}}.dump();
-    r.headers.emplace_back("Cache-Control", "no-store");
-    return r;
-  });
+  routes.Add(
+      "POST", "/api/v1/auth/ticket",
+      [&auth](const Request&, const PathParams&) {
+        const std::string ticket = auth.IssueTicket();
+        Response r;
+        r.body =
+            nlohmann::json{
+                {"ticket", ticket},
+                {"expires_in_s",
+                 std::chrono::duration<double>(auth.ticket_ttl()).count()}}
+                .dump();
+        r.headers.emplace_back("Cache-Control", "no-store");
+        return r;
+      });
 }
 
 }  // namespace ltnav::server::api

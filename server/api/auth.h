@@ -68,8 +68,9 @@ class Authenticator {
   const Options options_;
   const drivers::Clock& clock_;
   mutable std::mutex mu_;
-  std::unordered_map<std::string, engine::Timestamp> tickets_;  // guarded: expiry
-  mutable uint64_t failures_ = 0;                               // guarded
+  std::unordered_map<std::string, engine::Timestamp>
+      tickets_;                    // guarded: expiry
+  mutable uint64_t failures_ = 0;  // guarded
 };
 
 // The 401 problem: WWW-Authenticate: Bearer, detail says what was missing.

@@ -18,8 +18,8 @@ struct PanoramaCache {
 
 }  // namespace
 
-void AddCameraRoutes(RouteTable& routes, const drivers::Clock& clock, PanoramaSource source,
-                     engine::Duration min_interval) {
+void AddCameraRoutes(RouteTable& routes, const drivers::Clock& clock,
+                     PanoramaSource source, engine::Duration min_interval) {
   auto cache = std::make_shared<PanoramaCache>();
   routes.Add("GET", "/api/v1/camera/panorama",
              [&clock, source = std::move(source), cache, min_interval](

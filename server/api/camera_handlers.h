@@ -8,8 +8,8 @@
 
 #include <functional>
 
-#include "drivers/clock.h"
 #include "drivers/camera/panorama_snapshot.h"
+#include "drivers/clock.h"
 #include "engine/common/result.h"
 #include "server/api/route_table.h"
 
@@ -21,7 +21,8 @@ using PanoramaSource = std::function<engine::Result<drivers::EncodedImage>()>;
 
 // `source` may be empty: the route answers 503. `clock` must outlive the
 // table.
-void AddCameraRoutes(RouteTable& routes, const drivers::Clock& clock, PanoramaSource source,
-                     engine::Duration min_interval = std::chrono::milliseconds(500));
+void AddCameraRoutes(
+    RouteTable& routes, const drivers::Clock& clock, PanoramaSource source,
+    engine::Duration min_interval = std::chrono::milliseconds(500));
 
 }  // namespace ltnav::server::api

@@ -39,14 +39,17 @@ Result<int64_t> QueryIntegerOr(const Request& request, const std::string& key,
 }
 
 // `?format=` among `allowed` (the first is the default).
-Result<std::string> QueryFormat(const Request& request, const std::vector<std::string>& allowed) {
-  const std::string format = QueryParam(request.query(), "format").value_or(allowed.front());
+Result<std::string> QueryFormat(const Request& request,
+                                const std::vector<std::string>& allowed) {
+  const std::string format =
+      QueryParam(request.query(), "format").value_or(allowed.front());
   for (const std::string& a : allowed) {
     if (format == a) return format;
   }
   std::string list;
   for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-  return engine::InvalidArgument("must be one of " + list + ", got '" + format + "'", "/format");
+  return engine::InvalidArgument(
+      "must be one of " + list + ", got '" + format + "'", "/format");
 }
 
 // --- Trace ------------------------------------------------------------------
@@ -69,8 +72,8 @@ Response GetTrace(LibraryService& service, int64_t id, const Request& request,
   if (!run_id) return ProblemResponse(run_id.error());
   Result<std::string> format = QueryFormat(request, {"json", "csv"});
   if (!format) return ProblemResponse(format.error());
-  Result<db::RunLog> run =
-      service.Run([&](db::RouteLibrary& l) { return l.GetRunLog(id, *run_id); });
+  Result<db::RunLog> run = service.Run(
+      [&](db::RouteLibrary& l) { return l.GetRunLog(id, *run_id); });
   if (!run) return ProblemResponse(run.error());
   Result<json> rows = runtime::DecodeTrace(run->trace);
   if (!rows) return ProblemResponse(rows.error());
@@ -78,14 +81,17 @@ Response GetTrace(LibraryService& service, int64_t id, const Request& request,
   if (*format == "csv") {
     Response r;
     r.content_type = "text/csv; charset=utf-8";
-    for (size_t c = 0; c < columns.size(); ++c) r.body += (c ? "," : "") + columns[c];
+    for (size_t c = 0; c < columns.size(); ++c)
+      r.body += (c ? "," : "") + columns[c];
     r.body += "\r\n";
     for (const json& row : *rows) {
-      for (size_t c = 0; c < columns.size(); ++c) r.body += (c ? "," : "") + CsvField(row[c]);
+      for (size_t c = 0; c < columns.size(); ++c)
+        r.body += (c ? "," : "") + CsvField(row[c]);
       r.body += "\r\n";
     }
     r.headers.emplace_back("Content-Disposition",
-                           "attachment; filename=\"route-" + std::to_string(id) + "-run-" +
+                           "attachment; filename=\"route-" +
+                               std::to_string(id) + "-run-" +
                                std::to_string(*run_id) + "-trace.csv\"");
     return r;
   }
@@ -116,7 +122,8 @@ struct Geometry {
   LtMap map;
 };
 
-Result<Geometry> LoadGeometry(LibraryService& service, int64_t id, const Request& request) {
+Result<Geometry> LoadGeometry(LibraryService& service, int64_t id,
+                              const Request& request) {
   return service.Run([&](db::RouteLibrary& l) -> Result<Geometry> {
     Result<db::RouteInfo> info = l.GetRoute(id);
     if (!info) return info.error();
@@ -142,22 +149,25 @@ json PathJson(const LtMap& map) {
   return path;
 }
 
-Response GetGeometry(LibraryService& service, int64_t id, const Request& request) {
+Response GetGeometry(LibraryService& service, int64_t id,
+                     const Request& request) {
   Result<std::string> format = QueryFormat(request, {"json", "geojson"});
   if (!format) return ProblemResponse(format.error());
   Result<Geometry> g = LoadGeometry(service, id, request);
   if (!g) return ProblemResponse(g.error());
   const LtMap& map = g->map;
   int with_position = 0;
-  for (int k = 0; k < map.viewframe_count(); ++k) with_position += map.viewframe(k).has_position;
-  const json common = {{"route_id", id},
-                       {"version", g->version},
-                       {"name", g->name},
-                       {"frame", "route"},
-                       {"complete", g->complete},
-                       {"length_m", g->length_m ? json(*g->length_m) : json(nullptr)},
-                       {"viewframe_count", map.viewframe_count()},
-                       {"positioned_viewframes", with_position}};
+  for (int k = 0; k < map.viewframe_count(); ++k)
+    with_position += map.viewframe(k).has_position;
+  const json common = {
+      {"route_id", id},
+      {"version", g->version},
+      {"name", g->name},
+      {"frame", "route"},
+      {"complete", g->complete},
+      {"length_m", g->length_m ? json(*g->length_m) : json(nullptr)},
+      {"viewframe_count", map.viewframe_count()},
+      {"positioned_viewframes", with_position}};
   if (*format == "json") {
     json viewframes = json::array();
     for (int k = 0; k < map.viewframe_count(); ++k) {
@@ -177,25 +187,28 @@ Response GetGeometry(LibraryService& service, int64_t id, const Request& request
   json features = json::array();
   const json path = PathJson(map);
   if (path.size() >= 2) {
-    features.push_back({{"type", "Feature"},
-                        {"geometry", {{"type", "LineString"}, {"coordinates", path}}},
-                        {"properties", {{"kind", "path"}}}});
+    features.push_back(
+        {{"type", "Feature"},
+         {"geometry", {{"type", "LineString"}, {"coordinates", path}}},
+         {"properties", {{"kind", "path"}}}});
   }
   for (int k = 0; k < map.viewframe_count(); ++k) {
     const engine::Viewframe& v = map.viewframe(k);
     if (!v.has_position) continue;
-    features.push_back({{"type", "Feature"},
-                        {"geometry", {{"type", "Point"}, {"coordinates", PositionJson(v)}}},
-                        {"properties",
-                         {{"kind", "viewframe"},
-                          {"index", k},
-                          {"merged_count", v.merged_count},
-                          {"landmarks", map.ViewframeLandmarkCount(k)}}}});
+    features.push_back(
+        {{"type", "Feature"},
+         {"geometry", {{"type", "Point"}, {"coordinates", PositionJson(v)}}},
+         {"properties",
+          {{"kind", "viewframe"},
+           {"index", k},
+           {"merged_count", v.merged_count},
+           {"landmarks", map.ViewframeLandmarkCount(k)}}}});
   }
   json properties = common;
   properties["units"] = "m";
-  Response r = JsonResponse(
-      200, {{"type", "FeatureCollection"}, {"properties", properties}, {"features", features}});
+  Response r = JsonResponse(200, {{"type", "FeatureCollection"},
+                                  {"properties", properties},
+                                  {"features", features}});
   r.content_type = "application/geo+json";
   return r;
 }
@@ -206,13 +219,16 @@ Response GetGeometry(LibraryService& service, int64_t id, const Request& request
 // (forward) or ends (reverse, facing back along the last leg): wheel
 // odometry has its own origin, so this is where the run went relative to
 // its start, not a surveyed track.
-std::vector<Eigen::Vector2d> RunPath(const json& rows, bool reverse,
-                                     const std::vector<Eigen::Vector2d>& taught) {
+std::vector<Eigen::Vector2d> RunPath(
+    const json& rows, bool reverse,
+    const std::vector<Eigen::Vector2d>& taught) {
   const std::vector<std::string>& columns = runtime::TraceColumns();
   const auto column = [&](const char* name) {
-    return static_cast<size_t>(std::find(columns.begin(), columns.end(), name) - columns.begin());
+    return static_cast<size_t>(std::find(columns.begin(), columns.end(), name) -
+                               columns.begin());
   };
-  const size_t cx = column("odom_x_m"), cy = column("odom_y_m"), cyaw = column("odom_yaw_rad");
+  const size_t cx = column("odom_x_m"), cy = column("odom_y_m"),
+               cyaw = column("odom_yaw_rad");
   Eigen::Vector2d anchor = taught.front();
   double heading = 0.0;
   if (reverse) {
@@ -225,7 +241,8 @@ std::vector<Eigen::Vector2d> RunPath(const json& rows, bool reverse,
   std::vector<Eigen::Vector2d> path;
   std::optional<Eigen::Vector3d> first;  // x, y, yaw of the first sample
   for (const json& row : rows) {
-    if (!row[cx].is_number() || !row[cy].is_number() || !row[cyaw].is_number()) continue;
+    if (!row[cx].is_number() || !row[cy].is_number() || !row[cyaw].is_number())
+      continue;
     const Eigen::Vector3d p(row[cx].get<double>(), row[cy].get<double>(),
                             row[cyaw].get<double>());
     if (!first) first = p;
@@ -253,8 +270,9 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
   Result<Geometry> g = LoadGeometry(service, id, request);
   if (!g) return ProblemResponse(g.error());
   drivers::RoutePlot plot;
-  plot.title = "route " + std::to_string(id) + " \"" + g->name + "\", version " +
-               std::to_string(g->version) + " (route frame, m)";
+  plot.title = "route " + std::to_string(id) + " \"" + g->name +
+               "\", version " + std::to_string(g->version) +
+               " (route frame, m)";
   plot.width_px = static_cast<int>(*width);
   plot.height_px = static_cast<int>(*height);
   for (int k = 0; k < g->map.viewframe_count(); ++k) {
@@ -266,9 +284,10 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
   }
   if (plot.taught_path_m.empty()) {
     return ProblemResponse(
-        engine::FailedPrecondition("route " + std::to_string(id) +
-                                   " has no viewframe positions to plot (a teach without "
-                                   "odometry, or one resumed after a restart, records none)"),
+        engine::FailedPrecondition(
+            "route " + std::to_string(id) +
+            " has no viewframe positions to plot (a teach without "
+            "odometry, or one resumed after a restart, records none)"),
         problem_type::kNoGeometry);
   }
   // The last runs with a trace, oldest first on the legend: the listing
@@ -288,7 +307,9 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
         }
         std::vector<db::RunLog> out;
         const size_t first =
-            with_trace.size() > static_cast<size_t>(*runs) ? with_trace.size() - static_cast<size_t>(*runs) : 0;
+            with_trace.size() > static_cast<size_t>(*runs)
+                ? with_trace.size() - static_cast<size_t>(*runs)
+                : 0;
         for (size_t i = first; i < with_trace.size(); ++i) {
           Result<db::RunLog> run = l.GetRunLog(id, with_trace[i]);
           if (!run) return run.error();
@@ -301,8 +322,9 @@ Response GetPlot(LibraryService& service, int64_t id, const Request& request) {
     Result<json> rows = runtime::DecodeTrace(run.trace);
     if (!rows) continue;  // a damaged trace is left off the plot, not fatal
     drivers::RoutePlotSeries series;
-    series.label = "run " + std::to_string(run.id) + (run.reverse ? " reverse" : "") +
-                   " trim " + std::to_string(run.trim_levels) + " (" + run.outcome + ")";
+    series.label = "run " + std::to_string(run.id) +
+                   (run.reverse ? " reverse" : "") + " trim " +
+                   std::to_string(run.trim_levels) + " (" + run.outcome + ")";
     series.path_m = RunPath(*rows, run.reverse, plot.taught_path_m);
     if (!series.path_m.empty()) plot.series.push_back(std::move(series));
   }

@@ -20,22 +20,28 @@ engine::Result<nlohmann::json> ParseJsonObject(const Request& request) {
   // A body of another media type never gets here: the route table answers
   // 415 for it (route_table.h).
   if (request.body.empty()) {
-    return engine::InvalidArgument("a JSON object body (application/json) is required");
+    return engine::InvalidArgument(
+        "a JSON object body (application/json) is required");
   }
   nlohmann::json body = nlohmann::json::parse(request.body, nullptr,
                                               /*allow_exceptions=*/false);
-  if (body.is_discarded()) return engine::InvalidArgument("body is not valid JSON");
-  if (!body.is_object()) return engine::InvalidArgument("body must be a JSON object");
+  if (body.is_discarded())
+    return engine::InvalidArgument("body is not valid JSON");
+  if (!body.is_object())
+    return engine::InvalidArgument("body must be a JSON object");
   return body;
 }
 
-engine::Result<double> RequireNumber(const nlohmann::json& object, const std::string& key,
-                                     double min, double max) {
+engine::Result<double> RequireNumber(const nlohmann::json& object,
+                                     const std::string& key, double min,
+                                     double max) {
   const std::string pointer = "/" + key;
-  if (!object.contains(key)) return engine::InvalidArgument("is required", pointer);
+  if (!object.contains(key))
+    return engine::InvalidArgument("is required", pointer);
   const nlohmann::json& v = object[key];
   if (!v.is_number()) {
-    return engine::InvalidArgument("must be a number, got " + v.dump(), pointer);
+    return engine::InvalidArgument("must be a number, got " + v.dump(),
+                                   pointer);
   }
   const double x = v.get<double>();
   if (!std::isfinite(x) || !(x >= min && x <= max)) {
@@ -51,12 +57,14 @@ engine::Status RejectUnknownKeys(const nlohmann::json& object,
   for (const auto& [key, value] : object.items()) {
     bool known = false;
     for (const char* a : allowed) known = known || key == a;
-    if (!known) return engine::InvalidArgument("is not a known field", "/" + key);
+    if (!known)
+      return engine::InvalidArgument("is not a known field", "/" + key);
   }
   return {};
 }
 
-std::optional<std::string> QueryParam(const std::string& query, const std::string& key) {
+std::optional<std::string> QueryParam(const std::string& query,
+                                      const std::string& key) {
   std::size_t start = 0;
   while (start <= query.size()) {
     std::size_t end = query.find('&', start);
@@ -64,7 +72,8 @@ std::optional<std::string> QueryParam(const std::string& query, const std::strin
     const std::string pair = query.substr(start, end - start);
     const std::size_t eq = pair.find('=');
     if (pair.substr(0, eq) == key) {
-      const std::string raw = eq == std::string::npos ? std::string() : pair.substr(eq + 1);
+      const std::string raw =
+          eq == std::string::npos ? std::string() : pair.substr(eq + 1);
       std::string out;
       for (std::size_t i = 0; i < raw.size(); ++i) {
         if (raw[i] == '+') {
@@ -72,7 +81,8 @@ std::optional<std::string> QueryParam(const std::string& query, const std::strin
         } else if (raw[i] == '%' && i + 2 < raw.size() &&
                    std::isxdigit(static_cast<unsigned char>(raw[i + 1])) &&
                    std::isxdigit(static_cast<unsigned char>(raw[i + 2]))) {
-          out += static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
+          out +=
+              static_cast<char>(std::stoi(raw.substr(i + 1, 2), nullptr, 16));
           i += 2;
         } else {
           out += raw[i];
@@ -88,11 +98,13 @@ std::optional<std::string> QueryParam(const std::string& query, const std::strin
 namespace {
 
 // A whole decimal number in [min, max], or nullopt.
-std::optional<int64_t> ParseInteger(const std::string& text, int64_t min, int64_t max) {
+std::optional<int64_t> ParseInteger(const std::string& text, int64_t min,
+                                    int64_t max) {
   int64_t v = 0;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || v < min ||
-      v > max) {
+  const auto [end, ec] =
+      std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() ||
+      v < min || v > max) {
     return std::nullopt;
   }
   return v;
@@ -125,7 +137,8 @@ engine::Result<PageRequest> ParsePageRequest(const Request& request) {
       QueryInteger(request, "limit", 1, kMaxPageLimit);
   if (!limit) return limit.error();
   if (*limit) page.limit = **limit;
-  if (std::optional<std::string> cursor = QueryParam(request.query(), "cursor")) {
+  if (std::optional<std::string> cursor =
+          QueryParam(request.query(), "cursor")) {
     const std::string prefix = kCursorPrefix;
     std::optional<int64_t> id;
     if (cursor->rfind(prefix, 0) == 0) {
@@ -133,8 +146,10 @@ engine::Result<PageRequest> ParsePageRequest(const Request& request) {
     }
     if (!id) {
       return engine::InvalidArgument(
-          "is not a cursor this server gave (pass the `next` of the previous page as it is), "
-          "got '" + *cursor + "'",
+          "is not a cursor this server gave (pass the `next` of the previous "
+          "page as it is), "
+          "got '" +
+              *cursor + "'",
           "/cursor");
     }
     page.after_id = *id;
@@ -142,7 +157,8 @@ engine::Result<PageRequest> ParsePageRequest(const Request& request) {
   return page;
 }
 
-Page SelectPage(const std::vector<int64_t>& ids, bool descending, const PageRequest& page) {
+Page SelectPage(const std::vector<int64_t>& ids, bool descending,
+                const PageRequest& page) {
   Page out;
   out.begin = 0;
   if (page.after_id) {
@@ -153,18 +169,20 @@ Page SelectPage(const std::vector<int64_t>& ids, bool descending, const PageRequ
     }
   }
   out.end = std::min(ids.size(), out.begin + static_cast<size_t>(page.limit));
-  if (out.end < ids.size() && out.end > out.begin) out.next_after_id = ids[out.end - 1];
+  if (out.end < ids.size() && out.end > out.begin)
+    out.next_after_id = ids[out.end - 1];
   return out;
 }
 
-Response PageResponse(const Request& request, const PageRequest& page, const Page& selected,
-                      nlohmann::json body) {
+Response PageResponse(const Request& request, const PageRequest& page,
+                      const Page& selected, nlohmann::json body) {
   if (!selected.next_after_id) {
     body["next"] = nullptr;
     return JsonResponse(200, body);
   }
-  const std::string url = request.path() + "?limit=" + std::to_string(page.limit) +
-                          "&cursor=" + kCursorPrefix + std::to_string(*selected.next_after_id);
+  const std::string url =
+      request.path() + "?limit=" + std::to_string(page.limit) +
+      "&cursor=" + kCursorPrefix + std::to_string(*selected.next_after_id);
   body["next"] = url;
   Response response = JsonResponse(200, body);
   response.headers.emplace_back("Link", "<" + url + ">; rel=\"next\"");

@@ -1,16 +1,14 @@
 #pragma once
 
-// Reading request bodies at the API edge (server/README.md): JSON is parsed without
-// exceptions and every field read with its type and range checked; errors
-// carry the JSON pointer of the field for the problem's "errors" list.
+// Reading request bodies at the API edge (server/README.md): JSON is parsed
+// without exceptions and every field read with its type and range checked;
+// errors carry the JSON pointer of the field for the problem's "errors" list.
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
-
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "engine/common/result.h"
 #include "server/api/http_types.h"
@@ -26,15 +24,17 @@ Response JsonResponse(int status, const nlohmann::json& body);
 engine::Result<nlohmann::json> ParseJsonObject(const Request& request);
 
 // A finite number in [min, max] at `key` (required).
-engine::Result<double> RequireNumber(const nlohmann::json& object, const std::string& key,
-                                     double min, double max);
+engine::Result<double> RequireNumber(const nlohmann::json& object,
+                                     const std::string& key, double min,
+                                     double max);
 
 // Refuses keys not in `allowed` (a typo must not be silently ignored).
 engine::Status RejectUnknownKeys(const nlohmann::json& object,
                                  std::initializer_list<const char*> allowed);
 
 // "a=1&b=x" → the decoded value of `key` ('%XX' and '+' decoded), or nullopt.
-std::optional<std::string> QueryParam(const std::string& query, const std::string& key);
+std::optional<std::string> QueryParam(const std::string& query,
+                                      const std::string& key);
 
 // The one reader of an integer in the query: `?key=` as a whole decimal
 // number in [min, max]; nullopt when absent. Anything else (empty, a sign
@@ -67,12 +67,13 @@ struct Page {
   size_t end = 0;
   std::optional<int64_t> next_after_id;
 };
-Page SelectPage(const std::vector<int64_t>& ids, bool descending, const PageRequest& page);
+Page SelectPage(const std::vector<int64_t>& ids, bool descending,
+                const PageRequest& page);
 
 // A 200 JSON answer of one page: `body` with "next" set to the next page's
 // URL (path?limit=&cursor=) or null, and a `Link: <url>; rel="next"` header
 // when there is one.
-Response PageResponse(const Request& request, const PageRequest& page, const Page& selected,
-                      nlohmann::json body);
+Response PageResponse(const Request& request, const PageRequest& page,
+                      const Page& selected, nlohmann::json body);
 
 }  // namespace ltnav::server::api

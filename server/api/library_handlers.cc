@@ -111,7 +111,8 @@ Response ListRoutes(LibraryService& service, const Request& request) {
   for (const db::RouteInfo& r : listed->items) {
     out.push_back(RouteJson(r, service.UsedBy(r.id)));
   }
-  return PageResponse(request, *page, PageOf(listed->items.size(), listed->next_after_id),
+  return PageResponse(request, *page,
+                      PageOf(listed->items.size(), listed->next_after_id),
                       {{"routes", out}});
 }
 
@@ -143,7 +144,8 @@ Response RenameRoute(LibraryService& service, int64_t id,
   return WithETag(JsonResponse(200, *route), *route);
 }
 
-Response DeleteRoute(LibraryService& service, int64_t id, const Request& request) {
+Response DeleteRoute(LibraryService& service, int64_t id,
+                     const Request& request) {
   std::string type;
   Status deleted = service.Run([&](db::RouteLibrary& l) -> Status {
     // Unknown ids are a 404 even when someone "uses" them.
@@ -179,12 +181,14 @@ Response ListRuns(LibraryService& service, int64_t id, const Request& request) {
   Result<PageRequest> page = ParsePageRequest(request);
   if (!page) return ProblemResponse(page.error());
   // Without the traces: a page reads its rows' trace lengths only.
-  Result<db::PageOf<db::RunLog>> listed = service.Run(
-      [&](db::RouteLibrary& l) { return l.ListRunLogPage(id, PageQueryOf(*page)); });
+  Result<db::PageOf<db::RunLog>> listed = service.Run([&](db::RouteLibrary& l) {
+    return l.ListRunLogPage(id, PageQueryOf(*page));
+  });
   if (!listed) return ProblemResponse(listed.error());
   json out = json::array();
   for (const db::RunLog& run : listed->items) out.push_back(RunJson(run));
-  return PageResponse(request, *page, PageOf(listed->items.size(), listed->next_after_id),
+  return PageResponse(request, *page,
+                      PageOf(listed->items.size(), listed->next_after_id),
                       {{"route_id", id}, {"runs", out}});
 }
 
@@ -299,11 +303,12 @@ void AddLibraryRoutes(RouteTable& routes, LibraryService& library) {
              [service](const Request& r, const PathParams&) {
                return ListRoutes(*service, r);
              });
-  routes.Add("POST", "/api/v1/routes/import",
-             [service](const Request& r, const PathParams&) {
-               return ImportRoute(*service, r);
-             },
-             BodyType::kOctetStream);
+  routes.Add(
+      "POST", "/api/v1/routes/import",
+      [service](const Request& r, const PathParams&) {
+        return ImportRoute(*service, r);
+      },
+      BodyType::kOctetStream);
   routes.Add(
       "GET", "/api/v1/routes/{id}",
       WithRouteId(library, [](LibraryService& s, int64_t id, const Request&,

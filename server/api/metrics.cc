@@ -8,13 +8,15 @@
 namespace ltnav::server::api {
 namespace {
 
-constexpr char kPrometheusContentType[] = "text/plain; version=0.0.4; charset=utf-8";
+constexpr char kPrometheusContentType[] =
+    "text/plain; version=0.0.4; charset=utf-8";
 constexpr const char* kEndpointLabel[] = {"stream", "foxglove"};
 
 // A method name as a label: the standard ones as sent, anything else
 // "other" (a client must not grow the label set without bound).
 std::string MethodLabel(const std::string& method) {
-  for (const char* m : {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"}) {
+  for (const char* m :
+       {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"}) {
     if (method == m) return method;
   }
   return "other";
@@ -23,10 +25,12 @@ std::string MethodLabel(const std::string& method) {
 class Exposition {
  public:
   void Family(const char* name, const char* type, const char* help) {
-    out_ << "# HELP " << name << " " << help << "\n# TYPE " << name << " " << type << "\n";
+    out_ << "# HELP " << name << " " << help << "\n# TYPE " << name << " "
+         << type << "\n";
   }
   template <typename T>
-  void Sample(const std::string& name, T value, const std::string& labels = "") {
+  void Sample(const std::string& name, T value,
+              const std::string& labels = "") {
     out_ << name;
     if (!labels.empty()) out_ << "{" << labels << "}";
     out_ << " " << value << "\n";
@@ -59,10 +63,13 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
   Exposition e;
   // The robot name is checked at start-up ([A-Za-z0-9._-]), so it needs no
   // escaping as a label value.
-  e.Family("ltnav_build_info", "gauge", "1, labelled with the version and the robot's name.");
+  e.Family("ltnav_build_info", "gauge",
+           "1, labelled with the version and the robot's name.");
   e.Sample("ltnav_build_info", 1,
-           std::string("version=\"") + kVersion + "\",robot_name=\"" + robot_name_ + "\"");
-  e.Family("ltnav_uptime_seconds", "gauge", "Seconds since the server started.");
+           std::string("version=\"") + kVersion + "\",robot_name=\"" +
+               robot_name_ + "\"");
+  e.Family("ltnav_uptime_seconds", "gauge",
+           "Seconds since the server started.");
   e.Sample("ltnav_uptime_seconds", engine::ToSeconds(clock_.Now() - started_));
 
   e.Family("ltnav_http_requests_total", "counter",
@@ -71,7 +78,8 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
     std::lock_guard<std::mutex> lock(mu_);
     for (const auto& [key, count] : requests_) {
       e.Sample("ltnav_http_requests_total", count,
-               "method=\"" + key.first + "\",code=\"" + std::to_string(key.second) + "\"");
+               "method=\"" + key.first + "\",code=\"" +
+                   std::to_string(key.second) + "\"");
     }
   }
   e.Family("ltnav_http_open_connections", "gauge", "Open HTTP connections.");
@@ -79,19 +87,24 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
   e.Family("ltnav_http_connections_refused_total", "counter",
            "Connections closed at once because max_connections were open.");
   e.Sample("ltnav_http_connections_refused_total", connections_refused_.load());
-  e.Family("ltnav_http_guard_refusals_total", "counter",
-           "Browser-borne requests refused: a foreign Host (421) or Origin (403).");
-  e.Sample("ltnav_http_guard_refusals_total", guard_refusals_[0].load(), "reason=\"host\"");
-  e.Sample("ltnav_http_guard_refusals_total", guard_refusals_[1].load(), "reason=\"origin\"");
+  e.Family(
+      "ltnav_http_guard_refusals_total", "counter",
+      "Browser-borne requests refused: a foreign Host (421) or Origin (403).");
+  e.Sample("ltnav_http_guard_refusals_total", guard_refusals_[0].load(),
+           "reason=\"host\"");
+  e.Sample("ltnav_http_guard_refusals_total", guard_refusals_[1].load(),
+           "reason=\"origin\"");
   if (auth != nullptr) {
-    e.Family("ltnav_auth_required", "gauge", "1 when a bearer token is required.");
+    e.Family("ltnav_auth_required", "gauge",
+             "1 when a bearer token is required.");
     e.Sample("ltnav_auth_required", auth->required() ? 1 : 0);
     e.Family("ltnav_auth_failures_total", "counter",
              "Requests and handshakes refused with 401.");
     e.Sample("ltnav_auth_failures_total", auth->failures());
   }
 
-  e.Family("ltnav_ws_clients", "gauge", "Connected WebSocket clients, by endpoint.");
+  e.Family("ltnav_ws_clients", "gauge",
+           "Connected WebSocket clients, by endpoint.");
   for (size_t i = 0; i < 2; ++i) {
     e.Sample("ltnav_ws_clients", ws_clients_[i].load(),
              std::string("endpoint=\"") + kEndpointLabel[i] + "\"");
@@ -113,21 +126,25 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
     e.Family("ltnav_hub_published_total", "counter",
              "Messages the robot loop published to the telemetry hub.");
     e.Sample("ltnav_hub_published_total", hub->published());
-    e.Family("ltnav_hub_subscribers", "gauge", "Live subscribers of the telemetry hub.");
+    e.Family("ltnav_hub_subscribers", "gauge",
+             "Live subscribers of the telemetry hub.");
     e.Sample("ltnav_hub_subscribers", hub->subscriber_count());
   }
 
   if (loop != nullptr) {
     const runtime::LoopStatus s = loop->status();
-    e.Family("ltnav_loop_rate_hz", "gauge", "Measured robot loop rate (smoothed).");
+    e.Family("ltnav_loop_rate_hz", "gauge",
+             "Measured robot loop rate (smoothed).");
     e.Sample("ltnav_loop_rate_hz", s.loop_rate_hz);
     e.Family("ltnav_loop_overruns_total", "counter",
              "Loop iterations longer than 1.5 frame periods.");
     e.Sample("ltnav_loop_overruns_total", s.overruns);
-    e.Family("ltnav_loop_frames_total", "counter", "Camera frames handled by the loop.");
+    e.Family("ltnav_loop_frames_total", "counter",
+             "Camera frames handled by the loop.");
     e.Sample("ltnav_loop_frames_total", s.frames);
-    e.Family("ltnav_loop_frame_timeouts_total", "counter",
-             "Camera frames that did not come within frame_timeout (watchdog).");
+    e.Family(
+        "ltnav_loop_frame_timeouts_total", "counter",
+        "Camera frames that did not come within frame_timeout (watchdog).");
     e.Sample("ltnav_loop_frame_timeouts_total", s.frame_timeouts);
     e.Family("ltnav_loop_camera_errors_total", "counter", "Camera failures.");
     e.Sample("ltnav_loop_camera_errors_total", s.camera_errors);
@@ -145,7 +162,8 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
 }
 
 void AddMetricsRoutes(RouteTable& routes, const ServerMetrics& metrics,
-                      const runtime::RobotLoop* loop, const runtime::TelemetryHub* hub,
+                      const runtime::RobotLoop* loop,
+                      const runtime::TelemetryHub* hub,
                       const Authenticator* auth) {
   routes.Add("GET", "/metrics",
              [&metrics, loop, hub, auth](const Request&, const PathParams&) {

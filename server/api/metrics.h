@@ -47,18 +47,25 @@ class ServerMetrics {
   void WsClientOpened(WsEndpoint e) { ws_clients_[Index(e)].fetch_add(1); }
   void WsClientClosed(WsEndpoint e) { ws_clients_[Index(e)].fetch_sub(1); }
   // Messages a slow client's bounded queue dropped.
-  void CountWsDropped(WsEndpoint e, uint64_t n = 1) { ws_dropped_[Index(e)].fetch_add(n); }
+  void CountWsDropped(WsEndpoint e, uint64_t n = 1) {
+    ws_dropped_[Index(e)].fetch_add(n);
+  }
   void CountWsSent(WsEndpoint e) { ws_sent_[Index(e)].fetch_add(1); }
 
-  int64_t ws_clients(WsEndpoint e) const { return ws_clients_[Index(e)].load(); }
-  uint64_t ws_dropped(WsEndpoint e) const { return ws_dropped_[Index(e)].load(); }
+  int64_t ws_clients(WsEndpoint e) const {
+    return ws_clients_[Index(e)].load();
+  }
+  uint64_t ws_dropped(WsEndpoint e) const {
+    return ws_dropped_[Index(e)].load();
+  }
   uint64_t requests(const std::string& method, int status) const;
 
   // The robot's name for ltnav_build_info; before the server starts.
   void set_robot_name(std::string name) { robot_name_ = std::move(name); }
 
   // The whole exposition. `loop`, `hub` and `auth` are optional.
-  std::string Render(const runtime::RobotLoop* loop, const runtime::TelemetryHub* hub,
+  std::string Render(const runtime::RobotLoop* loop,
+                     const runtime::TelemetryHub* hub,
                      const Authenticator* auth) const;
 
  private:
@@ -80,7 +87,8 @@ class ServerMetrics {
 // GET /metrics. Everything must outlive the routes; `loop`, `hub` and `auth`
 // may be null.
 void AddMetricsRoutes(RouteTable& routes, const ServerMetrics& metrics,
-                      const runtime::RobotLoop* loop, const runtime::TelemetryHub* hub,
+                      const runtime::RobotLoop* loop,
+                      const runtime::TelemetryHub* hub,
                       const Authenticator* auth);
 
 }  // namespace ltnav::server::api

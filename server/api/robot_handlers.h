@@ -17,7 +17,8 @@ struct RobotInfo {
 
 // Registers status, teleop, e-stop and release; without a loop (`loop`
 // null) they answer 503.
-void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop, RobotInfo info = {});
+void AddRobotRoutes(RouteTable& routes, runtime::RobotLoop* loop,
+                    RobotInfo info = {});
 
 // GET /api/v1/status
 Response GetStatus(const runtime::RobotLoop& loop, const RobotInfo& info = {});

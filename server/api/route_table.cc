@@ -31,8 +31,10 @@ std::string PathParams::Get(const std::string& name) const {
 engine::Result<int64_t> PathParams::Id(const std::string& name) const {
   const std::string text = Get(name);
   int64_t id = 0;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || id <= 0) {
+  const auto [end, ec] =
+      std::from_chars(text.data(), text.data() + text.size(), id);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() ||
+      id <= 0) {
     return engine::NotFound(name + " '" + text + "' is not a known id");
   }
   return id;
@@ -58,18 +60,26 @@ std::vector<RouteEntry> RouteTable::List() const {
 std::optional<Response> RouteTable::CheckMediaType(const Route& route,
                                                    const Request& request) {
   if (request.body.empty() ||
-      (request.method != "POST" && request.method != "PUT" && request.method != "PATCH")) {
+      (request.method != "POST" && request.method != "PUT" &&
+       request.method != "PATCH")) {
     return std::nullopt;
   }
-  // The media type without parameters, lower case: "Application/JSON; charset=utf-8".
-  std::string type = request.content_type.substr(0, request.content_type.find(';'));
-  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.pop_back();
-  while (!type.empty() && (type.front() == ' ' || type.front() == '\t')) type.erase(0, 1);
-  std::transform(type.begin(), type.end(), type.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  const char* accepted =
-      route.body == BodyType::kJson ? "application/json" : "application/octet-stream";
-  if (type == accepted || (route.body == BodyType::kOctetStream && type.empty())) {
+  // The media type without parameters, lower case: "Application/JSON;
+  // charset=utf-8".
+  std::string type =
+      request.content_type.substr(0, request.content_type.find(';'));
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t'))
+    type.pop_back();
+  while (!type.empty() && (type.front() == ' ' || type.front() == '\t'))
+    type.erase(0, 1);
+  std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) {
+    return static_cast<char>(std::tolower(c));
+  });
+  const char* accepted = route.body == BodyType::kJson
+                             ? "application/json"
+                             : "application/octet-stream";
+  if (type == accepted ||
+      (route.body == BodyType::kOctetStream && type.empty())) {
     return std::nullopt;
   }
   Response r = ProblemResponse(
@@ -77,11 +87,13 @@ std::optional<Response> RouteTable::CheckMediaType(const Route& route,
       request.method + " " + route.pattern + " reads " + accepted + ", got " +
           (request.content_type.empty() ? std::string("no Content-Type")
                                         : "'" + request.content_type + "'"));
-  r.headers.emplace_back(request.method == "PATCH" ? "Accept-Patch" : "Accept-Post", accepted);
+  r.headers.emplace_back(
+      request.method == "PATCH" ? "Accept-Patch" : "Accept-Post", accepted);
   return r;
 }
 
-bool RouteTable::Match(const Route& route, const std::vector<std::string>& segments,
+bool RouteTable::Match(const Route& route,
+                       const std::vector<std::string>& segments,
                        PathParams* params) {
   if (route.segments.size() != segments.size()) return false;
   PathParams found;
@@ -100,7 +112,8 @@ bool RouteTable::Match(const Route& route, const std::vector<std::string>& segme
 std::optional<Response> RouteTable::Dispatch(const Request& request) const {
   const std::vector<std::string> segments = SplitPath(request.path());
   const std::string method = request.method == "HEAD" ? "GET" : request.method;
-  // A literal segment beats a placeholder: "/routes/import" over "/routes/{id}".
+  // A literal segment beats a placeholder: "/routes/import" over
+  // "/routes/{id}".
   const Route* best = nullptr;
   PathParams best_params;
   int best_literals = -1;
@@ -122,7 +135,8 @@ std::optional<Response> RouteTable::Dispatch(const Request& request) const {
     }
   }
   if (best != nullptr) {
-    if (std::optional<Response> refused = CheckMediaType(*best, request)) return refused;
+    if (std::optional<Response> refused = CheckMediaType(*best, request))
+      return refused;
     return best->handler(request, best_params);
   }
   if (allowed.empty()) return std::nullopt;
@@ -135,8 +149,8 @@ std::optional<Response> RouteTable::Dispatch(const Request& request) const {
     if (m == "GET") allow += ", HEAD";
   }
   Response r = ProblemResponse(405, "method-not-allowed", "Method not allowed",
-                               request.method + " is not allowed on " + request.path() +
-                                   "; allowed: " + allow);
+                               request.method + " is not allowed on " +
+                                   request.path() + "; allowed: " + allow);
   r.headers.emplace_back("Allow", allow);
   return r;
 }

@@ -54,8 +54,8 @@ class RouteTable {
   // `method` is "GET", "POST", "PUT", "PATCH" or "DELETE"; a GET route also
   // answers HEAD. Adding the same method and pattern twice is a programming
   // error (checked).
-  void Add(const std::string& method, const std::string& pattern, Handler handler,
-           BodyType body = BodyType::kJson);
+  void Add(const std::string& method, const std::string& pattern,
+           Handler handler, BodyType body = BodyType::kJson);
 
   // Every route, in the order added (HEAD is implied by GET, not listed).
   std::vector<RouteEntry> List() const;
@@ -73,8 +73,10 @@ class RouteTable {
     BodyType body = BodyType::kJson;
   };
   // A 415 when `request` carries a body `route` does not read; else nullopt.
-  static std::optional<Response> CheckMediaType(const Route& route, const Request& request);
-  static bool Match(const Route& route, const std::vector<std::string>& segments,
+  static std::optional<Response> CheckMediaType(const Route& route,
+                                                const Request& request);
+  static bool Match(const Route& route,
+                    const std::vector<std::string>& segments,
                     PathParams* params);
 
   std::vector<Route> routes_;

@@ -3,9 +3,8 @@
 #include <sys/statvfs.h>
 
 #include <cmath>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "engine/version.h"
 #include "server/api/problem.h"
@@ -36,7 +35,8 @@ Router::Router(const drivers::Clock& clock, std::string web_dir,
 
 Response Router::Handle(const Request& request) const {
   if (auth_ != nullptr) {
-    if (std::optional<Response> refused = auth_->CheckRequest(request)) return *refused;
+    if (std::optional<Response> refused = auth_->CheckRequest(request))
+      return *refused;
   }
   if (std::optional<Response> response = routes_.Dispatch(request)) {
     return *std::move(response);
@@ -47,9 +47,9 @@ Response Router::Handle(const Request& request) const {
   std::optional<Response> file = static_files_.Serve(path);
   if (!file) return NotFoundPath(request);
   if (request.method != "GET" && request.method != "HEAD") {
-    Response r = ProblemResponse(405, "method-not-allowed", "Method not allowed",
-                                 request.method + " is not allowed on " + path +
-                                     "; allowed: GET, HEAD");
+    Response r = ProblemResponse(
+        405, "method-not-allowed", "Method not allowed",
+        request.method + " is not allowed on " + path + "; allowed: GET, HEAD");
     r.headers.emplace_back("Allow", "GET, HEAD");
     return r;
   }
@@ -65,15 +65,14 @@ std::string Seconds(engine::Duration d) {
   return out.str();
 }
 
-std::string MiB(uint64_t bytes) {
-  return std::to_string(bytes >> 20) + " MiB";
-}
+std::string MiB(uint64_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
 
 }  // namespace
 
 std::vector<HealthReason> Router::HealthReasons() const {
   std::vector<HealthReason> reasons;
-  auto add = [&reasons](std::string code, const char* level, std::string detail) {
+  auto add = [&reasons](std::string code, const char* level,
+                        std::string detail) {
     reasons.push_back({std::move(code), level, std::move(detail)});
   };
   const engine::Timestamp now = clock_.Now();
@@ -86,14 +85,16 @@ std::vector<HealthReason> Router::HealthReasons() const {
       case drivers::BaseHealth::Link::kConnected:
         break;
       case drivers::BaseHealth::Link::kNeverConnected:
-        add("base_never_connected", "failing", "the robot base never connected" + why);
+        add("base_never_connected", "failing",
+            "the robot base never connected" + why);
         break;
       case drivers::BaseHealth::Link::kDisconnected:
         add("base_disconnected", "failing",
             "the robot base is disconnected (" + b.state + ")" + why);
         break;
       case drivers::BaseHealth::Link::kUnresponsive:
-        add("base_unresponsive", "failing", "the robot base stopped answering" + why);
+        add("base_unresponsive", "failing",
+            "the robot base stopped answering" + why);
         break;
     }
   }
@@ -105,21 +106,25 @@ std::vector<HealthReason> Router::HealthReasons() const {
       const engine::Timestamp since =
           s.last_frame != engine::Timestamp{} ? s.last_frame : s.started;
       if (now - since >= health_.camera_stall) {
-        std::string detail = (s.last_frame != engine::Timestamp{} ? "no camera frame for "
-                                                                   : "no camera frame since "
-                                                                     "the start, ") +
-                             Seconds(now - since);
-        if (s.last_error.rfind("camera", 0) == 0) detail += " (" + s.last_error + ")";
+        std::string detail =
+            (s.last_frame != engine::Timestamp{} ? "no camera frame for "
+                                                 : "no camera frame since "
+                                                   "the start, ") +
+            Seconds(now - since);
+        if (s.last_error.rfind("camera", 0) == 0)
+          detail += " (" + s.last_error + ")";
         add("camera_no_frame", "failing", detail);
       }
       if (s.last_iteration != engine::Timestamp{} &&
           now - s.last_iteration >= health_.camera_stall) {
         add("loop_stalled", "failing",
-            "the robot loop has not run for " + Seconds(now - s.last_iteration));
+            "the robot loop has not run for " +
+                Seconds(now - s.last_iteration));
       }
       if (s.recent_iterations >= 10 &&
           static_cast<double>(s.recent_overruns) >
-              health_.overrun_share * static_cast<double>(s.recent_iterations)) {
+              health_.overrun_share *
+                  static_cast<double>(s.recent_iterations)) {
         add("loop_overruns", "degraded",
             std::to_string(s.recent_overruns) + " of the last " +
                 std::to_string(s.recent_iterations) +
@@ -132,17 +137,20 @@ std::vector<HealthReason> Router::HealthReasons() const {
   bool read_only = false, full = false;
   std::string read_only_detail, full_detail;
   if (!health_.data_dir.empty()) {
-    struct statvfs fs{};
+    struct statvfs fs {};
     if (statvfs(health_.data_dir.c_str(), &fs) == 0) {
       if ((fs.f_flag & ST_RDONLY) != 0) {
         read_only = true;
-        read_only_detail = "the file system of " + health_.data_dir + " is read-only";
+        read_only_detail =
+            "the file system of " + health_.data_dir + " is read-only";
       }
-      const uint64_t free_bytes = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+      const uint64_t free_bytes =
+          static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
       if (free_bytes < health_.min_free_bytes) {
         full = true;
-        full_detail = MiB(free_bytes) + " free on the file system of " + health_.data_dir +
-                      " (less than " + MiB(health_.min_free_bytes) + ")";
+        full_detail = MiB(free_bytes) + " free on the file system of " +
+                      health_.data_dir + " (less than " +
+                      MiB(health_.min_free_bytes) + ")";
       }
     }
   }
@@ -178,7 +186,8 @@ Response Router::Health() const {
   }
   nlohmann::json listed = nlohmann::json::array();
   for (const HealthReason& r : reasons) {
-    listed.push_back({{"code", r.code}, {"level", r.level}, {"detail", r.detail}});
+    listed.push_back(
+        {{"code", r.code}, {"level", r.level}, {"detail", r.detail}});
   }
   const nlohmann::json body = {
       {"status", status},

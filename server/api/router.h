@@ -30,7 +30,8 @@ struct HealthOptions {
   // The robot base, with or without a loop (camera none keeps a base).
   const drivers::RobotBase* base = nullptr;
   runtime::LibraryService* library = nullptr;
-  std::string data_dir = {};  // its file system is checked (read-only, free space)
+  std::string data_dir =
+      {};  // its file system is checked (read-only, free space)
   // No camera frame (or no loop iteration) for this long: failing.
   engine::Duration camera_stall = std::chrono::seconds(2);
   // Less free space than this on data_dir's file system: library_full.

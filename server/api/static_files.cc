@@ -24,11 +24,13 @@ std::string MimeTypeFor(const std::string& path) {
 std::optional<Response> StaticFiles::Serve(const std::string& url_path) const {
   if (url_path.empty() || url_path[0] != '/' ||
       url_path.find('\0') != std::string::npos ||
-      url_path.find("..") != std::string::npos || url_path.find('\\') != std::string::npos) {
+      url_path.find("..") != std::string::npos ||
+      url_path.find('\\') != std::string::npos) {
     return std::nullopt;
   }
   std::string relative = url_path == "/" ? "/index.html" : url_path;
-  const std::filesystem::path file = std::filesystem::path(root_) / relative.substr(1);
+  const std::filesystem::path file =
+      std::filesystem::path(root_) / relative.substr(1);
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) return std::nullopt;
   std::ifstream in(file, std::ios::binary);

@@ -91,10 +91,11 @@ int Run(std::FILE* out, const std::string& dir, Figures& figures) {
       engine::MakeSyntheticRoute(TenThousandLandmarkRoute()), {});
   if (!map) return Fail("teach", map.error());
   const engine::MemoryUsage usage = map->Memory();
-  std::fprintf(out, "route: %lld landmarks, %lld nodes, %lld viewframes, height %d\n",
-              static_cast<long long>(usage.landmark_count),
-              static_cast<long long>(usage.node_count),
-              static_cast<long long>(usage.viewframe_count), map->height());
+  std::fprintf(
+      out, "route: %lld landmarks, %lld nodes, %lld viewframes, height %d\n",
+      static_cast<long long>(usage.landmark_count),
+      static_cast<long long>(usage.node_count),
+      static_cast<long long>(usage.viewframe_count), map->height());
 
   // One route alone in a file: its size against the 72-byte payload.
   {
@@ -112,11 +113,11 @@ int Run(std::FILE* out, const std::string& dir, Figures& figures) {
     const auto bytes = std::filesystem::file_size(path);
     figures.file_bytes_per_landmark =
         static_cast<double>(bytes) / static_cast<double>(usage.landmark_count);
-    std::fprintf(out,
+    std::fprintf(
+        out,
         "file with one route: %llu bytes, %.2f per landmark (payload 72, "
         "x%.3f); first save %.2f ms\n",
-        static_cast<unsigned long long>(bytes),
-        figures.file_bytes_per_landmark,
+        static_cast<unsigned long long>(bytes), figures.file_bytes_per_landmark,
         figures.file_bytes_per_landmark / 72.0, first_save_ms);
   }
 
@@ -158,19 +159,20 @@ int Run(std::FILE* out, const std::string& dir, Figures& figures) {
     return Fail("discard teach", discarded.error());
   }
   figures.checkpoint_ms = Median(checkpoint_ms);
-  std::fprintf(out, "teach checkpoint (replaces the previous one): %.2f ms "
-              "(median of %d)\n",
-              figures.checkpoint_ms, kRepeats);
+  std::fprintf(out,
+               "teach checkpoint (replaces the previous one): %.2f ms "
+               "(median of %d)\n",
+               figures.checkpoint_ms, kRepeats);
   figures.save_ms = Median(save_ms);
   figures.load_ms = Median(load_ms);
-  std::fprintf(out, "save (BEGIN IMMEDIATE .. COMMIT, synchronous=FULL): %.2f ms, "
-              "load: %.2f ms (medians of %d)\n",
-              figures.save_ms, figures.load_ms, kRepeats);
+  std::fprintf(out,
+               "save (BEGIN IMMEDIATE .. COMMIT, synchronous=FULL): %.2f ms, "
+               "load: %.2f ms (medians of %d)\n",
+               figures.save_ms, figures.load_ms, kRepeats);
 
   // Small routes up to kListedRoutes in all, then list them.
   const engine::Result<LtMap> tiny = engine::TeachSyntheticRoute(
-      engine::MakeSyntheticRoute({.length_m = 2.0, .landmark_count = 200}),
-      {});
+      engine::MakeSyntheticRoute({.length_m = 2.0, .landmark_count = 200}), {});
   if (!tiny) return Fail("teach", tiny.error());
   const auto fill_start = std::chrono::steady_clock::now();
   for (int i = kRepeats; i < kListedRoutes; ++i) {
@@ -189,11 +191,11 @@ int Run(std::FILE* out, const std::string& dir, Figures& figures) {
     listed = routes->size();
   }
   figures.list_1000_ms = Median(list_ms);
-  std::fprintf(out, "list %zu routes with statistics: %.2f ms (median of %d); "
-              "saving %d small routes took %.0f ms (%.2f ms each)\n",
-              listed, figures.list_1000_ms, kRepeats,
-              kListedRoutes - kRepeats, fill_ms,
-              fill_ms / (kListedRoutes - kRepeats));
+  std::fprintf(out,
+               "list %zu routes with statistics: %.2f ms (median of %d); "
+               "saving %d small routes took %.0f ms (%.2f ms each)\n",
+               listed, figures.list_1000_ms, kRepeats, kListedRoutes - kRepeats,
+               fill_ms, fill_ms / (kListedRoutes - kRepeats));
   return 0;
 }
 
@@ -216,7 +218,9 @@ int BenchDb(const std::vector<std::string>& args) {
   }
   Figures figures;
   // With --json, stdout holds the JSON object only.
-  if (const int code = Run(json ? stderr : stdout, dir.path, figures); code != 0) return code;
+  if (const int code = Run(json ? stderr : stdout, dir.path, figures);
+      code != 0)
+    return code;
   if (json) {
     std::printf(
         "{\"save_ms\": %.3f, \"load_ms\": %.3f, \"list_1000_ms\": %.3f, "

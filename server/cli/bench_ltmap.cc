@@ -91,9 +91,9 @@ struct Figures {
 void PrintFidelity(std::FILE* out, Figures& figures) {
   const SyntheticRoute route = engine::MakeSyntheticRoute(FidelityRoute());
   std::fprintf(out, "synthetic route: %zu viewframes, %zu world landmarks\n",
-              route.viewframes.size(), route.landmarks.size());
+               route.viewframes.size(), route.landmarks.size());
   std::fprintf(out, "%-32s %8s %9s %8s %8s %8s %7s\n", "alive rule", "recall",
-              "precision", "mean rec", "mean pre", "stored", "height");
+               "precision", "mean rec", "mean pre", "stored", "height");
   const Rule rules[] = {
       {"deepest alive, parent ignored", 0.75, true, false},
       {"alive prefix, any tracked", 0.0, true, true},
@@ -112,20 +112,22 @@ void PrintFidelity(std::FILE* out, Figures& figures) {
     const engine::Result<LtMap> map =
         engine::TeachSyntheticRoute(route, options);
     if (!map) {
-      std::fprintf(out, "%-32s failed: %s\n", rule.name, map.error().message.c_str());
+      std::fprintf(out, "%-32s failed: %s\n", rule.name,
+                   map.error().message.c_str());
       continue;
     }
     const engine::Result<RouteFidelity> f =
         engine::MeasureFidelity(*map, route);
     if (!f) {
-      std::fprintf(out, "%-32s failed: %s\n", rule.name, f.error().message.c_str());
+      std::fprintf(out, "%-32s failed: %s\n", rule.name,
+                   f.error().message.c_str());
       continue;
     }
     const MemoryUsage usage = map->Memory();
     std::fprintf(out, "%-32s %8.3f %9.3f %8.3f %8.3f %8lld %7d\n", rule.name,
-                f->recall_median, f->precision_median, Mean(f->recall),
-                Mean(f->precision),
-                static_cast<long long>(usage.landmark_count), map->height());
+                 f->recall_median, f->precision_median, Mean(f->recall),
+                 Mean(f->precision),
+                 static_cast<long long>(usage.landmark_count), map->height());
     if (rule.alive_fraction == LtMap::Options{}.alive_fraction &&
         rule.rehome == LtMap::Options{}.rehome_tracked &&
         rule.needs_parent == LtMap::Options{}.alive_needs_alive_parent) {
@@ -139,18 +141,18 @@ void PrintFidelity(std::FILE* out, Figures& figures) {
   std::fprintf(out, "\nmean landmark distance per level (default rule):\n");
   for (std::size_t d = 0; d < f->level_landmarks.size(); ++d) {
     std::fprintf(out, "  level %2zu: %6lld landmarks, %8.2f m\n", d,
-                static_cast<long long>(f->level_landmarks[d]),
-                f->level_mean_distance_m[d]);
+                 static_cast<long long>(f->level_landmarks[d]),
+                 f->level_mean_distance_m[d]);
   }
   std::fprintf(out, "\nprune preview (default rule):\n");
   std::fprintf(out, "  %4s %6s %10s %9s %10s %8s %14s\n", "trim", "height",
-              "viewframes", "landmarks", "bytes", "memory%", "min landmarks");
+               "viewframes", "landmarks", "bytes", "memory%", "min landmarks");
   for (const LtMap::PrunePreviewRow& row : map->PreviewPrune()) {
     std::fprintf(out, "  %4d %6d %10lld %9lld %10lld %8.1f %14lld\n", row.trim,
-                row.height, static_cast<long long>(row.viewframe_count),
-                static_cast<long long>(row.landmark_count),
-                static_cast<long long>(row.bytes), row.memory_percent,
-                static_cast<long long>(row.min_viewframe_landmarks));
+                 row.height, static_cast<long long>(row.viewframe_count),
+                 static_cast<long long>(row.landmark_count),
+                 static_cast<long long>(row.bytes), row.memory_percent,
+                 static_cast<long long>(row.min_viewframe_landmarks));
   }
 }
 
@@ -160,8 +162,8 @@ void PrintLarge(std::FILE* out, Figures& figures) {
   for (const auto& v : route.viewframes) {
     tracked_total += static_cast<int64_t>(v.tracked.size());
   }
-  std::fprintf(out,
-      "\nlarge route: %zu viewframes, %lld tracked landmarks handed in\n",
+  std::fprintf(
+      out, "\nlarge route: %zu viewframes, %lld tracked landmarks handed in\n",
       route.viewframes.size(), static_cast<long long>(tracked_total));
 
   std::vector<double> insert_us;
@@ -178,7 +180,8 @@ void PrintLarge(std::FILE* out, Figures& figures) {
           map.AddViewframe(v.tracked, v.position_in_route);
       insert_ms += MillisecondsSince(start);
       if (!added)
-        std::fprintf(out, "insertion failed: %s\n", added.error().message.c_str());
+        std::fprintf(out, "insertion failed: %s\n",
+                     added.error().message.c_str());
     }
     teach_heap_growth = HeapInUseBytes() - heap_before;
     map.FinishTeach();
@@ -193,7 +196,8 @@ void PrintLarge(std::FILE* out, Figures& figures) {
   figures.heap_bytes_per_landmark = static_cast<double>(heap_growth) /
                                     static_cast<double>(usage.landmark_count);
   figures.insert_us_per_landmark = Median(insert_us);
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "map: %lld landmarks, %lld nodes, %lld viewframes, height %d, %lld "
       "bytes\n",
       static_cast<long long>(usage.landmark_count),
@@ -201,11 +205,12 @@ void PrintLarge(std::FILE* out, Figures& figures) {
       static_cast<long long>(usage.viewframe_count), kept.height(),
       static_cast<long long>(usage.total_bytes()));
   std::fprintf(out, "bytes per landmark: accounting %.2f, heap growth %.2f\n",
-              figures.bytes_per_landmark, figures.heap_bytes_per_landmark);
+               figures.bytes_per_landmark, figures.heap_bytes_per_landmark);
   std::fprintf(out, "heap growth per landmark before FinishTeach: %.2f\n",
-              static_cast<double>(teach_heap_growth) /
-                  static_cast<double>(usage.landmark_count));
-  std::fprintf(out,
+               static_cast<double>(teach_heap_growth) /
+                   static_cast<double>(usage.landmark_count));
+  std::fprintf(
+      out,
       "insertion: %.3f us per stored landmark (median of %d, %.3f us per "
       "tracked)\n",
       figures.insert_us_per_landmark, kRepeats,
@@ -240,21 +245,25 @@ void PrintLarge(std::FILE* out, Figures& figures) {
     exact_ms.push_back(MillisecondsSince(start));
     after_exact = c.Memory().total_bytes();
     if (!exact)
-      std::fprintf(out, "exact budget failed: %s\n", exact.error().message.c_str());
+      std::fprintf(out, "exact budget failed: %s\n",
+                   exact.error().message.c_str());
   }
   figures.prune_budget_exact_ms = Median(exact_ms);
   figures.prune_level_ms = Median(level_ms);
   figures.prune_budget_ms = Median(budget_ms);
-  std::fprintf(out, "prune one level: %.3f ms (median of %d), %lld -> %lld bytes\n",
-              figures.prune_level_ms, kRepeats,
-              static_cast<long long>(usage.total_bytes()),
-              static_cast<long long>(after_level));
   std::fprintf(out,
+               "prune one level: %.3f ms (median of %d), %lld -> %lld bytes\n",
+               figures.prune_level_ms, kRepeats,
+               static_cast<long long>(usage.total_bytes()),
+               static_cast<long long>(after_level));
+  std::fprintf(
+      out,
       "PruneToBudget 50%% whole levels: %.3f ms (median of %d), %lld bytes "
       "(budget %lld)\n",
       figures.prune_budget_ms, kRepeats, static_cast<long long>(after_budget),
       static_cast<long long>(usage.total_bytes() / 2));
-  std::fprintf(out,
+  std::fprintf(
+      out,
       "PruneToBudget 50%% exact: %.3f ms (median of %d), %lld bytes (budget "
       "%lld)\n",
       figures.prune_budget_exact_ms, kRepeats,
@@ -267,11 +276,12 @@ void PrintLarge(std::FILE* out, Figures& figures) {
 int BenchLtMap(const std::vector<std::string>& args) {
   bool json = false;
   bool quick = false;
-  Flags flags("ltnav bench ltmap",
-              "usage: ltnav bench ltmap [--json] [--quick]\n"
-              "LT-map fidelity on the synthetic route, memory and timing\n"
-              "on a 1,000-viewframe map; --json prints one JSON object on\n"
-              "stdout (the text report on stderr); --quick skips the large map.\n");
+  Flags flags(
+      "ltnav bench ltmap",
+      "usage: ltnav bench ltmap [--json] [--quick]\n"
+      "LT-map fidelity on the synthetic route, memory and timing\n"
+      "on a 1,000-viewframe map; --json prints one JSON object on\n"
+      "stdout (the text report on stderr); --quick skips the large map.\n");
   flags.Switch("--json", json);
   flags.Switch("--quick", quick);
   if (const std::optional<int> code = flags.Parse(args)) return *code;

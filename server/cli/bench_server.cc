@@ -90,7 +90,8 @@ double Sample(const std::string& metrics, const std::string& series) {
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
+  const size_t i =
+      std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
   return v[i];
 }
 
@@ -114,11 +115,13 @@ ProcessUsage ReadProcessUsage(pid_t pid) {
   const std::string proc = "/proc/" + std::to_string(pid);
   std::ifstream status(proc + "/status");
   for (std::string line; std::getline(status, line);) {
-    if (line.rfind("VmRSS:", 0) == 0) usage.rss_kb = std::atoll(line.c_str() + 6);
+    if (line.rfind("VmRSS:", 0) == 0)
+      usage.rss_kb = std::atoll(line.c_str() + 6);
   }
   std::error_code ec;
   int fds = 0;
-  for (fs::directory_iterator it(proc + "/fd", ec), stop; !ec && it != stop; it.increment(ec)) {
+  for (fs::directory_iterator it(proc + "/fd", ec), stop; !ec && it != stop;
+       it.increment(ec)) {
     ++fds;
   }
   if (!ec) usage.fds = fds;
@@ -163,7 +166,8 @@ std::optional<Server> StartServer(const std::string& data_dir,
 std::string RandomToken() {
   std::random_device random;
   char buf[33];
-  std::snprintf(buf, sizeof(buf), "%08x%08x%08x%08x", random(), random(), random(), random());
+  std::snprintf(buf, sizeof(buf), "%08x%08x%08x%08x", random(), random(),
+                random(), random());
   return buf;
 }
 
@@ -197,7 +201,8 @@ HttpResult HttpCall(int port, const std::string& token,
 
 std::string StatusMode(int port, const std::string& token) {
   const HttpResult r = HttpCall(port, token, "GET", "/api/v1/status");
-  if (r.status != 200 || !r.body.is_object() || !r.body.contains("mode")) return "";
+  if (r.status != 200 || !r.body.is_object() || !r.body.contains("mode"))
+    return "";
   return r.body["mode"].is_string() ? r.body["mode"].get<std::string>() : "";
 }
 
@@ -214,38 +219,48 @@ bool WaitMode(int port, const std::string& token, const std::string& mode,
 // Teaches a straight route of kTeachDistanceM by teleop (renewed every
 // 100 ms, as an operator's joystick would); the route id, or 0.
 int64_t TeachRoute(int port, const std::string& token) {
-  if (HttpCall(port, token, "POST", "/api/v1/teach", R"({"name":"bench-server"})").status !=
-          202 ||
+  if (HttpCall(port, token, "POST", "/api/v1/teach",
+               R"({"name":"bench-server"})")
+              .status != 202 ||
       !WaitMode(port, token, "teaching", std::chrono::seconds(10))) {
     return 0;
   }
   auto truth = [&]() -> std::optional<std::pair<double, double>> {
     const HttpResult r = HttpCall(port, token, "GET", "/api/v1/status");
-    if (r.status != 200 || !r.body.contains("truth") || !r.body["truth"].is_object()) {
+    if (r.status != 200 || !r.body.contains("truth") ||
+        !r.body["truth"].is_object()) {
       return std::nullopt;
     }
-    return std::make_pair(r.body["truth"].value("x_m", 0.0), r.body["truth"].value("y_m", 0.0));
+    return std::make_pair(r.body["truth"].value("x_m", 0.0),
+                          r.body["truth"].value("y_m", 0.0));
   };
   const auto start = truth();
   if (!start) return 0;
-  const std::string drive = R"({"linear_mps":)" + std::to_string(kTeachSpeedMps) +
+  const std::string drive = R"({"linear_mps":)" +
+                            std::to_string(kTeachSpeedMps) +
                             R"(,"angular_radps":0.0})";
   const auto end = Clock::now() + std::chrono::seconds(60);
   while (Clock::now() < end) {
     const auto at = truth();
     if (!at) return 0;
-    if (std::hypot(at->first - start->first, at->second - start->second) >= kTeachDistanceM) break;
-    if (HttpCall(port, token, "POST", "/api/v1/teleop", drive).status != 200) return 0;
+    if (std::hypot(at->first - start->first, at->second - start->second) >=
+        kTeachDistanceM)
+      break;
+    if (HttpCall(port, token, "POST", "/api/v1/teleop", drive).status != 200)
+      return 0;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   // Stand still before the route ends.
   while (Clock::now() < end) {
     const HttpResult r = HttpCall(port, token, "GET", "/api/v1/status");
-    if (r.status == 200 && std::abs(r.body.value("speed_mps", 1.0)) < 1e-3) break;
+    if (r.status == 200 && std::abs(r.body.value("speed_mps", 1.0)) < 1e-3)
+      break;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  const HttpResult stopped = HttpCall(port, token, "POST", "/api/v1/teach/stop");
-  if (stopped.status != 200 || !stopped.body.is_object() || !stopped.body.contains("result")) {
+  const HttpResult stopped =
+      HttpCall(port, token, "POST", "/api/v1/teach/stop");
+  if (stopped.status != 200 || !stopped.body.is_object() ||
+      !stopped.body.contains("result")) {
     return 0;
   }
   return stopped.body["result"].value("route_id", int64_t{0});
@@ -266,7 +281,8 @@ void KeepRepeating(int port, const std::string& token, int64_t route_id,
     const std::string mode = StatusMode(port, token);
     if (mode == "idle") {
       const std::string body = R"({"route_id":)" + std::to_string(route_id) +
-                               R"(,"direction":")" + (forward ? "forward" : "reverse") + "\"}";
+                               R"(,"direction":")" +
+                               (forward ? "forward" : "reverse") + "\"}";
       if (HttpCall(port, token, "POST", "/api/v1/repeat", body).status == 202) {
         ++keeper.repeats;
         forward = !forward;
@@ -305,7 +321,8 @@ Jitter LoopJitter(const WsResult& w) {
   Jitter out;
   std::vector<double> periods_ms;
   const std::vector<double>& t_s = w.telemetry_t_s;
-  for (size_t i = 1; i < t_s.size(); ++i) periods_ms.push_back((t_s[i] - t_s[i - 1]) * 1e3);
+  for (size_t i = 1; i < t_s.size(); ++i)
+    periods_ms.push_back((t_s[i] - t_s[i - 1]) * 1e3);
   out.median_ms = Percentile(periods_ms, 0.5);
   std::vector<double> jitter_ms;
   for (double p : periods_ms) jitter_ms.push_back(std::abs(p - out.median_ms));
@@ -320,10 +337,10 @@ Jitter LoopJitter(const WsResult& w) {
   }
   if (!t_s.empty()) {
     const auto it = w.telemetry_modes.find("repeating");
-    out.repeating_fraction = it == w.telemetry_modes.end()
-                                 ? 0.0
-                                 : static_cast<double>(it->second) /
-                                       static_cast<double>(t_s.size());
+    out.repeating_fraction =
+        it == w.telemetry_modes.end()
+            ? 0.0
+            : static_cast<double>(it->second) / static_cast<double>(t_s.size());
   }
   return out;
 }
@@ -409,20 +426,28 @@ void RunRestClient(int port, const std::string& token,
 }
 
 std::string Usage() {
-  return "usage: ltnav bench server [--json] [--duration-s S] [--clients N] [--rps R]\n"
+  return "usage: ltnav bench server [--json] [--duration-s S] [--clients N] "
+         "[--rps R]\n"
          "                          [--baseline-s B]\n"
-         "Starts `ltnav serve` (simulator, scratch data, auth required), teaches a\n"
-         "3 m route by teleop, restarts it at sim speed 1 and keeps a repeat of\n"
-         "that route driving (forward, reverse, ...). Measures B seconds unloaded\n"
+         "Starts `ltnav serve` (simulator, scratch data, auth required), "
+         "teaches a\n"
+         "3 m route by teleop, restarts it at sim speed 1 and keeps a repeat "
+         "of\n"
+         "that route driving (forward, reverse, ...). Measures B seconds "
+         "unloaded\n"
          "(one stream client; default S/2 in [2, 10], 0 skips), then runs N\n"
-         "WebSocket stream clients at full rate (default 32) and a REST load of\n"
+         "WebSocket stream clients at full rate (default 32) and a REST load "
+         "of\n"
          "R requests/s (default 200: status, health, /metrics, routes) for S\n"
          "seconds (default 15). Prints REST p50/p99 and rate, messages per\n"
-         "client, the loop's rate and period jitter p99 (loaded and baseline),\n"
+         "client, the loop's rate and period jitter p99 (loaded and "
+         "baseline),\n"
          "the fraction of the window the robot was repeating and the stream's\n"
-         "drops; --json prints one JSON object on stdout instead (rest_p99_ms,\n"
+         "drops; --json prints one JSON object on stdout instead "
+         "(rest_p99_ms,\n"
          "rest_rps, ws_clients, loop_rate_hz, loop_jitter_p99_ms, ws_drops,\n"
-         "repeating_fraction, baseline_jitter_p99_ms, ...), the text on stderr.\n";
+         "repeating_fraction, baseline_jitter_p99_ms, ...), the text on "
+         "stderr.\n";
 }
 
 }  // namespace
@@ -457,7 +482,8 @@ int BenchServer(const std::vector<std::string>& argv) {
   const int64_t route_id = TeachRoute(teacher->port, token);
   if (route_id <= 0) return fail("teaching the route failed");
   if (!StopServer(*teacher)) {
-    std::cerr << "ltnav bench server: the teaching server did not exit cleanly\n";
+    std::cerr
+        << "ltnav bench server: the teaching server did not exit cleanly\n";
     return 1;
   }
   const std::optional<Server> server =
@@ -470,8 +496,8 @@ int BenchServer(const std::vector<std::string>& argv) {
 
   std::atomic<bool> stop_keeper{false};
   Keeper keeper;
-  std::thread keeper_thread(KeepRepeating, server->port, token, route_id, std::cref(stop_keeper),
-                            std::ref(keeper));
+  std::thread keeper_thread(KeepRepeating, server->port, token, route_id,
+                            std::cref(stop_keeper), std::ref(keeper));
   auto stop_all = [&] {
     stop_keeper = true;
     keeper_thread.join();
@@ -488,8 +514,8 @@ int BenchServer(const std::vector<std::string>& argv) {
   WsResult baseline;
   if (baseline_s > 0) {
     std::atomic<bool> stop_baseline{false};
-    std::thread t(RunWsClient, server->port, token, true, std::cref(stop_baseline),
-                  std::ref(baseline));
+    std::thread t(RunWsClient, server->port, token, true,
+                  std::cref(stop_baseline), std::ref(baseline));
     std::this_thread::sleep_for(std::chrono::duration<double>(baseline_s));
     stop_baseline = true;
     t.join();
@@ -501,7 +527,8 @@ int BenchServer(const std::vector<std::string>& argv) {
   std::vector<WsResult> ws(static_cast<size_t>(args.clients));
   std::vector<std::thread> ws_threads;
   for (int c = 0; c < args.clients; ++c) {
-    ws_threads.emplace_back(RunWsClient, server->port, token, c == 0, std::cref(stop),
+    ws_threads.emplace_back(RunWsClient, server->port, token, c == 0,
+                            std::cref(stop),
                             std::ref(ws[static_cast<size_t>(c)]));
   }
   const std::string before = HttpGet(server->port, "/metrics").value_or("");
@@ -518,8 +545,9 @@ int BenchServer(const std::vector<std::string>& argv) {
   std::thread sampler([&] {
     std::this_thread::sleep_until(start + (end - start) / 5);
     early = ReadProcessUsage(server->pid());
-    std::this_thread::sleep_until(end - std::min<Clock::duration>((end - start) / 20,
-                                                                  std::chrono::seconds(1)));
+    std::this_thread::sleep_until(
+        end -
+        std::min<Clock::duration>((end - start) / 20, std::chrono::seconds(1)));
     late = ReadProcessUsage(server->pid());
   });
   std::vector<RestResult> rest(kRestConnections);
@@ -531,7 +559,8 @@ int BenchServer(const std::vector<std::string>& argv) {
   }
   for (std::thread& t : rest_threads) t.join();
   sampler.join();
-  const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+  const double elapsed_s =
+      std::chrono::duration<double>(Clock::now() - start).count();
   const std::string after = HttpGet(server->port, "/metrics").value_or("");
   stop = true;
   for (std::thread& t : ws_threads) t.join();
@@ -563,8 +592,9 @@ int BenchServer(const std::vector<std::string>& argv) {
   const double rest_p99 = Percentile(latency, 0.99);
   const double rest_rps = static_cast<double>(latency.size()) / elapsed_s;
   const double loop_rate_hz = Sample(after, "ltnav_loop_rate_hz");
-  const double drops = Sample(after, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})") -
-                       Sample(before, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})");
+  const double drops =
+      Sample(after, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})") -
+      Sample(before, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})");
   const double overruns = Sample(after, "ltnav_loop_overruns_total") -
                           Sample(before, "ltnav_loop_overruns_total");
   // Repeats the keeper started during the window (the one driving at its
@@ -573,23 +603,36 @@ int BenchServer(const std::vector<std::string>& argv) {
 
   // With --json, stdout holds the JSON object only.
   std::FILE* out = args.json ? stderr : stdout;
-  std::fprintf(out, "server       simulator (indoor-lab), loop at the camera rate, auth required\n");
-  std::fprintf(out, "robot        mostly %s; repeat of a %.1f m taught route (route %lld), %d repeat(s) started in "
-              "the window, repeating %.1f%% of the window's telemetry\n",
-              loaded.mode.c_str(), kTeachDistanceM, static_cast<long long>(route_id),
-              window_repeats,
-              100.0 * loaded.repeating_fraction);
-  std::fprintf(out, "duration     %.1f s (after a %.1f s unloaded baseline)\n", elapsed_s, baseline_s);
-  std::fprintf(out, "rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
-              latency.size(), static_cast<unsigned long long>(failures), rest_rps, rest_p50,
-              rest_p99, Percentile(latency, 1.0));
-  std::fprintf(out, "websocket    %d/%d clients, %d cut off before the end, messages per client min %llu "
-              "max %llu, drops %.0f\n",
-              connected, args.clients, cut_off, static_cast<unsigned long long>(min_messages),
-              static_cast<unsigned long long>(max_messages), drops);
-  std::fprintf(out, "loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f ms (%zu periods), "
-              "overruns %.0f\n",
-              loop_rate_hz, loaded.median_ms, loaded.p99_ms, loaded.periods, overruns);
+  std::fprintf(out,
+               "server       simulator (indoor-lab), loop at the camera rate, "
+               "auth required\n");
+  std::fprintf(out,
+               "robot        mostly %s; repeat of a %.1f m taught route (route "
+               "%lld), %d repeat(s) started in "
+               "the window, repeating %.1f%% of the window's telemetry\n",
+               loaded.mode.c_str(), kTeachDistanceM,
+               static_cast<long long>(route_id), window_repeats,
+               100.0 * loaded.repeating_fraction);
+  std::fprintf(out, "duration     %.1f s (after a %.1f s unloaded baseline)\n",
+               elapsed_s, baseline_s);
+  std::fprintf(out,
+               "rest         %zu ok, %llu failed, %.1f req/s, p50 %.3f ms, p99 "
+               "%.3f ms, max %.3f ms\n",
+               latency.size(), static_cast<unsigned long long>(failures),
+               rest_rps, rest_p50, rest_p99, Percentile(latency, 1.0));
+  std::fprintf(out,
+               "websocket    %d/%d clients, %d cut off before the end, "
+               "messages per client min %llu "
+               "max %llu, drops %.0f\n",
+               connected, args.clients, cut_off,
+               static_cast<unsigned long long>(min_messages),
+               static_cast<unsigned long long>(max_messages), drops);
+  std::fprintf(out,
+               "loop         %.3f Hz, period median %.3f ms, jitter p99 %.3f "
+               "ms (%zu periods), "
+               "overruns %.0f\n",
+               loop_rate_hz, loaded.median_ms, loaded.p99_ms, loaded.periods,
+               overruns);
   const double rss_growth_pct =
       early.rss_kb > 0 && late.rss_kb > 0
           ? 100.0 * static_cast<double>(late.rss_kb - early.rss_kb) /
@@ -598,36 +641,53 @@ int BenchServer(const std::vector<std::string>& argv) {
   const double fd_growth = early.fds >= 0 && late.fds >= 0
                                ? static_cast<double>(late.fds - early.fds)
                                : std::nan("");
-  std::fprintf(out, "process      rss %lld kB at %.0f s, %lld kB at the end (%+.2f%%); open fds %d then "
-              "%d (%+.0f)\n",
-              static_cast<long long>(early.rss_kb), args.duration_s / 5,
-              static_cast<long long>(late.rss_kb), rss_growth_pct, early.fds, late.fds,
-              fd_growth);
-  std::fprintf(out, "baseline     unloaded (1 client, no REST), period median %.3f ms, jitter p99 "
-              "%.3f ms (%zu periods), repeating %.1f%%\n",
-              base.median_ms, base.p99_ms, base.periods, 100.0 * base.repeating_fraction);
+  std::fprintf(out,
+               "process      rss %lld kB at %.0f s, %lld kB at the end "
+               "(%+.2f%%); open fds %d then "
+               "%d (%+.0f)\n",
+               static_cast<long long>(early.rss_kb), args.duration_s / 5,
+               static_cast<long long>(late.rss_kb), rss_growth_pct, early.fds,
+               late.fds, fd_growth);
+  std::fprintf(out,
+               "baseline     unloaded (1 client, no REST), period median %.3f "
+               "ms, jitter p99 "
+               "%.3f ms (%zu periods), repeating %.1f%%\n",
+               base.median_ms, base.p99_ms, base.periods,
+               100.0 * base.repeating_fraction);
   if (args.json) {
     std::printf(
-        "{\"rest_p99_ms\": %s, \"rest_rps\": %.1f, \"ws_clients\": %d, \"loop_rate_hz\": %s, "
+        "{\"rest_p99_ms\": %s, \"rest_rps\": %.1f, \"ws_clients\": %d, "
+        "\"loop_rate_hz\": %s, "
         "\"loop_jitter_p99_ms\": %s, \"ws_drops\": %s, \"rest_p50_ms\": %s, "
-        "\"rest_failures\": %llu, \"ws_min_messages\": %llu, \"ws_max_messages\": %llu, "
+        "\"rest_failures\": %llu, \"ws_min_messages\": %llu, "
+        "\"ws_max_messages\": %llu, "
         "\"loop_overruns\": %s, \"duration_s\": %.1f, \"robot_mode\": \"%s\", "
-        "\"repeating_fraction\": %.3f, \"repeats_started\": %d, \"loop_period_median_ms\": %s, "
+        "\"repeating_fraction\": %.3f, \"repeats_started\": %d, "
+        "\"loop_period_median_ms\": %s, "
         "\"baseline_s\": %.1f, \"baseline_jitter_p99_ms\": %s, "
-        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": %.3f, "
+        "\"baseline_period_median_ms\": %s, \"baseline_repeating_fraction\": "
+        "%.3f, "
         "\"rss_growth_pct\": %s, \"fd_growth\": %s, \"ws_cut_off\": %d}\n",
-        JsonNumber(rest_p99, 3).c_str(), rest_rps, connected, JsonNumber(loop_rate_hz, 3).c_str(),
+        JsonNumber(rest_p99, 3).c_str(), rest_rps, connected,
+        JsonNumber(loop_rate_hz, 3).c_str(),
         JsonNumber(loaded.p99_ms, 3).c_str(), JsonNumber(drops, 0).c_str(),
-        JsonNumber(rest_p50, 3).c_str(), static_cast<unsigned long long>(failures),
+        JsonNumber(rest_p50, 3).c_str(),
+        static_cast<unsigned long long>(failures),
         static_cast<unsigned long long>(min_messages),
-        static_cast<unsigned long long>(max_messages), JsonNumber(overruns, 0).c_str(), elapsed_s,
-        loaded.mode.c_str(), loaded.repeating_fraction, window_repeats, JsonNumber(loaded.median_ms, 3).c_str(),
-        baseline_s, JsonNumber(base.p99_ms, 3).c_str(), JsonNumber(base.median_ms, 3).c_str(),
-        base.repeating_fraction, JsonNumber(rss_growth_pct, 2).c_str(),
-        JsonNumber(fd_growth, 0).c_str(), cut_off);
+        static_cast<unsigned long long>(max_messages),
+        JsonNumber(overruns, 0).c_str(), elapsed_s, loaded.mode.c_str(),
+        loaded.repeating_fraction, window_repeats,
+        JsonNumber(loaded.median_ms, 3).c_str(), baseline_s,
+        JsonNumber(base.p99_ms, 3).c_str(),
+        JsonNumber(base.median_ms, 3).c_str(), base.repeating_fraction,
+        JsonNumber(rss_growth_pct, 2).c_str(), JsonNumber(fd_growth, 0).c_str(),
+        cut_off);
   }
-  if (!exited) std::cerr << "ltnav bench server: the server did not exit cleanly\n";
-  return connected == args.clients && cut_off == 0 && failures == 0 && exited ? 0 : 1;
+  if (!exited)
+    std::cerr << "ltnav bench server: the server did not exit cleanly\n";
+  return connected == args.clients && cut_off == 0 && failures == 0 && exited
+             ? 0
+             : 1;
 }
 
 }  // namespace ltnav::server

@@ -49,17 +49,21 @@ std::string BenchVisionUsage() {
          "                         simulator and render each frame as a\n"
          "                         474x474 ring image (a world name or file;\n"
          "                         rendered before timing)\n"
-         "  --json                 the summary line only (stdout holds JSON only)\n"
+         "  --json                 the summary line only (stdout holds JSON "
+         "only)\n"
          "  --frames N             timed frames (default 200)\n"
          "  --features N           BRISK target count (default 500)\n"
          "  --calibration FILE     ring calibration JSON; auto (default):\n"
          "                         estimated from the first image\n"
          "  --ring-size-px PX      with auto, crop each image to its ring and\n"
-         "                         resize to PX x PX (default 474, the paper's;\n"
+         "                         resize to PX x PX (default 474, the "
+         "paper's;\n"
          "                         0: as is, and the unwarper's own working-\n"
          "                         resolution averaging is timed in unwarp)\n"
-         "  --clock cpu|wall       time with this thread's CPU clock (default:\n"
-         "                         one core's cost, whatever else runs) or the\n"
+         "  --clock cpu|wall       time with this thread's CPU clock "
+         "(default:\n"
+         "                         one core's cost, whatever else runs) or "
+         "the\n"
          "                         wall clock\n\n"
          "The last line is one JSON object: fps, unwarp_ms, detect_ms,\n"
          "describe_ms, match_ms, zinf_ms (medians over the frames).\n";
@@ -91,7 +95,8 @@ int RunBenchVision(const std::vector<std::string>& args) {
   const ThreadCpuClock cpu;
   const drivers::SteadyClock wall;
   const engine::Result<drivers::VisionBenchReport> report =
-      drivers::RunVisionBench(options, cpu_clock ? static_cast<const drivers::Clock&>(cpu) : wall);
+      drivers::RunVisionBench(
+          options, cpu_clock ? static_cast<const drivers::Clock&>(cpu) : wall);
   if (!report) {
     std::cerr << "ltnav bench vision: " << report.error().message << "\n";
     return 1;
@@ -101,8 +106,8 @@ int RunBenchVision(const std::vector<std::string>& args) {
     std::cout << "input " << r.image_width_px << "x" << r.image_height_px
               << " -> panorama " << r.panorama_width_px << "x"
               << r.panorama_height_px << ", " << r.frames << " frames ("
-              << r.distinct_images << " distinct images), one thread, " << (cpu_clock ? "thread CPU" : "wall")
-              << " time; medians:\n"
+              << r.distinct_images << " distinct images), one thread, "
+              << (cpu_clock ? "thread CPU" : "wall") << " time; medians:\n"
               << "  unwarp    " << r.median.unwarp_ms << " ms\n"
               << "  detect    " << r.median.detect_ms << " ms\n"
               << "  describe  " << r.median.describe_ms << " ms\n"

@@ -1,5 +1,8 @@
 #include "server/cli/bench_zinf.h"
 
+#include <time.h>
+
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,9 +17,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
-#include <time.h>
 
 #include "engine/common/angles.h"
 #include "engine/common/result.h"
@@ -132,7 +132,7 @@ nlohmann::ordered_json NumberOrNull(double v) {
 // What one method made of one scenario.
 struct Outcome {
   bool has_rotation = false;
-  bool has_homing = false;  // a direction to act on (strong)
+  bool has_homing = false;       // a direction to act on (strong)
   bool has_weak_homing = false;  // a weak one instead
   Eigen::Matrix3d reference_from_current = Eigen::Matrix3d::Identity();
   Eigen::Vector3d homing_in_reference = Eigen::Vector3d::Zero();
@@ -187,7 +187,7 @@ Outcome Oracle(const Scenario& s) {
 // Standstill scenarios only count what was reported there.
 struct Scores {
   std::vector<double> rotation_errors_deg;
-  std::vector<double> translation_errors_deg;       // strong only
+  std::vector<double> translation_errors_deg;      // strong only
   std::vector<double> any_translation_errors_deg;  // strong or weak
   int failures = 0;
   int any_failures = 0;
@@ -269,7 +269,8 @@ double Ratio(double a, double b) { return b > 0.0 ? a / b : std::nan(""); }
 
 std::string BenchZinfUsage() {
   return "usage: ltnav bench zinf --input FILE [--json] [--oracle] [--seed S]\n"
-         "                        [--bearing-noise-deg D] [--clock wall|cpu]\n\n"
+         "                        [--bearing-noise-deg D] [--clock "
+         "wall|cpu]\n\n"
          "Runs the Z-infinity estimator once per scenario of a bearing\n"
          "benchmark file (format: \"Benchmark input\" in server/README.md)\n"
          "with the data in memory, one thread, and prints one row per\n"
@@ -280,12 +281,15 @@ std::string BenchZinfUsage() {
          "(trans_fail_rate) and for every direction reported, weak ones too\n"
          "(*_with_weak).\n\n"
          "  --input FILE            benchmark file (required)\n"
-         "  --json                  rows as JSON objects, one per line, then the\n"
+         "  --json                  rows as JSON objects, one per line, then "
+         "the\n"
          "                          summary: stdout holds JSON lines only\n"
-         "  --oracle                also score least squares on the file's TRUE\n"
+         "  --oracle                also score least squares on the file's "
+         "TRUE\n"
          "                          far/near labels (the accuracy limit no\n"
          "                          estimator reaches) on the same scenarios:\n"
-         "                          the summary gains \"oracle\" and the ratios\n"
+         "                          the summary gains \"oracle\" and the "
+         "ratios\n"
          "                          of ours to it\n"
          "  --seed S                estimator seed (default 1)\n"
          "  --bearing-noise-deg D   the estimator's bearing noise figure\n"
@@ -309,9 +313,11 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   flags.Switch("--oracle", oracle);
   flags.Choice<bool>("--clock", cpu_clock, {{"wall", false}, {"cpu", true}});
   flags.Integer("--seed", seed, 0, std::numeric_limits<int64_t>::max());
-  flags.Number("--bearing-noise-deg", bearing_noise_deg, 0.0, 90.0, /*above=*/true);
+  flags.Number("--bearing-noise-deg", bearing_noise_deg, 0.0, 90.0,
+               /*above=*/true);
   if (const std::optional<int> code = flags.Parse(args)) return *code;
-  if (bearing_noise_deg > 0.0) options.bearing_noise_rad = engine::DegToRad(bearing_noise_deg);
+  if (bearing_noise_deg > 0.0)
+    options.bearing_noise_rad = engine::DegToRad(bearing_noise_deg);
   if (engine::Status valid = options.Validate(); !valid) {
     return flags.Fail(valid.error().message);
   }
@@ -321,7 +327,8 @@ int RunBenchZinf(const std::vector<std::string>& args) {
     if (scenarios.error().code == engine::ErrorCode::kNotFound) {
       return flags.Fail("--input: " + scenarios.error().message);
     }
-    std::cerr << "ltnav bench zinf: --input: " << scenarios.error().message << "\n";
+    std::cerr << "ltnav bench zinf: --input: " << scenarios.error().message
+              << "\n";
     return 1;
   }
 
@@ -379,7 +386,8 @@ int RunBenchZinf(const std::vector<std::string>& args) {
           {"rotation_iterations", estimate->rotation_iterations},
           {"translation_iterations", estimate->translation_iterations},
       };
-      if (oracle) row["oracle_trans_err_deg"] = NumberOrNull(oracle_translation_deg);
+      if (oracle)
+        row["oracle_trans_err_deg"] = NumberOrNull(oracle_translation_deg);
       std::cout << row.dump() << "\n";
     } else {
       char buffer[200];
@@ -415,9 +423,8 @@ int RunBenchZinf(const std::vector<std::string>& args) {
         NumberOrNull(Ratio(ours.fail_rate(), limit.fail_rate()));
     summary["ratio_trans_fail_rate_with_weak"] =
         NumberOrNull(Ratio(ours.any_fail_rate(), limit.fail_rate()));
-    summary["ratio_rot_err_median"] =
-        NumberOrNull(Ratio(Median(ours.rotation_errors_deg),
-                           Median(limit.rotation_errors_deg)));
+    summary["ratio_rot_err_median"] = NumberOrNull(Ratio(
+        Median(ours.rotation_errors_deg), Median(limit.rotation_errors_deg)));
     summary["ratio_trans_err_p90"] =
         NumberOrNull(Ratio(Percentile(ours.translation_errors_deg, 0.9),
                            Percentile(limit.translation_errors_deg, 0.9)));

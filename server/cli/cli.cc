@@ -33,8 +33,8 @@ int Serve(const std::vector<std::string>& args) {
     return 0;
   }
   if (!config) {
-    std::cerr << JournalPrefix(LogLevel::kError) << "ltnav serve: " << config.error().message
-              << "\n";
+    std::cerr << JournalPrefix(LogLevel::kError)
+              << "ltnav serve: " << config.error().message << "\n";
     return 2;
   }
   return RunServe(*config);

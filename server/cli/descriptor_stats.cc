@@ -198,7 +198,6 @@ struct RenderedFrame {
   std::vector<double> range_m;    // per feature: its landmark's range
 };
 
-
 Eigen::Vector3d BodyToWorld(const drivers::PlanarPose& p,
                             const Eigen::Vector3d& b) {
   const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
@@ -245,9 +244,8 @@ void LabelFeatures(const sim::World& world, const sim::OmniCameraModel& model,
     double nearest = std::numeric_limits<double>::infinity();
     for (const Patch& p : patches) {
       if (p.range_m >= nearest) continue;
-      const double daz =
-          engine::WrapToPi(f.azimuth_rad - p.azimuth_rad) *
-          std::cos(p.elevation_rad);
+      const double daz = engine::WrapToPi(f.azimuth_rad - p.azimuth_rad) *
+                         std::cos(p.elevation_rad);
       if (std::abs(daz) > p.half_rad ||
           std::abs(f.elevation_rad - p.elevation_rad) > p.half_rad)
         continue;
@@ -524,31 +522,28 @@ int RunDescriptorStats(const std::vector<std::string>& args) {
   }
 
   report << "Hamming distance [bits] of matches after the ratio test: "
-            << images << " real images in " << described.size()
-            << " sets; simulator " << world->name << " ("
-            << (uniform ? "uniform" : "calibrated") << " descriptors), "
-            << simulated->frame_pairs << " frame pairs 1 s apart\n";
+         << images << " real images in " << described.size()
+         << " sets; simulator " << world->name << " ("
+         << (uniform ? "uniform" : "calibrated") << " descriptors), "
+         << simulated->frame_pairs << " frame pairs 1 s apart\n";
   report << "matches                              count    10 %   50 %   "
-               "90 %\n";
+            "90 %\n";
   report << Row("real, true (copies)", real.true_bits);
   for (const auto& [name, bits] : real.true_by_copy)
     report << Row(("  " + name).c_str(), bits);
   report << Row("real, false (other sets)", real.false_bits);
   report << Row("simulated, true", simulated->true_bits);
   report << Row("simulated, false (all)", simulated->false_bits);
-  report << Row("simulated, false (own looks)",
-                   simulated->false_distinct_bits);
+  report << Row("simulated, false (own looks)", simulated->false_distinct_bits);
   for (size_t g = 0; g < rendered.size(); ++g) {
     const RenderedMatchDistances& r = rendered[g];
     const std::string apart = render_gaps[g] == 1 ? "0.2 s" : "1 s";
     report << Row(("rendered, true (" + apart + ")").c_str(), r.true_bits);
-    report << Row(("rendered, false (" + apart + ")").c_str(),
-                     r.false_bits);
+    report << Row(("rendered, false (" + apart + ")").c_str(), r.false_bits);
     report << "  " << apart << ": " << r.frame_pairs << " frame pairs, "
-              << r.unlabelled << " matches unlabelled (left out); "
-              << r.labelled_features << " of " << r.features
-              << " features on a landmark's patch in " << r.frames
-              << " frames\n";
+           << r.unlabelled << " matches unlabelled (left out); "
+           << r.labelled_features << " of " << r.features
+           << " features on a landmark's patch in " << r.frames << " frames\n";
   }
   if (json) {
     nlohmann::ordered_json by_copy = nlohmann::ordered_json::object();

@@ -1,7 +1,5 @@
 #include "server/cli/experiment_command.h"
 
-#include "server/cli/experiment_args.h"
-
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -16,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "db/route_file.h"
 #include "drivers/plot/route_plot.h"
 #include "drivers/render/rendered_camera.h"
 #include "drivers/sim/experiment.h"
@@ -23,7 +22,7 @@
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
 #include "engine/common/result.h"
-#include "db/route_file.h"
+#include "server/cli/experiment_args.h"
 #include "server/cli/flags.h"
 #include "server/serve_command.h"
 
@@ -131,7 +130,9 @@ double Landmarks(const sim::RepeatRun& r) {
 }
 double MemoryPct(const sim::RepeatRun& r) { return r.memory_pct; }
 double PredictedSuccess(const sim::RepeatRun& r) { return r.predicted_success; }
-double MinEffective(const sim::RepeatRun& r) { return r.min_effective_landmarks; }
+double MinEffective(const sim::RepeatRun& r) {
+  return r.min_effective_landmarks;
+}
 double MinBranch(const sim::RepeatRun& r) { return r.min_branch_landmarks; }
 double PredictedTime(const sim::RepeatRun& r) { return r.predicted_time_ratio; }
 double ViewframeError(const sim::RepeatRun& r) { return r.viewframe_error_m; }
@@ -201,7 +202,8 @@ std::string SeedRange(int64_t base, int count) {
 
 int RunExperiment(const std::vector<std::string>& args) {
   ExperimentArgs a;
-  if (const std::optional<int> code = ParseExperimentArgs(args, a)) return *code;
+  if (const std::optional<int> code = ParseExperimentArgs(args, a))
+    return *code;
   // With --json, stdout holds the JSON object only; the table goes to stderr.
   std::ostream& report = a.json ? std::cerr : std::cout;
   engine::Result<std::string> file =
@@ -293,8 +295,8 @@ int RunExperiment(const std::vector<std::string>& args) {
           sim::Repeat(*world, *taught, cut, a.direction,
                       sim::RepeatSeed(static_cast<uint64_t>(seed)), options);
       if (!run) {
-        std::cerr << "ltnav experiment: seed " << seed << ", " << label
-                  << ": " << run.error().message << "\n";
+        std::cerr << "ltnav experiment: seed " << seed << ", " << label << ": "
+                  << run.error().message << "\n";
         return 1;
       }
       sim_time_s += run->sim_time_s;
@@ -303,8 +305,8 @@ int RunExperiment(const std::vector<std::string>& args) {
           run->goal_reached && run->goal_error_m <= kTightGoalM ? 1 : 0;
       row.searched += run->searched ? 1 : 0;
       row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
-      std::cerr << "seed " << seed << ": " << (cut.budget_pct ? "budget " : "trim ")
-                << label << " "
+      std::cerr << "seed " << seed << ": "
+                << (cut.budget_pct ? "budget " : "trim ") << label << " "
                 << (run->goal_reached ? "goal reached" : "goal NOT reached")
                 << " (" << engine::RepeatModeName(run->final_mode)
                 << (run->goal_announced && !run->goal_reached
@@ -314,7 +316,8 @@ int RunExperiment(const std::vector<std::string>& args) {
                 << ", goal error " << Cell(run->goal_error_m, "%.2f")
                 << " m, progress " << Cell(100.0 * run->progress, "%.0f")
                 << " %, memory " << Cell(run->memory_pct, "%.1f")
-                << " %, predicted " << Cell(100.0 * run->predicted_success, "%.0f")
+                << " %, predicted "
+                << Cell(100.0 * run->predicted_success, "%.0f")
                 << " % (fewest effective landmarks "
                 << Cell(run->min_effective_landmarks, "%.1f") << ", branch "
                 << Cell(run->min_branch_landmarks, "%.0f") << ", time ratio "
@@ -349,21 +352,21 @@ int RunExperiment(const std::vector<std::string>& args) {
                 "start offset %.2f m, yaw ±%.0f°", a.start_offset_m,
                 a.start_yaw_deg);
   report << "world " << world->name << ", " << DirectionName(a.direction)
-            << ", " << a.seeds << (a.seeds == 1 ? " seed " : " seeds ")
-            << SeedRange(a.seed_base, a.seeds) << ", camera " << camera_name
-            << ", " << start_text << ", change "
-            << sim::ChangeLevelName(a.change)
-            << " (means over seeds; viewframe error "
-            << "over the runs that reached a viewframe, '-' when none did)\n";
+         << ", " << a.seeds << (a.seeds == 1 ? " seed " : " seeds ")
+         << SeedRange(a.seed_base, a.seeds) << ", camera " << camera_name
+         << ", " << start_text << ", change " << sim::ChangeLevelName(a.change)
+         << " (means over seeds; viewframe error "
+         << "over the runs that reached a viewframe, '-' when none did)\n";
   if (by_budget) {
     report << "memory budget: percent of the untrimmed map's exported bytes, "
               "pruned by "
            << sim::PruneMethodName(a.prune) << "\n";
   }
-  report << (by_budget ? "height (budget)" : "  height (trim)") << "  viewframes  landmarks  memory [%]  "
-               "viewframe error [m]  path error [m]  goal error [m]  "
-               "progress [%]  lost frames  goal reached (0.5 m)  "
-               "(0.25 m)\n";
+  report << (by_budget ? "height (budget)" : "  height (trim)")
+         << "  viewframes  landmarks  memory [%]  "
+            "viewframe error [m]  path error [m]  goal error [m]  "
+            "progress [%]  lost frames  goal reached (0.5 m)  "
+            "(0.25 m)\n";
   nlohmann::ordered_json json_rows = nlohmann::ordered_json::array();
   for (const Row& row : rows) {
     const double height = Mean(row.runs, Height);

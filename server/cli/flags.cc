@@ -1,7 +1,6 @@
 #include "server/cli/flags.h"
 
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -38,7 +37,8 @@ std::string Format(double v) {
 // its value; the commands say "--port needs a value".
 std::string Message(const CLI::ParseError& e) {
   std::string m = e.what();
-  if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) != nullptr && m.ends_with(" missing")) {
+  if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) != nullptr &&
+      m.ends_with(" missing")) {
     if (const size_t colon = m.find(':'); colon != std::string::npos) {
       return m.substr(0, colon) + " needs a value";
     }
@@ -48,10 +48,14 @@ std::string Message(const CLI::ParseError& e) {
 
 }  // namespace
 
-std::string MustBeOneOf(const std::vector<std::string>& choices, const std::string& got) {
+std::string MustBeOneOf(const std::vector<std::string>& choices,
+                        const std::string& got) {
   std::string list;
   for (size_t i = 0; i < choices.size(); ++i) {
-    list += (i == 0 ? "" : i + 1 == choices.size() ? " or " : ", ") + choices[i];
+    list += (i == 0                    ? ""
+             : i + 1 == choices.size() ? " or "
+                                       : ", ") +
+            choices[i];
   }
   return "must be " + list + Got(got);
 }
@@ -63,7 +67,8 @@ Flags::Flags(std::string command, std::string usage)
   app_->set_help_flag("-h,--help");
   // Unknown arguments are collected and refused below with our message.
   app_->allow_extras();
-  app_->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  app_->option_defaults()->multi_option_policy(
+      CLI::MultiOptionPolicy::TakeLast);
 }
 
 Flags::~Flags() = default;
@@ -71,12 +76,13 @@ Flags::~Flags() = default;
 Flags& Flags::Value(const std::string& name, Setter set) {
   // The message names the flag as written first: "--data-dir: ...".
   const std::string flag = name.substr(0, name.find(','));
-  last_ = app_->add_option(name, [set = std::move(set), flag](const CLI::results_t& r) {
-    if (const std::string error = set(r.back()); !error.empty()) {
-      throw CLI::ValidationError(flag, error);
-    }
-    return true;
-  });
+  last_ = app_->add_option(
+      name, [set = std::move(set), flag](const CLI::results_t& r) {
+        if (const std::string error = set(r.back()); !error.empty()) {
+          throw CLI::ValidationError(flag, error);
+        }
+        return true;
+      });
   return *this;
 }
 
@@ -95,41 +101,48 @@ Flags& Flags::Text(const std::string& name, std::string& out) {
 
 Flags& Flags::IntegerIn(const std::string& name, int64_t lo, int64_t hi,
                         std::function<void(int64_t)> set) {
-  return Value(name, [set = std::move(set), lo, hi](const std::string& v) -> std::string {
-    const std::optional<int64_t> parsed = ParseDecimal(v);
-    if (!parsed || *parsed < lo || *parsed > hi) {
-      return "must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
-             Got(v);
-    }
-    set(*parsed);
-    return "";
-  });
+  return Value(
+      name,
+      [set = std::move(set), lo, hi](const std::string& v) -> std::string {
+        const std::optional<int64_t> parsed = ParseDecimal(v);
+        if (!parsed || *parsed < lo || *parsed > hi) {
+          return "must be an integer in [" + std::to_string(lo) + ", " +
+                 std::to_string(hi) + "]" + Got(v);
+        }
+        set(*parsed);
+        return "";
+      });
 }
 
-Flags& Flags::Number(const std::string& name, double& out, double lo, double hi, bool above) {
-  return Value(name, [&out, lo, hi, above](const std::string& v) -> std::string {
-    char* end = nullptr;
-    const double parsed = std::strtod(v.c_str(), &end);
-    const bool in_range = above ? parsed > lo : parsed >= lo;
-    if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(parsed) || !in_range ||
-        parsed > hi) {
-      return std::string("must be a number in ") + (above ? "(" : "[") + Format(lo) + ", " +
-             Format(hi) + "]" + Got(v);
-    }
-    out = parsed;
-    return "";
-  });
+Flags& Flags::Number(const std::string& name, double& out, double lo, double hi,
+                     bool above) {
+  return Value(
+      name, [&out, lo, hi, above](const std::string& v) -> std::string {
+        char* end = nullptr;
+        const double parsed = std::strtod(v.c_str(), &end);
+        const bool in_range = above ? parsed > lo : parsed >= lo;
+        if (v.empty() || end != v.c_str() + v.size() ||
+            !std::isfinite(parsed) || !in_range || parsed > hi) {
+          return std::string("must be a number in ") + (above ? "(" : "[") +
+                 Format(lo) + ", " + Format(hi) + "]" + Got(v);
+        }
+        out = parsed;
+        return "";
+      });
 }
 
 Flags& Flags::Choice(const std::string& name, std::string& out,
                      std::vector<std::string> choices) {
-  return Value(name, [&out, choices = std::move(choices)](const std::string& v) -> std::string {
-    if (std::find(choices.begin(), choices.end(), v) != choices.end()) {
-      out = v;
-      return "";
-    }
-    return MustBeOneOf(choices, v);
-  });
+  return Value(
+      name,
+      [&out,
+       choices = std::move(choices)](const std::string& v) -> std::string {
+        if (std::find(choices.begin(), choices.end(), v) != choices.end()) {
+          out = v;
+          return "";
+        }
+        return MustBeOneOf(choices, v);
+      });
 }
 
 Flags& Flags::Required() {
@@ -157,14 +170,15 @@ engine::Result<bool> Flags::Read(const std::vector<std::string>& args) {
   const std::vector<std::string> rest = app_->remaining();
   for (const std::string& arg : rest) {
     if (arg.size() > 1 && arg[0] == '-') {
-      return engine::InvalidArgument("unknown flag '" + arg + "' (see " + command_ + " --help)");
+      return engine::InvalidArgument("unknown flag '" + arg + "' (see " +
+                                     command_ + " --help)");
     }
   }
   if (error) return engine::InvalidArgument(*error);
   for (const std::string& arg : rest) {
     if (positionals_ == nullptr) {
-      return engine::InvalidArgument("unexpected argument '" + arg + "' (see " + command_ +
-                                     " --help)");
+      return engine::InvalidArgument("unexpected argument '" + arg + "' (see " +
+                                     command_ + " --help)");
     }
     positionals_->push_back(arg);
   }

@@ -7,7 +7,8 @@
 // ranges, choices) and the wording of the messages are this file's, so that
 // every command refuses bad input the same way:
 //
-//   ltnav bench zinf: --seed: must be an integer in [0, 9223372036854775807], got 'abc'
+//   ltnav bench zinf: --seed: must be an integer in [0, 9223372036854775807],
+//   got 'abc'
 //
 // on stderr and exit code 2, for an unknown flag, a missing value, a bad
 // value and a missing required flag alike. Help prints the command's own
@@ -31,7 +32,8 @@ class App;
 namespace ltnav::server {
 
 // "must be a, b or c, got 'd'".
-std::string MustBeOneOf(const std::vector<std::string>& choices, const std::string& got);
+std::string MustBeOneOf(const std::vector<std::string>& choices,
+                        const std::string& got);
 
 class Flags {
  public:
@@ -52,8 +54,8 @@ class Flags {
   Flags& Text(const std::string& name, std::string& out);
   // A decimal integer in [lo, hi] (within int64_t).
   template <typename Int>
-  Flags& Integer(const std::string& name, Int& out, std::type_identity_t<Int> lo,
-                 std::type_identity_t<Int> hi) {
+  Flags& Integer(const std::string& name, Int& out,
+                 std::type_identity_t<Int> lo, std::type_identity_t<Int> hi) {
     return IntegerIn(name, static_cast<int64_t>(lo), static_cast<int64_t>(hi),
                      [&out](int64_t v) { out = static_cast<Int>(v); });
   }
@@ -67,17 +69,18 @@ class Flags {
   template <typename T>
   Flags& Choice(const std::string& name, T& out,
                 std::vector<std::pair<std::string, T>> choices) {
-    return Value(name, [&out, choices = std::move(choices)](const std::string& v) {
-      std::vector<std::string> names;
-      for (const auto& [choice, value] : choices) {
-        if (choice == v) {
-          out = value;
-          return std::string();
-        }
-        names.push_back(choice);
-      }
-      return MustBeOneOf(names, v);
-    });
+    return Value(name,
+                 [&out, choices = std::move(choices)](const std::string& v) {
+                   std::vector<std::string> names;
+                   for (const auto& [choice, value] : choices) {
+                     if (choice == v) {
+                       out = value;
+                       return std::string();
+                     }
+                     names.push_back(choice);
+                   }
+                   return MustBeOneOf(names, v);
+                 });
   }
   // Anything else: `set` checks and converts the value. `name` may list
   // aliases: "--data-dir,--data".

@@ -12,10 +12,9 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "drivers/base_spec.h"
 #include "drivers/camera_spec.h"
@@ -46,17 +45,16 @@ Status WrongType(const std::string& key, const char* want, const json& got) {
 
 Field StringField(const char* key, const char* help,
                   std::string ServeConfig::*member) {
-  return Field{
-      key, help,
-      [key, member](const json& v, ServeConfig& c) -> Status {
-        if (!v.is_string()) return WrongType(key, "a string", v);
-        c.*member = v.get<std::string>();
-        return {};
-      },
-      [member](const std::string& v, ServeConfig& c) -> Status {
-        c.*member = v;
-        return {};
-      }};
+  return Field{key, help,
+               [key, member](const json& v, ServeConfig& c) -> Status {
+                 if (!v.is_string()) return WrongType(key, "a string", v);
+                 c.*member = v.get<std::string>();
+                 return {};
+               },
+               [member](const std::string& v, ServeConfig& c) -> Status {
+                 c.*member = v;
+                 return {};
+               }};
 }
 
 Status SetInteger(const std::string& key, const std::string& text,
@@ -74,69 +72,70 @@ Status SetInteger(const std::string& key, const std::string& text,
 }
 
 template <typename Int>
-Field IntegerField(const char* key, const char* help, Int ServeConfig::*member) {
-  return Field{
-      key, help,
-      [key, member](const json& v, ServeConfig& c) -> Status {
-        if (!v.is_number_integer()) return WrongType(key, "an integer", v);
-        c.*member = static_cast<Int>(v.get<int64_t>());
-        return {};
-      },
-      [key, member](const std::string& v, ServeConfig& c) -> Status {
-        int64_t value = 0;
-        if (Status s = SetInteger(key, v, value); !s) return s;
-        c.*member = static_cast<Int>(value);
-        return {};
-      }};
+Field IntegerField(const char* key, const char* help,
+                   Int ServeConfig::*member) {
+  return Field{key, help,
+               [key, member](const json& v, ServeConfig& c) -> Status {
+                 if (!v.is_number_integer())
+                   return WrongType(key, "an integer", v);
+                 c.*member = static_cast<Int>(v.get<int64_t>());
+                 return {};
+               },
+               [key, member](const std::string& v, ServeConfig& c) -> Status {
+                 int64_t value = 0;
+                 if (Status s = SetInteger(key, v, value); !s) return s;
+                 c.*member = static_cast<Int>(value);
+                 return {};
+               }};
 }
 
 Field SecondsField(const char* key, const char* help,
                    double ServeConfig::*member) {
-  return Field{
-      key, help,
-      [key, member](const json& v, ServeConfig& c) -> Status {
-        if (!v.is_number()) return WrongType(key, "a number", v);
-        c.*member = v.get<double>();
-        return {};
-      },
-      [key, member](const std::string& v, ServeConfig& c) -> Status {
-        try {
-          size_t used = 0;
-          const double value = std::stod(v, &used);
-          if (used != v.size()) throw std::invalid_argument(v);
-          c.*member = value;
-          return {};
-        } catch (const std::exception&) {
-          return InvalidArgument(
-              std::string(key) + " must be a number, got '" + v + "'",
-              std::string("/") + key);
-        }
-      }};
+  return Field{key, help,
+               [key, member](const json& v, ServeConfig& c) -> Status {
+                 if (!v.is_number()) return WrongType(key, "a number", v);
+                 c.*member = v.get<double>();
+                 return {};
+               },
+               [key, member](const std::string& v, ServeConfig& c) -> Status {
+                 try {
+                   size_t used = 0;
+                   const double value = std::stod(v, &used);
+                   if (used != v.size()) throw std::invalid_argument(v);
+                   c.*member = value;
+                   return {};
+                 } catch (const std::exception&) {
+                   return InvalidArgument(
+                       std::string(key) + " must be a number, got '" + v + "'",
+                       std::string("/") + key);
+                 }
+               }};
 }
 
 Field StringListField(const char* key, const char* help,
                       std::vector<std::string> ServeConfig::*member) {
-  return Field{
-      key, help,
-      [key, member](const json& v, ServeConfig& c) -> Status {
-        if (!v.is_array()) return WrongType(key, "an array of strings", v);
-        std::vector<std::string> out;
-        for (const json& item : v) {
-          if (!item.is_string()) return WrongType(key, "an array of strings", v);
-          out.push_back(item.get<std::string>());
-        }
-        c.*member = std::move(out);
-        return {};
-      },
-      [member](const std::string& v, ServeConfig& c) -> Status {
-        std::vector<std::string> out;
-        std::stringstream in(v);
-        for (std::string item; std::getline(in, item, ',');) {
-          if (!item.empty()) out.push_back(item);
-        }
-        c.*member = std::move(out);
-        return {};
-      }};
+  return Field{key, help,
+               [key, member](const json& v, ServeConfig& c) -> Status {
+                 if (!v.is_array())
+                   return WrongType(key, "an array of strings", v);
+                 std::vector<std::string> out;
+                 for (const json& item : v) {
+                   if (!item.is_string())
+                     return WrongType(key, "an array of strings", v);
+                   out.push_back(item.get<std::string>());
+                 }
+                 c.*member = std::move(out);
+                 return {};
+               },
+               [member](const std::string& v, ServeConfig& c) -> Status {
+                 std::vector<std::string> out;
+                 std::stringstream in(v);
+                 for (std::string item; std::getline(in, item, ',');) {
+                   if (!item.empty()) out.push_back(item);
+                 }
+                 c.*member = std::move(out);
+                 return {};
+               }};
 }
 
 Field BoolField(const char* key, const char* help, bool ServeConfig::*member) {
@@ -149,8 +148,9 @@ Field BoolField(const char* key, const char* help, bool ServeConfig::*member) {
       },
       [key, member](const std::string& v, ServeConfig& c) -> Status {
         if (v != "true" && v != "false") {
-          return InvalidArgument(std::string(key) + " must be true or false, got '" + v + "'",
-                                 std::string("/") + key);
+          return InvalidArgument(
+              std::string(key) + " must be true or false, got '" + v + "'",
+              std::string("/") + key);
         }
         c.*member = v == "true";
         return {};
@@ -169,7 +169,8 @@ Field LogLevelField() {
   };
   return Field{"log_level", "trace|debug|info|warn|error|off (default info)",
                [set](const json& v, ServeConfig& c) -> Status {
-                 if (!v.is_string()) return WrongType("log_level", "a string", v);
+                 if (!v.is_string())
+                   return WrongType("log_level", "a string", v);
                  return set(v.get<std::string>(), c);
                },
                set};
@@ -180,7 +181,8 @@ Field LogLevelField() {
 bool ValidRobotName(const std::string& name) {
   if (name.empty() || name.size() > 63) return false;
   return std::all_of(name.begin(), name.end(), [](char ch) {
-    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-';
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' ||
+           ch == '_' || ch == '-';
   });
 }
 
@@ -196,22 +198,24 @@ const std::vector<Field>& Fields() {
       StringField("web_dir", "dashboard folder (default: found beside ltnav)",
                   &ServeConfig::web_dir),
       LogLevelField(),
-      StringField("base", "robot base: sim, p2os:DEVICE, udp:HOST:PORT (default sim)",
+      StringField("base",
+                  "robot base: sim, p2os:DEVICE, udp:HOST:PORT (default sim)",
                   &ServeConfig::base),
       StringField("camera",
-                  "camera: sim, render, none, replay:PATH, capture:DEVICE (default sim)",
+                  "camera: sim, render, none, replay:PATH, capture:DEVICE "
+                  "(default sim)",
                   &ServeConfig::camera),
-      StringField("camera_calibration",
-                  "ring calibration file of a replay or capture camera "
-                  "(ltnav vision calibrate; default: estimated from the first frame)",
-                  &ServeConfig::camera_calibration),
+      StringField(
+          "camera_calibration",
+          "ring calibration file of a replay or capture camera "
+          "(ltnav vision calibrate; default: estimated from the first frame)",
+          &ServeConfig::camera_calibration),
       StringField("world", "simulated world (default indoor-lab)",
                   &ServeConfig::world),
       SecondsField("sim_speed",
                    "simulated seconds per wall second, (0, 50] (default 1)",
                    &ServeConfig::sim_speed),
-      IntegerField("body_limit_bytes",
-                   "largest request body (default 1048576)",
+      IntegerField("body_limit_bytes", "largest request body (default 1048576)",
                    &ServeConfig::body_limit_bytes),
       SecondsField("read_timeout_s",
                    "idle HTTP connection timeout (default 30)",
@@ -222,18 +226,21 @@ const std::vector<Field>& Fields() {
       SecondsField("shutdown_timeout_s",
                    "longest graceful shutdown (default 1)",
                    &ServeConfig::shutdown_timeout_s),
-      StringListField("allowed_origins",
-                      "browser origins besides the server's own that may change "
-                      "state and open the streams (default none)",
-                      &ServeConfig::allowed_origins),
-      StringListField("allowed_hosts",
-                      "host names the Host header may carry besides IP literals "
-                      "and localhost (default none)",
-                      &ServeConfig::allowed_hosts),
-      StringListField("trusted_proxies",
-                      "IP addresses of reverse proxies whose forwarding headers "
-                      "are believed (default none)",
-                      &ServeConfig::trusted_proxies),
+      StringListField(
+          "allowed_origins",
+          "browser origins besides the server's own that may change "
+          "state and open the streams (default none)",
+          &ServeConfig::allowed_origins),
+      StringListField(
+          "allowed_hosts",
+          "host names the Host header may carry besides IP literals "
+          "and localhost (default none)",
+          &ServeConfig::allowed_hosts),
+      StringListField(
+          "trusted_proxies",
+          "IP addresses of reverse proxies whose forwarding headers "
+          "are believed (default none)",
+          &ServeConfig::trusted_proxies),
       StringField("public_origin",
                   "the URL operators open through a proxy, e.g. "
                   "https://robot.example (default none)",
@@ -251,13 +258,15 @@ const std::vector<Field>& Fields() {
                   "bearer token for mutating requests and streams; required "
                   "off loopback (prefer auth_token_file)",
                   &ServeConfig::auth_token),
-      StringField("auth_token_file", "file whose first line is the bearer token",
+      StringField("auth_token_file",
+                  "file whose first line is the bearer token",
                   &ServeConfig::auth_token_file),
       BoolField("auth_required",
                 "true: require the token on loopback too (default false)",
                 &ServeConfig::auth_required),
       StringField("robot_name",
-                  "this robot's name in health, /metrics and Foxglove (default: the host name)",
+                  "this robot's name in health, /metrics and Foxglove "
+                  "(default: the host name)",
                   &ServeConfig::robot_name),
   };
   return fields;
@@ -320,14 +329,17 @@ namespace {
 
 // The first line of `path`, trimmed; `blank` when the whole file holds
 // nothing but white space. nullopt when it cannot be read.
-std::optional<std::string> ReadTokenLine(const std::string& path, bool* blank = nullptr) {
+std::optional<std::string> ReadTokenLine(const std::string& path,
+                                         bool* blank = nullptr) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return std::nullopt;
   std::ifstream in(path, std::ios::binary);
   if (!in) return std::nullopt;
-  const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string all((std::istreambuf_iterator<char>(in)),
+                        std::istreambuf_iterator<char>());
   if (in.bad()) return std::nullopt;
-  if (blank != nullptr) *blank = all.find_first_not_of(" \t\r\n") == std::string::npos;
+  if (blank != nullptr)
+    *blank = all.find_first_not_of(" \t\r\n") == std::string::npos;
   const std::string line = all.substr(0, all.find('\n'));
   const size_t first = line.find_first_not_of(" \t\r");
   const size_t last = line.find_last_not_of(" \t\r");
@@ -340,24 +352,28 @@ Status LoadAuthTokenFile(ServeConfig& config) {
   // 1. systemd's credential (LoadCredential=token:/etc/ltnav/token): the
   // service manager reads the root-only file and hands this process a copy
   // it may read. A blank one is the unit's default for "no token file".
-  if (const char* dir = std::getenv("CREDENTIALS_DIRECTORY"); dir != nullptr && *dir != '\0') {
+  if (const char* dir = std::getenv("CREDENTIALS_DIRECTORY");
+      dir != nullptr && *dir != '\0') {
     const std::string path = std::string(dir) + "/" + kTokenCredential;
     std::error_code ec;
     if (std::filesystem::exists(path, ec)) {
       bool blank = false;
       const std::optional<std::string> token = ReadTokenLine(path, &blank);
       if (!token) {
-        return InvalidArgument("cannot read the token credential " + path, "/auth_token_file");
+        return InvalidArgument("cannot read the token credential " + path,
+                               "/auth_token_file");
       }
       if (!blank) {
         if (token->empty()) {
-          return InvalidArgument("the token credential " + path + " has an empty first line",
-                                 "/auth_token_file");
+          return InvalidArgument(
+              "the token credential " + path + " has an empty first line",
+              "/auth_token_file");
         }
         config.auth_token = *token;
         config.auth_token_source = "the systemd credential " + path;
         if (!config.auth_token_file.empty()) {
-          config.auth_token_source += " (auth_token_file " + config.auth_token_file + " unused)";
+          config.auth_token_source +=
+              " (auth_token_file " + config.auth_token_file + " unused)";
         }
         return {};
       }
@@ -369,15 +385,19 @@ Status LoadAuthTokenFile(ServeConfig& config) {
     return {};
   }
   if (!config.auth_token.empty()) {
-    return InvalidArgument("set auth_token or auth_token_file, not both", "/auth_token_file");
-  }
-  const std::optional<std::string> token = ReadTokenLine(config.auth_token_file);
-  if (!token) {
-    return InvalidArgument("cannot read auth_token_file " + config.auth_token_file,
+    return InvalidArgument("set auth_token or auth_token_file, not both",
                            "/auth_token_file");
   }
+  const std::optional<std::string> token =
+      ReadTokenLine(config.auth_token_file);
+  if (!token) {
+    return InvalidArgument(
+        "cannot read auth_token_file " + config.auth_token_file,
+        "/auth_token_file");
+  }
   if (token->empty()) {
-    return InvalidArgument("auth_token_file " + config.auth_token_file + " has an empty first line",
+    return InvalidArgument("auth_token_file " + config.auth_token_file +
+                               " has an empty first line",
                            "/auth_token_file");
   }
   config.auth_token = *token;
@@ -386,7 +406,8 @@ Status LoadAuthTokenFile(ServeConfig& config) {
 }
 
 Status ServeConfig::Validate() const {
-  if (address.empty()) return InvalidArgument("address must not be empty", "/address");
+  if (address.empty())
+    return InvalidArgument("address must not be empty", "/address");
   unsigned char buf[16];
   if (inet_pton(AF_INET, address.c_str(), buf) != 1 &&
       inet_pton(AF_INET6, address.c_str(), buf) != 1) {
@@ -395,7 +416,8 @@ Status ServeConfig::Validate() const {
         "/address");
   }
   if (Status s = engine::RequireInRange("port", port, 0, 65535); !s) return s;
-  if (data_dir.empty()) return InvalidArgument("data_dir must not be empty", "/data_dir");
+  if (data_dir.empty())
+    return InvalidArgument("data_dir must not be empty", "/data_dir");
   if (Result<drivers::BaseSpec> spec = drivers::ParseBaseSpec(base); !spec) {
     return spec.error();
   }
@@ -403,13 +425,15 @@ Status ServeConfig::Validate() const {
   if (!camera_spec) return camera_spec.error();
   // The simulator is one rig: its camera sees its world, its base moves in it.
   const bool sim_base = base == "sim";
-  const bool sim_camera = camera_spec->kind == drivers::CameraSpec::Kind::kSim ||
-                          camera_spec->kind == drivers::CameraSpec::Kind::kRender;
+  const bool sim_camera =
+      camera_spec->kind == drivers::CameraSpec::Kind::kSim ||
+      camera_spec->kind == drivers::CameraSpec::Kind::kRender;
   if (sim_base != sim_camera) {
     return InvalidArgument(
-        sim_base ? "camera must be sim or render with base sim, got '" + camera + "'"
-                 : "camera must be none, replay:PATH or capture:DEVICE with base " + base +
-                       ", got '" + camera + "'",
+        sim_base
+            ? "camera must be sim or render with base sim, got '" + camera + "'"
+            : "camera must be none, replay:PATH or capture:DEVICE with base " +
+                  base + ", got '" + camera + "'",
         "/camera");
   }
   if (!camera_calibration.empty() &&
@@ -417,12 +441,15 @@ Status ServeConfig::Validate() const {
       camera_spec->kind != drivers::CameraSpec::Kind::kCapture) {
     return InvalidArgument(
         "camera_calibration applies to a replay:PATH or capture:DEVICE camera, "
-        "got camera '" + camera + "'",
+        "got camera '" +
+            camera + "'",
         "/camera_calibration");
   }
-  if (world.empty()) return InvalidArgument("world must not be empty", "/world");
+  if (world.empty())
+    return InvalidArgument("world must not be empty", "/world");
   if (Status s = engine::FirstError({
-          engine::RequireInRange("sim_speed", sim_speed, engine::OpenClosed(0.0, 50.0)),
+          engine::RequireInRange("sim_speed", sim_speed,
+                                 engine::OpenClosed(0.0, 50.0)),
           engine::RequireInRange("body_limit_bytes", body_limit_bytes, 1024,
                                  int64_t{1} << 30),
           engine::RequirePositive("read_timeout_s", read_timeout_s),
@@ -432,31 +459,34 @@ Status ServeConfig::Validate() const {
           api::RequestGuard::Validate(GuardOptions()),
           engine::RequireInRange("header_limit_bytes", header_limit_bytes, 1024,
                                  int64_t{1} << 20),
-          engine::RequireInRange("ws_message_limit_bytes", ws_message_limit_bytes,
-                                 256, int64_t{1} << 24),
+          engine::RequireInRange("ws_message_limit_bytes",
+                                 ws_message_limit_bytes, 256, int64_t{1} << 24),
           engine::RequireInRange("max_ws_clients", max_ws_clients, 1, 10000),
       });
       !s) {
     return s;
   }
   if (!robot_name.empty() && !ValidRobotName(robot_name)) {
-    return InvalidArgument("robot_name must be 1 to 63 of A-Z a-z 0-9 . _ -, got '" +
-                               robot_name + "'",
-                           "/robot_name");
+    return InvalidArgument(
+        "robot_name must be 1 to 63 of A-Z a-z 0-9 . _ -, got '" + robot_name +
+            "'",
+        "/robot_name");
   }
   // The token's value never appears in a message.
   if (!auth_token.empty() && auth_token.size() < kMinTokenChars) {
-    return InvalidArgument("auth_token must have at least " + std::to_string(kMinTokenChars) +
-                               " characters, got " + std::to_string(auth_token.size()),
-                           "/auth_token");
+    return InvalidArgument(
+        "auth_token must have at least " + std::to_string(kMinTokenChars) +
+            " characters, got " + std::to_string(auth_token.size()),
+        "/auth_token");
   }
   if (AuthRequired() && auth_token.empty()) {
     return InvalidArgument(
-        auth_required
-            ? "auth_required is true but no auth_token or auth_token_file is set"
-            : "address " + address +
-                  " is not loopback: set auth_token_file (or auth_token) so that remote "
-                  "clients need a bearer token, or bind 127.0.0.1",
+        auth_required ? "auth_required is true but no auth_token or "
+                        "auth_token_file is set"
+                      : "address " + address +
+                            " is not loopback: set auth_token_file (or "
+                            "auth_token) so that remote "
+                            "clients need a bearer token, or bind 127.0.0.1",
         "/auth_token");
   }
   return {};
@@ -509,7 +539,8 @@ Result<ServeConfig> ParseServeArgs(const std::vector<std::string>& args,
   if (!config_file.empty()) {
     std::string text;
     if (Status s = ReadFile(config_file, text); !s) return s.error();
-    if (Status s = ApplyConfigJson(text, config_file, config); !s) return s.error();
+    if (Status s = ApplyConfigJson(text, config_file, config); !s)
+      return s.error();
   }
   for (const auto& [field, value] : given) {
     if (Status s = field->from_flag(value, config); !s) {
@@ -532,8 +563,9 @@ std::string ServeUsage() {
          "  --data DIR                 same as --data-dir\n";
   for (const Field& f : Fields()) {
     std::string flag = FlagName(f.key);
-    out << "  " << flag << std::string(flag.size() < 27 ? 27 - flag.size() : 1, ' ')
-        << f.help << "\n";
+    out << "  " << flag
+        << std::string(flag.size() < 27 ? 27 - flag.size() : 1, ' ') << f.help
+        << "\n";
   }
   return out.str();
 }
@@ -541,7 +573,8 @@ std::string ServeUsage() {
 std::string ResolveRobotName(const ServeConfig& config) {
   if (!config.robot_name.empty()) return config.robot_name;
   char host[256] = {};
-  if (gethostname(host, sizeof(host) - 1) == 0 && ValidRobotName(host)) return host;
+  if (gethostname(host, sizeof(host) - 1) == 0 && ValidRobotName(host))
+    return host;
   return "ltnav";
 }
 

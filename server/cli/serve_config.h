@@ -20,7 +20,7 @@ struct ServeConfig {
   std::string data_dir = "./ltnav-data";
   std::string web_dir;  // empty: the dashboard folder found next to the binary
   LogLevel log_level = LogLevel::kInfo;
-  std::string base = "sim";  // robot base: sim, p2os:DEVICE, udp:HOST:PORT
+  std::string base = "sim";    // robot base: sim, p2os:DEVICE, udp:HOST:PORT
   std::string camera = "sim";  // sim, none, replay:PATH, capture:DEVICE
   // Ring calibration file (ltnav vision calibrate) of a replay or capture
   // camera; empty: estimated from the camera's first frame.

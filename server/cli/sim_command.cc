@@ -40,13 +40,15 @@ struct SimArgs {
 };
 
 // Reads the flags into `out`: nullopt to run, else the exit code.
-std::optional<int> ParseSimArgs(const std::vector<std::string>& args, SimArgs& out) {
+std::optional<int> ParseSimArgs(const std::vector<std::string>& args,
+                                SimArgs& out) {
   Flags flags("ltnav sim", SimUsage());
   flags.Text("--world", out.world);
   flags.Text("--path", out.path);
   flags.Text("--record", out.record);
   flags.Integer("--seed", out.seed, 0, std::numeric_limits<int64_t>::max());
-  flags.Number("--max-duration-s", out.max_duration_s, 0.0, 1e6, /*above=*/true);
+  flags.Number("--max-duration-s", out.max_duration_s, 0.0, 1e6,
+               /*above=*/true);
   flags.Number("--real-time-factor", out.real_time_factor, 0.0, 1000.0);
   return flags.Parse(args);
 }

@@ -16,13 +16,14 @@
 namespace ltnav::server {
 
 void AddCalibrationFlag(Flags& flags, std::string& calibration_json) {
-  flags.Value("--calibration", [&calibration_json](const std::string& file) -> std::string {
-    if (file == "auto") return "";
-    std::ifstream in(file);
-    if (!in) return "cannot read " + file;
-    calibration_json.assign(std::istreambuf_iterator<char>(in), {});
-    return "";
-  });
+  flags.Value("--calibration",
+              [&calibration_json](const std::string& file) -> std::string {
+                if (file == "auto") return "";
+                std::ifstream in(file);
+                if (!in) return "cannot read " + file;
+                calibration_json.assign(std::istreambuf_iterator<char>(in), {});
+                return "";
+              });
 }
 
 std::string VisionUsage() {
@@ -63,7 +64,8 @@ int RunCalibrate(const std::vector<std::string>& args) {
   flags.Text("--out", out);
   flags.Text("--preview", preview);
   flags.Positionals(images);
-  if (const std::optional<int> code = flags.Parse(AfterWord(args))) return *code;
+  if (const std::optional<int> code = flags.Parse(AfterWord(args)))
+    return *code;
   if (images.size() != 1) return flags.Fail("needs one IMAGE");
   const std::string& image = images[0];
   const engine::Result<engine::RingCalibration> ring =
@@ -98,7 +100,8 @@ int RunVision(const std::vector<std::string>& args) {
   if (!args.empty() && args[0] == "calibrate") return RunCalibrate(args);
   if (args.empty() || args[0] != "estimate") {
     std::cerr << "ltnav vision: "
-              << (args.empty() ? "needs a subcommand" : "unknown subcommand '" + args[0] + "'")
+              << (args.empty() ? "needs a subcommand"
+                               : "unknown subcommand '" + args[0] + "'")
               << ", estimate or calibrate\n\n"
               << VisionUsage();
     return 2;
@@ -111,7 +114,8 @@ int RunVision(const std::vector<std::string>& args) {
   flags.Switch("--panorama", options.panorama_input);
   AddCalibrationFlag(flags, options.calibration_json);
   flags.Positionals(paths);
-  if (const std::optional<int> code = flags.Parse(AfterWord(args))) return *code;
+  if (const std::optional<int> code = flags.Parse(AfterWord(args)))
+    return *code;
   if (paths.size() != 2) return flags.Fail("needs REFERENCE and CURRENT");
   options.reference_path = paths[0];
   options.current_path = paths[1];

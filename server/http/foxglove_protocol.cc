@@ -3,7 +3,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-
 #include <nlohmann/json.hpp>
 
 #include "engine/version.h"
@@ -13,7 +12,8 @@ namespace {
 
 using nlohmann::json;
 
-constexpr char kTelemetrySchema[] = R"js({"title":"ltnav telemetry","type":"object",
+constexpr char kTelemetrySchema[] =
+    R"js({"title":"ltnav telemetry","type":"object",
 "properties":{"type":{"type":"string"},"t_s":{"type":"number"},"mode":{"type":"string"},
 "frames":{"type":"integer"},"landmarks":{"type":"integer"},"loop_rate_hz":{"type":"number"},
 "heading_rad":{"type":"number"},"homing_azimuth_rad":{"type":"number"},
@@ -22,7 +22,8 @@ constexpr char kTelemetrySchema[] = R"js({"title":"ltnav telemetry","type":"obje
 "odometry":{"type":"object","properties":{"x_m":{"type":"number"},"y_m":{"type":"number"},
 "yaw_rad":{"type":"number"}}}}})js";
 
-constexpr char kStatusSchema[] = R"js({"title":"ltnav status (GET /api/v1/status)",
+constexpr char kStatusSchema[] =
+    R"js({"title":"ltnav status (GET /api/v1/status)",
 "type":"object","properties":{"mode":{"type":"string"},"frames":{"type":"integer"},
 "landmarks":{"type":"integer"},"loop_rate_hz":{"type":"number"},
 "estop_latched":{"type":"boolean"}}})js";
@@ -31,7 +32,8 @@ constexpr char kEventsSchema[] = R"js({"title":"ltnav event","type":"object",
 "properties":{"type":{"type":"string"},"event":{"type":"string"},"stamp":{"type":"number"}}})js";
 
 // foxglove.PoseInFrame (foxglove-sdk schemas/jsonschema/PoseInFrame.json).
-constexpr char kPoseInFrameSchema[] = R"js({"title":"foxglove.PoseInFrame","type":"object",
+constexpr char kPoseInFrameSchema[] =
+    R"js({"title":"foxglove.PoseInFrame","type":"object",
 "properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},
 "nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"frame_id":{"type":"string"},
 "pose":{"type":"object","properties":{"position":{"type":"object","properties":{
@@ -42,13 +44,15 @@ constexpr char kPoseInFrameSchema[] = R"js({"title":"foxglove.PoseInFrame","type
 // The Foxglove schemas below are the parts of foxglove-sdk's
 // schemas/jsonschema files that ltnav fills; Studio picks its panels by the
 // schema name.
-constexpr char kCompressedImageSchema[] = R"js({"title":"foxglove.CompressedImage",
+constexpr char kCompressedImageSchema[] =
+    R"js({"title":"foxglove.CompressedImage",
 "type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer",
 "minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},
 "frame_id":{"type":"string"},"data":{"type":"string","contentEncoding":"base64"},
 "format":{"type":"string"}}})js";
 
-constexpr char kFrameTransformsSchema[] = R"js({"title":"foxglove.FrameTransforms",
+constexpr char kFrameTransformsSchema[] =
+    R"js({"title":"foxglove.FrameTransforms",
 "type":"object","properties":{"transforms":{"type":"array","items":{
 "title":"foxglove.FrameTransform","type":"object","properties":{
 "timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},
@@ -58,7 +62,8 @@ constexpr char kFrameTransformsSchema[] = R"js({"title":"foxglove.FrameTransform
 "z":{"type":"number"}}},"rotation":{"type":"object","properties":{"x":{"type":"number"},
 "y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}})js";
 
-constexpr char kSceneUpdateSchema[] = R"js({"title":"foxglove.SceneUpdate","type":"object",
+constexpr char kSceneUpdateSchema[] =
+    R"js({"title":"foxglove.SceneUpdate","type":"object",
 "properties":{"deletions":{"type":"array","items":{"type":"object","properties":{
 "timestamp":{"type":"object"},"type":{"type":"integer"},"id":{"type":"string"}}}},
 "entities":{"type":"array","items":{"title":"foxglove.SceneEntity","type":"object",
@@ -69,16 +74,20 @@ constexpr char kSceneUpdateSchema[] = R"js({"title":"foxglove.SceneUpdate","type
 "texts":{"type":"array"},"models":{"type":"array"}}}}}})js";
 
 json Time(uint64_t timestamp_ns) {
-  return {{"sec", timestamp_ns / 1000000000ULL}, {"nsec", timestamp_ns % 1000000000ULL}};
+  return {{"sec", timestamp_ns / 1000000000ULL},
+          {"nsec", timestamp_ns % 1000000000ULL}};
 }
 
 // A rotation by `yaw_rad` about +z (REP-103) as a quaternion.
 json YawQuaternion(double yaw_rad) {
-  return {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(yaw_rad / 2)}, {"w", std::cos(yaw_rad / 2)}};
+  return {{"x", 0.0},
+          {"y", 0.0},
+          {"z", std::sin(yaw_rad / 2)},
+          {"w", std::cos(yaw_rad / 2)}};
 }
 
-json FrameTransform(const char* parent, const char* child, const std::array<double, 3>& pose,
-                    uint64_t timestamp_ns) {
+json FrameTransform(const char* parent, const char* child,
+                    const std::array<double, 3>& pose, uint64_t timestamp_ns) {
   return {{"timestamp", Time(timestamp_ns)},
           {"parent_frame_id", parent},
           {"child_frame_id", child},
@@ -100,7 +109,8 @@ std::optional<std::array<double, 3>> Planar(const json& planar) {
   return v;
 }
 
-// a ∘ b⁻¹ of planar poses: world_from_odom = world_from_body ∘ (odom_from_body)⁻¹.
+// a ∘ b⁻¹ of planar poses: world_from_odom = world_from_body ∘
+// (odom_from_body)⁻¹.
 std::array<double, 3> ComposeInverse(const std::array<double, 3>& a,
                                      const std::array<double, 3>& b) {
   const double yaw = a[2] - b[2];
@@ -110,7 +120,8 @@ std::array<double, 3> ComposeInverse(const std::array<double, 3>& a,
 }
 
 void PutLe(std::string& out, uint64_t value, int bytes) {
-  for (int i = 0; i < bytes; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xFF));
+  for (int i = 0; i < bytes; ++i)
+    out.push_back(static_cast<char>((value >> (8 * i)) & 0xFF));
 }
 
 // A planar pose {x_m, y_m, yaw_rad} as foxglove.PoseInFrame, or nullopt
@@ -126,24 +137,30 @@ std::optional<std::string> PoseInFrame(const json& planar, const char* frame_id,
     v[i] = it->get<double>();
     if (!std::isfinite(v[i])) return std::nullopt;
   }
-  const json pose = {
-      {"timestamp",
-       {{"sec", timestamp_ns / 1000000000ULL}, {"nsec", timestamp_ns % 1000000000ULL}}},
-      {"frame_id", frame_id},
-      {"pose",
-       {{"position", {{"x", v[0]}, {"y", v[1]}, {"z", 0.0}}},
-        // A rotation by yaw about +z (REP-103).
-        {"orientation",
-         {{"x", 0.0}, {"y", 0.0}, {"z", std::sin(v[2] / 2)}, {"w", std::cos(v[2] / 2)}}}}}};
+  const json pose = {{"timestamp",
+                      {{"sec", timestamp_ns / 1000000000ULL},
+                       {"nsec", timestamp_ns % 1000000000ULL}}},
+                     {"frame_id", frame_id},
+                     {"pose",
+                      {{"position", {{"x", v[0]}, {"y", v[1]}, {"z", 0.0}}},
+                       // A rotation by yaw about +z (REP-103).
+                       {"orientation",
+                        {{"x", 0.0},
+                         {"y", 0.0},
+                         {"z", std::sin(v[2] / 2)},
+                         {"w", std::cos(v[2] / 2)}}}}}};
   return pose.dump();
 }
 
-engine::Result<uint32_t> U32Field(const json& object, const char* key, const std::string& where) {
+engine::Result<uint32_t> U32Field(const json& object, const char* key,
+                                  const std::string& where) {
   auto it = object.find(key);
-  if (it == object.end()) return engine::InvalidArgument(where + "." + key + " is missing");
+  if (it == object.end())
+    return engine::InvalidArgument(where + "." + key + " is missing");
   if (!it->is_number_integer() || it->get<int64_t>() < 0 ||
       it->get<int64_t>() > int64_t{std::numeric_limits<uint32_t>::max()}) {
-    return engine::InvalidArgument(where + "." + key + " must be an integer in [0, 2^32), got " +
+    return engine::InvalidArgument(where + "." + key +
+                                   " must be an integer in [0, 2^32), got " +
                                    it->dump());
   }
   return static_cast<uint32_t>(it->get<int64_t>());
@@ -153,15 +170,20 @@ engine::Result<uint32_t> U32Field(const json& object, const char* key, const std
 
 const std::vector<FoxgloveChannel>& FoxgloveChannels() {
   static const std::vector<FoxgloveChannel> channels = {
-      {kChannelTelemetry, "/ltnav/telemetry", "ltnav.Telemetry", kTelemetrySchema},
+      {kChannelTelemetry, "/ltnav/telemetry", "ltnav.Telemetry",
+       kTelemetrySchema},
       {kChannelStatus, "/ltnav/status", "ltnav.Status", kStatusSchema},
       {kChannelEvents, "/ltnav/events", "ltnav.Event", kEventsSchema},
-      {kChannelTruthPose, "/ltnav/pose/truth", "foxglove.PoseInFrame", kPoseInFrameSchema},
-      {kChannelOdomPose, "/ltnav/pose/odometry", "foxglove.PoseInFrame", kPoseInFrameSchema},
+      {kChannelTruthPose, "/ltnav/pose/truth", "foxglove.PoseInFrame",
+       kPoseInFrameSchema},
+      {kChannelOdomPose, "/ltnav/pose/odometry", "foxglove.PoseInFrame",
+       kPoseInFrameSchema},
       {kChannelPanorama, "/ltnav/camera/panorama", "foxglove.CompressedImage",
        kCompressedImageSchema},
-      {kChannelTransforms, "/tf", "foxglove.FrameTransforms", kFrameTransformsSchema},
-      {kChannelRoute, "/ltnav/route", "foxglove.SceneUpdate", kSceneUpdateSchema},
+      {kChannelTransforms, "/tf", "foxglove.FrameTransforms",
+       kFrameTransformsSchema},
+      {kChannelRoute, "/ltnav/route", "foxglove.SceneUpdate",
+       kSceneUpdateSchema},
   };
   return channels;
 }
@@ -173,7 +195,8 @@ bool IsFoxgloveChannel(uint32_t id) {
   return false;
 }
 
-std::string FoxgloveServerInfo(const std::string& session_id, const std::string& robot_name) {
+std::string FoxgloveServerInfo(const std::string& session_id,
+                               const std::string& robot_name) {
   return json{{"op", "serverInfo"},
               {"name", robot_name + " (ltnav " + kVersion + ")"},
               {"capabilities", json::array()},
@@ -218,7 +241,8 @@ std::string FoxgloveMessageData(uint32_t subscription_id, uint64_t timestamp_ns,
   return out;
 }
 
-engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(const std::string& text) {
+engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(
+    const std::string& text) {
   const json msg = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (msg.is_discarded() || !msg.is_object()) {
     return engine::InvalidArgument("message is not a JSON object");
@@ -237,7 +261,8 @@ engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(const std::stri
     for (size_t i = 0; i < subs->size(); ++i) {
       const json& s = (*subs)[i];
       const std::string where = "subscriptions[" + std::to_string(i) + "]";
-      if (!s.is_object()) return engine::InvalidArgument(where + " must be an object");
+      if (!s.is_object())
+        return engine::InvalidArgument(where + " must be an object");
       engine::Result<uint32_t> id = U32Field(s, "id", where);
       if (!id) return id.error();
       engine::Result<uint32_t> channel = U32Field(s, "channelId", where);
@@ -255,8 +280,9 @@ engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(const std::stri
     for (const json& id : *ids) {
       if (!id.is_number_integer() || id.get<int64_t>() < 0 ||
           id.get<int64_t>() > int64_t{std::numeric_limits<uint32_t>::max()}) {
-        return engine::InvalidArgument("subscriptionIds must hold integers in [0, 2^32), got " +
-                                       id.dump());
+        return engine::InvalidArgument(
+            "subscriptionIds must hold integers in [0, 2^32), got " +
+            id.dump());
       }
       out.subscription_ids.push_back(static_cast<uint32_t>(id.get<int64_t>()));
     }
@@ -267,11 +293,13 @@ engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(const std::stri
 }
 
 std::vector<std::pair<uint32_t, std::string>> FoxglovePayloads(
-    const runtime::StreamMessage& message, uint64_t timestamp_ns, FoxgloveFrames* frames) {
+    const runtime::StreamMessage& message, uint64_t timestamp_ns,
+    FoxgloveFrames* frames) {
   std::vector<std::pair<uint32_t, std::string>> out;
   if (message.topic == "telemetry") {
     out.emplace_back(kChannelTelemetry, message.json);
-    const json j = json::parse(message.json, nullptr, /*allow_exceptions=*/false);
+    const json j =
+        json::parse(message.json, nullptr, /*allow_exceptions=*/false);
     if (!j.is_object()) return out;
     if (j.contains("odometry")) {
       if (auto pose = PoseInFrame(j["odometry"], kFrameOdom, timestamp_ns)) {
@@ -279,35 +307,43 @@ std::vector<std::pair<uint32_t, std::string>> FoxglovePayloads(
       }
     }
     if (frames != nullptr) {
-      frames->odom_from_body = j.contains("odometry") ? Planar(j["odometry"]) : std::nullopt;
+      frames->odom_from_body =
+          j.contains("odometry") ? Planar(j["odometry"]) : std::nullopt;
       if (frames->odom_from_body) {
         out.emplace_back(
             kChannelTransforms,
-            json{{"transforms", json::array({FrameTransform(kFrameOdom, kFrameBody,
-                                                            *frames->odom_from_body,
-                                                            timestamp_ns)})}}
+            json{{"transforms", json::array({FrameTransform(
+                                    kFrameOdom, kFrameBody,
+                                    *frames->odom_from_body, timestamp_ns)})}}
                 .dump());
       }
       // A repeat's telemetry names its route; teaching and idle do not.
-      const bool repeating = j.value("mode", "") == "repeating" || j.value("mode", "") == "paused";
-      frames->route_id = repeating && j.contains("route_id") && j["route_id"].is_number_integer()
-                             ? std::optional<int64_t>(j["route_id"].get<int64_t>())
-                             : std::nullopt;
+      const bool repeating =
+          j.value("mode", "") == "repeating" || j.value("mode", "") == "paused";
+      frames->route_id =
+          repeating && j.contains("route_id") &&
+                  j["route_id"].is_number_integer()
+              ? std::optional<int64_t>(j["route_id"].get<int64_t>())
+              : std::nullopt;
     }
   } else if (message.topic == "truth") {
-    const json j = json::parse(message.json, nullptr, /*allow_exceptions=*/false);
+    const json j =
+        json::parse(message.json, nullptr, /*allow_exceptions=*/false);
     if (j.is_object() && j.contains("world_from_body")) {
-      if (auto pose = PoseInFrame(j["world_from_body"], kFrameWorld, timestamp_ns)) {
+      if (auto pose =
+              PoseInFrame(j["world_from_body"], kFrameWorld, timestamp_ns)) {
         out.emplace_back(kChannelTruthPose, *std::move(pose));
       }
-      const std::optional<std::array<double, 3>> world = Planar(j["world_from_body"]);
+      const std::optional<std::array<double, 3>> world =
+          Planar(j["world_from_body"]);
       if (frames != nullptr && world && frames->odom_from_body) {
         out.emplace_back(
             kChannelTransforms,
             json{{"transforms",
-                  json::array({FrameTransform(kFrameWorld, kFrameOdom,
-                                              ComposeInverse(*world, *frames->odom_from_body),
-                                              timestamp_ns)})}}
+                  json::array({FrameTransform(
+                      kFrameWorld, kFrameOdom,
+                      ComposeInverse(*world, *frames->odom_from_body),
+                      timestamp_ns)})}}
                 .dump());
       }
     }
@@ -327,11 +363,13 @@ std::string Base64(const std::string& bytes) {
     const uint32_t v = (uint32_t{static_cast<uint8_t>(bytes[i])} << 16) |
                        (uint32_t{static_cast<uint8_t>(bytes[i + 1])} << 8) |
                        uint32_t{static_cast<uint8_t>(bytes[i + 2])};
-    for (int k = 3; k >= 0; --k) out.push_back(kAlphabet[(v >> (6 * k)) & 0x3F]);
+    for (int k = 3; k >= 0; --k)
+      out.push_back(kAlphabet[(v >> (6 * k)) & 0x3F]);
   }
   if (i < bytes.size()) {
     uint32_t v = uint32_t{static_cast<uint8_t>(bytes[i])} << 16;
-    if (i + 1 < bytes.size()) v |= uint32_t{static_cast<uint8_t>(bytes[i + 1])} << 8;
+    if (i + 1 < bytes.size())
+      v |= uint32_t{static_cast<uint8_t>(bytes[i + 1])} << 8;
     out.push_back(kAlphabet[(v >> 18) & 0x3F]);
     out.push_back(kAlphabet[(v >> 12) & 0x3F]);
     out.push_back(i + 1 < bytes.size() ? kAlphabet[(v >> 6) & 0x3F] : '=');
@@ -340,7 +378,8 @@ std::string Base64(const std::string& bytes) {
   return out;
 }
 
-std::string FoxgloveCompressedImage(const std::string& jpeg, uint64_t timestamp_ns) {
+std::string FoxgloveCompressedImage(const std::string& jpeg,
+                                    uint64_t timestamp_ns) {
   return json{{"timestamp", Time(timestamp_ns)},
               {"frame_id", kFrameBody},
               {"data", Base64(jpeg)},
@@ -350,9 +389,11 @@ std::string FoxgloveCompressedImage(const std::string& jpeg, uint64_t timestamp_
 
 std::optional<std::string> FoxgloveRouteScene(const std::string& geometry_json,
                                               uint64_t timestamp_ns) {
-  const json g = json::parse(geometry_json, nullptr, /*allow_exceptions=*/false);
-  if (!g.is_object() || !g.contains("route_id") || !g["route_id"].is_number_integer() ||
-      !g.contains("path_m") || !g["path_m"].is_array()) {
+  const json g =
+      json::parse(geometry_json, nullptr, /*allow_exceptions=*/false);
+  if (!g.is_object() || !g.contains("route_id") ||
+      !g["route_id"].is_number_integer() || !g.contains("path_m") ||
+      !g["path_m"].is_array()) {
     return std::nullopt;
   }
   const json identity = {{"position", {{"x", 0.0}, {"y", 0.0}, {"z", 0.0}}},
@@ -362,15 +403,16 @@ std::optional<std::string> FoxgloveRouteScene(const std::string& geometry_json,
   json points = json::array();
   json spheres = json::array();
   for (const json& p : g["path_m"]) {
-    if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() ||
-        !p[2].is_number()) {
+    if (!p.is_array() || p.size() != 3 || !p[0].is_number() ||
+        !p[1].is_number() || !p[2].is_number()) {
       return std::nullopt;
     }
     const json point = {{"x", p[0]}, {"y", p[1]}, {"z", p[2]}};
     points.push_back(point);
-    spheres.push_back({{"pose", {{"position", point}, {"orientation", YawQuaternion(0.0)}}},
-                       {"size", {{"x", 0.08}, {"y", 0.08}, {"z", 0.08}}},
-                       {"color", blue}});
+    spheres.push_back(
+        {{"pose", {{"position", point}, {"orientation", YawQuaternion(0.0)}}},
+         {"size", {{"x", 0.08}, {"y", 0.08}, {"z", 0.08}}},
+         {"color", blue}});
   }
   json lines = json::array();
   if (points.size() >= 2) {
@@ -383,7 +425,8 @@ std::optional<std::string> FoxgloveRouteScene(const std::string& geometry_json,
                      {"colors", json::array()},
                      {"indices", json::array()}});
   }
-  const std::string id = "route-" + std::to_string(g["route_id"].get<int64_t>());
+  const std::string id =
+      "route-" + std::to_string(g["route_id"].get<int64_t>());
   json metadata = json::array();
   if (g.contains("name") && g["name"].is_string()) {
     metadata.push_back({{"key", "name"}, {"value", g["name"]}});

@@ -29,8 +29,10 @@ enum FoxgloveChannelId : uint32_t {
   kChannelTruthPose = 4,  // foxglove.PoseInFrame, frame "world" (simulator)
   kChannelOdomPose = 5,   // foxglove.PoseInFrame, frame "odom"
   kChannelPanorama = 6,   // foxglove.CompressedImage (JPEG), once a second
-  kChannelTransforms = 7, // foxglove.FrameTransforms: world→odom (simulator), odom→base_link
-  kChannelRoute = 8,      // foxglove.SceneUpdate: the route being repeated, frame "route"
+  kChannelTransforms =
+      7,  // foxglove.FrameTransforms: world→odom (simulator), odom→base_link
+  kChannelRoute =
+      8,  // foxglove.SceneUpdate: the route being repeated, frame "route"
 };
 
 // Frame ids of the transforms (REP-105 names): "world" the simulator's
@@ -75,7 +77,8 @@ struct FoxgloveClientMessage {
 };
 // kInvalidArgument naming what is wrong (not JSON, unknown or unsupported
 // op, a field of the wrong type or out of range). Never throws.
-engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(const std::string& text);
+engine::Result<FoxgloveClientMessage> ParseFoxgloveClientMessage(
+    const std::string& text);
 
 // What a session remembers between hub messages to build its transforms
 // and know which route the robot drives.
@@ -98,7 +101,8 @@ std::vector<std::pair<uint32_t, std::string>> FoxglovePayloads(
 
 // A JPEG as foxglove.CompressedImage (data base64, as the JSON encoding
 // carries bytes), frame "base_link".
-std::string FoxgloveCompressedImage(const std::string& jpeg, uint64_t timestamp_ns);
+std::string FoxgloveCompressedImage(const std::string& jpeg,
+                                    uint64_t timestamp_ns);
 
 // A route's geometry (the GET /api/v1/routes/{id}/geometry answer) as
 // foxglove.SceneUpdate in frame "route": one entity "route-<id>" with the

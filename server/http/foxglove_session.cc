@@ -1,14 +1,13 @@
 #include "server/http/foxglove_session.h"
 
-#include <chrono>
-#include <deque>
-#include <map>
-#include <random>
-
 #include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <deque>
+#include <map>
+#include <random>
 
 #include "server/http/foxglove_protocol.h"
 #include "server/http/websocket_options.h"
@@ -24,9 +23,10 @@ namespace net = boost::asio;
 constexpr std::chrono::seconds kStatusPeriod{1};
 
 uint64_t UnixNanos() {
-  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                   std::chrono::system_clock::now().time_since_epoch())
-                                   .count());
+  return static_cast<uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(
+          std::chrono::system_clock::now().time_since_epoch())
+          .count());
 }
 
 std::string NewSessionId() {
@@ -45,19 +45,26 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
  public:
   FoxgloveSession(net::ip::tcp::socket&& socket, runtime::TelemetryHub& hub,
                   const api::Router& router, const FoxgloveOptions& options)
-      : ws_(std::move(socket)), hub_(hub), router_(router), options_(options),
+      : ws_(std::move(socket)),
+        hub_(hub),
+        router_(router),
+        options_(options),
         status_timer_(ws_.get_executor()) {}
 
   ~FoxgloveSession() override {
     hub_.Unsubscribe(this);
-    if (open_ && options_.metrics) options_.metrics->WsClientClosed(api::WsEndpoint::kFoxglove);
+    if (open_ && options_.metrics)
+      options_.metrics->WsClientClosed(api::WsEndpoint::kFoxglove);
   }
 
-  void Start(beast::http::request<beast::http::string_body> request, beast::flat_buffer buffer) {
+  void Start(beast::http::request<beast::http::string_body> request,
+             beast::flat_buffer buffer) {
     buffer_ = std::move(buffer);
-    ConfigureServerWebSocket(ws_, options_.max_message_bytes, kFoxgloveSubprotocol);
-    ws_.async_accept(request, beast::bind_front_handler(&FoxgloveSession::OnAccept,
-                                                        shared_from_this()));
+    ConfigureServerWebSocket(ws_, options_.max_message_bytes,
+                             kFoxgloveSubprotocol);
+    ws_.async_accept(request,
+                     beast::bind_front_handler(&FoxgloveSession::OnAccept,
+                                               shared_from_this()));
   }
 
   // Unadvertises (best effort: a frame written now unless a write is in
@@ -74,7 +81,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     beast::get_lowest_layer(ws_).socket().close(ignored);
   }
 
-  void Deliver(const std::shared_ptr<const runtime::StreamMessage>& message) override {
+  void Deliver(
+      const std::shared_ptr<const runtime::StreamMessage>& message) override {
     net::post(ws_.get_executor(), [self = shared_from_this(), message] {
       self->OnHubMessage(*message);
     });
@@ -87,7 +95,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
       return;
     }
     open_ = true;
-    if (options_.metrics) options_.metrics->WsClientOpened(api::WsEndpoint::kFoxglove);
+    if (options_.metrics)
+      options_.metrics->WsClientOpened(api::WsEndpoint::kFoxglove);
     SendControl(FoxgloveServerInfo(NewSessionId(), router_.robot_name()));
     SendControl(FoxgloveAdvertise());
     hub_.Subscribe(shared_from_this());
@@ -109,8 +118,10 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     const std::string text = beast::buffers_to_string(in_.data());
     in_.consume(in_.size());
     if (binary) {
-      SendControl(FoxgloveStatus(2, "binary client messages need clientPublish, which "
-                                    "this server does not offer"));
+      SendControl(
+          FoxgloveStatus(2,
+                         "binary client messages need clientPublish, which "
+                         "this server does not offer"));
     } else {
       HandleClientMessage(text);
     }
@@ -118,7 +129,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
   }
 
   void HandleClientMessage(const std::string& text) {
-    engine::Result<FoxgloveClientMessage> msg = ParseFoxgloveClientMessage(text);
+    engine::Result<FoxgloveClientMessage> msg =
+        ParseFoxgloveClientMessage(text);
     if (!msg) return SendControl(FoxgloveStatus(2, msg.error().message));
     if (msg->op == FoxgloveClientMessage::Op::kUnsubscribe) {
       for (uint32_t id : msg->subscription_ids) subscriptions_.erase(id);
@@ -126,11 +138,13 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     }
     for (const auto& [id, channel] : msg->subscriptions) {
       if (!IsFoxgloveChannel(channel)) {
-        SendControl(FoxgloveStatus(2, "channel " + std::to_string(channel) + " is not advertised"));
+        SendControl(FoxgloveStatus(
+            2, "channel " + std::to_string(channel) + " is not advertised"));
         continue;
       }
       if (subscriptions_.contains(id)) {
-        SendControl(FoxgloveStatus(2, "subscription id " + std::to_string(id) + " is in use"));
+        SendControl(FoxgloveStatus(
+            2, "subscription id " + std::to_string(id) + " is in use"));
         continue;
       }
       bool channel_taken = false;
@@ -143,7 +157,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
         continue;
       }
       subscriptions_[id] = channel;
-      if (channel == kChannelRoute) route_sent_.reset();  // a new subscriber gets the route
+      if (channel == kChannelRoute)
+        route_sent_.reset();  // a new subscriber gets the route
     }
   }
 
@@ -158,7 +173,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
   void OnHubMessage(const runtime::StreamMessage& message) {
     if (subscriptions_.empty() || closed_) return;
     const uint64_t now_ns = UnixNanos();
-    for (auto& [channel, payload] : FoxglovePayloads(message, now_ns, &frames_)) {
+    for (auto& [channel, payload] :
+         FoxglovePayloads(message, now_ns, &frames_)) {
       if (std::optional<uint32_t> id = SubscriptionFor(channel)) {
         SendData(FoxgloveMessageData(*id, now_ns, payload));
       }
@@ -174,10 +190,12 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     route_sent_ = frames_.route_id;
     api::Request request;
     request.method = "GET";
-    request.target = "/api/v1/routes/" + std::to_string(*frames_.route_id) + "/geometry";
+    request.target =
+        "/api/v1/routes/" + std::to_string(*frames_.route_id) + "/geometry";
     const api::Response geometry = router_.Handle(request);
     if (geometry.status != 200) return;
-    if (std::optional<std::string> scene = FoxgloveRouteScene(geometry.body, now_ns)) {
+    if (std::optional<std::string> scene =
+            FoxgloveRouteScene(geometry.body, now_ns)) {
       SendData(FoxgloveMessageData(*id, now_ns, *scene));
     }
   }
@@ -198,23 +216,31 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     status_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
       if (ec || self->closed_) return;
       if (std::optional<uint32_t> id = self->SubscriptionFor(kChannelStatus)) {
-        if (std::optional<std::string> status = self->RouterGet("/api/v1/status")) {
+        if (std::optional<std::string> status =
+                self->RouterGet("/api/v1/status")) {
           self->SendData(FoxgloveMessageData(*id, UnixNanos(), *status));
         }
       }
       // The panorama costs a render: only for a subscriber, once a second.
-      if (std::optional<uint32_t> id = self->SubscriptionFor(kChannelPanorama)) {
-        if (std::optional<std::string> jpeg = self->RouterGet("/api/v1/camera/panorama")) {
+      if (std::optional<uint32_t> id =
+              self->SubscriptionFor(kChannelPanorama)) {
+        if (std::optional<std::string> jpeg =
+                self->RouterGet("/api/v1/camera/panorama")) {
           const uint64_t now_ns = UnixNanos();
-          self->SendData(FoxgloveMessageData(*id, now_ns, FoxgloveCompressedImage(*jpeg, now_ns)));
+          self->SendData(FoxgloveMessageData(
+              *id, now_ns, FoxgloveCompressedImage(*jpeg, now_ns)));
         }
       }
       self->ScheduleStatus();
     });
   }
 
-  void SendControl(std::string text) { Enqueue(Outgoing{false, std::move(text)}); }
-  void SendData(std::string bytes) { Enqueue(Outgoing{true, std::move(bytes)}); }
+  void SendControl(std::string text) {
+    Enqueue(Outgoing{false, std::move(text)});
+  }
+  void SendData(std::string bytes) {
+    Enqueue(Outgoing{true, std::move(bytes)});
+  }
 
   // Session executor only. Beyond the cap the oldest queued data message
   // goes (never the one being written, never a control message).
@@ -225,7 +251,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
       for (size_t i = first; i < queue_.size(); ++i) {
         if (!queue_[i].binary) continue;
         queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
-        if (options_.metrics) options_.metrics->CountWsDropped(api::WsEndpoint::kFoxglove);
+        if (options_.metrics)
+          options_.metrics->CountWsDropped(api::WsEndpoint::kFoxglove);
         break;
       }
     }
@@ -237,13 +264,15 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
     writing_ = true;
     ws_.binary(queue_.front().binary);
     ws_.async_write(net::buffer(queue_.front().bytes),
-                    beast::bind_front_handler(&FoxgloveSession::OnWrite, shared_from_this()));
+                    beast::bind_front_handler(&FoxgloveSession::OnWrite,
+                                              shared_from_this()));
   }
 
   void OnWrite(beast::error_code ec, std::size_t) {
     writing_ = false;
     if (ec) return;
-    if (options_.metrics) options_.metrics->CountWsSent(api::WsEndpoint::kFoxglove);
+    if (options_.metrics)
+      options_.metrics->CountWsSent(api::WsEndpoint::kFoxglove);
     queue_.pop_front();
     if (!queue_.empty() && !closed_) Write();
   }
@@ -256,8 +285,8 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
   beast::flat_buffer buffer_;
   beast::flat_buffer in_;
   std::map<uint32_t, uint32_t> subscriptions_;  // subscription id → channel id
-  FoxgloveFrames frames_;                       // for the transforms and the route
-  std::optional<int64_t> route_sent_;           // the route last sent on kChannelRoute
+  FoxgloveFrames frames_;              // for the transforms and the route
+  std::optional<int64_t> route_sent_;  // the route last sent on kChannelRoute
   std::deque<Outgoing> queue_;
   bool open_ = false;
   bool writing_ = false;
@@ -267,10 +296,12 @@ class FoxgloveSession : public runtime::TelemetrySubscriber,
 }  // namespace
 
 std::weak_ptr<StreamHandle> StartFoxgloveSession(
-    net::ip::tcp::socket socket, beast::http::request<beast::http::string_body> request,
-    beast::flat_buffer buffer, runtime::TelemetryHub& hub, const api::Router& router,
-    const FoxgloveOptions& options) {
-  auto session = std::make_shared<FoxgloveSession>(std::move(socket), hub, router, options);
+    net::ip::tcp::socket socket,
+    beast::http::request<beast::http::string_body> request,
+    beast::flat_buffer buffer, runtime::TelemetryHub& hub,
+    const api::Router& router, const FoxgloveOptions& options) {
+  auto session = std::make_shared<FoxgloveSession>(std::move(socket), hub,
+                                                   router, options);
   session->Start(std::move(request), std::move(buffer));
   return session;
 }

@@ -9,12 +9,11 @@
 // get a status message (level 2). At shutdown the server unadvertises its
 // channels before it closes. Declared without Beast for http_server.cc.
 
-#include <memory>
-
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
+#include <memory>
 
 #include "server/api/metrics.h"
 #include "server/api/router.h"
@@ -35,7 +34,7 @@ struct FoxgloveOptions {
 std::weak_ptr<StreamHandle> StartFoxgloveSession(
     boost::asio::ip::tcp::socket socket,
     boost::beast::http::request<boost::beast::http::string_body> request,
-    boost::beast::flat_buffer buffer, runtime::TelemetryHub& hub, const api::Router& router,
-    const FoxgloveOptions& options);
+    boost::beast::flat_buffer buffer, runtime::TelemetryHub& hub,
+    const api::Router& router, const FoxgloveOptions& options);
 
 }  // namespace ltnav::server::http

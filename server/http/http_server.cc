@@ -1,11 +1,6 @@
 #include "server/http/http_server.h"
 
 #include <atomic>
-#include <list>
-#include <memory>
-#include <string>
-#include <utility>
-
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -13,6 +8,10 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
+#include <list>
+#include <memory>
+#include <string>
+#include <utility>
 
 #include "server/api/auth.h"
 #include "server/api/problem.h"
@@ -68,7 +67,12 @@ class Session;
 
 struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   Impl(const Options& o, const api::Router& r, runtime::TelemetryHub* h)
-      : options(o), guard(o.guard), router(r), hub(h), acceptor(ioc), signals(ioc),
+      : options(o),
+        guard(o.guard),
+        router(r),
+        hub(h),
+        acceptor(ioc),
+        signals(ioc),
         drain_timer(ioc) {}
 
   void Accept();
@@ -85,10 +89,10 @@ struct HttpServer::Impl : std::enable_shared_from_this<HttpServer::Impl> {
   net::signal_set signals;
   net::steady_timer drain_timer;
   int bound_port = 0;
-  bool stopping = false;  // io thread only
+  bool stopping = false;    // io thread only
   bool destroying = false;  // set by CloseAll: run to completion, no stop
-  int active = 0;         // live sessions, io thread only
-  std::list<std::weak_ptr<Session>> sessions;  // io thread only
+  int active = 0;           // live sessions, io thread only
+  std::list<std::weak_ptr<Session>> sessions;      // io thread only
   std::list<std::weak_ptr<StreamHandle>> streams;  // io thread only
 };
 
@@ -130,28 +134,31 @@ class Session : public std::enable_shared_from_this<Session> {
         static_cast<std::uint32_t>(server_->options.header_limit_bytes));
     method_ = "other";
     stream_.expires_after(server_->options.read_timeout);
-    bhttp::async_read(stream_, buffer_, *parser_,
-                      beast::bind_front_handler(&Session::OnRead,
-                                                shared_from_this()));
+    bhttp::async_read(
+        stream_, buffer_, *parser_,
+        beast::bind_front_handler(&Session::OnRead, shared_from_this()));
   }
 
   void OnRead(beast::error_code ec, std::size_t) {
     if (ec == bhttp::error::end_of_stream) return Close();
-    if (parser_->is_header_done()) method_ = std::string(parser_->get().method_string());
+    if (parser_->is_header_done())
+      method_ = std::string(parser_->get().method_string());
     if (ec == bhttp::error::header_limit) {
-      return Reply(api::ProblemResponse(431, "header-too-large",
-                                        "Request header fields too large",
-                                        "request line and headers exceed " +
-                                            std::to_string(server_->options.header_limit_bytes) +
-                                            " bytes"),
-                   /*keep_alive=*/false);
+      return Reply(
+          api::ProblemResponse(
+              431, "header-too-large", "Request header fields too large",
+              "request line and headers exceed " +
+                  std::to_string(server_->options.header_limit_bytes) +
+                  " bytes"),
+          /*keep_alive=*/false);
     }
     if (ec == bhttp::error::body_limit) {
-      return Reply(api::ProblemResponse(413, "payload-too-large", "Payload too large",
-                           "request body exceeds " +
-                               std::to_string(server_->options.body_limit_bytes) +
-                               " bytes"),
-                   /*keep_alive=*/false);
+      return Reply(
+          api::ProblemResponse(
+              413, "payload-too-large", "Payload too large",
+              "request body exceeds " +
+                  std::to_string(server_->options.body_limit_bytes) + " bytes"),
+          /*keep_alive=*/false);
     }
     if (ec == beast::error::timeout || ec == net::error::operation_aborted ||
         ec == net::error::bad_descriptor) {
@@ -163,7 +170,7 @@ class Session : public std::enable_shared_from_this<Session> {
       if (ec.category() ==
           bhttp::make_error_code(bhttp::error::bad_target).category()) {
         return Reply(api::ProblemResponse(400, "bad-request", "Bad request",
-                                         ec.message()),
+                                          ec.message()),
                      /*keep_alive=*/false);
       }
       return;
@@ -186,13 +193,13 @@ class Session : public std::enable_shared_from_this<Session> {
       }
     } catch (const std::exception& e) {
       // A handler bug must not take the robot's server down with it.
-      LTNAV_LOG(kError, "http") << request.method << " " << request.path()
-                                << " threw: " << e.what();
+      LTNAV_LOG(kError, "http")
+          << request.method << " " << request.path() << " threw: " << e.what();
       response = api::ProblemResponse(500, "internal", "Internal error",
                                       "the request failed inside the server");
     }
-    LTNAV_LOG(kDebug, "http") << request.method << " " << request.target
-                              << " -> " << response.status;
+    LTNAV_LOG(kDebug, "http")
+        << request.method << " " << request.target << " -> " << response.status;
     Reply(std::move(response), req.keep_alive() && !server_->stopping, head);
   }
 
@@ -203,8 +210,9 @@ class Session : public std::enable_shared_from_this<Session> {
     const auto& req = parser_->get();
     const std::string target(req.target());
     const std::string path = target.substr(0, target.find('?'));
-    const std::string query =
-        path.size() < target.size() ? target.substr(path.size() + 1) : std::string();
+    const std::string query = path.size() < target.size()
+                                  ? target.substr(path.size() + 1)
+                                  : std::string();
     const bool foxglove = path == kFoxglovePath;
     if ((path != kStreamPath && !foxglove) || server_->hub == nullptr) {
       return Reply(api::ProblemResponse(404, "not-found", "Not found",
@@ -220,12 +228,14 @@ class Session : public std::enable_shared_from_this<Session> {
     if (api::Authenticator* auth = server_->router.authenticator()) {
       if (std::optional<api::Response> refused = auth->CheckHandshake(
               std::string(req[bhttp::field::authorization]), query)) {
-        LTNAV_LOG(kWarn, "stream") << "refused an unauthenticated handshake on " << path;
+        LTNAV_LOG(kWarn, "stream")
+            << "refused an unauthenticated handshake on " << path;
         return Reply(*std::move(refused), /*keep_alive=*/false);
       }
     }
     server_->streams.remove_if([](const auto& w) { return w.expired(); });
-    if (static_cast<int>(server_->streams.size()) >= server_->options.max_ws_clients) {
+    if (static_cast<int>(server_->streams.size()) >=
+        server_->options.max_ws_clients) {
       api::Response busy = api::ProblemResponse(
           503, "too-many-clients", "Too many clients",
           "max_ws_clients " + std::to_string(server_->options.max_ws_clients) +
@@ -233,24 +243,30 @@ class Session : public std::enable_shared_from_this<Session> {
       busy.headers.emplace_back("Retry-After", "5");
       return Reply(std::move(busy), /*keep_alive=*/false);
     }
-    if (foxglove && !OffersSubprotocol(std::string(req[bhttp::field::sec_websocket_protocol]),
-                                       kFoxgloveSubprotocol)) {
-      return Reply(api::ProblemResponse(400, "subprotocol-required", "Subprotocol required",
-                                        std::string("offer Sec-WebSocket-Protocol: ") +
-                                            kFoxgloveSubprotocol),
+    if (foxglove && !OffersSubprotocol(
+                        std::string(req[bhttp::field::sec_websocket_protocol]),
+                        kFoxgloveSubprotocol)) {
+      return Reply(api::ProblemResponse(
+                       400, "subprotocol-required", "Subprotocol required",
+                       std::string("offer Sec-WebSocket-Protocol: ") +
+                           kFoxgloveSubprotocol),
                    /*keep_alive=*/false);
     }
-    if (server_->options.metrics) server_->options.metrics->CountRequest("GET", 101);
+    if (server_->options.metrics)
+      server_->options.metrics->CountRequest("GET", 101);
     std::weak_ptr<StreamHandle> stream;
     if (foxglove) {
       FoxgloveOptions fo;
-      fo.max_message_bytes = static_cast<size_t>(server_->options.ws_message_limit_bytes);
+      fo.max_message_bytes =
+          static_cast<size_t>(server_->options.ws_message_limit_bytes);
       fo.metrics = server_->options.metrics;
-      stream = StartFoxgloveSession(stream_.release_socket(), parser_->release(),
-                                    std::move(buffer_), *server_->hub, server_->router, fo);
+      stream = StartFoxgloveSession(stream_.release_socket(),
+                                    parser_->release(), std::move(buffer_),
+                                    *server_->hub, server_->router, fo);
     } else {
       StreamOptions so;
-      so.max_message_bytes = static_cast<size_t>(server_->options.ws_message_limit_bytes);
+      so.max_message_bytes =
+          static_cast<size_t>(server_->options.ws_message_limit_bytes);
       so.metrics = server_->options.metrics;
       stream = StartStreamSession(stream_.release_socket(), parser_->release(),
                                   std::move(buffer_), *server_->hub, so);
@@ -264,12 +280,14 @@ class Session : public std::enable_shared_from_this<Session> {
     return ec ? std::string() : peer.address().to_string();
   }
 
-  void CountRefusal(const api::RequestGuard::Decision& refused, const api::Request& request) {
+  void CountRefusal(const api::RequestGuard::Decision& refused,
+                    const api::Request& request) {
     const bool host = refused.reason == api::RequestGuard::Refusal::kHost;
-    LTNAV_LOG(kWarn, "http") << "refused " << request.method << " " << request.path()
-                             << (host ? " for host " + request.header("Host")
-                                      : " from origin " + request.header("Origin") +
-                                            request.header("Sec-Fetch-Site"));
+    LTNAV_LOG(kWarn, "http")
+        << "refused " << request.method << " " << request.path()
+        << (host ? " for host " + request.header("Host")
+                 : " from origin " + request.header("Origin") +
+                       request.header("Sec-Fetch-Site"));
     if (server_->options.metrics) {
       server_->options.metrics->CountGuardRefusal(host ? "host" : "origin");
     }
@@ -277,7 +295,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void Reply(api::Response response, bool keep_alive, bool head = false) {
     busy_ = true;
-    if (server_->options.metrics) server_->options.metrics->CountRequest(method_, response.status);
+    if (server_->options.metrics)
+      server_->options.metrics->CountRequest(method_, response.status);
     auto res = std::make_shared<bhttp::response<bhttp::string_body>>(
         static_cast<bhttp::status>(response.status), 11);
     res->set(bhttp::field::server, kServerName);
@@ -290,9 +309,8 @@ class Session : public std::enable_shared_from_this<Session> {
     response_ = res;
     stream_.expires_after(server_->options.read_timeout);
     bhttp::async_write(stream_, *res,
-                       beast::bind_front_handler(&Session::OnWrite,
-                                                 shared_from_this(),
-                                                 keep_alive));
+                       beast::bind_front_handler(
+                           &Session::OnWrite, shared_from_this(), keep_alive));
   }
 
   void OnWrite(bool keep_alive, beast::error_code ec, std::size_t) {
@@ -336,7 +354,8 @@ void HttpServer::Impl::Accept() {
           LTNAV_LOG(kWarn, "http")
               << "refusing a connection: " << self->active
               << " open, max_connections " << self->options.max_connections;
-          if (self->options.metrics) self->options.metrics->CountConnectionRefused();
+          if (self->options.metrics)
+            self->options.metrics->CountConnectionRefused();
           beast::error_code ignored;
           socket.close(ignored);
           return self->Accept();
@@ -368,8 +387,8 @@ void HttpServer::Impl::BeginShutdown() {
   drain_timer.expires_after(options.shutdown_timeout);
   drain_timer.async_wait([self = shared_from_this()](beast::error_code e) {
     if (e) return;
-    LTNAV_LOG(kWarn, "http") << "shutdown timeout: " << self->active
-                             << " connections cut";
+    LTNAV_LOG(kWarn, "http")
+        << "shutdown timeout: " << self->active << " connections cut";
     self->ioc.stop();
   });
   CheckDrained();
@@ -411,16 +430,17 @@ engine::Status HttpServer::Listen() {
   const net::ip::address address =
       net::ip::make_address(impl_->options.address, ec);
   if (ec) {
-    return engine::InvalidArgument("address '" + impl_->options.address +
-                                       "' is not an IP address",
-                                   "/address");
+    return engine::InvalidArgument(
+        "address '" + impl_->options.address + "' is not an IP address",
+        "/address");
   }
-  const tcp::endpoint endpoint(address,
-                               static_cast<unsigned short>(impl_->options.port));
+  const tcp::endpoint endpoint(
+      address, static_cast<unsigned short>(impl_->options.port));
   const std::string where =
       impl_->options.address + ":" + std::to_string(impl_->options.port);
   impl_->acceptor.open(endpoint.protocol(), ec);
-  if (!ec) impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
+  if (!ec)
+    impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
   if (!ec) impl_->acceptor.bind(endpoint, ec);
   if (!ec) impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
   if (ec) {
@@ -436,7 +456,8 @@ engine::Status HttpServer::Listen() {
   }
   if (impl_->hub != nullptr) {
     LTNAV_LOG(kDebug, "http") << "route GET " << kStreamPath << " (WebSocket)";
-    LTNAV_LOG(kDebug, "http") << "route GET " << kFoxglovePath << " (WebSocket)";
+    LTNAV_LOG(kDebug, "http")
+        << "route GET " << kFoxglovePath << " (WebSocket)";
   }
   return {};
 }
@@ -453,11 +474,12 @@ int HttpServer::bound_port() const { return impl_->bound_port; }
 void HttpServer::CatchSignals() {
   impl_->signals.add(SIGINT);
   impl_->signals.add(SIGTERM);
-  impl_->signals.async_wait([self = impl_](beast::error_code ec, int signal_number) {
-    if (ec) return;
-    LTNAV_LOG(kInfo, "http") << "signal " << signal_number;
-    self->BeginShutdown();
-  });
+  impl_->signals.async_wait(
+      [self = impl_](beast::error_code ec, int signal_number) {
+        if (ec) return;
+        LTNAV_LOG(kInfo, "http") << "signal " << signal_number;
+        self->BeginShutdown();
+      });
 }
 
 void HttpServer::Run() {
@@ -469,6 +491,8 @@ void HttpServer::Stop() {
   net::post(impl_->ioc, [self = impl_] { self->BeginShutdown(); });
 }
 
-void HttpServer::Post(std::function<void()> task) { net::post(impl_->ioc, std::move(task)); }
+void HttpServer::Post(std::function<void()> task) {
+  net::post(impl_->ioc, std::move(task));
+}
 
 }  // namespace ltnav::server::http

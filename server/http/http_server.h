@@ -1,8 +1,8 @@
 #pragma once
 
 // The HTTP server on Boost.Beast (asynchronous, one io thread for now). This
-// header keeps Beast out of its includers (server/README.md): only http_server.cc
-// sees it.
+// header keeps Beast out of its includers (server/README.md): only
+// http_server.cc sees it.
 
 #include <chrono>
 #include <functional>

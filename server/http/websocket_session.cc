@@ -1,13 +1,12 @@
 #include "server/http/websocket_session.h"
 
-#include <deque>
-#include <mutex>
-#include <set>
-
 #include <boost/asio/post.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
+#include <deque>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "engine/version.h"
 #include "server/http/websocket_options.h"
@@ -38,15 +37,17 @@ class StreamSession : public runtime::TelemetrySubscriber,
 
   ~StreamSession() override {
     hub_.Unsubscribe(this);
-    if (open_ && options_.metrics) options_.metrics->WsClientClosed(api::WsEndpoint::kStream);
+    if (open_ && options_.metrics)
+      options_.metrics->WsClientClosed(api::WsEndpoint::kStream);
   }
 
   void Start(beast::http::request<beast::http::string_body> request,
              beast::flat_buffer buffer) {
     buffer_ = std::move(buffer);
     ConfigureServerWebSocket(ws_, options_.max_message_bytes);
-    ws_.async_accept(request, beast::bind_front_handler(&StreamSession::OnAccept,
-                                                        shared_from_this()));
+    ws_.async_accept(request,
+                     beast::bind_front_handler(&StreamSession::OnAccept,
+                                               shared_from_this()));
   }
 
   void Close() override {
@@ -55,10 +56,10 @@ class StreamSession : public runtime::TelemetrySubscriber,
   }
 
   // Any thread (the robot loop): hop onto the session's executor.
-  void Deliver(const std::shared_ptr<const runtime::StreamMessage>& message) override {
-    net::post(ws_.get_executor(), [self = shared_from_this(), message] {
-      self->Enqueue(message);
-    });
+  void Deliver(
+      const std::shared_ptr<const runtime::StreamMessage>& message) override {
+    net::post(ws_.get_executor(),
+              [self = shared_from_this(), message] { self->Enqueue(message); });
   }
 
  private:
@@ -68,7 +69,8 @@ class StreamSession : public runtime::TelemetrySubscriber,
       return;
     }
     open_ = true;
-    if (options_.metrics) options_.metrics->WsClientOpened(api::WsEndpoint::kStream);
+    if (options_.metrics)
+      options_.metrics->WsClientOpened(api::WsEndpoint::kStream);
     subscribed_ = {"telemetry", "events"};
     Send(json{{"type", "hello"},
               {"version", kVersion},
@@ -97,13 +99,15 @@ class StreamSession : public runtime::TelemetrySubscriber,
     auto error = [this](const std::string& detail) {
       Send(json{{"type", "error"}, {"detail", detail}});
     };
-    if (msg.is_discarded() || !msg.is_object()) return error("message is not a JSON object");
+    if (msg.is_discarded() || !msg.is_object())
+      return error("message is not a JSON object");
     const json op = msg.value("op", json());
     if (!op.is_string() || (op != "subscribe" && op != "unsubscribe")) {
       return error("op must be \"subscribe\" or \"unsubscribe\"");
     }
     const json topics = msg.value("topics", json());
-    if (!topics.is_array()) return error("topics must be an array of topic names");
+    if (!topics.is_array())
+      return error("topics must be an array of topic names");
     for (const json& t : topics) {
       if (!t.is_string() || !KnownTopic(t.get<std::string>())) {
         return error("unknown topic " + t.dump());
@@ -111,8 +115,10 @@ class StreamSession : public runtime::TelemetrySubscriber,
     }
     if (msg.contains("decimate")) {
       const json& d = msg["decimate"];
-      if (!d.is_number_integer() || d.get<int64_t>() < 1 || d.get<int64_t>() > 1000) {
-        return error("decimate must be an integer in [1, 1000], got " + d.dump());
+      if (!d.is_number_integer() || d.get<int64_t>() < 1 ||
+          d.get<int64_t>() > 1000) {
+        return error("decimate must be an integer in [1, 1000], got " +
+                     d.dump());
       }
       decimate_ = static_cast<int>(d.get<int64_t>());
     }
@@ -141,14 +147,16 @@ class StreamSession : public runtime::TelemetrySubscriber,
   void Enqueue(const std::shared_ptr<const runtime::StreamMessage>& message) {
     if (message->topic != "control") {
       if (!subscribed_.contains(message->topic)) return;
-      if (message->topic == "telemetry" && (telemetry_seen_++ % decimate_) != 0) return;
+      if (message->topic == "telemetry" && (telemetry_seen_++ % decimate_) != 0)
+        return;
     }
     if (queue_.size() >= options_.queue_messages) {
       // The oldest goes (a slow client never slows others), but not the one
       // being written: its buffer is in use until OnWrite.
       queue_.erase(queue_.begin() + (writing_ && queue_.size() > 1 ? 1 : 0));
       ++dropped_;
-      if (options_.metrics) options_.metrics->CountWsDropped(api::WsEndpoint::kStream);
+      if (options_.metrics)
+        options_.metrics->CountWsDropped(api::WsEndpoint::kStream);
     }
     queue_.push_back(message);
     if (!writing_) Write();
@@ -157,14 +165,16 @@ class StreamSession : public runtime::TelemetrySubscriber,
   void Write() {
     writing_ = true;
     ws_.text(true);
-    ws_.async_write(net::buffer(queue_.front()->json),
-                    beast::bind_front_handler(&StreamSession::OnWrite, shared_from_this()));
+    ws_.async_write(
+        net::buffer(queue_.front()->json),
+        beast::bind_front_handler(&StreamSession::OnWrite, shared_from_this()));
   }
 
   void OnWrite(beast::error_code ec, std::size_t) {
     writing_ = false;
     if (ec) return;
-    if (options_.metrics) options_.metrics->CountWsSent(api::WsEndpoint::kStream);
+    if (options_.metrics)
+      options_.metrics->CountWsSent(api::WsEndpoint::kStream);
     queue_.pop_front();
     if (!queue_.empty()) Write();
   }
@@ -185,11 +195,13 @@ class StreamSession : public runtime::TelemetrySubscriber,
 
 }  // namespace
 
-std::weak_ptr<StreamHandle> StartStreamSession(net::ip::tcp::socket socket,
-                        beast::http::request<beast::http::string_body> request,
-                        beast::flat_buffer buffer, runtime::TelemetryHub& hub,
-                        const StreamOptions& options) {
-  auto session = std::make_shared<StreamSession>(std::move(socket), hub, options);
+std::weak_ptr<StreamHandle> StartStreamSession(
+    net::ip::tcp::socket socket,
+    beast::http::request<beast::http::string_body> request,
+    beast::flat_buffer buffer, runtime::TelemetryHub& hub,
+    const StreamOptions& options) {
+  auto session =
+      std::make_shared<StreamSession>(std::move(socket), hub, options);
   session->Start(std::move(request), std::move(buffer));
   return session;
 }

@@ -11,13 +11,12 @@
 // Messages are the hub's JSON, one per text frame. A slow client's queue
 // drops its oldest message (counted in "dropped" of the next ack).
 
-#include <memory>
-#include <string>
-
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
+#include <memory>
+#include <string>
 
 #include "server/api/metrics.h"
 #include "server/runtime/telemetry_hub.h"
@@ -25,8 +24,8 @@
 namespace ltnav::server::http {
 
 struct StreamOptions {
-  size_t queue_messages = 64;        // per client, drop-oldest beyond
-  size_t max_message_bytes = 4096;   // from the client
+  size_t queue_messages = 64;             // per client, drop-oldest beyond
+  size_t max_message_bytes = 4096;        // from the client
   api::ServerMetrics* metrics = nullptr;  // counts clients, sent and dropped
 };
 
@@ -40,10 +39,11 @@ class StreamHandle {
 // Takes over an upgraded connection. `hub` must outlive the session; the
 // session subscribes itself and ends when the peer closes or Close() is
 // called through the returned handle.
-std::weak_ptr<StreamHandle> StartStreamSession(boost::asio::ip::tcp::socket socket,
-                        boost::beast::http::request<boost::beast::http::string_body> request,
-                        boost::beast::flat_buffer buffer, runtime::TelemetryHub& hub,
-                        const StreamOptions& options);
+std::weak_ptr<StreamHandle> StartStreamSession(
+    boost::asio::ip::tcp::socket socket,
+    boost::beast::http::request<boost::beast::http::string_body> request,
+    boost::beast::flat_buffer buffer, runtime::TelemetryHub& hub,
+    const StreamOptions& options);
 
 // The topics a client can subscribe to.
 inline constexpr const char* kStreamTopics[] = {"telemetry", "truth", "events"};

@@ -1,8 +1,8 @@
 #pragma once
 
-// A bounded multi-producer queue that never blocks (server/README.md): commands into
-// the robot loop refuse when full (the API answers 503); telemetry to a slow
-// client drops its oldest sample instead. Thread-safe.
+// A bounded multi-producer queue that never blocks (server/README.md): commands
+// into the robot loop refuse when full (the API answers 503); telemetry to a
+// slow client drops its oldest sample instead. Thread-safe.
 
 #include <cstddef>
 #include <deque>

@@ -5,7 +5,8 @@
 namespace ltnav::server::runtime {
 
 engine::Result<std::unique_ptr<LibraryService>> LibraryService::Open(
-    const std::string& path, std::function<int64_t()> now_unix_ms, bool read_only) {
+    const std::string& path, std::function<int64_t()> now_unix_ms,
+    bool read_only) {
   engine::Result<std::unique_ptr<db::Database>> database =
       db::Database::Open(path, {.read_only = read_only});
   if (!database) return database.error();
@@ -13,14 +14,15 @@ engine::Result<std::unique_ptr<LibraryService>> LibraryService::Open(
       new LibraryService(std::move(*database), std::move(now_unix_ms)));
   if (!read_only) {
     // Nothing runs yet: a run still "running" is one a crash cut short.
-    const engine::Result<int> aborted =
-        service->Run([](db::RouteLibrary& lib) { return lib.AbortRunningRunLogs(); });
+    const engine::Result<int> aborted = service->Run(
+        [](db::RouteLibrary& lib) { return lib.AbortRunningRunLogs(); });
     if (aborted) {
       service->aborted_on_open_ = *aborted;
       if (*aborted > 0) {
-        LTNAV_LOG(kWarn, "db") << *aborted
-                               << " run(s) were cut short by the server stopping "
-                                  "unexpectedly; logged aborted";
+        LTNAV_LOG(kWarn, "db")
+            << *aborted
+            << " run(s) were cut short by the server stopping "
+               "unexpectedly; logged aborted";
       }
     } else {
       LTNAV_LOG(kWarn, "db") << aborted.error().message;
@@ -53,7 +55,8 @@ void LibraryService::NoteFailure(const engine::Error& error) {
 std::optional<LibraryService::StorageFailure> LibraryService::storage_failure(
     int64_t within_ms) const {
   MutexLock lock(failure_mu_);
-  if (!failure_ || now_unix_ms_() - failure_->at_unix_ms > within_ms) return std::nullopt;
+  if (!failure_ || now_unix_ms_() - failure_->at_unix_ms > within_ms)
+    return std::nullopt;
   return failure_;
 }
 
@@ -82,7 +85,8 @@ engine::Status LibraryService::CheckNotInUse(int64_t route_id,
   const std::string user = UsedBy(route_id);
   if (user.empty()) return engine::OkStatus();
   return engine::FailedPrecondition("cannot " + action + " route " +
-                                    std::to_string(route_id) + ": it is in use by " + user);
+                                    std::to_string(route_id) +
+                                    ": it is in use by " + user);
 }
 
 }  // namespace ltnav::server::runtime

@@ -74,7 +74,8 @@ class LibraryService {
   // Who uses the route, or empty when nobody does.
   std::string UsedBy(int64_t route_id) const;
   // kFailedPrecondition (→ 409) naming the user when the route is in use.
-  engine::Status CheckNotInUse(int64_t route_id, const std::string& action) const;
+  engine::Status CheckNotInUse(int64_t route_id,
+                               const std::string& action) const;
 
  private:
   LibraryService(std::unique_ptr<db::Database> database,
@@ -91,7 +92,8 @@ class LibraryService {
 
   mutable Mutex usage_mu_;
   // id → user, count
-  std::map<int64_t, std::pair<std::string, int>> usage_ LTNAV_GUARDED_BY(usage_mu_);
+  std::map<int64_t, std::pair<std::string, int>> usage_
+      LTNAV_GUARDED_BY(usage_mu_);
 };
 
 // RAII use of a route: acquired on construction, released on destruction.

@@ -18,9 +18,13 @@ using engine::Status;
 
 }  // namespace
 
-Operations::Operations(RobotLoop& loop, LibraryService& library, TelemetryHub& hub,
-                       std::function<int64_t()> now_unix_ms, const Options& options)
-    : loop_(loop), library_(library), hub_(hub), now_unix_ms_(std::move(now_unix_ms)),
+Operations::Operations(RobotLoop& loop, LibraryService& library,
+                       TelemetryHub& hub, std::function<int64_t()> now_unix_ms,
+                       const Options& options)
+    : loop_(loop),
+      library_(library),
+      hub_(hub),
+      now_unix_ms_(std::move(now_unix_ms)),
       options_(options) {
   worker_ = std::thread([this] { WorkerLoop(); });
 }
@@ -63,7 +67,9 @@ void Operations::WorkerLoop() {
     std::function<void()> job;
     {
       MutexLock lock(jobs_mu_);
-      lock.Wait(jobs_cv_, [this]() LTNAV_REQUIRES(jobs_mu_) { return stopping_ || !jobs_.empty(); });
+      lock.Wait(jobs_cv_, [this]() LTNAV_REQUIRES(jobs_mu_) {
+        return stopping_ || !jobs_.empty();
+      });
       if (jobs_.empty()) return;  // stopping, and the queue drained
       job = std::move(jobs_.front());
       jobs_.pop_front();
@@ -121,12 +127,14 @@ Operation Operations::Snapshot(const Operation& op) const {
   double leg_fraction = 0.0;
   if (s.navigation && s.navigation->operation_id == op.id &&
       s.navigation->viewframe_count > 0) {
-    leg_fraction = static_cast<double>(s.navigation->step) / s.navigation->viewframe_count;
+    leg_fraction =
+        static_cast<double>(s.navigation->step) / s.navigation->viewframe_count;
   }
   if (op.kind == OperationKind::kRepeat) {
     out.progress = leg_fraction;
   } else if (!op.legs.empty()) {
-    out.progress = (active_->legs_done + leg_fraction) / static_cast<double>(op.legs.size());
+    out.progress = (active_->legs_done + leg_fraction) /
+                   static_cast<double>(op.legs.size());
   }
   return out;
 }
@@ -145,7 +153,8 @@ void Operations::Finish(Operation& op, OperationState state) {
 }
 
 void Operations::PublishEvent(const char* event, nlohmann::json details) {
-  const double stamp_s = static_cast<double>(now_unix_ms_()) / 1000.0;  // Unix time
+  const double stamp_s =
+      static_cast<double>(now_unix_ms_()) / 1000.0;  // Unix time
   hub_.Publish(std::make_shared<const StreamMessage>(
       StreamMessage{"events", EventJson(event, stamp_s, std::move(details))}));
 }
@@ -161,7 +170,8 @@ void Operations::PublishOperation(const Operation& op) {
 Result<Operation> Operations::Get(int64_t id) const {
   MutexLock lock(mu_);
   const Operation* op = Find(id);
-  if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
+  if (op == nullptr)
+    return engine::NotFound("operation " + std::to_string(id) + " not found");
   return Snapshot(*op);
 }
 
@@ -187,8 +197,9 @@ Status Operations::BusyStatus(const char* what) const {
         std::to_string(active_->id) + " is running; stop or cancel it first");
   }
   if (loop_.estop_latched()) {
-    return engine::FailedPrecondition(std::string("cannot ") + what +
-                                      ": the emergency stop is latched; release it first");
+    return engine::FailedPrecondition(
+        std::string("cannot ") + what +
+        ": the emergency stop is latched; release it first");
   }
   return {};
 }
@@ -200,37 +211,46 @@ Result<Operation> Operations::WaitTerminal(int64_t id) {
     return op == nullptr || op->terminal();
   });
   const Operation* op = Find(id);
-  if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
+  if (op == nullptr)
+    return engine::NotFound("operation " + std::to_string(id) + " not found");
   return Snapshot(*op);
 }
 
 // --- Teach ------------------------------------------------------------------
 
 Result<Operation> Operations::StartTeach(const TeachParams& params) {
-  if (params.name.empty()) return engine::InvalidArgument("name must not be empty", "/name");
+  if (params.name.empty())
+    return engine::InvalidArgument("name must not be empty", "/name");
   if (params.name.size() > 200) {
-    return engine::InvalidArgument("name must be at most 200 characters", "/name");
+    return engine::InvalidArgument("name must be at most 200 characters",
+                                   "/name");
   }
   engine::TeacherOptions options;
   if (params.budget_bytes) options.map.budget_bytes = *params.budget_bytes;
-  if (params.delta_t_threshold) options.delta_t_threshold = *params.delta_t_threshold;
+  if (params.delta_t_threshold)
+    options.delta_t_threshold = *params.delta_t_threshold;
   if (Status s = options.Validate(); !s) {
     Error e = s.error();
-    if (e.pointer.find("budget_bytes") != std::string::npos) e.pointer = "/budget_bytes";
+    if (e.pointer.find("budget_bytes") != std::string::npos)
+      e.pointer = "/budget_bytes";
     if (e.pointer.find("delta_t_threshold") != std::string::npos) {
       e.pointer = "/delta_t_threshold";
     }
     return e;
   }
   // The workspaces must exist now, not when the route is saved at the end.
-  for (const std::optional<int64_t>& id : {params.from_workspace_id, params.to_workspace_id}) {
+  for (const std::optional<int64_t>& id :
+       {params.from_workspace_id, params.to_workspace_id}) {
     if (!id) continue;
-    Result<std::vector<db::Workspace>> all =
-        library_.Run([](db::RouteLibrary& lib) { return lib.ListWorkspaces(); });
+    Result<std::vector<db::Workspace>> all = library_.Run(
+        [](db::RouteLibrary& lib) { return lib.ListWorkspaces(); });
     if (!all) return all.error();
-    const bool known = std::any_of(all->begin(), all->end(),
-                                   [&](const db::Workspace& w) { return w.id == *id; });
-    if (!known) return engine::NotFound("workspace " + std::to_string(*id) + " not found");
+    const bool known =
+        std::any_of(all->begin(), all->end(),
+                    [&](const db::Workspace& w) { return w.id == *id; });
+    if (!known)
+      return engine::NotFound("workspace " + std::to_string(*id) +
+                              " not found");
   }
 
   db::NewRoute route;
@@ -241,21 +261,24 @@ Result<Operation> Operations::StartTeach(const TeachParams& params) {
     MutexLock lock(mu_);
     if (Status s = BusyStatus("teach"); !s) return s.error();
   }
-  Result<int64_t> teach_id = library_.Run(
-      [&](db::RouteLibrary& lib) { return lib.BeginTeach(route, options.map); });
+  Result<int64_t> teach_id = library_.Run([&](db::RouteLibrary& lib) {
+    return lib.BeginTeach(route, options.map);
+  });
   if (!teach_id) return teach_id.error();
   auto request = std::make_shared<TeachRequest>();
   request->name = params.name;
   request->options = options;
   Result<Operation> op = BeginTeachOperation(params, *teach_id, request);
   if (!op) {
-    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(*teach_id); });
+    (void)library_.Run(
+        [&](db::RouteLibrary& lib) { return lib.DiscardTeach(*teach_id); });
   }
   return op;
 }
 
-Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int64_t teach_id,
-                                                  std::shared_ptr<TeachRequest> request) {
+Result<Operation> Operations::BeginTeachOperation(
+    const TeachParams& params, int64_t teach_id,
+    std::shared_ptr<TeachRequest> request) {
   MutexLock lock(mu_);
   if (Status s = BusyStatus("teach"); !s) return s.error();
   Operation& op = NewOperation(OperationKind::kTeach);
@@ -264,7 +287,8 @@ Result<Operation> Operations::BeginTeachOperation(const TeachParams& params, int
   request->seed = options_.seed + static_cast<uint64_t>(op.id);
   if (!loop_.Post(loop_command::StartTeach{request})) {
     operations_.pop_front();
-    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+    return engine::Unavailable(
+        "the robot loop's command queue is full; retry shortly");
   }
   active_ = std::make_unique<Active>();
   active_->id = op.id;
@@ -284,7 +308,8 @@ Result<Operation> Operations::StopTeach() {
     }
     id = active_->id;
     if (!loop_.Post(loop_command::FinishTeach{id})) {
-      return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+      return engine::Unavailable(
+          "the robot loop's command queue is full; retry shortly");
     }
     if (Operation* op = Find(id)) op->message = "finishing and saving";
   }
@@ -297,13 +322,15 @@ Result<Operation> Operations::CancelTeach() {
     return engine::FailedPrecondition("no teach is running");
   }
   if (!loop_.Post(loop_command::CancelTeach{active_->id})) {
-    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+    return engine::Unavailable(
+        "the robot loop's command queue is full; retry shortly");
   }
   Operation* op = Find(active_->id);
   op->message = "cancelled; nothing saved";
   const int64_t teach_id = active_->teach_id;
   PostJob([this, teach_id] {
-    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+    (void)library_.Run(
+        [&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
   });
   Finish(*op, OperationState::kCancelled);
   return Snapshot(*op);
@@ -320,13 +347,14 @@ Status Operations::CheckNotActiveTeach(int64_t teach_id) const {
 }
 
 Result<std::vector<db::TeachCheckpoint>> Operations::ListInterrupted() const {
-  Result<std::vector<db::TeachCheckpoint>> all =
-      library_.Run([](db::RouteLibrary& lib) { return lib.ListInterruptedTeaches(); });
+  Result<std::vector<db::TeachCheckpoint>> all = library_.Run(
+      [](db::RouteLibrary& lib) { return lib.ListInterruptedTeaches(); });
   if (!all) return all;
   MutexLock lock(mu_);
   if (active_ && active_->kind == OperationKind::kTeach) {
     const int64_t running = active_->teach_id;
-    std::erase_if(*all, [&](const db::TeachCheckpoint& t) { return t.id == running; });
+    std::erase_if(
+        *all, [&](const db::TeachCheckpoint& t) { return t.id == running; });
   }
   return all;
 }
@@ -337,9 +365,10 @@ Result<int64_t> Operations::FinishInterrupted(int64_t teach_id) {
     Result<engine::LtMap> map = lib.LoadTeachCheckpoint(teach_id);
     if (!map) return map.error();
     if (map->viewframe_count() < 2) {
-      return engine::FailedPrecondition("teach " + std::to_string(teach_id) + " has " +
-                                        std::to_string(map->viewframe_count()) +
-                                        " viewframes; a route needs at least 2");
+      return engine::FailedPrecondition(
+          "teach " + std::to_string(teach_id) + " has " +
+          std::to_string(map->viewframe_count()) +
+          " viewframes; a route needs at least 2");
     }
     map->FinishTeach();
     return lib.FinishTeach(teach_id, *map);
@@ -348,16 +377,17 @@ Result<int64_t> Operations::FinishInterrupted(int64_t teach_id) {
 
 Status Operations::DiscardInterrupted(int64_t teach_id) {
   if (Status s = CheckNotActiveTeach(teach_id); !s) return s;
-  return library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+  return library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
 }
 
 Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
   if (Status s = CheckNotActiveTeach(teach_id); !s) return s.error();
-  Result<db::TeachCheckpoint> teach =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.GetTeach(teach_id); });
+  Result<db::TeachCheckpoint> teach = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.GetTeach(teach_id); });
   if (!teach) return teach.error();
-  Result<engine::LtMap> map =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.LoadTeachCheckpoint(teach_id); });
+  Result<engine::LtMap> map = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.LoadTeachCheckpoint(teach_id); });
   if (!map) return map.error();
   if (map->viewframe_count() < 1) {
     return engine::FailedPrecondition("teach " + std::to_string(teach_id) +
@@ -366,7 +396,8 @@ Result<Operation> Operations::ResumeTeach(int64_t teach_id) {
   auto request = std::make_shared<TeachRequest>();
   request->name = teach->route.name;
   request->options.map = teach->parameters;
-  request->resume_from = std::make_shared<const engine::LtMap>(std::move(map).value());
+  request->resume_from =
+      std::make_shared<const engine::LtMap>(std::move(map).value());
   TeachParams params;
   params.name = teach->route.name;
   params.from_workspace_id = teach->route.from_workspace_id;
@@ -382,16 +413,18 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
     MutexLock lock(mu_);
     if (Status s = BusyStatus("repeat"); !s) return s.error();
   }
-  Result<db::RouteInfo> info =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.GetRoute(params.route_id); });
+  Result<db::RouteInfo> info = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.GetRoute(params.route_id); });
   if (!info) return info.error();
   if (!info->complete) {
-    return engine::FailedPrecondition("route " + std::to_string(params.route_id) +
-                                      " is not complete (its teach was not finished)");
+    return engine::FailedPrecondition(
+        "route " + std::to_string(params.route_id) +
+        " is not complete (its teach was not finished)");
   }
   // A map of height h can lose up to h - 1 levels (0 for an empty map).
-  if (Status s = engine::RequireInRange("trim_levels", params.trim_levels, 0,
-                                        std::max(0, info->statistics.height - 1));
+  if (Status s =
+          engine::RequireInRange("trim_levels", params.trim_levels, 0,
+                                 std::max(0, info->statistics.height - 1));
       !s) {
     return s.error();
   }
@@ -403,7 +436,8 @@ Result<Operation> Operations::StartRepeat(const RepeatParams& params) {
   active_ = std::make_unique<Active>();
   active_->id = op.id;
   active_->kind = OperationKind::kRepeat;
-  active_->uses.emplace_back(library_, params.route_id, "repeat operation " + std::to_string(op.id));
+  active_->uses.emplace_back(library_, params.route_id,
+                             "repeat operation " + std::to_string(op.id));
   active_->route_id = params.route_id;
   active_->reverse = params.reverse;
   active_->trim_levels = params.trim_levels;
@@ -425,10 +459,10 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     MutexLock lock(mu_);
     if (!still_wanted()) return;
   }
-  Result<engine::LtMap> map =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.LoadRoute(route_id); });
-  Result<db::RouteInfo> info =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); });
+  Result<engine::LtMap> map = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.LoadRoute(route_id); });
+  Result<db::RouteInfo> info = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); });
   std::optional<Error> error;
   if (!map) error = map.error();
   if (!error && !info) error = info.error();
@@ -463,10 +497,11 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     run.reverse = reverse;
     run.trim_levels = trim_levels;
     run.started_unix_ms = now_unix_ms_();
-    run_id = library_.Run([&](db::RouteLibrary& lib) { return lib.StartRunLog(run); });
+    run_id = library_.Run(
+        [&](db::RouteLibrary& lib) { return lib.StartRunLog(run); });
     if (!run_id) {
-      LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": "
-                              << run_id.error().message;
+      LTNAV_LOG(kWarn, "ops")
+          << "run log of route " << route_id << ": " << run_id.error().message;
     }
   }
   // Ends the run row when the loop will never get the repeat.
@@ -475,7 +510,8 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
     db::RunLog end;
     end.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
     end.outcome = RepeatOutcomeName(outcome);
-    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(*run_id, end); });
+    (void)library_.Run(
+        [&](db::RouteLibrary& lib) { return lib.FinishRunLog(*run_id, end); });
   };
   MutexLock lock(mu_);
   if (!still_wanted()) {
@@ -491,7 +527,8 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   }
   if (error) {
     op->error = *error;
-    op->message = "cannot repeat route " + std::to_string(route_id) + ": " + error->message;
+    op->message = "cannot repeat route " + std::to_string(route_id) + ": " +
+                  error->message;
     Finish(*op, OperationState::kFailed);
     return;
   }
@@ -500,8 +537,8 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   request->route_id = route_id;
   request->route_name = info->name;
   request->map = std::make_shared<const engine::LtMap>(std::move(map).value());
-  request->options.direction =
-      reverse ? engine::RepeatDirection::kReverse : engine::RepeatDirection::kForward;
+  request->options.direction = reverse ? engine::RepeatDirection::kReverse
+                                       : engine::RepeatDirection::kForward;
   request->seed = options_.seed + static_cast<uint64_t>(op_id);
   active_->route_id = route_id;
   active_->reverse = reverse;
@@ -532,7 +569,8 @@ Result<Operation> Operations::PauseRepeat() {
   Operation* op = Find(active_->id);
   if (op->state == OperationState::kPaused) return Snapshot(*op);
   if (active_->loop_running && !loop_.Post(loop_command::PauseRepeat{})) {
-    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+    return engine::Unavailable(
+        "the robot loop's command queue is full; retry shortly");
   }
   active_->paused = true;
   op->message = "paused";
@@ -549,14 +587,16 @@ Result<Operation> Operations::ResumeRepeat() {
   if (op->state != OperationState::kPaused)
     return engine::FailedPrecondition("the repeat is not paused");
   if (loop_.estop_latched()) {
-    return engine::FailedPrecondition("the emergency stop is latched; release it first");
+    return engine::FailedPrecondition(
+        "the emergency stop is latched; release it first");
   }
   if (const std::string fault = loop_.status().fault; !fault.empty()) {
-    return engine::FailedPrecondition("cannot resume while the robot is held by a fault (" +
-                                      fault + ")");
+    return engine::FailedPrecondition(
+        "cannot resume while the robot is held by a fault (" + fault + ")");
   }
   if (active_->loop_running && !loop_.Post(loop_command::ResumeRepeat{})) {
-    return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+    return engine::Unavailable(
+        "the robot loop's command queue is full; retry shortly");
   }
   active_->paused = false;
   op->message = "repeating";
@@ -581,7 +621,8 @@ Result<Operation> Operations::StopRepeat() {
     }
     if (!loop_.Post(loop_command::StopRepeat{id})) {
       active_->stop_requested = false;
-      return engine::Unavailable("the robot loop's command queue is full; retry shortly");
+      return engine::Unavailable(
+          "the robot loop's command queue is full; retry shortly");
     }
     op->message = "stopping";
   }
@@ -665,7 +706,8 @@ Result<Operation> Operations::Cancel(int64_t id) {
   {
     MutexLock lock(mu_);
     const Operation* op = Find(id);
-    if (op == nullptr) return engine::NotFound("operation " + std::to_string(id) + " not found");
+    if (op == nullptr)
+      return engine::NotFound("operation " + std::to_string(id) + " not found");
     if (op->terminal()) {
       return engine::FailedPrecondition(
           "operation " + std::to_string(id) + " already " +

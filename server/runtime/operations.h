@@ -128,8 +128,9 @@ class Operations {
   engine::Result<Operation> WaitTerminal(int64_t id);
   engine::Status BusyStatus(const char* what) const LTNAV_REQUIRES(mu_);
   // Registers `request` with the loop as the active teach.
-  engine::Result<Operation> BeginTeachOperation(const TeachParams& params, int64_t teach_id,
-                                                std::shared_ptr<TeachRequest> request);
+  engine::Result<Operation> BeginTeachOperation(
+      const TeachParams& params, int64_t teach_id,
+      std::shared_ptr<TeachRequest> request);
   engine::Status CheckNotActiveTeach(int64_t teach_id) const;
   void PostJob(std::function<void()> job);
   void WorkerLoop();
@@ -148,7 +149,8 @@ class Operations {
   void On(int64_t id, const loop_event::RepeatPaused& e);
   void On(int64_t id, const loop_event::RepeatEnded& e);
   // RepeatEnded, kRefused: the robot would not start it.
-  void EndRefusedRepeat(const loop_event::RepeatEnded& e, Operation& op) LTNAV_REQUIRES(mu_);
+  void EndRefusedRepeat(const loop_event::RepeatEnded& e, Operation& op)
+      LTNAV_REQUIRES(mu_);
   // RepeatEnded: the leg's run log ended (or written whole); its id.
   engine::Result<int64_t> LogRun(const loop_event::RepeatEnded& e,
                                  db::RunLog run);
@@ -156,7 +158,7 @@ class Operations {
   // a mission's next leg starts.
   bool EndLeg(const loop_event::RepeatEnded& e, Operation& op, int64_t route_id,
               const engine::Result<int64_t>& run_id) LTNAV_REQUIRES(mu_);
-  void StartNextLeg(int64_t op_id);          // worker
+  void StartNextLeg(int64_t op_id);  // worker
 
   RobotLoop& loop_;
   LibraryService& library_;
@@ -168,7 +170,8 @@ class Operations {
   std::condition_variable changed_;
   int64_t next_id_ LTNAV_GUARDED_BY(mu_) = 1;
   std::deque<Operation> operations_ LTNAV_GUARDED_BY(mu_);  // newest first
-  std::unique_ptr<Active> active_ LTNAV_GUARDED_BY(mu_) LTNAV_PT_GUARDED_BY(mu_);
+  std::unique_ptr<Active> active_ LTNAV_GUARDED_BY(mu_)
+      LTNAV_PT_GUARDED_BY(mu_);
 
   Mutex jobs_mu_;
   std::condition_variable jobs_cv_;

@@ -31,14 +31,16 @@ void Operations::On(int64_t id, const loop_event::TeachCheckpoint& e) {
     if (!active_ || active_->id != id) return;
     teach_id = active_->teach_id;
     Operation* op = Find(id);
-    op->message = "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
+    op->message =
+        "teaching: " + std::to_string(e.viewframe_count) + " viewframes";
     op->updated_unix_ms = now_unix_ms_();
   }
-  Status saved =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.CheckpointTeach(teach_id, *e.map); });
+  Status saved = library_.Run([&](db::RouteLibrary& lib) {
+    return lib.CheckpointTeach(teach_id, *e.map);
+  });
   if (!saved) {
-    LTNAV_LOG(kWarn, "ops") << "checkpoint of teach " << teach_id << ": "
-                            << saved.error().message;
+    LTNAV_LOG(kWarn, "ops")
+        << "checkpoint of teach " << teach_id << ": " << saved.error().message;
   }
 }
 
@@ -50,8 +52,8 @@ void Operations::On(int64_t id, const loop_event::TeachFinished& e) {
     teach_id = active_->teach_id;
   }
   // The route replaces the checkpoint in one transaction.
-  Result<int64_t> saved =
-      library_.Run([&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
+  Result<int64_t> saved = library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.FinishTeach(teach_id, *e.map); });
   MutexLock lock(mu_);
   Operation* op = Find(id);
   if (op == nullptr) return;
@@ -69,8 +71,8 @@ void Operations::On(int64_t id, const loop_event::TeachFinished& e) {
                 {"bytes", memory.total_bytes()}};
   op->message = "saved route " + std::to_string(*saved);
   Finish(*op, OperationState::kSucceeded);
-  LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved << " ("
-                          << e.map->viewframe_count() << " viewframes)";
+  LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved
+                          << " (" << e.map->viewframe_count() << " viewframes)";
 }
 
 void Operations::On(int64_t id, const loop_event::TeachFailed& e) {
@@ -80,7 +82,8 @@ void Operations::On(int64_t id, const loop_event::TeachFailed& e) {
   // Stopped by the server: the checkpoint stays, an interrupted teach.
   if (active_ && active_->id == op->id && !e.server_stopped) {
     const int64_t teach_id = active_->teach_id;
-    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
+    (void)library_.Run(
+        [&](db::RouteLibrary& lib) { return lib.DiscardTeach(teach_id); });
   }
   op->error = engine::FailedPrecondition(e.reason);
   op->message = "teach failed: " + e.reason;
@@ -127,7 +130,8 @@ void Operations::On(int64_t id, const loop_event::RepeatEnded& e) {
   }
   const Result<int64_t> run_id = LogRun(e, std::move(run));
   if (!run_id) {
-    LTNAV_LOG(kWarn, "ops") << "run log of route " << route_id << ": " << run_id.error().message;
+    LTNAV_LOG(kWarn, "ops")
+        << "run log of route " << route_id << ": " << run_id.error().message;
   }
   bool next_leg = false;
   {
@@ -144,7 +148,9 @@ void Operations::EndRefusedRepeat(const loop_event::RepeatEnded& e,
     db::RunLog end;
     end.ended_unix_ms = std::max(active_->leg_started_unix_ms, now_unix_ms_());
     end.outcome = RepeatOutcomeName(RepeatOutcome::kRefused);
-    (void)library_.Run([&](db::RouteLibrary& lib) { return lib.FinishRunLog(refused_run, end); });
+    (void)library_.Run([&](db::RouteLibrary& lib) {
+      return lib.FinishRunLog(refused_run, end);
+    });
   }
   op.error = engine::FailedPrecondition(e.reason);
   op.message = "the robot refused the repeat: " + e.reason;
@@ -165,7 +171,8 @@ Result<int64_t> Operations::LogRun(const loop_event::RepeatEnded& e,
       return run.id;
     });
   }
-  return library_.Run([&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
+  return library_.Run(
+      [&](db::RouteLibrary& lib) { return lib.AddRunLog(run); });
 }
 
 bool Operations::EndLeg(const loop_event::RepeatEnded& e, Operation& op,
@@ -187,9 +194,10 @@ bool Operations::EndLeg(const loop_event::RepeatEnded& e, Operation& op,
     op.result = leg_result;
     op.message = "repeat " + outcome;
     if (end_state == OperationState::kFailed) {
-      op.error = engine::FailedPrecondition("the repeat ended " + outcome + " at " +
-                                            std::to_string(e.viewframes_reached) + " of " +
-                                            std::to_string(e.viewframe_count) + " viewframes");
+      op.error = engine::FailedPrecondition(
+          "the repeat ended " + outcome + " at " +
+          std::to_string(e.viewframes_reached) + " of " +
+          std::to_string(e.viewframe_count) + " viewframes");
     }
     Finish(op, end_state);
     return false;
@@ -209,11 +217,12 @@ bool Operations::EndLeg(const loop_event::RepeatEnded& e, Operation& op,
     return true;
   }
   if (reached) ++active_->legs_done;
-  op.message = reached ? "reached the goal of the last leg"
-                       : "leg " + std::to_string(active_->legs_done) + " " + outcome;
+  op.message =
+      reached ? "reached the goal of the last leg"
+              : "leg " + std::to_string(active_->legs_done) + " " + outcome;
   if (end_state == OperationState::kFailed) {
-    op.error = engine::FailedPrecondition("leg " + std::to_string(active_->legs_done) +
-                                          " ended " + outcome);
+    op.error = engine::FailedPrecondition(
+        "leg " + std::to_string(active_->legs_done) + " ended " + outcome);
   }
   Finish(op, end_state);
   return false;

@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <utility>
-
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "drivers/teach_odometry.h"
 #include "engine/common/check.h"
@@ -29,11 +28,13 @@ double Mrad(double rad) { return std::round(rad * 1000.0) / 1000.0; }
 // list evenly subsampled to kTelemetryBearings: "rotation_landmarks"
 // [[az, el], ...] for the far set, "flow" [[az, el, daz, del], ...] for the
 // near set, from the landmark's bearing to its taught one (body frame).
-void AddUsedLandmarks(const std::vector<engine::UsedLandmark>& used, nlohmann::json& j) {
+void AddUsedLandmarks(const std::vector<engine::UsedLandmark>& used,
+                      nlohmann::json& j) {
   std::vector<const engine::UsedLandmark*> far;
   std::vector<const engine::UsedLandmark*> near;
   for (const engine::UsedLandmark& u : used) (u.far ? far : near).push_back(&u);
-  const auto subsample = [](const std::vector<const engine::UsedLandmark*>& all, auto&& add) {
+  const auto subsample = [](const std::vector<const engine::UsedLandmark*>& all,
+                            auto&& add) {
     const size_t kept = std::min(all.size(), kTelemetryBearings);
     for (size_t i = 0; i < kept; ++i) add(*all[i * all.size() / kept]);
   };
@@ -111,8 +112,13 @@ struct RobotLoop::Repeat {
 RobotLoop::RobotLoop(drivers::CameraSource& camera, drivers::RobotBase& base,
                      TelemetryHub& hub, const drivers::Clock& wall,
                      const Options& options, TruthFn truth)
-    : camera_(camera), base_(base), hub_(hub), wall_(wall), options_(options),
-      truth_(std::move(truth)), commands_(options.command_queue) {}
+    : camera_(camera),
+      base_(base),
+      hub_(hub),
+      wall_(wall),
+      options_(options),
+      truth_(std::move(truth)),
+      commands_(options.command_queue) {}
 
 RobotLoop::~RobotLoop() { Stop(); }
 
@@ -162,10 +168,12 @@ void RobotLoop::PublishEvent(const std::string& json) {
   if (sim_time_s_ && !json.empty() && json.front() == '{') {
     const nlohmann::json t = *sim_time_s_;
     hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
-        "events", "{\"sim_time_s\":" + t.dump() + (json.size() > 2 ? "," : "") + json.substr(1)}));
+        "events", "{\"sim_time_s\":" + t.dump() + (json.size() > 2 ? "," : "") +
+                      json.substr(1)}));
     return;
   }
-  hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{"events", json}));
+  hub_.Publish(
+      std::make_shared<const StreamMessage>(StreamMessage{"events", json}));
 }
 
 namespace {
@@ -184,7 +192,8 @@ loop_event::RepeatEnded Refused(std::string reason) {
 }
 
 // A loop event on the loop's clock.
-std::string EventJson(const char* event, engine::Timestamp now, nlohmann::json details) {
+std::string EventJson(const char* event, engine::Timestamp now,
+                      nlohmann::json details) {
   return runtime::EventJson(event, engine::ToSeconds(now.time_since_epoch()),
                             std::move(details));
 }
@@ -319,7 +328,8 @@ void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
       {"frames", r.frames},
       {"switches", r.switches},
       {"lost_frames", r.lost_frames},
-      {"mean_matches", r.frames > 0 ? static_cast<double>(r.matches_sum) / r.frames : 0.0},
+      {"mean_matches",
+       r.frames > 0 ? static_cast<double>(r.matches_sum) / r.frames : 0.0},
       {"viewframes_reached", e.viewframes_reached},
       {"viewframe_count", e.viewframe_count},
       {"distance_m", r.distance_m}};
@@ -336,8 +346,8 @@ void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
 }
 
 std::optional<VelocityCommand> RobotLoop::Navigate(
-    const engine::Observation& frame, const std::optional<drivers::Odometry>& odometry,
-    engine::Timestamp now) {
+    const engine::Observation& frame,
+    const std::optional<drivers::Odometry>& odometry, engine::Timestamp now) {
   if (teach_) {
     Teach& t = *teach_;
     std::optional<Eigen::Vector3d> position;
@@ -385,13 +395,16 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   Repeat& r = *repeat_;
   if (odometry) {
     const drivers::PlanarPose& p = odometry->odom_from_body;
-    if (r.last_odom) r.distance_m += std::hypot(p.x_m - r.last_odom->x_m, p.y_m - r.last_odom->y_m);
+    if (r.last_odom)
+      r.distance_m +=
+          std::hypot(p.x_m - r.last_odom->x_m, p.y_m - r.last_odom->y_m);
     r.last_odom = p;
   }
   if (r.paused) return VelocityCommand::Stop();
   // The same wheel odometry: the Repeater turns its last rotation by the
   // wheels' yaw between estimates and coasts on it through a blind spell.
-  engine::Result<engine::RepeatTelemetry> tick = r.repeater.Step(frame, drivers::ToTeachOdometry(odometry));
+  engine::Result<engine::RepeatTelemetry> tick =
+      r.repeater.Step(frame, drivers::ToTeachOdometry(odometry));
   if (!tick) {
     LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
     EndRepeat(RepeatOutcome::kAborted, now);
@@ -404,31 +417,36 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   const int64_t id = r.request->operation_id;
   if (t.switched_from >= 0) {
     ++r.switches;
-    PublishEvent(EventJson("viewframe_switch", now,
-                           {{"operation_id", id},
-                            {"from", t.switched_from},
-                            {"to", t.viewframe},
-                            {"reason", std::string(engine::SwitchReasonName(t.switch_reason))}}));
+    PublishEvent(EventJson(
+        "viewframe_switch", now,
+        {{"operation_id", id},
+         {"from", t.switched_from},
+         {"to", t.viewframe},
+         {"reason", std::string(engine::SwitchReasonName(t.switch_reason))}}));
   }
   // Lost: the repeater waits (kLost) or drives its search pattern
   // (kSearching) until the route is re-acquired or it gives up (kGaveUp).
-  const bool lost =
-      t.mode == engine::RepeatMode::kLost || t.mode == engine::RepeatMode::kSearching;
+  const bool lost = t.mode == engine::RepeatMode::kLost ||
+                    t.mode == engine::RepeatMode::kSearching;
   if (lost) ++r.lost_frames;
   if (lost && !r.lost) {
     r.lost_since = now;
-    PublishEvent(EventJson("lost", now, {{"operation_id", id}, {"viewframe", t.viewframe}}));
+    PublishEvent(EventJson("lost", now,
+                           {{"operation_id", id}, {"viewframe", t.viewframe}}));
   }
   if (t.searching && !r.searching) {
-    PublishEvent(EventJson("search", now,
-                           {{"operation_id", id}, {"state", "started"}, {"phase", "lying_8"}}));
+    PublishEvent(EventJson(
+        "search", now,
+        {{"operation_id", id}, {"state", "started"}, {"phase", "lying_8"}}));
   }
   if ((!lost && r.lost) || t.reacquired) {
-    PublishEvent(EventJson("reacquired", now, {{"operation_id", id}, {"viewframe", t.viewframe}}));
+    PublishEvent(EventJson("reacquired", now,
+                           {{"operation_id", id}, {"viewframe", t.viewframe}}));
   }
   r.lost = lost;
   r.searching = t.searching;
-  if (r.frames % std::max(1, options_.trace_every) == 1 && r.trace.size() < options_.trace_limit) {
+  if (r.frames % std::max(1, options_.trace_every) == 1 &&
+      r.trace.size() < options_.trace_limit) {
     r.trace.push_back(TraceRow({.t_s = engine::ToSeconds(now - r.started),
                                 .sim_time_s = sim_time_s_,
                                 .odometry = r.last_odom,
@@ -488,7 +506,8 @@ void RobotLoop::UpdateNavigationStatus() {
       n.matches = repeat_->last->matches;
     }
     n.repeat = repeat_->last;
-    if (n.repeat) n.used = std::exchange(n.repeat->used, {});  // one copy, in n.used
+    if (n.repeat)
+      n.used = std::exchange(n.repeat->used, {});  // one copy, in n.used
     status_.navigation = std::move(n);
     return;
   }
@@ -502,23 +521,27 @@ void RobotLoop::Run(std::stop_token stop) {
     status_.started = wall_.Now();
   }
   while (!stop.stop_requested()) {
-    engine::Result<engine::Observation> frame = camera_.Next(options_.frame_timeout);
+    engine::Result<engine::Observation> frame =
+        camera_.Next(options_.frame_timeout);
     const engine::Timestamp now = wall_.Now();
     // A simulated camera (the one that has a truth) stamps its frames with
     // the simulator's clock.
-    if (truth_ && frame.has_value()) sim_time_s_ = engine::ToSeconds(frame->stamp.time_since_epoch());
+    if (truth_ && frame.has_value())
+      sim_time_s_ = engine::ToSeconds(frame->stamp.time_since_epoch());
     const drivers::BaseHealth base = base_.health();
     while (std::optional<LoopCommand> command = commands_.TryPop()) {
       Apply(*command, now);
     }
-    if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout) teleop_.reset();
+    if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout)
+      teleop_.reset();
     // An e-stop whose command did not fit the queue still holds.
     if (estop_latched_ && !estopped_) {
       On(loop_command::EmergencyStop{}, now);
     }
     engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
     const std::optional<drivers::Odometry> odom =
-        odometry.has_value() ? std::optional<drivers::Odometry>(*odometry) : std::nullopt;
+        odometry.has_value() ? std::optional<drivers::Odometry>(*odometry)
+                             : std::nullopt;
 
     // A fault holds the robot: no frame (the camera stalled or failed) or a
     // base that cannot drive (unplugged, silent, never connected). A repeat
@@ -540,18 +563,21 @@ void RobotLoop::Run(std::stop_token stop) {
     std::optional<VelocityCommand> navigated;
     if (frame.has_value()) navigated = Navigate(*frame, odom, now);
     // No frame, no motion: the camera is the loop's heartbeat.
-    const VelocityCommand motion =
-        !frame.has_value() || estopped_ ? VelocityCommand::Stop()
-        : navigated                     ? *navigated
-        : teleop_                       ? *teleop_
-                                        : VelocityCommand::Stop();
-    const engine::Status sent = estopped_ ? engine::Status() : base_.Send(motion);
+    const VelocityCommand motion = !frame.has_value() || estopped_
+                                       ? VelocityCommand::Stop()
+                                   : navigated ? *navigated
+                                   : teleop_   ? *teleop_
+                                               : VelocityCommand::Stop();
+    const engine::Status sent =
+        estopped_ ? engine::Status() : base_.Send(motion);
 
     const LoopMode mode = ModeNow(frame.has_value(), base.drivable());
     if (mode != last_mode_) {
-      PublishEvent(EventJson("mode", now,
-                             {{"from", LoopModeName(last_mode_)}, {"to", LoopModeName(mode)}}));
-      if (mode == LoopMode::kFault) PublishEvent(EventJson("fault", now, {{"reason", fault}}));
+      PublishEvent(EventJson(
+          "mode", now,
+          {{"from", LoopModeName(last_mode_)}, {"to", LoopModeName(mode)}}));
+      if (mode == LoopMode::kFault)
+        PublishEvent(EventJson("fault", now, {{"reason", fault}}));
       last_mode_ = mode;
     }
     bearings_.clear();
@@ -561,9 +587,11 @@ void RobotLoop::Run(std::stop_token stop) {
       const size_t kept = std::min(count, kTelemetryBearings);
       bearings_.reserve(kept);
       for (size_t i = 0; i < kept; ++i) {
-        const engine::Bearing& b = frame->landmarks[i * count / kept].bearing_in_body;
+        const engine::Bearing& b =
+            frame->landmarks[i * count / kept].bearing_in_body;
         if (b.squaredNorm() == 0.0) continue;  // no direction (a fake camera)
-        bearings_.push_back({std::atan2(b.y(), b.x()), std::atan2(b.z(), std::hypot(b.x(), b.y()))});
+        bearings_.push_back({std::atan2(b.y(), b.x()),
+                             std::atan2(b.z(), std::hypot(b.x(), b.y()))});
       }
     }
     {
@@ -593,25 +621,29 @@ void RobotLoop::Run(std::stop_token stop) {
       if (last_iteration_ != engine::Timestamp{}) {
         const double dt = engine::ToSeconds(now - last_iteration_);
         if (dt > 0.0) {
-          status_.loop_rate_hz = status_.loop_rate_hz == 0.0
-                                     ? 1.0 / dt
-                                     : (1 - kRateSmoothing) * status_.loop_rate_hz +
-                                           kRateSmoothing / dt;
+          status_.loop_rate_hz =
+              status_.loop_rate_hz == 0.0
+                  ? 1.0 / dt
+                  : (1 - kRateSmoothing) * status_.loop_rate_hz +
+                        kRateSmoothing / dt;
         }
         const bool overran = dt > 1.5 * period_s;
         if (overran) ++status_.overruns;
         iterations_.emplace_back(now, overran);
-        while (!iterations_.empty() && now - iterations_.front().first > kOverrunWindow) {
+        while (!iterations_.empty() &&
+               now - iterations_.front().first > kOverrunWindow) {
           iterations_.pop_front();
         }
         status_.recent_iterations = iterations_.size();
-        status_.recent_overruns = static_cast<uint64_t>(std::count_if(
-            iterations_.begin(), iterations_.end(), [](const auto& i) { return i.second; }));
+        status_.recent_overruns = static_cast<uint64_t>(
+            std::count_if(iterations_.begin(), iterations_.end(),
+                          [](const auto& i) { return i.second; }));
       }
     }
     last_iteration_ = now;
     PublishTelemetry(now);
-    if (!frame.has_value() && frame.error().code != engine::ErrorCode::kDeadlineExceeded) {
+    if (!frame.has_value() &&
+        frame.error().code != engine::ErrorCode::kDeadlineExceeded) {
       // A failed or ended camera answers at once: wait a frame period rather
       // than spin (the robot is already held at zero).
       std::this_thread::sleep_for(std::chrono::duration<double>(period_s));
@@ -631,15 +663,15 @@ void RobotLoop::Run(std::stop_token stop) {
 
 void RobotLoop::PublishTelemetry(engine::Timestamp now) {
   const LoopStatus s = status();
-  nlohmann::json j = {
-      {"type", "telemetry"},
-      {"t_s", engine::ToSeconds(now.time_since_epoch())},
-      {"mode", LoopModeName(s.mode)},
-      {"frames", s.frames},
-      {"landmarks", s.landmarks},
-      {"loop_rate_hz", s.loop_rate_hz},
-      {"commanded", {{"linear_mps", s.commanded.linear_mps},
-                     {"angular_radps", s.commanded.angular_radps}}}};
+  nlohmann::json j = {{"type", "telemetry"},
+                      {"t_s", engine::ToSeconds(now.time_since_epoch())},
+                      {"mode", LoopModeName(s.mode)},
+                      {"frames", s.frames},
+                      {"landmarks", s.landmarks},
+                      {"loop_rate_hz", s.loop_rate_hz},
+                      {"commanded",
+                       {{"linear_mps", s.commanded.linear_mps},
+                        {"angular_radps", s.commanded.angular_radps}}}};
   if (s.sim_time_s) j["sim_time_s"] = *s.sim_time_s;
   if (s.odometry) {
     j["odometry"] = PoseJson(s.odometry->odom_from_body);
@@ -672,12 +704,13 @@ void RobotLoop::PublishTelemetry(engine::Timestamp now) {
       j["speed_scale"] = r.speed_scale;
       j["turn_back_blocked"] = r.turn_back_blocked;
       j["step"] = r.step;
-      j["search"] = r.mode == engine::RepeatMode::kLost ||
-                            r.mode == engine::RepeatMode::kSearching
-                        ? nlohmann::json{{"active", r.searching},
-                                         {"phase", r.searching ? "lying_8" : "wait"},
-                                         {"loop", r.search_loop}}
-                        : nlohmann::json();
+      j["search"] =
+          r.mode == engine::RepeatMode::kLost ||
+                  r.mode == engine::RepeatMode::kSearching
+              ? nlohmann::json{{"active", r.searching},
+                               {"phase", r.searching ? "lying_8" : "wait"},
+                               {"loop", r.search_loop}}
+              : nlohmann::json();
     }
   }
   hub_.Publish(std::make_shared<const StreamMessage>(

@@ -14,8 +14,9 @@
 // odometry whenever the base reports it (RobotBase::ReadOdometry: the
 // simulated base's noisy odometry, a P2OS base's, a UDP base's ODOM; never
 // the simulator's true pose, which is for status only); a Repeater that
-// drives the base, fed the same odometry; see navigation.h for what goes in and out.
-// Thread-safe: Post() and status() from any thread; the rest is the loop's.
+// drives the base, fed the same odometry; see navigation.h for what goes in and
+// out. Thread-safe: Post() and status() from any thread; the rest is the
+// loop's.
 
 #include <atomic>
 #include <deque>
@@ -119,11 +120,11 @@ struct LoopStatus {
   // empty while camera and base both work. A repeat running at the fault
   // is paused and stays paused until the operator resumes it.
   std::string fault;
-  drivers::BaseHealth base;  // the base's link and battery, each iteration
-  uint64_t frames = 0;           // camera frames handled
-  uint64_t frame_timeouts = 0;   // no frame within frame_timeout (watchdog)
-  uint64_t camera_errors = 0;    // the camera failed or ended
-  uint64_t overruns = 0;         // iterations longer than a frame period
+  drivers::BaseHealth base;     // the base's link and battery, each iteration
+  uint64_t frames = 0;          // camera frames handled
+  uint64_t frame_timeouts = 0;  // no frame within frame_timeout (watchdog)
+  uint64_t camera_errors = 0;   // the camera failed or ended
+  uint64_t overruns = 0;        // iterations longer than a frame period
   // Overruns among the last iterations of the last kOverrunWindow (wall).
   uint64_t recent_overruns = 0;
   uint64_t recent_iterations = 0;
@@ -132,8 +133,8 @@ struct LoopStatus {
   engine::Timestamp started{};
   engine::Timestamp last_iteration{};
   engine::Timestamp last_frame{};
-  double loop_rate_hz = 0.0;     // measured, smoothed
-  int landmarks = 0;             // in the last frame
+  double loop_rate_hz = 0.0;           // measured, smoothed
+  int landmarks = 0;                   // in the last frame
   drivers::VelocityCommand commanded;  // last sent to the base
   std::optional<drivers::Odometry> odometry;
   std::optional<drivers::PlanarPose> truth;  // simulator only
@@ -162,8 +163,8 @@ class RobotLoop {
 
   // `camera`, `base`, `hub` and `wall` must outlive the loop.
   RobotLoop(drivers::CameraSource& camera, drivers::RobotBase& base,
-            TelemetryHub& hub, const drivers::Clock& wall, const Options& options,
-            TruthFn truth = {});
+            TelemetryHub& hub, const drivers::Clock& wall,
+            const Options& options, TruthFn truth = {});
   ~RobotLoop();  // Stop()
   RobotLoop(const RobotLoop&) = delete;
   RobotLoop& operator=(const RobotLoop&) = delete;

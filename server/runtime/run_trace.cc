@@ -10,10 +10,12 @@ using nlohmann::json;
 
 // Where the unnamed first format's positional values go.
 constexpr std::string_view kFormat1Columns[] = {
-    "t_s",      "viewframe", "matches",  "linear_mps",
-    "angular_radps", "odom_x_m", "odom_y_m", "odom_yaw_rad"};
+    "t_s",           "viewframe", "matches",  "linear_mps",
+    "angular_radps", "odom_x_m",  "odom_y_m", "odom_yaw_rad"};
 
-json Optional(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json Optional(const std::optional<double>& v) {
+  return v ? json(*v) : json(nullptr);
+}
 
 engine::Error Damaged(const std::string& why) {
   return engine::FailedPrecondition("stored trace is damaged: " + why);
@@ -25,7 +27,8 @@ json Reorder(const std::vector<std::string>& names, const json& values) {
   json row(columns.size(), nullptr);
   for (size_t i = 0; i < names.size() && i < values.size(); ++i) {
     const auto at = std::find(columns.begin(), columns.end(), names[i]);
-    if (at != columns.end()) row[static_cast<size_t>(at - columns.begin())] = values[i];
+    if (at != columns.end())
+      row[static_cast<size_t>(at - columns.begin())] = values[i];
   }
   return row;
 }
@@ -33,70 +36,92 @@ json Reorder(const std::vector<std::string>& names, const json& values) {
 }  // namespace
 
 const std::vector<std::string>& TraceColumns() {
-  static const std::vector<std::string> columns = {
-      "t_s",           "sim_time_s",   "mode",        "viewframe",
-      "step",          "matches",      "k",           "n",
-      "delta_t",       "delta_t_smoothed", "homing_azimuth_rad", "speed_scale",
-      "drive_phase",   "linear_mps",   "angular_radps", "odom_x_m",
-      "odom_y_m",      "odom_yaw_rad", "truth_x_m",   "truth_y_m",
-      "truth_yaw_rad"};
+  static const std::vector<std::string> columns = {"t_s",
+                                                   "sim_time_s",
+                                                   "mode",
+                                                   "viewframe",
+                                                   "step",
+                                                   "matches",
+                                                   "k",
+                                                   "n",
+                                                   "delta_t",
+                                                   "delta_t_smoothed",
+                                                   "homing_azimuth_rad",
+                                                   "speed_scale",
+                                                   "drive_phase",
+                                                   "linear_mps",
+                                                   "angular_radps",
+                                                   "odom_x_m",
+                                                   "odom_y_m",
+                                                   "odom_yaw_rad",
+                                                   "truth_x_m",
+                                                   "truth_y_m",
+                                                   "truth_yaw_rad"};
   return columns;
 }
 
 json TraceRow(const TraceFrame& f, const engine::RepeatTelemetry& t) {
-  const auto pose = [](const std::optional<drivers::PlanarPose>& p, double drivers::PlanarPose::*m) {
+  const auto pose = [](const std::optional<drivers::PlanarPose>& p,
+                       double drivers::PlanarPose::*m) {
     return p ? json((*p).*m) : json(nullptr);
   };
-  return json::array({f.t_s,
-                      Optional(f.sim_time_s),
-                      std::string(engine::RepeatModeName(t.mode)),
-                      t.viewframe,
-                      t.step,
-                      t.matches,
-                      t.k,
-                      t.n,
-                      t.delta_t,
-                      t.delta_t_smoothed,
-                      t.has_direction ? json(t.homing_azimuth_rad) : json(nullptr),
-                      t.speed_scale,
-                      std::string(engine::DrivePhaseName(t.drive_phase)),
-                      t.command.linear_mps,
-                      t.command.angular_radps,
-                      pose(f.odometry, &drivers::PlanarPose::x_m),
-                      pose(f.odometry, &drivers::PlanarPose::y_m),
-                      pose(f.odometry, &drivers::PlanarPose::yaw_rad),
-                      pose(f.truth, &drivers::PlanarPose::x_m),
-                      pose(f.truth, &drivers::PlanarPose::y_m),
-                      pose(f.truth, &drivers::PlanarPose::yaw_rad)});
+  return json::array(
+      {f.t_s,
+       Optional(f.sim_time_s),
+       std::string(engine::RepeatModeName(t.mode)),
+       t.viewframe,
+       t.step,
+       t.matches,
+       t.k,
+       t.n,
+       t.delta_t,
+       t.delta_t_smoothed,
+       t.has_direction ? json(t.homing_azimuth_rad) : json(nullptr),
+       t.speed_scale,
+       std::string(engine::DrivePhaseName(t.drive_phase)),
+       t.command.linear_mps,
+       t.command.angular_radps,
+       pose(f.odometry, &drivers::PlanarPose::x_m),
+       pose(f.odometry, &drivers::PlanarPose::y_m),
+       pose(f.odometry, &drivers::PlanarPose::yaw_rad),
+       pose(f.truth, &drivers::PlanarPose::x_m),
+       pose(f.truth, &drivers::PlanarPose::y_m),
+       pose(f.truth, &drivers::PlanarPose::yaw_rad)});
 }
 
 std::string EncodeTrace(json rows) {
-  return json{{"format", kTraceFormat}, {"columns", TraceColumns()}, {"rows", std::move(rows)}}
+  return json{{"format", kTraceFormat},
+              {"columns", TraceColumns()},
+              {"rows", std::move(rows)}}
       .dump();
 }
 
 engine::Result<json> DecodeTrace(std::span<const uint8_t> bytes) {
   if (bytes.empty()) return json::array();
-  const json stored = json::parse(bytes.begin(), bytes.end(), nullptr, /*allow_exceptions=*/false);
+  const json stored = json::parse(bytes.begin(), bytes.end(), nullptr,
+                                  /*allow_exceptions=*/false);
   if (stored.is_discarded()) return Damaged("not JSON");
   json out = json::array();
   if (stored.is_array()) {  // the first format: positional rows
-    const std::vector<std::string> names(std::begin(kFormat1Columns), std::end(kFormat1Columns));
+    const std::vector<std::string> names(std::begin(kFormat1Columns),
+                                         std::end(kFormat1Columns));
     for (const json& row : stored) {
       if (!row.is_array()) return Damaged("a row is not an array");
       out.push_back(Reorder(names, row));
     }
     return out;
   }
-  if (!stored.is_object() || !stored.contains("format") || !stored["format"].is_number_integer()) {
+  if (!stored.is_object() || !stored.contains("format") ||
+      !stored["format"].is_number_integer()) {
     return Damaged("neither an array of rows nor an object with a format");
   }
   if (stored["format"].get<int64_t>() != kTraceFormat) {
-    return Damaged("format " + stored["format"].dump() + " is not one this build reads (" +
+    return Damaged("format " + stored["format"].dump() +
+                   " is not one this build reads (" +
                    std::to_string(kTraceFormat) + ")");
   }
-  if (!stored.contains("columns") || !stored["columns"].is_array() || !stored.contains("rows") ||
-      !stored["rows"].is_array()) {
+  if (!stored.contains("columns") || !stored["columns"].is_array() ||
+      !stored.contains("rows") || !stored["rows"].is_array()) {
     return Damaged("columns or rows missing");
   }
   std::vector<std::string> names;

@@ -9,12 +9,11 @@
 // odom_yaw_rad)]; DecodeTrace reads both.
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "drivers/base.h"
 #include "engine/common/result.h"
@@ -40,7 +39,8 @@ struct TraceFrame {
   std::optional<drivers::PlanarPose> odometry;
   std::optional<drivers::PlanarPose> truth;
 };
-nlohmann::json TraceRow(const TraceFrame& frame, const engine::RepeatTelemetry& t);
+nlohmann::json TraceRow(const TraceFrame& frame,
+                        const engine::RepeatTelemetry& t);
 
 // The stored text of `rows` (an array of TraceRow results).
 std::string EncodeTrace(nlohmann::json rows);

@@ -3,10 +3,9 @@
 // The JSON shapes the robot loop and the operations layer both put on the
 // stream (server/README.md, proto/schemas/stream-event.json), written once.
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 #include "drivers/base.h"
 

@@ -10,14 +10,16 @@ TelemetryHub::TelemetryHub(std::function<int64_t()> now_unix_ms)
     : now_unix_ms_(std::move(now_unix_ms)) {
   if (!now_unix_ms_) {
     now_unix_ms_ = [] {
-      return static_cast<int64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
-                                      std::chrono::system_clock::now().time_since_epoch())
-                                      .count());
+      return static_cast<int64_t>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(
+              std::chrono::system_clock::now().time_since_epoch())
+              .count());
     };
   }
 }
 
-void TelemetryHub::Subscribe(const std::shared_ptr<TelemetrySubscriber>& subscriber) {
+void TelemetryHub::Subscribe(
+    const std::shared_ptr<TelemetrySubscriber>& subscriber) {
   std::lock_guard<std::mutex> lock(mu_);
   subscribers_.push_back(subscriber);
 }
@@ -37,7 +39,8 @@ void TelemetryHub::Publish(std::shared_ptr<const StreamMessage> message) {
     const std::string rest = message->json.substr(1);
     message = std::make_shared<const StreamMessage>(StreamMessage{
         message->topic, "{\"stamp_unix_ms\":" + std::to_string(now_unix_ms_()) +
-                            (rest.empty() || rest.front() == '}' ? "" : ",") + rest});
+                            (rest.empty() || rest.front() == '}' ? "" : ",") +
+                            rest});
   }
   std::vector<std::shared_ptr<TelemetrySubscriber>> live;
   {
@@ -56,9 +59,9 @@ void TelemetryHub::Publish(std::shared_ptr<const StreamMessage> message) {
 
 size_t TelemetryHub::subscriber_count() const {
   std::lock_guard<std::mutex> lock(mu_);
-  return static_cast<size_t>(std::count_if(
-      subscribers_.begin(), subscribers_.end(),
-      [](const auto& weak) { return !weak.expired(); }));
+  return static_cast<size_t>(
+      std::count_if(subscribers_.begin(), subscribers_.end(),
+                    [](const auto& weak) { return !weak.expired(); }));
 }
 
 uint64_t TelemetryHub::published() const {

@@ -3,13 +3,12 @@
 // (an attacker's host name resolving to the robot). Each probe is sent as a
 // browser would send it, with its Origin, Sec-Fetch-Site and Host headers.
 
-#include <chrono>
-#include <thread>
-
-#include <nlohmann/json.hpp>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
 
 #include "tests/support/serve_fixture.h"
 #include "tests/support/websocket_client.h"
@@ -31,21 +30,27 @@ const char* const kBodylessControls[] = {
 class GuardTest : public ServeTest {
  protected:
   std::vector<std::string> ExtraFlags() const override {
-    return {"--allowed-origins", "https://app.foxglove.dev", "--allowed-hosts", "robot.local"};
+    return {"--allowed-origins", "https://app.foxglove.dev", "--allowed-hosts",
+            "robot.local"};
   }
 
-  std::string OwnHost() const { return std::string(kHost) + ":" + std::to_string(port_); }
+  std::string OwnHost() const {
+    return std::string(kHost) + ":" + std::to_string(port_);
+  }
 
   // One request with `host` as its Host header and `headers` as given.
-  HttpResponse Send(const std::string& method, const std::string& target, const std::string& host,
-                    std::vector<std::string> headers, const std::string& body = "") {
+  HttpResponse Send(const std::string& method, const std::string& target,
+                    const std::string& host, std::vector<std::string> headers,
+                    const std::string& body = "") {
     headers.push_back("Connection: close");
     if (!body.empty()) {
       headers.push_back("Content-Type: application/json");
       headers.push_back("Content-Length: " + std::to_string(body.size()));
     }
-    const std::string raw = FormatHttpRequest(method, target, host, headers, body);
-    return ParseHttpResponse(RawExchange(kHost, port_, raw, kReply)).value_or(HttpResponse{});
+    const std::string raw =
+        FormatHttpRequest(method, target, host, headers, body);
+    return ParseHttpResponse(RawExchange(kHost, port_, raw, kReply))
+        .value_or(HttpResponse{});
   }
   HttpResponse Post(const std::string& target, std::vector<std::string> headers,
                     const std::string& body = "") {
@@ -71,10 +76,12 @@ class GuardTest : public ServeTest {
   }
 
   // The answer to a WebSocket handshake on the stream with these headers.
-  HttpResponse Handshake(const std::string& host, std::vector<std::string> headers) {
+  HttpResponse Handshake(const std::string& host,
+                         std::vector<std::string> headers) {
     std::vector<std::string> all = WebSocketHandshakeHeaders();
     all.insert(all.end(), headers.begin(), headers.end());
-    const std::string raw = FormatHttpRequest("GET", "/api/v1/stream", host, all);
+    const std::string raw =
+        FormatHttpRequest("GET", "/api/v1/stream", host, all);
     // A refused handshake is answered and closed; an accepted one stays
     // open, so read only until the head has come.
     return ParseHttpResponse(RawExchange(kHost, port_, raw, milliseconds(1500)))
@@ -83,9 +90,11 @@ class GuardTest : public ServeTest {
 
   double Refusals(const std::string& reason) {
     const std::string text = Get("/metrics")->body;
-    const std::string series = "ltnav_http_guard_refusals_total{reason=\"" + reason + "\"} ";
+    const std::string series =
+        "ltnav_http_guard_refusals_total{reason=\"" + reason + "\"} ";
     const size_t at = text.find(series);
-    return at == std::string::npos ? -1 : std::stod(text.substr(at + series.size()));
+    return at == std::string::npos ? -1
+                                   : std::stod(text.substr(at + series.size()));
   }
 };
 
@@ -113,29 +122,37 @@ TEST_F(GuardTest, ANullOriginAndACrossSiteFetchAreForeign) {
   ASSERT_EQ(ModeBecomes("estopped"), "estopped");
 
   EXPECT_EQ(Post("/api/v1/estop/release", {"Origin: null"}).status, 403);
-  EXPECT_EQ(Post("/api/v1/estop/release", {"Sec-Fetch-Site: cross-site"}).status, 403);
-  EXPECT_EQ(Post("/api/v1/estop/release", {"Sec-Fetch-Site: same-site"}).status, 403);
+  EXPECT_EQ(
+      Post("/api/v1/estop/release", {"Sec-Fetch-Site: cross-site"}).status,
+      403);
+  EXPECT_EQ(Post("/api/v1/estop/release", {"Sec-Fetch-Site: same-site"}).status,
+            403);
   EXPECT_EQ(ModeAfterAWhile(), "estopped");
   // A same-origin fetch is the dashboard's own.
-  EXPECT_EQ(Post("/api/v1/estop/release", {"Sec-Fetch-Site: same-origin"}).status, 200);
+  EXPECT_EQ(
+      Post("/api/v1/estop/release", {"Sec-Fetch-Site: same-origin"}).status,
+      200);
   EXPECT_EQ(ModeBecomes("idle"), "idle");
 }
 
 TEST_F(GuardTest, EngagingTheEstopIsOpenToEveryOrigin) {
-  const HttpResponse r = Post("/api/v1/estop", {std::string("Origin: ") + kEvil});
+  const HttpResponse r =
+      Post("/api/v1/estop", {std::string("Origin: ") + kEvil});
 
   EXPECT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(ModeBecomes("estopped"), "estopped");
 }
 
 TEST_F(GuardTest, TheDashboardsOwnOriginAnAllowedOneAndScriptsPass) {
-  const std::vector<std::pair<std::string, std::vector<std::string>>> senders = {
-      {"own origin", {"Origin: http://" + OwnHost()}},
-      {"own origin, default-port form", {"Origin: HTTP://" + OwnHost()}},
-      {"allowed origin", {"Origin: https://app.foxglove.dev"}},
-      {"allowed origin with its default port", {"Origin: https://app.foxglove.dev:443"}},
-      {"a script (no Origin)", {}},
-  };
+  const std::vector<std::pair<std::string, std::vector<std::string>>> senders =
+      {
+          {"own origin", {"Origin: http://" + OwnHost()}},
+          {"own origin, default-port form", {"Origin: HTTP://" + OwnHost()}},
+          {"allowed origin", {"Origin: https://app.foxglove.dev"}},
+          {"allowed origin with its default port",
+           {"Origin: https://app.foxglove.dev:443"}},
+          {"a script (no Origin)", {}},
+      };
   for (const auto& [name, headers] : senders) {
     SCOPED_TRACE(name);
     ASSERT_EQ(Post("/api/v1/estop", {}).status, 200);
@@ -147,7 +164,8 @@ TEST_F(GuardTest, TheDashboardsOwnOriginAnAllowedOneAndScriptsPass) {
   // localhost is the robot's own name too.
   ASSERT_EQ(Post("/api/v1/estop", {}).status, 200);
   const std::string localhost = "localhost:" + std::to_string(port_);
-  EXPECT_EQ(Send("POST", "/api/v1/estop/release", localhost, {"Origin: http://" + localhost})
+  EXPECT_EQ(Send("POST", "/api/v1/estop/release", localhost,
+                 {"Origin: http://" + localhost})
                 .status,
             200);
 }
@@ -155,8 +173,9 @@ TEST_F(GuardTest, TheDashboardsOwnOriginAnAllowedOneAndScriptsPass) {
 TEST_F(GuardTest, AForeignHostNameIsMisdirectedForEveryRequestAndHandshake) {
   const std::string evil_host = "evil.example:" + std::to_string(port_);
 
-  const HttpResponse teleop = Send("POST", "/api/v1/teleop", evil_host, {},
-                                   R"({"linear_mps": 0.3, "angular_radps": 0.0})");
+  const HttpResponse teleop =
+      Send("POST", "/api/v1/teleop", evil_host, {},
+           R"({"linear_mps": 0.3, "angular_radps": 0.0})");
   EXPECT_EQ(teleop.status, 421) << teleop.body;
   EXPECT_EQ(ProblemType(teleop), "/problems/misdirected-host");
   EXPECT_EQ(Send("GET", "/api/v1/status", evil_host, {}).status, 421);
@@ -167,9 +186,10 @@ TEST_F(GuardTest, AForeignHostNameIsMisdirectedForEveryRequestAndHandshake) {
   EXPECT_DOUBLE_EQ(Status()["commanded"]["linear_mps"].get<double>(), 0.0);
 
   // IP literals, localhost and allowed_hosts names are the robot's own.
-  for (const std::string& host : {OwnHost(), "[::1]:" + std::to_string(port_),
-                                  "localhost:" + std::to_string(port_),
-                                  "ROBOT.local:" + std::to_string(port_), std::string("robot.local")}) {
+  for (const std::string& host :
+       {OwnHost(), "[::1]:" + std::to_string(port_),
+        "localhost:" + std::to_string(port_),
+        "ROBOT.local:" + std::to_string(port_), std::string("robot.local")}) {
     SCOPED_TRACE(host);
     EXPECT_EQ(Send("GET", "/api/v1/status", host, {}).status, 200);
   }
@@ -177,11 +197,14 @@ TEST_F(GuardTest, AForeignHostNameIsMisdirectedForEveryRequestAndHandshake) {
 
 TEST_F(GuardTest, TheStreamTakesItsOwnAndAllowedOriginsOnly) {
   EXPECT_EQ(Handshake(OwnHost(), {"Origin: http://" + OwnHost()}).status, 101);
-  EXPECT_EQ(Handshake(OwnHost(), {"Origin: https://app.foxglove.dev"}).status, 101);
-  EXPECT_EQ(Handshake(OwnHost(), {std::string("Origin: ") + kEvil}).status, 403);
+  EXPECT_EQ(Handshake(OwnHost(), {"Origin: https://app.foxglove.dev"}).status,
+            101);
+  EXPECT_EQ(Handshake(OwnHost(), {std::string("Origin: ") + kEvil}).status,
+            403);
   EXPECT_EQ(Handshake(OwnHost(), {"Origin: null"}).status, 403);
   // Forwarding headers from a proxy that is not trusted change nothing.
-  EXPECT_EQ(Handshake("robot.local", {"Origin: https://robot.local", "X-Forwarded-Proto: https"})
+  EXPECT_EQ(Handshake("robot.local", {"Origin: https://robot.local",
+                                      "X-Forwarded-Proto: https"})
                 .status,
             403);
 }
@@ -200,30 +223,35 @@ TEST_F(GuardTest, RefusalsAreCountedInMetricsByReason) {
   EXPECT_EQ(Refusals("origin"), origin_before + 2);
 }
 
-// Behind a TLS proxy on this machine: the browser's origin is https://robot.example.
+// Behind a TLS proxy on this machine: the browser's origin is
+// https://robot.example.
 class ProxiedGuardTest : public GuardTest {
  protected:
   std::vector<std::string> ExtraFlags() const override {
-    return {"--trusted-proxies", "127.0.0.1", "--allowed-hosts", "robot.example"};
+    return {"--trusted-proxies", "127.0.0.1", "--allowed-hosts",
+            "robot.example"};
   }
 };
 
 TEST_F(ProxiedGuardTest, ATrustedProxysSchemeMakesTheHttpsOriginTheServersOwn) {
-  EXPECT_EQ(Handshake("robot.example", {"Origin: https://robot.example", "X-Forwarded-Proto: https"})
+  EXPECT_EQ(Handshake("robot.example", {"Origin: https://robot.example",
+                                        "X-Forwarded-Proto: https"})
                 .status,
             101);
-  EXPECT_EQ(Handshake("127.0.0.1:8080",
-                      {"Origin: https://robot.example",
-                       "Forwarded: for=192.0.2.7;proto=https;host=robot.example"})
-                .status,
-            101);
+  EXPECT_EQ(
+      Handshake("127.0.0.1:8080",
+                {"Origin: https://robot.example",
+                 "Forwarded: for=192.0.2.7;proto=https;host=robot.example"})
+          .status,
+      101);
   ASSERT_EQ(Post("/api/v1/estop", {}).status, 200);
   EXPECT_EQ(Send("POST", "/api/v1/estop/release", "robot.example",
                  {"Origin: https://robot.example", "X-Forwarded-Proto: https"})
                 .status,
             200);
   // The proxy says http: an https origin is then a different one.
-  EXPECT_EQ(Handshake("robot.example", {"Origin: https://robot.example", "X-Forwarded-Proto: http"})
+  EXPECT_EQ(Handshake("robot.example", {"Origin: https://robot.example",
+                                        "X-Forwarded-Proto: http"})
                 .status,
             403);
   EXPECT_EQ(Handshake("robot.example", {std::string("Origin: ") + kEvil,
@@ -239,8 +267,11 @@ class PublicOriginGuardTest : public GuardTest {
   }
 };
 
-TEST_F(PublicOriginGuardTest, ThePublicOriginIsTheServersOwnAndItsHostIsAllowed) {
-  EXPECT_EQ(Handshake("robot.example", {"Origin: https://robot.example"}).status, 101);
+TEST_F(PublicOriginGuardTest,
+       ThePublicOriginIsTheServersOwnAndItsHostIsAllowed) {
+  EXPECT_EQ(
+      Handshake("robot.example", {"Origin: https://robot.example"}).status,
+      101);
   ASSERT_EQ(Post("/api/v1/estop", {}).status, 200);
   EXPECT_EQ(Send("POST", "/api/v1/estop/release", "robot.example",
                  {"Origin: https://robot.example"})

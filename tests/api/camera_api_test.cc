@@ -4,22 +4,20 @@
 // says which (camera.panorama).
 
 #include <arpa/inet.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "drivers/render/sim_renderer.h"
 #include "drivers/sim/world.h"
@@ -45,7 +43,8 @@ std::optional<JpegSize> JpegFrameSize(const std::string& bytes) {
     const int marker = u8(i + 1);
     const size_t length = (u8(i + 2) << 8) | u8(i + 3);
     if (marker >= 0xC0 && marker <= 0xC3) {
-      return JpegSize{(u8(i + 7) << 8) | u8(i + 8), (u8(i + 5) << 8) | u8(i + 6)};
+      return JpegSize{(u8(i + 7) << 8) | u8(i + 8),
+                      (u8(i + 5) << 8) | u8(i + 6)};
     }
     i += 2 + length;
   }
@@ -58,18 +57,23 @@ using CameraApiTest = ServeTest;
 
 // GET /api/v1/status answers camera.panorama true, in its schema.
 void ExpectStatusHasPanorama(int port) {
-  const std::optional<HttpResponse> r = HttpRequest(kHost, port, "GET", "/api/v1/status");
+  const std::optional<HttpResponse> r =
+      HttpRequest(kHost, port, "GET", "/api/v1/status");
   ASSERT_TRUE(r.has_value());
   ASSERT_EQ(r->status, 200) << r->body;
   const json body = json::parse(r->body);
   EXPECT_EQ(body["camera"], json({{"panorama", true}}));
-  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")), ::testing::IsEmpty());
+  EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("status.json")),
+              ::testing::IsEmpty());
 }
 
 // A 720 × 172 JPEG (the panorama core at 0.5°/px), never cached.
 void ExpectPanoramaJpeg(const HttpResponse& r) {
-  EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "", "image/jpeg");
-  EXPECT_EQ(r.headers.count("cache-control") ? r.headers.at("cache-control") : "", "no-store");
+  EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "",
+            "image/jpeg");
+  EXPECT_EQ(
+      r.headers.count("cache-control") ? r.headers.at("cache-control") : "",
+      "no-store");
   const std::optional<JpegSize> size = JpegFrameSize(r.body);
   ASSERT_TRUE(size.has_value()) << "not a JPEG: " << r.body.size() << " bytes";
   EXPECT_EQ(size->width, 720);
@@ -79,7 +83,8 @@ void ExpectPanoramaJpeg(const HttpResponse& r) {
 // The panorama once the first camera frame has come (a 503 until then).
 std::optional<HttpResponse> AwaitPanorama(int port) {
   std::optional<HttpResponse> r;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(10);
   do {
     r = HttpRequest(kHost, port, "GET", "/api/v1/camera/panorama");
     if (!r || r->status != 503) break;
@@ -91,7 +96,8 @@ std::optional<HttpResponse> AwaitPanorama(int port) {
 TEST_F(CameraApiTest, PanoramaIsAJpegOfTheUnwarpersSize) {
   // The first camera frame gives the true pose; until then a 503.
   std::optional<HttpResponse> r;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(10);
   do {
     r = Get("/api/v1/camera/panorama");
     ASSERT_TRUE(r.has_value());
@@ -103,7 +109,9 @@ TEST_F(CameraApiTest, PanoramaIsAJpegOfTheUnwarpersSize) {
   ExpectPanoramaJpeg(*r);
 }
 
-TEST_F(CameraApiTest, StatusSaysTheSimulatorHasAPanorama) { ExpectStatusHasPanorama(port_); }
+TEST_F(CameraApiTest, StatusSaysTheSimulatorHasAPanorama) {
+  ExpectStatusHasPanorama(port_);
+}
 
 // A loopback UDP socket for `--base udp:...` to stream its commands to.
 class UdpSink {
@@ -121,7 +129,9 @@ class UdpSink {
   ~UdpSink() { close(fd_); }
   UdpSink(const UdpSink&) = delete;
   UdpSink& operator=(const UdpSink&) = delete;
-  std::string BaseSpec() const { return "udp:127.0.0.1:" + std::to_string(port_); }
+  std::string BaseSpec() const {
+    return "udp:127.0.0.1:" + std::to_string(port_);
+  }
   int port() const { return port_; }
 
  private:
@@ -135,14 +145,17 @@ class UdpSink {
 class ReplayCameraApiTest : public ServeTest {
  protected:
   std::vector<std::string> ExtraFlags() const override {
-    return {"--base", udp_.BaseSpec(), "--camera", "replay:" + dir_.File("frames")};
+    return {"--base", udp_.BaseSpec(), "--camera",
+            "replay:" + dir_.File("frames")};
   }
 
   void SetUp() override {
     ASSERT_GT(udp_.port(), 0);
-    const std::string worlds = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+    const std::string worlds =
+        std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
     const drivers::sim::World world =
-        drivers::sim::LoadWorldFile(drivers::sim::FindWorldFile("indoor-lab", {worlds}).value())
+        drivers::sim::LoadWorldFile(
+            drivers::sim::FindWorldFile("indoor-lab", {worlds}).value())
             .value();
     const drivers::SimRenderer renderer =
         drivers::SimRenderer::Create(world, drivers::sim::OmniCameraOptions{},
@@ -152,7 +165,8 @@ class ReplayCameraApiTest : public ServeTest {
     for (int i = 0; i < 3; ++i) {
       cv::Mat ring;
       renderer.RenderRing({2.0 + 0.1 * i, 1.5, 0.7}, 0.0, ring);
-      ASSERT_TRUE(cv::imwrite(dir_.File("frames/" + std::to_string(i) + ".png"), ring));
+      ASSERT_TRUE(
+          cv::imwrite(dir_.File("frames/" + std::to_string(i) + ".png"), ring));
     }
     ServeTest::SetUp();
   }
@@ -164,11 +178,14 @@ TEST_F(ReplayCameraApiTest, PanoramaIsTheVisionPipelinesLastFrame) {
   std::optional<HttpResponse> r = AwaitPanorama(port_);
 
   ASSERT_TRUE(r.has_value());
-  ASSERT_EQ(r->status, 200) << r->body << "\nstderr:\n" << ReadFile(dir_.File("stderr.log"));
+  ASSERT_EQ(r->status, 200) << r->body << "\nstderr:\n"
+                            << ReadFile(dir_.File("stderr.log"));
   ExpectPanoramaJpeg(*r);
 }
 
-TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) { ExpectStatusHasPanorama(port_); }
+TEST_F(ReplayCameraApiTest, StatusSaysThereIsAPanorama) {
+  ExpectStatusHasPanorama(port_);
+}
 
 // A hardware base with camera none: no robot loop, which health says, so
 // status itself is a 503 and so is the panorama.
@@ -187,7 +204,8 @@ TEST_F(NoCameraApiTest, PanoramaAndStatusAre503Problems) {
   ASSERT_TRUE(panorama.has_value());
   EXPECT_EQ(panorama->status, 503);
   EXPECT_EQ(panorama->headers["content-type"], "application/problem+json");
-  EXPECT_THAT(ValidateAgainstSchema(json::parse(panorama->body), LoadSchema("problem.json")),
+  EXPECT_THAT(ValidateAgainstSchema(json::parse(panorama->body),
+                                    LoadSchema("problem.json")),
               ::testing::IsEmpty());
   ASSERT_TRUE(status.has_value());
   EXPECT_EQ(status->status, 503);
@@ -201,7 +219,8 @@ TEST_F(NoCameraApiTest, PanoramaAndStatusAre503Problems) {
   EXPECT_EQ(h["status"], "failing");
   ASSERT_EQ(h["reasons"].size(), 1u) << health->body;
   EXPECT_EQ(h["reasons"][0]["code"], "base_never_connected");
-  EXPECT_THAT(ValidateAgainstSchema(h, LoadSchema("health.json")), ::testing::IsEmpty());
+  EXPECT_THAT(ValidateAgainstSchema(h, LoadSchema("health.json")),
+              ::testing::IsEmpty());
 }
 
 }  // namespace

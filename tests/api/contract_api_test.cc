@@ -2,13 +2,13 @@
 // registered (its route table, logged at debug level when it listens) are
 // exactly the paths and methods of proto/openapi.yaml, both ways.
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <regex>
 #include <set>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/support/serve_fixture.h"
 
@@ -21,7 +21,8 @@ using Route = std::pair<std::string, std::string>;  // method, path pattern
 std::set<Route> LoggedRoutes(const std::string& log) {
   std::set<Route> routes;
   const std::regex line(R"(http: route ([A-Z]+) (/\S*))");
-  for (std::sregex_iterator it(log.begin(), log.end(), line), end; it != end; ++it) {
+  for (std::sregex_iterator it(log.begin(), log.end(), line), end; it != end;
+       ++it) {
     routes.insert({(*it)[1].str(), (*it)[2].str()});
   }
   return routes;
@@ -34,7 +35,8 @@ std::set<Route> OpenApiRoutes(const std::string& file) {
   std::ifstream in(file);
   std::set<Route> routes;
   const std::regex path_line(R"(^  (/\S*):\s*$)");
-  const std::regex op_line(R"(^    (get|put|post|patch|delete|head|options):\s*$)");
+  const std::regex op_line(
+      R"(^    (get|put|post|patch|delete|head|options):\s*$)");
   std::string line, path;
   bool in_paths = false;
   while (std::getline(in, line)) {
@@ -45,9 +47,11 @@ std::set<Route> OpenApiRoutes(const std::string& file) {
       in_paths = false;
     } else if (in_paths && std::regex_match(line, m, path_line)) {
       path = m[1].str();
-    } else if (in_paths && !path.empty() && std::regex_match(line, m, op_line)) {
+    } else if (in_paths && !path.empty() &&
+               std::regex_match(line, m, op_line)) {
       std::string method = m[1].str();
-      for (char& c : method) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      for (char& c : method)
+        c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
       routes.insert({method, path});
     }
   }
@@ -56,20 +60,25 @@ std::set<Route> OpenApiRoutes(const std::string& file) {
 
 std::string Join(const std::set<Route>& routes) {
   std::string out;
-  for (const auto& [method, path] : routes) out += "  " + method + " " + path + "\n";
+  for (const auto& [method, path] : routes)
+    out += "  " + method + " " + path + "\n";
   return out;
 }
 
 class ContractApiTest : public ServeTest {};
 
 TEST_F(ContractApiTest, RouteTableAndOpenApiListTheSamePaths) {
-  // The listening line comes after the route lines; the log is flushed per line.
-  const std::set<Route> served = LoggedRoutes(ReadFile(dir_.File("stderr.log")));
+  // The listening line comes after the route lines; the log is flushed per
+  // line.
+  const std::set<Route> served =
+      LoggedRoutes(ReadFile(dir_.File("stderr.log")));
   const std::set<Route> documented =
       OpenApiRoutes(std::string(LTNAV_SOURCE_DIR) + "/proto/openapi.yaml");
-  ASSERT_GE(served.size(), 30u) << "too few route lines in the server's debug log:\n"
-                                << ReadFile(dir_.File("stderr.log"));
-  ASSERT_GE(documented.size(), 30u) << "too few operations parsed from openapi.yaml";
+  ASSERT_GE(served.size(), 30u)
+      << "too few route lines in the server's debug log:\n"
+      << ReadFile(dir_.File("stderr.log"));
+  ASSERT_GE(documented.size(), 30u)
+      << "too few operations parsed from openapi.yaml";
 
   std::set<Route> undocumented, unserved;
   for (const Route& r : served) {
@@ -78,9 +87,10 @@ TEST_F(ContractApiTest, RouteTableAndOpenApiListTheSamePaths) {
   for (const Route& r : documented) {
     if (!served.count(r)) unserved.insert(r);
   }
-  EXPECT_TRUE(undocumented.empty())
-      << "served but not in proto/openapi.yaml:\n" << Join(undocumented);
-  EXPECT_TRUE(unserved.empty()) << "in proto/openapi.yaml but not served:\n" << Join(unserved);
+  EXPECT_TRUE(undocumented.empty()) << "served but not in proto/openapi.yaml:\n"
+                                    << Join(undocumented);
+  EXPECT_TRUE(unserved.empty()) << "in proto/openapi.yaml but not served:\n"
+                                << Join(unserved);
 }
 
 }  // namespace

@@ -26,12 +26,15 @@ namespace {
 using nlohmann::json;
 using ::testing::IsEmpty;
 
-std::vector<uint8_t> Bytes(const std::string& text) { return {text.begin(), text.end()}; }
+std::vector<uint8_t> Bytes(const std::string& text) {
+  return {text.begin(), text.end()};
+}
 
 // PNG's IHDR width and height (big-endian at bytes 16..23); 0, 0 when the
 // bytes are not a PNG.
 std::pair<uint32_t, uint32_t> PngSize(const std::string& png) {
-  if (png.size() < 24 || png.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) return {0, 0};
+  if (png.size() < 24 || png.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0)
+    return {0, 0};
   const auto u32 = [&](size_t at) {
     return (uint32_t{static_cast<uint8_t>(png[at])} << 24) |
            (uint32_t{static_cast<uint8_t>(png[at + 1])} << 16) |
@@ -119,7 +122,8 @@ class DataApiTest : public LibraryServeTest {
                      .value();
   }
 
-  std::string TracePath(int64_t route, int64_t run, const std::string& query = "") {
+  std::string TracePath(int64_t route, int64_t run,
+                        const std::string& query = "") {
     return RoutePath(route, "/runs/" + std::to_string(run) + "/trace" + query);
   }
 
@@ -142,7 +146,8 @@ TEST_F(DataApiTest, ATraceComesAsJsonWithEveryColumn) {
   EXPECT_EQ(s["k"], 3);
   EXPECT_DOUBLE_EQ(s["delta_t"].get<double>(), 0.4);
   EXPECT_DOUBLE_EQ(s["homing_azimuth_rad"].get<double>(), 0.25);
-  EXPECT_TRUE(trace["samples"][5]["homing_azimuth_rad"].is_null());  // no direction
+  EXPECT_TRUE(
+      trace["samples"][5]["homing_azimuth_rad"].is_null());  // no direction
   EXPECT_DOUBLE_EQ(s["odom_y_m"].get<double>(), 6.0);
   EXPECT_DOUBLE_EQ(s["truth_x_m"].get<double>(), 1.0);
   EXPECT_EQ(trace["columns"], json(server::runtime::TraceColumns()));
@@ -161,12 +166,16 @@ TEST_F(DataApiTest, ATraceComesAsCsvWithAHeaderRow) {
   while (std::getline(lines, line)) rows.push_back(line);
   ASSERT_EQ(rows.size(), 10u);
   // Fields: t_s, sim_time_s, mode, viewframe, ... ; no direction: empty.
-  EXPECT_EQ(rows[4].rfind("0.8,100.8,following,2,2,54,3,40,", 0), 0u) << rows[4];
+  EXPECT_EQ(rows[4].rfind("0.8,100.8,following,2,2,54,3,40,", 0), 0u)
+      << rows[4];
   EXPECT_NE(rows[5].find(",,"), std::string::npos) << rows[5];
-  const size_t columns = static_cast<size_t>(std::count(header.begin(), header.end(), ',')) + 1;
+  const size_t columns =
+      static_cast<size_t>(std::count(header.begin(), header.end(), ',')) + 1;
   EXPECT_EQ(columns, server::runtime::TraceColumns().size());
   for (const std::string& row : rows) {
-    EXPECT_EQ(static_cast<size_t>(std::count(row.begin(), row.end(), ',')) + 1, columns) << row;
+    EXPECT_EQ(static_cast<size_t>(std::count(row.begin(), row.end(), ',')) + 1,
+              columns)
+        << row;
   }
 }
 
@@ -182,7 +191,8 @@ TEST_F(DataApiTest, ATraceOfTheOlderFormatFillsWhatItHas) {
   EXPECT_DOUBLE_EQ(first["odom_yaw_rad"].get<double>(), 0.5);
   EXPECT_TRUE(first["mode"].is_null());
   EXPECT_TRUE(first["sim_time_s"].is_null());
-  EXPECT_TRUE(trace["samples"][1]["odom_x_m"].is_null());  // logged without odometry
+  EXPECT_TRUE(
+      trace["samples"][1]["odom_x_m"].is_null());  // logged without odometry
 }
 
 TEST_F(DataApiTest, BadTraceRequestsAreProblems) {
@@ -208,7 +218,8 @@ TEST_F(DataApiTest, GeometryHasEveryViewframePositionAndThePath) {
   EXPECT_EQ(g["viewframe_count"], 6);
   EXPECT_EQ(g["positioned_viewframes"], 6);
   ASSERT_EQ(g["path_m"].size(), 6u);
-  EXPECT_DOUBLE_EQ(g["path_m"][5][0].get<double>(), 2.5);  // 0.5 m apart along x
+  EXPECT_DOUBLE_EQ(g["path_m"][5][0].get<double>(),
+                   2.5);  // 0.5 m apart along x
   EXPECT_DOUBLE_EQ(g["viewframes"][3]["position_m"][0].get<double>(), 1.5);
 
   const HttpResponse geo =
@@ -264,7 +275,8 @@ TEST_F(DataApiTest, ThePlotIsAPngOfTheAskedSize) {
   EXPECT_NE(bare.body, plot.body);
   EXPECT_EQ(PngSize(Send("GET", RoutePath(route_, "/plot.png")).body),
             (std::pair<uint32_t, uint32_t>{1200, 900}));
-  for (const char* bad : {"runs=21", "runs=-1", "width_px=100", "height_px=5000", "runs=x"}) {
+  for (const char* bad :
+       {"runs=21", "runs=-1", "width_px=100", "height_px=5000", "runs=x"}) {
     const std::string query(bad);
     std::string pointer = query.substr(0, query.find('='));
     pointer.insert(pointer.begin(), '/');

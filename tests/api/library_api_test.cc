@@ -89,7 +89,8 @@ TEST_F(LibraryApiTest, WorkspacesAreListedAndCreated) {
   const HttpResponse taken =
       Send("POST", "/api/v1/workspaces", R"({"name": "charger"})", kJson);
   ExpectProblem(taken, 409);
-  EXPECT_EQ(json::parse(taken.body)["type"], "/problems/name-taken") << taken.body;
+  EXPECT_EQ(json::parse(taken.body)["type"], "/problems/name-taken")
+      << taken.body;
 }
 
 TEST_F(LibraryApiTest, RoutesAreListedWithStatisticsAndRenamed) {
@@ -209,8 +210,8 @@ TEST_F(LibraryApiTest, PruneDryRunThenRealThenRestore) {
   const json pruned = Valid(stored, 201, "prune-result.json");
   EXPECT_EQ(stored.headers.at("location"), RoutePath(route_a_, "/versions/2"));
   EXPECT_EQ(stored.headers.at("etag"), "\"2\"");
-  const json version2 =
-      Valid(Send("GET", stored.headers.at("location")), 200, "route-version.json");
+  const json version2 = Valid(Send("GET", stored.headers.at("location")), 200,
+                              "route-version.json");
   EXPECT_EQ(version2["version"], 2);
   EXPECT_TRUE(version2["current"].get<bool>());
 
@@ -308,18 +309,22 @@ TEST_F(LibraryApiTest, IfMatchRefusesChangesToAVersionSomeoneElseChanged) {
   ASSERT_EQ(got.headers.at("etag"), "\"1\"");
   auto send_if = [&](const std::string& method, const std::string& suffix,
                      const std::string& body, const std::string& tag) {
-    std::vector<std::string> headers = {"Connection: close", "If-Match: " + tag,
-                                        "Content-Length: " + std::to_string(body.size())};
+    std::vector<std::string> headers = {
+        "Connection: close", "If-Match: " + tag,
+        "Content-Length: " + std::to_string(body.size())};
     if (!body.empty()) headers.push_back(std::string("Content-Type: ") + kJson);
-    std::optional<HttpResponse> r = ParseHttpResponse(RawExchange(
-        kHost, port_, FormatHttpRequest(method, RoutePath(route_a_, suffix), kHost, headers, body),
-        std::chrono::seconds(10)));
+    std::optional<HttpResponse> r = ParseHttpResponse(
+        RawExchange(kHost, port_,
+                    FormatHttpRequest(method, RoutePath(route_a_, suffix),
+                                      kHost, headers, body),
+                    std::chrono::seconds(10)));
     EXPECT_TRUE(r.has_value());
     return r.value_or(HttpResponse{});
   };
   auto expect_stale = [&](const HttpResponse& r) {
     ExpectProblem(r, 412);
-    EXPECT_EQ(json::parse(r.body)["type"], "/problems/precondition-failed") << r.body;
+    EXPECT_EQ(json::parse(r.body)["type"], "/problems/precondition-failed")
+        << r.body;
   };
   // Operator A prunes, matching the version both saw.
   const HttpResponse a = send_if("POST", "/prune", R"({"levels": 1})", "\"1\"");
@@ -327,7 +332,8 @@ TEST_F(LibraryApiTest, IfMatchRefusesChangesToAVersionSomeoneElseChanged) {
   EXPECT_EQ(a.headers.at("etag"), "\"2\"");
   // Operator B, still at version 1: every change is refused.
   expect_stale(send_if("POST", "/prune", R"({"levels": 1})", "\"1\""));
-  expect_stale(send_if("POST", "/prune", R"({"levels": 1, "dry_run": true})", "\"1\""));
+  expect_stale(
+      send_if("POST", "/prune", R"({"levels": 1, "dry_run": true})", "\"1\""));
   expect_stale(send_if("PATCH", "", R"({"name": "b's name"})", "\"1\""));
   expect_stale(send_if("POST", "/versions/1/restore", "", "\"1\""));
   expect_stale(send_if("DELETE", "", "", "\"1\""));
@@ -336,7 +342,8 @@ TEST_F(LibraryApiTest, IfMatchRefusesChangesToAVersionSomeoneElseChanged) {
   EXPECT_EQ(after["current_version"], 2);
   EXPECT_EQ(after["name"], "dock to cell");
   // The current tag (in a list, or "*") passes.
-  const HttpResponse renamed = send_if("PATCH", "", R"({"name": "b's name"})", "\"7\", \"2\"");
+  const HttpResponse renamed =
+      send_if("PATCH", "", R"({"name": "b's name"})", "\"7\", \"2\"");
   EXPECT_EQ(Valid(renamed, 200, "route.json")["name"], "b's name");
   EXPECT_EQ(renamed.headers.at("etag"), "\"2\"");  // a rename keeps the version
   const HttpResponse restored = send_if("POST", "/versions/1/restore", "", "*");
@@ -355,24 +362,30 @@ TEST_F(LibraryApiTest, ListsComeInPagesWithANextLink) {
             "<" + page1["next"].get<std::string>() + ">; rel=\"next\"");
   // A route added between the pages comes last, never twice.
   const HttpResponse third =
-      Send("POST", "/api/v1/routes/import", Send("GET", RoutePath(route_b_, "/export")).body,
-           kOctets);
+      Send("POST", "/api/v1/routes/import",
+           Send("GET", RoutePath(route_b_, "/export")).body, kOctets);
   ASSERT_EQ(third.status, 201) << third.body;
-  const json page2 = Valid(Send("GET", page1["next"].get<std::string>()), 200, "routes.json");
+  const json page2 =
+      Valid(Send("GET", page1["next"].get<std::string>()), 200, "routes.json");
   ASSERT_EQ(page2["routes"].size(), 1u);
   EXPECT_EQ(page2["routes"][0]["id"], route_b_);
-  const json page3 = Valid(Send("GET", page2["next"].get<std::string>()), 200, "routes.json");
+  const json page3 =
+      Valid(Send("GET", page2["next"].get<std::string>()), 200, "routes.json");
   ASSERT_EQ(page3["routes"].size(), 1u);
   EXPECT_TRUE(page3["next"].is_null());
-  EXPECT_EQ(Valid(Send("GET", "/api/v1/routes"), 200, "routes.json")["routes"].size(), 3u);
+  EXPECT_EQ(
+      Valid(Send("GET", "/api/v1/routes"), 200, "routes.json")["routes"].size(),
+      3u);
 
-  const json runs = Valid(Send("GET", RoutePath(route_a_, "/runs?limit=1")), 200,
-                          "route-runs.json");
+  const json runs = Valid(Send("GET", RoutePath(route_a_, "/runs?limit=1")),
+                          200, "route-runs.json");
   EXPECT_EQ(runs["runs"].size(), 1u);
   EXPECT_TRUE(runs["next"].is_null());  // one run: one page
   for (const char* bad : {"limit=0", "limit=1001", "limit=x", "limit=-1"}) {
-    ExpectProblem(Send("GET", std::string("/api/v1/routes?") + bad), 400, "/limit");
-    ExpectProblem(Send("GET", RoutePath(route_a_, std::string("/runs?") + bad)), 400, "/limit");
+    ExpectProblem(Send("GET", std::string("/api/v1/routes?") + bad), 400,
+                  "/limit");
+    ExpectProblem(Send("GET", RoutePath(route_a_, std::string("/runs?") + bad)),
+                  400, "/limit");
   }
   ExpectProblem(Send("GET", "/api/v1/routes?cursor=after-x"), 400, "/cursor");
 }
@@ -665,7 +678,8 @@ TEST(LibraryRoutesInUse, PruneRestoreAndDeleteOfARouteInUseAre409) {
     EXPECT_EQ(r->status, 409) << r->body;
     EXPECT_EQ(r->content_type, "application/problem+json");
     EXPECT_NE(r->body.find("repeat"), std::string::npos) << r->body;
-    EXPECT_EQ(json::parse(r->body)["type"], "/problems/route-in-use") << r->body;
+    EXPECT_EQ(json::parse(r->body)["type"], "/problems/route-in-use")
+        << r->body;
     EXPECT_THAT(
         ValidateAgainstSchema(json::parse(r->body), LoadSchema("problem.json")),
         IsEmpty());

@@ -4,6 +4,8 @@
 // than real time (--sim-speed 4) so the day takes seconds, not minutes.
 // Every body is checked against its schema in proto/schemas.
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 
@@ -12,13 +14,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
-
-#include <nlohmann/json.hpp>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
@@ -86,11 +84,13 @@ class StreamRecorder {
 
 class OpsApiTest : public ServeTest {
  protected:
-  std::vector<std::string> ExtraFlags() const override { return {"--sim-speed", "4"}; }
+  std::vector<std::string> ExtraFlags() const override {
+    return {"--sim-speed", "4"};
+  }
 
   HttpResponse Post(const std::string& target, const json& body) {
-    std::optional<HttpResponse> r =
-        HttpRequest(kHost, port_, "POST", target, body.dump(), "application/json");
+    std::optional<HttpResponse> r = HttpRequest(
+        kHost, port_, "POST", target, body.dump(), "application/json");
     EXPECT_TRUE(r.has_value()) << target;
     return r.value_or(HttpResponse{});
   }
@@ -106,32 +106,40 @@ class OpsApiTest : public ServeTest {
   }
   json GetJson(const std::string& target) {
     std::optional<HttpResponse> r = Get(target);
-    EXPECT_TRUE(r.has_value() && r->status == 200) << target << ": " << (r ? r->body : "");
+    EXPECT_TRUE(r.has_value() && r->status == 200)
+        << target << ": " << (r ? r->body : "");
     return r ? json::parse(r->body, nullptr, false) : json();
   }
-  static json Body(const HttpResponse& r) { return json::parse(r.body, nullptr, false); }
+  static json Body(const HttpResponse& r) {
+    return json::parse(r.body, nullptr, false);
+  }
 
   // An operation body: valid against operation.json.
   static json Operation(const HttpResponse& r, int status) {
     EXPECT_EQ(r.status, status) << r.body;
     const json body = Body(r);
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("operation.json")), IsEmpty());
+    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("operation.json")),
+                IsEmpty());
     return body;
   }
   // A problem of `status` (and, when given, naming `pointer`).
-  static void ExpectProblem(const HttpResponse& r, int status, const std::string& pointer = "") {
+  static void ExpectProblem(const HttpResponse& r, int status,
+                            const std::string& pointer = "") {
     EXPECT_EQ(r.status, status) << r.body;
-    EXPECT_EQ(r.headers.count("content-type") ? r.headers.at("content-type") : "",
-              "application/problem+json");
+    EXPECT_EQ(
+        r.headers.count("content-type") ? r.headers.at("content-type") : "",
+        "application/problem+json");
     const json body = Body(r);
-    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")), IsEmpty());
+    EXPECT_THAT(ValidateAgainstSchema(body, LoadSchema("problem.json")),
+                IsEmpty());
     if (!pointer.empty()) {
       ASSERT_TRUE(body.contains("errors")) << r.body;
       EXPECT_EQ(body["errors"][0]["pointer"], "#" + pointer) << r.body;
     }
   }
   // A 409 (or another status) whose problem type is "/problems/<type>".
-  static void ExpectConflict(const HttpResponse& r, const std::string& type, int status = 409) {
+  static void ExpectConflict(const HttpResponse& r, const std::string& type,
+                             int status = 409) {
     ExpectProblem(r, status);
     EXPECT_EQ(Body(r).value("type", ""), "/problems/" + type) << r.body;
   }
@@ -154,7 +162,8 @@ class OpsApiTest : public ServeTest {
     while (Distance(Status()["truth"], start) < distance_m &&
            std::chrono::steady_clock::now() < end) {
       const HttpResponse r =
-          Post("/api/v1/teleop", {{"linear_mps", kTeachSpeedMps}, {"angular_radps", 0.0}});
+          Post("/api/v1/teleop",
+               {{"linear_mps", kTeachSpeedMps}, {"angular_radps", 0.0}});
       ASSERT_EQ(r.status, 200) << r.body;
       std::this_thread::sleep_for(milliseconds(100));
     }
@@ -165,15 +174,17 @@ class OpsApiTest : public ServeTest {
   }
 
   // Teaches a straight route between two workspaces; returns the route id.
-  int64_t Teach(const std::string& name, int64_t from, int64_t to, double distance_m) {
-    const HttpResponse started =
-        Post("/api/v1/teach", {{"name", name}, {"from_workspace_id", from},
-                               {"to_workspace_id", to}});
+  int64_t Teach(const std::string& name, int64_t from, int64_t to,
+                double distance_m) {
+    const HttpResponse started = Post(
+        "/api/v1/teach",
+        {{"name", name}, {"from_workspace_id", from}, {"to_workspace_id", to}});
     const json op = Operation(started, 202);
     EXPECT_EQ(op["kind"], "teach");
     EXPECT_EQ(op["state"], "running");
-    EXPECT_EQ(started.headers.count("location") ? started.headers.at("location") : "",
-              "/api/v1/operations/" + std::to_string(op["id"].get<int64_t>()));
+    EXPECT_EQ(
+        started.headers.count("location") ? started.headers.at("location") : "",
+        "/api/v1/operations/" + std::to_string(op["id"].get<int64_t>()));
     DriveStraight(distance_m);
     const json s = Status();
     EXPECT_EQ(s["mode"], "teaching");
@@ -188,11 +199,15 @@ class OpsApiTest : public ServeTest {
 
   // Repeats `route_id` and waits for goal_reached on the stream; returns
   // the finished operation.
-  json Repeat(StreamRecorder& stream, int64_t route_id, const std::string& direction) {
-    const json op = Operation(
-        Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", direction}}), 202);
+  json Repeat(StreamRecorder& stream, int64_t route_id,
+              const std::string& direction) {
+    const json op =
+        Operation(Post("/api/v1/repeat",
+                       {{"route_id", route_id}, {"direction", direction}}),
+                  202);
     const int64_t id = op["id"].get<int64_t>();
-    EXPECT_TRUE(stream.WaitEvent("goal_reached", id, kRepeatDeadline).has_value())
+    EXPECT_TRUE(
+        stream.WaitEvent("goal_reached", id, kRepeatDeadline).has_value())
         << "no goal_reached for repeat " << id;
     return WaitEnded(id);
   }
@@ -222,16 +237,16 @@ class OpsApiTest : public ServeTest {
   // new one on the same data dir.
   void KillAndRestart(int signal_number = SIGKILL) {
     server_->Signal(signal_number);
-    const std::optional<int> status = server_->Wait(signal_number == SIGKILL ? seconds(5)
-                                                                             : kShutdownDeadline);
+    const std::optional<int> status = server_->Wait(
+        signal_number == SIGKILL ? seconds(5) : kShutdownDeadline);
     ASSERT_TRUE(status.has_value()) << "no exit within the deadline";
     if (signal_number != SIGKILL) {
       EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
     }
     server_ = std::make_unique<ChildProcess>(
         LtnavBinary(),
-        std::vector<std::string>{"serve", "--port", "0", "--data", dir_.File("data"),
-                                 "--sim-speed", "4"},
+        std::vector<std::string>{"serve", "--port", "0", "--data",
+                                 dir_.File("data"), "--sim-speed", "4"},
         dir_.File("stderr2.log"));
     std::optional<std::string> line = server_->ReadLine(kStartupTimeout);
     ASSERT_TRUE(line.has_value()) << ReadFile(dir_.File("stderr2.log"));
@@ -277,8 +292,8 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
   // Teach bench → door, then a mission door → dock over both routes.
   const int64_t bc = Teach("bench-door", b, c, 1.5);
   ASSERT_GT(bc, 0);
-  const HttpResponse started =
-      Post("/api/v1/missions", {{"from_workspace_id", c}, {"to_workspace_id", a}});
+  const HttpResponse started = Post(
+      "/api/v1/missions", {{"from_workspace_id", c}, {"to_workspace_id", a}});
   const json mission = Operation(started, 202);
   ASSERT_EQ(mission["legs"].size(), 2u);
   EXPECT_EQ(mission["legs"][0]["route_id"], bc);
@@ -297,19 +312,23 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
   for (const json& m : stream.Messages()) {
     const std::string type = m.value("type", "");
     if (type == "event") {
-      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-event.json")), IsEmpty())
+      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-event.json")),
+                  IsEmpty())
           << m.dump();
       events.insert(m["event"].get<std::string>());
     } else if (type == "telemetry") {
-      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-telemetry.json")), IsEmpty())
+      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-telemetry.json")),
+                  IsEmpty())
           << m.dump();
-      saw_repeat_telemetry = saw_repeat_telemetry ||
-                             (m["mode"] == "repeating" && m.contains("homing_azimuth_rad"));
+      saw_repeat_telemetry =
+          saw_repeat_telemetry ||
+          (m["mode"] == "repeating" && m.contains("homing_azimuth_rad"));
       if (m["mode"] == "repeating" && m.contains("flow")) {
         rotation_landmarks += m["rotation_landmarks"].size();
         // Driving towards the viewframe, a landmark's flow leads away from
         // the homing direction.
-        const double h_az = m["homing_azimuth_rad"], h_el = m["homing_elevation_rad"];
+        const double h_az = m["homing_azimuth_rad"],
+                     h_el = m["homing_elevation_rad"];
         const auto cos_to_h = [&](double az, double el) {  // of the angle to h
           return std::cos(el) * std::cos(h_el) * std::cos(az - h_az) +
                  std::sin(el) * std::sin(h_el);
@@ -325,13 +344,15 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
   EXPECT_TRUE(saw_repeat_telemetry);
   EXPECT_GT(rotation_landmarks, 0u);
   EXPECT_GT(flow_vectors, 0u);
-  EXPECT_GE(flow_away, flow_vectors * 8 / 10) << flow_away << " of " << flow_vectors;
-  for (const char* e : {"mode", "viewframe_switch", "goal_reached", "mission_progress",
-                        "operation"}) {
+  EXPECT_GE(flow_away, flow_vectors * 8 / 10)
+      << flow_away << " of " << flow_vectors;
+  for (const char* e : {"mode", "viewframe_switch", "goal_reached",
+                        "mission_progress", "operation"}) {
     EXPECT_TRUE(events.count(e)) << "no " << e << " event";
   }
   const json list = GetJson("/api/v1/operations");
-  EXPECT_THAT(ValidateAgainstSchema(list, LoadSchema("operations.json")), IsEmpty());
+  EXPECT_THAT(ValidateAgainstSchema(list, LoadSchema("operations.json")),
+              IsEmpty());
   EXPECT_EQ(list["operations"][0]["id"], mission["id"]);  // newest first
 }
 
@@ -339,9 +360,11 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
   StreamRecorder stream;
   ASSERT_TRUE(stream.Start(port_));
   const json home = Status()["truth"];
-  const int64_t route = Teach("traced", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
+  const int64_t route =
+      Teach("traced", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
   ASSERT_GT(route, 0);
-  // How far the teach went (the robot coasts on past 1.5 m until teleop lapses).
+  // How far the teach went (the robot coasts on past 1.5 m until teleop
+  // lapses).
   const double taught_m = Distance(Status()["truth"], home);
   const json back = Repeat(stream, route, "reverse");
   ASSERT_EQ(back["result"]["outcome"], "reached") << back.dump();
@@ -351,8 +374,10 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
   ASSERT_EQ(runs["runs"].size(), 1u);
   EXPECT_GT(runs["runs"][0]["trace_bytes"].get<int64_t>(), 0);
   const json trace =
-      GetJson(base + "/runs/" + std::to_string(runs["runs"][0]["id"].get<int64_t>()) + "/trace");
-  EXPECT_THAT(ValidateAgainstSchema(trace, LoadSchema("run-trace.json")), IsEmpty());
+      GetJson(base + "/runs/" +
+              std::to_string(runs["runs"][0]["id"].get<int64_t>()) + "/trace");
+  EXPECT_THAT(ValidateAgainstSchema(trace, LoadSchema("run-trace.json")),
+              IsEmpty());
   const json& samples = trace["samples"];
   ASSERT_GE(samples.size(), 5u) << trace.dump();
   const int viewframes = GetJson(base)["statistics"]["viewframes"].get<int>();
@@ -366,37 +391,44 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
     EXPECT_FALSE(s["truth_x_m"].is_null());
     if (i > 0) {
       EXPECT_GT(s["t_s"].get<double>(), samples[i - 1]["t_s"].get<double>());
-      EXPECT_GT(s["sim_time_s"].get<double>(), samples[i - 1]["sim_time_s"].get<double>());
+      EXPECT_GT(s["sim_time_s"].get<double>(),
+                samples[i - 1]["sim_time_s"].get<double>());
     }
   }
   EXPECT_TRUE(modes.count("following"));
   // The simulator's clock runs --sim-speed 4 times the loop's (wall) clock.
   const double sim_span = samples.back()["sim_time_s"].get<double>() -
                           samples.front()["sim_time_s"].get<double>();
-  const double loop_span =
-      samples.back()["t_s"].get<double>() - samples.front()["t_s"].get<double>();
+  const double loop_span = samples.back()["t_s"].get<double>() -
+                           samples.front()["t_s"].get<double>();
   ASSERT_GT(loop_span, 0.0);
   EXPECT_NEAR(sim_span / loop_span, 4.0, 1.0);
   // Reversed: the trace ends where the teach began (true pose, world frame).
-  EXPECT_LT(std::hypot(samples.back()["truth_x_m"].get<double>() - home["x_m"].get<double>(),
-                       samples.back()["truth_y_m"].get<double>() - home["y_m"].get<double>()),
+  EXPECT_LT(std::hypot(samples.back()["truth_x_m"].get<double>() -
+                           home["x_m"].get<double>(),
+                       samples.back()["truth_y_m"].get<double>() -
+                           home["y_m"].get<double>()),
             0.5);
-  const std::optional<HttpResponse> csv =
-      Get(base + "/runs/" + std::to_string(runs["runs"][0]["id"].get<int64_t>()) +
-          "/trace?format=csv");
+  const std::optional<HttpResponse> csv = Get(
+      base + "/runs/" + std::to_string(runs["runs"][0]["id"].get<int64_t>()) +
+      "/trace?format=csv");
   ASSERT_TRUE(csv.has_value());
   EXPECT_EQ(csv->status, 200);
-  EXPECT_EQ(static_cast<size_t>(std::count(csv->body.begin(), csv->body.end(), '\n')),
-            samples.size() + 1);
+  EXPECT_EQ(
+      static_cast<size_t>(std::count(csv->body.begin(), csv->body.end(), '\n')),
+      samples.size() + 1);
 
   // The taught route's geometry, from the wheel odometry while teaching.
   const json geometry = GetJson(base + "/geometry");
-  EXPECT_THAT(ValidateAgainstSchema(geometry, LoadSchema("route-geometry.json")), IsEmpty());
+  EXPECT_THAT(
+      ValidateAgainstSchema(geometry, LoadSchema("route-geometry.json")),
+      IsEmpty());
   EXPECT_EQ(geometry["positioned_viewframes"], viewframes);
   ASSERT_EQ(geometry["path_m"].size(), static_cast<size_t>(viewframes));
   EXPECT_NEAR(geometry["path_m"][0][0].get<double>(), 0.0, 0.1);
   // Straight ahead, as far as the robot went (wheel odometry errs by a few %).
-  EXPECT_NEAR(geometry["path_m"].back()[0].get<double>(), taught_m, 0.1 * taught_m + 0.1);
+  EXPECT_NEAR(geometry["path_m"].back()[0].get<double>(), taught_m,
+              0.1 * taught_m + 0.1);
   EXPECT_NEAR(geometry["path_m"].back()[1].get<double>(), 0.0, 0.2);
   const std::optional<HttpResponse> plot = Get(base + "/plot.png");
   ASSERT_TRUE(plot.has_value());
@@ -414,7 +446,8 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
       ++telemetry;
     } else if (m.value("event", "") == "viewframe_switch") {
       EXPECT_TRUE(m.contains("sim_time_s")) << m.dump();
-      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-event.json")), IsEmpty());
+      EXPECT_THAT(ValidateAgainstSchema(m, LoadSchema("stream-event.json")),
+                  IsEmpty());
       ++loop_events;
     }
   }
@@ -427,23 +460,30 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   ExpectConflict(PostEmpty("/api/v1/repeat/pause"), "mode-conflict");
   ExpectConflict(PostEmpty("/api/v1/repeat/resume"), "mode-conflict");
   // A body that is not JSON is refused for its media type, before it is read.
-  ExpectConflict(*HttpRequest(kHost, port_, "POST", "/api/v1/teach", R"({"name": "x"})",
-                              "text/plain"),
+  ExpectConflict(*HttpRequest(kHost, port_, "POST", "/api/v1/teach",
+                              R"({"name": "x"})", "text/plain"),
                  "unsupported-media-type", 415);
-  ExpectConflict(*HttpRequest(kHost, port_, "POST", "/api/v1/teach", R"({"name": "x"})", ""),
+  ExpectConflict(*HttpRequest(kHost, port_, "POST", "/api/v1/teach",
+                              R"({"name": "x"})", ""),
                  "unsupported-media-type", 415);
   ExpectProblem(Post("/api/v1/teach", json::object()), 400, "/name");
-  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"budget_bytes", -1}}), 400,
-                "/budget_bytes");
-  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"colour", "red"}}), 400, "/colour");
-  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"from_workspace_id", 77}}), 404);
-  ExpectProblem(Post("/api/v1/repeat", {{"route_id", "one"}}), 400, "/route_id");
-  ExpectProblem(Post("/api/v1/repeat", {{"route_id", 5}, {"direction", "sideways"}}), 400,
-                "/direction");
+  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"budget_bytes", -1}}),
+                400, "/budget_bytes");
+  ExpectProblem(Post("/api/v1/teach", {{"name", "x"}, {"colour", "red"}}), 400,
+                "/colour");
+  ExpectProblem(
+      Post("/api/v1/teach", {{"name", "x"}, {"from_workspace_id", 77}}), 404);
+  ExpectProblem(Post("/api/v1/repeat", {{"route_id", "one"}}), 400,
+                "/route_id");
+  ExpectProblem(
+      Post("/api/v1/repeat", {{"route_id", 5}, {"direction", "sideways"}}), 400,
+      "/direction");
   ExpectProblem(Post("/api/v1/repeat", {{"route_id", 999}}), 404);
-  ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 1}}),
+  ExpectProblem(Post("/api/v1/missions",
+                     {{"from_workspace_id", 1}, {"to_workspace_id", 1}}),
                 400, "/to_workspace_id");
-  ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
+  ExpectProblem(Post("/api/v1/missions",
+                     {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
                 404);
   for (const json& bad : {json(0), json(100.5), json("40")}) {
     ExpectProblem(Post("/api/v1/missions", {{"from_workspace_id", 1},
@@ -457,23 +497,30 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   const json teach = Operation(Post("/api/v1/teach", {{"name", "t"}}), 202);
   ExpectConflict(Post("/api/v1/teach", {{"name", "again"}}), "mode-conflict");
   ExpectConflict(Post("/api/v1/repeat", {{"route_id", 1}}), "mode-conflict");
-  ExpectConflict(Post("/api/v1/missions", {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
+  ExpectConflict(Post("/api/v1/missions",
+                      {{"from_workspace_id", 1}, {"to_workspace_id", 2}}),
                  "mode-conflict");
   EXPECT_TRUE(WaitMode("teaching"));  // the loop applies it at its next frame
-  // Naming another operation, or this one on a repeat's endpoint, changes nothing.
+  // Naming another operation, or this one on a repeat's endpoint, changes
+  // nothing.
   const int64_t teach_id = teach["id"].get<int64_t>();
   ExpectConflict(Post("/api/v1/teach/stop", {{"operation_id", teach_id + 100}}),
                  "operation-mismatch");
-  ExpectConflict(Post("/api/v1/repeat/stop", {{"operation_id", teach_id}}), "operation-mismatch");
-  ExpectProblem(Post("/api/v1/teach/stop", {{"operation_id", "mine"}}), 400, "/operation_id");
+  ExpectConflict(Post("/api/v1/repeat/stop", {{"operation_id", teach_id}}),
+                 "operation-mismatch");
+  ExpectProblem(Post("/api/v1/teach/stop", {{"operation_id", "mine"}}), 400,
+                "/operation_id");
   ExpectProblem(Post("/api/v1/teach/stop", {{"colour", 1}}), 400, "/colour");
-  EXPECT_EQ(GetJson("/api/v1/operations/" + std::to_string(teach_id))["state"], "running");
+  EXPECT_EQ(GetJson("/api/v1/operations/" + std::to_string(teach_id))["state"],
+            "running");
   EXPECT_THAT(ValidateAgainstSchema(GetJson("/api/v1/teach/interrupted"),
                                     LoadSchema("interrupted-teaches.json")),
               IsEmpty());
-  EXPECT_TRUE(GetJson("/api/v1/teach/interrupted")["teaches"].empty());  // running, not interrupted
+  EXPECT_TRUE(GetJson("/api/v1/teach/interrupted")["teaches"]
+                  .empty());  // running, not interrupted
 
-  const std::string location = "/api/v1/operations/" + std::to_string(teach["id"].get<int64_t>());
+  const std::string location =
+      "/api/v1/operations/" + std::to_string(teach["id"].get<int64_t>());
   const json cancelled = Operation(Delete(location), 200);
   EXPECT_EQ(cancelled["state"], "cancelled");
   ExpectConflict(Delete(location), "operation-ended");
@@ -482,24 +529,30 @@ TEST_F(OpsApiTest, ConflictsAndBadInputsAreProblems) {
   // E-stopped: no teach until released.
   ASSERT_EQ(PostEmpty("/api/v1/estop").status, 200);
   ExpectConflict(Post("/api/v1/teach", {{"name", "t"}}), "estop-latched");
-  ExpectConflict(Post("/api/v1/teleop", {{"linear_mps", 0.1}, {"angular_radps", 0.0}}),
-                 "estop-latched");
+  ExpectConflict(
+      Post("/api/v1/teleop", {{"linear_mps", 0.1}, {"angular_radps", 0.0}}),
+      "estop-latched");
   ASSERT_EQ(PostEmpty("/api/v1/estop/release").status, 200);
   const json t2 = Operation(Post("/api/v1/teach", {{"name", "t2"}}), 202);
-  ExpectConflict(Post("/api/v1/teach/cancel", {{"operation_id", teach_id}}), "operation-mismatch");
-  EXPECT_EQ(Operation(Post("/api/v1/teach/cancel", {{"operation_id", t2["id"]}}), 200)["state"],
-            "cancelled");
+  ExpectConflict(Post("/api/v1/teach/cancel", {{"operation_id", teach_id}}),
+                 "operation-mismatch");
+  EXPECT_EQ(
+      Operation(Post("/api/v1/teach/cancel", {{"operation_id", t2["id"]}}),
+                200)["state"],
+      "cancelled");
   EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
 
   // Two operations, newest first, one per page.
   const std::optional<HttpResponse> first = Get("/api/v1/operations?limit=1");
   ASSERT_TRUE(first.has_value());
   const json page1 = Body(*first);
-  EXPECT_THAT(ValidateAgainstSchema(page1, LoadSchema("operations.json")), IsEmpty());
+  EXPECT_THAT(ValidateAgainstSchema(page1, LoadSchema("operations.json")),
+              IsEmpty());
   ASSERT_EQ(page1["operations"].size(), 1u);
   EXPECT_EQ(page1["operations"][0]["id"], t2["id"]);
   ASSERT_TRUE(page1["next"].is_string()) << page1.dump();
-  EXPECT_EQ(first->headers.at("link"), "<" + page1["next"].get<std::string>() + ">; rel=\"next\"");
+  EXPECT_EQ(first->headers.at("link"),
+            "<" + page1["next"].get<std::string>() + ">; rel=\"next\"");
   const json page2 = GetJson(page1["next"].get<std::string>());
   ASSERT_EQ(page2["operations"].size(), 1u);
   EXPECT_EQ(page2["operations"][0]["id"], teach_id);
@@ -530,8 +583,10 @@ TEST_F(RenderedOpsApiTest, TeachAndRepeatHomeThroughImages) {
     std::this_thread::sleep_for(milliseconds(50));
     home = Status()["truth"];
   }
-  ASSERT_TRUE(home.is_object()) << "no camera frame within " << kRepeatDeadline.count() << " s";
-  const int64_t route = Teach("rendered", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
+  ASSERT_TRUE(home.is_object())
+      << "no camera frame within " << kRepeatDeadline.count() << " s";
+  const int64_t route =
+      Teach("rendered", CreateWorkspace("a"), CreateWorkspace("b"), 1.5);
   ASSERT_GT(route, 0);
 
   const json back = Repeat(stream, route, "reverse");
@@ -545,11 +600,14 @@ TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
   const int64_t b = CreateWorkspace("b");
   const int64_t route_id = Teach("short", a, b, 1.5);
   ASSERT_GT(route_id, 0);
-  Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "reverse"}}), 202);
+  Operation(Post("/api/v1/repeat",
+                 {{"route_id", route_id}, {"direction", "reverse"}}),
+            202);
   ASSERT_TRUE(WaitMode("repeating"));
   // The repeater drives: teleop is refused, not silently dropped.
-  ExpectConflict(Post("/api/v1/teleop", {{"linear_mps", 0.2}, {"angular_radps", 0.0}}),
-                 "mode-conflict");
+  ExpectConflict(
+      Post("/api/v1/teleop", {{"linear_mps", 0.2}, {"angular_radps", 0.0}}),
+      "mode-conflict");
   // /metrics reads the repeater's matches while it drives.
   bool matched = false;
   for (int i = 0; i < 50 && !matched; ++i) {
@@ -564,14 +622,16 @@ TEST_F(OpsApiTest, SigtermDuringARepeatStopsTheRobotAndLogsTheRunAborted) {
 
   KillAndRestart(SIGTERM);  // exits 0 within the shutdown deadline
 
-  const json runs = GetJson("/api/v1/routes/" + std::to_string(route_id) + "/runs");
+  const json runs =
+      GetJson("/api/v1/routes/" + std::to_string(route_id) + "/runs");
   ASSERT_EQ(runs["runs"].size(), 1u) << runs.dump();
   EXPECT_EQ(runs["runs"][0]["outcome"], "aborted");
   EXPECT_EQ(Status()["mode"], "idle");
 }
 
 TEST_F(OpsApiTest, ATeachCutByAPowerLossIsOfferedAndFinishedAfterRestart) {
-  const json teach = Operation(Post("/api/v1/teach", {{"name", "cut-short"}}), 202);
+  const json teach =
+      Operation(Post("/api/v1/teach", {{"name", "cut-short"}}), 202);
   ASSERT_TRUE(WaitMode("teaching"));
   DriveStraight(1.5);
   const int viewframes = Status()["viewframe_count"].get<int>();
@@ -580,18 +640,21 @@ TEST_F(OpsApiTest, ATeachCutByAPowerLossIsOfferedAndFinishedAfterRestart) {
   KillAndRestart();
 
   const json interrupted = GetJson("/api/v1/teach/interrupted");
-  EXPECT_THAT(ValidateAgainstSchema(interrupted, LoadSchema("interrupted-teaches.json")),
+  EXPECT_THAT(ValidateAgainstSchema(interrupted,
+                                    LoadSchema("interrupted-teaches.json")),
               IsEmpty());
   ASSERT_EQ(interrupted["teaches"].size(), 1u) << interrupted.dump();
   const json& t = interrupted["teaches"][0];
   EXPECT_EQ(t["name"], "cut-short");
   // Every viewframe was checkpointed: at most the last one is lost.
   EXPECT_GE(t["viewframes"].get<int>(), viewframes - 1);
-  const std::string base = "/api/v1/teach/interrupted/" + std::to_string(t["id"].get<int64_t>());
+  const std::string base =
+      "/api/v1/teach/interrupted/" + std::to_string(t["id"].get<int64_t>());
   const HttpResponse finished = PostEmpty(base + "/finish");
   ASSERT_EQ(finished.status, 201) << finished.body;
   const int64_t route_id = Body(finished)["route_id"].get<int64_t>();
-  EXPECT_EQ(GetJson("/api/v1/routes/" + std::to_string(route_id))["complete"], true);
+  EXPECT_EQ(GetJson("/api/v1/routes/" + std::to_string(route_id))["complete"],
+            true);
   EXPECT_TRUE(GetJson("/api/v1/teach/interrupted")["teaches"].empty());
   ExpectProblem(PostEmpty(base + "/finish"), 404);
   ExpectProblem(Delete(base), 404);
@@ -602,13 +665,17 @@ TEST_F(OpsApiTest, SigkillDuringARepeatRestartsIdleWithTheRunLoggedAborted) {
   const int64_t b = CreateWorkspace("b");
   const int64_t route_id = Teach("killed", a, b, 1.5);
   ASSERT_GT(route_id, 0);
-  const std::string runs_path = "/api/v1/routes/" + std::to_string(route_id) + "/runs";
+  const std::string runs_path =
+      "/api/v1/routes/" + std::to_string(route_id) + "/runs";
   const json before = GetJson(runs_path);
-  Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "reverse"}}), 202);
+  Operation(Post("/api/v1/repeat",
+                 {{"route_id", route_id}, {"direction", "reverse"}}),
+            202);
   ASSERT_TRUE(WaitMode("repeating"));
   // The run is in the library while the robot drives.
   const json during = GetJson(runs_path);
-  EXPECT_THAT(ValidateAgainstSchema(during, LoadSchema("route-runs.json")), IsEmpty());
+  EXPECT_THAT(ValidateAgainstSchema(during, LoadSchema("route-runs.json")),
+              IsEmpty());
   ASSERT_EQ(during["runs"].size(), before["runs"].size() + 1) << during.dump();
   EXPECT_EQ(during["runs"].back()["outcome"], "running");
   EXPECT_TRUE(during["runs"].back()["ended_unix_ms"].is_null());
@@ -617,7 +684,8 @@ TEST_F(OpsApiTest, SigkillDuringARepeatRestartsIdleWithTheRunLoggedAborted) {
          std::chrono::steady_clock::now() < end) {
     std::this_thread::sleep_for(milliseconds(20));
   }
-  ASSERT_GT(std::abs(Status()["speed_mps"].get<double>()), 0.05) << "the repeat never drove";
+  ASSERT_GT(std::abs(Status()["speed_mps"].get<double>()), 0.05)
+      << "the repeat never drove";
 
   KillAndRestart();  // SIGKILL: no shutdown path runs
 
@@ -631,19 +699,24 @@ TEST_F(OpsApiTest, SigkillDuringARepeatRestartsIdleWithTheRunLoggedAborted) {
   EXPECT_EQ(route["name"], "killed");
   EXPECT_EQ(route["complete"], true);
   const json after = GetJson(runs_path);
-  EXPECT_THAT(ValidateAgainstSchema(after, LoadSchema("route-runs.json")), IsEmpty());
+  EXPECT_THAT(ValidateAgainstSchema(after, LoadSchema("route-runs.json")),
+              IsEmpty());
   ASSERT_EQ(after["runs"].size(), during["runs"].size()) << after.dump();
   const json& run = after["runs"].back();
   EXPECT_EQ(run["id"], during["runs"].back()["id"]);
   EXPECT_EQ(run["outcome"], "aborted");
-  EXPECT_TRUE(run["ended_unix_ms"].is_null());  // the server did not live to end it
+  EXPECT_TRUE(
+      run["ended_unix_ms"].is_null());  // the server did not live to end it
   EXPECT_EQ(run["reverse"], true);
   // A fresh repeat works at once, and its run is a new row.
   const json again =
-      Operation(Post("/api/v1/repeat", {{"route_id", route_id}, {"direction", "forward"}}), 202);
+      Operation(Post("/api/v1/repeat",
+                     {{"route_id", route_id}, {"direction", "forward"}}),
+                202);
   EXPECT_EQ(again["state"], "running");
   ASSERT_TRUE(WaitMode("repeating"));
-  EXPECT_EQ(Operation(PostEmpty("/api/v1/repeat/stop"), 200)["state"], "cancelled");
+  EXPECT_EQ(Operation(PostEmpty("/api/v1/repeat/stop"), 200)["state"],
+            "cancelled");
   EXPECT_EQ(GetJson(runs_path)["runs"].size(), after["runs"].size() + 1);
 }
 

@@ -3,15 +3,14 @@
 // a robot bound to its WiFi address). Each bad input gets its status and
 // problem body, and the server answers health after every one.
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
@@ -38,8 +37,15 @@ class PlatformApiTest : public ServeTest {
   int port() const { return port_; }
 
   std::vector<std::string> ExtraFlags() const override {
-    return {"--auth-required=true", "--auth-token", kToken, "--read-timeout-s", "1",
-            "--max-connections", "8", "--max-ws-clients", "3"};
+    return {"--auth-required=true",
+            "--auth-token",
+            kToken,
+            "--read-timeout-s",
+            "1",
+            "--max-connections",
+            "8",
+            "--max-ws-clients",
+            "3"};
   }
 
   // The response read until the server closes, its `head` lower-cased;
@@ -55,15 +61,18 @@ class PlatformApiTest : public ServeTest {
       all.push_back("Content-Length: " + std::to_string(body.size()));
     }
     const std::string raw = FormatHttpRequest(
-        method, target, std::string(kHost) + ":" + std::to_string(port_), all, body);
+        method, target, std::string(kHost) + ":" + std::to_string(port_), all,
+        body);
     HttpResponse r = ParseHttpResponse(RawExchange(kHost, port_, raw, kReply))
                          .value_or(HttpResponse{});
-    for (char& c : r.head) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    for (char& c : r.head)
+      c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     return r;
   }
 
   // A WebSocket handshake sent raw: the answer of a refused one.
-  HttpResponse Handshake(const std::string& target, const std::vector<std::string>& headers) {
+  HttpResponse Handshake(const std::string& target,
+                         const std::vector<std::string>& headers) {
     std::vector<std::string> all = WebSocketHandshakeHeaders();
     all.insert(all.end(), headers.begin(), headers.end());
     return Request("GET", target, all, "", /*upgrade=*/true);
@@ -71,7 +80,8 @@ class PlatformApiTest : public ServeTest {
 
   std::string Ticket() {
     const HttpResponse r =
-        Request("POST", "/api/v1/auth/ticket", {std::string("Authorization: Bearer ") + kToken});
+        Request("POST", "/api/v1/auth/ticket",
+                {std::string("Authorization: Bearer ") + kToken});
     EXPECT_EQ(r.status, 200) << r.body;
     return json::parse(r.body, nullptr, false).value("ticket", "");
   }
@@ -102,12 +112,15 @@ struct BadInput {
   const char* problem_type;
 };
 
-TEST_F(PlatformApiTest, BadInputTableEachGetsItsProblemAndTheServerStaysHealthy) {
+TEST_F(PlatformApiTest,
+       BadInputTableEachGetsItsProblemAndTheServerStaysHealthy) {
   const std::string bearer = std::string("Authorization: Bearer ") + kToken;
   const std::vector<BadInput> table = {
       {"mutating request without a token",
-       [](PlatformApiTest& t) { return t.Request("POST", "/api/v1/estop/release"); }, 401,
-       "/problems/unauthorized"},
+       [](PlatformApiTest& t) {
+         return t.Request("POST", "/api/v1/estop/release");
+       },
+       401, "/problems/unauthorized"},
       {"wrong token",
        [](PlatformApiTest& t) {
          return t.Request("POST", "/api/v1/estop/release",
@@ -116,63 +129,78 @@ TEST_F(PlatformApiTest, BadInputTableEachGetsItsProblemAndTheServerStaysHealthy)
        401, "/problems/unauthorized"},
       {"token under another scheme",
        [](PlatformApiTest& t) {
-         return t.Request("POST", "/api/v1/teleop", {std::string("Authorization: Basic ") + kToken},
+         return t.Request("POST", "/api/v1/teleop",
+                          {std::string("Authorization: Basic ") + kToken},
                           R"({"linear_mps":0,"angular_radps":0})");
        },
        401, "/problems/unauthorized"},
       {"DELETE without a token, even of nothing",
-       [](PlatformApiTest& t) { return t.Request("DELETE", "/api/v1/routes/999"); }, 401,
-       "/problems/unauthorized"},
+       [](PlatformApiTest& t) {
+         return t.Request("DELETE", "/api/v1/routes/999");
+       },
+       401, "/problems/unauthorized"},
       {"ticket without a token",
-       [](PlatformApiTest& t) { return t.Request("POST", "/api/v1/auth/ticket"); }, 401,
-       "/problems/unauthorized"},
+       [](PlatformApiTest& t) {
+         return t.Request("POST", "/api/v1/auth/ticket");
+       },
+       401, "/problems/unauthorized"},
       {"stream without token or ticket",
-       [](PlatformApiTest& t) { return t.Handshake("/api/v1/stream", {}); }, 401,
-       "/problems/unauthorized"},
+       [](PlatformApiTest& t) { return t.Handshake("/api/v1/stream", {}); },
+       401, "/problems/unauthorized"},
       {"stream with a wrong bearer",
        [](PlatformApiTest& t) {
-         return t.Handshake("/api/v1/stream", {"Authorization: Bearer not-the-token-000000"});
+         return t.Handshake("/api/v1/stream",
+                            {"Authorization: Bearer not-the-token-000000"});
        },
        401, "/problems/unauthorized"},
       {"stream with an unknown ticket",
        [](PlatformApiTest& t) {
-         return t.Handshake("/api/v1/stream?ticket=00000000000000000000000000000000", {});
+         return t.Handshake(
+             "/api/v1/stream?ticket=00000000000000000000000000000000", {});
        },
        401, "/problems/unauthorized"},
       {"stream with a used ticket",
        [](PlatformApiTest& t) {
          const std::string ticket = t.Ticket();
          WebSocketClient first;
-         EXPECT_EQ(first.Connect(kHost, t.port(), "/api/v1/stream?ticket=" + ticket), 101);
+         EXPECT_EQ(
+             first.Connect(kHost, t.port(), "/api/v1/stream?ticket=" + ticket),
+             101);
          return t.Handshake("/api/v1/stream?ticket=" + ticket, {});
        },
        401, "/problems/unauthorized"},
       {"foxglove without a ticket",
        [](PlatformApiTest& t) {
-         return t.Handshake("/api/v1/foxglove", {"Sec-WebSocket-Protocol: foxglove.websocket.v1"});
+         return t.Handshake("/api/v1/foxglove",
+                            {"Sec-WebSocket-Protocol: foxglove.websocket.v1"});
        },
        401, "/problems/unauthorized"},
       {"stream from a foreign origin, authenticated",
        [bearer](PlatformApiTest& t) {
-         return t.Handshake("/api/v1/stream", {bearer, "Origin: http://evil.example"});
+         return t.Handshake("/api/v1/stream",
+                            {bearer, "Origin: http://evil.example"});
        },
        403, "/problems/forbidden-origin"},
       {"foxglove without its subprotocol",
-       [bearer](PlatformApiTest& t) { return t.Handshake("/api/v1/foxglove", {bearer}); }, 400,
-       "/problems/subprotocol-required"},
+       [bearer](PlatformApiTest& t) {
+         return t.Handshake("/api/v1/foxglove", {bearer});
+       },
+       400, "/problems/subprotocol-required"},
       {"oversized header",
        [](PlatformApiTest& t) {
-         return t.Request("GET", "/api/v1/health", {std::string("X-Padding: ").append(10000, 'a')});
+         return t.Request("GET", "/api/v1/health",
+                          {std::string("X-Padding: ").append(10000, 'a')});
        },
        431, "/problems/header-too-large"},
       {"oversized body, authenticated",
        [bearer](PlatformApiTest& t) {
-         return t.Request("POST", "/api/v1/teleop", {bearer}, std::string(2 << 20, ' '));
+         return t.Request("POST", "/api/v1/teleop", {bearer},
+                          std::string(2 << 20, ' '));
        },
        413, "/problems/payload-too-large"},
       {"a path that is not UTF-8",
-       [](PlatformApiTest& t) { return t.Request("GET", "/api/v1/\xfb\xff"); }, 404,
-       "/problems/not-found"},
+       [](PlatformApiTest& t) { return t.Request("GET", "/api/v1/\xfb\xff"); },
+       404, "/problems/not-found"},
   };
   for (const BadInput& bad : table) {
     SCOPED_TRACE(bad.name);
@@ -180,7 +208,8 @@ TEST_F(PlatformApiTest, BadInputTableEachGetsItsProblemAndTheServerStaysHealthy)
     const HttpResponse r = bad.send(*this);
 
     EXPECT_EQ(r.status, bad.status) << r.head << "\n" << r.body;
-    EXPECT_THAT(r.head, ::testing::HasSubstr("content-type: application/problem+json"));
+    EXPECT_THAT(r.head,
+                ::testing::HasSubstr("content-type: application/problem+json"));
     const json problem = json::parse(r.body, nullptr, false);
     ASSERT_TRUE(problem.is_object()) << r.body;
     EXPECT_EQ(problem.value("type", ""), bad.problem_type);
@@ -201,17 +230,22 @@ TEST_F(PlatformApiTest, AuthReportsRequiredAndTheTokenUnlocksMutations) {
 
   ASSERT_TRUE(info.has_value());
   EXPECT_EQ(json::parse(info->body)["required"], true);
-  EXPECT_THAT(ValidateAgainstSchema(json::parse(info->body), LoadSchema("auth.json")),
-              ::testing::IsEmpty());
+  EXPECT_THAT(
+      ValidateAgainstSchema(json::parse(info->body), LoadSchema("auth.json")),
+      ::testing::IsEmpty());
   const HttpResponse ticket =
-      Request("POST", "/api/v1/auth/ticket", {std::string("Authorization: Bearer ") + kToken});
-  EXPECT_THAT(ValidateAgainstSchema(json::parse(ticket.body), LoadSchema("auth-ticket.json")),
+      Request("POST", "/api/v1/auth/ticket",
+              {std::string("Authorization: Bearer ") + kToken});
+  EXPECT_THAT(ValidateAgainstSchema(json::parse(ticket.body),
+                                    LoadSchema("auth-ticket.json")),
               ::testing::IsEmpty());
   const HttpResponse estop =
-      Request("POST", "/api/v1/estop", {std::string("Authorization: Bearer ") + kToken});
+      Request("POST", "/api/v1/estop",
+              {std::string("Authorization: Bearer ") + kToken});
   EXPECT_EQ(estop.status, 200) << estop.body;
   const HttpResponse release =
-      Request("POST", "/api/v1/estop/release", {std::string("Authorization: Bearer ") + kToken});
+      Request("POST", "/api/v1/estop/release",
+              {std::string("Authorization: Bearer ") + kToken});
   EXPECT_EQ(release.status, 200) << release.body;
   // Reads stay open: the dashboard shows status before anyone logs in.
   EXPECT_EQ(Get("/api/v1/status")->status, 200);
@@ -227,17 +261,22 @@ TEST_F(PlatformApiTest, TicketOpensTheStreamOnce) {
   ASSERT_TRUE(hello.has_value());
   EXPECT_EQ(json::parse(*hello)["type"], "hello");
   WebSocketClient again;
-  EXPECT_EQ(again.Connect(kHost, port_, "/api/v1/stream?ticket=" + ticket), 401);
+  EXPECT_EQ(again.Connect(kHost, port_, "/api/v1/stream?ticket=" + ticket),
+            401);
 }
 
 TEST_F(PlatformApiTest, OversizedWebSocketMessageEndsOnlyThatSession) {
   WebSocketClient big;
   WebSocketClient other;
-  ASSERT_EQ(big.Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()), 101);
-  ASSERT_EQ(other.Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()), 101);
+  ASSERT_EQ(big.Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()),
+            101);
+  ASSERT_EQ(other.Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()),
+            101);
   ASSERT_TRUE(big.ReadText(kReply).has_value());  // hello
 
-  ASSERT_TRUE(big.SendText(std::string(R"({"op":"subscribe","topics":[")").append(5000, 'x').append(R"("]})")));
+  ASSERT_TRUE(big.SendText(std::string(R"({"op":"subscribe","topics":[")")
+                               .append(5000, 'x')
+                               .append(R"("]})")));
 
   // The server closes with 1009 (message too big); the other client goes on.
   std::optional<WebSocketClient::Frame> frame;
@@ -246,7 +285,8 @@ TEST_F(PlatformApiTest, OversizedWebSocketMessageEndsOnlyThatSession) {
   } while (frame && frame->opcode != 0x8);
   ASSERT_TRUE(frame.has_value()) << "no close frame";
   ASSERT_GE(frame->payload.size(), 2u);
-  EXPECT_EQ((static_cast<uint8_t>(frame->payload[0]) << 8) | static_cast<uint8_t>(frame->payload[1]),
+  EXPECT_EQ((static_cast<uint8_t>(frame->payload[0]) << 8) |
+                static_cast<uint8_t>(frame->payload[1]),
             1009);
   ASSERT_TRUE(other.ReadText(kReply).has_value());
   ASSERT_TRUE(other.SendText(R"({"op":"subscribe","topics":["truth"]})"));
@@ -283,7 +323,8 @@ TEST_F(PlatformApiTest, ConnectionsBeyondTheMaximumAreRefusedAndCounted) {
   // The slots free up when the idle ones close.
   const auto deadline = std::chrono::steady_clock::now() + kReply;
   std::optional<HttpResponse> health;
-  while (!(health = Get("/api/v1/health")) && std::chrono::steady_clock::now() < deadline) {
+  while (!(health = Get("/api/v1/health")) &&
+         std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(milliseconds(20));
   }
   ASSERT_TRUE(health.has_value());
@@ -294,13 +335,17 @@ TEST_F(PlatformApiTest, WebSocketClientsBeyondTheMaximumGet503) {
   std::vector<std::unique_ptr<WebSocketClient>> clients;
   for (int i = 0; i < 3; ++i) {
     clients.push_back(std::make_unique<WebSocketClient>());
-    ASSERT_EQ(clients.back()->Connect(kHost, port_, "/api/v1/stream?ticket=" + Ticket()), 101);
+    ASSERT_EQ(clients.back()->Connect(kHost, port_,
+                                      "/api/v1/stream?ticket=" + Ticket()),
+              101);
   }
 
-  const HttpResponse r = Handshake("/api/v1/stream", {std::string("Authorization: Bearer ") + kToken});
+  const HttpResponse r = Handshake(
+      "/api/v1/stream", {std::string("Authorization: Bearer ") + kToken});
 
   EXPECT_EQ(r.status, 503) << r.body;
-  EXPECT_EQ(json::parse(r.body, nullptr, false).value("type", ""), "/problems/too-many-clients");
+  EXPECT_EQ(json::parse(r.body, nullptr, false).value("type", ""),
+            "/problems/too-many-clients");
   ExpectHealthy();
 }
 
@@ -316,11 +361,16 @@ TEST_F(PlatformApiTest, MetricsCountRequestsClientsAndReadTheLoop) {
 
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->status, 200);
-  EXPECT_EQ(r->headers.at("content-type"), "text/plain; version=0.0.4; charset=utf-8");
+  EXPECT_EQ(r->headers.at("content-type"),
+            "text/plain; version=0.0.4; charset=utf-8");
   const std::string& m = r->body;
-  EXPECT_GE(Sample(m, R"(ltnav_http_requests_total{method="POST",code="401"})"), 3) << m;
-  EXPECT_GE(Sample(m, R"(ltnav_http_requests_total{method="POST",code="200"})"), 1);
-  EXPECT_GE(Sample(m, R"(ltnav_http_requests_total{method="GET",code="101"})"), 1);
+  EXPECT_GE(Sample(m, R"(ltnav_http_requests_total{method="POST",code="401"})"),
+            3)
+      << m;
+  EXPECT_GE(Sample(m, R"(ltnav_http_requests_total{method="POST",code="200"})"),
+            1);
+  EXPECT_GE(Sample(m, R"(ltnav_http_requests_total{method="GET",code="101"})"),
+            1);
   EXPECT_EQ(Sample(m, R"(ltnav_ws_clients{endpoint="stream"})"), 1);
   EXPECT_GE(Sample(m, R"(ltnav_ws_sent_messages_total{endpoint="stream"})"), 4);
   EXPECT_GE(Sample(m, "ltnav_auth_failures_total"), 3);
@@ -332,13 +382,15 @@ TEST_F(PlatformApiTest, MetricsCountRequestsClientsAndReadTheLoop) {
   EXPECT_GE(Sample(m, "ltnav_loop_overruns_total"), 0);
   EXPECT_GE(Sample(m, "ltnav_loop_frame_timeouts_total"), 0);
   EXPECT_GE(Sample(m, "ltnav_command_queue_refused_total"), 0);
-  EXPECT_GE(Sample(m, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})"), 0);
+  EXPECT_GE(Sample(m, R"(ltnav_ws_dropped_messages_total{endpoint="stream"})"),
+            0);
   EXPECT_GT(Sample(m, "ltnav_uptime_seconds"), 0);
 }
 
 uint64_t Le(const std::string& s, size_t at, int bytes) {
   uint64_t v = 0;
-  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | static_cast<uint8_t>(s[at + i]);
+  for (int i = bytes - 1; i >= 0; --i)
+    v = (v << 8) | static_cast<uint8_t>(s[at + i]);
   return v;
 }
 
@@ -347,8 +399,9 @@ TEST_F(PlatformApiTest, FoxgloveClientGetsServerInfoAdvertiseAndMessageData) {
   ASSERT_EQ(fox.Connect(kHost, port_, "/api/v1/foxglove?ticket=" + Ticket(), "",
                         {"Sec-WebSocket-Protocol: foxglove.websocket.v1"}),
             101);
-  EXPECT_THAT(fox.handshake_response(),
-              ::testing::HasSubstr("Sec-WebSocket-Protocol: foxglove.websocket.v1"));
+  EXPECT_THAT(
+      fox.handshake_response(),
+      ::testing::HasSubstr("Sec-WebSocket-Protocol: foxglove.websocket.v1"));
 
   const json info = json::parse(fox.ReadText(kReply).value_or("null"));
   const json advertise = json::parse(fox.ReadText(kReply).value_or("null"));
@@ -356,13 +409,16 @@ TEST_F(PlatformApiTest, FoxgloveClientGetsServerInfoAdvertiseAndMessageData) {
   ASSERT_EQ(advertise.value("op", ""), "advertise");
   uint32_t telemetry_channel = 0;
   for (const json& c : advertise["channels"]) {
-    if (c["topic"] == "/ltnav/telemetry") telemetry_channel = c["id"].get<uint32_t>();
+    if (c["topic"] == "/ltnav/telemetry")
+      telemetry_channel = c["id"].get<uint32_t>();
   }
   ASSERT_NE(telemetry_channel, 0u);
-  ASSERT_TRUE(fox.SendText(json{{"op", "subscribe"},
-                                {"subscriptions", {{{"id", 42}, {"channelId", telemetry_channel}},
-                                                   {{"id", 43}, {"channelId", 999}}}}}
-                               .dump()));
+  ASSERT_TRUE(fox.SendText(json{
+      {"op", "subscribe"},
+      {"subscriptions",
+       {{{"id", 42}, {"channelId", telemetry_channel}},
+        {{"id", 43},
+         {"channelId", 999}}}}}.dump()));
 
   bool saw_error_status = false;
   std::optional<WebSocketClient::Frame> data;
@@ -370,38 +426,45 @@ TEST_F(PlatformApiTest, FoxgloveClientGetsServerInfoAdvertiseAndMessageData) {
     std::optional<WebSocketClient::Frame> f = fox.ReadFrame(kReply);
     ASSERT_TRUE(f.has_value());
     if (f->opcode == 0x2) data = f;
-    if (f->opcode == 0x1 && json::parse(f->payload).value("level", -1) == 2) saw_error_status = true;
+    if (f->opcode == 0x1 && json::parse(f->payload).value("level", -1) == 2)
+      saw_error_status = true;
   }
   ASSERT_TRUE(data.has_value());
   EXPECT_TRUE(saw_error_status) << "channel 999 was not refused";
   ASSERT_GT(data->payload.size(), 13u);
   EXPECT_EQ(data->payload[0], 0x01);
   EXPECT_EQ(Le(data->payload, 1, 4), 42u);
-  const int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                             std::chrono::system_clock::now().time_since_epoch())
-                             .count();
-  EXPECT_NEAR(static_cast<double>(Le(data->payload, 5, 8)), static_cast<double>(now_ns), 10e9);
-  EXPECT_EQ(json::parse(data->payload.substr(13)).value("type", ""), "telemetry");
+  const int64_t now_ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(
+          std::chrono::system_clock::now().time_since_epoch())
+          .count();
+  EXPECT_NEAR(static_cast<double>(Le(data->payload, 5, 8)),
+              static_cast<double>(now_ns), 10e9);
+  EXPECT_EQ(json::parse(data->payload.substr(13)).value("type", ""),
+            "telemetry");
   EXPECT_EQ(Sample(Metrics(), R"(ltnav_ws_clients{endpoint="foxglove"})"), 1);
 }
 
 TEST(BenchServer, LastLineIsJsonWithTheIssuesKeys) {
   TempDir dir;
   ChildProcess bench(LtnavBinary(),
-                     {"bench", "server", "--json", "--duration-s", "2", "--clients", "4",
-                      "--rps", "40"},
+                     {"bench", "server", "--json", "--duration-s", "2",
+                      "--clients", "4", "--rps", "40"},
                      dir.File("stderr.log"));
   std::string last;
-  while (std::optional<std::string> line = bench.ReadLine(seconds(60))) last = *line;
+  while (std::optional<std::string> line = bench.ReadLine(seconds(60)))
+    last = *line;
   const std::optional<int> status = bench.Wait(seconds(10));
 
   ASSERT_TRUE(status.has_value());
-  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << ReadFile(dir.File("stderr.log"));
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0)
+      << ReadFile(dir.File("stderr.log"));
   const json summary = json::parse(last, nullptr, false);
   ASSERT_TRUE(summary.is_object()) << last;
-  for (const char* key : {"rest_p99_ms", "rest_rps", "ws_clients", "loop_rate_hz",
-                          "loop_jitter_p99_ms", "ws_drops"}) {
-    EXPECT_TRUE(summary.contains(key) && summary[key].is_number()) << key << " in " << last;
+  for (const char* key : {"rest_p99_ms", "rest_rps", "ws_clients",
+                          "loop_rate_hz", "loop_jitter_p99_ms", "ws_drops"}) {
+    EXPECT_TRUE(summary.contains(key) && summary[key].is_number())
+        << key << " in " << last;
   }
   EXPECT_EQ(summary.value("ws_clients", 0), 4);
   EXPECT_GT(summary.value("rest_rps", 0.0), 20.0);

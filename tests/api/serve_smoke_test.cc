@@ -2,28 +2,26 @@
 // SQLite file in a temporary data dir, spoken to over real HTTP.
 
 #include <arpa/inet.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
-#include <unistd.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
+#include <sstream>
 
 #include "engine/version.h"
 #include "tests/support/json_schema.h"
 #include "tests/support/process.h"
 #include "tests/support/serve_fixture.h"
-#include "tests/support/websocket_client.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/websocket_client.h"
 
 namespace ltnav::test {
 namespace {
@@ -51,7 +49,9 @@ TEST_F(ServeTest, HealthAnswersOkWithVersionAndUptime) {
 // Foxglove server name.
 class NamedRobotTest : public ServeTest {
  protected:
-  std::vector<std::string> ExtraFlags() const override { return {"--robot-name", "pioneer-7"}; }
+  std::vector<std::string> ExtraFlags() const override {
+    return {"--robot-name", "pioneer-7"};
+  }
 };
 
 TEST_F(NamedRobotTest, HealthMetricsAndFoxgloveNameTheRobot) {
@@ -69,12 +69,15 @@ TEST_F(NamedRobotTest, HealthMetricsAndFoxgloveNameTheRobot) {
   const nlohmann::json h = nlohmann::json::parse(health->body);
   EXPECT_EQ(h["robot_name"], "pioneer-7");
   EXPECT_EQ(h["status"], "ok");
-  EXPECT_TRUE(h["reasons"].empty()) << health->body;  // the simulator, a fresh library
+  EXPECT_TRUE(h["reasons"].empty())
+      << health->body;  // the simulator, a fresh library
   ASSERT_TRUE(metrics.has_value());
-  EXPECT_THAT(metrics->body,
-              ::testing::HasSubstr(std::string("\nltnav_build_info{version=\"") + kVersion +
-                                   "\",robot_name=\"pioneer-7\"} 1\n"));
-  EXPECT_EQ(info.value("name", ""), std::string("pioneer-7 (ltnav ") + kVersion + ")");
+  EXPECT_THAT(
+      metrics->body,
+      ::testing::HasSubstr(std::string("\nltnav_build_info{version=\"") +
+                           kVersion + "\",robot_name=\"pioneer-7\"} 1\n"));
+  EXPECT_EQ(info.value("name", ""),
+            std::string("pioneer-7 (ltnav ") + kVersion + ")");
 }
 
 TEST_F(ServeTest, UnknownPathIsProblemJson404) {
@@ -133,7 +136,8 @@ TEST_F(ServeTest, GarbageRequestIs400AndServerStaysUp) {
 TEST_F(ServeTest, KeepAliveServesSeveralRequestsOnOneConnection) {
   const std::string two =
       "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
-      "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+      "GET /api/v1/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+      "close\r\n\r\n";
 
   const std::string reply = RawExchange(kHost, port_, two, seconds(5));
 
@@ -227,9 +231,9 @@ TEST_F(CliTest, PortInUseExitsOneNamingTheAddress) {
   ASSERT_TRUE(line.has_value());
   const int port = PortFromListeningLine(*line);
 
-  EXPECT_EQ(Run({"serve", "--port", std::to_string(port), "--data",
-                 dir_.File("b")}),
-            1);
+  EXPECT_EQ(
+      Run({"serve", "--port", std::to_string(port), "--data", dir_.File("b")}),
+      1);
   EXPECT_NE(err_.find("cannot listen on 127.0.0.1:" + std::to_string(port)),
             std::string::npos)
       << err_;
@@ -255,8 +259,8 @@ TEST(ServeWithUdpBase, StreamsZeroVelocityToTheConfiguredRobot) {
   const std::string base = "udp:127.0.0.1:" + std::to_string(ntohs(a.sin_port));
 
   ChildProcess server(LtnavBinary(),
-                      {"serve", "--port", "0", "--data", dir.File("data"), "--base", base,
-                       "--camera", "none"},
+                      {"serve", "--port", "0", "--data", dir.File("data"),
+                       "--base", base, "--camera", "none"},
                       dir.File("stderr.log"));
   ASSERT_TRUE(server.ReadLine(kStartupTimeout).has_value());
 

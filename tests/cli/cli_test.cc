@@ -4,17 +4,15 @@
 // the same; `--help` works per command; with `--json`, stdout is JSON and
 // nothing else.
 
-#include <sys/wait.h>
-
 #include <gtest/gtest.h>
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+#include <sys/wait.h>
 
 #include <chrono>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -53,10 +51,12 @@ std::vector<std::string> Lines(const std::string& text) {
 class CliFlagsTest : public ::testing::Test {
  protected:
   // Runs ltnav with `args`: its exit code, stdout and stderr.
-  Outcome Ltnav(const std::vector<std::string>& args, seconds timeout = seconds(60)) {
+  Outcome Ltnav(const std::vector<std::string>& args,
+                seconds timeout = seconds(60)) {
     Outcome r;
     ChildProcess p(LtnavBinary(), args, dir_.File("stderr.log"));
-    while (std::optional<std::string> line = p.ReadLine(timeout)) r.out += *line + "\n";
+    while (std::optional<std::string> line = p.ReadLine(timeout))
+      r.out += *line + "\n";
     const std::optional<int> status = p.Wait(timeout);
     r.err = ReadAll(dir_.File("stderr.log"));
     r.code = status && WIFEXITED(*status) ? WEXITSTATUS(*status) : -1;
@@ -70,7 +70,8 @@ class CliFlagsTest : public ::testing::Test {
     std::ofstream out(path);
     for (int s = 0; s < scenarios; ++s) {
       engine::testing::SceneSpec spec;
-      spec.reference_from_current = engine::RotationFromRollPitchYaw(0.02, -0.03, 0.5 + s);
+      spec.reference_from_current =
+          engine::RotationFromRollPitchYaw(0.02, -0.03, 0.5 + s);
       spec.current_position_in_reference = Eigen::Vector3d(0.3, 0.1 * s, 0.0);
       spec.seed = 100 + s;
       const engine::testing::Scene scene = engine::testing::MakeScene(spec);
@@ -83,8 +84,10 @@ class CliFlagsTest : public ::testing::Test {
           << scene.matches.size() << "\n";
       for (std::size_t i = 0; i < scene.matches.size(); ++i) {
         const auto& m = scene.matches[i];
-        out << m.bearing_in_reference.transpose() << " " << m.bearing_in_current.transpose()
-            << " " << (scene.is_outlier[i] ? 0 : 1) << " " << (scene.is_far[i] ? 1 : 0) << "\n";
+        out << m.bearing_in_reference.transpose() << " "
+            << m.bearing_in_current.transpose() << " "
+            << (scene.is_outlier[i] ? 0 : 1) << " " << (scene.is_far[i] ? 1 : 0)
+            << "\n";
       }
     }
     return path;
@@ -107,11 +110,13 @@ class CliFlagsTest : public ::testing::Test {
       cv::circle(ring,
                  cv::Point(static_cast<int>(237 + r * std::cos(a)),
                            static_cast<int>(237 + r * std::sin(a))),
-                 rng.uniform(2, 5), cv::Scalar(rng.uniform(60, 256)), cv::FILLED);
+                 rng.uniform(2, 5), cv::Scalar(rng.uniform(60, 256)),
+                 cv::FILLED);
     }
     cv::circle(ring, {237, 237}, 55, cv::Scalar(10), cv::FILLED);
     cv::Mat turned;
-    cv::warpAffine(ring, turned, cv::getRotationMatrix2D({236.5f, 236.5f}, 40.0, 1.0),
+    cv::warpAffine(ring, turned,
+                   cv::getRotationMatrix2D({236.5f, 236.5f}, 40.0, 1.0),
                    ring.size());
     cv::imwrite(dir_.File("a.png"), ring);
     cv::imwrite(dir_.File("b.png"), turned);
@@ -141,9 +146,11 @@ TEST_F(CliFlagsTest, EveryUsageErrorExitsTwoNamingTheFlagOnStderr) {
       {{"sim", "--frobnicate", "1"}, {"unknown flag '--frobnicate'"}},
       // vision
       {{"vision"}, {"ltnav vision: needs a subcommand"}},
-      {{"vision", "estimate", "a.png", "b.png", "--calibration"}, {"--calibration needs a value"}},
+      {{"vision", "estimate", "a.png", "b.png", "--calibration"},
+       {"--calibration needs a value"}},
       {{"vision", "estimate", "a.png"}, {"needs REFERENCE and CURRENT"}},
-      {{"vision", "estimate", "a.png", "b.png", "--calibration=/nonexistent.json"},
+      {{"vision", "estimate", "a.png", "b.png",
+        "--calibration=/nonexistent.json"},
        {"--calibration", "cannot read /nonexistent.json"}},
       {{"vision", "calibrate", "a.png", "--frob"}, {"unknown flag '--frob'"}},
       // bench: the old parser read `--seed abc` as seed 0
@@ -152,28 +159,36 @@ TEST_F(CliFlagsTest, EveryUsageErrorExitsTwoNamingTheFlagOnStderr) {
       {{"bench", "zinf", "--input", bench, "--bearing-noise-deg=x"},
        {"--bearing-noise-deg", "'x'", "number"}},
       {{"bench", "zinf"}, {"--input is required"}},
-      {{"bench", "zinf", "--input", dir_.File("missing.txt")}, {"--input", "missing.txt"}},
-      {{"bench", "vision", "--render", "indoor-lab", "--frames", "0"}, {"--frames", "'0'"}},
+      {{"bench", "zinf", "--input", dir_.File("missing.txt")},
+       {"--input", "missing.txt"}},
+      {{"bench", "vision", "--render", "indoor-lab", "--frames", "0"},
+       {"--frames", "'0'"}},
       {{"bench", "vision", "--input", "x", "--clock", "sundial"},
        {"--clock", "'sundial'", "cpu or wall"}},
-      {{"bench", "ltmap", "--frob"}, {"ltnav bench ltmap: unknown flag '--frob'"}},
+      {{"bench", "ltmap", "--frob"},
+       {"ltnav bench ltmap: unknown flag '--frob'"}},
       {{"bench", "db", "extra"}, {"unexpected argument 'extra'"}},
       {{"bench", "server", "--clients=0"}, {"--clients", "'0'", "[1, 1000]"}},
       {{"bench", "server", "--duration-s", "soon"}, {"--duration-s", "'soon'"}},
       {{"bench", "descriptors", "--input"}, {"--input needs a value"}},
       {{"bench", "nothing"}, {"unknown benchmark 'nothing'"}},
       // experiment
-      {{"experiment", "--world", world, "--seeds", "0"}, {"--seeds", "'0'", "[1, 1000]"}},
+      {{"experiment", "--world", world, "--seeds", "0"},
+       {"--seeds", "'0'", "[1, 1000]"}},
       {{"experiment", "--world=" + world, "--trims=x"}, {"--trims", "'x'"}},
       {{"experiment", "--trims", "0"}, {"--world is required"}},
-      {{"experiment", "--world", "no-such-world"}, {"--world", "no-such-world"}},
+      {{"experiment", "--world", "no-such-world"},
+       {"--world", "no-such-world"}},
       {{"experiment", "--world", world, "--trims", "0", "--budget-pct", "40"},
        {"--budget-pct", "--trims"}},
       {{"experiment", "--world", world, "--budget-pct", "0,40"},
        {"--budget-pct", "'0,40'", "(0, 100]"}},
-      {{"experiment", "--world", world, "--budget-pct", "40,"}, {"--budget-pct", "'40,'"}},
-      {{"experiment", "--world", world, "--prune", "levels"}, {"--prune", "--budget-pct"}},
-      {{"experiment", "--world", world, "--budget-pct", "40", "--prune", "random"},
+      {{"experiment", "--world", world, "--budget-pct", "40,"},
+       {"--budget-pct", "'40,'"}},
+      {{"experiment", "--world", world, "--prune", "levels"},
+       {"--prune", "--budget-pct"}},
+      {{"experiment", "--world", world, "--budget-pct", "40", "--prune",
+        "random"},
        {"--prune", "'random'", "value or levels"}},
   };
   for (const Case& c : cases) {
@@ -184,8 +199,8 @@ TEST_F(CliFlagsTest, EveryUsageErrorExitsTwoNamingTheFlagOnStderr) {
     EXPECT_EQ(r.code, 2) << line << "\n" << r.err;
     EXPECT_EQ(r.out, "") << line;
     for (const std::string& part : c.message_parts) {
-      EXPECT_NE(r.err.find(part), std::string::npos) << line << ": '" << part
-                                                     << "' not in: " << r.err;
+      EXPECT_NE(r.err.find(part), std::string::npos)
+          << line << ": '" << part << "' not in: " << r.err;
     }
   }
 }
@@ -193,10 +208,12 @@ TEST_F(CliFlagsTest, EveryUsageErrorExitsTwoNamingTheFlagOnStderr) {
 TEST_F(CliFlagsTest, EqualsAndSpaceFormsReadTheSame) {
   const std::string world = WorldFile();
 
-  const Outcome spaced = Ltnav({"experiment", "--world", world, "--trims", "0", "--seed-base",
-                                "41", "--start-offset-m", "0.1", "--change", "mild", "--json"});
-  const Outcome joined = Ltnav({"experiment", "--world=" + world, "--trims=0", "--seed-base=41",
-                                "--start-offset-m=0.1", "--change=mild", "--json"});
+  const Outcome spaced =
+      Ltnav({"experiment", "--world", world, "--trims", "0", "--seed-base",
+             "41", "--start-offset-m", "0.1", "--change", "mild", "--json"});
+  const Outcome joined =
+      Ltnav({"experiment", "--world=" + world, "--trims=0", "--seed-base=41",
+             "--start-offset-m=0.1", "--change=mild", "--json"});
 
   ASSERT_EQ(spaced.code, 0) << spaced.err;
   ASSERT_EQ(joined.code, 0) << joined.err;
@@ -204,7 +221,9 @@ TEST_F(CliFlagsTest, EqualsAndSpaceFormsReadTheSame) {
   // same runs, only the timings differ.
   const auto without_timings = [](const std::string& out) {
     nlohmann::json j = nlohmann::json::parse(out);
-    for (const char* key : {"wall_time_s", "speedup", "cpu_time_s", "cpu_speedup"}) j.erase(key);
+    for (const char* key :
+         {"wall_time_s", "speedup", "cpu_time_s", "cpu_speedup"})
+      j.erase(key);
     for (nlohmann::json& row : j["rows"]) row.erase("repeat_wall_time_s");
     return j;
   };
@@ -215,8 +234,10 @@ TEST_F(CliFlagsTest, EqualsAndSpaceFormsReadTheSame) {
   EXPECT_EQ(a, without_timings(joined.out));
 
   const std::string bench = BenchFile(2);
-  const Outcome zinf_spaced = Ltnav({"bench", "zinf", "--input", bench, "--seed", "7", "--json"});
-  const Outcome zinf_joined = Ltnav({"bench", "zinf", "--input=" + bench, "--seed=7", "--json"});
+  const Outcome zinf_spaced =
+      Ltnav({"bench", "zinf", "--input", bench, "--seed", "7", "--json"});
+  const Outcome zinf_joined =
+      Ltnav({"bench", "zinf", "--input=" + bench, "--seed=7", "--json"});
   ASSERT_EQ(zinf_spaced.code, 0) << zinf_spaced.err;
   ASSERT_EQ(zinf_joined.code, 0) << zinf_joined.err;
   const auto estimates = [](const std::string& out) {
@@ -234,7 +255,8 @@ TEST_F(CliFlagsTest, EqualsAndSpaceFormsReadTheSame) {
 
   const Outcome serve = Ltnav({"serve", "--port=70000"});
   EXPECT_EQ(serve.code, 2);
-  EXPECT_NE(serve.err.find("port must be in [0, 65535], got 70000"), std::string::npos)
+  EXPECT_NE(serve.err.find("port must be in [0, 65535], got 70000"),
+            std::string::npos)
       << serve.err;
 }
 
@@ -250,7 +272,8 @@ TEST_F(CliFlagsTest, HelpOfEveryCommandAndBenchmarkExitsZeroOnStdout) {
     }
   }
   ASSERT_GE(commands.size(), 5u) << top.out;
-  for (const char* benchmark : {"zinf", "vision", "ltmap", "db", "server", "descriptors"}) {
+  for (const char* benchmark :
+       {"zinf", "vision", "ltmap", "db", "server", "descriptors"}) {
     commands.push_back({"bench", benchmark});
   }
   commands.push_back({"vision", "estimate"});
@@ -265,8 +288,9 @@ TEST_F(CliFlagsTest, HelpOfEveryCommandAndBenchmarkExitsZeroOnStdout) {
     const Outcome r = Ltnav(with_help);
 
     EXPECT_EQ(r.code, 0) << name << ": " << r.err;
-    EXPECT_NE(r.out.find("usage: " + (args[0] == "vision" ? "ltnav vision" : name)),
-              std::string::npos)
+    EXPECT_NE(
+        r.out.find("usage: " + (args[0] == "vision" ? "ltnav vision" : name)),
+        std::string::npos)
         << name << ": " << r.out;
     EXPECT_EQ(r.err, "") << name;
   }
@@ -274,13 +298,14 @@ TEST_F(CliFlagsTest, HelpOfEveryCommandAndBenchmarkExitsZeroOnStdout) {
 
 TEST_F(CliFlagsTest, BudgetRowsCarryTheBudgetTheSameColumnsAndFitIt) {
   const std::string world = WorldFile();
-  const Outcome trims = Ltnav({"experiment", "--world", world, "--trims", "0", "--json"},
-                              seconds(240));
+  const Outcome trims = Ltnav(
+      {"experiment", "--world", world, "--trims", "0", "--json"}, seconds(240));
   const Outcome budgets = Ltnav(
-      {"experiment", "--world", world, "--budget-pct", "100,40", "--json"}, seconds(240));
-  const Outcome levels =
-      Ltnav({"experiment", "--world", world, "--budget-pct", "40", "--prune", "levels", "--json"},
-            seconds(240));
+      {"experiment", "--world", world, "--budget-pct", "100,40", "--json"},
+      seconds(240));
+  const Outcome levels = Ltnav({"experiment", "--world", world, "--budget-pct",
+                                "40", "--prune", "levels", "--json"},
+                               seconds(240));
 
   ASSERT_EQ(trims.code, 0) << trims.err;
   ASSERT_EQ(budgets.code, 0) << budgets.err;
@@ -314,7 +339,8 @@ TEST_F(CliFlagsTest, BudgetRowsCarryTheBudgetTheSameColumnsAndFitIt) {
   const nlohmann::json& level_row = l["rows"][0];
   EXPECT_EQ(level_row["prune"], "levels");
   EXPECT_LE(level_row["memory_pct"].get<double>(), 40.0);
-  EXPECT_NE(budgets.err.find("height (budget)"), std::string::npos) << budgets.err;
+  EXPECT_NE(budgets.err.find("height (budget)"), std::string::npos)
+      << budgets.err;
 }
 
 TEST_F(CliFlagsTest, JsonPrintsOnlyJsonOnStdout) {
@@ -327,7 +353,9 @@ TEST_F(CliFlagsTest, JsonPrintsOnlyJsonOnStdout) {
     std::string report;  // a line of the human report, now on stderr
   };
   const std::vector<Case> cases = {
-      {{"experiment", "--world", world, "--trims", "0", "--json"}, false, "height (trim)"},
+      {{"experiment", "--world", world, "--trims", "0", "--json"},
+       false,
+       "height (trim)"},
       {{"bench", "zinf", "--input", bench, "--json"}, true, ""},
       {{"bench", "ltmap", "--quick", "--json"}, false, "alive rule"},
       {{"bench", "db", "--json"}, false, "list 1000 routes"},
@@ -344,9 +372,11 @@ TEST_F(CliFlagsTest, JsonPrintsOnlyJsonOnStdout) {
         c.json_lines ? Lines(r.out) : std::vector<std::string>{r.out};
     ASSERT_FALSE(documents.empty()) << line;
     for (const std::string& document : documents) {
-      const nlohmann::json j = nlohmann::json::parse(document, nullptr,
-                                                     /*allow_exceptions=*/false);
-      EXPECT_TRUE(j.is_object()) << line << ": stdout is not only JSON:\n" << r.out;
+      const nlohmann::json j =
+          nlohmann::json::parse(document, nullptr,
+                                /*allow_exceptions=*/false);
+      EXPECT_TRUE(j.is_object()) << line << ": stdout is not only JSON:\n"
+                                 << r.out;
     }
     EXPECT_NE(r.err.find(c.report), std::string::npos) << line << ": " << r.err;
   }

@@ -1,11 +1,10 @@
 #include "db/database.h"
 
 #include <SQLiteCpp/SQLiteCpp.h>
+#include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "db/route_library.h"
 #include "tests/db/route_maps.h"
@@ -41,9 +40,9 @@ TEST(Database, ReopenKeepsDataAndDoesNotRemigrate) {
 
   ASSERT_TRUE(db.has_value()) << db.error().message;
   SQLite::Database raw(path, SQLite::OPEN_READONLY);
-  EXPECT_EQ(raw.execAndGet("SELECT value FROM meta WHERE key = 'probe'")
-                .getString(),
-            "kept");
+  EXPECT_EQ(
+      raw.execAndGet("SELECT value FROM meta WHERE key = 'probe'").getString(),
+      "kept");
   EXPECT_EQ(raw.execAndGet("SELECT count(*) FROM meta WHERE key = 'created_by'")
                 .getInt(),
             1);
@@ -92,7 +91,8 @@ TEST(Database, CheckpointMovesTheLogIntoTheFile) {
   auto db = Database::Open(path);
   ASSERT_TRUE(db.has_value());
   (*db)->connection().exec(
-      "INSERT INTO meta (key, value) VALUES ('probe', printf('%.100000c', 'x'))");
+      "INSERT INTO meta (key, value) VALUES ('probe', printf('%.100000c', "
+      "'x'))");
   ASSERT_GT(std::filesystem::file_size(path + "-wal"), 100000u);
 
   const auto checkpointed = (*db)->Checkpoint();
@@ -121,9 +121,9 @@ TEST(Database, MigratesAFileOfSchemaVersionOneKeepingItsData) {
   ASSERT_TRUE(db.has_value()) << db.error().message;
   EXPECT_EQ((*db)->info().schema_version, Database::LatestSchemaVersion());
   SQLite::Database& c = (*db)->connection();
-  EXPECT_EQ(c.execAndGet("SELECT value FROM meta WHERE key = 'probe'")
-                .getString(),
-            "kept");
+  EXPECT_EQ(
+      c.execAndGet("SELECT value FROM meta WHERE key = 'probe'").getString(),
+      "kept");
   for (const char* table :
        {"workspaces", "routes", "route_versions", "nodes", "landmark_blobs",
         "viewframes", "run_logs", "teach_checkpoints"}) {
@@ -146,8 +146,8 @@ TEST(Database, MigratesAFileOfSchemaVersionTwoKeepingItsRoutes) {
     RouteLibrary library(**db, [] { return int64_t{5}; });
     auto dock = library.CreateWorkspace("dock");
     ASSERT_TRUE(dock.has_value());
-    auto id = library.SaveRoute({.name = "kept", .from_workspace_id = *dock},
-                                map);
+    auto id =
+        library.SaveRoute({.name = "kept", .from_workspace_id = *dock}, map);
     ASSERT_TRUE(id.has_value());
     route_id = *id;
     (*db)->connection().exec(

@@ -67,7 +67,7 @@ struct Simulation {
   double cut_probability = 0.0;
   std::string image_root;
   test::AckedRoutes acknowledged;  // updated by the driver
-  TeachAcks teaches;                       // updated by the driver
+  TeachAcks teaches;               // updated by the driver
   std::vector<CutImage> images;
 };
 Simulation* g_sim = nullptr;
@@ -369,8 +369,8 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
     test::CrashedFile file;
     ASSERT_NO_FATAL_FAILURE(
         test::OpenCrashedFile(path, SQLite::OPEN_READWRITE, file));
-    ASSERT_NO_FATAL_FAILURE(test::ExpectRoutesExact(
-        file, image.acknowledged, expected, routes_checked));
+    ASSERT_NO_FATAL_FAILURE(test::ExpectRoutesExact(file, image.acknowledged,
+                                                    expected, routes_checked));
     // Every acknowledged teach checkpoint is there (or its teach finished),
     // exactly; a teach is never both interrupted and a route.
     ASSERT_NO_FATAL_FAILURE(test::ExpectTeachCheckpointsExact(
@@ -380,8 +380,7 @@ TEST(RouteLibraryPowerLoss, EveryCutImageHoldsEveryAcknowledgedRouteExactly) {
     for (const auto& [teach, ack] : image.teaches) {
       const std::string name = "seed " + std::to_string(ack.first);
       if (file.teaches.contains(teach)) {
-        EXPECT_GE(file.teaches.at(teach).statistics.viewframe_count,
-                  ack.second)
+        EXPECT_GE(file.teaches.at(teach).statistics.viewframe_count, ack.second)
             << name;
       } else {
         EXPECT_TRUE(file.route_by_name.contains(name))

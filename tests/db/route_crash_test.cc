@@ -4,14 +4,13 @@
 // and no route is visible half-written.
 
 #include <SQLiteCpp/SQLiteCpp.h>
+#include <gtest/gtest.h>
 
 #include <cstdio>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "db/route_library.h"
 #include "tests/db/crash_harness.h"
@@ -86,9 +85,10 @@ TEST(RouteLibraryCrash, SigkillDuringSavesAndPrunesLosesNoAcknowledgedRoute) {
 
   Verify(path, acked, expected);
   EXPECT_GE(acked.size(), 20u);
-  std::printf("%d kills: %d in a save (or start-up), %d in a prune; %zu "
-              "routes acknowledged\n",
-              kKills, kills_in_save, kills_in_prune, acked.size());
+  std::printf(
+      "%d kills: %d in a save (or start-up), %d in a prune; %zu "
+      "routes acknowledged\n",
+      kKills, kills_in_save, kills_in_prune, acked.size());
 }
 
 }  // namespace

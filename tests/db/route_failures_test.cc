@@ -2,7 +2,7 @@
 // concurrent reader: a clear error, nothing lost, nothing half-visible.
 
 #include <SQLiteCpp/SQLiteCpp.h>
-
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -10,8 +10,6 @@
 #include <filesystem>
 #include <map>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "db/route_library.h"
 #include "tests/db/library_fixture.h"
@@ -110,7 +108,8 @@ TEST(RouteLibraryFailures, AnotherWriterPastTheBusyTimeoutIsUnavailable) {
   EXPECT_EQ(f.Count("routes"), 1);
 }
 
-TEST(RouteLibraryFailures, ReaderInATransactionSeesOneSnapshotWhileAWriterSaves) {
+TEST(RouteLibraryFailures,
+     ReaderInATransactionSeesOneSnapshotWhileAWriterSaves) {
   Fixture f;
   ASSERT_TRUE(f.library->SaveRoute({.name = "a"}, TaughtMap({})).has_value());
   auto reader_db = Database::Open(f.dir.File("ltnav.db"));
@@ -197,7 +196,8 @@ TEST(RouteLibraryFailures, ReadOnlyFileRefusesEveryWriteAndLosesNothing) {
   {
     LibraryFixture f;  // a separate folder; copy its file below
     auto dock = f.library->CreateWorkspace("dock");
-    auto saved = f.library->SaveRoute({.name = "r", .from_workspace_id = *dock}, map);
+    auto saved =
+        f.library->SaveRoute({.name = "r", .from_workspace_id = *dock}, map);
     ASSERT_TRUE(saved.has_value());
     id = *saved;
     ASSERT_TRUE(f.library->PruneLevels(id, 1).has_value());
@@ -224,8 +224,8 @@ TEST(RouteLibraryFailures, ReadOnlyFileRefusesEveryWriteAndLosesNothing) {
   refuse("prune", library.PruneLevels(id, 1));
   refuse("restore", library.RestoreVersion(id, 1));
   refuse("workspace", library.CreateWorkspace("cell"));
-  refuse("run log", library.AddRunLog({.route_id = id, .version = 2,
-                                       .outcome = "reached"}));
+  refuse("run log", library.AddRunLog(
+                        {.route_id = id, .version = 2, .outcome = "reached"}));
   refuse("begin teach", library.BeginTeach({.name = "t"}, LtMap::Options{}));
   refuse("import", library.ImportRouteBytes(*library.ExportRouteBytes(id)));
 
@@ -247,7 +247,10 @@ TEST(RouteLibraryFailures, ReadOnlyFileRefusesEveryWriteAndLosesNothing) {
   // Writable again: everything as before, file intact.
   auto writable = Database::Open(path);
   ASSERT_TRUE(writable.has_value()) << writable.error().message;
-  EXPECT_EQ((*writable)->connection().execAndGet("PRAGMA integrity_check").getString(),
+  EXPECT_EQ((*writable)
+                ->connection()
+                .execAndGet("PRAGMA integrity_check")
+                .getString(),
             "ok");
   RouteLibrary again(**writable, [] { return int64_t{2}; });
   EXPECT_TRUE(again.LoadRoute(id)->Snapshot() == pruned);
@@ -260,7 +263,8 @@ TEST(RouteLibraryFailures, ReadOnlyFileOfAnOlderSchemaIsRefusedNotMigrated) {
   {
     auto db = Database::Open(path);
     ASSERT_TRUE(db.has_value());
-    (*db)->connection().exec("DROP TABLE teach_checkpoints; PRAGMA user_version = 2;");
+    (*db)->connection().exec(
+        "DROP TABLE teach_checkpoints; PRAGMA user_version = 2;");
   }
 
   auto db = Database::Open(path, {.read_only = true});

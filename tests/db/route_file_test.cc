@@ -1,10 +1,10 @@
 #include "db/route_file.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-
-#include <gtest/gtest.h>
 
 #include "db/route_library.h"
 #include "tests/db/library_fixture.h"
@@ -53,8 +53,8 @@ struct Fixture : LibraryFixture {
 TEST(RouteFile, Crc32MatchesTheStandardCheckValue) {
   const std::string text = "123456789";
 
-  const uint32_t crc = Crc32(
-      {reinterpret_cast<const uint8_t*>(text.data()), text.size()});
+  const uint32_t crc =
+      Crc32({reinterpret_cast<const uint8_t*>(text.data()), text.size()});
 
   EXPECT_EQ(crc, 0xCBF43926u);
 }
@@ -77,7 +77,8 @@ TEST(RouteFile, ExportThenImportGivesAnExactCopy) {
 TEST(RouteFile, ByteCostIsTheEncodedSizeAndAValuePrunedMapRoundTrips) {
   for (const bool value_pruned : {false, true}) {
     LtMap map = TaughtMap({.seed = 5, .viewframes = 30});
-    const engine::MapByteCost cost = RouteFileByteCost(std::string("dock").size());
+    const engine::MapByteCost cost =
+        RouteFileByteCost(std::string("dock").size());
     if (value_pruned) {
       ASSERT_TRUE(engine::PruneByValue(map, cost.Of(map) * 4 / 10, cost));
     }
@@ -96,7 +97,8 @@ TEST(RouteFile, AValuePrunedMapSavesLoadsExportsAndImportsExactly) {
   Fixture f;
   LtMap pruned = TaughtMap({.seed = 6, .viewframes = 30});
   ASSERT_TRUE(engine::PruneByValue(pruned, pruned.Memory().total_bytes() / 3));
-  const int64_t id = f.library->SaveRoute({.name = "pruned by value"}, pruned).value();
+  const int64_t id =
+      f.library->SaveRoute({.name = "pruned by value"}, pruned).value();
 
   engine::Result<LtMap> loaded = f.library->LoadRoute(id);
   ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
@@ -149,7 +151,8 @@ TEST(RouteFile, ImportRefusesATruncatedFile) {
   ASSERT_TRUE(f.library->ExportRoute(f.route_id, f.file).has_value());
   const std::vector<uint8_t> whole = f.ReadFile();
   ASSERT_GT(whole.size(), 100u);
-  f.WriteFile(std::vector<uint8_t>(whole.begin(), whole.end() - 100));  // the last 100 bytes lost
+  f.WriteFile(std::vector<uint8_t>(
+      whole.begin(), whole.end() - 100));  // the last 100 bytes lost
 
   f.ExpectRefused("truncated");
 }

@@ -107,18 +107,18 @@ TEST(RouteGraph, PlansOverTheLibraryAndRejectsUnknownWorkspaces) {
   const int64_t bay = library.CreateWorkspace("bay").value();
   const int64_t cell = library.CreateWorkspace("cell").value();
   const engine::LtMap map = test::TaughtMap({});
-  const int64_t a = library
-                        .SaveRoute({.name = "a",
-                                    .from_workspace_id = dock,
-                                    .to_workspace_id = bay},
-                                   map)
-                        .value();
-  const int64_t b = library
-                        .SaveRoute({.name = "b",
-                                    .from_workspace_id = cell,
-                                    .to_workspace_id = bay},
-                                   map)
-                        .value();
+  const int64_t a =
+      library
+          .SaveRoute(
+              {.name = "a", .from_workspace_id = dock, .to_workspace_id = bay},
+              map)
+          .value();
+  const int64_t b =
+      library
+          .SaveRoute(
+              {.name = "b", .from_workspace_id = cell, .to_workspace_id = bay},
+              map)
+          .value();
 
   const auto plan = PlanRoutes(library, dock, cell, RouteCost::kLength);
   const auto unknown = PlanRoutes(library, dock, 99, RouteCost::kLength);

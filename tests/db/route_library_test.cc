@@ -1,12 +1,11 @@
 #include "db/route_library.h"
-#include "tests/db/library_fixture.h"
 
 #include <SQLiteCpp/SQLiteCpp.h>
+#include <gtest/gtest.h>
 
 #include <filesystem>
 
-#include <gtest/gtest.h>
-
+#include "tests/db/library_fixture.h"
 #include "tests/db/route_maps.h"
 #include "tests/support/temp_dir.h"
 
@@ -107,8 +106,8 @@ TEST(RouteLibrary, SaveRejectsAnEmptyNameNamingTheField) {
 TEST(RouteLibrary, SaveRejectsAnUnknownWorkspaceAndStoresNothing) {
   Fixture f;
 
-  auto id = f.library->SaveRoute({.name = "r", .to_workspace_id = 42},
-                                 TaughtMap({}));
+  auto id =
+      f.library->SaveRoute({.name = "r", .to_workspace_id = 42}, TaughtMap({}));
 
   ASSERT_FALSE(id.has_value());
   EXPECT_EQ(id.error().code, ErrorCode::kInvalidArgument);
@@ -200,8 +199,8 @@ TEST(RouteLibrary, FileStaysWithinOneAndAHalfTimesTheLandmarkPayload) {
   ASSERT_TRUE(f.library->SaveRoute({.name = "big"}, map).has_value());
   f.db->connection().exec("PRAGMA wal_checkpoint(TRUNCATE)");
 
-  const auto file_bytes = static_cast<double>(
-      std::filesystem::file_size(f.dir.File("ltnav.db")));
+  const auto file_bytes =
+      static_cast<double>(std::filesystem::file_size(f.dir.File("ltnav.db")));
   EXPECT_LE(file_bytes / (72.0 * static_cast<double>(landmarks)), 1.5)
       << file_bytes << " bytes for " << landmarks << " landmarks";
 }

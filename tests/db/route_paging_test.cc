@@ -59,8 +59,9 @@ TEST(RoutePaging, RoutesComeOncePerPageInIdOrder) {
   saved.erase(saved.begin() + 2);
 
   int pages = 0;
-  const auto ids = Follow([&](const PageQuery& q) { return f.library->ListRoutePage(q); }, 2,
-                          &pages);
+  const auto ids =
+      Follow([&](const PageQuery& q) { return f.library->ListRoutePage(q); }, 2,
+             &pages);
   EXPECT_EQ(ids, saved);
   EXPECT_EQ(pages, 3);  // 2 + 2 + 2, the last one without a cursor
 
@@ -72,7 +73,8 @@ TEST(RoutePaging, RoutesComeOncePerPageInIdOrder) {
   auto after = f.library->ListRoutePage({.after_id = saved.back(), .limit = 5});
   ASSERT_TRUE(after.has_value());
   EXPECT_TRUE(after->items.empty());
-  EXPECT_EQ(f.library->ListRoutePage({.limit = 0}).error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(f.library->ListRoutePage({.limit = 0}).error().code,
+            ErrorCode::kInvalidArgument);
 }
 
 TEST(RoutePaging, RunsArePagedWithoutTheirTracesAndOneRunReadsItsTrace) {
@@ -83,7 +85,10 @@ TEST(RoutePaging, RunsArePagedWithoutTheirTracesAndOneRunReadsItsTrace) {
   std::vector<int64_t> runs_of_a;
   for (int i = 0; i < 5; ++i) {
     // Interleaved with another route's runs: a page holds only its route's.
-    RunLog run{.route_id = a, .version = 1, .started_unix_ms = i, .outcome = "reached",
+    RunLog run{.route_id = a,
+               .version = 1,
+               .started_unix_ms = i,
+               .outcome = "reached",
                .trace = std::vector<uint8_t>(static_cast<size_t>(10 + i), 7)};
     runs_of_a.push_back(f.library->AddRunLog(run).value());
     run.route_id = b;
@@ -92,7 +97,8 @@ TEST(RoutePaging, RunsArePagedWithoutTheirTracesAndOneRunReadsItsTrace) {
 
   int pages = 0;
   const auto ids = Follow(
-      [&](const PageQuery& q) { return f.library->ListRunLogPage(a, q); }, 3, &pages);
+      [&](const PageQuery& q) { return f.library->ListRunLogPage(a, q); }, 3,
+      &pages);
   EXPECT_EQ(ids, runs_of_a);
   EXPECT_EQ(pages, 2);
 
@@ -108,19 +114,24 @@ TEST(RoutePaging, RunsArePagedWithoutTheirTracesAndOneRunReadsItsTrace) {
   EXPECT_EQ(one->trace_bytes, 14);
   EXPECT_EQ(one->outcome, "reached");
   // A run of another route is not found under this one.
-  EXPECT_EQ(f.library->GetRunLog(b, runs_of_a[0]).error().code, ErrorCode::kNotFound);
-  EXPECT_EQ(f.library->GetRunLog(a + b + 10, runs_of_a[0]).error().code, ErrorCode::kNotFound);
-  EXPECT_EQ(f.library->ListRunLogPage(a + b + 10, {}).error().code, ErrorCode::kNotFound);
+  EXPECT_EQ(f.library->GetRunLog(b, runs_of_a[0]).error().code,
+            ErrorCode::kNotFound);
+  EXPECT_EQ(f.library->GetRunLog(a + b + 10, runs_of_a[0]).error().code,
+            ErrorCode::kNotFound);
+  EXPECT_EQ(f.library->ListRunLogPage(a + b + 10, {}).error().code,
+            ErrorCode::kNotFound);
 }
 
 TEST(RoutePaging, PagesAreRangeScansWithoutASort) {
   LibraryFixture f;
   SQLite::Database& c = f.db->connection();
-  const std::string runs = Plan(
-      c, "SELECT id FROM run_logs WHERE route_id = 1 AND id > 5 ORDER BY id LIMIT 11");
+  const std::string runs = Plan(c,
+                                "SELECT id FROM run_logs WHERE route_id = 1 "
+                                "AND id > 5 ORDER BY id LIMIT 11");
   EXPECT_NE(runs.find("run_logs_route"), std::string::npos) << runs;
   EXPECT_EQ(runs.find("TEMP B-TREE"), std::string::npos) << runs;
-  const std::string routes = Plan(c, "SELECT id FROM routes WHERE id > 5 ORDER BY id LIMIT 11");
+  const std::string routes =
+      Plan(c, "SELECT id FROM routes WHERE id > 5 ORDER BY id LIMIT 11");
   EXPECT_NE(routes.find("INTEGER PRIMARY KEY"), std::string::npos) << routes;
   EXPECT_EQ(routes.find("TEMP B-TREE"), std::string::npos) << routes;
 }

@@ -16,9 +16,7 @@ struct Fixture : LibraryFixture {
   int64_t route_id = 0;
   LtMap map = TaughtMap({.seed = 11, .viewframes = 30});
 
-  Fixture() {
-    route_id = library->SaveRoute({.name = "r"}, map).value();
-  }
+  Fixture() { route_id = library->SaveRoute({.name = "r"}, map).value(); }
 };
 
 TEST(RouteVersions, PruneLevelsStoresThePrunedMapAsTheNextCurrentVersion) {
@@ -94,8 +92,7 @@ TEST(RouteVersions, RestoreUndoesAPrune) {
 
   ASSERT_TRUE(f.library->RestoreVersion(f.route_id, 1).has_value());
 
-  EXPECT_TRUE(f.library->LoadRoute(f.route_id)->Snapshot() ==
-              f.map.Snapshot());
+  EXPECT_TRUE(f.library->LoadRoute(f.route_id)->Snapshot() == f.map.Snapshot());
   EXPECT_EQ(f.library->GetRoute(f.route_id)->current_version, 1);
   const auto missing = f.library->RestoreVersion(f.route_id, 9);
   EXPECT_EQ(missing.error().code, ErrorCode::kNotFound);
@@ -175,12 +172,13 @@ TEST(RunLogs, RejectsBadRunsAndKeepsRunsOfADeletedVersion) {
 }  // namespace
 TEST(RunLogs, AStartedRunIsRunningUntilFinishedWithItsOutcome) {
   Fixture f;
-  const RunLog start{.route_id = f.route_id,
-                     .version = 1,
-                     .reverse = true,
-                     .started_unix_ms = 1000,
-                     .ended_unix_ms = 5000,  // ignored: a running run has no end
-                     .outcome = "reached"};  // ignored: it is "running"
+  const RunLog start{
+      .route_id = f.route_id,
+      .version = 1,
+      .reverse = true,
+      .started_unix_ms = 1000,
+      .ended_unix_ms = 5000,  // ignored: a running run has no end
+      .outcome = "reached"};  // ignored: it is "running"
 
   auto id = f.library->StartRunLog(start);
   ASSERT_TRUE(id.has_value()) << id.error().message;
@@ -203,28 +201,34 @@ TEST(RunLogs, AStartedRunIsRunningUntilFinishedWithItsOutcome) {
   EXPECT_EQ(got.trace, end.trace);
 
   // Once ended it stays ended; unknown runs and bad outcomes are refused.
-  EXPECT_EQ(f.library->FinishRunLog(*id, end).error().code, ErrorCode::kFailedPrecondition);
-  EXPECT_EQ(f.library->FinishRunLog(*id + 100, end).error().code, ErrorCode::kNotFound);
+  EXPECT_EQ(f.library->FinishRunLog(*id, end).error().code,
+            ErrorCode::kFailedPrecondition);
+  EXPECT_EQ(f.library->FinishRunLog(*id + 100, end).error().code,
+            ErrorCode::kNotFound);
   auto other = f.library->StartRunLog(start);
   ASSERT_TRUE(other.has_value());
   RunLog still_running = end;
   still_running.outcome = "running";
-  EXPECT_EQ(f.library->FinishRunLog(*other, still_running).error().pointer, "/outcome");
+  EXPECT_EQ(f.library->FinishRunLog(*other, still_running).error().pointer,
+            "/outcome");
   RunLog backwards = end;
   backwards.ended_unix_ms = 999;
-  EXPECT_EQ(f.library->FinishRunLog(*other, backwards).error().pointer, "/ended_unix_ms");
+  EXPECT_EQ(f.library->FinishRunLog(*other, backwards).error().pointer,
+            "/ended_unix_ms");
 }
 
 TEST(RunLogs, RunsStillRunningWhenTheLibraryReopensAreAborted) {
   Fixture f;
-  auto cut = f.library->StartRunLog({.route_id = f.route_id, .version = 1,
-                                     .started_unix_ms = 1000});
-  auto done = f.library->StartRunLog({.route_id = f.route_id, .version = 1,
-                                      .started_unix_ms = 2000});
+  auto cut = f.library->StartRunLog(
+      {.route_id = f.route_id, .version = 1, .started_unix_ms = 1000});
+  auto done = f.library->StartRunLog(
+      {.route_id = f.route_id, .version = 1, .started_unix_ms = 2000});
   ASSERT_TRUE(cut.has_value());
   ASSERT_TRUE(done.has_value());
   ASSERT_TRUE(
-      f.library->FinishRunLog(*done, {.ended_unix_ms = 3000, .outcome = "reached"}).has_value());
+      f.library
+          ->FinishRunLog(*done, {.ended_unix_ms = 3000, .outcome = "reached"})
+          .has_value());
 
   // What the server does on open, before any repeat runs.
   auto aborted = f.library->AbortRunningRunLogs();

@@ -327,8 +327,9 @@ TEST(TeachCheckpointCrash, SigkillDuringCheckpointsKeepsTheLastAcknowledged) {
                   ExpectedMap(a.seed, kTeachViewframes, true));
     } else if (a.viewframes > 0) {
       // Not acknowledged as finished: still a teach, or finished unreported.
-      EXPECT_TRUE(file.teaches.contains(teach) ||
-                  file.route_by_name.contains("teach " + std::to_string(a.seed)))
+      EXPECT_TRUE(
+          file.teaches.contains(teach) ||
+          file.route_by_name.contains("teach " + std::to_string(a.seed)))
           << "acknowledged teach " << teach << " lost";
     }
   }

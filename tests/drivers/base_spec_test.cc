@@ -28,7 +28,8 @@ TEST(BaseSpec, ParsesEachKind) {
 }
 
 TEST(BaseSpec, RefusalsNameTheRuleAndTheValue) {
-  for (const auto& [text, why] : std::vector<std::pair<std::string, std::string>>{
+  for (const auto& [text, why] :
+       std::vector<std::pair<std::string, std::string>>{
            {"pioneer", "unknown kind"},
            {"p2os:ttyS0", "absolute path"},
            {"udp:robot.local:9000", "IP address"},
@@ -64,7 +65,8 @@ TEST(CameraSpec, ParsesEachKindAndNamesTheRule) {
   for (const char* bad : {"webcam", "replay:", "capture:"}) {
     const auto spec = ParseCameraSpec(bad);
     ASSERT_FALSE(spec.has_value()) << bad;
-    EXPECT_THAT(spec.error().message, HasSubstr("sim, render, none, replay:PATH or capture:DEVICE"));
+    EXPECT_THAT(spec.error().message,
+                HasSubstr("sim, render, none, replay:PATH or capture:DEVICE"));
     EXPECT_EQ(spec.error().pointer, "/camera");
   }
 }

@@ -1,8 +1,8 @@
 #include "drivers/clock.h"
 
-#include <chrono>
-
 #include <gtest/gtest.h>
+
+#include <chrono>
 
 namespace ltnav::drivers {
 namespace {

@@ -1,9 +1,9 @@
 #include "drivers/teach_odometry.h"
 
+#include <gtest/gtest.h>
+
 #include <limits>
 #include <optional>
-
-#include <gtest/gtest.h>
 
 namespace ltnav::drivers {
 namespace {
@@ -41,8 +41,8 @@ TEST(ToTeachOdometry, NothingForNoReading) {
           .has_value());
   EXPECT_TRUE(
       ToTeachOdometry(engine::Result<Odometry>(At(0.0, 0.0, 0.0))).has_value());
-  EXPECT_TRUE(ToTeachOdometry(std::optional<Odometry>(At(1.0, 2.0, 3.0)))
-                  .has_value());
+  EXPECT_TRUE(
+      ToTeachOdometry(std::optional<Odometry>(At(1.0, 2.0, 3.0))).has_value());
 }
 
 }  // namespace

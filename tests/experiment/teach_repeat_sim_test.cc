@@ -109,14 +109,14 @@ TEST(TeachRepeatSim, IndoorLabReacquiresFromAnOffsetStart) {
     engine::Result<sim::RepeatRun> run = sim::Repeat(
         world, taught, 0, engine::RepeatDirection::kForward, seed, options);
     ASSERT_TRUE(run.has_value()) << run.error().message;
-    const double off_m = std::hypot(
-        run->world_from_start.x_m - taught.world_from_start.x_m,
-        run->world_from_start.y_m - taught.world_from_start.y_m);
+    const double off_m =
+        std::hypot(run->world_from_start.x_m - taught.world_from_start.x_m,
+                   run->world_from_start.y_m - taught.world_from_start.y_m);
     farthest_m = std::max(farthest_m, off_m);
-    std::printf("start %.2f m off, yaw %+.1f deg: ", off_m,
-                engine::RadToDeg(engine::WrapToPi(
-                    run->world_from_start.yaw_rad -
-                    taught.world_from_start.yaw_rad)));
+    std::printf(
+        "start %.2f m off, yaw %+.1f deg: ", off_m,
+        engine::RadToDeg(engine::WrapToPi(run->world_from_start.yaw_rad -
+                                          taught.world_from_start.yaw_rad)));
     Print("indoor-lab forward from an offset start", taught.map, *run);
     EXPECT_TRUE(run->goal_reached) << "repeat seed " << seed;
     EXPECT_GT(run->progress, 0.95) << "repeat seed " << seed;

@@ -36,7 +36,8 @@ struct World {
 // Splits the input at '\n' into method, target, authorization, body.
 std::string Field(const std::string& in, size_t& at) {
   const size_t end = in.find('\n', at);
-  std::string out = in.substr(at, end == std::string::npos ? std::string::npos : end - at);
+  std::string out =
+      in.substr(at, end == std::string::npos ? std::string::npos : end - at);
   at = end == std::string::npos ? in.size() : end + 1;
   return out;
 }

@@ -1,8 +1,8 @@
 #include "server/api/auth.h"
 
-#include <nlohmann/json.hpp>
-
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 
 #include "server/api/router.h"
 
@@ -24,7 +24,8 @@ Request Make(const std::string& method, const std::string& target,
   Request r;
   r.method = method;
   r.target = target;
-  if (!authorization.empty()) r.headers.emplace_back("authorization", authorization);
+  if (!authorization.empty())
+    r.headers.emplace_back("authorization", authorization);
   return r;
 }
 
@@ -41,7 +42,8 @@ TEST(Authenticator, BearerMatchesOnlyTheExactToken) {
 
   EXPECT_TRUE(auth.BearerMatches(std::string("Bearer ") + kToken));
   EXPECT_FALSE(auth.BearerMatches(std::string("Bearer ") + kToken + "x"));
-  EXPECT_FALSE(auth.BearerMatches(std::string("Bearer ") + std::string(kToken).substr(1)));
+  EXPECT_FALSE(auth.BearerMatches(std::string("Bearer ") +
+                                  std::string(kToken).substr(1)));
   EXPECT_FALSE(auth.BearerMatches(std::string("Basic ") + kToken));
   EXPECT_FALSE(auth.BearerMatches(kToken));
   EXPECT_FALSE(auth.BearerMatches(""));
@@ -59,7 +61,8 @@ TEST(Authenticator, MutatingRequestWithoutTokenIs401ProblemWithChallenge) {
   Authenticator auth(Required(), clock);
 
   for (const char* method : {"POST", "PUT", "PATCH", "DELETE"}) {
-    const std::optional<Response> r = auth.CheckRequest(Make(method, "/api/v1/teleop"));
+    const std::optional<Response> r =
+        auth.CheckRequest(Make(method, "/api/v1/teleop"));
 
     ASSERT_TRUE(r.has_value()) << method;
     EXPECT_EQ(r->status, 401);
@@ -76,7 +79,8 @@ TEST(Authenticator, WrongTokenIsRefusedWithoutEchoingIt) {
   drivers::ManualClock clock;
   Authenticator auth(Required(), clock);
 
-  const auto r = auth.CheckRequest(Make("POST", "/api/v1/teleop", "Bearer guess-guess-guess"));
+  const auto r = auth.CheckRequest(
+      Make("POST", "/api/v1/teleop", "Bearer guess-guess-guess"));
 
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->status, 401);
@@ -90,9 +94,9 @@ TEST(Authenticator, ReadsAndAuthorisedWritesPass) {
 
   EXPECT_FALSE(auth.CheckRequest(Make("GET", "/api/v1/status")).has_value());
   EXPECT_FALSE(auth.CheckRequest(Make("HEAD", "/api/v1/status")).has_value());
-  EXPECT_FALSE(
-      auth.CheckRequest(Make("POST", "/api/v1/teleop", std::string("Bearer ") + kToken))
-          .has_value());
+  EXPECT_FALSE(auth.CheckRequest(Make("POST", "/api/v1/teleop",
+                                      std::string("Bearer ") + kToken))
+                   .has_value());
 }
 
 TEST(Authenticator, EngagingTheEmergencyStopNeedsNoTokenReleasingDoes) {
@@ -111,7 +115,8 @@ TEST(Authenticator, NotRequiredLetsEverythingPass) {
   drivers::ManualClock clock;
   Authenticator auth(Authenticator::Options{}, clock);
 
-  EXPECT_FALSE(auth.CheckRequest(Make("DELETE", "/api/v1/routes/1")).has_value());
+  EXPECT_FALSE(
+      auth.CheckRequest(Make("DELETE", "/api/v1/routes/1")).has_value());
   EXPECT_FALSE(auth.CheckHandshake("", "").has_value());
 }
 
@@ -153,7 +158,8 @@ TEST(Authenticator, TicketsAreRandomHexAndBounded) {
   }
 
   EXPECT_EQ(tickets[0].size(), 32u);
-  EXPECT_EQ(tickets[0].find_first_not_of("0123456789abcdef"), std::string::npos);
+  EXPECT_EQ(tickets[0].find_first_not_of("0123456789abcdef"),
+            std::string::npos);
   EXPECT_NE(tickets[0], tickets[1]);
   EXPECT_FALSE(auth.RedeemTicket(tickets[0]));  // the oldest went
   EXPECT_TRUE(auth.RedeemTicket(tickets[5]));
@@ -163,8 +169,10 @@ TEST(Authenticator, HandshakeTakesTheBearerHeaderToo) {
   drivers::ManualClock clock;
   Authenticator auth(Required(), clock);
 
-  EXPECT_FALSE(auth.CheckHandshake(std::string("Bearer ") + kToken, "").has_value());
-  EXPECT_EQ(auth.CheckHandshake("Bearer nope-nope-nope", "").value().status, 401);
+  EXPECT_FALSE(
+      auth.CheckHandshake(std::string("Bearer ") + kToken, "").has_value());
+  EXPECT_EQ(auth.CheckHandshake("Bearer nope-nope-nope", "").value().status,
+            401);
   EXPECT_EQ(auth.CheckHandshake("", "ticket=").value().status, 401);
 }
 
@@ -186,8 +194,8 @@ TEST(Authenticator, RouterRefusesBeforeDispatchAndServesTheAuthRoutes) {
 
   const Response info = router.Handle(Make("GET", "/api/v1/auth"));
   const Response refused = router.Handle(Make("POST", "/api/v1/auth/ticket"));
-  const Response issued =
-      router.Handle(Make("POST", "/api/v1/auth/ticket", std::string("Bearer ") + kToken));
+  const Response issued = router.Handle(
+      Make("POST", "/api/v1/auth/ticket", std::string("Bearer ") + kToken));
 
   EXPECT_EQ(info.status, 200);
   EXPECT_EQ(nlohmann::json::parse(info.body)["required"], true);

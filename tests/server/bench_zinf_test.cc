@@ -87,12 +87,12 @@ TEST(BenchZinf, PrintsOneJsonRowPerScenarioAndTheSummaryLast) {
   const auto summary = nlohmann::ordered_json::parse(lines[3]);
   std::vector<std::string> keys;
   for (const auto& [key, value] : summary.items()) keys.push_back(key);
-  EXPECT_EQ(keys, (std::vector<std::string>{
-                      "scenarios", "median_us", "p90_us", "rot_err_deg_median",
-                      "rot_err_deg_p90", "trans_err_deg_median",
-                      "trans_err_deg_p90", "trans_fail_rate",
-                      "trans_err_deg_p90_with_weak", "trans_fail_rate_with_weak",
-                      "weak_rate", "standstill"}));
+  EXPECT_EQ(keys,
+            (std::vector<std::string>{
+                "scenarios", "median_us", "p90_us", "rot_err_deg_median",
+                "rot_err_deg_p90", "trans_err_deg_median", "trans_err_deg_p90",
+                "trans_fail_rate", "trans_err_deg_p90_with_weak",
+                "trans_fail_rate_with_weak", "weak_rate", "standstill"}));
   EXPECT_EQ(summary["scenarios"], 3);
   EXPECT_EQ(summary["trans_fail_rate"], 0.0);
   EXPECT_LT(summary["rot_err_deg_median"].get<double>(), 0.5);

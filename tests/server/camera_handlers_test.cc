@@ -45,7 +45,8 @@ TEST(CameraRoutesTest, RendersAtMostOncePerInterval) {
       routes, clock,
       [&renders]() -> engine::Result<drivers::EncodedImage> {
         ++renders;
-        return drivers::EncodedImage{"image/jpeg", "frame" + std::to_string(renders), 1, 1};
+        return drivers::EncodedImage{"image/jpeg",
+                                     "frame" + std::to_string(renders), 1, 1};
       },
       std::chrono::milliseconds(500));
   EXPECT_EQ(routes.Dispatch(GetPanorama())->body, "frame1");

@@ -6,6 +6,7 @@
 #include "server/check_stop.h"
 
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -17,8 +18,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "drivers/clock.h"
 #include "drivers/udp/udp_base.h"
@@ -72,14 +71,16 @@ double LinearOf(const std::string& cmdvel) {
 void DriveThenFailACheck(int port, bool install) {
   drivers::udp::UdpBaseOptions options;
   options.port = port;
-  options.command_timeout = milliseconds(2000);  // the deadman is not what stops it
+  options.command_timeout =
+      milliseconds(2000);  // the deadman is not what stops it
   drivers::SteadyClock clock;
   drivers::udp::UdpBase base(options, clock);
   if (!base.Start().has_value()) std::abort();
   std::optional<CheckFailureStop> stop;
   if (install) stop.emplace(base);
   (void)base.Send({0.3, 0.0});
-  std::this_thread::sleep_for(milliseconds(400));  // CMDVELs at 0.3, 10 a second
+  std::this_thread::sleep_for(
+      milliseconds(400));  // CMDVELs at 0.3, 10 a second
   LTNAV_CHECK(false) << "an invariant broke";
 }
 
@@ -90,8 +91,9 @@ TEST(CheckFailureStopDeathTest, AFailedCheckPutsZeroOnTheWireBeforeAborting) {
                "an invariant broke.*emergency stop engaged");
   const std::vector<std::string> wire = robot.Drain();
   ASSERT_GE(wire.size(), 2u);
-  EXPECT_TRUE(std::any_of(wire.begin(), wire.end(),
-                          [](const std::string& d) { return LinearOf(d) != 0.0; }));
+  EXPECT_TRUE(std::any_of(wire.begin(), wire.end(), [](const std::string& d) {
+    return LinearOf(d) != 0.0;
+  }));
   EXPECT_EQ(LinearOf(wire.back()), 0.0) << wire.back();
 }
 

@@ -37,13 +37,15 @@ sim::World DiagonalRoom() {
 TEST(RenderedMatchDistances, TheGeometricTruthSeparatesTrueFromFalseMatches) {
   // 15 frames: 3 s of the route, consecutive frames and 1 s apart.
   engine::Result<std::vector<RenderedMatchDistances>> r =
-      MeasureRenderedMatches(DiagonalRoom(), /*seed=*/1, {1, 5}, /*max_frames=*/15);
+      MeasureRenderedMatches(DiagonalRoom(), /*seed=*/1, {1, 5},
+                             /*max_frames=*/15);
   ASSERT_TRUE(r.has_value()) << r.error().message;
   ASSERT_EQ(r->size(), 2u);
   const RenderedMatchDistances& next = (*r)[0];
   EXPECT_EQ(next.frames, 15);
   EXPECT_EQ(next.frame_pairs, 14);
-  EXPECT_EQ((*r)[1].frame_pairs, 2);  // frames 0-5, 5-10 (10-15 is past the end)
+  EXPECT_EQ((*r)[1].frame_pairs,
+            2);  // frames 0-5, 5-10 (10-15 is past the end)
   EXPECT_GT(next.labelled_features, 0.9 * next.features);
   // Wrong geometry (a pose or bearing convention off) makes most matches
   // false; here the false ones are a few per cent.

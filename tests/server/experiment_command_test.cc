@@ -72,8 +72,10 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
       {{"--world", world_, "--seeds", "2x"}, {"--seeds", "'2x'"}},
       {{"--world", world_, "--plot", "out.jpg"},
        {"--plot", "'out.jpg'", ".png"}},
-      {{"--world", world_, "--frobnicate", "1"}, {"unknown flag '--frobnicate'"}},
-      {{"--world=" + world_, "--seeds=x"}, {"--seeds", "'x'", "integer in [1, 1000]"}},
+      {{"--world", world_, "--frobnicate", "1"},
+       {"unknown flag '--frobnicate'"}},
+      {{"--world=" + world_, "--seeds=x"},
+       {"--seeds", "'x'", "integer in [1, 1000]"}},
       {{"--world", world_, "--seed-base", "-1"},
        {"--seed-base", "'-1'", "integer in [0,"}},
       {{"--world", world_, "--camera", "fisheye"},
@@ -122,8 +124,8 @@ TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
   ASSERT_EQ(j["rows"].size(), 2u);
   for (const char* key :
        {"trim", "height", "viewframes", "landmarks", "memory_pct",
-        "viewframe_error_m", "path_error_m", "success_rate",
-        "teach_drift_deg", "viewframes_per_m", "repeat_time_ratio"}) {
+        "viewframe_error_m", "path_error_m", "success_rate", "teach_drift_deg",
+        "viewframes_per_m", "repeat_time_ratio"}) {
     EXPECT_TRUE(j["rows"][0].contains(key)) << key;
     EXPECT_TRUE(j["rows"][1].contains(key)) << key;
   }

@@ -23,7 +23,9 @@ TEST(Flags, BothFormsNegativeValuesAndTheLastRepeatWin) {
   flags.Integer("--seed", seed, -10, 10).Number("--offset", offset, -5.0, 5.0);
   flags.Switch("--json", json);
 
-  EXPECT_EQ(Error(flags, {"--seed=3", "--offset", "-0.5", "--json", "--seed", "-2"}), "");
+  EXPECT_EQ(
+      Error(flags, {"--seed=3", "--offset", "-0.5", "--json", "--seed", "-2"}),
+      "");
 
   EXPECT_EQ(seed, -2);
   EXPECT_DOUBLE_EQ(offset, -0.5);
@@ -41,7 +43,8 @@ TEST(Flags, IntegersAreDecimalOnly) {
   EXPECT_EQ(seeds, 10);  // not octal 8
   EXPECT_EQ(Error(b, {"--seeds", "0x10"}),
             "--seeds: must be an integer in [0, 100], got '0x10'");
-  EXPECT_EQ(Error(c, {"--seeds", " 5"}), "--seeds: must be an integer in [0, 100], got ' 5'");
+  EXPECT_EQ(Error(c, {"--seeds", " 5"}),
+            "--seeds: must be an integer in [0, 100], got ' 5'");
 }
 
 TEST(Flags, EveryUsageErrorNamesTheFlag) {
@@ -50,16 +53,20 @@ TEST(Flags, EveryUsageErrorNamesTheFlag) {
     std::string message;
   };
   const std::vector<Case> cases = {
-      {{"--in", "f", "--seed", "abc"}, "--seed: must be an integer in [0, 9], got 'abc'"},
+      {{"--in", "f", "--seed", "abc"},
+       "--seed: must be an integer in [0, 9], got 'abc'"},
       {{"--in", "f", "--seed"}, "--seed needs a value"},
-      {{"--in", "f", "--rate", "nan"}, "--rate: must be a number in (0, 2], got 'nan'"},
-      {{"--in", "f", "--rate=0"}, "--rate: must be a number in (0, 2], got '0'"},
+      {{"--in", "f", "--rate", "nan"},
+       "--rate: must be a number in (0, 2], got 'nan'"},
+      {{"--in", "f", "--rate=0"},
+       "--rate: must be a number in (0, 2], got '0'"},
       {{"--in", "f", "--mode", "up"}, "--mode: must be a, b or c, got 'up'"},
       {{"--in", ""}, "--in: must not be empty"},
       {{}, "--in is required"},
       // A misspelt required flag is named as unknown, not as missing.
       {{"--inn", "f"}, "unknown flag '--inn' (see ltnav t --help)"},
-      {{"--in", "f", "stray"}, "unexpected argument 'stray' (see ltnav t --help)"},
+      {{"--in", "f", "stray"},
+       "unexpected argument 'stray' (see ltnav t --help)"},
   };
   for (const Case& c : cases) {
     std::string in, mode;
@@ -91,7 +98,8 @@ TEST(Flags, ChoiceMapsNamesToValuesAndPositionalsAreCollected) {
   Side side = Side::kLeft;
   std::vector<std::string> paths;
   Flags flags("ltnav t", "");
-  flags.Choice<Side>("--side", side, {{"left", Side::kLeft}, {"right", Side::kRight}});
+  flags.Choice<Side>("--side", side,
+                     {{"left", Side::kLeft}, {"right", Side::kRight}});
   flags.Positionals(paths);
 
   EXPECT_EQ(Error(flags, {"a.png", "--side=right", "b.png"}), "");

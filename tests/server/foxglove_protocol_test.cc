@@ -1,10 +1,9 @@
 #include "server/http/foxglove_protocol.h"
 
-#include <cmath>
-
-#include <nlohmann/json.hpp>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "engine/version.h"
 
@@ -15,11 +14,13 @@ using nlohmann::json;
 
 uint64_t ReadLe(const std::string& s, size_t at, int bytes) {
   uint64_t v = 0;
-  for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | static_cast<uint8_t>(s[at + i]);
+  for (int i = bytes - 1; i >= 0; --i)
+    v = (v << 8) | static_cast<uint8_t>(s[at + i]);
   return v;
 }
 
-TEST(FoxgloveProtocol, MessageDataIsOpcodeSubscriptionTimestampPayloadLittleEndian) {
+TEST(FoxgloveProtocol,
+     MessageDataIsOpcodeSubscriptionTimestampPayloadLittleEndian) {
   const std::string frame =
       FoxgloveMessageData(0x01020304u, 0x1122334455667788ull, R"({"a":1})");
 
@@ -39,13 +40,15 @@ TEST(FoxgloveProtocol, AdvertiseListsJsonChannelsWithParsableSchemas) {
   for (const json& c : advertise["channels"]) {
     EXPECT_EQ(c["encoding"], "json");
     ASSERT_TRUE(c["schema"].is_string());
-    EXPECT_FALSE(json::parse(c["schema"].get<std::string>(), nullptr, false).is_discarded());
+    EXPECT_FALSE(json::parse(c["schema"].get<std::string>(), nullptr, false)
+                     .is_discarded());
     topics.insert(c["topic"].get<std::string>());
   }
   EXPECT_TRUE(topics.contains("/ltnav/telemetry"));
   EXPECT_TRUE(topics.contains("/ltnav/status"));
   EXPECT_TRUE(topics.contains("/ltnav/pose/truth"));
-  EXPECT_EQ(json::parse(FoxgloveUnadvertise())["channelIds"].size(), topics.size());
+  EXPECT_EQ(json::parse(FoxgloveUnadvertise())["channelIds"].size(),
+            topics.size());
 }
 
 TEST(FoxgloveProtocol, ServerInfoNamesLtnavAndJsonEncoding) {
@@ -66,7 +69,8 @@ TEST(FoxgloveProtocol, ServerInfoNamesTheRobot) {
 TEST(FoxgloveProtocol, ParsesSubscribeAndUnsubscribe) {
   auto sub = ParseFoxgloveClientMessage(
       R"({"op":"subscribe","subscriptions":[{"id":7,"channelId":1},{"id":8,"channelId":4}]})");
-  auto unsub = ParseFoxgloveClientMessage(R"({"op":"unsubscribe","subscriptionIds":[7]})");
+  auto unsub = ParseFoxgloveClientMessage(
+      R"({"op":"unsubscribe","subscriptionIds":[7]})");
 
   ASSERT_TRUE(sub.has_value()) << sub.error().message;
   EXPECT_EQ(sub->op, FoxgloveClientMessage::Op::kSubscribe);
@@ -84,10 +88,14 @@ TEST(FoxgloveProtocol, BadClientMessagesNameTheProblem) {
       {R"({"op":"getParameters"})", "not supported"},
       {R"({"op":"subscribe"})", "subscriptions must be an array"},
       {R"({"op":"subscribe","subscriptions":[5]})", "must be an object"},
-      {R"({"op":"subscribe","subscriptions":[{"channelId":1}]})", "id is missing"},
-      {R"({"op":"subscribe","subscriptions":[{"id":-1,"channelId":1}]})", "[0, 2^32)"},
-      {R"({"op":"subscribe","subscriptions":[{"id":1,"channelId":4294967296}]})", "[0, 2^32)"},
-      {R"({"op":"subscribe","subscriptions":[{"id":1.5,"channelId":1}]})", "[0, 2^32)"},
+      {R"({"op":"subscribe","subscriptions":[{"channelId":1}]})",
+       "id is missing"},
+      {R"({"op":"subscribe","subscriptions":[{"id":-1,"channelId":1}]})",
+       "[0, 2^32)"},
+      {R"({"op":"subscribe","subscriptions":[{"id":1,"channelId":4294967296}]})",
+       "[0, 2^32)"},
+      {R"({"op":"subscribe","subscriptions":[{"id":1.5,"channelId":1}]})",
+       "[0, 2^32)"},
       {R"({"op":"unsubscribe","subscriptionIds":["a"]})", "integers"},
   };
   for (const auto& [text, want] : cases) {
@@ -101,7 +109,8 @@ TEST(FoxgloveProtocol, BadClientMessagesNameTheProblem) {
 
 TEST(FoxgloveProtocol, TruthBecomesPoseInFrameRotatedAboutZ) {
   const runtime::StreamMessage truth{
-      "truth", R"({"type":"truth","world_from_body":{"x_m":1.5,"y_m":-2,"yaw_rad":1.0}})"};
+      "truth",
+      R"({"type":"truth","world_from_body":{"x_m":1.5,"y_m":-2,"yaw_rad":1.0}})"};
 
   const auto payloads = FoxglovePayloads(truth, 3'000'000'123ull);
 
@@ -112,14 +121,18 @@ TEST(FoxgloveProtocol, TruthBecomesPoseInFrameRotatedAboutZ) {
   EXPECT_EQ(pose["timestamp"]["sec"], 3);
   EXPECT_EQ(pose["timestamp"]["nsec"], 123);
   EXPECT_DOUBLE_EQ(pose["pose"]["position"]["x"].get<double>(), 1.5);
-  EXPECT_DOUBLE_EQ(pose["pose"]["orientation"]["z"].get<double>(), std::sin(0.5));
-  EXPECT_DOUBLE_EQ(pose["pose"]["orientation"]["w"].get<double>(), std::cos(0.5));
+  EXPECT_DOUBLE_EQ(pose["pose"]["orientation"]["z"].get<double>(),
+                   std::sin(0.5));
+  EXPECT_DOUBLE_EQ(pose["pose"]["orientation"]["w"].get<double>(),
+                   std::cos(0.5));
 }
 
 TEST(FoxgloveProtocol, TelemetryFeedsTelemetryAndOdometryPose) {
   const runtime::StreamMessage telemetry{
-      "telemetry", R"({"type":"telemetry","odometry":{"x_m":0,"y_m":0,"yaw_rad":0}})"};
-  const runtime::StreamMessage broken{"truth", R"({"world_from_body":{"x_m":"a"}})"};
+      "telemetry",
+      R"({"type":"telemetry","odometry":{"x_m":0,"y_m":0,"yaw_rad":0}})"};
+  const runtime::StreamMessage broken{"truth",
+                                      R"({"world_from_body":{"x_m":"a"}})"};
 
   const auto payloads = FoxglovePayloads(telemetry, 1);
 
@@ -130,10 +143,10 @@ TEST(FoxgloveProtocol, TelemetryFeedsTelemetryAndOdometryPose) {
   EXPECT_TRUE(FoxglovePayloads(broken, 1).empty());
 }
 
-
 // The yaw of a transform's quaternion (a rotation about +z).
 double Yaw(const json& t) {
-  return 2.0 * std::atan2(t["rotation"]["z"].get<double>(), t["rotation"]["w"].get<double>());
+  return 2.0 * std::atan2(t["rotation"]["z"].get<double>(),
+                          t["rotation"]["w"].get<double>());
 }
 
 TEST(FoxgloveProtocol, TransformsChainWorldToOdomToBaseLink) {
@@ -142,7 +155,8 @@ TEST(FoxgloveProtocol, TransformsChainWorldToOdomToBaseLink) {
       "telemetry",
       R"({"type":"telemetry","mode":"idle","odometry":{"x_m":1,"y_m":2,"yaw_rad":1.5707963267948966}})"};
   const runtime::StreamMessage truth{
-      "truth", R"({"type":"truth","world_from_body":{"x_m":3,"y_m":4,"yaw_rad":3.0}})"};
+      "truth",
+      R"({"type":"truth","world_from_body":{"x_m":3,"y_m":4,"yaw_rad":3.0}})"};
 
   const auto from_telemetry = FoxglovePayloads(telemetry, 5, &frames);
   const auto from_truth = FoxglovePayloads(truth, 6, &frames);
@@ -160,11 +174,14 @@ TEST(FoxgloveProtocol, TransformsChainWorldToOdomToBaseLink) {
   EXPECT_EQ(world["child_frame_id"], "odom");
   // world_from_odom ∘ odom_from_body is the true pose again.
   const double yaw = Yaw(world);
-  const double x = world["translation"]["x"].get<double>() + std::cos(yaw) * 1.0 - std::sin(yaw) * 2.0;
-  const double y = world["translation"]["y"].get<double>() + std::sin(yaw) * 1.0 + std::cos(yaw) * 2.0;
+  const double x = world["translation"]["x"].get<double>() +
+                   std::cos(yaw) * 1.0 - std::sin(yaw) * 2.0;
+  const double y = world["translation"]["y"].get<double>() +
+                   std::sin(yaw) * 1.0 + std::cos(yaw) * 2.0;
   EXPECT_NEAR(x, 3.0, 1e-9);
   EXPECT_NEAR(y, 4.0, 1e-9);
-  EXPECT_NEAR(std::remainder(yaw + 1.5707963267948966 - 3.0, 2 * M_PI), 0.0, 1e-9);
+  EXPECT_NEAR(std::remainder(yaw + 1.5707963267948966 - 3.0, 2 * M_PI), 0.0,
+              1e-9);
   // Without odometry first, truth alone gives no world→odom.
   FoxgloveFrames fresh;
   EXPECT_EQ(FoxglovePayloads(truth, 6, &fresh).size(), 1u);
@@ -174,24 +191,33 @@ TEST(FoxgloveProtocol, TransformsChainWorldToOdomToBaseLink) {
 
 TEST(FoxgloveProtocol, OnlyARepeatsTelemetryNamesTheRouteToShow) {
   FoxgloveFrames frames;
-  FoxglovePayloads({"telemetry", R"({"type":"telemetry","mode":"repeating","route_id":7})"}, 1,
-                   &frames);
+  FoxglovePayloads(
+      {"telemetry", R"({"type":"telemetry","mode":"repeating","route_id":7})"},
+      1, &frames);
   EXPECT_EQ(frames.route_id, std::optional<int64_t>(7));
-  FoxglovePayloads({"telemetry", R"({"type":"telemetry","mode":"teaching","route_id":null})"}, 2,
-                   &frames);
+  FoxglovePayloads(
+      {"telemetry",
+       R"({"type":"telemetry","mode":"teaching","route_id":null})"},
+      2, &frames);
   EXPECT_FALSE(frames.route_id.has_value());
 }
 
 TEST(FoxgloveProtocol, Base64IsRfc4648) {
   const std::vector<std::pair<std::string, std::string>> vectors = {
-      {"", ""},         {"f", "Zg=="},         {"fo", "Zm8="},        {"foo", "Zm9v"},
-      {"foob", "Zm9vYg=="}, {"fooba", "Zm9vYmE="}, {"foobar", "Zm9vYmFy"},
+      {"", ""},
+      {"f", "Zg=="},
+      {"fo", "Zm8="},
+      {"foo", "Zm9v"},
+      {"foob", "Zm9vYg=="},
+      {"fooba", "Zm9vYmE="},
+      {"foobar", "Zm9vYmFy"},
       {std::string("\xff\x00\xfe", 3), "/wD+"}};
   for (const auto& [in, out] : vectors) EXPECT_EQ(Base64(in), out) << in;
 }
 
 TEST(FoxgloveProtocol, APanoramaIsACompressedJpeg) {
-  const json image = json::parse(FoxgloveCompressedImage(std::string("\xff\xd8\xff", 3), 2'000'000'007ull));
+  const json image = json::parse(FoxgloveCompressedImage(
+      std::string("\xff\xd8\xff", 3), 2'000'000'007ull));
 
   EXPECT_EQ(image["format"], "jpeg");
   EXPECT_EQ(image["data"], "/9j/");
@@ -219,11 +245,13 @@ TEST(FoxgloveProtocol, ARoutesGeometryBecomesOneSceneEntity) {
   EXPECT_EQ(e["spheres"].size(), 3u);
   EXPECT_EQ(e["metadata"][0]["value"], "dock");
   EXPECT_EQ(s["deletions"][0]["type"], 1);  // the previous route goes
-  for (const char* key : {"arrows", "cubes", "cylinders", "triangles", "texts", "models"}) {
+  for (const char* key :
+       {"arrows", "cubes", "cylinders", "triangles", "texts", "models"}) {
     EXPECT_TRUE(e[key].is_array()) << key;
   }
   EXPECT_FALSE(FoxgloveRouteScene("{}", 9).has_value());
-  EXPECT_FALSE(FoxgloveRouteScene(R"({"route_id":4,"path_m":[[0,"x",0]]})", 9).has_value());
+  EXPECT_FALSE(FoxgloveRouteScene(R"({"route_id":4,"path_m":[[0,"x",0]]})", 9)
+                   .has_value());
   EXPECT_FALSE(FoxgloveRouteScene("not json", 9).has_value());
 }
 

@@ -1,13 +1,12 @@
 #include "server/log.h"
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "tests/support/temp_dir.h"
 
@@ -36,12 +35,14 @@ TEST(Log, TheJournalStreamMustNameTheDescriptorsFile) {
   ASSERT_GE(fd, 0);
 
   EXPECT_TRUE(JournalStreamMatches(DeviceInode(fd).c_str(), fd));
-  EXPECT_FALSE(JournalStreamMatches(DeviceInode(fd, 1).c_str(), fd));  // another inode
+  EXPECT_FALSE(
+      JournalStreamMatches(DeviceInode(fd, 1).c_str(), fd));  // another inode
   EXPECT_FALSE(JournalStreamMatches((DeviceInode(fd) + "x").c_str(), fd));
   EXPECT_FALSE(JournalStreamMatches("", fd));
   EXPECT_FALSE(JournalStreamMatches("journal", fd));
   EXPECT_FALSE(JournalStreamMatches(nullptr, fd));
-  EXPECT_FALSE(JournalStreamMatches(DeviceInode(fd).c_str(), -1));  // no descriptor
+  EXPECT_FALSE(
+      JournalStreamMatches(DeviceInode(fd).c_str(), -1));  // no descriptor
   close(fd);
 }
 

@@ -22,9 +22,13 @@ TEST(ServerMetrics, CountsRequestsByMethodAndStatus) {
   metrics.CountRequest("BREW", 405);  // unknown methods share one label
 
   const std::string text = metrics.Render(nullptr, nullptr, nullptr);
-  EXPECT_TRUE(HasLine(text, R"(ltnav_http_requests_total{method="GET",code="200"} 2)")) << text;
-  EXPECT_TRUE(HasLine(text, R"(ltnav_http_requests_total{method="POST",code="401"} 1)"));
-  EXPECT_TRUE(HasLine(text, R"(ltnav_http_requests_total{method="other",code="405"} 1)"));
+  EXPECT_TRUE(
+      HasLine(text, R"(ltnav_http_requests_total{method="GET",code="200"} 2)"))
+      << text;
+  EXPECT_TRUE(HasLine(
+      text, R"(ltnav_http_requests_total{method="POST",code="401"} 1)"));
+  EXPECT_TRUE(HasLine(
+      text, R"(ltnav_http_requests_total{method="other",code="405"} 1)"));
   EXPECT_EQ(metrics.requests("GET", 200), 2u);
 }
 
@@ -35,8 +39,8 @@ TEST(ServerMetrics, BuildInfoCarriesTheVersionAndTheRobotsName) {
 
   const std::string text = metrics.Render(nullptr, nullptr, nullptr);
 
-  EXPECT_TRUE(HasLine(text, std::string("ltnav_build_info{version=\"") + kVersion +
-                                "\",robot_name=\"pioneer-7\"} 1"))
+  EXPECT_TRUE(HasLine(text, std::string("ltnav_build_info{version=\"") +
+                                kVersion + "\",robot_name=\"pioneer-7\"} 1"))
       << text;
   EXPECT_TRUE(HasLine(text, "# TYPE ltnav_build_info gauge"));
 }
@@ -52,9 +56,11 @@ TEST(ServerMetrics, WebSocketGaugesAndDropCountersPerEndpoint) {
   metrics.CountWsDropped(WsEndpoint::kStream, 3);
 
   const std::string text = metrics.Render(nullptr, nullptr, nullptr);
-  EXPECT_TRUE(HasLine(text, R"(ltnav_ws_clients{endpoint="stream"} 1)")) << text;
+  EXPECT_TRUE(HasLine(text, R"(ltnav_ws_clients{endpoint="stream"} 1)"))
+      << text;
   EXPECT_TRUE(HasLine(text, R"(ltnav_ws_clients{endpoint="foxglove"} 1)"));
-  EXPECT_TRUE(HasLine(text, R"(ltnav_ws_dropped_messages_total{endpoint="stream"} 3)"));
+  EXPECT_TRUE(
+      HasLine(text, R"(ltnav_ws_dropped_messages_total{endpoint="stream"} 3)"));
 }
 
 TEST(ServerMetrics, EveryFamilyHasHelpAndTypeAndUptimeMoves) {
@@ -62,7 +68,8 @@ TEST(ServerMetrics, EveryFamilyHasHelpAndTypeAndUptimeMoves) {
   ServerMetrics metrics(clock);
   runtime::TelemetryHub hub;
   Authenticator auth(Authenticator::Options{}, clock);
-  hub.Publish(std::make_shared<const runtime::StreamMessage>(runtime::StreamMessage{"x", "{}"}));
+  hub.Publish(std::make_shared<const runtime::StreamMessage>(
+      runtime::StreamMessage{"x", "{}"}));
   clock.Advance(std::chrono::milliseconds(2500));
 
   const std::string text = metrics.Render(nullptr, &hub, &auth);

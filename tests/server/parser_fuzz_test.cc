@@ -5,11 +5,10 @@
 // answer must be a well-formed status. (A libFuzzer build needs clang with
 // -fsanitize=fuzzer; the CI preset is gcc, so this runs instead.)
 
-#include <random>
+#include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-
-#include <gtest/gtest.h>
+#include <random>
 
 #include "server/api/auth.h"
 #include "server/api/json_body.h"
@@ -45,10 +44,29 @@ class InputGenerator {
     return s;
   }
   std::string Tokens() {
-    static const char* kTokens[] = {"{", "}", "[", "]", ",", ":", "\"op\"", "\"subscribe\"",
-                                    "\"id\"", "1e999", "-0", "NaN", "null", "true", "\"",
-                                    "\\u0000", "\"linear_mps\"", "9007199254740993", "{}",
-                                    "\"subscriptions\"", "\"channelId\"", "1.5", "-1"};
+    static const char* kTokens[] = {"{",
+                                    "}",
+                                    "[",
+                                    "]",
+                                    ",",
+                                    ":",
+                                    "\"op\"",
+                                    "\"subscribe\"",
+                                    "\"id\"",
+                                    "1e999",
+                                    "-0",
+                                    "NaN",
+                                    "null",
+                                    "true",
+                                    "\"",
+                                    "\\u0000",
+                                    "\"linear_mps\"",
+                                    "9007199254740993",
+                                    "{}",
+                                    "\"subscriptions\"",
+                                    "\"channelId\"",
+                                    "1.5",
+                                    "-1"};
     std::string s;
     const int n = static_cast<int>(rng_() % 24);
     for (int i = 0; i < n; ++i) s += kTokens[rng_() % std::size(kTokens)];
@@ -78,7 +96,8 @@ class InputGenerator {
 };
 
 TEST(ParserFuzz, JsonBodyReaderNeverThrows) {
-  InputGenerator gen(1, {R"({"linear_mps":0.2,"angular_radps":-0.1})", R"({"name":"a"})"});
+  InputGenerator gen(
+      1, {R"({"linear_mps":0.2,"angular_radps":-0.1})", R"({"name":"a"})"});
   for (int i = 0; i < kInputs; ++i) {
     api::Request request;
     request.method = "POST";
@@ -104,20 +123,25 @@ TEST(ParserFuzz, RouterAnswersEveryRequestWithAStatus) {
   api::Router router(clock, "");
   router.set_authenticator(&auth);
   api::AddAuthRoutes(router.routes(), auth);
-  InputGenerator bodies(2, {R"({"linear_mps":0.2})", R"({"a":[1,2,{"b":null}]})"});
-  InputGenerator targets(3, {"/api/v1/teleop", "/api/v1/auth/ticket", "/api/v1/health?x=1",
-                             "/api/v1/routes/12/versions/3", "/../etc/passwd", "/metrics"});
+  InputGenerator bodies(2,
+                        {R"({"linear_mps":0.2})", R"({"a":[1,2,{"b":null}]})"});
+  InputGenerator targets(
+      3, {"/api/v1/teleop", "/api/v1/auth/ticket", "/api/v1/health?x=1",
+          "/api/v1/routes/12/versions/3", "/../etc/passwd", "/metrics"});
   std::mt19937 rng(4);
-  const char* methods[] = {"GET", "POST", "PUT", "PATCH", "DELETE", "HEAD", "BREW", ""};
+  const char* methods[] = {"GET",    "POST", "PUT",  "PATCH",
+                           "DELETE", "HEAD", "BREW", ""};
   for (int i = 0; i < kInputs; ++i) {
     api::Request request;
     request.method = methods[rng() % std::size(methods)];
     request.target = targets.Next();
     request.content_type = rng() % 2 ? "application/json" : "text/plain";
     request.body = bodies.Next();
-    if (rng() % 4 == 0) request.headers.emplace_back("Authorization", "Bearer " + bodies.Next());
+    if (rng() % 4 == 0)
+      request.headers.emplace_back("Authorization", "Bearer " + bodies.Next());
     if (rng() % 8 == 0) {
-      request.headers.emplace_back("Authorization", "Bearer fuzz-token-0123456789");
+      request.headers.emplace_back("Authorization",
+                                   "Bearer fuzz-token-0123456789");
     }
 
     api::Response response;
@@ -125,24 +149,27 @@ TEST(ParserFuzz, RouterAnswersEveryRequestWithAStatus) {
     ASSERT_GE(response.status, 200) << request.target;
     ASSERT_LT(response.status, 600) << request.target;
     if (response.status >= 400) {
-      EXPECT_FALSE(nlohmann::json::parse(response.body, nullptr, false).is_discarded())
+      EXPECT_FALSE(
+          nlohmann::json::parse(response.body, nullptr, false).is_discarded())
           << "problem body must be JSON: " << response.body;
     }
   }
 }
 
 TEST(ParserFuzz, FoxgloveParserAndPayloadsNeverThrow) {
-  InputGenerator gen(5, {R"({"op":"subscribe","subscriptions":[{"id":1,"channelId":1}]})",
-                         R"({"op":"unsubscribe","subscriptionIds":[1,2]})",
-                         R"({"world_from_body":{"x_m":1,"y_m":2,"yaw_rad":3}})",
-                         R"({"type":"telemetry","odometry":{"x_m":1,"y_m":2,"yaw_rad":3}})"});
+  InputGenerator gen(
+      5, {R"({"op":"subscribe","subscriptions":[{"id":1,"channelId":1}]})",
+          R"({"op":"unsubscribe","subscriptionIds":[1,2]})",
+          R"({"world_from_body":{"x_m":1,"y_m":2,"yaw_rad":3}})",
+          R"({"type":"telemetry","odometry":{"x_m":1,"y_m":2,"yaw_rad":3}})"});
   const char* topics[] = {"telemetry", "truth", "events", "control"};
   for (int i = 0; i < kInputs; ++i) {
     const std::string text = gen.Next();
 
     ASSERT_NO_THROW({
       (void)http::ParseFoxgloveClientMessage(text);
-      (void)http::FoxglovePayloads(runtime::StreamMessage{topics[i % 4], text}, 1);
+      (void)http::FoxglovePayloads(runtime::StreamMessage{topics[i % 4], text},
+                                   1);
     }) << i;
   }
 }

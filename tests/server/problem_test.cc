@@ -1,8 +1,8 @@
 #include "server/api/problem.h"
 
-#include <nlohmann/json.hpp>
-
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 
 namespace ltnav::server::api {
 namespace {
@@ -19,8 +19,8 @@ TEST(Problem, MapsEveryErrorCodeToItsStatus) {
 }
 
 TEST(Problem, FieldErrorRendersPointerInErrors) {
-  const Response r = ProblemResponse(engine::InvalidArgument(
-      "must be > 0, got -0.2", "/max_speed_mps"));
+  const Response r = ProblemResponse(
+      engine::InvalidArgument("must be > 0, got -0.2", "/max_speed_mps"));
 
   const nlohmann::json body = nlohmann::json::parse(r.body);
   EXPECT_EQ(r.status, 400);
@@ -42,16 +42,18 @@ TEST(Problem, ErrorWithoutFieldHasNoErrorsList) {
 }
 
 TEST(Problem, ACauseGetsItsOwnTypeAndTitleKeepingTheDetail) {
-  const Response r = ProblemResponse(engine::FailedPrecondition("cannot prune route 3: in use"),
-                                     problem_type::kRouteInUse);
+  const Response r = ProblemResponse(
+      engine::FailedPrecondition("cannot prune route 3: in use"),
+      problem_type::kRouteInUse);
   const nlohmann::json body = nlohmann::json::parse(r.body);
   EXPECT_EQ(r.status, 409);
   EXPECT_EQ(body["type"], "/problems/route-in-use");
   EXPECT_EQ(body["title"], "Route in use");
   EXPECT_EQ(body["detail"], "cannot prune route 3: in use");
 
-  const Response stale = ProblemResponse(engine::FailedPrecondition("route 3 is at version 4"),
-                                         problem_type::kPreconditionFailed);
+  const Response stale =
+      ProblemResponse(engine::FailedPrecondition("route 3 is at version 4"),
+                      problem_type::kPreconditionFailed);
   EXPECT_EQ(stale.status, 412);
   EXPECT_EQ(nlohmann::json::parse(stale.body)["status"], 412);
 }

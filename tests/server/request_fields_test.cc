@@ -6,12 +6,12 @@
 namespace ltnav::server::api {
 namespace {
 
+using nlohmann::json;
 using ::testing::AllOf;
 using ::testing::Eq;
 using ::testing::Field;
 using ::testing::HasSubstr;
 using ::testing::Optional;
-using nlohmann::json;
 
 // Matches a failed Result whose error is kInvalidArgument at `pointer` with
 // a message containing `text`.
@@ -21,9 +21,10 @@ MATCHER_P2(FailsAt, pointer, text, "") {
     return false;
   }
   return ::testing::ExplainMatchResult(
-      AllOf(Field(&engine::Error::code, Eq(engine::ErrorCode::kInvalidArgument)),
-            Field(&engine::Error::pointer, Eq(pointer)),
-            Field(&engine::Error::message, HasSubstr(text))),
+      AllOf(
+          Field(&engine::Error::code, Eq(engine::ErrorCode::kInvalidArgument)),
+          Field(&engine::Error::pointer, Eq(pointer)),
+          Field(&engine::Error::message, HasSubstr(text))),
       arg.error(), result_listener);
 }
 
@@ -33,9 +34,10 @@ MATCHER_P(Holds, value, "") {
 }
 
 TEST(RequestFields, IntegerInRangeWithAZeroFractionCounting) {
-  const json body = {{"a", 3}, {"b", 3.0}, {"c", 3.5}, {"d", "3"},
-                     {"e", true}, {"f", -1}, {"g", 1e300},
-                     {"h", 18446744073709551615ull}, {"n", nullptr}};
+  const json body = {
+      {"a", 3},      {"b", 3.0}, {"c", 3.5},   {"d", "3"},
+      {"e", true},   {"f", -1},  {"g", 1e300}, {"h", 18446744073709551615ull},
+      {"n", nullptr}};
 
   EXPECT_THAT(OptionalInteger(body, "a", 0, 64), Holds(Optional(3)));
   EXPECT_THAT(OptionalInteger(body, "b", 0, 64), Holds(Optional(3)));
@@ -61,15 +63,16 @@ TEST(RequestFields, RequiredIntegerSaysSoWhenAbsentOrNull) {
 }
 
 TEST(RequestFields, BoolStringAndChoice) {
-  const json body = {{"dry", true}, {"one", 1}, {"name", "dock"},
-                     {"num", 5}, {"dir", "reverse"}, {"bad", "up"}};
+  const json body = {{"dry", true}, {"one", 1},         {"name", "dock"},
+                     {"num", 5},    {"dir", "reverse"}, {"bad", "up"}};
 
   EXPECT_THAT(OptionalBool(body, "dry", false), Holds(true));
   EXPECT_THAT(OptionalBool(body, "absent", true), Holds(true));
   EXPECT_THAT(OptionalBool(body, "one", false),
               FailsAt("/one", "must be true or false, got 1"));
   EXPECT_THAT(RequireString(body, "name"), Holds(std::string("dock")));
-  EXPECT_THAT(RequireString(body, "num"), FailsAt("/num", "must be a string, got 5"));
+  EXPECT_THAT(RequireString(body, "num"),
+              FailsAt("/num", "must be a string, got 5"));
   EXPECT_THAT(RequireString(body, "absent"), FailsAt("/absent", "is required"));
   EXPECT_THAT(OptionalChoice(body, "dir", {"forward", "reverse"}, "forward"),
               Holds(std::string("reverse")));

@@ -73,11 +73,13 @@ TEST(RequestGuard, ForwardingHeadersCountOnlyFromATrustedProxy) {
 TEST(RequestGuard, ReadsAreNeverRefusedForTheirOriginButAlwaysForTheirHost) {
   const RequestGuard guard({});
   EXPECT_EQ(guard.Check(Make("GET", "/api/v1/status",
-                             {{"Host", "127.0.0.1:8080"}, {"Origin", "http://evil.example"}}),
+                             {{"Host", "127.0.0.1:8080"},
+                              {"Origin", "http://evil.example"}}),
                         "127.0.0.1"),
             std::nullopt);
-  const auto refused =
-      guard.Check(Make("GET", "/api/v1/status", {{"Host", "evil.example:8080"}}), "127.0.0.1");
+  const auto refused = guard.Check(
+      Make("GET", "/api/v1/status", {{"Host", "evil.example:8080"}}),
+      "127.0.0.1");
   ASSERT_TRUE(refused.has_value());
   EXPECT_EQ(refused->reason, RequestGuard::Refusal::kHost);
   EXPECT_EQ(refused->response.status, 421);

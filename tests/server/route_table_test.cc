@@ -27,18 +27,22 @@ Handler Echo(const std::string& tag) {
 TEST(RouteTableTest, MatchesLiteralAndPlaceholderSegments) {
   RouteTable table;
   table.Add("GET", "/api/v1/routes/{id}/versions/{version}", Echo("v"));
-  std::optional<Response> r = table.Dispatch(Make("GET", "/api/v1/routes/7/versions/2?x=1"));
+  std::optional<Response> r =
+      table.Dispatch(Make("GET", "/api/v1/routes/7/versions/2?x=1"));
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->body, "v:7:2");
-  EXPECT_FALSE(table.Dispatch(Make("GET", "/api/v1/routes/7/versions")).has_value());
-  EXPECT_FALSE(table.Dispatch(Make("GET", "/api/v1/routes/7/versions/2/x")).has_value());
+  EXPECT_FALSE(
+      table.Dispatch(Make("GET", "/api/v1/routes/7/versions")).has_value());
+  EXPECT_FALSE(
+      table.Dispatch(Make("GET", "/api/v1/routes/7/versions/2/x")).has_value());
 }
 
 TEST(RouteTableTest, LiteralSegmentWinsOverPlaceholder) {
   RouteTable table;
   table.Add("POST", "/api/v1/routes/{id}", Echo("id"));
   table.Add("POST", "/api/v1/routes/import", Echo("import"));
-  EXPECT_EQ(table.Dispatch(Make("POST", "/api/v1/routes/import"))->body, "import::");
+  EXPECT_EQ(table.Dispatch(Make("POST", "/api/v1/routes/import"))->body,
+            "import::");
   EXPECT_EQ(table.Dispatch(Make("POST", "/api/v1/routes/3"))->body, "id:3:");
 }
 
@@ -87,9 +91,10 @@ TEST(RouteTableTest, ABodyOfAnotherMediaTypeIs415NamingTheOneRead) {
   RouteTable table;
   table.Add("POST", "/api/v1/teach", Echo("teach"));
   table.Add("PATCH", "/api/v1/routes/{id}", Echo("rename"));
-  table.Add("POST", "/api/v1/routes/import", Echo("import"), BodyType::kOctetStream);
-  auto send = [&](const std::string& method, const std::string& target, const std::string& type,
-                  const std::string& body) {
+  table.Add("POST", "/api/v1/routes/import", Echo("import"),
+            BodyType::kOctetStream);
+  auto send = [&](const std::string& method, const std::string& target,
+                  const std::string& type, const std::string& body) {
     Request r = Make(method, target);
     r.content_type = type;
     r.body = body;
@@ -97,18 +102,26 @@ TEST(RouteTableTest, ABodyOfAnotherMediaTypeIs415NamingTheOneRead) {
   };
   const Response plain = send("POST", "/api/v1/teach", "text/plain", "{}");
   EXPECT_EQ(plain.status, 415);
-  EXPECT_NE(plain.body.find("/problems/unsupported-media-type"), std::string::npos) << plain.body;
+  EXPECT_NE(plain.body.find("/problems/unsupported-media-type"),
+            std::string::npos)
+      << plain.body;
   ASSERT_EQ(plain.headers.size(), 1u);
-  EXPECT_EQ(plain.headers[0], (std::pair<std::string, std::string>{"Accept-Post",
-                                                                   "application/json"}));
+  EXPECT_EQ(plain.headers[0], (std::pair<std::string, std::string>{
+                                  "Accept-Post", "application/json"}));
   EXPECT_EQ(send("POST", "/api/v1/teach", "", "{}").status, 415);
-  EXPECT_EQ(send("PATCH", "/api/v1/routes/1", "text/plain", "{}").headers[0].first,
-            "Accept-Patch");
-  EXPECT_EQ(send("POST", "/api/v1/teach", "Application/JSON; charset=utf-8", "{}").body,
-            "teach::");
-  EXPECT_EQ(send("POST", "/api/v1/teach", "text/plain", "").body, "teach::");  // no body
+  EXPECT_EQ(
+      send("PATCH", "/api/v1/routes/1", "text/plain", "{}").headers[0].first,
+      "Accept-Patch");
+  EXPECT_EQ(
+      send("POST", "/api/v1/teach", "Application/JSON; charset=utf-8", "{}")
+          .body,
+      "teach::");
+  EXPECT_EQ(send("POST", "/api/v1/teach", "text/plain", "").body,
+            "teach::");  // no body
   EXPECT_EQ(send("POST", "/api/v1/routes/import", "", "xx").body, "import::");
-  EXPECT_EQ(send("POST", "/api/v1/routes/import", "application/json", "{}").status, 415);
+  EXPECT_EQ(
+      send("POST", "/api/v1/routes/import", "application/json", "{}").status,
+      415);
 }
 
 TEST(RouteTableTest, ListsTheRoutesAsRegistered) {

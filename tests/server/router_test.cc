@@ -1,12 +1,11 @@
 #include "server/api/router.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <mutex>
-#include <thread>
-
 #include <nlohmann/json.hpp>
-
-#include <gtest/gtest.h>
+#include <thread>
 
 #include "db/database.h"
 #include "engine/version.h"
@@ -118,14 +117,18 @@ class StalledCamera final : public drivers::CameraSource {
  public:
   engine::Result<engine::Observation> Next(engine::Duration) override {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    return engine::Error{engine::ErrorCode::kDeadlineExceeded, "no frame within 0.5 s", {}};
+    return engine::Error{
+        engine::ErrorCode::kDeadlineExceeded, "no frame within 0.5 s", {}};
   }
   double rate_hz() const override { return 5.0; }
 };
 
-nlohmann::json Reasons(const Response& r) { return nlohmann::json::parse(r.body)["reasons"]; }
+nlohmann::json Reasons(const Response& r) {
+  return nlohmann::json::parse(r.body)["reasons"];
+}
 
-bool HasReason(const Response& r, const std::string& code, const std::string& level) {
+bool HasReason(const Response& r, const std::string& code,
+               const std::string& level) {
   for (const nlohmann::json& reason : Reasons(r)) {
     if (reason["code"] == code && reason["level"] == level) return true;
   }
@@ -134,7 +137,8 @@ bool HasReason(const Response& r, const std::string& code, const std::string& le
 
 TEST_F(RouterTest, HealthIsOkWithNoReasonsAndNamesTheRobot) {
   LinkBase base;
-  router_.set_health({.robot_name = "pioneer-7", .base = &base, .data_dir = web_.path()});
+  router_.set_health(
+      {.robot_name = "pioneer-7", .base = &base, .data_dir = web_.path()});
 
   const Response r = Get("/api/v1/health");
 
@@ -165,7 +169,8 @@ TEST_F(RouterTest, ABaseThatCannotDriveIsFailingWith503) {
     EXPECT_EQ(r.status, 503) << code;
     EXPECT_EQ(nlohmann::json::parse(r.body)["status"], "failing");
     EXPECT_TRUE(HasReason(r, code, "failing")) << r.body;
-    EXPECT_NE(r.body.find("cannot open /dev/ttyS0"), std::string::npos) << r.body;
+    EXPECT_NE(r.body.find("cannot open /dev/ttyS0"), std::string::npos)
+        << r.body;
   }
 }
 
@@ -174,7 +179,8 @@ TEST_F(RouterTest, NoCameraFrameForTwoSecondsIsFailing) {
   StalledCamera camera;
   LinkBase base;
   runtime::TelemetryHub hub;
-  runtime::RobotLoop loop(camera, base, hub, clock, runtime::RobotLoop::Options{});
+  runtime::RobotLoop loop(camera, base, hub, clock,
+                          runtime::RobotLoop::Options{});
   Router router(clock, web_.path(), &loop);
   router.set_health({.base = &base});
   loop.Start();
@@ -195,18 +201,22 @@ TEST_F(RouterTest, NoCameraFrameForTwoSecondsIsFailing) {
   EXPECT_TRUE(Reasons(early).empty()) << early.body;
   EXPECT_EQ(late.status, 503);
   EXPECT_TRUE(HasReason(late, "camera_no_frame", "failing")) << late.body;
-  EXPECT_NE(late.body.find("no frame within 0.5 s"), std::string::npos) << late.body;
+  EXPECT_NE(late.body.find("no frame within 0.5 s"), std::string::npos)
+      << late.body;
 }
 
 TEST_F(RouterTest, AReadOnlyOrFullLibraryIsDegradedWith200) {
   const std::string path = web_.File("ltnav.db");
-  ASSERT_TRUE(db::Database::Open(path).has_value());  // created, then reopened read-only
-  auto library = runtime::LibraryService::Open(path, [] { return int64_t{1000}; },
-                                               /*read_only=*/true);
+  ASSERT_TRUE(db::Database::Open(path)
+                  .has_value());  // created, then reopened read-only
+  auto library = runtime::LibraryService::Open(
+      path, [] { return int64_t{1000}; },
+      /*read_only=*/true);
   ASSERT_TRUE(library.has_value()) << library.error().message;
-  router_.set_health({.library = library->get(),
-                      .data_dir = web_.path(),
-                      .min_free_bytes = UINT64_MAX});  // no disk has that much free
+  router_.set_health(
+      {.library = library->get(),
+       .data_dir = web_.path(),
+       .min_free_bytes = UINT64_MAX});  // no disk has that much free
 
   const Response r = Get("/api/v1/health");
 
@@ -221,12 +231,13 @@ TEST(LibraryServiceHealth, AWriteRefusedAsReadOnlyIsRememberedForAWhile) {
   const std::string path = dir.File("ltnav.db");
   ASSERT_TRUE(db::Database::Open(path).has_value());
   std::atomic<int64_t> now_ms{1000};
-  auto library = runtime::LibraryService::Open(path, [&] { return now_ms.load(); }, true);
+  auto library = runtime::LibraryService::Open(
+      path, [&] { return now_ms.load(); }, true);
   ASSERT_TRUE(library.has_value());
   EXPECT_FALSE((*library)->storage_failure(60000).has_value());
 
-  const auto created =
-      (*library)->Run([](db::RouteLibrary& lib) { return lib.CreateWorkspace("dock"); });
+  const auto created = (*library)->Run(
+      [](db::RouteLibrary& lib) { return lib.CreateWorkspace("dock"); });
 
   ASSERT_FALSE(created.has_value());
   const auto failure = (*library)->storage_failure(60000);

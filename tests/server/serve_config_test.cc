@@ -1,9 +1,9 @@
 #include "server/cli/serve_config.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "tests/support/scoped_env.h"
 #include "tests/support/temp_dir.h"
@@ -56,7 +56,8 @@ TEST(ServeConfig, BadPortNamesFieldValueAndRule) {
 
 TEST(ServeConfig, RobotNameIsAHostNameLikeWordAndDefaultsToTheHostName) {
   EXPECT_EQ(Parse({"--robot-name", "pioneer-7"})->robot_name, "pioneer-7");
-  EXPECT_EQ(ResolveRobotName(*Parse({"--robot-name", "pioneer-7"})), "pioneer-7");
+  EXPECT_EQ(ResolveRobotName(*Parse({"--robot-name", "pioneer-7"})),
+            "pioneer-7");
   const std::string resolved = ResolveRobotName(*Parse({}));
   EXPECT_FALSE(resolved.empty());
   EXPECT_LE(resolved.size(), 63u);
@@ -66,7 +67,8 @@ TEST(ServeConfig, RobotNameIsAHostNameLikeWordAndDefaultsToTheHostName) {
     auto config = Parse({"--robot-name", bad});
     ASSERT_FALSE(config.has_value()) << bad;
     EXPECT_EQ(config.error().pointer, "/robot_name");
-    EXPECT_NE(config.error().message.find("robot_name must be"), std::string::npos);
+    EXPECT_NE(config.error().message.find("robot_name must be"),
+              std::string::npos);
   }
 }
 
@@ -84,8 +86,9 @@ TEST(ServeConfig, NonNumericValueIsNamed) {
   auto config = Parse({"--port", "eighty"});
 
   ASSERT_FALSE(config.has_value());
-  EXPECT_NE(config.error().message.find("port must be an integer, got 'eighty'"),
-            std::string::npos)
+  EXPECT_NE(
+      config.error().message.find("port must be an integer, got 'eighty'"),
+      std::string::npos)
       << config.error().message;
 }
 
@@ -132,7 +135,8 @@ TEST(ServeConfig, ConfigFileWrongTypeIsNamed) {
   engine::Status s = ApplyConfigJson(R"({"port": "8080"})", "my.json", config);
 
   ASSERT_FALSE(s.has_value());
-  EXPECT_EQ(s.error().message, "my.json: port must be an integer, got \"8080\"");
+  EXPECT_EQ(s.error().message,
+            "my.json: port must be an integer, got \"8080\"");
 }
 
 TEST(ServeConfig, ConfigFileThatIsNotJsonIsRefused) {
@@ -156,8 +160,8 @@ TEST(ServeConfig, EveryShippedConfigFileIsValid) {
   test::TempDir dir;
   const std::string token_file = dir.File("token");
   std::ofstream(token_file) << "shipped-config-test-token\n";
-  for (const char* name : {"ltnav.example.json", "ltnav.service.json",
-                           "pioneer.example.json"}) {
+  for (const char* name :
+       {"ltnav.example.json", "ltnav.service.json", "pioneer.example.json"}) {
     const std::string file =
         std::string(LTNAV_SOURCE_DIR) + "/deploy/config/" + name;
     // The token file a robot has in /etc/ltnav/token, here a temp file.
@@ -184,7 +188,8 @@ namespace {
 
 TEST(ServeConfig, BaseSelectsARealRobotWithoutCodeChanges) {
   bool help = false;
-  auto config = ParseServeArgs({"--base", "p2os:/dev/ttyUSB0", "--camera", "capture:0"}, help);
+  auto config = ParseServeArgs(
+      {"--base", "p2os:/dev/ttyUSB0", "--camera", "capture:0"}, help);
   ASSERT_TRUE(config.has_value()) << config.error().message;
   EXPECT_EQ(config->base, "p2os:/dev/ttyUSB0");
 
@@ -201,13 +206,15 @@ namespace {
 
 TEST(ServeConfig, AllowedOriginsFromFileAndFlag) {
   ServeConfig config;
-  ASSERT_TRUE(ApplyConfigJson(R"({"allowed_origins": ["http://a.local:5173"]})", "f.json",
-                              config)
+  ASSERT_TRUE(ApplyConfigJson(R"({"allowed_origins": ["http://a.local:5173"]})",
+                              "f.json", config)
                   .has_value());
-  EXPECT_EQ(config.allowed_origins, std::vector<std::string>{"http://a.local:5173"});
+  EXPECT_EQ(config.allowed_origins,
+            std::vector<std::string>{"http://a.local:5173"});
 
   bool help = false;
-  auto flagged = ParseServeArgs({"--allowed-origins", "http://a:1,https://b"}, help);
+  auto flagged =
+      ParseServeArgs({"--allowed-origins", "http://a:1,https://b"}, help);
   ASSERT_TRUE(flagged.has_value()) << flagged.error().message;
   EXPECT_EQ(flagged->allowed_origins.size(), 2u);
 
@@ -226,7 +233,8 @@ TEST(ServeConfig, TheRenderedCameraGoesWithTheSimulatorsBase) {
   bool help = false;
 
   auto rendered = ParseServeArgs({"--camera", "render"}, help);
-  auto real_base = ParseServeArgs({"--base", "udp:192.0.2.1:9000", "--camera", "render"}, help);
+  auto real_base = ParseServeArgs(
+      {"--base", "udp:192.0.2.1:9000", "--camera", "render"}, help);
 
   ASSERT_TRUE(rendered.has_value()) << rendered.error().message;
   EXPECT_EQ(rendered->camera, "render");
@@ -237,7 +245,8 @@ TEST(ServeConfig, TheRenderedCameraGoesWithTheSimulatorsBase) {
 TEST(ServeConfig, TheSimulatorsCameraGoesOnlyWithTheSimulatorsBase) {
   bool help = false;
 
-  auto real_base_sim_camera = ParseServeArgs({"--base", "udp:192.0.2.1:9000"}, help);
+  auto real_base_sim_camera =
+      ParseServeArgs({"--base", "udp:192.0.2.1:9000"}, help);
   auto sim_base_real_camera = ParseServeArgs({"--camera", "capture:0"}, help);
 
   ASSERT_FALSE(real_base_sim_camera.has_value());
@@ -252,7 +261,8 @@ TEST(ServeConfig, NonLoopbackWithoutATokenRefusesToStart) {
 
   ASSERT_FALSE(config.has_value());
   EXPECT_EQ(config.error().pointer, "/auth_token");
-  EXPECT_NE(config.error().message.find("0.0.0.0 is not loopback"), std::string::npos)
+  EXPECT_NE(config.error().message.find("0.0.0.0 is not loopback"),
+            std::string::npos)
       << config.error().message;
 }
 
@@ -271,8 +281,10 @@ TEST(ServeConfig, TokenFileIsReadTrimmedAndNeverEchoed) {
   std::ofstream(dir.File("token")) << "  s3cret-token-abcdefgh \nsecond line\n";
   std::ofstream(dir.File("short")) << "s3cret\n";
 
-  auto config = Parse({"--address", "0.0.0.0", "--auth-token-file", dir.File("token")});
-  auto too_short = Parse({"--address", "0.0.0.0", "--auth-token-file", dir.File("short")});
+  auto config =
+      Parse({"--address", "0.0.0.0", "--auth-token-file", dir.File("token")});
+  auto too_short =
+      Parse({"--address", "0.0.0.0", "--auth-token-file", dir.File("short")});
 
   ASSERT_TRUE(config.has_value()) << config.error().message;
   EXPECT_TRUE(config->AuthRequired());
@@ -287,25 +299,28 @@ TEST(ServeConfig, MissingTokenFileAndBothTokenSourcesAreRefused) {
   std::ofstream(dir.File("token")) << "s3cret-token-abcdefgh\n";
 
   auto missing = Parse({"--auth-token-file", "/nonexistent/token"});
-  auto both = Parse({"--auth-token", "s3cret-token-abcdefgh", "--auth-token-file",
-                     dir.File("token")});
+  auto both = Parse({"--auth-token", "s3cret-token-abcdefgh",
+                     "--auth-token-file", dir.File("token")});
 
   ASSERT_FALSE(missing.has_value());
-  EXPECT_EQ(missing.error().message, "cannot read auth_token_file /nonexistent/token");
+  EXPECT_EQ(missing.error().message,
+            "cannot read auth_token_file /nonexistent/token");
   ASSERT_FALSE(both.has_value());
   EXPECT_EQ(both.error().pointer, "/auth_token_file");
 }
 
 TEST(ServeConfig, CameraCalibrationIsForReplayAndCaptureCameras) {
   bool help = false;
-  auto config = ParseServeArgs({"--base", "udp:127.0.0.1:9000", "--camera", "replay:/tmp/x",
-                                "--camera-calibration", "/etc/ltnav/ring.json"},
-                               help);
+  auto config = ParseServeArgs(
+      {"--base", "udp:127.0.0.1:9000", "--camera", "replay:/tmp/x",
+       "--camera-calibration", "/etc/ltnav/ring.json"},
+      help);
   ASSERT_TRUE(config.has_value()) << config.error().message;
   EXPECT_EQ(config->camera_calibration, "/etc/ltnav/ring.json");
   EXPECT_TRUE(ParseServeArgs({}, help)->camera_calibration.empty());
 
-  auto bad = ParseServeArgs({"--camera-calibration", "/etc/ltnav/ring.json"}, help);
+  auto bad =
+      ParseServeArgs({"--camera-calibration", "/etc/ltnav/ring.json"}, help);
   ASSERT_FALSE(bad.has_value());
   EXPECT_EQ(bad.error().pointer, "/camera_calibration");
   EXPECT_NE(bad.error().message.find("camera 'sim'"), std::string::npos)
@@ -313,11 +328,14 @@ TEST(ServeConfig, CameraCalibrationIsForReplayAndCaptureCameras) {
 }
 
 TEST(ServeConfig, LimitsAreValidated) {
-  EXPECT_EQ(Parse({"--header-limit-bytes", "100"}).error().pointer, "/header_limit_bytes");
+  EXPECT_EQ(Parse({"--header-limit-bytes", "100"}).error().pointer,
+            "/header_limit_bytes");
   EXPECT_EQ(Parse({"--ws-message-limit-bytes", "0"}).error().pointer,
             "/ws_message_limit_bytes");
-  EXPECT_EQ(Parse({"--max-ws-clients", "0"}).error().pointer, "/max_ws_clients");
-  EXPECT_EQ(Parse({"--auth-required", "yes"}).error().pointer, "/auth_required");
+  EXPECT_EQ(Parse({"--max-ws-clients", "0"}).error().pointer,
+            "/max_ws_clients");
+  EXPECT_EQ(Parse({"--auth-required", "yes"}).error().pointer,
+            "/auth_required");
 }
 
 }  // namespace
@@ -340,23 +358,27 @@ TEST_F(TokenCredentialTest, TheCredentialWinsOverTheFileAndTheInlineToken) {
   WriteCredential("credential-token-0123456789\n");
   std::ofstream(dir_.File("file-token")) << "file-token-0123456789\n";
 
-  auto over_file = Parse({"--auth-required", "true", "--auth-token-file", dir_.File("file-token")});
-  auto over_inline = Parse({"--auth-required", "true", "--auth-token", "inline-token-0123456789"});
+  auto over_file = Parse({"--auth-required", "true", "--auth-token-file",
+                          dir_.File("file-token")});
+  auto over_inline = Parse(
+      {"--auth-required", "true", "--auth-token", "inline-token-0123456789"});
   // The configured file is not even opened.
-  auto over_missing = Parse({"--auth-required", "true", "--auth-token-file", "/nonexistent/token"});
+  auto over_missing = Parse(
+      {"--auth-required", "true", "--auth-token-file", "/nonexistent/token"});
 
   ASSERT_TRUE(over_file.has_value()) << over_file.error().message;
   EXPECT_EQ(over_file->auth_token, "credential-token-0123456789");
-  EXPECT_EQ(over_file->auth_token_source, "the systemd credential " + dir_.File("token") +
-                                              " (auth_token_file " + dir_.File("file-token") +
-                                              " unused)");
+  EXPECT_EQ(over_file->auth_token_source,
+            "the systemd credential " + dir_.File("token") +
+                " (auth_token_file " + dir_.File("file-token") + " unused)");
   ASSERT_TRUE(over_inline.has_value()) << over_inline.error().message;
   EXPECT_EQ(over_inline->auth_token, "credential-token-0123456789");
   ASSERT_TRUE(over_missing.has_value()) << over_missing.error().message;
   EXPECT_EQ(over_missing->auth_token, "credential-token-0123456789");
 }
 
-TEST_F(TokenCredentialTest, ABlankOrAbsentCredentialFallsBackToTheFileThenTheInlineToken) {
+TEST_F(TokenCredentialTest,
+       ABlankOrAbsentCredentialFallsBackToTheFileThenTheInlineToken) {
   std::ofstream(dir_.File("file-token")) << "file-token-0123456789\n";
   WriteCredential("\n");  // the unit's SetCredential=token:\n default
 
@@ -368,7 +390,8 @@ TEST_F(TokenCredentialTest, ABlankOrAbsentCredentialFallsBackToTheFileThenTheInl
 
   ASSERT_TRUE(blank.has_value()) << blank.error().message;
   EXPECT_EQ(blank->auth_token, "file-token-0123456789");
-  EXPECT_EQ(blank->auth_token_source, "auth_token_file " + dir_.File("file-token"));
+  EXPECT_EQ(blank->auth_token_source,
+            "auth_token_file " + dir_.File("file-token"));
   ASSERT_TRUE(blank_inline.has_value()) << blank_inline.error().message;
   EXPECT_EQ(blank_inline->auth_token, "inline-token-0123456789");
   EXPECT_EQ(blank_inline->auth_token_source, "auth_token");
@@ -385,8 +408,9 @@ TEST_F(TokenCredentialTest, ACredentialWithAnEmptyFirstLineIsNamed) {
   auto config = Parse({});
 
   ASSERT_FALSE(config.has_value());
-  EXPECT_EQ(config.error().message,
-            "the token credential " + dir_.File("token") + " has an empty first line");
+  EXPECT_EQ(config.error().message, "the token credential " +
+                                        dir_.File("token") +
+                                        " has an empty first line");
 }
 
 }  // namespace

@@ -1,13 +1,12 @@
 #include "server/systemd_notify.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "drivers/clock.h"
 #include "server/runtime/robot_loop.h"
@@ -60,8 +59,9 @@ TEST(SystemdNotifier, ARelativeOrOversizedSocketNameIsNamedAndDisables) {
   SystemdNotifier huge(std::string("/").append(200, 'x'), std::nullopt);
 
   EXPECT_FALSE(relative.enabled());
-  EXPECT_EQ(relative.error(),
-            "NOTIFY_SOCKET must be an absolute path or start with '@', got 'notify'");
+  EXPECT_EQ(
+      relative.error(),
+      "NOTIFY_SOCKET must be an absolute path or start with '@', got 'notify'");
   EXPECT_FALSE(huge.enabled());
   EXPECT_NE(huge.error().find("does not fit"), std::string::npos);
 }
@@ -73,11 +73,13 @@ TEST(SystemdNotifier, ASocketNobodyListensOnIsAnError) {
   const engine::Status s = notifier.Notify("READY=1");
 
   ASSERT_FALSE(s);
-  EXPECT_NE(s.error().message.find("cannot notify systemd at " + dir.File("nobody-here")),
+  EXPECT_NE(s.error().message.find("cannot notify systemd at " +
+                                   dir.File("nobody-here")),
             std::string::npos);
 }
 
-TEST(SystemdNotifier, FromEnvironmentReadsTheSocketAndTheWatchdogForThisProcess) {
+TEST(SystemdNotifier,
+     FromEnvironmentReadsTheSocketAndTheWatchdogForThisProcess) {
   ScopedEnv socket("NOTIFY_SOCKET", "@ltnav-env");
   ScopedEnv usec("WATCHDOG_USEC", "10000000");
   {
@@ -89,12 +91,14 @@ TEST(SystemdNotifier, FromEnvironmentReadsTheSocketAndTheWatchdogForThisProcess)
   }
   {
     ScopedEnv pid("WATCHDOG_PID", std::to_string(getpid()));
-    EXPECT_EQ(SystemdNotifier::FromEnvironment()->watchdog_timeout(), microseconds(10000000));
+    EXPECT_EQ(SystemdNotifier::FromEnvironment()->watchdog_timeout(),
+              microseconds(10000000));
   }
   {
     // The watchdog of a parent that passed its environment on is not ours.
     ScopedEnv pid("WATCHDOG_PID", std::to_string(getppid()));
-    EXPECT_EQ(SystemdNotifier::FromEnvironment()->watchdog_timeout(), std::nullopt);
+    EXPECT_EQ(SystemdNotifier::FromEnvironment()->watchdog_timeout(),
+              std::nullopt);
   }
 }
 
@@ -107,8 +111,9 @@ TEST(SystemdNotifier, FromEnvironmentNamesAMalformedWatchdogAndIgnoresIt) {
 
   EXPECT_TRUE(notifier->enabled());
   EXPECT_EQ(notifier->watchdog_timeout(), std::nullopt);
-  EXPECT_EQ(notifier->error(),
-            "WATCHDOG_USEC must be a positive number of microseconds, got '10s'");
+  EXPECT_EQ(
+      notifier->error(),
+      "WATCHDOG_USEC must be a positive number of microseconds, got '10s'");
 }
 
 TEST(SystemdNotifier, WithoutTheSocketVariableNothingIsEnabled) {
@@ -122,7 +127,8 @@ TEST(SystemdNotifier, WithoutTheSocketVariableNothingIsEnabled) {
 }
 
 TEST(WatchdogPingInterval, IsHalfTheTimeout) {
-  EXPECT_EQ(WatchdogPingInterval(std::chrono::seconds(10)), std::chrono::seconds(5));
+  EXPECT_EQ(WatchdogPingInterval(std::chrono::seconds(10)),
+            std::chrono::seconds(5));
   EXPECT_EQ(WatchdogPingInterval(microseconds(1)), microseconds(1));
 }
 
@@ -132,8 +138,8 @@ TEST(WatchdogFeeder, PingsOnlyWhenTheHeartbeatMovedSinceTheLastSample) {
   NotifySocket systemd(dir.File("notify"));
   SystemdNotifier notifier(systemd.name(), microseconds(1000000));
   uint64_t beats = 7;
-  WatchdogFeeder feeder(notifier, "robot loop", [&beats] { return beats; },
-                        microseconds(500000));
+  WatchdogFeeder feeder(
+      notifier, "robot loop", [&beats] { return beats; }, microseconds(500000));
 
   EXPECT_FALSE(feeder.Check());  // no beat since construction
   EXPECT_EQ(systemd.Receive(milliseconds(200)), "STATUS=robot loop stalled");
@@ -154,11 +160,13 @@ TEST(WatchdogFeeder, TheNudgeRunsAfterEverySample) {
   SystemdNotifier notifier;
   std::atomic<uint64_t> ticks{0};
   int nudges = 0;
-  WatchdogFeeder feeder(notifier, "io thread", [&ticks] { return ticks.load(); },
-                        microseconds(1000), [&] {
-                          ++nudges;
-                          ++ticks;  // the io thread ran the tick at once
-                        });
+  WatchdogFeeder feeder(
+      notifier, "io thread", [&ticks] { return ticks.load(); },
+      microseconds(1000),
+      [&] {
+        ++nudges;
+        ++ticks;  // the io thread ran the tick at once
+      });
 
   EXPECT_FALSE(feeder.Check());
   EXPECT_TRUE(feeder.Check());
@@ -210,8 +218,8 @@ int PingsWithin(NotifySocket& systemd, milliseconds window) {
   int pings = 0;
   const auto end = std::chrono::steady_clock::now() + window;
   while (true) {
-    const auto left =
-        std::chrono::duration_cast<milliseconds>(end - std::chrono::steady_clock::now());
+    const auto left = std::chrono::duration_cast<milliseconds>(
+        end - std::chrono::steady_clock::now());
     if (left.count() <= 0) break;
     std::optional<std::string> d = systemd.Receive(left);
     if (!d) break;
@@ -228,7 +236,8 @@ TEST(WatchdogFeeder, AHungRobotLoopStopsThePingsAndAResumedOneRestartsThem) {
   StillBase base;
   runtime::TelemetryHub hub;
   drivers::SteadyClock clock;
-  runtime::RobotLoop loop(camera, base, hub, clock, runtime::RobotLoop::Options{});
+  runtime::RobotLoop loop(camera, base, hub, clock,
+                          runtime::RobotLoop::Options{});
   loop.Start();
   WatchdogFeeder feeder(notifier, "robot loop", LoopHeartbeat(loop),
                         WatchdogPingInterval(microseconds(100000)));  // 50 ms

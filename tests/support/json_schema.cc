@@ -37,18 +37,22 @@ class Validator {
     std::lock_guard lock(mu_);
     if (!started_) Start();
     if (!error_.empty()) return {error_};
-    const std::string line = json{{"schema", schema}, {"value", value}}.dump() + "\n";
-    if (std::fwrite(line.data(), 1, line.size(), to_) != line.size() || std::fflush(to_) != 0) {
+    const std::string line =
+        json{{"schema", schema}, {"value", value}}.dump() + "\n";
+    if (std::fwrite(line.data(), 1, line.size(), to_) != line.size() ||
+        std::fflush(to_) != 0) {
       error_ = "the ajv validator process is gone (write failed)";
       return {error_};
     }
     std::string answer;
-    for (int c = std::fgetc(from_); c != EOF && c != '\n'; c = std::fgetc(from_)) {
+    for (int c = std::fgetc(from_); c != EOF && c != '\n';
+         c = std::fgetc(from_)) {
       answer += static_cast<char>(c);
     }
     const json parsed = json::parse(answer, nullptr, false);
     if (parsed.is_discarded() || !parsed.contains("errors")) {
-      error_ = "the ajv validator answered no result: '" + answer.substr(0, 200) + "'";
+      error_ = "the ajv validator answered no result: '" +
+               answer.substr(0, 200) + "'";
       return {error_};
     }
     return parsed["errors"].get<std::vector<std::string>>();
@@ -94,16 +98,19 @@ class Validator {
     from_ = fdopen(out[0], "r");
     // The first answer proves it runs (node present, schemas loaded).
     {
-      const std::string line = json{{"schema", json::object()}, {"value", 1}}.dump() + "\n";
+      const std::string line =
+          json{{"schema", json::object()}, {"value", 1}}.dump() + "\n";
       std::fwrite(line.data(), 1, line.size(), to_);
       std::fflush(to_);
       std::string answer;
-      for (int c = std::fgetc(from_); c != EOF && c != '\n'; c = std::fgetc(from_)) {
+      for (int c = std::fgetc(from_); c != EOF && c != '\n';
+           c = std::fgetc(from_)) {
         answer += static_cast<char>(c);
       }
       if (answer.empty()) {
-        error_ = "node " + script + " " + schemas +
-                 " --serve did not answer (is node installed? run deploy/setup.sh)";
+        error_ =
+            "node " + script + " " + schemas +
+            " --serve did not answer (is node installed? run deploy/setup.sh)";
       }
     }
   }
@@ -129,8 +136,10 @@ json LoadSchema(const std::string& name) {
   return json::parse(in, nullptr, /*allow_exceptions=*/false);
 }
 
-std::vector<std::string> ValidateAgainstSchema(const json& value, const json& schema) {
-  if (schema.is_discarded()) return {"the schema did not load (no such file, or not JSON)"};
+std::vector<std::string> ValidateAgainstSchema(const json& value,
+                                               const json& schema) {
+  if (schema.is_discarded())
+    return {"the schema did not load (no such file, or not JSON)"};
   return TheValidator().Validate(value, schema);
 }
 

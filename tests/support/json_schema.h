@@ -1,14 +1,14 @@
 #pragma once
 
-// JSON Schema 2020-12 validation for contract tests against proto/schemas/*.json:
-// ajv (npm, locked in tests/contract, installed by deploy/setup.sh) in one
-// node process per test binary (json_schema.cc). Without node or ajv every
-// call returns one violation saying so, so no contract check passes unseen.
-
-#include <string>
-#include <vector>
+// JSON Schema 2020-12 validation for contract tests against
+// proto/schemas/*.json: ajv (npm, locked in tests/contract, installed by
+// deploy/setup.sh) in one node process per test binary (json_schema.cc).
+// Without node or ajv every call returns one violation saying so, so no
+// contract check passes unseen.
 
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 namespace ltnav::test {
 

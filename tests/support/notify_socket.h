@@ -50,7 +50,8 @@ class NotifySocket {
   // The next datagram, or nullopt when none arrives within `timeout`.
   std::optional<std::string> Receive(std::chrono::milliseconds timeout) {
     pollfd p{fd_, POLLIN, 0};
-    if (poll(&p, 1, static_cast<int>(timeout.count())) != 1) return std::nullopt;
+    if (poll(&p, 1, static_cast<int>(timeout.count())) != 1)
+      return std::nullopt;
     char buffer[4096];
     const ssize_t n = recv(fd_, buffer, sizeof(buffer), 0);
     if (n < 0) return std::nullopt;
@@ -59,8 +60,8 @@ class NotifySocket {
 
   // The next datagram that contains `text`, skipping others; nullopt when
   // none comes within `timeout`.
-  std::optional<std::string> ReceiveContaining(const std::string& text,
-                                               std::chrono::milliseconds timeout) {
+  std::optional<std::string> ReceiveContaining(
+      const std::string& text, std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (true) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(

@@ -3,13 +3,13 @@
 // A test fixture that runs the real `ltnav serve` binary on a loopback port
 // 0 with a temporary data dir (a real SQLite file) and the simulated robot.
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "tests/support/process.h"
 #include "tests/support/temp_dir.h"
@@ -38,13 +38,12 @@ class ServeTest : public ::testing::Test {
   virtual std::vector<std::string> ExtraFlags() const { return {}; }
 
   void SetUp() override {
-    std::vector<std::string> args = {"serve", "--port", "0", "--data",
-                                     dir_.File("data"), "--log-level", "debug"};
+    std::vector<std::string> args = {"serve",  "--port",          "0",
+                                     "--data", dir_.File("data"), "--log-level",
+                                     "debug"};
     for (const std::string& f : ExtraFlags()) args.push_back(f);
-    server_ = std::make_unique<ChildProcess>(
-        LtnavBinary(),
-        args,
-        dir_.File("stderr.log"));
+    server_ = std::make_unique<ChildProcess>(LtnavBinary(), args,
+                                             dir_.File("stderr.log"));
     std::optional<std::string> line = server_->ReadLine(kStartupTimeout);
     ASSERT_TRUE(line.has_value()) << "no listening line; stderr:\n"
                                   << ReadFile(dir_.File("stderr.log"));
@@ -60,6 +59,5 @@ class ServeTest : public ::testing::Test {
   std::unique_ptr<ChildProcess> server_;
   int port_ = -1;
 };
-
 
 }  // namespace ltnav::test

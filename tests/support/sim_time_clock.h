@@ -11,7 +11,8 @@ namespace ltnav::test {
 
 class SimTimeClock final : public drivers::Clock {
  public:
-  explicit SimTimeClock(const drivers::sim::Simulator& simulator) : simulator_(simulator) {}
+  explicit SimTimeClock(const drivers::sim::Simulator& simulator)
+      : simulator_(simulator) {}
   engine::Timestamp Now() const override { return simulator_.now(); }
 
  private:

@@ -2,10 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-
-#include <fstream>
 #include <string>
 
 #include "tests/support/temp_dir.h"
@@ -45,8 +44,11 @@ TEST(ReplaySource, ReplaysFolderInNameOrderStampedAtTheRate) {
   test::TempDir dir;
   WriteImages(dir.path(), 3);
   ManualClock clock;
-  auto source = std::move(ReplaySource::Open(
-      {.path = dir.path(), .rate_hz = 10.0, .paced = false}, clock)).value();
+  auto source =
+      std::move(
+          ReplaySource::Open(
+              {.path = dir.path(), .rate_hz = 10.0, .paced = false}, clock))
+          .value();
 
   for (int i = 0; i < 3; ++i) {
     const engine::Result<CameraImage> image = source->Grab(milliseconds(0));
@@ -63,12 +65,13 @@ TEST(ReplaySource, LoopsBackToTheFirstImage) {
   test::TempDir dir;
   WriteImages(dir.path(), 2);
   ManualClock clock;
-  auto source = std::move(ReplaySource::Open({.path = dir.path(),
-                                              .loop = true,
-                                              .paced = false},
-                                             clock)).value();
+  auto source =
+      std::move(ReplaySource::Open(
+                    {.path = dir.path(), .loop = true, .paced = false}, clock))
+          .value();
 
-  for (int i = 0; i < 2; ++i) ASSERT_TRUE(source->Grab(milliseconds(0)).has_value());
+  for (int i = 0; i < 2; ++i)
+    ASSERT_TRUE(source->Grab(milliseconds(0)).has_value());
   const engine::Result<CameraImage> again = source->Grab(milliseconds(0));
 
   ASSERT_TRUE(again.has_value());
@@ -80,7 +83,8 @@ TEST(ReplaySource, PacedReplayWaitsForTheClock) {
   WriteImages(dir.path(), 2);
   ManualClock clock;
   auto source = std::move(ReplaySource::Open(
-      {.path = dir.path(), .rate_hz = 10.0}, clock)).value();
+                              {.path = dir.path(), .rate_hz = 10.0}, clock))
+                    .value();
   ASSERT_TRUE(source->Grab(milliseconds(0)).has_value());
 
   const engine::Result<CameraImage> early = source->Grab(milliseconds(0));
@@ -97,9 +101,11 @@ TEST(ReplaySource, RejectsMissingPathEmptyFolderAndBadRate) {
   test::TempDir dir;
   ManualClock clock;
 
-  const auto missing = ReplaySource::Open({.path = dir.path() + "/none"}, clock);
+  const auto missing =
+      ReplaySource::Open({.path = dir.path() + "/none"}, clock);
   const auto empty = ReplaySource::Open({.path = dir.path()}, clock);
-  const auto rate = ReplaySource::Open({.path = dir.path(), .rate_hz = 0.0}, clock);
+  const auto rate =
+      ReplaySource::Open({.path = dir.path(), .rate_hz = 0.0}, clock);
 
   ASSERT_FALSE(missing.has_value());
   EXPECT_EQ(missing.error().code, ErrorCode::kNotFound);
@@ -113,7 +119,9 @@ TEST(ReplaySource, ReplaysAVideoFileToItsEnd) {
   test::TempDir dir;
   const std::string video = WriteVideo(dir.path());
   ManualClock clock;
-  auto source = std::move(ReplaySource::Open({.path = video, .paced = false}, clock)).value();
+  auto source =
+      std::move(ReplaySource::Open({.path = video, .paced = false}, clock))
+          .value();
 
   int frames = 0;
   while (source->Grab(milliseconds(0)).has_value()) ++frames;
@@ -126,7 +134,8 @@ TEST(CaptureSource, ReconnectsWhenTheStreamEnds) {
   // A file opened as a capture "URL": it ends like a dropped stream.
   const std::string video = WriteVideo(dir.path());
   ManualClock clock;
-  auto source = std::move(CaptureSource::Create({.device = video}, clock)).value();
+  auto source =
+      std::move(CaptureSource::Create({.device = video}, clock)).value();
 
   int frames = 0;
   for (int i = 0; i < kVideoFrames + 2; ++i) {
@@ -141,9 +150,10 @@ TEST(CaptureSource, RetriesAMissingDeviceOncePerPeriod) {
   test::TempDir dir;
   ManualClock clock;
   auto source = std::move(CaptureSource::Create(
-      {.device = dir.path() + "/no-camera.avi",
-       .reconnect_period = std::chrono::seconds(1)},
-      clock)).value();
+                              {.device = dir.path() + "/no-camera.avi",
+                               .reconnect_period = std::chrono::seconds(1)},
+                              clock))
+                    .value();
 
   const engine::Result<CameraImage> first = source->Grab(milliseconds(0));
   const engine::Result<CameraImage> soon = source->Grab(milliseconds(0));
@@ -154,7 +164,8 @@ TEST(CaptureSource, RetriesAMissingDeviceOncePerPeriod) {
   ASSERT_FALSE(first.has_value());
   EXPECT_EQ(first.error().code, ErrorCode::kUnavailable);
   ASSERT_FALSE(soon.has_value());
-  EXPECT_NE(soon.error().message.find("waiting to reconnect"), std::string::npos);
+  EXPECT_NE(soon.error().message.find("waiting to reconnect"),
+            std::string::npos);
   ASSERT_FALSE(later.has_value());
   EXPECT_NE(later.error().message.find("cannot open"), std::string::npos);
   EXPECT_EQ(source->connections(), 0);

@@ -2,11 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <atomic>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -46,8 +45,11 @@ TEST(VisionCamera, TurnsReplayedRingImagesIntoStampedObservations) {
   cv::imwrite(dir.File("a.png"), SyntheticRing(1));
   cv::imwrite(dir.File("b.png"), SyntheticRing(2));
   ManualClock clock;
-  auto camera = std::move(OpenVisionCamera(
-      {.input = dir.path(), .rate_hz = 5.0, .paced = false}, clock)).value();
+  auto camera =
+      std::move(
+          OpenVisionCamera(
+              {.input = dir.path(), .rate_hz = 5.0, .paced = false}, clock))
+          .value();
 
   const auto first = camera->Next(milliseconds(0));
   const auto second = camera->Next(milliseconds(0));
@@ -71,7 +73,8 @@ TEST(VisionCamera, RejectsABadCalibrationWhenOpened) {
   ManualClock clock;
 
   const auto camera = OpenVisionCamera(
-      {.input = dir.path(), .calibration_json = "{\"format\": \"other\"}"}, clock);
+      {.input = dir.path(), .calibration_json = "{\"format\": \"other\"}"},
+      clock);
 
   ASSERT_FALSE(camera.has_value());
   EXPECT_EQ(camera.error().pointer, "/format");
@@ -81,7 +84,8 @@ TEST(VisionCamera, RejectsABadCalibrationWhenOpened) {
 
 sim::World IndoorLab() {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
-  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value()).value();
+  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
+      .value();
 }
 
 cv::Mat Decode(const EncodedImage& jpeg) {
@@ -102,10 +106,13 @@ class PanoramaTapTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const SimRenderer renderer =
-        SimRenderer::Create(world_, sim::OmniCameraOptions{}, SimRendererOptions{}).value();
+        SimRenderer::Create(world_, sim::OmniCameraOptions{},
+                            SimRendererOptions{})
+            .value();
     calibration_json_ = engine::FormatRingCalibration(renderer.options().ring);
     const auto snapshot =
-        std::move(PanoramaSnapshot::Create(world_, sim::OmniCameraOptions{})).value();
+        std::move(PanoramaSnapshot::Create(world_, sim::OmniCameraOptions{}))
+            .value();
     for (int i = 0; i < 2; ++i) {
       cv::Mat ring;
       renderer.RenderRing(kPoses[i], 0.0, ring);
@@ -123,8 +130,8 @@ class PanoramaTapTest : public ::testing::Test {
         .value();
   }
 
-  static constexpr PlanarPose kPoses[2] = {{2.0, 1.5, 0.7},
-                                           {2.0, 1.5, 0.7 + engine::DegToRad(20.0)}};
+  static constexpr PlanarPose kPoses[2] = {
+      {2.0, 1.5, 0.7}, {2.0, 1.5, 0.7 + engine::DegToRad(20.0)}};
   const sim::World world_ = IndoorLab();
   test::TempDir dir_;
   ManualClock clock_;
@@ -153,15 +160,18 @@ TEST_F(PanoramaTapTest, IsTheLastFramesPanoramaCoreLikeTheSimulatorsSnapshot) {
     EXPECT_EQ(jpeg->width_px, 720);
     EXPECT_EQ(jpeg->height_px, 172);
     const cv::Mat image = Decode(*jpeg);
-    ASSERT_FALSE(image.empty()) << "not a JPEG: " << jpeg->bytes.size() << " bytes";
+    ASSERT_FALSE(image.empty())
+        << "not a JPEG: " << jpeg->bytes.size() << " bytes";
     EXPECT_EQ(image.cols, 720);
     EXPECT_EQ(image.rows, 172);
     // The same columns as the simulator's snapshot of this frame's pose (the
     // dashboard's overlay lines up), and unlike the other frame's.
     const double same = MeanAbsDiff(image, snapshots_[i]);
     const double other = MeanAbsDiff(image, snapshots_[1 - i]);
-    std::printf("frame %d: mean |tap - snapshot| = %.2f grey levels, %.2f to the other pose's\n",
-                i, same, other);
+    std::printf(
+        "frame %d: mean |tap - snapshot| = %.2f grey levels, %.2f to the other "
+        "pose's\n",
+        i, same, other);
     EXPECT_LT(same, 6.0);
     EXPECT_LT(same, 0.5 * other);
   }
@@ -177,7 +187,8 @@ TEST_F(PanoramaTapTest, ReadsFromAnotherThreadWhileFramesAreProcessed) {
       const engine::Result<EncodedImage> jpeg = camera->LatestPanoramaJpeg();
       if (!jpeg) {
         // Only before the first frame.
-        if (seen || jpeg.error().code != engine::ErrorCode::kUnavailable) ++bad_reads;
+        if (seen || jpeg.error().code != engine::ErrorCode::kUnavailable)
+          ++bad_reads;
         continue;
       }
       seen = true;

@@ -38,7 +38,8 @@ void ArcosPeer::OpenPty() {
   std::lock_guard<std::mutex> lock(pty_mu_);
   int master = -1;
   char name[128];
-  LTNAV_CHECK(openpty(&master, &slave_fd_, name, nullptr, nullptr) == 0) << "openpty";
+  LTNAV_CHECK(openpty(&master, &slave_fd_, name, nullptr, nullptr) == 0)
+      << "openpty";
   termios t{};
   tcgetattr(slave_fd_, &t);
   cfmakeraw(&t);
@@ -108,7 +109,8 @@ bool ArcosPeer::Write(const Bytes& bytes) {
   if (silent_) return false;
   const int fd = master_fd_;
   if (fd < 0) return false;
-  return write(fd, bytes.data(), bytes.size()) == static_cast<ssize_t>(bytes.size());
+  return write(fd, bytes.data(), bytes.size()) ==
+         static_cast<ssize_t>(bytes.size());
 }
 
 void ArcosPeer::Handle(const Bytes& p) {
@@ -146,8 +148,10 @@ void ArcosPeer::Handle(const Bytes& p) {
     }
     return;
   }
-  if (command == static_cast<uint8_t>(Command::kVel) && p.size() == 4) vel_mmps_ = int_arg();
-  if (command == static_cast<uint8_t>(Command::kRvel) && p.size() == 4) rvel_degps_ = int_arg();
+  if (command == static_cast<uint8_t>(Command::kVel) && p.size() == 4)
+    vel_mmps_ = int_arg();
+  if (command == static_cast<uint8_t>(Command::kRvel) && p.size() == 4)
+    rvel_degps_ = int_arg();
   if (command == static_cast<uint8_t>(Command::kStop) ||
       command == static_cast<uint8_t>(Command::kEStop)) {
     vel_mmps_ = 0;
@@ -170,7 +174,8 @@ void ArcosPeer::Run() {
         if (poll(&pfd, 1, 0) > 0 && (pfd.revents & POLLIN)) {
           uint8_t buf[256];
           const ssize_t n = read(fd, buf, sizeof(buf));
-          if (n > 0) reader.Feed(std::span<const uint8_t>(buf, static_cast<size_t>(n)));
+          if (n > 0)
+            reader.Feed(std::span<const uint8_t>(buf, static_cast<size_t>(n)));
         }
         while (std::optional<Bytes> p = reader.Next()) Handle(*p);
       }
@@ -185,8 +190,10 @@ void ArcosPeer::Run() {
         th_rad_ += rvel_degps_ * M_PI / 180.0 * dt;
         x_mm_ += vel_mmps_ * std::cos(th_rad_) * dt;
         y_mm_ += vel_mmps_ * std::sin(th_rad_) * dt;
-        f.x = static_cast<uint16_t>(static_cast<int>(std::lround(x_mm_)) & 0x7FFF);
-        f.y = static_cast<uint16_t>(static_cast<int>(std::lround(y_mm_)) & 0x7FFF);
+        f.x = static_cast<uint16_t>(static_cast<int>(std::lround(x_mm_)) &
+                                    0x7FFF);
+        f.y = static_cast<uint16_t>(static_cast<int>(std::lround(y_mm_)) &
+                                    0x7FFF);
         f.th = static_cast<int16_t>(std::lround(th_rad_ / kAngleConvRad));
       }
       f.moving = vel_mmps_ != 0 || rvel_degps_ != 0;
@@ -198,8 +205,10 @@ void ArcosPeer::Run() {
           --corrupt_sips_;
           sip[6] ^= 0x10;
         }
-        const Bytes head(sip.begin(), sip.begin() + static_cast<long>(sip.size() / 2));
-        const Bytes tail(sip.begin() + static_cast<long>(sip.size() / 2), sip.end());
+        const Bytes head(sip.begin(),
+                         sip.begin() + static_cast<long>(sip.size() / 2));
+        const Bytes tail(sip.begin() + static_cast<long>(sip.size() / 2),
+                         sip.end());
         if (truncate_sips_ > 0) {
           --truncate_sips_;
           std::lock_guard<std::mutex> lock(pty_mu_);

@@ -88,7 +88,7 @@ class ArcosPeer {
   std::atomic<std::chrono::steady_clock::rep> last_sip_ticks_{0};
   bool session_left_open_;
   mutable std::mutex mu_;
-  std::vector<Received> received_;  // guarded by mu_
+  std::vector<Received> received_;           // guarded by mu_
   double x_mm_ = 0, y_mm_ = 0, th_rad_ = 0;  // guarded by mu_
   std::mutex pty_mu_;  // serialises HangUp/ComeBack with the thread's I/O
   std::thread thread_;

@@ -7,8 +7,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "tests/drivers/p2os/arcos_peer.h"
 #include "engine/common/angles.h"
+#include "tests/drivers/p2os/arcos_peer.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::drivers::p2os {
@@ -70,7 +70,8 @@ TEST_F(P2osBaseTest, HandshakeReportsTheRobotsNameTypeAndSubtype) {
 
   ASSERT_TRUE(WaitConnected()) << driver_->status().last_error;
   ASSERT_TRUE(ArcosPeer::WaitFor(
-      [&] { return peer_->opened() && peer_->received().size() >= 5; }, kEventDeadline));
+      [&] { return peer_->opened() && peer_->received().size() >= 5; },
+      kEventDeadline));
 
   const P2osStatus s = driver_->status();
   EXPECT_EQ(s.robot_name, "Pioneer");
@@ -116,8 +117,10 @@ TEST_F(P2osBaseTest, VelocityCommandsAreByteExactOnTheWire) {
       kEventDeadline));
   bool vel = false, rvel = false;
   for (const auto& r : peer_->received()) {
-    vel |= Frame(r.payload) == Bytes{0xFA, 0xFB, 0x06, 0x0B, 0x3B, 0xC8, 0x00, 0xD3, 0x3B};
-    rvel |= Frame(r.payload) == Bytes{0xFA, 0xFB, 0x06, 0x15, 0x3B, 0x1E, 0x00, 0x33, 0x3B};
+    vel |= Frame(r.payload) ==
+           Bytes{0xFA, 0xFB, 0x06, 0x0B, 0x3B, 0xC8, 0x00, 0xD3, 0x3B};
+    rvel |= Frame(r.payload) ==
+            Bytes{0xFA, 0xFB, 0x06, 0x15, 0x3B, 0x1E, 0x00, 0x33, 0x3B};
   }
   EXPECT_TRUE(vel);
   EXPECT_TRUE(rvel);
@@ -145,10 +148,14 @@ TEST_F(P2osBaseTest, OdometryFollowsTheRobotsSips) {
     driver_->SetVelocity(0.3, 0.0);
     std::this_thread::sleep_for(milliseconds(50));
   }
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->x_mm() > 150; }, kEventDeadline));
+  ASSERT_TRUE(
+      ArcosPeer::WaitFor([&] { return peer_->x_mm() > 150; }, kEventDeadline));
   const double peer_x_m = peer_->x_mm() / 1000.0;
   ASSERT_TRUE(ArcosPeer::WaitFor(
-      [&] { return std::abs(driver_->status().pose.x_m - peer_->x_mm() / 1000.0) < 0.05; },
+      [&] {
+        return std::abs(driver_->status().pose.x_m - peer_->x_mm() / 1000.0) <
+               0.05;
+      },
       kEventDeadline));
 
   const P2osStatus s = driver_->status();
@@ -166,18 +173,21 @@ TEST_F(P2osBaseTest, UnrenewedCommandBecomesZeroVelocityOnTheWire) {
 
   driver_->SetVelocity(0.2, 0.0);
   const auto commanded = std::chrono::steady_clock::now();
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; },
+                                 kEventDeadline));
   ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; },
                                  kDeadmanLatest * 2));
 
   std::chrono::steady_clock::time_point zero_at{};
   for (const auto& r : peer_->received()) {
-    if (IsCommand(r, Command::kVel) && IntArg(r.payload) == 0 && r.at > commanded) {
+    if (IsCommand(r, Command::kVel) && IntArg(r.payload) == 0 &&
+        r.at > commanded) {
       zero_at = r.at;
       break;
     }
   }
-  const auto after = std::chrono::duration_cast<milliseconds>(zero_at - commanded);
+  const auto after =
+      std::chrono::duration_cast<milliseconds>(zero_at - commanded);
   EXPECT_GE(after, kCommandTimeout - milliseconds(20));
   EXPECT_LE(after, kDeadmanLatest);
   EXPECT_EQ(driver_->status().command_timeouts, 1u);
@@ -190,8 +200,8 @@ TEST_F(P2osBaseTest, CorruptedSipsAreCountedAndDropped) {
 
   peer_->CorruptNextSips(3);
 
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().bad_checksums >= 3; },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().bad_checksums >= 3; }, kEventDeadline));
   EXPECT_EQ(driver_->status().state, P2osState::kConnected);
 }
 
@@ -204,13 +214,15 @@ TEST_F(P2osBaseTest, SilentRobotIsReportedLostAndReconnected) {
 
   peer_->SetSilent(true);
   ASSERT_TRUE(ArcosPeer::WaitFor(
-      [&] { return driver_->status().state != P2osState::kConnected; }, kEventDeadline));
+      [&] { return driver_->status().state != P2osState::kConnected; },
+      kEventDeadline));
   EXPECT_THAT(driver_->status().last_error, ::testing::HasSubstr("no SIP"));
   EXPECT_TRUE(ArcosPeer::WaitFor(
       [&] {
         const auto got = peer_->received();
-        return std::any_of(got.begin(), got.end(),
-                           [](const auto& r) { return IsCommand(r, Command::kStop); });
+        return std::any_of(got.begin(), got.end(), [](const auto& r) {
+          return IsCommand(r, Command::kStop);
+        });
       },
       kEventDeadline));
 
@@ -225,7 +237,8 @@ TEST_F(P2osBaseTest, HangUpIsReportedAndTheDriverComesBackWithTheLine) {
 
   peer_->HangUp();
   ASSERT_TRUE(ArcosPeer::WaitFor(
-      [&] { return driver_->status().state == P2osState::kDisconnected; }, kEventDeadline));
+      [&] { return driver_->status().state == P2osState::kDisconnected; },
+      kEventDeadline));
   EXPECT_FALSE(driver_->status().last_error.empty());
 
   peer_->ComeBack();
@@ -237,21 +250,25 @@ TEST_F(P2osBaseTest, EmergencyStopLatchesUntilReleased) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
   driver_->SetVelocity(0.3, 0.0);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
+                                 kEventDeadline));
 
   driver_->EmergencyStop();
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; },
+                                 kEventDeadline));
   driver_->SetVelocity(0.3, 0.0);  // ignored while latched
   std::this_thread::sleep_for(milliseconds(300));
   EXPECT_EQ(peer_->vel_mmps(), 0);
   const auto got = peer_->received();
-  EXPECT_TRUE(std::any_of(got.begin(), got.end(),
-                          [](const auto& r) { return IsCommand(r, Command::kEStop); }));
+  EXPECT_TRUE(std::any_of(got.begin(), got.end(), [](const auto& r) {
+    return IsCommand(r, Command::kEStop);
+  }));
   EXPECT_TRUE(driver_->status().estopped);
 
   driver_->ReleaseEmergencyStop();
   driver_->SetVelocity(0.3, 0.0);
-  EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
+                                 kEventDeadline));
 }
 
 TEST_F(P2osBaseTest, StopSendsStopThenClose) {
@@ -259,11 +276,13 @@ TEST_F(P2osBaseTest, StopSendsStopThenClose) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
   driver_->SetVelocity(0.2, 0.0);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; },
+                                 kEventDeadline));
 
   driver_->Stop();
 
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return !peer_->opened(); }, kEventDeadline));
+  ASSERT_TRUE(
+      ArcosPeer::WaitFor([&] { return !peer_->opened(); }, kEventDeadline));
   const auto got = peer_->received();
   ASSERT_GE(got.size(), 2u);
   EXPECT_TRUE(IsCommand(got[got.size() - 2], Command::kStop));
@@ -277,7 +296,8 @@ TEST_F(P2osBaseTest, MissingDeviceIsReportedAndRetried) {
 
   ASSERT_TRUE(ArcosPeer::WaitFor(
       [&] { return !driver_->status().last_error.empty(); }, kEventDeadline));
-  EXPECT_THAT(driver_->status().last_error, ::testing::HasSubstr("cannot open"));
+  EXPECT_THAT(driver_->status().last_error,
+              ::testing::HasSubstr("cannot open"));
 
   StartPeer();
   EXPECT_TRUE(WaitConnected()) << driver_->status().last_error;
@@ -316,11 +336,12 @@ TEST_F(P2osBaseTest, ServesTheRobotBaseInterface) {
   StartDriver();
   RobotBase& base = *driver_;
   ASSERT_TRUE(WaitConnected());
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return base.ReadOdometry().has_value(); },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return base.ReadOdometry().has_value(); }, kEventDeadline));
 
   EXPECT_TRUE(base.Send({.linear_mps = 0.1, .angular_radps = 0.0}).has_value());
-  EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 100; }, kEventDeadline));
+  EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 100; },
+                                 kEventDeadline));
   EXPECT_EQ(base.Send({.linear_mps = NAN, .angular_radps = 0.0}).error().code,
             engine::ErrorCode::kInvalidArgument);
   base.EmergencyStop();
@@ -336,7 +357,8 @@ TEST(P2osBase, RefusesMotionAndOdometryWhileDisconnected) {
   P2osBase base(options, clock);
   base.Start();
 
-  const engine::Status sent = base.Send({.linear_mps = 0.2, .angular_radps = 0.0});
+  const engine::Status sent =
+      base.Send({.linear_mps = 0.2, .angular_radps = 0.0});
   const auto odometry = base.ReadOdometry();
 
   ASSERT_FALSE(sent.has_value());
@@ -390,7 +412,8 @@ std::optional<Clock::time_point> FirstVel(const ArcosPeer& peer, int value,
 // Whether any VEL or RVEL other than zero arrived after `after`.
 bool AnyMotionAfter(const ArcosPeer& peer, Clock::time_point after) {
   for (const auto& r : peer.received()) {
-    if (r.at > after && (IsCommand(r, Command::kVel) || IsCommand(r, Command::kRvel)) &&
+    if (r.at > after &&
+        (IsCommand(r, Command::kVel) || IsCommand(r, Command::kRvel)) &&
         r.payload.size() == 4 && IntArg(r.payload) != 0) {
       return true;
     }
@@ -403,21 +426,23 @@ TEST_F(P2osBaseTest, LineNoiseAndBrokenSipsNeverDropTheLinkOrTheCommand) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
   Renewer renew(*driver_, 0.2);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; },
+                                 kEventDeadline));
   const uint64_t sips_before = driver_->status().sips;
 
   peer_->InjectNoise(40);
   peer_->CorruptNextSips(2);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().bad_checksums >= 2; },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().bad_checksums >= 2; }, kEventDeadline));
   peer_->SplitNextSips(3);  // reassembled from two reads
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().sips >= sips_before + 5; },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().sips >= sips_before + 5; },
+      kEventDeadline));
   peer_->TruncateNextSips(1);  // half a packet, then the next whole one
   peer_->InjectNoise(17);
   const uint64_t sips_mid = driver_->status().sips;
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().sips >= sips_mid + 3; },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->status().sips >= sips_mid + 3; }, kEventDeadline));
 
   const P2osStatus s = driver_->status();
   EXPECT_EQ(s.state, P2osState::kConnected);
@@ -436,24 +461,26 @@ TEST_F(P2osBaseTest, AControllerThatStopsAnsweringGetsZeroWithinHalfASecond) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
   std::optional<Renewer> renew(std::in_place, *driver_, 0.3);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
+                                 kEventDeadline));
   // The command can arrive before the first SIP is out; the bound below is
   // measured from the last SIP, so there must be one.
   const int sips_at_command = peer_->sips_sent();
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->sips_sent() > sips_at_command; },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return peer_->sips_sent() > sips_at_command; }, kEventDeadline));
 
   peer_->SetSilent(true);  // still reads what the driver sends
   const Clock::time_point fault = Clock::now();
   const Clock::time_point last_sip = peer_->last_sip_at();
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return FirstVel(*peer_, 0, fault).has_value(); },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return FirstVel(*peer_, 0, fault).has_value(); }, kEventDeadline));
 
   // Driver bound: the last SIP + sip_stale + one cycle; the promise: 0.5 s.
   const Clock::time_point zero_at = *FirstVel(*peer_, 0, fault);
   EXPECT_LE(zero_at - fault, kFaultToZero);
   const P2osOptions defaults;
-  EXPECT_LE(zero_at - last_sip, defaults.sip_stale + defaults.cycle + milliseconds(100));
+  EXPECT_LE(zero_at - last_sip,
+            defaults.sip_stale + defaults.cycle + milliseconds(100));
   EXPECT_FALSE(driver_->health().drivable());
   // Renewals while the robot is silent change nothing on the wire.
   std::this_thread::sleep_for(milliseconds(300));
@@ -463,7 +490,8 @@ TEST_F(P2osBaseTest, AControllerThatStopsAnsweringGetsZeroWithinHalfASecond) {
   // After sip_timeout: STOP, the line closed and reopened; the robot answers
   // again and nothing moves until the next command.
   ASSERT_TRUE(ArcosPeer::WaitFor(
-      [&] { return driver_->status().state != P2osState::kConnected; }, kEventDeadline));
+      [&] { return driver_->status().state != P2osState::kConnected; },
+      kEventDeadline));
   peer_->SetSilent(false);
   ASSERT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
   const Clock::time_point reconnected = Clock::now();
@@ -472,9 +500,9 @@ TEST_F(P2osBaseTest, AControllerThatStopsAnsweringGetsZeroWithinHalfASecond) {
   EXPECT_EQ(peer_->vel_mmps(), 0);
 
   driver_->SetVelocity(0.2, 0.0);  // the operator's command
-  EXPECT_TRUE(
-      ArcosPeer::WaitFor([&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
-                         kEventDeadline));
+  EXPECT_TRUE(ArcosPeer::WaitFor(
+      [&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
+      kEventDeadline));
 }
 
 TEST_F(P2osBaseTest, AShortSilenceDoesNotResumeTheCommandFromBeforeIt) {
@@ -482,15 +510,16 @@ TEST_F(P2osBaseTest, AShortSilenceDoesNotResumeTheCommandFromBeforeIt) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
   driver_->SetVelocity(0.3, 0.0);  // one request, fresh for 0.5 s
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
+                                 kEventDeadline));
 
   peer_->SetSilent(true);
   const Clock::time_point fault = Clock::now();
   ASSERT_TRUE(ArcosPeer::WaitFor([&] { return driver_->status().unresponsive; },
                                  kEventDeadline));
   peer_->SetSilent(false);  // back before sip_timeout: the same link
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return !driver_->status().unresponsive; },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return !driver_->status().unresponsive; }, kEventDeadline));
   std::this_thread::sleep_for(milliseconds(300));
 
   EXPECT_EQ(driver_->status().connects, 1u);
@@ -499,12 +528,14 @@ TEST_F(P2osBaseTest, AShortSilenceDoesNotResumeTheCommandFromBeforeIt) {
   EXPECT_EQ(peer_->vel_mmps(), 0);
 }
 
-TEST_F(P2osBaseTest, AnUnplugMidDriveStopsAndAReplugReconnectsWithBackOffAtRest) {
+TEST_F(P2osBaseTest,
+       AnUnplugMidDriveStopsAndAReplugReconnectsWithBackOffAtRest) {
   StartPeer();
   StartDriver();  // reconnect back-off 50 ms doubling to 200 ms
   ASSERT_TRUE(WaitConnected());
   std::optional<Renewer> renew(std::in_place, *driver_, 0.3);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; }, kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
+                                 kEventDeadline));
   const uint64_t attempts_before = driver_->status().open_attempts;
 
   peer_->HangUp();  // the pty master closes: the cable is out
@@ -512,7 +543,8 @@ TEST_F(P2osBaseTest, AnUnplugMidDriveStopsAndAReplugReconnectsWithBackOffAtRest)
   ASSERT_TRUE(ArcosPeer::WaitFor(
       [&] {
         const P2osStatus s = driver_->status();
-        return s.state != P2osState::kConnected && s.commanded_linear_mps == 0.0;
+        return s.state != P2osState::kConnected &&
+               s.commanded_linear_mps == 0.0;
       },
       kEventDeadline));
   EXPECT_LE(Clock::now() - fault, kFaultToZero);
@@ -531,20 +563,22 @@ TEST_F(P2osBaseTest, AnUnplugMidDriveStopsAndAReplugReconnectsWithBackOffAtRest)
   const uint64_t attempts = driver_->status().open_attempts - attempts_before;
   EXPECT_GE(attempts, 2u);
   EXPECT_LE(attempts, static_cast<uint64_t>(most));
-  EXPECT_THAT(driver_->status().last_error, ::testing::HasSubstr("cannot open"));
+  EXPECT_THAT(driver_->status().last_error,
+              ::testing::HasSubstr("cannot open"));
 
   peer_->ComeBack();  // replugged
   ASSERT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
   const Clock::time_point reconnected = Clock::now();
   std::this_thread::sleep_for(milliseconds(700));  // > the 0.5 s deadman
   EXPECT_FALSE(AnyMotionAfter(*peer_, fault));
-  EXPECT_TRUE(FirstVel(*peer_, 0, fault).has_value());  // the new link starts at zero
+  EXPECT_TRUE(
+      FirstVel(*peer_, 0, fault).has_value());  // the new link starts at zero
   EXPECT_TRUE(driver_->health().drivable());
 
   driver_->SetVelocity(0.2, 0.0);  // the operator's command
-  EXPECT_TRUE(
-      ArcosPeer::WaitFor([&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
-                         kEventDeadline));
+  EXPECT_TRUE(ArcosPeer::WaitFor(
+      [&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
+      kEventDeadline));
 }
 
 TEST(P2osBase, HealthSaysNeverConnectedUntilTheFirstHandshake) {
@@ -555,8 +589,8 @@ TEST(P2osBase, HealthSaysNeverConnectedUntilTheFirstHandshake) {
   P2osBase base(options, clock);
   base.Start();
 
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return !base.health().last_error.empty(); },
-                                 kEventDeadline));
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return !base.health().last_error.empty(); }, kEventDeadline));
   const BaseHealth h = base.health();
   EXPECT_EQ(h.link, BaseHealth::Link::kNeverConnected);
   EXPECT_FALSE(h.drivable());

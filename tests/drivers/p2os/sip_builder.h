@@ -38,9 +38,9 @@ inline Bytes SipPayload(const SipFields& f) {
   p.push_back(f.battery_decivolts);
   p.push_back(f.left_stall ? 0x01 : 0x00);
   p.push_back(f.right_stall ? 0x01 : 0x00);
-  u16(0);                           // control
-  u16(f.motors_enabled ? 1 : 0);    // flags
-  p.push_back(0);                   // compass
+  u16(0);                         // control
+  u16(f.motors_enabled ? 1 : 0);  // flags
+  p.push_back(0);                 // compass
   p.push_back(f.sonar_count);
   for (int i = 0; i < f.sonar_count; ++i) {
     p.push_back(static_cast<uint8_t>(i));

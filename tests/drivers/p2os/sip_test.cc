@@ -65,7 +65,8 @@ TEST(P2osOdometry, UnwrapsThe15BitPositionCounter) {
   odometry.Update(*ParseStandardSip(SipPayload(f), params), params);
 
   f.x = 100;  // 32700 -> 32767 -> 0 -> 100: +168 mm
-  const auto& pose = odometry.Update(*ParseStandardSip(SipPayload(f), params), params);
+  const auto& pose =
+      odometry.Update(*ParseStandardSip(SipPayload(f), params), params);
 
   EXPECT_NEAR(pose.x_m, 0.168, kTol);
   EXPECT_NEAR(pose.y_m, 0.0, kTol);
@@ -79,7 +80,8 @@ TEST(P2osOdometry, ExpressesMotionInTheFrameOfTheFirstPacket) {
   odometry.Update(*ParseStandardSip(SipPayload(f), params), params);
 
   f.y = 500;  // it drives 0.5 m along its own +y: straight ahead for us
-  const auto& pose = odometry.Update(*ParseStandardSip(SipPayload(f), params), params);
+  const auto& pose =
+      odometry.Update(*ParseStandardSip(SipPayload(f), params), params);
 
   EXPECT_NEAR(pose.x_m, 0.5, 1e-3);
   EXPECT_NEAR(pose.y_m, 0.0, 1e-3);

@@ -4,6 +4,8 @@
 #include "drivers/udp/udp_base.h"
 
 #include <arpa/inet.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -11,9 +13,6 @@
 
 #include <cstdio>
 #include <thread>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 namespace ltnav::drivers::udp {
 namespace {
@@ -152,9 +151,10 @@ TEST_F(UdpBaseTest, StreamsTheRequestedVelocityClamped) {
 TEST_F(UdpBaseTest, UnrenewedCommandBecomesZero) {
   StartDriver();
   driver_->SetVelocity(0.2, 0.0);
-  ASSERT_FALSE(robot_.ReceiveUntil([](const std::string& s) {
-                       return LinearOf(s) > 0.1;
-                     }).empty());
+  ASSERT_FALSE(
+      robot_
+          .ReceiveUntil([](const std::string& s) { return LinearOf(s) > 0.1; })
+          .empty());
 
   const std::string zero = robot_.ReceiveUntil(
       [](const std::string& s) { return LinearOf(s) == 0.0; });
@@ -185,7 +185,8 @@ TEST_F(UdpBaseTest, DatagramsFromAnotherHostAreCountedNotTrusted) {
   const std::string odom = "ODOM 1 9 9 0 0 0\n";
 
   sendto(stranger.fd(), odom.data(), odom.size(), 0,
-         reinterpret_cast<const sockaddr*>(&robot_.peer()), sizeof(robot_.peer()));
+         reinterpret_cast<const sockaddr*>(&robot_.peer()),
+         sizeof(robot_.peer()));
 
   for (int i = 0; i < 200 && driver_->status().bad_datagrams == 0; ++i) {
     std::this_thread::sleep_for(milliseconds(10));
@@ -210,9 +211,10 @@ TEST_F(UdpBaseTest, EmergencyStopLatchesZero) {
 TEST_F(UdpBaseTest, StopSendsZeroLast) {
   StartDriver();
   driver_->SetVelocity(0.3, 0.0);
-  ASSERT_FALSE(robot_.ReceiveUntil([](const std::string& s) {
-                       return LinearOf(s) > 0.1;
-                     }).empty());
+  ASSERT_FALSE(
+      robot_
+          .ReceiveUntil([](const std::string& s) { return LinearOf(s) > 0.1; })
+          .empty());
 
   driver_->Stop();
 
@@ -235,12 +237,14 @@ TEST_F(UdpBaseTest, ServesTheRobotBaseInterface) {
   RobotBase& base = *driver_;
 
   EXPECT_EQ(base.ReadOdometry().error().code, engine::ErrorCode::kUnavailable);
-  EXPECT_EQ(base.Send({.linear_mps = INFINITY, .angular_radps = 0}).error().code,
-            engine::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(
+      base.Send({.linear_mps = INFINITY, .angular_radps = 0}).error().code,
+      engine::ErrorCode::kInvalidArgument);
   ASSERT_TRUE(base.Send({.linear_mps = 0.25, .angular_radps = 0}).has_value());
-  EXPECT_FALSE(robot_.ReceiveUntil([](const std::string& s) {
-                       return LinearOf(s) == 0.25;
-                     }).empty());
+  EXPECT_FALSE(robot_
+                   .ReceiveUntil(
+                       [](const std::string& s) { return LinearOf(s) == 0.25; })
+                   .empty());
   robot_.Reply("ODOM 1 0.5 0.25 0.1 0.2 0.0\n");
   for (int i = 0; i < 200 && !base.ReadOdometry().has_value(); ++i) {
     std::this_thread::sleep_for(milliseconds(10));

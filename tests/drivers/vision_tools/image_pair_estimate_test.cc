@@ -2,10 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <cmath>
 
 #include "drivers/vision_tools/vision_bench.h"
 #include "engine/common/angles.h"
@@ -36,7 +35,8 @@ TEST(EstimateImagePair, RotatedRingGivesTheYaw) {
   test::TempDir dir;
   const cv::Mat ring = SyntheticRing();
   cv::Mat rotated;
-  cv::warpAffine(ring, rotated, cv::getRotationMatrix2D({236.5f, 236.5f}, 40.0, 1.0),
+  cv::warpAffine(ring, rotated,
+                 cv::getRotationMatrix2D({236.5f, 236.5f}, 40.0, 1.0),
                  ring.size());
   cv::imwrite(dir.File("a.png"), ring);
   cv::imwrite(dir.File("b.png"), rotated);
@@ -47,7 +47,8 @@ TEST(EstimateImagePair, RotatedRingGivesTheYaw) {
   ASSERT_TRUE(e.has_value()) << e.error().message;
   ASSERT_TRUE(e->estimate.has_rotation());
   const Eigen::Matrix3d& r = e->estimate.reference_from_current;
-  EXPECT_NEAR(std::atan2(r(1, 0), r(0, 0)), -engine::DegToRad(40.0), kYawTolRad);
+  EXPECT_NEAR(std::atan2(r(1, 0), r(0, 0)), -engine::DegToRad(40.0),
+              kYawTolRad);
   EXPECT_GT(e->matches, 0);
 }
 
@@ -55,7 +56,8 @@ TEST(CalibrateRingImage, FindsTheRimAndWritesAPreview) {
   test::TempDir dir;
   cv::imwrite(dir.File("ring.png"), SyntheticRing());
 
-  const auto ring = CalibrateRingImage(dir.File("ring.png"), dir.File("preview.png"));
+  const auto ring =
+      CalibrateRingImage(dir.File("ring.png"), dir.File("preview.png"));
 
   ASSERT_TRUE(ring.has_value()) << ring.error().message;
   // The disc of radius 220 around pixel (237, 237): continuous centre 237.5.
@@ -66,12 +68,14 @@ TEST(CalibrateRingImage, FindsTheRimAndWritesAPreview) {
   ASSERT_FALSE(preview.empty());
   // The image, and below it the 720 x 172 panorama core scaled to its width.
   EXPECT_EQ(preview.cols, 474);
-  EXPECT_EQ(preview.rows, 474 + static_cast<int>(std::lround(172.0 * 474 / 720)));
+  EXPECT_EQ(preview.rows,
+            474 + static_cast<int>(std::lround(172.0 * 474 / 720)));
 }
 
 TEST(CalibrateRingImage, AnImageWithoutAMirrorIsExplainedNotGuessed) {
   test::TempDir dir;
-  cv::imwrite(dir.File("grey.png"), cv::Mat(300, 400, CV_8UC1, cv::Scalar(128)));
+  cv::imwrite(dir.File("grey.png"),
+              cv::Mat(300, 400, CV_8UC1, cv::Scalar(128)));
 
   const auto ring = CalibrateRingImage(dir.File("grey.png"));
 
@@ -83,8 +87,8 @@ TEST(CalibrateRingImage, AnImageWithoutAMirrorIsExplainedNotGuessed) {
 TEST(EstimateImagePair, MissingImageIsNotFound) {
   test::TempDir dir;
 
-  const auto e = EstimateImagePair(
-      {.reference_path = dir.File("none.png"), .current_path = dir.File("none.png")});
+  const auto e = EstimateImagePair({.reference_path = dir.File("none.png"),
+                                    .current_path = dir.File("none.png")});
 
   ASSERT_FALSE(e.has_value());
   EXPECT_EQ(e.error().code, engine::ErrorCode::kNotFound);

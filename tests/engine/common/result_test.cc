@@ -1,8 +1,8 @@
 #include "engine/common/result.h"
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 namespace ltnav::engine {
 namespace {

@@ -1,16 +1,15 @@
 #include "engine/common/validate.h"
 
+#include <gtest/gtest.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <limits>
-
-#include <gtest/gtest.h>
 
 #include "engine/common/angles.h"
 
 namespace ltnav::engine {
 namespace {
-
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -120,21 +119,22 @@ TEST(Validate, RequireTakesAOneOffRule) {
 }
 
 TEST(Validate, FirstErrorReturnsTheFirstInOrder) {
-  EXPECT_TRUE(FirstError({RequirePositive("a", 1.0), RequireAtLeast("b", 2, 1)}));
-  EXPECT_EQ(Describe(FirstError({RequirePositive("a", 1.0),
-                                 RequireAtLeast("b", 0, 1),
-                                 RequirePositive("c", -1.0)})),
-            "b must be >= 1, got 0 @/b");
+  EXPECT_TRUE(
+      FirstError({RequirePositive("a", 1.0), RequireAtLeast("b", 2, 1)}));
+  EXPECT_EQ(
+      Describe(FirstError({RequirePositive("a", 1.0), RequireAtLeast("b", 0, 1),
+                           RequirePositive("c", -1.0)})),
+      "b must be >= 1, got 0 @/b");
 }
 
 TEST(Validate, NestedPrefixesMessageAndPointer) {
   EXPECT_TRUE(Nested("zinf", OkStatus()));
   EXPECT_EQ(Describe(Nested("zinf", RequireAtLeast("min_matches", 1, 4))),
             "zinf.min_matches must be >= 4, got 1 @/zinf/min_matches");
-  EXPECT_EQ(Describe(Nested("trigger.rotation",
-                            RequirePositive("max_rad", 0.0))),
-            "trigger.rotation.max_rad must be > 0, got 0 "
-            "@/trigger/rotation/max_rad");
+  EXPECT_EQ(
+      Describe(Nested("trigger.rotation", RequirePositive("max_rad", 0.0))),
+      "trigger.rotation.max_rad must be > 0, got 0 "
+      "@/trigger/rotation/max_rad");
   EXPECT_EQ(FieldPointer("a.b.c"), "/a/b/c");
 }
 

@@ -43,9 +43,9 @@ LtMap RestoredMap() {
   for (int32_t id = 1; id <= 20; ++id) {
     const Bearing b = test::BearingFor(id);
     const AzEl az_el = AzElFromBearing(b);
-    second.push_back({static_cast<uint64_t>(1000 + id), DescriptorFor(id),
-                      BearingFromAzEl(az_el.azimuth_rad + 0.1,
-                                      az_el.elevation_rad)});
+    second.push_back(
+        {static_cast<uint64_t>(1000 + id), DescriptorFor(id),
+         BearingFromAzEl(az_el.azimuth_rad + 0.1, az_el.elevation_rad)});
   }
   for (const TrackedLandmark& t : Tracked(200, 60)) second.push_back(t);
   EXPECT_TRUE(map.AddViewframe(second, Eigen::Vector3d(1, 0, 0)));
@@ -123,8 +123,8 @@ TEST(LtMapValue, ALandmarkThatServesManyViewframesOutlivesALeafs) {
   const std::size_t s0 = map.node_landmarks(n0).size();
   const std::size_t s1 = map.node_landmarks(n1).size();
   const std::size_t s2 = map.node_landmarks(n2).size();
-  const int64_t budget = MapByteCost{}.Of(map) -
-                         20 * static_cast<int64_t>(sizeof(Landmark));
+  const int64_t budget =
+      MapByteCost{}.Of(map) - 20 * static_cast<int64_t>(sizeof(Landmark));
   ValueOptions options;
   options.homing_floor = 0;
 
@@ -182,8 +182,8 @@ TEST(LtMapValue, KeptLandmarksStaySpreadOverAzimuth) {
   const auto sectors = [](std::span<const Landmark> landmarks) {
     std::set<int> s;
     for (const Landmark& l : landmarks) {
-      s.insert(static_cast<int>((WrapToPi(l.azimuth_rad) + kPi) /
-                                (2.0 * kPi) * 12.0));
+      s.insert(static_cast<int>((WrapToPi(l.azimuth_rad) + kPi) / (2.0 * kPi) *
+                                12.0));
     }
     return s.size();
   };

@@ -2,12 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "engine/common/angles.h"
 #include "engine/teach_repeat/teacher.h"
@@ -21,7 +20,7 @@ using test::PlanarWorld;
 using test::PlanarWorldOptions;
 
 constexpr uint64_t kSeed = 5;
-constexpr double kFrameS = 0.2;    // 5 Hz, paper §VI
+constexpr double kFrameS = 0.2;      // 5 Hz, paper §VI
 constexpr double kTeachStepM = 0.1;  // per frame while teaching
 constexpr double kTeachSpeedMps = kTeachStepM / kFrameS;
 constexpr double kGoalTolM = 0.3;  // final distance to the goal viewframe
@@ -198,7 +197,8 @@ TEST(Repeater, ReportsTheLandmarksZinfUsed) {
   PassedViewframe scene;
   Repeater repeater = NewRepeater(scene.map, RepeaterOptions{});
   const Eigen::Vector3d v0 = scene.map.viewframe(0).position_in_route;
-  ASSERT_TRUE(StandAt(repeater, scene.world, {v0.x(), v0.y(), 0.0}).has_value());
+  ASSERT_TRUE(
+      StandAt(repeater, scene.world, {v0.x(), v0.y(), 0.0}).has_value());
   ASSERT_EQ(repeater.current_viewframe(), 1);
   const Eigen::Vector3d v1 = scene.map.viewframe(1).position_in_route;
   // Before viewframe 1, off the route, turned left.
@@ -207,14 +207,17 @@ TEST(Repeater, ReportsTheLandmarksZinfUsed) {
   ASSERT_TRUE(t.has_value());
 
   const Eigen::Matrix3d body_from_world =
-      Eigen::AngleAxisd(-pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      Eigen::AngleAxisd(-pose.yaw_rad, Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
   const Eigen::Vector3d here(pose.x_m, pose.y_m, 0.0);
   const Eigen::Vector3d homing = (body_from_world * (v1 - here)).normalized();
   // The world landmark seen along `bearing` from here (none: nullptr).
   const auto seen = [&](const Bearing& bearing) -> const test::PlanarLandmark* {
     for (const test::PlanarLandmark& l : scene.world.landmarks()) {
-      const Eigen::Vector3d b = (body_from_world * (l.position_m - here)).normalized();
-      if (std::acos(std::clamp(b.dot(bearing), -1.0, 1.0)) < DegToRad(0.5)) return &l;
+      const Eigen::Vector3d b =
+          (body_from_world * (l.position_m - here)).normalized();
+      if (std::acos(std::clamp(b.dot(bearing), -1.0, 1.0)) < DegToRad(0.5))
+        return &l;
     }
     return nullptr;
   };
@@ -222,7 +225,8 @@ TEST(Repeater, ReportsTheLandmarksZinfUsed) {
   for (const UsedLandmark& u : t->used) {
     EXPECT_NEAR(u.bearing_in_body.norm(), 1.0, 1e-9);
     EXPECT_NEAR(u.taught_in_body.norm(), 1.0, 1e-9);
-    const double moved = std::acos(std::clamp(u.bearing_in_body.dot(u.taught_in_body), -1.0, 1.0));
+    const double moved = std::acos(
+        std::clamp(u.bearing_in_body.dot(u.taught_in_body), -1.0, 1.0));
     if (u.far) {
       ++far;
       EXPECT_LT(moved, DegToRad(2.0));
@@ -231,9 +235,10 @@ TEST(Repeater, ReportsTheLandmarksZinfUsed) {
     ++near;
     const test::PlanarLandmark* l = seen(u.bearing_in_body);
     if (l != nullptr) {
-      const Eigen::Vector3d from_v1 = (body_from_world * (l->position_m - v1)).normalized();
-      near_right += std::acos(std::clamp(from_v1.dot(u.taught_in_body), -1.0, 1.0)) <
-                    DegToRad(2.0);
+      const Eigen::Vector3d from_v1 =
+          (body_from_world * (l->position_m - v1)).normalized();
+      near_right += std::acos(std::clamp(from_v1.dot(u.taught_in_body), -1.0,
+                                         1.0)) < DegToRad(2.0);
     }
     // Travelling towards the viewframe, a landmark moves away from it.
     near_away += homing.dot(u.taught_in_body) < homing.dot(u.bearing_in_body);
@@ -445,8 +450,7 @@ TEST(Repeater, StopAndGoTurnsOnTheSpotBeforeDriving) {
     ASSERT_TRUE(t.has_value());
     if (t->drive_phase == DrivePhase::kTurning) {
       EXPECT_EQ(t->command.linear_mps, 0.0);
-      turned_on_the_spot =
-          turned_on_the_spot || t->command.angular_radps < 0.0;
+      turned_on_the_spot = turned_on_the_spot || t->command.angular_radps < 0.0;
     }
     test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
   }
@@ -460,9 +464,9 @@ TEST(Repeater, StopAndGoFollowsTheRouteToTheGoal) {
   RepeaterOptions options;
   options.drive_mode = DriveMode::kStopAndGo;
 
-  const RepeatRun run = RepeatClosedLoop(world, map, options,
-                                         {0.0, 0.15, DegToRad(20.0)},
-                                         /*max_ticks=*/1000);
+  const RepeatRun run =
+      RepeatClosedLoop(world, map, options, {0.0, 0.15, DegToRad(20.0)},
+                       /*max_ticks=*/1000);
 
   EXPECT_TRUE(run.goal_reached);
   const Eigen::Vector3d goal =
@@ -528,7 +532,8 @@ TEST(Repeater, CoastsOnOdometryThroughAShortBlindSpell) {
       test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
                   pose);
       if (blind && tick >= 20 + RepeaterOptions{}.k_max) {
-        blind_driven_m += std::hypot(pose.x_m - before.x_m, pose.y_m - before.y_m);
+        blind_driven_m +=
+            std::hypot(pose.x_m - before.x_m, pose.y_m - before.y_m);
         blind_max_abs_y_m = std::max(blind_max_abs_y_m, std::abs(pose.y_m));
       }
       EXPECT_NE(t->mode, RepeatMode::kSearching) << "tick " << tick;
@@ -687,9 +692,9 @@ TEST(Repeater, RejectsNonFiniteOdometry) {
   const LtMap map = TeachStraightRoute(world);
   Repeater repeater = NewRepeater(map, RepeaterOptions{});
 
-  Result<RepeatTelemetry> t = repeater.Step(
-      world.Observe({0.0, 0.0, 0.0}, 0.0),
-      TeachOdometry{0.0, std::nan(""), 0.0});
+  Result<RepeatTelemetry> t =
+      repeater.Step(world.Observe({0.0, 0.0, 0.0}, 0.0),
+                    TeachOdometry{0.0, std::nan(""), 0.0});
 
   ASSERT_FALSE(t.has_value());
   EXPECT_EQ(t.error().pointer, "/odometry");

@@ -78,9 +78,10 @@ TEST(Teacher, GroundMotionHoldsTheRouteFrameWithoutFarLandmarks) {
           worst_rad[ground], RotationDistance(step->route_from_body, truth));
     }
   }
-  std::printf("worst route-frame error: Z-inf rotation %.3f deg, ground "
-              "motion %.3f deg\n",
-              RadToDeg(worst_rad[0]), RadToDeg(worst_rad[1]));
+  std::printf(
+      "worst route-frame error: Z-inf rotation %.3f deg, ground "
+      "motion %.3f deg\n",
+      RadToDeg(worst_rad[0]), RadToDeg(worst_rad[1]));
   EXPECT_LT(worst_rad[1], DegToRad(1.0));
 }
 
@@ -135,17 +136,22 @@ TEST(Teacher, ReportsTheLandmarksZinfUsedAgainstTheLastViewframe) {
       at_viewframe = p;
       continue;
     }
-    if (!at_viewframe || std::hypot(p.x_m - at_viewframe->x_m, p.y_m - at_viewframe->y_m) < 0.15) {
+    if (!at_viewframe || std::hypot(p.x_m - at_viewframe->x_m,
+                                    p.y_m - at_viewframe->y_m) < 0.15) {
       continue;
     }
-    const Eigen::Vector3d back_in_world(at_viewframe->x_m - p.x_m, at_viewframe->y_m - p.y_m, 0.0);
+    const Eigen::Vector3d back_in_world(at_viewframe->x_m - p.x_m,
+                                        at_viewframe->y_m - p.y_m, 0.0);
     const Eigen::Vector3d back =
-        (RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad).transpose() * back_in_world).normalized();
+        (RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad).transpose() *
+         back_in_world)
+            .normalized();
     int far = 0, near = 0, near_away = 0;
     for (const UsedLandmark& u : step->used) {
       if (u.far) {
         ++far;
-        EXPECT_LT(AngleBetween(u.bearing_in_body, u.taught_in_body), DegToRad(2.0));
+        EXPECT_LT(AngleBetween(u.bearing_in_body, u.taught_in_body),
+                  DegToRad(2.0));
       } else {
         ++near;
         near_away += back.dot(u.taught_in_body) < back.dot(u.bearing_in_body);
@@ -413,11 +419,12 @@ TEST(Teacher, RouteFrameIgnoresSlowOdometryDrift) {
   double drift = 0.0;
   for (const PlanarPose2& p : WigglingDrive(8.0, 0.8)) {
     drift += DegToRad(0.5);  // 40° by the end
-    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0), std::nullopt,
-                                             WheelsAt(p, drift));
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0),
+                                             std::nullopt, WheelsAt(p, drift));
     ASSERT_TRUE(step.has_value()) << step.error().message;
     const Eigen::Matrix3d truth = RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
-    worst_rad = std::max(worst_rad, RotationDistance(step->route_from_body, truth));
+    worst_rad =
+        std::max(worst_rad, RotationDistance(step->route_from_body, truth));
   }
   EXPECT_LT(worst_rad, kRotationTolRad);
 }
@@ -468,9 +475,9 @@ TEST(Teacher, FusedRouteFrameLearnsTheWheelsBias) {
 TEST(Teacher, RejectsNonFiniteOdometry) {
   PlanarWorld world(PlanarWorldOptions{});
   Teacher teacher = NewTeacher();
-  Result<TeachStep> step = teacher.Observe(
-      world.Observe({0.0, 0.0, 0.0}, 0.0), std::nullopt,
-      TeachOdometry{0.0, std::nan(""), 0.0});
+  Result<TeachStep> step =
+      teacher.Observe(world.Observe({0.0, 0.0, 0.0}, 0.0), std::nullopt,
+                      TeachOdometry{0.0, std::nan(""), 0.0});
   ASSERT_FALSE(step.has_value());
   EXPECT_EQ(step.error().code, ErrorCode::kInvalidArgument);
   EXPECT_EQ(step.error().pointer, "/odometry");

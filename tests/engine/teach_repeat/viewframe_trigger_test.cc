@@ -202,7 +202,8 @@ TEST(ViewframeTriggerDeathTest, RequiresValidatedOptions) {
   ViewframeTriggerOptions options;
   options.min_tracked_fraction = 2.0;
   EXPECT_DEATH(ViewframeTrigger(options, 3), "not validated");
-  EXPECT_DEATH(ViewframeTrigger(ViewframeTriggerOptions{}, 0), "track_window_frames");
+  EXPECT_DEATH(ViewframeTrigger(ViewframeTriggerOptions{}, 0),
+               "track_window_frames");
 }
 
 }  // namespace

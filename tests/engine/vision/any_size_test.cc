@@ -5,13 +5,12 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -47,10 +46,11 @@ const SampleSet kSets[] = {
     {"mini_omni", "MiniOmni1.jpg", "mini_omni_ring.json"},
 };
 
-Result<RingCalibration> CalibrationFor(const SampleSet& set, const cv::Mat& image) {
+Result<RingCalibration> CalibrationFor(const SampleSet& set,
+                                       const cv::Mat& image) {
   if (set.calibration == nullptr) return EstimateRingCalibration(image);
-  std::ifstream in(std::string(LTNAV_SOURCE_DIR) + "/tests/engine/vision/data/" +
-                   set.calibration);
+  std::ifstream in(std::string(LTNAV_SOURCE_DIR) +
+                   "/tests/engine/vision/data/" + set.calibration);
   const std::string text((std::istreambuf_iterator<char>(in)), {});
   return ParseRingCalibration(text);
 }
@@ -83,7 +83,8 @@ std::vector<BearingMatch> Matched(const Observation& reference,
   for (const DescriptorMatch& m :
        MatchLandmarks(reference.landmarks, current.landmarks, MatchOptions{})) {
     BearingMatch b;
-    b.bearing_in_reference = reference.landmarks[m.reference_index].bearing_in_body;
+    b.bearing_in_reference =
+        reference.landmarks[m.reference_index].bearing_in_body;
     b.bearing_in_current = current.landmarks[m.current_index].bearing_in_body;
     out.push_back(b);
   }
@@ -102,8 +103,8 @@ TEST(VisionAnySize, IdentityAndRotationAtHalfToFourTimesNativeSize) {
     const Result<RingCalibration> ring = CalibrationFor(set, native);
     ASSERT_TRUE(ring.has_value()) << set.file << ": " << ring.error().message;
     for (const double scale : {0.5, 1.0, 2.0, 4.0}) {
-      const std::string where = std::string(set.file) + " at " +
-                                std::to_string(scale) + "x";
+      const std::string where =
+          std::string(set.file) + " at " + std::to_string(scale) + "x";
       cv::Mat image;
       if (scale == 1.0) {
         image = native;
@@ -114,12 +115,13 @@ TEST(VisionAnySize, IdentityAndRotationAtHalfToFourTimesNativeSize) {
       FrontEndOptions options;
       options.ring = Scaled(*ring, scale, image.size());
       Result<VisionFrontEnd> front_end = VisionFrontEnd::Create(options);
-      ASSERT_TRUE(front_end.has_value()) << where << ": " << front_end.error().message;
+      ASSERT_TRUE(front_end.has_value())
+          << where << ": " << front_end.error().message;
       const Observation reference = *front_end->Process(image, Timestamp{});
       ZinfEstimator zinf(ZinfEstimator::Options{}, /*seed=*/1);
 
-      const std::vector<BearingMatch> same =
-          Matched(reference, *front_end->Process(NoisyCopy(image, 1), Timestamp{}));
+      const std::vector<BearingMatch> same = Matched(
+          reference, *front_end->Process(NoisyCopy(image, 1), Timestamp{}));
       const ZinfEstimate e = *zinf.Estimate(same);
       ASSERT_TRUE(e.has_rotation()) << where << ": " << ZinfStatusName(e.status)
                                     << ", " << same.size() << " matches";
@@ -140,8 +142,9 @@ TEST(VisionAnySize, IdentityAndRotationAtHalfToFourTimesNativeSize) {
             << where << ", " << angle_deg << "°: " << ZinfStatusName(r.status);
         // Counter-clockwise image rotation by θ: reference_from_current
         // turns current azimuths back by −θ.
-        EXPECT_NEAR(AngleDiff(Yaw(r.reference_from_current), -DegToRad(angle_deg)),
-                    0.0, kTolRad)
+        EXPECT_NEAR(
+            AngleDiff(Yaw(r.reference_from_current), -DegToRad(angle_deg)), 0.0,
+            kTolRad)
             << where << ", " << angle_deg << "°, " << matches.size()
             << " matches, " << r.far_inliers.size() << " far";
       }

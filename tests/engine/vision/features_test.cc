@@ -2,9 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <utility>
 #include <vector>
 
@@ -36,7 +35,8 @@ cv::Mat TexturedCore(const Panorama& p, int blobs, uint64_t seed) {
   cv::Mat core(p.height_px(), p.core_width_px(), CV_8UC1, cv::Scalar(128));
   cv::RNG rng(seed);
   for (int i = 0; i < blobs; ++i) {
-    const cv::Point centre(rng.uniform(0, core.cols), rng.uniform(0, core.rows));
+    const cv::Point centre(rng.uniform(0, core.cols),
+                           rng.uniform(0, core.rows));
     cv::circle(core, centre, rng.uniform(2, 7), cv::Scalar(rng.uniform(0, 256)),
                cv::FILLED, cv::LINE_AA);
   }
@@ -79,13 +79,13 @@ TEST(FeatureExtractor, AdaptsThresholdTowardsTargetCount) {
   EXPECT_NE(f.threshold(), o.initial_threshold);
   EXPECT_GE(last, 0.7 * o.target_count) << "first frame " << first;
   EXPECT_LE(last, o.max_count_factor * o.target_count);
-
 }
 
 TEST(FeatureExtractor, KeepsOnlyCoreKeypoints) {
   const Panorama p = DefaultPanorama();
   const cv::Mat image = WithOverlap(p, TexturedCore(p, 1500, 2));
-  FeatureExtractor f = std::move(FeatureExtractor::Create(SettledOptions(), p)).value();
+  FeatureExtractor f =
+      std::move(FeatureExtractor::Create(SettledOptions(), p)).value();
 
   const std::vector<PanoramaFeature> features = f.Detect(image);
 
@@ -104,9 +104,10 @@ double MedianYaw(const std::vector<LandmarkObservation>& reference,
   std::vector<double> yaws;
   int agree = 0;
   for (const DescriptorMatch& m : matches) {
-    const double yaw =
-        AngleDiff(AzElFromBearing(current[m.current_index].bearing_in_body).azimuth_rad,
-                  AzElFromBearing(reference[m.reference_index].bearing_in_body).azimuth_rad);
+    const double yaw = AngleDiff(
+        AzElFromBearing(current[m.current_index].bearing_in_body).azimuth_rad,
+        AzElFromBearing(reference[m.reference_index].bearing_in_body)
+            .azimuth_rad);
     yaws.push_back(yaw);
     agree += std::abs(AngleDiff(yaw, expected_rad)) < kAzimuthAgreeRad;
   }
@@ -125,7 +126,8 @@ TEST(FeatureExtractor, PanoramaYawShiftsMatchedBearingsByTheYaw) {
     const double yaw = -shift * p.options().resolution_rad;
 
     const auto reference = Landmarks(f, WithOverlap(p, core));
-    const auto current = Landmarks(f, WithOverlap(p, ShiftColumns(core, shift)));
+    const auto current =
+        Landmarks(f, WithOverlap(p, ShiftColumns(core, shift)));
     const auto matches = MatchLandmarks(reference, current, MatchOptions{});
 
     ASSERT_GT(matches.size(), 100u) << "upright " << upright;
@@ -139,7 +141,8 @@ TEST(FeatureExtractor, PanoramaYawShiftsMatchedBearingsByTheYaw) {
 TEST(FeatureExtractor, SeamCrossingYawKeepsFeaturesAtTheSeam) {
   const Panorama p = DefaultPanorama();
   const cv::Mat core = TexturedCore(p, 1500, 4);
-  FeatureExtractor f = std::move(FeatureExtractor::Create(SettledOptions(), p)).value();
+  FeatureExtractor f =
+      std::move(FeatureExtractor::Create(SettledOptions(), p)).value();
   // Half a turn: what was at the image centre is now at the seam.
   const int shift = p.core_width_px() / 2;
 
@@ -149,12 +152,15 @@ TEST(FeatureExtractor, SeamCrossingYawKeepsFeaturesAtTheSeam) {
 
   int at_seam = 0;
   for (const DescriptorMatch& m : matches) {
-    const double a = AzElFromBearing(current[m.current_index].bearing_in_body).azimuth_rad;
+    const double a =
+        AzElFromBearing(current[m.current_index].bearing_in_body).azimuth_rad;
     at_seam += std::abs(AngleDiff(a, kPi)) < DegToRad(3.0);
   }
   int detected_at_seam = 0;
   for (const LandmarkObservation& l : current) {
-    detected_at_seam += std::abs(AngleDiff(AzElFromBearing(l.bearing_in_body).azimuth_rad, kPi)) < DegToRad(3.0);
+    detected_at_seam +=
+        std::abs(AngleDiff(AzElFromBearing(l.bearing_in_body).azimuth_rad,
+                           kPi)) < DegToRad(3.0);
   }
   EXPECT_GT(at_seam, 0) << detected_at_seam << " of " << current.size();
 }

@@ -109,11 +109,13 @@ TEST(FeatureTracker, KeepsTrackIdsOfMatchedLandmarksAndHoldsOneFrame) {
 
   const FeatureTracker::Frame first = tracker.Track(AsLandmarks(a));
   const FeatureTracker::Frame second = tracker.Track(AsLandmarks(b));
-  for (int i = 0; i < 50; ++i) tracker.Track(AsLandmarks(RandomDescriptors(100, random)));
+  for (int i = 0; i < 50; ++i)
+    tracker.Track(AsLandmarks(RandomDescriptors(100, random)));
 
-  for (int i = 0; i < 60; ++i) EXPECT_EQ(second.track_ids[i], first.track_ids[i]);
-  const uint64_t max_first = *std::max_element(first.track_ids.begin(),
-                                               first.track_ids.end());
+  for (int i = 0; i < 60; ++i)
+    EXPECT_EQ(second.track_ids[i], first.track_ids[i]);
+  const uint64_t max_first =
+      *std::max_element(first.track_ids.begin(), first.track_ids.end());
   for (int i = 60; i < 100; ++i) EXPECT_GT(second.track_ids[i], max_first);
   EXPECT_EQ(second.matches.size(), 60u);
   EXPECT_EQ(tracker.held_count(), 100u);

@@ -3,10 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <cmath>
 #include <string>
 #include <utility>
 #include <vector>
@@ -53,7 +52,8 @@ std::vector<BearingMatch> Matched(const Observation& reference,
   for (const DescriptorMatch& m :
        MatchLandmarks(reference.landmarks, current.landmarks, MatchOptions{})) {
     BearingMatch b;
-    b.bearing_in_reference = reference.landmarks[m.reference_index].bearing_in_body;
+    b.bearing_in_reference =
+        reference.landmarks[m.reference_index].bearing_in_body;
     b.bearing_in_current = current.landmarks[m.current_index].bearing_in_body;
     out.push_back(b);
   }

@@ -2,11 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -115,12 +114,14 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
   int refused = 0;
 
   for (int i = truth.first; i <= truth.last; ++i) {
-    const std::string name = std::string(truth.prefix) + std::to_string(i) + ".jpg";
+    const std::string name =
+        std::string(truth.prefix) + std::to_string(i) + ".jpg";
     const cv::Mat image = cv::imread(
         (test::CatadioptricSamplesDir() / truth.folder / name).string(),
         cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(image.empty()) << name;
-    const Result<RingCalibration> c = EstimateRingCalibration(image, NoMargin());
+    const Result<RingCalibration> c =
+        EstimateRingCalibration(image, NoMargin());
     // A rim the estimate cannot trust is refused, never guessed: it counts
     // as off the truth.
     if (!c) {
@@ -134,11 +135,13 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
     const bool y_ok = truth.centre_y_px < 0.0 ||
                       std::abs(c->centre_y_px - truth.centre_y_px) < centre_tol;
     on_truth += std::abs(c->centre_x_px - truth.centre_x_px) < centre_tol &&
-                y_ok && std::abs(c->outer_radius_px - truth.radius_px) < radius_tol;
+                y_ok &&
+                std::abs(c->outer_radius_px - truth.radius_px) < radius_tol;
   }
 
   EXPECT_GE(on_truth, kMinFractionOnTruth * (xs.size() + refused));
-  EXPECT_EQ(on_truth, static_cast<int>(xs.size())) << "every accepted rim is right";
+  EXPECT_EQ(on_truth, static_cast<int>(xs.size()))
+      << "every accepted rim is right";
   EXPECT_NEAR(Median(xs), truth.centre_x_px, centre_tol);
   if (truth.centre_y_px >= 0.0) {
     EXPECT_NEAR(Median(ys), truth.centre_y_px, centre_tol);
@@ -148,11 +151,10 @@ TEST_P(RingEstimatorReal, MatchesHandMeasuredRimOnMostImagesOfTheSet) {
 
 INSTANTIATE_TEST_SUITE_P(
     Mirrors, RingEstimatorReal,
-    ::testing::Values(RimTruth{"vmr", "VMRImage", 0, 9, 517.0, -1.0, 452.0},
-                      RimTruth{"mei_parabolic", "imgMei_00", 1, 9, 642.0, 522.0,
-                               353.0},
-                      RimTruth{"kaidan_omni", "KaidanOmni", 1, 17, 325.4, 246.7,
-                               223.2}));
+    ::testing::Values(
+        RimTruth{"vmr", "VMRImage", 0, 9, 517.0, -1.0, 452.0},
+        RimTruth{"mei_parabolic", "imgMei_00", 1, 9, 642.0, 522.0, 353.0},
+        RimTruth{"kaidan_omni", "KaidanOmni", 1, 17, 325.4, 246.7, 223.2}));
 
 }  // namespace
 }  // namespace ltnav::engine

@@ -6,13 +6,12 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -63,8 +62,10 @@ std::string ImageName(const std::string& set, int i) {
   char name[64];
   if (set == "mini_omni") std::snprintf(name, sizeof name, "MiniOmni%d.jpg", i);
   if (set == "vmr") std::snprintf(name, sizeof name, "VMRImage%d.jpg", i);
-  if (set == "mei_parabolic") std::snprintf(name, sizeof name, "imgMei_%03d.jpg", i);
-  if (set == "kaidan_omni") std::snprintf(name, sizeof name, "KaidanOmni%d.jpg", i);
+  if (set == "mei_parabolic")
+    std::snprintf(name, sizeof name, "imgMei_%03d.jpg", i);
+  if (set == "kaidan_omni")
+    std::snprintf(name, sizeof name, "KaidanOmni%d.jpg", i);
   return name;
 }
 
@@ -79,11 +80,13 @@ cv::Mat Same(const cv::Mat& m) { return m; }
 cv::Mat Shift(const cv::Mat& m) {
   cv::Mat out;
   const cv::Mat t = (cv::Mat_<double>(2, 3) << 1, 0, 37, 0, 1, -23);
-  cv::warpAffine(m, out, t, cv::Size(m.cols + 60, m.rows + 20), cv::INTER_LINEAR,
-                 cv::BORDER_REPLICATE);
+  cv::warpAffine(m, out, t, cv::Size(m.cols + 60, m.rows + 20),
+                 cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   return out;
 }
-cv::Mat Crop(const cv::Mat& m) { return m(cv::Rect(40, 15, m.cols - 65, m.rows - 15)).clone(); }
+cv::Mat Crop(const cv::Mat& m) {
+  return m(cv::Rect(40, 15, m.cols - 65, m.rows - 15)).clone();
+}
 cv::Mat Small(const cv::Mat& m) {
   cv::Mat out;
   cv::resize(m, out, cv::Size(), 0.8, 0.8, cv::INTER_AREA);
@@ -95,8 +98,10 @@ cv::Mat Large(const cv::Mat& m) {
   return out;
 }
 
-const Copy kCopies[] = {{"original", Same, 0, 0, 1.0},   {"shift+37-23", Shift, 37, -23, 1.0},
-                        {"crop", Crop, -40, -15, 1.0},    {"scale0.8", Small, 0, 0, 0.8},
+const Copy kCopies[] = {{"original", Same, 0, 0, 1.0},
+                        {"shift+37-23", Shift, 37, -23, 1.0},
+                        {"crop", Crop, -40, -15, 1.0},
+                        {"scale0.8", Small, 0, 0, 0.8},
                         {"scale1.5", Large, 0, 0, 1.5}};
 
 struct Tally {
@@ -111,42 +116,47 @@ TEST(RingRims, SharedSetsRightOrRefusedNeverWrong) {
   RingEstimateOptions options;
   options.margin_fraction = 0.0;
   std::map<std::pair<std::string, std::string>, Tally> tallies;
-  std::printf("%-14s %-12s %5s %7s %5s\n", "set", "copy", "right", "refused", "wrong");
+  std::printf("%-14s %-12s %5s %7s %5s\n", "set", "copy", "right", "refused",
+              "wrong");
   for (const Rim& rim : rims) {
     for (const Copy& copy : kCopies) {
       Tally& t = tallies[{rim.set, copy.name}];
       for (int i = rim.first; i <= rim.last; ++i) {
         const std::string name = ImageName(rim.set, i);
         const cv::Mat original = cv::imread(
-            (test::CatadioptricSamplesDir() / rim.set / name).string(), cv::IMREAD_GRAYSCALE);
+            (test::CatadioptricSamplesDir() / rim.set / name).string(),
+            cv::IMREAD_GRAYSCALE);
         ASSERT_FALSE(original.empty()) << name;
         const cv::Mat image = copy.make(original);
         const double cx = (rim.cx + copy.dx) * copy.scale;
         const double cy = (rim.cy + copy.dy) * copy.scale;
         const double r = rim.r * copy.scale;
-        const Result<RingCalibration> c = EstimateRingCalibration(image, options);
+        const Result<RingCalibration> c =
+            EstimateRingCalibration(image, options);
         if (!c) {
           EXPECT_EQ(c.error().code, ErrorCode::kFailedPrecondition) << name;
-          EXPECT_NE(c.error().message.find("no mirror rim found"), std::string::npos)
+          EXPECT_NE(c.error().message.find("no mirror rim found"),
+                    std::string::npos)
               << c.error().message;
           ++t.refused;
           continue;
         }
         const bool right =
             std::abs(c->centre_x_px - cx) < kCentreTolFraction * r &&
-            (rim.cy < 0.0 || std::abs(c->centre_y_px - cy) < kCentreTolFraction * r) &&
+            (rim.cy < 0.0 ||
+             std::abs(c->centre_y_px - cy) < kCentreTolFraction * r) &&
             std::abs(c->outer_radius_px - r) < kRadiusTolFraction * r;
         if (right) {
           ++t.right;
         } else {
           ++t.wrong;
-          t.wrong_names.push_back(name + " (" + std::to_string(c->centre_x_px) + ", " +
-                                  std::to_string(c->centre_y_px) + ") r " +
-                                  std::to_string(c->outer_radius_px));
+          t.wrong_names.push_back(name + " (" + std::to_string(c->centre_x_px) +
+                                  ", " + std::to_string(c->centre_y_px) +
+                                  ") r " + std::to_string(c->outer_radius_px));
         }
       }
-      std::printf("%-14s %-12s %5d %7d %5d\n", rim.set.c_str(), copy.name, t.right, t.refused,
-                  t.wrong);
+      std::printf("%-14s %-12s %5d %7d %5d\n", rim.set.c_str(), copy.name,
+                  t.right, t.refused, t.wrong);
     }
   }
   for (const auto& [key, t] : tallies) {
@@ -160,7 +170,8 @@ TEST(RingRims, SharedSetsRightOrRefusedNeverWrong) {
             : 0;
     std::string names;
     for (const std::string& n : t.wrong_names) names += " " + n;
-    EXPECT_LE(t.wrong, allowed) << key.first << " " << key.second << ":" << names;
+    EXPECT_LE(t.wrong, allowed)
+        << key.first << " " << key.second << ":" << names;
   }
   // The mirror without a dark surround: at least 12 of its 15 images found,
   // on the original and on every copy.

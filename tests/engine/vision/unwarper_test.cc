@@ -2,9 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "engine/common/angles.h"
 
@@ -25,8 +24,9 @@ cv::Mat RingWithDot(const RingCalibration& c, double azimuth_rad,
                      (c.azimuth_counter_clockwise ? 1.0 : -1.0) * azimuth_rad;
   const cv::Point2d centre(c.centre_x_px + radius * std::cos(phi) - 0.5,
                            c.centre_y_px - radius * std::sin(phi) - 0.5);
-  cv::circle(image, cv::Point(static_cast<int>(std::lround(centre.x * 16)),
-                              static_cast<int>(std::lround(centre.y * 16))),
+  cv::circle(image,
+             cv::Point(static_cast<int>(std::lround(centre.x * 16)),
+                       static_cast<int>(std::lround(centre.y * 16))),
              static_cast<int>(std::lround(dot_radius_px * 16)), cv::Scalar(255),
              cv::FILLED, cv::LINE_AA, /*shift=*/4);
   return image;
@@ -50,10 +50,11 @@ TEST(Unwarper, DotAppearsAtItsBearingInThePanorama) {
 
     ASSERT_TRUE(u->Unwarp(RingWithDot(c, azimuth, elevation), out).has_value());
 
-    const PanoramaPixel want = *p.PixelFromBearing(BearingFromAzEl(azimuth, elevation));
-    const cv::Point2d got = BrightCentroid(
-        out, cv::Rect(static_cast<int>(want.column) - 20,
-                      static_cast<int>(want.row) - 20, 40, 40));
+    const PanoramaPixel want =
+        *p.PixelFromBearing(BearingFromAzEl(azimuth, elevation));
+    const cv::Point2d got =
+        BrightCentroid(out, cv::Rect(static_cast<int>(want.column) - 20,
+                                     static_cast<int>(want.row) - 20, 40, 40));
     EXPECT_NEAR(got.x, want.column, kPixelTol) << "ccw " << ccw;
     EXPECT_NEAR(got.y, want.row, kPixelTol) << "ccw " << ccw;
     EXPECT_EQ(out.cols, p.width_px());
@@ -91,7 +92,9 @@ RingCalibration ScaledRing(double scale) {
 }
 
 TEST(Unwarper, PaperSizeRingIsSampledAsItIs) {
-  EXPECT_EQ(Unwarper::ForRing(RingCalibration{}, DefaultPanorama())->working_factor(), 1);
+  EXPECT_EQ(
+      Unwarper::ForRing(RingCalibration{}, DefaultPanorama())->working_factor(),
+      1);
 }
 
 TEST(Unwarper, LargeRingsGetAWorkingResolutionAndKeepTheirBearings) {
@@ -101,13 +104,15 @@ TEST(Unwarper, LargeRingsGetAWorkingResolutionAndKeepTheirBearings) {
     const Result<Unwarper> u = Unwarper::ForRing(c, p);
     ASSERT_TRUE(u.has_value()) << u.error().message;
     // The median sample spacing of the default ring is about 1.1 px.
-    EXPECT_GE(u->working_factor(), static_cast<int>(std::floor(scale))) << scale;
+    EXPECT_GE(u->working_factor(), static_cast<int>(std::floor(scale)))
+        << scale;
     EXPECT_LE(u->working_factor(), 1.2 * scale) << scale;
     for (const double azimuth : {-2.0, 0.4, 2.9}) {
       const double elevation = 0.3;
       cv::Mat out;
       ASSERT_TRUE(
-          u->Unwarp(RingWithDot(c, azimuth, elevation, 3.0 * scale), out).has_value());
+          u->Unwarp(RingWithDot(c, azimuth, elevation, 3.0 * scale), out)
+              .has_value());
       const PanoramaPixel want =
           *p.PixelFromBearing(BearingFromAzEl(azimuth, elevation));
       const cv::Point2d got = BrightCentroid(
@@ -130,7 +135,9 @@ TEST(Unwarper, FinePatternOnALargeRingAveragesInsteadOfAliasing) {
     }
   }
   cv::Mat out;
-  ASSERT_TRUE(Unwarper::ForRing(c, DefaultPanorama())->Unwarp(checker, out).has_value());
+  ASSERT_TRUE(Unwarper::ForRing(c, DefaultPanorama())
+                  ->Unwarp(checker, out)
+                  .has_value());
   cv::Scalar mean, stddev;
   // Rows the ring sees (the default ring sees the whole panorama).
   cv::meanStdDev(out, mean, stddev);
@@ -147,7 +154,8 @@ TEST(Unwarper, PanoramaOfAnotherSizeIsResampledToTheCore) {
   cv::Mat out;
   ASSERT_TRUE(u.Unwarp(big, out).has_value());
   ASSERT_EQ(out.size(), cv::Size(p.width_px(), p.height_px()));
-  const cv::Point2d got = BrightCentroid(out, cv::Rect(0, 0, out.cols, out.rows));
+  const cv::Point2d got =
+      BrightCentroid(out, cv::Rect(0, 0, out.cols, out.rows));
   EXPECT_NEAR(got.x, p.options().overlap_px + p.core_width_px() / 2.0, 0.5);
 }
 
@@ -177,8 +185,8 @@ TEST(Unwarper, CorePanoramaGetsTheSeamOverlapAdded) {
     EXPECT_EQ(cv::norm(out.col(column), out.col(twin), cv::NORM_INF), 0.0)
         << "column " << column;
   }
-  EXPECT_EQ(cv::norm(out(cv::Rect(16, 0, p.core_width_px(), p.height_px())), core,
-                     cv::NORM_INF),
+  EXPECT_EQ(cv::norm(out(cv::Rect(16, 0, p.core_width_px(), p.height_px())),
+                     core, cv::NORM_INF),
             0.0);
 }
 

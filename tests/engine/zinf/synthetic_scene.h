@@ -1,8 +1,8 @@
 #pragma once
 
 // Synthetic bearing correspondences with known truth for the Z∞ tests.
-// Frames as in engine/README.md: the reference view sits at the origin of frame A; the
-// current view at `current_position_in_reference` with orientation
+// Frames as in engine/README.md: the reference view sits at the origin of frame
+// A; the current view at `current_position_in_reference` with orientation
 // `reference_from_current`. Deterministic for a given seed (std::mt19937_64
 // with hand-made variates, as ../shared/bench/gen_bearings.cpp).
 

@@ -528,7 +528,8 @@ TEST(ZinfEstimator, StandstillOnHardDataIsAlmostNeverAStrongDirection) {
   EXPECT_GE(StrongAtHardStandstill(every_ok_strong), 4);
 }
 
-TEST(ZinfEstimator, ShortBaselineWithoutSignificantFlowStillGivesAWeakDirection) {
+TEST(ZinfEstimator,
+     ShortBaselineWithoutSignificantFlowStillGivesAWeakDirection) {
   // N = 100 on hard data: where the flow is within noise (kNoTranslation)
   // while the robot moved, the weak direction is still mostly right.
   int at_reference = 0, weak_right = 0;

@@ -1,10 +1,10 @@
 #include "server/runtime/bounded_queue.h"
 
+#include <gtest/gtest.h>
+
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace ltnav::server::runtime {
 namespace {

@@ -6,6 +6,9 @@
 
 #include "server/runtime/operations.h"
 
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,9 +16,6 @@
 #include <memory>
 #include <mutex>
 #include <thread>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"
@@ -66,7 +66,8 @@ class OperatorCamera final : public drivers::CameraSource {
         break;
       case Fault::kStall:
         std::this_thread::sleep_for(milliseconds(20));  // the wait, shortened
-        return engine::Error{engine::ErrorCode::kDeadlineExceeded, "no frame within 0.5 s", {}};
+        return engine::Error{
+            engine::ErrorCode::kDeadlineExceeded, "no frame within 0.5 s", {}};
       case Fault::kError:
         return engine::Unavailable("capture failed: device unplugged");
     }
@@ -101,7 +102,9 @@ class RecordingBase final : public drivers::RobotBase {
     last_angular_radps = command.angular_radps;
     return base_.Send(command);
   }
-  engine::Result<drivers::Odometry> ReadOdometry() override { return base_.ReadOdometry(); }
+  engine::Result<drivers::Odometry> ReadOdometry() override {
+    return base_.ReadOdometry();
+  }
   void EmergencyStop() override { base_.EmergencyStop(); }
   void ReleaseEmergencyStop() override { base_.ReleaseEmergencyStop(); }
   // The link a hardware base reports (the simulator's cannot break).
@@ -115,7 +118,8 @@ class RecordingBase final : public drivers::RobotBase {
     return h;
   }
 
-  std::atomic<drivers::BaseHealth::Link> link{drivers::BaseHealth::Link::kConnected};
+  std::atomic<drivers::BaseHealth::Link> link{
+      drivers::BaseHealth::Link::kConnected};
   std::atomic<double> last_linear_mps{0.0};
   std::atomic<double> last_angular_radps{0.0};
 
@@ -125,7 +129,8 @@ class RecordingBase final : public drivers::RobotBase {
 
 sim::World LabWorld() {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
-  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value()).value();
+  return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
+      .value();
 }
 
 double Distance(const drivers::PlanarPose& a, const drivers::PlanarPose& b) {
@@ -140,9 +145,11 @@ class OperationsTest : public ::testing::Test {
         camera_(simulator_),
         base_(simulator_),
         clock_(simulator_),
-        library_(LibraryService::Open(dir_.File("ltnav.db"), NowUnixMs).value()) {
-    loop_ = std::make_unique<RobotLoop>(camera_, base_, hub_, clock_, RobotLoop::Options{},
-                                        [this] { return camera_.last_truth().world_from_body; });
+        library_(
+            LibraryService::Open(dir_.File("ltnav.db"), NowUnixMs).value()) {
+    loop_ = std::make_unique<RobotLoop>(
+        camera_, base_, hub_, clock_, RobotLoop::Options{},
+        [this] { return camera_.last_truth().world_from_body; });
     ops_ = std::make_unique<Operations>(*loop_, *library_, hub_, NowUnixMs,
                                         Operations::Options{});
     ops_->AttachTo(*loop_);
@@ -156,7 +163,8 @@ class OperationsTest : public ::testing::Test {
   }
 
   // Polls `pred` (cheap status reads) until it holds or the deadline passes.
-  bool WaitFor(const std::function<bool()>& pred, milliseconds deadline = kDeadline) {
+  bool WaitFor(const std::function<bool()>& pred,
+               milliseconds deadline = kDeadline) {
     const auto end = std::chrono::steady_clock::now() + deadline;
     while (std::chrono::steady_clock::now() < end) {
       if (pred()) return true;
@@ -199,7 +207,8 @@ class OperationsTest : public ::testing::Test {
     engine::Result<Operation> op = ops_->StartTeach({name, from, to, {}, {}});
     EXPECT_TRUE(op.has_value()) << op.error().message;
     if (!op) return 0;
-    EXPECT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kTeaching; }));
+    EXPECT_TRUE(
+        WaitFor([&] { return loop_->status().mode == LoopMode::kTeaching; }));
     DriveStraight(distance_m);
     engine::Result<Operation> stopped = ops_->StopTeach();
     EXPECT_TRUE(stopped.has_value()) << stopped.error().message;
@@ -210,7 +219,8 @@ class OperationsTest : public ::testing::Test {
 
   // Waits for operation `id` to end and returns it.
   Operation WaitEnded(int64_t id) {
-    EXPECT_TRUE(WaitFor([&] { return ops_->Get(id)->terminal(); })) << ops_->Get(id)->message;
+    EXPECT_TRUE(WaitFor([&] { return ops_->Get(id)->terminal(); }))
+        << ops_->Get(id)->message;
     return ops_->Get(id).value();
   }
 
@@ -253,8 +263,8 @@ TEST_F(OperationsTest, TeachByTeleopSavesACompleteRoute) {
   const double driven_m = Distance(Truth(), start);  // with the ramp-down
 
   ASSERT_GT(route_id, 0);
-  engine::Result<db::RouteInfo> info =
-      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); });
+  engine::Result<db::RouteInfo> info = library_->Run(
+      [&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); });
   ASSERT_TRUE(info.has_value()) << info.error().message;
   EXPECT_EQ(info->name, "lab-straight");
   EXPECT_TRUE(info->complete);
@@ -275,7 +285,9 @@ TEST_F(OperationsTest, CancelledTeachSavesNothing) {
 
   ASSERT_TRUE(cancelled.has_value());
   EXPECT_EQ(cancelled->state, OperationState::kCancelled);
-  EXPECT_TRUE(library_->Run([](db::RouteLibrary& lib) { return lib.ListRoutes(); })->empty());
+  EXPECT_TRUE(
+      library_->Run([](db::RouteLibrary& lib) { return lib.ListRoutes(); })
+          ->empty());
   EXPECT_TRUE(WaitFor([&] { return ops_->ListInterrupted()->empty(); }));
 }
 
@@ -286,22 +298,26 @@ TEST_F(OperationsTest, ATeachCutShortByAStopIsResumedAndFinished) {
   ASSERT_TRUE(WaitFor([&] { return ops_->Get(first)->terminal(); }));
   EXPECT_EQ(ops_->Get(first)->state, OperationState::kFailed);
   loop_->Start();
-  const std::vector<db::TeachCheckpoint> interrupted = ops_->ListInterrupted().value();
+  const std::vector<db::TeachCheckpoint> interrupted =
+      ops_->ListInterrupted().value();
   ASSERT_EQ(interrupted.size(), 1u);
   const int64_t checkpointed = interrupted[0].statistics.viewframe_count;
   ASSERT_GE(checkpointed, 2);
 
   engine::Result<Operation> resumed = ops_->ResumeTeach(interrupted[0].id);
   ASSERT_TRUE(resumed.has_value()) << resumed.error().message;
-  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kTeaching; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return loop_->status().mode == LoopMode::kTeaching; }));
   DriveStraight(1.2);
   engine::Result<Operation> stopped = ops_->StopTeach();
 
   ASSERT_TRUE(stopped.has_value());
   EXPECT_EQ(stopped->state, OperationState::kSucceeded) << stopped->message;
-  const db::RouteInfo info =
-      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(*stopped->route_id); })
-          .value();
+  const db::RouteInfo info = library_
+                                 ->Run([&](db::RouteLibrary& lib) {
+                                   return lib.GetRoute(*stopped->route_id);
+                                 })
+                                 .value();
   EXPECT_EQ(info.name, "resumed");
   EXPECT_TRUE(info.complete);
   EXPECT_GT(info.statistics.viewframe_count, checkpointed);
@@ -313,14 +329,16 @@ TEST_F(OperationsTest, RepeatInReverseReachesTheStartAndLogsTheRun) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
 
-  engine::Result<Operation> op = ops_->StartRepeat({route_id, /*reverse=*/true, 0});
+  engine::Result<Operation> op =
+      ops_->StartRepeat({route_id, /*reverse=*/true, 0});
   ASSERT_TRUE(op.has_value()) << op.error().message;
   const Operation ended = WaitEnded(op->id);
 
   EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
   EXPECT_EQ(ended.result["outcome"], "reached");
   EXPECT_LT(Distance(Truth(), start), 0.3) << ended.result.dump();
-  auto runs = library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); });
+  auto runs = library_->Run(
+      [&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); });
   ASSERT_TRUE(runs.has_value());
   ASSERT_EQ(runs->size(), 1u);
   EXPECT_EQ((*runs)[0].outcome, "reached");
@@ -335,7 +353,9 @@ TEST_F(OperationsTest, TrimmedRepeatLeavesTheStoredRouteAsItWas) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
   const db::RouteInfo before =
-      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); }).value();
+      library_
+          ->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); })
+          .value();
   ASSERT_GE(before.statistics.height, 2);
 
   engine::Result<Operation> op = ops_->StartRepeat({route_id, true, 1});
@@ -344,10 +364,15 @@ TEST_F(OperationsTest, TrimmedRepeatLeavesTheStoredRouteAsItWas) {
 
   EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
   const db::RouteInfo after =
-      library_->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); }).value();
+      library_
+          ->Run([&](db::RouteLibrary& lib) { return lib.GetRoute(route_id); })
+          .value();
   EXPECT_EQ(after.current_version, before.current_version);
   EXPECT_EQ(after.statistics.landmark_count, before.statistics.landmark_count);
-  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
+  EXPECT_EQ(library_
+                ->Run([&](db::RouteLibrary& lib) {
+                  return lib.ListRunLogs(route_id);
+                })
                 ->at(0)
                 .trim_levels,
             1);
@@ -359,13 +384,15 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
   const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
   ASSERT_TRUE(WaitFor([&] {
     const LoopStatus s = loop_->status();
-    return s.mode == LoopMode::kRepeating && s.navigation && s.navigation->step >= 2;
+    return s.mode == LoopMode::kRepeating && s.navigation &&
+           s.navigation->step >= 2;
   }));
 
   engine::Result<Operation> paused = ops_->PauseRepeat();
   ASSERT_TRUE(paused.has_value());
   EXPECT_EQ(paused->state, OperationState::kPaused);
-  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
   // Pose and speed from one status, once the loop holds zero: what is left
   // is the ramp-down at the robot's deceleration limit.
   const LoopStatus at_pause = loop_->status();
@@ -378,7 +405,8 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
   EXPECT_EQ(s.commanded.angular_radps, 0.0);
   const double v = std::max(speed, engine::RepeaterOptions{}.max_linear_mps);
   const double ramp_down_m =
-      v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) + v / camera_.rate_hz();
+      v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) +
+      v / camera_.rate_hz();
   EXPECT_LE(Distance(Truth(), held), ramp_down_m);
   EXPECT_EQ(ops_->Get(id)->state, OperationState::kPaused);
 
@@ -397,7 +425,8 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
   }));
 
   ASSERT_TRUE(loop_->Post(loop_command::EmergencyStop{}));
-  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kEStopped; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return loop_->status().mode == LoopMode::kEStopped; }));
   WaitFrames(1);
   const drivers::PlanarPose stopped = Truth();
   WaitFrames(5);
@@ -407,12 +436,15 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
   EXPECT_TRUE(
       WaitFor([&] { return ops_->Get(id)->state == OperationState::kPaused; }));
   // Resume is refused while the e-stop holds.
-  EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
+  EXPECT_EQ(ops_->ResumeRepeat().error().code,
+            engine::ErrorCode::kFailedPrecondition);
 
   ASSERT_TRUE(loop_->Post(loop_command::Release{}));
-  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
   WaitFrames(5);
-  EXPECT_EQ(loop_->status().mode, LoopMode::kPaused);  // never resumes by itself
+  EXPECT_EQ(loop_->status().mode,
+            LoopMode::kPaused);  // never resumes by itself
   EXPECT_LT(Distance(Truth(), stopped), 1e-6);
 
   ASSERT_TRUE(ops_->ResumeRepeat().has_value());
@@ -423,14 +455,18 @@ TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
   ASSERT_TRUE(ops_->StartRepeat({route_id, true, 0}).has_value());
-  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kRepeating; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return loop_->status().mode == LoopMode::kRepeating; }));
 
   engine::Result<Operation> stopped = ops_->StopRepeat();
 
   ASSERT_TRUE(stopped.has_value());
   EXPECT_EQ(stopped->state, OperationState::kCancelled);
   EXPECT_EQ(stopped->result["outcome"], "aborted");
-  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
+  EXPECT_EQ(library_
+                ->Run([&](db::RouteLibrary& lib) {
+                  return lib.ListRunLogs(route_id);
+                })
                 ->at(0)
                 .outcome,
             "aborted");
@@ -443,7 +479,8 @@ TEST_F(OperationsTest, StoppingTheLoopDuringARepeatSendsZeroAndLogsItAborted) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
   const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
-  ASSERT_TRUE(WaitFor([&] { return std::abs(base_.last_linear_mps.load()) > 0.05; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return std::abs(base_.last_linear_mps.load()) > 0.05; }));
 
   loop_->Stop();  // what SIGTERM does, then Shutdown()
   ops_->Shutdown();
@@ -451,7 +488,10 @@ TEST_F(OperationsTest, StoppingTheLoopDuringARepeatSendsZeroAndLogsItAborted) {
   EXPECT_EQ(base_.last_linear_mps.load(), 0.0);  // the last word is "stop"
   EXPECT_EQ(base_.last_angular_radps.load(), 0.0);
   EXPECT_TRUE(ops_->Get(id)->terminal());
-  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); })
+  EXPECT_EQ(library_
+                ->Run([&](db::RouteLibrary& lib) {
+                  return lib.ListRunLogs(route_id);
+                })
                 ->at(0)
                 .outcome,
             "aborted");
@@ -459,7 +499,8 @@ TEST_F(OperationsTest, StoppingTheLoopDuringARepeatSendsZeroAndLogsItAborted) {
 
 TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
   const auto code = [](const auto& result) {
-    return result.has_value() ? std::optional<engine::ErrorCode>() : result.error().code;
+    return result.has_value() ? std::optional<engine::ErrorCode>()
+                              : result.error().code;
   };
   constexpr auto k409 = engine::ErrorCode::kFailedPrecondition;
   EXPECT_EQ(code(ops_->StopTeach()), k409);
@@ -470,20 +511,24 @@ TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
 
   ASSERT_TRUE(ops_->StartTeach({"second", {}, {}, {}, {}}).has_value());
   EXPECT_EQ(code(ops_->StartTeach({"third", {}, {}, {}, {}})), k409);
-  EXPECT_EQ(code(ops_->StartRepeat({route_id, false, 0})), k409);  // repeat while teaching
+  EXPECT_EQ(code(ops_->StartRepeat({route_id, false, 0})),
+            k409);  // repeat while teaching
   ASSERT_TRUE(ops_->CancelTeach().has_value());
 
   ASSERT_TRUE(ops_->StartRepeat({route_id, true, 0}).has_value());
-  EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})), k409);  // teach while repeating
-  EXPECT_EQ(code(ops_->ResumeRepeat()), k409);                     // not paused
+  EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})),
+            k409);                              // teach while repeating
+  EXPECT_EQ(code(ops_->ResumeRepeat()), k409);  // not paused
   EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 0})), k409);
   // The route in use cannot be pruned or deleted meanwhile.
   EXPECT_EQ(library_->CheckNotInUse(route_id, "delete").error().code, k409);
   ASSERT_TRUE(ops_->StopRepeat().has_value());
   EXPECT_TRUE(library_->CheckNotInUse(route_id, "delete").has_value());
 
-  EXPECT_EQ(code(ops_->StartRepeat({route_id + 100, true, 0})), engine::ErrorCode::kNotFound);
-  EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 99})), engine::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(code(ops_->StartRepeat({route_id + 100, true, 0})),
+            engine::ErrorCode::kNotFound);
+  EXPECT_EQ(code(ops_->StartRepeat({route_id, true, 99})),
+            engine::ErrorCode::kInvalidArgument);
 
   ASSERT_TRUE(loop_->Post(loop_command::EmergencyStop{}));
   EXPECT_EQ(code(ops_->StartTeach({"t", {}, {}, {}, {}})), k409);  // e-stopped
@@ -493,7 +538,8 @@ TEST_F(OperationsTest, InvalidTransitionsAreFailedPreconditions) {
 TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
   const drivers::PlanarPose start = Truth();
   auto workspace = [&](const char* name) {
-    return library_->Run([&](db::RouteLibrary& lib) { return lib.CreateWorkspace(name); })
+    return library_
+        ->Run([&](db::RouteLibrary& lib) { return lib.CreateWorkspace(name); })
         .value();
   };
   const int64_t a = workspace("A"), b = workspace("B"), c = workspace("C");
@@ -502,7 +548,8 @@ TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
   ASSERT_GT(ab, 0);
   ASSERT_GT(bc, 0);
 
-  engine::Result<Operation> op = ops_->StartMission(c, a, db::RouteCost::kLength);
+  engine::Result<Operation> op =
+      ops_->StartMission(c, a, db::RouteCost::kLength);
   ASSERT_TRUE(op.has_value()) << op.error().message;
   ASSERT_EQ(op->legs.size(), 2u);
   EXPECT_EQ(op->legs[0].route_id, bc);
@@ -515,8 +562,10 @@ TEST_F(OperationsTest, MissionRunsTwoLegsInReverseBackToTheStart) {
   EXPECT_EQ(ended.legs[1].state, OperationState::kSucceeded);
   EXPECT_EQ(ended.progress, 1.0);
   EXPECT_LT(Distance(Truth(), start), 0.3);
-  EXPECT_EQ(library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(ab); })->size(),
-            1u);
+  EXPECT_EQ(
+      library_->Run([&](db::RouteLibrary& lib) { return lib.ListRunLogs(ab); })
+          ->size(),
+      1u);
   EXPECT_EQ(ops_->List().front().id, op->id);  // newest first
 }
 
@@ -597,13 +646,15 @@ class RepeatFaultTest : public OperationsTest {
   // limit at the robot's deceleration limit, plus one frame at that speed.
   double RollOutM() const {
     const double v = engine::RepeaterOptions{}.max_linear_mps;
-    return v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) + v / camera_.rate_hz();
+    return v * v / (2.0 * sim::RobotOptions{}.linear_decel_mps2) +
+           v / camera_.rate_hz();
   }
   // After the fault cleared: braked within the roll-out, then not a
   // millimetre more for 20 frames (4 s simulated), still paused.
   void ExpectHeldStill(int64_t id, double /*speed_at_fault_mps*/,
                        const drivers::PlanarPose& at_fault) {
-    ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
+    ASSERT_TRUE(
+        WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
     ASSERT_TRUE(WaitFor([&] {
       const LoopStatus s = loop_->status();
       return s.odometry && std::abs(s.odometry->linear_mps) < 1e-9;
@@ -619,11 +670,13 @@ class RepeatFaultTest : public OperationsTest {
     EXPECT_LT(Distance(Truth(), standstill), 1e-3);
     EXPECT_EQ(ops_->Get(id)->state, OperationState::kPaused);
   }
-  void CameraFaultPausesAndResumes(OperatorCamera::Fault fault, const char* detail) {
+  void CameraFaultPausesAndResumes(OperatorCamera::Fault fault,
+                                   const char* detail) {
     const int64_t id = RepeatUntilMoving();
 
     camera_.SetFault(fault);
-    ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
+    ASSERT_TRUE(
+        WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
     // The state sampled once the loop holds the robot (the simulator stands
     // still while no frame comes).
     const LoopStatus faulted = loop_->status();
@@ -636,7 +689,8 @@ class RepeatFaultTest : public OperationsTest {
         [&] { return ops_->Get(id)->state == OperationState::kPaused; }));
     EXPECT_THAT(ops_->Get(id)->message, ::testing::HasSubstr(detail));
     // No resume while the camera is still out.
-    EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
+    EXPECT_EQ(ops_->ResumeRepeat().error().code,
+              engine::ErrorCode::kFailedPrecondition);
 
     camera_.SetFault(OperatorCamera::Fault::kNone);
     ExpectHeldStill(id, speed, at_fault);
@@ -652,14 +706,16 @@ TEST_F(RepeatFaultTest, ACameraThatStallsStopsAndPausesTheRepeatUntilResumed) {
 }
 
 TEST_F(RepeatFaultTest, ACameraThatFailsStopsAndPausesTheRepeatUntilResumed) {
-  CameraFaultPausesAndResumes(OperatorCamera::Fault::kError, "device unplugged");
+  CameraFaultPausesAndResumes(OperatorCamera::Fault::kError,
+                              "device unplugged");
 }
 
 TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
   const int64_t id = RepeatUntilMoving();
 
   base_.link = drivers::BaseHealth::Link::kDisconnected;
-  ASSERT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
   // Sampled while the loop holds zero: the rest is the robot's braking.
   const LoopStatus faulted = loop_->status();
   const double speed = faulted.odometry->linear_mps;
@@ -669,7 +725,8 @@ TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
   EXPECT_EQ(faulted.commanded.linear_mps, 0.0);
   ASSERT_TRUE(
       WaitFor([&] { return ops_->Get(id)->state == OperationState::kPaused; }));
-  EXPECT_EQ(ops_->ResumeRepeat().error().code, engine::ErrorCode::kFailedPrecondition);
+  EXPECT_EQ(ops_->ResumeRepeat().error().code,
+            engine::ErrorCode::kFailedPrecondition);
 
   base_.link = drivers::BaseHealth::Link::kConnected;  // reconnected
   ExpectHeldStill(id, speed, at_fault);

@@ -1,11 +1,11 @@
 #include "server/runtime/robot_loop.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <functional>
 #include <mutex>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"
@@ -35,7 +35,8 @@ class ScriptedCamera : public drivers::CameraSource {
     }
     clock_.Advance(kFramePeriod);
     if (!script_[i]) {
-      return engine::Error{engine::ErrorCode::kDeadlineExceeded, "no frame", {}};
+      return engine::Error{
+          engine::ErrorCode::kDeadlineExceeded, "no frame", {}};
     }
     engine::Observation o;
     o.stamp = clock_.Now();
@@ -79,7 +80,8 @@ class RobotLoopTest : public ::testing::Test {
  protected:
   void Run(std::vector<bool> script, const std::vector<LoopCommand>& commands) {
     camera_ = std::make_unique<ScriptedCamera>(clock_, std::move(script));
-    loop_ = std::make_unique<RobotLoop>(*camera_, base_, hub_, clock_, RobotLoop::Options{});
+    loop_ = std::make_unique<RobotLoop>(*camera_, base_, hub_, clock_,
+                                        RobotLoop::Options{});
     for (const LoopCommand& c : commands) ASSERT_TRUE(loop_->Post(c));
     loop_->Start();
     while (!camera_->done()) std::this_thread::sleep_for(milliseconds(1));
@@ -170,7 +172,6 @@ TEST_F(RobotLoopTest, AFullCommandQueueRefusesInsteadOfBlocking) {
   EXPECT_EQ(loop.queue_refused(), 1u);
 }
 
-
 // Teaching through the loop on the simulator: the Teacher gets the base's
 // wheel odometry when the base reports it. Observed through the Teacher's
 // documented use of it: with odometry, a viewframe is added at least every
@@ -193,7 +194,8 @@ class DrivingCamera final : public drivers::CameraSource {
     if (frames_++ > 0 && !finished_) {
       const drivers::PlanarPose& pose = camera_.last_truth().world_from_body;
       if (!start_) start_ = pose;
-      if (std::hypot(pose.x_m - start_->x_m, pose.y_m - start_->y_m) < distance_m_) {
+      if (std::hypot(pose.x_m - start_->x_m, pose.y_m - start_->y_m) <
+          distance_m_) {
         loop_->Post(
             loop_command::Teleop{{.linear_mps = 0.3, .angular_radps = 0.0}});
       } else {
@@ -220,10 +222,14 @@ class DrivingCamera final : public drivers::CameraSource {
 enum class Wheels { kNone, kAsIs, kDoubled };
 class OdometryBase final : public drivers::RobotBase {
  public:
-  OdometryBase(sim::Simulator& simulator, Wheels wheels) : base_(simulator), wheels_(wheels) {}
-  engine::Status Send(const drivers::VelocityCommand& c) override { return base_.Send(c); }
+  OdometryBase(sim::Simulator& simulator, Wheels wheels)
+      : base_(simulator), wheels_(wheels) {}
+  engine::Status Send(const drivers::VelocityCommand& c) override {
+    return base_.Send(c);
+  }
   engine::Result<drivers::Odometry> ReadOdometry() override {
-    if (wheels_ == Wheels::kNone) return engine::Unavailable("this base reports no odometry");
+    if (wheels_ == Wheels::kNone)
+      return engine::Unavailable("this base reports no odometry");
     engine::Result<drivers::Odometry> o = base_.ReadOdometry();
     if (o && wheels_ == Wheels::kDoubled) {
       o->odom_from_body.x_m *= 2.0;
@@ -244,7 +250,8 @@ class OdometryBase final : public drivers::RobotBase {
 int TeachViewframes(Wheels wheels) {
   const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
   const sim::World world =
-      sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value()).value();
+      sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
+          .value();
   sim::Simulator simulator(world, sim::SimulatorOptions{}, /*seed=*/1);
   DrivingCamera camera(simulator, 2.0);
   OdometryBase base(simulator, wheels);
@@ -267,14 +274,15 @@ int TeachViewframes(Wheels wheels) {
   request->operation_id = 1;
   request->name = "straight";
   request->checkpoint = false;
-  request->options.delta_t_threshold = 1.0;        // δ_t never triggers
+  request->options.delta_t_threshold = 1.0;         // δ_t never triggers
   request->options.min_tracked_from_viewframe = 0;  // nor the tracked count
   request->options.min_tracked_fraction = 0.0;      // nor its share
   request->options.max_unrelated_frames = 0;        // nor a lost viewframe
   request->options.max_viewframe_spacing_m = 0.4;   // only the wheels do
   EXPECT_TRUE(loop.Post(loop_command::StartTeach{request}));
   loop.Start();
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(60);
   for (;;) {
     {
       std::lock_guard lock(mu);

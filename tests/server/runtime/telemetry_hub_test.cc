@@ -45,11 +45,13 @@ TEST(TelemetryHub, StampsEveryObjectWithTheWallClockOnce) {
   TelemetryHub hub([&now_ms] { return now_ms; });
   auto a = std::make_shared<QueueSubscriber>(8);
   hub.Subscribe(a);
-  hub.Publish(std::make_shared<const StreamMessage>(StreamMessage{"events", "{}"}));
+  hub.Publish(
+      std::make_shared<const StreamMessage>(StreamMessage{"events", "{}"}));
   now_ms = 6;
-  hub.Publish(std::make_shared<const StreamMessage>(
-      StreamMessage{"events", "{\"stamp_unix_ms\":3,\"x\":1}"}));  // stamped already
-  hub.Publish(std::make_shared<const StreamMessage>(StreamMessage{"raw", "not json"}));
+  hub.Publish(std::make_shared<const StreamMessage>(StreamMessage{
+      "events", "{\"stamp_unix_ms\":3,\"x\":1}"}));  // stamped already
+  hub.Publish(
+      std::make_shared<const StreamMessage>(StreamMessage{"raw", "not json"}));
   EXPECT_EQ((*a->queue.TryPop())->json, "{\"stamp_unix_ms\":5}");
   EXPECT_EQ((*a->queue.TryPop())->json, "{\"stamp_unix_ms\":3,\"x\":1}");
   EXPECT_EQ((*a->queue.TryPop())->json, "not json");
@@ -65,7 +67,8 @@ TEST(TelemetryHub, ASlowSubscriberLosesOldSamplesOnly) {
   for (int i = 0; i < 10; ++i) hub.Publish(Message(i));
 
   EXPECT_EQ(slow->queue.dropped(), 8u);
-  EXPECT_EQ((*slow->queue.TryPop())->json, "{\"stamp_unix_ms\":1700000000123,\"i\":8}");
+  EXPECT_EQ((*slow->queue.TryPop())->json,
+            "{\"stamp_unix_ms\":1700000000123,\"i\":8}");
   EXPECT_EQ(fast->queue.size(), 10u);
   EXPECT_EQ(fast->queue.dropped(), 0u);
 }
