@@ -18,6 +18,7 @@ packages=(
   python3  # the Python client (proto/python) and its tests
   groff-base  # the package test renders the man page
   clang  # lint.thread_safety checks the lock annotations (GCC still builds)
+  clang-format  # lint.format: the C++ sources are clang-formatted
 )
 # The dashboard's test tooling runs on Node.js; keep one that is already there.
 command -v node >/dev/null 2>&1 || packages+=(nodejs)

@@ -180,6 +180,13 @@ add_test(NAME lint.layering
           ${PROJECT_SOURCE_DIR}/cmake/check_layering.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(lint.layering PROPERTIES LABELS lint)
 
+# Formatting (.clang-format): every C++ file of the tree as clang-format
+# writes it; the check must also catch a misformatted file.
+add_test(NAME lint.format
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_format_test.sh
+          ${PROJECT_SOURCE_DIR}/cmake/check_format.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(lint.format PROPERTIES LABELS lint TIMEOUT 300)
+
 # Clang's thread-safety analysis over the lock annotations
 # (engine/common/thread_annotations.h); GCC stays the build's compiler.
 add_test(NAME lint.thread_safety
