@@ -16,6 +16,12 @@ using engine::Error;
 using engine::Result;
 using engine::Status;
 
+// The server's repeat speed limit. A stored map does not say how fast the
+// teach drove (a teleop teach is often slower than the Repeater's own limit),
+// and a repeat must not drive faster than its teach did, so the server keeps
+// the limit it always had.
+constexpr double kRepeatMaxLinearMps = 0.4;
+
 }  // namespace
 
 Operations::Operations(RobotLoop& loop, LibraryService& library,
@@ -539,6 +545,8 @@ void Operations::LoadAndRepeat(int64_t op_id, int64_t route_id, bool reverse,
   request->map = std::make_shared<const engine::LtMap>(std::move(map).value());
   request->options.direction = reverse ? engine::RepeatDirection::kReverse
                                        : engine::RepeatDirection::kForward;
+  request->options.max_linear_mps =
+      std::min(request->options.max_linear_mps, kRepeatMaxLinearMps);
   request->seed = options_.seed + static_cast<uint64_t>(op_id);
   active_->route_id = route_id;
   active_->reverse = reverse;
