@@ -159,19 +159,29 @@ TEST_F(RobotApiTest, StreamSaysHelloAndSendsTelemetryAtTheCameraRate) {
   ASSERT_TRUE(hello.has_value());
   EXPECT_THAT(ValidateAgainstSchema(*hello, LoadSchema("stream-hello.json")),
               IsEmpty());
-  int telemetry = 0;
-  const auto start = std::chrono::steady_clock::now();
-  while (telemetry < 5) {
+  // At the camera rate, judged on the samples' own clock (wall-clock gaps
+  // depend on how loaded the machine is: a loop that fell behind catches up
+  // in a burst): each sample is a new camera frame, and simulated time
+  // advances by at least one frame period (5 Hz) between samples.
+  std::optional<int64_t> last_frames;
+  std::optional<double> last_sim_s;
+  for (int telemetry = 0; telemetry < 5; ++telemetry) {
     const std::optional<json> t = ReadUntilType(ws, "telemetry");
     ASSERT_TRUE(t.has_value()) << "after " << telemetry << " samples";
     EXPECT_THAT(ValidateAgainstSchema(*t, LoadSchema("stream-telemetry.json")),
                 IsEmpty());
-    ++telemetry;
+    const int64_t frames = (*t)["frames"].get<int64_t>();
+    if (last_frames) {
+      EXPECT_GT(frames, *last_frames) << "a repeated sample";
+    }
+    last_frames = frames;
+    ASSERT_TRUE(t->contains("sim_time_s")) << t->dump();
+    const double sim_s = (*t)["sim_time_s"].get<double>();
+    if (last_sim_s) {
+      EXPECT_GE(sim_s - *last_sim_s, 0.2 - 1e-6);
+    }
+    last_sim_s = sim_s;
   }
-  const double elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
-  EXPECT_GT(elapsed_s, 0.4);  // 5 samples at 5 Hz take ~0.8 s, never a burst
 }
 
 TEST_F(RobotApiTest, StreamSubscribesToTruthAndRejectsBadMessages) {
