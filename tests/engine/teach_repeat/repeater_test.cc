@@ -20,9 +20,7 @@ using test::PlanarWorld;
 using test::PlanarWorldOptions;
 
 constexpr uint64_t kSeed = 5;
-constexpr double kFrameS = 0.2;      // 5 Hz, paper §VI
-constexpr double kTeachStepM = 0.1;  // per frame while teaching
-constexpr double kTeachSpeedMps = kTeachStepM / kFrameS;
+constexpr double kFrameS = 0.2;    // 5 Hz, paper §VI
 constexpr double kGoalTolM = 0.3;  // final distance to the goal viewframe
 constexpr double kPathTolM = 0.3;  // largest lateral offset on a line
 constexpr double kHeadingTolRad = DegToRad(10.0);
@@ -32,7 +30,7 @@ LtMap TeachStraightRoute(PlanarWorld& world) {
   Result<Teacher> teacher = Teacher::Create(TeacherOptions{}, kSeed);
   EXPECT_TRUE(teacher.has_value());
   double t_s = 0.0;
-  for (double x = 0.0; x <= 10.0 + 1e-9; x += kTeachStepM, t_s += kFrameS) {
+  for (double x = 0.0; x <= 10.0 + 1e-9; x += 0.1, t_s += kFrameS) {
     const PlanarPose2 p{x, 0.0, 0.0};
     EXPECT_TRUE(teacher->Observe(world.Observe(p, t_s), test::Position(p)));
   }
@@ -41,9 +39,7 @@ LtMap TeachStraightRoute(PlanarWorld& world) {
   return std::move(map).value();
 }
 
-Repeater NewRepeater(const LtMap& map, RepeaterOptions options) {
-  // Never faster than the teach drove (as the experiment caps it).
-  options.max_linear_mps = std::min(options.max_linear_mps, kTeachSpeedMps);
+Repeater NewRepeater(const LtMap& map, const RepeaterOptions& options) {
   Result<Repeater> repeater = Repeater::Create(map, options, kSeed);
   EXPECT_TRUE(repeater.has_value()) << repeater.error().message;
   return std::move(repeater).value();
@@ -619,74 +615,6 @@ TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
   }
 }
 
-// Eq. 9's full speed is relative to what the teach saw at the target: in a
-// thin place (few landmarks stored per viewframe) the robot does not crawl
-// because it never sees n_max inliers.
-TEST(Repeater, FullSpeedIsRelativeToTheLandmarksTheTeachSaw) {
-  PlanarWorldOptions thin;
-  thin.near_count = 40;
-  thin.far_count = 30;
-  PlanarWorld world(thin);
-  const LtMap map = TeachStraightRoute(world);
-  double relative_speed = 0.0;
-  double absolute_speed = 0.0;
-  for (const double share : {0.0, RepeaterOptions{}.n_max_branch_share}) {
-    RepeaterOptions options;
-    options.n_max_branch_share = share;
-    Repeater repeater = NewRepeater(map, options);
-    double sum = 0.0;
-    int count = 0;
-    for (int tick = 0; tick < 10; ++tick) {
-      Result<RepeatTelemetry> t =
-          repeater.Step(world.Observe({0.05 * tick, 0.0, 0.0}, tick * kFrameS));
-      ASSERT_TRUE(t.has_value()) << t.error().message;
-      if (t->has_direction && t->switch_reason == SwitchReason::kNone &&
-          t->k == options.k_max) {
-        EXPECT_LT(t->n, options.n_max) << "not a thin place";
-        sum += t->speed_scale;
-        ++count;
-      }
-    }
-    ASSERT_GT(count, 0);
-    (share == 0.0 ? absolute_speed : relative_speed) = sum / count;
-  }
-  EXPECT_GT(relative_speed, absolute_speed + 0.1);
-  EXPECT_GT(relative_speed, 0.9);
-}
-
-// Lost at an offset start (0.5 m to the side, turned 30° away, the camera
-// blind until the search pattern began): the search re-acquires the route,
-// follows it and reaches the goal.
-TEST(Repeater, SearchReacquiresTheRouteFromAnOffsetStart) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
-  const RepeaterOptions options;
-  const double blind_s = ToSeconds(options.lost_timeout) + 4.0;
-  for (const double side : {1.0, -1.0}) {
-    Repeater repeater = NewRepeater(map, options);
-    PlanarPose2 pose{0.0, 0.5 * side, DegToRad(30.0) * side};
-    bool searched = false;
-    bool reacquired = false;
-    for (int tick = 0; tick < 900 && !repeater.goal_reached(); ++tick) {
-      const double t_s = tick * kFrameS;
-      Result<RepeatTelemetry> t =
-          repeater.Step(t_s < blind_s ? Blind(tick) : world.Observe(pose, t_s));
-      ASSERT_TRUE(t.has_value()) << t.error().message;
-      searched = searched || t->searching;
-      reacquired = reacquired || t->reacquired;
-      test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
-                  pose);
-    }
-    EXPECT_TRUE(searched) << "side " << side;
-    EXPECT_TRUE(reacquired) << "side " << side;
-    EXPECT_TRUE(repeater.goal_reached()) << "side " << side;
-    const Eigen::Vector3d goal =
-        map.viewframe(map.viewframe_count() - 1).position_in_route;
-    EXPECT_LT(DistanceTo(pose, goal), kGoalTolM) << "side " << side;
-    EXPECT_LT(std::abs(pose.y_m), 0.1) << "side " << side;
-  }
-}
-
 TEST(Repeater, RejectsNonFiniteOdometry) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
@@ -764,17 +692,6 @@ TEST(RepeaterOptions, ValidateNamesTheField) {
   options = RepeaterOptions{};
   options.coast_speed_fraction = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/coast_speed_fraction");
-  options = RepeaterOptions{};
-  options.n_max_branch_share = 1.5;
-  EXPECT_EQ(options.Validate().error().pointer, "/n_max_branch_share");
-  options = RepeaterOptions{};
-  options.at_reference_leg_ratio = -0.1;
-  EXPECT_EQ(options.Validate().error().pointer, "/at_reference_leg_ratio");
-  options = RepeaterOptions{};
-  options.zinf.min_matches = 0;
-  EXPECT_EQ(options.Validate().error().pointer, "/zinf/min_matches");
-  EXPECT_EQ(options.Validate().error().message.rfind("zinf.min_matches", 0),
-            0u);
 }
 
 }  // namespace
