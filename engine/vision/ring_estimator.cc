@@ -20,6 +20,7 @@ namespace {
 using internal::Circle;
 using internal::FindTextureRim;
 using internal::FitCircle;
+using internal::FitCircleTrimmed;
 using internal::kBorderPx;
 using internal::kDistinctFraction;
 using internal::kMaxRadiusFraction;
@@ -227,23 +228,7 @@ Circle RefineRim(const cv::Mat& grey, Circle rim) {
     }
     if (points.size() < static_cast<size_t>(kMinRefineFraction * kRefineRays))
       return rim;
-    std::optional<Circle> fit = FitCircle(points);
-    for (int round = 0; round < kRefitRounds && fit; ++round) {
-      std::vector<double> residuals;
-      for (const cv::Point2d& p : points) {
-        residuals.push_back(std::abs(cv::norm(p - fit->centre) - fit->radius));
-      }
-      std::vector<double> sorted = residuals;
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2,
-                       sorted.end());
-      const double keep =
-          std::max(kMinRimTolPx, 2.0 * sorted[sorted.size() / 2]);
-      std::vector<cv::Point2d> kept;
-      for (size_t i = 0; i < points.size(); ++i) {
-        if (residuals[i] <= keep) kept.push_back(points[i]);
-      }
-      fit = FitCircle(kept);
-    }
+    const std::optional<Circle> fit = FitCircleTrimmed(points);
     if (!fit || std::abs(fit->radius - rim.radius) > window * rim.radius)
       return rim;
     rim = *fit;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace ltnav::engine::internal {
 
@@ -28,6 +29,29 @@ std::optional<Circle> FitCircle(const std::vector<cv::Point2d>& points) {
   const double r2 = (d * d + e * e) / 4.0 - f;
   if (!(r2 > 0.0)) return std::nullopt;
   return Circle{{-d / 2.0, -e / 2.0}, std::sqrt(r2)};
+}
+
+std::optional<Circle> FitCircleTrimmed(const std::vector<cv::Point2d>& points,
+                                       std::vector<cv::Point2d>* inliers) {
+  std::optional<Circle> fit = FitCircle(points);
+  std::vector<cv::Point2d> kept;
+  for (int round = 0; round < kRefitRounds && fit; ++round) {
+    std::vector<double> residuals;
+    for (const cv::Point2d& p : points) {
+      residuals.push_back(std::abs(cv::norm(p - fit->centre) - fit->radius));
+    }
+    std::vector<double> sorted = residuals;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2,
+                     sorted.end());
+    const double keep = std::max(kMinRimTolPx, 2.0 * sorted[sorted.size() / 2]);
+    kept.clear();
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (residuals[i] <= keep) kept.push_back(points[i]);
+    }
+    fit = FitCircle(kept);
+  }
+  if (inliers) *inliers = std::move(kept);
+  return fit;
 }
 
 }  // namespace ltnav::engine::internal

@@ -42,4 +42,12 @@ double Median(std::vector<double> v);
 // three or a degenerate fit.
 std::optional<Circle> FitCircle(const std::vector<cv::Point2d>& points);
 
+// FitCircle(points), then kRefitRounds times refit to the points within
+// max(kMinRimTolPx, twice the median residual) of the last fit; nullopt as
+// soon as a fit fails. `inliers`, when given, gets the points of the last
+// refit.
+std::optional<Circle> FitCircleTrimmed(
+    const std::vector<cv::Point2d>& points,
+    std::vector<cv::Point2d>* inliers = nullptr);
+
 }  // namespace ltnav::engine::internal

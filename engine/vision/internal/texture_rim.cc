@@ -264,24 +264,8 @@ Circle RefineTextureRim(const Gradients& g, Circle rim,
       }
       return {rim.centre, median};
     }
-    std::optional<Circle> fit = FitCircle(points);
     std::vector<cv::Point2d> inliers;
-    for (int trim = 0; trim < kRefitRounds && fit; ++trim) {
-      std::vector<double> residuals;
-      for (const cv::Point2d& p : points) {
-        residuals.push_back(std::abs(cv::norm(p - fit->centre) - fit->radius));
-      }
-      std::vector<double> sorted = residuals;
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2,
-                       sorted.end());
-      const double keep =
-          std::max(kMinRimTolPx, 2.0 * sorted[sorted.size() / 2]);
-      inliers.clear();
-      for (size_t i = 0; i < points.size(); ++i) {
-        if (residuals[i] <= keep) inliers.push_back(points[i]);
-      }
-      fit = FitCircle(inliers);
-    }
+    const std::optional<Circle> fit = FitCircleTrimmed(points, &inliers);
     if (!fit || cv::norm(fit->centre - rim.centre) > kTextureRefinePx ||
         std::abs(fit->radius - rim.radius) > kTextureRefinePx) {
       return rim;
