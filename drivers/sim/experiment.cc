@@ -15,6 +15,7 @@
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/teach_odometry.h"
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -92,9 +93,9 @@ engine::Result<PlanarPose> OffsetStart(const World& world, const PlanarPose& at,
   }
   return engine::Error{engine::ErrorCode::kFailedPrecondition,
                        "no start within start_offset_m " +
-                           std::to_string(options.start_offset_m) +
+                           engine::FormatNumber(options.start_offset_m) +
                            " of the taught pose keeps start_clearance_m " +
-                           std::to_string(options.start_clearance_m) +
+                           engine::FormatNumber(options.start_clearance_m) +
                            " from the obstacles",
                        "/start_offset_m"};
 }
@@ -107,60 +108,30 @@ std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator,
 }
 
 engine::Status ExperimentOptions::Validate() const {
-  if (engine::Status s = simulator.Validate(); !s)
-    return Prefixed("simulator", s.error());
-  if (engine::Status s = teacher.Validate(); !s)
-    return Prefixed("teacher", s.error());
-  if (engine::Status s = repeater.Validate(); !s)
-    return Prefixed("repeater", s.error());
-  if (!(teach_limit_s > 0.0)) {
-    return engine::InvalidArgument(
-        "teach_limit_s must be > 0, got " + std::to_string(teach_limit_s),
-        "/teach_limit_s");
-  }
-  if (!(repeat_time_factor > 0.0)) {
-    return engine::InvalidArgument("repeat_time_factor must be > 0, got " +
-                                       std::to_string(repeat_time_factor),
-                                   "/repeat_time_factor");
-  }
-  if (!(goal_tolerance_m > 0.0)) {
-    return engine::InvalidArgument(
-        "goal_tolerance_m must be > 0, got " + std::to_string(goal_tolerance_m),
-        "/goal_tolerance_m");
-  }
-  if (!(start_offset_m >= 0.0 && start_offset_m <= 10.0)) {
-    return engine::InvalidArgument("start_offset_m must be in [0, 10], got " +
-                                       std::to_string(start_offset_m),
-                                   "/start_offset_m");
-  }
-  if (!(start_yaw_rad >= 0.0 && start_yaw_rad <= engine::kPi)) {
-    return engine::InvalidArgument(
-        "start_yaw_rad must be in [0, π], got " + std::to_string(start_yaw_rad),
-        "/start_yaw_rad");
-  }
-  if (!(start_clearance_m >= 0.0)) {
-    return engine::InvalidArgument("start_clearance_m must be >= 0, got " +
-                                       std::to_string(start_clearance_m),
-                                   "/start_clearance_m");
-  }
-  if (engine::Status s = change.Validate("/change"); !s) return s;
-  if (engine::Status s = map_cost.Validate(); !s)
-    return Prefixed("map_cost", s.error());
-  if (engine::Status s = value.Validate(); !s)
-    return Prefixed("value", s.error());
-  if (engine::Status s = followability.Validate(); !s)
-    return Prefixed("followability", s.error());
-  if (max_level_cuts < 0) {
-    return engine::InvalidArgument(
-        "max_level_cuts must be >= 0, got " + std::to_string(max_level_cuts),
-        "/max_level_cuts");
-  }
-  if (!(stalled_limit_s > 0.0)) {
-    return engine::InvalidArgument(
-        "stalled_limit_s must be > 0, got " + std::to_string(stalled_limit_s),
-        "/stalled_limit_s");
-  }
-  return engine::OkStatus();
+  using engine::Closed;
+  using engine::Nested;
+  using engine::RequireAtLeast;
+  using engine::RequireInRange;
+  using engine::RequireNonNegative;
+  using engine::RequirePositive;
+  return engine::FirstError({
+      Nested("simulator", simulator.Validate()),
+      Nested("teacher", teacher.Validate()),
+      Nested("repeater", repeater.Validate()),
+      RequirePositive("teach_limit_s", teach_limit_s),
+      RequirePositive("repeat_time_factor", repeat_time_factor),
+      RequirePositive("stalled_limit_s", stalled_limit_s),
+      RequirePositive("goal_tolerance_m", goal_tolerance_m),
+      RequireInRange("start_offset_m", start_offset_m, Closed(0.0, 10.0)),
+      RequireInRange("start_yaw_rad", start_yaw_rad,
+                     Closed(0.0, engine::kPi).Shown("0", "π")),
+      RequireNonNegative("start_clearance_m", start_clearance_m),
+      change.Validate("/change"),
+      Nested("map_cost", map_cost.Validate()),
+      Nested("value", value.Validate()),
+      Nested("followability", followability.Validate()),
+      RequireAtLeast("max_level_cuts", max_level_cuts, 0),
+  });
 }
 
 Eigen::Vector3d RouteFrame::RouteFromWorld(
@@ -315,7 +286,7 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
     return engine::Error{engine::ErrorCode::kDeadlineExceeded,
                          "the operator did not finish teach path '" +
                              (*path)->name + "' within teach_limit_s " +
-                             std::to_string(options.teach_limit_s),
+                             engine::FormatNumber(options.teach_limit_s),
                          "/teach_limit_s"};
   }
   engine::Result<engine::LtMap> map = teacher->Finish();
@@ -369,8 +340,8 @@ engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
     const int full_height = taught.map.height();
     if (cut.trim_levels < 0 || cut.trim_levels >= full_height) {
       return engine::InvalidArgument(
-          "trim " + std::to_string(cut.trim_levels) + " must be in [0, " +
-              std::to_string(full_height) + "), the taught map's height",
+          "trim " + engine::FormatNumber(cut.trim_levels) + " must be in [0, " +
+              engine::FormatNumber(full_height) + "), the taught map's height",
           "/trim");
     }
     if (engine::Status s = map.PruneLevels(cut.trim_levels); !s)
@@ -378,10 +349,10 @@ engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
     return map;
   }
   const double pct = *cut.budget_pct;
-  if (!(pct > 0.0 && pct <= 100.0)) {
-    return engine::InvalidArgument(
-        "budget_pct must be in (0, 100], got " + std::to_string(pct),
-        "/budget_pct");
+  if (engine::Status s = engine::RequireInRange("budget_pct", pct,
+                                                engine::OpenClosed(0.0, 100.0));
+      !s) {
+    return s.error();
   }
   const auto budget = static_cast<int64_t>(std::floor(
       static_cast<double>(options.map_cost.Of(taught.map)) * pct / 100.0));
@@ -407,16 +378,13 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                 direction, seed, options);
 }
 
-engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
-                                 const MapCut& cut,
-                                 engine::RepeatDirection direction,
-                                 uint64_t seed,
-                                 const ExperimentOptions& options) {
-  engine::Result<engine::LtMap> cut_map = CutMap(taught, cut, options);
-  if (!cut_map) return cut_map.error();
-  const engine::LtMap& map = *cut_map;
-  const auto wall_start = std::chrono::steady_clock::now();
+namespace {
 
+// The RepeatRun of `map` (cut from `taught` as `cut` says) before any
+// repeat: what the map is, and what the prediction says of it.
+RepeatRun Predicted(const engine::LtMap& map, const TeachRun& taught,
+                    const MapCut& cut, engine::RepeatDirection direction,
+                    uint64_t seed, const ExperimentOptions& options) {
   RepeatRun r;
   r.trim = cut.budget_pct ? 0 : cut.trim_levels;
   r.budget_pct = cut.budget_pct;
@@ -436,6 +404,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
       engine::PredictFollowability(map, FollowabilityFor(options, direction));
   r.predicted_success = followable.success;
   r.predicted_time_ratio = followable.time_ratio;
+  r.followability = followable;
   r.min_effective_landmarks =
       followable.effective_landmarks.empty()
           ? 0.0
@@ -451,6 +420,30 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
         taught.route.WorldFromRoute(map.viewframe(k).position_in_route));
     r.viewframe_landmarks.push_back(map.ViewframeLandmarkCount(k));
   }
+  return r;
+}
+
+}  // namespace
+
+engine::Result<RepeatRun> Predict(const TeachRun& taught, const MapCut& cut,
+                                  engine::RepeatDirection direction,
+                                  uint64_t seed,
+                                  const ExperimentOptions& options) {
+  engine::Result<engine::LtMap> map = CutMap(taught, cut, options);
+  if (!map) return map.error();
+  return Predicted(*map, taught, cut, direction, seed, options);
+}
+
+engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
+                                 const MapCut& cut,
+                                 engine::RepeatDirection direction,
+                                 uint64_t seed,
+                                 const ExperimentOptions& options) {
+  engine::Result<engine::LtMap> cut_map = CutMap(taught, cut, options);
+  if (!cut_map) return cut_map.error();
+  const engine::LtMap& map = *cut_map;
+  const auto wall_start = std::chrono::steady_clock::now();
+  RepeatRun r = Predicted(map, taught, cut, direction, seed, options);
 
   engine::RepeaterOptions repeater_options = options.repeater;
   repeater_options.direction = direction;

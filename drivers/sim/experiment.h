@@ -199,6 +199,8 @@ struct RepeatRun {
   double min_effective_landmarks = 0.0;
   double min_branch_landmarks = 0.0;
   double predicted_time_ratio = 0.0;
+  // The whole prediction, per viewframe (to calibrate it against runs).
+  engine::Followability followability;
   // §VI-A: mean distance between where the robot was when it took a
   // viewframe as reached (each switch, and the goal when reached) and where
   // that viewframe was recorded (after pruning: the centroid of the merged
@@ -264,6 +266,16 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                                  engine::RepeatDirection direction,
                                  uint64_t seed,
                                  const ExperimentOptions& options);
+
+// The run as Repeat() reports it before it drives: the cut map's size and
+// the prediction of its followability in `direction` (predicted_success
+// and the fields after it, followability), with the repeat's own fields
+// at their defaults (goal_reached false, frames 0). CutMap's errors.
+// `seed` is only recorded.
+engine::Result<RepeatRun> Predict(const TeachRun& taught, const MapCut& cut,
+                                  engine::RepeatDirection direction,
+                                  uint64_t seed,
+                                  const ExperimentOptions& options);
 
 // The seed of the repeats of the teach run `teach_seed` (the repeat's
 // robot, camera and start offset). A bijection that scatters: no two teach

@@ -10,13 +10,30 @@
 
 #include "engine/common/angles.h"
 #include "engine/common/check.h"
+#include "engine/common/validate.h"
 #include "engine/geometry/bearing.h"
 
 namespace ltnav::engine {
+
+// Fitted to `ltnav experiment --budget-pct 100,60,40,25 --seeds 3
+// --seed-base 1 --change mild --json` (forward and reverse) on the tuning
+// worlds only (engine/README.md, "Pruning by value").
+const ValueCalibration kValueCalibration = {
+    .forward_unseen_weight = 1.0,
+    .reverse_unseen_weight = 0.5,
+    .effective_landmarks_scale = 6.0,
+    .time_base_factor = 1.4,
+    .homing_value_floor = 0.0,
+    .branch_floor = 0,
+};
+
 namespace {
 
 // A landmark pruning should keep as long as any other can go instead.
 constexpr double kLastResortLoss = 1e6;
+// A landmark a floor (ValueOptions::homing_value_floor, branch_floor)
+// holds: it goes only after every landmark that no floor holds.
+constexpr double kFloorLoss = 1e4;
 
 // The azimuth sector of a landmark, 0..sectors-1.
 int Sector(const Landmark& l, int sectors) {
@@ -59,42 +76,19 @@ std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
 }  // namespace
 
 Status ValueOptions::Validate() const {
-  if (!(same_landmark_max_bits >= 0 && same_landmark_max_bits <= 512)) {
-    return InvalidArgument("same_landmark_max_bits must be in [0, 512], got " +
-                               std::to_string(same_landmark_max_bits),
-                           "/same_landmark_max_bits");
-  }
-  if (search_viewframes < 0) {
-    return InvalidArgument("search_viewframes must be >= 0, got " +
-                               std::to_string(search_viewframes),
-                           "/search_viewframes");
-  }
-  if (!(near_parallax_rad_per_viewframe > 0.0)) {
-    return InvalidArgument("near_parallax_rad_per_viewframe must be > 0, got " +
-                               std::to_string(near_parallax_rad_per_viewframe),
-                           "/near_parallax_rad_per_viewframe");
-  }
-  if (!(unknown_homing_value >= 0.0 && unknown_homing_value <= 1.0)) {
-    return InvalidArgument("unknown_homing_value must be in [0, 1], got " +
-                               std::to_string(unknown_homing_value),
-                           "/unknown_homing_value");
-  }
-  if (azimuth_sectors < 1) {
-    return InvalidArgument(
-        "azimuth_sectors must be >= 1, got " + std::to_string(azimuth_sectors),
-        "/azimuth_sectors");
-  }
-  if (homing_floor < 0) {
-    return InvalidArgument(
-        "homing_floor must be >= 0, got " + std::to_string(homing_floor),
-        "/homing_floor");
-  }
-  if (branch_target < 1) {
-    return InvalidArgument(
-        "branch_target must be >= 1, got " + std::to_string(branch_target),
-        "/branch_target");
-  }
-  return OkStatus();
+  return FirstError({
+      RequireInRange("same_landmark_max_bits", same_landmark_max_bits, 0, 512),
+      RequireAtLeast("search_viewframes", search_viewframes, 0),
+      RequirePositive("near_parallax_rad_per_viewframe",
+                      near_parallax_rad_per_viewframe),
+      RequireInRange("unknown_homing_value", unknown_homing_value,
+                     Closed(0.0, 1.0)),
+      RequireAtLeast("azimuth_sectors", azimuth_sectors, 1),
+      RequireAtLeast("homing_floor", homing_floor, 0),
+      RequireAtLeast("branch_target", branch_target, 1),
+      RequireNonNegative("homing_value_floor", homing_value_floor),
+      RequireAtLeast("branch_floor", branch_floor, 0),
+  });
 }
 
 MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
@@ -214,9 +208,9 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   const int64_t bare_bytes = cost.Of(bare);
   if (budget_bytes < bare_bytes) {
     return InvalidArgument(
-        "budget_bytes " + std::to_string(budget_bytes) +
+        "budget_bytes " + FormatNumber(budget_bytes) +
             " is below the map's nodes and viewframes without landmarks, " +
-            std::to_string(bare_bytes) + " bytes",
+            FormatNumber(bare_bytes) + " bytes",
         "/budget_bytes");
   }
   const int64_t capacity = (budget_bytes - bare_bytes) / cost.landmark_bytes;
@@ -271,10 +265,13 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   std::vector<std::vector<int64_t>> by_sector(viewframes,
                                               std::vector<int64_t>(sectors, 0));
   std::vector<int64_t> home(nodes, 0);
+  // home_value[n]: the homing values of node n's kept landmarks.
+  std::vector<double> home_value(nodes, 0.0);
   for (int n = 0; n < nodes; ++n) {
     const std::span<const Landmark> landmarks = map.node_landmarks(n);
     keep[n].assign(landmarks.size(), true);
     home[n] = static_cast<int64_t>(landmarks.size());
+    for (const LandmarkValue& v : value.nodes[n]) home_value[n] += v.homing;
     const std::vector<int32_t> order =
         KeepingOrder(landmarks, value.nodes[n], sectors);
     for (std::size_t r = 0; r < order.size(); ++r) {
@@ -298,13 +295,22 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
       std::max<int64_t>(1, options.branch_target / sectors);
   const auto loss = [&](const Item& item) {
     double l = 0.0;
+    bool below_floor = false;
     for (int k = item.from; k <= item.to; ++k) {
       if (valid[k] <= options.branch_target) l += 1.0;
       if (by_sector[k][item.sector] <= sector_target) l += 1.0;
+      below_floor = below_floor || valid[k] <= options.branch_floor;
     }
     const LandmarkValue& v = value.nodes[item.node][item.index];
-    if (value.owner[item.node] >= 0 && home[item.node] <= options.branch_target)
-      l += 1.0 + v.homing;
+    if (value.owner[item.node] >= 0) {
+      if (home[item.node] <= options.branch_target) l += 1.0 + v.homing;
+      // Removing it would take the end node below its homing floor.
+      below_floor =
+          below_floor ||
+          (options.homing_value_floor > 0.0 && v.homing > 0.0 &&
+           home_value[item.node] - v.homing < options.homing_value_floor);
+    }
+    if (below_floor) l += kFloorLoss;
     if (last_resort != nullptr && (*last_resort)[item.node][item.index])
       l += kLastResortLoss;
     // Ties (nothing left to lose): the least valuable first.
@@ -337,6 +343,7 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
     item.kept = false;
     keep[item.node][item.index] = false;
     --home[item.node];
+    home_value[item.node] -= value.nodes[item.node][item.index].homing;
     --kept;
     for (int k = item.from; k <= item.to; ++k) {
       --valid[k];
@@ -358,17 +365,11 @@ Status PruneByValue(LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
 }
 
 Status OnlineValueOptions::Validate() const {
-  if (!(headroom >= 0.0 && headroom < 1.0)) {
-    return InvalidArgument(
-        "headroom must be in [0, 1), got " + std::to_string(headroom),
-        "/headroom");
-  }
-  if (far_depth < -1) {
-    return InvalidArgument(
-        "far_depth must be >= -1, got " + std::to_string(far_depth),
-        "/far_depth");
-  }
-  return value.Validate();
+  return FirstError({
+      RequireInRange("headroom", headroom, ClosedOpen(0.0, 1.0)),
+      RequireAtLeast("far_depth", far_depth, -1),
+      value.Validate(),
+  });
 }
 
 Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
@@ -395,9 +396,9 @@ Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
   }
   if (bare_bytes(pruned) > budget_bytes) {
     return InvalidArgument(
-        "budget_bytes " + std::to_string(budget_bytes) +
+        "budget_bytes " + FormatNumber(budget_bytes) +
             " is below the map's nodes and viewframes without landmarks, " +
-            std::to_string(bare_bytes(pruned)) + " bytes, even cut to its root",
+            FormatNumber(bare_bytes(pruned)) + " bytes, even cut to its root",
         "/budget_bytes");
   }
   // What teach stop still needs goes last: the branches of the first
@@ -428,38 +429,20 @@ Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
 }
 
 Status FollowabilityOptions::Validate() const {
-  if (min_translation_landmarks < 0) {
-    return InvalidArgument("min_translation_landmarks must be >= 0, got " +
-                               std::to_string(min_translation_landmarks),
-                           "/min_translation_landmarks");
-  }
-  if (n_max < 1) {
-    return InvalidArgument("n_max must be >= 1, got " + std::to_string(n_max),
-                           "/n_max");
-  }
-  if (!(effective_landmarks_scale > 0.0)) {
-    return InvalidArgument("effective_landmarks_scale must be > 0, got " +
-                               std::to_string(effective_landmarks_scale),
-                           "/effective_landmarks_scale");
-  }
-  if (!(match_rate > 0.0 && match_rate <= 1.0)) {
-    return InvalidArgument(
-        "match_rate must be in (0, 1], got " + std::to_string(match_rate),
-        "/match_rate");
-  }
-  if (!(unseen_approach_weight >= 0.0 && unseen_approach_weight <= 1.0)) {
-    return InvalidArgument("unseen_approach_weight must be in [0, 1], got " +
-                               std::to_string(unseen_approach_weight),
-                           "/unseen_approach_weight");
-  }
-  if (!(time_limit_ratio > 0.0) || !(time_softness > 0.0)) {
-    return InvalidArgument(
-        "time_limit_ratio and time_softness must be > 0, got " +
-            std::to_string(time_limit_ratio) + " and " +
-            std::to_string(time_softness),
-        "/time_limit_ratio");
-  }
-  return value.Validate();
+  return FirstError({
+      RequireAtLeast("min_translation_landmarks", min_translation_landmarks, 0),
+      RequireAtLeast("n_max", n_max, 1),
+      RequireInRange("forward_unseen_weight", forward_unseen_weight,
+                     Closed(0.0, 1.0)),
+      RequireInRange("reverse_unseen_weight", reverse_unseen_weight,
+                     Closed(0.0, 1.0)),
+      RequirePositive("effective_landmarks_scale", effective_landmarks_scale),
+      RequireInRange("match_rate", match_rate, OpenClosed(0.0, 1.0)),
+      RequireAtLeast("time_base_factor", time_base_factor, 1.0),
+      RequirePositive("time_limit_ratio", time_limit_ratio),
+      RequirePositive("time_softness", time_softness),
+      Nested("value", value.Validate()),
+  });
 }
 
 Followability PredictFollowability(const LtMap& map,
@@ -470,17 +453,21 @@ Followability PredictFollowability(const LtMap& map,
   if (viewframes == 0) return Followability{};
   // Per direction: the landmarks of viewframe k's branch seen from where
   // the leg to k starts (the viewframe before k along that direction) count
-  // fully, the others (their validity begins or ends at k) with
-  // unseen_approach_weight.
+  // fully, the others (their validity begins or ends at k) with that
+  // direction's unseen weight.
   const auto predict = [&](bool reverse) {
+    const double unseen_weight =
+        reverse ? options.reverse_unseen_weight : options.forward_unseen_weight;
     Followability out;
     double homing = 1.0;
     double slowness = 0.0;
     double weakest = 2.0;
     for (int k = 0; k < viewframes; ++k) {
       double effective = 0.0;
-      int64_t taken = 0;
+      double effective_unseen = 0.0;
       double branch = 0.0;
+      double branch_unseen = 0.0;
+      int64_t taken = 0;
       bool homing_set = true;
       const int approach = reverse ? k + 1 : k - 1;
       const bool has_approach = approach >= 0 && approach < viewframes;
@@ -492,20 +479,29 @@ Followability PredictFollowability(const LtMap& map,
           const bool seen =
               !has_approach || (reverse ? v.valid_until_viewframe >= approach
                                         : value.born[n] <= approach);
-          const double w = seen ? 1.0 : options.unseen_approach_weight;
-          branch += w;
-          if (homing_set) effective += w * v.homing;
+          if (seen) {
+            branch += 1.0;
+            if (homing_set) effective += v.homing;
+          } else {
+            branch_unseen += 1.0;
+            if (homing_set) effective_unseen += v.homing;
+          }
         }
         taken += static_cast<int64_t>(landmarks.size());
         if (taken >= options.min_translation_landmarks) homing_set = false;
       }
+      effective += unseen_weight * effective_unseen;
+      branch += unseen_weight * branch_unseen;
       const double x = effective / options.effective_landmarks_scale;
       const double p = 1.0 - std::exp(-x * x);
       const double speed =
           std::clamp(options.match_rate * branch / options.n_max, 1e-3, 1.0);
       slowness += 1.0 / speed;
       out.effective_landmarks.push_back(effective);
+      out.effective_unseen.push_back(effective_unseen);
       out.branch_landmarks.push_back(static_cast<int64_t>(std::lround(branch)));
+      out.branch_unseen.push_back(
+          static_cast<int64_t>(std::lround(branch_unseen)));
       out.viewframe_success.push_back(p);
       homing *= p;
       if (p < weakest) {
@@ -513,7 +509,7 @@ Followability PredictFollowability(const LtMap& map,
         out.weakest_viewframe = k;
       }
     }
-    out.time_ratio = slowness / viewframes;
+    out.time_ratio = options.time_base_factor * slowness / viewframes;
     const double in_time =
         1.0 / (1.0 + std::exp((out.time_ratio - options.time_limit_ratio) /
                               options.time_softness));
@@ -532,11 +528,8 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
                                 const FollowabilityOptions& options,
                                 int max_level_cuts) {
   if (Status s = options.Validate(); !s) return s.error();
-  if (max_level_cuts < 0) {
-    return InvalidArgument(
-        "max_level_cuts must be >= 0, got " + std::to_string(max_level_cuts),
-        "/max_level_cuts");
-  }
+  if (Status s = RequireAtLeast("max_level_cuts", max_level_cuts, 0); !s)
+    return s.error();
   if (Status s = cost.Validate(); !s) return s.error();
   if (cost.Of(map) <= budget_bytes) return 0;  // it fits: nothing to cut
   std::optional<LtMap> best;

@@ -29,6 +29,20 @@
 
 namespace ltnav::engine {
 
+// The defaults that are measured rather than derived: the prediction's
+// scales, fitted to repeats on the tuning worlds, and the floors pruning
+// keeps with a margin over them. Defined in lt_map_value.cc together with
+// how they were measured, so a recalibration changes one file.
+struct ValueCalibration {
+  double forward_unseen_weight;
+  double reverse_unseen_weight;
+  double effective_landmarks_scale;
+  double time_base_factor;
+  double homing_value_floor;
+  int branch_floor;
+};
+extern const ValueCalibration kValueCalibration;
+
 struct ValueOptions {
   // Two stored landmarks whose descriptors are at most this many bits apart
   // and whose nodes lie on one branch are one physical landmark stored
@@ -56,6 +70,14 @@ struct ValueOptions {
   // inliers; about half the stored landmarks match after the scene
   // changed, hence twice that.
   int branch_target = 200;
+  // Hard floors, kept while any other landmark can go: every viewframe's
+  // end node keeps landmarks until their homing values sum to
+  // homing_value_floor (the prediction's effective homing landmarks, with
+  // a margin over its scale), and every viewframe's branch keeps
+  // branch_floor valid landmarks (the rotation's and Eq. 9's inliers).
+  // 0: none.
+  double homing_value_floor = kValueCalibration.homing_value_floor;
+  int branch_floor = kValueCalibration.branch_floor;
   Status Validate() const;
 };
 
@@ -95,7 +117,9 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options = {});
 // So a far landmark high in the tree, which serves many viewframes for
 // the same bytes, outlives a leaf's, and stale copies go first. Every
 // viewframe keeps homing_floor landmarks of its end node (its most
-// valuable, spread over azimuth). The result is exact to one landmark:
+// valuable, spread over azimuth), and what homing_value_floor and
+// branch_floor hold goes only after everything else. The result is exact
+// to one landmark:
 // budget_bytes - cost.Of(map) < cost.landmark_bytes unless every landmark
 // was kept. No node and no viewframe is removed, so the structure (and
 // every viewframe) stays. When the floors do not fit, they shrink in
@@ -141,13 +165,16 @@ Status PruneByValueWhileTeaching(LtMap& map, int64_t budget_bytes,
 //    effective_landmarks_scale)^2).
 //  - B_k, the valid landmarks of its branch: the Repeater's inliers are
 //    about match_rate of them, and it drives at min(1, inliers / n_max) of
-//    its speed (Eq. 9), so the repeat takes about mean_k 1 / that as long as
-//    the teach; past time_limit_ratio (the experiment gives up at 3) it
+//    its speed (Eq. 9), so the repeat takes about time_base_factor × mean_k
+//    1 / that as long as the teach (the factor: what a full map already
+//    takes more, for the start offset, the turns and the goal leg's
+//    slow-down); past time_limit_ratio (the experiment gives up at 3) it
 //    fails: probability 1 / (1 + exp((T - time_limit_ratio) / time_softness)).
 // The repeat succeeds when it reaches every viewframe in time. Both counts
 // are per direction: a landmark not known visible where the leg to k
-// starts counts unseen_approach_weight (FollowabilityOptions). The scales
-// are measured against repeats in the simulator (engine/README.md).
+// starts counts that direction's unseen weight (FollowabilityOptions). The
+// scales are measured against repeats in the simulator on the tuning
+// worlds (engine/README.md).
 enum class FollowDirection {
   kForward,  // from the first viewframe to the last
   kReverse,  // from the last back to the first
@@ -159,12 +186,18 @@ struct FollowabilityOptions {
   int n_max = 50;                      // the Repeater's (Eq. 9)
   FollowDirection direction = FollowDirection::kBoth;
   // A landmark of viewframe k's branch whose stored bearing is not known
-  // valid where the leg to k starts (forward: its node was born at k;
-  // reverse: its validity ends at k, it was not seen on from there) counts
-  // this much in E and B: the robot sees it only on the way.
-  double unseen_approach_weight = 0.5;
-  double effective_landmarks_scale = 6.0;
+  // valid where the leg to k starts counts this much in E and B. Forward:
+  // its node was born at k; the teach tracked it on the way to k before it
+  // stored it there, so the robot sees it on its approach too. Reverse: its
+  // validity ends at k (it was stored again, or lost, after k), so coming
+  // back from k + 1 the robot sees it only late.
+  double forward_unseen_weight = kValueCalibration.forward_unseen_weight;
+  double reverse_unseen_weight = kValueCalibration.reverse_unseen_weight;
+  double effective_landmarks_scale =
+      kValueCalibration.effective_landmarks_scale;
   double match_rate = 0.4;
+  // What a repeat on the full map takes over the Eq. 9 estimate, >= 1.
+  double time_base_factor = kValueCalibration.time_base_factor;
   double time_limit_ratio = 3.0;
   double time_softness = 0.25;
   ValueOptions value;
@@ -175,6 +208,10 @@ struct FollowabilityOptions {
 struct Followability {
   std::vector<double> effective_landmarks;  // E per viewframe
   std::vector<int64_t> branch_landmarks;    // B per viewframe
+  // The parts of E and B (unweighted) not known visible where the leg to
+  // the viewframe starts: E = seen + unseen weight × effective_unseen.
+  std::vector<double> effective_unseen;
+  std::vector<int64_t> branch_unseen;
   std::vector<double> viewframe_success;    // homing reaches it, [0, 1]
   double time_ratio = 0.0;     // predicted repeat time over the teach's
   double success = 0.0;        // of a repeat along the whole map, [0, 1]

@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "engine/common/validate.h"
 #include "server/cli/experiment_command.h"
 #include "server/cli/flags.h"
 
@@ -28,8 +29,8 @@ constexpr const char* kRealismParts[] = {"descriptors", "relight", "furniture",
 // cut.
 std::string ParseTrims(const std::string& text, std::vector<int>& out) {
   const std::string bad = "must be a comma-separated list of integers in [-" +
-                          std::to_string(kMaxTrim) + ", " +
-                          std::to_string(kMaxTrim) +
+                          engine::FormatNumber(kMaxTrim) + ", " +
+                          engine::FormatNumber(kMaxTrim) +
                           "] such as 0,1,2 or 0,-2, got '" + text + "'";
   std::vector<int> trims;
   std::stringstream in(text);
@@ -50,10 +51,10 @@ std::string ParseTrims(const std::string& text, std::vector<int>& out) {
 
 // "100,60,40,25": percents of the untrimmed map's bytes.
 std::string ParseBudgets(const std::string& text, std::vector<double>& out) {
-  const std::string bad =
-      "must be a comma-separated list of numbers in (0, 100] such as "
-      "100,60,40,25, got '" +
-      text + "'";
+  const engine::Range range = engine::OpenClosed(0.0, 100.0);
+  const std::string bad = "must be a comma-separated list of numbers in " +
+                          range.Text() + " such as 100,60,40,25, got '" + text +
+                          "'";
   std::vector<double> budgets;
   std::stringstream in(text);
   std::string item;
@@ -61,7 +62,7 @@ std::string ParseBudgets(const std::string& text, std::vector<double>& out) {
     char* end = nullptr;
     const double v = std::strtod(item.c_str(), &end);
     if (item.empty() || end != item.c_str() + item.size() ||
-        !(v > 0.0 && v <= 100.0)) {
+        !range.Contains(v)) {
       return bad;
     }
     budgets.push_back(v);
@@ -163,6 +164,7 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
     return ParseWithout(v, out.without);
   });
   flags.Switch("--json", out.json);
+  flags.Switch("--predict-only", out.predict_only);
   flags.Value("--plot", [&out](const std::string& v) -> std::string {
     if (!v.ends_with(".png") || v.size() <= 4) {
       return "must name a .png file, got '" + v + "'";
@@ -175,6 +177,10 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
     return flags.Fail(
         "--budget-pct: cannot be combined with --trims (a row is a trim level "
         "or a memory budget, not both)");
+  }
+  if (out.predict_only && !out.plot.empty()) {
+    return flags.Fail(
+        "--plot: draws the repeat paths, and --predict-only runs no repeat");
   }
   if (out.prune_given && !budgets_given) {
     return flags.Fail(
@@ -192,7 +198,8 @@ std::string ExperimentUsage() {
          "                        [--camera bearing|render] "
          "[--start-offset-m D] [--start-yaw-deg A]\n"
          "                        [--change none|mild|strong]\n"
-         "                        [--json] [--plot FILE.png]\n\n"
+         "                        [--json] [--plot FILE.png] "
+         "[--predict-only]\n\n"
          "Teaches a simulated world's route once per seed (the scripted "
          "operator\n"
          "drives it), then repeats it once per trim level with the pruned "
@@ -249,7 +256,11 @@ std::string ExperimentUsage() {
          "                          stdout (the text table goes to stderr)\n"
          "  --plot FILE.png         draw the first seed's taught path, "
          "viewframes and\n"
-         "                          repeat paths (Fig. 6/7)\n";
+         "                          repeat paths (Fig. 6/7)\n"
+         "  --predict-only          teach and cut the maps and print what the\n"
+         "                          followability prediction says of each, "
+         "without\n"
+         "                          repeating them (goal columns null)\n";
 }
 
 }  // namespace ltnav::server

@@ -32,6 +32,9 @@ struct ExperimentArgs {
   drivers::sim::ChangeLevel change = drivers::sim::ChangeLevel::kNone;
   std::vector<std::string> without;  // realism parts switched off
   bool json = false;
+  // Teach and cut the maps, print what the prediction says of each, and
+  // repeat none of them.
+  bool predict_only = false;
   std::string plot;
 };
 

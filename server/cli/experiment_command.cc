@@ -192,6 +192,39 @@ void UseRenderedCamera(sim::ExperimentOptions& options) {
   options.repeater.goal_delta_t *= 10.0;
 }
 
+// Each run of a row on its own, with the prediction per viewframe: what
+// the predictor's scales are fitted to (engine/README.md).
+nlohmann::ordered_json SeedRuns(const std::vector<sim::RepeatRun>& runs) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const sim::RepeatRun& r : runs) {
+    const engine::Followability& f = r.followability;
+    out.push_back({
+        {"seed", r.seed},
+        {"goal_reached", r.goal_reached},
+        {"goal_error_m", Number(r.goal_error_m)},
+        {"path_error_m", Number(r.path_error_m)},
+        {"progress", Number(r.progress)},
+        {"memory_pct", Number(r.memory_pct)},
+        {"viewframes", r.viewframes},
+        {"predicted_success", Number(r.predicted_success)},
+        {"predicted_time_ratio", Number(r.predicted_time_ratio)},
+        {"repeat_time_ratio", Number(r.repeat_time_ratio)},
+        {"final_mode", engine::RepeatModeName(r.final_mode)},
+        {"effective_landmarks", f.effective_landmarks},
+        {"effective_unseen", f.effective_unseen},
+        {"branch_landmarks", f.branch_landmarks},
+        {"branch_unseen", f.branch_unseen},
+    });
+  }
+  return out;
+}
+
+// A repeat's outcome, null when the repeats were not run (--predict-only).
+nlohmann::ordered_json Observed(const ExperimentArgs& a, double v) {
+  return a.predict_only ? nlohmann::ordered_json(nullptr)
+                        : nlohmann::ordered_json(v);
+}
+
 std::string SeedRange(int64_t base, int count) {
   return count == 1
              ? std::to_string(base)
@@ -292,8 +325,12 @@ int RunExperiment(const std::vector<std::string>& args) {
       // The repeat's own noise and start offset: a stream of its own, the
       // same for every cut of this seed (the cuts differ by the map only).
       engine::Result<sim::RepeatRun> run =
-          sim::Repeat(*world, *taught, cut, a.direction,
-                      sim::RepeatSeed(static_cast<uint64_t>(seed)), options);
+          a.predict_only
+              ? sim::Predict(*taught, cut, a.direction,
+                             static_cast<uint64_t>(seed), options)
+              : sim::Repeat(*world, *taught, cut, a.direction,
+                            sim::RepeatSeed(static_cast<uint64_t>(seed)),
+                            options);
       if (!run) {
         std::cerr << "ltnav experiment: seed " << seed << ", " << label << ": "
                   << run.error().message << "\n";
@@ -305,6 +342,17 @@ int RunExperiment(const std::vector<std::string>& args) {
           run->goal_reached && run->goal_error_m <= kTightGoalM ? 1 : 0;
       row.searched += run->searched ? 1 : 0;
       row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
+      if (a.predict_only) {
+        std::cerr << "seed " << seed << ": budget " << label << " memory "
+                  << Cell(run->memory_pct, "%.1f") << " %, predicted "
+                  << Cell(100.0 * run->predicted_success, "%.0f")
+                  << " % (fewest effective landmarks "
+                  << Cell(run->min_effective_landmarks, "%.1f") << ", branch "
+                  << Cell(run->min_branch_landmarks, "%.0f") << ", time ratio "
+                  << Cell(run->predicted_time_ratio, "%.2f") << ")\n";
+        row.runs.push_back(std::move(*run));
+        continue;
+      }
       std::cerr << "seed " << seed << ": "
                 << (cut.budget_pct ? "budget " : "trim ") << label << " "
                 << (run->goal_reached ? "goal reached" : "goal NOT reached")
@@ -401,8 +449,10 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"viewframe_error_runs", CountDefined(row.runs, ViewframeError)},
         {"path_error_m", Number(Mean(row.runs, PathError))},
         {"goal_error_m", Number(Mean(row.runs, GoalError))},
-        {"success_rate", static_cast<double>(row.reached) / a.seeds},
-        {"success_rate_25cm", static_cast<double>(row.reached_25cm) / a.seeds},
+        {"success_rate",
+         Observed(a, static_cast<double>(row.reached) / a.seeds)},
+        {"success_rate_25cm",
+         Observed(a, static_cast<double>(row.reached_25cm) / a.seeds)},
         {"predicted_success", Number(Mean(row.runs, PredictedSuccess))},
         {"min_effective_landmarks", Number(Mean(row.runs, MinEffective))},
         {"min_branch_landmarks", Number(Mean(row.runs, MinBranch))},
@@ -418,6 +468,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"teach_drift_deg", Number(Max(row.runs, TeachDrift))},
         {"viewframes_per_m", Number(Mean(row.runs, ViewframesPerM))},
         {"repeat_time_ratio", Number(Mean(row.runs, RepeatTimeRatio))},
+        {"seed_runs", SeedRuns(row.runs)},
     });
   }
   // The teach's route-frame yaw error against the truth (worst seed), the
@@ -457,6 +508,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"start_yaw_deg", a.start_yaw_deg},
         {"change", std::string(sim::ChangeLevelName(a.change))},
         {"without", a.without},
+        {"predict_only", a.predict_only},
         {"rows", json_rows},
         {"sim_time_s", sim_time_s},
         {"teach_sim_time_s", teach_sim_time_s},

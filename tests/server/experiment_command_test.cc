@@ -187,6 +187,55 @@ TEST_F(ExperimentCommandTest, NegativeAndPositiveTrimsMeanLevelsCut) {
   EXPECT_EQ(a["rows"][0]["path_error_m"], b["rows"][0]["path_error_m"]);
 }
 
+// --predict-only teaches and cuts as a run does, says what the prediction
+// says of each map (the same as the full run's), and repeats nothing.
+TEST_F(ExperimentCommandTest, PredictOnlyGivesTheRunsPredictionWithoutRepeats) {
+  const Output full = RunCaptured(
+      {"--world", world_, "--budget-pct", "100,40", "--seeds", "2", "--json"});
+  const Output predicted =
+      RunCaptured({"--world", world_, "--budget-pct", "100,40", "--seeds", "2",
+                   "--predict-only", "--json"});
+
+  ASSERT_EQ(full.code, 0) << full.err;
+  ASSERT_EQ(predicted.code, 0) << predicted.err;
+  const nlohmann::json f = nlohmann::json::parse(LastLine(full.out));
+  const nlohmann::json p = nlohmann::json::parse(LastLine(predicted.out));
+  EXPECT_FALSE(f["predict_only"].get<bool>());
+  EXPECT_TRUE(p["predict_only"].get<bool>());
+  ASSERT_EQ(p["rows"].size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const nlohmann::json& pr = p["rows"][i];
+    const nlohmann::json& fr = f["rows"][i];
+    EXPECT_TRUE(pr["success_rate"].is_null());
+    EXPECT_TRUE(pr["success_rate_25cm"].is_null());
+    EXPECT_FALSE(fr["success_rate"].is_null());
+    EXPECT_EQ(pr["predicted_success"], fr["predicted_success"]) << i;
+    EXPECT_EQ(pr["memory_pct"], fr["memory_pct"]) << i;
+    EXPECT_EQ(pr["repeat_sim_time_s"], 0) << i;
+    EXPECT_GT(fr["repeat_sim_time_s"].get<double>(), 1.0) << i;
+    // One entry per seed, with the prediction per viewframe.
+    ASSERT_EQ(pr["seed_runs"].size(), 2u);
+    ASSERT_EQ(fr["seed_runs"].size(), 2u);
+    for (const nlohmann::json& run : fr["seed_runs"]) {
+      EXPECT_EQ(run["effective_landmarks"].size(),
+                run["viewframes"].get<std::size_t>());
+      EXPECT_EQ(run["branch_unseen"].size(),
+                run["viewframes"].get<std::size_t>());
+    }
+    EXPECT_EQ(pr["seed_runs"][0]["effective_landmarks"],
+              fr["seed_runs"][0]["effective_landmarks"]);
+  }
+  EXPECT_EQ(predicted.err.find("% goal "), std::string::npos) << predicted.err;
+}
+
+TEST_F(ExperimentCommandTest, PredictOnlyRefusesAPlot) {
+  const Output o = RunCaptured(
+      {"--world", world_, "--predict-only", "--plot", dir_.File("x.png")});
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("--plot"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("--predict-only"), std::string::npos) << o.err;
+}
+
 // Width and height from a PNG's IHDR chunk (big-endian, bytes 16..23).
 TEST_F(ExperimentCommandTest, PlotWritesAPngOfTheRightSize) {
   const std::string plot = dir_.File("route.png");

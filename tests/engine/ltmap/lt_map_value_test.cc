@@ -269,6 +269,85 @@ TEST(LtMapValue, PredictedFollowabilityFallsAsTheBudgetShrinks) {
   EXPECT_LT(previous, 0.5);
 }
 
+// E and B are the seen landmarks plus the direction's unseen weight times
+// the unseen ones; forward, a landmark born at k (tracked on the way to k)
+// is the unseen part, and with the default weight it counts fully.
+TEST(LtMapValue, PredictionWeighsLandmarksNotSeenOnTheApproach) {
+  const LtMap map = SyntheticMap();
+  for (const FollowDirection direction :
+       {FollowDirection::kForward, FollowDirection::kReverse}) {
+    FollowabilityOptions none;
+    none.direction = direction;
+    none.forward_unseen_weight = 0.0;
+    none.reverse_unseen_weight = 0.0;
+    FollowabilityOptions full = none;
+    full.forward_unseen_weight = 1.0;
+    full.reverse_unseen_weight = 1.0;
+    const Followability seen_only = PredictFollowability(map, none);
+    const Followability all = PredictFollowability(map, full);
+    ASSERT_EQ(all.effective_unseen.size(),
+              static_cast<std::size_t>(map.viewframe_count()));
+    ASSERT_EQ(all.branch_unseen.size(), all.effective_unseen.size());
+    double unseen = 0.0;
+    for (int k = 0; k < map.viewframe_count(); ++k) {
+      EXPECT_NEAR(all.effective_landmarks[k],
+                  seen_only.effective_landmarks[k] + all.effective_unseen[k],
+                  1e-9)
+          << k;
+      EXPECT_NEAR(all.branch_landmarks[k],
+                  seen_only.branch_landmarks[k] + all.branch_unseen[k], 1.0)
+          << k;
+      EXPECT_EQ(all.effective_unseen[k], seen_only.effective_unseen[k]) << k;
+      unseen += all.effective_unseen[k];
+    }
+    // The synthetic teach stores new landmarks along the way: some are not
+    // seen where a leg starts, and counting them cannot lower the success.
+    EXPECT_GT(unseen, 0.0);
+    EXPECT_GE(all.success, seen_only.success);
+  }
+  // Forward by default: landmarks born at k count fully.
+  FollowabilityOptions forward;
+  forward.direction = FollowDirection::kForward;
+  FollowabilityOptions counted = forward;
+  counted.forward_unseen_weight = 1.0;
+  EXPECT_EQ(PredictFollowability(map, forward).effective_landmarks,
+            PredictFollowability(map, counted).effective_landmarks);
+}
+
+// The predicted time is the Eq. 9 estimate times time_base_factor.
+TEST(LtMapValue, PredictedTimeScalesWithTheBaseFactor) {
+  const LtMap map = SyntheticMap();
+  FollowabilityOptions one;
+  one.time_base_factor = 1.0;
+  FollowabilityOptions two = one;
+  two.time_base_factor = 2.0;
+  const Followability a = PredictFollowability(map, one);
+  const Followability b = PredictFollowability(map, two);
+  EXPECT_GE(a.time_ratio, 1.0);
+  EXPECT_NEAR(b.time_ratio, 2.0 * a.time_ratio, 1e-9);
+  EXPECT_LE(b.success, a.success);
+}
+
+TEST(LtMapValue, FollowabilityOptionsNameTheFieldAndTheRule) {
+  FollowabilityOptions o;
+  o.time_base_factor = 0.5;
+  Status s = o.Validate();
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().pointer, "/time_base_factor");
+  EXPECT_EQ(s.error().message, "time_base_factor must be >= 1, got 0.5");
+  o = {};
+  o.reverse_unseen_weight = 1.5;
+  s = o.Validate();
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().message,
+            "reverse_unseen_weight must be in [0, 1], got 1.5");
+  o = {};
+  o.value.branch_target = 0;
+  s = o.Validate();
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().pointer, "/value/branch_target");
+}
+
 TEST(LtMapValue, MergingPruneFitsTheBudgetAndLeavesAFittingMapAlone) {
   const LtMap full = SyntheticMap();
   LtMap same = full;
