@@ -16,12 +16,19 @@
 namespace ltnav::engine {
 
 // Fitted to `ltnav experiment --budget-pct 100,60,40,25 --seeds 3
-// --seed-base 1 --change mild --json` (forward and reverse) on the tuning
-// worlds only (engine/README.md, "Pruning by value").
+// --seed-base 1 --change mild --json` (forward and reverse; the per-seed,
+// per-viewframe parts under seed_runs) on tuning worlds only (indoor-lab,
+// tune-corridor, outdoor-campus forward: 60 repeats), by the least Brier
+// score plus the per-budget gap, over a grid (scale 1.5..6, weights
+// 0.25..1, factor 1..1.5). Predicted against observed success there:
+// 100 % 0.99/1.00, 60 % 0.96/1.00, 40 % 0.79/0.80, 25 % 0.59/0.53. The
+// time factor is also what full-map repeats take over the Eq. 9 estimate
+// (1.36 forward, 1.64 reverse, on the runs that arrived). The floors are
+// off: not yet measured on repeats.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
-    .effective_landmarks_scale = 6.0,
+    .effective_landmarks_scale = 3.5,
     .time_base_factor = 1.4,
     .homing_value_floor = 0.0,
     .branch_floor = 0,
