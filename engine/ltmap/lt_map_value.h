@@ -212,7 +212,7 @@ struct Followability {
   // the viewframe starts: E = seen + unseen weight × effective_unseen.
   std::vector<double> effective_unseen;
   std::vector<int64_t> branch_unseen;
-  std::vector<double> viewframe_success;    // homing reaches it, [0, 1]
+  std::vector<double> viewframe_success;  // homing reaches it, [0, 1]
   double time_ratio = 0.0;     // predicted repeat time over the teach's
   double success = 0.0;        // of a repeat along the whole map, [0, 1]
   int weakest_viewframe = -1;  // the smallest viewframe_success (-1: none)
