@@ -25,6 +25,17 @@ namespace {
 // Input bearings must be unit vectors to this much.
 constexpr double kUnitNormTol = 1e-6;
 
+// asin, by its odd series below 1/8 (to x⁹; the first term left out is under
+// 3e-12 there), where every inlier's residual lies: the per-match residuals
+// of the result are a fair share of an estimate's time otherwise.
+double Asin(double x) {
+  if (!(std::abs(x) < 0.125)) return std::asin(x);
+  const double x2 = x * x;
+  return x * (1.0 + x2 * (1.0 / 6.0 +
+                          x2 * (3.0 / 40.0 +
+                                x2 * (15.0 / 336.0 + x2 * (105.0 / 3456.0)))));
+}
+
 }  // namespace
 
 std::string_view ZinfStatusName(ZinfStatus status) {
@@ -188,7 +199,8 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   if (have_t && options_.joint_refinement_iterations > 0) {
     RefineJointly(rotation, t, joint_);
     CollectRotationInliers(rotation, out.far_inliers);
-    Derotate(rotation, out.far_inliers);
+    // No translation fit follows (have_t): no m_i m_iᵀ needed.
+    Derotate(rotation, out.far_inliers, /*products=*/false);
     out.far_spread_rad = FarSpread(out.far_inliers);
   }
   out.far_max_azimuth_gap_rad = MaxAzimuthGap(out.far_inliers);
@@ -196,7 +208,7 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   out.rotation_residuals_rad.resize(n);
   for (int i = 0; i < n; ++i) {
     const double chord = (reference_[i] - derotated_[i]).norm();
-    out.rotation_residuals_rad[i] = 2.0 * std::asin(std::min(1.0, 0.5 * chord));
+    out.rotation_residuals_rad[i] = 2.0 * Asin(std::min(1.0, 0.5 * chord));
   }
   double far_sum2 = 0.0;
   for (const int i : out.far_inliers) {
@@ -245,7 +257,7 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     out.epipolar_residuals_rad[i] =
         across < kTinyNorm
             ? 0.0
-            : std::asin(std::min(1.0, std::abs(moment_[i].dot(t)) / across));
+            : Asin(std::min(1.0, std::abs(moment_[i].dot(t)) / across));
   }
   double near_sum2 = 0.0;
   for (const int i : out.near_inliers) {
@@ -268,11 +280,12 @@ double ZinfEstimator::FarSpread(const std::vector<int>& far) const {
 }
 
 void ZinfEstimator::Derotate(const Eigen::Matrix3d& rotation,
-                             const std::vector<int>& far) {
+                             const std::vector<int>& far, bool products) {
   const int n = static_cast<int>(reference_.size());
   derotated_.resize(n);
   moment_.resize(n);
   moment2_.resize(n);
+  for (auto& product : outer_) product.resize(n);
   is_far_.assign(n, 0);
   for (const int i : far) is_far_[i] = 1;
   is_sample_.resize(n);
@@ -297,6 +310,17 @@ void ZinfEstimator::Derotate(const Eigen::Matrix3d& rotation,
     samples_[sample_count] = i;
     sample_count += sample ? 1 : 0;
     is_sample_[i] = sample ? 1 : 0;
+  }
+  if (products) {
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d& m = moment_[i];
+      outer_[0][i] = m.x() * m.x();
+      outer_[1][i] = m.x() * m.y();
+      outer_[2][i] = m.x() * m.z();
+      outer_[3][i] = m.y() * m.y();
+      outer_[4][i] = m.y() * m.z();
+      outer_[5][i] = m.z() * m.z();
+    }
   }
   all_.resize(all_count);
   candidates_.resize(candidate_count);

@@ -150,8 +150,9 @@ class ZinfEstimator {
   // Minimal samples from `pool` (samples_ or candidates_).
   bool EstimateTranslation(const std::vector<int>& pool, Eigen::Vector3d& t,
                            int& iterations, std::vector<int>& inliers);
-  void PruneByDeletedResiduals(Eigen::Vector3d& t,
-                               std::vector<int>& inliers) const;
+  // fitted: t is already the bounded fit of `inliers`.
+  void PruneByDeletedResiduals(Eigen::Vector3d& t, std::vector<int>& inliers,
+                               bool fitted) const;
   double FitWeight(int i, const Eigen::Vector3d& t) const;
   int PreviewRotationInliers(const Eigen::Matrix3d& r) const;
   double ScoreRotation(const Eigen::Matrix3d& r,
@@ -176,7 +177,9 @@ class ZinfEstimator {
   // next bearing of gap_order_; true when that gap is the whole circle.
   bool GapCosSin(std::size_t k, double& c, double& s) const;
   double FarSpread(const std::vector<int>& far) const;
-  void Derotate(const Eigen::Matrix3d& rotation, const std::vector<int>& far);
+  // products: also outer_, which only FitTranslation reads.
+  void Derotate(const Eigen::Matrix3d& rotation, const std::vector<int>& far,
+                bool products = true);
   void RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
                      const std::vector<int>& points) const;
   double NearResidual2(int i, const Eigen::Vector3d& t) const;
@@ -225,8 +228,11 @@ class ZinfEstimator {
   std::vector<Eigen::Vector3d> derotated_;  // R l'_i
   std::vector<Eigen::Vector3d> moment_;     // m_i = R l'_i × l_i
   std::vector<double> moment2_;             // |m_i|²
-  std::vector<int> candidates_;             // outside the far set
-  std::vector<int> samples_;  // candidates with a significant parallax
+  // The six distinct products of m_i m_iᵀ (xx, xy, xz, yy, yz, zz), by
+  // product, for the sums of FitTranslation.
+  std::array<std::vector<double>, 6> outer_;
+  std::vector<int> candidates_;  // outside the far set
+  std::vector<int> samples_;     // candidates with a significant parallax
   std::vector<char> is_sample_;
   std::vector<int> all_;    // within max_parallax_rad
   std::vector<int> joint_;  // inliers of the joint fit

@@ -43,9 +43,13 @@ void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
     // estimator's hottest.
     double h[5][5] = {};
     double g[5] = {};
+    // The first step starts from the rotation Derotate applied: its R l'_i
+    // and m_i are at hand.
+    const bool derotated = iteration == 0;
     for (const int i : points) {
       const Eigen::Vector3d& l = reference_[i];
-      const Eigen::Vector3d d = rotation * current_[i];
+      const Eigen::Vector3d d =
+          derotated ? derotated_[i] : Eigen::Vector3d(rotation * current_[i]);
       const Eigen::Vector3d l_x_t = l.cross(t);
       const double across2 = l_x_t.squaredNorm();
       if (across2 < kTinyNorm) continue;  // at the epipole: no direction
@@ -54,7 +58,7 @@ void ZinfEstimator::RefineJointly(Eigen::Matrix3d& rotation, Eigen::Vector3d& t,
       const double e = d.dot(l_x_t);  // = m_iᵀt
       const double info = 1.0 / (noise2_ * s2);
       const double w = weight_[i] * info / (1.0 + e * e * info / c2);
-      const Eigen::Vector3d m = d.cross(l);
+      const Eigen::Vector3d m = derotated ? moment_[i] : d.cross(l);
       const Eigen::Vector3d jw = d.cross(l_x_t);
       const double j[5] = {jw.x(), jw.y(), jw.z(), b1.dot(m), b2.dot(m)};
       for (int r = 0; r < 5; ++r) {

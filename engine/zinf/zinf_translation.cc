@@ -37,7 +37,9 @@ int IterationsNeeded(double inlier_fraction, double confidence, int max) {
 
 }  // namespace
 
-double ZinfEstimator::NearResidual2(int i, const Eigen::Vector3d& t) const {
+// Forced inline: the scoring loops call it once per match.
+[[gnu::always_inline]] inline double ZinfEstimator::NearResidual2(
+    int i, const Eigen::Vector3d& t) const {
   const Eigen::Vector3d& l = reference_[i];
   const Eigen::Vector3d& d = derotated_[i];
   const double lt = l.dot(t), dt = d.dot(t);
@@ -96,26 +98,31 @@ bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
                                    const Eigen::Vector3d& previous,
                                    Eigen::Vector3d& t, bool bounded) const {
   // M = Σ w_i m_i m_iᵀ (Eq. 3), each term optionally divided by the
-  // predicted variance of m_iᵀt at the previous t (Sampson weighting).
+  // predicted variance of m_iᵀt at the previous t (Sampson weighting). The
+  // six distinct products of each m_i m_iᵀ come from Derotate (outer_), and
+  // the sign of Eq. 6 is linear in t: one sum of the flow serves every pass.
   influence_.resize(reference_.size());
-  for (const int i : inliers) influence_[i] = FitWeight(i, previous);
+  Eigen::Vector3d flow = Eigen::Vector3d::Zero();
+  for (const int i : inliers) {
+    influence_[i] = FitWeight(i, previous);
+    flow += weight_[i] * (derotated_[i] - reference_[i]);
+  }
   const double cap = options_.max_translation_leverage;
   for (int pass = 0;; ++pass) {
-    Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+    double sum[6] = {};
     for (const int i : inliers) {
-      m += influence_[i] * moment_[i] * moment_[i].transpose();
+      const double w = influence_[i];
+      for (int k = 0; k < 6; ++k) sum[k] += w * outer_[k][i];
     }
+    Eigen::Matrix3d m;
+    m << sum[0], sum[1], sum[2], sum[1], sum[3], sum[4], sum[2], sum[4], sum[5];
     if (!(m.trace() > 0.0)) return false;
     // Smallest eigenvector of the symmetric 3×3 M in closed form (Eq. 4–5).
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
     eigen.computeDirect(m);
     const Eigen::Vector3d candidate = eigen.eigenvectors().col(0).normalized();
     // Sign by Eq. 6: the landmarks move towards the homing direction.
-    double sign = 0.0;
-    for (const int i : inliers) {
-      sign += weight_[i] * (derotated_[i] - reference_[i]).dot(candidate);
-    }
-    t = sign < 0.0 ? -candidate : candidate;
+    t = flow.dot(candidate) < 0.0 ? -candidate : candidate;
     if (!bounded || cap >= 1.0 || pass == kInfluencePasses) return true;
     // Leverage h_i = w_i g_iᵀ Λ⁻¹ g_i (g_i: m_i in the tangent plane of t,
     // Λ = Σ w_j g_j g_jᵀ); the h_i sum to 2. M's other two eigenvectors
@@ -253,23 +260,30 @@ bool ZinfEstimator::EstimateTranslation(const std::vector<int>& pool,
   // From here on the fit bounds each match's influence, so that a wrong
   // match the consensus let in cannot carry t off to its own plane.
   CollectNearInliers(best, all_, best_inliers_);
+  bool settled = false;
   for (int k = 0; k < options_.refinement_iterations; ++k) {
     if (best_inliers_.size() < 2) break;
     Eigen::Vector3d refined;
     if (!FitTranslation(best_inliers_, best, refined, /*bounded=*/true)) break;
     best = refined;
     CollectNearInliers(best, all_, inliers_);
-    if (inliers_ == best_inliers_) break;
+    settled = inliers_ == best_inliers_;
+    if (settled) break;
     best_inliers_.swap(inliers_);
   }
-  PruneByDeletedResiduals(best, best_inliers_);
+  // Settled, `best` is the bounded fit of best_inliers_ already; with the
+  // plain M the fit does not depend on the t it starts from, so fitting them
+  // again would give it once more.
+  PruneByDeletedResiduals(best, best_inliers_,
+                          settled && !options_.normalize_epipolar_residuals);
   t = best;
   inliers = best_inliers_;
   return true;
 }
 
 void ZinfEstimator::PruneByDeletedResiduals(Eigen::Vector3d& t,
-                                            std::vector<int>& inliers) const {
+                                            std::vector<int>& inliers,
+                                            bool fitted) const {
   // A wrong match whose l' happens to lie near its epipolar plane with a
   // large parallax has a large m_i: it pulls t onto its own plane and then
   // fits its own pull. Judge each landmark by its residual against the fit
@@ -280,9 +294,11 @@ void ZinfEstimator::PruneByDeletedResiduals(Eigen::Vector3d& t,
   const std::size_t max_removals = inliers.size() / 2;
   for (std::size_t removed = 0; removed <= max_removals; ++removed) {
     if (inliers.size() < 3) return;
-    Eigen::Vector3d refined;
-    if (!FitTranslation(inliers, t, refined, /*bounded=*/true)) return;
-    t = refined;
+    if (removed > 0 || !fitted) {
+      Eigen::Vector3d refined;
+      if (!FitTranslation(inliers, t, refined, /*bounded=*/true)) return;
+      t = refined;
+    }
     const Eigen::Vector3d b1 = t.unitOrthogonal();
     const Eigen::Vector3d b2 = t.cross(b1);
     Eigen::Matrix2d information = Eigen::Matrix2d::Zero();
