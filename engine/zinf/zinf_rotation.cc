@@ -95,16 +95,23 @@ int ZinfEstimator::PreviewRotationInliers(const Eigen::Matrix3d& r) const {
 
 double ZinfEstimator::ScoreRotation(const Eigen::Matrix3d& r,
                                     std::vector<int>& inliers) const {
-  // Branch-free: every index is written, the count advances on inliers.
+  // By blocks: the chords of a block in a loop the compiler vectorises, then
+  // branch-free compaction (every index is written, the count advances on
+  // inliers).
   const int n = static_cast<int>(reference_.size());
   inliers.resize(n);
   int count = 0;
   double cost = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const double d2 = RotationChord2(r, i);
-    inliers[count] = i;
-    count += d2 < rotation_threshold2_ ? 1 : 0;
-    cost += std::min(d2, rotation_threshold2_);
+  double chord2[kCostBlock];
+  for (int begin = 0; begin < n; begin += kCostBlock) {
+    const int size = std::min(n - begin, kCostBlock);
+    for (int k = 0; k < size; ++k) chord2[k] = RotationChord2(r, begin + k);
+    for (int k = 0; k < size; ++k) {
+      const double d2 = chord2[k];
+      inliers[count] = begin + k;
+      count += d2 < rotation_threshold2_ ? 1 : 0;
+      cost += std::min(d2, rotation_threshold2_);
+    }
   }
   inliers.resize(count);
   return cost;
@@ -242,6 +249,7 @@ Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
     best = r;
     best_cost = cost;
     found = true;
+    best_inliers_ = inliers_;
     log_fail_all = log_fail(static_cast<double>(count) / n);
     preview_needed = static_cast<int>(kPreviewPassFraction * count *
                                       static_cast<double>(preview_.size()) / n);
@@ -295,8 +303,8 @@ Eigen::Matrix3d ZinfEstimator::EstimateRotation(int& iterations, bool& found) {
   }
   if (!found) return best;
 
-  // Final refinement on the winner's inliers until they settle.
-  CollectRotationInliers(best, best_inliers_);
+  // Final refinement on the winner's inliers (kept when it won) until they
+  // settle.
   for (int k = 0; k < options_.refinement_iterations; ++k) {
     best = FitRotation(best_inliers_);
     CollectRotationInliers(best, inliers_);
