@@ -1,4 +1,4 @@
-# ltnav_server: the composition root. Beast only in http/*.cc.
+#ltnav_server : the composition root.Beast only in http/*.cc.
 ltnav_library(NAME server
   SRCS
     api/auth.cc
@@ -44,7 +44,9 @@ ltnav_library(NAME server
     runtime/operation.cc
     runtime/operations.cc
     runtime/operations_events.cc
+    runtime/operations_teach.cc
     runtime/robot_loop.cc
+    runtime/robot_loop_telemetry.cc
     runtime/run_trace.cc
     runtime/telemetry_hub.cc
     serve_command.cc

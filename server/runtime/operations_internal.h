@@ -1,10 +1,10 @@
 #pragma once
 
 // Private to server/runtime/operations*.cc: the running operation's working
-// state. The operations
-// are one class in two files: operations.cc (the registry and the requests
-// from the API) and operations_events.cc (what the loop's events do, one
-// handler per kind, on the worker thread).
+// state. The operations are one class in three files: operations.cc (the
+// registry, the worker, repeats and missions), operations_teach.cc (the
+// teach requests and interrupted teaches) and operations_events.cc (what the
+// loop's events do, one handler per kind, on the worker thread).
 
 #include <cstdint>
 #include <string>

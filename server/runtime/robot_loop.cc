@@ -18,42 +18,6 @@ using drivers::VelocityCommand;
 
 // Smoothing of the measured loop rate (exponential, per iteration).
 constexpr double kRateSmoothing = 0.2;
-// The landmark bearings in one telemetry message, at most.
-constexpr size_t kTelemetryBearings = 200;
-
-// An angle for the stream: 1 mrad (0.06°) is finer than a panorama pixel.
-double Mrad(double rad) { return std::round(rad * 1000.0) / 1000.0; }
-
-// The dashboard's Camera view (Fig. 5) from Z∞'s inliers, each
-// list evenly subsampled to kTelemetryBearings: "rotation_landmarks"
-// [[az, el], ...] for the far set, "flow" [[az, el, daz, del], ...] for the
-// near set, from the landmark's bearing to its taught one (body frame).
-void AddUsedLandmarks(const std::vector<engine::UsedLandmark>& used,
-                      nlohmann::json& j) {
-  std::vector<const engine::UsedLandmark*> far;
-  std::vector<const engine::UsedLandmark*> near;
-  for (const engine::UsedLandmark& u : used) (u.far ? far : near).push_back(&u);
-  const auto subsample = [](const std::vector<const engine::UsedLandmark*>& all,
-                            auto&& add) {
-    const size_t kept = std::min(all.size(), kTelemetryBearings);
-    for (size_t i = 0; i < kept; ++i) add(*all[i * all.size() / kept]);
-  };
-  nlohmann::json rotation = nlohmann::json::array();
-  subsample(far, [&](const engine::UsedLandmark& u) {
-    const engine::AzEl a = engine::AzElFromBearing(u.bearing_in_body);
-    rotation.push_back({Mrad(a.azimuth_rad), Mrad(a.elevation_rad)});
-  });
-  nlohmann::json flow = nlohmann::json::array();
-  subsample(near, [&](const engine::UsedLandmark& u) {
-    const engine::AzEl a = engine::AzElFromBearing(u.bearing_in_body);
-    const engine::AzEl b = engine::AzElFromBearing(u.taught_in_body);
-    flow.push_back({Mrad(a.azimuth_rad), Mrad(a.elevation_rad),
-                    Mrad(engine::WrapToPi(b.azimuth_rad - a.azimuth_rad)),
-                    Mrad(b.elevation_rad - a.elevation_rad)});
-  });
-  j["rotation_landmarks"] = std::move(rotation);
-  j["flow"] = std::move(flow);
-}
 
 }  // namespace
 
@@ -160,20 +124,6 @@ LoopStatus RobotLoop::status() const {
 
 void RobotLoop::Emit(int64_t operation_id, loop_event::Payload payload) {
   if (sink_) sink_(LoopEvent{operation_id, std::move(payload)});
-}
-
-void RobotLoop::PublishEvent(const std::string& json) {
-  // With a simulated robot, the simulator's clock of the last frame goes in
-  // after the '{' (the hub adds stamp_unix_ms the same way).
-  if (sim_time_s_ && !json.empty() && json.front() == '{') {
-    const nlohmann::json t = *sim_time_s_;
-    hub_.Publish(std::make_shared<const StreamMessage>(StreamMessage{
-        "events", "{\"sim_time_s\":" + t.dump() + (json.size() > 2 ? "," : "") +
-                      json.substr(1)}));
-    return;
-  }
-  hub_.Publish(
-      std::make_shared<const StreamMessage>(StreamMessage{"events", json}));
 }
 
 namespace {
@@ -514,6 +464,11 @@ void RobotLoop::UpdateNavigationStatus() {
   status_.navigation.reset();
 }
 
+// The loop, one iteration per camera frame (or per frame_timeout without
+// one). The order of the steps is the safety argument: nothing reaches the
+// base before the commands and the deadlines of this iteration are applied,
+// and the e-stop and a fault are checked after the commands and before the
+// motion is chosen.
 void RobotLoop::Run(std::stop_token stop) {
   const double period_s = 1.0 / camera_.rate_hz();
   {
@@ -521,135 +476,188 @@ void RobotLoop::Run(std::stop_token stop) {
     status_.started = wall_.Now();
   }
   while (!stop.stop_requested()) {
-    engine::Result<engine::Observation> frame =
-        camera_.Next(options_.frame_timeout);
-    const engine::Timestamp now = wall_.Now();
-    // A simulated camera (the one that has a truth) stamps its frames with
-    // the simulator's clock.
-    if (truth_ && frame.has_value())
-      sim_time_s_ = engine::ToSeconds(frame->stamp.time_since_epoch());
-    const drivers::BaseHealth base = base_.health();
-    while (std::optional<LoopCommand> command = commands_.TryPop()) {
-      Apply(*command, now);
-    }
-    if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout)
-      teleop_.reset();
-    // An e-stop whose command did not fit the queue still holds.
-    if (estop_latched_ && !estopped_) {
-      On(loop_command::EmergencyStop{}, now);
-    }
-    engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
-    const std::optional<drivers::Odometry> odom =
-        odometry.has_value() ? std::optional<drivers::Odometry>(*odometry)
-                             : std::nullopt;
-
-    // A fault holds the robot: no frame (the camera stalled or failed) or a
-    // base that cannot drive (unplugged, silent, never connected). A repeat
-    // running then pauses, and nothing moves after the fault clears until
-    // the operator resumes it or sends a new teleop command.
-    std::string fault;
-    if (!frame.has_value()) {
-      fault = "camera: " + frame.error().message;
-    } else if (!base.drivable()) {
-      fault = std::string("base: ") + drivers::BaseLinkName(base.link) +
-              (base.last_error.empty() ? "" : ": " + base.last_error);
-    }
-    if (!fault.empty()) {
-      PauseForFault({.estop = false, .fault = fault});
-      if (!base.drivable()) teleop_.reset();
-    }
-
-    // Teach and repeat see every frame; the repeater drives, else teleop.
-    std::optional<VelocityCommand> navigated;
-    if (frame.has_value()) navigated = Navigate(*frame, odom, now);
-    // No frame, no motion: the camera is the loop's heartbeat.
-    const VelocityCommand motion = !frame.has_value() || estopped_
-                                       ? VelocityCommand::Stop()
-                                   : navigated ? *navigated
-                                   : teleop_   ? *teleop_
-                                               : VelocityCommand::Stop();
-    const engine::Status sent =
-        estopped_ ? engine::Status() : base_.Send(motion);
-
-    const LoopMode mode = ModeNow(frame.has_value(), base.drivable());
-    if (mode != last_mode_) {
-      PublishEvent(EventJson(
-          "mode", now,
-          {{"from", LoopModeName(last_mode_)}, {"to", LoopModeName(mode)}}));
-      if (mode == LoopMode::kFault)
-        PublishEvent(EventJson("fault", now, {{"reason", fault}}));
-      last_mode_ = mode;
-    }
-    bearings_.clear();
-    if (frame.has_value() && !frame->landmarks.empty()) {
-      // Evenly subsampled to keep the telemetry message bounded.
-      const size_t count = frame->landmarks.size();
-      const size_t kept = std::min(count, kTelemetryBearings);
-      bearings_.reserve(kept);
-      for (size_t i = 0; i < kept; ++i) {
-        const engine::Bearing& b =
-            frame->landmarks[i * count / kept].bearing_in_body;
-        if (b.squaredNorm() == 0.0) continue;  // no direction (a fake camera)
-        bearings_.push_back({std::atan2(b.y(), b.x()),
-                             std::atan2(b.z(), std::hypot(b.x(), b.y()))});
-      }
-    }
-    {
-      MutexLock lock(mu_);
-      status_.fault = fault;
-      status_.base = base;
-      status_.last_iteration = now;
-      if (frame.has_value()) {
-        ++status_.frames;
-        status_.last_frame = now;
-        status_.landmarks = static_cast<int>(frame->landmarks.size());
-      } else {
-        if (frame.error().code == engine::ErrorCode::kDeadlineExceeded) {
-          ++status_.frame_timeouts;
-        } else {
-          ++status_.camera_errors;
-        }
-        status_.last_error = "camera: " + frame.error().message;
-      }
-      if (!sent) status_.last_error = "base: " + sent.error().message;
-      status_.mode = mode;
-      status_.commanded = estopped_ ? VelocityCommand::Stop() : motion;
-      status_.odometry = odom;
-      if (truth_) status_.truth = truth_();
-      status_.sim_time_s = sim_time_s_;
-      UpdateNavigationStatus();
-      if (last_iteration_ != engine::Timestamp{}) {
-        const double dt = engine::ToSeconds(now - last_iteration_);
-        if (dt > 0.0) {
-          status_.loop_rate_hz =
-              status_.loop_rate_hz == 0.0
-                  ? 1.0 / dt
-                  : (1 - kRateSmoothing) * status_.loop_rate_hz +
-                        kRateSmoothing / dt;
-        }
-        const bool overran = dt > 1.5 * period_s;
-        if (overran) ++status_.overruns;
-        iterations_.emplace_back(now, overran);
-        while (!iterations_.empty() &&
-               now - iterations_.front().first > kOverrunWindow) {
-          iterations_.pop_front();
-        }
-        status_.recent_iterations = iterations_.size();
-        status_.recent_overruns = static_cast<uint64_t>(
-            std::count_if(iterations_.begin(), iterations_.end(),
-                          [](const auto& i) { return i.second; }));
-      }
-    }
-    last_iteration_ = now;
-    PublishTelemetry(now);
-    if (!frame.has_value() &&
-        frame.error().code != engine::ErrorCode::kDeadlineExceeded) {
-      // A failed or ended camera answers at once: wait a frame period rather
-      // than spin (the robot is already held at zero).
-      std::this_thread::sleep_for(std::chrono::duration<double>(period_s));
-    }
+    Tick tick = AwaitFrame();
+    ApplyCommands(tick.now);
+    ExpireTeleop(tick.now);
+    HoldLatchedEStop(tick.now);
+    tick.odometry = ReadOdometry();
+    HoldOnFault(tick);
+    const std::optional<VelocityCommand> navigated = StepEngine(tick);
+    const VelocityCommand motion = ChooseMotion(tick, navigated);
+    const engine::Status sent = SendMotion(motion);
+    Report(tick, motion, sent, period_s);
+    BackOffAfterCameraFailure(tick, period_s);
   }
-  (void)base_.Send(VelocityCommand::Stop());  // the last word is "stop"
+  ShutDown();
+}
+
+// Watchdog: waits for the next frame at most frame_timeout, so the loop
+// runs even when the camera stalls (a missing frame then holds zero, see
+// ChooseMotion). The base's health is read with the frame, before any
+// command of this iteration is applied.
+RobotLoop::Tick RobotLoop::AwaitFrame() {
+  Tick tick{camera_.Next(options_.frame_timeout),
+            wall_.Now(),
+            base_.health(),
+            std::nullopt,
+            {}};
+  // A simulated camera (the one that has a truth) stamps its frames with
+  // the simulator's clock.
+  if (truth_ && tick.frame.has_value())
+    sim_time_s_ = engine::ToSeconds(tick.frame->stamp.time_since_epoch());
+  return tick;
+}
+
+// Every queued command, in the order posted, without waiting for more.
+void RobotLoop::ApplyCommands(engine::Timestamp now) {
+  while (std::optional<LoopCommand> command = commands_.TryPop()) {
+    Apply(*command, now);
+  }
+}
+
+// Command deadline: a teleop command not renewed within teleop_timeout is
+// dropped, so a client that went away stops the robot.
+void RobotLoop::ExpireTeleop(engine::Timestamp now) {
+  if (teleop_ && now - teleop_stamp_ > options_.teleop_timeout) teleop_.reset();
+}
+
+// E-stop: an e-stop whose command did not fit the queue still holds (Post
+// set the latch and stopped the base already).
+void RobotLoop::HoldLatchedEStop(engine::Timestamp now) {
+  if (estop_latched_ && !estopped_) On(loop_command::EmergencyStop{}, now);
+}
+
+// Sensing: the base's wheel odometry, when it reports any.
+std::optional<drivers::Odometry> RobotLoop::ReadOdometry() {
+  engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
+  if (!odometry.has_value()) return std::nullopt;
+  return *odometry;
+}
+
+// Fault: no frame (the camera stalled or failed) or a base that cannot
+// drive (unplugged, silent, never connected) pauses a running repeat and,
+// for the base, drops teleop; nothing moves after the fault clears until
+// the operator resumes or sends a new teleop command. Sets tick.fault
+// (empty without one).
+void RobotLoop::HoldOnFault(Tick& tick) {
+  if (!tick.frame.has_value()) {
+    tick.fault = "camera: " + tick.frame.error().message;
+  } else if (!tick.base.drivable()) {
+    tick.fault =
+        std::string("base: ") + drivers::BaseLinkName(tick.base.link) +
+        (tick.base.last_error.empty() ? "" : ": " + tick.base.last_error);
+  }
+  if (tick.fault.empty()) return;
+  PauseForFault({.estop = false, .fault = tick.fault});
+  if (!tick.base.drivable()) teleop_.reset();
+}
+
+// Engine step: teach and repeat see every frame (none without a frame);
+// the repeater's motion, or nullopt when teleop decides.
+std::optional<VelocityCommand> RobotLoop::StepEngine(const Tick& tick) {
+  if (!tick.frame.has_value()) return std::nullopt;
+  return Navigate(*tick.frame, tick.odometry, tick.now);
+}
+
+// The motion: zero without a frame (the camera is the loop's heartbeat) or
+// under the e-stop; else the repeater's, else the live teleop command,
+// else zero.
+VelocityCommand RobotLoop::ChooseMotion(
+    const Tick& tick, const std::optional<VelocityCommand>& navigated) const {
+  if (!tick.frame.has_value() || estopped_) return VelocityCommand::Stop();
+  if (navigated) return *navigated;
+  return teleop_ ? *teleop_ : VelocityCommand::Stop();
+}
+
+// Motor command: once per iteration, so the base's own deadman never
+// expires while the loop runs. Under the e-stop nothing is sent: the base
+// holds its emergency stop until ReleaseEmergencyStop.
+engine::Status RobotLoop::SendMotion(const VelocityCommand& motion) {
+  return estopped_ ? engine::Status() : base_.Send(motion);
+}
+
+// Mode change events, the status (under mu_) and the telemetry of this
+// iteration; nothing here reaches the base.
+void RobotLoop::Report(const Tick& tick, const VelocityCommand& motion,
+                       const engine::Status& sent, double period_s) {
+  const LoopMode mode = ModeNow(tick.frame.has_value(), tick.base.drivable());
+  if (mode != last_mode_) {
+    PublishEvent(EventJson(
+        "mode", tick.now,
+        {{"from", LoopModeName(last_mode_)}, {"to", LoopModeName(mode)}}));
+    if (mode == LoopMode::kFault)
+      PublishEvent(EventJson("fault", tick.now, {{"reason", tick.fault}}));
+    last_mode_ = mode;
+  }
+  CaptureBearings(tick.frame);
+  {
+    MutexLock lock(mu_);
+    UpdateStatus(tick, mode, motion, sent, period_s);
+  }
+  last_iteration_ = tick.now;
+  PublishTelemetry(tick.now);
+}
+
+void RobotLoop::UpdateStatus(const Tick& tick, LoopMode mode,
+                             const VelocityCommand& motion,
+                             const engine::Status& sent, double period_s) {
+  const engine::Timestamp now = tick.now;
+  status_.fault = tick.fault;
+  status_.base = tick.base;
+  status_.last_iteration = now;
+  if (tick.frame.has_value()) {
+    ++status_.frames;
+    status_.last_frame = now;
+    status_.landmarks = static_cast<int>(tick.frame->landmarks.size());
+  } else {
+    if (tick.frame.error().code == engine::ErrorCode::kDeadlineExceeded) {
+      ++status_.frame_timeouts;
+    } else {
+      ++status_.camera_errors;
+    }
+    status_.last_error = "camera: " + tick.frame.error().message;
+  }
+  if (!sent) status_.last_error = "base: " + sent.error().message;
+  status_.mode = mode;
+  status_.commanded = estopped_ ? VelocityCommand::Stop() : motion;
+  status_.odometry = tick.odometry;
+  if (truth_) status_.truth = truth_();
+  status_.sim_time_s = sim_time_s_;
+  UpdateNavigationStatus();
+  if (last_iteration_ == engine::Timestamp{}) return;
+  const double dt = engine::ToSeconds(now - last_iteration_);
+  if (dt > 0.0) {
+    status_.loop_rate_hz =
+        status_.loop_rate_hz == 0.0
+            ? 1.0 / dt
+            : (1 - kRateSmoothing) * status_.loop_rate_hz + kRateSmoothing / dt;
+  }
+  const bool overran = dt > 1.5 * period_s;
+  if (overran) ++status_.overruns;
+  iterations_.emplace_back(now, overran);
+  while (!iterations_.empty() &&
+         now - iterations_.front().first > kOverrunWindow) {
+    iterations_.pop_front();
+  }
+  status_.recent_iterations = iterations_.size();
+  status_.recent_overruns = static_cast<uint64_t>(
+      std::count_if(iterations_.begin(), iterations_.end(),
+                    [](const auto& i) { return i.second; }));
+}
+
+// A failed or ended camera answers at once: wait a frame period rather than
+// spin (the robot is already held at zero). A timeout has waited already.
+void RobotLoop::BackOffAfterCameraFailure(const Tick& tick, double period_s) {
+  if (tick.frame.has_value() ||
+      tick.frame.error().code == engine::ErrorCode::kDeadlineExceeded)
+    return;
+  std::this_thread::sleep_for(std::chrono::duration<double>(period_s));
+}
+
+// After the last iteration: the last word to the base is "stop"; a repeat
+// ends aborted, a teach fails with its checkpoints kept.
+void RobotLoop::ShutDown() {
+  (void)base_.Send(VelocityCommand::Stop());
   const engine::Timestamp now = wall_.Now();
   if (repeat_) EndRepeat(RepeatOutcome::kAborted, now);
   if (teach_) {
@@ -658,70 +666,6 @@ void RobotLoop::Run(std::stop_token stop) {
     teach_.reset();
     Emit(id, loop_event::TeachFailed{"the server stopped",
                                      /*server_stopped=*/true});
-  }
-}
-
-void RobotLoop::PublishTelemetry(engine::Timestamp now) {
-  const LoopStatus s = status();
-  nlohmann::json j = {{"type", "telemetry"},
-                      {"t_s", engine::ToSeconds(now.time_since_epoch())},
-                      {"mode", LoopModeName(s.mode)},
-                      {"frames", s.frames},
-                      {"landmarks", s.landmarks},
-                      {"loop_rate_hz", s.loop_rate_hz},
-                      {"commanded",
-                       {{"linear_mps", s.commanded.linear_mps},
-                        {"angular_radps", s.commanded.angular_radps}}}};
-  if (s.sim_time_s) j["sim_time_s"] = *s.sim_time_s;
-  if (s.odometry) {
-    j["odometry"] = PoseJson(s.odometry->odom_from_body);
-    j["heading_rad"] = s.odometry->odom_from_body.yaw_rad;
-    j["speed_mps"] = s.odometry->linear_mps;
-  }
-  if (!bearings_.empty()) {
-    nlohmann::json bearings = nlohmann::json::array();
-    for (const engine::AzEl& b : bearings_) {
-      bearings.push_back({Mrad(b.azimuth_rad), Mrad(b.elevation_rad)});
-    }
-    j["bearings"] = std::move(bearings);
-  }
-  if (s.navigation) {
-    const NavigationStatus& n = *s.navigation;
-    AddUsedLandmarks(n.used, j);
-    j["operation_id"] = n.operation_id;
-    j["route_id"] = n.teaching ? nlohmann::json() : nlohmann::json(n.route_id);
-    j["viewframe"] = n.viewframe;
-    j["viewframe_count"] = n.viewframe_count;
-    j["delta_t"] = n.delta_t;
-    j["matches"] = n.matches;
-    j["memory_bytes"] = n.memory_bytes;
-    if (n.repeat) {
-      const engine::RepeatTelemetry& r = *n.repeat;
-      j["homing_azimuth_rad"] = r.homing_azimuth_rad;
-      j["homing_elevation_rad"] = r.homing_elevation_rad;
-      j["k"] = r.k;
-      j["n"] = r.n;
-      j["speed_scale"] = r.speed_scale;
-      j["turn_back_blocked"] = r.turn_back_blocked;
-      j["step"] = r.step;
-      j["search"] =
-          r.mode == engine::RepeatMode::kLost ||
-                  r.mode == engine::RepeatMode::kSearching
-              ? nlohmann::json{{"active", r.searching},
-                               {"phase", r.searching ? "lying_8" : "wait"},
-                               {"loop", r.search_loop}}
-              : nlohmann::json();
-    }
-  }
-  hub_.Publish(std::make_shared<const StreamMessage>(
-      StreamMessage{"telemetry", j.dump()}));
-  if (s.truth) {
-    nlohmann::json truth = {{"type", "truth"},
-                            {"t_s", engine::ToSeconds(now.time_since_epoch())},
-                            {"world_from_body", PoseJson(*s.truth)}};
-    if (s.sim_time_s) truth["sim_time_s"] = *s.sim_time_s;
-    hub_.Publish(std::make_shared<const StreamMessage>(
-        StreamMessage{"truth", truth.dump()}));
   }
 }
 

@@ -184,7 +184,38 @@ class RobotLoop {
   uint64_t queue_refused() const { return commands_.refused(); }
 
  private:
+  // What one iteration saw, filled in step by step (robot_loop.cc).
+  struct Tick {
+    engine::Result<engine::Observation> frame;  // or why there is none
+    engine::Timestamp now;                      // the loop's clock
+    drivers::BaseHealth base;
+    std::optional<drivers::Odometry> odometry;
+    std::string fault;  // empty without one
+  };
+
+  // The loop: one iteration per frame, each step below in this order
+  // (robot_loop.cc says what each guarantees), then ShutDown().
   void Run(std::stop_token stop);
+  Tick AwaitFrame();
+  void ApplyCommands(engine::Timestamp now);
+  void ExpireTeleop(engine::Timestamp now);
+  void HoldLatchedEStop(engine::Timestamp now);
+  std::optional<drivers::Odometry> ReadOdometry();
+  void HoldOnFault(Tick& tick);
+  std::optional<drivers::VelocityCommand> StepEngine(const Tick& tick);
+  drivers::VelocityCommand ChooseMotion(
+      const Tick& tick,
+      const std::optional<drivers::VelocityCommand>& navigated) const;
+  engine::Status SendMotion(const drivers::VelocityCommand& motion);
+  void Report(const Tick& tick, const drivers::VelocityCommand& motion,
+              const engine::Status& sent, double period_s);
+  void UpdateStatus(const Tick& tick, LoopMode mode,
+                    const drivers::VelocityCommand& motion,
+                    const engine::Status& sent, double period_s)
+      LTNAV_REQUIRES(mu_);
+  void BackOffAfterCameraFailure(const Tick& tick, double period_s);
+  void ShutDown();
+
   // One handler per command kind.
   void Apply(const LoopCommand& command, engine::Timestamp now);
   void On(const loop_command::Teleop& c, engine::Timestamp now);
@@ -197,6 +228,8 @@ class RobotLoop {
   void On(const loop_command::PauseRepeat& c, engine::Timestamp now);
   void On(const loop_command::ResumeRepeat& c, engine::Timestamp now);
   void On(const loop_command::StopRepeat& c, engine::Timestamp now);
+  // The stream (robot_loop_telemetry.cc).
+  void CaptureBearings(const engine::Result<engine::Observation>& frame);
   void PublishTelemetry(engine::Timestamp now);
   void PublishEvent(const std::string& json);
   void Emit(int64_t operation_id, loop_event::Payload payload);
