@@ -3,10 +3,13 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
+#include <variant>
 
 #include "server/api/json_body.h"
 #include "server/api/problem.h"
 #include "server/api/request_fields.h"
+#include "server/runtime/run_trace.h"
 
 namespace ltnav::server::api {
 namespace {
@@ -225,6 +228,45 @@ Response PostMission(Operations& ops, const runtime::RobotLoop* loop,
       ops, loop, Action::kStart);
 }
 
+// One visitor from lambdas, one per alternative.
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
+
+// An operation's `result` (proto/schemas/operation.json): null until there
+// is one; a repeat's metrics as its run log stores them.
+json RepeatResultJson(const runtime::RepeatResult& r) {
+  return {{"outcome", runtime::RepeatOutcomeName(r.outcome)},
+          {"route_id", r.route_id},
+          {"run_id", r.run_id ? json(*r.run_id) : json()},
+          {"viewframes_reached", r.viewframes_reached},
+          {"viewframe_count", r.viewframe_count},
+          {"metrics", runtime::RepeatMetricsJson(r.metrics)}};
+}
+
+json ResultJson(const runtime::OperationResult& result) {
+  return std::visit(Overloaded{[](const std::monostate&) { return json(); },
+                               [](const runtime::TeachResult& t) {
+                                 return json{{"route_id", t.route_id},
+                                             {"viewframes", t.viewframes},
+                                             {"landmarks", t.landmarks},
+                                             {"bytes", t.bytes}};
+                               },
+                               [](const runtime::RepeatResult& r) {
+                                 return RepeatResultJson(r);
+                               },
+                               [](const runtime::MissionResult& m) {
+                                 json legs = json::array();
+                                 for (const runtime::RepeatResult& r : m.legs)
+                                   legs.push_back(RepeatResultJson(r));
+                                 return json{{"legs", std::move(legs)}};
+                               }},
+                    result);
+}
+
 }  // namespace
 
 json OperationJson(const Operation& op) {
@@ -236,7 +278,7 @@ json OperationJson(const Operation& op) {
             {"progress", op.progress},
             {"message", op.message},
             {"route_id", op.route_id ? json(*op.route_id) : json()},
-            {"result", op.result},
+            {"result", ResultJson(op.result)},
             {"error", json()}};
   if (op.error) {
     const Response problem = ProblemResponse(*op.error);

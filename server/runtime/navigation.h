@@ -64,6 +64,18 @@ constexpr std::string_view RepeatOutcomeName(RepeatOutcome outcome) {
   return "aborted";
 }
 
+// What a repeat measured, for its run log and the operation's result.
+struct RepeatMetrics {
+  double duration_s = 0.0;  // on the loop's clock
+  int frames = 0;           // repeat frames stepped
+  int switches = 0;         // viewframe switches
+  int lost_frames = 0;      // frames lost or searching
+  double mean_matches = 0.0;
+  int viewframes_reached = 0;
+  int viewframe_count = 0;
+  double distance_m = 0.0;  // by odometry
+};
+
 // What the loop hands the operations worker (LoopEventSink), one payload
 // type per kind: each carries exactly what its kind has.
 namespace loop_event {
@@ -94,8 +106,8 @@ struct RepeatPaused {
 struct RepeatEnded {
   RepeatOutcome outcome = RepeatOutcome::kAborted;
   std::string reason;          // kRefused: why the robot would not start it
-  std::string metrics_json;    // not for kRefused
-  std::vector<uint8_t> trace;  // decimated telemetry, JSON (run_trace.h)
+  RepeatMetrics metrics;       // all zero for kRefused
+  std::vector<uint8_t> trace;  // decimated telemetry, stored form (run_trace.h)
   int viewframes_reached = 0;
   int viewframe_count = 0;
 };

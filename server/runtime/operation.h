@@ -6,13 +6,14 @@
 // logs comes from the Name/Parse pairs below and nowhere else.
 
 #include <cstdint>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <variant>
 #include <vector>
 
 #include "engine/common/result.h"
+#include "server/runtime/navigation.h"
 
 namespace ltnav::server::runtime {
 
@@ -56,6 +57,33 @@ struct OperationLeg {
   std::optional<double> predicted_success;
 };
 
+// What an operation produced; server/api spells it (proto/schemas/
+// operation.json, `result`).
+// A teach that succeeded: the route it saved.
+struct TeachResult {
+  int64_t route_id = 0;
+  int viewframes = 0;
+  int64_t landmarks = 0;
+  int64_t bytes = 0;  // MemoryUsage::total_bytes
+};
+// A repeat that ran (whatever its outcome), or one leg of a mission.
+struct RepeatResult {
+  RepeatOutcome outcome = RepeatOutcome::kAborted;
+  int64_t route_id = 0;
+  std::optional<int64_t> run_id;  // none when its run log was not written
+  int viewframes_reached = 0;
+  int viewframe_count = 0;
+  RepeatMetrics metrics;
+};
+// A mission: its legs' results so far, in order.
+struct MissionResult {
+  std::vector<RepeatResult> legs;
+};
+// std::monostate: nothing yet (a teach until it saved its route, a repeat
+// until it ended, a mission until its first leg ended).
+using OperationResult =
+    std::variant<std::monostate, TeachResult, RepeatResult, MissionResult>;
+
 struct Operation {
   int64_t id = 0;
   OperationKind kind = OperationKind::kTeach;
@@ -65,7 +93,7 @@ struct Operation {
   double progress = 0.0;  // 0..1
   std::string message;
   std::optional<int64_t> route_id;
-  nlohmann::json result;  // null until it succeeded
+  OperationResult result;
   std::optional<engine::Error> error;
   std::vector<OperationLeg> legs;  // mission only
   int leg = -1;                    // mission: the leg running

@@ -3,11 +3,15 @@
 // operations.cc.
 
 #include <algorithm>
+#include <optional>
 #include <string>
+#include <utility>
+#include <variant>
 
 #include "server/log.h"
 #include "server/runtime/operations.h"
 #include "server/runtime/operations_internal.h"
+#include "server/runtime/run_trace.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -65,10 +69,10 @@ void Operations::On(int64_t id, const loop_event::TeachFinished& e) {
   }
   const engine::MemoryUsage memory = e.map->Memory();
   op->route_id = *saved;
-  op->result = {{"route_id", *saved},
-                {"viewframes", e.map->viewframe_count()},
-                {"landmarks", memory.landmark_count},
-                {"bytes", memory.total_bytes()}};
+  op->result = TeachResult{.route_id = *saved,
+                           .viewframes = e.map->viewframe_count(),
+                           .landmarks = memory.landmark_count,
+                           .bytes = memory.total_bytes()};
   op->message = "saved route " + std::to_string(*saved);
   Finish(*op, OperationState::kSucceeded);
   LTNAV_LOG(kInfo, "ops") << "teach " << op->id << " saved route " << *saved
@@ -161,7 +165,7 @@ Result<int64_t> Operations::LogRun(const loop_event::RepeatEnded& e,
                                    db::RunLog run) {
   run.ended_unix_ms = std::max(run.started_unix_ms, now_unix_ms_());
   run.outcome = RepeatOutcomeName(e.outcome);
-  run.metrics_json = e.metrics_json;
+  run.metrics_json = RepeatMetricsJson(e.metrics).dump();
   run.trace = e.trace;
   // The row written at the start is ended; without one (it could not be
   // written) the whole run is logged now.
@@ -178,20 +182,20 @@ Result<int64_t> Operations::LogRun(const loop_event::RepeatEnded& e,
 bool Operations::EndLeg(const loop_event::RepeatEnded& e, Operation& op,
                         int64_t route_id, const Result<int64_t>& run_id) {
   const std::string outcome(RepeatOutcomeName(e.outcome));
-  nlohmann::json leg_result = {
-      {"outcome", outcome},
-      {"route_id", route_id},
-      {"run_id", run_id ? nlohmann::json(*run_id) : nlohmann::json()},
-      {"viewframes_reached", e.viewframes_reached},
-      {"viewframe_count", e.viewframe_count},
-      {"metrics", nlohmann::json::parse(e.metrics_json, nullptr, false)}};
+  RepeatResult leg_result{
+      .outcome = e.outcome,
+      .route_id = route_id,
+      .run_id = run_id ? std::optional<int64_t>(*run_id) : std::nullopt,
+      .viewframes_reached = e.viewframes_reached,
+      .viewframe_count = e.viewframe_count,
+      .metrics = e.metrics};
   const bool reached = e.outcome == RepeatOutcome::kReached;
   const OperationState end_state = reached ? OperationState::kSucceeded
                                    : active_->stop_requested
                                        ? OperationState::kCancelled
                                        : OperationState::kFailed;
   if (op.kind != OperationKind::kMission) {
-    op.result = leg_result;
+    op.result = std::move(leg_result);
     op.message = "repeat " + outcome;
     if (end_state == OperationState::kFailed) {
       op.error = engine::FailedPrecondition(
@@ -204,8 +208,9 @@ bool Operations::EndLeg(const loop_event::RepeatEnded& e, Operation& op,
   }
   OperationLeg& leg = op.legs[active_->legs_done];
   leg.state = end_state;
-  if (!op.result.is_object()) op.result = {{"legs", nlohmann::json::array()}};
-  op.result["legs"].push_back(leg_result);
+  if (!std::holds_alternative<MissionResult>(op.result))
+    op.result = MissionResult{};
+  std::get<MissionResult>(op.result).legs.push_back(std::move(leg_result));
   PublishEvent("mission_progress", {{"operation_id", op.id},
                                     {"leg", active_->legs_done},
                                     {"legs", op.legs.size()},

@@ -70,7 +70,7 @@ struct RobotLoop::Repeat {
   int64_t matches_sum = 0;
   double distance_m = 0.0;  // by odometry
   std::optional<drivers::PlanarPose> last_odom;
-  nlohmann::json trace = nlohmann::json::array();
+  std::vector<TraceSample> trace;
 };
 
 RobotLoop::RobotLoop(drivers::CameraSource& camera, drivers::RobotBase& base,
@@ -273,18 +273,17 @@ void RobotLoop::EndRepeat(RepeatOutcome outcome, engine::Timestamp now) {
   e.outcome = outcome;
   e.viewframes_reached = r.last ? r.last->step : 0;
   e.viewframe_count = r.request->map->viewframe_count();
-  const nlohmann::json metrics = {
-      {"duration_s", engine::ToSeconds(now - r.started)},
-      {"frames", r.frames},
-      {"switches", r.switches},
-      {"lost_frames", r.lost_frames},
-      {"mean_matches",
-       r.frames > 0 ? static_cast<double>(r.matches_sum) / r.frames : 0.0},
-      {"viewframes_reached", e.viewframes_reached},
-      {"viewframe_count", e.viewframe_count},
-      {"distance_m", r.distance_m}};
-  e.metrics_json = metrics.dump();
-  const std::string trace = EncodeTrace(std::move(r.trace));
+  e.metrics = {
+      .duration_s = engine::ToSeconds(now - r.started),
+      .frames = r.frames,
+      .switches = r.switches,
+      .lost_frames = r.lost_frames,
+      .mean_matches =
+          r.frames > 0 ? static_cast<double>(r.matches_sum) / r.frames : 0.0,
+      .viewframes_reached = e.viewframes_reached,
+      .viewframe_count = e.viewframe_count,
+      .distance_m = r.distance_m};
+  const std::string trace = EncodeTrace(r.trace);
   e.trace.assign(trace.begin(), trace.end());
   repeat_.reset();
   if (outcome == RepeatOutcome::kReached) {
@@ -397,11 +396,14 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   r.searching = t.searching;
   if (r.frames % std::max(1, options_.trace_every) == 1 &&
       r.trace.size() < options_.trace_limit) {
-    r.trace.push_back(TraceRow({.t_s = engine::ToSeconds(now - r.started),
-                                .sim_time_s = sim_time_s_,
-                                .odometry = r.last_odom,
-                                .truth = truth_ ? truth_() : std::nullopt},
-                               t));
+    TraceSample sample{{.t_s = engine::ToSeconds(now - r.started),
+                        .sim_time_s = sim_time_s_,
+                        .odometry = r.last_odom,
+                        .truth = truth_ ? truth_() : std::nullopt},
+                       t};
+    // Not stored: free the copy (up to trace_limit rows stay in memory).
+    std::vector<engine::UsedLandmark>().swap(sample.telemetry.used);
+    r.trace.push_back(std::move(sample));
   }
   if (t.mode == engine::RepeatMode::kGoalReached) {
     EndRepeat(RepeatOutcome::kReached, now);

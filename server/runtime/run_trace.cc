@@ -60,6 +60,9 @@ const std::vector<std::string>& TraceColumns() {
   return columns;
 }
 
+namespace {
+
+// One stored row, in TraceColumns() order.
 json TraceRow(const TraceFrame& f, const engine::RepeatTelemetry& t) {
   const auto pose = [](const std::optional<drivers::PlanarPose>& p,
                        double drivers::PlanarPose::*m) {
@@ -89,7 +92,23 @@ json TraceRow(const TraceFrame& f, const engine::RepeatTelemetry& t) {
        pose(f.truth, &drivers::PlanarPose::yaw_rad)});
 }
 
-std::string EncodeTrace(json rows) {
+}  // namespace
+
+json RepeatMetricsJson(const RepeatMetrics& m) {
+  return {{"duration_s", m.duration_s},
+          {"frames", m.frames},
+          {"switches", m.switches},
+          {"lost_frames", m.lost_frames},
+          {"mean_matches", m.mean_matches},
+          {"viewframes_reached", m.viewframes_reached},
+          {"viewframe_count", m.viewframe_count},
+          {"distance_m", m.distance_m}};
+}
+
+std::string EncodeTrace(std::span<const TraceSample> samples) {
+  json rows = json::array();
+  for (const TraceSample& s : samples)
+    rows.push_back(TraceRow(s.frame, s.telemetry));
   return json{{"format", kTraceFormat},
               {"columns", TraceColumns()},
               {"rows", std::move(rows)}}

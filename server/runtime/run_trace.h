@@ -1,5 +1,8 @@
 #pragma once
 
+// What a repeat leaves in its run log, in the stored (JSON) form the API
+// also serves: its metrics and its trace.
+//
 // A repeat's trace, as its run log stores it and the API serves it: one row
 // every RobotLoop::Options::trace_every frames of the repeat. Stored as
 // JSON text, {"format": 2, "columns": [...], "rows": [[...], ...]}, a value
@@ -18,8 +21,13 @@
 #include "drivers/base.h"
 #include "engine/common/result.h"
 #include "engine/teach_repeat/repeater.h"
+#include "server/runtime/navigation.h"
 
 namespace ltnav::server::runtime {
+
+// The run log's metrics object (db::RunLog::metrics_json, and `metrics` of
+// a repeat's result in the API): one key per RepeatMetrics field, same name.
+nlohmann::json RepeatMetricsJson(const RepeatMetrics& metrics);
 
 inline constexpr int kTraceFormat = 2;
 
@@ -39,11 +47,15 @@ struct TraceFrame {
   std::optional<drivers::PlanarPose> odometry;
   std::optional<drivers::PlanarPose> truth;
 };
-nlohmann::json TraceRow(const TraceFrame& frame,
-                        const engine::RepeatTelemetry& t);
+// One row: the frame and the repeater's telemetry of that frame (its
+// `used` landmarks are not stored; leave it empty).
+struct TraceSample {
+  TraceFrame frame;
+  engine::RepeatTelemetry telemetry;
+};
 
-// The stored text of `rows` (an array of TraceRow results).
-std::string EncodeTrace(nlohmann::json rows);
+// The stored text of `samples`, one row each.
+std::string EncodeTrace(std::span<const TraceSample> samples);
 
 // A stored trace as TraceColumns() rows (columns a trace of the older
 // format lacks are null). No bytes: no rows. kFailedPrecondition naming the

@@ -65,7 +65,7 @@ class DataApiTest : public LibraryServeTest {
 
     // A run in this build's format: a drive along +x from odometry (5, 5)
     // facing +y, so the plot has to rotate it onto the route.
-    json rows = json::array();
+    std::vector<server::runtime::TraceSample> rows;
     for (int i = 0; i < 10; ++i) {
       engine::RepeatTelemetry t;
       t.viewframe = i / 2;
@@ -78,12 +78,12 @@ class DataApiTest : public LibraryServeTest {
       t.homing_azimuth_rad = 0.25;
       t.command.linear_mps = 0.3;
       t.command.angular_radps = -0.1;
-      rows.push_back(server::runtime::TraceRow(
-          {.t_s = 0.2 * i,
-           .sim_time_s = 100.0 + 0.2 * i,
-           .odometry = drivers::PlanarPose{5.0, 5.0 + 0.25 * i, 1.5707963},
-           .truth = drivers::PlanarPose{0.25 * i, 0.0, 0.0}},
-          t));
+      rows.push_back(
+          {{.t_s = 0.2 * i,
+            .sim_time_s = 100.0 + 0.2 * i,
+            .odometry = drivers::PlanarPose{5.0, 5.0 + 0.25 * i, 1.5707963},
+            .truth = drivers::PlanarPose{0.25 * i, 0.0, 0.0}},
+           t});
     }
     run_new_ =
         library

@@ -15,7 +15,9 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
+#include <variant>
 
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/simulator.h"
@@ -49,6 +51,12 @@ int64_t NowUnixMs() {
 }
 
 using test::SimTimeClock;
+
+// The outcome a repeat's result names; "" while there is none.
+std::string OutcomeOf(const Operation& op) {
+  const auto* result = std::get_if<RepeatResult>(&op.result);
+  return result ? std::string(RepeatOutcomeName(result->outcome)) : "";
+}
 
 // The simulated camera with a hook that runs before each frame on the loop
 // thread: the scripted operator.
@@ -335,8 +343,8 @@ TEST_F(OperationsTest, RepeatInReverseReachesTheStartAndLogsTheRun) {
   const Operation ended = WaitEnded(op->id);
 
   EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
-  EXPECT_EQ(ended.result["outcome"], "reached");
-  EXPECT_LT(Distance(Truth(), start), 0.3) << ended.result.dump();
+  EXPECT_EQ(OutcomeOf(ended), "reached");
+  EXPECT_LT(Distance(Truth(), start), 0.3) << ended.message;
   auto runs = library_->Run(
       [&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); });
   ASSERT_TRUE(runs.has_value());
@@ -462,7 +470,7 @@ TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
 
   ASSERT_TRUE(stopped.has_value());
   EXPECT_EQ(stopped->state, OperationState::kCancelled);
-  EXPECT_EQ(stopped->result["outcome"], "aborted");
+  EXPECT_EQ(OutcomeOf(*stopped), "aborted");
   EXPECT_EQ(library_
                 ->Run([&](db::RouteLibrary& lib) {
                   return lib.ListRunLogs(route_id);
