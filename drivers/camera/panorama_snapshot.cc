@@ -1,19 +1,20 @@
 #include "drivers/camera/panorama_snapshot.h"
 
-#include <mutex>
 #include <opencv2/core.hpp>
 #include <utility>
 
 #include "drivers/camera/jpeg.h"
 #include "drivers/render/sim_renderer.h"
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::drivers {
 
 struct PanoramaSnapshot::Impl {
   explicit Impl(SimRenderer r) : renderer(std::move(r)) {}
-  std::mutex mutex;
-  SimRenderer renderer;
-  cv::Mat full;
+  // One render at a time: the renderer and its output image are reused.
+  Mutex mutex;
+  SimRenderer renderer LTNAV_GUARDED_BY(mutex);
+  cv::Mat full LTNAV_GUARDED_BY(mutex);
 };
 
 PanoramaSnapshot::PanoramaSnapshot(std::unique_ptr<Impl> impl)
@@ -31,12 +32,15 @@ engine::Result<std::unique_ptr<PanoramaSnapshot>> PanoramaSnapshot::Create(
 
 engine::Result<EncodedImage> PanoramaSnapshot::RenderJpeg(
     const PlanarPose& world_from_body, double t_s) const {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  const engine::Panorama& panorama = impl_->renderer.panorama();
-  impl_->renderer.RenderPanorama(world_from_body, t_s, impl_->full);
+  // Through a reference to the Impl, so the analysis sees the panorama is
+  // guarded by the mutex held.
+  Impl& impl = *impl_;
+  MutexLock lock(impl.mutex);
+  const engine::Panorama& panorama = impl.renderer.panorama();
+  impl.renderer.RenderPanorama(world_from_body, t_s, impl.full);
   const cv::Mat core =
-      impl_->full(cv::Rect(panorama.options().overlap_px, 0,
-                           panorama.core_width_px(), panorama.height_px()));
+      impl.full(cv::Rect(panorama.options().overlap_px, 0,
+                         panorama.core_width_px(), panorama.height_px()));
   return EncodeJpeg(core, "panorama snapshot");
 }
 

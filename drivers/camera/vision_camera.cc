@@ -1,12 +1,12 @@
 #include "drivers/camera/vision_camera.h"
 
-#include <mutex>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <utility>
 
 #include "drivers/camera/image_source.h"
 #include "drivers/camera/jpeg.h"
+#include "engine/common/thread_annotations.h"
 #include "engine/vision/front_end.h"
 #include "engine/vision/ring_calibration.h"
 #include "engine/vision/ring_estimator.h"
@@ -53,7 +53,7 @@ class VisionCamera final : public VisionCameraSource {
   Result<EncodedImage> LatestPanoramaJpeg() const override {
     cv::Mat core;
     {
-      std::lock_guard<std::mutex> lock(latest_mutex_);
+      MutexLock lock(latest_mutex_);
       if (latest_.empty()) return engine::Unavailable("no camera frame yet");
       core = latest_.clone();
     }
@@ -68,8 +68,8 @@ class VisionCamera final : public VisionCameraSource {
   // The last panorama core: written into spare_ off the lock, then swapped
   // in (a reader only ever copies latest_, under the lock).
   cv::Mat spare_;
-  mutable std::mutex latest_mutex_;
-  cv::Mat latest_;
+  mutable Mutex latest_mutex_;
+  cv::Mat latest_ LTNAV_GUARDED_BY(latest_mutex_);
 
   // The core of the front-end's last unwarped panorama, without the seam
   // overlap (as PanoramaSnapshot crops the simulator's).
@@ -80,7 +80,7 @@ class VisionCamera final : public VisionCameraSource {
                                     panorama.core_width_px(),
                                     panorama.height_px()))
         .copyTo(spare_);
-    std::lock_guard<std::mutex> lock(latest_mutex_);
+    MutexLock lock(latest_mutex_);
     cv::swap(latest_, spare_);
   }
 };

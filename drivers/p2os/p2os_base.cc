@@ -10,12 +10,12 @@
 #include <cmath>
 #include <deque>
 #include <functional>
-#include <mutex>
 #include <thread>
 
 #include "drivers/command_deadman.h"
 #include "drivers/p2os/packet.h"
 #include "engine/common/angles.h"
+#include "engine/common/thread_annotations.h"
 #include "engine/common/validate.h"
 
 namespace ltnav::drivers::p2os {
@@ -114,8 +114,10 @@ struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
   void Lost(const std::string& reason);
   void ScheduleReconnect();
   void Shutdown();
-  void UpdateStatus(const auto& fn) {
-    std::lock_guard<std::mutex> lock(mu);
+  // `fn` runs with mu held; one that touches another guarded member says
+  // so: [&](P2osStatus& s) LTNAV_REQUIRES(mu) { ... }.
+  void UpdateStatus(const auto& fn) LTNAV_EXCLUDES(mu) {
+    MutexLock lock(mu);
     fn(status);
   }
 
@@ -128,11 +130,11 @@ struct P2osBase::Impl : std::enable_shared_from_this<P2osBase::Impl> {
   net::steady_timer drain;
   std::thread thread;
 
-  mutable std::mutex mu;
-  P2osStatus status;                                // guarded by mu
-  CommandDeadman deadman{options.command_timeout};  // guarded by mu
-  bool estop_pending = false;                       // guarded by mu
-  bool started = false;
+  mutable Mutex mu;
+  P2osStatus status LTNAV_GUARDED_BY(mu);
+  CommandDeadman deadman LTNAV_GUARDED_BY(mu){options.command_timeout};
+  bool estop_pending LTNAV_GUARDED_BY(mu) = false;
+  bool started LTNAV_GUARDED_BY(mu) = false;
 
   // io thread only.
   PacketReader reader;
@@ -217,7 +219,7 @@ void P2osBase::Impl::SendSync() {
 void P2osBase::Impl::HandlePacket(const Bytes& p) {
   P2osState state;
   {
-    std::lock_guard<std::mutex> lock(mu);
+    MutexLock lock(mu);
     state = status.state;
   }
   if (state == P2osState::kSyncing) {
@@ -242,7 +244,7 @@ void P2osBase::Impl::HandlePacket(const Bytes& p) {
       last_command = SteadyTime{};
       sent_vel_mmps = sent_rvel_degps = INT_MIN;
       backoff = options.reconnect_min;
-      UpdateStatus([&](P2osStatus& s) {
+      UpdateStatus([&](P2osStatus& s) LTNAV_REQUIRES(mu) {
         // A new link starts at rest: nothing requested before it resumes.
         deadman.Clear();
         s.state = P2osState::kConnected;
@@ -296,7 +298,7 @@ void P2osBase::Impl::Tick() {
   double linear = 0.0, angular = 0.0;
   bool send_estop = false;
   {
-    std::lock_guard<std::mutex> lock(mu);
+    MutexLock lock(mu);
     state = status.state;
     send_estop = estop_pending;
     estop_pending = false;
@@ -335,7 +337,7 @@ void P2osBase::Impl::Tick() {
         // on the wire now, and the request is dropped (it does not resume
         // when the SIPs do).
         linear = angular = 0.0;
-        UpdateStatus([&](P2osStatus& st) {
+        UpdateStatus([&](P2osStatus& st) LTNAV_REQUIRES(mu) {
           if (!st.unresponsive) {
             st.unresponsive = true;
             st.last_error =
@@ -430,7 +432,7 @@ void P2osBase::Impl::Lost(const std::string& reason) {
   port.close(ignored);
   writes.clear();
   writing = false;
-  UpdateStatus([&](P2osStatus& s) {
+  UpdateStatus([&](P2osStatus& s) LTNAV_REQUIRES(mu) {
     deadman.Clear();  // nothing requested before the loss resumes after it
     s.state = P2osState::kDisconnected;
     s.unresponsive = false;
@@ -456,7 +458,7 @@ void P2osBase::Impl::Shutdown() {
   retry.cancel();
   P2osState state;
   {
-    std::lock_guard<std::mutex> lock(mu);
+    MutexLock lock(mu);
     state = status.state;
   }
   if (state == P2osState::kConnected) {
@@ -483,7 +485,7 @@ P2osBase::~P2osBase() { Stop(); }
 
 void P2osBase::Start() {
   {
-    std::lock_guard<std::mutex> lock(impl_->mu);
+    MutexLock lock(impl_->mu);
     if (impl_->started) return;
     impl_->started = true;
   }
@@ -504,13 +506,13 @@ void P2osBase::Stop() {
 }
 
 void P2osBase::SetVelocity(double linear_mps, double angular_radps) {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   impl_->deadman.Request(linear_mps, angular_radps, Now());
 }
 
 void P2osBase::EmergencyStop() {
   {
-    std::lock_guard<std::mutex> lock(impl_->mu);
+    MutexLock lock(impl_->mu);
     impl_->deadman.Latch();
     impl_->estop_pending = true;
     impl_->status.estopped = true;
@@ -520,7 +522,7 @@ void P2osBase::EmergencyStop() {
 }
 
 void P2osBase::ReleaseEmergencyStop() {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   impl_->deadman.Release();
   impl_->status.estopped = false;
 }
@@ -532,7 +534,7 @@ engine::Status P2osBase::Send(const VelocityCommand& command) {
                                    "/velocity");
   }
   {
-    std::lock_guard<std::mutex> lock(impl_->mu);
+    MutexLock lock(impl_->mu);
     if (impl_->deadman.latched()) {
       return engine::FailedPrecondition("emergency stop is latched");
     }
@@ -550,8 +552,11 @@ engine::Status P2osBase::Send(const VelocityCommand& command) {
 }
 
 engine::Result<Odometry> P2osBase::ReadOdometry() {
-  std::lock_guard<std::mutex> lock(impl_->mu);
-  const P2osStatus& s = impl_->status;
+  // Through a reference to the Impl, so the analysis sees that `s` is
+  // guarded by the mutex held.
+  const Impl& impl = *impl_;
+  MutexLock lock(impl.mu);
+  const P2osStatus& s = impl.status;
   if (s.state != P2osState::kConnected || s.sips == 0) {
     return engine::Unavailable(std::string("no odometry: robot base is ") +
                                P2osStateName(s.state));
@@ -565,8 +570,11 @@ engine::Result<Odometry> P2osBase::ReadOdometry() {
 }
 
 BaseHealth P2osBase::health() const {
-  std::lock_guard<std::mutex> lock(impl_->mu);
-  const P2osStatus& s = impl_->status;
+  // Through a reference to the Impl, so the analysis sees that `s` is
+  // guarded by the mutex held.
+  const Impl& impl = *impl_;
+  MutexLock lock(impl.mu);
+  const P2osStatus& s = impl.status;
   BaseHealth h;
   h.state = P2osStateName(s.state);
   h.connects = s.connects;
@@ -584,7 +592,7 @@ BaseHealth P2osBase::health() const {
 }
 
 P2osStatus P2osBase::status() const {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   return impl_->status;
 }
 

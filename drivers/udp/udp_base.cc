@@ -8,11 +8,11 @@
 #include <boost/asio/steady_timer.hpp>
 #include <cmath>
 #include <cstdio>
-#include <mutex>
 #include <sstream>
 #include <thread>
 
 #include "drivers/command_deadman.h"
+#include "engine/common/thread_annotations.h"
 #include "engine/common/validate.h"
 
 namespace ltnav::drivers::udp {
@@ -94,16 +94,16 @@ struct UdpBase::Impl : std::enable_shared_from_this<UdpBase::Impl> {
   SteadyTime last_odometry{};  // io thread only
   bool stopping = false;       // io thread only
 
-  mutable std::mutex mu;
-  UdpBaseStatus status;                             // guarded by mu
-  CommandDeadman deadman{options.command_timeout};  // guarded by mu
+  mutable Mutex mu;
+  UdpBaseStatus status LTNAV_GUARDED_BY(mu);
+  CommandDeadman deadman LTNAV_GUARDED_BY(mu){options.command_timeout};
 };
 
 void UdpBase::Impl::SendCommand(double linear, double angular) {
   const std::string line = FormatCmdVel(++seq, linear, angular);
   boost::system::error_code ec;
   socket.send_to(net::buffer(line), robot, 0, ec);
-  std::lock_guard<std::mutex> lock(mu);
+  MutexLock lock(mu);
   if (ec) {
     status.last_error = "send: " + ec.message();
     return;
@@ -118,7 +118,7 @@ void UdpBase::Impl::Tick() {
   double linear = 0.0, angular = 0.0;
   const SteadyTime now = Now();
   {
-    std::lock_guard<std::mutex> lock(mu);
+    MutexLock lock(mu);
     const CommandDeadman::Command c = deadman.Current(now);
     linear =
         std::clamp(c.linear_mps, -options.max_speed_mps, options.max_speed_mps);
@@ -147,7 +147,7 @@ void UdpBase::Impl::Receive() {
         if (!ec) {
           const std::optional<UdpOdometry> odom =
               ParseOdom(std::string(self->rx.data(), n));
-          std::lock_guard<std::mutex> lock(self->mu);
+          MutexLock lock(self->mu);
           if (odom && self->sender.address() == self->robot.address()) {
             self->status.odometry = odom;
             ++self->status.odometry_datagrams;
@@ -199,13 +199,13 @@ void UdpBase::Stop() {
 }
 
 void UdpBase::SetVelocity(double linear_mps, double angular_radps) {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   impl_->deadman.Request(linear_mps, angular_radps, Now());
 }
 
 void UdpBase::EmergencyStop() {
   {
-    std::lock_guard<std::mutex> lock(impl_->mu);
+    MutexLock lock(impl_->mu);
     impl_->deadman.Latch();
     impl_->status.estopped = true;
   }
@@ -215,7 +215,7 @@ void UdpBase::EmergencyStop() {
 }
 
 void UdpBase::ReleaseEmergencyStop() {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   impl_->deadman.Release();
   impl_->status.estopped = false;
 }
@@ -227,7 +227,7 @@ engine::Status UdpBase::Send(const VelocityCommand& command) {
                                    "/velocity");
   }
   {
-    std::lock_guard<std::mutex> lock(impl_->mu);
+    MutexLock lock(impl_->mu);
     if (impl_->deadman.latched()) {
       return engine::FailedPrecondition("emergency stop is latched");
     }
@@ -237,7 +237,7 @@ engine::Status UdpBase::Send(const VelocityCommand& command) {
 }
 
 engine::Result<Odometry> UdpBase::ReadOdometry() {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   if (!impl_->status.odometry) {
     return engine::Unavailable("no odometry from the robot at " +
                                impl_->options.host);
@@ -252,8 +252,11 @@ engine::Result<Odometry> UdpBase::ReadOdometry() {
 }
 
 BaseHealth UdpBase::health() const {
-  std::lock_guard<std::mutex> lock(impl_->mu);
-  const UdpBaseStatus& s = impl_->status;
+  // Through a reference to the Impl, so the analysis sees that `s` is
+  // guarded by the mutex held.
+  const Impl& impl = *impl_;
+  MutexLock lock(impl.mu);
+  const UdpBaseStatus& s = impl.status;
   BaseHealth h;
   h.connects = s.odometry_datagrams > 0 ? 1 : 0;
   h.last_error = s.last_error;
@@ -267,13 +270,13 @@ BaseHealth UdpBase::health() const {
     h.link = BaseHealth::Link::kNeverConnected;
     h.state = "waiting for odometry";
     if (h.last_error.empty())
-      h.last_error = "no ODOM from " + impl_->options.host + " yet";
+      h.last_error = "no ODOM from " + impl.options.host + " yet";
   }
   return h;
 }
 
 UdpBaseStatus UdpBase::status() const {
-  std::lock_guard<std::mutex> lock(impl_->mu);
+  MutexLock lock(impl_->mu);
   return impl_->status;
 }
 

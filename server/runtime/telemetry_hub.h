@@ -9,9 +9,10 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
+
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::server::runtime {
 
@@ -49,9 +50,10 @@ class TelemetryHub {
 
  private:
   std::function<int64_t()> now_unix_ms_;
-  mutable std::mutex mu_;
-  std::vector<std::weak_ptr<TelemetrySubscriber>> subscribers_;  // guarded
-  uint64_t published_ = 0;                                       // guarded
+  mutable Mutex mu_;
+  std::vector<std::weak_ptr<TelemetrySubscriber>> subscribers_
+      LTNAV_GUARDED_BY(mu_);
+  uint64_t published_ LTNAV_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace ltnav::server::runtime
