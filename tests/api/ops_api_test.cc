@@ -16,7 +16,9 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
@@ -288,6 +290,32 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
   const json runs = GetJson("/api/v1/routes/" + std::to_string(ab) + "/runs");
   ASSERT_EQ(runs["runs"].size(), 2u) << runs.dump();
   for (const json& run : runs["runs"]) EXPECT_EQ(run["outcome"], "reached");
+  // A repeat's result has its fields (proto/schemas/operation.json) and the
+  // metrics its run log holds, key for key.
+  const auto keys = [](const json& object) {
+    std::vector<std::string> names;
+    for (const auto& [name, value] : object.items()) names.push_back(name);
+    return names;
+  };
+  for (const json* repeat : {&back, &there}) {
+    const json& result = (*repeat)["result"];
+    EXPECT_THAT(keys(result), ::testing::ElementsAre(
+                                  "metrics", "outcome", "route_id", "run_id",
+                                  "viewframe_count", "viewframes_reached"))
+        << result.dump();
+    EXPECT_THAT(
+        keys(result["metrics"]),
+        ::testing::ElementsAre("distance_m", "duration_s", "frames",
+                               "lost_frames", "mean_matches", "switches",
+                               "viewframe_count", "viewframes_reached"));
+    EXPECT_EQ(result["route_id"], ab);
+    const json* logged = nullptr;
+    for (const json& run : runs["runs"]) {
+      if (run["id"] == result["run_id"]) logged = &run;
+    }
+    ASSERT_NE(logged, nullptr) << result.dump();
+    EXPECT_EQ(result["metrics"], (*logged)["metrics"]);
+  }
 
   // Teach bench → door, then a mission door → dock over both routes.
   const int64_t bc = Teach("bench-door", b, c, 1.5);
