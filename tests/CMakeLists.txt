@@ -88,6 +88,7 @@ ltnav_test(NAME server_test LABELS unit server
   SRCS
     server/auth_test.cc
     server/check_stop_test.cc
+    server/child_process_test.cc
     server/camera_handlers_test.cc
     server/bench_zinf_test.cc
     server/foxglove_protocol_test.cc

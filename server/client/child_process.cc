@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,8 +17,16 @@ namespace ltnav::server::client {
 ChildProcess::ChildProcess(const std::string& program,
                            const std::vector<std::string>& args,
                            const std::string& stderr_path) {
+  // Everything the child needs is made before fork(): between fork and
+  // exec a child of a multi-threaded program must not allocate.
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(program.c_str()));
+  for (const std::string& a : args)
+    argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
   int pipe_fds[2];
   if (pipe2(pipe_fds, O_CLOEXEC) != 0) return;
+  const pid_t parent = getpid();
   pid_ = fork();
   if (pid_ < 0) {
     close(pipe_fds[0]);
@@ -25,16 +34,17 @@ ChildProcess::ChildProcess(const std::string& program,
     return;
   }
   if (pid_ == 0) {
+    // Killed with its parent, however that ends (a crash, a SIGKILL from a
+    // test runner's timeout), so no server outlives the program that
+    // started it; the setting survives execv. The check after it catches a
+    // parent that ended before the setting took.
+    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) {
+      _exit(127);
+    }
     dup2(pipe_fds[1], STDOUT_FILENO);
     const int err =
         open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (err >= 0) dup2(err, STDERR_FILENO);
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(program.c_str()));
-    for (const std::string& a : args) {
-      argv.push_back(const_cast<char*>(a.c_str()));
-    }
-    argv.push_back(nullptr);
     execv(program.c_str(), argv.data());
     _exit(127);
   }

@@ -14,8 +14,11 @@ namespace ltnav::server::client {
 
 // Runs `program` with `args` (argv[0] is `program`), its stdout on a pipe
 // and its stderr to the file `stderr_path`. The destructor kills (SIGKILL)
-// and reaps it if it still runs. When the pipe or the fork fails, pid() is
-// -1 and ReadLine() and Wait() give nullopt.
+// and reaps it if it still runs, and the child gets SIGKILL when its parent
+// dies without running the destructor (PR_SET_PDEATHSIG: a crash, an abort,
+// a SIGKILL). Linux ties that to the thread that forked: construct it on a
+// thread that lives as long as the child should. When the pipe or the fork
+// fails, pid() is -1 and ReadLine() and Wait() give nullopt.
 class ChildProcess {
  public:
   ChildProcess(const std::string& program, const std::vector<std::string>& args,

@@ -193,9 +193,12 @@ class CredentialTest : public ::testing::Test {
 
   std::unique_ptr<ChildProcess> ServeAsNobody(
       const std::vector<std::string>& flags) {
+    // The uid change clears ChildProcess's parent-death signal; keep sets
+    // it again after the change.
     std::vector<std::string> args = {"--reuid=" + std::to_string(uid_),
                                      "--regid=" + std::to_string(gid_),
                                      "--clear-groups",
+                                     "--pdeathsig=keep",
                                      "--",
                                      LtnavBinary(),
                                      "serve",

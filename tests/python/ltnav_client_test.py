@@ -46,14 +46,19 @@ DRIVE_S = 1.25
 DRIVE_MPS = 0.3
 
 
+# The server gets SIGKILL when this script dies without stopping it (killed
+# by a timeout, a crash): setpriv execs it with the parent-death signal set.
+DIE_WITH_PARENT = (["setpriv", "--pdeathsig", "KILL"] if shutil.which("setpriv") else [])
+
+
 class Server:
     """`ltnav serve --port 0` in a temporary folder; `url` once it listens."""
 
     def __init__(self, extra: list[str]) -> None:
         self.dir = tempfile.mkdtemp(prefix="ltnav-pyclient-")
         self.stderr_path = os.path.join(self.dir, "stderr.log")
-        args = [BINARY, "serve", "--port", "0", "--data", os.path.join(self.dir, "data"),
-                "--sim-speed", "4", *extra]
+        args = [*DIE_WITH_PARENT, BINARY, "serve", "--port", "0", "--data",
+                os.path.join(self.dir, "data"), "--sim-speed", "4", *extra]
         self._stderr = open(self.stderr_path, "wb")
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=self._stderr)
         lines: "queue.Queue[bytes]" = queue.Queue()
@@ -175,11 +180,9 @@ class PlannerTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls) -> None:
         cls.server = Server([])
+        # Stopped even when the rest of setUpClass fails.
+        cls.addClassCleanup(cls.server.stop)
         cls.client = lc.Client(cls.server.url, timeout_s=10)
-
-    @classmethod
-    def tearDownClass(cls) -> None:
-        cls.server.stop()
 
     def assertProblem(self, error: lc.ApiError, status: int, type_: Optional[str] = None) -> None:
         self.assertEqual(error.status, status, error.problem)
@@ -501,13 +504,11 @@ class AuthTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls) -> None:
         cls.server = Server(["--auth-required=true", f"--auth-token={TOKEN}"])
+        # Stopped even when the rest of setUpClass fails.
+        cls.addClassCleanup(cls.server.stop)
         cls.token_file = os.path.join(cls.server.dir, "token")
         with open(cls.token_file, "w", encoding="utf-8") as f:
             f.write(TOKEN + "\n")
-
-    @classmethod
-    def tearDownClass(cls) -> None:
-        cls.server.stop()
 
     def test_module_without_and_with_token(self) -> None:
         anonymous = lc.Client(self.server.url)

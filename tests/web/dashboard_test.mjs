@@ -44,9 +44,14 @@ async function waitFor(fn, {timeoutMs = 10000, intervalMs = 100, what = 'conditi
 // ---- the server
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'ltnav-web-'));
 const servers = [];
+// Through setpriv (when there) a server gets SIGKILL if this script dies
+// without killing it (the wrapper's timeout, a crash).
+const setpriv = ['/usr/bin/setpriv', '/bin/setpriv'].find((p) => fs.existsSync(p));
 async function startServer(name, extra = []) {
-  const server = spawn(ltnav, ['serve', '--port', '0', '--data-dir', path.join(tmp, name), ...extra],
-                       {stdio: ['ignore', 'pipe', 'pipe']});
+  const serve = [ltnav, 'serve', '--port', '0', '--data-dir', path.join(tmp, name), ...extra];
+  const server = setpriv
+    ? spawn(setpriv, ['--pdeathsig', 'KILL', ...serve], {stdio: ['ignore', 'pipe', 'pipe']})
+    : spawn(serve[0], serve.slice(1), {stdio: ['ignore', 'pipe', 'pipe']});
   servers.push(server);
   let serverErr = '';
   server.stderr.on('data', (d) => { serverErr += d; });

@@ -12,7 +12,10 @@ tmp=$(mktemp -d); server_pid=
 cleanup() { [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$tmp"; }
 trap cleanup EXIT
 
-"$ltnav" serve --port 0 --data "$tmp/data" > "$tmp/out" 2> "$tmp/err" &
+# With setpriv the server gets SIGKILL when this shell dies before its trap
+# can stop it (a SIGKILL from a test runner's timeout).
+die_with_parent=(); command -v setpriv >/dev/null && die_with_parent=(setpriv --pdeathsig KILL)
+"${die_with_parent[@]}" "$ltnav" serve --port 0 --data "$tmp/data" > "$tmp/out" 2> "$tmp/err" &
 server_pid=$!
 url=
 for _ in $(seq 1 200); do

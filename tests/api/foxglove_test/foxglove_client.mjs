@@ -6,6 +6,7 @@
 // then SIGTERM the server and expect the channels to be unadvertised.
 // usage: node foxglove_client.mjs LTNAV_BINARY DATA_DIR
 import { spawn } from "node:child_process";
+import { existsSync } from "node:fs";
 import { createInterface } from "node:readline";
 import { createRequire } from "node:module";
 
@@ -25,8 +26,14 @@ const fail = (why) => {
 };
 setTimeout(() => fail("timed out"), 30000).unref();
 
-server = spawn(binary, ["serve", "--port", "0", "--data", dataDir,
-  "--auth-required=true", "--auth-token", TOKEN], { stdio: ["ignore", "pipe", "inherit"] });
+// Through setpriv (when there) the server gets SIGKILL if this script dies
+// without killing it (a timeout's signal, a crash).
+const setpriv = ["/usr/bin/setpriv", "/bin/setpriv"].find((p) => existsSync(p));
+const serve = [binary, "serve", "--port", "0", "--data", dataDir,
+  "--auth-required=true", "--auth-token", TOKEN];
+server = setpriv
+  ? spawn(setpriv, ["--pdeathsig", "KILL", ...serve], { stdio: ["ignore", "pipe", "inherit"] })
+  : spawn(serve[0], serve.slice(1), { stdio: ["ignore", "pipe", "inherit"] });
 server.on("exit", (code, signal) => console.log(`server exited code=${code} signal=${signal}`));
 const lines = createInterface({ input: server.stdout });
 const port = await new Promise((resolve) => lines.once("line", (line) => {
