@@ -18,6 +18,7 @@
 #include "server/api/request_guard.h"
 #include "server/http/foxglove_protocol.h"
 #include "server/http/foxglove_session.h"
+#include "server/http/security_headers.h"
 #include "server/http/websocket_session.h"
 #include "server/log.h"
 
@@ -302,6 +303,10 @@ class Session : public std::enable_shared_from_this<Session> {
     res->set(bhttp::field::server, kServerName);
     res->set(bhttp::field::content_type, response.content_type);
     for (const auto& [name, value] : response.headers) res->set(name, value);
+    for (const HeaderField& field : kSecurityHeaders) {
+      if (res->find(field.name) == res->end())
+        res->set(field.name, field.value);
+    }
     res->keep_alive(keep_alive);
     const std::size_t length = response.body.size();
     if (!head) res->body() = std::move(response.body);

@@ -7,7 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
 #include <thread>
 
 #include "tests/support/serve_fixture.h"
@@ -221,6 +224,88 @@ TEST_F(GuardTest, RefusalsAreCountedInMetricsByReason) {
 
   EXPECT_EQ(Refusals("host"), host_before + 1);
   EXPECT_EQ(Refusals("origin"), origin_before + 2);
+}
+
+// The policy as directive -> its sources ("default-src 'none'" ->
+// {"default-src", {"'none'"}}).
+std::map<std::string, std::set<std::string>> ParsePolicy(
+    const std::string& policy) {
+  std::map<std::string, std::set<std::string>> directives;
+  std::istringstream in(policy);
+  std::string directive;
+  while (std::getline(in, directive, ';')) {
+    std::istringstream words(directive);
+    std::string name, source;
+    if (!(words >> name)) continue;
+    std::set<std::string>& sources = directives[name];
+    while (words >> source) sources.insert(source);
+  }
+  return directives;
+}
+
+TEST_F(GuardTest, EveryAnswerCarriesTheBrowserSecurityHeaders) {
+  struct Probe {
+    std::string what;
+    HttpResponse answer;
+  };
+  const std::vector<Probe> probes = {
+      {"the page", Send("GET", "/", OwnHost(), {})},
+      {"a module", Send("GET", "/app.js", OwnHost(), {})},
+      {"the stylesheet", Send("GET", "/style.css", OwnHost(), {})},
+      {"an API body", Send("GET", "/api/v1/health", OwnHost(), {})},
+      {"a 404 problem", Send("GET", "/api/v1/no-such-thing", OwnHost(), {})},
+      {"a HEAD", Send("HEAD", "/", OwnHost(), {})},
+      {"a refused cross-site POST",
+       Post("/api/v1/estop/release", {std::string("Origin: ") + kEvil})},
+      {"a refused foreign host", Send("GET", "/", "evil.example", {})},
+  };
+  const std::map<std::string, std::set<std::string>> expected = {
+      {"default-src", {"'none'"}}, {"script-src", {"'self'"}},
+      {"style-src", {"'self'"}},   {"img-src", {"'self'", "blob:"}},
+      {"connect-src", {"'self'"}}, {"base-uri", {"'none'"}},
+      {"form-action", {"'self'"}}, {"frame-ancestors", {"'none'"}},
+  };
+  for (const Probe& p : probes) {
+    SCOPED_TRACE(p.what);
+    ASSERT_GT(p.answer.status, 0) << "no answer";
+    const auto& h = p.answer.headers;
+    ASSERT_EQ(h.count("content-security-policy"), 1u) << p.answer.head;
+    EXPECT_EQ(ParsePolicy(h.at("content-security-policy")), expected);
+    EXPECT_EQ(
+        h.count("x-content-type-options") ? h.at("x-content-type-options") : "",
+        "nosniff");
+    EXPECT_EQ(h.count("x-frame-options") ? h.at("x-frame-options") : "",
+              "DENY");
+    EXPECT_EQ(h.count("referrer-policy") ? h.at("referrer-policy") : "",
+              "no-referrer");
+  }
+  EXPECT_EQ(probes[0].answer.status, 200);
+  EXPECT_EQ(probes[6].answer.status, 403);
+  EXPECT_EQ(probes[7].answer.status, 421);
+}
+
+// The policy allows the page as served: its scripts are same-origin module
+// files, it has no inline script, style or event handler attribute.
+TEST_F(GuardTest, TheDashboardNeedsNothingThePolicyRefuses) {
+  const HttpResponse page = Send("GET", "/", OwnHost(), {});
+  ASSERT_EQ(page.status, 200);
+  const std::string& html = page.body;
+  ASSERT_THAT(html, ::testing::HasSubstr("<script"));
+  size_t at = 0;
+  int scripts = 0;
+  while ((at = html.find("<script", at)) != std::string::npos) {
+    const std::string tag = html.substr(at, html.find('>', at) - at + 1);
+    EXPECT_THAT(tag, ::testing::ContainsRegex("src=\"[a-z_]+\\.js\""))
+        << "an inline or foreign script: " << tag;
+    ++scripts;
+    at += tag.size();
+  }
+  EXPECT_GE(scripts, 1);
+  EXPECT_THAT(html, ::testing::Not(::testing::HasSubstr("<style")));
+  EXPECT_THAT(html, ::testing::Not(::testing::ContainsRegex(" style=")));
+  EXPECT_THAT(html, ::testing::Not(::testing::ContainsRegex(" on[a-z]+=")));
+  EXPECT_THAT(html, ::testing::Not(
+                        ::testing::ContainsRegex("(src|href)=\"(https?:)?//")));
 }
 
 // Behind a TLS proxy on this machine: the browser's origin is
