@@ -135,7 +135,11 @@ TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
   EXPECT_EQ(full["success_rate"], 1.0);
   EXPECT_LT(full["path_error_m"].get<double>(), 0.3);
   EXPECT_EQ(j["rows"][1]["trim"], 1);
-  EXPECT_GT(j["speedup"].get<double>(), 1.0);
+  // Faster than real time by the CPU time it used: the wall clock of a
+  // loaded machine also counts other processes (0.98x by the wall under
+  // ASan with six builds beside it).
+  EXPECT_GT(j["cpu_speedup"].get<double>(), 1.0) << j.dump();
+  EXPECT_GT(j["speedup"].get<double>(), 0.0);
 }
 
 TEST_F(ExperimentCommandTest, PrintsTheHonestColumnsAndTheSeedsUsed) {

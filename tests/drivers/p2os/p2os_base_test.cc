@@ -64,6 +64,24 @@ class P2osBaseTest : public ::testing::Test {
   std::unique_ptr<P2osBase> driver_;
 };
 
+// Renews a velocity request every 50 ms, as a client must: the driver's
+// deadman drops a request not renewed within kCommandTimeout, so on a loaded
+// machine, where the io thread may run later than that, a single request can
+// miss the wire entirely.
+class Renewer {
+ public:
+  Renewer(P2osBase& base, double linear_mps, double angular_radps = 0.0)
+      : thread_([this, &base, linear_mps, angular_radps](std::stop_token stop) {
+          while (!stop.stop_requested()) {
+            base.SetVelocity(linear_mps, angular_radps);
+            std::this_thread::sleep_for(milliseconds(50));
+          }
+        }) {}
+
+ private:
+  std::jthread thread_;
+};
+
 TEST_F(P2osBaseTest, HandshakeReportsTheRobotsNameTypeAndSubtype) {
   StartPeer();
   StartDriver();
@@ -110,7 +128,7 @@ TEST_F(P2osBaseTest, VelocityCommandsAreByteExactOnTheWire) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
 
-  driver_->SetVelocity(0.2, engine::DegToRad(30));
+  Renewer renew(*driver_, 0.2, engine::DegToRad(30));
 
   ASSERT_TRUE(ArcosPeer::WaitFor(
       [&] { return peer_->vel_mmps() == 200 && peer_->rvel_degps() == 30; },
@@ -131,7 +149,7 @@ TEST_F(P2osBaseTest, ClampsToTheRobotsSpeedLimits) {
   StartDriver();
   ASSERT_TRUE(WaitConnected());
 
-  driver_->SetVelocity(5.0, -10.0);
+  Renewer renew(*driver_, 5.0, -10.0);
 
   EXPECT_TRUE(ArcosPeer::WaitFor(
       [&] { return peer_->vel_mmps() == 750 && peer_->rvel_degps() == -100; },
@@ -249,9 +267,11 @@ TEST_F(P2osBaseTest, EmergencyStopLatchesUntilReleased) {
   StartPeer();
   StartDriver();
   ASSERT_TRUE(WaitConnected());
-  driver_->SetVelocity(0.3, 0.0);
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
-                                 kEventDeadline));
+  {
+    Renewer renew(*driver_, 0.3);
+    ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
+                                   kEventDeadline));
+  }
 
   driver_->EmergencyStop();
   ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; },
@@ -266,7 +286,7 @@ TEST_F(P2osBaseTest, EmergencyStopLatchesUntilReleased) {
   EXPECT_TRUE(driver_->status().estopped);
 
   driver_->ReleaseEmergencyStop();
-  driver_->SetVelocity(0.3, 0.0);
+  Renewer renew(*driver_, 0.3);
   EXPECT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
                                  kEventDeadline));
 }
@@ -383,20 +403,6 @@ using Clock = std::chrono::steady_clock;
 constexpr milliseconds kFaultToZero{500};
 
 // Renews a velocity every 50 ms (as the robot loop would) until destroyed.
-class Renewer {
- public:
-  Renewer(P2osBase& base, double linear_mps)
-      : thread_([this, &base, linear_mps](std::stop_token stop) {
-          while (!stop.stop_requested()) {
-            base.SetVelocity(linear_mps, 0.0);
-            std::this_thread::sleep_for(milliseconds(50));
-          }
-        }) {}
-
- private:
-  std::jthread thread_;
-};
-
 // The first VEL with argument `value` the peer received after `after`.
 std::optional<Clock::time_point> FirstVel(const ArcosPeer& peer, int value,
                                           Clock::time_point after) {

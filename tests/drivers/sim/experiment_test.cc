@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ctime>
 #include <memory>
 #include <set>
 #include <vector>
@@ -164,13 +165,22 @@ TEST_F(ExperimentTest, TrimOutsideTheMapHeightIsInvalid) {
 }
 
 TEST_F(ExperimentTest, RunsMuchFasterThanRealTime) {
+  const std::clock_t cpu_start = std::clock();
   engine::Result<RepeatRun> r =
       Repeat(*world_, *taught_, /*trim_levels=*/0,
              engine::RepeatDirection::kForward, kRepeatSeed, {});
+  const double cpu_s =
+      static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
 
   ASSERT_TRUE(r.has_value()) << r.error().message;
-  // The issue asks for 20x; a loaded CI machine still makes 5x.
-  EXPECT_GT(r->sim_time_s, 5.0 * r->wall_time_s);
+  // Judged on the CPU time the run used, not on its wall time: on a shared
+  // machine the wall clock also counts the other processes' turns (a 2-core
+  // box running other builds saw 18 s simulated take 18 s by the wall and
+  // about 2 s of CPU, under ASan). Release makes some 20x; 5x still holds
+  // with the sanitizers' slowdown.
+  EXPECT_GT(r->sim_time_s, 5.0 * cpu_s)
+      << r->sim_time_s << " s simulated in " << cpu_s << " s CPU ("
+      << r->wall_time_s << " s wall)";
 }
 
 // Wraps SimCamera, counting the cameras made: stands in for a rendered one.
