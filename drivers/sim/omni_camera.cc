@@ -41,6 +41,31 @@ engine::Bearing Perturb(const engine::Bearing& l, double sigma,
   return (l + a * e1 + b * e2).normalized();
 }
 
+// The image motion of a point `d` (camera to point, world frame) as the
+// robot moves: the bearing's rate from translation (|v × l| / range), and
+// the blur during the exposure [px], from that rate plus the turn rate's
+// share about the vertical axis.
+struct ImageMotion {
+  double parallax_radps = 0.0;
+  double blur_px = 0.0;
+};
+ImageMotion MotionInImage(const OmniCameraOptions& options,
+                          const Eigen::Vector3d& d,
+                          const PlanarPose& world_from_body,
+                          const BodyMotion& motion) {
+  const double range = d.norm();
+  const Eigen::Vector3d velocity(
+      motion.linear_mps * std::cos(world_from_body.yaw_rad),
+      motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
+  const Eigen::Vector3d l = d / range;
+  ImageMotion m;
+  m.parallax_radps = velocity.cross(l).norm() / range;
+  const double rate = m.parallax_radps +
+                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
+  m.blur_px = rate * options.exposure_s / options.pixel_rad;
+  return m;
+}
+
 }  // namespace
 
 engine::Status OmniCameraOptions::Validate(const std::string& prefix) const {
@@ -271,21 +296,12 @@ double OmniCameraModel::DetectionProbability(const WorldLandmark& landmark,
   const double range = d.norm();
   const double size_px = landmark.size_m / range / options_.pixel_rad;
   const double size_term = 1.0 - std::exp(-size_px * size_px);
-  // Image motion during the exposure: the bearing's rate from translation
-  // (|v × l| / range) plus the turn rate's share about the vertical axis.
-  const Eigen::Vector3d velocity(
-      motion.linear_mps * std::cos(world_from_body.yaw_rad),
-      motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
-  const Eigen::Vector3d l = d / range;
-  const double parallax_radps = velocity.cross(l).norm() / range;
-  const double rate = parallax_radps +
-                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
-  const double blur_px = rate * options_.exposure_s / options_.pixel_rad;
-  const double blur_term = std::exp(-0.5 * blur_px * blur_px);
+  const ImageMotion image = MotionInImage(options_, d, world_from_body, motion);
+  const double blur_term = std::exp(-0.5 * image.blur_px * image.blur_px);
   // The viewing angle changes by the parallax between frames: a near
   // landmark's appearance changes faster than the detector can keep up.
   const double change =
-      parallax_radps / options_.rate_hz / options_.view_change_scale_rad;
+      image.parallax_radps / options_.rate_hz / options_.view_change_scale_rad;
   const double change_term = std::exp(-change * change);
   return landmark.stability * options_.detection_max * size_term *
          std::sqrt(std::cos(view)) * blur_term * change_term;
@@ -329,16 +345,8 @@ double OmniCameraModel::BlurPx(const Eigen::Vector3d& position_m,
                                const Eigen::Vector3d& camera_m,
                                const PlanarPose& world_from_body,
                                const BodyMotion& motion) const {
-  const Eigen::Vector3d d = position_m - camera_m;
-  const double range = d.norm();
-  const Eigen::Vector3d velocity(
-      motion.linear_mps * std::cos(world_from_body.yaw_rad),
-      motion.linear_mps * std::sin(world_from_body.yaw_rad), 0.0);
-  const Eigen::Vector3d l = d / range;
-  const double parallax_radps = velocity.cross(l).norm() / range;
-  const double rate = parallax_radps +
-                      std::abs(motion.angular_radps) * std::hypot(l.x(), l.y());
-  return rate * options_.exposure_s / options_.pixel_rad;
+  return MotionInImage(options_, position_m - camera_m, world_from_body, motion)
+      .blur_px;
 }
 
 void OmniCameraModel::Observe(const PlanarPose& world_from_body,

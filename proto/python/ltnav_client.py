@@ -51,6 +51,7 @@ import base64
 import hashlib
 import http.client
 import json
+import math
 import os
 import socket
 import ssl
@@ -59,7 +60,7 @@ import sys
 import time
 import urllib.parse
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Iterator, Optional, Sequence, TypedDict
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence, TypedDict
 
 __all__ = [
     "ApiError",
@@ -875,44 +876,25 @@ def _note(text: str) -> None:
     sys.stderr.flush()
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
+def _argument(parse: Callable[[str], Any], accept: Callable[[Any], bool], what: str):
+    """An argparse type: `parse(text)` when `accept` takes it, else "must be WHAT"."""
+    def convert(text: str) -> Any:
+        try:
+            value = parse(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}") from None
+        if not accept(value):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+    return convert
 
 
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
-    return value
+_positive_int = _argument(int, lambda v: v > 0, "a positive integer")
+_nonnegative_int = _argument(int, lambda v: v >= 0, "an integer >= 0")
+_nonnegative_float = _argument(float, lambda v: 0 <= v < float("inf"), "a finite number >= 0")
 
 
-def _nonnegative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
-
-
-def _float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return value
+_float = _argument(float, math.isfinite, "a finite number")
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -55,13 +55,17 @@ Response ListWorkspaces(LibraryService& service) {
   return JsonResponse(200, {{"workspaces", out}});
 }
 
-Response CreateWorkspace(LibraryService& service, const Request& request) {
+// The name of a body {"name": …}, the only field a new workspace and a
+// renamed route take.
+Result<std::string> NameOnlyBody(const Request& request) {
   Result<json> body = ObjectBody(request, false);
-  if (!body) return ProblemResponse(body.error());
-  if (Status s = RejectUnknownKeys(*body, {"name"}); !s) {
-    return ProblemResponse(s.error());
-  }
-  Result<std::string> name = RequireName(*body);
+  if (!body) return body.error();
+  if (Status s = RejectUnknownKeys(*body, {"name"}); !s) return s.error();
+  return RequireName(*body);
+}
+
+Response CreateWorkspace(LibraryService& service, const Request& request) {
+  Result<std::string> name = NameOnlyBody(request);
   if (!name) return ProblemResponse(name.error());
   std::string type;
   Result<json> created = service.Run([&](db::RouteLibrary& l) -> Result<json> {
@@ -125,12 +129,7 @@ Response GetRoute(LibraryService& service, int64_t id) {
 
 Response RenameRoute(LibraryService& service, int64_t id,
                      const Request& request) {
-  Result<json> body = ObjectBody(request, false);
-  if (!body) return ProblemResponse(body.error());
-  if (Status s = RejectUnknownKeys(*body, {"name"}); !s) {
-    return ProblemResponse(s.error());
-  }
-  Result<std::string> name = RequireName(*body);
+  Result<std::string> name = NameOnlyBody(request);
   if (!name) return ProblemResponse(name.error());
   std::string type;
   Result<json> route = service.Run([&](db::RouteLibrary& l) -> Result<json> {
