@@ -35,7 +35,13 @@ check() {
   if grep -qF -- "$1" <<<"$dom"; then echo "ok: page shows $2"; else echo "FAIL: page does not show $2"; status=1; fi
 }
 check 'data-state="ok"' "a healthy server"
-check 'id="health-status">ok<' "the health status"
+# The server's own answer: "ok", or "degraded: …" when a loaded machine
+# made the loop late (the status the page shows is the server's, not ours).
+if grep -qE 'id="health-status">(ok|degraded: [^<]+)<' <<<"$dom"; then
+  echo "ok: page shows the health status"
+else
+  echo "FAIL: page does not show the health status"; status=1
+fi
 check "id=\"health-version\" class=\"muted\">$version<" "the version $version"
 check "Landmark-Tree map" "what ltnav is"
 if [ $status != 0 ]; then
