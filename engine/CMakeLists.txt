@@ -18,6 +18,9 @@ ltnav_library(NAME engine
     ltmap/similarity.cc
     ltmap/synthetic_route.cc
     teach_repeat/repeater.cc
+    teach_repeat/repeater_arrival.cc
+    teach_repeat/repeater_estimate.cc
+    teach_repeat/repeater_motion.cc
     teach_repeat/route_frame.cc
     teach_repeat/teacher.cc
     teach_repeat/viewframe_trigger.cc

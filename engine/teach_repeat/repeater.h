@@ -133,6 +133,10 @@ struct RepeaterOptions {
   // held the robot at 0.6 of its speed limit, 1.7–2.0× the teach's time;
   // with 50 it takes 1.3–1.4× and stays on the path (0.03–0.04 m).
   int n_max = 50;
+  // ... at most this share of the landmarks of the target's branch (what
+  // the teach tracked there), and at least min_arrival_matches: a thin
+  // place or a pruned branch has no more to give. In [0, 1]; 0: n_max.
+  double n_max_branch_share = 0.0;
   // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
   int prior_levels = 2;
   // The lowest nodes of the branch whose landmarks give the homing
@@ -183,6 +187,9 @@ struct RepeaterOptions {
   // in a row (>= 1): a single such frame comes from noise metres short of
   // a viewframe whose landmarks are all far (the tune-park origin).
   int at_reference_frames = 2;
+  // ... and only where the smoothed δ_t fell below this share of its value
+  // where the leg began. In [0, 1]; 0: off.
+  double at_reference_leg_ratio = 0.0;
   // The goal is a key location (§V-A): δ_t below this (or the relative
   // rule below) only says the goal is near; it is announced once δ_t has
   // passed its minimum (see the header). 0 (off, the default): any
@@ -312,14 +319,54 @@ class Repeater {
  private:
   Repeater(const LtMap& map, const RepeaterOptions& options, uint64_t seed);
   void LoadViewframe();
+  void SwitchViewframe(Timestamp stamp, SwitchReason reason,
+                       RepeatTelemetry& out);
+  void ResetLeg();
+
+  // One frame's estimate against the current target (repeater_estimate.cc):
+  // the matches Z∞ saw last, which of them are local (translation nodes) or
+  // synthetic far landmarks, the bearing each was measured at.
+  struct FrameEstimate {
+    ZinfEstimate estimate;
+    std::vector<BearingMatch> matches;
+    std::vector<char> local;
+    std::vector<Bearing> observed;
+    std::vector<char> synthetic;
+    int synthetic_inliers = 0;
+  };
+  // Z∞ (twice, with synthetic far landmarks where the far set is missing);
+  // updates the rotation, fills out.matches, local_matches, zinf_status and
+  // used.
+  Result<FrameEstimate> Estimate(const Observation& observation,
+                                 RepeatTelemetry& out);
+  // The frame's direction into the median window.
+  void PushDirection(const FrameEstimate& frame, Timestamp stamp);
+  // δ_t against the target into out.delta_t; false when there is none.
+  bool DeltaT(const FrameEstimate& frame, RepeatTelemetry& out) const;
+
+  // The leg's δ_t (repeater_arrival.cc): smoothed, its start, its minimum,
+  // whether the robot is near; the frames below the absolute threshold.
+  // True once δ_t passed its minimum near the target.
+  bool TrackLeg(bool have_delta, Timestamp stamp, RepeatTelemetry& out);
+  // Whether this frame reaches the target, and how (kNone: not yet).
+  SwitchReason Arrival(ZinfStatus status, bool have_delta, bool passed_minimum,
+                       double error_rad, Timestamp stamp, RepeatTelemetry& out);
+  bool at_goal_target() const {
+    return step_ + 1 == static_cast<int>(order_.size());
+  }
+
+  // Motion (repeater_motion.cc). The median direction (Eq. 7–8) as a
+  // heading error in the body frame, with out.k, n, has_direction and the
+  // homing angles; 0 without one.
+  double MedianDirection(RepeatTelemetry& out);
+  // Eq. 9 (with the goal slowing) and the PID heading controller.
+  void FollowCommand(double error_rad, double dt_s, RepeatTelemetry& out);
   // Coasting's command for this tick (see RepeaterOptions::coast_max_m);
   // false when it cannot coast.
   bool CoastCommand(RepeatTelemetry& out);
   // The search pattern's command for this tick; false when it is over.
   bool SearchCommand(double dt_s, RepeatTelemetry& out);
   void StopAndGoCommand(double error_rad, double dt_s, RepeatTelemetry& out);
-  void SwitchViewframe(Timestamp stamp, SwitchReason reason,
-                       RepeatTelemetry& out);
 
   struct WindowEntry {
     bool valid = false;
@@ -327,7 +374,6 @@ class Repeater {
     int n = 0;
     int step = 0;  // the target it pointed to
   };
-  void ResetLeg();
 
   const LtMap* map_;
   RepeaterOptions options_;
@@ -340,6 +386,7 @@ class Repeater {
   std::vector<Bearing> reference_bearings_;
   std::vector<char> reference_prior_;
   std::vector<char> reference_local_;  // in the translation nodes
+  int n_full_ = 1;  // Eq. 9's n for full speed at this target
   std::deque<WindowEntry> window_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   bool have_rotation_ = false;
