@@ -172,6 +172,12 @@ class CredentialTest : public ::testing::Test {
       GTEST_SKIP() << "needs setpriv (util-linux)";
     const passwd* pw = getpwnam("nobody");
     if (pw == nullptr) GTEST_SKIP() << "no user nobody";
+    // A root directory other users cannot search (a chroot made in a
+    // mktemp -d folder, mode 0700) leaves nobody unable to load any library.
+    struct stat root_dir {};
+    if (stat("/", &root_dir) != 0 || (root_dir.st_mode & S_IXOTH) == 0)
+      GTEST_SKIP() << "the root directory is not searchable by other users, "
+                      "so nobody could run any program here";
     uid_ = pw->pw_uid;
     gid_ = pw->pw_gid;
     // The test folder is 0700 root: let nobody in, and own its data dir.
