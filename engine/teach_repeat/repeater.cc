@@ -59,8 +59,6 @@ Status RepeaterOptions::Validate() const {
       Nested("zinf", zinf.Validate()),
       RequireAtLeast("k_max", k_max, 1),
       RequireAtLeast("n_max", n_max, 1),
-      RequireInRange("n_max_branch_share", n_max_branch_share,
-                     Closed(0.0, 1.0)),
       RequireAtLeast("prior_levels", prior_levels, 0),
       RequireAtLeast("translation_levels", translation_levels, 1),
       RequirePositive("stop_and_go_align_rad", stop_and_go_align_rad),
@@ -87,8 +85,6 @@ Status RepeaterOptions::Validate() const {
       RequireInRange("delta_t_trim", delta_t_trim, Closed(0.0, 0.9)),
       RequireAtLeast("switch_confirm_frames", switch_confirm_frames, 1),
       RequireAtLeast("at_reference_frames", at_reference_frames, 1),
-      RequireInRange("at_reference_leg_ratio", at_reference_leg_ratio,
-                     Closed(0.0, 1.0)),
       RequireInRange("switch_leg_ratio", switch_leg_ratio, Closed(0.0, 1.0)),
       RequireAtLeast("delta_t_smoothing", delta_t_smoothing, 1),
       RequireNonNegative("switch_relative_delta_t", switch_relative_delta_t),
@@ -186,17 +182,6 @@ void Repeater::LoadViewframe() {
       reference_local_.push_back(local ? 1 : 0);
     }
   }
-  // Eq. 9's full-speed n, relative to what the teach saw here.
-  n_full_ = options_.n_max;
-  if (options_.n_max_branch_share > 0.0) {
-    const int relative = static_cast<int>(
-        std::lround(options_.n_max_branch_share *
-                    static_cast<double>(reference_descriptors_.size())));
-    n_full_ = std::clamp(relative,
-                         std::min(options_.min_arrival_matches, options_.n_max),
-                         options_.n_max);
-  }
-  n_full_ = std::max(n_full_, 1);
 }
 
 void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,

@@ -133,10 +133,6 @@ struct RepeaterOptions {
   // held the robot at 0.6 of its speed limit, 1.7–2.0× the teach's time;
   // with 50 it takes 1.3–1.4× and stays on the path (0.03–0.04 m).
   int n_max = 50;
-  // ... at most this share of the landmarks of the target's branch (what
-  // the teach tracked there), and at least min_arrival_matches: a thin
-  // place or a pruned branch has no more to give. In [0, 1]; 0: n_max.
-  double n_max_branch_share = 0.0;
   // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
   int prior_levels = 2;
   // The lowest nodes of the branch whose landmarks give the homing
@@ -187,9 +183,6 @@ struct RepeaterOptions {
   // in a row (>= 1): a single such frame comes from noise metres short of
   // a viewframe whose landmarks are all far (the tune-park origin).
   int at_reference_frames = 2;
-  // ... and only where the smoothed δ_t fell below this share of its value
-  // where the leg began. In [0, 1]; 0: off.
-  double at_reference_leg_ratio = 0.0;
   // The goal is a key location (§V-A): δ_t below this (or the relative
   // rule below) only says the goal is near; it is announced once δ_t has
   // passed its minimum (see the header). 0 (off, the default): any
@@ -386,7 +379,6 @@ class Repeater {
   std::vector<Bearing> reference_bearings_;
   std::vector<char> reference_prior_;
   std::vector<char> reference_local_;  // in the translation nodes
-  int n_full_ = 1;  // Eq. 9's n for full speed at this target
   std::deque<WindowEntry> window_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   bool have_rotation_ = false;

@@ -101,16 +101,7 @@ SwitchReason Repeater::Arrival(ZinfStatus status, bool have_delta,
   const bool turned_back = !turn_back_blocked_ && !searching_ &&
                            out.has_direction &&
                            std::abs(error_rad) > options_.turn_back_rad;
-  // "No translation" is arrival only where δ_t also fell along the leg:
-  // with a thin local set (20–30 matches) Z∞ finds no significant
-  // translation against a target 0.3–0.7 m ahead as well, and each new
-  // target would be "reached" two frames after the last.
-  const bool descended =
-      options_.at_reference_leg_ratio <= 0.0 ||
-      (leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0 &&
-       out.delta_t_smoothed <
-           options_.at_reference_leg_ratio * leg_start_delta_);
-  if (can_arrive && descended && status == ZinfStatus::kNoTranslation) {
+  if (can_arrive && status == ZinfStatus::kNoTranslation) {
     ++at_reference_run_;
   } else {
     at_reference_run_ = 0;

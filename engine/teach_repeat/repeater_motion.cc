@@ -52,7 +52,7 @@ void Repeater::FollowCommand(double error_rad, double dt_s,
                              RepeatTelemetry& out) {
   // Eq. 9 and the PID heading controller under the speed limit.
   out.speed_scale = static_cast<double>(out.k) / options_.k_max *
-                    std::min(static_cast<double>(out.n) / n_full_, 1.0);
+                    std::min(static_cast<double>(out.n) / options_.n_max, 1.0);
   // Slowing down for the goal, on the distance ratio δ_t tells.
   if (at_goal_target() && options_.goal_slow_ratio > 0.0 &&
       leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0) {
