@@ -25,13 +25,12 @@ endfunction()
 function(ltnav_test)
   cmake_parse_arguments(ARG "" "NAME" "LABELS;SRCS;DEPS;PCH" ${ARGN})
   add_executable(${ARG_NAME} ${ARG_SRCS})
-  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} GTest::gmock_main)
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} ltnav_test_source_dir
+    GTest::gmock_main)
   if(LTNAV_PCH)
     target_precompile_headers(${ARG_NAME} PRIVATE
       <gtest/gtest.h> <gmock/gmock.h> <Eigen/Core> <string> <vector> ${ARG_PCH})
   endif()
-  target_compile_definitions(${ARG_NAME} PRIVATE
-    LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # gtest_discover_tests splits a list-valued property into key/value pairs,
   # so only the first of several labels would survive. ctest -L matches labels
   # by regular-expression search, so one label joined with '/' ("unit/db")

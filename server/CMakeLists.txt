@@ -51,13 +51,17 @@ ltnav_library(NAME server
     runtime/telemetry_hub.cc
     serve_command.cc
     sim_rig.cc
+    source_tree.cc
     systemd_notify.cc
   PUBLIC_DEPS ltnav::engine ltnav::drivers ltnav::db
   PRIVATE_DEPS Boost::boost CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads
     opencv_core opencv_imgproc opencv_imgcodecs
   PCH <nlohmann/json.hpp> <Eigen/Core> <vector> <string>)
-target_compile_definitions(ltnav_server PRIVATE
-  LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Only source_tree.cc knows the checkout's path, so every other file compiles
+# the same in every checkout and hits a shared compiler cache.
+set_source_files_properties(source_tree.cc PROPERTIES
+  COMPILE_DEFINITIONS LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  SKIP_PRECOMPILE_HEADERS ON)
 
 add_executable(ltnav main.cc)
 target_link_libraries(ltnav PRIVATE ltnav::server)

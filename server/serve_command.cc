@@ -29,6 +29,7 @@
 #include "server/runtime/robot_loop.h"
 #include "server/runtime/telemetry_hub.h"
 #include "server/sim_rig.h"
+#include "server/source_tree.h"
 #include "server/systemd_notify.h"
 
 namespace ltnav::server {
@@ -68,7 +69,7 @@ std::vector<fs::path> ShareCandidates(const std::string& name,
     candidates.push_back(exe.parent_path() / ".." / "share" / "ltnav" / name);
     candidates.push_back(exe.parent_path() / name);
   }
-  candidates.push_back(fs::path(LTNAV_SOURCE_DIR) / source_relative);
+  candidates.push_back(SourceTreeDir() / source_relative);
   return candidates;
 }
 

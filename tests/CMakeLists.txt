@@ -1,5 +1,13 @@
 include(GoogleTest)
 
+# The checkout's path, for tests that read its files (worlds, schemas, test
+# data). Only source_dir.cc sees it, so the other test files compile the same
+# in every checkout and hit a shared compiler cache.
+add_library(ltnav_test_source_dir STATIC support/source_dir.cc)
+target_include_directories(ltnav_test_source_dir PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(ltnav_test_source_dir PRIVATE
+  LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 ltnav_test(NAME engine_test LABELS unit engine
   SRCS
     engine/common/angles_test.cc
@@ -122,8 +130,8 @@ add_library(ltnav::test_support ALIAS ltnav_test_support)
 target_link_libraries(ltnav_test_support
   PUBLIC ltnav::engine ltnav::server nlohmann_json::nlohmann_json)
 target_compile_definitions(ltnav_test_support PRIVATE
-  LTNAV_BINARY="$<TARGET_FILE:ltnav>"
-  LTNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  LTNAV_BINARY="$<TARGET_FILE:ltnav>")
+target_link_libraries(ltnav_test_support PUBLIC ltnav_test_source_dir)
 add_dependencies(ltnav_test_support ltnav)
 
 ltnav_test(NAME api_test LABELS api

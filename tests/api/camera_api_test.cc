@@ -23,6 +23,7 @@
 #include "drivers/sim/world.h"
 #include "tests/support/json_schema.h"
 #include "tests/support/serve_fixture.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::test {
 namespace {
@@ -151,8 +152,7 @@ class ReplayCameraApiTest : public ServeTest {
 
   void SetUp() override {
     ASSERT_GT(udp_.port(), 0);
-    const std::string worlds =
-        std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+    const std::string worlds = ltnav::test::SourceDir() + "/drivers/sim/worlds";
     const drivers::sim::World world =
         drivers::sim::LoadWorldFile(
             drivers::sim::FindWorldFile("indoor-lab", {worlds}).value())

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "tests/support/serve_fixture.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::test {
 namespace {
@@ -73,7 +74,7 @@ TEST_F(ContractApiTest, RouteTableAndOpenApiListTheSamePaths) {
   const std::set<Route> served =
       LoggedRoutes(ReadFile(dir_.File("stderr.log")));
   const std::set<Route> documented =
-      OpenApiRoutes(std::string(LTNAV_SOURCE_DIR) + "/proto/openapi.yaml");
+      OpenApiRoutes(ltnav::test::SourceDir() + "/proto/openapi.yaml");
   ASSERT_GE(served.size(), 30u)
       << "too few route lines in the server's debug log:\n"
       << ReadFile(dir_.File("stderr.log"));

@@ -8,6 +8,8 @@
 
 #include <filesystem>
 
+#include "tests/support/source_dir.h"
+
 namespace ltnav::test {
 namespace {
 
@@ -130,7 +132,7 @@ TEST(JsonSchema, ChecksPatternsExclusiveBoundsAndArrayLengths) {
 TEST(JsonSchema, EverySchemaFileCompiles) {
   int files = 0;
   for (const auto& entry : std::filesystem::directory_iterator(
-           std::string(LTNAV_SOURCE_DIR) + "/proto/schemas")) {
+           ltnav::test::SourceDir() + "/proto/schemas")) {
     if (entry.path().extension() != ".json") continue;
     ++files;
     const std::string name = entry.path().filename().string();

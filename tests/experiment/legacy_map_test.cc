@@ -18,6 +18,7 @@
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
 #include "engine/ltmap/lt_map.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav {
 namespace {
@@ -25,12 +26,12 @@ namespace {
 namespace sim = drivers::sim;
 
 std::string LegacyMapPath() {
-  return std::string(LTNAV_SOURCE_DIR) +
+  return ltnav::test::SourceDir() +
          "/tests/data/maps/indoor-lab-seed1-chained.ltroute";
 }
 
 sim::World IndoorLab() {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
       .value();
 }

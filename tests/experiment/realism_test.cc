@@ -16,6 +16,7 @@
 #include "drivers/sim/descriptor_model.h"
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav {
 namespace {
@@ -23,7 +24,7 @@ namespace {
 namespace sim = drivers::sim;
 
 sim::World LoadWorld(const std::string& name) {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return sim::LoadWorldFile(sim::FindWorldFile(name, {dir}).value()).value();
 }
 

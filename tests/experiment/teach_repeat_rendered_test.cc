@@ -19,6 +19,7 @@
 #include "drivers/sim/experiment.h"
 #include "drivers/sim/world.h"
 #include "engine/teach_repeat/repeater.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav {
 namespace {
@@ -30,7 +31,7 @@ constexpr double kGoalTolM = 0.5;
 constexpr double kPathErrorBoundM = 0.3;
 
 sim::World LoadWorld(const std::string& name) {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return sim::LoadWorldFile(sim::FindWorldFile(name, {dir}).value()).value();
 }
 

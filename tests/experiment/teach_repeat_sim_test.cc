@@ -16,6 +16,7 @@
 #include "drivers/sim/world.h"
 #include "engine/common/angles.h"
 #include "engine/teach_repeat/repeater.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav {
 namespace {
@@ -28,7 +29,7 @@ constexpr double kGoalTolM = 0.5;
 constexpr double kPathErrorBoundM = 0.3;
 
 std::string WorldsDir() {
-  return std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  return ltnav::test::SourceDir() + "/drivers/sim/worlds";
 }
 
 sim::World LoadWorld(const std::string& name) {
@@ -170,7 +171,7 @@ TEST(TeachRepeatSim, OutdoorCampusHomesPreciselyToTheOrigin) {
 }
 
 sim::World LoadTuningWorld(const std::string& name) {
-  return sim::LoadWorldFile(std::string(LTNAV_SOURCE_DIR) +
+  return sim::LoadWorldFile(ltnav::test::SourceDir() +
                             "/tests/data/worlds/tuning/" + name + ".json")
       .value();
 }

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "tests/support/scoped_env.h"
+#include "tests/support/source_dir.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::server {
@@ -163,7 +164,7 @@ TEST(ServeConfig, EveryShippedConfigFileIsValid) {
   for (const char* name :
        {"ltnav.example.json", "ltnav.service.json", "pioneer.example.json"}) {
     const std::string file =
-        std::string(LTNAV_SOURCE_DIR) + "/deploy/config/" + name;
+        ltnav::test::SourceDir() + "/deploy/config/" + name;
     // The token file a robot has in /etc/ltnav/token, here a temp file.
     auto config = Parse({"--config", file, "--auth-token-file", token_file});
 

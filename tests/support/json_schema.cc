@@ -14,12 +14,12 @@
 #include <fstream>
 #include <mutex>
 
+#include "tests/support/source_dir.h"
+
 namespace ltnav::test {
 namespace {
 
 using nlohmann::json;
-
-std::string SourceDir() { return LTNAV_SOURCE_DIR; }
 
 // The ajv process: a line of JSON in, a line of JSON out.
 class Validator {

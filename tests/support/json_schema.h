@@ -12,7 +12,7 @@
 
 namespace ltnav::test {
 
-// Loads proto/schemas/<name> from the source tree (LTNAV_SOURCE_DIR).
+// Loads proto/schemas/<name> from the source tree (SourceDir()).
 nlohmann::json LoadSchema(const std::string& name);
 
 // The list of violations ("#/uptime_s: expected number"), empty when valid.

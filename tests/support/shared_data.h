@@ -7,11 +7,13 @@
 #include <filesystem>
 #include <string>
 
+#include "tests/support/source_dir.h"
+
 namespace ltnav::test {
 
 // The catadioptric sample images (see ../shared/data/.../SOURCE.md).
 inline std::filesystem::path CatadioptricSamplesDir() {
-  return std::filesystem::path(LTNAV_SOURCE_DIR) / ".." / "shared" / "data" /
+  return std::filesystem::path(SourceDir()) / ".." / "shared" / "data" /
          "ocamcalib-catadioptric-samples";
 }
 

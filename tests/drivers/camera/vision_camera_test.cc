@@ -15,6 +15,7 @@
 #include "drivers/sim/world.h"
 #include "engine/common/angles.h"
 #include "engine/vision/ring_calibration.h"
+#include "tests/support/source_dir.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::drivers {
@@ -83,7 +84,7 @@ TEST(VisionCamera, RejectsABadCalibrationWhenOpened) {
 // ---- the panorama tap (LatestPanoramaJpeg, the dashboard's Camera view) ----
 
 sim::World IndoorLab() {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
       .value();
 }

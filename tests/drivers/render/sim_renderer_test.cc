@@ -20,6 +20,7 @@
 #include "engine/vision/ring_estimator.h"
 #include "engine/vision/unwarper.h"
 #include "engine/zinf/zinf_estimator.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::drivers {
 namespace {
@@ -28,7 +29,7 @@ constexpr double kColumnTolPx = 1.0;
 constexpr double kYawTolRad = engine::DegToRad(0.5);
 
 sim::World IndoorLab() {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
       .value();
 }
@@ -291,7 +292,7 @@ TEST(RenderedCamera, NoFrameWithinTheTimeoutAdvancesByItAndRendersNothing) {
 
 TEST(VisionBench, RendersTheTeachPathOfAWorld) {
   VisionBenchOptions options;
-  options.render_world = LTNAV_SOURCE_DIR;
+  options.render_world = ltnav::test::SourceDir();
   options.render_world.append("/drivers/sim/worlds/indoor-lab.json");
   options.frames = 8;
   options.warmup_frames = 2;

@@ -11,12 +11,13 @@
 #include "drivers/sim/omni_camera.h"
 #include "engine/common/angles.h"
 #include "tests/drivers/sim/test_world.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::drivers::sim {
 namespace {
 
 World IndoorLab() {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return LoadWorldFile(FindWorldFile("indoor-lab", {dir}).value()).value();
 }
 

@@ -12,6 +12,7 @@
 #include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/sim_drivers.h"
 #include "drivers/sim/world.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -22,7 +23,7 @@ constexpr size_t kMaxVisible = 500;
 constexpr size_t kMinTracked = 150;
 
 std::string WorldsDir() {
-  return std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  return ltnav::test::SourceDir() + "/drivers/sim/worlds";
 }
 
 std::vector<int32_t> SortedIds(const FrameTruth& truth) {

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "engine/common/angles.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::drivers::sim {
 namespace {
@@ -182,7 +183,7 @@ TEST(MovingObjectPosition, LoopsOrGoesBackAndForth) {
 }
 
 TEST(FindWorldFile, DirectoryOfTheSameNameIsNotAWorldFile) {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim";
 
   const engine::Result<std::string> found =
       FindWorldFile(dir + "/worlds", {dir});
@@ -191,7 +192,7 @@ TEST(FindWorldFile, DirectoryOfTheSameNameIsNotAWorldFile) {
 }
 
 TEST(FindWorldFile, MissingWorldNamesThePlacesTried) {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
 
   const engine::Result<std::string> missing =
       FindWorldFile("no-such-world", {dir});

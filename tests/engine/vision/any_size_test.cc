@@ -22,6 +22,7 @@
 #include "engine/vision/ring_estimator.h"
 #include "engine/zinf/zinf_estimator.h"
 #include "tests/support/shared_data.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::engine {
 namespace {
@@ -49,8 +50,8 @@ const SampleSet kSets[] = {
 Result<RingCalibration> CalibrationFor(const SampleSet& set,
                                        const cv::Mat& image) {
   if (set.calibration == nullptr) return EstimateRingCalibration(image);
-  std::ifstream in(std::string(LTNAV_SOURCE_DIR) +
-                   "/tests/engine/vision/data/" + set.calibration);
+  std::ifstream in(ltnav::test::SourceDir() + "/tests/engine/vision/data/" +
+                   set.calibration);
   const std::string text((std::istreambuf_iterator<char>(in)), {});
   return ParseRingCalibration(text);
 }

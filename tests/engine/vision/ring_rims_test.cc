@@ -18,6 +18,7 @@
 
 #include "engine/vision/ring_estimator.h"
 #include "tests/support/shared_data.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::engine {
 namespace {
@@ -33,7 +34,7 @@ struct Rim {
 };
 
 std::vector<Rim> ReadRims() {
-  std::ifstream in(std::string(LTNAV_SOURCE_DIR) + "/tests/data/rims/rims.csv");
+  std::ifstream in(ltnav::test::SourceDir() + "/tests/data/rims/rims.csv");
   std::vector<Rim> rims;
   std::string line;
   while (std::getline(in, line)) {

@@ -16,6 +16,7 @@
 #include "engine/geometry/panorama.h"
 #include "engine/geometry/rotation.h"
 #include "tests/engine/zinf/synthetic_scene.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::engine {
 namespace {
@@ -591,8 +592,8 @@ TEST(ZinfEstimatorDeathTest, InvalidOptionsAreABug) {
 
 // The shared benchmark file, when this checkout sits next to ../shared.
 std::filesystem::path SharedBenchFile() {
-  return std::filesystem::path(LTNAV_SOURCE_DIR) / ".." / "shared" / "bench" /
-         "zinf-default.txt";
+  return std::filesystem::path(ltnav::test::SourceDir()) / ".." / "shared" /
+         "bench" / "zinf-default.txt";
 }
 
 TEST(ZinfEstimator, MeetsTheIssueTargetsOnTheSharedBenchmarkPrefix) {

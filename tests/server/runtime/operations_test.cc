@@ -23,6 +23,7 @@
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
 #include "tests/support/sim_time_clock.h"
+#include "tests/support/source_dir.h"
 #include "tests/support/temp_dir.h"
 
 namespace ltnav::server::runtime {
@@ -136,7 +137,7 @@ class RecordingBase final : public drivers::RobotBase {
 };
 
 sim::World LabWorld() {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   return sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
       .value();
 }

@@ -11,6 +11,7 @@
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
 #include "tests/support/sim_time_clock.h"
+#include "tests/support/source_dir.h"
 
 namespace ltnav::server::runtime {
 namespace {
@@ -248,7 +249,7 @@ class OdometryBase final : public drivers::RobotBase {
 // Teaches 2 m straight ahead in indoor-lab through a real RobotLoop and
 // returns the map's viewframe count (-1 when the teach did not finish).
 int TeachViewframes(Wheels wheels) {
-  const std::string dir = std::string(LTNAV_SOURCE_DIR) + "/drivers/sim/worlds";
+  const std::string dir = ltnav::test::SourceDir() + "/drivers/sim/worlds";
   const sim::World world =
       sim::LoadWorldFile(sim::FindWorldFile("indoor-lab", {dir}).value())
           .value();
