@@ -99,6 +99,8 @@ Status RepeaterOptions::Validate() const {
       RequireInRange("coast_speed_fraction", coast_speed_fraction,
                      OpenClosed(0.0, 1.0)),
       RequirePositive("lost_timeout_s", ToSeconds(lost_timeout)),
+      RequireAtLeast("neighbour_rotation_viewframes",
+                     neighbour_rotation_viewframes, 0),
   });
 }
 
@@ -127,12 +129,15 @@ Repeater::Repeater(const LtMap& map, const RepeaterOptions& options,
 }
 
 void Repeater::LoadViewframe() {
-  reference_descriptors_.clear();
-  reference_bearings_.clear();
-  reference_prior_.clear();
-  reference_local_.clear();
+  LoadReference(order_[step_], target_);
+  neighbours_.clear();
+  neighbours_loaded_ = false;
+}
+
+void Repeater::LoadReference(int viewframe, Reference& out) const {
+  out = Reference{};
   std::vector<int32_t> nodes;
-  map_->BranchNodes(order_[step_], &nodes);
+  map_->BranchNodes(viewframe, &nodes);
   // Lowest nodes holding landmarks count (an empty root does not).
   const int branch = static_cast<int>(nodes.size());
   int first_local = branch;
@@ -176,10 +181,10 @@ void Repeater::LoadViewframe() {
     const bool prior = !local || map_->node_depth(node) < options_.prior_levels;
     for (const Landmark& l : map_->node_landmarks(node)) {
       if (superseded[next++]) continue;
-      reference_descriptors_.push_back(l.descriptor);
-      reference_bearings_.push_back(l.bearing_in_route());
-      reference_prior_.push_back(prior ? 1 : 0);
-      reference_local_.push_back(local ? 1 : 0);
+      out.descriptors.push_back(l.descriptor);
+      out.bearings.push_back(l.bearing_in_route());
+      out.prior.push_back(prior ? 1 : 0);
+      out.local.push_back(local ? 1 : 0);
     }
   }
 }

@@ -47,6 +47,20 @@
 // every run without it). They are never reported in `used` nor counted in
 // Eq. 9's n.
 //
+// A target without a far set and no rotation to turn (the start of a leg,
+// without odometry, or further than coast_max_m from the last one): the
+// rotation is taken from the neighbouring viewframes of the route instead
+// (up to neighbour_rotation_viewframes on either side, nearest first, the
+// first one Z∞ finds a rotation against). Every stored bearing is in the
+// one route frame, so Z∞ against any viewframe gives the robot's rotation
+// against the route frame, with no chaining; that rotation then places the
+// synthetic far landmarks for the target as above, and is an anchor for
+// the wheels' yaw like one found against the target. At a leg's start the
+// robot stands at its first target, and a map taught slowly (many
+// viewframes a few centimetres apart, few landmarks new at each) can leave
+// that viewframe with no consistent far set while its neighbours have one:
+// without this the robot stood, went lost and gave up where it stood.
+//
 // Deviation from the paper: the median window holds directions in the route
 // frame (Z∞ gives the rotation each frame), and is expressed in the body frame
 // with the latest rotation; a window of body-frame directions lags behind
@@ -82,6 +96,7 @@
 #include <deque>
 #include <optional>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "engine/common/angles.h"
@@ -220,6 +235,10 @@ struct RepeaterOptions {
   // coast_max_m 0: no coasting.
   double coast_max_m = 0.6;
   double coast_speed_fraction = 0.5;
+  // A target Z∞ finds no rotation against, with none from the wheels:
+  // the rotation from up to this many viewframes on either side of it along
+  // the route (see the header). 0: none.
+  int neighbour_rotation_viewframes = 2;
   bool switch_at_reference = true;
   double turn_back_rad = DegToRad(90.0);
   Duration turn_back_block = std::chrono::seconds(5);  // the paper's 5 s
@@ -278,6 +297,9 @@ struct RepeatTelemetry {
   double leg_min_delta_t = 0.0;
   double leg_start_delta_t = 0.0;
   bool coasting = false;  // driving on the last direction and odometry
+  // The map index of the neighbouring viewframe the rotation came from this
+  // tick (the target gave none, see the header); -1 when it did not.
+  int rotation_viewframe = -1;
   // Z∞'s inliers against the target, the far set (its upper-node members
   // included) then the near set; `taught_in_body` is the stored bearing.
   // Empty without a rotation.
@@ -311,7 +333,17 @@ class Repeater {
 
  private:
   Repeater(const LtMap& map, const RepeaterOptions& options, uint64_t seed);
+
+  // A viewframe's landmarks as Z∞ sees them: descriptors, route-frame
+  // bearings, far priors, and which are local (the translation nodes).
+  struct Reference {
+    std::vector<Descriptor> descriptors;
+    std::vector<Bearing> bearings;
+    std::vector<char> prior;
+    std::vector<char> local;
+  };
   void LoadViewframe();
+  void LoadReference(int viewframe, Reference& out) const;
   void SwitchViewframe(Timestamp stamp, SwitchReason reason,
                        RepeatTelemetry& out);
   void ResetLeg();
@@ -332,6 +364,19 @@ class Repeater {
   // used.
   Result<FrameEstimate> Estimate(const Observation& observation,
                                  RepeatTelemetry& out);
+  // Z∞ of `matches` with synthetic far landmarks placed where
+  // `route_from_body` predicts them; replaces the frame's matches and
+  // estimate when it gives a rotation (true).
+  Result<bool> EstimateAnchored(const Eigen::Matrix3d& route_from_body,
+                                std::vector<BearingMatch>& matches,
+                                std::vector<Bearing>& observed,
+                                std::vector<char>& local,
+                                std::vector<char>& synthetic,
+                                ZinfEstimate& estimate);
+  // The rotation against the nearest neighbouring viewframe that gives one
+  // (RepeaterOptions::neighbour_rotation_viewframes), with its map index.
+  Result<std::optional<std::pair<Eigen::Matrix3d, int>>> NeighbourRotation(
+      const std::vector<Descriptor>& current, const Observation& observation);
   // The frame's direction into the median window.
   void PushDirection(const FrameEstimate& frame, Timestamp stamp);
   // δ_t against the target into out.delta_t; false when there is none.
@@ -375,10 +420,11 @@ class Repeater {
   int step_ = 0;            // index into order_
   RepeatMode mode_ = RepeatMode::kFollowing;
   // The current viewframe's landmarks.
-  std::vector<Descriptor> reference_descriptors_;
-  std::vector<Bearing> reference_bearings_;
-  std::vector<char> reference_prior_;
-  std::vector<char> reference_local_;  // in the translation nodes
+  Reference target_;
+  // Its neighbours along the route (map index, landmarks), nearest first;
+  // loaded when first needed on this leg.
+  std::vector<std::pair<int, Reference>> neighbours_;
+  bool neighbours_loaded_ = false;
   std::deque<WindowEntry> window_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   bool have_rotation_ = false;

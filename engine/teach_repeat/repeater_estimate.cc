@@ -1,9 +1,12 @@
 // The Repeater's per-frame estimate against its target: matching, Z∞ on the
 // whole branch and on the local nodes, synthetic far landmarks where the far
-// set is missing, the median window's entry and δ_t (see repeater.h).
+// set is missing (placed by the wheels' yaw or by the rotation against a
+// neighbouring viewframe), the median window's entry and δ_t (see
+// repeater.h).
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <utility>
 
 #include "engine/geometry/rotation.h"
@@ -40,6 +43,71 @@ double TrimmedDeltaT(const std::vector<Bearing>& reference,
 
 }  // namespace
 
+Result<bool> Repeater::EstimateAnchored(const Eigen::Matrix3d& route_from_body,
+                                        std::vector<BearingMatch>& matches,
+                                        std::vector<Bearing>& observed,
+                                        std::vector<char>& local,
+                                        std::vector<char>& synthetic,
+                                        ZinfEstimate& estimate) {
+  std::vector<BearingMatch> with = matches;
+  for (int j = 0; j < kSyntheticFar; ++j) {
+    BearingMatch b;
+    b.bearing_in_reference =
+        BearingFromAzEl(2.0 * kPi * j / kSyntheticFar, j % 2 == 0 ? 0.3 : -0.3);
+    b.bearing_in_current =
+        (route_from_body.transpose() * b.bearing_in_reference).normalized();
+    b.prior_far = true;
+    with.push_back(b);
+  }
+  Result<ZinfEstimate> anchored = zinf_.Estimate(with);
+  if (!anchored) return anchored.error();
+  if (!anchored->has_rotation()) return false;
+  for (int j = 0; j < kSyntheticFar; ++j) {
+    observed.push_back(with[matches.size() + j].bearing_in_current);
+    local.push_back(0);
+    synthetic.push_back(1);
+  }
+  matches = std::move(with);
+  estimate = std::move(*anchored);
+  return true;
+}
+
+Result<std::optional<std::pair<Eigen::Matrix3d, int>>>
+Repeater::NeighbourRotation(const std::vector<Descriptor>& current,
+                            const Observation& observation) {
+  if (!neighbours_loaded_) {
+    neighbours_loaded_ = true;
+    const int count = static_cast<int>(order_.size());
+    for (int d = 1; d <= options_.neighbour_rotation_viewframes; ++d) {
+      for (const int step : {step_ - d, step_ + d}) {
+        if (step < 0 || step >= count) continue;
+        neighbours_.emplace_back(order_[step], Reference{});
+        LoadReference(order_[step], neighbours_.back().second);
+      }
+    }
+  }
+  std::vector<BearingMatch> matches;
+  for (const auto& [viewframe, reference] : neighbours_) {
+    matches.clear();
+    for (const DescriptorMatch& m :
+         MatchDescriptors(reference.descriptors, current, options_.match)) {
+      BearingMatch b;
+      b.bearing_in_reference = reference.bearings[m.reference_index];
+      b.bearing_in_current =
+          observation.landmarks[m.current_index].bearing_in_body;
+      b.prior_far = reference.prior[m.reference_index] != 0;
+      matches.push_back(b);
+    }
+    Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
+    if (!estimate) return estimate.error();
+    if (estimate->has_rotation()) {
+      return std::optional(
+          std::pair(estimate->reference_from_current, viewframe));
+    }
+  }
+  return std::optional<std::pair<Eigen::Matrix3d, int>>();
+}
+
 Result<Repeater::FrameEstimate> Repeater::Estimate(
     const Observation& observation, RepeatTelemetry& out) {
   // Z∞ against the current viewframe (§V-B).
@@ -49,7 +117,7 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
     current.push_back(l.descriptor);
   }
   const std::vector<DescriptorMatch> matched =
-      MatchDescriptors(reference_descriptors_, current, options_.match);
+      MatchDescriptors(target_.descriptors, current, options_.match);
   std::vector<BearingMatch> matches;
   std::vector<char> local;
   // The measured bearing of each match: the second pass below replaces an
@@ -59,14 +127,14 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
   observed.reserve(matched.size());
   for (const DescriptorMatch& m : matched) {
     BearingMatch b;
-    b.bearing_in_reference = reference_bearings_[m.reference_index];
+    b.bearing_in_reference = target_.bearings[m.reference_index];
     b.bearing_in_current =
         observation.landmarks[m.current_index].bearing_in_body;
-    b.prior_far = reference_prior_[m.reference_index] != 0;
+    b.prior_far = target_.prior[m.reference_index] != 0;
     matches.push_back(b);
     observed.push_back(b.bearing_in_current);
-    local.push_back(reference_local_[m.reference_index]);
-    out.local_matches += reference_local_[m.reference_index];
+    local.push_back(target_.local[m.reference_index]);
+    out.local_matches += target_.local[m.reference_index];
   }
   out.matches = static_cast<int>(matches.size());
   Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
@@ -87,27 +155,30 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
     const Eigen::Matrix3d predicted =
         route_from_body_at_rotation_ *
         YawRotation(odometry_->yaw_rad - rotation_odometry_->yaw_rad);
-    std::vector<BearingMatch> with = matches;
-    for (int j = 0; j < kSyntheticFar; ++j) {
-      BearingMatch b;
-      b.bearing_in_reference = BearingFromAzEl(2.0 * kPi * j / kSyntheticFar,
-                                               j % 2 == 0 ? 0.3 : -0.3);
-      b.bearing_in_current =
-          (predicted.transpose() * b.bearing_in_reference).normalized();
-      b.prior_far = true;
-      with.push_back(b);
-    }
-    Result<ZinfEstimate> anchored = zinf_.Estimate(with);
+    Result<bool> anchored = EstimateAnchored(predicted, matches, observed,
+                                             local, synthetic, *estimate);
     if (!anchored) return anchored.error();
-    if (anchored->has_rotation()) {
-      for (int j = 0; j < kSyntheticFar; ++j) {
-        observed.push_back(with[matches.size() + j].bearing_in_current);
-        local.push_back(0);
-        synthetic.push_back(1);
-      }
-      matches = std::move(with);
-      estimate = std::move(anchored);
-      odometry_rotation = true;
+    odometry_rotation = *anchored;
+  }
+  // Still none (a leg's start, no odometry, or too far from the last
+  // rotation): the rotation against a neighbouring viewframe, in the same
+  // route frame, places the synthetic far landmarks instead.
+  if (!estimate->has_rotation() && options_.neighbour_rotation_viewframes > 0) {
+    Result<std::optional<std::pair<Eigen::Matrix3d, int>>> neighbour =
+        NeighbourRotation(current, observation);
+    if (!neighbour) return neighbour.error();
+    if (*neighbour) {
+      const auto& [rotation, viewframe] = **neighbour;
+      out.rotation_viewframe = viewframe;
+      // A rotation from vision: an anchor for the wheels' yaw even when
+      // the target's matches give no direction with it.
+      route_from_body_ = rotation;
+      have_rotation_ = true;
+      route_from_body_at_rotation_ = rotation;
+      rotation_odometry_ = odometry_;
+      Result<bool> anchored = EstimateAnchored(rotation, matches, observed,
+                                               local, synthetic, *estimate);
+      if (!anchored) return anchored.error();
     }
   }
   // Translation from the local nodes only (see the header): the upper

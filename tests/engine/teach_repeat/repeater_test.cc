@@ -92,6 +92,12 @@ Result<RepeatTelemetry> StandAt(Repeater& repeater, PlanarWorld& world,
   return t;
 }
 
+// The wheels' odometry of the unicycle: exact here, the Repeater only uses
+// its changes.
+TeachOdometry OdometryOf(const PlanarPose2& pose) {
+  return {pose.x_m, pose.y_m, pose.yaw_rad};
+}
+
 TEST(Repeater, FollowsTheRouteForwardToTheGoal) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
@@ -154,6 +160,87 @@ TEST(Repeater, HomesInReverseToTheOrigin) {
   EXPECT_TRUE(run.goal_reached);
   EXPECT_LT(DistanceTo(run.end, map.viewframe(0).position_in_route), kGoalTolM);
   EXPECT_LT(run.max_abs_y_m, kPathTolM);
+}
+
+// The straight route's map with no far set at its goal viewframe: every
+// landmark on the route's right (route-frame y < 0) that the goal's branch
+// shares with the viewframe before it moves down into that viewframe's end
+// node, and the goal's own nodes lose theirs. The goal's landmarks then all
+// lie on one side, which Z∞ refuses as a far set (the §IV azimuth-gap
+// guard: translation could pass for rotation), while the viewframe before
+// it still holds both sides. (So a slow teach left the goal of a route in
+// the lab, many viewframes a few centimetres apart.)
+LtMap WithoutAFarSetAtTheGoal(const LtMap& taught) {
+  LtMapSnapshot snapshot = taught.Snapshot();
+  const int goal = taught.viewframe_count() - 1;
+  std::vector<int32_t> goal_branch, before_branch;
+  taught.BranchNodes(goal, &goal_branch);
+  taught.BranchNodes(goal - 1, &before_branch);
+  // A new end node for the viewframe before the goal, below its old one.
+  Viewframe& before = snapshot.viewframes[goal - 1];
+  const auto before_end = static_cast<int32_t>(snapshot.nodes.size());
+  snapshot.nodes.push_back({before.end_node, {}, {}});
+  before.end_node = before_end;
+  for (const int32_t node : goal_branch) {
+    const bool shared =
+        std::count(before_branch.begin(), before_branch.end(), node) > 0;
+    std::vector<Landmark> kept;
+    for (const Landmark& l : snapshot.nodes[node].landmarks) {
+      if (l.bearing_in_route().y() >= 0.0) {
+        kept.push_back(l);
+      } else if (shared) {
+        snapshot.nodes[before_end].landmarks.push_back(l);
+      }
+    }
+    snapshot.nodes[node].landmarks = std::move(kept);
+    snapshot.nodes[node].track_ids.clear();
+  }
+  Result<LtMap> map = LtMap::FromSnapshot(snapshot);
+  EXPECT_TRUE(map.has_value()) << map.error().message;
+  return std::move(map).value();
+}
+
+// Homing from the goal of that route: the robot stands at its first target
+// and Z∞ gives no rotation against it, and no earlier rotation exists to
+// turn by the wheels. The rotation against the neighbouring viewframes
+// (the same route frame) stands in: the robot takes the viewframe it stands
+// at, leaves, and reaches the origin. Without it (0 neighbours) it never
+// gets a direction, searches, and gives up where it stands.
+TEST(Repeater, HomesFromAGoalWhoseViewframeHasNoFarSet) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = WithoutAFarSetAtTheGoal(TeachStraightRoute(world));
+  ASSERT_GE(map.viewframe_count(), 4);
+  for (const int neighbours : {2, 0}) {
+    RepeaterOptions options;
+    options.direction = RepeatDirection::kReverse;
+    options.neighbour_rotation_viewframes = neighbours;
+    Repeater repeater = NewRepeater(map, options);
+    PlanarPose2 pose{10.0, 0.0, 0.0};
+    ZinfStatus first_status = ZinfStatus::kOk;
+    int borrowed = 0;
+    for (int tick = 0; tick < 1200 && !repeater.finished(); ++tick) {
+      Result<RepeatTelemetry> t =
+          repeater.Step(world.Observe(pose, tick * kFrameS), OdometryOf(pose));
+      ASSERT_TRUE(t.has_value()) << t.error().message;
+      if (tick == 0) first_status = t->zinf_status;
+      borrowed += t->rotation_viewframe >= 0 ? 1 : 0;
+      test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
+                  pose);
+    }
+    if (neighbours > 0) {
+      EXPECT_TRUE(repeater.goal_reached());
+      EXPECT_LT(DistanceTo(pose, map.viewframe(0).position_in_route),
+                kGoalTolM);
+      EXPECT_GE(borrowed, 1);
+    } else {
+      // What the map gives without the neighbours: no rotation at the
+      // start, and no way on.
+      EXPECT_EQ(first_status, ZinfStatus::kNoFarSet);
+      EXPECT_FALSE(repeater.goal_reached());
+      EXPECT_EQ(repeater.mode(), RepeatMode::kGaveUp);
+      EXPECT_EQ(borrowed, 0);
+    }
+  }
 }
 
 // Two frames at the viewframe (one "no translation" frame is not enough,
@@ -494,12 +581,6 @@ TEST(Repeater, TooDeepATrimEndsInTheSearchAndAStop) {
   EXPECT_EQ(repeater.mode(), RepeatMode::kGaveUp);
   EXPECT_TRUE(searched);
   EXPECT_LE(fastest_mps, RepeaterOptions{}.max_linear_mps);
-}
-
-// The wheels' odometry of the unicycle: exact here, the Repeater only uses
-// its changes.
-TeachOdometry OdometryOf(const PlanarPose2& pose) {
-  return {pose.x_m, pose.y_m, pose.yaw_rad};
 }
 
 // Frames 20..32 (2.6 s, shorter than lost_timeout) see nothing, as behind
