@@ -60,6 +60,10 @@
 // viewframes a few centimetres apart, few landmarks new at each) can leave
 // that viewframe with no consistent far set while its neighbours have one:
 // without this the robot stood, went lost and gave up where it stood.
+// It cannot help where the scene itself is one-sided (the robot against a
+// wall sees landmarks in less than half the horizon): then no viewframe
+// gives a far set from there. Off by default (not yet measured on the
+// tuning worlds).
 //
 // Deviation from the paper: the median window holds directions in the route
 // frame (Z∞ gives the rotation each frame), and is expressed in the body frame
@@ -237,8 +241,9 @@ struct RepeaterOptions {
   double coast_speed_fraction = 0.5;
   // A target Z∞ finds no rotation against, with none from the wheels:
   // the rotation from up to this many viewframes on either side of it along
-  // the route (see the header). 0: none.
-  int neighbour_rotation_viewframes = 2;
+  // the route (see the header). 0 (the default): none. Off until measured
+  // on the tuning worlds; 2 is what the unit test uses.
+  int neighbour_rotation_viewframes = 0;
   bool switch_at_reference = true;
   double turn_back_rad = DegToRad(90.0);
   Duration turn_back_block = std::chrono::seconds(5);  // the paper's 5 s
