@@ -7,16 +7,44 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
-#include <mutex>
+#include <string>
+
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::server {
 namespace {
 
 std::atomic<LogLevel> g_level{LogLevel::kInfo};
-std::mutex g_write_mutex;
+// Held while a line goes to stderr, so the lines of concurrent threads never
+// interleave. What it guards is the stream, which cannot carry an annotation
+// itself: the log reaches it only through LockedStderr(), which requires it.
+Mutex g_write_mutex;
+
+std::FILE* LockedStderr() LTNAV_REQUIRES(g_write_mutex) { return stderr; }
 
 constexpr std::string_view kNames[] = {"trace", "debug", "info",
                                        "warn",  "error", "off"};
+
+// One whole line ("\n" added) to stderr, flushed.
+void WriteLine(std::string line) LTNAV_EXCLUDES(g_write_mutex) {
+  line.push_back('\n');
+  MutexLock lock(g_write_mutex);
+  std::FILE* out = LockedStderr();
+  std::fwrite(line.data(), 1, line.size(), out);
+  std::fflush(out);
+}
+
+// "level component: message", the level padded to 5 columns.
+std::string LevelComponentMessage(LogLevel level, std::string_view component,
+                                  std::string_view message) {
+  std::string line(LogLevelName(level));
+  if (line.size() < 5) line.resize(5, ' ');
+  line += ' ';
+  line += component;
+  line += ": ";
+  line += message;
+  return line;
+}
 
 }  // namespace
 
@@ -81,14 +109,8 @@ std::string_view JournalPrefix(LogLevel level) {
 void LogLine(LogLevel level, std::string_view component,
              std::string_view message) {
   if (StderrIsJournal()) {
-    const std::string_view prefix = SyslogPrefix(level);
-    std::lock_guard<std::mutex> lock(g_write_mutex);
-    std::fprintf(stderr, "%.*s%-5s %.*s: %.*s\n",
-                 static_cast<int>(prefix.size()), prefix.data(),
-                 std::string(LogLevelName(level)).c_str(),
-                 static_cast<int>(component.size()), component.data(),
-                 static_cast<int>(message.size()), message.data());
-    std::fflush(stderr);
+    WriteLine(std::string(SyslogPrefix(level)) +
+              LevelComponentMessage(level, component, message));
     return;
   }
   const auto now = std::chrono::system_clock::now();
@@ -103,12 +125,10 @@ void LogLine(LogLevel level, std::string_view component,
   char stamp[32];
   std::strftime(stamp, sizeof(stamp), "%Y-%m-%dT%H:%M:%S", &utc);
 
-  std::lock_guard<std::mutex> lock(g_write_mutex);
-  std::fprintf(stderr, "%s.%03dZ %-5s %.*s: %.*s\n", stamp, millis,
-               std::string(LogLevelName(level)).c_str(),
-               static_cast<int>(component.size()), component.data(),
-               static_cast<int>(message.size()), message.data());
-  std::fflush(stderr);
+  char millis_z[16];
+  std::snprintf(millis_z, sizeof(millis_z), ".%03dZ ", millis);
+  WriteLine(std::string(stamp) + millis_z +
+            LevelComponentMessage(level, component, message));
 }
 
 }  // namespace ltnav::server

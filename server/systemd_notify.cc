@@ -122,14 +122,14 @@ void WatchdogFeeder::Start() {
   if (thread_.joinable()) return;
   if (nudge_) nudge_();
   thread_ = std::jthread([this](std::stop_token stop) {
-    std::unique_lock<std::mutex> lock(mu_);
     while (true) {
-      // Returns early only when a stop is requested.
-      wake_.wait_for(lock, stop, interval_, [] { return false; });
+      {
+        MutexLock lock(mu_);
+        // Returns early only when a stop is requested.
+        lock.WaitFor(wake_, stop, interval_, [] { return false; });
+      }
       if (stop.stop_requested()) break;
-      lock.unlock();
       Check();
-      lock.lock();
     }
   });
 }
@@ -145,7 +145,7 @@ bool WatchdogFeeder::Check() {
   bool moved = false;
   bool changed = false;
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     moved = now != last_;
     last_ = now;
     changed = moved == stalled_;
@@ -173,7 +173,7 @@ bool WatchdogFeeder::Check() {
 }
 
 uint64_t WatchdogFeeder::pings() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   return pings_;
 }
 

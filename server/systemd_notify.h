@@ -18,13 +18,13 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <thread>
 
 #include "engine/common/result.h"
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::server {
 
@@ -96,9 +96,9 @@ class WatchdogFeeder {
   // One sample: pings and returns true when the heartbeat moved since the
   // previous sample (or since construction, for the first). Start()'s
   // thread calls it; tests call it directly.
-  bool Check();
+  bool Check() LTNAV_EXCLUDES(mu_);
 
-  uint64_t pings() const;
+  uint64_t pings() const LTNAV_EXCLUDES(mu_);
 
  private:
   const SystemdNotifier& notifier_;
@@ -107,11 +107,11 @@ class WatchdogFeeder {
   const std::chrono::microseconds interval_;
   const std::function<void()> nudge_;
 
-  mutable std::mutex mu_;
-  uint64_t last_ = 0;
-  bool stalled_ = false;
-  uint64_t pings_ = 0;
-  std::condition_variable_any wake_;
+  mutable Mutex mu_;
+  uint64_t last_ LTNAV_GUARDED_BY(mu_) = 0;
+  bool stalled_ LTNAV_GUARDED_BY(mu_) = false;
+  uint64_t pings_ LTNAV_GUARDED_BY(mu_) = 0;
+  std::condition_variable_any wake_;  // only a stop request wakes it
   std::jthread thread_;
 };
 

@@ -32,8 +32,8 @@ engine::Result<std::unique_ptr<PanoramaSnapshot>> PanoramaSnapshot::Create(
 
 engine::Result<EncodedImage> PanoramaSnapshot::RenderJpeg(
     const PlanarPose& world_from_body, double t_s) const {
-  // Through a reference to the Impl, so the analysis sees the panorama is
-  // guarded by the mutex held.
+  // Through a reference to the Impl, so the analysis can tell that the
+  // mutex held is the one the panorama needs.
   Impl& impl = *impl_;
   MutexLock lock(impl.mutex);
   const engine::Panorama& panorama = impl.renderer.panorama();

@@ -552,8 +552,8 @@ engine::Status P2osBase::Send(const VelocityCommand& command) {
 }
 
 engine::Result<Odometry> P2osBase::ReadOdometry() {
-  // Through a reference to the Impl, so the analysis sees that `s` is
-  // guarded by the mutex held.
+  // Through a reference to the Impl, so the analysis can tell that the
+  // mutex held is the one `s` needs.
   const Impl& impl = *impl_;
   MutexLock lock(impl.mu);
   const P2osStatus& s = impl.status;
@@ -570,8 +570,8 @@ engine::Result<Odometry> P2osBase::ReadOdometry() {
 }
 
 BaseHealth P2osBase::health() const {
-  // Through a reference to the Impl, so the analysis sees that `s` is
-  // guarded by the mutex held.
+  // Through a reference to the Impl, so the analysis can tell that the
+  // mutex held is the one `s` needs.
   const Impl& impl = *impl_;
   MutexLock lock(impl.mu);
   const P2osStatus& s = impl.status;

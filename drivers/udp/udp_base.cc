@@ -252,8 +252,8 @@ engine::Result<Odometry> UdpBase::ReadOdometry() {
 }
 
 BaseHealth UdpBase::health() const {
-  // Through a reference to the Impl, so the analysis sees that `s` is
-  // guarded by the mutex held.
+  // Through a reference to the Impl, so the analysis can tell that the
+  // mutex held is the one `s` needs.
   const Impl& impl = *impl_;
   MutexLock lock(impl.mu);
   const UdpBaseStatus& s = impl.status;

@@ -13,13 +13,16 @@
 //   int Read() const LTNAV_EXCLUDES(mu_) { MutexLock lock(mu_); return count_;
 //   }
 //
-// A condition variable waits through MutexLock::Wait / WaitFor; the
+// A condition variable waits through MutexLock::Wait / WaitFor (a
+// std::condition_variable_any with a stop token for a std::jthread); the
 // predicate reads guarded members, so it says it holds the lock:
 //   lock.Wait(cv_, [&]() LTNAV_REQUIRES(mu_) { return count_ > 0; });
 
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <stop_token>
+#include <utility>
 
 #if defined(__clang__)
 #define LTNAV_THREAD_ANNOTATION(x) __attribute__((x))
@@ -75,6 +78,12 @@ class LTNAV_SCOPED_CAPABILITY MutexLock {
   bool WaitFor(std::condition_variable& cv,
                std::chrono::duration<Rep, Period> timeout, Predicate ready) {
     return cv.wait_for(lock_, timeout, ready);
+  }
+  // As above, and returns early (`ready()`, then) once `stop` is requested.
+  template <class Rep, class Period, class Predicate>
+  bool WaitFor(std::condition_variable_any& cv, std::stop_token stop,
+               std::chrono::duration<Rep, Period> timeout, Predicate ready) {
+    return cv.wait_for(lock_, std::move(stop), timeout, ready);
   }
 
  private:

@@ -106,7 +106,7 @@ std::string Authenticator::IssueTicket() {
     for (int k = 0; k < 8; ++k, word >>= 4) ticket.push_back(kHex[word & 0xF]);
   }
   const engine::Timestamp now = clock_.Now();
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   std::erase_if(tickets_, [now](const auto& t) { return t.second <= now; });
   while (tickets_.size() >= options_.max_tickets) {
     auto oldest = tickets_.begin();
@@ -121,7 +121,7 @@ std::string Authenticator::IssueTicket() {
 
 bool Authenticator::RedeemTicket(const std::string& ticket) {
   const engine::Timestamp now = clock_.Now();
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   auto it = tickets_.find(ticket);
   if (it == tickets_.end()) return false;
   const bool valid = now < it->second;
@@ -130,12 +130,12 @@ bool Authenticator::RedeemTicket(const std::string& ticket) {
 }
 
 uint64_t Authenticator::failures() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   return failures_;
 }
 
 void Authenticator::CountFailure() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   ++failures_;
 }
 

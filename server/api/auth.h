@@ -13,12 +13,12 @@
 
 #include <chrono>
 #include <cstdint>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <unordered_map>
 
 #include "drivers/clock.h"
+#include "engine/common/thread_annotations.h"
 #include "server/api/http_types.h"
 #include "server/api/route_table.h"
 
@@ -55,22 +55,23 @@ class Authenticator {
                                          const std::string& query);
 
   // A new single-use ticket valid for ticket_ttl.
-  std::string IssueTicket();
+  std::string IssueTicket() LTNAV_EXCLUDES(mu_);
   // True (and the ticket is spent) when `ticket` was issued, not yet used
   // and not expired.
-  bool RedeemTicket(const std::string& ticket);
+  bool RedeemTicket(const std::string& ticket) LTNAV_EXCLUDES(mu_);
 
-  uint64_t failures() const;  // 401s answered
+  uint64_t failures() const LTNAV_EXCLUDES(mu_);  // 401s answered
 
  private:
-  void CountFailure() const;
+  void CountFailure() const LTNAV_EXCLUDES(mu_);
 
   const Options options_;
   const drivers::Clock& clock_;
-  mutable std::mutex mu_;
-  std::unordered_map<std::string, engine::Timestamp>
-      tickets_;                    // guarded: expiry
-  mutable uint64_t failures_ = 0;  // guarded
+  mutable Mutex mu_;
+  // Each unspent ticket and when it expires.
+  std::unordered_map<std::string, engine::Timestamp> tickets_
+      LTNAV_GUARDED_BY(mu_);
+  mutable uint64_t failures_ LTNAV_GUARDED_BY(mu_) = 0;
 };
 
 // The 401 problem: WWW-Authenticate: Bearer, detail says what was missing.

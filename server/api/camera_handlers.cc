@@ -1,19 +1,20 @@
 #include "server/api/camera_handlers.h"
 
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <utility>
 
+#include "engine/common/thread_annotations.h"
 #include "server/api/problem.h"
 
 namespace ltnav::server::api {
 namespace {
 
+// The last image made, shared by the requests (the server's threads).
 struct PanoramaCache {
-  std::mutex mutex;
-  std::optional<drivers::EncodedImage> image;
-  engine::Timestamp made_at{};
+  Mutex mutex;
+  std::optional<drivers::EncodedImage> image LTNAV_GUARDED_BY(mutex);
+  engine::Timestamp made_at LTNAV_GUARDED_BY(mutex){};
 };
 
 }  // namespace
@@ -28,17 +29,20 @@ void AddCameraRoutes(RouteTable& routes, const drivers::Clock& clock,
                  return ProblemResponse(503, "unavailable", "No camera image",
                                         "this robot has no camera image");
                }
-               std::lock_guard<std::mutex> lock(cache->mutex);
+               // Through a reference, so the analysis can tell which
+               // mutex the lock holds.
+               PanoramaCache& c = *cache;
+               MutexLock lock(c.mutex);
                const engine::Timestamp now = clock.Now();
-               if (!cache->image || now - cache->made_at >= min_interval) {
+               if (!c.image || now - c.made_at >= min_interval) {
                  engine::Result<drivers::EncodedImage> made = source();
                  if (!made) return ProblemResponse(made.error());
-                 cache->image = std::move(*made);
-                 cache->made_at = now;
+                 c.image = std::move(*made);
+                 c.made_at = now;
                }
                Response response;
-               response.content_type = cache->image->content_type;
-               response.body = cache->image->bytes;
+               response.content_type = c.image->content_type;
+               response.body = c.image->bytes;
                response.headers.emplace_back("Cache-Control", "no-store");
                return response;
              });

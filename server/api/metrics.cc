@@ -47,12 +47,12 @@ ServerMetrics::ServerMetrics(const drivers::Clock& clock)
     : clock_(clock), started_(clock.Now()) {}
 
 void ServerMetrics::CountRequest(const std::string& method, int status) {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   ++requests_[{MethodLabel(method), status}];
 }
 
 uint64_t ServerMetrics::requests(const std::string& method, int status) const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   auto it = requests_.find({MethodLabel(method), status});
   return it == requests_.end() ? 0 : it->second;
 }
@@ -75,7 +75,7 @@ std::string ServerMetrics::Render(const runtime::RobotLoop* loop,
   e.Family("ltnav_http_requests_total", "counter",
            "HTTP requests answered, by method and status code.");
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     for (const auto& [key, count] : requests_) {
       e.Sample("ltnav_http_requests_total", count,
                "method=\"" + key.first + "\",code=\"" +

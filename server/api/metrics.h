@@ -8,11 +8,11 @@
 #include <atomic>
 #include <cstdint>
 #include <map>
-#include <mutex>
 #include <string>
 #include <utility>
 
 #include "drivers/clock.h"
+#include "engine/common/thread_annotations.h"
 #include "server/api/http_types.h"
 #include "server/api/route_table.h"
 #include "server/runtime/robot_loop.h"
@@ -32,7 +32,7 @@ class ServerMetrics {
 
   // One answered HTTP request (any endpoint, including refusals the HTTP
   // layer answers itself: 400, 401, 403, 413, 431, 503).
-  void CountRequest(const std::string& method, int status);
+  void CountRequest(const std::string& method, int status) LTNAV_EXCLUDES(mu_);
   void CountConnectionRefused() { connections_refused_.fetch_add(1); }
   // A request or handshake the request guard refused; `reason` is "host" or
   // "origin".
@@ -58,7 +58,8 @@ class ServerMetrics {
   uint64_t ws_dropped(WsEndpoint e) const {
     return ws_dropped_[Index(e)].load();
   }
-  uint64_t requests(const std::string& method, int status) const;
+  uint64_t requests(const std::string& method, int status) const
+      LTNAV_EXCLUDES(mu_);
 
   // The robot's name for ltnav_build_info; before the server starts.
   void set_robot_name(std::string name) { robot_name_ = std::move(name); }
@@ -66,7 +67,7 @@ class ServerMetrics {
   // The whole exposition. `loop`, `hub` and `auth` are optional.
   std::string Render(const runtime::RobotLoop* loop,
                      const runtime::TelemetryHub* hub,
-                     const Authenticator* auth) const;
+                     const Authenticator* auth) const LTNAV_EXCLUDES(mu_);
 
  private:
   static size_t Index(WsEndpoint e) { return static_cast<size_t>(e); }
@@ -74,8 +75,9 @@ class ServerMetrics {
   const drivers::Clock& clock_;
   const engine::Timestamp started_;
   std::string robot_name_ = "ltnav";
-  mutable std::mutex mu_;
-  std::map<std::pair<std::string, int>, uint64_t> requests_;  // guarded
+  mutable Mutex mu_;
+  std::map<std::pair<std::string, int>, uint64_t> requests_
+      LTNAV_GUARDED_BY(mu_);
   std::atomic<uint64_t> connections_refused_{0};
   std::atomic<uint64_t> guard_refusals_[2] = {0, 0};  // host, origin
   std::atomic<int64_t> open_connections_{0};

@@ -21,7 +21,7 @@ db="$build/compile_commands.json"
 # The annotated translation units: .cc files that use the annotations or
 # take an annotated lock, and the .cc next to each annotated header.
 files=$(cd "$src" && grep -rlE 'LTNAV_(GUARDED_BY|REQUIRES|EXCLUDES|PT_GUARDED_BY)|MutexLock' \
-          --include='*.cc' --include='*.h' engine drivers db server \
+          --include='*.cc' --include='*.h' engine drivers db server tests \
         | grep -v 'engine/common/thread_annotations.h' \
         | sed 's/\.h$/.cc/' | sort -u)
 
