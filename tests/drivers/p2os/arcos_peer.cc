@@ -35,7 +35,7 @@ ArcosPeer::~ArcosPeer() {
 }
 
 void ArcosPeer::OpenPty() {
-  std::lock_guard<std::mutex> lock(pty_mu_);
+  MutexLock lock(pty_mu_);
   int master = -1;
   char name[128];
   LTNAV_CHECK(openpty(&master, &slave_fd_, name, nullptr, nullptr) == 0)
@@ -52,7 +52,7 @@ void ArcosPeer::OpenPty() {
 }
 
 void ArcosPeer::ClosePty() {
-  std::lock_guard<std::mutex> lock(pty_mu_);
+  MutexLock lock(pty_mu_);
   if (master_fd_ >= 0) close(master_fd_);
   if (slave_fd_ >= 0) close(slave_fd_);
   master_fd_ = -1;
@@ -81,17 +81,17 @@ void ArcosPeer::InjectNoise(int count) {
     if (b == kHeader0) b = 0x00;  // noise, not a packet
     noise.push_back(b);
   }
-  std::lock_guard<std::mutex> lock(pty_mu_);
+  MutexLock lock(pty_mu_);
   Write(noise);
 }
 
 double ArcosPeer::x_mm() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   return x_mm_;
 }
 
 std::vector<ArcosPeer::Received> ArcosPeer::received() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  MutexLock lock(mu_);
   return received_;
 }
 
@@ -115,7 +115,7 @@ bool ArcosPeer::Write(const Bytes& bytes) {
 
 void ArcosPeer::Handle(const Bytes& p) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    MutexLock lock(mu_);
     received_.push_back({Clock::now(), p});
   }
   const uint8_t command = p[0];
@@ -166,16 +166,19 @@ void ArcosPeer::Run() {
   PacketReader reader;
   auto next_sip = Clock::now() + kSipPeriod;
   while (!stop_) {
+    const auto looked = Clock::now();
     {
-      std::lock_guard<std::mutex> lock(pty_mu_);
+      MutexLock lock(pty_mu_);
       const int fd = master_fd_;
       if (fd >= 0) {
+        // Everything waiting on the line, so that what comes later was sent
+        // later.
         pollfd pfd{fd, POLLIN, 0};
-        if (poll(&pfd, 1, 0) > 0 && (pfd.revents & POLLIN)) {
+        while (poll(&pfd, 1, 0) > 0 && (pfd.revents & POLLIN)) {
           uint8_t buf[256];
           const ssize_t n = read(fd, buf, sizeof(buf));
-          if (n > 0)
-            reader.Feed(std::span<const uint8_t>(buf, static_cast<size_t>(n)));
+          if (n <= 0) break;
+          reader.Feed(std::span<const uint8_t>(buf, static_cast<size_t>(n)));
         }
         while (std::optional<Bytes> p = reader.Next()) Handle(*p);
       }
@@ -186,7 +189,7 @@ void ArcosPeer::Run() {
       const double dt = std::chrono::duration<double>(kSipPeriod).count();
       SipFields f;
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        MutexLock lock(mu_);
         th_rad_ += rvel_degps_ * M_PI / 180.0 * dt;
         x_mm_ += vel_mmps_ * std::cos(th_rad_) * dt;
         y_mm_ += vel_mmps_ * std::sin(th_rad_) * dt;
@@ -211,24 +214,26 @@ void ArcosPeer::Run() {
                          sip.end());
         if (truncate_sips_ > 0) {
           --truncate_sips_;
-          std::lock_guard<std::mutex> lock(pty_mu_);
+          MutexLock lock(pty_mu_);
           Write(head);
         } else if (split_sips_ > 0) {
           --split_sips_;
           {
-            std::lock_guard<std::mutex> lock(pty_mu_);
+            MutexLock lock(pty_mu_);
             Write(head);
           }
           std::this_thread::sleep_for(std::chrono::milliseconds(30));
-          std::lock_guard<std::mutex> lock(pty_mu_);
+          MutexLock lock(pty_mu_);
           if (Write(tail)) {
             ++sips_sent_;
+            looked_before_sip_ticks_ = looked.time_since_epoch().count();
             last_sip_ticks_ = Clock::now().time_since_epoch().count();
           }
         } else {
-          std::lock_guard<std::mutex> lock(pty_mu_);
+          MutexLock lock(pty_mu_);
           if (Write(sip)) {
             ++sips_sent_;
+            looked_before_sip_ticks_ = looked.time_since_epoch().count();
             last_sip_ticks_ = Clock::now().time_since_epoch().count();
           }
         }

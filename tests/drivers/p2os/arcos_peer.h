@@ -12,12 +12,12 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "drivers/p2os/packet.h"
+#include "engine/common/thread_annotations.h"
 
 namespace ltnav::drivers::p2os::test {
 
@@ -38,17 +38,17 @@ class ArcosPeer {
   // Flips one bit in each of the next `count` SIPs it sends.
   void CorruptNextSips(int count) { corrupt_sips_ = count; }
   // Writes `count` bytes of noise (no valid header among them) now.
-  void InjectNoise(int count);
+  void InjectNoise(int count) LTNAV_EXCLUDES(pty_mu_);
   // Sends only the first half of each of the next `count` SIPs.
   void TruncateNextSips(int count) { truncate_sips_ = count; }
   // Sends each of the next `count` SIPs in two writes 30 ms apart.
   void SplitNextSips(int count) { split_sips_ = count; }
   // Hangs up the line (closes the pty) and removes the link.
-  void HangUp();
+  void HangUp() LTNAV_EXCLUDES(pty_mu_);
   // A new pty behind the same link, handshake state reset.
-  void ComeBack();
+  void ComeBack() LTNAV_EXCLUDES(pty_mu_);
 
-  std::vector<Received> received() const;
+  std::vector<Received> received() const LTNAV_EXCLUDES(mu_);
   // Polls `done` every 5 ms until it holds or `timeout` passes.
   static bool WaitFor(const std::function<bool()>& done,
                       std::chrono::milliseconds timeout);
@@ -56,25 +56,35 @@ class ArcosPeer {
   int vel_mmps() const { return vel_mmps_; }
   int rvel_degps() const { return rvel_degps_; }
   bool opened() const { return opened_; }  // OPEN received since last SYNC
-  double x_mm() const;
+  double x_mm() const LTNAV_EXCLUDES(mu_);
   int sips_sent() const { return sips_sent_; }
   // When the last whole SIP was written (the epoch before the first).
   std::chrono::steady_clock::time_point last_sip_at() const {
     return std::chrono::steady_clock::time_point(
         std::chrono::steady_clock::duration(last_sip_ticks_.load()));
   }
+  // When the peer last began reading the line before it wrote that SIP: it
+  // reads everything waiting, so whatever it receives after last_sip_at()
+  // left the driver after this time.
+  std::chrono::steady_clock::time_point looked_before_last_sip() const {
+    return std::chrono::steady_clock::time_point(
+        std::chrono::steady_clock::duration(looked_before_sip_ticks_.load()));
+  }
 
  private:
-  void OpenPty();
-  void ClosePty();
-  void Run();
-  void Handle(const Bytes& payload);
+  void OpenPty() LTNAV_EXCLUDES(pty_mu_);
+  void ClosePty() LTNAV_EXCLUDES(pty_mu_);
+  void Run() LTNAV_EXCLUDES(mu_, pty_mu_);
+  // With the line held: it may answer (the handshake).
+  void Handle(const Bytes& payload) LTNAV_REQUIRES(pty_mu_) LTNAV_EXCLUDES(mu_);
   // False when nothing went out (silent, or no line).
-  bool Write(const Bytes& bytes);
+  bool Write(const Bytes& bytes) LTNAV_REQUIRES(pty_mu_);
 
   std::string link_path_;
-  std::atomic<int> master_fd_{-1};
-  int slave_fd_ = -1;
+  // Serialises HangUp/ComeBack with the thread's I/O on the line.
+  Mutex pty_mu_;
+  int master_fd_ LTNAV_GUARDED_BY(pty_mu_) = -1;
+  int slave_fd_ LTNAV_GUARDED_BY(pty_mu_) = -1;
   std::atomic<bool> silent_{false};
   std::atomic<int> corrupt_sips_{0};
   std::atomic<int> truncate_sips_{0};
@@ -86,11 +96,13 @@ class ArcosPeer {
   std::atomic<bool> synced_{false};  // SYNC2 answered, OPEN expected
   std::atomic<int> sips_sent_{0};
   std::atomic<std::chrono::steady_clock::rep> last_sip_ticks_{0};
+  std::atomic<std::chrono::steady_clock::rep> looked_before_sip_ticks_{0};
   bool session_left_open_;
-  mutable std::mutex mu_;
-  std::vector<Received> received_;           // guarded by mu_
-  double x_mm_ = 0, y_mm_ = 0, th_rad_ = 0;  // guarded by mu_
-  std::mutex pty_mu_;  // serialises HangUp/ComeBack with the thread's I/O
+  mutable Mutex mu_;
+  std::vector<Received> received_ LTNAV_GUARDED_BY(mu_);
+  double x_mm_ LTNAV_GUARDED_BY(mu_) = 0;
+  double y_mm_ LTNAV_GUARDED_BY(mu_) = 0;
+  double th_rad_ LTNAV_GUARDED_BY(mu_) = 0;
   std::thread thread_;
 };
 

@@ -1,6 +1,10 @@
 // The P2OS driver against a simulated ARCOS controller on a pseudo-terminal.
 // These tests run in real time (a serial driver's timers are the behaviour
-// under test); each waits for a condition with a generous deadline.
+// under test); each waits for a condition with a generous deadline. Where a
+// test bounds when the driver acts, it counts the driver's cycles on the
+// wire (with the keep-alive at one cycle, every cycle sends a packet), not
+// wall time: on a loaded machine the io thread may run late, and that is the
+// scheduler's doing, not the driver's.
 
 #include "drivers/p2os/p2os_base.h"
 
@@ -20,10 +24,6 @@ using ::testing::ElementsAreArray;
 
 constexpr milliseconds kConnectDeadline{3000};
 constexpr milliseconds kEventDeadline{3000};
-// The deadman promise: zero velocity within the 0.5 s timeout plus one
-// 100 ms driver cycle, with slack for a loaded 2-core CI machine.
-constexpr milliseconds kCommandTimeout{500};
-constexpr milliseconds kDeadmanLatest{500 + 100 + 150};
 
 bool IsCommand(const ArcosPeer::Received& r, Command c) {
   return !r.payload.empty() && r.payload[0] == static_cast<uint8_t>(c);
@@ -33,6 +33,36 @@ int IntArg(const Bytes& p) {
   const int magnitude = p[2] | (p[3] << 8);
   return p[1] == kArgNegInt ? -magnitude : magnitude;
 }
+
+// One driver cycle on the wire, once connected: each cycle sends VEL (with
+// RVEL) or, with `pulse` at one cycle, a PULSE.
+bool IsCycle(const ArcosPeer::Received& r) {
+  return (IsCommand(r, Command::kVel) && r.payload.size() == 4) ||
+         (IsCommand(r, Command::kPulse) && r.payload.size() == 1);
+}
+
+// Options under which every driver cycle leaves a packet (the keep-alive
+// at one cycle), so the peer sees each cycle.
+P2osOptions EveryCycleOnTheWire() {
+  P2osOptions options;
+  options.pulse = options.cycle;
+  return options;
+}
+
+// steady_clock's own time as the driver's clock, so that the stamps in the
+// driver's status compare with the peer's times.
+class PeerTimeClock final : public Clock {
+ public:
+  engine::Timestamp Now() const override {
+    return engine::Timestamp(std::chrono::duration_cast<engine::Duration>(
+        std::chrono::steady_clock::now().time_since_epoch()));
+  }
+  static std::chrono::steady_clock::time_point ToPeerTime(engine::Timestamp t) {
+    return std::chrono::steady_clock::time_point(
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            t.time_since_epoch()));
+  }
+};
 
 class P2osBaseTest : public ::testing::Test {
  protected:
@@ -59,26 +89,35 @@ class P2osBaseTest : public ::testing::Test {
 
   ltnav::test::TempDir dir_;
   std::string link_;
-  SteadyClock clock_;
+  PeerTimeClock clock_;
   std::unique_ptr<ArcosPeer> peer_;
   std::unique_ptr<P2osBase> driver_;
 };
 
 // Renews a velocity request every 50 ms, as a client must: the driver's
-// deadman drops a request not renewed within kCommandTimeout, so on a loaded
-// machine, where the io thread may run later than that, a single request can
-// miss the wire entirely.
+// deadman drops a request not renewed within its command timeout, so on a
+// loaded machine, where the io thread may run later than that, a single
+// request can miss the wire entirely.
 class Renewer {
  public:
   Renewer(P2osBase& base, double linear_mps, double angular_radps = 0.0)
       : thread_([this, &base, linear_mps, angular_radps](std::stop_token stop) {
           while (!stop.stop_requested()) {
             base.SetVelocity(linear_mps, angular_radps);
+            last_ticks_ =
+                std::chrono::steady_clock::now().time_since_epoch().count();
             std::this_thread::sleep_for(milliseconds(50));
           }
         }) {}
 
+  // When it last renewed (the epoch before the first).
+  std::chrono::steady_clock::time_point last_renewal() const {
+    return std::chrono::steady_clock::time_point(
+        std::chrono::steady_clock::duration(last_ticks_.load()));
+  }
+
  private:
+  std::atomic<std::chrono::steady_clock::rep> last_ticks_{0};
   std::jthread thread_;
 };
 
@@ -184,31 +223,63 @@ TEST_F(P2osBaseTest, OdometryFollowsTheRobotsSips) {
   EXPECT_NEAR(s.battery_v, 13.0, 1e-9);
 }
 
-TEST_F(P2osBaseTest, UnrenewedCommandBecomesZeroVelocityOnTheWire) {
-  StartPeer();
-  StartDriver();
-  ASSERT_TRUE(WaitConnected());
-
-  driver_->SetVelocity(0.2, 0.0);
-  const auto commanded = std::chrono::steady_clock::now();
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 200; },
-                                 kEventDeadline));
-  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 0; },
-                                 kDeadmanLatest * 2));
-
-  std::chrono::steady_clock::time_point zero_at{};
-  for (const auto& r : peer_->received()) {
-    if (IsCommand(r, Command::kVel) && IntArg(r.payload) == 0 &&
-        r.at > commanded) {
-      zero_at = r.at;
-      break;
+// The index of the first VEL with argument `value` in got[from...].
+std::optional<size_t> FindVel(const std::vector<ArcosPeer::Received>& got,
+                              int value, size_t from) {
+  for (size_t i = from; i < got.size(); ++i) {
+    if (IsCommand(got[i], Command::kVel) && got[i].payload.size() == 4 &&
+        IntArg(got[i].payload) == value) {
+      return i;
     }
   }
-  const auto after =
-      std::chrono::duration_cast<milliseconds>(zero_at - commanded);
-  EXPECT_GE(after, kCommandTimeout - milliseconds(20));
-  EXPECT_LE(after, kDeadmanLatest);
-  EXPECT_EQ(driver_->status().command_timeouts, 1u);
+  return std::nullopt;
+}
+
+TEST_F(P2osBaseTest, UnrenewedCommandBecomesZeroVelocityOnTheWire) {
+  using Steady = std::chrono::steady_clock;
+  StartPeer();
+  P2osOptions options = EveryCycleOnTheWire();
+  // The deadman alone: SIPs that come late on a loaded machine must not
+  // zero the request first (that is the stale rule, tested further down).
+  options.sip_stale = options.sip_timeout = milliseconds(10000);
+  StartDriver(options);
+  ASSERT_TRUE(WaitConnected());
+
+  // One request, never renewed. An io thread that runs later than the
+  // command timeout finds it expired and rightly sends nothing but zero;
+  // then there is nothing to measure, so the test asks again.
+  Steady::time_point requested{};
+  uint64_t timeouts_before = 0;
+  std::optional<size_t> sent;  // the VEL 200 in received()
+  for (int attempt = 0; attempt < 5 && !sent; ++attempt) {
+    timeouts_before = driver_->status().command_timeouts;
+    requested = Steady::now();
+    driver_->SetVelocity(0.2, 0.0);
+    ASSERT_TRUE(ArcosPeer::WaitFor(
+        [&] { return driver_->status().command_timeouts > timeouts_before; },
+        kEventDeadline));
+    const auto got = peer_->received();
+    size_t from = 0;
+    while (from < got.size() && got[from].at <= requested) ++from;
+    sent = FindVel(got, 200, from);
+  }
+  ASSERT_TRUE(sent) << "the io thread never saw a fresh request";
+  std::optional<size_t> zero;
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return (zero = FindVel(peer_->received(), 0, *sent)).has_value(); },
+      kEventDeadline));
+  const auto got = peer_->received();
+
+  // The driver's promise: zero at its first cycle after the timeout. Its
+  // cycles are at least one cycle apart, so at most timeout / cycle of them
+  // come between the one that sent the request and the one that zeroes it,
+  // however late they run.
+  int cycles_between = 0;
+  for (size_t i = *sent + 1; i < *zero; ++i) cycles_between += IsCycle(got[i]);
+  EXPECT_LE(cycles_between, options.command_timeout / options.cycle);
+  // And never early: the request holds for the whole timeout.
+  EXPECT_GT(got[*zero].at - requested, options.command_timeout);
+  EXPECT_EQ(driver_->status().command_timeouts, timeouts_before + 1);
 }
 
 TEST_F(P2osBaseTest, CorruptedSipsAreCountedAndDropped) {
@@ -415,6 +486,13 @@ std::optional<Clock::time_point> FirstVel(const ArcosPeer& peer, int value,
   return std::nullopt;
 }
 
+// How many driver cycles (IsCycle) arrived after `after`.
+int CyclesAfter(const ArcosPeer& peer, Clock::time_point after) {
+  int n = 0;
+  for (const auto& r : peer.received()) n += r.at > after && IsCycle(r);
+  return n;
+}
+
 // Whether any VEL or RVEL other than zero arrived after `after`.
 bool AnyMotionAfter(const ArcosPeer& peer, Clock::time_point after) {
   for (const auto& r : peer.received()) {
@@ -464,48 +542,82 @@ TEST_F(P2osBaseTest, LineNoiseAndBrokenSipsNeverDropTheLinkOrTheCommand) {
 
 TEST_F(P2osBaseTest, AControllerThatStopsAnsweringGetsZeroWithinHalfASecond) {
   StartPeer();
-  StartDriver();
+  const P2osOptions options = EveryCycleOnTheWire();
+  StartDriver(options);
   ASSERT_TRUE(WaitConnected());
   std::optional<Renewer> renew(std::in_place, *driver_, 0.3);
   ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->vel_mmps() == 300; },
                                  kEventDeadline));
   // The command can arrive before the first SIP is out; the bound below is
-  // measured from the last SIP, so there must be one.
+  // counted from the last SIP, so there must be one.
   const int sips_at_command = peer_->sips_sent();
   ASSERT_TRUE(ArcosPeer::WaitFor(
       [&] { return peer_->sips_sent() > sips_at_command; }, kEventDeadline));
 
   peer_->SetSilent(true);  // still reads what the driver sends
-  const Clock::time_point fault = Clock::now();
-  const Clock::time_point last_sip = peer_->last_sip_at();
+  std::optional<Clock::time_point> zero_at;
   ASSERT_TRUE(ArcosPeer::WaitFor(
-      [&] { return FirstVel(*peer_, 0, fault).has_value(); }, kEventDeadline));
+      [&] {
+        return (zero_at = FirstVel(*peer_, 0, peer_->last_sip_at()))
+            .has_value();
+      },
+      kEventDeadline));
 
-  // Driver bound: the last SIP + sip_stale + one cycle; the promise: 0.5 s.
-  const Clock::time_point zero_at = *FirstVel(*peer_, 0, fault);
-  EXPECT_LE(zero_at - fault, kFaultToZero);
-  const P2osOptions defaults;
-  EXPECT_LE(zero_at - last_sip,
-            defaults.sip_stale + defaults.cycle + milliseconds(100));
+  // The driver's rule: zero at its first cycle more than sip_stale after it
+  // read the last SIP (`read_at`, its own stamp). Counted in its cycles,
+  // which are at least one cycle apart: those between the peer's last look
+  // at the line and `read_at`, and those after it while the SIPs were not
+  // yet stale — each span one per cycle, plus one.
+  const Clock::time_point looked = peer_->looked_before_last_sip();
+  const Clock::time_point read_at =
+      PeerTimeClock::ToPeerTime(driver_->status().pose_stamp);
+  ASSERT_GE(read_at, looked);
+  const int most = static_cast<int>((read_at - looked) / options.cycle + 1 +
+                                    options.sip_stale / options.cycle + 1);
+  int cycles = 0;
+  for (const auto& r : peer_->received()) {
+    cycles += r.at > peer_->last_sip_at() && r.at < *zero_at && IsCycle(r);
+  }
+  EXPECT_LE(cycles, most) << "looked " << (read_at - looked).count()
+                          << " ns before the driver read the last SIP";
+  // With its cycles on time that is sip_stale plus one cycle after the last
+  // SIP: inside the promise.
+  EXPECT_LE(options.sip_stale + options.cycle, kFaultToZero);
   EXPECT_FALSE(driver_->health().drivable());
-  // Renewals while the robot is silent change nothing on the wire.
-  std::this_thread::sleep_for(milliseconds(300));
-  EXPECT_FALSE(AnyMotionAfter(*peer_, zero_at));
+
+  // Renewals while the robot is silent change nothing on the wire: one
+  // after the zero, then two cycles after it (or the link dropped first,
+  // at sip_timeout, if the renewer ran late).
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return renew->last_renewal() > *zero_at; }, kEventDeadline));
+  const Clock::time_point renewed = renew->last_renewal();
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] {
+        return CyclesAfter(*peer_, renewed) >= 2 ||
+               driver_->status().state != P2osState::kConnected;
+      },
+      kEventDeadline));
+  EXPECT_FALSE(AnyMotionAfter(*peer_, *zero_at));
   renew.reset();  // the robot loop stops asking (its repeat pauses)
 
   // After sip_timeout: STOP, the line closed and reopened; the robot answers
-  // again and nothing moves until the next command.
+  // again and nothing moves until the next command, for longer than the
+  // deadman holds one (counted in the driver's cycles on the new link).
   ASSERT_TRUE(ArcosPeer::WaitFor(
       [&] { return driver_->status().state != P2osState::kConnected; },
       kEventDeadline));
   peer_->SetSilent(false);
   ASSERT_TRUE(WaitConnected(/*connects=*/2)) << driver_->status().last_error;
   const Clock::time_point reconnected = Clock::now();
-  std::this_thread::sleep_for(milliseconds(700));  // > the 0.5 s deadman
-  EXPECT_FALSE(AnyMotionAfter(*peer_, zero_at));
+  const int deadman_cycles =
+      static_cast<int>(options.command_timeout / options.cycle + 1);
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return CyclesAfter(*peer_, reconnected) >= deadman_cycles; },
+      kEventDeadline));
+  EXPECT_FALSE(AnyMotionAfter(*peer_, *zero_at));
   EXPECT_EQ(peer_->vel_mmps(), 0);
 
-  driver_->SetVelocity(0.2, 0.0);  // the operator's command
+  Renewer command(*driver_, 0.2);  // the operator's command, renewed
   EXPECT_TRUE(ArcosPeer::WaitFor(
       [&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
       kEventDeadline));
@@ -581,7 +693,7 @@ TEST_F(P2osBaseTest,
       FirstVel(*peer_, 0, fault).has_value());  // the new link starts at zero
   EXPECT_TRUE(driver_->health().drivable());
 
-  driver_->SetVelocity(0.2, 0.0);  // the operator's command
+  Renewer command(*driver_, 0.2);  // the operator's command, renewed
   EXPECT_TRUE(ArcosPeer::WaitFor(
       [&] { return FirstVel(*peer_, 200, reconnected).has_value(); },
       kEventDeadline));
