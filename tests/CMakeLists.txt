@@ -198,12 +198,13 @@ set_tests_properties(lint.format PROPERTIES LABELS lint TIMEOUT 300)
 
 # Clang's thread-safety analysis over the lock annotations
 # (engine/common/thread_annotations.h); GCC stays the build's compiler. About
-# a minute of CPU for the annotated files; the timeout allows for a machine
-# shared with other builds.
+# a minute of CPU for the 17 annotated files; the timeout allows for a
+# machine shared with other builds (10 minutes of wall time measured at a load
+# average of 14 on 2 cores).
 add_test(NAME lint.thread_safety
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/thread_safety_test.sh
           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(lint.thread_safety PROPERTIES LABELS lint TIMEOUT 600)
+set_tests_properties(lint.thread_safety PROPERTIES LABELS lint TIMEOUT 1500)
 
 # The dashboard in a real browser (Debian's chromium, headless).
 add_test(NAME web.first_page
