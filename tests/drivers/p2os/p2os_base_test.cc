@@ -532,9 +532,7 @@ TEST_F(P2osBaseTest, LineNoiseAndBrokenSipsNeverDropTheLinkOrTheCommand) {
 
   // The command flows on the same link.
   EXPECT_TRUE(ArcosPeer::WaitFor(
-      [&] {
-        return peer_->vel_mmps() == 200 && driver_->health().drivable();
-      },
+      [&] { return peer_->vel_mmps() == 200 && driver_->health().drivable(); },
       kEventDeadline));
   const P2osStatus s = driver_->status();
   EXPECT_EQ(s.state, P2osState::kConnected);
