@@ -83,6 +83,7 @@ Status ZinfEstimator::Options::Validate() const {
                          min_strong_flow_sign_sigmas),
       RequireInRange("max_translation_leverage", max_translation_leverage,
                      OpenClosed(0.0, 1.0)),
+      RequireNonNegative("fit_flow_ramp_sigmas", fit_flow_ramp_sigmas),
   });
 }
 
@@ -99,6 +100,7 @@ ZinfEstimator::ZinfEstimator(const Options& options, uint64_t seed)
                             options.translation_threshold_sigmas;
   noise2_ = options.bearing_noise_rad * options.bearing_noise_rad;
   sign_tol_ = rotation_threshold;
+  flow_ramp_ = options.fit_flow_ramp_sigmas * std::sqrt(2.0 * noise2_);
   significant2_ =
       options.min_parallax_sigmas * options.min_parallax_sigmas * 2.0 * noise2_;
 }

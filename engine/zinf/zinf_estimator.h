@@ -26,7 +26,8 @@ namespace ltnav::engine {
 //     eigenvector of the smallest eigenvalue of the 3×3 M = Σ w_i m_i m_iᵀ
 //     (closed form), sign by Eq. 6; wrong matches with the leverage to pin t
 //     to their own plane are removed by their deleted residual, and the
-//     final fit bounds every match's leverage (max_translation_leverage);
+//     final fit bounds every match's leverage (max_translation_leverage)
+//     and weights each by its flow towards t (fit_flow_ramp_sigmas);
 //  3. (beyond the paper) a few Gauss-Newton steps refine R and t together on
 //     all inliers: near landmarks then inform the rotation too, and far ones
 //     with a little parallax stop biasing it.
@@ -115,6 +116,21 @@ class ZinfEstimator {
     // baseline flow and drags t onto its own plane, where it fits; this
     // cap keeps t with the many. 1 switches it off.
     double max_translation_leverage = 0.3;
+    // Flow weighting in the final fit of the homing direction: a match's
+    // weight ramps from 0, when its derotated bearing did not move towards
+    // the homing direction along its epipolar circle, to full when it moved
+    // this many residual sigmas (√2 · bearing_noise_rad) towards it. A far
+    // landmark carries no information about the direction, only the noise
+    // of its m_i, and its flow is as often away as towards; a near one moves
+    // towards it. Short baselines leave many near landmarks among the far
+    // set, so the fit takes the far set in (they fit every epipolar plane)
+    // and without this weight the noise of the far ones reaches t. Measured
+    // on hard generated bearing sets (five settings, N = 100–300, 35–40 %
+    // wrong matches, baselines 0.08–0.4 m; engine/zinf/README.md): pooled
+    // translation failures 1.35 → 1.20 times the true-label limit's (every
+    // direction) and 1.73 → 1.60 (strong ones); 2.5 to 3.5 measure the
+    // same. 0 switches it off.
+    double fit_flow_ramp_sigmas = 3.0;
     // true divides each term of M by the predicted variance of m_iᵀt
     // (Sampson weighting); false is the plain M of Eq. 3, which measured
     // better on every benchmark file tried (translation median / p90 on
@@ -209,6 +225,9 @@ class ZinfEstimator {
   double noise2_ = 0.0;                  // bearing_noise_rad²
   double significant2_ = 0.0;  // squared chord of a significant parallax
   double sign_tol_ = 0.0;      // chord
+  // Flow along the epipolar circle of full weight (fit_flow_ramp_sigmas);
+  // 0: no flow weighting.
+  double flow_ramp_ = 0.0;
 
   // Scratch, sized per call; reused so steady-state calls do not allocate.
   std::vector<Eigen::Vector3d> reference_;  // l_i

@@ -101,11 +101,24 @@ bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
   // predicted variance of m_iᵀt at the previous t (Sampson weighting). The
   // six distinct products of each m_i m_iᵀ come from Derotate (outer_), and
   // the sign of Eq. 6 is linear in t: one sum of the flow serves every pass.
+  // The bounded fit also weights each match by its flow towards the
+  // previous t (Options::fit_flow_ramp_sigmas).
   influence_.resize(reference_.size());
   Eigen::Vector3d flow = Eigen::Vector3d::Zero();
+  const bool flow_weighted = bounded && flow_ramp_ > 0.0;
   for (const int i : inliers) {
     influence_[i] = FitWeight(i, previous);
-    flow += weight_[i] * (derotated_[i] - reference_[i]);
+    const Eigen::Vector3d moved = derotated_[i] - reference_[i];
+    flow += weight_[i] * moved;
+    if (flow_weighted) {
+      const Eigen::Vector3d& l = reference_[i];
+      const double across2 = l.cross(previous).squaredNorm();
+      const double along =
+          across2 < kTinyNorm
+              ? 0.0
+              : moved.dot(previous - l.dot(previous) * l) / std::sqrt(across2);
+      influence_[i] *= std::clamp(along / flow_ramp_, 0.0, 1.0);
+    }
   }
   const double cap = options_.max_translation_leverage;
   for (int pass = 0;; ++pass) {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
+#include <Eigen/SVD>
 #include <random>
 #include <vector>
 
@@ -74,6 +76,62 @@ TEST(Rotation, CrossCovarianceOfMirroredSetsStillGivesARotation) {
   }
 
   EXPECT_TRUE(IsRotation(RotationFromCrossCovariance(h), kOrthonormalTol));
+}
+
+// Kabsch by SVD with the reflection fix, written out here as the reference
+// for the faster closed form RotationFromCrossCovariance uses.
+Eigen::Matrix3d KabschBySvd(const Eigen::Matrix3d& h) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(
+      h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d d(
+      1.0, 1.0,
+      (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1);
+  return svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
+}
+
+TEST(Rotation, CrossCovarianceAgreesWithKabschOnNoisyAndDegenerateSets) {
+  // Noisy bearings over the sphere, on a horizon ring (two equal singular
+  // values), nearly on it, with tiny and large rotations and any scale: the
+  // closed form must give the SVD's rotation to rounding.
+  std::mt19937_64 rng(/*seed=*/11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int k = 0; k < 300; ++k) {
+    const Eigen::Matrix3d truth =
+        k % 2 == 0
+            ? RotationFromRollPitchYaw(normal(rng), normal(rng), normal(rng))
+            : RotationFromAxisAngle(Eigen::Vector3d::UnitZ(),
+                                    1e-9 * normal(rng));
+    const double elevation_scale = k % 3 == 0 ? 0.0 : (k % 3 == 1 ? 0.05 : 0.5);
+    const double noise = k % 5 == 0 ? 0.0 : 0.01;
+    const double weight = k % 7 == 0 ? 1e-6 : (k % 7 == 1 ? 1e6 : 1.0);
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    for (int i = 0; i < 40; ++i) {
+      const Eigen::Vector3d from =
+          Eigen::Vector3d(normal(rng), normal(rng),
+                          elevation_scale * normal(rng))
+              .normalized();
+      const Eigen::Vector3d to =
+          (truth * from +
+           noise * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)))
+              .normalized();
+      h += weight * to * from.transpose();
+    }
+
+    const Eigen::Matrix3d r = RotationFromCrossCovariance(h);
+
+    EXPECT_TRUE(IsRotation(r, kOrthonormalTol)) << "set " << k;
+    EXPECT_NEAR(RotationDistance(r, KabschBySvd(h)), 0.0, 1e-11) << "set " << k;
+  }
+}
+
+TEST(Rotation, CrossCovarianceOfAZeroOrRankOneSetIsStillARotation) {
+  const Eigen::Vector3d b(0.6, 0.8, 0.0);
+  for (const Eigen::Matrix3d& h : {Eigen::Matrix3d(Eigen::Matrix3d::Zero()),
+                                   Eigen::Matrix3d(b * b.transpose())}) {
+    EXPECT_TRUE(IsRotation(RotationFromCrossCovariance(h), kOrthonormalTol));
+  }
+  const Eigen::Matrix3d r = RotationFromCrossCovariance(b * b.transpose());
+  EXPECT_NEAR((r * b - b).norm(), 0.0, 1e-12);
 }
 
 TEST(Rotation, IsRotationRejectsReflectionsAndScaling) {
