@@ -117,19 +117,19 @@ class ZinfEstimator {
     // cap keeps t with the many. 1 switches it off.
     double max_translation_leverage = 0.3;
     // Flow weighting in the final fit of the homing direction: a match's
-    // weight ramps from 0, when its derotated bearing did not move towards
-    // the homing direction along its epipolar circle, to full when it moved
-    // this many residual sigmas (√2 · bearing_noise_rad) towards it. A far
-    // landmark carries no information about the direction, only the noise
-    // of its m_i, and its flow is as often away as towards; a near one moves
-    // towards it. Short baselines leave many near landmarks among the far
-    // set, so the fit takes the far set in (they fit every epipolar plane)
-    // and without this weight the noise of the far ones reaches t. Measured
-    // on hard generated bearing sets (five settings, N = 100–300, 35–40 %
-    // wrong matches, baselines 0.08–0.4 m; engine/zinf/README.md): pooled
-    // translation failures 1.35 → 1.20 times the true-label limit's (every
-    // direction) and 1.73 → 1.60 (strong ones); 2.5 to 3.5 measure the
-    // same. 0 switches it off.
+    // weight follows its flow along its epipolar circle, linearly over this
+    // many residual sigmas (√2 · bearing_noise_rad) centred on no flow: half
+    // at no flow, full from half of it towards t, zero from half of it away.
+    // A far landmark informs t not at all, but adds the noise of its m_i; its
+    // flow is as often away as towards, a near one's towards t. The fit takes
+    // the far set in (short baselines leave near landmarks among it). Half,
+    // not zero, at no flow: where all flow is within noise a weight from zero
+    // follows the noise of the t it came from (the simulated repeat stopped
+    // further from its goals). Measured on hard generated bearing sets (five
+    // settings, N = 100–300, 35–40 % wrong, baselines 0.08–0.4 m; see
+    // engine/zinf/README.md), tuning seeds: translation failures 1.35 → 1.23
+    // times the true-label limit's (every direction reported), 1.73 → 1.66
+    // (strong ones). 0 switches it off.
     double fit_flow_ramp_sigmas = 3.0;
     // true divides each term of M by the predicted variance of m_iᵀt
     // (Sampson weighting); false is the plain M of Eq. 3, which measured

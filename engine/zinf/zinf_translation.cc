@@ -117,7 +117,7 @@ bool ZinfEstimator::FitTranslation(const std::vector<int>& inliers,
           across2 < kTinyNorm
               ? 0.0
               : moved.dot(previous - l.dot(previous) * l) / std::sqrt(across2);
-      influence_[i] *= std::clamp(along / flow_ramp_, 0.0, 1.0);
+      influence_[i] *= std::clamp(0.5 + along / flow_ramp_, 0.0, 1.0);
     }
   }
   const double cap = options_.max_translation_leverage;

@@ -489,8 +489,8 @@ TEST(ZinfEstimator, NoSingleWrongMatchCarriesTheHomingDirection) {
 TEST(ZinfEstimator, FlowWeightingKeepsTheFarNoiseOutOfTheHomingDirection) {
   // 300 matches, half of the landmarks far: the fit takes the far set in,
   // whose m_i are noise only; weighting each match by its flow towards t
-  // keeps that noise out (measured: 11 of 300 directions off by over 10°
-  // with the weighting, 23 without).
+  // keeps most of that noise out (measured: 12 of 300 directions off by
+  // over 10° with the weighting, 23 without).
   const auto failures = [](double ramp_sigmas) {
     ZinfEstimator::Options options = HardOptions();
     options.fit_flow_ramp_sigmas = ramp_sigmas;
@@ -554,10 +554,7 @@ TEST(ZinfEstimator, StandstillOnHardDataIsAlmostNeverAStrongDirection) {
 TEST(ZinfEstimator,
      ShortBaselineWithoutSignificantFlowStillGivesAWeakDirection) {
   // N = 100 on hard data: where the flow is within noise (kNoTranslation)
-  // while the robot moved, the weak direction is still often right, where a
-  // guess would be within 10° less than 1 % of the time. Measured: 9 of
-  // these 21 (10 before the flow weighting of the fit; over 600 seeds 43 of
-  // 108 against 45 of 103).
+  // while the robot moved, the weak direction is still mostly right.
   int at_reference = 0, weak_right = 0;
   for (int seed = 1; seed <= 150; ++seed) {
     const Scene scene = MakeScene(HardSpec(seed, 100));
@@ -570,7 +567,7 @@ TEST(ZinfEstimator,
     weak_right += HomingError(e, scene) < DegToRad(10.0);
   }
   ASSERT_GE(at_reference, 10);
-  EXPECT_GE(weak_right, at_reference / 3)
+  EXPECT_GE(weak_right, at_reference / 2)
       << weak_right << " of " << at_reference;
 }
 
