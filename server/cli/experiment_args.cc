@@ -18,6 +18,9 @@ namespace sim = drivers::sim;
 constexpr int kMaxSeeds = 1000;
 constexpr int kMaxTrim = 64;
 constexpr int64_t kMaxSeedBase = int64_t{1} << 40;
+// Far above what any viewframe holds: a floor that high keeps everything.
+constexpr double kMaxHomingValueFloor = 1000.0;
+constexpr int kMaxBranchFloor = 100000;
 
 // What --without can switch off of a --change level, to find which part
 // of it a failure comes from.
@@ -143,6 +146,12 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
     }
     return "";
   });
+  // Below the flags' ranges: not given.
+  double homing_value_floor = -1.0;
+  int branch_floor = -1;
+  flags.Number("--homing-value-floor", homing_value_floor, 0.0,
+               kMaxHomingValueFloor);
+  flags.Integer("--branch-floor", branch_floor, 0, kMaxBranchFloor);
   flags.Choice<engine::RepeatDirection>(
       "--direction", out.direction,
       {{"forward", engine::RepeatDirection::kForward},
@@ -173,6 +182,9 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
     return "";
   });
   if (const std::optional<int> code = flags.Parse(args)) return code;
+  if (homing_value_floor >= 0.0) out.homing_value_floor = homing_value_floor;
+  if (branch_floor >= 0) out.branch_floor = branch_floor;
+  out.floors_given = homing_value_floor >= 0.0 || branch_floor >= 0;
   if (trims_given && budgets_given) {
     return flags.Fail(
         "--budget-pct: cannot be combined with --trims (a row is a trim level "
@@ -181,6 +193,12 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   if (out.predict_only && !out.plot.empty()) {
     return flags.Fail(
         "--plot: draws the repeat paths, and --predict-only runs no repeat");
+  }
+  if (out.floors_given &&
+      (!budgets_given || out.prune != sim::PruneMethod::kValue)) {
+    return flags.Fail(
+        "--homing-value-floor, --branch-floor: apply to --budget-pct with "
+        "--prune value only");
   }
   if (out.prune_given && !budgets_given) {
     return flags.Fail(
@@ -192,7 +210,9 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
 std::string ExperimentUsage() {
   return "usage: ltnav experiment --world NAME|FILE [--trims 0,1,2,...]\n"
          "                        [--budget-pct 100,60,40,25 [--prune "
-         "value|levels]]\n"
+         "value|levels]\n"
+         "                         [--homing-value-floor H] "
+         "[--branch-floor B]]\n"
          "                        [--direction forward|reverse] [--seeds N] "
          "[--seed-base N]\n"
          "                        [--camera bearing|render] "
@@ -221,6 +241,17 @@ std::string ExperimentUsage() {
          "                          landmarks first, every viewframe kept; "
          "default) or\n"
          "                          levels (as few whole levels as reach it)\n"
+         "  --homing-value-floor H  value pruning keeps, in every viewframe's "
+         "end node,\n"
+         "                          landmarks whose homing values sum to H "
+         "until\n"
+         "                          nothing else is left to remove (default "
+         "the\n"
+         "                          engine's; 0: no floor)\n"
+         "  --branch-floor B        and B valid landmarks on every "
+         "viewframe's branch\n"
+         "                          (the rotation's; default the engine's; 0: "
+         "none)\n"
          "  --direction D           forward: from the start along the route;\n"
          "                          reverse: from its end home to the origin "
          "(default\n"

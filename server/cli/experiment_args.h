@@ -10,6 +10,7 @@
 
 #include "drivers/sim/change.h"
 #include "drivers/sim/experiment.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "engine/teach_repeat/repeater.h"
 
 namespace ltnav::server {
@@ -23,6 +24,12 @@ struct ExperimentArgs {
   std::vector<double> budgets_pct;
   drivers::sim::PruneMethod prune = drivers::sim::PruneMethod::kValue;
   bool prune_given = false;
+  // Value pruning's hard floors per viewframe (engine::ValueOptions):
+  // what the end node's homing values must sum to, and the valid
+  // landmarks its branch keeps. Default: the engine's.
+  double homing_value_floor = engine::ValueOptions{}.homing_value_floor;
+  int branch_floor = engine::ValueOptions{}.branch_floor;
+  bool floors_given = false;
   engine::RepeatDirection direction = engine::RepeatDirection::kForward;
   int seeds = 1;
   int64_t seed_base = 1;

@@ -266,6 +266,8 @@ int RunExperiment(const std::vector<std::string>& args) {
   // Percent of the map's bytes as the export format (the route file)
   // writes them, for the memory column and the budgets.
   options.map_cost = db::RouteFileByteCost(world->name.size());
+  options.value.homing_value_floor = a.homing_value_floor;
+  options.value.branch_floor = a.branch_floor;
   const bool by_budget = !a.budgets_pct.empty();
   std::vector<Row> rows;
   const auto row_for = [&](int trim, std::optional<double> budget) -> Row& {
@@ -408,7 +410,13 @@ int RunExperiment(const std::vector<std::string>& args) {
   if (by_budget) {
     report << "memory budget: percent of the untrimmed map's exported bytes, "
               "pruned by "
-           << sim::PruneMethodName(a.prune) << "\n";
+           << sim::PruneMethodName(a.prune);
+    if (a.prune == sim::PruneMethod::kValue) {
+      report << " (floors per viewframe: homing value "
+             << Cell(a.homing_value_floor, "%.3g") << ", branch "
+             << a.branch_floor << ")";
+    }
+    report << "\n";
   }
   report << (by_budget ? "height (budget)" : "  height (trim)")
          << "  viewframes  landmarks  memory [%]  "
@@ -509,6 +517,8 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"change", std::string(sim::ChangeLevelName(a.change))},
         {"without", a.without},
         {"predict_only", a.predict_only},
+        {"homing_value_floor", a.homing_value_floor},
+        {"branch_floor", a.branch_floor},
         {"rows", json_rows},
         {"sim_time_s", sim_time_s},
         {"teach_sim_time_s", teach_sim_time_s},

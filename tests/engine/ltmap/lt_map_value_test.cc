@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <set>
+#include <span>
 #include <vector>
 
 #include "engine/ltmap/lt_map.h"
@@ -171,6 +173,105 @@ TEST(LtMapValue, EveryViewframeKeepsItsHomingFloorWhenTheBudgetAllows) {
     EXPECT_GE(EndNodeLandmarks(map, k),
               std::min<int64_t>(40, EndNodeLandmarks(full, k)))
         << "viewframe " << k;
+  }
+}
+
+// What the floors count, measured on the full map (the pruner's own
+// measure): per viewframe, the landmarks `pruned` kept on its branch whose
+// bearing is valid there, and the homing values its end node kept.
+struct FloorCounts {
+  std::vector<int64_t> branch_valid;
+  std::vector<double> home_value;
+};
+
+FloorCounts CountFloors(const LtMap& full, const LtMap& pruned) {
+  const MapValue value = MeasureValue(full);
+  // Which of the full map's landmarks each node kept (pruning keeps the
+  // nodes; a node holds a descriptor once).
+  std::vector<std::vector<bool>> kept(full.node_count());
+  for (int n = 0; n < full.node_count(); ++n) {
+    const std::span<const Landmark> before = full.node_landmarks(n);
+    kept[n].assign(before.size(), false);
+    for (const Landmark& l : pruned.node_landmarks(n)) {
+      for (std::size_t i = 0; i < before.size(); ++i) {
+        if (before[i].descriptor == l.descriptor) kept[n][i] = true;
+      }
+    }
+  }
+  FloorCounts out;
+  for (int k = 0; k < full.viewframe_count(); ++k) {
+    int64_t valid = 0;
+    for (int n = full.viewframe(k).end_node; n >= 0; n = full.node_parent(n)) {
+      for (std::size_t i = 0; i < kept[n].size(); ++i) {
+        if (kept[n][i] && value.nodes[n][i].valid_until_viewframe >= k) ++valid;
+      }
+    }
+    double home = 0.0;
+    const int e = full.viewframe(k).end_node;
+    for (std::size_t i = 0; i < kept[e].size(); ++i) {
+      if (kept[e][i]) home += value.nodes[e][i].homing;
+    }
+    out.branch_valid.push_back(valid);
+    out.home_value.push_back(home);
+  }
+  return out;
+}
+
+TEST(LtMapValue, TheBranchFloorHoldsEveryViewframesValidLandmarks) {
+  const LtMap full = SyntheticMap();
+  const auto budget = static_cast<int64_t>(0.25 * MapByteCost{}.Of(full));
+  LtMap unfloored = full;
+  ASSERT_TRUE(PruneByValue(unfloored, budget));
+  const FloorCounts before = CountFloors(full, unfloored);
+  const int64_t weakest =
+      *std::min_element(before.branch_valid.begin(), before.branch_valid.end());
+  const FloorCounts untouched = CountFloors(full, full);
+  const int64_t full_weakest = *std::min_element(untouched.branch_valid.begin(),
+                                                 untouched.branch_valid.end());
+  ASSERT_LT(weakest + 10, full_weakest) << "the budget thins no branch";
+
+  ValueOptions options;
+  options.branch_floor = static_cast<int>(weakest + 10);
+  LtMap map = full;
+  ASSERT_TRUE(PruneByValue(map, budget, {}, options));
+
+  EXPECT_LE(MapByteCost{}.Of(map), budget);
+  EXPECT_LT(budget - MapByteCost{}.Of(map), MapByteCost{}.landmark_bytes);
+  const FloorCounts after = CountFloors(full, map);
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    EXPECT_GE(after.branch_valid[k], options.branch_floor) << "viewframe " << k;
+  }
+}
+
+TEST(LtMapValue, TheHomingValueFloorHoldsEveryEndNodesHomingValues) {
+  const LtMap full = SyntheticMap();
+  const auto budget = static_cast<int64_t>(0.25 * MapByteCost{}.Of(full));
+  // Without the landmark-count floor, which would hold the end nodes on
+  // its own.
+  ValueOptions options;
+  options.homing_floor = 0;
+  LtMap unfloored = full;
+  ASSERT_TRUE(PruneByValue(unfloored, budget, {}, options));
+  const FloorCounts before = CountFloors(full, unfloored);
+  const FloorCounts untouched = CountFloors(full, full);
+  // A floor every end node can meet, and that the unfloored prune leaves
+  // some end node below.
+  double floor = 1e9;
+  for (double v : untouched.home_value) floor = std::min(floor, v);
+  floor *= 0.9;
+  const int short_nodes = static_cast<int>(
+      std::count_if(before.home_value.begin(), before.home_value.end(),
+                    [floor](double v) { return v < floor; }));
+  ASSERT_GT(short_nodes, 0) << "no end node short of " << floor;
+
+  options.homing_value_floor = floor;
+  LtMap map = full;
+  ASSERT_TRUE(PruneByValue(map, budget, {}, options));
+
+  EXPECT_LE(MapByteCost{}.Of(map), budget);
+  const FloorCounts after = CountFloors(full, map);
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    EXPECT_GE(after.home_value[k], floor - 1e-9) << "viewframe " << k;
   }
 }
 
