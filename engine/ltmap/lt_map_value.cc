@@ -23,15 +23,31 @@ namespace ltnav::engine {
 // 0.25..1, factor 1..1.5). Predicted against observed success there:
 // 100 % 0.99/1.00, 60 % 0.96/1.00, 40 % 0.79/0.80, 25 % 0.59/0.53. The
 // time factor is also what full-map repeats take over the Eq. 9 estimate
-// (1.36 forward, 1.64 reverse, on the runs that arrived). The floors are
-// off: not yet measured on repeats.
+// (1.36 forward, 1.64 reverse, on the runs that arrived).
+//
+// The floors were measured the same way (`--budget-pct 60,40,25` with
+// `--branch-floor` and `--homing-value-floor`, forward and reverse, on
+// indoor-lab, outdoor-campus, tune-corridor and tune-park; tune-warehouse
+// fails untrimmed, so no floor can be judged there). A branch floor of 60
+// valid landmarks (the Repeater trusts a direction fully at 50 inliers;
+// the margin is a fifth) lifted the one viewframe a corridor repeat was
+// lost at in reverse at 40 % (effective homing landmarks 6.2 to 7.5,
+// branch 25 to 30: 1 of 3 goals to 2 of 3); over the four worlds it
+// reached one goal more at 60 % and at 40 % and one fewer at 25 %
+// (indoor-lab in reverse), a small gain that three seeds cannot tell
+// from noise. A homing value floor of 10 or 20 on top of it changed no
+// outcome (the 50 landmarks every end node keeps already hold it), so it
+// stays off.
+// Where floors do not help: a route with so many viewframes that the 50
+// per end node do not fit (the corridor at 25 %), and a thin park map in
+// reverse, where the Repeater announces the goal metres early.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
     .effective_landmarks_scale = 3.5,
     .time_base_factor = 1.4,
     .homing_value_floor = 0.0,
-    .branch_floor = 0,
+    .branch_floor = 60,
 };
 
 namespace {

@@ -152,6 +152,8 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   flags.Number("--homing-value-floor", homing_value_floor, 0.0,
                kMaxHomingValueFloor);
   flags.Integer("--branch-floor", branch_floor, 0, kMaxBranchFloor);
+  int max_level_cuts = -1;
+  flags.Integer("--max-level-cuts", max_level_cuts, 0, kMaxTrim);
   flags.Choice<engine::RepeatDirection>(
       "--direction", out.direction,
       {{"forward", engine::RepeatDirection::kForward},
@@ -185,6 +187,12 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   if (homing_value_floor >= 0.0) out.homing_value_floor = homing_value_floor;
   if (branch_floor >= 0) out.branch_floor = branch_floor;
   out.floors_given = homing_value_floor >= 0.0 || branch_floor >= 0;
+  if (max_level_cuts >= 0) out.max_level_cuts = max_level_cuts;
+  if (max_level_cuts >= 0 &&
+      (!budgets_given || out.prune != sim::PruneMethod::kValue)) {
+    return flags.Fail(
+        "--max-level-cuts: applies to --budget-pct with --prune value only");
+  }
   if (trims_given && budgets_given) {
     return flags.Fail(
         "--budget-pct: cannot be combined with --trims (a row is a trim level "
@@ -212,7 +220,8 @@ std::string ExperimentUsage() {
          "                        [--budget-pct 100,60,40,25 [--prune "
          "value|levels]\n"
          "                         [--homing-value-floor H] "
-         "[--branch-floor B]]\n"
+         "[--branch-floor B]\n"
+         "                         [--max-level-cuts N]]\n"
          "                        [--direction forward|reverse] [--seeds N] "
          "[--seed-base N]\n"
          "                        [--camera bearing|render] "
@@ -252,6 +261,11 @@ std::string ExperimentUsage() {
          "viewframe's branch\n"
          "                          (the rotation's; default the engine's; 0: "
          "none)\n"
+         "  --max-level-cuts N      value pruning may first merge viewframes "
+         "by cutting\n"
+         "                          up to N whole levels, where the prediction "
+         "rates\n"
+         "                          that better (default 2; 0: never)\n"
          "  --direction D           forward: from the start along the route;\n"
          "                          reverse: from its end home to the origin "
          "(default\n"

@@ -30,6 +30,9 @@ struct ExperimentArgs {
   double homing_value_floor = engine::ValueOptions{}.homing_value_floor;
   int branch_floor = engine::ValueOptions{}.branch_floor;
   bool floors_given = false;
+  // Value pruning may merge viewframes by cutting up to this many whole
+  // levels first, where the prediction rates that better.
+  int max_level_cuts = drivers::sim::ExperimentOptions{}.max_level_cuts;
   engine::RepeatDirection direction = engine::RepeatDirection::kForward;
   int seeds = 1;
   int64_t seed_base = 1;

@@ -268,6 +268,7 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.map_cost = db::RouteFileByteCost(world->name.size());
   options.value.homing_value_floor = a.homing_value_floor;
   options.value.branch_floor = a.branch_floor;
+  options.max_level_cuts = a.max_level_cuts;
   const bool by_budget = !a.budgets_pct.empty();
   std::vector<Row> rows;
   const auto row_for = [&](int trim, std::optional<double> budget) -> Row& {
@@ -519,6 +520,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"predict_only", a.predict_only},
         {"homing_value_floor", a.homing_value_floor},
         {"branch_floor", a.branch_floor},
+        {"max_level_cuts", a.max_level_cuts},
         {"rows", json_rows},
         {"sim_time_s", sim_time_s},
         {"teach_sim_time_s", teach_sim_time_s},

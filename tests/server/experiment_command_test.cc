@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "drivers/sim/experiment.h"
+#include "engine/ltmap/lt_map_value.h"
 #include "tests/drivers/sim/test_world.h"
 #include "tests/support/temp_dir.h"
 
@@ -88,6 +90,19 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
        {"--change", "'wild'", "none, mild or strong"}},
       {{"--world", world_, "--without", "tilt,gravity"},
        {"--without", "'tilt,gravity'", "latency"}},
+      {{"--world", world_, "--budget-pct", "40", "--homing-value-floor", "-1"},
+       {"--homing-value-floor", "'-1'", "number in [0, 1000]"}},
+      {{"--world", world_, "--budget-pct", "40", "--branch-floor", "2.5"},
+       {"--branch-floor", "'2.5'", "integer in [0, 100000]"}},
+      {{"--world", world_, "--branch-floor", "60"},
+       {"--branch-floor", "--budget-pct with --prune value only"}},
+      {{"--world", world_, "--budget-pct", "40", "--prune", "levels",
+        "--homing-value-floor", "4"},
+       {"--homing-value-floor", "--prune value only"}},
+      {{"--world", world_, "--budget-pct", "40", "--max-level-cuts", "x"},
+       {"--max-level-cuts", "'x'", "integer in [0, 64]"}},
+      {{"--world", world_, "--trims", "0", "--max-level-cuts", "1"},
+       {"--max-level-cuts", "--budget-pct with --prune value only"}},
       {{"--world", "no-such-world"}, {"--world", "no-such-world"}},
   };
   for (const Case& c : cases) {
@@ -230,6 +245,37 @@ TEST_F(ExperimentCommandTest, PredictOnlyGivesTheRunsPredictionWithoutRepeats) {
               fr["seed_runs"][0]["effective_landmarks"]);
   }
   EXPECT_EQ(predicted.err.find("% goal "), std::string::npos) << predicted.err;
+}
+
+TEST_F(ExperimentCommandTest, ValueFloorsReachThePrunerAndTheJson) {
+  const std::vector<std::string> base = {
+      "--world", world_, "--budget-pct",   "25",
+      "--seeds", "1",    "--predict-only", "--json"};
+  const Output plain = RunCaptured(base);
+  std::vector<std::string> floored = base;
+  // A branch floor above what any viewframe holds at 25 %: every landmark
+  // on a branch is held, so what goes is chosen differently.
+  for (const char* a :
+       {"--branch-floor", "100000", "--homing-value-floor", "1000"})
+    floored.push_back(a);
+  const Output held = RunCaptured(floored);
+
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  ASSERT_EQ(held.code, 0) << held.err;
+  const nlohmann::json p = nlohmann::json::parse(LastLine(plain.out));
+  const nlohmann::json h = nlohmann::json::parse(LastLine(held.out));
+  EXPECT_EQ(p["branch_floor"], engine::ValueOptions{}.branch_floor);
+  EXPECT_EQ(p["homing_value_floor"], engine::ValueOptions{}.homing_value_floor);
+  EXPECT_EQ(h["branch_floor"], 100000);
+  EXPECT_EQ(p["max_level_cuts"],
+            drivers::sim::ExperimentOptions{}.max_level_cuts);
+  EXPECT_EQ(h["homing_value_floor"], 1000.0);
+  EXPECT_NE(held.err.find("floors per viewframe: homing value 1e+03, "
+                          "branch 100000"),
+            std::string::npos)
+      << held.err;
+  EXPECT_NE(p["rows"][0]["seed_runs"][0]["branch_landmarks"],
+            h["rows"][0]["seed_runs"][0]["branch_landmarks"]);
 }
 
 TEST_F(ExperimentCommandTest, PredictOnlyRefusesAPlot) {

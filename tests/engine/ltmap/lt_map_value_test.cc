@@ -220,8 +220,10 @@ FloorCounts CountFloors(const LtMap& full, const LtMap& pruned) {
 TEST(LtMapValue, TheBranchFloorHoldsEveryViewframesValidLandmarks) {
   const LtMap full = SyntheticMap();
   const auto budget = static_cast<int64_t>(0.25 * MapByteCost{}.Of(full));
+  ValueOptions options;
+  options.branch_floor = 0;
   LtMap unfloored = full;
-  ASSERT_TRUE(PruneByValue(unfloored, budget));
+  ASSERT_TRUE(PruneByValue(unfloored, budget, {}, options));
   const FloorCounts before = CountFloors(full, unfloored);
   const int64_t weakest =
       *std::min_element(before.branch_valid.begin(), before.branch_valid.end());
@@ -230,7 +232,6 @@ TEST(LtMapValue, TheBranchFloorHoldsEveryViewframesValidLandmarks) {
                                                  untouched.branch_valid.end());
   ASSERT_LT(weakest + 10, full_weakest) << "the budget thins no branch";
 
-  ValueOptions options;
   options.branch_floor = static_cast<int>(weakest + 10);
   LtMap map = full;
   ASSERT_TRUE(PruneByValue(map, budget, {}, options));
@@ -250,6 +251,7 @@ TEST(LtMapValue, TheHomingValueFloorHoldsEveryEndNodesHomingValues) {
   // its own.
   ValueOptions options;
   options.homing_floor = 0;
+  options.branch_floor = 0;
   LtMap unfloored = full;
   ASSERT_TRUE(PruneByValue(unfloored, budget, {}, options));
   const FloorCounts before = CountFloors(full, unfloored);
