@@ -157,7 +157,9 @@ class OpsApiTest : public ServeTest {
   }
 
   // Drives straight by teleop (renewed every 100 ms) for `distance_m`, then
-  // waits until the robot stands still.
+  // stops as an operator releasing the stick does (a zero command: left to
+  // the teleop timeout, a loaded machine let the robot run on for metres,
+  // through the lab's wall) and waits until the robot stands still.
   void DriveStraight(double distance_m) {
     const json start = Status()["truth"];
     const auto end = std::chrono::steady_clock::now() + kRepeatDeadline;
@@ -169,6 +171,9 @@ class OpsApiTest : public ServeTest {
       ASSERT_EQ(r.status, 200) << r.body;
       std::this_thread::sleep_for(milliseconds(100));
     }
+    const HttpResponse stop =
+        Post("/api/v1/teleop", {{"linear_mps", 0.0}, {"angular_radps", 0.0}});
+    ASSERT_EQ(stop.status, 200) << stop.body;
     while (std::abs(Status()["speed_mps"].get<double>()) > 1e-3 &&
            std::chrono::steady_clock::now() < end) {
       std::this_thread::sleep_for(milliseconds(50));
