@@ -346,6 +346,9 @@ class Repeater {
     std::vector<Bearing> bearings;
     std::vector<char> prior;
     std::vector<char> local;
+    // The bearing pair Z∞ takes for a descriptor match against this frame.
+    BearingMatch Pair(const DescriptorMatch& m,
+                      const Observation& observation) const;
   };
   void LoadViewframe();
   void LoadReference(int viewframe, Reference& out) const;

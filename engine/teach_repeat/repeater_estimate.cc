@@ -72,6 +72,15 @@ Result<bool> Repeater::EstimateAnchored(const Eigen::Matrix3d& route_from_body,
   return true;
 }
 
+BearingMatch Repeater::Reference::Pair(const DescriptorMatch& m,
+                                       const Observation& observation) const {
+  BearingMatch b;
+  b.bearing_in_reference = bearings[m.reference_index];
+  b.bearing_in_current = observation.landmarks[m.current_index].bearing_in_body;
+  b.prior_far = prior[m.reference_index] != 0;
+  return b;
+}
+
 Result<std::optional<std::pair<Eigen::Matrix3d, int>>>
 Repeater::NeighbourRotation(const std::vector<Descriptor>& current,
                             const Observation& observation) {
@@ -91,12 +100,7 @@ Repeater::NeighbourRotation(const std::vector<Descriptor>& current,
     matches.clear();
     for (const DescriptorMatch& m :
          MatchDescriptors(reference.descriptors, current, options_.match)) {
-      BearingMatch b;
-      b.bearing_in_reference = reference.bearings[m.reference_index];
-      b.bearing_in_current =
-          observation.landmarks[m.current_index].bearing_in_body;
-      b.prior_far = reference.prior[m.reference_index] != 0;
-      matches.push_back(b);
+      matches.push_back(reference.Pair(m, observation));
     }
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     if (!estimate) return estimate.error();
@@ -126,11 +130,7 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
   matches.reserve(matched.size());
   observed.reserve(matched.size());
   for (const DescriptorMatch& m : matched) {
-    BearingMatch b;
-    b.bearing_in_reference = target_.bearings[m.reference_index];
-    b.bearing_in_current =
-        observation.landmarks[m.current_index].bearing_in_body;
-    b.prior_far = target_.prior[m.reference_index] != 0;
+    const BearingMatch b = target_.Pair(m, observation);
     matches.push_back(b);
     observed.push_back(b.bearing_in_current);
     local.push_back(target_.local[m.reference_index]);
