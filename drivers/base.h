@@ -34,6 +34,12 @@ struct Odometry {
   PlanarPose odom_from_body;  // integrated since the base was started
   double linear_mps = 0.0;    // measured wheel speeds, body frame
   double angular_radps = 0.0;
+  // While the base reports its wheels held, by a motor stall or a pressed
+  // bumper (a Pioneer's SIP stall bits; the simulator's contact with its
+  // world): when that began, on the clock of `stamp`. nullopt while they
+  // turn freely, and always from a base that reports no stalls. A stalled
+  // wheel turns nothing, so odometry stands still meanwhile.
+  std::optional<engine::Timestamp> stalled_since;
 };
 
 // Whether the base can drive now, for status and health. A base that has

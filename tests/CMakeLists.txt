@@ -64,9 +64,11 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/experiment_test.cc
     drivers/sim/omni_camera_test.cc
     drivers/sim/recording_test.cc
+    drivers/sim/robot_contact_test.cc
     drivers/sim/robot_test.cc
     drivers/sim/shipped_worlds_test.cc
     drivers/sim/simulator_test.cc
+    drivers/sim/world_geometry_test.cc
     drivers/sim/world_test.cc
     drivers/teach_odometry_test.cc
     drivers/udp/udp_base_test.cc

@@ -165,6 +165,17 @@ World ChangedWorld(const World& world, const ChangeOptions& change,
       }
     }
     out.obstacles = std::move(obstacles);
+    // The furniture's collision geometry goes with it.
+    std::vector<Solid> solids;
+    for (const Solid& solid : out.solids) {
+      const auto it = fate.find(solid.generator);
+      if (solid.generator < 0 || it == fate.end()) {
+        solids.push_back(solid);
+      } else if (!it->second.first) {
+        solids.push_back(Shifted(solid, it->second.second));
+      }
+    }
+    out.solids = std::move(solids);
   }
   return out;
 }

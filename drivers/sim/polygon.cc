@@ -1,5 +1,8 @@
 #include "drivers/sim/polygon.h"
 
+#include <algorithm>
+#include <limits>
+
 namespace ltnav::drivers::sim {
 
 double SignedArea(const std::vector<Eigen::Vector2d>& polygon) {
@@ -27,6 +30,24 @@ bool Contains(const std::vector<Eigen::Vector2d>& polygon,
     }
   }
   return inside;
+}
+
+double DistanceToSegment(const Eigen::Vector2d& point, const Eigen::Vector2d& a,
+                         const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double u =
+      len2 > 0.0 ? std::clamp((point - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (point - (a + u * ab)).norm();
+}
+
+double SignedDistance(const std::vector<Eigen::Vector2d>& polygon,
+                      const Eigen::Vector2d& point) {
+  double d = std::numeric_limits<double>::infinity();
+  const size_t n = polygon.size();
+  for (size_t i = 0; i < n; ++i)
+    d = std::min(d, DistanceToSegment(point, polygon[i], polygon[(i + 1) % n]));
+  return Contains(polygon, point) ? -d : d;
 }
 
 }  // namespace ltnav::drivers::sim

@@ -14,6 +14,16 @@ double SignedArea(const std::vector<Eigen::Vector2d>& polygon);
 bool Contains(const std::vector<Eigen::Vector2d>& polygon,
               const Eigen::Vector2d& point);
 
+// The distance from `point` to the segment a–b (a point when a = b).
+double DistanceToSegment(const Eigen::Vector2d& point, const Eigen::Vector2d& a,
+                         const Eigen::Vector2d& b);
+
+// The distance from `point` to the polygon's boundary, negative inside
+// (Contains): the signed distance field of the footprint, 1-Lipschitz in
+// `point`.
+double SignedDistance(const std::vector<Eigen::Vector2d>& polygon,
+                      const Eigen::Vector2d& point);
+
 // Calls `on_crossing(s)` for every proper crossing of the segment a→b with
 // an edge of `polygon`, s ∈ [0, 1] the fraction along a→b.
 template <typename OnCrossing>

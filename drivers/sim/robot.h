@@ -3,11 +3,15 @@
 // A differential-drive base like the Pioneer-3DX (the P2OS/ARCOS
 // controller's behaviour, ARIA's P3-DX parameters): speed and turn-rate limits,
 // acceleration limits, a command timeout, wheel slip between the commanded and
-// the true motion, and wheel odometry with its own errors.
+// the true motion, wheel odometry with its own errors, and a round body that
+// stops at the world's geometry and reports the stall (drivers/sim/README.md).
 
+#include <Eigen/Core>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
+#include <optional>
 
 #include "drivers/base.h"
 #include "drivers/sim/random.h"
@@ -25,6 +29,11 @@ struct RobotOptions {
   double angular_accel_radps2 = engine::DegToRad(100.0);  // RotAccel 100°/s^2
   double angular_decel_radps2 = engine::DegToRad(100.0);  // RotDecel
   double track_width_m = 0.33;  // distance between the wheels
+  // The body, for collisions: a disc of this radius about the body origin
+  // (ARIA's P3-DX RobotRadius, 250 mm: the circle the base turns in) and
+  // this tall (the top of the camera mast; the mirror's centre is 0.6 m up).
+  double radius_m = 0.25;
+  double height_m = 0.7;
   // No command for this long: the target becomes zero and the base brakes
   // with its deceleration limits (the controller's own watchdog, as ARCOS
   // does).
@@ -41,6 +50,11 @@ struct RobotOptions {
   // `prefix`), the value and the rule.
   engine::Status Validate(const std::string& prefix = "") const;
 };
+
+// The signed distance from a body origin at `point` (world frame, ground
+// plan) to the nearest geometry, negative inside it, +infinity for none;
+// 1-Lipschitz in `point` (Clearance in drivers/sim/world.h).
+using ClearanceField = std::function<double(const Eigen::Vector2d& point)>;
 
 // Robot-loop only, except SetEmergencyStop(), which is thread-safe.
 // Identity type: not copyable.
@@ -62,8 +76,25 @@ class DiffDriveRobot {
   bool emergency_stopped() const { return emergency_stop_.load(); }
 
   // Advances the motion by `dt`, ending at `now` (the timeout is judged at
-  // the start of the step, `now - dt`).
-  void Step(engine::Duration dt, engine::Timestamp now);
+  // the start of the step, `now - dt`). With `clearance`, the body (a disc
+  // of radius_m) never enters the geometry, whatever `dt`: a step that would
+  // stops where the disc touches it. The wheels' common travel stalls there
+  // (the forward speed drops to zero and odometry counts only what the
+  // wheels turned before the contact); their differential part still turns
+  // the disc in place, which moves no part of its outline. Motion away from
+  // the contact is free. Without `clearance`, open floor.
+  void Step(engine::Duration dt, engine::Timestamp now,
+            const ClearanceField& clearance = {});
+
+  // The contact of the last step: the base pushed against the geometry
+  // and stalled, or something (a person walking) pressed into it. Since
+  // when (the end of the step it began in); nullopt while free. A real
+  // base reports it as its motors' stall or its bumper.
+  const std::optional<engine::Timestamp>& stalled_since() const {
+    return stalled_since_;
+  }
+  // Contacts begun since construction.
+  uint64_t contacts() const { return contacts_; }
 
   // Ground truth: never for the navigation engine.
   const PlanarPose& world_from_body() const { return world_from_body_; }
@@ -90,6 +121,14 @@ class DiffDriveRobot {
   double odom_angular_radps_ = 0.0;
   double left_scale_ = 1.0;  // odometry's belief of each wheel's radius
   double right_scale_ = 1.0;
+  std::optional<engine::Timestamp> stalled_since_;
+  uint64_t contacts_ = 0;
+
+  // The share in [0, 1] of the arc (`ds_m`, `dtheta_rad`) from the pose
+  // that the disc drives without entering the geometry.
+  double FreeShare(double ds_m, double dtheta_rad, double gap_m,
+                   const ClearanceField& clearance) const;
+  void SetContact(bool contact, engine::Timestamp now);
   std::atomic<bool> emergency_stop_{false};
 };
 

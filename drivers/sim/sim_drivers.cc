@@ -73,6 +73,7 @@ engine::Result<Odometry> SimBase::ReadOdometry() {
   odometry.odom_from_body = robot.odom_from_body();
   odometry.linear_mps = robot.odom_linear_mps();
   odometry.angular_radps = robot.odom_angular_radps();
+  odometry.stalled_since = robot.stalled_since();
   return odometry;
 }
 

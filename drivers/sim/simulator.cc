@@ -45,9 +45,14 @@ Simulator::Simulator(const World& world, const SimulatorOptions& options,
 }
 
 void Simulator::AdvanceTo(engine::Timestamp until) {
+  // The world's geometry, people where they are at the end of the step.
+  const ClearanceField clearance = [this](const Eigen::Vector2d& point) {
+    return Clearance(world_, point, engine::ToSeconds(now_.time_since_epoch()),
+                     options_.robot.height_m);
+  };
   while (now_ + options_.physics_step <= until) {
     now_ += options_.physics_step;
-    robot_.Step(options_.physics_step, now_);
+    robot_.Step(options_.physics_step, now_, clearance);
   }
 }
 

@@ -54,7 +54,9 @@ class Simulator {
   // When the camera takes its next frame.
   engine::Timestamp next_frame_time() const { return next_frame_; }
 
-  // Runs physics steps while the next step ends at or before `until`.
+  // Runs physics steps while the next step ends at or before `until`. The
+  // robot stops at the world's solids and its moving objects (people where
+  // they are at the end of each step; DiffDriveRobot::Step).
   void AdvanceTo(engine::Timestamp until);
 
   // Advances to the next frame time and takes the frame: the observation

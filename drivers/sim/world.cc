@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <utility>
@@ -31,6 +32,10 @@ constexpr int kWorldVersion = 1;
 // surface does not hide its own texture.
 constexpr double kSurfaceOffsetM = 1e-3;
 constexpr double kMaxTeachSpeedMps = 0.75;  // a Pioneer-3DX's top speed
+// A wall generator describes its textured face; the solid wall is a slab of
+// this thickness behind it (on the side the texture does not face), the
+// thickness of the interior walls the worlds draw as obstacles.
+constexpr double kWallThicknessM = 0.1;
 
 Eigen::Vector2d RadialNormal(const Eigen::Vector2d& from_centre) {
   const double n = from_centre.norm();
@@ -108,6 +113,33 @@ Obstacle MakeObstacle(std::vector<Eigen::Vector2d> footprint, double height_m) {
   return o;
 }
 
+Solid MakeSolid(std::vector<Eigen::Vector2d> footprint, double bottom_m,
+                double top_m) {
+  Solid s;
+  s.footprint_m = std::move(footprint);
+  s.bottom_m = bottom_m;
+  s.top_m = top_m;
+  s.min_m = s.footprint_m[0];
+  s.max_m = s.footprint_m[0];
+  for (const Eigen::Vector2d& p : s.footprint_m) {
+    s.min_m = s.min_m.cwiseMin(p);
+    s.max_m = s.max_m.cwiseMax(p);
+  }
+  return s;
+}
+
+Solid MakeDisc(const Eigen::Vector2d& centre, double radius_m, double bottom_m,
+               double top_m) {
+  Solid s;
+  s.centre_m = centre;
+  s.radius_m = radius_m;
+  s.bottom_m = bottom_m;
+  s.top_m = top_m;
+  s.min_m = centre - Eigen::Vector2d::Constant(radius_m);
+  s.max_m = centre + Eigen::Vector2d::Constant(radius_m);
+  return s;
+}
+
 std::vector<Eigen::Vector2d> Footprint(Fields& f, const std::string& key) {
   std::vector<Eigen::Vector2d> polygon = f.Polyline(key, 3);
   if (f.ok() && !(std::abs(SignedArea(polygon)) > 0.0)) {
@@ -158,8 +190,13 @@ void ParseWall(Fields& f, Generator& g) {
   const Eigen::Vector2d dir = (to - from) / length;
   const int64_t count = PointCount(f, density, length * (z_max - z_min));
   // The texture faces the left of from→to (counter-clockwise rooms face in).
-  AddSurface(g, from, to, z_min, z_max, count,
-             Eigen::Vector2d(-dir.y(), dir.x()), 0.0);
+  const Eigen::Vector2d normal(-dir.y(), dir.x());
+  AddSurface(g, from, to, z_min, z_max, count, normal, 0.0);
+  // The wall itself stands on the floor behind its face, whatever part of
+  // it is textured.
+  const Eigen::Vector2d back = -kWallThicknessM * normal;
+  g.world->solids.push_back(
+      MakeSolid({from, from + back, to + back, to}, 0.0, z_max));
 }
 
 void ParseCluster(Fields& f, Generator& g) {
@@ -199,12 +236,13 @@ void ParseCluster(Fields& f, Generator& g) {
     }
     g.Add(p, n);
   }
-  if (occludes) {
-    const Eigen::Vector2d lo = c.head<2>() - h.head<2>();
-    const Eigen::Vector2d hi = c.head<2>() + h.head<2>();
-    g.world->obstacles.push_back(MakeObstacle(
-        {lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}}, c.z() + h.z()));
-  }
+  // The furniture is solid whether or not it occludes.
+  const Eigen::Vector2d lo = c.head<2>() - h.head<2>();
+  const Eigen::Vector2d hi = c.head<2>() + h.head<2>();
+  const std::vector<Eigen::Vector2d> box = {
+      lo, {hi.x(), lo.y()}, hi, {lo.x(), hi.y()}};
+  g.world->solids.push_back(MakeSolid(box, c.z() - h.z(), c.z() + h.z()));
+  if (occludes) g.world->obstacles.push_back(MakeObstacle(box, c.z() + h.z()));
 }
 
 void ParseTree(Fields& f, Generator& g) {
@@ -214,6 +252,10 @@ void ParseTree(Fields& f, Generator& g) {
   const double trunk_h = f.Number("trunk_height_m", 2.5, Rule::kPositive);
   const double crown_r = f.Number("crown_radius_m", 2.0, Rule::kPositive);
   if (!f.ok()) return;
+  // Solid: the trunk, and the crown as the cylinder round its sphere.
+  g.world->solids.push_back(MakeDisc(at, trunk_r, 0.0, trunk_h));
+  g.world->solids.push_back(
+      MakeDisc(at, crown_r, trunk_h, trunk_h + 2.0 * crown_r));
   // A quarter of the texture on the trunk, the rest on the crown's surface.
   const Eigen::Vector3d crown(at.x(), at.y(), trunk_h + crown_r);
   for (int64_t i = 0; i < count; ++i) {
@@ -255,6 +297,8 @@ void ParseFacade(Fields& f, Generator& g) {
     AddSurface(g, a, b, 0.0, height, count, n,
                occludes ? kSurfaceOffsetM : 0.0);
   }
+  // The building is solid whether or not it occludes.
+  g.world->solids.push_back(MakeSolid(footprint, 0.0, height));
   if (occludes)
     g.world->obstacles.push_back(MakeObstacle(std::move(footprint), height));
 }
@@ -355,9 +399,12 @@ void ParseGenerator(const json& item, const std::string& pointer,
   if (!f.ok()) return;
   g.generator = static_cast<int32_t>(stream);
   const size_t obstacles_before = world.obstacles.size();
+  const size_t solids_before = world.solids.size();
   kind->parse(f, g);
   for (size_t i = obstacles_before; i < world.obstacles.size(); ++i)
     world.obstacles[i].generator = g.generator;
+  for (size_t i = solids_before; i < world.solids.size(); ++i)
+    world.solids[i].generator = g.generator;
   f.Finish();
 }
 
@@ -367,8 +414,9 @@ void ParseObstacle(const json& item, const std::string& pointer, World& world,
   std::vector<Eigen::Vector2d> footprint = Footprint(f, "footprint_m");
   const double height = f.Number("height_m", std::nullopt, Rule::kPositive);
   f.Finish();
-  if (f.ok())
-    world.obstacles.push_back(MakeObstacle(std::move(footprint), height));
+  if (!f.ok()) return;
+  world.solids.push_back(MakeSolid(footprint, 0.0, height));
+  world.obstacles.push_back(MakeObstacle(std::move(footprint), height));
 }
 
 void ParseTeachPath(const json& item, const std::string& pointer, World& world,
@@ -512,6 +560,18 @@ Result<World> ParseWorld(std::string_view json_text) {
                              "/start_pose");
     }
   }
+  for (const Solid& solid : world.solids) {
+    if (solid.bottom_m <= 0.0 && SignedDistance(solid, start) < 0.0) {
+      return InvalidArgument(
+          "start_pose (" + FormatNumber(start.x()) + ", " +
+              FormatNumber(start.y()) + ") lies inside the solid of " +
+              (solid.generator >= 0
+                   ? "/landmarks/" + std::to_string(solid.generator)
+                   : std::string("an obstacle")) +
+              " (walls, furniture, trees and facades are solid)",
+          "/start_pose");
+    }
+  }
   return world;
 }
 
@@ -541,6 +601,40 @@ Result<std::string> FindWorldFile(const std::string& name_or_path,
   }
   return engine::NotFound("world '" + name_or_path + "' not found (tried " +
                           tried + ")");
+}
+
+Solid Shifted(const Solid& s, const Eigen::Vector2d& offset_m) {
+  Solid moved = s;
+  for (Eigen::Vector2d& p : moved.footprint_m) p += offset_m;
+  moved.centre_m += offset_m;
+  moved.min_m += offset_m;
+  moved.max_m += offset_m;
+  return moved;
+}
+
+double SignedDistance(const Solid& s, const Eigen::Vector2d& point) {
+  if (s.radius_m > 0.0) return (point - s.centre_m).norm() - s.radius_m;
+  return SignedDistance(s.footprint_m, point);
+}
+
+double Clearance(const World& world, const Eigen::Vector2d& point, double t_s,
+                 double height_m) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Solid& s : world.solids) {
+    if (s.bottom_m >= height_m) continue;  // the robot passes beneath
+    // The bounding box bounds the distance from below: skip what cannot be
+    // nearer than the nearest so far.
+    const Eigen::Vector2d outside =
+        (s.min_m - point).cwiseMax(point - s.max_m).cwiseMax(0.0);
+    if (outside.norm() >= best) continue;
+    best = std::min(best, SignedDistance(s, point));
+  }
+  if (std::isnan(t_s)) return best;
+  for (const MovingObject& m : world.moving_objects) {
+    best = std::min(best,
+                    (point - MovingObjectPosition(m, t_s)).norm() - m.radius_m);
+  }
+  return best;
 }
 
 Obstacle Shifted(const Obstacle& o, const Eigen::Vector2d& offset_m) {

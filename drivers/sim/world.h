@@ -67,6 +67,31 @@ struct Obstacle {
 // `o` moved by `offset_m` (footprint and bounding box).
 Obstacle Shifted(const Obstacle& o, const Eigen::Vector2d& offset_m);
 
+// What the robot cannot drive into (drivers/sim/README.md, "Collision
+// geometry"): a vertical prism over a footprint, from `bottom_m` to `top_m`
+// above the ground. The footprint is a polygon, or a disc (a tree's trunk or
+// crown) when radius_m > 0. Walls, furniture, trees, façades and the file's
+// obstacles each give one; whether it occludes is the Obstacle's business.
+struct Solid {
+  std::vector<Eigen::Vector2d> footprint_m;  // simple polygon; empty: a disc
+  Eigen::Vector2d centre_m = Eigen::Vector2d::Zero();  // the disc's centre
+  double radius_m = 0.0;                               // > 0: a disc
+  double bottom_m = 0.0;
+  double top_m = 0.0;
+  Eigen::Vector2d min_m = Eigen::Vector2d::Zero();  // bounding box
+  Eigen::Vector2d max_m = Eigen::Vector2d::Zero();
+  // The landmark generator that made it (its index in the file's
+  // `landmarks`; moved or removed with its furniture between teach and
+  // repeat); -1 for one of the file's `obstacles`.
+  int32_t generator = -1;
+};
+
+// `s` moved by `offset_m`.
+Solid Shifted(const Solid& s, const Eigen::Vector2d& offset_m);
+
+// The distance from `point` to the footprint of `s`, negative inside.
+double SignedDistance(const Solid& s, const Eigen::Vector2d& point);
+
 // An object (a person, a cart) moving along a polyline at constant speed,
 // carrying its own landmarks: outliers to any rigid motion of the robot.
 struct MovingObject {
@@ -96,12 +121,21 @@ struct World {
   PlanarPose world_from_start;  // the robot's start pose
   std::vector<WorldLandmark> landmarks;
   std::vector<Obstacle> obstacles;
+  std::vector<Solid> solids;  // the collision geometry, moving objects aside
   std::vector<MovingObject> moving_objects;
   std::vector<TeachPath> teach_paths;
 
   // The teach path called `name`; the first one when `name` is empty.
   engine::Result<const TeachPath*> FindTeachPath(std::string_view name) const;
 };
+
+// The signed distance from `point` (on the ground plan) to the nearest
+// solid of `world` that reaches below `height_m` and, at simulated time
+// `t_s`, the nearest moving object (a person is solid: a disc of its
+// radius_m); negative inside one, +infinity when there is nothing. The field
+// is 1-Lipschitz in `point`. `t_s` NaN: the solids only.
+double Clearance(const World& world, const Eigen::Vector2d& point, double t_s,
+                 double height_m);
 
 // Parses and validates a world. Errors are kInvalidArgument with a message
 // naming the field, the value and the rule, and the JSON pointer of the field
