@@ -285,6 +285,11 @@ void P2osBase::Impl::HandlePacket(const Bytes& p) {
     s.battery_v = sip->battery_v;
     s.left_stall = sip->left_stall;
     s.right_stall = sip->right_stall;
+    if (!s.left_stall && !s.right_stall) {
+      s.stalled_since.reset();
+    } else if (!s.stalled_since) {
+      s.stalled_since = stamp;
+    }
     s.motors_enabled = sip->motors_enabled;
     s.unresponsive = false;
     ++s.sips;
@@ -566,6 +571,7 @@ engine::Result<Odometry> P2osBase::ReadOdometry() {
   odometry.odom_from_body = {s.pose.x_m, s.pose.y_m, s.pose.yaw_rad};
   odometry.linear_mps = s.linear_mps;
   odometry.angular_radps = s.angular_radps;
+  odometry.stalled_since = s.stalled_since;
   return odometry;
 }
 

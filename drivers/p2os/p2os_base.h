@@ -64,6 +64,9 @@ struct P2osStatus {
   double angular_radps = 0.0;      // measured, from the wheel speeds
   double battery_v = 0.0;
   bool left_stall = false, right_stall = false, motors_enabled = false;
+  // Since the SIP that first reported a stall bit of the current stall
+  // (Odometry::stalled_since); nullopt while neither wheel stalls.
+  std::optional<engine::Timestamp> stalled_since;
   double commanded_linear_mps = 0.0;  // what was last sent to the robot
   double commanded_angular_radps = 0.0;
   uint64_t sips = 0, bad_checksums = 0, skipped_bytes = 0;

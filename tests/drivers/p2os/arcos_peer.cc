@@ -202,6 +202,8 @@ void ArcosPeer::Run() {
       f.moving = vel_mmps_ != 0 || rvel_degps_ != 0;
       f.left_vel = static_cast<int16_t>(vel_mmps_.load());
       f.right_vel = static_cast<int16_t>(vel_mmps_.load());
+      f.left_stall = left_stall_;
+      f.right_stall = right_stall_;
       if (opened_) {
         Bytes sip = Frame(SipPayload(f));
         if (corrupt_sips_ > 0) {

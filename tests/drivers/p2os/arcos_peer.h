@@ -43,6 +43,12 @@ class ArcosPeer {
   void TruncateNextSips(int count) { truncate_sips_ = count; }
   // Sends each of the next `count` SIPs in two writes 30 ms apart.
   void SplitNextSips(int count) { split_sips_ = count; }
+  // Sets the stall bits of the SIPs it sends from now on (the wheels held,
+  // as a robot pushing against a wall reports them).
+  void SetStall(bool left, bool right) {
+    left_stall_ = left;
+    right_stall_ = right;
+  }
   // Hangs up the line (closes the pty) and removes the link.
   void HangUp() LTNAV_EXCLUDES(pty_mu_);
   // A new pty behind the same link, handshake state reset.
@@ -89,6 +95,8 @@ class ArcosPeer {
   std::atomic<int> corrupt_sips_{0};
   std::atomic<int> truncate_sips_{0};
   std::atomic<int> split_sips_{0};
+  std::atomic<bool> left_stall_{false};
+  std::atomic<bool> right_stall_{false};
   std::atomic<bool> stop_{false};
   std::atomic<int> vel_mmps_{0};
   std::atomic<int> rvel_degps_{0};

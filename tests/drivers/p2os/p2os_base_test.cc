@@ -223,6 +223,34 @@ TEST_F(P2osBaseTest, OdometryFollowsTheRobotsSips) {
   EXPECT_NEAR(s.battery_v, 13.0, 1e-9);
 }
 
+TEST_F(P2osBaseTest, StallBitsOfTheSipAreTheOdometrysStallWithItsStart) {
+  StartPeer();
+  StartDriver();
+  ASSERT_TRUE(WaitConnected());
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->ReadOdometry().has_value(); }, kEventDeadline));
+  EXPECT_FALSE(driver_->ReadOdometry()->stalled_since.has_value());
+
+  peer_->SetStall(false, true);
+  ASSERT_TRUE(ArcosPeer::WaitFor(
+      [&] { return driver_->ReadOdometry()->stalled_since.has_value(); },
+      kEventDeadline));
+  const engine::Timestamp since = *driver_->ReadOdometry()->stalled_since;
+  // Later SIPs of the same stall keep its start.
+  const int sips = peer_->sips_sent();
+  ASSERT_TRUE(ArcosPeer::WaitFor([&] { return peer_->sips_sent() >= sips + 2; },
+                                 kEventDeadline));
+  const engine::Result<Odometry> still = driver_->ReadOdometry();
+  ASSERT_TRUE(still->stalled_since.has_value());
+  EXPECT_EQ(*still->stalled_since, since);
+  EXPECT_LE(since, still->stamp);
+
+  peer_->SetStall(false, false);
+  EXPECT_TRUE(ArcosPeer::WaitFor(
+      [&] { return !driver_->ReadOdometry()->stalled_since.has_value(); },
+      kEventDeadline));
+}
+
 // The index of the first VEL with argument `value` in got[from...].
 std::optional<size_t> FindVel(const std::vector<ArcosPeer::Received>& got,
                               int value, size_t from) {
