@@ -539,8 +539,10 @@ std::optional<drivers::Odometry> RobotLoop::ReadOdometry() {
 // Fault: no frame (the camera stalled or failed) or a base that cannot
 // drive (unplugged, silent, never connected) pauses a running repeat and,
 // for the base, drops teleop; nothing moves after the fault clears until
-// the operator resumes or sends a new teleop command. Sets tick.fault
-// (empty without one).
+// the operator resumes or sends a new teleop command. A base that reports
+// its wheels held (a motor stall or its bumper: it ran into something) is
+// a fault too: the repeat pauses instead of pushing on, and teleop stays
+// so the operator can back away. Sets tick.fault (empty without one).
 void RobotLoop::HoldOnFault(Tick& tick) {
   if (!tick.frame.has_value()) {
     tick.fault = "camera: " + tick.frame.error().message;
@@ -548,6 +550,10 @@ void RobotLoop::HoldOnFault(Tick& tick) {
     tick.fault =
         std::string("base: ") + drivers::BaseLinkName(tick.base.link) +
         (tick.base.last_error.empty() ? "" : ": " + tick.base.last_error);
+  } else if (tick.odometry && tick.odometry->stalled_since) {
+    tick.fault =
+        "base: stalled: a motor stall or the bumper holds the wheels (it "
+        "ran into something)";
   }
   if (tick.fault.empty()) return;
   PauseForFault({.estop = false, .fault = tick.fault});
@@ -591,6 +597,11 @@ void RobotLoop::Report(const Tick& tick, const VelocityCommand& motion,
       PublishEvent(EventJson("fault", tick.now, {{"reason", tick.fault}}));
     last_mode_ = mode;
   }
+  // A stall is a fault the mode does not show: its own event when it begins.
+  const bool stalled = tick.odometry && tick.odometry->stalled_since;
+  if (stalled && !stalled_ && mode != LoopMode::kFault)
+    PublishEvent(EventJson("fault", tick.now, {{"reason", tick.fault}}));
+  stalled_ = stalled;
   CaptureBearings(tick.frame);
   {
     MutexLock lock(mu_);

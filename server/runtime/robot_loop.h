@@ -262,6 +262,7 @@ class RobotLoop {
   LoopEventSink sink_;
   LoopMode last_mode_ = LoopMode::kIdle;
   bool fault_ = false;
+  bool stalled_ = false;  // the base reported its wheels held last iteration
   struct Teach;
   struct Repeat;
   std::unique_ptr<Teach> teach_;

@@ -148,6 +148,59 @@ TEST_F(RobotLoopTest, PublishesTelemetryEveryFrame) {
   EXPECT_EQ(loop_->status().landmarks, 3);
 }
 
+// A base that reports its wheels held (a stall, its bumper) while the
+// clock is in [from, to).
+class StallingBase final : public drivers::RobotBase {
+ public:
+  StallingBase(const drivers::ManualClock& clock, engine::Timestamp from,
+               engine::Timestamp to)
+      : clock_(clock), from_(from), to_(to) {}
+  engine::Status Send(const drivers::VelocityCommand&) override { return {}; }
+  engine::Result<drivers::Odometry> ReadOdometry() override {
+    drivers::Odometry o;
+    o.stamp = clock_.Now();
+    if (o.stamp >= from_ && o.stamp < to_) o.stalled_since = from_;
+    return o;
+  }
+  void EmergencyStop() override {}
+  void ReleaseEmergencyStop() override {}
+
+ private:
+  const drivers::ManualClock& clock_;
+  engine::Timestamp from_, to_;
+};
+
+TEST(RobotLoopStallTest, AStalledBaseIsAFaultEventOnceWhenItBegins) {
+  struct Events : TelemetrySubscriber {
+    void Deliver(const std::shared_ptr<const StreamMessage>& m) override {
+      if (m->topic != "events") return;
+      std::lock_guard lock(mu);
+      json.push_back(m->json);
+    }
+    std::mutex mu;
+    std::vector<std::string> json;
+  };
+  drivers::ManualClock clock;
+  const engine::Timestamp t0 = clock.Now();
+  StallingBase base(clock, t0 + milliseconds(400), t0 + milliseconds(1000));
+  TelemetryHub hub;
+  auto events = std::make_shared<Events>();
+  hub.Subscribe(events);
+  // Frames at 0.2 ... 1.2 s; the base stalled at 0.4, 0.6 and 0.8 s.
+  ScriptedCamera camera(clock, std::vector<bool>(6, true));
+  RobotLoop loop(camera, base, hub, clock, RobotLoop::Options{});
+  loop.Start();
+  while (!camera.done()) std::this_thread::sleep_for(milliseconds(1));
+  loop.Stop();
+  std::lock_guard lock(events->mu);
+  int stalls = 0;
+  for (const std::string& j : events->json) {
+    if (j.find("\"event\":\"fault\"") == std::string::npos) continue;
+    if (j.find("base: stalled") != std::string::npos) ++stalls;
+  }
+  EXPECT_EQ(stalls, 1);  // once, when it began, not every frame
+}
+
 TEST_F(RobotLoopTest, AnEndedCameraIsPolledAtTheFrameRateNotSpun) {
   camera_ = std::make_unique<ScriptedCamera>(clock_, std::vector<bool>{});
   RobotLoop loop(*camera_, base_, hub_, clock_, RobotLoop::Options{});
