@@ -63,20 +63,18 @@ OmniCameraOptions Described(const OmniCameraOptions& camera,
              : camera;
 }
 
-// Whether `p` keeps `clearance_m` from every obstacle of `world`.
-bool Clear(const World& world, const Eigen::Vector2d& p, double clearance_m) {
-  for (const Obstacle& o : world.obstacles) {
-    if (Contains(o.footprint_m, p)) return false;
-    std::vector<Eigen::Vector2d> ring = o.footprint_m;
-    ring.push_back(o.footprint_m.front());
-    if (DistanceToPolyline(p, ring) < clearance_m) return false;
-  }
-  return true;
+// Whether the robot's disc at `p` keeps start_clearance_m from the solid
+// geometry of `world` (walls, furniture, trees, façades, obstacles).
+bool Clear(const World& world, const Eigen::Vector2d& p,
+           const ExperimentOptions& options) {
+  const RobotOptions& robot = options.simulator.robot;
+  return Clearance(world, p, std::nan(""), robot.height_m) - robot.radius_m >=
+         options.start_clearance_m;
 }
 
 // The taught pose `at` moved by an offset uniform in the disc of radius
 // start_offset_m and turned by a yaw uniform in ±start_yaw_rad, clear of
-// the obstacles.
+// the geometry.
 engine::Result<PlanarPose> OffsetStart(const World& world, const PlanarPose& at,
                                        uint64_t seed,
                                        const ExperimentOptions& options) {
@@ -89,14 +87,14 @@ engine::Result<PlanarPose> OffsetStart(const World& world, const PlanarPose& at,
         random.Uniform(-options.start_yaw_rad, options.start_yaw_rad);
     const PlanarPose p{at.x_m + r * std::cos(phi), at.y_m + r * std::sin(phi),
                        engine::WrapToPi(at.yaw_rad + yaw)};
-    if (Clear(world, {p.x_m, p.y_m}, options.start_clearance_m)) return p;
+    if (Clear(world, {p.x_m, p.y_m}, options)) return p;
   }
   return engine::Error{engine::ErrorCode::kFailedPrecondition,
                        "no start within start_offset_m " +
                            engine::FormatNumber(options.start_offset_m) +
                            " of the taught pose keeps start_clearance_m " +
                            engine::FormatNumber(options.start_clearance_m) +
-                           " from the obstacles",
+                           " between the robot and the geometry",
                        "/start_offset_m"};
 }
 
@@ -303,6 +301,7 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
                0.0};
   run.frames = static_cast<int>(run.taught_path_in_world.size());
   run.teach_speed_mps = (*path)->speed_mps;
+  run.collisions = static_cast<int>(simulator.robot().contacts());
   run.wall_time_s = WallSecondsSince(wall_start);
   run.drift_deg = std::max(drift_deg, last_drift_deg);
   for (size_t i = 1; i < run.taught_path_in_world.size(); ++i) {
@@ -464,7 +463,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
       ChangedWorld(Described(world, options.change), options.change, seed),
       options.change, seed);
   engine::Result<PlanarPose> start = OffsetStart(
-      world,
+      placed,
       direction == engine::RepeatDirection::kForward ? taught.world_from_start
                                                      : taught.world_from_end,
       seed, options);
@@ -502,6 +501,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     }
     const PlanarPose pose = simulator.robot().world_from_body();
     r.repeat_path_in_world.push_back(Xy(pose));
+    while (r.collisions < static_cast<int>(simulator.robot().contacts())) {
+      r.collisions_in_world.push_back(Xy(pose));
+      ++r.collisions;
+    }
     path_error_sum_m +=
         DistanceToPolyline(Xy(pose), taught.taught_path_in_world);
     const int target = repeater->current_viewframe();
@@ -532,6 +535,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     }
   }
 
+  while (r.collisions < static_cast<int>(simulator.robot().contacts())) {
+    r.collisions_in_world.push_back(Xy(simulator.robot().world_from_body()));
+    ++r.collisions;
+  }
   const int goal = direction == engine::RepeatDirection::kForward
                        ? map.viewframe_count() - 1
                        : 0;
@@ -552,6 +559,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                             direction);
   r.sim_time_s = engine::ToSeconds(simulator.now().time_since_epoch());
   r.teach_drift_deg = taught.drift_deg;
+  r.teach_collisions = taught.collisions;
   if (taught.path_length_m > 0.0)
     r.viewframes_per_m = r.viewframes / taught.path_length_m;
   if (taught.sim_time_s > 0.0)

@@ -95,8 +95,11 @@ struct ExperimentOptions {
   // began. 0 and 0: exactly the taught pose.
   double start_offset_m = 0.3;
   double start_yaw_rad = engine::DegToRad(15.0);
-  // A start position within this distance of an obstacle is drawn again.
-  double start_clearance_m = 0.2;
+  // A start where the robot's disc (RobotOptions::radius_m) comes closer
+  // than this to the solid geometry of the scene the repeat finds (walls,
+  // furniture as moved, trees, façades, obstacles) is drawn again: the
+  // robot never starts inside anything.
+  double start_clearance_m = 0.05;
   // What differs between teach and repeat and from the nominal sensor
   // (drivers/sim/change.h; ChangeFor(level) for `--change`). Default: none.
   ChangeOptions change;
@@ -147,6 +150,9 @@ struct TeachRun {
   // The operator's cruise speed: the repeat's speed limit is at most this
   // (a repeat never drives faster than the teach did). 0: unknown.
   double teach_speed_mps = 0.0;
+  // Contacts of the robot with the world's geometry or a person while
+  // teaching (DiffDriveRobot::contacts): a teach path that is not clear.
+  int collisions = 0;
 };
 
 // How a repeat's map is cut from the taught one.
@@ -238,6 +244,12 @@ struct RepeatRun {
   std::vector<Eigen::Vector2d> viewframes_in_world;
   std::vector<int64_t> viewframe_landmarks;
   std::vector<Eigen::Vector2d> repeat_path_in_world;
+  // Contacts of the robot with the scene's geometry or a person during the
+  // repeat (the base stalled or its bumper was pressed), and where each
+  // began (world frame, the first frame after it); the teach's count.
+  int collisions = 0;
+  std::vector<Eigen::Vector2d> collisions_in_world;
+  int teach_collisions = 0;
 };
 
 // Drives `world`'s teach path once and learns it. kInvalidArgument for

@@ -55,6 +55,19 @@ double TeachDrift(const sim::RepeatRun& r) { return r.teach_drift_deg; }
 double ViewframesPerM(const sim::RepeatRun& r) { return r.viewframes_per_m; }
 double RepeatTimeRatio(const sim::RepeatRun& r) { return r.repeat_time_ratio; }
 
+// Contacts with the geometry (the base stalled or its bumper was pressed)
+// over the row's runs: repeats, and the teaches they used.
+int Collisions(const std::vector<sim::RepeatRun>& runs) {
+  int n = 0;
+  for (const sim::RepeatRun& r : runs) n += r.collisions;
+  return n;
+}
+int TeachCollisions(const std::vector<sim::RepeatRun>& runs) {
+  int n = 0;
+  for (const sim::RepeatRun& r : runs) n += r.teach_collisions;
+  return n;
+}
+
 // The largest `field` over the runs (teach drift: the worst seed).
 double Max(const std::vector<sim::RepeatRun>& runs,
            double (*field)(const sim::RepeatRun&)) {
@@ -210,6 +223,8 @@ nlohmann::ordered_json SeedRuns(const std::vector<sim::RepeatRun>& runs) {
         {"predicted_time_ratio", Number(r.predicted_time_ratio)},
         {"repeat_time_ratio", Number(r.repeat_time_ratio)},
         {"final_mode", engine::RepeatModeName(r.final_mode)},
+        {"collisions", r.collisions},
+        {"teach_collisions", r.teach_collisions},
         {"effective_landmarks", f.effective_landmarks},
         {"effective_unseen", f.effective_unseen},
         {"branch_landmarks", f.branch_landmarks},
@@ -304,7 +319,8 @@ int RunExperiment(const std::vector<std::string>& args) {
     std::cerr << "seed " << seed << ": taught " << taught->map.viewframe_count()
               << " viewframes, height " << taught->map.height() << ", "
               << options.map_cost.Of(taught->map) << " bytes, in "
-              << Cell(taught->sim_time_s, "%.1f") << " s simulated\n";
+              << Cell(taught->sim_time_s, "%.1f") << " s simulated, "
+              << taught->collisions << " collisions\n";
     for (const sim::MapCut& cut : cuts) {
       Row& row = row_for(cut.trim_levels, cut.budget_pct);
       const std::string label = CutLabel(cut);
@@ -374,8 +390,9 @@ int RunExperiment(const std::vector<std::string>& args) {
                 << Cell(run->min_branch_landmarks, "%.0f") << ", time ratio "
                 << Cell(run->predicted_time_ratio, "%.2f") << " observed "
                 << Cell(run->repeat_time_ratio, "%.2f") << "), "
-                << run->lost_frames << " lost frames, "
-                << Cell(run->sim_time_s, "%.1f") << " s simulated)\n";
+                << run->lost_frames << " lost frames, " << run->collisions
+                << " collisions, " << Cell(run->sim_time_s, "%.1f")
+                << " s simulated)\n";
       row.runs.push_back(*run);
       seed_runs.push_back(std::move(*run));
     }
@@ -477,20 +494,24 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"teach_drift_deg", Number(Max(row.runs, TeachDrift))},
         {"viewframes_per_m", Number(Mean(row.runs, ViewframesPerM))},
         {"repeat_time_ratio", Number(Mean(row.runs, RepeatTimeRatio))},
+        {"collisions", Collisions(row.runs)},
+        {"teach_collisions", TeachCollisions(row.runs)},
         {"seed_runs", SeedRuns(row.runs)},
     });
   }
   // The teach's route-frame yaw error against the truth (worst seed), the
   // map's density and the repeat's duration against the teach's.
   report << (by_budget ? "budget" : "  trim")
-         << "  teach drift [deg]  viewframes/m  repeat time / teach\n";
+         << "  teach drift [deg]  viewframes/m  repeat time / teach  "
+            "collisions (teach)\n";
   for (const Row& row : rows) {
-    char line[128];
-    std::snprintf(line, sizeof(line), "%6s  %17s  %12s  %19s\n",
+    char line[160];
+    std::snprintf(line, sizeof(line), "%6s  %17s  %12s  %19s  %10d (%d)\n",
                   RowLabel(row).c_str(),
                   Cell(Max(row.runs, TeachDrift), "%.2f").c_str(),
                   Cell(Mean(row.runs, ViewframesPerM), "%.2f").c_str(),
-                  Cell(Mean(row.runs, RepeatTimeRatio), "%.2f").c_str());
+                  Cell(Mean(row.runs, RepeatTimeRatio), "%.2f").c_str(),
+                  Collisions(row.runs), TeachCollisions(row.runs));
     report << line;
   }
   const double speedup = wall_s > 0.0 ? sim_time_s / wall_s : 0.0;
