@@ -67,6 +67,13 @@ void Print(const char* what, const engine::LtMap& map,
       static_cast<long long>(map.Memory().total_bytes()), r.sim_time_s,
       r.lost_frames, r.goal_reached ? "reached" : "NOT reached", r.goal_error_m,
       r.viewframe_error_m, r.viewframes_reached, r.path_error_m);
+  std::printf("  %d collisions (teach %d)", r.collisions, r.teach_collisions);
+  for (const Eigen::Vector2d& c : r.collisions_in_world)
+    std::printf(" at (%.2f, %.2f)", c.x(), c.y());
+  const Eigen::Vector2d end = r.repeat_path_in_world.empty()
+                                  ? Eigen::Vector2d::Zero()
+                                  : r.repeat_path_in_world.back();
+  std::printf("; ended at (%.2f, %.2f)\n", end.x(), end.y());
 }
 
 TEST(TeachRepeatSim, IndoorLabForwardReachesTheGoal) {
