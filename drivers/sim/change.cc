@@ -1,6 +1,8 @@
 #include "drivers/sim/change.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <utility>
 
@@ -64,6 +66,8 @@ engine::Status ChangeOptions::Validate(const std::string& prefix) const {
   }
   if (!(moved_min_m >= 0.0 && moved_max_m >= moved_min_m))
     return fail("moved_max_m", ">= moved_min_m >= 0", moved_max_m);
+  if (!(walkway_clearance_m >= 0.0 && walkway_clearance_m <= 5.0))
+    return fail("walkway_clearance_m", "in [0, 5]", walkway_clearance_m);
   if (!(bearing_noise_min_factor > 0.0 &&
         bearing_noise_max_factor >= bearing_noise_min_factor)) {
     return fail("bearing_noise_max_factor", ">= bearing_noise_min_factor > 0",
@@ -97,6 +101,9 @@ ChangeOptions ChangeFor(ChangeLevel level) {
   c.cluster_removed_share = strong ? 0.2 : 0.1;
   c.moved_min_m = 0.2;
   c.moved_max_m = strong ? 1.5 : 0.8;
+  // The robot's radius (0.25 m) plus what pure pursuit cuts at a corner and
+  // an offset start's lateral error leave free.
+  c.walkway_clearance_m = 0.6;
   c.people_timetable_per_run = true;
   c.people_occlude = true;
   c.bearing_noise_min_factor = 0.8;
@@ -108,6 +115,53 @@ ChangeOptions ChangeFor(ChangeLevel level) {
   c.calibrated_descriptors = true;
   return c;
 }
+
+namespace {
+
+// Points every 5 cm along the polylines of the world's teach paths.
+std::vector<Eigen::Vector2d> WalkwayPoints(const World& world) {
+  std::vector<Eigen::Vector2d> points;
+  for (const TeachPath& path : world.teach_paths) {
+    for (size_t i = 0; i + 1 < path.waypoints_m.size(); ++i) {
+      const Eigen::Vector2d a = path.waypoints_m[i];
+      const Eigen::Vector2d b = path.waypoints_m[i + 1];
+      const int steps = std::max(1, static_cast<int>((b - a).norm() / 0.05));
+      for (int k = 0; k <= steps; ++k)
+        points.push_back(a + (b - a) * (static_cast<double>(k) / steps));
+    }
+  }
+  return points;
+}
+
+// The smallest distance from the solids of furniture
+// `generator`, moved by `by`, to `walkway`; infinity without either.
+double WalkwayGap(const World& world, int32_t generator,
+                  const Eigen::Vector2d& by,
+                  const std::vector<Eigen::Vector2d>& walkway) {
+  double gap = std::numeric_limits<double>::infinity();
+  for (const Solid& solid : world.solids) {
+    if (solid.generator != generator) continue;
+    const Solid moved = Shifted(solid, by);
+    for (const Eigen::Vector2d& p : walkway)
+      gap = std::min(gap, SignedDistance(moved, p));
+  }
+  return gap;
+}
+
+// Whether moving furniture `generator` by `by` leaves the walkway as free
+// as ChangeOptions::walkway_clearance_m asks.
+bool KeepsTheWalkwayFree(const World& world, int32_t generator,
+                         const Eigen::Vector2d& by,
+                         const std::vector<Eigen::Vector2d>& walkway,
+                         double clearance_m) {
+  if (clearance_m <= 0.0 || walkway.empty()) return true;
+  const double before =
+      WalkwayGap(world, generator, Eigen::Vector2d::Zero(), walkway);
+  const double after = WalkwayGap(world, generator, by, walkway);
+  return after >= std::min(before, clearance_m);
+}
+
+}  // namespace
 
 World ChangedWorld(const World& world, const ChangeOptions& change,
                    uint64_t seed) {
@@ -130,6 +184,9 @@ World ChangedWorld(const World& world, const ChangeOptions& change,
   // Furniture: one decision per cluster generator, in generator order.
   if (change.cluster_moved_share > 0.0 || change.cluster_removed_share > 0.0) {
     std::map<int32_t, std::pair<bool, Eigen::Vector2d>> fate;  // removed, by
+    const std::vector<Eigen::Vector2d> walkway =
+        change.walkway_clearance_m > 0.0 ? WalkwayPoints(world)
+                                         : std::vector<Eigen::Vector2d>{};
     for (const WorldLandmark& l : out.landmarks) {
       if (l.kind != LandmarkKind::kCluster || fate.count(l.generator) > 0)
         continue;
@@ -138,8 +195,12 @@ World ChangedWorld(const World& world, const ChangeOptions& change,
       const double d = random.Uniform(change.moved_min_m, change.moved_max_m);
       if (u < change.cluster_removed_share) {
         fate[l.generator] = {true, Eigen::Vector2d::Zero()};
-      } else if (u <
-                 change.cluster_removed_share + change.cluster_moved_share) {
+      } else if (u < change.cluster_removed_share +
+                         change.cluster_moved_share &&
+                 KeepsTheWalkwayFree(
+                     world, l.generator,
+                     d * Eigen::Vector2d(std::cos(phi), std::sin(phi)), walkway,
+                     change.walkway_clearance_m)) {
         fate[l.generator] = {false,
                              d * Eigen::Vector2d(std::cos(phi), std::sin(phi))};
       } else {

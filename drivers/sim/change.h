@@ -53,6 +53,13 @@ struct ChangeOptions {
   double cluster_removed_share = 0.0;
   double moved_min_m = 0.2;
   double moved_max_m = 0.8;
+  // People move furniture, but not into the walkway: a cluster is moved
+  // only where its collision geometry stays at least this far from the
+  // polyline of every teach path of the world (or, if it already stood
+  // closer, no closer than it stood); otherwise it stays where it was. A
+  // desk pushed across the route blocks any base that has no obstacle
+  // avoidance, which is not what a changed scene tests. 0: off.
+  double walkway_clearance_m = 0.0;
 
   // Every run.
   // People start at a phase drawn per run (not the file's phase_s), and

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -110,6 +111,59 @@ TEST(ChangedWorld, MildRelightsAShareAndMovesOrRemovesFurniture) {
   // 25 % of 6 clusters × 8 seeds = 12 expected.
   EXPECT_GE(moved_or_removed_clusters, 5);
   EXPECT_LE(moved_or_removed_clusters, 22);
+}
+
+// The smallest distance from furniture `generator`'s solids to the
+// polylines of the world's teach paths (sampled every 2 cm).
+double GapToTheRoute(const World& world, int32_t generator) {
+  double gap = 1e9;
+  for (const TeachPath& path : world.teach_paths) {
+    for (size_t i = 0; i + 1 < path.waypoints_m.size(); ++i) {
+      const Eigen::Vector2d a = path.waypoints_m[i];
+      const Eigen::Vector2d b = path.waypoints_m[i + 1];
+      for (double f = 0.0; f <= 1.0; f += 0.02 / (b - a).norm()) {
+        for (const Solid& solid : world.solids) {
+          if (solid.generator == generator)
+            gap = std::min(gap, SignedDistance(solid, a + f * (b - a)));
+        }
+      }
+    }
+  }
+  return gap;
+}
+
+// How many (seed, cluster) moves brought furniture closer to the route than
+// min(where it stood, clearance), with every cluster moved 0.8 m.
+int WalkwayIntrusions(double walkway_clearance_m, double clearance_m) {
+  const World world = IndoorLab();
+  ChangeOptions change = ChangeFor(ChangeLevel::kMild);
+  change.cluster_moved_share = 1.0;
+  change.cluster_removed_share = 0.0;
+  change.moved_min_m = 0.8;
+  change.walkway_clearance_m = walkway_clearance_m;
+  std::vector<int32_t> generators;
+  for (const Solid& solid : world.solids) {
+    if (solid.generator >= 0 && std::find(generators.begin(), generators.end(),
+                                          solid.generator) == generators.end())
+      generators.push_back(solid.generator);
+  }
+  int intrusions = 0;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const World changed = ChangedWorld(world, change, seed);
+    for (const int32_t g : generators) {
+      const double before = GapToTheRoute(world, g);
+      if (GapToTheRoute(changed, g) < std::min(before, clearance_m) - 0.03)
+        ++intrusions;
+    }
+  }
+  return intrusions;
+}
+
+TEST(ChangedWorld, MovedFurnitureStaysOutOfTheWalkway) {
+  // indoor-lab has furniture beside its route; moved 0.8 m in a random
+  // direction, some of it lands on the route unless the rule keeps it off.
+  EXPECT_EQ(WalkwayIntrusions(0.6, 0.6), 0);
+  EXPECT_GT(WalkwayIntrusions(0.0, 0.6), 0);
 }
 
 TEST(TimetabledWorld, PeopleWalkOnATimetableOfTheRun) {
