@@ -22,6 +22,7 @@ ltnav_library(NAME engine
     teach_repeat/repeater_estimate.cc
     teach_repeat/repeater_motion.cc
     teach_repeat/route_frame.cc
+    teach_repeat/route_window.cc
     teach_repeat/teacher.cc
     teach_repeat/viewframe_trigger.cc
     vision/features.cc

@@ -26,6 +26,7 @@ ltnav_test(NAME engine_test LABELS unit engine
     engine/ltmap/similarity_test.cc
     engine/teach_repeat/repeater_test.cc
     engine/teach_repeat/route_frame_test.cc
+    engine/teach_repeat/route_window_test.cc
     engine/teach_repeat/teacher_test.cc
     engine/teach_repeat/teacher_value_budget_test.cc
     engine/teach_repeat/viewframe_trigger_test.cc

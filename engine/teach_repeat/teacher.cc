@@ -52,6 +52,7 @@ Status TeacherOptions::Validate() const {
       RequireNonNegative("odometry_yaw_gate_per_rad",
                          odometry_yaw_gate_per_rad),
       Nested("odometry_yaw", odometry_yaw.Validate()),
+      Nested("route_window", route_window.Validate()),
       RequirePositive("vision_yaw_variance_scale", vision_yaw_variance_scale),
       RequirePositive("odometry_fusion_gate_sigmas",
                       odometry_fusion_gate_sigmas),
@@ -133,7 +134,8 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
       tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed),
       trigger_(options, options.max_missed_frames + 1),
-      fusion_(options.odometry_yaw, options.odometry_fusion_gate_sigmas) {}
+      fusion_(options.odometry_yaw, options.odometry_fusion_gate_sigmas),
+      window_(options.route_window) {}
 
 Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
                                       const ZinfEstimate& estimate,
@@ -459,6 +461,8 @@ Result<TeachStep> Teacher::Observe(
     if (survivors >= options_.min_viewframe_landmarks) {
       if (Status s = AddViewframe(position_in_route); !s) return s.error();
       step.viewframe_added = true;
+      step.window_refined = window_refined_;
+      step.window_yaw_correction_rad = window_correction_rad_;
     }
   }
   step.viewframe_count = map_.viewframe_count();
@@ -466,8 +470,38 @@ Result<TeachStep> Teacher::Observe(
   return step;
 }
 
+void Teacher::RefineViewframeYaw() {
+  window_refined_ = false;
+  window_correction_rad_ = 0.0;
+  if (!options_.route_window_refinement || !options_.ground_motion ||
+      !rotation_established_) {
+    return;
+  }
+  std::vector<WindowObservation> seen;
+  for (size_t i = 0; i < current_.landmarks.size(); ++i) {
+    if (!current_.matched_previous[i]) continue;
+    seen.push_back(
+        {current_.track_ids[i], current_.landmarks[i].bearing_in_body});
+  }
+  std::optional<double> driven_m;
+  if (odometry_ && viewframe_odometry_ && viewframes_added_ > 0) {
+    driven_m = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
+                          odometry_->y_m - viewframe_odometry_->y_m);
+  }
+  const double guess = YawOfRotation(route_from_body_);
+  const RouteWindow::Refinement r =
+      window_.Add(guess, std::move(seen), driven_m);
+  if (!r.refined) return;
+  window_refined_ = true;
+  window_correction_rad_ = AngleDiff(r.yaw_rad, guess);
+  const Eigen::Matrix3d turn = RotationAboutVertical(window_correction_rad_);
+  route_from_body_ = turn * route_from_body_;
+  vision_from_body_ = turn * vision_from_body_;
+}
+
 Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
+  RefineViewframeYaw();
   // Volatile landmarks (§V-A): only those matched in an earlier image (the
   // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;

@@ -88,6 +88,7 @@
 #include "engine/common/result.h"
 #include "engine/ltmap/lt_map.h"
 #include "engine/teach_repeat/route_frame.h"
+#include "engine/teach_repeat/route_window.h"
 #include "engine/teach_repeat/viewframe_trigger.h"
 #include "engine/vision/matcher.h"
 #include "engine/zinf/zinf_estimator.h"
@@ -204,6 +205,15 @@ struct TeacherOptions : ViewframeTriggerOptions {
   OdometryYawModel odometry_yaw;
   double vision_yaw_variance_scale = 4.0;
   double odometry_fusion_gate_sigmas = 4.0;
+  // Refine each new viewframe's yaw by a sliding-window bundle adjustment
+  // over the last route_window.viewframes viewframes (route_window.h): the
+  // poses and the landmarks seen from two or more of them estimated
+  // together, bearing-only, the first pose of the window fixed, scale from
+  // the distances the base drove (when it reports odometry); the route frame
+  // then chains from the refined viewframe. Needs ground_motion. Off: each
+  // viewframe keeps the yaw its link gave it.
+  bool route_window_refinement = false;
+  RouteWindowOptions route_window;
   // At Finish, merge the copies of far landmarks the teach stored more
   // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
   // nodes' common ancestor. Off by default, though it looks like a small
@@ -251,6 +261,10 @@ struct TeachStep {
   bool odometry_gated_vision = false;
   double vision_yaw_stddev_rad = 0.0;
   double odometry_yaw_stddev_rad = 0.0;
+  // With route_window_refinement, at a viewframe added this frame: the
+  // window refined its yaw, by this much (0 when not).
+  bool window_refined = false;
+  double window_yaw_correction_rad = 0.0;
   Eigen::Matrix3d route_from_body = Eigen::Matrix3d::Identity();
   // Z∞'s inliers against the last viewframe (far set, then near set);
   // `taught_in_body` is the landmark's bearing at that viewframe. Empty
@@ -318,6 +332,10 @@ class Teacher {
       const Eigen::Matrix3d& route_from_reference,
       const std::optional<TeachOdometry>& reference_odometry) const;
   Status AddViewframe(const std::optional<Eigen::Vector3d>& position_in_route);
+  // With route_window_refinement: the viewframe about to be added enters
+  // the window, and the route frame turns by the yaw correction the window
+  // finds for it (before its landmarks are stored).
+  void RefineViewframeYaw();
   // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
   // own, or with ground_motion its yaw refined as ground motion.
   // `yaw_variance_rad2` (optional) receives the yaw's variance.
@@ -385,6 +403,10 @@ class Teacher {
   // This frame's vision link to the last viewframe, when it was fused: the
   // bias learns from it if this frame becomes a viewframe.
   std::optional<OdometryYawFusion::Increment> fusion_vision_;
+  // The viewframes of route_window_refinement, and what it did at the last.
+  RouteWindow window_;
+  bool window_refined_ = false;
+  double window_correction_rad_ = 0.0;
 };
 
 }  // namespace ltnav::engine

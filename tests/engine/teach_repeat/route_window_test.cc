@@ -1,0 +1,290 @@
+#include "engine/teach_repeat/route_window.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "engine/common/angles.h"
+#include "engine/geometry/rotation.h"
+#include "engine/teach_repeat/teacher.h"
+#include "tests/engine/teach_repeat/planar_world.h"
+
+namespace ltnav::engine {
+namespace {
+
+// A synthetic teach: viewframes every 25 cm along a gentle arc (2° of turn
+// per viewframe) between walls 1.4-2.6 m to each side, plus far landmarks
+// on a 60 m ring; a wall landmark is seen within 5 m. Bearings carry
+// Gaussian noise; a share of them are wrong matches.
+struct Scene {
+  std::vector<WindowPose> truth;
+  std::vector<Eigen::Vector3d> landmarks;
+  std::vector<std::vector<WindowObservation>> seen;
+};
+
+Scene MakeScene(int poses, double noise_rad, double wrong_fraction,
+                uint64_t seed) {
+  std::mt19937_64 random(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, noise_rad);
+  Scene scene;
+  WindowPose p;
+  for (int k = 0; k < poses; ++k) {
+    scene.truth.push_back(p);
+    const double yaw_step = DegToRad(2.0);
+    p.x_m += 0.25 * std::cos(p.yaw_rad + 0.5 * yaw_step);
+    p.y_m += 0.25 * std::sin(p.yaw_rad + 0.5 * yaw_step);
+    p.yaw_rad += yaw_step;
+  }
+  // Wall landmarks beside the path: 8 per viewframe, and 30 more before
+  // the start and past the end.
+  auto beside = [&](const WindowPose& at, double along_lo, double along_hi,
+                    int count) {
+    for (int i = 0; i < count; ++i) {
+      const double along = along_lo + u(random) * (along_hi - along_lo);
+      const double side = i % 2 == 0 ? 1.0 : -1.0;
+      const double lateral = side * (1.4 + 1.2 * u(random));
+      const double c = std::cos(at.yaw_rad);
+      const double s = std::sin(at.yaw_rad);
+      scene.landmarks.emplace_back(at.x_m + along * c - lateral * s,
+                                   at.y_m + along * s + lateral * c,
+                                   -0.5 + 2.0 * u(random));
+    }
+  };
+  for (const WindowPose& at : scene.truth) beside(at, -0.125, 0.125, 8);
+  beside(scene.truth.front(), -3.0, 0.0, 30);
+  beside(scene.truth.back(), 0.0, 3.0, 30);
+  const int near = static_cast<int>(scene.landmarks.size());
+  for (int i = 0; i < 120; ++i) {
+    const double a = 2.0 * kPi * u(random);
+    scene.landmarks.emplace_back(60.0 * std::cos(a), 60.0 * std::sin(a),
+                                 3.0 + 10.0 * u(random));
+  }
+  for (const WindowPose& pose : scene.truth) {
+    const Eigen::Vector3d c(pose.x_m, pose.y_m, 0.0);
+    const double cy = std::cos(pose.yaw_rad);
+    const double sy = std::sin(pose.yaw_rad);
+    std::vector<WindowObservation> seen;
+    std::vector<int> visible;
+    for (int i = 0; i < static_cast<int>(scene.landmarks.size()); ++i) {
+      const Eigen::Vector3d d = scene.landmarks[i] - c;
+      if (i < near && d.head<2>().norm() > 5.0) continue;
+      visible.push_back(i);
+    }
+    for (int i : visible) {
+      // A wrong match: the bearing of another visible landmark.
+      const int shown =
+          u(random) < wrong_fraction
+              ? visible[static_cast<size_t>(u(random) * visible.size()) %
+                        visible.size()]
+              : i;
+      const Eigen::Vector3d d = scene.landmarks[shown] - c;
+      Eigen::Vector3d body(cy * d.x() + sy * d.y(), -sy * d.x() + cy * d.y(),
+                           d.z());
+      body.normalize();
+      Eigen::Vector3d n(noise(random), noise(random), noise(random));
+      n -= n.dot(body) * body;
+      seen.push_back({static_cast<uint64_t>(i + 1), (body + n).normalized()});
+    }
+    scene.seen.push_back(std::move(seen));
+  }
+  return scene;
+}
+
+double Distance(const WindowPose& a, const WindowPose& b) {
+  return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+}
+
+// A window of 8 poses, the first exact, the others with a yaw drift of 0.5°
+// per viewframe (3.5° at the newest) and positions off by up to 3 cm.
+WindowProblem DriftedWindow(const Scene& scene, bool driven) {
+  std::mt19937_64 random(11);
+  std::uniform_real_distribution<double> u(-0.03, 0.03);
+  WindowProblem problem;
+  for (size_t k = 0; k < scene.truth.size(); ++k) {
+    WindowPose p = scene.truth[k];
+    if (k > 0) {
+      p.yaw_rad += DegToRad(0.5) * static_cast<double>(k);
+      p.x_m += u(random);
+      p.y_m += u(random);
+    }
+    problem.poses.push_back(p);
+    problem.observations.push_back(scene.seen[k]);
+    problem.driven_m.push_back(driven && k > 0
+                                   ? std::optional<double>(Distance(
+                                         scene.truth[k], scene.truth[k - 1]))
+                                   : std::nullopt);
+  }
+  return problem;
+}
+
+double LargestYawErrorDeg(const std::vector<WindowPose>& poses,
+                          const std::vector<WindowPose>& truth) {
+  double worst = 0.0;
+  for (size_t k = 0; k < poses.size(); ++k) {
+    worst = std::max(
+        worst,
+        std::abs(RadToDeg(AngleDiff(poses[k].yaw_rad, truth[k].yaw_rad))));
+  }
+  return worst;
+}
+
+TEST(RouteWindow, RecoversAKnownYawDrift) {
+  const Scene scene = MakeScene(8, DegToRad(0.3), 0.0, 1);
+  for (bool driven : {true, false}) {
+    const WindowProblem problem = DriftedWindow(scene, driven);
+    ASSERT_GT(LargestYawErrorDeg(problem.poses, scene.truth), 3.4);
+    const WindowSolution solution = SolveRouteWindow(problem, {});
+    ASSERT_TRUE(solution.refined) << "driven " << driven;
+    EXPECT_GT(solution.landmarks, 100);
+    EXPECT_LT(solution.final_cost, solution.initial_cost);
+    EXPECT_LT(LargestYawErrorDeg(solution.poses, scene.truth), 0.15)
+        << "driven " << driven;
+    // The fixed pose stays where it was.
+    EXPECT_EQ(solution.poses[0].yaw_rad, problem.poses[0].yaw_rad);
+    EXPECT_EQ(solution.poses[0].x_m, problem.poses[0].x_m);
+  }
+}
+
+TEST(RouteWindow, ThirtyPercentWrongMatches) {
+  const Scene scene = MakeScene(8, DegToRad(0.3), 0.3, 2);
+  const WindowProblem problem = DriftedWindow(scene, true);
+  const WindowSolution solution = SolveRouteWindow(problem, {});
+  ASSERT_TRUE(solution.refined);
+  EXPECT_LT(LargestYawErrorDeg(solution.poses, scene.truth), 0.3);
+  // Roughly the wrong share of observations falls outside the loss's
+  // scale (a wrong match can land near its landmark by chance).
+  EXPECT_LT(solution.inlier_observations, 0.85 * solution.observations);
+  EXPECT_GT(solution.inlier_observations, 0.6 * solution.observations);
+}
+
+TEST(RouteWindow, WindowWithoutSharedLandmarksLeavesThePoses) {
+  Scene scene = MakeScene(6, DegToRad(0.3), 0.0, 3);
+  // Every viewframe sees its own landmarks: none is seen twice.
+  for (size_t k = 0; k < scene.seen.size(); ++k) {
+    for (WindowObservation& o : scene.seen[k]) o.id += 100000 * k;
+  }
+  const WindowProblem problem = DriftedWindow(scene, true);
+  const WindowSolution solution = SolveRouteWindow(problem, {});
+  EXPECT_FALSE(solution.refined);
+  EXPECT_EQ(solution.landmarks, 0);
+  ASSERT_EQ(solution.poses.size(), problem.poses.size());
+  for (size_t k = 0; k < problem.poses.size(); ++k) {
+    EXPECT_EQ(solution.poses[k].x_m, problem.poses[k].x_m);
+    EXPECT_EQ(solution.poses[k].y_m, problem.poses[k].y_m);
+    EXPECT_EQ(solution.poses[k].yaw_rad, problem.poses[k].yaw_rad);
+  }
+  // So does a sliding window fed the same.
+  RouteWindow window({});
+  for (size_t k = 0; k < problem.poses.size(); ++k) {
+    const RouteWindow::Refinement r =
+        window.Add(problem.poses[k].yaw_rad, scene.seen[k], 0.25);
+    EXPECT_FALSE(r.refined);
+    EXPECT_EQ(r.yaw_rad, problem.poses[k].yaw_rad);
+  }
+}
+
+// The Teacher's use: each viewframe arrives with the yaw chained from the
+// previous one (the window's refined yaw plus the true turn plus a link
+// error of 0.4° ± 0.2°, always the same way, as links through near
+// landmarks err); chained alone that drifts 0.4° per viewframe. The window
+// holds it, with and without the driven distances.
+TEST(RouteWindow, SlidingWindowHoldsTheYaw) {
+  constexpr int kPoses = 60;
+  const Scene scene = MakeScene(kPoses, DegToRad(0.3), 0.05, 4);
+  for (bool driven : {true, false}) {
+    std::mt19937_64 random(5);
+    std::normal_distribution<double> link_error(DegToRad(0.4), DegToRad(0.2));
+    RouteWindow window({});
+    double yaw = scene.truth[0].yaw_rad;
+    double chained = yaw;
+    double worst_deg = 0.0;
+    for (int k = 0; k < kPoses; ++k) {
+      const double turn = k == 0 ? 0.0
+                                 : AngleDiff(scene.truth[k].yaw_rad,
+                                             scene.truth[k - 1].yaw_rad);
+      const double e = k == 0 ? 0.0 : link_error(random);
+      chained += turn + e;
+      const std::optional<double> d =
+          driven && k > 0 ? std::optional<double>(
+                                Distance(scene.truth[k], scene.truth[k - 1]))
+                          : std::nullopt;
+      const RouteWindow::Refinement r =
+          window.Add(yaw + turn + e, scene.seen[k], d);
+      if (k >= 2) EXPECT_TRUE(r.refined) << "viewframe " << k;
+      yaw = r.yaw_rad;
+      worst_deg =
+          std::max(worst_deg,
+                   std::abs(RadToDeg(AngleDiff(yaw, scene.truth[k].yaw_rad))));
+    }
+    const double chained_deg =
+        std::abs(RadToDeg(AngleDiff(chained, scene.truth[kPoses - 1].yaw_rad)));
+    EXPECT_GT(chained_deg, 15.0);
+    EXPECT_LT(worst_deg, 1.5) << "driven " << driven;
+    EXPECT_EQ(static_cast<int>(window.poses().size()),
+              RouteWindowOptions{}.viewframes);
+  }
+}
+
+// The Teacher's hook (TeacherOptions::route_window_refinement): a drive
+// whose heading swings ±46° through a place with near landmarks only,
+// with and without the base's odometry. The window refines the viewframes
+// and the route frame holds.
+TEST(RouteWindow, TeacherRouteFrameHoldsWithTheWindow) {
+  test::PlanarWorldOptions world_options;
+  world_options.far_count = 0;
+  world_options.near_min_m = 0.8;
+  world_options.near_max_m = 3.0;
+  for (bool wheels : {true, false}) {
+    double worst_rad[2] = {0.0, 0.0};
+    int refined = 0;
+    for (int on = 0; on < 2; ++on) {
+      test::PlanarWorld world(world_options);
+      TeacherOptions options;
+      options.route_window_refinement = on == 1;
+      Result<Teacher> teacher = Teacher::Create(options, 11);
+      ASSERT_TRUE(teacher.has_value()) << teacher.error().message;
+      for (double x = 0.0; x <= 8.0 + 1e-9; x += 0.1) {
+        const test::PlanarPose2 p{x, 0.0, 0.8 * std::sin(x)};
+        const std::optional<TeachOdometry> odometry =
+            wheels ? std::optional<TeachOdometry>(
+                         TeachOdometry{p.x_m, p.y_m, p.yaw_rad})
+                   : std::nullopt;
+        Result<TeachStep> step =
+            teacher->Observe(world.Observe(p, 0.0), std::nullopt, odometry);
+        ASSERT_TRUE(step.has_value()) << step.error().message;
+        if (on == 1) refined += step->window_refined;
+        if (on == 0) EXPECT_FALSE(step->window_refined);
+        worst_rad[on] = std::max(
+            worst_rad[on],
+            RotationDistance(step->route_from_body,
+                             RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad)));
+      }
+    }
+    std::printf(
+        "odometry %d: worst route-frame error chained %.3f deg, window %.3f "
+        "deg, %d viewframes refined\n",
+        wheels, RadToDeg(worst_rad[0]), RadToDeg(worst_rad[1]), refined);
+    EXPECT_GT(refined, 10);
+    EXPECT_LT(worst_rad[1], DegToRad(1.0));
+  }
+}
+
+TEST(RouteWindow, OptionsNameTheField) {
+  RouteWindowOptions options;
+  EXPECT_TRUE(options.Validate().has_value());
+  options.viewframes = 1;
+  const Status s = options.Validate();
+  ASSERT_FALSE(s.has_value());
+  EXPECT_EQ(s.error().pointer, "/viewframes");
+  options = {};
+  options.cauchy_sigmas = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/cauchy_sigmas");
+}
+
+}  // namespace
+}  // namespace ltnav::engine
