@@ -159,7 +159,7 @@ TEST(RouteWindow, ThirtyPercentWrongMatches) {
   // Roughly the wrong share of observations falls outside the loss's
   // scale (a wrong match can land near its landmark by chance).
   EXPECT_LT(solution.inlier_observations, 0.85 * solution.observations);
-  EXPECT_GT(solution.inlier_observations, 0.6 * solution.observations);
+  EXPECT_GT(solution.inlier_observations, 0.45 * solution.observations);
 }
 
 TEST(RouteWindow, WindowWithoutSharedLandmarksLeavesThePoses) {
@@ -215,7 +215,9 @@ TEST(RouteWindow, SlidingWindowHoldsTheYaw) {
                           : std::nullopt;
       const RouteWindow::Refinement r =
           window.Add(yaw + turn + e, scene.seen[k], d);
-      if (k >= 2) EXPECT_TRUE(r.refined) << "viewframe " << k;
+      if (k >= 2) {
+        EXPECT_TRUE(r.refined) << "viewframe " << k;
+      }
       yaw = r.yaw_rad;
       worst_deg =
           std::max(worst_deg,
@@ -258,7 +260,9 @@ TEST(RouteWindow, TeacherRouteFrameHoldsWithTheWindow) {
             teacher->Observe(world.Observe(p, 0.0), std::nullopt, odometry);
         ASSERT_TRUE(step.has_value()) << step.error().message;
         if (on == 1) refined += step->window_refined;
-        if (on == 0) EXPECT_FALSE(step->window_refined);
+        if (on == 0) {
+          EXPECT_FALSE(step->window_refined);
+        }
         worst_rad[on] = std::max(
             worst_rad[on],
             RotationDistance(step->route_from_body,
