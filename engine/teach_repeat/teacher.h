@@ -46,10 +46,26 @@
 //     the vision links along the teach, a vision change that disagrees
 //     beyond a gate left out; where vision has no estimate, the corrected
 //     wheels alone). Without odometry, the route frame is vision's.
+//  5. With route_window_refinement (the default), at each new viewframe,
+//     before its landmarks are stored: the viewframe enters a sliding
+//     window of the last route_window.viewframes viewframes (RouteWindow,
+//     route_window.h), whose planar poses and the landmarks seen from two
+//     or more of them are estimated together (a bearing-only bundle
+//     adjustment, the oldest pose fixed, scale from the distances the base
+//     drove where it reports odometry); the route frame turns by the yaw
+//     correction it finds for the new viewframe, and the frames after it
+//     chain from the refined viewframe (steps 1–4). A landmark tracked over
+//     several viewframes ties their yaws together, so a link's error does
+//     not stay in the chain, and a near landmark's parallax is its position
+//     rather than a rotation. Where the window's viewframes share too few
+//     landmarks, or the correction would exceed
+//     route_window.max_yaw_correction_rad, the viewframe keeps the yaw its
+//     link gave it (chaining).
 // So the route frame chains from viewframe to viewframe (step 2) wherever
 // step 1 is off or finds too few shared landmarks, which is the default
 // and, in sparse halls, always; with fusion the chain is still there, but
-// each link is weighed against the wheels.
+// each link is weighed against the wheels; step 5 then corrects each
+// viewframe of the chain against the window.
 // Not done, and why: estimating against the route-frame bearings stored
 // for the tracked landmarks. A stored bearing stands for its track only
 // while it stays within max_stored_parallax_rad (0.8°) of it, so in the
@@ -206,13 +222,31 @@ struct TeacherOptions : ViewframeTriggerOptions {
   double vision_yaw_variance_scale = 4.0;
   double odometry_fusion_gate_sigmas = 4.0;
   // Refine each new viewframe's yaw by a sliding-window bundle adjustment
-  // over the last route_window.viewframes viewframes (route_window.h): the
-  // poses and the landmarks seen from two or more of them estimated
-  // together, bearing-only, the first pose of the window fixed, scale from
-  // the distances the base drove (when it reports odometry); the route frame
-  // then chains from the refined viewframe. Needs ground_motion. Off: each
-  // viewframe keeps the yaw its link gave it.
-  bool route_window_refinement = false;
+  // over the last route_window.viewframes viewframes (step 5 of the class
+  // comment, route_window.h): the poses and the landmarks seen from two or
+  // more of them estimated together, bearing-only, the first pose of the
+  // window fixed, scale from the distances the base drove (when it reports
+  // odometry); the route frame then chains from the refined viewframe.
+  // Needs ground_motion. false: each viewframe keeps the yaw its link gave
+  // it, as maps were taught before. `ltnav experiment --world W --trims 0,2
+  // --seeds 3 --seed-base 1` and `--direction reverse --trims 0` (tuning),
+  // largest teach yaw drift (`teach_drift_deg`) and goals of 3 at forward
+  // trim 0 / trim -2 / reverse trim 0, off → on (8 viewframes):
+  // indoor-lab 4.7° 3/3/3 → 1.0° 3/3/3; outdoor-campus 2.9° 3/3/3 → 1.8°
+  // 3/3/3; tune-corridor 10.1° 3/3/3 → 5.7° 3/3/3; tune-park 3.7° 3/2/3 →
+  // 2.1° 3/3/3; tune-warehouse 12.8° 2/3/2 → 4.0° 3/2/1 (every warehouse
+  // repeat takes 2.4–3× the teach's time, the harness's limit, and its
+  // failures move from seed to seed: lost, or stopped at the limit);
+  // tune-atrium-loop 8.2° 3/3/3 → 3.0° 3/3/3: 51 goals of 54 either way.
+  // Path error at trim 0 within 0.004 m either way except the warehouse
+  // forward, 0.071 → 0.027 m. Table I (`--world indoor-lab
+  // --trims 0,1,2,3,4 --seeds 10 --seed-base 5001`): 10/10 at every trim
+  // either way, drift 4.8° → 0.8°, memory left at trim -4 48.3 → 55.5 %
+  // (far landmarks stay within max_stored_parallax_rad longer, so fewer are
+  // stored again), path error at trim 0 0.039 → 0.040 m. Still over 2° where
+  // tracks rarely outlive two viewframes (corridor, warehouse): the window
+  // then has little to tie the yaws together with.
+  bool route_window_refinement = true;
   RouteWindowOptions route_window;
   // At Finish, merge the copies of far landmarks the teach stored more
   // than once (LtMap::FillGaps with gap_fill): one copy moves up to the

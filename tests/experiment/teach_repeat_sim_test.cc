@@ -271,5 +271,34 @@ TEST(TeachRepeatSim, RouteFrameHoldsWithinTwoDegrees) {
   }
 }
 
+// Within 2° at every viewframe of a whole teach on both shipped worlds,
+// seeds 1..3, with the sliding-window bundle adjustment of the route frame
+// (TeacherOptions::route_window_refinement, route_window.h). Chaining from
+// the last viewframe alone (the option off) is taught too and printed, not
+// checked: it drifts past 2° on both worlds (4.7° and 2.9° at most over
+// these seeds) and fails this.
+TEST(TeachRepeatSim, RouteWindowHoldsWithinTwoDegrees) {
+  for (const char* name : {"indoor-lab", "outdoor-campus"}) {
+    const sim::World world = LoadWorld(name);
+    double chained_worst = 0.0;
+    for (uint64_t seed = 1; seed <= 3; ++seed) {
+      double drift[2] = {0.0, 0.0};
+      for (int on = 0; on < 2; ++on) {
+        sim::ExperimentOptions options;
+        options.teacher.route_window_refinement = on == 1;
+        engine::Result<sim::TeachRun> run = sim::Teach(world, seed, options);
+        ASSERT_TRUE(run.has_value()) << run.error().message;
+        drift[on] = run->drift_deg;
+      }
+      std::printf(
+          "%s seed %llu: teach yaw drift chained %.2f, window %.2f deg\n", name,
+          static_cast<unsigned long long>(seed), drift[0], drift[1]);
+      chained_worst = std::max(chained_worst, drift[0]);
+      EXPECT_LE(drift[1], 2.0) << name << " seed " << seed;
+    }
+    std::printf("%s: chained at most %.2f deg\n", name, chained_worst);
+  }
+}
+
 }  // namespace
 }  // namespace ltnav
