@@ -111,6 +111,9 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
       ids.push_back(node.track_ids[i]);
       teacher.viewframe_bearings_.emplace(node.track_ids[i],
                                           node.landmarks[i].bearing_in_route());
+      teacher.viewframe_descriptors_.emplace(node.track_ids[i],
+                                             node.landmarks[i].descriptor);
+      teacher.viewframe_matched_frame_.emplace(node.track_ids[i], 1);
       teacher.stored_.emplace(
           node.track_ids[i],
           StoredTrack{node.track_ids[i], node.landmarks[i].bearing_in_route(),
@@ -232,12 +235,12 @@ Result<TeachStep> Teacher::Observe(
   TeachStep step;
   // Rotation against the last viewframe: the landmarks tracked since.
   std::vector<BearingMatch> matches;
-  std::vector<Bearing> viewframe_in_route;
   std::vector<int> current_index;
+  const std::vector<uint64_t> in_viewframe = ViewframeLandmarks();
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
-    const auto it = viewframe_bearings_.find(current_.track_ids[i]);
-    if (it == viewframe_bearings_.end()) continue;
-    matches.push_back({it->second, current_.landmarks[i].bearing_in_body});
+    if (in_viewframe[i] == 0) continue;
+    matches.push_back({viewframe_bearings_.at(in_viewframe[i]),
+                       current_.landmarks[i].bearing_in_body});
     current_index.push_back(static_cast<int>(i));
   }
   step.tracked_from_viewframe = static_cast<int>(matches.size());
@@ -442,7 +445,7 @@ Result<TeachStep> Teacher::Observe(
       trigger_frame.delta_t = *delta;
     }
     for (int i : current_index)
-      trigger_frame.tracked_ids.push_back(current_.track_ids[i]);
+      trigger_frame.tracked_ids.push_back(in_viewframe[i]);
     if (odometry_ && viewframe_odometry_) {
       trigger_frame.driven_m =
           std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
@@ -466,12 +469,60 @@ Result<TeachStep> Teacher::Observe(
   return step;
 }
 
+std::vector<uint64_t> Teacher::ViewframeLandmarks() {
+  const size_t n = current_.landmarks.size();
+  std::vector<uint64_t> of(n, 0);
+  std::vector<int> unknown;  // this frame's landmarks none of the viewframe's
+  for (size_t i = 0; i < n; ++i) {
+    const uint64_t track = current_.track_ids[i];
+    uint64_t id = 0;
+    if (viewframe_bearings_.count(track)) {
+      id = track;
+    } else if (const auto a = viewframe_alias_.find(track);
+               a != viewframe_alias_.end()) {
+      id = a->second;
+    }
+    if (id == 0) {
+      unknown.push_back(static_cast<int>(i));
+      continue;
+    }
+    // One landmark of this frame per viewframe landmark: the first.
+    int& matched = viewframe_matched_frame_[id];
+    if (matched == frames_) continue;
+    matched = frames_;
+    of[i] = id;
+  }
+  std::vector<uint64_t> ended;
+  for (const auto& [id, matched] : viewframe_matched_frame_) {
+    if (frames_ - matched > options_.max_missed_frames) ended.push_back(id);
+  }
+  if (ended.empty() || unknown.empty()) return of;
+  std::sort(ended.begin(), ended.end());  // the same run every time
+  std::vector<Descriptor> ended_descriptors;
+  ended_descriptors.reserve(ended.size());
+  for (uint64_t id : ended)
+    ended_descriptors.push_back(viewframe_descriptors_.at(id));
+  std::vector<Descriptor> candidates;
+  candidates.reserve(unknown.size());
+  for (int i : unknown) candidates.push_back(current_.landmarks[i].descriptor);
+  for (const DescriptorMatch& m :
+       MatchDescriptors(ended_descriptors, candidates, options_.match)) {
+    const uint64_t id = ended[m.reference_index];
+    const int i = unknown[m.current_index];
+    of[i] = id;
+    viewframe_alias_[current_.track_ids[i]] = id;
+    viewframe_matched_frame_[id] = frames_;
+  }
+  return of;
+}
+
 Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
   // Volatile landmarks (§V-A): only those matched in an earlier image (the
   // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;
   std::unordered_map<uint64_t, Bearing> bearings;
+  std::unordered_map<uint64_t, Descriptor> descriptors;
   std::unordered_map<uint64_t, StoredTrack> stored;
   const int index = viewframes_added_ + 1;
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
@@ -493,6 +544,7 @@ Status Teacher::AddViewframe(
     stored.emplace(track_id, s);
     tracked.push_back({s.map_id, l.descriptor, in_route});
     bearings.emplace(track_id, l.bearing_in_body);
+    descriptors.emplace(track_id, l.descriptor);
   }
   // Tracks missed at this viewframe keep their entry for one more: a held
   // track that comes back is still the landmark stored before.
@@ -513,6 +565,10 @@ Status Teacher::AddViewframe(
   for (const auto& [id, bearing] : bearings) ids.push_back(id);
   trigger_.OnViewframe(ids);
   viewframe_bearings_ = std::move(bearings);
+  viewframe_descriptors_ = std::move(descriptors);
+  viewframe_matched_frame_.clear();
+  for (const uint64_t id : ids) viewframe_matched_frame_.emplace(id, frames_);
+  viewframe_alias_.clear();
   route_from_viewframe_ = route_from_body_;
   vision_from_viewframe_ = vision_from_body_;
   vision_variance_ = 0.0;

@@ -7,7 +7,9 @@
 // more than max_stored_parallax_rad since it was stored is stored again
 // (so upper nodes keep the far landmarks, paper §III); every stored bearing
 // is rotation-compensated into the route frame; δ_t (Eq. 1) between the last
-// viewframe and now, the landmarks still tracked from it and whether Z∞
+// viewframe and now, the landmarks of it seen now (by track; a landmark
+// whose track ended, re-identified by descriptor against the viewframe, so
+// a robot standing still does not run out of them) and whether Z∞
 // relates this frame to it decide the next viewframe (ViewframeTrigger,
 // viewframe_trigger.h); a triggered viewframe keeps
 // only the landmarks also matched in the previous image (volatile ones are
@@ -318,6 +320,14 @@ class Teacher {
       const Eigen::Matrix3d& route_from_reference,
       const std::optional<TeachOdometry>& reference_odometry) const;
   Status AddViewframe(const std::optional<Eigen::Vector3d>& position_in_route);
+  // The last viewframe's landmark each of this frame's landmarks is (its
+  // track id), 0 for none: by track, or re-identified by descriptor. A
+  // viewframe landmark whose track has ended (not matched for more than
+  // max_missed_frames frames, so the tracker no longer holds it) is matched
+  // by descriptor against this frame's landmarks that are none of the
+  // viewframe's (MatchDescriptors: mutual, ratio test); a match maps the
+  // new track to it from then on.
+  std::vector<uint64_t> ViewframeLandmarks();
   // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
   // own, or with ground_motion its yaw refined as ground motion.
   // `yaw_variance_rad2` (optional) receives the yaw's variance.
@@ -364,6 +374,12 @@ class Teacher {
   int viewframes_added_ = 0;
   // The last viewframe: body bearings by track id, and its orientation.
   std::unordered_map<uint64_t, Bearing> viewframe_bearings_;
+  // Its landmarks' descriptors (as stored) and the frame each was last
+  // matched in, by track id; a later track re-identified as one of them
+  // (ReidentifyViewframeLandmarks) maps to its id here.
+  std::unordered_map<uint64_t, Descriptor> viewframe_descriptors_;
+  std::unordered_map<uint64_t, int> viewframe_matched_frame_;
+  std::unordered_map<uint64_t, uint64_t> viewframe_alias_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
   // The route frame as vision alone estimates it (steps 1-3 of the class
   // comment): now, at the previous frame and at the last viewframe, and its

@@ -3,7 +3,8 @@
 // When teaching adds a viewframe (paper §V-A, engine/README.md). The
 // Teacher measures, per frame, δ_t (Eq. 1) against the last viewframe,
 // whether Z∞ related this frame to it at all, and which of its landmarks it
-// still tracks; this class decides. The spacing follows what homing needs
+// sees (by track, or re-identified by descriptor once a landmark's track
+// has ended); this class decides. The spacing follows what homing needs
 // rather than one world's thresholds: a repeating robot must be able to
 // relate each viewframe to the one before (Z∞ against it succeeds, enough
 // of its landmarks are matched), and δ_t places viewframes in proportion
@@ -36,6 +37,17 @@
 //     had, so it spaces a sparse scene as it spaces a rich one.
 // With odometry and min_viewframe_spacing_m set, rules 5 and 6 wait until
 // the robot has driven that far (1–4 do not).
+//
+// Every rule depends on where the robot is relative to the viewframe, not
+// on how many frames were taken since: a robot that stands or creeps (a
+// teleop teach whose commands come late on a loaded machine, a pause)
+// takes many frames in one place. The tracker ends a track after a few
+// missed detections, so, counted by track alone, the viewframe's
+// landmarks ran out while the robot stood (a viewframe every ~10 frames
+// there, by rule 6; 26 in a 1.7 m indoor-lab teach that stood 100 frames
+// at each end, against 7 driven steadily). The Teacher therefore
+// re-identifies a viewframe landmark whose track ended by its descriptor,
+// and reports it under the viewframe's id.
 //
 // Rules 3, 4 and 6 replaced one absolute count, 30 landmarks matched in
 // this frame, which fired in almost every frame of a sparse scene that

@@ -202,6 +202,57 @@ TEST(Teacher, SmallerThresholdTriggersMoreViewframes) {
   EXPECT_GT(counts[1], counts[0]);
 }
 
+// The same straight 6 m drive, framed two ways: evenly (0.1 m per frame)
+// and as a teleop teach on a loaded machine frames it (the robot stands
+// for 40 frames at the start, every 1.5 m and at the end, and creeps at
+// 1 cm per frame over one metre). Spacing must follow the scene, not how
+// many frames were taken: with a detector that misses a landmark in 30 %
+// of the frames, tracks end (three misses in a row) while the robot
+// stands, and counting only the viewframe's landmarks whose track still
+// runs added a viewframe every ~10 frames there.
+std::vector<PlanarPose2> StopAndGoDrive(double length_m) {
+  std::vector<PlanarPose2> poses;
+  const auto stand = [&poses](double x) {
+    for (int i = 0; i < 40; ++i) poses.push_back({x, 0.0, 0.0});
+  };
+  stand(0.0);
+  double x = 0.0;
+  double next_stop = 1.5;
+  while (x < length_m - 1e-9) {
+    x = std::min(length_m, x + (x >= 2.0 && x < 3.0 ? 0.01 : 0.1));
+    poses.push_back({x, 0.0, 0.0});
+    if (x >= next_stop) {
+      stand(x);
+      next_stop += 1.5;
+    }
+  }
+  stand(x);
+  return poses;
+}
+
+TEST(Teacher, SpacingDoesNotDependOnHowTheDriveIsFramed) {
+  PlanarWorldOptions flaky;
+  flaky.dropout = 0.3;
+  int counts[2] = {0, 0};
+  const std::vector<PlanarPose2> drives[2] = {WigglingDrive(6.0, 0.0),
+                                              StopAndGoDrive(6.0)};
+  for (int d = 0; d < 2; ++d) {
+    PlanarWorld world(flaky);
+    Teacher teacher = NewTeacher();
+    for (const PlanarPose2& p : drives[d]) {
+      Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+      ASSERT_TRUE(step.has_value()) << step.error().message;
+    }
+    Result<LtMap> map = teacher.Finish();
+    ASSERT_TRUE(map.has_value()) << map.error().message;
+    counts[d] = map->viewframe_count();
+  }
+  std::printf("viewframes: even %d, stop and go (%zu frames) %d\n", counts[0],
+              drives[1].size(), counts[1]);
+  EXPECT_GE(counts[0], 3);
+  EXPECT_LE(counts[1], counts[0] + counts[0] / 4 + 1);
+}
+
 TEST(Teacher, RejectsLandmarksNotSeenInThePreviousImage) {
   PlanarWorld world(PlanarWorldOptions{});
   Teacher teacher = NewTeacher();
