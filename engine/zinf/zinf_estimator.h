@@ -26,7 +26,8 @@ namespace ltnav::engine {
 //     eigenvector of the smallest eigenvalue of the 3×3 M = Σ w_i m_i m_iᵀ
 //     (closed form), sign by Eq. 6; wrong matches with the leverage to pin t
 //     to their own plane are removed by their deleted residual, and the
-//     final fit bounds every match's leverage (max_translation_leverage);
+//     final fit bounds every match's leverage (max_translation_leverage)
+//     and weights each by its flow towards t (fit_flow_ramp_sigmas);
 //  3. (beyond the paper) a few Gauss-Newton steps refine R and t together on
 //     all inliers: near landmarks then inform the rotation too, and far ones
 //     with a little parallax stop biasing it.
@@ -115,6 +116,21 @@ class ZinfEstimator {
     // baseline flow and drags t onto its own plane, where it fits; this
     // cap keeps t with the many. 1 switches it off.
     double max_translation_leverage = 0.3;
+    // Flow weighting in the final fit of the homing direction: a match's
+    // weight follows its flow along its epipolar circle, linearly over this
+    // many residual sigmas (√2 · bearing_noise_rad) centred on no flow: half
+    // at no flow, full from half of it towards t, zero from half of it away.
+    // A far landmark informs t not at all, but adds the noise of its m_i; its
+    // flow is as often away as towards, a near one's towards t. The fit takes
+    // the far set in (short baselines leave near landmarks among it). Half,
+    // not zero, at no flow: where all flow is within noise a weight from zero
+    // follows the noise of the t it came from (the simulated repeat stopped
+    // further from its goals). Measured on hard generated bearing sets (five
+    // settings, N = 100–300, 35–40 % wrong, baselines 0.08–0.4 m; see
+    // engine/zinf/README.md), tuning seeds: translation failures 1.35 → 1.23
+    // times the true-label limit's (every direction reported), 1.73 → 1.66
+    // (strong ones). 0 switches it off.
+    double fit_flow_ramp_sigmas = 3.0;
     // true divides each term of M by the predicted variance of m_iᵀt
     // (Sampson weighting); false is the plain M of Eq. 3, which measured
     // better on every benchmark file tried (translation median / p90 on
@@ -209,6 +225,9 @@ class ZinfEstimator {
   double noise2_ = 0.0;                  // bearing_noise_rad²
   double significant2_ = 0.0;  // squared chord of a significant parallax
   double sign_tol_ = 0.0;      // chord
+  // Flow along the epipolar circle of full weight (fit_flow_ramp_sigmas);
+  // 0: no flow weighting.
+  double flow_ramp_ = 0.0;
 
   // Scratch, sized per call; reused so steady-state calls do not allocate.
   std::vector<Eigen::Vector3d> reference_;  // l_i
