@@ -216,6 +216,7 @@ Result<TeachStep> Teacher::Observe(
   current_.track_ids = tracks.track_ids;
   current_.matched_previous = tracks.continued;
   ++frames_;
+  ApplyTrackAliases();
   last_position_ = position_in_route;
   previous_odometry_ = odometry_;
   odometry_ = odometry;
@@ -242,6 +243,7 @@ Result<TeachStep> Teacher::Observe(
     matches.push_back({viewframe_bearings_.at(in_viewframe[i]),
                        current_.landmarks[i].bearing_in_body});
     current_index.push_back(static_cast<int>(i));
+    step.reidentified_from_viewframe += current_reidentified_[i];
   }
   step.tracked_from_viewframe = static_cast<int>(matches.size());
   // Z∞ against the last viewframe: δ_t, the used set and the chaining
@@ -469,6 +471,33 @@ Result<TeachStep> Teacher::Observe(
   return step;
 }
 
+void Teacher::ApplyTrackAliases() {
+  current_reidentified_.assign(current_.track_ids.size(), 0);
+  if (track_alias_.empty()) return;
+  std::unordered_map<uint64_t, int> seen;
+  for (size_t i = 0; i < current_.track_ids.size(); ++i) {
+    seen.emplace(current_.track_ids[i], static_cast<int>(i));
+  }
+  for (size_t i = 0; i < current_.track_ids.size(); ++i) {
+    const auto a = track_alias_.find(current_.track_ids[i]);
+    if (a == track_alias_.end()) continue;
+    a->second.last_frame = frames_;
+    // The landmark's own track came back after all: it keeps the id.
+    if (seen.count(a->second.id)) continue;
+    seen.emplace(a->second.id, static_cast<int>(i));
+    current_.track_ids[i] = a->second.id;
+    current_reidentified_[i] = 1;
+  }
+  // The tracker holds an unseen track max_missed_frames frames.
+  for (auto it = track_alias_.begin(); it != track_alias_.end();) {
+    if (frames_ - it->second.last_frame > options_.max_missed_frames + 1) {
+      it = track_alias_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
 std::vector<uint64_t> Teacher::ViewframeLandmarks() {
   const size_t n = current_.landmarks.size();
   std::vector<uint64_t> of(n, 0);
@@ -481,6 +510,7 @@ std::vector<uint64_t> Teacher::ViewframeLandmarks() {
     } else if (const auto a = viewframe_alias_.find(track);
                a != viewframe_alias_.end()) {
       id = a->second;
+      current_reidentified_[i] = 1;
     }
     if (id == 0) {
       unknown.push_back(static_cast<int>(i));
@@ -496,7 +526,10 @@ std::vector<uint64_t> Teacher::ViewframeLandmarks() {
   for (const auto& [id, matched] : viewframe_matched_frame_) {
     if (frames_ - matched > options_.max_missed_frames) ended.push_back(id);
   }
-  if (ended.empty() || unknown.empty()) return of;
+  if (!options_.reidentify_viewframe_landmarks || ended.empty() ||
+      unknown.empty()) {
+    return of;
+  }
   std::sort(ended.begin(), ended.end());  // the same run every time
   std::vector<Descriptor> ended_descriptors;
   ended_descriptors.reserve(ended.size());
@@ -510,8 +543,14 @@ std::vector<uint64_t> Teacher::ViewframeLandmarks() {
     const uint64_t id = ended[m.reference_index];
     const int i = unknown[m.current_index];
     of[i] = id;
-    viewframe_alias_[current_.track_ids[i]] = id;
+    current_reidentified_[i] = 1;
     viewframe_matched_frame_[id] = frames_;
+    if (options_.reidentified_keep_id) {
+      track_alias_[current_.track_ids[i]] = Alias{id, frames_};
+      current_.track_ids[i] = id;
+    } else {
+      viewframe_alias_[current_.track_ids[i]] = id;
+    }
   }
   return of;
 }

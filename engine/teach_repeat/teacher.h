@@ -8,8 +8,9 @@
 // (so upper nodes keep the far landmarks, paper §III); every stored bearing
 // is rotation-compensated into the route frame; δ_t (Eq. 1) between the last
 // viewframe and now, the landmarks of it seen now (by track; a landmark
-// whose track ended, re-identified by descriptor against the viewframe, so
-// a robot standing still does not run out of them) and whether Z∞
+// whose track ended, re-identified by descriptor against the viewframe and
+// known by its id from then on, so a robot standing still does not run out
+// of them and the map does not store them twice) and whether Z∞
 // relates this frame to it decide the next viewframe (ViewframeTrigger,
 // viewframe_trigger.h); a triggered viewframe keeps
 // only the landmarks also matched in the previous image (volatile ones are
@@ -217,6 +218,28 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // the shipped tables have not been rerun with it.
   bool fill_gaps_at_finish = false;
   LtMap::GapFillOptions gap_fill;
+  // Re-identify a viewframe landmark whose track ended (ViewframeLandmarks;
+  // off: the viewframe trigger and Z∞ against the last viewframe count
+  // unbroken tracks only, as maps were taught before).
+  // reidentified_keep_id: the re-identified track takes the landmark's id
+  // for good, so the map stores it under that id (it stays in its node,
+  // subject to max_stored_parallax_rad as any track) and the averaged links
+  // through older viewframes see it too. Off, it stood for the landmark
+  // against the last viewframe only and entered the map as a new landmark;
+  // then the viewframes were spaced by re-identified landmarks (farther
+  // apart: outdoor-campus 1.1 m instead of 0.9 m, every one by δ_t instead
+  // of 2 in 3 by the tracked fraction) while the links through the older
+  // viewframes still shared only unbroken tracks: with
+  // route_link_viewframes 4, 44 of 207 campus links (seeds 1-4) found no
+  // older viewframe with route_link_min_matches and chained (6 of 260
+  // counted by track alone, 4 of 207 keeping the id), the per-link yaw
+  // errors stopped cancelling (lag-1 correlation -0.25, against -0.35 and
+  // -0.46) and seed 2 drifted 2.98°. Largest yaw drift, campus seeds 1-4,
+  // track only / re-identified / keeping the id: 1.37, 1.21, 0.76, 1.61° /
+  // 0.44, 2.98, 0.91, 0.53° / 0.48, 1.39, 0.52, 0.43°; indoor-lab seeds 1,
+  // 2: 0.74, 1.70° / 0.93, 1.32° / 0.69, 1.41°.
+  bool reidentify_viewframe_landmarks = true;
+  bool reidentified_keep_id = true;
   // Online pruning by value instead of map.budget_bytes' whole levels:
   // after each viewframe, a map over this many bytes (Memory()) is thinned
   // by PruneByValueWhileTeaching (lt_map_value.h), keeping the upper
@@ -236,6 +259,8 @@ struct TeachStep {
   // found no rotation against it: then only the tracked count triggers).
   double delta_t = 0.0;
   int tracked_from_viewframe = 0;  // landmarks matched to the last viewframe
+  // Of those, re-identified by descriptor (their tracks had ended).
+  int reidentified_from_viewframe = 0;
   // Why a viewframe was asked for this frame (viewframe_trigger.h); kNone
   // when it was not. A trigger can be held back (too few survivors).
   ViewframeTriggerReason trigger = ViewframeTriggerReason::kNone;
@@ -326,8 +351,13 @@ class Teacher {
   // max_missed_frames frames, so the tracker no longer holds it) is matched
   // by descriptor against this frame's landmarks that are none of the
   // viewframe's (MatchDescriptors: mutual, ratio test); a match maps the
-  // new track to it from then on.
+  // new track to it from then on (with reidentified_keep_id the frame's
+  // track id becomes the landmark's, see ApplyTrackAliases).
   std::vector<uint64_t> ViewframeLandmarks();
+  // With reidentified_keep_id: this frame's track ids replaced by the ids
+  // their tracks were re-identified as (at most one landmark per id), and
+  // aliases of tracks the tracker no longer holds dropped.
+  void ApplyTrackAliases();
   // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
   // own, or with ground_motion its yaw refined as ground motion.
   // `yaw_variance_rad2` (optional) receives the yaw's variance.
@@ -380,6 +410,16 @@ class Teacher {
   std::unordered_map<uint64_t, Descriptor> viewframe_descriptors_;
   std::unordered_map<uint64_t, int> viewframe_matched_frame_;
   std::unordered_map<uint64_t, uint64_t> viewframe_alias_;
+  // With reidentified_keep_id: a tracker id re-identified as a landmark, the
+  // id it is known by instead, and the frame it was last seen in.
+  struct Alias {
+    uint64_t id = 0;
+    int last_frame = 0;
+  };
+  std::unordered_map<uint64_t, Alias> track_alias_;
+  // Per landmark of this frame: it stands for a landmark it was
+  // re-identified as (now or before).
+  std::vector<char> current_reidentified_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
   // The route frame as vision alone estimates it (steps 1-3 of the class
   // comment): now, at the previous frame and at the last viewframe, and its

@@ -47,7 +47,8 @@
 // there, by rule 6; 26 in a 1.7 m indoor-lab teach that stood 100 frames
 // at each end, against 7 driven steadily). The Teacher therefore
 // re-identifies a viewframe landmark whose track ended by its descriptor,
-// and reports it under the viewframe's id.
+// and reports it under the viewframe's id (the Teacher knows the new track
+// by that id from then on, also in the map).
 //
 // Rules 3, 4 and 6 replaced one absolute count, 30 landmarks matched in
 // this frame, which fired in almost every frame of a sparse scene that

@@ -253,6 +253,51 @@ TEST(Teacher, SpacingDoesNotDependOnHowTheDriveIsFramed) {
   EXPECT_LE(counts[1], counts[0] + counts[0] / 4 + 1);
 }
 
+// A robot that stands while its tracks end and start again (a detector
+// that misses a landmark in 30 % of the frames): each landmark of the first
+// viewframe that is re-identified by descriptor is the landmark stored
+// there, so the goal viewframe stores it under the same id (it stays in
+// its node) instead of as a second copy. Without keeping the id, a
+// re-identified track entered the map again as a new landmark.
+TEST(Teacher, ReidentifiedLandmarkKeepsItsMapId) {
+  PlanarWorldOptions flaky;
+  flaky.dropout = 0.3;
+  const auto copies = [&flaky](bool keep_id) {
+    PlanarWorld world(flaky);
+    TeacherOptions options;
+    options.reidentified_keep_id = keep_id;
+    Teacher teacher = NewTeacher(options);
+    for (int i = 0; i < 60; ++i) {
+      EXPECT_TRUE(teacher.Observe(world.Observe({0.0, 0.0, 0.0}, 0.0)));
+    }
+    Result<LtMap> map = teacher.Finish();
+    EXPECT_TRUE(map.has_value()) << map.error().message;
+    EXPECT_GE(map->viewframe_count(), 2);
+    // Each stored landmark is the world's landmark of the nearest
+    // descriptor (2 % bit noise: ~10 bits off, unrelated ones ~256).
+    std::vector<int> stored(world.landmarks().size(), 0);
+    for (int n = 0; n < map->node_count(); ++n) {
+      for (const Landmark& l : map->node_landmarks(n)) {
+        for (size_t w = 0; w < world.landmarks().size(); ++w) {
+          if (HammingDistance(l.descriptor, world.landmarks()[w].descriptor) <
+              100) {
+            ++stored[w];
+          }
+        }
+      }
+    }
+    int twice = 0;
+    for (int c : stored) twice += c > 1 ? 1 : 0;
+    return twice;
+  };
+  const int kept = copies(true);
+  const int not_kept = copies(false);
+  std::printf("landmarks stored twice: keeping the id %d, not %d\n", kept,
+              not_kept);
+  EXPECT_EQ(kept, 0);
+  EXPECT_GT(not_kept, 10);
+}
+
 TEST(Teacher, RejectsLandmarksNotSeenInThePreviousImage) {
   PlanarWorld world(PlanarWorldOptions{});
   Teacher teacher = NewTeacher();
