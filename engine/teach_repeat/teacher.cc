@@ -249,6 +249,7 @@ Result<TeachStep> Teacher::Observe(
   // Z∞ against the last viewframe: δ_t, the used set and the chaining
   // fallback.
   bool have_rotation = false;
+  bool flow_significant = false;
   // Z∞'s inliers (far and near): δ_t over all tracked landmarks is
   // dominated by the few wrong matches (Pseudo-Huber grows linearly).
   std::vector<int> inliers;
@@ -262,6 +263,7 @@ Result<TeachStep> Teacher::Observe(
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     step.zinf_status = estimate->status;
     if (estimate->has_rotation()) {
+      flow_significant = estimate->has_strong_homing_direction();
       viewframe_from_body = estimate->reference_from_current;
       have_rotation = true;
       step.rotation_from_viewframe = true;
@@ -445,9 +447,11 @@ Result<TeachStep> Teacher::Observe(
       LTNAV_CHECK(delta.has_value()) << delta.error().message;
       step.delta_t = *delta;
       trigger_frame.delta_t = *delta;
+      trigger_frame.flow_significant = flow_significant;
     }
     for (int i : current_index)
       trigger_frame.tracked_ids.push_back(in_viewframe[i]);
+    trigger_frame.reidentified = step.reidentified_from_viewframe;
     if (odometry_ && viewframe_odometry_) {
       trigger_frame.driven_m =
           std::hypot(odometry_->x_m - viewframe_odometry_->x_m,

@@ -11,6 +11,7 @@ namespace ltnav::engine {
 Status ViewframeTriggerOptions::Validate() const {
   return FirstError({
       RequirePositive("delta_t_threshold", delta_t_threshold),
+      RequireNonNegative("delta_t_relative_ratio", delta_t_relative_ratio),
       RequireInRange("min_tracked_fraction", min_tracked_fraction,
                      ClosedOpen(0.0, 1.0)),
       RequireAtLeast("min_tracked_from_viewframe", min_tracked_from_viewframe,
@@ -37,6 +38,8 @@ std::string_view ViewframeTriggerReasonName(ViewframeTriggerReason reason) {
       return "max_spacing";
     case ViewframeTriggerReason::kDeltaT:
       return "delta_t";
+    case ViewframeTriggerReason::kDeltaTRelative:
+      return "delta_t_relative";
     case ViewframeTriggerReason::kTrackedFraction:
       return "tracked_fraction";
     case ViewframeTriggerReason::kTooFewTracked:
@@ -71,6 +74,10 @@ ViewframeTriggerReason ViewframeTrigger::Update(const Frame& frame) {
     ++tracked;
   }
   unrelated_ = frame.delta_t ? 0 : unrelated_ + 1;
+  significant_ = frame.delta_t && frame.flow_significant ? significant_ + 1 : 0;
+  if (!delta_t_reference_ && significant_ >= 2) {
+    delta_t_reference_ = *frame.delta_t;
+  }
   alive_ = 0;
   for (const auto& [id, seen] : last_seen_) alive_ += frame_ - seen < window_;
 
@@ -80,7 +87,10 @@ ViewframeTriggerReason ViewframeTrigger::Update(const Frame& frame) {
       driven_m >= options_.max_viewframe_spacing_m) {
     return ViewframeTriggerReason::kMaxSpacing;
   }
-  if (tracked < options_.min_tracked_from_viewframe) {
+  if ((options_.min_tracked_counts_reidentified
+           ? tracked
+           : tracked - frame.reidentified) <
+      options_.min_tracked_from_viewframe) {
     return ViewframeTriggerReason::kTooFewTracked;
   }
   if (options_.max_unrelated_frames > 0 &&
@@ -91,7 +101,13 @@ ViewframeTriggerReason ViewframeTrigger::Update(const Frame& frame) {
       driven_m < options_.min_viewframe_spacing_m) {
     return ViewframeTriggerReason::kNone;
   }
-  if (frame.delta_t && *frame.delta_t > options_.delta_t_threshold) {
+  if (options_.delta_t_relative_ratio > 0.0) {
+    if (frame.delta_t && delta_t_reference_ &&
+        *frame.delta_t >
+            options_.delta_t_relative_ratio * *delta_t_reference_) {
+      return ViewframeTriggerReason::kDeltaTRelative;
+    }
+  } else if (frame.delta_t && *frame.delta_t > options_.delta_t_threshold) {
     return ViewframeTriggerReason::kDeltaT;
   }
   if (static_cast<double>(alive_) <
@@ -108,6 +124,8 @@ void ViewframeTrigger::OnViewframe(const std::vector<uint64_t>& ids) {
   for (uint64_t id : ids) last_seen_.emplace(id, frame_);
   alive_ = static_cast<int>(last_seen_.size());
   unrelated_ = 0;
+  significant_ = 0;
+  delta_t_reference_.reset();
 }
 
 }  // namespace ltnav::engine

@@ -28,6 +28,9 @@
 //     (distance / range of the near landmarks)⁴, so it spaces viewframes in
 //     proportion to how far the scene is: about every 0.25 m in a 6 m lab
 //     or a 2.4 m corridor, every 0.4–1.9 m in a park.
+//  5b. Instead of 5, with delta_t_relative_ratio set: δ_t above that many
+//     times its value where the flow against the viewframe first became
+//     significant.
 //  6. The scene's landmarks run out: fewer than min_tracked_fraction of the
 //     last viewframe's landmarks are still alive. A landmark is alive while
 //     it was seen in one of the last `track_window_frames` frames (the
@@ -71,6 +74,15 @@ namespace ltnav::engine {
 struct ViewframeTriggerOptions {
   // δ_t of Eq. 1 against the last viewframe above this adds a viewframe.
   double delta_t_threshold = 2e-5;  // as SyntheticRouteOptions
+  // Scene-normalised δ_t (rule 5b; 0: off, the absolute threshold above
+  // spaces the viewframes). > 0: the absolute threshold is not used; a
+  // viewframe is added when δ_t against the last viewframe exceeds this
+  // many times its value where the flow against it first became
+  // significant (Z∞ found a strong homing direction in two frames in a
+  // row): the distance at which a repeating robot can tell the viewframe
+  // from here at all, measured in the scene itself. δ_t grows with
+  // (distance)⁴, so the spacing is ratio^¼ times that distance.
+  double delta_t_relative_ratio = 0.0;
   // Fewer of the last viewframe's landmarks alive (seen in one of the last
   // track_window_frames frames) than this fraction of them adds a
   // viewframe. 0 switches the rule off.
@@ -78,6 +90,15 @@ struct ViewframeTriggerOptions {
   // Fewer landmarks matched to the last viewframe in this frame than this
   // adds a viewframe: the next frames could not be related to it at all.
   int min_tracked_from_viewframe = 20;
+  // Whether that count includes the viewframe's landmarks re-identified by
+  // descriptor after their tracks ended (the alive fraction of rule 6 and
+  // Z∞ always do). Off: only unbroken tracks count here. In a sparse scene
+  // whose racks hide landmarks and show them again, the re-identified ones
+  // kept the count up while Z∞'s relation to the viewframe thinned
+  // (tune-warehouse seed 1: a second viewframe 0.47 m in, by rule 4, with
+  // 31 matched of which 11 re-identified, where unbroken tracks had fallen
+  // to 19 at 0.14 m; its repeat was lost at the start).
+  bool min_tracked_counts_reidentified = false;
   // Z∞ against the last viewframe found no rotation in this many frames in
   // a row: the viewframe is out of reach from here, so a robot repeating
   // the route could not home on it from here either. 0 switches it off.
@@ -98,6 +119,7 @@ enum class ViewframeTriggerReason {
   kFirst,            // no viewframe yet
   kMaxSpacing,       // odometry: max_viewframe_spacing_m driven
   kDeltaT,           // δ_t above delta_t_threshold
+  kDeltaTRelative,   // δ_t above delta_t_relative_ratio times its reference
   kTrackedFraction,  // fewer than min_tracked_fraction alive
   kTooFewTracked,    // fewer than min_tracked_from_viewframe matched now
   kUnrelated,        // Z∞ against the viewframe failed max_unrelated_frames
@@ -122,6 +144,12 @@ class ViewframeTrigger {
     std::vector<uint64_t> tracked_ids;
     // Distance driven since the viewframe, by odometry; nullopt without.
     std::optional<double> driven_m;
+    // Z∞ against the viewframe found a strong homing direction (flow
+    // beyond noise): for delta_t_relative_ratio.
+    bool flow_significant = false;
+    // Of tracked_ids, those re-identified by descriptor (their tracks had
+    // ended).
+    int reidentified = 0;
   };
 
   // One frame (call once per frame, in order): whether a viewframe should
@@ -147,6 +175,10 @@ class ViewframeTrigger {
   int frames_without_viewframe_ = 0;
   int alive_ = 0;
   int unrelated_ = 0;  // frames in a row without δ_t
+  // delta_t_relative_ratio: frames in a row with significant flow, and δ_t
+  // where that first reached two (the reference).
+  int significant_ = 0;
+  std::optional<double> delta_t_reference_;
   // The last viewframe's landmarks: the frame each was last seen in.
   std::unordered_map<uint64_t, int64_t> last_seen_;
 };

@@ -61,6 +61,52 @@ TEST(ViewframeTrigger, DeltaTAboveTheThresholdTriggers) {
   EXPECT_EQ(trigger.Update(Seen(Ids(1, 50), 1.1e-5)), Reason::kDeltaT);
 }
 
+// The scene-normalised rule: δ_t counts relative to its value where the
+// flow against the viewframe first became significant (two frames in a
+// row), not against the absolute threshold, and the reference is the
+// viewframe's own.
+TEST(ViewframeTrigger, RelativeDeltaTCountsFromWhereTheFlowBecameSignificant) {
+  ViewframeTriggerOptions options;
+  options.delta_t_threshold = 1e-8;  // not used with a ratio
+  options.delta_t_relative_ratio = 16.0;
+  options.max_unrelated_frames = 0;
+  const auto frame = [](double delta_t, bool significant) {
+    ViewframeTrigger::Frame f = Seen(Ids(1, 50), delta_t);
+    f.flow_significant = significant;
+    return f;
+  };
+  for (int viewframe = 0; viewframe < 2; ++viewframe) {
+    const double scale = viewframe == 0 ? 1.0 : 100.0;  // a nearer scene
+    ViewframeTrigger trigger = WithViewframe(options, Ids(1, 50));
+    // No reference yet: flow within noise, or significant in one frame.
+    EXPECT_EQ(trigger.Update(frame(5e-7 * scale, false)), Reason::kNone);
+    EXPECT_EQ(trigger.Update(frame(6e-7 * scale, true)), Reason::kNone);
+    EXPECT_EQ(trigger.Update(frame(7e-7 * scale, false)), Reason::kNone);
+    EXPECT_EQ(trigger.Update(frame(1e-7 * scale, true)), Reason::kNone);
+    EXPECT_EQ(trigger.Update(frame(2e-7 * scale, true)), Reason::kNone);
+    EXPECT_EQ(trigger.Update(frame(3.1e-6 * scale, true)), Reason::kNone);
+    EXPECT_EQ(trigger.Update(frame(3.3e-6 * scale, false)),
+              Reason::kDeltaTRelative);
+    trigger.OnViewframe(Ids(1, 50));
+    EXPECT_EQ(trigger.Update(frame(3.3e-6 * scale, true)), Reason::kNone);
+  }
+}
+
+// The count of rule 3 is of unbroken tracks unless asked otherwise: 25 of
+// the viewframe's landmarks matched, 10 of them re-identified, are 15.
+TEST(ViewframeTrigger, TooFewTrackedCountsUnbrokenTracks) {
+  for (const bool counts_reidentified : {false, true}) {
+    ViewframeTriggerOptions options;
+    options.min_tracked_from_viewframe = 20;
+    options.min_tracked_counts_reidentified = counts_reidentified;
+    ViewframeTrigger trigger = WithViewframe(options, Ids(1, 40));
+    ViewframeTrigger::Frame frame = Seen(Ids(1, 25));
+    frame.reidentified = 10;
+    EXPECT_EQ(trigger.Update(frame),
+              counts_reidentified ? Reason::kNone : Reason::kTooFewTracked);
+  }
+}
+
 // The sparse-scene case the relative rule is for: a viewframe of 50
 // landmarks of which any one frame sees about 25 (an absolute floor of 30
 // fired in every such frame). As long as every landmark is seen again
