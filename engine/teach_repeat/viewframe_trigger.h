@@ -17,8 +17,9 @@
 //  2. Odometry, when the base reports it and the bound is set:
 //     max_viewframe_spacing_m driven since the last viewframe.
 //  3. Fewer than min_tracked_from_viewframe of the last viewframe's
-//     landmarks matched in this frame: too few to relate the next frames to
-//     it.
+//     landmarks matched in this frame by unbroken tracks (re-identified
+//     ones too with min_tracked_counts_reidentified): too few to relate the
+//     next frames to it.
 //  4. Z∞ against the last viewframe found no rotation in
 //     max_unrelated_frames frames in a row: from here the viewframe is out
 //     of reach (a rack hides it, the corridor turned), so a repeating robot
