@@ -112,6 +112,9 @@ Result<Teacher> Teacher::Resume(const TeacherOptions& options, LtMap partial,
       ids.push_back(node.track_ids[i]);
       teacher.viewframe_bearings_.emplace(node.track_ids[i],
                                           node.landmarks[i].bearing_in_route());
+      teacher.viewframe_descriptors_.emplace(node.track_ids[i],
+                                             node.landmarks[i].descriptor);
+      teacher.viewframe_matched_frame_.emplace(node.track_ids[i], 1);
       teacher.stored_.emplace(
           node.track_ids[i],
           StoredTrack{node.track_ids[i], node.landmarks[i].bearing_in_route(),
@@ -215,6 +218,7 @@ Result<TeachStep> Teacher::Observe(
   current_.track_ids = tracks.track_ids;
   current_.matched_previous = tracks.continued;
   ++frames_;
+  ApplyTrackAliases();
   last_position_ = position_in_route;
   previous_odometry_ = odometry_;
   odometry_ = odometry;
@@ -234,18 +238,20 @@ Result<TeachStep> Teacher::Observe(
   TeachStep step;
   // Rotation against the last viewframe: the landmarks tracked since.
   std::vector<BearingMatch> matches;
-  std::vector<Bearing> viewframe_in_route;
   std::vector<int> current_index;
+  const std::vector<uint64_t> in_viewframe = ViewframeLandmarks();
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
-    const auto it = viewframe_bearings_.find(current_.track_ids[i]);
-    if (it == viewframe_bearings_.end()) continue;
-    matches.push_back({it->second, current_.landmarks[i].bearing_in_body});
+    if (in_viewframe[i] == 0) continue;
+    matches.push_back({viewframe_bearings_.at(in_viewframe[i]),
+                       current_.landmarks[i].bearing_in_body});
     current_index.push_back(static_cast<int>(i));
+    step.reidentified_from_viewframe += current_reidentified_[i];
   }
   step.tracked_from_viewframe = static_cast<int>(matches.size());
   // Z∞ against the last viewframe: δ_t, the used set and the chaining
   // fallback.
   bool have_rotation = false;
+  bool flow_significant = false;
   // Z∞'s inliers (far and near): δ_t over all tracked landmarks is
   // dominated by the few wrong matches (Pseudo-Huber grows linearly).
   std::vector<int> inliers;
@@ -259,6 +265,7 @@ Result<TeachStep> Teacher::Observe(
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     step.zinf_status = estimate->status;
     if (estimate->has_rotation()) {
+      flow_significant = estimate->has_strong_homing_direction();
       viewframe_from_body = estimate->reference_from_current;
       have_rotation = true;
       step.rotation_from_viewframe = true;
@@ -442,9 +449,11 @@ Result<TeachStep> Teacher::Observe(
       LTNAV_CHECK(delta.has_value()) << delta.error().message;
       step.delta_t = *delta;
       trigger_frame.delta_t = *delta;
+      trigger_frame.flow_significant = flow_significant;
     }
     for (int i : current_index)
-      trigger_frame.tracked_ids.push_back(current_.track_ids[i]);
+      trigger_frame.tracked_ids.push_back(in_viewframe[i]);
+    trigger_frame.reidentified = step.reidentified_from_viewframe;
     if (odometry_ && viewframe_odometry_) {
       trigger_frame.driven_m =
           std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
@@ -499,6 +508,90 @@ void Teacher::RefineViewframeYaw() {
   vision_from_body_ = turn * vision_from_body_;
 }
 
+void Teacher::ApplyTrackAliases() {
+  current_reidentified_.assign(current_.track_ids.size(), 0);
+  if (track_alias_.empty()) return;
+  std::unordered_map<uint64_t, int> seen;
+  for (size_t i = 0; i < current_.track_ids.size(); ++i) {
+    seen.emplace(current_.track_ids[i], static_cast<int>(i));
+  }
+  for (size_t i = 0; i < current_.track_ids.size(); ++i) {
+    const auto a = track_alias_.find(current_.track_ids[i]);
+    if (a == track_alias_.end()) continue;
+    a->second.last_frame = frames_;
+    // The landmark's own track came back after all: it keeps the id.
+    if (seen.count(a->second.id)) continue;
+    seen.emplace(a->second.id, static_cast<int>(i));
+    current_.track_ids[i] = a->second.id;
+    current_reidentified_[i] = 1;
+  }
+  // The tracker holds an unseen track max_missed_frames frames.
+  for (auto it = track_alias_.begin(); it != track_alias_.end();) {
+    if (frames_ - it->second.last_frame > options_.max_missed_frames + 1) {
+      it = track_alias_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+std::vector<uint64_t> Teacher::ViewframeLandmarks() {
+  const size_t n = current_.landmarks.size();
+  std::vector<uint64_t> of(n, 0);
+  std::vector<int> unknown;  // this frame's landmarks none of the viewframe's
+  for (size_t i = 0; i < n; ++i) {
+    const uint64_t track = current_.track_ids[i];
+    uint64_t id = 0;
+    if (viewframe_bearings_.count(track)) {
+      id = track;
+    } else if (const auto a = viewframe_alias_.find(track);
+               a != viewframe_alias_.end()) {
+      id = a->second;
+      current_reidentified_[i] = 1;
+    }
+    if (id == 0) {
+      unknown.push_back(static_cast<int>(i));
+      continue;
+    }
+    // One landmark of this frame per viewframe landmark: the first.
+    int& matched = viewframe_matched_frame_[id];
+    if (matched == frames_) continue;
+    matched = frames_;
+    of[i] = id;
+  }
+  std::vector<uint64_t> ended;
+  for (const auto& [id, matched] : viewframe_matched_frame_) {
+    if (frames_ - matched > options_.max_missed_frames) ended.push_back(id);
+  }
+  if (!options_.reidentify_viewframe_landmarks || ended.empty() ||
+      unknown.empty()) {
+    return of;
+  }
+  std::sort(ended.begin(), ended.end());  // the same run every time
+  std::vector<Descriptor> ended_descriptors;
+  ended_descriptors.reserve(ended.size());
+  for (uint64_t id : ended)
+    ended_descriptors.push_back(viewframe_descriptors_.at(id));
+  std::vector<Descriptor> candidates;
+  candidates.reserve(unknown.size());
+  for (int i : unknown) candidates.push_back(current_.landmarks[i].descriptor);
+  for (const DescriptorMatch& m :
+       MatchDescriptors(ended_descriptors, candidates, options_.match)) {
+    const uint64_t id = ended[m.reference_index];
+    const int i = unknown[m.current_index];
+    of[i] = id;
+    current_reidentified_[i] = 1;
+    viewframe_matched_frame_[id] = frames_;
+    if (options_.reidentified_keep_id) {
+      track_alias_[current_.track_ids[i]] = Alias{id, frames_};
+      current_.track_ids[i] = id;
+    } else {
+      viewframe_alias_[current_.track_ids[i]] = id;
+    }
+  }
+  return of;
+}
+
 Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
   RefineViewframeYaw();
@@ -506,6 +599,7 @@ Status Teacher::AddViewframe(
   // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;
   std::unordered_map<uint64_t, Bearing> bearings;
+  std::unordered_map<uint64_t, Descriptor> descriptors;
   std::unordered_map<uint64_t, StoredTrack> stored;
   const int index = viewframes_added_ + 1;
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
@@ -527,6 +621,7 @@ Status Teacher::AddViewframe(
     stored.emplace(track_id, s);
     tracked.push_back({s.map_id, l.descriptor, in_route});
     bearings.emplace(track_id, l.bearing_in_body);
+    descriptors.emplace(track_id, l.descriptor);
   }
   // Tracks missed at this viewframe keep their entry for one more: a held
   // track that comes back is still the landmark stored before.
@@ -547,6 +642,10 @@ Status Teacher::AddViewframe(
   for (const auto& [id, bearing] : bearings) ids.push_back(id);
   trigger_.OnViewframe(ids);
   viewframe_bearings_ = std::move(bearings);
+  viewframe_descriptors_ = std::move(descriptors);
+  viewframe_matched_frame_.clear();
+  for (const uint64_t id : ids) viewframe_matched_frame_.emplace(id, frames_);
+  viewframe_alias_.clear();
   route_from_viewframe_ = route_from_body_;
   vision_from_viewframe_ = vision_from_body_;
   vision_variance_ = 0.0;
