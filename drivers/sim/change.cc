@@ -101,9 +101,6 @@ ChangeOptions ChangeFor(ChangeLevel level) {
   c.cluster_removed_share = strong ? 0.2 : 0.1;
   c.moved_min_m = 0.2;
   c.moved_max_m = strong ? 1.5 : 0.8;
-  // The robot's radius (0.25 m) plus what pure pursuit cuts at a corner and
-  // an offset start's lateral error leave free.
-  c.walkway_clearance_m = 0.6;
   c.people_timetable_per_run = true;
   c.people_occlude = true;
   c.bearing_noise_min_factor = 0.8;
@@ -149,7 +146,9 @@ double WalkwayGap(const World& world, int32_t generator,
 }
 
 // Whether moving furniture `generator` by `by` leaves the walkway as free
-// as ChangeOptions::walkway_clearance_m asks.
+// as ChangeOptions::walkway_clearance_m asks. Its 0.6 m: the robot's radius
+// (0.25 m) plus what pure pursuit cuts at a corner and an offset start's
+// lateral error.
 bool KeepsTheWalkwayFree(const World& world, int32_t generator,
                          const Eigen::Vector2d& by,
                          const std::vector<Eigen::Vector2d>& walkway,

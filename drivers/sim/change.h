@@ -58,8 +58,10 @@ struct ChangeOptions {
   // polyline of every teach path of the world (or, if it already stood
   // closer, no closer than it stood); otherwise it stays where it was. A
   // desk pushed across the route blocks any base that has no obstacle
-  // avoidance, which is not what a changed scene tests. 0: off.
-  double walkway_clearance_m = 0.0;
+  // avoidance, which is not what a changed scene tests. It only bounds the
+  // furniture feature, so it is on even in ChangeOptions{}. 0: off (moved
+  // furniture may land on the route).
+  double walkway_clearance_m = 0.6;
 
   // Every run.
   // People start at a phase drawn per run (not the file's phase_s), and
