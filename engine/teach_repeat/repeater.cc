@@ -95,12 +95,16 @@ Status RepeaterOptions::Validate() const {
       RequireInRange("goal_slow_ratio", goal_slow_ratio, Closed(0.0, 1.0)),
       RequireInRange("goal_slow_min_fraction", goal_slow_min_fraction,
                      OpenClosed(0.0, 1.0)),
+      RequireNonNegative("goal_approach_mps", goal_approach_mps),
+      RequireAtLeast("goal_approach_legs", goal_approach_legs, 1),
       RequireNonNegative("coast_max_m", coast_max_m),
       RequireInRange("coast_speed_fraction", coast_speed_fraction,
                      OpenClosed(0.0, 1.0)),
       RequirePositive("lost_timeout_s", ToSeconds(lost_timeout)),
       RequireAtLeast("neighbour_rotation_viewframes",
                      neighbour_rotation_viewframes, 0),
+      RequireAtLeast("direction_lookahead_viewframes",
+                     direction_lookahead_viewframes, 0),
   });
 }
 
@@ -132,6 +136,8 @@ void Repeater::LoadViewframe() {
   LoadReference(order_[step_], target_);
   neighbours_.clear();
   neighbours_loaded_ = false;
+  ahead_.clear();
+  ahead_loaded_ = false;
 }
 
 void Repeater::LoadReference(int viewframe, Reference& out) const {
@@ -264,6 +270,7 @@ Result<RepeatTelemetry> Repeater::Step(
   Result<FrameEstimate> frame = Estimate(observation, out);
   if (!frame) return frame.error();
   PushDirection(*frame, stamp);
+  strong_direction_ = frame->estimate.has_strong_homing_direction();
   const bool have_delta = DeltaT(*frame, out);
   const bool passed_minimum = TrackLeg(have_delta, stamp, out);
   const double error_rad = MedianDirection(out);

@@ -65,6 +65,15 @@
 // gives a far set from there. Off by default (not yet measured on the
 // tuning worlds).
 //
+// Looking ahead (an addition to the paper): a frame whose target gives no
+// homing direction (Z∞ sees no translation against it, or has too few
+// matches) takes the direction to the nearest of the next
+// direction_lookahead_viewframes viewframes that gives one, anchored by
+// this frame's rotation; the target and its arrival rules stay. Where
+// viewframes come every few centimetres (a 1 m passage whose walls change
+// their look at every step) every target is "at the reference" on arrival
+// and the robot otherwise had no direction most of the time.
+//
 // Deviation from the paper: the median window holds directions in the route
 // frame (Z∞ gives the rotation each frame), and is expressed in the body frame
 // with the latest rotation; a window of body-frame directions lags behind
@@ -232,6 +241,27 @@ struct RepeaterOptions {
   // found without overshooting it. goal_slow_ratio 0: no slowing.
   double goal_slow_ratio = 0.5;
   double goal_slow_min_fraction = 0.2;
+  // The goal slowing takes the lower of the smoothed δ_t and this frame's:
+  // the median over delta_t_smoothing frames lags about two frames, and at
+  // more than 0.4 m/s the robot was still at 0.6–0.8 of its speed limit
+  // when the goal was announced, then braked past it (the base decelerates
+  // at 0.3 m/s², 0.6 m from 0.6 m/s). A noisy low frame only slows it.
+  bool goal_slow_unsmoothed = false;
+  // On the last goal_approach_legs legs (the goal leg and those before it)
+  // the speed limit is at most goal_approach_mps, so the robot is slow when
+  // it reaches the goal leg and can stop where the goal is announced,
+  // whatever max_linear_mps is. 0: no such limit.
+  double goal_approach_mps = 0.0;
+  int goal_approach_legs = 2;
+  // On the goal leg, while Z∞ gives a strong homing direction against the
+  // goal (the flow is measurably there), δ_t that stopped falling does not
+  // announce it: only a rise past passed_rise × its minimum, or the
+  // direction turning back (the robot passed it); and once near, the robot
+  // drives at goal_slow_min_fraction of its speed limit. In the open δ_t
+  // reaches its noise floor well short of the goal (tune-park, trim 2,
+  // seed 2: at 1.5 m, announced 0.96 m short at 0.3 m/s) while the near
+  // landmarks' flow still points to it. false: δ_t alone.
+  bool goal_needs_no_flow = false;
   // Coasting (with odometry only): without a direction, keep the last
   // one, turned by the wheels' yaw, at coast_speed_fraction of the speed
   // limit, for at most coast_max_m driven since the last direction (an
@@ -244,6 +274,24 @@ struct RepeaterOptions {
   // the route (see the header). 0 (the default): none. Off until measured
   // on the tuning worlds; 2 is what the unit test uses.
   int neighbour_rotation_viewframes = 0;
+  // A frame whose target gives no homing direction (Z∞ sees no
+  // translation against it, or too few matches: viewframes a few
+  // centimetres apart in a 1 m passage, whose walls 0.5 m away change their
+  // look every few centimetres) takes the direction to the next viewframes
+  // along the route instead, up to this many ahead, nearest first: the
+  // first Z∞ gives a direction against. The target and its arrival rules
+  // stay. Without it the robot crawled (Eq. 9's k near 0), went lost and
+  // searched through tune-doorways' passages. 0: off. 3, measured on the
+  // tuning worlds (`ltnav experiment --trims 0,2 --seeds 3 --seed-base 1`
+  // and `--direction reverse --trims 0`; goals forward 0 / forward −2 /
+  // reverse, off → 3): tune-doorways 0/3, 3/3, 0/3 → 3/3, 3/3, 3/3 (path
+  // error at trim 0 0.083 → 0.026 m); tune-warehouse 2/3, 3/3, 2/3 → 3/3,
+  // 3/3, 3/3; indoor-lab, outdoor-campus, tune-corridor, tune-atrium-loop
+  // 3/3 everywhere either way; tune-park 3/3, 2/3, 3/3 either way. Path
+  // error grew only on tune-corridor (0.026 → 0.038 m forward, 0.039 →
+  // 0.050 m reverse). Repeat time is still 2.2–2.8× the teach's on
+  // tune-warehouse and tune-doorways (few landmarks: Eq. 9's n).
+  int direction_lookahead_viewframes = 3;
   bool switch_at_reference = true;
   double turn_back_rad = DegToRad(90.0);
   Duration turn_back_block = std::chrono::seconds(5);  // the paper's 5 s
@@ -366,7 +414,15 @@ class Repeater {
     std::vector<Bearing> observed;
     std::vector<char> synthetic;
     int synthetic_inliers = 0;
+    // The direction to a viewframe ahead (direction_lookahead_viewframes),
+    // route frame, with its inliers; zero when none was needed or found.
+    Eigen::Vector3d lookahead_direction = Eigen::Vector3d::Zero();
+    int lookahead_n = 0;
   };
+  // The direction to the nearest viewframe ahead that gives one.
+  Status LookaheadDirection(const std::vector<Descriptor>& current,
+                            const Observation& observation,
+                            FrameEstimate& frame);
   // Z∞ (twice, with synthetic far landmarks where the far set is missing);
   // updates the rotation, fills out.matches, local_matches, zinf_status and
   // used.
@@ -405,6 +461,8 @@ class Repeater {
   // heading error in the body frame, with out.k, n, has_direction and the
   // homing angles; 0 without one.
   double MedianDirection(RepeatTelemetry& out);
+  // max_linear_mps, or goal_approach_mps on the last legs.
+  double SpeedLimit() const;
   // Eq. 9 (with the goal slowing) and the PID heading controller.
   void FollowCommand(double error_rad, double dt_s, RepeatTelemetry& out);
   // Coasting's command for this tick (see RepeaterOptions::coast_max_m);
@@ -433,6 +491,9 @@ class Repeater {
   // loaded when first needed on this leg.
   std::vector<std::pair<int, Reference>> neighbours_;
   bool neighbours_loaded_ = false;
+  // The viewframes ahead (direction_lookahead_viewframes), nearest first.
+  std::vector<Reference> ahead_;
+  bool ahead_loaded_ = false;
   std::deque<WindowEntry> window_;
   Eigen::Matrix3d route_from_body_ = Eigen::Matrix3d::Identity();
   bool have_rotation_ = false;
@@ -459,7 +520,8 @@ class Repeater {
   std::optional<double> leg_min_delta_;
   std::optional<double> leg_mark_delta_;  // the last clear new minimum
   Timestamp leg_min_stamp_{};
-  bool leg_near_ = false;  // near enough for the minimum to count
+  bool leg_near_ = false;          // near enough for the minimum to count
+  bool strong_direction_ = false;  // this frame: Z∞'s direction is strong
   // Odometry: the reading at the last rotation estimate, and at the last
   // direction (coasting).
   std::optional<TeachOdometry> odometry_;

@@ -261,7 +261,60 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
   frame.observed = std::move(observed);
   frame.synthetic = std::move(synthetic);
   frame.synthetic_inliers = synthetic_inliers;
+  if (!frame.estimate.has_homing_direction() &&
+      options_.direction_lookahead_viewframes > 0 && have_rotation_) {
+    if (Status s = LookaheadDirection(current, observation, frame); !s) {
+      return s.error();
+    }
+  }
   return frame;
+}
+
+Status Repeater::LookaheadDirection(const std::vector<Descriptor>& current,
+                                    const Observation& observation,
+                                    FrameEstimate& frame) {
+  if (!ahead_loaded_) {
+    ahead_loaded_ = true;
+    const int count = static_cast<int>(order_.size());
+    for (int d = 1; d <= options_.direction_lookahead_viewframes; ++d) {
+      if (step_ + d >= count) break;
+      ahead_.emplace_back();
+      LoadReference(order_[step_ + d], ahead_.back());
+    }
+  }
+  std::vector<BearingMatch> matches;
+  std::vector<Bearing> observed;
+  std::vector<char> local;
+  std::vector<char> synthetic;
+  for (const Reference& reference : ahead_) {
+    matches.clear();
+    observed.clear();
+    local.clear();
+    synthetic.clear();
+    for (const DescriptorMatch& m :
+         MatchDescriptors(reference.descriptors, current, options_.match)) {
+      matches.push_back(reference.Pair(m, observation));
+      observed.push_back(matches.back().bearing_in_current);
+      local.push_back(reference.local[m.reference_index]);
+      synthetic.push_back(0);
+    }
+    // The rotation of this frame anchors it: the same route frame.
+    ZinfEstimate estimate;
+    Result<bool> anchored = EstimateAnchored(
+        route_from_body_, matches, observed, local, synthetic, estimate);
+    if (!anchored) return anchored.error();
+    if (*anchored && estimate.has_homing_direction()) {
+      int real = 0;
+      for (const std::vector<int>* set :
+           {&estimate.far_inliers, &estimate.near_inliers}) {
+        for (int i : *set) real += synthetic[i] ? 0 : 1;
+      }
+      frame.lookahead_direction = estimate.homing_direction_in_reference;
+      frame.lookahead_n = real;
+      return Status();
+    }
+  }
+  return Status();
 }
 
 void Repeater::PushDirection(const FrameEstimate& frame, Timestamp stamp) {
@@ -275,6 +328,11 @@ void Repeater::PushDirection(const FrameEstimate& frame, Timestamp stamp) {
     entry.n = static_cast<int>(estimate.far_inliers.size() +
                                estimate.near_inliers.size()) -
               frame.synthetic_inliers;
+    last_direction_stamp_ = stamp;
+  } else if (!frame.lookahead_direction.isZero() && !indistinct_target_) {
+    entry.valid = true;
+    entry.direction_in_route = AzElFromBearing(frame.lookahead_direction);
+    entry.n = frame.lookahead_n;
     last_direction_stamp_ = stamp;
   }
   window_.push_back(entry);

@@ -9,6 +9,15 @@
 
 namespace ltnav::engine {
 
+double Repeater::SpeedLimit() const {
+  const int legs_left = static_cast<int>(order_.size()) - step_;
+  if (options_.goal_approach_mps > 0.0 &&
+      legs_left <= options_.goal_approach_legs) {
+    return std::min(options_.max_linear_mps, options_.goal_approach_mps);
+  }
+  return options_.max_linear_mps;
+}
+
 double Repeater::MedianDirection(RepeatTelemetry& out) {
   // The median direction (Eq. 7–8), expressed in the body frame.
   // The current target's directions when there are any, else the last
@@ -56,10 +65,21 @@ void Repeater::FollowCommand(double error_rad, double dt_s,
   // Slowing down for the goal, on the distance ratio δ_t tells.
   if (at_goal_target() && options_.goal_slow_ratio > 0.0 &&
       leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0) {
+    // The frame's own δ_t when it is lower (goal_slow_unsmoothed): the
+    // median lags.
+    const double delta = options_.goal_slow_unsmoothed && out.delta_t > 0.0
+                             ? std::min(out.delta_t, out.delta_t_smoothed)
+                             : out.delta_t_smoothed;
     const double ratio =
-        std::pow(std::min(out.delta_t_smoothed / leg_start_delta_, 1.0), 0.25);
+        std::pow(std::min(delta / leg_start_delta_, 1.0), 0.25);
     out.speed_scale *= std::clamp(ratio / options_.goal_slow_ratio,
                                   options_.goal_slow_min_fraction, 1.0);
+    // Near, with δ_t no longer telling the distance: slow (see
+    // goal_needs_no_flow).
+    if (options_.goal_needs_no_flow && leg_near_) {
+      out.speed_scale =
+          std::min(out.speed_scale, options_.goal_slow_min_fraction);
+    }
   } else if (at_goal_target() && options_.goal_slow_ratio > 0.0 && leg_near_) {
     out.speed_scale *= options_.goal_slow_min_fraction;
   }
@@ -78,7 +98,7 @@ void Repeater::FollowCommand(double error_rad, double dt_s,
                                          options_.max_angular_radps);
   const double cos_stop = std::cos(options_.stop_heading_rad);
   out.command.linear_mps =
-      options_.max_linear_mps * out.speed_scale *
+      SpeedLimit() * out.speed_scale *
       std::max(0.0, (std::cos(error_rad) - cos_stop) / (1.0 - cos_stop));
   if (options_.drive_mode == DriveMode::kStopAndGo) {
     StopAndGoCommand(error_rad, dt_s, out);
@@ -106,7 +126,7 @@ bool Repeater::CoastCommand(RepeatTelemetry& out) {
                  options_.max_angular_radps);
   const double cos_stop = std::cos(options_.stop_heading_rad);
   out.command.linear_mps =
-      options_.max_linear_mps * options_.coast_speed_fraction *
+      SpeedLimit() * options_.coast_speed_fraction *
       std::max(last_speed_scale_, options_.goal_slow_min_fraction) *
       std::max(0.0, (std::cos(error_rad) - cos_stop) / (1.0 - cos_stop));
   return true;

@@ -219,6 +219,26 @@ TEST(TeachRepeatSim, SparseWarehouseKeepsTheRouteToTheGoal) {
   EXPECT_EQ(run->lost_frames, 0);
 }
 
+// Narrow passages (tune-doorways, forward, seed 1): in the 1.0 m passages
+// the walls are 0.5 m away, their look changes every few centimetres, the
+// viewframes come every few centimetres and Z∞ mostly sees no translation
+// against the target (10–20 matches). Without a direction there the robot
+// crawled, searched and was stopped at 3× the teach time short of the goal;
+// the direction to the viewframes ahead keeps it on the route.
+TEST(TeachRepeatSim, NarrowPassagesKeepTheRouteToTheGoal) {
+  const sim::World world = LoadTuningWorld("tune-doorways");
+  engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, {});
+  ASSERT_TRUE(taught.has_value()) << taught.error().message;
+  engine::Result<sim::RepeatRun> run =
+      sim::Repeat(world, *taught, 0, engine::RepeatDirection::kForward,
+                  sim::RepeatSeed(kSeed), {});
+  ASSERT_TRUE(run.has_value()) << run.error().message;
+  Print("tune-doorways forward", taught->map, *run);
+  EXPECT_TRUE(run->goal_reached);
+  EXPECT_GT(run->progress, 0.95);
+  EXPECT_LT(run->path_error_m, 0.05);
+}
+
 // The Teacher's route frame over a whole teach with the defaults (each link
 // refined as ground motion, see teacher.h), yaw against the simulator's
 // truth at every viewframe, seed 1. Chaining Z∞'s 3-D rotation from
