@@ -260,7 +260,8 @@ struct RepeaterOptions {
   // drives at goal_slow_min_fraction of its speed limit. In the open δ_t
   // reaches its noise floor well short of the goal (tune-park, trim 2,
   // seed 2: at 1.5 m, announced 0.96 m short at 0.3 m/s) while the near
-  // landmarks' flow still points to it. false: δ_t alone.
+  // landmarks' flow still points to it. false: δ_t alone. Not yet
+  // measured on the tuning worlds.
   bool goal_needs_no_flow = false;
   // Coasting (with odometry only): without a direction, keep the last
   // one, turned by the wheels' yaw, at coast_speed_fraction of the speed
