@@ -39,8 +39,18 @@ namespace ltnav::engine {
 // outcome (the 50 landmarks every end node keeps already hold it), so it
 // stays off.
 // Where floors do not help: a route with so many viewframes that the 50
-// per end node do not fit (the corridor at 25 %), and a thin park map in
-// reverse, where the Repeater announces the goal metres early.
+// per end node do not fit (the corridor at 25 %: MergeViewframesForBudget).
+//
+// The ends kept whole (keep_endpoints): tune-park in reverse at 40 %
+// (`--budget-pct 100,40 --direction reverse`, seeds 1-3, the legs of each
+// run under seed_runs) reached 0 of 3 goals, the goal announced 0.6, 3.9
+// and 4.3 m early: the goal (the first viewframe) kept 60 branch and about
+// 40 matched landmarks against 120-140 and 90-100 untrimmed, and in a scene
+// of far trees the goal leg's δ_t minimum was met metres short, after
+// viewframes 2 and 1 were switched in two frames each. The same leg
+// happens on the full map (viewframe 1 taken 1.4 m early) and the goal is
+// then reached. With both ends kept whole: 3 of 3 (0.02-0.32 m), tune-park
+// forward 3 of 3, tune-corridor in reverse 3 of 3 at 40 %.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
@@ -48,6 +58,7 @@ const ValueCalibration kValueCalibration = {
     .time_base_factor = 1.4,
     .homing_value_floor = 0.0,
     .branch_floor = 60,
+    .keep_endpoints = true,
 };
 
 namespace {
@@ -69,7 +80,7 @@ int Sector(const Landmark& l, int sectors) {
 // is worth more first), so any prefix is spread over azimuth and holds
 // the most valuable landmarks of each sector.
 std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
-                                  const std::vector<LandmarkValue>& values,
+                                  const std::vector<double>& values,
                                   int sectors) {
   std::vector<std::vector<int32_t>> by_sector(sectors);
   for (std::size_t i = 0; i < landmarks.size(); ++i) {
@@ -77,7 +88,7 @@ std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
   }
   for (std::vector<int32_t>& s : by_sector) {
     std::stable_sort(s.begin(), s.end(), [&values](int32_t a, int32_t b) {
-      return values[a].value > values[b].value;
+      return values[a] > values[b];
     });
   }
   std::vector<int32_t> order;
@@ -87,13 +98,20 @@ std::vector<int32_t> KeepingOrder(std::span<const Landmark> landmarks,
     for (const std::vector<int32_t>& s : by_sector) {
       if (round < s.size()) picks.push_back(s[round]);
     }
-    std::stable_sort(picks.begin(), picks.end(),
-                     [&values](int32_t a, int32_t b) {
-                       return values[a].value > values[b].value;
-                     });
+    std::stable_sort(
+        picks.begin(), picks.end(),
+        [&values](int32_t a, int32_t b) { return values[a] > values[b]; });
     order.insert(order.end(), picks.begin(), picks.end());
   }
   return order;
+}
+
+// What KeepingOrder ranks node n's landmarks by: their value.
+std::vector<double> Values(const MapValue& value, int n) {
+  std::vector<double> keys;
+  keys.reserve(value.nodes[n].size());
+  for (const LandmarkValue& v : value.nodes[n]) keys.push_back(v.value);
+  return keys;
 }
 
 }  // namespace
@@ -150,17 +168,45 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
   // same_landmark_max_bits in the nodes below it born within
   // search_viewframes after it. The first such copy ends the stored
   // bearing's validity (the teach stored it again because it moved).
-  std::vector<int> restored_at(0);
   std::vector<std::vector<int>> valid_until(nodes);
   for (int n = 0; n < nodes; ++n) {
     valid_until[n].assign(out.nodes[n].size(), last[n]);
+    for (LandmarkValue& v : out.nodes[n]) {
+      v.seen_from_viewframe = born[n];
+      v.seen_until_viewframe = std::max(born[n], last[n]);
+    }
   }
   for (int n = 0; n < nodes; ++n) {
     const std::span<const Landmark> here = map.node_landmarks(n);
     if (here.empty()) continue;
     for (int c = n + 1; c < nodes; ++c) {
-      if (born[c] <= born[n] || born[c] > born[n] + options.search_viewframes ||
-          !is_below(c, n)) {
+      if (born[c] <= born[n] || born[c] > born[n] + options.search_viewframes) {
+        continue;
+      }
+      if (!is_below(c, n)) {
+        // Stored again on a later branch: the same landmark, still seen
+        // where that node was born (its bearings were measured at another
+        // place, so they say nothing of this copy's validity).
+        const std::span<const Landmark> later = map.node_landmarks(c);
+        for (std::size_t i = 0; i < here.size(); ++i) {
+          int best_bits = options.same_landmark_max_bits + 1;
+          int best = -1;
+          for (std::size_t j = 0; j < later.size(); ++j) {
+            const int bits =
+                HammingDistance(here[i].descriptor, later[j].descriptor);
+            if (bits < best_bits) {
+              best_bits = bits;
+              best = static_cast<int>(j);
+            }
+          }
+          if (best < 0) continue;
+          LandmarkValue& mine = out.nodes[n][i];
+          mine.seen_until_viewframe =
+              std::max(mine.seen_until_viewframe, born[c]);
+          LandmarkValue& theirs = out.nodes[c][best];
+          theirs.seen_from_viewframe =
+              std::min(theirs.seen_from_viewframe, born[n]);
+        }
         continue;
       }
       const std::span<const Landmark> below = map.node_landmarks(c);
@@ -181,6 +227,10 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
         const int steps = std::max(1, born[c] - born[n]);
         LandmarkValue& mine = out.nodes[n][i];
         if (born[c] - 1 < valid_until[n][i]) valid_until[n][i] = born[c] - 1;
+        mine.seen_until_viewframe =
+            std::max(mine.seen_until_viewframe, born[c]);
+        out.nodes[c][best].seen_from_viewframe =
+            std::min(out.nodes[c][best].seen_from_viewframe, born[n]);
         if (std::isnan(mine.parallax_rad) || steps < mine.parallax_viewframes) {
           mine.parallax_rad = angle;
           mine.parallax_viewframes = steps;
@@ -240,16 +290,25 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   const MapValue value = MeasureValue(map, options);
   const int nodes = map.node_count();
 
-  const int viewframes = map.viewframe_count();
   const int sectors = options.azimuth_sectors;
 
   // Floors: the first homing_floor of each owned node's keeping order.
   std::vector<int64_t> floor(nodes, 0);
   int64_t floor_sum = 0;
+  // The route's ends (the goal of a repeat either way) keep their whole
+  // end node when options.keep_endpoints asks; the last only once taught.
+  const int viewframes = map.viewframe_count();
+  const int end_first =
+      options.keep_endpoints && viewframes > 0 ? map.viewframe(0).end_node : -1;
+  const int end_last =
+      options.keep_endpoints && viewframes > 1 && map.complete()
+          ? map.viewframe(viewframes - 1).end_node
+          : -1;
   for (int n = 0; n < nodes; ++n) {
     const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
     floor[n] =
         value.owner[n] >= 0 ? std::min<int64_t>(size, options.homing_floor) : 0;
+    if (n == end_first || n == end_last) floor[n] = size;
     floor_sum += floor[n];
   }
   if (floor_sum > capacity) {
@@ -296,7 +355,7 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
     home[n] = static_cast<int64_t>(landmarks.size());
     for (const LandmarkValue& v : value.nodes[n]) home_value[n] += v.homing;
     const std::vector<int32_t> order =
-        KeepingOrder(landmarks, value.nodes[n], sectors);
+        KeepingOrder(landmarks, Values(value, n), sectors);
     for (std::size_t r = 0; r < order.size(); ++r) {
       const int32_t i = order[r];
       Item item{n,
@@ -490,6 +549,7 @@ Followability PredictFollowability(const LtMap& map,
       double effective_unseen = 0.0;
       double branch = 0.0;
       double branch_unseen = 0.0;
+      double effective_measured = 0.0;
       int64_t taken = 0;
       bool homing_set = true;
       const int approach = reverse ? k + 1 : k - 1;
@@ -500,8 +560,10 @@ Followability PredictFollowability(const LtMap& map,
           const LandmarkValue& v = value.nodes[n][i];
           if (v.valid_until_viewframe < k) continue;
           const bool seen =
-              !has_approach || (reverse ? v.valid_until_viewframe >= approach
-                                        : value.born[n] <= approach);
+              !has_approach || (reverse ? v.seen_until_viewframe >= approach
+                                        : v.seen_from_viewframe <= approach);
+          if (homing_set && !std::isnan(v.parallax_rad))
+            effective_measured += v.homing;
           if (seen) {
             branch += 1.0;
             if (homing_set) effective += v.homing;
@@ -522,6 +584,7 @@ Followability PredictFollowability(const LtMap& map,
       slowness += 1.0 / speed;
       out.effective_landmarks.push_back(effective);
       out.effective_unseen.push_back(effective_unseen);
+      out.effective_measured.push_back(effective_measured);
       out.branch_landmarks.push_back(static_cast<int64_t>(std::lround(branch)));
       out.branch_unseen.push_back(
           static_cast<int64_t>(std::lround(branch_unseen)));
@@ -546,6 +609,298 @@ Followability PredictFollowability(const LtMap& map,
   return forward.success <= reverse.success ? forward : reverse;
 }
 
+namespace {
+
+using NodeData = LtMapSnapshot::NodeData;
+
+// `from` folded into `into`: it stands for both, at the centroid of the
+// places they were taught (as LtMap merges viewframes).
+void FoldViewframe(const Viewframe& from, Viewframe& into) {
+  if (from.has_position && into.has_position) {
+    const double a = into.merged_count;
+    const double b = from.merged_count;
+    into.position_in_route =
+        (a * into.position_in_route + b * from.position_in_route) / (a + b);
+  } else if (from.has_position) {
+    into.has_position = true;
+    into.position_in_route = from.position_in_route;
+  }
+  into.merged_count += from.merged_count;
+}
+
+// Moves the landmarks of `from` to `to`; one whose descriptor `to` holds
+// already is the same landmark and goes.
+void MoveLandmarks(NodeData& from, NodeData& to) {
+  const bool ids = !from.track_ids.empty() || !to.track_ids.empty();
+  if (ids) {
+    from.track_ids.resize(from.landmarks.size(), 0);
+    to.track_ids.resize(to.landmarks.size(), 0);
+  }
+  const std::size_t held = to.landmarks.size();
+  for (std::size_t i = 0; i < from.landmarks.size(); ++i) {
+    bool copy = false;
+    for (std::size_t j = 0; j < held && !copy; ++j)
+      copy = to.landmarks[j].descriptor == from.landmarks[i].descriptor;
+    if (copy) continue;
+    to.landmarks.push_back(from.landmarks[i]);
+    if (ids) to.track_ids.push_back(from.track_ids[i]);
+  }
+  from.landmarks.clear();
+  from.track_ids.clear();
+}
+
+// Drops the nodes flagged in `removed` (never the root; their children
+// were re-parented before) and renumbers parents and end nodes.
+void RemoveNodes(LtMapSnapshot& s, const std::vector<bool>& removed) {
+  std::vector<int32_t> index(s.nodes.size(), -1);
+  std::vector<NodeData> kept;
+  for (std::size_t i = 0; i < s.nodes.size(); ++i) {
+    if (removed[i]) continue;
+    index[i] = static_cast<int32_t>(kept.size());
+    kept.push_back(std::move(s.nodes[i]));
+  }
+  for (std::size_t i = 1; i < kept.size(); ++i)
+    kept[i].parent = index[kept[i].parent];
+  s.nodes = std::move(kept);
+  for (Viewframe& v : s.viewframes) v.end_node = index[v.end_node];
+}
+
+// The tree tidied as after pruning: a node (not the root) with one child
+// and no viewframe of its own takes in its child's landmarks, children and
+// viewframes; then neighbouring viewframes left with one end node merge
+// (the first and the last keep their places).
+void Tidy(LtMapSnapshot& s) {
+  for (bool changed = true; changed;) {
+    changed = false;
+    const std::size_t n = s.nodes.size();
+    std::vector<int> children(n, 0), ending(n, 0);
+    std::vector<int32_t> only_child(n, -1);
+    for (std::size_t i = 1; i < n; ++i) {
+      ++children[s.nodes[i].parent];
+      only_child[s.nodes[i].parent] = static_cast<int32_t>(i);
+    }
+    for (const Viewframe& v : s.viewframes) ++ending[v.end_node];
+    for (std::size_t p = n; p-- > 1;) {
+      if (children[p] != 1 || ending[p] != 0) continue;
+      const int32_t c = only_child[p];
+      MoveLandmarks(s.nodes[c], s.nodes[p]);
+      for (std::size_t i = c + 1; i < n; ++i)
+        if (s.nodes[i].parent == c) s.nodes[i].parent = static_cast<int32_t>(p);
+      for (Viewframe& v : s.viewframes)
+        if (v.end_node == c) v.end_node = static_cast<int32_t>(p);
+      std::vector<bool> removed(n, false);
+      removed[c] = true;
+      RemoveNodes(s, removed);
+      changed = true;
+      break;
+    }
+  }
+  std::vector<Viewframe> merged;
+  const std::size_t count = s.viewframes.size();
+  for (std::size_t k = 0; k < count; ++k) {
+    const Viewframe& v = s.viewframes[k];
+    if (merged.empty() || merged.back().end_node != v.end_node) {
+      merged.push_back(v);
+      continue;
+    }
+    const bool back_is_first = merged.size() == 1;
+    const bool is_last = s.complete && k + 1 == count;
+    if (back_is_first && is_last) {
+      merged.push_back(v);  // start and goal stay two viewframes
+    } else if (back_is_first) {
+      merged.back().merged_count += v.merged_count;
+    } else if (is_last) {
+      Viewframe goal = v;
+      goal.merged_count += merged.back().merged_count;
+      merged.back() = goal;
+    } else {
+      FoldViewframe(v, merged.back());
+    }
+  }
+  s.viewframes = std::move(merged);
+}
+
+}  // namespace
+
+Status MergeViewframe(LtMap& map, int k, int into) {
+  const int count = map.viewframe_count();
+  const int last = map.complete() ? count - 2 : count - 1;
+  if (k < 1 || k > last) {
+    return InvalidArgument(
+        "viewframe " + std::to_string(k) + " cannot be merged: it must be in " +
+            "[1, " + std::to_string(last) +
+            "] (the first and, once complete, the last viewframe stay)",
+        "/viewframe");
+  }
+  if ((into != k - 1 && into != k + 1) || into >= count) {
+    return InvalidArgument(
+        "into " + std::to_string(into) + " must be a neighbour of viewframe " +
+            std::to_string(k) + " in [0, " + std::to_string(count - 1) + "]",
+        "/into");
+  }
+  LtMapSnapshot s = map.Snapshot();
+  const int32_t end = s.viewframes[k].end_node;
+  const int32_t neighbour_end = s.viewframes[into].end_node;
+  bool leaf = end != 0 && end != neighbour_end;
+  for (int j = 0; j < count && leaf; ++j)
+    leaf = j == k || s.viewframes[j].end_node != end;
+  for (std::size_t i = 1; i < s.nodes.size() && leaf; ++i)
+    leaf = s.nodes[i].parent != end;
+  FoldViewframe(s.viewframes[k], s.viewframes[into]);
+  s.viewframes.erase(s.viewframes.begin() + k);
+  if (leaf) {
+    MoveLandmarks(s.nodes[end], s.nodes[neighbour_end]);
+    std::vector<bool> removed(s.nodes.size(), false);
+    removed[end] = true;
+    RemoveNodes(s, removed);
+  }
+  Tidy(s);
+  for (NodeData& node : s.nodes) node.landmarks.shrink_to_fit();
+  Result<LtMap> merged = LtMap::FromSnapshot(s);
+  // The edits keep every invariant; a failure here is a bug.
+  LTNAV_CHECK(merged.has_value()) << merged.error().message;
+  map = std::move(merged).value();
+  return OkStatus();
+}
+
+namespace {
+
+// E of viewframe `target` for a leg that starts at viewframe `approach`
+// (PredictFollowability's count, with approach in place of the
+// neighbour), scaled to the `keep` landmarks pruning leaves its homing set.
+double LegHoming(const LtMap& map, const MapValue& value,
+                 const FollowabilityOptions& options, int target, int approach,
+                 int64_t keep) {
+  const bool reverse = approach > target;
+  const double unseen_weight =
+      reverse ? options.reverse_unseen_weight : options.forward_unseen_weight;
+  double effective = 0.0;
+  int64_t taken = 0;
+  for (int n = map.viewframe(target).end_node;
+       n >= 0 && taken < options.min_translation_landmarks;
+       n = map.node_parent(n)) {
+    const std::span<const Landmark> landmarks = map.node_landmarks(n);
+    for (std::size_t i = 0; i < landmarks.size(); ++i) {
+      const LandmarkValue& v = value.nodes[n][i];
+      if (v.valid_until_viewframe < target) continue;
+      const bool seen = reverse ? v.seen_until_viewframe >= approach
+                                : v.seen_from_viewframe <= approach;
+      effective += (seen ? 1.0 : unseen_weight) * v.homing;
+    }
+    taken += static_cast<int64_t>(landmarks.size());
+  }
+  if (taken > keep && taken > 0)
+    effective *= static_cast<double>(keep) / static_cast<double>(taken);
+  return effective;
+}
+
+}  // namespace
+
+Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
+                                     const MapByteCost& cost,
+                                     const FollowabilityOptions& options,
+                                     double min_success) {
+  if (Status s = options.Validate(); !s) return s.error();
+  if (Status s = cost.Validate(); !s) return s.error();
+  if (Status s = RequireInRange("min_success", min_success, Closed(0.0, 1.0));
+      !s) {
+    return s.error();
+  }
+  const ValueOptions& value_options = options.value;
+  int merged = 0;
+  for (;;) {
+    MemoryUsage bare = map.Memory();
+    bare.landmark_count = 0;
+    if (budget_bytes < cost.Of(bare)) break;  // PruneByValue says why
+    const int64_t capacity =
+        (budget_bytes - cost.Of(bare)) / cost.landmark_bytes;
+    const int count = map.viewframe_count();
+    std::vector<bool> owned(map.node_count(), false);
+    for (int k = 0; k < count; ++k) owned[map.viewframe(k).end_node] = true;
+    int64_t floors = 0;
+    for (int n = 0; n < map.node_count(); ++n) {
+      if (owned[n]) {
+        floors += std::min<int64_t>(
+            static_cast<int64_t>(map.node_landmarks(n).size()),
+            value_options.homing_floor);
+      }
+    }
+    if (floors <= capacity || value_options.homing_floor == 0) break;
+    const int64_t wanted =
+        (floors - capacity + value_options.homing_floor - 1) /
+        value_options.homing_floor;
+    const MapValue value = MeasureValue(map, value_options);
+    const auto success = [&options](double effective) {
+      const double x = effective / options.effective_landmarks_scale;
+      return 1.0 - std::exp(-x * x);
+    };
+    std::vector<std::pair<double, int>> candidates;  // (success, k)
+    const int last = map.complete() ? count - 2 : count - 1;
+    for (int k = 1; k + 1 < count && k <= last; ++k) {
+      double p = 1.0;
+      if (options.direction != FollowDirection::kReverse) {
+        p = std::min(p, success(LegHoming(map, value, options, k + 1, k - 1,
+                                          value_options.homing_floor)));
+      }
+      if (options.direction != FollowDirection::kForward) {
+        p = std::min(p, success(LegHoming(map, value, options, k - 1, k + 1,
+                                          value_options.homing_floor)));
+      }
+      if (p >= min_success) candidates.emplace_back(p, k);
+    }
+    std::stable_sort(
+        candidates.begin(), candidates.end(),
+        [](const auto& a, const auto& b) { return a.first > b.first; });
+    std::vector<bool> taken(count, false);
+    std::vector<int> round;
+    for (const auto& [p, k] : candidates) {
+      if (static_cast<int64_t>(round.size()) >= wanted) break;
+      if (taken[k - 1] || taken[k] || taken[k + 1]) continue;
+      taken[k] = true;
+      round.push_back(k);
+    }
+    if (round.empty()) break;
+    // Highest first, so the indices of the others stay.
+    std::sort(round.rbegin(), round.rend());
+    for (int k : round) {
+      // Into the neighbour with the smaller end node; a landmark it holds
+      // already (a copy within same_landmark_max_bits) is dropped first, so
+      // no node holds one landmark twice.
+      const auto size_of = [&map](int j) {
+        return map.node_landmarks(map.viewframe(j).end_node).size();
+      };
+      const int into = size_of(k + 1) <= size_of(k - 1) ? k + 1 : k - 1;
+      const int from_node = map.viewframe(k).end_node;
+      const int into_node = map.viewframe(into).end_node;
+      bool leaf = from_node != into_node && from_node != 0;
+      for (int j = 0; j < map.viewframe_count() && leaf; ++j)
+        leaf = j == k || map.viewframe(j).end_node != from_node;
+      for (int n = 1; n < map.node_count() && leaf; ++n)
+        leaf = map.node_parent(n) != from_node;
+      if (leaf) {
+        std::vector<std::vector<bool>> keep(map.node_count());
+        for (int n = 0; n < map.node_count(); ++n)
+          keep[n].assign(map.node_landmarks(n).size(), true);
+        const std::span<const Landmark> from = map.node_landmarks(from_node);
+        const std::span<const Landmark> to = map.node_landmarks(into_node);
+        for (std::size_t i = 0; i < from.size(); ++i) {
+          for (const Landmark& l : to) {
+            if (HammingDistance(from[i].descriptor, l.descriptor) <=
+                value_options.same_landmark_max_bits) {
+              keep[from_node][i] = false;
+              break;
+            }
+          }
+        }
+        if (Status s = map.KeepLandmarks(keep); !s) return s.error();
+      }
+      if (Status s = MergeViewframe(map, k, into); !s) return s.error();
+      ++merged;
+    }
+  }
+  return merged;
+}
+
 Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
                                 const MapByteCost& cost,
                                 const FollowabilityOptions& options,
@@ -561,18 +916,29 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
   std::optional<Error> first_error;
   for (int cuts = 0; cuts <= max_level_cuts; ++cuts) {
     if (cuts > 0 && cuts >= map.height()) break;
-    LtMap candidate = map;
-    if (Status s = candidate.PruneLevels(cuts); !s) return s.error();
-    if (Status s = PruneByValue(candidate, budget_bytes, cost, options.value);
-        !s) {
-      if (!first_error) first_error = s.error();
-      continue;
-    }
-    const double success = PredictFollowability(candidate, options).success;
-    if (!best || success > best_success + 0.02) {
-      best = std::move(candidate);
-      best_cuts = cuts;
-      best_success = success;
+    LtMap cut = map;
+    if (Status s = cut.PruneLevels(cuts); !s) return s.error();
+    // Thinned as cut, and thinned after merging the viewframes homing
+    // survives without (when any).
+    for (const bool merge : {false, true}) {
+      LtMap candidate = cut;
+      if (merge) {
+        Result<int> merged =
+            MergeViewframesForBudget(candidate, budget_bytes, cost, options);
+        if (!merged) return merged.error();
+        if (*merged == 0) continue;
+      }
+      if (Status s = PruneByValue(candidate, budget_bytes, cost, options.value);
+          !s) {
+        if (!first_error) first_error = s.error();
+        continue;
+      }
+      const double success = PredictFollowability(candidate, options).success;
+      if (!best || success > best_success + 0.02) {
+        best = std::move(candidate);
+        best_cuts = cuts;
+        best_success = success;
+      }
     }
   }
   if (!best) return *first_error;

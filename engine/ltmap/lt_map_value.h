@@ -40,6 +40,7 @@ struct ValueCalibration {
   double time_base_factor;
   double homing_value_floor;
   int branch_floor;
+  bool keep_endpoints;
 };
 extern const ValueCalibration kValueCalibration;
 
@@ -78,6 +79,14 @@ struct ValueOptions {
   // 0: none.
   double homing_value_floor = kValueCalibration.homing_value_floor;
   int branch_floor = kValueCalibration.branch_floor;
+  // The end nodes of the first and (once taught) the last viewframe keep
+  // every landmark, as a hard floor: each is the goal of a repeat one way,
+  // where the arrival needs the homing set as taught. The first viewframe's
+  // end node is high in the tree (it serves the branches of the route's
+  // first stretch), so by value it keeps its far landmarks and loses its
+  // near ones; thinned so, a park's goal was announced 3-4 m early in
+  // reverse at 40 % (measured in lt_map_value.cc).
+  bool keep_endpoints = kValueCalibration.keep_endpoints;
   Status Validate() const;
 };
 
@@ -95,6 +104,17 @@ struct LandmarkValue {
   // The last viewframe for which the stored bearing is still the one to
   // expect (the one before it was stored again; else the last below it).
   int valid_until_viewframe = 0;
+  // The viewframes at which the landmark is known to have been seen, so
+  // where a repeat can match it on its way: from the first viewframe of
+  // its node or of an earlier copy to the last viewframe below its node or
+  // of a later copy. A copy is the same descriptor stored again within
+  // search_viewframes: lower on the branch (its bearing moved), or in the
+  // next branch when its node ended there and the teach stored the still
+  // tracked landmark again. A landmark of viewframe k's end node that was
+  // lost before k + 1 is seen until k only: a reverse repeat, coming from
+  // k + 1, finds it only at k.
+  int seen_from_viewframe = 0;
+  int seen_until_viewframe = 0;
 };
 
 struct MapValue {
@@ -212,6 +232,10 @@ struct Followability {
   // the viewframe starts: E = seen + unseen weight × effective_unseen.
   std::vector<double> effective_unseen;
   std::vector<int64_t> branch_unseen;
+  // The part of E (seen or not, unweighted) from landmarks whose parallax
+  // was measured (stored twice): what δ_t's gradient toward the viewframe
+  // rests on; the rest counts ValueOptions::unknown_homing_value each.
+  std::vector<double> effective_measured;
   std::vector<double> viewframe_success;  // homing reaches it, [0, 1]
   double time_ratio = 0.0;     // predicted repeat time over the teach's
   double success = 0.0;        // of a repeat along the whole map, [0, 1]
@@ -221,13 +245,47 @@ struct Followability {
 Followability PredictFollowability(const LtMap& map,
                                    const FollowabilityOptions& options = {});
 
+// Folds viewframe k into its neighbour `into` (k - 1 or k + 1): the
+// neighbour stands for both (at the centroid of the places they were
+// taught, as merged viewframes are) and k is gone. When k's end node is a
+// leaf no other viewframe ends at, its landmarks move to the neighbour's
+// end node (one whose descriptor that node holds already is the same
+// landmark and goes) and the node goes; otherwise the nodes stay. The tree
+// is then tidied as after pruning (a node left as a single-child link takes
+// in its child, neighbours left with one end node merge). Bytes never
+// grow: one viewframe less, nodes and landmarks no more. kInvalidArgument,
+// map unchanged, for k outside the map, k the first viewframe or (once
+// complete) the last, or `into` not next to k.
+Status MergeViewframe(LtMap& map, int k, int into);
+
+// Merging viewframes where homing survives it, so that a map with many
+// viewframes keeps homing_floor landmarks at each one that stays: while
+// the end nodes' homing floors (ValueOptions::homing_floor each) exceed
+// what budget_bytes holds of landmarks, the viewframes whose neighbours
+// home best across them are folded into a neighbour (LtMap::MergeViewframe;
+// its landmarks go to the neighbour's end node, a copy of one it already
+// holds dropped): viewframe k is a candidate when, with k gone, the
+// prediction's homing success (1 - exp(-(E / effective_landmarks_scale)^2),
+// E counted as PredictFollowability counts it, from where the longer leg
+// starts, and scaled to the homing_floor the pruning will keep) is at
+// least min_success for the leg from k - 1 to k + 1 and, for kBoth or
+// kReverse, back. At most one of two neighbours goes per round; the best
+// go first. Returns the viewframes merged (0 when the floors fit or no
+// viewframe qualifies); the map then still needs PruneByValue to reach the
+// budget. kInvalidArgument, map unchanged, for invalid options.
+Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
+                                     const MapByteCost& cost = {},
+                                     const FollowabilityOptions& options = {},
+                                     double min_success = 0.95);
+
 // Where thinning alone would leave too little per viewframe (many
 // viewframes, few landmarks each), merging viewframes first helps: cuts
 // 0..max_level_cuts whole levels (merging the viewframes of the cut
-// leaves into their parents'), value-prunes each to the budget, and keeps
-// the one PredictFollowability rates best (the fewest cuts among those
-// within 0.02 of the best). A map that fits is left alone (0). Returns the
-// levels cut. The errors of
+// leaves into their parents'), each both as cut and with
+// MergeViewframesForBudget's viewframes merged, value-prunes each to the
+// budget, and keeps the one PredictFollowability rates best (the fewest
+// cuts, unmerged first, among those within 0.02 of the best). A map that
+// fits is left alone (0). Returns the levels cut. The errors of
 // PruneByValue when no cut reaches the budget; the map is unchanged then.
 Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
                                 const MapByteCost& cost = {},

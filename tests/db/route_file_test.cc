@@ -93,20 +93,32 @@ TEST(RouteFile, ByteCostIsTheEncodedSizeAndAValuePrunedMapRoundTrips) {
   }
 }
 
+// Thinned by value, and with viewframes merged by value pruning first.
 TEST(RouteFile, AValuePrunedMapSavesLoadsExportsAndImportsExactly) {
-  Fixture f;
-  LtMap pruned = TaughtMap({.seed = 6, .viewframes = 30});
-  ASSERT_TRUE(engine::PruneByValue(pruned, pruned.Memory().total_bytes() / 3));
-  const int64_t id =
-      f.library->SaveRoute({.name = "pruned by value"}, pruned).value();
+  for (const bool merged : {false, true}) {
+    Fixture f;
+    LtMap pruned = TaughtMap({.seed = 6, .viewframes = 30});
+    const int viewframes = pruned.viewframe_count();
+    if (merged) {
+      ASSERT_TRUE(
+          engine::MergeViewframe(pruned, viewframes / 2, viewframes / 2 + 1));
+      ASSERT_TRUE(engine::MergeViewframe(pruned, 2, 1));
+      ASSERT_EQ(pruned.viewframe_count(), viewframes - 2);
+    }
+    ASSERT_TRUE(
+        engine::PruneByValue(pruned, pruned.Memory().total_bytes() / 3));
+    const int64_t id =
+        f.library->SaveRoute({.name = "pruned by value"}, pruned).value();
 
-  engine::Result<LtMap> loaded = f.library->LoadRoute(id);
-  ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
-  EXPECT_EQ(loaded->Snapshot(), pruned.Snapshot());
-  ASSERT_TRUE(f.library->ExportRoute(id, f.file).has_value());
-  engine::Result<int64_t> imported = f.library->ImportRoute(f.file);
-  ASSERT_TRUE(imported.has_value()) << imported.error().message;
-  EXPECT_EQ(f.library->LoadRoute(*imported)->Snapshot(), pruned.Snapshot());
+    engine::Result<LtMap> loaded = f.library->LoadRoute(id);
+    ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
+    EXPECT_EQ(loaded->Snapshot(), pruned.Snapshot()) << merged;
+    ASSERT_TRUE(f.library->ExportRoute(id, f.file).has_value());
+    engine::Result<int64_t> imported = f.library->ImportRoute(f.file);
+    ASSERT_TRUE(imported.has_value()) << imported.error().message;
+    EXPECT_EQ(f.library->LoadRoute(*imported)->Snapshot(), pruned.Snapshot())
+        << merged;
+  }
 }
 
 TEST(RouteFile, ExportOfAMissingRouteIsNotFound) {

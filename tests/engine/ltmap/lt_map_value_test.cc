@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <set>
 #include <span>
 #include <vector>
@@ -62,6 +63,24 @@ LtMap RestoredMap() {
   return map;
 }
 
+// Three viewframes. The first tracks ids 1..100 (node A); the second
+// adds 200..259 (node B, below A); at the third only 200..219 of B are
+// still tracked, so B ends and the teach stores them again in the third
+// viewframe's node C (a sibling of B), with 300..359 new there.
+LtMap RehomedMap() {
+  LtMap map = LtMap::Create(LtMap::Options{}).value();
+  EXPECT_TRUE(map.AddViewframe(Tracked(1, 100), Eigen::Vector3d(0, 0, 0)));
+  EXPECT_TRUE(
+      map.AddViewframe(test::Concat({Tracked(1, 100), Tracked(200, 60)}),
+                       Eigen::Vector3d(1, 0, 0)));
+  EXPECT_TRUE(map.AddViewframe(
+      test::Concat({Tracked(1, 100), Tracked(200, 20), Tracked(300, 60)}),
+      Eigen::Vector3d(2, 0, 0)));
+  map.FinishTeach();
+  EXPECT_TRUE(map.CheckInvariants());
+  return map;
+}
+
 int64_t EndNodeLandmarks(const LtMap& map, int k) {
   return static_cast<int64_t>(
       map.node_landmarks(map.viewframe(k).end_node).size());
@@ -111,6 +130,40 @@ TEST(LtMapValue, ARestoredLandmarkShowsItsParallaxAndItsStaleCopyLosesValue) {
   EXPECT_EQ(restored, 20);
 }
 
+// A landmark of viewframe 1's node that the teach stored again at
+// viewframe 2 (its node had ended) was seen there: a reverse repeat
+// coming from viewframe 2 finds it. One lost before viewframe 2 was not.
+TEST(LtMapValue, ALandmarkStoredAgainOnTheNextBranchIsSeenThere) {
+  const LtMap map = RehomedMap();
+  const int b = map.viewframe(1).end_node;
+  const int c = map.viewframe(2).end_node;
+  ASSERT_NE(map.node_parent(c), b) << "the third branch must not pass B";
+  const MapValue value = MeasureValue(map);
+  const auto in_b = map.node_landmarks(b);
+  ASSERT_EQ(in_b.size(), 60u);
+  for (std::size_t i = 0; i < in_b.size(); ++i) {
+    const LandmarkValue& v = value.nodes[b][i];
+    EXPECT_EQ(v.seen_from_viewframe, 1) << IdOf(in_b[i]);
+    EXPECT_EQ(v.seen_until_viewframe, IdOf(in_b[i]) < 220 ? 2 : 1)
+        << IdOf(in_b[i]);
+    EXPECT_EQ(v.valid_until_viewframe, 1) << IdOf(in_b[i]);
+  }
+  const auto in_c = map.node_landmarks(c);
+  for (std::size_t i = 0; i < in_c.size(); ++i) {
+    EXPECT_EQ(value.nodes[c][i].seen_from_viewframe,
+              IdOf(in_c[i]) < 300 ? 1 : 2)
+        << IdOf(in_c[i]);
+  }
+  // Reverse, at viewframe 1 (the leg from viewframe 2): the 40 of B lost
+  // before viewframe 2 are the unseen part, at their unknown homing value.
+  FollowabilityOptions reverse;
+  reverse.direction = FollowDirection::kReverse;
+  const Followability f = PredictFollowability(map, reverse);
+  EXPECT_NEAR(f.effective_unseen[1], 40 * ValueOptions{}.unknown_homing_value,
+              1e-9);
+  EXPECT_EQ(f.branch_unseen[1], 40);
+}
+
 TEST(LtMapValue, ALandmarkThatServesManyViewframesOutlivesALeafs) {
   LtMap map = RestoredMap();
   const int n0 = map.viewframe(0).end_node;
@@ -129,6 +182,7 @@ TEST(LtMapValue, ALandmarkThatServesManyViewframesOutlivesALeafs) {
       MapByteCost{}.Of(map) - 20 * static_cast<int64_t>(sizeof(Landmark));
   ValueOptions options;
   options.homing_floor = 0;
+  options.keep_endpoints = false;  // n0 and n2 are the route's ends
 
   ASSERT_TRUE(PruneByValue(map, budget, {}, options));
 
@@ -165,6 +219,7 @@ TEST(LtMapValue, EveryViewframeKeepsItsHomingFloorWhenTheBudgetAllows) {
   LtMap map = full;
   ValueOptions options;
   options.homing_floor = 40;
+  options.keep_endpoints = false;  // a floor of their own, tested below
   const auto budget = static_cast<int64_t>(0.4 * MapByteCost{}.Of(full));
 
   ASSERT_TRUE(PruneByValue(map, budget, {}, options));
@@ -252,6 +307,7 @@ TEST(LtMapValue, TheHomingValueFloorHoldsEveryEndNodesHomingValues) {
   ValueOptions options;
   options.homing_floor = 0;
   options.branch_floor = 0;
+  options.keep_endpoints = false;
   LtMap unfloored = full;
   ASSERT_TRUE(PruneByValue(unfloored, budget, {}, options));
   const FloorCounts before = CountFloors(full, unfloored);
@@ -274,6 +330,30 @@ TEST(LtMapValue, TheHomingValueFloorHoldsEveryEndNodesHomingValues) {
   const FloorCounts after = CountFloors(full, map);
   for (int k = 0; k < map.viewframe_count(); ++k) {
     EXPECT_GE(after.home_value[k], floor - 1e-9) << "viewframe " << k;
+  }
+}
+
+// The first and the last viewframe are the goals of a repeat either way:
+// their end nodes keep every landmark (a hard floor), where without it
+// value pruning thins them like any other.
+TEST(LtMapValue, TheRoutesEndsKeepTheirWholeEndNodes) {
+  const LtMap full = SyntheticMap();
+  const int last = full.viewframe_count() - 1;
+  const int64_t budget = MapByteCost{}.Of(full) * 6 / 10;
+  for (const bool keep : {true, false}) {
+    LtMap map = full;
+    ValueOptions options;
+    options.keep_endpoints = keep;
+    ASSERT_TRUE(PruneByValue(map, budget, {}, options));
+    EXPECT_LE(MapByteCost{}.Of(map), budget);
+    const bool first_whole =
+        EndNodeLandmarks(map, 0) == EndNodeLandmarks(full, 0);
+    const bool last_whole =
+        EndNodeLandmarks(map, last) == EndNodeLandmarks(full, last);
+    EXPECT_EQ(first_whole && last_whole, keep)
+        << "first " << EndNodeLandmarks(map, 0) << " of "
+        << EndNodeLandmarks(full, 0) << ", last " << EndNodeLandmarks(map, last)
+        << " of " << EndNodeLandmarks(full, last);
   }
 }
 
@@ -467,6 +547,124 @@ TEST(LtMapValue, MergingPruneFitsTheBudgetAndLeavesAFittingMapAlone) {
   EXPECT_LE(*cuts, 2);
   EXPECT_LE(MapByteCost{}.Of(map), budget);
   EXPECT_TRUE(map.CheckInvariants());
+}
+
+// Viewframe 1 folded into viewframe 2: its node's landmarks go to the
+// neighbour's end node (those it already holds once), the node goes, the
+// neighbour stands for both places.
+TEST(LtMapValue, MergingAViewframeGivesItsLandmarksToItsNeighbour) {
+  LtMap map = RehomedMap();
+  const int64_t bytes = MapByteCost{}.Of(map);
+  const int64_t landmarks = map.Memory().landmark_count;
+
+  ASSERT_TRUE(MergeViewframe(map, 1, 2));
+
+  EXPECT_TRUE(map.CheckInvariants());
+  ASSERT_EQ(map.viewframe_count(), 2);
+  const Viewframe& goal = map.viewframe(1);
+  EXPECT_EQ(goal.merged_count, 2);
+  EXPECT_NEAR(goal.position_in_route.x(), 1.5, 1e-12);
+  std::set<int32_t> ids;
+  for (const Landmark& l : map.node_landmarks(goal.end_node))
+    ids.insert(IdOf(l));
+  EXPECT_EQ(ids.size(), map.node_landmarks(goal.end_node).size());
+  for (int32_t id : {200, 219, 220, 259, 300, 359})
+    EXPECT_TRUE(ids.count(id)) << id;
+  EXPECT_EQ(ids.size(), 120u);
+  // The 20 landmarks both nodes held are kept once.
+  EXPECT_EQ(map.Memory().landmark_count, landmarks - 20);
+  EXPECT_LT(MapByteCost{}.Of(map), bytes);
+}
+
+TEST(LtMapValue, MergingRefusesTheEndsAndAViewframeThatIsNoNeighbour) {
+  LtMap map = RehomedMap();
+  const LtMapSnapshot before = map.Snapshot();
+  EXPECT_EQ(MergeViewframe(map, 0, 1).error().pointer, "/viewframe");
+  EXPECT_EQ(MergeViewframe(map, 2, 1).error().pointer, "/viewframe");
+  EXPECT_EQ(MergeViewframe(map, 3, 2).error().pointer, "/viewframe");
+  const Status far = MergeViewframe(map, 1, 3);
+  ASSERT_FALSE(far.has_value());
+  EXPECT_EQ(far.error().pointer, "/into");
+  EXPECT_EQ(far.error().message,
+            "into 3 must be a neighbour of viewframe 1 in [0, 2]");
+  EXPECT_EQ(map.Snapshot(), before);
+}
+
+// The synthetic teach's bare structure plus a landmark budget of
+// `floor_share` of its end nodes' homing floors.
+int64_t BudgetForFloors(const LtMap& map, double floor_share) {
+  std::vector<bool> owned(map.node_count(), false);
+  for (int k = 0; k < map.viewframe_count(); ++k)
+    owned[map.viewframe(k).end_node] = true;
+  int64_t floors = 0;
+  for (int n = 0; n < map.node_count(); ++n) {
+    if (owned[n]) {
+      floors +=
+          std::min<int64_t>(static_cast<int64_t>(map.node_landmarks(n).size()),
+                            ValueOptions{}.homing_floor);
+    }
+  }
+  MemoryUsage bare = map.Memory();
+  bare.landmark_count = 0;
+  const MapByteCost cost;
+  return cost.Of(bare) +
+         cost.landmark_bytes *
+             static_cast<int64_t>(floor_share * static_cast<double>(floors));
+}
+
+// Where the homing floors do not fit, viewframes go where their neighbours
+// home across them; the merged map is still pruned exactly to the budget.
+TEST(LtMapValue, MergingViewframesMakesTheHomingFloorsFit) {
+  const LtMap full = SyntheticMap();
+  const int64_t budget = BudgetForFloors(full, 0.6);
+  LtMap map = full;
+
+  Result<int> merged = MergeViewframesForBudget(map, budget);
+
+  ASSERT_TRUE(merged.has_value()) << merged.error().message;
+  EXPECT_GT(*merged, 0);
+  EXPECT_EQ(map.viewframe_count(), full.viewframe_count() - *merged);
+  EXPECT_TRUE(map.CheckInvariants());
+  EXPECT_LE(MapByteCost{}.Of(map), MapByteCost{}.Of(full));
+  // The first and the last viewframe stay where they were taught.
+  EXPECT_EQ(map.viewframe(0).position_in_route,
+            full.viewframe(0).position_in_route);
+  ASSERT_TRUE(PruneByValue(map, budget));
+  const int64_t bytes = MapByteCost{}.Of(map);
+  EXPECT_LE(bytes, budget);
+  EXPECT_LT(budget - bytes, MapByteCost{}.landmark_bytes);
+  // Fewer viewframes, each keeping more of its homing floor.
+  LtMap thinned = full;
+  ASSERT_TRUE(PruneByValue(thinned, budget));
+  int64_t fewest_merged = std::numeric_limits<int64_t>::max();
+  int64_t fewest_thinned = std::numeric_limits<int64_t>::max();
+  for (int k = 0; k < map.viewframe_count(); ++k)
+    fewest_merged = std::min(fewest_merged, EndNodeLandmarks(map, k));
+  for (int k = 0; k < thinned.viewframe_count(); ++k)
+    fewest_thinned = std::min(fewest_thinned, EndNodeLandmarks(thinned, k));
+  EXPECT_GT(fewest_merged, fewest_thinned);
+}
+
+TEST(LtMapValue, NoViewframeIsMergedWhereTheFloorsFitOrHomingWouldNot) {
+  const LtMap full = SyntheticMap();
+  LtMap fits = full;
+  Result<int> none = MergeViewframesForBudget(fits, MapByteCost{}.Of(full));
+  ASSERT_TRUE(none.has_value());
+  EXPECT_EQ(*none, 0);
+  EXPECT_EQ(fits.Snapshot(), full.Snapshot());
+  // A scale no leg reaches: the prediction says no homing survives.
+  FollowabilityOptions hopeless;
+  hopeless.effective_landmarks_scale = 1e6;
+  LtMap map = full;
+  Result<int> merged =
+      MergeViewframesForBudget(map, BudgetForFloors(full, 0.6), {}, hopeless);
+  ASSERT_TRUE(merged.has_value());
+  EXPECT_EQ(*merged, 0);
+  EXPECT_EQ(map.Snapshot(), full.Snapshot());
+  const Result<int> bad =
+      MergeViewframesForBudget(map, MapByteCost{}.Of(full), {}, {}, 1.5);
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().message, "min_success must be in [0, 1], got 1.5");
 }
 
 }  // namespace
