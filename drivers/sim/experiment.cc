@@ -480,10 +480,29 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
   SimBase base(simulator);
 
-  const auto reached = [&](int viewframe, const PlanarPose& pose) {
+  const auto distance_to = [&](int viewframe, const PlanarPose& pose) {
     const Eigen::Vector3d at = taught.route.RouteFromWorld(Xy(pose));
-    r.viewframe_error_m += (at - map.viewframe(viewframe).position_in_route)
-                               .norm();  // summed here, averaged below
+    return (at - map.viewframe(viewframe).position_in_route).norm();
+  };
+  RepeatLeg leg;
+  leg.viewframe = repeater->current_viewframe();
+  // Closes the current leg (its means) and starts one to `next` (< 0: none).
+  const auto end_leg = [&](engine::SwitchReason reason, bool was_reached,
+                           const PlanarPose& pose, int next) {
+    leg.reason = reason;
+    leg.reached = was_reached;
+    leg.error_m = distance_to(leg.viewframe, pose);
+    if (leg.frames > 0) {
+      leg.matches /= leg.frames;
+      leg.local_matches /= leg.frames;
+    }
+    r.legs.push_back(leg);
+    leg = RepeatLeg{};
+    leg.viewframe = next;
+  };
+  const auto reached = [&](int viewframe, const PlanarPose& pose) {
+    r.viewframe_error_m +=
+        distance_to(viewframe, pose);  // summed here, averaged below
     ++r.viewframes_reached;
   };
   double path_error_sum_m = 0.0;
@@ -518,9 +537,23 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
       ++r.lost_frames;
     }
     r.searched = r.searched || t->searching;
-    if (t->switched_from >= 0) reached(t->switched_from, pose);
-    if (t->mode == engine::RepeatMode::kGoalReached && t->switched_from < 0)
+    ++leg.frames;
+    leg.matches += t->matches;
+    leg.local_matches += t->local_matches;
+    if (t->mode == engine::RepeatMode::kLost ||
+        t->mode == engine::RepeatMode::kSearching) {
+      ++leg.lost_frames;
+    }
+    if (t->switched_from >= 0) {
+      reached(t->switched_from, pose);
+      end_leg(t->switch_reason, true, pose,
+              t->mode == engine::RepeatMode::kGoalReached ? -1 : t->viewframe);
+    }
+    if (t->mode == engine::RepeatMode::kGoalReached && t->switched_from < 0) {
       reached(target, pose);
+      if (leg.viewframe >= 0)
+        end_leg(engine::SwitchReason::kSimilarity, true, pose, -1);
+    }
     // A command reaches the wheels command_latency_frames frames after
     // the image it was computed from (0: at once).
     commands.push_back({t->command.linear_mps, t->command.angular_radps});
@@ -532,6 +565,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     }
   }
 
+  if (leg.viewframe >= 0 && (leg.frames > 0 || r.legs.empty())) {
+    end_leg(engine::SwitchReason::kNone, false,
+            simulator.robot().world_from_body(), -1);
+  }
   const int goal = direction == engine::RepeatDirection::kForward
                        ? map.viewframe_count() - 1
                        : 0;

@@ -181,6 +181,28 @@ struct MapCut {
 engine::Result<engine::LtMap> CutMap(const TeachRun& taught, const MapCut& cut,
                                      const ExperimentOptions& options);
 
+// One leg of a repeat: driving to one target viewframe, from the switch
+// away from the one before (or the start) to the switch away from it (or
+// the run's end). Scoring and diagnosis only: where a run got lost or
+// switched early, and what it matched on the way.
+struct RepeatLeg {
+  int viewframe = 0;  // map index of the target
+  // How the target was left; kNone: the run ended on this leg (the goal
+  // reached counts as a switch of its reason, or kSimilarity when
+  // announced without one).
+  engine::SwitchReason reason = engine::SwitchReason::kNone;
+  bool reached = false;  // the Repeater took it as reached (or the goal)
+  // True distance from where the robot was when the target was taken as
+  // reached (else at the run's end) to where it was recorded, m.
+  double error_m = 0.0;
+  int frames = 0;
+  int lost_frames = 0;  // lost or searching on this leg
+  // Means over the leg's frames: matches against the target's branch, and
+  // among its translation nodes (homing and δ_t).
+  double matches = 0.0;
+  double local_matches = 0.0;
+};
+
 struct RepeatRun {
   int trim = 0;  // levels cut from the taught map (with no budget)
   std::optional<double> budget_pct;  // the MapCut's budget, when it had one
@@ -238,6 +260,9 @@ struct RepeatRun {
   std::vector<Eigen::Vector2d> viewframes_in_world;
   std::vector<int64_t> viewframe_landmarks;
   std::vector<Eigen::Vector2d> repeat_path_in_world;
+  // Every leg driven, in travel order (the last one unfinished unless the
+  // goal was announced).
+  std::vector<RepeatLeg> legs;
 };
 
 // Drives `world`'s teach path once and learns it. kInvalidArgument for

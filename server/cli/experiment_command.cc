@@ -192,6 +192,25 @@ void UseRenderedCamera(sim::ExperimentOptions& options) {
   options.repeater.goal_delta_t *= 10.0;
 }
 
+// A run's legs (sim::RepeatLeg): where it switched, how far from each
+// target, what it matched on the way.
+nlohmann::ordered_json Legs(const std::vector<sim::RepeatLeg>& legs) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const sim::RepeatLeg& l : legs) {
+    out.push_back({
+        {"viewframe", l.viewframe},
+        {"reason", engine::SwitchReasonName(l.reason)},
+        {"reached", l.reached},
+        {"error_m", Number(l.error_m)},
+        {"frames", l.frames},
+        {"lost_frames", l.lost_frames},
+        {"matches", Number(l.matches)},
+        {"local_matches", Number(l.local_matches)},
+    });
+  }
+  return out;
+}
+
 // Each run of a row on its own, with the prediction per viewframe: what
 // the predictor's scales are fitted to (engine/README.md).
 nlohmann::ordered_json SeedRuns(const std::vector<sim::RepeatRun>& runs) {
@@ -214,6 +233,8 @@ nlohmann::ordered_json SeedRuns(const std::vector<sim::RepeatRun>& runs) {
         {"effective_unseen", f.effective_unseen},
         {"branch_landmarks", f.branch_landmarks},
         {"branch_unseen", f.branch_unseen},
+        {"effective_measured", f.effective_measured},
+        {"legs", Legs(r.legs)},
     });
   }
   return out;
