@@ -240,7 +240,25 @@ TEST_F(ExperimentCommandTest, PredictOnlyGivesTheRunsPredictionWithoutRepeats) {
                 run["viewframes"].get<std::size_t>());
       EXPECT_EQ(run["branch_unseen"].size(),
                 run["viewframes"].get<std::size_t>());
+      EXPECT_EQ(run["effective_measured"].size(),
+                run["viewframes"].get<std::size_t>());
+      // Every leg driven, in travel order: a run that arrived took each
+      // target it drove to as reached, the goal (the last) included.
+      const nlohmann::json& legs = run["legs"];
+      ASSERT_FALSE(legs.empty());
+      EXPECT_EQ(legs[0]["viewframe"], 0);
+      if (run["goal_reached"].get<bool>()) {
+        EXPECT_EQ(legs.back()["viewframe"].get<int>() + 1,
+                  run["viewframes"].get<int>());
+        for (const nlohmann::json& leg : legs) {
+          EXPECT_TRUE(leg["reached"].get<bool>()) << leg;
+          EXPECT_GT(leg["frames"].get<int>(), 0) << leg;
+        }
+        EXPECT_LE(legs.back()["error_m"].get<double>(), 0.5);
+      }
     }
+    for (const nlohmann::json& run : pr["seed_runs"])
+      EXPECT_TRUE(run["legs"].empty());
     EXPECT_EQ(pr["seed_runs"][0]["effective_landmarks"],
               fr["seed_runs"][0]["effective_landmarks"]);
   }
