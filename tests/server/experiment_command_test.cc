@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <fstream>
 #include <iterator>
@@ -268,29 +269,39 @@ TEST_F(ExperimentCommandTest, PredictOnlyGivesTheRunsPredictionWithoutRepeats) {
 
 TEST_F(ExperimentCommandTest, ValueFloorsReachThePrunerAndTheJson) {
   const std::vector<std::string> base = {
-      "--world", world_, "--budget-pct",   "25",
+      "--world", world_, "--budget-pct",   "40",
       "--seeds", "1",    "--predict-only", "--json"};
   const Output plain = RunCaptured(base);
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  const nlohmann::json p = nlohmann::json::parse(LastLine(plain.out));
+  // A branch floor at the median of what the viewframes keep without it:
+  // the pruner must then spare the landmarks of the thinner half, so what
+  // goes is chosen differently. (A floor above every viewframe adds the
+  // same loss to every landmark and changes nothing; at 25 % this small
+  // room's map is first merged to fewer viewframes, after which the floors
+  // choose nothing either.)
+  std::vector<int64_t> kept = p["rows"][0]["seed_runs"][0]["branch_landmarks"]
+                                  .get<std::vector<int64_t>>();
+  ASSERT_FALSE(kept.empty());
+  std::nth_element(kept.begin(), kept.begin() + kept.size() / 2, kept.end());
+  const int64_t median = kept[kept.size() / 2];
   std::vector<std::string> floored = base;
-  // A branch floor above what any viewframe holds at 25 %: every landmark
-  // on a branch is held, so what goes is chosen differently.
-  for (const char* a :
-       {"--branch-floor", "100000", "--homing-value-floor", "1000"})
+  for (const std::string& a :
+       {std::string("--branch-floor"), std::to_string(median),
+        std::string("--homing-value-floor"), std::string("1000")})
     floored.push_back(a);
   const Output held = RunCaptured(floored);
-
-  ASSERT_EQ(plain.code, 0) << plain.err;
   ASSERT_EQ(held.code, 0) << held.err;
-  const nlohmann::json p = nlohmann::json::parse(LastLine(plain.out));
   const nlohmann::json h = nlohmann::json::parse(LastLine(held.out));
   EXPECT_EQ(p["branch_floor"], engine::ValueOptions{}.branch_floor);
   EXPECT_EQ(p["homing_value_floor"], engine::ValueOptions{}.homing_value_floor);
-  EXPECT_EQ(h["branch_floor"], 100000);
+  EXPECT_EQ(h["branch_floor"], median);
   EXPECT_EQ(p["max_level_cuts"],
             drivers::sim::ExperimentOptions{}.max_level_cuts);
   EXPECT_EQ(h["homing_value_floor"], 1000.0);
   EXPECT_NE(held.err.find("floors per viewframe: homing value 1e+03, "
-                          "branch 100000"),
+                          "branch " +
+                          std::to_string(median)),
             std::string::npos)
       << held.err;
   EXPECT_NE(p["rows"][0]["seed_runs"][0]["branch_landmarks"],
