@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "engine/common/validate.h"
+#include "engine/ltmap/internal/fold_viewframe.h"
 
 namespace ltnav::engine {
 namespace {
@@ -16,16 +17,7 @@ constexpr double kUnitNormTol = 1e-6;
 }  // namespace
 
 void LtMap::MergeViewframeInto(const Viewframe& from, Viewframe& into) {
-  if (from.has_position && into.has_position) {
-    const double a = into.merged_count;
-    const double b = from.merged_count;
-    into.position_in_route =
-        (a * into.position_in_route + b * from.position_in_route) / (a + b);
-  } else if (from.has_position) {
-    into.has_position = true;
-    into.position_in_route = from.position_in_route;
-  }
-  into.merged_count += from.merged_count;
+  internal::FoldViewframe(from, into);
 }
 
 Landmark MakeLandmark(const Descriptor& descriptor,

@@ -12,6 +12,7 @@
 #include "engine/common/check.h"
 #include "engine/common/validate.h"
 #include "engine/geometry/bearing.h"
+#include "engine/ltmap/internal/fold_viewframe.h"
 
 namespace ltnav::engine {
 
@@ -613,21 +614,6 @@ namespace {
 
 using NodeData = LtMapSnapshot::NodeData;
 
-// `from` folded into `into`: it stands for both, at the centroid of the
-// places they were taught (as LtMap merges viewframes).
-void FoldViewframe(const Viewframe& from, Viewframe& into) {
-  if (from.has_position && into.has_position) {
-    const double a = into.merged_count;
-    const double b = from.merged_count;
-    into.position_in_route =
-        (a * into.position_in_route + b * from.position_in_route) / (a + b);
-  } else if (from.has_position) {
-    into.has_position = true;
-    into.position_in_route = from.position_in_route;
-  }
-  into.merged_count += from.merged_count;
-}
-
 // Moves the landmarks of `from` to `to`; one whose descriptor `to` holds
 // already is the same landmark and goes.
 void MoveLandmarks(NodeData& from, NodeData& to) {
@@ -714,7 +700,7 @@ void Tidy(LtMapSnapshot& s) {
       goal.merged_count += merged.back().merged_count;
       merged.back() = goal;
     } else {
-      FoldViewframe(v, merged.back());
+      internal::FoldViewframe(v, merged.back());
     }
   }
   s.viewframes = std::move(merged);
@@ -746,7 +732,7 @@ Status MergeViewframe(LtMap& map, int k, int into) {
     leaf = j == k || s.viewframes[j].end_node != end;
   for (std::size_t i = 1; i < s.nodes.size() && leaf; ++i)
     leaf = s.nodes[i].parent != end;
-  FoldViewframe(s.viewframes[k], s.viewframes[into]);
+  internal::FoldViewframe(s.viewframes[k], s.viewframes[into]);
   s.viewframes.erase(s.viewframes.begin() + k);
   if (leaf) {
     MoveLandmarks(s.nodes[end], s.nodes[neighbour_end]);
