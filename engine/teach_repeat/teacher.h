@@ -87,7 +87,7 @@
 // 0.6° of yaw and a growing tilt per indoor-lab viewframe, always the same
 // way (26° by the end of indoor-lab seed 1). Without ground_motion the route
 // frame chains Z∞'s 3-D rotation (step 1 is skipped), as maps were taught
-// before. With odometry and use_odometry_yaw (off by default), every
+// before. With odometry and use_odometry_yaw (the default), every
 // estimate must turn by what the wheels turned since its reference, within
 // a gate, or it is refused (a frame turned by wrong matches), and the
 // wheels stand in as step 3. Odometry is optional: without it the gate and
@@ -186,10 +186,22 @@ struct TeacherOptions : ViewframeTriggerOptions {
   int route_link_min_matches = 12;
   double route_link_gate_rad = 0.0523598775598298873;  // 3°
   // Use the odometry given to Observe for the yaw gate and the wheel
-  // fallback below. Off by default: measured only together with long links
-  // (teach drift at seed 1 with chaining: tune-warehouse 22.0° → 14.7°,
-  // indoor-lab 26.3° → 23.4°), not on its own over repeats.
-  bool use_odometry_yaw = false;
+  // fallback below (without odometry both are off). On by default: where a
+  // person walks close past the camera, hiding much of the scene, and the
+  // descriptors match as loosely as real BRISK does, Z∞ against the
+  // viewframe fails and the frame-to-frame fallback can take a wrong
+  // rotation (12° in 0.6 s at indoor-lab seed 4's corner, `--change mild`),
+  // which no later viewframe undoes; the wheels refuse it. `ltnav experiment
+  // --world W --trims 0,2 --seeds 3 --seed-base 1` and `--direction reverse
+  // --trims 0` (tuning, with the route window), largest teach yaw drift off
+  // → on, `--change mild`: indoor-lab 9.2° → 0.9°, tune-atrium-loop 11.5° →
+  // 8.0°, outdoor-campus 1.8°, tune-corridor 3.8°, tune-doorways 3.8°,
+  // tune-park 1.0°, tune-warehouse 4.1° unchanged; `--change none`:
+  // tune-warehouse 5.4° → 4.6°, tune-atrium-loop 4.3° → 4.6°, the others
+  // unchanged. Goals of 3 (forward trim 0, trim -2, reverse trim 0) 114 →
+  // 115 of 126: tune-warehouse clean reverse 2 → 3, tune-doorways mild
+  // forward 2 → 3 and reverse 3 → 2; the rest equal.
+  bool use_odometry_yaw = true;
   // With odometry: a rotation estimate whose yaw change since its
   // reference (the linked viewframe, or the previous frame) differs from the
   // wheels' by more than odometry_yaw_gate_rad + odometry_yaw_gate_per_m ·

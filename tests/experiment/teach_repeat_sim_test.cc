@@ -327,5 +327,32 @@ TEST(TeachRepeatSim, RouteWindowHoldsWithinTwoDegrees) {
   }
 }
 
+// Where a person walks close past the camera and the descriptors match as
+// loosely as real BRISK does (`--change mild`), Z∞ against the viewframe
+// fails for a few frames and the frame-to-frame fallback can take a wrong
+// rotation that no later viewframe undoes: indoor-lab seeds 3 and 4 turn
+// the route frame 9° and 12° at the corner that way. The base's wheels
+// (TeacherOptions::use_odometry_yaw) refuse such a rotation and stand in
+// for it, so the route frame holds within 2°. The teach without the wheels'
+// gate is taught too and printed, not checked.
+TEST(TeachRepeatSim, WheelsHoldTheRouteFrameWhenPeopleHideTheScene) {
+  const sim::World world = LoadWorld("indoor-lab");
+  for (uint64_t seed = 3; seed <= 4; ++seed) {
+    double drift[2] = {0.0, 0.0};
+    for (int on = 0; on < 2; ++on) {
+      sim::ExperimentOptions options;
+      options.change = sim::ChangeFor(sim::ChangeLevel::kMild);
+      options.teacher.use_odometry_yaw = on == 1;
+      engine::Result<sim::TeachRun> run = sim::Teach(world, seed, options);
+      ASSERT_TRUE(run.has_value()) << run.error().message;
+      drift[on] = run->drift_deg;
+    }
+    std::printf("indoor-lab mild seed %llu: teach yaw drift vision alone "
+                "%.2f, with the wheels' gate %.2f deg\n",
+                static_cast<unsigned long long>(seed), drift[0], drift[1]);
+    EXPECT_LE(drift[1], 2.0) << "seed " << seed;
+  }
+}
+
 }  // namespace
 }  // namespace ltnav
