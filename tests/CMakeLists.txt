@@ -178,7 +178,8 @@ set_tests_properties(api.openapi_lint PROPERTIES LABELS api TIMEOUT 120)
 # server with auth off and on.
 add_test(NAME api.python_client
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/ltnav_client_test.py $<TARGET_FILE:ltnav>)
-set_tests_properties(api.python_client PROPERTIES LABELS api TIMEOUT 240)
+set_tests_properties(api.python_client PROPERTIES LABELS api TIMEOUT 240
+  COST 25)
 
 # libFuzzer targets for the request and Foxglove parsers (clang only).
 option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
@@ -207,7 +208,8 @@ set_tests_properties(lint.format PROPERTIES LABELS lint TIMEOUT 300)
 add_test(NAME lint.thread_safety
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint/thread_safety_test.sh
           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-set_tests_properties(lint.thread_safety PROPERTIES LABELS lint TIMEOUT 1500)
+set_tests_properties(lint.thread_safety PROPERTIES LABELS lint TIMEOUT 1500
+  COST 44)
 
 # The dashboard in a real browser (Debian's chromium, headless).
 add_test(NAME web.first_page
@@ -218,12 +220,14 @@ set_tests_properties(web.first_page PROPERTIES LABELS web TIMEOUT 120)
 add_test(NAME web.dashboard
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard_test.sh $<TARGET_FILE:ltnav>
           ${PROJECT_BINARY_DIR}/web-artifacts)
-set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(web.dashboard PROPERTIES LABELS web TIMEOUT 300
+  SKIP_RETURN_CODE 77 COST 40)
 
 # The Debian package built by CPack, unpacked into a scratch root.
 add_test(NAME deploy.package
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300)
+set_tests_properties(deploy.package PROPERTIES LABELS deploy TIMEOUT 300
+  COST 10)
 # The unit as systemd parses it (systemd-analyze verify; skipped without it).
 add_test(NAME deploy.unit_verify
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/unit_verify_test.sh
@@ -239,3 +243,12 @@ ltnav_test(NAME experiment_test LABELS experiment
     experiment/teach_repeat_rendered_test.cc
     experiment/teach_repeat_sim_test.cc
   DEPS ltnav::engine ltnav::drivers ltnav::db)
+
+# The longest tests' COST, so that ctest starts them first on a machine
+# without earlier run times (tests/ctest_cost.cmake). Last, after every
+# binary's discovered tests.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/ctest_cost.cmake
+  "set(ltnav_sanitize ${LTNAV_SANITIZE})\n"
+  "include([==[${CMAKE_CURRENT_SOURCE_DIR}/ctest_cost.cmake]==])\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
+  ${CMAKE_CURRENT_BINARY_DIR}/ctest_cost.cmake)
