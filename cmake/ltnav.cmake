@@ -19,7 +19,8 @@ function(ltnav_library)
 endfunction()
 
 # ltnav_test(NAME <binary> LABELS ... SRCS ... DEPS ... [PCH <header> ...])
-# One gtest binary, its tests discovered into ctest with the given labels.
+# One gtest binary, its tests discovered into ctest with the given labels
+# (with LTNAV_SANITIZE its suites, one ctest test each).
 # With LTNAV_PCH the headers every test file parses (gtest, gmock, Eigen) and
 # the PCH list are compiled once per binary instead of once per file.
 function(ltnav_test)
@@ -36,9 +37,23 @@ function(ltnav_test)
   # by regular-expression search, so one label joined with '/' ("unit/db")
   # answers both `ctest -L unit` and `ctest -L db`.
   string(REPLACE ";" "/" joined_labels "${ARG_LABELS}")
-  gtest_discover_tests(${ARG_NAME}
-    PROPERTIES LABELS "${joined_labels}"
-    DISCOVERY_TIMEOUT 60)
+  if(LTNAV_SANITIZE)
+    # Under the sanitizers one ctest test per gtest suite
+    # (cmake/gtest_suites.cmake): a process start costs several times what
+    # most tests take there. The other builds keep one ctest test per test.
+    set(suites_file ${CMAKE_CURRENT_BINARY_DIR}/${ARG_NAME}_suites.cmake)
+    file(GENERATE OUTPUT ${suites_file} CONTENT
+"set(ltnav_suites_binary [==[$<TARGET_FILE:${ARG_NAME}>]==])
+set(ltnav_suites_name [==[${ARG_NAME}]==])
+set(ltnav_suites_labels [==[${joined_labels}]==])
+include([==[${PROJECT_SOURCE_DIR}/cmake/gtest_suites.cmake]==])
+")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${suites_file})
+  else()
+    gtest_discover_tests(${ARG_NAME}
+      PROPERTIES LABELS "${joined_labels}"
+      DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 # Fails the configure step when a module links a module it must not see
