@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "engine/common/angles.h"
@@ -37,6 +38,24 @@ LtMap TeachStraightRoute(PlanarWorld& world) {
   Result<LtMap> map = teacher->Finish();
   EXPECT_TRUE(map.has_value()) << map.error().message;
   return std::move(map).value();
+}
+
+// The straight route taught from the default world, once per process: most
+// tests here repeat that same teach (the same world, teacher seed and drive),
+// and under the sanitizers a teach takes seconds (ctest runs each suite of
+// that build in one process). `world` is the world as the teach left it, so
+// a test's repeat sees the same noise as after its own teach.
+struct TaughtRoute {
+  PlanarWorld world;
+  LtMap map;
+};
+const TaughtRoute& DefaultStraightRoute() {
+  static const TaughtRoute route = [] {
+    PlanarWorld world(PlanarWorldOptions{});
+    LtMap map = TeachStraightRoute(world);
+    return TaughtRoute{std::move(world), std::move(map)};
+  }();
+  return route;
 }
 
 Repeater NewRepeater(const LtMap& map, const RepeaterOptions& options) {
@@ -99,8 +118,8 @@ TeachOdometry OdometryOf(const PlanarPose2& pose) {
 }
 
 TEST(Repeater, FollowsTheRouteForwardToTheGoal) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   ASSERT_GE(map.viewframe_count(), 4);
 
   const RepeatRun run = RepeatClosedLoop(world, map, RepeaterOptions{},
@@ -148,8 +167,8 @@ TEST(Repeater, ReachesTheGoalOfAResumedTeach) {
 }
 
 TEST(Repeater, HomesInReverseToTheOrigin) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   RepeaterOptions options;
   options.direction = RepeatDirection::kReverse;
 
@@ -207,8 +226,8 @@ LtMap WithoutAFarSetAtTheGoal(const LtMap& taught) {
 // at, leaves, and reaches the origin. Without it (0 neighbours) it never
 // gets a direction, searches, and gives up where it stands.
 TEST(Repeater, HomesFromAGoalWhoseViewframeHasNoFarSet) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = WithoutAFarSetAtTheGoal(TeachStraightRoute(world));
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = WithoutAFarSetAtTheGoal(DefaultStraightRoute().map);
   ASSERT_GE(map.viewframe_count(), 4);
   for (const int neighbours : {2, 0}) {
     RepeaterOptions options;
@@ -246,8 +265,8 @@ TEST(Repeater, HomesFromAGoalWhoseViewframeHasNoFarSet) {
 // Two frames at the viewframe (one "no translation" frame is not enough,
 // RepeaterOptions::at_reference_frames) take it as reached.
 TEST(Repeater, SwitchesWhenAtTheViewframe) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   Repeater repeater = NewRepeater(map, RepeaterOptions{});
   const Eigen::Vector3d at = map.viewframe(0).position_in_route;
 
@@ -264,8 +283,8 @@ TEST(Repeater, SwitchesWhenAtTheViewframe) {
 // After the switch to viewframe 1 at the start, the robot stands past
 // viewframe 1: the direction points backwards.
 struct PassedViewframe {
-  PlanarWorld world{PlanarWorldOptions{}};
-  LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  LtMap map = DefaultStraightRoute().map;
   PlanarPose2 past() const {
     const Eigen::Vector3d v1 = map.viewframe(1).position_in_route;
     return {v1.x() + 1.0, 0.0, 0.0};
@@ -390,8 +409,8 @@ TEST(Repeater, MedianDirectionHoldsAtTheSeam) {
   // Homing in reverse along -x: the route-frame directions scatter about
   // ±180°. An even window averages its two middle values; cut at the wrong
   // place that average is 0° and the robot would turn round.
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   RepeaterOptions options;
   options.direction = RepeatDirection::kReverse;
   options.k_max = 4;
@@ -418,8 +437,8 @@ TEST(Repeater, MedianDirectionHoldsAtTheSeam) {
 }
 
 TEST(Repeater, StopsWhenLostAndResumesWhenTheRouteIsBack) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   RepeaterOptions options;
   options.search_max_loops = 0;  // no search: stop and wait
   Repeater repeater = NewRepeater(map, options);
@@ -452,8 +471,8 @@ Observation Blind(int tick) {
 }
 
 TEST(Repeater, SearchesWhenLostAndResumesWhenTheRouteIsBack) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   Repeater repeater = NewRepeater(map, RepeaterOptions{});
   const RepeaterOptions defaults;
   const double lost_s = ToSeconds(defaults.lost_timeout);
@@ -491,8 +510,8 @@ TEST(Repeater, SearchesWhenLostAndResumesWhenTheRouteIsBack) {
 }
 
 TEST(Repeater, GivesUpAndStopsAfterTheLastSearchLoop) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   RepeaterOptions options;
   options.search_max_loops = 1;
   Repeater repeater = NewRepeater(map, options);
@@ -519,8 +538,8 @@ TEST(Repeater, GivesUpAndStopsAfterTheLastSearchLoop) {
 }
 
 TEST(Repeater, StopAndGoTurnsOnTheSpotBeforeDriving) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   RepeaterOptions options;
   options.drive_mode = DriveMode::kStopAndGo;
   Repeater repeater = NewRepeater(map, options);
@@ -542,8 +561,8 @@ TEST(Repeater, StopAndGoTurnsOnTheSpotBeforeDriving) {
 }
 
 TEST(Repeater, StopAndGoFollowsTheRouteToTheGoal) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   RepeaterOptions options;
   options.drive_mode = DriveMode::kStopAndGo;
 
@@ -559,8 +578,8 @@ TEST(Repeater, StopAndGoFollowsTheRouteToTheGoal) {
 }
 
 TEST(Repeater, TooDeepATrimEndsInTheSearchAndAStop) {
-  PlanarWorld world(PlanarWorldOptions{});
-  LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  LtMap map = DefaultStraightRoute().map;
   ASSERT_TRUE(map.PruneLevels(map.height() - 1));  // the endpoints only
   ASSERT_EQ(map.viewframe_count(), 2);
   Repeater repeater = NewRepeater(map, RepeaterOptions{});
@@ -589,8 +608,8 @@ TEST(Repeater, TooDeepATrimEndsInTheSearchAndAStop) {
 // drives on along its last direction, turned by the wheels' yaw, and still
 // reaches the goal; without it stands still until the view is back.
 TEST(Repeater, CoastsOnOdometryThroughAShortBlindSpell) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   for (const bool with_odometry : {true, false}) {
     Repeater repeater = NewRepeater(map, RepeaterOptions{});
     PlanarPose2 pose{0.0, 0.0, 0.0};
@@ -632,8 +651,8 @@ TEST(Repeater, CoastsOnOdometryThroughAShortBlindSpell) {
 // goal threshold any more, but it still has a clear minimum there, and the
 // goal is announced at it.
 TEST(Repeater, ReachesTheGoalAfterFurnitureNearItMoved) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   int moved = 0;
   for (test::PlanarLandmark& l : world.mutable_landmarks()) {
     if (l.far || l.position_m.x() < 6.0 || l.position_m.y() < 0.0) continue;
@@ -681,8 +700,8 @@ TEST(Repeater, StopsAtTheGoalInTheOpen) {
 // from it (the largest offset the Repeater is meant to hook on from): it
 // homes onto the route, follows it, and reaches the goal.
 TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   for (const double side : {1.0, -1.0}) {
     const RepeatRun run = RepeatClosedLoop(
         world, map, RepeaterOptions{}, {0.0, 0.5 * side, DegToRad(30.0) * side},
@@ -697,8 +716,8 @@ TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
 }
 
 TEST(Repeater, RejectsNonFiniteOdometry) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   Repeater repeater = NewRepeater(map, RepeaterOptions{});
 
   Result<RepeatTelemetry> t =
@@ -720,8 +739,8 @@ TEST(Repeater, CreateNeedsACompleteMap) {
 }
 
 TEST(Repeater, TurnsOnTheSpotWhileTheHeadingErrorIsLarge) {
-  PlanarWorld world(PlanarWorldOptions{});
-  const LtMap map = TeachStraightRoute(world);
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
   const RepeaterOptions options;
   Repeater repeater = NewRepeater(map, options);
   PlanarPose2 pose{0.0, 0.0, DegToRad(120.0)};  // facing away from the route
