@@ -21,18 +21,20 @@ using test::PlanarWorldOptions;
 
 constexpr uint64_t kSeed = 11;
 
-// A long corridor with short sight: the map grows along the route.
+// A long corridor with short sight: the map grows along the route. 14 m
+// of it (the test teaches it three times; it also runs under the
+// sanitizers).
 PlanarWorldOptions LongCorridor() {
   PlanarWorldOptions o;
-  o.near_count = 1200;
-  o.x_max_m = 32.0;
+  o.near_count = 730;  // 33 per metre, from x = -4 m
+  o.x_max_m = 18.0;
   o.max_range_m = 5.0;
   return o;
 }
 
 std::vector<PlanarPose2> Drive() {
   std::vector<PlanarPose2> poses;
-  for (double x = 0.0; x <= 28.0 + 1e-9; x += 0.1) {
+  for (double x = 0.0; x <= 14.0 + 1e-9; x += 0.1) {
     poses.push_back({x, 0.0, 0.3 * std::sin(x)});
   }
   return poses;
