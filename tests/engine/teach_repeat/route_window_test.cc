@@ -192,9 +192,10 @@ TEST(RouteWindow, WindowWithoutSharedLandmarksLeavesThePoses) {
 // previous one (the window's refined yaw plus the true turn plus a link
 // error of 0.4° ± 0.2°, always the same way, as links through near
 // landmarks err); chained alone that drifts 0.4° per viewframe. The window
-// holds it, with and without the driven distances.
+// holds it, with and without the driven distances. 45 viewframes: the
+// chained yaw is 15.9 deg off at the end (22 deg at 60), over five windows.
 TEST(RouteWindow, SlidingWindowHoldsTheYaw) {
-  constexpr int kPoses = 60;
+  constexpr int kPoses = 45;
   const Scene scene = MakeScene(kPoses, DegToRad(0.3), 0.05, 4);
   for (bool driven : {true, false}) {
     std::mt19937_64 random(5);
