@@ -81,6 +81,7 @@ Status ZinfEstimator::Options::Validate() const {
       RequireNonNegative("min_flow_sign_sigmas", min_flow_sign_sigmas),
       RequireNonNegative("min_strong_flow_sign_sigmas",
                          min_strong_flow_sign_sigmas),
+      RequireNonNegative("min_strong_flow_z", min_strong_flow_z),
       RequireInRange("max_translation_leverage", max_translation_leverage,
                      OpenClosed(0.0, 1.0)),
       RequireNonNegative("fit_flow_ramp_sigmas", fit_flow_ramp_sigmas),
@@ -226,8 +227,9 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   const double flow_sigmas = have_t ? FlowSignSigmas(t) : 0.0;
   const bool flow_agrees = options_.min_flow_sign_sigmas > 0.0 &&
                            flow_sigmas > options_.min_flow_sign_sigmas;
-  const bool enough =
+  bool enough =
       significant >= options_.min_near_inliers || (have_t && flow_agrees);
+  const bool fitted = have_t;
   if (!have_t) {
     // Too little parallax for the RANSAC's samples: still the best direction
     // the candidates give, for a caller that wants a weak one. The rotation
@@ -240,13 +242,23 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
     out.homing_direction_in_reference = t;
     out.homing_uncertainty_rad = HomingUncertainty(t, joint_);
   }
+  // The flow of the many, weighed by how far each moved: short-baseline
+  // motion that neither test above sees makes the direction strong.
+  const bool flow_moved = have_t && options_.min_strong_flow_z > 0.0 &&
+                          !(enough && significant > options_.min_near_inliers) &&
+                          FlowZ(t) >= options_.min_strong_flow_z;
+  if (flow_moved && !enough) {
+    enough = true;
+    if (!fitted) CollectNearInliers(t, candidates_, out.near_inliers);
+  }
   // Strong: status kOk with more significant near inliers than the least
-  // that makes kOk, or flow the sign test confirms. At the reference, the
-  // wrong matches that happen to share an epipolar plane are almost always
-  // just that least number.
+  // that makes kOk, or flow one of the flow tests confirms. At the
+  // reference, the wrong matches that happen to share an epipolar plane are
+  // almost always just that least number.
   const bool strong =
       enough && (significant > options_.min_near_inliers ||
-                 flow_sigmas >= options_.min_strong_flow_sign_sigmas);
+                 flow_sigmas >= options_.min_strong_flow_sign_sigmas ||
+                 flow_moved);
   out.translation_weak = have_t && !strong;
   if (!have_t || !enough) {
     out.near_inliers.clear();

@@ -100,6 +100,23 @@ class ZinfEstimator {
     // of 1873 kOk while moving, 56 had 6, and 5 of those within 10° of the
     // truth had flow under 3.5 sigmas). 0 makes every kOk strong.
     double min_strong_flow_sign_sigmas = 3.5;
+    // The flow test that sees short-baseline motion: each match within
+    // max_parallax_rad gives its flow along its epipolar circle towards the
+    // homing direction, in residual sigmas (√2 · bearing_noise_rad), clipped
+    // to ±2 so that a wrong match counts no more than a real landmark moved
+    // by two sigmas; z = Σ ψ / √(Σ ψ²), the self-normalised sum (noise and
+    // wrong matches move either way alike and only widen the denominator).
+    // Where the count of significant near inliers and the sign test above
+    // miss it (every landmark's flow within noise, but the flow of the many
+    // towards t), z at or above this makes the homing direction strong
+    // (status kOk). Unlike the sign test it weighs how far each match moved,
+    // not only which way. Measured on hard generated bearing sets (0.6°
+    // noise, baselines 0.08–0.4 m, 35–40 % wrong, N = 150–300; tuning seeds,
+    // see engine/zinf/README.md): at a standstill z stayed below 3.7 in all
+    // 300 scenarios (the fitted t chooses its own sign: z is not N(0, 1)
+    // there), while moving scenarios left weak by the other tests had a
+    // median z of 4.3. 0 switches the test off.
+    double min_strong_flow_z = 4.0;
     // A landmark whose derotated bearing moved further than this is taken
     // for a wrong match and left out of the translation. Between views a
     // robot compares, a real landmark moves this far only when it is closer
@@ -210,6 +227,9 @@ class ZinfEstimator {
   // max_parallax_rad: (towards − away) / √(towards + away) for the homing
   // direction t; 0 when none moved by a residual sigma.
   double FlowSignSigmas(const Eigen::Vector3d& t) const;
+  // The flow test of min_strong_flow_z over the matches within
+  // max_parallax_rad; 0 when none has a direction along its circle.
+  double FlowZ(const Eigen::Vector3d& t) const;
   // 1-σ angular error of t along its worst-determined axis, from the
   // epipolar information of `inliers`; π when undetermined.
   double HomingUncertainty(const Eigen::Vector3d& t,

@@ -24,6 +24,9 @@ namespace {
 // Passes of the bounded-influence reweighting in FitTranslation.
 constexpr int kInfluencePasses = 4;
 
+// Clip of each match's flow in FlowZ, in residual sigmas.
+constexpr double kFlowZClip = 2.0;
+
 // RANSAC iterations needed so that a better hypothesis is left unfound with
 // probability 1 − confidence, given the best inlier fraction so far.
 int IterationsNeeded(double inlier_fraction, double confidence, int max) {
@@ -175,6 +178,24 @@ double ZinfEstimator::FlowSignSigmas(const Eigen::Vector3d& t) const {
   }
   if (towards + away == 0) return 0.0;
   return (towards - away) / std::sqrt(static_cast<double>(towards + away));
+}
+
+double ZinfEstimator::FlowZ(const Eigen::Vector3d& t) const {
+  // ψ_i: flow along the epipolar circle towards t in residual sigmas,
+  // clipped to ±kFlowZClip.
+  const double inverse_sigma = 1.0 / std::sqrt(2.0 * noise2_);
+  double sum = 0.0, sum2 = 0.0;
+  for (const int i : all_) {
+    const Eigen::Vector3d& l = reference_[i];
+    const double across2 = l.cross(t).squaredNorm();
+    if (across2 < kTinyNorm) continue;  // at the epipole: no direction
+    const double along = (derotated_[i] - l).dot(t - l.dot(t) * l) *
+                         (inverse_sigma / std::sqrt(across2));
+    const double psi = std::clamp(along, -kFlowZClip, kFlowZClip);
+    sum += psi;
+    sum2 += psi * psi;
+  }
+  return sum2 > 0.0 ? sum / std::sqrt(sum2) : 0.0;
 }
 
 double ZinfEstimator::HomingUncertainty(const Eigen::Vector3d& t,

@@ -571,6 +571,43 @@ TEST(ZinfEstimator,
       << weak_right << " of " << at_reference;
 }
 
+struct StrongCount {
+  int right = 0;  // strong and within 10° of the truth
+  int wrong = 0;  // strong and further off
+};
+
+StrongCount StrongDirectionsOnHardData(int scenes, int matches,
+                                       const ZinfEstimator::Options& options) {
+  StrongCount out;
+  for (int seed = 1; seed <= scenes; ++seed) {
+    const Scene scene = MakeScene(HardSpec(seed, matches));
+    const ZinfEstimate e = EstimateOrDie(scene, options);
+    if (!e.has_strong_homing_direction()) continue;
+    const bool right = HomingError(e, scene) <= DegToRad(10.0);
+    out.right += right;
+    out.wrong += !right;
+  }
+  return out;
+}
+
+TEST(ZinfEstimator, FlowOfTheManyMakesShortBaselineDirectionsStrong) {
+  // N = 150 on hard data: where few landmarks move by a significant 3.5
+  // sigmas, the flow of all of them, weighed by how far each moved, still
+  // tells motion from a standstill (which stays weak: the standstill tests
+  // above run with the same default). Measured: 113 strong directions right
+  // and 8 wrong of 150 scenes with the test, 100 and 7 without.
+  const StrongCount with_z =
+      StrongDirectionsOnHardData(150, 150, HardOptions());
+  ZinfEstimator::Options without = HardOptions();
+  without.min_strong_flow_z = 0.0;
+  const StrongCount without_z = StrongDirectionsOnHardData(150, 150, without);
+
+  EXPECT_GE(with_z.right, without_z.right + 8)
+      << with_z.right << " against " << without_z.right;
+  EXPECT_LE(with_z.wrong, without_z.wrong + 4)
+      << with_z.wrong << " against " << without_z.wrong;
+}
+
 TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
   ZinfEstimator::Options noise;
   noise.bearing_noise_rad = -0.01;
@@ -608,6 +645,11 @@ TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
   ASSERT_FALSE(s6.has_value());
   EXPECT_EQ(s6.error().pointer, "/fit_flow_ramp_sigmas");
   EXPECT_EQ(s6.error().message, "fit_flow_ramp_sigmas must be >= 0, got -0.5");
+  ZinfEstimator::Options flow_z;
+  flow_z.min_strong_flow_z = -1.0;
+  const Status s7 = flow_z.Validate();
+  ASSERT_FALSE(s7.has_value());
+  EXPECT_EQ(s7.error().pointer, "/min_strong_flow_z");
   EXPECT_TRUE(ZinfEstimator::Options{}.Validate().has_value());
 }
 
