@@ -244,9 +244,10 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   }
   // The flow of the many, weighed by how far each moved: short-baseline
   // motion that neither test above sees makes the direction strong.
-  const bool flow_moved = have_t && options_.min_strong_flow_z > 0.0 &&
-                          !(enough && significant > options_.min_near_inliers) &&
-                          FlowZ(t) >= options_.min_strong_flow_z;
+  const bool flow_moved =
+      have_t && options_.min_strong_flow_z > 0.0 &&
+      !(enough && significant > options_.min_near_inliers) &&
+      FlowZ(t) >= options_.min_strong_flow_z;
   if (flow_moved && !enough) {
     enough = true;
     if (!fitted) CollectNearInliers(t, candidates_, out.near_inliers);
@@ -256,9 +257,9 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   // reference, the wrong matches that happen to share an epipolar plane are
   // almost always just that least number.
   const bool strong =
-      enough && (significant > options_.min_near_inliers ||
-                 flow_sigmas >= options_.min_strong_flow_sign_sigmas ||
-                 flow_moved);
+      enough &&
+      (significant > options_.min_near_inliers ||
+       flow_sigmas >= options_.min_strong_flow_sign_sigmas || flow_moved);
   out.translation_weak = have_t && !strong;
   if (!have_t || !enough) {
     out.near_inliers.clear();
