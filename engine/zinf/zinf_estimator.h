@@ -108,15 +108,18 @@ class ZinfEstimator {
     // wrong matches move either way alike and only widen the denominator).
     // Where the count of significant near inliers and the sign test above
     // miss it (every landmark's flow within noise, but the flow of the many
-    // towards t), z at or above this makes the homing direction strong
-    // (status kOk). Unlike the sign test it weighs how far each match moved,
-    // not only which way. Measured on hard generated bearing sets (0.6°
-    // noise, baselines 0.08–0.4 m, 35–40 % wrong, N = 150–300; tuning seeds,
-    // see engine/zinf/README.md): at a standstill z stayed below 3.7 in all
-    // 300 scenarios (the fitted t chooses its own sign: z is not N(0, 1)
-    // there), while moving scenarios left weak by the other tests had a
-    // median z of 4.3. 0 switches the test off.
-    double min_strong_flow_z = 4.0;
+    // towards t), z at or above this makes the homing direction strong and
+    // the status kOk. Unlike the sign test it weighs how far each match
+    // moved, not only which way. On hard generated bearing sets (0.6° noise,
+    // baselines 0.08–0.4 m, 35–40 % wrong, N = 100–300; engine/zinf/README.md)
+    // z stayed below 3.7 at every one of 800 standstills, and 4 cut the
+    // strong-direction failures from 1.23–1.99 to 1.08–1.92 times the
+    // true-label limit's. Off (0) by default: in the simulated repeat it
+    // hands the repeater strong directions near a viewframe where "at the
+    // reference" served it better (tune-corridor, 3 seeds, trims 0 and 2:
+    // median goal error 0.121 m → 0.153 m; indoor-lab 0.123 → 0.126 m, and
+    // longer repeats), as the sign test did.
+    double min_strong_flow_z = 0.0;
     // A landmark whose derotated bearing moved further than this is taken
     // for a wrong match and left out of the translation. Between views a
     // robot compares, a real landmark moves this far only when it is closer

@@ -270,7 +270,8 @@ double Ratio(double a, double b) { return b > 0.0 ? a / b : std::nan(""); }
 std::string BenchZinfUsage() {
   return "usage: ltnav bench zinf --input FILE [--json] [--oracle] [--seed S]\n"
          "                        [--bearing-noise-deg D] [--clock "
-         "wall|cpu]\n\n"
+         "wall|cpu]\n"
+         "                        [--min-strong-flow-z Z]\n\n"
          "Runs the Z-infinity estimator once per scenario of a bearing\n"
          "benchmark file (format: \"Benchmark input\" in server/README.md)\n"
          "with the data in memory, one thread, and prints one row per\n"
@@ -294,6 +295,9 @@ std::string BenchZinfUsage() {
          "  --seed S                estimator seed (default 1)\n"
          "  --bearing-noise-deg D   the estimator's bearing noise figure\n"
          "                          (default: the estimator's, 0.5)\n"
+         "  --min-strong-flow-z Z   the estimator's flow test for strong\n"
+         "                          short-baseline directions (default: the\n"
+         "                          estimator's, 0: off; engine/zinf/README.md)\n"
          "  --clock wall|cpu        time each estimate with the wall clock\n"
          "                          (default) or this thread's CPU clock (its\n"
          "                          cost to one core, whatever else runs)\n";
@@ -307,6 +311,7 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   uint64_t seed = 1;
   ZinfEstimator::Options options;
   double bearing_noise_deg = 0.0;  // not given: the estimator's default
+  double min_strong_flow_z = -1.0;  // not given: the estimator's default
   Flags flags("ltnav bench zinf", BenchZinfUsage());
   flags.Text("--input", input).Required();
   flags.Switch("--json", json);
@@ -315,7 +320,9 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   flags.Integer("--seed", seed, 0, std::numeric_limits<int64_t>::max());
   flags.Number("--bearing-noise-deg", bearing_noise_deg, 0.0, 90.0,
                /*above=*/true);
+  flags.Number("--min-strong-flow-z", min_strong_flow_z, 0.0, 1000.0);
   if (const std::optional<int> code = flags.Parse(args)) return *code;
+  if (min_strong_flow_z >= 0.0) options.min_strong_flow_z = min_strong_flow_z;
   if (bearing_noise_deg > 0.0)
     options.bearing_noise_rad = engine::DegToRad(bearing_noise_deg);
   if (engine::Status valid = options.Validate(); !valid) {

@@ -165,6 +165,20 @@ TEST(BenchZinf, MissingInputIsAUsageError) {
   EXPECT_NE(err.find("--input is required"), std::string::npos);
 }
 
+TEST(BenchZinf, NegativeFlowThresholdIsAUsageErrorNamingTheFlag) {
+  test::TempDir dir;
+  const std::string path = dir.File("bench.txt");
+  WriteBenchFile(path, /*scenarios=*/1);
+
+  ::testing::internal::CaptureStderr();
+  const int code =
+      RunBenchZinf({"--input", path, "--min-strong-flow-z", "-1"});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(err.find("--min-strong-flow-z"), std::string::npos) << err;
+}
+
 TEST(BenchZinf, TruncatedFileNamesTheLine) {
   test::TempDir dir;
   const std::string path = dir.File("short.txt");
