@@ -297,7 +297,8 @@ std::string BenchZinfUsage() {
          "                          (default: the estimator's, 0.5)\n"
          "  --min-strong-flow-z Z   the estimator's flow test for strong\n"
          "                          short-baseline directions (default: the\n"
-         "                          estimator's, 0: off; engine/zinf/README.md)\n"
+         "                          estimator's, 0: off; "
+         "engine/zinf/README.md)\n"
          "  --clock wall|cpu        time each estimate with the wall clock\n"
          "                          (default) or this thread's CPU clock (its\n"
          "                          cost to one core, whatever else runs)\n";

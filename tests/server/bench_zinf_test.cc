@@ -171,8 +171,7 @@ TEST(BenchZinf, NegativeFlowThresholdIsAUsageErrorNamingTheFlag) {
   WriteBenchFile(path, /*scenarios=*/1);
 
   ::testing::internal::CaptureStderr();
-  const int code =
-      RunBenchZinf({"--input", path, "--min-strong-flow-z", "-1"});
+  const int code = RunBenchZinf({"--input", path, "--min-strong-flow-z", "-1"});
   const std::string err = ::testing::internal::GetCapturedStderr();
 
   EXPECT_EQ(code, 2);

@@ -591,21 +591,22 @@ StrongCount StrongDirectionsOnHardData(int scenes, int matches,
 }
 
 TEST(ZinfEstimator, FlowOfTheManyMakesShortBaselineDirectionsStrong) {
-  // N = 150 on hard data: where few landmarks move by a significant 3.5
+  // N = 100 on hard data: where few landmarks move by a significant 3.5
   // sigmas, the flow of all of them, weighed by how far each moved, still
-  // tells motion from a standstill (which stays weak: the standstill tests
-  // above run with the same default). Measured: 113 strong directions right
-  // and 8 wrong of 150 scenes with the test, 100 and 7 without.
-  const StrongCount with_z =
-      StrongDirectionsOnHardData(150, 150, HardOptions());
-  ZinfEstimator::Options without = HardOptions();
-  without.min_strong_flow_z = 0.0;
-  const StrongCount without_z = StrongDirectionsOnHardData(150, 150, without);
+  // tells motion from a standstill. Measured: of 200 scenes 160 strong
+  // directions within 10° and 18 further off with the test at 4, 154 and 15
+  // without (off, the default); the standstills stay weak.
+  ZinfEstimator::Options with = HardOptions();
+  with.min_strong_flow_z = 4.0;
+  const StrongCount with_z = StrongDirectionsOnHardData(200, 100, with);
+  const StrongCount without_z =
+      StrongDirectionsOnHardData(200, 100, HardOptions());
 
-  EXPECT_GE(with_z.right, without_z.right + 8)
+  EXPECT_GE(with_z.right, without_z.right + 4)
       << with_z.right << " against " << without_z.right;
-  EXPECT_LE(with_z.wrong, without_z.wrong + 4)
+  EXPECT_LE(with_z.wrong, without_z.wrong + 5)
       << with_z.wrong << " against " << without_z.wrong;
+  EXPECT_LE(StrongAtHardStandstill(with), 1);
 }
 
 TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
