@@ -311,7 +311,7 @@ int RunBenchZinf(const std::vector<std::string>& args) {
   bool cpu_clock = false;
   uint64_t seed = 1;
   ZinfEstimator::Options options;
-  double bearing_noise_deg = 0.0;  // not given: the estimator's default
+  double bearing_noise_deg = 0.0;   // not given: the estimator's default
   double min_strong_flow_z = -1.0;  // not given: the estimator's default
   Flags flags("ltnav bench zinf", BenchZinfUsage());
   flags.Text("--input", input).Required();
