@@ -9,6 +9,7 @@
 #include <string>
 #include <utility>
 
+#include "engine/ltmap/internal/fold_viewframe.h"
 #include "engine/ltmap/lt_map.h"
 
 namespace ltnav::engine {
@@ -316,32 +317,10 @@ void LtMap::Renumber(const std::vector<bool>& removed) {
   RecomputeDepths();
 }
 
+// The start, the goal and the centroid of the rest as value pruning's
+// merging on a snapshot treats them (internal/fold_viewframe.h).
 void LtMap::MergeAdjacentViewframes() {
-  const int count = viewframe_count();
-  std::vector<Viewframe> merged;
-  merged.reserve(viewframes_.size());
-  for (int k = 0; k < count; ++k) {
-    const Viewframe& v = viewframes_[k];
-    if (merged.empty() || merged.back().end_node != v.end_node) {
-      merged.push_back(v);
-      continue;
-    }
-    const bool back_is_first = merged.size() == 1;
-    const bool is_last = complete_ && k == count - 1;
-    if (back_is_first && is_last) {
-      merged.push_back(v);  // start and goal stay two viewframes
-    } else if (back_is_first) {
-      // The first viewframe kept all its landmarks, so it keeps its place.
-      merged.back().merged_count += v.merged_count;
-    } else if (is_last) {
-      Viewframe goal = v;
-      goal.merged_count += merged.back().merged_count;
-      merged.back() = goal;
-    } else {
-      MergeViewframeInto(v, merged.back());
-    }
-  }
-  viewframes_.swap(merged);
+  internal::MergeViewframesSharingEndNode(viewframes_, complete_);
 }
 
 void LtMap::EnforceHomingMinimum() {

@@ -681,29 +681,7 @@ void Tidy(LtMapSnapshot& s) {
       break;
     }
   }
-  std::vector<Viewframe> merged;
-  const std::size_t count = s.viewframes.size();
-  for (std::size_t k = 0; k < count; ++k) {
-    const Viewframe& v = s.viewframes[k];
-    if (merged.empty() || merged.back().end_node != v.end_node) {
-      merged.push_back(v);
-      continue;
-    }
-    const bool back_is_first = merged.size() == 1;
-    const bool is_last = s.complete && k + 1 == count;
-    if (back_is_first && is_last) {
-      merged.push_back(v);  // start and goal stay two viewframes
-    } else if (back_is_first) {
-      merged.back().merged_count += v.merged_count;
-    } else if (is_last) {
-      Viewframe goal = v;
-      goal.merged_count += merged.back().merged_count;
-      merged.back() = goal;
-    } else {
-      internal::FoldViewframe(v, merged.back());
-    }
-  }
-  s.viewframes = std::move(merged);
+  internal::MergeViewframesSharingEndNode(s.viewframes, s.complete);
 }
 
 }  // namespace

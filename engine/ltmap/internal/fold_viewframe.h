@@ -1,8 +1,13 @@
 #pragma once
 
-// Private to engine/ltmap: one viewframe folded into another, shared by the
+// Private to engine/ltmap: folding viewframes together, shared by the
 // map's own viewframe merging (LtMap) and value pruning's merging on a
-// snapshot (lt_map_value.cc).
+// snapshot (lt_map_value.cc), so that both place a merged viewframe, and
+// treat the route's start and goal, the same way.
+
+#include <cstddef>
+#include <utility>
+#include <vector>
 
 #include "engine/ltmap/lt_map_types.h"
 
@@ -21,6 +26,40 @@ inline void FoldViewframe(const Viewframe& from, Viewframe& into) {
     into.position_in_route = from.position_in_route;
   }
   into.merged_count += from.merged_count;
+}
+
+// Neighbouring viewframes that end at the same node become one (after
+// pruning cut or emptied the nodes between them). The first viewframe keeps
+// its place (it kept all its landmarks: the start, and the goal in
+// reverse); once the route is `complete` the last keeps its place too (the
+// goal), and a first and last that share a node stay two viewframes, the
+// start and the goal. Other runs fold into their centroid (FoldViewframe).
+inline void MergeViewframesSharingEndNode(std::vector<Viewframe>& viewframes,
+                                          bool complete) {
+  std::vector<Viewframe> merged;
+  merged.reserve(viewframes.size());
+  const std::size_t count = viewframes.size();
+  for (std::size_t k = 0; k < count; ++k) {
+    const Viewframe& v = viewframes[k];
+    if (merged.empty() || merged.back().end_node != v.end_node) {
+      merged.push_back(v);
+      continue;
+    }
+    const bool back_is_first = merged.size() == 1;
+    const bool is_last = complete && k + 1 == count;
+    if (back_is_first && is_last) {
+      merged.push_back(v);  // start and goal stay two viewframes
+    } else if (back_is_first) {
+      merged.back().merged_count += v.merged_count;
+    } else if (is_last) {
+      Viewframe goal = v;
+      goal.merged_count += merged.back().merged_count;
+      merged.back() = goal;
+    } else {
+      FoldViewframe(v, merged.back());
+    }
+  }
+  viewframes = std::move(merged);
 }
 
 }  // namespace ltnav::engine::internal

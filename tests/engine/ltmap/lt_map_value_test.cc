@@ -10,6 +10,7 @@
 #include <span>
 #include <vector>
 
+#include "engine/ltmap/internal/fold_viewframe.h"
 #include "engine/ltmap/lt_map.h"
 #include "engine/ltmap/synthetic_route.h"
 #include "tests/support/lt_map_builders.h"
@@ -665,6 +666,49 @@ TEST(LtMapValue, NoViewframeIsMergedWhereTheFloorsFitOrHomingWouldNot) {
       MergeViewframesForBudget(map, MapByteCost{}.Of(full), {}, {}, 1.5);
   ASSERT_FALSE(bad.has_value());
   EXPECT_EQ(bad.error().message, "min_success must be in [0, 1], got 1.5");
+}
+
+Viewframe At(int32_t end_node, double x, int32_t merged_count = 1) {
+  Viewframe v;
+  v.end_node = end_node;
+  v.merged_count = merged_count;
+  v.has_position = true;
+  v.position_in_route = Eigen::Vector3d(x, 0.0, 0.0);
+  return v;
+}
+
+// One collapse for level pruning (LtMap::MergeAdjacentViewframes) and value
+// pruning's merging on a snapshot: the start keeps its place, the goal
+// keeps its place once the route is complete, the rest fold to their
+// centroid, and a start and goal on one node stay two viewframes.
+TEST(LtMapValue, ViewframesSharingAnEndNodeCollapseKeepingStartAndGoal) {
+  std::vector<Viewframe> route = {At(1, 0.0),    At(1, 1.0), At(2, 2.0),
+                                  At(2, 4.0, 3), At(3, 5.0), At(3, 6.0)};
+  internal::MergeViewframesSharingEndNode(route, /*complete=*/true);
+  ASSERT_EQ(route.size(), 3u);
+  EXPECT_EQ(route[0].end_node, 1);
+  EXPECT_EQ(route[0].position_in_route.x(), 0.0);  // the start stays
+  EXPECT_EQ(route[0].merged_count, 2);
+  EXPECT_EQ(route[1].end_node, 2);
+  EXPECT_DOUBLE_EQ(route[1].position_in_route.x(), 3.5);  // (2 + 3 * 4) / 4
+  EXPECT_EQ(route[1].merged_count, 4);
+  EXPECT_EQ(route[2].position_in_route.x(), 6.0);  // the goal stays
+  EXPECT_EQ(route[2].merged_count, 2);
+
+  // Still being taught: the last viewframe is no goal yet and folds.
+  std::vector<Viewframe> teaching = {At(1, 0.0), At(2, 2.0), At(2, 4.0)};
+  internal::MergeViewframesSharingEndNode(teaching, /*complete=*/false);
+  ASSERT_EQ(teaching.size(), 2u);
+  EXPECT_DOUBLE_EQ(teaching[1].position_in_route.x(), 3.0);
+
+  // A route cut to one node: start and goal stay two viewframes.
+  std::vector<Viewframe> root = {At(0, 0.0), At(0, 1.0), At(0, 2.0)};
+  internal::MergeViewframesSharingEndNode(root, /*complete=*/true);
+  ASSERT_EQ(root.size(), 2u);
+  EXPECT_EQ(root[0].position_in_route.x(), 0.0);
+  EXPECT_EQ(root[0].merged_count, 2);
+  EXPECT_EQ(root[1].position_in_route.x(), 2.0);
+  EXPECT_EQ(root[1].merged_count, 1);
 }
 
 }  // namespace
