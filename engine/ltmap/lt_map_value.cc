@@ -268,6 +268,77 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
 
 namespace {
 
+// The landmarks of each node pruning keeps as a hard floor: homing_floor
+// of each node a viewframe ends at (`owner` >= 0), and with
+// keep_endpoints the whole end nodes of the first and (once taught) the
+// last viewframe.
+std::vector<int64_t> HomingFloors(const LtMap& map,
+                                  const ValueOptions& options) {
+  const int nodes = map.node_count();
+  const int viewframes = map.viewframe_count();
+  std::vector<bool> owned(nodes, false);
+  for (int k = 0; k < viewframes; ++k) owned[map.viewframe(k).end_node] = true;
+  const int end_first =
+      options.keep_endpoints && viewframes > 0 ? map.viewframe(0).end_node : -1;
+  const int end_last =
+      options.keep_endpoints && viewframes > 1 && map.complete()
+          ? map.viewframe(viewframes - 1).end_node
+          : -1;
+  std::vector<int64_t> floor(nodes, 0);
+  for (int n = 0; n < nodes; ++n) {
+    const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
+    floor[n] = owned[n] ? std::min<int64_t>(size, options.homing_floor) : 0;
+    if (n == end_first || n == end_last) floor[n] = size;
+  }
+  return floor;
+}
+
+// Floors that do not fit `capacity` shrink: first what the route's ends
+// keep beyond homing_floor (keeping them whole must not take the homing
+// floors of the viewframes beside them), then every floor in proportion.
+void FitFloors(std::vector<int64_t>& floor, int64_t homing_floor,
+               int64_t capacity) {
+  int64_t sum = std::accumulate(floor.begin(), floor.end(), int64_t{0});
+  if (sum <= capacity) return;
+  int64_t above = 0;
+  for (int64_t f : floor) above += std::max<int64_t>(0, f - homing_floor);
+  if (above > 0) {
+    const double keep =
+        1.0 - static_cast<double>(std::min(above, sum - capacity)) / above;
+    sum = 0;
+    for (int64_t& f : floor) {
+      if (f > homing_floor) {
+        f = homing_floor +
+            static_cast<int64_t>(std::floor((f - homing_floor) * keep));
+      }
+      sum += f;
+    }
+  }
+  if (sum <= capacity) return;
+  const double scale = static_cast<double>(capacity) / static_cast<double>(sum);
+  for (int64_t& f : floor) f = static_cast<int64_t>(std::floor(f * scale));
+}
+
+// Whether `map` holds, within budget_bytes, every floor value pruning
+// keeps (HomingFloors) and the branch floor beyond the homing floor at
+// every viewframe (counted as MergeViewframesForBudget counts it).
+int64_t FloorNeed(const LtMap& map, const ValueOptions& options) {
+  const std::vector<int64_t> homing = HomingFloors(map, options);
+  const int64_t branch_extra =
+      std::max<int64_t>(0, options.branch_floor - options.homing_floor);
+  return std::accumulate(homing.begin(), homing.end(), int64_t{0}) +
+         branch_extra * map.viewframe_count();
+}
+
+bool FloorsFit(const LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
+               const ValueOptions& options) {
+  MemoryUsage bare = map.Memory();
+  bare.landmark_count = 0;
+  if (budget_bytes < cost.Of(bare)) return false;
+  return FloorNeed(map, options) <=
+         (budget_bytes - cost.Of(bare)) / cost.landmark_bytes;
+}
+
 // PruneByValue; a landmark flagged in `last_resort` (when given) goes only
 // after every unflagged one.
 Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
@@ -293,35 +364,11 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
 
   const int sectors = options.azimuth_sectors;
 
-  // Floors: the first homing_floor of each owned node's keeping order.
-  std::vector<int64_t> floor(nodes, 0);
-  int64_t floor_sum = 0;
-  // The route's ends (the goal of a repeat either way) keep their whole
-  // end node when options.keep_endpoints asks; the last only once taught.
+  // Floors: the first homing_floor of each owned node's keeping order
+  // (the route's ends: their whole end nodes), shrunk to the capacity.
+  std::vector<int64_t> floor = HomingFloors(map, options);
+  FitFloors(floor, options.homing_floor, capacity);
   const int viewframes = map.viewframe_count();
-  const int end_first =
-      options.keep_endpoints && viewframes > 0 ? map.viewframe(0).end_node : -1;
-  const int end_last =
-      options.keep_endpoints && viewframes > 1 && map.complete()
-          ? map.viewframe(viewframes - 1).end_node
-          : -1;
-  for (int n = 0; n < nodes; ++n) {
-    const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
-    floor[n] =
-        value.owner[n] >= 0 ? std::min<int64_t>(size, options.homing_floor) : 0;
-    if (n == end_first || n == end_last) floor[n] = size;
-    floor_sum += floor[n];
-  }
-  if (floor_sum > capacity) {
-    // The floors do not fit: each shrinks in proportion.
-    const double scale =
-        static_cast<double>(capacity) / static_cast<double>(floor_sum);
-    floor_sum = 0;
-    for (int n = 0; n < nodes; ++n) {
-      floor[n] = static_cast<int64_t>(std::floor(floor[n] * scale));
-      floor_sum += floor[n];
-    }
-  }
 
   // The viewframes each node's landmarks serve: [first, last] through it.
   std::vector<int> first(nodes, -1), last(nodes, -1);
@@ -710,7 +757,13 @@ Status MergeViewframe(LtMap& map, int k, int into) {
     leaf = j == k || s.viewframes[j].end_node != end;
   for (std::size_t i = 1; i < s.nodes.size() && leaf; ++i)
     leaf = s.nodes[i].parent != end;
-  internal::FoldViewframe(s.viewframes[k], s.viewframes[into]);
+  if (into == 0 || (s.complete && into == count - 1)) {
+    // The start and the goal keep their places (as when viewframes that
+    // share an end node collapse): only what they stand for grows.
+    s.viewframes[into].merged_count += s.viewframes[k].merged_count;
+  } else {
+    internal::FoldViewframe(s.viewframes[k], s.viewframes[into]);
+  }
   s.viewframes.erase(s.viewframes.begin() + k);
   if (leaf) {
     MoveLandmarks(s.nodes[end], s.nodes[neighbour_end]);
@@ -779,20 +832,19 @@ Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
     const int64_t capacity =
         (budget_bytes - cost.Of(bare)) / cost.landmark_bytes;
     const int count = map.viewframe_count();
-    std::vector<bool> owned(map.node_count(), false);
-    for (int k = 0; k < count; ++k) owned[map.viewframe(k).end_node] = true;
-    int64_t floors = 0;
-    for (int n = 0; n < map.node_count(); ++n) {
-      if (owned[n]) {
-        floors += std::min<int64_t>(
-            static_cast<int64_t>(map.node_landmarks(n).size()),
-            value_options.homing_floor);
-      }
-    }
+    // What PruneByValue holds as hard floors (the homing floors, the whole
+    // ends), and the branch floor on top: every viewframe's branch keeps
+    // branch_floor valid landmarks, of which its end node's homing floor
+    // gives at most homing_floor (more counts each shared landmark once per
+    // viewframe: an upper bound, so merging makes room for the branch
+    // floor too rather than leaving it nothing).
+    const int64_t branch_extra = std::max<int64_t>(
+        0, value_options.branch_floor - value_options.homing_floor);
+    const int64_t floors = FloorNeed(map, value_options);
     if (floors <= capacity || value_options.homing_floor == 0) break;
+    const int64_t per_viewframe = value_options.homing_floor + branch_extra;
     const int64_t wanted =
-        (floors - capacity + value_options.homing_floor - 1) /
-        value_options.homing_floor;
+        (floors - capacity + per_viewframe - 1) / per_viewframe;
     const MapValue value = MeasureValue(map, value_options);
     const auto success = [&options](double effective) {
       const double x = effective / options.effective_landmarks_scale;
@@ -877,6 +929,7 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
   std::optional<LtMap> best;
   int best_cuts = 0;
   double best_success = -1.0;
+  bool best_fits = false;
   std::optional<Error> first_error;
   for (int cuts = 0; cuts <= max_level_cuts; ++cuts) {
     if (cuts > 0 && cuts >= map.height()) break;
@@ -892,16 +945,19 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
         if (!merged) return merged.error();
         if (*merged == 0) continue;
       }
+      const bool fits = FloorsFit(candidate, budget_bytes, cost, options.value);
       if (Status s = PruneByValue(candidate, budget_bytes, cost, options.value);
           !s) {
         if (!first_error) first_error = s.error();
         continue;
       }
       const double success = PredictFollowability(candidate, options).success;
-      if (!best || success > best_success + 0.02) {
+      if (!best || (fits && !best_fits) ||
+          (fits == best_fits && success > best_success + 0.02)) {
         best = std::move(candidate);
         best_cuts = cuts;
         best_success = success;
+        best_fits = fits;
       }
     }
   }

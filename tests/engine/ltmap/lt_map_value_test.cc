@@ -557,6 +557,8 @@ TEST(LtMapValue, MergingAViewframeGivesItsLandmarksToItsNeighbour) {
   LtMap map = RehomedMap();
   const int64_t bytes = MapByteCost{}.Of(map);
   const int64_t landmarks = map.Memory().landmark_count;
+  const Eigen::Vector3d taught_goal = map.viewframe(2).position_in_route;
+  ASSERT_TRUE(map.complete());
 
   ASSERT_TRUE(MergeViewframe(map, 1, 2));
 
@@ -564,7 +566,8 @@ TEST(LtMapValue, MergingAViewframeGivesItsLandmarksToItsNeighbour) {
   ASSERT_EQ(map.viewframe_count(), 2);
   const Viewframe& goal = map.viewframe(1);
   EXPECT_EQ(goal.merged_count, 2);
-  EXPECT_NEAR(goal.position_in_route.x(), 1.5, 1e-12);
+  // The goal stands for both and keeps its place (the start would too).
+  EXPECT_EQ(goal.position_in_route, taught_goal);
   std::set<int32_t> ids;
   for (const Landmark& l : map.node_landmarks(goal.end_node))
     ids.insert(IdOf(l));
