@@ -248,10 +248,10 @@ Followability PredictFollowability(const LtMap& map,
 // Folds viewframe k into its neighbour `into` (k - 1 or k + 1): the
 // neighbour stands for both (at the centroid of the places they were
 // taught, as merged viewframes are; the first and, once complete, the last
-// viewframe keep their places, the start and the goal) and k is gone. When k's end node is a
-// leaf no other viewframe ends at, its landmarks move to the neighbour's
-// end node (one whose descriptor that node holds already is the same
-// landmark and goes) and the node goes; otherwise the nodes stay. The tree
+// viewframe keep their places, the start and the goal) and k is gone. When k's
+// end node is a leaf no other viewframe ends at, its landmarks move to the
+// neighbour's end node (one whose descriptor that node holds already is the
+// same landmark and goes) and the node goes; otherwise the nodes stay. The tree
 // is then tidied as after pruning (a node left as a single-child link takes
 // in its child, neighbours left with one end node merge). Bytes never
 // grow: one viewframe less, nodes and landmarks no more. kInvalidArgument,
