@@ -649,6 +649,55 @@ TEST(LtMapValue, MergingViewframesMakesTheHomingFloorsFit) {
   EXPECT_GT(fewest_merged, fewest_thinned);
 }
 
+// Room for every homing floor with the route's ends at homing_floor, not
+// for the ends whole: what the ends keep beyond it shrinks, and no other
+// viewframe's end node goes below its homing floor (shrinking every floor
+// in proportion left the viewframes beside the ends thinner).
+TEST(LtMapValue, WholeEndsThatDoNotFitShrinkBeforeTheOtherHomingFloors) {
+  const LtMap full = SyntheticMap();
+  const int last = full.viewframe_count() - 1;
+  const int64_t homing_floor = ValueOptions{}.homing_floor;
+  ASSERT_GT(EndNodeLandmarks(full, 0), homing_floor);  // the start's is
+  ValueOptions options;
+  options.branch_floor = 0;
+  LtMap map = full;
+
+  ASSERT_TRUE(PruneByValue(map, BudgetForFloors(full, 1.0), {}, options));
+
+  for (int k = 0; k <= last; ++k) {
+    EXPECT_GE(EndNodeLandmarks(map, k),
+              std::min(EndNodeLandmarks(full, k), homing_floor))
+        << "viewframe " << k;
+  }
+}
+
+// Merging makes room for what PruneByValue holds: with the ends at
+// homing_floor and no branch floor the floors fit exactly and nothing is
+// merged; the ends kept whole, or a branch floor above the homing floor,
+// do not fit there, and viewframes are merged.
+TEST(LtMapValue, MergingMakesRoomForTheWholeEndsAndTheBranchFloor) {
+  const LtMap full = SyntheticMap();
+  const int64_t budget = BudgetForFloors(full, 1.0);
+  FollowabilityOptions plain;
+  plain.value.keep_endpoints = false;
+  plain.value.branch_floor = 0;
+  FollowabilityOptions ends = plain;
+  ends.value.keep_endpoints = true;
+  FollowabilityOptions branch = plain;
+  branch.value.branch_floor = plain.value.homing_floor + 20;
+  for (const auto& [options, merges] :
+       {std::pair{plain, false}, std::pair{ends, true},
+        std::pair{branch, true}}) {
+    LtMap map = full;
+    const Result<int> merged =
+        MergeViewframesForBudget(map, budget, {}, options);
+    ASSERT_TRUE(merged.has_value()) << merged.error().message;
+    EXPECT_EQ(*merged > 0, merges)
+        << *merged << " merged, keep_endpoints " << options.value.keep_endpoints
+        << ", branch_floor " << options.value.branch_floor;
+  }
+}
+
 TEST(LtMapValue, NoViewframeIsMergedWhereTheFloorsFitOrHomingWouldNot) {
   const LtMap full = SyntheticMap();
   LtMap fits = full;
