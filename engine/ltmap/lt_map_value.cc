@@ -1,5 +1,6 @@
 #include "engine/ltmap/lt_map_value.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -52,6 +53,23 @@ namespace ltnav::engine {
 // happens on the full map (viewframe 1 taken 1.4 m early) and the goal is
 // then reached. With both ends kept whole: 3 of 3 (0.02-0.32 m), tune-park
 // forward 3 of 3, tune-corridor in reverse 3 of 3 at 40 %.
+//
+// Merging and the floors (`--budget-pct 100,40 --seeds 3 --seed-base 1
+// --change mild`, both directions, the tuning worlds). At 40 % a park of
+// 40 viewframes holds 50 landmarks per viewframe: the homing floors and
+// the whole ends exceed the capacity, so the branch floor held nothing
+// (--branch-floor 0 and 100 gave the same map) and the first viewframes of
+// new subtrees kept 46-50 branch landmarks against 125-167 untrimmed, the
+// legs at them matching 18-35 (a third of their untrimmed matches, the
+// others two thirds). Counting the whole ends and branch_floor -
+// homing_floor per viewframe in merging, and preferring a merged map whose
+// floors fit, lifted those to 60-66 but merged 40 viewframes to 31 and
+// cut corners (path error 4.5x the untrimmed map's, one run 0.34 m), and
+// in tune-doorways merged 99 to 71 viewframes and lost goals (forward 2/3
+// to 1/3, reverse 1/3 to 0/3) while the prediction rose from 0.40 and 0.16
+// to 0.89 and 0.75. So merging counts the homing floors only, never folds
+// a viewframe at a bend (merge_max_offset_m), and the whole ends give way
+// first when the floors do not fit.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
@@ -317,26 +335,6 @@ void FitFloors(std::vector<int64_t>& floor, int64_t homing_floor,
   if (sum <= capacity) return;
   const double scale = static_cast<double>(capacity) / static_cast<double>(sum);
   for (int64_t& f : floor) f = static_cast<int64_t>(std::floor(f * scale));
-}
-
-// Whether `map` holds, within budget_bytes, every floor value pruning
-// keeps (HomingFloors) and the branch floor beyond the homing floor at
-// every viewframe (counted as MergeViewframesForBudget counts it).
-int64_t FloorNeed(const LtMap& map, const ValueOptions& options) {
-  const std::vector<int64_t> homing = HomingFloors(map, options);
-  const int64_t branch_extra =
-      std::max<int64_t>(0, options.branch_floor - options.homing_floor);
-  return std::accumulate(homing.begin(), homing.end(), int64_t{0}) +
-         branch_extra * map.viewframe_count();
-}
-
-bool FloorsFit(const LtMap& map, int64_t budget_bytes, const MapByteCost& cost,
-               const ValueOptions& options) {
-  MemoryUsage bare = map.Memory();
-  bare.landmark_count = 0;
-  if (budget_bytes < cost.Of(bare)) return false;
-  return FloorNeed(map, options) <=
-         (budget_bytes - cost.Of(bare)) / cost.landmark_bytes;
 }
 
 // PruneByValue; a landmark flagged in `last_resort` (when given) goes only
@@ -811,6 +809,24 @@ double LegHoming(const LtMap& map, const MapValue& value,
   return effective;
 }
 
+// Whether viewframe k lies within max_offset_m of the chord between its
+// neighbours' places (true without places, or with no limit).
+bool Straight(const LtMap& map, int k, double max_offset_m) {
+  if (max_offset_m < 0.0) return true;
+  const Viewframe& before = map.viewframe(k - 1);
+  const Viewframe& here = map.viewframe(k);
+  const Viewframe& after = map.viewframe(k + 1);
+  if (!before.has_position || !here.has_position || !after.has_position)
+    return true;
+  const Eigen::Vector3d chord =
+      after.position_in_route - before.position_in_route;
+  const Eigen::Vector3d off = here.position_in_route - before.position_in_route;
+  const double length = chord.norm();
+  const double offset =
+      length > 0.0 ? chord.cross(off).norm() / length : off.norm();
+  return offset <= max_offset_m;
+}
+
 }  // namespace
 
 Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
@@ -832,19 +848,25 @@ Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
     const int64_t capacity =
         (budget_bytes - cost.Of(bare)) / cost.landmark_bytes;
     const int count = map.viewframe_count();
-    // What PruneByValue holds as hard floors (the homing floors, the whole
-    // ends), and the branch floor on top: every viewframe's branch keeps
-    // branch_floor valid landmarks, of which its end node's homing floor
-    // gives at most homing_floor (more counts each shared landmark once per
-    // viewframe: an upper bound, so merging makes room for the branch
-    // floor too rather than leaving it nothing).
-    const int64_t branch_extra = std::max<int64_t>(
-        0, value_options.branch_floor - value_options.homing_floor);
-    const int64_t floors = FloorNeed(map, value_options);
+    // The homing floors only (homing_floor per end node, the route's ends
+    // too): merging does not make room for the whole ends nor for the
+    // branch floor. Counting them (the whole ends, and branch_floor -
+    // homing_floor per viewframe) merged deeper and lost goals on the
+    // tuning worlds (measured in the calibration notes above).
+    std::vector<bool> owned(map.node_count(), false);
+    for (int k = 0; k < count; ++k) owned[map.viewframe(k).end_node] = true;
+    int64_t floors = 0;
+    for (int n = 0; n < map.node_count(); ++n) {
+      if (owned[n]) {
+        floors += std::min<int64_t>(
+            static_cast<int64_t>(map.node_landmarks(n).size()),
+            value_options.homing_floor);
+      }
+    }
     if (floors <= capacity || value_options.homing_floor == 0) break;
-    const int64_t per_viewframe = value_options.homing_floor + branch_extra;
     const int64_t wanted =
-        (floors - capacity + per_viewframe - 1) / per_viewframe;
+        (floors - capacity + value_options.homing_floor - 1) /
+        value_options.homing_floor;
     const MapValue value = MeasureValue(map, value_options);
     const auto success = [&options](double effective) {
       const double x = effective / options.effective_landmarks_scale;
@@ -862,7 +884,9 @@ Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
         p = std::min(p, success(LegHoming(map, value, options, k - 1, k + 1,
                                           value_options.homing_floor)));
       }
-      if (p >= min_success) candidates.emplace_back(p, k);
+      if (p >= min_success &&
+          Straight(map, k, value_options.merge_max_offset_m))
+        candidates.emplace_back(p, k);
     }
     std::stable_sort(
         candidates.begin(), candidates.end(),
@@ -929,7 +953,6 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
   std::optional<LtMap> best;
   int best_cuts = 0;
   double best_success = -1.0;
-  bool best_fits = false;
   std::optional<Error> first_error;
   for (int cuts = 0; cuts <= max_level_cuts; ++cuts) {
     if (cuts > 0 && cuts >= map.height()) break;
@@ -945,19 +968,16 @@ Result<int> PruneByValueMerging(LtMap& map, int64_t budget_bytes,
         if (!merged) return merged.error();
         if (*merged == 0) continue;
       }
-      const bool fits = FloorsFit(candidate, budget_bytes, cost, options.value);
       if (Status s = PruneByValue(candidate, budget_bytes, cost, options.value);
           !s) {
         if (!first_error) first_error = s.error();
         continue;
       }
       const double success = PredictFollowability(candidate, options).success;
-      if (!best || (fits && !best_fits) ||
-          (fits == best_fits && success > best_success + 0.02)) {
+      if (!best || success > best_success + 0.02) {
         best = std::move(candidate);
         best_cuts = cuts;
         best_success = success;
-        best_fits = fits;
       }
     }
   }

@@ -87,6 +87,12 @@ struct ValueOptions {
   // near ones; thinned so, a park's goal was announced 3-4 m early in
   // reverse at 40 % (measured in lt_map_value.cc).
   bool keep_endpoints = kValueCalibration.keep_endpoints;
+  // Viewframe merging (MergeViewframesForBudget) folds a viewframe only
+  // where the route runs straight through it: it lies within this of the
+  // chord between its neighbours' places, m. A viewframe at a bend holds
+  // the path's shape: without it the repeat cuts the corner (tune-park at
+  // 40 %, measured in lt_map_value.cc). Negative: no limit.
+  double merge_max_offset_m = 0.05;
   Status Validate() const;
 };
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -671,11 +672,11 @@ TEST(LtMapValue, WholeEndsThatDoNotFitShrinkBeforeTheOtherHomingFloors) {
   }
 }
 
-// Merging makes room for what PruneByValue holds: with the ends at
-// homing_floor and no branch floor the floors fit exactly and nothing is
-// merged; the ends kept whole, or a branch floor above the homing floor,
-// do not fit there, and viewframes are merged.
-TEST(LtMapValue, MergingMakesRoomForTheWholeEndsAndTheBranchFloor) {
+// Merging is driven by the homing floors alone: where they fit (the
+// route's ends counted at homing_floor), neither keeping the ends whole nor
+// a branch floor above the homing floor merges a viewframe (counting them
+// merged deeper and lost goals on the tuning worlds).
+TEST(LtMapValue, NeitherTheWholeEndsNorTheBranchFloorDriveMerging) {
   const LtMap full = SyntheticMap();
   const int64_t budget = BudgetForFloors(full, 1.0);
   FollowabilityOptions plain;
@@ -685,16 +686,44 @@ TEST(LtMapValue, MergingMakesRoomForTheWholeEndsAndTheBranchFloor) {
   ends.value.keep_endpoints = true;
   FollowabilityOptions branch = plain;
   branch.value.branch_floor = plain.value.homing_floor + 20;
-  for (const auto& [options, merges] :
-       {std::pair{plain, false}, std::pair{ends, true},
-        std::pair{branch, true}}) {
+  for (const FollowabilityOptions& options : {plain, ends, branch}) {
     LtMap map = full;
     const Result<int> merged =
         MergeViewframesForBudget(map, budget, {}, options);
     ASSERT_TRUE(merged.has_value()) << merged.error().message;
-    EXPECT_EQ(*merged > 0, merges)
-        << *merged << " merged, keep_endpoints " << options.value.keep_endpoints
-        << ", branch_floor " << options.value.branch_floor;
+    EXPECT_EQ(*merged, 0) << "keep_endpoints " << options.value.keep_endpoints
+                          << ", branch_floor " << options.value.branch_floor;
+  }
+  // Just below, they do not fit and viewframes go.
+  LtMap map = full;
+  const Result<int> merged = MergeViewframesForBudget(
+      map, budget - MapByteCost{}.landmark_bytes * 60, {}, plain);
+  ASSERT_TRUE(merged.has_value());
+  EXPECT_GT(*merged, 0);
+}
+
+// A viewframe at a bend holds the path's shape: merging folds only those
+// within merge_max_offset_m of the chord between their neighbours.
+TEST(LtMapValue, MergingKeepsTheViewframesAtBends) {
+  const LtMap full = SyntheticMap();
+  double straightest = std::numeric_limits<double>::infinity();
+  for (int k = 1; k + 1 < full.viewframe_count(); ++k) {
+    const Eigen::Vector3d a = full.viewframe(k - 1).position_in_route;
+    const Eigen::Vector3d b = full.viewframe(k + 1).position_in_route;
+    const Eigen::Vector3d p = full.viewframe(k).position_in_route;
+    straightest =
+        std::min(straightest, (b - a).cross(p - a).norm() / (b - a).norm());
+  }
+  ASSERT_GT(straightest, 0.0);
+  const int64_t budget = BudgetForFloors(full, 0.6);
+  FollowabilityOptions options;
+  for (const double limit : {-1.0, straightest / 2}) {
+    options.value.merge_max_offset_m = limit;
+    LtMap map = full;
+    const Result<int> merged =
+        MergeViewframesForBudget(map, budget, {}, options);
+    ASSERT_TRUE(merged.has_value());
+    EXPECT_EQ(*merged > 0, limit < 0.0) << *merged << " at limit " << limit;
   }
 }
 
