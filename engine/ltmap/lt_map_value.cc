@@ -68,8 +68,11 @@ namespace ltnav::engine {
 // in tune-doorways merged 99 to 71 viewframes and lost goals (forward 2/3
 // to 1/3, reverse 1/3 to 0/3) while the prediction rose from 0.40 and 0.16
 // to 0.89 and 0.75. So merging counts the homing floors only, never folds
-// a viewframe at a bend (merge_max_offset_m), and the whole ends give way
-// first when the floors do not fit.
+// a viewframe at a bend (merge_max_offset_m). Letting the whole ends give
+// way first when the floors do not fit (to spare the viewframes beside
+// them) took tune-park in reverse at 40 % from 3/3 to 1/3 goals (0/3
+// within 25 cm) and its forward path error from 1.3x to 2.9x: the floors
+// shrink in proportion, the ends' whole nodes with the rest.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
@@ -311,27 +314,12 @@ std::vector<int64_t> HomingFloors(const LtMap& map,
   return floor;
 }
 
-// Floors that do not fit `capacity` shrink: first what the route's ends
-// keep beyond homing_floor (keeping them whole must not take the homing
-// floors of the viewframes beside them), then every floor in proportion.
-void FitFloors(std::vector<int64_t>& floor, int64_t homing_floor,
-               int64_t capacity) {
-  int64_t sum = std::accumulate(floor.begin(), floor.end(), int64_t{0});
-  if (sum <= capacity) return;
-  int64_t above = 0;
-  for (int64_t f : floor) above += std::max<int64_t>(0, f - homing_floor);
-  if (above > 0) {
-    const double keep =
-        1.0 - static_cast<double>(std::min(above, sum - capacity)) / above;
-    sum = 0;
-    for (int64_t& f : floor) {
-      if (f > homing_floor) {
-        f = homing_floor +
-            static_cast<int64_t>(std::floor((f - homing_floor) * keep));
-      }
-      sum += f;
-    }
-  }
+// Floors that do not fit `capacity` shrink, every one in proportion (the
+// route's whole ends too). Shrinking what the ends keep beyond
+// homing_floor first, to spare the viewframes beside them, lost the
+// park's reverse goal again (measured in the calibration notes above).
+void FitFloors(std::vector<int64_t>& floor, int64_t capacity) {
+  const int64_t sum = std::accumulate(floor.begin(), floor.end(), int64_t{0});
   if (sum <= capacity) return;
   const double scale = static_cast<double>(capacity) / static_cast<double>(sum);
   for (int64_t& f : floor) f = static_cast<int64_t>(std::floor(f * scale));
@@ -365,7 +353,7 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   // Floors: the first homing_floor of each owned node's keeping order
   // (the route's ends: their whole end nodes), shrunk to the capacity.
   std::vector<int64_t> floor = HomingFloors(map, options);
-  FitFloors(floor, options.homing_floor, capacity);
+  FitFloors(floor, capacity);
   const int viewframes = map.viewframe_count();
 
   // The viewframes each node's landmarks serve: [first, last] through it.

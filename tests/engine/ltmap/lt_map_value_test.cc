@@ -651,25 +651,21 @@ TEST(LtMapValue, MergingViewframesMakesTheHomingFloorsFit) {
 }
 
 // Room for every homing floor with the route's ends at homing_floor, not
-// for the ends whole: what the ends keep beyond it shrinks, and no other
-// viewframe's end node goes below its homing floor (shrinking every floor
-// in proportion left the viewframes beside the ends thinner).
-TEST(LtMapValue, WholeEndsThatDoNotFitShrinkBeforeTheOtherHomingFloors) {
+// for the ends whole: every floor shrinks in proportion, so the start's end
+// node keeps more than homing_floor (its goal in reverse needs its homing
+// set; shrinking the ends first lost a park's reverse goal at 40 %).
+TEST(LtMapValue, TheWholeEndsShrinkInProportionWithTheOtherFloors) {
   const LtMap full = SyntheticMap();
-  const int last = full.viewframe_count() - 1;
   const int64_t homing_floor = ValueOptions{}.homing_floor;
-  ASSERT_GT(EndNodeLandmarks(full, 0), homing_floor);  // the start's is
+  ASSERT_GT(EndNodeLandmarks(full, 0), homing_floor + 20);
   ValueOptions options;
   options.branch_floor = 0;
   LtMap map = full;
 
   ASSERT_TRUE(PruneByValue(map, BudgetForFloors(full, 1.0), {}, options));
 
-  for (int k = 0; k <= last; ++k) {
-    EXPECT_GE(EndNodeLandmarks(map, k),
-              std::min(EndNodeLandmarks(full, k), homing_floor))
-        << "viewframe " << k;
-  }
+  EXPECT_GT(EndNodeLandmarks(map, 0), homing_floor + 10);
+  EXPECT_LT(EndNodeLandmarks(map, 0), EndNodeLandmarks(full, 0));
 }
 
 // Merging is driven by the homing floors alone: where they fit (the
