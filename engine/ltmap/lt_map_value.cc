@@ -1,5 +1,6 @@
 #include "engine/ltmap/lt_map_value.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -52,6 +53,26 @@ namespace ltnav::engine {
 // happens on the full map (viewframe 1 taken 1.4 m early) and the goal is
 // then reached. With both ends kept whole: 3 of 3 (0.02-0.32 m), tune-park
 // forward 3 of 3, tune-corridor in reverse 3 of 3 at 40 %.
+//
+// Merging and the floors (`--budget-pct 100,40 --seeds 3 --seed-base 1
+// --change mild`, both directions, the tuning worlds). At 40 % a park of
+// 40 viewframes holds 50 landmarks per viewframe: the homing floors and
+// the whole ends exceed the capacity, so the branch floor held nothing
+// (--branch-floor 0 and 100 gave the same map) and the first viewframes of
+// new subtrees kept 46-50 branch landmarks against 125-167 untrimmed, the
+// legs at them matching 18-35 (a third of their untrimmed matches, the
+// others two thirds). Counting the whole ends and branch_floor -
+// homing_floor per viewframe in merging, and preferring a merged map whose
+// floors fit, lifted those to 60-66 but merged 40 viewframes to 31 and
+// cut corners (path error 4.5x the untrimmed map's, one run 0.34 m), and
+// in tune-doorways merged 99 to 71 viewframes and lost goals (forward 2/3
+// to 1/3, reverse 1/3 to 0/3) while the prediction rose from 0.40 and 0.16
+// to 0.89 and 0.75. So merging counts the homing floors only, never folds
+// a viewframe at a bend (merge_max_offset_m). Letting the whole ends give
+// way first when the floors do not fit (to spare the viewframes beside
+// them) took tune-park in reverse at 40 % from 3/3 to 1/3 goals (0/3
+// within 25 cm) and its forward path error from 1.3x to 2.9x: the floors
+// shrink in proportion, the ends' whole nodes with the rest.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
@@ -268,6 +289,42 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options) {
 
 namespace {
 
+// The landmarks of each node pruning keeps as a hard floor: homing_floor
+// of each node a viewframe ends at (`owner` >= 0), and with
+// keep_endpoints the whole end nodes of the first and (once taught) the
+// last viewframe.
+std::vector<int64_t> HomingFloors(const LtMap& map,
+                                  const ValueOptions& options) {
+  const int nodes = map.node_count();
+  const int viewframes = map.viewframe_count();
+  std::vector<bool> owned(nodes, false);
+  for (int k = 0; k < viewframes; ++k) owned[map.viewframe(k).end_node] = true;
+  const int end_first =
+      options.keep_endpoints && viewframes > 0 ? map.viewframe(0).end_node : -1;
+  const int end_last =
+      options.keep_endpoints && viewframes > 1 && map.complete()
+          ? map.viewframe(viewframes - 1).end_node
+          : -1;
+  std::vector<int64_t> floor(nodes, 0);
+  for (int n = 0; n < nodes; ++n) {
+    const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
+    floor[n] = owned[n] ? std::min<int64_t>(size, options.homing_floor) : 0;
+    if (n == end_first || n == end_last) floor[n] = size;
+  }
+  return floor;
+}
+
+// Floors that do not fit `capacity` shrink, every one in proportion (the
+// route's whole ends too). Shrinking what the ends keep beyond
+// homing_floor first, to spare the viewframes beside them, lost the
+// park's reverse goal again (measured in the calibration notes above).
+void FitFloors(std::vector<int64_t>& floor, int64_t capacity) {
+  const int64_t sum = std::accumulate(floor.begin(), floor.end(), int64_t{0});
+  if (sum <= capacity) return;
+  const double scale = static_cast<double>(capacity) / static_cast<double>(sum);
+  for (int64_t& f : floor) f = static_cast<int64_t>(std::floor(f * scale));
+}
+
 // PruneByValue; a landmark flagged in `last_resort` (when given) goes only
 // after every unflagged one.
 Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
@@ -293,35 +350,11 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
 
   const int sectors = options.azimuth_sectors;
 
-  // Floors: the first homing_floor of each owned node's keeping order.
-  std::vector<int64_t> floor(nodes, 0);
-  int64_t floor_sum = 0;
-  // The route's ends (the goal of a repeat either way) keep their whole
-  // end node when options.keep_endpoints asks; the last only once taught.
+  // Floors: the first homing_floor of each owned node's keeping order
+  // (the route's ends: their whole end nodes), shrunk to the capacity.
+  std::vector<int64_t> floor = HomingFloors(map, options);
+  FitFloors(floor, capacity);
   const int viewframes = map.viewframe_count();
-  const int end_first =
-      options.keep_endpoints && viewframes > 0 ? map.viewframe(0).end_node : -1;
-  const int end_last =
-      options.keep_endpoints && viewframes > 1 && map.complete()
-          ? map.viewframe(viewframes - 1).end_node
-          : -1;
-  for (int n = 0; n < nodes; ++n) {
-    const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
-    floor[n] =
-        value.owner[n] >= 0 ? std::min<int64_t>(size, options.homing_floor) : 0;
-    if (n == end_first || n == end_last) floor[n] = size;
-    floor_sum += floor[n];
-  }
-  if (floor_sum > capacity) {
-    // The floors do not fit: each shrinks in proportion.
-    const double scale =
-        static_cast<double>(capacity) / static_cast<double>(floor_sum);
-    floor_sum = 0;
-    for (int n = 0; n < nodes; ++n) {
-      floor[n] = static_cast<int64_t>(std::floor(floor[n] * scale));
-      floor_sum += floor[n];
-    }
-  }
 
   // The viewframes each node's landmarks serve: [first, last] through it.
   std::vector<int> first(nodes, -1), last(nodes, -1);
@@ -681,29 +714,7 @@ void Tidy(LtMapSnapshot& s) {
       break;
     }
   }
-  std::vector<Viewframe> merged;
-  const std::size_t count = s.viewframes.size();
-  for (std::size_t k = 0; k < count; ++k) {
-    const Viewframe& v = s.viewframes[k];
-    if (merged.empty() || merged.back().end_node != v.end_node) {
-      merged.push_back(v);
-      continue;
-    }
-    const bool back_is_first = merged.size() == 1;
-    const bool is_last = s.complete && k + 1 == count;
-    if (back_is_first && is_last) {
-      merged.push_back(v);  // start and goal stay two viewframes
-    } else if (back_is_first) {
-      merged.back().merged_count += v.merged_count;
-    } else if (is_last) {
-      Viewframe goal = v;
-      goal.merged_count += merged.back().merged_count;
-      merged.back() = goal;
-    } else {
-      internal::FoldViewframe(v, merged.back());
-    }
-  }
-  s.viewframes = std::move(merged);
+  internal::MergeViewframesSharingEndNode(s.viewframes, s.complete);
 }
 
 }  // namespace
@@ -732,7 +743,13 @@ Status MergeViewframe(LtMap& map, int k, int into) {
     leaf = j == k || s.viewframes[j].end_node != end;
   for (std::size_t i = 1; i < s.nodes.size() && leaf; ++i)
     leaf = s.nodes[i].parent != end;
-  internal::FoldViewframe(s.viewframes[k], s.viewframes[into]);
+  if (into == 0 || (s.complete && into == count - 1)) {
+    // The start and the goal keep their places (as when viewframes that
+    // share an end node collapse): only what they stand for grows.
+    s.viewframes[into].merged_count += s.viewframes[k].merged_count;
+  } else {
+    internal::FoldViewframe(s.viewframes[k], s.viewframes[into]);
+  }
   s.viewframes.erase(s.viewframes.begin() + k);
   if (leaf) {
     MoveLandmarks(s.nodes[end], s.nodes[neighbour_end]);
@@ -780,6 +797,24 @@ double LegHoming(const LtMap& map, const MapValue& value,
   return effective;
 }
 
+// Whether viewframe k lies within max_offset_m of the chord between its
+// neighbours' places (true without places, or with no limit).
+bool Straight(const LtMap& map, int k, double max_offset_m) {
+  if (max_offset_m < 0.0) return true;
+  const Viewframe& before = map.viewframe(k - 1);
+  const Viewframe& here = map.viewframe(k);
+  const Viewframe& after = map.viewframe(k + 1);
+  if (!before.has_position || !here.has_position || !after.has_position)
+    return true;
+  const Eigen::Vector3d chord =
+      after.position_in_route - before.position_in_route;
+  const Eigen::Vector3d off = here.position_in_route - before.position_in_route;
+  const double length = chord.norm();
+  const double offset =
+      length > 0.0 ? chord.cross(off).norm() / length : off.norm();
+  return offset <= max_offset_m;
+}
+
 }  // namespace
 
 Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
@@ -801,6 +836,11 @@ Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
     const int64_t capacity =
         (budget_bytes - cost.Of(bare)) / cost.landmark_bytes;
     const int count = map.viewframe_count();
+    // The homing floors only (homing_floor per end node, the route's ends
+    // too): merging does not make room for the whole ends nor for the
+    // branch floor. Counting them (the whole ends, and branch_floor -
+    // homing_floor per viewframe) merged deeper and lost goals on the
+    // tuning worlds (measured in the calibration notes above).
     std::vector<bool> owned(map.node_count(), false);
     for (int k = 0; k < count; ++k) owned[map.viewframe(k).end_node] = true;
     int64_t floors = 0;
@@ -832,7 +872,9 @@ Result<int> MergeViewframesForBudget(LtMap& map, int64_t budget_bytes,
         p = std::min(p, success(LegHoming(map, value, options, k - 1, k + 1,
                                           value_options.homing_floor)));
       }
-      if (p >= min_success) candidates.emplace_back(p, k);
+      if (p >= min_success &&
+          Straight(map, k, value_options.merge_max_offset_m))
+        candidates.emplace_back(p, k);
     }
     std::stable_sort(
         candidates.begin(), candidates.end(),
