@@ -347,9 +347,10 @@ TEST(TeachRepeatSim, WheelsHoldTheRouteFrameWhenPeopleHideTheScene) {
       ASSERT_TRUE(run.has_value()) << run.error().message;
       drift[on] = run->drift_deg;
     }
-    std::printf("indoor-lab mild seed %llu: teach yaw drift vision alone "
-                "%.2f, with the wheels' gate %.2f deg\n",
-                static_cast<unsigned long long>(seed), drift[0], drift[1]);
+    std::printf(
+        "indoor-lab mild seed %llu: teach yaw drift vision alone "
+        "%.2f, with the wheels' gate %.2f deg\n",
+        static_cast<unsigned long long>(seed), drift[0], drift[1]);
     EXPECT_LE(drift[1], 2.0) << "seed " << seed;
   }
 }
