@@ -112,8 +112,39 @@ class Model {
     for (size_t k = 1; k < poses.size(); ++k) {
       const std::optional<double> r = PriorResidual(poses, static_cast<int>(k));
       if (r) costs.total += *r * *r;
+      const std::optional<double> y = YawResidual(poses, static_cast<int>(k));
+      if (y) costs.total += *y * *y;
     }
     return costs;
+  }
+
+  // The 1σ of the wheels' yaw change into pose k, if the prior applies.
+  std::optional<double> YawSd(int k) const {
+    if (!options_.odometry_yaw_prior || problem_.turned_rad.empty() ||
+        !problem_.turned_rad[k]) {
+      return std::nullopt;
+    }
+    const OdometryYawModel& m = options_.odometry_yaw;
+    const double d =
+        problem_.driven_m[k] ? std::abs(*problem_.driven_m[k]) : 0.0;
+    const double turn = std::abs(*problem_.turned_rad[k]);
+    // A floor: a stretch of no travel still has encoder quantisation.
+    constexpr double kFloorRad2 = 1e-8;
+    const double variance = m.bias_per_m * m.bias_per_m * d * d +
+                            m.bias_per_rad * m.bias_per_rad * turn * turn +
+                            m.noise_per_sqrt_m * m.noise_per_sqrt_m * d +
+                            m.noise_per_sqrt_rad * m.noise_per_sqrt_rad * turn +
+                            kFloorRad2;
+    return options_.odometry_yaw_sd_scale * std::sqrt(variance);
+  }
+
+  // The normalised residual of the wheels' yaw prior into pose k, if any.
+  std::optional<double> YawResidual(const std::vector<WindowPose>& poses,
+                                    int k) const {
+    const std::optional<double> sd = YawSd(k);
+    if (!sd) return std::nullopt;
+    const double turned = poses[k].yaw_rad - poses[k - 1].yaw_rad;
+    return AngleDiff(turned, *problem_.turned_rad[k]) / *sd;
   }
 
   // The normalised residual of the baseline prior into pose k, if any.
@@ -235,6 +266,22 @@ class Model {
         gp.segment<2>(bp) -= jn * *r;
         hpp.block<2, 2>(bk, bp) -= jn * jn.transpose();
         hpp.block<2, 2>(bp, bk) -= jn * jn.transpose();
+      }
+    }
+    // The wheels' yaw priors: ψ_k − ψ_{k−1}.
+    for (size_t k = 1; k < poses.size(); ++k) {
+      const std::optional<double> r = YawResidual(poses, static_cast<int>(k));
+      if (!r) continue;
+      const double j = 1.0 / *YawSd(static_cast<int>(k));
+      const int bk = 3 * (static_cast<int>(k) - 1) + 2;
+      const int bp = k == 1 ? -1 : 3 * (static_cast<int>(k) - 2) + 2;
+      hpp(bk, bk) += j * j;
+      gp(bk) += j * *r;
+      if (bp >= 0) {
+        hpp(bp, bp) += j * j;
+        gp(bp) -= j * *r;
+        hpp(bk, bp) -= j * j;
+        hpp(bp, bk) -= j * j;
       }
     }
     // Damping (Marquardt), then the Schur complement of the points.
@@ -380,17 +427,25 @@ Status RouteWindowOptions::Validate() const {
                          odometry_distance_sd_fraction),
       RequirePositive("odometry_distance_sd_m", odometry_distance_sd_m),
       RequirePositive("max_yaw_correction_rad", max_yaw_correction_rad),
+      Nested("odometry_yaw", odometry_yaw.Validate()),
+      RequirePositive("odometry_yaw_sd_scale", odometry_yaw_sd_scale),
+      Nested("match", match.Validate()),
+      RequireInRange("reidentify_max_angle_rad", reidentify_max_angle_rad,
+                     OpenClosed(0.0, kPi).Shown("0", "π")),
   });
 }
 
 WindowSolution SolveRouteWindow(const WindowProblem& problem,
                                 const RouteWindowOptions& options) {
   const size_t k_poses = problem.poses.size();
-  LTNAV_CHECK(problem.observations.size() == k_poses &&
-              problem.driven_m.size() == k_poses)
+  LTNAV_CHECK(
+      problem.observations.size() == k_poses &&
+      problem.driven_m.size() == k_poses &&
+      (problem.turned_rad.empty() || problem.turned_rad.size() == k_poses))
       << "a window needs one entry per pose: " << k_poses << " poses, "
       << problem.observations.size() << " observation lists, "
-      << problem.driven_m.size() << " distances";
+      << problem.driven_m.size() << " distances, " << problem.turned_rad.size()
+      << " turns";
   WindowSolution solution;
   solution.poses = problem.poses;
   if (k_poses < 2) return solution;
@@ -511,15 +566,74 @@ std::vector<WindowPose> RouteWindow::poses() const {
   return out;
 }
 
+int RouteWindow::Reidentify(double yaw_guess_rad,
+                            std::vector<WindowObservation>& seen) {
+  // The window's landmarks by id, newest sighting first kept.
+  std::unordered_map<uint64_t, std::pair<const Entry*, size_t>> known;
+  for (auto e = entries_.rbegin(); e != entries_.rend(); ++e) {
+    for (size_t i = 0; i < e->observations.size(); ++i)
+      known.emplace(e->observations[i].id, std::make_pair(&*e, i));
+  }
+  // Candidates: this viewframe's landmarks the window does not know, with
+  // a descriptor; references: the window's landmarks it does not have.
+  std::unordered_map<uint64_t, char> here;
+  for (const WindowObservation& o : seen) here.emplace(o.id, 1);
+  std::vector<int> candidates;
+  std::vector<Descriptor> candidate_descriptors;
+  for (size_t i = 0; i < seen.size(); ++i) {
+    if (!seen[i].descriptor || known.count(seen[i].id)) continue;
+    candidates.push_back(static_cast<int>(i));
+    candidate_descriptors.push_back(*seen[i].descriptor);
+  }
+  std::vector<uint64_t> references;
+  for (const auto& [id, at] : known) {
+    if (here.count(id) || !at.first->observations[at.second].descriptor)
+      continue;
+    references.push_back(id);
+  }
+  if (candidates.empty() || references.empty()) return 0;
+  std::sort(references.begin(), references.end());  // the same every run
+  std::vector<Descriptor> reference_descriptors;
+  reference_descriptors.reserve(references.size());
+  for (uint64_t id : references) {
+    const auto& at = known.at(id);
+    reference_descriptors.push_back(
+        *at.first->observations[at.second].descriptor);
+  }
+  const Eigen::Matrix3d route_from_new =
+      BodyFromRoute(yaw_guess_rad).transpose();
+  int count = 0;
+  for (const DescriptorMatch& m : MatchDescriptors(
+           reference_descriptors, candidate_descriptors, options_.match)) {
+    const uint64_t id = references[m.reference_index];
+    const auto& at = known.at(id);
+    const Eigen::Vector3d before =
+        BodyFromRoute(at.first->pose.yaw_rad).transpose() *
+        at.first->observations[at.second].bearing_in_body;
+    WindowObservation& o = seen[candidates[m.current_index]];
+    const Eigen::Vector3d now = route_from_new * o.bearing_in_body;
+    if (!(std::acos(std::clamp(before.dot(now), -1.0, 1.0)) <=
+          options_.reidentify_max_angle_rad)) {
+      continue;
+    }
+    o.id = id;
+    ++count;
+  }
+  return count;
+}
+
 RouteWindow::Refinement RouteWindow::Add(
     double yaw_guess_rad, std::vector<WindowObservation> observations,
-    std::optional<double> driven_m) {
+    std::optional<double> driven_m, std::optional<double> turned_rad) {
   Refinement refinement;
   refinement.yaw_rad = yaw_guess_rad;
   Entry entry;
   entry.pose.yaw_rad = yaw_guess_rad;
   entry.observations = std::move(observations);
   if (driven_m && *driven_m > 0.0) entry.driven_m = driven_m;
+  if (turned_rad && std::isfinite(*turned_rad)) entry.turned_rad = turned_rad;
+  if (options_.reidentify && !entries_.empty())
+    refinement.reidentified = Reidentify(yaw_guess_rad, entry.observations);
   if (!entries_.empty()) {
     const Entry& last = entries_.back();
     // Where the new viewframe is: along the travel direction its shared
@@ -556,8 +670,10 @@ RouteWindow::Refinement RouteWindow::Add(
     problem.poses.push_back(e.pose);
     problem.observations.push_back(e.observations);
     problem.driven_m.push_back(e.driven_m);
+    problem.turned_rad.push_back(e.turned_rad);
   }
   problem.driven_m.front().reset();
+  problem.turned_rad.front().reset();
   const WindowSolution solution = SolveRouteWindow(problem, options_);
   refinement.landmarks = solution.landmarks;
   if (!solution.refined) return refinement;

@@ -25,12 +25,29 @@
 // equations, the landmarks eliminated by the Schur complement (each is a 3×3
 // block), the poses solved densely (3 per viewframe, K ≤ 30).
 //
+// Optionally (RouteWindowOptions::odometry_yaw_prior, off by default) the
+// wheels' yaw change between consecutive viewframes is a soft prior on
+// ψ_k − ψ_{k−1}, its 1σ from the wheels' model (OdometryYawModel,
+// route_frame.h). Off because the wheels' error is mostly a bias of the
+// base (differing wheel radii: the simulated base's yaw is off by ~1.2°/m,
+// 1σ), the same sign at every viewframe, so a prior that trusts them adds
+// it up along the route: largest teach yaw drift over seeds 1–3 (tuning)
+// went up on 6 of 7 worlds with it (e.g. tune-corridor 1.75° → 2.83°,
+// tune-atrium-loop 4.31° → 7.02°, the window as it was then). It helps
+// where a window's viewframes share no landmark at all (a unit test shows
+// it), which the tuning worlds do not have.
+//
 // RouteWindow keeps the window: each new viewframe enters with the yaw the
 // Teacher chained for it and a position from the travel direction its
-// shared landmarks give against the previous pose; the window is solved and
-// the refined yaw of the new viewframe returned. A window whose viewframes
-// share too few landmarks, or a solve that would turn the new viewframe by
-// more than max_yaw_correction_rad, leaves the poses as they were.
+// shared landmarks give against the previous pose; its landmarks that no
+// other viewframe of the window has are first re-identified by descriptor
+// against the window's (RouteWindowOptions::reidentify: tracks break
+// between viewframes where texture is sparse or near, and a landmark seen
+// again two viewframes later would otherwise tie nothing); the window is
+// solved and the refined yaw of the new viewframe returned. A window whose
+// viewframes share too few landmarks, or a solve that would turn the new
+// viewframe by more than max_yaw_correction_rad, leaves the poses as they
+// were.
 //
 // Thread-compatible; plain data, no I/O.
 
@@ -39,14 +56,24 @@
 #include <optional>
 #include <vector>
 
+#include "engine/common/observation.h"
 #include "engine/common/result.h"
 #include "engine/geometry/bearing.h"
+#include "engine/teach_repeat/route_frame.h"
+#include "engine/vision/matcher.h"
 
 namespace ltnav::engine {
 
 struct RouteWindowOptions {
   // Viewframes in the window, the newest included (the oldest is fixed).
-  int viewframes = 8;
+  // Largest teach yaw drift over seeds 1–3 (tuning), re-identifying, 6°
+  // gate, 8 → 12 → 16 viewframes: indoor-lab 0.44 → 0.40 → 0.43°,
+  // outdoor-campus 0.49 → 0.39 → 0.37°, tune-atrium-loop 1.16 → 1.26 →
+  // 1.20°, tune-corridor 1.08 → 0.95 → 0.92°, tune-doorways 3.22 → 1.38 →
+  // 1.45°, tune-park 0.75 → 0.65 → 0.59°, tune-warehouse 2.79 → 2.47 →
+  // 2.46°; a solve takes about twice as long at 12 as at 8 and three times
+  // at 16 (indoor-lab: 50, 100, 160 ms on a loaded 2-core machine).
+  int viewframes = 12;
   // Fewer landmarks seen from two or more of the window's viewframes: no
   // refinement (the poses stay as they were).
   int min_shared_landmarks = 8;
@@ -62,8 +89,36 @@ struct RouteWindowOptions {
   double odometry_distance_sd_fraction = 0.05;
   double odometry_distance_sd_m = 0.01;
   // A solve that turns the new viewframe further than this from the yaw it
-  // came with is refused (the window's poses stay as they were).
-  double max_yaw_correction_rad = 0.0523598775598298873;  // 3°
+  // came with is refused (the window's poses stay as they were). 3° (as
+  // before) refused the right correction after a bad first link
+  // (tune-warehouse seed 3: the window found −3.7° at the second viewframe
+  // and was refused until the eighth, 5.3° of drift; 6° and 10°: 2.8°).
+  double max_yaw_correction_rad = 0.104719755119659775;  // 6°
+  // The wheels' yaw change between two viewframes (where the base reports
+  // odometry) as a soft prior on their relative yaw, 1σ from the wheels'
+  // model (route_frame.h: bias per metre and per radian turned, each
+  // stretch's share of it taken as independent, plus the random part)
+  // times odometry_yaw_sd_scale. Without odometry: no such term.
+  bool odometry_yaw_prior = false;
+  OdometryYawModel odometry_yaw;
+  double odometry_yaw_sd_scale = 1.0;
+  // Re-identification inside the window (observations that carry a
+  // descriptor): a landmark of the new viewframe whose id no other
+  // viewframe of the window has is matched by descriptor (`match`: mutual,
+  // ratio test) against the window's landmarks the new viewframe does not
+  // have, and one whose route-frame bearing (by the yaws the viewframes
+  // came with) is within reidentify_max_angle_rad of the older one takes
+  // its id in the window. So a landmark whose track broke between two
+  // viewframes still ties their yaws. Largest teach yaw drift over seeds
+  // 1–3 (tuning, 8 viewframes, 3° gate), off → on: indoor-lab 0.68 →
+  // 0.44°, outdoor-campus 0.97 → 0.49°, tune-atrium-loop 4.31 → 2.71°,
+  // tune-corridor 1.75 → 1.08°, tune-doorways 3.88 → 3.22°, tune-park
+  // 0.75 → 0.75°, tune-warehouse 5.38 → 5.31° (17–145 landmarks
+  // re-identified per viewframe). A 20° gate re-identified more and
+  // drifted more on 4 of 7 worlds.
+  bool reidentify = true;
+  MatchOptions match;
+  double reidentify_max_angle_rad = 0.174532925199432958;  // 10°
 
   // Names the field, the value and the rule.
   Status Validate() const;
@@ -81,15 +136,19 @@ struct WindowPose {
 struct WindowObservation {
   uint64_t id = 0;
   Bearing bearing_in_body = Bearing::UnitX();
+  // For re-identification inside the window (RouteWindowOptions::reidentify).
+  std::optional<Descriptor> descriptor;
 };
 
 // A window to solve: poses (the first is held fixed), per pose what it saw,
 // and per pose the distance the base drove from the previous pose (index 0
-// unused; nullopt where unknown).
+// unused; nullopt where unknown) and, optionally (empty: none), the yaw
+// the wheels turned from the previous pose.
 struct WindowProblem {
   std::vector<WindowPose> poses;
   std::vector<std::vector<WindowObservation>> observations;
   std::vector<std::optional<double>> driven_m;
+  std::vector<std::optional<double>> turned_rad;
 };
 
 struct WindowSolution {
@@ -117,6 +176,7 @@ class RouteWindow {
     double yaw_rad = 0.0;  // the new viewframe's: refined, or as it came
     bool refined = false;
     int landmarks = 0;
+    int reidentified = 0;  // landmarks the window re-identified (new ids)
   };
 
   // `options` must be valid.
@@ -124,10 +184,12 @@ class RouteWindow {
 
   // A new viewframe with the yaw the caller estimated for it, what it saw,
   // and the distance driven since the previous viewframe (when the base
-  // reports it). Solves the window and returns the new viewframe's yaw.
+  // reports it), and the yaw the wheels turned since then (same). Solves
+  // the window and returns the new viewframe's yaw.
   Refinement Add(double yaw_guess_rad,
                  std::vector<WindowObservation> observations,
-                 std::optional<double> driven_m);
+                 std::optional<double> driven_m,
+                 std::optional<double> turned_rad = std::nullopt);
 
   // Forgets every viewframe (a teach that continues elsewhere).
   void Clear() { entries_.clear(); }
@@ -140,7 +202,10 @@ class RouteWindow {
     WindowPose pose;
     std::vector<WindowObservation> observations;
     std::optional<double> driven_m;
+    std::optional<double> turned_rad;
   };
+  // RouteWindowOptions::reidentify for the entry about to be added.
+  int Reidentify(double yaw_guess_rad, std::vector<WindowObservation>& seen);
 
   RouteWindowOptions options_;
   std::deque<Entry> entries_;

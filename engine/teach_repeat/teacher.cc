@@ -490,16 +490,21 @@ void Teacher::RefineViewframeYaw() {
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
     if (!current_.matched_previous[i]) continue;
     seen.push_back(
-        {current_.track_ids[i], current_.landmarks[i].bearing_in_body});
+        {current_.track_ids[i], current_.landmarks[i].bearing_in_body,
+         options_.route_window.reidentify
+             ? std::optional<Descriptor>(current_.landmarks[i].descriptor)
+             : std::nullopt});
   }
   std::optional<double> driven_m;
+  std::optional<double> turned_rad;
   if (odometry_ && viewframe_odometry_ && viewframes_added_ > 0) {
     driven_m = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
                           odometry_->y_m - viewframe_odometry_->y_m);
+    turned_rad = WrapAngle(odometry_->yaw_rad - viewframe_odometry_->yaw_rad);
   }
   const double guess = YawOfRotation(route_from_body_);
   const RouteWindow::Refinement r =
-      window_.Add(guess, std::move(seen), driven_m);
+      window_.Add(guess, std::move(seen), driven_m, turned_rad);
   if (!r.refined) return;
   window_refined_ = true;
   window_correction_rad_ = AngleDiff(r.yaw_rad, guess);

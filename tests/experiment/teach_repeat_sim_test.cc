@@ -327,5 +327,29 @@ TEST(TeachRepeatSim, RouteWindowHoldsWithinTwoDegrees) {
   }
 }
 
+// Within 2° at every viewframe where tracks rarely outlive two viewframes:
+// tune-doorways (a tuning world: offices through 1 m doorways, 5.7
+// viewframes per metre), seeds 1 and 2. The route window re-identifies
+// by descriptor the landmarks whose tracks broke between its viewframes
+// (RouteWindowOptions::reidentify) over 12 viewframes; the window as it
+// was before (8 viewframes, shared track ids only, corrections over 3°
+// refused) drifted 3.5° and 3.9° here.
+TEST(TeachRepeatSim, RouteWindowHoldsWhereTracksAreShort) {
+  const std::string file =
+      ltnav::test::SourceDir() + "/tests/data/worlds/tuning/tune-doorways.json";
+  engine::Result<sim::World> world = sim::LoadWorldFile(file);
+  ASSERT_TRUE(world.has_value()) << world.error().message;
+  for (uint64_t seed = 1; seed <= 2; ++seed) {
+    engine::Result<sim::TeachRun> run = sim::Teach(*world, seed, {});
+    ASSERT_TRUE(run.has_value()) << run.error().message;
+    std::printf(
+        "tune-doorways seed %llu: teach yaw drift %.2f deg over %d "
+        "viewframes\n",
+        static_cast<unsigned long long>(seed), run->drift_deg,
+        run->map.viewframe_count());
+    EXPECT_LE(run->drift_deg, 2.0) << "seed " << seed;
+  }
+}
+
 }  // namespace
 }  // namespace ltnav

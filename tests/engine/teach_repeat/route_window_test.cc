@@ -199,7 +199,9 @@ TEST(RouteWindow, SlidingWindowHoldsTheYaw) {
   for (bool driven : {true, false}) {
     std::mt19937_64 random(5);
     std::normal_distribution<double> link_error(DegToRad(0.4), DegToRad(0.2));
-    RouteWindow window({});
+    RouteWindowOptions options;
+    options.viewframes = 8;  // the cost under ASan grows with the window
+    RouteWindow window(options);
     double yaw = scene.truth[0].yaw_rad;
     double chained = yaw;
     double worst_deg = 0.0;
@@ -227,8 +229,7 @@ TEST(RouteWindow, SlidingWindowHoldsTheYaw) {
         std::abs(RadToDeg(AngleDiff(chained, scene.truth[kPoses - 1].yaw_rad)));
     EXPECT_GT(chained_deg, 15.0);
     EXPECT_LT(worst_deg, 1.5) << "driven " << driven;
-    EXPECT_EQ(static_cast<int>(window.poses().size()),
-              RouteWindowOptions{}.viewframes);
+    EXPECT_EQ(static_cast<int>(window.poses().size()), options.viewframes);
   }
 }
 
@@ -278,6 +279,116 @@ TEST(RouteWindow, TeacherRouteFrameHoldsWithTheWindow) {
   }
 }
 
+// The wheels' yaw prior (RouteWindowOptions::odometry_yaw_prior): a window
+// of two halves that share no landmark (poses 0-2 and 3-5 each see their
+// own) leaves the second half's yaw to whatever it came with; the wheels'
+// turn between the viewframes ties it to the first. Without odometry
+// (no turns given) the prior changes nothing.
+TEST(RouteWindow, OdometryYawPriorBridgesHalvesThatShareNoLandmark) {
+  Scene scene = MakeScene(6, DegToRad(0.3), 0.0, 7);
+  for (size_t k = 3; k < scene.seen.size(); ++k) {
+    for (WindowObservation& o : scene.seen[k]) o.id += 100000;
+  }
+  WindowProblem problem = DriftedWindow(scene, true);
+  RouteWindowOptions vision_only;
+  const WindowSolution alone = SolveRouteWindow(problem, vision_only);
+  ASSERT_TRUE(alone.refined);
+  RouteWindowOptions with_wheels;
+  with_wheels.odometry_yaw_prior = true;
+  // No turns given: exactly the vision-only solution.
+  const WindowSolution no_turns = SolveRouteWindow(problem, with_wheels);
+  ASSERT_EQ(no_turns.poses.size(), alone.poses.size());
+  for (size_t k = 0; k < alone.poses.size(); ++k) {
+    EXPECT_EQ(no_turns.poses[k].yaw_rad, alone.poses[k].yaw_rad);
+    EXPECT_EQ(no_turns.poses[k].x_m, alone.poses[k].x_m);
+  }
+  // The wheels' turns, 0.1° off each (a small wheel error).
+  problem.turned_rad.assign(problem.poses.size(), std::nullopt);
+  for (size_t k = 1; k < problem.poses.size(); ++k) {
+    problem.turned_rad[k] =
+        AngleDiff(scene.truth[k].yaw_rad, scene.truth[k - 1].yaw_rad) +
+        DegToRad(0.1);
+  }
+  const WindowSolution wheels = SolveRouteWindow(problem, with_wheels);
+  ASSERT_TRUE(wheels.refined);
+  const double alone_deg = LargestYawErrorDeg(alone.poses, scene.truth);
+  const double wheels_deg = LargestYawErrorDeg(wheels.poses, scene.truth);
+  std::printf(
+      "largest yaw error: vision alone %.2f deg, with wheels %.2f deg\n",
+      alone_deg, wheels_deg);
+  EXPECT_GT(alone_deg, 1.0);
+  EXPECT_LT(wheels_deg, 0.5);
+  // The same window without the option: the turns are ignored.
+  const WindowSolution ignored = SolveRouteWindow(problem, vision_only);
+  EXPECT_EQ(ignored.poses.back().yaw_rad, alone.poses.back().yaw_rad);
+}
+
+// Re-identification inside the window (RouteWindowOptions::reidentify):
+// every viewframe gives its landmarks new ids (every track broke between
+// viewframes), but each landmark keeps its descriptor (a few bits flip per
+// viewframe). Without re-identification the window shares nothing and
+// refines nothing; with it the landmarks are found again and the chained
+// yaw error (0.4° per viewframe) is held.
+TEST(RouteWindow, ReidentifiesLandmarksWhoseTracksBroke) {
+  constexpr int kPoses = 12;
+  Scene scene = MakeScene(kPoses, DegToRad(0.3), 0.0, 8);
+  std::mt19937_64 random(9);
+  std::vector<Descriptor> own(scene.landmarks.size());
+  for (Descriptor& d : own) {
+    for (uint8_t& b : d.bytes) b = static_cast<uint8_t>(random());
+  }
+  std::uniform_int_distribution<int> bit(0, 511);
+  for (size_t k = 0; k < scene.seen.size(); ++k) {
+    for (WindowObservation& o : scene.seen[k]) {
+      Descriptor d = own[o.id - 1];
+      for (int i = 0; i < 10; ++i) {
+        const int b = bit(random);
+        d.bytes[b / 8] ^= static_cast<uint8_t>(1u << (b % 8));
+      }
+      o.descriptor = d;
+      o.id += 100000 * (k + 1);
+    }
+  }
+  for (bool reidentify : {false, true}) {
+    RouteWindowOptions options;
+    options.viewframes = 6;
+    options.reidentify = reidentify;
+    RouteWindow window(options);
+    double yaw = scene.truth[0].yaw_rad;
+    double worst_deg = 0.0;
+    int refined = 0;
+    int found = 0;
+    for (int k = 0; k < kPoses; ++k) {
+      const double turn = k == 0 ? 0.0
+                                 : AngleDiff(scene.truth[k].yaw_rad,
+                                             scene.truth[k - 1].yaw_rad);
+      const double error = k == 0 ? 0.0 : DegToRad(0.4);
+      const RouteWindow::Refinement r =
+          window.Add(yaw + turn + error, scene.seen[k],
+                     k == 0 ? std::nullopt
+                            : std::optional<double>(Distance(
+                                  scene.truth[k], scene.truth[k - 1])));
+      refined += r.refined;
+      found += r.reidentified;
+      yaw = r.yaw_rad;
+      worst_deg =
+          std::max(worst_deg,
+                   std::abs(RadToDeg(AngleDiff(yaw, scene.truth[k].yaw_rad))));
+    }
+    std::printf("reidentify %d: %d refined, %d re-identified, worst %.2f deg\n",
+                reidentify, refined, found, worst_deg);
+    if (reidentify) {
+      EXPECT_EQ(refined, kPoses - 1);
+      EXPECT_GT(found, 40 * (kPoses - 1));
+      EXPECT_LT(worst_deg, 0.5);
+    } else {
+      EXPECT_EQ(refined, 0);
+      EXPECT_EQ(found, 0);
+      EXPECT_GT(worst_deg, 4.0);
+    }
+  }
+}
+
 TEST(RouteWindow, OptionsNameTheField) {
   RouteWindowOptions options;
   EXPECT_TRUE(options.Validate().has_value());
@@ -288,6 +399,13 @@ TEST(RouteWindow, OptionsNameTheField) {
   options = {};
   options.cauchy_sigmas = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/cauchy_sigmas");
+  options = {};
+  options.odometry_yaw_sd_scale = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/odometry_yaw_sd_scale");
+  options = {};
+  options.odometry_yaw.noise_per_sqrt_m = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer,
+            "/odometry_yaw/noise_per_sqrt_m");
 }
 
 }  // namespace
