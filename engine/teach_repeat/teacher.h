@@ -248,7 +248,9 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // (far landmarks stay within max_stored_parallax_rad longer, so fewer are
   // stored again), path error at trim 0 0.039 → 0.040 m. Still over 2° where
   // tracks rarely outlive two viewframes (corridor, warehouse): the window
-  // then has little to tie the yaws together with.
+  // then has little to tie the yaws together with. Since then the window
+  // re-identifies broken tracks by descriptor and spans 12 viewframes
+  // (RouteWindowOptions, measured there).
   bool route_window_refinement = true;
   RouteWindowOptions route_window;
   // At Finish, merge the copies of far landmarks the teach stored more
