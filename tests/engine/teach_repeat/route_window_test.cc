@@ -88,7 +88,8 @@ Scene MakeScene(int poses, double noise_rad, double wrong_fraction,
       body.normalize();
       Eigen::Vector3d n(noise(random), noise(random), noise(random));
       n -= n.dot(body) * body;
-      seen.push_back({static_cast<uint64_t>(i + 1), (body + n).normalized()});
+      seen.push_back({static_cast<uint64_t>(i + 1), (body + n).normalized(),
+                      std::nullopt});
     }
     scene.seen.push_back(std::move(seen));
   }
