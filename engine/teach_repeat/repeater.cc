@@ -22,6 +22,10 @@ std::string_view RepeatModeName(RepeatMode mode) {
       return "searching";
     case RepeatMode::kGaveUp:
       return "gave_up";
+    case RepeatMode::kBackingOff:
+      return "backing_off";
+    case RepeatMode::kBlocked:
+      return "blocked";
   }
   return "unknown";
 }
@@ -105,6 +109,10 @@ Status RepeaterOptions::Validate() const {
                      neighbour_rotation_viewframes, 0),
       RequireAtLeast("direction_lookahead_viewframes",
                      direction_lookahead_viewframes, 0),
+      RequirePositive("stall_timeout_s", ToSeconds(stall_timeout)),
+      RequireNonNegative("back_off_m", back_off_m),
+      RequirePositive("back_off_mps", back_off_mps),
+      RequireAtLeast("stall_retries", stall_retries, 0),
   });
 }
 
@@ -205,6 +213,7 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
   // point back.
   if (reason == SwitchReason::kTurnedBack) window_.clear();
   ResetLeg();
+  stall_back_offs_ = 0;  // progress: a stall here is a new obstacle
   integral_ = 0.0;
   last_error_rad_.reset();
   switch_stamp_ = stamp;
@@ -224,6 +233,53 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
   LoadViewframe();
 }
 
+bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
+                            Timestamp stamp, RepeatTelemetry& out) {
+  // Held for stall_timeout; while backing off, counted from its start (the
+  // stall that began it may take a frame to clear).
+  const auto held = [&](Timestamp from) {
+    return stalled_since &&
+           stamp - std::max(*stalled_since, from) >= options_.stall_timeout;
+  };
+  const bool stalled = held(backing_off_ ? back_off_start_ : Timestamp{});
+  out.stalled = stalled;
+  if (stalled && (backing_off_ || stall_back_offs_ >= options_.stall_retries)) {
+    backing_off_ = false;
+    mode_ = RepeatMode::kBlocked;
+    out.command = MotionCommand{};
+    out.stall_back_offs = stall_back_offs_;
+    return true;
+  }
+  if (stalled) {
+    backing_off_ = true;
+    back_off_start_ = stamp;
+    back_off_odometry_ = odometry_;
+    ++stall_back_offs_;
+    searching_ = false;
+    phase_ = options_.drive_mode == DriveMode::kStopAndGo
+                 ? DrivePhase::kTurning
+                 : DrivePhase::kContinuous;
+  }
+  out.stall_back_offs = stall_back_offs_;
+  if (!backing_off_) return false;
+  const double backed_m =
+      odometry_ && back_off_odometry_
+          ? std::hypot(odometry_->x_m - back_off_odometry_->x_m,
+                       odometry_->y_m - back_off_odometry_->y_m)
+          : ToSeconds(stamp - back_off_start_) * options_.back_off_mps;
+  if (backed_m >= options_.back_off_m) {
+    // Backed off: follow again, with the heading controller afresh.
+    backing_off_ = false;
+    mode_ = RepeatMode::kFollowing;
+    integral_ = 0.0;
+    last_error_rad_.reset();
+    return false;
+  }
+  mode_ = RepeatMode::kBackingOff;
+  out.command = MotionCommand{-options_.back_off_mps, 0.0};
+  return true;
+}
+
 void Repeater::ResetLeg() {
   delta_history_.clear();
   leg_start_delta_ = 0.0;
@@ -237,7 +293,8 @@ void Repeater::ResetLeg() {
 
 Result<RepeatTelemetry> Repeater::Step(
     const Observation& observation,
-    const std::optional<TeachOdometry>& odometry) {
+    const std::optional<TeachOdometry>& odometry,
+    std::optional<Timestamp> stalled_since) {
   const Timestamp stamp = observation.stamp;
   if (last_stamp_ && stamp < *last_stamp_) {
     return InvalidArgument("observation stamp goes back in time", "/stamp");
@@ -256,7 +313,7 @@ Result<RepeatTelemetry> Repeater::Step(
   RepeatTelemetry out;
   out.stamp = stamp;
   out.viewframe_count = map_->viewframe_count();
-  if (mode_ == RepeatMode::kGoalReached || mode_ == RepeatMode::kGaveUp) {
+  if (finished()) {
     out.mode = mode_;  // terminal: stopped
     out.viewframe = order_[step_];
     out.step = mode_ == RepeatMode::kGoalReached
@@ -269,8 +326,17 @@ Result<RepeatTelemetry> Repeater::Step(
   // window, δ_t and the leg.
   Result<FrameEstimate> frame = Estimate(observation, out);
   if (!frame) return frame.error();
+  // A stall stops the push (back off, or blocked): the estimate keeps the
+  // rotation current, the leg and its arrival wait.
+  if (StallCommand(stalled_since, stamp, out)) {
+    last_command_ = out.command;
+    last_direction_stamp_ = stamp;  // not lost while backing off
+    out.mode = mode_;
+    out.viewframe = order_[step_];
+    out.step = step_;
+    return out;
+  }
   PushDirection(*frame, stamp);
-  strong_direction_ = frame->estimate.has_strong_homing_direction();
   const bool have_delta = DeltaT(*frame, out);
   const bool passed_minimum = TrackLeg(have_delta, stamp, out);
   const double error_rad = MedianDirection(out);

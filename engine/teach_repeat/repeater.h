@@ -132,6 +132,8 @@ enum class RepeatMode {
   kLost,         // no direction for lost_timeout: stopped, still looking
   kSearching,    // lost: driving the search pattern, still looking
   kGaveUp,       // the search found nothing: stopped for good
+  kBackingOff,   // the base stalled: backing off before trying again
+  kBlocked,      // stalled again after backing off: stopped for good
 };
 
 enum class DriveMode { kContinuous, kStopAndGo };
@@ -160,6 +162,16 @@ struct RepeaterOptions {
   // 50, not 100: in a sparse corridor (tune-corridor, 50–70 inliers) 100
   // held the robot at 0.6 of its speed limit, 1.7–2.0× the teach's time;
   // with 50 it takes 1.3–1.4× and stays on the path (0.03–0.04 m).
+  // Scaling it to what the target viewframe holds (n_max from 0.2–0.45 ×
+  // its landmarks, where the inliers are typically 0.4 × them) was
+  // measured and not kept (`ltnav experiment --trims 0,2 --seeds 3
+  // --seed-base 1`, `--direction reverse --trims 0`): tune-warehouse went
+  // from 2.35× to 1.86–2.04× at trim 0 and reverse from 2/3 to 3/3, but
+  // tune-doorways went from 3/3 to 0/3 forward and reverse at trim 0
+  // (driven faster through its 1 m passages the robot overshot viewframes,
+  // matched 6–9 landmarks instead of 11–17 and was still following at 3×
+  // the teach's time): there the slowness is the confidence rule doing
+  // its work, not a crawl.
   int n_max = 50;
   // Landmarks of nodes with depth < prior_levels are far priors for Z∞.
   int prior_levels = 2;
@@ -253,16 +265,11 @@ struct RepeaterOptions {
   // whatever max_linear_mps is. 0: no such limit.
   double goal_approach_mps = 0.0;
   int goal_approach_legs = 2;
-  // On the goal leg, while Z∞ gives a strong homing direction against the
-  // goal (the flow is measurably there), δ_t that stopped falling does not
-  // announce it: only a rise past passed_rise × its minimum, or the
-  // direction turning back (the robot passed it); and once near, the robot
-  // drives at goal_slow_min_fraction of its speed limit. In the open δ_t
-  // reaches its noise floor well short of the goal (tune-park, trim 2,
-  // seed 2: at 1.5 m, announced 0.96 m short at 0.3 m/s) while the near
-  // landmarks' flow still points to it. false: δ_t alone. Not yet
-  // measured on the tuning worlds.
-  bool goal_needs_no_flow = false;
+  // Holding the goal's announcement while Z∞ still gives a strong homing
+  // direction against it (for tune-park, where δ_t reaches its noise floor
+  // short of the goal) was measured and removed: on tune-park (trims 0 and
+  // −2, reverse, 3 seeds) it reached the same goals, 3/3, 2/3, 3/3, and
+  // the goal error at trim 0 rose from 0.07 to 0.12 m (−2: 0.35 → 0.31 m).
   // Coasting (with odometry only): without a direction, keep the last
   // one, turned by the wheels' yaw, at coast_speed_fraction of the speed
   // limit, for at most coast_max_m driven since the last direction (an
@@ -306,6 +313,19 @@ struct RepeaterOptions {
   double search_width_m = 1.2;
   double search_speed_mps = 0.15;
   int search_max_loops = 2;
+  // A stall (Step's `stalled_since`: the base reports its wheels held, by
+  // a motor stall or its bumper) held for stall_timeout stops the push:
+  // the robot backs straight off by back_off_m at back_off_mps (measured
+  // by the wheels' odometry, else by time), then follows again. A stall
+  // held as long again on the same leg (before the next viewframe is
+  // reached) once stall_retries back-offs were made, or while backing
+  // off, ends the repeat: RepeatMode::kBlocked (a wall, a closed door
+  // across the route). A brief contact (a graze while turning in a
+  // doorway, a person brushing past) clears sooner and changes nothing.
+  Duration stall_timeout = std::chrono::milliseconds(1000);
+  double back_off_m = 0.3;
+  double back_off_mps = 0.1;
+  int stall_retries = 1;
 
   // Names the field, the value and the rule.
   Status Validate() const;
@@ -354,6 +374,10 @@ struct RepeatTelemetry {
   // The map index of the neighbouring viewframe the rotation came from this
   // tick (the target gave none, see the header); -1 when it did not.
   int rotation_viewframe = -1;
+  // The base's stall was held for stall_timeout this tick (see
+  // RepeaterOptions::stall_timeout); back-offs made on this leg.
+  bool stalled = false;
+  int stall_back_offs = 0;
   // Z∞'s inliers against the target, the far set (its upper-node members
   // included) then the near set; `taught_in_body` is the stored bearing.
   // Empty without a rotation.
@@ -372,15 +396,20 @@ class Repeater {
   // base's wheel odometry at the frame when the base reports it (used for
   // the yaw between rotation estimates and for coasting). Fails with
   // kInvalidArgument on a stamp before the previous one or a non-finite
-  // odometry.
+  // odometry. `stalled_since`: while the base reports its wheels held (a
+  // motor stall, its bumper), since when, on the observations' clock;
+  // nullopt while they turn freely or from a base that reports no stalls
+  // (see RepeaterOptions::stall_timeout).
   Result<RepeatTelemetry> Step(
       const Observation& observation,
-      const std::optional<TeachOdometry>& odometry = std::nullopt);
+      const std::optional<TeachOdometry>& odometry = std::nullopt,
+      std::optional<Timestamp> stalled_since = std::nullopt);
 
   bool goal_reached() const { return mode_ == RepeatMode::kGoalReached; }
-  // The run is over: goal reached or the search gave up.
+  // The run is over: goal reached, the search gave up, or blocked.
   bool finished() const {
-    return mode_ == RepeatMode::kGoalReached || mode_ == RepeatMode::kGaveUp;
+    return mode_ == RepeatMode::kGoalReached || mode_ == RepeatMode::kGaveUp ||
+           mode_ == RepeatMode::kBlocked;
   }
   RepeatMode mode() const { return mode_; }
   int current_viewframe() const { return order_[step_]; }
@@ -472,6 +501,10 @@ class Repeater {
   // The search pattern's command for this tick; false when it is over.
   bool SearchCommand(double dt_s, RepeatTelemetry& out);
   void StopAndGoCommand(double error_rad, double dt_s, RepeatTelemetry& out);
+  // The reaction to a stall (RepeaterOptions::stall_timeout) this tick:
+  // kBlocked, or backing off (true: this tick's command is the back-off's).
+  bool StallCommand(const std::optional<Timestamp>& stalled_since,
+                    Timestamp stamp, RepeatTelemetry& out);
 
   struct WindowEntry {
     bool valid = false;
@@ -508,6 +541,12 @@ class Repeater {
   // The search pattern.
   bool searching_ = false;
   double search_elapsed_s_ = 0.0;
+  // A stall: backing off since back_off_start_, from back_off_odometry_;
+  // back-offs made on this leg.
+  bool backing_off_ = false;
+  Timestamp back_off_start_{};
+  std::optional<TeachOdometry> back_off_odometry_;
+  int stall_back_offs_ = 0;
   // Stop-and-go.
   DrivePhase phase_ = DrivePhase::kContinuous;
   double leg_remaining_m_ = 0.0;
@@ -521,8 +560,7 @@ class Repeater {
   std::optional<double> leg_min_delta_;
   std::optional<double> leg_mark_delta_;  // the last clear new minimum
   Timestamp leg_min_stamp_{};
-  bool leg_near_ = false;          // near enough for the minimum to count
-  bool strong_direction_ = false;  // this frame: Z∞'s direction is strong
+  bool leg_near_ = false;  // near enough for the minimum to count
   // Odometry: the reading at the last rotation estimate, and at the last
   // direction (coasting).
   std::optional<TeachOdometry> odometry_;

@@ -72,14 +72,9 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
     out.leg_min_delta_t = *leg_min_delta_;
   }
   out.leg_start_delta_t = leg_start_delta_;
-  // The goal waits for the flow to vanish before a plateau counts
-  // (goal_needs_no_flow).
-  const bool plateau_counts =
-      !(at_goal_target && options_.goal_needs_no_flow && strong_direction_);
   return leg_near_ && leg_min_delta_ &&
          (out.delta_t_smoothed > options_.passed_rise * *leg_min_delta_ ||
-          (plateau_counts &&
-           stamp - leg_min_stamp_ >= options_.arrival_settle));
+          stamp - leg_min_stamp_ >= options_.arrival_settle);
 }
 
 SwitchReason Repeater::Arrival(ZinfStatus status, bool have_delta,

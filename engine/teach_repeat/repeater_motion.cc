@@ -74,12 +74,6 @@ void Repeater::FollowCommand(double error_rad, double dt_s,
         std::pow(std::min(delta / leg_start_delta_, 1.0), 0.25);
     out.speed_scale *= std::clamp(ratio / options_.goal_slow_ratio,
                                   options_.goal_slow_min_fraction, 1.0);
-    // Near, with δ_t no longer telling the distance: slow (see
-    // goal_needs_no_flow).
-    if (options_.goal_needs_no_flow && leg_near_) {
-      out.speed_scale =
-          std::min(out.speed_scale, options_.goal_slow_min_fraction);
-    }
   } else if (at_goal_target() && options_.goal_slow_ratio > 0.0 && leg_near_) {
     out.speed_scale *= options_.goal_slow_min_fraction;
   }

@@ -47,6 +47,7 @@ struct Row {
   int reached_25cm = 0;  // reached, and within kTightGoalM of the goal
   int searched = 0;      // runs that drove the search pattern
   int gave_up = 0;       // runs whose search found nothing: a clean stop
+  int blocked = 0;       // runs the Repeater ended stalled after backing off
 };
 
 // The mean of `field` over the runs where it is defined (not NaN): a run
@@ -382,6 +383,7 @@ int RunExperiment(const std::vector<std::string>& args) {
           run->goal_reached && run->goal_error_m <= kTightGoalM ? 1 : 0;
       row.searched += run->searched ? 1 : 0;
       row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
+      row.blocked += run->final_mode == engine::RepeatMode::kBlocked ? 1 : 0;
       if (a.predict_only) {
         std::cerr << "seed " << seed << ": budget " << label << " memory "
                   << Cell(run->memory_pct, "%.1f") << " %, predicted "
@@ -509,6 +511,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"goal_reached", row.reached},
         {"searched", row.searched},
         {"gave_up", row.gave_up},
+        {"blocked", row.blocked},
         {"runs", row.runs.size()},
         {"repeat_sim_time_s", Number(Mean(row.runs, SimTime))},
         {"repeat_wall_time_s", Number(Mean(row.runs, WallTime))},

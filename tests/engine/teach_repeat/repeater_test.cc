@@ -696,6 +696,77 @@ TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
   }
 }
 
+// A wall across the route 3 m on (the robot's front stops 0.2 m short of
+// it, as the simulated base's disc does, and the base reports the stall):
+// the Repeater stops pushing once the stall is held for stall_timeout,
+// backs straight off by back_off_m, tries again, and when the wall holds
+// it again ends the repeat as blocked, standing, instead of pushing on.
+// The same wall gone after the back-off (a door opened, a person who
+// stood in the way walked on) costs the back-off only: the goal is
+// reached.
+TEST(Repeater, BacksOffOnceAtAWallAcrossTheRouteThenEndsBlocked) {
+  PlanarWorld world(PlanarWorldOptions{});
+  const LtMap map = TeachStraightRoute(world);
+  constexpr double kStopX = 2.8;  // the wall at 3 m, the robot's front 0.2 m
+  const RepeaterOptions options;
+  for (const bool wall_stays : {true, false}) {
+    Repeater repeater = NewRepeater(map, options);
+    PlanarPose2 pose{0.0, 0.0, 0.0};
+    std::optional<Timestamp> stalled_since;
+    bool wall = true;
+    int backing_off = 0;
+    double min_back_speed = 0.0;
+    double back_off_from_x = -1.0;
+    double back_off_to_x = 100.0;
+    int ticks_stalled = 0;
+    Result<RepeatTelemetry> t = InvalidArgument("no frame");
+    for (int tick = 0; tick < 400 && !repeater.finished(); ++tick) {
+      const double t_s = tick * kFrameS;
+      t = repeater.Step(world.Observe(pose, t_s), OdometryOf(pose),
+                        stalled_since);
+      ASSERT_TRUE(t.has_value()) << t.error().message;
+      if (t->mode == RepeatMode::kBackingOff) {
+        if (backing_off++ == 0) back_off_from_x = pose.x_m;
+        back_off_to_x = std::min(back_off_to_x, pose.x_m);
+        min_back_speed = std::min(min_back_speed, t->command.linear_mps);
+        if (!wall_stays) wall = false;
+      }
+      test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
+                  pose);
+      // The wall: the wheels' common travel stops at it, and the base
+      // says so while something holds them.
+      const bool pushed = wall && pose.x_m > kStopX;
+      if (pushed) pose.x_m = kStopX;
+      if (pushed && !stalled_since)
+        stalled_since = Timestamp(FromSeconds(t_s + kFrameS));
+      if (!pushed) stalled_since.reset();
+      ticks_stalled += pushed ? 1 : 0;
+    }
+    EXPECT_GT(backing_off, 0) << wall_stays;
+    EXPECT_LT(min_back_speed, 0.0) << wall_stays;
+    EXPECT_NEAR(back_off_from_x - back_off_to_x, options.back_off_m, 0.1)
+        << wall_stays;
+    if (wall_stays) {
+      EXPECT_EQ(repeater.mode(), RepeatMode::kBlocked);
+      EXPECT_TRUE(repeater.finished());
+      EXPECT_EQ(t->stall_back_offs, 1);
+      EXPECT_EQ(t->command.linear_mps, 0.0);
+      EXPECT_EQ(t->command.angular_radps, 0.0);
+      // Pushed for about stall_timeout twice, not until the tick limit.
+      EXPECT_LE(ticks_stalled * kFrameS,
+                2.0 * ToSeconds(options.stall_timeout) + 4.0 * kFrameS);
+      // Blocked stays blocked.
+      Result<RepeatTelemetry> after = repeater.Step(
+          world.Observe(pose, 400 * kFrameS), OdometryOf(pose), std::nullopt);
+      ASSERT_TRUE(after.has_value());
+      EXPECT_EQ(after->mode, RepeatMode::kBlocked);
+      EXPECT_EQ(RepeatModeName(after->mode), "blocked");
+    } else {
+      EXPECT_TRUE(repeater.goal_reached());
+    }
+  }
+}
+
 TEST(Repeater, RejectsNonFiniteOdometry) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
@@ -773,6 +844,12 @@ TEST(RepeaterOptions, ValidateNamesTheField) {
   options = RepeaterOptions{};
   options.coast_speed_fraction = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/coast_speed_fraction");
+  options = RepeaterOptions{};
+  options.back_off_mps = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/back_off_mps");
+  options = RepeaterOptions{};
+  options.stall_retries = -1;
+  EXPECT_EQ(options.Validate().error().pointer, "/stall_retries");
 }
 
 }  // namespace
