@@ -528,15 +528,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
         DistanceToPolyline(Xy(pose), taught.taught_path_in_world);
     const int target = repeater->current_viewframe();
     // The base's wheel odometry (slip, wheel-radius error), never the truth.
-    const engine::Result<Odometry> base_odometry = base.ReadOdometry();
     const std::optional<engine::TeachOdometry> repeat_odometry =
-        ToTeachOdometry(base_odometry);
-    // The base's stall report (its contact with the scene), as a real
-    // base's motor stall or bumper: the Repeater backs off, or is blocked.
-    const std::optional<engine::Timestamp> stalled_since =
-        base_odometry ? base_odometry->stalled_since : std::nullopt;
+        ToTeachOdometry(base.ReadOdometry());
     engine::Result<engine::RepeatTelemetry> t =
-        repeater->Step(*o, repeat_odometry, stalled_since);
+        repeater->Step(*o, repeat_odometry);
     if (!t) return Prefixed("repeat", t.error());
     if (options.on_repeat_tick) options.on_repeat_tick(*t, pose);
     if (t->mode == engine::RepeatMode::kFollowing) last_following = o->stamp;
