@@ -87,6 +87,12 @@ struct ValueOptions {
   // near ones; thinned so, a park's goal was announced 3-4 m early in
   // reverse at 40 % (measured in lt_map_value.cc).
   bool keep_endpoints = kValueCalibration.keep_endpoints;
+  // Viewframe merging (MergeViewframesForBudget) folds a viewframe only
+  // where the route runs straight through it: it lies within this of the
+  // chord between its neighbours' places, m. A viewframe at a bend holds
+  // the path's shape: without it the repeat cuts the corner (tune-park at
+  // 40 %, measured in lt_map_value.cc). Negative: no limit.
+  double merge_max_offset_m = 0.05;
   Status Validate() const;
 };
 
@@ -247,10 +253,11 @@ Followability PredictFollowability(const LtMap& map,
 
 // Folds viewframe k into its neighbour `into` (k - 1 or k + 1): the
 // neighbour stands for both (at the centroid of the places they were
-// taught, as merged viewframes are) and k is gone. When k's end node is a
-// leaf no other viewframe ends at, its landmarks move to the neighbour's
-// end node (one whose descriptor that node holds already is the same
-// landmark and goes) and the node goes; otherwise the nodes stay. The tree
+// taught, as merged viewframes are; the first and, once complete, the last
+// viewframe keep their places, the start and the goal) and k is gone. When k's
+// end node is a leaf no other viewframe ends at, its landmarks move to the
+// neighbour's end node (one whose descriptor that node holds already is the
+// same landmark and goes) and the node goes; otherwise the nodes stay. The tree
 // is then tidied as after pruning (a node left as a single-child link takes
 // in its child, neighbours left with one end node merge). Bytes never
 // grow: one viewframe less, nodes and landmarks no more. kInvalidArgument,

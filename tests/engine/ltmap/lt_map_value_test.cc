@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -10,6 +11,7 @@
 #include <span>
 #include <vector>
 
+#include "engine/ltmap/internal/fold_viewframe.h"
 #include "engine/ltmap/lt_map.h"
 #include "engine/ltmap/synthetic_route.h"
 #include "tests/support/lt_map_builders.h"
@@ -556,6 +558,8 @@ TEST(LtMapValue, MergingAViewframeGivesItsLandmarksToItsNeighbour) {
   LtMap map = RehomedMap();
   const int64_t bytes = MapByteCost{}.Of(map);
   const int64_t landmarks = map.Memory().landmark_count;
+  const Eigen::Vector3d taught_goal = map.viewframe(2).position_in_route;
+  ASSERT_TRUE(map.complete());
 
   ASSERT_TRUE(MergeViewframe(map, 1, 2));
 
@@ -563,7 +567,8 @@ TEST(LtMapValue, MergingAViewframeGivesItsLandmarksToItsNeighbour) {
   ASSERT_EQ(map.viewframe_count(), 2);
   const Viewframe& goal = map.viewframe(1);
   EXPECT_EQ(goal.merged_count, 2);
-  EXPECT_NEAR(goal.position_in_route.x(), 1.5, 1e-12);
+  // The goal stands for both and keeps its place (the start would too).
+  EXPECT_EQ(goal.position_in_route, taught_goal);
   std::set<int32_t> ids;
   for (const Landmark& l : map.node_landmarks(goal.end_node))
     ids.insert(IdOf(l));
@@ -645,6 +650,79 @@ TEST(LtMapValue, MergingViewframesMakesTheHomingFloorsFit) {
   EXPECT_GT(fewest_merged, fewest_thinned);
 }
 
+// Room for every homing floor with the route's ends at homing_floor, not
+// for the ends whole: every floor shrinks in proportion, so the start's end
+// node keeps more than homing_floor (its goal in reverse needs its homing
+// set; shrinking the ends first lost a park's reverse goal at 40 %).
+TEST(LtMapValue, TheWholeEndsShrinkInProportionWithTheOtherFloors) {
+  const LtMap full = SyntheticMap();
+  const int64_t homing_floor = ValueOptions{}.homing_floor;
+  ASSERT_GT(EndNodeLandmarks(full, 0), homing_floor + 20);
+  ValueOptions options;
+  options.branch_floor = 0;
+  LtMap map = full;
+
+  ASSERT_TRUE(PruneByValue(map, BudgetForFloors(full, 1.0), {}, options));
+
+  EXPECT_GT(EndNodeLandmarks(map, 0), homing_floor + 10);
+  EXPECT_LT(EndNodeLandmarks(map, 0), EndNodeLandmarks(full, 0));
+}
+
+// Merging is driven by the homing floors alone: where they fit (the
+// route's ends counted at homing_floor), neither keeping the ends whole nor
+// a branch floor above the homing floor merges a viewframe (counting them
+// merged deeper and lost goals on the tuning worlds).
+TEST(LtMapValue, NeitherTheWholeEndsNorTheBranchFloorDriveMerging) {
+  const LtMap full = SyntheticMap();
+  const int64_t budget = BudgetForFloors(full, 1.0);
+  FollowabilityOptions plain;
+  plain.value.keep_endpoints = false;
+  plain.value.branch_floor = 0;
+  FollowabilityOptions ends = plain;
+  ends.value.keep_endpoints = true;
+  FollowabilityOptions branch = plain;
+  branch.value.branch_floor = plain.value.homing_floor + 20;
+  for (const FollowabilityOptions& options : {plain, ends, branch}) {
+    LtMap map = full;
+    const Result<int> merged =
+        MergeViewframesForBudget(map, budget, {}, options);
+    ASSERT_TRUE(merged.has_value()) << merged.error().message;
+    EXPECT_EQ(*merged, 0) << "keep_endpoints " << options.value.keep_endpoints
+                          << ", branch_floor " << options.value.branch_floor;
+  }
+  // Just below, they do not fit and viewframes go.
+  LtMap map = full;
+  const Result<int> merged = MergeViewframesForBudget(
+      map, budget - MapByteCost{}.landmark_bytes * 60, {}, plain);
+  ASSERT_TRUE(merged.has_value());
+  EXPECT_GT(*merged, 0);
+}
+
+// A viewframe at a bend holds the path's shape: merging folds only those
+// within merge_max_offset_m of the chord between their neighbours.
+TEST(LtMapValue, MergingKeepsTheViewframesAtBends) {
+  const LtMap full = SyntheticMap();
+  double straightest = std::numeric_limits<double>::infinity();
+  for (int k = 1; k + 1 < full.viewframe_count(); ++k) {
+    const Eigen::Vector3d a = full.viewframe(k - 1).position_in_route;
+    const Eigen::Vector3d b = full.viewframe(k + 1).position_in_route;
+    const Eigen::Vector3d p = full.viewframe(k).position_in_route;
+    straightest =
+        std::min(straightest, (b - a).cross(p - a).norm() / (b - a).norm());
+  }
+  ASSERT_GT(straightest, 0.0);
+  const int64_t budget = BudgetForFloors(full, 0.6);
+  FollowabilityOptions options;
+  for (const double limit : {-1.0, straightest / 2}) {
+    options.value.merge_max_offset_m = limit;
+    LtMap map = full;
+    const Result<int> merged =
+        MergeViewframesForBudget(map, budget, {}, options);
+    ASSERT_TRUE(merged.has_value());
+    EXPECT_EQ(*merged > 0, limit < 0.0) << *merged << " at limit " << limit;
+  }
+}
+
 TEST(LtMapValue, NoViewframeIsMergedWhereTheFloorsFitOrHomingWouldNot) {
   const LtMap full = SyntheticMap();
   LtMap fits = full;
@@ -665,6 +743,49 @@ TEST(LtMapValue, NoViewframeIsMergedWhereTheFloorsFitOrHomingWouldNot) {
       MergeViewframesForBudget(map, MapByteCost{}.Of(full), {}, {}, 1.5);
   ASSERT_FALSE(bad.has_value());
   EXPECT_EQ(bad.error().message, "min_success must be in [0, 1], got 1.5");
+}
+
+Viewframe At(int32_t end_node, double x, int32_t merged_count = 1) {
+  Viewframe v;
+  v.end_node = end_node;
+  v.merged_count = merged_count;
+  v.has_position = true;
+  v.position_in_route = Eigen::Vector3d(x, 0.0, 0.0);
+  return v;
+}
+
+// One collapse for level pruning (LtMap::MergeAdjacentViewframes) and value
+// pruning's merging on a snapshot: the start keeps its place, the goal
+// keeps its place once the route is complete, the rest fold to their
+// centroid, and a start and goal on one node stay two viewframes.
+TEST(LtMapValue, ViewframesSharingAnEndNodeCollapseKeepingStartAndGoal) {
+  std::vector<Viewframe> route = {At(1, 0.0),    At(1, 1.0), At(2, 2.0),
+                                  At(2, 4.0, 3), At(3, 5.0), At(3, 6.0)};
+  internal::MergeViewframesSharingEndNode(route, /*complete=*/true);
+  ASSERT_EQ(route.size(), 3u);
+  EXPECT_EQ(route[0].end_node, 1);
+  EXPECT_EQ(route[0].position_in_route.x(), 0.0);  // the start stays
+  EXPECT_EQ(route[0].merged_count, 2);
+  EXPECT_EQ(route[1].end_node, 2);
+  EXPECT_DOUBLE_EQ(route[1].position_in_route.x(), 3.5);  // (2 + 3 * 4) / 4
+  EXPECT_EQ(route[1].merged_count, 4);
+  EXPECT_EQ(route[2].position_in_route.x(), 6.0);  // the goal stays
+  EXPECT_EQ(route[2].merged_count, 2);
+
+  // Still being taught: the last viewframe is no goal yet and folds.
+  std::vector<Viewframe> teaching = {At(1, 0.0), At(2, 2.0), At(2, 4.0)};
+  internal::MergeViewframesSharingEndNode(teaching, /*complete=*/false);
+  ASSERT_EQ(teaching.size(), 2u);
+  EXPECT_DOUBLE_EQ(teaching[1].position_in_route.x(), 3.0);
+
+  // A route cut to one node: start and goal stay two viewframes.
+  std::vector<Viewframe> root = {At(0, 0.0), At(0, 1.0), At(0, 2.0)};
+  internal::MergeViewframesSharingEndNode(root, /*complete=*/true);
+  ASSERT_EQ(root.size(), 2u);
+  EXPECT_EQ(root[0].position_in_route.x(), 0.0);
+  EXPECT_EQ(root[0].merged_count, 2);
+  EXPECT_EQ(root[1].position_in_route.x(), 2.0);
+  EXPECT_EQ(root[1].merged_count, 1);
 }
 
 }  // namespace
