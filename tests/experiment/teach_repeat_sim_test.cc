@@ -363,12 +363,9 @@ TEST(TeachRepeatSim, WheelsHoldTheRouteFrameWhenPeopleHideTheScene) {
 // was before (8 viewframes, shared track ids only, corrections over 3°
 // refused) drifted 3.5° and 3.9° here.
 TEST(TeachRepeatSim, RouteWindowHoldsWhereTracksAreShort) {
-  const std::string file =
-      ltnav::test::SourceDir() + "/tests/data/worlds/tuning/tune-doorways.json";
-  engine::Result<sim::World> world = sim::LoadWorldFile(file);
-  ASSERT_TRUE(world.has_value()) << world.error().message;
+  const sim::World world = LoadTuningWorld("tune-doorways");
   for (uint64_t seed = 1; seed <= 2; ++seed) {
-    engine::Result<sim::TeachRun> run = sim::Teach(*world, seed, {});
+    engine::Result<sim::TeachRun> run = sim::Teach(world, seed, {});
     ASSERT_TRUE(run.has_value()) << run.error().message;
     std::printf(
         "tune-doorways seed %llu: teach yaw drift %.2f deg over %d "
