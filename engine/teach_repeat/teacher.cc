@@ -17,6 +17,12 @@ namespace ltnav::engine {
 namespace {
 
 constexpr double kUnitNormTol = 1e-6;
+
+// The distance the base drove from `from` to `to`, as its odometry says.
+double DrivenBetween(const TeachOdometry& from, const TeachOdometry& to) {
+  return std::hypot(to.x_m - from.x_m, to.y_m - from.y_m);
+}
+
 // Gauss-Newton steps of the ground-motion refinement (it converges in a few).
 constexpr int kGroundMotionIterations = 20;
 // The vision variance of a frame whose route frame vision did not estimate.
@@ -184,8 +190,7 @@ bool Teacher::YawAgreesWithOdometry(
   }
   const double wheels =
       WrapAngle(odometry_->yaw_rad - reference_odometry->yaw_rad);
-  const double driven = std::hypot(odometry_->x_m - reference_odometry->x_m,
-                                   odometry_->y_m - reference_odometry->y_m);
+  const double driven = DrivenBetween(*reference_odometry, *odometry_);
   const double vision = WrapAngle(YawOfRotation(route_from_body) -
                                   YawOfRotation(route_from_reference));
   const double gate = options_.odometry_yaw_gate_rad +
@@ -455,9 +460,7 @@ Result<TeachStep> Teacher::Observe(
       trigger_frame.tracked_ids.push_back(in_viewframe[i]);
     trigger_frame.reidentified = step.reidentified_from_viewframe;
     if (odometry_ && viewframe_odometry_) {
-      trigger_frame.driven_m =
-          std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
-                     odometry_->y_m - viewframe_odometry_->y_m);
+      trigger_frame.driven_m = DrivenBetween(*viewframe_odometry_, *odometry_);
     }
   }
   step.trigger = trigger_.Update(trigger_frame);
@@ -498,8 +501,7 @@ void Teacher::RefineViewframeYaw() {
   std::optional<double> driven_m;
   std::optional<double> turned_rad;
   if (odometry_ && viewframe_odometry_ && viewframes_added_ > 0) {
-    driven_m = std::hypot(odometry_->x_m - viewframe_odometry_->x_m,
-                          odometry_->y_m - viewframe_odometry_->y_m);
+    driven_m = DrivenBetween(*viewframe_odometry_, *odometry_);
     turned_rad = WrapAngle(odometry_->yaw_rad - viewframe_odometry_->yaw_rad);
   }
   const double guess = YawOfRotation(route_from_body_);
