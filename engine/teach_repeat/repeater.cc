@@ -264,8 +264,7 @@ bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
   if (!backing_off_) return false;
   const double backed_m =
       odometry_ && back_off_odometry_
-          ? std::hypot(odometry_->x_m - back_off_odometry_->x_m,
-                       odometry_->y_m - back_off_odometry_->y_m)
+          ? DrivenBetween(*back_off_odometry_, *odometry_)
           : ToSeconds(stamp - back_off_start_) * options_.back_off_mps;
   if (backed_m >= options_.back_off_m) {
     // Backed off: follow again, with the heading controller afresh.

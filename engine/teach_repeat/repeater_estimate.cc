@@ -149,9 +149,7 @@ Result<Repeater::FrameEstimate> Repeater::Estimate(
   bool odometry_rotation = false;
   if (!estimate->has_rotation() && have_rotation_ && odometry_ &&
       rotation_odometry_ && options_.coast_max_m > 0.0 &&
-      std::hypot(odometry_->x_m - rotation_odometry_->x_m,
-                 odometry_->y_m - rotation_odometry_->y_m) <
-          options_.coast_max_m) {
+      DrivenBetween(*rotation_odometry_, *odometry_) < options_.coast_max_m) {
     const Eigen::Matrix3d predicted =
         route_from_body_at_rotation_ *
         YawRotation(odometry_->yaw_rad - rotation_odometry_->yaw_rad);

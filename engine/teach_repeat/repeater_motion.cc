@@ -105,8 +105,7 @@ bool Repeater::CoastCommand(RepeatTelemetry& out) {
       options_.drive_mode != DriveMode::kContinuous) {
     return false;
   }
-  const double driven_m = std::hypot(odometry_->x_m - direction_odometry_->x_m,
-                                     odometry_->y_m - direction_odometry_->y_m);
+  const double driven_m = DrivenBetween(*direction_odometry_, *odometry_);
   if (driven_m >= options_.coast_max_m) return false;
   const Eigen::Vector3d planar_in_route(
       std::cos(*last_median_azimuth_in_route_),

@@ -18,11 +18,6 @@ namespace {
 
 constexpr double kUnitNormTol = 1e-6;
 
-// The distance the base drove from `from` to `to`, as its odometry says.
-double DrivenBetween(const TeachOdometry& from, const TeachOdometry& to) {
-  return std::hypot(to.x_m - from.x_m, to.y_m - from.y_m);
-}
-
 // Gauss-Newton steps of the ground-motion refinement (it converges in a few).
 constexpr int kGroundMotionIterations = 20;
 // The vision variance of a frame whose route frame vision did not estimate.

@@ -97,6 +97,7 @@
 // Frames: the route frame is the body frame at the first observation.
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <deque>
 #include <optional>
@@ -355,6 +356,12 @@ struct TeachOdometry {
   double y_m = 0.0;
   double yaw_rad = 0.0;
 };
+
+// The distance the base drove from `from` to `to`, as its odometry says.
+inline double DrivenBetween(const TeachOdometry& from,
+                            const TeachOdometry& to) {
+  return std::hypot(to.x_m - from.x_m, to.y_m - from.y_m);
+}
 
 // Robot-loop only; owns its map until Finish() hands it out.
 class Teacher {
