@@ -744,9 +744,9 @@ Status MergeViewframe(LtMap& map, int k, int into) {
   for (std::size_t i = 1; i < s.nodes.size() && leaf; ++i)
     leaf = s.nodes[i].parent != end;
   if (into == 0 || (s.complete && into == count - 1)) {
-    // The start and the goal keep their places (as when viewframes that
-    // share an end node collapse): only what they stand for grows.
-    s.viewframes[into].merged_count += s.viewframes[k].merged_count;
+    // The start and the goal keep their places, as when viewframes that
+    // share an end node collapse.
+    internal::FoldIntoEndpoint(s.viewframes[k], s.viewframes[into]);
   } else {
     internal::FoldViewframe(s.viewframes[k], s.viewframes[into]);
   }

@@ -28,12 +28,19 @@ inline void FoldViewframe(const Viewframe& from, Viewframe& into) {
   into.merged_count += from.merged_count;
 }
 
+// `from` folded into the route's start or goal: the endpoint keeps the place
+// it was taught (it kept all its landmarks); only what it stands for grows.
+inline void FoldIntoEndpoint(const Viewframe& from, Viewframe& endpoint) {
+  endpoint.merged_count += from.merged_count;
+}
+
 // Neighbouring viewframes that end at the same node become one (after
 // pruning cut or emptied the nodes between them). The first viewframe keeps
 // its place (it kept all its landmarks: the start, and the goal in
 // reverse); once the route is `complete` the last keeps its place too (the
 // goal), and a first and last that share a node stay two viewframes, the
-// start and the goal. Other runs fold into their centroid (FoldViewframe).
+// start and the goal (FoldIntoEndpoint). Other runs fold into their centroid
+// (FoldViewframe).
 inline void MergeViewframesSharingEndNode(std::vector<Viewframe>& viewframes,
                                           bool complete) {
   std::vector<Viewframe> merged;
@@ -50,10 +57,10 @@ inline void MergeViewframesSharingEndNode(std::vector<Viewframe>& viewframes,
     if (back_is_first && is_last) {
       merged.push_back(v);  // start and goal stay two viewframes
     } else if (back_is_first) {
-      merged.back().merged_count += v.merged_count;
+      FoldIntoEndpoint(v, merged.back());
     } else if (is_last) {
       Viewframe goal = v;
-      goal.merged_count += merged.back().merged_count;
+      FoldIntoEndpoint(merged.back(), goal);
       merged.back() = goal;
     } else {
       FoldViewframe(v, merged.back());
