@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <optional>
 #include <vector>
 
 #include "engine/common/angles.h"
@@ -26,6 +27,18 @@ constexpr int kInfluencePasses = 4;
 
 // Clip of each match's flow in FlowZ, in residual sigmas.
 constexpr double kFlowZClip = 2.0;
+
+// How far a match moved along its epipolar circle towards t (reference
+// bearing `l`, derotated current bearing `derotated`), in radians; none at
+// the epipole, where the circle has no direction. FlowSignSigmas and FlowZ
+// weigh it.
+std::optional<double> FlowTowards(const Eigen::Vector3d& l,
+                                  const Eigen::Vector3d& derotated,
+                                  const Eigen::Vector3d& t) {
+  const double across2 = l.cross(t).squaredNorm();
+  if (across2 < kTinyNorm) return std::nullopt;
+  return (derotated - l).dot(t - l.dot(t) * l) / std::sqrt(across2);
+}
 
 // RANSAC iterations needed so that a better hypothesis is left unfound with
 // probability 1 − confidence, given the best inlier fraction so far.
@@ -168,13 +181,11 @@ double ZinfEstimator::FlowSignSigmas(const Eigen::Vector3d& t) const {
   const double sigma = std::sqrt(2.0 * noise2_);
   int towards = 0, away = 0;
   for (const int i : all_) {
-    const Eigen::Vector3d& l = reference_[i];
-    const double across2 = l.cross(t).squaredNorm();
-    if (across2 < kTinyNorm) continue;  // at the epipole: no direction
-    const double along =
-        (derotated_[i] - l).dot(t - l.dot(t) * l) / std::sqrt(across2);
-    towards += along > sigma ? 1 : 0;
-    away += along < -sigma ? 1 : 0;
+    const std::optional<double> along =
+        FlowTowards(reference_[i], derotated_[i], t);
+    if (!along) continue;
+    towards += *along > sigma ? 1 : 0;
+    away += *along < -sigma ? 1 : 0;
   }
   if (towards + away == 0) return 0.0;
   return (towards - away) / std::sqrt(static_cast<double>(towards + away));
@@ -186,12 +197,11 @@ double ZinfEstimator::FlowZ(const Eigen::Vector3d& t) const {
   const double inverse_sigma = 1.0 / std::sqrt(2.0 * noise2_);
   double sum = 0.0, sum2 = 0.0;
   for (const int i : all_) {
-    const Eigen::Vector3d& l = reference_[i];
-    const double across2 = l.cross(t).squaredNorm();
-    if (across2 < kTinyNorm) continue;  // at the epipole: no direction
-    const double along = (derotated_[i] - l).dot(t - l.dot(t) * l) *
-                         (inverse_sigma / std::sqrt(across2));
-    const double psi = std::clamp(along, -kFlowZClip, kFlowZClip);
+    const std::optional<double> along =
+        FlowTowards(reference_[i], derotated_[i], t);
+    if (!along) continue;
+    const double psi =
+        std::clamp(*along * inverse_sigma, -kFlowZClip, kFlowZClip);
     sum += psi;
     sum2 += psi * psi;
   }
