@@ -22,6 +22,7 @@ ltnav_library(NAME drivers
     sim/internal/world_fields.cc
     sim/omni_camera.cc
     sim/polygon.cc
+    sim/people.cc
     sim/pure_pursuit.cc
     sim/random.cc
     sim/recording.cc

@@ -64,6 +64,7 @@ ltnav_test(NAME drivers_test LABELS unit drivers
     drivers/sim/change_test.cc
     drivers/sim/experiment_test.cc
     drivers/sim/omni_camera_test.cc
+    drivers/sim/people_test.cc
     drivers/sim/recording_test.cc
     drivers/sim/robot_contact_test.cc
     drivers/sim/robot_test.cc

@@ -156,9 +156,14 @@ Eigen::Vector3d OmniCameraModel::LandmarkPosition(int32_t id,
                                                   double t_s) const {
   const WorldLandmark& l = world_.landmarks[static_cast<size_t>(id)];
   if (l.moving_object < 0) return l.position_m;
-  const Eigen::Vector2d centre = MovingObjectPosition(
-      world_.moving_objects[static_cast<size_t>(l.moving_object)], t_s);
+  const Eigen::Vector2d centre =
+      MovingCentre(static_cast<size_t>(l.moving_object), t_s);
   return l.position_m + Eigen::Vector3d(centre.x(), centre.y(), 0.0);
+}
+
+Eigen::Vector2d OmniCameraModel::MovingCentre(size_t index, double t_s) const {
+  if (moving_centres_ != nullptr) return (*moving_centres_)[index];
+  return MovingObjectPosition(world_.moving_objects[index], t_s);
 }
 
 bool OmniCameraModel::LineOfSight(const Eigen::Vector3d& camera_m,
@@ -228,7 +233,7 @@ bool OmniCameraModel::HiddenByPeople(const Eigen::Vector3d& camera_m,
   for (size_t i = 0; i < world_.moving_objects.size(); ++i) {
     if (static_cast<int32_t>(i) == carrier) continue;
     const MovingObject& m = world_.moving_objects[i];
-    const Eigen::Vector2d centre = MovingObjectPosition(m, t_s);
+    const Eigen::Vector2d centre = MovingCentre(i, t_s);
     const double u =
         len2 > 0.0 ? std::clamp((centre - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
     if ((a + u * ab - centre).norm() >= m.radius_m) continue;

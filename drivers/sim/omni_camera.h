@@ -135,6 +135,17 @@ class OmniCameraModel {
   // Where landmark `id` is at time `t_s`, world frame.
   Eigen::Vector3d LandmarkPosition(int32_t id, double t_s) const;
 
+  // Where the moving objects stand: by default where their timetables put
+  // them at the frame's time (MovingObjectPosition); with `centres` (one
+  // per World::moving_objects, world frame, m) there instead, whatever the
+  // time: the simulator's people who give way (drivers/sim/people.h).
+  // `centres` must outlive the model; nullptr: the timetables again.
+  void UseMovingCentres(const std::vector<Eigen::Vector2d>* centres) {
+    moving_centres_ = centres;
+  }
+  // The centre of moving object `index` at `t_s` (UseMovingCentres).
+  Eigen::Vector2d MovingCentre(size_t index, double t_s) const;
+
   // The camera centre for a body pose, world frame.
   Eigen::Vector3d CameraPosition(const PlanarPose& world_from_body) const;
 
@@ -191,6 +202,7 @@ class OmniCameraModel {
 
   OmniCameraOptions options_;
   const World& world_;
+  const std::vector<Eigen::Vector2d>* moving_centres_ = nullptr;
 };
 
 }  // namespace ltnav::drivers::sim

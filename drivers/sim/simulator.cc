@@ -15,6 +15,7 @@ constexpr uint64_t kCompassStream = 0x636f6d70617373;  // "compass"
 engine::Status SimulatorOptions::Validate() const {
   if (engine::Status s = robot.Validate("/robot"); !s) return s;
   if (engine::Status s = camera.Validate("/camera"); !s) return s;
+  if (engine::Status s = people.Validate(); !s) return s;
   const double step_s = engine::ToSeconds(physics_step);
   return engine::FirstError({
       engine::Require(step_s > 0.0 && step_s * camera.rate_hz <= 1.0,
@@ -35,6 +36,7 @@ Simulator::Simulator(const World& world, const SimulatorOptions& options,
       seed_(seed),
       robot_(options.robot, world.world_from_start, seed),
       camera_(options.camera, world),
+      people_(world, options.people, 0.0),
       camera_random_(seed, kCameraStream),
       compass_random_(seed, kCompassStream),
       frame_period_(engine::FromSeconds(1.0 / options.camera.rate_hz)) {
@@ -42,16 +44,29 @@ Simulator::Simulator(const World& world, const SimulatorOptions& options,
       << options_.Validate().error().message;
   compass_bias_rad_ =
       compass_random_.Normal(0.0, options_.compass.bias_stddev_rad);
+  // People who give way are where People puts them, for the camera too;
+  // without, the timetables, exactly as before.
+  if (options_.people.give_way) camera_.UseMovingCentres(&people_.positions());
 }
 
 void Simulator::AdvanceTo(engine::Timestamp until) {
   // The world's geometry, people where they are at the end of the step.
-  const ClearanceField clearance = [this](const Eigen::Vector2d& point) {
+  const bool give_way = options_.people.give_way;
+  const ClearanceField clearance = [this,
+                                    give_way](const Eigen::Vector2d& point) {
+    if (give_way) {
+      return ClearanceAmong(world_, people_.positions(), point,
+                            options_.robot.height_m);
+    }
     return Clearance(world_, point, engine::ToSeconds(now_.time_since_epoch()),
                      options_.robot.height_m);
   };
+  const double dt_s = engine::ToSeconds(options_.physics_step);
   while (now_ + options_.physics_step <= until) {
     now_ += options_.physics_step;
+    // Without give_way this is the timetable (people() for the caller).
+    people_.Step(dt_s, engine::ToSeconds(now_.time_since_epoch()),
+                 robot_.world_from_body(), options_.robot.radius_m);
     robot_.Step(options_.physics_step, now_, clearance);
   }
 }

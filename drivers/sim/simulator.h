@@ -13,6 +13,7 @@
 #include "drivers/base.h"
 #include "drivers/compass.h"
 #include "drivers/sim/omni_camera.h"
+#include "drivers/sim/people.h"
 #include "drivers/sim/random.h"
 #include "drivers/sim/robot.h"
 #include "drivers/sim/world.h"
@@ -34,6 +35,8 @@ struct SimulatorOptions {
   RobotOptions robot;
   OmniCameraOptions camera;
   CompassOptions compass;
+  // How the world's people (moving objects) meet the robot.
+  PeopleOptions people;
   engine::Duration physics_step = std::chrono::milliseconds(10);
 
   // Errors name the field ("/robot/...", "/camera/...", "/physics_step_s",
@@ -54,9 +57,11 @@ class Simulator {
   // When the camera takes its next frame.
   engine::Timestamp next_frame_time() const { return next_frame_; }
 
-  // Runs physics steps while the next step ends at or before `until`. The
-  // robot stops at the world's solids and its moving objects (people where
-  // they are at the end of each step; DiffDriveRobot::Step).
+  // Runs physics steps while the next step ends at or before `until`. Each
+  // step moves the people first (they give way to the robot where it stands
+  // at the step's start, PeopleOptions), then the robot, which stops at the
+  // world's solids and at the people where they are at the end of the step
+  // (DiffDriveRobot::Step).
   void AdvanceTo(engine::Timestamp until);
 
   // Advances to the next frame time and takes the frame: the observation
@@ -69,6 +74,8 @@ class Simulator {
   DiffDriveRobot& robot() { return robot_; }
   const DiffDriveRobot& robot() const { return robot_; }
   const OmniCameraModel& camera() const { return camera_; }
+  // Where the world's moving objects are now.
+  const People& people() const { return people_; }
   const World& world() const { return world_; }
   const SimulatorOptions& options() const { return options_; }
   uint64_t seed() const { return seed_; }
@@ -80,6 +87,7 @@ class Simulator {
   uint64_t seed_;
   DiffDriveRobot robot_;
   OmniCameraModel camera_;
+  People people_;
   Random camera_random_;
   Random compass_random_;
   engine::Duration frame_period_;

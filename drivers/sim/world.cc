@@ -461,13 +461,16 @@ Eigen::Vector2d MovingObjectPosition(const MovingObject& object, double t_s) {
   for (size_t i = 0; i < segments; ++i)
     length += (p[(i + 1) % p.size()] - p[i]).norm();
   double s = object.speed_mps * (t_s + object.phase_s);
+  // Times before 0 walk the timetable backwards (People turns a person
+  // back along its path).
   if (object.loop) {
     s = std::fmod(s, length);
+    if (s < 0.0) s += length;
   } else {
     s = std::fmod(s, 2.0 * length);
+    if (s < 0.0) s += 2.0 * length;
     if (s > length) s = 2.0 * length - s;
   }
-  if (s < 0.0) s += length;
   for (size_t i = 0; i < segments; ++i) {
     const Eigen::Vector2d& a = p[i];
     const Eigen::Vector2d& b = p[(i + 1) % p.size()];

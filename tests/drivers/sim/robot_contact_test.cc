@@ -228,11 +228,14 @@ TEST(SimBaseContact, ReportsTheStallAtTheWallInItsOdometry) {
 
 TEST(SimBaseContact, APersonWalkingIntoTheRobotStopsIt) {
   // A person walks down the corridor towards the robot at 0.9 m/s while it
-  // drives up it at 0.3 m/s; people are scripted and walk on through.
+  // drives up it at 0.3 m/s; walking its timetable (people who do not give
+  // way, PeopleOptions::give_way false) it walks on through.
   const World world = CorridorWorld(
       R"({"path_m": [[7.5, 1], [0.5, 1]], "speed_mps": 0.9, "loop": false,
           "count": 5})");
-  Simulator sim(world, SimulatorOptions{}, /*seed=*/8);
+  SimulatorOptions options;
+  options.people.give_way = false;
+  Simulator sim(world, options, /*seed=*/8);
   SimBase base(sim);
   const MovingObject& person = world.moving_objects[0];
   const double touch = sim.options().robot.radius_m + person.radius_m;

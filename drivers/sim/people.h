@@ -1,0 +1,102 @@
+#pragma once
+
+// People (and the world's other moving objects) that give way to the
+// robot, as people do: each walks its timetable (MovingObject: its path,
+// speed and phase) until the robot is in its way (ahead of it, close) or it
+// is in the robot's way (ahead of the robot, close, walking along the
+// robot's line: one crossing it walks on), then stops, steps aside (across
+// its own way) where the floor beside it is free, and walks on once neither
+// holds,
+// drifting back onto its path. One that cannot get past (a narrow passage)
+// blocks it for a while and then steps back along its path until it is out
+// of the robot's reach (clearance_m), and comes on again: a robot that
+// drives on pushes it back through the passage. A person never steps into the robot: every contact
+// left is the robot driving into someone. People still cross the route,
+// hide the scene from the camera and hold the robot up; they do not walk
+// through it.
+//
+// Deterministic: no draws, the same world, robot motion and options give
+// the same positions bit for bit. Positions are world frame, metres, on the
+// ground plan; times in seconds of simulated time.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "drivers/base.h"
+#include "drivers/sim/world.h"
+#include "engine/common/result.h"
+
+namespace ltnav::drivers::sim {
+
+struct PeopleOptions {
+  // false: every moving object walks its timetable whatever the robot does
+  // (MovingObjectPosition), and walks into it when their paths meet.
+  bool give_way = true;
+  // The robot is in a person's way when its disc is ahead of the person
+  // (along the way the person walks) with at most this gap between the two
+  // discs, and overlaps the lane the person sweeps widened by `lane_margin_m`
+  // on each side; the person is in the robot's way alike, along the
+  // robot's heading.
+  double clearance_m = 1.0;
+  double lane_margin_m = 0.15;
+  // Stepping aside: sideways (across the way it walks, away from the
+  // robot) at this speed, at most this far from its path, only onto floor
+  // where its disc keeps clear of the world's solids.
+  double side_step_mps = 0.5;
+  double max_side_step_m = 0.9;
+  // Back towards its path, once the robot is further than clearance_m.
+  double return_mps = 0.3;
+  // Held up this long, a person turns back along its path (it walks its
+  // timetable backwards) until neither is in the other's way and the gap
+  // is above clearance_m, then goes on (and may stop again).
+  double patience_s = 8.0;
+  // A person never moves so that the gap between its disc and the robot's
+  // falls below this (unless the gap grows), m.
+  double keep_off_m = 0.05;
+
+  // Names the field ("/people/...") and the rule.
+  engine::Status Validate() const;
+};
+
+// Robot-loop only; a value.
+class People {
+ public:
+  // Everyone where its timetable puts it at `t_s`.
+  People(const World& world, const PeopleOptions& options, double t_s);
+
+  // Advances everyone by `dt_s` to `t_s` (the end of the step), the robot
+  // at `world_from_body` with a disc of `robot_radius_m`.
+  void Step(double dt_s, double t_s, const PlanarPose& world_from_body,
+            double robot_radius_m);
+
+  // Centre of moving object `i` (World::moving_objects order), world frame.
+  const std::vector<Eigen::Vector2d>& positions() const { return positions_; }
+  // Whether moving object `i` is giving way (stopped, stepping aside or
+  // turned back) now.
+  bool giving_way(size_t i) const { return state_[i].mode != Mode::kWalking; }
+
+ private:
+  enum class Mode { kWalking, kStopped, kTurnedBack };
+  struct State {
+    double clock_s = 0.0;            // where along its timetable it is
+    Eigen::Vector2d offset_m{0, 0};  // off its path
+    Mode mode = Mode::kWalking;
+    double held_s = 0.0;  // how long stopped with the robot in its way
+    double side = 0.0;    // which way it steps aside (+1 its left), 0: none
+  };
+
+  const World* world_;
+  PeopleOptions options_;
+  std::vector<State> state_;
+  std::vector<Eigen::Vector2d> positions_;
+};
+
+// The signed distance from `point` to the nearest solid of `world` below
+// `height_m` or person of `people` (a disc of its radius_m); negative inside
+// one. Clearance() with the people where `people` says.
+double ClearanceAmong(const World& world,
+                      const std::vector<Eigen::Vector2d>& people,
+                      const Eigen::Vector2d& point, double height_m);
+
+}  // namespace ltnav::drivers::sim

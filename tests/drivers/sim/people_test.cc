@@ -1,0 +1,143 @@
+// People who give way to the robot (drivers/sim/people.h), in the
+// simulator's physics without the navigation engine.
+
+#include "drivers/sim/people.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "drivers/sim/simulator.h"
+#include "drivers/sim/world.h"
+
+namespace ltnav::drivers::sim {
+namespace {
+
+using std::chrono::milliseconds;
+
+// A corridor along +x from 0 to 8 m, `width` wide (walls face inwards), one
+// teach path along its middle from x = 1 to `goal_x`, and `people`.
+World Corridor(double width, double goal_x, const std::string& people) {
+  const std::string w = std::to_string(width);
+  const std::string mid = std::to_string(width / 2.0);
+  const std::string text =
+      R"({
+    "version": 1, "name": "corridor", "seed": 1,
+    "start_pose": {"x_m": 1, "y_m": )" +
+      mid +
+      R"(, "yaw_deg": 0},
+    "landmarks": [
+      {"type": "wall", "from_m": [0, 0], "to_m": [8, 0], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [8, 0], "to_m": [8, )" +
+      w + R"(], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [8, )" +
+      w + R"(], "to_m": [0, )" + w +
+      R"(], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [0, )" +
+      w + R"(], "to_m": [0, 0], "z_max_m": 2, "density_per_m2": 1}
+    ],
+    "moving_objects": [)" +
+      people +
+      R"(],
+    "teach_paths": [{"name": "p", "waypoints_m": [[1, )" +
+      mid + "], [" + std::to_string(goal_x) + ", " + mid +
+      R"(]]}]
+  })";
+  return ParseWorld(text).value();
+}
+
+double GapToRobot(const Simulator& sim, const Eigen::Vector2d& person) {
+  const PlanarPose& body = sim.robot().world_from_body();
+  return (person - Eigen::Vector2d(body.x_m, body.y_m)).norm() -
+         sim.world().moving_objects[0].radius_m - sim.options().robot.radius_m;
+}
+
+// A person walking down a 2 m corridor meets the robot driving up it: the
+// person stops, steps aside, lets it pass and goes back onto its path; the
+// two never touch. Walking its timetable instead, the person walks into the
+// robot.
+TEST(People, APersonMeetingTheRobotInACorridorGivesWay) {
+  const World world = Corridor(
+      2.0, 7.0,
+      R"({"path_m": [[7.5, 1], [0.5, 1]], "speed_mps": 0.9, "loop": false})");
+  for (const bool give_way : {true, false}) {
+    SCOPED_TRACE(give_way ? "giving way" : "timetable");
+    SimulatorOptions options;
+    options.people.give_way = give_way;
+    Simulator sim(world, options, /*seed=*/3);
+    double min_gap = 1e9;
+    double max_aside = 0.0;
+    bool gave_way = false;
+    bool passed = false;
+    double back_on_path = 1e9;  // off its path once past and 2 m away
+    while (sim.now() < engine::Timestamp(std::chrono::seconds(20))) {
+      if (sim.robot().world_from_body().x_m < 6.0)
+        sim.robot().Command({0.3, 0.0}, sim.now());
+      sim.AdvanceTo(sim.now() + milliseconds(10));
+      const Eigen::Vector2d p = sim.people().positions()[0];
+      min_gap = std::min(min_gap, GapToRobot(sim, p));
+      max_aside = std::max(max_aside, std::abs(p.y() - 1.0));
+      gave_way = gave_way || sim.people().giving_way(0);
+      passed = passed || p.x() < sim.robot().world_from_body().x_m;
+      if (passed && GapToRobot(sim, p) > 2.0)
+        back_on_path = std::min(back_on_path, std::abs(p.y() - 1.0));
+    }
+    if (give_way) {
+      EXPECT_TRUE(gave_way);
+      EXPECT_EQ(sim.robot().contacts(), 0u);
+      EXPECT_GE(min_gap, 0.0);
+      EXPECT_TRUE(passed);
+      // Aside far enough to pass (the two discs and the lane's margin),
+      // within the corridor, then back on its path.
+      EXPECT_GT(max_aside, 0.5);
+      EXPECT_LE(max_aside, 1.0 - 0.25 + 1e-9);
+      EXPECT_LT(back_on_path, 0.01);
+      EXPECT_GT(sim.robot().world_from_body().x_m, 5.9);
+    } else {
+      EXPECT_FALSE(gave_way);
+      EXPECT_GE(sim.robot().contacts(), 1u);
+      EXPECT_LT(min_gap, -0.01);  // pressed into the robot
+      EXPECT_EQ(max_aside, 0.0);
+    }
+  }
+}
+
+// In a passage too narrow to pass, a person stops short of the robot,
+// holds the passage and, after patience_s, steps back along its path; it
+// never touches the robot nor passes through it.
+TEST(People, APersonInANarrowPassageHoldsItWithoutTouchingTheRobot) {
+  const World world =
+      Corridor(1.0, 7.0,
+               R"({"path_m": [[7.5, 0.5], [0.5, 0.5]], "speed_mps": 0.9,
+          "loop": false})");
+  Simulator sim(world, SimulatorOptions{}, /*seed=*/4);
+  sim.robot().Command({0.0, 0.0}, sim.now());  // stands at x = 1
+  sim.AdvanceTo(sim.now() + std::chrono::seconds(4));
+  double min_gap = 1e9;
+  double stopped_x = 1e9;  // nearest it came
+  double back_x = -1e9;    // furthest back once it had come that near
+  bool turned_back = false;
+  for (int step = 0; step < 2000; ++step) {  // 20 s
+    sim.AdvanceTo(sim.now() + milliseconds(10));
+    const Eigen::Vector2d p = sim.people().positions()[0];
+    min_gap = std::min(min_gap, GapToRobot(sim, p));
+    if (p.x() < stopped_x) {
+      stopped_x = p.x();
+      back_x = p.x();
+    }
+    back_x = std::max(back_x, p.x());
+    turned_back = turned_back || back_x > stopped_x + 1e-3;
+  }
+  EXPECT_EQ(sim.robot().contacts(), 0u);
+  EXPECT_GE(min_gap, 0.0);
+  // Never past the robot: it stopped about clearance_m short (1 m between
+  // the discs) and stepped back.
+  EXPECT_GT(stopped_x, 1.0 + 0.5 + 0.9);
+  EXPECT_TRUE(turned_back);
+}
+
+}  // namespace
+}  // namespace ltnav::drivers::sim
