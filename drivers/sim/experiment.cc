@@ -277,7 +277,10 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
         180.0 / std::numbers::pi;
     if (step->viewframe_added) drift_deg = std::max(drift_deg, yaw_error_deg);
     last_drift_deg = yaw_error_deg;
-    if (engine::Status s = base.Send(op.Command(pose)); !s)
+    // The operator feels a bump as the base's stall or bumper.
+    const VelocityCommand command = op.Command(
+        pose, simulator.now(), simulator.robot().stalled_since().has_value());
+    if (engine::Status s = base.Send(command); !s)
       return Prefixed("teach base", s.error());
   }
   if (!op.done()) {

@@ -24,9 +24,11 @@ constexpr int kMaxBranchFloor = 100000;
 
 // What --without can switch off of a --change level, to find which part
 // of it a failure comes from.
-constexpr const char* kRealismParts[] = {"descriptors", "relight", "furniture",
-                                         "people",      "noise",   "mirror",
-                                         "tilt",        "latency"};
+// "yielding" and "recovery" are the simulator's, at every level: people who
+// give way to the robot, the teach operator's recovery from a block.
+constexpr const char* kRealismParts[] = {
+    "descriptors", "relight", "furniture", "people",   "noise",
+    "mirror",      "tilt",    "latency",   "yielding", "recovery"};
 
 // "0,1,2" or "0,-1,-2": the paper writes trims negative; both mean levels
 // cut.
@@ -295,7 +297,12 @@ std::string ExperimentUsage() {
          "  --without LIST          switch parts of the level off: "
          "descriptors, relight,\n"
          "                          furniture, people, noise, mirror, tilt, "
-         "latency\n"
+         "latency,\n"
+         "                          and at any level yielding (people walk "
+         "their\n"
+         "                          timetables into the robot), recovery (the "
+         "teach\n"
+         "                          operator never backs off a block)\n"
          "  --json                  print the table as one JSON object, alone "
          "on\n"
          "                          stdout (the text table goes to stderr)\n"

@@ -298,7 +298,11 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.start_offset_m = a.start_offset_m;
   options.start_yaw_rad = engine::DegToRad(a.start_yaw_deg);
   options.change = sim::ChangeFor(a.change);
-  for (const std::string& part : a.without) SwitchOff(part, options.change);
+  for (const std::string& part : a.without) {
+    SwitchOff(part, options.change);
+    if (part == "yielding") options.simulator.people.give_way = false;
+    if (part == "recovery") options.operator_options.recover = false;
+  }
   if (a.camera == CameraKind::kRender) UseRenderedCamera(options);
   // Percent of the map's bytes as the export format (the route file)
   // writes them, for the memory column and the budgets.

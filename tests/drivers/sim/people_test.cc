@@ -1,5 +1,6 @@
-// People who give way to the robot (drivers/sim/people.h), in the
-// simulator's physics without the navigation engine.
+// People who give way to the robot (drivers/sim/people.h) and the scripted
+// teach operator's recovery from a block (drivers/sim/pure_pursuit.h), in
+// the simulator's physics without the navigation engine.
 
 #include "drivers/sim/people.h"
 
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <string>
 
+#include "drivers/sim/pure_pursuit.h"
 #include "drivers/sim/simulator.h"
 #include "drivers/sim/world.h"
 
@@ -137,6 +139,34 @@ TEST(People, APersonInANarrowPassageHoldsItWithoutTouchingTheRobot) {
   // the discs) and stepped back.
   EXPECT_GT(stopped_x, 1.0 + 0.5 + 0.9);
   EXPECT_TRUE(turned_back);
+}
+
+// The operator drives a narrow passage into a person coming the other way:
+// blocked, it backs off, waits, drives on and finishes its path.
+TEST(PurePursuitOperator, BlockedByAPersonBacksOffAndFinishes) {
+  const World world =
+      Corridor(1.0, 6.0,
+               R"({"path_m": [[7.5, 0.5], [2.5, 0.5]], "speed_mps": 0.9,
+          "loop": false})");
+  Simulator sim(world, SimulatorOptions{}, /*seed=*/5);
+  PurePursuitOperator op(*world.FindTeachPath("").value());
+  double max_x_before_recovery = 0.0;
+  double min_x_backing_off = 1e9;
+  while (!op.done() && sim.now() < engine::Timestamp(std::chrono::minutes(2))) {
+    const PlanarPose pose = sim.robot().world_from_body();
+    if (op.recoveries() == 0) max_x_before_recovery = pose.x_m;
+    if (op.mode() == OperatorMode::kBackingOff)
+      min_x_backing_off = std::min(min_x_backing_off, pose.x_m);
+    sim.robot().Command(
+        op.Command(pose, sim.now(), sim.robot().stalled_since().has_value()),
+        sim.now());
+    sim.AdvanceTo(sim.now() + milliseconds(200));
+  }
+  EXPECT_TRUE(op.done());
+  EXPECT_GE(op.recoveries(), 1);
+  // It backed off about back_off_m from where the block stopped it.
+  EXPECT_LT(min_x_backing_off, max_x_before_recovery - 0.2);
+  EXPECT_NEAR(sim.robot().world_from_body().x_m, 6.0, 0.15);
 }
 
 }  // namespace
