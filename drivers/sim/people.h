@@ -10,10 +10,10 @@
 // drifting back onto its path. One that cannot get past (a narrow passage)
 // blocks it for a while and then steps back along its path until it is out
 // of the robot's reach (clearance_m), and comes on again: a robot that
-// drives on pushes it back through the passage. A person never steps into the robot: every contact
-// left is the robot driving into someone. People still cross the route,
-// hide the scene from the camera and hold the robot up; they do not walk
-// through it.
+// drives on pushes it back through the passage. A person never steps into the
+// robot: every contact left is the robot driving into someone. People still
+// cross the route, hide the scene from the camera and hold the robot up; they
+// do not walk through it.
 //
 // Deterministic: no draws, the same world, robot motion and options give
 // the same positions bit for bit. Positions are world frame, metres, on the
