@@ -94,10 +94,11 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
     const Eigen::Vector2d from_robot = here - robot_m;
     const double robot_across =
         robot_heading.x() * from_robot.y() - robot_heading.y() * from_robot.x();
-    // Crossing the robot's lane it walks on (that takes it out); along it
-    // (meeting or ahead of the robot) it gives way.
+    // Crossing the robot's lane it walks on (that takes it out), and so does
+    // one walking ahead the way the robot drives (it does not see the robot
+    // behind it, and walks faster); meeting the robot it gives way.
     const bool along_robot =
-        std::abs(forward.dot(robot_heading)) > kAlongCos || forward.isZero();
+        forward.dot(robot_heading) < -kAlongCos || forward.isZero();
     const bool in_robot_way = close && along_robot &&
                               from_robot.dot(robot_heading) > 0.0 &&
                               std::abs(robot_across) < lane_m;

@@ -3,8 +3,9 @@
 // People (and the world's other moving objects) that give way to the
 // robot, as people do: each walks its timetable (MovingObject: its path,
 // speed and phase) until the robot is in its way (ahead of it, close) or it
-// is in the robot's way (ahead of the robot, close, walking along the
-// robot's line: one crossing it walks on), then stops, steps aside (across
+// is in the robot's way (ahead of the robot, close, walking towards it
+// along the robot's line: one crossing it, or walking ahead the same way,
+// walks on), then stops, steps aside (across
 // its own way) where the floor beside it is free, and walks on once neither
 // holds,
 // drifting back onto its path. One that cannot get past (a narrow passage)
@@ -37,7 +38,7 @@ struct PeopleOptions {
   // (along the way the person walks) with at most this gap between the two
   // discs, and overlaps the lane the person sweeps widened by `lane_margin_m`
   // on each side; the person is in the robot's way alike, along the
-  // robot's heading.
+  // robot's heading, when it walks towards the robot (or stands).
   double clearance_m = 1.0;
   double lane_margin_m = 0.15;
   // Stepping aside: sideways (across the way it walks, away from the

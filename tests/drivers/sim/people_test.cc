@@ -107,6 +107,30 @@ TEST(People, APersonMeetingTheRobotInACorridorGivesWay) {
   }
 }
 
+// A person walking down the corridor ahead of the robot, the way it drives,
+// does not see the robot behind and walks on at its own pace: it neither
+// stops nor steps aside, and draws away (0.9 against 0.3 m/s).
+TEST(People, APersonWalkingAheadTheSameWayWalksOn) {
+  const World world = Corridor(
+      2.0, 7.0,
+      R"({"path_m": [[1.8, 1], [7.8, 1]], "speed_mps": 0.9, "loop": false})");
+  Simulator sim(world, SimulatorOptions{}, /*seed=*/3);
+  bool gave_way = false;
+  double max_aside = 0.0;
+  while (sim.now() < engine::Timestamp(std::chrono::seconds(5))) {
+    sim.robot().Command({0.3, 0.0}, sim.now());
+    sim.AdvanceTo(sim.now() + milliseconds(10));
+    const Eigen::Vector2d p = sim.people().positions()[0];
+    gave_way = gave_way || sim.people().giving_way(0);
+    max_aside = std::max(max_aside, std::abs(p.y() - 1.0));
+  }
+  EXPECT_FALSE(gave_way);
+  EXPECT_EQ(max_aside, 0.0);
+  EXPECT_EQ(sim.robot().contacts(), 0u);
+  EXPECT_GT(sim.people().positions()[0].x() - sim.robot().world_from_body().x_m,
+            2.5);
+}
+
 // In a passage too narrow to pass, a person stops short of the robot,
 // holds the passage and, after patience_s, steps back along its path; it
 // never touches the robot nor passes through it.
