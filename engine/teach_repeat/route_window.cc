@@ -566,6 +566,17 @@ std::vector<WindowPose> RouteWindow::poses() const {
   return out;
 }
 
+void RouteWindow::Turn(double yaw_rad) {
+  const double c = std::cos(yaw_rad);
+  const double s = std::sin(yaw_rad);
+  for (Entry& e : entries_) {
+    const double x = e.pose.x_m;
+    e.pose.x_m = c * x - s * e.pose.y_m;
+    e.pose.y_m = s * x + c * e.pose.y_m;
+    e.pose.yaw_rad = WrapToPi(e.pose.yaw_rad + yaw_rad);
+  }
+}
+
 int RouteWindow::Reidentify(double yaw_guess_rad,
                             std::vector<WindowObservation>& seen) {
   // The window's landmarks by id, newest sighting first kept.

@@ -191,6 +191,10 @@ class RouteWindow {
                  std::optional<double> driven_m,
                  std::optional<double> turned_rad = std::nullopt);
 
+  // Turns every pose of the window about the route frame's origin by
+  // `yaw_rad` (the route frame was corrected: the window's shape is kept).
+  void Turn(double yaw_rad);
+
   // Forgets every viewframe (a teach that continues elsewhere).
   void Clear() { entries_.clear(); }
 

@@ -22,6 +22,10 @@ constexpr double kUnitNormTol = 1e-6;
 constexpr int kGroundMotionIterations = 20;
 // The vision variance of a frame whose route frame vision did not estimate.
 constexpr double kNoVision = 1e300;
+// A loop closure needs at least this fraction of its descriptor matches
+// among Z∞'s inliers: tune-atrium-loop seed 3 closed with 20 of 54 and
+// turned the route frame 3° the wrong way (from 0.8° to 2.2° off).
+constexpr double kLoopClosureMinInlierFraction = 0.5;
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * kPi); }
 
@@ -63,6 +67,13 @@ Status TeacherOptions::Validate() const {
       RequireInRange("gap_fill.max_angle_rad", gap_fill.max_angle_rad,
                      ClosedOpen(0.0, kPi).Shown("0", "π")),
       RequireAtLeast("min_viewframe_landmarks", min_viewframe_landmarks, 1),
+      RequireAtLeast("loop_closure_viewframes", loop_closure_viewframes, 1),
+      RequireNonNegative("loop_closure_min_driven_m",
+                         loop_closure_min_driven_m),
+      RequirePositive("loop_closure_radius_m", loop_closure_radius_m),
+      RequireAtLeast("loop_closure_min_matches", loop_closure_min_matches, 5),
+      RequireInRange("loop_closure_gate_rad", loop_closure_gate_rad,
+                     OpenClosed(0.0, kPi).Shown("0", "π")),
   });
 }
 
@@ -432,6 +443,21 @@ Result<TeachStep> Teacher::Observe(
                        (vision_from_viewframe_.transpose() * vision_from_body_);
   }
 
+  // Where the route frame puts the base: the wheels' travel since the
+  // previous frame (in the previous body frame) turned by the route yaw.
+  if (odometry_ && previous_odometry_) {
+    const double dx = odometry_->x_m - previous_odometry_->x_m;
+    const double dy = odometry_->y_m - previous_odometry_->y_m;
+    const double turn =
+        YawOfRotation(route_from_body_) -
+        WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad) -
+        previous_odometry_->yaw_rad;
+    route_position_m_ +=
+        Eigen::Vector2d(std::cos(turn) * dx - std::sin(turn) * dy,
+                        std::sin(turn) * dx + std::cos(turn) * dy);
+    driven_m_ += std::hypot(dx, dy);
+  }
+
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
   // sides rotation-compensated into the route frame; the trigger decides.
   ViewframeTrigger::Frame trigger_frame;
@@ -470,6 +496,10 @@ Result<TeachStep> Teacher::Observe(
       step.viewframe_added = true;
       step.window_refined = window_refined_;
       step.window_yaw_correction_rad = window_correction_rad_;
+      step.loop_closed = loop_closed_;
+      step.loop_yaw_correction_rad = loop_correction_rad_;
+      step.loop_matches = loop_matches_;
+      step.loop_inliers = loop_inliers_;
     }
   }
   step.viewframe_count = map_.viewframe_count();
@@ -508,6 +538,71 @@ void Teacher::RefineViewframeYaw() {
   const Eigen::Matrix3d turn = RotationAboutVertical(window_correction_rad_);
   route_from_body_ = turn * route_from_body_;
   vision_from_body_ = turn * vision_from_body_;
+}
+
+void Teacher::CloseLoop() {
+  loop_closed_ = false;
+  loop_correction_rad_ = 0.0;
+  loop_matches_ = 0;
+  loop_inliers_ = 0;
+  if (!options_.loop_closure || !rotation_established_ || !odometry_ ||
+      loop_references_.empty() ||
+      !(driven_m_ >= options_.loop_closure_min_driven_m)) {
+    return;
+  }
+  std::vector<int> candidates;
+  std::vector<Descriptor> descriptors;
+  for (size_t i = 0; i < current_.landmarks.size(); ++i) {
+    if (!current_.matched_previous[i]) continue;
+    candidates.push_back(static_cast<int>(i));
+    descriptors.push_back(current_.landmarks[i].descriptor);
+  }
+  // The reference with the most inliers gives the yaw.
+  int best_inliers = 0;
+  int best_matches = 0;
+  double best_yaw = 0.0;
+  for (const LoopReference& ref : loop_references_) {
+    if (!((route_position_m_ - ref.position_m).norm() <=
+          options_.loop_closure_radius_m)) {
+      continue;
+    }
+    std::vector<BearingMatch> matches;
+    for (const DescriptorMatch& m :
+         MatchDescriptors(ref.descriptors, descriptors, options_.match)) {
+      matches.push_back(
+          {ref.bearings[m.reference_index],
+           current_.landmarks[candidates[m.current_index]].bearing_in_body});
+    }
+    best_matches = std::max(best_matches, static_cast<int>(matches.size()));
+    if (static_cast<int>(matches.size()) < options_.loop_closure_min_matches)
+      continue;
+    Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
+    LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
+    if (!estimate->has_rotation()) continue;
+    const int inliers = static_cast<int>(estimate->far_inliers.size() +
+                                         estimate->near_inliers.size());
+    if (inliers < options_.loop_closure_min_matches ||
+        inliers < kLoopClosureMinInlierFraction *
+                      static_cast<double>(matches.size()) ||
+        inliers <= best_inliers) {
+      continue;
+    }
+    best_inliers = inliers;
+    best_yaw = YawOfRotation(ref.route_from_viewframe *
+                             LinkRotation(matches, *estimate));
+  }
+  loop_matches_ = best_matches;
+  loop_inliers_ = best_inliers;
+  if (best_inliers == 0) return;
+  const double correction =
+      AngleDiff(best_yaw, YawOfRotation(route_from_body_));
+  if (!(std::abs(correction) <= options_.loop_closure_gate_rad)) return;
+  loop_closed_ = true;
+  loop_correction_rad_ = correction;
+  const Eigen::Matrix3d turn = RotationAboutVertical(correction);
+  route_from_body_ = turn * route_from_body_;
+  vision_from_body_ = turn * vision_from_body_;
+  window_.Turn(correction);
 }
 
 void Teacher::ApplyTrackAliases() {
@@ -596,6 +691,7 @@ std::vector<uint64_t> Teacher::ViewframeLandmarks() {
 
 Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
+  CloseLoop();
   RefineViewframeYaw();
   // Volatile landmarks (§V-A): only those matched in an earlier image (the
   // previous one, or before a missed detection).
@@ -652,6 +748,16 @@ Status Teacher::AddViewframe(
   vision_from_viewframe_ = vision_from_body_;
   vision_variance_ = 0.0;
   viewframe_odometry_ = odometry_;
+  if (options_.loop_closure && static_cast<int>(loop_references_.size()) <
+                                   options_.loop_closure_viewframes) {
+    LoopReference ref{route_from_body_, route_position_m_, {}, {}};
+    for (size_t i = 0; i < current_.landmarks.size(); ++i) {
+      if (!current_.matched_previous[i]) continue;
+      ref.bearings.push_back(current_.landmarks[i].bearing_in_body);
+      ref.descriptors.push_back(current_.landmarks[i].descriptor);
+    }
+    loop_references_.push_back(std::move(ref));
+  }
   // The wheels' stretch ends here: its vision link teaches the bias.
   if (fusion_vision_) {
     fusion_.LearnBias(*fusion_vision_);

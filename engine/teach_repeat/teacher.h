@@ -64,6 +64,26 @@
 //     landmarks, or the correction would exceed
 //     route_window.max_yaw_correction_rad, the viewframe keeps the yaw its
 //     link gave it (chaining).
+//  6. Loop closure (loop_closure, on by default; needs odometry): the first
+//     loop_closure_viewframes viewframes are kept as references (their
+//     body bearings, descriptors and route-frame yaw) together with where
+//     the route frame puts them (the base's driven distances turned by the
+//     route frame's yaw). Once the base has driven loop_closure_min_driven_m
+//     and, by that same estimate, is within loop_closure_radius_m of a
+//     reference, every new viewframe (the goal at Finish included) is
+//     matched by descriptor against it before the window refines it
+//     (step 5): with at least loop_closure_min_matches matches, as many Z∞
+//     inliers and those at least half the matches (a link of mostly wrong
+//     matches turned tune-atrium-loop seed 3 the wrong way by 3°), the
+//     reference with the most inliers wins, and the yaw Z∞ finds against
+//     it (as ground motion) times the reference's orientation is the route
+//     frame's: the route frame turns to it when that is within
+//     loop_closure_gate_rad of where it was; the window turns with it, so
+//     the viewframes after it chain from the start's landmarks again
+//     instead of from the drift accumulated round the loop. The viewframes
+//     taught before stay as they were, and the re-seen landmarks are stored
+//     as new ones: the LT-map's tree has no node shared by the start and
+//     the end of a route.
 // So the route frame chains from viewframe to viewframe (step 2) wherever
 // step 1 is off or finds too few shared landmarks, which is the default
 // and, in sparse halls, always; with fusion the chain is still there, but
@@ -266,6 +286,17 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // (RouteWindowOptions, measured there).
   bool route_window_refinement = true;
   RouteWindowOptions route_window;
+  // Loop closure against the route's first viewframes (step 6 of the class
+  // comment): whether, how many references, how far the base must have
+  // driven first and how near (route frame, from the wheels' distances)
+  // the viewframe must be to a reference, the matches and inliers needed,
+  // and the largest turn it may give the route frame.
+  bool loop_closure = true;
+  int loop_closure_viewframes = 3;
+  double loop_closure_min_driven_m = 8.0;
+  double loop_closure_radius_m = 4.0;
+  int loop_closure_min_matches = 20;
+  double loop_closure_gate_rad = 0.139626340159546366;  // 8°
   // At Finish, merge the copies of far landmarks the teach stored more
   // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
   // nodes' common ancestor. Off by default, though it looks like a small
@@ -341,6 +372,14 @@ struct TeachStep {
   // window refined its yaw, by this much (0 when not).
   bool window_refined = false;
   double window_yaw_correction_rad = 0.0;
+  // With loop_closure, at a viewframe added this frame: the route frame was
+  // turned by the loop closure, by this much, with this many Z∞ inliers
+  // against the start's reference viewframe (loop_matches: the descriptor
+  // matches tried, also when it did not close).
+  bool loop_closed = false;
+  double loop_yaw_correction_rad = 0.0;
+  int loop_matches = 0;
+  int loop_inliers = 0;
   Eigen::Matrix3d route_from_body = Eigen::Matrix3d::Identity();
   // Z∞'s inliers against the last viewframe (far set, then near set);
   // `taught_in_body` is the landmark's bearing at that viewframe. Empty
@@ -418,6 +457,10 @@ class Teacher {
   // the window, and the route frame turns by the yaw correction the window
   // finds for it (before its landmarks are stored).
   void RefineViewframeYaw();
+  // With loop_closure, for the viewframe about to be added: matches it
+  // against the reference viewframes near it and turns the route frame (and
+  // the window) to the yaw the best one gives (step 6 of the class comment).
+  void CloseLoop();
   // The last viewframe's landmark each of this frame's landmarks is (its
   // track id), 0 for none: by track, or re-identified by descriptor. A
   // viewframe landmark whose track has ended (not matched for more than
@@ -518,6 +561,22 @@ class Teacher {
   RouteWindow window_;
   bool window_refined_ = false;
   double window_correction_rad_ = 0.0;
+  // Loop closure: the first viewframes, where the route frame puts the base
+  // (x, y from the wheels' distances turned by its yaw) and the path driven,
+  // and what it did at the last viewframe.
+  struct LoopReference {
+    Eigen::Matrix3d route_from_viewframe;
+    Eigen::Vector2d position_m;
+    std::vector<Bearing> bearings;  // body
+    std::vector<Descriptor> descriptors;
+  };
+  std::vector<LoopReference> loop_references_;
+  Eigen::Vector2d route_position_m_ = Eigen::Vector2d::Zero();
+  double driven_m_ = 0.0;
+  bool loop_closed_ = false;
+  double loop_correction_rad_ = 0.0;
+  int loop_matches_ = 0;
+  int loop_inliers_ = 0;
 };
 
 }  // namespace ltnav::engine

@@ -579,6 +579,60 @@ TEST(Teacher, RejectsNonFiniteOdometry) {
   EXPECT_EQ(step.error().pointer, "/odometry");
 }
 
+// Out along the corridor, round on the spot and back past the start: 0.1 m
+// per frame, the wheels exact.
+std::vector<PlanarPose2> OutAndBack(double length_m) {
+  std::vector<PlanarPose2> poses;
+  for (double x = 0.0; x <= length_m + 1e-9; x += 0.1)
+    poses.push_back({x, 0.0, 0.0});
+  for (int i = 1; i <= 31; ++i)
+    poses.push_back({length_m, 0.0, std::min(kPi - 1e-3, 0.1 * i)});
+  for (double x = length_m - 0.1; x >= -1.0 - 1e-9; x -= 0.1)
+    poses.push_back({x, 0.0, kPi - 1e-3});
+  return poses;
+}
+
+// Near landmarks only, sparse and noisy, without the route window: the
+// chained route frame drifts on the way out and back. Back at the start, the
+// start's landmarks are matched again and the route frame turns to the yaw
+// they give, so the teach ends nearer the truth than without loop closure.
+TEST(Teacher, LoopClosureTurnsTheRouteFrameBackToTheStart) {
+  PlanarWorldOptions world_options;
+  world_options.near_count = 200;
+  world_options.far_count = 0;
+  world_options.bearing_noise_rad = 0.006;
+  double end_error_rad[2] = {0.0, 0.0};
+  int closed = 0;
+  int most_inliers = 0;
+  for (int on = 0; on < 2; ++on) {
+    PlanarWorld world(world_options);
+    TeacherOptions options;
+    options.route_window_refinement = false;
+    options.loop_closure = on == 1;
+    Teacher teacher = NewTeacher(options);
+    for (const PlanarPose2& p : OutAndBack(10.0)) {
+      Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0),
+                                               std::nullopt, WheelsAt(p, 0.0));
+      ASSERT_TRUE(step.has_value()) << step.error().message;
+      end_error_rad[on] =
+          std::abs(AngleDiff(YawOfRotation(step->route_from_body), p.yaw_rad));
+      if (on == 1 && step->loop_closed) {
+        ++closed;
+        most_inliers = std::max(most_inliers, step->loop_inliers);
+      }
+    }
+  }
+  std::printf(
+      "end yaw error without loop closure %.2f°, with %.2f° (%d "
+      "viewframes closed, up to %d inliers)\n",
+      RadToDeg(end_error_rad[0]), RadToDeg(end_error_rad[1]), closed,
+      most_inliers);
+  EXPECT_GT(closed, 0);
+  EXPECT_GE(most_inliers, TeacherOptions{}.loop_closure_min_matches);
+  EXPECT_LT(end_error_rad[1], end_error_rad[0]);
+  EXPECT_LT(end_error_rad[1], DegToRad(0.5));
+}
+
 TEST(TeacherOptions, ValidateNamesTheField) {
   TeacherOptions options;
   options.delta_t_threshold = 0.0;
@@ -600,6 +654,9 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   options = TeacherOptions{};
   options.route_link_gate_rad = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/route_link_gate_rad");
+  options = TeacherOptions{};
+  options.loop_closure_radius_m = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/loop_closure_radius_m");
 }
 
 }  // namespace
