@@ -78,25 +78,23 @@ namespace ltnav::engine {
 // --seed-base 1 --change mild`, both directions, tune-atrium-loop,
 // tune-corridor, tune-doorways, tune-park, indoor-lab, outdoor-campus;
 // tune-warehouse left out, its teach does not finish under mild change).
-// Predicted against observed success, forward (18 repeats) / reverse (15,
-// outdoor-campus reverse not run): 100 % 0.96/0.94 and 0.94/0.93, 60 %
-// 0.98/1.00 and 0.95/1.00, 40 % 0.85/0.83 and 0.74/0.67, 25 % 0.66/0.72 and
-// 0.44/0.73. The prediction is set almost wholly by its time term (every
-// viewframe's homing probability is above 0.97 except in tune-doorways):
-// at 25 % in reverse it predicts 3.4-3.7 times the teach where the
-// corridor and the atrium took 2.1-2.3. The reverse misses at 40 % are
-// not in E or B: a two-level cut of the atrium (132 to 97 viewframes,
-// predicted 0.97) whose homing sets near the reverse start held almost no
-// landmark of measured parallax (the repeat switched on "at reference"
-// with its error growing to 5 m), a park goal announced 1.03 m early with
-// 87 matches, and a corridor and two doorways repeats out of time. A
-// refit (reverse unseen weight 1 in B only, or scale 4.5) narrows 25 %
-// reverse to -14 points but widens 40 % reverse to +15: not taken. Rating
-// cut maps with the parallax the uncut map showed (same descriptor)
-// changed no map chosen at 40 % (atrium and doorways forward): not taken.
-// Without level cuts (`--max-level-cuts 0`) the atrium reverse at 40 %
-// stays 2/3 (the cut seed reached, another lost); the doorways reverse
-// falls from 1/3 to 0/3.
+// Predicted against observed success, forward / reverse (18 repeats
+// each): 100 % 0.96/0.94 and 0.95/0.94, 60 % 0.98/1.00 and 0.96/1.00,
+// 40 % 0.85/0.83 and 0.79/0.72, 25 % 0.66/0.72 and 0.53/0.78. The prediction is
+// set almost wholly by its time term (every viewframe's homing probability is
+// above 0.97 except in tune-doorways): at 25 % in reverse it predicts 3.4-3.7
+// times the teach where the corridor and the atrium took 2.1-2.3. The reverse
+// misses at 40 % are not in E or B: a two-level cut of the atrium (132 to 97
+// viewframes, predicted 0.97) whose homing sets near the reverse start held
+// almost no landmark of measured parallax (the repeat switched on "at
+// reference" with its error growing to 5 m), a park goal announced 1.03 m early
+// with 87 matches, and a corridor and two doorways repeats out of time. A refit
+// (reverse unseen weight 1 in B only, or scale 4.5) narrows 25 % reverse to -14
+// points but widens 40 % reverse to +15: not taken. Rating cut maps with the
+// parallax the uncut map showed (same descriptor) changed no map chosen at 40 %
+// (atrium and doorways forward): not taken. Without level cuts
+// (`--max-level-cuts 0`) the atrium reverse at 40 % stays 2/3 (the cut seed
+// reached, another lost); the doorways reverse falls from 1/3 to 0/3.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
