@@ -82,6 +82,10 @@ Status ZinfEstimator::Options::Validate() const {
       RequireNonNegative("min_strong_flow_sign_sigmas",
                          min_strong_flow_sign_sigmas),
       RequireNonNegative("min_strong_flow_z", min_strong_flow_z),
+      RequireAtLeast("min_confirmed_near_inliers", min_confirmed_near_inliers,
+                     2),
+      RequireNonNegative("min_confirming_flow_sign_sigmas",
+                         min_confirming_flow_sign_sigmas),
       RequireInRange("max_translation_leverage", max_translation_leverage,
                      OpenClosed(0.0, 1.0)),
       RequireNonNegative("fit_flow_ramp_sigmas", fit_flow_ramp_sigmas),
@@ -227,8 +231,14 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   const double flow_sigmas = have_t ? FlowSignSigmas(t) : 0.0;
   const bool flow_agrees = options_.min_flow_sign_sigmas > 0.0 &&
                            flow_sigmas > options_.min_flow_sign_sigmas;
-  bool enough =
-      significant >= options_.min_near_inliers || (have_t && flow_agrees);
+  // Fewer significant near inliers, confirmed by the sign test: a small
+  // match set has few wrong matches to share an epipolar plane by chance.
+  const bool confirmed =
+      have_t && options_.min_confirming_flow_sign_sigmas > 0.0 &&
+      significant >= options_.min_confirmed_near_inliers &&
+      flow_sigmas >= options_.min_confirming_flow_sign_sigmas;
+  bool enough = significant >= options_.min_near_inliers ||
+                (have_t && flow_agrees) || confirmed;
   const bool fitted = have_t;
   if (!have_t) {
     // Too little parallax for the RANSAC's samples: still the best direction
@@ -257,9 +267,9 @@ Result<ZinfEstimate> ZinfEstimator::Estimate(
   // reference, the wrong matches that happen to share an epipolar plane are
   // almost always just that least number.
   const bool strong =
-      enough &&
-      (significant > options_.min_near_inliers ||
-       flow_sigmas >= options_.min_strong_flow_sign_sigmas || flow_moved);
+      enough && (significant > options_.min_near_inliers ||
+                 flow_sigmas >= options_.min_strong_flow_sign_sigmas ||
+                 flow_moved || confirmed);
   out.translation_weak = have_t && !strong;
   if (!have_t || !enough) {
     out.near_inliers.clear();

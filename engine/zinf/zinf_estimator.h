@@ -100,6 +100,24 @@ class ZinfEstimator {
     // of 1873 kOk while moving, 56 had 6, and 5 of those within 10° of the
     // truth had flow under 3.5 sigmas). 0 makes every kOk strong.
     double min_strong_flow_sign_sigmas = 3.5;
+    // A smaller match set leaves fewer landmarks with a significant parallax
+    // (short baselines), but also fewer wrong matches to share one epipolar
+    // plane by chance: at the reference, on hard generated bearing sets with
+    // N = 100–150 (35–40 % wrong), at most 4–5 wrong matches did (of 100
+    // standstills each), where N = 250–300 reached 6–7. So a homing
+    // direction with at least min_confirmed_near_inliers significant near
+    // inliers is strong and kOk when the sign test above (towards against
+    // away) confirms it by at least min_confirming_flow_sign_sigmas.
+    // Measured on such sets (0.6° noise, baselines 0.08–0.4 m, 1000 moving
+    // and 100 standstill scenes each; engine/zinf/README.md), 4 and 2.5:
+    // translation failures of strong directions from 1.51–2.14 to 1.18–1.72
+    // times the true-label limit's at N = 110–150 (tuning), held out
+    // 1.23–1.99 → 1.11–1.64, 3 of 400 held-out standstills made strong.
+    // Off (0) by default: in the simulated repeat (indoor-lab, 3 seeds,
+    // trims 0 and 2) it stopped further from the goals, as the other flow
+    // tests did. 0 switches the test off.
+    int min_confirmed_near_inliers = 4;
+    double min_confirming_flow_sign_sigmas = 0.0;
     // The flow test that sees short-baseline motion: each match within
     // max_parallax_rad gives its flow along its epipolar circle towards the
     // homing direction, in residual sigmas (√2 · bearing_noise_rad), clipped

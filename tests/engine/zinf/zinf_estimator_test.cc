@@ -609,6 +609,31 @@ TEST(ZinfEstimator, FlowOfTheManyMakesShortBaselineDirectionsStrong) {
   EXPECT_LE(StrongAtHardStandstill(with), 1);
 }
 
+TEST(ZinfEstimator, FewSignificantLandmarksConfirmedBySignTestAreStrong) {
+  // N = 100 with 40 % wrong matches: few landmarks move by a significant 3.5
+  // sigmas, but few wrong matches share an epipolar plane by chance either.
+  // Four significant near inliers and a sign test of 2.5 sigmas make the
+  // direction strong. Measured: of 200 scenes 163 strong within 10° and 21
+  // further off with the test, 154 and 15 without (off, the default); seed
+  // 5, weak without, is strong and 2.6° off with it; the standstills stay
+  // weak.
+  ZinfEstimator::Options with = HardOptions();
+  with.min_confirmed_near_inliers = 4;
+  with.min_confirming_flow_sign_sigmas = 2.5;
+  const ZinfEstimator::Options without = HardOptions();
+  const StrongCount on = StrongDirectionsOnHardData(200, 100, with);
+  const StrongCount off = StrongDirectionsOnHardData(200, 100, without);
+
+  EXPECT_GE(on.right, off.right + 6) << on.right << " against " << off.right;
+  EXPECT_LE(on.wrong, off.wrong + 8) << on.wrong << " against " << off.wrong;
+  const Scene scene = MakeScene(HardSpec(5, 100));
+  EXPECT_FALSE(EstimateOrDie(scene, without).has_strong_homing_direction());
+  const ZinfEstimate confirmed = EstimateOrDie(scene, with);
+  ASSERT_TRUE(confirmed.has_strong_homing_direction());
+  EXPECT_LT(HomingError(confirmed, scene), DegToRad(10.0));
+  EXPECT_LE(StrongAtHardStandstill(with), 1);
+}
+
 TEST(ZinfEstimatorOptions, ValidateNamesFieldValueAndRule) {
   ZinfEstimator::Options noise;
   noise.bearing_noise_rad = -0.01;
