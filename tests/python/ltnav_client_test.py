@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """ltnav_client_test.py LTNAV_BINARY — proto/python/ltnav_client.py against a real server.
 
-Starts `ltnav serve` twice on loopback port 0 with the simulator at
---sim-speed 4 (each on its own data folder): once without auth, once with
---auth-required=true and a token. Drives the planner's loop through the
-module (workspaces, teach by teleop, stop, repeat, wait, runs, export/import,
-prune preview, plan, mission, the stream) and through the command line (the
-same loop, export/import, exit codes, only JSON on stdout), and checks that
+Starts `ltnav serve` three times on loopback port 0 with the simulator at
+--sim-speed 4 (each on its own data folder): twice without auth (the module,
+the command line), once with --auth-required=true and a token. Drives the
+planner's loop through the module (workspaces, teach by teleop, stop, repeat,
+wait, runs, export/import, prune preview, plan, mission, the stream) and
+through the command line (the same loop, export/import, exit codes, only
+JSON on stdout), and checks that
 errors come back as ApiError with the problem, and 401 without the token.
 
 Run by ctest (tests/CMakeLists.txt, label api); prints unittest's summary and
@@ -399,7 +400,23 @@ class PlannerTest(unittest.TestCase):
                     types.add(m["type"])
             self.assertIn("truth", types)
 
-    def test_z_cli(self) -> None:  # after the module's loop: it leaves the robot at the bench
+
+class CliTest(unittest.TestCase):
+    """The command line on a server of its own: its teach starts where the
+    simulator puts the robot, as the module's does, not wherever another test
+    left it (once in ~40 runs on a loaded machine, a route taught from where
+    the module loop ended gave a reverse repeat that did not end in 120 s)."""
+
+    server: Server
+    client: lc.Client
+
+    @classmethod
+    def setUpClass(cls) -> None:
+        cls.server = Server([])
+        cls.addClassCleanup(cls.server.stop)
+        cls.client = lc.Client(cls.server.url, timeout_s=10)
+
+    def test_planners_loop(self) -> None:
         url = self.server.url
         r = cli(url, "health")
         self.assertEqual(r.rc, 0, r)
@@ -417,8 +434,11 @@ class PlannerTest(unittest.TestCase):
         self.assertEqual(cli(url, "route", str(route_id)).json()["name"], "cli-route")
         self.assertIn(route_id, [x["id"] for x in cli(url, "routes").json()["routes"]])
 
-        r = cli(url, "repeat", str(route_id), "--reverse", "--wait")
-        self.assertEqual(r.rc, 0, r)
+        # A repeat that does not end in time fails the test with the robot's
+        # status, not the script's timeout.
+        r = cli(url, "repeat", str(route_id), "--reverse", "--wait",
+                "--wait-timeout-s", str(REPEAT_TIMEOUT_S))
+        self.assertEqual(r.rc, 0, f"{r}\nstatus: {self.client.status()}")
         self.assertEqual(r.json()["state"], "succeeded")
         self.assertEqual(r.json()["result"]["outcome"], "reached")
         self.assertLess(distance(self.client.status()["truth"], start), 0.4)
