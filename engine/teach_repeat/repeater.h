@@ -17,7 +17,8 @@
 // mean (the largest per-landmark costs left out: a moved table, a group
 // of wrong matches), smoothed by a median over a few frames; a target is
 // also reached once the smoothed δ_t fell below a share of its value where
-// the leg began (at the previous viewframe) and then stopped falling (rose
+// the leg began (at the previous viewframe; on the goal leg a median of at
+// least three frames, never one frame alone) and then stopped falling (rose
 // above a multiple of its minimum, or set no clear new minimum for
 // arrival_settle). Moved furniture keeps δ_t above any absolute threshold
 // at the goal, but not from having its minimum there. The goal is

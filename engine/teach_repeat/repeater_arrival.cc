@@ -33,9 +33,19 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
       delta_history_.pop_front();
     const double smoothed = Median(delta_history_);
     ++leg_frames_;
-    if (leg_frames_ <= options_.delta_t_smoothing)
-      leg_start_delta_ = std::max(leg_start_delta_, smoothed);
+    // On the goal leg the start counts only medians of `settled` frames or
+    // more: the first frames against a new target are the ones most often
+    // off (a single frame 5–100× its neighbours), and one such frame as
+    // the start made the relative rule say "near" at once, metres short
+    // of a goal in the open. On the way, where an early switch costs
+    // little, the first frames count as before (a median of them there
+    // slowed tune-corridor's repeat from 1.1× to 2.4× the teach's time).
     const int settled = std::min(options_.delta_t_smoothing, 3);
+    if (leg_frames_ <= options_.delta_t_smoothing &&
+        (!at_goal_target ||
+         static_cast<int>(delta_history_.size()) >= settled)) {
+      leg_start_delta_ = std::max(leg_start_delta_, smoothed);
+    }
     if (static_cast<int>(delta_history_.size()) >= settled) {
       if (!leg_min_delta_ || smoothed < *leg_min_delta_)
         leg_min_delta_ = smoothed;

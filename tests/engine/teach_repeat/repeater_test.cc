@@ -696,6 +696,55 @@ TEST(Repeater, StopsAtTheGoalInTheOpen) {
       << "stopped at x " << run.end.x_m << ", the goal at " << goal.x();
 }
 
+// The goal leg's first frame is the one most often off (one frame 5–100×
+// its neighbours on the tuning worlds): here it is taken 4 m behind the
+// goal and to the side, then the robot stands 0.45 m short of the goal.
+// With that single frame as the leg's start, δ_t 0.45 m short was below
+// 1 % of it, "near", and the goal was announced there once δ_t settled;
+// the start is a median of frames, so the goal waits for the robot, and
+// is announced where it truly is.
+TEST(Repeater, OneOffFrameAtTheGoalLegsStartAnnouncesNoGoalShortOfIt) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  Repeater repeater = NewRepeater(map, RepeaterOptions{});
+  const int goal = map.viewframe_count() - 1;
+  double t_s = 0.0;
+  const auto step = [&](const PlanarPose2& pose) {
+    Result<RepeatTelemetry> t = repeater.Step(world.Observe(pose, t_s));
+    t_s += kFrameS;
+    return t;
+  };
+  // To the goal leg: stand at each target until it is reached.
+  for (int frames = 0; repeater.current_viewframe() != goal; ++frames) {
+    ASSERT_LT(frames, 40 * goal)
+        << "stuck at viewframe " << repeater.current_viewframe();
+    const Eigen::Vector3d at =
+        map.viewframe(repeater.current_viewframe()).position_in_route;
+    ASSERT_TRUE(step({at.x(), at.y(), 0.0}).has_value());
+    ASSERT_FALSE(repeater.goal_reached());
+  }
+  const Eigen::Vector3d g = map.viewframe(goal).position_in_route;
+
+  ASSERT_TRUE(step({g.x() - 4.0, 0.6, 0.0}).has_value());  // the off frame
+  for (int i = 0; i < 25; ++i) {
+    Result<RepeatTelemetry> t = step({g.x() - 0.45, 0.0, 0.0});
+    ASSERT_TRUE(t.has_value());
+    EXPECT_FALSE(repeater.goal_reached())
+        << "announced 0.45 m short of the goal, frame " << i << ", δ_t "
+        << t->delta_t_smoothed << " against the leg's start "
+        << t->leg_start_delta_t;
+  }
+  // On to the goal and standing there: announced.
+  for (double x = g.x() - 0.45; x < g.x() && !repeater.goal_reached();
+       x += 0.05) {
+    ASSERT_TRUE(step({x, 0.0, 0.0}).has_value());
+  }
+  for (int i = 0; i < 25 && !repeater.goal_reached(); ++i) {
+    ASSERT_TRUE(step({g.x(), g.y(), 0.0}).has_value());
+  }
+  EXPECT_TRUE(repeater.goal_reached());
+}
+
 // Put down 0.5 m to the side of the route's start and turned 30° away
 // from it (the largest offset the Repeater is meant to hook on from): it
 // homes onto the route, follows it, and reaches the goal.
