@@ -172,8 +172,8 @@ def cli(url: str, *args: str, token_file: Optional[str] = None, timeout_s: float
                                     timeout=timeout_s))
 
 
-class PlannerTest(unittest.TestCase):
-    """One server without auth: the module and the CLI."""
+class ServerTestCase(unittest.TestCase):
+    """A server without auth of the class's own, and a client of it."""
 
     server: Server
     client: lc.Client
@@ -184,6 +184,10 @@ class PlannerTest(unittest.TestCase):
         # Stopped even when the rest of setUpClass fails.
         cls.addClassCleanup(cls.server.stop)
         cls.client = lc.Client(cls.server.url, timeout_s=10)
+
+
+class PlannerTest(ServerTestCase):
+    """The module's loop, its errors and the stream."""
 
     def assertProblem(self, error: lc.ApiError, status: int, type_: Optional[str] = None) -> None:
         self.assertEqual(error.status, status, error.problem)
@@ -401,20 +405,11 @@ class PlannerTest(unittest.TestCase):
             self.assertIn("truth", types)
 
 
-class CliTest(unittest.TestCase):
+class CliTest(ServerTestCase):
     """The command line on a server of its own: its teach starts where the
     simulator puts the robot, as the module's does, not wherever another test
     left it (once in ~40 runs on a loaded machine, a route taught from where
     the module loop ended gave a reverse repeat that did not end in 120 s)."""
-
-    server: Server
-    client: lc.Client
-
-    @classmethod
-    def setUpClass(cls) -> None:
-        cls.server = Server([])
-        cls.addClassCleanup(cls.server.stop)
-        cls.client = lc.Client(cls.server.url, timeout_s=10)
 
     def test_planners_loop(self) -> None:
         url = self.server.url
