@@ -455,7 +455,7 @@ Result<TeachStep> Teacher::Observe(
     route_position_m_ +=
         Eigen::Vector2d(std::cos(turn) * dx - std::sin(turn) * dy,
                         std::sin(turn) * dx + std::cos(turn) * dy);
-    driven_m_ += std::hypot(dx, dy);
+    driven_m_ += DrivenBetween(*previous_odometry_, *odometry_);
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
