@@ -42,9 +42,16 @@ BINARY = ""  # set from argv in main()
 TOKEN = "python-client-test-token-0123456789"
 STARTUP_TIMEOUT_S = 60.0  # a loaded CI machine starts slowly
 REPEAT_TIMEOUT_S = 90.0
-# 0.3 m/s for 1.25 wall seconds at --sim-speed 4: about 1.5 m, a few viewframes.
-DRIVE_S = 1.25
 DRIVE_MPS = 0.3
+# The teaches of the module's and the command line's loops drive this far
+# (a few viewframes), measured on the simulator's true pose: how far a drive
+# of so many wall seconds gets depends on how fast the machine runs the
+# simulator (--sim-speed is what it may reach, not what it must).
+TEACH_M = 1.5
+# The auth test's teach drives by wall time (the command line's --drive-s);
+# nothing it checks depends on how far that got. 1.25 s at 0.3 m/s is about
+# 1.5 m at --sim-speed 4.
+DRIVE_S = 1.25
 
 
 # The server gets SIGKILL when this script dies without stopping it (killed
@@ -147,6 +154,20 @@ def wait_still(client: lc.Client, timeout_s: float = 10.0) -> None:
         time.sleep(0.05)
 
 
+def drive_straight(client: lc.Client, distance_m: float, timeout_s: float = 60.0) -> None:
+    """Drives straight ahead by teleop (renewed every 0.1 s, under the 0.5 s
+    expiry) until the true pose is `distance_m` from where it started, then
+    sends zero as an operator releasing the stick does and waits until the
+    robot stands still."""
+    start = client.status()["truth"]
+    end = time.monotonic() + timeout_s
+    while distance(client.status()["truth"], start) < distance_m and time.monotonic() < end:
+        client.teleop(DRIVE_MPS)
+        time.sleep(0.1)
+    client.teleop(0.0, 0.0)
+    wait_still(client)
+
+
 class CliResult:
     def __init__(self, proc: subprocess.CompletedProcess) -> None:
         self.rc = proc.returncode
@@ -211,12 +232,11 @@ class PlannerTest(ServerTestCase):
 
             teach = c.teach("py-dock-bench", from_workspace_id=a, to_workspace_id=b)
             self.assertEqual((teach["kind"], teach["state"]), ("teach", "running"))
-            c.drive(DRIVE_S, DRIVE_MPS)
-            wait_still(c)
+            drive_straight(c, TEACH_M)
             s = c.status()
             self.assertEqual(s["mode"], "teaching")
             self.assertEqual(s["operation_id"], teach["id"])
-            self.assertGreater(distance(s["truth"], home), 1.0)  # the drive moved it
+            self.assertGreaterEqual(distance(s["truth"], home), TEACH_M)  # the drive moved it
             stopped = c.stop_teach()
             self.assertEqual(stopped["state"], "succeeded", stopped)
             route_id = stopped["result"]["route_id"]
@@ -420,8 +440,13 @@ class CliTest(ServerTestCase):
         b = cli(url, "workspace-create", "cli-b").json()["id"]
         start = self.client.status()["truth"]
 
-        r = cli(url, "teach", "cli-route", "--from-workspace", str(a), "--to-workspace", str(b),
-                "--drive-s", str(DRIVE_S), "--linear-mps", str(DRIVE_MPS), "--stop")
+        # Started and saved by the command line, driven by distance between
+        # (the auth test drives by the command line's --drive-s).
+        r = cli(url, "teach", "cli-route", "--from-workspace", str(a), "--to-workspace", str(b))
+        self.assertEqual(r.rc, 0, r)
+        self.assertEqual(r.json()["state"], "running", r)
+        drive_straight(self.client, TEACH_M)
+        r = cli(url, "stop-teach")
         self.assertEqual(r.rc, 0, r)
         stopped = r.json()
         self.assertEqual(stopped["state"], "succeeded", r)
