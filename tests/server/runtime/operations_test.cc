@@ -12,7 +12,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -167,6 +169,12 @@ class OperationsTest : public ::testing::Test {
   }
   ~OperationsTest() override {
     camera_.SetHook({});
+    {
+      // A test that failed while the loop was held, or before it was.
+      std::lock_guard lock(hold_mu_);
+      closing_ = true;
+      hold_cv_.notify_all();
+    }
     loop_->Stop();
     ops_->Shutdown();
   }
@@ -186,6 +194,44 @@ class OperationsTest : public ::testing::Test {
   void WaitFrames(uint64_t n) {
     const uint64_t until = loop_->status().frames + n;
     ASSERT_TRUE(WaitFor([&] { return loop_->status().frames >= until; }));
+  }
+
+  // Holds the loop thread before the first frame at which `when` holds for
+  // the loop's last status, and returns once it waits there: the test then
+  // acts (pauses, e-stops, faults) at that point of the repeat's own progress
+  // in simulated time, however late its own thread runs. Polling the status
+  // from the test thread instead let the free-running simulator drive on for
+  // as long as the machine kept the test thread waiting. Release() lets the
+  // loop take that frame; what the test posted meanwhile applies to it.
+  void HoldWhen(std::function<bool(const LoopStatus&)> when) {
+    camera_.SetHook([this, when](const drivers::PlanarPose&) {
+      if (!when(loop_->status())) return;
+      camera_.SetHook({});  // once (the camera calls its own copy)
+      std::unique_lock lock(hold_mu_);
+      if (closing_) return;
+      held_ = true;
+      hold_cv_.notify_all();
+      hold_cv_.wait(lock, [this] { return !held_ || closing_; });
+    });
+    std::unique_lock lock(hold_mu_);
+    ASSERT_TRUE(hold_cv_.wait_for(lock, kDeadline, [this] { return held_; }))
+        << "the loop never reached the state to hold it in";
+  }
+  void Release() {
+    std::lock_guard lock(hold_mu_);
+    held_ = false;
+    hold_cv_.notify_all();
+  }
+  // Holds the loop while it repeats and has reached viewframe 2 (with the
+  // base faster than `min_speed_mps`, when that is above zero): well before
+  // the goal of a route of 2 m or more (about a dozen viewframes).
+  void HoldWhileRepeating(double min_speed_mps) {
+    HoldWhen([min_speed_mps](const LoopStatus& s) {
+      return s.mode == LoopMode::kRepeating && s.navigation &&
+             s.navigation->step >= 2 &&
+             (min_speed_mps <= 0.0 ||
+              (s.odometry && std::abs(s.odometry->linear_mps) > min_speed_mps));
+    });
   }
 
   // The operator drives straight ahead for `distance_m` and stops.
@@ -243,6 +289,10 @@ class OperationsTest : public ::testing::Test {
   std::unique_ptr<LibraryService> library_;
   std::unique_ptr<RobotLoop> loop_;
   std::unique_ptr<Operations> ops_;
+  std::mutex hold_mu_;
+  std::condition_variable hold_cv_;
+  bool held_ = false;     // the loop thread waits in HoldWhen's hook
+  bool closing_ = false;  // the fixture ends: nothing holds the loop
 };
 
 TEST(OperationNamesTest, EveryKindAndStateHasOneSpellingThatParsesBack) {
@@ -391,14 +441,11 @@ TEST_F(OperationsTest, PauseHoldsZeroVelocityAndResumeReachesTheGoal) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
   const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
-  ASSERT_TRUE(WaitFor([&] {
-    const LoopStatus s = loop_->status();
-    return s.mode == LoopMode::kRepeating && s.navigation &&
-           s.navigation->step >= 2;
-  }));
+  HoldWhileRepeating(0.0);
 
   engine::Result<Operation> paused = ops_->PauseRepeat();
-  ASSERT_TRUE(paused.has_value());
+  Release();
+  ASSERT_TRUE(paused.has_value()) << paused.error().message;
   EXPECT_EQ(paused->state, OperationState::kPaused);
   ASSERT_TRUE(
       WaitFor([&] { return loop_->status().mode == LoopMode::kPaused; }));
@@ -427,13 +474,11 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
   const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
-  ASSERT_TRUE(WaitFor([&] {
-    const LoopStatus s = loop_->status();
-    return s.mode == LoopMode::kRepeating && s.odometry && s.navigation &&
-           s.navigation->step >= 2 && std::abs(s.odometry->linear_mps) > 0.05;
-  }));
+  HoldWhileRepeating(0.05);
 
-  ASSERT_TRUE(loop_->Post(loop_command::EmergencyStop{}));
+  const bool posted = loop_->Post(loop_command::EmergencyStop{});
+  Release();
+  ASSERT_TRUE(posted);
   ASSERT_TRUE(
       WaitFor([&] { return loop_->status().mode == LoopMode::kEStopped; }));
   WaitFrames(1);
@@ -463,11 +508,18 @@ TEST_F(OperationsTest, EmergencyStopDuringRepeatStopsAndReleaseStaysPaused) {
 TEST_F(OperationsTest, StopEndsTheRepeatCancelledAndLogsItAborted) {
   const int64_t route_id = TeachStraight("r", 2.0);
   ASSERT_GT(route_id, 0);
-  ASSERT_TRUE(ops_->StartRepeat({route_id, true, 0}).has_value());
-  ASSERT_TRUE(
-      WaitFor([&] { return loop_->status().mode == LoopMode::kRepeating; }));
+  const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
+  HoldWhen([](const LoopStatus& s) { return s.mode == LoopMode::kRepeating; });
 
-  engine::Result<Operation> stopped = ops_->StopRepeat();
+  // StopRepeat waits for the loop to end the repeat: it runs beside the held
+  // loop, which is let go once the stop is posted.
+  std::future<engine::Result<Operation>> stopping =
+      std::async(std::launch::async, [&] { return ops_->StopRepeat(); });
+  const bool posted =
+      WaitFor([&] { return ops_->Get(id)->message == "stopping"; });
+  Release();
+  ASSERT_TRUE(posted) << ops_->Get(id)->message;
+  engine::Result<Operation> stopped = stopping.get();
 
   ASSERT_TRUE(stopped.has_value());
   EXPECT_EQ(stopped->state, OperationState::kCancelled);
@@ -638,17 +690,14 @@ TEST_F(OperationsTest, AMissionBudgetRepeatsEachRoutePrunedByValueInMemory) {
 // the robot's deceleration from the speed sampled at the fault.
 class RepeatFaultTest : public OperationsTest {
  protected:
-  // Starts a reverse repeat of a taught 2.5 m route and waits until it
-  // drives; returns the operation id.
+  // Starts a reverse repeat of a taught 2.5 m route and holds the loop once
+  // it drives (HoldWhen); returns the operation id. The caller makes the
+  // fault, then releases the loop.
   int64_t RepeatUntilMoving() {
     const int64_t route_id = TeachStraight("r", 2.5);
     EXPECT_GT(route_id, 0);
     const int64_t id = ops_->StartRepeat({route_id, true, 0})->id;
-    EXPECT_TRUE(WaitFor([&] {
-      const LoopStatus s = loop_->status();
-      return s.mode == LoopMode::kRepeating && s.odometry && s.navigation &&
-             s.navigation->step >= 2 && std::abs(s.odometry->linear_mps) > 0.1;
-    }));
+    HoldWhileRepeating(0.1);
     return id;
   }
   // How far the robot may roll once zero is sent: from the repeat's speed
@@ -683,7 +732,8 @@ class RepeatFaultTest : public OperationsTest {
                                    const char* detail) {
     const int64_t id = RepeatUntilMoving();
 
-    camera_.SetFault(fault);
+    camera_.SetFault(fault);  // from the frame after the held one
+    Release();
     ASSERT_TRUE(
         WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
     // The state sampled once the loop holds the robot (the simulator stands
@@ -723,6 +773,7 @@ TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
   const int64_t id = RepeatUntilMoving();
 
   base_.link = drivers::BaseHealth::Link::kDisconnected;
+  Release();
   ASSERT_TRUE(
       WaitFor([&] { return loop_->status().mode == LoopMode::kFault; }));
   // Sampled while the loop holds zero: the rest is the robot's braking.
