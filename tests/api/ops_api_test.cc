@@ -89,6 +89,10 @@ class OpsApiTest : public ServeTest {
   std::vector<std::string> ExtraFlags() const override {
     return {"--sim-speed", "4"};
   }
+  void SetUp() override {
+    launched_ = std::chrono::steady_clock::now();
+    ServeTest::SetUp();
+  }
 
   HttpResponse Post(const std::string& target, const json& body) {
     std::optional<HttpResponse> r = HttpRequest(
@@ -230,6 +234,9 @@ class OpsApiTest : public ServeTest {
     ADD_FAILURE() << "operation " << id << " did not end: " << op.dump();
     return op;
   }
+
+  // Just before the server started: its clocks began after this.
+  std::chrono::steady_clock::time_point launched_;
 
   bool WaitMode(const std::string& mode) {
     const auto end = std::chrono::steady_clock::now() + seconds(5);
@@ -399,7 +406,9 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
   // How far the teach went (the robot coasts on past 1.5 m until teleop
   // lapses).
   const double taught_m = Distance(Status()["truth"], home);
+  const auto repeat_posted = std::chrono::steady_clock::now();
   const json back = Repeat(stream, route, "reverse");
+  const auto repeat_seen_ended = std::chrono::steady_clock::now();
   ASSERT_EQ(back["result"]["outcome"], "reached") << back.dump();
   const std::string base = "/api/v1/routes/" + std::to_string(route);
 
@@ -429,13 +438,25 @@ TEST_F(OpsApiTest, ARepeatsTraceTheRouteGeometryAndThePlotComeOut) {
     }
   }
   EXPECT_TRUE(modes.count("following"));
-  // The simulator's clock runs --sim-speed 4 times the loop's (wall) clock.
+  // t_s is the loop's (wall) clock: the samples span no more wall time than
+  // the test waited for the repeat. sim_time_s is the simulator's, which the
+  // pacer holds to at most --sim-speed 4 times the wall time since the server
+  // started (plus its first frame, 0.2 s). That is all it promises: a loaded
+  // machine runs it slower, and after a stall it catches up faster (7.4
+  // times the loop's clock over one repeat, seen at load 18 on 2 cores), so
+  // their ratio over a repeat is no fixed 4.
   const double sim_span = samples.back()["sim_time_s"].get<double>() -
                           samples.front()["sim_time_s"].get<double>();
   const double loop_span = samples.back()["t_s"].get<double>() -
                            samples.front()["t_s"].get<double>();
-  ASSERT_GT(loop_span, 0.0);
-  EXPECT_NEAR(sim_span / loop_span, 4.0, 1.0);
+  const auto wall_s = [](auto from, auto to) {
+    return std::chrono::duration<double>(to - from).count();
+  };
+  EXPECT_GT(sim_span, 0.0);
+  EXPECT_GT(loop_span, 0.0);
+  EXPECT_LE(loop_span, wall_s(repeat_posted, repeat_seen_ended));
+  EXPECT_LE(samples.back()["sim_time_s"].get<double>(),
+            4.0 * wall_s(launched_, std::chrono::steady_clock::now()) + 0.2);
   // Reversed: the trace ends where the teach began (true pose, world frame).
   EXPECT_LT(std::hypot(samples.back()["truth_x_m"].get<double>() -
                            home["x_m"].get<double>(),
