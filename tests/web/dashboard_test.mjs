@@ -339,9 +339,30 @@ try {
     check(/\d+ of \d+/.test(await page.textContent('#live-viewframe')), `viewframe shown: ${await page.textContent('#live-viewframe')}`);
     await shot('live-repeating-1280x800');
     await tab('map');
+    // The checks from here on need a repeat in progress. The one above runs
+    // on the simulator's time and these on the browser's: a loaded machine
+    // takes long enough over them that it reaches home first. Then the
+    // route is repeated forward from there (its operation may still be
+    // writing its run log: a 409 until then).
+    const moving = async () => ['repeating', 'searching'].includes((await status()).mode);
+    const keepRepeating = async () => {
+      if (await moving()) return;
+      await waitFor(async () => (await api('POST', '/api/v1/repeat', {route_id: routeId, direction: 'forward'}))
+                        .status === 202, {what: 'a forward repeat to go on with'});
+      ok('the repeat home had ended: a forward repeat goes on with the checks');
+      await waitFor(moving, {what: 'mode repeating'});
+    };
+    // The marker follows the robot's true pose: waited for while the robot
+    // moves, not looked at once after a fixed second (which a loaded machine
+    // spent without a redraw).
+    await keepRepeating();
     const m0 = await canvasHash('topdown');
-    await new Promise((r) => setTimeout(r, 1000));
-    check(await canvasHash('topdown') !== m0, 'the robot marker moves on the top-down plot');
+    const q0 = await pose();
+    const markerMoved = await waitFor(async () => {
+      await keepRepeating();
+      return dist(await pose(), q0) > 0.05 && (await canvasHash('topdown')) !== m0;
+    }, {what: 'the robot marker to move on the top-down plot'}).catch(() => false);
+    check(markerMoved, 'the robot marker moves on the top-down plot');
     await shot('map-repeating-1280x800');
     await tab('camera');
     // The panorama of the simulated camera (GET /api/v1/camera/panorama), the
@@ -355,6 +376,7 @@ try {
     // Fig. 5: the landmarks of the rotation estimate and the translational
     // flow vectors, from the repeater's matches, over the image.
     const used = await waitFor(async () => {
+      await keepRepeating();
       const r = Number(await page.getAttribute('#pano-overlay', 'data-rotation'));
       const f = Number(await page.getAttribute('#pano-overlay', 'data-flow'));
       return r > 0 && f > 0 ? [r, f] : null;
