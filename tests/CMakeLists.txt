@@ -176,11 +176,17 @@ add_test(NAME api.openapi_lint
 set_tests_properties(api.openapi_lint PROPERTIES LABELS api TIMEOUT 120)
 
 # The Python client (proto/python/ltnav_client.py), module and CLI, against the
-# server with auth off and on.
-add_test(NAME api.python_client
-  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/ltnav_client_test.py $<TARGET_FILE:ltnav>)
-set_tests_properties(api.python_client PROPERTIES LABELS api TIMEOUT 240
-  COST 25)
+# server with auth off and on: one ctest test per test class (each starts a
+# server of its own), so each has the time limit to itself and ctest -j runs
+# them side by side. Whole, the script took 134-227 s at load 15-20 on the
+# 2-core machine, against this limit.
+foreach(class PlannerTest CliTest AuthTest)
+  add_test(NAME api.python_client.${class}
+    COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/ltnav_client_test.py
+            $<TARGET_FILE:ltnav> ${class})
+  set_tests_properties(api.python_client.${class} PROPERTIES LABELS api
+    TIMEOUT 240 COST 25)
+endforeach()
 
 # libFuzzer targets for the request and Foxglove parsers (clang only).
 option(LTNAV_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)

@@ -1,6 +1,6 @@
 # Included by ctest after every gtest binary's tests are added (the last
 # TEST_INCLUDE_FILES entry of tests/CMakeLists.txt): the seconds the longest
-# gtest tests take, as their COST. The script tests (api.python_client,
+# gtest tests take, as their COST. The script tests (api.python_client.*,
 # web.dashboard, lint.thread_safety, deploy.package) set theirs in
 # tests/CMakeLists.txt, since ctest adds them after every include file.
 # ctest -j starts the costliest tests first, but it knows their times only

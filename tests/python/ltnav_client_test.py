@@ -10,7 +10,8 @@ through the command line (the same loop, export/import, exit codes, only
 JSON on stdout), and checks that
 errors come back as ApiError with the problem, and 401 without the token.
 
-Run by ctest (tests/CMakeLists.txt, label api); prints unittest's summary and
+Run by ctest one test class at a time (tests/CMakeLists.txt, label api:
+ltnav_client_test.py LTNAV_BINARY CLASS); prints unittest's summary and
 a closing line "N passed, N failed". Exit 0 only when every test passed.
 """
 
