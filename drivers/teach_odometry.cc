@@ -1,5 +1,6 @@
 #include "drivers/teach_odometry.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace ltnav::drivers {
@@ -11,6 +12,14 @@ std::optional<engine::TeachOdometry> ToTeachOdometry(const Odometry& odometry) {
     return std::nullopt;
   }
   return engine::TeachOdometry{p.x_m, p.y_m, p.yaw_rad};
+}
+
+std::optional<engine::Timestamp> StalledSince(
+    const Odometry& odometry, engine::Timestamp observation_stamp) {
+  if (!odometry.stalled_since) return std::nullopt;
+  const engine::Duration held = std::max(
+      engine::Duration::zero(), odometry.stamp - *odometry.stalled_since);
+  return observation_stamp - held;
 }
 
 }  // namespace ltnav::drivers

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <limits>
 #include <optional>
 
@@ -43,6 +44,34 @@ TEST(ToTeachOdometry, NothingForNoReading) {
       ToTeachOdometry(engine::Result<Odometry>(At(0.0, 0.0, 0.0))).has_value());
   EXPECT_TRUE(
       ToTeachOdometry(std::optional<Odometry>(At(1.0, 2.0, 3.0))).has_value());
+}
+
+TEST(StalledSince, NothingWhileTheWheelsTurnFreelyOrWithoutAReading) {
+  const engine::Timestamp frame = engine::Timestamp{} + std::chrono::seconds(9);
+
+  EXPECT_FALSE(StalledSince(At(0.0, 0.0, 0.0), frame).has_value());
+  EXPECT_FALSE(StalledSince(std::optional<Odometry>(), frame).has_value());
+  EXPECT_FALSE(
+      StalledSince(engine::Result<Odometry>(engine::Unavailable("no SIP")),
+                   frame)
+          .has_value());
+}
+
+TEST(StalledSince, LastsAsLongBeforeTheFrameAsBeforeTheReading) {
+  using std::chrono::milliseconds;
+  // The base's clock runs 100 s ahead of the camera's: what counts is how
+  // long the stall had lasted when the base reported it.
+  Odometry o = At(0.0, 0.0, 0.0);
+  o.stamp = engine::Timestamp{} + milliseconds(101500);
+  o.stalled_since = engine::Timestamp{} + milliseconds(100700);
+  const engine::Timestamp frame = engine::Timestamp{} + milliseconds(1600);
+
+  EXPECT_EQ(StalledSince(o, frame), frame - milliseconds(800));
+  EXPECT_EQ(StalledSince(std::optional<Odometry>(o), frame),
+            frame - milliseconds(800));
+  // A stall stamped after its own reading has just begun.
+  o.stalled_since = o.stamp + milliseconds(5);
+  EXPECT_EQ(StalledSince(o, frame), frame);
 }
 
 }  // namespace
