@@ -105,6 +105,18 @@ std::unique_ptr<CameraSource> MakeSimCamera(Simulator& simulator,
   return std::make_unique<SimCamera>(simulator);
 }
 
+std::string_view RepeatEndName(RepeatEnd end) {
+  switch (end) {
+    case RepeatEnd::kFinished:
+      return "finished";
+    case RepeatEnd::kTimeLimit:
+      return "time_limit";
+    case RepeatEnd::kNotFollowing:
+      return "not_following";
+  }
+  return "finished";
+}
+
 engine::Status ExperimentOptions::Validate() const {
   using engine::Closed;
   using engine::Nested;
@@ -530,11 +542,14 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     path_error_sum_m +=
         DistanceToPolyline(Xy(pose), taught.taught_path_in_world);
     const int target = repeater->current_viewframe();
-    // The base's wheel odometry (slip, wheel-radius error), never the truth.
-    const std::optional<engine::TeachOdometry> repeat_odometry =
-        ToTeachOdometry(base.ReadOdometry());
+    // The base's wheel odometry (slip, wheel-radius error), never the truth,
+    // and its stall (the disc held at the geometry or a person), as the
+    // server's robot loop hands them on.
+    const engine::Result<Odometry> odometry = base.ReadOdometry();
+    const std::optional<engine::Timestamp> stalled_since =
+        options.report_stalls ? StalledSince(odometry, o->stamp) : std::nullopt;
     engine::Result<engine::RepeatTelemetry> t =
-        repeater->Step(*o, repeat_odometry);
+        repeater->Step(*o, ToTeachOdometry(odometry), stalled_since);
     if (!t) return Prefixed("repeat", t.error());
     if (options.on_repeat_tick) options.on_repeat_tick(*t, pose);
     if (t->mode == engine::RepeatMode::kFollowing) last_following = o->stamp;
@@ -584,6 +599,10 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                        : 0;
   r.goal_announced = repeater->goal_reached();
   r.final_mode = repeater->mode();
+  r.end = repeater->finished() ? RepeatEnd::kFinished
+          : simulator.now().time_since_epoch() >= limit
+              ? RepeatEnd::kTimeLimit
+              : RepeatEnd::kNotFollowing;
   r.goal_error_m =
       (taught.route.RouteFromWorld(Xy(simulator.robot().world_from_body())) -
        map.viewframe(goal).position_in_route)

@@ -23,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "drivers/base.h"
@@ -78,10 +79,16 @@ struct ExperimentOptions {
   double teach_limit_s = 900.0;
   // A repeat gives up after this many times the teach duration.
   double repeat_time_factor = 3.0;
-  // A repeat ends when the Repeater is finished (goal reached, or the search
-  // gave up), and also when it has not been following (lost, searching) for
-  // this long.
+  // A repeat ends when the Repeater is finished (goal reached, the search
+  // gave up, or blocked), and also when it has not been following (lost,
+  // searching) for this long.
   double stalled_limit_s = 120.0;
+  // The base's stall (Odometry::stalled_since: the disc pushed against the
+  // geometry or a person) goes to Repeater::Step, as the server's robot loop
+  // hands it on: the Repeater backs off and ends blocked when held again
+  // (RepeaterOptions::stall_timeout). false: the repeat never hears of it
+  // and pushes on (`ltnav experiment --without stall`).
+  bool report_stalls = true;
   // A goal the Repeater announces counts as reached only when the robot
   // truly is within this distance of the goal viewframe's recorded position
   // (a map pruned to its root gives the goal the start's landmarks, and the
@@ -124,6 +131,15 @@ struct ExperimentOptions {
   // Names the field, the value and the rule.
   engine::Status Validate() const;
 };
+
+// Why a repeat ended (RepeatRun::end).
+enum class RepeatEnd {
+  kFinished,      // the Repeater finished: goal reached, gave up, blocked
+  kTimeLimit,     // repeat_time_factor times the teach's time ran out
+  kNotFollowing,  // not following (lost, searching) for stalled_limit_s
+};
+// "finished", "time_limit", "not_following".
+std::string_view RepeatEndName(RepeatEnd end);
 
 // The route frame of a run: the body frame at the first teach frame.
 struct RouteFrame {
@@ -244,6 +260,9 @@ struct RepeatRun {
   bool goal_announced = false;  // the Repeater's own claim
   double goal_error_m = 0.0;    // final position to the goal viewframe
   engine::RepeatMode final_mode = engine::RepeatMode::kFollowing;
+  // Why the repeat ended: the Repeater finished (final_mode says how), or
+  // the harness's limits stopped it.
+  RepeatEnd end = RepeatEnd::kFinished;
   // How far along the taught path the run got: the arc length, measured
   // from where this direction starts, of the furthest taught point it
   // passed within progress_radius_m, over the path's length; in [0, 1].

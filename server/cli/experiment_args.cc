@@ -24,11 +24,12 @@ constexpr int kMaxBranchFloor = 100000;
 
 // What --without can switch off of a --change level, to find which part
 // of it a failure comes from.
-// "yielding" and "recovery" are the simulator's, at every level: people who
-// give way to the robot, the teach operator's recovery from a block.
+// "yielding", "recovery" and "stall" are the simulator's, at every level:
+// people who give way to the robot, the teach operator's recovery from a
+// block, the base's stall handed to the Repeater.
 constexpr const char* kRealismParts[] = {
-    "descriptors", "relight", "furniture", "people",   "noise",
-    "mirror",      "tilt",    "latency",   "yielding", "recovery"};
+    "descriptors", "relight", "furniture", "people",   "noise", "mirror",
+    "tilt",        "latency", "yielding",  "recovery", "stall"};
 
 // "0,1,2" or "0,-1,-2": the paper writes trims negative; both mean levels
 // cut.
@@ -166,6 +167,9 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
       "--camera", out.camera,
       {{"bearing", CameraKind::kBearing}, {"render", CameraKind::kRender}});
   flags.Number("--start-offset-m", out.start_offset_m, 0.0, 10.0);
+  flags.Number("--stall-timeout-s", out.stall_timeout_s, 0.0, 60.0,
+               /*above=*/true);
+  flags.Integer("--stall-retries", out.stall_retries, 0, 10);
   flags.Number("--start-yaw-deg", out.start_yaw_deg, 0.0, 180.0);
   flags.Value("--change", [&out](const std::string& v) -> std::string {
     engine::Result<sim::ChangeLevel> level = sim::ParseChangeLevel(v);
@@ -228,7 +232,9 @@ std::string ExperimentUsage() {
          "[--seed-base N]\n"
          "                        [--camera bearing|render] "
          "[--start-offset-m D] [--start-yaw-deg A]\n"
-         "                        [--change none|mild|strong]\n"
+         "                        [--change none|mild|strong] "
+         "[--stall-timeout-s S]\n"
+         "                        [--stall-retries N]\n"
          "                        [--json] [--plot FILE.png] "
          "[--predict-only]\n\n"
          "Teaches a simulated world's route once per seed (the scripted "
@@ -302,7 +308,17 @@ std::string ExperimentUsage() {
          "their\n"
          "                          timetables into the robot), recovery (the "
          "teach\n"
-         "                          operator never backs off a block)\n"
+         "                          operator never backs off a block), "
+         "stall (the\n"
+         "                          repeat never hears of the base's stall "
+         "and pushes\n"
+         "                          on)\n"
+         "  --stall-timeout-s S     a repeat whose base stays stalled S "
+         "seconds backs\n"
+         "                          off and tries again (default 1)\n"
+         "  --stall-retries N       that many times per leg, then ends "
+         "blocked\n"
+         "                          (default 1)\n"
          "  --json                  print the table as one JSON object, alone "
          "on\n"
          "                          stdout (the text table goes to stderr)\n"

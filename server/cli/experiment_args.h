@@ -41,6 +41,12 @@ struct ExperimentArgs {
   double start_yaw_deg = 15.0;
   drivers::sim::ChangeLevel change = drivers::sim::ChangeLevel::kNone;
   std::vector<std::string> without;  // realism parts switched off
+  // The Repeater's reaction to the base's stall (RepeaterOptions): held
+  // this long it backs off, and after this many back-offs on a leg it ends
+  // blocked. Default: the engine's.
+  double stall_timeout_s =
+      engine::ToSeconds(engine::RepeaterOptions{}.stall_timeout);
+  int stall_retries = engine::RepeaterOptions{}.stall_retries;
   bool json = false;
   // Teach and cut the maps, print what the prediction says of each, and
   // repeat none of them.

@@ -48,7 +48,17 @@ struct Row {
   int searched = 0;      // runs that drove the search pattern
   int gave_up = 0;       // runs whose search found nothing: a clean stop
   int blocked = 0;       // runs the Repeater ended stalled after backing off
+  int time_limit = 0;    // runs still going at the harness's time limit
 };
+
+// How a repeat ended, one word: the Repeater's final mode when it finished
+// (goal_reached, gave_up, blocked), else the harness limit that stopped it
+// (time_limit, not_following).
+std::string Outcome(const sim::RepeatRun& r) {
+  return std::string(r.end == sim::RepeatEnd::kFinished
+                         ? engine::RepeatModeName(r.final_mode)
+                         : sim::RepeatEndName(r.end));
+}
 
 // The mean of `field` over the runs where it is defined (not NaN): a run
 // that reached no viewframe has no viewframe error. NaN when none has one.
@@ -243,6 +253,7 @@ nlohmann::ordered_json SeedRuns(const std::vector<sim::RepeatRun>& runs) {
         {"predicted_time_ratio", Number(r.predicted_time_ratio)},
         {"repeat_time_ratio", Number(r.repeat_time_ratio)},
         {"final_mode", engine::RepeatModeName(r.final_mode)},
+        {"outcome", Outcome(r)},
         {"collisions", r.collisions},
         {"teach_collisions", r.teach_collisions},
         {"effective_landmarks", f.effective_landmarks},
@@ -298,10 +309,13 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.start_offset_m = a.start_offset_m;
   options.start_yaw_rad = engine::DegToRad(a.start_yaw_deg);
   options.change = sim::ChangeFor(a.change);
+  options.repeater.stall_timeout = engine::FromSeconds(a.stall_timeout_s);
+  options.repeater.stall_retries = a.stall_retries;
   for (const std::string& part : a.without) {
     SwitchOff(part, options.change);
     if (part == "yielding") options.simulator.people.give_way = false;
     if (part == "recovery") options.operator_options.recover = false;
+    if (part == "stall") options.report_stalls = false;
   }
   if (a.camera == CameraKind::kRender) UseRenderedCamera(options);
   // Percent of the map's bytes as the export format (the route file)
@@ -316,7 +330,7 @@ int RunExperiment(const std::vector<std::string>& args) {
     for (Row& r : rows) {
       if (r.trim == trim && r.budget_pct == budget) return r;
     }
-    rows.push_back(Row{trim, budget, {}, 0, 0, 0, 0});
+    rows.push_back(Row{trim, budget, {}, 0, 0, 0, 0, 0, 0});
     return rows.back();
   };
   for (int trim : a.trims) row_for(trim, std::nullopt);
@@ -388,6 +402,7 @@ int RunExperiment(const std::vector<std::string>& args) {
       row.searched += run->searched ? 1 : 0;
       row.gave_up += run->final_mode == engine::RepeatMode::kGaveUp ? 1 : 0;
       row.blocked += run->final_mode == engine::RepeatMode::kBlocked ? 1 : 0;
+      row.time_limit += run->end == sim::RepeatEnd::kTimeLimit ? 1 : 0;
       if (a.predict_only) {
         std::cerr << "seed " << seed << ": budget " << label << " memory "
                   << Cell(run->memory_pct, "%.1f") << " %, predicted "
@@ -402,7 +417,7 @@ int RunExperiment(const std::vector<std::string>& args) {
       std::cerr << "seed " << seed << ": "
                 << (cut.budget_pct ? "budget " : "trim ") << label << " "
                 << (run->goal_reached ? "goal reached" : "goal NOT reached")
-                << " (" << engine::RepeatModeName(run->final_mode)
+                << " (" << Outcome(*run)
                 << (run->goal_announced && !run->goal_reached
                         ? ", announced but " + Cell(run->goal_error_m, "%.2f") +
                               " m away"
@@ -516,6 +531,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"searched", row.searched},
         {"gave_up", row.gave_up},
         {"blocked", row.blocked},
+        {"time_limit", row.time_limit},
         {"runs", row.runs.size()},
         {"repeat_sim_time_s", Number(Mean(row.runs, SimTime))},
         {"repeat_wall_time_s", Number(Mean(row.runs, WallTime))},
@@ -566,6 +582,8 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"start_yaw_deg", a.start_yaw_deg},
         {"change", std::string(sim::ChangeLevelName(a.change))},
         {"without", a.without},
+        {"stall_timeout_s", a.stall_timeout_s},
+        {"stall_retries", a.stall_retries},
         {"predict_only", a.predict_only},
         {"homing_value_floor", a.homing_value_floor},
         {"branch_floor", a.branch_floor},

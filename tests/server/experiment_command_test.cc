@@ -91,6 +91,10 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
        {"--change", "'wild'", "none, mild or strong"}},
       {{"--world", world_, "--without", "tilt,gravity"},
        {"--without", "'tilt,gravity'", "latency"}},
+      {{"--world", world_, "--stall-timeout-s", "0"},
+       {"--stall-timeout-s", "'0'", "number in (0, 60]"}},
+      {{"--world", world_, "--stall-retries", "-1"},
+       {"--stall-retries", "'-1'", "integer in [0, 10]"}},
       {{"--world", world_, "--budget-pct", "40", "--homing-value-floor", "-1"},
        {"--homing-value-floor", "'-1'", "number in [0, 1000]"}},
       {{"--world", world_, "--budget-pct", "40", "--branch-floor", "2.5"},
@@ -142,7 +146,7 @@ TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
        {"trim", "height", "viewframes", "landmarks", "memory_pct",
         "viewframe_error_m", "path_error_m", "success_rate", "teach_drift_deg",
         "viewframes_per_m", "repeat_time_ratio", "collisions",
-        "teach_collisions"}) {
+        "teach_collisions", "blocked", "time_limit"}) {
     EXPECT_TRUE(j["rows"][0].contains(key)) << key;
     EXPECT_TRUE(j["rows"][1].contains(key)) << key;
   }
@@ -152,6 +156,12 @@ TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
   EXPECT_EQ(full["success_rate"], 1.0);
   EXPECT_LT(full["path_error_m"].get<double>(), 0.3);
   EXPECT_EQ(j["rows"][1]["trim"], 1);
+  // Each run says how it ended: the goal reached here.
+  ASSERT_EQ(full["seed_runs"].size(), 1u);
+  EXPECT_EQ(full["seed_runs"][0]["outcome"], "goal_reached");
+  EXPECT_EQ(full["time_limit"], 0);
+  EXPECT_EQ(j["stall_timeout_s"], 1.0);
+  EXPECT_EQ(j["stall_retries"], 1);
   // Faster than real time by the CPU time it used: the wall clock of a
   // loaded machine also counts other processes (0.98x by the wall under
   // ASan with six builds beside it).

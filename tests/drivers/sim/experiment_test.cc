@@ -313,6 +313,52 @@ TEST_F(ExperimentTest, ARunThatReachesNoViewframeHasNoViewframeError) {
   EXPECT_FALSE(r->goal_reached);
 }
 
+// The test room as the repeat finds it: a low crate (below the camera's
+// view of the walls) across the first leg of the route, wall to table, too
+// narrow a gap on either side for the robot's disc.
+World BlockedTestWorld() {
+  std::string text = TestWorldJson();
+  text.replace(text.find("\"moving_objects\""), 0,
+               R"("obstacles": [{"footprint_m": [[2.6, 0], [2.9, 0],
+                   [2.9, 2.15], [2.6, 2.15]], "height_m": 0.3}],
+               )");
+  return ParseWorld(text).value();
+}
+
+TEST_F(ExperimentTest, ARepeatAgainstAnObstacleEndsBlockedNotAtTheTimeLimit) {
+  const World blocked = BlockedTestWorld();
+
+  engine::Result<RepeatRun> r =
+      Repeat(blocked, *taught_, 0, engine::RepeatDirection::kForward,
+             kRepeatSeed, ExactStart());
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(r->final_mode, engine::RepeatMode::kBlocked);
+  EXPECT_EQ(r->end, RepeatEnd::kFinished);
+  EXPECT_FALSE(r->goal_reached);
+  EXPECT_GE(r->collisions, 1);
+  // Stopped at the crate: never past it, and well before the time limit.
+  for (const Eigen::Vector2d& p : r->repeat_path_in_world)
+    EXPECT_LT(p.x(), 2.6);
+  EXPECT_LT(r->sim_time_s,
+            ExperimentOptions{}.repeat_time_factor * taught_->sim_time_s);
+}
+
+TEST_F(ExperimentTest, ARepeatThatNeverHearsOfTheStallPushesOnToTheTimeLimit) {
+  const World blocked = BlockedTestWorld();
+  ExperimentOptions options = ExactStart();
+  options.report_stalls = false;
+
+  engine::Result<RepeatRun> r =
+      Repeat(blocked, *taught_, 0, engine::RepeatDirection::kForward,
+             kRepeatSeed, options);
+
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_EQ(r->end, RepeatEnd::kTimeLimit);
+  EXPECT_NE(r->final_mode, engine::RepeatMode::kBlocked);
+  EXPECT_FALSE(r->goal_reached);
+}
+
 TEST(RepeatSeed, NoTwoTeachSeedsShareARepeatStream) {
   std::set<uint64_t> teach;
   std::set<uint64_t> repeat;
