@@ -72,7 +72,7 @@ struct RunLog {
   int64_t started_unix_ms = 0;
   std::optional<int64_t> ended_unix_ms = std::nullopt;
   // "running" from StartRunLog until FinishRunLog; then e.g. "reached",
-  // "lost", "aborted", "refused". Non-empty.
+  // "lost", "blocked", "aborted", "refused". Non-empty.
   std::string outcome = {};
   std::string metrics_json = {};    // the caller's JSON text, stored as is
   std::vector<uint8_t> trace = {};  // decimated telemetry, caller's encoding

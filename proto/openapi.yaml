@@ -724,6 +724,11 @@ paths:
     post:
       operationId: postRepeat
       summary: Repeat a route forward or in reverse; a finished repeat writes a run log
+      description: |
+        The operation's result and the run log carry the outcome: reached,
+        lost (the repeater gave up), blocked (the base stalled against
+        something, backed off and stalled again: the operation fails),
+        aborted (stopped) or refused (the robot did not start it).
       requestBody:
         required: true
         content:

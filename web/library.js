@@ -14,6 +14,14 @@ export const wsName = (id) => {
   return w ? w.name : (id !== null && id !== undefined ? `#${id}` : '—');
 };
 
+// A run log's outcome as the runs list shows it: the API's word, with what
+// it means where the word alone does not say.
+const OUTCOME_LABELS = {
+  blocked: 'blocked (stalled against something twice)',
+  lost: 'lost (gave up)',
+};
+export const outcomeLabel = (outcome) => OUTCOME_LABELS[outcome] || outcome;
+
 export async function refreshLibrary() {
   if (!state.features.library) return;
   try {
@@ -147,7 +155,7 @@ export async function showVersions(r) {
       const seconds = run.ended_unix_ms && run.started_unix_ms ? ((run.ended_unix_ms - run.started_unix_ms) / 1000).toFixed(0) : '?';
       li.textContent = `${new Date(run.started_unix_ms).toLocaleString()} · v${run.version} ` +
           `${run.reverse ? 'home (reverse)' : 'forward'}${run.trim_levels ? `, trim ${run.trim_levels}` : ''} · ` +
-          `${run.outcome} · ${seconds} s${Number.isFinite(mt.distance_m) ? ` · ${mt.distance_m.toFixed(2)} m` : ''}`;
+          `${outcomeLabel(run.outcome)} · ${seconds} s${Number.isFinite(mt.distance_m) ? ` · ${mt.distance_m.toFixed(2)} m` : ''}`;
       if (run.trace_bytes > 0) {  // the run's samples, for a spreadsheet
         const a = document.createElement('a');
         a.href = `/api/v1/routes/${r.id}/runs/${run.id}/trace?format=csv`;

@@ -49,6 +49,8 @@ enum class RepeatOutcome {
   kLost,     // the repeater gave up (lost for longer than its timeout)
   kAborted,  // stopped by the operator or the server
   kRefused,  // never started: the robot was busy or e-stopped
+  kBlocked,  // the base stalled, backed off and stalled again: something
+             // (a closed door, a wall, a person who stays) holds it
 };
 constexpr std::string_view RepeatOutcomeName(RepeatOutcome outcome) {
   switch (outcome) {
@@ -60,6 +62,8 @@ constexpr std::string_view RepeatOutcomeName(RepeatOutcome outcome) {
       return "aborted";
     case RepeatOutcome::kRefused:
       return "refused";
+    case RepeatOutcome::kBlocked:
+      return "blocked";
   }
   return "aborted";
 }

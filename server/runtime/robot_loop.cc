@@ -352,8 +352,11 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   if (r.paused) return VelocityCommand::Stop();
   // The same wheel odometry: the Repeater turns its last rotation by the
   // wheels' yaw between estimates and coasts on it through a blind spell.
+  // The base's stall too: held, the Repeater backs off and tries again,
+  // and held again it ends the repeat blocked.
   engine::Result<engine::RepeatTelemetry> tick =
-      r.repeater.Step(frame, drivers::ToTeachOdometry(odometry));
+      r.repeater.Step(frame, drivers::ToTeachOdometry(odometry),
+                      drivers::StalledSince(odometry, frame.stamp));
   if (!tick) {
     LTNAV_LOG(kWarn, "loop") << "repeat: " << tick.error().message;
     EndRepeat(RepeatOutcome::kAborted, now);
@@ -407,6 +410,10 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   }
   if (t.mode == engine::RepeatMode::kGoalReached) {
     EndRepeat(RepeatOutcome::kReached, now);
+    return VelocityCommand::Stop();
+  }
+  if (t.mode == engine::RepeatMode::kBlocked) {
+    EndRepeat(RepeatOutcome::kBlocked, now);
     return VelocityCommand::Stop();
   }
   if (t.mode == engine::RepeatMode::kGaveUp ||
@@ -541,9 +548,11 @@ std::optional<drivers::Odometry> RobotLoop::ReadOdometry() {
 // for the base, drops teleop; nothing moves after the fault clears until
 // the operator resumes or sends a new teleop command. A base that reports
 // its wheels held (a motor stall or its bumper: it ran into something) is
-// a fault too: the repeat pauses instead of pushing on, and teleop stays
+// a fault too, but pauses nothing: a running repeat's Repeater hears of it
+// (Navigate) and backs off, or ends the repeat blocked, and teleop stays
 // so the operator can back away. Sets tick.fault (empty without one).
 void RobotLoop::HoldOnFault(Tick& tick) {
+  bool stalled = false;
   if (!tick.frame.has_value()) {
     tick.fault = "camera: " + tick.frame.error().message;
   } else if (!tick.base.drivable()) {
@@ -554,8 +563,9 @@ void RobotLoop::HoldOnFault(Tick& tick) {
     tick.fault =
         "base: stalled: a motor stall or the bumper holds the wheels (it "
         "ran into something)";
+    stalled = true;
   }
-  if (tick.fault.empty()) return;
+  if (tick.fault.empty() || stalled) return;
   PauseForFault({.estop = false, .fault = tick.fault});
   if (!tick.base.drivable()) teleop_.reset();
 }

@@ -14,8 +14,9 @@
 // odometry whenever the base reports it (RobotBase::ReadOdometry: the
 // simulated base's noisy odometry, a P2OS base's, a UDP base's ODOM; never
 // the simulator's true pose, which is for status only); a Repeater that
-// drives the base, fed the same odometry; see navigation.h for what goes in and
-// out. Thread-safe: Post() and status() from any thread; the rest is the
+// drives the base, fed the same odometry and the base's stall (held, it
+// backs off, and held again it ends the repeat blocked); see navigation.h for
+// what goes in and out. Thread-safe: Post() and status() from any thread; the rest is the
 // loop's.
 
 #include <atomic>
@@ -118,7 +119,9 @@ struct LoopStatus {
   LoopMode mode = LoopMode::kIdle;
   // Why the robot is held at zero by a fault ("camera: ...", "base: ..."),
   // empty while camera and base both work. A repeat running at the fault
-  // is paused and stays paused until the operator resumes it.
+  // is paused and stays paused until the operator resumes it; a stalled
+  // base ("base: stalled: ...") holds nothing and pauses nothing: the
+  // repeat's Repeater reacts to it.
   std::string fault;
   drivers::BaseHealth base;     // the base's link and battery, each iteration
   uint64_t frames = 0;          // camera frames handled

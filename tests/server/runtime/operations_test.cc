@@ -15,6 +15,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <variant>
@@ -109,10 +110,22 @@ class RecordingBase final : public drivers::RobotBase {
   engine::Status Send(const drivers::VelocityCommand& command) override {
     last_linear_mps = command.linear_mps;
     last_angular_radps = command.angular_radps;
+    if (command.linear_mps < min_linear_mps)
+      min_linear_mps = command.linear_mps;
     return base_.Send(command);
   }
+  // With `held` set, the wheels are reported held (a stall, its bumper)
+  // from the first reading after it was set, as a base pressed against an
+  // obstacle reports them whatever it is commanded.
   engine::Result<drivers::Odometry> ReadOdometry() override {
-    return base_.ReadOdometry();
+    engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
+    if (!held.load()) {
+      held_from_.reset();
+    } else if (odometry) {
+      if (!held_from_) held_from_ = odometry->stamp;
+      odometry->stalled_since = held_from_;
+    }
+    return odometry;
   }
   void EmergencyStop() override { base_.EmergencyStop(); }
   void ReleaseEmergencyStop() override { base_.ReleaseEmergencyStop(); }
@@ -131,9 +144,12 @@ class RecordingBase final : public drivers::RobotBase {
       drivers::BaseHealth::Link::kConnected};
   std::atomic<double> last_linear_mps{0.0};
   std::atomic<double> last_angular_radps{0.0};
+  std::atomic<double> min_linear_mps{0.0};  // the most backwards sent
+  std::atomic<bool> held{false};
 
  private:
   sim::SimBase base_;
+  std::optional<engine::Timestamp> held_from_;  // the loop thread's
 };
 
 sim::World LabWorld() {
@@ -743,6 +759,33 @@ TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
   ASSERT_TRUE(ops_->ResumeRepeat().has_value());
   const Operation ended = WaitEnded(id);
   EXPECT_EQ(ended.state, OperationState::kSucceeded) << ended.message;
+}
+
+// A base held where it stands mid-repeat (pressed against something): the
+// repeat does not pause, the Repeater backs off, is held again and the
+// repeat ends blocked, in the operation and its run log.
+TEST_F(RepeatFaultTest, ABaseHeldMidRepeatBacksOffThenEndsTheRepeatBlocked) {
+  const int64_t id = RepeatUntilMoving();
+
+  base_.min_linear_mps = 0.0;
+  base_.held = true;
+  const Operation ended = WaitEnded(id);
+
+  EXPECT_EQ(ended.state, OperationState::kFailed) << ended.message;
+  EXPECT_EQ(OutcomeOf(ended), "blocked");
+  EXPECT_THAT(ended.message, ::testing::HasSubstr("blocked"));
+  ASSERT_TRUE(ended.error.has_value());
+  EXPECT_THAT(ended.error->message, ::testing::HasSubstr("ended blocked"));
+  EXPECT_LT(base_.min_linear_mps.load(), 0.0);  // it backed off first
+  EXPECT_TRUE(WaitFor([&] { return loop_->status().mode == LoopMode::kIdle; }));
+  EXPECT_EQ(loop_->status().commanded.linear_mps, 0.0);
+  const int64_t route_id = ended.route_id.value_or(0);
+  auto runs = library_->Run(
+      [&](db::RouteLibrary& lib) { return lib.ListRunLogs(route_id); });
+  ASSERT_TRUE(runs.has_value());
+  ASSERT_EQ(runs->size(), 1u);
+  EXPECT_EQ((*runs)[0].outcome, "blocked");
+  base_.held = false;
 }
 
 }  // namespace
