@@ -15,9 +15,9 @@
 // simulated base's noisy odometry, a P2OS base's, a UDP base's ODOM; never
 // the simulator's true pose, which is for status only); a Repeater that
 // drives the base, fed the same odometry and the base's stall (held, it
-// backs off, and held again it ends the repeat blocked); see navigation.h for
-// what goes in and out. Thread-safe: Post() and status() from any thread; the rest is the
-// loop's.
+// backs off, and held again it ends the repeat blocked); see navigation.h
+// for what goes in and out. Thread-safe: Post() and status() from any
+// thread; the rest is the loop's.
 
 #include <atomic>
 #include <deque>
