@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include "drivers/sim/polygon.h"
@@ -224,6 +225,34 @@ TEST(SimBaseContact, ReportsTheStallAtTheWallInItsOdometry) {
   // Backing off frees the wheels.
   DriveSim(sim, base, -0.3, 2.0);
   EXPECT_FALSE(base.ReadOdometry()->stalled_since.has_value());
+}
+
+// What a repeat loop hands the Repeater: one stall, its start unchanged
+// frame after frame while the wheels are commanded into the wall, so that
+// it can be held for a timeout; none once they are no longer commanded.
+TEST(SimBaseContact, OneStallLastsWhileCommandedIntoTheWallAndEndsAtRest) {
+  const World world = CorridorWorld("");
+  Simulator sim(world, SimulatorOptions{}, /*seed=*/7);
+  SimBase base(sim);
+  DriveSim(sim, base, 0.5, 20.0);  // at the end wall, pushing
+  const std::optional<engine::Timestamp> since =
+      base.ReadOdometry()->stalled_since;
+  ASSERT_TRUE(since.has_value());
+  const uint64_t contacts = sim.robot().contacts();
+
+  for (int frame = 0; frame < 25; ++frame) {  // 5 s of frames at 5 Hz
+    ASSERT_TRUE(base.Send({0.5, 0.0}).has_value());
+    sim.AdvanceTo(sim.now() + milliseconds(200));
+    const engine::Result<Odometry> odometry = base.ReadOdometry();
+    ASSERT_TRUE(odometry->stalled_since.has_value()) << "frame " << frame;
+    EXPECT_EQ(*odometry->stalled_since, *since) << "frame " << frame;
+  }
+  EXPECT_EQ(sim.robot().contacts(), contacts);
+
+  // Commanded nothing, touching the wall: the wheels are not held.
+  DriveSim(sim, base, 0.0, 2.0);
+  EXPECT_FALSE(base.ReadOdometry()->stalled_since.has_value());
+  EXPECT_EQ(sim.robot().contacts(), contacts);
 }
 
 TEST(SimBaseContact, APersonWalkingIntoTheRobotStopsIt) {
