@@ -95,6 +95,29 @@ namespace ltnav::engine {
 // (atrium and doorways forward): not taken. Without level cuts
 // (`--max-level-cuts 0`) the atrium reverse at 40 % stays 2/3 (the cut seed
 // reached, another lost); the doorways reverse falls from 1/3 to 0/3.
+//
+// Why the 40 % repeats end short (`--budget-pct 100,40,25 --seeds 3
+// --seed-base 1 --change mild --json`, both directions, the six worlds
+// above; 40 %: forward 15/18, reverse 14/18; 25 %: 14/18, 13/18): five of
+// the seven 40 % misses are the time limit in tune-doorways (forward 0/3,
+// reverse 1/3, at 3.0 times the teach, progress 0.85-1.0; the full map
+// already takes 2.2-3.0 times), one is the corridor in reverse out of
+// time, one a park goal announced early in reverse. In the doorways map
+// cut to 101 viewframes the homing floors (50 per end node, the ends
+// whole) hold more than the budget, so they shrink and take all of it:
+// every landmark outside them goes, viewframes 1-4 and many later ones
+// keep a branch of 47 (the shrunk floor alone), the legs match 23 a frame
+// against 34 on the full map, and single legs take 50-117 frames. Letting
+// the floors take only part of the budget (floor_share 0.75, the rest by
+// value; 0.5 gave the same doorways forward 40 % on the two seeds it ran),
+// on the five worlds it ran (outdoor-campus not run; 3/3 everywhere on
+// these defaults): 40 % forward 14/15 (from 12/15: doorways 0/3 to 2/3),
+// reverse 10/15 (from 11/15: the atrium 3/3 to 2/3); 25 % forward 9/15
+// (from 11/15), reverse 7/15 (from 10/15): the homing sets starved there,
+// park reverse 3/3 to 0/3 (every goal announced early), atrium forward 3/3
+// to 1/3 with its path error 0.04 to 0.17 m, and the doorways 25 % runs
+// were lost (searching, collisions) rather than out of time; corridor and
+// indoor-lab as before. Not taken: floor_share stays 1.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
@@ -103,6 +126,7 @@ const ValueCalibration kValueCalibration = {
     .homing_value_floor = 0.0,
     .branch_floor = 60,
     .keep_endpoints = true,
+    .floor_share = 1.0,
 };
 
 namespace {
@@ -173,6 +197,7 @@ Status ValueOptions::Validate() const {
       RequireAtLeast("branch_target", branch_target, 1),
       RequireNonNegative("homing_value_floor", homing_value_floor),
       RequireAtLeast("branch_floor", branch_floor, 0),
+      RequireInRange("floor_share", floor_share, Closed(0.0, 1.0)),
   });
 }
 
@@ -336,14 +361,16 @@ std::vector<int64_t> HomingFloors(const LtMap& map,
   return floor;
 }
 
-// Floors that do not fit `capacity` shrink, every one in proportion (the
-// route's whole ends too). Shrinking what the ends keep beyond
-// homing_floor first, to spare the viewframes beside them, lost the
-// park's reverse goal again (measured in the calibration notes above).
-void FitFloors(std::vector<int64_t>& floor, int64_t capacity) {
+// Floors that hold more than `share` of `capacity` shrink to it, every one
+// in proportion (the route's whole ends too); the rest of the capacity goes
+// by value. Shrinking what the ends keep beyond homing_floor first, to
+// spare the viewframes beside them, lost the park's reverse goal again
+// (measured in the calibration notes above).
+void FitFloors(std::vector<int64_t>& floor, int64_t capacity, double share) {
   const int64_t sum = std::accumulate(floor.begin(), floor.end(), int64_t{0});
-  if (sum <= capacity) return;
-  const double scale = static_cast<double>(capacity) / static_cast<double>(sum);
+  const double allowed = share * static_cast<double>(capacity);
+  if (static_cast<double>(sum) <= allowed) return;
+  const double scale = allowed / static_cast<double>(sum);
   for (int64_t& f : floor) f = static_cast<int64_t>(std::floor(f * scale));
 }
 
@@ -375,7 +402,7 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
   // Floors: the first homing_floor of each owned node's keeping order
   // (the route's ends: their whole end nodes), shrunk to the capacity.
   std::vector<int64_t> floor = HomingFloors(map, options);
-  FitFloors(floor, capacity);
+  FitFloors(floor, capacity, options.floor_share);
   const int viewframes = map.viewframe_count();
 
   // The viewframes each node's landmarks serve: [first, last] through it.

@@ -41,6 +41,7 @@ struct ValueCalibration {
   double homing_value_floor;
   int branch_floor;
   bool keep_endpoints;
+  double floor_share;
 };
 extern const ValueCalibration kValueCalibration;
 
@@ -87,6 +88,15 @@ struct ValueOptions {
   // near ones; thinned so, a park's goal was announced 3-4 m early in
   // reverse at 40 % (measured in lt_map_value.cc).
   bool keep_endpoints = kValueCalibration.keep_endpoints;
+  // The hard homing floors (homing_floor per end node, the route's whole
+  // ends) take at most this share of the landmarks a budget holds; when
+  // they hold more, every one shrinks in proportion to it and the rest of
+  // the budget goes by value (to the landmarks of upper nodes that serve
+  // many branches, to the branch floor). 1 (the default): the floors may
+  // take the whole budget, and on a route with many viewframes everything
+  // outside them goes. 0.75 was measured and not taken (lt_map_value.cc).
+  // In [0, 1].
+  double floor_share = kValueCalibration.floor_share;
   // Viewframe merging (MergeViewframesForBudget) folds a viewframe only
   // where the route runs straight through it: it lies within this of the
   // chord between its neighbours' places, m. A viewframe at a bend holds

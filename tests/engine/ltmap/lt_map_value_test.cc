@@ -668,6 +668,43 @@ TEST(LtMapValue, TheWholeEndsShrinkInProportionWithTheOtherFloors) {
   EXPECT_LT(EndNodeLandmarks(map, 0), EndNodeLandmarks(full, 0));
 }
 
+// floor_share caps what the hard floors take of the landmarks a budget
+// holds: with a share of 0 every floor shrinks to nothing and the map is
+// thinned by value alone, as with no homing floor and the ends not kept
+// whole; with the default (1) the floors take what they need.
+TEST(LtMapValue, FloorShareCapsWhatTheHomingFloorsTakeOfTheBudget) {
+  const LtMap full = SyntheticMap();
+  ValueOptions options;
+  options.branch_floor = 0;
+  // A tight budget, share 0: value alone.
+  const int64_t tight = BudgetForFloors(full, 0.8);
+  ValueOptions none = options;
+  none.floor_share = 0.0;
+  ValueOptions unfloored = options;
+  unfloored.homing_floor = 0;
+  unfloored.keep_endpoints = false;
+  LtMap by_none = full;
+  LtMap by_value = full;
+  ASSERT_TRUE(PruneByValue(by_none, tight, {}, none));
+  ASSERT_TRUE(PruneByValue(by_value, tight, {}, unfloored));
+  EXPECT_EQ(by_none.Snapshot(), by_value.Snapshot());
+  // And the default (1): the floors take what they need there, so the
+  // map differs from the one thinned by value alone.
+  LtMap by_default = full;
+  ASSERT_TRUE(PruneByValue(by_default, tight, {}, options));
+  EXPECT_NE(by_default.Snapshot(), by_value.Snapshot());
+}
+
+TEST(LtMapValue, FloorShareOutsideZeroToOneIsRejected) {
+  ValueOptions options;
+  options.floor_share = 1.5;
+  EXPECT_FALSE(options.Validate());
+  options.floor_share = -0.1;
+  EXPECT_FALSE(options.Validate());
+  options.floor_share = 0.0;
+  EXPECT_TRUE(options.Validate());
+}
+
 // Merging is driven by the homing floors alone: where they fit (the
 // route's ends counted at homing_floor), neither keeping the ends whole nor
 // a branch floor above the homing floor merges a viewframe (counting them
