@@ -535,7 +535,11 @@ void Teacher::RefineViewframeYaw() {
   if (!r.refined) return;
   window_refined_ = true;
   window_correction_rad_ = AngleDiff(r.yaw_rad, guess);
-  const Eigen::Matrix3d turn = RotationAboutVertical(window_correction_rad_);
+  TurnRouteFrame(window_correction_rad_);
+}
+
+void Teacher::TurnRouteFrame(double yaw_rad) {
+  const Eigen::Matrix3d turn = RotationAboutVertical(yaw_rad);
   route_from_body_ = turn * route_from_body_;
   vision_from_body_ = turn * vision_from_body_;
 }
@@ -599,9 +603,7 @@ void Teacher::CloseLoop() {
   if (!(std::abs(correction) <= options_.loop_closure_gate_rad)) return;
   loop_closed_ = true;
   loop_correction_rad_ = correction;
-  const Eigen::Matrix3d turn = RotationAboutVertical(correction);
-  route_from_body_ = turn * route_from_body_;
-  vision_from_body_ = turn * vision_from_body_;
+  TurnRouteFrame(correction);
   window_.Turn(correction);
 }
 

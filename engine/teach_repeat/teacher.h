@@ -457,6 +457,9 @@ class Teacher {
   // the window, and the route frame turns by the yaw correction the window
   // finds for it (before its landmarks are stored).
   void RefineViewframeYaw();
+  // Turns the route frame (and the vision estimate with it) about the
+  // vertical by `yaw_rad`, as a correction of this frame's yaw.
+  void TurnRouteFrame(double yaw_rad);
   // With loop_closure, for the viewframe about to be added: matches it
   // against the reference viewframes near it and turns the route frame (and
   // the window) to the yaw the best one gives (step 6 of the class comment).
