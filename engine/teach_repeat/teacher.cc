@@ -29,6 +29,17 @@ constexpr double kLoopClosureMinInlierFraction = 0.5;
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * kPi); }
 
+// The route window's options: its wheels' yaw prior on wherever the Teacher
+// may give it the wheels' turn (the Teacher passes the turn only where the
+// prior applies).
+RouteWindowOptions WindowOptions(const TeacherOptions& options) {
+  RouteWindowOptions window = options.route_window;
+  if (options.window_odometry_prior_below_inliers > 0) {
+    window.odometry_yaw_prior = true;
+  }
+  return window;
+}
+
 }  // namespace
 
 Status TeacherOptions::Validate() const {
@@ -67,6 +78,8 @@ Status TeacherOptions::Validate() const {
       RequireInRange("gap_fill.max_angle_rad", gap_fill.max_angle_rad,
                      ClosedOpen(0.0, kPi).Shown("0", "π")),
       RequireAtLeast("min_viewframe_landmarks", min_viewframe_landmarks, 1),
+      RequireAtLeast("window_odometry_prior_below_inliers",
+                     window_odometry_prior_below_inliers, 0),
       RequireAtLeast("loop_closure_viewframes", loop_closure_viewframes, 1),
       RequireNonNegative("loop_closure_min_driven_m",
                          loop_closure_min_driven_m),
@@ -150,7 +163,7 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
       zinf_(options.zinf, seed),
       trigger_(options, options.max_missed_frames + 1),
       fusion_(options.odometry_yaw, options.odometry_fusion_gate_sigmas),
-      window_(options.route_window) {}
+      window_(WindowOptions(options)) {}
 
 Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
                                       const ZinfEstimate& estimate,
@@ -271,6 +284,7 @@ Result<TeachStep> Teacher::Observe(
   Eigen::Matrix3d route_link_rotation = Eigen::Matrix3d::Identity();
   // Its yaw and the yaw's variance (from the link's geometry).
   std::optional<OdometryYawFusion::Increment> vision_link;
+  viewframe_link_inliers_ = 0;
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
@@ -297,6 +311,7 @@ Result<TeachStep> Teacher::Observe(
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
                      estimate->near_inliers.end());
+      viewframe_link_inliers_ = static_cast<int>(inliers.size());
       double variance = 0.0;
       route_link_rotation = LinkRotation(matches, *estimate, &variance);
       vision_link = OdometryYawFusion::Increment{
@@ -496,6 +511,7 @@ Result<TeachStep> Teacher::Observe(
       step.viewframe_added = true;
       step.window_refined = window_refined_;
       step.window_yaw_correction_rad = window_correction_rad_;
+      step.window_odometry_prior = window_odometry_prior_;
       step.loop_closed = loop_closed_;
       step.loop_yaw_correction_rad = loop_correction_rad_;
       step.loop_matches = loop_matches_;
@@ -510,6 +526,7 @@ Result<TeachStep> Teacher::Observe(
 void Teacher::RefineViewframeYaw() {
   window_refined_ = false;
   window_correction_rad_ = 0.0;
+  window_odometry_prior_ = false;
   if (!options_.route_window_refinement || !options_.ground_motion ||
       !rotation_established_) {
     return;
@@ -528,6 +545,12 @@ void Teacher::RefineViewframeYaw() {
   if (odometry_ && viewframe_odometry_ && viewframes_added_ > 0) {
     driven_m = DrivenBetween(*viewframe_odometry_, *odometry_);
     turned_rad = WrapAngle(odometry_->yaw_rad - viewframe_odometry_->yaw_rad);
+    // The wheels' turn enters the window where route_window says, or
+    // where vision's link to this viewframe is weakly supported.
+    window_odometry_prior_ =
+        options_.route_window.odometry_yaw_prior ||
+        viewframe_link_inliers_ < options_.window_odometry_prior_below_inliers;
+    if (!window_odometry_prior_) turned_rad.reset();
   }
   const double guess = YawOfRotation(route_from_body_);
   const RouteWindow::Refinement r =

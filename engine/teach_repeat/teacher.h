@@ -286,6 +286,24 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // (RouteWindowOptions, measured there).
   bool route_window_refinement = true;
   RouteWindowOptions route_window;
+  // The wheels' turn into a new viewframe as a soft yaw prior in the route
+  // window (RouteWindowOptions::odometry_yaw_prior, 1σ from
+  // route_window.odometry_yaw) only where vision supports the viewframe
+  // weakly: its link to the last viewframe has fewer than this many Z∞
+  // inliers (far and near). In an open hall whose landmarks are far, faint
+  // and short-lived, viewframes come every 0.1 m with 5–20 inliers each,
+  // each link's yaw is 0.5–1° off and the errors add up (and jump by
+  // several degrees in a turn); over 0.1 m the wheels turn within a few
+  // hundredths of a degree of the truth. 0: never (the window takes the
+  // wheels everywhere or nowhere, as route_window says). Off by default: it
+  // does not keep the drift down where the wheels' bias is large. Largest
+  // teach yaw drift per seed (`teach_drift_deg`, `--seeds 3 --seed-base 1`,
+  // tuning), off → 20: tune-lobby-corridor 13.3, 20.0, 11.4° → 6.3, 5.0,
+  // 15.5° clean and 24.1, 28.3, 23.3° → 15.5, 25.9, 18.1° with `--change
+  // mild` (seed 3's wheels are 0.6°/m off: 23° by the end);
+  // tune-warehouse clean 1.5, 1.2, 1.4° → 1.5, 3.9, 2.4°, mild 3.2, 3.9,
+  // 4.9° → 3.5, 4.0, 1.7°.
+  int window_odometry_prior_below_inliers = 0;
   // Loop closure against the route's first viewframes (step 6 of the class
   // comment): whether, how many references, how far the base must have
   // driven first and how near (route frame, from the wheels' distances)
@@ -372,6 +390,9 @@ struct TeachStep {
   // window refined its yaw, by this much (0 when not).
   bool window_refined = false;
   double window_yaw_correction_rad = 0.0;
+  // At a viewframe added this frame: the route window had the wheels' turn
+  // into it as a yaw prior (window_odometry_prior_below_inliers).
+  bool window_odometry_prior = false;
   // With loop_closure, at a viewframe added this frame: the route frame was
   // turned by the loop closure, by this much, with this many Z∞ inliers
   // against the start's reference viewframe (loop_matches: the descriptor
@@ -580,6 +601,10 @@ class Teacher {
   double loop_correction_rad_ = 0.0;
   int loop_matches_ = 0;
   int loop_inliers_ = 0;
+  // This frame's Z∞ inliers (far and near) against the last viewframe; 0
+  // without a rotation against it.
+  int viewframe_link_inliers_ = 0;
+  bool window_odometry_prior_ = false;  // at the last viewframe
 };
 
 }  // namespace ltnav::engine

@@ -633,6 +633,71 @@ TEST(Teacher, LoopClosureTurnsTheRouteFrameBackToTheStart) {
   EXPECT_LT(end_error_rad[1], DegToRad(0.5));
 }
 
+// The Z∞ inliers of the links to each new viewframe after the first along
+// `poses` (TeachStep::used), teaching with `options` and exact wheels.
+std::vector<int> ViewframeLinkInliers(const TeacherOptions& options,
+                                      const std::vector<PlanarPose2>& poses,
+                                      std::vector<char>* with_prior = nullptr) {
+  PlanarWorld world(PlanarWorldOptions{});
+  Teacher teacher = NewTeacher(options);
+  std::vector<int> inliers;
+  bool first = true;
+  for (const PlanarPose2& p : poses) {
+    Result<TeachStep> step =
+        teacher.Observe(world.Observe(p, 0.0), std::nullopt, WheelsAt(p, 0.0));
+    EXPECT_TRUE(step.has_value()) << step.error().message;
+    if (!step.has_value() || !step->viewframe_added) continue;
+    if (!first) {
+      inliers.push_back(static_cast<int>(step->used.size()));
+      if (with_prior) with_prior->push_back(step->window_odometry_prior);
+    }
+    first = false;
+  }
+  return inliers;
+}
+
+// With window_odometry_prior_below_inliers N, the route window takes the
+// wheels' turn into a new viewframe as a yaw prior exactly where vision's
+// link to it has fewer than N Z∞ inliers, and never without the option. N
+// is the median link of a teach without it, so both kinds occur.
+TEST(Teacher, WindowTakesTheWheelsWhereTheLinkHasFewInliers) {
+  const std::vector<PlanarPose2> poses = WigglingDrive(8.0, 0.8);
+  std::vector<char> without;
+  std::vector<int> inliers = ViewframeLinkInliers({}, poses, &without);
+  ASSERT_GT(inliers.size(), 3u);
+  EXPECT_EQ(std::count(without.begin(), without.end(), 1), 0);
+  std::nth_element(inliers.begin(), inliers.begin() + inliers.size() / 2,
+                   inliers.end());
+  TeacherOptions options;
+  options.window_odometry_prior_below_inliers = inliers[inliers.size() / 2];
+  std::vector<char> with_prior;
+  const std::vector<int> links =
+      ViewframeLinkInliers(options, poses, &with_prior);
+  int weak = 0;
+  for (size_t i = 0; i < links.size(); ++i) {
+    const bool below = links[i] < options.window_odometry_prior_below_inliers;
+    EXPECT_EQ(with_prior[i] != 0, below) << links[i] << " inliers";
+    weak += below;
+  }
+  std::printf("below %d inliers: %d of %zu viewframes\n",
+              options.window_odometry_prior_below_inliers, weak, links.size());
+  EXPECT_GT(weak, 0);
+  EXPECT_LT(weak, static_cast<int>(links.size()));
+}
+
+// Without odometry there is no wheels' turn to take, however weak vision is.
+TEST(Teacher, WindowWithoutOdometryTakesNoWheels) {
+  PlanarWorld world(PlanarWorldOptions{});
+  TeacherOptions options;
+  options.window_odometry_prior_below_inliers = 100000;
+  Teacher teacher = NewTeacher(options);
+  for (const PlanarPose2& p : WigglingDrive(4.0, 0.8)) {
+    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
+    ASSERT_TRUE(step.has_value()) << step.error().message;
+    EXPECT_FALSE(step->window_odometry_prior);
+  }
+}
+
 TEST(TeacherOptions, ValidateNamesTheField) {
   TeacherOptions options;
   options.delta_t_threshold = 0.0;
@@ -657,6 +722,10 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   options = TeacherOptions{};
   options.loop_closure_radius_m = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/loop_closure_radius_m");
+  options = TeacherOptions{};
+  options.window_odometry_prior_below_inliers = -1;
+  EXPECT_EQ(options.Validate().error().pointer,
+            "/window_odometry_prior_below_inliers");
 }
 
 }  // namespace
