@@ -307,6 +307,7 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   run.collisions = static_cast<int>(simulator.robot().contacts());
   run.wall_time_s = WallSecondsSince(wall_start);
   run.drift_deg = std::max(drift_deg, last_drift_deg);
+  run.end_drift_deg = last_drift_deg;
   for (size_t i = 1; i < run.taught_path_in_world.size(); ++i) {
     run.path_length_m +=
         (run.taught_path_in_world[i] - run.taught_path_in_world[i - 1]).norm();
@@ -599,6 +600,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
                             direction);
   r.sim_time_s = engine::ToSeconds(simulator.now().time_since_epoch());
   r.teach_drift_deg = taught.drift_deg;
+  r.teach_end_drift_deg = taught.end_drift_deg;
   r.teach_collisions = taught.collisions;
   if (taught.path_length_m > 0.0)
     r.viewframes_per_m = r.viewframes / taught.path_length_m;

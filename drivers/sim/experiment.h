@@ -146,6 +146,8 @@ struct TeachRun {
   // Scoring only: the largest absolute yaw error of the Teacher's route
   // frame against the truth at any of its viewframes (the goal's included).
   double drift_deg = 0.0;
+  // Scoring only: that yaw error at the last frame (the route's end).
+  double end_drift_deg = 0.0;
   double path_length_m = 0.0;  // of the true taught path
   // The operator's cruise speed: the repeat's speed limit is at most this
   // (a repeat never drives faster than the teach did). 0: unknown.
@@ -259,6 +261,7 @@ struct RepeatRun {
   // Of the teach this repeat used: its drift_deg, the trimmed map's
   // viewframes per metre of the taught path, and sim_time_s / the teach's.
   double teach_drift_deg = 0.0;
+  double teach_end_drift_deg = 0.0;  // its end_drift_deg
   double viewframes_per_m = 0.0;
   double repeat_time_ratio = 0.0;
   // For plotting, world frame: the trimmed map's viewframes in map order,

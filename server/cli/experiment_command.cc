@@ -53,6 +53,7 @@ struct Row {
 // The mean of `field` over the runs where it is defined (not NaN): a run
 // that reached no viewframe has no viewframe error. NaN when none has one.
 double TeachDrift(const sim::RepeatRun& r) { return r.teach_drift_deg; }
+double TeachEndDrift(const sim::RepeatRun& r) { return r.teach_end_drift_deg; }
 double ViewframesPerM(const sim::RepeatRun& r) { return r.viewframes_per_m; }
 double RepeatTimeRatio(const sim::RepeatRun& r) { return r.repeat_time_ratio; }
 
@@ -520,6 +521,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"repeat_sim_time_s", Number(Mean(row.runs, SimTime))},
         {"repeat_wall_time_s", Number(Mean(row.runs, WallTime))},
         {"teach_drift_deg", Number(Max(row.runs, TeachDrift))},
+        {"teach_end_drift_deg", Number(Max(row.runs, TeachEndDrift))},
         {"viewframes_per_m", Number(Mean(row.runs, ViewframesPerM))},
         {"repeat_time_ratio", Number(Mean(row.runs, RepeatTimeRatio))},
         {"collisions", Collisions(row.runs)},

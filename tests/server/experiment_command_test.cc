@@ -141,8 +141,8 @@ TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
   for (const char* key :
        {"trim", "height", "viewframes", "landmarks", "memory_pct",
         "viewframe_error_m", "path_error_m", "success_rate", "teach_drift_deg",
-        "viewframes_per_m", "repeat_time_ratio", "collisions",
-        "teach_collisions"}) {
+        "teach_end_drift_deg", "viewframes_per_m", "repeat_time_ratio",
+        "collisions", "teach_collisions"}) {
     EXPECT_TRUE(j["rows"][0].contains(key)) << key;
     EXPECT_TRUE(j["rows"][1].contains(key)) << key;
   }
