@@ -96,11 +96,15 @@ Status RepeaterOptions::Validate() const {
       RequireFinite("passed_rise", passed_rise),
       Require(passed_rise > 1.0, "passed_rise", "> 1", passed_rise),
       RequirePositive("arrival_settle_s", ToSeconds(arrival_settle)),
+      RequireNonNegative("arrival_settle_m", arrival_settle_m),
       RequireInRange("goal_slow_ratio", goal_slow_ratio, Closed(0.0, 1.0)),
       RequireInRange("goal_slow_min_fraction", goal_slow_min_fraction,
                      OpenClosed(0.0, 1.0)),
       RequireNonNegative("goal_approach_mps", goal_approach_mps),
       RequireAtLeast("goal_approach_legs", goal_approach_legs, 1),
+      RequireNonNegative("goal_slow_distance_m", goal_slow_distance_m),
+      RequireInRange("goal_slow_distance_min_fraction",
+                     goal_slow_distance_min_fraction, OpenClosed(0.0, 1.0)),
       RequireNonNegative("coast_max_m", coast_max_m),
       RequireInRange("coast_speed_fraction", coast_speed_fraction,
                      OpenClosed(0.0, 1.0)),
@@ -136,6 +140,17 @@ Repeater::Repeater(const LtMap& map, const RepeaterOptions& options,
   for (int k = 0; k < map.viewframe_count(); ++k) order_.push_back(k);
   if (options.direction == RepeatDirection::kReverse) {
     std::reverse(order_.begin(), order_.end());
+  }
+  bool positions = true;
+  for (int k : order_) positions = positions && map.viewframe(k).has_position;
+  if (positions) {
+    route_left_m_.assign(order_.size(), 0.0);
+    for (int s = static_cast<int>(order_.size()) - 2; s >= 0; --s) {
+      const Eigen::Vector3d leg =
+          map.viewframe(order_[s + 1]).position_in_route -
+          map.viewframe(order_[s]).position_in_route;
+      route_left_m_[s] = route_left_m_[s + 1] + leg.head<2>().norm();
+    }
   }
   LoadViewframe();
 }
@@ -213,6 +228,7 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
   // point back.
   if (reason == SwitchReason::kTurnedBack) window_.clear();
   ResetLeg();
+  leg_odometry_ = odometry_;
   stall_back_offs_ = 0;  // progress: a stall here is a new obstacle
   integral_ = 0.0;
   last_error_rad_.reset();
@@ -287,6 +303,7 @@ void Repeater::ResetLeg() {
   at_reference_run_ = 0;
   leg_min_delta_.reset();
   leg_mark_delta_.reset();
+  leg_min_odometry_.reset();
   leg_near_ = false;
 }
 
@@ -304,6 +321,7 @@ Result<RepeatTelemetry> Repeater::Step(
     return InvalidArgument("odometry must be finite", "/odometry");
   }
   odometry_ = odometry;
+  if (!leg_odometry_) leg_odometry_ = odometry;
   const double dt_s = last_stamp_ ? ToSeconds(stamp - *last_stamp_) : 0.0;
   if (!last_stamp_) switch_stamp_ = stamp;  // the start counts as a switch
   last_stamp_ = stamp;

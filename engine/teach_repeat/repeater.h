@@ -248,6 +248,12 @@ struct RepeaterOptions {
   // minimum (> 1), or set no new minimum for arrival_settle.
   double passed_rise = 3.0;
   Duration arrival_settle = std::chrono::milliseconds(1000);
+  // With goal_slow_distance_m on and odometry, settling on the goal leg
+  // also needs this far driven since the last new minimum: the robot is
+  // slow there, and a second at a fifth of the speed limit is 8 cm, over
+  // which δ_t against far landmarks need not fall by a fifth, so time
+  // alone announced tune-park's goal a metre short. 0: time only.
+  double arrival_settle_m = 0.1;
   // On the goal leg the speed falls with the estimated distance ratio
   // (δ_t / δ_t at the leg's start)^(1/4) below goal_slow_ratio, to
   // goal_slow_min_fraction of the speed at the goal: the minimum of δ_t is
@@ -266,6 +272,28 @@ struct RepeaterOptions {
   // whatever max_linear_mps is. 0: no such limit.
   double goal_approach_mps = 0.0;
   int goal_approach_legs = 2;
+  // Within goal_slow_distance_m of the goal along the route the speed
+  // falls linearly with the distance left, to
+  // goal_slow_distance_min_fraction of the limit at the goal. The distance
+  // left is the teach's: the viewframes' positions (the wheels' odometry
+  // when the route was taught) from the target on, plus what is left of
+  // the leg to it (its length less the distance the wheels drove since
+  // the leg began). The lower of this and the δ_t slowing counts. A map
+  // without positions or a base without odometry: no such slowing.
+  // δ_t alone does not slow a robot whose goal leg is short: on a 2 m
+  // route taught in indoor-lab (0.2 m goal leg) the robot passed the goal
+  // at its full 0.4 m/s and stopped 0.13–0.32 m past it; with 0.8 m and a
+  // floor of 0.2, 0.005–0.06 m. Off (0) by default: on the tuning worlds
+  // (mild change, 3 seeds, trims 0 and −2; forward and reverse) it cut the
+  // median goal error of the goals reached from 0.13 to 0.08 m (floor 0.5)
+  // but reached fewer goals, 26 of 30 against 29 on the five runs it
+  // changed most: one tune-park reverse seed announced its goal 1.1–1.7 m
+  // short, slow in the open where δ_t against far landmarks wanders, and a
+  // tune-doorways reverse run already at 2.8× the teach's time hit the 3×
+  // limit. With it on, settling on the goal leg also needs
+  // arrival_settle_m driven.
+  double goal_slow_distance_m = 0.0;
+  double goal_slow_distance_min_fraction = 0.5;
   // Holding the goal's announcement while Z∞ still gives a strong homing
   // direction against it (for tune-park, where δ_t reaches its noise floor
   // short of the goal) was measured and removed: on tune-park (trims 0 and
@@ -494,6 +522,10 @@ class Repeater {
   double MedianDirection(RepeatTelemetry& out);
   // max_linear_mps, or goal_approach_mps on the last legs.
   double SpeedLimit() const;
+  // The distance left to the goal along the route by the teach's
+  // positions (see RepeaterOptions::goal_slow_distance_m); none without
+  // positions or odometry.
+  std::optional<double> RouteLeftM() const;
   // Eq. 9 (with the goal slowing) and the PID heading controller.
   void FollowCommand(double error_rad, double dt_s, RepeatTelemetry& out);
   // Coasting's command for this tick (see RepeaterOptions::coast_max_m);
@@ -561,6 +593,7 @@ class Repeater {
   std::optional<double> leg_min_delta_;
   std::optional<double> leg_mark_delta_;  // the last clear new minimum
   Timestamp leg_min_stamp_{};
+  std::optional<TeachOdometry> leg_min_odometry_;  // the reading there
   bool leg_near_ = false;  // near enough for the minimum to count
   // Odometry: the reading at the last rotation estimate, and at the last
   // direction (coasting).
@@ -568,6 +601,12 @@ class Repeater {
   std::optional<TeachOdometry> rotation_odometry_;
   Eigen::Matrix3d route_from_body_at_rotation_ = Eigen::Matrix3d::Identity();
   std::optional<TeachOdometry> direction_odometry_;
+  // The reading where the current leg began (the previous switch, or the
+  // repeat's first reading).
+  std::optional<TeachOdometry> leg_odometry_;
+  // Per step, the distance from that target to the goal along the
+  // viewframes' positions (metres); empty when a viewframe has none.
+  std::vector<double> route_left_m_;
   std::optional<double> last_median_azimuth_in_route_;
   double last_speed_scale_ = 0.0;
 };

@@ -54,6 +54,7 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
       if (!leg_mark_delta_ || smoothed < kClearlyLower * *leg_mark_delta_) {
         leg_mark_delta_ = smoothed;
         leg_min_stamp_ = stamp;
+        leg_min_odometry_ = odometry_;
       }
     }
     out.delta_t_smoothed = smoothed;
@@ -82,9 +83,15 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
     out.leg_min_delta_t = *leg_min_delta_;
   }
   out.leg_start_delta_t = leg_start_delta_;
+  const bool settled_far_enough =
+      !at_goal_target || options_.goal_slow_distance_m <= 0.0 ||
+      options_.arrival_settle_m <= 0.0 || !odometry_ || !leg_min_odometry_ ||
+      DrivenBetween(*leg_min_odometry_, *odometry_) >=
+          options_.arrival_settle_m;
   return leg_near_ && leg_min_delta_ &&
          (out.delta_t_smoothed > options_.passed_rise * *leg_min_delta_ ||
-          stamp - leg_min_stamp_ >= options_.arrival_settle);
+          (stamp - leg_min_stamp_ >= options_.arrival_settle &&
+           settled_far_enough));
 }
 
 SwitchReason Repeater::Arrival(ZinfStatus status, bool have_delta,

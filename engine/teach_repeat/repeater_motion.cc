@@ -57,12 +57,25 @@ double Repeater::MedianDirection(RepeatTelemetry& out) {
   return error_rad;
 }
 
+std::optional<double> Repeater::RouteLeftM() const {
+  if (route_left_m_.empty() || !odometry_ || !leg_odometry_) {
+    return std::nullopt;
+  }
+  double left = route_left_m_[step_];
+  if (step_ > 0) {
+    const double leg = route_left_m_[step_ - 1] - route_left_m_[step_];
+    left += std::max(0.0, leg - DrivenBetween(*leg_odometry_, *odometry_));
+  }
+  return left;
+}
+
 void Repeater::FollowCommand(double error_rad, double dt_s,
                              RepeatTelemetry& out) {
   // Eq. 9 and the PID heading controller under the speed limit.
   out.speed_scale = static_cast<double>(out.k) / options_.k_max *
                     std::min(static_cast<double>(out.n) / options_.n_max, 1.0);
   // Slowing down for the goal, on the distance ratio δ_t tells.
+  double slow = 1.0;
   if (at_goal_target() && options_.goal_slow_ratio > 0.0 &&
       leg_start_delta_ > 0.0 && out.delta_t_smoothed > 0.0) {
     // The frame's own δ_t when it is lower (goal_slow_unsmoothed): the
@@ -72,11 +85,20 @@ void Repeater::FollowCommand(double error_rad, double dt_s,
                              : out.delta_t_smoothed;
     const double ratio =
         std::pow(std::min(delta / leg_start_delta_, 1.0), 0.25);
-    out.speed_scale *= std::clamp(ratio / options_.goal_slow_ratio,
-                                  options_.goal_slow_min_fraction, 1.0);
+    slow = std::clamp(ratio / options_.goal_slow_ratio,
+                      options_.goal_slow_min_fraction, 1.0);
   } else if (at_goal_target() && options_.goal_slow_ratio > 0.0 && leg_near_) {
-    out.speed_scale *= options_.goal_slow_min_fraction;
+    slow = options_.goal_slow_min_fraction;
   }
+  // And on the distance left by the teach's positions.
+  if (options_.goal_slow_distance_m > 0.0) {
+    if (const std::optional<double> left = RouteLeftM()) {
+      slow = std::min(
+          slow, std::clamp(*left / options_.goal_slow_distance_m,
+                           options_.goal_slow_distance_min_fraction, 1.0));
+    }
+  }
+  out.speed_scale *= slow;
   // Coasting goes on at the speed of the last fresh direction.
   if (window_.back().valid) last_speed_scale_ = out.speed_scale;
   const double limit = options_.heading_integral_limit_rad_s;

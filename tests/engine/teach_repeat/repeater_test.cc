@@ -646,6 +646,54 @@ TEST(Repeater, CoastsOnOdometryThroughAShortBlindSpell) {
   }
 }
 
+// On the last goal_slow_distance_m of the route by the taught positions
+// (the wheels' odometry counting down the leg) the speed falls to
+// goal_slow_distance_min_fraction at the goal, whatever δ_t says: with
+// δ_t's own slowing off, the robot is at a fifth of its speed limit when it
+// reaches the goal, and at its full speed without the distance.
+TEST(Repeater, SlowsDownOverTheRoutesLastMetresByTheTaughtPositions) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  const double goal_x =
+      map.viewframe(map.viewframe_count() - 1).position_in_route.x();
+  for (const double distance_m : {0.8, 0.0}) {
+    RepeaterOptions options;
+    options.goal_slow_ratio = 0.0;  // no slowing on δ_t
+    options.goal_slow_distance_m = distance_m;
+    options.goal_slow_distance_min_fraction = 0.2;
+    Repeater repeater = NewRepeater(map, options);
+    PlanarPose2 pose{0.0, 0.0, 0.0};
+    std::optional<double> speed_at_0_4_m;  // the first command within 0.4 m
+    double speed_at_goal = 0.0;
+    for (int tick = 0; tick < 800 && !repeater.goal_reached(); ++tick) {
+      Result<RepeatTelemetry> t =
+          repeater.Step(world.Observe(pose, tick * kFrameS), OdometryOf(pose));
+      ASSERT_TRUE(t.has_value()) << t.error().message;
+      const double left_m = goal_x - pose.x_m;
+      if (!speed_at_0_4_m && left_m < 0.4) {
+        speed_at_0_4_m = t->command.linear_mps;
+      }
+      if (std::abs(left_m) < 0.05 && t->command.linear_mps > speed_at_goal) {
+        speed_at_goal = t->command.linear_mps;
+      }
+      test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
+                  pose);
+    }
+    ASSERT_TRUE(repeater.goal_reached()) << distance_m;
+    ASSERT_TRUE(speed_at_0_4_m.has_value()) << distance_m;
+    const double limit = options.max_linear_mps;
+    if (distance_m > 0.0) {
+      // Linear in the distance left: about half the limit at 0.4 m of 0.8.
+      EXPECT_LT(*speed_at_0_4_m, 0.6 * limit);
+      EXPECT_LE(speed_at_goal,
+                1.05 * options.goal_slow_distance_min_fraction * limit);
+      EXPECT_LT(std::abs(pose.x_m - goal_x), 0.1) << "stopped at " << pose.x_m;
+    } else {
+      EXPECT_GT(*speed_at_0_4_m, 0.9 * limit);
+    }
+  }
+}
+
 // Between teach and repeat a third of the near landmarks around the goal
 // moved 0.5 m (furniture): δ_t at the goal never falls to the absolute
 // goal threshold any more, but it still has a clear minimum there, and the
