@@ -827,6 +827,7 @@ TEST_F(RepeatFaultTest, ABaseHeldMidRepeatBacksOffThenEndsTheRepeatBlocked) {
 
   base_.min_linear_mps = 0.0;
   base_.held = true;
+  Release();  // the loop goes on from the held frame
   const Operation ended = WaitEnded(id);
 
   EXPECT_EQ(ended.state, OperationState::kFailed) << ended.message;
