@@ -184,6 +184,38 @@ class OpsApiTest : public ServeTest {
     }
   }
 
+  // Turns in place by teleop until the robot faces `yaw_rad` (within
+  // 0.03 rad), then stops, as an operator lines the robot up before a
+  // teach. A repeat ends wherever the Repeater judged the goal reached and
+  // leaves the heading it arrived with: a straight teach from there could
+  // run into the lab's furniture.
+  void FaceHeading(double yaw_rad) {
+    const auto end = std::chrono::steady_clock::now() + kRepeatDeadline;
+    const auto error = [&] {
+      return std::remainder(
+          yaw_rad - Status()["truth"]["yaw_rad"].get<double>(), 2 * M_PI);
+    };
+    for (double e = error(); std::abs(e) > 0.03 &&
+                             std::chrono::steady_clock::now() < end;
+         e = error()) {
+      const HttpResponse r = Post(
+          "/api/v1/teleop",
+          {{"linear_mps", 0.0},
+           {"angular_radps", std::clamp(1.5 * e, -0.5, 0.5)}});
+      ASSERT_EQ(r.status, 200) << r.body;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    const HttpResponse stop =
+        Post("/api/v1/teleop", {{"linear_mps", 0.0}, {"angular_radps", 0.0}});
+    ASSERT_EQ(stop.status, 200) << stop.body;
+    for (double last = error() + 1;
+         std::abs(error() - last) > 1e-3 &&
+         std::chrono::steady_clock::now() < end;) {
+      last = error();
+      std::this_thread::sleep_for(milliseconds(100));
+    }
+  }
+
   // Teaches a straight route between two workspaces; returns the route id.
   int64_t Teach(const std::string& name, int64_t from, int64_t to,
                 double distance_m) {
@@ -329,7 +361,9 @@ TEST_F(OpsApiTest, AMissionPlannersDay) {
     EXPECT_EQ(result["metrics"], (*logged)["metrics"]);
   }
 
-  // Teach bench → door, then a mission door → dock over both routes.
+  // Teach bench → door, on along the dock → bench line, then a mission
+  // door → dock over both routes.
+  FaceHeading(home["yaw_rad"].get<double>());
   const int64_t bc = Teach("bench-door", b, c, 1.5);
   ASSERT_GT(bc, 0);
   const HttpResponse started = Post(
