@@ -195,22 +195,21 @@ class OpsApiTest : public ServeTest {
       return std::remainder(
           yaw_rad - Status()["truth"]["yaw_rad"].get<double>(), 2 * M_PI);
     };
-    for (double e = error(); std::abs(e) > 0.03 &&
-                             std::chrono::steady_clock::now() < end;
+    for (double e = error();
+         std::abs(e) > 0.03 && std::chrono::steady_clock::now() < end;
          e = error()) {
-      const HttpResponse r = Post(
-          "/api/v1/teleop",
-          {{"linear_mps", 0.0},
-           {"angular_radps", std::clamp(1.5 * e, -0.5, 0.5)}});
+      const HttpResponse r =
+          Post("/api/v1/teleop",
+               {{"linear_mps", 0.0},
+                {"angular_radps", std::clamp(1.5 * e, -0.5, 0.5)}});
       ASSERT_EQ(r.status, 200) << r.body;
       std::this_thread::sleep_for(milliseconds(20));
     }
     const HttpResponse stop =
         Post("/api/v1/teleop", {{"linear_mps", 0.0}, {"angular_radps", 0.0}});
     ASSERT_EQ(stop.status, 200) << stop.body;
-    for (double last = error() + 1;
-         std::abs(error() - last) > 1e-3 &&
-         std::chrono::steady_clock::now() < end;) {
+    for (double last = error() + 1; std::abs(error() - last) > 1e-3 &&
+                                    std::chrono::steady_clock::now() < end;) {
       last = error();
       std::this_thread::sleep_for(milliseconds(100));
     }
