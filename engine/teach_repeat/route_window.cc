@@ -419,6 +419,8 @@ std::optional<double> TravelAngle(const WindowPose& from,
 Status RouteWindowOptions::Validate() const {
   return FirstError({
       RequireAtLeast("viewframes", viewframes, 2),
+      RequireNonNegative("keyframe_spacing_m", keyframe_spacing_m),
+      RequireAtLeast("dense_viewframes", dense_viewframes, 1),
       RequireAtLeast("min_shared_landmarks", min_shared_landmarks, 1),
       RequirePositive("bearing_noise_rad", bearing_noise_rad),
       RequirePositive("cauchy_sigmas", cauchy_sigmas),
@@ -577,6 +579,12 @@ void RouteWindow::Turn(double yaw_rad) {
   }
 }
 
+void RouteWindow::TurnNewest(double yaw_rad) {
+  if (entries_.empty()) return;
+  WindowPose& p = entries_.back().pose;
+  p.yaw_rad = WrapToPi(p.yaw_rad + yaw_rad);
+}
+
 int RouteWindow::Reidentify(double yaw_guess_rad,
                             std::vector<WindowObservation>& seen) {
   // The window's landmarks by id, newest sighting first kept.
@@ -672,6 +680,24 @@ RouteWindow::Refinement RouteWindow::Add(
     entry.pose.y_m = last.pose.y_m + length * std::sin(heading);
   }
   entries_.push_back(std::move(entry));
+  // The viewframe that left the dense tail, if too near the older one
+  // kept: its stretch joins the next one's.
+  const int leaving =
+      static_cast<int>(entries_.size()) - 1 - options_.dense_viewframes;
+  if (options_.keyframe_spacing_m > 0.0 && leaving >= 1) {
+    Entry& out = entries_[leaving];
+    Entry& next = entries_[leaving + 1];
+    if (out.driven_m && next.driven_m &&
+        *out.driven_m < options_.keyframe_spacing_m) {
+      next.driven_m = *out.driven_m + *next.driven_m;
+      if (out.turned_rad && next.turned_rad) {
+        next.turned_rad = *out.turned_rad + *next.turned_rad;
+      } else {
+        next.turned_rad.reset();
+      }
+      entries_.erase(entries_.begin() + leaving);
+    }
+  }
   while (static_cast<int>(entries_.size()) > options_.viewframes)
     entries_.pop_front();
   if (entries_.size() < 2) return refinement;

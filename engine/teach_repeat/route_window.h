@@ -74,6 +74,23 @@ struct RouteWindowOptions {
   // 2.46°; a solve takes about twice as long at 12 as at 8 and three times
   // at 16 (indoor-lab: 50, 100, 160 ms on a loaded 2-core machine).
   int viewframes = 12;
+  // Older viewframes kept sparse, so that where viewframes come close
+  // together (every frame in an open hall with few landmarks) the window
+  // still spans metres rather than a few decimetres: the newest
+  // dense_viewframes are every viewframe; one that leaves them is dropped
+  // from the window when the base drove less than keyframe_spacing_m from
+  // the next older viewframe kept (the distances where the base reports
+  // them; without, every viewframe is kept). 0: every viewframe (as
+  // before). Each slide of the window fixes its oldest pose where the
+  // window had it, so a window 1.2 m long (tune-lobby-corridor: a viewframe
+  // every 0.1 m, 5-20 landmarks each) adds an error at every 0.1 m; with
+  // 0.5 m, 12 viewframes span some 4.5 m. Measured with
+  // TeacherOptions::window_all_landmarks (which it needs: without it too
+  // few of the kept landmarks are seen 0.5 m apart): see that option.
+  // Alone (without it), tune-lobby-corridor clean 13.3, 20.0, 11.4° →
+  // 17.6, 8.9, 4.0° (0.5 m) and 13.6, 3.9, 4.5° (1.0 m).
+  double keyframe_spacing_m = 0.5;
+  int dense_viewframes = 4;
   // Fewer landmarks seen from two or more of the window's viewframes: no
   // refinement (the poses stay as they were).
   int min_shared_landmarks = 8;
@@ -194,6 +211,9 @@ class RouteWindow {
   // Turns every pose of the window about the route frame's origin by
   // `yaw_rad` (the route frame was corrected: the window's shape is kept).
   void Turn(double yaw_rad);
+  // Turns the newest viewframe's yaw by `yaw_rad` (the caller corrected
+  // it); the others stay. Nothing without a viewframe.
+  void TurnNewest(double yaw_rad);
 
   // Forgets every viewframe (a teach that continues elsewhere).
   void Clear() { entries_.clear(); }

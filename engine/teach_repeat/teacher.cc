@@ -80,6 +80,10 @@ Status TeacherOptions::Validate() const {
       RequireAtLeast("min_viewframe_landmarks", min_viewframe_landmarks, 1),
       RequireAtLeast("window_odometry_prior_below_inliers",
                      window_odometry_prior_below_inliers, 0),
+      RequireNonNegative("odometry_bound_m", odometry_bound_m),
+      RequireNonNegative("odometry_bound_rad", odometry_bound_rad),
+      RequireNonNegative("odometry_bound_per_m", odometry_bound_per_m),
+      RequireNonNegative("odometry_bound_per_rad", odometry_bound_per_rad),
       RequireAtLeast("loop_closure_viewframes", loop_closure_viewframes, 1),
       RequireNonNegative("loop_closure_min_driven_m",
                          loop_closure_min_driven_m),
@@ -471,6 +475,8 @@ Result<TeachStep> Teacher::Observe(
         Eigen::Vector2d(std::cos(turn) * dx - std::sin(turn) * dy,
                         std::sin(turn) * dx + std::cos(turn) * dy);
     driven_m_ += DrivenBetween(*previous_odometry_, *odometry_);
+    turned_abs_rad_ +=
+        std::abs(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
@@ -511,6 +517,8 @@ Result<TeachStep> Teacher::Observe(
       step.viewframe_added = true;
       step.window_refined = window_refined_;
       step.window_yaw_correction_rad = window_correction_rad_;
+      step.window_landmarks = window_landmarks_;
+      step.odometry_bound_correction_rad = bound_correction_rad_;
       step.window_odometry_prior = window_odometry_prior_;
       step.loop_closed = loop_closed_;
       step.loop_yaw_correction_rad = loop_correction_rad_;
@@ -526,6 +534,7 @@ Result<TeachStep> Teacher::Observe(
 void Teacher::RefineViewframeYaw() {
   window_refined_ = false;
   window_correction_rad_ = 0.0;
+  window_landmarks_ = 0;
   window_odometry_prior_ = false;
   if (!options_.route_window_refinement || !options_.ground_motion ||
       !rotation_established_) {
@@ -533,7 +542,8 @@ void Teacher::RefineViewframeYaw() {
   }
   std::vector<WindowObservation> seen;
   for (size_t i = 0; i < current_.landmarks.size(); ++i) {
-    if (!current_.matched_previous[i]) continue;
+    if (!current_.matched_previous[i] && !options_.window_all_landmarks)
+      continue;
     seen.push_back(
         {current_.track_ids[i], current_.landmarks[i].bearing_in_body,
          options_.route_window.reidentify
@@ -555,10 +565,46 @@ void Teacher::RefineViewframeYaw() {
   const double guess = YawOfRotation(route_from_body_);
   const RouteWindow::Refinement r =
       window_.Add(guess, std::move(seen), driven_m, turned_rad);
+  window_landmarks_ = r.landmarks;
   if (!r.refined) return;
   window_refined_ = true;
   window_correction_rad_ = AngleDiff(r.yaw_rad, guess);
   TurnRouteFrame(window_correction_rad_);
+}
+
+void Teacher::BoundByOdometry() {
+  bound_correction_rad_ = 0.0;
+  if (!(options_.odometry_bound_m > 0.0) || !odometry_ ||
+      !rotation_established_) {
+    return;
+  }
+  // A loop closure turned the route frame to the start's landmarks: the
+  // stretch starts again from there.
+  if (loop_closed_) bound_points_.clear();
+  const BoundPoint now{driven_m_, turned_abs_rad_, odometry_->yaw_rad,
+                       YawOfRotation(route_from_body_)};
+  // The reference: the newest viewframe at least odometry_bound_m back.
+  while (bound_points_.size() >= 2 &&
+         bound_points_[1].driven_m <= now.driven_m - options_.odometry_bound_m)
+    bound_points_.pop_front();
+  if (!bound_points_.empty()) {
+    const BoundPoint& ref = bound_points_.front();
+    const double wheels = WrapAngle(now.wheels_yaw_rad - ref.wheels_yaw_rad);
+    const double route = WrapAngle(now.route_yaw_rad - ref.route_yaw_rad);
+    const double allowed =
+        options_.odometry_bound_rad +
+        options_.odometry_bound_per_m * (now.driven_m - ref.driven_m) +
+        options_.odometry_bound_per_rad *
+            (now.turned_abs_rad - ref.turned_abs_rad);
+    const double off = WrapAngle(route - wheels);
+    if (std::abs(off) > allowed) {
+      bound_correction_rad_ = (off > 0.0 ? allowed : -allowed) - off;
+      TurnRouteFrame(bound_correction_rad_);
+      window_.TurnNewest(bound_correction_rad_);
+    }
+  }
+  bound_points_.push_back({now.driven_m, now.turned_abs_rad, now.wheels_yaw_rad,
+                           YawOfRotation(route_from_body_)});
 }
 
 void Teacher::TurnRouteFrame(double yaw_rad) {
@@ -718,6 +764,7 @@ Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
   CloseLoop();
   RefineViewframeYaw();
+  BoundByOdometry();
   // Volatile landmarks (§V-A): only those matched in an earlier image (the
   // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;

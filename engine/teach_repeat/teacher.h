@@ -51,8 +51,12 @@
 //     wheels alone). Without odometry, the route frame is vision's.
 //  5. With route_window_refinement (the default), at each new viewframe,
 //     before its landmarks are stored: the viewframe enters a sliding
-//     window of the last route_window.viewframes viewframes (RouteWindow,
-//     route_window.h), whose planar poses and the landmarks seen from two
+//     window of route_window.viewframes viewframes (RouteWindow,
+//     route_window.h; the newest few every viewframe, older ones at least
+//     route_window.keyframe_spacing_m apart, so the window spans metres
+//     where viewframes come every frame), with every landmark it sees
+//     (window_all_landmarks: also those the map does not keep), whose
+//     planar poses and the landmarks seen from two
 //     or more of them are estimated together (a bearing-only bundle
 //     adjustment, the oldest pose fixed, scale from the distances the base
 //     drove where it reports odometry); the route frame turns by the yaw
@@ -286,6 +290,32 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // (RouteWindowOptions, measured there).
   bool route_window_refinement = true;
   RouteWindowOptions route_window;
+  // The window sees every landmark of a new viewframe, not only those also
+  // matched in the previous image (the ones its map keeps): a landmark the
+  // detector finds only now and then (far, small) is re-identified by
+  // descriptor against the window's (route_window.reidentify) and ties
+  // viewframes metres apart. false: the viewframe's kept landmarks only
+  // (as before). Where the drift came from (tune-lobby-corridor, frame by
+  // frame against the truth): in the open lobby every frame is a viewframe
+  // (0.1 m), the window's kept landmarks are the few the detector finds in
+  // consecutive frames, and its corrections went the same way for tens of
+  // viewframes after each of the two turns (6° after the first, 4-9°
+  // after the second); the lobby's far walls, found in one frame of several,
+  // never entered it. Together with route_window.keyframe_spacing_m 0.5
+  // (off → on, `ltnav experiment --world W --seeds 3 --seed-base 1 --trims
+  // 0`, tuning, largest teach yaw drift over the seeds, clean / `--change
+  // mild`): tune-lobby-corridor 20.0 / 28.3° → 3.4 / 7.9°, tune-warehouse
+  // 1.51 / 4.94° → 1.03 / 2.93°, tune-doorways 1.38 / 2.59° → 1.19 / 2.22°,
+  // tune-corridor 0.95 / 2.45° → 0.59 / 2.60°, tune-atrium-loop 6.31 /
+  // 3.08° → 6.51 / 2.59° (seed 2 clean, before its loop closes, either
+  // way), tune-park 0.65 / 0.77° → 0.65 / 0.52°, indoor-lab 0.39 / 0.75° →
+  // 0.28 / 0.62°, outdoor-campus: the commit says. Goals (forward, trim 0)
+  // the same but indoor-lab clean 2 → 3 of 3 (a blocked run); the lobby
+  // still 0 of 3 (the repeat runs out of time with the route frame held)
+  // and tune-warehouse mild 0 of 3 either way. Alone (without the
+  // spacing), tune-lobby-corridor clean 13.3, 20.0, 11.4° → 7.8, 7.7,
+  // 3.9°.
+  bool window_all_landmarks = true;
   // The wheels' turn into a new viewframe as a soft yaw prior in the route
   // window (RouteWindowOptions::odometry_yaw_prior, 1σ from
   // route_window.odometry_yaw) only where vision supports the viewframe
@@ -304,6 +334,24 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // tune-warehouse clean 1.5, 1.2, 1.4° → 1.5, 3.9, 2.4°, mild 3.2, 3.9,
   // 4.9° → 3.5, 4.0, 1.7°.
   int window_odometry_prior_below_inliers = 0;
+  // The wheels bound how far the route frame turns over a stretch (where
+  // the base reports odometry): at each viewframe, the route frame's yaw
+  // change since the viewframe odometry_bound_m driven before (before
+  // that, since the first viewframe or the last loop closure) may differ
+  // from the wheels' by at most
+  // odometry_bound_rad + odometry_bound_per_m · distance driven +
+  // odometry_bound_per_rad · the wheels' turn (summed, absolute); beyond,
+  // the route frame (and the window's newest viewframe) turns back to the
+  // bound. 0: off. Off by default, measured on tune-lobby-corridor only
+  // (clean, seeds 1-3): 2 m, 1°, 1°/m, 0.03 took the drift from 13.3,
+  // 20.0, 11.4° to 9.9, 13.4, 11.4° alone and from 2.7, 3.4, 2.0° to 2.0,
+  // 3.4, 2.0° with the window's keyframes and all landmarks; the wheels'
+  // own yaw there is 0.3-0.8°/m off, so a tighter bound would pull the
+  // route frame into their bias.
+  double odometry_bound_m = 0.0;
+  double odometry_bound_rad = 0.0174532925199432958;    // 1°
+  double odometry_bound_per_m = 0.0174532925199432958;  // 1°/m
+  double odometry_bound_per_rad = 0.03;
   // Loop closure against the route's first viewframes (step 6 of the class
   // comment): whether, how many references, how far the base must have
   // driven first and how near (route frame, from the wheels' distances)
@@ -390,6 +438,11 @@ struct TeachStep {
   // window refined its yaw, by this much (0 when not).
   bool window_refined = false;
   double window_yaw_correction_rad = 0.0;
+  // The landmarks the window's viewframes shared (seen from two or more).
+  int window_landmarks = 0;
+  // With odometry_bound_m, at a viewframe added this frame: the turn the
+  // wheels' bound gave the route frame (0 when within it).
+  double odometry_bound_correction_rad = 0.0;
   // At a viewframe added this frame: the route window had the wheels' turn
   // into it as a yaw prior (window_odometry_prior_below_inliers).
   bool window_odometry_prior = false;
@@ -485,6 +538,9 @@ class Teacher {
   // against the reference viewframes near it and turns the route frame (and
   // the window) to the yaw the best one gives (step 6 of the class comment).
   void CloseLoop();
+  // With odometry_bound_m, for the viewframe about to be added: turns the
+  // route frame back within the wheels' bound over the last stretch.
+  void BoundByOdometry();
   // The last viewframe's landmark each of this frame's landmarks is (its
   // track id), 0 for none: by track, or re-identified by descriptor. A
   // viewframe landmark whose track has ended (not matched for more than
@@ -585,6 +641,7 @@ class Teacher {
   RouteWindow window_;
   bool window_refined_ = false;
   double window_correction_rad_ = 0.0;
+  int window_landmarks_ = 0;
   // Loop closure: the first viewframes, where the route frame puts the base
   // (x, y from the wheels' distances turned by its yaw) and the path driven,
   // and what it did at the last viewframe.
@@ -605,6 +662,18 @@ class Teacher {
   // without a rotation against it.
   int viewframe_link_inliers_ = 0;
   bool window_odometry_prior_ = false;  // at the last viewframe
+  // odometry_bound_m: per viewframe, the distance driven and the wheels'
+  // turn (summed, absolute) since the teach began, the wheels' yaw and the
+  // route frame's, oldest first; and what the bound did at the last.
+  struct BoundPoint {
+    double driven_m = 0.0;
+    double turned_abs_rad = 0.0;
+    double wheels_yaw_rad = 0.0;
+    double route_yaw_rad = 0.0;
+  };
+  std::deque<BoundPoint> bound_points_;
+  double turned_abs_rad_ = 0.0;
+  double bound_correction_rad_ = 0.0;
 };
 
 }  // namespace ltnav::engine

@@ -391,6 +391,56 @@ TEST(RouteWindow, ReidentifiesLandmarksWhoseTracksBroke) {
   }
 }
 
+// Keyframe spacing (RouteWindowOptions::keyframe_spacing_m): viewframes
+// 0.25 m apart, the newest three kept as they come, older ones only 0.6 m
+// or more (driven) from the next older one kept. The window of 8 then spans
+// over twice the route it spans without, and still holds the chained yaw.
+TEST(RouteWindow, KeyframeSpacingSpansMoreOfTheRoute) {
+  constexpr int kPoses = 40;
+  const Scene scene = MakeScene(kPoses, DegToRad(0.3), 0.0, 12);
+  double span_m[2] = {0.0, 0.0};
+  for (int spaced = 0; spaced < 2; ++spaced) {
+    RouteWindowOptions options;
+    options.viewframes = 8;
+    options.dense_viewframes = 3;
+    options.keyframe_spacing_m = spaced == 1 ? 0.6 : 0.0;
+    RouteWindow window(options);
+    double yaw = scene.truth[0].yaw_rad;
+    double worst_deg = 0.0;
+    for (int k = 0; k < kPoses; ++k) {
+      const double turn = k == 0 ? 0.0
+                                 : AngleDiff(scene.truth[k].yaw_rad,
+                                             scene.truth[k - 1].yaw_rad);
+      const double error = k == 0 ? 0.0 : DegToRad(0.4);
+      const RouteWindow::Refinement r =
+          window.Add(yaw + turn + error, scene.seen[k],
+                     k == 0 ? std::nullopt
+                            : std::optional<double>(Distance(
+                                  scene.truth[k], scene.truth[k - 1])));
+      yaw = r.yaw_rad;
+      worst_deg =
+          std::max(worst_deg,
+                   std::abs(RadToDeg(AngleDiff(yaw, scene.truth[k].yaw_rad))));
+    }
+    const std::vector<WindowPose> poses = window.poses();
+    ASSERT_EQ(static_cast<int>(poses.size()), options.viewframes);
+    span_m[spaced] = Distance(poses.front(), poses.back());
+    for (size_t k = 1; k < poses.size(); ++k) {
+      const double gap = Distance(poses[k], poses[k - 1]);
+      if (spaced == 1 && k + options.dense_viewframes < poses.size()) {
+        EXPECT_GT(gap, 0.6) << "pose " << k;
+      } else {
+        EXPECT_LT(gap, 0.3) << "pose " << k;
+      }
+    }
+    std::printf(
+        "keyframe spacing %.1f m: window spans %.2f m, worst %.2f deg\n",
+        options.keyframe_spacing_m, span_m[spaced], worst_deg);
+    EXPECT_LT(worst_deg, 1.0);
+  }
+  EXPECT_GT(span_m[1], 2.0 * span_m[0]);
+}
+
 TEST(RouteWindow, OptionsNameTheField) {
   RouteWindowOptions options;
   EXPECT_TRUE(options.Validate().has_value());
@@ -398,6 +448,12 @@ TEST(RouteWindow, OptionsNameTheField) {
   const Status s = options.Validate();
   ASSERT_FALSE(s.has_value());
   EXPECT_EQ(s.error().pointer, "/viewframes");
+  options = {};
+  options.keyframe_spacing_m = -0.1;
+  EXPECT_EQ(options.Validate().error().pointer, "/keyframe_spacing_m");
+  options = {};
+  options.dense_viewframes = 0;
+  EXPECT_EQ(options.Validate().error().pointer, "/dense_viewframes");
   options = {};
   options.cauchy_sigmas = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/cauchy_sigmas");

@@ -698,6 +698,87 @@ TEST(Teacher, WindowWithoutOdometryTakesNoWheels) {
   }
 }
 
+// A detector that finds each landmark in only half the frames: most of a
+// viewframe's landmarks were not seen in the previous image, so the map does
+// not keep them. With window_all_landmarks the route window sees them too
+// (re-identified by descriptor against its older viewframes) and ties more
+// landmarks across its viewframes; the route frame holds either way.
+TEST(Teacher, WindowSeesEveryLandmarkOfTheViewframe) {
+  PlanarWorldOptions world_options;
+  world_options.dropout = 0.5;
+  int shared[2] = {0, 0};
+  double worst_rad[2] = {0.0, 0.0};
+  for (int all = 0; all < 2; ++all) {
+    PlanarWorld world(world_options);
+    TeacherOptions options;
+    options.window_all_landmarks = all == 1;
+    Teacher teacher = NewTeacher(options);
+    for (const PlanarPose2& p : WigglingDrive(6.0, 0.8)) {
+      Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0),
+                                               std::nullopt, WheelsAt(p, 0.0));
+      ASSERT_TRUE(step.has_value()) << step.error().message;
+      shared[all] += step->window_landmarks;
+      worst_rad[all] = std::max(
+          worst_rad[all],
+          RotationDistance(step->route_from_body,
+                           RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad)));
+    }
+  }
+  std::printf(
+      "window landmarks summed over the viewframes: kept only %d, all %d; "
+      "worst %.2f / %.2f deg\n",
+      shared[0], shared[1], RadToDeg(worst_rad[0]), RadToDeg(worst_rad[1]));
+  EXPECT_GT(shared[1], shared[0]);
+  EXPECT_LT(worst_rad[1], DegToRad(1.0));
+}
+
+// The wheels' bound (odometry_bound_m): exact wheels leave a route frame
+// that follows the landmarks untouched; wheels that turn 4°/m more than the
+// base does, with a bound that allows 0.5° per metre-long stretch, pull the
+// route frame towards them at every stretch; without the option nothing is
+// turned.
+TEST(Teacher, WheelsBoundTheRouteFramesTurnOverAStretch) {
+  const std::vector<PlanarPose2> poses = WigglingDrive(6.0, 0.8);
+  for (int drifting = 0; drifting < 2; ++drifting) {
+    for (int on = 0; on < 2; ++on) {
+      PlanarWorld world(PlanarWorldOptions{});
+      TeacherOptions options;
+      options.use_odometry_yaw = false;  // the gate would refuse vision
+      if (on == 1) {
+        options.odometry_bound_m = 1.0;
+        options.odometry_bound_rad = DegToRad(0.5);
+        options.odometry_bound_per_m = 0.0;
+        options.odometry_bound_per_rad = 0.0;
+      }
+      Teacher teacher = NewTeacher(options);
+      int turned = 0;
+      double end_off_wheels = 0.0;
+      for (const PlanarPose2& p : poses) {
+        const double drift = drifting == 1 ? DegToRad(4.0) * p.x_m : 0.0;
+        Result<TeachStep> step = teacher.Observe(
+            world.Observe(p, 0.0), std::nullopt, WheelsAt(p, drift));
+        ASSERT_TRUE(step.has_value()) << step.error().message;
+        turned += step->odometry_bound_correction_rad != 0.0;
+        end_off_wheels = std::abs(
+            AngleDiff(YawOfRotation(step->route_from_body), p.yaw_rad + drift));
+      }
+      std::printf(
+          "drifting wheels %d, bound %d: %d viewframes turned, %.2f "
+          "deg off the wheels at the end\n",
+          drifting, on, turned, RadToDeg(end_off_wheels));
+      if (on == 0 || drifting == 0) {
+        EXPECT_EQ(turned, 0);
+      } else {
+        EXPECT_GT(turned, 10);
+        EXPECT_LT(end_off_wheels, DegToRad(6.0));
+      }
+      if (drifting == 1 && on == 0) {
+        EXPECT_GT(end_off_wheels, DegToRad(20.0));
+      }
+    }
+  }
+}
+
 TEST(TeacherOptions, ValidateNamesTheField) {
   TeacherOptions options;
   options.delta_t_threshold = 0.0;
@@ -726,6 +807,9 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   options.window_odometry_prior_below_inliers = -1;
   EXPECT_EQ(options.Validate().error().pointer,
             "/window_odometry_prior_below_inliers");
+  options = TeacherOptions{};
+  options.odometry_bound_per_m = -0.01;
+  EXPECT_EQ(options.Validate().error().pointer, "/odometry_bound_per_m");
 }
 
 }  // namespace
