@@ -309,8 +309,8 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // tune-corridor 0.95 / 2.45° → 0.59 / 2.60°, tune-atrium-loop 6.31 /
   // 3.08° → 6.51 / 2.59° (seed 2 clean, before its loop closes, either
   // way), tune-park 0.65 / 0.77° → 0.65 / 0.52°, indoor-lab 0.39 / 0.75° →
-  // 0.28 / 0.62°, outdoor-campus: the commit says. Goals (forward, trim 0)
-  // the same but indoor-lab clean 2 → 3 of 3 (a blocked run); the lobby
+  // 0.28 / 0.62°, outdoor-campus 0.39 / 1.04° → 0.42 / 1.04°. Goals (forward,
+  // trim 0) the same but indoor-lab clean 2 → 3 of 3 (a blocked run); the lobby
   // still 0 of 3 (the repeat runs out of time with the route frame held)
   // and tune-warehouse mild 0 of 3 either way. Alone (without the
   // spacing), tune-lobby-corridor clean 13.3, 20.0, 11.4° → 7.8, 7.7,
