@@ -47,6 +47,7 @@ engine::Status PeopleOptions::Validate() const {
       engine::RequireNonNegative("people.max_side_step_m", max_side_step_m),
       engine::RequireNonNegative("people.return_mps", return_mps),
       engine::RequirePositive("people.patience_s", patience_s),
+      engine::RequireNonNegative("people.wait_aside_s", wait_aside_s),
       engine::RequireNonNegative("people.keep_off_m", keep_off_m),
   });
 }
@@ -103,6 +104,14 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
                               from_robot.dot(robot_heading) > 0.0 &&
                               std::abs(robot_across) < lane_m;
     const bool blocked = in_way || in_robot_way;
+    // Turned back: in one of the two lanes however far the robot is (it
+    // walks back), or out of both (it waits aside).
+    const bool in_lanes = (along > 0.0 && std::abs(across) < lane_m) ||
+                          (along_robot && from_robot.dot(robot_heading) > 0.0 &&
+                           std::abs(robot_across) < lane_m);
+    // Walking back would take it towards the robot (its path's end).
+    const bool path_end = s.mode == Mode::kTurnedBack &&
+                          Heading(m, s.clock_s, -1.0).dot(rel) > 0.0;
 
     switch (s.mode) {
       case Mode::kWalking:
@@ -117,18 +126,26 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
           s.mode = Mode::kWalking;
         } else if ((s.held_s += dt_s) >= options_.patience_s) {
           s.mode = Mode::kTurnedBack;
+          s.held_s = 0.0;  // now how long it waited aside
         }
         break;
       case Mode::kTurnedBack:
-        if (!blocked && !close) s.mode = Mode::kWalking;
+        // Out of the way it waits until the robot is past (no longer ahead
+        // on its way) or for wait_aside_s at most.
+        if (!in_lanes && along <= 0.0) {
+          s.mode = Mode::kWalking;
+        } else if (!in_lanes || path_end) {
+          if ((s.held_s += dt_s) >= options_.wait_aside_s)
+            s.mode = Mode::kWalking;
+        }
         break;
     }
 
     double clock = s.clock_s;
     Eigen::Vector2d offset = s.offset_m;
     if (s.mode == Mode::kWalking) clock += dt_s;
-    if (s.mode == Mode::kTurnedBack) clock -= dt_s;
-    if (s.mode == Mode::kStopped) {
+    if (s.mode == Mode::kTurnedBack && in_lanes && !path_end) clock -= dt_s;
+    if (s.mode == Mode::kStopped || s.mode == Mode::kTurnedBack) {
       // Aside: across its own way, never along it; away from the robot
       // when the robot is in its lane, else further to the side of the
       // robot's lane it stands on (to its left when dead ahead); on the
@@ -136,7 +153,7 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
       const Eigen::Vector2d left(-forward.y(), forward.x());
       const Eigen::Vector2d robot_left(-robot_heading.y(), robot_heading.x());
       double side = 1.0;
-      if (in_way) {
+      if (along > 0.0 && std::abs(across) < lane_m) {
         side = across > 0.0 ? -1.0 : 1.0;
       } else if (left.dot(robot_left) * robot_across < 0.0) {
         side = -1.0;

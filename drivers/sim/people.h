@@ -5,16 +5,19 @@
 // speed and phase) until the robot is in its way (ahead of it, close) or it
 // is in the robot's way (ahead of the robot, close, walking towards it
 // along the robot's line: one crossing it, or walking ahead the same way,
-// walks on), then stops, steps aside (across
-// its own way) where the floor beside it is free, and walks on once neither
-// holds,
-// drifting back onto its path. One that cannot get past (a narrow passage)
-// blocks it for a while and then steps back along its path until it is out
-// of the robot's reach (clearance_m), and comes on again: a robot that
-// drives on pushes it back through the passage. A person never steps into the
-// robot: every contact left is the robot driving into someone. People still
-// cross the route, hide the scene from the camera and hold the robot up; they
-// do not walk through it.
+// walks on), then stops, steps aside (across its own way) where the floor
+// beside it is free, and walks on once neither holds, drifting back onto
+// its path. One that cannot get past (a narrow passage) holds its ground
+// for patience_s (a few seconds: people do not stand face to face with a
+// robot for long), then turns back: it walks back along its path, stepping
+// aside as soon as the floor beside it lets it, and waits there, out of the
+// robot's way, until the robot is past it (or for wait_aside_s); it walks
+// back no further than the end of its path. A robot that waits for it is
+// let through where the passage ends; one that stops for good keeps it
+// waiting at most wait_aside_s. A person never steps into the robot: every
+// contact left is the robot driving into someone. People still cross the
+// route, hide the scene from the camera and hold the robot up; they do not
+// walk through it.
 //
 // Deterministic: no draws, the same world, robot motion and options give
 // the same positions bit for bit. Positions are world frame, metres, on the
@@ -48,10 +51,16 @@ struct PeopleOptions {
   double max_side_step_m = 0.9;
   // Back towards its path, once the robot is further than clearance_m.
   double return_mps = 0.3;
-  // Held up this long, a person turns back along its path (it walks its
-  // timetable backwards) until neither is in the other's way and the gap
-  // is above clearance_m, then goes on (and may stop again).
-  double patience_s = 8.0;
+  // Held up this long (it cannot step aside), a person turns back: it
+  // walks its timetable backwards, stepping aside where the floor lets it,
+  // while it is in the robot's lane or the robot in its own (however far),
+  // and then waits out of the way until the robot is no longer ahead of it
+  // (went past), or for wait_aside_s at most (also at its path's end,
+  // where walking back would take it towards the robot); then it goes on
+  // (and may stop again). 8 s until the robot learnt to wait: a person who
+  // cannot pass a robot makes way within a few seconds.
+  double patience_s = 4.0;
+  double wait_aside_s = 30.0;
   // A person never moves so that the gap between its disc and the robot's
   // falls below this (unless the gap grows), m.
   double keep_off_m = 0.05;

@@ -165,6 +165,69 @@ TEST(People, APersonInANarrowPassageHoldsItWithoutTouchingTheRobot) {
   EXPECT_TRUE(turned_back);
 }
 
+// A room 12 m × 3 m whose middle (x 3..8) is a 1 m passage (y 1..2),
+// `people` walking in it.
+World RoomWithAPassage(const std::string& people) {
+  const std::string text =
+      R"({
+    "version": 1, "name": "passage", "seed": 1,
+    "start_pose": {"x_m": 3.6, "y_m": 1.5, "yaw_deg": 0},
+    "landmarks": [
+      {"type": "wall", "from_m": [0, 0], "to_m": [12, 0], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [12, 0], "to_m": [12, 3], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [12, 3], "to_m": [0, 3], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [0, 3], "to_m": [0, 0], "z_max_m": 2, "density_per_m2": 1}
+    ],
+    "obstacles": [
+      {"footprint_m": [[3, 0], [8, 0], [8, 1], [3, 1]], "height_m": 2},
+      {"footprint_m": [[3, 2], [8, 2], [8, 3], [3, 3]], "height_m": 2}
+    ],
+    "moving_objects": [)" +
+      people +
+      R"(],
+    "teach_paths": [{"name": "p", "waypoints_m": [[3.6, 1.5], [10.5, 1.5]]}]
+  })";
+  return ParseWorld(text).value();
+}
+
+// A person coming down a 1 m passage meets the robot standing in it and
+// cannot pass: it holds its ground for patience_s, then backs out of the
+// passage, steps aside where the room opens, and waits there; the robot,
+// which waited, drives through and past it without touching it, and the
+// person walks on through the passage behind it.
+TEST(People, APersonWhoCannotPassBacksOutOfThePassageAndLetsTheRobotThrough) {
+  const World world = RoomWithAPassage(
+      R"({"path_m": [[11.5, 1.5], [0.5, 1.5]], "speed_mps": 0.9, "loop": false})");
+  SimulatorOptions options;
+  Simulator sim(world, options, /*seed=*/6);
+  double stopped_x = 1e9;     // where it held its ground (nearest the robot)
+  double backed_out_x = 0.0;  // furthest back after that
+  double max_aside = 0.0;     // off its path while the robot came through
+  bool passed = false;        // the robot went past it
+  double walked_on_x = 1e9;   // where it got to once the robot was past
+  while (sim.now() < engine::Timestamp(std::chrono::seconds(60))) {
+    const double t_s = engine::ToSeconds(sim.now().time_since_epoch());
+    const PlanarPose& body = sim.robot().world_from_body();
+    // The robot waits 16 s in the passage, then drives out of it.
+    const bool drive = t_s >= 16.0 && body.x_m < 10.5;
+    sim.robot().Command({drive ? 0.3 : 0.0, 0.0}, sim.now());
+    sim.AdvanceTo(sim.now() + milliseconds(10));
+    const Eigen::Vector2d p = sim.people().positions()[0];
+    if (t_s < 16.0) stopped_x = std::min(stopped_x, p.x());
+    if (t_s >= 10.0 && !passed) backed_out_x = std::max(backed_out_x, p.x());
+    if (!passed) max_aside = std::max(max_aside, std::abs(p.y() - 1.5));
+    passed = passed || p.x() < sim.robot().world_from_body().x_m;
+    if (passed) walked_on_x = std::min(walked_on_x, p.x());
+  }
+  EXPECT_EQ(sim.robot().contacts(), 0u);
+  EXPECT_GT(stopped_x, 3.6 + 0.5 + 0.9);  // about a metre short of the robot
+  EXPECT_GT(backed_out_x, 8.0 + 0.25);    // out of the passage
+  EXPECT_GT(max_aside, 0.65);             // out of the robot's lane
+  EXPECT_TRUE(passed);
+  EXPECT_GT(sim.robot().world_from_body().x_m, 10.4);
+  EXPECT_LT(walked_on_x, 3.0);  // through the passage behind the robot
+}
+
 // The operator drives a narrow passage into a person coming the other way:
 // blocked, it backs off, waits, drives on and finishes its path.
 TEST(PurePursuitOperator, BlockedByAPersonBacksOffAndFinishes) {
