@@ -22,6 +22,8 @@ std::string_view RepeatModeName(RepeatMode mode) {
       return "searching";
     case RepeatMode::kGaveUp:
       return "gave_up";
+    case RepeatMode::kYielding:
+      return "yielding";
     case RepeatMode::kBackingOff:
       return "backing_off";
     case RepeatMode::kBlocked:
@@ -114,6 +116,10 @@ Status RepeaterOptions::Validate() const {
       RequireAtLeast("direction_lookahead_viewframes",
                      direction_lookahead_viewframes, 0),
       RequirePositive("stall_timeout_s", ToSeconds(stall_timeout)),
+      RequireNonNegative("stall_slide_m", stall_slide_m),
+      RequireNonNegative("stall_yield_s", ToSeconds(stall_yield)),
+      RequirePositive("stall_retry_mps", stall_retry_mps),
+      RequireNonNegative("stall_retry_m", stall_retry_m),
       RequireNonNegative("back_off_m", back_off_m),
       RequirePositive("back_off_mps", back_off_mps),
       RequireAtLeast("stall_retries", stall_retries, 0),
@@ -249,50 +255,125 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
   LoadViewframe();
 }
 
+bool Repeater::StallHeld(const std::optional<Timestamp>& stalled_since,
+                         Timestamp stamp, Timestamp from) {
+  if (!stalled_since) {
+    stall_since_.reset();
+    stall_count_from_.reset();
+    stall_count_odometry_.reset();
+    return false;
+  }
+  if (stall_since_ != stalled_since) {  // a new stall
+    stall_since_ = stalled_since;
+    stall_count_from_ = stalled_since;
+    stall_count_odometry_ = odometry_;
+  }
+  // Slid along it: the wheels are slowed, not held; count afresh.
+  if (options_.stall_slide_m > 0.0 && odometry_ && stall_count_odometry_ &&
+      DrivenBetween(*stall_count_odometry_, *odometry_) >=
+          options_.stall_slide_m) {
+    stall_count_from_ = stamp;
+    stall_count_odometry_ = odometry_;
+  }
+  return stamp - std::max(*stall_count_from_, from) >= options_.stall_timeout;
+}
+
+void Repeater::BeginRetry(Timestamp stamp, double distance_m) {
+  retrying_ = true;
+  retry_start_ = stamp;
+  retry_odometry_ = odometry_;
+  retry_m_ = distance_m;
+}
+
+void Repeater::CapRetrySpeed(RepeatTelemetry& out) const {
+  if (!retrying_) return;
+  out.command.linear_mps =
+      std::min(out.command.linear_mps, options_.stall_retry_mps);
+}
+
 bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
                             Timestamp stamp, RepeatTelemetry& out) {
-  // Held for stall_timeout; while backing off, counted from its start (the
-  // stall that began it may take a frame to clear).
-  const auto held = [&](Timestamp from) {
-    return stalled_since &&
-           stamp - std::max(*stalled_since, from) >= options_.stall_timeout;
-  };
-  const bool stalled = held(backing_off_ ? back_off_start_ : Timestamp{});
-  out.stalled = stalled;
-  if (stalled && (backing_off_ || stall_back_offs_ >= options_.stall_retries)) {
-    backing_off_ = false;
-    mode_ = RepeatMode::kBlocked;
+  const bool yield = options_.stall_yield > Duration::zero();
+  const auto stop = [&](RepeatMode mode) {
+    mode_ = mode;
     out.command = MotionCommand{};
     out.stall_back_offs = stall_back_offs_;
+    out.stall_retrying = retrying_;
     return true;
+  };
+  if (yielding_) {
+    // Standing still the base hears no stall: not listened to.
+    StallHeld(std::nullopt, stamp, stamp);
+    if (stamp - yield_start_ < options_.stall_yield) {
+      return stop(RepeatMode::kYielding);
+    }
+    yielding_ = false;
+    mode_ = RepeatMode::kFollowing;
+    integral_ = 0.0;
+    last_error_rad_.reset();
+    BeginRetry(stamp, options_.stall_retry_m);
   }
+  // Held for stall_timeout; while backing off or in a retry, counted from
+  // its start (the stall that began it may take a frame to clear, and a
+  // base that stays pressed reports it all along).
+  const Timestamp from = backing_off_ ? back_off_start_
+                         : retrying_  ? retry_start_
+                                      : Timestamp{};
+  const bool stalled = StallHeld(stalled_since, stamp, from);
+  out.stalled = stalled;
   if (stalled) {
-    backing_off_ = true;
-    back_off_start_ = stamp;
-    back_off_odometry_ = odometry_;
-    ++stall_back_offs_;
+    const bool tried = retrying_ || !yield;
+    if (backing_off_ || (tried && stall_back_offs_ >= options_.stall_retries)) {
+      backing_off_ = false;
+      retrying_ = false;
+      return stop(RepeatMode::kBlocked);
+    }
     searching_ = false;
     phase_ = options_.drive_mode == DriveMode::kStopAndGo
                  ? DrivePhase::kTurning
                  : DrivePhase::kContinuous;
+    if (!tried) {
+      // Stop and wait: a person steps aside.
+      yielding_ = true;
+      yield_start_ = stamp;
+      return stop(RepeatMode::kYielding);
+    }
+    // Still there after the wait: back off.
+    retrying_ = false;
+    backing_off_ = true;
+    back_off_start_ = stamp;
+    back_off_odometry_ = odometry_;
+    ++stall_back_offs_;
   }
   out.stall_back_offs = stall_back_offs_;
-  if (!backing_off_) return false;
-  const double backed_m =
-      odometry_ && back_off_odometry_
-          ? DrivenBetween(*back_off_odometry_, *odometry_)
-          : ToSeconds(stamp - back_off_start_) * options_.back_off_mps;
-  if (backed_m >= options_.back_off_m) {
-    // Backed off: follow again, with the heading controller afresh.
+  if (backing_off_) {
+    const double backed_m =
+        odometry_ && back_off_odometry_
+            ? DrivenBetween(*back_off_odometry_, *odometry_)
+            : ToSeconds(stamp - back_off_start_) * options_.back_off_mps;
+    if (backed_m < options_.back_off_m) {
+      mode_ = RepeatMode::kBackingOff;
+      out.command = MotionCommand{-options_.back_off_mps, 0.0};
+      return true;
+    }
+    // Backed off: follow again (gently after a yield), with the heading
+    // controller afresh.
     backing_off_ = false;
     mode_ = RepeatMode::kFollowing;
     integral_ = 0.0;
     last_error_rad_.reset();
-    return false;
+    if (yield) BeginRetry(stamp, options_.back_off_m + options_.stall_retry_m);
   }
-  mode_ = RepeatMode::kBackingOff;
-  out.command = MotionCommand{-options_.back_off_mps, 0.0};
-  return true;
+  if (retrying_) {
+    const double driven_m =
+        odometry_ && retry_odometry_
+            ? DrivenBetween(*retry_odometry_, *odometry_)
+            : ToSeconds(stamp - retry_start_) * options_.stall_retry_mps;
+    // Got through: the obstacle is gone.
+    if (driven_m >= retry_m_) retrying_ = false;
+  }
+  out.stall_retrying = retrying_;
+  return false;
 }
 
 void Repeater::ResetLeg() {
@@ -343,11 +424,11 @@ Result<RepeatTelemetry> Repeater::Step(
   // window, δ_t and the leg.
   Result<FrameEstimate> frame = Estimate(observation, out);
   if (!frame) return frame.error();
-  // A stall stops the push (back off, or blocked): the estimate keeps the
-  // rotation current, the leg and its arrival wait.
+  // A stall stops the push (yield, back off, or blocked): the estimate
+  // keeps the rotation current, the leg and its arrival wait.
   if (StallCommand(stalled_since, stamp, out)) {
     last_command_ = out.command;
-    last_direction_stamp_ = stamp;  // not lost while backing off
+    last_direction_stamp_ = stamp;  // not lost while yielding, backing off
     out.mode = mode_;
     out.viewframe = order_[step_];
     out.step = step_;
@@ -392,6 +473,7 @@ Result<RepeatTelemetry> Repeater::Step(
   out.without_direction = stamp - *last_direction_stamp_;
   if (!out.has_direction && !searching_ &&
       out.without_direction < options_.lost_timeout && CoastCommand(out)) {
+    CapRetrySpeed(out);
     last_command_ = out.command;
     out.mode = mode_;
     return out;
@@ -407,6 +489,7 @@ Result<RepeatTelemetry> Repeater::Step(
         out.command = MotionCommand{};
       }
     }
+    CapRetrySpeed(out);
     last_command_ = out.command;
     out.mode = mode_;
     return out;  // stop (or search) and keep looking
@@ -425,6 +508,7 @@ Result<RepeatTelemetry> Repeater::Step(
   mode_ = RepeatMode::kFollowing;
   out.mode = mode_;
   FollowCommand(error_rad, dt_s, out);
+  CapRetrySpeed(out);
   last_command_ = out.command;
   out.drive_phase = phase_;
   return out;

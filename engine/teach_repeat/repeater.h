@@ -133,7 +133,8 @@ enum class RepeatMode {
   kLost,         // no direction for lost_timeout: stopped, still looking
   kSearching,    // lost: driving the search pattern, still looking
   kGaveUp,       // the search found nothing: stopped for good
-  kBackingOff,   // the base stalled: backing off before trying again
+  kYielding,     // the base stalled: stopped, waiting before a retry
+  kBackingOff,   // stalled again after waiting: backing off, then a retry
   kBlocked,      // stalled again after backing off: stopped for good
 };
 
@@ -342,16 +343,39 @@ struct RepeaterOptions {
   double search_width_m = 1.2;
   double search_speed_mps = 0.15;
   int search_max_loops = 2;
-  // A stall (Step's `stalled_since`: the base reports its wheels held, by
-  // a motor stall or its bumper) held for stall_timeout stops the push:
-  // the robot backs straight off by back_off_m at back_off_mps (measured
-  // by the wheels' odometry, else by time), then follows again. A stall
-  // held as long again on the same leg (before the next viewframe is
-  // reached) once stall_retries back-offs were made, or while backing
-  // off, ends the repeat: RepeatMode::kBlocked (a wall, a closed door
-  // across the route). A brief contact (a graze while turning in a
-  // doorway, a person brushing past) clears sooner and changes nothing.
+  // The stall (Step's `stalled_since`: the base reports its wheels held,
+  // by a motor stall or its bumper). It counts as held once the base has
+  // reported it for stall_timeout without a break, and the wheels'
+  // odometry drove less than stall_slide_m meanwhile: a graze (the robot
+  // touching a wall while it turns along it, a person brushing past)
+  // clears sooner, and a contact the robot slides along (the wheels
+  // slowed, not held) starts its count again from the frame the wheels
+  // had driven that far. Neither changes anything. stall_slide_m 0: any
+  // stall counts, however far the wheels drove.
+  //
+  // A held stall first stops the push and waits (RepeatMode::kYielding)
+  // for stall_yield: a person who stands in the way steps aside or backs
+  // out of a passage within a few seconds. A base reports a stall only
+  // while its motors push, so a robot that stands still hears none,
+  // whatever is in front of it: the stall is not listened to while it
+  // waits. Then it follows again gently, at most stall_retry_mps, until
+  // its wheels drove stall_retry_m on (the obstacle is gone: following as
+  // usual, and a later held stall yields again). A stall held during that
+  // gentle retry means the obstacle is still there: the robot backs
+  // straight off by back_off_m at back_off_mps (measured by the wheels'
+  // odometry, else by time) and retries gently again, over back_off_m +
+  // stall_retry_m. A stall held in a gentle retry once stall_retries
+  // back-offs were made on the same leg (before the next viewframe is
+  // reached), or held while backing off, ends the repeat:
+  // RepeatMode::kBlocked (a wall, a closed door across the route).
+  // stall_yield 0: no wait and no gentle retry (the behaviour before it):
+  // a held stall backs off at once, and one held after stall_retries
+  // back-offs ends the repeat blocked.
   Duration stall_timeout = std::chrono::milliseconds(1000);
+  double stall_slide_m = 0.05;
+  Duration stall_yield = std::chrono::milliseconds(4000);
+  double stall_retry_mps = 0.1;
+  double stall_retry_m = 0.3;
   double back_off_m = 0.3;
   double back_off_mps = 0.1;
   int stall_retries = 1;
@@ -404,9 +428,12 @@ struct RepeatTelemetry {
   // tick (the target gave none, see the header); -1 when it did not.
   int rotation_viewframe = -1;
   // The base's stall was held for stall_timeout this tick (see
-  // RepeaterOptions::stall_timeout); back-offs made on this leg.
+  // RepeaterOptions::stall_timeout); back-offs made on this leg; the
+  // robot is in a gentle retry after a yield or a back-off (its speed
+  // capped at stall_retry_mps).
   bool stalled = false;
   int stall_back_offs = 0;
+  bool stall_retrying = false;
   // Z∞'s inliers against the target, the far set (its upper-node members
   // included) then the near set; `taught_in_body` is the stored bearing.
   // Empty without a rotation.
@@ -535,9 +562,18 @@ class Repeater {
   bool SearchCommand(double dt_s, RepeatTelemetry& out);
   void StopAndGoCommand(double error_rad, double dt_s, RepeatTelemetry& out);
   // The reaction to a stall (RepeaterOptions::stall_timeout) this tick:
-  // kBlocked, or backing off (true: this tick's command is the back-off's).
+  // kBlocked, yielding or backing off (true: this tick's command is
+  // theirs), else following, gently while a retry lasts.
   bool StallCommand(const std::optional<Timestamp>& stalled_since,
                     Timestamp stamp, RepeatTelemetry& out);
+  // Whether the stall has been held for stall_timeout, counted from no
+  // earlier than `from` (see RepeaterOptions::stall_slide_m).
+  bool StallHeld(const std::optional<Timestamp>& stalled_since, Timestamp stamp,
+                 Timestamp from);
+  // A gentle retry from this tick on, over `distance_m`.
+  void BeginRetry(Timestamp stamp, double distance_m);
+  // Caps this tick's forward command at stall_retry_mps during a retry.
+  void CapRetrySpeed(RepeatTelemetry& out) const;
 
   struct WindowEntry {
     bool valid = false;
@@ -574,8 +610,21 @@ class Repeater {
   // The search pattern.
   bool searching_ = false;
   double search_elapsed_s_ = 0.0;
-  // A stall: backing off since back_off_start_, from back_off_odometry_;
-  // back-offs made on this leg.
+  // A stall: where its count runs from (its start, moved on when the
+  // wheels slid stall_slide_m) and the reading there; the base's own
+  // start of it, to tell a new one.
+  std::optional<Timestamp> stall_since_;
+  std::optional<Timestamp> stall_count_from_;
+  std::optional<TeachOdometry> stall_count_odometry_;
+  // Yielding since yield_start_; in a gentle retry since retry_start_,
+  // from retry_odometry_, over retry_m_; backing off since
+  // back_off_start_, from back_off_odometry_; back-offs made on this leg.
+  bool yielding_ = false;
+  Timestamp yield_start_{};
+  bool retrying_ = false;
+  Timestamp retry_start_{};
+  std::optional<TeachOdometry> retry_odometry_;
+  double retry_m_ = 0.0;
   bool backing_off_ = false;
   Timestamp back_off_start_{};
   std::optional<TeachOdometry> back_off_odometry_;

@@ -352,8 +352,9 @@ std::optional<VelocityCommand> RobotLoop::Navigate(
   if (r.paused) return VelocityCommand::Stop();
   // The same wheel odometry: the Repeater turns its last rotation by the
   // wheels' yaw between estimates and coasts on it through a blind spell.
-  // The base's stall too: held, the Repeater backs off and tries again,
-  // and held again it ends the repeat blocked.
+  // The base's stall too: held, the Repeater stops and waits, retries
+  // gently, backs off when held again, and held once more it ends the
+  // repeat blocked (RepeaterOptions::stall_yield).
   engine::Result<engine::RepeatTelemetry> tick =
       r.repeater.Step(frame, drivers::ToTeachOdometry(odometry),
                       drivers::StalledSince(odometry, frame.stamp));
@@ -549,7 +550,7 @@ std::optional<drivers::Odometry> RobotLoop::ReadOdometry() {
 // the operator resumes or sends a new teleop command. A base that reports
 // its wheels held (a motor stall or its bumper: it ran into something) is
 // a fault too, but pauses nothing: a running repeat's Repeater hears of it
-// (Navigate) and backs off, or ends the repeat blocked, and teleop stays
+// (Navigate) and waits, backs off, or ends the repeat blocked, and teleop stays
 // so the operator can back away. Sets tick.fault (empty without one).
 void RobotLoop::HoldOnFault(Tick& tick) {
   bool stalled = false;

@@ -813,18 +813,19 @@ TEST(Repeater, ReacquiresTheRouteFromHalfAMetreAndThirtyDegreesOff) {
 }
 
 // A wall across the route 3 m on (the robot's front stops 0.2 m short of
-// it, as the simulated base's disc does, and the base reports the stall):
-// the Repeater stops pushing once the stall is held for stall_timeout,
-// backs straight off by back_off_m, tries again, and when the wall holds
-// it again ends the repeat as blocked, standing, instead of pushing on.
-// The same wall gone after the back-off (a door opened, a person who
-// stood in the way walked on) costs the back-off only: the goal is
-// reached.
-TEST(Repeater, BacksOffOnceAtAWallAcrossTheRouteThenEndsBlocked) {
+// it, as the simulated base's disc does, and the base reports the stall
+// while its motors push into it). Without a yield (stall_yield 0): the
+// Repeater stops pushing once the stall is held for stall_timeout, backs
+// straight off by back_off_m, tries again, and when the wall holds it
+// again ends the repeat as blocked, standing, instead of pushing on. The
+// same wall gone after the back-off (a door opened, a person who stood in
+// the way walked on) costs the back-off only: the goal is reached.
+TEST(Repeater, WithoutAYieldBacksOffOnceAtAWallAcrossTheRouteThenEndsBlocked) {
   PlanarWorld world(PlanarWorldOptions{});
   const LtMap map = TeachStraightRoute(world);
   constexpr double kStopX = 2.8;  // the wall at 3 m, the robot's front 0.2 m
-  const RepeaterOptions options;
+  RepeaterOptions options;
+  options.stall_yield = Duration::zero();
   for (const bool wall_stays : {true, false}) {
     Repeater repeater = NewRepeater(map, options);
     PlanarPose2 pose{0.0, 0.0, 0.0};
@@ -881,6 +882,146 @@ TEST(Repeater, BacksOffOnceAtAWallAcrossTheRouteThenEndsBlocked) {
       EXPECT_TRUE(repeater.goal_reached());
     }
   }
+}
+
+// What the Repeater did at a wall across the route (see above), tick by
+// tick: the modes in order (each once per run of ticks) and the longest
+// stretch of each, and the fastest forward command while in a retry.
+struct StallRun {
+  std::vector<RepeatMode> modes;
+  double yield_s = 0.0;          // the longest yield, standing
+  double yield_max_mps = 0.0;    // the largest |command| while yielding
+  double retry_max_mps = 0.0;    // the fastest forward command in a retry
+  double back_off_m = 0.0;       // the longest back-off
+  double pushed_s = 0.0;         // time the wheels pushed into the wall
+  double after_retry_mps = 0.0;  // fastest forward once no retry was left
+  bool goal_reached = false;
+  RepeatTelemetry last;
+};
+
+// `wall_gone_yielding_s`: the wall goes once the robot has waited that
+// long (a person who steps aside); `stalled_while_moving`: the base reports a
+// stall from 1 s on, all the time, while the wheels turn freely (a graze it
+// slides along).
+StallRun RunAtAWall(const RepeaterOptions& options, double wall_gone_yielding_s,
+                    bool stalled_while_moving = false) {
+  PlanarWorld world(PlanarWorldOptions{});
+  static const LtMap map = TeachStraightRoute(world);
+  constexpr double kStopX = 2.8;
+  Repeater repeater = NewRepeater(map, options);
+  PlanarPose2 pose{0.0, 0.0, 0.0};
+  std::optional<Timestamp> stalled_since;
+  StallRun run;
+  double stretch_s = 0.0;
+  double back_off_from_x = 0.0;
+  bool wall = !stalled_while_moving;
+  for (int tick = 0; tick < 1000 && !repeater.finished(); ++tick) {
+    const double t_s = tick * kFrameS;
+    if (stalled_while_moving && t_s >= 1.0 && !stalled_since)
+      stalled_since = Timestamp(FromSeconds(t_s));
+    Result<RepeatTelemetry> t = repeater.Step(world.Observe(pose, t_s),
+                                              OdometryOf(pose), stalled_since);
+    EXPECT_TRUE(t.has_value()) << t.error().message;
+    if (!t) return run;
+    run.last = *t;
+    if (run.modes.empty() || run.modes.back() != t->mode) {
+      run.modes.push_back(t->mode);
+      stretch_s = 0.0;
+      back_off_from_x = pose.x_m;
+    }
+    stretch_s += kFrameS;
+    if (t->mode == RepeatMode::kYielding) {
+      if (stretch_s >= wall_gone_yielding_s) wall = false;
+      run.yield_s = std::max(run.yield_s, stretch_s);
+      run.yield_max_mps =
+          std::max({run.yield_max_mps, std::abs(t->command.linear_mps),
+                    std::abs(t->command.angular_radps)});
+    }
+    if (t->mode == RepeatMode::kBackingOff)
+      run.back_off_m = std::max(run.back_off_m, back_off_from_x - pose.x_m);
+    if (t->stall_retrying)
+      run.retry_max_mps = std::max(run.retry_max_mps, t->command.linear_mps);
+    const bool retried = std::find(run.modes.begin(), run.modes.end(),
+                                   RepeatMode::kYielding) != run.modes.end();
+    if (retried && !t->stall_retrying && t->mode == RepeatMode::kFollowing)
+      run.after_retry_mps =
+          std::max(run.after_retry_mps, t->command.linear_mps);
+    test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
+    if (stalled_while_moving) continue;
+    const bool pushed = wall && pose.x_m > kStopX;
+    if (pushed) pose.x_m = kStopX;
+    if (pushed && !stalled_since)
+      stalled_since = Timestamp(FromSeconds(t_s + kFrameS));
+    if (!pushed) stalled_since.reset();
+    run.pushed_s += pushed ? kFrameS : 0.0;
+  }
+  run.goal_reached = repeater.goal_reached();
+  return run;
+}
+
+// At a wall that stays (defaults): the robot first stops and waits for
+// stall_yield, standing (the base reports no stall meanwhile: its motors do
+// not push), then retries gently (no faster than stall_retry_mps); the
+// wall holds it again, so it backs off back_off_m, retries gently once
+// more, and held a third time ends the repeat blocked, standing.
+TEST(Repeater, AtAWallWaitsRetriesGentlyBacksOffThenEndsBlocked) {
+  const RepeaterOptions options;
+  const StallRun run = RunAtAWall(options, /*wall_gone_yielding_s=*/1e9);
+
+  const std::vector<RepeatMode> expected = {
+      RepeatMode::kFollowing,  RepeatMode::kYielding,  RepeatMode::kFollowing,
+      RepeatMode::kBackingOff, RepeatMode::kFollowing, RepeatMode::kBlocked};
+  EXPECT_EQ(run.modes, expected);
+  EXPECT_GE(run.yield_s + 1e-9, ToSeconds(options.stall_yield));
+  EXPECT_LE(run.yield_s, ToSeconds(options.stall_yield) + 2.0 * kFrameS);
+  EXPECT_EQ(run.yield_max_mps, 0.0);
+  EXPECT_GT(run.retry_max_mps, 0.0);
+  EXPECT_LE(run.retry_max_mps, options.stall_retry_mps + 1e-12);
+  EXPECT_NEAR(run.back_off_m, options.back_off_m, 0.1);
+  EXPECT_EQ(run.last.stall_back_offs, 1);
+  EXPECT_EQ(run.last.command.linear_mps, 0.0);
+  EXPECT_EQ(run.last.command.angular_radps, 0.0);
+  // Pushed about stall_timeout three times, not on and on.
+  EXPECT_LE(run.pushed_s, 3.0 * ToSeconds(options.stall_timeout) + 6 * kFrameS);
+}
+
+// A person who stands in the way and steps aside while the robot waits
+// (the wall gone 2 s into the wait): the wait and the gentle retry are
+// all it costs, no back-off; once the retry got through, the robot drives
+// at its usual speed again and reaches the goal.
+TEST(Repeater, APersonWhoStepsAsideWhileTheRobotWaitsCostsTheWaitOnly) {
+  const RepeaterOptions options;
+  const StallRun run = RunAtAWall(options, /*wall_gone_yielding_s=*/2.0);
+
+  EXPECT_TRUE(run.goal_reached);
+  EXPECT_EQ(
+      std::count(run.modes.begin(), run.modes.end(), RepeatMode::kYielding), 1);
+  EXPECT_EQ(
+      std::count(run.modes.begin(), run.modes.end(), RepeatMode::kBackingOff),
+      0);
+  EXPECT_LE(run.retry_max_mps, options.stall_retry_mps + 1e-12);
+  EXPECT_GT(run.after_retry_mps, 2.0 * options.stall_retry_mps);
+}
+
+// A stall the wheels slide along (the base reports it on and on while the
+// robot drives: a graze along a wall, the wheels slowed, not held) is no
+// held stall: the repeat goes on to the goal without a yield. Counted
+// however far the wheels drove (stall_slide_m 0), the same stall stops it.
+TEST(Repeater, AStallTheWheelsSlideAlongIsAGrazeThatStopsNothing) {
+  RepeaterOptions options;
+  const StallRun graze =
+      RunAtAWall(options, 0.0, /*stalled_while_moving=*/true);
+  EXPECT_TRUE(graze.goal_reached);
+  EXPECT_EQ(
+      std::count(graze.modes.begin(), graze.modes.end(), RepeatMode::kYielding),
+      0);
+
+  options.stall_slide_m = 0.0;
+  const StallRun counted =
+      RunAtAWall(options, 0.0, /*stalled_while_moving=*/true);
+  EXPECT_GE(std::count(counted.modes.begin(), counted.modes.end(),
+                       RepeatMode::kYielding),
+            1);
 }
 
 TEST(Repeater, RejectsNonFiniteOdometry) {
@@ -966,6 +1107,15 @@ TEST(RepeaterOptions, ValidateNamesTheField) {
   options = RepeaterOptions{};
   options.stall_retries = -1;
   EXPECT_EQ(options.Validate().error().pointer, "/stall_retries");
+  options = RepeaterOptions{};
+  options.stall_yield = -std::chrono::seconds(1);
+  EXPECT_EQ(options.Validate().error().pointer, "/stall_yield_s");
+  options = RepeaterOptions{};
+  options.stall_retry_mps = 0.0;
+  EXPECT_EQ(options.Validate().error().pointer, "/stall_retry_mps");
+  options = RepeaterOptions{};
+  options.stall_slide_m = -0.1;
+  EXPECT_EQ(options.Validate().error().pointer, "/stall_slide_m");
 }
 
 }  // namespace

@@ -121,11 +121,14 @@ class RecordingBase final : public drivers::RobotBase {
     last_angular_radps = command.angular_radps;
     if (command.linear_mps < min_linear_mps)
       min_linear_mps = command.linear_mps;
+    // Held, the wheels turn nothing whatever is commanded (drivers/base.h):
+    // the robot rolls out and stands.
+    if (held.load()) return base_.Send(drivers::VelocityCommand::Stop());
     return base_.Send(command);
   }
-  // With `held` set, the wheels are reported held (a stall, its bumper)
-  // from the first reading after it was set, as a base pressed against an
-  // obstacle reports them whatever it is commanded.
+  // With `held` set, the wheels are held (a stall, its bumper) and
+  // reported so from the first reading after it was set, as a base pressed
+  // against an obstacle reports them whatever it is commanded.
   engine::Result<drivers::Odometry> ReadOdometry() override {
     engine::Result<drivers::Odometry> odometry = base_.ReadOdometry();
     if (!held.load()) {
@@ -820,9 +823,10 @@ TEST_F(RepeatFaultTest, ABaseThatLosesItsLinkPausesTheRepeatUntilResumed) {
 }
 
 // A base held where it stands mid-repeat (pressed against something): the
-// repeat does not pause, the Repeater backs off, is held again and the
-// repeat ends blocked, in the operation and its run log.
-TEST_F(RepeatFaultTest, ABaseHeldMidRepeatBacksOffThenEndsTheRepeatBlocked) {
+// repeat does not pause, the Repeater waits, retries, backs off, is held
+// again and the repeat ends blocked, in the operation and its run log.
+TEST_F(RepeatFaultTest,
+       ABaseHeldMidRepeatWaitsBacksOffThenEndsTheRepeatBlocked) {
   const int64_t id = RepeatUntilMoving();
 
   base_.min_linear_mps = 0.0;
