@@ -527,6 +527,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
       engine::FromSeconds(options.stalled_limit_s);
   engine::Timestamp last_following = simulator.now();
   std::deque<VelocityCommand> commands;
+  engine::RepeatMode last_mode = engine::RepeatMode::kFollowing;
   while (!repeater->finished() && simulator.now().time_since_epoch() < limit &&
          simulator.now() - last_following < stalled_limit) {
     engine::Result<engine::Observation> o = camera->Next(kFrameTimeout);
@@ -554,6 +555,17 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
     if (!t) return Prefixed("repeat", t.error());
     if (options.on_repeat_tick) options.on_repeat_tick(*t, pose);
     if (t->mode == engine::RepeatMode::kFollowing) last_following = o->stamp;
+    // Not lost while it waits out a stall or backs off (the stall limit
+    // is for a robot that lost the route).
+    if (t->mode == engine::RepeatMode::kYielding ||
+        t->mode == engine::RepeatMode::kBackingOff) {
+      last_following = o->stamp;
+    }
+    if (t->mode != last_mode) {
+      if (t->mode == engine::RepeatMode::kYielding) ++r.stall_yields;
+      if (t->mode == engine::RepeatMode::kBackingOff) ++r.stall_back_offs;
+      last_mode = t->mode;
+    }
     if (t->mode == engine::RepeatMode::kLost ||
         t->mode == engine::RepeatMode::kSearching) {
       ++r.lost_frames;

@@ -273,7 +273,11 @@ struct RepeatRun {
   double progress = 0.0;
   PlanarPose world_from_start;  // the true pose the run started at
   int lost_frames = 0;          // lost or searching
-  bool searched = false;        // the search pattern ran at some point
+  // Held stalls the Repeater reacted to (RepeaterOptions::stall_yield):
+  // the times it stopped to wait, and the back-offs it began.
+  int stall_yields = 0;
+  int stall_back_offs = 0;
+  bool searched = false;  // the search pattern ran at some point
   int frames = 0;
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;

@@ -170,6 +170,10 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   flags.Number("--stall-timeout-s", out.stall_timeout_s, 0.0, 60.0,
                /*above=*/true);
   flags.Integer("--stall-retries", out.stall_retries, 0, 10);
+  flags.Number("--stall-yield-s", out.stall_yield_s, 0.0, 60.0);
+  flags.Number("--stall-slide-m", out.stall_slide_m, 0.0, 1.0);
+  flags.Number("--people-patience-s", out.people_patience_s, 0.0, 600.0,
+               /*above=*/true);
   flags.Number("--start-yaw-deg", out.start_yaw_deg, 0.0, 180.0);
   flags.Value("--change", [&out](const std::string& v) -> std::string {
     engine::Result<sim::ChangeLevel> level = sim::ParseChangeLevel(v);
@@ -234,7 +238,9 @@ std::string ExperimentUsage() {
          "[--start-offset-m D] [--start-yaw-deg A]\n"
          "                        [--change none|mild|strong] "
          "[--stall-timeout-s S]\n"
-         "                        [--stall-retries N]\n"
+         "                        [--stall-retries N] [--stall-yield-s S]\n"
+         "                        [--stall-slide-m D] "
+         "[--people-patience-s S]\n"
          "                        [--json] [--plot FILE.png] "
          "[--predict-only]\n\n"
          "Teaches a simulated world's route once per seed (the scripted "
@@ -314,11 +320,25 @@ std::string ExperimentUsage() {
          "and pushes\n"
          "                          on)\n"
          "  --stall-timeout-s S     a repeat whose base stays stalled S "
-         "seconds backs\n"
-         "                          off and tries again (default 1)\n"
-         "  --stall-retries N       that many times per leg, then ends "
-         "blocked\n"
+         "seconds stops\n"
+         "                          and waits, then retries gently, then "
+         "backs off\n"
          "                          (default 1)\n"
+         "  --stall-retries N       backs off that many times per leg, then "
+         "ends\n"
+         "                          blocked (default 1)\n"
+         "  --stall-yield-s S       waits S seconds before the gentle retry "
+         "(default\n"
+         "                          4; 0: backs off at once)\n"
+         "  --stall-slide-m D       a stall the wheels drove D metres along "
+         "is a\n"
+         "                          graze, its count starts again (default "
+         "0.05)\n"
+         "  --people-patience-s S   a simulated person who cannot pass the "
+         "robot\n"
+         "                          holds its ground S seconds, then turns "
+         "back\n"
+         "                          (default 4)\n"
          "  --json                  print the table as one JSON object, alone "
          "on\n"
          "                          stdout (the text table goes to stderr)\n"

@@ -47,6 +47,14 @@ struct ExperimentArgs {
   double stall_timeout_s =
       engine::ToSeconds(engine::RepeaterOptions{}.stall_timeout);
   int stall_retries = engine::RepeaterOptions{}.stall_retries;
+  // Held, it first stops and waits this long (0: backs off at once), and
+  // a stall the wheels slid this far along is a graze.
+  double stall_yield_s =
+      engine::ToSeconds(engine::RepeaterOptions{}.stall_yield);
+  double stall_slide_m = engine::RepeaterOptions{}.stall_slide_m;
+  // How long a simulated person who cannot pass the robot holds its
+  // ground before it turns back (PeopleOptions::patience_s).
+  double people_patience_s = drivers::sim::PeopleOptions{}.patience_s;
   bool json = false;
   // Teach and cut the maps, print what the prediction says of each, and
   // repeat none of them.

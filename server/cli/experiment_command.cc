@@ -257,6 +257,8 @@ nlohmann::ordered_json SeedRuns(const std::vector<sim::RepeatRun>& runs) {
         {"outcome", Outcome(r)},
         {"collisions", r.collisions},
         {"teach_collisions", r.teach_collisions},
+        {"stall_yields", r.stall_yields},
+        {"stall_back_offs", r.stall_back_offs},
         {"effective_landmarks", f.effective_landmarks},
         {"effective_unseen", f.effective_unseen},
         {"branch_landmarks", f.branch_landmarks},
@@ -312,6 +314,9 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.change = sim::ChangeFor(a.change);
   options.repeater.stall_timeout = engine::FromSeconds(a.stall_timeout_s);
   options.repeater.stall_retries = a.stall_retries;
+  options.repeater.stall_yield = engine::FromSeconds(a.stall_yield_s);
+  options.repeater.stall_slide_m = a.stall_slide_m;
+  options.simulator.people.patience_s = a.people_patience_s;
   for (const std::string& part : a.without) {
     SwitchOff(part, options.change);
     if (part == "yielding") options.simulator.people.give_way = false;
@@ -586,6 +591,9 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"without", a.without},
         {"stall_timeout_s", a.stall_timeout_s},
         {"stall_retries", a.stall_retries},
+        {"stall_yield_s", a.stall_yield_s},
+        {"stall_slide_m", a.stall_slide_m},
+        {"people_patience_s", a.people_patience_s},
         {"predict_only", a.predict_only},
         {"homing_value_floor", a.homing_value_floor},
         {"branch_floor", a.branch_floor},

@@ -95,6 +95,8 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
        {"--stall-timeout-s", "'0'", "number in (0, 60]"}},
       {{"--world", world_, "--stall-retries", "-1"},
        {"--stall-retries", "'-1'", "integer in [0, 10]"}},
+      {{"--world", world_, "--stall-yield-s", "-1"},
+       {"--stall-yield-s", "'-1'", "number in [0, 60]"}},
       {{"--world", world_, "--budget-pct", "40", "--homing-value-floor", "-1"},
        {"--homing-value-floor", "'-1'", "number in [0, 1000]"}},
       {{"--world", world_, "--budget-pct", "40", "--branch-floor", "2.5"},
@@ -162,6 +164,12 @@ TEST_F(ExperimentCommandTest, JsonAloneOnStdoutHoldsTheTable) {
   EXPECT_EQ(full["time_limit"], 0);
   EXPECT_EQ(j["stall_timeout_s"], 1.0);
   EXPECT_EQ(j["stall_retries"], 1);
+  EXPECT_EQ(j["stall_yield_s"], 4.0);
+  EXPECT_EQ(j["stall_slide_m"], 0.05);
+  EXPECT_EQ(j["people_patience_s"], 4.0);
+  // Nothing held this repeat up.
+  EXPECT_EQ(full["seed_runs"][0]["stall_yields"], 0);
+  EXPECT_EQ(full["seed_runs"][0]["stall_back_offs"], 0);
   // Faster than real time by the CPU time it used: the wall clock of a
   // loaded machine also counts other processes (0.98x by the wall under
   // ASan with six builds beside it).
