@@ -103,6 +103,7 @@ Status RepeaterOptions::Validate() const {
       RequireNonNegative("goal_approach_mps", goal_approach_mps),
       RequireAtLeast("goal_approach_legs", goal_approach_legs, 1),
       RequireNonNegative("goal_slow_distance_m", goal_slow_distance_m),
+      RequireNonNegative("goal_announce_left_m", goal_announce_left_m),
       RequireInRange("goal_slow_distance_min_fraction",
                      goal_slow_distance_min_fraction, OpenClosed(0.0, 1.0)),
       RequireNonNegative("coast_max_m", coast_max_m),
@@ -228,6 +229,9 @@ void Repeater::SwitchViewframe(Timestamp stamp, SwitchReason reason,
   // point back.
   if (reason == SwitchReason::kTurnedBack) window_.clear();
   ResetLeg();
+  // Announced before the wheels drove the leg: the rest is still ahead
+  // (not when the robot turned back: it passed the viewframe).
+  leg_owed_m_ = reason == SwitchReason::kTurnedBack ? 0.0 : LegLeftM();
   leg_odometry_ = odometry_;
   stall_back_offs_ = 0;  // progress: a stall here is a new obstacle
   integral_ = 0.0;

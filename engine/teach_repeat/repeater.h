@@ -29,7 +29,10 @@
 // share of its value at the leg's start (switch_leg_ratio): an absolute
 // δ_t means a distance in proportion to the scene's range. On the goal leg the
 // speed falls with the distance ratio δ_t gives ((δ_t / δ_t at the leg's
-// start)^(1/4)), so the minimum is not overshot.
+// start)^(1/4)), so the minimum is not overshot; and with the base's
+// odometry and a map with positions, over the route's last metres by the
+// distance the wheels say is left (see goal_slow_distance_m), which also
+// holds the goal's announcement while much of the route is left.
 //
 // Eq. 9's K counts the directions of the leg just ended too (they stand
 // for the route's direction until the new target's come in), so the robot
@@ -272,28 +275,34 @@ struct RepeaterOptions {
   // whatever max_linear_mps is. 0: no such limit.
   double goal_approach_mps = 0.0;
   int goal_approach_legs = 2;
-  // Within goal_slow_distance_m of the goal along the route the speed
-  // falls linearly with the distance left, to
-  // goal_slow_distance_min_fraction of the limit at the goal. The distance
-  // left is the teach's: the viewframes' positions (the wheels' odometry
-  // when the route was taught) from the target on, plus what is left of
-  // the leg to it (its length less the distance the wheels drove since
-  // the leg began). The lower of this and the δ_t slowing counts. A map
-  // without positions or a base without odometry: no such slowing.
-  // δ_t alone does not slow a robot whose goal leg is short: on a 2 m
-  // route taught in indoor-lab (0.2 m goal leg) the robot passed the goal
-  // at its full 0.4 m/s and stopped 0.13–0.32 m past it; with 0.8 m and a
-  // floor of 0.2, 0.005–0.06 m. Off (0) by default: on the tuning worlds
-  // (mild change, 3 seeds, trims 0 and −2; forward and reverse) it cut the
-  // median goal error of the goals reached from 0.13 to 0.08 m (floor 0.5)
-  // but reached fewer goals, 26 of 30 against 29 on the five runs it
-  // changed most: one tune-park reverse seed announced its goal 1.1–1.7 m
-  // short, slow in the open where δ_t against far landmarks wanders, and a
-  // tune-doorways reverse run already at 2.8× the teach's time hit the 3×
-  // limit. With it on, settling on the goal leg also needs
-  // arrival_settle_m driven.
+  // Within goal_slow_distance_m of the goal along the route the speed is
+  // capped, falling linearly with the distance left to
+  // goal_slow_distance_min_fraction of the limit at the goal (a cap: a
+  // robot slow already, few landmarks in Eq. 9, is not slowed further).
+  // The distance left is the teach's: the viewframes' positions (the
+  // wheels' odometry when the route was taught) from the target on, plus
+  // what is left of the leg to it: its length, plus what the wheels had not
+  // driven of the legs before when their viewframes were announced, less
+  // the distance driven since it began. In the open a viewframe is
+  // announced up to 2.8 m short of it (tune-park reverse: the goal leg
+  // began 4.6 m from the goal, a 1.8 m leg), so without that carry the
+  // distance left fell to 0 metres short of the goal. A map without
+  // positions or a base without odometry: no such slowing. δ_t alone does
+  // not slow a robot whose goal leg is short: on a 2 m route taught in
+  // indoor-lab (0.2 m goal leg) the robot passed the goal at its full
+  // 0.4 m/s and stopped 0.13–0.32 m past it. With it on, settling on the
+  // goal leg also needs arrival_settle_m driven, and the goal is not
+  // announced on δ_t while more than goal_announce_left_m is left: where
+  // the goal's landmarks are far, δ_t is at its noise floor metres short of
+  // it (tune-park reverse seed 3, trim −2: announced 2.3 m short; 0.42 m
+  // with the hold). Off (0) by default until measured on the tuning
+  // worlds.
   double goal_slow_distance_m = 0.0;
   double goal_slow_distance_min_fraction = 0.5;
+  // With goal_slow_distance_m on and a distance left known: the goal is not
+  // announced on δ_t (the turn-back rule still counts) while the wheels say
+  // more than this is left. 0: no such hold.
+  double goal_announce_left_m = 0.0;
   // Holding the goal's announcement while Z∞ still gives a strong homing
   // direction against it (for tune-park, where δ_t reaches its noise floor
   // short of the goal) was measured and removed: on tune-park (trims 0 and
@@ -400,6 +409,10 @@ struct RepeatTelemetry {
   double leg_min_delta_t = 0.0;
   double leg_start_delta_t = 0.0;
   bool coasting = false;  // driving on the last direction and odometry
+  // The distance left to the goal along the route by the teach's positions
+  // and the wheels (RepeaterOptions::goal_slow_distance_m), metres; -1
+  // without positions or odometry.
+  double route_left_m = -1.0;
   // The map index of the neighbouring viewframe the rotation came from this
   // tick (the target gave none, see the header); -1 when it did not.
   int rotation_viewframe = -1;
@@ -526,6 +539,10 @@ class Repeater {
   // positions (see RepeaterOptions::goal_slow_distance_m); none without
   // positions or odometry.
   std::optional<double> RouteLeftM() const;
+  // What the wheels have still to drive of the current leg (its length,
+  // plus what earlier legs left undriven, less the distance driven since it
+  // began); 0 without positions or odometry.
+  double LegLeftM() const;
   // Eq. 9 (with the goal slowing) and the PID heading controller.
   void FollowCommand(double error_rad, double dt_s, RepeatTelemetry& out);
   // Coasting's command for this tick (see RepeaterOptions::coast_max_m);
@@ -607,6 +624,10 @@ class Repeater {
   // Per step, the distance from that target to the goal along the
   // viewframes' positions (metres); empty when a viewframe has none.
   std::vector<double> route_left_m_;
+  // The part of the legs before this one that the wheels had not driven
+  // when their viewframes were announced (metres): carried on, because in
+  // the open a viewframe is announced metres short of it.
+  double leg_owed_m_ = 0.0;
   std::optional<double> last_median_azimuth_in_route_;
   double last_speed_scale_ = 0.0;
 };

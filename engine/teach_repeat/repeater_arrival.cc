@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <optional>
 
 #include "engine/teach_repeat/repeater.h"
 
@@ -27,6 +28,7 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
   // The leg's δ_t: smoothed, where it began (the largest smoothed value of
   // the leg's first frames) and its minimum since.
   const bool at_goal_target = this->at_goal_target();
+  if (const std::optional<double> left = RouteLeftM()) out.route_left_m = *left;
   if (have_delta && out.local_matches >= options_.min_arrival_matches) {
     delta_history_.push_back(out.delta_t);
     while (static_cast<int>(delta_history_.size()) > options_.delta_t_smoothing)
@@ -133,7 +135,12 @@ SwitchReason Repeater::Arrival(ZinfStatus status, bool have_delta,
       leg_near_ = true;
       last_direction_stamp_ = stamp;
     }
-    if (can_arrive && passed_minimum) {
+    // The wheels say the goal is still ahead: δ_t's minimum is not it.
+    const std::optional<double> left = RouteLeftM();
+    const bool short_by_wheels = options_.goal_slow_distance_m > 0.0 &&
+                                 options_.goal_announce_left_m > 0.0 && left &&
+                                 *left > options_.goal_announce_left_m;
+    if (can_arrive && passed_minimum && !short_by_wheels) {
       reason = SwitchReason::kSimilarity;
     } else if (turned_back) {
       reason = SwitchReason::kTurnedBack;

@@ -57,16 +57,20 @@ double Repeater::MedianDirection(RepeatTelemetry& out) {
   return error_rad;
 }
 
+double Repeater::LegLeftM() const {
+  if (route_left_m_.empty() || !odometry_ || !leg_odometry_ || step_ == 0) {
+    return 0.0;
+  }
+  const double leg =
+      route_left_m_[step_ - 1] - route_left_m_[step_] + leg_owed_m_;
+  return std::max(0.0, leg - DrivenBetween(*leg_odometry_, *odometry_));
+}
+
 std::optional<double> Repeater::RouteLeftM() const {
   if (route_left_m_.empty() || !odometry_ || !leg_odometry_) {
     return std::nullopt;
   }
-  double left = route_left_m_[step_];
-  if (step_ > 0) {
-    const double leg = route_left_m_[step_ - 1] - route_left_m_[step_];
-    left += std::max(0.0, leg - DrivenBetween(*leg_odometry_, *odometry_));
-  }
-  return left;
+  return route_left_m_[step_] + LegLeftM();
 }
 
 void Repeater::FollowCommand(double error_rad, double dt_s,
@@ -90,15 +94,17 @@ void Repeater::FollowCommand(double error_rad, double dt_s,
   } else if (at_goal_target() && options_.goal_slow_ratio > 0.0 && leg_near_) {
     slow = options_.goal_slow_min_fraction;
   }
-  // And on the distance left by the teach's positions.
+  out.speed_scale *= slow;
+  // And a cap on the distance left by the teach's positions: a robot that
+  // is slow already (few landmarks, Eq. 9) is not slowed further.
   if (options_.goal_slow_distance_m > 0.0) {
     if (const std::optional<double> left = RouteLeftM()) {
-      slow = std::min(
-          slow, std::clamp(*left / options_.goal_slow_distance_m,
-                           options_.goal_slow_distance_min_fraction, 1.0));
+      out.speed_scale =
+          std::min(out.speed_scale,
+                   std::clamp(*left / options_.goal_slow_distance_m,
+                              options_.goal_slow_distance_min_fraction, 1.0));
     }
   }
-  out.speed_scale *= slow;
   // Coasting goes on at the speed of the last fresh direction.
   if (window_.back().valid) last_speed_scale_ = out.speed_scale;
   const double limit = options_.heading_integral_limit_rad_s;

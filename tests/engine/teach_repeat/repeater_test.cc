@@ -694,6 +694,133 @@ TEST(Repeater, SlowsDownOverTheRoutesLastMetresByTheTaughtPositions) {
   }
 }
 
+// A viewframe announced before the wheels drove its leg (in the open δ_t
+// says "reached" metres short of it) leaves the rest of that leg ahead:
+// the distance left counts it on the next legs. Here the robot stands at
+// each viewframe in turn, so each is reached, but the wheels say it never
+// moved: on the goal leg the whole route is still left, not just the goal
+// leg. With the wheels following the robot it is the distance truly left.
+TEST(Repeater, CountsWhatTheWheelsDidNotDriveOfALegAsStillLeft) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  const int goal = map.viewframe_count() - 1;
+  const Eigen::Vector3d g = map.viewframe(goal).position_in_route;
+  const double route_m = g.x() - map.viewframe(0).position_in_route.x();
+  for (const bool wheels_move : {false, true}) {
+    RepeaterOptions options;
+    options.goal_slow_distance_m = 0.8;
+    Repeater repeater = NewRepeater(map, options);
+    double t_s = 0.0;
+    std::optional<RepeatTelemetry> last;
+    for (int frames = 0; repeater.current_viewframe() != goal; ++frames) {
+      ASSERT_LT(frames, 40 * goal)
+          << "stuck at viewframe " << repeater.current_viewframe();
+      const Eigen::Vector3d at =
+          map.viewframe(repeater.current_viewframe()).position_in_route;
+      const PlanarPose2 pose{at.x(), at.y(), 0.0};
+      Result<RepeatTelemetry> t =
+          repeater.Step(world.Observe(pose, t_s),
+                        OdometryOf(wheels_move ? pose : PlanarPose2{}));
+      t_s += kFrameS;
+      ASSERT_TRUE(t.has_value()) << t.error().message;
+      last = *t;
+    }
+    ASSERT_TRUE(last.has_value());
+    const Eigen::Vector3d before = map.viewframe(goal - 1).position_in_route;
+    if (wheels_move) {
+      EXPECT_NEAR(last->route_left_m, g.x() - before.x(), 0.02);
+    } else {
+      EXPECT_GT(last->route_left_m, route_m - 0.05)
+          << "the goal leg alone is " << g.x() - before.x() << " m";
+    }
+  }
+}
+
+// While the wheels say more than goal_announce_left_m of the route is
+// left, δ_t's minimum is not taken for the goal: the robot stands at the
+// goal, which is announced when the wheels drove the route, and not when
+// they say it never moved.
+TEST(Repeater, AnnouncesNoGoalWhileTheWheelsSayMuchOfTheRouteIsLeft) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  const int goal = map.viewframe_count() - 1;
+  for (const bool wheels_move : {true, false}) {
+    RepeaterOptions options;
+    options.goal_slow_distance_m = 0.8;
+    options.goal_announce_left_m = 0.5;
+    options.arrival_settle_m = 0.0;  // it stands: settling by time alone
+    Repeater repeater = NewRepeater(map, options);
+    double t_s = 0.0;
+    const auto stand = [&](const Eigen::Vector3d& at) {
+      const PlanarPose2 pose{at.x(), at.y(), 0.0};
+      ASSERT_TRUE(repeater
+                      .Step(world.Observe(pose, t_s),
+                            OdometryOf(wheels_move ? pose : PlanarPose2{}))
+                      .has_value());
+      t_s += kFrameS;
+    };
+    for (int frames = 0; repeater.current_viewframe() != goal; ++frames) {
+      ASSERT_LT(frames, 40 * goal);
+      stand(map.viewframe(repeater.current_viewframe()).position_in_route);
+    }
+    for (int i = 0; i < 30 && !repeater.goal_reached(); ++i) {
+      stand(map.viewframe(goal).position_in_route);
+    }
+    EXPECT_EQ(repeater.goal_reached(), wheels_move);
+    EXPECT_EQ(repeater.current_viewframe(), goal);
+  }
+}
+
+// The distance slowing caps the speed: a robot that is slow already (here
+// Eq. 9's n_max far above the landmarks it matches) goes to the goal as
+// slowly as without it, not slower still.
+TEST(Repeater, TheGoalSlowingCapsTheSpeedOfARobotThatIsSlowAlready) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  const double goal_x =
+      map.viewframe(map.viewframe_count() - 1).position_in_route.x();
+  RepeaterOptions off;
+  off.n_max = 2000;  // speed_scale about a tenth of the cap's floor
+  RepeaterOptions on = off;
+  on.goal_slow_distance_m = 0.8;
+  on.goal_slow_distance_min_fraction = 0.5;
+  Repeater slow_off = NewRepeater(map, off);
+  Repeater slow_on = NewRepeater(map, on);
+  const int goal = map.viewframe_count() - 1;
+  double t_s = 0.0;
+  // To the goal leg: both stand at each target in turn until it is reached.
+  for (int frames = 0; slow_off.current_viewframe() != goal; ++frames) {
+    ASSERT_LT(frames, 40 * goal);
+    const Eigen::Vector3d at =
+        map.viewframe(slow_off.current_viewframe()).position_in_route;
+    const PlanarPose2 pose{at.x(), at.y(), 0.0};
+    const Observation o = world.Observe(pose, t_s);
+    t_s += kFrameS;
+    ASSERT_TRUE(slow_off.Step(o, OdometryOf(pose)).has_value());
+    ASSERT_TRUE(slow_on.Step(o, OdometryOf(pose)).has_value());
+  }
+  ASSERT_EQ(slow_on.current_viewframe(), goal);
+  const double from_x = map.viewframe(goal - 1).position_in_route.x();
+  int compared = 0;
+  for (int tick = 0; tick < 40; ++tick) {
+    // Both see the same frames along the goal leg.
+    const PlanarPose2 pose{from_x + (goal_x - from_x) * tick / 40.0, 0.0, 0.0};
+    const Observation o = world.Observe(pose, t_s);
+    t_s += kFrameS;
+    Result<RepeatTelemetry> a = slow_off.Step(o, OdometryOf(pose));
+    Result<RepeatTelemetry> b = slow_on.Step(o, OdometryOf(pose));
+    ASSERT_TRUE(a.has_value() && b.has_value());
+    if (a->mode != RepeatMode::kFollowing || !a->has_direction ||
+        b->mode != RepeatMode::kFollowing) {
+      continue;
+    }
+    ASSERT_LT(a->speed_scale, on.goal_slow_distance_min_fraction);
+    EXPECT_DOUBLE_EQ(b->speed_scale, a->speed_scale) << "tick " << tick;
+    ++compared;
+  }
+  EXPECT_GT(compared, 5);
+}
+
 // Between teach and repeat a third of the near landmarks around the goal
 // moved 0.5 m (furniture): δ_t at the goal never falls to the absolute
 // goal threshold any more, but it still has a clear minimum there, and the
