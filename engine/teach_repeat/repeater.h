@@ -295,14 +295,14 @@ struct RepeaterOptions {
   // announced on δ_t while more than goal_announce_left_m is left: where
   // the goal's landmarks are far, δ_t is at its noise floor metres short of
   // it (tune-park reverse seed 3, trim −2: announced 2.3 m short; 0.42 m
-  // with the hold). Off (0) by default until measured on the tuning
-  // worlds.
-  double goal_slow_distance_m = 0.0;
+  // with the hold). Chosen on the tuning worlds (mild change, 3 seeds,
+  // trims 0 and −2, forward and reverse; numbers in CHANGELOG.md).
+  double goal_slow_distance_m = 0.8;
   double goal_slow_distance_min_fraction = 0.5;
   // With goal_slow_distance_m on and a distance left known: the goal is not
   // announced on δ_t (the turn-back rule still counts) while the wheels say
   // more than this is left. 0: no such hold.
-  double goal_announce_left_m = 0.0;
+  double goal_announce_left_m = 0.3;
   // Holding the goal's announcement while Z∞ still gives a strong homing
   // direction against it (for tune-park, where δ_t reaches its noise floor
   // short of the goal) was measured and removed: on tune-park (trims 0 and

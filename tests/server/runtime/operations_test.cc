@@ -49,10 +49,10 @@ constexpr double kTeachSpeedMps = 0.3;
 constexpr milliseconds kDeadline{60000};
 // A repeat reached its goal within this distance, as the experiment
 // harness scores it. On these 2 m routes (a 0.2 m goal leg) the robot
-// passes the goal at its full speed and stops 0.13–0.32 m beyond it: its
-// slowing for the goal runs on δ_t, which so short a leg does not let fall
-// far enough first (RepeaterOptions::goal_slow_distance_m, off by default,
-// cuts that to 0.06 m).
+// passed the goal at its full speed and stopped 0.13–0.32 m beyond it
+// while its slowing for the goal ran on δ_t alone, which so short a leg
+// does not let fall far enough first; RepeaterOptions::goal_slow_distance_m
+// (on by default) slows it by the wheels' distance left instead.
 constexpr double kReachedM = 0.5;
 
 int64_t NowUnixMs() {
