@@ -100,6 +100,21 @@ double Distance(const WindowPose& a, const WindowPose& b) {
   return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
 }
 
+// Adds the scene's pose k to `window` as the Teacher chains it: `yaw_rad`
+// (the window's last estimate) turned by the true turn since pose k−1 plus
+// a 0.4° link error, with the distance driven since then; pose 0 exact.
+RouteWindow::Refinement AddChained(RouteWindow& window, const Scene& scene,
+                                   int k, double yaw_rad) {
+  const double turn =
+      k == 0 ? 0.0
+             : AngleDiff(scene.truth[k].yaw_rad, scene.truth[k - 1].yaw_rad);
+  const double error = k == 0 ? 0.0 : DegToRad(0.4);
+  return window.Add(yaw_rad + turn + error, scene.seen[k],
+                    k == 0 ? std::nullopt
+                           : std::optional<double>(
+                                 Distance(scene.truth[k], scene.truth[k - 1])));
+}
+
 // A window of 8 poses, the first exact, the others with a yaw drift of 0.5°
 // per viewframe (3.5° at the newest) and positions off by up to 3 cm.
 WindowProblem DriftedWindow(const Scene& scene, bool driven) {
@@ -361,15 +376,7 @@ TEST(RouteWindow, ReidentifiesLandmarksWhoseTracksBroke) {
     int refined = 0;
     int found = 0;
     for (int k = 0; k < kPoses; ++k) {
-      const double turn = k == 0 ? 0.0
-                                 : AngleDiff(scene.truth[k].yaw_rad,
-                                             scene.truth[k - 1].yaw_rad);
-      const double error = k == 0 ? 0.0 : DegToRad(0.4);
-      const RouteWindow::Refinement r =
-          window.Add(yaw + turn + error, scene.seen[k],
-                     k == 0 ? std::nullopt
-                            : std::optional<double>(Distance(
-                                  scene.truth[k], scene.truth[k - 1])));
+      const RouteWindow::Refinement r = AddChained(window, scene, k, yaw);
       refined += r.refined;
       found += r.reidentified;
       yaw = r.yaw_rad;
@@ -408,15 +415,7 @@ TEST(RouteWindow, KeyframeSpacingSpansMoreOfTheRoute) {
     double yaw = scene.truth[0].yaw_rad;
     double worst_deg = 0.0;
     for (int k = 0; k < kPoses; ++k) {
-      const double turn = k == 0 ? 0.0
-                                 : AngleDiff(scene.truth[k].yaw_rad,
-                                             scene.truth[k - 1].yaw_rad);
-      const double error = k == 0 ? 0.0 : DegToRad(0.4);
-      const RouteWindow::Refinement r =
-          window.Add(yaw + turn + error, scene.seen[k],
-                     k == 0 ? std::nullopt
-                            : std::optional<double>(Distance(
-                                  scene.truth[k], scene.truth[k - 1])));
+      const RouteWindow::Refinement r = AddChained(window, scene, k, yaw);
       yaw = r.yaw_rad;
       worst_deg =
           std::max(worst_deg,
