@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -9,6 +10,18 @@
 #include "engine/vision/matcher.h"
 
 namespace ltnav::engine {
+namespace {
+
+// Metres driven since `start`: by the wheels' odometry from `from` when
+// both readings are there, else at `mps` for the time since.
+double DrivenSince(const std::optional<TeachOdometry>& from,
+                   const std::optional<TeachOdometry>& now, Timestamp start,
+                   Timestamp stamp, double mps) {
+  return from && now ? DrivenBetween(*from, *now)
+                     : ToSeconds(stamp - start) * mps;
+}
+
+}  // namespace
 
 std::string_view RepeatModeName(RepeatMode mode) {
   switch (mode) {
@@ -305,6 +318,12 @@ bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
     out.stall_retrying = retrying_;
     return true;
   };
+  // Follow again, with the heading controller afresh.
+  const auto follow_again = [&] {
+    mode_ = RepeatMode::kFollowing;
+    integral_ = 0.0;
+    last_error_rad_.reset();
+  };
   if (yielding_) {
     // Standing still the base hears no stall: not listened to.
     StallHeld(std::nullopt, stamp, stamp);
@@ -312,9 +331,7 @@ bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
       return stop(RepeatMode::kYielding);
     }
     yielding_ = false;
-    mode_ = RepeatMode::kFollowing;
-    integral_ = 0.0;
-    last_error_rad_.reset();
+    follow_again();
     BeginRetry(stamp, options_.stall_retry_m);
   }
   // Held for stall_timeout; while backing off or in a retry, counted from
@@ -352,9 +369,8 @@ bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
   out.stall_back_offs = stall_back_offs_;
   if (backing_off_) {
     const double backed_m =
-        odometry_ && back_off_odometry_
-            ? DrivenBetween(*back_off_odometry_, *odometry_)
-            : ToSeconds(stamp - back_off_start_) * options_.back_off_mps;
+        DrivenSince(back_off_odometry_, odometry_, back_off_start_, stamp,
+                    options_.back_off_mps);
     if (backed_m < options_.back_off_m) {
       mode_ = RepeatMode::kBackingOff;
       out.command = MotionCommand{-options_.back_off_mps, 0.0};
@@ -363,16 +379,13 @@ bool Repeater::StallCommand(const std::optional<Timestamp>& stalled_since,
     // Backed off: follow again (gently after a yield), with the heading
     // controller afresh.
     backing_off_ = false;
-    mode_ = RepeatMode::kFollowing;
-    integral_ = 0.0;
-    last_error_rad_.reset();
+    follow_again();
     if (yield) BeginRetry(stamp, options_.back_off_m + options_.stall_retry_m);
   }
   if (retrying_) {
     const double driven_m =
-        odometry_ && retry_odometry_
-            ? DrivenBetween(*retry_odometry_, *odometry_)
-            : ToSeconds(stamp - retry_start_) * options_.stall_retry_mps;
+        DrivenSince(retry_odometry_, odometry_, retry_start_, stamp,
+                    options_.stall_retry_mps);
     // Got through: the obstacle is gone.
     if (driven_m >= retry_m_) retrying_ = false;
   }
