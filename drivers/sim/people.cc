@@ -118,7 +118,7 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
         if (blocked) {
           s.mode = Mode::kStopped;
           s.held_s = 0.0;
-          s.side = 0.0;
+          s.side.setZero();
         }
         break;
       case Mode::kStopped:
@@ -146,23 +146,32 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
     if (s.mode == Mode::kWalking) clock += dt_s;
     if (s.mode == Mode::kTurnedBack && in_lanes && !path_end) clock -= dt_s;
     if (s.mode == Mode::kStopped || s.mode == Mode::kTurnedBack) {
-      // Aside: across its own way, never along it; away from the robot
-      // when the robot is in its lane, else further to the side of the
-      // robot's lane it stands on (to its left when dead ahead); on the
-      // other side when the floor is taken; as far as max_side_step_m.
+      // Aside: out of the robot's lane, across the robot's heading, when
+      // it stands ahead of the robot in that lane (further to the side it
+      // stands on, to the robot's left when dead ahead: a person meeting
+      // the robot head on steps across its own way alike, but one the robot
+      // meets at an angle or at its path's end must leave the robot's lane,
+      // not its own); else across its own way, away from the robot when the
+      // robot is in its lane, else further to the side of the robot's lane
+      // it stands on; on the other side when the floor is taken; as far as
+      // max_side_step_m from its path.
       const Eigen::Vector2d left(-forward.y(), forward.x());
       const Eigen::Vector2d robot_left(-robot_heading.y(), robot_heading.x());
-      double side = 1.0;
-      if (along > 0.0 && std::abs(across) < lane_m) {
-        side = across > 0.0 ? -1.0 : 1.0;
-      } else if (left.dot(robot_left) * robot_across < 0.0) {
-        side = -1.0;
+      const bool in_robot_lane = from_robot.dot(robot_heading) > 0.0 &&
+                                 std::abs(robot_across) < lane_m;
+      // The direction is kept while it stops (no dithering across the lane).
+      if (s.side.isZero()) {
+        if (in_robot_lane) {
+          s.side = robot_across < 0.0 ? -robot_left : robot_left;
+        } else if (along > 0.0 && std::abs(across) < lane_m) {
+          s.side = across > 0.0 ? -left : left;
+        } else {
+          s.side = left.dot(robot_left) * robot_across < 0.0 ? -left : left;
+        }
       }
-      // The side is kept while it stops (no dithering across the lane).
-      if (s.side == 0.0) s.side = side;
       for (int attempt = 0; attempt < 2; ++attempt) {
         const Eigen::Vector2d aside =
-            offset + s.side * left * (options_.side_step_mps * dt_s);
+            offset + s.side * (options_.side_step_mps * dt_s);
         if (aside.norm() > options_.max_side_step_m) break;
         if (Clearance(*world_, MovingObjectPosition(m, clock) + aside,
                       std::nan(""), m.height_m) >= m.radius_m) {
@@ -170,7 +179,7 @@ void People::Step(double dt_s, double t_s, const PlanarPose& world_from_body,
           break;
         }
         // Taken at once: the other side; taken after a step aside: stay.
-        if (offset.dot(s.side * left) > kSideTriedM) break;
+        if (offset.dot(s.side) > kSideTriedM) break;
         s.side = -s.side;
       }
     } else if (gap > options_.clearance_m) {

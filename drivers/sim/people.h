@@ -5,14 +5,15 @@
 // speed and phase) until the robot is in its way (ahead of it, close) or it
 // is in the robot's way (ahead of the robot, close, walking towards it
 // along the robot's line: one crossing it, or walking ahead the same way,
-// walks on), then stops, steps aside (across its own way) where the floor
-// beside it is free, and walks on once neither holds, drifting back onto
-// its path. One that cannot get past (a narrow passage) holds its ground
-// for patience_s (a few seconds: people do not stand face to face with a
-// robot for long), then turns back: it walks back along its path, stepping
-// aside as soon as the floor beside it lets it, and waits there, out of the
-// robot's way, until the robot is past it (or for wait_aside_s); it walks
-// back no further than the end of its path. A robot that waits for it is
+// walks on), then stops, steps aside where the floor beside it is free (out
+// of the robot's lane, across the robot's heading, when it stands in that
+// lane; else across its own way), and walks on once neither holds,
+// drifting back onto its path. One that cannot get past (a narrow passage)
+// holds its ground for patience_s (a few seconds: people do not stand face to
+// face with a robot for long), then turns back: it walks back along its path,
+// stepping aside as soon as the floor beside it lets it, and waits there, out
+// of the robot's way, until the robot is past it (or for wait_aside_s); it
+// walks back no further than the end of its path. A robot that waits for it is
 // let through where the passage ends; one that stops for good keeps it
 // waiting at most wait_aside_s. A person never steps into the robot: every
 // contact left is the robot driving into someone. People still cross the
@@ -44,9 +45,9 @@ struct PeopleOptions {
   // robot's heading, when it walks towards the robot (or stands).
   double clearance_m = 1.0;
   double lane_margin_m = 0.15;
-  // Stepping aside: sideways (across the way it walks, away from the
-  // robot) at this speed, at most this far from its path, only onto floor
-  // where its disc keeps clear of the world's solids.
+  // Stepping aside: sideways (out of the robot's lane, or across the way
+  // it walks, away from the robot) at this speed, at most this far from its
+  // path, only onto floor where its disc keeps clear of the world's solids.
   double side_step_mps = 0.5;
   double max_side_step_m = 0.9;
   // Back towards its path, once the robot is further than clearance_m.
@@ -93,7 +94,8 @@ class People {
     Eigen::Vector2d offset_m{0, 0};  // off its path
     Mode mode = Mode::kWalking;
     double held_s = 0.0;  // how long stopped with the robot in its way
-    double side = 0.0;    // which way it steps aside (+1 its left), 0: none
+    // The unit direction it steps aside in (world frame), zero: none yet.
+    Eigen::Vector2d side{0, 0};
   };
 
   const World* world_;

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <string>
 
 #include "drivers/sim/pure_pursuit.h"
@@ -226,6 +227,51 @@ TEST(People, APersonWhoCannotPassBacksOutOfThePassageAndLetsTheRobotThrough) {
   EXPECT_TRUE(passed);
   EXPECT_GT(sim.robot().world_from_body().x_m, 10.4);
   EXPECT_LT(walked_on_x, 3.0);  // through the passage behind the robot
+}
+
+// A person at the end of its path (it turns back west there) finds the
+// robot standing in its way at 45° to it, the person itself in the robot's
+// lane: it steps out of the robot's lane, across the robot's heading. (Across
+// its own way, away from the robot, as far as max_side_step_m, it would stay
+// in the robot's lane, and the two would hold each other up for good.)
+TEST(People, APersonAtItsPathsEndStepsOutOfTheRobotsLane) {
+  const World world = ParseWorld(R"({
+    "version": 1, "name": "room", "seed": 1,
+    "start_pose": {"x_m": 1, "y_m": 1, "yaw_deg": 45},
+    "landmarks": [
+      {"type": "wall", "from_m": [0, 0], "to_m": [10, 0], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [10, 0], "to_m": [10, 10], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [10, 10], "to_m": [0, 10], "z_max_m": 2, "density_per_m2": 1},
+      {"type": "wall", "from_m": [0, 10], "to_m": [0, 0], "z_max_m": 2, "density_per_m2": 1}
+    ],
+    "moving_objects": [
+      {"path_m": [[1, 4.6], [5, 4.6]], "speed_mps": 1.0, "loop": false}
+    ],
+    "teach_paths": [{"name": "p", "waypoints_m": [[1, 1], [8, 8]]}]
+  })")
+                          .value();
+  const double radius_m = world.moving_objects[0].radius_m;
+  const double robot_radius_m = 0.25;
+  const PlanarPose robot{4.3, 4.3, std::numbers::pi / 4.0};
+  // The distance of a point from the robot's line (y = x).
+  const auto off_line = [](const Eigen::Vector2d& p) {
+    return std::abs(p.y() - p.x()) / std::sqrt(2.0);
+  };
+  const PeopleOptions options;
+  People people(world, options, /*t_s=*/4.0);  // at its path's end
+  ASSERT_LT(off_line(people.positions()[0]),
+            radius_m + robot_radius_m + options.lane_margin_m);
+  double min_gap = 1e9;
+  for (int step = 1; step <= 400; ++step) {
+    people.Step(0.05, 4.0 + 0.05 * step, robot, robot_radius_m);
+    min_gap = std::min(
+        min_gap,
+        (people.positions()[0] - Eigen::Vector2d(robot.x_m, robot.y_m)).norm() -
+            radius_m - robot_radius_m);
+  }
+  EXPECT_GT(off_line(people.positions()[0]),
+            radius_m + robot_radius_m + options.lane_margin_m);
+  EXPECT_GE(min_gap, 0.0);
 }
 
 // The operator drives a narrow passage into a person coming the other way:
