@@ -339,9 +339,9 @@ namespace {
 // The landmarks of each node pruning keeps as a hard floor: homing_floor
 // of each node a viewframe ends at (`owner` >= 0), and with
 // keep_endpoints the whole end nodes of the first and (once taught) the
-// last viewframe.
-std::vector<int64_t> HomingFloors(const LtMap& map,
-                                  const ValueOptions& options) {
+// last viewframe (flagged in `end`).
+std::vector<int64_t> HomingFloors(const LtMap& map, const ValueOptions& options,
+                                  std::vector<bool>& end) {
   const int nodes = map.node_count();
   const int viewframes = map.viewframe_count();
   std::vector<bool> owned(nodes, false);
@@ -353,24 +353,59 @@ std::vector<int64_t> HomingFloors(const LtMap& map,
           ? map.viewframe(viewframes - 1).end_node
           : -1;
   std::vector<int64_t> floor(nodes, 0);
+  end.assign(nodes, false);
   for (int n = 0; n < nodes; ++n) {
     const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
     floor[n] = owned[n] ? std::min<int64_t>(size, options.homing_floor) : 0;
-    if (n == end_first || n == end_last) floor[n] = size;
+    if (n == end_first || n == end_last) {
+      floor[n] = size;
+      end[n] = true;
+    }
   }
   return floor;
 }
 
-// Floors that hold more than `share` of `capacity` shrink to it, every one
-// in proportion (the route's whole ends too); the rest of the capacity goes
-// by value. Shrinking what the ends keep beyond homing_floor first, to
-// spare the viewframes beside them, lost the park's reverse goal again
-// (measured in the calibration notes above).
-void FitFloors(std::vector<int64_t>& floor, int64_t capacity, double share) {
+// Fits the floors to `capacity` landmarks. With share s, the floors may
+// take max(min(all, s × capacity), min(reduced, capacity)), where
+// `reduced` is the floors with every viewframe's own (not the route's
+// whole ends) at s of itself: floors that fit within s of the capacity
+// stay whole; beyond it the viewframes' floors give way, down to s of
+// themselves at most, so that part of the capacity goes by value (to the
+// landmarks of upper nodes that serve many branches); the ends stay whole
+// then. Where even the reduced floors do not fit, every floor shrinks in
+// proportion to the capacity, the whole ends with the rest, as at s = 1
+// (shrinking the ends first, to spare the viewframes beside them, lost
+// the park's reverse goal: measured in the calibration notes above).
+void FitFloors(std::vector<int64_t>& floor, const std::vector<bool>& end,
+               int64_t capacity, double share) {
   const int64_t sum = std::accumulate(floor.begin(), floor.end(), int64_t{0});
-  const double allowed = share * static_cast<double>(capacity);
+  std::vector<int64_t> reduced = floor;
+  for (std::size_t n = 0; n < floor.size(); ++n) {
+    if (!end[n]) {
+      reduced[n] = static_cast<int64_t>(
+          std::ceil(share * static_cast<double>(floor[n]) - 1e-9));
+    }
+  }
+  const int64_t reduced_sum =
+      std::accumulate(reduced.begin(), reduced.end(), int64_t{0});
+  const auto cap = static_cast<double>(capacity);
+  const double allowed =
+      std::max(std::min(static_cast<double>(sum), share * cap),
+               std::min(static_cast<double>(reduced_sum), cap));
   if (static_cast<double>(sum) <= allowed) return;
-  const double scale = allowed / static_cast<double>(sum);
+  if (static_cast<double>(reduced_sum) <= allowed) {
+    // The viewframes' floors give way in proportion to what they hold
+    // beyond their reduced part.
+    const double t = (allowed - static_cast<double>(reduced_sum)) /
+                     static_cast<double>(sum - reduced_sum);
+    for (std::size_t n = 0; n < floor.size(); ++n) {
+      floor[n] =
+          reduced[n] + static_cast<int64_t>(std::floor(
+                           t * static_cast<double>(floor[n] - reduced[n])));
+    }
+    return;
+  }
+  const double scale = cap / static_cast<double>(sum);
   for (int64_t& f : floor) f = static_cast<int64_t>(std::floor(f * scale));
 }
 
@@ -401,8 +436,9 @@ Status PruneByValueImpl(LtMap& map, int64_t budget_bytes,
 
   // Floors: the first homing_floor of each owned node's keeping order
   // (the route's ends: their whole end nodes), shrunk to the capacity.
-  std::vector<int64_t> floor = HomingFloors(map, options);
-  FitFloors(floor, capacity, options.floor_share);
+  std::vector<bool> end;
+  std::vector<int64_t> floor = HomingFloors(map, options, end);
+  FitFloors(floor, end, capacity, options.floor_share);
   const int viewframes = map.viewframe_count();
 
   // The viewframes each node's landmarks serve: [first, last] through it.

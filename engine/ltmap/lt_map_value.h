@@ -88,14 +88,18 @@ struct ValueOptions {
   // near ones; thinned so, a park's goal was announced 3-4 m early in
   // reverse at 40 % (measured in lt_map_value.cc).
   bool keep_endpoints = kValueCalibration.keep_endpoints;
-  // The hard homing floors (homing_floor per end node, the route's whole
-  // ends) take at most this share of the landmarks a budget holds; when
-  // they hold more, every one shrinks in proportion to it and the rest of
-  // the budget goes by value (to the landmarks of upper nodes that serve
-  // many branches, to the branch floor). 1 (the default): the floors may
-  // take the whole budget, and on a route with many viewframes everything
-  // outside them goes. 0.75 was measured and not taken (lt_map_value.cc).
-  // In [0, 1].
+  // How far the hard homing floors (homing_floor per end node, the
+  // route's whole ends) give way where they hold more than a budget's
+  // landmarks, in [0, 1]. The floors may take max(min(all, floor_share ×
+  // capacity), min(reduced, capacity)) landmarks, where `reduced` is the
+  // floors with each viewframe's own at floor_share of itself: floors
+  // within that share of the budget stay whole; beyond it each viewframe's
+  // floor gives way, down to floor_share of itself, and the route's ends
+  // stay whole, so part of the budget goes by value (to the landmarks of
+  // upper nodes, which serve many branches). Where even the reduced floors
+  // do not fit, every floor shrinks in proportion and takes the whole
+  // budget. 1: the floors may always take the whole budget (on a route
+  // with many viewframes everything outside them goes).
   double floor_share = kValueCalibration.floor_share;
   // Viewframe merging (MergeViewframesForBudget) folds a viewframe only
   // where the route runs straight through it: it lies within this of the
@@ -158,9 +162,9 @@ MapValue MeasureValue(const LtMap& map, const ValueOptions& options = {});
 // to one landmark:
 // budget_bytes - cost.Of(map) < cost.landmark_bytes unless every landmark
 // was kept. No node and no viewframe is removed, so the structure (and
-// every viewframe) stays. When the floors do not fit, they shrink in
-// proportion. kInvalidArgument, map unchanged, when the budget is below
-// the map without any landmark, or for invalid options.
+// every viewframe) stays. When the floors do not fit, they give way as
+// ValueOptions::floor_share says. kInvalidArgument, map unchanged, when the
+// budget is below the map without any landmark, or for invalid options.
 Status PruneByValue(LtMap& map, int64_t budget_bytes,
                     const MapByteCost& cost = {},
                     const ValueOptions& options = {});

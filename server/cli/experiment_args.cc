@@ -152,9 +152,11 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   // Below the flags' ranges: not given.
   double homing_value_floor = -1.0;
   int branch_floor = -1;
+  double floor_share = -1.0;
   flags.Number("--homing-value-floor", homing_value_floor, 0.0,
                kMaxHomingValueFloor);
   flags.Integer("--branch-floor", branch_floor, 0, kMaxBranchFloor);
+  flags.Number("--floor-share", floor_share, 0.0, 1.0);
   int max_level_cuts = -1;
   flags.Integer("--max-level-cuts", max_level_cuts, 0, kMaxTrim);
   flags.Choice<engine::RepeatDirection>(
@@ -196,7 +198,9 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   if (const std::optional<int> code = flags.Parse(args)) return code;
   if (homing_value_floor >= 0.0) out.homing_value_floor = homing_value_floor;
   if (branch_floor >= 0) out.branch_floor = branch_floor;
-  out.floors_given = homing_value_floor >= 0.0 || branch_floor >= 0;
+  if (floor_share >= 0.0) out.floor_share = floor_share;
+  out.floors_given =
+      homing_value_floor >= 0.0 || branch_floor >= 0 || floor_share >= 0.0;
   if (max_level_cuts >= 0) out.max_level_cuts = max_level_cuts;
   if (max_level_cuts >= 0 &&
       (!budgets_given || out.prune != sim::PruneMethod::kValue)) {
@@ -215,8 +219,8 @@ std::optional<int> ParseExperimentArgs(const std::vector<std::string>& args,
   if (out.floors_given &&
       (!budgets_given || out.prune != sim::PruneMethod::kValue)) {
     return flags.Fail(
-        "--homing-value-floor, --branch-floor: apply to --budget-pct with "
-        "--prune value only");
+        "--homing-value-floor, --branch-floor, --floor-share: apply to "
+        "--budget-pct with --prune value only");
   }
   if (out.prune_given && !budgets_given) {
     return flags.Fail(
@@ -231,7 +235,7 @@ std::string ExperimentUsage() {
          "value|levels]\n"
          "                         [--homing-value-floor H] "
          "[--branch-floor B]\n"
-         "                         [--max-level-cuts N]]\n"
+         "                         [--floor-share S] [--max-level-cuts N]]\n"
          "                        [--direction forward|reverse] [--seeds N] "
          "[--seed-base N]\n"
          "                        [--camera bearing|render] "
@@ -275,6 +279,13 @@ std::string ExperimentUsage() {
          "viewframe's branch\n"
          "                          (the rotation's; default the engine's; 0: "
          "none)\n"
+         "  --floor-share S         where the homing floors do not fit, they "
+         "give way\n"
+         "                          down to S of each viewframe's and of the "
+         "budget, so\n"
+         "                          the rest goes by value (default the "
+         "engine's; 1:\n"
+         "                          the floors may take the whole budget)\n"
          "  --max-level-cuts N      value pruning may first merge viewframes "
          "by cutting\n"
          "                          up to N whole levels, where the prediction "

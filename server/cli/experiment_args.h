@@ -29,6 +29,9 @@ struct ExperimentArgs {
   // landmarks its branch keeps. Default: the engine's.
   double homing_value_floor = engine::ValueOptions{}.homing_value_floor;
   int branch_floor = engine::ValueOptions{}.branch_floor;
+  // Where the homing floors exceed the budget, how far they give way to
+  // value (engine::ValueOptions::floor_share). Default: the engine's.
+  double floor_share = engine::ValueOptions{}.floor_share;
   bool floors_given = false;
   // Value pruning may merge viewframes by cutting up to this many whole
   // levels first, where the prediction rates that better.

@@ -329,6 +329,7 @@ int RunExperiment(const std::vector<std::string>& args) {
   options.map_cost = db::RouteFileByteCost(world->name.size());
   options.value.homing_value_floor = a.homing_value_floor;
   options.value.branch_floor = a.branch_floor;
+  options.value.floor_share = a.floor_share;
   options.max_level_cuts = a.max_level_cuts;
   const bool by_budget = !a.budgets_pct.empty();
   std::vector<Row> rows;
@@ -480,7 +481,8 @@ int RunExperiment(const std::vector<std::string>& args) {
     if (a.prune == sim::PruneMethod::kValue) {
       report << " (floors per viewframe: homing value "
              << Cell(a.homing_value_floor, "%.3g") << ", branch "
-             << a.branch_floor << ")";
+             << a.branch_floor << ", floor share "
+             << Cell(a.floor_share, "%.3g") << ")";
     }
     report << "\n";
   }
@@ -597,6 +599,7 @@ int RunExperiment(const std::vector<std::string>& args) {
         {"predict_only", a.predict_only},
         {"homing_value_floor", a.homing_value_floor},
         {"branch_floor", a.branch_floor},
+        {"floor_share", a.floor_share},
         {"max_level_cuts", a.max_level_cuts},
         {"rows", json_rows},
         {"sim_time_s", sim_time_s},

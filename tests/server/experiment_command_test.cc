@@ -106,6 +106,10 @@ TEST_F(ExperimentCommandTest, BadFlagsExitTwoNamingFlagValueAndRule) {
       {{"--world", world_, "--budget-pct", "40", "--prune", "levels",
         "--homing-value-floor", "4"},
        {"--homing-value-floor", "--prune value only"}},
+      {{"--world", world_, "--budget-pct", "40", "--floor-share", "1.5"},
+       {"--floor-share", "'1.5'", "number in [0, 1]"}},
+      {{"--world", world_, "--trims", "0", "--floor-share", "0.5"},
+       {"--floor-share", "--budget-pct with --prune value only"}},
       {{"--world", world_, "--budget-pct", "40", "--max-level-cuts", "x"},
        {"--max-level-cuts", "'x'", "integer in [0, 64]"}},
       {{"--world", world_, "--trims", "0", "--max-level-cuts", "1"},
@@ -306,7 +310,8 @@ TEST_F(ExperimentCommandTest, ValueFloorsReachThePrunerAndTheJson) {
   std::vector<std::string> floored = base;
   for (const std::string& a :
        {std::string("--branch-floor"), std::to_string(median),
-        std::string("--homing-value-floor"), std::string("1000")})
+        std::string("--homing-value-floor"), std::string("1000"),
+        std::string("--floor-share"), std::string("0.5")})
     floored.push_back(a);
   const Output held = RunCaptured(floored);
   ASSERT_EQ(held.code, 0) << held.err;
@@ -317,9 +322,11 @@ TEST_F(ExperimentCommandTest, ValueFloorsReachThePrunerAndTheJson) {
   EXPECT_EQ(p["max_level_cuts"],
             drivers::sim::ExperimentOptions{}.max_level_cuts);
   EXPECT_EQ(h["homing_value_floor"], 1000.0);
+  EXPECT_EQ(p["floor_share"], engine::ValueOptions{}.floor_share);
+  EXPECT_EQ(h["floor_share"], 0.5);
   EXPECT_NE(held.err.find("floors per viewframe: homing value 1e+03, "
                           "branch " +
-                          std::to_string(median)),
+                          std::to_string(median) + ", floor share 0.5"),
             std::string::npos)
       << held.err;
   EXPECT_NE(p["rows"][0]["seed_runs"][0]["branch_landmarks"],

@@ -668,31 +668,93 @@ TEST(LtMapValue, TheWholeEndsShrinkInProportionWithTheOtherFloors) {
   EXPECT_LT(EndNodeLandmarks(map, 0), EndNodeLandmarks(full, 0));
 }
 
-// floor_share caps what the hard floors take of the landmarks a budget
-// holds: with a share of 0 every floor shrinks to nothing and the map is
-// thinned by value alone, as with no homing floor and the ends not kept
-// whole; with the default (1) the floors take what they need.
-TEST(LtMapValue, FloorShareCapsWhatTheHomingFloorsTakeOfTheBudget) {
+// The hard homing floors as pruning counts them: homing_floor of each end
+// node, the route's ends whole; `interior` gets the part of the viewframes
+// between the ends.
+int64_t HomingFloorsWithWholeEnds(const LtMap& map,
+                                  int64_t* interior = nullptr) {
+  std::vector<bool> owned(map.node_count(), false);
+  for (int k = 0; k < map.viewframe_count(); ++k)
+    owned[map.viewframe(k).end_node] = true;
+  const int32_t first = map.viewframe(0).end_node;
+  const int32_t last = map.viewframe(map.viewframe_count() - 1).end_node;
+  int64_t floors = 0;
+  int64_t between = 0;
+  for (int n = 0; n < map.node_count(); ++n) {
+    const auto size = static_cast<int64_t>(map.node_landmarks(n).size());
+    if (n == first || n == last) {
+      floors += size;
+    } else if (owned[n]) {
+      between += std::min<int64_t>(size, ValueOptions{}.homing_floor);
+    }
+  }
+  if (interior != nullptr) *interior = between;
+  return floors + between;
+}
+
+// Where the homing floors hold more than the budget, a floor_share below 1
+// lets every viewframe's floor give way, down to that share of itself, so
+// that part of the budget goes by value; the route's ends stay whole then. With
+// the default (1) the floors take the whole budget and the ends shrink with
+// them.
+TEST(LtMapValue, FloorShareLetsTheViewframesFloorsGiveWayToValue) {
   const LtMap full = SyntheticMap();
   ValueOptions options;
   options.branch_floor = 0;
-  // A tight budget, share 0: value alone.
-  const int64_t tight = BudgetForFloors(full, 0.8);
-  ValueOptions none = options;
-  none.floor_share = 0.0;
-  ValueOptions unfloored = options;
-  unfloored.homing_floor = 0;
-  unfloored.keep_endpoints = false;
-  LtMap by_none = full;
-  LtMap by_value = full;
-  ASSERT_TRUE(PruneByValue(by_none, tight, {}, none));
-  ASSERT_TRUE(PruneByValue(by_value, tight, {}, unfloored));
-  EXPECT_EQ(by_none.Snapshot(), by_value.Snapshot());
-  // And the default (1): the floors take what they need there, so the
-  // map differs from the one thinned by value alone.
+  // Room for the floors with the viewframes' at 7/8 of themselves: more
+  // than they hold at a share of 3/4, less than all of them.
+  int64_t interior = 0;
+  const int64_t floors = HomingFloorsWithWholeEnds(full, &interior);
+  MemoryUsage bare = full.Memory();
+  bare.landmark_count = 0;
+  const int64_t budget = MapByteCost{}.Of(bare) +
+                         MapByteCost{}.landmark_bytes * (floors - interior / 8);
+  ValueOptions shared = options;
+  shared.floor_share = 0.75;
+  LtMap by_share = full;
   LtMap by_default = full;
-  ASSERT_TRUE(PruneByValue(by_default, tight, {}, options));
-  EXPECT_NE(by_default.Snapshot(), by_value.Snapshot());
+
+  ASSERT_TRUE(PruneByValue(by_share, budget, {}, shared));
+  ASSERT_TRUE(PruneByValue(by_default, budget, {}, options));
+
+  const int last = full.viewframe_count() - 1;
+  EXPECT_EQ(EndNodeLandmarks(by_share, 0), EndNodeLandmarks(full, 0));
+  EXPECT_EQ(EndNodeLandmarks(by_share, last), EndNodeLandmarks(full, last));
+  EXPECT_LT(EndNodeLandmarks(by_default, 0), EndNodeLandmarks(full, 0));
+  for (int k = 1; k < last; ++k) {
+    const int64_t floor = std::min<int64_t>(EndNodeLandmarks(full, k),
+                                            ValueOptions{}.homing_floor);
+    EXPECT_GE(EndNodeLandmarks(by_share, k), (3 * floor + 3) / 4)
+        << "viewframe " << k;
+  }
+  EXPECT_LE(MapByteCost{}.Of(by_share), budget);
+  EXPECT_LT(budget - MapByteCost{}.Of(by_share), MapByteCost{}.landmark_bytes);
+}
+
+// The share changes nothing where the floors fit within it, nor where
+// even the viewframes' floors at that share of themselves do not fit the
+// budget (every floor then shrinks in proportion, as with the default).
+TEST(LtMapValue, FloorShareChangesNothingWhereTheFloorsFitOrCannotGiveWay) {
+  const LtMap full = SyntheticMap();
+  ValueOptions options;
+  options.branch_floor = 0;
+  ValueOptions shared = options;
+  shared.floor_share = 0.75;
+  MemoryUsage bare = full.Memory();
+  bare.landmark_count = 0;
+  const MapByteCost cost;
+  const int64_t roomy =
+      cost.Of(bare) +
+      cost.landmark_bytes * (HomingFloorsWithWholeEnds(full) * 4 / 3 + 10);
+  ASSERT_LT(roomy, cost.Of(full));
+  for (const int64_t budget : {roomy, BudgetForFloors(full, 0.5)}) {
+    LtMap by_share = full;
+    LtMap by_default = full;
+    ASSERT_TRUE(PruneByValue(by_share, budget, {}, shared));
+    ASSERT_TRUE(PruneByValue(by_default, budget, {}, options));
+    EXPECT_EQ(by_share.Snapshot(), by_default.Snapshot())
+        << "budget " << budget;
+  }
 }
 
 TEST(LtMapValue, FloorShareOutsideZeroToOneIsRejected) {
