@@ -118,6 +118,29 @@ namespace ltnav::engine {
 // to 1/3 with its path error 0.04 to 0.17 m, and the doorways 25 % runs
 // were lost (searching, collisions) rather than out of time; corridor and
 // indoor-lab as before. Not taken: floor_share stays 1.
+//
+// floor_share as it is now (the viewframes' floors give way to at most
+// their share, the ends whole, only beyond the share of the budget),
+// measured on the tree with the route window's 0.5 m keyframes
+// (`--budget-pct 100,40,25 --seeds 3 --seed-base 1 --change mild --json`,
+// both directions, tune-atrium-loop, tune-corridor, tune-doorways,
+// tune-park, indoor-lab, outdoor-campus; 18 repeats per cell, the full maps
+// 18/18 forward and 16/18 reverse either way). Goals at 40 % / 25 %, share
+// 1 against 0.75: forward 13/18 and 12/18 against 16/18 and 14/18, reverse
+// 13/18 and 11/18 against 14/18 and 14/18. The atrium 40 % forward 1/3 to
+// 3/3 (repeat time 2.71 to 2.25 times the teach: with the floors holding
+// the whole budget its upper nodes had kept nothing), 25 % 0/3 to 3/3;
+// indoor-lab reverse 25 % 1/3 to 3/3; the doorways forward 40 % 0/3 to
+// 1/3; lost: the corridor forward 25 % 3/3 to 2/3 (time limit). Where the
+// floors fit within the budget but not its share (indoor-lab and
+// outdoor-campus at 25 %) the viewframes' floors give way too and those
+// repeats took longer (1.36 to 2.20 and 1.30 to 1.68 times the teach),
+// every goal still reached: giving way only where the floors do not fit
+// the budget at all would spare them, not measured. Predicted against
+// observed with 0.75, forward / reverse: 100 % 0.96/1.00 and 0.95/0.89,
+// 40 % 0.92/0.89 and 0.85/0.78, 25 % 0.75/0.78 and 0.59/0.78 (not refitted).
+// 0.5 on the atrium and the doorways forward: 40 % 3/3 and 2/3, 25 % 1/3
+// and 0/3 (0.75: 3/3, 1/3, 3/3, 0/3). So 0.75.
 const ValueCalibration kValueCalibration = {
     .forward_unseen_weight = 1.0,
     .reverse_unseen_weight = 0.5,
@@ -126,7 +149,7 @@ const ValueCalibration kValueCalibration = {
     .homing_value_floor = 0.0,
     .branch_floor = 60,
     .keep_endpoints = true,
-    .floor_share = 1.0,
+    .floor_share = 0.75,
 };
 
 namespace {

@@ -99,7 +99,8 @@ struct ValueOptions {
   // upper nodes, which serve many branches). Where even the reduced floors
   // do not fit, every floor shrinks in proportion and takes the whole
   // budget. 1: the floors may always take the whole budget (on a route
-  // with many viewframes everything outside them goes).
+  // with many viewframes everything outside them goes). The default, 0.75,
+  // was measured on the tuning worlds (lt_map_value.cc).
   double floor_share = kValueCalibration.floor_share;
   // Viewframe merging (MergeViewframesForBudget) folds a viewframe only
   // where the route runs straight through it: it lies within this of the

@@ -694,13 +694,14 @@ int64_t HomingFloorsWithWholeEnds(const LtMap& map,
 
 // Where the homing floors hold more than the budget, a floor_share below 1
 // lets every viewframe's floor give way, down to that share of itself, so
-// that part of the budget goes by value; the route's ends stay whole then. With
-// the default (1) the floors take the whole budget and the ends shrink with
-// them.
+// that part of the budget goes by value; the route's ends stay whole then.
+// With a share of 1 the floors take the whole budget and the ends shrink
+// with them.
 TEST(LtMapValue, FloorShareLetsTheViewframesFloorsGiveWayToValue) {
   const LtMap full = SyntheticMap();
   ValueOptions options;
   options.branch_floor = 0;
+  options.floor_share = 1.0;
   // Room for the floors with the viewframes' at 7/8 of themselves: more
   // than they hold at a share of 3/4, less than all of them.
   int64_t interior = 0;
@@ -733,11 +734,12 @@ TEST(LtMapValue, FloorShareLetsTheViewframesFloorsGiveWayToValue) {
 
 // The share changes nothing where the floors fit within it, nor where
 // even the viewframes' floors at that share of themselves do not fit the
-// budget (every floor then shrinks in proportion, as with the default).
+// budget (every floor then shrinks in proportion, as with a share of 1).
 TEST(LtMapValue, FloorShareChangesNothingWhereTheFloorsFitOrCannotGiveWay) {
   const LtMap full = SyntheticMap();
   ValueOptions options;
   options.branch_floor = 0;
+  options.floor_share = 1.0;
   ValueOptions shared = options;
   shared.floor_share = 0.75;
   MemoryUsage bare = full.Memory();
