@@ -253,7 +253,11 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   if (!teacher) return teacher.error();
 
   std::vector<Eigen::Vector2d> taught;
+  std::vector<Eigen::Vector2d> viewframes_in_world;  // true, as added
   RouteFrame route;
+  // The Teacher's route frame, as the server's robot loop sets it: the
+  // base's odometry pose at the first frame that has one.
+  std::optional<engine::TeachOdometry> odom_from_route;
   PlanarPose start;
   PlanarPose last;
   double drift_deg = 0.0;       // over the viewframes
@@ -265,9 +269,10 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
       if (o.error().code == engine::ErrorCode::kDeadlineExceeded) continue;
       return Prefixed("teach camera", o.error());
     }
-    // The operator sees the robot; the Teacher gets the true position only
-    // to store with its viewframes for scoring, and the base's wheel
-    // odometry (slip, wheel-radius error) as its odometry input.
+    // The operator sees the robot, and the truth is kept for scoring; the
+    // Teacher gets only what the server hands it: the base's wheel odometry
+    // (slip, wheel-radius error) as its odometry input, and as the position
+    // it stores with its viewframes, in the route frame.
     const PlanarPose pose = simulator.robot().world_from_body();
     const std::optional<engine::TeachOdometry> teach_odometry =
         ToTeachOdometry(base.ReadOdometry());
@@ -277,9 +282,19 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
     }
     taught.push_back(Xy(pose));
     last = pose;
+    std::optional<Eigen::Vector3d> position_in_route;
+    if (teach_odometry) {
+      if (!odom_from_route) odom_from_route = teach_odometry;
+      const double c = std::cos(odom_from_route->yaw_rad);
+      const double s = std::sin(odom_from_route->yaw_rad);
+      const double dx = teach_odometry->x_m - odom_from_route->x_m;
+      const double dy = teach_odometry->y_m - odom_from_route->y_m;
+      position_in_route = Eigen::Vector3d(c * dx + s * dy, -s * dx + c * dy, 0);
+    }
     engine::Result<engine::TeachStep> step =
-        teacher->Observe(*o, route.RouteFromWorld(Xy(pose)), teach_odometry);
+        teacher->Observe(*o, position_in_route, teach_odometry);
     if (!step) return Prefixed("teach", step.error());
+    if (step->viewframe_added) viewframes_in_world.push_back(Xy(pose));
     // Scoring only: the route frame's yaw error against the truth.
     const double yaw_error_deg =
         std::abs(std::remainder(std::atan2(step->route_from_body(1, 0),
@@ -304,6 +319,13 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
   }
   engine::Result<engine::LtMap> map = teacher->Finish();
   if (!map) return Prefixed("teach finish", map.error());
+  // Finish adds the goal viewframe at the last frame unless that frame was
+  // one.
+  int taught_viewframes = 0;
+  for (int k = 0; k < map->viewframe_count(); ++k)
+    taught_viewframes += map->viewframe(k).merged_count;
+  if (taught_viewframes == static_cast<int>(viewframes_in_world.size()) + 1)
+    viewframes_in_world.push_back(Xy(last));
 
   TeachRun run{std::move(map).value(),
                route,
@@ -314,6 +336,7 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
                0,
                engine::ToSeconds(simulator.now().time_since_epoch()),
                0.0};
+  run.viewframes_in_world = std::move(viewframes_in_world);
   run.frames = static_cast<int>(run.taught_path_in_world.size());
   run.teach_speed_mps = (*path)->speed_mps;
   run.collisions = static_cast<int>(simulator.robot().contacts());
@@ -325,6 +348,31 @@ engine::Result<TeachRun> Teach(const World& world, uint64_t seed,
         (run.taught_path_in_world[i] - run.taught_path_in_world[i - 1]).norm();
   }
   return run;
+}
+
+std::vector<Eigen::Vector2d> TrueViewframesInWorld(const engine::LtMap& map,
+                                                   const TeachRun& taught) {
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(map.viewframe_count());
+  size_t next = 0;  // the first taught viewframe not yet accounted for
+  for (int k = 0; k < map.viewframe_count(); ++k) {
+    const size_t n = static_cast<size_t>(map.viewframe(k).merged_count);
+    if (next + n > taught.viewframes_in_world.size()) break;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    for (size_t i = next; i < next + n; ++i)
+      sum += taught.viewframes_in_world[i];
+    out.push_back(sum / static_cast<double>(n));
+    next += n;
+  }
+  if (static_cast<int>(out.size()) == map.viewframe_count() &&
+      next == taught.viewframes_in_world.size()) {
+    return out;
+  }
+  out.clear();
+  for (int k = 0; k < map.viewframe_count(); ++k)
+    out.push_back(
+        taught.route.WorldFromRoute(map.viewframe(k).position_in_route));
+  return out;
 }
 
 engine::FollowabilityOptions FollowabilityFor(
@@ -430,11 +478,9 @@ RepeatRun Predicted(const engine::LtMap& map, const TeachRun& taught,
                                : static_cast<double>(*std::min_element(
                                      followable.branch_landmarks.begin(),
                                      followable.branch_landmarks.end()));
-  for (int k = 0; k < map.viewframe_count(); ++k) {
-    r.viewframes_in_world.push_back(
-        taught.route.WorldFromRoute(map.viewframe(k).position_in_route));
+  r.viewframes_in_world = TrueViewframesInWorld(map, taught);
+  for (int k = 0; k < map.viewframe_count(); ++k)
     r.viewframe_landmarks.push_back(map.ViewframeLandmarkCount(k));
-  }
   return r;
 }
 
@@ -495,9 +541,9 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   std::unique_ptr<CameraSource> camera = MakeCamera(options, simulator, clock);
   SimBase base(simulator);
 
+  // Scoring: true distances to where the viewframes were truly taken.
   const auto distance_to = [&](int viewframe, const PlanarPose& pose) {
-    const Eigen::Vector3d at = taught.route.RouteFromWorld(Xy(pose));
-    return (at - map.viewframe(viewframe).position_in_route).norm();
+    return (Xy(pose) - r.viewframes_in_world[viewframe]).norm();
   };
   RepeatLeg leg;
   leg.viewframe = repeater->current_viewframe();
@@ -616,10 +662,7 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
           : simulator.now().time_since_epoch() >= limit
               ? RepeatEnd::kTimeLimit
               : RepeatEnd::kNotFollowing;
-  r.goal_error_m =
-      (taught.route.RouteFromWorld(Xy(simulator.robot().world_from_body())) -
-       map.viewframe(goal).position_in_route)
-          .norm();
+  r.goal_error_m = distance_to(goal, simulator.robot().world_from_body());
   r.goal_reached =
       r.goal_announced && r.goal_error_m <= options.goal_tolerance_m;
   r.frames = static_cast<int>(r.repeat_path_in_world.size());

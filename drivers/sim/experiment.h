@@ -141,7 +141,9 @@ enum class RepeatEnd {
 // "finished", "time_limit", "not_following".
 std::string_view RepeatEndName(RepeatEnd end);
 
-// The route frame of a run: the body frame at the first teach frame.
+// The route frame of a run, for scoring: the true body frame at the first
+// teach frame. (The Teacher's own route frame is the base's odometry frame
+// at that frame; the two part as the wheels drift.)
 struct RouteFrame {
   PlanarPose world_from_route;
 
@@ -171,6 +173,13 @@ struct TeachRun {
   // Contacts of the robot with the world's geometry or a person while
   // teaching (DiffDriveRobot::contacts): a teach path that is not clear.
   int collisions = 0;
+  // Scoring only: where each viewframe the Teacher added was truly taken
+  // (world frame), in the order added, the ones the map merged into their
+  // predecessor included (each map viewframe stands for merged_count of
+  // them). The map's own positions are the base's wheel odometry. Empty:
+  // the map's positions are the truth (a map taught before the Teacher was
+  // handed odometry).
+  std::vector<Eigen::Vector2d> viewframes_in_world = {};
 };
 
 // How a repeat's map is cut from the taught one.
@@ -198,6 +207,14 @@ struct MapCut {
   std::optional<double> budget_pct;
   PruneMethod method = PruneMethod::kValue;
 };
+
+// Scoring only: where each viewframe of `map` (the taught map of `taught`
+// or one cut from it) was truly taken, world frame: the centroid of the
+// taught viewframes it stands for (TeachRun::viewframes_in_world, in order,
+// merged_count each). The map's positions through the route frame when
+// `taught` has none or they do not add up to the map's.
+std::vector<Eigen::Vector2d> TrueViewframesInWorld(const engine::LtMap& map,
+                                                   const TeachRun& taught);
 
 // The taught map cut as `cut` says. kInvalidArgument for a trim outside
 // [0, height), a budget outside (0, 100], or a budget the method cannot
@@ -260,7 +277,9 @@ struct RepeatRun {
   // goal_tolerance_m of it.
   bool goal_reached = false;
   bool goal_announced = false;  // the Repeater's own claim
-  double goal_error_m = 0.0;    // final position to the goal viewframe
+  // True distance from the final position to where the goal viewframe was
+  // taken.
+  double goal_error_m = 0.0;
   engine::RepeatMode final_mode = engine::RepeatMode::kFollowing;
   // Why the repeat ended: the Repeater finished (final_mode says how), or
   // the harness's limits stopped it.

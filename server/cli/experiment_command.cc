@@ -181,10 +181,8 @@ drivers::RoutePlot MakePlot(const sim::World& world,
       plot.landmarks_m.push_back(l.position_m.head<2>());
   }
   plot.taught_path_m = taught.taught_path_in_world;
-  for (int k = 0; k < taught.map.viewframe_count(); ++k) {
-    plot.taught_viewframes_m.push_back(
-        taught.route.WorldFromRoute(taught.map.viewframe(k).position_in_route));
-  }
+  // Where the viewframes truly were (the map's positions are odometry).
+  plot.taught_viewframes_m = sim::TrueViewframesInWorld(taught.map, taught);
   for (const sim::RepeatRun& r : runs) {
     char label[96];
     std::snprintf(label, sizeof(label), "repeat, height %d (%s): %s", r.height,

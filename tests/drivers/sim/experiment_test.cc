@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <memory>
@@ -76,6 +77,42 @@ TEST_F(ExperimentTest, RouteFrameRoundTripsWorldPoints) {
   EXPECT_NEAR(
       taught_->route.RouteFromWorld(taught_->taught_path_in_world[0]).norm(),
       0.0, kPoseTolM);
+}
+
+TEST_F(ExperimentTest, TeacherStoresTheWheelOdometryAndScoringTheTruth) {
+  const TeachRun& t = *taught_;
+  const std::vector<Eigen::Vector2d> truth = TrueViewframesInWorld(t.map, t);
+  ASSERT_EQ(static_cast<int>(truth.size()), t.map.viewframe_count());
+  int taught_viewframes = 0;
+  for (int k = 0; k < t.map.viewframe_count(); ++k)
+    taught_viewframes += t.map.viewframe(k).merged_count;
+  EXPECT_EQ(static_cast<int>(t.viewframes_in_world.size()), taught_viewframes);
+
+  // The map's positions are the wheels' since the first frame: they start
+  // where the truth does and part from it by the odometry's error only.
+  EXPECT_NEAR((t.route.WorldFromRoute(t.map.viewframe(0).position_in_route) -
+               truth.front())
+                  .norm(),
+              0.0, 0.05);
+  double largest_m = 0.0;
+  for (int k = 0; k < t.map.viewframe_count(); ++k) {
+    largest_m =
+        std::max(largest_m,
+                 (t.route.WorldFromRoute(t.map.viewframe(k).position_in_route) -
+                  truth[k])
+                     .norm());
+  }
+  EXPECT_GT(largest_m, 1e-4) << "the map holds the truth, not the odometry";
+  EXPECT_LT(largest_m, 0.1 * t.path_length_m);
+  // The goal viewframe was taught where the teach ended.
+  EXPECT_NEAR((truth.back() - t.taught_path_in_world.back()).norm(), 0.0, 0.3);
+
+  // A cut map's viewframes (merged) are the centroids of the taught ones.
+  engine::Result<engine::LtMap> cut =
+      CutMap(t, MapCut{2, std::nullopt, PruneMethod::kLevels}, {});
+  ASSERT_TRUE(cut.has_value()) << cut.error().message;
+  EXPECT_EQ(static_cast<int>(TrueViewframesInWorld(*cut, t).size()),
+            cut->viewframe_count());
 }
 
 TEST_F(ExperimentTest, ForwardRepeatOfTheFullMapReachesTheGoal) {
