@@ -20,25 +20,12 @@ constexpr double kUnitNormTol = 1e-6;
 
 // Gauss-Newton steps of the ground-motion refinement (it converges in a few).
 constexpr int kGroundMotionIterations = 20;
-// The vision variance of a frame whose route frame vision did not estimate.
-constexpr double kNoVision = 1e300;
 // A loop closure needs at least this fraction of its descriptor matches
 // among Z∞'s inliers: tune-atrium-loop seed 3 closed with 20 of 54 and
 // turned the route frame 3° the wrong way (from 0.8° to 2.2° off).
 constexpr double kLoopClosureMinInlierFraction = 0.5;
 
 double WrapAngle(double a) { return std::remainder(a, 2.0 * kPi); }
-
-// The route window's options: its wheels' yaw prior on wherever the Teacher
-// may give it the wheels' turn (the Teacher passes the turn only where the
-// prior applies).
-RouteWindowOptions WindowOptions(const TeacherOptions& options) {
-  RouteWindowOptions window = options.route_window;
-  if (options.window_odometry_prior_below_inliers > 0) {
-    window.odometry_yaw_prior = true;
-  }
-  return window;
-}
 
 }  // namespace
 
@@ -67,23 +54,13 @@ Status TeacherOptions::Validate() const {
       RequireNonNegative("odometry_yaw_gate_per_m", odometry_yaw_gate_per_m),
       RequireNonNegative("odometry_yaw_gate_per_rad",
                          odometry_yaw_gate_per_rad),
-      Nested("odometry_yaw", odometry_yaw.Validate()),
       Nested("route_window", route_window.Validate()),
-      RequirePositive("vision_yaw_variance_scale", vision_yaw_variance_scale),
-      RequirePositive("odometry_fusion_gate_sigmas",
-                      odometry_fusion_gate_sigmas),
       RequireAtLeast("gap_fill.top_levels", gap_fill.top_levels, 0),
       RequireInRange("gap_fill.max_hamming_bits", gap_fill.max_hamming_bits, 0,
                      512),
       RequireInRange("gap_fill.max_angle_rad", gap_fill.max_angle_rad,
                      ClosedOpen(0.0, kPi).Shown("0", "π")),
       RequireAtLeast("min_viewframe_landmarks", min_viewframe_landmarks, 1),
-      RequireAtLeast("window_odometry_prior_below_inliers",
-                     window_odometry_prior_below_inliers, 0),
-      RequireNonNegative("odometry_bound_m", odometry_bound_m),
-      RequireNonNegative("odometry_bound_rad", odometry_bound_rad),
-      RequireNonNegative("odometry_bound_per_m", odometry_bound_per_m),
-      RequireNonNegative("odometry_bound_per_rad", odometry_bound_per_rad),
       RequireAtLeast("loop_closure_viewframes", loop_closure_viewframes, 1),
       RequireNonNegative("loop_closure_min_driven_m",
                          loop_closure_min_driven_m),
@@ -166,20 +143,11 @@ Teacher::Teacher(const TeacherOptions& options, LtMap map, uint64_t seed)
       tracker_(options.match, options.max_missed_frames),
       zinf_(options.zinf, seed),
       trigger_(options, options.max_missed_frames + 1),
-      fusion_(options.odometry_yaw, options.odometry_fusion_gate_sigmas),
-      window_(WindowOptions(options)) {}
+      window_(options.route_window) {}
 
 Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
-                                      const ZinfEstimate& estimate,
-                                      double* yaw_variance_rad2) const {
+                                      const ZinfEstimate& estimate) const {
   const double noise = options_.zinf.bearing_noise_rad;
-  // Without the ground-motion refinement: the yaw of a rotation fitted to
-  // the far set alone (horizontal bearings, noise on both sides).
-  if (yaw_variance_rad2 != nullptr) {
-    *yaw_variance_rad2 =
-        2.0 * noise * noise /
-        std::max<double>(1.0, static_cast<double>(estimate.far_inliers.size()));
-  }
   if (!options_.ground_motion) return estimate.reference_from_current;
   Eigen::Matrix3d rotation =
       RotationAboutVertical(YawOfRotation(estimate.reference_from_current));
@@ -188,19 +156,11 @@ Eigen::Matrix3d Teacher::LinkRotation(const std::vector<BearingMatch>& matches,
   points.insert(points.end(), estimate.near_inliers.begin(),
                 estimate.near_inliers.end());
   Eigen::Vector3d t = estimate.homing_direction_in_reference;
-  double variance = 0.0;
-  if (RefineGroundMotion(matches, points, noise,
-                         options_.zinf.translation_threshold_sigmas,
-                         kGroundMotionIterations, rotation, t, variance) &&
-      yaw_variance_rad2 != nullptr) {
-    *yaw_variance_rad2 = variance;
-  }
+  double variance = 0.0;  // the refinement's; not used here
+  RefineGroundMotion(matches, points, noise,
+                     options_.zinf.translation_threshold_sigmas,
+                     kGroundMotionIterations, rotation, t, variance);
   return rotation;
-}
-
-bool Teacher::FusingOdometry() const {
-  return options_.odometry_yaw_fusion && options_.ground_motion && odometry_ &&
-         viewframe_odometry_;
 }
 
 bool Teacher::YawAgreesWithOdometry(
@@ -250,18 +210,6 @@ Result<TeachStep> Teacher::Observe(
   last_position_ = position_in_route;
   previous_odometry_ = odometry_;
   odometry_ = odometry;
-  // The wheels' travel since the previous frame, for the fusion: the
-  // signed distance along the previous heading and the signed turn.
-  const bool fuse = FusingOdometry();
-  if (fuse && previous_odometry_) {
-    const double c = std::cos(previous_odometry_->yaw_rad);
-    const double s = std::sin(previous_odometry_->yaw_rad);
-    fusion_.AddWheels(
-        c * (odometry_->x_m - previous_odometry_->x_m) +
-            s * (odometry_->y_m - previous_odometry_->y_m),
-        WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
-  }
-  fusion_vision_.reset();
 
   TeachStep step;
   // Rotation against the last viewframe: the landmarks tracked since.
@@ -286,9 +234,6 @@ Result<TeachStep> Teacher::Observe(
   Eigen::Matrix3d viewframe_from_body = Eigen::Matrix3d::Identity();
   // The rotation the route frame chains (Z∞'s, or refined as ground motion).
   Eigen::Matrix3d route_link_rotation = Eigen::Matrix3d::Identity();
-  // Its yaw and the yaw's variance (from the link's geometry).
-  std::optional<OdometryYawFusion::Increment> vision_link;
-  viewframe_link_inliers_ = 0;
   if (!matches.empty()) {
     Result<ZinfEstimate> estimate = zinf_.Estimate(matches);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
@@ -315,11 +260,7 @@ Result<TeachStep> Teacher::Observe(
       inliers = estimate->far_inliers;
       inliers.insert(inliers.end(), estimate->near_inliers.begin(),
                      estimate->near_inliers.end());
-      viewframe_link_inliers_ = static_cast<int>(inliers.size());
-      double variance = 0.0;
-      route_link_rotation = LinkRotation(matches, *estimate, &variance);
-      vision_link = OdometryYawFusion::Increment{
-          YawOfRotation(route_link_rotation), variance};
+      route_link_rotation = LinkRotation(matches, *estimate);
     }
   }
   // 1. The route frame through every kept viewframe that still shares
@@ -328,9 +269,6 @@ Result<TeachStep> Teacher::Observe(
   // by inliers, is the route frame (an older viewframe's link skips the
   // links in between, so their errors do not add up).
   bool have_route = false;
-  // The vision estimate's yaw variance since the last viewframe (before
-  // vision_yaw_variance_scale); kNoVision when vision gave none.
-  double vision_variance = kNoVision;
   if (options_.route_link_viewframes > 1 && options_.ground_motion &&
       rotation_established_) {
     struct Through {
@@ -390,7 +328,6 @@ Result<TeachStep> Teacher::Observe(
                                             previous_odometry_)) {
         vision_from_body_ = averaged;
         have_route = true;
-        vision_variance = vision_link ? vision_link->variance_rad2 : kNoVision;
         step.link_viewframes = used;
       }
     }
@@ -403,7 +340,6 @@ Result<TeachStep> Teacher::Observe(
                               viewframe_odometry_)) {
       vision_from_body_ = chained;
       have_route = true;
-      vision_variance = vision_link->variance_rad2;
     }
   }
   if (have_route) rotation_established_ = true;
@@ -419,14 +355,12 @@ Result<TeachStep> Teacher::Observe(
     Result<ZinfEstimate> estimate = zinf_.Estimate(f2f);
     LTNAV_CHECK(estimate.has_value()) << estimate.error().message;
     if (estimate->has_rotation()) {
-      double f2f_variance = 0.0;
       const Eigen::Matrix3d integrated =
-          vision_from_previous_ * LinkRotation(f2f, *estimate, &f2f_variance);
+          vision_from_previous_ * LinkRotation(f2f, *estimate);
       if (YawAgreesWithOdometry(integrated, vision_from_previous_,
                                 previous_odometry_)) {
         vision_from_body_ = integrated;
         have_route = true;
-        vision_variance = vision_variance_ + f2f_variance;
       }
     }
   }
@@ -437,30 +371,9 @@ Result<TeachStep> Teacher::Observe(
                             odometry_->yaw_rad - previous_odometry_->yaw_rad));
   }
 
-  // The route frame: the vision estimate's change since the last
-  // viewframe, fused with the wheels' (odometry_yaw_fusion), or alone.
-  vision_variance_ = vision_variance;
-  if (fuse && rotation_established_) {
-    const OdometryYawFusion::Increment wheels = fusion_.Wheels();
-    step.odometry_yaw_stddev_rad = std::sqrt(wheels.variance_rad2);
-    OdometryYawFusion::Increment fused = wheels;
-    if (vision_variance < kNoVision) {
-      const OdometryYawFusion::Increment vision{
-          YawOfRotation(vision_from_viewframe_.transpose() * vision_from_body_),
-          options_.vision_yaw_variance_scale * vision_variance};
-      step.vision_yaw_stddev_rad = std::sqrt(vision.variance_rad2);
-      bool used = false;
-      fused = fusion_.Fuse(vision, &used);
-      if (used) fusion_vision_ = vision;
-      step.odometry_gated_vision = !used;
-    }
-    route_from_body_ =
-        route_from_viewframe_ * RotationAboutVertical(fused.yaw_rad);
-    step.odometry_fused = true;
-  } else {
-    route_from_body_ = route_from_viewframe_ *
-                       (vision_from_viewframe_.transpose() * vision_from_body_);
-  }
+  // The route frame: the vision estimate's change since the last viewframe.
+  route_from_body_ = route_from_viewframe_ *
+                     (vision_from_viewframe_.transpose() * vision_from_body_);
 
   // Where the route frame puts the base: the wheels' travel since the
   // previous frame (in the previous body frame) turned by the route yaw.
@@ -475,8 +388,6 @@ Result<TeachStep> Teacher::Observe(
         Eigen::Vector2d(std::cos(turn) * dx - std::sin(turn) * dy,
                         std::sin(turn) * dx + std::cos(turn) * dy);
     driven_m_ += DrivenBetween(*previous_odometry_, *odometry_);
-    turned_abs_rad_ +=
-        std::abs(WrapAngle(odometry_->yaw_rad - previous_odometry_->yaw_rad));
   }
 
   // δ_t (Eq. 1) over the landmarks tracked from the last viewframe, both
@@ -518,8 +429,6 @@ Result<TeachStep> Teacher::Observe(
       step.window_refined = window_refined_;
       step.window_yaw_correction_rad = window_correction_rad_;
       step.window_landmarks = window_landmarks_;
-      step.odometry_bound_correction_rad = bound_correction_rad_;
-      step.window_odometry_prior = window_odometry_prior_;
       step.loop_closed = loop_closed_;
       step.loop_yaw_correction_rad = loop_correction_rad_;
       step.loop_matches = loop_matches_;
@@ -535,7 +444,6 @@ void Teacher::RefineViewframeYaw() {
   window_refined_ = false;
   window_correction_rad_ = 0.0;
   window_landmarks_ = 0;
-  window_odometry_prior_ = false;
   if (!options_.route_window_refinement || !options_.ground_motion ||
       !rotation_established_) {
     return;
@@ -554,13 +462,10 @@ void Teacher::RefineViewframeYaw() {
   std::optional<double> turned_rad;
   if (odometry_ && viewframe_odometry_ && viewframes_added_ > 0) {
     driven_m = DrivenBetween(*viewframe_odometry_, *odometry_);
-    turned_rad = WrapAngle(odometry_->yaw_rad - viewframe_odometry_->yaw_rad);
-    // The wheels' turn enters the window where route_window says, or
-    // where vision's link to this viewframe is weakly supported.
-    window_odometry_prior_ =
-        options_.route_window.odometry_yaw_prior ||
-        viewframe_link_inliers_ < options_.window_odometry_prior_below_inliers;
-    if (!window_odometry_prior_) turned_rad.reset();
+    // The wheels' turn: a yaw prior where route_window asks for one.
+    if (options_.route_window.odometry_yaw_prior) {
+      turned_rad = WrapAngle(odometry_->yaw_rad - viewframe_odometry_->yaw_rad);
+    }
   }
   const double guess = YawOfRotation(route_from_body_);
   const RouteWindow::Refinement r =
@@ -570,41 +475,6 @@ void Teacher::RefineViewframeYaw() {
   window_refined_ = true;
   window_correction_rad_ = AngleDiff(r.yaw_rad, guess);
   TurnRouteFrame(window_correction_rad_);
-}
-
-void Teacher::BoundByOdometry() {
-  bound_correction_rad_ = 0.0;
-  if (!(options_.odometry_bound_m > 0.0) || !odometry_ ||
-      !rotation_established_) {
-    return;
-  }
-  // A loop closure turned the route frame to the start's landmarks: the
-  // stretch starts again from there.
-  if (loop_closed_) bound_points_.clear();
-  const BoundPoint now{driven_m_, turned_abs_rad_, odometry_->yaw_rad,
-                       YawOfRotation(route_from_body_)};
-  // The reference: the newest viewframe at least odometry_bound_m back.
-  while (bound_points_.size() >= 2 &&
-         bound_points_[1].driven_m <= now.driven_m - options_.odometry_bound_m)
-    bound_points_.pop_front();
-  if (!bound_points_.empty()) {
-    const BoundPoint& ref = bound_points_.front();
-    const double wheels = WrapAngle(now.wheels_yaw_rad - ref.wheels_yaw_rad);
-    const double route = WrapAngle(now.route_yaw_rad - ref.route_yaw_rad);
-    const double allowed =
-        options_.odometry_bound_rad +
-        options_.odometry_bound_per_m * (now.driven_m - ref.driven_m) +
-        options_.odometry_bound_per_rad *
-            (now.turned_abs_rad - ref.turned_abs_rad);
-    const double off = WrapAngle(route - wheels);
-    if (std::abs(off) > allowed) {
-      bound_correction_rad_ = (off > 0.0 ? allowed : -allowed) - off;
-      TurnRouteFrame(bound_correction_rad_);
-      window_.TurnNewest(bound_correction_rad_);
-    }
-  }
-  bound_points_.push_back({now.driven_m, now.turned_abs_rad, now.wheels_yaw_rad,
-                           YawOfRotation(route_from_body_)});
 }
 
 void Teacher::TurnRouteFrame(double yaw_rad) {
@@ -764,7 +634,6 @@ Status Teacher::AddViewframe(
     const std::optional<Eigen::Vector3d>& position_in_route) {
   CloseLoop();
   RefineViewframeYaw();
-  BoundByOdometry();
   // Volatile landmarks (§V-A): only those matched in an earlier image (the
   // previous one, or before a missed detection).
   std::vector<TrackedLandmark> tracked;
@@ -818,7 +687,6 @@ Status Teacher::AddViewframe(
   viewframe_alias_.clear();
   route_from_viewframe_ = route_from_body_;
   vision_from_viewframe_ = vision_from_body_;
-  vision_variance_ = 0.0;
   viewframe_odometry_ = odometry_;
   if (options_.loop_closure && static_cast<int>(loop_references_.size()) <
                                    options_.loop_closure_viewframes) {
@@ -830,13 +698,6 @@ Status Teacher::AddViewframe(
     }
     loop_references_.push_back(std::move(ref));
   }
-  // The wheels' stretch ends here: its vision link teaches the bias.
-  if (fusion_vision_) {
-    fusion_.LearnBias(*fusion_vision_);
-  } else {
-    fusion_.StartStretch();
-  }
-  fusion_vision_.reset();
   last_frame_added_ = true;
   if (options_.value_budget_bytes > 0) {
     OnlineValueOptions online;

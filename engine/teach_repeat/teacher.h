@@ -40,15 +40,8 @@
 //  3. Fallback: Z∞ frame to frame, then the wheels' yaw change (when the
 //     base reports odometry and use_odometry_yaw is on), else the
 //     orientation is held.
-//  4. Steps 1–3 are the vision estimate. The route frame is the last
-//     viewframe's orientation turned by the vision estimate's yaw change
-//     since that viewframe — or, with odometry_yaw_fusion and a base that
-//     reports odometry, by that change fused with the wheels' turn since
-//     the viewframe (OdometryYawFusion, route_frame.h: each weighted by the
-//     inverse of its variance, the wheels corrected by a bias learnt from
-//     the vision links along the teach, a vision change that disagrees
-//     beyond a gate left out; where vision has no estimate, the corrected
-//     wheels alone). Without odometry, the route frame is vision's.
+//  4. The route frame is the last viewframe's orientation turned by the
+//     yaw change steps 1–3 give since that viewframe.
 //  5. With route_window_refinement (the default), at each new viewframe,
 //     before its landmarks are stored: the viewframe enters a sliding
 //     window of route_window.viewframes viewframes (RouteWindow,
@@ -90,8 +83,7 @@
 //     the end of a route.
 // So the route frame chains from viewframe to viewframe (step 2) wherever
 // step 1 is off or finds too few shared landmarks, which is the default
-// and, in sparse halls, always; with fusion the chain is still there, but
-// each link is weighed against the wheels; step 5 then corrects each
+// and, in sparse halls, always; step 5 then corrects each
 // viewframe of the chain against the window.
 // Not done, and why: estimating against the route-frame bearings stored
 // for the tracked landmarks. A stored bearing stands for its track only
@@ -102,6 +94,19 @@
 // all tracked landmarks at once (stored at different places, so their
 // parallax is no one translation and biases the rotation, and each newly
 // stored landmark inherits the bias) it drifted 62° on indoor-lab.
+// Nor the wheels as more than a gate and a fallback: fused with every link
+// (weighted by variance, their bias learnt from the links), as a yaw prior
+// in the route window where a link has fewer than 20 inliers, or as a
+// bound on the route frame's turn over the last 2 m, none held the drift
+// to 2° where it is larger (`ltnav experiment --seeds 3 --seed-base 1
+// --trims 0 --predict-only`, largest drift over the seeds, as is / fused /
+// prior / bound: tune-lobby-corridor mild 7.6 / 7.6 / 7.5 / 7.6°,
+// tune-warehouse mild 2.9 / 2.5 / 2.2 / 2.6°, tune-corridor mild 2.6 /
+// 2.5 / 2.6 / 2.6°, tune-atrium-loop clean 6.5 / 6.9 / 6.5 / 6.5°). There
+// the window's yaw wanders by 0.1–0.2°/m with 10–70 inliers a link, and
+// the simulated wheels' by as much or more (0.1–0.8°/m, 28° round
+// tune-atrium-loop seed 2), so over the metres it takes to drift 2° they
+// are no better; those options were removed.
 // Each link's rotation (steps 1–3) is, with ground_motion (the default),
 // refined as the motion of a ground robot: Z∞'s inliers (far and near) fix
 // the rotation about the vertical and the horizontal travel direction
@@ -236,31 +241,6 @@ struct TeacherOptions : ViewframeTriggerOptions {
   double odometry_yaw_gate_rad = 0.0174532925199432958;    // 1°
   double odometry_yaw_gate_per_m = 0.0523598775598298873;  // 3°/m
   double odometry_yaw_gate_per_rad = 0.05;
-  // Fuse the wheels' yaw with every vision link (step 2 of the class
-  // comment; OdometryYawFusion in route_frame.h) when the base reports
-  // odometry: the wheels' model (its bias is learnt along the teach), the
-  // factor on a vision link's yaw variance from its geometry (the normal
-  // equations of the ground-motion refinement are optimistic: the same
-  // landmarks' errors repeat from frame to frame), and the gate, in
-  // standard deviations of the difference, beyond which a vision link is
-  // left out. Without odometry the route frame is as with this off.
-  // Off by default: it does not lower the drift. Largest teach yaw drift
-  // (`teach_drift_deg`), seeds 1..4 (tuning), vision alone → fused (these
-  // defaults): indoor-lab 1.6, 2.2, 4.8, 2.8° → 1.5, 1.4, 5.1, 3.0°;
-  // outdoor-campus 1.8, 2.1, 1.5, 1.4° → 4.7, 2.6, 1.2, 1.8°; tune-park
-  // 2.9, 1.7, 1.9, 1.4° → 4.0, 0.8, 1.7, 2.4°; tune-corridor 2.9, 4.8, 7.0,
-  // 2.3° → 4.0, 5.9, 2.5, 4.5°; tune-warehouse 5.3, 10.5, 5.1, 5.5° → 2.2,
-  // 14.0, 8.7, 4.1°. Why: the wheels' error is mostly their bias (the
-  // simulated base's yaw is 0.8°/m off on tune-warehouse seed 2, 30° by the
-  // end), and a bias is learnt only as well as the vision links that teach
-  // it, so fused, the route frame random-walks no less than vision alone
-  // (route_frame_test.cc shows it) and follows the wheels while the bias is
-  // still unknown; what the wheels add is the gate against a wrong link,
-  // and the simulated links are rarely wrong (1 of 165 gated there).
-  bool odometry_yaw_fusion = false;
-  OdometryYawModel odometry_yaw;
-  double vision_yaw_variance_scale = 4.0;
-  double odometry_fusion_gate_sigmas = 4.0;
   // Refine each new viewframe's yaw by a sliding-window bundle adjustment
   // over the last route_window.viewframes viewframes (step 5 of the class
   // comment, route_window.h): the poses and the landmarks seen from two or
@@ -316,42 +296,6 @@ struct TeacherOptions : ViewframeTriggerOptions {
   // spacing), tune-lobby-corridor clean 13.3, 20.0, 11.4° → 7.8, 7.7,
   // 3.9°.
   bool window_all_landmarks = true;
-  // The wheels' turn into a new viewframe as a soft yaw prior in the route
-  // window (RouteWindowOptions::odometry_yaw_prior, 1σ from
-  // route_window.odometry_yaw) only where vision supports the viewframe
-  // weakly: its link to the last viewframe has fewer than this many Z∞
-  // inliers (far and near). In an open hall whose landmarks are far, faint
-  // and short-lived, viewframes come every 0.1 m with 5–20 inliers each,
-  // each link's yaw is 0.5–1° off and the errors add up (and jump by
-  // several degrees in a turn); over 0.1 m the wheels turn within a few
-  // hundredths of a degree of the truth. 0: never (the window takes the
-  // wheels everywhere or nowhere, as route_window says). Off by default: it
-  // does not keep the drift down where the wheels' bias is large. Largest
-  // teach yaw drift per seed (`teach_drift_deg`, `--seeds 3 --seed-base 1`,
-  // tuning), off → 20: tune-lobby-corridor 13.3, 20.0, 11.4° → 6.3, 5.0,
-  // 15.5° clean and 24.1, 28.3, 23.3° → 15.5, 25.9, 18.1° with `--change
-  // mild` (seed 3's wheels are 0.6°/m off: 23° by the end);
-  // tune-warehouse clean 1.5, 1.2, 1.4° → 1.5, 3.9, 2.4°, mild 3.2, 3.9,
-  // 4.9° → 3.5, 4.0, 1.7°.
-  int window_odometry_prior_below_inliers = 0;
-  // The wheels bound how far the route frame turns over a stretch (where
-  // the base reports odometry): at each viewframe, the route frame's yaw
-  // change since the viewframe odometry_bound_m driven before (before
-  // that, since the first viewframe or the last loop closure) may differ
-  // from the wheels' by at most
-  // odometry_bound_rad + odometry_bound_per_m · distance driven +
-  // odometry_bound_per_rad · the wheels' turn (summed, absolute); beyond,
-  // the route frame (and the window's newest viewframe) turns back to the
-  // bound. 0: off. Off by default, measured on tune-lobby-corridor only
-  // (clean, seeds 1-3): 2 m, 1°, 1°/m, 0.03 took the drift from 13.3,
-  // 20.0, 11.4° to 9.9, 13.4, 11.4° alone and from 2.7, 3.4, 2.0° to 2.0,
-  // 3.4, 2.0° with the window's keyframes and all landmarks; the wheels'
-  // own yaw there is 0.3-0.8°/m off, so a tighter bound would pull the
-  // route frame into their bias.
-  double odometry_bound_m = 0.0;
-  double odometry_bound_rad = 0.0174532925199432958;    // 1°
-  double odometry_bound_per_m = 0.0174532925199432958;  // 1°/m
-  double odometry_bound_per_rad = 0.03;
   // Loop closure against the route's first viewframes (step 6 of the class
   // comment): whether, how many references, how far the base must have
   // driven first and how near (route frame, from the wheels' distances)
@@ -426,26 +370,12 @@ struct TeachStep {
   // through this many viewframes; 0 when it was chained or integrated (the
   // fallbacks).
   int link_viewframes = 0;
-  // With odometry_yaw_fusion: the route frame fused the wheels' turn since
-  // the last viewframe (with the vision link when there was one and it
-  // passed the gate; odometry_gated_vision when it did not), and the 1σ of
-  // either (0 when absent).
-  bool odometry_fused = false;
-  bool odometry_gated_vision = false;
-  double vision_yaw_stddev_rad = 0.0;
-  double odometry_yaw_stddev_rad = 0.0;
   // With route_window_refinement, at a viewframe added this frame: the
   // window refined its yaw, by this much (0 when not).
   bool window_refined = false;
   double window_yaw_correction_rad = 0.0;
   // The landmarks the window's viewframes shared (seen from two or more).
   int window_landmarks = 0;
-  // With odometry_bound_m, at a viewframe added this frame: the turn the
-  // wheels' bound gave the route frame (0 when within it).
-  double odometry_bound_correction_rad = 0.0;
-  // At a viewframe added this frame: the route window had the wheels' turn
-  // into it as a yaw prior (window_odometry_prior_below_inliers).
-  bool window_odometry_prior = false;
   // With loop_closure, at a viewframe added this frame: the route frame was
   // turned by the loop closure, by this much, with this many Z∞ inliers
   // against the start's reference viewframe (loop_matches: the descriptor
@@ -497,8 +427,9 @@ class Teacher {
                                 uint64_t seed);
 
   // One frame. `position_in_route` is where the frame was taken when the
-  // caller knows it (the simulator's truth, for evaluation only: teaching
-  // never reads it); stored with the viewframe. `odometry` is the base's
+  // caller knows it (the server and the experiment hand it the base's wheel
+  // odometry since the first frame, in the route frame; teaching never
+  // reads it); stored with the viewframe. `odometry` is the base's
   // wheel odometry at the frame, when the base reports it. Fails with
   // kFailedPrecondition after Finish, kInvalidArgument on a non-unit bearing
   // or a non-finite odometry and with the map's error when adding a
@@ -538,9 +469,6 @@ class Teacher {
   // against the reference viewframes near it and turns the route frame (and
   // the window) to the yaw the best one gives (step 6 of the class comment).
   void CloseLoop();
-  // With odometry_bound_m, for the viewframe about to be added: turns the
-  // route frame back within the wheels' bound over the last stretch.
-  void BoundByOdometry();
   // The last viewframe's landmark each of this frame's landmarks is (its
   // track id), 0 for none: by track, or re-identified by descriptor. A
   // viewframe landmark whose track has ended (not matched for more than
@@ -556,13 +484,8 @@ class Teacher {
   void ApplyTrackAliases();
   // The rotation a Z∞ estimate over `matches` gives the route frame: Z∞'s
   // own, or with ground_motion its yaw refined as ground motion.
-  // `yaw_variance_rad2` (optional) receives the yaw's variance.
   Eigen::Matrix3d LinkRotation(const std::vector<BearingMatch>& matches,
-                               const ZinfEstimate& estimate,
-                               double* yaw_variance_rad2 = nullptr) const;
-  // Whether this frame's route frame fuses the wheels (the option, odometry
-  // now and at the last viewframe, ground motion).
-  bool FusingOdometry() const;
+                               const ZinfEstimate& estimate) const;
 
   struct FrameTracks {
     std::vector<LandmarkObservation> landmarks;
@@ -617,14 +540,12 @@ class Teacher {
   // re-identified as (now or before).
   std::vector<char> current_reidentified_;
   Eigen::Matrix3d route_from_viewframe_ = Eigen::Matrix3d::Identity();
-  // The route frame as vision alone estimates it (steps 1-3 of the class
-  // comment): now, at the previous frame and at the last viewframe, and its
-  // yaw variance since that viewframe. Without the fusion the route frame
-  // follows its changes since the viewframe.
+  // The route frame as vision estimates it (steps 1-3 of the class
+  // comment): now, at the previous frame and at the last viewframe. The
+  // route frame follows its changes since the viewframe.
   Eigen::Matrix3d vision_from_body_ = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d vision_from_previous_ = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d vision_from_viewframe_ = Eigen::Matrix3d::Identity();
-  double vision_variance_ = 0.0;
   // The last route_link_viewframes viewframes, oldest first, for step 1.
   struct LinkViewframe {
     int index = 0;
@@ -633,10 +554,6 @@ class Teacher {
     std::optional<TeachOdometry> odometry;
   };
   std::deque<LinkViewframe> links_;
-  OdometryYawFusion fusion_;
-  // This frame's vision link to the last viewframe, when it was fused: the
-  // bias learns from it if this frame becomes a viewframe.
-  std::optional<OdometryYawFusion::Increment> fusion_vision_;
   // The viewframes of route_window_refinement, and what it did at the last.
   RouteWindow window_;
   bool window_refined_ = false;
@@ -658,22 +575,6 @@ class Teacher {
   double loop_correction_rad_ = 0.0;
   int loop_matches_ = 0;
   int loop_inliers_ = 0;
-  // This frame's Z∞ inliers (far and near) against the last viewframe; 0
-  // without a rotation against it.
-  int viewframe_link_inliers_ = 0;
-  bool window_odometry_prior_ = false;  // at the last viewframe
-  // odometry_bound_m: per viewframe, the distance driven and the wheels'
-  // turn (summed, absolute) since the teach began, the wheels' yaw and the
-  // route frame's, oldest first; and what the bound did at the last.
-  struct BoundPoint {
-    double driven_m = 0.0;
-    double turned_abs_rad = 0.0;
-    double wheels_yaw_rad = 0.0;
-    double route_yaw_rad = 0.0;
-  };
-  std::deque<BoundPoint> bound_points_;
-  double turned_abs_rad_ = 0.0;
-  double bound_correction_rad_ = 0.0;
 };
 
 }  // namespace ltnav::engine

@@ -525,49 +525,6 @@ TEST(Teacher, RouteFrameIgnoresSlowOdometryDrift) {
   EXPECT_LT(worst_rad, kRotationTolRad);
 }
 
-// Fusing the wheels changes nothing when the base reports no odometry.
-TEST(Teacher, FusionWithoutOdometryIsVisionAlone) {
-  PlanarWorld world(PlanarWorldOptions{});
-  TeacherOptions fused_options;
-  fused_options.odometry_yaw_fusion = true;
-  Teacher plain = NewTeacher();
-  Teacher fused = NewTeacher(fused_options);
-  for (const PlanarPose2& p : WigglingDrive(4.0, 0.8)) {
-    const Observation o = world.Observe(p, 0.0);
-    Result<TeachStep> a = plain.Observe(o);
-    Result<TeachStep> b = fused.Observe(o);
-    ASSERT_TRUE(a.has_value() && b.has_value());
-    EXPECT_FALSE(b->odometry_fused);
-    EXPECT_EQ(a->route_from_body, b->route_from_body);
-  }
-  EXPECT_EQ(plain.map().viewframe_count(), fused.map().viewframe_count());
-}
-
-// With the fusion, wheels whose yaw drifts 3°/m (24° over the drive, 2.5
-// times the bias the default model expects) do not drag the route frame
-// along: their bias is learnt from the vision links (without fusion the
-// route frame stays within 0.5° here; the wheels still pull it some 2°).
-TEST(Teacher, FusedRouteFrameLearnsTheWheelsBias) {
-  PlanarWorld world(PlanarWorldOptions{});
-  TeacherOptions options;
-  options.odometry_yaw_fusion = true;
-  Teacher teacher = NewTeacher(options);
-  double worst_rad = 0.0;
-  int fused = 0;
-  for (const PlanarPose2& p : WigglingDrive(8.0, 0.8)) {
-    Result<TeachStep> step =
-        teacher.Observe(world.Observe(p, 0.0), std::nullopt,
-                        WheelsAt(p, DegToRad(3.0) * p.x_m));
-    ASSERT_TRUE(step.has_value()) << step.error().message;
-    fused += step->odometry_fused;
-    const Eigen::Matrix3d truth = RotationFromRollPitchYaw(0.0, 0.0, p.yaw_rad);
-    worst_rad =
-        std::max(worst_rad, RotationDistance(step->route_from_body, truth));
-  }
-  EXPECT_GT(fused, 60);
-  EXPECT_LT(worst_rad, DegToRad(3.0)) << RadToDeg(worst_rad) << "°";
-}
-
 TEST(Teacher, RejectsNonFiniteOdometry) {
   PlanarWorld world(PlanarWorldOptions{});
   Teacher teacher = NewTeacher();
@@ -633,71 +590,6 @@ TEST(Teacher, LoopClosureTurnsTheRouteFrameBackToTheStart) {
   EXPECT_LT(end_error_rad[1], DegToRad(0.5));
 }
 
-// The Z∞ inliers of the links to each new viewframe after the first along
-// `poses` (TeachStep::used), teaching with `options` and exact wheels.
-std::vector<int> ViewframeLinkInliers(const TeacherOptions& options,
-                                      const std::vector<PlanarPose2>& poses,
-                                      std::vector<char>* with_prior = nullptr) {
-  PlanarWorld world(PlanarWorldOptions{});
-  Teacher teacher = NewTeacher(options);
-  std::vector<int> inliers;
-  bool first = true;
-  for (const PlanarPose2& p : poses) {
-    Result<TeachStep> step =
-        teacher.Observe(world.Observe(p, 0.0), std::nullopt, WheelsAt(p, 0.0));
-    EXPECT_TRUE(step.has_value()) << step.error().message;
-    if (!step.has_value() || !step->viewframe_added) continue;
-    if (!first) {
-      inliers.push_back(static_cast<int>(step->used.size()));
-      if (with_prior) with_prior->push_back(step->window_odometry_prior);
-    }
-    first = false;
-  }
-  return inliers;
-}
-
-// With window_odometry_prior_below_inliers N, the route window takes the
-// wheels' turn into a new viewframe as a yaw prior exactly where vision's
-// link to it has fewer than N Z∞ inliers, and never without the option. N
-// is the median link of a teach without it, so both kinds occur.
-TEST(Teacher, WindowTakesTheWheelsWhereTheLinkHasFewInliers) {
-  const std::vector<PlanarPose2> poses = WigglingDrive(8.0, 0.8);
-  std::vector<char> without;
-  std::vector<int> inliers = ViewframeLinkInliers({}, poses, &without);
-  ASSERT_GT(inliers.size(), 3u);
-  EXPECT_EQ(std::count(without.begin(), without.end(), 1), 0);
-  std::nth_element(inliers.begin(), inliers.begin() + inliers.size() / 2,
-                   inliers.end());
-  TeacherOptions options;
-  options.window_odometry_prior_below_inliers = inliers[inliers.size() / 2];
-  std::vector<char> with_prior;
-  const std::vector<int> links =
-      ViewframeLinkInliers(options, poses, &with_prior);
-  int weak = 0;
-  for (size_t i = 0; i < links.size(); ++i) {
-    const bool below = links[i] < options.window_odometry_prior_below_inliers;
-    EXPECT_EQ(with_prior[i] != 0, below) << links[i] << " inliers";
-    weak += below;
-  }
-  std::printf("below %d inliers: %d of %zu viewframes\n",
-              options.window_odometry_prior_below_inliers, weak, links.size());
-  EXPECT_GT(weak, 0);
-  EXPECT_LT(weak, static_cast<int>(links.size()));
-}
-
-// Without odometry there is no wheels' turn to take, however weak vision is.
-TEST(Teacher, WindowWithoutOdometryTakesNoWheels) {
-  PlanarWorld world(PlanarWorldOptions{});
-  TeacherOptions options;
-  options.window_odometry_prior_below_inliers = 100000;
-  Teacher teacher = NewTeacher(options);
-  for (const PlanarPose2& p : WigglingDrive(4.0, 0.8)) {
-    Result<TeachStep> step = teacher.Observe(world.Observe(p, 0.0));
-    ASSERT_TRUE(step.has_value()) << step.error().message;
-    EXPECT_FALSE(step->window_odometry_prior);
-  }
-}
-
 // A detector that finds each landmark in only half the frames: most of a
 // viewframe's landmarks were not seen in the previous image, so the map does
 // not keep them. With window_all_landmarks the route window sees them too
@@ -732,53 +624,6 @@ TEST(Teacher, WindowSeesEveryLandmarkOfTheViewframe) {
   EXPECT_LT(worst_rad[1], DegToRad(1.0));
 }
 
-// The wheels' bound (odometry_bound_m): exact wheels leave a route frame
-// that follows the landmarks untouched; wheels that turn 4°/m more than the
-// base does, with a bound that allows 0.5° per metre-long stretch, pull the
-// route frame towards them at every stretch; without the option nothing is
-// turned.
-TEST(Teacher, WheelsBoundTheRouteFramesTurnOverAStretch) {
-  const std::vector<PlanarPose2> poses = WigglingDrive(6.0, 0.8);
-  for (int drifting = 0; drifting < 2; ++drifting) {
-    for (int on = 0; on < 2; ++on) {
-      PlanarWorld world(PlanarWorldOptions{});
-      TeacherOptions options;
-      options.use_odometry_yaw = false;  // the gate would refuse vision
-      if (on == 1) {
-        options.odometry_bound_m = 1.0;
-        options.odometry_bound_rad = DegToRad(0.5);
-        options.odometry_bound_per_m = 0.0;
-        options.odometry_bound_per_rad = 0.0;
-      }
-      Teacher teacher = NewTeacher(options);
-      int turned = 0;
-      double end_off_wheels = 0.0;
-      for (const PlanarPose2& p : poses) {
-        const double drift = drifting == 1 ? DegToRad(4.0) * p.x_m : 0.0;
-        Result<TeachStep> step = teacher.Observe(
-            world.Observe(p, 0.0), std::nullopt, WheelsAt(p, drift));
-        ASSERT_TRUE(step.has_value()) << step.error().message;
-        turned += step->odometry_bound_correction_rad != 0.0;
-        end_off_wheels = std::abs(
-            AngleDiff(YawOfRotation(step->route_from_body), p.yaw_rad + drift));
-      }
-      std::printf(
-          "drifting wheels %d, bound %d: %d viewframes turned, %.2f "
-          "deg off the wheels at the end\n",
-          drifting, on, turned, RadToDeg(end_off_wheels));
-      if (on == 0 || drifting == 0) {
-        EXPECT_EQ(turned, 0);
-      } else {
-        EXPECT_GT(turned, 10);
-        EXPECT_LT(end_off_wheels, DegToRad(6.0));
-      }
-      if (drifting == 1 && on == 0) {
-        EXPECT_GT(end_off_wheels, DegToRad(20.0));
-      }
-    }
-  }
-}
-
 TEST(TeacherOptions, ValidateNamesTheField) {
   TeacherOptions options;
   options.delta_t_threshold = 0.0;
@@ -803,13 +648,6 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   options = TeacherOptions{};
   options.loop_closure_radius_m = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/loop_closure_radius_m");
-  options = TeacherOptions{};
-  options.window_odometry_prior_below_inliers = -1;
-  EXPECT_EQ(options.Validate().error().pointer,
-            "/window_odometry_prior_below_inliers");
-  options = TeacherOptions{};
-  options.odometry_bound_per_m = -0.01;
-  EXPECT_EQ(options.Validate().error().pointer, "/odometry_bound_per_m");
 }
 
 }  // namespace
