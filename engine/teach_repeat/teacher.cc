@@ -68,6 +68,8 @@ Status TeacherOptions::Validate() const {
       RequireAtLeast("loop_closure_min_matches", loop_closure_min_matches, 5),
       RequireInRange("loop_closure_gate_rad", loop_closure_gate_rad,
                      OpenClosed(0.0, kPi).Shown("0", "π")),
+      RequireAtLeast("loop_closure_min_far_inliers",
+                     loop_closure_min_far_inliers, 0),
   });
 }
 
@@ -524,6 +526,10 @@ void Teacher::CloseLoop() {
     if (!estimate->has_rotation()) continue;
     const int inliers = static_cast<int>(estimate->far_inliers.size() +
                                          estimate->near_inliers.size());
+    if (static_cast<int>(estimate->far_inliers.size()) <
+        options_.loop_closure_min_far_inliers) {
+      continue;
+    }
     if (inliers < options_.loop_closure_min_matches ||
         inliers < kLoopClosureMinInlierFraction *
                       static_cast<double>(matches.size()) ||

@@ -71,7 +71,8 @@
 //     matched by descriptor against it before the window refines it
 //     (step 5): with at least loop_closure_min_matches matches, as many Z∞
 //     inliers and those at least half the matches (a link of mostly wrong
-//     matches turned tune-atrium-loop seed 3 the wrong way by 3°), the
+//     matches turned tune-atrium-loop seed 3 the wrong way by 3°) and
+//     loop_closure_min_far_inliers of them in Z∞'s far set, the
 //     reference with the most inliers wins, and the yaw Z∞ finds against
 //     it (as ground motion) times the reference's orientation is the route
 //     frame's: the route frame turns to it when that is within
@@ -307,6 +308,14 @@ struct TeacherOptions : ViewframeTriggerOptions {
   double loop_closure_radius_m = 4.0;
   int loop_closure_min_matches = 20;
   double loop_closure_gate_rad = 0.139626340159546366;  // 8°
+  // A reference closes the loop only with at least this many far inliers
+  // (Z∞'s far set: landmarks that fit the rotation alone). The references
+  // are met from another heading (tune-atrium-loop returns to its start at
+  // 90° to it, 0.2–0.6 m off), and with few far inliers the yaw rests on the
+  // near landmarks' parallax: tune-atrium-loop seed 2 closed on 25 inliers
+  // of which 4 far and turned the route frame 6.3° the wrong way (from 0.3°
+  // to 6.5° off); the closures that held had 5–26. 0: no such rule.
+  int loop_closure_min_far_inliers = 8;
   // At Finish, merge the copies of far landmarks the teach stored more
   // than once (LtMap::FillGaps with gap_fill): one copy moves up to the
   // nodes' common ancestor. Off by default, though it looks like a small

@@ -648,6 +648,10 @@ TEST(TeacherOptions, ValidateNamesTheField) {
   options = TeacherOptions{};
   options.loop_closure_radius_m = 0.0;
   EXPECT_EQ(options.Validate().error().pointer, "/loop_closure_radius_m");
+  options = TeacherOptions{};
+  options.loop_closure_min_far_inliers = -1;
+  EXPECT_EQ(options.Validate().error().pointer,
+            "/loop_closure_min_far_inliers");
 }
 
 }  // namespace
