@@ -129,6 +129,8 @@ Status RepeaterOptions::Validate() const {
                      neighbour_rotation_viewframes, 0),
       RequireAtLeast("direction_lookahead_viewframes",
                      direction_lookahead_viewframes, 0),
+      RequireNonNegative("pursuit_m", pursuit_m),
+      RequireAtLeast("pursuit_max_viewframes", pursuit_max_viewframes, 1),
       RequirePositive("stall_timeout_s", ToSeconds(stall_timeout)),
       RequireNonNegative("stall_slide_m", stall_slide_m),
       RequireNonNegative("stall_yield_s", ToSeconds(stall_yield)),
@@ -451,6 +453,9 @@ Result<RepeatTelemetry> Repeater::Step(
     out.step = step_;
     return out;
   }
+  if (Status s = PursuitDirection(observation, *frame, out); !s) {
+    return s.error();
+  }
   PushDirection(*frame, stamp);
   const bool have_delta = DeltaT(*frame, out);
   const bool passed_minimum = TrackLeg(have_delta, stamp, out);
@@ -524,7 +529,7 @@ Result<RepeatTelemetry> Repeater::Step(
   }
   mode_ = RepeatMode::kFollowing;
   out.mode = mode_;
-  FollowCommand(error_rad, dt_s, out);
+  FollowCommand(steer_error_rad_, dt_s, out);
   CapRetrySpeed(out);
   last_command_ = out.command;
   out.drive_phase = phase_;

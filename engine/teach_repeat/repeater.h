@@ -208,6 +208,36 @@ struct RepeaterOptions {
   double heading_ki = 0.0;
   double heading_kd = 0.05;
   double heading_integral_limit_rad_s = 0.5;
+  // Pursuit (an addition to the paper): the heading is steered to a point
+  // about pursuit_m ahead along the route rather than to a target much
+  // closer. While the target is less than pursuit_m ahead by the wheels
+  // (the leg's length by the viewframes' positions, plus what earlier legs
+  // left undriven, less what the wheels drove since the leg began;
+  // negative once they drove past it), the heading follows the direction
+  // to the first viewframe after the target at least pursuit_m ahead (at
+  // most pursuit_max_viewframes past it; Z∞ against it, anchored by this
+  // frame's rotation), in its own median window; where Z∞ gives none, the
+  // target's. The target, its arrival rules, the turn-back rule and Eq. 9
+  // keep the target's direction; coasting keeps the steered one. Homing
+  // to a point d ahead turns by atan(y / d) for a lateral offset y: with
+  // viewframes 3–15 cm apart (passages, doorways) that gain is 7–30 per
+  // metre, and under the turn-rate limit and the median's lag the heading
+  // swung by ±0.5 rad (tune-doorways), the forward speed fell with it (the
+  // cos law above), and a direction to a point 5 cm off flipped by ±π from
+  // frame to frame. Only the spacing of the positions is used (the
+  // wheels' odometry on a real base: its scale, not its frame). A map
+  // without positions, a base without odometry, or the goal leg: the
+  // target's direction. 0: off. 0.3 m, measured on the tuning worlds
+  // (mild change, trims 0 and −2, forward and reverse, 3 seeds; off → on):
+  // path error fell on tune-corridor (forward trim 0: 0.065 → 0.027 m,
+  // 1.87 → 1.20× the teach's time), tune-doorways (0.046 → 0.026 m,
+  // 2.72 → 2.46×), tune-service-passage (reverse: 2/3 → 3/3 goals,
+  // 21 → 3 contacts) and tune-atrium-loop; tune-park and indoor-lab
+  // unchanged within noise (indoor-lab forward 1.45 → 1.53×);
+  // tune-lobby-corridor and tune-warehouse still end at the time limit
+  // (slow in the sparse lobby, Eq. 9, and targets announced late).
+  double pursuit_m = 0.3;
+  int pursuit_max_viewframes = 12;
   // Viewframe switching.
   // δ_t below switch_delta_t (Eq. 1) in switch_confirm_frames frames in a
   // row (>= 1), each also below switch_leg_ratio of δ_t where the leg
@@ -433,6 +463,9 @@ struct RepeatTelemetry {
   double leg_min_delta_t = 0.0;
   double leg_start_delta_t = 0.0;
   bool coasting = false;  // driving on the last direction and odometry
+  // The map index of the viewframe the heading was steered to this tick
+  // when it was not the target (RepeaterOptions::pursuit_m); -1 otherwise.
+  int pursuit_viewframe = -1;
   // The distance left to the goal along the route by the teach's positions
   // and the wheels (RepeaterOptions::goal_slow_distance_m), metres; -1
   // without positions or odometry.
@@ -517,6 +550,8 @@ class Repeater {
     // route frame, with its inliers; zero when none was needed or found.
     Eigen::Vector3d lookahead_direction = Eigen::Vector3d::Zero();
     int lookahead_n = 0;
+    // The direction to the pursuit viewframe, route frame; zero for none.
+    Eigen::Vector3d pursuit_direction = Eigen::Vector3d::Zero();
   };
   // The direction to the nearest viewframe ahead that gives one.
   Status LookaheadDirection(const std::vector<Descriptor>& current,
@@ -558,8 +593,16 @@ class Repeater {
 
   // Motion (repeater_motion.cc). The median direction (Eq. 7–8) as a
   // heading error in the body frame, with out.k, n, has_direction and the
-  // homing angles; 0 without one.
+  // homing angles; 0 without one. The median of the steering directions
+  // (RepeaterOptions::pursuit_m) goes to steer_error_rad_.
   double MedianDirection(RepeatTelemetry& out);
+  // The direction to the pursuit viewframe (RepeaterOptions::pursuit_m),
+  // route frame, into `frame`, with out.pursuit_viewframe; none where the
+  // target is far enough ahead or pursuit is off.
+  Status PursuitDirection(const Observation& observation, FrameEstimate& frame,
+                          RepeatTelemetry& out);
+  // A viewframe's landmarks, loaded once for the pursuit.
+  const Reference& PursuitReference(int viewframe);
   // max_linear_mps, or goal_approach_mps on the last legs.
   double SpeedLimit() const;
   // The distance left to the goal along the route by the teach's
@@ -595,6 +638,9 @@ class Repeater {
   struct WindowEntry {
     bool valid = false;
     AzEl direction_in_route;
+    // Where to steer (RepeaterOptions::pursuit_m): the direction to the
+    // pursuit viewframe, else direction_in_route.
+    AzEl steer_in_route;
     int n = 0;
     int step = 0;  // the target it pointed to
   };
@@ -623,6 +669,10 @@ class Repeater {
   bool turn_back_blocked_ = true;
   double integral_ = 0.0;
   std::optional<double> last_error_rad_;
+  // The steering median as a heading error, body frame (pursuit_m).
+  double steer_error_rad_ = 0.0;
+  // The pursuit's viewframes (map index, landmarks), the latest last.
+  std::deque<std::pair<int, Reference>> pursuit_refs_;
   bool indistinct_target_ = false;  // same end node as the one reached
   // The search pattern.
   bool searching_ = false;

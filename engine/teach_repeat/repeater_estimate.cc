@@ -333,6 +333,9 @@ void Repeater::PushDirection(const FrameEstimate& frame, Timestamp stamp) {
     entry.n = frame.lookahead_n;
     last_direction_stamp_ = stamp;
   }
+  entry.steer_in_route = frame.pursuit_direction.isZero()
+                             ? entry.direction_in_route
+                             : AzElFromBearing(frame.pursuit_direction);
   window_.push_back(entry);
   while (static_cast<int>(window_.size()) > options_.k_max) window_.pop_front();
 }

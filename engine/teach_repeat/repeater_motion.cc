@@ -1,11 +1,13 @@
-// The Repeater's motion: the median direction, Eq. 9's speed law with the
-// PID heading controller, coasting, the search pattern and stop-and-go (see
-// repeater.h).
+// The Repeater's motion: the median direction, the pursuit's direction,
+// Eq. 9's speed law with the PID heading controller, coasting, the search
+// pattern and stop-and-go (see repeater.h).
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "engine/teach_repeat/repeater.h"
+#include "engine/vision/matcher.h"
 
 namespace ltnav::engine {
 
@@ -21,8 +23,9 @@ double Repeater::SpeedLimit() const {
 double Repeater::MedianDirection(RepeatTelemetry& out) {
   // The median direction (Eq. 7–8), expressed in the body frame.
   // The current target's directions when there are any, else the last
-  // leg's; Eq. 9's K counts both.
+  // leg's; Eq. 9's K counts both. The steering directions likewise.
   std::vector<AzEl> directions;
+  std::vector<AzEl> steering;
   int n_latest = 0;
   int valid = 0;
   bool current_target = false;
@@ -35,26 +38,99 @@ double Repeater::MedianDirection(RepeatTelemetry& out) {
     n_latest = e.n;
     if (current_target && e.step != step_) continue;
     directions.push_back(e.direction_in_route);
+    steering.push_back(e.steer_in_route);
   }
   out.k = valid;
   out.n = n_latest;
-  double error_rad = 0.0;
-  if (!directions.empty()) {
-    const AzEl median = MedianHeading(directions);
-    const Eigen::Vector3d planar_in_route(std::cos(median.azimuth_rad),
-                                          std::sin(median.azimuth_rad), 0.0);
+  // An azimuth in the route frame as a heading error in the body frame.
+  const auto in_body = [this](double azimuth_rad) {
+    const Eigen::Vector3d planar_in_route(std::cos(azimuth_rad),
+                                          std::sin(azimuth_rad), 0.0);
     const Eigen::Vector3d planar_in_body =
         route_from_body_.transpose() * planar_in_route;
-    error_rad = std::atan2(planar_in_body.y(), planar_in_body.x());
+    return std::atan2(planar_in_body.y(), planar_in_body.x());
+  };
+  double error_rad = 0.0;
+  steer_error_rad_ = 0.0;
+  if (!directions.empty()) {
+    const AzEl median = MedianHeading(directions);
+    const AzEl steer = MedianHeading(steering);
+    error_rad = in_body(median.azimuth_rad);
+    steer_error_rad_ = in_body(steer.azimuth_rad);
     out.has_direction = true;
     out.homing_azimuth_rad = error_rad;
     out.homing_elevation_rad = median.elevation_rad;
     if (window_.back().valid) {
-      last_median_azimuth_in_route_ = median.azimuth_rad;
+      last_median_azimuth_in_route_ = steer.azimuth_rad;
       direction_odometry_ = odometry_;
     }
   }
   return error_rad;
+}
+
+const Repeater::Reference& Repeater::PursuitReference(int viewframe) {
+  for (const auto& [index, reference] : pursuit_refs_) {
+    if (index == viewframe) return reference;
+  }
+  // The route goes one way: the oldest is the one passed longest ago.
+  while (static_cast<int>(pursuit_refs_.size()) >
+         options_.pursuit_max_viewframes) {
+    pursuit_refs_.pop_front();
+  }
+  pursuit_refs_.emplace_back(viewframe, Reference{});
+  LoadReference(viewframe, pursuit_refs_.back().second);
+  return pursuit_refs_.back().second;
+}
+
+Status Repeater::PursuitDirection(const Observation& observation,
+                                  FrameEstimate& frame, RepeatTelemetry& out) {
+  const int count = static_cast<int>(order_.size());
+  if (options_.pursuit_m <= 0.0 || route_left_m_.empty() || !odometry_ ||
+      !leg_odometry_ || !have_rotation_ || step_ == 0 || step_ + 1 >= count ||
+      indistinct_target_) {
+    return Status();
+  }
+  // How far the target is ahead by the wheels; negative once past it.
+  const double to_target = route_left_m_[step_ - 1] - route_left_m_[step_] +
+                           leg_owed_m_ -
+                           DrivenBetween(*leg_odometry_, *odometry_);
+  if (to_target >= options_.pursuit_m) return Status();
+  const int last = std::min(count - 1, step_ + options_.pursuit_max_viewframes);
+  int pursued = last;
+  for (int s = step_ + 1; s <= last; ++s) {
+    if (to_target + route_left_m_[step_] - route_left_m_[s] >=
+        options_.pursuit_m) {
+      pursued = s;
+      break;
+    }
+  }
+  std::vector<Descriptor> current;
+  current.reserve(observation.landmarks.size());
+  for (const LandmarkObservation& l : observation.landmarks) {
+    current.push_back(l.descriptor);
+  }
+  const Reference& reference = PursuitReference(order_[pursued]);
+  std::vector<BearingMatch> matches;
+  std::vector<Bearing> observed;
+  std::vector<char> local;
+  std::vector<char> synthetic;
+  for (const DescriptorMatch& m :
+       MatchDescriptors(reference.descriptors, current, options_.match)) {
+    matches.push_back(reference.Pair(m, observation));
+    observed.push_back(matches.back().bearing_in_current);
+    local.push_back(reference.local[m.reference_index]);
+    synthetic.push_back(0);
+  }
+  // This frame's rotation anchors it: the same route frame.
+  ZinfEstimate estimate;
+  Result<bool> anchored = EstimateAnchored(route_from_body_, matches, observed,
+                                           local, synthetic, estimate);
+  if (!anchored) return anchored.error();
+  if (*anchored && estimate.has_homing_direction()) {
+    frame.pursuit_direction = estimate.homing_direction_in_reference;
+    out.pursuit_viewframe = order_[pursued];
+  }
+  return Status();
 }
 
 double Repeater::LegLeftM() const {

@@ -646,6 +646,73 @@ TEST(Repeater, CoastsOnOdometryThroughAShortBlindSpell) {
   }
 }
 
+// Pursuit: with the taught positions and the wheels' odometry, while the
+// target is closer than pursuit_m the heading follows a viewframe further
+// along the route (later in travel order, forward and reverse), and the
+// robot still reaches the goal on the line. Without odometry it steers to
+// the target, as without pursuit.
+TEST(Repeater, SteersToAViewframeFurtherAlongWhileTheTargetIsClose) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  for (const RepeatDirection direction :
+       {RepeatDirection::kForward, RepeatDirection::kReverse}) {
+    for (const bool with_odometry : {true, false}) {
+      RepeaterOptions options;
+      options.direction = direction;
+      options.pursuit_m = 1.5;  // longer than the legs of this map
+      Repeater repeater = NewRepeater(map, options);
+      const bool forward = direction == RepeatDirection::kForward;
+      PlanarPose2 pose{forward ? 0.0 : 10.0, 0.1, forward ? 0.0 : kPi};
+      int pursued = 0;
+      double max_abs_y_m = 0.0;
+      for (int tick = 0; tick < 800 && !repeater.goal_reached(); ++tick) {
+        Result<RepeatTelemetry> t = repeater.Step(
+            world.Observe(pose, tick * kFrameS),
+            with_odometry ? std::optional(OdometryOf(pose)) : std::nullopt);
+        ASSERT_TRUE(t.has_value()) << t.error().message;
+        if (t->pursuit_viewframe >= 0) {
+          ++pursued;
+          // Against the target it was chosen for (on a switch, the one
+          // left).
+          const int target =
+              t->switched_from >= 0 ? t->switched_from : t->viewframe;
+          EXPECT_TRUE(forward ? t->pursuit_viewframe > target
+                              : t->pursuit_viewframe < target)
+              << "tick " << tick;
+        }
+        test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS,
+                    pose);
+        max_abs_y_m = std::max(max_abs_y_m, std::abs(pose.y_m));
+      }
+      EXPECT_TRUE(repeater.goal_reached()) << forward << with_odometry;
+      EXPECT_LT(max_abs_y_m, kPathTolM) << forward << with_odometry;
+      if (with_odometry) {
+        EXPECT_GT(pursued, 10) << forward;
+      } else {
+        EXPECT_EQ(pursued, 0) << forward;
+      }
+    }
+  }
+}
+
+// pursuit_m 0 is off: the heading follows the target, odometry or not.
+TEST(Repeater, PursuitOffSteersToTheTarget) {
+  PlanarWorld world = DefaultStraightRoute().world;
+  const LtMap map = DefaultStraightRoute().map;
+  RepeaterOptions options;
+  options.pursuit_m = 0.0;
+  Repeater repeater = NewRepeater(map, options);
+  PlanarPose2 pose{0.0, 0.1, 0.0};
+  for (int tick = 0; tick < 800 && !repeater.goal_reached(); ++tick) {
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(pose, tick * kFrameS), OdometryOf(pose));
+    ASSERT_TRUE(t.has_value()) << t.error().message;
+    EXPECT_EQ(t->pursuit_viewframe, -1) << "tick " << tick;
+    test::Drive(t->command.linear_mps, t->command.angular_radps, kFrameS, pose);
+  }
+  EXPECT_TRUE(repeater.goal_reached());
+}
+
 // On the last goal_slow_distance_m of the route by the taught positions
 // (the wheels' odometry counting down the leg) the speed falls to
 // goal_slow_distance_min_fraction at the goal, whatever δ_t says: with
