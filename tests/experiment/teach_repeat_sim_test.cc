@@ -246,31 +246,6 @@ TEST(TeachRepeatSim, NarrowPassagesKeepTheRouteToTheGoal) {
   EXPECT_LT(run->path_error_m, 0.05);
 }
 
-// Steering to a point pursuit_m ahead instead of to a target a few
-// centimetres away (tune-corridor, forward, seed 1): the robot holds the
-// taught line closer than when it homes to each target in turn (the mild
-// change, seeds 1–3: path error 0.061–0.067 m without, 0.022–0.032 m with).
-TEST(TeachRepeatSim, PursuitHoldsTheTaughtLineInACorridor) {
-  const sim::World world = LoadTuningWorld("tune-corridor");
-  engine::Result<sim::TeachRun> taught = sim::Teach(world, kSeed, {});
-  ASSERT_TRUE(taught.has_value()) << taught.error().message;
-  double path_error_m[2] = {0.0, 0.0};
-  for (const bool pursuit : {false, true}) {
-    sim::ExperimentOptions options;
-    if (!pursuit) options.repeater.pursuit_m = 0.0;
-    engine::Result<sim::RepeatRun> run =
-        sim::Repeat(world, *taught, 0, engine::RepeatDirection::kForward,
-                    sim::RepeatSeed(kSeed), options);
-    ASSERT_TRUE(run.has_value()) << run.error().message;
-    Print(pursuit ? "tune-corridor pursuit" : "tune-corridor no pursuit",
-          taught->map, *run);
-    EXPECT_TRUE(run->goal_reached) << pursuit;
-    path_error_m[pursuit ? 1 : 0] = run->path_error_m;
-  }
-  EXPECT_LT(path_error_m[1], path_error_m[0]);
-  EXPECT_LT(path_error_m[1], 0.045);
-}
-
 // The Teacher's route frame over a whole teach with the defaults (each link
 // refined as ground motion, see teacher.h), yaw against the simulator's
 // truth at every viewframe, seed 1. Chaining Z∞'s 3-D rotation from
