@@ -26,8 +26,9 @@
 // absolute goal_delta_t (off by default) and Z∞'s "no translation" only
 // say it is near, because in the open both hold well short of it. On the
 // way, the absolute switch_delta_t counts only where δ_t also fell to a
-// share of its value at the leg's start (switch_leg_ratio): an absolute
-// δ_t means a distance in proportion to the scene's range. On the goal leg the
+// share of its value at the leg's start (switch_leg_ratio), for the switch
+// and for "near" alike: an absolute δ_t means a distance in proportion to
+// the scene's range. On the goal leg the
 // speed falls with the distance ratio δ_t gives ((δ_t / δ_t at the leg's
 // start)^(1/4)), so the minimum is not overshot; and with the base's
 // odometry and a map with positions, over the route's last metres by the
@@ -220,7 +221,19 @@ struct RepeaterOptions {
   // 20× along the leg (about half the distance, δ_t ∝ d⁴), never on a
   // leg's first frame, and never in a scene whose δ_t is near its noise
   // floor all along (then Z∞'s "no translation" and the turn-back rule
-  // switch).
+  // switch). The same share holds for the "near" of the relative rules
+  // (once near, δ_t's passed minimum is an arrival): tune-park's δ_t was
+  // 5e-8 to 3e-7 from 4 m to 0.2 m short of a viewframe, below
+  // switch_delta_t all along, so "near" held at once and δ_t "passed" its
+  // minimum (none new for arrival_settle) 1–4 m short; now Z∞'s "no
+  // translation" reaches most of them (tune-park, mild change, 3 seeds,
+  // trims 0 and −2, both directions: distance from the viewframe at the
+  // switch, median 0.36 → 0.15 m, 90th percentile 1.6 → 0.54 m). On all
+  // tuning worlds: goals 79 → 83 of 108, median goal error 0.114 →
+  // 0.110 m, path error 0.059 m either way, repeat time 1.96 → 2.00× the
+  // teach's. outdoor-campus still switches about 0.56 m short (its δ_t
+  // does fall: the share of the leg's start is met about half-way, and a
+  // leg that began short of its viewframe began further out).
   double switch_delta_t = 3e-7;
   int switch_confirm_frames = 1;
   double switch_leg_ratio = 0.05;

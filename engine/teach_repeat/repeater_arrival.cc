@@ -77,7 +77,14 @@ bool Repeater::TrackLeg(bool have_delta, Timestamp stamp,
         at_goal_target ? options_.goal_delta_t : options_.switch_delta_t;
     const double relative = at_goal_target ? options_.goal_relative_delta_t
                                            : options_.switch_relative_delta_t;
-    if (*leg_min_delta_ < absolute ||
+    // On the way the absolute threshold says near only where δ_t also fell
+    // to switch_leg_ratio of the leg's start, as for the switch itself:
+    // where the landmarks are far δ_t is below it all along, and "near"
+    // there let the settling rule switch within a second, metres short.
+    const bool absolute_counts =
+        at_goal_target || options_.switch_leg_ratio <= 0.0 ||
+        *leg_min_delta_ < options_.switch_leg_ratio * leg_start_delta_;
+    if ((*leg_min_delta_ < absolute && absolute_counts) ||
         (leg_frames_ > options_.delta_t_smoothing &&
          *leg_min_delta_ < relative * leg_start_delta_)) {
       leg_near_ = true;

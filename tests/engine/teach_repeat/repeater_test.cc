@@ -1245,5 +1245,51 @@ TEST(RepeaterOptions, ValidateNamesTheField) {
   EXPECT_EQ(options.Validate().error().pointer, "/stall_slide_m");
 }
 
+// Open ground, every landmark 40–60 m to the side: standing 1.5 m short
+// of a viewframe, δ_t against it is below switch_delta_t, as low as it
+// gets there, and stays so. That is no arrival: the absolute threshold
+// says "near" only where δ_t also fell to switch_leg_ratio of its value
+// where the leg began (before, the viewframe counted as reached here
+// once δ_t settled, within a second). At the viewframe it is reached.
+TEST(Repeater, ReachesNoViewframeShortOfItWhereItsLandmarksAreFar) {
+  PlanarWorldOptions open;
+  open.near_count = 300;
+  open.near_min_m = 40.0;
+  open.near_max_m = 60.0;
+  open.max_range_m = 100.0;
+  open.visibility_ratio = 4.0;
+  PlanarWorld world(open);
+  const LtMap map = TeachStraightRoute(world);
+  ASSERT_GE(map.viewframe_count(), 3);
+  const RepeaterOptions options;
+  Repeater repeater = NewRepeater(map, options);
+  double t_s = 0.0;
+  const auto step = [&](double x) {
+    const PlanarPose2 pose{x, 0.0, 0.0};
+    Result<RepeatTelemetry> t =
+        repeater.Step(world.Observe(pose, t_s), OdometryOf(pose));
+    t_s += kFrameS;
+    return t;
+  };
+  const double start_x = map.viewframe(0).position_in_route.x();
+  for (int i = 0; i < 10 && repeater.current_viewframe() == 0; ++i) {
+    ASSERT_TRUE(step(start_x).has_value());
+  }
+  ASSERT_EQ(repeater.current_viewframe(), 1);
+  const double x = map.viewframe(1).position_in_route.x();
+  for (int i = 0; i < 25; ++i) {
+    Result<RepeatTelemetry> t = step(x - 1.5);
+    ASSERT_TRUE(t.has_value());
+    ASSERT_LT(t->delta_t, options.switch_delta_t) << "frame " << i;
+    EXPECT_EQ(repeater.current_viewframe(), 1)
+        << "reached 1.5 m short, frame " << i << ", δ_t " << t->delta_t
+        << " against the leg's start " << t->leg_start_delta_t;
+  }
+  for (int i = 0; i < 10 && repeater.current_viewframe() == 1; ++i) {
+    ASSERT_TRUE(step(x).has_value());
+  }
+  EXPECT_EQ(repeater.current_viewframe(), 2);
+}
+
 }  // namespace
 }  // namespace ltnav::engine
