@@ -479,6 +479,12 @@ RepeatRun Predicted(const engine::LtMap& map, const TeachRun& taught,
                                      followable.branch_landmarks.begin(),
                                      followable.branch_landmarks.end()));
   r.viewframes_in_world = TrueViewframesInWorld(map, taught);
+  // What the teach was, whether or not the map is repeated.
+  r.teach_drift_deg = taught.drift_deg;
+  r.teach_end_drift_deg = taught.end_drift_deg;
+  r.teach_collisions = taught.collisions;
+  if (taught.path_length_m > 0.0)
+    r.viewframes_per_m = r.viewframes / taught.path_length_m;
   for (int k = 0; k < map.viewframe_count(); ++k)
     r.viewframe_landmarks.push_back(map.ViewframeLandmarkCount(k));
   return r;
@@ -673,11 +679,6 @@ engine::Result<RepeatRun> Repeat(const World& world, const TeachRun& taught,
   r.progress = PathProgress(taught.taught_path_in_world, r.repeat_path_in_world,
                             direction);
   r.sim_time_s = engine::ToSeconds(simulator.now().time_since_epoch());
-  r.teach_drift_deg = taught.drift_deg;
-  r.teach_end_drift_deg = taught.end_drift_deg;
-  r.teach_collisions = taught.collisions;
-  if (taught.path_length_m > 0.0)
-    r.viewframes_per_m = r.viewframes / taught.path_length_m;
   if (taught.sim_time_s > 0.0)
     r.repeat_time_ratio = r.sim_time_s / taught.sim_time_s;
   r.wall_time_s = WallSecondsSince(wall_start);

@@ -231,7 +231,8 @@ TEST_F(ExperimentCommandTest, NegativeAndPositiveTrimsMeanLevelsCut) {
 }
 
 // --predict-only teaches and cuts as a run does, says what the prediction
-// says of each map (the same as the full run's), and repeats nothing.
+// says of each map (the same as the full run's) and what the teach was (its
+// drift, viewframes per metre), and repeats nothing.
 TEST_F(ExperimentCommandTest, PredictOnlyGivesTheRunsPredictionWithoutRepeats) {
   const Output full = RunCaptured(
       {"--world", world_, "--budget-pct", "100,40", "--seeds", "2", "--json"});
@@ -254,6 +255,10 @@ TEST_F(ExperimentCommandTest, PredictOnlyGivesTheRunsPredictionWithoutRepeats) {
     EXPECT_FALSE(fr["success_rate"].is_null());
     EXPECT_EQ(pr["predicted_success"], fr["predicted_success"]) << i;
     EXPECT_EQ(pr["memory_pct"], fr["memory_pct"]) << i;
+    // What the teach was is reported without repeats too.
+    EXPECT_EQ(pr["teach_drift_deg"], fr["teach_drift_deg"]) << i;
+    EXPECT_GT(pr["teach_drift_deg"].get<double>(), 0.0) << i;
+    EXPECT_EQ(pr["viewframes_per_m"], fr["viewframes_per_m"]) << i;
     EXPECT_EQ(pr["repeat_sim_time_s"], 0) << i;
     EXPECT_GT(fr["repeat_sim_time_s"].get<double>(), 1.0) << i;
     // One entry per seed, with the prediction per viewframe.
