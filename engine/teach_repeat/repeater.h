@@ -228,16 +228,23 @@ struct RepeaterOptions {
   // frame to frame. Only the spacing of the positions is used (the
   // wheels' odometry on a real base: its scale, not its frame). A map
   // without positions, a base without odometry, or the goal leg: the
-  // target's direction. 0: off. 0.3 m, measured on the tuning worlds
-  // (mild change, trims 0 and −2, forward and reverse, 3 seeds; off → on):
+  // target's direction. 0: off, the default. 0.3 m was measured on the
+  // tuning worlds with the viewframes' true positions stored (mild change,
+  // trims 0 and −2, forward and reverse, 3 seeds; off → on):
   // path error fell on tune-corridor (forward trim 0: 0.065 → 0.027 m,
   // 1.87 → 1.20× the teach's time), tune-doorways (0.046 → 0.026 m,
   // 2.72 → 2.46×), tune-service-passage (reverse: 2/3 → 3/3 goals,
   // 21 → 3 contacts) and tune-atrium-loop; tune-park and indoor-lab
   // unchanged within noise (indoor-lab forward 1.45 → 1.53×);
   // tune-lobby-corridor and tune-warehouse still end at the time limit
-  // (slow in the sparse lobby, Eq. 9, and targets announced late).
-  double pursuit_m = 0.3;
+  // (slow in the sparse lobby, Eq. 9, and targets announced late). With
+  // the wheels' positions stored, as a real base stores them, and the
+  // "near" rule that needs the leg's share, 0.3 m lost goals (trim 0, mild,
+  // seeds 1–3, off → 0.3: indoor-lab reverse 3/3 → 1/3, tune-doorways
+  // reverse 2/3 → 1/3; clean tune-doorways forward seed 1 ends at the time
+  // limit 70 % along) while it still halved the path error in tune-corridor
+  // and tune-service-passage; so it stays off until it holds with them.
+  double pursuit_m = 0.0;
   int pursuit_max_viewframes = 12;
   // Viewframe switching.
   // δ_t below switch_delta_t (Eq. 1) in switch_confirm_frames frames in a
